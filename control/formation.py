@@ -1,0 +1,125 @@
+"""A formation: the lead robot, its followers with their laws and shape variables, and the
+physical parameters every robot shares."""
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar
+
+import networkx as nx
+
+from control.graph import FormationError, formation_graph
+from control.obstacles import Disc
+
+DEFAULT_GAINS = (2.0, 2.0)
+
+
+@dataclass(frozen=True)
+class LPsiLaw:
+    """Hold distance ``l`` (m) and bearing ``psi`` (rad) to one leader, eq. (3)."""
+
+    leader: str
+    l: float
+    psi: float
+    kind: ClassVar[str] = "l-psi"
+
+    @property
+    def leaders(self) -> tuple[str, ...]:
+        return (self.leader,)
+
+    @property
+    def desired(self) -> tuple[float, float]:
+        return (self.l, self.psi)
+
+
+@dataclass(frozen=True)
+class LLaw:
+    """Hold distances ``l = (l1, l2)`` (m) to two leaders, eq. (7)."""
+
+    leaders: tuple[str, str]
+    l: tuple[float, float]
+    kind: ClassVar[str] = "l-l"
+
+    @property
+    def desired(self) -> tuple[float, float]:
+        return self.l
+
+
+@dataclass(frozen=True)
+class LObstacleLaw:
+    """Hold distance ``l`` (m) to a leader and ``clearance`` (m) from a disc obstacle's surface."""
+
+    leader: str
+    obstacle: Disc
+    l: float
+    clearance: float
+    kind: ClassVar[str] = "l-obstacle"
+
+    @property
+    def leaders(self) -> tuple[str, ...]:
+        return (self.leader,)
+
+    @property
+    def desired(self) -> tuple[float, float]:
+        return (self.l, self.clearance)
+
+
+Law = LPsiLaw | LLaw | LObstacleLaw
+
+
+@dataclass(frozen=True)
+class Follower:
+    """A follower robot: its name, its law, and the law's gains ``(α1, α2)`` in 1/s."""
+
+    name: str
+    law: Law
+    gains: tuple[float, float] = DEFAULT_GAINS
+
+
+@dataclass(frozen=True)
+class Formation:
+    """The lead robot's name, the followers, and the shared castor offset ``d`` (m) and optional
+    actuator limits ``v_max`` (m/s), ``w_max`` (rad/s).
+
+    Validated on construction: a rooted, acyclic graph of known robots, with every controlled
+    distance greater than ``d``. Robots are indexed leader first, then followers as given."""
+
+    leader: str
+    followers: tuple[Follower, ...]
+    d: float
+    v_max: float | None = None
+    w_max: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.d > 0:
+            raise FormationError(None, "d", f"must be positive (got {self.d})")
+        for f in self.followers:
+            distances = f.law.l if isinstance(f.law, LLaw) else (f.law.l,)
+            for value in distances:
+                if not value > self.d:
+                    raise FormationError(
+                        f.name, "l", f"must be greater than d = {self.d} (got {value})"
+                    )
+            if any(not g > 0 for g in f.gains):
+                raise FormationError(f.name, "gains", f"must be positive (got {list(f.gains)})")
+        _ = self.graph
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Robot names, leader first."""
+        return (self.leader, *(f.name for f in self.followers))
+
+    @cached_property
+    def graph(self) -> nx.DiGraph:
+        """Leader → follower edges labelled with ``law`` and ``desired`` shape variables."""
+        return formation_graph(self.leader, self.followers)
+
+    @cached_property
+    def order(self) -> tuple[int, ...]:
+        """Follower indices (into ``followers``) in an order where leaders come first."""
+        index = {f.name: i for i, f in enumerate(self.followers)}
+        ranked = nx.lexicographical_topological_sort(self.graph, key=lambda n: index.get(n, -1))
+        return tuple(index[n] for n in ranked if n in index)
+
+    def index(self, name: str) -> int:
+        """Robot index of ``name`` (0 for the leader)."""
+        return self.names.index(name)

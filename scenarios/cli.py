@@ -1,0 +1,83 @@
+"""The ``formation`` command: parses arguments and calls the library."""
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from scenarios.errors import ScenarioError
+from scenarios.load import DEFAULT_SCENARIO, builtin_names, load_scenario
+from scenarios.pipeline import run, write_run
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 2, 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="formation", description="Plan and control formations of mobile robots."
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    run_p = commands.add_parser("run", help="simulate a scenario and write its results")
+    run_p.add_argument(
+        "scenario",
+        nargs="?",
+        default=DEFAULT_SCENARIO,
+        help=f"a scenario file or built-in name (default: {DEFAULT_SCENARIO})",
+    )
+    run_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME)")
+    run_p.add_argument("--no-plots", action="store_true", help="write no figures")
+    run_p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    commands.add_parser("scenarios", help="list the built-in scenarios")
+    return parser
+
+
+def _progress(message: str) -> None:
+    print(f"formation: {message}", file=sys.stderr, flush=True)
+
+
+def _run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    out = args.out or Path("runs") / scenario.name
+    result = run(scenario, _progress)
+    figures = None
+    if not args.no_plots:
+        from scenarios.figures import write_figures
+
+        _progress("drawing figures")
+        figures = write_figures
+    write_run(result, out, figures)
+    summary = result.summary
+    for event in summary.singularities:
+        _progress(
+            f"warning: {event.robot} near the l-l singular configuration at t = {event.t:g} s "
+            f"(sin(gamma1 - gamma2) = {event.sin_gap:.2e})"
+        )
+    if args.json:
+        print(json.dumps(summary.to_dict(), indent=2))
+    else:
+        clear = summary.min_clearance
+        print(
+            f"{scenario.name}: {len(summary.robots)} robots, {summary.simulate.steps} steps in "
+            f"{summary.simulate.wall_time_s:.3f} s; final shape error "
+            f"{summary.final_shape_error:.2e}; min clearance robot-robot {clear.robot_robot} m, "
+            f"robot-obstacle {clear.robot_obstacle} m; {summary.collisions} collisions -> {out}"
+        )
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "scenarios":
+            for name in builtin_names():
+                print(name)
+            return EXIT_OK
+        return _run(args)
+    except ScenarioError as e:
+        print(f"formation: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,12 @@
+"""The one error a user sees for bad input: where it is and what is wrong."""
+
+
+class ScenarioError(Exception):
+    """Bad input: ``source`` (a file or argument), ``key`` (a dotted path in it, or empty) and
+    what is wrong. Printed as one line; the CLI exits with code 2."""
+
+    def __init__(self, source: str, key: str, message: str) -> None:
+        self.source = source
+        self.key = key
+        self.message = message
+        super().__init__(f"{source}: {key}: {message}" if key else f"{source}: {message}")

@@ -1,0 +1,110 @@
+"""Figures of a run, rendered headless: the paths with robot snapshots (as the paper's Figs. 4
+and 6–8) and the shape errors and headings against time."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon
+from numpy.typing import NDArray
+
+from scenarios.pipeline import RunResult
+
+SNAPSHOTS = 6
+LEADER_COLOUR = "#c0392b"
+
+
+def _body(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
+    """An arrow-shaped outline of a robot at ``pose``, pointing along its heading."""
+    outline = radius * np.array([[1.4, 0.0], [-0.9, 0.85], [-0.5, 0.0], [-0.9, -0.85]])
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    body: NDArray[np.float64] = outline @ np.array([[c, s], [-s, c]]) + pose[:2]
+    return body
+
+
+def _colours(robots: int) -> list[str]:
+    cycle = plt.get_cmap("tab10")
+    return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i % 10)) for i in range(robots - 1)]
+
+
+def draw_paths(ax: Axes, result: RunResult) -> None:
+    """Paths, snapshots at regular times and obstacles on ``ax``."""
+    scenario, trajectory = result.scenario, result.trajectory
+    radius = scenario.robot.radius
+    for obstacle in scenario.obstacles:
+        ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.55", zorder=1))
+    colours = _colours(len(trajectory.names))
+    samples = np.linspace(0, len(trajectory.t) - 1, SNAPSHOTS).round().astype(int)
+    for r, name in enumerate(trajectory.names):
+        xy = trajectory.pose[:, r, :2]
+        width = 2.0 if r == 0 else 1.2
+        ax.plot(xy[:, 0], xy[:, 1], color=colours[r], lw=width, label=name, zorder=2)
+        for k in samples:
+            pose = trajectory.pose[k, r]
+            ax.add_patch(
+                Polygon(_body(pose, radius), closed=True, fc=colours[r], ec="k", lw=0.6, zorder=3)
+            )
+            ax.add_patch(Circle(pose[:2], radius, fill=False, ec=colours[r], lw=0.4, zorder=3))
+    for k in samples:
+        ax.annotate(
+            f"{trajectory.t[k]:.1f} s",
+            (trajectory.pose[k, 0, 0], trajectory.pose[k, 0, 1]),
+            textcoords="offset points",
+            xytext=(0, 10),
+            ha="center",
+            fontsize=7,
+        )
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+
+
+def paths_figure(result: RunResult, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(8, 6), layout="constrained")
+    draw_paths(ax, result)
+    ax.set_title(f"{result.scenario.name}: paths and snapshots (leader in red)")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def shape_figure(result: RunResult, path: Path) -> None:
+    """Shape errors of every follower and every robot's heading against time."""
+    trajectory, error = result.trajectory, result.shape_error
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True, layout="constrained")
+    colours = _colours(len(trajectory.names))
+    for j, follower in enumerate(result.scenario.formation.followers):
+        kind = follower.law.kind
+        labels = ("l", "ψ") if kind == "l-psi" else ("l1", "l2")
+        for axis, column, label in zip(axes[:2], (0, 1), labels, strict=True):
+            axis.plot(
+                trajectory.t,
+                error[:, j, column],
+                color=colours[j + 1],
+                label=f"{follower.name} ({kind}) {label}",
+            )
+    headings = np.unwrap(trajectory.pose[:, :, 2], axis=0)
+    for r, name in enumerate(trajectory.names):
+        axes[2].plot(trajectory.t, headings[:, r], color=colours[r], label=name)
+    axes[0].set_ylabel("first shape error [m]")
+    axes[1].set_ylabel("second shape error [m or rad]")
+    axes[2].set_ylabel("heading θ [rad]")
+    axes[2].set_xlabel("t [s]")
+    for axis in axes:
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, ncol=2)
+    fig.suptitle(f"{result.scenario.name}: shape errors and headings")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def write_figures(result: RunResult, folder: Path) -> None:
+    """Every figure of a run, as PNG files in ``folder``."""
+    paths_figure(result, folder / "paths.png")
+    shape_figure(result, folder / "shape.png")

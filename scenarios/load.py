@@ -1,0 +1,41 @@
+"""Reading scenario files, and the scenarios that ship with the package."""
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from scenarios.errors import ScenarioError
+from scenarios.schema import Scenario, parse_scenario
+
+DEFAULT_SCENARIO = "lines_and_arcs"
+
+
+def builtin_names() -> tuple[str, ...]:
+    """Names of the built-in scenarios (the ``*.toml`` files of this package)."""
+    files = resources.files("scenarios").iterdir()
+    return tuple(sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml")))
+
+
+def loads_scenario(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate scenario TOML ``text``."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(source, "", f"TOML syntax: {e}") from None
+    return parse_scenario(data, source)
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a scenario file, or a built-in scenario by name (see :func:`builtin_names`)."""
+    path = Path(name_or_path)
+    if not path.exists() and str(name_or_path) in builtin_names():
+        resource = resources.files("scenarios").joinpath(f"{name_or_path}.toml")
+        return loads_scenario(resource.read_text(encoding="utf-8"), f"{name_or_path}.toml")
+    if not path.is_file():
+        known = ", ".join(builtin_names())
+        raise ScenarioError(str(path), "", f"no such file (built-in scenarios: {known})")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(str(path), "", f"cannot read: {e}") from None
+    return loads_scenario(text, str(path))

@@ -1,0 +1,105 @@
+"""Typed access to one TOML table, every error naming the file and the key's dotted path."""
+
+from collections.abc import Iterable
+from typing import Any
+
+from scenarios.errors import ScenarioError
+
+
+class TableReader:
+    """A TOML table at ``where`` (``""`` for the top level) of file ``source``."""
+
+    def __init__(self, data: dict[str, Any], where: str, source: str) -> None:
+        self.data = data
+        self.where = where
+        self.source = source
+
+    def path(self, name: str) -> str:
+        if not name:
+            return self.where
+        return f"{self.where}.{name}" if self.where else name
+
+    def error(self, name: str, message: str) -> ScenarioError:
+        return ScenarioError(self.source, self.path(name), message)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def check_keys(self, allowed: Iterable[str], what: str = "") -> None:
+        allowed = tuple(allowed)
+        for name in self.data:
+            if name not in allowed:
+                hint = ", ".join(allowed)
+                owner = what or (f"[{self.where}]" if self.where else "a scenario")
+                raise self.error(name, f"unknown key for {owner} (allowed: {hint})")
+
+    def _value(self, name: str) -> Any:
+        if name not in self.data:
+            raise self.error(name, "missing")
+        return self.data[name]
+
+    def _as_number(self, name: str, value: Any) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(name, f"must be a number (got {value!r})")
+        return float(value)
+
+    def number(self, name: str, default: float | None = None, positive: bool = False) -> float:
+        if default is not None and name not in self.data:
+            return default
+        value = self._as_number(name, self._value(name))
+        if positive and not value > 0:
+            raise self.error(name, f"must be positive (got {value:g})")
+        return value
+
+    def optional_number(self, name: str, positive: bool = False) -> float | None:
+        return self.number(name, positive=positive) if name in self.data else None
+
+    def string(self, name: str, default: str | None = None) -> str:
+        if default is not None and name not in self.data:
+            return default
+        value = self._value(name)
+        if not isinstance(value, str) or not value:
+            raise self.error(name, f"must be a non-empty string (got {value!r})")
+        return value
+
+    def vector(self, name: str, length: int) -> tuple[float, ...]:
+        value = self._value(name)
+        if not isinstance(value, list) or len(value) != length:
+            raise self.error(name, f"must be an array of {length} numbers (got {value!r})")
+        return tuple(self._as_number(name, v) for v in value)
+
+    def strings(self, name: str, length: int) -> tuple[str, ...]:
+        value = self._value(name)
+        if (
+            not isinstance(value, list)
+            or len(value) != length
+            or not all(isinstance(v, str) and v for v in value)
+        ):
+            raise self.error(name, f"must be an array of {length} names (got {value!r})")
+        return tuple(value)
+
+    def rows(self, name: str, width: int) -> tuple[tuple[float, ...], ...]:
+        value = self._value(name)
+        if not isinstance(value, list) or not value:
+            raise self.error(name, f"must be a non-empty array of [{width} numbers] rows")
+        rows = []
+        for i, row in enumerate(value):
+            item = f"{name}[{i}]"
+            if not isinstance(row, list) or len(row) != width:
+                raise self.error(item, f"must be an array of {width} numbers (got {row!r})")
+            rows.append(tuple(self._as_number(item, v) for v in row))
+        return tuple(rows)
+
+    def table(self, name: str, required: bool = True) -> "TableReader":
+        if name not in self.data and not required:
+            return TableReader({}, self.path(name), self.source)
+        value = self._value(name)
+        if not isinstance(value, dict):
+            raise self.error(name, "must be a table")
+        return TableReader(value, self.path(name), self.source)
+
+    def tables(self, name: str) -> list["TableReader"]:
+        value = self.data.get(name, [])
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise self.error(name, f"must be an array of tables ([[{name}]])")
+        return [TableReader(v, f"{self.path(name)}[{i}]", self.source) for i, v in enumerate(value)]

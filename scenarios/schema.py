@@ -1,0 +1,188 @@
+"""The scenario: what a scenario file holds, parsed and validated into typed objects."""
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
+from control.graph import FormationError
+from control.leader import SegmentMotion
+from control.obstacles import Disc
+from scenarios.errors import ScenarioError
+from scenarios.reader import TableReader
+
+Pose = tuple[float, float, float]
+
+TOP_KEYS = ("name", "duration", "dt", "robot", "leader", "obstacles", "followers")
+ROBOT_KEYS = ("d", "radius", "v_max", "w_max")
+LEADER_KEYS = ("name", "start", "v", "w", "segments", "goal")
+OBSTACLE_KEYS = ("center", "radius")
+FOLLOWER_KEYS = {
+    "l-psi": ("name", "law", "leader", "l", "psi", "gains", "start"),
+    "l-l": ("name", "law", "leaders", "l", "gains", "start"),
+}
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Physical parameters shared by every robot: castor offset ``d`` (m), collision disc
+    ``radius`` (m), and optional limits ``v_max`` (m/s) and ``w_max`` (rad/s)."""
+
+    d: float
+    radius: float
+    v_max: float | None = None
+    w_max: float | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. ``start`` holds every robot's initial pose, leader first."""
+
+    name: str
+    duration: float
+    dt: float
+    robot: Robot
+    formation: Formation
+    motion: SegmentMotion
+    obstacles: tuple[Disc, ...]
+    start: tuple[Pose, ...]
+    source: str
+
+    @property
+    def steps(self) -> int:
+        return round(self.duration / self.dt)
+
+    def initial_poses(self) -> NDArray[np.float64]:
+        return np.array(self.start, dtype=float)
+
+
+def _pose(values: tuple[float, ...]) -> Pose:
+    return (values[0], values[1], values[2])
+
+
+def _motion(leader: TableReader, duration: float) -> SegmentMotion:
+    given = [k for k in ("segments", "goal") if leader.has(k)]
+    if leader.has("v") or leader.has("w"):
+        given.insert(0, "v")
+    if len(given) != 1:
+        what = "both " + " and ".join(given) if given else "none"
+        raise leader.error("", f"give exactly one of v (with w), segments or goal (got {what})")
+    if given[0] == "goal":
+        leader.vector("goal", 3)
+        raise leader.error("goal", "planning the leader's motion is not available in this version")
+    if given[0] == "v":
+        return SegmentMotion.constant(leader.number("v"), leader.number("w", 0.0), duration)
+    rows = leader.rows("segments", 3)
+    for i, row in enumerate(rows):
+        if not row[0] > 0:
+            raise leader.error(f"segments[{i}]", f"duration must be positive (got {row[0]:g})")
+    motion = SegmentMotion(tuple((r[0], r[1], r[2]) for r in rows))
+    if motion.duration < duration * (1 - 1e-9):
+        raise leader.error(
+            "segments",
+            f"last {motion.duration:g} s in all, shorter than the duration {duration:g} s",
+        )
+    return motion
+
+
+def _follower(table: TableReader) -> tuple[Follower, Pose | None]:
+    law = table.string("law")
+    if law not in FOLLOWER_KEYS:
+        raise table.error("law", f"must be one of {', '.join(FOLLOWER_KEYS)} (got {law!r})")
+    table.check_keys(FOLLOWER_KEYS[law], f"an {law} follower")
+    name = table.string("name")
+    gains_given = table.vector("gains", 2) if table.has("gains") else DEFAULT_GAINS
+    gains = (gains_given[0], gains_given[1])
+    start = _pose(table.vector("start", 3)) if table.has("start") else None
+    if law == "l-psi":
+        leader = table.string("leader")
+        shape: LPsiLaw | LLaw = LPsiLaw(leader, table.number("l"), table.number("psi"))
+    else:
+        l1, l2 = table.vector("l", 2)
+        a, b = table.strings("leaders", 2)
+        shape = LLaw((a, b), (l1, l2))
+        if start is None:
+            raise table.error("start", "required for an l-l follower")
+    return Follower(name, shape, gains), start
+
+
+def _formation_key(error: FormationError, follower: Follower | None) -> str:
+    if follower is None:
+        return "robot.d" if error.key == "d" else error.key
+    if error.key == "leaders" and isinstance(follower.law, LPsiLaw):
+        return "leader"
+    return error.key
+
+
+def _default_start(follower: Follower, lead: Pose, d: float) -> Pose:
+    law = follower.law
+    assert isinstance(law, LPsiLaw)
+    bearing = lead[2] + law.psi
+    cx = lead[0] + law.l * math.cos(bearing)
+    cy = lead[1] + law.l * math.sin(bearing)
+    return (cx - d * math.cos(lead[2]), cy - d * math.sin(lead[2]), lead[2])
+
+
+def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
+    """Validate a scenario file's TOML ``data``; raises ScenarioError naming the bad key."""
+    top = TableReader(data, "", source)
+    top.check_keys(TOP_KEYS)
+    duration = top.number("duration", positive=True)
+    dt = top.number("dt", positive=True)
+    steps = round(duration / dt)
+    if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(duration, 1.0):
+        raise top.error("duration", f"{duration:g} s is not a whole number of steps dt = {dt:g} s")
+
+    robot_t = top.table("robot")
+    robot_t.check_keys(ROBOT_KEYS)
+    robot = Robot(
+        d=robot_t.number("d", positive=True),
+        radius=robot_t.number("radius", positive=True),
+        v_max=robot_t.optional_number("v_max", positive=True),
+        w_max=robot_t.optional_number("w_max", positive=True),
+    )
+
+    leader_t = top.table("leader")
+    leader_t.check_keys(LEADER_KEYS)
+    leader_name = leader_t.string("name")
+    leader_start = _pose(leader_t.vector("start", 3))
+    motion = _motion(leader_t, duration)
+
+    obstacles = []
+    for o in top.tables("obstacles"):
+        o.check_keys(OBSTACLE_KEYS)
+        cx, cy = o.vector("center", 2)
+        obstacles.append(Disc((cx, cy), o.number("radius", positive=True)))
+
+    tables = top.tables("followers")
+    parsed = [_follower(t) for t in tables]
+    followers = tuple(f for f, _ in parsed)
+    try:
+        formation = Formation(leader_name, followers, robot.d, robot.v_max, robot.w_max)
+    except FormationError as e:
+        index = next((i for i, f in enumerate(followers) if f.name == e.follower), None)
+        if index is None:
+            raise ScenarioError(source, _formation_key(e, None), e.message) from None
+        key = _formation_key(e, followers[index])
+        raise tables[index].error(key, e.message) from None
+
+    starts: dict[str, Pose] = {leader_name: leader_start}
+    for j in formation.order:
+        follower, start = parsed[j]
+        if start is None:
+            start = _default_start(follower, starts[follower.law.leaders[0]], robot.d)
+        starts[follower.name] = start
+    return Scenario(
+        name=top.string("name"),
+        duration=duration,
+        dt=dt,
+        robot=robot,
+        formation=formation,
+        motion=motion,
+        obstacles=tuple(obstacles),
+        start=tuple(starts[n] for n in formation.names),
+        source=source,
+    )
