@@ -1,0 +1,129 @@
+"""The closed-loop rollout: integration order, graph order, obstacle law, limits, leader motion."""
+
+import math
+
+import numpy as np
+import pytest
+
+from control import (
+    ClosedLoop,
+    Disc,
+    Follower,
+    Formation,
+    LLaw,
+    LObstacleLaw,
+    LPsiLaw,
+    SegmentMotion,
+    simulate,
+)
+from control.shape import shape_errors
+
+DIAMOND = Formation(
+    "R1",
+    (
+        Follower("R2", LPsiLaw("R1", 1.0, 2.4)),
+        Follower("R3", LPsiLaw("R1", 1.0, -2.4), (1.5, 3.0)),
+        Follower("R4", LLaw(("R2", "R3"), (1.0, 1.0))),
+    ),
+    d=0.1,
+)
+START = [[0, 0, 0], [-1.0, 0.9, 0.3], [-0.8, -0.6, -0.2], [-1.8, 0.1, 0.1]]
+MOTION = SegmentMotion(((2.0, 1.0, 0.0), (2.0, 1.0, 0.6), (2.0, 0.7, -0.4)))
+
+
+def test_rk4_converges_at_fourth_order():
+    finals = []
+    for dt in (0.04, 0.02, 0.01, 0.00125):
+        trajectory = simulate(DIAMOND, MOTION, START, dt, round(6.0 / dt))
+        finals.append(trajectory.pose[-1])
+    errors = [np.abs(f - finals[-1]).max() for f in finals[:-1]]
+    orders = [math.log2(errors[i] / errors[i + 1]) for i in range(len(errors) - 1)]
+    assert all(3.7 < p < 4.3 for p in orders), orders
+
+
+def test_declared_order_does_not_matter():
+    """Followers listed before their leaders give the same rollout, computed in graph order."""
+    reordered = Formation("R1", (DIAMOND.followers[2], *DIAMOND.followers[:2]), d=0.1)
+    assert [reordered.followers[i].name for i in reordered.order] == ["R2", "R3", "R4"]
+    start = [START[0], START[3], START[1], START[2]]
+    a = simulate(DIAMOND, MOTION, START, 0.01, 600)
+    b = simulate(reordered, MOTION, start, 0.01, 600)
+    np.testing.assert_array_equal(a.pose[:, [0, 3, 1, 2]], b.pose)
+    assert b.names == ("R1", "R4", "R2", "R3")
+
+
+def test_leader_follows_its_segments_exactly():
+    """A line then an arc: the leader ends where the closed form puts it."""
+    v, w = 1.0, 0.5
+    motion = SegmentMotion(((2.0, v, 0.0), (3.0, v, w)))
+    trajectory = simulate(DIAMOND, motion, START, 0.01, 500)
+    radius = v / w
+    expected = [2.0 + radius * math.sin(w * 3.0), radius * (1 - math.cos(w * 3.0)), w * 3.0]
+    np.testing.assert_allclose(trajectory.pose[-1, 0], expected, atol=1e-9)
+    assert trajectory.control[0, 0].tolist() == [v, 0.0]
+    assert trajectory.control[-1, 0].tolist() == [v, w]
+
+
+def test_leader_velocity_is_fed_to_followers():
+    """Each follower settles to its leader's speed on a line (v_F → v_L)."""
+    trajectory = simulate(DIAMOND, SegmentMotion.constant(0.8, 0.0, 10.0), START, 0.01, 1000)
+    np.testing.assert_allclose(trajectory.control[-1, :, 0], 0.8, atol=1e-6)
+    np.testing.assert_allclose(trajectory.control[-1, :, 1], 0.0, atol=1e-6)
+    assert np.abs(shape_errors(DIAMOND, trajectory)[-1]).max() < 1e-6
+
+
+def test_obstacle_law_holds_the_clearance():
+    obstacle = Disc((0.5, -1.5), 0.5)
+    formation = Formation("R1", (Follower("R2", LObstacleLaw("R1", obstacle, 1.0, 0.4)),), 0.1)
+    start = [[0, 0, 0], [-0.5, -0.9, 0.0]]
+    trajectory = simulate(formation, SegmentMotion.constant(0.5, 0.0, 3.0), start, 0.01, 300)
+    assert np.abs(trajectory.sin_gap[:, 1]).min() > 0.5
+    error = shape_errors(formation, trajectory)
+    decay = np.exp(-2.0 * trajectory.t)
+    np.testing.assert_allclose(error[:, 0, 0], error[0, 0, 0] * decay, atol=1e-7)
+    np.testing.assert_allclose(error[:, 0, 1], error[0, 0, 1] * decay, atol=1e-7)
+    assert np.isfinite(trajectory.sin_gap[:, 1]).all()
+    assert np.isnan(trajectory.sin_gap[:, 0]).all()
+
+
+def test_actuator_limits_saturate_the_followers():
+    limited = Formation("R1", DIAMOND.followers, d=0.1, v_max=1.2, w_max=1.5)
+    trajectory = simulate(limited, MOTION, START, 0.01, 600)
+    assert np.abs(trajectory.control[:, 1:, 0]).max() == pytest.approx(1.2)
+    assert np.abs(trajectory.control[:, 1:, 1]).max() == pytest.approx(1.5)
+    free = simulate(DIAMOND, MOTION, START, 0.01, 600)
+    assert np.abs(free.control[:, 1:, 1]).max() > 1.5
+
+
+def test_desired_shapes_can_change_in_time():
+    steps = 800
+    wanted = np.tile(ClosedLoop(DIAMOND).desired(), (steps, 1, 1))
+    wanted[400:, 0, 0] = 1.5
+    trajectory = simulate(
+        DIAMOND, SegmentMotion.constant(1.0, 0.0, 8.0), START, 0.01, steps, wanted
+    )
+    error = shape_errors(DIAMOND, trajectory, np.concatenate([wanted, wanted[-1:]]))
+    after = trajectory.t >= 4.0
+    # From the change on, the new error (a 0.5 m step) decays at α1.
+    expected = error[400, 0, 0] * np.exp(-2.0 * (trajectory.t[after] - 4.0))
+    assert error[400, 0, 0] == pytest.approx(-0.5, abs=1e-3)
+    np.testing.assert_allclose(error[after, 0, 0], expected, atol=1e-6)
+
+
+def test_one_closed_loop_serves_other_numbers():
+    """The numbers are inputs: one built loop, two formations with the same graph."""
+    other = Formation(
+        "R1",
+        (
+            Follower("R2", LPsiLaw("R1", 1.3, 2.0), (1.0, 1.0)),
+            Follower("R3", LPsiLaw("R1", 0.9, -2.0)),
+            Follower("R4", LLaw(("R2", "R3"), (1.1, 1.2))),
+        ),
+        d=0.2,
+    )
+    loop = ClosedLoop(DIAMOND)
+    shared = simulate(other, MOTION, START, 0.01, 300, closed_loop=ClosedLoop(other))
+    params = ClosedLoop(other).params()
+    assert not np.array_equal(params, loop.params())
+    fresh = simulate(other, MOTION, START, 0.01, 300)
+    np.testing.assert_array_equal(shared.pose, fresh.pose)
