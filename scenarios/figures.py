@@ -1,15 +1,13 @@
-"""Figures of a run, rendered headless: the paths with robot snapshots (as the paper's Figs. 4
-and 6–8) and the shape errors and headings against time."""
+"""Figures of a run: the paths with robot snapshots (as the paper's Figs. 4 and 6–8) and the
+shape errors and headings against time. Files are rendered on ``Figure`` objects, headless and
+without touching pyplot's backend; ``draw_paths`` also draws on a notebook's own axes."""
 
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
 
@@ -28,7 +26,7 @@ def _body(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
 
 
 def _colours(robots: int) -> list[str]:
-    cycle = plt.get_cmap("tab10")
+    cycle = matplotlib.colormaps["tab10"]
     return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i % 10)) for i in range(robots - 1)]
 
 
@@ -67,17 +65,18 @@ def draw_paths(ax: Axes, result: RunResult) -> None:
 
 
 def paths_figure(result: RunResult, path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(8, 6), layout="constrained")
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    ax = fig.subplots()
     draw_paths(ax, result)
     ax.set_title(f"{result.scenario.name}: paths and snapshots (leader in red)")
     fig.savefig(path, dpi=130)
-    plt.close(fig)
 
 
 def shape_figure(result: RunResult, path: Path) -> None:
     """Shape errors of every follower and every robot's heading against time."""
     trajectory, error = result.trajectory, result.shape_error
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True, layout="constrained")
+    fig = Figure(figsize=(8, 8), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
     colours = _colours(len(trajectory.names))
     for j, follower in enumerate(result.scenario.formation.followers):
         kind = follower.law.kind
@@ -101,7 +100,6 @@ def shape_figure(result: RunResult, path: Path) -> None:
         axis.legend(fontsize=7, ncol=2)
     fig.suptitle(f"{result.scenario.name}: shape errors and headings")
     fig.savefig(path, dpi=130)
-    plt.close(fig)
 
 
 def write_figures(result: RunResult, folder: Path) -> None:

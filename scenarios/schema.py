@@ -163,7 +163,9 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     try:
         formation = Formation(leader_name, followers, robot.d, robot.v_max, robot.w_max)
     except FormationError as e:
-        index = next((i for i, f in enumerate(followers) if f.name == e.follower), None)
+        # A repeated name is the fault of its last use; anything else of the robot's only one.
+        named = [i for i, f in enumerate(followers) if f.name == e.follower]
+        index = (named[-1] if e.key == "name" else named[0]) if named else None
         if index is None:
             raise ScenarioError(source, _formation_key(e, None), e.message) from None
         key = _formation_key(e, followers[index])

@@ -164,3 +164,13 @@ def test_shape_errors_decay_at_the_gain_rates(gains):
     error = shape_errors(formation, trajectory)
     np.testing.assert_allclose(error[:, 0, 0], 0.3 * np.exp(-gains[0] * trajectory.t), atol=1e-8)
     np.testing.assert_allclose(error[:, 0, 1], 0.3 * np.exp(-gains[1] * trajectory.t), atol=1e-8)
+
+
+def test_no_equilibrium_when_beta1_is_below_the_turn_rate():
+    """β1² > K2² does not follow from l > d (README, correction 3): the library refuses."""
+    l, d, w, psi = 1.0, 0.1, 0.5, 1.5
+    v = l * w / math.sin(psi)
+    with pytest.raises(ValueError, match="no equilibrium"):
+        lpsi_circle_equilibrium(v, w, l, psi, d)
+    with pytest.raises(ValueError, match="no equilibrium"):
+        lpsi_circle_offset([0.0, 1.0], 0.0, v, w, l, psi, d)

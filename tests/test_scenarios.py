@@ -1,0 +1,289 @@
+"""Scenario files: what is accepted, and one clear line with exit code 2 for each kind of bad
+input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scenarios import builtin_names, load_scenario, loads_scenario
+from scenarios.cli import main
+
+GOOD = """\
+name = "user"
+duration = 4.0
+dt = 0.02
+
+[robot]
+d = 0.1
+radius = 0.15
+
+[leader]
+name = "A"
+start = [0.0, 0.0, 0.0]
+v = 1.0
+w = 0.1
+
+[[obstacles]]
+center = [3.0, 3.0]
+radius = 0.4
+
+[[followers]]
+name = "B"
+law = "l-psi"
+leader = "A"
+l = 1.0
+psi = 2.5
+
+[[followers]]
+name = "C"
+law = "l-psi"
+leader = "A"
+l = 1.0
+psi = -2.5
+gains = [1.0, 3.0]
+
+[[followers]]
+name = "D"
+law = "l-l"
+leaders = ["B", "C"]
+l = [1.0, 1.0]
+start = [-1.8, 0.0, 0.0]
+"""
+
+
+def _edit(old: str, new: str) -> str:
+    assert old in GOOD
+    return GOOD.replace(old, new, 1)
+
+
+def test_a_user_file_is_read_as_written():
+    scenario = loads_scenario(GOOD, "user.toml")
+    assert scenario.steps == 200
+    assert scenario.formation.names == ("A", "B", "C", "D")
+    assert scenario.formation.followers[1].gains == (1.0, 3.0)
+    assert scenario.formation.followers[0].gains == (2.0, 2.0)
+    # B starts at its shape, heading the leader's: castor at l (cos ψ, sin ψ).
+    b = np.array(scenario.start[1])
+    castor = b[:2] + 0.1 * np.array([np.cos(b[2]), np.sin(b[2])])
+    np.testing.assert_allclose(castor, [np.cos(2.5), np.sin(2.5)], atol=1e-15)
+    assert b[2] == 0.0
+    assert scenario.obstacles[0].radius == 0.4
+
+
+def test_builtins_load():
+    assert "lines_and_arcs" in builtin_names()
+    for name in builtin_names():
+        assert load_scenario(name).name == name
+
+
+BAD = [
+    ("syntax", _edit("dt = 0.02", "dt = = 0.02"), "", "line 3"),
+    ("unknown top key", _edit("dt = 0.02", "dt = 0.02\nspeed = 3"), "speed", "unknown key"),
+    ("unknown robot key", _edit("d = 0.1", "d = 0.1\nmass = 2"), "robot.mass", "unknown key"),
+    (
+        "unknown follower key",
+        _edit("psi = 2.5", "psi = 2.5\nphi = 1"),
+        "followers[0].phi",
+        "unknown key",
+    ),
+    ("psi on l-l", _edit("l = [1.0, 1.0]", "l = [1.0, 1.0]\npsi = 1"), "followers[2].psi", "l-l"),
+    (
+        "unknown leader",
+        _edit('leader = "A"\nl = 1.0\npsi = 2.5', 'leader = "Z"\nl = 1.0\npsi = 2.5'),
+        "followers[0].leader",
+        "unknown robot 'Z'",
+    ),
+    ("repeated name", _edit('name = "C"', 'name = "B"'), "followers[1].name", "used twice"),
+    ("leader name reused", _edit('name = "B"', 'name = "A"'), "followers[0].name", "used twice"),
+    (
+        "coinciding leaders",
+        _edit('leaders = ["B", "C"]', 'leaders = ["B", "B"]'),
+        "followers[2].leaders",
+        "coincide",
+    ),
+    (
+        "cycle",
+        _edit('leader = "A"\nl = 1.0\npsi = 2.5', 'leader = "D"\nl = 1.0\npsi = 2.5'),
+        "followers[2].leaders",
+        "cycle",
+    ),
+    (
+        "l <= d",
+        _edit("l = 1.0\npsi = 2.5", "l = 0.1\npsi = 2.5"),
+        "followers[0].l",
+        "greater than d",
+    ),
+    ("l-l l <= d", _edit("l = [1.0, 1.0]", "l = [1.0, 0.05]"), "followers[2].l", "greater than d"),
+    ("zero dt", _edit("dt = 0.02", "dt = 0.0"), "dt", "positive"),
+    ("negative duration", _edit("duration = 4.0", "duration = -4.0"), "duration", "positive"),
+    ("not whole steps", _edit("dt = 0.02", "dt = 0.03"), "duration", "whole number of steps"),
+    (
+        "short start",
+        _edit("start = [0.0, 0.0, 0.0]", "start = [0.0, 0.0]"),
+        "leader.start",
+        "3 numbers",
+    ),
+    ("short l-l l", _edit("l = [1.0, 1.0]", "l = [1.0]"), "followers[2].l", "2 numbers"),
+    ("string for number", _edit("radius = 0.15", 'radius = "big"'), "robot.radius", "number"),
+    ("bool for number", _edit("radius = 0.15", "radius = true"), "robot.radius", "number"),
+    ("negative radius", _edit("radius = 0.15", "radius = -1.0"), "robot.radius", "positive"),
+    ("missing d", _edit("d = 0.1\n", ""), "robot.d", "missing"),
+    ("missing robot", _edit("[robot]\nd = 0.1\nradius = 0.15\n", ""), "robot", "missing"),
+    ("unknown law", _edit('law = "l-psi"', 'law = "pid"'), "followers[0].law", "l-psi, l-l"),
+    (
+        "l-l without start",
+        _edit("start = [-1.8, 0.0, 0.0]\n", ""),
+        "followers[2].start",
+        "required",
+    ),
+    (
+        "two motions",
+        _edit("w = 0.1", "w = 0.1\nsegments = [[4.0, 1.0, 0.0]]"),
+        "leader",
+        "exactly one",
+    ),
+    ("no motion", _edit("v = 1.0\nw = 0.1\n", ""), "leader", "exactly one"),
+    (
+        "short segments",
+        _edit("v = 1.0\nw = 0.1", "segments = [[1.0, 1.0, 0.0]]"),
+        "leader.segments",
+        "shorter than the duration",
+    ),
+    (
+        "bad segment row",
+        _edit("v = 1.0\nw = 0.1", "segments = [[1.0, 1.0]]"),
+        "leader.segments[0]",
+        "3 numbers",
+    ),
+    (
+        "negative segment",
+        _edit("v = 1.0\nw = 0.1", "segments = [[-1.0, 1.0, 0.0], [9.0, 1, 0]]"),
+        "leader.segments[0]",
+        "positive",
+    ),
+    (
+        "goal not yet",
+        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]"),
+        "leader.goal",
+        "not available",
+    ),
+    (
+        "obstacle key",
+        _edit("radius = 0.4", "radius = 0.4\nheight = 1"),
+        "obstacles[0].height",
+        "unknown key",
+    ),
+    (
+        "obstacles not tables",
+        "obstacles = 3\n" + _edit("[[obstacles]]\ncenter = [3.0, 3.0]\nradius = 0.4\n", ""),
+        "obstacles",
+        "array of tables",
+    ),
+    (
+        "zero gain",
+        _edit("gains = [1.0, 3.0]", "gains = [0.0, 3.0]"),
+        "followers[1].gains",
+        "positive",
+    ),
+]
+
+
+@pytest.mark.parametrize(("text", "key", "words"), [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, text, key, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    code = main(["run", str(path), "--out", str(out), "--no-plots"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1, err
+    line = err[0]
+    assert line.startswith(f"formation: error: {path}: ")
+    if key:
+        assert f": {key}: " in line, line
+    assert words in line, line
+    assert "Traceback" not in line
+    assert not out.exists()
+
+
+def test_missing_file(tmp_path, capsys):
+    code = main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "nope.toml: no such file" in err[0]
+
+
+def test_failed_run_leaves_an_existing_out_untouched(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("old")
+    path = tmp_path / "bad.toml"
+    path.write_text(_edit("dt = 0.02", "dt = 0.0"))
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    assert (out / "keep.txt").read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_bad_argument_exits_2(capsys):
+    with pytest.raises(SystemExit) as caught:
+        main(["run", "--frobnicate"])
+    assert caught.value.code == 2
+
+
+def test_run_writes_summary_and_trajectory(tmp_path, capsys):
+    path = tmp_path / "user.toml"
+    path.write_text(GOOD)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert printed == summary
+    assert summary["scenario"] == "user"
+    assert summary["robots"] == ["A", "B", "C", "D"]
+    assert summary["plan"] is None
+    assert summary["simulate"]["backend"] == "casadi"
+    assert summary["simulate"]["steps"] == 200
+    assert summary["simulate"]["wall_time_s"] > 0
+    assert summary["switches"] == []
+    assert summary["collisions"] == 0
+    assert summary["min_clearance"]["robot_obstacle"] > 0
+    assert summary["final_shape_error"] < 1e-2
+    with np.load(out / "trajectory.npz", allow_pickle=False) as data:
+        assert data["t"].shape == (201,)
+        assert data["pose"].shape == (201, 4, 3)
+        assert data["control"].shape == (201, 4, 2)
+        assert data["names"].tolist() == ["A", "B", "C", "D"]
+        np.testing.assert_allclose(data["pose"][0, 3], [-1.8, 0.0, 0.0])
+    assert (out / "paths.png").stat().st_size > 10_000
+    assert (out / "shape.png").stat().st_size > 10_000
+
+
+def test_rerun_replaces_the_output(tmp_path, capsys):
+    path = tmp_path / "user.toml"
+    path.write_text(GOOD)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-plots"]) == 0
+    (out / "stale.txt").write_text("x")
+    assert main(["run", str(path), "--out", str(out), "--no-plots"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.npz"]
+
+
+def test_default_scenario_from_the_command_line(tmp_path):
+    """``formation run`` with no scenario, as the quick start runs it, in a fresh process."""
+    done = subprocess.run(
+        [sys.executable, "-m", "scenarios.cli", "run", "--json"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["scenario"] == "lines_and_arcs"
+    assert summary["final_shape_error"] < 1e-6
+    assert summary["collisions"] == 0
+    assert (Path(tmp_path) / "runs" / "lines_and_arcs" / "paths.png").exists()
