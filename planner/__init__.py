@@ -1,3 +1,8 @@
-"""The lead robot's optimal motion planner (direct collocation with CasADi/Ipopt).
+"""The lead robot's optimal motion: a minimum-norm, obstacle-avoiding direct-collocation plan
+solved by CasADi/Ipopt."""
 
-Not part of this version yet: scenarios give the leader's motion as lines and arcs."""
+from planner.problem import Mesh, PlanningProblem
+from planner.result import PlanResult
+from planner.solve import PlanError, Planner, plan
+
+__all__ = ["Mesh", "PlanError", "PlanResult", "Planner", "PlanningProblem", "plan"]

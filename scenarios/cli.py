@@ -4,11 +4,13 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 
+from planner import PlanError
 from scenarios.errors import ScenarioError
 from scenarios.load import DEFAULT_SCENARIO, builtin_names, load_scenario
-from scenarios.pipeline import run, write_run
+from scenarios.pipeline import plan_leader, run, write_plan, write_run
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 2, 3
 
@@ -28,6 +30,12 @@ def _parser() -> argparse.ArgumentParser:
     run_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME)")
     run_p.add_argument("--no-plots", action="store_true", help="write no figures")
     run_p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    run_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
+    plan_p = commands.add_parser("plan", help="plan a scenario's leader and write the plan alone")
+    plan_p.add_argument("scenario", help="a scenario file or built-in name with leader.goal")
+    plan_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-plan)")
+    plan_p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    plan_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
 
@@ -39,7 +47,7 @@ def _progress(message: str) -> None:
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / scenario.name
-    result = run(scenario, _progress)
+    result = run(scenario, _progress, args.verbose)
     figures = None
     if not args.no_plots:
         from scenarios.figures import write_figures
@@ -66,6 +74,23 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _plan(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    out = args.out or Path("runs") / f"{scenario.name}-plan"
+    outcome = plan_leader(scenario, args.verbose, _progress)
+    write_plan(outcome, scenario, out)
+    summary = outcome.summary
+    if args.json:
+        print(json.dumps({"scenario": scenario.name, "plan": asdict(summary)}, indent=2))
+    else:
+        print(
+            f"{scenario.name}: plan {summary.status}, cost {summary.cost:.6g}, "
+            f"{summary.duration:g} s, {summary.iterations} iterations in "
+            f"{summary.solve_time_s:.3f} s -> {out}"
+        )
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -73,10 +98,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name in builtin_names():
                 print(name)
             return EXIT_OK
-        return _run(args)
+        return _plan(args) if args.command == "plan" else _run(args)
     except ScenarioError as e:
         print(f"formation: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except PlanError as e:
+        print(f"formation: no plan: {e.status}; hint: {e.hint}", file=sys.stderr)
+        return EXIT_NO_PLAN
 
 
 if __name__ == "__main__":

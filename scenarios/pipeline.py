@@ -14,13 +14,42 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.clearance import clearance
+from control.leader import LeaderMotion
 from control.rollout import Trajectory, simulate
 from control.shape import shape_errors
+from planner import Planner, PlanResult
 from scenarios.errors import ScenarioError
 from scenarios.schema import Scenario
 
 SINGULAR_THRESHOLD = 1e-3
 """|sin(γ1 − γ2)| below which an l–l follower is reported as near its singular configuration."""
+
+
+@dataclass(frozen=True)
+class PlanSummary:
+    """The leader's plan: Ipopt's ``status`` in words, its ``iterations``, the solve and build
+    times, the ``cost``, the plan's ``duration`` (s) and the dense path's ``clearance`` (m) from
+    the grown discs."""
+
+    status: str
+    iterations: int
+    solve_time_s: float
+    build_time_s: float
+    cost: float
+    duration: float
+    clearance: float | None
+
+    @classmethod
+    def of(cls, result: PlanResult, build_time_s: float) -> "PlanSummary":
+        return cls(
+            result.status,
+            result.iterations,
+            result.solve_time_s,
+            build_time_s,
+            result.cost,
+            result.duration,
+            result.clearance,
+        )
 
 
 @dataclass(frozen=True)
@@ -51,7 +80,7 @@ class Summary:
 
     scenario: str
     robots: list[str]
-    plan: None
+    plan: PlanSummary | None
     simulate: Simulation
     final_shape_error: float
     min_clearance: MinClearance
@@ -72,6 +101,36 @@ class RunResult:
     trajectory: Trajectory
     shape_error: NDArray[np.float64]
     summary: Summary
+    plan: PlanResult | None = None
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """A solved leader plan and the time spent building its NLP."""
+
+    result: PlanResult
+    build_time_s: float
+
+    @property
+    def summary(self) -> PlanSummary:
+        return PlanSummary.of(self.result, self.build_time_s)
+
+
+def plan_leader(
+    scenario: Scenario, verbose: bool = False, progress: Callable[[str], None] | None = None
+) -> PlanOutcome:
+    """Plan the scenario's leader; raises planner.PlanError when no plan is found."""
+    if scenario.planning is None:
+        raise ScenarioError(scenario.source, "leader.goal", "the leader's motion is not planned")
+    report = progress or (lambda _: None)
+    mesh = scenario.planning.mesh
+    report(f"planning the leader: {mesh.intervals} intervals of degree {mesh.degree}")
+    start = time.perf_counter()
+    planner = Planner(scenario.planning, verbose)
+    build = time.perf_counter() - start
+    result = planner.solve(scenario.planning)
+    report(f"plan: {result.status} in {result.iterations} iterations, {result.solve_time_s:.3f} s")
+    return PlanOutcome(result, build)
 
 
 def _singularities(trajectory: Trajectory) -> list[Singularity]:
@@ -87,14 +146,25 @@ def _singularities(trajectory: Trajectory) -> list[Singularity]:
     return sorted(events, key=lambda e: e.t)
 
 
-def run(scenario: Scenario, progress: Callable[[str], None] | None = None) -> RunResult:
-    """Simulate a scenario and check the result."""
+def run(
+    scenario: Scenario, progress: Callable[[str], None] | None = None, verbose: bool = False
+) -> RunResult:
+    """Plan the leader (if its goal is given), simulate the formation and check the result.
+    Raises planner.PlanError when no plan is found."""
     report = progress or (lambda _: None)
+    planned = None if scenario.planning is None else plan_leader(scenario, verbose, report)
+    motion: LeaderMotion
+    if planned is not None:
+        motion = planned.result
+    elif scenario.motion is not None:
+        motion = scenario.motion
+    else:
+        raise ScenarioError(scenario.source, "leader", "no motion given or planned")
     report(f"simulating {len(scenario.formation.names)} robots for {scenario.steps} steps")
     start = time.perf_counter()
     trajectory = simulate(
         scenario.formation,
-        scenario.motion,
+        motion,
         scenario.initial_poses(),
         scenario.dt,
         scenario.steps,
@@ -105,21 +175,20 @@ def run(scenario: Scenario, progress: Callable[[str], None] | None = None) -> Ru
     summary = Summary(
         scenario=scenario.name,
         robots=list(trajectory.names),
-        plan=None,
+        plan=None if planned is None else planned.summary,
         simulate=Simulation("casadi", scenario.steps, wall),
         final_shape_error=float(np.abs(error[-1]).max()) if error.size else 0.0,
         min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle),
         collisions=gaps.contacts,
         singularities=_singularities(trajectory),
     )
-    return RunResult(scenario, trajectory, error, summary)
+    plan = None if planned is None else planned.result
+    return RunResult(scenario, trajectory, error, summary, plan)
 
 
-def write_run(
-    result: RunResult, out: Path, figures: Callable[[RunResult, Path], None] | None = None
-) -> None:
-    """Write ``summary.json``, ``trajectory.npz`` and the figures to ``out``, all or nothing:
-    into a temporary folder beside it that then replaces ``out``."""
+def _staged(out: Path, write: Callable[[Path], None]) -> None:
+    """Run ``write`` on a temporary folder beside ``out`` that then replaces ``out``: all or
+    nothing."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ScenarioError(str(out), "", "exists and is not a folder")
@@ -130,6 +199,49 @@ def write_run(
     except OSError as e:
         raise ScenarioError(str(out), "", f"cannot write: {e.strerror}") from None
     try:
+        write(staging)
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(staging, out)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging)
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+
+
+def _save_plan(path: Path, plan: PlanResult) -> None:
+    np.savez(
+        path,
+        t=plan.t,
+        state=plan.state,
+        velocity=plan.velocity,
+        tau=plan.tau,
+        state_nodes=plan.state_nodes,
+        input_nodes=plan.input_nodes,
+    )
+
+
+def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path) -> None:
+    """Write ``plan.npz`` and ``summary.json`` (``scenario`` and ``plan``) to ``out``."""
+
+    def write(folder: Path) -> None:
+        _save_plan(folder / "plan.npz", outcome.result)
+        summary = {"scenario": scenario.name, "plan": asdict(outcome.summary)}
+        _write_json(folder / "summary.json", summary)
+
+    _staged(out, write)
+
+
+def write_run(
+    result: RunResult, out: Path, figures: Callable[[RunResult, Path], None] | None = None
+) -> None:
+    """Write ``summary.json``, ``trajectory.npz`` (and ``plan.npz`` for a planned leader) and
+    the figures to ``out``, all or nothing."""
+
+    def write(staging: Path) -> None:
         trajectory = result.trajectory
         np.savez(
             staging / "trajectory.npz",
@@ -139,13 +251,10 @@ def write_run(
             names=np.array(trajectory.names, dtype=np.str_),
             shape_error=result.shape_error,
         )
-        text = json.dumps(result.summary.to_dict(), indent=2)
-        (staging / "summary.json").write_text(text + "\n", encoding="utf-8")
+        _write_json(staging / "summary.json", result.summary.to_dict())
+        if result.plan is not None:
+            _save_plan(staging / "plan.npz", result.plan)
         if figures is not None:
             figures(result, staging)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(staging, out)
-    finally:
-        if staging.exists():
-            shutil.rmtree(staging)
+
+    _staged(out, write)

@@ -51,6 +51,20 @@ class TableReader:
             raise self.error(name, f"must be positive (got {value:g})")
         return value
 
+    def integer(self, name: str, default: int, minimum: int) -> int:
+        if name not in self.data:
+            return default
+        value = self.data[name]
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.error(name, f"must be an integer >= {minimum} (got {value!r})")
+        return value
+
+    def boolean(self, name: str, default: bool) -> bool:
+        value = self.data.get(name, default)
+        if not isinstance(value, bool):
+            raise self.error(name, f"must be true or false (got {value!r})")
+        return value
+
     def optional_number(self, name: str, positive: bool = False) -> float | None:
         return self.number(name, positive=positive) if name in self.data else None
 

@@ -11,12 +11,14 @@ from control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
 from control.graph import FormationError
 from control.leader import SegmentMotion
 from control.obstacles import Disc
+from planner.problem import Cost, Mesh, PlanningProblem, Points
 from scenarios.errors import ScenarioError
 from scenarios.reader import TableReader
 
 Pose = tuple[float, float, float]
 
-TOP_KEYS = ("name", "duration", "dt", "robot", "leader", "obstacles", "followers")
+TOP_KEYS = ("name", "duration", "dt", "robot", "leader", "planner", "obstacles", "followers")
+PLANNER_KEYS = ("cost", "intervals", "degree", "points", "free_time", "time_weight", "margin")
 ROBOT_KEYS = ("d", "radius", "v_max", "w_max")
 LEADER_KEYS = ("name", "start", "v", "w", "segments", "goal")
 OBSTACLE_KEYS = ("center", "radius")
@@ -39,14 +41,16 @@ class Robot:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario. ``start`` holds every robot's initial pose, leader first."""
+    """A validated scenario. ``start`` holds every robot's initial pose, leader first. The
+    leader's motion is given (``motion``) or planned (``planning``): exactly one is set."""
 
     name: str
     duration: float
     dt: float
     robot: Robot
     formation: Formation
-    motion: SegmentMotion
+    motion: SegmentMotion | None
+    planning: PlanningProblem | None
     obstacles: tuple[Disc, ...]
     start: tuple[Pose, ...]
     source: str
@@ -63,7 +67,8 @@ def _pose(values: tuple[float, ...]) -> Pose:
     return (values[0], values[1], values[2])
 
 
-def _motion(leader: TableReader, duration: float) -> SegmentMotion:
+def _motion(leader: TableReader, duration: float) -> SegmentMotion | Pose:
+    """The given motion, or the goal pose to plan to."""
     given = [k for k in ("segments", "goal") if leader.has(k)]
     if leader.has("v") or leader.has("w"):
         given.insert(0, "v")
@@ -71,8 +76,7 @@ def _motion(leader: TableReader, duration: float) -> SegmentMotion:
         what = "both " + " and ".join(given) if given else "none"
         raise leader.error("", f"give exactly one of v (with w), segments or goal (got {what})")
     if given[0] == "goal":
-        leader.vector("goal", 3)
-        raise leader.error("goal", "planning the leader's motion is not available in this version")
+        return _pose(leader.vector("goal", 3))
     if given[0] == "v":
         return SegmentMotion.constant(leader.number("v"), leader.number("w", 0.0), duration)
     rows = leader.rows("segments", 3)
@@ -107,6 +111,49 @@ def _follower(table: TableReader) -> tuple[Follower, Pose | None]:
         if start is None:
             raise table.error("start", "required for an l-l follower")
     return Follower(name, shape, gains), start
+
+
+def _planning(
+    table: TableReader,
+    start: Pose,
+    goal: Pose,
+    duration: float,
+    robot: Robot,
+    obstacles: tuple[Disc, ...],
+) -> PlanningProblem:
+    table.check_keys(PLANNER_KEYS)
+    costs: dict[str, Cost] = {"velocity": "velocity", "effort": "effort"}
+    cost = table.string("cost", "velocity")
+    if cost not in costs:
+        raise table.error("cost", f"must be velocity or effort (got {cost!r})")
+    schemes: dict[str, Points] = {"legendre": "legendre", "radau": "radau"}
+    points = table.string("points", "legendre")
+    if points not in schemes:
+        raise table.error("points", f"must be legendre or radau (got {points!r})")
+    mesh = Mesh(table.integer("intervals", 50, 1), table.integer("degree", 3, 1), schemes[points])
+    margin = table.number("margin", 0.0)
+    if margin < 0:
+        raise table.error("margin", f"must not be negative (got {margin:g})")
+    weight = table.number("time_weight", 0.0)
+    if weight < 0:
+        raise table.error("time_weight", f"must not be negative (got {weight:g})")
+    free_time = table.boolean("free_time", False)
+    if free_time and weight == 0 and table.has("free_time"):
+        raise table.error("time_weight", "must be positive with free_time = true")
+    return PlanningProblem(
+        start=start,
+        goal=goal,
+        duration=duration,
+        obstacles=obstacles,
+        robot_radius=robot.radius,
+        margin=margin,
+        v_max=robot.v_max,
+        w_max=robot.w_max,
+        cost=costs[cost],
+        free_time=free_time,
+        time_weight=weight,
+        mesh=mesh,
+    )
 
 
 def _formation_key(error: FormationError, follower: Follower | None) -> str:
@@ -151,11 +198,19 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     leader_start = _pose(leader_t.vector("start", 3))
     motion = _motion(leader_t, duration)
 
-    obstacles = []
+    discs = []
     for o in top.tables("obstacles"):
         o.check_keys(OBSTACLE_KEYS)
         cx, cy = o.vector("center", 2)
-        obstacles.append(Disc((cx, cy), o.number("radius", positive=True)))
+        discs.append(Disc((cx, cy), o.number("radius", positive=True)))
+    obstacles = tuple(discs)
+
+    planner_t = top.table("planner", required=False)
+    planning = None
+    if isinstance(motion, tuple):
+        planning = _planning(planner_t, leader_start, motion, duration, robot, obstacles)
+    elif top.has("planner"):
+        raise top.error("planner", "only for a planned leader (give leader.goal)")
 
     tables = top.tables("followers")
     parsed = [_follower(t) for t in tables]
@@ -183,8 +238,9 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         dt=dt,
         robot=robot,
         formation=formation,
-        motion=motion,
-        obstacles=tuple(obstacles),
+        motion=None if isinstance(motion, tuple) else motion,
+        planning=planning,
+        obstacles=obstacles,
         start=tuple(starts[n] for n in formation.names),
         source=source,
     )

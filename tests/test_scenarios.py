@@ -166,11 +166,36 @@ BAD = [
         "positive",
     ),
     (
-        "goal not yet",
-        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]"),
-        "leader.goal",
-        "not available",
+        "unknown planner key",
+        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nsolver = 1\n",
+        "planner.solver",
+        "unknown key",
     ),
+    (
+        "bad cost",
+        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + '\n[planner]\ncost = "fuel"\n',
+        "planner.cost",
+        "velocity or effort",
+    ),
+    (
+        "zero intervals",
+        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nintervals = 0\n",
+        "planner.intervals",
+        "integer >= 1",
+    ),
+    (
+        "free time without weight",
+        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nfree_time = true\n",
+        "planner.time_weight",
+        "positive",
+    ),
+    (
+        "planner without goal",
+        GOOD + "\n[planner]\nintervals = 10\n",
+        "planner",
+        "leader.goal",
+    ),
+    ("short goal", _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0]"), "leader.goal", "3 numbers"),
     (
         "obstacle key",
         _edit("radius = 0.4", "radius = 0.4\nheight = 1"),
@@ -287,3 +312,61 @@ def test_default_scenario_from_the_command_line(tmp_path):
     assert summary["final_shape_error"] < 1e-6
     assert summary["collisions"] == 0
     assert (Path(tmp_path) / "runs" / "lines_and_arcs" / "paths.png").exists()
+
+
+PLANNED = _edit("v = 1.0\nw = 0.1", "goal = [6.0, 0.0, 0.0]") + "\n[planner]\nintervals = 30\n"
+
+
+def test_plan_command_writes_the_plan(tmp_path, capsys):
+    path = tmp_path / "planned.toml"
+    path.write_text(PLANNED)
+    out = tmp_path / "plan"
+    assert main(["plan", str(path), "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary == json.loads((out / "summary.json").read_text())
+    assert summary["plan"]["status"] == "solve succeeded"
+    assert summary["plan"]["cost"] == pytest.approx(36 / 4, rel=1e-6)
+    with np.load(out / "plan.npz", allow_pickle=False) as data:
+        assert data["t"].shape == (31,)
+        np.testing.assert_allclose(data["state"][-1], [6, 0, 0], atol=1e-9)
+        assert data["state_nodes"].shape == (30, 4, 3)
+
+
+def test_run_with_a_planned_leader(tmp_path, capsys):
+    path = tmp_path / "planned.toml"
+    path.write_text(PLANNED)
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--json", "--no-plots"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["plan"]["iterations"] > 0
+    assert summary["plan"]["solve_time_s"] > 0
+    with np.load(out / "trajectory.npz", allow_pickle=False) as data:
+        np.testing.assert_allclose(data["pose"][-1, 0], [6, 0, 0], atol=1e-6)
+    assert (out / "plan.npz").exists()
+
+
+RING = "".join(
+    f"\n[[obstacles]]\ncenter = [{6 + 2 * np.cos(a):.4f}, {2 * np.sin(a):.4f}]\nradius = 0.7\n"
+    for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)
+)
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        (
+            PLANNED.replace("center = [3.0, 3.0]", "center = [6.0, 0.2]"),
+            "the goal (6, 0) lies inside",
+        ),
+        (PLANNED + RING, "hint: "),
+    ],
+    ids=["goal in obstacle", "ring of discs"],
+)
+def test_no_plan_is_exit_3_with_a_hint(tmp_path, capsys, text, words):
+    path = tmp_path / "noplan.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out)]) == 3
+    err = [line for line in capsys.readouterr().err.splitlines() if "no plan" in line]
+    assert len(err) == 1 and words in err[0] and "hint: " in err[0]
+    assert not out.exists()

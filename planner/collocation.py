@@ -1,0 +1,50 @@
+"""Collocation on [0, 1]: the points, the Lagrange basis and the coefficients of a direct
+collocation transcription (derivatives at the points, continuity at τ = 1, quadrature)."""
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def lagrange_basis(nodes: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
+    """Lagrange basis polynomials of ``nodes`` (n,) evaluated at ``tau`` (m,): shape (m, n)."""
+    x = np.asarray(nodes, dtype=float)
+    t = np.atleast_1d(np.asarray(tau, dtype=float))[:, None]
+    basis = np.ones((t.shape[0], x.size))
+    for j in range(x.size):
+        for r in range(x.size):
+            if r != j:
+                basis[:, j] *= (t[:, 0] - x[r]) / (x[j] - x[r])
+    return basis
+
+
+@dataclass(frozen=True)
+class Collocation:
+    """``tau`` = [0, τ1..τd]; ``derivative[j, r]`` = L_j'(τ_r) for the state polynomial through
+    ``tau``; ``end[j]`` = L_j(1); ``weights[j]`` = ∫₀¹ L_j (quadrature at the points)."""
+
+    tau: NDArray[np.float64]
+    derivative: NDArray[np.float64]
+    end: NDArray[np.float64]
+    weights: NDArray[np.float64]
+
+    @property
+    def degree(self) -> int:
+        return len(self.tau) - 1
+
+    @classmethod
+    def of(cls, degree: int, points: str) -> "Collocation":
+        tau = np.array([0.0, *ca.collocation_points(degree, points)])
+        n = degree + 1
+        derivative = np.zeros((n, n))
+        end = np.zeros(n)
+        weights = np.zeros(n)
+        for j in range(n):
+            others = np.delete(tau, j)
+            poly = np.poly1d(np.poly(others) / np.prod(tau[j] - others))
+            end[j] = poly(1.0)
+            derivative[j] = np.polyder(poly)(tau)
+            weights[j] = np.polyint(poly)(1.0)
+        return cls(tau, derivative, end, weights)

@@ -1,0 +1,78 @@
+"""An initial guess that goes around the obstacles: a polyline from start to goal, bent out of
+every grown disc it crosses, driven at constant speed."""
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.problem import PlanningProblem
+
+DETOUR = 1.3
+"""A detour waypoint's distance from the disc centre, in grown radii."""
+MAX_BENDS = 30
+
+
+Vector = NDArray[np.float64]
+
+
+def _closest_on_segment(a: Vector, b: Vector, c: Vector) -> Vector:
+    ab = b - a
+    s = min(max(float((c - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0), 1.0)
+    return a + s * ab
+
+
+def waypoints(problem: PlanningProblem) -> NDArray[np.float64]:
+    """The bent polyline ``(M, 2)``."""
+    discs = [(np.asarray(o.center, float), problem.grown_radius(o)) for o in problem.obstacles]
+    points = [np.asarray(problem.start[:2], float), np.asarray(problem.goal[:2], float)]
+
+    def inside(q: NDArray[np.float64]) -> bool:
+        return any(np.linalg.norm(q - c) < r for c, r in discs)
+
+    for _ in range(MAX_BENDS):
+        hit = None
+        for i in range(len(points) - 1):
+            for c, r in discs:
+                q = _closest_on_segment(points[i], points[i + 1], c)
+                if np.linalg.norm(q - c) < r * 1.05:
+                    hit = (i, c, r, q)
+                    break
+            if hit:
+                break
+        if hit is None:
+            break
+        i, c, r, q = hit
+        away = q - c
+        if np.linalg.norm(away) < 1e-9:
+            seg = points[i + 1] - points[i]
+            away = np.array([-seg[1], seg[0]])
+        away /= np.linalg.norm(away)
+        candidate = c + DETOUR * r * away
+        if inside(candidate):
+            candidate = c - DETOUR * r * away
+        points.insert(i + 1, candidate)
+    return np.array(points)
+
+
+def initial_states(
+    problem: PlanningProblem, times: NDArray[np.float64], states: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Guessed states ``(len(times), states)`` at ``times`` in [0, duration]: along the
+    polyline at constant speed, heading along it (with the start and goal headings at the
+    ends), velocities in states 3–4 when the model has them. Also returns ``[v, ω]``."""
+    path = waypoints(problem)
+    lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    total = max(float(lengths.sum()), 1e-9)
+    travelled = np.concatenate([[0.0], np.cumsum(lengths)])
+    s = np.clip(times / problem.duration, 0.0, 1.0) * total
+    xy = np.stack([np.interp(s, travelled, path[:, k]) for k in range(2)], axis=1)
+    segment = np.clip(np.searchsorted(travelled, s, side="right") - 1, 0, len(lengths) - 1)
+    step = np.diff(path, axis=0)[segment]
+    heading = np.unwrap(np.arctan2(step[:, 1], step[:, 0]))
+    heading += problem.start[2] - heading[0] if abs(lengths.sum()) < 1e-9 else 0.0
+    speed = np.full(len(times), total / problem.duration)
+    turn = np.gradient(heading, times) if len(times) > 1 else np.zeros(len(times))
+    velocity = np.stack([speed, turn], axis=1)
+    guess = np.concatenate([xy, heading[:, None]], axis=1)
+    if states == 5:
+        guess = np.concatenate([guess, velocity], axis=1)
+    return guess, velocity

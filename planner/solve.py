@@ -1,0 +1,230 @@
+"""Solving the leader's problem: cheap impossibilities first, Ipopt on the collocation NLP, then
+the clearance of the dense path checked and the discs tightened until it holds."""
+
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.collocation import lagrange_basis
+from planner.guess import initial_states
+from planner.problem import PlanningProblem
+from planner.result import PlanResult
+from planner.transcription import Structure, Transcription
+
+DENSE_SAMPLES = 16
+"""Points per interval at which the path's clearance is checked."""
+TIGHTEN_ROUNDS = 6
+MAX_ITERATIONS = 1000
+CLEARANCE_TOL = 1e-7
+
+HINTS = {
+    "Infeasible_Problem_Detected": "the obstacles may block every path, or the bounds are too "
+    "tight for the duration: try free_time = true, a longer duration or a smaller margin",
+    "Maximum_Iterations_Exceeded": "try more intervals, free_time = true or a longer duration",
+    "Restoration_Failed": "the problem may be infeasible: check that the goal is reachable "
+    "around the obstacles within the velocity bounds",
+    "Local_Infeasibility": "no feasible path was found from the guess: the obstacles may "
+    "block the way; try moving them apart, a smaller margin or free_time = true",
+}
+DEFAULT_HINT = "try more intervals, a longer duration or free_time = true"
+
+
+class PlanError(Exception):
+    """No plan: ``status`` in words and a ``hint`` for the user."""
+
+    def __init__(self, status: str, hint: str) -> None:
+        self.status = status
+        self.hint = hint
+        super().__init__(f"{status}; {hint}")
+
+
+def status_words(status: str) -> str:
+    return status.replace("_", " ").lower()
+
+
+def check_feasible(problem: PlanningProblem) -> None:
+    """Raise PlanError on impossibilities that need no solve."""
+    for name, pose in (("start", problem.start), ("goal", problem.goal)):
+        for i, obstacle in enumerate(problem.obstacles):
+            gap = math.dist(pose[:2], obstacle.center) - problem.grown_radius(obstacle)
+            if gap < 0:
+                raise PlanError(
+                    f"the {name} ({pose[0]:g}, {pose[1]:g}) lies inside obstacle {i}",
+                    f"grown by robot radius + margin it reaches {-gap:.3g} m past the {name}; "
+                    f"move the {name} or the obstacle",
+                )
+    if problem.v_max is not None and problem.v_max <= problem.v_min:
+        raise PlanError("empty speed range", f"v_max must exceed v_min = {problem.v_min:g}")
+    if not problem.free_time and problem.v_max is not None:
+        distance = math.dist(problem.start[:2], problem.goal[:2])
+        if distance > problem.v_max * problem.duration:
+            raise PlanError(
+                "bounds too tight for the duration",
+                f"{distance:.3g} m in {problem.duration:g} s needs v >= "
+                f"{distance / problem.duration:.3g} m/s but v_max = {problem.v_max:g}; "
+                "give a longer duration or free_time = true",
+            )
+
+
+class Planner:
+    """The NLP of one problem structure, built once and reused for re-solves of problems that
+    share it (other start, goal, bounds, obstacle positions and sizes, horizon)."""
+
+    def __init__(self, problem: PlanningProblem, verbose: bool = False) -> None:
+        self.structure = Structure.of(problem)
+        self.transcription = Transcription(self.structure)
+        self.verbose = verbose
+        self._cold = self._solver(warm=False)
+        self._warm = self._solver(warm=True)
+
+    def _solver(self, warm: bool) -> ca.Function:
+        ipopt: dict[str, Any] = {
+            "print_level": 5 if self.verbose else 0,
+            "sb": "yes",
+            "max_iter": MAX_ITERATIONS,
+        }
+        if warm:
+            ipopt |= {
+                "warm_start_init_point": "yes",
+                "warm_start_bound_push": 1e-9,
+                "warm_start_bound_frac": 1e-9,
+                "warm_start_slack_bound_push": 1e-9,
+                "warm_start_mult_bound_push": 1e-9,
+                "mu_init": 1e-5,
+            }
+        options: dict[str, Any] = {"ipopt": ipopt, "print_time": self.verbose}
+        return ca.nlpsol("leader", "ipopt", self.transcription.nlp, options)
+
+    def _sagitta(self, problem: PlanningProblem) -> NDArray[np.float64]:
+        """Per obstacle, how deep a path wrapping the grown disc dips between two neighbouring
+        constraint points: ``s² / (8 ρ)`` with ``s`` their spacing at the guessed speed."""
+        s = self.structure
+        reach = math.dist(problem.start[:2], problem.goal[:2]) + sum(
+            math.pi * problem.grown_radius(o) for o in problem.obstacles
+        )
+        spacing = reach / (s.intervals * (s.degree + 1))
+        return np.array([spacing**2 / (8 * problem.grown_radius(o)) for o in problem.obstacles])
+
+    def _guess(self, problem: PlanningProblem) -> NDArray[np.float64]:
+        tr, s = self.transcription, self.structure
+        tau = tr.scheme.tau
+        h = problem.duration / s.intervals
+        node_t = np.arange(s.intervals + 1, dtype=float) * h
+        point_t = (np.arange(s.intervals, dtype=float)[:, None] + tau[None, 1:]) * h
+        w = np.zeros(tr.size)
+        states, _ = initial_states(problem, node_t, s.model.states)
+        w[tr.node_index] = states
+        states, velocity = initial_states(problem, point_t.ravel(), s.model.states)
+        w[tr.point_index] = states.reshape(s.intervals, s.degree, -1)
+        if s.model.states == 3:
+            w[tr.input_index] = velocity.reshape(s.intervals, s.degree, 2)
+        if tr.time_index is not None:
+            w[tr.time_index] = problem.duration
+        return w
+
+    def solve(self, problem: PlanningProblem, warm: PlanResult | None = None) -> PlanResult:
+        """Plan ``problem``; from ``warm`` (a previous result of this structure) if given.
+        Raises PlanError when no plan is found."""
+        if Structure.of(problem) != self.structure:
+            raise ValueError("problem structure differs from the one this planner was built for")
+        check_feasible(problem)
+        tr = self.transcription
+        lbx, ubx = tr.bounds(problem)
+        extra = 1.5 * self._sagitta(problem)
+        start = time.perf_counter()
+        guess: dict[str, Any]
+        if warm is not None:
+            guess = dict(x0=warm.solution, lam_x0=warm.multipliers_x, lam_g0=warm.multipliers_g)
+        else:
+            guess = dict(x0=self._guess(problem))
+        iterations = 0
+        for _ in range(TIGHTEN_ROUNDS):
+            solver = self._warm if "lam_g0" in guess else self._cold
+            p = tr.params(problem, extra)
+            out = solver(lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg, p=p, **guess)
+            stats = solver.stats()
+            iterations += int(stats["iter_count"])
+            if not stats["success"]:
+                raw = str(stats["return_status"])
+                raise PlanError(status_words(raw), HINTS.get(raw, DEFAULT_HINT))
+            guess = dict(x0=out["x"], lam_x0=out["lam_x"], lam_g0=out["lam_g"])
+            result = self._result(problem, out, stats, iterations, time.perf_counter() - start)
+            shortfall = self._shortfall(problem, result)
+            if shortfall is None or shortfall.max() <= CLEARANCE_TOL:
+                return result
+            extra += np.where(shortfall > CLEARANCE_TOL, 1.5 * shortfall + 1e-3, 0.0)
+        raise PlanError(
+            "the dense path cuts an obstacle",
+            f"after {TIGHTEN_ROUNDS} tightenings it still does; use more intervals",
+        )
+
+    def _dense(self, result: PlanResult) -> NDArray[np.float64]:
+        local = np.linspace(0.0, 1.0, DENSE_SAMPLES + 1)
+        basis = lagrange_basis(result.tau, local)
+        dense: NDArray[np.float64] = np.einsum("mj,kjx->kmx", basis, result.state_nodes[:, :, :2])
+        return dense.reshape(-1, 2)
+
+    def _shortfall(
+        self, problem: PlanningProblem, result: PlanResult
+    ) -> NDArray[np.float64] | None:
+        """Per obstacle, how far the dense path reaches into the grown disc (≤ 0: clear)."""
+        if not problem.obstacles:
+            return None
+        xy = self._dense(result)
+        return np.array(
+            [
+                problem.grown_radius(o) - np.linalg.norm(xy - np.asarray(o.center), axis=1).min()
+                for o in problem.obstacles
+            ]
+        )
+
+    def _result(
+        self,
+        problem: PlanningProblem,
+        out: dict[str, ca.DM],
+        stats: dict[str, Any],
+        iterations: int,
+        seconds: float,
+    ) -> PlanResult:
+        tr, s = self.transcription, self.structure
+        w = np.asarray(out["x"]).ravel()
+        duration = tr.horizon(w, problem)
+        nodes = w[tr.node_index]
+        state_nodes = np.concatenate([nodes[:-1, None, :], w[tr.point_index]], axis=1)
+        inputs = w[tr.input_index]
+        t = np.linspace(0.0, duration, s.intervals + 1)
+        partial = PlanResult(
+            t=t,
+            state=nodes,
+            velocity=np.zeros((len(t), 2)),
+            tau=tr.scheme.tau,
+            state_nodes=state_nodes,
+            input_nodes=inputs,
+            duration=duration,
+            cost=float(out["f"]),
+            success=bool(stats["success"]),
+            status=status_words(str(stats["return_status"])),
+            iterations=iterations,
+            solve_time_s=seconds,
+            clearance=None,
+            model=s.model.name,
+            solution=w,
+            multipliers_x=np.asarray(out["lam_x"]).ravel(),
+            multipliers_g=np.asarray(out["lam_g"]).ravel(),
+        )
+        shortfall = self._shortfall(problem, partial)
+        return replace(
+            partial,
+            velocity=partial.velocity_at(np.minimum(t, duration * (1 - 1e-12))),
+            clearance=None if shortfall is None else float(-shortfall.max()),
+        )
+
+
+def plan(problem: PlanningProblem, verbose: bool = False) -> PlanResult:
+    """Build the NLP for ``problem`` and solve it. Raises PlanError when no plan is found."""
+    return Planner(problem, verbose).solve(problem)

@@ -1,0 +1,214 @@
+"""The leader planner against known optima, on mesh refinement, around obstacles and failing."""
+
+import math
+
+import numpy as np
+import pytest
+
+from control import Disc, Follower, Formation, LPsiLaw, simulate
+from planner import Mesh, PlanError, Planner, PlanningProblem, plan
+from planner.collocation import lagrange_basis
+
+
+@pytest.mark.parametrize("points", ["legendre", "radau"])
+def test_straight_line_is_the_velocity_optimum(points):
+    """No obstacles, fixed time: v = L / T constant, ω = 0, cost L² / T."""
+    result = plan(
+        PlanningProblem(
+            (1.0, 2.0, 0.5),
+            (1.0 + 8 * math.cos(0.5), 2.0 + 8 * math.sin(0.5), 0.5),
+            10.0,
+            mesh=Mesh(20, 3, points),
+        )
+    )
+    assert result.success and result.status == "solve succeeded"
+    assert result.cost == pytest.approx(64 / 10, rel=1e-8)
+    np.testing.assert_allclose(result.input_nodes[..., 0], 0.8, atol=1e-7)
+    np.testing.assert_allclose(result.input_nodes[..., 1], 0.0, atol=1e-7)
+    np.testing.assert_allclose(
+        result.velocity_at(np.linspace(0, 10, 37)), [[0.8, 0.0]] * 37, atol=1e-7
+    )
+
+
+def test_straight_line_is_the_effort_optimum():
+    """Rest to rest in fixed time: the cubic, a = 6L/T² (1 − 2t/T), cost 12 L² / T³."""
+    length, horizon = 8.0, 10.0
+    result = plan(PlanningProblem((0, 0, 0), (length, 0, 0), horizon, cost="effort", mesh=Mesh(20)))
+    assert result.cost == pytest.approx(12 * length**2 / horizon**3, rel=1e-7)
+    t = np.linspace(0, horizon, 41)
+    speed = 6 * length / horizon**2 * (t - t**2 / horizon)
+    np.testing.assert_allclose(result.velocity_at(t)[:, 0], speed, atol=1e-7)
+
+
+def test_free_time_balances_cost_and_time():
+    """min L²/T + w T: T* = L / √w, cost 2 L √w."""
+    length, weight = 6.0, 0.5625
+    result = plan(
+        PlanningProblem((0, 0, 0), (length, 0, 0), 4.0, free_time=True, time_weight=weight)
+    )
+    assert result.duration == pytest.approx(length / math.sqrt(weight), rel=1e-6)
+    assert result.cost == pytest.approx(2 * length * math.sqrt(weight), rel=1e-8)
+
+
+@pytest.mark.parametrize(
+    ("points", "meshes", "order"), [("legendre", (4, 8, 16), 5.5), ("radau", (8, 16, 32), 4.8)]
+)
+def test_cost_converges_at_the_collocation_order(points, meshes, order):
+    """On a curved manoeuvre the cost error falls as h^(2d) (Gauss–Legendre) and h^(2d−1)
+    (Radau) for degree d = 3."""
+
+    def cost(n):
+        return plan(PlanningProblem((0, 0, 0), (4, 2, 0.5), 6.0, mesh=Mesh(n, 3, points))).cost
+
+    reference = cost(128)
+    errors = [abs(cost(n) - reference) for n in meshes]
+    orders = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    assert min(orders) > order, orders
+
+
+def test_parallel_displacement_of_4_m():
+    """The paper's Fig. 4: the leader displaced 4 m sideways, heading kept, driving forwards."""
+    problem = PlanningProblem((0, 0, 0), (8, 4, 0), 12.0, v_max=1.5, w_max=2.0)
+    result = plan(problem)
+    assert result.success
+    np.testing.assert_allclose(result.state[-1], [8, 4, 0], atol=1e-9)
+    assert result.velocity[:, 0].min() >= -1e-9
+    assert np.abs(result.velocity[:, 1]).max() > 0.1
+
+
+def _random_field(seed: int, count: int):
+    rng = np.random.default_rng(seed)
+    discs: list[Disc] = []
+    while len(discs) < count:
+        centre = (rng.uniform(1.5, 8.5), rng.uniform(-2.5, 2.5))
+        radius = rng.uniform(0.3, 0.8)
+        clear = all(math.dist(centre, d.center) > radius + d.radius + 1.0 for d in discs)
+        if (
+            clear
+            and math.dist(centre, (0, 0)) > radius + 0.6
+            and math.dist(centre, (10, 0)) > radius + 0.6
+        ):
+            discs.append(Disc(centre, radius))
+    return tuple(discs)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dense_path_clears_random_disc_fields(seed):
+    """Discs spaced so that a path exists: the plan's interpolated path clears every grown disc,
+    checked here independently on a finer grid than the planner's."""
+    problem = PlanningProblem(
+        (0, 0, 0),
+        (10, 0, 0),
+        12.0,
+        _random_field(seed, 5),
+        robot_radius=0.2,
+        margin=0.05,
+        v_max=2.0,
+        w_max=2.5,
+        mesh=Mesh(40),
+    )
+    result = plan(problem)
+    assert result.clearance is not None and result.clearance >= 0
+    xy = result.pose_at(np.linspace(0, result.duration, 20_001))[:, :2]
+    for disc in problem.obstacles:
+        gap = np.linalg.norm(xy - disc.center, axis=1) - problem.grown_radius(disc)
+        assert gap.min() > -1e-6
+
+
+def test_collocation_points_alone_would_cut_the_corner():
+    """Solved with the disc constraints at the collocation points only, the path dips into the
+    grown disc between them; the planner's dense check and tightening keep it out."""
+    problem = PlanningProblem(
+        (0, 0, 0), (8, 0, 0), 10.0, (Disc((4, 0.1), 1.0),), 0.3, mesh=Mesh(10)
+    )
+    planner = Planner(problem)
+    tr = planner.transcription
+    lbx, ubx = tr.bounds(problem)
+    raw = planner._cold(
+        x0=planner._guess(problem), lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg, p=tr.params(problem)
+    )
+    w = np.asarray(raw["x"]).ravel()
+    nodes = np.concatenate([w[tr.node_index][:-1, None], w[tr.point_index]], axis=1)
+    dense = np.einsum("mj,kjx->kmx", lagrange_basis(tr.scheme.tau, np.linspace(0, 1, 200)), nodes)
+    gap = np.linalg.norm(dense[..., :2] - [4, 0.1], axis=-1) - 1.3
+    assert gap.min() < -1e-4
+    result = planner.solve(problem)
+    xy = result.pose_at(np.linspace(0, 10, 20_001))[:, :2]
+    assert (np.linalg.norm(xy - [4, 0.1], axis=1) - 1.3).min() > -1e-6
+
+
+def test_ring_of_discs_has_no_plan():
+    ring = tuple(
+        Disc((6 + 2 * math.cos(a), 2 * math.sin(a)), 0.7)
+        for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)
+    )
+    with pytest.raises(PlanError) as caught:
+        plan(
+            PlanningProblem(
+                (0, 0, 0), (6, 0, 0), 10.0, ring, 0.2, v_max=2.0, w_max=2.0, mesh=Mesh(30)
+            )
+        )
+    assert caught.value.status
+    assert caught.value.hint
+
+
+@pytest.mark.parametrize(
+    ("problem", "words"),
+    [
+        (
+            PlanningProblem((0, 0, 0), (4, 0, 0), 5.0, (Disc((4.2, 0), 0.5),), 0.1),
+            "goal (4, 0) lies inside obstacle 0",
+        ),
+        (
+            PlanningProblem((0, 0, 0), (4, 0, 0), 5.0, (Disc((0, 0.3), 0.5),), 0.1),
+            "start (0, 0) lies inside",
+        ),
+        (PlanningProblem((0, 0, 0), (8, 0, 0), 5.0, v_max=1.0), "bounds too tight"),
+    ],
+)
+def test_cheap_impossibilities_are_caught_before_solving(problem, words):
+    with pytest.raises(PlanError, match=words.replace("(", r"\(").replace(")", r"\)")):
+        plan(problem)
+
+
+def test_warm_start_after_a_moved_obstacle():
+    def problem(dx):
+        return PlanningProblem(
+            (0, 0, 0),
+            (8, 0, 0),
+            10.0,
+            (Disc((4 + dx, 0.1), 1.0),),
+            0.3,
+            v_min=-1.5,
+            v_max=1.5,
+            w_max=2.0,
+        )
+
+    planner = Planner(problem(0.0))
+    first = planner.solve(problem(0.0))
+    warm = planner.solve(problem(0.05), warm=first)
+    cold = planner.solve(problem(0.05))
+    assert warm.cost == pytest.approx(cold.cost, rel=1e-6)
+    np.testing.assert_allclose(warm.state, cold.state, atol=1e-4)
+    assert warm.iterations < cold.iterations
+
+
+def test_structure_mismatch_is_refused():
+    planner = Planner(PlanningProblem((0, 0, 0), (1, 0, 0), 1.0))
+    with pytest.raises(ValueError, match="structure"):
+        planner.solve(PlanningProblem((0, 0, 0), (1, 0, 0), 1.0, mesh=Mesh(10)))
+
+
+def test_rollout_of_the_plan_ends_at_the_goal():
+    """The leader driven by the plan's interpolated velocities ends at the goal, its followers
+    in formation."""
+    problem = PlanningProblem(
+        (0, 0, 0), (8, 0, 0), 10.0, (Disc((4, 0.1), 1.0),), 0.3, v_max=1.5, w_max=2.0
+    )
+    result = plan(problem)
+    formation = Formation("L", (Follower("F", LPsiLaw("L", 1.0, math.pi)),), 0.1)
+    trajectory = simulate(formation, result, [[0, 0, 0], [-1.1, 0, 0]], 0.01, 1000)
+    np.testing.assert_allclose(trajectory.pose[-1, 0], [8, 0, 0], atol=1e-4)
+    np.testing.assert_allclose(
+        trajectory.pose[::50, 0], result.pose_at(trajectory.t[::50]), atol=1e-4
+    )
