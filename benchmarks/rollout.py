@@ -1,16 +1,23 @@
-"""Rollout speed in robot-steps per second: a plain NumPy loop against the CasADi rollout.
+"""Rollout speed in robot-steps per second: a plain Python/NumPy loop, CasADi's virtual machine,
+the generated C, and a hand-written C loop of the same math (``reference_rollout.c``).
 
-A V formation (two l–ψ chains behind the leader), ``--robots`` robots, ``--duration`` s at
-``--dt``. Prints a table, or JSON with ``--json``."""
+A V formation (two l–ψ chains behind the leader) of ``--robots`` robots for ``--duration`` s at
+``--dt`` (default: 31 robots, 20 s at 1 ms). The Python loop runs ``--python-steps`` steps
+only (it is slow) and is scaled. Prints a table, or JSON with ``--json``."""
 
 import argparse
+import ctypes
 import json
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
-from control import ClosedLoop, Follower, Formation, LPsiLaw, SegmentMotion, simulate
+from control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
+from control.compiler import FLAGS, build_shared
+
+HERE = Path(__file__).parent
 
 
 def v_formation(robots: int, d: float = 0.1) -> Formation:
@@ -22,35 +29,52 @@ def v_formation(robots: int, d: float = 0.1) -> Formation:
     return Formation("R0", tuple(followers), d)
 
 
-def numpy_rollout(formation: Formation, start: np.ndarray, v: float, dt: float, steps: int):
-    """The same closed loop as a Python loop over steps (l–ψ only), RK4."""
-    leaders = np.array([formation.index(f.law.leaders[0]) for f in formation.followers])
-    l_d = np.array([f.law.desired[0] for f in formation.followers])
-    psi_d = np.array([f.law.desired[1] for f in formation.followers])
-    gains = np.array([f.gains for f in formation.followers])
-    d = formation.d
-    order = list(formation.order)
+def at_shape(formation: Formation) -> np.ndarray:
+    start = np.zeros((len(formation.names), 3))
+    for j in formation.order:
+        law = formation.followers[j].law
+        lead = start[formation.index(law.leaders[0])]
+        bearing = lead[2] + law.desired[1]
+        c = lead[:2] + law.desired[0] * np.array([math.cos(bearing), math.sin(bearing)])
+        start[j + 1] = (c[0] - formation.d, c[1], 0.0)
+    return start
 
-    def rhs(pose):
-        u = np.zeros((len(pose), 2))
+
+class Laws:
+    """The formation's numbers as arrays, robot-indexed (entry 0, the leader, unused)."""
+
+    def __init__(self, formation: Formation) -> None:
+        r = len(formation.names)
+        self.leader = np.zeros(r, dtype=np.int64)
+        self.l_d, self.psi_d, self.gains = np.zeros(r), np.zeros(r), np.zeros((r, 2))
+        for j, f in enumerate(formation.followers):
+            self.leader[j + 1] = formation.index(f.law.leaders[0])
+            self.l_d[j + 1], self.psi_d[j + 1] = f.law.desired
+            self.gains[j + 1] = f.gains
+        self.d = formation.d
+
+
+def python_rollout(laws: Laws, start: np.ndarray, v: float, dt: float, steps: int) -> np.ndarray:
+    """The same closed loop as a Python loop over steps and robots, RK4."""
+    d, robots = laws.d, len(start)
+
+    def rhs(pose: np.ndarray) -> np.ndarray:
+        u = np.zeros((robots, 2))
         u[0] = (v, 0.0)
-        for j in order:
-            me, lead = j + 1, leaders[j]
-            th = pose[me, 2]
-            c = pose[me, :2] + d * np.array([math.cos(th), math.sin(th)])
-            r = c - pose[lead, :2]
-            length = math.hypot(r[0], r[1])
-            direction = math.atan2(r[1], r[0])
-            psi = math.remainder(direction - pose[lead, 2], 2 * math.pi)
-            gamma = direction - th
-            e_psi = math.remainder(psi_d[j] - psi, 2 * math.pi)
+        for i in range(1, robots):
+            lead = laws.leader[i]
+            cf, sf = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+            cl, sl = math.cos(pose[lead, 2]), math.sin(pose[lead, 2])
+            rx, ry = pose[i, 0] + d * cf - pose[lead, 0], pose[i, 1] + d * sf - pose[lead, 1]
+            length = math.hypot(rx, ry)
+            along, across = rx * cl + ry * sl, ry * cl - rx * sl
+            cd, sd = math.cos(laws.psi_d[i]), math.sin(laws.psi_d[i])
+            e_psi = math.atan2(sd * along - cd * across, cd * along + sd * across)
+            cg, sg = (rx * cf + ry * sf) / length, (ry * cf - rx * sf) / length
             vl, wl = u[lead]
-            a = gains[j, 0] * (l_d[j] - length) + vl * math.cos(psi)
-            b = gains[j, 1] * length * e_psi - vl * math.sin(psi) + length * wl
-            u[me] = (
-                a * math.cos(gamma) - b * math.sin(gamma),
-                (a * math.sin(gamma) + b * math.cos(gamma)) / d,
-            )
+            a = laws.gains[i, 0] * (laws.l_d[i] - length) + vl * along / length
+            b = laws.gains[i, 1] * length * e_psi - vl * across / length + length * wl
+            u[i] = (a * cg - b * sg, (a * sg + b * cg) / d)
         return np.stack([u[:, 0] * np.cos(pose[:, 2]), u[:, 0] * np.sin(pose[:, 2]), u[:, 1]], 1)
 
     pose = start.copy()
@@ -63,54 +87,101 @@ def numpy_rollout(formation: Formation, start: np.ndarray, v: float, dt: float, 
     return pose
 
 
+def hand_written(laws: Laws, start: np.ndarray, v: float, dt: float, steps: int):
+    """(seconds, poses) of the hand-written C loop, compiled with the generated code's flags."""
+    build = build_shared((HERE / "reference_rollout.c").read_text(), "reference_rollout", FLAGS)
+    library = ctypes.CDLL(str(build.path))
+    robots = len(start)
+    pose = np.empty((steps + 1, robots, 3))
+    work = np.empty(17 * robots)
+
+    def ptr(a: np.ndarray, kind=ctypes.c_double):
+        return a.ctypes.data_as(ctypes.POINTER(kind))
+
+    t0 = time.perf_counter()
+    library.reference_rollout(
+        ctypes.c_longlong(steps),
+        ctypes.c_longlong(robots),
+        ptr(np.ascontiguousarray(start)),
+        ptr(laws.leader, ctypes.c_longlong),
+        ptr(laws.l_d),
+        ptr(laws.psi_d),
+        ptr(np.ascontiguousarray(laws.gains)),
+        ctypes.c_double(laws.d),
+        ctypes.c_double(v),
+        ctypes.c_double(0.0),
+        ctypes.c_double(dt),
+        ptr(pose),
+        ptr(work),
+    )
+    return time.perf_counter() - t0, pose
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robots", type=int, default=31)
-    parser.add_argument("--duration", type=float, default=2.0)
+    parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--dt", type=float, default=0.001)
+    parser.add_argument("--python-steps", type=int, default=1000)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     formation = v_formation(args.robots)
     steps = round(args.duration / args.dt)
-    loop = ClosedLoop(formation)
-    start = np.zeros((args.robots, 3))
-    for j in formation.order:
-        f = formation.followers[j]
-        lead = start[formation.index(f.law.leaders[0])]
-        c = lead[:2] + f.law.desired[0] * np.array(
-            [math.cos(lead[2] + f.law.desired[1]), math.sin(lead[2] + f.law.desired[1])]
-        )
-        start[j + 1] = (c[0] - formation.d, c[1], 0.0)
+    start = at_shape(formation)
     motion = SegmentMotion.constant(1.0, 0.0, args.duration)
-
-    t0 = time.perf_counter()
-    reference = numpy_rollout(formation, start, 1.0, args.dt, steps)
-    numpy_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    trajectory = simulate(formation, motion, start, args.dt, steps, closed_loop=loop)
-    casadi_s = time.perf_counter() - t0
-    agree = float(np.abs(trajectory.pose[-1] - reference).max())
-
+    laws = Laws(formation)
     robot_steps = args.robots * steps
-    rows = [
-        {"backend": "numpy-loop", "seconds": numpy_s, "robot_steps_per_s": robot_steps / numpy_s},
-        {"backend": "casadi-vm", "seconds": casadi_s, "robot_steps_per_s": robot_steps / casadi_s},
-    ]
+
+    rows = []
+
+    def row(name: str, seconds: float, count: int) -> None:
+        rows.append({"backend": name, "seconds": seconds, "robot_steps_per_s": count / seconds})
+
+    t0 = time.perf_counter()
+    python_pose = python_rollout(laws, start, 1.0, args.dt, args.python_steps)
+    row("python-numpy-loop", time.perf_counter() - t0, args.robots * args.python_steps)
+
+    vm = Simulator(formation, "casadi")
+    t0 = time.perf_counter()
+    vm_run = vm.run(motion, start, args.dt, steps)
+    row("casadi-vm", time.perf_counter() - t0, robot_steps)
+
+    c = Simulator(formation, "c")
+    c.run(motion, start, args.dt, 10)
+    t0 = time.perf_counter()
+    c_run = c.run(motion, start, args.dt, steps)
+    row("generated-c", time.perf_counter() - t0, robot_steps)
+
+    hand_s, hand_pose = hand_written(laws, start, 1.0, args.dt, steps)
+    row("hand-written-c", hand_s, robot_steps)
+
     result = {
         "robots": args.robots,
         "steps": steps,
         "dt": args.dt,
-        "max_pose_difference": agree,
-        "casadi_over_numpy": numpy_s / casadi_s,
+        "compile_time_s": c.compile_time_s,
+        "generated_over_hand_written": rows[2]["seconds"] / hand_s,
+        "max_difference_c_vs_vm": float(np.abs(c_run.pose - vm_run.pose).max()),
+        "max_difference_c_vs_hand_written": float(np.abs(c_run.pose - hand_pose).max()),
+        "max_difference_python_vs_c": float(
+            np.abs(python_pose - c_run.pose[args.python_steps]).max()
+        ),
         "rows": rows,
     }
     if args.json:
         print(json.dumps(result, indent=2))
         return
-    print(f"{args.robots} robots, {steps} steps (max pose difference {agree:.1e})")
-    for row in rows:
-        rate = row["robot_steps_per_s"]
-        print(f"{row['backend']:>12}  {row['seconds']:8.3f} s  {rate:12.0f} robot-steps/s")
+    print(f"{args.robots} robots, {steps} steps of {args.dt:g} s")
+    for r in rows:
+        rate = r["robot_steps_per_s"]
+        print(f"{r['backend']:>18}  {r['seconds']:8.3f} s  {rate:14.0f} robot-steps/s")
+    print(f"generated C / hand-written C: {result['generated_over_hand_written']:.2f}x")
+    for key in (
+        "max_difference_c_vs_vm",
+        "max_difference_c_vs_hand_written",
+        "max_difference_python_vs_c",
+    ):
+        print(f"{key}: {result[key]:.1e}")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ leader's axle centre to the follower's castor,
 from control.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
 from control.leader import LeaderMotion, SegmentMotion
 from control.obstacles import Disc
-from control.rollout import ClosedLoop, Trajectory, simulate
+from control.rollout import ClosedLoop, Simulator, Trajectory, simulate
 
 __all__ = [
     "ClosedLoop",
@@ -22,6 +22,7 @@ __all__ = [
     "LPsiLaw",
     "LeaderMotion",
     "SegmentMotion",
+    "Simulator",
     "Trajectory",
     "simulate",
 ]

@@ -12,7 +12,7 @@ caller reports the configuration.
 
 import casadi as ca
 
-from control.lpsi import lpsi_shape
+from control.lpsi import Relative
 
 SINGULAR_SIN_GAP = 1e-9
 """Smallest |sin(γ1 − γ2)| divided by; smaller values are singular configurations."""
@@ -30,18 +30,18 @@ def ll_control(
     """``([v, ω], sin(γ1 − γ2))`` of the l–l law; ``desired = [l1_d, l2_d]``,
     ``params = [d, α1, α2]``."""
     d, alpha1, alpha2 = params[0], params[1], params[2]
-    l1, psi1, gamma1 = lpsi_shape(follower, leader1, d)
-    l2, psi2, gamma2 = lpsi_shape(follower, leader2, d)
-    a1 = alpha1 * (desired[0] - l1) + velocity1[0] * ca.cos(psi1)
-    a2 = alpha2 * (desired[1] - l2) + velocity2[0] * ca.cos(psi2)
-    sin_gap = ca.sin(gamma1 - gamma2)
+    one = Relative.of(follower, leader1, d)
+    two = Relative.of(follower, leader2, d)
+    a1 = alpha1 * (desired[0] - one.l) + velocity1[0] * one.cos_psi
+    a2 = alpha2 * (desired[1] - two.l) + velocity2[0] * two.cos_psi
+    sin_gap = one.sin_gamma * two.cos_gamma - one.cos_gamma * two.sin_gamma
     guarded = ca.if_else(
         ca.fabs(sin_gap) < SINGULAR_SIN_GAP,
         ca.if_else(sin_gap < 0, -SINGULAR_SIN_GAP, SINGULAR_SIN_GAP),
         sin_gap,
     )
-    v = (a2 * ca.sin(gamma1) - a1 * ca.sin(gamma2)) / guarded
-    w = (a1 * ca.cos(gamma2) - a2 * ca.cos(gamma1)) / (d * guarded)
+    v = (a2 * one.sin_gamma - a1 * two.sin_gamma) / guarded
+    w = (a1 * two.cos_gamma - a2 * one.cos_gamma) / (d * guarded)
     return ca.vertcat(v, w), sin_gap
 
 

@@ -7,17 +7,65 @@ the castor in the leader's frame. Writing ``A = α1 (l_d − l) + v_L cos ψ`` a
 This form has no ``1/cos γ`` and equals the paper's wherever that is defined.
 """
 
+from dataclasses import dataclass
+
 import casadi as ca
 
 from control.unicycle import castor, wrap_angle
 
 
 def lpsi_shape(follower: ca.SX, leader: ca.SX, d: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """``(l, ψ, γ)`` of a follower pose relative to a leader pose; ψ is wrapped to (−π, π]."""
+    """``(l, ψ, γ)`` of a follower pose relative to a leader pose; ψ is wrapped to (−π, π].
+    For reading the shape; the laws use :class:`Relative`, which needs no inverse
+    trigonometry."""
     r = castor(follower, d) - leader[:2]
     length = ca.sqrt(r[0] ** 2 + r[1] ** 2)
     direction = ca.atan2(r[1], r[0])
     return length, wrap_angle(direction - leader[2]), direction - follower[2]
+
+
+@dataclass(frozen=True)
+class Relative:
+    """A follower's castor seen from a leader's axle centre, without inverse trigonometry:
+    the distance ``l`` and the cosines and sines of the bearing ψ and of γ = θ_L + ψ − θ_F,
+    from the relative vector ``r`` by dot and cross products. ``r`` is kept for the bearing
+    error."""
+
+    l: ca.SX
+    cos_psi: ca.SX
+    sin_psi: ca.SX
+    cos_gamma: ca.SX
+    sin_gamma: ca.SX
+    rx: ca.SX
+    ry: ca.SX
+    cos_leader: ca.SX
+    sin_leader: ca.SX
+
+    @classmethod
+    def of(cls, follower: ca.SX, leader: ca.SX, d: ca.SX) -> "Relative":
+        cf, sf = ca.cos(follower[2]), ca.sin(follower[2])
+        cl, sl = ca.cos(leader[2]), ca.sin(leader[2])
+        rx = follower[0] + d * cf - leader[0]
+        ry = follower[1] + d * sf - leader[1]
+        length = ca.sqrt(rx**2 + ry**2)
+        return cls(
+            l=length,
+            cos_psi=(rx * cl + ry * sl) / length,
+            sin_psi=(ry * cl - rx * sl) / length,
+            cos_gamma=(rx * cf + ry * sf) / length,
+            sin_gamma=(ry * cf - rx * sf) / length,
+            rx=rx,
+            ry=ry,
+            cos_leader=cl,
+            sin_leader=sl,
+        )
+
+    def bearing_error(self, psi_desired: ca.SX) -> ca.SX:
+        """ψ_d − ψ wrapped to (−π, π], by one atan2 (its arguments need not be normalised)."""
+        along = self.rx * self.cos_leader + self.ry * self.sin_leader
+        across = self.ry * self.cos_leader - self.rx * self.sin_leader
+        cd, sd = ca.cos(psi_desired), ca.sin(psi_desired)
+        return ca.atan2(sd * along - cd * across, cd * along + sd * across)
 
 
 def lpsi_control(
@@ -29,12 +77,12 @@ def lpsi_control(
 ) -> ca.SX:
     """``[v, ω]`` of the l–ψ law; ``desired = [l_d, ψ_d]``, ``params = [d, α1, α2]``."""
     d, alpha1, alpha2 = params[0], params[1], params[2]
-    length, psi, gamma = lpsi_shape(follower, leader, d)
+    rel = Relative.of(follower, leader, d)
     v_leader, w_leader = leader_velocity[0], leader_velocity[1]
-    a = alpha1 * (desired[0] - length) + v_leader * ca.cos(psi)
-    b = alpha2 * length * wrap_angle(desired[1] - psi) - v_leader * ca.sin(psi) + length * w_leader
-    v = a * ca.cos(gamma) - b * ca.sin(gamma)
-    w = (a * ca.sin(gamma) + b * ca.cos(gamma)) / d
+    a = alpha1 * (desired[0] - rel.l) + v_leader * rel.cos_psi
+    b = alpha2 * rel.l * rel.bearing_error(desired[1]) - v_leader * rel.sin_psi + rel.l * w_leader
+    v = a * rel.cos_gamma - b * rel.sin_gamma
+    w = (a * rel.sin_gamma + b * rel.cos_gamma) / d
     return ca.vertcat(v, w)
 
 

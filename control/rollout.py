@@ -4,11 +4,14 @@ followers. The structure (graph and laws) is symbolic; every number (shapes, gai
 dt) is a runtime input, so one built rollout serves every formation with the same graph."""
 
 from dataclasses import dataclass
+from typing import Literal
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from control.compiler import CompilerError
+from control.crollout import CompiledRollout
 from control.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
 from control.leader import LeaderMotion
 from control.ll import ll_control, ll_obstacle_control
@@ -137,6 +140,7 @@ class ClosedLoop:
             [controls, sin_gap],
             ["pose", "leader_velocity", "desired", "params"],
             ["velocity", "sin_gap"],
+            {"cse": True},
         )
 
     def _step_function(self) -> ca.Function:
@@ -159,6 +163,7 @@ class ClosedLoop:
             [nxt, first_controls, first_gap],
             ["pose", "leader_velocity", "desired", "params", "h"],
             ["next_pose", "velocity", "sin_gap"],
+            {"cse": True},
         )
 
     def rollout_function(self, steps: int) -> ca.Function:
@@ -168,6 +173,87 @@ class ClosedLoop:
         return self.step.mapaccum("formation_rollout", steps)
 
 
+Backend = Literal["auto", "c", "casadi"]
+
+
+class Simulator:
+    """Rolls out one formation structure, by generated C (``backend="c"``), by CasADi's virtual
+    machine (``"casadi"``), or by C where a compiler works and the VM otherwise (``"auto"``).
+    ``backend`` tells which runs; ``compile_time_s`` what building the C took (0 on a cache
+    hit); ``fallback`` why ``auto`` fell back to the VM (None otherwise)."""
+
+    def __init__(self, formation: Formation, backend: Backend = "auto") -> None:
+        self.loop = ClosedLoop(formation)
+        self.compiled: CompiledRollout | None = None
+        self.fallback: str | None = None
+        self.compile_time_s = 0.0
+        if backend != "casadi":
+            try:
+                self.compiled = CompiledRollout(
+                    self.loop.step, self.loop.controls, self.loop.robots
+                )
+                self.compile_time_s = self.compiled.build.compile_time_s
+            except CompilerError as e:
+                if backend == "c":
+                    raise
+                self.fallback = str(e)
+        self.backend = "c" if self.compiled is not None else "casadi"
+
+    def run(
+        self,
+        motion: LeaderMotion,
+        initial: ArrayLike,
+        dt: float,
+        steps: int,
+        desired: ArrayLike | None = None,
+    ) -> Trajectory:
+        """Roll out ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses (R, 3), the
+        leader driven by ``motion``; ``desired`` shapes (F, 2), or (steps, F, 2) to change them
+        in time (by default the laws' own)."""
+        loop = self.loop
+        pose0 = np.asarray(initial, dtype=float).reshape(loop.robots, 3)
+        lead = motion.stage_controls(dt, steps)
+        wanted = loop.desired() if desired is None else np.asarray(desired, dtype=float)
+        params = loop.params()
+        if self.compiled is not None:
+            pose, control, sin_gap = self.compiled.run(pose0, lead, wanted, params, dt)
+        else:
+            pose, control, sin_gap = self._vm(pose0, lead, wanted, params, dt, steps)
+        has_gap = np.array(
+            [False] + [not isinstance(f.law, LPsiLaw) for f in loop.formation.followers]
+        )
+        sin_gap[:, ~has_gap] = np.nan
+        return Trajectory(
+            t=np.arange(steps + 1, dtype=float) * dt,
+            pose=pose,
+            control=control,
+            sin_gap=sin_gap,
+            names=loop.formation.names,
+        )
+
+    def _vm(
+        self,
+        pose0: NDArray[np.float64],
+        lead: NDArray[np.float64],
+        wanted: NDArray[np.float64],
+        params: NDArray[np.float64],
+        dt: float,
+        steps: int,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        loop = self.loop
+        wanted = np.broadcast_to(wanted, (steps, loop.followers, 2))
+        poses, controls, gaps = loop.rollout_function(steps)(
+            pose0.ravel(), lead.reshape(steps, 6).T, wanted.reshape(steps, -1).T, params, dt
+        )
+        last_controls, last_gap = loop.controls(
+            poses[:, -1], lead[-1, 2], wanted[-1].ravel(), params
+        )
+        pose = np.concatenate([pose0[None], np.asarray(poses).T.reshape(steps, loop.robots, 3)])
+        control = np.concatenate([np.asarray(controls).T, np.asarray(last_controls).T])
+        sin_gap = np.concatenate([np.asarray(gaps).T, np.asarray(last_gap).T])
+        return pose, control.reshape(steps + 1, loop.robots, 2), sin_gap
+
+
 def simulate(
     formation: Formation,
     motion: LeaderMotion,
@@ -175,30 +261,8 @@ def simulate(
     dt: float,
     steps: int,
     desired: ArrayLike | None = None,
-    closed_loop: ClosedLoop | None = None,
+    backend: Backend = "auto",
 ) -> Trajectory:
-    """Roll the formation out for ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses
-    (R, 3), the leader driven by ``motion``. ``desired`` shapes are (F, 2), or (steps, F, 2)
-    to change them in time; by default the laws' own."""
-    loop = closed_loop or ClosedLoop(formation)
-    pose0 = np.asarray(initial, dtype=float).reshape(loop.robots, 3)
-    lead = motion.stage_controls(dt, steps)
-    wanted = loop.desired() if desired is None else np.asarray(desired, dtype=float)
-    wanted = np.broadcast_to(wanted, (steps, loop.followers, 2))
-    params = loop.params()
-    poses, controls, gaps = loop.rollout_function(steps)(
-        pose0.ravel(), lead.reshape(steps, 6).T, wanted.reshape(steps, -1).T, params, dt
-    )
-    last_controls, last_gap = loop.controls(poses[:, -1], lead[-1, 2], wanted[-1].ravel(), params)
-    pose = np.concatenate([pose0[None], np.asarray(poses).T.reshape(steps, loop.robots, 3)])
-    control = np.concatenate([np.asarray(controls).T, np.asarray(last_controls).T])
-    sin_gap = np.concatenate([np.asarray(gaps).T, np.asarray(last_gap).T])
-    has_gap = np.array([False] + [not isinstance(f.law, LPsiLaw) for f in formation.followers])
-    sin_gap[:, ~has_gap] = np.nan
-    return Trajectory(
-        t=np.arange(steps + 1, dtype=float) * dt,
-        pose=pose,
-        control=control.reshape(steps + 1, loop.robots, 2),
-        sin_gap=sin_gap,
-        names=formation.names,
-    )
+    """One rollout of ``formation`` (see :meth:`Simulator.run`); build a :class:`Simulator`
+    to roll the same structure out many times."""
+    return Simulator(formation, backend).run(motion, initial, dt, steps, desired)

@@ -7,9 +7,11 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 
+from control.embed import FILES, Real, generate_laws
 from planner import PlanError
 from scenarios.errors import ScenarioError
 from scenarios.load import DEFAULT_SCENARIO, builtin_names, load_scenario
+from scenarios.output import write_folder
 from scenarios.pipeline import plan_leader, run, write_plan, write_run
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 2, 3
@@ -36,6 +38,11 @@ def _parser() -> argparse.ArgumentParser:
     plan_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-plan)")
     plan_p.add_argument("--json", action="store_true", help="print the summary as JSON")
     plan_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
+    code_p = commands.add_parser("codegen", help="write the laws as embeddable C")
+    code_p.add_argument("--out", type=Path, required=True, help="output folder")
+    code_p.add_argument(
+        "--float", action="store_true", help="casadi_real = float (for microcontrollers)"
+    )
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
 
@@ -91,6 +98,17 @@ def _plan(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _codegen(args: argparse.Namespace) -> int:
+    real: Real = "float" if args.float else "double"
+
+    def write(folder: Path) -> None:
+        generate_laws(folder, real)
+
+    write_folder(args.out, write)
+    print(f"wrote {', '.join(FILES)} ({real}) -> {args.out}")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -98,7 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name in builtin_names():
                 print(name)
             return EXIT_OK
-        return _plan(args) if args.command == "plan" else _run(args)
+        commands = {"plan": _plan, "codegen": _codegen, "run": _run}
+        return commands[args.command](args)
     except ScenarioError as e:
         print(f"formation: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,9 +1,5 @@
 """The run pipeline: scenario → simulate → check → summary, and writing the results."""
 
-import json
-import os
-import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -15,10 +11,11 @@ from numpy.typing import NDArray
 
 from control.clearance import clearance
 from control.leader import LeaderMotion
-from control.rollout import Trajectory, simulate
+from control.rollout import Backend, Simulator, Trajectory
 from control.shape import shape_errors
 from planner import Planner, PlanResult
 from scenarios.errors import ScenarioError
+from scenarios.output import write_folder, write_json
 from scenarios.schema import Scenario
 
 SINGULAR_THRESHOLD = 1e-3
@@ -54,9 +51,13 @@ class PlanSummary:
 
 @dataclass(frozen=True)
 class Simulation:
+    """How the rollout ran: ``backend`` ``"c"`` or ``"casadi"``, its ``steps``, the rollout's
+    own ``wall_time_s`` and, apart, the C ``compile_time_s`` (0 on a cache hit)."""
+
     backend: str
     steps: int
     wall_time_s: float
+    compile_time_s: float
 
 
 @dataclass(frozen=True)
@@ -147,7 +148,10 @@ def _singularities(trajectory: Trajectory) -> list[Singularity]:
 
 
 def run(
-    scenario: Scenario, progress: Callable[[str], None] | None = None, verbose: bool = False
+    scenario: Scenario,
+    progress: Callable[[str], None] | None = None,
+    verbose: bool = False,
+    backend: Backend = "auto",
 ) -> RunResult:
     """Plan the leader (if its goal is given), simulate the formation and check the result.
     Raises planner.PlanError when no plan is found."""
@@ -160,15 +164,15 @@ def run(
         motion = scenario.motion
     else:
         raise ScenarioError(scenario.source, "leader", "no motion given or planned")
-    report(f"simulating {len(scenario.formation.names)} robots for {scenario.steps} steps")
+    simulator = Simulator(scenario.formation, backend)
+    if simulator.fallback is not None:
+        report(f"warning: {simulator.fallback}; rolling out on CasADi's virtual machine")
+    elif simulator.compile_time_s > 0:
+        report(f"compiled the rollout in {simulator.compile_time_s:.2f} s")
+    robots = len(scenario.formation.names)
+    report(f"simulating {robots} robots for {scenario.steps} steps ({simulator.backend})")
     start = time.perf_counter()
-    trajectory = simulate(
-        scenario.formation,
-        motion,
-        scenario.initial_poses(),
-        scenario.dt,
-        scenario.steps,
-    )
+    trajectory = simulator.run(motion, scenario.initial_poses(), scenario.dt, scenario.steps)
     wall = time.perf_counter() - start
     error = shape_errors(scenario.formation, trajectory)
     gaps = clearance(trajectory.pose, scenario.robot.radius, scenario.obstacles)
@@ -176,7 +180,7 @@ def run(
         scenario=scenario.name,
         robots=list(trajectory.names),
         plan=None if planned is None else planned.summary,
-        simulate=Simulation("casadi", scenario.steps, wall),
+        simulate=Simulation(simulator.backend, scenario.steps, wall, simulator.compile_time_s),
         final_shape_error=float(np.abs(error[-1]).max()) if error.size else 0.0,
         min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle),
         collisions=gaps.contacts,
@@ -184,32 +188,6 @@ def run(
     )
     plan = None if planned is None else planned.result
     return RunResult(scenario, trajectory, error, summary, plan)
-
-
-def _staged(out: Path, write: Callable[[Path], None]) -> None:
-    """Run ``write`` on a temporary folder beside ``out`` that then replaces ``out``: all or
-    nothing."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(str(out), "", "exists and is not a folder")
-    parent = out.resolve().parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    except OSError as e:
-        raise ScenarioError(str(out), "", f"cannot write: {e.strerror}") from None
-    try:
-        write(staging)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(staging, out)
-    finally:
-        if staging.exists():
-            shutil.rmtree(staging)
-
-
-def _write_json(path: Path, data: dict[str, Any]) -> None:
-    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
 def _save_plan(path: Path, plan: PlanResult) -> None:
@@ -230,9 +208,9 @@ def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path) -> None:
     def write(folder: Path) -> None:
         _save_plan(folder / "plan.npz", outcome.result)
         summary = {"scenario": scenario.name, "plan": asdict(outcome.summary)}
-        _write_json(folder / "summary.json", summary)
+        write_json(folder / "summary.json", summary)
 
-    _staged(out, write)
+    write_folder(out, write)
 
 
 def write_run(
@@ -251,10 +229,10 @@ def write_run(
             names=np.array(trajectory.names, dtype=np.str_),
             shape_error=result.shape_error,
         )
-        _write_json(staging / "summary.json", result.summary.to_dict())
+        write_json(staging / "summary.json", result.summary.to_dict())
         if result.plan is not None:
             _save_plan(staging / "plan.npz", result.plan)
         if figures is not None:
             figures(result, staging)
 
-    _staged(out, write)
+    write_folder(out, write)

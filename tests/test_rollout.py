@@ -14,6 +14,7 @@ from control import (
     LObstacleLaw,
     LPsiLaw,
     SegmentMotion,
+    Simulator,
     simulate,
 )
 from control.shape import shape_errors
@@ -110,8 +111,9 @@ def test_desired_shapes_can_change_in_time():
     np.testing.assert_allclose(error[after, 0, 0], expected, atol=1e-6)
 
 
-def test_one_closed_loop_serves_other_numbers():
-    """The numbers are inputs: one built loop, two formations with the same graph."""
+def test_one_compiled_rollout_serves_other_numbers():
+    """The numbers are runtime inputs: a formation with the same graph and other shapes, gains
+    and d reuses the compiled library, and its C rollout equals the VM's."""
     other = Formation(
         "R1",
         (
@@ -121,9 +123,13 @@ def test_one_closed_loop_serves_other_numbers():
         ),
         d=0.2,
     )
-    loop = ClosedLoop(DIAMOND)
-    shared = simulate(other, MOTION, START, 0.01, 300, closed_loop=ClosedLoop(other))
-    params = ClosedLoop(other).params()
-    assert not np.array_equal(params, loop.params())
-    fresh = simulate(other, MOTION, START, 0.01, 300)
-    np.testing.assert_array_equal(shared.pose, fresh.pose)
+    first = Simulator(DIAMOND, "c")
+    second = Simulator(other, "c")
+    assert first.compiled is not None and second.compiled is not None
+    assert second.compiled.build.path == first.compiled.build.path
+    assert not second.compiled.build.compiled and second.compile_time_s == 0.0
+    assert not np.array_equal(ClosedLoop(other).params(), ClosedLoop(DIAMOND).params())
+    c = second.run(MOTION, START, 0.01, 300)
+    vm = Simulator(other, "casadi").run(MOTION, START, 0.01, 300)
+    np.testing.assert_allclose(c.pose, vm.pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c.control, vm.control, rtol=0, atol=1e-11)

@@ -270,7 +270,8 @@ def test_run_writes_summary_and_trajectory(tmp_path, capsys):
     assert summary["scenario"] == "user"
     assert summary["robots"] == ["A", "B", "C", "D"]
     assert summary["plan"] is None
-    assert summary["simulate"]["backend"] == "casadi"
+    assert summary["simulate"]["backend"] == "c"
+    assert summary["simulate"]["compile_time_s"] >= 0
     assert summary["simulate"]["steps"] == 200
     assert summary["simulate"]["wall_time_s"] > 0
     assert summary["switches"] == []
