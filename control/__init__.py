@@ -7,12 +7,15 @@ leader's axle centre to the follower's castor,
 ``c_f = p_L + l (cos(theta_L + psi), sin(theta_L + psi))``.
 """
 
+from control.closed_loop import ClosedLoop
 from control.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
 from control.leader import LeaderMotion, SegmentMotion
 from control.obstacles import Disc
-from control.rollout import ClosedLoop, Simulator, Trajectory, simulate
+from control.rollout import Simulator, Trajectory, simulate
+from control.switching import LAWS, Switching
 
 __all__ = [
+    "LAWS",
     "ClosedLoop",
     "Disc",
     "Follower",
@@ -23,6 +26,7 @@ __all__ = [
     "LeaderMotion",
     "SegmentMotion",
     "Simulator",
+    "Switching",
     "Trajectory",
     "simulate",
 ]

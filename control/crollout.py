@@ -36,18 +36,16 @@ def _pointer(array: NDArray[np.float64]) -> "ctypes._Pointer[ctypes.c_double]":
 
 
 class CompiledRollout:
-    """A compiled rollout of one formation structure (raises CompilerError without a working C
-    compiler)."""
+    """A compiled rollout of one closed-loop structure (raises CompilerError without a working C
+    compiler). ``sizes`` are the state's, the controls', the determinants' and the modes'."""
 
-    def __init__(self, step: ca.Function, controls: ca.Function, robots: int) -> None:
-        self.robots = robots
+    def __init__(self, step: ca.Function, controls: ca.Function) -> None:
+        self.sizes = tuple(int(step.numel_out(i)) for i in (0, 1, 2, 3))
         self.build: Build = build_shared(rollout_source(step, controls), LIBRARY)
         library = ctypes.CDLL(str(self.build.path))
         self._run = library.formation_rollout
         self._run.restype = ctypes.c_int
-        self._run.argtypes = [
-            ctypes.c_longlong,
-            ctypes.c_longlong,
+        self._run.argtypes = [ctypes.c_longlong] * 5 + [
             _DOUBLE_P,
             _DOUBLE_P,
             _DOUBLE_P,
@@ -57,38 +55,35 @@ class CompiledRollout:
             _DOUBLE_P,
             _DOUBLE_P,
             _DOUBLE_P,
+            _DOUBLE_P,
         ]
 
     def run(
         self,
-        pose0: NDArray[np.float64],
+        state0: NDArray[np.float64],
         lead: NDArray[np.float64],
         desired: NDArray[np.float64],
         params: NDArray[np.float64],
         dt: float,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """``(pose (T, R, 3), control (T, R, 2), sin_gap (T, R))`` for ``lead`` (steps, 3, 2)
-        and ``desired`` (F, 2) or (steps, F, 2)."""
-        steps, robots = lead.shape[0], self.robots
+    ) -> tuple[NDArray[np.float64], ...]:
+        """``(state, control, sin_gap, modes)``, each ``(steps + 1, size)``, for ``lead``
+        (steps, 3, 2) and ``desired`` (F, 2) or (steps, F, 2)."""
+        steps = lead.shape[0]
         lead_c = np.ascontiguousarray(lead, dtype=float)
         desired_c = np.ascontiguousarray(desired, dtype=float)
         stride = 0 if desired_c.ndim == 2 else desired_c[0].size
-        pose = np.empty((steps + 1, robots, 3))
-        control = np.empty((steps + 1, robots, 2))
-        gap = np.empty((steps + 1, robots))
+        outputs = [np.empty((steps + 1, max(size, 1))) for size in self.sizes]
         status = self._run(
             steps,
-            robots,
-            _pointer(np.ascontiguousarray(pose0, dtype=float)),
+            *self.sizes,
+            _pointer(np.ascontiguousarray(state0, dtype=float)),
             _pointer(lead_c),
             _pointer(desired_c),
             stride,
             _pointer(np.ascontiguousarray(params, dtype=float)),
             dt,
-            _pointer(pose),
-            _pointer(control),
-            _pointer(gap),
+            *(_pointer(out) for out in outputs),
         )
         if status != 0:
             raise RuntimeError(f"the compiled rollout failed (status {status})")
-        return pose, control, gap
+        return tuple(out[:, :size] for out, size in zip(outputs, self.sizes, strict=True))

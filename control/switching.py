@@ -1,0 +1,86 @@
+"""Obstacle switching (the paper's Sec. 3): an l–ψ follower that comes near an obstacle switches
+to l–l on its leader and the obstacle, and back once its place in the formation is clear.
+
+A follower in l–ψ switches when its castor comes within ``distance`` of an obstacle's surface
+(the nearest such obstacle): it then holds its current distance to its leader and a clearance
+``clearance`` from the obstacle. It switches back when the castor position its l–ψ shape asks
+for is more than ``distance + hysteresis`` from that obstacle. The gap between the two
+thresholds, and a held clearance above the entry threshold, keep it from chattering. Modes
+change at the start of a step and hold during it."""
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from control.unicycle import castor
+
+LAWS = ("leader", "l-psi", "l-l", "l-obstacle")
+"""Codes of ``Trajectory.mode``: the law each robot runs at each sample."""
+
+
+@dataclass(frozen=True)
+class Switching:
+    """Thresholds (m) of obstacle switching; ``clearance`` defaults to halfway between the
+    entry and exit thresholds."""
+
+    distance: float
+    hysteresis: float = 0.2
+    clearance: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.distance > 0:
+            raise ValueError(f"switching distance must be positive (got {self.distance})")
+        if not self.hysteresis > 0:
+            raise ValueError(f"switching hysteresis must be positive (got {self.hysteresis})")
+        if not self.held_clearance > self.distance:
+            raise ValueError("switching clearance must exceed the switching distance")
+
+    @property
+    def exit_distance(self) -> float:
+        return self.distance + self.hysteresis
+
+    @property
+    def held_clearance(self) -> float:
+        if self.clearance is None:
+            return self.distance + self.hysteresis / 2
+        return self.clearance
+
+
+def surface_distance(point: ca.SX, obstacle: ca.SX) -> ca.SX:
+    """Distance from ``point`` (2) to the surface of disc ``obstacle = [x, y, radius]``."""
+    return ca.sqrt((point[0] - obstacle[0]) ** 2 + (point[1] - obstacle[1]) ** 2) - obstacle[2]
+
+
+def transition(
+    mode: ca.SX,
+    hold: ca.SX,
+    follower: ca.SX,
+    leader: ca.SX,
+    desired: ca.SX,
+    d: ca.SX,
+    thresholds: ca.SX,
+    obstacles: list[ca.SX],
+) -> tuple[ca.SX, ca.SX]:
+    """``(mode, hold)`` after one step's switching decision. ``mode`` is 0 for l–ψ and j + 1
+    for l–l on obstacle j; ``hold`` the distance to the leader held in l–l;
+    ``thresholds = [distance, exit distance]``."""
+    enter, leave = thresholds[0], thresholds[1]
+    me = castor(follower, d)
+    bearing = leader[2] + desired[1]
+    spot = ca.vertcat(
+        leader[0] + desired[0] * ca.cos(bearing), leader[1] + desired[0] * ca.sin(bearing)
+    )
+    spot_clearance = ca.SX(0.0)
+    for j, obstacle in enumerate(obstacles):
+        spot_clearance = ca.if_else(mode == j + 1, surface_distance(spot, obstacle), spot_clearance)
+    leaving = ca.logic_and(mode > 0, spot_clearance > leave)
+    nearest, nearest_gap = ca.SX(0.0), enter
+    for j, obstacle in enumerate(obstacles):
+        gap = surface_distance(me, obstacle)
+        closer = gap < nearest_gap
+        nearest = ca.if_else(closer, j + 1, nearest)
+        nearest_gap = ca.if_else(closer, gap, nearest_gap)
+    entering = ca.logic_and(mode == 0, nearest > 0)
+    distance = ca.sqrt((me[0] - leader[0]) ** 2 + (me[1] - leader[1]) ** 2)
+    new_mode = ca.if_else(entering, nearest, ca.if_else(leaving, 0, mode))
+    return new_mode, ca.if_else(entering, distance, hold)
