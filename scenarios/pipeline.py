@@ -9,10 +9,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.clearance import clearance
+from control.collision import check_collisions
 from control.leader import LeaderMotion
 from control.rollout import Backend, Simulator, Trajectory
 from control.shape import shape_errors
+from control.shape_change import desired_schedule
+from control.switching import LAWS
 from planner import Planner, PlanResult
 from scenarios.errors import ScenarioError
 from scenarios.output import write_folder, write_json
@@ -62,8 +64,30 @@ class Simulation:
 
 @dataclass(frozen=True)
 class MinClearance:
+    """Smallest gaps (m) at the samples, and the certified lower bound between them."""
+
     robot_robot: float | None
     robot_obstacle: float | None
+    between_samples: float | None
+
+
+@dataclass(frozen=True)
+class Switch:
+    """Robot ``robot`` changing its law at time ``t`` (``obstacle``: the one an l-obstacle law
+    steers by, or None)."""
+
+    t: float
+    robot: str
+    from_: str
+    to: str
+    obstacle: int | None
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    t: float
+    a: str
+    b: str
 
 
 @dataclass(frozen=True)
@@ -86,11 +110,15 @@ class Summary:
     final_shape_error: float
     min_clearance: MinClearance
     collisions: int
-    switches: list[dict[str, Any]] = field(default_factory=list)
+    contacts: list[ContactEvent] = field(default_factory=list)
+    switches: list[Switch] = field(default_factory=list)
     singularities: list[Singularity] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        data = asdict(self)
+        for switch in data["switches"]:
+            switch["from"] = switch.pop("from_")
+        return data
 
 
 @dataclass(frozen=True)
@@ -147,6 +175,25 @@ def _singularities(trajectory: Trajectory) -> list[Singularity]:
     return sorted(events, key=lambda e: e.t)
 
 
+def switches(trajectory: Trajectory) -> list[Switch]:
+    """Every change of a robot's law (or of the obstacle it steers by), in time order."""
+    events = []
+    law, obstacle = trajectory.mode, trajectory.obstacle
+    changed = (law[1:] != law[:-1]) | (obstacle[1:] != obstacle[:-1])
+    for k, r in zip(*np.nonzero(changed), strict=True):
+        target = int(obstacle[k + 1, r])
+        events.append(
+            Switch(
+                float(trajectory.t[k + 1]),
+                trajectory.names[r],
+                LAWS[law[k, r]],
+                LAWS[law[k + 1, r]],
+                None if target < 0 else target,
+            )
+        )
+    return sorted(events, key=lambda e: (e.t, e.robot))
+
+
 def run(
     scenario: Scenario,
     progress: Callable[[str], None] | None = None,
@@ -164,7 +211,8 @@ def run(
         motion = scenario.motion
     else:
         raise ScenarioError(scenario.source, "leader", "no motion given or planned")
-    simulator = Simulator(scenario.formation, backend)
+    formation = scenario.formation
+    simulator = Simulator(formation, backend, scenario.obstacles, scenario.switching)
     if simulator.fallback is not None:
         report(f"warning: {simulator.fallback}; rolling out on CasADi's virtual machine")
     elif simulator.compile_time_s > 0:
@@ -172,18 +220,26 @@ def run(
     robots = len(scenario.formation.names)
     report(f"simulating {robots} robots for {scenario.steps} steps ({simulator.backend})")
     start = time.perf_counter()
-    trajectory = simulator.run(motion, scenario.initial_poses(), scenario.dt, scenario.steps)
+    desired = None
+    if scenario.changes:
+        desired = desired_schedule(formation, scenario.changes, scenario.dt, scenario.steps)
+    initial = scenario.initial_poses()
+    trajectory = simulator.run(motion, initial, scenario.dt, scenario.steps, desired)
     wall = time.perf_counter() - start
-    error = shape_errors(scenario.formation, trajectory)
-    gaps = clearance(trajectory.pose, scenario.robot.radius, scenario.obstacles)
+    wanted = None if desired is None else np.concatenate([desired, desired[-1:]])
+    error = shape_errors(formation, trajectory, wanted)
+    report("checking collisions (python-fcl)")
+    gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles)
     summary = Summary(
         scenario=scenario.name,
         robots=list(trajectory.names),
         plan=None if planned is None else planned.summary,
         simulate=Simulation(simulator.backend, scenario.steps, wall, simulator.compile_time_s),
         final_shape_error=float(np.abs(error[-1]).max()) if error.size else 0.0,
-        min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle),
-        collisions=gaps.contacts,
+        min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle, gaps.between_samples),
+        collisions=len(gaps.contacts),
+        contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
+        switches=switches(trajectory),
         singularities=_singularities(trajectory),
     )
     plan = None if planned is None else planned.result
@@ -228,6 +284,9 @@ def write_run(
             control=trajectory.control,
             names=np.array(trajectory.names, dtype=np.str_),
             shape_error=result.shape_error,
+            mode=trajectory.mode,
+            mode_names=np.array(LAWS, dtype=np.str_),
+            obstacle=trajectory.obstacle,
         )
         write_json(staging / "summary.json", result.summary.to_dict())
         if result.plan is not None:

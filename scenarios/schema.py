@@ -11,13 +11,28 @@ from control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
 from control.graph import FormationError
 from control.leader import SegmentMotion
 from control.obstacles import Disc
+from control.shape_change import ShapeChange
+from control.switching import Switching
 from planner.problem import Cost, Mesh, PlanningProblem, Points
 from scenarios.errors import ScenarioError
 from scenarios.reader import TableReader
 
 Pose = tuple[float, float, float]
 
-TOP_KEYS = ("name", "duration", "dt", "robot", "leader", "planner", "obstacles", "followers")
+TOP_KEYS = (
+    "name",
+    "duration",
+    "dt",
+    "robot",
+    "leader",
+    "planner",
+    "obstacles",
+    "switching",
+    "followers",
+    "changes",
+)
+SWITCHING_KEYS = ("distance", "hysteresis", "clearance")
+CHANGE_KEYS = ("robot", "at", "over", "l", "psi")
 PLANNER_KEYS = ("cost", "intervals", "degree", "points", "free_time", "time_weight", "margin")
 ROBOT_KEYS = ("d", "radius", "v_max", "w_max")
 LEADER_KEYS = ("name", "start", "v", "w", "segments", "goal")
@@ -52,6 +67,8 @@ class Scenario:
     motion: SegmentMotion | None
     planning: PlanningProblem | None
     obstacles: tuple[Disc, ...]
+    switching: Switching | None
+    changes: tuple[ShapeChange, ...]
     start: tuple[Pose, ...]
     source: str
 
@@ -156,6 +173,41 @@ def _planning(
     )
 
 
+def _switching(table: TableReader) -> Switching:
+    table.check_keys(SWITCHING_KEYS)
+    distance = table.number("distance", positive=True)
+    hysteresis = table.number("hysteresis", 0.2)
+    if not hysteresis > 0:
+        raise table.error("hysteresis", f"must be positive (got {hysteresis:g})")
+    clearance = table.optional_number("clearance", positive=True)
+    if clearance is not None and not clearance > distance:
+        raise table.error("clearance", f"must exceed distance = {distance:g} (got {clearance:g})")
+    return Switching(distance, hysteresis, clearance)
+
+
+def _change(table: TableReader, formation: Formation, d: float, duration: float) -> ShapeChange:
+    table.check_keys(CHANGE_KEYS)
+    robot = table.string("robot")
+    follower = next((f for f in formation.followers if f.name == robot), None)
+    if follower is None:
+        raise table.error("robot", f"no follower named {robot!r}")
+    at = table.number("at")
+    if not 0 <= at < duration:
+        raise table.error("at", f"must lie in [0, duration = {duration:g}) (got {at:g})")
+    over = table.number("over", positive=True)
+    if isinstance(follower.law, LLaw):
+        if table.has("psi"):
+            raise table.error("psi", "not a shape variable of an l-l follower")
+        target = table.vector("l", 2)
+    else:
+        target = (table.number("l"), table.number("psi"))
+    lengths = target if isinstance(follower.law, LLaw) else target[:1]
+    for value in lengths:
+        if not value > d:
+            raise table.error("l", f"must be greater than d = {d:g} (got {value:g})")
+    return ShapeChange(robot, at, over, (target[0], target[1]))
+
+
 def _formation_key(error: FormationError, follower: Follower | None) -> str:
     if follower is None:
         return "robot.d" if error.key == "d" else error.key
@@ -226,6 +278,9 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         key = _formation_key(e, followers[index])
         raise tables[index].error(key, e.message) from None
 
+    switching = _switching(top.table("switching")) if top.has("switching") else None
+    changes = tuple(_change(t, formation, robot.d, duration) for t in top.tables("changes"))
+
     starts: dict[str, Pose] = {leader_name: leader_start}
     for j in formation.order:
         follower, start = parsed[j]
@@ -241,6 +296,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         motion=None if isinstance(motion, tuple) else motion,
         planning=planning,
         obstacles=obstacles,
+        switching=switching,
+        changes=changes,
         start=tuple(starts[n] for n in formation.names),
         source=source,
     )

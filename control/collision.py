@@ -1,0 +1,136 @@
+"""Collision checking of a rollout with python-fcl: robots as cylinders of one radius, obstacles
+as cylinders of theirs.
+
+NumPy finds, at every sample, the pairs whose bounding circles come within ``NEAR`` of each
+other; FCL's signed distance then measures those pairs exactly (and the closest sample of every
+pair), giving the smallest gaps and the contacts. Between samples nothing is assumed: a gap
+changes no faster than the two robots move, so over a step it stays above
+``(g_k + g_{k+1} − S_a − S_b) / 2``, with ``S`` the path length each robot drives in the step
+(its chord, lengthened by the arc-to-chord factor ``1 + (ω dt)² / 24`` and a safety of 1e-9 m).
+``between_samples`` is the smallest such bound: where it is ≥ 0, no contact can have been missed
+between samples."""
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+from numpy.typing import NDArray
+
+from control.obstacles import Disc
+from control.rollout import Trajectory
+
+NEAR = 0.05
+"""Broad-phase gap (m) below which FCL measures a pair exactly."""
+HEIGHT = 1.0
+"""Height (m) of the cylinders; all stand on the same plane, so it does not matter."""
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Robots (or a robot and ``obstacle k``) ``a`` and ``b`` coming into contact at ``t``."""
+
+    t: float
+    a: str
+    b: str
+
+
+@dataclass(frozen=True)
+class CollisionReport:
+    """Smallest gaps (m) between robots and between a robot and an obstacle at the samples
+    (None where there is no such pair), the certified lower bound on any gap between samples,
+    and every contact event."""
+
+    robot_robot: float | None
+    robot_obstacle: float | None
+    between_samples: float | None
+    contacts: tuple[Contact, ...]
+
+
+class _Measure:
+    """Exact signed distances of cylinder pairs by FCL."""
+
+    def __init__(self, radius: float, obstacles: Sequence[Disc]) -> None:
+        self.robot = [fcl.CollisionObject(fcl.Cylinder(radius, HEIGHT)) for _ in range(2)]
+        self.obstacles = [
+            fcl.CollisionObject(
+                fcl.Cylinder(o.radius, HEIGHT), fcl.Transform(np.array([*o.center, 0.0]))
+            )
+            for o in obstacles
+        ]
+        self.request = fcl.DistanceRequest(enable_signed_distance=True)
+
+    def _gap(self, a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
+        return float(fcl.distance(a, b, self.request, fcl.DistanceResult()))
+
+    def robots(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> float:
+        self.robot[0].setTranslation(np.array([p[0], p[1], 0.0]))
+        self.robot[1].setTranslation(np.array([q[0], q[1], 0.0]))
+        return self._gap(self.robot[0], self.robot[1])
+
+    def obstacle(self, p: NDArray[np.float64], k: int) -> float:
+        self.robot[0].setTranslation(np.array([p[0], p[1], 0.0]))
+        return self._gap(self.robot[0], self.obstacles[k])
+
+
+def _path_lengths(trajectory: Trajectory) -> NDArray[np.float64]:
+    """Upper bounds on each robot's path length over each step, (T − 1, R)."""
+    xy = trajectory.pose[..., :2]
+    chord = np.linalg.norm(np.diff(xy, axis=0), axis=-1)
+    dt = np.diff(trajectory.t)[:, None]
+    turn = np.maximum(np.abs(trajectory.control[:-1, :, 1]), np.abs(trajectory.control[1:, :, 1]))
+    lengths: NDArray[np.float64] = chord * (1 + (turn * dt) ** 2 / 24) + 1e-9
+    return lengths
+
+
+def _exact(
+    broad: NDArray[np.float64], measure: Callable[[int, int], float]
+) -> tuple[float | None, list[tuple[int, int]]]:
+    """Smallest exact gap over the near entries and every pair's closest sample, and the
+    (sample, pair) entries in contact."""
+    if broad.size == 0:
+        return None, []
+    near = broad < NEAR
+    near[np.argmin(broad, axis=0), np.arange(broad.shape[1])] = True
+    samples, pairs = np.nonzero(near)
+    gaps = np.array([measure(int(k), int(p)) for k, p in zip(samples, pairs, strict=True)])
+    touching = [(int(k), int(p)) for k, p, g in zip(samples, pairs, gaps, strict=True) if g <= 0]
+    return float(gaps.min()), touching
+
+
+def _events(touching: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The (sample, pair) where each run of contact of a pair starts."""
+    seen = set(touching)
+    return sorted((k, p) for k, p in touching if (k - 1, p) not in seen)
+
+
+def check_collisions(
+    trajectory: Trajectory, radius: float, obstacles: Sequence[Disc] = ()
+) -> CollisionReport:
+    """Check a rollout for contacts between its robots and with ``obstacles``."""
+    xy = trajectory.pose[..., :2]
+    names = trajectory.names
+    measure = _Measure(radius, obstacles)
+    lengths = _path_lengths(trajectory)
+    i, j = np.triu_indices(len(names), k=1)
+    rr_gap = np.linalg.norm(xy[:, i] - xy[:, j], axis=-1) - 2 * radius
+    rr, rr_touch = _exact(rr_gap, lambda k, p: measure.robots(xy[k, i[p]], xy[k, j[p]]))
+    bounds = [(rr_gap[:-1] + rr_gap[1:] - lengths[:, i] - lengths[:, j]) / 2] if i.size else []
+    contacts = [
+        Contact(float(trajectory.t[k]), names[i[p]], names[j[p]]) for k, p in _events(rr_touch)
+    ]
+    ro = None
+    if obstacles:
+        centres = np.array([o.center for o in obstacles], dtype=float)
+        radii = np.array([o.radius for o in obstacles], dtype=float)
+        dist = np.linalg.norm(xy[:, :, None] - centres[None, None], axis=-1)
+        robot, obstacle = np.divmod(np.arange(len(names) * len(obstacles)), len(obstacles))
+        ro_gap = (dist - radius - radii).reshape(len(xy), -1)
+        ro, ro_touch = _exact(ro_gap, lambda k, p: measure.obstacle(xy[k, robot[p]], obstacle[p]))
+        bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot]) / 2)
+        contacts += [
+            Contact(float(trajectory.t[k]), names[robot[p]], f"obstacle {obstacle[p]}")
+            for k, p in _events(ro_touch)
+        ]
+    between = min((float(b.min()) for b in bounds if b.size), default=None)
+    return CollisionReport(rr, ro, between, tuple(sorted(contacts, key=lambda c: c.t)))

@@ -1,0 +1,39 @@
+"""Formation change by the shape variables: desired shapes that ramp in time."""
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.formation import Formation
+
+
+@dataclass(frozen=True)
+class ShapeChange:
+    """From ``start`` (s), over ``duration`` (s), ramp follower ``robot``'s two desired shape
+    variables to ``target`` along the smooth step 3s² − 2s³ (zero rate at both ends)."""
+
+    robot: str
+    start: float
+    duration: float
+    target: tuple[float, float]
+
+
+def desired_schedule(
+    formation: Formation, changes: Sequence[ShapeChange], dt: float, steps: int
+) -> NDArray[np.float64]:
+    """Desired shapes ``(steps, F, 2)`` at the start of each step, the changes applied in the
+    order given (a later change starts from where earlier ones left the shape)."""
+    names = [f.name for f in formation.followers]
+    shapes = np.tile(np.array([f.law.desired for f in formation.followers], float), (steps, 1, 1))
+    t = np.arange(steps) * dt
+    for change in changes:
+        j = names.index(change.robot)
+        s = np.clip((t - change.start) / max(change.duration, 1e-12), 0.0, 1.0)
+        blend = (3 * s**2 - 2 * s**3)[:, None]
+        before = shapes[np.searchsorted(t, change.start, side="left").clip(0, steps - 1), j]
+        ramp = before + blend * (np.asarray(change.target) - before)
+        active = t >= change.start
+        shapes[active, j] = ramp[active]
+    return shapes
