@@ -1,12 +1,14 @@
 """Obstacle switching (the paper's Sec. 3): an l–ψ follower that comes near an obstacle switches
 to l–l on its leader and the obstacle, and back once its place in the formation is clear.
 
-A follower in l–ψ switches when its castor comes within ``distance`` of an obstacle's surface
-(the nearest such obstacle): it then holds its current distance to its leader and a clearance
-``clearance`` from the obstacle. It switches back when the castor position its l–ψ shape asks
-for is more than ``distance + hysteresis`` from that obstacle. The gap between the two
-thresholds, and a held clearance above the entry threshold, keep it from chattering. Modes
-change at the start of a step and hold during it."""
+Both thresholds apply to one measure: ``m``, the smaller of the distances from an obstacle's
+surface to the follower's castor and to the place its l–ψ shape asks for. A follower in l–ψ
+switches when ``m < distance`` for some obstacle (the nearest): it then holds its current
+distance to its leader and a clearance ``clearance`` from the obstacle. It switches back when
+``m > distance + hysteresis`` for that obstacle, which needs the held clearance above that exit
+threshold (by default ``distance + 1.5 hysteresis``). After a switch back, switching again needs
+``m`` to fall by a whole ``hysteresis``: no chattering. Modes change at the start of a step and
+hold during it."""
 
 from dataclasses import dataclass
 
@@ -20,8 +22,8 @@ LAWS = ("leader", "l-psi", "l-l", "l-obstacle")
 
 @dataclass(frozen=True)
 class Switching:
-    """Thresholds (m) of obstacle switching; ``clearance`` defaults to halfway between the
-    entry and exit thresholds."""
+    """Thresholds (m) of obstacle switching; ``clearance`` defaults to
+    ``distance + 1.5 hysteresis``."""
 
     distance: float
     hysteresis: float = 0.2
@@ -32,8 +34,8 @@ class Switching:
             raise ValueError(f"switching distance must be positive (got {self.distance})")
         if not self.hysteresis > 0:
             raise ValueError(f"switching hysteresis must be positive (got {self.hysteresis})")
-        if not self.held_clearance > self.distance:
-            raise ValueError("switching clearance must exceed the switching distance")
+        if not self.held_clearance > self.exit_distance:
+            raise ValueError("switching clearance must exceed distance + hysteresis")
 
     @property
     def exit_distance(self) -> float:
@@ -42,7 +44,7 @@ class Switching:
     @property
     def held_clearance(self) -> float:
         if self.clearance is None:
-            return self.distance + self.hysteresis / 2
+            return self.distance + 1.5 * self.hysteresis
         return self.clearance
 
 
@@ -70,13 +72,16 @@ def transition(
     spot = ca.vertcat(
         leader[0] + desired[0] * ca.cos(bearing), leader[1] + desired[0] * ca.sin(bearing)
     )
-    spot_clearance = ca.SX(0.0)
-    for j, obstacle in enumerate(obstacles):
-        spot_clearance = ca.if_else(mode == j + 1, surface_distance(spot, obstacle), spot_clearance)
-    leaving = ca.logic_and(mode > 0, spot_clearance > leave)
+    measure = [
+        ca.fmin(surface_distance(me, obstacle), surface_distance(spot, obstacle))
+        for obstacle in obstacles
+    ]
+    current = ca.SX(0.0)
+    for j, gap in enumerate(measure):
+        current = ca.if_else(mode == j + 1, gap, current)
+    leaving = ca.logic_and(mode > 0, current > leave)
     nearest, nearest_gap = ca.SX(0.0), enter
-    for j, obstacle in enumerate(obstacles):
-        gap = surface_distance(me, obstacle)
+    for j, gap in enumerate(measure):
         closer = gap < nearest_gap
         nearest = ca.if_else(closer, j + 1, nearest)
         nearest_gap = ca.if_else(closer, gap, nearest_gap)

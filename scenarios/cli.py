@@ -10,9 +10,9 @@ from pathlib import Path
 from control.embed import FILES, Real, generate_laws
 from planner import PlanError
 from scenarios.errors import ScenarioError
-from scenarios.load import DEFAULT_SCENARIO, builtin_names, load_scenario
+from scenarios.load import DEFAULT_SCENARIO, builtin_names, builtin_summary, load_scenario
 from scenarios.output import write_folder
-from scenarios.pipeline import plan_leader, run, write_plan, write_run
+from scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 2, 3
 
@@ -31,6 +31,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     run_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME)")
     run_p.add_argument("--no-plots", action="store_true", help="write no figures")
+    run_p.add_argument(
+        "--animate", action="store_true", help="also write an animation (GIF, or MP4 with ffmpeg)"
+    )
     run_p.add_argument("--json", action="store_true", help="print the summary as JSON")
     run_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
     plan_p = commands.add_parser("plan", help="plan a scenario's leader and write the plan alone")
@@ -51,16 +54,34 @@ def _progress(message: str) -> None:
     print(f"formation: {message}", file=sys.stderr, flush=True)
 
 
+def _frame_progress(frame: int, total: int) -> None:
+    done = (frame + 1) * 30 // total
+    if done == frame * 30 // total and frame + 1 < total:
+        return
+    bar = "#" * done + "." * (30 - done)
+    print(
+        f"\rformation: animating [{bar}] {frame + 1}/{total}", end="", file=sys.stderr, flush=True
+    )
+
+
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / scenario.name
     result = run(scenario, _progress, args.verbose)
-    figures = None
-    if not args.no_plots:
-        from scenarios.figures import write_figures
 
-        _progress("drawing figures")
-        figures = write_figures
+    def figures(run_result: RunResult, folder: Path) -> None:
+        if not args.no_plots:
+            from scenarios.figures import write_figures
+
+            _progress("drawing figures")
+            write_figures(run_result, folder)
+        if args.animate:
+            from scenarios.animation import animate
+
+            path = animate(run_result, folder, _frame_progress)
+            print(file=sys.stderr)
+            _progress(f"wrote {path.name}")
+
     write_run(result, out, figures)
     summary = result.summary
     for event in summary.singularities:
@@ -113,8 +134,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "scenarios":
-            for name in builtin_names():
-                print(name)
+            names = builtin_names()
+            width = max(len(n) for n in names)
+            for name in names:
+                marker = "*" if name == DEFAULT_SCENARIO else " "
+                print(f"{name:<{width}} {marker} {builtin_summary(name)}")
             return EXIT_OK
         commands = {"plan": _plan, "codegen": _codegen, "run": _run}
         return commands[args.command](args)

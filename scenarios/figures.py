@@ -8,16 +8,17 @@ import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Polygon
+from matplotlib.patches import Circle, Patch, Polygon
 from numpy.typing import NDArray
 
+from control.switching import LAWS
 from scenarios.pipeline import RunResult
 
 SNAPSHOTS = 6
-LEADER_COLOUR = "#c0392b"
+LEADER_COLOUR = "#111111"
 
 
-def _body(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
+def body_outline(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
     """An arrow-shaped outline of a robot at ``pose``, pointing along its heading."""
     outline = radius * np.array([[1.4, 0.0], [-0.9, 0.85], [-0.5, 0.0], [-0.9, -0.85]])
     c, s = np.cos(pose[2]), np.sin(pose[2])
@@ -25,7 +26,7 @@ def _body(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
     return body
 
 
-def _colours(robots: int) -> list[str]:
+def robot_colours(robots: int) -> list[str]:
     cycle = matplotlib.colormaps["tab10"]
     return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i % 10)) for i in range(robots - 1)]
 
@@ -36,7 +37,7 @@ def draw_paths(ax: Axes, result: RunResult) -> None:
     radius = scenario.robot.radius
     for obstacle in scenario.obstacles:
         ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.55", zorder=1))
-    colours = _colours(len(trajectory.names))
+    colours = robot_colours(len(trajectory.names))
     samples = np.linspace(0, len(trajectory.t) - 1, SNAPSHOTS).round().astype(int)
     for r, name in enumerate(trajectory.names):
         xy = trajectory.pose[:, r, :2]
@@ -45,7 +46,9 @@ def draw_paths(ax: Axes, result: RunResult) -> None:
         for k in samples:
             pose = trajectory.pose[k, r]
             ax.add_patch(
-                Polygon(_body(pose, radius), closed=True, fc=colours[r], ec="k", lw=0.6, zorder=3)
+                Polygon(
+                    body_outline(pose, radius), closed=True, fc=colours[r], ec="k", lw=0.6, zorder=3
+                )
             )
             ax.add_patch(Circle(pose[:2], radius, fill=False, ec=colours[r], lw=0.4, zorder=3))
     for k in samples:
@@ -68,7 +71,7 @@ def paths_figure(result: RunResult, path: Path) -> None:
     fig = Figure(figsize=(8, 6), layout="constrained")
     ax = fig.subplots()
     draw_paths(ax, result)
-    ax.set_title(f"{result.scenario.name}: paths and snapshots (leader in red)")
+    ax.set_title(f"{result.scenario.name}: paths and snapshots (leader in black)")
     fig.savefig(path, dpi=130)
 
 
@@ -77,7 +80,7 @@ def shape_figure(result: RunResult, path: Path) -> None:
     trajectory, error = result.trajectory, result.shape_error
     fig = Figure(figsize=(8, 8), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
-    colours = _colours(len(trajectory.names))
+    colours = robot_colours(len(trajectory.names))
     for j, follower in enumerate(result.scenario.formation.followers):
         kind = follower.law.kind
         labels = ("l", "ψ") if kind == "l-psi" else ("l1", "l2")
@@ -102,7 +105,38 @@ def shape_figure(result: RunResult, path: Path) -> None:
     fig.savefig(path, dpi=130)
 
 
+LAW_COLOURS = {"leader": "#111111", "l-psi": "#4c72b0", "l-l": "#55a868", "l-obstacle": "#dd8452"}
+
+
+def draw_laws(ax: Axes, result: RunResult) -> None:
+    """A timeline of each robot's active law on ``ax``."""
+    trajectory = result.trajectory
+    t = trajectory.t
+    for r in range(len(trajectory.names)):
+        mode = trajectory.mode[:, r]
+        starts = np.flatnonzero(np.r_[True, mode[1:] != mode[:-1]])
+        ends = np.r_[starts[1:], len(t) - 1]
+        for a, b in zip(starts, ends, strict=True):
+            law = LAWS[mode[a]]
+            ax.broken_barh([(t[a], t[b] - t[a])], (r - 0.35, 0.7), color=LAW_COLOURS[law])
+    ax.set_yticks(range(len(trajectory.names)), trajectory.names)
+    ax.invert_yaxis()
+    ax.set_xlabel("t [s]")
+    ax.set_xlim(t[0], t[-1])
+    handles = [Patch(color=c, label=law) for law, c in LAW_COLOURS.items()]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=4)
+
+
+def laws_figure(result: RunResult, path: Path) -> None:
+    fig = Figure(figsize=(8, 1.2 + 0.45 * len(result.trajectory.names)), layout="constrained")
+    ax = fig.subplots()
+    draw_laws(ax, result)
+    ax.set_title(f"{result.scenario.name}: active law of each robot")
+    fig.savefig(path, dpi=130)
+
+
 def write_figures(result: RunResult, folder: Path) -> None:
     """Every figure of a run, as PNG files in ``folder``."""
     paths_figure(result, folder / "paths.png")
     shape_figure(result, folder / "shape.png")
+    laws_figure(result, folder / "laws.png")

@@ -7,13 +7,20 @@ from pathlib import Path
 from scenarios.errors import ScenarioError
 from scenarios.schema import Scenario, parse_scenario
 
-DEFAULT_SCENARIO = "lines_and_arcs"
+DEFAULT_SCENARIO = "obstacle_optimal"
 
 
 def builtin_names() -> tuple[str, ...]:
     """Names of the built-in scenarios (the ``*.toml`` files of this package)."""
     files = resources.files("scenarios").iterdir()
     return tuple(sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml")))
+
+
+def builtin_summary(name: str) -> str:
+    """The first comment line of a built-in scenario: what it shows."""
+    text = resources.files("scenarios").joinpath(f"{name}.toml").read_text(encoding="utf-8")
+    first = next((line for line in text.splitlines() if line.startswith("#")), "# ")
+    return first.lstrip("# ").strip()
 
 
 def loads_scenario(text: str, source: str = "<string>") -> Scenario:

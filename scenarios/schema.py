@@ -180,8 +180,11 @@ def _switching(table: TableReader) -> Switching:
     if not hysteresis > 0:
         raise table.error("hysteresis", f"must be positive (got {hysteresis:g})")
     clearance = table.optional_number("clearance", positive=True)
-    if clearance is not None and not clearance > distance:
-        raise table.error("clearance", f"must exceed distance = {distance:g} (got {clearance:g})")
+    if clearance is not None and not clearance > distance + hysteresis:
+        raise table.error(
+            "clearance",
+            f"must exceed distance + hysteresis = {distance + hysteresis:g} (got {clearance:g})",
+        )
     return Switching(distance, hysteresis, clearance)
 
 

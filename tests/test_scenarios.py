@@ -309,10 +309,19 @@ def test_default_scenario_from_the_command_line(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)
-    assert summary["scenario"] == "lines_and_arcs"
-    assert summary["final_shape_error"] < 1e-6
+    assert summary["scenario"] == "obstacle_optimal"
+    assert summary["plan"]["status"] == "solve succeeded"
+    assert summary["final_shape_error"] < 1e-2
     assert summary["collisions"] == 0
-    assert (Path(tmp_path) / "runs" / "lines_and_arcs" / "paths.png").exists()
+    folder = Path(tmp_path) / "runs" / "obstacle_optimal"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "laws.png",
+        "paths.png",
+        "plan.npz",
+        "shape.png",
+        "summary.json",
+        "trajectory.npz",
+    ]
 
 
 PLANNED = _edit("v = 1.0\nw = 0.1", "goal = [6.0, 0.0, 0.0]") + "\n[planner]\nintervals = 30\n"
