@@ -2,8 +2,10 @@
 as cylinders of theirs.
 
 NumPy finds, at every sample, the pairs whose bounding circles come within ``NEAR`` of each
-other; FCL's signed distance then measures those pairs exactly (and the closest sample of every
-pair), giving the smallest gaps and the contacts. Between samples nothing is assumed: a gap
+other; FCL then decides contact for those pairs (and for the closest sample of every pair) and
+measures the gap of those apart (to FCL's tolerance, about 1e-6 m). Penetration depths of pairs
+in contact come from the disc geometry, exact for these shapes (FCL's own, by EPA, costs
+milliseconds a pair). Between samples nothing is assumed: a gap
 changes no faster than the two robots move, so over a step it stays above
 ``(g_k + g_{k+1} − S_a − S_b) / 2``, with ``S`` the path length each robot drives in the step
 (its chord, lengthened by the arc-to-chord factor ``1 + (ω dt)² / 24`` and a safety of 1e-9 m).
@@ -58,19 +60,23 @@ class _Measure:
             )
             for o in obstacles
         ]
-        self.request = fcl.DistanceRequest(enable_signed_distance=True)
+        self.distance = fcl.DistanceRequest()
+        self.collision = fcl.CollisionRequest()
 
-    def _gap(self, a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
-        return float(fcl.distance(a, b, self.request, fcl.DistanceResult()))
+    def _gap(self, a: fcl.CollisionObject, b: fcl.CollisionObject, depth: float) -> float:
+        """The gap of ``a`` and ``b``, or ``-depth`` (≤ 0) when FCL finds them in contact."""
+        if fcl.collide(a, b, self.collision, fcl.CollisionResult()):
+            return min(-depth, 0.0)
+        return float(fcl.distance(a, b, self.distance, fcl.DistanceResult()))
 
-    def robots(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> float:
+    def robots(self, p: NDArray[np.float64], q: NDArray[np.float64], depth: float) -> float:
         self.robot[0].setTranslation(np.array([p[0], p[1], 0.0]))
         self.robot[1].setTranslation(np.array([q[0], q[1], 0.0]))
-        return self._gap(self.robot[0], self.robot[1])
+        return self._gap(self.robot[0], self.robot[1], depth)
 
-    def obstacle(self, p: NDArray[np.float64], k: int) -> float:
+    def obstacle(self, p: NDArray[np.float64], k: int, depth: float) -> float:
         self.robot[0].setTranslation(np.array([p[0], p[1], 0.0]))
-        return self._gap(self.robot[0], self.obstacles[k])
+        return self._gap(self.robot[0], self.obstacles[k], depth)
 
 
 def _path_lengths(trajectory: Trajectory) -> NDArray[np.float64]:
@@ -114,7 +120,9 @@ def check_collisions(
     lengths = _path_lengths(trajectory)
     i, j = np.triu_indices(len(names), k=1)
     rr_gap = np.linalg.norm(xy[:, i] - xy[:, j], axis=-1) - 2 * radius
-    rr, rr_touch = _exact(rr_gap, lambda k, p: measure.robots(xy[k, i[p]], xy[k, j[p]]))
+    rr, rr_touch = _exact(
+        rr_gap, lambda k, p: measure.robots(xy[k, i[p]], xy[k, j[p]], -rr_gap[k, p])
+    )
     bounds = [(rr_gap[:-1] + rr_gap[1:] - lengths[:, i] - lengths[:, j]) / 2] if i.size else []
     contacts = [
         Contact(float(trajectory.t[k]), names[i[p]], names[j[p]]) for k, p in _events(rr_touch)
@@ -126,7 +134,9 @@ def check_collisions(
         dist = np.linalg.norm(xy[:, :, None] - centres[None, None], axis=-1)
         robot, obstacle = np.divmod(np.arange(len(names) * len(obstacles)), len(obstacles))
         ro_gap = (dist - radius - radii).reshape(len(xy), -1)
-        ro, ro_touch = _exact(ro_gap, lambda k, p: measure.obstacle(xy[k, robot[p]], obstacle[p]))
+        ro, ro_touch = _exact(
+            ro_gap, lambda k, p: measure.obstacle(xy[k, robot[p]], obstacle[p], -ro_gap[k, p])
+        )
         bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot]) / 2)
         contacts += [
             Contact(float(trajectory.t[k]), names[robot[p]], f"obstacle {obstacle[p]}")

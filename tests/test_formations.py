@@ -1,0 +1,176 @@
+"""Formations among obstacles: switching with hysteresis, shape changes, collision checks and
+the paper's four experiments."""
+
+import math
+
+import numpy as np
+import pytest
+
+from control import (
+    LAWS,
+    Disc,
+    Follower,
+    Formation,
+    LPsiLaw,
+    SegmentMotion,
+    Simulator,
+    Switching,
+    Trajectory,
+)
+from control.collision import check_collisions
+from control.shape_change import ShapeChange, desired_schedule
+from control.unicycle import castor_np
+from scenarios import load_scenario, loads_scenario, run
+from scenarios.pipeline import switches
+
+L_PSI, L_OBSTACLE = LAWS.index("l-psi"), LAWS.index("l-obstacle")
+PAIR = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.2)),), d=0.25)
+DISC = Disc((4.0, 0.9), 0.2)
+
+
+def _pass_the_disc(switching, backend="c", steps=1600):
+    simulator = Simulator(PAIR, backend, (DISC,), switching)
+    start = [[0, 0, 0], [-0.85, 0.8, 0.0]]
+    return simulator.run(SegmentMotion.constant(0.5, 0.0, steps * 0.01), start, 0.01, steps)
+
+
+def _measure(trajectory):
+    """m of the switching rule: the smaller clearance of the castor and of its l–ψ place."""
+    me = castor_np(trajectory.pose[:, 1], PAIR.d)
+    lead = trajectory.pose[:, 0]
+    place = lead[:, :2] + 1.0 * np.stack([np.cos(lead[:, 2] + 2.2), np.sin(lead[:, 2] + 2.2)], 1)
+    gap = [np.linalg.norm(p - DISC.center, axis=1) - DISC.radius for p in (me, place)]
+    return np.minimum(*gap)
+
+
+def test_switching_follows_its_thresholds():
+    rule = Switching(distance=0.3, hysteresis=0.2)
+    trajectory = _pass_the_disc(rule)
+    mode = trajectory.mode[:, 1]
+    events = np.flatnonzero(mode[1:] != mode[:-1]) + 1
+    assert len(events) == 2, "one switch to l-l and one back"
+    enter, leave = events
+    assert (mode[enter], mode[leave]) == (L_OBSTACLE, L_PSI)
+    m = _measure(trajectory)
+    # The mode of sample k is decided from the state at k.
+    assert m[enter] < 0.3 <= m[enter - 1]
+    assert m[leave] > 0.5 >= m[leave - 1]
+    assert (trajectory.obstacle[enter:leave, 1] == 0).all()
+    assert (trajectory.obstacle[:enter, 1] == -1).all()
+    # In l–l the castor's clearance converges to the held clearance at the gain rate.
+    me = castor_np(trajectory.pose[:, 1], PAIR.d)
+    clearance = np.linalg.norm(me - DISC.center, axis=1) - DISC.radius
+    held = rule.held_clearance
+    k = np.arange(enter, leave)
+    expected = (clearance[enter] - held) * np.exp(-2.0 * (trajectory.t[k] - trajectory.t[enter]))
+    np.testing.assert_allclose(clearance[k] - held, expected, atol=1e-6)
+    # ... while holding the leader distance it had when it switched.
+    distance = np.linalg.norm(me - trajectory.pose[:, 0, :2], axis=1)
+    np.testing.assert_allclose(distance[k], distance[enter], atol=1e-6)
+
+
+@pytest.mark.parametrize("hysteresis", [0.05, 0.1, 0.2, 0.4])
+def test_no_chattering(hysteresis):
+    trajectory = _pass_the_disc(Switching(distance=0.3, hysteresis=hysteresis))
+    mode = trajectory.mode[:, 1]
+    assert np.count_nonzero(mode[1:] != mode[:-1]) <= 2
+
+
+def test_switching_in_c_equals_the_vm():
+    rule = Switching(distance=0.3, hysteresis=0.2)
+    a, b = _pass_the_disc(rule, "c"), _pass_the_disc(rule, "casadi")
+    np.testing.assert_array_equal(a.mode, b.mode)
+    assert np.abs(a.pose - b.pose).max() <= 1e-12 * np.abs(b.pose).max()
+
+
+def test_switching_rule_is_validated():
+    with pytest.raises(ValueError, match="exceed distance"):
+        Switching(distance=0.3, hysteresis=0.2, clearance=0.45)
+    with pytest.raises(ValueError, match="positive"):
+        Switching(distance=0.0)
+
+
+def test_shape_change_schedule():
+    formation = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.0)),), 0.1)
+    change = ShapeChange("F", start=1.0, duration=2.0, target=(1.5, 3.0))
+    shapes = desired_schedule(formation, [change], 0.5, 10)
+    np.testing.assert_allclose(shapes[:3, 0], [[1.0, 2.0]] * 3)
+    np.testing.assert_allclose(shapes[4, 0], [1.25, 2.5])  # halfway: the smooth step is 1/2
+    np.testing.assert_allclose(shapes[6:, 0], [[1.5, 3.0]] * 4)
+    assert shapes[3, 0, 0] == pytest.approx(1.0 + 0.5 * (3 * 0.25**2 - 2 * 0.25**3))
+
+
+def _line(xs, ys):
+    n = len(xs)
+    pose = np.zeros((n, 2, 3))
+    pose[:, 0, 0], pose[:, 1, 1] = xs, ys
+    return Trajectory(
+        t=np.arange(n, dtype=float),
+        pose=pose,
+        control=np.zeros((n, 2, 2)),
+        sin_gap=np.full((n, 2), np.nan),
+        mode=np.zeros((n, 2), dtype=np.int64),
+        obstacle=np.full((n, 2), -1),
+        names=("A", "B"),
+    )
+
+
+def test_collision_gaps_are_exact_and_contacts_counted():
+    trajectory = _line([0.0, 0.5, 0.9, 1.5], [1.0, 1.0, 1.0, 1.0])
+    report = check_collisions(trajectory, radius=0.3, obstacles=(Disc((1.0, -0.2), 0.25),))
+    centre_gap = np.hypot([0.0, 0.5, 0.9, 1.5], 1.0) - 0.6
+    assert report.robot_robot == pytest.approx(centre_gap.min(), abs=1e-5)
+    assert report.robot_obstacle == pytest.approx(math.hypot(0.1, 0.2) - 0.55, abs=1e-5)
+    assert [(c.a, c.b) for c in report.contacts] == [("A", "obstacle 0")]
+    assert report.contacts[0].t == 1.0  # in contact at t = 1 and 2: one event
+
+
+def test_the_bound_catches_a_contact_between_samples():
+    """A robot that drives through another between two samples: both samples are clear, the
+    certified bound is not."""
+    trajectory = _line([-1.0, 1.0], [0.1, 0.1])
+    report = check_collisions(trajectory, radius=0.3)
+    assert report.robot_robot > 0 and not report.contacts
+    assert report.between_samples < 0
+
+
+def _result(name, text=None):
+    scenario = loads_scenario(text, name) if text else load_scenario(name)
+    return run(scenario)
+
+
+@pytest.mark.parametrize(
+    "name", ["parallel_parking", "obstacle_line", "obstacle_optimal", "formation_change"]
+)
+def test_the_papers_experiments_run_clean(name):
+    result = _result(name)
+    summary = result.summary
+    assert summary.collisions == 0
+    assert summary.min_clearance.between_samples > 0
+    assert summary.final_shape_error <= 1e-2
+    if result.scenario.obstacles:
+        switched = sorted({s.robot for s in summary.switches})
+        assert switched == ["R2", "R4"]
+        assert len(summary.switches) == 4
+
+
+def test_after_the_obstacle_every_heading_settles_to_the_leaders():
+    """Fig. 6 with Corollary 2: on a line the followers' headings converge to the leader's."""
+    trajectory = _result("obstacle_line").trajectory
+    heading = trajectory.pose[-1, :, 2]
+    np.testing.assert_allclose(heading, heading[0], atol=1e-2)
+    assert [s.to for s in switches(trajectory)] == ["l-obstacle", "l-psi"] * 2
+
+
+def test_a_formation_change_that_collides_is_caught():
+    """R4 asked to take R5's place in the rectangle: the check must report contacts."""
+    text = load_scenario("formation_change").source
+    from importlib import resources
+
+    toml = resources.files("scenarios").joinpath(text).read_text()
+    bad = toml.replace("l = 0.7\npsi = 3.1416", "l = 1.7\npsi = 3.1416")
+    assert bad != toml
+    summary = _result("collides.toml", bad).summary
+    assert summary.collisions > 0
+    assert summary.min_clearance.robot_robot < 0
+    assert any({c.a, c.b} == {"R4", "R5"} for c in summary.contacts)
