@@ -40,6 +40,96 @@ class Structure:
         )
 
 
+@dataclass(frozen=True)
+class Layout:
+    """Where one robot's unknowns sit in the decision vector: its states at the interval starts
+    ``nodes`` (N+1, nx), at the collocation points ``points`` (N, d, nx), and its inputs at the
+    collocation points ``inputs`` (N, d, nu)."""
+
+    nodes: NDArray[np.int64]
+    points: NDArray[np.int64]
+    inputs: NDArray[np.int64]
+
+    @classmethod
+    def at(cls, offset: int, structure: Structure) -> "Layout":
+        nx, nu = structure.model.states, structure.model.inputs
+        n, d = structure.intervals, structure.degree
+        sizes = np.cumsum([offset, (n + 1) * nx, n * d * nx, n * d * nu])
+        return cls(
+            np.arange(sizes[0], sizes[1]).reshape(n + 1, nx),
+            np.arange(sizes[1], sizes[2]).reshape(n, d, nx),
+            np.arange(sizes[2], sizes[3]).reshape(n, d, nu),
+        )
+
+    @property
+    def end(self) -> int:
+        return int(self.inputs.ravel()[-1]) + 1
+
+
+@dataclass(frozen=True)
+class Collocated:
+    """One robot's collocation and continuity ``equalities``, its ``cost`` by the collocation
+    quadrature, and its ``states`` at every node and collocation point in time order."""
+
+    equalities: list[ca.SX]
+    cost: ca.SX
+    states: list[ca.SX]
+
+
+def _at(w: ca.SX, index: NDArray[np.int64]) -> ca.SX:
+    return ca.vertcat(*(w[int(i)] for i in index))
+
+
+def collocate(w: ca.SX, layout: Layout, model: Model, scheme: Collocation, h: ca.SX) -> Collocated:
+    """The direct-collocation equations of one robot whose unknowns sit at ``layout`` in ``w``."""
+    intervals, degree = layout.points.shape[:2]
+    c = scheme
+    cost = ca.SX(0)
+    equalities: list[ca.SX] = []
+    ordered = [_at(w, layout.nodes[0])]
+    for k in range(intervals):
+        states = [_at(w, layout.nodes[k])]
+        states += [_at(w, layout.points[k, j]) for j in range(degree)]
+        for j in range(1, degree + 1):
+            u = _at(w, layout.inputs[k, j - 1])
+            slope = sum(c.derivative[r, j] * states[r] for r in range(degree + 1))
+            equalities.append(h * model.rhs(states[j], u) - slope)
+            cost += c.weights[j] * h * model.running_cost(states[j], u)
+            ordered.append(states[j])
+        end = sum(c.end[r] * states[r] for r in range(degree + 1))
+        nxt = _at(w, layout.nodes[k + 1])
+        equalities.append(end - nxt)
+        ordered.append(nxt)
+    return Collocated(equalities, cost, ordered)
+
+
+def fill_bounds(
+    lbx: NDArray[np.float64],
+    ubx: NDArray[np.float64],
+    layout: Layout,
+    model: Model,
+    problem: PlanningProblem,
+) -> None:
+    """State and input bounds of one robot, its start and goal pinned."""
+    x_lo, x_hi, u_lo, u_hi = model.bounds(problem)
+    lbx[layout.nodes], ubx[layout.nodes] = x_lo, x_hi
+    lbx[layout.points], ubx[layout.points] = x_lo, x_hi
+    lbx[layout.inputs], ubx[layout.inputs] = u_lo, u_hi
+    rest = [0.0, 0.0] if model.rest_at_ends else []
+    for k, pose in ((0, problem.start), (-1, problem.goal)):
+        lbx[layout.nodes[k]] = ubx[layout.nodes[k]] = np.array([*pose, *rest])
+
+
+def disc_clearances(positions: list[ca.SX], p: ca.SX, obstacles: int) -> list[ca.SX]:
+    """``|q − centre|² − grown²`` (≥ 0 outside) of every position and obstacle ``i`` whose
+    ``(x, y, grown radius)`` is ``p[2 + 3i : 5 + 3i]``."""
+    clearances = []
+    for i in range(obstacles):
+        centre, grown = p[2 + 3 * i : 4 + 3 * i], p[4 + 3 * i]
+        clearances += [ca.sumsqr(q - centre) - grown**2 for q in positions]
+    return clearances
+
+
 class Transcription:
     """The NLP ``min f(w; p) s.t. lbg ≤ g(w; p) ≤ ubg, lbx ≤ w ≤ ubx``.
 
@@ -51,14 +141,12 @@ class Transcription:
         self.structure = structure
         s = structure
         self.scheme = Collocation.of(s.degree, s.points)
-        nx, nu, n, d = s.model.states, s.model.inputs, s.intervals, s.degree
-        sizes = [(n + 1) * nx, n * d * nx, n * d * nu, 1 if s.free_time else 0]
-        offsets = np.cumsum([0, *sizes])
-        self.size = int(offsets[-1])
-        self.node_index = np.arange(offsets[0], offsets[1]).reshape(n + 1, nx)
-        self.point_index = np.arange(offsets[1], offsets[2]).reshape(n, d, nx)
-        self.input_index = np.arange(offsets[2], offsets[3]).reshape(n, d, nu)
-        self.time_index = int(offsets[3]) if s.free_time else None
+        self.layout = Layout.at(0, s)
+        self.node_index = self.layout.nodes
+        self.point_index = self.layout.points
+        self.input_index = self.layout.inputs
+        self.time_index = self.layout.end if s.free_time else None
+        self.size = self.layout.end + (1 if s.free_time else 0)
         self.n_params = 2 + 3 * s.obstacles
         self.nlp, self.lbg, self.ubg = self._build()
 
@@ -68,25 +156,9 @@ class Transcription:
         p = ca.SX.sym("p", self.n_params)
         horizon = w[self.time_index] if self.time_index is not None else p[0]
         h = horizon / s.intervals
-        cost = ca.SX(0)
-        equalities: list[ca.SX] = []
-        positions: list[ca.SX] = [self._at(w, self.node_index[0])[:2]]
-        for k in range(s.intervals):
-            states = [self._at(w, self.node_index[k])]
-            states += [self._at(w, self.point_index[k, j]) for j in range(s.degree)]
-            for j in range(1, s.degree + 1):
-                u = self._at(w, self.input_index[k, j - 1])
-                slope = sum(c.derivative[r, j] * states[r] for r in range(s.degree + 1))
-                equalities.append(h * s.model.rhs(states[j], u) - slope)
-                cost += c.weights[j] * h * s.model.running_cost(states[j], u)
-                positions.append(states[j][:2])
-            end = sum(c.end[r] * states[r] for r in range(s.degree + 1))
-            equalities.append(end - self._at(w, self.node_index[k + 1]))
-            positions.append(self._at(w, self.node_index[k + 1])[:2])
-        clearances = []
-        for i in range(s.obstacles):
-            centre, grown = p[2 + 3 * i : 4 + 3 * i], p[4 + 3 * i]
-            clearances += [ca.sumsqr(q - centre) - grown**2 for q in positions]
+        robot = collocate(w, self.layout, s.model, c, h)
+        cost, equalities = robot.cost, robot.equalities
+        clearances = disc_clearances([x[:2] for x in robot.states], p, s.obstacles)
         if s.free_time:
             cost += p[1] * horizon
         g = ca.vertcat(*equalities, *clearances)
@@ -94,10 +166,6 @@ class Transcription:
         lbg = np.concatenate([np.zeros(n_eq), np.zeros(len(clearances))])
         ubg = np.concatenate([np.zeros(n_eq), np.full(len(clearances), np.inf)])
         return {"x": w, "p": p, "f": cost, "g": g}, lbg, ubg
-
-    @staticmethod
-    def _at(w: ca.SX, index: NDArray[np.int64]) -> ca.SX:
-        return ca.vertcat(*(w[int(i)] for i in index))
 
     def params(
         self, problem: PlanningProblem, extra: NDArray[np.float64] | None = None
@@ -111,16 +179,8 @@ class Transcription:
 
     def bounds(self, problem: PlanningProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lbx, ubx)``: state and input bounds, start and goal pinned, free-time range."""
-        model = self.structure.model
-        x_lo, x_hi, u_lo, u_hi = model.bounds(problem)
         lbx, ubx = np.empty(self.size), np.empty(self.size)
-        lbx[self.node_index], ubx[self.node_index] = x_lo, x_hi
-        lbx[self.point_index], ubx[self.point_index] = x_lo, x_hi
-        lbx[self.input_index], ubx[self.input_index] = u_lo, u_hi
-        rest = [0.0, 0.0] if model.rest_at_ends else []
-        for k, pose in ((0, problem.start), (-1, problem.goal)):
-            pinned = np.array([*pose, *rest])
-            lbx[self.node_index[k]] = ubx[self.node_index[k]] = pinned
+        fill_bounds(lbx, ubx, self.layout, self.structure.model, problem)
         if self.time_index is not None:
             lbx[self.time_index] = FREE_TIME_RANGE[0] * problem.duration
             ubx[self.time_index] = FREE_TIME_RANGE[1] * problem.duration

@@ -11,7 +11,7 @@ from control.embed import FILES, Real, generate_laws
 from planner import PlanError
 from scenarios.errors import ScenarioError
 from scenarios.load import DEFAULT_SCENARIO, builtin_names, builtin_summary, load_scenario
-from scenarios.output import write_folder
+from scenarios.output import write_folder, write_json
 from scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 2, 3
@@ -46,8 +46,26 @@ def _parser() -> argparse.ArgumentParser:
     code_p.add_argument(
         "--float", action="store_true", help="casadi_real = float (for microcontrollers)"
     )
+    cmp_p = commands.add_parser(
+        "compare", help="time the centralized plan of all robots against leader plan + feedback"
+    )
+    cmp_p.add_argument(
+        "--robots", type=_sizes, default=[2, 3, 6, 12], help="team sizes (default: 2,3,6,12)"
+    )
+    cmp_p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    cmp_p.add_argument("--out", type=Path, help="write compare.json and compare.png here")
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a list of team sizes: {text!r}") from None
+    if not sizes or min(sizes) < 2:
+        raise argparse.ArgumentTypeError(f"team sizes must be at least 2 (got {text!r})")
+    return sizes
 
 
 def _progress(message: str) -> None:
@@ -130,6 +148,34 @@ def _codegen(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from scenarios.compare import compare, compare_figure
+
+    rows = compare(args.robots, progress=_progress)
+    data = {"rows": [asdict(r) for r in rows]}
+    if args.out is not None:
+
+        def write(folder: Path) -> None:
+            write_json(folder / "compare.json", data)
+            compare_figure(rows, folder / "compare.png")
+
+        write_folder(args.out, write)
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return EXIT_OK
+    print(
+        f"{'robots':>6} {'centralized':>12} {'(build)':>9} {'status':>16} {'min gap':>8} "
+        f"{'feedback':>9} {'(build)':>8} {'ratio':>7}"
+    )
+    for r in rows:
+        print(
+            f"{r.robots:>6} {r.centralized_s:>10.3f} s {r.centralized_build_s:>7.2f} s "
+            f"{r.centralized_status:>16} {r.centralized_min_gap_m:>6.3f} m "
+            f"{r.feedback_s:>7.3f} s {r.feedback_build_s:>6.2f} s {r.ratio:>6.0f}x"
+        )
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -140,7 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 marker = "*" if name == DEFAULT_SCENARIO else " "
                 print(f"{name:<{width}} {marker} {builtin_summary(name)}")
             return EXIT_OK
-        commands = {"plan": _plan, "codegen": _codegen, "run": _run}
+        commands = {"plan": _plan, "codegen": _codegen, "run": _run, "compare": _compare}
         return commands[args.command](args)
     except ScenarioError as e:
         print(f"formation: error: {e}", file=sys.stderr)

@@ -1,0 +1,249 @@
+"""The centralized plan: every robot of a formation in one direct-collocation NLP, for comparison
+with planning the leader alone and letting feedback hold the formation.
+
+Each robot is a kinematic unicycle transcribed exactly as the leader alone is (``collocate``);
+the NLP couples them by pairwise separations at every node and collocation point and by a cost
+on the formation's shape error, beside Σ ∫ v² + ω² dt."""
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from control.obstacles import Disc
+from planner.collocation import Collocation, lagrange_basis
+from planner.guess import initial_states
+from planner.models import KINEMATIC
+from planner.problem import Mesh, PlanningProblem, Pose
+from planner.solve import MAX_ITERATIONS, PlanError, status_words
+from planner.transcription import Layout, Structure, collocate, disc_clearances, fill_bounds
+
+
+@dataclass(frozen=True)
+class KeepBearing:
+    """Hold robot ``follower``'s castor at ``l`` (m) and bearing ``psi`` (rad) from ``leader``'s
+    axle centre (robot indices)."""
+
+    leader: int
+    follower: int
+    l: float
+    psi: float
+
+
+@dataclass(frozen=True)
+class KeepDistances:
+    """Hold robot ``follower``'s castor at ``l = (l1, l2)`` (m) from two leaders' axle centres."""
+
+    leaders: tuple[int, int]
+    follower: int
+    l: tuple[float, float]
+
+
+Keep = KeepBearing | KeepDistances
+
+
+@dataclass(frozen=True)
+class TeamProblem:
+    """All robots from ``starts`` to ``goals`` in ``duration`` (s), each a disc of
+    ``robot_radius`` (m) avoiding the ``obstacles`` grown by ``margin`` and every other robot by
+    ``2 robot_radius + margin``; ``keep`` lists the formation's shape, weighted by
+    ``formation_weight`` (1/s) in the cost; ``d`` (m) is the castor offset the shape uses."""
+
+    starts: tuple[Pose, ...]
+    goals: tuple[Pose, ...]
+    duration: float
+    keep: tuple[Keep, ...]
+    d: float
+    obstacles: tuple[Disc, ...] = ()
+    robot_radius: float = 0.0
+    margin: float = 0.0
+    v_min: float = 0.0
+    v_max: float | None = None
+    w_max: float | None = None
+    formation_weight: float = 10.0
+    mesh: Mesh = field(default_factory=lambda: Mesh(intervals=30))
+
+    @property
+    def robots(self) -> int:
+        return len(self.starts)
+
+    def single(self, robot: int) -> PlanningProblem:
+        """Robot ``robot``'s own problem (its bounds, obstacles and guess)."""
+        return PlanningProblem(
+            start=self.starts[robot],
+            goal=self.goals[robot],
+            duration=self.duration,
+            obstacles=self.obstacles,
+            robot_radius=self.robot_radius,
+            margin=self.margin,
+            v_min=self.v_min,
+            v_max=self.v_max,
+            w_max=self.w_max,
+            mesh=self.mesh,
+        )
+
+
+@dataclass(frozen=True)
+class TeamPlan:
+    """A solved team plan: ``tau`` (d+1,) and ``state_nodes`` (R, N, d+1, 3) the collocation
+    polynomials, ``input_nodes`` (R, N, d, 2); the cost, Ipopt's status in words, iterations,
+    and the NLP's build and solve times."""
+
+    tau: NDArray[np.float64]
+    state_nodes: NDArray[np.float64]
+    input_nodes: NDArray[np.float64]
+    duration: float
+    cost: float
+    success: bool
+    status: str
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+
+    def _locate(self, t: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        intervals = self.state_nodes.shape[1]
+        times = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        h = self.duration / intervals
+        k = np.minimum((times / h).astype(int), intervals - 1)
+        return k, times / h - k
+
+    def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:
+        """Every robot's pose ``(len(t), R, 3)`` on the collocation polynomials."""
+        k, local = self._locate(t)
+        basis = lagrange_basis(self.tau, local)
+        poses: NDArray[np.float64] = np.einsum("mj,rmjx->mrx", basis, self.state_nodes[:, k])
+        return poses
+
+    def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]:
+        """Every robot's ``[v, ω]`` ``(len(t), R, 2)``."""
+        k, local = self._locate(t)
+        basis = lagrange_basis(self.tau[1:], local)
+        velocity: NDArray[np.float64] = np.einsum("mj,rmju->mru", basis, self.input_nodes[:, k])
+        return velocity
+
+
+def _castor(x: ca.SX, d: float) -> ca.SX:
+    return ca.vertcat(x[0] + d * ca.cos(x[2]), x[1] + d * ca.sin(x[2]))
+
+
+def _shape_error(keep: Keep, states: list[ca.SX], d: float) -> ca.SX:
+    """Squared shape error of one follower at one time, from all robots' ``states``."""
+    me = _castor(states[keep.follower], d)
+    if isinstance(keep, KeepBearing):
+        lead = states[keep.leader]
+        bearing = lead[2] + keep.psi
+        place = lead[:2] + keep.l * ca.vertcat(ca.cos(bearing), ca.sin(bearing))
+        return ca.sumsqr(me - place)
+    error = ca.SX(0)
+    for leader, length in zip(keep.leaders, keep.l, strict=True):
+        error += (ca.norm_2(me - states[leader][:2]) - length) ** 2
+    return error
+
+
+class TeamPlanner:
+    """The NLP of a team problem, built on construction (timed in ``build_time_s``)."""
+
+    def __init__(self, problem: TeamProblem, verbose: bool = False) -> None:
+        start = time.perf_counter()
+        self.problem = problem
+        single = problem.single(0)
+        self.structure = Structure.of(single)
+        self.scheme = Collocation.of(self.structure.degree, self.structure.points)
+        layouts, offset = [], 0
+        for _ in range(problem.robots):
+            layouts.append(Layout.at(offset, self.structure))
+            offset = layouts[-1].end
+        self.layouts = layouts
+        self.size = offset
+        self._build(verbose)
+        self.build_time_s = time.perf_counter() - start
+
+    def _build(self, verbose: bool) -> None:
+        pr, s = self.problem, self.structure
+        w = ca.SX.sym("w", self.size)
+        p = ca.SX.sym("p", 2 + 3 * len(pr.obstacles))
+        h = ca.SX(pr.duration / s.intervals)
+        robots = [collocate(w, layout, KINEMATIC, self.scheme, h) for layout in self.layouts]
+        cost = sum((r.cost for r in robots), ca.SX(0))
+        equalities = [e for r in robots for e in r.equalities]
+        inequalities = []
+        for r in robots:
+            inequalities += disc_clearances([x[:2] for x in r.states], p, len(pr.obstacles))
+        separation = 2 * pr.robot_radius + pr.margin
+        for a in range(pr.robots):
+            for b in range(a + 1, pr.robots):
+                inequalities += [
+                    ca.sumsqr(xa[:2] - xb[:2]) - separation**2
+                    for xa, xb in zip(robots[a].states, robots[b].states, strict=True)
+                ]
+        # The shape error by the collocation quadrature: states at the points of each interval.
+        per_interval = s.degree + 1
+        for k in range(s.intervals):
+            for j in range(1, s.degree + 1):
+                at = [r.states[k * per_interval + j] for r in robots]
+                weight = pr.formation_weight * self.scheme.weights[j] * h
+                cost += weight * sum(_shape_error(keep, at, pr.d) for keep in pr.keep)
+        n_eq = sum(e.numel() for e in equalities)
+        self.lbg = np.concatenate([np.zeros(n_eq), np.zeros(len(inequalities))])
+        self.ubg = np.concatenate([np.zeros(n_eq), np.full(len(inequalities), np.inf)])
+        nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*equalities, *inequalities)}
+        ipopt: dict[str, Any] = {
+            "print_level": 5 if verbose else 0,
+            "sb": "yes",
+            "max_iter": MAX_ITERATIONS,
+        }
+        self.solver = ca.nlpsol("team", "ipopt", nlp, {"ipopt": ipopt, "print_time": verbose})
+
+    def _guess(self) -> NDArray[np.float64]:
+        pr, s = self.problem, self.structure
+        h = pr.duration / s.intervals
+        node_t = np.arange(s.intervals + 1, dtype=float) * h
+        point_t = (np.arange(s.intervals, dtype=float)[:, None] + self.scheme.tau[None, 1:]) * h
+        w = np.zeros(self.size)
+        for robot, layout in enumerate(self.layouts):
+            single = pr.single(robot)
+            w[layout.nodes], _ = initial_states(single, node_t, 3)
+            states, velocity = initial_states(single, point_t.ravel(), 3)
+            w[layout.points] = states.reshape(s.intervals, s.degree, 3)
+            w[layout.inputs] = velocity.reshape(s.intervals, s.degree, 2)
+        return w
+
+    def solve(self) -> TeamPlan:
+        """Solve; raises PlanError when Ipopt finds no plan."""
+        pr = self.problem
+        lbx, ubx = np.empty(self.size), np.empty(self.size)
+        for robot, layout in enumerate(self.layouts):
+            fill_bounds(lbx, ubx, layout, KINEMATIC, pr.single(robot))
+        params = [pr.duration, 0.0]
+        for o in pr.obstacles:
+            params += [*o.center, o.radius + pr.robot_radius + pr.margin]
+        start = time.perf_counter()
+        out = self.solver(x0=self._guess(), lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, p=params)
+        seconds = time.perf_counter() - start
+        stats = self.solver.stats()
+        if not stats["success"]:
+            raw = str(stats["return_status"])
+            raise PlanError(status_words(raw), "try more intervals or a longer duration")
+        w = np.asarray(out["x"]).ravel()
+        nodes = np.stack(
+            [
+                np.concatenate([w[lay.nodes][:-1, None], w[lay.points]], axis=1)
+                for lay in self.layouts
+            ]
+        )
+        inputs = np.stack([w[lay.inputs] for lay in self.layouts])
+        return TeamPlan(
+            tau=self.scheme.tau,
+            state_nodes=nodes,
+            input_nodes=inputs,
+            duration=pr.duration,
+            cost=float(out["f"]),
+            success=True,
+            status=status_words(str(stats["return_status"])),
+            iterations=int(stats["iter_count"]),
+            build_time_s=self.build_time_s,
+            solve_time_s=seconds,
+        )

@@ -1,0 +1,215 @@
+"""Optimal vs feedback: the centralized plan of all robots against planning the leader and
+letting the followers' laws hold the formation, on the same task, timed in one run.
+
+The task, for a V formation of R robots (every follower l–ψ on the leader): drive from the
+leader at (0, 0, 0) to the formation translated by 8 m in 20 s, past a disc at (4, 0.6) of
+radius 0.3. Feedback: the leader's plan (its margin the formation's half-width) and the rollout
+of all robots, l–ψ followers switching near the disc. Centralized: every robot in one NLP
+(``planner.team``), every pair at least 2 radius + margin apart, the shape in the cost."""
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
+
+from control.collision import check_collisions
+from control.formation import Follower, Formation, LPsiLaw
+from control.obstacles import Disc
+from control.rollout import Simulator, Trajectory
+from control.shape import shape_errors
+from control.switching import LAWS, Switching
+from planner import Mesh, Planner, PlanningProblem
+from planner.team import KeepBearing, TeamPlan, TeamPlanner, TeamProblem
+
+D, RADIUS, SPACING, BEARING = 0.3, 0.15, 1.0, 2.5
+DURATION, DT, SHIFT = 20.0, 0.01, 8.0
+OBSTACLE = Disc((4.0, 0.6), 0.3)
+V_MAX, W_MAX, SEPARATION_MARGIN = 1.5, 2.0, 0.05
+LEADER_MARGIN = 0.7
+SWITCHING = Switching(distance=0.3, hysteresis=0.2)
+
+
+def v_formation(robots: int, d: float = D) -> Formation:
+    """A V of l–ψ followers that all measure the leader R0: R1, R3, ... on its left arm and R2,
+    R4, ... on its right, ``SPACING`` apart along the arms. (Chained, each following the one
+    ahead, the arms amplify a disturbance towards their tips: past the disc the tips of a
+    12-robot V came into contact.)"""
+    followers = []
+    for i in range(1, robots):
+        side = 1 if i % 2 else -1
+        rank = (i + 1) // 2
+        followers.append(Follower(f"R{i}", LPsiLaw("R0", rank * SPACING, side * BEARING)))
+    return Formation("R0", tuple(followers), d)
+
+
+def at_shape(formation: Formation) -> np.ndarray:
+    """Start poses with every follower at its shape, heading the leader's."""
+    start = np.zeros((len(formation.names), 3))
+    for j in formation.order:
+        law = formation.followers[j].law
+        lead = start[formation.index(law.leaders[0])]
+        bearing = lead[2] + law.desired[1]
+        castor = lead[:2] + law.desired[0] * np.array([math.cos(bearing), math.sin(bearing)])
+        start[j + 1] = (castor[0] - formation.d * math.cos(lead[2]), castor[1], lead[2])
+    return start
+
+
+@dataclass(frozen=True)
+class Row:
+    """One team size: the centralized solve (``centralized_s``, its NLP build apart), its
+    status, minimum gap between robots (m) and largest shape error; the feedback pipeline's
+    time (leader plan and rollout; building the plan's NLP and compiling the rollout apart),
+    its minimum gap and final shape error; and the ratio of the two times."""
+
+    robots: int
+    centralized_s: float
+    centralized_build_s: float
+    centralized_status: str
+    centralized_iterations: int
+    centralized_min_gap_m: float
+    centralized_shape_error: float
+    feedback_s: float
+    feedback_plan_s: float
+    feedback_rollout_s: float
+    feedback_build_s: float
+    feedback_min_gap_m: float
+    feedback_final_shape_error: float
+    ratio: float
+
+
+def _feedback(formation: Formation, start: np.ndarray) -> tuple[float, float, float, Trajectory]:
+    leader = PlanningProblem(
+        start=(0.0, 0.0, 0.0),
+        goal=(SHIFT, 0.0, 0.0),
+        duration=DURATION,
+        obstacles=(OBSTACLE,),
+        robot_radius=RADIUS,
+        margin=LEADER_MARGIN,
+        v_max=V_MAX,
+        w_max=W_MAX,
+    )
+    t0 = time.perf_counter()
+    planner = Planner(leader)
+    simulator = Simulator(formation, "auto", (OBSTACLE,), SWITCHING)
+    build = time.perf_counter() - t0
+    plan = planner.solve(leader)
+    t0 = time.perf_counter()
+    trajectory = simulator.run(plan, start, DT, round(DURATION / DT))
+    rollout = time.perf_counter() - t0
+    return plan.solve_time_s, rollout, build, trajectory
+
+
+def _centralized(
+    formation: Formation, start: np.ndarray, intervals: int
+) -> tuple[TeamPlan, Trajectory]:
+    keep = tuple(
+        KeepBearing(formation.index(f.law.leaders[0]), j + 1, *f.law.desired)
+        for j, f in enumerate(formation.followers)
+    )
+    starts = tuple((float(x), float(y), float(th)) for x, y, th in start)
+    problem = TeamProblem(
+        starts=starts,
+        goals=tuple((x + SHIFT, y, th) for x, y, th in starts),
+        duration=DURATION,
+        keep=keep,
+        d=formation.d,
+        obstacles=(OBSTACLE,),
+        robot_radius=RADIUS,
+        margin=SEPARATION_MARGIN,
+        v_max=V_MAX,
+        w_max=W_MAX,
+        mesh=Mesh(intervals=intervals),
+    )
+    plan = TeamPlanner(problem).solve()
+    t = np.arange(round(DURATION / DT) + 1, dtype=float) * DT
+    robots = len(formation.names)
+    trajectory = Trajectory(
+        t=t,
+        pose=plan.pose_at(t),
+        control=plan.velocity_at(t),
+        sin_gap=np.full((len(t), robots), np.nan),
+        mode=np.full((len(t), robots), LAWS.index("l-psi")),
+        obstacle=np.full((len(t), robots), -1),
+        names=formation.names,
+    )
+    return plan, trajectory
+
+
+def compare(
+    team_sizes: list[int], intervals: int = 30, progress: Callable[[str], None] | None = None
+) -> list[Row]:
+    """One row per team size; raises planner.PlanError if a centralized solve fails and
+    RuntimeError if a plan it returns is not collision-free."""
+    report = progress or (lambda _: None)
+    rows = []
+    for robots in team_sizes:
+        formation = v_formation(robots)
+        start = at_shape(formation)
+        report(f"{robots} robots: feedback (leader plan + rollout)")
+        plan_s, rollout_s, build_s, feedback = _feedback(formation, start)
+        report(f"{robots} robots: centralized plan of every robot (may take a while)")
+        team, central = _centralized(formation, start, intervals)
+        checked = check_collisions(central, RADIUS, (OBSTACLE,))
+        if checked.contacts:
+            first = checked.contacts[0]
+            raise RuntimeError(f"the centralized plan collides: {first.a}, {first.b} at {first.t}")
+        fed = check_collisions(feedback, RADIUS, (OBSTACLE,))
+        shape = np.abs(shape_errors(formation, central)).max()
+        final = np.abs(shape_errors(formation, feedback)[-1]).max()
+        feedback_s = plan_s + rollout_s
+        rows.append(
+            Row(
+                robots=robots,
+                centralized_s=team.solve_time_s,
+                centralized_build_s=team.build_time_s,
+                centralized_status=team.status,
+                centralized_iterations=team.iterations,
+                centralized_min_gap_m=min(
+                    checked.robot_robot or np.inf, checked.robot_obstacle or np.inf
+                ),
+                centralized_shape_error=float(shape),
+                feedback_s=feedback_s,
+                feedback_plan_s=plan_s,
+                feedback_rollout_s=rollout_s,
+                feedback_build_s=build_s,
+                feedback_min_gap_m=min(fed.robot_robot or np.inf, fed.robot_obstacle or np.inf),
+                feedback_final_shape_error=float(final),
+                ratio=team.solve_time_s / feedback_s,
+            )
+        )
+        report(
+            f"{robots} robots: centralized {team.solve_time_s:.2f} s, feedback {feedback_s:.3f} s"
+        )
+    return rows
+
+
+def compare_figure(rows: list[Row], path: Path) -> None:
+    """Compute time against team size, log–log."""
+    robots = [r.robots for r in rows]
+    fig = Figure(figsize=(7, 5), layout="constrained")
+    ax = fig.subplots()
+    ax.loglog(robots, [r.centralized_s for r in rows], "o-", label="centralized: solve")
+    ax.loglog(robots, [r.centralized_build_s for r in rows], "o:", label="centralized: build NLP")
+    ax.loglog(robots, [r.feedback_s for r in rows], "s-", label="feedback: leader plan + rollout")
+    for r in rows:
+        ax.annotate(
+            f"{r.ratio:.0f}x",
+            (r.robots, r.centralized_s),
+            textcoords="offset points",
+            xytext=(0, 8),
+            ha="center",
+            fontsize=8,
+        )
+    ax.set_xlabel("robots")
+    ax.set_ylabel("compute time [s]")
+    ax.set_xticks(robots, [str(n) for n in robots])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title("Optimal vs feedback: planning every robot against the leader alone")
+    fig.savefig(path, dpi=130)

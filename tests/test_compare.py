@@ -1,0 +1,96 @@
+"""The centralized plan of all robots, and its comparison with leader plan + feedback."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from control import Disc
+from planner import Mesh
+from planner.team import KeepBearing, TeamPlanner, TeamProblem
+from scenarios.cli import main
+from scenarios.compare import at_shape, compare, v_formation
+
+
+def test_unobstructed_team_drives_straight():
+    """Side by side, no obstacle, the shape already held: each robot's optimum is its own
+    straight line (cost Σ L²/T), and the shape term stays zero."""
+    starts = ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0))
+    goals = tuple((x + 6.0, y, th) for x, y, th in starts)
+    keep = (KeepBearing(0, 1, math.hypot(0.2, 1.0), math.atan2(1.0, 0.2)),)
+    problem = TeamProblem(starts, goals, 5.0, keep, d=0.2, robot_radius=0.2, mesh=Mesh(10))
+    plan = TeamPlanner(problem).solve()
+    assert plan.status == "solve succeeded"
+    assert plan.cost == pytest.approx(3 * 36 / 5, rel=1e-7)
+    np.testing.assert_allclose(plan.velocity_at(np.linspace(0, 5, 11))[..., 0], 1.2, atol=1e-6)
+
+
+def test_team_keeps_apart_and_clear():
+    """Two robots swapping places past a disc: every pair apart and the disc cleared at every
+    node and collocation point."""
+    starts = ((0.0, 0.0, 0.0), (0.0, 0.8, 0.0))
+    goals = ((6.0, 0.8, 0.0), (6.0, 0.0, 0.0))
+    problem = TeamProblem(
+        starts,
+        goals,
+        8.0,
+        (),
+        d=0.2,
+        obstacles=(Disc((3.0, 2.0), 0.5),),
+        robot_radius=0.2,
+        margin=0.05,
+        v_max=2.0,
+        w_max=2.0,
+        mesh=Mesh(20),
+    )
+    planner = TeamPlanner(problem)
+    plan = planner.solve()
+    points = plan.state_nodes[..., :2]  # (R, N, d+1, 2)
+    gap = np.linalg.norm(points[0] - points[1], axis=-1)
+    assert gap.min() >= 0.45 - 1e-6
+    assert (np.linalg.norm(points - [3.0, 2.0], axis=-1) >= 0.75 - 1e-6).all()
+    assert planner.build_time_s > 0 and plan.solve_time_s > 0
+
+
+def test_compare_rows_are_measured_and_checked():
+    rows = compare([2, 3])
+    for row, robots in zip(rows, (2, 3), strict=True):
+        assert row.robots == robots
+        assert row.centralized_status == "solve succeeded"
+        assert row.centralized_min_gap_m >= 0 and row.feedback_min_gap_m >= 0
+        assert row.feedback_final_shape_error < 1e-2
+        assert row.ratio == pytest.approx(row.centralized_s / row.feedback_s)
+        assert row.feedback_s == pytest.approx(row.feedback_plan_s + row.feedback_rollout_s)
+
+
+def test_v_formation_starts_at_its_shape():
+    formation = v_formation(5)
+    start = at_shape(formation)
+    assert [f.law.leaders for f in formation.followers] == [("R0",)] * 4
+    castor = start[3, :2] + formation.d * np.array([1.0, 0.0])
+    np.testing.assert_allclose(castor, [2 * math.cos(2.5), 2 * math.sin(2.5)], atol=1e-12)
+
+
+def test_compare_command(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--robots", "2", "--json", "--out", str(out)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data == json.loads((out / "compare.json").read_text())
+    (row,) = data["rows"]
+    for key in (
+        "robots",
+        "centralized_s",
+        "centralized_build_s",
+        "centralized_status",
+        "feedback_s",
+        "ratio",
+    ):
+        assert key in row
+    assert (out / "compare.png").stat().st_size > 10_000
+
+
+def test_compare_rejects_bad_sizes(capsys):
+    with pytest.raises(SystemExit) as caught:
+        main(["compare", "--robots", "1,x"])
+    assert caught.value.code == 2
