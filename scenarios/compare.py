@@ -82,7 +82,7 @@ class Row:
     ratio: float
 
 
-def _feedback(formation: Formation, start: np.ndarray) -> tuple[float, float, float, Trajectory]:
+def feedback_run(formation: Formation, start: np.ndarray) -> tuple[float, float, float, Trajectory]:
     leader = PlanningProblem(
         start=(0.0, 0.0, 0.0),
         goal=(SHIFT, 0.0, 0.0),
@@ -104,7 +104,7 @@ def _feedback(formation: Formation, start: np.ndarray) -> tuple[float, float, fl
     return plan.solve_time_s, rollout, build, trajectory
 
 
-def _centralized(
+def centralized_run(
     formation: Formation, start: np.ndarray, intervals: int
 ) -> tuple[TeamPlan, Trajectory]:
     keep = tuple(
@@ -151,9 +151,9 @@ def compare(
         formation = v_formation(robots)
         start = at_shape(formation)
         report(f"{robots} robots: feedback (leader plan + rollout)")
-        plan_s, rollout_s, build_s, feedback = _feedback(formation, start)
+        plan_s, rollout_s, build_s, feedback = feedback_run(formation, start)
         report(f"{robots} robots: centralized plan of every robot (may take a while)")
-        team, central = _centralized(formation, start, intervals)
+        team, central = centralized_run(formation, start, intervals)
         checked = check_collisions(central, RADIUS, (OBSTACLE,))
         if checked.contacts:
             first = checked.contacts[0]
