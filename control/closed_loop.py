@@ -1,12 +1,18 @@
 """The symbolic closed loop of a formation's structure: every robot a unicycle, the followers'
-controls computed at every RK4 stage in topological order of the formation graph, each leader's
-velocity fed to its followers, l–ψ followers switching to l–l near obstacles.
+controls computed in topological order of the formation graph, each leader's velocity fed to
+its followers, l–ψ followers switching to l–l near obstacles, and (with ``safety``) followers
+holding behind a stopped leader and l–l followers falling back to l–ψ near their singularity.
 
-The structure (graph, laws, number of obstacles, whether followers switch) is symbolic; every
+Without ``sensing`` the controls are computed at every RK4 stage from the exact poses. With
+``sensing`` every follower is a sampled-data controller: it computes its control once per step
+from its (noisy, delayed) measurements and holds it over the step (``control.sensing``).
+
+The structure (graph, laws, number of obstacles, which options are on) is symbolic; every
 number (shapes, gains, d, limits, obstacle positions and sizes, thresholds, dt) is a runtime
 input, so one built closed loop serves every formation with the same structure."""
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -14,55 +20,110 @@ from numpy.typing import ArrayLike, NDArray
 
 from control.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
 from control.ll import ll_control, ll_obstacle_control
-from control.lpsi import lpsi_control
+from control.lpsi import lpsi_control, lpsi_shape
 from control.obstacles import Disc
+from control.safety import (
+    Safety,
+    fallback_shape,
+    hold_control,
+    singular_transition,
+    stop_transition,
+)
+from control.sensing import NOISE_PER_LEADER, SLOTS, Sensing, estimated_velocity, measured_leader
 from control.switching import Switching, transition
 from control.unicycle import unicycle_rhs
 
 NO_LIMIT = 1e300
 """Stands for an absent actuator limit (finite, so generated C needs no infinity)."""
 OPTIONS = {"cse": True}
+SHARED = 8
+"""Shared parameters before the obstacles: limits, switching and safety thresholds."""
+
+Pose = Callable[[int], ca.SX]
+Seen = Callable[[int, int, int], ca.SX]
+Heard = Callable[[int, int, int, ca.SX], ca.SX]
 
 
 def _column(items: list[ca.SX]) -> ca.SX:
     return ca.vertcat(*items) if items else ca.SX(0, 1)
 
 
+@dataclass
+class _Decisions:
+    """Per step, held over it: switching modes and held distances (S each), stop flags and
+    slow-leader timers (F each with safety) and singular fallback flags and sides (one per l–l
+    follower with safety)."""
+
+    modes: list[ca.SX]
+    holds: list[ca.SX]
+    stops: list[ca.SX]
+    timers: list[ca.SX]
+    singular: list[ca.SX]
+    sides: list[ca.SX]
+
+    def state(self) -> list[ca.SX]:
+        parts = (self.modes, self.holds, self.stops, self.timers, self.singular, self.sides)
+        return [x for part in parts for x in part]
+
+    def flags(self) -> ca.SX:
+        return _column([*self.modes, *self.stops, *self.singular])
+
+
 class ClosedLoop:
-    """The closed loop of a formation among ``obstacles``, with ``switching`` or without.
+    """The closed loop of a formation among ``obstacles``, with ``switching``, ``safety`` and
+    ``sensing`` or without.
 
     The rolled-out ``state`` stacks every robot's pose (3R), then for each switching follower
-    its mode (0: l–ψ, j + 1: l–l on obstacle j) and the leader distance it holds in l–l (2S).
-    Functions take, in this order: the state, the leader's velocity ``[v, ω]`` (2, or 6 for the
-    three RK4 stage times), the followers' ``desired`` shapes (2F), the ``params`` vector (see
-    :meth:`params`), and for a step its length ``h`` (s). They return the next state (steps
-    only), every robot's ``[v, ω]`` (2R), the l–l determinants sin(γ1 − γ2) (R, 0 for other
-    laws) and the switching followers' modes in effect (S)."""
+    its mode (0: l–ψ, j + 1: l–l on obstacle j) and the leader distance it holds in l–l (2S),
+    then with ``safety`` each follower's stop flag and slow-leader timer (2F) and each l–l
+    follower's fallback flag and side (2Q). :meth:`flag_layout` tells what the ``modes``
+    outputs are.
+
+    ``step`` and ``controls`` take, in this order: the state, the leader's velocity ``[v, ω]``
+    (2, or 6 for the three RK4 stage times), the followers' ``desired`` shapes (2F), the
+    ``params`` vector (see :meth:`params`), and for a step its length ``h`` (s). With
+    ``sensing``, ``step`` also takes after the state the measured poses (3R, ``delay`` steps
+    old), the poses ``window`` steps before those, every robot's measured velocity (2R, ``delay``
+    steps old), the noise of this and of the earlier measurement (8F each) and the time
+    ``span`` (s) between the two measurements (0: no earlier one). They return the
+    next state (steps only), every robot's ``[v, ω]`` (2R), the l–l determinants sin(γ1 − γ2)
+    (R, 0 for other laws) and the flags in effect."""
 
     def __init__(
         self,
         formation: Formation,
         obstacles: Sequence[Disc] = (),
         switching: Switching | None = None,
+        safety: Safety | None = None,
+        sensing: Sensing | None = None,
     ) -> None:
         self.formation = formation
         self.obstacles = tuple(obstacles)
         self.switching = switching
+        self.safety = safety
+        self.sensing = sensing
         self.robots = len(formation.names)
         self.followers = len(formation.followers)
         on = switching is not None and bool(self.obstacles)
         self.switchable = tuple(
             j for j, f in enumerate(formation.followers) if on and isinstance(f.law, LPsiLaw)
         )
-        self.n_state = 3 * self.robots + 2 * len(self.switchable)
+        guarded = safety is not None
+        self.stoppable = tuple(range(self.followers)) if guarded else ()
+        self.two_leader = tuple(
+            j for j, f in enumerate(formation.followers) if guarded and isinstance(f.law, LLaw)
+        )
+        s, p, q = len(self.switchable), len(self.stoppable), len(self.two_leader)
+        self.n_state = 3 * self.robots + 2 * (s + p + q)
+        self.n_noise = SLOTS * NOISE_PER_LEADER * self.followers
         self._param_slices = self._layout()
-        self._shared = 2 + 2 + 3 * len(self.obstacles)
-        self.n_params = self._shared + sum(stop - start for start, stop in self._param_slices)
+        self.n_params = SHARED + 3 * len(self.obstacles)
+        self.n_params += sum(stop - start for start, stop in self._param_slices)
         self.controls = self._controls_function()
-        self.step = self._step_function()
+        self.step = self._sampled_step_function() if sensing else self._step_function()
 
     def _layout(self) -> list[tuple[int, int]]:
-        slices, start = [], 4 + 3 * len(self.obstacles)
+        slices, start = [], SHARED + 3 * len(self.obstacles)
         for f in self.formation.followers:
             size = 6 if isinstance(f.law, LObstacleLaw) else 3
             slices.append((start, start + size))
@@ -70,15 +131,17 @@ class ClosedLoop:
         return slices
 
     def params(self) -> NDArray[np.float64]:
-        """``[v_max, w_max, distance, exit distance, (x, y, radius) per obstacle]``, then per
-        follower ``[d, α1, α2]`` (and ``[x, y, radius]`` of its obstacle for l-obstacle).
-        Switching's held clearance is the second desired value of l-obstacle mode."""
+        """``[v_max, w_max, distance, exit distance, stop speed, dwell, singular enter,
+        singular exit, (x, y, radius) per obstacle]``, then per follower
+        ``[d, α1, α2]`` (and ``[x, y, radius]`` of its obstacle for l-obstacle). Switching's
+        held clearance is the second desired value of l-obstacle mode."""
         fm, sw = self.formation, self.switching
         values = [
             NO_LIMIT if fm.v_max is None else fm.v_max,
             NO_LIMIT if fm.w_max is None else fm.w_max,
             0.0 if sw is None else sw.distance,
             0.0 if sw is None else sw.exit_distance,
+            *([0.0] * 4 if self.safety is None else self.safety.values()),
         ]
         for o in self.obstacles:
             values += [*o.center, o.radius]
@@ -94,94 +157,177 @@ class ClosedLoop:
         return np.array(shapes, dtype=float).reshape(-1, 2)
 
     def initial_state(self, poses: ArrayLike) -> NDArray[np.float64]:
-        """The state of ``poses`` (R, 3), every switching follower in l–ψ."""
+        """The state of ``poses`` (R, 3), every follower in its own law."""
         pose = np.asarray(poses, dtype=float).reshape(self.robots, 3)
         held = [self.formation.followers[j].law.desired[0] for j in self.switchable]
+        rest = np.zeros(self.n_state - 3 * self.robots - 2 * len(self.switchable))
         modes = np.zeros(len(self.switchable))
-        return np.concatenate([pose.ravel(), modes, np.asarray(held, dtype=float)])
+        return np.concatenate([pose.ravel(), modes, np.asarray(held, dtype=float), rest])
 
-    def split_state(self, state: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-        """``(pose (..., R, 3), modes (..., S))`` of states ``(..., n_state)``."""
-        lead = state.shape[:-1]
-        pose = state[..., : 3 * self.robots].reshape(*lead, self.robots, 3)
-        s = len(self.switchable)
-        return pose, state[..., 3 * self.robots : 3 * self.robots + s]
+    def split_state(self, state: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Poses ``(..., R, 3)`` of states ``(..., n_state)``."""
+        return state[..., : 3 * self.robots].reshape(*state.shape[:-1], self.robots, 3)
 
-    def _switch(
-        self, state: ca.SX, desired: ca.SX, params: ca.SX
-    ) -> tuple[list[ca.SX], list[ca.SX]]:
-        """The modes and held distances in effect this step."""
-        fm, r, s = self.formation, self.robots, len(self.switchable)
-        obstacles = [params[4 + 3 * i : 7 + 3 * i] for i in range(len(self.obstacles))]
-        modes, holds = [], []
-        for k, j in enumerate(self.switchable):
-            law = fm.followers[j].law
-            lead = fm.index(law.leaders[0])
-            d = params[self._param_slices[j][0]]
-            mode, hold = transition(
-                state[3 * r + k],
-                state[3 * r + s + k],
-                state[3 * (j + 1) : 3 * (j + 2)],
-                state[3 * lead : 3 * lead + 3],
-                desired[2 * j : 2 * j + 2],
-                d,
-                params[2:4],
-                obstacles,
-            )
-            modes.append(mode)
-            holds.append(hold)
-        return modes, holds
+    def flag_layout(self) -> tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
+        """Follower indices of the ``modes`` outputs, in order: switching modes, stop flags,
+        singular fallback flags."""
+        return self.switchable, self.stoppable, self.two_leader
 
-    def _control_exprs(
+    def _prior(self, state: ca.SX) -> _Decisions:
+        r = 3 * self.robots
+        s, p, q = len(self.switchable), len(self.stoppable), len(self.two_leader)
+        cut = np.cumsum([r, s, s, p, p, q, q])
+
+        def part(k: int) -> list[ca.SX]:
+            return [state[i] for i in range(int(cut[k]), int(cut[k + 1]))]
+
+        return _Decisions(part(0), part(1), part(2), part(3), part(4), part(5))
+
+    def _pass(
         self,
-        pose: ca.SX,
-        modes: list[ca.SX],
-        holds: list[ca.SX],
+        own: Pose,
+        seen: Seen,
+        heard: Heard,
+        prior: _Decisions,
+        decide: bool,
         lead: ca.SX,
         desired: ca.SX,
         params: ca.SX,
-    ) -> tuple[ca.SX, ca.SX]:
+        h: ca.SX,
+    ) -> tuple[ca.SX, ca.SX, _Decisions]:
+        """Every robot's saturated ``[v, ω]`` (2R), the l–l determinants (R) and the decisions
+        (made now when ``decide``, else ``prior``), followers in topological order. ``own(i)``
+        is the pose robot i steers by, ``seen(j, i, slot)`` leader i's pose as follower j sees
+        it and ``heard(j, i, slot, v)`` its velocity (``v`` the one it drives with); ``h`` the
+        step's length, for the timers."""
         fm = self.formation
-        poses = [pose[3 * i : 3 * i + 3] for i in range(self.robots)]
         velocity: dict[int, ca.SX] = {0: lead}
         sin_gap = [ca.SX(0.0) for _ in range(self.robots)]
+        made = _Decisions([], [], [], [], [], [])
         v_max, w_max = params[0], params[1]
+        obstacles = [
+            params[SHARED + 3 * i : SHARED + 3 * i + 3] for i in range(len(self.obstacles))
+        ]
         clearance = 0.0 if self.switching is None else self.switching.held_clearance
         for j in fm.order:
             f, me = fm.followers[j], j + 1
             start, stop = self._param_slices[j]
             gains = params[start : start + 3]
             wanted = desired[2 * j : 2 * j + 2]
-            law = f.law
+            pose, law = own(me), f.law
+            hold_distance: ca.SX = wanted[0]
             if isinstance(law, LPsiLaw):
                 lead_i = fm.index(law.leader)
-                u = lpsi_control(poses[me], poses[lead_i], velocity[lead_i], wanted, gains)
+                leader = seen(j, lead_i, 0)
+                heard_v = heard(j, lead_i, 0, velocity[lead_i])
+                u = lpsi_control(pose, leader, heard_v, wanted, gains)
                 if j in self.switchable:
                     k = self.switchable.index(j)
-                    for i in range(len(self.obstacles)):
-                        obstacle = params[4 + 3 * i : 7 + 3 * i]
-                        held = ca.vertcat(holds[k], clearance)
-                        u_obstacle, gap = ll_obstacle_control(
-                            poses[me], poses[lead_i], velocity[lead_i], obstacle, held, gains
+                    mode, held = prior.modes[k], prior.holds[k]
+                    if decide:
+                        mode, held = transition(
+                            mode, held, pose, leader, wanted, gains[0], params[2:4], obstacles
                         )
-                        u = ca.if_else(modes[k] == i + 1, u_obstacle, u)
-                        sin_gap[me] = ca.if_else(modes[k] == i + 1, gap, sin_gap[me])
+                    made.modes.append(mode)
+                    made.holds.append(held)
+                    for i, obstacle in enumerate(obstacles):
+                        u_obstacle, gap = ll_obstacle_control(
+                            pose, leader, heard_v, obstacle, ca.vertcat(held, clearance), gains
+                        )
+                        u = ca.if_else(mode == i + 1, u_obstacle, u)
+                        sin_gap[me] = ca.if_else(mode == i + 1, gap, sin_gap[me])
+                    hold_distance = ca.if_else(mode > 0, held, wanted[0])
+                speed = heard_v[0]
             elif isinstance(law, LLaw):
                 a, b = (fm.index(n) for n in law.leaders)
-                u, sin_gap[me] = ll_control(
-                    poses[me], poses[a], velocity[a], poses[b], velocity[b], wanted, gains
-                )
+                leader, other = seen(j, a, 0), seen(j, b, 1)
+                heard_v, heard_w = heard(j, a, 0, velocity[a]), heard(j, b, 1, velocity[b])
+                u, sin_gap[me] = ll_control(pose, leader, heard_v, other, heard_w, wanted, gains)
+                if j in self.two_leader:
+                    u = self._fallback(
+                        j,
+                        pose,
+                        (leader, other),
+                        (heard_v, heard_w),
+                        u,
+                        sin_gap[me],
+                        prior,
+                        decide,
+                        made,
+                        wanted,
+                        params,
+                        gains,
+                    )
+                speed = ca.fmin(heard_v[0], heard_w[0])
             else:
                 lead_i = fm.index(law.leader)
-                obstacle = params[start + 3 : stop]
+                leader = seen(j, lead_i, 0)
+                heard_v = heard(j, lead_i, 0, velocity[lead_i])
                 u, sin_gap[me] = ll_obstacle_control(
-                    poses[me], poses[lead_i], velocity[lead_i], obstacle, wanted, gains
+                    pose, leader, heard_v, params[start + 3 : stop], wanted, gains
                 )
+                speed = heard_v[0]
+            if j in self.stoppable:
+                k = self.stoppable.index(j)
+                held_stop, timer = prior.stops[k], prior.timers[k]
+                if decide:
+                    held_stop, timer = stop_transition(held_stop, timer, speed, params[4:6], h)
+                made.stops.append(held_stop)
+                made.timers.append(timer)
+                u = ca.if_else(held_stop > 0.5, hold_control(pose, leader, hold_distance, gains), u)
             velocity[me] = ca.vertcat(
                 ca.fmax(-v_max, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
             )
         controls = ca.vertcat(*(velocity[i] for i in range(self.robots)))
-        return controls, ca.vertcat(*sin_gap)
+        return controls, ca.vertcat(*sin_gap), self._ordered(made)
+
+    def _fallback(
+        self,
+        j: int,
+        pose: ca.SX,
+        leaders: tuple[ca.SX, ca.SX],
+        velocities: tuple[ca.SX, ca.SX],
+        u: ca.SX,
+        sin_gap: ca.SX,
+        prior: _Decisions,
+        decide: bool,
+        made: _Decisions,
+        wanted: ca.SX,
+        params: ca.SX,
+        gains: ca.SX,
+    ) -> ca.SX:
+        """The l–l control, or l–ψ on the nearer leader near the singular configuration."""
+        k = self.two_leader.index(j)
+        flag, side = prior.singular[k], prior.sides[k]
+        if decide:
+            l1, _, _ = lpsi_shape(pose, leaders[0], gains[0])
+            l2, _, _ = lpsi_shape(pose, leaders[1], gains[0])
+            flag, side = singular_transition(flag, side, sin_gap, l1, l2, params[6:8])
+        made.singular.append(flag)
+        made.sides.append(side)
+        shape = fallback_shape(leaders[0], leaders[1], wanted, flag, side, params[7])
+        second = flag > 1.5
+        near = ca.if_else(second, leaders[1], leaders[0])
+        near_velocity = ca.if_else(second, velocities[1], velocities[0])
+        u_fallback = lpsi_control(pose, near, near_velocity, shape, gains)
+        return ca.if_else(flag > 0.5, u_fallback, u)
+
+    def _ordered(self, made: _Decisions) -> _Decisions:
+        """Decisions made in topological order, put back in index order."""
+        fm = self.formation
+
+        def by_index(items: list[ca.SX], members: tuple[int, ...]) -> list[ca.SX]:
+            visited = [j for j in fm.order if j in members]
+            return [items[visited.index(j)] for j in members]
+
+        return _Decisions(
+            by_index(made.modes, self.switchable),
+            by_index(made.holds, self.switchable),
+            by_index(made.stops, self.stoppable),
+            by_index(made.timers, self.stoppable),
+            by_index(made.singular, self.two_leader),
+            by_index(made.sides, self.two_leader),
+        )
 
     def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX]:
         return (
@@ -198,16 +344,23 @@ class ClosedLoop:
             )
         )
 
+    def _exact(self, pose: ca.SX) -> tuple[Pose, Seen, Heard]:
+        def own(i: int) -> ca.SX:
+            return pose[3 * i : 3 * i + 3]
+
+        return own, lambda j, i, slot: own(i), lambda j, i, slot, v: v
+
     def _controls_function(self) -> ca.Function:
         state, desired, params = self._symbols()
         lead = ca.SX.sym("leader_velocity", 2)
-        modes, holds = self._switch(state, desired, params)
-        pose = state[: 3 * self.robots]
-        controls, sin_gap = self._control_exprs(pose, modes, holds, lead, desired, params)
+        own, seen, heard = self._exact(state[: 3 * self.robots])
+        controls, sin_gap, made = self._pass(
+            own, seen, heard, self._prior(state), True, lead, desired, params, ca.SX(0.0)
+        )
         return ca.Function(
             "formation_controls",
             [state, lead, desired, params],
-            [controls, sin_gap, _column(modes)],
+            [controls, sin_gap, made.flags()],
             ["state", "leader_velocity", "desired", "params"],
             ["velocity", "sin_gap", "modes"],
             OPTIONS,
@@ -217,23 +370,92 @@ class ClosedLoop:
         state, desired, params = self._symbols()
         lead = ca.SX.sym("leader_velocity", 6)
         h = ca.SX.sym("h")
-        modes, holds = self._switch(state, desired, params)
         pose = state[: 3 * self.robots]
         stage_lead = [lead[0:2], lead[2:4], lead[2:4], lead[4:6]]
         stage_offset = [0.0, 0.5, 0.5, 1.0]
-        first, first_gap = self._control_exprs(pose, modes, holds, stage_lead[0], desired, params)
+        first, first_gap, made = self._pass(
+            *self._exact(pose), self._prior(state), True, stage_lead[0], desired, params, h
+        )
         slopes = [self._rhs(pose, first)]
         for k in range(1, 4):
             x = pose + stage_offset[k] * h * slopes[-1]
-            controls, _ = self._control_exprs(x, modes, holds, stage_lead[k], desired, params)
+            controls, _, _ = self._pass(
+                *self._exact(x), made, False, stage_lead[k], desired, params, h
+            )
             slopes.append(self._rhs(x, controls))
         k1, k2, k3, k4 = slopes
-        nxt = ca.vertcat(pose + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), *modes, *holds)
+        nxt = ca.vertcat(pose + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), *made.state())
         return ca.Function(
             "formation_step",
             [state, lead, desired, params, h],
-            [nxt, first, first_gap, _column(modes)],
+            [nxt, first, first_gap, made.flags()],
             ["state", "leader_velocity", "desired", "params", "h"],
+            ["next_state", "velocity", "sin_gap", "modes"],
+            OPTIONS,
+        )
+
+    def _sampled_step_function(self) -> ca.Function:
+        assert self.sensing is not None
+        sensing, r = self.sensing, self.robots
+        state, desired, params = self._symbols()
+        measured = ca.SX.sym("measured", 3 * r)
+        earlier = ca.SX.sym("earlier", 3 * r)
+        measured_velocity = ca.SX.sym("measured_velocity", 2 * r)
+        noise = ca.SX.sym("noise", self.n_noise)
+        earlier_noise = ca.SX.sym("earlier_noise", self.n_noise)
+        span = ca.SX.sym("span")
+        lead = ca.SX.sym("leader_velocity", 6)
+        h = ca.SX.sym("h")
+        block = SLOTS * NOISE_PER_LEADER
+
+        def sample(source: ca.SX, i: int) -> ca.SX:
+            return source[3 * i : 3 * i + 3]
+
+        def slot_noise(source: ca.SX, j: int, slot: int) -> ca.SX:
+            start = block * j + NOISE_PER_LEADER * slot
+            return source[start : start + NOISE_PER_LEADER]
+
+        def own(i: int) -> ca.SX:
+            return sample(measured, i)
+
+        def seen(j: int, i: int, slot: int) -> ca.SX:
+            d = params[self._param_slices[j][0]]
+            return measured_leader(own(j + 1), own(i), slot_noise(noise, j, slot), d)
+
+        def heard(j: int, i: int, slot: int, driven: ca.SX) -> ca.SX:
+            if sensing.estimate_velocity:
+                d = params[self._param_slices[j][0]]
+                before = measured_leader(
+                    sample(earlier, j + 1),
+                    sample(earlier, i),
+                    slot_noise(earlier_noise, j, slot),
+                    d,
+                )
+                return estimated_velocity(seen(j, i, slot), before, span)
+            broadcast = measured_velocity[2 * i : 2 * i + 2] if sensing.delay > 0 else driven
+            return broadcast + slot_noise(noise, j, slot)[2:4]
+
+        held, gaps, made = self._pass(
+            own, seen, heard, self._prior(state), True, lead[0:2], desired, params, h
+        )
+        pose = state[: 3 * r]
+        stage_lead = [lead[0:2], lead[2:4], lead[2:4], lead[4:6]]
+        stage_offset = [0.0, 0.5, 0.5, 1.0]
+        slopes: list[ca.SX] = []
+        for k in range(4):
+            x = pose + stage_offset[k] * h * slopes[-1] if slopes else pose
+            controls = ca.vertcat(stage_lead[k], held[2:])
+            slopes.append(self._rhs(x, controls))
+        k1, k2, k3, k4 = slopes
+        nxt = ca.vertcat(pose + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), *made.state())
+        inputs = [state, measured, earlier, measured_velocity, noise, earlier_noise, span]
+        names = ["state", "measured", "earlier", "measured_velocity", "noise", "earlier_noise"]
+        names.append("span")
+        return ca.Function(
+            "formation_step",
+            [*inputs, lead, desired, params, h],
+            [nxt, held, gaps, made.flags()],
+            [*names, "leader_velocity", "desired", "params", "h"],
             ["next_state", "velocity", "sin_gap", "modes"],
             OPTIONS,
         )
@@ -241,5 +463,7 @@ class ClosedLoop:
     def rollout_function(self, steps: int) -> ca.Function:
         """``(state0, leader_velocity (6, steps), desired (2F, steps), params, h) -> (states
         (n_state, steps) after each step, velocity, sin_gap and modes at the start of each
-        step)``, one CasADi call (the virtual machine's rollout)."""
+        step)``, one CasADi call (the virtual machine's rollout, without sensing)."""
+        if self.sensing is not None:
+            raise ValueError("a sampled closed loop is rolled out step by step")
         return self.step.mapaccum("formation_rollout", steps)

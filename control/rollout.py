@@ -14,6 +14,8 @@ from control.crollout import CompiledRollout
 from control.formation import Formation
 from control.leader import LeaderMotion
 from control.obstacles import Disc
+from control.safety import Safety
+from control.sensing import Sensing
 from control.switching import LAWS, Switching
 
 Backend = Literal["auto", "c", "casadi"]
@@ -24,7 +26,7 @@ class Trajectory:
     """A rollout sampled at ``t`` (T,): ``pose`` (T, R, 3) as [x, y, θ], ``control`` (T, R, 2)
     as [v, ω], ``sin_gap`` (T, R) the l–l determinant sin(γ1 − γ2) (NaN where no l–l law
     runs), ``mode`` (T, R) the law each robot runs (an index into ``control.switching.LAWS``:
-    leader, l-psi, l-l, l-obstacle), ``obstacle`` (T, R) the scenario obstacle a switched
+    leader, l-psi, l-l, l-obstacle, hold), ``obstacle`` (T, R) the scenario obstacle a switched
     follower's l–l law uses (−1 otherwise), robots ``names`` (R,) with the leader first."""
 
     t: NDArray[np.float64]
@@ -40,7 +42,8 @@ class Simulator:
     """Rolls out one formation structure, by generated C (``backend="c"``), by CasADi's virtual
     machine (``"casadi"``), or by C where a compiler works and the VM otherwise (``"auto"``).
     ``backend`` tells which runs; ``compile_time_s`` what building the C took (0 on a cache
-    hit); ``fallback`` why ``auto`` fell back to the VM (None otherwise)."""
+    hit); ``fallback`` why ``auto`` fell back to the VM (None otherwise). ``switching``,
+    ``safety`` and ``sensing`` as in :class:`control.closed_loop.ClosedLoop`."""
 
     def __init__(
         self,
@@ -48,14 +51,17 @@ class Simulator:
         backend: Backend = "auto",
         obstacles: Sequence[Disc] = (),
         switching: Switching | None = None,
+        safety: Safety | None = None,
+        sensing: Sensing | None = None,
     ) -> None:
-        self.loop = ClosedLoop(formation, obstacles, switching)
+        self.loop = ClosedLoop(formation, obstacles, switching, safety, sensing)
         self.compiled: CompiledRollout | None = None
         self.fallback: str | None = None
         self.compile_time_s = 0.0
         if backend != "casadi":
+            controls = None if sensing is not None else self.loop.controls
             try:
-                self.compiled = CompiledRollout(self.loop.step, self.loop.controls)
+                self.compiled = CompiledRollout(self.loop.step, controls)
                 self.compile_time_s = self.compiled.build.compile_time_s
             except CompilerError as e:
                 if backend == "c":
@@ -79,11 +85,19 @@ class Simulator:
         lead = motion.stage_controls(dt, steps)
         wanted = loop.desired() if desired is None else np.asarray(desired, dtype=float)
         params = loop.params()
+        sampling = None
+        if loop.sensing is not None:
+            noise = loop.sensing.noise(steps + 1, loop.followers).reshape(steps + 1, -1)
+            prior = np.tile(lead[0, 0], loop.robots)
+            sampling = (noise, loop.sensing.delay, loop.sensing.window, prior)
         if self.compiled is not None:
-            state, control, sin_gap, modes = self.compiled.run(state0, lead, wanted, params, dt)
+            outputs = self.compiled.run(state0, lead, wanted, params, dt, sampling)
+        elif sampling is not None:
+            outputs = self._vm_sampled(state0, lead, wanted, params, dt, sampling)
         else:
-            state, control, sin_gap, modes = self._vm(state0, lead, wanted, params, dt, steps)
-        pose, _ = loop.split_state(state)
+            outputs = self._vm(state0, lead, wanted, params, dt, steps)
+        state, control, sin_gap, modes = outputs
+        pose = loop.split_state(state)
         mode, obstacle = self._laws(modes)
         sin_gap = np.where(mode >= LAWS.index("l-l"), sin_gap, np.nan)
         return Trajectory(
@@ -104,10 +118,18 @@ class Simulator:
         samples = modes.shape[0]
         mode = np.tile(np.array(static, dtype=np.int64), (samples, 1))
         obstacle = np.full((samples, loop.robots), -1, dtype=np.int64)
-        for k, j in enumerate(loop.switchable):
+        switchable, stoppable, two_leader = loop.flag_layout()
+        for k, j in enumerate(switchable):
             switched = modes[:, k] > 0.5
             mode[switched, j + 1] = LAWS.index("l-obstacle")
             obstacle[:, j + 1] = np.where(switched, np.rint(modes[:, k]).astype(np.int64) - 1, -1)
+        first = len(switchable) + len(stoppable)
+        for k, j in enumerate(two_leader):
+            mode[modes[:, first + k] > 0.5, j + 1] = LAWS.index("l-psi")
+        for k, j in enumerate(stoppable):
+            held = modes[:, len(switchable) + k] > 0.5
+            mode[held, j + 1] = LAWS.index("hold")
+            obstacle[held, j + 1] = -1
         return mode, obstacle
 
     def _vm(
@@ -132,6 +154,48 @@ class Simulator:
         ]
         return (state, *rest)
 
+    def _vm_sampled(
+        self,
+        state0: NDArray[np.float64],
+        lead: NDArray[np.float64],
+        wanted: NDArray[np.float64],
+        params: NDArray[np.float64],
+        dt: float,
+        sampling: tuple[NDArray[np.float64], int, int, NDArray[np.float64]],
+    ) -> tuple[NDArray[np.float64], ...]:
+        """The sampled rollout step by step on the VM, as ``sampled_driver.c`` does it."""
+        loop, steps = self.loop, lead.shape[0]
+        noise, delay, window, prior = sampling
+        wanted = np.broadcast_to(wanted, (steps, loop.followers, 2)).reshape(steps, -1)
+        stages = lead.reshape(steps, 6)
+        last = np.tile(lead[-1, 2], 3)
+        step = loop.step
+        state = np.empty((steps + 1, loop.n_state))
+        outputs = [np.empty((steps + 1, int(step.numel_out(i)))) for i in (1, 2, 3)]
+        state[0] = state0
+        for k in range(steps + 1):
+            m = max(k - delay, 0)
+            e = max(m - window, 0)
+            heard = outputs[0][m] if delay > 0 and k - delay >= 0 else prior
+            result = step(
+                state[k],
+                state[m, : 3 * loop.robots],
+                state[e, : 3 * loop.robots],
+                heard,
+                noise[k],
+                noise[max(k - window, 0)],
+                (m - e) * dt,
+                stages[k] if k < steps else last,
+                wanted[min(k, steps - 1)],
+                params,
+                dt,
+            )
+            if k < steps:
+                state[k + 1] = np.asarray(result[0]).ravel()
+            for out, value in zip(outputs, result[1:], strict=True):
+                out[k] = np.asarray(value).ravel()
+        return (state, *outputs)
+
 
 def simulate(
     formation: Formation,
@@ -143,8 +207,10 @@ def simulate(
     backend: Backend = "auto",
     obstacles: Sequence[Disc] = (),
     switching: Switching | None = None,
+    safety: Safety | None = None,
+    sensing: Sensing | None = None,
 ) -> Trajectory:
     """One rollout of ``formation`` (see :meth:`Simulator.run`); build a :class:`Simulator`
     to roll the same structure out many times."""
-    simulator = Simulator(formation, backend, obstacles, switching)
+    simulator = Simulator(formation, backend, obstacles, switching, safety, sensing)
     return simulator.run(motion, initial, dt, steps, desired)

@@ -113,6 +113,7 @@ class Summary:
     contacts: list[ContactEvent] = field(default_factory=list)
     switches: list[Switch] = field(default_factory=list)
     singularities: list[Singularity] = field(default_factory=list)
+    saturated_s: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -194,6 +195,21 @@ def switches(trajectory: Trajectory) -> list[Switch]:
     return sorted(events, key=lambda e: (e.t, e.robot))
 
 
+def saturated_time(
+    trajectory: Trajectory, v_max: float | None, w_max: float | None
+) -> dict[str, float]:
+    """Per robot, the time (s) its ``v`` or ``ω`` sat at its limit (within 1e-9), each step
+    counted by the control held at its start."""
+    control = trajectory.control[:-1]
+    at_limit = np.zeros(control.shape[:2], dtype=bool)
+    for k, limit in enumerate((v_max, w_max)):
+        if limit is not None:
+            at_limit |= np.abs(control[..., k]) >= limit * (1 - 1e-9)
+    steps = np.diff(trajectory.t)
+    seconds = (at_limit * steps[:, None]).sum(axis=0)
+    return {name: float(s) for name, s in zip(trajectory.names, seconds, strict=True)}
+
+
 def run(
     scenario: Scenario,
     progress: Callable[[str], None] | None = None,
@@ -212,7 +228,14 @@ def run(
     else:
         raise ScenarioError(scenario.source, "leader", "no motion given or planned")
     formation = scenario.formation
-    simulator = Simulator(formation, backend, scenario.obstacles, scenario.switching)
+    simulator = Simulator(
+        formation,
+        backend,
+        scenario.obstacles,
+        scenario.switching,
+        scenario.safety,
+        scenario.sensing,
+    )
     if simulator.fallback is not None:
         report(f"warning: {simulator.fallback}; rolling out on CasADi's virtual machine")
     elif simulator.compile_time_s > 0:
@@ -241,6 +264,7 @@ def run(
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
         switches=switches(trajectory),
         singularities=_singularities(trajectory),
+        saturated_s=saturated_time(trajectory, formation.v_max, formation.w_max),
     )
     plan = None if planned is None else planned.result
     return RunResult(scenario, trajectory, error, summary, plan)

@@ -11,6 +11,8 @@ from control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
 from control.graph import FormationError
 from control.leader import SegmentMotion
 from control.obstacles import Disc
+from control.safety import Safety
+from control.sensing import Sensing
 from control.shape_change import ShapeChange
 from control.switching import Switching
 from planner.problem import Cost, Mesh, PlanningProblem, Points
@@ -28,8 +30,21 @@ TOP_KEYS = (
     "planner",
     "obstacles",
     "switching",
+    "safety",
+    "sensing",
     "followers",
     "changes",
+)
+SAFETY_KEYS = ("enabled", "stop_speed", "dwell", "singular_enter", "singular_exit")
+SENSING_KEYS = (
+    "noise_l",
+    "noise_psi",
+    "noise_v",
+    "noise_w",
+    "delay",
+    "estimate_velocity",
+    "window",
+    "seed",
 )
 SWITCHING_KEYS = ("distance", "hysteresis", "clearance")
 CHANGE_KEYS = ("robot", "at", "over", "l", "psi")
@@ -57,7 +72,8 @@ class Robot:
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario. ``start`` holds every robot's initial pose, leader first. The
-    leader's motion is given (``motion``) or planned (``planning``): exactly one is set."""
+    leader's motion is given (``motion``) or planned (``planning``): exactly one is set.
+    ``safety`` is on unless the file turns it off; ``sensing`` is None for exact sensing."""
 
     name: str
     duration: float
@@ -68,6 +84,8 @@ class Scenario:
     planning: PlanningProblem | None
     obstacles: tuple[Disc, ...]
     switching: Switching | None
+    safety: Safety | None
+    sensing: Sensing | None
     changes: tuple[ShapeChange, ...]
     start: tuple[Pose, ...]
     source: str
@@ -188,6 +206,50 @@ def _switching(table: TableReader) -> Switching:
     return Switching(distance, hysteresis, clearance)
 
 
+def _safety(table: TableReader) -> Safety | None:
+    table.check_keys(SAFETY_KEYS)
+    if not table.boolean("enabled", True):
+        return None
+    default = Safety()
+    stop_speed = table.number("stop_speed", default.stop_speed, positive=True)
+    dwell = table.number("dwell", default.dwell)
+    if dwell < 0:
+        raise table.error("dwell", f"must not be negative (got {dwell:g})")
+    enter = table.number("singular_enter", default.singular_enter, positive=True)
+    leave = table.number("singular_exit", default.singular_exit, positive=True)
+    if not leave < 1:
+        raise table.error("singular_exit", f"must be below 1 (got {leave:g})")
+    if not enter < leave:
+        raise table.error(
+            "singular_enter", f"must be below singular_exit = {leave:g} (got {enter:g})"
+        )
+    return Safety(stop_speed, dwell, enter, leave)
+
+
+def _sensing(table: TableReader, steps: int) -> Sensing:
+    table.check_keys(SENSING_KEYS)
+    noise = []
+    for name in SENSING_KEYS[:4]:
+        value = table.number(name, 0.0)
+        if value < 0:
+            raise table.error(name, f"must not be negative (got {value:g})")
+        noise.append(value)
+    delay = table.integer("delay", 0, 0)
+    if delay >= steps:
+        raise table.error("delay", f"must be fewer than the {steps} steps (got {delay})")
+    seed = table.integer("seed", 0, 0)
+    return Sensing(
+        noise_l=noise[0],
+        noise_psi=noise[1],
+        noise_v=noise[2],
+        noise_w=noise[3],
+        delay=delay,
+        estimate_velocity=table.boolean("estimate_velocity", False),
+        window=table.integer("window", 10, 1),
+        seed=seed,
+    )
+
+
 def _change(table: TableReader, formation: Formation, d: float, duration: float) -> ShapeChange:
     table.check_keys(CHANGE_KEYS)
     robot = table.string("robot")
@@ -282,6 +344,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         raise tables[index].error(key, e.message) from None
 
     switching = _switching(top.table("switching")) if top.has("switching") else None
+    safety = _safety(top.table("safety", required=False))
+    sensing = _sensing(top.table("sensing"), steps) if top.has("sensing") else None
     changes = tuple(_change(t, formation, robot.d, duration) for t in top.tables("changes"))
 
     starts: dict[str, Pose] = {leader_name: leader_start}
@@ -300,6 +364,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         planning=planning,
         obstacles=obstacles,
         switching=switching,
+        safety=safety,
+        sensing=sensing,
         changes=changes,
         start=tuple(starts[n] for n in formation.names),
         source=source,

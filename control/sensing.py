@@ -1,0 +1,74 @@
+"""Imperfect sensing: each follower, as a sampled-data controller, measures its leaders at the
+start of every step and holds its control over the step.
+
+A measurement of a leader is the distance ``l`` and bearing ``ψ`` of the follower's castor from
+the leader and the leader's heading relative to the follower's; ``noise_l`` (m) and
+``noise_psi`` (rad) add Gaussian noise to ``l`` and ``ψ``. The leader's velocity is broadcast,
+with Gaussian noise ``noise_v`` (m/s) and ``noise_w`` (rad/s), or, with ``estimate_velocity``,
+estimated by the follower from its own measurements ``window`` steps apart. Everything the
+follower measures is ``delay`` steps old. The same ``seed`` gives the same noise, bit for bit."""
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from control.lpsi import lpsi_shape
+from control.unicycle import castor, wrap_angle
+
+NOISE_PER_LEADER = 4
+"""Noise samples per follower and leader slot and step: ``[l, ψ, v, ω]``."""
+SLOTS = 2
+"""Leader slots per follower (l–l has two; l–ψ uses the first)."""
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """Standard deviations of the measurement noise, the delay and the velocity estimate's
+    window (in steps, at least 1), and the noise seed."""
+
+    noise_l: float = 0.0
+    noise_psi: float = 0.0
+    noise_v: float = 0.0
+    noise_w: float = 0.0
+    delay: int = 0
+    estimate_velocity: bool = False
+    window: int = 10
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("noise_l", "noise_psi", "noise_v", "noise_w"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must not be negative (got {getattr(self, name)})")
+        if self.delay < 0:
+            raise ValueError(f"delay must not be negative (got {self.delay})")
+        if self.window < 1:
+            raise ValueError(f"window must be at least 1 (got {self.window})")
+
+    def noise(self, steps: int, followers: int) -> NDArray[np.float64]:
+        """``(steps, followers, SLOTS, 4)`` noise samples ``[l, ψ, v, ω]``, seeded."""
+        scale = np.array([self.noise_l, self.noise_psi, self.noise_v, self.noise_w])
+        rng = np.random.default_rng(self.seed)
+        draws = rng.standard_normal((steps, followers, SLOTS, NOISE_PER_LEADER))
+        return np.asarray(draws * scale, dtype=float)
+
+
+def measured_leader(follower: ca.SX, leader: ca.SX, noise: ca.SX, d: ca.SX) -> ca.SX:
+    """The leader's pose as the follower places it from its noisy ``l`` and ``ψ``: the
+    leader's heading exact, its position put back from the follower's castor."""
+    length, psi, _ = lpsi_shape(follower, leader, d)
+    length, psi = length + noise[0], psi + noise[1]
+    bearing = leader[2] + psi
+    c = castor(follower, d)
+    return ca.vertcat(c[0] - length * ca.cos(bearing), c[1] - length * ca.sin(bearing), leader[2])
+
+
+def estimated_velocity(now: ca.SX, before: ca.SX, span: ca.SX) -> ca.SX:
+    """``[v, ω]`` of a leader from two measured poses ``span`` seconds apart (0 without
+    an earlier pose: ``span = 0``)."""
+    dx, dy = now[0] - before[0], now[1] - before[1]
+    heading = wrap_angle(now[2] - before[2])
+    mid = before[2] + heading / 2
+    rate = ca.if_else(span > 0, 1 / ca.fmax(span, 1e-300), 0)
+    return ca.vertcat((dx * ca.cos(mid) + dy * ca.sin(mid)) * rate, heading * rate)
