@@ -299,13 +299,15 @@ class ClosedLoop:
         """The l–l control, or l–ψ on the nearer leader near the singular configuration."""
         k = self.two_leader.index(j)
         flag, side = prior.singular[k], prior.sides[k]
+        exit_threshold = params[7]
         if decide:
             l1, _, _ = lpsi_shape(pose, leaders[0], gains[0])
             l2, _, _ = lpsi_shape(pose, leaders[1], gains[0])
-            flag, side = singular_transition(flag, side, sin_gap, l1, l2, params[6:8])
+            _, place_sin = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
+            flag, side = singular_transition(flag, side, sin_gap, place_sin, (l1, l2), params[6:8])
         made.singular.append(flag)
         made.sides.append(side)
-        shape = fallback_shape(leaders[0], leaders[1], wanted, flag, side, params[7])
+        shape, _ = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
         second = flag > 1.5
         near = ca.if_else(second, leaders[1], leaders[0])
         near_velocity = ca.if_else(second, velocities[1], velocities[0])

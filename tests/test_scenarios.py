@@ -262,6 +262,31 @@ BAD = [
         "followers[1].gains",
         "positive",
     ),
+    ("negative noise", GOOD + "\n[sensing]\nnoise_l = -0.1\n", "sensing.noise_l", "negative"),
+    ("fractional delay", GOOD + "\n[sensing]\ndelay = 1.5\n", "sensing.delay", "integer"),
+    ("delay too long", GOOD + "\n[sensing]\ndelay = 100000\n", "sensing.delay", "fewer than"),
+    ("zero window", GOOD + "\n[sensing]\nwindow = 0\n", "sensing.window", "integer >= 1"),
+    ("sensing key", GOOD + "\n[sensing]\nbias = 1\n", "sensing.bias", "unknown key"),
+    (
+        "estimate not bool",
+        GOOD + "\n[sensing]\nestimate_velocity = 1\n",
+        "sensing.estimate_velocity",
+        "true or false",
+    ),
+    ("stop speed", GOOD + "\n[safety]\nstop_speed = 0\n", "safety.stop_speed", "positive"),
+    (
+        "singular order",
+        GOOD + "\n[safety]\nsingular_enter = 0.3\nsingular_exit = 0.2\n",
+        "safety.singular_enter",
+        "below singular_exit",
+    ),
+    (
+        "singular exit",
+        GOOD + "\n[safety]\nsingular_exit = 1.5\n",
+        "safety.singular_exit",
+        "below 1",
+    ),
+    ("negative dwell", GOOD + "\n[safety]\ndwell = -1\n", "safety.dwell", "negative"),
 ]
 
 
@@ -326,6 +351,7 @@ def test_run_writes_summary_and_trajectory(tmp_path, capsys):
     assert summary["collisions"] == 0
     assert summary["min_clearance"]["robot_obstacle"] > 0
     assert summary["final_shape_error"] < 1e-2
+    assert summary["saturated_s"] == {"A": 0.0, "B": 0.0, "C": 0.0, "D": 0.0}  # no limits
     with np.load(out / "trajectory.npz", allow_pickle=False) as data:
         assert data["t"].shape == (201,)
         assert data["pose"].shape == (201, 4, 3)
@@ -428,3 +454,16 @@ def test_no_plan_is_exit_3_with_a_hint(tmp_path, capsys, text, words):
     err = [line for line in capsys.readouterr().err.splitlines() if "no plan" in line]
     assert len(err) == 1 and words in err[0] and "hint: " in err[0]
     assert not out.exists()
+
+
+def test_safety_and_sensing_keys_are_read():
+    scenario = loads_scenario(GOOD)
+    assert scenario.safety is not None and scenario.sensing is None
+    off = loads_scenario(GOOD + "\n[safety]\nenabled = false\n")
+    assert off.safety is None
+    sensed = loads_scenario(
+        GOOD + "\n[sensing]\nnoise_l = 0.01\ndelay = 2\nestimate_velocity = true\nseed = 5\n"
+    )
+    assert sensed.sensing is not None
+    assert (sensed.sensing.noise_l, sensed.sensing.delay, sensed.sensing.seed) == (0.01, 2, 5)
+    assert sensed.sensing.estimate_velocity

@@ -1,0 +1,178 @@
+"""Property-based tests: the l–ψ shape errors decay at the gain rates for random shapes, gains
+and initial errors, and random or mutated scenario files are accepted or refused in one line."""
+
+import math
+import tomllib
+from importlib import resources
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from control import ClosedLoop, Follower, Formation, LPsiLaw
+from control.lpsi import lpsi_shape
+from control.unicycle import wrap_angle_np
+from scenarios import builtin_names, loads_scenario
+from scenarios.errors import ScenarioError
+
+FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _loop_step() -> tuple[ClosedLoop, object]:
+    formation = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.5)),), 0.2)
+    loop = ClosedLoop(formation)
+    return loop, loop.rollout_function(200)
+
+
+LOOP, ROLLOUT = _loop_step()
+
+
+@FAST
+@given(
+    l_d=st.floats(0.5, 2.0),
+    psi_d=st.floats(0.6, 2.9) | st.floats(-2.9, -0.6),
+    alpha1=st.floats(0.5, 3.0),
+    alpha2=st.floats(0.5, 3.0),
+    e_l=st.floats(-0.2, 0.2),
+    e_psi=st.floats(-0.3, 0.3),
+    heading=st.floats(-0.4, 0.4),
+    v=st.floats(0.2, 1.0),
+    w=st.floats(-0.3, 0.3),
+)
+def test_lpsi_errors_decay_at_the_gain_rates(l_d, psi_d, alpha1, alpha2, e_l, e_psi, heading, v, w):
+    # Eq. (3) makes l' = α1 (l_d − l) and ψ' = α2 (ψ_d − ψ) exactly, whatever the leader does,
+    # while the law is defined (no actuator limits): e(t) = e(0) exp(−α t).
+    d = 0.2
+    l0, psi0 = l_d - e_l, psi_d - e_psi
+    lead = np.zeros(3)
+    bearing = psi0
+    castor = l0 * np.array([math.cos(bearing), math.sin(bearing)])
+    follower = np.array(
+        [castor[0] - d * math.cos(heading), castor[1] - d * math.sin(heading), heading]
+    )
+    state0 = np.concatenate([lead, follower])
+    params = LOOP.params()
+    params[-3:] = (d, alpha1, alpha2)
+    dt, steps = 0.005, 200
+    leader_velocity = np.tile([v, w], (3 * steps, 1)).reshape(steps, 6).T
+    states, *_ = ROLLOUT(state0, leader_velocity, np.tile([l_d, psi_d], (steps, 1)).T, params, dt)
+    final = np.asarray(states)[:, -1]
+    l, psi, _ = (float(x) for x in lpsi_shape(final[3:6], final[0:3], d))
+    t = dt * steps
+    assert abs((l_d - l) - e_l * math.exp(-alpha1 * t)) < 1e-7
+    assert abs(float(wrap_angle_np(psi_d - psi)) - e_psi * math.exp(-alpha2 * t)) < 1e-7
+
+
+BUILTIN_TEXT = {
+    name: resources.files("scenarios").joinpath(f"{name}.toml").read_text()
+    for name in builtin_names()
+}
+
+values = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-5, 5),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+    st.lists(st.floats(-3, 3), max_size=4),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+)
+
+
+def _paths(data: object, prefix: tuple = ()) -> list[tuple]:
+    """Every key path into the parsed TOML (tables, arrays of tables, values)."""
+    found = []
+    if isinstance(data, dict):
+        for k, v in data.items():
+            found.append((*prefix, k))
+            found += _paths(v, (*prefix, k))
+    elif isinstance(data, list) and data and all(isinstance(v, dict) for v in data):
+        for i, v in enumerate(data):
+            found += _paths(v, (*prefix, i))
+    return found
+
+
+def _mutate(data: dict, path: tuple, value: object, delete: bool) -> None:
+    target = data
+    for key in path[:-1]:
+        target = target[key]
+    if delete:
+        del target[path[-1]]
+    elif value is None:
+        target[path[-1]] = {}
+    else:
+        target[path[-1]] = value
+
+
+def _dump(data: object, prefix: str = "") -> str:
+    """A small TOML writer for the mutated data (tomllib reads, nothing writes)."""
+    import json
+
+    def scalar(v: object) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, float):
+            if math.isnan(v):
+                return "nan"
+            if math.isinf(v):
+                return "inf" if v > 0 else "-inf"
+            return repr(v)
+        if isinstance(v, int):
+            return str(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(scalar(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{json.dumps(k)} = {scalar(x)}" for k, x in v.items()) + "}"
+        raise TypeError(v)
+
+    assert isinstance(data, dict)
+    lines, tables = [], []
+    for k, v in data.items():
+        if isinstance(v, dict) and v and all(isinstance(x, dict | list) for x in v.values()):
+            tables.append((k, v, False))
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            tables.append((k, v, True))
+        else:
+            lines.append(f"{json.dumps(k)} = {scalar(v)}")
+    for k, v, many in tables:
+        name = f"{prefix}{json.dumps(k)}"
+        if many:
+            for item in v:
+                lines.append(f"[[{name}]]")
+                lines.append(_dump(item, name + "."))
+        else:
+            lines.append(f"[{name}]")
+            lines.append(_dump(v, name + "."))
+    return "\n".join(lines)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    name=st.sampled_from(sorted(BUILTIN_TEXT)),
+    pick=st.integers(0, 10_000),
+    value=values,
+    delete=st.booleans(),
+)
+def test_mutated_scenarios_are_accepted_or_refused_in_one_line(name, pick, value, delete):
+    data = tomllib.loads(BUILTIN_TEXT[name])
+    paths = _paths(data)
+    _mutate(data, paths[pick % len(paths)], value, delete)
+    text = _dump(data)
+    try:
+        loads_scenario(text, "mutated.toml")
+    except ScenarioError as e:
+        message = str(e)
+        assert "\n" not in message
+        assert message.startswith("mutated.toml")
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.text(max_size=200))
+def test_random_text_is_refused_in_one_line(text):
+    try:
+        loads_scenario(text, "random.toml")
+    except ScenarioError as e:
+        assert "\n" not in str(e)
+        assert str(e).startswith("random.toml")
