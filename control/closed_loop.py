@@ -110,10 +110,12 @@ class ClosedLoop:
         )
         guarded = safety is not None
         self.stoppable = tuple(range(self.followers)) if guarded else ()
-        self.two_leader = tuple(
-            j for j, f in enumerate(formation.followers) if guarded and isinstance(f.law, LLaw)
+        self.guarded = tuple(
+            j
+            for j, f in enumerate(formation.followers)
+            if guarded and (isinstance(f.law, LLaw) or j in self.switchable)
         )
-        s, p, q = len(self.switchable), len(self.stoppable), len(self.two_leader)
+        s, p, q = len(self.switchable), len(self.stoppable), len(self.guarded)
         self.n_state = 3 * self.robots + 2 * (s + p + q)
         self.n_noise = SLOTS * NOISE_PER_LEADER * self.followers
         self._param_slices = self._layout()
@@ -171,11 +173,11 @@ class ClosedLoop:
     def flag_layout(self) -> tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
         """Follower indices of the ``modes`` outputs, in order: switching modes, stop flags,
         singular fallback flags."""
-        return self.switchable, self.stoppable, self.two_leader
+        return self.switchable, self.stoppable, self.guarded
 
     def _prior(self, state: ca.SX) -> _Decisions:
         r = 3 * self.robots
-        s, p, q = len(self.switchable), len(self.stoppable), len(self.two_leader)
+        s, p, q = len(self.switchable), len(self.stoppable), len(self.guarded)
         cut = np.cumsum([r, s, s, p, p, q, q])
 
         def part(k: int) -> list[ca.SX]:
@@ -237,13 +239,34 @@ class ClosedLoop:
                         u = ca.if_else(mode == i + 1, u_obstacle, u)
                         sin_gap[me] = ca.if_else(mode == i + 1, gap, sin_gap[me])
                     hold_distance = ca.if_else(mode > 0, held, wanted[0])
+                    if j in self.guarded:
+                        centre, radius = ca.SX.zeros(3), ca.SX(0.0)
+                        for i, obstacle in enumerate(obstacles):
+                            chosen = mode == i + 1
+                            centre = ca.if_else(chosen, ca.vertcat(obstacle[:2], 0), centre)
+                            radius = ca.if_else(chosen, obstacle[2], radius)
+                        u = self._fallback(
+                            j,
+                            pose,
+                            (leader, centre),
+                            (heard_v, ca.SX.zeros(2)),
+                            u,
+                            sin_gap[me],
+                            prior,
+                            decide,
+                            made,
+                            ca.vertcat(held, clearance + radius),
+                            params,
+                            gains,
+                            active=mode > 0,
+                        )
                 speed = heard_v[0]
             elif isinstance(law, LLaw):
                 a, b = (fm.index(n) for n in law.leaders)
                 leader, other = seen(j, a, 0), seen(j, b, 1)
                 heard_v, heard_w = heard(j, a, 0, velocity[a]), heard(j, b, 1, velocity[b])
                 u, sin_gap[me] = ll_control(pose, leader, heard_v, other, heard_w, wanted, gains)
-                if j in self.two_leader:
+                if j in self.guarded:
                     u = self._fallback(
                         j,
                         pose,
@@ -295,16 +318,23 @@ class ClosedLoop:
         wanted: ca.SX,
         params: ca.SX,
         gains: ca.SX,
+        active: ca.SX | None = None,
     ) -> ca.SX:
-        """The l–l control, or l–ψ on the nearer leader near the singular configuration."""
-        k = self.two_leader.index(j)
+        """The l–l control ``u``, or l–ψ on the nearer leader near the singular configuration.
+        ``active`` given, the second leader is an obstacle (a static pose of zero heading): the
+        fallback is on the first leader and only while ``active`` (the obstacle law runs)."""
+        k = self.guarded.index(j)
         flag, side = prior.singular[k], prior.sides[k]
         exit_threshold = params[7]
         if decide:
             l1, _, _ = lpsi_shape(pose, leaders[0], gains[0])
             l2, _, _ = lpsi_shape(pose, leaders[1], gains[0])
             _, place_sin = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
+            if active is not None:
+                l1, l2 = ca.SX(0.0), ca.SX(1.0)
             flag, side = singular_transition(flag, side, sin_gap, place_sin, (l1, l2), params[6:8])
+            if active is not None:
+                flag = ca.if_else(active, flag, 0)
         made.singular.append(flag)
         made.sides.append(side)
         shape, _ = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
@@ -327,8 +357,8 @@ class ClosedLoop:
             by_index(made.holds, self.switchable),
             by_index(made.stops, self.stoppable),
             by_index(made.timers, self.stoppable),
-            by_index(made.singular, self.two_leader),
-            by_index(made.sides, self.two_leader),
+            by_index(made.singular, self.guarded),
+            by_index(made.sides, self.guarded),
         )
 
     def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX]:

@@ -118,13 +118,13 @@ class Simulator:
         samples = modes.shape[0]
         mode = np.tile(np.array(static, dtype=np.int64), (samples, 1))
         obstacle = np.full((samples, loop.robots), -1, dtype=np.int64)
-        switchable, stoppable, two_leader = loop.flag_layout()
+        switchable, stoppable, guarded = loop.flag_layout()
         for k, j in enumerate(switchable):
             switched = modes[:, k] > 0.5
             mode[switched, j + 1] = LAWS.index("l-obstacle")
             obstacle[:, j + 1] = np.where(switched, np.rint(modes[:, k]).astype(np.int64) - 1, -1)
         first = len(switchable) + len(stoppable)
-        for k, j in enumerate(two_leader):
+        for k, j in enumerate(guarded):
             mode[modes[:, first + k] > 0.5, j + 1] = LAWS.index("l-psi")
         for k, j in enumerate(stoppable):
             held = modes[:, len(switchable) + k] > 0.5

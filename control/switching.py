@@ -16,7 +16,7 @@ import casadi as ca
 
 from control.unicycle import castor
 
-LAWS = ("leader", "l-psi", "l-l", "l-obstacle", "hold")
+LAWS = ("leader", "l-psi", "l-l", "l-obstacle", "hold", "removed")
 """Codes of ``Trajectory.mode``: the law each robot runs at each sample."""
 
 

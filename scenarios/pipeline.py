@@ -1,7 +1,7 @@
 """The run pipeline: scenario → simulate → check → summary, and writing the results."""
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -10,6 +10,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.collision import check_collisions
+from control.faults import FaultedRun, Phase, Reattachment, simulate_with_faults
+from control.formation import Formation
 from control.leader import LeaderMotion
 from control.rollout import Backend, Simulator, Trajectory
 from control.shape import shape_errors
@@ -74,13 +76,14 @@ class MinClearance:
 @dataclass(frozen=True)
 class Switch:
     """Robot ``robot`` changing its law at time ``t`` (``obstacle``: the one an l-obstacle law
-    steers by, or None)."""
+    steers by, or None; ``leader``: its new leader when it re-attached after a removal)."""
 
     t: float
     robot: str
     from_: str
     to: str
     obstacle: int | None
+    leader: str | None = None
 
 
 @dataclass(frozen=True)
@@ -195,6 +198,116 @@ def switches(trajectory: Trajectory) -> list[Switch]:
     return sorted(events, key=lambda e: (e.t, e.robot))
 
 
+@dataclass(frozen=True)
+class _Rolled:
+    trajectory: Trajectory
+    shape_error: NDArray[np.float64]
+    final_shape_error: float
+    backend: str
+    wall_time_s: float
+    compile_time_s: float
+    reattachments: tuple[Reattachment, ...] = ()
+
+
+def _report_build(simulator: Simulator, report: Callable[[str], None]) -> None:
+    if simulator.fallback is not None:
+        report(f"warning: {simulator.fallback}; rolling out on CasADi's virtual machine")
+    elif simulator.compile_time_s > 0:
+        report(f"compiled the rollout in {simulator.compile_time_s:.2f} s")
+
+
+def _rollout(
+    scenario: Scenario, motion: LeaderMotion, backend: Backend, report: Callable[[str], None]
+) -> _Rolled:
+    formation = scenario.formation
+    desired = None
+    if scenario.changes:
+        desired = desired_schedule(formation, scenario.changes, scenario.dt, scenario.steps)
+    initial = scenario.initial_poses()
+    robots = len(formation.names)
+    if scenario.faults:
+        report(f"simulating {robots} robots for {scenario.steps} steps through faults")
+        start = time.perf_counter()
+        run = simulate_with_faults(
+            formation,
+            motion,
+            initial,
+            scenario.dt,
+            scenario.steps,
+            scenario.faults,
+            scenario.robot.radius,
+            desired,
+            backend,
+            scenario.obstacles,
+            scenario.switching,
+            scenario.safety,
+            scenario.sensing,
+        )
+        wall = time.perf_counter() - start - run.compile_time_s
+        error = _phase_errors(formation, run)
+        last = run.phases[-1]
+        final = _final_error(last.formation, _members(run.trajectory, last), last.desired)
+        return _Rolled(
+            run.trajectory, error, final, run.backend, wall, run.compile_time_s, run.reattachments
+        )
+    simulator = Simulator(
+        formation,
+        backend,
+        scenario.obstacles,
+        scenario.switching,
+        scenario.safety,
+        scenario.sensing,
+    )
+    _report_build(simulator, report)
+    report(f"simulating {robots} robots for {scenario.steps} steps ({simulator.backend})")
+    start = time.perf_counter()
+    trajectory = simulator.run(motion, initial, scenario.dt, scenario.steps, desired)
+    wall = time.perf_counter() - start
+    wanted = None if desired is None else np.concatenate([desired, desired[-1:]])
+    error = shape_errors(formation, trajectory, wanted)
+    final = float(np.abs(error[-1]).max()) if error.size else 0.0
+    return _Rolled(trajectory, error, final, simulator.backend, wall, simulator.compile_time_s)
+
+
+def _members(trajectory: Trajectory, phase: Phase) -> Trajectory:
+    """The part of ``trajectory`` that ``phase`` ran: its samples and its robots."""
+    rows = slice(phase.start, phase.stop + 1)
+    cols = [trajectory.names.index(n) for n in phase.formation.names]
+    return Trajectory(
+        t=trajectory.t[rows],
+        pose=trajectory.pose[rows][:, cols],
+        control=trajectory.control[rows][:, cols],
+        sin_gap=trajectory.sin_gap[rows][:, cols],
+        mode=trajectory.mode[rows][:, cols],
+        obstacle=trajectory.obstacle[rows][:, cols],
+        names=phase.formation.names,
+    )
+
+
+def _final_error(formation: Formation, part: Trajectory, desired: NDArray[np.float64]) -> float:
+    error = shape_errors(formation, part, desired)
+    return float(np.abs(error[-1]).max()) if error.size else 0.0
+
+
+def _phase_errors(formation: Formation, run: FaultedRun) -> NDArray[np.float64]:
+    """Shape errors ``(T, F, 2)`` of the scenario's followers under the laws in force in each
+    phase (NaN once removed)."""
+    names = [f.name for f in formation.followers]
+    error = np.full((len(run.trajectory.t), len(names), 2), np.nan)
+    for phase in run.phases:
+        part = shape_errors(phase.formation, _members(run.trajectory, phase), phase.desired)
+        cols = [names.index(f.name) for f in phase.formation.followers]
+        error[phase.start : phase.stop + 1, cols] = part
+    return error
+
+
+def _with_reattachments(found: list[Switch], moves: Sequence[Reattachment]) -> list[Switch]:
+    moved = {(round(m.t, 9), m.robot) for m in moves}
+    kept = [s for s in found if (round(s.t, 9), s.robot) not in moved]
+    kept += [Switch(m.t, m.robot, m.old_law, "l-psi", None, m.leader) for m in moves]
+    return sorted(kept, key=lambda e: (e.t, e.robot))
+
+
 def saturated_time(
     trajectory: Trajectory, v_max: float | None, w_max: float | None
 ) -> dict[str, float]:
@@ -227,42 +340,22 @@ def run(
         motion = scenario.motion
     else:
         raise ScenarioError(scenario.source, "leader", "no motion given or planned")
-    formation = scenario.formation
-    simulator = Simulator(
-        formation,
-        backend,
-        scenario.obstacles,
-        scenario.switching,
-        scenario.safety,
-        scenario.sensing,
-    )
-    if simulator.fallback is not None:
-        report(f"warning: {simulator.fallback}; rolling out on CasADi's virtual machine")
-    elif simulator.compile_time_s > 0:
-        report(f"compiled the rollout in {simulator.compile_time_s:.2f} s")
-    robots = len(scenario.formation.names)
-    report(f"simulating {robots} robots for {scenario.steps} steps ({simulator.backend})")
-    start = time.perf_counter()
-    desired = None
-    if scenario.changes:
-        desired = desired_schedule(formation, scenario.changes, scenario.dt, scenario.steps)
-    initial = scenario.initial_poses()
-    trajectory = simulator.run(motion, initial, scenario.dt, scenario.steps, desired)
-    wall = time.perf_counter() - start
-    wanted = None if desired is None else np.concatenate([desired, desired[-1:]])
-    error = shape_errors(formation, trajectory, wanted)
+    rolled = _rollout(scenario, motion, backend, report)
+    trajectory, error, formation = rolled.trajectory, rolled.shape_error, scenario.formation
     report("checking collisions (python-fcl)")
     gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles)
     summary = Summary(
         scenario=scenario.name,
         robots=list(trajectory.names),
         plan=None if planned is None else planned.summary,
-        simulate=Simulation(simulator.backend, scenario.steps, wall, simulator.compile_time_s),
-        final_shape_error=float(np.abs(error[-1]).max()) if error.size else 0.0,
+        simulate=Simulation(
+            rolled.backend, scenario.steps, rolled.wall_time_s, rolled.compile_time_s
+        ),
+        final_shape_error=rolled.final_shape_error,
         min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle, gaps.between_samples),
         collisions=len(gaps.contacts),
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
-        switches=switches(trajectory),
+        switches=_with_reattachments(switches(trajectory), rolled.reattachments),
         singularities=_singularities(trajectory),
         saturated_s=saturated_time(trajectory, formation.v_max, formation.w_max),
     )

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from control.faults import Fault, check_faults
 from control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
 from control.graph import FormationError
 from control.leader import SegmentMotion
@@ -34,7 +35,9 @@ TOP_KEYS = (
     "sensing",
     "followers",
     "changes",
+    "faults",
 )
+FAULT_KEYS = ("robot", "at", "kind")
 SAFETY_KEYS = ("enabled", "stop_speed", "dwell", "singular_enter", "singular_exit")
 SENSING_KEYS = (
     "noise_l",
@@ -87,6 +90,7 @@ class Scenario:
     safety: Safety | None
     sensing: Sensing | None
     changes: tuple[ShapeChange, ...]
+    faults: tuple[Fault, ...]
     start: tuple[Pose, ...]
     source: str
 
@@ -250,6 +254,26 @@ def _sensing(table: TableReader, steps: int) -> Sensing:
     )
 
 
+def _fault(table: TableReader, formation: Formation, duration: float) -> Fault:
+    table.check_keys(FAULT_KEYS)
+    robot = table.string("robot")
+    if robot not in formation.names:
+        raise table.error("robot", f"no robot named {robot!r}")
+    at = table.number("at")
+    if not 0 <= at < duration:
+        raise table.error("at", f"must lie in [0, duration = {duration:g}) (got {at:g})")
+    kind = table.string("kind", "remove")
+    if kind == "remove":
+        if robot == formation.leader:
+            raise table.error("robot", "the lead robot cannot be removed (no one is above it)")
+        return Fault(robot, at, "remove")
+    if kind == "stop":
+        if robot != formation.leader:
+            raise table.error("kind", "only the lead robot can stop (remove a follower)")
+        return Fault(robot, at, "stop")
+    raise table.error("kind", f"must be remove or stop (got {kind!r})")
+
+
 def _change(table: TableReader, formation: Formation, d: float, duration: float) -> ShapeChange:
     table.check_keys(CHANGE_KEYS)
     robot = table.string("robot")
@@ -347,6 +371,13 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     safety = _safety(top.table("safety", required=False))
     sensing = _sensing(top.table("sensing"), steps) if top.has("sensing") else None
     changes = tuple(_change(t, formation, robot.d, duration) for t in top.tables("changes"))
+    fault_tables = top.tables("faults")
+    faults = tuple(_fault(t, formation, duration) for t in fault_tables)
+    try:
+        check_faults(formation, faults)
+    except FormationError as e:
+        named = [i for i, f in enumerate(faults) if f.robot == e.follower]
+        raise fault_tables[named[-1]].error(e.key, e.message) from None
 
     starts: dict[str, Pose] = {leader_name: leader_start}
     for j in formation.order:
@@ -367,6 +398,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         safety=safety,
         sensing=sensing,
         changes=changes,
+        faults=faults,
         start=tuple(starts[n] for n in formation.names),
         source=source,
     )
