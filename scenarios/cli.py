@@ -3,14 +3,21 @@
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
 from control.embed import FILES, Real, generate_laws
 from planner import PlanError
 from scenarios.errors import ScenarioError
-from scenarios.load import DEFAULT_SCENARIO, builtin_names, builtin_summary, load_scenario
+from scenarios.load import (
+    DEFAULT_SCENARIO,
+    builtin_names,
+    builtin_summary,
+    load_scenario,
+    parse_toml,
+    read_scenario_text,
+)
 from scenarios.output import write_folder, write_json
 from scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
 
@@ -54,6 +61,23 @@ def _parser() -> argparse.ArgumentParser:
     )
     cmp_p.add_argument("--json", action="store_true", help="print the rows as JSON")
     cmp_p.add_argument("--out", type=Path, help="write compare.json and compare.png here")
+    sweep_p = commands.add_parser(
+        "sweep", help="roll a scenario out over settings and seeds, in parallel"
+    )
+    sweep_p.add_argument("scenario", help="a scenario file or built-in name")
+    sweep_p.add_argument(
+        "--set",
+        dest="axes",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="a scenario key and its values (TOML), e.g. sensing.noise_l=0,0.01; repeatable",
+    )
+    sweep_p.add_argument("--seeds", type=int, default=1, help="noise seeds per setting (default 1)")
+    sweep_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-sweep)")
+    sweep_p.add_argument("--workers", type=int, help="local workers (default: one per core)")
+    sweep_p.add_argument("--scheduler", help="address of a Dask scheduler to run on")
+    sweep_p.add_argument("--no-plots", action="store_true", help="write no figure")
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
 
@@ -66,6 +90,50 @@ def _sizes(text: str) -> list[int]:
     if not sizes or min(sizes) < 2:
         raise argparse.ArgumentTypeError(f"team sizes must be at least 2 (got {text!r})")
     return sizes
+
+
+def _bar(what: str) -> Callable[[int, int], None]:
+    def show(done: int, total: int) -> None:
+        filled = done * 30 // max(total, 1)
+        bar = "#" * filled + "." * (30 - filled)
+        end = "\n" if done == total else ""
+        print(f"\rformation: {what} [{bar}] {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+    return show
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from scenarios.sweep import by_setting, execute, parse_axis, plan_sweep, sweep_figure, write_csv
+
+    text, source = read_scenario_text(args.scenario)
+    axes = [parse_axis(a) for a in args.axes]
+    sweep = plan_sweep(parse_toml(text, source), source, axes, args.seeds)
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError("--workers", "", f"must be at least 1 (got {args.workers})")
+    out = args.out or Path("runs") / f"{sweep.name}-sweep"
+    where = args.scheduler or "a local cluster"
+    _progress(f"{len(sweep.variants)} rollouts on {where}")
+    outcomes = execute(sweep, args.scheduler, args.workers, _bar("sweeping"))
+
+    def write(folder: Path) -> None:
+        write_csv(folder / "sweep.csv", sweep, outcomes)
+        if not args.no_plots:
+            sweep_figure(sweep, outcomes, folder / "sweep.png")
+
+    write_folder(out, write)
+    rows = by_setting(sweep, outcomes)
+    width = max(len(r.label) for r in rows)
+    print(
+        f"{'setting':<{width}} {'runs':>5} {'failed':>6} {'median err':>11} {'max err':>9} "
+        f"{'min gap':>8} {'contacts':>8}"
+    )
+    for r in rows:
+        print(
+            f"{r.label:<{width}} {r.runs:>5} {r.failed:>6} {r.median_error:>11.2e} "
+            f"{r.max_error:>9.2e} {r.min_gap_m:>6.3f} m {r.collisions:>8}"
+        )
+    print(f"-> {out}")
+    return EXIT_OK
 
 
 def _progress(message: str) -> None:
@@ -186,7 +254,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 marker = "*" if name == DEFAULT_SCENARIO else " "
                 print(f"{name:<{width}} {marker} {builtin_summary(name)}")
             return EXIT_OK
-        commands = {"plan": _plan, "codegen": _codegen, "run": _run, "compare": _compare}
+        commands = {
+            "plan": _plan,
+            "codegen": _codegen,
+            "run": _run,
+            "compare": _compare,
+            "sweep": _sweep,
+        }
         return commands[args.command](args)
     except ScenarioError as e:
         print(f"formation: error: {e}", file=sys.stderr)

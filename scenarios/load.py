@@ -3,6 +3,7 @@
 import tomllib
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from scenarios.errors import ScenarioError
 from scenarios.schema import Scenario, parse_scenario
@@ -23,26 +24,34 @@ def builtin_summary(name: str) -> str:
     return first.lstrip("# ").strip()
 
 
-def loads_scenario(text: str, source: str = "<string>") -> Scenario:
-    """Parse and validate scenario TOML ``text``."""
+def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
+    """The TOML ``text`` as data; raises ScenarioError on a syntax error."""
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(source, "", f"TOML syntax: {e}") from None
-    return parse_scenario(data, source)
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a scenario file, or a built-in scenario by name (see :func:`builtin_names`)."""
+def loads_scenario(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate scenario TOML ``text``."""
+    return parse_scenario(parse_toml(text, source), source)
+
+
+def read_scenario_text(name_or_path: str | Path) -> tuple[str, str]:
+    """``(text, source)`` of a scenario file, or of a built-in scenario by name."""
     path = Path(name_or_path)
     if not path.exists() and str(name_or_path) in builtin_names():
         resource = resources.files("scenarios").joinpath(f"{name_or_path}.toml")
-        return loads_scenario(resource.read_text(encoding="utf-8"), f"{name_or_path}.toml")
+        return resource.read_text(encoding="utf-8"), f"{name_or_path}.toml"
     if not path.is_file():
         known = ", ".join(builtin_names())
         raise ScenarioError(str(path), "", f"no such file (built-in scenarios: {known})")
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8"), str(path)
     except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError(str(path), "", f"cannot read: {e}") from None
-    return loads_scenario(text, str(path))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a scenario file, or a built-in scenario by name (see :func:`builtin_names`)."""
+    return loads_scenario(*read_scenario_text(name_or_path))

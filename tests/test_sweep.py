@@ -1,0 +1,120 @@
+"""Sweeps: the --set grammar, validation before anything runs, a local Dask cluster giving the
+same results as the rollouts one by one, and a worker lost mid-sweep losing nothing."""
+
+import csv
+import functools
+import math
+import os
+from dataclasses import astuple, replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scenarios.cli import main
+from scenarios.errors import ScenarioError
+from scenarios.load import parse_toml, read_scenario_text
+from scenarios.sweep import Axis, apply, execute, parse_axis, plan_sweep, run_variant
+
+TESTS = Path(__file__).parent
+
+
+def test_set_values_are_toml():
+    assert parse_axis("sensing.noise_l=0,0.01, 5e-2") == Axis("sensing.noise_l", (0, 0.01, 0.05))
+    axis = parse_axis("followers[1].gains=[1.0, 2.0],[3, 4]")
+    assert axis.values == ([1.0, 2.0], [3, 4])
+    assert parse_axis('name="a,b","c"').values == ("a,b", "c")
+    for bad in ("sensing.noise_l", "=1", "x=1,,2", "x=[1"):
+        with pytest.raises(ScenarioError):
+            parse_axis(bad)
+
+
+def test_apply_sets_nested_keys_and_refuses_missing_items():
+    data = {"followers": [{"l": 1.0}, {"l": 2.0}], "robot": {"d": 0.1}}
+    apply(data, "followers[1].l", 3.0)
+    apply(data, "sensing.delay", 2)
+    assert data["followers"][1]["l"] == 3.0 and data["sensing"] == {"delay": 2}
+    with pytest.raises(ScenarioError, match="no item"):
+        apply(data, "followers[5].l", 1.0)
+    with pytest.raises(ScenarioError, match="no array"):
+        apply(data, "obstacles[0].radius", 1.0)
+
+
+def _sweep(seeds: int = 2):
+    text, source = read_scenario_text("lines_and_arcs")
+    data = parse_toml(text, source)
+    data["duration"] = 4.0
+    axes = [parse_axis("sensing.noise_l=0,0.02"), parse_axis("sensing.delay=2")]
+    return plan_sweep(data, source, axes, seeds)
+
+
+def _same(one, two):
+    # Equal but for the wall time; NaN (no obstacle) equals NaN.
+    np.testing.assert_equal(
+        [astuple(replace(o, wall_time_s=0.0)) for o in one],
+        [astuple(replace(o, wall_time_s=0.0)) for o in two],
+    )
+
+
+def test_a_local_cluster_sweep_equals_the_rollouts_one_by_one():
+    sweep = _sweep()
+    assert len(sweep.variants) == 4
+    seen = []
+    outcomes = execute(sweep, workers=2, progress=lambda done, total: seen.append((done, total)))
+    assert seen[-1] == (4, 4)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    _same(outcomes, alone)
+    assert all(o.status == "ok" for o in outcomes)
+    # Noise changes the outcome, and each seed its own.
+    errors = [o.final_shape_error for o in outcomes]
+    assert errors[0] == errors[1]  # no noise: the seed does not matter
+    assert errors[2] != errors[3]
+
+
+def test_a_worker_lost_mid_sweep_loses_no_results(tmp_path, monkeypatch):
+    monkeypatch.setenv(
+        "PYTHONPATH", os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])
+    )
+    from sweep_chaos import crash_once
+
+    sweep = _sweep(seeds=1)
+    task = functools.partial(crash_once, str(tmp_path / "crashed"))
+    outcomes = execute(sweep, workers=2, task=task)
+    assert (tmp_path / "crashed").exists()  # a worker did die
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    _same(outcomes, alone)
+
+
+def test_sweep_command_writes_csv_and_figure(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    code = main(
+        ["sweep", "lines_and_arcs", "--set", "sensing.noise_psi=0,0.02", "--seeds", "2",
+         "--workers", "2", "--out", str(out)]
+    )  # fmt: skip
+    assert code == 0
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [(r["sensing.noise_psi"], r["seed"]) for r in rows] == [
+        ("0", "0"), ("0", "1"), ("0.02", "0"), ("0.02", "1")
+    ]  # fmt: skip
+    assert all(r["status"] == "ok" and math.isfinite(float(r["final_shape_error"])) for r in rows)
+    assert (out / "sweep.png").stat().st_size > 10_000
+    printed = capsys.readouterr().out
+    assert "sensing.noise_psi=0.02" in printed
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--set", "sensing.noise_l=-1"], "sensing.noise_l: must not be negative"),
+        (["--set", "robot.d=0.1,0"], "robot.d: must be positive"),
+        (["--set", "followers[9].l=1"], "no item [9]"),
+        (["--set", "sensing.noise_l"], "expected KEY=V1,V2"),
+        (["--seeds", "0"], "--seeds: must be at least 1"),
+    ],
+)
+def test_bad_sweeps_exit_2_before_running(tmp_path, capsys, args, words):
+    out = tmp_path / "o"
+    assert main(["sweep", "lines_and_arcs", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not out.exists()
