@@ -146,9 +146,12 @@ def _shape_error(keep: Keep, states: list[ca.SX], d: float) -> ca.SX:
 class TeamPlanner:
     """The NLP of a team problem, built on construction (timed in ``build_time_s``)."""
 
-    def __init__(self, problem: TeamProblem, verbose: bool = False) -> None:
+    def __init__(
+        self, problem: TeamProblem, verbose: bool = False, time_limit: float | None = None
+    ) -> None:
         start = time.perf_counter()
         self.problem = problem
+        self.time_limit = time_limit
         single = problem.single(0)
         self.structure = Structure.of(single)
         self.scheme = Collocation.of(self.structure.degree, self.structure.points)
@@ -195,6 +198,8 @@ class TeamPlanner:
             "sb": "yes",
             "max_iter": MAX_ITERATIONS,
         }
+        if self.time_limit is not None:
+            ipopt["max_wall_time"] = self.time_limit
         self.solver = ca.nlpsol("team", "ipopt", nlp, {"ipopt": ipopt, "print_time": verbose})
 
     def _guess(self) -> NDArray[np.float64]:

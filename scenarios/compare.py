@@ -105,7 +105,7 @@ def feedback_run(formation: Formation, start: np.ndarray) -> tuple[float, float,
 
 
 def centralized_run(
-    formation: Formation, start: np.ndarray, intervals: int
+    formation: Formation, start: np.ndarray, intervals: int, time_limit: float | None = None
 ) -> tuple[TeamPlan, Trajectory]:
     keep = tuple(
         KeepBearing(formation.index(f.law.leaders[0]), j + 1, *f.law.desired)
@@ -125,7 +125,7 @@ def centralized_run(
         w_max=W_MAX,
         mesh=Mesh(intervals=intervals),
     )
-    plan = TeamPlanner(problem).solve()
+    plan = TeamPlanner(problem, time_limit=time_limit).solve()
     t = np.arange(round(DURATION / DT) + 1, dtype=float) * DT
     robots = len(formation.names)
     trajectory = Trajectory(

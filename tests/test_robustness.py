@@ -116,21 +116,23 @@ def test_ll_falls_back_to_lpsi_near_its_singularity_and_returns():
     assert np.abs(error[-1]).max() < 1e-2
 
 
-def _delayed_error(delay_s: float, alpha: float = 2.0) -> np.ndarray:
+def _delayed_heading(delay_s: float) -> np.ndarray:
     dt = 0.01
-    formation = _behind(1.0, (alpha, alpha))
-    sensing = Sensing(delay=round(delay_s / dt))
-    simulator = Simulator(formation, sensing=sensing)
-    motion = SegmentMotion.constant(0.5, 0.0, 30.0)
-    trajectory = simulator.run(motion, _start_behind(1.1), dt, 3000)
-    return shape_errors(formation, trajectory)[:, 0, 0]
+    formation = _behind(1.0)
+    start = np.array(_start_behind(1.1))
+    start[1, 2] = 0.05
+    simulator = Simulator(formation, sensing=Sensing(delay=round(delay_s / dt)))
+    trajectory = simulator.run(SegmentMotion.constant(0.5, 0.0, 40.0), start, dt, 4000)
+    return np.abs(trajectory.pose[:, 1, 2])
 
 
-def test_delay_stability_limit_of_the_distance_loop():
-    # Behind the leader, e' = −α e(t − τ): stable exactly for α τ < π/2.
-    stable, unstable = _delayed_error(0.6), _delayed_error(0.9)
-    assert np.abs(stable[-500:]).max() < 1e-3 * 0.1
-    assert np.abs(unstable[-500:]).max() > 10 * 0.1
+def test_a_long_delay_destabilises_the_heading_before_the_distance_loop():
+    # The distance loop alone, e' = −α e(t − τ), is stable up to α τ = π/2 (τ = 0.79 s here),
+    # but the follower's heading, whose dynamics feed back through the same delayed commands,
+    # loses stability first: between 0.28 and 0.29 s (benchmarks/delay_margin.py).
+    short, long = _delayed_heading(0.2), _delayed_heading(0.4)
+    assert short[-500:].max() < 1e-6 * short[:500].max()
+    assert long[-500:].max() > 10 * long[:500].max()
 
 
 def test_sampled_sensing_converges_to_the_exact_loop_at_first_order():

@@ -1,0 +1,59 @@
+"""The delay margin of the l–ψ law: the longest sensing delay (s) at which a follower straight
+behind its leader still recovers from a 0.05 rad heading error, by bisection on the delay in
+steps of dt = 0.01 s, for a base case and with one parameter changed at a time. For comparison,
+the distance loop alone (e' = −α1 e(t − τ)) is stable up to τ = π / (2 α1). Prints JSON."""
+
+import json
+import math
+import sys
+from pathlib import Path
+
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+
+import numpy as np  # noqa: E402
+
+from control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator  # noqa: E402
+from control.sensing import Sensing  # noqa: E402
+
+DT, SECONDS = 0.01, 60.0
+BASE = {"d": 0.2, "alpha1": 2.0, "alpha2": 2.0, "v_leader": 0.5, "l": 1.0}
+
+
+def recovers(case: dict[str, float], steps: int) -> bool:
+    formation = Formation(
+        "L",
+        (Follower("F", LPsiLaw("L", case["l"], math.pi), (case["alpha1"], case["alpha2"])),),
+        case["d"],
+    )
+    start = np.array([[0.0, 0.0, 0.0], [-case["l"] - 0.1 - case["d"], 0.0, 0.05]])
+    motion = SegmentMotion.constant(case["v_leader"], 0.0, SECONDS)
+    simulator = Simulator(formation, sensing=Sensing(delay=steps))
+    heading = np.abs(simulator.run(motion, start, DT, round(SECONDS / DT)).pose[:, 1, 2])
+    window = round(10.0 / DT)
+    return bool(np.isfinite(heading).all() and heading[-window:].max() < heading[:window].max())
+
+
+def margin(case: dict[str, float]) -> float:
+    stable, unstable = 0, 200
+    while unstable - stable > 1:
+        middle = (stable + unstable) // 2
+        stable, unstable = (middle, unstable) if recovers(case, middle) else (stable, middle)
+    return stable * DT
+
+
+def main() -> None:
+    rows = []
+    for key, value in [(None, None), ("d", 0.4), ("alpha1", 1.0), ("alpha2", 1.0),
+                       ("v_leader", 1.0), ("l", 2.0)]:  # fmt: skip
+        case = dict(BASE)
+        if key is not None:
+            case[key] = value
+        rows.append(
+            {**case, "margin_s": margin(case), "distance_loop_s": math.pi / (2 * case["alpha1"])}
+        )
+        print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+    print(json.dumps({"dt": DT, "rows": rows}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
