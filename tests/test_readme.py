@@ -29,7 +29,12 @@ def test_python_examples_run(tmp_path, monkeypatch):
     np.testing.assert_allclose(trajectory.pose[-1, 0], [8, 0, 0], atol=1e-4)
 
 
-def test_toml_example_is_a_valid_scenario():
-    (block,) = _blocks("toml")
-    scenario = loads_scenario(block, "README.md")
+def test_toml_examples_are_valid():
+    # The first block is a whole scenario; the others are tables to add to one.
+    whole, *tables = _blocks("toml")
+    scenario = loads_scenario(whole, "README.md")
     assert scenario.formation.names == ("R1", "R2")
+    assert len(tables) >= 3
+    for table in tables:
+        extended = loads_scenario(whole + "\n" + table, "README.md")
+        assert extended.formation == scenario.formation
