@@ -1,5 +1,5 @@
 """Collision checking of a rollout with python-fcl: robots as cylinders of one radius, obstacles
-as cylinders of theirs.
+as cylinders of theirs, walls as boxes.
 
 NumPy finds, at every sample, the pairs whose bounding circles come within ``NEAR`` of each
 other; FCL then decides contact for those pairs (and for the closest sample of every pair) and
@@ -19,7 +19,7 @@ import fcl
 import numpy as np
 from numpy.typing import NDArray
 
-from control.obstacles import Disc
+from control.obstacles import Disc, Wall
 from control.rollout import Trajectory
 
 NEAR = 0.05
@@ -52,7 +52,7 @@ class CollisionReport:
 class _Measure:
     """Exact signed distances of cylinder pairs by FCL."""
 
-    def __init__(self, radius: float, obstacles: Sequence[Disc]) -> None:
+    def __init__(self, radius: float, obstacles: Sequence[Disc], walls: Sequence[Wall]) -> None:
         self.robot = [fcl.CollisionObject(fcl.Cylinder(radius, HEIGHT)) for _ in range(2)]
         self.obstacles = [
             fcl.CollisionObject(
@@ -60,6 +60,12 @@ class _Measure:
             )
             for o in obstacles
         ]
+        for wall in walls:
+            c, s = np.cos(wall.angle), np.sin(wall.angle)
+            turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            box = fcl.Box(wall.size[0], wall.size[1], HEIGHT)
+            place = fcl.Transform(turn, np.array([*wall.center, 0.0]))
+            self.obstacles.append(fcl.CollisionObject(box, place))
         self.distance = fcl.DistanceRequest()
         self.collision = fcl.CollisionRequest()
 
@@ -111,12 +117,16 @@ def _events(touching: list[tuple[int, int]]) -> list[tuple[int, int]]:
 
 
 def check_collisions(
-    trajectory: Trajectory, radius: float, obstacles: Sequence[Disc] = ()
+    trajectory: Trajectory,
+    radius: float,
+    obstacles: Sequence[Disc] = (),
+    walls: Sequence[Wall] = (),
 ) -> CollisionReport:
-    """Check a rollout for contacts between its robots and with ``obstacles``."""
+    """Check a rollout for contacts between its robots and with ``obstacles`` and ``walls``
+    (contacts name them ``obstacle k`` and ``wall k``)."""
     xy = trajectory.pose[..., :2]
     names = trajectory.names
-    measure = _Measure(radius, obstacles)
+    measure = _Measure(radius, obstacles, walls)
     lengths = _path_lengths(trajectory)
     i, j = np.triu_indices(len(names), k=1)
     rr_gap = np.linalg.norm(xy[:, i] - xy[:, j], axis=-1) - 2 * radius
@@ -128,18 +138,19 @@ def check_collisions(
         Contact(float(trajectory.t[k]), names[i[p]], names[j[p]]) for k, p in _events(rr_touch)
     ]
     ro = None
-    if obstacles:
-        centres = np.array([o.center for o in obstacles], dtype=float)
-        radii = np.array([o.radius for o in obstacles], dtype=float)
-        dist = np.linalg.norm(xy[:, :, None] - centres[None, None], axis=-1)
-        robot, obstacle = np.divmod(np.arange(len(names) * len(obstacles)), len(obstacles))
-        ro_gap = (dist - radius - radii).reshape(len(xy), -1)
+    labels = [f"obstacle {k}" for k in range(len(obstacles))]
+    labels += [f"wall {k}" for k in range(len(walls))]
+    if labels:
+        surface = [np.linalg.norm(xy - np.asarray(o.center), axis=-1) - o.radius for o in obstacles]
+        surface += [wall.distance(xy) for wall in walls]
+        robot, obstacle = np.divmod(np.arange(len(names) * len(labels)), len(labels))
+        ro_gap = (np.stack(surface, axis=-1) - radius).reshape(len(xy), -1)
         ro, ro_touch = _exact(
             ro_gap, lambda k, p: measure.obstacle(xy[k, robot[p]], obstacle[p], -ro_gap[k, p])
         )
         bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot]) / 2)
         contacts += [
-            Contact(float(trajectory.t[k]), names[robot[p]], f"obstacle {obstacle[p]}")
+            Contact(float(trajectory.t[k]), names[robot[p]], labels[obstacle[p]])
             for k, p in _events(ro_touch)
         ]
     between = min((float(b.min()) for b in bounds if b.size), default=None)

@@ -1,6 +1,10 @@
-"""Obstacles the formation moves among."""
+"""Obstacles the formation moves among: discs and rectangular walls."""
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 
 @dataclass(frozen=True)
@@ -9,3 +13,42 @@ class Disc:
 
     center: tuple[float, float]
     radius: float
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A rectangular obstacle: ``center = (x, y)`` (m), ``size = (length, width)`` (m) along
+    and across its axis, which points at ``angle`` (rad) from the x axis."""
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    angle: float = 0.0
+
+    @property
+    def half(self) -> tuple[float, float]:
+        return (self.size[0] / 2, self.size[1] / 2)
+
+    def local(self, points: ArrayLike) -> NDArray[np.float64]:
+        """Points ``(..., 2)`` in the wall's frame (its centre the origin, its axis x)."""
+        p = np.asarray(points, dtype=float) - np.asarray(self.center)
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        return np.stack([c * p[..., 0] + s * p[..., 1], -s * p[..., 0] + c * p[..., 1]], axis=-1)
+
+    def corners(self) -> NDArray[np.float64]:
+        """The four corners ``(4, 2)``, counter-clockwise."""
+        a, b = self.half
+        local = np.array([[a, b], [-a, b], [-a, -b], [a, -b]])
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        turn = np.array([[c, -s], [s, c]])
+        return np.asarray(local @ turn.T + np.asarray(self.center), dtype=float)
+
+    def distance(self, points: ArrayLike) -> NDArray[np.float64]:
+        """Signed distance of points ``(..., 2)`` to the rectangle: positive outside, minus the
+        depth inside."""
+        q = np.abs(self.local(points)) - np.asarray(self.half)
+        outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+        inside = np.minimum(np.max(q, axis=-1), 0.0)
+        return np.asarray(outside + inside, dtype=float)
+
+
+Obstacle = Disc | Wall

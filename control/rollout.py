@@ -99,7 +99,8 @@ class Simulator:
         state, control, sin_gap, modes = outputs
         pose = loop.split_state(state)
         mode, obstacle = self._laws(modes)
-        sin_gap = np.where(mode >= LAWS.index("l-l"), sin_gap, np.nan)
+        two_leaders = (mode == LAWS.index("l-l")) | (mode == LAWS.index("l-obstacle"))
+        sin_gap = np.where(two_leaders, sin_gap, np.nan)
         return Trajectory(
             t=np.arange(steps + 1, dtype=float) * dt,
             pose=pose,

@@ -1,5 +1,8 @@
 """An initial guess that goes around the obstacles: a polyline from start to goal, bent out of
-every grown disc it crosses, driven at constant speed."""
+every grown disc it crosses and round the nearest corner of every wall it meets, driven at
+constant speed."""
+
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +21,31 @@ def _closest_on_segment(a: Vector, b: Vector, c: Vector) -> Vector:
     ab = b - a
     s = min(max(float((c - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0), 1.0)
     return a + s * ab
+
+
+def _wall_bend(
+    problem: PlanningProblem, points: list[Vector], inside: Callable[[Vector], bool]
+) -> tuple[int, Vector] | None:
+    """Where a segment passes within reach of a wall: the index to insert at and a waypoint
+    off the corner that makes the shortest detour."""
+    reach = problem.wall_clearance * 1.05
+    for i in range(len(points) - 1):
+        a, b = points[i], points[i + 1]
+        line = a + np.linspace(0.0, 1.0, 64)[:, None] * (b - a)
+        for wall in problem.walls:
+            if wall.distance(line).min() >= reach:
+                continue
+            centre = np.asarray(wall.center)
+            out = wall.corners() - centre
+            out /= np.linalg.norm(out, axis=1, keepdims=True)
+            room = max(problem.wall_clearance, 0.05) * 3.0
+            spots = [q for q in wall.corners() + room * out if not inside(q)]
+            spots = [q for q in spots if not any(np.allclose(q, p) for p in points)]
+            if not spots:
+                continue
+            best = min(spots, key=lambda q: float(np.linalg.norm(q - a) + np.linalg.norm(b - q)))
+            return i + 1, best
+    return None
 
 
 def waypoints(problem: PlanningProblem) -> NDArray[np.float64]:
@@ -39,7 +67,11 @@ def waypoints(problem: PlanningProblem) -> NDArray[np.float64]:
             if hit:
                 break
         if hit is None:
-            break
+            bend = _wall_bend(problem, points, inside)
+            if bend is None:
+                break
+            points.insert(bend[0], bend[1])
+            continue
         i, c, r, q = hit
         away = q - c
         if np.linalg.norm(away) < 1e-9:

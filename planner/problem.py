@@ -4,7 +4,7 @@ which obstacles, minimising which cost, on which mesh."""
 from dataclasses import dataclass, field
 from typing import Literal
 
-from control.obstacles import Disc
+from control.obstacles import Disc, Wall
 
 Pose = tuple[float, float, float]
 Cost = Literal["velocity", "effort"]
@@ -32,7 +32,7 @@ class PlanningProblem:
     chosen by the optimiser, which then also pays ``time_weight`` per second.
     ``v_min``, ``v_max`` (m/s) and ``w_max`` (rad/s) bound the velocities; ``v_min = 0`` keeps
     the leader driving forwards, which its followers' laws need (Corollary 2 holds for v > 0).
-    Obstacles are discs grown by ``robot_radius + margin`` (m)."""
+    Obstacles are discs and rectangular ``walls``, all grown by ``robot_radius + margin`` (m)."""
 
     start: Pose
     goal: Pose
@@ -47,6 +47,12 @@ class PlanningProblem:
     free_time: bool = False
     time_weight: float = 0.0
     mesh: Mesh = field(default_factory=Mesh)
+    walls: tuple[Wall, ...] = ()
 
     def grown_radius(self, obstacle: Disc) -> float:
         return obstacle.radius + self.robot_radius + self.margin
+
+    @property
+    def wall_clearance(self) -> float:
+        """How far (m) the path must stay from every wall."""
+        return self.robot_radius + self.margin

@@ -58,6 +58,14 @@ def check_feasible(problem: PlanningProblem) -> None:
                     f"grown by robot radius + margin it reaches {-gap:.3g} m past the {name}; "
                     f"move the {name} or the obstacle",
                 )
+        for i, wall in enumerate(problem.walls):
+            gap = float(wall.distance(pose[:2])) - problem.wall_clearance
+            if gap < 0:
+                raise PlanError(
+                    f"the {name} ({pose[0]:g}, {pose[1]:g}) is within reach of wall {i}",
+                    f"the robot (radius + margin) would overlap it by {-gap:.3g} m; "
+                    f"move the {name} or the wall",
+                )
     if problem.v_max is not None and problem.v_max <= problem.v_min:
         raise PlanError("empty speed range", f"v_max must exceed v_min = {problem.v_min:g}")
     if not problem.free_time and problem.v_max is not None:
@@ -125,6 +133,7 @@ class Planner:
             w[tr.input_index] = velocity.reshape(s.intervals, s.degree, 2)
         if tr.time_index is not None:
             w[tr.time_index] = problem.duration
+        tr.planes_for(w, problem)
         return w
 
     def solve(self, problem: PlanningProblem, warm: PlanResult | None = None) -> PlanResult:
@@ -135,7 +144,7 @@ class Planner:
         check_feasible(problem)
         tr = self.transcription
         lbx, ubx = tr.bounds(problem)
-        extra = 1.5 * self._sagitta(problem)
+        extra = np.concatenate([1.5 * self._sagitta(problem), np.zeros(len(problem.walls))])
         start = time.perf_counter()
         guess: dict[str, Any]
         if warm is not None:
@@ -172,16 +181,17 @@ class Planner:
     def _shortfall(
         self, problem: PlanningProblem, result: PlanResult
     ) -> NDArray[np.float64] | None:
-        """Per obstacle, how far the dense path reaches into the grown disc (≤ 0: clear)."""
-        if not problem.obstacles:
+        """Per disc, then per wall, how far the dense path reaches into the grown obstacle
+        (≤ 0: clear)."""
+        if not problem.obstacles and not problem.walls:
             return None
         xy = self._dense(result)
-        return np.array(
-            [
-                problem.grown_radius(o) - np.linalg.norm(xy - np.asarray(o.center), axis=1).min()
-                for o in problem.obstacles
-            ]
-        )
+        discs = [
+            problem.grown_radius(o) - np.linalg.norm(xy - np.asarray(o.center), axis=1).min()
+            for o in problem.obstacles
+        ]
+        walls = [problem.wall_clearance - wall.distance(xy).min() for wall in problem.walls]
+        return np.array(discs + walls)
 
     def _result(
         self,

@@ -26,6 +26,7 @@ class Structure:
     points: str
     obstacles: int
     free_time: bool
+    walls: int = 0
 
     @classmethod
     def of(cls, problem: PlanningProblem) -> "Structure":
@@ -37,6 +38,7 @@ class Structure:
             mesh.points,
             len(problem.obstacles),
             problem.free_time,
+            len(problem.walls),
         )
 
 
@@ -120,6 +122,31 @@ def fill_bounds(
         lbx[layout.nodes[k]] = ubx[layout.nodes[k]] = np.array([*pose, *rest])
 
 
+WALL_PARAMS = 6
+"""Per wall in ``p``: centre x, y, half-length, half-width, angle, clearance."""
+
+
+def wall_separations(positions: list[ca.SX], planes: list[ca.SX], wall: ca.SX) -> list[ca.SX]:
+    """Separating lines (≥ 0 when they hold) between each position and a wall: a normal ``n``
+    with ``|n| ≤ 1`` and an offset ``c`` per position (``planes[k] = [n_x, n_y, c]``) with the
+    wall's corners on one side (``n·v ≤ c``) and the position at least the clearance beyond
+    (``n·q − c ≥ clearance``, so its distance to the line, ``(n·q − c)/|n|``, is too). Such a
+    line exists exactly when the position is that far from the rectangle."""
+    cx, cy, a, b, angle, clearance = (wall[i] for i in range(WALL_PARAMS))
+    c, s = ca.cos(angle), ca.sin(angle)
+    corners = [
+        ca.vertcat(cx + c * u - s * v, cy + s * u + c * v)
+        for u, v in ((a, b), (-a, b), (-a, -b), (a, -b))
+    ]
+    found = []
+    for q, plane in zip(positions, planes, strict=True):
+        n, offset = plane[:2], plane[2]
+        found.append(ca.dot(n, q) - offset - clearance)
+        found += [offset - ca.dot(n, corner) for corner in corners]
+        found.append(1 - ca.sumsqr(n))
+    return found
+
+
 def disc_clearances(positions: list[ca.SX], p: ca.SX, obstacles: int) -> list[ca.SX]:
     """``|q − centre|² − grown²`` (≥ 0 outside) of every position and obstacle ``i`` whose
     ``(x, y, grown radius)`` is ``p[2 + 3i : 5 + 3i]``."""
@@ -134,8 +161,11 @@ class Transcription:
     """The NLP ``min f(w; p) s.t. lbg ≤ g(w; p) ≤ ubg, lbx ≤ w ≤ ubx``.
 
     ``w`` holds the states at the interval starts (N+1, nx), the states at the collocation
-    points (N, d, nx), the inputs at the collocation points (N, d, nu) and, with free time, the
-    final time. ``p = [T, time_weight, (x, y, grown radius) per obstacle]``."""
+    points (N, d, nx), the inputs at the collocation points (N, d, nu), with free time the
+    final time, and per wall a separating line ``[n_x, n_y, c]`` for each of the path's
+    positions (nodes and collocation points in time order). ``p = [T, time_weight,
+    (x, y, grown radius) per obstacle, (x, y, half-length, half-width, angle, clearance) per
+    wall]``."""
 
     def __init__(self, structure: Structure) -> None:
         self.structure = structure
@@ -146,9 +176,21 @@ class Transcription:
         self.point_index = self.layout.points
         self.input_index = self.layout.inputs
         self.time_index = self.layout.end if s.free_time else None
-        self.size = self.layout.end + (1 if s.free_time else 0)
-        self.n_params = 2 + 3 * s.obstacles
+        start = self.layout.end + (1 if s.free_time else 0)
+        self.position_index = self._positions()
+        count = len(self.position_index)
+        self.plane_index = np.arange(start, start + 3 * count * s.walls).reshape(s.walls, count, 3)
+        self.size = start + 3 * count * s.walls
+        self.n_params = 2 + 3 * s.obstacles + WALL_PARAMS * s.walls
         self.nlp, self.lbg, self.ubg = self._build()
+
+    def _positions(self) -> NDArray[np.int64]:
+        """``(P, 2)`` indices of x and y of every node and collocation point in time order."""
+        rows = [self.node_index[0, :2]]
+        for k in range(self.structure.intervals):
+            rows += [self.point_index[k, j, :2] for j in range(self.structure.degree)]
+            rows.append(self.node_index[k + 1, :2])
+        return np.array(rows)
 
     def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
         s, c = self.structure, self.scheme
@@ -158,7 +200,13 @@ class Transcription:
         h = horizon / s.intervals
         robot = collocate(w, self.layout, s.model, c, h)
         cost, equalities = robot.cost, robot.equalities
-        clearances = disc_clearances([x[:2] for x in robot.states], p, s.obstacles)
+        positions = [x[:2] for x in robot.states]
+        clearances = disc_clearances(positions, p, s.obstacles)
+        first = 2 + 3 * s.obstacles
+        for i in range(s.walls):
+            planes = [_at(w, self.plane_index[i, k]) for k in range(len(positions))]
+            wall = p[first + WALL_PARAMS * i : first + WALL_PARAMS * (i + 1)]
+            clearances += wall_separations(positions, planes, wall)
         if s.free_time:
             cost += p[1] * horizon
         g = ca.vertcat(*equalities, *clearances)
@@ -170,17 +218,51 @@ class Transcription:
     def params(
         self, problem: PlanningProblem, extra: NDArray[np.float64] | None = None
     ) -> NDArray[np.float64]:
-        """``p`` for ``problem``; ``extra`` (per obstacle, m) grows the discs further."""
-        grow = np.zeros(len(problem.obstacles)) if extra is None else extra
+        """``p`` for ``problem``; ``extra`` (per disc, then per wall, m) grows the obstacles
+        further."""
+        discs, walls = len(problem.obstacles), len(problem.walls)
+        grow = np.zeros(discs + walls) if extra is None else extra
         values = [problem.duration, problem.time_weight]
-        for obstacle, more in zip(problem.obstacles, grow, strict=True):
+        for obstacle, more in zip(problem.obstacles, grow[:discs], strict=True):
             values += [*obstacle.center, problem.grown_radius(obstacle) + more]
+        for wall, more in zip(problem.walls, grow[discs:], strict=True):
+            half = wall.half
+            values += [*wall.center, *half, wall.angle, problem.wall_clearance + more]
         return np.asarray(values, dtype=float)
+
+    def planes_for(self, w: NDArray[np.float64], problem: PlanningProblem) -> None:
+        """Fill ``w``'s separating lines from its path: each the line through the wall's
+        nearest point, normal to the way to the position (from the centre where it is inside).
+        """
+        xy = w[self.position_index]
+        for i, wall in enumerate(problem.walls):
+            local = wall.local(xy)
+            half = np.asarray(wall.half)
+            nearest = np.clip(local, -half, half)
+            away = local - nearest
+            inside = np.linalg.norm(away, axis=1) < 1e-9
+            if inside.any():
+                deep = local[inside]
+                slack = half - np.abs(deep)
+                across = slack[:, 1] <= slack[:, 0]
+                way = np.zeros_like(deep)
+                way[~across, 0] = np.where(deep[~across, 0] >= 0, 1.0, -1.0)
+                way[across, 1] = np.where(deep[across, 1] >= 0, 1.0, -1.0)
+                away[inside] = way
+            normal_local = away / np.linalg.norm(away, axis=1, keepdims=True)
+            c, s = np.cos(wall.angle), np.sin(wall.angle)
+            normal = normal_local @ np.array([[c, s], [-s, c]])
+            support = np.abs(normal_local) @ half + normal @ np.asarray(wall.center)
+            w[self.plane_index[i, :, 0]] = normal[:, 0]
+            w[self.plane_index[i, :, 1]] = normal[:, 1]
+            w[self.plane_index[i, :, 2]] = support
 
     def bounds(self, problem: PlanningProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lbx, ubx)``: state and input bounds, start and goal pinned, free-time range."""
         lbx, ubx = np.empty(self.size), np.empty(self.size)
         fill_bounds(lbx, ubx, self.layout, self.structure.model, problem)
+        lbx[self.plane_index], ubx[self.plane_index] = -np.inf, np.inf
+        lbx[self.plane_index[..., :2]], ubx[self.plane_index[..., :2]] = -1.0, 1.0
         if self.time_index is not None:
             lbx[self.time_index] = FREE_TIME_RANGE[0] * problem.duration
             ubx[self.time_index] = FREE_TIME_RANGE[1] * problem.duration

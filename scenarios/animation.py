@@ -8,10 +8,10 @@ import numpy as np
 from matplotlib import animation
 from matplotlib.artist import Artist
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Polygon
+from matplotlib.patches import Polygon
 
 from control.switching import LAWS
-from scenarios.figures import LAW_COLOURS, body_outline, robot_colours
+from scenarios.figures import LAW_COLOURS, body_outline, draw_obstacles, robot_colours
 from scenarios.pipeline import RunResult
 
 FPS = 12
@@ -38,8 +38,7 @@ def animate(
     ax.grid(alpha=0.3)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    for obstacle in scenario.obstacles:
-        ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.55"))
+    draw_obstacles(ax, scenario)
     colours = robot_colours(len(trajectory.names))
     trails = [ax.plot([], [], color=c, lw=1.2)[0] for c in colours]
     bodies = [

@@ -11,8 +11,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Patch, Polygon
 from numpy.typing import NDArray
 
+from control.formation import Formation
 from control.switching import LAWS
 from scenarios.pipeline import RunResult
+from scenarios.schema import Scenario
 
 SNAPSHOTS = 6
 LEADER_COLOUR = "#111111"
@@ -31,12 +33,19 @@ def robot_colours(robots: int) -> list[str]:
     return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i % 10)) for i in range(robots - 1)]
 
 
+def draw_obstacles(ax: Axes, scenario: Scenario) -> None:
+    """The scenario's discs and walls, filled, on ``ax``."""
+    for obstacle in scenario.obstacles:
+        ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.55", zorder=1))
+    for wall in scenario.walls:
+        ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))
+
+
 def draw_paths(ax: Axes, result: RunResult) -> None:
     """Paths, snapshots at regular times and obstacles on ``ax``."""
     scenario, trajectory = result.scenario, result.trajectory
     radius = scenario.robot.radius
-    for obstacle in scenario.obstacles:
-        ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.55", zorder=1))
+    draw_obstacles(ax, scenario)
     colours = robot_colours(len(trajectory.names))
     samples = np.linspace(0, len(trajectory.t) - 1, SNAPSHOTS).round().astype(int)
     for r, name in enumerate(trajectory.names):
@@ -68,7 +77,10 @@ def draw_paths(ax: Axes, result: RunResult) -> None:
 
 
 def paths_figure(result: RunResult, path: Path) -> None:
-    fig = Figure(figsize=(8, 6), layout="constrained")
+    xy = result.trajectory.pose[..., :2].reshape(-1, 2)
+    span = np.nanmax(xy, axis=0) - np.nanmin(xy, axis=0) + 1.0
+    height = float(np.clip(9.0 * span[1] / span[0] + 1.5, 3.5, 8.0))
+    fig = Figure(figsize=(9, height), layout="constrained")
     ax = fig.subplots()
     draw_paths(ax, result)
     ax.set_title(f"{result.scenario.name}: paths and snapshots (leader in black)")
@@ -105,7 +117,14 @@ def shape_figure(result: RunResult, path: Path) -> None:
     fig.savefig(path, dpi=130)
 
 
-LAW_COLOURS = {"leader": "#111111", "l-psi": "#4c72b0", "l-l": "#55a868", "l-obstacle": "#dd8452"}
+LAW_COLOURS = {
+    "leader": "#111111",
+    "l-psi": "#4c72b0",
+    "l-l": "#55a868",
+    "l-obstacle": "#dd8452",
+    "hold": "#c44e52",
+    "removed": "#bbbbbb",
+}
 
 
 def draw_laws(ax: Axes, result: RunResult) -> None:
@@ -124,7 +143,7 @@ def draw_laws(ax: Axes, result: RunResult) -> None:
     ax.set_xlabel("t [s]")
     ax.set_xlim(t[0], t[-1])
     handles = [Patch(color=c, label=law) for law, c in LAW_COLOURS.items()]
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=4)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=6)
 
 
 def laws_figure(result: RunResult, path: Path) -> None:
@@ -135,8 +154,66 @@ def laws_figure(result: RunResult, path: Path) -> None:
     fig.savefig(path, dpi=130)
 
 
+MAX_GRAPHS = 12
+
+
+def _graph_spans(result: RunResult) -> list[tuple[int, int, Formation]]:
+    """``(first sample, last sample, formation)`` of each run of phases with one graph."""
+    spans: list[tuple[int, int, Formation]] = []
+    for phase in result.phases:
+        edges = sorted(phase.formation.graph.edges)
+        if spans and sorted(spans[-1][2].graph.edges) == edges:
+            spans[-1] = (spans[-1][0], phase.stop, spans[-1][2])
+        else:
+            spans.append((phase.start, phase.stop, phase.formation))
+    return spans
+
+
+def graphs_figure(result: RunResult, path: Path) -> None:
+    """The formation graph of each phase: robots where they stand, in the leader's frame,
+    halfway through the phase; an arrow from each leader to its follower, labelled by law."""
+    spans = _graph_spans(result)[:MAX_GRAPHS]
+    trajectory = result.trajectory
+    columns = min(len(spans), 4)
+    rows = -(-len(spans) // columns)
+    fig = Figure(figsize=(3.2 * columns, 3.0 * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
+    colours = robot_colours(len(trajectory.names))
+    for ax, (first, last, formation) in zip(axes, spans, strict=False):
+        k = (first + last) // 2
+        lead = trajectory.pose[k, 0]
+        c, s = np.cos(lead[2]), np.sin(lead[2])
+        local = (trajectory.pose[k, :, :2] - lead[:2]) @ np.array([[c, -s], [s, c]])
+        where = {n: local[trajectory.names.index(n)] for n in formation.names}
+        for u, v, data in formation.graph.edges(data=True):
+            ax.annotate(
+                "",
+                xy=where[v],
+                xytext=where[u],
+                arrowprops={"arrowstyle": "->", "color": LAW_COLOURS[data["law"]], "lw": 1.4},
+            )
+        for n, q in where.items():
+            r = trajectory.names.index(n)
+            ax.plot(*q, "o", color=colours[r], ms=9, zorder=3)
+            ax.annotate(n, q, textcoords="offset points", xytext=(0, 7), ha="center", fontsize=7)
+        ax.set_title(f"{trajectory.t[first]:.1f}–{trajectory.t[last]:.1f} s", fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.margins(0.25)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in axes[len(spans) :]:
+        ax.set_visible(False)
+    handles = [Patch(color=LAW_COLOURS[k], label=k) for k in ("l-psi", "l-l")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8)
+    fig.suptitle(f"{result.scenario.name}: the formation graph of each phase (leader's frame)")
+    fig.savefig(path, dpi=130)
+
+
 def write_figures(result: RunResult, folder: Path) -> None:
-    """Every figure of a run, as PNG files in ``folder``."""
+    """Every figure of a run, as PNG files in ``folder`` (``graphs.png`` for a run whose
+    graph changes)."""
     paths_figure(result, folder / "paths.png")
     shape_figure(result, folder / "shape.png")
     laws_figure(result, folder / "laws.png")
+    if len(_graph_spans(result)) > 1:
+        graphs_figure(result, folder / "graphs.png")

@@ -10,13 +10,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.collision import check_collisions
-from control.faults import FaultedRun, Phase, Reattachment, simulate_with_faults
+from control.faults import check_faults, fault_events
 from control.formation import Formation
 from control.leader import LeaderMotion
+from control.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
 from control.rollout import Backend, Simulator, Trajectory
 from control.shape import shape_errors
 from control.shape_change import desired_schedule
 from control.switching import LAWS
+from control.transitions import TransitionError, transition_events
 from planner import Planner, PlanResult
 from scenarios.errors import ScenarioError
 from scenarios.output import write_folder, write_json
@@ -76,14 +78,15 @@ class MinClearance:
 @dataclass(frozen=True)
 class Switch:
     """Robot ``robot`` changing its law at time ``t`` (``obstacle``: the one an l-obstacle law
-    steers by, or None; ``leader``: its new leader when it re-attached after a removal)."""
+    steers by, or None; ``leaders``: its new leaders when it changed graph: re-attached after
+    a removal, or in a transition)."""
 
     t: float
     robot: str
     from_: str
     to: str
     obstacle: int | None
-    leader: str | None = None
+    leaders: list[str] | None = None
 
 
 @dataclass(frozen=True)
@@ -127,14 +130,16 @@ class Summary:
 
 @dataclass(frozen=True)
 class RunResult:
-    """A finished run: the scenario, its trajectory, the shape errors ``(T, F, 2)`` and the
-    summary."""
+    """A finished run: the scenario, its trajectory, the shape errors ``(T, F, 2)``, the
+    summary, the leader's plan and, for a run through faults or transitions, its phases (each
+    with the formation graph in force)."""
 
     scenario: Scenario
     trajectory: Trajectory
     shape_error: NDArray[np.float64]
     summary: Summary
     plan: PlanResult | None = None
+    phases: tuple[Phase, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -206,7 +211,8 @@ class _Rolled:
     backend: str
     wall_time_s: float
     compile_time_s: float
-    reattachments: tuple[Reattachment, ...] = ()
+    changes: tuple[LawChange, ...] = ()
+    phased: PhasedRun | None = None
 
 
 def _report_build(simulator: Simulator, report: Callable[[str], None]) -> None:
@@ -225,30 +231,44 @@ def _rollout(
         desired = desired_schedule(formation, scenario.changes, scenario.dt, scenario.steps)
     initial = scenario.initial_poses()
     robots = len(formation.names)
-    if scenario.faults:
-        report(f"simulating {robots} robots for {scenario.steps} steps through faults")
+    if scenario.faults or scenario.transitions:
+        report(f"simulating {robots} robots for {scenario.steps} steps in phases")
         start = time.perf_counter()
-        run = simulate_with_faults(
-            formation,
+        check_faults(formation, scenario.faults)
+        motion, removals = fault_events(scenario.faults, motion, scenario.dt)
+        events: list[Event] = [*removals]
+        events += transition_events(
+            scenario.transitions,
             motion,
-            initial,
+            scenario.start[0],
             scenario.dt,
             scenario.steps,
-            scenario.faults,
-            scenario.robot.radius,
-            desired,
-            backend,
-            scenario.obstacles,
-            scenario.switching,
-            scenario.safety,
-            scenario.sensing,
+            scenario.sensing_range,
         )
+        try:
+            run = simulate_phases(
+                formation,
+                motion,
+                initial,
+                scenario.dt,
+                scenario.steps,
+                events,
+                scenario.robot.radius,
+                desired,
+                backend,
+                scenario.obstacles,
+                scenario.switching,
+                scenario.safety,
+                scenario.sensing,
+            )
+        except TransitionError as e:
+            raise ScenarioError(scenario.source, f"transitions[{e.index}]", e.message) from None
         wall = time.perf_counter() - start - run.compile_time_s
         error = _phase_errors(formation, run)
         last = run.phases[-1]
         final = _final_error(last.formation, _members(run.trajectory, last), last.desired)
         return _Rolled(
-            run.trajectory, error, final, run.backend, wall, run.compile_time_s, run.reattachments
+            run.trajectory, error, final, run.backend, wall, run.compile_time_s, run.changes, run
         )
     simulator = Simulator(
         formation,
@@ -289,7 +309,7 @@ def _final_error(formation: Formation, part: Trajectory, desired: NDArray[np.flo
     return float(np.abs(error[-1]).max()) if error.size else 0.0
 
 
-def _phase_errors(formation: Formation, run: FaultedRun) -> NDArray[np.float64]:
+def _phase_errors(formation: Formation, run: PhasedRun) -> NDArray[np.float64]:
     """Shape errors ``(T, F, 2)`` of the scenario's followers under the laws in force in each
     phase (NaN once removed)."""
     names = [f.name for f in formation.followers]
@@ -301,10 +321,10 @@ def _phase_errors(formation: Formation, run: FaultedRun) -> NDArray[np.float64]:
     return error
 
 
-def _with_reattachments(found: list[Switch], moves: Sequence[Reattachment]) -> list[Switch]:
+def _with_changes(found: list[Switch], moves: Sequence[LawChange]) -> list[Switch]:
     moved = {(round(m.t, 9), m.robot) for m in moves}
     kept = [s for s in found if (round(s.t, 9), s.robot) not in moved]
-    kept += [Switch(m.t, m.robot, m.old_law, "l-psi", None, m.leader) for m in moves]
+    kept += [Switch(m.t, m.robot, m.old_law, m.new_law, None, list(m.leaders)) for m in moves]
     return sorted(kept, key=lambda e: (e.t, e.robot))
 
 
@@ -343,7 +363,7 @@ def run(
     rolled = _rollout(scenario, motion, backend, report)
     trajectory, error, formation = rolled.trajectory, rolled.shape_error, scenario.formation
     report("checking collisions (python-fcl)")
-    gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles)
+    gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles, scenario.walls)
     summary = Summary(
         scenario=scenario.name,
         robots=list(trajectory.names),
@@ -355,12 +375,13 @@ def run(
         min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle, gaps.between_samples),
         collisions=len(gaps.contacts),
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
-        switches=_with_reattachments(switches(trajectory), rolled.reattachments),
+        switches=_with_changes(switches(trajectory), rolled.changes),
         singularities=_singularities(trajectory),
         saturated_s=saturated_time(trajectory, formation.v_max, formation.w_max),
     )
     plan = None if planned is None else planned.result
-    return RunResult(scenario, trajectory, error, summary, plan)
+    phases = () if rolled.phased is None else rolled.phased.phases
+    return RunResult(scenario, trajectory, error, summary, plan, phases)
 
 
 def _save_plan(path: Path, plan: PlanResult) -> None:

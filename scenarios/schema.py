@@ -11,11 +11,12 @@ from control.faults import Fault, check_faults
 from control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
 from control.graph import FormationError
 from control.leader import SegmentMotion
-from control.obstacles import Disc
+from control.obstacles import Disc, Wall
 from control.safety import Safety
 from control.sensing import Sensing
 from control.shape_change import ShapeChange
 from control.switching import Switching
+from control.transitions import Transition, check_transition, nominal_poses, plan_order, side_of
 from planner.problem import Cost, Mesh, PlanningProblem, Points
 from scenarios.errors import ScenarioError
 from scenarios.reader import TableReader
@@ -36,8 +37,12 @@ TOP_KEYS = (
     "followers",
     "changes",
     "faults",
+    "walls",
+    "transitions",
 )
 FAULT_KEYS = ("robot", "at", "kind")
+WALL_KEYS = ("center", "size", "angle")
+TRANSITION_KEYS = ("at", "region", "over", "followers")
 SAFETY_KEYS = ("enabled", "stop_speed", "dwell", "singular_enter", "singular_exit")
 SENSING_KEYS = (
     "noise_l",
@@ -48,7 +53,11 @@ SENSING_KEYS = (
     "estimate_velocity",
     "window",
     "seed",
+    "range",
 )
+MEASURING = SENSING_KEYS[:7]
+"""Keys of ``[sensing]`` that make followers measure imperfectly (``seed`` and ``range`` do
+not)."""
 SWITCHING_KEYS = ("distance", "hysteresis", "clearance")
 CHANGE_KEYS = ("robot", "at", "over", "l", "psi")
 PLANNER_KEYS = ("cost", "intervals", "degree", "points", "free_time", "time_weight", "margin")
@@ -91,6 +100,9 @@ class Scenario:
     sensing: Sensing | None
     changes: tuple[ShapeChange, ...]
     faults: tuple[Fault, ...]
+    walls: tuple[Wall, ...]
+    transitions: tuple[Transition, ...]
+    sensing_range: float | None
     start: tuple[Pose, ...]
     source: str
 
@@ -131,7 +143,7 @@ def _motion(leader: TableReader, duration: float) -> SegmentMotion | Pose:
     return motion
 
 
-def _follower(table: TableReader) -> tuple[Follower, Pose | None]:
+def _follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Pose | None]:
     law = table.string("law")
     if law not in FOLLOWER_KEYS:
         raise table.error("law", f"must be one of {', '.join(FOLLOWER_KEYS)} (got {law!r})")
@@ -147,7 +159,7 @@ def _follower(table: TableReader) -> tuple[Follower, Pose | None]:
         l1, l2 = table.vector("l", 2)
         a, b = table.strings("leaders", 2)
         shape = LLaw((a, b), (l1, l2))
-        if start is None:
+        if start is None and needs_start:
             raise table.error("start", "required for an l-l follower")
     return Follower(name, shape, gains), start
 
@@ -159,6 +171,7 @@ def _planning(
     duration: float,
     robot: Robot,
     obstacles: tuple[Disc, ...],
+    walls: tuple[Wall, ...],
 ) -> PlanningProblem:
     table.check_keys(PLANNER_KEYS)
     costs: dict[str, Cost] = {"velocity": "velocity", "effort": "effort"}
@@ -192,6 +205,7 @@ def _planning(
         free_time=free_time,
         time_weight=weight,
         mesh=mesh,
+        walls=walls,
     )
 
 
@@ -252,6 +266,84 @@ def _sensing(table: TableReader, steps: int) -> Sensing:
         window=table.integer("window", 10, 1),
         seed=seed,
     )
+
+
+def _wall(table: TableReader) -> Wall:
+    table.check_keys(WALL_KEYS)
+    cx, cy = table.vector("center", 2)
+    length, width = table.vector("size", 2)
+    for value, what in ((length, "length"), (width, "width")):
+        if not value > 0:
+            raise table.error("size", f"{what} must be positive (got {value:g})")
+    return Wall((cx, cy), (length, width), table.number("angle", 0.0))
+
+
+def _transition(table: TableReader, formation: Formation, duration: float) -> Transition:
+    table.check_keys(TRANSITION_KEYS)
+    triggers = [k for k in ("at", "region") if table.has(k)]
+    if len(triggers) != 1:
+        got = " and ".join(triggers) if triggers else "neither"
+        raise table.error("", f"give exactly one trigger, at or region (got {got})")
+    at = region = None
+    if table.has("at"):
+        at = table.number("at")
+        if not 0 <= at < duration:
+            raise table.error("at", f"must lie in [0, duration = {duration:g}) (got {at:g})")
+    else:
+        x0, y0, x1, y1 = table.vector("region", 4)
+        if not (x0 < x1 and y0 < y1):
+            raise table.error("region", "must be [x_min, y_min, x_max, y_max] with min < max")
+        region = (x0, y0, x1, y1)
+    over = table.number("over", 3.0, positive=True)
+    tables = table.tables("followers")
+    if not tables:
+        raise table.error("followers", "missing: the followers whose laws change")
+    targets = []
+    for t in tables:
+        if t.has("start"):
+            raise t.error("start", "a transition changes laws, not poses")
+        targets.append(_follower(t, needs_start=False)[0])
+    transition = Transition(tuple(targets), over, at, region)
+    try:
+        check_transition(formation, transition)
+    except FormationError as e:
+        named = [i for i, f in enumerate(targets) if f.name == e.follower]
+        where = tables[named[0]] if named else table
+        raise where.error(
+            _formation_key(e, targets[named[0]] if named else None), e.message
+        ) from None
+    return transition
+
+
+def _check_transition_geometry(
+    top: TableReader,
+    formation: Formation,
+    transitions: tuple[Transition, ...],
+    start: tuple[Pose, ...],
+    robot: Robot,
+    sensing_range: float | None,
+) -> None:
+    """Refuse, before anything runs, a transition whose changes cannot be ordered on the
+    formation's geometry (sensing range, robots too close on a move); the run orders them
+    again on the robots as they are when it triggers."""
+    actual = {n: np.asarray(p, dtype=float) for n, p in zip(formation.names, start, strict=True)}
+    sides = {
+        f.name: side_of(f.law, actual[f.name], actual, formation.d) for f in formation.followers
+    }
+    tables = top.tables("transitions")
+    current = formation
+    for i, transition in enumerate(transitions):
+        sides |= {
+            t.name: side_of(t.law, actual[t.name], actual, formation.d) for t in transition.targets
+        }
+        shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in current.followers}
+        places = nominal_poses(current, shapes, actual[formation.leader], sides)
+        pose = np.array([places[n] for n in current.names])
+        try:
+            plan_order(current, transition.targets, pose, robot.radius, sensing_range)
+        except FormationError as e:
+            raise tables[i].error("", e.message) from None
+        current = check_transition(current, transition)
 
 
 def _fault(table: TableReader, formation: Formation, duration: float) -> Fault:
@@ -339,6 +431,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     leader_start = _pose(leader_t.vector("start", 3))
     motion = _motion(leader_t, duration)
 
+    walls = tuple(_wall(t) for t in top.tables("walls"))
     discs = []
     for o in top.tables("obstacles"):
         o.check_keys(OBSTACLE_KEYS)
@@ -349,7 +442,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     planner_t = top.table("planner", required=False)
     planning = None
     if isinstance(motion, tuple):
-        planning = _planning(planner_t, leader_start, motion, duration, robot, obstacles)
+        planning = _planning(planner_t, leader_start, motion, duration, robot, obstacles, walls)
     elif top.has("planner"):
         raise top.error("planner", "only for a planned leader (give leader.goal)")
 
@@ -369,8 +462,19 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
 
     switching = _switching(top.table("switching")) if top.has("switching") else None
     safety = _safety(top.table("safety", required=False))
-    sensing = _sensing(top.table("sensing"), steps) if top.has("sensing") else None
+    sensing_table = top.table("sensing", required=False)
+    sensing_range = sensing_table.optional_number("range", positive=True)
+    measuring = any(sensing_table.has(k) for k in MEASURING)
+    sensing = _sensing(sensing_table, steps) if measuring else None
+    if not measuring:
+        sensing_table.check_keys(SENSING_KEYS)
     changes = tuple(_change(t, formation, robot.d, duration) for t in top.tables("changes"))
+    transitions = []
+    after = formation
+    for t in top.tables("transitions"):
+        transitions.append(_transition(t, after, duration))
+        after = check_transition(after, transitions[-1])
+    transitions_t = tuple(transitions)
     fault_tables = top.tables("faults")
     faults = tuple(_fault(t, formation, duration) for t in fault_tables)
     try:
@@ -385,6 +489,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         if start is None:
             start = _default_start(follower, starts[follower.law.leaders[0]], robot.d)
         starts[follower.name] = start
+    start_poses = tuple(starts[n] for n in formation.names)
+    _check_transition_geometry(top, formation, transitions_t, start_poses, robot, sensing_range)
     return Scenario(
         name=top.string("name"),
         duration=duration,
@@ -399,6 +505,9 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         sensing=sensing,
         changes=changes,
         faults=faults,
-        start=tuple(starts[n] for n in formation.names),
+        walls=walls,
+        transitions=transitions_t,
+        sensing_range=sensing_range,
+        start=start_poses,
         source=source,
     )

@@ -37,7 +37,7 @@ def test_reattach_keeps_each_place_on_the_removed_robots_leader():
     law = kept.followers[0].law
     assert isinstance(law, LPsiLaw) and law.leader == "L"
     assert law.l == pytest.approx(2.2) and abs(abs(law.psi) - math.pi) < 1e-12
-    assert [(e.robot, e.old_leaders, e.leader) for e in events] == [("B", ("A",), "L")]
+    assert [(e.robot, e.old_leaders, e.leaders) for e in events] == [("B", ("A",), ("L",))]
     assert kept.followers[1] == COLUMN.followers[2]  # C's leader B is still there
 
 
@@ -97,7 +97,7 @@ def _obstacle_line(extra: str) -> str:
 def test_a_removal_in_a_scenario_is_recorded_as_switches():
     scenario = loads_scenario(_obstacle_line('\n[[faults]]\nrobot = "R2"\nat = 6.0\n'))
     summary = run(scenario).summary
-    moved = {(s.robot, s.from_, s.leader) for s in summary.switches if s.t == 6.0}
+    moved = {(s.robot, s.from_, s.leaders and s.leaders[0]) for s in summary.switches if s.t == 6.0}
     assert moved == {
         ("R3", "l-l", "R1"),
         ("R4", "l-psi", "R1"),

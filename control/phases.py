@@ -1,0 +1,192 @@
+"""A rollout in phases: structural events (a robot removed, a follower changing its law) cut the
+run into segments, each rolled out with its own compiled structure (cached like any other) from
+where the last one ended. An event acts on the :class:`World` at its step and may schedule
+further events (a transition schedules its law changes one after another). Measurement delays
+restart at each segment."""
+
+import heapq
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.formation import Formation
+from control.leader import LeaderMotion
+from control.obstacles import Disc
+from control.rollout import Backend, Simulator, Trajectory
+from control.safety import Safety
+from control.sensing import Sensing
+from control.switching import LAWS, Switching
+
+
+@dataclass(frozen=True)
+class LawChange:
+    """At ``t``, ``robot`` left ``old_law`` on ``old_leaders`` for ``new_law`` on
+    ``leaders`` (re-attached after a removal, or a step of a transition)."""
+
+    t: float
+    robot: str
+    old_law: str
+    old_leaders: tuple[str, ...]
+    new_law: str
+    leaders: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Phase:
+    """Samples ``start`` to ``stop`` (inclusive) ran ``formation`` with ``desired`` shapes
+    ``(stop - start + 1, F, 2)``."""
+
+    start: int
+    stop: int
+    formation: Formation
+    desired: NDArray[np.float64]
+
+
+@dataclass
+class World:
+    """What events change: the formation in force, every robot's latest pose (R, 3; all the
+    scenario's robots), each follower's desired-shape schedule ``(steps, 2)``, the discs of
+    removed robots, the robots removed, and the law changes so far."""
+
+    formation: Formation
+    names: tuple[str, ...]
+    pose: NDArray[np.float64]
+    schedule: dict[str, NDArray[np.float64]]
+    dt: float
+    steps: int
+    radius: float
+    still: list[Disc] = field(default_factory=list)
+    removed: list[str] = field(default_factory=list)
+    changes: list[LawChange] = field(default_factory=list)
+
+    def poses_of(self, formation: Formation) -> NDArray[np.float64]:
+        """Poses ``(R', 3)`` of ``formation``'s robots in its order."""
+        return self.pose[[self.names.index(n) for n in formation.names]]
+
+
+class Event(Protocol):
+    """Something that changes the formation's structure at step ``step``."""
+
+    @property
+    def step(self) -> int: ...
+
+    def apply(self, world: World) -> Sequence["Event"]:
+        """Change ``world``; return events to schedule (at or after this step)."""
+        ...
+
+
+@dataclass(frozen=True)
+class PhasedRun:
+    """The stitched trajectory of every robot (a removed one standing still, its mode
+    ``"removed"``), the phases, the law changes, the total compile time and the backend."""
+
+    trajectory: Trajectory
+    phases: tuple[Phase, ...]
+    changes: tuple[LawChange, ...]
+    compile_time_s: float
+    backend: str
+
+
+@dataclass(frozen=True)
+class _Shifted:
+    """A leader motion seen from step ``start`` on."""
+
+    motion: LeaderMotion
+    start: int
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        return self.motion.stage_controls(dt, self.start + steps)[self.start :]
+
+
+def simulate_phases(
+    formation: Formation,
+    motion: LeaderMotion,
+    initial: NDArray[np.float64],
+    dt: float,
+    steps: int,
+    events: Sequence[Event],
+    radius: float,
+    desired: NDArray[np.float64] | None = None,
+    backend: Backend = "auto",
+    obstacles: Sequence[Disc] = (),
+    switching: Switching | None = None,
+    safety: Safety | None = None,
+    sensing: Sensing | None = None,
+) -> PhasedRun:
+    """Roll ``formation`` out through ``events``; ``desired`` as in :meth:`Simulator.run`
+    (``(steps, F, 2)`` or None)."""
+    names = formation.names
+    laws = np.array([f.law.desired for f in formation.followers], float).reshape(-1, 2)
+    given = laws if desired is None else np.asarray(desired, dtype=float)
+    shapes = np.broadcast_to(given, (steps, len(formation.followers), 2))
+    world = World(
+        formation,
+        names,
+        np.asarray(initial, dtype=float).copy(),
+        {f.name: np.array(shapes[:, j]) for j, f in enumerate(formation.followers)},
+        dt,
+        steps,
+        radius,
+    )
+    pending: list[tuple[int, int, Event]] = []
+    count = 0
+    for event in events:
+        heapq.heappush(pending, (min(max(event.step, 0), steps), count, event))
+        count += 1
+    pose = np.full((steps + 1, len(names), 3), np.nan)
+    control = np.zeros((steps + 1, len(names), 2))
+    sin_gap = np.full((steps + 1, len(names)), np.nan)
+    mode = np.full((steps + 1, len(names)), LAWS.index("removed"), dtype=np.int64)
+    obstacle = np.full((steps + 1, len(names)), -1, dtype=np.int64)
+    phases: list[Phase] = []
+    compile_time, used, start, segment = 0.0, "c", 0, 0
+    while True:
+        while pending and pending[0][0] <= start:
+            _, _, event = heapq.heappop(pending)
+            for later in event.apply(world):
+                heapq.heappush(pending, (min(max(later.step, start), steps), count, later))
+                count += 1
+        stop = min(pending[0][0], steps) if pending else steps
+        for name in world.removed:
+            control[start:, names.index(name)] = 0.0
+            mode[start:, names.index(name)] = LAWS.index("removed")
+        if stop == start and start == steps:
+            break
+        current = world.formation
+        members = [names.index(n) for n in current.names]
+        seeded = None if sensing is None else replace(sensing, seed=sensing.seed + segment)
+        simulator = Simulator(
+            current, backend, (*obstacles, *world.still), switching, safety, seeded
+        )
+        compile_time += simulator.compile_time_s
+        used = simulator.backend
+        wanted = np.stack([world.schedule[f.name][start:stop] for f in current.followers], axis=1)
+        part = simulator.run(_Shifted(motion, start), world.pose[members], dt, stop - start, wanted)
+        phases.append(Phase(start, stop, current, np.concatenate([wanted, wanted[-1:]])))
+        rows = slice(start, stop + 1)
+        pose[rows, members] = part.pose
+        control[rows, members] = part.control
+        sin_gap[rows, members] = part.sin_gap
+        mode[rows, members] = part.mode
+        # An obstacle index past the scenario's is a removed robot: reported as -1.
+        obstacle[rows, members] = np.where(part.obstacle < len(obstacles), part.obstacle, -1)
+        world.pose[members] = part.pose[-1]
+        for other in range(len(names)):
+            if other not in members:
+                pose[rows, other] = world.pose[other]
+        start, segment = stop, segment + 1
+        if start >= steps:
+            break
+    trajectory = Trajectory(
+        t=np.arange(steps + 1, dtype=float) * dt,
+        pose=pose,
+        control=control,
+        sin_gap=sin_gap,
+        mode=mode,
+        obstacle=obstacle,
+        names=names,
+    )
+    return PhasedRun(trajectory, tuple(phases), tuple(world.changes), compile_time, used)

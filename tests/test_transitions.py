@@ -1,0 +1,209 @@
+"""Walls and graph transitions: the planner around walls (exact clearance on the dense path),
+FCL against the walls' geometry, transition orders through valid and sensed graphs, refusals,
+and the corridor scenario clean."""
+
+import math
+
+import fcl
+import networkx as nx
+import numpy as np
+import pytest
+
+from control import Follower, Formation, LLaw, LPsiLaw
+from control.collision import check_collisions
+from control.graph import FormationError
+from control.obstacles import Wall
+from control.transitions import (
+    Transition,
+    check_transition,
+    nominal_poses,
+    plan_order,
+    with_law,
+)
+from planner import Mesh, PlanError, Planner, PlanningProblem
+from scenarios import load_scenario, loads_scenario
+from scenarios.cli import main
+from scenarios.load import read_scenario_text
+from scenarios.pipeline import run
+
+RNG = np.random.default_rng(5)
+
+
+def test_wall_distance_matches_fcl():
+    wall = Wall((1.0, -0.5), (2.0, 0.4), 0.7)
+    box = fcl.CollisionObject(
+        fcl.Box(2.0, 0.4, 1.0),
+        fcl.Transform(
+            np.array(
+                [[math.cos(0.7), -math.sin(0.7), 0], [math.sin(0.7), math.cos(0.7), 0], [0, 0, 1]]
+            ),
+            np.array([1.0, -0.5, 0.0]),
+        ),
+    )
+    ball = fcl.CollisionObject(fcl.Sphere(1e-9))
+    points = RNG.uniform(-3, 3, (200, 2))
+    ours = wall.distance(points)
+    outside = ours > 1e-3
+    for p, d in zip(points[outside], ours[outside], strict=True):
+        ball.setTranslation(np.array([*p, 0.0]))
+        assert fcl.distance(
+            box, ball, fcl.DistanceRequest(), fcl.DistanceResult()
+        ) == pytest.approx(d, abs=1e-6)
+    inside = wall.distance(wall.corners().mean(axis=0))
+    assert inside == pytest.approx(-0.2)
+
+
+def _crossing(walls, **kw):
+    return PlanningProblem(
+        start=(0.0, 0.0, 0.0),
+        goal=(8.0, 0.0, 0.0),
+        duration=12.0,
+        robot_radius=0.3,
+        v_max=1.5,
+        w_max=2.0,
+        walls=walls,
+        mesh=Mesh(40),
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.3, -0.5])
+def test_the_planned_path_keeps_clear_of_a_wall_across_it(angle):
+    wall = Wall((4.0, 0.2), (0.4, 3.0), angle)
+    problem = _crossing((wall,))
+    result = Planner(problem).solve(problem)
+    assert result.success and result.clearance >= 0
+    dense = result.pose_at(np.linspace(0.0, result.duration, 5000))[:, :2]
+    assert wall.distance(dense).min() >= 0.3 - 1e-6
+    assert np.allclose(result.state[-1, :3], [8, 0, 0], atol=1e-6)
+
+
+def test_a_corridor_too_narrow_is_exit_3_and_a_start_in_a_wall_is_caught_early():
+    # Walls from y = -20 to 20 with a 0.4 m gap: a robot 0.6 m wide cannot pass.
+    walls = (Wall((4.0, 10.2), (0.4, 20.0)), Wall((4.0, -10.2), (0.4, 20.0)))
+    with pytest.raises(PlanError):
+        Planner(_crossing(walls)).solve(_crossing(walls))
+    inside = (Wall((0.1, 0.0), (0.4, 3.0)),)
+    with pytest.raises(PlanError, match="within reach of wall 0"):
+        Planner(_crossing(inside)).solve(_crossing(inside))
+
+
+def test_check_collisions_sees_walls():
+    from control.rollout import Trajectory
+
+    xs = np.linspace(0.0, 2.0, 21)
+    pose = np.stack([np.stack([xs, np.zeros_like(xs), np.zeros_like(xs)], axis=1)], axis=1)
+    trajectory = Trajectory(
+        t=xs, pose=pose, control=np.zeros((21, 1, 2)), sin_gap=np.full((21, 1), np.nan),
+        mode=np.zeros((21, 1), dtype=np.int64), obstacle=np.full((21, 1), -1), names=("A",),
+    )  # fmt: skip
+    wall = Wall((1.0, 0.5), (0.5, 0.2))
+    report = check_collisions(trajectory, 0.45, (), (wall,))
+    assert report.robot_obstacle == pytest.approx(0.4 - 0.45, abs=1e-6)
+    assert [c.b for c in report.contacts] == ["wall 0"]
+    clear = check_collisions(trajectory, 0.35, (), (wall,))
+    assert clear.robot_obstacle == pytest.approx(0.05, abs=1e-6) and not clear.contacts
+
+
+TRIANGLE = load_scenario("corridor").formation
+FILE = load_scenario("corridor").transitions[0]
+
+
+def _triangle_poses():
+    lead = np.array([0.0, 0.0, 0.0])
+    shapes = {f.name: np.asarray(f.law.desired) for f in TRIANGLE.followers}
+    places = nominal_poses(TRIANGLE, shapes, lead, {"R5": -1.0})
+    return np.array([places[n] for n in TRIANGLE.names])
+
+
+def _valid(formation: Formation) -> None:
+    graph = formation.graph
+    assert nx.is_directed_acyclic_graph(graph)
+    assert [n for n in graph if graph.in_degree(n) == 0] == [formation.leader]
+    assert all(graph.in_degree(n) in (1, 2) for n in graph if n != formation.leader)
+
+
+def test_every_intermediate_graph_is_valid_and_sensed():
+    pose = _triangle_poses()
+    order = plan_order(TRIANGLE, FILE.targets, pose, 0.15, 3.0)
+    assert sorted(t.name for t in order) == sorted(t.name for t in FILE.targets)
+    current = TRIANGLE
+    for target in order:
+        current = with_law(current, target)
+        _valid(current)
+    assert {f.name: f.law.leaders for f in current.followers} == {
+        "R2": ("R1",), "R3": ("R2",), "R4": ("R3",), "R5": ("R4",), "R6": ("R5",)
+    }  # fmt: skip
+    with pytest.raises(FormationError, match="cannot sense"):
+        plan_order(TRIANGLE, FILE.targets, pose, 0.15, 0.5)
+
+
+def test_a_transition_into_a_cycle_is_refused():
+    formation = Formation(
+        "L", (Follower("A", LPsiLaw("L", 1.0, 3.0)), Follower("B", LPsiLaw("A", 1.0, 3.0))), 0.2
+    )
+    swap = Transition(
+        (Follower("A", LPsiLaw("B", 1.0, 3.0)), Follower("B", LPsiLaw("A", 1.0, 3.0))), 2.0, 1.0
+    )
+    with pytest.raises(FormationError, match="no order"):
+        check_transition(formation, swap)
+    # Swapped in the right order the same pair is fine: B first, then A.
+    fine = Transition(
+        (Follower("A", LPsiLaw("B", 1.0, 3.0)), Follower("B", LPsiLaw("L", 1.0, 3.0))), 2.0, 1.0
+    )
+    assert {f.name: f.law.leaders for f in check_transition(formation, fine).followers} == {
+        "A": ("B",), "B": ("L",)
+    }  # fmt: skip
+
+
+def test_the_corridor_runs_clean_in_single_file():
+    result = run(load_scenario("corridor"))
+    summary = result.summary
+    assert summary.collisions == 0
+    assert summary.min_clearance.robot_obstacle > 0.2
+    assert summary.min_clearance.between_samples > 0
+    assert summary.final_shape_error < 1e-2
+    changed = [s for s in summary.switches if s.leaders is not None]
+    assert len(changed) == 10
+    # Inside the corridor every robot follows the one ahead.
+    trajectory = result.trajectory
+    inside = (trajectory.pose[:, :, 0] > 10.0) & (trajectory.pose[:, :, 0] < 14.0)
+    assert np.abs(trajectory.pose[:, :, 1][inside]).max() < 0.375 - 0.15
+    middle = next(p for p in result.phases if p.start <= 3000 <= p.stop).formation
+    assert [f.law.leaders[0] for f in middle.followers] == ["R1", "R2", "R3", "R4", "R5"]
+    assert all(isinstance(f.law, LPsiLaw) for f in middle.followers)
+    last = result.phases[-1].formation
+    assert isinstance(last.followers[3].law, LLaw)
+
+
+def _corridor(old: str, new: str) -> str:
+    text, _ = read_scenario_text("corridor")
+    assert old in text
+    return text.replace(old, new, 1)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "words"),
+    [
+        ("size = [4.0, 0.3]", "size = [4.0, -0.3]", "walls[0].size", "width must be positive"),
+        ("region = [0.5, -10.0, 100.0, 10.0]", "at = 1.0\nregion = [0.5, -10.0, 100.0, 10.0]",
+         "transitions[0]", "exactly one trigger"),
+        ('name = "R6"\nlaw = "l-psi"\nleader = "R5"', 'name = "R9"\nlaw = "l-psi"\nleader = "R5"',
+         "transitions[0].followers[4].name", "not a follower"),
+        ('leader = "R1"\nl = 0.8', 'leader = "R6"\nl = 0.8',
+         "transitions[0].followers[0].leader", "no order"),
+        ("range = 3.0", "range = 0.4", "transitions[0]", "cannot sense"),
+    ],
+)  # fmt: skip
+def test_bad_walls_and_transitions_exit_2(tmp_path, capsys, old, new, key, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(_corridor(old, new))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f": {key}: " in err[0] and words in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def test_sensing_range_alone_keeps_sensing_exact():
+    scenario = loads_scenario(_corridor("range = 3.0", "range = 2.5"), "c.toml")
+    assert scenario.sensing is None and scenario.sensing_range == 2.5
