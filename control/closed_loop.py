@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from control.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
+from control.formation import Formation, Law, LLaw, LObstacleLaw, LPsiLaw
 from control.ll import ll_control, ll_obstacle_control
 from control.lpsi import lpsi_control, lpsi_shape
 from control.obstacles import Disc
@@ -37,6 +37,10 @@ NO_LIMIT = 1e300
 """Stands for an absent actuator limit (finite, so generated C needs no infinity)."""
 OPTIONS = {"cse": True}
 SHARED = 8
+INLINE_ROBOTS = 32
+"""Up to this many robots the followers' laws are inlined into one function (the fastest
+code); beyond it each is a call of a function shared by its kind (generated C that compiles in
+time linear in the team, about 1.8 times slower to run)."""
 """Shared parameters before the obstacles: limits, switching and safety thresholds."""
 
 Pose = Callable[[int], ca.SX]
@@ -71,7 +75,8 @@ class _Decisions:
 
 class ClosedLoop:
     """The closed loop of a formation among ``obstacles``, with ``switching``, ``safety`` and
-    ``sensing`` or without.
+    ``sensing`` or without; ``inline`` (default: up to ``INLINE_ROBOTS`` robots) inlines the
+    followers' laws instead of calling one function per kind of follower.
 
     The rolled-out ``state`` stacks every robot's pose (3R), then for each switching follower
     its mode (0: l–ψ, j + 1: l–l on obstacle j) and the leader distance it holds in l–l (2S),
@@ -96,6 +101,7 @@ class ClosedLoop:
         switching: Switching | None = None,
         safety: Safety | None = None,
         sensing: Sensing | None = None,
+        inline: bool | None = None,
     ) -> None:
         self.formation = formation
         self.obstacles = tuple(obstacles)
@@ -119,6 +125,8 @@ class ClosedLoop:
         self.n_state = 3 * self.robots + 2 * (s + p + q)
         self.n_noise = SLOTS * NOISE_PER_LEADER * self.followers
         self._param_slices = self._layout()
+        self._kernels: dict[tuple[object, ...], ca.Function] = {}
+        self.inline = len(formation.names) <= INLINE_ROBOTS if inline is None else inline
         self.n_params = SHARED + 3 * len(self.obstacles)
         self.n_params += sum(stop - start for start, stop in self._param_slices)
         self.controls = self._controls_function()
@@ -201,148 +209,238 @@ class ClosedLoop:
         (made now when ``decide``, else ``prior``), followers in topological order. ``own(i)``
         is the pose robot i steers by, ``seen(j, i, slot)`` leader i's pose as follower j sees
         it and ``heard(j, i, slot, v)`` its velocity (``v`` the one it drives with); ``h`` the
-        step's length, for the timers."""
+        step's length, for the timers. Each follower's control is a function shared by the
+        followers of its kind (:meth:`_kernel`), inlined or called (see ``inline``)."""
         fm = self.formation
         velocity: dict[int, ca.SX] = {0: lead}
         sin_gap = [ca.SX(0.0) for _ in range(self.robots)]
         made = _Decisions([], [], [], [], [], [])
-        v_max, w_max = params[0], params[1]
-        obstacles = [
-            params[SHARED + 3 * i : SHARED + 3 * i + 3] for i in range(len(self.obstacles))
-        ]
-        clearance = 0.0 if self.switching is None else self.switching.held_clearance
+        shared = params[: SHARED + 3 * len(self.obstacles)]
         for j in fm.order:
             f, me = fm.followers[j], j + 1
             start, stop = self._param_slices[j]
-            gains = params[start : start + 3]
-            wanted = desired[2 * j : 2 * j + 2]
-            pose, law = own(me), f.law
-            hold_distance: ca.SX = wanted[0]
-            if isinstance(law, LPsiLaw):
-                lead_i = fm.index(law.leader)
-                leader = seen(j, lead_i, 0)
-                heard_v = heard(j, lead_i, 0, velocity[lead_i])
-                u = lpsi_control(pose, leader, heard_v, wanted, gains)
-                if j in self.switchable:
-                    k = self.switchable.index(j)
-                    mode, held = prior.modes[k], prior.holds[k]
-                    if decide:
-                        mode, held = transition(
-                            mode, held, pose, leader, wanted, gains[0], params[2:4], obstacles
-                        )
-                    made.modes.append(mode)
-                    made.holds.append(held)
-                    for i, obstacle in enumerate(obstacles):
-                        u_obstacle, gap = ll_obstacle_control(
-                            pose, leader, heard_v, obstacle, ca.vertcat(held, clearance), gains
-                        )
-                        u = ca.if_else(mode == i + 1, u_obstacle, u)
-                        sin_gap[me] = ca.if_else(mode == i + 1, gap, sin_gap[me])
-                    hold_distance = ca.if_else(mode > 0, held, wanted[0])
-                    if j in self.guarded:
-                        centre, radius = ca.SX.zeros(3), ca.SX(0.0)
-                        for i, obstacle in enumerate(obstacles):
-                            chosen = mode == i + 1
-                            centre = ca.if_else(chosen, ca.vertcat(obstacle[:2], 0), centre)
-                            radius = ca.if_else(chosen, obstacle[2], radius)
-                        u = self._fallback(
-                            j,
-                            pose,
-                            (leader, centre),
-                            (heard_v, ca.SX.zeros(2)),
-                            u,
-                            sin_gap[me],
-                            prior,
-                            decide,
-                            made,
-                            ca.vertcat(held, clearance + radius),
-                            params,
-                            gains,
-                            active=mode > 0,
-                        )
-                speed = heard_v[0]
-            elif isinstance(law, LLaw):
-                a, b = (fm.index(n) for n in law.leaders)
-                leader, other = seen(j, a, 0), seen(j, b, 1)
-                heard_v, heard_w = heard(j, a, 0, velocity[a]), heard(j, b, 1, velocity[b])
-                u, sin_gap[me] = ll_control(pose, leader, heard_v, other, heard_w, wanted, gains)
-                if j in self.guarded:
-                    u = self._fallback(
-                        j,
-                        pose,
-                        (leader, other),
-                        (heard_v, heard_w),
-                        u,
-                        sin_gap[me],
-                        prior,
-                        decide,
-                        made,
-                        wanted,
-                        params,
-                        gains,
-                    )
-                speed = ca.fmin(heard_v[0], heard_w[0])
-            else:
-                lead_i = fm.index(law.leader)
-                leader = seen(j, lead_i, 0)
-                heard_v = heard(j, lead_i, 0, velocity[lead_i])
-                u, sin_gap[me] = ll_obstacle_control(
-                    pose, leader, heard_v, params[start + 3 : stop], wanted, gains
-                )
-                speed = heard_v[0]
-            if j in self.stoppable:
-                k = self.stoppable.index(j)
-                held_stop, timer = prior.stops[k], prior.timers[k]
-                if decide:
-                    held_stop, timer = stop_transition(held_stop, timer, speed, params[4:6], h)
-                made.stops.append(held_stop)
-                made.timers.append(timer)
-                u = ca.if_else(held_stop > 0.5, hold_control(pose, leader, hold_distance, gains), u)
-            velocity[me] = ca.vertcat(
-                ca.fmax(-v_max, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
-            )
+            leaders = [fm.index(n) for n in f.law.leaders]
+            inputs = [
+                own(me),
+                ca.vertcat(*(seen(j, i, slot) for slot, i in enumerate(leaders))),
+                ca.vertcat(*(heard(j, i, slot, velocity[i]) for slot, i in enumerate(leaders))),
+                desired[2 * j : 2 * j + 2],
+                params[start:stop],
+                shared,
+                _column(self._prior_of(prior, j)),
+                h,
+            ]
+            u, sin_gap[me], decided = self._kernel(j, decide)(*inputs)
+            velocity[me] = u
+            self._record(made, j, [decided[k] for k in range(decided.numel())])
         controls = ca.vertcat(*(velocity[i] for i in range(self.robots)))
         return controls, ca.vertcat(*sin_gap), self._ordered(made)
 
+    def _slots(self, j: int) -> tuple[bool, bool, bool]:
+        """Which decisions follower ``j`` carries: switching, stop, singular fallback."""
+        return (j in self.switchable, j in self.stoppable, j in self.guarded)
+
+    def _prior_of(self, prior: _Decisions, j: int) -> list[ca.SX]:
+        switch, stop, guard = self._slots(j)
+        values: list[ca.SX] = []
+        if switch:
+            k = self.switchable.index(j)
+            values += [prior.modes[k], prior.holds[k]]
+        if stop:
+            k = self.stoppable.index(j)
+            values += [prior.stops[k], prior.timers[k]]
+        if guard:
+            k = self.guarded.index(j)
+            values += [prior.singular[k], prior.sides[k]]
+        return values
+
+    def _record(self, made: _Decisions, j: int, values: list[ca.SX]) -> None:
+        switch, stop, guard = self._slots(j)
+        if switch:
+            made.modes.append(values.pop(0))
+            made.holds.append(values.pop(0))
+        if stop:
+            made.stops.append(values.pop(0))
+            made.timers.append(values.pop(0))
+        if guard:
+            made.singular.append(values.pop(0))
+            made.sides.append(values.pop(0))
+
+    def _kernel(self, j: int, decide: bool) -> ca.Function:
+        """The control of follower ``j`` as a function ``(pose, leader poses, their
+        velocities, desired, its params, shared params, its prior decisions, h) -> (saturated
+        [v, ω], sin(γ1 − γ2), its decisions)``, built once per kind of follower."""
+        law = self.formation.followers[j].law
+        key = (law.kind, self._slots(j), decide)
+        if key in self._kernels:
+            return self._kernels[key]
+        leaders = len(law.leaders)
+        start, stop = self._param_slices[j]
+        pose = ca.SX.sym("pose", 3)
+        seen = ca.SX.sym("leaders", 3 * leaders)
+        heard = ca.SX.sym("velocities", 2 * leaders)
+        wanted = ca.SX.sym("desired", 2)
+        own_params = ca.SX.sym("params", stop - start)
+        shared = ca.SX.sym("shared", SHARED + 3 * len(self.obstacles))
+        prior = ca.SX.sym("prior", len(self._prior_of(self._empty_prior(), j)))
+        h = ca.SX.sym("h")
+        u, gap, decided = self._follower(
+            law,
+            self._slots(j),
+            decide,
+            pose,
+            [seen[3 * k : 3 * k + 3] for k in range(leaders)],
+            [heard[2 * k : 2 * k + 2] for k in range(leaders)],
+            wanted,
+            own_params,
+            shared,
+            [prior[k] for k in range(prior.numel())],
+            h,
+        )
+        name = f"follower_{law.kind.replace('-', '_')}_{len(self._kernels)}"
+        kernel = ca.Function(
+            name,
+            [pose, seen, heard, wanted, own_params, shared, prior, h],
+            [u, gap, _column(decided)],
+            {"never_inline": not self.inline, "cse": True},
+        )
+        self._kernels[key] = kernel
+        return kernel
+
+    def _empty_prior(self) -> _Decisions:
+        zeros = [ca.SX(0.0)] * self.followers
+        return _Decisions(zeros, zeros, zeros, zeros, zeros, zeros)
+
+    def _follower(
+        self,
+        law: Law,
+        slots: tuple[bool, bool, bool],
+        decide: bool,
+        pose: ca.SX,
+        leaders: list[ca.SX],
+        heard: list[ca.SX],
+        wanted: ca.SX,
+        own_params: ca.SX,
+        shared: ca.SX,
+        prior: list[ca.SX],
+        h: ca.SX,
+    ) -> tuple[ca.SX, ca.SX, list[ca.SX]]:
+        """One follower's saturated control, its l–l determinant and its decisions."""
+        switch, stop, guard = slots
+        gains = own_params[:3]
+        obstacles = [
+            shared[SHARED + 3 * i : SHARED + 3 * i + 3] for i in range(len(self.obstacles))
+        ]
+        clearance = 0.0 if self.switching is None else self.switching.held_clearance
+        decided: list[ca.SX] = []
+        gap: ca.SX = ca.SX(0.0)
+        leader, heard_v = leaders[0], heard[0]
+        hold_distance: ca.SX = wanted[0]
+        if isinstance(law, LPsiLaw):
+            u = lpsi_control(pose, leader, heard_v, wanted, gains)
+            if switch:
+                mode, held = prior[0], prior[1]
+                if decide:
+                    mode, held = transition(
+                        mode, held, pose, leader, wanted, gains[0], shared[2:4], obstacles
+                    )
+                decided += [mode, held]
+                for i, obstacle in enumerate(obstacles):
+                    u_obstacle, obstacle_gap = ll_obstacle_control(
+                        pose, leader, heard_v, obstacle, ca.vertcat(held, clearance), gains
+                    )
+                    u = ca.if_else(mode == i + 1, u_obstacle, u)
+                    gap = ca.if_else(mode == i + 1, obstacle_gap, gap)
+                hold_distance = ca.if_else(mode > 0, held, wanted[0])
+                if guard:
+                    centre, radius = ca.SX.zeros(3), ca.SX(0.0)
+                    for i, obstacle in enumerate(obstacles):
+                        chosen = mode == i + 1
+                        centre = ca.if_else(chosen, ca.vertcat(obstacle[:2], 0), centre)
+                        radius = ca.if_else(chosen, obstacle[2], radius)
+                    u, flags = self._fallback(
+                        pose,
+                        (leader, centre),
+                        (heard_v, ca.SX.zeros(2)),
+                        u,
+                        gap,
+                        prior[-2:],
+                        decide,
+                        ca.vertcat(held, clearance + radius),
+                        shared,
+                        gains,
+                        active=mode > 0,
+                    )
+            speed = heard_v[0]
+        elif isinstance(law, LLaw):
+            u, gap = ll_control(pose, leader, heard_v, leaders[1], heard[1], wanted, gains)
+            if guard:
+                u, flags = self._fallback(
+                    pose,
+                    (leader, leaders[1]),
+                    (heard_v, heard[1]),
+                    u,
+                    gap,
+                    prior[-2:],
+                    decide,
+                    wanted,
+                    shared,
+                    gains,
+                )
+            speed = ca.fmin(heard_v[0], heard[1][0])
+        else:
+            u, gap = ll_obstacle_control(pose, leader, heard_v, own_params[3:6], wanted, gains)
+            speed = heard_v[0]
+        if stop:
+            at = 2 if switch else 0
+            held_stop, timer = prior[at], prior[at + 1]
+            if decide:
+                held_stop, timer = stop_transition(held_stop, timer, speed, shared[4:6], h)
+            decided += [held_stop, timer]
+            u = ca.if_else(held_stop > 0.5, hold_control(pose, leader, hold_distance, gains), u)
+        if guard:
+            decided += flags
+        v_max, w_max = shared[0], shared[1]
+        saturated = ca.vertcat(
+            ca.fmax(-v_max, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
+        )
+        return saturated, gap, decided
+
     def _fallback(
         self,
-        j: int,
         pose: ca.SX,
         leaders: tuple[ca.SX, ca.SX],
         velocities: tuple[ca.SX, ca.SX],
         u: ca.SX,
         sin_gap: ca.SX,
-        prior: _Decisions,
+        prior: list[ca.SX],
         decide: bool,
-        made: _Decisions,
         wanted: ca.SX,
-        params: ca.SX,
+        shared: ca.SX,
         gains: ca.SX,
         active: ca.SX | None = None,
-    ) -> ca.SX:
-        """The l–l control ``u``, or l–ψ on the nearer leader near the singular configuration.
-        ``active`` given, the second leader is an obstacle (a static pose of zero heading): the
-        fallback is on the first leader and only while ``active`` (the obstacle law runs)."""
-        k = self.guarded.index(j)
-        flag, side = prior.singular[k], prior.sides[k]
-        exit_threshold = params[7]
+    ) -> tuple[ca.SX, list[ca.SX]]:
+        """The l–l control ``u``, or l–ψ on the nearer leader near the singular configuration,
+        and the fallback's ``[flag, side]``. ``active`` given, the second leader is an obstacle
+        (a static pose of zero heading): the fallback is on the first leader and only while
+        ``active`` (the obstacle law runs)."""
+        flag, side = prior[0], prior[1]
+        exit_threshold = shared[7]
         if decide:
             l1, _, _ = lpsi_shape(pose, leaders[0], gains[0])
             l2, _, _ = lpsi_shape(pose, leaders[1], gains[0])
             _, place_sin = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
             if active is not None:
                 l1, l2 = ca.SX(0.0), ca.SX(1.0)
-            flag, side = singular_transition(flag, side, sin_gap, place_sin, (l1, l2), params[6:8])
+            flag, side = singular_transition(flag, side, sin_gap, place_sin, (l1, l2), shared[6:8])
             if active is not None:
                 flag = ca.if_else(active, flag, 0)
-        made.singular.append(flag)
-        made.sides.append(side)
         shape, _ = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
         second = flag > 1.5
         near = ca.if_else(second, leaders[1], leaders[0])
         near_velocity = ca.if_else(second, velocities[1], velocities[0])
         u_fallback = lpsi_control(pose, near, near_velocity, shape, gains)
-        return ca.if_else(flag > 0.5, u_fallback, u)
+        return ca.if_else(flag > 0.5, u_fallback, u), [flag, side]
 
     def _ordered(self, made: _Decisions) -> _Decisions:
         """Decisions made in topological order, put back in index order."""

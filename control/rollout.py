@@ -43,7 +43,7 @@ class Simulator:
     machine (``"casadi"``), or by C where a compiler works and the VM otherwise (``"auto"``).
     ``backend`` tells which runs; ``compile_time_s`` what building the C took (0 on a cache
     hit); ``fallback`` why ``auto`` fell back to the VM (None otherwise). ``switching``,
-    ``safety`` and ``sensing`` as in :class:`control.closed_loop.ClosedLoop`."""
+    ``safety``, ``sensing`` and ``inline`` as in :class:`control.closed_loop.ClosedLoop`."""
 
     def __init__(
         self,
@@ -53,8 +53,9 @@ class Simulator:
         switching: Switching | None = None,
         safety: Safety | None = None,
         sensing: Sensing | None = None,
+        inline: bool | None = None,
     ) -> None:
-        self.loop = ClosedLoop(formation, obstacles, switching, safety, sensing)
+        self.loop = ClosedLoop(formation, obstacles, switching, safety, sensing, inline)
         self.compiled: CompiledRollout | None = None
         self.fallback: str | None = None
         self.compile_time_s = 0.0

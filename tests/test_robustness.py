@@ -200,3 +200,28 @@ def test_estimated_velocity_is_exact_on_a_line():
     trajectory = Simulator(formation, sensing=sensing).run(motion, _start_behind(1.2), 0.01, 1000)
     error = shape_errors(formation, trajectory)
     assert np.abs(error[-1]).max() < 1e-6
+
+
+def test_called_laws_equal_inlined_laws():
+    # Past INLINE_ROBOTS the followers' laws are calls of one function per kind; same numbers.
+    formation = Formation(
+        "L",
+        (
+            Follower("A", LPsiLaw("L", 1.0, 2.5)),
+            Follower("B", LPsiLaw("L", 1.0, -2.5)),
+            Follower("C", LLaw(("A", "B"), (1.0, 1.0))),
+        ),
+        0.2,
+        1.5,
+        2.0,
+    )
+    start = [[0, 0, 0], [-1.0, 0.6, 0], [-1.0, -0.6, 0], [-1.7, 0, 0]]
+    motion = SegmentMotion(((5.0, 0.5, 0.0), (2.0, 0.0, 0.0), (5.0, 0.5, 0.2)))
+    runs = {}
+    for inline in (True, False):
+        for backend in ("c", "casadi"):
+            simulator = Simulator(formation, backend, safety=Safety(), inline=inline)
+            runs[inline, backend] = simulator.run(motion, start, 0.01, 1200)
+    assert np.array_equal(runs[False, "c"].pose, runs[False, "casadi"].pose)
+    assert np.abs(runs[True, "c"].pose - runs[False, "c"].pose).max() <= 1e-12
+    assert np.array_equal(runs[True, "c"].mode, runs[False, "c"].mode)
