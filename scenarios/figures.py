@@ -6,8 +6,10 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon
 from numpy.typing import NDArray
 
@@ -128,7 +130,7 @@ LAW_COLOURS = {
 
 
 def draw_laws(ax: Axes, result: RunResult) -> None:
-    """A timeline of each robot's active law on ``ax``."""
+    """A timeline of each robot's active law on ``ax``, a tick where it changes law or leader (a transition or re-attachment)."""
     trajectory = result.trajectory
     t = trajectory.t
     for r in range(len(trajectory.names)):
@@ -138,12 +140,17 @@ def draw_laws(ax: Axes, result: RunResult) -> None:
         for a, b in zip(starts, ends, strict=True):
             law = LAWS[mode[a]]
             ax.broken_barh([(t[a], t[b] - t[a])], (r - 0.35, 0.7), color=LAW_COLOURS[law])
+    for switch in result.summary.switches:
+        if switch.leaders is not None:
+            r = trajectory.names.index(switch.robot)
+            ax.plot([switch.t, switch.t], [r - 0.45, r + 0.45], color="k", lw=2.0)
     ax.set_yticks(range(len(trajectory.names)), trajectory.names)
     ax.invert_yaxis()
     ax.set_xlabel("t [s]")
     ax.set_xlim(t[0], t[-1])
-    handles = [Patch(color=c, label=law) for law, c in LAW_COLOURS.items()]
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=6)
+    handles: list[Artist] = [Patch(color=c, label=law) for law, c in LAW_COLOURS.items()]
+    handles.append(Line2D([], [], color="k", lw=2.0, label="law changed"))
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=7)
 
 
 def laws_figure(result: RunResult, path: Path) -> None:

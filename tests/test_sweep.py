@@ -118,3 +118,15 @@ def test_bad_sweeps_exit_2_before_running(tmp_path, capsys, args, words):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
     assert not out.exists()
+
+
+def test_without_dask_a_sweep_runs_on_local_processes(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    sweep = _sweep(seeds=1)
+    outcomes = execute(sweep, workers=2)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    _same(outcomes, alone)
+    with pytest.raises(ScenarioError, match="needs dask"):
+        execute(sweep, scheduler="tcp://127.0.0.1:1")
