@@ -130,7 +130,8 @@ LAW_COLOURS = {
 
 
 def draw_laws(ax: Axes, result: RunResult) -> None:
-    """A timeline of each robot's active law on ``ax``, a tick where it changes law or leader (a transition or re-attachment)."""
+    """A timeline of each robot's active law on ``ax``, with a tick where it changes law or
+    leader (a transition or a re-attachment)."""
     trajectory = result.trajectory
     t = trajectory.t
     for r in range(len(trajectory.names)):
