@@ -26,6 +26,7 @@ from control.safety import (
     Safety,
     fallback_shape,
     hold_control,
+    place_sine,
     singular_transition,
     stop_transition,
 )
@@ -46,6 +47,16 @@ time linear in the team, about 1.8 times slower to run)."""
 Pose = Callable[[int], ca.SX]
 Seen = Callable[[int, int, int], ca.SX]
 Heard = Callable[[int, int, int, ca.SX], ca.SX]
+
+
+STAGE_OFFSETS = (0.0, 0.5, 0.5, 1.0)
+"""RK4's stage times as fractions of the step."""
+
+
+def _stage_leads(lead: ca.SX) -> list[ca.SX]:
+    """The leader's ``[v, ω]`` at the four RK4 stages from its values at the step's start,
+    middle and end (6)."""
+    return [lead[0:2], lead[2:4], lead[2:4], lead[4:6]]
 
 
 def _column(items: list[ca.SX]) -> ca.SX:
@@ -282,7 +293,7 @@ class ClosedLoop:
         wanted = ca.SX.sym("desired", 2)
         own_params = ca.SX.sym("params", stop - start)
         shared = ca.SX.sym("shared", SHARED + 3 * len(self.obstacles))
-        prior = ca.SX.sym("prior", len(self._prior_of(self._empty_prior(), j)))
+        prior = ca.SX.sym("prior", 2 * sum(self._slots(j)))
         h = ca.SX.sym("h")
         u, gap, decided = self._follower(
             law,
@@ -306,10 +317,6 @@ class ClosedLoop:
         )
         self._kernels[key] = kernel
         return kernel
-
-    def _empty_prior(self) -> _Decisions:
-        zeros = [ca.SX(0.0)] * self.followers
-        return _Decisions(zeros, zeros, zeros, zeros, zeros, zeros)
 
     def _follower(
         self,
@@ -429,13 +436,13 @@ class ClosedLoop:
         if decide:
             l1, _, _ = lpsi_shape(pose, leaders[0], gains[0])
             l2, _, _ = lpsi_shape(pose, leaders[1], gains[0])
-            _, place_sin = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
+            place_sin = place_sine(*leaders, wanted)
             if active is not None:
                 l1, l2 = ca.SX(0.0), ca.SX(1.0)
             flag, side = singular_transition(flag, side, sin_gap, place_sin, (l1, l2), shared[6:8])
             if active is not None:
                 flag = ca.if_else(active, flag, 0)
-        shape, _ = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
+        shape = fallback_shape(*leaders, wanted, flag, side, exit_threshold)
         second = flag > 1.5
         near = ca.if_else(second, leaders[1], leaders[0])
         near_velocity = ca.if_else(second, velocities[1], velocities[0])
@@ -501,14 +508,13 @@ class ClosedLoop:
         lead = ca.SX.sym("leader_velocity", 6)
         h = ca.SX.sym("h")
         pose = state[: 3 * self.robots]
-        stage_lead = [lead[0:2], lead[2:4], lead[2:4], lead[4:6]]
-        stage_offset = [0.0, 0.5, 0.5, 1.0]
+        stage_lead = _stage_leads(lead)
         first, first_gap, made = self._pass(
             *self._exact(pose), self._prior(state), True, stage_lead[0], desired, params, h
         )
         slopes = [self._rhs(pose, first)]
         for k in range(1, 4):
-            x = pose + stage_offset[k] * h * slopes[-1]
+            x = pose + STAGE_OFFSETS[k] * h * slopes[-1]
             controls, _, _ = self._pass(
                 *self._exact(x), made, False, stage_lead[k], desired, params, h
             )
@@ -569,11 +575,10 @@ class ClosedLoop:
             own, seen, heard, self._prior(state), True, lead[0:2], desired, params, h
         )
         pose = state[: 3 * r]
-        stage_lead = [lead[0:2], lead[2:4], lead[2:4], lead[4:6]]
-        stage_offset = [0.0, 0.5, 0.5, 1.0]
+        stage_lead = _stage_leads(lead)
         slopes: list[ca.SX] = []
         for k in range(4):
-            x = pose + stage_offset[k] * h * slopes[-1] if slopes else pose
+            x = pose + STAGE_OFFSETS[k] * h * slopes[-1] if slopes else pose
             controls = ca.vertcat(stage_lead[k], held[2:])
             slopes.append(self._rhs(x, controls))
         k1, k2, k3, k4 = slopes

@@ -86,6 +86,28 @@ def singular_transition(
     return new_flag, new_side
 
 
+def _place(
+    leader1: ca.SX, leader2: ca.SX, desired: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
+    """Where the castor is ``desired = [l1_d, l2_d]`` from two leaders: the unit vector
+    ``(e_x, e_y)`` from leader 1 to leader 2, the distance ``along`` it of the place's foot,
+    the place's offset from the line (0 where the two circles do not meet), and the leaders'
+    distance."""
+    ex, ey = leader2[0] - leader1[0], leader2[1] - leader1[1]
+    span = ca.fmax(ca.sqrt(ex**2 + ey**2), 1e-9)
+    l1, l2 = desired[0], desired[1]
+    along = (l1**2 - l2**2 + span**2) / (2 * span)
+    offset = ca.sqrt(ca.fmax(l1**2 - along**2, 0))
+    return ex / span, ey / span, along, offset, span
+
+
+def place_sine(leader1: ca.SX, leader2: ca.SX, desired: ca.SX) -> ca.SX:
+    """|sin(γ1 − γ2)| at the place where the castor is ``desired`` from the two leaders (0
+    where there is none)."""
+    _, _, _, offset, span = _place(leader1, leader2, desired)
+    return span * offset / (desired[0] * desired[1])
+
+
 def fallback_shape(
     leader1: ca.SX,
     leader2: ca.SX,
@@ -93,19 +115,13 @@ def fallback_shape(
     nearer: ca.SX,
     side: ca.SX,
     exit_threshold: ca.SX,
-) -> tuple[ca.SX, ca.SX]:
-    """``([l_d, ψ_d], place_sin)``: the l–ψ shape on leader ``nearer`` (1 or 2) of the place
-    ``q`` where the castor is ``desired = [l1_d, l2_d]`` from the two leaders, on ``side`` of
-    the line from leader 1 to leader 2 (the sign of sin(γ1 − γ2) there), and |sin(γ1 − γ2)|
-    at that place (0 where the two circles do not meet)."""
-    ex, ey = leader2[0] - leader1[0], leader2[1] - leader1[1]
-    span = ca.fmax(ca.sqrt(ex**2 + ey**2), 1e-9)
-    ex, ey = ex / span, ey / span
-    l1, l2 = desired[0], desired[1]
-    along = (l1**2 - l2**2 + span**2) / (2 * span)
-    exact = ca.sqrt(ca.fmax(l1**2 - along**2, 0))
-    place_sin = span * exact / (l1 * l2)
-    offset = ca.fmax(exact, 1.5 * exit_threshold * ca.fmin(l1, l2))
+) -> ca.SX:
+    """``[l_d, ψ_d]`` of l–ψ on leader ``nearer`` (1 or 2) to the place ``q`` where the castor
+    is ``desired = [l1_d, l2_d]`` from the two leaders, on ``side`` of the line from leader 1
+    to leader 2 (the sign of sin(γ1 − γ2) there), pushed off the line to at least
+    ``1.5 exit_threshold`` of the shorter distance."""
+    ex, ey, along, offset, _ = _place(leader1, leader2, desired)
+    offset = ca.fmax(offset, 1.5 * exit_threshold * ca.fmin(desired[0], desired[1]))
     # With the normal (e_y, −e_x), sin(γ1 − γ2) at q has the sign of ``side``.
     qx = leader1[0] + along * ex + side * offset * ey
     qy = leader1[1] + along * ey - side * offset * ex
@@ -113,4 +129,4 @@ def fallback_shape(
     py = ca.if_else(nearer > 1.5, leader2[1], leader1[1])
     heading = ca.if_else(nearer > 1.5, leader2[2], leader1[2])
     distance = ca.sqrt((qx - px) ** 2 + (qy - py) ** 2)
-    return ca.vertcat(distance, ca.atan2(qy - py, qx - px) - heading), place_sin
+    return ca.vertcat(distance, ca.atan2(qy - py, qx - px) - heading)
