@@ -163,28 +163,31 @@ def test_same_seed_same_rollout_bit_for_bit():
     assert not np.array_equal(one.pose, three.pose)
 
 
+# Two l-psi wingmen and an l-l follower behind them, the leader stopping for 2 s on the way.
+TRIO = Formation(
+    "L",
+    (
+        Follower("A", LPsiLaw("L", 1.0, 2.5)),
+        Follower("B", LPsiLaw("L", 1.0, -2.5)),
+        Follower("C", LLaw(("A", "B"), (1.0, 1.0))),
+    ),
+    0.2,
+    1.5,
+    2.0,
+)
+TRIO_START = [[0, 0, 0], [-1.0, 0.6, 0], [-1.0, -0.6, 0], [-1.7, 0, 0]]
+TRIO_MOTION = SegmentMotion(((5.0, 0.5, 0.0), (2.0, 0.0, 0.0), (5.0, 0.5, 0.2)))
+
+
 @pytest.mark.parametrize(
     "sensing",
     [NOISY, Sensing(0.005, 0.005, delay=2, estimate_velocity=True, window=5, seed=3)],
     ids=["broadcast", "estimated"],
 )
 def test_sampled_c_equals_vm(sensing):
-    formation = Formation(
-        "L",
-        (
-            Follower("A", LPsiLaw("L", 1.0, 2.5)),
-            Follower("B", LPsiLaw("L", 1.0, -2.5)),
-            Follower("C", LLaw(("A", "B"), (1.0, 1.0))),
-        ),
-        0.2,
-        1.5,
-        2.0,
-    )
-    start = [[0, 0, 0], [-1.0, 0.6, 0], [-1.0, -0.6, 0], [-1.7, 0, 0]]
-    motion = SegmentMotion(((5.0, 0.5, 0.0), (2.0, 0.0, 0.0), (5.0, 0.5, 0.2)))
     runs = [
-        Simulator(formation, backend, safety=Safety(), sensing=sensing).run(
-            motion, start, 0.01, 1200
+        Simulator(TRIO, backend, safety=Safety(), sensing=sensing).run(
+            TRIO_MOTION, TRIO_START, 0.01, 1200
         )
         for backend in ("c", "casadi")
     ]
@@ -204,24 +207,11 @@ def test_estimated_velocity_is_exact_on_a_line():
 
 def test_called_laws_equal_inlined_laws():
     # Past INLINE_ROBOTS the followers' laws are calls of one function per kind; same numbers.
-    formation = Formation(
-        "L",
-        (
-            Follower("A", LPsiLaw("L", 1.0, 2.5)),
-            Follower("B", LPsiLaw("L", 1.0, -2.5)),
-            Follower("C", LLaw(("A", "B"), (1.0, 1.0))),
-        ),
-        0.2,
-        1.5,
-        2.0,
-    )
-    start = [[0, 0, 0], [-1.0, 0.6, 0], [-1.0, -0.6, 0], [-1.7, 0, 0]]
-    motion = SegmentMotion(((5.0, 0.5, 0.0), (2.0, 0.0, 0.0), (5.0, 0.5, 0.2)))
     runs = {}
     for inline in (True, False):
         for backend in ("c", "casadi"):
-            simulator = Simulator(formation, backend, safety=Safety(), inline=inline)
-            runs[inline, backend] = simulator.run(motion, start, 0.01, 1200)
+            simulator = Simulator(TRIO, backend, safety=Safety(), inline=inline)
+            runs[inline, backend] = simulator.run(TRIO_MOTION, TRIO_START, 0.01, 1200)
     assert np.array_equal(runs[False, "c"].pose, runs[False, "casadi"].pose)
     assert np.abs(runs[True, "c"].pose - runs[False, "c"].pose).max() <= 1e-12
     assert np.array_equal(runs[True, "c"].mode, runs[False, "c"].mode)
