@@ -20,6 +20,11 @@ class ShapeChange:
     target: tuple[float, float]
 
 
+def smooth_step(s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``3s² − 2s³`` of ``s`` in [0, 1]: from 0 to 1 with zero rate at both ends."""
+    return np.asarray(3 * s**2 - 2 * s**3, dtype=float)
+
+
 def desired_schedule(
     formation: Formation, changes: Sequence[ShapeChange], dt: float, steps: int
 ) -> NDArray[np.float64]:
@@ -31,7 +36,7 @@ def desired_schedule(
     for change in changes:
         j = names.index(change.robot)
         s = np.clip((t - change.start) / max(change.duration, 1e-12), 0.0, 1.0)
-        blend = (3 * s**2 - 2 * s**3)[:, None]
+        blend = smooth_step(s)[:, None]
         before = shapes[np.searchsorted(t, change.start, side="left").clip(0, steps - 1), j]
         ramp = before + blend * (np.asarray(change.target) - before)
         active = t >= change.start

@@ -24,6 +24,7 @@ from control.graph import FormationError
 from control.leader import LeaderMotion
 from control.phases import Event, LawChange, World
 from control.shape import distance_np, lpsi_shape_np
+from control.shape_change import smooth_step
 from control.unicycle import castor_np, wrap_angle_np
 
 CLEARANCE = 0.1
@@ -297,7 +298,7 @@ class Change:
         if isinstance(self.target.law, LPsiLaw):
             goal[1] = start[1] + float(wrap_angle_np(goal[1] - start[1]))
         s = np.clip((np.arange(world.steps) - self.step) / max(self.over, 1), 0.0, 1.0)
-        blend = (3 * s**2 - 2 * s**3)[:, None]
+        blend = smooth_step(s)[:, None]
         world.schedule[self.target.name] = start + blend * (goal - start)
         world.formation = with_law(formation, self.target)
         world.changes.append(

@@ -93,10 +93,18 @@ def _sizes(text: str) -> list[int]:
 
 
 def _bar(what: str) -> Callable[[int, int], None]:
+    """A progress bar on stderr, ``show(done, total)``: redrawn when it grows, ended with a
+    newline when done."""
+    shown = -1
+
     def show(done: int, total: int) -> None:
+        nonlocal shown
         filled = done * 30 // max(total, 1)
+        if filled == shown and done < total:
+            return
+        shown = filled
         bar = "#" * filled + "." * (30 - filled)
-        end = "\n" if done == total else ""
+        end = "\n" if done >= total else ""
         print(f"\rformation: {what} [{bar}] {done}/{total}", end=end, file=sys.stderr, flush=True)
 
     return show
@@ -140,16 +148,6 @@ def _progress(message: str) -> None:
     print(f"formation: {message}", file=sys.stderr, flush=True)
 
 
-def _frame_progress(frame: int, total: int) -> None:
-    done = (frame + 1) * 30 // total
-    if done == frame * 30 // total and frame + 1 < total:
-        return
-    bar = "#" * done + "." * (30 - done)
-    print(
-        f"\rformation: animating [{bar}] {frame + 1}/{total}", end="", file=sys.stderr, flush=True
-    )
-
-
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / scenario.name
@@ -164,8 +162,8 @@ def _run(args: argparse.Namespace) -> int:
         if args.animate:
             from scenarios.animation import animate
 
-            path = animate(run_result, folder, _frame_progress)
-            print(file=sys.stderr)
+            bar = _bar("animating")
+            path = animate(run_result, folder, lambda frame, total: bar(frame + 1, total))
             _progress(f"wrote {path.name}")
 
     write_run(result, out, figures)

@@ -7,7 +7,6 @@ radius 0.3. Feedback: the leader's plan (its margin the formation's half-width) 
 of all robots, l–ψ followers switching near the disc. Centralized: every robot in one NLP
 (``planner.team``), every pair at least 2 radius + margin apart, the shape in the cost."""
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ from control.obstacles import Disc
 from control.rollout import Simulator, Trajectory
 from control.shape import shape_errors
 from control.switching import LAWS, Switching
+from control.transitions import nominal_poses
 from planner import Mesh, Planner, PlanningProblem
 from planner.team import KeepBearing, TeamPlan, TeamPlanner, TeamProblem
 
@@ -48,15 +48,10 @@ def v_formation(robots: int, d: float = D) -> Formation:
 
 
 def at_shape(formation: Formation) -> np.ndarray:
-    """Start poses with every follower at its shape, heading the leader's."""
-    start = np.zeros((len(formation.names), 3))
-    for j in formation.order:
-        law = formation.followers[j].law
-        lead = start[formation.index(law.leaders[0])]
-        bearing = lead[2] + law.desired[1]
-        castor = lead[:2] + law.desired[0] * np.array([math.cos(bearing), math.sin(bearing)])
-        start[j + 1] = (castor[0] - formation.d * math.cos(lead[2]), castor[1], lead[2])
-    return start
+    """Start poses with every follower at its shape, heading the leader's (at the origin)."""
+    shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
+    places = nominal_poses(formation, shapes, np.zeros(3), {})
+    return np.array([places[n] for n in formation.names])
 
 
 @dataclass(frozen=True)
