@@ -207,12 +207,20 @@ def switches(trajectory: Trajectory) -> list[Switch]:
 class _Rolled:
     trajectory: Trajectory
     shape_error: NDArray[np.float64]
-    final_shape_error: float
     backend: str
     wall_time_s: float
     compile_time_s: float
-    changes: tuple[LawChange, ...] = ()
     phased: PhasedRun | None = None
+
+    @property
+    def final_shape_error(self) -> float:
+        """The largest error at the end of the followers still in the formation."""
+        last = np.abs(self.shape_error[-1])
+        return float(np.nanmax(last)) if np.isfinite(last).any() else 0.0
+
+    @property
+    def changes(self) -> tuple[LawChange, ...]:
+        return () if self.phased is None else self.phased.changes
 
 
 def _report_build(simulator: Simulator, report: Callable[[str], None]) -> None:
@@ -265,11 +273,7 @@ def _rollout(
             raise ScenarioError(scenario.source, f"transitions[{e.index}]", e.message) from None
         wall = time.perf_counter() - start - run.compile_time_s
         error = _phase_errors(formation, run)
-        last = run.phases[-1]
-        final = _final_error(last.formation, _members(run.trajectory, last), last.desired)
-        return _Rolled(
-            run.trajectory, error, final, run.backend, wall, run.compile_time_s, run.changes, run
-        )
+        return _Rolled(run.trajectory, error, run.backend, wall, run.compile_time_s, run)
     simulator = Simulator(
         formation,
         backend,
@@ -285,8 +289,7 @@ def _rollout(
     wall = time.perf_counter() - start
     wanted = None if desired is None else np.concatenate([desired, desired[-1:]])
     error = shape_errors(formation, trajectory, wanted)
-    final = float(np.abs(error[-1]).max()) if error.size else 0.0
-    return _Rolled(trajectory, error, final, simulator.backend, wall, simulator.compile_time_s)
+    return _Rolled(trajectory, error, simulator.backend, wall, simulator.compile_time_s)
 
 
 def _members(trajectory: Trajectory, phase: Phase) -> Trajectory:
@@ -302,11 +305,6 @@ def _members(trajectory: Trajectory, phase: Phase) -> Trajectory:
         obstacle=trajectory.obstacle[rows][:, cols],
         names=phase.formation.names,
     )
-
-
-def _final_error(formation: Formation, part: Trajectory, desired: NDArray[np.float64]) -> float:
-    error = shape_errors(formation, part, desired)
-    return float(np.abs(error[-1]).max()) if error.size else 0.0
 
 
 def _phase_errors(formation: Formation, run: PhasedRun) -> NDArray[np.float64]:
