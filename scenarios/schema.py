@@ -16,7 +16,7 @@ from control.safety import Safety
 from control.sensing import Sensing
 from control.shape_change import ShapeChange
 from control.switching import Switching
-from control.transitions import Transition, check_transition, nominal_poses, plan_order, side_of
+from control.transitions import Transition, check_transition, plan_order
 from planner.problem import Cost, Mesh, PlanningProblem, Points
 from scenarios.errors import ScenarioError
 from scenarios.reader import TableReader
@@ -326,19 +326,13 @@ def _check_transition_geometry(
     """Refuse, before anything runs, a transition whose changes cannot be ordered on the
     formation's geometry (sensing range, robots too close on a move); the run orders them
     again on the robots as they are when it triggers."""
-    actual = {n: np.asarray(p, dtype=float) for n, p in zip(formation.names, start, strict=True)}
-    sides = {
-        f.name: side_of(f.law, actual[f.name], actual, formation.d) for f in formation.followers
-    }
+    at = {n: np.asarray(p, dtype=float) for n, p in zip(formation.names, start, strict=True)}
     tables = top.tables("transitions")
     current = formation
     for i, transition in enumerate(transitions):
-        sides |= {
-            t.name: side_of(t.law, actual[t.name], actual, formation.d) for t in transition.targets
-        }
-        shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in current.followers}
-        places = nominal_poses(current, shapes, actual[formation.leader], sides)
-        pose = np.array([places[n] for n in current.names])
+        # plan_order places every robot by the laws in force; the poses give the leader's
+        # place and the side of each l-l follower.
+        pose = np.array([at[n] for n in current.names])
         try:
             plan_order(current, transition.targets, pose, robot.radius, sensing_range)
         except FormationError as e:
