@@ -11,9 +11,8 @@ from pathlib import Path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 import numpy as np  # noqa: E402
-
-from control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator  # noqa: E402
-from control.sensing import Sensing  # noqa: E402
+from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator  # noqa: E402
+from formation.control.sensing import Sensing  # noqa: E402
 
 DT, SECONDS = 0.01, 60.0
 BASE = {"d": 0.2, "alpha1": 2.0, "alpha2": 2.0, "v_leader": 0.5, "l": 1.0}
@@ -43,8 +42,10 @@ def margin(case: dict[str, float]) -> float:
 
 def main() -> None:
     rows = []
-    for key, value in [(None, None), ("d", 0.4), ("alpha1", 1.0), ("alpha2", 1.0),
-                       ("v_leader", 1.0), ("l", 2.0)]:  # fmt: skip
+    cases: list[tuple[str | None, float]] = [
+        (None, 0.0), ("d", 0.4), ("alpha1", 1.0), ("alpha2", 1.0), ("v_leader", 1.0), ("l", 2.0)
+    ]
+    for key, value in cases:
         case = dict(BASE)
         if key is not None:
             case[key] = value

@@ -11,11 +11,11 @@ import json
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-
-from control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
-from control.compiler import FLAGS, build_shared
+from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
+from formation.control.compiler import FLAGS, build_shared
 
 HERE = Path(__file__).parent
 
@@ -87,7 +87,9 @@ def python_rollout(laws: Laws, start: np.ndarray, v: float, dt: float, steps: in
     return pose
 
 
-def hand_written(laws: Laws, start: np.ndarray, v: float, dt: float, steps: int):
+def hand_written(
+    laws: Laws, start: np.ndarray, v: float, dt: float, steps: int
+) -> tuple[float, np.ndarray]:
     """(seconds, poses) of the hand-written C loop, compiled with the generated code's flags."""
     build = build_shared((HERE / "reference_rollout.c").read_text(), "reference_rollout", FLAGS)
     library = ctypes.CDLL(str(build.path))
@@ -95,7 +97,7 @@ def hand_written(laws: Laws, start: np.ndarray, v: float, dt: float, steps: int)
     pose = np.empty((steps + 1, robots, 3))
     work = np.empty(17 * robots)
 
-    def ptr(a: np.ndarray, kind=ctypes.c_double):
+    def ptr(a: np.ndarray, kind: Any = ctypes.c_double) -> Any:
         return a.ctypes.data_as(ctypes.POINTER(kind))
 
     t0 = time.perf_counter()
@@ -132,7 +134,7 @@ def main() -> None:
     laws = Laws(formation)
     robot_steps = args.robots * steps
 
-    rows = []
+    rows: list[dict[str, Any]] = []
 
     def row(name: str, seconds: float, count: int) -> None:
         rows.append({"backend": name, "seconds": seconds, "robot_steps_per_s": count / seconds})

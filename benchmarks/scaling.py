@@ -9,15 +9,10 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
-# Run as a script, this file's folder comes first on sys.path and benchmarks/planner.py would
-# hide the planner package.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
-
-from planner import PlanError  # noqa: E402
-from scenarios.compare import (  # noqa: E402
+from formation.planner import PlanError
+from formation.scenarios.compare import (
     at_shape,
     centralized_run,
     feedback_run,

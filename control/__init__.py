@@ -7,12 +7,12 @@ leader's axle centre to the follower's castor,
 ``c_f = p_L + l (cos(theta_L + psi), sin(theta_L + psi))``.
 """
 
-from control.closed_loop import ClosedLoop
-from control.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
-from control.leader import LeaderMotion, SegmentMotion
-from control.obstacles import Disc
-from control.rollout import Simulator, Trajectory, simulate
-from control.switching import LAWS, Switching
+from formation.control.closed_loop import ClosedLoop
+from formation.control.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.leader import LeaderMotion, SegmentMotion
+from formation.control.obstacles import Disc
+from formation.control.rollout import Simulator, Trajectory, simulate
+from formation.control.switching import LAWS, Switching
 
 __all__ = [
     "LAWS",

@@ -16,13 +16,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
-from control.formation import Formation, Law, LLaw, LObstacleLaw, LPsiLaw
-from control.ll import ll_control, ll_obstacle_control
-from control.lpsi import lpsi_control, lpsi_shape
-from control.obstacles import Disc
-from control.safety import (
+from formation.control.formation import Formation, Law, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.ll import ll_control, ll_obstacle_control
+from formation.control.lpsi import lpsi_control, lpsi_shape
+from formation.control.obstacles import Disc
+from formation.control.safety import (
     Safety,
     fallback_shape,
     hold_control,
@@ -30,9 +28,16 @@ from control.safety import (
     singular_transition,
     stop_transition,
 )
-from control.sensing import NOISE_PER_LEADER, SLOTS, Sensing, estimated_velocity, measured_leader
-from control.switching import Switching, transition
-from control.unicycle import unicycle_rhs
+from formation.control.sensing import (
+    NOISE_PER_LEADER,
+    SLOTS,
+    Sensing,
+    estimated_velocity,
+    measured_leader,
+)
+from formation.control.switching import Switching, transition
+from formation.control.unicycle import unicycle_rhs
+from numpy.typing import ArrayLike, NDArray
 
 NO_LIMIT = 1e300
 """Stands for an absent actuator limit (finite, so generated C needs no infinity)."""

@@ -17,10 +17,9 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
+from formation.control.obstacles import Disc, Wall
+from formation.control.rollout import Trajectory
 from numpy.typing import NDArray
-
-from control.obstacles import Disc, Wall
-from control.rollout import Trajectory
 
 NEAR = 0.05
 """Broad-phase gap (m) below which FCL measures a pair exactly."""

@@ -10,9 +10,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from formation.control.compiler import Build, build_shared
 from numpy.typing import NDArray
-
-from control.compiler import Build, build_shared
 
 LIBRARY = "formation_rollout"
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
@@ -30,7 +29,7 @@ def rollout_source(step: ca.Function, controls: ca.Function | None) -> str:
         path = Path(generator.generate(folder + "/"))
         generated = path.read_text()
     driver = "rollout_driver.c" if controls is not None else "sampled_driver.c"
-    return generated + "\n" + resources.files("control").joinpath(driver).read_text()
+    return generated + "\n" + resources.files("formation.control").joinpath(driver).read_text()
 
 
 def _pointer(array: NDArray[np.float64]) -> "ctypes._Pointer[ctypes.c_double]":

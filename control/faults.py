@@ -12,18 +12,17 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+from formation.control.formation import Formation, LPsiLaw
+from formation.control.graph import FormationError
+from formation.control.leader import LeaderMotion
+from formation.control.obstacles import Disc
+from formation.control.phases import Event, LawChange, PhasedRun, World, simulate_phases
+from formation.control.rollout import Backend
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.shape import lpsi_shape_np
+from formation.control.switching import Switching
 from numpy.typing import NDArray
-
-from control.formation import Formation, LPsiLaw
-from control.graph import FormationError
-from control.leader import LeaderMotion
-from control.obstacles import Disc
-from control.phases import Event, LawChange, PhasedRun, World, simulate_phases
-from control.rollout import Backend
-from control.safety import Safety
-from control.sensing import Sensing
-from control.shape import lpsi_shape_np
-from control.switching import Switching
 
 FaultKind = Literal["remove", "stop"]
 

@@ -6,9 +6,8 @@ from functools import cached_property
 from typing import ClassVar
 
 import networkx as nx
-
-from control.graph import FormationError, formation_graph
-from control.obstacles import Disc
+from formation.control.graph import FormationError, formation_graph
+from formation.control.obstacles import Disc
 
 DEFAULT_GAINS = (2.0, 2.0)
 

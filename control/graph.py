@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 import networkx as nx
 
 if TYPE_CHECKING:
-    from control.formation import Follower
+    from formation.control.formation import Follower
 
 
 class FormationError(ValueError):

@@ -10,15 +10,14 @@ from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
+from formation.control.formation import Formation
+from formation.control.leader import LeaderMotion
+from formation.control.obstacles import Disc
+from formation.control.rollout import Backend, Simulator, Trajectory
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.switching import LAWS, Switching
 from numpy.typing import NDArray
-
-from control.formation import Formation
-from control.leader import LeaderMotion
-from control.obstacles import Disc
-from control.rollout import Backend, Simulator, Trajectory
-from control.safety import Safety
-from control.sensing import Sensing
-from control.switching import LAWS, Switching
 
 
 @dataclass(frozen=True)

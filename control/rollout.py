@@ -6,17 +6,16 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from formation.control.closed_loop import ClosedLoop
+from formation.control.compiler import CompilerError
+from formation.control.crollout import CompiledRollout
+from formation.control.formation import Formation
+from formation.control.leader import LeaderMotion
+from formation.control.obstacles import Disc
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.switching import LAWS, Switching
 from numpy.typing import ArrayLike, NDArray
-
-from control.closed_loop import ClosedLoop
-from control.compiler import CompilerError
-from control.crollout import CompiledRollout
-from control.formation import Formation
-from control.leader import LeaderMotion
-from control.obstacles import Disc
-from control.safety import Safety
-from control.sensing import Sensing
-from control.switching import LAWS, Switching
 
 Backend = Literal["auto", "c", "casadi"]
 

@@ -19,8 +19,7 @@ may have moved so that the shape has no regular place: then it stays in l–ψ).
 from dataclasses import dataclass
 
 import casadi as ca
-
-from control.lpsi import Relative
+from formation.control.lpsi import Relative
 
 
 @dataclass(frozen=True)

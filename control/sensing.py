@@ -12,10 +12,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from formation.control.lpsi import lpsi_shape
+from formation.control.unicycle import castor, wrap_angle
 from numpy.typing import NDArray
-
-from control.lpsi import lpsi_shape
-from control.unicycle import castor, wrap_angle
 
 NOISE_PER_LEADER = 4
 """Noise samples per follower and leader slot and step: ``[l, ψ, v, ω]``."""

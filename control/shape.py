@@ -1,11 +1,10 @@
 """Shape variables of a rollout, in NumPy: what each follower's law controls, and its error."""
 
 import numpy as np
+from formation.control.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.rollout import Trajectory
+from formation.control.unicycle import castor_np, wrap_angle_np
 from numpy.typing import ArrayLike, NDArray
-
-from control.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
-from control.rollout import Trajectory
-from control.unicycle import castor_np, wrap_angle_np
 
 
 def lpsi_shape_np(

@@ -4,9 +4,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from formation.control.formation import Formation
 from numpy.typing import NDArray
-
-from control.formation import Formation
 
 
 @dataclass(frozen=True)

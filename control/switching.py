@@ -13,8 +13,7 @@ hold during it."""
 from dataclasses import dataclass
 
 import casadi as ca
-
-from control.unicycle import castor
+from formation.control.unicycle import castor
 
 LAWS = ("leader", "l-psi", "l-l", "l-obstacle", "hold", "removed")
 """Codes of ``Trajectory.mode``: the law each robot runs at each sample."""

@@ -17,15 +17,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from formation.control.formation import Follower, Formation, Law, LLaw, LPsiLaw
+from formation.control.graph import FormationError
+from formation.control.leader import LeaderMotion
+from formation.control.phases import Event, LawChange, World
+from formation.control.shape import distance_np, lpsi_shape_np
+from formation.control.shape_change import smooth_step
+from formation.control.unicycle import castor_np, wrap_angle_np
 from numpy.typing import NDArray
-
-from control.formation import Follower, Formation, Law, LLaw, LPsiLaw
-from control.graph import FormationError
-from control.leader import LeaderMotion
-from control.phases import Event, LawChange, World
-from control.shape import distance_np, lpsi_shape_np
-from control.shape_change import smooth_step
-from control.unicycle import castor_np, wrap_angle_np
 
 CLEARANCE = 0.1
 """Extra room (m) beyond 2 radius kept between robots on the planned moves."""

@@ -5,10 +5,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from formation.control.unicycle import unicycle_rhs
+from formation.planner.problem import PlanningProblem
 from numpy.typing import NDArray
-
-from control.unicycle import unicycle_rhs
-from planner.problem import PlanningProblem
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,8 @@ and the solver's account."""
 from dataclasses import dataclass
 
 import numpy as np
+from formation.planner.collocation import lagrange_basis
 from numpy.typing import ArrayLike, NDArray
-
-from planner.collocation import lagrange_basis
 
 
 @dataclass(frozen=True)

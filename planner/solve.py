@@ -8,13 +8,12 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from formation.planner.collocation import lagrange_basis
+from formation.planner.guess import initial_states
+from formation.planner.problem import PlanningProblem
+from formation.planner.result import PlanResult
+from formation.planner.transcription import Structure, Transcription
 from numpy.typing import NDArray
-
-from planner.collocation import lagrange_basis
-from planner.guess import initial_states
-from planner.problem import PlanningProblem
-from planner.result import PlanResult
-from planner.transcription import Structure, Transcription
 
 DENSE_SAMPLES = 16
 """Points per interval at which the path's clearance is checked."""

@@ -11,15 +11,20 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from formation.control.obstacles import Disc
+from formation.planner.collocation import Collocation, lagrange_basis
+from formation.planner.guess import initial_states
+from formation.planner.models import KINEMATIC
+from formation.planner.problem import Mesh, PlanningProblem, Pose
+from formation.planner.solve import MAX_ITERATIONS, PlanError, status_words
+from formation.planner.transcription import (
+    Layout,
+    Structure,
+    collocate,
+    disc_clearances,
+    fill_bounds,
+)
 from numpy.typing import ArrayLike, NDArray
-
-from control.obstacles import Disc
-from planner.collocation import Collocation, lagrange_basis
-from planner.guess import initial_states
-from planner.models import KINEMATIC
-from planner.problem import Mesh, PlanningProblem, Pose
-from planner.solve import MAX_ITERATIONS, PlanError, status_words
-from planner.transcription import Layout, Structure, collocate, disc_clearances, fill_bounds
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,9 @@
 """Scenario files, their validation, the run pipeline and the ``formation`` command."""
 
-from scenarios.errors import ScenarioError
-from scenarios.load import builtin_names, load_scenario, loads_scenario
-from scenarios.pipeline import RunResult, Summary, run, write_run
-from scenarios.schema import Robot, Scenario
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.load import builtin_names, load_scenario, loads_scenario
+from formation.scenarios.pipeline import RunResult, Summary, run, write_run
+from formation.scenarios.schema import Robot, Scenario
 
 __all__ = [
     "Robot",

@@ -5,14 +5,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from formation.control.switching import LAWS
+from formation.scenarios.figures import LAW_COLOURS, body_outline, draw_obstacles, robot_colours
+from formation.scenarios.pipeline import RunResult
 from matplotlib import animation
 from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
-
-from control.switching import LAWS
-from scenarios.figures import LAW_COLOURS, body_outline, draw_obstacles, robot_colours
-from scenarios.pipeline import RunResult
 
 FPS = 12
 MAX_FRAMES = 240

@@ -7,10 +7,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
-from control.embed import FILES, Real, generate_laws
-from planner import PlanError
-from scenarios.errors import ScenarioError
-from scenarios.load import (
+from formation.control.embed import FILES, Real, generate_laws
+from formation.planner import PlanError
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.load import (
     DEFAULT_SCENARIO,
     builtin_names,
     builtin_summary,
@@ -18,8 +18,8 @@ from scenarios.load import (
     parse_toml,
     read_scenario_text,
 )
-from scenarios.output import write_folder, write_json
-from scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
+from formation.scenarios.output import write_folder, write_json
+from formation.scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 2, 3
 
@@ -28,6 +28,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="formation", description="Plan and control formations of mobile robots."
     )
+    parser.add_argument("--version", action="version", version=f"formation {_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
     run_p = commands.add_parser("run", help="simulate a scenario and write its results")
     run_p.add_argument(
@@ -82,6 +83,12 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _version() -> str:
+    from formation import __version__
+
+    return __version__
+
+
 def _sizes(text: str) -> list[int]:
     try:
         sizes = [int(part) for part in text.split(",")]
@@ -111,7 +118,14 @@ def _bar(what: str) -> Callable[[int, int], None]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from scenarios.sweep import by_setting, execute, parse_axis, plan_sweep, sweep_figure, write_csv
+    from formation.scenarios.sweep import (
+        by_setting,
+        execute,
+        parse_axis,
+        plan_sweep,
+        sweep_figure,
+        write_csv,
+    )
 
     text, source = read_scenario_text(args.scenario)
     axes = [parse_axis(a) for a in args.axes]
@@ -155,12 +169,12 @@ def _run(args: argparse.Namespace) -> int:
 
     def figures(run_result: RunResult, folder: Path) -> None:
         if not args.no_plots:
-            from scenarios.figures import write_figures
+            from formation.scenarios.figures import write_figures
 
             _progress("drawing figures")
             write_figures(run_result, folder)
         if args.animate:
-            from scenarios.animation import animate
+            from formation.scenarios.animation import animate
 
             bar = _bar("animating")
             path = animate(run_result, folder, lambda frame, total: bar(frame + 1, total))
@@ -215,7 +229,7 @@ def _codegen(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from scenarios.compare import compare, compare_figure
+    from formation.scenarios.compare import compare, compare_figure
 
     rows = compare(args.robots, progress=_progress)
     data = {"rows": [asdict(r) for r in rows]}

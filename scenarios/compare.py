@@ -13,18 +13,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from formation.control.collision import check_collisions
+from formation.control.formation import Follower, Formation, LPsiLaw
+from formation.control.obstacles import Disc
+from formation.control.rollout import Simulator, Trajectory
+from formation.control.shape import shape_errors
+from formation.control.switching import LAWS, Switching
+from formation.control.transitions import nominal_poses
+from formation.planner import Mesh, Planner, PlanningProblem
+from formation.planner.team import KeepBearing, TeamPlan, TeamPlanner, TeamProblem
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
-
-from control.collision import check_collisions
-from control.formation import Follower, Formation, LPsiLaw
-from control.obstacles import Disc
-from control.rollout import Simulator, Trajectory
-from control.shape import shape_errors
-from control.switching import LAWS, Switching
-from control.transitions import nominal_poses
-from planner import Mesh, Planner, PlanningProblem
-from planner.team import KeepBearing, TeamPlan, TeamPlanner, TeamProblem
 
 D, RADIUS, SPACING, BEARING = 0.3, 0.15, 1.0, 2.5
 DURATION, DT, SHIFT = 20.0, 0.01, 8.0

@@ -6,17 +6,16 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
+from formation.control.formation import Formation
+from formation.control.switching import LAWS
+from formation.scenarios.pipeline import RunResult
+from formation.scenarios.schema import Scenario
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon
 from numpy.typing import NDArray
-
-from control.formation import Formation
-from control.switching import LAWS
-from scenarios.pipeline import RunResult
-from scenarios.schema import Scenario
 
 SNAPSHOTS = 6
 LEADER_COLOUR = "#111111"

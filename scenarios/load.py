@@ -5,21 +5,23 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from scenarios.errors import ScenarioError
-from scenarios.schema import Scenario, parse_scenario
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.schema import Scenario, parse_scenario
 
 DEFAULT_SCENARIO = "obstacle_optimal"
 
 
 def builtin_names() -> tuple[str, ...]:
     """Names of the built-in scenarios (the ``*.toml`` files of this package)."""
-    files = resources.files("scenarios").iterdir()
+    files = resources.files("formation.scenarios").iterdir()
     return tuple(sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml")))
 
 
 def builtin_summary(name: str) -> str:
     """The first comment line of a built-in scenario: what it shows."""
-    text = resources.files("scenarios").joinpath(f"{name}.toml").read_text(encoding="utf-8")
+    text = (
+        resources.files("formation.scenarios").joinpath(f"{name}.toml").read_text(encoding="utf-8")
+    )
     first = next((line for line in text.splitlines() if line.startswith("#")), "# ")
     return first.lstrip("# ").strip()
 
@@ -41,7 +43,7 @@ def read_scenario_text(name_or_path: str | Path) -> tuple[str, str]:
     """``(text, source)`` of a scenario file, or of a built-in scenario by name."""
     path = Path(name_or_path)
     if not path.exists() and str(name_or_path) in builtin_names():
-        resource = resources.files("scenarios").joinpath(f"{name_or_path}.toml")
+        resource = resources.files("formation.scenarios").joinpath(f"{name_or_path}.toml")
         return resource.read_text(encoding="utf-8"), f"{name_or_path}.toml"
     if not path.is_file():
         known = ", ".join(builtin_names())

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from scenarios.errors import ScenarioError
+from formation.scenarios.errors import ScenarioError
 
 
 def write_folder(out: Path, write: Callable[[Path], None]) -> None:

@@ -7,22 +7,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from formation.control.collision import check_collisions
+from formation.control.faults import check_faults, fault_events
+from formation.control.formation import Formation
+from formation.control.leader import LeaderMotion
+from formation.control.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
+from formation.control.rollout import Backend, Simulator, Trajectory
+from formation.control.shape import shape_errors
+from formation.control.shape_change import desired_schedule
+from formation.control.switching import LAWS
+from formation.control.transitions import TransitionError, transition_events
+from formation.planner import Planner, PlanResult
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.output import write_folder, write_json
+from formation.scenarios.schema import Scenario
 from numpy.typing import NDArray
-
-from control.collision import check_collisions
-from control.faults import check_faults, fault_events
-from control.formation import Formation
-from control.leader import LeaderMotion
-from control.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
-from control.rollout import Backend, Simulator, Trajectory
-from control.shape import shape_errors
-from control.shape_change import desired_schedule
-from control.switching import LAWS
-from control.transitions import TransitionError, transition_events
-from planner import Planner, PlanResult
-from scenarios.errors import ScenarioError
-from scenarios.output import write_folder, write_json
-from scenarios.schema import Scenario
 
 SINGULAR_THRESHOLD = 1e-3
 """|sin(γ1 − γ2)| below which an l–l follower is reported as near its singular configuration."""

@@ -3,7 +3,7 @@
 from collections.abc import Iterable
 from typing import Any
 
-from scenarios.errors import ScenarioError
+from formation.scenarios.errors import ScenarioError
 
 
 class TableReader:

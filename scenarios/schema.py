@@ -5,21 +5,20 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from formation.control.faults import Fault, check_faults
+from formation.control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
+from formation.control.graph import FormationError
+from formation.control.leader import SegmentMotion
+from formation.control.obstacles import Disc, Wall
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.shape_change import ShapeChange
+from formation.control.switching import Switching
+from formation.control.transitions import Transition, check_transition, plan_order
+from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.reader import TableReader
 from numpy.typing import NDArray
-
-from control.faults import Fault, check_faults
-from control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
-from control.graph import FormationError
-from control.leader import SegmentMotion
-from control.obstacles import Disc, Wall
-from control.safety import Safety
-from control.sensing import Sensing
-from control.shape_change import ShapeChange
-from control.switching import Switching
-from control.transitions import Transition, check_transition, plan_order
-from planner.problem import Cost, Mesh, PlanningProblem, Points
-from scenarios.errors import ScenarioError
-from scenarios.reader import TableReader
 
 Pose = tuple[float, float, float]
 

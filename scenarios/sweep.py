@@ -21,12 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from formation.planner import PlanError
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.pipeline import run
+from formation.scenarios.schema import parse_scenario
 from matplotlib.figure import Figure
-
-from planner import PlanError
-from scenarios.errors import ScenarioError
-from scenarios.pipeline import run
-from scenarios.schema import parse_scenario
 
 Value = float | int | bool | str | list[Any]
 

@@ -4,7 +4,7 @@ Imported by the Dask workers, so it lives beside the tests on their PYTHONPATH."
 import os
 from pathlib import Path
 
-from scenarios.sweep import run_variant
+from formation.scenarios.sweep import run_variant
 
 
 def crash_once(marker: str, *args: object) -> object:

@@ -5,12 +5,11 @@ import math
 
 import numpy as np
 import pytest
-
-from control import Disc
-from planner import Mesh
-from planner.team import KeepBearing, TeamPlanner, TeamProblem
-from scenarios.cli import main
-from scenarios.compare import at_shape, compare, v_formation
+from formation.control import Disc
+from formation.planner import Mesh
+from formation.planner.team import KeepBearing, TeamPlanner, TeamProblem
+from formation.scenarios.cli import main
+from formation.scenarios.compare import at_shape, compare, v_formation
 
 
 def test_unobstructed_team_drives_straight():

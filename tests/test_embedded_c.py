@@ -8,10 +8,9 @@ import subprocess
 import numpy as np
 import pytest
 import reference
-
-from control.ll import ll_function
-from control.lpsi import lpsi_function
-from scenarios.cli import main
+from formation.control.ll import ll_function
+from formation.control.lpsi import lpsi_function
+from formation.scenarios.cli import main
 
 CC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(CC is None, reason="needs gcc")

@@ -6,17 +6,16 @@ from importlib import resources
 
 import numpy as np
 import pytest
-
-from control import Disc, Follower, Formation, LPsiLaw, SegmentMotion
-from control.collision import check_collisions
-from control.faults import Fault, reattach, simulate_with_faults
-from control.graph import FormationError
-from control.safety import Safety
-from control.shape import lpsi_shape_np
-from control.switching import LAWS, Switching
-from scenarios import loads_scenario
-from scenarios.cli import main
-from scenarios.pipeline import run
+from formation.control import Disc, Follower, Formation, LPsiLaw, SegmentMotion
+from formation.control.collision import check_collisions
+from formation.control.faults import Fault, reattach, simulate_with_faults
+from formation.control.graph import FormationError
+from formation.control.safety import Safety
+from formation.control.shape import lpsi_shape_np
+from formation.control.switching import LAWS, Switching
+from formation.scenarios import loads_scenario
+from formation.scenarios.cli import main
+from formation.scenarios.pipeline import run
 
 # A column: A behind L, B behind A, C beside B.
 COLUMN = Formation(
@@ -90,7 +89,7 @@ def test_the_lead_robot_cannot_be_removed():
 
 
 def _obstacle_line(extra: str) -> str:
-    text = resources.files("scenarios").joinpath("obstacle_line.toml").read_text()
+    text = resources.files("formation.scenarios").joinpath("obstacle_line.toml").read_text()
     return text + extra
 
 

@@ -5,8 +5,7 @@ import math
 
 import numpy as np
 import pytest
-
-from control import (
+from formation.control import (
     LAWS,
     Disc,
     Follower,
@@ -17,11 +16,11 @@ from control import (
     Switching,
     Trajectory,
 )
-from control.collision import check_collisions
-from control.shape_change import ShapeChange, desired_schedule
-from control.unicycle import castor_np
-from scenarios import load_scenario, loads_scenario, run
-from scenarios.pipeline import switches
+from formation.control.collision import check_collisions
+from formation.control.shape_change import ShapeChange, desired_schedule
+from formation.control.unicycle import castor_np
+from formation.scenarios import load_scenario, loads_scenario, run
+from formation.scenarios.pipeline import switches
 
 L_PSI, L_OBSTACLE = LAWS.index("l-psi"), LAWS.index("l-obstacle")
 PAIR = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.2)),), d=0.25)
@@ -167,7 +166,7 @@ def test_a_formation_change_that_collides_is_caught():
     text = load_scenario("formation_change").source
     from importlib import resources
 
-    toml = resources.files("scenarios").joinpath(text).read_text()
+    toml = resources.files("formation.scenarios").joinpath(text).read_text()
     bad = toml.replace("l = 0.7\npsi = 3.1416", "l = 1.7\npsi = 3.1416")
     assert bad != toml
     summary = _result("collides.toml", bad).summary

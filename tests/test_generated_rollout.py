@@ -6,8 +6,7 @@ import threading
 
 import numpy as np
 import pytest
-
-from control import (
+from formation.control import (
     ClosedLoop,
     Disc,
     Follower,
@@ -18,9 +17,9 @@ from control import (
     SegmentMotion,
     Simulator,
 )
-from control.compiler import CompilerError, build_shared
-from control.crollout import LIBRARY, rollout_source
-from scenarios import load_scenario, run
+from formation.control.compiler import CompilerError, build_shared
+from formation.control.crollout import LIBRARY, rollout_source
+from formation.scenarios import load_scenario, run
 
 MOTION = SegmentMotion(((2.0, 1.0, 0.0), (2.0, 1.0, 0.6), (2.0, 0.7, -0.4)))
 

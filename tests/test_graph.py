@@ -1,9 +1,8 @@
 """Formation graph validation."""
 
 import pytest
-
-from control import Follower, Formation, LLaw, LPsiLaw
-from control.graph import FormationError
+from formation.control import Follower, Formation, LLaw, LPsiLaw
+from formation.control.graph import FormationError
 
 
 def _formation(*followers, leader="R1", d=0.1):

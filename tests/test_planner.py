@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-
-from control import Disc, Follower, Formation, LPsiLaw, simulate
-from planner import Mesh, PlanError, Planner, PlanningProblem, plan
-from planner.collocation import lagrange_basis
+from formation.control import Disc, Follower, Formation, LPsiLaw, simulate
+from formation.planner import Mesh, PlanError, Planner, PlanningProblem, plan
+from formation.planner.collocation import lagrange_basis
 
 
 @pytest.mark.parametrize("points", ["legendre", "radau"])

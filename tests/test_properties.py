@@ -6,14 +6,13 @@ import tomllib
 from importlib import resources
 
 import numpy as np
+from formation.control import ClosedLoop, Follower, Formation, LPsiLaw
+from formation.control.lpsi import lpsi_shape
+from formation.control.unicycle import wrap_angle_np
+from formation.scenarios import builtin_names, loads_scenario
+from formation.scenarios.errors import ScenarioError
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from control import ClosedLoop, Follower, Formation, LPsiLaw
-from control.lpsi import lpsi_shape
-from control.unicycle import wrap_angle_np
-from scenarios import builtin_names, loads_scenario
-from scenarios.errors import ScenarioError
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -64,7 +63,7 @@ def test_lpsi_errors_decay_at_the_gain_rates(l_d, psi_d, alpha1, alpha2, e_l, e_
 
 
 BUILTIN_TEXT = {
-    name: resources.files("scenarios").joinpath(f"{name}.toml").read_text()
+    name: resources.files("formation.scenarios").joinpath(f"{name}.toml").read_text()
     for name in builtin_names()
 }
 

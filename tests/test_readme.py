@@ -1,12 +1,13 @@
 """The README's examples run as written: its Python blocks in order, its TOML scenario."""
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib
 import numpy as np
-
-from scenarios import loads_scenario
+from formation.scenarios import loads_scenario
 
 README = (Path(__file__).parent.parent / "README.md").read_text()
 
@@ -18,11 +19,14 @@ def _blocks(language: str) -> list[str]:
 def test_python_examples_run(tmp_path, monkeypatch):
     matplotlib.use("Agg")
     monkeypatch.chdir(tmp_path)
-    namespace: dict[str, object] = {}
     blocks = _blocks("python")
     assert len(blocks) >= 3
-    for block in blocks:
+    namespaces = []
+    for block in blocks:  # each block on its own, as a reader pastes it
+        namespace: dict[str, object] = {}
         exec(compile(block, "README.md", "exec"), namespace)
+        namespaces.append(namespace)
+    namespace = next(n for n in namespaces if "again" in n)
     again = namespace["again"]
     assert again.success
     trajectory = namespace["trajectory"]
@@ -38,3 +42,33 @@ def test_toml_examples_are_valid():
     for table in tables:
         extended = loads_scenario(whole + "\n" + table, "README.md")
         assert extended.formation == scenario.formation
+
+
+def test_formation_is_the_only_import_root(tmp_path):
+    """python-control owns the top-level name ``control``; formation lives under one root. Run
+    outside the checkout, where only what is installed can be imported."""
+    probe = """
+import importlib.util, pathlib
+import formation
+from formation.control import Follower
+for bare in ("planner", "scenarios"):
+    assert importlib.util.find_spec(bare) is None, bare
+spec = importlib.util.find_spec("control")
+if spec is not None:  # python-control, in CI: not ours, and ours still works
+    assert "formation" not in pathlib.Path(spec.origin).read_text(), spec.origin
+assert Follower.__module__ == "formation.control.formation", Follower.__module__
+assert formation.__version__ != "0+unknown"
+print(formation.__version__)
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    version = subprocess.run(
+        [sys.executable, "-m", "formation", "--version"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert version.stdout.strip() == f"formation {done.stdout.strip()}"

@@ -5,14 +5,13 @@ import math
 
 import numpy as np
 import pytest
-
-from control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, Simulator
-from control.safety import Safety
-from control.sensing import Sensing
-from control.shape import lpsi_shape_np, shape_errors
-from control.shape_change import ShapeChange, desired_schedule
-from control.switching import LAWS
-from scenarios.pipeline import saturated_time, switches
+from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, Simulator
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.shape import lpsi_shape_np, shape_errors
+from formation.control.shape_change import ShapeChange, desired_schedule
+from formation.control.switching import LAWS
+from formation.scenarios.pipeline import saturated_time, switches
 
 HOLD, LPSI, LL = LAWS.index("hold"), LAWS.index("l-psi"), LAWS.index("l-l")
 

@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 import pytest
-
-from control import (
+from formation.control import (
     ClosedLoop,
     Disc,
     Follower,
@@ -17,7 +16,7 @@ from control import (
     Simulator,
     simulate,
 )
-from control.shape import shape_errors
+from formation.control.shape import shape_errors
 
 DIAMOND = Formation(
     "R1",

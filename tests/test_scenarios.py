@@ -8,9 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from scenarios import builtin_names, load_scenario, loads_scenario
-from scenarios.cli import main
+from formation.scenarios import builtin_names, load_scenario, loads_scenario
+from formation.scenarios.cli import main
 
 GOOD = """\
 name = "user"
@@ -375,7 +374,7 @@ def test_rerun_replaces_the_output(tmp_path, capsys):
 def test_default_scenario_from_the_command_line(tmp_path):
     """``formation run`` with no scenario, as the quick start runs it, in a fresh process."""
     done = subprocess.run(
-        [sys.executable, "-m", "scenarios.cli", "run", "--json"],
+        [sys.executable, "-m", "formation", "run", "--json"],
         cwd=tmp_path,
         capture_output=True,
         text=True,

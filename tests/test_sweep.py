@@ -10,11 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from scenarios.cli import main
-from scenarios.errors import ScenarioError
-from scenarios.load import parse_toml, read_scenario_text
-from scenarios.sweep import Axis, apply, execute, parse_axis, plan_sweep, run_variant
+from formation.scenarios.cli import main
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.load import parse_toml, read_scenario_text
+from formation.scenarios.sweep import Axis, apply, execute, parse_axis, plan_sweep, run_variant
 
 TESTS = Path(__file__).parent
 

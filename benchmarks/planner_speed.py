@@ -19,10 +19,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
-
-from control import Disc  # noqa: E402
-from planner import Mesh, Planner, PlanningProblem  # noqa: E402
-from planner.collocation import Collocation  # noqa: E402
+from formation.control import Disc  # noqa: E402
+from formation.planner import Mesh, Planner, PlanningProblem  # noqa: E402
+from formation.planner.collocation import Collocation  # noqa: E402
 
 
 def problem(intervals: int, dx: float = 0.0) -> PlanningProblem:
