@@ -43,9 +43,11 @@ class CompiledRollout:
 
     def __init__(self, step: ca.Function, controls: ca.Function | None) -> None:
         self.sizes = tuple(int(step.numel_out(i)) for i in (0, 1, 2, 3))
-        self.build: Build = build_shared(rollout_source(step, controls), LIBRARY)
-        library = ctypes.CDLL(str(self.build.path))
         self.sampled = controls is None
+        symbol = "formation_rollout_sampled" if self.sampled else "formation_rollout"
+        source = rollout_source(step, controls)
+        self.build: Build = build_shared(source, LIBRARY, symbols=(symbol,))
+        library = ctypes.CDLL(str(self.build.path))
         outputs = [_DOUBLE_P] * 4
         if self.sampled:
             self._run = library.formation_rollout_sampled

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
+from formation.control.divergence import Divergence
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
 from formation.control.obstacles import Disc
@@ -142,6 +143,7 @@ def simulate_phases(
     obstacle = np.full((steps + 1, len(names)), -1, dtype=np.int64)
     phases: list[Phase] = []
     compile_time, used, start, segment = 0.0, "c", 0, 0
+    diverged: Divergence | None = None
     while True:
         while pending and pending[0][0] <= start:
             _, _, event = heapq.heappop(pending)
@@ -164,7 +166,10 @@ def simulate_phases(
         used = simulator.backend
         wanted = np.stack([world.schedule[f.name][start:stop] for f in current.followers], axis=1)
         part = simulator.run(_Shifted(motion, start), world.pose[members], dt, stop - start, wanted)
-        phases.append(Phase(start, stop, current, np.concatenate([wanted, wanted[-1:]])))
+        if part.diverged is not None:
+            stop = start + len(part.t) - 1
+        held = np.concatenate([wanted, wanted[-1:]])[: stop - start + 1]
+        phases.append(Phase(start, stop, current, held))
         rows = slice(start, stop + 1)
         pose[rows, members] = part.pose
         control[rows, members] = part.control
@@ -177,6 +182,9 @@ def simulate_phases(
             if other not in members:
                 pose[rows, other] = world.pose[other]
         start, segment = stop, segment + 1
+        if part.diverged is not None:
+            diverged = replace(part.diverged, step=start + 1, t=(start + 1) * dt)
+            break
         if start >= steps:
             break
     trajectory = Trajectory(
@@ -187,5 +195,8 @@ def simulate_phases(
         mode=mode,
         obstacle=obstacle,
         names=names,
+        diverged=diverged,
     )
+    if diverged is not None:
+        trajectory = trajectory.until(start + 1)
     return PhasedRun(trajectory, tuple(phases), tuple(world.changes), compile_time, used)

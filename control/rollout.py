@@ -2,13 +2,14 @@
 the resulting trajectory."""
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 from formation.control.closed_loop import ClosedLoop
 from formation.control.compiler import CompilerError
 from formation.control.crollout import CompiledRollout
+from formation.control.divergence import Divergence, find_divergence
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
 from formation.control.obstacles import Disc
@@ -26,7 +27,9 @@ class Trajectory:
     as [v, ω], ``sin_gap`` (T, R) the l–l determinant sin(γ1 − γ2) (NaN where no l–l law
     runs), ``mode`` (T, R) the law each robot runs (an index into ``control.switching.LAWS``:
     leader, l-psi, l-l, l-obstacle, hold), ``obstacle`` (T, R) the scenario obstacle a switched
-    follower's l–l law uses (−1 otherwise), robots ``names`` (R,) with the leader first."""
+    follower's l–l law uses (−1 otherwise), robots ``names`` (R,) with the leader first.
+    ``diverged`` says where a rollout that left sane bounds was stopped (the arrays end at the
+    last sample before it), None for one that ran to the end."""
 
     t: NDArray[np.float64]
     pose: NDArray[np.float64]
@@ -35,6 +38,34 @@ class Trajectory:
     mode: NDArray[np.int64]
     obstacle: NDArray[np.int64]
     names: tuple[str, ...]
+    diverged: Divergence | None = None
+
+    def until(self, samples: int) -> "Trajectory":
+        """The first ``samples`` samples."""
+        return Trajectory(
+            t=self.t[:samples],
+            pose=self.pose[:samples],
+            control=self.control[:samples],
+            sin_gap=self.sin_gap[:samples],
+            mode=self.mode[:samples],
+            obstacle=self.obstacle[:samples],
+            names=self.names,
+            diverged=self.diverged,
+        )
+
+
+def stopped_at_divergence(
+    trajectory: Trajectory, active: NDArray[np.bool_] | None = None
+) -> Trajectory:
+    """``trajectory`` ending before the first sample out of sane bounds, with ``diverged`` set
+    (itself if none is)."""
+    found = find_divergence(
+        trajectory.t, trajectory.pose, trajectory.control, trajectory.names, active
+    )
+    if found is None:
+        return trajectory
+    cut = replace(trajectory, diverged=found)
+    return cut.until(max(found.step, 1))
 
 
 class Simulator:
@@ -101,7 +132,7 @@ class Simulator:
         mode, obstacle = self._laws(modes)
         two_leaders = (mode == LAWS.index("l-l")) | (mode == LAWS.index("l-obstacle"))
         sin_gap = np.where(two_leaders, sin_gap, np.nan)
-        return Trajectory(
+        trajectory = Trajectory(
             t=np.arange(steps + 1, dtype=float) * dt,
             pose=pose,
             control=control.reshape(steps + 1, loop.robots, 2),
@@ -110,6 +141,7 @@ class Simulator:
             obstacle=obstacle,
             names=loop.formation.names,
         )
+        return stopped_at_divergence(trajectory)
 
     def _laws(self, modes: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Per sample and robot, the law code and the obstacle index from the switching

@@ -1,7 +1,5 @@
 """``python -m formation``: the ``formation`` command."""
 
-import sys
+from formation.scenarios.cli import entry
 
-from formation.scenarios.cli import main
-
-sys.exit(main())
+entry()

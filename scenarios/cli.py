@@ -1,12 +1,16 @@
 """The ``formation`` command: parses arguments and calls the library."""
 
 import argparse
+import enum
 import json
+import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
+from formation.control.compiler import CompilerConfigError
 from formation.control.embed import FILES, Real, generate_laws
 from formation.planner import PlanError
 from formation.scenarios.errors import ScenarioError
@@ -18,10 +22,22 @@ from formation.scenarios.load import (
     parse_toml,
     read_scenario_text,
 )
-from formation.scenarios.output import write_folder, write_json
+from formation.scenarios.output import Command, check_target, write_folder, write_json
 from formation.scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 2, 3
+
+class Exit(enum.IntEnum):
+    """The command's exit codes (documented in the README)."""
+
+    OK = 0
+    BUG = 1
+    BAD_INPUT = 2
+    NO_PLAN = 3
+    DIVERGED = 4
+    INTERRUPTED = 130
+
+
+MAX_SEEDS = 10_000
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -38,6 +54,7 @@ def _parser() -> argparse.ArgumentParser:
         help=f"a scenario file or built-in name (default: {DEFAULT_SCENARIO})",
     )
     run_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME)")
+    _force(run_p)
     run_p.add_argument("--no-plots", action="store_true", help="write no figures")
     run_p.add_argument(
         "--animate", action="store_true", help="also write an animation (GIF, or MP4 with ffmpeg)"
@@ -47,10 +64,12 @@ def _parser() -> argparse.ArgumentParser:
     plan_p = commands.add_parser("plan", help="plan a scenario's leader and write the plan alone")
     plan_p.add_argument("scenario", help="a scenario file or built-in name with leader.goal")
     plan_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-plan)")
+    _force(plan_p)
     plan_p.add_argument("--json", action="store_true", help="print the summary as JSON")
     plan_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
     code_p = commands.add_parser("codegen", help="write the laws as embeddable C")
     code_p.add_argument("--out", type=Path, required=True, help="output folder")
+    _force(code_p)
     code_p.add_argument(
         "--float", action="store_true", help="casadi_real = float (for microcontrollers)"
     )
@@ -62,6 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     cmp_p.add_argument("--json", action="store_true", help="print the rows as JSON")
     cmp_p.add_argument("--out", type=Path, help="write compare.json and compare.png here")
+    _force(cmp_p)
     sweep_p = commands.add_parser(
         "sweep", help="roll a scenario out over settings and seeds, in parallel"
     )
@@ -76,11 +96,20 @@ def _parser() -> argparse.ArgumentParser:
     )
     sweep_p.add_argument("--seeds", type=int, default=1, help="noise seeds per setting (default 1)")
     sweep_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-sweep)")
+    _force(sweep_p)
     sweep_p.add_argument("--workers", type=int, help="local workers (default: one per core)")
     sweep_p.add_argument("--scheduler", help="address of a Dask scheduler to run on")
     sweep_p.add_argument("--no-plots", action="store_true", help="write no figure")
     commands.add_parser("scenarios", help="list the built-in scenarios")
     return parser
+
+
+def _force(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="also replace the output of another formation command (never a foreign folder)",
+    )
 
 
 def _version() -> str:
@@ -94,8 +123,8 @@ def _sizes(text: str) -> list[int]:
         sizes = [int(part) for part in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a list of team sizes: {text!r}") from None
-    if not sizes or min(sizes) < 2:
-        raise argparse.ArgumentTypeError(f"team sizes must be at least 2 (got {text!r})")
+    if not sizes or min(sizes) < 2 or max(sizes) > 1000:
+        raise argparse.ArgumentTypeError(f"team sizes must lie in [2, 1000] (got {text!r})")
     return sizes
 
 
@@ -129,10 +158,15 @@ def _sweep(args: argparse.Namespace) -> int:
 
     text, source = read_scenario_text(args.scenario)
     axes = [parse_axis(a) for a in args.axes]
+    if not 1 <= args.seeds <= MAX_SEEDS:
+        raise ScenarioError("--seeds", "", f"must lie in [1, {MAX_SEEDS}] (got {args.seeds})")
+    if args.workers is not None and not 1 <= args.workers <= 256:
+        raise ScenarioError("--workers", "", f"must lie in [1, 256] (got {args.workers})")
     sweep = plan_sweep(parse_toml(text, source), source, axes, args.seeds)
-    if args.workers is not None and args.workers < 1:
-        raise ScenarioError("--workers", "", f"must be at least 1 (got {args.workers})")
     out = args.out or Path("runs") / f"{sweep.name}-sweep"
+    check_target(out, Command.SWEEP, args.force)
+    if args.seeds > 1 and not sweep.noisy:
+        _progress("warning: no [sensing] noise is set, so every seed gives the same rollout")
     where = args.scheduler or "a local cluster"
     _progress(f"{len(sweep.variants)} rollouts on {where}")
     outcomes = execute(sweep, args.scheduler, args.workers, _bar("sweeping"))
@@ -142,7 +176,7 @@ def _sweep(args: argparse.Namespace) -> int:
         if not args.no_plots:
             sweep_figure(sweep, outcomes, folder / "sweep.png")
 
-    write_folder(out, write)
+    write_folder(out, write, Command.SWEEP, force=args.force)
     rows = by_setting(sweep, outcomes)
     width = max(len(r.label) for r in rows)
     print(
@@ -155,7 +189,7 @@ def _sweep(args: argparse.Namespace) -> int:
             f"{r.max_error:>9.2e} {r.min_gap_m:>6.3f} m {r.collisions:>8}"
         )
     print(f"-> {out}")
-    return EXIT_OK
+    return Exit.OK
 
 
 def _progress(message: str) -> None:
@@ -165,6 +199,7 @@ def _progress(message: str) -> None:
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / scenario.name
+    check_target(out, Command.RUN, args.force)
     result = run(scenario, _progress, args.verbose)
 
     def figures(run_result: RunResult, folder: Path) -> None:
@@ -180,7 +215,7 @@ def _run(args: argparse.Namespace) -> int:
             path = animate(run_result, folder, lambda frame, total: bar(frame + 1, total))
             _progress(f"wrote {path.name}")
 
-    write_run(result, out, figures)
+    write_run(result, out, figures, force=args.force)
     summary = result.summary
     for event in summary.singularities:
         _progress(
@@ -197,14 +232,23 @@ def _run(args: argparse.Namespace) -> int:
             f"{summary.final_shape_error:.2e}; min clearance robot-robot {clear.robot_robot} m, "
             f"robot-obstacle {clear.robot_obstacle} m; {summary.collisions} collisions -> {out}"
         )
-    return EXIT_OK
+    if summary.diverged is not None:
+        where = summary.diverged
+        print(
+            f"formation: diverged: {where.robot} left the sane bounds at t = {where.t:g} s "
+            f"({where.reason}); results up to then -> {out}",
+            file=sys.stderr,
+        )
+        return Exit.DIVERGED
+    return Exit.OK
 
 
 def _plan(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / f"{scenario.name}-plan"
+    check_target(out, Command.PLAN, args.force)
     outcome = plan_leader(scenario, args.verbose, _progress)
-    write_plan(outcome, scenario, out)
+    write_plan(outcome, scenario, out, force=args.force)
     summary = outcome.summary
     if args.json:
         print(json.dumps({"scenario": scenario.name, "plan": asdict(summary)}, indent=2))
@@ -214,7 +258,7 @@ def _plan(args: argparse.Namespace) -> int:
             f"{summary.duration:g} s, {summary.iterations} iterations in "
             f"{summary.solve_time_s:.3f} s -> {out}"
         )
-    return EXIT_OK
+    return Exit.OK
 
 
 def _codegen(args: argparse.Namespace) -> int:
@@ -223,14 +267,16 @@ def _codegen(args: argparse.Namespace) -> int:
     def write(folder: Path) -> None:
         generate_laws(folder, real)
 
-    write_folder(args.out, write)
+    write_folder(args.out, write, Command.CODEGEN, force=args.force)
     print(f"wrote {', '.join(FILES)} ({real}) -> {args.out}")
-    return EXIT_OK
+    return Exit.OK
 
 
 def _compare(args: argparse.Namespace) -> int:
     from formation.scenarios.compare import compare, compare_figure
 
+    if args.out is not None:
+        check_target(args.out, Command.COMPARE, args.force)
     rows = compare(args.robots, progress=_progress)
     data = {"rows": [asdict(r) for r in rows]}
     if args.out is not None:
@@ -239,10 +285,10 @@ def _compare(args: argparse.Namespace) -> int:
             write_json(folder / "compare.json", data)
             compare_figure(rows, folder / "compare.png")
 
-        write_folder(args.out, write)
+        write_folder(args.out, write, Command.COMPARE, force=args.force)
     if args.json:
         print(json.dumps(data, indent=2))
-        return EXIT_OK
+        return Exit.OK
     print(
         f"{'robots':>6} {'centralized':>12} {'(build)':>9} {'status':>16} {'min gap':>8} "
         f"{'feedback':>9} {'(build)':>8} {'ratio':>7}"
@@ -253,34 +299,59 @@ def _compare(args: argparse.Namespace) -> int:
             f"{r.centralized_status:>16} {r.centralized_min_gap_m:>6.3f} m "
             f"{r.feedback_s:>7.3f} s {r.feedback_build_s:>6.2f} s {r.ratio:>6.0f}x"
         )
-    return EXIT_OK
+    return Exit.OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``formation`` command; returns its exit code (see the README: 0 ok, 2 bad input,
+    3 no plan, 4 diverged, 130 interrupted, 1 a bug)."""
     args = _parser().parse_args(argv)
+    commands: dict[str, Callable[[argparse.Namespace], int]] = {
+        "scenarios": _scenarios,
+        "plan": _plan,
+        "codegen": _codegen,
+        "run": _run,
+        "compare": _compare,
+        "sweep": _sweep,
+    }
     try:
-        if args.command == "scenarios":
-            names = builtin_names()
-            width = max(len(n) for n in names)
-            for name in names:
-                marker = "*" if name == DEFAULT_SCENARIO else " "
-                print(f"{name:<{width}} {marker} {builtin_summary(name)}")
-            return EXIT_OK
-        commands = {
-            "plan": _plan,
-            "codegen": _codegen,
-            "run": _run,
-            "compare": _compare,
-            "sweep": _sweep,
-        }
         return commands[args.command](args)
     except ScenarioError as e:
-        print(f"formation: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _fail(f"error: {e}", Exit.BAD_INPUT)
+    except CompilerConfigError as e:
+        return _fail(f"error: {e}", Exit.BAD_INPUT)
     except PlanError as e:
-        print(f"formation: no plan: {e.status}; hint: {e.hint}", file=sys.stderr)
-        return EXIT_NO_PLAN
+        return _fail(f"no plan: {e.status}; hint: {e.hint}", Exit.NO_PLAN)
+    except KeyboardInterrupt:
+        return _fail("interrupted; no output was left half written", Exit.INTERRUPTED)
+    except MemoryError:
+        return _fail("error: out of memory; shorten the duration or drop robots", Exit.BAD_INPUT)
+    except Exception as e:
+        if os.environ.get("FORMATION_DEBUG"):
+            raise
+        what = f"{type(e).__name__}: {e}".splitlines()[0]
+        return _fail(f"internal error ({what}); FORMATION_DEBUG=1 shows where", Exit.BUG)
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    names = builtin_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        marker = "*" if name == DEFAULT_SCENARIO else " "
+        print(f"{name:<{width}} {marker} {builtin_summary(name)}")
+    return Exit.OK
+
+
+def _fail(message: str, code: int) -> int:
+    print(f"formation: {message}", file=sys.stderr)
+    return code
+
+
+def entry() -> None:
+    """The console script: SIGTERM ends a run as SIGINT does; the exit code of :func:`main`."""
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    sys.exit(main())
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -32,6 +32,8 @@ def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(source, "", f"TOML syntax: {e}") from None
+    except RecursionError:
+        raise ScenarioError(source, "", "TOML nested too deeply") from None
 
 
 def loads_scenario(text: str, source: str = "<string>") -> Scenario:

@@ -19,7 +19,7 @@ from formation.control.switching import LAWS
 from formation.control.transitions import TransitionError, transition_events
 from formation.planner import Planner, PlanResult
 from formation.scenarios.errors import ScenarioError
-from formation.scenarios.output import write_folder, write_json
+from formation.scenarios.output import Command, write_folder, write_json
 from formation.scenarios.schema import Scenario
 from numpy.typing import NDArray
 
@@ -105,6 +105,16 @@ class Singularity:
 
 
 @dataclass(frozen=True)
+class Diverged:
+    """Where a rollout that left sane bounds was stopped: time ``t``, the first ``robot`` out
+    and why (see :mod:`formation.control.divergence`)."""
+
+    t: float
+    robot: str
+    reason: str
+
+
+@dataclass(frozen=True)
 class Summary:
     """What ``summary.json`` holds (see the README)."""
 
@@ -119,6 +129,7 @@ class Summary:
     switches: list[Switch] = field(default_factory=list)
     singularities: list[Singularity] = field(default_factory=list)
     saturated_s: dict[str, float] = field(default_factory=dict)
+    diverged: Diverged | None = None
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -286,7 +297,8 @@ def _rollout(
     start = time.perf_counter()
     trajectory = simulator.run(motion, initial, scenario.dt, scenario.steps, desired)
     wall = time.perf_counter() - start
-    wanted = None if desired is None else np.concatenate([desired, desired[-1:]])
+    samples = len(trajectory.t)
+    wanted = None if desired is None else np.concatenate([desired, desired[-1:]])[:samples]
     error = shape_errors(formation, trajectory, wanted)
     return _Rolled(trajectory, error, simulator.backend, wall, simulator.compile_time_s)
 
@@ -375,6 +387,9 @@ def run(
         switches=_with_changes(switches(trajectory), rolled.changes),
         singularities=_singularities(trajectory),
         saturated_s=saturated_time(trajectory, formation.v_max, formation.w_max),
+        diverged=None
+        if trajectory.diverged is None
+        else Diverged(trajectory.diverged.t, trajectory.diverged.robot, trajectory.diverged.reason),
     )
     plan = None if planned is None else planned.result
     phases = () if rolled.phased is None else rolled.phased.phases
@@ -393,22 +408,28 @@ def _save_plan(path: Path, plan: PlanResult) -> None:
     )
 
 
-def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path) -> None:
-    """Write ``plan.npz`` and ``summary.json`` (``scenario`` and ``plan``) to ``out``."""
+def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path, *, force: bool = False) -> None:
+    """Write ``plan.npz`` and ``summary.json`` (``scenario`` and ``plan``) to ``out`` (see
+    :func:`formation.scenarios.output.write_folder` for when an existing ``out`` is replaced)."""
 
     def write(folder: Path) -> None:
         _save_plan(folder / "plan.npz", outcome.result)
         summary = {"scenario": scenario.name, "plan": asdict(outcome.summary)}
         write_json(folder / "summary.json", summary)
 
-    write_folder(out, write)
+    write_folder(out, write, Command.PLAN, force=force)
 
 
 def write_run(
-    result: RunResult, out: Path, figures: Callable[[RunResult, Path], None] | None = None
+    result: RunResult,
+    out: Path,
+    figures: Callable[[RunResult, Path], None] | None = None,
+    *,
+    force: bool = False,
 ) -> None:
     """Write ``summary.json``, ``trajectory.npz`` (and ``plan.npz`` for a planned leader) and
-    the figures to ``out``, all or nothing."""
+    the figures to ``out``, all or nothing (see
+    :func:`formation.scenarios.output.write_folder` for when an existing ``out`` is replaced)."""
 
     def write(staging: Path) -> None:
         trajectory = result.trajectory
@@ -429,4 +450,4 @@ def write_run(
         if figures is not None:
             figures(result, staging)
 
-    write_folder(out, write)
+    write_folder(out, write, Command.RUN, force=force)

@@ -1,9 +1,18 @@
 """Typed access to one TOML table, every error naming the file and the key's dotted path."""
 
+import math
 from collections.abc import Iterable
 from typing import Any
 
 from formation.scenarios.errors import ScenarioError
+
+MAX_MAGNITUDE = 1e6
+"""The largest |number| a scenario may hold: a million metres, seconds or radians is beyond any
+formation, and larger values only overflow the rollout."""
+
+
+def has_control_characters(text: str) -> bool:
+    return any(ord(c) < 32 or ord(c) == 127 for c in text)
 
 
 class TableReader:
@@ -41,6 +50,10 @@ class TableReader:
     def _as_number(self, name: str, value: Any) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(name, f"must be a number (got {value!r})")
+        if not math.isfinite(value):
+            raise self.error(name, f"must be a finite number (got {value})")
+        if abs(value) > MAX_MAGNITUDE:
+            raise self.error(name, f"must lie within ±{MAX_MAGNITUDE:g} (got {value:g})")
         return float(value)
 
     def number(self, name: str, default: float | None = None, positive: bool = False) -> float:
@@ -51,12 +64,12 @@ class TableReader:
             raise self.error(name, f"must be positive (got {value:g})")
         return value
 
-    def integer(self, name: str, default: int, minimum: int) -> int:
+    def integer(self, name: str, default: int, minimum: int, maximum: int = 2**31 - 1) -> int:
         if name not in self.data:
             return default
         value = self.data[name]
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.error(name, f"must be an integer >= {minimum} (got {value!r})")
+        if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= maximum:
+            raise self.error(name, f"must be an integer in [{minimum}, {maximum}] (got {value!r})")
         return value
 
     def boolean(self, name: str, default: bool) -> bool:
@@ -74,6 +87,8 @@ class TableReader:
         value = self._value(name)
         if not isinstance(value, str) or not value:
             raise self.error(name, f"must be a non-empty string (got {value!r})")
+        if has_control_characters(value) or len(value) > 200:
+            raise self.error(name, f"must be printable text of at most 200 characters ({value!r})")
         return value
 
     def vector(self, name: str, length: int) -> tuple[float, ...]:
@@ -87,7 +102,7 @@ class TableReader:
         if (
             not isinstance(value, list)
             or len(value) != length
-            or not all(isinstance(v, str) and v for v in value)
+            or not all(isinstance(v, str) and v and not has_control_characters(v) for v in value)
         ):
             raise self.error(name, f"must be an array of {length} names (got {value!r})")
         return tuple(value)

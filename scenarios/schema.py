@@ -17,6 +17,7 @@ from formation.control.switching import Switching
 from formation.control.transitions import Transition, check_transition, plan_order
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
 from formation.scenarios.errors import ScenarioError
+from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS, check_size
 from formation.scenarios.reader import TableReader
 from numpy.typing import NDArray
 
@@ -181,7 +182,11 @@ def _planning(
     points = table.string("points", "legendre")
     if points not in schemes:
         raise table.error("points", f"must be legendre or radau (got {points!r})")
-    mesh = Mesh(table.integer("intervals", 50, 1), table.integer("degree", 3, 1), schemes[points])
+    mesh = Mesh(
+        table.integer("intervals", 50, 1, MAX_INTERVALS),
+        table.integer("degree", 3, 1, MAX_DEGREE),
+        schemes[points],
+    )
     margin = table.number("margin", 0.0)
     if margin < 0:
         raise table.error("margin", f"must not be negative (got {margin:g})")
@@ -262,7 +267,7 @@ def _sensing(table: TableReader, steps: int) -> Sensing:
         noise_w=noise[3],
         delay=delay,
         estimate_velocity=table.boolean("estimate_velocity", False),
-        window=table.integer("window", 10, 1),
+        window=table.integer("window", 10, 1, steps),
         seed=seed,
     )
 
@@ -399,15 +404,29 @@ def _default_start(follower: Follower, lead: Pose, d: float) -> Pose:
     return (cx - d * math.cos(lead[2]), cy - d * math.sin(lead[2]), lead[2])
 
 
+def scenario_name(top: TableReader) -> str:
+    """The scenario's ``name``, which names its default output folder: no path, so refused
+    with a separator, ``..`` or a leading dot."""
+    name = top.string("name")
+    if "/" in name or "\\" in name or ".." in name or name.startswith(".") or name != name.strip():
+        raise top.error(
+            "name", f"must be a plain name, not a path (no /, \\, .. or leading dot; got {name!r})"
+        )
+    return name
+
+
 def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     """Validate a scenario file's TOML ``data``; raises ScenarioError naming the bad key."""
     top = TableReader(data, "", source)
     top.check_keys(TOP_KEYS)
+    name = scenario_name(top)
     duration = top.number("duration", positive=True)
     dt = top.number("dt", positive=True)
     steps = round(duration / dt)
     if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(duration, 1.0):
         raise top.error("duration", f"{duration:g} s is not a whole number of steps dt = {dt:g} s")
+    robots = 1 + len(top.tables("followers"))
+    check_size(source, robots, steps, len(top.tables("obstacles")) + len(top.tables("walls")))
 
     robot_t = top.table("robot")
     robot_t.check_keys(ROBOT_KEYS)
@@ -485,7 +504,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     start_poses = tuple(starts[n] for n in formation.names)
     _check_transition_geometry(top, formation, transitions_t, start_poses, robot, sensing_range)
     return Scenario(
-        name=top.string("name"),
+        name=name,
         duration=duration,
         dt=dt,
         robot=robot,

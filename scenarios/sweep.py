@@ -9,6 +9,7 @@ a pure function of its variant, so the results do not depend on where or how oft
 
 import copy
 import csv
+import enum
 import math
 import os
 import time
@@ -28,6 +29,8 @@ from formation.scenarios.schema import parse_scenario
 from matplotlib.figure import Figure
 
 Value = float | int | bool | str | list[Any]
+MAX_VARIANTS = 100_000
+SCHEDULER_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -46,13 +49,24 @@ class Variant:
     seed: int
 
 
+class Status(enum.Enum):
+    """How one rollout of a sweep ended."""
+
+    OK = "ok"
+    NO_PLAN = "no plan"
+    DIVERGED = "diverged"
+    FAILED = "failed"
+
+
 @dataclass(frozen=True)
 class Outcome:
-    """What one rollout gave: ``status`` "ok" or why it failed, the final shape error, the
-    smallest robot–robot and robot–obstacle gaps (m, NaN where there are none), the contacts,
-    switches and the longest time a robot spent saturated (s)."""
+    """What one rollout gave: its ``status`` and, unless ok, the ``error`` in words; the final
+    shape error, the smallest robot–robot and robot–obstacle gaps (m, NaN where there are none
+    or the run failed), the contacts, switches and the longest time a robot spent saturated
+    (s)."""
 
-    status: str
+    status: Status
+    error: str | None
     final_shape_error: float
     min_robot_robot_m: float
     min_robot_obstacle_m: float
@@ -60,6 +74,11 @@ class Outcome:
     switches: int
     saturated_s: float
     wall_time_s: float
+
+    @classmethod
+    def failed(cls, status: Status, error: str) -> "Outcome":
+        nan = math.nan
+        return cls(status, error, nan, nan, nan, 0, 0, nan, 0.0)
 
 
 def _split_values(text: str) -> list[str]:
@@ -150,17 +169,23 @@ def variant_data(base: dict[str, Any], axes: Sequence[Axis], variant: Variant) -
 def run_variant(
     base: dict[str, Any], source: str, axes: Sequence[Axis], variant: Variant
 ) -> Outcome:
-    """Roll one variant out (a pure function of its arguments: safe to rerun anywhere)."""
-    scenario = parse_scenario(variant_data(base, axes, variant), source)
+    """Roll one variant out (a pure function of its arguments: safe to rerun anywhere). Any
+    failure is the variant's outcome, never the sweep's end."""
     start = time.perf_counter()
     try:
+        scenario = parse_scenario(variant_data(base, axes, variant), source)
         summary = run(scenario).summary
     except PlanError as e:
-        nan = math.nan
-        return Outcome(f"no plan: {e.status}", nan, nan, nan, 0, 0, nan, 0.0)
+        return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
+    except Exception as e:
+        return Outcome.failed(Status.FAILED, f"{type(e).__name__}: {e}".splitlines()[0])
     gaps = summary.min_clearance
+    diverged = summary.diverged
     return Outcome(
-        "ok",
+        Status.OK if diverged is None else Status.DIVERGED,
+        None
+        if diverged is None
+        else f"{diverged.robot} at t = {diverged.t:g} s: {diverged.reason}",
         summary.final_shape_error,
         math.nan if gaps.robot_robot is None else gaps.robot_robot,
         math.nan if gaps.robot_obstacle is None else gaps.robot_obstacle,
@@ -181,23 +206,28 @@ class Sweep:
     name: str
     axes: tuple[Axis, ...]
     variants: tuple[Variant, ...]
+    noisy: bool
+    """Whether the scenario senses with noise, so that its seeds matter."""
 
 
 def plan_sweep(base: dict[str, Any], source: str, axes: Sequence[Axis], seeds: int) -> Sweep:
     """Every variant of the sweep, each validated (ScenarioError names the ``--set`` value)."""
     if seeds < 1:
         raise ScenarioError("--seeds", "", f"must be at least 1 (got {seeds})")
+    count = math.prod(len(axis.values) for axis in axes) * seeds
+    if count > MAX_VARIANTS:
+        raise ScenarioError("--set", "", f"{count} rollouts is more than {MAX_VARIANTS}")
     grid = product(*(axis.values for axis in axes))
     variants = tuple(Variant(tuple(values), s) for values in grid for s in range(seeds))
-    name = "sweep"
+    name, noisy = "sweep", False
     for variant in variants[::seeds]:
         label = ", ".join(f"{a.key}={v}" for a, v in zip(axes, variant.values, strict=True))
         try:
             scenario = parse_scenario(variant_data(base, axes, variant), source)
         except ScenarioError as e:
             raise ScenarioError(f"{source} with {label}", e.key, e.message) from None
-        name = scenario.name
-    return Sweep(base, source, name, tuple(axes), variants)
+        name, noisy = scenario.name, noisy or scenario.sensing is not None
+    return Sweep(base, source, name, tuple(axes), variants, noisy)
 
 
 Progress = Callable[[int, int], None]
@@ -244,7 +274,8 @@ def execute(
             dashboard_address=None,
         )
     try:
-        with Client(scheduler if cluster is None else cluster) as client:
+        client = _client(scheduler) if cluster is None else Client(cluster)
+        with client:
             futures = [client.submit(task, *a, pure=False) for a in args]
             index = {f.key: i for i, f in enumerate(futures)}
             for done, future in enumerate(dask_completed(futures), 1):
@@ -256,6 +287,17 @@ def execute(
     return [o for o in outcomes if o is not None]
 
 
+def _client(address: str) -> Any:
+    """A client of the scheduler at ``address``, or ScenarioError within a few seconds."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as e:
+        what = f"{type(e).__name__}: {e}".splitlines()[0]
+        raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({what})") from None
+
+
 def outcome_fields() -> list[str]:
     return [f.name for f in fields(Outcome)]
 
@@ -265,7 +307,8 @@ def write_csv(path: Path, sweep: Sweep, outcomes: Sequence[Outcome]) -> None:
         writer = csv.writer(handle)
         writer.writerow([*(a.key for a in sweep.axes), "seed", *outcome_fields()])
         for variant, outcome in zip(sweep.variants, outcomes, strict=True):
-            writer.writerow([*map(_cell, variant.values), variant.seed, *astuple(outcome)])
+            cells = [outcome.status.value, outcome.error or "", *astuple(outcome)[2:]]
+            writer.writerow([*map(_cell, variant.values), variant.seed, *cells])
 
 
 def _cell(value: Value) -> str:
@@ -292,7 +335,7 @@ def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
         rows.setdefault(tuple(map(_cell, variant.values)), []).append(outcome)
     table = []
     for values, group in rows.items():
-        ok = [o for o in group if o.status == "ok"]
+        ok = [o for o in group if o.status is Status.OK]
         errors = np.array([o.final_shape_error for o in ok]) if ok else np.array([np.nan])
         gaps = np.array([o.min_robot_robot_m for o in ok]) if ok else np.array([np.nan])
         label = ", ".join(
@@ -319,7 +362,7 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
     error_ax, gap_ax = figure.subplots(2, 1, sharex=True)
     per = max(len(sweep.variants) // max(len(rows), 1), 1)
     for k in range(len(rows)):
-        group = [o for o in outcomes[k * per : (k + 1) * per] if o.status == "ok"]
+        group = [o for o in outcomes[k * per : (k + 1) * per] if o.status is Status.OK]
         x = np.full(len(group), k) + np.linspace(-0.15, 0.15, len(group))
         error_ax.scatter(x, [max(o.final_shape_error, 1e-12) for o in group], s=14)
         touched = [o for o in group if o.collisions]

@@ -59,9 +59,12 @@ def test_a_removed_robot_stands_still_and_the_others_steer_round_it():
     # B, re-attached to L at its place straight behind A, must pass where A stopped.
     blind = _column_run(None)
     assert check_collisions(blind.trajectory, 0.15).contacts  # without switching it runs into A
-    # Head-on, l-l on (L, A's disc) starts exactly at its singularity: unguarded, B spins.
-    unguarded = _column_run(Switching(0.3, 0.2))
-    assert np.abs(unguarded.trajectory.pose[:, 2, 2]).max() > 1e3
+    # Head-on, l-l on (L, A's disc) starts exactly at its singularity: unguarded, B spins, and
+    # the rollout is stopped there as diverged.
+    unguarded = _column_run(Switching(0.3, 0.2)).trajectory
+    assert unguarded.diverged is not None and unguarded.diverged.robot == "B"
+    assert "ω" in unguarded.diverged.reason or "finite" in unguarded.diverged.reason
+    assert len(unguarded.t) == unguarded.diverged.step and unguarded.t[-1] < 12.0
 
     faulted = _column_run(Switching(0.3, 0.2), Safety())
     trajectory = faulted.trajectory

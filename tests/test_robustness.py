@@ -103,7 +103,10 @@ def _spread_run(safety: Safety | None):
 
 def test_ll_falls_back_to_lpsi_near_its_singularity_and_returns():
     loose, _ = _spread_run(None)
-    assert np.nanmin(np.abs(loose.sin_gap[:, 2])) < 0.01  # the law alone nears the singularity
+    # The law alone runs into its singularity: C's turn rate blows up and the rollout is
+    # stopped there as diverged.
+    assert loose.diverged is not None and loose.diverged.robot == "C"
+    assert np.nanmin(np.abs(loose.sin_gap[:, 2])) < 0.03
 
     trajectory, desired = _spread_run(Safety(singular_enter=0.05, singular_exit=0.15))
     events = [(s.robot, s.from_, s.to) for s in switches(trajectory)]

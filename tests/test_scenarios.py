@@ -180,7 +180,7 @@ BAD = [
         "zero intervals",
         _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nintervals = 0\n",
         "planner.intervals",
-        "integer >= 1",
+        "integer in [1, 2000]",
     ),
     (
         "free time without weight",
@@ -264,7 +264,7 @@ BAD = [
     ("negative noise", GOOD + "\n[sensing]\nnoise_l = -0.1\n", "sensing.noise_l", "negative"),
     ("fractional delay", GOOD + "\n[sensing]\ndelay = 1.5\n", "sensing.delay", "integer"),
     ("delay too long", GOOD + "\n[sensing]\ndelay = 100000\n", "sensing.delay", "fewer than"),
-    ("zero window", GOOD + "\n[sensing]\nwindow = 0\n", "sensing.window", "integer >= 1"),
+    ("zero window", GOOD + "\n[sensing]\nwindow = 0\n", "sensing.window", "integer in [1,"),
     ("sensing key", GOOD + "\n[sensing]\nbias = 1\n", "sensing.bias", "unknown key"),
     (
         "estimate not bool",
@@ -366,9 +366,17 @@ def test_rerun_replaces_the_output(tmp_path, capsys):
     path.write_text(GOOD)
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--no-plots"]) == 0
-    (out / "stale.txt").write_text("x")
+    first = (out / "summary.json").stat().st_ino
     assert main(["run", str(path), "--out", str(out), "--no-plots"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.npz"]
+    assert (out / "summary.json").stat().st_ino != first  # replaced by the new run
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [".formation-output.json", "summary.json", "trajectory.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "user.toml"]  # no staging left
+    # A file that formation did not write is never deleted: the run is refused instead.
+    (out / "notes.txt").write_text("mine")
+    assert main(["run", str(path), "--out", str(out), "--no-plots"]) == 2
+    assert "notes.txt" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine"
 
 
 def test_default_scenario_from_the_command_line(tmp_path):
@@ -388,6 +396,7 @@ def test_default_scenario_from_the_command_line(tmp_path):
     assert summary["collisions"] == 0
     folder = Path(tmp_path) / "runs" / "obstacle_optimal"
     assert sorted(p.name for p in folder.iterdir()) == [
+        ".formation-output.json",
         "laws.png",
         "paths.png",
         "plan.npz",

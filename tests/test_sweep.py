@@ -13,7 +13,15 @@ import pytest
 from formation.scenarios.cli import main
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.load import parse_toml, read_scenario_text
-from formation.scenarios.sweep import Axis, apply, execute, parse_axis, plan_sweep, run_variant
+from formation.scenarios.sweep import (
+    Axis,
+    Status,
+    apply,
+    execute,
+    parse_axis,
+    plan_sweep,
+    run_variant,
+)
 
 TESTS = Path(__file__).parent
 
@@ -63,7 +71,7 @@ def test_a_local_cluster_sweep_equals_the_rollouts_one_by_one():
     assert seen[-1] == (4, 4)
     alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
     _same(outcomes, alone)
-    assert all(o.status == "ok" for o in outcomes)
+    assert all(o.status is Status.OK and o.error is None for o in outcomes)
     # Noise changes the outcome, and each seed its own.
     errors = [o.final_shape_error for o in outcomes]
     assert errors[0] == errors[1]  # no noise: the seed does not matter
@@ -108,7 +116,7 @@ def test_sweep_command_writes_csv_and_figure(tmp_path, capsys):
         (["--set", "robot.d=0.1,0"], "robot.d: must be positive"),
         (["--set", "followers[9].l=1"], "no item [9]"),
         (["--set", "sensing.noise_l"], "expected KEY=V1,V2"),
-        (["--seeds", "0"], "--seeds: must be at least 1"),
+        (["--seeds", "0"], "--seeds: must lie in [1, 10000]"),
     ],
 )
 def test_bad_sweeps_exit_2_before_running(tmp_path, capsys, args, words):
