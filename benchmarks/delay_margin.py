@@ -43,7 +43,12 @@ def margin(case: dict[str, float]) -> float:
 def main() -> None:
     rows = []
     cases: list[tuple[str | None, float]] = [
-        (None, 0.0), ("d", 0.4), ("alpha1", 1.0), ("alpha2", 1.0), ("v_leader", 1.0), ("l", 2.0)
+        (None, 0.0),
+        ("d", 0.4),
+        ("alpha1", 1.0),
+        ("alpha2", 1.0),
+        ("v_leader", 1.0),
+        ("l", 2.0),
     ]
     for key, value in cases:
         case = dict(BASE)

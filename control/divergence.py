@@ -36,12 +36,12 @@ def find_divergence(
     the ``active`` (T, R) robots (all by default), or None."""
     if active is None:
         active = np.ones(pose.shape[:2], dtype=bool)
-    finite = np.isfinite(pose).all(axis=-1) & np.isfinite(control).all(axis=-1)
+    finite = np.asarray(np.isfinite(pose).all(axis=-1) & np.isfinite(control).all(axis=-1))
     with np.errstate(invalid="ignore", over="ignore"):
         far = np.linalg.norm(pose[..., :2] - pose[:, :1, :2], axis=-1) > MAX_DISTANCE_M
         fast = np.abs(control[..., 0]) > MAX_SPEED
         spinning = np.abs(control[..., 1]) > MAX_TURN_RATE
-    reasons = (
+    reasons: tuple[tuple[NDArray[np.bool_], str], ...] = (
         (~finite, "a pose or command is not finite"),
         (far, f"farther than {MAX_DISTANCE_M:g} m from the lead robot"),
         (fast, f"|v| above {MAX_SPEED:g} m/s"),

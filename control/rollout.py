@@ -19,6 +19,9 @@ from formation.control.switching import LAWS, Switching
 from numpy.typing import ArrayLike, NDArray
 
 Backend = Literal["auto", "c", "casadi"]
+AUTO_COMPILE_MAX_ROBOTS = 200
+"""The largest formation that ``backend="auto"`` compiles: a larger one's generated C takes
+gcc minutes (about 0.1 s a robot), so ``auto`` rolls it out on CasADi's VM at once."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +92,13 @@ class Simulator:
         self.compiled: CompiledRollout | None = None
         self.fallback: str | None = None
         self.compile_time_s = 0.0
+        robots = len(formation.names)
+        if backend == "auto" and robots > AUTO_COMPILE_MAX_ROBOTS:
+            backend = "casadi"
+            self.fallback = (
+                f"{robots} robots: compiling a formation of more than "
+                f"{AUTO_COMPILE_MAX_ROBOTS} takes minutes"
+            )
         if backend != "casadi":
             controls = None if sensing is not None else self.loop.controls
             try:

@@ -54,6 +54,8 @@ def shape_errors(
     """Shape values minus desired ``(T, F, 2)``, bearings wrapped to (−π, π]; ``desired``
     defaults to the laws' own, and may be ``(F, 2)`` or ``(T, F, 2)``."""
     values = shape_values(formation, trajectory)
+    if not formation.followers:  # a leader alone has no shape
+        return values
     if desired is None:
         desired = [f.law.desired for f in formation.followers]
     wanted = np.asarray(desired, dtype=float).reshape(-1, len(formation.followers), 2)

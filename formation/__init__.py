@@ -3,35 +3,70 @@ Kumar, ICRA 1998).
 
 One import root: ``formation.planner`` (the lead robot's optimal control), ``formation.control``
 (the followers' laws and the rollout) and ``formation.scenarios`` (scenario files, the run
-pipeline and the ``formation`` command). The names a user needs first are here.
+pipeline and the ``formation`` command). The names a user needs first are here, imported when
+first used, so that ``import formation`` and ``formation --version`` stay quick.
 """
 
-from importlib import metadata
-from pathlib import Path
+import importlib
+import os
+from typing import TYPE_CHECKING, Any
 
-_checkout = Path(__file__).resolve().parent.parent
-if (_checkout / "pyproject.toml").is_file() and (_checkout / "control" / "__init__.py").is_file():
+_checkout = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if os.path.isfile(os.path.join(_checkout, "pyproject.toml")) and os.path.isfile(
+    os.path.join(_checkout, "control", "__init__.py")
+):
     # Run from a source checkout (``python -m pytest`` puts it first on sys.path): the
     # subpackages are the folders beside this one, as the install maps them.
-    __path__.append(str(_checkout))
+    __path__.append(_checkout)
 
-try:
-    __version__ = metadata.version("formation")
-except metadata.PackageNotFoundError:  # a checkout that was never installed
-    __version__ = "0+unknown"
+_HOMES = {
+    "Disc": "formation.control",
+    "Follower": "formation.control",
+    "Formation": "formation.control",
+    "LLaw": "formation.control",
+    "LPsiLaw": "formation.control",
+    "SegmentMotion": "formation.control",
+    "Simulator": "formation.control",
+    "simulate": "formation.control",
+    "Planner": "formation.planner",
+    "PlanningProblem": "formation.planner",
+    "plan": "formation.planner",
+    "load_scenario": "formation.scenarios",
+    "run": "formation.scenarios",
+}
 
-from formation.control import (  # noqa: E402
-    Disc,
-    Follower,
-    Formation,
-    LLaw,
-    LPsiLaw,
-    SegmentMotion,
-    Simulator,
-    simulate,
-)
-from formation.planner import Planner, PlanningProblem, plan  # noqa: E402
-from formation.scenarios import load_scenario, run  # noqa: E402
+if TYPE_CHECKING:
+    __version__: str
+    from formation.control import (
+        Disc,
+        Follower,
+        Formation,
+        LLaw,
+        LPsiLaw,
+        SegmentMotion,
+        Simulator,
+        simulate,
+    )
+    from formation.planner import Planner, PlanningProblem, plan
+    from formation.scenarios import load_scenario, run
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("formation")
+    except metadata.PackageNotFoundError:  # a checkout that was never installed
+        return "0+unknown"
+
+
+def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        return _version()
+    if name in _HOMES:
+        return getattr(importlib.import_module(_HOMES[name]), name)
+    raise AttributeError(f"module 'formation' has no attribute {name!r}")
+
 
 __all__ = [
     "Disc",

@@ -1,5 +1,29 @@
-"""``python -m formation``: the ``formation`` command."""
+"""The ``formation`` command (``python -m formation``, or the ``formation`` script)."""
 
-from formation.scenarios.cli import entry
+import sys
 
-entry()
+from formation.interrupts import install
+
+EXIT_INTERRUPTED = 130
+
+
+def entry() -> None:
+    """Take over Ctrl-C before the heavy imports, then run the command."""
+    interrupts = install()
+    try:
+        from formation.scenarios.cli import main
+
+        code = main()
+    except KeyboardInterrupt:
+        code = EXIT_INTERRUPTED
+    if interrupts.seen or code == EXIT_INTERRUPTED:
+        if code != EXIT_INTERRUPTED:  # swallowed on the way, after the output was complete
+            print("formation: interrupted", file=sys.stderr)
+        else:
+            print("formation: interrupted; no output was left half written", file=sys.stderr)
+        code = EXIT_INTERRUPTED
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    entry()

@@ -4,11 +4,11 @@ import argparse
 import enum
 import json
 import os
-import signal
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import NoReturn
 
 from formation.control.compiler import CompilerConfigError
 from formation.control.embed import FILES, Real, generate_laws
@@ -25,6 +25,8 @@ from formation.scenarios.load import (
 from formation.scenarios.output import Command, check_target, write_folder, write_json
 from formation.scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
 
+from formation.interrupts import raise_if_interrupted
+
 
 class Exit(enum.IntEnum):
     """The command's exit codes (documented in the README)."""
@@ -40,12 +42,17 @@ class Exit(enum.IntEnum):
 MAX_SEEDS = 10_000
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error as one line and exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(Exit.BAD_INPUT, f"formation: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="formation", description="Plan and control formations of mobile robots."
-    )
+    parser = _Parser(prog="formation", description="Plan and control formations of mobile robots.")
     parser.add_argument("--version", action="version", version=f"formation {_version()}")
-    commands = parser.add_subparsers(dest="command", required=True)
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run_p = commands.add_parser("run", help="simulate a scenario and write its results")
     run_p.add_argument(
         "scenario",
@@ -135,6 +142,7 @@ def _bar(what: str) -> Callable[[int, int], None]:
 
     def show(done: int, total: int) -> None:
         nonlocal shown
+        raise_if_interrupted()
         filled = done * 30 // max(total, 1)
         if filled == shown and done < total:
             return
@@ -193,6 +201,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _progress(message: str) -> None:
+    raise_if_interrupted()
     print(f"formation: {message}", file=sys.stderr, flush=True)
 
 
@@ -229,8 +238,9 @@ def _run(args: argparse.Namespace) -> int:
         print(
             f"{scenario.name}: {len(summary.robots)} robots, {summary.simulate.steps} steps in "
             f"{summary.simulate.wall_time_s:.3f} s; final shape error "
-            f"{summary.final_shape_error:.2e}; min clearance robot-robot {clear.robot_robot} m, "
-            f"robot-obstacle {clear.robot_obstacle} m; {summary.collisions} collisions -> {out}"
+            f"{summary.final_shape_error:.2e}; min clearance robot-robot "
+            f"{_metres(clear.robot_robot)}, robot-obstacle {_metres(clear.robot_obstacle)}; "
+            f"{summary.collisions} collisions -> {out}"
         )
     if summary.diverged is not None:
         where = summary.diverged
@@ -241,6 +251,10 @@ def _run(args: argparse.Namespace) -> int:
         )
         return Exit.DIVERGED
     return Exit.OK
+
+
+def _metres(value: float | None) -> str:
+    return "none" if value is None else f"{value:.3f} m"
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -321,9 +335,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CompilerConfigError as e:
         return _fail(f"error: {e}", Exit.BAD_INPUT)
     except PlanError as e:
+        raise_if_interrupted()  # Ipopt reports an interrupt as a failed solve
         return _fail(f"no plan: {e.status}; hint: {e.hint}", Exit.NO_PLAN)
     except KeyboardInterrupt:
-        return _fail("interrupted; no output was left half written", Exit.INTERRUPTED)
+        raise  # the caller (formation.__main__) says so and exits 130
     except MemoryError:
         return _fail("error: out of memory; shorten the duration or drop robots", Exit.BAD_INPUT)
     except Exception as e:
@@ -347,11 +362,5 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
-def entry() -> None:
-    """The console script: SIGTERM ends a run as SIGINT does; the exit code of :func:`main`."""
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
-    sys.exit(main())
-
-
 if __name__ == "__main__":
-    entry()
+    sys.exit(main())

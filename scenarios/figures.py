@@ -113,7 +113,8 @@ def shape_figure(result: RunResult, path: Path) -> None:
     axes[2].set_xlabel("t [s]")
     for axis in axes:
         axis.grid(alpha=0.3)
-        axis.legend(fontsize=7, ncol=2)
+        if axis.get_legend_handles_labels()[0]:
+            axis.legend(fontsize=7, ncol=2)
     fig.suptitle(f"{result.scenario.name}: shape errors and headings")
     fig.savefig(path, dpi=130)
 

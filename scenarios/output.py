@@ -32,6 +32,8 @@ from typing import Any
 
 from formation.scenarios.errors import ScenarioError
 
+from formation.interrupts import raise_if_interrupted
+
 MANIFEST = ".formation-output.json"
 _STAGING = ".formation-staging"
 
@@ -197,6 +199,7 @@ def write_folder(
         write(staging)
         files = [f for f in _files(staging) if f != MANIFEST]
         write_json(staging / MANIFEST, {"command": command.value, "files": files})
+        raise_if_interrupted()  # one swallowed inside a library call: keep the old output
         with _interrupts_held(), _lock(parent):
             check_target(out, command, force)  # again: another run may have written it
             old = _swap_in(staging, out)

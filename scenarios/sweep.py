@@ -274,7 +274,7 @@ def execute(
             dashboard_address=None,
         )
     try:
-        client = _client(scheduler) if cluster is None else Client(cluster)
+        client = Client(cluster) if cluster is not None else _client(str(scheduler))
         with client:
             futures = [client.submit(task, *a, pure=False) for a in args]
             index = {f.key: i for i, f in enumerate(futures)}

@@ -6,6 +6,7 @@ import tomllib
 from importlib import resources
 
 import numpy as np
+from fixtures import key_paths, mutate, toml_dump
 from formation.control import ClosedLoop, Follower, Formation, LPsiLaw
 from formation.control.lpsi import lpsi_shape
 from formation.control.unicycle import wrap_angle_np
@@ -78,75 +79,6 @@ values = st.one_of(
 )
 
 
-def _paths(data: object, prefix: tuple = ()) -> list[tuple]:
-    """Every key path into the parsed TOML (tables, arrays of tables, values)."""
-    found = []
-    if isinstance(data, dict):
-        for k, v in data.items():
-            found.append((*prefix, k))
-            found += _paths(v, (*prefix, k))
-    elif isinstance(data, list) and data and all(isinstance(v, dict) for v in data):
-        for i, v in enumerate(data):
-            found += _paths(v, (*prefix, i))
-    return found
-
-
-def _mutate(data: dict, path: tuple, value: object, delete: bool) -> None:
-    target = data
-    for key in path[:-1]:
-        target = target[key]
-    if delete:
-        del target[path[-1]]
-    elif value is None:
-        target[path[-1]] = {}
-    else:
-        target[path[-1]] = value
-
-
-def _dump(data: object, prefix: str = "") -> str:
-    """A small TOML writer for the mutated data (tomllib reads, nothing writes)."""
-    import json
-
-    def scalar(v: object) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            if math.isinf(v):
-                return "inf" if v > 0 else "-inf"
-            return repr(v)
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(scalar(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{json.dumps(k)} = {scalar(x)}" for k, x in v.items()) + "}"
-        raise TypeError(v)
-
-    assert isinstance(data, dict)
-    lines, tables = [], []
-    for k, v in data.items():
-        if isinstance(v, dict) and v and all(isinstance(x, dict | list) for x in v.values()):
-            tables.append((k, v, False))
-        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            tables.append((k, v, True))
-        else:
-            lines.append(f"{json.dumps(k)} = {scalar(v)}")
-    for k, v, many in tables:
-        name = f"{prefix}{json.dumps(k)}"
-        if many:
-            for item in v:
-                lines.append(f"[[{name}]]")
-                lines.append(_dump(item, name + "."))
-        else:
-            lines.append(f"[{name}]")
-            lines.append(_dump(v, name + "."))
-    return "\n".join(lines)
-
-
 @settings(max_examples=150, deadline=None)
 @given(
     name=st.sampled_from(sorted(BUILTIN_TEXT)),
@@ -156,9 +88,9 @@ def _dump(data: object, prefix: str = "") -> str:
 )
 def test_mutated_scenarios_are_accepted_or_refused_in_one_line(name, pick, value, delete):
     data = tomllib.loads(BUILTIN_TEXT[name])
-    paths = _paths(data)
-    _mutate(data, paths[pick % len(paths)], value, delete)
-    text = _dump(data)
+    paths = key_paths(data)
+    mutate(data, paths[pick % len(paths)], value, delete)
+    text = toml_dump(data)
     try:
         loads_scenario(text, "mutated.toml")
     except ScenarioError as e:
