@@ -10,12 +10,12 @@ leader's axle centre to the follower's castor,
 from formation.control.closed_loop import ClosedLoop
 from formation.control.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
 from formation.control.leader import LeaderMotion, SegmentMotion
+from formation.control.modes import Mode
 from formation.control.obstacles import Disc
 from formation.control.rollout import Simulator, Trajectory, simulate
-from formation.control.switching import LAWS, Switching
+from formation.control.switching import Switching
 
 __all__ = [
-    "LAWS",
     "ClosedLoop",
     "Disc",
     "Follower",
@@ -24,6 +24,7 @@ __all__ = [
     "LObstacleLaw",
     "LPsiLaw",
     "LeaderMotion",
+    "Mode",
     "SegmentMotion",
     "Simulator",
     "Switching",

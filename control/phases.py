@@ -13,11 +13,12 @@ import numpy as np
 from formation.control.divergence import Divergence
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
+from formation.control.modes import Mode
 from formation.control.obstacles import Disc
 from formation.control.rollout import Backend, Simulator, Trajectory
 from formation.control.safety import Safety
 from formation.control.sensing import Sensing
-from formation.control.switching import LAWS, Switching
+from formation.control.switching import Switching
 from numpy.typing import NDArray
 
 
@@ -139,7 +140,7 @@ def simulate_phases(
     pose = np.full((steps + 1, len(names), 3), np.nan)
     control = np.zeros((steps + 1, len(names), 2))
     sin_gap = np.full((steps + 1, len(names)), np.nan)
-    mode = np.full((steps + 1, len(names)), LAWS.index("removed"), dtype=np.int64)
+    mode = np.full((steps + 1, len(names)), Mode.REMOVED, dtype=np.int64)
     obstacle = np.full((steps + 1, len(names)), -1, dtype=np.int64)
     phases: list[Phase] = []
     compile_time, used, start, segment = 0.0, "c", 0, 0
@@ -153,7 +154,7 @@ def simulate_phases(
         stop = min(pending[0][0], steps) if pending else steps
         for name in world.removed:
             control[start:, names.index(name)] = 0.0
-            mode[start:, names.index(name)] = LAWS.index("removed")
+            mode[start:, names.index(name)] = Mode.REMOVED
         if stop == start and start == steps:
             break
         current = world.formation

@@ -12,10 +12,11 @@ from formation.control.crollout import CompiledRollout
 from formation.control.divergence import Divergence, find_divergence
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
+from formation.control.modes import Mode
 from formation.control.obstacles import Disc
 from formation.control.safety import Safety
 from formation.control.sensing import Sensing
-from formation.control.switching import LAWS, Switching
+from formation.control.switching import Switching
 from numpy.typing import ArrayLike, NDArray
 
 Backend = Literal["auto", "c", "casadi"]
@@ -28,7 +29,7 @@ gcc minutes (about 0.1 s a robot), so ``auto`` rolls it out on CasADi's VM at on
 class Trajectory:
     """A rollout sampled at ``t`` (T,): ``pose`` (T, R, 3) as [x, y, θ], ``control`` (T, R, 2)
     as [v, ω], ``sin_gap`` (T, R) the l–l determinant sin(γ1 − γ2) (NaN where no l–l law
-    runs), ``mode`` (T, R) the law each robot runs (an index into ``control.switching.LAWS``:
+    runs), ``mode`` (T, R) the law each robot runs (a :class:`formation.control.modes.Mode`:
     leader, l-psi, l-l, l-obstacle, hold), ``obstacle`` (T, R) the scenario obstacle a switched
     follower's l–l law uses (−1 otherwise), robots ``names`` (R,) with the leader first.
     ``diverged`` says where a rollout that left sane bounds was stopped (the arrays end at the
@@ -140,7 +141,7 @@ class Simulator:
         state, control, sin_gap, modes = outputs
         pose = loop.split_state(state)
         mode, obstacle = self._laws(modes)
-        two_leaders = (mode == LAWS.index("l-l")) | (mode == LAWS.index("l-obstacle"))
+        two_leaders = (mode == Mode.L_L) | (mode == Mode.L_OBSTACLE)
         sin_gap = np.where(two_leaders, sin_gap, np.nan)
         trajectory = Trajectory(
             t=np.arange(steps + 1, dtype=float) * dt,
@@ -157,21 +158,21 @@ class Simulator:
         """Per sample and robot, the law code and the obstacle index from the switching
         followers' ``modes`` (T, S)."""
         loop = self.loop
-        static = [LAWS.index("leader"), *(LAWS.index(f.law.kind) for f in loop.formation.followers)]
+        static = [Mode.LEADER, *(Mode.from_label(f.law.kind) for f in loop.formation.followers)]
         samples = modes.shape[0]
         mode = np.tile(np.array(static, dtype=np.int64), (samples, 1))
         obstacle = np.full((samples, loop.robots), -1, dtype=np.int64)
         switchable, stoppable, guarded = loop.flag_layout()
         for k, j in enumerate(switchable):
             switched = modes[:, k] > 0.5
-            mode[switched, j + 1] = LAWS.index("l-obstacle")
+            mode[switched, j + 1] = Mode.L_OBSTACLE
             obstacle[:, j + 1] = np.where(switched, np.rint(modes[:, k]).astype(np.int64) - 1, -1)
         first = len(switchable) + len(stoppable)
         for k, j in enumerate(guarded):
-            mode[modes[:, first + k] > 0.5, j + 1] = LAWS.index("l-psi")
+            mode[modes[:, first + k] > 0.5, j + 1] = Mode.L_PSI
         for k, j in enumerate(stoppable):
             held = modes[:, len(switchable) + k] > 0.5
-            mode[held, j + 1] = LAWS.index("hold")
+            mode[held, j + 1] = Mode.HOLD
             obstacle[held, j + 1] = -1
         return mode, obstacle
 

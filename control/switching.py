@@ -15,9 +15,6 @@ from dataclasses import dataclass
 import casadi as ca
 from formation.control.unicycle import castor
 
-LAWS = ("leader", "l-psi", "l-l", "l-obstacle", "hold", "removed")
-"""Codes of ``Trajectory.mode``: the law each robot runs at each sample."""
-
 
 @dataclass(frozen=True)
 class Switching:

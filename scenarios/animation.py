@@ -5,7 +5,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from formation.control.switching import LAWS
+from formation.control.modes import Mode
 from formation.scenarios.figures import LAW_COLOURS, body_outline, draw_obstacles, robot_colours
 from formation.scenarios.pipeline import RunResult
 from matplotlib import animation
@@ -54,7 +54,7 @@ def animate(
         for r, (trail, body) in enumerate(zip(trails, bodies, strict=True)):
             trail.set_data(pose[start : k + 1, r, 0], pose[start : k + 1, r, 1])
             body.set_xy(body_outline(pose[k, r], scenario.robot.radius))
-            body.set_edgecolor(LAW_COLOURS[LAWS[trajectory.mode[k, r]]])
+            body.set_edgecolor(LAW_COLOURS[Mode(trajectory.mode[k, r]).label])
         title.set_text(f"{scenario.name}   t = {t[k]:5.1f} s   (outline: active law)")
         return [*trails, *bodies, title]
 

@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 from formation.control.collision import check_collisions
 from formation.control.formation import Follower, Formation, LPsiLaw
+from formation.control.modes import Mode
 from formation.control.obstacles import Disc
 from formation.control.rollout import Simulator, Trajectory
 from formation.control.shape import shape_errors
-from formation.control.switching import LAWS, Switching
+from formation.control.switching import Switching
 from formation.control.transitions import nominal_poses
 from formation.planner import Mesh, Planner, PlanningProblem
 from formation.planner.team import KeepBearing, TeamPlan, TeamPlanner, TeamProblem
@@ -127,7 +128,7 @@ def centralized_run(
         pose=plan.pose_at(t),
         control=plan.velocity_at(t),
         sin_gap=np.full((len(t), robots), np.nan),
-        mode=np.full((len(t), robots), LAWS.index("l-psi")),
+        mode=np.full((len(t), robots), Mode.L_PSI),
         obstacle=np.full((len(t), robots), -1),
         names=formation.names,
     )

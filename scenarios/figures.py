@@ -7,7 +7,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 from formation.control.formation import Formation
-from formation.control.switching import LAWS
+from formation.control.modes import Mode
 from formation.scenarios.pipeline import RunResult
 from formation.scenarios.schema import Scenario
 from matplotlib.artist import Artist
@@ -139,7 +139,7 @@ def draw_laws(ax: Axes, result: RunResult) -> None:
         starts = np.flatnonzero(np.r_[True, mode[1:] != mode[:-1]])
         ends = np.r_[starts[1:], len(t) - 1]
         for a, b in zip(starts, ends, strict=True):
-            law = LAWS[mode[a]]
+            law = Mode(mode[a]).label
             ax.broken_barh([(t[a], t[b] - t[a])], (r - 0.35, 0.7), color=LAW_COLOURS[law])
     for switch in result.summary.switches:
         if switch.leaders is not None:

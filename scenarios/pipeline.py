@@ -11,11 +11,11 @@ from formation.control.collision import check_collisions
 from formation.control.faults import check_faults, fault_events
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
+from formation.control.modes import MODE_LABELS, Mode
 from formation.control.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
 from formation.control.rollout import Backend, Simulator, Trajectory
 from formation.control.shape import shape_errors
 from formation.control.shape_change import desired_schedule
-from formation.control.switching import LAWS
 from formation.control.transitions import TransitionError, transition_events
 from formation.planner import Planner, PlanResult
 from formation.scenarios.errors import ScenarioError
@@ -205,8 +205,8 @@ def switches(trajectory: Trajectory) -> list[Switch]:
             Switch(
                 float(trajectory.t[k + 1]),
                 trajectory.names[r],
-                LAWS[law[k, r]],
-                LAWS[law[k + 1, r]],
+                Mode(law[k, r]).label,
+                Mode(law[k + 1, r]).label,
                 None if target < 0 else target,
             )
         )
@@ -441,7 +441,7 @@ def write_run(
             names=np.array(trajectory.names, dtype=np.str_),
             shape_error=result.shape_error,
             mode=trajectory.mode,
-            mode_names=np.array(LAWS, dtype=np.str_),
+            mode_names=np.array(MODE_LABELS, dtype=np.str_),
             obstacle=trajectory.obstacle,
         )
         write_json(staging / "summary.json", result.summary.to_dict())

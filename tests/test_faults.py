@@ -10,9 +10,10 @@ from formation.control import Disc, Follower, Formation, LPsiLaw, SegmentMotion
 from formation.control.collision import check_collisions
 from formation.control.faults import Fault, reattach, simulate_with_faults
 from formation.control.graph import FormationError
+from formation.control.modes import Mode
 from formation.control.safety import Safety
 from formation.control.shape import lpsi_shape_np
-from formation.control.switching import LAWS, Switching
+from formation.control.switching import Switching
 from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.pipeline import run
@@ -70,10 +71,10 @@ def test_a_removed_robot_stands_still_and_the_others_steer_round_it():
     trajectory = faulted.trajectory
     a = trajectory.names.index("A")
     assert np.ptp(trajectory.pose[200:, a], axis=0).max() == 0.0
-    assert np.all(trajectory.mode[200:, a] == LAWS.index("removed"))
+    assert np.all(trajectory.mode[200:, a] == Mode.REMOVED)
     assert np.all(trajectory.control[200:, a] == 0.0)
     b = trajectory.names.index("B")
-    assert np.any(trajectory.mode[200:, b] == LAWS.index("l-obstacle"))
+    assert np.any(trajectory.mode[200:, b] == Mode.L_OBSTACLE)
     assert np.abs(trajectory.pose[:, b, 2]).max() < math.pi
     report = check_collisions(trajectory, 0.15)
     assert not report.contacts and report.between_samples > 0

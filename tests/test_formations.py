@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 from formation.control import (
-    LAWS,
     Disc,
     Follower,
     Formation,
     LPsiLaw,
+    Mode,
     SegmentMotion,
     Simulator,
     Switching,
@@ -22,7 +22,7 @@ from formation.control.unicycle import castor_np
 from formation.scenarios import load_scenario, loads_scenario, run
 from formation.scenarios.pipeline import switches
 
-L_PSI, L_OBSTACLE = LAWS.index("l-psi"), LAWS.index("l-obstacle")
+L_PSI, L_OBSTACLE = Mode.L_PSI, Mode.L_OBSTACLE
 PAIR = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.2)),), d=0.25)
 DISC = Disc((4.0, 0.9), 0.2)
 

@@ -6,14 +6,14 @@ import math
 import numpy as np
 import pytest
 from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, Simulator
+from formation.control.modes import Mode
 from formation.control.safety import Safety
 from formation.control.sensing import Sensing
 from formation.control.shape import lpsi_shape_np, shape_errors
 from formation.control.shape_change import ShapeChange, desired_schedule
-from formation.control.switching import LAWS
 from formation.scenarios.pipeline import saturated_time, switches
 
-HOLD, LPSI, LL = LAWS.index("hold"), LAWS.index("l-psi"), LAWS.index("l-l")
+HOLD, LPSI, LL = Mode.HOLD, Mode.L_PSI, Mode.L_L
 
 
 def _behind(l: float, gains: tuple[float, float] = (2.0, 2.0), v_max: float | None = None):
