@@ -4,20 +4,23 @@ and the solver's account."""
 from dataclasses import dataclass
 
 import numpy as np
-from formation.planner.collocation import lagrange_basis
+from formation.planner.models import Model
+from formation.planner.polynomials import evaluate
 from numpy.typing import ArrayLike, NDArray
 
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A solved (or failed) plan.
+    """A solved plan.
 
     ``t`` (N+1,) mesh times; ``state`` (N+1, nx) there, the pose first; ``velocity`` (N+1, 2)
     the leader's ``[v, ω]`` there. ``tau`` (d+1,) the collocation points on [0, 1] with 0
     first, ``state_nodes`` (N, d+1, nx) the state polynomial's values at them in each interval,
     ``input_nodes`` (N, d, nu) the inputs at the collocation points. ``duration`` the final
     time; ``cost`` the objective; ``status`` Ipopt's status in words; ``clearance`` the
-    smallest gap (m) between the dense path and the grown discs (None without obstacles)."""
+    smallest gap (m) between the dense path and the grown discs (None without obstacles);
+    ``model`` the robot model planned (velocity or effort cost). A failed solve raises
+    PlanError, so every result is a success."""
 
     t: NDArray[np.float64]
     state: NDArray[np.float64]
@@ -27,12 +30,11 @@ class PlanResult:
     input_nodes: NDArray[np.float64]
     duration: float
     cost: float
-    success: bool
     status: str
     iterations: int
     solve_time_s: float
     clearance: float | None
-    model: str
+    model: Model
     solution: NDArray[np.float64]
     multipliers_x: NDArray[np.float64]
     multipliers_g: NDArray[np.float64]
@@ -41,30 +43,18 @@ class PlanResult:
     def intervals(self) -> int:
         return len(self.t) - 1
 
-    def _locate(self, t: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-        times = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
-        h = self.duration / self.intervals
-        k = np.minimum((times / h).astype(int), self.intervals - 1)
-        return k, times / h - k
-
     def state_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """States ``(len(t), nx)`` on the collocation polynomials (held beyond the horizon)."""
-        k, local = self._locate(np.atleast_1d(t))
-        basis = lagrange_basis(self.tau, local)
-        states: NDArray[np.float64] = np.einsum("mj,mjx->mx", basis, self.state_nodes[k])
-        return states
+        return evaluate(self.tau, self.state_nodes, t, self.duration)
 
     def input_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Inputs ``(len(t), nu)`` on the input polynomials through the collocation points."""
-        k, local = self._locate(np.atleast_1d(t))
-        basis = lagrange_basis(self.tau[1:], local)
-        inputs: NDArray[np.float64] = np.einsum("mj,mju->mu", basis, self.input_nodes[k])
-        return inputs
+        return evaluate(self.tau[1:], self.input_nodes, t, self.duration)
 
     def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """The leader's ``[v, ω]`` ``(len(t), 2)``; zero after the final time."""
         times = np.atleast_1d(np.asarray(t, dtype=float))
-        source = self.input_at(times) if self.model == "velocity" else self.state_at(times)[:, 3:5]
+        source = self.model.velocity(self.state_at(times), self.input_at(times))
         return np.where((times > self.duration * (1 + 1e-12))[:, None], 0.0, source)
 
     def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:

@@ -10,6 +10,7 @@ import casadi as ca
 import numpy as np
 from formation.planner.collocation import lagrange_basis
 from formation.planner.guess import initial_states
+from formation.planner.ipopt import ipopt_options
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 from formation.planner.transcription import Structure, Transcription
@@ -18,7 +19,6 @@ from numpy.typing import NDArray
 DENSE_SAMPLES = 16
 """Points per interval at which the path's clearance is checked."""
 TIGHTEN_ROUNDS = 6
-MAX_ITERATIONS = 1000
 CLEARANCE_TOL = 1e-7
 
 HINTS = {
@@ -90,21 +90,7 @@ class Planner:
         self._warm = self._solver(warm=True)
 
     def _solver(self, warm: bool) -> ca.Function:
-        ipopt: dict[str, Any] = {
-            "print_level": 5 if self.verbose else 0,
-            "sb": "yes",
-            "max_iter": MAX_ITERATIONS,
-        }
-        if warm:
-            ipopt |= {
-                "warm_start_init_point": "yes",
-                "warm_start_bound_push": 1e-9,
-                "warm_start_bound_frac": 1e-9,
-                "warm_start_slack_bound_push": 1e-9,
-                "warm_start_mult_bound_push": 1e-9,
-                "mu_init": 1e-5,
-            }
-        options: dict[str, Any] = {"ipopt": ipopt, "print_time": self.verbose}
+        options = ipopt_options(self.verbose, warm=warm)
         return ca.nlpsol("leader", "ipopt", self.transcription.nlp, options)
 
     def _sagitta(self, problem: PlanningProblem) -> NDArray[np.float64]:
@@ -216,12 +202,11 @@ class Planner:
             input_nodes=inputs,
             duration=duration,
             cost=float(out["f"]),
-            success=bool(stats["success"]),
             status=status_words(str(stats["return_status"])),
             iterations=iterations,
             solve_time_s=seconds,
             clearance=None,
-            model=s.model.name,
+            model=s.model,
             solution=w,
             multipliers_x=np.asarray(out["lam_x"]).ravel(),
             multipliers_g=np.asarray(out["lam_g"]).ravel(),

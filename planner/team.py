@@ -7,16 +7,18 @@ on the formation's shape error, beside Σ ∫ v² + ω² dt."""
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
 
 import casadi as ca
 import numpy as np
 from formation.control.obstacles import Disc
-from formation.planner.collocation import Collocation, lagrange_basis
+from formation.control.unicycle import castor
+from formation.planner.collocation import Collocation
 from formation.planner.guess import initial_states
+from formation.planner.ipopt import ipopt_options
 from formation.planner.models import KINEMATIC
+from formation.planner.polynomials import evaluate
 from formation.planner.problem import Mesh, PlanningProblem, Pose
-from formation.planner.solve import MAX_ITERATIONS, PlanError, status_words
+from formation.planner.solve import PlanError, status_words
 from formation.planner.transcription import (
     Layout,
     Structure,
@@ -102,41 +104,23 @@ class TeamPlan:
     input_nodes: NDArray[np.float64]
     duration: float
     cost: float
-    success: bool
     status: str
     iterations: int
     build_time_s: float
     solve_time_s: float
 
-    def _locate(self, t: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-        intervals = self.state_nodes.shape[1]
-        times = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
-        h = self.duration / intervals
-        k = np.minimum((times / h).astype(int), intervals - 1)
-        return k, times / h - k
-
     def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Every robot's pose ``(len(t), R, 3)`` on the collocation polynomials."""
-        k, local = self._locate(t)
-        basis = lagrange_basis(self.tau, local)
-        poses: NDArray[np.float64] = np.einsum("mj,rmjx->mrx", basis, self.state_nodes[:, k])
-        return poses
+        return evaluate(self.tau, self.state_nodes, t, self.duration)
 
     def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Every robot's ``[v, ω]`` ``(len(t), R, 2)``."""
-        k, local = self._locate(t)
-        basis = lagrange_basis(self.tau[1:], local)
-        velocity: NDArray[np.float64] = np.einsum("mj,rmju->mru", basis, self.input_nodes[:, k])
-        return velocity
-
-
-def _castor(x: ca.SX, d: float) -> ca.SX:
-    return ca.vertcat(x[0] + d * ca.cos(x[2]), x[1] + d * ca.sin(x[2]))
+        return evaluate(self.tau[1:], self.input_nodes, t, self.duration)
 
 
 def _shape_error(keep: Keep, states: list[ca.SX], d: float) -> ca.SX:
     """Squared shape error of one follower at one time, from all robots' ``states``."""
-    me = _castor(states[keep.follower], d)
+    me = castor(states[keep.follower], d)
     if isinstance(keep, KeepBearing):
         lead = states[keep.leader]
         bearing = lead[2] + keep.psi
@@ -198,14 +182,8 @@ class TeamPlanner:
         self.lbg = np.concatenate([np.zeros(n_eq), np.zeros(len(inequalities))])
         self.ubg = np.concatenate([np.zeros(n_eq), np.full(len(inequalities), np.inf)])
         nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*equalities, *inequalities)}
-        ipopt: dict[str, Any] = {
-            "print_level": 5 if verbose else 0,
-            "sb": "yes",
-            "max_iter": MAX_ITERATIONS,
-        }
-        if self.time_limit is not None:
-            ipopt["max_wall_time"] = self.time_limit
-        self.solver = ca.nlpsol("team", "ipopt", nlp, {"ipopt": ipopt, "print_time": verbose})
+        options = ipopt_options(verbose, time_limit=self.time_limit)
+        self.solver = ca.nlpsol("team", "ipopt", nlp, options)
 
     def _guess(self) -> NDArray[np.float64]:
         pr, s = self.problem, self.structure
@@ -229,7 +207,7 @@ class TeamPlanner:
             fill_bounds(lbx, ubx, layout, KINEMATIC, pr.single(robot))
         params = [pr.duration, 0.0]
         for o in pr.obstacles:
-            params += [*o.center, o.radius + pr.robot_radius + pr.margin]
+            params += [*o.center, pr.single(0).grown_radius(o)]
         start = time.perf_counter()
         out = self.solver(x0=self._guess(), lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, p=params)
         seconds = time.perf_counter() - start
@@ -251,7 +229,6 @@ class TeamPlanner:
             input_nodes=inputs,
             duration=pr.duration,
             cost=float(out["f"]),
-            success=True,
             status=status_words(str(stats["return_status"])),
             iterations=int(stats["iter_count"]),
             build_time_s=self.build_time_s,

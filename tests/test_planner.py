@@ -20,7 +20,7 @@ def test_straight_line_is_the_velocity_optimum(points):
             mesh=Mesh(20, 3, points),
         )
     )
-    assert result.success and result.status == "solve succeeded"
+    assert result.status == "solve succeeded"
     assert result.cost == pytest.approx(64 / 10, rel=1e-8)
     np.testing.assert_allclose(result.input_nodes[..., 0], 0.8, atol=1e-7)
     np.testing.assert_allclose(result.input_nodes[..., 1], 0.0, atol=1e-7)
@@ -69,7 +69,7 @@ def test_parallel_displacement_of_4_m():
     """The paper's Fig. 4: the leader displaced 4 m sideways, heading kept, driving forwards."""
     problem = PlanningProblem((0, 0, 0), (8, 4, 0), 12.0, v_max=1.5, w_max=2.0)
     result = plan(problem)
-    assert result.success
+    assert result.status == "solve succeeded"
     np.testing.assert_allclose(result.state[-1], [8, 4, 0], atol=1e-9)
     assert result.velocity[:, 0].min() >= -1e-9
     assert np.abs(result.velocity[:, 1]).max() > 0.1

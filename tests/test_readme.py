@@ -28,7 +28,7 @@ def test_python_examples_run(tmp_path, monkeypatch):
         namespaces.append(namespace)
     namespace = next(n for n in namespaces if "again" in n)
     again = namespace["again"]
-    assert again.success
+    assert again.status == "solve succeeded" and again.iterations < namespace["result"].iterations
     trajectory = namespace["trajectory"]
     np.testing.assert_allclose(trajectory.pose[-1, 0], [8, 0, 0], atol=1e-4)
 
