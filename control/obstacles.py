@@ -4,6 +4,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from formation.control.validation import check, positive
 from numpy.typing import ArrayLike, NDArray
 
 
@@ -14,6 +15,9 @@ class Disc:
     center: tuple[float, float]
     radius: float
 
+    def __post_init__(self) -> None:
+        positive(self.radius, "radius")
+
 
 @dataclass(frozen=True)
 class Wall:
@@ -23,6 +27,10 @@ class Wall:
     center: tuple[float, float]
     size: tuple[float, float]
     angle: float = 0.0
+
+    def __post_init__(self) -> None:
+        for value, what in zip(self.size, ("length", "width"), strict=True):
+            check(value > 0, "size", f"{what} must be positive (got {value:g})")
 
     @property
     def half(self) -> tuple[float, float]:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 from formation.control.lpsi import Relative
+from formation.control.validation import check, non_negative, positive
 
 
 @dataclass(frozen=True)
@@ -33,12 +34,18 @@ class Safety:
     singular_exit: float = 0.15
 
     def __post_init__(self) -> None:
-        if not self.stop_speed > 0:
-            raise ValueError(f"stop_speed must be positive (got {self.stop_speed})")
-        if not self.dwell >= 0:
-            raise ValueError(f"dwell must not be negative (got {self.dwell})")
-        if not 0 < self.singular_enter < self.singular_exit < 1:
-            raise ValueError("need 0 < singular_enter < singular_exit < 1")
+        positive(self.stop_speed, "stop_speed")
+        non_negative(self.dwell, "dwell")
+        positive(self.singular_exit, "singular_exit")
+        check(
+            self.singular_exit < 1, "singular_exit", f"must be below 1 (got {self.singular_exit:g})"
+        )
+        positive(self.singular_enter, "singular_enter")
+        check(
+            self.singular_enter < self.singular_exit,
+            "singular_enter",
+            f"must be below singular_exit = {self.singular_exit:g} (got {self.singular_enter:g})",
+        )
 
     def values(self) -> list[float]:
         return [self.stop_speed, self.dwell, self.singular_enter, self.singular_exit]

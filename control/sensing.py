@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 from formation.control.lpsi import lpsi_shape
 from formation.control.unicycle import castor, wrap_angle
+from formation.control.validation import check, non_negative
 from numpy.typing import NDArray
 
 NOISE_PER_LEADER = 4
@@ -38,12 +39,10 @@ class Sensing:
 
     def __post_init__(self) -> None:
         for name in ("noise_l", "noise_psi", "noise_v", "noise_w"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must not be negative (got {getattr(self, name)})")
-        if self.delay < 0:
-            raise ValueError(f"delay must not be negative (got {self.delay})")
-        if self.window < 1:
-            raise ValueError(f"window must be at least 1 (got {self.window})")
+            non_negative(getattr(self, name), name)
+        check(self.delay >= 0, "delay", f"must not be negative (got {self.delay})")
+        check(self.window >= 1, "window", f"must be at least 1 (got {self.window})")
+        check(self.seed >= 0, "seed", f"must not be negative (got {self.seed})")
 
     def noise(self, steps: int, followers: int) -> NDArray[np.float64]:
         """``(steps, followers, SLOTS, 4)`` noise samples ``[l, ψ, v, ω]``, seeded."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 from formation.control.unicycle import castor
+from formation.control.validation import check, positive
 
 
 @dataclass(frozen=True)
@@ -26,12 +27,16 @@ class Switching:
     clearance: float | None = None
 
     def __post_init__(self) -> None:
-        if not self.distance > 0:
-            raise ValueError(f"switching distance must be positive (got {self.distance})")
-        if not self.hysteresis > 0:
-            raise ValueError(f"switching hysteresis must be positive (got {self.hysteresis})")
-        if not self.held_clearance > self.exit_distance:
-            raise ValueError("switching clearance must exceed distance + hysteresis")
+        positive(self.distance, "distance")
+        positive(self.hysteresis, "hysteresis")
+        if self.clearance is not None:
+            positive(self.clearance, "clearance")
+        check(
+            self.held_clearance > self.exit_distance,
+            "clearance",
+            f"must exceed distance + hysteresis = {self.exit_distance:g} "
+            f"(got {self.held_clearance:g})",
+        )
 
     @property
     def exit_distance(self) -> float:

@@ -1,5 +1,6 @@
 """The ``formation`` command (``python -m formation``, or the ``formation`` script)."""
 
+import os
 import sys
 
 from formation.interrupts import install
@@ -22,7 +23,12 @@ def entry() -> None:
         else:
             print("formation: interrupted; no output was left half written", file=sys.stderr)
         code = EXIT_INTERRUPTED
-    sys.exit(code)
+    # Leave without the interpreter's finalisation: it restores SIGINT's default action first,
+    # so a Ctrl-C in its last tenth of a second (casadi's and matplotlib's teardown) would kill
+    # a finished run with no word. Everything the command wrote is closed by now.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from formation.control.compiler import CompilerConfigError
 from formation.control.embed import FILES, Real, generate_laws
 from formation.planner import PlanError
 from formation.scenarios.errors import ScenarioError
+from formation.scenarios.folders import Command, check_target, write_folder, write_json
 from formation.scenarios.load import (
     DEFAULT_SCENARIO,
     builtin_names,
@@ -22,8 +23,8 @@ from formation.scenarios.load import (
     parse_toml,
     read_scenario_text,
 )
-from formation.scenarios.output import Command, check_target, write_folder, write_json
-from formation.scenarios.pipeline import RunResult, plan_leader, run, write_plan, write_run
+from formation.scenarios.output import write_plan, write_run
+from formation.scenarios.pipeline import RunResult, plan_leader, run
 
 from formation.interrupts import raise_if_interrupted
 

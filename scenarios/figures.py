@@ -9,7 +9,7 @@ import numpy as np
 from formation.control.formation import Formation
 from formation.control.modes import Mode
 from formation.scenarios.pipeline import RunResult
-from formation.scenarios.schema import Scenario
+from formation.scenarios.scenario import Scenario
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure

@@ -6,7 +6,8 @@ from pathlib import Path
 from typing import Any
 
 from formation.scenarios.errors import ScenarioError
-from formation.scenarios.schema import Scenario, parse_scenario
+from formation.scenarios.scenario import Scenario
+from formation.scenarios.schema import parse_scenario
 
 DEFAULT_SCENARIO = "obstacle_optimal"
 

@@ -1,216 +1,70 @@
-"""Writing a command's output folder all or nothing, without ever deleting what it did not write.
+"""Writing a run's results: ``summary.json``, ``trajectory.npz``, ``plan.npz`` and the figures,
+into an output folder replaced all or nothing (:mod:`formation.scenarios.folders`)."""
 
-Rules (see the README, *Output folders*):
-
-- A folder that ``formation`` wrote holds a manifest, ``.formation-output.json``: the command
-  that wrote it, the version and every file it wrote.
-- A missing or empty ``--out`` is written. An existing folder that holds a previous output of
-  the same command is replaced; one of another ``formation`` command only with ``force``; any
-  other folder (a file in it that the manifest does not list, or no manifest) never.
-- The new output is written in a staging folder beside ``out`` and swapped in by one atomic
-  exchange of names (``renameat2(RENAME_EXCHANGE)``, or two renames where the file system has
-  no exchange), with interrupts held off; the old output is deleted only after that. An
-  interrupt at any moment leaves the old or the new output complete.
-- Runs into one folder take turns on a lock of the parent folder, so both succeed.
-- Staging folders of runs that were killed are deleted by the next run into the same place.
-"""
-
-import contextlib
-import ctypes
-import ctypes.util
-import enum
-import errno
-import fcntl
-import json
-import os
-import secrets
-import shutil
-import signal
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
-from typing import Any
 
-from formation.scenarios.errors import ScenarioError
-
-from formation.interrupts import raise_if_interrupted
-
-MANIFEST = ".formation-output.json"
-_STAGING = ".formation-staging"
-
-
-class Command(enum.Enum):
-    """The ``formation`` command that wrote an output folder."""
-
-    RUN = "run"
-    PLAN = "plan"
-    CODEGEN = "codegen"
-    COMPARE = "compare"
-    SWEEP = "sweep"
+import numpy as np
+from formation.control.modes import MODE_LABELS
+from formation.planner import PlanResult
+from formation.scenarios.folders import Command, write_folder, write_json
+from formation.scenarios.pipeline import PlanOutcome, RunResult
+from formation.scenarios.scenario import Scenario
 
 
-def _refuse(out: Path, message: str) -> ScenarioError:
-    return ScenarioError(f"--out {out}", "", message)
-
-
-def _files(folder: Path) -> list[str]:
-    return sorted(
-        str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() or p.is_symlink()
+def _save_plan(path: Path, plan: PlanResult) -> None:
+    np.savez(
+        path,
+        t=plan.t,
+        state=plan.state,
+        velocity=plan.velocity,
+        tau=plan.tau,
+        state_nodes=plan.state_nodes,
+        input_nodes=plan.input_nodes,
     )
 
 
-def _manifest(folder: Path) -> dict[str, Any] | None:
-    try:
-        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    ok = isinstance(data, dict) and isinstance(data.get("files"), list)
-    return data if ok else None
+def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path, *, force: bool = False) -> None:
+    """Write ``plan.npz`` and ``summary.json`` (``scenario`` and ``plan``) to ``out`` (see
+    :func:`formation.scenarios.folders.write_folder` for when an existing ``out`` is replaced)."""
+
+    def write(folder: Path) -> None:
+        _save_plan(folder / "plan.npz", outcome.result)
+        summary = {"scenario": scenario.name, "plan": asdict(outcome.summary)}
+        write_json(folder / "summary.json", summary)
+
+    write_folder(out, write, Command.PLAN, force=force)
 
 
-def check_target(out: Path, command: Command, force: bool = False) -> None:
-    """Refuse (ScenarioError) an ``out`` that this command must not replace."""
-    if out.is_symlink():
-        raise _refuse(out, "is a symbolic link; give the folder itself")
-    if not out.exists():
-        return
-    if not out.is_dir():
-        raise _refuse(out, "exists and is not a folder")
-    try:
-        entries = _files(out)
-        empty = not any(out.iterdir())
-    except OSError as e:
-        raise _refuse(out, f"cannot be read: {e.strerror}") from None
-    if empty:
-        return
-    manifest = _manifest(out)
-    if manifest is None:
-        raise _refuse(
-            out, "exists and was not written by formation; nothing was changed (choose another)"
-        )
-    written = {str(f) for f in manifest["files"]} | {MANIFEST}
-    foreign = [f for f in entries if f not in written]
-    if foreign:
-        raise _refuse(out, f"holds {foreign[0]!r}, which formation did not write; nothing changed")
-    if manifest.get("command") != command.value and not force:
-        raise _refuse(
-            out,
-            f"holds the output of `formation {manifest.get('command')}`; "
-            "--force replaces it, or choose another folder",
-        )
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _clean_stale(parent: Path, name: str) -> None:
-    """Delete staging folders beside ``out`` of runs that died (their process is gone)."""
-    for folder in parent.glob(f".{name}{_STAGING}-*"):
-        pid_text = folder.name.rsplit("-", 2)[-2]
-        if pid_text.isdigit() and not _alive(int(pid_text)) and _manifest(folder) is not None:
-            shutil.rmtree(folder, ignore_errors=True)
-
-
-@contextlib.contextmanager
-def _lock(parent: Path) -> Iterator[None]:
-    """An exclusive lock of the folder ``parent`` (no file is left behind)."""
-    fd = os.open(parent, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)
-
-
-@contextlib.contextmanager
-def _interrupts_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait until the block is done (then they are delivered)."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
-_RENAME_EXCHANGE = 2
-_AT_FDCWD = -100
-
-
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap the names ``a`` and ``b`` in one step; False where the system cannot."""
-    libc_name = ctypes.util.find_library("c")
-    if libc_name is None:
-        return False
-    libc = ctypes.CDLL(libc_name, use_errno=True)
-    renameat2 = getattr(libc, "renameat2", None)
-    if renameat2 is None:
-        return False
-    done = renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
-    if done == 0:
-        return True
-    code = ctypes.get_errno()
-    if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
-        return False
-    raise OSError(code, os.strerror(code), str(b))
-
-
-def _swap_in(staging: Path, out: Path) -> Path | None:
-    """Put ``staging`` at ``out``; the old output's new place (to delete), or None."""
-    if not out.exists():
-        os.rename(staging, out)
-        return None
-    if _exchange(staging, out):
-        return staging
-    old = staging.with_name(staging.name + "-old")
-    os.rename(out, old)
-    os.rename(staging, out)
-    return old
-
-
-def write_folder(
+def write_run(
+    result: RunResult,
     out: Path,
-    write: Callable[[Path], None],
-    command: Command,
+    figures: Callable[[RunResult, Path], None] | None = None,
     *,
     force: bool = False,
 ) -> None:
-    """Run ``write`` on a staging folder beside ``out`` that then replaces ``out``: all or
-    nothing, never deleting a file that ``formation`` did not write (ScenarioError, exit 2)."""
-    out = Path(os.path.abspath(out))
-    check_target(out, command, force)
-    parent = out.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        _clean_stale(parent, out.name)
-        staging = parent / f".{out.name}{_STAGING}-{os.getpid()}-{secrets.token_hex(4)}"
-        staging.mkdir()
-    except OSError as e:
-        raise _refuse(out, f"cannot write there: {e.strerror}") from None
-    old: Path | None = None
-    try:
-        write_json(staging / MANIFEST, {"command": command.value, "files": [], "staging": True})
-        write(staging)
-        files = [f for f in _files(staging) if f != MANIFEST]
-        write_json(staging / MANIFEST, {"command": command.value, "files": files})
-        raise_if_interrupted()  # one swallowed inside a library call: keep the old output
-        with _interrupts_held(), _lock(parent):
-            check_target(out, command, force)  # again: another run may have written it
-            old = _swap_in(staging, out)
-    except OSError as e:
-        raise _refuse(out, f"cannot write there: {e.strerror}") from None
-    finally:
-        for leftover in (staging, old):
-            if leftover is not None and leftover.exists():
-                shutil.rmtree(leftover, ignore_errors=True)
+    """Write ``summary.json``, ``trajectory.npz`` (and ``plan.npz`` for a planned leader) and
+    the figures to ``out``, all or nothing (see
+    :func:`formation.scenarios.folders.write_folder` for when an existing ``out`` is replaced)."""
 
+    def write(staging: Path) -> None:
+        trajectory = result.trajectory
+        np.savez(
+            staging / "trajectory.npz",
+            t=trajectory.t,
+            pose=trajectory.pose,
+            control=trajectory.control,
+            names=np.array(trajectory.names, dtype=np.str_),
+            shape_error=result.shape_error,
+            mode=trajectory.mode,
+            mode_names=np.array(MODE_LABELS, dtype=np.str_),
+            obstacle=trajectory.obstacle,
+        )
+        write_json(staging / "summary.json", result.summary.to_dict())
+        if result.plan is not None:
+            _save_plan(staging / "plan.npz", result.plan)
+        if figures is not None:
+            figures(result, staging)
 
-def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Strict JSON: a NaN or infinity is a bug, never written (ValueError)."""
-    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    write_folder(out, write, Command.RUN, force=force)

@@ -1,17 +1,15 @@
-"""The run pipeline: scenario → simulate → check → summary, and writing the results."""
+"""The run pipeline: plan the leader, roll the formation out (in phases through faults and
+transitions), check it, and summarise."""
 
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import Any
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from formation.control.collision import check_collisions
 from formation.control.faults import check_faults, fault_events
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
-from formation.control.modes import MODE_LABELS, Mode
 from formation.control.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
 from formation.control.rollout import Backend, Simulator, Trajectory
 from formation.control.shape import shape_errors
@@ -19,123 +17,17 @@ from formation.control.shape_change import desired_schedule
 from formation.control.transitions import TransitionError, transition_events
 from formation.planner import Planner, PlanResult
 from formation.scenarios.errors import ScenarioError
-from formation.scenarios.output import Command, write_folder, write_json
-from formation.scenarios.schema import Scenario
+from formation.scenarios.events import saturated_time, singularities, switches, with_changes
+from formation.scenarios.scenario import Scenario
+from formation.scenarios.summary import (
+    ContactEvent,
+    Diverged,
+    MinClearance,
+    PlanSummary,
+    Simulation,
+    Summary,
+)
 from numpy.typing import NDArray
-
-SINGULAR_THRESHOLD = 1e-3
-"""|sin(γ1 − γ2)| below which an l–l follower is reported as near its singular configuration."""
-
-
-@dataclass(frozen=True)
-class PlanSummary:
-    """The leader's plan: Ipopt's ``status`` in words, its ``iterations``, the solve and build
-    times, the ``cost``, the plan's ``duration`` (s) and the dense path's ``clearance`` (m) from
-    the grown discs."""
-
-    status: str
-    iterations: int
-    solve_time_s: float
-    build_time_s: float
-    cost: float
-    duration: float
-    clearance: float | None
-
-    @classmethod
-    def of(cls, result: PlanResult, build_time_s: float) -> "PlanSummary":
-        return cls(
-            result.status,
-            result.iterations,
-            result.solve_time_s,
-            build_time_s,
-            result.cost,
-            result.duration,
-            result.clearance,
-        )
-
-
-@dataclass(frozen=True)
-class Simulation:
-    """How the rollout ran: ``backend`` ``"c"`` or ``"casadi"``, its ``steps``, the rollout's
-    own ``wall_time_s`` and, apart, the C ``compile_time_s`` (0 on a cache hit)."""
-
-    backend: str
-    steps: int
-    wall_time_s: float
-    compile_time_s: float
-
-
-@dataclass(frozen=True)
-class MinClearance:
-    """Smallest gaps (m) at the samples, and the certified lower bound between them."""
-
-    robot_robot: float | None
-    robot_obstacle: float | None
-    between_samples: float | None
-
-
-@dataclass(frozen=True)
-class Switch:
-    """Robot ``robot`` changing its law at time ``t`` (``obstacle``: the one an l-obstacle law
-    steers by, or None; ``leaders``: its new leaders when it changed graph: re-attached after
-    a removal, or in a transition)."""
-
-    t: float
-    robot: str
-    from_: str
-    to: str
-    obstacle: int | None
-    leaders: list[str] | None = None
-
-
-@dataclass(frozen=True)
-class ContactEvent:
-    t: float
-    a: str
-    b: str
-
-
-@dataclass(frozen=True)
-class Singularity:
-    """An l–l follower entering |sin(γ1 − γ2)| < SINGULAR_THRESHOLD at time ``t``."""
-
-    t: float
-    robot: str
-    sin_gap: float
-
-
-@dataclass(frozen=True)
-class Diverged:
-    """Where a rollout that left sane bounds was stopped: time ``t``, the first ``robot`` out
-    and why (see :mod:`formation.control.divergence`)."""
-
-    t: float
-    robot: str
-    reason: str
-
-
-@dataclass(frozen=True)
-class Summary:
-    """What ``summary.json`` holds (see the README)."""
-
-    scenario: str
-    robots: list[str]
-    plan: PlanSummary | None
-    simulate: Simulation
-    final_shape_error: float
-    min_clearance: MinClearance
-    collisions: int
-    contacts: list[ContactEvent] = field(default_factory=list)
-    switches: list[Switch] = field(default_factory=list)
-    singularities: list[Singularity] = field(default_factory=list)
-    saturated_s: dict[str, float] = field(default_factory=dict)
-    diverged: Diverged | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        data = asdict(self)
-        for switch in data["switches"]:
-            switch["from"] = switch.pop("from_")
-        return data
 
 
 @dataclass(frozen=True)
@@ -179,38 +71,6 @@ def plan_leader(
     result = planner.solve(scenario.planning)
     report(f"plan: {result.status} in {result.iterations} iterations, {result.solve_time_s:.3f} s")
     return PlanOutcome(result, build)
-
-
-def _singularities(trajectory: Trajectory) -> list[Singularity]:
-    gap = np.abs(trajectory.sin_gap)
-    events = []
-    for r, name in enumerate(trajectory.names):
-        near = np.nan_to_num(gap[:, r], nan=np.inf) < SINGULAR_THRESHOLD
-        entering = np.flatnonzero(near & ~np.concatenate([[False], near[:-1]]))
-        events += [
-            Singularity(float(trajectory.t[k]), name, float(trajectory.sin_gap[k, r]))
-            for k in entering
-        ]
-    return sorted(events, key=lambda e: e.t)
-
-
-def switches(trajectory: Trajectory) -> list[Switch]:
-    """Every change of a robot's law (or of the obstacle it steers by), in time order."""
-    events = []
-    law, obstacle = trajectory.mode, trajectory.obstacle
-    changed = (law[1:] != law[:-1]) | (obstacle[1:] != obstacle[:-1])
-    for k, r in zip(*np.nonzero(changed), strict=True):
-        target = int(obstacle[k + 1, r])
-        events.append(
-            Switch(
-                float(trajectory.t[k + 1]),
-                trajectory.names[r],
-                Mode(law[k, r]).label,
-                Mode(law[k + 1, r]).label,
-                None if target < 0 else target,
-            )
-        )
-    return sorted(events, key=lambda e: (e.t, e.robot))
 
 
 @dataclass(frozen=True)
@@ -330,28 +190,6 @@ def _phase_errors(formation: Formation, run: PhasedRun) -> NDArray[np.float64]:
     return error
 
 
-def _with_changes(found: list[Switch], moves: Sequence[LawChange]) -> list[Switch]:
-    moved = {(round(m.t, 9), m.robot) for m in moves}
-    kept = [s for s in found if (round(s.t, 9), s.robot) not in moved]
-    kept += [Switch(m.t, m.robot, m.old_law, m.new_law, None, list(m.leaders)) for m in moves]
-    return sorted(kept, key=lambda e: (e.t, e.robot))
-
-
-def saturated_time(
-    trajectory: Trajectory, v_max: float | None, w_max: float | None
-) -> dict[str, float]:
-    """Per robot, the time (s) its ``v`` or ``ω`` sat at its limit (within 1e-9), each step
-    counted by the control held at its start."""
-    control = trajectory.control[:-1]
-    at_limit = np.zeros(control.shape[:2], dtype=bool)
-    for k, limit in enumerate((v_max, w_max)):
-        if limit is not None:
-            at_limit |= np.abs(control[..., k]) >= limit * (1 - 1e-9)
-    steps = np.diff(trajectory.t)
-    seconds = (at_limit * steps[:, None]).sum(axis=0)
-    return {name: float(s) for name, s in zip(trajectory.names, seconds, strict=True)}
-
-
 def run(
     scenario: Scenario,
     progress: Callable[[str], None] | None = None,
@@ -384,8 +222,8 @@ def run(
         min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle, gaps.between_samples),
         collisions=len(gaps.contacts),
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
-        switches=_with_changes(switches(trajectory), rolled.changes),
-        singularities=_singularities(trajectory),
+        switches=with_changes(switches(trajectory), rolled.changes),
+        singularities=singularities(trajectory),
         saturated_s=saturated_time(trajectory, formation.v_max, formation.w_max),
         diverged=None
         if trajectory.diverged is None
@@ -394,60 +232,3 @@ def run(
     plan = None if planned is None else planned.result
     phases = () if rolled.phased is None else rolled.phased.phases
     return RunResult(scenario, trajectory, error, summary, plan, phases)
-
-
-def _save_plan(path: Path, plan: PlanResult) -> None:
-    np.savez(
-        path,
-        t=plan.t,
-        state=plan.state,
-        velocity=plan.velocity,
-        tau=plan.tau,
-        state_nodes=plan.state_nodes,
-        input_nodes=plan.input_nodes,
-    )
-
-
-def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path, *, force: bool = False) -> None:
-    """Write ``plan.npz`` and ``summary.json`` (``scenario`` and ``plan``) to ``out`` (see
-    :func:`formation.scenarios.output.write_folder` for when an existing ``out`` is replaced)."""
-
-    def write(folder: Path) -> None:
-        _save_plan(folder / "plan.npz", outcome.result)
-        summary = {"scenario": scenario.name, "plan": asdict(outcome.summary)}
-        write_json(folder / "summary.json", summary)
-
-    write_folder(out, write, Command.PLAN, force=force)
-
-
-def write_run(
-    result: RunResult,
-    out: Path,
-    figures: Callable[[RunResult, Path], None] | None = None,
-    *,
-    force: bool = False,
-) -> None:
-    """Write ``summary.json``, ``trajectory.npz`` (and ``plan.npz`` for a planned leader) and
-    the figures to ``out``, all or nothing (see
-    :func:`formation.scenarios.output.write_folder` for when an existing ``out`` is replaced)."""
-
-    def write(staging: Path) -> None:
-        trajectory = result.trajectory
-        np.savez(
-            staging / "trajectory.npz",
-            t=trajectory.t,
-            pose=trajectory.pose,
-            control=trajectory.control,
-            names=np.array(trajectory.names, dtype=np.str_),
-            shape_error=result.shape_error,
-            mode=trajectory.mode,
-            mode_names=np.array(MODE_LABELS, dtype=np.str_),
-            obstacle=trajectory.obstacle,
-        )
-        write_json(staging / "summary.json", result.summary.to_dict())
-        if result.plan is not None:
-            _save_plan(staging / "plan.npz", result.plan)
-        if figures is not None:
-            figures(result, staging)
-
-    write_folder(out, write, Command.RUN, force=force)

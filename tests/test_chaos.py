@@ -18,7 +18,7 @@ from fixtures import SMALL_SCENARIO, builtin_text, key_paths, mutate, toml_dump
 from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.errors import ScenarioError
-from formation.scenarios.output import MANIFEST
+from formation.scenarios.folders import MANIFEST
 
 
 def _formation(*args: str, cwd: Path, env: dict[str, str] | None = None, timeout: float = 120):
@@ -468,7 +468,7 @@ def test_a_failing_variant_is_a_row_and_the_rest_finish(tmp_path, capsys):
 
 
 def test_a_variant_that_raises_is_its_own_outcome(monkeypatch):
-    import formation.scenarios.sweep as sweep_module
+    import formation.scenarios.sweep.runner as sweep_module
     from formation.scenarios.sweep import Status, Variant, run_variant
 
     def broken(scenario: object) -> None:

@@ -20,7 +20,7 @@ from formation.control.collision import check_collisions
 from formation.control.shape_change import ShapeChange, desired_schedule
 from formation.control.unicycle import castor_np
 from formation.scenarios import load_scenario, loads_scenario, run
-from formation.scenarios.pipeline import switches
+from formation.scenarios.events import switches
 
 L_PSI, L_OBSTACLE = Mode.L_PSI, Mode.L_OBSTACLE
 PAIR = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.2)),), d=0.25)

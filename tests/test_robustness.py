@@ -11,7 +11,7 @@ from formation.control.safety import Safety
 from formation.control.sensing import Sensing
 from formation.control.shape import lpsi_shape_np, shape_errors
 from formation.control.shape_change import ShapeChange, desired_schedule
-from formation.scenarios.pipeline import saturated_time, switches
+from formation.scenarios.events import saturated_time, switches
 
 HOLD, LPSI, LL = Mode.HOLD, Mode.L_PSI, Mode.L_L
 

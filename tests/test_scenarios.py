@@ -264,7 +264,7 @@ BAD = [
     ("negative noise", GOOD + "\n[sensing]\nnoise_l = -0.1\n", "sensing.noise_l", "negative"),
     ("fractional delay", GOOD + "\n[sensing]\ndelay = 1.5\n", "sensing.delay", "integer"),
     ("delay too long", GOOD + "\n[sensing]\ndelay = 100000\n", "sensing.delay", "fewer than"),
-    ("zero window", GOOD + "\n[sensing]\nwindow = 0\n", "sensing.window", "integer in [1,"),
+    ("zero window", GOOD + "\n[sensing]\nwindow = 0\n", "sensing.window", "at least 1"),
     ("sensing key", GOOD + "\n[sensing]\nbias = 1\n", "sensing.bias", "unknown key"),
     (
         "estimate not bool",

@@ -1,0 +1,27 @@
+"""The one place a domain object checks its own numbers: a :class:`FieldError` names the field
+that is out of range, and the scenario reader turns it into an error naming the file's key."""
+
+import math
+
+
+class FieldError(ValueError):
+    """``field`` of a domain object is out of range: ``message`` says how."""
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        self.message = message
+        super().__init__(f"{field}: {message}")
+
+
+def check(ok: bool, field: str, message: str) -> None:
+    """Raise FieldError(field, message) unless ``ok``."""
+    if not ok:
+        raise FieldError(field, message)
+
+
+def positive(value: float, field: str) -> None:
+    check(math.isfinite(value) and value > 0, field, f"must be positive (got {value:g})")
+
+
+def non_negative(value: float, field: str) -> None:
+    check(math.isfinite(value) and value >= 0, field, f"must not be negative (got {value:g})")

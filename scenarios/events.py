@@ -1,0 +1,66 @@
+"""Events read off a rollout: law switches, near-singular l–l configurations, saturation."""
+
+from collections.abc import Sequence
+
+import numpy as np
+from formation.control.modes import Mode
+from formation.control.phases import LawChange
+from formation.control.rollout import Trajectory
+from formation.scenarios.summary import Singularity, Switch
+
+SINGULAR_THRESHOLD = 1e-3
+"""|sin(γ1 − γ2)| below which an l–l follower is reported as near its singular configuration."""
+
+
+def singularities(trajectory: Trajectory) -> list[Singularity]:
+    gap = np.abs(trajectory.sin_gap)
+    events = []
+    for r, name in enumerate(trajectory.names):
+        near = np.nan_to_num(gap[:, r], nan=np.inf) < SINGULAR_THRESHOLD
+        entering = np.flatnonzero(near & ~np.concatenate([[False], near[:-1]]))
+        events += [
+            Singularity(float(trajectory.t[k]), name, float(trajectory.sin_gap[k, r]))
+            for k in entering
+        ]
+    return sorted(events, key=lambda e: e.t)
+
+
+def switches(trajectory: Trajectory) -> list[Switch]:
+    """Every change of a robot's law (or of the obstacle it steers by), in time order."""
+    events = []
+    law, obstacle = trajectory.mode, trajectory.obstacle
+    changed = (law[1:] != law[:-1]) | (obstacle[1:] != obstacle[:-1])
+    for k, r in zip(*np.nonzero(changed), strict=True):
+        target = int(obstacle[k + 1, r])
+        events.append(
+            Switch(
+                float(trajectory.t[k + 1]),
+                trajectory.names[r],
+                Mode(law[k, r]).label,
+                Mode(law[k + 1, r]).label,
+                None if target < 0 else target,
+            )
+        )
+    return sorted(events, key=lambda e: (e.t, e.robot))
+
+
+def with_changes(found: list[Switch], moves: Sequence[LawChange]) -> list[Switch]:
+    moved = {(round(m.t, 9), m.robot) for m in moves}
+    kept = [s for s in found if (round(s.t, 9), s.robot) not in moved]
+    kept += [Switch(m.t, m.robot, m.old_law, m.new_law, None, list(m.leaders)) for m in moves]
+    return sorted(kept, key=lambda e: (e.t, e.robot))
+
+
+def saturated_time(
+    trajectory: Trajectory, v_max: float | None, w_max: float | None
+) -> dict[str, float]:
+    """Per robot, the time (s) its ``v`` or ``ω`` sat at its limit (within 1e-9), each step
+    counted by the control held at its start."""
+    control = trajectory.control[:-1]
+    at_limit = np.zeros(control.shape[:2], dtype=bool)
+    for k, limit in enumerate((v_max, w_max)):
+        if limit is not None:
+            at_limit |= np.abs(control[..., k]) >= limit * (1 - 1e-9)
+    steps = np.diff(trajectory.t)
+    seconds = (at_limit * steps[:, None]).sum(axis=0)
+    return {name: float(s) for name, s in zip(trajectory.names, seconds, strict=True)}

@@ -1,0 +1,71 @@
+"""The scenario: the typed, validated objects a scenario file becomes."""
+
+from dataclasses import dataclass
+
+import numpy as np
+from formation.control.faults import Fault
+from formation.control.formation import Formation
+from formation.control.leader import SegmentMotion
+from formation.control.obstacles import Disc, Wall
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.shape_change import ShapeChange
+from formation.control.switching import Switching
+from formation.control.transitions import Transition
+from formation.control.validation import positive
+from formation.planner.problem import PlanningProblem
+from numpy.typing import NDArray
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Physical parameters shared by every robot: castor offset ``d`` (m), collision disc
+    ``radius`` (m), and optional limits ``v_max`` (m/s) and ``w_max`` (rad/s)."""
+
+    d: float
+    radius: float
+    v_max: float | None = None
+    w_max: float | None = None
+
+    def __post_init__(self) -> None:
+        positive(self.d, "d")
+        positive(self.radius, "radius")
+        for name in ("v_max", "w_max"):
+            limit = getattr(self, name)
+            if limit is not None:
+                positive(limit, name)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. ``start`` holds every robot's initial pose, leader first. The
+    leader's motion is given (``motion``) or planned (``planning``): exactly one is set.
+    ``safety`` is on unless the file turns it off; ``sensing`` is None for exact sensing."""
+
+    name: str
+    duration: float
+    dt: float
+    robot: Robot
+    formation: Formation
+    motion: SegmentMotion | None
+    planning: PlanningProblem | None
+    obstacles: tuple[Disc, ...]
+    switching: Switching | None
+    safety: Safety | None
+    sensing: Sensing | None
+    changes: tuple[ShapeChange, ...]
+    faults: tuple[Fault, ...]
+    walls: tuple[Wall, ...]
+    transitions: tuple[Transition, ...]
+    sensing_range: float | None
+    start: tuple[Pose, ...]
+    source: str
+
+    @property
+    def steps(self) -> int:
+        return round(self.duration / self.dt)
+
+    def initial_poses(self) -> NDArray[np.float64]:
+        return np.array(self.start, dtype=float)

@@ -1,0 +1,289 @@
+"""Parsing a scenario file, one function per TOML section: each reads its table, and the
+domain objects check their own ranges (see :mod:`formation.scenarios.fields`)."""
+
+import math
+
+import numpy as np
+from formation.control.faults import Fault
+from formation.control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
+from formation.control.graph import FormationError
+from formation.control.leader import SegmentMotion
+from formation.control.obstacles import Disc, Wall
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.shape_change import ShapeChange
+from formation.control.switching import Switching
+from formation.control.transitions import Transition, check_transition, plan_order
+from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
+from formation.scenarios.fields import build, keys_of
+from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS
+from formation.scenarios.reader import TableReader
+from formation.scenarios.scenario import Pose, Robot
+
+FOLLOWER_KEYS = {
+    "l-psi": ("name", "law", "leader", "l", "psi", "gains", "start"),
+    "l-l": ("name", "law", "leaders", "l", "gains", "start"),
+}
+FAULT_KEYS = ("robot", "at", "kind")
+TRANSITION_KEYS = ("at", "region", "over", "followers")
+CHANGE_KEYS = ("robot", "at", "over", "l", "psi")
+PLANNER_KEYS = ("cost", "intervals", "degree", "points", "free_time", "time_weight", "margin")
+
+
+def pose(values: tuple[float, ...]) -> Pose:
+    return (values[0], values[1], values[2])
+
+
+def leader_motion(leader: TableReader, duration: float) -> SegmentMotion | Pose:
+    """The given motion, or the goal pose to plan to."""
+    given = [k for k in ("segments", "goal") if leader.has(k)]
+    if leader.has("v") or leader.has("w"):
+        given.insert(0, "v")
+    if len(given) != 1:
+        what = "both " + " and ".join(given) if given else "none"
+        raise leader.error("", f"give exactly one of v (with w), segments or goal (got {what})")
+    if given[0] == "goal":
+        return pose(leader.vector("goal", 3))
+    if given[0] == "v":
+        return SegmentMotion.constant(leader.number("v"), leader.number("w", 0.0), duration)
+    rows = leader.rows("segments", 3)
+    for i, row in enumerate(rows):
+        if not row[0] > 0:
+            raise leader.error(f"segments[{i}]", f"duration must be positive (got {row[0]:g})")
+    motion = SegmentMotion(tuple((r[0], r[1], r[2]) for r in rows))
+    if motion.duration < duration * (1 - 1e-9):
+        raise leader.error(
+            "segments",
+            f"last {motion.duration:g} s in all, shorter than the duration {duration:g} s",
+        )
+    return motion
+
+
+def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Pose | None]:
+    law = table.string("law")
+    if law not in FOLLOWER_KEYS:
+        raise table.error("law", f"must be one of {', '.join(FOLLOWER_KEYS)} (got {law!r})")
+    table.check_keys(FOLLOWER_KEYS[law], f"an {law} follower")
+    name = table.string("name")
+    gains_given = table.vector("gains", 2) if table.has("gains") else DEFAULT_GAINS
+    gains = (gains_given[0], gains_given[1])
+    start = pose(table.vector("start", 3)) if table.has("start") else None
+    if law == "l-psi":
+        leader = table.string("leader")
+        shape: LPsiLaw | LLaw = LPsiLaw(leader, table.number("l"), table.number("psi"))
+    else:
+        l1, l2 = table.vector("l", 2)
+        a, b = table.strings("leaders", 2)
+        shape = LLaw((a, b), (l1, l2))
+        if start is None and needs_start:
+            raise table.error("start", "required for an l-l follower")
+    return Follower(name, shape, gains), start
+
+
+def planning(
+    table: TableReader,
+    start: Pose,
+    goal: Pose,
+    duration: float,
+    robot: Robot,
+    obstacles: tuple[Disc, ...],
+    walls: tuple[Wall, ...],
+) -> PlanningProblem:
+    table.check_keys(PLANNER_KEYS)
+    costs: dict[str, Cost] = {"velocity": "velocity", "effort": "effort"}
+    cost = table.string("cost", "velocity")
+    if cost not in costs:
+        raise table.error("cost", f"must be velocity or effort (got {cost!r})")
+    schemes: dict[str, Points] = {"legendre": "legendre", "radau": "radau"}
+    points = table.string("points", "legendre")
+    if points not in schemes:
+        raise table.error("points", f"must be legendre or radau (got {points!r})")
+    mesh = Mesh(
+        table.integer("intervals", 50, 1, MAX_INTERVALS),
+        table.integer("degree", 3, 1, MAX_DEGREE),
+        schemes[points],
+    )
+    margin = table.number("margin", 0.0)
+    if margin < 0:
+        raise table.error("margin", f"must not be negative (got {margin:g})")
+    weight = table.number("time_weight", 0.0)
+    if weight < 0:
+        raise table.error("time_weight", f"must not be negative (got {weight:g})")
+    free_time = table.boolean("free_time", False)
+    if free_time and weight == 0 and table.has("free_time"):
+        raise table.error("time_weight", "must be positive with free_time = true")
+    return PlanningProblem(
+        start=start,
+        goal=goal,
+        duration=duration,
+        obstacles=obstacles,
+        robot_radius=robot.radius,
+        margin=margin,
+        v_max=robot.v_max,
+        w_max=robot.w_max,
+        cost=costs[cost],
+        free_time=free_time,
+        time_weight=weight,
+        mesh=mesh,
+        walls=walls,
+    )
+
+
+def robot(table: TableReader) -> Robot:
+    table.check_keys(keys_of(Robot))
+    return build(Robot, table)
+
+
+def switching(table: TableReader) -> Switching:
+    table.check_keys(keys_of(Switching))
+    return build(Switching, table)
+
+
+def safety(table: TableReader) -> Safety | None:
+    """``[safety]``: the Safety fields and ``enabled`` (true by default)."""
+    table.check_keys(("enabled", *keys_of(Safety)))
+    if not table.boolean("enabled", True):
+        return None
+    return build(Safety, table)
+
+
+def sensing(table: TableReader, steps: int) -> Sensing:
+    """``[sensing]``'s Sensing fields (``range`` is read apart: it is the graph's, not the
+    measurement's)."""
+    table.check_keys((*keys_of(Sensing), "range"))
+    delay = table.integer("delay", 0, 0)
+    if delay >= steps:
+        raise table.error("delay", f"must be fewer than the {steps} steps (got {delay})")
+    return build(Sensing, table)
+
+
+def wall(table: TableReader) -> Wall:
+    table.check_keys(keys_of(Wall))
+    return build(Wall, table)
+
+
+def obstacle(table: TableReader) -> Disc:
+    table.check_keys(keys_of(Disc))
+    return build(Disc, table)
+
+
+def transition(table: TableReader, formation: Formation, duration: float) -> Transition:
+    table.check_keys(TRANSITION_KEYS)
+    triggers = [k for k in ("at", "region") if table.has(k)]
+    if len(triggers) != 1:
+        got = " and ".join(triggers) if triggers else "neither"
+        raise table.error("", f"give exactly one trigger, at or region (got {got})")
+    at = region = None
+    if table.has("at"):
+        at = table.number("at")
+        if not 0 <= at < duration:
+            raise table.error("at", f"must lie in [0, duration = {duration:g}) (got {at:g})")
+    else:
+        x0, y0, x1, y1 = table.vector("region", 4)
+        if not (x0 < x1 and y0 < y1):
+            raise table.error("region", "must be [x_min, y_min, x_max, y_max] with min < max")
+        region = (x0, y0, x1, y1)
+    over = table.number("over", 3.0, positive=True)
+    tables = table.tables("followers")
+    if not tables:
+        raise table.error("followers", "missing: the followers whose laws change")
+    targets = []
+    for t in tables:
+        if t.has("start"):
+            raise t.error("start", "a transition changes laws, not poses")
+        targets.append(follower(t, needs_start=False)[0])
+    transition = Transition(tuple(targets), over, at, region)
+    try:
+        check_transition(formation, transition)
+    except FormationError as e:
+        named = [i for i, f in enumerate(targets) if f.name == e.follower]
+        where = tables[named[0]] if named else table
+        raise where.error(
+            formation_key(e, targets[named[0]] if named else None), e.message
+        ) from None
+    return transition
+
+
+def check_transition_geometry(
+    top: TableReader,
+    formation: Formation,
+    transitions: tuple[Transition, ...],
+    start: tuple[Pose, ...],
+    robot: Robot,
+    sensing_range: float | None,
+) -> None:
+    """Refuse, before anything runs, a transition whose changes cannot be ordered on the
+    formation's geometry (sensing range, robots too close on a move); the run orders them
+    again on the robots as they are when it triggers."""
+    at = {n: np.asarray(p, dtype=float) for n, p in zip(formation.names, start, strict=True)}
+    tables = top.tables("transitions")
+    current = formation
+    for i, transition in enumerate(transitions):
+        # plan_order places every robot by the laws in force; the poses give the leader's
+        # place and the side of each l-l follower.
+        pose = np.array([at[n] for n in current.names])
+        try:
+            plan_order(current, transition.targets, pose, robot.radius, sensing_range)
+        except FormationError as e:
+            raise tables[i].error("", e.message) from None
+        current = check_transition(current, transition)
+
+
+def fault(table: TableReader, formation: Formation, duration: float) -> Fault:
+    table.check_keys(FAULT_KEYS)
+    robot = table.string("robot")
+    if robot not in formation.names:
+        raise table.error("robot", f"no robot named {robot!r}")
+    at = table.number("at")
+    if not 0 <= at < duration:
+        raise table.error("at", f"must lie in [0, duration = {duration:g}) (got {at:g})")
+    kind = table.string("kind", "remove")
+    if kind == "remove":
+        if robot == formation.leader:
+            raise table.error("robot", "the lead robot cannot be removed (no one is above it)")
+        return Fault(robot, at, "remove")
+    if kind == "stop":
+        if robot != formation.leader:
+            raise table.error("kind", "only the lead robot can stop (remove a follower)")
+        return Fault(robot, at, "stop")
+    raise table.error("kind", f"must be remove or stop (got {kind!r})")
+
+
+def change(table: TableReader, formation: Formation, d: float, duration: float) -> ShapeChange:
+    table.check_keys(CHANGE_KEYS)
+    robot = table.string("robot")
+    follower = next((f for f in formation.followers if f.name == robot), None)
+    if follower is None:
+        raise table.error("robot", f"no follower named {robot!r}")
+    at = table.number("at")
+    if not 0 <= at < duration:
+        raise table.error("at", f"must lie in [0, duration = {duration:g}) (got {at:g})")
+    over = table.number("over", positive=True)
+    if isinstance(follower.law, LLaw):
+        if table.has("psi"):
+            raise table.error("psi", "not a shape variable of an l-l follower")
+        target = table.vector("l", 2)
+    else:
+        target = (table.number("l"), table.number("psi"))
+    lengths = target if isinstance(follower.law, LLaw) else target[:1]
+    for value in lengths:
+        if not value > d:
+            raise table.error("l", f"must be greater than d = {d:g} (got {value:g})")
+    return ShapeChange(robot, at, over, (target[0], target[1]))
+
+
+def formation_key(error: FormationError, follower: Follower | None) -> str:
+    if follower is None:
+        return "robot.d" if error.key == "d" else error.key
+    if error.key == "leaders" and isinstance(follower.law, LPsiLaw):
+        return "leader"
+    return error.key
+
+
+def default_start(follower: Follower, lead: Pose, d: float) -> Pose:
+    law = follower.law
+    assert isinstance(law, LPsiLaw)
+    bearing = lead[2] + law.psi
+    cx = lead[0] + law.l * math.cos(bearing)
+    cy = lead[1] + law.l * math.sin(bearing)
+    return (cx - d * math.cos(lead[2]), cy - d * math.sin(lead[2]), lead[2])

@@ -1,0 +1,118 @@
+"""What a run reports, as typed records: the ``summary.json`` of every run (see the README's
+*Outputs*)."""
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from formation.planner import PlanResult
+
+
+@dataclass(frozen=True)
+class PlanSummary:
+    """The leader's plan: Ipopt's ``status`` in words, its ``iterations``, the solve and build
+    times, the ``cost``, the plan's ``duration`` (s) and the dense path's ``clearance`` (m) from
+    the grown discs."""
+
+    status: str
+    iterations: int
+    solve_time_s: float
+    build_time_s: float
+    cost: float
+    duration: float
+    clearance: float | None
+
+    @classmethod
+    def of(cls, result: PlanResult, build_time_s: float) -> "PlanSummary":
+        return cls(
+            result.status,
+            result.iterations,
+            result.solve_time_s,
+            build_time_s,
+            result.cost,
+            result.duration,
+            result.clearance,
+        )
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """How the rollout ran: ``backend`` ``"c"`` or ``"casadi"``, its ``steps``, the rollout's
+    own ``wall_time_s`` and, apart, the C ``compile_time_s`` (0 on a cache hit)."""
+
+    backend: str
+    steps: int
+    wall_time_s: float
+    compile_time_s: float
+
+
+@dataclass(frozen=True)
+class MinClearance:
+    """Smallest gaps (m) at the samples, and the certified lower bound between them."""
+
+    robot_robot: float | None
+    robot_obstacle: float | None
+    between_samples: float | None
+
+
+@dataclass(frozen=True)
+class Switch:
+    """Robot ``robot`` changing its law at time ``t`` (``obstacle``: the one an l-obstacle law
+    steers by, or None; ``leaders``: its new leaders when it changed graph: re-attached after
+    a removal, or in a transition)."""
+
+    t: float
+    robot: str
+    from_: str
+    to: str
+    obstacle: int | None
+    leaders: list[str] | None = None
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    t: float
+    a: str
+    b: str
+
+
+@dataclass(frozen=True)
+class Singularity:
+    """An l–l follower entering |sin(γ1 − γ2)| < SINGULAR_THRESHOLD at time ``t``."""
+
+    t: float
+    robot: str
+    sin_gap: float
+
+
+@dataclass(frozen=True)
+class Diverged:
+    """Where a rollout that left sane bounds was stopped: time ``t``, the first ``robot`` out
+    and why (see :mod:`formation.control.divergence`)."""
+
+    t: float
+    robot: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class Summary:
+    """What ``summary.json`` holds (see the README)."""
+
+    scenario: str
+    robots: list[str]
+    plan: PlanSummary | None
+    simulate: Simulation
+    final_shape_error: float
+    min_clearance: MinClearance
+    collisions: int
+    contacts: list[ContactEvent] = field(default_factory=list)
+    switches: list[Switch] = field(default_factory=list)
+    singularities: list[Singularity] = field(default_factory=list)
+    saturated_s: dict[str, float] = field(default_factory=dict)
+    diverged: Diverged | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        for switch in data["switches"]:
+            switch["from"] = switch.pop("from_")
+        return data

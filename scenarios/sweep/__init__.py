@@ -1,0 +1,30 @@
+"""Sweeps: many rollouts of one scenario over settings and seeds, in parallel.
+
+A sweep is the product of ``--set KEY=V1,V2,...`` axes (``KEY`` a dotted path into the scenario
+file, such as ``sensing.noise_l`` or ``followers[1].gains``; values in TOML syntax) times
+``seeds`` noise seeds (``sensing.seed``, set where the scenario senses with noise). Every variant
+is validated before anything runs. The rollouts run on a Dask cluster (``scheduler``, or a local
+one with a worker per core); Dask reruns the tasks of a worker lost mid-sweep, and every task is
+a pure function of its variant, so the results do not depend on where or how often it ran."""
+
+from formation.scenarios.sweep.grammar import Axis, apply, parse_axis
+from formation.scenarios.sweep.report import by_setting, sweep_figure, write_csv
+from formation.scenarios.sweep.runner import Outcome, Status, execute, run_variant
+from formation.scenarios.sweep.variants import Sweep, Variant, plan_sweep, variant_data
+
+__all__ = [
+    "Axis",
+    "Outcome",
+    "Status",
+    "Sweep",
+    "Variant",
+    "apply",
+    "by_setting",
+    "execute",
+    "parse_axis",
+    "plan_sweep",
+    "run_variant",
+    "sweep_figure",
+    "variant_data",
+    "write_csv",
+]

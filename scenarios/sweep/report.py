@@ -1,0 +1,95 @@
+"""A sweep's results: the CSV of every rollout, the table by setting, and the figure."""
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import astuple, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+from formation.scenarios.sweep.grammar import Value
+from formation.scenarios.sweep.runner import Outcome, Status
+from formation.scenarios.sweep.variants import Sweep
+from matplotlib.figure import Figure
+
+
+def outcome_fields() -> list[str]:
+    return [f.name for f in fields(Outcome)]
+
+
+def write_csv(path: Path, sweep: Sweep, outcomes: Sequence[Outcome]) -> None:
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow([*(a.key for a in sweep.axes), "seed", *outcome_fields()])
+        for variant, outcome in zip(sweep.variants, outcomes, strict=True):
+            cells = [outcome.status.value, outcome.error or "", *astuple(outcome)[2:]]
+            writer.writerow([*map(_cell, variant.values), variant.seed, *cells])
+
+
+def _cell(value: Value) -> str:
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
+@dataclass(frozen=True)
+class SettingRow:
+    """Per setting: its label, runs, failed runs, the median and largest final shape error,
+    the smallest robot–robot gap and the contacts over all its seeds."""
+
+    label: str
+    runs: int
+    failed: int
+    median_error: float
+    max_error: float
+    min_gap_m: float
+    collisions: int
+
+
+def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
+    rows: dict[tuple[Value, ...], list[Outcome]] = {}
+    for variant, outcome in zip(sweep.variants, outcomes, strict=True):
+        rows.setdefault(tuple(map(_cell, variant.values)), []).append(outcome)
+    table = []
+    for values, group in rows.items():
+        ok = [o for o in group if o.status is Status.OK]
+        errors = np.array([o.final_shape_error for o in ok]) if ok else np.array([np.nan])
+        gaps = np.array([o.min_robot_robot_m for o in ok]) if ok else np.array([np.nan])
+        label = ", ".join(
+            f"{a.key}={v}" for a, v in zip(sweep.axes, values, strict=True) if len(a.values) > 1
+        )
+        table.append(
+            SettingRow(
+                label or "as set",
+                len(group),
+                len(group) - len(ok),
+                float(np.median(errors)),
+                float(np.max(errors)),
+                float(np.nanmin(gaps)) if not np.all(np.isnan(gaps)) else math.nan,
+                sum(o.collisions for o in ok),
+            )
+        )
+    return table
+
+
+def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
+    """Final shape error and smallest robot–robot gap per setting, every seed a dot."""
+    rows = by_setting(sweep, outcomes)
+    figure = Figure(figsize=(max(6.0, 1.2 * len(rows) + 2), 6.5), layout="constrained")
+    error_ax, gap_ax = figure.subplots(2, 1, sharex=True)
+    per = max(len(sweep.variants) // max(len(rows), 1), 1)
+    for k in range(len(rows)):
+        group = [o for o in outcomes[k * per : (k + 1) * per] if o.status is Status.OK]
+        x = np.full(len(group), k) + np.linspace(-0.15, 0.15, len(group))
+        error_ax.scatter(x, [max(o.final_shape_error, 1e-12) for o in group], s=14)
+        touched = [o for o in group if o.collisions]
+        gap_ax.scatter(x, [o.min_robot_robot_m for o in group], s=14)
+        if touched:
+            gap_ax.annotate(f"{len(touched)} with contacts", (k, 0), color="crimson")
+    error_ax.set_yscale("log")
+    error_ax.set_ylabel("final shape error")
+    gap_ax.axhline(0.0, color="crimson", lw=0.8)
+    gap_ax.set_ylabel("smallest robot–robot gap (m)")
+    gap_ax.set_xticks(range(len(rows)), [r.label for r in rows], rotation=20, ha="right")
+    fixed = ", ".join(f"{a.key}={_cell(a.values[0])}" for a in sweep.axes if len(a.values) == 1)
+    title = f"{sweep.name}: {len(sweep.variants)} rollouts"
+    error_ax.set_title(f"{title} ({fixed})" if fixed else title)
+    figure.savefig(path, dpi=120)

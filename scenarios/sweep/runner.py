@@ -1,0 +1,150 @@
+"""Running a sweep's variants in parallel, on Dask where it is installed (a local cluster or a
+scheduler's address), else on local processes; every failure is the variant's own outcome."""
+
+import enum
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any
+
+from formation.planner import PlanError
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.pipeline import run
+from formation.scenarios.schema import parse_scenario
+from formation.scenarios.sweep.grammar import Axis
+from formation.scenarios.sweep.variants import Sweep, Variant, variant_data
+
+SCHEDULER_TIMEOUT_S = 5.0
+
+
+class Status(enum.Enum):
+    """How one rollout of a sweep ended."""
+
+    OK = "ok"
+    NO_PLAN = "no plan"
+    DIVERGED = "diverged"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one rollout gave: its ``status`` and, unless ok, the ``error`` in words; the final
+    shape error, the smallest robot–robot and robot–obstacle gaps (m, NaN where there are none
+    or the run failed), the contacts, switches and the longest time a robot spent saturated
+    (s)."""
+
+    status: Status
+    error: str | None
+    final_shape_error: float
+    min_robot_robot_m: float
+    min_robot_obstacle_m: float
+    collisions: int
+    switches: int
+    saturated_s: float
+    wall_time_s: float
+
+    @classmethod
+    def failed(cls, status: Status, error: str) -> "Outcome":
+        nan = math.nan
+        return cls(status, error, nan, nan, nan, 0, 0, nan, 0.0)
+
+
+def run_variant(
+    base: dict[str, Any], source: str, axes: Sequence[Axis], variant: Variant
+) -> Outcome:
+    """Roll one variant out (a pure function of its arguments: safe to rerun anywhere). Any
+    failure is the variant's outcome, never the sweep's end."""
+    start = time.perf_counter()
+    try:
+        scenario = parse_scenario(variant_data(base, axes, variant), source)
+        summary = run(scenario).summary
+    except PlanError as e:
+        return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
+    except Exception as e:
+        return Outcome.failed(Status.FAILED, f"{type(e).__name__}: {e}".splitlines()[0])
+    gaps = summary.min_clearance
+    diverged = summary.diverged
+    return Outcome(
+        Status.OK if diverged is None else Status.DIVERGED,
+        None
+        if diverged is None
+        else f"{diverged.robot} at t = {diverged.t:g} s: {diverged.reason}",
+        summary.final_shape_error,
+        math.nan if gaps.robot_robot is None else gaps.robot_robot,
+        math.nan if gaps.robot_obstacle is None else gaps.robot_obstacle,
+        summary.collisions,
+        len(summary.switches),
+        max(summary.saturated_s.values(), default=0.0),
+        time.perf_counter() - start,
+    )
+
+
+Progress = Callable[[int, int], None]
+
+
+def _local_workers() -> int:
+    return max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1, 1)
+
+
+def execute(
+    sweep: Sweep,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: Progress | None = None,
+    task: Callable[..., Outcome] = run_variant,
+) -> list[Outcome]:
+    """Run every variant, in parallel; outcomes in variant order. On Dask (``scheduler`` an
+    address, else a local cluster) where ``dask.distributed`` is installed, else on local
+    processes."""
+    report = progress or (lambda done, total: None)
+    total = len(sweep.variants)
+    args = [(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    outcomes: list[Outcome | None] = [None] * total
+    try:
+        from distributed import Client, LocalCluster
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        if scheduler is not None:
+            raise ScenarioError(
+                "--scheduler", "", "needs dask: pip install 'formation[sweep]'"
+            ) from None
+        with ProcessPoolExecutor(workers or _local_workers()) as pool:
+            pending = {pool.submit(task, *a): i for i, a in enumerate(args)}
+            for done, future in enumerate(as_completed(pending), 1):
+                outcomes[pending[future]] = future.result()
+                report(done, total)
+        return [o for o in outcomes if o is not None]
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(
+            n_workers=workers or _local_workers(),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
+    try:
+        client = Client(cluster) if cluster is not None else _client(str(scheduler))
+        with client:
+            futures = [client.submit(task, *a, pure=False) for a in args]
+            index = {f.key: i for i, f in enumerate(futures)}
+            for done, future in enumerate(dask_completed(futures), 1):
+                outcomes[index[future.key]] = future.result()
+                report(done, total)
+    finally:
+        if cluster is not None:
+            cluster.close()
+    return [o for o in outcomes if o is not None]
+
+
+def _client(address: str) -> Any:
+    """A client of the scheduler at ``address``, or ScenarioError within a few seconds."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as e:
+        what = f"{type(e).__name__}: {e}".splitlines()[0]
+        raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({what})") from None

@@ -1,0 +1,68 @@
+"""A sweep's variants: the product of its axes times its seeds, each validated before anything
+runs."""
+
+import copy
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import product
+from typing import Any
+
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.schema import parse_scenario
+from formation.scenarios.sweep.grammar import Axis, Value, apply
+
+MAX_VARIANTS = 100_000
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One rollout of a sweep: a value per axis (in axis order) and a seed."""
+
+    values: tuple[Value, ...]
+    seed: int
+
+
+def variant_data(base: dict[str, Any], axes: Sequence[Axis], variant: Variant) -> dict[str, Any]:
+    """The scenario data of ``variant``: the axes' values set, and the seed where it senses."""
+    data = copy.deepcopy(base)
+    for axis, value in zip(axes, variant.values, strict=True):
+        apply(data, axis.key, value)
+    sensing = data.get("sensing")
+    if isinstance(sensing, dict):
+        sensing["seed"] = variant.seed
+    return data
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep of ``source``: its axes, seeds and variants (axis values vary slowest,
+    then seeds)."""
+
+    base: dict[str, Any]
+    source: str
+    name: str
+    axes: tuple[Axis, ...]
+    variants: tuple[Variant, ...]
+    noisy: bool
+    """Whether the scenario senses with noise, so that its seeds matter."""
+
+
+def plan_sweep(base: dict[str, Any], source: str, axes: Sequence[Axis], seeds: int) -> Sweep:
+    """Every variant of the sweep, each validated (ScenarioError names the ``--set`` value)."""
+    if seeds < 1:
+        raise ScenarioError("--seeds", "", f"must be at least 1 (got {seeds})")
+    count = math.prod(len(axis.values) for axis in axes) * seeds
+    if count > MAX_VARIANTS:
+        raise ScenarioError("--set", "", f"{count} rollouts is more than {MAX_VARIANTS}")
+    grid = product(*(axis.values for axis in axes))
+    variants = tuple(Variant(tuple(values), s) for values in grid for s in range(seeds))
+    name, noisy = "sweep", False
+    for variant in variants[::seeds]:
+        label = ", ".join(f"{a.key}={v}" for a, v in zip(axes, variant.values, strict=True))
+        try:
+            scenario = parse_scenario(variant_data(base, axes, variant), source)
+        except ScenarioError as e:
+            raise ScenarioError(f"{source} with {label}", e.key, e.message) from None
+        name, noisy = scenario.name, noisy or scenario.sensing is not None
+    return Sweep(base, source, name, tuple(axes), variants, noisy)
