@@ -6,13 +6,10 @@ the distance loop alone (e' = −α1 e(t − τ)) is stable up to τ = π / (2 �
 import json
 import math
 import sys
-from pathlib import Path
 
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
-
-import numpy as np  # noqa: E402
-from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator  # noqa: E402
-from formation.control.sensing import Sensing  # noqa: E402
+import numpy as np
+from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
+from formation.control.sensing import Sensing
 
 DT, SECONDS = 0.01, 60.0
 BASE = {"d": 0.2, "alpha1": 2.0, "alpha2": 2.0, "v_leader": 0.5, "l": 1.0}
@@ -26,7 +23,7 @@ def recovers(case: dict[str, float], steps: int) -> bool:
     )
     start = np.array([[0.0, 0.0, 0.0], [-case["l"] - 0.1 - case["d"], 0.0, 0.05]])
     motion = SegmentMotion.constant(case["v_leader"], 0.0, SECONDS)
-    simulator = Simulator(formation, sensing=Sensing(delay=steps))
+    simulator = Simulator(formation, LoopSettings(sensing=Sensing(delay=steps)))
     heading = np.abs(simulator.run(motion, start, DT, round(SECONDS / DT)).pose[:, 1, 2])
     window = round(10.0 / DT)
     return bool(np.isfinite(heading).all() and heading[-window:].max() < heading[:window].max())

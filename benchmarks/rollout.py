@@ -143,12 +143,12 @@ def main() -> None:
     python_pose = python_rollout(laws, start, 1.0, args.dt, args.python_steps)
     row("python-numpy-loop", time.perf_counter() - t0, args.robots * args.python_steps)
 
-    vm = Simulator(formation, "casadi")
+    vm = Simulator(formation, backend="casadi")
     t0 = time.perf_counter()
     vm_run = vm.run(motion, start, args.dt, steps)
     row("casadi-vm", time.perf_counter() - t0, robot_steps)
 
-    c = Simulator(formation, "c")
+    c = Simulator(formation, backend="c")
     c.run(motion, start, args.dt, 10)
     t0 = time.perf_counter()
     c_run = c.run(motion, start, args.dt, steps)

@@ -13,6 +13,7 @@ from formation.control.leader import LeaderMotion, SegmentMotion
 from formation.control.modes import Mode
 from formation.control.obstacles import Disc
 from formation.control.rollout import Simulator, Trajectory, simulate
+from formation.control.settings import LoopSettings
 from formation.control.switching import Switching
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "LObstacleLaw",
     "LPsiLaw",
     "LeaderMotion",
+    "LoopSettings",
     "Mode",
     "SegmentMotion",
     "Simulator",

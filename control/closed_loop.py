@@ -11,7 +11,7 @@ The structure (graph, laws, number of obstacles, which options are on) is symbol
 number (shapes, gains, d, limits, obstacle positions and sizes, thresholds, dt) is a runtime
 input, so one built closed loop serves every formation with the same structure."""
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -19,9 +19,7 @@ import numpy as np
 from formation.control.formation import Formation, Law, LLaw, LObstacleLaw, LPsiLaw
 from formation.control.ll import ll_control, ll_obstacle_control
 from formation.control.lpsi import lpsi_control, lpsi_shape
-from formation.control.obstacles import Disc
 from formation.control.safety import (
-    Safety,
     fallback_shape,
     hold_control,
     place_sine,
@@ -31,11 +29,11 @@ from formation.control.safety import (
 from formation.control.sensing import (
     NOISE_PER_LEADER,
     SLOTS,
-    Sensing,
     estimated_velocity,
     measured_leader,
 )
-from formation.control.switching import Switching, transition
+from formation.control.settings import LoopSettings
+from formation.control.switching import transition
 from formation.control.unicycle import unicycle_rhs
 from numpy.typing import ArrayLike, NDArray
 
@@ -113,14 +111,14 @@ class ClosedLoop:
     def __init__(
         self,
         formation: Formation,
-        obstacles: Sequence[Disc] = (),
-        switching: Switching | None = None,
-        safety: Safety | None = None,
-        sensing: Sensing | None = None,
+        settings: LoopSettings = LoopSettings(),
+        *,
         inline: bool | None = None,
     ) -> None:
         self.formation = formation
-        self.obstacles = tuple(obstacles)
+        self.settings = settings
+        self.obstacles = settings.obstacles
+        switching, safety, sensing = settings.switching, settings.safety, settings.sensing
         self.switching = switching
         self.safety = safety
         self.sensing = sensing

@@ -18,10 +18,8 @@ from formation.control.leader import LeaderMotion
 from formation.control.obstacles import Disc
 from formation.control.phases import Event, LawChange, PhasedRun, World, simulate_phases
 from formation.control.rollout import Backend
-from formation.control.safety import Safety
-from formation.control.sensing import Sensing
+from formation.control.settings import LoopSettings
 from formation.control.shape import lpsi_shape_np
-from formation.control.switching import Switching
 from numpy.typing import NDArray
 
 FaultKind = Literal["remove", "stop"]
@@ -120,9 +118,11 @@ class Removal:
 
 
 def fault_events(
-    faults: Sequence[Fault], motion: LeaderMotion, dt: float
+    formation: Formation, faults: Sequence[Fault], motion: LeaderMotion, dt: float
 ) -> tuple[LeaderMotion, list[Removal]]:
-    """The leader's motion with its stops applied, and the removals as events."""
+    """The leader's motion with its stops applied, and the removals as events (the faults
+    checked against ``formation`` first)."""
+    check_faults(formation, faults)
     for halt in (f for f in faults if f.kind == "stop"):
         motion = StoppedMotion(motion, halt.at)
     removals = [Removal(round(f.at / dt), f.robot) for f in faults if f.kind == "remove"]
@@ -136,18 +136,15 @@ def simulate_with_faults(
     dt: float,
     steps: int,
     faults: Sequence[Fault],
+    *,
     radius: float,
     desired: NDArray[np.float64] | None = None,
+    settings: LoopSettings = LoopSettings(),
     backend: Backend = "auto",
-    obstacles: Sequence[Disc] = (),
-    switching: Switching | None = None,
-    safety: Safety | None = None,
-    sensing: Sensing | None = None,
 ) -> PhasedRun:
     """Roll ``formation`` out through ``faults`` (see the module's notes); ``desired`` as in
     :meth:`Simulator.run` (``(steps, F, 2)`` or None)."""
-    check_faults(formation, faults)
-    motion, removals = fault_events(faults, motion, dt)
+    motion, removals = fault_events(formation, faults, motion, dt)
     return simulate_phases(
         formation,
         motion,
@@ -155,11 +152,8 @@ def simulate_with_faults(
         dt,
         steps,
         removals,
-        radius,
-        desired,
-        backend,
-        obstacles,
-        switching,
-        safety,
-        sensing,
+        radius=radius,
+        desired=desired,
+        settings=settings,
+        backend=backend,
     )

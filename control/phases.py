@@ -16,9 +16,7 @@ from formation.control.leader import LeaderMotion
 from formation.control.modes import Mode
 from formation.control.obstacles import Disc
 from formation.control.rollout import Backend, Simulator, Trajectory
-from formation.control.safety import Safety
-from formation.control.sensing import Sensing
-from formation.control.switching import Switching
+from formation.control.settings import LoopSettings
 from numpy.typing import NDArray
 
 
@@ -109,13 +107,11 @@ def simulate_phases(
     dt: float,
     steps: int,
     events: Sequence[Event],
+    *,
     radius: float,
     desired: NDArray[np.float64] | None = None,
+    settings: LoopSettings = LoopSettings(),
     backend: Backend = "auto",
-    obstacles: Sequence[Disc] = (),
-    switching: Switching | None = None,
-    safety: Safety | None = None,
-    sensing: Sensing | None = None,
 ) -> PhasedRun:
     """Roll ``formation`` out through ``events``; ``desired`` as in :meth:`Simulator.run`
     (``(steps, F, 2)`` or None)."""
@@ -159,10 +155,10 @@ def simulate_phases(
             break
         current = world.formation
         members = [names.index(n) for n in current.names]
+        sensing = settings.sensing
         seeded = None if sensing is None else replace(sensing, seed=sensing.seed + segment)
-        simulator = Simulator(
-            current, backend, (*obstacles, *world.still), switching, safety, seeded
-        )
+        phase_settings = replace(settings.with_obstacles(world.still), sensing=seeded)
+        simulator = Simulator(current, phase_settings, backend=backend)
         compile_time += simulator.compile_time_s
         used = simulator.backend
         wanted = np.stack([world.schedule[f.name][start:stop] for f in current.followers], axis=1)
@@ -177,7 +173,9 @@ def simulate_phases(
         sin_gap[rows, members] = part.sin_gap
         mode[rows, members] = part.mode
         # An obstacle index past the scenario's is a removed robot: reported as -1.
-        obstacle[rows, members] = np.where(part.obstacle < len(obstacles), part.obstacle, -1)
+        obstacle[rows, members] = np.where(
+            part.obstacle < len(settings.obstacles), part.obstacle, -1
+        )
         world.pose[members] = part.pose[-1]
         for other in range(len(names)):
             if other not in members:

@@ -1,7 +1,6 @@
 """Rolling a formation out: the generated-C or virtual-machine backend of its closed loop, and
 the resulting trajectory."""
 
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -13,10 +12,7 @@ from formation.control.divergence import Divergence, find_divergence
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
 from formation.control.modes import Mode
-from formation.control.obstacles import Disc
-from formation.control.safety import Safety
-from formation.control.sensing import Sensing
-from formation.control.switching import Switching
+from formation.control.settings import LoopSettings
 from numpy.typing import ArrayLike, NDArray
 
 Backend = Literal["auto", "c", "casadi"]
@@ -82,14 +78,13 @@ class Simulator:
     def __init__(
         self,
         formation: Formation,
+        settings: LoopSettings = LoopSettings(),
+        *,
         backend: Backend = "auto",
-        obstacles: Sequence[Disc] = (),
-        switching: Switching | None = None,
-        safety: Safety | None = None,
-        sensing: Sensing | None = None,
         inline: bool | None = None,
     ) -> None:
-        self.loop = ClosedLoop(formation, obstacles, switching, safety, sensing, inline)
+        self.loop = ClosedLoop(formation, settings, inline=inline)
+        sensing = settings.sensing
         self.compiled: CompiledRollout | None = None
         self.fallback: str | None = None
         self.compile_time_s = 0.0
@@ -247,14 +242,12 @@ def simulate(
     initial: ArrayLike,
     dt: float,
     steps: int,
+    *,
     desired: ArrayLike | None = None,
+    settings: LoopSettings = LoopSettings(),
     backend: Backend = "auto",
-    obstacles: Sequence[Disc] = (),
-    switching: Switching | None = None,
-    safety: Safety | None = None,
-    sensing: Sensing | None = None,
 ) -> Trajectory:
     """One rollout of ``formation`` (see :meth:`Simulator.run`); build a :class:`Simulator`
     to roll the same structure out many times."""
-    simulator = Simulator(formation, backend, obstacles, switching, safety, sensing)
+    simulator = Simulator(formation, settings, backend=backend)
     return simulator.run(motion, initial, dt, steps, desired)

@@ -82,7 +82,8 @@ class Planner:
     """The NLP of one problem structure, built once and reused for re-solves of problems that
     share it (other start, goal, bounds, obstacle positions and sizes, horizon)."""
 
-    def __init__(self, problem: PlanningProblem, verbose: bool = False) -> None:
+    def __init__(self, problem: PlanningProblem, *, verbose: bool = False) -> None:
+        self.problem = problem
         self.structure = Structure.of(problem)
         self.transcription = Transcription(self.structure)
         self.verbose = verbose
@@ -121,9 +122,13 @@ class Planner:
         tr.planes_for(w, problem)
         return w
 
-    def solve(self, problem: PlanningProblem, warm: PlanResult | None = None) -> PlanResult:
-        """Plan ``problem``; from ``warm`` (a previous result of this structure) if given.
-        Raises PlanError when no plan is found."""
+    def solve(
+        self, problem: PlanningProblem | None = None, *, warm: PlanResult | None = None
+    ) -> PlanResult:
+        """Plan ``problem`` (by default the one built for: any of its structure will do); from
+        ``warm`` (a previous result of this structure) if given. Raises PlanError when no plan
+        is found."""
+        problem = self.problem if problem is None else problem
         if Structure.of(problem) != self.structure:
             raise ValueError("problem structure differs from the one this planner was built for")
         check_feasible(problem)
@@ -221,4 +226,4 @@ class Planner:
 
 def plan(problem: PlanningProblem, verbose: bool = False) -> PlanResult:
     """Build the NLP for ``problem`` and solve it. Raises PlanError when no plan is found."""
-    return Planner(problem, verbose).solve(problem)
+    return Planner(problem, verbose=verbose).solve()

@@ -136,7 +136,7 @@ class TeamPlanner:
     """The NLP of a team problem, built on construction (timed in ``build_time_s``)."""
 
     def __init__(
-        self, problem: TeamProblem, verbose: bool = False, time_limit: float | None = None
+        self, problem: TeamProblem, *, verbose: bool = False, time_limit: float | None = None
     ) -> None:
         start = time.perf_counter()
         self.problem = problem
@@ -185,8 +185,8 @@ class TeamPlanner:
         options = ipopt_options(verbose, time_limit=self.time_limit)
         self.solver = ca.nlpsol("team", "ipopt", nlp, options)
 
-    def _guess(self) -> NDArray[np.float64]:
-        pr, s = self.problem, self.structure
+    def _guess(self, pr: TeamProblem) -> NDArray[np.float64]:
+        s = self.structure
         h = pr.duration / s.intervals
         node_t = np.arange(s.intervals + 1, dtype=float) * h
         point_t = (np.arange(s.intervals, dtype=float)[:, None] + self.scheme.tau[None, 1:]) * h
@@ -199,9 +199,22 @@ class TeamPlanner:
             w[layout.inputs] = velocity.reshape(s.intervals, s.degree, 2)
         return w
 
-    def solve(self) -> TeamPlan:
-        """Solve; raises PlanError when Ipopt finds no plan."""
-        pr = self.problem
+    def solve(self, problem: TeamProblem | None = None) -> TeamPlan:
+        """Plan ``problem`` (by default the one built for; another must differ only in its
+        starts, goals, bounds and obstacles' places), as :meth:`Planner.solve` does. Raises
+        PlanError when Ipopt finds no plan."""
+        pr = self.problem if problem is None else problem
+        built = self.problem
+        same = (pr.robots, pr.keep, pr.d, pr.duration, pr.mesh, pr.formation_weight)
+        if same != (
+            built.robots,
+            built.keep,
+            built.d,
+            built.duration,
+            built.mesh,
+            built.formation_weight,
+        ) or len(pr.obstacles) != len(built.obstacles):
+            raise ValueError("problem structure differs from the one this planner was built for")
         lbx, ubx = np.empty(self.size), np.empty(self.size)
         for robot, layout in enumerate(self.layouts):
             fill_bounds(lbx, ubx, layout, KINEMATIC, pr.single(robot))
@@ -209,7 +222,9 @@ class TeamPlanner:
         for o in pr.obstacles:
             params += [*o.center, pr.single(0).grown_radius(o)]
         start = time.perf_counter()
-        out = self.solver(x0=self._guess(), lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, p=params)
+        out = self.solver(
+            x0=self._guess(pr), lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, p=params
+        )
         seconds = time.perf_counter() - start
         stats = self.solver.stats()
         if not stats["success"]:

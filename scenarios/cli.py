@@ -210,7 +210,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / scenario.name
     check_target(out, Command.RUN, args.force)
-    result = run(scenario, _progress, args.verbose)
+    result = run(scenario, progress=_progress, verbose=args.verbose)
 
     def figures(run_result: RunResult, folder: Path) -> None:
         if not args.no_plots:
@@ -262,7 +262,7 @@ def _plan(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / f"{scenario.name}-plan"
     check_target(out, Command.PLAN, args.force)
-    outcome = plan_leader(scenario, args.verbose, _progress)
+    outcome = plan_leader(scenario, progress=_progress, verbose=args.verbose)
     write_plan(outcome, scenario, out, force=args.force)
     summary = outcome.summary
     if args.json:

@@ -18,6 +18,7 @@ from formation.control.formation import Follower, Formation, LPsiLaw
 from formation.control.modes import Mode
 from formation.control.obstacles import Disc
 from formation.control.rollout import Simulator, Trajectory
+from formation.control.settings import LoopSettings
 from formation.control.shape import shape_errors
 from formation.control.switching import Switching
 from formation.control.transitions import nominal_poses
@@ -90,7 +91,7 @@ def feedback_run(formation: Formation, start: np.ndarray) -> tuple[float, float,
     )
     t0 = time.perf_counter()
     planner = Planner(leader)
-    simulator = Simulator(formation, "auto", (OBSTACLE,), SWITCHING)
+    simulator = Simulator(formation, LoopSettings((OBSTACLE,), SWITCHING))
     build = time.perf_counter() - t0
     plan = planner.solve(leader)
     t0 = time.perf_counter()

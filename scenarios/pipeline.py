@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from formation.control.collision import check_collisions
-from formation.control.faults import check_faults, fault_events
+from formation.control.faults import fault_events
 from formation.control.formation import Formation
 from formation.control.leader import LeaderMotion
 from formation.control.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
@@ -57,7 +57,10 @@ class PlanOutcome:
 
 
 def plan_leader(
-    scenario: Scenario, verbose: bool = False, progress: Callable[[str], None] | None = None
+    scenario: Scenario,
+    *,
+    progress: Callable[[str], None] | None = None,
+    verbose: bool = False,
 ) -> PlanOutcome:
     """Plan the scenario's leader; raises planner.PlanError when no plan is found."""
     if scenario.planning is None:
@@ -66,7 +69,7 @@ def plan_leader(
     mesh = scenario.planning.mesh
     report(f"planning the leader: {mesh.intervals} intervals of degree {mesh.degree}")
     start = time.perf_counter()
-    planner = Planner(scenario.planning, verbose)
+    planner = Planner(scenario.planning, verbose=verbose)
     build = time.perf_counter() - start
     result = planner.solve(scenario.planning)
     report(f"plan: {result.status} in {result.iterations} iterations, {result.solve_time_s:.3f} s")
@@ -112,8 +115,7 @@ def _rollout(
     if scenario.faults or scenario.transitions:
         report(f"simulating {robots} robots for {scenario.steps} steps in phases")
         start = time.perf_counter()
-        check_faults(formation, scenario.faults)
-        motion, removals = fault_events(scenario.faults, motion, scenario.dt)
+        motion, removals = fault_events(formation, scenario.faults, motion, scenario.dt)
         events: list[Event] = [*removals]
         events += transition_events(
             scenario.transitions,
@@ -131,27 +133,17 @@ def _rollout(
                 scenario.dt,
                 scenario.steps,
                 events,
-                scenario.robot.radius,
-                desired,
-                backend,
-                scenario.obstacles,
-                scenario.switching,
-                scenario.safety,
-                scenario.sensing,
+                radius=scenario.robot.radius,
+                desired=desired,
+                settings=scenario.loop_settings,
+                backend=backend,
             )
         except TransitionError as e:
             raise ScenarioError(scenario.source, f"transitions[{e.index}]", e.message) from None
         wall = time.perf_counter() - start - run.compile_time_s
         error = _phase_errors(formation, run)
         return _Rolled(run.trajectory, error, run.backend, wall, run.compile_time_s, run)
-    simulator = Simulator(
-        formation,
-        backend,
-        scenario.obstacles,
-        scenario.switching,
-        scenario.safety,
-        scenario.sensing,
-    )
+    simulator = Simulator(formation, scenario.loop_settings, backend=backend)
     _report_build(simulator, report)
     report(f"simulating {robots} robots for {scenario.steps} steps ({simulator.backend})")
     start = time.perf_counter()
@@ -192,6 +184,7 @@ def _phase_errors(formation: Formation, run: PhasedRun) -> NDArray[np.float64]:
 
 def run(
     scenario: Scenario,
+    *,
     progress: Callable[[str], None] | None = None,
     verbose: bool = False,
     backend: Backend = "auto",
@@ -199,7 +192,11 @@ def run(
     """Plan the leader (if its goal is given), simulate the formation and check the result.
     Raises planner.PlanError when no plan is found."""
     report = progress or (lambda _: None)
-    planned = None if scenario.planning is None else plan_leader(scenario, verbose, report)
+    planned = (
+        None
+        if scenario.planning is None
+        else plan_leader(scenario, progress=report, verbose=verbose)
+    )
     motion: LeaderMotion
     if planned is not None:
         motion = planned.result

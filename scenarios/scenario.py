@@ -9,6 +9,7 @@ from formation.control.leader import SegmentMotion
 from formation.control.obstacles import Disc, Wall
 from formation.control.safety import Safety
 from formation.control.sensing import Sensing
+from formation.control.settings import LoopSettings
 from formation.control.shape_change import ShapeChange
 from formation.control.switching import Switching
 from formation.control.transitions import Transition
@@ -62,6 +63,11 @@ class Scenario:
     sensing_range: float | None
     start: tuple[Pose, ...]
     source: str
+
+    @property
+    def loop_settings(self) -> LoopSettings:
+        """What the followers run beside their laws in this scenario."""
+        return LoopSettings(self.obstacles, self.switching, self.safety, self.sensing)
 
     @property
     def steps(self) -> int:

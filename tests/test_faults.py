@@ -6,12 +6,13 @@ from importlib import resources
 
 import numpy as np
 import pytest
-from formation.control import Disc, Follower, Formation, LPsiLaw, SegmentMotion
+from formation.control import Follower, Formation, LPsiLaw, SegmentMotion
 from formation.control.collision import check_collisions
 from formation.control.faults import Fault, reattach, simulate_with_faults
 from formation.control.graph import FormationError
 from formation.control.modes import Mode
 from formation.control.safety import Safety
+from formation.control.settings import LoopSettings
 from formation.control.shape import lpsi_shape_np
 from formation.control.switching import Switching
 from formation.scenarios import loads_scenario
@@ -50,9 +51,8 @@ def _column_run(switching: Switching | None, safety: Safety | None = None):
         0.01,
         1200,
         (Fault("A", 2.0, "remove"),),
-        0.15,
-        switching=switching,
-        safety=safety,
+        radius=0.15,
+        settings=LoopSettings(switching=switching, safety=safety),
     )
 
 
@@ -88,7 +88,7 @@ def test_the_lead_robot_cannot_be_removed():
     with pytest.raises(FormationError, match="cannot be removed"):
         simulate_with_faults(
             COLUMN, SegmentMotion.constant(0.5, 0, 1), COLUMN_START, 0.1, 10,
-            (Fault("L", 0.5, "remove"),), 0.15,
+            (Fault("L", 0.5, "remove"),), radius=0.15,
         )  # fmt: skip
 
 
@@ -150,4 +150,3 @@ def test_removal_keeps_the_far_robot_out_of_obstacle_reports():
     scenario = loads_scenario(_obstacle_line('\n[[faults]]\nrobot = "R4"\nat = 3.0\n'))
     result = run(scenario)
     assert result.trajectory.obstacle.max() < len(scenario.obstacles)
-    assert isinstance(scenario.obstacles[0], Disc)

@@ -17,6 +17,7 @@ from formation.control import (
     Trajectory,
 )
 from formation.control.collision import check_collisions
+from formation.control.settings import LoopSettings
 from formation.control.shape_change import ShapeChange, desired_schedule
 from formation.control.unicycle import castor_np
 from formation.scenarios import load_scenario, loads_scenario, run
@@ -28,7 +29,7 @@ DISC = Disc((4.0, 0.9), 0.2)
 
 
 def _pass_the_disc(switching, backend="c", steps=1600):
-    simulator = Simulator(PAIR, backend, (DISC,), switching)
+    simulator = Simulator(PAIR, LoopSettings((DISC,), switching), backend=backend)
     start = [[0, 0, 0], [-0.85, 0.8, 0.0]]
     return simulator.run(SegmentMotion.constant(0.5, 0.0, steps * 0.01), start, 0.01, steps)
 

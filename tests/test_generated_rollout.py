@@ -59,8 +59,8 @@ FORMATIONS = {
 @pytest.mark.parametrize("name", FORMATIONS)
 def test_c_rollout_equals_the_vm(name):
     formation, start = FORMATIONS[name]
-    c = Simulator(formation, "c")
-    vm = Simulator(formation, "casadi")
+    c = Simulator(formation, backend="c")
+    vm = Simulator(formation, backend="casadi")
     assert (c.backend, vm.backend) == ("c", "casadi")
     a = c.run(MOTION, start, 0.005, 600)
     b = vm.run(MOTION, start, 0.005, 600)
@@ -75,16 +75,16 @@ def test_c_rollout_with_shapes_changing_in_time():
     formation, start = FORMATIONS["diamond"]
     wanted = np.tile(ClosedLoop(formation).desired(), (600, 1, 1))
     wanted[300:, 2, 1] = 1.3
-    a = Simulator(formation, "c").run(MOTION, start, 0.01, 600, wanted)
-    b = Simulator(formation, "casadi").run(MOTION, start, 0.01, 600, wanted)
+    a = Simulator(formation, backend="c").run(MOTION, start, 0.01, 600, wanted)
+    b = Simulator(formation, backend="casadi").run(MOTION, start, 0.01, 600, wanted)
     assert np.abs(a.pose - b.pose).max() <= 1e-12 * np.abs(b.pose).max()
 
 
 def test_second_build_compiles_nothing(tmp_path, monkeypatch):
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
     formation, start = FORMATIONS["chain"]
-    first = Simulator(formation, "c")
-    second = Simulator(formation, "c")
+    first = Simulator(formation, backend="c")
+    second = Simulator(formation, backend="c")
     assert first.compiled is not None and second.compiled is not None
     assert first.compiled.build.compiled and first.compile_time_s > 0
     assert not second.compiled.build.compiled and second.compile_time_s == 0.0
@@ -144,7 +144,7 @@ def test_without_a_compiler_auto_falls_back_to_the_vm(tmp_path, monkeypatch):
     simulator = Simulator(formation)
     assert simulator.backend == "casadi" and "no C compiler" in simulator.fallback
     with pytest.raises(CompilerError):
-        Simulator(formation, "c")
+        Simulator(formation, backend="c")
     result = run(load_scenario("lines_and_arcs"))
     assert result.summary.simulate.backend == "casadi"
     assert result.summary.simulate.compile_time_s == 0.0

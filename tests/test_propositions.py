@@ -38,7 +38,9 @@ def test_proposition1_heading_on_a_circle(v, w, l, psi, d, delta0):
     formation = _pair(l, psi, d)
     leader = [0.0, 0.0, 0.0]
     start = [leader, _at_shape(leader, l, psi, d, -delta0)]
-    trajectory = simulate(formation, SegmentMotion.constant(v, w, 30.0), start, 0.01, 3000)
+    trajectory = simulate(
+        formation, SegmentMotion.constant(v, w, 30.0), start, 0.01, 3000, backend="casadi"
+    )
     delta = wrap_angle_np(trajectory.pose[:, 0, 2] - trajectory.pose[:, 1, 2])
     predicted = lpsi_circle_offset(trajectory.t, delta0, v, w, l, psi, d)
     assert np.abs(wrap_angle_np(delta - predicted)).max() < TOL
@@ -53,7 +55,9 @@ def test_proposition1_equilibrium_from_off_shape_start(v, w, l, psi, d, delta0):
     formation = _pair(l, psi, d)
     leader = [0.0, 0.0, 0.0]
     start = [leader, _at_shape(leader, 1.2 * l, psi - 0.2, d, -delta0 / 2)]
-    trajectory = simulate(formation, SegmentMotion.constant(v, w, 40.0), start, 0.01, 4000)
+    trajectory = simulate(
+        formation, SegmentMotion.constant(v, w, 40.0), start, 0.01, 4000, backend="casadi"
+    )
     delta = wrap_angle_np(trajectory.pose[-1, 0, 2] - trajectory.pose[-1, 1, 2])
     assert abs(wrap_angle_np(delta - lpsi_circle_equilibrium(v, w, l, psi, d))) < TOL
 
@@ -69,7 +73,9 @@ def test_printed_proposition1_is_not_where_the_follower_settles():
     v, w, l, psi, d, delta0 = CIRCLES[0]
     formation = _pair(l, psi, d)
     start = [[0, 0, 0], _at_shape([0, 0, 0], l, psi, d, -delta0)]
-    trajectory = simulate(formation, SegmentMotion.constant(v, w, 30.0), start, 0.01, 3000)
+    trajectory = simulate(
+        formation, SegmentMotion.constant(v, w, 30.0), start, 0.01, 3000, backend="casadi"
+    )
     delta = wrap_angle_np(trajectory.pose[-1, 0, 2] - trajectory.pose[-1, 1, 2])
     assert abs(wrap_angle_np(delta - _printed_equilibrium(v, w, l, psi, d))) > 0.1
 
@@ -83,7 +89,9 @@ def test_the_other_root_is_an_unstable_equilibrium():
     formation = _pair(l, psi, d)
     for push in (0.0, 1e-3):
         start = [[0, 0, 0], _at_shape([0, 0, 0], l, psi, d, -(unstable + push))]
-        trajectory = simulate(formation, SegmentMotion.constant(v, w, 1.0), start, 0.01, 100)
+        trajectory = simulate(
+            formation, SegmentMotion.constant(v, w, 1.0), start, 0.01, 100, backend="casadi"
+        )
         delta = wrap_angle_np(trajectory.pose[-1, 0, 2] - trajectory.pose[-1, 1, 2])
         drift = abs(wrap_angle_np(delta - unstable))
         if push == 0.0:
@@ -104,7 +112,9 @@ def test_corollary2_heading_on_a_line(v, l, psi, d, theta_leader, theta0):
     formation = _pair(l, psi, d)
     leader = [1.0, -2.0, theta_leader]
     start = [leader, _at_shape(leader, l, psi, d, theta0)]
-    trajectory = simulate(formation, SegmentMotion.constant(v, 0.0, 10.0), start, 0.01, 1000)
+    trajectory = simulate(
+        formation, SegmentMotion.constant(v, 0.0, 10.0), start, 0.01, 1000, backend="casadi"
+    )
     predicted = line_heading(trajectory.t, theta_leader, theta0, v, d)
     assert np.abs(wrap_angle_np(trajectory.pose[:, 1, 2] - predicted)).max() < TOL
 
@@ -141,7 +151,12 @@ def test_proposition3_ll_behind_parallel_leaders(v, l, d, theta0, theta3):
         d,
     )
     trajectory = simulate(
-        formation, SegmentMotion.constant(v, 0.0, 8.0), [leader, second, third], 0.01, 800
+        formation,
+        SegmentMotion.constant(v, 0.0, 8.0),
+        [leader, second, third],
+        0.01,
+        800,
+        backend="casadi",
     )
     predicted = line_heading(trajectory.t, theta0, theta3, v, d)
     assert np.abs(wrap_angle_np(trajectory.pose[:, 2, 2] - predicted)).max() < TOL
@@ -159,7 +174,7 @@ def test_shape_errors_decay_at_the_gain_rates(gains):
     formation = _pair(l, psi, d, gains)
     start = [[0, 0, 0], _at_shape([0, 0, 0], 1.3, 2.7, d, 0.2)]
     motion = SegmentMotion(((2.0, 1.0, 0.0), (2.0, 0.8, 0.4), (2.0, 1.2, -0.3)))
-    trajectory = simulate(formation, motion, start, 0.005, 1200)
+    trajectory = simulate(formation, motion, start, 0.005, 1200, backend="casadi")
     error = shape_errors(formation, trajectory)
     np.testing.assert_allclose(error[:, 0, 0], 0.3 * np.exp(-gains[0] * trajectory.t), atol=1e-8)
     np.testing.assert_allclose(error[:, 0, 1], 0.3 * np.exp(-gains[1] * trajectory.t), atol=1e-8)

@@ -9,6 +9,7 @@ from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion,
 from formation.control.modes import Mode
 from formation.control.safety import Safety
 from formation.control.sensing import Sensing
+from formation.control.settings import LoopSettings
 from formation.control.shape import lpsi_shape_np, shape_errors
 from formation.control.shape_change import ShapeChange, desired_schedule
 from formation.scenarios.events import saturated_time, switches
@@ -49,7 +50,9 @@ SLANTED_START = [[0.0, 0.0, 0.0], [-0.87, 0.75, 0.2]]
 
 def test_a_follower_holds_while_its_leader_stops_and_reverses():
     safety = Safety(stop_speed=0.02, dwell=0.5)
-    trajectory = Simulator(SLANTED, safety=safety).run(STOP_AND_REVERSE, SLANTED_START, 0.01, 1700)
+    trajectory = Simulator(SLANTED, LoopSettings(safety=safety)).run(
+        STOP_AND_REVERSE, SLANTED_START, 0.01, 1700
+    )
     events = [(s.t, s.from_, s.to) for s in switches(trajectory)]
     assert events == [
         (pytest.approx(4.49), "l-psi", "hold"),
@@ -72,7 +75,9 @@ def test_a_follower_holds_while_its_leader_stops_and_reverses():
 
 def test_a_short_dip_is_ridden_out():
     dip = SegmentMotion(((3.0, 0.5, 0.0), (0.3, 0.0, 0.0), (3.0, 0.5, 0.0)))
-    trajectory = Simulator(SLANTED, safety=Safety()).run(dip, SLANTED_START, 0.01, 630)
+    trajectory = Simulator(SLANTED, LoopSettings(safety=Safety())).run(
+        dip, SLANTED_START, 0.01, 630
+    )
     assert not np.any(trajectory.mode == HOLD)
 
 
@@ -97,7 +102,9 @@ def _spread_run(safety: Safety | None):
     desired = desired_schedule(SPREAD, changes, dt, steps)
     start = [[0.0, 0.0, 0.0], [-0.2, 1.0, 0.0], [-0.8, 0.5, 0.0]]
     motion = SegmentMotion.constant(0.5, 0.0, dt * steps)
-    trajectory = Simulator(SPREAD, safety=safety).run(motion, start, dt, steps, desired)
+    trajectory = Simulator(SPREAD, LoopSettings(safety=safety)).run(
+        motion, start, dt, steps, desired
+    )
     return trajectory, desired
 
 
@@ -123,7 +130,7 @@ def _delayed_heading(delay_s: float) -> np.ndarray:
     formation = _behind(1.0)
     start = np.array(_start_behind(1.1))
     start[1, 2] = 0.05
-    simulator = Simulator(formation, sensing=Sensing(delay=round(delay_s / dt)))
+    simulator = Simulator(formation, LoopSettings(sensing=Sensing(delay=round(delay_s / dt))))
     trajectory = simulator.run(SegmentMotion.constant(0.5, 0.0, 40.0), start, dt, 4000)
     return np.abs(trajectory.pose[:, 1, 2])
 
@@ -142,7 +149,7 @@ def test_sampled_sensing_converges_to_the_exact_loop_at_first_order():
     exact = Simulator(SLANTED).run(motion, SLANTED_START, 0.0005, 8000).pose[-1]
     errors = []
     for dt in (0.02, 0.01, 0.005):
-        sampled = Simulator(SLANTED, sensing=Sensing()).run(
+        sampled = Simulator(SLANTED, LoopSettings(sensing=Sensing())).run(
             motion, SLANTED_START, dt, round(4.0 / dt)
         )
         errors.append(np.abs(sampled.pose[-1] - exact).max())
@@ -154,14 +161,14 @@ NOISY = Sensing(0.01, 0.01, 0.02, 0.02, delay=3, seed=7)
 
 
 def test_same_seed_same_rollout_bit_for_bit():
-    simulator = Simulator(SLANTED, sensing=NOISY)
+    simulator = Simulator(SLANTED, LoopSettings(sensing=NOISY))
     motion = SegmentMotion.constant(0.5, 0.1, 5.0)
     one = simulator.run(motion, SLANTED_START, 0.01, 500)
-    two = Simulator(SLANTED, sensing=NOISY).run(motion, SLANTED_START, 0.01, 500)
+    two = Simulator(SLANTED, LoopSettings(sensing=NOISY)).run(motion, SLANTED_START, 0.01, 500)
     assert np.array_equal(one.pose, two.pose)
     assert np.array_equal(one.control, two.control)
     other = Sensing(0.01, 0.01, 0.02, 0.02, delay=3, seed=8)
-    three = Simulator(SLANTED, sensing=other).run(motion, SLANTED_START, 0.01, 500)
+    three = Simulator(SLANTED, LoopSettings(sensing=other)).run(motion, SLANTED_START, 0.01, 500)
     assert not np.array_equal(one.pose, three.pose)
 
 
@@ -188,7 +195,7 @@ TRIO_MOTION = SegmentMotion(((5.0, 0.5, 0.0), (2.0, 0.0, 0.0), (5.0, 0.5, 0.2)))
 )
 def test_sampled_c_equals_vm(sensing):
     runs = [
-        Simulator(TRIO, backend, safety=Safety(), sensing=sensing).run(
+        Simulator(TRIO, LoopSettings(safety=Safety(), sensing=sensing), backend=backend).run(
             TRIO_MOTION, TRIO_START, 0.01, 1200
         )
         for backend in ("c", "casadi")
@@ -202,7 +209,9 @@ def test_estimated_velocity_is_exact_on_a_line():
     sensing = Sensing(estimate_velocity=True, window=10)
     formation = _behind(1.0)
     motion = SegmentMotion.constant(0.5, 0.0, 10.0)
-    trajectory = Simulator(formation, sensing=sensing).run(motion, _start_behind(1.2), 0.01, 1000)
+    trajectory = Simulator(formation, LoopSettings(sensing=sensing)).run(
+        motion, _start_behind(1.2), 0.01, 1000
+    )
     error = shape_errors(formation, trajectory)
     assert np.abs(error[-1]).max() < 1e-6
 
@@ -212,7 +221,9 @@ def test_called_laws_equal_inlined_laws():
     runs = {}
     for inline in (True, False):
         for backend in ("c", "casadi"):
-            simulator = Simulator(TRIO, backend, safety=Safety(), inline=inline)
+            simulator = Simulator(
+                TRIO, LoopSettings(safety=Safety()), backend=backend, inline=inline
+            )
             runs[inline, backend] = simulator.run(TRIO_MOTION, TRIO_START, 0.01, 1200)
     assert np.array_equal(runs[False, "c"].pose, runs[False, "casadi"].pose)
     assert np.abs(runs[True, "c"].pose - runs[False, "c"].pose).max() <= 1e-12

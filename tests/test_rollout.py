@@ -100,7 +100,7 @@ def test_desired_shapes_can_change_in_time():
     wanted = np.tile(ClosedLoop(DIAMOND).desired(), (steps, 1, 1))
     wanted[400:, 0, 0] = 1.5
     trajectory = simulate(
-        DIAMOND, SegmentMotion.constant(1.0, 0.0, 8.0), START, 0.01, steps, wanted
+        DIAMOND, SegmentMotion.constant(1.0, 0.0, 8.0), START, 0.01, steps, desired=wanted
     )
     error = shape_errors(DIAMOND, trajectory, np.concatenate([wanted, wanted[-1:]]))
     after = trajectory.t >= 4.0
@@ -122,13 +122,13 @@ def test_one_compiled_rollout_serves_other_numbers():
         ),
         d=0.2,
     )
-    first = Simulator(DIAMOND, "c")
-    second = Simulator(other, "c")
+    first = Simulator(DIAMOND, backend="c")
+    second = Simulator(other, backend="c")
     assert first.compiled is not None and second.compiled is not None
     assert second.compiled.build.path == first.compiled.build.path
     assert not second.compiled.build.compiled and second.compile_time_s == 0.0
     assert not np.array_equal(ClosedLoop(other).params(), ClosedLoop(DIAMOND).params())
     c = second.run(MOTION, START, 0.01, 300)
-    vm = Simulator(other, "casadi").run(MOTION, START, 0.01, 300)
+    vm = Simulator(other, backend="casadi").run(MOTION, START, 0.01, 300)
     np.testing.assert_allclose(c.pose, vm.pose, rtol=0, atol=1e-12)
     np.testing.assert_allclose(c.control, vm.control, rtol=0, atol=1e-11)

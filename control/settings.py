@@ -1,0 +1,29 @@
+"""What the followers run beside their laws, as one frozen object handed to the closed loop,
+the simulator and the phased rollouts."""
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+from formation.control.obstacles import Disc
+from formation.control.safety import Safety
+from formation.control.sensing import Sensing
+from formation.control.switching import Switching
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """The ``obstacles`` (discs) the followers switch around under ``switching`` (None: they do
+    not switch), the ``safety`` guards (None: off) and the ``sensing`` model (None: exact,
+    continuous measurements)."""
+
+    obstacles: tuple[Disc, ...] = ()
+    switching: Switching | None = None
+    safety: Safety | None = None
+    sensing: Sensing | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+
+    def with_obstacles(self, more: Sequence[Disc]) -> "LoopSettings":
+        """The same settings among ``more`` obstacles too (a removed robot's disc, say)."""
+        return replace(self, obstacles=(*self.obstacles, *more))
