@@ -1,6 +1,7 @@
 """Embeddable C of the two laws, for running them on a robot: ``formation_laws.c`` and ``.h``
 in CasADi's generated-code API, an example ``main.c``, a ``Makefile`` and a ``README.md``."""
 
+import re
 import tempfile
 from pathlib import Path
 from typing import Literal
@@ -56,7 +57,7 @@ int main(void) {
 
 MAKEFILE = """\
 CC ?= cc
-CFLAGS ?= -std=c99 -Wall -O2
+CFLAGS ?= -std=c99 -Wall -Wextra -Wpedantic -O2
 
 example: main.c formation_laws.c formation_laws.h
 \t$(CC) $(CFLAGS) -o $@ main.c formation_laws.c -lm
@@ -130,6 +131,25 @@ The l–ψ law has no singularity for `l > 0`.
 """
 
 
+_DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) \w+\((.*)\) ?\{$")
+_WORKSPACE = ("iw", "w", "mem")
+
+
+def _mark_unused(source: str) -> str:
+    """CasADi's functions take work arrays and a memory index that the laws never use;
+    ``(void)`` them so the code builds under ``-Wextra -Werror``."""
+    lines = []
+    for line in source.splitlines():
+        lines.append(line)
+        found = _DEFINITION.match(line)
+        if found is not None:
+            names = [p.split()[-1].lstrip("*") for p in found.group(1).split(",")]
+            used = [n for n in names if n in _WORKSPACE]
+            if used:
+                lines.append("  " + " ".join(f"(void){n};" for n in used))
+    return "\n".join(lines) + "\n"
+
+
 def generate_laws(folder: Path, real: Real = "double") -> list[Path]:
     """Write the embeddable files into ``folder``; returns their paths."""
     options = {"with_header": True, "casadi_real": real, "prefix": "formation_laws_"}
@@ -141,7 +161,7 @@ def generate_laws(folder: Path, real: Real = "double") -> list[Path]:
     with tempfile.TemporaryDirectory() as scratch:
         generator.generate(scratch + "/")
         for name in ("formation_laws.c", "formation_laws.h"):
-            (folder / name).write_text((Path(scratch) / name).read_text())
+            (folder / name).write_text(_mark_unused((Path(scratch) / name).read_text()))
     (folder / "main.c").write_text(MAIN_C)
     (folder / "Makefile").write_text(MAKEFILE)
     (folder / "README.md").write_text(README.format(real=real, eps=SINGULAR_SIN_GAP))

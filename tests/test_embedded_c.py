@@ -14,6 +14,8 @@ from formation.scenarios.cli import main
 
 CC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(CC is None, reason="needs gcc")
+STRICT = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
+"""How embedded engineers build: every warning an error."""
 
 DRIVER = r"""
 #include <stdio.h>
@@ -53,9 +55,7 @@ def _build(tmp_path, real_flag):
     subprocess.run(
         [
             CC,
-            "-std=c99",
-            "-Wall",
-            "-Werror",
+            *STRICT,
             "-O2",
             "-o",
             str(exe),
@@ -142,7 +142,7 @@ def test_example_builds_and_runs_with_its_makefile(tmp_path):
         pytest.skip("needs make")
     out, _ = _build(tmp_path, real_flag=False)
     subprocess.run(
-        ["make", "CFLAGS=-std=c99 -Wall -Werror -O2"], cwd=out, check=True, capture_output=True
+        ["make", f"CFLAGS={' '.join(STRICT)} -O2"], cwd=out, check=True, capture_output=True
     )
     done = subprocess.run([str(out / "example")], capture_output=True, text=True, check=True)
     assert done.stdout.startswith("l-psi: v = ")
