@@ -68,28 +68,29 @@ def mutate(data: dict, path: tuple, value: object, delete: bool) -> None:
         target[path[-1]] = value
 
 
+def toml_value(v: object) -> str:
+    """One TOML value (nan and inf included)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(k)} = {toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(v)
+
+
 def toml_dump(data: object, prefix: str = "") -> str:
     """A small TOML writer for the mutated data (tomllib reads, nothing writes)."""
-
-    def scalar(v: object) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            if math.isinf(v):
-                return "inf" if v > 0 else "-inf"
-            return repr(v)
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(scalar(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{json.dumps(k)} = {scalar(x)}" for k, x in v.items()) + "}"
-        raise TypeError(v)
-
     assert isinstance(data, dict)
     lines, tables = [], []
     for k, v in data.items():
@@ -98,14 +99,10 @@ def toml_dump(data: object, prefix: str = "") -> str:
         elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
             tables.append((k, v, True))
         else:
-            lines.append(f"{json.dumps(k)} = {scalar(v)}")
+            lines.append(f"{json.dumps(k)} = {toml_value(v)}")
     for k, v, many in tables:
         name = f"{prefix}{json.dumps(k)}"
-        if many:
-            for item in v:
-                lines.append(f"[[{name}]]")
-                lines.append(toml_dump(item, name + "."))
-        else:
-            lines.append(f"[{name}]")
-            lines.append(toml_dump(v, name + "."))
+        for item in v if many else [v]:
+            lines.append(f"[[{name}]]" if many else f"[{name}]")
+            lines.append(toml_dump(item, name + "."))
     return "\n".join(lines)
