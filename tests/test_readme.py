@@ -9,18 +9,22 @@ import matplotlib
 import numpy as np
 from formation.scenarios import loads_scenario
 
-README = (Path(__file__).parent.parent / "README.md").read_text()
+ROOT = Path(__file__).parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
-def _blocks(language: str) -> list[str]:
-    return re.findall(rf"```{language}\n(.*?)```", README, flags=re.S)
+def _blocks(language: str, pages: list[Path] = PAGES) -> list[str]:
+    found = []
+    for page in pages:
+        found += re.findall(rf"```{language}\n(.*?)```", page.read_text(), flags=re.S)
+    return found
 
 
 def test_python_examples_run(tmp_path, monkeypatch):
     matplotlib.use("Agg")
     monkeypatch.chdir(tmp_path)
     blocks = _blocks("python")
-    assert len(blocks) >= 3
+    assert len(blocks) >= 4
     namespaces = []
     for block in blocks:  # each block on its own, as a reader pastes it
         namespace: dict[str, object] = {}
@@ -34,14 +38,21 @@ def test_python_examples_run(tmp_path, monkeypatch):
 
 
 def test_toml_examples_are_valid():
-    # The first block is a whole scenario; the others are tables to add to one.
-    whole, *tables = _blocks("toml")
-    scenario = loads_scenario(whole, "README.md")
+    # The scenario format's block is a whole scenario; every other block is a table to add.
+    (whole,) = _blocks("toml", [ROOT / "docs" / "scenarios.md"])
+    scenario = loads_scenario(whole, "docs/scenarios.md")
     assert scenario.formation.names == ("R1", "R2")
+    tables = [b for b in _blocks("toml") if b != whole]
     assert len(tables) >= 3
     for table in tables:
-        extended = loads_scenario(whole + "\n" + table, "README.md")
+        extended = loads_scenario(whole + "\n" + table, "docs")
         assert extended.formation == scenario.formation
+
+
+def test_every_page_is_linked_from_the_readme():
+    readme = (ROOT / "README.md").read_text()
+    for page in PAGES[1:]:
+        assert f"(docs/{page.name})" in readme, page.name
 
 
 def test_formation_is_the_only_import_root(tmp_path):
