@@ -7,9 +7,9 @@ from importlib import resources
 
 from formation.scenarios import builtin_names
 
-SMALL_SCENARIO = """\
-name = "small"
-duration = 2.0
+USER_SCENARIO = """\
+name = "user"
+duration = 4.0
 dt = 0.02
 
 [robot]
@@ -32,7 +32,29 @@ law = "l-psi"
 leader = "A"
 l = 1.0
 psi = 2.5
+
+[[followers]]
+name = "C"
+law = "l-psi"
+leader = "A"
+l = 1.0
+psi = -2.5
+gains = [1.0, 3.0]
+
+[[followers]]
+name = "D"
+law = "l-l"
+leaders = ["B", "C"]
+l = [1.0, 1.0]
+start = [-1.8, 0.0, 0.0]
 """
+
+"""A user's scenario: a leader, two l–ψ followers and an l–l one, among a disc."""
+
+_SMALL = USER_SCENARIO.split('\n[[followers]]\nname = "C"')[0] + "\n"
+SMALL_SCENARIO = _SMALL.replace('name = "user"', 'name = "small"').replace(
+    "duration = 4.0", "duration = 2.0"
+)
 """A leader and one follower for two seconds: the quickest whole run."""
 
 

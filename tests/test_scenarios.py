@@ -8,50 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fixtures import USER_SCENARIO
 from formation.scenarios import builtin_names, load_scenario, loads_scenario
 from formation.scenarios.cli import main
 
-GOOD = """\
-name = "user"
-duration = 4.0
-dt = 0.02
-
-[robot]
-d = 0.1
-radius = 0.15
-
-[leader]
-name = "A"
-start = [0.0, 0.0, 0.0]
-v = 1.0
-w = 0.1
-
-[[obstacles]]
-center = [3.0, 3.0]
-radius = 0.4
-
-[[followers]]
-name = "B"
-law = "l-psi"
-leader = "A"
-l = 1.0
-psi = 2.5
-
-[[followers]]
-name = "C"
-law = "l-psi"
-leader = "A"
-l = 1.0
-psi = -2.5
-gains = [1.0, 3.0]
-
-[[followers]]
-name = "D"
-law = "l-l"
-leaders = ["B", "C"]
-l = [1.0, 1.0]
-start = [-1.8, 0.0, 0.0]
-"""
+GOOD = USER_SCENARIO
 
 
 def _edit(old: str, new: str) -> str:
