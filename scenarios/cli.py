@@ -67,6 +67,9 @@ def _parser() -> argparse.ArgumentParser:
     run_p.add_argument(
         "--animate", action="store_true", help="also write an animation (GIF, or MP4 with ffmpeg)"
     )
+    run_p.add_argument(
+        "--mcap", action="store_true", help="also write run.mcap, which opens in Foxglove"
+    )
     run_p.add_argument("--json", action="store_true", help="print the summary as JSON")
     run_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
     plan_p = commands.add_parser("plan", help="plan a scenario's leader and write the plan alone")
@@ -218,6 +221,11 @@ def _run(args: argparse.Namespace) -> int:
 
             _progress("drawing figures")
             write_figures(run_result, folder)
+        if args.mcap:
+            from formation.scenarios.foxglove import write_mcap
+
+            _progress("writing run.mcap")
+            write_mcap(run_result, folder / "run.mcap")
         if args.animate:
             from formation.scenarios.animation import animate
 
