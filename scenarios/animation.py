@@ -1,21 +1,80 @@
-"""An animation of a run: robots moving with their recent trails, coloured by their active law
-outline. A GIF (an MP4 where ffmpeg exists), rendered headless with a progress bar."""
+"""An animation of a run: the robots to scale (disc, heading, the law they run as the disc's
+rim), the formation graph's edges, recent trails and a clock. A GIF (an MP4 where ffmpeg
+exists), rendered headless by updating the artists of one figure, with a progress bar.
 
+Frames are at most FPS per second of simulated time and play in real time; GIF frames are
+drawn by blitting the moving artists over a static background and kept as 8-bit palette
+images, a quarter of the memory of RGBA."""
+
+import math
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from formation.control.modes import Mode
-from formation.scenarios.figures import LAW_COLOURS, body_outline, draw_obstacles, robot_colours
+from formation.scenarios.drawing import (
+    LAW_COLOURS,
+    draw_obstacles,
+    graph_edges,
+    heading_mark,
+    robot_colours,
+)
 from formation.scenarios.pipeline import RunResult
 from matplotlib import animation
 from matplotlib.artist import Artist
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Polygon
+from matplotlib.patches import Circle, Patch, Polygon
+from PIL import Image
 
 FPS = 12
-MAX_FRAMES = 240
+MAX_FRAMES = 600
 TRAIL_S = 3.0
+DPI = 80
+
+
+def _write_gif(
+    fig: Figure,
+    artists: list[Artist],
+    draw: Callable[[int], object],
+    frames: np.ndarray,
+    frame_ms: int,
+    path: Path,
+    progress: Callable[[int, int], None] | None,
+) -> None:
+    """Render the static figure once, then per frame only the moving ``artists`` over it
+    (blitting), each frame kept as an 8-bit palette image on the first frame's palette."""
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(DPI)
+    for artist in artists:
+        artist.set_animated(True)
+    canvas.draw()
+    fig.set_layout_engine("none")  # settled: not solved again for every frame
+    background = canvas.copy_from_bbox(fig.bbox)
+    images: list[Image.Image] = []
+    for i, k in enumerate(frames):
+        canvas.restore_region(background)
+        draw(int(k))
+        for artist in artists:
+            fig.draw_artist(artist)
+        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
+        if images:
+            images.append(rgb.quantize(palette=images[0], dither=Image.Dither.NONE))
+        else:
+            images.append(rgb.quantize(colors=96, method=Image.Quantize.MEDIANCUT))
+        if progress is not None:
+            progress(i, len(frames))
+    first, *rest = images
+    first.save(path, save_all=True, append_images=rest, duration=frame_ms, loop=0)
+
+
+def frame_samples(t: np.ndarray) -> np.ndarray:
+    """The samples shown: at most FPS a simulated second, and MAX_FRAMES in all."""
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    stride = max(1, math.ceil(1.0 / (FPS * dt) - 1e-9), -(-len(t) // MAX_FRAMES))
+    samples: np.ndarray = np.arange(0, len(t), stride)
+    return samples
 
 
 def animate(
@@ -23,46 +82,58 @@ def animate(
 ) -> Path:
     """Write ``animation.mp4`` (with ffmpeg) or ``animation.gif`` into ``folder``."""
     scenario, trajectory = result.scenario, result.trajectory
-    t, pose = trajectory.t, trajectory.pose
-    frames = np.unique(
-        np.linspace(0, len(t) - 1, min(MAX_FRAMES, int(t[-1] * FPS) + 1)).round().astype(int)
-    )
-    fig = Figure(figsize=(8, 5), layout="constrained")
-    ax = fig.subplots()
+    t, pose, radius = trajectory.t, trajectory.pose, scenario.robot.radius
     xy = pose[..., :2].reshape(-1, 2)
-    pad = 4 * scenario.robot.radius
-    ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
-    ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
+    pad = 4 * radius
+    low, high = np.nanmin(xy, axis=0) - pad, np.nanmax(xy, axis=0) + pad
+    height = float(np.clip(7.5 * (high[1] - low[1]) / (high[0] - low[0]), 2.0, 6.0))
+    fig = Figure(figsize=(9, height + 0.9), layout="constrained")
+    ax = fig.subplots()
+    ax.set_xlim(low[0], high[0])
+    ax.set_ylim(low[1], high[1])
     ax.set_aspect("equal")
-    ax.grid(alpha=0.3)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     draw_obstacles(ax, scenario)
     colours = robot_colours(len(trajectory.names))
-    trails = [ax.plot([], [], color=c, lw=1.2)[0] for c in colours]
-    bodies = [
-        Polygon(body_outline(pose[0, r], scenario.robot.radius), fc=c, ec="k", lw=1.5)
-        for r, c in enumerate(colours)
+    trails = [ax.plot([], [], color=c, lw=1.0, alpha=0.7)[0] for c in colours]
+    edges = LineCollection([], colors="0.35", linewidths=0.8, linestyles="dashed", zorder=3)
+    ax.add_collection(edges)
+    discs = [Circle((0, 0), radius, fc=c, ec="k", lw=2.2, zorder=4) for c in colours]
+    marks = [Polygon(np.zeros((3, 2)), closed=True, fc="white", lw=0, zorder=5) for _ in colours]
+    for patch in (*discs, *marks):
+        ax.add_patch(patch)
+    clock = ax.text(0.01, 0.97, "", transform=ax.transAxes, va="top", fontsize=10, zorder=6)
+    laws = {Mode(int(m)).label for m in np.unique(trajectory.mode)}
+    handles = [
+        Patch(fc="white", ec=LAW_COLOURS[k], lw=2.2, label=k) for k in LAW_COLOURS if k in laws
     ]
-    for body in bodies:
-        ax.add_patch(body)
-    title = ax.set_title("")
-    trail_samples = max(1, int(TRAIL_S / max(t[1] - t[0], 1e-9)))
+    fig.legend(handles=handles, loc="outside right upper", title="rim: law", fontsize=8)
+    ax.set_title(f"{scenario.name}")
+    trail_samples = max(1, int(TRAIL_S / max(float(t[1] - t[0]) if len(t) > 1 else 1.0, 1e-9)))
 
     def draw(k: int) -> list[Artist]:
         start = max(0, k - trail_samples)
-        for r, (trail, body) in enumerate(zip(trails, bodies, strict=True)):
+        for r, (trail, disc, mark) in enumerate(zip(trails, discs, marks, strict=True)):
             trail.set_data(pose[start : k + 1, r, 0], pose[start : k + 1, r, 1])
-            body.set_xy(body_outline(pose[k, r], scenario.robot.radius))
-            body.set_edgecolor(LAW_COLOURS[Mode(trajectory.mode[k, r]).label])
-        title.set_text(f"{scenario.name}   t = {t[k]:5.1f} s   (outline: active law)")
-        return [*trails, *bodies, title]
+            disc.set_center(pose[k, r, :2])
+            disc.set_edgecolor(LAW_COLOURS[Mode(int(trajectory.mode[k, r])).label])
+            mark.set_xy(heading_mark(pose[k, r], radius))
+        edges.set_segments([pose[k, [a, b], :2] for a, b in graph_edges(result, k)])
+        clock.set_text(f"t = {t[k]:5.1f} s")
+        return [*trails, *discs, *marks, edges, clock]
 
-    movie = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
-    writer: animation.AbstractMovieWriter
+    frames = frame_samples(t)
     if animation.writers.is_available("ffmpeg"):
-        path, writer = folder / "animation.mp4", animation.FFMpegWriter(fps=FPS)
-    else:
-        path, writer = folder / "animation.gif", animation.PillowWriter(fps=FPS)
-    movie.save(str(path), writer=writer, dpi=90, progress_callback=progress)
+        path = folder / "animation.mp4"
+        movie = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
+        FigureCanvasAgg(fig)
+        movie.save(
+            str(path), writer=animation.FFMpegWriter(fps=FPS), dpi=DPI, progress_callback=progress
+        )
+        return path
+    path = folder / "animation.gif"
+    frame_ms = round(1000 * float(t[frames[1]] - t[frames[0]])) if len(frames) > 1 else 100
+    moving: list[Artist] = [*trails, *discs, *marks, edges, clock]
+    _write_gif(fig, moving, draw, frames, frame_ms, path, progress)
     return path

@@ -1,164 +1,138 @@
-"""Figures of a run: the paths with robot snapshots (as the paper's Figs. 4 and 6–8) and the
-shape errors and headings against time. Files are rendered on ``Figure`` objects, headless and
-without touching pyplot's backend; ``draw_paths`` also draws on a notebook's own axes."""
+"""The figures of a run in space: the paths with the formation drawn to scale at common instants
+(as the paper's Figs. 4 and 6–8), and the graph of each phase. Files are rendered on ``Figure``
+objects, headless and without touching pyplot's backend; ``draw_paths`` also draws on a
+notebook's own axes. The figures against time are in :mod:`formation.scenarios.timelines`."""
 
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 from formation.control.formation import Formation
-from formation.control.modes import Mode
+from formation.scenarios.drawing import (
+    LAW_COLOURS,
+    draw_obstacles,
+    draw_robot,
+    graph_edges,
+    robot_colours,
+)
 from formation.scenarios.pipeline import RunResult
-from formation.scenarios.scenario import Scenario
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Patch, Polygon
+from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
-SNAPSHOTS = 6
-LEADER_COLOUR = "#111111"
+SNAPSHOTS = 5
+LONG_SCENE = 5.0
+"""A scene wider than this many times its height is drawn as panels stacked along x."""
+MAX_PANELS = 4
+EDGE_STYLE = {"color": "0.35", "lw": 0.8, "ls": (0, (3, 2))}
 
 
-def body_outline(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
-    """An arrow-shaped outline of a robot at ``pose``, pointing along its heading."""
-    outline = radius * np.array([[1.4, 0.0], [-0.9, 0.85], [-0.5, 0.0], [-0.9, -0.85]])
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    body: NDArray[np.float64] = outline @ np.array([[c, s], [-s, c]]) + pose[:2]
-    return body
+def snapshot_samples(t: NDArray[np.float64], count: int = SNAPSHOTS) -> NDArray[np.int64]:
+    """Common instants for the snapshots: evenly spaced from the first sample to the last."""
+    samples: NDArray[np.int64] = np.unique(np.linspace(0, len(t) - 1, count).round().astype(int))
+    return samples
 
 
-def robot_colours(robots: int) -> list[str]:
-    cycle = matplotlib.colormaps["tab10"]
-    return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i % 10)) for i in range(robots - 1)]
+def _draw_snapshot(ax: Axes, result: RunResult, k: int, colours: list[str]) -> None:
+    trajectory, radius = result.trajectory, result.scenario.robot.radius
+    pose = trajectory.pose[k]
+    for a, b in graph_edges(result, k):
+        ax.plot(*pose[[a, b], :2].T, **EDGE_STYLE, zorder=3)
+    for r in range(len(trajectory.names)):
+        draw_robot(ax, pose[r], radius, colours[r])
+    top = int(np.nanargmax(pose[:, 1]))
+    ax.annotate(
+        f"{trajectory.t[k]:.1f} s",
+        pose[top, :2],
+        textcoords="offset points",
+        xytext=(0, 9),
+        ha="center",
+        fontsize=7,
+        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "0.7", "lw": 0.5},
+        zorder=6,
+    )
 
 
-def draw_obstacles(ax: Axes, scenario: Scenario) -> None:
-    """The scenario's discs and walls, filled, on ``ax``."""
-    for obstacle in scenario.obstacles:
-        ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.55", zorder=1))
-    for wall in scenario.walls:
-        ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))
+def _draw_switches(ax: Axes, result: RunResult) -> None:
+    """A circle where a robot switched law, a diamond where it took a new leader."""
+    trajectory = result.trajectory
+    for switch in result.summary.switches:
+        r = trajectory.names.index(switch.robot)
+        k = min(int(np.searchsorted(trajectory.t, switch.t - 1e-9)), len(trajectory.t) - 1)
+        marker = "D" if switch.leaders is not None else "o"
+        x, y = trajectory.pose[k, r, :2]
+        ax.plot(x, y, marker, ms=5, mfc="white", mec="k", mew=0.9, zorder=6)
 
 
 def draw_paths(ax: Axes, result: RunResult) -> None:
-    """Paths, snapshots at regular times and obstacles on ``ax``."""
-    scenario, trajectory = result.scenario, result.trajectory
-    radius = scenario.robot.radius
-    draw_obstacles(ax, scenario)
+    """Paths, the robots to scale at common instants with the graph's edges between them,
+    the law switches and graph changes, and the obstacles, on ``ax``."""
+    trajectory = result.trajectory
+    draw_obstacles(ax, result.scenario)
     colours = robot_colours(len(trajectory.names))
-    samples = np.linspace(0, len(trajectory.t) - 1, SNAPSHOTS).round().astype(int)
     for r, name in enumerate(trajectory.names):
         xy = trajectory.pose[:, r, :2]
-        width = 2.0 if r == 0 else 1.2
-        ax.plot(xy[:, 0], xy[:, 1], color=colours[r], lw=width, label=name, zorder=2)
-        for k in samples:
-            pose = trajectory.pose[k, r]
-            ax.add_patch(
-                Polygon(
-                    body_outline(pose, radius), closed=True, fc=colours[r], ec="k", lw=0.6, zorder=3
-                )
-            )
-            ax.add_patch(Circle(pose[:2], radius, fill=False, ec=colours[r], lw=0.4, zorder=3))
-    for k in samples:
-        ax.annotate(
-            f"{trajectory.t[k]:.1f} s",
-            (trajectory.pose[k, 0, 0], trajectory.pose[k, 0, 1]),
-            textcoords="offset points",
-            xytext=(0, 10),
-            ha="center",
-            fontsize=7,
-        )
+        ax.plot(xy[:, 0], xy[:, 1], color=colours[r], lw=1.8 if r == 0 else 1.1, label=name)
+    for k in snapshot_samples(trajectory.t):
+        _draw_snapshot(ax, result, int(k), colours)
+    _draw_switches(ax, result)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
 
 
-def paths_figure(result: RunResult, path: Path) -> None:
+def legend_handles(result: RunResult) -> list[Artist]:
+    """The robots' colours, the graph's edges and the switch markers that occur."""
+    names = result.trajectory.names
+    colours = robot_colours(len(names))
+    handles: list[Artist] = [
+        Line2D([], [], color=c, lw=1.8 if r == 0 else 1.1, label=n)
+        for r, (n, c) in enumerate(zip(names, colours, strict=True))
+    ]
+    handles.append(Line2D([], [], **EDGE_STYLE, label="leader → follower"))
+    kinds = {s.leaders is not None for s in result.summary.switches}
+    marker = {"ls": "", "mfc": "white", "mec": "k"}
+    if False in kinds:
+        handles.append(Line2D([], [], marker="o", **marker, label="law switch"))
+    if True in kinds:
+        handles.append(Line2D([], [], marker="D", **marker, label="new leader"))
+    return handles
+
+
+def _bounds(result: RunResult) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     xy = result.trajectory.pose[..., :2].reshape(-1, 2)
-    span = np.nanmax(xy, axis=0) - np.nanmin(xy, axis=0) + 1.0
-    height = float(np.clip(9.0 * span[1] / span[0] + 1.5, 3.5, 8.0))
-    fig = Figure(figsize=(9, height), layout="constrained")
-    ax = fig.subplots()
-    draw_paths(ax, result)
-    ax.set_title(f"{result.scenario.name}: paths and snapshots (leader in black)")
-    fig.savefig(path, dpi=130)
+    pad = 3 * result.scenario.robot.radius
+    return np.nanmin(xy, axis=0) - pad, np.nanmax(xy, axis=0) + pad
 
 
-def shape_figure(result: RunResult, path: Path) -> None:
-    """Shape errors of every follower and every robot's heading against time."""
-    trajectory, error = result.trajectory, result.shape_error
-    fig = Figure(figsize=(8, 8), layout="constrained")
-    axes = fig.subplots(3, 1, sharex=True)
-    colours = robot_colours(len(trajectory.names))
-    for j, follower in enumerate(result.scenario.formation.followers):
-        kind = follower.law.kind
-        labels = ("l", "ψ") if kind == "l-psi" else ("l1", "l2")
-        for axis, column, label in zip(axes[:2], (0, 1), labels, strict=True):
-            axis.plot(
-                trajectory.t,
-                error[:, j, column],
-                color=colours[j + 1],
-                label=f"{follower.name} ({kind}) {label}",
-            )
-    headings = np.unwrap(trajectory.pose[:, :, 2], axis=0)
-    for r, name in enumerate(trajectory.names):
-        axes[2].plot(trajectory.t, headings[:, r], color=colours[r], label=name)
-    axes[0].set_ylabel("first shape error [m]")
-    axes[1].set_ylabel("second shape error [m or rad]")
-    axes[2].set_ylabel("heading θ [rad]")
-    axes[2].set_xlabel("t [s]")
-    for axis in axes:
-        axis.grid(alpha=0.3)
-        if axis.get_legend_handles_labels()[0]:
-            axis.legend(fontsize=7, ncol=2)
-    fig.suptitle(f"{result.scenario.name}: shape errors and headings")
-    fig.savefig(path, dpi=130)
+def panels(result: RunResult) -> list[tuple[float, float]]:
+    """The x ranges drawn: one, or for a long thin scene up to MAX_PANELS overlapping ones."""
+    low, high = _bounds(result)
+    width, height = high - low
+    count = int(min(MAX_PANELS, max(1, np.ceil(width / (LONG_SCENE * height)))))
+    step, overlap = width / count, 3 * result.scenario.robot.radius
+    return [
+        (float(low[0] + i * step - overlap * (i > 0)), float(low[0] + (i + 1) * step))
+        for i in range(count)
+    ]
 
 
-LAW_COLOURS = {
-    "leader": "#111111",
-    "l-psi": "#4c72b0",
-    "l-l": "#55a868",
-    "l-obstacle": "#dd8452",
-    "hold": "#c44e52",
-    "removed": "#bbbbbb",
-}
-
-
-def draw_laws(ax: Axes, result: RunResult) -> None:
-    """A timeline of each robot's active law on ``ax``, with a tick where it changes law or
-    leader (a transition or a re-attachment)."""
-    trajectory = result.trajectory
-    t = trajectory.t
-    for r in range(len(trajectory.names)):
-        mode = trajectory.mode[:, r]
-        starts = np.flatnonzero(np.r_[True, mode[1:] != mode[:-1]])
-        ends = np.r_[starts[1:], len(t) - 1]
-        for a, b in zip(starts, ends, strict=True):
-            law = Mode(mode[a]).label
-            ax.broken_barh([(t[a], t[b] - t[a])], (r - 0.35, 0.7), color=LAW_COLOURS[law])
-    for switch in result.summary.switches:
-        if switch.leaders is not None:
-            r = trajectory.names.index(switch.robot)
-            ax.plot([switch.t, switch.t], [r - 0.45, r + 0.45], color="k", lw=2.0)
-    ax.set_yticks(range(len(trajectory.names)), trajectory.names)
-    ax.invert_yaxis()
-    ax.set_xlabel("t [s]")
-    ax.set_xlim(t[0], t[-1])
-    handles: list[Artist] = [Patch(color=c, label=law) for law, c in LAW_COLOURS.items()]
-    handles.append(Line2D([], [], color="k", lw=2.0, label="law changed"))
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=7)
-
-
-def laws_figure(result: RunResult, path: Path) -> None:
-    fig = Figure(figsize=(8, 1.2 + 0.45 * len(result.trajectory.names)), layout="constrained")
-    ax = fig.subplots()
-    draw_laws(ax, result)
-    ax.set_title(f"{result.scenario.name}: active law of each robot")
+def paths_figure(result: RunResult, path: Path) -> None:
+    low, high = _bounds(result)
+    ranges = panels(result)
+    panel_width = ranges[0][1] - ranges[0][0]
+    axes_height = float(np.clip(8.2 * (high[1] - low[1]) / panel_width, 1.4, 6.5))
+    fig = Figure(figsize=(10, 0.8 + len(ranges) * (axes_height + 0.55)), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(ranges), 1))
+    for ax, (x0, x1) in zip(axes, ranges, strict=True):
+        draw_paths(ax, result)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(low[1], high[1])
+    fig.legend(handles=legend_handles(result), loc="outside right upper", fontsize=8)
+    fig.suptitle(f"{result.scenario.name}: paths, and the formation to scale at common instants")
     fig.savefig(path, dpi=130)
 
 
@@ -220,7 +194,10 @@ def graphs_figure(result: RunResult, path: Path) -> None:
 def write_figures(result: RunResult, folder: Path) -> None:
     """Every figure of a run, as PNG files in ``folder`` (``graphs.png`` for a run whose
     graph changes)."""
+    from formation.scenarios.timelines import laws_figure, motion_figure, shape_figure
+
     paths_figure(result, folder / "paths.png")
+    motion_figure(result, folder / "motion.png")
     shape_figure(result, folder / "shape.png")
     laws_figure(result, folder / "laws.png")
     if len(_graph_spans(result)) > 1:

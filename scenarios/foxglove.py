@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 from formation.control.modes import Mode
-from formation.scenarios.figures import robot_colours
+from formation.scenarios.drawing import robot_colours
 from formation.scenarios.pipeline import RunResult
 from mcap.writer import Writer
 

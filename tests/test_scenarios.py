@@ -359,6 +359,7 @@ def test_default_scenario_from_the_command_line(tmp_path):
     assert sorted(p.name for p in folder.iterdir()) == [
         ".formation-output.json",
         "laws.png",
+        "motion.png",
         "paths.png",
         "plan.npz",
         "shape.png",

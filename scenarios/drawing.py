@@ -1,0 +1,72 @@
+"""What every figure and the animation draw alike: robot colours, law colours, a robot as its
+collision disc with a heading mark, the formation's graph edges, and the obstacles."""
+
+import matplotlib
+import numpy as np
+from formation.control.formation import Formation
+from formation.scenarios.pipeline import RunResult
+from formation.scenarios.scenario import Scenario
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon
+from numpy.typing import NDArray
+
+LEADER_COLOUR = "#111111"
+LAW_COLOURS = {
+    "leader": "#111111",
+    "l-psi": "#4c72b0",
+    "l-l": "#8172b3",
+    "l-obstacle": "#dd8452",
+    "hold": "#c44e52",
+    "removed": "#bbbbbb",
+}
+"""Colours of the laws, none of them a follower's own colour (tab10 after its first five)."""
+
+
+def robot_colours(robots: int) -> list[str]:
+    """The lead robot black, the followers tab10's colours."""
+    cycle = matplotlib.colormaps["tab10"]
+    return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i % 10)) for i in range(robots - 1)]
+
+
+def heading_mark(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
+    """A triangle inside the robot's disc, pointing along its heading ``(3, 2)``."""
+    local = radius * np.array([[0.9, 0.0], [-0.45, 0.5], [-0.45, -0.5]])
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    mark: NDArray[np.float64] = local @ np.array([[c, s], [-s, c]]) + pose[:2]
+    return mark
+
+
+def draw_robot(
+    ax: Axes, pose: NDArray[np.float64], radius: float, colour: str, *, alpha: float = 1.0
+) -> None:
+    """The robot's collision disc and its heading, to scale."""
+    ax.add_patch(Circle(pose[:2], radius, fc=colour, ec="k", lw=0.5, alpha=alpha, zorder=4))
+    ax.add_patch(Polygon(heading_mark(pose, radius), closed=True, fc="white", lw=0, zorder=5))
+
+
+def formation_at(result: RunResult, k: int) -> Formation:
+    """The formation graph in force at sample ``k`` (a phase's, in a phased run)."""
+    for phase in result.phases:
+        if phase.start <= k <= phase.stop:
+            return phase.formation
+    return result.scenario.formation
+
+
+def graph_edges(result: RunResult, k: int) -> list[tuple[int, int]]:
+    """``(leader, follower)`` robot indices of the graph at sample ``k``."""
+    names = result.trajectory.names
+    formation = formation_at(result, k)
+    return [
+        (names.index(leader), names.index(f.name))
+        for f in formation.followers
+        for leader in f.law.leaders
+        if leader in names
+    ]
+
+
+def draw_obstacles(ax: Axes, scenario: Scenario) -> None:
+    """The scenario's discs and walls, filled, on ``ax``."""
+    for obstacle in scenario.obstacles:
+        ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.6", zorder=1))
+    for wall in scenario.walls:
+        ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))

@@ -1,0 +1,197 @@
+"""The figures of a run against time: the robots' commands (``motion.png``), the followers'
+shape errors and headings (``shape.png``) and each robot's law (``laws.png``)."""
+
+from pathlib import Path
+
+import numpy as np
+from formation.control.formation import LLaw
+from formation.control.modes import Mode
+from formation.control.unicycle import wrap_angle_np
+from formation.scenarios.drawing import LAW_COLOURS, formation_at, robot_colours
+from formation.scenarios.pipeline import RunResult
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from numpy.typing import NDArray
+
+REVERSING = -0.01
+"""m/s: below this a robot is reversing (as ``summary.json`` counts it)."""
+SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
+SATURATED_COLOUR = "#c44e52"
+SEGMENT_STYLES = {"l-obstacle": ":", "hold": "-."}
+"""How an error curve is drawn while its follower runs another law than its shape's."""
+
+
+def intervals(mask: NDArray[np.bool_], t: NDArray[np.float64]) -> list[tuple[float, float]]:
+    """The time intervals where ``mask`` (T,) holds."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
+    last = len(t) - 1
+    return [
+        (float(t[a]), float(t[min(b, last)])) for a, b in zip(edges[::2], edges[1::2], strict=True)
+    ]
+
+
+def _shade(axes: list[Axes], spans: list[tuple[float, float]], colour: str) -> None:
+    for ax in axes:
+        for a, b in spans:
+            ax.axvspan(a, b, color=colour, alpha=0.15, lw=0, zorder=0)
+
+
+def motion_figure(result: RunResult, path: Path) -> None:
+    """Every robot's ``v`` and ``ω`` against time, the limits as dashed lines, the intervals
+    where a follower sat at a limit or reversed shaded."""
+    trajectory, formation = result.trajectory, result.scenario.formation
+    t, control = trajectory.t, trajectory.control
+    fig = Figure(figsize=(10, 6), layout="constrained")
+    v_ax, w_ax = fig.subplots(2, 1, sharex=True)
+    colours = robot_colours(len(trajectory.names))
+    for r, name in enumerate(trajectory.names):
+        width = 1.6 if r == 0 else 1.0
+        v_ax.plot(t, control[:, r, 0], color=colours[r], lw=width, label=name)
+        w_ax.plot(t, control[:, r, 1], color=colours[r], lw=width)
+    handles: list[Artist] = []
+    at_limit = np.zeros(len(t), dtype=bool)
+    for ax, limit, k, unit in (
+        (v_ax, formation.v_max, 0, "m/s"),
+        (w_ax, formation.w_max, 1, "rad/s"),
+    ):
+        if limit is not None:
+            for sign in (1, -1):
+                ax.axhline(sign * limit, color="k", lw=0.8, ls="--")
+            at_limit |= (np.abs(control[:, 1:, k]) >= limit * (1 - 1e-9)).any(axis=1)
+            handles.append(
+                Line2D([], [], color="k", lw=0.8, ls="--", label=f"limit ±{limit:g} {unit}")
+            )
+    reversing = (control[:, 1:, 0] < REVERSING).any(axis=1)
+    _shade([v_ax, w_ax], intervals(at_limit, t), SATURATED_COLOUR)
+    _shade([v_ax, w_ax], intervals(reversing, t), "0.4")
+    if at_limit.any():
+        handles.append(Patch(color=SATURATED_COLOUR, alpha=0.3, label="a follower at a limit"))
+    if reversing.any():
+        handles.append(Patch(color="0.4", alpha=0.3, label="a follower reversing"))
+    v_ax.set_ylabel("v [m/s]")
+    w_ax.set_ylabel("ω [rad/s]")
+    w_ax.set_xlabel("t [s]")
+    for ax in (v_ax, w_ax):
+        ax.grid(alpha=0.3)
+        ax.axhline(0.0, color="0.6", lw=0.6)
+    robots = v_ax.get_legend_handles_labels()[0]
+    fig.legend(handles=[*robots, *handles], loc="outside right upper", fontsize=8)
+    fig.suptitle(f"{result.scenario.name}: commanded velocities")
+    fig.savefig(path, dpi=130)
+
+
+def _law_runs(result: RunResult, j: int) -> list[tuple[int, int, bool]]:
+    """``(first, last sample, l–l?)`` of the runs in which follower ``j``'s errors were
+    measured under one law (a phase's law in a phased run)."""
+    name = result.scenario.formation.followers[j].name
+    runs: list[tuple[int, int, bool]] = []
+    spans = [(p.start, p.stop) for p in result.phases] or [(0, len(result.trajectory.t) - 1)]
+    for start, stop in spans:
+        formation = formation_at(result, (start + stop) // 2)
+        law = next((f.law for f in formation.followers if f.name == name), None)
+        if law is None:
+            continue
+        two = isinstance(law, LLaw)
+        if runs and runs[-1][2] == two and runs[-1][1] >= start - 1:
+            runs[-1] = (runs[-1][0], stop, two)
+        else:
+            runs.append((start, stop, two))
+    return runs
+
+
+def shape_figure(result: RunResult, path: Path) -> None:
+    """Distance errors [m], bearing errors [rad] and headings relative to the lead robot
+    [rad, wrapped], each curve labelled by the law its error is measured under; the
+    intervals where a follower steered by an obstacle shaded."""
+    trajectory, error = result.trajectory, result.shape_error
+    t = trajectory.t
+    fig = Figure(figsize=(10, 8), layout="constrained")
+    distance_ax, bearing_ax, heading_ax = fig.subplots(3, 1, sharex=True)
+    colours = robot_colours(len(trajectory.names))
+    for j, follower in enumerate(result.scenario.formation.followers):
+        colour = colours[j + 1]
+        for first, last, two in _law_runs(result, j):
+            rows = np.zeros(len(t), dtype=bool)
+            rows[first : last + 1] = True
+            names = ("l1", "l2") if two else ("l", "ψ")
+            second_ax = distance_ax if two else bearing_ax
+            running = trajectory.mode[:, j + 1]
+            for mode in np.unique(running[rows]):
+                law = Mode(int(mode)).label
+                if law == "removed":
+                    continue
+                where = rows & (running == mode)
+                style = SEGMENT_STYLES.get(law, "-")
+                for ax, column, style_of in ((distance_ax, 0, style), (second_ax, 1, style)):
+                    values = np.where(where, error[:, j, column], np.nan)
+                    dashed = two and column == 1 and style_of == "-"
+                    ax.plot(
+                        t,
+                        values,
+                        color=colour,
+                        ls="--" if dashed else style_of,
+                        label=f"{follower.name} {names[column]} ({law})",
+                    )
+    relative = wrap_angle_np(trajectory.pose[:, 1:, 2] - trajectory.pose[:, :1, 2])
+    for r, name in enumerate(trajectory.names[1:], start=1):
+        heading_ax.plot(t, relative[:, r - 1], color=colours[r], label=name)
+    switched = (trajectory.mode == Mode.L_OBSTACLE).any(axis=1)
+    _shade([distance_ax, bearing_ax, heading_ax], intervals(switched, t), SWITCHED_COLOUR)
+    distance_ax.set_ylabel("distance error [m]")
+    bearing_ax.set_ylabel("bearing error ψ [rad]")
+    heading_ax.set_ylabel("θ − θ_lead [rad]")
+    heading_ax.set_xlabel("t [s]")
+    for ax in (distance_ax, bearing_ax, heading_ax):
+        ax.grid(alpha=0.3)
+        labelled = dict(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
+        if labelled:
+            extra = [Patch(color=SWITCHED_COLOUR, alpha=0.3, label="steering by an obstacle")]
+            ax.legend(
+                handles=[*labelled.values(), *(extra if switched.any() else [])],
+                loc="center left",
+                bbox_to_anchor=(1.01, 0.5),
+                fontsize=7,
+            )
+    fig.suptitle(f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
+    fig.savefig(path, dpi=130)
+
+
+def draw_laws(ax: Axes, result: RunResult) -> None:
+    """A timeline of each robot's active law on ``ax``, with a diamond where a follower takes
+    a new leader (a transition step or a re-attachment after a removal)."""
+    trajectory = result.trajectory
+    t = trajectory.t
+    seen: set[str] = set()
+    for r in range(len(trajectory.names)):
+        mode = trajectory.mode[:, r]
+        starts = np.flatnonzero(np.r_[True, mode[1:] != mode[:-1]])
+        ends = np.r_[starts[1:], len(t) - 1]
+        for a, b in zip(starts, ends, strict=True):
+            law = Mode(int(mode[a])).label
+            seen.add(law)
+            ax.broken_barh([(t[a], t[b] - t[a])], (r - 0.35, 0.7), color=LAW_COLOURS[law])
+    graph_changes = [s for s in result.summary.switches if s.leaders is not None]
+    for switch in graph_changes:
+        r = trajectory.names.index(switch.robot)
+        ax.plot(switch.t, r, "D", ms=6, mfc="white", mec="k", mew=1.0, zorder=3)
+    ax.set_yticks(range(len(trajectory.names)), trajectory.names)
+    ax.invert_yaxis()
+    ax.set_xlabel("t [s]")
+    ax.set_xlim(t[0], t[-1])
+    handles: list[Artist] = [
+        Patch(color=c, label=law) for law, c in LAW_COLOURS.items() if law in seen
+    ]
+    if graph_changes:
+        handles.append(Line2D([], [], ls="", marker="D", mfc="white", mec="k", label="new leader"))
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=len(handles))
+
+
+def laws_figure(result: RunResult, path: Path) -> None:
+    fig = Figure(figsize=(10, 1.5 + 0.45 * len(result.trajectory.names)), layout="constrained")
+    ax = fig.subplots()
+    draw_laws(ax, result)
+    ax.set_title(f"{result.scenario.name}: the law each robot runs")
+    fig.savefig(path, dpi=130)

@@ -1,0 +1,51 @@
+"""What the figures and the animation show, checked on their data rather than their pixels:
+the panels of a long scene, the intervals shaded, the frames of the animation."""
+
+import itertools
+
+import numpy as np
+from formation.scenarios import load_scenario, run
+from formation.scenarios.animation import FPS, animate, frame_samples
+from formation.scenarios.drawing import graph_edges
+from formation.scenarios.figures import panels, snapshot_samples, write_figures
+from formation.scenarios.timelines import intervals
+from PIL import Image
+
+
+def test_intervals_are_the_runs_of_a_mask():
+    t = np.arange(10.0)
+    mask = np.array([0, 1, 1, 0, 0, 1, 0, 0, 1, 1], dtype=bool)
+    assert intervals(mask, t) == [(1.0, 3.0), (5.0, 6.0), (8.0, 9.0)]
+    assert intervals(np.zeros(10, dtype=bool), t) == []
+
+
+def test_a_long_scene_is_cut_into_panels_and_a_compact_one_is_not():
+    corridor = run(load_scenario("corridor"), backend="casadi")
+    cut = panels(corridor)
+    assert 2 <= len(cut) <= 4
+    xs = corridor.trajectory.pose[..., 0]
+    assert cut[0][0] <= np.nanmin(xs) and cut[-1][1] >= np.nanmax(xs)
+    assert all(a[1] > b[0] for a, b in itertools.pairwise(cut))  # they overlap
+    # The graph drawn at each instant is the phase's: single file halfway, a triangle at the end.
+    middle = graph_edges(corridor, len(corridor.trajectory.t) // 2)
+    assert all(len([e for e in middle if e[1] == f]) == 1 for _, f in middle)
+    compact = run(load_scenario("lines_and_arcs"), backend="casadi")
+    assert len(panels(compact)) == 1
+    samples = snapshot_samples(compact.trajectory.t)
+    assert samples[0] == 0 and samples[-1] == len(compact.trajectory.t) - 1
+
+
+def test_the_animation_has_a_frame_per_shown_sample(tmp_path):
+    result = run(load_scenario("lines_and_arcs"), backend="casadi")
+    path = animate(result, tmp_path)
+    frames = frame_samples(result.trajectory.t)
+    assert len(frames) <= FPS * result.trajectory.t[-1] + 1
+    if path.suffix == ".gif":
+        with Image.open(path) as gif:
+            assert gif.n_frames == len(frames)
+            step = result.trajectory.t[frames[1]] - result.trajectory.t[frames[0]]
+            assert gif.info["duration"] == round(1000 * step)  # real time
+            assert step >= 1 / FPS - 1e-9
+    write_figures(result, tmp_path)
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"paths.png", "motion.png", "shape.png", "laws.png"} <= names
