@@ -116,7 +116,7 @@ def animate(
         start = max(0, k - trail_samples)
         for r, (trail, disc, mark) in enumerate(zip(trails, discs, marks, strict=True)):
             trail.set_data(pose[start : k + 1, r, 0], pose[start : k + 1, r, 1])
-            disc.set_center(pose[k, r, :2])
+            disc.set_center((float(pose[k, r, 0]), float(pose[k, r, 1])))
             disc.set_edgecolor(LAW_COLOURS[Mode(int(trajectory.mode[k, r])).label])
             mark.set_xy(heading_mark(pose[k, r], radius))
         edges.set_segments([pose[k, [a, b], :2] for a, b in graph_edges(result, k)])

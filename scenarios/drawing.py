@@ -40,7 +40,8 @@ def draw_robot(
     ax: Axes, pose: NDArray[np.float64], radius: float, colour: str, *, alpha: float = 1.0
 ) -> None:
     """The robot's collision disc and its heading, to scale."""
-    ax.add_patch(Circle(pose[:2], radius, fc=colour, ec="k", lw=0.5, alpha=alpha, zorder=4))
+    centre = (float(pose[0]), float(pose[1]))
+    ax.add_patch(Circle(centre, radius, fc=colour, ec="k", lw=0.5, alpha=alpha, zorder=4))
     ax.add_patch(Polygon(heading_mark(pose, radius), closed=True, fc="white", lw=0, zorder=5))
 
 

@@ -4,6 +4,7 @@ objects, headless and without touching pyplot's backend; ``draw_paths`` also dra
 notebook's own axes. The figures against time are in :mod:`formation.scenarios.timelines`."""
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from formation.control.formation import Formation
@@ -26,7 +27,7 @@ SNAPSHOTS = 5
 LONG_SCENE = 5.0
 """A scene wider than this many times its height is drawn as panels stacked along x."""
 MAX_PANELS = 4
-EDGE_STYLE = {"color": "0.35", "lw": 0.8, "ls": (0, (3, 2))}
+EDGE_STYLE: dict[str, Any] = {"color": "0.35", "lw": 0.8, "ls": (0, (3, 2))}
 
 
 def snapshot_samples(t: NDArray[np.float64], count: int = SNAPSHOTS) -> NDArray[np.int64]:
@@ -94,7 +95,7 @@ def legend_handles(result: RunResult) -> list[Artist]:
     ]
     handles.append(Line2D([], [], **EDGE_STYLE, label="leader → follower"))
     kinds = {s.leaders is not None for s in result.summary.switches}
-    marker = {"ls": "", "mfc": "white", "mec": "k"}
+    marker: dict[str, Any] = {"ls": "", "mfc": "white", "mec": "k"}
     if False in kinds:
         handles.append(Line2D([], [], marker="o", **marker, label="law switch"))
     if True in kinds:

@@ -64,7 +64,7 @@ def motion_figure(result: RunResult, path: Path) -> None:
             handles.append(
                 Line2D([], [], color="k", lw=0.8, ls="--", label=f"limit ±{limit:g} {unit}")
             )
-    reversing = (control[:, 1:, 0] < REVERSING).any(axis=1)
+    reversing = np.asarray((control[:, 1:, 0] < REVERSING).any(axis=1))
     _shade([v_ax, w_ax], intervals(at_limit, t), SATURATED_COLOUR)
     _shade([v_ax, w_ax], intervals(reversing, t), "0.4")
     if at_limit.any():
@@ -138,7 +138,7 @@ def shape_figure(result: RunResult, path: Path) -> None:
     relative = wrap_angle_np(trajectory.pose[:, 1:, 2] - trajectory.pose[:, :1, 2])
     for r, name in enumerate(trajectory.names[1:], start=1):
         heading_ax.plot(t, relative[:, r - 1], color=colours[r], label=name)
-    switched = (trajectory.mode == Mode.L_OBSTACLE).any(axis=1)
+    switched = np.asarray((trajectory.mode == Mode.L_OBSTACLE).any(axis=1))
     _shade([distance_ax, bearing_ax, heading_ax], intervals(switched, t), SWITCHED_COLOUR)
     distance_ax.set_ylabel("distance error [m]")
     bearing_ax.set_ylabel("bearing error ψ [rad]")
