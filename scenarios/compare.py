@@ -194,18 +194,20 @@ def compare_figure(rows: list[Row], path: Path) -> None:
     ax.loglog(robots, [r.feedback_s for r in rows], "s-", label="feedback: leader plan + rollout")
     for r in rows:
         ax.annotate(
-            f"{r.ratio:.0f}x",
+            f"{r.ratio:.0f}×",
             (r.robots, r.centralized_s),
             textcoords="offset points",
             xytext=(0, 8),
             ha="center",
             fontsize=8,
+            annotation_clip=False,
         )
+    ax.margins(x=0.08, y=0.25)  # room for the labels above the top points
     ax.set_xlabel("robots")
     ax.set_ylabel("compute time [s]")
     ax.set_xticks(robots, [str(n) for n in robots])
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(alpha=0.3, which="both")
-    ax.legend()
+    ax.legend(title="N× above a point: centralized solve / feedback", title_fontsize=8)
     ax.set_title("Optimal vs feedback: planning every robot against the leader alone")
     fig.savefig(path, dpi=130)

@@ -85,11 +85,12 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
         if touched:
             gap_ax.annotate(f"{len(touched)} with contacts", (k, 0), color="crimson")
     error_ax.set_yscale("log")
-    error_ax.set_ylabel("final shape error")
-    gap_ax.axhline(0.0, color="crimson", lw=0.8)
-    gap_ax.set_ylabel("smallest robot–robot gap (m)")
+    error_ax.set_ylabel("final shape error [m or rad]")
+    gap_ax.axhline(0.0, color="crimson", lw=0.8, label="0 m: contact")
+    gap_ax.legend(loc="center right", fontsize=8)
+    gap_ax.set_ylabel("smallest robot–robot gap [m]")
     gap_ax.set_xticks(range(len(rows)), [r.label for r in rows], rotation=20, ha="right")
     fixed = ", ".join(f"{a.key}={_cell(a.values[0])}" for a in sweep.axes if len(a.values) == 1)
-    title = f"{sweep.name}: {len(sweep.variants)} rollouts"
+    title = f"{sweep.name}: {len(sweep.variants)} rollouts, a dot each"
     error_ax.set_title(f"{title} ({fixed})" if fixed else title)
     figure.savefig(path, dpi=120)

@@ -1,0 +1,50 @@
+"""Regenerate the figures shown in docs/figures.md: every figure of the default scenario, the
+corridor's paths and graphs (a long scene in panels), a frame of the animation, a small sweep,
+and the optimal-vs-feedback figure from benchmarks/results/compare.json (measured by
+`formation compare --out benchmarks/results`; re-solving it is that command's job).
+
+    python docs/make_figures.py
+"""
+
+import json
+import tempfile
+from pathlib import Path
+
+from formation.scenarios import load_scenario, run
+from formation.scenarios.animation import animate
+from formation.scenarios.compare import Row, compare_figure
+from formation.scenarios.figures import graphs_figure, paths_figure, write_figures
+from formation.scenarios.load import parse_toml, read_scenario_text
+from formation.scenarios.sweep import execute, parse_axis, plan_sweep, sweep_figure
+from PIL import Image
+
+HERE = Path(__file__).parent
+OUT = HERE / "figures"
+ROOT = HERE.parent
+
+
+def main() -> None:
+    OUT.mkdir(exist_ok=True)
+    default = run(load_scenario("obstacle_optimal"))
+    write_figures(default, OUT)
+    with tempfile.TemporaryDirectory() as scratch:
+        gif = animate(default, Path(scratch))
+        if gif.suffix == ".gif":
+            with Image.open(gif) as movie:
+                movie.seek(getattr(movie, "n_frames", 1) // 2)
+                movie.convert("RGB").save(OUT / "animation_frame.png")
+    corridor = run(load_scenario("corridor"))
+    paths_figure(corridor, OUT / "corridor_paths.png")
+    graphs_figure(corridor, OUT / "corridor_graphs.png")
+    text, source = read_scenario_text("lines_and_arcs")
+    axes = [parse_axis("sensing.noise_l=0,0.02,0.05")]
+    sweep = plan_sweep(parse_toml(text, source), source, axes, seeds=4)
+    sweep_figure(sweep, execute(sweep, workers=2), OUT / "sweep.png")
+    rows = json.loads((ROOT / "benchmarks" / "results" / "compare.json").read_text())["rows"]
+    compare_figure([Row(**r) for r in rows], OUT / "compare.png")
+    for png in sorted(OUT.glob("*.png")):
+        print(png.relative_to(ROOT))
+
+
+if __name__ == "__main__":
+    main()
