@@ -13,13 +13,14 @@ from numpy.typing import NDArray
 LEADER_COLOUR = "#111111"
 LAW_COLOURS = {
     "leader": "#111111",
-    "l-psi": "#4c72b0",
-    "l-l": "#8172b3",
-    "l-obstacle": "#dd8452",
-    "hold": "#c44e52",
+    "l-psi": "#17becf",
+    "l-l": "#d4b000",
+    "l-obstacle": "#8c564b",
+    "hold": "#e377c2",
     "removed": "#bbbbbb",
 }
-"""Colours of the laws, none of them a follower's own colour (tab10 after its first five)."""
+"""Colours of the laws: black, then hues the first five followers' colours (tab10's blue,
+orange, green, red and purple) do not use."""
 
 
 def robot_colours(robots: int) -> list[str]:
