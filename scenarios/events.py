@@ -6,7 +6,10 @@ import numpy as np
 from formation.control.modes import Mode
 from formation.control.phases import LawChange
 from formation.control.rollout import Trajectory
-from formation.scenarios.summary import Singularity, Switch
+from formation.scenarios.summary import Motion, Singularity, Switch
+
+REVERSING = -0.01
+"""m/s: below this a robot counts as reversing."""
 
 SINGULAR_THRESHOLD = 1e-3
 """|sin(γ1 − γ2)| below which an l–l follower is reported as near its singular configuration."""
@@ -64,3 +67,31 @@ def saturated_time(
     steps = np.diff(trajectory.t)
     seconds = (at_limit * steps[:, None]).sum(axis=0)
     return {name: float(s) for name, s in zip(trajectory.names, seconds, strict=True)}
+
+
+def motion_table(
+    trajectory: Trajectory, v_max: float | None, w_max: float | None
+) -> dict[str, Motion]:
+    """Per robot, how it moved (see :class:`Motion`), over the samples it was not removed;
+    each step is counted by the command held at its start."""
+    saturated = saturated_time(trajectory, v_max, w_max)
+    control, steps = trajectory.control, np.diff(trajectory.t)
+    heading = np.unwrap(trajectory.pose[..., 2], axis=0)
+    xy = trajectory.pose[..., :2]
+    length = np.linalg.norm(np.diff(xy, axis=0), axis=-1).sum(axis=0)
+    table = {}
+    for r, name in enumerate(trajectory.names):
+        active = trajectory.mode[:, r] != Mode.REMOVED
+        held = active[:-1]
+        v, w = control[active, r, 0], control[active, r, 1]
+        offset = np.abs(heading[active, r] - heading[active, 0])
+        table[name] = Motion(
+            max_abs_v=float(np.abs(v).max(initial=0.0)),
+            max_abs_w=float(np.abs(w).max(initial=0.0)),
+            reverse_s=float(steps[held & (control[:-1, r, 0] < REVERSING)].sum()),
+            min_v=float(v.min(initial=0.0)),
+            max_heading_offset=float(offset.max(initial=0.0)),
+            path_ratio=float(length[r] / length[0]) if length[0] > 1e-9 else None,
+            saturated_s=saturated[name],
+        )
+    return table

@@ -17,7 +17,7 @@ from formation.control.shape_change import desired_schedule
 from formation.control.transitions import TransitionError, transition_events
 from formation.planner import Planner, PlanResult
 from formation.scenarios.errors import ScenarioError
-from formation.scenarios.events import saturated_time, singularities, switches, with_changes
+from formation.scenarios.events import motion_table, singularities, switches, with_changes
 from formation.scenarios.scenario import Scenario
 from formation.scenarios.summary import (
     ContactEvent,
@@ -221,7 +221,7 @@ def run(
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
         switches=with_changes(switches(trajectory), rolled.changes),
         singularities=singularities(trajectory),
-        saturated_s=saturated_time(trajectory, formation.v_max, formation.w_max),
+        motion=motion_table(trajectory, formation.v_max, formation.w_max),
         diverged=None
         if trajectory.diverged is None
         else Diverged(trajectory.diverged.t, trajectory.diverged.robot, trajectory.diverged.reason),

@@ -95,6 +95,23 @@ class Diverged:
 
 
 @dataclass(frozen=True)
+class Motion:
+    """How one robot moved, over the samples it was in the formation: its largest ``|v|``
+    (m/s) and ``|ω|`` (rad/s), the time it reversed (``v`` below −0.01 m/s) and its smallest
+    ``v``, its largest heading offset from the lead robot (rad, headings unwrapped: a full
+    turn counts 2π), its path length over the lead robot's (None when the lead robot stays
+    put), and the time its ``v`` or ``ω`` sat at a limit (s)."""
+
+    max_abs_v: float
+    max_abs_w: float
+    reverse_s: float
+    min_v: float
+    max_heading_offset: float
+    path_ratio: float | None
+    saturated_s: float
+
+
+@dataclass(frozen=True)
 class Summary:
     """What ``summary.json`` holds (see the README)."""
 
@@ -108,7 +125,7 @@ class Summary:
     contacts: list[ContactEvent] = field(default_factory=list)
     switches: list[Switch] = field(default_factory=list)
     singularities: list[Singularity] = field(default_factory=list)
-    saturated_s: dict[str, float] = field(default_factory=dict)
+    motion: dict[str, Motion] = field(default_factory=dict)
     diverged: Diverged | None = None
 
     def to_dict(self) -> dict[str, Any]:

@@ -8,6 +8,7 @@ from formation.control.formation import LLaw
 from formation.control.modes import Mode
 from formation.control.unicycle import wrap_angle_np
 from formation.scenarios.drawing import LAW_COLOURS, formation_at, robot_colours
+from formation.scenarios.events import REVERSING
 from formation.scenarios.pipeline import RunResult
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
@@ -16,8 +17,6 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
-REVERSING = -0.01
-"""m/s: below this a robot is reversing (as ``summary.json`` counts it)."""
 SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
 SATURATED_COLOUR = "#c44e52"
 SEGMENT_STYLES = {"l-obstacle": ":", "hold": "-."}

@@ -228,3 +228,38 @@ def test_called_laws_equal_inlined_laws():
     assert np.array_equal(runs[False, "c"].pose, runs[False, "casadi"].pose)
     assert np.abs(runs[True, "c"].pose - runs[False, "c"].pose).max() <= 1e-12
     assert np.array_equal(runs[True, "c"].mode, runs[False, "c"].mode)
+
+
+def test_the_motion_table_against_a_constructed_motion():
+    from formation.control.rollout import Trajectory
+    from formation.scenarios.events import motion_table
+
+    t = np.linspace(0.0, 10.0, 101)
+    leader = np.stack([t, np.zeros_like(t), np.zeros_like(t)], axis=-1)
+    spin = np.linspace(0.0, 2 * np.pi, len(t))  # a full turn, unwrapped
+    follower = np.stack([2 * t, np.ones_like(t), np.angle(np.exp(1j * spin))], axis=-1)
+    v = np.where(t < 2.0, -0.5, 1.0)
+    control = np.stack(
+        [
+            np.stack([np.ones_like(t), np.zeros_like(t)], -1),
+            np.stack([v, np.full_like(t, 0.9)], -1),
+        ],
+        axis=1,
+    )
+    trajectory = Trajectory(
+        t=t,
+        pose=np.stack([leader, follower], axis=1),
+        control=control,
+        sin_gap=np.full((len(t), 2), np.nan),
+        mode=np.tile(np.array([Mode.LEADER, Mode.L_PSI]), (len(t), 1)),
+        obstacle=np.full((len(t), 2), -1),
+        names=("L", "F"),
+    )
+    table = motion_table(trajectory, v_max=1.0, w_max=None)
+    f = table["F"]
+    assert abs(f.max_heading_offset - 2 * np.pi) < 1e-9
+    assert abs(f.reverse_s - 2.0) < 1e-9 and f.min_v == -0.5
+    assert abs(f.path_ratio - 2.0) < 1e-9  # twice the lead robot's path
+    assert f.max_abs_v == 1.0 and f.max_abs_w == 0.9
+    assert abs(f.saturated_s - 8.0) < 1e-9  # at v = v_max from t = 2 s on
+    assert table["L"].path_ratio == 1.0 and table["L"].max_heading_offset == 0.0

@@ -311,7 +311,10 @@ def test_run_writes_summary_and_trajectory(tmp_path, capsys):
     assert summary["collisions"] == 0
     assert summary["min_clearance"]["robot_obstacle"] > 0
     assert summary["final_shape_error"] < 1e-2
-    assert summary["saturated_s"] == {"A": 0.0, "B": 0.0, "C": 0.0, "D": 0.0}  # no limits
+    motion = summary["motion"]
+    assert {n: m["saturated_s"] for n, m in motion.items()} == dict.fromkeys("ABCD", 0.0)
+    assert motion["A"]["path_ratio"] == 1.0 and motion["A"]["max_heading_offset"] == 0.0
+    assert motion["A"]["max_abs_v"] == 1.0 and motion["A"]["reverse_s"] == 0.0
     with np.load(out / "trajectory.npz", allow_pickle=False) as data:
         assert data["t"].shape == (201,)
         assert data["pose"].shape == (201, 4, 3)

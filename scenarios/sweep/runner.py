@@ -77,7 +77,7 @@ def run_variant(
         math.nan if gaps.robot_obstacle is None else gaps.robot_obstacle,
         summary.collisions,
         len(summary.switches),
-        max(summary.saturated_s.values(), default=0.0),
+        max((m.saturated_s for m in summary.motion.values()), default=0.0),
         time.perf_counter() - start,
     )
 
