@@ -174,3 +174,22 @@ def test_a_formation_change_that_collides_is_caught():
     assert summary.collisions > 0
     assert summary.min_clearance.robot_robot < 0
     assert any({c.a, c.b} == {"R4", "R5"} for c in summary.contacts)
+
+
+def test_a_bearing_change_turns_the_shorter_way_behind_the_leader():
+    """ψ from 3.0 to −3.0 passes behind the leader (through π), not round in front (through 0),
+    and the follower stays behind its leader all the way."""
+    from formation.control.shape import shape_values
+    from formation.control.shape_change import ShapeChange, desired_schedule
+
+    pair = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 3.0)),), 0.1)
+    dt, steps = 0.01, 1000
+    schedule = desired_schedule(pair, (ShapeChange("F", 2.0, 4.0, (1.0, -3.0)),), dt, steps)
+    psi = schedule[:, 0, 1]
+    assert np.abs(psi).min() >= 3.0 - 1e-12  # |ψ| ≥ 3: behind, the long way is never taken
+    assert psi[0] == 3.0 and abs(psi[-1] + 3.0) < 1e-12
+    start = np.array([[0.0, 0.0, 0.0], [-1.1, 0.14, 0.0]])
+    motion = SegmentMotion.constant(0.5, 0.0, dt * steps)
+    trajectory = Simulator(pair, backend="casadi").run(motion, start, dt, steps, schedule)
+    bearing = shape_values(pair, trajectory)[:, 0, 1]
+    assert np.abs(bearing).min() > np.pi / 2  # the castor never comes round in front
