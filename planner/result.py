@@ -18,7 +18,8 @@ class PlanResult:
     first, ``state_nodes`` (N, d+1, nx) the state polynomial's values at them in each interval,
     ``input_nodes`` (N, d, nu) the inputs at the collocation points. ``duration`` the final
     time; ``cost`` the objective; ``status`` Ipopt's status in words; ``clearance`` the
-    smallest gap (m) between the dense path and the grown discs (None without obstacles);
+    smallest gap (m) between the planned path and the grown discs and walls, the exact minimum
+    of its collocation polynomials (None without obstacles);
     ``model`` the robot model planned (velocity or effort cost). A failed solve raises
     PlanError, so every result is a success."""
 

@@ -8,6 +8,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
 from formation.planner.guess import initial_states
 from formation.planner.ipopt import ipopt_options
@@ -171,16 +172,21 @@ class Planner:
     def _shortfall(
         self, problem: PlanningProblem, result: PlanResult
     ) -> NDArray[np.float64] | None:
-        """Per disc, then per wall, how far the dense path reaches into the grown obstacle
-        (≤ 0: clear)."""
+        """Per disc, then per wall, how far the planned path reaches into the grown obstacle
+        (≤ 0: clear), exactly: the minimum of its collocation polynomials (``clearance``)."""
         if not problem.obstacles and not problem.walls:
             return None
-        xy = self._dense(result)
+        path = monomials(result.tau, result.state_nodes[:, :, :2])
         discs = [
-            problem.grown_radius(o) - np.linalg.norm(xy - np.asarray(o.center), axis=1).min()
+            problem.grown_radius(o) - point_distance(path, np.asarray(o.center))
             for o in problem.obstacles
         ]
-        walls = [problem.wall_clearance - wall.distance(xy).min() for wall in problem.walls]
+        xy = self._dense(result)  # samples only tell a path inside a wall from one outside
+        walls = []
+        for wall in problem.walls:
+            inside = float(wall.distance(xy).min())
+            gap = wall_distance(path, wall) if inside > 0 else inside
+            walls.append(problem.wall_clearance - gap)
         return np.array(discs + walls)
 
     def _result(

@@ -211,3 +211,30 @@ def test_rollout_of_the_plan_ends_at_the_goal():
     np.testing.assert_allclose(
         trajectory.pose[::50, 0], result.pose_at(trajectory.t[::50]), atol=1e-4
     )
+
+
+def test_the_clearance_is_the_exact_minimum_of_the_planned_polynomials():
+    """Against 100,000 samples of the same polynomials: never above them, and within what
+    sampling can resolve; on a coarse mesh sampling at 16 points an interval overstates it."""
+    from formation.control.obstacles import Wall
+    from formation.planner.clearance import monomials, point_distance, wall_distance
+
+    disc = Disc((4.0, 0.1), 1.0)
+    wall = Wall((1.5, 0.75), (1.2, 0.3), 0.3)
+    problem = PlanningProblem(
+        (0, 0, 0), (8, 0, 0), 10.0, obstacles=(disc,), walls=(wall,), robot_radius=0.3,
+        mesh=Mesh(intervals=12),
+    )  # fmt: skip
+    result = plan(problem)
+    path = monomials(result.tau, result.state_nodes[:, :, :2])
+    dense = result.pose_at(np.linspace(0.0, result.duration, 100_001))[:, :2]
+    sampled_disc = np.linalg.norm(dense - np.asarray(disc.center), axis=1).min()
+    exact_disc = point_distance(path, np.asarray(disc.center))
+    assert exact_disc <= sampled_disc + 1e-12 and sampled_disc - exact_disc < 1e-7
+    sampled_wall = wall.distance(dense).min()
+    exact_wall = wall_distance(path, wall)
+    assert exact_wall <= sampled_wall + 1e-12 and sampled_wall - exact_wall < 1e-7
+    grown = min(exact_disc - problem.grown_radius(disc), exact_wall - problem.wall_clearance)
+    assert abs(result.clearance - grown) < 1e-12 and result.clearance >= -1e-7
+    coarse = result.pose_at(np.linspace(0.0, result.duration, 12 * 16 + 1))[:, :2]
+    assert np.linalg.norm(coarse - np.asarray(disc.center), axis=1).min() >= exact_disc

@@ -1,0 +1,76 @@
+"""The exact clearance of a planned path. On each interval the path's x(τ), y(τ) are polynomials
+of the collocation degree in the local time τ ∈ [0, 1], so its squared distance to a point is a
+polynomial too: its minimum over [0, 1] is at an end or at a real root of its derivative. The
+distance to a wall's edge is the smallest of the distances to its two corners and, where the
+path's projection falls on the edge, the distance to the edge's line (a polynomial again)."""
+
+import numpy as np
+from formation.control.obstacles import Wall
+from numpy.typing import NDArray
+
+_TOL = 1e-9
+
+
+def monomials(tau: NDArray[np.float64], nodes: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Coefficients ``(N, d+1, 2)``, highest power first, of the polynomials through ``nodes``
+    ``(N, d+1, 2)`` at the points ``tau`` (d+1,)."""
+    vander = np.vander(tau, len(tau))
+    flat = nodes.transpose(1, 0, 2).reshape(len(tau), -1)
+    coefficients = np.linalg.solve(vander, flat)
+    return np.asarray(coefficients.reshape(len(tau), -1, 2).transpose(1, 0, 2), dtype=float)
+
+
+def _critical(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    """τ in [0, 1] where ``poly`` may be least: the ends and the real roots of its derivative."""
+    candidates = [0.0, 1.0]
+    if len(poly) > 1:
+        roots = np.roots(np.polyder(poly))
+        real = roots[np.abs(roots.imag) <= 1e-9].real
+        candidates += [float(r) for r in real if -_TOL <= r <= 1 + _TOL]
+    return np.clip(np.array(candidates), 0.0, 1.0)
+
+
+def point_distance(coefficients: NDArray[np.float64], point: NDArray[np.float64]) -> float:
+    """The least distance from the path (all intervals) to ``point``."""
+    least = np.inf
+    for cx, cy in zip(coefficients[..., 0], coefficients[..., 1], strict=True):
+        dx, dy = cx.copy(), cy.copy()
+        dx[-1] -= point[0]
+        dy[-1] -= point[1]
+        squared = np.polyadd(np.polymul(dx, dx), np.polymul(dy, dy))
+        least = min(least, float(np.polyval(squared, _critical(squared)).min()))
+    return float(np.sqrt(max(least, 0.0)))
+
+
+def _segment_distance(
+    coefficients: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> float:
+    """The least distance from the path to the segment from ``a`` to ``b``."""
+    least = min(point_distance(coefficients, a), point_distance(coefficients, b))
+    edge = b - a
+    length = float(np.linalg.norm(edge))
+    along, normal = edge / length, np.array([-edge[1], edge[0]]) / length
+    for cx, cy in zip(coefficients[..., 0], coefficients[..., 1], strict=True):
+        dx, dy = cx.copy(), cy.copy()
+        dx[-1] -= a[0]
+        dy[-1] -= a[1]
+        side = normal[0] * dx + normal[1] * dy  # signed distance to the edge's line
+        u = (along[0] * dx + along[1] * dy) / length  # where the projection falls, 0..1 on it
+        candidates = [_critical(np.polymul(side, side))]
+        for level in (0.0, 1.0):
+            shifted = u.copy()
+            shifted[-1] -= level
+            roots = np.roots(shifted) if np.any(shifted[:-1]) else np.array([])
+            real = roots[np.abs(roots.imag) <= 1e-9].real
+            candidates.append(np.clip(real[(real >= -_TOL) & (real <= 1 + _TOL)], 0.0, 1.0))
+        taus = np.concatenate(candidates)
+        on_edge = (np.polyval(u, taus) >= -_TOL) & (np.polyval(u, taus) <= 1 + _TOL)
+        if on_edge.any():
+            least = min(least, float(np.abs(np.polyval(side, taus[on_edge])).min()))
+    return least
+
+
+def wall_distance(coefficients: NDArray[np.float64], wall: Wall) -> float:
+    """The least distance from the path to ``wall``'s boundary (its four edges)."""
+    corners = wall.corners()
+    return min(_segment_distance(coefficients, corners[i], corners[(i + 1) % 4]) for i in range(4))
