@@ -27,7 +27,7 @@ def _critical(poly: NDArray[np.float64]) -> NDArray[np.float64]:
         roots = np.roots(np.polyder(poly))
         real = roots[np.abs(roots.imag) <= 1e-9].real
         candidates += [float(r) for r in real if -_TOL <= r <= 1 + _TOL]
-    return np.clip(np.array(candidates), 0.0, 1.0)
+    return np.asarray(np.clip(np.array(candidates), 0.0, 1.0), dtype=float)
 
 
 def point_distance(coefficients: NDArray[np.float64], point: NDArray[np.float64]) -> float:
