@@ -53,11 +53,13 @@ def centralized(limit: float, stop: float, intervals: int) -> list[dict[str, Any
     return rows
 
 
-def feedback(max_robots: int) -> list[dict[str, Any]]:
+def feedback(max_robots: int, intervals: int) -> list[dict[str, Any]]:
     rows = []
     for robots in (n for n in FEEDBACK_SIZES if n <= max_robots):
         formation = v_formation(robots)
-        plan_s, rollout_s, build_s, trajectory = feedback_run(formation, at_shape(formation))
+        plan_s, rollout_s, build_s, trajectory = feedback_run(
+            formation, at_shape(formation), intervals
+        )
         row = {
             "robots": robots,
             "seconds": plan_s + rollout_s,
@@ -79,7 +81,8 @@ def main() -> None:
     parser.add_argument("--skip-centralized", action="store_true")
     args = parser.parse_args()
     rows = [] if args.skip_centralized else centralized(args.limit, args.stop, args.intervals)
-    print(json.dumps({"centralized": rows, "feedback": feedback(args.max_robots)}, indent=2))
+    both = {"centralized": rows, "feedback": feedback(args.max_robots, args.intervals)}
+    print(json.dumps(both, indent=2))
 
 
 if __name__ == "__main__":

@@ -314,13 +314,14 @@ def _compare(args: argparse.Namespace) -> int:
         return Exit.OK
     print(
         f"{'robots':>6} {'centralized':>12} {'(build)':>9} {'status':>16} {'min gap':>8} "
-        f"{'feedback':>9} {'(build)':>8} {'ratio':>7}"
+        f"{'feedback':>9} {'(build)':>8} {'min gap':>8} {'ratio':>7} {'w/ builds':>9}"
     )
     for r in rows:
         print(
             f"{r.robots:>6} {r.centralized_s:>10.3f} s {r.centralized_build_s:>7.2f} s "
             f"{r.centralized_status:>16} {r.centralized_min_gap_m:>6.3f} m "
-            f"{r.feedback_s:>7.3f} s {r.feedback_build_s:>6.2f} s {r.ratio:>6.0f}x"
+            f"{r.feedback_s:>7.3f} s {r.feedback_build_s:>6.2f} s {r.feedback_min_gap_m:>6.3f} m "
+            f"{r.ratio:>6.0f}x {r.ratio_with_builds:>8.1f}x"
         )
     return Exit.OK
 

@@ -34,6 +34,9 @@ V_MAX, W_MAX, SEPARATION_MARGIN = 1.5, 2.0, 0.05
 LEADER_MARGIN = 0.7
 SWITCHING = Switching(distance=0.3, hysteresis=0.2)
 
+INTERVALS = 30
+"""The mesh both the centralized problem and the leader alone are planned on."""
+
 
 def v_formation(robots: int, d: float = D) -> Formation:
     """A V of l–ψ followers that all measure the leader R0: R1, R3, ... on its left arm and R2,
@@ -60,7 +63,9 @@ class Row:
     """One team size: the centralized solve (``centralized_s``, its NLP build apart), its
     status, minimum gap between robots (m) and largest shape error; the feedback pipeline's
     time (leader plan and rollout; building the plan's NLP and compiling the rollout apart),
-    its minimum gap and final shape error; and the ratio of the two times."""
+    its minimum gap and final shape error; the ratio of the two solve times (``ratio``) and of
+    the times with each side's one-off builds (``ratio_with_builds``: the team NLP, against the
+    leader's NLP and the rollout's C compile); and the one mesh both sides plan on."""
 
     robots: int
     centralized_s: float
@@ -69,6 +74,7 @@ class Row:
     centralized_iterations: int
     centralized_min_gap_m: float
     centralized_shape_error: float
+    centralized_final_shape_error: float
     feedback_s: float
     feedback_plan_s: float
     feedback_rollout_s: float
@@ -76,9 +82,15 @@ class Row:
     feedback_min_gap_m: float
     feedback_final_shape_error: float
     ratio: float
+    ratio_with_builds: float
+    intervals: int
 
 
-def feedback_run(formation: Formation, start: np.ndarray) -> tuple[float, float, float, Trajectory]:
+def feedback_run(
+    formation: Formation, start: np.ndarray, intervals: int = INTERVALS
+) -> tuple[float, float, float, Trajectory]:
+    """The leader planned on ``intervals`` (the centralized problem's mesh), then the feedback
+    rollout: ``(plan solve s, rollout s, NLP build + C compile s, trajectory)``."""
     leader = PlanningProblem(
         start=(0.0, 0.0, 0.0),
         goal=(SHIFT, 0.0, 0.0),
@@ -88,6 +100,7 @@ def feedback_run(formation: Formation, start: np.ndarray) -> tuple[float, float,
         margin=LEADER_MARGIN,
         v_max=V_MAX,
         w_max=W_MAX,
+        mesh=Mesh(intervals=intervals),
     )
     t0 = time.perf_counter()
     planner = Planner(leader)
@@ -137,7 +150,9 @@ def centralized_run(
 
 
 def compare(
-    team_sizes: list[int], intervals: int = 30, progress: Callable[[str], None] | None = None
+    team_sizes: list[int],
+    intervals: int = INTERVALS,
+    progress: Callable[[str], None] | None = None,
 ) -> list[Row]:
     """One row per team size; raises planner.PlanError if a centralized solve fails and
     RuntimeError if a plan it returns is not collision-free."""
@@ -147,7 +162,7 @@ def compare(
         formation = v_formation(robots)
         start = at_shape(formation)
         report(f"{robots} robots: feedback (leader plan + rollout)")
-        plan_s, rollout_s, build_s, feedback = feedback_run(formation, start)
+        plan_s, rollout_s, build_s, feedback = feedback_run(formation, start, intervals)
         report(f"{robots} robots: centralized plan of every robot (may take a while)")
         team, central = centralized_run(formation, start, intervals)
         checked = check_collisions(central, RADIUS, (OBSTACLE,))
@@ -155,7 +170,7 @@ def compare(
             first = checked.contacts[0]
             raise RuntimeError(f"the centralized plan collides: {first.a}, {first.b} at {first.t}")
         fed = check_collisions(feedback, RADIUS, (OBSTACLE,))
-        shape = np.abs(shape_errors(formation, central)).max()
+        central_errors = np.abs(shape_errors(formation, central))
         final = np.abs(shape_errors(formation, feedback)[-1]).max()
         feedback_s = plan_s + rollout_s
         rows.append(
@@ -168,7 +183,8 @@ def compare(
                 centralized_min_gap_m=min(
                     checked.robot_robot or np.inf, checked.robot_obstacle or np.inf
                 ),
-                centralized_shape_error=float(shape),
+                centralized_shape_error=float(central_errors.max()),
+                centralized_final_shape_error=float(central_errors[-1].max()),
                 feedback_s=feedback_s,
                 feedback_plan_s=plan_s,
                 feedback_rollout_s=rollout_s,
@@ -176,6 +192,8 @@ def compare(
                 feedback_min_gap_m=min(fed.robot_robot or np.inf, fed.robot_obstacle or np.inf),
                 feedback_final_shape_error=float(final),
                 ratio=team.solve_time_s / feedback_s,
+                ratio_with_builds=(team.solve_time_s + team.build_time_s) / (feedback_s + build_s),
+                intervals=intervals,
             )
         )
         report(

@@ -52,14 +52,30 @@ def test_team_keeps_apart_and_clear():
     assert planner.build_time_s > 0 and plan.solve_time_s > 0
 
 
-def test_compare_rows_are_measured_and_checked():
+def test_compare_rows_are_measured_and_checked(monkeypatch):
+    import formation.scenarios.compare as compare_module
+
+    meshes = []
+    planner_class = compare_module.Planner
+
+    def recording(problem, **kwargs):
+        meshes.append(problem.mesh.intervals)
+        return planner_class(problem, **kwargs)
+
+    monkeypatch.setattr(compare_module, "Planner", recording)
     rows = compare([2, 3])
+    assert meshes == [30, 30]  # the leader alone on the centralized problem's mesh
     for row, robots in zip(rows, (2, 3), strict=True):
         assert row.robots == robots
         assert row.centralized_status == "solve succeeded"
         assert row.centralized_min_gap_m >= 0 and row.feedback_min_gap_m >= 0
         assert row.feedback_final_shape_error < 1e-2
         assert row.ratio == pytest.approx(row.centralized_s / row.feedback_s)
+        both = (row.centralized_s + row.centralized_build_s) / (
+            row.feedback_s + row.feedback_build_s
+        )
+        assert row.ratio_with_builds == pytest.approx(both)
+        assert row.intervals == 30 and row.centralized_final_shape_error >= 0
         assert row.feedback_s == pytest.approx(row.feedback_plan_s + row.feedback_rollout_s)
 
 
