@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
+from formation.control.broadphase import near_pairs
 from formation.control.obstacles import Disc, Wall
 from formation.control.rollout import Trajectory
 from numpy.typing import NDArray
@@ -115,6 +116,34 @@ def _events(touching: list[tuple[int, int]]) -> list[tuple[int, int]]:
     return sorted((k, p) for k, p in touching if (k - 1, p) not in seen)
 
 
+ALL_PAIRS_ROBOTS = 64
+"""Up to this many robots every pair is checked; above, the pairs a grid finds near
+(:mod:`formation.control.broadphase`), with a reach doubled until it provably holds the
+smallest gap and the smallest between-samples bound of all pairs."""
+
+
+def _robot_pairs(
+    xy: NDArray[np.float64], lengths: NDArray[np.float64], radius: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """The robot pairs to check and their gaps ``(T, P)``."""
+    robots = xy.shape[1]
+    if robots <= ALL_PAIRS_ROBOTS:
+        i, j = np.triu_indices(robots, k=1)
+        return i, j, np.linalg.norm(xy[:, i] - xy[:, j], axis=-1) - 2 * radius
+    steps = float(lengths.max(initial=0.0))
+    span = float(np.linalg.norm(np.nanmax(xy, axis=(0, 1)) - np.nanmin(xy, axis=(0, 1))))
+    reach = 2 * radius + 1.0
+    while True:
+        i, j = near_pairs(xy, reach)
+        gap = np.linalg.norm(xy[:, i] - xy[:, j], axis=-1) - 2 * radius
+        # Any pair left out stays more than reach − 2 radius apart at every sample, so its
+        # gap and its bound between samples (at least that minus two steps) are larger.
+        outside = reach - 2 * radius - 2 * steps
+        if (gap.size and gap.min() < outside) or reach > span + 2 * radius:
+            return i, j, gap
+        reach *= 2
+
+
 def check_collisions(
     trajectory: Trajectory,
     radius: float,
@@ -127,8 +156,7 @@ def check_collisions(
     names = trajectory.names
     measure = _Measure(radius, obstacles, walls)
     lengths = _path_lengths(trajectory)
-    i, j = np.triu_indices(len(names), k=1)
-    rr_gap = np.linalg.norm(xy[:, i] - xy[:, j], axis=-1) - 2 * radius
+    i, j, rr_gap = _robot_pairs(xy, lengths, radius)
     rr, rr_touch = _exact(
         rr_gap, lambda k, p: measure.robots(xy[k, i[p]], xy[k, j[p]], -rr_gap[k, p])
     )

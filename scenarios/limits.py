@@ -17,6 +17,9 @@ arrays, the shape errors and the checks' working copies (measured: a 1001-robot 
 about 40)."""
 DOUBLES_PER_PAIR_STEP = 3
 """Doubles per robot pair and sample in the collision check's broad phase."""
+NEIGHBOURS = 32
+"""Pairs per robot the collision check's grid keeps for a large team (every pair up to
+``control.collision.ALL_PAIRS_ROBOTS``)."""
 USABLE_FRACTION = 0.8
 
 
@@ -35,7 +38,7 @@ def available_bytes() -> int:
 def estimate_bytes(robots: int, steps: int, obstacles: int) -> int:
     """What a run of ``robots`` for ``steps`` among ``obstacles`` discs and walls needs."""
     samples = steps + 1
-    pairs = robots * (robots - 1) // 2 + robots * obstacles
+    pairs = min(robots * (robots - 1) // 2, robots * NEIGHBOURS) + robots * obstacles
     return 8 * samples * (robots * DOUBLES_PER_ROBOT_STEP + pairs * DOUBLES_PER_PAIR_STEP)
 
 

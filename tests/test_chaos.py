@@ -276,7 +276,7 @@ def test_huge_teams_are_refused_by_their_memory_estimate(tmp_path, capsys):
         f"psi = 3.0\n"
         for i in range(5000)
     )
-    text = SMALL_SCENARIO.replace("duration = 2.0", "duration = 40.0") + followers
+    text = SMALL_SCENARIO.replace("duration = 2.0", "duration = 400.0") + followers
     assert main(["run", str(_write(tmp_path, text)), "--no-plots"]) == 2
     assert "GiB of memory" in _one_line_error(capsys)
 

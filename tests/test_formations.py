@@ -193,3 +193,29 @@ def test_a_bearing_change_turns_the_shorter_way_behind_the_leader():
     trajectory = Simulator(pair, backend="casadi").run(motion, start, dt, steps, schedule)
     bearing = shape_values(pair, trajectory)[:, 0, 1]
     assert np.abs(bearing).min() > np.pi / 2  # the castor never comes round in front
+
+
+def test_the_grid_finds_every_pair_that_comes_near():
+    from formation.control.broadphase import near_pairs
+
+    rng = np.random.default_rng(7)
+    walk = np.cumsum(rng.normal(0.0, 0.05, (300, 80, 2)), axis=0) + rng.uniform(0, 20, (1, 80, 2))
+    i, j = near_pairs(walk, reach=1.0)
+    distance = np.linalg.norm(walk[:, :, None] - walk[:, None, :], axis=-1).min(axis=0)
+    truth = {(a, b) for a, b in zip(*np.nonzero(distance < 1.0), strict=True) if a < b}
+    assert truth <= set(zip(i.tolist(), j.tolist(), strict=True))
+    assert len(i) < 80 * 79 / 2  # and not every pair
+
+
+def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
+    import formation.control.collision as collision
+    from formation.scenarios.compare import at_shape, v_formation
+
+    formation = v_formation(101)
+    trajectory = Simulator(formation, backend="casadi").run(
+        SegmentMotion(((2.0, 0.5, 0.0), (2.0, 0.5, 0.4))), at_shape(formation), 0.02, 200
+    )
+    grid = check_collisions(trajectory, 0.15, (Disc((3.0, 0.5), 0.3),))
+    monkeypatch.setattr(collision, "ALL_PAIRS_ROBOTS", 10_000)
+    every = check_collisions(trajectory, 0.15, (Disc((3.0, 0.5), 0.3),))
+    assert grid == every
