@@ -20,7 +20,7 @@ from formation.control.collision import check_collisions
 from formation.control.settings import LoopSettings
 from formation.control.shape_change import ShapeChange, desired_schedule
 from formation.control.unicycle import castor_np
-from formation.scenarios import load_scenario, loads_scenario, run
+from formation.scenarios import builtin_names, load_scenario, loads_scenario, run
 from formation.scenarios.events import switches
 
 L_PSI, L_OBSTACLE = Mode.L_PSI, Mode.L_OBSTACLE
@@ -219,3 +219,17 @@ def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
     monkeypatch.setattr(collision, "ALL_PAIRS_ROBOTS", 10_000)
     every = check_collisions(trajectory, 0.15, (Disc((3.0, 0.5), 0.3),))
     assert grid == every
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_declares_real_limits_and_keeps_to_them(name):
+    """v_max ≤ 1.5 m/s and w_max ≤ 3 rad/s, a real differential-drive robot's, and no command
+    beyond them; still no contacts and the formation still reached."""
+    result = _result(name)
+    formation = result.scenario.formation
+    assert formation.v_max is not None and formation.v_max <= 1.5
+    assert formation.w_max is not None and formation.w_max <= 3.0
+    for motion in result.summary.motion.values():
+        assert motion.max_abs_v <= formation.v_max * (1 + 1e-9)
+        assert motion.max_abs_w <= formation.w_max * (1 + 1e-9)
+    assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
