@@ -75,19 +75,21 @@ def check_target(out: Path, command: Command, force: bool = False) -> None:
     if not out.is_dir():
         raise _refuse(out, "exists and is not a folder")
     try:
-        entries = _files(out)
         empty = not any(out.iterdir())
     except OSError as e:
         raise _refuse(out, f"cannot be read: {e.strerror}") from None
     if empty:
         return
     manifest = _manifest(out)
-    if manifest is None:
+    if manifest is None:  # refused before walking it: `--out ~` must not read a whole home
         raise _refuse(
             out, "exists and was not written by formation; nothing was changed (choose another)"
         )
     written = {str(f) for f in manifest["files"]} | {MANIFEST}
-    foreign = [f for f in entries if f not in written]
+    try:
+        foreign = [f for f in _files(out) if f not in written]
+    except OSError as e:
+        raise _refuse(out, f"cannot be read: {e.strerror}") from None
     if foreign:
         raise _refuse(out, f"holds {foreign[0]!r}, which formation did not write; nothing changed")
     if manifest.get("command") != command.value and not force:

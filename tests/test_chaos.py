@@ -506,3 +506,18 @@ def test_the_flaky_mutation_that_random_search_found_is_refused_in_one_line():
     data["switching"]["distance"] = 4503599627370496.0
     with pytest.raises(ScenarioError, match=r"switching\.\w+: must lie within"):
         loads_scenario(toml_dump(data), "obstacle_line.toml")
+
+
+def test_a_foreign_folder_is_refused_without_being_walked(tmp_path, capsys, monkeypatch):
+    """``--out ~`` or ``--out /`` must be refused at once, not after reading every file."""
+    import formation.scenarios.folders as folders
+
+    big = tmp_path / "home"
+    (big / "deep" / "er").mkdir(parents=True)
+    (big / "deep" / "er" / "file").write_text("x")
+    walked = []
+    monkeypatch.setattr(folders, "_files", lambda folder: walked.append(folder) or [])
+    scenario = _write(tmp_path, SMALL_SCENARIO)
+    assert main(["run", str(scenario), "--out", str(big), "--no-plots"]) == 2
+    assert "not written by formation" in _one_line_error(capsys)
+    assert walked == []
