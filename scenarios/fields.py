@@ -8,7 +8,6 @@ import typing
 from typing import Any, TypeVar
 
 from formation.control.validation import FieldError
-from formation.scenarios.errors import ScenarioError
 from formation.scenarios.reader import TableReader
 
 T = TypeVar("T")
@@ -40,9 +39,15 @@ def _read(table: TableReader, field: dataclasses.Field[Any], kind: Any) -> Any:
     raise TypeError(f"no TOML reading of {kind!r} ({name})")
 
 
-def build(cls: type[T], table: TableReader, **given: Any) -> T:
+def check_fields(table: TableReader, cls: type, also: tuple[str, ...] = ()) -> None:
+    """Refuse a key of ``table`` that is neither a field of ``cls`` nor one of ``also``."""
+    table.check_keys((*keys_of(cls), *also))
+
+
+def build(cls: type[T], table: TableReader, *, also: tuple[str, ...] = (), **given: Any) -> T:
     """``cls`` from the keys of ``table`` named as its fields (missing ones take their
-    defaults; ``given`` are set by the caller)."""
+    defaults; ``given`` are set by the caller); any other key but ``also`` is refused."""
+    check_fields(table, cls, also)
     hints = typing.get_type_hints(cls)
     values = dict(given)
     for field in dataclasses.fields(cls):  # type: ignore[arg-type]
@@ -54,7 +59,3 @@ def build(cls: type[T], table: TableReader, **given: Any) -> T:
         return cls(**values)
     except FieldError as e:
         raise table.error(e.field, e.message) from None
-
-
-def key_error(table: TableReader, error: FieldError) -> ScenarioError:
-    return table.error(error.field, error.message)

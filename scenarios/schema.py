@@ -6,11 +6,13 @@ from typing import Any
 from formation.control.faults import check_faults
 from formation.control.formation import Formation
 from formation.control.graph import FormationError
+from formation.control.obstacles import Disc, Wall
 from formation.control.sensing import Sensing
+from formation.control.switching import Switching
 from formation.control.transitions import check_transition
 from formation.scenarios import sections
 from formation.scenarios.errors import ScenarioError
-from formation.scenarios.fields import keys_of
+from formation.scenarios.fields import build, check_fields, keys_of
 from formation.scenarios.limits import check_size
 from formation.scenarios.reader import TableReader
 from formation.scenarios.scenario import Pose, Robot, Scenario
@@ -64,7 +66,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     robots = 1 + len(top.tables("followers"))
     check_size(source, robots, steps, len(top.tables("obstacles")) + len(top.tables("walls")))
 
-    robot = sections.robot(top.table("robot"))
+    robot = build(Robot, top.table("robot"))
 
     leader_t = top.table("leader")
     leader_t.check_keys(LEADER_KEYS)
@@ -72,8 +74,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     leader_start = sections.pose(leader_t.vector("start", 3))
     motion = sections.leader_motion(leader_t, duration)
 
-    walls = tuple(sections.wall(t) for t in top.tables("walls"))
-    obstacles = tuple(sections.obstacle(t) for t in top.tables("obstacles"))
+    walls = tuple(build(Wall, t) for t in top.tables("walls"))
+    obstacles = tuple(build(Disc, t) for t in top.tables("obstacles"))
 
     planner_t = top.table("planner", required=False)
     planning = None
@@ -98,14 +100,14 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         key = sections.formation_key(e, followers[index])
         raise tables[index].error(key, e.message) from None
 
-    switching = sections.switching(top.table("switching")) if top.has("switching") else None
+    switching = build(Switching, top.table("switching")) if top.has("switching") else None
     safety = sections.safety(top.table("safety", required=False))
     sensing_table = top.table("sensing", required=False)
     sensing_range = sensing_table.optional_number("range", positive=True)
     measuring = any(sensing_table.has(k) for k in MEASURING)
     sensing = sections.sensing(sensing_table, steps) if measuring else None
     if not measuring:
-        sensing_table.check_keys((*keys_of(Sensing), "range"))
+        check_fields(sensing_table, Sensing, also=sections.SENSING_ALSO)
     changes = tuple(sections.change(t, formation, robot.d, duration) for t in top.tables("changes"))
     transitions = []
     after = formation

@@ -12,10 +12,9 @@ from formation.control.obstacles import Disc, Wall
 from formation.control.safety import Safety
 from formation.control.sensing import Sensing
 from formation.control.shape_change import ShapeChange
-from formation.control.switching import Switching
 from formation.control.transitions import Transition, check_transition, plan_order
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
-from formation.scenarios.fields import build, keys_of
+from formation.scenarios.fields import build, check_fields
 from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS
 from formation.scenarios.reader import TableReader
 from formation.scenarios.scenario import Pose, Robot
@@ -129,42 +128,25 @@ def planning(
     )
 
 
-def robot(table: TableReader) -> Robot:
-    table.check_keys(keys_of(Robot))
-    return build(Robot, table)
-
-
-def switching(table: TableReader) -> Switching:
-    table.check_keys(keys_of(Switching))
-    return build(Switching, table)
-
-
 def safety(table: TableReader) -> Safety | None:
     """``[safety]``: the Safety fields and ``enabled`` (true by default)."""
-    table.check_keys(("enabled", *keys_of(Safety)))
+    check_fields(table, Safety, also=("enabled",))
     if not table.boolean("enabled", True):
         return None
-    return build(Safety, table)
+    return build(Safety, table, also=("enabled",))
+
+
+SENSING_ALSO = ("range",)
+"""``[sensing]`` keys beside the Sensing fields: ``range`` is the graph's, not the
+measurement's."""
 
 
 def sensing(table: TableReader, steps: int) -> Sensing:
-    """``[sensing]``'s Sensing fields (``range`` is read apart: it is the graph's, not the
-    measurement's)."""
-    table.check_keys((*keys_of(Sensing), "range"))
-    delay = table.integer("delay", 0, 0)
-    if delay >= steps:
-        raise table.error("delay", f"must be fewer than the {steps} steps (got {delay})")
-    return build(Sensing, table)
-
-
-def wall(table: TableReader) -> Wall:
-    table.check_keys(keys_of(Wall))
-    return build(Wall, table)
-
-
-def obstacle(table: TableReader) -> Disc:
-    table.check_keys(keys_of(Disc))
-    return build(Disc, table)
+    """``[sensing]``'s Sensing fields, the delay fewer than the run's ``steps``."""
+    sensing = build(Sensing, table, also=SENSING_ALSO)
+    if sensing.delay >= steps:
+        raise table.error("delay", f"must be fewer than the {steps} steps (got {sensing.delay})")
+    return sensing
 
 
 def transition(table: TableReader, formation: Formation, duration: float) -> Transition:

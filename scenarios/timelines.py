@@ -124,14 +124,14 @@ def shape_figure(result: RunResult, path: Path) -> None:
                     continue
                 where = rows & (running == mode)
                 style = SEGMENT_STYLES.get(law, "-")
-                for ax, column, style_of in ((distance_ax, 0, style), (second_ax, 1, style)):
+                for ax, column in ((distance_ax, 0), (second_ax, 1)):
                     values = np.where(where, error[:, j, column], np.nan)
-                    dashed = two and column == 1 and style_of == "-"
+                    dashed = two and column == 1 and style == "-"
                     ax.plot(
                         t,
                         values,
                         color=colour,
-                        ls="--" if dashed else style_of,
+                        ls="--" if dashed else style,
                         label=f"{follower.name} {names[column]} ({law})",
                     )
     relative = wrap_angle_np(trajectory.pose[:, 1:, 2] - trajectory.pose[:, :1, 2])
