@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
-from formation.control.sensing import Sensing
+from formation.control.laws.sensing import Sensing
 
 DT, SECONDS = 0.01, 60.0
 BASE = {"d": 0.2, "alpha1": 2.0, "alpha2": 2.0, "v_leader": 0.5, "l": 1.0}

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
-from formation.control.compiler import FLAGS, build_shared
+from formation.control.engine.compiler import FLAGS, build_shared
 
 HERE = Path(__file__).parent
 

@@ -7,14 +7,14 @@ leader's axle centre to the follower's castor,
 ``c_f = p_L + l (cos(theta_L + psi), sin(theta_L + psi))``.
 """
 
-from formation.control.closed_loop import ClosedLoop
-from formation.control.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
-from formation.control.leader import LeaderMotion, SegmentMotion
-from formation.control.modes import Mode
-from formation.control.obstacles import Disc
-from formation.control.rollout import Simulator, Trajectory, simulate
-from formation.control.settings import LoopSettings
-from formation.control.switching import Switching
+from formation.control.engine.closed_loop import ClosedLoop
+from formation.control.engine.rollout import Simulator, Trajectory, simulate
+from formation.control.engine.settings import LoopSettings
+from formation.control.laws.switching import Switching
+from formation.control.model.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.model.leader import LeaderMotion, SegmentMotion
+from formation.control.model.modes import Mode
+from formation.control.model.obstacles import Disc
 
 __all__ = [
     "ClosedLoop",

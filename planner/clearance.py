@@ -5,7 +5,7 @@ distance to a wall's edge is the smallest of the distances to its two corners an
 path's projection falls on the edge, the distance to the edge's line (a polynomial again)."""
 
 import numpy as np
-from formation.control.obstacles import Wall
+from formation.control.model.obstacles import Wall
 from numpy.typing import NDArray
 
 _TOL = 1e-9

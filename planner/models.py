@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from formation.control.unicycle import unicycle_rhs
+from formation.control.model.unicycle import unicycle_rhs
 from formation.planner.problem import PlanningProblem
 from numpy.typing import NDArray
 

@@ -4,7 +4,7 @@ which obstacles, minimising which cost, on which mesh."""
 from dataclasses import dataclass, field
 from typing import Literal
 
-from formation.control.obstacles import Disc, Wall
+from formation.control.model.obstacles import Disc, Wall
 
 Pose = tuple[float, float, float]
 Cost = Literal["velocity", "effort"]

@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from formation.control.obstacles import Disc
-from formation.control.unicycle import castor
+from formation.control.model.obstacles import Disc
+from formation.control.model.unicycle import castor
 from formation.planner.collocation import Collocation
 from formation.planner.guess import initial_states
 from formation.planner.ipopt import ipopt_options

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from formation.control.modes import Mode
+from formation.control.model.modes import Mode
 from formation.scenarios.drawing import (
     LAW_COLOURS,
     draw_obstacles,

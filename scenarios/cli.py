@@ -10,8 +10,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import NoReturn
 
-from formation.control.compiler import CompilerConfigError
-from formation.control.embed import FILES, Real, generate_laws
+from formation.control.engine.compiler import CompilerConfigError
+from formation.control.engine.embed import FILES, Real, generate_laws
 from formation.planner import PlanError
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.folders import Command, check_target, write_folder, write_json

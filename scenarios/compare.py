@@ -13,15 +13,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from formation.control.collision import check_collisions
-from formation.control.formation import Follower, Formation, LPsiLaw
-from formation.control.modes import Mode
-from formation.control.obstacles import Disc
-from formation.control.rollout import Simulator, Trajectory
-from formation.control.settings import LoopSettings
-from formation.control.shape import shape_errors
-from formation.control.switching import Switching
-from formation.control.transitions import nominal_poses
+from formation.control.analysis.collision import check_collisions
+from formation.control.analysis.shape import shape_errors
+from formation.control.engine.rollout import Simulator, Trajectory
+from formation.control.engine.settings import LoopSettings
+from formation.control.events.transitions import nominal_poses
+from formation.control.laws.switching import Switching
+from formation.control.model.formation import Follower, Formation, LPsiLaw
+from formation.control.model.modes import Mode
+from formation.control.model.obstacles import Disc
 from formation.planner import Mesh, Planner, PlanningProblem
 from formation.planner.team import KeepBearing, TeamPlan, TeamPlanner, TeamProblem
 from matplotlib.figure import Figure

@@ -3,7 +3,7 @@ collision disc with a heading mark, the formation's graph edges, and the obstacl
 
 import matplotlib
 import numpy as np
-from formation.control.formation import Formation
+from formation.control.model.formation import Formation
 from formation.scenarios.pipeline import RunResult
 from formation.scenarios.scenario import Scenario
 from matplotlib.axes import Axes

@@ -3,9 +3,9 @@
 from collections.abc import Sequence
 
 import numpy as np
-from formation.control.modes import Mode
-from formation.control.phases import LawChange
-from formation.control.rollout import Trajectory
+from formation.control.engine.rollout import Trajectory
+from formation.control.events.phases import LawChange
+from formation.control.model.modes import Mode
 from formation.scenarios.summary import Motion, Singularity, Switch
 
 REVERSING = -0.01

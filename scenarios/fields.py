@@ -7,7 +7,7 @@ import types
 import typing
 from typing import Any, TypeVar
 
-from formation.control.validation import FieldError
+from formation.control.model.validation import FieldError
 from formation.scenarios.reader import TableReader
 
 T = TypeVar("T")

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from formation.control.formation import Formation
+from formation.control.model.formation import Formation
 from formation.scenarios.drawing import (
     LAW_COLOURS,
     draw_obstacles,

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from formation.control.modes import Mode
+from formation.control.model.modes import Mode
 from formation.scenarios.drawing import robot_colours
 from formation.scenarios.pipeline import RunResult
 from mcap.writer import Writer

@@ -6,7 +6,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
-from formation.control.modes import MODE_LABELS
+from formation.control.model.modes import MODE_LABELS
 from formation.planner import PlanResult
 from formation.scenarios.folders import Command, write_folder, write_json
 from formation.scenarios.pipeline import PlanOutcome, RunResult

@@ -6,15 +6,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from formation.control.collision import check_collisions
-from formation.control.faults import fault_events
-from formation.control.formation import Formation
-from formation.control.leader import LeaderMotion
-from formation.control.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
-from formation.control.rollout import Backend, Simulator, Trajectory
-from formation.control.shape import shape_errors
-from formation.control.shape_change import desired_schedule
-from formation.control.transitions import TransitionError, transition_events
+from formation.control.analysis.collision import check_collisions
+from formation.control.analysis.shape import shape_errors
+from formation.control.engine.rollout import Backend, Simulator, Trajectory
+from formation.control.events.faults import fault_events
+from formation.control.events.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
+from formation.control.events.shape_change import desired_schedule
+from formation.control.events.transitions import TransitionError, transition_events
+from formation.control.model.formation import Formation
+from formation.control.model.leader import LeaderMotion
 from formation.planner import Planner, PlanResult
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.events import motion_table, singularities, switches, with_changes

@@ -3,17 +3,17 @@
 from dataclasses import dataclass
 
 import numpy as np
-from formation.control.faults import Fault
-from formation.control.formation import Formation
-from formation.control.leader import SegmentMotion
-from formation.control.obstacles import Disc, Wall
-from formation.control.safety import Safety
-from formation.control.sensing import Sensing
-from formation.control.settings import LoopSettings
-from formation.control.shape_change import ShapeChange
-from formation.control.switching import Switching
-from formation.control.transitions import Transition
-from formation.control.validation import positive
+from formation.control.engine.settings import LoopSettings
+from formation.control.events.faults import Fault
+from formation.control.events.shape_change import ShapeChange
+from formation.control.events.transitions import Transition
+from formation.control.laws.safety import Safety
+from formation.control.laws.sensing import Sensing
+from formation.control.laws.switching import Switching
+from formation.control.model.formation import Formation
+from formation.control.model.leader import SegmentMotion
+from formation.control.model.obstacles import Disc, Wall
+from formation.control.model.validation import positive
 from formation.planner.problem import PlanningProblem
 from numpy.typing import NDArray
 

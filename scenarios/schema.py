@@ -3,13 +3,13 @@ on each other (:mod:`formation.scenarios.sections` parses each)."""
 
 from typing import Any
 
-from formation.control.faults import check_faults
-from formation.control.formation import Formation
-from formation.control.graph import FormationError
-from formation.control.obstacles import Disc, Wall
-from formation.control.sensing import Sensing
-from formation.control.switching import Switching
-from formation.control.transitions import check_transition
+from formation.control.events.faults import check_faults
+from formation.control.events.transitions import check_transition
+from formation.control.laws.sensing import Sensing
+from formation.control.laws.switching import Switching
+from formation.control.model.formation import Formation
+from formation.control.model.graph import FormationError
+from formation.control.model.obstacles import Disc, Wall
 from formation.scenarios import sections
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.fields import build, check_fields, keys_of

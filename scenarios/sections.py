@@ -4,15 +4,15 @@ domain objects check their own ranges (see :mod:`formation.scenarios.fields`).""
 import math
 
 import numpy as np
-from formation.control.faults import Fault
-from formation.control.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
-from formation.control.graph import FormationError
-from formation.control.leader import SegmentMotion
-from formation.control.obstacles import Disc, Wall
-from formation.control.safety import Safety
-from formation.control.sensing import Sensing
-from formation.control.shape_change import ShapeChange
-from formation.control.transitions import Transition, check_transition, plan_order
+from formation.control.events.faults import Fault
+from formation.control.events.shape_change import ShapeChange
+from formation.control.events.transitions import Transition, check_transition, plan_order
+from formation.control.laws.safety import Safety
+from formation.control.laws.sensing import Sensing
+from formation.control.model.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
+from formation.control.model.graph import FormationError
+from formation.control.model.leader import SegmentMotion
+from formation.control.model.obstacles import Disc, Wall
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
 from formation.scenarios.fields import build, check_fields
 from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS

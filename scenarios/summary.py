@@ -87,7 +87,7 @@ class Singularity:
 @dataclass(frozen=True)
 class Diverged:
     """Where a rollout that left sane bounds was stopped: time ``t``, the first ``robot`` out
-    and why (see :mod:`formation.control.divergence`)."""
+    and why (see :mod:`formation.control.engine.divergence`)."""
 
     t: float
     robot: str

@@ -4,9 +4,9 @@ shape errors and headings (``shape.png``) and each robot's law (``laws.png``).""
 from pathlib import Path
 
 import numpy as np
-from formation.control.formation import LLaw
-from formation.control.modes import Mode
-from formation.control.unicycle import wrap_angle_np
+from formation.control.model.formation import LLaw
+from formation.control.model.modes import Mode
+from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios.drawing import LAW_COLOURS, formation_at, robot_colours
 from formation.scenarios.events import REVERSING
 from formation.scenarios.pipeline import RunResult

@@ -371,7 +371,7 @@ def test_summary_json_is_strict_json_for_every_builtin(tmp_path):
 
 RACE = """
 import sys
-from formation.control.compiler import build_shared
+from formation.control.engine.compiler import build_shared
 build = build_shared("double formation_twice(double x) { return 2 * x; }\\n", "t",
                      symbols=("formation_twice",))
 print(build.path, build.compiled)
@@ -397,7 +397,7 @@ def _built_elsewhere(cache: Path, source: str, name: str) -> Path:
     """Build in another process, as an earlier run did: a library mapped into this process
     and then damaged in place would crash it, whatever the cache did."""
     script = (
-        "import sys\nfrom formation.control.compiler import build_shared\n"
+        "import sys\nfrom formation.control.engine.compiler import build_shared\n"
         "print(build_shared(sys.argv[1], sys.argv[2]).path)\n"
     )
     env = {**os.environ, "FORMATION_CACHE": str(cache)}
@@ -415,7 +415,7 @@ def _built_elsewhere(cache: Path, source: str, name: str) -> Path:
 def test_a_damaged_cache_entry_is_rebuilt(tmp_path, monkeypatch, damage):
     import ctypes
 
-    from formation.control.compiler import build_shared
+    from formation.control.engine.compiler import build_shared
 
     source = "double formation_twice(double x) { return 2 * x; }\n"
     library = _built_elsewhere(tmp_path / "cache", source, "t")

@@ -8,8 +8,8 @@ import subprocess
 import numpy as np
 import pytest
 import reference
-from formation.control.ll import ll_function
-from formation.control.lpsi import lpsi_function
+from formation.control.laws.ll import ll_function
+from formation.control.laws.lpsi import lpsi_function
 from formation.scenarios.cli import main
 
 CC = shutil.which("gcc")

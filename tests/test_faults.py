@@ -7,14 +7,14 @@ from importlib import resources
 import numpy as np
 import pytest
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion
-from formation.control.collision import check_collisions
-from formation.control.faults import Fault, reattach, simulate_with_faults
-from formation.control.graph import FormationError
-from formation.control.modes import Mode
-from formation.control.safety import Safety
-from formation.control.settings import LoopSettings
-from formation.control.shape import lpsi_shape_np
-from formation.control.switching import Switching
+from formation.control.analysis.collision import check_collisions
+from formation.control.analysis.shape import lpsi_shape_np
+from formation.control.engine.settings import LoopSettings
+from formation.control.events.faults import Fault, reattach, simulate_with_faults
+from formation.control.laws.safety import Safety
+from formation.control.laws.switching import Switching
+from formation.control.model.graph import FormationError
+from formation.control.model.modes import Mode
 from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.pipeline import run

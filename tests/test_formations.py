@@ -16,10 +16,10 @@ from formation.control import (
     Switching,
     Trajectory,
 )
-from formation.control.collision import check_collisions
-from formation.control.settings import LoopSettings
-from formation.control.shape_change import ShapeChange, desired_schedule
-from formation.control.unicycle import castor_np
+from formation.control.analysis.collision import check_collisions
+from formation.control.engine.settings import LoopSettings
+from formation.control.events.shape_change import ShapeChange, desired_schedule
+from formation.control.model.unicycle import castor_np
 from formation.scenarios import builtin_names, load_scenario, loads_scenario, run
 from formation.scenarios.events import switches
 
@@ -179,8 +179,8 @@ def test_a_formation_change_that_collides_is_caught():
 def test_a_bearing_change_turns_the_shorter_way_behind_the_leader():
     """ψ from 3.0 to −3.0 passes behind the leader (through π), not round in front (through 0),
     and the follower stays behind its leader all the way."""
-    from formation.control.shape import shape_values
-    from formation.control.shape_change import ShapeChange, desired_schedule
+    from formation.control.analysis.shape import shape_values
+    from formation.control.events.shape_change import ShapeChange, desired_schedule
 
     pair = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 3.0)),), 0.1)
     dt, steps = 0.01, 1000
@@ -196,7 +196,7 @@ def test_a_bearing_change_turns_the_shorter_way_behind_the_leader():
 
 
 def test_the_grid_finds_every_pair_that_comes_near():
-    from formation.control.broadphase import near_pairs
+    from formation.control.analysis.broadphase import near_pairs
 
     rng = np.random.default_rng(7)
     walk = np.cumsum(rng.normal(0.0, 0.05, (300, 80, 2)), axis=0) + rng.uniform(0, 20, (1, 80, 2))
@@ -208,7 +208,7 @@ def test_the_grid_finds_every_pair_that_comes_near():
 
 
 def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
-    import formation.control.collision as collision
+    import formation.control.analysis.collision as collision
     from formation.scenarios.compare import at_shape, v_formation
 
     formation = v_formation(101)

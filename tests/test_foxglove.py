@@ -5,7 +5,7 @@ import json
 import math
 
 import numpy as np
-from formation.control.modes import Mode
+from formation.control.model.modes import Mode
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.foxglove import SCHEMAS, scene_samples

@@ -17,8 +17,8 @@ from formation.control import (
     SegmentMotion,
     Simulator,
 )
-from formation.control.compiler import CompilerError, build_shared
-from formation.control.crollout import LIBRARY, rollout_source
+from formation.control.engine.compiler import CompilerError, build_shared
+from formation.control.engine.crollout import LIBRARY, rollout_source
 from formation.scenarios import load_scenario, run
 
 MOTION = SegmentMotion(((2.0, 1.0, 0.0), (2.0, 1.0, 0.6), (2.0, 0.7, -0.4)))

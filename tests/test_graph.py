@@ -2,7 +2,7 @@
 
 import pytest
 from formation.control import Follower, Formation, LLaw, LPsiLaw
-from formation.control.graph import FormationError
+from formation.control.model.graph import FormationError
 
 
 def _formation(*followers, leader="R1", d=0.1):

@@ -4,9 +4,9 @@ import casadi as ca
 import numpy as np
 import pytest
 import reference
-from formation.control.ll import ll_function, ll_obstacle_control
-from formation.control.lpsi import lpsi_function, lpsi_shape
-from formation.control.unicycle import castor, unicycle_rhs
+from formation.control.laws.ll import ll_function, ll_obstacle_control
+from formation.control.laws.lpsi import lpsi_function, lpsi_shape
+from formation.control.model.unicycle import castor, unicycle_rhs
 
 RNG = np.random.default_rng(7)
 

@@ -216,7 +216,7 @@ def test_rollout_of_the_plan_ends_at_the_goal():
 def test_the_clearance_is_the_exact_minimum_of_the_planned_polynomials():
     """Against 100,000 samples of the same polynomials: never above them, and within what
     sampling can resolve; on a coarse mesh sampling at 16 points an interval overstates it."""
-    from formation.control.obstacles import Wall
+    from formation.control.model.obstacles import Wall
     from formation.planner.clearance import monomials, point_distance, wall_distance
 
     disc = Disc((4.0, 0.1), 1.0)

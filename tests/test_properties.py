@@ -8,8 +8,8 @@ from importlib import resources
 import numpy as np
 from fixtures import key_paths, mutate, toml_dump
 from formation.control import ClosedLoop, Follower, Formation, LPsiLaw
-from formation.control.lpsi import lpsi_shape
-from formation.control.unicycle import wrap_angle_np
+from formation.control.laws.lpsi import lpsi_shape
+from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios import builtin_names, loads_scenario
 from formation.scenarios.errors import ScenarioError
 from hypothesis import HealthCheck, given, settings

@@ -5,9 +5,13 @@ import math
 import numpy as np
 import pytest
 from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, simulate
-from formation.control.analytic import line_heading, lpsi_circle_equilibrium, lpsi_circle_offset
-from formation.control.shape import lpsi_shape_np, shape_errors, shape_values
-from formation.control.unicycle import wrap_angle_np
+from formation.control.analysis.analytic import (
+    line_heading,
+    lpsi_circle_equilibrium,
+    lpsi_circle_offset,
+)
+from formation.control.analysis.shape import lpsi_shape_np, shape_errors, shape_values
+from formation.control.model.unicycle import wrap_angle_np
 
 TOL = 1e-4
 

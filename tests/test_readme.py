@@ -67,7 +67,7 @@ for bare in ("planner", "scenarios"):
 spec = importlib.util.find_spec("control")
 if spec is not None:  # python-control, in CI: not ours, and ours still works
     assert "Followers of a formation" not in pathlib.Path(spec.origin).read_text(), spec.origin
-assert Follower.__module__ == "formation.control.formation", Follower.__module__
+assert Follower.__module__ == "formation.control.model.formation", Follower.__module__
 assert formation.__version__ != "0+unknown"
 print(formation.__version__)
 """

@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, Simulator
-from formation.control.modes import Mode
-from formation.control.safety import Safety
-from formation.control.sensing import Sensing
-from formation.control.settings import LoopSettings
-from formation.control.shape import lpsi_shape_np, shape_errors
-from formation.control.shape_change import ShapeChange, desired_schedule
+from formation.control.analysis.shape import lpsi_shape_np, shape_errors
+from formation.control.engine.settings import LoopSettings
+from formation.control.events.shape_change import ShapeChange, desired_schedule
+from formation.control.laws.safety import Safety
+from formation.control.laws.sensing import Sensing
+from formation.control.model.modes import Mode
 from formation.scenarios.events import saturated_time, switches
 
 HOLD, LPSI, LL = Mode.HOLD, Mode.L_PSI, Mode.L_L
@@ -231,7 +231,7 @@ def test_called_laws_equal_inlined_laws():
 
 
 def test_the_motion_table_against_a_constructed_motion():
-    from formation.control.rollout import Trajectory
+    from formation.control.engine.rollout import Trajectory
     from formation.scenarios.events import motion_table
 
     t = np.linspace(0.0, 10.0, 101)

@@ -16,7 +16,7 @@ from formation.control import (
     Simulator,
     simulate,
 )
-from formation.control.shape import shape_errors
+from formation.control.analysis.shape import shape_errors
 
 DIAMOND = Formation(
     "R1",

@@ -9,16 +9,16 @@ import networkx as nx
 import numpy as np
 import pytest
 from formation.control import Follower, Formation, LLaw, LPsiLaw
-from formation.control.collision import check_collisions
-from formation.control.graph import FormationError
-from formation.control.obstacles import Wall
-from formation.control.transitions import (
+from formation.control.analysis.collision import check_collisions
+from formation.control.events.transitions import (
     Transition,
     check_transition,
     nominal_poses,
     plan_order,
     with_law,
 )
+from formation.control.model.graph import FormationError
+from formation.control.model.obstacles import Wall
 from formation.planner import Mesh, PlanError, Planner, PlanningProblem
 from formation.scenarios import load_scenario, loads_scenario
 from formation.scenarios.cli import main
@@ -88,7 +88,7 @@ def test_a_corridor_too_narrow_is_exit_3_and_a_start_in_a_wall_is_caught_early()
 
 
 def test_check_collisions_sees_walls():
-    from formation.control.rollout import Trajectory
+    from formation.control.engine.rollout import Trajectory
 
     xs = np.linspace(0.0, 2.0, 21)
     pose = np.stack([np.stack([xs, np.zeros_like(xs), np.zeros_like(xs)], axis=1)], axis=1)

@@ -12,14 +12,14 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
-from formation.control.formation import Formation, LPsiLaw
-from formation.control.graph import FormationError
-from formation.control.leader import LeaderMotion
-from formation.control.obstacles import Disc
-from formation.control.phases import Event, LawChange, PhasedRun, World, simulate_phases
-from formation.control.rollout import Backend
-from formation.control.settings import LoopSettings
-from formation.control.shape import lpsi_shape_np
+from formation.control.analysis.shape import lpsi_shape_np
+from formation.control.engine.rollout import Backend
+from formation.control.engine.settings import LoopSettings
+from formation.control.events.phases import Event, LawChange, PhasedRun, World, simulate_phases
+from formation.control.model.formation import Formation, LPsiLaw
+from formation.control.model.graph import FormationError
+from formation.control.model.leader import LeaderMotion
+from formation.control.model.obstacles import Disc
 from numpy.typing import NDArray
 
 FaultKind = Literal["remove", "stop"]

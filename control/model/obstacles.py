@@ -4,7 +4,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from formation.control.validation import check, positive
+from formation.control.model.validation import check, positive
 from numpy.typing import ArrayLike, NDArray
 
 

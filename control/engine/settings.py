@@ -4,10 +4,10 @@ the simulator and the phased rollouts."""
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from formation.control.obstacles import Disc
-from formation.control.safety import Safety
-from formation.control.sensing import Sensing
-from formation.control.switching import Switching
+from formation.control.laws.safety import Safety
+from formation.control.laws.sensing import Sensing
+from formation.control.laws.switching import Switching
+from formation.control.model.obstacles import Disc
 
 
 @dataclass(frozen=True)

@@ -10,13 +10,13 @@ from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
-from formation.control.divergence import Divergence
-from formation.control.formation import Formation
-from formation.control.leader import LeaderMotion
-from formation.control.modes import Mode
-from formation.control.obstacles import Disc
-from formation.control.rollout import Backend, Simulator, Trajectory
-from formation.control.settings import LoopSettings
+from formation.control.engine.divergence import Divergence
+from formation.control.engine.rollout import Backend, Simulator, Trajectory
+from formation.control.engine.settings import LoopSettings
+from formation.control.model.formation import Formation
+from formation.control.model.leader import LeaderMotion
+from formation.control.model.modes import Mode
+from formation.control.model.obstacles import Disc
 from numpy.typing import NDArray
 
 

@@ -4,8 +4,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from formation.control.formation import Formation, LPsiLaw
-from formation.control.unicycle import wrap_angle_np
+from formation.control.model.formation import Formation, LPsiLaw
+from formation.control.model.unicycle import wrap_angle_np
 from numpy.typing import NDArray
 
 

@@ -5,14 +5,14 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
-from formation.control.closed_loop import ClosedLoop
-from formation.control.compiler import CompilerError
-from formation.control.crollout import CompiledRollout
-from formation.control.divergence import Divergence, find_divergence
-from formation.control.formation import Formation
-from formation.control.leader import LeaderMotion
-from formation.control.modes import Mode
-from formation.control.settings import LoopSettings
+from formation.control.engine.closed_loop import ClosedLoop
+from formation.control.engine.compiler import CompilerError
+from formation.control.engine.crollout import CompiledRollout
+from formation.control.engine.divergence import Divergence, find_divergence
+from formation.control.engine.settings import LoopSettings
+from formation.control.model.formation import Formation
+from formation.control.model.leader import LeaderMotion
+from formation.control.model.modes import Mode
 from numpy.typing import ArrayLike, NDArray
 
 Backend = Literal["auto", "c", "casadi"]
@@ -25,7 +25,7 @@ gcc minutes (about 0.1 s a robot), so ``auto`` rolls it out on CasADi's VM at on
 class Trajectory:
     """A rollout sampled at ``t`` (T,): ``pose`` (T, R, 3) as [x, y, θ], ``control`` (T, R, 2)
     as [v, ω], ``sin_gap`` (T, R) the l–l determinant sin(γ1 − γ2) (NaN where no l–l law
-    runs), ``mode`` (T, R) the law each robot runs (a :class:`formation.control.modes.Mode`:
+    runs), ``mode`` (T, R) the law each robot runs (a :class:`formation.control.model.modes.Mode`:
     leader, l-psi, l-l, l-obstacle, hold), ``obstacle`` (T, R) the scenario obstacle a switched
     follower's l–l law uses (−1 otherwise), robots ``names`` (R,) with the leader first.
     ``diverged`` says where a rollout that left sane bounds was stopped (the arrays end at the

@@ -1,12 +1,9 @@
 """The formation graph: who follows whom, as a networkx DiGraph, and its validation."""
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import networkx as nx
-
-if TYPE_CHECKING:
-    from formation.control.formation import Follower
 
 
 class FormationError(ValueError):
@@ -21,7 +18,30 @@ class FormationError(ValueError):
         super().__init__(f"{where}: {message}")
 
 
-def formation_graph(leader: str, followers: Sequence["Follower"]) -> nx.DiGraph:
+class GraphLaw(Protocol):
+    """What the graph reads of a follower's law."""
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def leaders(self) -> tuple[str, ...]: ...
+
+    @property
+    def desired(self) -> tuple[float, float]: ...
+
+
+class Member(Protocol):
+    """What the graph reads of a follower: its name and its law."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def law(self) -> GraphLaw: ...
+
+
+def formation_graph(leader: str, followers: Sequence[Member]) -> nx.DiGraph:
     """Build and validate the graph: unique names, known leaders, two distinct leaders for
     l–l, and no cycles (so every robot is driven, through its leaders, by the lead robot)."""
     graph = nx.DiGraph()

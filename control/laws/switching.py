@@ -13,8 +13,8 @@ hold during it."""
 from dataclasses import dataclass
 
 import casadi as ca
-from formation.control.unicycle import castor
-from formation.control.validation import check, positive
+from formation.control.model.unicycle import castor
+from formation.control.model.validation import check, positive
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from formation.control.lpsi import lpsi_shape
-from formation.control.unicycle import castor, wrap_angle
-from formation.control.validation import check, non_negative
+from formation.control.laws.lpsi import lpsi_shape
+from formation.control.model.unicycle import castor, wrap_angle
+from formation.control.model.validation import check, non_negative
 from numpy.typing import NDArray
 
 NOISE_PER_LEADER = 4

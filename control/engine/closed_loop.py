@@ -16,25 +16,25 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from formation.control.formation import Formation, Law, LLaw, LObstacleLaw, LPsiLaw
-from formation.control.ll import ll_control, ll_obstacle_control
-from formation.control.lpsi import lpsi_control, lpsi_shape
-from formation.control.safety import (
+from formation.control.engine.settings import LoopSettings
+from formation.control.laws.ll import ll_control, ll_obstacle_control
+from formation.control.laws.lpsi import lpsi_control, lpsi_shape
+from formation.control.laws.safety import (
     fallback_shape,
     hold_control,
     place_sine,
     singular_transition,
     stop_transition,
 )
-from formation.control.sensing import (
+from formation.control.laws.sensing import (
     NOISE_PER_LEADER,
     SLOTS,
     estimated_velocity,
     measured_leader,
 )
-from formation.control.settings import LoopSettings
-from formation.control.switching import transition
-from formation.control.unicycle import unicycle_rhs
+from formation.control.laws.switching import transition
+from formation.control.model.formation import Formation, Law, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.model.unicycle import unicycle_rhs
 from numpy.typing import ArrayLike, NDArray
 
 NO_LIMIT = 1e300

@@ -11,7 +11,7 @@ caller reports the configuration.
 """
 
 import casadi as ca
-from formation.control.lpsi import Relative
+from formation.control.laws.lpsi import Relative
 
 SINGULAR_SIN_GAP = 1e-9
 """Smallest |sin(γ1 − γ2)| divided by; smaller values are singular configurations."""

@@ -10,7 +10,7 @@ This form has no ``1/cos γ`` and equals the paper's wherever that is defined.
 from dataclasses import dataclass
 
 import casadi as ca
-from formation.control.unicycle import castor, wrap_angle
+from formation.control.model.unicycle import castor, wrap_angle
 
 
 def lpsi_shape(follower: ca.SX, leader: ca.SX, d: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:

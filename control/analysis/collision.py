@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
-from formation.control.broadphase import near_pairs
-from formation.control.obstacles import Disc, Wall
-from formation.control.rollout import Trajectory
+from formation.control.analysis.broadphase import near_pairs
+from formation.control.engine.rollout import Trajectory
+from formation.control.model.obstacles import Disc, Wall
 from numpy.typing import NDArray
 
 NEAR = 0.05
@@ -118,7 +118,7 @@ def _events(touching: list[tuple[int, int]]) -> list[tuple[int, int]]:
 
 ALL_PAIRS_ROBOTS = 64
 """Up to this many robots every pair is checked; above, the pairs a grid finds near
-(:mod:`formation.control.broadphase`), with a reach doubled until it provably holds the
+(:mod:`formation.control.analysis.broadphase`), with a reach doubled until it provably holds the
 smallest gap and the smallest between-samples bound of all pairs."""
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import Literal
 
 import casadi as ca
-from formation.control.ll import SINGULAR_SIN_GAP, ll_function
-from formation.control.lpsi import lpsi_function
+from formation.control.laws.ll import SINGULAR_SIN_GAP, ll_function
+from formation.control.laws.lpsi import lpsi_function
 
 Real = Literal["double", "float"]
 FILES = ("formation_laws.c", "formation_laws.h", "main.c", "Makefile", "README.md")

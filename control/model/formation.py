@@ -6,8 +6,8 @@ from functools import cached_property
 from typing import ClassVar
 
 import networkx as nx
-from formation.control.graph import FormationError, formation_graph
-from formation.control.obstacles import Disc
+from formation.control.model.graph import FormationError, formation_graph
+from formation.control.model.obstacles import Disc
 
 DEFAULT_GAINS = (2.0, 2.0)
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from formation.control.compiler import Build, build_shared
+from formation.control.engine.compiler import Build, build_shared
 from numpy.typing import NDArray
 
 LIBRARY = "formation_rollout"
@@ -29,7 +29,9 @@ def rollout_source(step: ca.Function, controls: ca.Function | None) -> str:
         path = Path(generator.generate(folder + "/"))
         generated = path.read_text()
     driver = "rollout_driver.c" if controls is not None else "sampled_driver.c"
-    return generated + "\n" + resources.files("formation.control").joinpath(driver).read_text()
+    return (
+        generated + "\n" + resources.files("formation.control.engine").joinpath(driver).read_text()
+    )
 
 
 def _pointer(array: NDArray[np.float64]) -> "ctypes._Pointer[ctypes.c_double]":

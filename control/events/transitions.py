@@ -17,13 +17,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-from formation.control.formation import Follower, Formation, Law, LLaw, LPsiLaw
-from formation.control.graph import FormationError
-from formation.control.leader import LeaderMotion
-from formation.control.phases import Event, LawChange, World
-from formation.control.shape import distance_np, lpsi_shape_np
-from formation.control.shape_change import smooth_step
-from formation.control.unicycle import castor_np, wrap_angle_np
+from formation.control.analysis.shape import distance_np, lpsi_shape_np
+from formation.control.events.phases import Event, LawChange, World
+from formation.control.events.shape_change import smooth_step
+from formation.control.model.formation import Follower, Formation, Law, LLaw, LPsiLaw
+from formation.control.model.graph import FormationError
+from formation.control.model.leader import LeaderMotion
+from formation.control.model.unicycle import castor_np, wrap_angle_np
 from numpy.typing import NDArray
 
 CLEARANCE = 0.1
