@@ -7,9 +7,9 @@ leader's axle centre to the follower's castor,
 ``c_f = p_L + l (cos(theta_L + psi), sin(theta_L + psi))``.
 """
 
-from formation.control.engine.closed_loop import ClosedLoop
-from formation.control.engine.rollout import Simulator, Trajectory, simulate
 from formation.control.engine.settings import LoopSettings
+from formation.control.engine.simulator import Simulator, simulate
+from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.switching import Switching
 from formation.control.model.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
 from formation.control.model.leader import LeaderMotion, SegmentMotion
@@ -17,7 +17,6 @@ from formation.control.model.modes import Mode
 from formation.control.model.obstacles import Disc
 
 __all__ = [
-    "ClosedLoop",
     "Disc",
     "Follower",
     "Formation",

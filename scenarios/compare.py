@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors
-from formation.control.engine.rollout import Simulator, Trajectory
 from formation.control.engine.settings import LoopSettings
+from formation.control.engine.simulator import Simulator
+from formation.control.engine.trajectory import Trajectory
 from formation.control.events.transitions import nominal_poses
 from formation.control.laws.switching import Switching
 from formation.control.model.formation import Follower, Formation, LPsiLaw

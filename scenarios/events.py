@@ -3,7 +3,7 @@
 from collections.abc import Sequence
 
 import numpy as np
-from formation.control.engine.rollout import Trajectory
+from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import LawChange
 from formation.control.model.modes import Mode
 from formation.scenarios.summary import Motion, Singularity, Switch

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors
-from formation.control.engine.rollout import Backend, Simulator, Trajectory
+from formation.control.engine.simulator import Backend, Simulator
+from formation.control.engine.trajectory import Trajectory
 from formation.control.events.faults import fault_events
 from formation.control.events.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
 from formation.control.events.shape_change import desired_schedule

@@ -1,5 +1,5 @@
-"""The generated-C rollout: equal to CasADi's VM, cached, safe to build concurrently, and a
-VM fallback without a compiler."""
+"""The compiled engine: equal to CasADi's VM bit for bit, built once per cache and never per
+formation or phase, safe to build concurrently, and a VM fallback without a compiler."""
 
 import json
 import threading
@@ -7,7 +7,6 @@ import threading
 import numpy as np
 import pytest
 from formation.control import (
-    ClosedLoop,
     Disc,
     Follower,
     Formation,
@@ -17,8 +16,9 @@ from formation.control import (
     SegmentMotion,
     Simulator,
 )
+from formation.control.engine.binding import CompiledEngine
 from formation.control.engine.compiler import CompilerError, build_shared
-from formation.control.engine.crollout import LIBRARY, rollout_source
+from formation.control.engine.source import LIBRARY, engine_source
 from formation.scenarios import load_scenario, run
 
 MOTION = SegmentMotion(((2.0, 1.0, 0.0), (2.0, 1.0, 0.6), (2.0, 0.7, -0.4)))
@@ -64,30 +64,30 @@ def test_c_rollout_equals_the_vm(name):
     assert (c.backend, vm.backend) == ("c", "casadi")
     a = c.run(MOTION, start, 0.005, 600)
     b = vm.run(MOTION, start, 0.005, 600)
-    scale = np.abs(b.pose).max()
-    assert np.abs(a.pose - b.pose).max() <= 1e-12 * scale
-    assert np.abs(a.control - b.control).max() <= 1e-12 * max(1.0, np.abs(b.control).max())
-    np.testing.assert_array_equal(np.isnan(a.sin_gap), np.isnan(b.sin_gap))
-    np.testing.assert_allclose(a.sin_gap, b.sin_gap, rtol=0, atol=1e-12)
+    for name in ("pose", "control", "mode", "obstacle"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    np.testing.assert_array_equal(a.sin_gap, b.sin_gap)
 
 
 def test_c_rollout_with_shapes_changing_in_time():
     formation, start = FORMATIONS["diamond"]
-    wanted = np.tile(ClosedLoop(formation).desired(), (600, 1, 1))
+    wanted = np.tile([f.law.desired for f in formation.followers], (600, 1, 1))
     wanted[300:, 2, 1] = 1.3
     a = Simulator(formation, backend="c").run(MOTION, start, 0.01, 600, wanted)
     b = Simulator(formation, backend="casadi").run(MOTION, start, 0.01, 600, wanted)
-    assert np.abs(a.pose - b.pose).max() <= 1e-12 * np.abs(b.pose).max()
+    np.testing.assert_array_equal(a.pose, b.pose)
+    assert np.abs(a.pose - Simulator(formation).run(MOTION, start, 0.01, 600).pose).max() > 0.01
 
 
-def test_second_build_compiles_nothing(tmp_path, monkeypatch):
+def test_the_engine_compiles_once_per_cache_and_never_per_formation(tmp_path, monkeypatch):
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
-    formation, start = FORMATIONS["chain"]
-    first = Simulator(formation, backend="c")
-    second = Simulator(formation, backend="c")
-    assert first.compiled is not None and second.compiled is not None
-    assert first.compiled.build.compiled and first.compile_time_s > 0
-    assert not second.compiled.build.compiled and second.compile_time_s == 0.0
+    first = Simulator(FORMATIONS["chain"][0], backend="c")
+    assert first.engine is not None and first.engine.build.compiled
+    assert first.compile_time_s > 0
+    for name, (formation, start) in FORMATIONS.items():
+        again = Simulator(formation, backend="c")
+        assert again.engine is first.engine and again.compile_time_s == 0.0, name
+        assert again.run(MOTION, start, 0.01, 50).pose.shape == (51, len(start), 3)
     (folder,) = tmp_path.iterdir()
     assert sorted(p.name for p in folder.iterdir()) == [
         f"{LIBRARY}.c",
@@ -96,16 +96,22 @@ def test_second_build_compiles_nothing(tmp_path, monkeypatch):
     ]
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["hash"] == folder.name
-    np.testing.assert_array_equal(
-        first.run(MOTION, start, 0.01, 50).pose, second.run(MOTION, start, 0.01, 50).pose
-    )
+    assert not CompiledEngine().build.compiled  # another process finds it in the cache
 
 
-def test_generated_source_is_deterministic_and_prefixed():
-    loop = ClosedLoop(FORMATIONS["diamond"][0])
-    again = ClosedLoop(FORMATIONS["diamond"][0])
-    text = rollout_source(loop.step, loop.controls)
-    assert text == rollout_source(again.step, again.controls)
+def test_phases_and_faults_compile_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
+    Simulator(FORMATIONS["chain"][0], backend="c")
+    before = sorted(tmp_path.iterdir())
+    result = run(load_scenario("corridor"))
+    assert len(result.phases) > 3
+    assert result.summary.simulate.compile_time_s == 0.0
+    assert sorted(tmp_path.iterdir()) == before
+
+
+def test_engine_source_is_deterministic_and_prefixed():
+    text = engine_source()
+    assert text == engine_source()
     exported = [
         line.split("(")[0].split()[-1].lstrip("*")
         for line in text.splitlines()

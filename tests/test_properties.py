@@ -7,7 +7,7 @@ from importlib import resources
 
 import numpy as np
 from fixtures import key_paths, mutate, toml_dump
-from formation.control import ClosedLoop, Follower, Formation, LPsiLaw
+from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
 from formation.control.laws.lpsi import lpsi_shape
 from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios import builtin_names, loads_scenario
@@ -16,15 +16,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-
-
-def _loop_step() -> tuple[ClosedLoop, object]:
-    formation = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.5)),), 0.2)
-    loop = ClosedLoop(formation)
-    return loop, loop.rollout_function(200)
-
-
-LOOP, ROLLOUT = _loop_step()
 
 
 @FAST
@@ -50,13 +41,12 @@ def test_lpsi_errors_decay_at_the_gain_rates(l_d, psi_d, alpha1, alpha2, e_l, e_
     follower = np.array(
         [castor[0] - d * math.cos(heading), castor[1] - d * math.sin(heading), heading]
     )
-    state0 = np.concatenate([lead, follower])
-    params = LOOP.params()
-    params[-3:] = (d, alpha1, alpha2)
+    # Every example is a new formation: the compiled engine runs it with no compile.
+    formation = Formation("L", (Follower("F", LPsiLaw("L", l_d, psi_d), (alpha1, alpha2)),), d)
     dt, steps = 0.005, 200
-    leader_velocity = np.tile([v, w], (3 * steps, 1)).reshape(steps, 6).T
-    states, *_ = ROLLOUT(state0, leader_velocity, np.tile([l_d, psi_d], (steps, 1)).T, params, dt)
-    final = np.asarray(states)[:, -1]
+    motion = SegmentMotion.constant(v, w, dt * steps)
+    trajectory = Simulator(formation, backend="c").run(motion, [lead, follower], dt, steps)
+    final = trajectory.pose[-1].ravel()
     l, psi, _ = (float(x) for x in lpsi_shape(final[3:6], final[0:3], d))
     t = dt * steps
     assert abs((l_d - l) - e_l * math.exp(-alpha1 * t)) < 1e-7

@@ -216,22 +216,8 @@ def test_estimated_velocity_is_exact_on_a_line():
     assert np.abs(error[-1]).max() < 1e-6
 
 
-def test_called_laws_equal_inlined_laws():
-    # Past INLINE_ROBOTS the followers' laws are calls of one function per kind; same numbers.
-    runs = {}
-    for inline in (True, False):
-        for backend in ("c", "casadi"):
-            simulator = Simulator(
-                TRIO, LoopSettings(safety=Safety()), backend=backend, inline=inline
-            )
-            runs[inline, backend] = simulator.run(TRIO_MOTION, TRIO_START, 0.01, 1200)
-    assert np.array_equal(runs[False, "c"].pose, runs[False, "casadi"].pose)
-    assert np.abs(runs[True, "c"].pose - runs[False, "c"].pose).max() <= 1e-12
-    assert np.array_equal(runs[True, "c"].mode, runs[False, "c"].mode)
-
-
 def test_the_motion_table_against_a_constructed_motion():
-    from formation.control.engine.rollout import Trajectory
+    from formation.control.engine.trajectory import Trajectory
     from formation.scenarios.events import motion_table
 
     t = np.linspace(0.0, 10.0, 101)

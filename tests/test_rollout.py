@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 from formation.control import (
-    ClosedLoop,
     Disc,
     Follower,
     Formation,
@@ -17,6 +16,9 @@ from formation.control import (
     simulate,
 )
 from formation.control.analysis.shape import shape_errors
+from formation.control.engine.settings import LoopSettings
+from formation.control.laws.safety import Safety
+from formation.control.laws.switching import Switching
 
 DIAMOND = Formation(
     "R1",
@@ -97,7 +99,7 @@ def test_actuator_limits_saturate_the_followers():
 
 def test_desired_shapes_can_change_in_time():
     steps = 800
-    wanted = np.tile(ClosedLoop(DIAMOND).desired(), (steps, 1, 1))
+    wanted = np.tile([f.law.desired for f in DIAMOND.followers], (steps, 1, 1))
     wanted[400:, 0, 0] = 1.5
     trajectory = simulate(
         DIAMOND, SegmentMotion.constant(1.0, 0.0, 8.0), START, 0.01, steps, desired=wanted
@@ -110,25 +112,28 @@ def test_desired_shapes_can_change_in_time():
     np.testing.assert_allclose(error[after, 0, 0], expected, atol=1e-6)
 
 
-def test_one_compiled_rollout_serves_other_numbers():
-    """The numbers are runtime inputs: a formation with the same graph and other shapes, gains
-    and d reuses the compiled library, and its C rollout equals the VM's."""
+def test_one_compiled_engine_serves_every_formation():
+    """The formation is data: another graph, other laws, shapes, gains and d, among switching
+    obstacles, use the same library with nothing compiled, and its C rollout equals the VM's
+    bit for bit."""
     other = Formation(
         "R1",
         (
             Follower("R2", LPsiLaw("R1", 1.3, 2.0), (1.0, 1.0)),
-            Follower("R3", LPsiLaw("R1", 0.9, -2.0)),
-            Follower("R4", LLaw(("R2", "R3"), (1.1, 1.2))),
+            Follower("R3", LLaw(("R1", "R2"), (1.1, 1.2))),
+            Follower("R4", LPsiLaw("R3", 0.9, -2.0)),
+            Follower("R5", LObstacleLaw("R1", Disc((3.0, -2.0), 0.4), 1.6, 0.5)),
         ),
         d=0.2,
     )
+    start = [*START, [-0.5, -1.6, 0.0]]
     first = Simulator(DIAMOND, backend="c")
-    second = Simulator(other, backend="c")
-    assert first.compiled is not None and second.compiled is not None
-    assert second.compiled.build.path == first.compiled.build.path
-    assert not second.compiled.build.compiled and second.compile_time_s == 0.0
-    assert not np.array_equal(ClosedLoop(other).params(), ClosedLoop(DIAMOND).params())
-    c = second.run(MOTION, START, 0.01, 300)
-    vm = Simulator(other, backend="casadi").run(MOTION, START, 0.01, 300)
-    np.testing.assert_allclose(c.pose, vm.pose, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(c.control, vm.control, rtol=0, atol=1e-11)
+    settings = LoopSettings((Disc((3.0, 1.2), 0.3),), Switching(0.3), Safety())
+    second = Simulator(other, settings, backend="c")
+    assert first.engine is not None and second.engine is not None
+    assert second.engine.build.path == first.engine.build.path
+    assert second.compile_time_s == 0.0
+    c = second.run(MOTION, start, 0.01, 300)
+    vm = Simulator(other, settings, backend="casadi").run(MOTION, start, 0.01, 300)
+    assert np.array_equal(c.pose, vm.pose) and np.array_equal(c.control, vm.control)
+    assert np.array_equal(c.mode, vm.mode) and np.array_equal(c.obstacle, vm.obstacle)

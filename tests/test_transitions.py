@@ -88,7 +88,7 @@ def test_a_corridor_too_narrow_is_exit_3_and_a_start_in_a_wall_is_caught_early()
 
 
 def test_check_collisions_sees_walls():
-    from formation.control.engine.rollout import Trajectory
+    from formation.control.engine.trajectory import Trajectory
 
     xs = np.linspace(0.0, 2.0, 21)
     pose = np.stack([np.stack([xs, np.zeros_like(xs), np.zeros_like(xs)], axis=1)], axis=1)

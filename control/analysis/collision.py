@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 from formation.control.analysis.broadphase import near_pairs
-from formation.control.engine.rollout import Trajectory
+from formation.control.engine.trajectory import Trajectory
 from formation.control.model.obstacles import Disc, Wall
 from numpy.typing import NDArray
 

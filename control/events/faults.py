@@ -13,8 +13,8 @@ from typing import Literal
 
 import numpy as np
 from formation.control.analysis.shape import lpsi_shape_np
-from formation.control.engine.rollout import Backend
 from formation.control.engine.settings import LoopSettings
+from formation.control.engine.simulator import Backend
 from formation.control.events.phases import Event, LawChange, PhasedRun, World, simulate_phases
 from formation.control.model.formation import Formation, LPsiLaw
 from formation.control.model.graph import FormationError

@@ -11,8 +11,9 @@ from typing import Protocol
 
 import numpy as np
 from formation.control.engine.divergence import Divergence
-from formation.control.engine.rollout import Backend, Simulator, Trajectory
 from formation.control.engine.settings import LoopSettings
+from formation.control.engine.simulator import Backend, Simulator
+from formation.control.engine.trajectory import Trajectory
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode

@@ -54,38 +54,33 @@ def surface_distance(point: ca.SX, obstacle: ca.SX) -> ca.SX:
     return ca.sqrt((point[0] - obstacle[0]) ** 2 + (point[1] - obstacle[1]) ** 2) - obstacle[2]
 
 
-def transition(
-    mode: ca.SX,
-    hold: ca.SX,
-    follower: ca.SX,
-    leader: ca.SX,
-    desired: ca.SX,
-    d: ca.SX,
-    thresholds: ca.SX,
-    obstacles: list[ca.SX],
-) -> tuple[ca.SX, ca.SX]:
-    """``(mode, hold)`` after one step's switching decision. ``mode`` is 0 for l–ψ and j + 1
-    for l–l on obstacle j; ``hold`` the distance to the leader held in l–l;
-    ``thresholds = [distance, exit distance]``."""
-    enter, leave = thresholds[0], thresholds[1]
+def measure(follower: ca.SX, leader: ca.SX, desired: ca.SX, d: ca.SX, obstacle: ca.SX) -> ca.SX:
+    """Switching's measure ``m`` for one obstacle: the smaller of the distances from its
+    surface to the follower's castor and to the place the follower's l–ψ shape asks for."""
     me = castor(follower, d)
     bearing = leader[2] + desired[1]
     spot = ca.vertcat(
         leader[0] + desired[0] * ca.cos(bearing), leader[1] + desired[0] * ca.sin(bearing)
     )
-    measure = [
-        ca.fmin(surface_distance(me, obstacle), surface_distance(spot, obstacle))
-        for obstacle in obstacles
-    ]
-    current = ca.SX(0.0)
-    for j, gap in enumerate(measure):
-        current = ca.if_else(mode == j + 1, gap, current)
+    return ca.fmin(surface_distance(me, obstacle), surface_distance(spot, obstacle))
+
+
+def decide(
+    mode: ca.SX,
+    hold: ca.SX,
+    current: ca.SX,
+    nearest: ca.SX,
+    follower: ca.SX,
+    leader: ca.SX,
+    d: ca.SX,
+    leave: ca.SX,
+) -> tuple[ca.SX, ca.SX]:
+    """``(mode, hold)`` after one step's decision: ``mode`` is 0 for l–ψ and j + 1 for l–l on
+    obstacle j, ``hold`` the distance to the leader held in l–l; ``current`` is the measure of
+    the obstacle of ``mode`` (anything in mode 0), ``nearest`` the obstacle (j + 1) of the
+    smallest measure below the entry distance (0: none), ``leave`` the exit distance."""
+    me = castor(follower, d)
     leaving = ca.logic_and(mode > 0, current > leave)
-    nearest, nearest_gap = ca.SX(0.0), enter
-    for j, gap in enumerate(measure):
-        closer = gap < nearest_gap
-        nearest = ca.if_else(closer, j + 1, nearest)
-        nearest_gap = ca.if_else(closer, gap, nearest_gap)
     entering = ca.logic_and(mode == 0, nearest > 0)
     distance = ca.sqrt((me[0] - leader[0]) ** 2 + (me[1] - leader[1]) ** 2)
     new_mode = ca.if_else(entering, nearest, ca.if_else(leaving, 0, mode))

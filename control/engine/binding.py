@@ -1,0 +1,176 @@
+"""The compiled engine: the kernel set and the driver built once (``source.py``), loaded from
+the compile cache, and called through ctypes on NumPy arrays."""
+
+import ctypes
+from dataclasses import dataclass
+
+import numpy as np
+from formation.control.engine.compiler import FLAGS, Build, build_shared
+from formation.control.engine.layout import FormationData
+from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_source
+from numpy.typing import NDArray
+
+ENGINE_FLAGS = (*FLAGS, "-ffp-contract=off")
+"""No fused multiply-adds: the C computes what CasADi's VM computes, bit for bit."""
+
+_D = ctypes.POINTER(ctypes.c_double)
+_L = ctypes.POINTER(ctypes.c_longlong)
+_I = ctypes.POINTER(ctypes.c_int)
+_LL = ctypes.c_longlong
+
+
+class _Problem(ctypes.Structure):
+    _fields_ = [
+        ("robots", _LL),
+        ("followers", _LL),
+        ("obstacles", _LL),
+        ("steps", _LL),
+        ("order", _L),
+        ("kernel", _L),
+        ("leaders", _L),
+        ("switching", _L),
+        ("gains", _D),
+        ("own_obstacle", _D),
+        ("shared", _D),
+        ("decisions", _D),
+        ("pose0", _D),
+        ("obstacle_rows", _D),
+        ("obstacle_stride", _LL),
+        ("desired", _D),
+        ("desired_stride", _LL),
+        ("lead", _D),
+        ("h", ctypes.c_double),
+        ("delay", _LL),
+        ("window", _LL),
+        ("estimate", _LL),
+        ("noise", _D),
+        ("prior_velocity", _D),
+    ]
+
+
+class _Outputs(ctypes.Structure):
+    _fields_ = [
+        ("pose", _D),
+        ("control", _D),
+        ("sin_gap", _D),
+        ("mode", _I),
+        ("obstacle", _I),
+    ]
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """What a sampled rollout adds: ``noise`` (steps + 1, F, 8), the ``delay`` and ``window``
+    in steps, whether followers ``estimate`` leaders' velocities, and the velocity heard
+    before the first delayed sample (R, 2)."""
+
+    noise: NDArray[np.float64]
+    delay: int
+    window: int
+    estimate: bool
+    prior_velocity: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Samples ``(steps + 1, ...)``: ``pose`` (R, 3), ``control`` (R, 2), ``sin_gap`` (R,),
+    ``mode`` (R,) and ``obstacle`` (R,)."""
+
+    pose: NDArray[np.float64]
+    control: NDArray[np.float64]
+    sin_gap: NDArray[np.float64]
+    mode: NDArray[np.int64]
+    obstacle: NDArray[np.int64]
+
+
+def _rows(array: NDArray[np.float64], per_row: int) -> tuple[NDArray[np.float64], int]:
+    """A contiguous copy of ``array`` and its row stride: 0 if it is one row for all steps."""
+    kept = np.ascontiguousarray(array, dtype=float)
+    return kept, (0 if kept.size == per_row else per_row)
+
+
+class CompiledEngine:
+    """The engine's library (raises CompilerError without a working C compiler)."""
+
+    def __init__(self) -> None:
+        self.build: Build = build_shared(
+            engine_source(), LIBRARY, flags=ENGINE_FLAGS, symbols=SYMBOLS
+        )
+        library = ctypes.CDLL(str(self.build.path))
+        if library.formation_engine_version() != VERSION:
+            raise RuntimeError(f"{self.build.path} is not engine version {VERSION}")
+        self._exact = library.formation_engine_exact
+        self._sampled = library.formation_engine_sampled
+        for f in (self._exact, self._sampled):
+            f.argtypes = [ctypes.POINTER(_Problem), ctypes.POINTER(_Outputs)]
+            f.restype = ctypes.c_int
+
+    def run(
+        self,
+        data: FormationData,
+        pose0: NDArray[np.float64],
+        lead: NDArray[np.float64],
+        desired: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        h: float,
+        sampling: Sampling | None = None,
+    ) -> Rollout:
+        """Roll out ``lead`` (steps, 6) steps from ``pose0`` (R, 3); ``desired`` (F, 2) or
+        (steps, F, 2) and ``obstacles`` (O, 3) or (steps, O, 3)."""
+        steps, robots, count = lead.shape[0], data.robots, data.followers
+        keep: list[NDArray[np.float64] | NDArray[np.int64]] = []
+
+        def ptr(array: NDArray[np.float64] | NDArray[np.int64], kind: type) -> object:
+            keep.append(array)
+            return array.ctypes.data_as(kind)
+
+        wanted, desired_stride = _rows(desired, 2 * count)
+        moving, obstacle_stride = _rows(obstacles, obstacles.shape[-2] * 3)
+        noise = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.noise, float)
+        prior = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.prior_velocity)
+        problem = _Problem(
+            robots,
+            count,
+            obstacles.shape[-2],
+            steps,
+            ptr(np.ascontiguousarray(data.order), _L),
+            ptr(np.ascontiguousarray(data.kernel), _L),
+            ptr(np.ascontiguousarray(data.leaders), _L),
+            ptr(np.ascontiguousarray(data.switching), _L),
+            ptr(np.ascontiguousarray(data.gains), _D),
+            ptr(np.ascontiguousarray(data.own_obstacle), _D),
+            ptr(np.ascontiguousarray(data.shared), _D),
+            ptr(np.ascontiguousarray(data.decisions), _D),
+            ptr(np.ascontiguousarray(pose0, dtype=float), _D),
+            ptr(moving, _D),
+            obstacle_stride,
+            ptr(wanted, _D),
+            desired_stride,
+            ptr(np.ascontiguousarray(lead, dtype=float), _D),
+            h,
+            0 if sampling is None else sampling.delay,
+            0 if sampling is None else sampling.window,
+            0 if sampling is None else int(sampling.estimate),
+            ptr(noise, _D),
+            ptr(prior, _D),
+        )
+        samples = steps + 1
+        result = Rollout(
+            pose=np.empty((samples, robots, 3)),
+            control=np.empty((samples, robots, 2)),
+            sin_gap=np.empty((samples, robots)),
+            mode=np.empty((samples, robots), dtype=np.int32),
+            obstacle=np.empty((samples, robots), dtype=np.int32),
+        )
+        outputs = _Outputs(
+            result.pose.ctypes.data_as(_D),
+            result.control.ctypes.data_as(_D),
+            result.sin_gap.ctypes.data_as(_D),
+            result.mode.ctypes.data_as(_I),
+            result.obstacle.ctypes.data_as(_I),
+        )
+        run = self._exact if sampling is None else self._sampled
+        status = run(ctypes.byref(problem), ctypes.byref(outputs))
+        if status != 0:
+            raise RuntimeError(f"the compiled rollout failed (status {status})")
+        return result

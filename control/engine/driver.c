@@ -1,0 +1,324 @@
+/* The rollout driver: walks a formation given as index arrays and calls the generated kernels
+ * (they precede it in the same translation unit) for each follower in topological order, at
+ * each RK4 stage of each step. Nothing here depends on a formation: the formation is data.
+ *
+ * Layouts (row-major): poses (R, 3) as [x, y, theta], velocities (R, 2) as [v, w], robot 0 the
+ * lead robot; a follower's decisions (F, 6) as in formation.control.laws.follower.Decision.
+ * Outputs have one row per sample (steps + 1). A follower kernel returns its mode code and
+ * obstacle index as doubles; they are stored as int. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum { DECISIONS = 6, NOISE = 8, MODE_SLOT = 0, HELD_SLOT = 1 };
+enum { SHARED_ENTER = 2, SHARED_EXIT = 3 };
+
+typedef struct {
+  long long robots, followers, obstacles, steps;
+  const long long* order;       /* (F,) follower indices, leaders first */
+  const long long* kernel;      /* (F,) the follower's configuration index */
+  const long long* leaders;     /* (F, 2) robot indices; -1: none */
+  const long long* switching;   /* (F,) 1: switches to the obstacle law near obstacles */
+  const double* gains;          /* (F, 3) [d, alpha1, alpha2] */
+  const double* own_obstacle;   /* (F, 3) an obstacle law's obstacle [x, y, radius] */
+  const double* shared;         /* the shared numbers */
+  const double* decisions;      /* (F, 6) at the start */
+  const double* pose0;          /* (R, 3) at the start */
+  const double* obstacle_rows;  /* (steps, O, 3), row stride obstacle_stride (0: static) */
+  long long obstacle_stride;
+  const double* desired;        /* (steps, F, 2), row stride desired_stride (0: one row) */
+  long long desired_stride;
+  const double* lead;           /* (steps, 6): the leader's [v, w] at t, t + h/2, t + h */
+  double h;
+  long long delay, window, estimate; /* sampled rollouts only */
+  const double* noise;          /* (steps + 1, F, 8): [l, psi, v, w] per leader slot */
+  const double* prior_velocity; /* (R, 2): what is heard before the first delayed sample */
+} formation_problem;
+
+typedef struct {
+  double* pose;    /* (steps + 1, R, 3) */
+  double* control; /* (steps + 1, R, 2) */
+  double* sin_gap; /* (steps + 1, R) */
+  int* mode;       /* (steps + 1, R) */
+  int* obstacle;   /* (steps + 1, R) */
+} formation_outputs;
+
+typedef struct {
+  const casadi_real* arg[FORMATION_SZ_ARG];
+  casadi_real* res[FORMATION_SZ_RES];
+  casadi_int iw[FORMATION_SZ_IW];
+  casadi_real w[FORMATION_SZ_W];
+  double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare, *gap;
+  int *mode, *used;
+} formation_work;
+
+/* What sampled followers measure: poses (delay steps old and window steps before that), the
+ * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
+typedef struct {
+  const double *measured, *earlier, *heard, *noise, *earlier_noise;
+  double span;
+} formation_sample;
+
+static int formation_call(formation_work* wk, int (*f)(const casadi_real**, casadi_real**,
+    casadi_int*, casadi_real*, int)) {
+  return f(wk->arg, wk->res, wk->iw, wk->w, 0);
+}
+
+static int formation_sense_leader(formation_work* wk, const double* own, const double* other,
+    const double* noise, const double* d, double* out) {
+  wk->arg[0] = own; wk->arg[1] = other; wk->arg[2] = noise; wk->arg[3] = d;
+  wk->res[0] = out;
+  return formation_call(wk, formation_kernel_sense);
+}
+
+/* A leader's pose and velocity as follower j sees them in slot `slot`. */
+static int formation_observe(const formation_problem* p, formation_work* wk,
+    const formation_sample* s, const double* x, long long j, long long slot, double* pose,
+    double* velocity) {
+  long long me = j + 1, i = p->leaders[2 * j + slot], k;
+  const double* d = p->gains + 3 * j;
+  const double* noise;
+  double before[3];
+  if (!s) {
+    memcpy(pose, x + 3 * i, 3 * sizeof(double));
+    memcpy(velocity, wk->u + 2 * i, 2 * sizeof(double));
+    return 0;
+  }
+  noise = s->noise + NOISE * j + 4 * slot;
+  if (formation_sense_leader(wk, s->measured + 3 * me, s->measured + 3 * i, noise, d, pose)) return 1;
+  if (p->estimate) {
+    if (formation_sense_leader(wk, s->earlier + 3 * me, s->earlier + 3 * i,
+                        s->earlier_noise + NOISE * j + 4 * slot, d, before)) return 1;
+    wk->arg[0] = pose; wk->arg[1] = before; wk->arg[2] = &s->span;
+    wk->res[0] = velocity;
+    return formation_call(wk, formation_kernel_estimate);
+  }
+  for (k = 0; k < 2; ++k)
+    velocity[k] = (s->heard ? s->heard[2 * i + k] : wk->u[2 * i + k]) + noise[2 + k];
+  return 0;
+}
+
+/* Obstacle switching's decision for follower j among all obstacles. */
+static int formation_switch(const formation_problem* p, formation_work* wk, long long j,
+    const double* own, const double* leader, const double* wanted, const double* obstacles,
+    double* decisions) {
+  double best = p->shared[SHARED_ENTER], nearest = 0.0, current = 0.0, m, mode, held;
+  long long o;
+  for (o = 0; o < p->obstacles; ++o) {
+    wk->arg[0] = own; wk->arg[1] = leader; wk->arg[2] = wanted; wk->arg[3] = p->gains + 3 * j;
+    wk->arg[4] = obstacles + 3 * o;
+    wk->res[0] = &m;
+    if (formation_call(wk, formation_kernel_measure)) return 1;
+    if (decisions[MODE_SLOT] == (double)(o + 1)) current = m;
+    if (m < best) { best = m; nearest = (double)(o + 1); }
+  }
+  wk->arg[0] = decisions + MODE_SLOT; wk->arg[1] = decisions + HELD_SLOT; wk->arg[2] = &current;
+  wk->arg[3] = &nearest; wk->arg[4] = own; wk->arg[5] = leader; wk->arg[6] = p->gains + 3 * j;
+  wk->arg[7] = p->shared + SHARED_EXIT;
+  wk->res[0] = &mode; wk->res[1] = &held;
+  if (formation_call(wk, formation_kernel_decide)) return 1;
+  decisions[MODE_SLOT] = mode;
+  decisions[HELD_SLOT] = held;
+  return 0;
+}
+
+/* Every robot's velocity (into wk->u), l-l determinant, mode and obstacle at poses x, the
+ * followers in topological order; decisions made now when `decide`. */
+static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
+    const formation_sample* s, const double* lead, const double* wanted,
+    const double* obstacles, double* decisions, int decide, double h, double* gap, int* mode,
+    int* used) {
+  static const double zero[3] = {0.0, 0.0, 0.0};
+  long long n, j, me, slot;
+  double seen[6], heard[4], decided[DECISIONS], code, index;
+  const double *own, *obstacle;
+  wk->u[0] = lead[0]; wk->u[1] = lead[1];
+  gap[0] = 0.0; mode[0] = 0; used[0] = -1;
+  for (n = 0; n < p->followers; ++n) {
+    j = p->order[n];
+    me = j + 1;
+    own = s ? s->measured + 3 * me : x + 3 * me;
+    memset(seen, 0, sizeof(seen));
+    memset(heard, 0, sizeof(heard));
+    for (slot = 0; slot < 2; ++slot)
+      if (p->leaders[2 * j + slot] >= 0 &&
+          formation_observe(p, wk, s, x, j, slot, seen + 3 * slot, heard + 2 * slot)) return 1;
+    obstacle = p->own_obstacle + 3 * j;
+    if (p->switching[j]) {
+      if (decide && formation_switch(p, wk, j, own, seen, wanted + 2 * j, obstacles,
+                                     decisions + DECISIONS * j)) return 1;
+      obstacle = zero;
+      if (decisions[DECISIONS * j + MODE_SLOT] > 0)
+        obstacle = obstacles + 3 * ((long long)decisions[DECISIONS * j + MODE_SLOT] - 1);
+    }
+    wk->arg[0] = own; wk->arg[1] = seen; wk->arg[2] = heard; wk->arg[3] = wanted + 2 * j;
+    wk->arg[4] = p->gains + 3 * j; wk->arg[5] = obstacle; wk->arg[6] = p->shared;
+    wk->arg[7] = decisions + DECISIONS * j; wk->arg[8] = &h;
+    wk->res[0] = wk->u + 2 * me; wk->res[1] = gap + me; wk->res[2] = decided;
+    wk->res[3] = &code; wk->res[4] = &index;
+    if (formation_follower(2 * p->kernel[j] + (decide ? 1 : 0), wk->arg, wk->res, wk->iw, wk->w))
+      return 1;
+    memcpy(decisions + DECISIONS * j, decided, sizeof(decided));
+    mode[me] = (int)code;
+    used[me] = (int)index;
+  }
+  return 0;
+}
+
+static void formation_rhs(long long robots, const double* x, const double* u, double* slope) {
+  long long i;
+  for (i = 0; i < robots; ++i) {
+    slope[3 * i] = u[2 * i] * cos(x[3 * i + 2]);
+    slope[3 * i + 1] = u[2 * i] * sin(x[3 * i + 2]);
+    slope[3 * i + 2] = u[2 * i + 1];
+  }
+}
+
+static void formation_stage(long long n, const double* x, double step, const double* slope,
+    double* out) {
+  long long i;
+  for (i = 0; i < n; ++i) out[i] = x[i] + step * slope[i];
+}
+
+static void formation_combine(long long n, const formation_work* wk, const double* x, double h,
+    double* out) {
+  long long i;
+  double sixth = h / 6;
+  for (i = 0; i < n; ++i)
+    out[i] = x[i] + sixth * (wk->k1[i] + 2 * wk->k2[i] + 2 * wk->k3[i] + wk->k4[i]);
+}
+
+static formation_work* formation_work_new(const formation_problem* p) {
+  long long r = p->robots, f = p->followers;
+  formation_work* wk = calloc(1, sizeof(formation_work));
+  double* block;
+  if (!wk) return NULL;
+  block = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + r + 2), sizeof(double));
+  wk->mode = calloc((size_t)(2 * r + 2), sizeof(int));
+  if (!block || !wk->mode) { free(block); free(wk->mode); free(wk); return NULL; }
+  wk->u = block;
+  wk->x = wk->u + 2 * r;
+  wk->k1 = wk->x + 3 * r; wk->k2 = wk->k1 + 3 * r; wk->k3 = wk->k2 + 3 * r;
+  wk->k4 = wk->k3 + 3 * r;
+  wk->decisions = wk->k4 + 3 * r;
+  wk->spare = wk->decisions + DECISIONS * f;
+  wk->gap = wk->spare + DECISIONS * f;
+  wk->used = wk->mode + r + 1;
+  memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
+  return wk;
+}
+
+static void formation_work_free(formation_work* wk) {
+  if (wk) { free(wk->u); free(wk->mode); free(wk); }
+}
+
+#define ROW(ptr, stride, k) ((ptr) + (stride) * (k))
+
+CASADI_SYMBOL_EXPORT int formation_engine_version(void) { return FORMATION_VERSION; }
+
+/* Exact measurements: every follower's control at every RK4 stage from the true poses. */
+CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
+    formation_outputs* out) {
+  long long r = p->robots, n = 3 * p->robots, k, last = p->steps - 1;
+  const double *wanted, *obstacles;
+  double *x, *next;
+  int status = 0;
+  formation_work* wk = formation_work_new(p);
+  if (!wk) return 1;
+  memcpy(out->pose, p->pose0, sizeof(double) * n);
+  for (k = 0; k < p->steps && !status; ++k) {
+    x = out->pose + n * k;
+    next = x + n;
+    wanted = ROW(p->desired, p->desired_stride, k);
+    obstacles = ROW(p->obstacle_rows, p->obstacle_stride, k);
+    status = formation_pass(p, wk, x, NULL, p->lead + 6 * k, wanted, obstacles, wk->decisions,
+                            1, p->h, out->sin_gap + r * k, out->mode + r * k,
+                            out->obstacle + r * k);
+    if (status) break;
+    memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
+    formation_rhs(r, x, wk->u, wk->k1);
+    formation_stage(n, x, 0.5 * p->h, wk->k1, wk->x);
+    status |= formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k + 2, wanted, obstacles,
+                             wk->decisions, 0, p->h, wk->gap, wk->mode, wk->used);
+    formation_rhs(r, wk->x, wk->u, wk->k2);
+    formation_stage(n, x, 0.5 * p->h, wk->k2, wk->x);
+    status |= formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k + 2, wanted, obstacles,
+                             wk->decisions, 0, p->h, wk->gap, wk->mode, wk->used);
+    formation_rhs(r, wk->x, wk->u, wk->k3);
+    formation_stage(n, x, p->h, wk->k3, wk->x);
+    status |= formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k + 4, wanted, obstacles,
+                             wk->decisions, 0, p->h, wk->gap, wk->mode, wk->used);
+    formation_rhs(r, wk->x, wk->u, wk->k4);
+    formation_combine(n, wk, x, p->h, next);
+  }
+  if (!status) {
+    memcpy(wk->spare, wk->decisions, sizeof(double) * DECISIONS * p->followers);
+    status = formation_pass(p, wk, out->pose + n * p->steps, NULL, p->lead + 6 * last + 4,
+                            ROW(p->desired, p->desired_stride, last),
+                            ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,
+                            out->sin_gap + r * p->steps, out->mode + r * p->steps,
+                            out->obstacle + r * p->steps);
+    memcpy(out->control + 2 * r * p->steps, wk->u, sizeof(double) * 2 * r);
+  }
+  formation_work_free(wk);
+  return status ? 2 : 0;
+}
+
+/* Sampled-data followers: each measures (with noise, delay steps old) at the start of a step
+ * and holds its control over the step; the lead robot's velocity changes between stages. */
+CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
+    formation_outputs* out) {
+  long long r = p->robots, n = 3 * p->robots, k, m, e, row, last = p->steps - 1;
+  const double* stage[4];
+  double final_lead[6], step;
+  double* x;
+  double** slopes;
+  int status = 0, s;
+  formation_sample sample;
+  formation_work* wk = formation_work_new(p);
+  double* ks[4];
+  if (!wk) return 1;
+  ks[0] = wk->k1; ks[1] = wk->k2; ks[2] = wk->k3; ks[3] = wk->k4;
+  slopes = ks;
+  for (s = 0; s < 3; ++s) {
+    final_lead[2 * s] = p->lead[6 * last + 4];
+    final_lead[2 * s + 1] = p->lead[6 * last + 5];
+  }
+  memcpy(out->pose, p->pose0, sizeof(double) * n);
+  for (k = 0; k <= p->steps && !status; ++k) {
+    m = k - p->delay > 0 ? k - p->delay : 0;
+    e = m - p->window > 0 ? m - p->window : 0;
+    row = k < p->steps ? k : last;
+    x = out->pose + n * k;
+    sample.measured = out->pose + n * m;
+    sample.earlier = out->pose + n * e;
+    sample.heard = p->delay > 0 ? (k - p->delay >= 0 ? out->control + 2 * r * m
+                                                      : p->prior_velocity)
+                                : NULL;
+    sample.noise = p->noise + NOISE * p->followers * k;
+    sample.earlier_noise = p->noise + NOISE * p->followers * (k - p->window > 0 ? k - p->window : 0);
+    sample.span = (double)(m - e) * p->h;
+    stage[0] = k < p->steps ? p->lead + 6 * k : final_lead;
+    status = formation_pass(p, wk, x, &sample, stage[0], ROW(p->desired, p->desired_stride, row),
+                            ROW(p->obstacle_rows, p->obstacle_stride, row), wk->decisions, 1, p->h,
+                            out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k);
+    if (status) break;
+    memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
+    if (k == p->steps) break;
+    stage[1] = stage[2] = stage[0] + 2;
+    stage[3] = stage[0] + 4;
+    for (s = 0; s < 4; ++s) {
+      wk->u[0] = stage[s][0];
+      wk->u[1] = stage[s][1];
+      step = s == 0 ? 0.0 : (s == 3 ? p->h : 0.5 * p->h);
+      if (s == 0) formation_rhs(r, x, wk->u, slopes[0]);
+      else {
+        formation_stage(n, x, step, slopes[s - 1], wk->x);
+        formation_rhs(r, wk->x, wk->u, slopes[s]);
+      }
+    }
+    formation_combine(n, wk, x, p->h, x + n);
+  }
+  formation_work_free(wk);
+  return status ? 2 : 0;
+}

@@ -1,0 +1,116 @@
+"""A formation as data for the engine: index arrays in place of generated structure.
+
+Robots are indexed leader first (0), then followers in the formation's order (follower ``j`` is
+robot ``j + 1``). Every array is what the C driver (``driver.c``) and the VM read."""
+
+from dataclasses import dataclass
+
+import numpy as np
+from formation.control.engine.settings import LoopSettings
+from formation.control.laws.follower import (
+    DECISIONS,
+    SHARED,
+    Config,
+    Decision,
+    Kind,
+    Shared,
+    configs,
+)
+from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
+from numpy.typing import NDArray
+
+NO_LIMIT = 1e300
+"""Stands for an absent actuator limit (finite, so the C needs no infinity)."""
+
+Ints = NDArray[np.int64]
+Floats = NDArray[np.float64]
+
+
+def _kind(law: LPsiLaw | LLaw | LObstacleLaw) -> Kind:
+    if isinstance(law, LPsiLaw):
+        return Kind.L_PSI
+    return Kind.L_L if isinstance(law, LLaw) else Kind.L_OBSTACLE
+
+
+def follower_configs(formation: Formation, settings: LoopSettings) -> tuple[Config, ...]:
+    """Each follower's :class:`Config` under ``settings``."""
+    switching = settings.switching is not None and bool(settings.obstacles)
+    safety = settings.safety is not None
+    found = []
+    for f in formation.followers:
+        kind = _kind(f.law)
+        switch = switching and kind == Kind.L_PSI
+        guard = safety and (kind == Kind.L_L or switch)
+        found.append(Config(kind, switch=switch, stop=safety, guard=guard))
+    return tuple(found)
+
+
+def shared_values(formation: Formation, settings: LoopSettings) -> Floats:
+    """The :class:`Shared` numbers: limits, switching and safety thresholds."""
+    values = np.zeros(SHARED)
+    values[Shared.V_MAX] = NO_LIMIT if formation.v_max is None else formation.v_max
+    values[Shared.W_MAX] = NO_LIMIT if formation.w_max is None else formation.w_max
+    if settings.switching is not None:
+        values[Shared.ENTER] = settings.switching.distance
+        values[Shared.EXIT] = settings.switching.exit_distance
+        values[Shared.CLEARANCE] = settings.switching.held_clearance
+    if settings.safety is not None:
+        values[Shared.STOP_SPEED : Shared.SINGULAR_EXIT + 1] = settings.safety.values()
+    return values
+
+
+@dataclass(frozen=True)
+class FormationData:
+    """``configs`` (F,) and their ``kernel`` indices, ``order`` (F,) the followers leaders
+    first, ``leaders`` (F, 2) robot indices (−1: none), ``switching`` (F,) 1 where a follower
+    switches near obstacles, ``gains`` (F, 3) ``[d, α1, α2]``, ``own_obstacle`` (F, 3) an
+    obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 6) at the
+    start and the ``obstacles`` (O, 3) ``[x, y, radius]`` the followers switch around."""
+
+    robots: int
+    configs: tuple[Config, ...]
+    kernel: Ints
+    order: Ints
+    leaders: Ints
+    switching: Ints
+    gains: Floats
+    own_obstacle: Floats
+    shared: Floats
+    decisions: Floats
+    obstacles: Floats
+
+    @property
+    def followers(self) -> int:
+        return len(self.configs)
+
+
+def formation_data(formation: Formation, settings: LoopSettings = LoopSettings()) -> FormationData:
+    """``formation`` among ``settings`` as arrays."""
+    known = configs()
+    followers = formation.followers
+    found = follower_configs(formation, settings)
+    count = len(followers)
+    leaders = np.full((count, 2), -1, dtype=np.int64)
+    own = np.zeros((count, 3))
+    decisions = np.zeros((count, DECISIONS))
+    for j, f in enumerate(followers):
+        for slot, name in enumerate(f.law.leaders):
+            leaders[j, slot] = formation.index(name)
+        if isinstance(f.law, LObstacleLaw):
+            own[j] = [*f.law.obstacle.center, f.law.obstacle.radius]
+        if found[j].switch:
+            decisions[j, Decision.HELD] = f.law.desired[0]
+    obstacles = [[*o.center, o.radius] for o in settings.obstacles]
+    return FormationData(
+        robots=len(formation.names),
+        configs=found,
+        kernel=np.array([known.index(c) for c in found], dtype=np.int64),
+        order=np.array(formation.order, dtype=np.int64),
+        leaders=leaders,
+        switching=np.array([c.switch for c in found], dtype=np.int64),
+        gains=np.array([[formation.d, *f.gains] for f in followers], dtype=float).reshape(-1, 3),
+        own_obstacle=own,
+        shared=shared_values(formation, settings),
+        decisions=decisions,
+        obstacles=np.array(obstacles, dtype=float).reshape(-1, 3),
+    )

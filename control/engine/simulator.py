@@ -1,0 +1,145 @@
+"""Rolling a formation out: the formation as data (:mod:`.layout`) run by the engine compiled
+once per machine (:mod:`.binding`), or by the same kernels on CasADi's VM (:mod:`.vm`)."""
+
+import functools
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from formation.control.engine.binding import CompiledEngine, Rollout, Sampling
+from formation.control.engine.compiler import CompilerError, cache_dir
+from formation.control.engine.kernels import KernelSet
+from formation.control.engine.layout import FormationData, formation_data
+from formation.control.engine.settings import LoopSettings
+from formation.control.engine.trajectory import Trajectory, stopped_at_divergence
+from formation.control.engine.vm import VirtualMachine
+from formation.control.model.formation import Formation
+from formation.control.model.leader import LeaderMotion
+from formation.control.model.modes import Mode
+from numpy.typing import ArrayLike, NDArray
+
+Backend = Literal["auto", "c", "casadi"]
+
+
+@functools.cache
+def kernel_set() -> KernelSet:
+    """The kernels, built once per process."""
+    return KernelSet()
+
+
+@functools.cache
+def compiled_engine(cache: Path) -> CompiledEngine:
+    """The engine of the compile cache ``cache``, loaded (or built) once per process."""
+    return CompiledEngine()
+
+
+class Simulator:
+    """Rolls out one formation among ``settings``, by the compiled engine (``backend="c"``), by
+    CasADi's virtual machine (``"casadi"``), or by C where a compiler works and the VM
+    otherwise (``"auto"``). ``backend`` tells which runs; ``compile_time_s`` what building the
+    engine took here (0 once it is built: it serves every formation); ``fallback`` why
+    ``auto`` fell back to the VM (None otherwise)."""
+
+    def __init__(
+        self,
+        formation: Formation,
+        settings: LoopSettings = LoopSettings(),
+        *,
+        backend: Backend = "auto",
+    ) -> None:
+        self.formation = formation
+        self.settings = settings
+        self.data: FormationData = formation_data(formation, settings)
+        self.engine: CompiledEngine | None = None
+        self.fallback: str | None = None
+        self.compile_time_s = 0.0
+        self._vm: VirtualMachine | None = None
+        if backend != "casadi":
+            cache = cache_dir()
+            built = compiled_engine.cache_info().currsize
+            try:
+                self.engine = compiled_engine(cache)
+            except CompilerError as e:
+                if backend == "c":
+                    raise
+                self.fallback = str(e)
+            else:
+                if compiled_engine.cache_info().currsize > built:
+                    self.compile_time_s = self.engine.build.compile_time_s
+        self.backend = "c" if self.engine is not None else "casadi"
+
+    def run(
+        self,
+        motion: LeaderMotion,
+        initial: ArrayLike,
+        dt: float,
+        steps: int,
+        desired: ArrayLike | None = None,
+        obstacles: ArrayLike | None = None,
+    ) -> Trajectory:
+        """Roll out ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses (R, 3), the
+        leader driven by ``motion``; ``desired`` shapes (F, 2), or (steps, F, 2) to change them
+        in time (by default the laws' own); ``obstacles`` (O, 3) or (steps, O, 3) as
+        ``[x, y, radius]``, where the followers see them at each step (by default the
+        settings' discs, standing still)."""
+        data = self.data
+        pose0 = np.asarray(initial, dtype=float).reshape(data.robots, 3)
+        lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
+        laws = np.array([f.law.desired for f in self.formation.followers], dtype=float)
+        wanted = laws.reshape(-1, 2) if desired is None else np.asarray(desired, dtype=float)
+        discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
+        sampling = self._sampling(lead, steps)
+        if self.engine is not None:
+            out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling)
+        else:
+            out = self._machine(discs.shape[-2], sampling).run(
+                pose0, lead, wanted, discs, dt, sampling
+            )
+        return stopped_at_divergence(self._trajectory(out, dt, steps))
+
+    def _sampling(self, lead: NDArray[np.float64], steps: int) -> Sampling | None:
+        sensing = self.settings.sensing
+        if sensing is None:
+            return None
+        return Sampling(
+            noise=sensing.noise(steps + 1, self.data.followers).reshape(steps + 1, -1),
+            delay=sensing.delay,
+            window=sensing.window,
+            estimate=sensing.estimate_velocity,
+            prior_velocity=np.tile(lead[0, 0:2], (self.data.robots, 1)),
+        )
+
+    def _machine(self, obstacles: int, sampling: Sampling | None) -> VirtualMachine:
+        if self._vm is None or self._vm.obstacles != obstacles:
+            self._vm = VirtualMachine(self.data, kernel_set(), obstacles, sampling is not None)
+        return self._vm
+
+    def _trajectory(self, out: Rollout, dt: float, steps: int) -> Trajectory:
+        mode = out.mode.astype(np.int64)
+        two_leaders = (mode == Mode.L_L) | (mode == Mode.L_OBSTACLE)
+        return Trajectory(
+            t=np.arange(steps + 1, dtype=float) * dt,
+            pose=out.pose,
+            control=out.control,
+            sin_gap=np.where(two_leaders, out.sin_gap, np.nan),
+            mode=mode,
+            obstacle=out.obstacle.astype(np.int64),
+            names=self.formation.names,
+        )
+
+
+def simulate(
+    formation: Formation,
+    motion: LeaderMotion,
+    initial: ArrayLike,
+    dt: float,
+    steps: int,
+    *,
+    desired: ArrayLike | None = None,
+    settings: LoopSettings = LoopSettings(),
+    backend: Backend = "auto",
+) -> Trajectory:
+    """One rollout of ``formation`` (see :meth:`Simulator.run`); build a :class:`Simulator`
+    to roll the same formation out many times."""
+    simulator = Simulator(formation, settings, backend=backend)
+    return simulator.run(motion, initial, dt, steps, desired)

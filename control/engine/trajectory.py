@@ -1,0 +1,54 @@
+"""A rollout's result: every robot's poses, controls, l–l determinants and laws at each sample."""
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from formation.control.engine.divergence import Divergence, find_divergence
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A rollout sampled at ``t`` (T,): ``pose`` (T, R, 3) as [x, y, θ], ``control`` (T, R, 2)
+    as [v, ω], ``sin_gap`` (T, R) the l–l determinant sin(γ1 − γ2) (NaN where no l–l law
+    runs), ``mode`` (T, R) the law each robot runs (a :class:`formation.control.model.modes.Mode`:
+    leader, l-psi, l-l, l-obstacle, hold), ``obstacle`` (T, R) the scenario obstacle a switched
+    follower's l–l law uses (−1 otherwise), robots ``names`` (R,) with the leader first.
+    ``diverged`` says where a rollout that left sane bounds was stopped (the arrays end at the
+    last sample before it), None for one that ran to the end."""
+
+    t: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    control: NDArray[np.float64]
+    sin_gap: NDArray[np.float64]
+    mode: NDArray[np.int64]
+    obstacle: NDArray[np.int64]
+    names: tuple[str, ...]
+    diverged: Divergence | None = None
+
+    def until(self, samples: int) -> "Trajectory":
+        """The first ``samples`` samples."""
+        return Trajectory(
+            t=self.t[:samples],
+            pose=self.pose[:samples],
+            control=self.control[:samples],
+            sin_gap=self.sin_gap[:samples],
+            mode=self.mode[:samples],
+            obstacle=self.obstacle[:samples],
+            names=self.names,
+            diverged=self.diverged,
+        )
+
+
+def stopped_at_divergence(
+    trajectory: Trajectory, active: NDArray[np.bool_] | None = None
+) -> Trajectory:
+    """``trajectory`` ending before the first sample out of sane bounds, with ``diverged`` set
+    (itself if none is)."""
+    found = find_divergence(
+        trajectory.t, trajectory.pose, trajectory.control, trajectory.names, active
+    )
+    if found is None:
+        return trajectory
+    cut = replace(trajectory, diverged=found)
+    return cut.until(max(found.step, 1))

@@ -1,0 +1,342 @@
+"""The engine on CasADi's virtual machine, for machines without a C compiler: the formation's
+step composed from the same kernels the C driver calls (call nodes, so it is built in time
+linear in the team), in the same order, so both backends compute the same numbers bit for bit.
+It mirrors ``driver.c`` line by line: read them side by side."""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from formation.control.engine.binding import Rollout, Sampling
+from formation.control.engine.kernels import KernelSet
+from formation.control.engine.layout import FormationData
+from formation.control.laws.follower import DECISIONS, Decision, Shared
+from numpy.typing import NDArray
+
+NOISE = 8
+"""Noise samples per follower and step: ``[l, ψ, v, ω]`` for each of two leader slots."""
+
+Observe = Callable[[int, int, int, dict[int, ca.SX]], tuple[ca.SX, ca.SX]]
+
+
+@dataclass(frozen=True)
+class _Pass:
+    velocity: ca.SX
+    sin_gap: ca.SX
+    mode: ca.SX
+    obstacle: ca.SX
+    decisions: ca.SX
+
+    def outputs(self) -> list[ca.SX]:
+        return [self.velocity, self.sin_gap, self.mode, self.obstacle]
+
+
+def _rhs(x: ca.SX, u: ca.SX, robots: int) -> ca.SX:
+    parts = []
+    for i in range(robots):
+        theta, v = x[3 * i + 2], u[2 * i]
+        parts += [v * ca.cos(theta), v * ca.sin(theta), u[2 * i + 1]]
+    return ca.vertcat(*parts)
+
+
+class VirtualMachine:
+    """The rollout of ``data`` on the VM; ``sampling`` as in the compiled engine (its noise
+    is passed per run)."""
+
+    def __init__(
+        self, data: FormationData, kernels: KernelSet, obstacles: int, sampling: bool
+    ) -> None:
+        self.data, self.kernels, self.obstacles, self.sampling = data, kernels, obstacles, sampling
+        self._steps: dict[int, ca.Function] = {}
+
+    def _pass(
+        self,
+        own_of: Callable[[int], ca.SX],
+        observe: Observe,
+        lead: ca.SX,
+        wanted: ca.SX,
+        obstacles: ca.SX,
+        prior: ca.SX,
+        decide: bool,
+        h: ca.SX,
+    ) -> _Pass:
+        data, k = self.data, self.kernels
+        robots = data.robots
+        velocity: dict[int, ca.SX] = {0: lead}
+        gap, mode, used = [ca.SX(0.0)] * robots, [ca.SX(0.0)] * robots, [ca.SX(-1.0)] * robots
+        decisions = [prior[DECISIONS * j : DECISIONS * (j + 1)] for j in range(data.followers)]
+        disc = [obstacles[3 * o : 3 * o + 3] for o in range(self.obstacles)]
+        shared = ca.DM(data.shared)
+        for j in (int(n) for n in data.order):
+            me = j + 1
+            own = own_of(me)
+            seen, heard = [ca.SX.zeros(3), ca.SX.zeros(3)], [ca.SX.zeros(2), ca.SX.zeros(2)]
+            for slot in range(2):
+                i = int(data.leaders[j, slot])
+                if i >= 0:
+                    seen[slot], heard[slot] = observe(j, slot, i, velocity)
+            mine = decisions[j]
+            d = ca.DM(data.gains[j, 0])
+            desired = wanted[2 * j : 2 * j + 2]
+            obstacle: ca.SX = ca.SX(ca.DM(data.own_obstacle[j]))
+            if data.switching[j]:
+                if decide:
+                    mine = self._switch(mine, own, seen[0], desired, d, disc)
+                obstacle = ca.SX.zeros(3)
+                for o in range(self.obstacles):
+                    obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
+            kernel = k.followers[2 * int(data.kernel[j]) + int(decide)]
+            out = kernel(
+                own,
+                ca.vertcat(*seen),
+                ca.vertcat(*heard),
+                desired,
+                ca.DM(data.gains[j]),
+                obstacle,
+                shared,
+                mine,
+                h,
+            )
+            velocity[me], gap[me], decisions[j], mode[me], used[me] = out
+        return _Pass(
+            ca.vertcat(*(velocity[i] for i in range(robots))),
+            ca.vertcat(*gap),
+            ca.vertcat(*mode),
+            ca.vertcat(*used),
+            ca.vertcat(*decisions) if decisions else ca.SX(0, 1),
+        )
+
+    def _switch(
+        self,
+        mine: ca.SX,
+        own: ca.SX,
+        leader: ca.SX,
+        desired: ca.SX,
+        d: ca.DM,
+        disc: list[ca.SX],
+    ) -> ca.SX:
+        best: ca.SX = ca.SX(self.data.shared[Shared.ENTER])
+        nearest, current = ca.SX(0.0), ca.SX(0.0)
+        for o, obstacle in enumerate(disc):
+            m = self.kernels.measure(own, leader, desired, d, obstacle)
+            current = ca.if_else(mine[Decision.MODE] == o + 1, m, current)
+            closer = m < best
+            best = ca.if_else(closer, m, best)
+            nearest = ca.if_else(closer, o + 1, nearest)
+        leave = self.data.shared[Shared.EXIT]
+        mode, held = self.kernels.decide(mine[0], mine[1], current, nearest, own, leader, d, leave)
+        return ca.vertcat(mode, held, mine[2:])
+
+    def _exact_observe(self, x: ca.SX) -> Observe:
+        def observe(j: int, slot: int, i: int, velocity: dict[int, ca.SX]) -> tuple[ca.SX, ca.SX]:
+            return x[3 * i : 3 * i + 3], velocity[i]
+
+        return observe
+
+    def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        data = self.data
+        state = ca.SX.sym("state", 3 * data.robots + DECISIONS * data.followers)
+        wanted = ca.SX.sym("desired", 2 * data.followers)
+        obstacles = ca.SX.sym("obstacles", 3 * self.obstacles)
+        return state, wanted, obstacles, ca.SX.sym("h")
+
+    def exact_step(self) -> ca.Function:
+        """``(state, lead (6), desired, obstacles, h) -> (next state, velocity, sin_gap,
+        mode, obstacle)``; the state stacks the poses (3R) and the decisions (6F)."""
+        robots = self.data.robots
+        state, wanted, obstacles, h = self._symbols()
+        lead = ca.SX.sym("lead", 6)
+        x, prior = state[: 3 * robots], state[3 * robots :]
+        own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
+        first = self._pass(
+            own, self._exact_observe(x), lead[0:2], wanted, obstacles, prior, True, h
+        )
+        slopes = [_rhs(x, first.velocity, robots)]
+        for stage, (step, at) in enumerate(((0.5, 2), (0.5, 2), (1.0, 4)), start=1):
+            xs = x + (step * h) * slopes[stage - 1]
+            own_s = lambda i, xs=xs: xs[3 * i : 3 * i + 3]  # noqa: E731
+            later = self._pass(
+                own_s,
+                self._exact_observe(xs),
+                lead[at : at + 2],
+                wanted,
+                obstacles,
+                first.decisions,
+                False,
+                h,
+            )
+            slopes.append(_rhs(xs, later.velocity, robots))
+        k1, k2, k3, k4 = slopes
+        nxt = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ca.Function(
+            "vm_step",
+            [state, lead, wanted, obstacles, h],
+            [
+                ca.vertcat(nxt, first.decisions),
+                first.velocity,
+                first.sin_gap,
+                first.mode,
+                first.obstacle,
+            ],
+        )
+
+    def exact_controls(self) -> ca.Function:
+        """The first stage's outputs at a state, decisions made with ``h = 0`` (the last
+        sample)."""
+        robots = self.data.robots
+        state, wanted, obstacles, _ = self._symbols()
+        lead = ca.SX.sym("lead", 2)
+        x, prior = state[: 3 * robots], state[3 * robots :]
+        own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
+        out = self._pass(
+            own, self._exact_observe(x), lead, wanted, obstacles, prior, True, ca.SX(0.0)
+        )
+        return ca.Function(
+            "vm_controls",
+            [state, lead, wanted, obstacles],
+            out.outputs(),
+        )
+
+    def sampled_step(self, sampling: Sampling) -> ca.Function:
+        """``(state, measured (3R), earlier (3R), heard (2R), noise (8F), earlier noise (8F),
+        span, lead (6), desired, obstacles, h) -> (next state, velocity, sin_gap, mode,
+        obstacle)``: sampled followers, their controls held over the step."""
+        data = self.data
+        robots = data.robots
+        state, wanted, obstacles, h = self._symbols()
+        measured, earlier = ca.SX.sym("measured", 3 * robots), ca.SX.sym("earlier", 3 * robots)
+        heard_in = ca.SX.sym("heard", 2 * robots)
+        noise = ca.SX.sym("noise", NOISE * data.followers)
+        earlier_noise = ca.SX.sym("earlier_noise", NOISE * data.followers)
+        span, lead = ca.SX.sym("span"), ca.SX.sym("lead", 6)
+        x, prior = state[: 3 * robots], state[3 * robots :]
+        k = self.kernels
+
+        def pose(source: ca.SX, i: int) -> ca.SX:
+            return source[3 * i : 3 * i + 3]
+
+        def observe(j: int, slot: int, i: int, velocity: dict[int, ca.SX]) -> tuple[ca.SX, ca.SX]:
+            d = ca.DM(data.gains[j, 0])
+            at = NOISE * j + 4 * slot
+            seen = k.sense(pose(measured, j + 1), pose(measured, i), noise[at : at + 2], d)
+            if sampling.estimate:
+                before = k.sense(
+                    pose(earlier, j + 1), pose(earlier, i), earlier_noise[at : at + 2], d
+                )
+                return seen, k.estimate(seen, before, span)
+            source = heard_in[2 * i : 2 * i + 2] if sampling.delay > 0 else velocity[i]
+            return seen, source + noise[at + 2 : at + 4]
+
+        own = lambda i: pose(measured, i)  # noqa: E731
+        held = self._pass(own, observe, lead[0:2], wanted, obstacles, prior, True, h)
+        slopes: list[ca.SX] = []
+        for stage, (step, at) in enumerate(((0.0, 0), (0.5, 2), (0.5, 2), (1.0, 4))):
+            u = ca.vertcat(lead[at : at + 2], held.velocity[2:])
+            xs = x if stage == 0 else x + (step * h) * slopes[-1]
+            slopes.append(_rhs(xs, u, robots))
+        k1, k2, k3, k4 = slopes
+        nxt = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+        inputs = [state, measured, earlier, heard_in, noise, earlier_noise, span, lead]
+        return ca.Function(
+            "vm_sampled_step",
+            [*inputs, wanted, obstacles, h],
+            [
+                ca.vertcat(nxt, held.decisions),
+                held.velocity,
+                held.sin_gap,
+                held.mode,
+                held.obstacle,
+            ],
+        )
+
+    def run(
+        self,
+        pose0: NDArray[np.float64],
+        lead: NDArray[np.float64],
+        desired: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        h: float,
+        sampling: Sampling | None = None,
+    ) -> Rollout:
+        """As :meth:`CompiledEngine.run`."""
+        steps, data = lead.shape[0], self.data
+        wanted = np.broadcast_to(desired, (steps, data.followers, 2)).reshape(steps, -1)
+        moving = np.broadcast_to(obstacles, (steps, self.obstacles, 3)).reshape(steps, -1)
+        state0 = np.concatenate([np.ravel(pose0), data.decisions.ravel()])
+        if sampling is None:
+            outputs = self._run_exact(state0, lead, wanted, moving, h)
+        else:
+            outputs = self._run_sampled(state0, lead, wanted, moving, h, sampling)
+        state, velocity, gap, mode, used = outputs
+        robots = data.robots
+        return Rollout(
+            pose=state[:, : 3 * robots].reshape(-1, robots, 3),
+            control=velocity.reshape(-1, robots, 2),
+            sin_gap=gap,
+            mode=np.rint(mode).astype(np.int64),
+            obstacle=np.rint(used).astype(np.int64),
+        )
+
+    def _run_exact(
+        self,
+        state0: NDArray[np.float64],
+        lead: NDArray[np.float64],
+        wanted: NDArray[np.float64],
+        moving: NDArray[np.float64],
+        h: float,
+    ) -> list[NDArray[np.float64]]:
+        steps = lead.shape[0]
+        if steps not in self._steps:
+            self._steps[steps] = self.exact_step().mapaccum("vm_rollout", steps)
+        result = self._steps[steps](state0, lead.reshape(steps, 6).T, wanted.T, moving.T, h)
+        states, rest = np.asarray(result[0]), result[1:]
+        final = self.exact_controls()(states[:, -1], lead[-1].ravel()[4:6], wanted[-1], moving[-1])
+        out = [np.concatenate([state0[None], states.T])]
+        for series, last in zip(rest, final, strict=True):
+            out.append(np.concatenate([np.asarray(series).T, np.asarray(last).T]))
+        return out
+
+    def _run_sampled(
+        self,
+        state0: NDArray[np.float64],
+        lead: NDArray[np.float64],
+        wanted: NDArray[np.float64],
+        moving: NDArray[np.float64],
+        h: float,
+        sampling: Sampling,
+    ) -> list[NDArray[np.float64]]:
+        """Step by step, as ``formation_engine_sampled`` does it."""
+        steps, robots = lead.shape[0], self.data.robots
+        step = self.sampled_step(sampling)
+        stages = lead.reshape(steps, 6)
+        last = np.tile(stages[-1, 4:6], 3)
+        noise = sampling.noise.reshape(steps + 1, -1)
+        prior = sampling.prior_velocity.ravel()
+        state = np.empty((steps + 1, state0.size))
+        outputs = [np.empty((steps + 1, size)) for size in (2 * robots, robots, robots, robots)]
+        state[0] = state0
+        delay, window = sampling.delay, sampling.window
+        for k in range(steps + 1):
+            m = max(k - delay, 0)
+            e = max(m - window, 0)
+            heard = outputs[0][m] if delay > 0 and k - delay >= 0 else prior
+            row = min(k, steps - 1)
+            result = step(
+                state[k],
+                state[m, : 3 * robots],
+                state[e, : 3 * robots],
+                heard,
+                noise[k],
+                noise[max(k - window, 0)],
+                (m - e) * h,
+                stages[k] if k < steps else last,
+                wanted[row],
+                moving[row],
+                h,
+            )
+            if k < steps:
+                state[k + 1] = np.asarray(result[0]).ravel()
+            for out, value in zip(outputs, result[1:], strict=True):
+                out[k] = np.asarray(value).ravel()
+        return [state, *outputs]
