@@ -125,6 +125,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--dt", type=float, default=0.001)
     parser.add_argument("--python-steps", type=int, default=1000)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     formation = v_formation(args.robots)
@@ -150,11 +151,14 @@ def main() -> None:
 
     c = Simulator(formation, backend="c")
     c.run(motion, start, args.dt, 10)
-    t0 = time.perf_counter()
-    c_run = c.run(motion, start, args.dt, steps)
-    row("generated-c", time.perf_counter() - t0, robot_steps)
-
-    hand_s, hand_pose = hand_written(laws, start, 1.0, args.dt, steps)
+    generated_s, hand_s = math.inf, math.inf
+    for _ in range(args.repeats):  # interleaved, the best of each: the machine is shared
+        t0 = time.perf_counter()
+        c_run = c.run(motion, start, args.dt, steps)
+        generated_s = min(generated_s, time.perf_counter() - t0)
+        seconds, hand_pose = hand_written(laws, start, 1.0, args.dt, steps)
+        hand_s = min(hand_s, seconds)
+    row("generated-c", generated_s, robot_steps)
     row("hand-written-c", hand_s, robot_steps)
 
     result = {

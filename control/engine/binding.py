@@ -2,7 +2,7 @@
 the compile cache, and called through ctypes on NumPy arrays."""
 
 import ctypes
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from formation.control.engine.compiler import FLAGS, Build, build_shared
@@ -10,7 +10,7 @@ from formation.control.engine.layout import FormationData
 from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_source
 from numpy.typing import NDArray
 
-ENGINE_FLAGS = (*FLAGS, "-ffp-contract=off")
+ENGINE_FLAGS = (*FLAGS, "-O3", "-fno-semantic-interposition", "-ffp-contract=off")
 """No fused multiply-adds: the C computes what CasADi's VM computes, bit for bit."""
 
 _D = ctypes.POINTER(ctypes.c_double)
@@ -55,6 +55,7 @@ class _Outputs(ctypes.Structure):
         ("sin_gap", _D),
         ("mode", _I),
         ("obstacle", _I),
+        ("samples", _LL),
     ]
 
 
@@ -74,13 +75,16 @@ class Sampling:
 @dataclass(frozen=True)
 class Rollout:
     """Samples ``(steps + 1, ...)``: ``pose`` (R, 3), ``control`` (R, 2), ``sin_gap`` (R,),
-    ``mode`` (R,) and ``obstacle`` (R,)."""
+    ``mode`` (R,) and ``obstacle`` (R,); ``samples`` of them are filled (fewer than steps + 1
+    when the last filled one left sane bounds and the driver stopped there; None: not
+    checked)."""
 
     pose: NDArray[np.float64]
     control: NDArray[np.float64]
     sin_gap: NDArray[np.float64]
     mode: NDArray[np.int64]
     obstacle: NDArray[np.int64]
+    samples: int | None = None
 
 
 def _rows(array: NDArray[np.float64], per_row: int) -> tuple[NDArray[np.float64], int]:
@@ -173,4 +177,4 @@ class CompiledEngine:
         status = run(ctypes.byref(problem), ctypes.byref(outputs))
         if status != 0:
             raise RuntimeError(f"the compiled rollout failed (status {status})")
-        return result
+        return replace(result, samples=int(outputs.samples))

@@ -41,6 +41,7 @@ typedef struct {
   double* sin_gap; /* (steps + 1, R) */
   int* mode;       /* (steps + 1, R) */
   int* obstacle;   /* (steps + 1, R) */
+  long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
 } formation_outputs;
 
 typedef struct {
@@ -48,9 +49,17 @@ typedef struct {
   casadi_real* res[FORMATION_SZ_RES];
   casadi_int iw[FORMATION_SZ_IW];
   casadi_real w[FORMATION_SZ_W];
-  double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare, *gap;
-  int *mode, *used;
+  double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
+  /* Per follower, the kernel's arguments (11) and results (5) at the stages that decide
+   * nothing: pointers into x, u and decisions, fixed for the rollout but for the desired shape
+   * and the obstacle, which each step's deciding pass sets. */
+  const casadi_real** table;
+  casadi_real** outs;
+  double h;
 } formation_work;
+
+enum { ARGS = 11, RESULTS = 5 };
+static const double formation_zero[3] = {0.0, 0.0, 0.0};
 
 /* What sampled followers measure: poses (delay steps old and window steps before that), the
  * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
@@ -71,24 +80,18 @@ static int formation_sense_leader(formation_work* wk, const double* own, const d
   return formation_call(wk, formation_kernel_sense);
 }
 
-/* A leader's pose and velocity as follower j sees them in slot `slot`. */
+/* A leader's pose and velocity as sampled follower j measures them in slot `slot`. */
 static int formation_observe(const formation_problem* p, formation_work* wk,
-    const formation_sample* s, const double* x, long long j, long long slot, double* pose,
-    double* velocity) {
+    const formation_sample* s, long long j, long long slot, double* pose, double* velocity) {
   long long me = j + 1, i = p->leaders[2 * j + slot], k;
   const double* d = p->gains + 3 * j;
-  const double* noise;
+  const double* noise = s->noise + NOISE * j + 4 * slot;
   double before[3];
-  if (!s) {
-    memcpy(pose, x + 3 * i, 3 * sizeof(double));
-    memcpy(velocity, wk->u + 2 * i, 2 * sizeof(double));
-    return 0;
-  }
-  noise = s->noise + NOISE * j + 4 * slot;
-  if (formation_sense_leader(wk, s->measured + 3 * me, s->measured + 3 * i, noise, d, pose)) return 1;
+  if (formation_sense_leader(wk, s->measured + 3 * me, s->measured + 3 * i, noise, d, pose))
+    return 1;
   if (p->estimate) {
     if (formation_sense_leader(wk, s->earlier + 3 * me, s->earlier + 3 * i,
-                        s->earlier_noise + NOISE * j + 4 * slot, d, before)) return 1;
+                               s->earlier_noise + NOISE * j + 4 * slot, d, before)) return 1;
     wk->arg[0] = pose; wk->arg[1] = before; wk->arg[2] = &s->span;
     wk->res[0] = velocity;
     return formation_call(wk, formation_kernel_estimate);
@@ -122,45 +125,81 @@ static int formation_switch(const formation_problem* p, formation_work* wk, long
   return 0;
 }
 
-/* Every robot's velocity (into wk->u), l-l determinant, mode and obstacle at poses x, the
- * followers in topological order; decisions made now when `decide`. */
+/* Every robot's velocity (into wk->u) at poses x, the followers in topological order; when
+ * `decide`, also their decisions, l-l determinants, modes and obstacles (otherwise the
+ * kernels skip those outputs). Exact followers read their leaders in place; sampled ones what
+ * they measure. */
 static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
     const formation_sample* s, const double* lead, const double* wanted,
     const double* obstacles, double* decisions, int decide, double h, double* gap, int* mode,
     int* used) {
-  static const double zero[3] = {0.0, 0.0, 0.0};
-  long long n, j, me, slot;
+  const double* zero = formation_zero;
+  long long n, j, me, slot, i;
   double seen[6], heard[4], decided[DECISIONS], code, index;
-  const double *own, *obstacle;
+  const double *own, *obstacle, *in[4];
   wk->u[0] = lead[0]; wk->u[1] = lead[1];
-  gap[0] = 0.0; mode[0] = 0; used[0] = -1;
+  if (decide) { gap[0] = 0.0; mode[0] = 0; used[0] = -1; }
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
     me = j + 1;
     own = s ? s->measured + 3 * me : x + 3 * me;
-    memset(seen, 0, sizeof(seen));
-    memset(heard, 0, sizeof(heard));
-    for (slot = 0; slot < 2; ++slot)
-      if (p->leaders[2 * j + slot] >= 0 &&
-          formation_observe(p, wk, s, x, j, slot, seen + 3 * slot, heard + 2 * slot)) return 1;
+    for (slot = 0; slot < 2; ++slot) {
+      i = p->leaders[2 * j + slot];
+      if (i < 0) {
+        in[2 * slot] = zero;
+        in[2 * slot + 1] = zero;
+      } else if (s) {
+        if (formation_observe(p, wk, s, j, slot, seen + 3 * slot, heard + 2 * slot)) return 1;
+        in[2 * slot] = seen + 3 * slot;
+        in[2 * slot + 1] = heard + 2 * slot;
+      } else {
+        in[2 * slot] = x + 3 * i;
+        in[2 * slot + 1] = wk->u + 2 * i;
+      }
+    }
     obstacle = p->own_obstacle + 3 * j;
     if (p->switching[j]) {
-      if (decide && formation_switch(p, wk, j, own, seen, wanted + 2 * j, obstacles,
+      if (decide && formation_switch(p, wk, j, own, in[0], wanted + 2 * j, obstacles,
                                      decisions + DECISIONS * j)) return 1;
       obstacle = zero;
       if (decisions[DECISIONS * j + MODE_SLOT] > 0)
         obstacle = obstacles + 3 * ((long long)decisions[DECISIONS * j + MODE_SLOT] - 1);
     }
-    wk->arg[0] = own; wk->arg[1] = seen; wk->arg[2] = heard; wk->arg[3] = wanted + 2 * j;
-    wk->arg[4] = p->gains + 3 * j; wk->arg[5] = obstacle; wk->arg[6] = p->shared;
-    wk->arg[7] = decisions + DECISIONS * j; wk->arg[8] = &h;
-    wk->res[0] = wk->u + 2 * me; wk->res[1] = gap + me; wk->res[2] = decided;
-    wk->res[3] = &code; wk->res[4] = &index;
+    if (!s && decide) {
+      wk->table[ARGS * j + 5] = wanted + 2 * j;
+      wk->table[ARGS * j + 7] = obstacle;
+    }
+    wk->arg[0] = own; wk->arg[1] = in[0]; wk->arg[2] = in[1]; wk->arg[3] = in[2];
+    wk->arg[4] = in[3]; wk->arg[5] = wanted + 2 * j; wk->arg[6] = p->gains + 3 * j;
+    wk->arg[7] = obstacle; wk->arg[8] = p->shared; wk->arg[9] = decisions + DECISIONS * j;
+    wk->arg[10] = &h;
+    wk->res[0] = wk->u + 2 * me;
+    wk->res[1] = decide ? gap + me : NULL;
+    wk->res[2] = decide ? decided : NULL;
+    wk->res[3] = decide ? &code : NULL;
+    wk->res[4] = decide ? &index : NULL;
     if (formation_follower(2 * p->kernel[j] + (decide ? 1 : 0), wk->arg, wk->res, wk->iw, wk->w))
       return 1;
-    memcpy(decisions + DECISIONS * j, decided, sizeof(decided));
-    mode[me] = (int)code;
-    used[me] = (int)index;
+    if (decide) {
+      memcpy(decisions + DECISIONS * j, decided, sizeof(decided));
+      mode[me] = (int)code;
+      used[me] = (int)index;
+    }
+  }
+  return 0;
+}
+
+/* Every robot's velocity (into wk->u) at the poses wk->x, deciding nothing: exact followers at
+ * the RK4 stages after the first, from the pointer table. */
+static int formation_fast_pass(const formation_problem* p, formation_work* wk,
+    const double* lead) {
+  long long n, j;
+  wk->u[0] = lead[0];
+  wk->u[1] = lead[1];
+  for (n = 0; n < p->followers; ++n) {
+    j = p->order[n];
+    if (formation_follower(2 * p->kernel[j], wk->table + ARGS * j, wk->outs + RESULTS * j,
+                           wk->iw, wk->w)) return 1;
   }
   return 0;
 }
@@ -188,28 +227,70 @@ static void formation_combine(long long n, const formation_work* wk, const doubl
     out[i] = x[i] + sixth * (wk->k1[i] + 2 * wk->k2[i] + 2 * wk->k3[i] + wk->k4[i]);
 }
 
+static void formation_table(const formation_problem* p, formation_work* wk) {
+  long long j, slot, i;
+  const casadi_real** t;
+  casadi_real** o;
+  for (j = 0; j < p->followers; ++j) {
+    t = wk->table + ARGS * j;
+    o = wk->outs + RESULTS * j;
+    t[0] = wk->x + 3 * (j + 1);
+    for (slot = 0; slot < 2; ++slot) {
+      i = p->leaders[2 * j + slot];
+      t[1 + 2 * slot] = i < 0 ? formation_zero : wk->x + 3 * i;
+      t[2 + 2 * slot] = i < 0 ? formation_zero : wk->u + 2 * i;
+    }
+    t[5] = p->desired + 2 * j;
+    t[6] = p->gains + 3 * j;
+    t[7] = p->own_obstacle + 3 * j;
+    t[8] = p->shared;
+    t[9] = wk->decisions + DECISIONS * j;
+    t[10] = &wk->h;
+    o[0] = wk->u + 2 * (j + 1);
+    o[1] = o[2] = o[3] = o[4] = NULL;
+  }
+}
+
+static void formation_work_free(formation_work* wk) {
+  if (wk) { free(wk->u); free(wk->table); free(wk->outs); free(wk); }
+}
+
 static formation_work* formation_work_new(const formation_problem* p) {
   long long r = p->robots, f = p->followers;
   formation_work* wk = calloc(1, sizeof(formation_work));
-  double* block;
   if (!wk) return NULL;
-  block = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + r + 2), sizeof(double));
-  wk->mode = calloc((size_t)(2 * r + 2), sizeof(int));
-  if (!block || !wk->mode) { free(block); free(wk->mode); free(wk); return NULL; }
-  wk->u = block;
+  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 1), sizeof(double));
+  wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
+  wk->outs = calloc((size_t)(RESULTS * f + 1), sizeof(*wk->outs));
+  if (!wk->u || !wk->table || !wk->outs) { formation_work_free(wk); return NULL; }
   wk->x = wk->u + 2 * r;
   wk->k1 = wk->x + 3 * r; wk->k2 = wk->k1 + 3 * r; wk->k3 = wk->k2 + 3 * r;
   wk->k4 = wk->k3 + 3 * r;
   wk->decisions = wk->k4 + 3 * r;
   wk->spare = wk->decisions + DECISIONS * f;
-  wk->gap = wk->spare + DECISIONS * f;
-  wk->used = wk->mode + r + 1;
+  wk->h = p->h;
   memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
+  formation_table(p, wk);
   return wk;
 }
 
-static void formation_work_free(formation_work* wk) {
-  if (wk) { free(wk->u); free(wk->mode); free(wk); }
+/* Whether a sample leaves the bounds no formation comes near (formation.control.engine.
+ * divergence: a pose or command not finite, farther than MAX_DISTANCE_M from the lead robot,
+ * |v| above MAX_SPEED or |w| above MAX_TURN_RATE). */
+static int formation_insane(long long robots, const double* pose, const double* control) {
+  long long i;
+  double dx, dy;
+  for (i = 0; i < robots; ++i) {
+    const double* q = pose + 3 * i;
+    const double* u = control + 2 * i;
+    if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(u[0]) ||
+        !isfinite(u[1])) return 1;
+    dx = q[0] - pose[0];
+    dy = q[1] - pose[1];
+    if (sqrt(dx * dx + dy * dy) > FORMATION_MAX_DISTANCE || fabs(u[0]) > FORMATION_MAX_SPEED ||
+        fabs(u[1]) > FORMATION_MAX_TURN_RATE) return 1;
+  }
+  return 0;
 }
 
 #define ROW(ptr, stride, k) ((ptr) + (stride) * (k))
@@ -225,33 +306,34 @@ CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
   int status = 0;
   formation_work* wk = formation_work_new(p);
   if (!wk) return 1;
+  out->samples = 0;
   memcpy(out->pose, p->pose0, sizeof(double) * n);
   for (k = 0; k < p->steps && !status; ++k) {
     x = out->pose + n * k;
     next = x + n;
     wanted = ROW(p->desired, p->desired_stride, k);
     obstacles = ROW(p->obstacle_rows, p->obstacle_stride, k);
-    status = formation_pass(p, wk, x, NULL, p->lead + 6 * k, wanted, obstacles, wk->decisions,
-                            1, p->h, out->sin_gap + r * k, out->mode + r * k,
+    memcpy(wk->x, x, sizeof(double) * n);
+    status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k, wanted, obstacles,
+                            wk->decisions, 1, p->h, out->sin_gap + r * k, out->mode + r * k,
                             out->obstacle + r * k);
     if (status) break;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
+    out->samples = k + 1;
+    if (formation_insane(r, x, wk->u)) break;
     formation_rhs(r, x, wk->u, wk->k1);
     formation_stage(n, x, 0.5 * p->h, wk->k1, wk->x);
-    status |= formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k + 2, wanted, obstacles,
-                             wk->decisions, 0, p->h, wk->gap, wk->mode, wk->used);
+    status |= formation_fast_pass(p, wk, p->lead + 6 * k + 2);
     formation_rhs(r, wk->x, wk->u, wk->k2);
     formation_stage(n, x, 0.5 * p->h, wk->k2, wk->x);
-    status |= formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k + 2, wanted, obstacles,
-                             wk->decisions, 0, p->h, wk->gap, wk->mode, wk->used);
+    status |= formation_fast_pass(p, wk, p->lead + 6 * k + 2);
     formation_rhs(r, wk->x, wk->u, wk->k3);
     formation_stage(n, x, p->h, wk->k3, wk->x);
-    status |= formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k + 4, wanted, obstacles,
-                             wk->decisions, 0, p->h, wk->gap, wk->mode, wk->used);
+    status |= formation_fast_pass(p, wk, p->lead + 6 * k + 4);
     formation_rhs(r, wk->x, wk->u, wk->k4);
     formation_combine(n, wk, x, p->h, next);
   }
-  if (!status) {
+  if (!status && out->samples == p->steps) {
     memcpy(wk->spare, wk->decisions, sizeof(double) * DECISIONS * p->followers);
     status = formation_pass(p, wk, out->pose + n * p->steps, NULL, p->lead + 6 * last + 4,
                             ROW(p->desired, p->desired_stride, last),
@@ -259,6 +341,7 @@ CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
                             out->sin_gap + r * p->steps, out->mode + r * p->steps,
                             out->obstacle + r * p->steps);
     memcpy(out->control + 2 * r * p->steps, wk->u, sizeof(double) * 2 * r);
+    out->samples = p->steps + 1;
   }
   formation_work_free(wk);
   return status ? 2 : 0;
@@ -280,6 +363,7 @@ CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
   if (!wk) return 1;
   ks[0] = wk->k1; ks[1] = wk->k2; ks[2] = wk->k3; ks[3] = wk->k4;
   slopes = ks;
+  out->samples = 0;
   for (s = 0; s < 3; ++s) {
     final_lead[2 * s] = p->lead[6 * last + 4];
     final_lead[2 * s + 1] = p->lead[6 * last + 5];
@@ -304,7 +388,8 @@ CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
                             out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k);
     if (status) break;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
-    if (k == p->steps) break;
+    out->samples = k + 1;
+    if (k == p->steps || formation_insane(r, x, wk->u)) break;
     stage[1] = stage[2] = stage[0] + 2;
     stage[3] = stage[0] + 4;
     for (s = 0; s < 4; ++s) {

@@ -4,8 +4,9 @@ same functions; nothing about a formation's structure is in them.
 
 - ``follower_<id>_<decide>``: one follower's whole control (:func:`follower_control`), one per
   :class:`Config` and per ``decide`` (the first RK4 stage of a step makes the decisions);
-  ``(pose 3, leaders 6, velocities 4, desired 2, gains 3, obstacle 3, shared, decisions 6, h)
-  -> (velocity 2, sin_gap, decisions 6, mode, obstacle)``;
+  ``(pose 3, leader 3, its velocity 2, second leader 3, its velocity 2, desired 2, gains 3,
+  obstacle 3, shared, decisions 6, h) -> (velocity 2, sin_gap, decisions 6, mode, obstacle)``
+  (each leader's pose and velocity apart, so the driver passes pointers into its arrays);
 - ``measure``: switching's measure for one obstacle, ``(pose, leader, desired, d, obstacle)``;
 - ``decide``: switching's decision from the measures, ``(mode, held, current, nearest, pose,
   leader, d, exit) -> (mode, held)``;
@@ -37,8 +38,8 @@ def kernel_id(config: Config, decides: bool) -> int:
 
 def _follower_kernel(config: Config, decides: bool) -> ca.Function:
     pose = ca.SX.sym("pose", 3)
-    leaders = ca.SX.sym("leaders", 6)
-    velocities = ca.SX.sym("velocities", 4)
+    leaders = (ca.SX.sym("leader", 3), ca.SX.sym("second_leader", 3))
+    velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
     desired = ca.SX.sym("desired", 2)
     gains = ca.SX.sym("gains", 3)
     obstacle = ca.SX.sym("obstacle", 3)
@@ -47,8 +48,8 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
     h = ca.SX.sym("h")
     inputs = Inputs(
         pose,
-        (leaders[0:3], leaders[3:6]),
-        (velocities[0:2], velocities[2:4]),
+        leaders,
+        velocities,
         desired,
         gains,
         obstacle,
@@ -58,9 +59,10 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
     )
     out = follower_control(config, decides, inputs)
     index = kernel_id(config, decides)
+    first = [pose, leaders[0], velocities[0], leaders[1], velocities[1], desired, gains]
     return ca.Function(
         f"formation_kernel_follower_{index // 2}_{index % 2}",
-        [pose, leaders, velocities, desired, gains, obstacle, shared, prior, h],
+        [*first, obstacle, shared, prior, h],
         [out.velocity, out.sin_gap, out.decided, out.mode, out.obstacle],
         OPTIONS,
     )

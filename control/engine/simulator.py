@@ -95,7 +95,11 @@ class Simulator:
             out = self._machine(discs.shape[-2], sampling).run(
                 pose0, lead, wanted, discs, dt, sampling
             )
-        return stopped_at_divergence(self._trajectory(out, dt, steps))
+        trajectory = self._trajectory(out, dt, steps)
+        if out.samples is None:
+            return stopped_at_divergence(trajectory)
+        # The driver checked every sample but the last, and stopped at the first out of bounds.
+        return stopped_at_divergence(trajectory.until(out.samples), offset=out.samples - 1)
 
     def _sampling(self, lead: NDArray[np.float64], steps: int) -> Sampling | None:
         sensing = self.settings.sensing

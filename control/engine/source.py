@@ -3,17 +3,22 @@ that calls a follower kernel by its id (a ``switch``, so gcc can inline the kern
 fixed driver (``driver.c``). It depends on no formation: built once per machine and CasADi
 version, then found in the compile cache by the hash of this text."""
 
+import re
 import tempfile
 from importlib import resources
 from pathlib import Path
 
 import casadi as ca
+from formation.control.engine.divergence import MAX_DISTANCE_M, MAX_SPEED, MAX_TURN_RATE
 from formation.control.engine.kernels import KernelSet
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
 VERSION = 1
 """The driver's ABI version, checked on load."""
+
+
+_UNCHECKED = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 
 
 def _dispatch(kernels: KernelSet) -> str:
@@ -33,6 +38,9 @@ def _dispatch(kernels: KernelSet) -> str:
 {defines}
 #define FORMATION_KERNELS {len(kernels.followers)}
 #define FORMATION_VERSION {VERSION}
+#define FORMATION_MAX_DISTANCE {MAX_DISTANCE_M!r}
+#define FORMATION_MAX_SPEED {MAX_SPEED!r}
+#define FORMATION_MAX_TURN_RATE {MAX_TURN_RATE!r}
 
 static int formation_follower(long long id, const casadi_real** arg, casadi_real** res,
     casadi_int* iw, casadi_real* w) {{
@@ -52,5 +60,8 @@ def engine_source(kernels: KernelSet | None = None) -> str:
         generator.add(f)
     with tempfile.TemporaryDirectory() as folder:
         generated = Path(generator.generate(folder + "/")).read_text()
+    # The driver passes every input (a zero vector for an absent leader): the generated reads
+    # need not test each input pointer for NULL. Outputs keep their tests (NULL: not wanted).
+    generated = _UNCHECKED.sub(r"arg[\1][\2]", generated)
     driver = resources.files("formation.control.engine").joinpath("driver.c").read_text()
     return generated + _dispatch(kernels) + "\n" + driver

@@ -41,13 +41,20 @@ class Trajectory:
 
 
 def stopped_at_divergence(
-    trajectory: Trajectory, active: NDArray[np.bool_] | None = None
+    trajectory: Trajectory, active: NDArray[np.bool_] | None = None, *, offset: int = 0
 ) -> Trajectory:
     """``trajectory`` ending before the first sample out of sane bounds, with ``diverged`` set
-    (itself if none is)."""
+    (itself if none is); the samples before ``offset`` are known to be within them."""
+    rows = slice(offset, None)
     found = find_divergence(
-        trajectory.t, trajectory.pose, trajectory.control, trajectory.names, active
+        trajectory.t[rows],
+        trajectory.pose[rows],
+        trajectory.control[rows],
+        trajectory.names,
+        None if active is None else active[rows],
     )
+    if found is not None:
+        found = replace(found, step=found.step + offset)
     if found is None:
         return trajectory
     cut = replace(trajectory, diverged=found)

@@ -89,8 +89,10 @@ class VirtualMachine:
             kernel = k.followers[2 * int(data.kernel[j]) + int(decide)]
             out = kernel(
                 own,
-                ca.vertcat(*seen),
-                ca.vertcat(*heard),
+                seen[0],
+                heard[0],
+                seen[1],
+                heard[1],
                 desired,
                 ca.DM(data.gains[j]),
                 obstacle,
