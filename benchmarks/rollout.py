@@ -3,12 +3,18 @@ the generated C, and a hand-written C loop of the same math (``reference_rollout
 
 A V formation (two l–ψ chains behind the leader) of ``--robots`` robots for ``--duration`` s at
 ``--dt`` (default: 31 robots, 20 s at 1 ms). The Python loop runs ``--python-steps`` steps
-only (it is slow) and is scaled. Prints a table, or JSON with ``--json``."""
+only (it is slow) and is scaled. Prints a table, or JSON with ``--json``.
+
+``--scale`` measures instead the compiled engine's throughput at 31, 1001 and 10,001 robots
+(``--sizes``), for a star V (every follower on the lead robot) and a tree of depth at most 8,
+``--scale-steps`` steps of 10 ms, with the engine's one-off compile time apart and the memory
+the rollout's arrays take (tracemalloc's peak, per robot-sample)."""
 
 import argparse
 import ctypes
 import json
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -119,6 +125,77 @@ def hand_written(
     return time.perf_counter() - t0, pose
 
 
+def tree_formation(robots: int, branching: int = 4, d: float = 0.1) -> Formation:
+    """A tree of l–ψ followers: robot i follows robot (i − 1) // ``branching`` (depth
+    log_branching(robots) rounded up: 7 at 10,001 robots)."""
+    followers = []
+    for i in range(1, robots):
+        parent = (i - 1) // branching
+        bearing = 2.0 + 0.7 * ((i - 1) % branching) / max(branching - 1, 1)
+        side = 1 if i % 2 else -1
+        followers.append(Follower(f"R{i}", LPsiLaw(f"R{parent}", 1.0, side * bearing)))
+    return Formation("R0", tuple(followers), d)
+
+
+def depth(formation: Formation) -> int:
+    levels = {formation.leader: 0}
+    for j in formation.order:
+        f = formation.followers[j]
+        levels[f.name] = 1 + max(levels[n] for n in f.law.leaders)
+    return max(levels.values())
+
+
+def scaling(sizes: list[int], steps: int, repeats: int) -> dict[str, Any]:
+    """Robot-steps per second of the compiled engine at each size and shape."""
+    import tracemalloc
+
+    from formation.scenarios.compare import v_formation as star_formation
+
+    dt = 0.01
+    t0 = time.perf_counter()
+    first = Simulator(star_formation(3), backend="c")
+    setup_s = time.perf_counter() - t0
+    rows: list[dict[str, Any]] = []
+    for robots in sizes:
+        for shape, build in (("star", star_formation), ("tree", tree_formation)):
+            formation = build(robots)
+            motion = SegmentMotion.constant(1.0, 0.0, steps * dt)
+            start = at_shape(formation)
+            t0 = time.perf_counter()
+            simulator = Simulator(formation, backend="c")
+            prepare_s = time.perf_counter() - t0
+            seconds = math.inf
+            for _ in range(repeats):  # the best of a few: the machine is shared
+                t0 = time.perf_counter()
+                simulator.run(motion, start, dt, steps)
+                seconds = min(seconds, time.perf_counter() - t0)
+            tracemalloc.start()
+            trajectory = simulator.run(motion, start, dt, steps)
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            assert trajectory.diverged is None and simulator.compile_time_s == 0.0
+            rows.append(
+                {
+                    "robots": robots,
+                    "shape": shape,
+                    "depth": depth(formation),
+                    "steps": steps,
+                    "prepare_s": prepare_s,
+                    "rollout_s": seconds,
+                    "robot_steps_per_s": robots * steps / seconds,
+                    "bytes_per_robot_sample": peak / (robots * (steps + 1)),
+                }
+            )
+            print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+    base = rows[0]["robot_steps_per_s"]
+    return {
+        "engine_compile_s": first.compile_time_s,
+        "first_simulator_s": setup_s,
+        "slowest_over_31": max(base / r["robot_steps_per_s"] for r in rows),
+        "rows": rows,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robots", type=int, default=31)
@@ -127,7 +204,13 @@ def main() -> None:
     parser.add_argument("--python-steps", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--scale", action="store_true")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[31, 1001, 10001])
+    parser.add_argument("--scale-steps", type=int, default=1000)
     args = parser.parse_args()
+    if args.scale:
+        print(json.dumps(scaling(args.sizes, args.scale_steps, args.repeats), indent=2))
+        return
     formation = v_formation(args.robots)
     steps = round(args.duration / args.dt)
     start = at_shape(formation)

@@ -137,3 +137,39 @@ def test_one_compiled_engine_serves_every_formation():
     vm = Simulator(other, settings, backend="casadi").run(MOTION, start, 0.01, 300)
     assert np.array_equal(c.pose, vm.pose) and np.array_equal(c.control, vm.control)
     assert np.array_equal(c.mode, vm.mode) and np.array_equal(c.obstacle, vm.obstacle)
+
+
+@pytest.mark.parametrize("backend", ["c", "casadi"])
+def test_a_batch_equals_its_rollouts_one_by_one(backend):
+    """One call, many variants (starts, shapes, gains, noise seeds): each equals the rollout of
+    the formation built with those numbers, bit for bit."""
+    from dataclasses import replace as with_
+
+    from formation.control.engine.simulator import Variant
+    from formation.control.laws.sensing import Sensing
+
+    settings = LoopSettings(sensing=Sensing(noise_l=0.01, noise_psi=0.01, delay=2, seed=1))
+    shifted = np.add(START, [0.1, -0.05, 0.02])
+    shapes = np.array([[1.2, 2.2], [1.0, -2.4], [1.1, 1.1]])
+    gains = np.array([[1.0, 3.0], [2.5, 1.5], [2.0, 2.0]])
+    variants = [
+        Variant(START),
+        Variant(shifted, desired=shapes),
+        Variant(START, gains=gains, seed=7),
+    ]
+    batch = Simulator(DIAMOND, settings, backend=backend).run_batch(MOTION, 0.01, 300, variants)
+    regained = Formation(
+        "R1",
+        tuple(with_(f, gains=tuple(g)) for f, g in zip(DIAMOND.followers, gains, strict=True)),
+        d=0.1,
+    )
+    seven = LoopSettings(sensing=with_(settings.sensing, seed=7))
+    alone = [
+        Simulator(DIAMOND, settings, backend=backend).run(MOTION, START, 0.01, 300),
+        Simulator(DIAMOND, settings, backend=backend).run(MOTION, shifted, 0.01, 300, shapes),
+        Simulator(regained, seven, backend=backend).run(MOTION, START, 0.01, 300),
+    ]
+    for one, two in zip(batch, alone, strict=True):
+        np.testing.assert_array_equal(one.pose, two.pose)
+        np.testing.assert_array_equal(one.control, two.control)
+    assert not np.array_equal(batch[0].pose, batch[2].pose)

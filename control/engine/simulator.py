@@ -2,6 +2,8 @@
 once per machine (:mod:`.binding`), or by the same kernels on CasADi's VM (:mod:`.vm`)."""
 
 import functools
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -31,6 +33,19 @@ def kernel_set() -> KernelSet:
 def compiled_engine(cache: Path) -> CompiledEngine:
     """The engine of the compile cache ``cache``, loaded (or built) once per process."""
     return CompiledEngine()
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One rollout of a batch: its start poses (R, 3) and, where given, its desired shapes
+    ((F, 2) or (steps, F, 2)), gains (F, 2) as ``[α1, α2]``, noise seed and obstacles ((O, 3)
+    or (steps, O, 3)); the formation's own otherwise."""
+
+    initial: ArrayLike
+    desired: ArrayLike | None = None
+    gains: ArrayLike | None = None
+    seed: int | None = None
+    obstacles: ArrayLike | None = None
 
 
 class Simulator:
@@ -82,17 +97,46 @@ class Simulator:
         in time (by default the laws' own); ``obstacles`` (O, 3) or (steps, O, 3) as
         ``[x, y, radius]``, where the followers see them at each step (by default the
         settings' discs, standing still)."""
-        data = self.data
-        pose0 = np.asarray(initial, dtype=float).reshape(data.robots, 3)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
+        variant = Variant(initial, desired, obstacles=obstacles)
+        return self._run(self.data, lead, dt, steps, variant)
+
+    def run_batch(
+        self, motion: LeaderMotion, dt: float, steps: int, variants: Sequence["Variant"]
+    ) -> list[Trajectory]:
+        """One rollout of each of ``variants`` of this formation (its start, shapes, gains,
+        noise seed, obstacles), the leader driven by ``motion``: the formation's data is
+        edited between rollouts, nothing is built or compiled again."""
+        lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
+        runs = []
+        for variant in variants:
+            data = self.data
+            if variant.gains is not None:
+                gains = np.array(data.gains)
+                gains[:, 1:] = np.asarray(variant.gains, dtype=float).reshape(-1, 2)
+                data = replace(data, gains=gains)
+            runs.append(self._run(data, lead, dt, steps, variant))
+        return runs
+
+    def _run(
+        self,
+        data: FormationData,
+        lead: NDArray[np.float64],
+        dt: float,
+        steps: int,
+        variant: "Variant",
+    ) -> Trajectory:
+        pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)
         laws = np.array([f.law.desired for f in self.formation.followers], dtype=float)
+        desired = variant.desired
         wanted = laws.reshape(-1, 2) if desired is None else np.asarray(desired, dtype=float)
+        obstacles = variant.obstacles
         discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
-        sampling = self._sampling(lead, steps)
+        sampling = self._sampling(lead, steps, variant.seed)
         if self.engine is not None:
             out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling)
         else:
-            out = self._machine(discs.shape[-2], sampling).run(
+            out = self._machine(data, discs.shape[-2], sampling).run(
                 pose0, lead, wanted, discs, dt, sampling
             )
         trajectory = self._trajectory(out, dt, steps)
@@ -101,10 +145,12 @@ class Simulator:
         # The driver checked every sample but the last, and stopped at the first out of bounds.
         return stopped_at_divergence(trajectory.until(out.samples), offset=out.samples - 1)
 
-    def _sampling(self, lead: NDArray[np.float64], steps: int) -> Sampling | None:
+    def _sampling(self, lead: NDArray[np.float64], steps: int, seed: int | None) -> Sampling | None:
         sensing = self.settings.sensing
         if sensing is None:
             return None
+        if seed is not None:
+            sensing = replace(sensing, seed=seed)
         return Sampling(
             noise=sensing.noise(steps + 1, self.data.followers).reshape(steps + 1, -1),
             delay=sensing.delay,
@@ -113,10 +159,14 @@ class Simulator:
             prior_velocity=np.tile(lead[0, 0:2], (self.data.robots, 1)),
         )
 
-    def _machine(self, obstacles: int, sampling: Sampling | None) -> VirtualMachine:
-        if self._vm is None or self._vm.obstacles != obstacles:
-            self._vm = VirtualMachine(self.data, kernel_set(), obstacles, sampling is not None)
-        return self._vm
+    def _machine(
+        self, data: FormationData, obstacles: int, sampling: Sampling | None
+    ) -> VirtualMachine:
+        vm = self._vm
+        if vm is None or vm.obstacles != obstacles or vm.data is not data:
+            vm = VirtualMachine(data, kernel_set(), obstacles, sampling is not None)
+            self._vm = vm
+        return vm
 
     def _trajectory(self, out: Rollout, dt: float, steps: int) -> Trajectory:
         mode = out.mode.astype(np.int64)

@@ -64,7 +64,8 @@ class World:
 
     def poses_of(self, formation: Formation) -> NDArray[np.float64]:
         """Poses ``(R', 3)`` of ``formation``'s robots in its order."""
-        return self.pose[[self.names.index(n) for n in formation.names]]
+        where = {n: i for i, n in enumerate(self.names)}
+        return self.pose[[where[n] for n in formation.names]]
 
 
 class Event(Protocol):
@@ -155,7 +156,8 @@ def simulate_phases(
         if stop == start and start == steps:
             break
         current = world.formation
-        members = [names.index(n) for n in current.names]
+        where = {n: i for i, n in enumerate(names)}
+        members = [where[n] for n in current.names]
         sensing = settings.sensing
         seeded = None if sensing is None else replace(sensing, seed=sensing.seed + segment)
         phase_settings = replace(settings.with_obstacles(world.still), sensing=seeded)

@@ -119,6 +119,13 @@ class Formation:
         ranked = nx.lexicographical_topological_sort(self.graph, key=lambda n: index.get(n, -1))
         return tuple(index[n] for n in ranked if n in index)
 
+    @cached_property
+    def _indices(self) -> dict[str, int]:
+        return {name: i for i, name in enumerate(self.names)}
+
     def index(self, name: str) -> int:
-        """Robot index of ``name`` (0 for the leader)."""
-        return self.names.index(name)
+        """Robot index of ``name`` (0 for the leader); ValueError for an unknown name."""
+        try:
+            return self._indices[name]
+        except KeyError:
+            raise ValueError(f"{name!r} is not a robot of this formation") from None

@@ -83,6 +83,27 @@ def run_variant(
 
 
 Progress = Callable[[int, int], None]
+Task = Callable[[dict[str, Any], str, Sequence[Axis], Variant], Outcome]
+BATCHES_PER_WORKER = 4
+"""Variants go to the workers in batches, about this many per worker: a task's cost is its
+rollouts, not its scheduling, while a slow batch still leaves others to balance the load."""
+
+
+def run_batch(
+    task: Task,
+    base: dict[str, Any],
+    source: str,
+    axes: Sequence[Axis],
+    variants: Sequence[Variant],
+) -> list[Outcome]:
+    """``task`` of each variant in turn, in one worker: one compiled engine and one set of
+    kernels serve them all (nothing is compiled per variant)."""
+    return [task(base, source, axes, v) for v in variants]
+
+
+def batch_size(total: int, workers: int) -> int:
+    """Variants per task for ``total`` variants on ``workers`` workers."""
+    return max(1, math.ceil(total / (max(workers, 1) * BATCHES_PER_WORKER)))
 
 
 def _local_workers() -> int:
@@ -94,15 +115,28 @@ def execute(
     scheduler: str | None = None,
     workers: int | None = None,
     progress: Progress | None = None,
-    task: Callable[..., Outcome] = run_variant,
+    task: Task = run_variant,
+    batch: int | None = None,
 ) -> list[Outcome]:
-    """Run every variant, in parallel; outcomes in variant order. On Dask (``scheduler`` an
-    address, else a local cluster) where ``dask.distributed`` is installed, else on local
-    processes."""
+    """Run every variant, in parallel, ``batch`` variants a task (default
+    :func:`batch_size`); outcomes in variant order. On Dask (``scheduler`` an address, else a
+    local cluster) where ``dask.distributed`` is installed, else on local processes."""
     report = progress or (lambda done, total: None)
     total = len(sweep.variants)
-    args = [(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    size = batch or batch_size(total, workers or _local_workers())
+    starts = range(0, total, size)
+    args = [
+        (task, sweep.base, sweep.source, sweep.axes, sweep.variants[i : i + size]) for i in starts
+    ]
     outcomes: list[Outcome | None] = [None] * total
+    done = 0
+
+    def finish(i: int, results: list[Outcome]) -> None:
+        nonlocal done
+        outcomes[starts[i] : starts[i] + len(results)] = results
+        done += len(results)
+        report(done, total)
+
     try:
         from distributed import Client, LocalCluster
         from distributed import as_completed as dask_completed
@@ -112,10 +146,9 @@ def execute(
                 "--scheduler", "", "needs dask: pip install 'formation[sweep]'"
             ) from None
         with ProcessPoolExecutor(workers or _local_workers()) as pool:
-            pending = {pool.submit(task, *a): i for i, a in enumerate(args)}
-            for done, future in enumerate(as_completed(pending), 1):
-                outcomes[pending[future]] = future.result()
-                report(done, total)
+            pending = {pool.submit(run_batch, *a): i for i, a in enumerate(args)}
+            for future in as_completed(pending):
+                finish(pending[future], future.result())
         return [o for o in outcomes if o is not None]
     cluster = None
     if scheduler is None:
@@ -128,11 +161,10 @@ def execute(
     try:
         client = Client(cluster) if cluster is not None else _client(str(scheduler))
         with client:
-            futures = [client.submit(task, *a, pure=False) for a in args]
+            futures = [client.submit(run_batch, *a, pure=False) for a in args]
             index = {f.key: i for i, f in enumerate(futures)}
-            for done, future in enumerate(dask_completed(futures), 1):
-                outcomes[index[future.key]] = future.result()
-                report(done, total)
+            for future in dask_completed(futures):
+                finish(index[future.key], future.result())
     finally:
         if cluster is not None:
             cluster.close()
