@@ -151,7 +151,7 @@ def _rollout(
     trajectory = simulator.run(motion, initial, scenario.dt, scenario.steps, desired)
     wall = time.perf_counter() - start
     samples = len(trajectory.t)
-    wanted = None if desired is None else np.concatenate([desired, desired[-1:]])[:samples]
+    wanted = None if desired is None else np.concatenate([desired, desired[-1:]])[:samples, :, :2]
     error = shape_errors(formation, trajectory, wanted)
     return _Rolled(trajectory, error, simulator.backend, wall, simulator.compile_time_s)
 

@@ -67,7 +67,13 @@ class Scenario:
     @property
     def loop_settings(self) -> LoopSettings:
         """What the followers run beside their laws in this scenario."""
-        return LoopSettings(self.obstacles, self.switching, self.safety, self.sensing)
+        return LoopSettings(
+            (*self.obstacles, *self.walls),
+            self.switching,
+            self.safety,
+            self.sensing,
+            radius=self.robot.radius,
+        )
 
     @property
     def steps(self) -> int:

@@ -93,11 +93,15 @@ def test_switching_rule_is_validated():
 def test_shape_change_schedule():
     formation = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.0)),), 0.1)
     change = ShapeChange("F", start=1.0, duration=2.0, target=(1.5, 3.0))
-    shapes = desired_schedule(formation, [change], 0.5, 10)
+    schedule = desired_schedule(formation, [change], 0.5, 10)
+    shapes, rates = schedule[..., :2], schedule[..., 2:]
     np.testing.assert_allclose(shapes[:3, 0], [[1.0, 2.0]] * 3)
     np.testing.assert_allclose(shapes[4, 0], [1.25, 2.5])  # halfway: the smooth step is 1/2
     np.testing.assert_allclose(shapes[6:, 0], [[1.5, 3.0]] * 4)
     assert shapes[3, 0, 0] == pytest.approx(1.0 + 0.5 * (3 * 0.25**2 - 2 * 0.25**3))
+    # Each step's rate takes its shape to the next step's: the ramp is followed, not lagged.
+    np.testing.assert_allclose(shapes[:-1] + 0.5 * rates[:-1], shapes[1:], atol=1e-12)
+    np.testing.assert_array_equal(rates[-1], 0.0)
 
 
 def _line(xs, ys):

@@ -160,7 +160,7 @@ def test_ll_reports_its_singular_configuration():
 def test_obstacle_law_is_ll_on_a_still_leader_at_the_centre():
     """l–l on a leader and an obstacle holds the castor's distance to the obstacle surface."""
     pf, pl, ul = ca.SX.sym("pf", 3), ca.SX.sym("pl", 3), ca.SX.sym("ul", 2)
-    obstacle, desired, params = ca.SX.sym("o", 3), ca.SX.sym("w", 2), ca.SX.sym("p", 3)
+    obstacle, desired, params = ca.SX.sym("o", 6), ca.SX.sym("w", 2), ca.SX.sym("p", 3)
     u, _ = ll_obstacle_control(pf, pl, ul, obstacle, desired, params)
     law = ca.Function("f", [pf, pl, ul, obstacle, desired, params], [u])
     d = 0.1
@@ -170,7 +170,8 @@ def test_obstacle_law_is_ll_on_a_still_leader_at_the_centre():
         radius = RNG.uniform(0.1, 0.5)
         velocity = RNG.normal(size=2)
         want = RNG.uniform(0.3, 2, 2)
-        uf = np.asarray(law(follower, leader, velocity, [*centre, radius], want, [d, 2, 3]))
+        disc = [*centre, radius, 0.0, 0.0, 0.0]
+        uf = np.asarray(law(follower, leader, velocity, disc, want, [d, 2, 3]))
         uf = uf.ravel()
         c = follower[:2] + d * np.array([np.cos(follower[2]), np.sin(follower[2])])
         r = c - centre
@@ -184,6 +185,45 @@ def test_obstacle_law_is_ll_on_a_still_leader_at_the_centre():
         )
         clearance = np.linalg.norm(r) - radius
         assert r @ c_dot / np.linalg.norm(r) == pytest.approx(3 * (want[1] - clearance), abs=1e-8)
+
+
+def test_obstacle_law_holds_the_distance_to_a_wall():
+    """A wall is the obstacle law's second leader too: its point nearest the castor, whose
+    distance's gradient is the surface normal, so d/dt of the true distance to the rectangle
+    (taken here by finite differences of ``Wall.distance``) is α2 (clearance_d − clearance)."""
+    from formation.control.engine.layout import obstacle_row
+    from formation.control.model.obstacles import Wall
+
+    pf, pl, ul = ca.SX.sym("pf", 3), ca.SX.sym("pl", 3), ca.SX.sym("ul", 2)
+    obstacle, desired, params = ca.SX.sym("o", 6), ca.SX.sym("w", 2), ca.SX.sym("p", 3)
+    u, _ = ll_obstacle_control(pf, pl, ul, obstacle, desired, params)
+    law = ca.Function("f", [pf, pl, ul, obstacle, desired, params], [u])
+    d, checked = 0.1, 0
+    for _ in range(200):
+        follower, leader = _random_pair(RNG)
+        wall = Wall(
+            tuple(RNG.uniform(-3, 3, 2)), tuple(RNG.uniform(0.2, 2.0, 2)), RNG.uniform(-3, 3)
+        )
+        c = follower[:2] + d * np.array([np.cos(follower[2]), np.sin(follower[2])])
+        clearance = float(wall.distance(c))
+        if clearance < 0.05:
+            continue
+        want = RNG.uniform(0.3, 2, 2)
+        uf = np.asarray(
+            law(follower, leader, RNG.normal(size=2), obstacle_row(wall), want, [d, 2, 3])
+        )
+        uf = uf.ravel()
+        heading = np.array([np.cos(follower[2]), np.sin(follower[2])])
+        c_dot = uf[0] * heading + d * uf[1] * np.array([-heading[1], heading[0]])
+        if np.abs(uf).max() > 1e3:  # near the singular configuration
+            continue
+        step = 1e-6
+        rate = (float(wall.distance(c + step * c_dot)) - float(wall.distance(c - step * c_dot))) / (
+            2 * step
+        )
+        assert rate == pytest.approx(3 * (want[1] - clearance), abs=1e-5)
+        checked += 1
+    assert checked > 100
 
 
 def test_shape_bearing_is_wrapped():

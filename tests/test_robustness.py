@@ -105,7 +105,7 @@ def _spread_run(safety: Safety | None):
     trajectory = Simulator(SPREAD, LoopSettings(safety=safety)).run(
         motion, start, dt, steps, desired
     )
-    return trajectory, desired
+    return trajectory, desired[..., :2]
 
 
 def test_ll_falls_back_to_lpsi_near_its_singularity_and_returns():

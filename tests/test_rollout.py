@@ -173,3 +173,28 @@ def test_a_batch_equals_its_rollouts_one_by_one(backend):
         np.testing.assert_array_equal(one.pose, two.pose)
         np.testing.assert_array_equal(one.control, two.control)
     assert not np.array_equal(batch[0].pose, batch[2].pose)
+
+
+def test_shape_rates_fed_forward_make_errors_decay_during_ramps():
+    """With the desired shapes' rates fed forward (l̇ = α1 (l_d − l) + l̇_d and the same for ψ
+    and for l–l's distances), the shape errors decay as exp(−α t) while the shapes ramp, as
+    they do for a steady shape; without, they lag behind the ramp."""
+    from formation.control.analysis.shape import shape_errors
+    from formation.control.events.shape_change import ShapeChange, desired_schedule
+
+    steps, dt = 800, 0.01
+    changes = [
+        ShapeChange("R2", 1.0, 3.0, (1.6, 2.0)),
+        ShapeChange("R3", 0.5, 4.0, (0.8, -2.0)),
+        ShapeChange("R4", 2.0, 3.0, (1.3, 1.2)),
+    ]
+    schedule = desired_schedule(DIAMOND, changes, dt, steps)
+    motion = SegmentMotion.constant(1.0, 0.2, steps * dt)
+    fed = simulate(DIAMOND, motion, START, dt, steps, desired=schedule)
+    lagging = simulate(DIAMOND, motion, START, dt, steps, desired=schedule[..., :2])
+    wanted = np.concatenate([schedule[..., :2], schedule[-1:, :, :2]])
+    error = shape_errors(DIAMOND, fed, wanted)
+    gains = np.array([f.gains for f in DIAMOND.followers])  # (F, 2): α1, α2
+    expected = error[0] * np.exp(-gains[None] * fed.t[:, None, None])
+    np.testing.assert_allclose(error, expected, atol=2e-7)
+    assert np.abs(shape_errors(DIAMOND, lagging, wanted) - expected).max() > 1e-2

@@ -8,6 +8,7 @@ import numpy as np
 from formation.control.engine.compiler import FLAGS, Build, build_shared
 from formation.control.engine.layout import FormationData
 from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_source
+from formation.control.laws.slots import DESIRED, OBSTACLE
 from numpy.typing import NDArray
 
 ENGINE_FLAGS = (*FLAGS, "-O3", "-fno-semantic-interposition", "-ffp-contract=off")
@@ -119,8 +120,8 @@ class CompiledEngine:
         h: float,
         sampling: Sampling | None = None,
     ) -> Rollout:
-        """Roll out ``lead`` (steps, 6) steps from ``pose0`` (R, 3); ``desired`` (F, 2) or
-        (steps, F, 2) and ``obstacles`` (O, 3) or (steps, O, 3)."""
+        """Roll out ``lead`` (steps, 6) steps from ``pose0`` (R, 3); ``desired`` shapes and
+        rates (F, 4) or (steps, F, 4) and ``obstacles`` (O, 6) or (steps, O, 6)."""
         steps, robots, count = lead.shape[0], data.robots, data.followers
         keep: list[NDArray[np.float64] | NDArray[np.int64]] = []
 
@@ -128,8 +129,8 @@ class CompiledEngine:
             keep.append(array)
             return array.ctypes.data_as(kind)
 
-        wanted, desired_stride = _rows(desired, 2 * count)
-        moving, obstacle_stride = _rows(obstacles, obstacles.shape[-2] * 3)
+        wanted, desired_stride = _rows(desired, DESIRED * count)
+        moving, obstacle_stride = _rows(obstacles, obstacles.shape[-2] * OBSTACLE)
         noise = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.noise, float)
         prior = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.prior_velocity)
         problem = _Problem(

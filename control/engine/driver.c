@@ -3,15 +3,18 @@
  * each RK4 stage of each step. Nothing here depends on a formation: the formation is data.
  *
  * Layouts (row-major): poses (R, 3) as [x, y, theta], velocities (R, 2) as [v, w], robot 0 the
- * lead robot; a follower's decisions (F, 6) as in formation.control.laws.follower.Decision.
+ * lead robot; a follower's decisions as in formation.control.laws.slots.Decision, obstacles as
+ * its Obstacle rows, desired shapes with their rates.
  * Outputs have one row per sample (steps + 1). A follower kernel returns its mode code and
  * obstacle index as doubles; they are stored as int. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-enum { DECISIONS = 6, NOISE = 8, MODE_SLOT = 0, HELD_SLOT = 1 };
-enum { SHARED_ENTER = 2, SHARED_EXIT = 3 };
+enum {
+  DECISIONS = FORMATION_DECISIONS, OBSTACLE = FORMATION_OBSTACLE, DESIRED = FORMATION_DESIRED,
+  NOISE = 8, MODE_SLOT = FORMATION_MODE_SLOT
+};
 
 typedef struct {
   long long robots, followers, obstacles, steps;
@@ -20,13 +23,14 @@ typedef struct {
   const long long* leaders;     /* (F, 2) robot indices; -1: none */
   const long long* switching;   /* (F,) 1: switches to the obstacle law near obstacles */
   const double* gains;          /* (F, 3) [d, alpha1, alpha2] */
-  const double* own_obstacle;   /* (F, 3) an obstacle law's obstacle [x, y, radius] */
+  const double* own_obstacle;   /* (F, OBSTACLE) an obstacle law's obstacle */
   const double* shared;         /* the shared numbers */
-  const double* decisions;      /* (F, 6) at the start */
+  const double* decisions;      /* (F, DECISIONS) at the start */
   const double* pose0;          /* (R, 3) at the start */
-  const double* obstacle_rows;  /* (steps, O, 3), row stride obstacle_stride (0: static) */
+  const double* obstacle_rows;  /* (steps, O, OBSTACLE), row stride obstacle_stride (0: static) */
   long long obstacle_stride;
-  const double* desired;        /* (steps, F, 2), row stride desired_stride (0: one row) */
+  const double* desired;        /* (steps, F, DESIRED) shapes and rates, row stride
+                                   desired_stride (0: one row) */
   long long desired_stride;
   const double* lead;           /* (steps, 6): the leader's [v, w] at t, t + h/2, t + h */
   double h;
@@ -55,11 +59,12 @@ typedef struct {
    * and the obstacle, which each step's deciding pass sets. */
   const casadi_real** table;
   casadi_real** outs;
-  double h;
+  double h, tau;
 } formation_work;
 
-enum { ARGS = 11, RESULTS = 5 };
-static const double formation_zero[3] = {0.0, 0.0, 0.0};
+enum { ARGS = 12, RESULTS = 5 };
+static const double formation_zero[FORMATION_OBSTACLE] = {0.0};
+static const double formation_no_time = 0.0;
 
 /* What sampled followers measure: poses (delay steps old and window steps before that), the
  * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
@@ -104,24 +109,24 @@ static int formation_observe(const formation_problem* p, formation_work* wk,
 /* Obstacle switching's decision for follower j among all obstacles. */
 static int formation_switch(const formation_problem* p, formation_work* wk, long long j,
     const double* own, const double* leader, const double* wanted, const double* obstacles,
-    double* decisions) {
-  double best = p->shared[SHARED_ENTER], nearest = 0.0, current = 0.0, m, mode, held;
+    const double* h, double* decisions) {
+  double best = p->shared[FORMATION_SHARED_ENTER], nearest = 0.0, current = 0.0, m;
+  double decided[DECISIONS];
   long long o;
   for (o = 0; o < p->obstacles; ++o) {
     wk->arg[0] = own; wk->arg[1] = leader; wk->arg[2] = wanted; wk->arg[3] = p->gains + 3 * j;
-    wk->arg[4] = obstacles + 3 * o;
+    wk->arg[4] = obstacles + OBSTACLE * o; wk->arg[5] = p->shared;
     wk->res[0] = &m;
     if (formation_call(wk, formation_kernel_measure)) return 1;
     if (decisions[MODE_SLOT] == (double)(o + 1)) current = m;
     if (m < best) { best = m; nearest = (double)(o + 1); }
   }
-  wk->arg[0] = decisions + MODE_SLOT; wk->arg[1] = decisions + HELD_SLOT; wk->arg[2] = &current;
-  wk->arg[3] = &nearest; wk->arg[4] = own; wk->arg[5] = leader; wk->arg[6] = p->gains + 3 * j;
-  wk->arg[7] = p->shared + SHARED_EXIT;
-  wk->res[0] = &mode; wk->res[1] = &held;
+  wk->arg[0] = decisions; wk->arg[1] = &current; wk->arg[2] = &nearest; wk->arg[3] = own;
+  wk->arg[4] = leader; wk->arg[5] = wanted; wk->arg[6] = p->gains + 3 * j;
+  wk->arg[7] = p->shared; wk->arg[8] = h;
+  wk->res[0] = decided;
   if (formation_call(wk, formation_kernel_decide)) return 1;
-  decisions[MODE_SLOT] = mode;
-  decisions[HELD_SLOT] = held;
+  memcpy(decisions, decided, sizeof(decided));
   return 0;
 }
 
@@ -135,7 +140,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     int* used) {
   const double* zero = formation_zero;
   long long n, j, me, slot, i;
-  double seen[6], heard[4], decided[DECISIONS], code, index;
+  double seen[6], heard[4], decided[DECISIONS], code, index, which;
   const double *own, *obstacle, *in[4];
   wk->u[0] = lead[0]; wk->u[1] = lead[1];
   if (decide) { gap[0] = 0.0; mode[0] = 0; used[0] = -1; }
@@ -157,22 +162,22 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
         in[2 * slot + 1] = wk->u + 2 * i;
       }
     }
-    obstacle = p->own_obstacle + 3 * j;
+    obstacle = p->own_obstacle + OBSTACLE * j;
     if (p->switching[j]) {
-      if (decide && formation_switch(p, wk, j, own, in[0], wanted + 2 * j, obstacles,
-                                     decisions + DECISIONS * j)) return 1;
+      if (decide && formation_switch(p, wk, j, own, in[0], wanted + DESIRED * j, obstacles,
+                                     &h, decisions + DECISIONS * j)) return 1;
       obstacle = zero;
-      if (decisions[DECISIONS * j + MODE_SLOT] > 0)
-        obstacle = obstacles + 3 * ((long long)decisions[DECISIONS * j + MODE_SLOT] - 1);
+      which = decisions[DECISIONS * j + MODE_SLOT];
+      if (which > 0) obstacle = obstacles + OBSTACLE * ((long long)which - 1);
     }
     if (!s && decide) {
-      wk->table[ARGS * j + 5] = wanted + 2 * j;
+      wk->table[ARGS * j + 5] = wanted + DESIRED * j;
       wk->table[ARGS * j + 7] = obstacle;
     }
     wk->arg[0] = own; wk->arg[1] = in[0]; wk->arg[2] = in[1]; wk->arg[3] = in[2];
-    wk->arg[4] = in[3]; wk->arg[5] = wanted + 2 * j; wk->arg[6] = p->gains + 3 * j;
+    wk->arg[4] = in[3]; wk->arg[5] = wanted + DESIRED * j; wk->arg[6] = p->gains + 3 * j;
     wk->arg[7] = obstacle; wk->arg[8] = p->shared; wk->arg[9] = decisions + DECISIONS * j;
-    wk->arg[10] = &h;
+    wk->arg[10] = &h; wk->arg[11] = &formation_no_time;
     wk->res[0] = wk->u + 2 * me;
     wk->res[1] = decide ? gap + me : NULL;
     wk->res[2] = decide ? decided : NULL;
@@ -240,12 +245,13 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
       t[1 + 2 * slot] = i < 0 ? formation_zero : wk->x + 3 * i;
       t[2 + 2 * slot] = i < 0 ? formation_zero : wk->u + 2 * i;
     }
-    t[5] = p->desired + 2 * j;
+    t[5] = p->desired + DESIRED * j;
     t[6] = p->gains + 3 * j;
-    t[7] = p->own_obstacle + 3 * j;
+    t[7] = p->own_obstacle + OBSTACLE * j;
     t[8] = p->shared;
     t[9] = wk->decisions + DECISIONS * j;
     t[10] = &wk->h;
+    t[11] = &wk->tau;
     o[0] = wk->u + 2 * (j + 1);
     o[1] = o[2] = o[3] = o[4] = NULL;
   }
@@ -322,13 +328,15 @@ CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
     out->samples = k + 1;
     if (formation_insane(r, x, wk->u)) break;
     formation_rhs(r, x, wk->u, wk->k1);
-    formation_stage(n, x, 0.5 * p->h, wk->k1, wk->x);
+    wk->tau = 0.5 * p->h;
+    formation_stage(n, x, wk->tau, wk->k1, wk->x);
     status |= formation_fast_pass(p, wk, p->lead + 6 * k + 2);
     formation_rhs(r, wk->x, wk->u, wk->k2);
-    formation_stage(n, x, 0.5 * p->h, wk->k2, wk->x);
+    formation_stage(n, x, wk->tau, wk->k2, wk->x);
     status |= formation_fast_pass(p, wk, p->lead + 6 * k + 2);
     formation_rhs(r, wk->x, wk->u, wk->k3);
-    formation_stage(n, x, p->h, wk->k3, wk->x);
+    wk->tau = p->h;
+    formation_stage(n, x, wk->tau, wk->k3, wk->x);
     status |= formation_fast_pass(p, wk, p->lead + 6 * k + 4);
     formation_rhs(r, wk->x, wk->u, wk->k4);
     formation_combine(n, wk, x, p->h, next);

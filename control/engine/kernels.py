@@ -4,12 +4,14 @@ same functions; nothing about a formation's structure is in them.
 
 - ``follower_<id>_<decide>``: one follower's whole control (:func:`follower_control`), one per
   :class:`Config` and per ``decide`` (the first RK4 stage of a step makes the decisions);
-  ``(pose 3, leader 3, its velocity 2, second leader 3, its velocity 2, desired 2, gains 3,
-  obstacle 3, shared, decisions 6, h) -> (velocity 2, sin_gap, decisions 6, mode, obstacle)``
-  (each leader's pose and velocity apart, so the driver passes pointers into its arrays);
-- ``measure``: switching's measure for one obstacle, ``(pose, leader, desired, d, obstacle)``;
-- ``decide``: switching's decision from the measures, ``(mode, held, current, nearest, pose,
-  leader, d, exit) -> (mode, held)``;
+  ``(pose 3, leader 3, its velocity 2, second leader 3, its velocity 2, desired and rate 4,
+  gains 3, obstacle 6, shared, decisions, h, tau) -> (velocity 2, sin_gap, decisions, mode,
+  obstacle)`` (each leader's pose and velocity apart, so the driver passes pointers into its
+  arrays);
+- ``measure``: switching's measure for one obstacle, ``(pose, leader, desired, d, obstacle,
+  shared)``;
+- ``decide``: switching's decision from the measures, ``(decisions, current, nearest, pose,
+  leader, desired, d, shared, h) -> decisions``;
 - ``sense``: a leader's pose as a follower measures it, ``(own, other, noise [l, ψ], d)``;
 - ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``."""
 
@@ -17,15 +19,9 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
-from formation.control.laws.follower import (
-    DECISIONS,
-    SHARED,
-    Config,
-    Inputs,
-    configs,
-    follower_control,
-)
+from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
+from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED, Shared
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -40,12 +36,12 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
     pose = ca.SX.sym("pose", 3)
     leaders = (ca.SX.sym("leader", 3), ca.SX.sym("second_leader", 3))
     velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
-    desired = ca.SX.sym("desired", 2)
+    desired = ca.SX.sym("desired", DESIRED)
     gains = ca.SX.sym("gains", 3)
-    obstacle = ca.SX.sym("obstacle", 3)
+    obstacle = ca.SX.sym("obstacle", OBSTACLE)
     shared = ca.SX.sym("shared", SHARED)
     prior = ca.SX.sym("decisions", DECISIONS)
-    h = ca.SX.sym("h")
+    h, tau = ca.SX.sym("h"), ca.SX.sym("tau")
     inputs = Inputs(
         pose,
         leaders,
@@ -56,13 +52,14 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
         shared,
         prior,
         h,
+        tau,
     )
     out = follower_control(config, decides, inputs)
     index = kernel_id(config, decides)
     first = [pose, leaders[0], velocities[0], leaders[1], velocities[1], desired, gains]
     return ca.Function(
         f"formation_kernel_follower_{index // 2}_{index % 2}",
-        [*first, obstacle, shared, prior, h],
+        [*first, obstacle, shared, prior, h, tau],
         [out.velocity, out.sin_gap, out.decided, out.mode, out.obstacle],
         OPTIONS,
     )
@@ -70,28 +67,22 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
 
 def _measure_kernel() -> ca.Function:
     pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
-    desired, d, obstacle = ca.SX.sym("desired", 2), ca.SX.sym("d"), ca.SX.sym("obstacle", 3)
-    m = measure(pose, leader, desired, d, obstacle)
-    return ca.Function(
-        "formation_kernel_measure", [pose, leader, desired, d, obstacle], [m], OPTIONS
-    )
+    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
+    obstacle, shared = ca.SX.sym("obstacle", OBSTACLE), ca.SX.sym("shared", SHARED)
+    m = measure(pose, leader, desired, d, obstacle, shared[Shared.RADIUS], shared[Shared.BODY])
+    inputs = [pose, leader, desired, d, obstacle, shared]
+    return ca.Function("formation_kernel_measure", inputs, [m], OPTIONS)
 
 
 def _decide_kernel() -> ca.Function:
-    mode, held, current, nearest = (ca.SX.sym(n) for n in ("mode", "held", "current", "nearest"))
-    pose, leader, d, leave = (
-        ca.SX.sym("pose", 3),
-        ca.SX.sym("leader", 3),
-        ca.SX.sym("d"),
-        ca.SX.sym("exit"),
-    )
-    new_mode, new_held = decide(mode, held, current, nearest, pose, leader, d, leave)
-    return ca.Function(
-        "formation_kernel_decide",
-        [mode, held, current, nearest, pose, leader, d, leave],
-        [new_mode, new_held],
-        OPTIONS,
-    )
+    prior = ca.SX.sym("decisions", DECISIONS)
+    current, nearest = ca.SX.sym("current"), ca.SX.sym("nearest")
+    pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
+    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
+    shared, h = ca.SX.sym("shared", SHARED), ca.SX.sym("h")
+    inputs = [prior, current, nearest, pose, leader, desired, d, shared, h]
+    decided = decide(*inputs)
+    return ca.Function("formation_kernel_decide", inputs, [decided], OPTIONS)
 
 
 def _sense_kernel() -> ca.Function:

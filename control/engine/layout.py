@@ -7,16 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from formation.control.engine.settings import LoopSettings
-from formation.control.laws.follower import (
-    DECISIONS,
-    SHARED,
-    Config,
-    Decision,
-    Kind,
-    Shared,
-    configs,
-)
+from formation.control.laws.follower import Config, Kind, configs
+from formation.control.laws.slots import DECISIONS, NO_RAMP, OBSTACLE, SHARED, Decision, Shared
 from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.model.obstacles import Disc, Wall
 from numpy.typing import NDArray
 
 NO_LIMIT = 1e300
@@ -45,15 +39,27 @@ def follower_configs(formation: Formation, settings: LoopSettings) -> tuple[Conf
     return tuple(found)
 
 
+def obstacle_row(obstacle: Disc | Wall) -> list[float]:
+    """An obstacle as the kernels' row (:class:`~formation.control.laws.slots.Obstacle`)."""
+    if isinstance(obstacle, Disc):
+        return [*obstacle.center, obstacle.radius, 0.0, 0.0, 0.0]
+    return [*obstacle.center, 0.0, *obstacle.half, obstacle.angle]
+
+
 def shared_values(formation: Formation, settings: LoopSettings) -> Floats:
     """The :class:`Shared` numbers: limits, switching and safety thresholds."""
     values = np.zeros(SHARED)
     values[Shared.V_MAX] = NO_LIMIT if formation.v_max is None else formation.v_max
     values[Shared.W_MAX] = NO_LIMIT if formation.w_max is None else formation.w_max
+    values[Shared.RAMP_RATE], values[Shared.RAMP_MIN] = 1.0, 1.0
     if settings.switching is not None:
         values[Shared.ENTER] = settings.switching.distance
         values[Shared.EXIT] = settings.switching.exit_distance
         values[Shared.CLEARANCE] = settings.switching.held_clearance
+        values[Shared.RAMP_RATE] = settings.switching.ramp_rate
+        values[Shared.RAMP_MIN] = settings.switching.ramp_min
+        values[Shared.BODY] = float(settings.switching.body)
+    values[Shared.RADIUS] = settings.radius
     if settings.safety is not None:
         values[Shared.STOP_SPEED : Shared.SINGULAR_EXIT + 1] = settings.safety.values()
     return values
@@ -63,9 +69,10 @@ def shared_values(formation: Formation, settings: LoopSettings) -> Floats:
 class FormationData:
     """``configs`` (F,) and their ``kernel`` indices, ``order`` (F,) the followers leaders
     first, ``leaders`` (F, 2) robot indices (−1: none), ``switching`` (F,) 1 where a follower
-    switches near obstacles, ``gains`` (F, 3) ``[d, α1, α2]``, ``own_obstacle`` (F, 3) an
-    obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 6) at the
-    start and the ``obstacles`` (O, 3) ``[x, y, radius]`` the followers switch around."""
+    switches near obstacles, ``gains`` (F, 3) ``[d, α1, α2]``, ``own_obstacle`` (F, 6) an
+    obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 9) at the
+    start and the ``obstacles`` (O, 6) the followers switch around (discs, then walls), as
+    :func:`obstacle_row`."""
 
     robots: int
     configs: tuple[Config, ...]
@@ -91,16 +98,17 @@ def formation_data(formation: Formation, settings: LoopSettings = LoopSettings()
     found = follower_configs(formation, settings)
     count = len(followers)
     leaders = np.full((count, 2), -1, dtype=np.int64)
-    own = np.zeros((count, 3))
+    own = np.zeros((count, OBSTACLE))
     decisions = np.zeros((count, DECISIONS))
     for j, f in enumerate(followers):
         for slot, name in enumerate(f.law.leaders):
             leaders[j, slot] = formation.index(name)
         if isinstance(f.law, LObstacleLaw):
-            own[j] = [*f.law.obstacle.center, f.law.obstacle.radius]
+            own[j] = obstacle_row(f.law.obstacle)
         if found[j].switch:
             decisions[j, Decision.HELD] = f.law.desired[0]
-    obstacles = [[*o.center, o.radius] for o in settings.obstacles]
+            decisions[j, Decision.SINCE] = NO_RAMP
+    obstacles = [obstacle_row(o) for o in settings.obstacles]
     return FormationData(
         robots=len(formation.names),
         configs=found,
@@ -112,5 +120,5 @@ def formation_data(formation: Formation, settings: LoopSettings = LoopSettings()
         own_obstacle=own,
         shared=shared_values(formation, settings),
         decisions=decisions,
-        obstacles=np.array(obstacles, dtype=float).reshape(-1, 3),
+        obstacles=np.array(obstacles, dtype=float).reshape(-1, OBSTACLE),
     )

@@ -7,19 +7,21 @@ from dataclasses import dataclass, replace
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
 from formation.control.laws.switching import Switching
-from formation.control.model.obstacles import Disc
+from formation.control.model.obstacles import Disc, Wall
 
 
 @dataclass(frozen=True)
 class LoopSettings:
-    """The ``obstacles`` (discs) the followers switch around under ``switching`` (None: they do
-    not switch), the ``safety`` guards (None: off) and the ``sensing`` model (None: exact,
-    continuous measurements)."""
+    """The ``obstacles`` (discs and walls) the followers switch around under ``switching``
+    (None: they do not switch), the ``safety`` guards (None: off), the ``sensing`` model (None:
+    exact, continuous measurements) and the robots' ``radius`` (m; switching keeps their
+    bodies clear, not only their castors)."""
 
-    obstacles: tuple[Disc, ...] = ()
+    obstacles: tuple[Disc | Wall, ...] = ()
     switching: Switching | None = None
     safety: Safety | None = None
     sensing: Sensing | None = None
+    radius: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))

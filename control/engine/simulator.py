@@ -15,6 +15,7 @@ from formation.control.engine.layout import FormationData, formation_data
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.trajectory import Trajectory, stopped_at_divergence
 from formation.control.engine.vm import VirtualMachine
+from formation.control.laws.slots import DESIRED
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode
@@ -46,6 +47,15 @@ class Variant:
     gains: ArrayLike | None = None
     seed: int | None = None
     obstacles: ArrayLike | None = None
+
+
+def with_rates(desired: ArrayLike) -> NDArray[np.float64]:
+    """Desired shapes ``(..., F, 2)`` with zero rates, as ``(..., F, 4)``; shapes given with
+    their rates ``(..., F, 4)`` as they are."""
+    shapes = np.asarray(desired, dtype=float)
+    if shapes.shape[-1] == DESIRED:
+        return shapes
+    return np.concatenate([shapes, np.zeros_like(shapes)], axis=-1)
 
 
 class Simulator:
@@ -94,9 +104,11 @@ class Simulator:
     ) -> Trajectory:
         """Roll out ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses (R, 3), the
         leader driven by ``motion``; ``desired`` shapes (F, 2), or (steps, F, 2) to change them
-        in time (by default the laws' own); ``obstacles`` (O, 3) or (steps, O, 3) as
-        ``[x, y, radius]``, where the followers see them at each step (by default the
-        settings' discs, standing still)."""
+        in time, each step's held (by default the laws' own), or with their rates fed forward
+        ``(steps, F, 4)`` as ``[a, b, ȧ, ḃ]`` at each step's start (the shape is then
+        followed along its rate within the step); ``obstacles`` (O, 6) or (steps, O, 6) as
+        :func:`~formation.control.engine.layout.obstacle_row`, where the followers see them at
+        each step (by default the settings' obstacles, standing still)."""
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         variant = Variant(initial, desired, obstacles=obstacles)
         return self._run(self.data, lead, dt, steps, variant)
@@ -129,7 +141,7 @@ class Simulator:
         pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)
         laws = np.array([f.law.desired for f in self.formation.followers], dtype=float)
         desired = variant.desired
-        wanted = laws.reshape(-1, 2) if desired is None else np.asarray(desired, dtype=float)
+        wanted = with_rates(laws.reshape(-1, 2) if desired is None else desired)
         obstacles = variant.obstacles
         discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
         sampling = self._sampling(lead, steps, variant.seed)

@@ -11,10 +11,11 @@ from pathlib import Path
 import casadi as ca
 from formation.control.engine.divergence import MAX_DISTANCE_M, MAX_SPEED, MAX_TURN_RATE
 from formation.control.engine.kernels import KernelSet
+from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 1
+VERSION = 2
 """The driver's ABI version, checked on load."""
 
 
@@ -38,6 +39,11 @@ def _dispatch(kernels: KernelSet) -> str:
 {defines}
 #define FORMATION_KERNELS {len(kernels.followers)}
 #define FORMATION_VERSION {VERSION}
+#define FORMATION_DECISIONS {DECISIONS}
+#define FORMATION_OBSTACLE {OBSTACLE}
+#define FORMATION_DESIRED {DESIRED}
+#define FORMATION_MODE_SLOT {int(Decision.MODE)}
+#define FORMATION_SHARED_ENTER {int(Shared.ENTER)}
 #define FORMATION_MAX_DISTANCE {MAX_DISTANCE_M!r}
 #define FORMATION_MAX_SPEED {MAX_SPEED!r}
 #define FORMATION_MAX_TURN_RATE {MAX_TURN_RATE!r}

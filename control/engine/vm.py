@@ -11,7 +11,7 @@ import numpy as np
 from formation.control.engine.binding import Rollout, Sampling
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
-from formation.control.laws.follower import DECISIONS, Decision, Shared
+from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
 from numpy.typing import NDArray
 
 NOISE = 8
@@ -60,13 +60,14 @@ class VirtualMachine:
         prior: ca.SX,
         decide: bool,
         h: ca.SX,
+        tau: ca.SX | float = 0.0,
     ) -> _Pass:
         data, k = self.data, self.kernels
         robots = data.robots
         velocity: dict[int, ca.SX] = {0: lead}
         gap, mode, used = [ca.SX(0.0)] * robots, [ca.SX(0.0)] * robots, [ca.SX(-1.0)] * robots
         decisions = [prior[DECISIONS * j : DECISIONS * (j + 1)] for j in range(data.followers)]
-        disc = [obstacles[3 * o : 3 * o + 3] for o in range(self.obstacles)]
+        disc = [obstacles[OBSTACLE * o : OBSTACLE * (o + 1)] for o in range(self.obstacles)]
         shared = ca.DM(data.shared)
         for j in (int(n) for n in data.order):
             me = j + 1
@@ -78,12 +79,12 @@ class VirtualMachine:
                     seen[slot], heard[slot] = observe(j, slot, i, velocity)
             mine = decisions[j]
             d = ca.DM(data.gains[j, 0])
-            desired = wanted[2 * j : 2 * j + 2]
+            desired = wanted[DESIRED * j : DESIRED * (j + 1)]
             obstacle: ca.SX = ca.SX(ca.DM(data.own_obstacle[j]))
             if data.switching[j]:
                 if decide:
-                    mine = self._switch(mine, own, seen[0], desired, d, disc)
-                obstacle = ca.SX.zeros(3)
+                    mine = self._switch(mine, own, seen[0], desired, d, disc, h)
+                obstacle = ca.SX.zeros(OBSTACLE)
                 for o in range(self.obstacles):
                     obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
             kernel = k.followers[2 * int(data.kernel[j]) + int(decide)]
@@ -99,6 +100,7 @@ class VirtualMachine:
                 shared,
                 mine,
                 h,
+                tau,
             )
             velocity[me], gap[me], decisions[j], mode[me], used[me] = out
         return _Pass(
@@ -117,18 +119,19 @@ class VirtualMachine:
         desired: ca.SX,
         d: ca.DM,
         disc: list[ca.SX],
+        h: ca.SX,
     ) -> ca.SX:
-        best: ca.SX = ca.SX(self.data.shared[Shared.ENTER])
+        shared = self.data.shared
+        best: ca.SX = ca.SX(shared[Shared.ENTER])
         nearest, current = ca.SX(0.0), ca.SX(0.0)
+        everyone = ca.DM(shared)
         for o, obstacle in enumerate(disc):
-            m = self.kernels.measure(own, leader, desired, d, obstacle)
+            m = self.kernels.measure(own, leader, desired, d, obstacle, everyone)
             current = ca.if_else(mine[Decision.MODE] == o + 1, m, current)
             closer = m < best
             best = ca.if_else(closer, m, best)
             nearest = ca.if_else(closer, o + 1, nearest)
-        leave = self.data.shared[Shared.EXIT]
-        mode, held = self.kernels.decide(mine[0], mine[1], current, nearest, own, leader, d, leave)
-        return ca.vertcat(mode, held, mine[2:])
+        return self.kernels.decide(mine, current, nearest, own, leader, desired, d, everyone, h)
 
     def _exact_observe(self, x: ca.SX) -> Observe:
         def observe(j: int, slot: int, i: int, velocity: dict[int, ca.SX]) -> tuple[ca.SX, ca.SX]:
@@ -139,8 +142,8 @@ class VirtualMachine:
     def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         data = self.data
         state = ca.SX.sym("state", 3 * data.robots + DECISIONS * data.followers)
-        wanted = ca.SX.sym("desired", 2 * data.followers)
-        obstacles = ca.SX.sym("obstacles", 3 * self.obstacles)
+        wanted = ca.SX.sym("desired", DESIRED * data.followers)
+        obstacles = ca.SX.sym("obstacles", OBSTACLE * self.obstacles)
         return state, wanted, obstacles, ca.SX.sym("h")
 
     def exact_step(self) -> ca.Function:
@@ -167,6 +170,7 @@ class VirtualMachine:
                 first.decisions,
                 False,
                 h,
+                step * h,
             )
             slopes.append(_rhs(xs, later.velocity, robots))
         k1, k2, k3, k4 = slopes
@@ -263,8 +267,8 @@ class VirtualMachine:
     ) -> Rollout:
         """As :meth:`CompiledEngine.run`."""
         steps, data = lead.shape[0], self.data
-        wanted = np.broadcast_to(desired, (steps, data.followers, 2)).reshape(steps, -1)
-        moving = np.broadcast_to(obstacles, (steps, self.obstacles, 3)).reshape(steps, -1)
+        wanted = np.broadcast_to(desired, (steps, data.followers, DESIRED)).reshape(steps, -1)
+        moving = np.broadcast_to(obstacles, (steps, self.obstacles, OBSTACLE)).reshape(steps, -1)
         state0 = np.concatenate([np.ravel(pose0), data.decisions.ravel()])
         if sampling is None:
             outputs = self._run_exact(state0, lead, wanted, moving, h)

@@ -113,7 +113,7 @@ class Removal:
         world.changes += made
         for change in made:
             law = next(f.law for f in world.formation.followers if f.name == change.robot)
-            world.schedule[change.robot] = np.tile(np.array(law.desired, float), (world.steps, 1))
+            world.schedule[change.robot] = np.tile([*law.desired, 0.0, 0.0], (world.steps, 1))
         return ()
 
 

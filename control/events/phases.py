@@ -12,8 +12,9 @@ from typing import Protocol
 import numpy as np
 from formation.control.engine.divergence import Divergence
 from formation.control.engine.settings import LoopSettings
-from formation.control.engine.simulator import Backend, Simulator
+from formation.control.engine.simulator import Backend, Simulator, with_rates
 from formation.control.engine.trajectory import Trajectory
+from formation.control.laws.slots import DESIRED
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode
@@ -48,7 +49,7 @@ class Phase:
 @dataclass
 class World:
     """What events change: the formation in force, every robot's latest pose (R, 3; all the
-    scenario's robots), each follower's desired-shape schedule ``(steps, 2)``, the discs of
+    scenario's robots), each follower's desired shapes and rates ``(steps, 4)``, the discs of
     removed robots, the robots removed, and the law changes so far."""
 
     formation: Formation
@@ -119,8 +120,8 @@ def simulate_phases(
     (``(steps, F, 2)`` or None)."""
     names = formation.names
     laws = np.array([f.law.desired for f in formation.followers], float).reshape(-1, 2)
-    given = laws if desired is None else np.asarray(desired, dtype=float)
-    shapes = np.broadcast_to(given, (steps, len(formation.followers), 2))
+    given = with_rates(laws if desired is None else desired)
+    shapes = np.broadcast_to(given, (steps, len(formation.followers), DESIRED))
     world = World(
         formation,
         names,
@@ -168,7 +169,7 @@ def simulate_phases(
         part = simulator.run(_Shifted(motion, start), world.pose[members], dt, stop - start, wanted)
         if part.diverged is not None:
             stop = start + len(part.t) - 1
-        held = np.concatenate([wanted, wanted[-1:]])[: stop - start + 1]
+        held = np.concatenate([wanted, wanted[-1:]])[: stop - start + 1, :, :2]
         phases.append(Phase(start, stop, current, held))
         rows = slice(start, stop + 1)
         pose[rows, members] = part.pose

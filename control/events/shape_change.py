@@ -26,11 +26,27 @@ def smooth_step(s: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(3 * s**2 - 2 * s**3, dtype=float)
 
 
+def with_step_rates(
+    shapes: NDArray[np.float64], dt: float, bearing: NDArray[np.bool_] | bool = False
+) -> NDArray[np.float64]:
+    """Shapes ``(steps, ..., 2)`` at each step's start with the rates ``(steps, ..., 2)`` that
+    take each step's shape to the next's within the step (the last step's: none), as
+    ``(steps, ..., 4)``; ``bearing`` marks shapes whose second value is an angle (the rate the
+    shorter way round)."""
+    change = np.zeros_like(shapes)
+    change[:-1] = shapes[1:] - shapes[:-1]
+    mask = np.broadcast_to(np.asarray(bearing), shapes.shape[1:-1])
+    change[..., 1] = np.where(mask, wrap_angle_np(change[..., 1]), change[..., 1])
+    return np.concatenate([shapes, change / dt], axis=-1)
+
+
 def desired_schedule(
     formation: Formation, changes: Sequence[ShapeChange], dt: float, steps: int
 ) -> NDArray[np.float64]:
-    """Desired shapes ``(steps, F, 2)`` at the start of each step, the changes applied in the
-    order given (a later change starts from where earlier ones left the shape)."""
+    """Desired shapes and their rates ``(steps, F, 4)`` at the start of each step, the changes
+    applied in the order given (a later change starts from where earlier ones left the
+    shape); the rates are fed forward by the laws, so the shapes follow the ramps instead of
+    lagging behind them."""
     names = [f.name for f in formation.followers]
     bearing = np.array([isinstance(f.law, LPsiLaw) for f in formation.followers])
     shapes = np.tile(np.array([f.law.desired for f in formation.followers], float), (steps, 1, 1))
@@ -48,4 +64,4 @@ def desired_schedule(
             ramp[:, 1] = wrap_angle_np(ramp[:, 1])
         active = t >= change.start
         shapes[active, j] = ramp[active]
-    return shapes
+    return with_step_rates(shapes, dt, bearing)

@@ -298,7 +298,10 @@ class Change:
             goal[1] = start[1] + float(wrap_angle_np(goal[1] - start[1]))
         s = np.clip((np.arange(world.steps) - self.step) / max(self.over, 1), 0.0, 1.0)
         blend = smooth_step(s)[:, None]
-        world.schedule[self.target.name] = start + blend * (goal - start)
+        # The ramp's rate is not fed forward here: tracking a transition's ramp exactly brought
+        # two of corridor's robots into contact (its lag keeps them apart); shape changes do.
+        ramp = start + blend * (goal - start)
+        world.schedule[self.target.name] = np.concatenate([ramp, np.zeros_like(ramp)], axis=-1)
         world.formation = with_law(formation, self.target)
         world.changes.append(
             LawChange(

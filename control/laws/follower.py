@@ -1,13 +1,18 @@
-"""One follower's whole control for one step, symbolic: its law, switched to the obstacle law
-near an obstacle, the safety guards, and saturation.
+"""One follower's whole control for one RK4 stage, symbolic: its law, switched to the obstacle
+law near an obstacle, the safety guards, and saturation.
 
 A follower is described by its :class:`Config`: the law it runs and which decisions it carries
-(obstacle switching, the leader-stop hold, the l–l singular fallback). Its decisions are six
-numbers (:class:`Decision`), held over a step: they are made at the step's start (``decide``)
-and read unchanged at the other RK4 stages. Obstacle switching's own decision (which obstacle,
-the distance held) is made before this function runs, among all obstacles
-(:func:`formation.control.laws.switching.measure` and :func:`~.switching.decide`), so that this
-function sees one obstacle only: the one the follower's mode names."""
+(obstacle switching, the leader-stop hold, the l–l singular fallback). Its decisions
+(:class:`~formation.control.laws.slots.Decision`) are held over a step: they are made at the
+step's start (``decide``) and read unchanged at the other RK4 stages. Obstacle switching's own
+decision (which obstacle, the distance held, the ramp) is made before this function runs,
+among all obstacles (:func:`formation.control.laws.switching.measure` and
+:func:`~.switching.decide`), so that this function sees one obstacle only: the one the
+follower's mode names.
+
+The desired shape comes with its rate (``[a, b, ȧ, ḃ]`` at the step's start); at the stage
+``tau`` seconds into the step the law steers to ``[a, b] + tau [ȧ, ḃ]`` and feeds the rate
+forward."""
 
 import enum
 from dataclasses import dataclass
@@ -22,7 +27,10 @@ from formation.control.laws.safety import (
     singular_transition,
     stop_transition,
 )
+from formation.control.laws.slots import DECISIONS, Decision, Obstacle, Shared
+from formation.control.laws.switching import gaps, nearest_point, ramp_duration, remaining
 from formation.control.model.modes import Mode
+from formation.control.model.unicycle import castor
 
 
 class Kind(enum.IntEnum):
@@ -35,39 +43,6 @@ class Kind(enum.IntEnum):
     @property
     def mode(self) -> Mode:
         return (Mode.L_PSI, Mode.L_L, Mode.L_OBSTACLE)[self]
-
-
-class Decision(enum.IntEnum):
-    """A follower's decisions, in its six slots: the switching mode (0: its law, j + 1: the
-    obstacle law on obstacle j) and the leader distance held there, the stop flag and the
-    slow-leader timer (s), the singular fallback flag (0, or l–ψ on leader 1 or 2) and side."""
-
-    MODE = 0
-    HELD = 1
-    STOP = 2
-    TIMER = 3
-    FLAG = 4
-    SIDE = 5
-
-
-DECISIONS = len(Decision)
-
-
-class Shared(enum.IntEnum):
-    """The numbers every follower shares: limits, switching and safety thresholds."""
-
-    V_MAX = 0
-    W_MAX = 1
-    ENTER = 2
-    EXIT = 3
-    STOP_SPEED = 4
-    DWELL = 5
-    SINGULAR_ENTER = 6
-    SINGULAR_EXIT = 7
-    CLEARANCE = 8
-
-
-SHARED = len(Shared)
 
 
 @dataclass(frozen=True)
@@ -98,10 +73,11 @@ def configs() -> tuple[Config, ...]:
 @dataclass(frozen=True)
 class Inputs:
     """A follower's inputs: its pose (3), its leaders' poses (two of 3; the second unused
-    unless l–l) and velocities (two of 2), its desired shape (2), ``gains = [d, α1, α2]``, the
-    obstacle its law uses (``[x, y, radius]``: its own for the obstacle law, the one its mode
-    names when switched, zeros otherwise), the shared numbers (:class:`Shared`), its decisions
-    (6; switching's already made this step) and the step's length ``h``."""
+    unless l–l) and velocities (two of 2), its desired shape and rate (4), ``gains = [d, α1,
+    α2]``, the obstacle its law uses (an :class:`Obstacle` row: its own for the obstacle law,
+    the one its mode names when switched, zeros otherwise), the shared numbers
+    (:class:`Shared`), its decisions (switching's already made this step), the step's length
+    ``h`` and the stage's time ``tau`` into the step."""
 
     pose: ca.SX
     leaders: tuple[ca.SX, ca.SX]
@@ -112,12 +88,18 @@ class Inputs:
     shared: ca.SX
     prior: ca.SX
     h: ca.SX
+    tau: ca.SX
+
+    def shape(self) -> tuple[ca.SX, ca.SX]:
+        """The desired shape at this stage and its rate."""
+        rate = self.desired[2:4]
+        return self.desired[0:2] + self.tau * rate, rate
 
 
 @dataclass(frozen=True)
 class Output:
     """The saturated ``[v, ω]``, the l–l determinant sin(γ1 − γ2) (0 without one), the
-    decisions (6), and the :class:`Mode` code run and the obstacle index used (−1: none)."""
+    decisions, and the :class:`Mode` code run and the obstacle index used (−1: none)."""
 
     velocity: ca.SX
     sin_gap: ca.SX
@@ -134,21 +116,23 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
     code: ca.SX = ca.SX(float(config.kind.mode))
     used: ca.SX = ca.SX(-1.0)
     gap: ca.SX = ca.SX(0.0)
-    hold_distance: ca.SX = x.desired[0]
+    shape, rate = x.shape()
+    hold_distance: ca.SX = shape[0]
     speed = heard[0]
     if config.kind == Kind.L_PSI:
-        u = lpsi_control(x.pose, leader, heard, x.desired, x.gains)
         if config.switch:
-            u, gap, hold_distance, code, used = _switched(config, decide, x, u, decided)
+            u, gap, hold_distance, code, used = _switched(config, decide, x, decided)
+        else:
+            u = lpsi_control(x.pose, leader, heard, shape, x.gains, rate)
     elif config.kind == Kind.L_L:
         u, gap = ll_control(
-            x.pose, leader, heard, x.leaders[1], x.velocities[1], x.desired, x.gains
+            x.pose, leader, heard, x.leaders[1], x.velocities[1], shape, x.gains, rate
         )
         if config.guard:
-            u = _fallback(decide, x, u, gap, decided, x.leaders, x.velocities, x.desired)
+            u = _fallback(decide, x, u, gap, decided, x.leaders, x.velocities, shape)
         speed = ca.fmin(heard[0], x.velocities[1][0])
     else:
-        u, gap = ll_obstacle_control(x.pose, leader, heard, x.obstacle, x.desired, x.gains)
+        u, gap = ll_obstacle_control(x.pose, leader, heard, x.obstacle, shape, x.gains, rate)
     if config.guard:
         code = ca.if_else(decided[Decision.FLAG] > 0.5, float(Mode.L_PSI), code)
     if config.stop:
@@ -169,22 +153,34 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
 
 
 def _switched(
-    config: Config, decide: bool, x: Inputs, u: ca.SX, decided: list[ca.SX]
+    config: Config, decide: bool, x: Inputs, decided: list[ca.SX]
 ) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
-    """An l–ψ follower's control switched to the obstacle law in mode > 0, its determinant,
-    the leader distance a hold restores, its mode code and the obstacle index."""
+    """A switching l–ψ follower's control: l–ψ in mode 0 (its shape ramping from where a
+    switch back left it), the obstacle law in mode > 0; its determinant, the leader distance a
+    hold restores, its mode code and the obstacle index."""
     mode, held = decided[Decision.MODE], decided[Decision.HELD]
     switched = mode > 0
-    clearance = x.shared[Shared.CLEARANCE]
     leader, heard = x.leaders[0], x.velocities[0]
+    since = decided[Decision.SINCE] + x.tau
+    offset = ca.vertcat(decided[Decision.OFFSET_A], decided[Decision.OFFSET_B])
+    shape, rate = x.shape()
+    spread = ca.fmax(ca.fabs(offset[0]), shape[0] * ca.fabs(offset[1]))
+    left, drift = remaining(since, ramp_duration(spread, x.shared))
+    back = shape + offset * left
+    u = lpsi_control(x.pose, leader, heard, back, x.gains, rate + offset * drift)
+    # The held clearance is the castor's; measuring the body too, it is the nearer one's.
+    castor_gap, body_gap = gaps(x.pose, x.gains[0], x.obstacle, x.shared[Shared.RADIUS])
+    nearer = ca.fmax(0, castor_gap - body_gap) * x.shared[Shared.BODY]
+    clearance = x.shared[Shared.CLEARANCE] + nearer
     u_obstacle, obstacle_gap = ll_obstacle_control(
         x.pose, leader, heard, x.obstacle, ca.vertcat(held, clearance), x.gains
     )
     u = ca.if_else(switched, u_obstacle, u)
     gap = ca.if_else(switched, obstacle_gap, 0.0)
     if config.guard:
-        centre = ca.vertcat(x.obstacle[0], x.obstacle[1], 0)
-        wanted = ca.vertcat(held, clearance + x.obstacle[2])
+        q = nearest_point(castor(x.pose, x.gains[0]), x.obstacle)
+        centre = ca.vertcat(q[0], q[1], 0)
+        wanted = ca.vertcat(held, clearance + x.obstacle[Obstacle.RADIUS])
         u = _fallback(
             decide,
             x,
@@ -198,7 +194,7 @@ def _switched(
         )
     code = ca.if_else(mode > 0.5, float(Mode.L_OBSTACLE), float(Mode.L_PSI))
     used = ca.if_else(mode > 0.5, mode - 1, -1.0)
-    return u, gap, ca.if_else(switched, held, x.desired[0]), code, used
+    return u, gap, ca.if_else(switched, held, back[0]), code, used
 
 
 def _fallback(

@@ -12,6 +12,9 @@ caller reports the configuration.
 
 import casadi as ca
 from formation.control.laws.lpsi import Relative
+from formation.control.laws.slots import Obstacle
+from formation.control.laws.switching import nearest_point
+from formation.control.model.unicycle import castor
 
 SINGULAR_SIN_GAP = 1e-9
 """Smallest |sin(γ1 − γ2)| divided by; smaller values are singular configurations."""
@@ -25,14 +28,18 @@ def ll_control(
     velocity2: ca.SX,
     desired: ca.SX,
     params: ca.SX,
+    rate: ca.SX | None = None,
 ) -> tuple[ca.SX, ca.SX]:
     """``([v, ω], sin(γ1 − γ2))`` of the l–l law; ``desired = [l1_d, l2_d]``,
-    ``params = [d, α1, α2]``."""
+    ``params = [d, α1, α2]``, ``rate = [l̇1_d, l̇2_d]`` fed forward (l̇i = αi (li_d − li) +
+    l̇i_d)."""
     d, alpha1, alpha2 = params[0], params[1], params[2]
     one = Relative.of(follower, leader1, d)
     two = Relative.of(follower, leader2, d)
     a1 = alpha1 * (desired[0] - one.l) + velocity1[0] * one.cos_psi
     a2 = alpha2 * (desired[1] - two.l) + velocity2[0] * two.cos_psi
+    if rate is not None:
+        a1, a2 = a1 + rate[0], a2 + rate[1]
     sin_gap = one.sin_gamma * two.cos_gamma - one.cos_gamma * two.sin_gamma
     guarded = ca.if_else(
         ca.fabs(sin_gap) < SINGULAR_SIN_GAP,
@@ -51,15 +58,19 @@ def ll_obstacle_control(
     obstacle: ca.SX,
     desired: ca.SX,
     params: ca.SX,
+    rate: ca.SX | None = None,
 ) -> tuple[ca.SX, ca.SX]:
-    """l–l on a leader and a disc obstacle ``[x, y, radius]``, the obstacle a stationary leader.
+    """l–l on a leader and an obstacle (a :class:`~formation.control.laws.slots.Obstacle`
+    row: a disc or a wall), the obstacle's point nearest the castor a stationary leader (its
+    distance's gradient is the surface normal there, so the law's l̇2 is the true one).
 
     ``desired = [l_d, clearance_d]``: the distance to the leader and the distance from the
-    obstacle's surface to the castor."""
+    obstacle's surface to the castor; ``rate`` their rates."""
     still = ca.SX.zeros(2)
-    centre = ca.vertcat(obstacle[0], obstacle[1], 0)
-    target = ca.vertcat(desired[0], desired[1] + obstacle[2])
-    return ll_control(follower, leader, leader_velocity, centre, still, target, params)
+    q = nearest_point(castor(follower, params[0]), obstacle)
+    centre = ca.vertcat(q[0], q[1], 0)
+    target = ca.vertcat(desired[0], desired[1] + obstacle[Obstacle.RADIUS])
+    return ll_control(follower, leader, leader_velocity, centre, still, target, params, rate)
 
 
 def ll_function(name: str = "formation_ll") -> ca.Function:

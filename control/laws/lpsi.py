@@ -73,13 +73,19 @@ def lpsi_control(
     leader_velocity: ca.SX,
     desired: ca.SX,
     params: ca.SX,
+    rate: ca.SX | None = None,
 ) -> ca.SX:
-    """``[v, ω]`` of the l–ψ law; ``desired = [l_d, ψ_d]``, ``params = [d, α1, α2]``."""
+    """``[v, ω]`` of the l–ψ law; ``desired = [l_d, ψ_d]``, ``params = [d, α1, α2]``, and
+    ``rate = [l̇_d, ψ̇_d]`` the desired shape's rate, fed forward so that the errors decay as
+    exp(−α t) while the shape changes too (l̇ = α1 (l_d − l) + l̇_d, ψ̇ = α2 (ψ_d − ψ) + ψ̇_d)."""
     d, alpha1, alpha2 = params[0], params[1], params[2]
     rel = Relative.of(follower, leader, d)
     v_leader, w_leader = leader_velocity[0], leader_velocity[1]
     a = alpha1 * (desired[0] - rel.l) + v_leader * rel.cos_psi
     b = alpha2 * rel.l * rel.bearing_error(desired[1]) - v_leader * rel.sin_psi + rel.l * w_leader
+    if rate is not None:
+        a = a + rate[0]
+        b = b + rel.l * rate[1]
     v = a * rel.cos_gamma - b * rel.sin_gamma
     w = (a * rel.sin_gamma + b * rel.cos_gamma) / d
     return ca.vertcat(v, w)
