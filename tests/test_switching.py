@@ -2,7 +2,7 @@
 measured, and the ramp after a switch back."""
 
 import numpy as np
-from formation.control import Follower, Formation, LPsiLaw, LoopSettings, SegmentMotion, Simulator
+from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors
 from formation.control.laws.safety import Safety
@@ -28,7 +28,7 @@ def _run(formation, start, switching, radius):
 
 def test_a_follower_goes_round_a_wall_and_back_to_its_place():
     formation, start = _wing(0.2)
-    blind, hit = _run(formation, start, None, 0.15)
+    _, hit = _run(formation, start, None, 0.15)
     assert hit.contacts  # not knowing the wall, the follower drives into it
     trajectory, report = _run(formation, start, Switching(0.3), 0.15)
     assert not report.contacts and report.robot_obstacle > 0.2
