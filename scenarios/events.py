@@ -55,26 +55,35 @@ def with_changes(found: list[Switch], moves: Sequence[LawChange]) -> list[Switch
 
 
 def saturated_time(
-    trajectory: Trajectory, v_max: float | None, w_max: float | None
+    trajectory: Trajectory,
+    v_max: float | None,
+    w_max: float | None,
+    v_min: float | None = None,
 ) -> dict[str, float]:
-    """Per robot, the time (s) its ``v`` or ``ω`` sat at its limit (within 1e-9), each step
-    counted by the control held at its start."""
+    """Per robot, the time (s) its ``v`` or ``ω`` sat at its limit (within 1e-9; ``v`` at
+    ``v_max`` or ``v_min``, by default ``−v_max``), each step counted by the control held at
+    its start."""
     control = trajectory.control[:-1]
     at_limit = np.zeros(control.shape[:2], dtype=bool)
     for k, limit in enumerate((v_max, w_max)):
         if limit is not None:
             at_limit |= np.abs(control[..., k]) >= limit * (1 - 1e-9)
+    if v_min is not None and v_min < 0:
+        at_limit |= control[..., 0] <= v_min * (1 - 1e-9)
     steps = np.diff(trajectory.t)
     seconds = (at_limit * steps[:, None]).sum(axis=0)
     return {name: float(s) for name, s in zip(trajectory.names, seconds, strict=True)}
 
 
 def motion_table(
-    trajectory: Trajectory, v_max: float | None, w_max: float | None
+    trajectory: Trajectory,
+    v_max: float | None,
+    w_max: float | None,
+    v_min: float | None = None,
 ) -> dict[str, Motion]:
     """Per robot, how it moved (see :class:`Motion`), over the samples it was not removed;
     each step is counted by the command held at its start."""
-    saturated = saturated_time(trajectory, v_max, w_max)
+    saturated = saturated_time(trajectory, v_max, w_max, v_min)
     control, steps = trajectory.control, np.diff(trajectory.t)
     heading = np.unwrap(trajectory.pose[..., 2], axis=0)
     xy = trajectory.pose[..., :2]

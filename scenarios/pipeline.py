@@ -222,7 +222,7 @@ def run(
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
         switches=with_changes(switches(trajectory), rolled.changes),
         singularities=singularities(trajectory),
-        motion=motion_table(trajectory, formation.v_max, formation.w_max),
+        motion=motion_table(trajectory, formation.v_max, formation.w_max, formation.v_min),
         diverged=None
         if trajectory.diverged is None
         else Diverged(trajectory.diverged.t, trajectory.diverged.robot, trajectory.diverged.reason),

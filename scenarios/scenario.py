@@ -13,7 +13,7 @@ from formation.control.laws.switching import Switching
 from formation.control.model.formation import Formation
 from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
-from formation.control.model.validation import positive
+from formation.control.model.validation import check, positive
 from formation.planner.problem import PlanningProblem
 from numpy.typing import NDArray
 
@@ -23,12 +23,14 @@ Pose = tuple[float, float, float]
 @dataclass(frozen=True)
 class Robot:
     """Physical parameters shared by every robot: castor offset ``d`` (m), collision disc
-    ``radius`` (m), and optional limits ``v_max`` (m/s) and ``w_max`` (rad/s)."""
+    ``radius`` (m), and optional limits ``v_max`` (m/s), ``w_max`` (rad/s) and ``v_min`` (m/s,
+    at most 0: the fastest a follower may reverse; by default ``−v_max``)."""
 
     d: float
     radius: float
     v_max: float | None = None
     w_max: float | None = None
+    v_min: float | None = None
 
     def __post_init__(self) -> None:
         positive(self.d, "d")
@@ -37,6 +39,8 @@ class Robot:
             limit = getattr(self, name)
             if limit is not None:
                 positive(limit, name)
+        if self.v_min is not None:
+            check(self.v_min <= 0, "v_min", f"must not be positive (got {self.v_min:g})")
 
 
 @dataclass(frozen=True)

@@ -90,7 +90,9 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     parsed = [sections.follower(t) for t in tables]
     followers = tuple(f for f, _ in parsed)
     try:
-        formation = Formation(leader_name, followers, robot.d, robot.v_max, robot.w_max)
+        formation = Formation(
+            leader_name, followers, robot.d, robot.v_max, robot.w_max, v_min=robot.v_min
+        )
     except FormationError as e:
         # A repeated name is the fault of its last use; anything else of the robot's only one.
         named = [i for i, f in enumerate(followers) if f.name == e.follower]

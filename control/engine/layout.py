@@ -51,6 +51,7 @@ def shared_values(formation: Formation, settings: LoopSettings) -> Floats:
     values = np.zeros(SHARED)
     values[Shared.V_MAX] = NO_LIMIT if formation.v_max is None else formation.v_max
     values[Shared.W_MAX] = NO_LIMIT if formation.w_max is None else formation.w_max
+    values[Shared.V_MIN] = -values[Shared.V_MAX] if formation.v_min is None else formation.v_min
     values[Shared.RAMP_RATE], values[Shared.RAMP_MIN] = 1.0, 1.0
     if settings.switching is not None:
         values[Shared.ENTER] = settings.switching.distance

@@ -91,9 +91,7 @@ def reattach(
             )
         followers.append(replace(f, law=LPsiLaw(leader, float(l), float(psi))))
         events.append(LawChange(t, f.name, f.law.kind, leaders, "l-psi", (leader,)))
-    kept = Formation(
-        formation.leader, tuple(followers), formation.d, formation.v_max, formation.w_max
-    )
+    kept = replace(formation, followers=tuple(followers))
     return kept, events
 
 

@@ -145,9 +145,9 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
         u = ca.if_else(stopped, hold_control(x.pose, leader, hold_distance, x.gains), u)
         code = ca.if_else(stopped, float(Mode.HOLD), code)
         used = ca.if_else(stopped, -1.0, used)
-    v_max, w_max = x.shared[Shared.V_MAX], x.shared[Shared.W_MAX]
+    v_max, w_max, v_min = x.shared[Shared.V_MAX], x.shared[Shared.W_MAX], x.shared[Shared.V_MIN]
     saturated = ca.vertcat(
-        ca.fmax(-v_max, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
+        ca.fmax(v_min, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
     )
     return Output(saturated, gap, ca.vertcat(*decided), code, used)
 

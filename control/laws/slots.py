@@ -28,9 +28,10 @@ NO_RAMP = 1e9
 
 
 class Shared(enum.IntEnum):
-    """The numbers every follower shares: limits, switching and safety thresholds, switching's
-    ramp (its peak shape rate, m/s, and shortest duration, s), the robots' radius (m) and
-    whether switching measures the body (1) or the castor only (0)."""
+    """The numbers every follower shares: limits (``V_MIN`` the reverse one), switching and
+    safety thresholds, switching's ramp (its peak shape rate, m/s, and shortest duration, s),
+    the robots' radius (m) and whether switching measures the body (1) or the castor only
+    (0)."""
 
     V_MAX = 0
     W_MAX = 1
@@ -45,6 +46,7 @@ class Shared(enum.IntEnum):
     RAMP_MIN = 10
     RADIUS = 11
     BODY = 12
+    V_MIN = 13
 
 
 SHARED = len(Shared)

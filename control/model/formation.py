@@ -77,7 +77,8 @@ class Follower:
 @dataclass(frozen=True)
 class Formation:
     """The lead robot's name, the followers, and the shared castor offset ``d`` (m) and optional
-    actuator limits ``v_max`` (m/s), ``w_max`` (rad/s).
+    actuator limits ``v_max`` (m/s), ``w_max`` (rad/s) and ``v_min`` (m/s, at most 0: how fast a
+    robot may reverse; by default ``−v_max``).
 
     Validated on construction: a rooted, acyclic graph of known robots, with every controlled
     distance greater than ``d``. Robots are indexed leader first, then followers as given."""
@@ -87,10 +88,13 @@ class Formation:
     d: float
     v_max: float | None = None
     w_max: float | None = None
+    v_min: float | None = None
 
     def __post_init__(self) -> None:
         if not self.d > 0:
             raise FormationError(None, "d", f"must be positive (got {self.d})")
+        if self.v_min is not None and not self.v_min <= 0:
+            raise FormationError(None, "v_min", f"must not be positive (got {self.v_min})")
         for f in self.followers:
             distances = f.law.l if isinstance(f.law, LLaw) else (f.law.l,)
             for value in distances:
