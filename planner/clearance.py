@@ -30,13 +30,24 @@ def _critical(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.clip(np.array(candidates), 0.0, 1.0), dtype=float)
 
 
-def point_distance(coefficients: NDArray[np.float64], point: NDArray[np.float64]) -> float:
-    """The least distance from the path (all intervals) to ``point``."""
+def point_distance(
+    coefficients: NDArray[np.float64],
+    point: NDArray[np.float64],
+    velocity: NDArray[np.float64] | None = None,
+    h: float = 0.0,
+) -> float:
+    """The least distance from the path (all intervals) to ``point``, or to a point moving at
+    ``velocity`` from ``point`` at t = 0 (the intervals ``h`` s long): its relative position is
+    still a polynomial in τ, the motion adding to its constant and linear terms."""
     least = np.inf
-    for cx, cy in zip(coefficients[..., 0], coefficients[..., 1], strict=True):
+    drift = np.zeros(2) if velocity is None else np.asarray(velocity, dtype=float)
+    for k, (cx, cy) in enumerate(zip(coefficients[..., 0], coefficients[..., 1], strict=True)):
         dx, dy = cx.copy(), cy.copy()
-        dx[-1] -= point[0]
-        dy[-1] -= point[1]
+        dx[-1] -= point[0] + drift[0] * k * h
+        dy[-1] -= point[1] + drift[1] * k * h
+        if len(dx) > 1:
+            dx[-2] -= drift[0] * h
+            dy[-2] -= drift[1] * h
         squared = np.polyadd(np.polymul(dx, dx), np.polymul(dy, dy))
         least = min(least, float(np.polyval(squared, _critical(squared)).min()))
     return float(np.sqrt(max(least, 0.0)))

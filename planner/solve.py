@@ -49,9 +49,10 @@ def status_words(status: str) -> str:
 
 def check_feasible(problem: PlanningProblem) -> None:
     """Raise PlanError on impossibilities that need no solve."""
-    for name, pose in (("start", problem.start), ("goal", problem.goal)):
+    for name, pose, when in (("start", problem.start, 0.0), ("goal", problem.goal, None)):
         for i, obstacle in enumerate(problem.obstacles):
-            gap = math.dist(pose[:2], obstacle.center) - problem.grown_radius(obstacle)
+            at = obstacle.center_at(problem.duration if when is None else when)
+            gap = math.dist(pose[:2], at) - problem.grown_radius(obstacle)
             if gap < 0:
                 raise PlanError(
                     f"the {name} ({pose[0]:g}, {pose[1]:g}) lies inside obstacle {i}",
@@ -177,8 +178,10 @@ class Planner:
         if not problem.obstacles and not problem.walls:
             return None
         path = monomials(result.tau, result.state_nodes[:, :, :2])
+        h = result.duration / result.intervals
         discs = [
-            problem.grown_radius(o) - point_distance(path, np.asarray(o.center))
+            problem.grown_radius(o)
+            - point_distance(path, np.asarray(o.center), np.asarray(o.velocity), h)
             for o in problem.obstacles
         ]
         xy = self._dense(result)  # samples only tell a path inside a wall from one outside

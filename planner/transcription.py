@@ -146,13 +146,27 @@ def wall_separations(positions: list[ca.SX], planes: list[ca.SX], wall: ca.SX) -
     return found
 
 
-def disc_clearances(positions: list[ca.SX], p: ca.SX, obstacles: int) -> list[ca.SX]:
+def disc_clearances(
+    positions: list[ca.SX],
+    p: ca.SX,
+    obstacles: int,
+    moving: tuple[list[ca.SX], ca.SX] | None = None,
+) -> list[ca.SX]:
     """``|q − centre|² − grown²`` (≥ 0 outside) of every position and obstacle ``i`` whose
-    ``(x, y, grown radius)`` is ``p[2 + 3i : 5 + 3i]``."""
+    ``(x, y, grown radius)`` is ``p[2 + 3i : 5 + 3i]``; with ``moving = (times, velocities)``
+    the centre moves at ``velocities[2i : 2i + 2]`` and position ``k`` is at ``times[k]``."""
     clearances = []
     for i in range(obstacles):
         centre, grown = p[2 + 3 * i : 4 + 3 * i], p[4 + 3 * i]
-        clearances += [ca.sumsqr(q - centre) - grown**2 for q in positions]
+        if moving is None:
+            clearances += [ca.sumsqr(q - centre) - grown**2 for q in positions]
+            continue
+        times, velocities = moving
+        drift = velocities[2 * i : 2 * i + 2]
+        clearances += [
+            ca.sumsqr(q - (centre + t * drift)) - grown**2
+            for q, t in zip(positions, times, strict=True)
+        ]
     return clearances
 
 
@@ -164,7 +178,7 @@ class Transcription:
     final time, and per wall a separating line ``[n_x, n_y, c]`` for each of the path's
     positions (nodes and collocation points in time order). ``p = [T, time_weight,
     (x, y, grown radius) per obstacle, (x, y, half-length, half-width, angle, clearance) per
-    wall]``."""
+    wall, (vx, vy) per obstacle]``: a disc moves at its velocity from its centre at t = 0."""
 
     def __init__(self, structure: Structure) -> None:
         self.structure = structure
@@ -180,7 +194,7 @@ class Transcription:
         count = len(self.position_index)
         self.plane_index = np.arange(start, start + 3 * count * s.walls).reshape(s.walls, count, 3)
         self.size = start + 3 * count * s.walls
-        self.n_params = 2 + 3 * s.obstacles + WALL_PARAMS * s.walls
+        self.n_params = 2 + 3 * s.obstacles + WALL_PARAMS * s.walls + 2 * s.obstacles
         self.nlp, self.lbg, self.ubg = self._build()
 
     def _positions(self) -> NDArray[np.int64]:
@@ -191,6 +205,16 @@ class Transcription:
             rows.append(self.node_index[k + 1, :2])
         return np.array(rows)
 
+    def _fractions(self) -> list[float]:
+        """The time of every position of :meth:`_positions`, as a fraction of the horizon."""
+        tau = self.scheme.tau
+        n = self.structure.intervals
+        found = [0.0]
+        for k in range(n):
+            found += [(k + float(t)) / n for t in tau[1:]]
+            found.append((k + 1) / n)
+        return found
+
     def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
         s, c = self.structure, self.scheme
         w = ca.SX.sym("w", self.size)
@@ -200,7 +224,9 @@ class Transcription:
         robot = collocate(w, self.layout, s.model, c, h)
         cost, equalities = robot.cost, robot.equalities
         positions = [x[:2] for x in robot.states]
-        clearances = disc_clearances(positions, p, s.obstacles)
+        times = [horizon * fraction for fraction in self._fractions()]
+        velocities = p[self.n_params - 2 * s.obstacles :]
+        clearances = disc_clearances(positions, p, s.obstacles, (times, velocities))
         first = 2 + 3 * s.obstacles
         for i in range(s.walls):
             planes = [_at(w, self.plane_index[i, k]) for k in range(len(positions))]
@@ -227,6 +253,8 @@ class Transcription:
         for wall, more in zip(problem.walls, grow[discs:], strict=True):
             half = wall.half
             values += [*wall.center, *half, wall.angle, problem.wall_clearance + more]
+        for obstacle in problem.obstacles:
+            values += [*obstacle.velocity]
         return np.asarray(values, dtype=float)
 
     def planes_for(self, w: NDArray[np.float64], problem: PlanningProblem) -> None:

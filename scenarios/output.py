@@ -1,16 +1,18 @@
 """Writing a run's results: ``summary.json``, ``trajectory.npz``, ``plan.npz`` and the figures,
 into an output folder replaced all or nothing (:mod:`formation.scenarios.folders`)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 from formation.control.model.modes import MODE_LABELS
+from formation.control.model.obstacles import Disc
 from formation.planner import PlanResult
 from formation.scenarios.folders import Command, write_folder, write_json
 from formation.scenarios.pipeline import PlanOutcome, RunResult
 from formation.scenarios.scenario import Scenario
+from numpy.typing import NDArray
 
 
 def _save_plan(path: Path, plan: PlanResult) -> None:
@@ -37,6 +39,12 @@ def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path, *, force: bo
     write_folder(out, write, Command.PLAN, force=force)
 
 
+def obstacle_centers(obstacles: Sequence[Disc], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Every disc's centre at each sample, ``(T, O, 2)`` (moving discs move)."""
+    centres = [o.center_at(t) for o in obstacles]
+    return np.stack(centres, axis=1) if centres else np.zeros((len(t), 0, 2))
+
+
 def write_run(
     result: RunResult,
     out: Path,
@@ -60,6 +68,7 @@ def write_run(
             mode=trajectory.mode,
             mode_names=np.array(MODE_LABELS, dtype=np.str_),
             obstacle=trajectory.obstacle,
+            obstacle_center=obstacle_centers(result.scenario.obstacles, trajectory.t),
         )
         write_json(staging / "summary.json", result.summary.to_dict())
         if result.plan is not None:

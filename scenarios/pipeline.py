@@ -17,6 +17,7 @@ from formation.control.events.transitions import TransitionError, transition_eve
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.planner import Planner, PlanResult
+from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.events import motion_table, singularities, switches, with_changes
 from formation.scenarios.scenario import Scenario
@@ -47,14 +48,20 @@ class RunResult:
 
 @dataclass(frozen=True)
 class PlanOutcome:
-    """A solved leader plan and the time spent building its NLP."""
+    """A solved leader plan (the first, replanning) and the time spent building its NLP;
+    ``receding`` the plans in force over the run when the leader replans."""
 
     result: PlanResult
     build_time_s: float
+    receding: RecedingPlan | None = None
 
     @property
     def summary(self) -> PlanSummary:
-        return PlanSummary.of(self.result, self.build_time_s)
+        return PlanSummary.of(self.result, self.build_time_s, self.receding)
+
+    @property
+    def motion(self) -> LeaderMotion:
+        return self.result if self.receding is None else self.receding
 
 
 def plan_leader(
@@ -72,6 +79,16 @@ def plan_leader(
     start = time.perf_counter()
     planner = Planner(scenario.planning, verbose=verbose)
     build = time.perf_counter() - start
+    if scenario.replanning is not None:
+        every = scenario.replanning.every
+        report(f"planning the leader every {every:g} s (receding horizon)")
+        receding = plan_receding(planner, scenario.planning, scenario.replanning, scenario.duration)
+        median, _ = median_max(receding.solve_times)
+        report(
+            f"plan: {receding.replans} re-solves ({receding.failures} failed), "
+            f"median {1e3 * median:.1f} ms"
+        )
+        return PlanOutcome(receding.first, build, receding)
     result = planner.solve(scenario.planning)
     report(f"plan: {result.status} in {result.iterations} iterations, {result.solve_time_s:.3f} s")
     return PlanOutcome(result, build)
@@ -200,7 +217,7 @@ def run(
     )
     motion: LeaderMotion
     if planned is not None:
-        motion = planned.result
+        motion = planned.motion
     elif scenario.motion is not None:
         motion = scenario.motion
     else:

@@ -15,6 +15,7 @@ from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import check, positive
 from formation.planner.problem import PlanningProblem
+from formation.planner.receding import Replanning
 from numpy.typing import NDArray
 
 Pose = tuple[float, float, float]
@@ -67,6 +68,7 @@ class Scenario:
     sensing_range: float | None
     start: tuple[Pose, ...]
     source: str
+    replanning: Replanning | None = None
 
     @property
     def loop_settings(self) -> LoopSettings:

@@ -78,11 +78,12 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     obstacles = tuple(build(Disc, t) for t in top.tables("obstacles"))
 
     planner_t = top.table("planner", required=False)
-    planning = None
+    planning, replanning = None, None
     if isinstance(motion, tuple):
         planning = sections.planning(
             planner_t, leader_start, motion, duration, robot, obstacles, walls
         )
+        replanning = sections.replanning(planner_t, planning)
     elif top.has("planner"):
         raise top.error("planner", "only for a planned leader (give leader.goal)")
 
@@ -154,6 +155,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         sensing_range=sensing_range,
         start=start_poses,
         source=source,
+        replanning=replanning,
     )
 
 

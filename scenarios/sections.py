@@ -14,6 +14,7 @@ from formation.control.model.graph import FormationError
 from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
+from formation.planner.receding import Replanning
 from formation.scenarios.fields import build, check_fields
 from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS
 from formation.scenarios.reader import TableReader
@@ -26,7 +27,17 @@ FOLLOWER_KEYS = {
 FAULT_KEYS = ("robot", "at", "kind")
 TRANSITION_KEYS = ("at", "region", "over", "followers")
 CHANGE_KEYS = ("robot", "at", "over", "l", "psi")
-PLANNER_KEYS = ("cost", "intervals", "degree", "points", "free_time", "time_weight", "margin")
+PLANNER_KEYS = (
+    "cost",
+    "intervals",
+    "degree",
+    "points",
+    "free_time",
+    "time_weight",
+    "margin",
+    "replan",
+    "horizon",
+)
 
 
 def pose(values: tuple[float, ...]) -> Pose:
@@ -79,6 +90,23 @@ def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Po
     return Follower(name, shape, gains), start
 
 
+def replanning(table: TableReader, problem: PlanningProblem) -> Replanning | None:
+    """``[planner] replan`` (s) and ``horizon`` (s) as a :class:`Replanning`, or None."""
+    if not table.has("replan"):
+        if table.has("horizon"):
+            raise table.error("horizon", "only with replan")
+        return None
+    every = table.number("replan")
+    if not every > 0:
+        raise table.error("replan", f"must be positive (got {every:g})")
+    if problem.cost != "velocity" or problem.free_time:
+        raise table.error("replan", 'needs cost = "velocity" and a fixed time')
+    horizon = table.number("horizon") if table.has("horizon") else None
+    if horizon is not None and not horizon > 0:
+        raise table.error("horizon", f"must be positive (got {horizon:g})")
+    return Replanning(every, horizon)
+
+
 def planning(
     table: TableReader,
     start: Pose,
@@ -111,11 +139,14 @@ def planning(
     free_time = table.boolean("free_time", False)
     if free_time and weight == 0 and table.has("free_time"):
         raise table.error("time_weight", "must be positive with free_time = true")
+    # Planned once, the leader sees the discs where they are at the start; replanning, where
+    # they will be.
+    seen = obstacles if table.has("replan") else tuple(o.still() for o in obstacles)
     return PlanningProblem(
         start=start,
         goal=goal,
         duration=duration,
-        obstacles=obstacles,
+        obstacles=seen,
         robot_radius=robot.radius,
         margin=margin,
         v_max=robot.v_max,

@@ -5,13 +5,15 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from formation.planner import PlanResult
+from formation.planner.receding import RecedingPlan, median_max
 
 
 @dataclass(frozen=True)
 class PlanSummary:
     """The leader's plan: Ipopt's ``status`` in words, its ``iterations``, the solve and build
     times, the ``cost``, the plan's ``duration`` (s) and the dense path's ``clearance`` (m) from
-    the grown discs."""
+    the grown discs, all of the first plan; replanning, the number of re-solves, how many
+    failed (their plan kept), and their times (s) {``median``, ``max``}."""
 
     status: str
     iterations: int
@@ -20,9 +22,20 @@ class PlanSummary:
     cost: float
     duration: float
     clearance: float | None
+    replans: int | None = None
+    replan_failures: int | None = None
+    replan_time_s: dict[str, float] | None = None
 
     @classmethod
-    def of(cls, result: PlanResult, build_time_s: float) -> "PlanSummary":
+    def of(
+        cls, result: PlanResult, build_time_s: float, receding: RecedingPlan | None = None
+    ) -> "PlanSummary":
+        replans = failures = None
+        times: dict[str, float] | None = None
+        if receding is not None:
+            median, largest = median_max(receding.solve_times)
+            replans, failures = receding.replans, receding.failures
+            times = None if receding.replans == 0 else {"median": median, "max": largest}
         return cls(
             result.status,
             result.iterations,
@@ -31,6 +44,9 @@ class PlanSummary:
             result.cost,
             result.duration,
             result.clearance,
+            replans,
+            failures,
+            times,
         )
 
 

@@ -80,8 +80,13 @@ class _Measure:
         self.robot[1].setTranslation(np.array([q[0], q[1], 0.0]))
         return self._gap(self.robot[0], self.robot[1], depth)
 
-    def obstacle(self, p: NDArray[np.float64], k: int, depth: float) -> float:
+    def obstacle(
+        self, p: NDArray[np.float64], k: int, depth: float, at: NDArray[np.float64] | None = None
+    ) -> float:
+        """The gap of a robot at ``p`` to obstacle ``k`` (a moving disc's centre ``at``)."""
         self.robot[0].setTranslation(np.array([p[0], p[1], 0.0]))
+        if at is not None:
+            self.obstacles[k].setTranslation(np.array([at[0], at[1], 0.0]))
         return self._gap(self.robot[0], self.obstacles[k], depth)
 
 
@@ -150,8 +155,9 @@ def check_collisions(
     obstacles: Sequence[Disc] = (),
     walls: Sequence[Wall] = (),
 ) -> CollisionReport:
-    """Check a rollout for contacts between its robots and with ``obstacles`` and ``walls``
-    (contacts name them ``obstacle k`` and ``wall k``)."""
+    """Check a rollout for contacts between its robots and with ``obstacles`` (discs, moving
+    ones where they are at each sample) and ``walls`` (contacts name them ``obstacle k`` and
+    ``wall k``)."""
     xy = trajectory.pose[..., :2]
     names = trajectory.names
     measure = _Measure(radius, obstacles, walls)
@@ -168,14 +174,25 @@ def check_collisions(
     labels = [f"obstacle {k}" for k in range(len(obstacles))]
     labels += [f"wall {k}" for k in range(len(walls))]
     if labels:
-        surface = [np.linalg.norm(xy - np.asarray(o.center), axis=-1) - o.radius for o in obstacles]
+        centres = [o.center_at(trajectory.t)[:, None, :] for o in obstacles]  # (T, 1, 2)
+        surface = [
+            np.linalg.norm(xy - c, axis=-1) - o.radius
+            for o, c in zip(obstacles, centres, strict=True)
+        ]
         surface += [wall.distance(xy) for wall in walls]
         robot, obstacle = np.divmod(np.arange(len(names) * len(labels)), len(labels))
         ro_gap = (np.stack(surface, axis=-1) - radius).reshape(len(xy), -1)
-        ro, ro_touch = _exact(
-            ro_gap, lambda k, p: measure.obstacle(xy[k, robot[p]], obstacle[p], -ro_gap[k, p])
-        )
-        bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot]) / 2)
+
+        def gap(k: int, p: int) -> float:
+            o = int(obstacle[p])
+            at = centres[o][k, 0] if o < len(obstacles) else None
+            return measure.obstacle(xy[k, robot[p]], o, -ro_gap[k, p], at)
+
+        ro, ro_touch = _exact(ro_gap, gap)
+        dt = np.diff(trajectory.t)[:, None]
+        drift = [float(np.hypot(*o.velocity)) for o in obstacles] + [0.0] * len(walls)
+        moved = dt * np.asarray(drift)[obstacle]  # how far each obstacle moves in a step
+        bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot] - moved) / 2)
         contacts += [
             Contact(float(trajectory.t[k]), names[robot[p]], labels[obstacle[p]])
             for k, p in _events(ro_touch)

@@ -46,6 +46,21 @@ def obstacle_row(obstacle: Disc | Wall) -> list[float]:
     return [*obstacle.center, 0.0, *obstacle.half, obstacle.angle]
 
 
+def obstacle_rows(
+    obstacles: "tuple[Disc | Wall, ...]", dt: float, steps: int, start: float = 0.0
+) -> NDArray[np.float64] | None:
+    """The obstacles' rows at each step's start ``(steps, O, 6)``, from ``start`` (s), where
+    a disc moves; None where none does."""
+    if not any(isinstance(o, Disc) and o.moving for o in obstacles):
+        return None
+    t = start + np.arange(steps) * dt
+    rows = np.tile(np.array([obstacle_row(o) for o in obstacles]), (steps, 1, 1))
+    for i, o in enumerate(obstacles):
+        if isinstance(o, Disc) and o.moving:
+            rows[:, i, :2] = o.center_at(t)
+    return rows
+
+
 def shared_values(formation: Formation, settings: LoopSettings) -> Floats:
     """The :class:`Shared` numbers: limits, switching and safety thresholds."""
     values = np.zeros(SHARED)

@@ -11,7 +11,7 @@ import numpy as np
 from formation.control.engine.binding import CompiledEngine, Rollout, Sampling
 from formation.control.engine.compiler import CompilerError, cache_dir
 from formation.control.engine.kernels import KernelSet
-from formation.control.engine.layout import FormationData, formation_data
+from formation.control.engine.layout import FormationData, formation_data, obstacle_rows
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.trajectory import Trajectory, stopped_at_divergence
 from formation.control.engine.vm import VirtualMachine
@@ -101,6 +101,8 @@ class Simulator:
         steps: int,
         desired: ArrayLike | None = None,
         obstacles: ArrayLike | None = None,
+        *,
+        start_time: float = 0.0,
     ) -> Trajectory:
         """Roll out ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses (R, 3), the
         leader driven by ``motion``; ``desired`` shapes (F, 2), or (steps, F, 2) to change them
@@ -108,8 +110,11 @@ class Simulator:
         ``(steps, F, 4)`` as ``[a, b, ȧ, ḃ]`` at each step's start (the shape is then
         followed along its rate within the step); ``obstacles`` (O, 6) or (steps, O, 6) as
         :func:`~formation.control.engine.layout.obstacle_row`, where the followers see them at
-        each step (by default the settings' obstacles, standing still)."""
+        each step (by default the settings' obstacles, moving discs where they are at each step
+        from ``start_time``)."""
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
+        if obstacles is None:
+            obstacles = obstacle_rows(self.settings.obstacles, dt, steps, start_time)
         variant = Variant(initial, desired, obstacles=obstacles)
         return self._run(self.data, lead, dt, steps, variant)
 

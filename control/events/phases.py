@@ -166,7 +166,14 @@ def simulate_phases(
         compile_time += simulator.compile_time_s
         used = simulator.backend
         wanted = np.stack([world.schedule[f.name][start:stop] for f in current.followers], axis=1)
-        part = simulator.run(_Shifted(motion, start), world.pose[members], dt, stop - start, wanted)
+        part = simulator.run(
+            _Shifted(motion, start),
+            world.pose[members],
+            dt,
+            stop - start,
+            wanted,
+            start_time=start * dt,
+        )
         if part.diverged is not None:
             stop = start + len(part.t) - 1
         held = np.concatenate([wanted, wanted[-1:]])[: stop - start + 1, :, :2]

@@ -10,13 +10,33 @@ from numpy.typing import ArrayLike, NDArray
 
 @dataclass(frozen=True)
 class Disc:
-    """A circular obstacle: ``center = (x, y)`` in m, ``radius`` in m."""
+    """A circular obstacle: ``center = (x, y)`` in m, ``radius`` in m, moving at a constant
+    ``velocity = (vx, vy)`` (m/s) from ``center`` at t = 0 (still by default)."""
 
     center: tuple[float, float]
     radius: float
+    velocity: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         positive(self.radius, "radius")
+
+    @property
+    def moving(self) -> bool:
+        return any(v != 0.0 for v in self.velocity)
+
+    def center_at(self, t: ArrayLike) -> NDArray[np.float64]:
+        """Its centre ``(..., 2)`` at times ``t`` (s)."""
+        times = np.asarray(t, dtype=float)[..., None]
+        return np.asarray(np.asarray(self.center) + times * np.asarray(self.velocity), dtype=float)
+
+    def at(self, t: float) -> "Disc":
+        """The disc where it is at ``t``, moving on as before."""
+        x, y = self.center_at(t)
+        return Disc((float(x), float(y)), self.radius, self.velocity)
+
+    def still(self) -> "Disc":
+        """The disc where it is at t = 0, standing still."""
+        return Disc(self.center, self.radius)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,96 @@
+"""Moving discs and the receding-horizon leader: the planner's exact clearance of a moving
+disc, re-solves that fail keep the plan in force, and the crossing scenario, clean with
+replanning and in contact without."""
+
+import math
+
+import numpy as np
+import pytest
+from fixtures import builtin_text
+from formation.control.model.obstacles import Disc
+from formation.planner import Mesh, Planner, PlanningProblem
+from formation.planner.receding import Replanning, plan_receding
+from formation.planner.solve import PlanError
+from formation.scenarios import loads_scenario, run
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.output import obstacle_centers
+
+CROSSING = Disc((5.0, -5.0), 0.5, (0.0, 0.5))
+
+
+def _problem(**changes):
+    base = dict(
+        start=(0.0, 0.0, 0.0),
+        goal=(10.0, 0.0, 0.0),
+        duration=20.0,
+        obstacles=(CROSSING,),
+        robot_radius=0.15,
+        v_max=1.0,
+        w_max=2.0,
+        mesh=Mesh(intervals=30),
+    )
+    return PlanningProblem(**(base | changes))
+
+
+def test_the_planned_clearance_of_a_moving_disc_is_exact():
+    """The relative position of path and moving disc is still a polynomial per interval: the
+    plan's clearance is its true minimum (100,000 samples come no lower)."""
+    problem = _problem()
+    result = Planner(problem).solve()
+    t = np.linspace(0.0, result.duration, 100_001)
+    gap = np.linalg.norm(result.pose_at(t)[:, :2] - CROSSING.center_at(t), axis=-1)
+    sampled = float(gap.min()) - problem.grown_radius(CROSSING)
+    assert result.clearance is not None and result.clearance >= -1e-7
+    assert result.clearance <= sampled + 1e-9 and sampled - result.clearance < 1e-6
+    # Seen still (where it starts), the same disc leaves the straight path free: it is hit.
+    still = Planner(_problem(obstacles=(CROSSING.still(),))).solve()
+    moving_gap = np.linalg.norm(still.pose_at(t)[:, :2] - CROSSING.center_at(t), axis=-1)
+    assert moving_gap.min() < problem.grown_radius(CROSSING)
+
+
+def test_a_failed_replan_keeps_the_plan_in_force(monkeypatch):
+    problem = _problem()
+    planner = Planner(problem)
+    calls = {"n": 0}
+    solve = planner.solve
+
+    def flaky(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] in (3, 4):
+            raise PlanError("maximum iterations exceeded", "a test")
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "solve", flaky)
+    receding = plan_receding(planner, problem, Replanning(2.0), problem.duration)
+    assert receding.replans == 9 and receding.failures == 2
+    assert len(receding.plans) == 8 and len(receding.solve_times) == 9
+    # Where two re-solves failed, the plan made at t = 2 s stays in force until t = 8 s.
+    assert receding.starts[:3] == (0.0, 2.0, 8.0)
+    t = np.array([5.0])
+    np.testing.assert_allclose(receding.pose_at(t), receding.plans[1].pose_at(t - 2.0), atol=1e-12)
+
+
+def test_a_crossing_disc_is_avoided_by_replanning_and_hit_without():
+    text = builtin_text()["crossing"]
+    result = run(loads_scenario(text))
+    summary = result.summary
+    assert summary.collisions == 0 and summary.final_shape_error < 1e-2
+    assert summary.plan is not None and summary.plan.replans == 79
+    assert summary.plan.replan_failures == 0 and summary.plan.replan_time_s is not None
+    centres = obstacle_centers(result.scenario.obstacles, result.trajectory.t)
+    assert centres.shape == (len(result.trajectory.t), 1, 2)
+    np.testing.assert_allclose(centres[-1, 0], [10.0, -12.0 + 0.6 * 40.0])
+    planned_once = loads_scenario(text.replace("replan = 0.5", "# no replanning"))
+    hit = run(planned_once).summary
+    assert hit.collisions > 0 and hit.plan is not None and hit.plan.replans is None
+
+
+def test_replanning_is_validated():
+    text = builtin_text()["crossing"]
+    for bad, message in (
+        ("replan = -1.0", "must be positive"),
+        ('replan = 0.5\ncost = "effort"', "velocity"),
+    ):
+        with pytest.raises(ScenarioError, match=message):
+            loads_scenario(text.replace("replan = 0.5", bad))
+    assert math.isfinite(loads_scenario(text).replanning.every)
