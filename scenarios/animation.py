@@ -94,7 +94,11 @@ def animate(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    draw_obstacles(ax, scenario)
+    draw_obstacles(ax, scenario, still_only=True)
+    movers = [o for o in scenario.obstacles if o.moving]
+    moving_discs = [Circle(o.center, o.radius, color="0.6", zorder=1) for o in movers]
+    for patch in moving_discs:
+        ax.add_patch(patch)
     colours = robot_colours(len(trajectory.names))
     trails = [ax.plot([], [], color=c, lw=1.0, alpha=0.7)[0] for c in colours]
     edges = LineCollection([], colors="0.35", linewidths=0.8, linestyles="dashed", zorder=3)
@@ -121,7 +125,10 @@ def animate(
             mark.set_xy(heading_mark(pose[k, r], radius))
         edges.set_segments([pose[k, [a, b], :2] for a, b in graph_edges(result, k)])
         clock.set_text(f"t = {t[k]:5.1f} s")
-        return [*trails, *discs, *marks, edges, clock]
+        for obstacle, patch in zip(movers, moving_discs, strict=True):
+            x, y = obstacle.center_at(t[k])
+            patch.set_center((float(x), float(y)))
+        return [*trails, *discs, *marks, *moving_discs, edges, clock]
 
     frames = frame_samples(t)
     if animation.writers.is_available("ffmpeg"):
@@ -134,6 +141,6 @@ def animate(
         return path
     path = folder / "animation.gif"
     frame_ms = round(1000 * float(t[frames[1]] - t[frames[0]])) if len(frames) > 1 else 100
-    moving: list[Artist] = [*trails, *discs, *marks, edges, clock]
+    moving: list[Artist] = [*trails, *discs, *marks, *moving_discs, edges, clock]
     _write_gif(fig, moving, draw, frames, frame_ms, path, progress)
     return path

@@ -66,9 +66,27 @@ def graph_edges(result: RunResult, k: int) -> list[tuple[int, int]]:
     ]
 
 
-def draw_obstacles(ax: Axes, scenario: Scenario) -> None:
-    """The scenario's discs and walls, filled, on ``ax``."""
+MOVING_MARKS_S = 5.0
+"""A moving disc is drawn where it is every this many seconds."""
+
+
+def draw_obstacles(ax: Axes, scenario: Scenario, *, still_only: bool = False) -> None:
+    """The scenario's discs and walls, filled, on ``ax``. A moving disc: its track dotted, and
+    its outline every MOVING_MARKS_S seconds, labelled with the time, filled where it ends;
+    with ``still_only`` not at all (an animation moves it itself)."""
     for obstacle in scenario.obstacles:
-        ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.6", zorder=1))
+        if not obstacle.moving:
+            ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.6", zorder=1))
+            continue
+        if still_only:
+            continue
+        times = np.arange(0.0, scenario.duration + 1e-9, MOVING_MARKS_S)
+        track = obstacle.center_at(np.array([0.0, scenario.duration]))
+        ax.plot(track[:, 0], track[:, 1], ":", color="0.5", lw=1.0, zorder=1)
+        for when, centre in zip(times, obstacle.center_at(times), strict=True):
+            ax.add_patch(Circle(centre, obstacle.radius, fc="none", ec="0.5", lw=0.8, zorder=1))
+            ax.annotate(f"{when:g} s", centre, fontsize=6, color="0.4", ha="center", va="center")
+        end = obstacle.center_at(scenario.duration)
+        ax.add_patch(Circle(end, obstacle.radius, color="0.6", zorder=1))
     for wall in scenario.walls:
         ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))

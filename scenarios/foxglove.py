@@ -120,6 +120,8 @@ def _world(result: RunResult) -> dict[str, Any]:
     entities = []
     grey = {"r": 0.5, "g": 0.5, "b": 0.5, "a": 1.0}
     for k, disc in enumerate(scenario.obstacles):
+        if disc.moving:
+            continue  # on /scene/robots, where it is at each frame
         cylinder = {
             "pose": _pose(*disc.center, HEIGHT / 2),
             "size": {"x": 2 * disc.radius, "y": 2 * disc.radius, "z": HEIGHT},
@@ -174,6 +176,17 @@ def _robots(result: RunResult, k: int, colours: list[str]) -> dict[str, Any]:
             "color": _color("#000000"),
         }
         entities.append(_entity(t, name, cylinders=[cylinder], arrows=[arrow]))
+    for i, disc in enumerate(result.scenario.obstacles):
+        if disc.moving:
+            x, y = (float(v) for v in disc.center_at(t))
+            moving = {
+                "pose": _pose(x, y, HEIGHT / 2),
+                "size": {"x": 2 * disc.radius, "y": 2 * disc.radius, "z": HEIGHT},
+                "bottom_scale": 1.0,
+                "top_scale": 1.0,
+                "color": {"r": 0.5, "g": 0.5, "b": 0.5, "a": 1.0},
+            }
+            entities.append(_entity(t, f"obstacle {i}", cylinders=[moving]))
     return {"deletions": [], "entities": entities}
 
 
