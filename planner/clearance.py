@@ -30,6 +30,46 @@ def _critical(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.clip(np.array(candidates), 0.0, 1.0), dtype=float)
 
 
+def _squares(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Coefficients ``(N, 2m − 1)`` of the squares of the polynomials ``rows`` (N, m)."""
+    n, m = rows.shape
+    out = np.zeros((n, 2 * m - 1))
+    for i in range(m):
+        out[:, i : i + m] += rows[:, i : i + 1] * rows
+    return out
+
+
+def _least(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per row of ``poly`` (N, m), highest power first, its least value on [0, 1]: at an end
+    or at a real root of its derivative (all rows' roots at once, as the eigenvalues of their
+    companion matrices)."""
+    n, m = poly.shape
+    least = np.minimum(poly.sum(axis=1), poly[:, -1])  # τ = 1 and τ = 0
+    if m < 3:
+        return least
+    powers = np.arange(m - 1, 0, -1)
+    slope = poly[:, :-1] * powers  # (N, m − 1), degree m − 2
+    lead = slope[:, 0]
+    usable = np.abs(lead) > 1e-300
+    if usable.any():
+        normal = slope[usable, 1:] / lead[usable, None]
+        size = normal.shape[1]
+        companion = np.zeros((int(usable.sum()), size, size))
+        companion[:, 0, :] = -normal
+        companion[:, np.arange(1, size), np.arange(size - 1)] = 1.0
+        roots = np.linalg.eigvals(companion)
+        real = np.abs(roots.imag) <= 1e-9
+        tau = np.clip(roots.real, 0.0, 1.0)
+        tau = np.where(real & (roots.real >= -_TOL) & (roots.real <= 1 + _TOL), tau, 0.0)
+        values = np.zeros_like(tau)
+        for c in range(m):
+            values = values * tau + poly[usable, c : c + 1]
+        least[usable] = np.minimum(least[usable], values.min(axis=1))
+    for row in np.flatnonzero(~usable):  # the derivative has a lower degree
+        least[row] = float(np.polyval(poly[row], _critical(poly[row])).min())
+    return least
+
+
 def point_distance(
     coefficients: NDArray[np.float64],
     point: NDArray[np.float64],
@@ -39,18 +79,17 @@ def point_distance(
     """The least distance from the path (all intervals) to ``point``, or to a point moving at
     ``velocity`` from ``point`` at t = 0 (the intervals ``h`` s long): its relative position is
     still a polynomial in τ, the motion adding to its constant and linear terms."""
-    least = np.inf
     drift = np.zeros(2) if velocity is None else np.asarray(velocity, dtype=float)
-    for k, (cx, cy) in enumerate(zip(coefficients[..., 0], coefficients[..., 1], strict=True)):
-        dx, dy = cx.copy(), cy.copy()
-        dx[-1] -= point[0] + drift[0] * k * h
-        dy[-1] -= point[1] + drift[1] * k * h
-        if len(dx) > 1:
-            dx[-2] -= drift[0] * h
-            dy[-2] -= drift[1] * h
-        squared = np.polyadd(np.polymul(dx, dx), np.polymul(dy, dy))
-        least = min(least, float(np.polyval(squared, _critical(squared)).min()))
-    return float(np.sqrt(max(least, 0.0)))
+    start = np.arange(len(coefficients)) * h
+    dx = np.array(coefficients[..., 0], dtype=float)
+    dy = np.array(coefficients[..., 1], dtype=float)
+    dx[:, -1] -= point[0] + drift[0] * start
+    dy[:, -1] -= point[1] + drift[1] * start
+    if dx.shape[1] > 1:
+        dx[:, -2] -= drift[0] * h
+        dy[:, -2] -= drift[1] * h
+    squared = _squares(dx) + _squares(dy)
+    return float(np.sqrt(max(float(_least(squared).min()), 0.0)))
 
 
 def _segment_distance(
