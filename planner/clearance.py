@@ -33,7 +33,7 @@ def _critical(poly: NDArray[np.float64]) -> NDArray[np.float64]:
 def _squares(rows: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficients ``(N, 2m − 1)`` of the squares of the polynomials ``rows`` (N, m)."""
     n, m = rows.shape
-    out = np.zeros((n, 2 * m - 1))
+    out: NDArray[np.float64] = np.zeros((n, 2 * m - 1))
     for i in range(m):
         out[:, i : i + m] += rows[:, i : i + 1] * rows
     return out
@@ -43,8 +43,8 @@ def _least(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """Per row of ``poly`` (N, m), highest power first, its least value on [0, 1]: at an end
     or at a real root of its derivative (all rows' roots at once, as the eigenvalues of their
     companion matrices)."""
-    n, m = poly.shape
-    least = np.minimum(poly.sum(axis=1), poly[:, -1])  # τ = 1 and τ = 0
+    m = poly.shape[1]
+    least: NDArray[np.float64] = np.minimum(poly.sum(axis=1), poly[:, -1])  # τ = 1 and 0
     if m < 3:
         return least
     powers = np.arange(m - 1, 0, -1)

@@ -97,8 +97,8 @@ def animate(
     draw_obstacles(ax, scenario, still_only=True)
     movers = [o for o in scenario.obstacles if o.moving]
     moving_discs = [Circle(o.center, o.radius, color="0.6", zorder=1) for o in movers]
-    for patch in moving_discs:
-        ax.add_patch(patch)
+    for disc_patch in moving_discs:
+        ax.add_patch(disc_patch)
     colours = robot_colours(len(trajectory.names))
     trails = [ax.plot([], [], color=c, lw=1.0, alpha=0.7)[0] for c in colours]
     edges = LineCollection([], colors="0.35", linewidths=0.8, linestyles="dashed", zorder=3)

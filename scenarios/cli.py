@@ -1,18 +1,17 @@
 """The ``formation`` command: parses arguments and calls the library."""
 
 import argparse
-import enum
 import json
 import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import NoReturn
 
 from formation.control.engine.compiler import CompilerConfigError
 from formation.control.engine.embed import FILES, Real, generate_laws
 from formation.planner import PlanError
+from formation.scenarios.arguments import MAX_SEEDS, Exit, parser
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.folders import Command, check_target, write_folder, write_json
 from formation.scenarios.load import (
@@ -27,116 +26,6 @@ from formation.scenarios.output import write_plan, write_run
 from formation.scenarios.pipeline import RunResult, plan_leader, run
 
 from formation.interrupts import raise_if_interrupted
-
-
-class Exit(enum.IntEnum):
-    """The command's exit codes (documented in the README)."""
-
-    OK = 0
-    BUG = 1
-    BAD_INPUT = 2
-    NO_PLAN = 3
-    DIVERGED = 4
-    INTERRUPTED = 130
-
-
-MAX_SEEDS = 10_000
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse, with a usage error as one line and exit 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(Exit.BAD_INPUT, f"formation: error: {message} (see {self.prog} --help)\n")
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="formation", description="Plan and control formations of mobile robots.")
-    parser.add_argument("--version", action="version", version=f"formation {_version()}")
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    run_p = commands.add_parser("run", help="simulate a scenario and write its results")
-    run_p.add_argument(
-        "scenario",
-        nargs="?",
-        default=DEFAULT_SCENARIO,
-        help=f"a scenario file or built-in name (default: {DEFAULT_SCENARIO})",
-    )
-    run_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME)")
-    _force(run_p)
-    run_p.add_argument("--no-plots", action="store_true", help="write no figures")
-    run_p.add_argument(
-        "--animate", action="store_true", help="also write an animation (GIF, or MP4 with ffmpeg)"
-    )
-    run_p.add_argument(
-        "--mcap", action="store_true", help="also write run.mcap, which opens in Foxglove"
-    )
-    run_p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    run_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
-    plan_p = commands.add_parser("plan", help="plan a scenario's leader and write the plan alone")
-    plan_p.add_argument("scenario", help="a scenario file or built-in name with leader.goal")
-    plan_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-plan)")
-    _force(plan_p)
-    plan_p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    plan_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
-    code_p = commands.add_parser("codegen", help="write the laws as embeddable C")
-    code_p.add_argument("--out", type=Path, required=True, help="output folder")
-    _force(code_p)
-    code_p.add_argument(
-        "--float", action="store_true", help="casadi_real = float (for microcontrollers)"
-    )
-    cmp_p = commands.add_parser(
-        "compare", help="time the centralized plan of all robots against leader plan + feedback"
-    )
-    cmp_p.add_argument(
-        "--robots", type=_sizes, default=[2, 3, 6, 12], help="team sizes (default: 2,3,6,12)"
-    )
-    cmp_p.add_argument("--json", action="store_true", help="print the rows as JSON")
-    cmp_p.add_argument("--out", type=Path, help="write compare.json and compare.png here")
-    _force(cmp_p)
-    sweep_p = commands.add_parser(
-        "sweep", help="roll a scenario out over settings and seeds, in parallel"
-    )
-    sweep_p.add_argument("scenario", help="a scenario file or built-in name")
-    sweep_p.add_argument(
-        "--set",
-        dest="axes",
-        action="append",
-        default=[],
-        metavar="KEY=V1,V2,...",
-        help="a scenario key and its values (TOML), e.g. sensing.noise_l=0,0.01; repeatable",
-    )
-    sweep_p.add_argument("--seeds", type=int, default=1, help="noise seeds per setting (default 1)")
-    sweep_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-sweep)")
-    _force(sweep_p)
-    sweep_p.add_argument("--workers", type=int, help="local workers (default: one per core)")
-    sweep_p.add_argument("--scheduler", help="address of a Dask scheduler to run on")
-    sweep_p.add_argument("--no-plots", action="store_true", help="write no figure")
-    commands.add_parser("scenarios", help="list the built-in scenarios")
-    return parser
-
-
-def _force(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help="also replace the output of another formation command (never a foreign folder)",
-    )
-
-
-def _version() -> str:
-    from formation import __version__
-
-    return __version__
-
-
-def _sizes(text: str) -> list[int]:
-    try:
-        sizes = [int(part) for part in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a list of team sizes: {text!r}") from None
-    if not sizes or min(sizes) < 2 or max(sizes) > 1000:
-        raise argparse.ArgumentTypeError(f"team sizes must lie in [2, 1000] (got {text!r})")
-    return sizes
 
 
 def _bar(what: str) -> Callable[[int, int], None]:
@@ -326,10 +215,36 @@ def _compare(args: argparse.Namespace) -> int:
     return Exit.OK
 
 
+def _analyze(args: argparse.Namespace) -> int:
+    from formation.scenarios.analyze import (
+        DEFAULT_AMPLITUDE,
+        DEFAULT_FREQUENCY,
+        analysis_figure,
+        analysis_table,
+        analyze_scenario,
+    )
+
+    scenario = load_scenario(args.scenario)
+    if args.out is not None:
+        check_target(args.out, Command.ANALYZE, args.force)
+    amplitude, frequency = args.disturbance or (DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY)
+    analysis = analyze_scenario(scenario, amplitude, frequency)
+    data = analysis.to_dict()
+    if args.out is not None:
+
+        def write(folder: Path) -> None:
+            write_json(folder / "analysis.json", data)
+            analysis_figure(analysis, folder / "analysis.png", scenario.formation.w_max)
+
+        write_folder(args.out, write, Command.ANALYZE, force=args.force)
+    print(json.dumps(data, indent=2) if args.json else analysis_table(analysis))
+    return Exit.OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``formation`` command; returns its exit code (see the README: 0 ok, 2 bad input,
     3 no plan, 4 diverged, 130 interrupted, 1 a bug)."""
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
     commands: dict[str, Callable[[argparse.Namespace], int]] = {
         "scenarios": _scenarios,
         "plan": _plan,
@@ -337,6 +252,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "run": _run,
         "compare": _compare,
         "sweep": _sweep,
+        "analyze": _analyze,
     }
     try:
         return commands[args.command](args)

@@ -84,9 +84,10 @@ def draw_obstacles(ax: Axes, scenario: Scenario, *, still_only: bool = False) ->
         track = obstacle.center_at(np.array([0.0, scenario.duration]))
         ax.plot(track[:, 0], track[:, 1], ":", color="0.5", lw=1.0, zorder=1)
         for when, centre in zip(times, obstacle.center_at(times), strict=True):
-            ax.add_patch(Circle(centre, obstacle.radius, fc="none", ec="0.5", lw=0.8, zorder=1))
-            ax.annotate(f"{when:g} s", centre, fontsize=6, color="0.4", ha="center", va="center")
+            where = (float(centre[0]), float(centre[1]))
+            ax.add_patch(Circle(where, obstacle.radius, fc="none", ec="0.5", lw=0.8, zorder=1))
+            ax.annotate(f"{when:g} s", where, fontsize=6, color="0.4", ha="center", va="center")
         end = obstacle.center_at(scenario.duration)
-        ax.add_patch(Circle(end, obstacle.radius, color="0.6", zorder=1))
+        ax.add_patch(Circle((float(end[0]), float(end[1])), obstacle.radius, color="0.6", zorder=1))
     for wall in scenario.walls:
         ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))

@@ -45,6 +45,7 @@ class Command(enum.Enum):
     CODEGEN = "codegen"
     COMPARE = "compare"
     SWEEP = "sweep"
+    ANALYZE = "analyze"
 
 
 def _refuse(out: Path, message: str) -> ScenarioError:

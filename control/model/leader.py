@@ -39,3 +39,18 @@ class SegmentMotion:
     @classmethod
     def constant(cls, v: float, w: float, duration: float) -> "SegmentMotion":
         return cls(((duration, v, w),))
+
+
+@dataclass(frozen=True)
+class OscillatingMotion:
+    """Driving straight at ``v`` (m/s), the turn rate disturbed by ``amplitude sin(2π
+    frequency t)`` (rad/s, Hz): the leader disturbance of the stability analysis."""
+
+    v: float
+    amplitude: float
+    frequency: float
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        times = np.arange(steps)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
+        w = self.amplitude * np.sin(2 * np.pi * self.frequency * times)
+        return np.stack([np.full_like(w, self.v), w], axis=-1)

@@ -1,0 +1,151 @@
+"""Leader-to-formation stability (after Tanner, Pappas & Kumar, IEEE T-RA 2004), as the
+linearised response of the whole formation to a disturbance of the lead robot's turn rate.
+
+Derivation. Both laws feed their leaders' velocities forward exactly: the l–ψ law makes
+l̇ = α1 (l_d − l) and ψ̇ = α2 (ψ_d − ψ) whatever the leader does, the l–l law the same for
+both distances. So a leader's disturbance does not enter its followers' shape errors at all
+(their gain is zero, to the linearisation's rounding); it enters their *commands*: to hold
+the shape a follower turns and speeds with its leader, and the l ω_L term of eq. (3) makes
+its turn rate about l/d times its leader's. Along a chain these gains multiply, so deep
+followers reach their actuator limits first, and where a command saturates the law's
+guarantee, and the shape, is lost.
+
+The analysis linearises the closed loop of every robot's pose about the formation at its
+shape driving straight at ``v`` (laws translation-invariant, so the linear system is
+time-invariant), with the lead robot's turn rate as the input, and evaluates the frequency
+response at the disturbance's frequency: per follower the gains from the leader's turn-rate
+amplitude to its own turn rate, speed and shape errors, and the disturbance amplitude at
+which its commands reach ``v_max`` or ``w_max``."""
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from formation.control.laws.ll import ll_control
+from formation.control.laws.lpsi import lpsi_control
+from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.model.unicycle import unicycle_rhs
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class Response:
+    """Per follower (formation order): its depth in the graph (the longest path from the lead
+    robot), the gains (per rad/s of the leader's turn-rate amplitude) to its turn rate
+    (rad/s), speed (m/s) and shape errors (F, 2), and the leader amplitude (rad/s) at which its
+    commands reach the limits (inf without limits). ``v`` and ``frequency`` as analysed."""
+
+    names: tuple[str, ...]
+    depth: NDArray[np.int64]
+    turn_gain: NDArray[np.float64]
+    speed_gain: NDArray[np.float64]
+    shape_gain: NDArray[np.float64]
+    saturating_amplitude: NDArray[np.float64]
+    v: float
+    frequency: float
+
+
+def depths(formation: Formation) -> NDArray[np.int64]:
+    level = {formation.leader: 0}
+    for j in formation.order:
+        f = formation.followers[j]
+        level[f.name] = 1 + max(level[n] for n in f.law.leaders)
+    return np.array([level[f.name] for f in formation.followers], dtype=np.int64)
+
+
+def _closed_loop(formation: Formation) -> ca.Function:
+    """``(poses 3R, leader [v, ω]) -> (rates 3R, commands 2R, shape values 2F)`` without
+    saturation, switching or guards."""
+    robots = len(formation.names)
+    x, lead = ca.SX.sym("x", 3 * robots), ca.SX.sym("lead", 2)
+    pose = [x[3 * i : 3 * i + 3] for i in range(robots)]
+    velocity = {0: lead}
+    shapes = [ca.SX.zeros(2)] * len(formation.followers)
+    params = [ca.SX(ca.DM([formation.d, *f.gains])) for f in formation.followers]
+    for j in formation.order:
+        f, me = formation.followers[j], j + 1
+        law = f.law
+        first = formation.index(law.leaders[0])
+        desired = ca.SX(ca.DM(law.desired))
+        if isinstance(law, LPsiLaw):
+            u = lpsi_control(pose[me], pose[first], velocity[first], desired, params[j])
+        elif isinstance(law, LLaw):
+            second = formation.index(law.leaders[1])
+            u, _ = ll_control(
+                pose[me],
+                pose[first],
+                velocity[first],
+                pose[second],
+                velocity[second],
+                desired,
+                params[j],
+            )
+        else:
+            raise ValueError(f"{f.name}: the analysis takes l–ψ and l–l laws, not {law.kind}")
+        velocity[me] = u
+        shapes[j] = _shape(formation, law, pose, me)
+    rates = ca.vertcat(*(unicycle_rhs(pose[i], velocity[i]) for i in range(robots)))
+    commands = ca.vertcat(*(velocity[i] for i in range(robots)))
+    return ca.Function("loop", [x, lead], [rates, commands, ca.vertcat(*shapes)])
+
+
+def _shape(
+    formation: Formation, law: LPsiLaw | LLaw | LObstacleLaw, pose: list[ca.SX], me: int
+) -> ca.SX:
+    castor = pose[me][:2] + formation.d * ca.vertcat(ca.cos(pose[me][2]), ca.sin(pose[me][2]))
+    leaders = [pose[formation.index(n)] for n in law.leaders]
+    if isinstance(law, LPsiLaw):
+        r = castor - leaders[0][:2]
+        return ca.vertcat(ca.norm_2(r), ca.atan2(r[1], r[0]) - leaders[0][2])
+    return ca.vertcat(*(ca.norm_2(castor - q[:2]) for q in leaders))
+
+
+def nominal(formation: Formation) -> NDArray[np.float64]:
+    """Every robot's pose at its shape behind the lead robot at the origin, heading along x."""
+    from formation.control.events.transitions import nominal_poses
+
+    shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
+    places = nominal_poses(formation, shapes, np.zeros(3), {})
+    return np.array([places[n] for n in formation.names], dtype=float)
+
+
+def analyse(
+    formation: Formation, v: float, frequency: float, start: NDArray[np.float64] | None = None
+) -> Response:
+    """The formation's response to the lead robot's turn rate disturbed at ``frequency`` (Hz)
+    while it drives straight at ``v`` (m/s), about the poses ``start`` (by default
+    :func:`nominal`)."""
+    loop = _closed_loop(formation)
+    x0 = nominal(formation) if start is None else np.asarray(start, dtype=float)
+    x, lead = ca.SX.sym("x", x0.size), ca.SX.sym("lead", 2)
+    rates, commands, shapes = loop(x, lead)
+    jac = ca.Function(
+        "linearised",
+        [x, lead],
+        [ca.jacobian(o, v_) for o in (rates, commands, shapes) for v_ in (x, lead)],
+    )
+    a, b, c, d, e, f = (np.asarray(m, dtype=float) for m in jac(x0.ravel(), [v, 0.0]))
+    omega = 2 * np.pi * frequency
+    state = np.linalg.solve(1j * omega * np.eye(len(a)) - a, b[:, 1])  # per unit leader ω
+    command = (c @ state + d[:, 1]).reshape(-1, 2)[1:]
+    shape = (e @ state + f[:, 1]).reshape(-1, 2)
+    turn, speed = np.abs(command[:, 1]), np.abs(command[:, 0])
+    nominal_u = np.asarray(loop(x0.ravel(), [v, 0.0])[1]).reshape(-1, 2)[1:]
+    limits = []
+    for j in range(len(formation.followers)):
+        room = []
+        if formation.w_max is not None and turn[j] > 0:
+            room.append((formation.w_max - abs(nominal_u[j, 1])) / turn[j])
+        if formation.v_max is not None and speed[j] > 0:
+            room.append((formation.v_max - abs(nominal_u[j, 0])) / speed[j])
+        limits.append(min(room) if room else np.inf)
+    return Response(
+        names=tuple(f.name for f in formation.followers),
+        depth=depths(formation),
+        turn_gain=turn,
+        speed_gain=speed,
+        shape_gain=np.abs(shape),
+        saturating_amplitude=np.array(limits),
+        v=v,
+        frequency=frequency,
+    )

@@ -1,0 +1,137 @@
+"""``formation analyze``: a scenario's leader-to-formation response, as a table, JSON and a
+figure (see :mod:`formation.control.analysis.stability` for the derivation)."""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from formation.control.analysis.stability import Response, analyse
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.scenario import Scenario
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
+DEFAULT_AMPLITUDE = 0.1
+"""rad/s: the leader's turn-rate disturbance analysed unless ``--disturbance`` says."""
+DEFAULT_FREQUENCY = 0.2
+"""Hz."""
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The response and, per follower, the predicted amplitudes of its turn rate (rad/s) and
+    speed (m/s) under the leader's ``amplitude`` (rad/s) disturbance, and whether its commands
+    then reach their limits."""
+
+    scenario: str
+    amplitude: float
+    response: Response
+    turn: list[float]
+    speed: list[float]
+    saturates: list[bool]
+
+    def to_dict(self) -> dict[str, object]:
+        r = self.response
+        return {
+            "scenario": self.scenario,
+            "v": r.v,
+            "amplitude": self.amplitude,
+            "frequency": r.frequency,
+            "followers": [
+                {
+                    "name": name,
+                    "depth": int(r.depth[j]),
+                    "turn_gain": float(r.turn_gain[j]),
+                    "speed_gain": float(r.speed_gain[j]),
+                    "shape_gain": float(r.shape_gain[j].max()),
+                    "turn_amplitude": self.turn[j],
+                    "speed_amplitude": self.speed[j],
+                    "saturating_amplitude": _finite(float(r.saturating_amplitude[j])),
+                    "saturates": self.saturates[j],
+                }
+                for j, name in enumerate(r.names)
+            ],
+        }
+
+
+def _finite(value: float) -> float | None:
+    return value if np.isfinite(value) else None
+
+
+def nominal_speed(scenario: Scenario) -> float:
+    """The lead robot's mean speed: its segments' or its plan's straight-line distance."""
+    if scenario.motion is not None:
+        table = np.asarray(scenario.motion.segments, dtype=float).reshape(-1, 3)
+        speed = float((table[:, 0] * table[:, 1]).sum() / table[:, 0].sum())
+    else:
+        assert scenario.planning is not None
+        start, goal = scenario.planning.start, scenario.planning.goal
+        speed = float(np.hypot(goal[0] - start[0], goal[1] - start[1]) / scenario.duration)
+    if not speed > 0:
+        raise ScenarioError(
+            scenario.source, "leader", "the analysis needs a leader driving forwards"
+        )
+    return speed
+
+
+def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> Analysis:
+    try:
+        response = analyse(scenario.formation, nominal_speed(scenario), frequency)
+    except ValueError as e:
+        raise ScenarioError(scenario.source, "followers", str(e)) from None
+    turn = [float(amplitude * g) for g in response.turn_gain]
+    speed = [float(amplitude * g) for g in response.speed_gain]
+    saturates = [bool(amplitude >= a) for a in response.saturating_amplitude]
+    return Analysis(scenario.name, amplitude, response, turn, speed, saturates)
+
+
+def analysis_table(analysis: Analysis) -> str:
+    """The analysis as the lines ``formation analyze`` prints."""
+    r = analysis.response
+    lines = [
+        f"{analysis.scenario}: leader ω disturbed by {analysis.amplitude:g} rad/s at "
+        f"{r.frequency:g} Hz, driving at {r.v:.3g} m/s",
+        f"{'robot':>8} {'depth':>5} {'ω gain':>8} {'ω ampl.':>9} {'v ampl.':>9} "
+        f"{'saturates at':>13}",
+    ]
+    for j, name in enumerate(r.names):
+        limit = r.saturating_amplitude[j]
+        at = "never" if not np.isfinite(limit) else f"{limit:.3g} rad/s"
+        flag = "  <- saturates" if analysis.saturates[j] else ""
+        lines.append(
+            f"{name:>8} {int(r.depth[j]):>5} {r.turn_gain[j]:>8.3f} {analysis.turn[j]:>7.3f}   "
+            f"{analysis.speed[j]:>7.3f}   {at:>13}{flag}"
+        )
+    lines.append("shape errors: not excited (the laws feed the leaders' velocities forward)")
+    return "\n".join(lines)
+
+
+def analysis_figure(analysis: Analysis, path: Path, w_max: float | None) -> None:
+    """Turn-rate amplitude against graph depth, each follower a dot, the limit a line."""
+    r = analysis.response
+    fig = Figure(figsize=(6.5, 4.0), layout="constrained")
+    ax = fig.subplots()
+    ax.scatter(r.depth, analysis.turn, color="#1f77b4", zorder=3)
+    for j, name in enumerate(r.names):
+        ax.annotate(
+            name,
+            (r.depth[j], analysis.turn[j]),
+            fontsize=7,
+            xytext=(4, 2),
+            textcoords="offset points",
+        )
+    if w_max is not None:
+        ax.axhline(w_max, color="#d62728", lw=1.0, ls="--", label=f"w_max = {w_max:g} rad/s")
+        ax.legend(fontsize=8)
+    ax.axhline(analysis.amplitude, color="0.5", lw=0.8, ls=":")
+    ax.set_yscale("log")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("depth in the formation graph")
+    ax.set_ylabel("predicted turn-rate amplitude [rad/s]")
+    ax.set_title(
+        f"{analysis.scenario}: leader ω disturbed by {analysis.amplitude:g} rad/s at "
+        f"{r.frequency:g} Hz, v = {r.v:.2g} m/s",
+        fontsize=9,
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    fig.savefig(path, dpi=110)
