@@ -57,12 +57,16 @@ def motion_figure(result: RunResult, path: Path) -> None:
         (w_ax, formation.w_max, 1, "rad/s"),
     ):
         if limit is not None:
-            for sign in (1, -1):
-                ax.axhline(sign * limit, color="k", lw=0.8, ls="--")
-            at_limit |= (np.abs(control[:, 1:, k]) >= limit * (1 - 1e-9)).any(axis=1)
-            handles.append(
-                Line2D([], [], color="k", lw=0.8, ls="--", label=f"limit ±{limit:g} {unit}")
+            low = -limit if k == 1 or formation.v_min is None else formation.v_min
+            for line in (limit, low):
+                ax.axhline(line, color="k", lw=0.8, ls="--")
+            command = control[:, 1:, k]
+            at_limit |= (command >= limit * (1 - 1e-9)).any(axis=1)
+            at_limit |= (command <= low * (1 - 1e-9)).any(axis=1)
+            label = (
+                f"limit ±{limit:g} {unit}" if low == -limit else f"limits {low:g}, {limit:g} {unit}"
             )
+            handles.append(Line2D([], [], color="k", lw=0.8, ls="--", label=label))
     reversing = np.asarray((control[:, 1:, 0] < REVERSING).any(axis=1))
     _shade([v_ax, w_ax], intervals(at_limit, t), SATURATED_COLOUR)
     _shade([v_ax, w_ax], intervals(reversing, t), "0.4")
