@@ -114,7 +114,8 @@ def main() -> None:
         "cold": _summary(cold),
         "warm": _summary(list(receding.solve_times)),
     }
-    picked = starts[:: max(1, len(starts) // args.rockit_solves)][: args.rockit_solves]
+    every = max(1, len(starts) // max(args.rockit_solves, 1))
+    picked = starts[::every][: args.rockit_solves]
     found = rockit_times(picked)
     if found is not None and found[0]:
         rockit, failed = found

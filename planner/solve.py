@@ -154,8 +154,9 @@ class Planner:
                 raw = str(stats["return_status"])
                 raise PlanError(status_words(raw), HINTS.get(raw, DEFAULT_HINT))
             guess = dict(x0=out["x"], lam_x0=out["lam_x"], lam_g0=out["lam_g"])
-            result = self._result(problem, out, stats, iterations, time.perf_counter() - start)
-            shortfall = self._shortfall(problem, result)
+            result, shortfall = self._result(
+                problem, out, stats, iterations, time.perf_counter() - start
+            )
             if shortfall is None or shortfall.max() <= CLEARANCE_TOL:
                 return result
             extra += np.where(shortfall > CLEARANCE_TOL, 1.5 * shortfall + 1e-3, 0.0)
@@ -199,7 +200,7 @@ class Planner:
         stats: dict[str, Any],
         iterations: int,
         seconds: float,
-    ) -> PlanResult:
+    ) -> tuple[PlanResult, NDArray[np.float64] | None]:
         tr, s = self.transcription, self.structure
         w = np.asarray(out["x"]).ravel()
         duration = tr.horizon(w, problem)
@@ -226,11 +227,12 @@ class Planner:
             multipliers_g=np.asarray(out["lam_g"]).ravel(),
         )
         shortfall = self._shortfall(problem, partial)
-        return replace(
+        result = replace(
             partial,
             velocity=partial.velocity_at(np.minimum(t, duration * (1 - 1e-12))),
             clearance=None if shortfall is None else float(-shortfall.max()),
         )
+        return result, shortfall
 
 
 def plan(problem: PlanningProblem, verbose: bool = False) -> PlanResult:
