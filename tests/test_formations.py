@@ -239,9 +239,6 @@ def test_every_builtin_declares_real_limits_and_keeps_to_them(name):
     assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
 
 
-DRIVABLE_BUT_CORRIDOR = [n for n in builtin_names() if n != "corridor"]
-
-
 def _within_motion_budget(result) -> list[str]:
     """What breaks the motion budget of a drivable formation: no turnaround (heading within
     2 rad of the lead robot's), little reversing (≤ 0.5 s, never faster than 0.1 m/s), little
@@ -257,17 +254,8 @@ def _within_motion_budget(result) -> list[str]:
     return broken
 
 
-@pytest.mark.parametrize("name", DRIVABLE_BUT_CORRIDOR)
+@pytest.mark.parametrize("name", builtin_names())
 def test_builtin_motions_are_drivable(name):
     result = _result(name)
     assert _within_motion_budget(result) == []
     assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="corridor's single file asks R6 to drop behind a leader it is ahead of: it turns "
-    "round (7.7 rad) and reverses (R4-R6, up to 1 m/s); open in issue 11",
-)
-def test_corridor_motion_is_drivable():
-    assert _within_motion_budget(_result("corridor")) == []

@@ -166,9 +166,9 @@ def test_the_corridor_runs_clean_in_single_file():
     assert len(changed) == 10
     # Inside the corridor every robot follows the one ahead.
     trajectory = result.trajectory
-    inside = (trajectory.pose[:, :, 0] > 10.0) & (trajectory.pose[:, :, 0] < 14.0)
+    inside = (trajectory.pose[:, :, 0] > 16.0) & (trajectory.pose[:, :, 0] < 20.0)
     assert np.abs(trajectory.pose[:, :, 1][inside]).max() < 0.375 - 0.15
-    middle = next(p for p in result.phases if p.start <= 3000 <= p.stop).formation
+    middle = next(p for p in result.phases if p.start <= 4000 <= p.stop).formation
     assert [f.law.leaders[0] for f in middle.followers] == ["R1", "R2", "R3", "R4", "R5"]
     assert all(isinstance(f.law, LPsiLaw) for f in middle.followers)
     last = result.phases[-1].formation
@@ -188,7 +188,7 @@ def _corridor(old: str, new: str) -> str:
         ("region = [0.5, -10.0, 100.0, 10.0]", "at = 1.0\nregion = [0.5, -10.0, 100.0, 10.0]",
          "transitions[0]", "exactly one trigger"),
         ('name = "R6"\nlaw = "l-psi"\nleader = "R5"', 'name = "R9"\nlaw = "l-psi"\nleader = "R5"',
-         "transitions[0].followers[4].name", "not a follower"),
+         "transitions[0].followers[1].name", "not a follower"),
         ('leader = "R1"\nl = 0.8', 'leader = "R6"\nl = 0.8',
          "transitions[0].followers[0].leader", "no order"),
         ("range = 3.0", "range = 0.4", "transitions[0]", "cannot sense"),
