@@ -47,10 +47,51 @@ def _wall_bend(
     return None
 
 
+def _clear(a: Vector, b: Vector, problem: PlanningProblem, reach: float) -> bool:
+    """Whether the segment from ``a`` to ``b`` stays ``reach`` clear of every wall."""
+    count = max(2, int(np.linalg.norm(b - a) / 0.05) + 1)
+    line = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
+    return all(float(wall.distance(line).min()) >= reach for wall in problem.walls)
+
+
+def visibility_path(problem: PlanningProblem) -> list[Vector] | None:
+    """The shortest polyline from start to goal through the walls' corners (each pushed out
+    diagonally by twice the clearance), every leg clear of every wall: a route through
+    corridors that bending round one corner at a time does not find. None without one."""
+    import networkx as nx
+
+    clearance = max(problem.wall_clearance, 0.05)
+    room = 2.0 * clearance
+    nodes = [np.asarray(problem.start[:2], float), np.asarray(problem.goal[:2], float)]
+    for wall in problem.walls:
+        a, b = wall.half
+        c, s = np.cos(wall.angle), np.sin(wall.angle)
+        for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+            local = np.array([sx * (a + room), sy * (b + room)])
+            point = np.asarray(wall.center) + np.array(
+                [c * local[0] - s * local[1], s * local[0] + c * local[1]]
+            )
+            if all(float(w.distance(point)) >= clearance * 1.5 for w in problem.walls):
+                nodes.append(point)
+    graph = nx.Graph()
+    reach = clearance * 1.05
+    for i in range(len(nodes)):
+        for j in range(i + 1, len(nodes)):
+            if _clear(nodes[i], nodes[j], problem, reach):
+                graph.add_edge(i, j, weight=float(np.linalg.norm(nodes[i] - nodes[j])))
+    try:
+        route = nx.shortest_path(graph, 0, 1, weight="weight")
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return None
+    return [nodes[k] for k in route]
+
+
 def waypoints(problem: PlanningProblem) -> NDArray[np.float64]:
     """The bent polyline ``(M, 2)``."""
     discs = [(np.asarray(o.center, float), problem.grown_radius(o)) for o in problem.obstacles]
     points = [np.asarray(problem.start[:2], float), np.asarray(problem.goal[:2], float)]
+    if problem.walls:
+        points = visibility_path(problem) or points
 
     def inside(q: NDArray[np.float64]) -> bool:
         return any(np.linalg.norm(q - c) < r for c, r in discs)

@@ -238,3 +238,39 @@ def test_the_clearance_is_the_exact_minimum_of_the_planned_polynomials():
     assert abs(result.clearance - grown) < 1e-12 and result.clearance >= -1e-7
     coarse = result.pose_at(np.linspace(0.0, result.duration, 12 * 16 + 1))[:, :2]
     assert np.linalg.norm(coarse - np.asarray(disc.center), axis=1).min() >= exact_disc
+
+
+def test_the_guess_finds_the_way_through_a_bent_corridor():
+    """Bending round one corner at a time led the guess west, away from an L-shaped corridor,
+    and the plan from it looped; the shortest route through the walls' corners leads through
+    the corridor, and so does the plan."""
+    from formation.control.model.obstacles import Wall
+    from formation.planner.guess import visibility_path
+
+    quarter = math.pi / 2
+    walls = (
+        Wall((18.3375, -0.525), (4.675, 0.3)),
+        Wall((20.525, 6.6625), (14.675, 0.3), quarter),
+        Wall((2.3125, 0.525), (34.625, 0.3)),
+        Wall((19.475, 7.1875), (13.625, 0.3), quarter),
+    )
+    problem = PlanningProblem(
+        start=(0.0, -1.5, 0.0),
+        goal=(20.0, 22.0, quarter),
+        duration=130.0,
+        walls=walls,
+        robot_radius=0.15,
+        v_max=1.5,
+        w_max=3.0,
+        mesh=Mesh(intervals=120),
+    )
+    route = np.array(visibility_path(problem))
+    assert len(route) >= 3 and np.abs(route[1:-1, 0] - 19.5).max() < 1.0
+    result = Planner(problem).solve()
+    assert result.clearance is not None and result.clearance > -1e-7
+    t = np.linspace(0.0, result.duration, 4001)
+    pose = result.pose_at(t)
+    heading = np.unwrap(pose[:, 2])
+    assert heading.max() - heading.min() < math.pi  # no loop
+    on_leg = np.abs(pose[:, 1] - 7.0) < 0.2
+    assert on_leg.any() and np.abs(pose[on_leg, 0] - 20.0).max() < 0.375
