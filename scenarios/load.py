@@ -45,12 +45,14 @@ def loads_scenario(text: str, source: str = "<string>") -> Scenario:
 def read_scenario_text(name_or_path: str | Path) -> tuple[str, str]:
     """``(text, source)`` of a scenario file, or of a built-in scenario by name."""
     path = Path(name_or_path)
-    if not path.exists() and str(name_or_path) in builtin_names():
+    if not path.is_file() and str(name_or_path) in builtin_names():
+        # A file of that name wins; a folder (a run's output, say) does not hide the built-in.
         resource = resources.files("formation.scenarios").joinpath(f"{name_or_path}.toml")
         return resource.read_text(encoding="utf-8"), f"{name_or_path}.toml"
     if not path.is_file():
         known = ", ".join(builtin_names())
-        raise ScenarioError(str(path), "", f"no such file (built-in scenarios: {known})")
+        what = "is a folder, not a scenario file" if path.is_dir() else "no such file"
+        raise ScenarioError(str(path), "", f"{what} (built-in scenarios: {known})")
     try:
         return path.read_text(encoding="utf-8"), str(path)
     except (OSError, UnicodeDecodeError) as e:

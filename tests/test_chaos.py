@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fixtures import SMALL_SCENARIO, builtin_text, key_paths, mutate, toml_dump
-from formation.scenarios import loads_scenario
+from formation.scenarios import load_scenario, loads_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.folders import MANIFEST
@@ -521,3 +521,12 @@ def test_a_foreign_folder_is_refused_without_being_walked(tmp_path, capsys, monk
     assert main(["run", str(scenario), "--out", str(big), "--no-plots"]) == 2
     assert "not written by formation" in _one_line_error(capsys)
     assert walked == []
+
+
+def test_a_folder_named_like_a_builtin_does_not_hide_it(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "crossing").mkdir()  # e.g. a run's output folder
+    assert load_scenario("crossing").name == "crossing"
+    (tmp_path / "other").mkdir()
+    assert main(["run", "other", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    assert "is a folder, not a scenario file" in capsys.readouterr().err

@@ -137,3 +137,14 @@ def test_without_dask_a_sweep_runs_on_local_processes(monkeypatch):
     _same(outcomes, alone)
     with pytest.raises(ScenarioError, match="needs dask"):
         execute(sweep, scheduler="tcp://127.0.0.1:1")
+
+
+def test_a_dotted_index_into_an_array_of_tables_says_how_to_write_it():
+    from formation.scenarios.errors import ScenarioError
+    from formation.scenarios.sweep.grammar import apply
+
+    data = {"followers": [{"name": "R2", "l": 1.0}]}
+    with pytest.raises(ScenarioError, match=r"write name\[i\]"):
+        apply(data, "followers.0.l", 0.8)
+    apply(data, "followers[0].l", 0.8)
+    assert data["followers"][0]["l"] == 0.8

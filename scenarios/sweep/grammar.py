@@ -80,6 +80,10 @@ def apply(data: dict[str, Any], key: str, value: Value) -> None:
                 raise ScenarioError("--set", key, f"no item [{step}] in the scenario")
             target = target[step]
         else:
+            if isinstance(target, list):
+                raise ScenarioError(
+                    "--set", key, f"an array of tables takes an index: write name[i], not .{step}"
+                )
             if not isinstance(target, dict):
                 raise ScenarioError("--set", key, f"{step!r} is not inside a table")
             if step not in target:
