@@ -9,6 +9,8 @@ MAX_STEPS = 5_000_000
 MAX_ROBOTS = 20_000
 MAX_INTERVALS = 2_000
 """The most mesh intervals of a leader's plan (each adds (degree + 1) × 5 unknowns)."""
+MAX_REPLANS = 10_000
+"""The most re-solves a replanning leader may ask for: each takes about 10 ms."""
 MAX_DEGREE = 9
 """CasADi's collocation points go up to degree 9."""
 DOUBLES_PER_ROBOT_STEP = 48

@@ -16,7 +16,7 @@ from formation.control.model.obstacles import Disc, Wall
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
 from formation.planner.receding import Replanning
 from formation.scenarios.fields import build, check_fields
-from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS
+from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS, MAX_REPLANS
 from formation.scenarios.reader import TableReader
 from formation.scenarios.scenario import Pose, Robot
 
@@ -99,6 +99,12 @@ def replanning(table: TableReader, problem: PlanningProblem) -> Replanning | Non
     every = table.number("replan")
     if not every > 0:
         raise table.error("replan", f"must be positive (got {every:g})")
+    if problem.duration / every > MAX_REPLANS:
+        raise table.error(
+            "replan",
+            f"{problem.duration / every:.3g} re-solves in {problem.duration:g} s; "
+            f"at most {MAX_REPLANS:,} (replan less often)",
+        )
     if problem.cost != "velocity" or problem.free_time:
         raise table.error("replan", 'needs cost = "velocity" and a fixed time')
     horizon = table.number("horizon") if table.has("horizon") else None

@@ -89,6 +89,7 @@ def test_replanning_is_validated():
     text = builtin_text()["crossing"]
     for bad, message in (
         ("replan = -1.0", "must be positive"),
+        ("replan = 1e-6", "at most 10,000"),  # 40 million re-solves: refused before any
         ('replan = 0.5\ncost = "effort"', "velocity"),
     ):
         with pytest.raises(ScenarioError, match=message):
