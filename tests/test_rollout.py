@@ -198,3 +198,14 @@ def test_shape_rates_fed_forward_make_errors_decay_during_ramps():
     expected = error[0] * np.exp(-gains[None] * fed.t[:, None, None])
     np.testing.assert_allclose(error, expected, atol=2e-7)
     assert np.abs(shape_errors(DIAMOND, lagging, wanted) - expected).max() > 1e-2
+
+
+def test_a_batch_sees_moving_discs_move_as_a_single_rollout_does():
+    from formation.control.engine.simulator import Variant
+
+    moving = LoopSettings((Disc((3.0, -2.0), 0.3, (0.0, 0.8)),), Switching(0.3))
+    simulator = Simulator(DIAMOND, moving)
+    (batch,) = simulator.run_batch(MOTION, 0.01, 600, [Variant(START)])
+    alone = simulator.run(MOTION, START, 0.01, 600)
+    np.testing.assert_array_equal(batch.pose, alone.pose)
+    assert (alone.mode == 3).any()  # the disc, coming across, is switched around

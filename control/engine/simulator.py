@@ -75,6 +75,8 @@ class Simulator:
         self.formation = formation
         self.settings = settings
         self.data: FormationData = formation_data(formation, settings)
+        laws = np.array([f.law.desired for f in formation.followers], dtype=float)
+        self._laws = with_rates(laws.reshape(-1, 2))
         self.engine: CompiledEngine | None = None
         self.fallback: str | None = None
         self.compile_time_s = 0.0
@@ -113,17 +115,16 @@ class Simulator:
         each step (by default the settings' obstacles, moving discs where they are at each step
         from ``start_time``)."""
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
-        if obstacles is None:
-            obstacles = obstacle_rows(self.settings.obstacles, dt, steps, start_time)
         variant = Variant(initial, desired, obstacles=obstacles)
-        return self._run(self.data, lead, dt, steps, variant)
+        return self._run(self.data, lead, dt, steps, variant, start_time)
 
     def run_batch(
         self, motion: LeaderMotion, dt: float, steps: int, variants: Sequence["Variant"]
     ) -> list[Trajectory]:
         """One rollout of each of ``variants`` of this formation (its start, shapes, gains,
-        noise seed, obstacles), the leader driven by ``motion``: the formation's data is
-        edited between rollouts, nothing is built or compiled again."""
+        noise seed, obstacles: by default the settings', moving discs moving), the leader
+        driven by ``motion``: the formation's data is edited between rollouts, nothing is built
+        or compiled again."""
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         runs = []
         for variant in variants:
@@ -142,20 +143,19 @@ class Simulator:
         dt: float,
         steps: int,
         variant: "Variant",
+        start_time: float = 0.0,
     ) -> Trajectory:
         pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)
-        laws = np.array([f.law.desired for f in self.formation.followers], dtype=float)
-        desired = variant.desired
-        wanted = with_rates(laws.reshape(-1, 2) if desired is None else desired)
+        wanted = self._laws if variant.desired is None else with_rates(variant.desired)
         obstacles = variant.obstacles
+        if obstacles is None:  # moving discs where they are at each step, still ones as rows
+            obstacles = obstacle_rows(self.settings.obstacles, dt, steps, start_time)
         discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
         sampling = self._sampling(lead, steps, variant.seed)
         if self.engine is not None:
             out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling)
         else:
-            out = self._machine(data, discs.shape[-2], sampling).run(
-                pose0, lead, wanted, discs, dt, sampling
-            )
+            out = self._machine(data, discs.shape[-2]).run(pose0, lead, wanted, discs, dt, sampling)
         trajectory = self._trajectory(out, dt, steps)
         if out.samples is None:
             return stopped_at_divergence(trajectory)
@@ -176,12 +176,10 @@ class Simulator:
             prior_velocity=np.tile(lead[0, 0:2], (self.data.robots, 1)),
         )
 
-    def _machine(
-        self, data: FormationData, obstacles: int, sampling: Sampling | None
-    ) -> VirtualMachine:
+    def _machine(self, data: FormationData, obstacles: int) -> VirtualMachine:
         vm = self._vm
         if vm is None or vm.obstacles != obstacles or vm.data is not data:
-            vm = VirtualMachine(data, kernel_set(), obstacles, sampling is not None)
+            vm = VirtualMachine(data, kernel_set(), obstacles)
             self._vm = vm
         return vm
 
