@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
+from formation.control.analysis.stability import depths
 from formation.control.engine.compiler import FLAGS, build_shared
 
 HERE = Path(__file__).parent
@@ -137,14 +138,6 @@ def tree_formation(robots: int, branching: int = 4, d: float = 0.1) -> Formation
     return Formation("R0", tuple(followers), d)
 
 
-def depth(formation: Formation) -> int:
-    levels = {formation.leader: 0}
-    for j in formation.order:
-        f = formation.followers[j]
-        levels[f.name] = 1 + max(levels[n] for n in f.law.leaders)
-    return max(levels.values())
-
-
 def scaling(sizes: list[int], steps: int, repeats: int) -> dict[str, Any]:
     """Robot-steps per second of the compiled engine at each size and shape."""
     import tracemalloc
@@ -178,7 +171,7 @@ def scaling(sizes: list[int], steps: int, repeats: int) -> dict[str, Any]:
                 {
                     "robots": robots,
                     "shape": shape,
-                    "depth": depth(formation),
+                    "depth": int(depths(formation).max()),
                     "steps": steps,
                     "prepare_s": prepare_s,
                     "rollout_s": seconds,

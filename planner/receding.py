@@ -5,6 +5,7 @@ force (it is counted, never fatal)."""
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -37,30 +38,32 @@ class RecedingPlan:
     def first(self) -> PlanResult:
         return self.plans[0]
 
-    def _which(self, times: NDArray[np.float64]) -> NDArray[np.int64]:
-        starts = np.asarray(self.starts)
-        return np.asarray(np.searchsorted(starts, times, side="right") - 1, dtype=np.int64)
+    def _in_force(
+        self, t: ArrayLike, at: Callable[[PlanResult, NDArray[np.float64]], NDArray[np.float64]]
+    ) -> NDArray[np.float64]:
+        """``at(plan, t − start)`` of the plan in force at each of the times ``t``."""
+        times = np.atleast_1d(np.asarray(t, dtype=float))
+        which = np.searchsorted(np.asarray(self.starts), times, side="right") - 1
+        parts = [
+            (mask, at(plan, times[mask] - start))
+            for plan, start, mask in zip(
+                self.plans, self.starts, (which == i for i in range(len(self.plans))), strict=True
+            )
+            if mask.any()
+        ]
+        if not parts:  # no times, or all before the first plan
+            return np.zeros((len(times), at(self.plans[0], np.zeros(1)).shape[1]))
+        out = np.zeros((len(times), parts[0][1].shape[1]))
+        for mask, values in parts:
+            out[mask] = values
+        return out
 
     def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """The leader's ``[v, ω]`` at ``t`` (s), from the plan in force then."""
-        times = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.zeros((len(times), 2))
-        which = self._which(times)
-        for i, plan in enumerate(self.plans):
-            mask = which == i
-            if mask.any():
-                out[mask] = plan.velocity_at(times[mask] - self.starts[i])
-        return out
+        return self._in_force(t, PlanResult.velocity_at)
 
     def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        times = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.zeros((len(times), 3))
-        which = self._which(times)
-        for i, plan in enumerate(self.plans):
-            mask = which == i
-            if mask.any():
-                out[mask] = plan.pose_at(times[mask] - self.starts[i])
-        return out
+        return self._in_force(t, PlanResult.pose_at)
 
     def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
         """The leader's ``[v, ω]`` at the RK4 stage times (the rollout's ``LeaderMotion``)."""

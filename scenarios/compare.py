@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors
+from formation.control.analysis.stability import nominal
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Simulator
 from formation.control.engine.trajectory import Trajectory
-from formation.control.events.transitions import nominal_poses
 from formation.control.laws.switching import Switching
 from formation.control.model.formation import Follower, Formation, LPsiLaw
 from formation.control.model.modes import Mode
@@ -54,9 +54,7 @@ def v_formation(robots: int, d: float = D) -> Formation:
 
 def at_shape(formation: Formation) -> np.ndarray:
     """Start poses with every follower at its shape, heading the leader's (at the origin)."""
-    shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
-    places = nominal_poses(formation, shapes, np.zeros(3), {})
-    return np.array([places[n] for n in formation.names])
+    return nominal(formation)
 
 
 @dataclass(frozen=True)

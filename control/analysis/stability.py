@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from formation.control.events.transitions import nominal_poses
 from formation.control.laws.ll import ll_control
 from formation.control.laws.lpsi import lpsi_control
 from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
@@ -102,8 +103,6 @@ def _shape(
 
 def nominal(formation: Formation) -> NDArray[np.float64]:
     """Every robot's pose at its shape behind the lead robot at the origin, heading along x."""
-    from formation.control.events.transitions import nominal_poses
-
     shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
     places = nominal_poses(formation, shapes, np.zeros(3), {})
     return np.array([places[n] for n in formation.names], dtype=float)

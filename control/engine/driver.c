@@ -13,7 +13,8 @@
 
 enum {
   DECISIONS = FORMATION_DECISIONS, OBSTACLE = FORMATION_OBSTACLE, DESIRED = FORMATION_DESIRED,
-  NOISE = 8, MODE_SLOT = FORMATION_MODE_SLOT
+  NOISE = FORMATION_NOISE, PER_LEADER = FORMATION_NOISE_PER_LEADER,
+  MODE_SLOT = FORMATION_MODE_SLOT
 };
 
 typedef struct {
@@ -35,7 +36,7 @@ typedef struct {
   const double* lead;           /* (steps, 6): the leader's [v, w] at t, t + h/2, t + h */
   double h;
   long long delay, window, estimate; /* sampled rollouts only */
-  const double* noise;          /* (steps + 1, F, 8): [l, psi, v, w] per leader slot */
+  const double* noise;          /* (steps + 1, F, NOISE): [l, psi, v, w] per leader slot */
   const double* prior_velocity; /* (R, 2): what is heard before the first delayed sample */
 } formation_problem;
 
@@ -90,13 +91,14 @@ static int formation_observe(const formation_problem* p, formation_work* wk,
     const formation_sample* s, long long j, long long slot, double* pose, double* velocity) {
   long long me = j + 1, i = p->leaders[2 * j + slot], k;
   const double* d = p->gains + 3 * j;
-  const double* noise = s->noise + NOISE * j + 4 * slot;
+  const double* noise = s->noise + NOISE * j + PER_LEADER * slot;
   double before[3];
   if (formation_sense_leader(wk, s->measured + 3 * me, s->measured + 3 * i, noise, d, pose))
     return 1;
   if (p->estimate) {
     if (formation_sense_leader(wk, s->earlier + 3 * me, s->earlier + 3 * i,
-                               s->earlier_noise + NOISE * j + 4 * slot, d, before)) return 1;
+                               s->earlier_noise + NOISE * j + PER_LEADER * slot, d, before))
+      return 1;
     wk->arg[0] = pose; wk->arg[1] = before; wk->arg[2] = &s->span;
     wk->res[0] = velocity;
     return formation_call(wk, formation_kernel_estimate);

@@ -11,6 +11,7 @@ from pathlib import Path
 import casadi as ca
 from formation.control.engine.divergence import MAX_DISTANCE_M, MAX_SPEED, MAX_TURN_RATE
 from formation.control.engine.kernels import KernelSet
+from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
 
 LIBRARY = "formation_engine"
@@ -43,6 +44,8 @@ def _dispatch(kernels: KernelSet) -> str:
 #define FORMATION_OBSTACLE {OBSTACLE}
 #define FORMATION_DESIRED {DESIRED}
 #define FORMATION_MODE_SLOT {int(Decision.MODE)}
+#define FORMATION_NOISE {SLOTS * NOISE_PER_LEADER}
+#define FORMATION_NOISE_PER_LEADER {NOISE_PER_LEADER}
 #define FORMATION_SHARED_ENTER {int(Shared.ENTER)}
 #define FORMATION_MAX_DISTANCE {MAX_DISTANCE_M!r}
 #define FORMATION_MAX_SPEED {MAX_SPEED!r}

@@ -5,17 +5,19 @@ It mirrors ``driver.c`` line by line: read them side by side."""
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
 from formation.control.engine.binding import Rollout, Sampling
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
+from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
 from numpy.typing import NDArray
 
-NOISE = 8
-"""Noise samples per follower and step: ``[l, ψ, v, ω]`` for each of two leader slots."""
+NOISE = SLOTS * NOISE_PER_LEADER
+"""Noise samples per follower and step: ``[l, ψ, v, ω]`` for each leader slot."""
 
 Observe = Callable[[int, int, int, dict[int, ca.SX]], tuple[ca.SX, ca.SX]]
 
@@ -41,14 +43,13 @@ def _rhs(x: ca.SX, u: ca.SX, robots: int) -> ca.SX:
 
 
 class VirtualMachine:
-    """The rollout of ``data`` on the VM; ``sampling`` as in the compiled engine (its noise
-    is passed per run)."""
+    """The rollout of ``data`` among ``obstacles`` obstacles on the VM; its functions are
+    built on first use and kept."""
 
-    def __init__(
-        self, data: FormationData, kernels: KernelSet, obstacles: int, sampling: bool
-    ) -> None:
-        self.data, self.kernels, self.obstacles, self.sampling = data, kernels, obstacles, sampling
+    def __init__(self, data: FormationData, kernels: KernelSet, obstacles: int) -> None:
+        self.data, self.kernels, self.obstacles = data, kernels, obstacles
         self._steps: dict[int, ca.Function] = {}
+        self._sampled: dict[tuple[bool, bool], ca.Function] = {}
 
     def _pass(
         self,
@@ -146,6 +147,7 @@ class VirtualMachine:
         obstacles = ca.SX.sym("obstacles", OBSTACLE * self.obstacles)
         return state, wanted, obstacles, ca.SX.sym("h")
 
+    @cached_property
     def exact_step(self) -> ca.Function:
         """``(state, lead (6), desired, obstacles, h) -> (next state, velocity, sin_gap,
         mode, obstacle)``; the state stacks the poses (3R) and the decisions (6F)."""
@@ -178,15 +180,10 @@ class VirtualMachine:
         return ca.Function(
             "vm_step",
             [state, lead, wanted, obstacles, h],
-            [
-                ca.vertcat(nxt, first.decisions),
-                first.velocity,
-                first.sin_gap,
-                first.mode,
-                first.obstacle,
-            ],
+            [ca.vertcat(nxt, first.decisions), *first.outputs()],
         )
 
+    @cached_property
     def exact_controls(self) -> ca.Function:
         """The first stage's outputs at a state, decisions made with ``h = 0`` (the last
         sample)."""
@@ -207,7 +204,14 @@ class VirtualMachine:
     def sampled_step(self, sampling: Sampling) -> ca.Function:
         """``(state, measured (3R), earlier (3R), heard (2R), noise (8F), earlier noise (8F),
         span, lead (6), desired, obstacles, h) -> (next state, velocity, sin_gap, mode,
-        obstacle)``: sampled followers, their controls held over the step."""
+        obstacle)``: sampled followers, their controls held over the step; one per way of
+        hearing the leaders (estimated, or broadcast with a delay or without)."""
+        key = (sampling.estimate, sampling.delay > 0)
+        if key not in self._sampled:
+            self._sampled[key] = self._sampled_step(*key)
+        return self._sampled[key]
+
+    def _sampled_step(self, estimate: bool, delayed: bool) -> ca.Function:
         data = self.data
         robots = data.robots
         state, wanted, obstacles, h = self._symbols()
@@ -224,14 +228,14 @@ class VirtualMachine:
 
         def observe(j: int, slot: int, i: int, velocity: dict[int, ca.SX]) -> tuple[ca.SX, ca.SX]:
             d = ca.DM(data.gains[j, 0])
-            at = NOISE * j + 4 * slot
+            at = NOISE * j + NOISE_PER_LEADER * slot
             seen = k.sense(pose(measured, j + 1), pose(measured, i), noise[at : at + 2], d)
-            if sampling.estimate:
+            if estimate:
                 before = k.sense(
                     pose(earlier, j + 1), pose(earlier, i), earlier_noise[at : at + 2], d
                 )
                 return seen, k.estimate(seen, before, span)
-            source = heard_in[2 * i : 2 * i + 2] if sampling.delay > 0 else velocity[i]
+            source = heard_in[2 * i : 2 * i + 2] if delayed else velocity[i]
             return seen, source + noise[at + 2 : at + 4]
 
         own = lambda i: pose(measured, i)  # noqa: E731
@@ -247,13 +251,7 @@ class VirtualMachine:
         return ca.Function(
             "vm_sampled_step",
             [*inputs, wanted, obstacles, h],
-            [
-                ca.vertcat(nxt, held.decisions),
-                held.velocity,
-                held.sin_gap,
-                held.mode,
-                held.obstacle,
-            ],
+            [ca.vertcat(nxt, held.decisions), *held.outputs()],
         )
 
     def run(
@@ -294,10 +292,10 @@ class VirtualMachine:
     ) -> list[NDArray[np.float64]]:
         steps = lead.shape[0]
         if steps not in self._steps:
-            self._steps[steps] = self.exact_step().mapaccum("vm_rollout", steps)
+            self._steps[steps] = self.exact_step.mapaccum("vm_rollout", steps)
         result = self._steps[steps](state0, lead.reshape(steps, 6).T, wanted.T, moving.T, h)
         states, rest = np.asarray(result[0]), result[1:]
-        final = self.exact_controls()(states[:, -1], lead[-1].ravel()[4:6], wanted[-1], moving[-1])
+        final = self.exact_controls(states[:, -1], lead[-1].ravel()[4:6], wanted[-1], moving[-1])
         out = [np.concatenate([state0[None], states.T])]
         for series, last in zip(rest, final, strict=True):
             out.append(np.concatenate([np.asarray(series).T, np.asarray(last).T]))
