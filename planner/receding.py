@@ -14,6 +14,8 @@ from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
 from numpy.typing import ArrayLike, NDArray
 
+from formation.interrupts import raise_if_interrupted
+
 
 @dataclass(frozen=True)
 class Replanning:
@@ -117,6 +119,7 @@ def plan_receding(
             plans.append(planner.solve(sub, warm=warm))
             starts.append(t)
         except PlanError:
+            raise_if_interrupted()  # Ipopt reports Ctrl-C as a failed solve: not a failure
             failures += 1
         times.append(time.perf_counter() - clock)
         t += replanning.every

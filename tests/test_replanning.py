@@ -95,3 +95,25 @@ def test_replanning_is_validated():
         with pytest.raises(ScenarioError, match=message):
             loads_scenario(text.replace("replan = 0.5", bad))
     assert math.isfinite(loads_scenario(text).replanning.every)
+
+
+def test_an_interrupt_during_a_replan_stops_it_rather_than_counting_a_failure(monkeypatch):
+    import signal
+
+    from formation.interrupts import Interrupts
+
+    problem = _problem()
+    planner = Planner(problem)
+    solve = planner.solve
+    handler = Interrupts()
+    monkeypatch.setattr(signal, "getsignal", lambda _: handler)
+
+    def interrupted(*args, **kwargs):
+        if kwargs.get("warm") is not None:
+            handler.seen = True  # Ctrl-C, swallowed by Ipopt, which then reports a failure
+            raise PlanError("user requested stop", "a test")
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "solve", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        plan_receding(planner, problem, Replanning(2.0), problem.duration)
