@@ -11,6 +11,9 @@ from numpy.typing import NDArray
 DETOUR = 1.3
 """A detour waypoint's distance from the disc centre, in grown radii."""
 MAX_BENDS = 30
+CORNER_ROOM = np.array([2.0, 1.5, 1.25])
+"""How far a visibility node sits off a wall's corner, diagonally, in wall clearances: the
+first of these that leaves the node clear, so a corner inside a narrow corridor has one too."""
 
 
 Vector = NDArray[np.float64]
@@ -56,23 +59,24 @@ def _clear(a: Vector, b: Vector, problem: PlanningProblem, reach: float) -> bool
 
 def visibility_path(problem: PlanningProblem) -> list[Vector] | None:
     """The shortest polyline from start to goal through the walls' corners (each pushed out
-    diagonally by twice the clearance), every leg clear of every wall: a route through
+    diagonally, see ``CORNER_ROOM``), every leg clear of every wall: a route through
     corridors that bending round one corner at a time does not find. None without one."""
     import networkx as nx
 
     clearance = max(problem.wall_clearance, 0.05)
-    room = 2.0 * clearance
     nodes = [np.asarray(problem.start[:2], float), np.asarray(problem.goal[:2], float)]
     for wall in problem.walls:
         a, b = wall.half
         c, s = np.cos(wall.angle), np.sin(wall.angle)
         for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
-            local = np.array([sx * (a + room), sy * (b + room)])
-            point = np.asarray(wall.center) + np.array(
-                [c * local[0] - s * local[1], s * local[0] + c * local[1]]
-            )
-            if all(float(w.distance(point)) >= clearance * 1.5 for w in problem.walls):
-                nodes.append(point)
+            for room in CORNER_ROOM * clearance:
+                local = np.array([sx * (a + room), sy * (b + room)])
+                point = np.asarray(wall.center) + np.array(
+                    [c * local[0] - s * local[1], s * local[0] + c * local[1]]
+                )
+                if all(float(w.distance(point)) >= clearance * 1.1 for w in problem.walls):
+                    nodes.append(point)
+                    break
     graph = nx.Graph()
     reach = clearance * 1.05
     for i in range(len(nodes)):

@@ -175,6 +175,36 @@ def test_the_corridor_runs_clean_in_single_file():
     assert isinstance(last.followers[3].law, LLaw)
 
 
+def test_the_bent_corridor_is_planned_through_and_turned_in_single_file():
+    """The leader's path goes through the L (not round it: the guess used to find no corner
+    inside a corridor this narrow), pressed against the grown walls; inside, R3 follows R2
+    and the followers keep clear of the walls by switching round them at the bend."""
+    result = run(load_scenario("corridor_bend"))
+    summary = result.summary
+    assert summary.collisions == 0 and summary.final_shape_error < 1e-2
+    assert summary.plan is not None and abs(summary.plan.clearance) < 5e-3  # walls active
+    pose = result.trajectory.pose
+    east = (pose[:, 0, 0] > 8.5) & (pose[:, 0, 0] < 12.5)
+    north = (pose[:, 0, 1] > 1.0) & (pose[:, 0, 1] < 7.5)
+    assert east.sum() > 500 and np.abs(pose[east, 0, 1]).max() <= 0.6 - 0.4 + 1e-3
+    assert north.sum() > 500 and np.abs(pose[north, 0, 0] - 13.6).max() <= 0.2 + 1e-3
+    middle = next(p for p in result.phases if p.start <= 3700 <= p.stop).formation
+    assert [f.law.leaders[0] for f in middle.followers] == ["R1", "R2"]
+    at_bend = [s for s in summary.switches if s.leaders is None]
+    assert {s.robot for s in at_bend} == {"R3"} and 30.0 < at_bend[0].t < 45.0
+    assert summary.min_clearance.robot_obstacle > 0.1
+
+
+def test_without_switching_the_bent_corridor_s_tail_touches_the_outer_wall():
+    text, _ = read_scenario_text("corridor_bend")
+    start, stop = text.index("[switching]"), text.index("# The inner side")
+    result = run(loads_scenario(text[:start] + text[stop:], "no_switching.toml"))
+    assert result.summary.collisions > 0
+    assert {c.a for c in result.summary.contacts} | {c.b for c in result.summary.contacts} >= {
+        "R3"
+    }
+
+
 def _corridor(old: str, new: str) -> str:
     text, _ = read_scenario_text("corridor")
     assert old in text
