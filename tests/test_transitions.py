@@ -200,9 +200,8 @@ def test_without_switching_the_bent_corridor_s_tail_touches_the_outer_wall():
     start, stop = text.index("[switching]"), text.index("# The inner side")
     result = run(loads_scenario(text[:start] + text[stop:], "no_switching.toml"))
     assert result.summary.collisions > 0
-    assert {c.a for c in result.summary.contacts} | {c.b for c in result.summary.contacts} >= {
-        "R3"
-    }
+    touching = {c.a for c in result.summary.contacts} | {c.b for c in result.summary.contacts}
+    assert "R3" in touching
 
 
 def _corridor(old: str, new: str) -> str:
