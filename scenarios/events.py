@@ -50,7 +50,9 @@ def switches(trajectory: Trajectory) -> list[Switch]:
 def with_changes(found: list[Switch], moves: Sequence[LawChange]) -> list[Switch]:
     moved = {(round(m.t, 9), m.robot) for m in moves}
     kept = [s for s in found if (round(s.t, 9), s.robot) not in moved]
-    kept += [Switch(m.t, m.robot, m.old_law, m.new_law, None, list(m.leaders)) for m in moves]
+    kept += [
+        Switch(m.t, m.robot, m.old_law, m.new_law, None, list(m.leaders), m.over) for m in moves
+    ]
     return sorted(kept, key=lambda e: (e.t, e.robot))
 
 

@@ -159,6 +159,13 @@ def _rollout(
         except TransitionError as e:
             raise ScenarioError(scenario.source, f"transitions[{e.index}]", e.message) from None
         wall = time.perf_counter() - start - run.compile_time_s
+        for change in run.changes:
+            if change.asked is not None and change.over is not None:
+                report(
+                    f"warning: {change.robot}'s transition step at t = {change.t:g} s takes "
+                    f"{change.over:g} s, not {change.asked:g} s, so that no robot's place moves "
+                    "faster than the leader drives (its followers would reverse)"
+                )
         error = _phase_errors(formation, run)
         return _Rolled(run.trajectory, error, run.backend, wall, run.compile_time_s, run)
     simulator = Simulator(formation, scenario.loop_settings, backend=backend)

@@ -5,8 +5,9 @@ import math
 
 import numpy as np
 from formation.control.events.faults import Fault
+from formation.control.events.ordering import plan_order
 from formation.control.events.shape_change import ShapeChange
-from formation.control.events.transitions import Transition, check_transition, plan_order
+from formation.control.events.transitions import Transition, check_transition
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
 from formation.control.model.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
@@ -202,7 +203,7 @@ def transition(table: TableReader, formation: Formation, duration: float) -> Tra
         if not (x0 < x1 and y0 < y1):
             raise table.error("region", "must be [x_min, y_min, x_max, y_max] with min < max")
         region = (x0, y0, x1, y1)
-    over = table.number("over", 3.0, positive=True)
+    over = table.optional_number("over", positive=True)
     tables = table.tables("followers")
     if not tables:
         raise table.error("followers", "missing: the followers whose laws change")

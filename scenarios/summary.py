@@ -74,7 +74,8 @@ class MinClearance:
 class Switch:
     """Robot ``robot`` changing its law at time ``t`` (``obstacle``: the one an l-obstacle law
     steers by, or None; ``leaders``: its new leaders when it changed graph: re-attached after
-    a removal, or in a transition)."""
+    a removal, or in a transition; ``over``: how long (s) a transition's step ramped its shape,
+    longer than the transition's ``over`` where the leader's speed asked for it)."""
 
     t: float
     robot: str
@@ -82,6 +83,7 @@ class Switch:
     to: str
     obstacle: int | None
     leaders: list[str] | None = None
+    over: float | None = None
 
 
 @dataclass(frozen=True)

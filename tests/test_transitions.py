@@ -2,6 +2,7 @@
 FCL against the walls' geometry, transition orders through valid and sensed graphs, refusals,
 and the corridor scenario clean."""
 
+import json
 import math
 
 import fcl
@@ -10,13 +11,8 @@ import numpy as np
 import pytest
 from formation.control import Follower, Formation, LLaw, LPsiLaw
 from formation.control.analysis.collision import check_collisions
-from formation.control.events.transitions import (
-    Transition,
-    check_transition,
-    nominal_poses,
-    plan_order,
-    with_law,
-)
+from formation.control.events.ordering import nominal_poses, plan_order, with_law
+from formation.control.events.transitions import Transition, check_transition
 from formation.control.model.graph import FormationError
 from formation.control.model.obstacles import Wall
 from formation.planner import Mesh, PlanError, Planner, PlanningProblem
@@ -124,7 +120,7 @@ def _valid(formation: Formation) -> None:
 
 def test_every_intermediate_graph_is_valid_and_sensed():
     pose = _triangle_poses()
-    order = plan_order(TRIANGLE, FILE.targets, pose, 0.15, 3.0)
+    order = [move.target for move in plan_order(TRIANGLE, FILE.targets, pose, 0.15, 3.0)]
     assert sorted(t.name for t in order) == sorted(t.name for t in FILE.targets)
     current = TRIANGLE
     for target in order:
@@ -202,6 +198,49 @@ def test_without_switching_the_bent_corridor_s_tail_touches_the_outer_wall():
     assert result.summary.collisions > 0
     touching = {c.a for c in result.summary.contacts} | {c.b for c in result.summary.contacts}
     assert "R3" in touching
+
+
+def _bend_in(over: float) -> str:
+    """corridor_bend with every step of both its transitions asked to take ``over`` s."""
+    text, _ = read_scenario_text("corridor_bend")
+    text = text.replace(
+        "[[transitions.followers]]", f"over = {over}\n\n[[transitions.followers]]", 1
+    )
+    at = text.index("region = [-100.0")
+    return text[:at] + f"over = {over}\n" + text[at:]
+
+
+def test_paced_is_the_smooth_step_peak_held_to_a_fraction_of_the_leaders_speed():
+    from formation.control.events import transitions as tr
+
+    assert tr.paced(0.9, 0.45) == pytest.approx(1.5 * 0.9 / (tr.RELATIVE_SPEED * 0.45))
+    assert tr.paced(0.9, 0.0) == tr.paced(0.9, tr.SPEED_FLOOR)  # a stopped leader: finite
+    assert tr.paced(0.0, 0.45) == 0.0
+
+
+def test_a_transition_too_fast_for_the_leader_is_lengthened_with_a_warning(tmp_path, capsys):
+    """Asked to change in 1.5 s, R3 spun a full turn (7.8 rad) and reversed at 0.1 m/s for
+    0.6 s; lengthened so no place moves faster than 3/4 of the leader's speed, it drives."""
+    path = tmp_path / "fast.toml"
+    path.write_text(_bend_in(1.5))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-plots"]) == 0
+    warned = [line for line in capsys.readouterr().err.splitlines() if "warning: R3" in line]
+    assert len(warned) == 2 and all("not 1.5 s" in line for line in warned)
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    over = {(s["robot"], round(s["t"])): s["over"] for s in summary["switches"] if s["leaders"]}
+    assert min(over.values()) > 1.5 and over[("R3", 6)] > 6.0
+    r3 = summary["motion"]["R3"]
+    assert r3["max_heading_offset"] < 2.0 and r3["reverse_s"] == 0.0
+    assert summary["collisions"] == 0 and summary["final_shape_error"] < 1e-2
+
+
+def test_unpaced_the_fast_transition_turns_a_follower_round(monkeypatch):
+    from formation.control.events import transitions as tr
+
+    monkeypatch.setattr(tr, "RELATIVE_SPEED", 1e9)
+    summary = run(loads_scenario(_bend_in(1.5), "fast.toml")).summary
+    assert {s.over for s in summary.switches if s.leaders} == {1.5}
+    assert summary.motion["R3"].max_heading_offset > 6.0
 
 
 def _corridor(old: str, new: str) -> str:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from formation.control.events.transitions import nominal_poses
+from formation.control.events.ordering import nominal_poses
 from formation.control.laws.ll import ll_control
 from formation.control.laws.lpsi import lpsi_control
 from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw

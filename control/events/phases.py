@@ -25,7 +25,8 @@ from numpy.typing import NDArray
 @dataclass(frozen=True)
 class LawChange:
     """At ``t``, ``robot`` left ``old_law`` on ``old_leaders`` for ``new_law`` on
-    ``leaders`` (re-attached after a removal, or a step of a transition)."""
+    ``leaders`` (re-attached after a removal, or a step of a transition, its shape ramped over
+    ``over`` s; ``asked``: the transition's ``over`` when the step had to be longer)."""
 
     t: float
     robot: str
@@ -33,6 +34,8 @@ class LawChange:
     old_leaders: tuple[str, ...]
     new_law: str
     leaders: tuple[str, ...]
+    over: float | None = None
+    asked: float | None = None
 
 
 @dataclass(frozen=True)

@@ -9,26 +9,34 @@ formation (one root, one or two leaders each, acyclic), every robot can sense it
 another while the changing follower ramps to its new place, its own followers moving with it
 by their laws (checked on the formation's nominal geometry: every robot at its shape behind
 the leader driving straight). The changes
-then run one after another, ``over`` seconds apart: each follower switches to its new law with
-the shape it has at that moment and ramps it to the target along the smooth step."""
+then run one after another, ``over`` seconds each, longer where the leader's speed asks for it
+(:func:`paced`): each follower switches to its new law with the shape it has at that moment
+and ramps it to the target along the smooth step."""
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
-from formation.control.analysis.shape import distance_np, lpsi_shape_np
+from formation.control.events.ordering import current_shape, plan_order, with_law
 from formation.control.events.phases import Event, LawChange, World
 from formation.control.events.shape_change import smooth_step
-from formation.control.model.formation import Follower, Formation, Law, LLaw, LPsiLaw
+from formation.control.model.formation import Follower, Formation, LPsiLaw
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import LeaderMotion
-from formation.control.model.unicycle import castor_np, wrap_angle_np
+from formation.control.model.unicycle import wrap_angle_np
 from numpy.typing import NDArray
 
-CLEARANCE = 0.1
-"""Extra room (m) beyond 2 radius kept between robots on the planned moves."""
-RAMP_SAMPLES = 21
+SMOOTH_PEAK = 1.5
+"""The smooth step's peak rate over its mean (``3s² − 2s³`` at s = 1/2)."""
+RELATIVE_SPEED = 0.75
+"""The fastest a transition moves a robot's place, as a fraction of the leader's speed."""
+SPEED_FLOOR = 0.1
+"""m/s: the slowest leader speed a transition is paced for."""
+SHORTEST = 3.0
+"""s: the shortest step of a transition that leaves its pace to the kinematics."""
+WINDOW = 3.0
+"""s per step: how long the leader's mean speed is taken over when the pace is not given."""
 
 
 class TransitionError(Exception):
@@ -43,19 +51,14 @@ class TransitionError(Exception):
 @dataclass(frozen=True)
 class Transition:
     """Change the laws of ``targets`` (followers by name, with their new laws and gains) one
-    after another, ``over`` seconds each, from ``at`` seconds or from when the leader first
-    enters ``region = (x_min, y_min, x_max, y_max)``."""
+    after another, ``over`` seconds each at least (None: each as fast as :func:`paced`
+    allows, at least ``SHORTEST``), from ``at`` seconds or from when the leader first enters
+    ``region = (x_min, y_min, x_max, y_max)``."""
 
     targets: tuple[Follower, ...]
-    over: float
+    over: float | None
     at: float | None = None
     region: tuple[float, float, float, float] | None = None
-
-
-def with_law(formation: Formation, follower: Follower) -> Formation:
-    """``formation`` with ``follower`` (by name) replaced; raises FormationError if invalid."""
-    followers = tuple(follower if f.name == follower.name else f for f in formation.followers)
-    return replace(formation, followers=followers)
 
 
 def _reachable(formation: Formation, targets: Sequence[Follower]) -> list[Follower] | None:
@@ -94,155 +97,6 @@ def check_transition(formation: Formation, transition: Transition) -> Formation:
     for target in order:
         final = with_law(final, target)
     return final
-
-
-def current_shape(
-    law: Law, me: NDArray[np.float64], poses: dict[str, NDArray[np.float64]], d: float
-) -> NDArray[np.float64]:
-    """The values of ``law``'s shape variables for a follower at ``me`` among ``poses``."""
-    if isinstance(law, LPsiLaw):
-        l, psi = lpsi_shape_np(me, poses[law.leader], d)
-        return np.array([float(l), float(psi)])
-    if isinstance(law, LLaw):
-        return np.array([float(distance_np(me, poses[n], d)) for n in law.leaders])
-    raise FormationError(None, "law", f"a transition cannot change to {law.kind}")
-
-
-def _place(
-    law: Law, shape: NDArray[np.float64], poses: dict[str, NDArray[np.float64]], side: float
-) -> NDArray[np.float64]:
-    """The castor position ``shape`` puts a follower at (for l–l on ``side`` of the line from
-    leader 1 to leader 2, the sign of sin(γ1 − γ2))."""
-    if isinstance(law, LPsiLaw):
-        lead = poses[law.leader]
-        bearing = lead[2] + shape[1]
-        return np.asarray(lead[:2] + shape[0] * np.array([math.cos(bearing), math.sin(bearing)]))
-    assert isinstance(law, LLaw)
-    p1, p2 = (poses[n][:2] for n in law.leaders)
-    span = max(float(np.linalg.norm(p2 - p1)), 1e-9)
-    e = (p2 - p1) / span
-    along = (shape[0] ** 2 - shape[1] ** 2 + span**2) / (2 * span)
-    offset = math.sqrt(max(shape[0] ** 2 - along**2, 0.0))
-    return np.asarray(p1 + along * e + side * offset * np.array([e[1], -e[0]]))
-
-
-def side_of(
-    law: Law, me: NDArray[np.float64], poses: dict[str, NDArray[np.float64]], d: float
-) -> float:
-    if not isinstance(law, LLaw):
-        return 1.0
-    c = castor_np(me, d)
-    p1, p2 = (poses[n][:2] for n in law.leaders)
-    u1, u2 = c - p1, c - p2
-    return 1.0 if u2[0] * u1[1] - u2[1] * u1[0] >= 0 else -1.0
-
-
-def nominal_poses(
-    formation: Formation,
-    shapes: dict[str, NDArray[np.float64]],
-    lead: NDArray[np.float64],
-    sides: dict[str, float],
-) -> dict[str, NDArray[np.float64]]:
-    """Where every robot settles with ``shapes`` behind a leader at ``lead`` driving straight:
-    each castor at its law's place (l–l on its ``side``), every heading the leader's."""
-    poses = {formation.leader: np.asarray(lead, dtype=float)}
-    heading = np.array([math.cos(lead[2]), math.sin(lead[2])])
-    for j in formation.order:
-        f = formation.followers[j]
-        c = _place(f.law, shapes[f.name], poses, sides.get(f.name, 1.0))
-        poses[f.name] = np.array([*(c - formation.d * heading), lead[2]])
-    return poses
-
-
-def _closest(poses: dict[str, NDArray[np.float64]]) -> float:
-    xy = np.array([p[:2] for p in poses.values()])
-    i, j = np.triu_indices(len(xy), k=1)
-    return float(np.linalg.norm(xy[i] - xy[j], axis=1).min()) if i.size else math.inf
-
-
-def plan_order(
-    formation: Formation,
-    targets: Sequence[Follower],
-    pose: NDArray[np.float64],
-    radius: float,
-    sensing_range: float | None,
-) -> list[Follower]:
-    """An order of the changes from robots at ``pose`` (R, 3, in ``formation.names`` order),
-    checked on the formation's nominal geometry (:func:`nominal_poses`); raises
-    FormationError with the reason when there is none."""
-    actual = {n: pose[i] for i, n in enumerate(formation.names)}
-    sides = {
-        f.name: side_of(f.law, actual[f.name], actual, formation.d) for f in formation.followers
-    }
-    sides |= {t.name: side_of(t.law, actual[t.name], actual, formation.d) for t in targets}
-    shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
-    lead = actual[formation.leader]
-    reasons: list[str] = []
-
-    def search(
-        current: Formation, shapes: dict[str, NDArray[np.float64]], left: list[Follower]
-    ) -> list[Follower] | None:
-        if not left:
-            return []
-        places = nominal_poses(current, shapes, lead, sides)
-        for k, target in enumerate(left):
-            try:
-                changed = with_law(current, target)
-            except FormationError as e:
-                reasons.append(f"{target.name}: {e.message}")
-                continue
-            me = castor_np(places[target.name], current.d)
-            if sensing_range is not None:
-                far = [
-                    n
-                    for n in target.law.leaders
-                    if np.linalg.norm(me - places[n][:2]) > sensing_range
-                ]
-                if far:
-                    gap = np.linalg.norm(me - places[far[0]][:2])
-                    reasons.append(
-                        f"{target.name} cannot sense {far[0]} ({gap:.2f} m > sensing range "
-                        f"{sensing_range:g} m)"
-                    )
-                    continue
-            moved = _move(changed, target, shapes, places, lead, sides, radius)
-            if isinstance(moved, str):
-                reasons.append(moved)
-                continue
-            rest = search(changed, moved, [*left[:k], *left[k + 1 :]])
-            if rest is not None:
-                return [target, *rest]
-        return None
-
-    order = search(formation, shapes, list(targets))
-    if order is None:
-        why = reasons[-1] if reasons else "no valid order"
-        raise FormationError(targets[0].name if targets else None, "transition", why)
-    return order
-
-
-def _move(
-    changed: Formation,
-    target: Follower,
-    shapes: dict[str, NDArray[np.float64]],
-    places: dict[str, NDArray[np.float64]],
-    lead: NDArray[np.float64],
-    sides: dict[str, float],
-    radius: float,
-) -> dict[str, NDArray[np.float64]] | str:
-    """The shapes after ``target`` ramps from where it is to its new shape, or why the ramp
-    would bring two robots within ``2 radius + CLEARANCE`` of each other."""
-    start = current_shape(target.law, places[target.name], places, changed.d)
-    goal = np.asarray(target.law.desired, dtype=float)
-    if isinstance(target.law, LPsiLaw):
-        goal[1] = start[1] + float(wrap_angle_np(goal[1] - start[1]))
-    closest = math.inf
-    for s in np.linspace(0.0, 1.0, RAMP_SAMPLES):
-        ramp = shapes | {target.name: start + s * (goal - start)}
-        closest = min(closest, _closest(nominal_poses(changed, ramp, lead, sides)))
-    if closest < 2 * radius + CLEARANCE:
-        return f"{target.name}'s move to its new place passes {closest:.2f} m from another robot"
-    return shapes | {target.name: goal}
 
 
 def leader_path(
@@ -286,6 +140,7 @@ class Change:
     step: int
     target: Follower
     over: int
+    asked: int | None = None
 
     def apply(self, world: World) -> Sequence[Event]:
         formation = world.formation
@@ -311,6 +166,8 @@ class Change:
                 old.law.leaders,
                 self.target.law.kind,
                 self.target.law.leaders,
+                over=self.over * world.dt,
+                asked=None if self.asked is None else self.asked * world.dt,
             )
         )
         return ()
@@ -319,12 +176,14 @@ class Change:
 @dataclass(frozen=True)
 class Start:
     """The event of transition ``index`` triggering at ``step``: it orders its changes on the
-    formation as it is then and schedules them."""
+    formation as it is then and schedules them, each over the transition's ``over`` or, when
+    that is too short for the leader's ``lead_speed`` (m/s), over :func:`paced`'s."""
 
     step: int
     index: int
     transition: Transition
     sensing_range: float | None
+    lead_speed: float = math.inf
 
     def apply(self, world: World) -> Sequence[Event]:
         formation = world.formation
@@ -338,8 +197,24 @@ class Start:
             )
         except FormationError as e:
             raise TransitionError(self.index, e.message) from None
-        over = round(self.transition.over / world.dt)
-        return [Change(self.step + k * over, t, over) for k, t in enumerate(order)]
+        given = self.transition.over
+        asked = round((SHORTEST if given is None else given) / world.dt)
+        changes, step = [], self.step
+        for move in order:
+            over = max(asked, math.ceil(paced(move.rate, self.lead_speed) / world.dt - 1e-9))
+            lengthened = given is not None and over > asked
+            changes.append(Change(step, move.target, over, asked if lengthened else None))
+            step += over
+        return changes
+
+
+def paced(rate: float, lead_speed: float) -> float:
+    """The shortest ramp (s) that keeps the places of a move of ``rate`` (m per unit of ramp,
+    :class:`Move`) within ``RELATIVE_SPEED`` of the leader's speed: the smooth step peaks at
+    ``SMOOTH_PEAK`` times its mean rate. A follower that drops back at less than the leader's
+    speed does so by slowing down, not by reversing; one that steps aside at half of it turns
+    by at most atan(1/2). A leader slower than ``SPEED_FLOOR`` counts as that fast."""
+    return SMOOTH_PEAK * rate / (RELATIVE_SPEED * max(lead_speed, SPEED_FLOOR))
 
 
 def transition_events(
@@ -358,5 +233,9 @@ def transition_events(
     for i, transition in enumerate(transitions):
         step = trigger_step(transition, path, dt)
         if step is not None and step < steps:
-            events.append(Start(step, i, transition, sensing_range))
+            over = WINDOW if transition.over is None else transition.over
+            span = path[step : step + round(len(transition.targets) * over / dt) + 1]
+            travelled = float(np.linalg.norm(np.diff(span[:, :2], axis=0), axis=1).sum())
+            speed = travelled / max((len(span) - 1) * dt, dt)
+            events.append(Start(step, i, transition, sensing_range, speed))
     return events
