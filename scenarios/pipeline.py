@@ -11,9 +11,10 @@ from formation.control.analysis.shape import shape_errors
 from formation.control.engine.simulator import Backend, Simulator
 from formation.control.engine.trajectory import Trajectory
 from formation.control.events.faults import fault_events
+from formation.control.events.pacing import pace_shape_changes
 from formation.control.events.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
 from formation.control.events.shape_change import desired_schedule
-from formation.control.events.transitions import TransitionError, transition_events
+from formation.control.events.transitions import TransitionError, leader_path, transition_events
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.planner import Planner, PlanResult
@@ -126,9 +127,18 @@ def _rollout(
 ) -> _Rolled:
     formation = scenario.formation
     desired = None
-    if scenario.changes:
-        desired = desired_schedule(formation, scenario.changes, scenario.dt, scenario.steps)
     initial = scenario.initial_poses()
+    if scenario.changes:
+        path = leader_path(motion, scenario.start[0], scenario.dt, scenario.steps)
+        changes = pace_shape_changes(formation, scenario.changes, initial, path, scenario.dt)
+        for k, (given, kept) in enumerate(zip(scenario.changes, changes, strict=True)):
+            if kept.duration > given.duration:
+                report(
+                    f"warning: changes[{k}] ({kept.robot}) takes {kept.duration:g} s, not "
+                    f"{given.duration:g} s, so that no robot's place moves faster than the "
+                    "leader drives (its followers would reverse)"
+                )
+        desired = desired_schedule(formation, changes, scenario.dt, scenario.steps)
     robots = len(formation.names)
     if scenario.faults or scenario.transitions:
         report(f"simulating {robots} robots for {scenario.steps} steps in phases")

@@ -259,3 +259,52 @@ def test_builtin_motions_are_drivable(name):
     result = _result(name)
     assert _within_motion_budget(result) == []
     assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
+
+
+DROP_BACK = """
+name = "drop_back"
+duration = 20.0
+dt = 0.01
+
+[robot]
+d = 0.2
+radius = 0.15
+v_max = 1.5
+w_max = 3.0
+
+[leader]
+name = "L"
+start = [0.0, 0.0, 0.0]
+segments = [[20.0, 0.5, 0.0]]
+
+[[followers]]
+name = "F"
+law = "l-psi"
+leader = "L"
+l = 1.0
+psi = 3.141592653589793
+
+[[changes]]
+robot = "F"
+at = 2.0
+over = 1.0
+l = 3.0
+psi = 3.141592653589793
+"""
+
+
+def test_a_shape_change_too_fast_to_drive_is_lengthened_to_its_closed_form(monkeypatch):
+    """F straight behind drops back 2 m. In 1 s it reversed at 1.5 m/s for 1 s; paced, the
+    change takes 1.5 × 2 m / (0.75 × 0.5 m/s) = 8 s and F's slowest speed is the leader's
+    less the ramp's peak, 0.5 − 1.5 × 2 / 8 = 0.125 m/s: it slows down, never reverses."""
+    from formation.control.events import pacing
+
+    warned: list[str] = []
+    result = run(loads_scenario(DROP_BACK, "drop_back.toml"), progress=warned.append)
+    assert [w for w in warned if "changes[0] (F) takes 8 s, not 1 s" in w]
+    v = result.trajectory.control[:-1, 1, 0]
+    assert abs(v.min() - 0.125) < 2e-3 and result.summary.motion["F"].reverse_s == 0.0
+    assert result.summary.final_shape_error < 1e-9
+    monkeypatch.setattr(pacing, "RELATIVE_SPEED", 1e9)
+    unpaced = run(loads_scenario(DROP_BACK, "drop_back.toml")).summary.motion["F"]
+    assert unpaced.reverse_s > 0.9 and unpaced.min_v == -1.5

@@ -211,11 +211,12 @@ def _bend_in(over: float) -> str:
 
 
 def test_paced_is_the_smooth_step_peak_held_to_a_fraction_of_the_leaders_speed():
-    from formation.control.events import transitions as tr
+    from formation.control.events import pacing
 
-    assert tr.paced(0.9, 0.45) == pytest.approx(1.5 * 0.9 / (tr.RELATIVE_SPEED * 0.45))
-    assert tr.paced(0.9, 0.0) == tr.paced(0.9, tr.SPEED_FLOOR)  # a stopped leader: finite
-    assert tr.paced(0.0, 0.45) == 0.0
+    assert pacing.paced(0.9, 0.45) == pytest.approx(1.5 * 0.9 / (pacing.RELATIVE_SPEED * 0.45))
+    stopped = pacing.paced(0.9, 0.0)  # a leader at rest: a finite pace
+    assert stopped == pacing.paced(0.9, pacing.SPEED_FLOOR)
+    assert pacing.paced(0.0, 0.45) == 0.0
 
 
 def test_a_transition_too_fast_for_the_leader_is_lengthened_with_a_warning(tmp_path, capsys):
@@ -235,9 +236,9 @@ def test_a_transition_too_fast_for_the_leader_is_lengthened_with_a_warning(tmp_p
 
 
 def test_unpaced_the_fast_transition_turns_a_follower_round(monkeypatch):
-    from formation.control.events import transitions as tr
+    from formation.control.events import pacing
 
-    monkeypatch.setattr(tr, "RELATIVE_SPEED", 1e9)
+    monkeypatch.setattr(pacing, "RELATIVE_SPEED", 1e9)
     summary = run(loads_scenario(_bend_in(1.5), "fast.toml")).summary
     assert {s.over for s in summary.switches if s.leaders} == {1.5}
     assert summary.motion["R3"].max_heading_offset > 6.0

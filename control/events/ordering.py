@@ -178,14 +178,31 @@ def _move(
     goal = np.asarray(target.law.desired, dtype=float)
     if isinstance(target.law, LPsiLaw):
         goal[1] = start[1] + float(wrap_angle_np(goal[1] - start[1]))
-    samples = np.linspace(0.0, 1.0, RAMP_SAMPLES)
-    steps = []
-    for s in samples:
+    closest = math.inf
+    for s in np.linspace(0.0, 1.0, RAMP_SAMPLES):
         ramp = shapes | {target.name: start + s * (goal - start)}
-        steps.append(nominal_poses(changed, ramp, lead, sides))
-    closest = min(_closest(poses) for poses in steps)
+        closest = min(closest, _closest(nominal_poses(changed, ramp, lead, sides)))
     if closest < 2 * radius + CLEARANCE:
         return f"{target.name}'s move to its new place passes {closest:.2f} m from another robot"
-    xy = np.array([[poses[n][:2] for n in changed.names] for poses in steps])
-    rate = float(np.linalg.norm(np.diff(xy, axis=0), axis=-1).max() / samples[1])
+    rate = ramp_rate(changed, shapes | {target.name: start}, target.name, goal, sides)
     return shapes | {target.name: goal}, rate
+
+
+def ramp_rate(
+    formation: Formation,
+    shapes: dict[str, NDArray[np.float64]],
+    robot: str,
+    goal: NDArray[np.float64],
+    sides: dict[str, float],
+) -> float:
+    """The fastest any robot's nominal place moves (m per unit of ramp) while ``robot``'s shape
+    ramps from ``shapes[robot]`` to ``goal`` (the rest held), behind a leader driving straight."""
+    start = shapes[robot]
+    places = []
+    for s in np.linspace(0.0, 1.0, RAMP_SAMPLES):
+        poses = nominal_poses(
+            formation, shapes | {robot: start + s * (goal - start)}, np.zeros(3), sides
+        )
+        places.append([poses[n][:2] for n in formation.names])
+    xy = np.array(places)
+    return float(np.linalg.norm(np.diff(xy, axis=0), axis=-1).max() * (RAMP_SAMPLES - 1))

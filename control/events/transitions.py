@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from formation.control.events.ordering import current_shape, plan_order, with_law
+from formation.control.events.pacing import mean_speed, paced
 from formation.control.events.phases import Event, LawChange, World
 from formation.control.events.shape_change import smooth_step
 from formation.control.model.formation import Follower, Formation, LPsiLaw
@@ -27,12 +28,6 @@ from formation.control.model.leader import LeaderMotion
 from formation.control.model.unicycle import wrap_angle_np
 from numpy.typing import NDArray
 
-SMOOTH_PEAK = 1.5
-"""The smooth step's peak rate over its mean (``3s² − 2s³`` at s = 1/2)."""
-RELATIVE_SPEED = 0.75
-"""The fastest a transition moves a robot's place, as a fraction of the leader's speed."""
-SPEED_FLOOR = 0.1
-"""m/s: the slowest leader speed a transition is paced for."""
 SHORTEST = 3.0
 """s: the shortest step of a transition that leaves its pace to the kinematics."""
 WINDOW = 3.0
@@ -208,15 +203,6 @@ class Start:
         return changes
 
 
-def paced(rate: float, lead_speed: float) -> float:
-    """The shortest ramp (s) that keeps the places of a move of ``rate`` (m per unit of ramp,
-    :class:`Move`) within ``RELATIVE_SPEED`` of the leader's speed: the smooth step peaks at
-    ``SMOOTH_PEAK`` times its mean rate. A follower that drops back at less than the leader's
-    speed does so by slowing down, not by reversing; one that steps aside at half of it turns
-    by at most atan(1/2). A leader slower than ``SPEED_FLOOR`` counts as that fast."""
-    return SMOOTH_PEAK * rate / (RELATIVE_SPEED * max(lead_speed, SPEED_FLOOR))
-
-
 def transition_events(
     transitions: Sequence[Transition],
     motion: LeaderMotion,
@@ -234,8 +220,6 @@ def transition_events(
         step = trigger_step(transition, path, dt)
         if step is not None and step < steps:
             over = WINDOW if transition.over is None else transition.over
-            span = path[step : step + round(len(transition.targets) * over / dt) + 1]
-            travelled = float(np.linalg.norm(np.diff(span[:, :2], axis=0), axis=1).sum())
-            speed = travelled / max((len(span) - 1) * dt, dt)
+            speed = mean_speed(path, step, round(len(transition.targets) * over / dt), dt)
             events.append(Start(step, i, transition, sensing_range, speed))
     return events
