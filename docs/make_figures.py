@@ -1,5 +1,5 @@
 """Regenerate the figures shown in docs/figures.md: every figure of the default scenario, the
-corridor's paths and graphs (a long scene in panels), a frame of the animation, a small sweep,
+corridor's paths and graphs (a long scene in panels), the bent corridor's paths, a frame of the animation, a small sweep,
 and the optimal-vs-feedback figure from benchmarks/results/compare.json (measured by
 `formation compare --out benchmarks/results`; re-solving it is that command's job).
 
@@ -36,6 +36,7 @@ def main() -> None:
     corridor = run(load_scenario("corridor"))
     paths_figure(corridor, OUT / "corridor_paths.png")
     graphs_figure(corridor, OUT / "corridor_graphs.png")
+    paths_figure(run(load_scenario("corridor_bend")), OUT / "corridor_bend_paths.png")
     text, source = read_scenario_text("lines_and_arcs")
     axes = [parse_axis("sensing.noise_l=0,0.02,0.05")]
     sweep = plan_sweep(parse_toml(text, source), source, axes, seeds=4)
