@@ -1,7 +1,8 @@
 """Regenerate the figures shown in docs/figures.md: every figure of the default scenario, the
-corridor's paths and graphs (a long scene in panels), the bent corridor's paths, a frame of the animation, a small sweep,
-and the optimal-vs-feedback figure from benchmarks/results/compare.json (measured by
-`formation compare --out benchmarks/results`; re-solving it is that command's job).
+corridor's paths and graphs (a long scene in panels), the bent corridor's paths, a frame of
+the animation, a small sweep, and the optimal-vs-feedback figure from
+benchmarks/results/compare.json (measured by `formation compare --out benchmarks/results`;
+re-solving it is that command's job).
 
     python docs/make_figures.py
 """
