@@ -11,7 +11,7 @@ from formation.control.analysis.shape import shape_errors
 from formation.control.engine.simulator import Backend, Simulator
 from formation.control.engine.trajectory import Trajectory
 from formation.control.events.faults import fault_events
-from formation.control.events.pacing import pace_shape_changes
+from formation.control.events.pacing import RELATIVE_SPEED, pace_shape_changes
 from formation.control.events.phases import Event, LawChange, Phase, PhasedRun, simulate_phases
 from formation.control.events.shape_change import desired_schedule
 from formation.control.events.transitions import TransitionError, leader_path, transition_events
@@ -115,6 +115,13 @@ class _Rolled:
         return () if self.phased is None else self.phased.changes
 
 
+def _lengthened(what: str, took: float, asked: float) -> str:
+    return (
+        f"warning: {what} takes {took:g} s, not {asked:g} s: no robot's place may move faster "
+        f"than {RELATIVE_SPEED:g} × the leader's speed, or a follower reverses"
+    )
+
+
 def _report_build(simulator: Simulator, report: Callable[[str], None]) -> None:
     if simulator.fallback is not None:
         report(f"warning: {simulator.fallback}; rolling out on CasADi's virtual machine")
@@ -133,11 +140,7 @@ def _rollout(
         changes = pace_shape_changes(formation, scenario.changes, initial, path, scenario.dt)
         for k, (given, kept) in enumerate(zip(scenario.changes, changes, strict=True)):
             if kept.duration > given.duration:
-                report(
-                    f"warning: changes[{k}] ({kept.robot}) takes {kept.duration:g} s, not "
-                    f"{given.duration:g} s, so that no robot's place moves faster than the "
-                    "leader drives (its followers would reverse)"
-                )
+                report(_lengthened(f"changes[{k}] ({kept.robot})", kept.duration, given.duration))
         desired = desired_schedule(formation, changes, scenario.dt, scenario.steps)
     robots = len(formation.names)
     if scenario.faults or scenario.transitions:
@@ -171,11 +174,8 @@ def _rollout(
         wall = time.perf_counter() - start - run.compile_time_s
         for change in run.changes:
             if change.asked is not None and change.over is not None:
-                report(
-                    f"warning: {change.robot}'s transition step at t = {change.t:g} s takes "
-                    f"{change.over:g} s, not {change.asked:g} s, so that no robot's place moves "
-                    "faster than the leader drives (its followers would reverse)"
-                )
+                what = f"{change.robot}'s transition step at t = {change.t:g} s"
+                report(_lengthened(what, change.over, change.asked))
         error = _phase_errors(formation, run)
         return _Rolled(run.trajectory, error, run.backend, wall, run.compile_time_s, run)
     simulator = Simulator(formation, scenario.loop_settings, backend=backend)

@@ -11,9 +11,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from formation.control.analysis.shape import distance_np, lpsi_shape_np
+from formation.control.events.shape_change import shorter_way
 from formation.control.model.formation import Follower, Formation, Law, LLaw, LPsiLaw
 from formation.control.model.graph import FormationError
-from formation.control.model.unicycle import castor_np, wrap_angle_np
+from formation.control.model.unicycle import castor_np
 from numpy.typing import NDArray
 
 CLEARANCE = 0.1
@@ -175,9 +176,7 @@ def _move(
     :attr:`Move.rate`, or why the ramp would bring two robots within ``2 radius + CLEARANCE``
     of each other."""
     start = current_shape(target.law, places[target.name], places, changed.d)
-    goal = np.asarray(target.law.desired, dtype=float)
-    if isinstance(target.law, LPsiLaw):
-        goal[1] = start[1] + float(wrap_angle_np(goal[1] - start[1]))
+    goal = shorter_way(start, target.law.desired, isinstance(target.law, LPsiLaw))
     closest = math.inf
     for s in np.linspace(0.0, 1.0, RAMP_SAMPLES):
         ramp = shapes | {target.name: start + s * (goal - start)}

@@ -9,9 +9,8 @@ from dataclasses import replace
 
 import numpy as np
 from formation.control.events.ordering import ramp_rate, side_of
-from formation.control.events.shape_change import ShapeChange
+from formation.control.events.shape_change import ShapeChange, shorter_way
 from formation.control.model.formation import Formation, LPsiLaw
-from formation.control.model.unicycle import wrap_angle_np
 from numpy.typing import NDArray
 
 SMOOTH_PEAK = 1.5
@@ -29,6 +28,11 @@ def paced(rate: float, lead_speed: float) -> float:
     slowing down, not by reversing; one that steps aside at 3/4 of it turns by at most
     atan(3/4). A leader slower than ``SPEED_FLOOR`` counts as that fast."""
     return SMOOTH_PEAK * rate / (RELATIVE_SPEED * max(lead_speed, SPEED_FLOOR))
+
+
+def paced_steps(rate: float, lead_speed: float, dt: float) -> int:
+    """:func:`paced` in whole steps of ``dt``, rounded up."""
+    return math.ceil(paced(rate, lead_speed) / dt - 1e-9)
 
 
 def mean_speed(path: NDArray[np.float64], start: int, steps: int, dt: float) -> float:
@@ -57,15 +61,10 @@ def pace_shape_changes(
     bearing = {f.name: isinstance(f.law, LPsiLaw) for f in formation.followers}
     paced_changes = []
     for change in changes:
-        goal = np.asarray(change.target, dtype=float)
-        if bearing[change.robot]:
-            goal[1] = shapes[change.robot][1] + float(
-                wrap_angle_np(goal[1] - shapes[change.robot][1])
-            )
+        goal = shorter_way(shapes[change.robot], change.target, bearing[change.robot])
         rate = ramp_rate(formation, shapes, change.robot, goal, sides)
-        start = round(change.start / dt)
-        speed = mean_speed(path, start, round(change.duration / dt), dt)
-        needed = math.ceil(paced(rate, speed) / dt - 1e-9) * dt
+        speed = mean_speed(path, round(change.start / dt), round(change.duration / dt), dt)
+        needed = paced_steps(rate, speed, dt) * dt
         paced_changes.append(replace(change, duration=max(change.duration, needed)))
         shapes[change.robot] = goal
     return tuple(paced_changes)

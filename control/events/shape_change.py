@@ -21,6 +21,18 @@ class ShapeChange:
     target: tuple[float, float]
 
 
+def shorter_way(
+    start: NDArray[np.float64], target: Sequence[float], bearing: bool
+) -> NDArray[np.float64]:
+    """``target`` as the end of a ramp from ``start``: a bearing (``bearing``, the second
+    value) moved by a whole turn to lie within π of where it starts, so the ramp turns the
+    shorter way round."""
+    goal = np.asarray(target, dtype=float).copy()
+    if bearing:
+        goal[1] = start[1] + float(wrap_angle_np(goal[1] - start[1]))
+    return goal
+
+
 def smooth_step(s: NDArray[np.float64]) -> NDArray[np.float64]:
     """``3s² − 2s³`` of ``s`` in [0, 1]: from 0 to 1 with zero rate at both ends."""
     return np.asarray(3 * s**2 - 2 * s**3, dtype=float)

@@ -19,13 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from formation.control.events.ordering import current_shape, plan_order, with_law
-from formation.control.events.pacing import mean_speed, paced
+from formation.control.events.pacing import mean_speed, paced_steps
 from formation.control.events.phases import Event, LawChange, World
-from formation.control.events.shape_change import smooth_step
+from formation.control.events.shape_change import shorter_way, smooth_step
 from formation.control.model.formation import Follower, Formation, LPsiLaw
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import LeaderMotion
-from formation.control.model.unicycle import wrap_angle_np
 from numpy.typing import NDArray
 
 SHORTEST = 3.0
@@ -143,9 +142,7 @@ class Change:
         poses = {n: world.pose[world.names.index(n)] for n in formation.names}
         me = poses[self.target.name]
         start = current_shape(self.target.law, me, poses, formation.d)
-        goal = np.asarray(self.target.law.desired, dtype=float)
-        if isinstance(self.target.law, LPsiLaw):
-            goal[1] = start[1] + float(wrap_angle_np(goal[1] - start[1]))
+        goal = shorter_way(start, self.target.law.desired, isinstance(self.target.law, LPsiLaw))
         s = np.clip((np.arange(world.steps) - self.step) / max(self.over, 1), 0.0, 1.0)
         blend = smooth_step(s)[:, None]
         # The ramp's rate is not fed forward here: tracking a transition's ramp exactly brought
@@ -196,7 +193,7 @@ class Start:
         asked = round((SHORTEST if given is None else given) / world.dt)
         changes, step = [], self.step
         for move in order:
-            over = max(asked, math.ceil(paced(move.rate, self.lead_speed) / world.dt - 1e-9))
+            over = max(asked, paced_steps(move.rate, self.lead_speed, world.dt))
             lengthened = given is not None and over > asked
             changes.append(Change(step, move.target, over, asked if lengthened else None))
             step += over
