@@ -244,6 +244,49 @@ def test_unpaced_the_fast_transition_turns_a_follower_round(monkeypatch):
     assert summary.motion["R3"].max_heading_offset > 6.0
 
 
+def _drive(pose, command, h):
+    """A unicycle pose ``h`` seconds on at constant ``command``, to second order in h."""
+    v, w = command
+    mid = pose[2] + w * h / 2
+    return np.array(
+        [pose[0] + v * h * math.cos(mid), pose[1] + v * h * math.sin(mid), pose[2] + w * h]
+    )
+
+
+@pytest.mark.parametrize("law", [LPsiLaw("A", 1.0, 2.5), LLaw(("A", "B"), (1.0, 1.2))])
+def test_shape_rate_is_the_derivative_of_the_shape(law):
+    from formation.control.events.ordering import current_shape, shape_rate
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        poses = {n: np.array([*rng.uniform(-2, 2, 2), rng.uniform(-3, 3)]) for n in "ABF"}
+        velocities = {n: np.array([rng.uniform(-1, 1), rng.uniform(-2, 2)]) for n in "ABF"}
+        h = 1e-5
+        ahead = {n: _drive(poses[n], velocities[n], h) for n in poses}
+        behind = {n: _drive(poses[n], velocities[n], -h) for n in poses}
+        moved = current_shape(law, ahead["F"], ahead, 0.2) - current_shape(
+            law, behind["F"], behind, 0.2
+        )
+        if isinstance(law, LPsiLaw):
+            moved[1] = (moved[1] + math.pi) % (2 * math.pi) - math.pi
+        rate = shape_rate(law, poses["F"], velocities["F"], poses, velocities, 0.2)
+        assert np.allclose(rate, moved / (2 * h), rtol=1e-5, atol=1e-6)
+
+
+def test_a_follower_changing_leader_keeps_its_command():
+    """Each transition step starts from the shape rate the follower has: its command is
+    continuous at the switch (it jumped by up to 1.84 rad/s in corridor_bend, and by up to
+    0.79 in corridor, where each follower behind amplified it up to saturation)."""
+    result = run(load_scenario("corridor_bend"))
+    control, names = result.trajectory.control, result.trajectory.names
+    steps = [
+        (round(s.t / 0.01), names.index(s.robot)) for s in result.summary.switches if s.leaders
+    ]
+    assert len(steps) == 4
+    jumps = [np.abs(control[k, j] - control[k - 1, j]).max() for k, j in steps]
+    assert max(jumps) < 0.02, jumps
+
+
 def _corridor(old: str, new: str) -> str:
     text, _ = read_scenario_text("corridor")
     assert old in text

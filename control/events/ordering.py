@@ -50,6 +50,31 @@ def current_shape(
     raise FormationError(None, "law", f"a transition cannot change to {law.kind}")
 
 
+def shape_rate(
+    law: Law,
+    me: NDArray[np.float64],
+    command: NDArray[np.float64],
+    poses: dict[str, NDArray[np.float64]],
+    velocities: dict[str, NDArray[np.float64]],
+    d: float,
+) -> NDArray[np.float64]:
+    """The rates of ``law``'s shape variables (``[l̇, ψ̇]`` or ``[l̇1, l̇2]``) for a follower
+    at ``me`` driving ``command = [v, ω]``, its leaders at ``poses`` driving ``velocities``."""
+    heading = np.array([math.cos(me[2]), math.sin(me[2])])
+    across = np.array([-heading[1], heading[0]])
+    moving = command[0] * heading + d * command[1] * across
+    rates = []
+    for name in law.leaders:
+        lead, (v, w) = poses[name], velocities[name]
+        r = castor_np(me, d) - lead[:2]
+        relative = moving - v * np.array([math.cos(lead[2]), math.sin(lead[2])])
+        length2 = max(float(r @ r), 1e-18)
+        rates.append(float(r @ relative) / math.sqrt(length2))
+        if isinstance(law, LPsiLaw):
+            rates.append(float(r[0] * relative[1] - r[1] * relative[0]) / length2 - w)
+    return np.array(rates)
+
+
 def _place(
     law: Law, shape: NDArray[np.float64], poses: dict[str, NDArray[np.float64]], side: float
 ) -> NDArray[np.float64]:

@@ -53,7 +53,8 @@ class Phase:
 class World:
     """What events change: the formation in force, every robot's latest pose (R, 3; all the
     scenario's robots), each follower's desired shapes and rates ``(steps, 4)``, the discs of
-    removed robots, the robots removed, and the law changes so far."""
+    removed robots, the robots removed, the law changes so far, and every robot's latest
+    command ``[v, ω]`` (R, 2; the one held over the last step)."""
 
     formation: Formation
     names: tuple[str, ...]
@@ -62,6 +63,7 @@ class World:
     dt: float
     steps: int
     radius: float
+    velocity: NDArray[np.float64]
     still: list[Disc] = field(default_factory=list)
     removed: list[str] = field(default_factory=list)
     changes: list[LawChange] = field(default_factory=list)
@@ -133,6 +135,7 @@ def simulate_phases(
         dt,
         steps,
         radius,
+        np.zeros((len(names), 2)),
     )
     pending: list[tuple[int, int, Event]] = []
     count = 0
@@ -191,6 +194,7 @@ def simulate_phases(
             part.obstacle < len(settings.obstacles), part.obstacle, -1
         )
         world.pose[members] = part.pose[-1]
+        world.velocity[members] = part.control[max(len(part.t) - 2, 0)]
         for other in range(len(names)):
             if other not in members:
                 pose[rows, other] = world.pose[other]

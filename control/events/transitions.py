@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from formation.control.events.ordering import current_shape, plan_order, with_law
+from formation.control.events.ordering import current_shape, plan_order, shape_rate, with_law
 from formation.control.events.pacing import mean_speed, paced_steps
 from formation.control.events.phases import Event, LawChange, World
 from formation.control.events.shape_change import shorter_way, smooth_step
@@ -143,12 +143,21 @@ class Change:
         me = poses[self.target.name]
         start = current_shape(self.target.law, me, poses, formation.d)
         goal = shorter_way(start, self.target.law.desired, isinstance(self.target.law, LPsiLaw))
-        s = np.clip((np.arange(world.steps) - self.step) / max(self.over, 1), 0.0, 1.0)
-        blend = smooth_step(s)[:, None]
-        # The ramp's rate is not fed forward here: tracking a transition's ramp exactly brought
-        # two of corridor's robots into contact (its lag keeps them apart); shape changes do.
-        ramp = start + blend * (goal - start)
-        world.schedule[self.target.name] = np.concatenate([ramp, np.zeros_like(ramp)], axis=-1)
+        velocities = {n: world.velocity[world.names.index(n)] for n in formation.names}
+        moving = velocities[self.target.name]
+        rate = shape_rate(self.target.law, me, moving, poses, velocities, formation.d)
+        rate = np.where(np.isfinite(rate), rate, 0.0)
+        k = np.arange(world.steps) - self.step
+        s = np.clip(k / max(self.over, 1), 0.0, 1.0)[:, None]
+        span = max(self.over, 1) * world.dt
+        # A cubic from the shape and rate the follower has to the target at rest. The rate it
+        # starts with is fed forward, so its command does not jump at the switch (a jump that
+        # each follower behind it amplifies, by about l/d); the ramp to the target is not:
+        # tracking it exactly brought two of corridor's robots into contact (its lag keeps them
+        # apart). Shape changes feed their whole ramp forward.
+        ramp = start + smooth_step(s) * (goal - start) + rate * span * s * (1 - s) ** 2
+        fed = np.where(k[:, None] >= 0, rate * (1 - s) * (1 - 3 * s), 0.0)
+        world.schedule[self.target.name] = np.concatenate([ramp, fed], axis=-1)
         world.formation = with_law(formation, self.target)
         world.changes.append(
             LawChange(
