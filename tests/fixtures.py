@@ -128,3 +128,9 @@ def toml_dump(data: object, prefix: str = "") -> str:
             lines.append(f"[[{name}]]" if many else f"[{name}]")
             lines.append(toml_dump(item, name + "."))
     return "\n".join(lines)
+
+
+def edited(old: str, new: str) -> str:
+    """``USER_SCENARIO`` with its first ``old`` replaced by ``new`` (which must be there)."""
+    assert old in USER_SCENARIO
+    return USER_SCENARIO.replace(old, new, 1)

@@ -2,10 +2,8 @@
 documented exit code (0 ok, 2 bad input, 3 no plan, 4 diverged, 130 interrupted), nothing it
 did not write is ever deleted, and every number it writes is finite."""
 
-import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -14,168 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from commands import formation_cli, one_line_error, strict_json, write_scenario
 from fixtures import SMALL_SCENARIO, builtin_text, key_paths, mutate, toml_dump
-from formation.scenarios import load_scenario, loads_scenario
+from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.errors import ScenarioError
-from formation.scenarios.folders import MANIFEST
-
-
-def _formation(*args: str, cwd: Path, env: dict[str, str] | None = None, timeout: float = 120):
-    return subprocess.run(
-        [sys.executable, "-m", "formation", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=timeout,
-        env=env,
-    )
-
-
-def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
-
-
-def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    errors = [line for line in err if "error" in line or "interrupted" in line]
-    assert len(errors) == 1, err
-    assert "Traceback" not in "\n".join(err)
-    return errors[0]
-
-
-def _strict_json(path: Path) -> dict:
-    def refuse(constant: str) -> None:
-        raise ValueError(f"{path.name} holds {constant}")
-
-    data: dict = json.loads(path.read_text(), parse_constant=refuse)
-    return data
-
-
-# --- output folders ---------------------------------------------------------------------
-
-
-def test_a_foreign_folder_is_never_touched(tmp_path, capsys):
-    scenario = _write(tmp_path, SMALL_SCENARIO)
-    mine = tmp_path / "mine"
-    mine.mkdir()
-    (mine / "thesis.tex").write_text("years of work")
-    for command in (["run", str(scenario)], ["plan", "parallel_parking"], ["codegen"]):
-        assert main([*command, "--out", str(mine), "--force"]) == 2
-        assert "not written by formation" in _one_line_error(capsys)
-    assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "s.toml"]
-
-
-def test_out_dot_in_a_git_checkout_leaves_it_intact(tmp_path):
-    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
-    (tmp_path / "code.py").write_text("print('hi')\n")
-    _write(tmp_path, SMALL_SCENARIO)
-    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
-    done = _formation("run", "s.toml", "--out", ".", "--no-plots", cwd=tmp_path)
-    assert done.returncode == 2 and "not written by formation" in done.stderr
-    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before
-
-
-def test_another_commands_output_needs_force(tmp_path, capsys):
-    out = tmp_path / "out"
-    assert main(["codegen", "--out", str(out)]) == 0
-    scenario = _write(tmp_path, SMALL_SCENARIO)
-    assert main(["run", str(scenario), "--out", str(out), "--no-plots"]) == 2
-    assert "formation codegen" in _one_line_error(capsys)
-    assert main(["run", str(scenario), "--out", str(out), "--no-plots", "--force"]) == 0
-    manifest = _strict_json(out / MANIFEST)
-    assert manifest["command"] == "run"
-    assert sorted(manifest["files"]) == ["summary.json", "trajectory.npz"]
-
-
-@pytest.mark.parametrize("kind", ["symlink", "file", "under a file"])
-def test_an_out_that_cannot_be_a_folder_is_refused(tmp_path, capsys, kind):
-    scenario = _write(tmp_path, SMALL_SCENARIO)
-    target = tmp_path / "target"
-    target.mkdir()
-    out = tmp_path / "out"
-    if kind == "symlink":
-        out.symlink_to(target)
-    elif kind == "file":
-        out.write_text("x")
-    else:
-        (tmp_path / "plain").write_text("x")
-        out = tmp_path / "plain" / "out"
-    assert main(["run", str(scenario), "--out", str(out), "--no-plots"]) == 2
-    _one_line_error(capsys)
-    assert not any(target.iterdir())
-
-
-def test_leftovers_of_a_killed_run_are_cleaned_and_the_umask_is_kept(tmp_path):
-    _write(tmp_path, SMALL_SCENARIO)
-    dead = subprocess.Popen(["true"])
-    dead.wait()
-    stale = tmp_path / f".out.formation-staging-{dead.pid}-0badc0de"
-    stale.mkdir()
-    (stale / MANIFEST).write_text('{"command": "run", "files": [], "staging": true}')
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    done = subprocess.run(
-        f"umask 027 && {sys.executable} -m formation run s.toml --out out --no-plots",
-        shell=True,
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        check=False,
-        env=env,
-    )
-    assert done.returncode == 0, done.stderr
-    assert not stale.exists()
-    assert (tmp_path / "out").stat().st_mode & 0o777 == 0o750
-    assert (tmp_path / "out" / "summary.json").stat().st_mode & 0o777 == 0o640
-
-
-def test_concurrent_runs_into_one_folder_both_succeed(tmp_path):
-    _write(tmp_path, SMALL_SCENARIO)
-    command = [sys.executable, "-m", "formation", "run", "s.toml", "--out", "out", "--no-plots"]
-    runs = [
-        subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        for _ in range(4)
-    ]
-    for r in runs:
-        r.communicate(timeout=120)
-    assert [r.returncode for r in runs] == [0, 0, 0, 0]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
-    _strict_json(tmp_path / "out" / "summary.json")
-
-
-def test_an_interrupt_leaves_the_old_or_the_new_output_whole(tmp_path):
-    """SIGINT at moments all through a run: exit 130 and one line, or a finished run; the
-    folder always holds one run's complete files."""
-    _write(tmp_path, SMALL_SCENARIO)
-    assert _formation("run", "s.toml", "--out", "out", cwd=tmp_path).returncode == 0
-    codes = set()
-    for delay in (0.15, 0.4, 0.8, 1.2, 1.6, 2.0, 2.6, 3.2):  # after the interpreter starts
-        run = subprocess.Popen(
-            [sys.executable, "-m", "formation", "run", "s.toml", "--out", "out"],
-            cwd=tmp_path,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        time.sleep(delay)
-        run.send_signal(signal.SIGINT)
-        _, err = run.communicate(timeout=120)
-        codes.add(run.returncode)
-        assert run.returncode in (0, 130), err
-        assert "Traceback" not in err
-        if run.returncode == 130:
-            assert err.strip().splitlines()[-1].startswith("formation: interrupted")
-        manifest = _strict_json(tmp_path / "out" / MANIFEST)
-        present = sorted(p.name for p in (tmp_path / "out").iterdir() if p.name != MANIFEST)
-        assert present == sorted(manifest["files"])
-        _strict_json(tmp_path / "out" / "summary.json")
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
-    assert 130 in codes
-
 
 # --- names and numbers ------------------------------------------------------------------
 
@@ -188,8 +29,8 @@ def test_a_name_is_not_a_path(tmp_path, capsys, monkeypatch, name):
     monkey = tmp_path / "cwd"
     monkey.mkdir()
     monkeypatch.chdir(monkey)
-    assert main(["run", str(_write(tmp_path, text)), "--no-plots"]) == 2
-    assert ": name: " in _one_line_error(capsys)
+    assert main(["run", str(write_scenario(tmp_path, text)), "--no-plots"]) == 2
+    assert ": name: " in one_line_error(capsys)
     assert not any(monkey.iterdir())
 
 
@@ -239,9 +80,9 @@ def test_nan_and_inf_are_refused_everywhere_naming_the_key(poison):
 
 
 def test_nan_in_a_sweep_setting_is_refused(tmp_path, capsys):
-    scenario = _write(tmp_path, SMALL_SCENARIO)
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
     assert main(["sweep", str(scenario), "--set", "followers[0].l=1.0,nan"]) == 2
-    assert "finite" in _one_line_error(capsys)
+    assert "finite" in one_line_error(capsys)
 
 
 @pytest.mark.parametrize(
@@ -258,12 +99,14 @@ def test_sizes_are_checked_before_any_work(tmp_path, capsys, edit, key):
     if key == "planner":
         text = text.replace("v = 1.0\nw = 0.1", "goal = [5, 0, 0]")
     start = time.perf_counter()
-    code = main(["run", str(_write(tmp_path, text)), "--out", str(tmp_path / "o"), "--no-plots"])
+    code = main(
+        ["run", str(write_scenario(tmp_path, text)), "--out", str(tmp_path / "o"), "--no-plots"]
+    )
     if key is None:  # the control: the same scenario, planned, in range
         assert code == 0
         return
     assert code == 2
-    line = _one_line_error(capsys)
+    line = one_line_error(capsys)
     assert f": {key}" in line
     assert time.perf_counter() - start < 5
     if edit[1].startswith("dt"):
@@ -277,8 +120,8 @@ def test_huge_teams_are_refused_by_their_memory_estimate(tmp_path, capsys):
         for i in range(5000)
     )
     text = SMALL_SCENARIO.replace("duration = 2.0", "duration = 400.0") + followers
-    assert main(["run", str(_write(tmp_path, text)), "--no-plots"]) == 2
-    assert "GiB of memory" in _one_line_error(capsys)
+    assert main(["run", str(write_scenario(tmp_path, text)), "--no-plots"]) == 2
+    assert "GiB of memory" in one_line_error(capsys)
 
 
 PLANNED = SMALL_SCENARIO.replace("v = 1.0\nw = 0.1", "goal = [5, 0, 0]")
@@ -295,16 +138,16 @@ PLANNED = SMALL_SCENARIO.replace("v = 1.0\nw = 0.1", "goal = [5, 0, 0]")
     ],
 )
 def test_bad_files_are_one_line_and_exit_2(tmp_path, capsys, text, what):
-    assert main(["run", str(_write(tmp_path, text)), "--no-plots"]) == 2
-    assert what in _one_line_error(capsys)
+    assert main(["run", str(write_scenario(tmp_path, text)), "--no-plots"]) == 2
+    assert what in one_line_error(capsys)
 
 
 def test_a_malformed_cc_is_bad_input(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("CC", "gcc '-O2")
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
-    scenario = _write(tmp_path, SMALL_SCENARIO)
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
     assert main(["run", str(scenario), "--out", str(tmp_path / "o"), "--no-plots"]) == 2
-    assert "$CC" in _one_line_error(capsys)
+    assert "$CC" in one_line_error(capsys)
     assert not (tmp_path / "o").exists()
 
 
@@ -339,8 +182,8 @@ start = [0, 0, 0]
 )
 def test_edge_sizes_run_and_summarise_cleanly(tmp_path, extra):
     out = tmp_path / "out"
-    assert main(["run", str(_write(tmp_path, ALONE + extra)), "--out", str(out)]) == 0
-    summary = _strict_json(out / "summary.json")
+    assert main(["run", str(write_scenario(tmp_path, ALONE + extra)), "--out", str(out)]) == 0
+    summary = strict_json(out / "summary.json")
     assert summary["diverged"] is None and summary["collisions"] == 0
     assert summary["final_shape_error"] < 1e-2
     with np.load(out / "trajectory.npz") as arrays:
@@ -350,10 +193,10 @@ def test_edge_sizes_run_and_summarise_cleanly(tmp_path, extra):
 def test_a_diverging_rollout_stops_and_exits_4(tmp_path, capsys):
     text = SMALL_SCENARIO.replace("psi = 2.5", "psi = 2.5\ngains = [1e6, 1e6]")
     out = tmp_path / "out"
-    assert main(["run", str(_write(tmp_path, text)), "--out", str(out), "--no-plots"]) == 4
+    assert main(["run", str(write_scenario(tmp_path, text)), "--out", str(out), "--no-plots"]) == 4
     err = capsys.readouterr().err
     assert "formation: diverged: B left the sane bounds" in err and "Traceback" not in err
-    summary = _strict_json(out / "summary.json")
+    summary = strict_json(out / "summary.json")
     assert summary["diverged"]["robot"] == "B"
     with np.load(out / "trajectory.npz") as arrays:
         assert len(arrays["t"]) < 101  # kept up to the divergence, not the 2 s asked for
@@ -364,7 +207,7 @@ def test_summary_json_is_strict_json_for_every_builtin(tmp_path):
     for name in ("obstacle_line", "corridor", "formation_change"):
         out = tmp_path / name
         assert main(["run", name, "--out", str(out), "--no-plots"]) == 0
-        _strict_json(out / "summary.json")
+        strict_json(out / "summary.json")
 
 
 # --- the compile cache ------------------------------------------------------------------
@@ -439,15 +282,15 @@ def test_a_damaged_cache_entry_is_rebuilt(tmp_path, monkeypatch, damage):
 
 
 def test_a_run_on_a_corrupt_cache_still_runs_compiled(tmp_path):
-    _write(tmp_path, SMALL_SCENARIO)
+    write_scenario(tmp_path, SMALL_SCENARIO)
     env = {**os.environ, "FORMATION_CACHE": str(tmp_path / "cache"), "MPLBACKEND": "Agg"}
-    first = _formation("run", "s.toml", "--out", "a", "--no-plots", cwd=tmp_path, env=env)
+    first = formation_cli("run", "s.toml", "--out", "a", "--no-plots", cwd=tmp_path, env=env)
     assert first.returncode == 0, first.stderr
     for library in (tmp_path / "cache").rglob("*.so"):
         library.write_bytes(b"\x7fELF garbage")
-    again = _formation("run", "s.toml", "--out", "b", "--no-plots", cwd=tmp_path, env=env)
+    again = formation_cli("run", "s.toml", "--out", "b", "--no-plots", cwd=tmp_path, env=env)
     assert again.returncode == 0, again.stderr
-    summary = _strict_json(tmp_path / "b" / "summary.json")
+    summary = strict_json(tmp_path / "b" / "summary.json")
     assert summary["simulate"]["backend"] == "c" and summary["simulate"]["compile_time_s"] > 0
 
 
@@ -455,7 +298,7 @@ def test_a_run_on_a_corrupt_cache_still_runs_compiled(tmp_path):
 
 
 def test_a_failing_variant_is_a_row_and_the_rest_finish(tmp_path, capsys):
-    scenario = _write(tmp_path, SMALL_SCENARIO)
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
     out = tmp_path / "sweep"
     gains = "followers[0].gains=[2.0, 2.0],[1e6, 1e6]"
     assert main(["sweep", str(scenario), "--set", gains, "--out", str(out), "--workers", "1"]) == 0
@@ -482,18 +325,18 @@ def test_a_variant_that_raises_is_its_own_outcome(monkeypatch):
 
 def test_an_unreachable_scheduler_fails_fast(tmp_path, capsys):
     pytest.importorskip("distributed")
-    scenario = _write(tmp_path, SMALL_SCENARIO)
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
     start = time.perf_counter()
     code = main(
         ["sweep", str(scenario), "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "o")]
     )
     assert code == 2 and time.perf_counter() - start < 10
-    assert "--scheduler" in _one_line_error(capsys)
+    assert "--scheduler" in one_line_error(capsys)
     assert not (tmp_path / "o").exists()
 
 
 def test_seeds_without_noise_warn(tmp_path, capsys):
-    scenario = _write(tmp_path, SMALL_SCENARIO)
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
     out = tmp_path / "o"
     assert main(["sweep", str(scenario), "--seeds", "2", "--out", str(out), "--workers", "1"]) == 0
     assert "every seed gives the same rollout" in capsys.readouterr().err
@@ -506,27 +349,3 @@ def test_the_flaky_mutation_that_random_search_found_is_refused_in_one_line():
     data["switching"]["distance"] = 4503599627370496.0
     with pytest.raises(ScenarioError, match=r"switching\.\w+: must lie within"):
         loads_scenario(toml_dump(data), "obstacle_line.toml")
-
-
-def test_a_foreign_folder_is_refused_without_being_walked(tmp_path, capsys, monkeypatch):
-    """``--out ~`` or ``--out /`` must be refused at once, not after reading every file."""
-    import formation.scenarios.folders as folders
-
-    big = tmp_path / "home"
-    (big / "deep" / "er").mkdir(parents=True)
-    (big / "deep" / "er" / "file").write_text("x")
-    walked = []
-    monkeypatch.setattr(folders, "_files", lambda folder: walked.append(folder) or [])
-    scenario = _write(tmp_path, SMALL_SCENARIO)
-    assert main(["run", str(scenario), "--out", str(big), "--no-plots"]) == 2
-    assert "not written by formation" in _one_line_error(capsys)
-    assert walked == []
-
-
-def test_a_folder_named_like_a_builtin_does_not_hide_it(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "crossing").mkdir()  # e.g. a run's output folder
-    assert load_scenario("crossing").name == "crossing"
-    (tmp_path / "other").mkdir()
-    assert main(["run", "other", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
-    assert "is a folder, not a scenario file" in capsys.readouterr().err

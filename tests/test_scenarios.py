@@ -1,5 +1,5 @@
-"""Scenario files: what is accepted, and one clear line with exit code 2 for each kind of bad
-input."""
+"""Scenario files as the command reads and writes them: what is accepted, the outputs, the
+plan command, a planned leader, no plan (exit 3). Bad input is in test_bad_input.py."""
 
 import json
 import subprocess
@@ -8,16 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fixtures import USER_SCENARIO
+from fixtures import USER_SCENARIO, edited
 from formation.scenarios import builtin_names, load_scenario, loads_scenario
 from formation.scenarios.cli import main
 
 GOOD = USER_SCENARIO
-
-
-def _edit(old: str, new: str) -> str:
-    assert old in GOOD
-    return GOOD.replace(old, new, 1)
 
 
 def test_a_user_file_is_read_as_written():
@@ -40,247 +35,12 @@ def test_builtins_load():
         assert load_scenario(name).name == name
 
 
-BAD = [
-    ("syntax", _edit("dt = 0.02", "dt = = 0.02"), "", "line 3"),
-    ("unknown top key", _edit("dt = 0.02", "dt = 0.02\nspeed = 3"), "speed", "unknown key"),
-    ("unknown robot key", _edit("d = 0.1", "d = 0.1\nmass = 2"), "robot.mass", "unknown key"),
-    (
-        "unknown follower key",
-        _edit("psi = 2.5", "psi = 2.5\nphi = 1"),
-        "followers[0].phi",
-        "unknown key",
-    ),
-    ("psi on l-l", _edit("l = [1.0, 1.0]", "l = [1.0, 1.0]\npsi = 1"), "followers[2].psi", "l-l"),
-    (
-        "unknown leader",
-        _edit('leader = "A"\nl = 1.0\npsi = 2.5', 'leader = "Z"\nl = 1.0\npsi = 2.5'),
-        "followers[0].leader",
-        "unknown robot 'Z'",
-    ),
-    ("repeated name", _edit('name = "C"', 'name = "B"'), "followers[1].name", "used twice"),
-    ("leader name reused", _edit('name = "B"', 'name = "A"'), "followers[0].name", "used twice"),
-    (
-        "coinciding leaders",
-        _edit('leaders = ["B", "C"]', 'leaders = ["B", "B"]'),
-        "followers[2].leaders",
-        "coincide",
-    ),
-    (
-        "cycle",
-        _edit('leader = "A"\nl = 1.0\npsi = 2.5', 'leader = "D"\nl = 1.0\npsi = 2.5'),
-        "followers[2].leaders",
-        "cycle",
-    ),
-    (
-        "l <= d",
-        _edit("l = 1.0\npsi = 2.5", "l = 0.1\npsi = 2.5"),
-        "followers[0].l",
-        "greater than d",
-    ),
-    ("l-l l <= d", _edit("l = [1.0, 1.0]", "l = [1.0, 0.05]"), "followers[2].l", "greater than d"),
-    ("zero dt", _edit("dt = 0.02", "dt = 0.0"), "dt", "positive"),
-    ("negative duration", _edit("duration = 4.0", "duration = -4.0"), "duration", "positive"),
-    ("not whole steps", _edit("dt = 0.02", "dt = 0.03"), "duration", "whole number of steps"),
-    (
-        "short start",
-        _edit("start = [0.0, 0.0, 0.0]", "start = [0.0, 0.0]"),
-        "leader.start",
-        "3 numbers",
-    ),
-    ("short l-l l", _edit("l = [1.0, 1.0]", "l = [1.0]"), "followers[2].l", "2 numbers"),
-    ("string for number", _edit("radius = 0.15", 'radius = "big"'), "robot.radius", "number"),
-    ("bool for number", _edit("radius = 0.15", "radius = true"), "robot.radius", "number"),
-    ("negative radius", _edit("radius = 0.15", "radius = -1.0"), "robot.radius", "positive"),
-    ("missing d", _edit("d = 0.1\n", ""), "robot.d", "missing"),
-    ("missing robot", _edit("[robot]\nd = 0.1\nradius = 0.15\n", ""), "robot", "missing"),
-    ("unknown law", _edit('law = "l-psi"', 'law = "pid"'), "followers[0].law", "l-psi, l-l"),
-    (
-        "l-l without start",
-        _edit("start = [-1.8, 0.0, 0.0]\n", ""),
-        "followers[2].start",
-        "required",
-    ),
-    (
-        "two motions",
-        _edit("w = 0.1", "w = 0.1\nsegments = [[4.0, 1.0, 0.0]]"),
-        "leader",
-        "exactly one",
-    ),
-    ("no motion", _edit("v = 1.0\nw = 0.1\n", ""), "leader", "exactly one"),
-    (
-        "short segments",
-        _edit("v = 1.0\nw = 0.1", "segments = [[1.0, 1.0, 0.0]]"),
-        "leader.segments",
-        "shorter than the duration",
-    ),
-    (
-        "bad segment row",
-        _edit("v = 1.0\nw = 0.1", "segments = [[1.0, 1.0]]"),
-        "leader.segments[0]",
-        "3 numbers",
-    ),
-    (
-        "negative segment",
-        _edit("v = 1.0\nw = 0.1", "segments = [[-1.0, 1.0, 0.0], [9.0, 1, 0]]"),
-        "leader.segments[0]",
-        "positive",
-    ),
-    (
-        "unknown planner key",
-        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nsolver = 1\n",
-        "planner.solver",
-        "unknown key",
-    ),
-    (
-        "bad cost",
-        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + '\n[planner]\ncost = "fuel"\n',
-        "planner.cost",
-        "velocity or effort",
-    ),
-    (
-        "zero intervals",
-        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nintervals = 0\n",
-        "planner.intervals",
-        "integer in [1, 2000]",
-    ),
-    (
-        "free time without weight",
-        _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nfree_time = true\n",
-        "planner.time_weight",
-        "positive",
-    ),
-    (
-        "planner without goal",
-        GOOD + "\n[planner]\nintervals = 10\n",
-        "planner",
-        "leader.goal",
-    ),
-    ("short goal", _edit("v = 1.0\nw = 0.1", "goal = [8.0, 0.0]"), "leader.goal", "3 numbers"),
-    (
-        "switching clearance",
-        GOOD + "\n[switching]\ndistance = 0.3\nclearance = 0.4\n",
-        "switching.clearance",
-        "must exceed distance + hysteresis",
-    ),
-    (
-        "switching key",
-        GOOD + "\n[switching]\ndistance = 0.3\nrange = 2\n",
-        "switching.range",
-        "unknown key",
-    ),
-    (
-        "switching missing",
-        GOOD + "\n[switching]\nhysteresis = 0.3\n",
-        "switching.distance",
-        "missing",
-    ),
-    (
-        "change robot",
-        GOOD + '\n[[changes]]\nrobot = "Q"\nat = 1.0\nover = 1.0\nl = 1.0\npsi = 2.0\n',
-        "changes[0].robot",
-        "no follower named 'Q'",
-    ),
-    (
-        "change l <= d",
-        GOOD + '\n[[changes]]\nrobot = "B"\nat = 1.0\nover = 1.0\nl = 0.05\npsi = 2.0\n',
-        "changes[0].l",
-        "greater than d",
-    ),
-    (
-        "change psi on l-l",
-        GOOD + '\n[[changes]]\nrobot = "D"\nat = 1.0\nover = 1.0\nl = [1.0, 1.0]\npsi = 2.0\n',
-        "changes[0].psi",
-        "not a shape variable",
-    ),
-    (
-        "change late",
-        GOOD + '\n[[changes]]\nrobot = "B"\nat = 9.0\nover = 1.0\nl = 1.0\npsi = 2.0\n',
-        "changes[0].at",
-        "must lie in",
-    ),
-    (
-        "change zero over",
-        GOOD + '\n[[changes]]\nrobot = "B"\nat = 1.0\nover = 0.0\nl = 1.0\npsi = 2.0\n',
-        "changes[0].over",
-        "positive",
-    ),
-    (
-        "obstacle key",
-        _edit("radius = 0.4", "radius = 0.4\nheight = 1"),
-        "obstacles[0].height",
-        "unknown key",
-    ),
-    (
-        "obstacles not tables",
-        "obstacles = 3\n" + _edit("[[obstacles]]\ncenter = [3.0, 3.0]\nradius = 0.4\n", ""),
-        "obstacles",
-        "array of tables",
-    ),
-    (
-        "zero gain",
-        _edit("gains = [1.0, 3.0]", "gains = [0.0, 3.0]"),
-        "followers[1].gains",
-        "positive",
-    ),
-    ("negative noise", GOOD + "\n[sensing]\nnoise_l = -0.1\n", "sensing.noise_l", "negative"),
-    ("fractional delay", GOOD + "\n[sensing]\ndelay = 1.5\n", "sensing.delay", "integer"),
-    ("delay too long", GOOD + "\n[sensing]\ndelay = 100000\n", "sensing.delay", "fewer than"),
-    ("zero window", GOOD + "\n[sensing]\nwindow = 0\n", "sensing.window", "at least 1"),
-    ("sensing key", GOOD + "\n[sensing]\nbias = 1\n", "sensing.bias", "unknown key"),
-    (
-        "estimate not bool",
-        GOOD + "\n[sensing]\nestimate_velocity = 1\n",
-        "sensing.estimate_velocity",
-        "true or false",
-    ),
-    ("stop speed", GOOD + "\n[safety]\nstop_speed = 0\n", "safety.stop_speed", "positive"),
-    (
-        "singular order",
-        GOOD + "\n[safety]\nsingular_enter = 0.3\nsingular_exit = 0.2\n",
-        "safety.singular_enter",
-        "below singular_exit",
-    ),
-    (
-        "singular exit",
-        GOOD + "\n[safety]\nsingular_exit = 1.5\n",
-        "safety.singular_exit",
-        "below 1",
-    ),
-    ("negative dwell", GOOD + "\n[safety]\ndwell = -1\n", "safety.dwell", "negative"),
-]
-
-
-@pytest.mark.parametrize(("text", "key", "words"), [b[1:] for b in BAD], ids=[b[0] for b in BAD])
-def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, text, key, words):
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    out = tmp_path / "out"
-    code = main(["run", str(path), "--out", str(out), "--no-plots"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2
-    assert len(err) == 1, err
-    line = err[0]
-    assert line.startswith(f"formation: error: {path}: ")
-    if key:
-        assert f": {key}: " in line, line
-    assert words in line, line
-    assert "Traceback" not in line
-    assert not out.exists()
-
-
-def test_missing_file(tmp_path, capsys):
-    code = main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1
-    assert "nope.toml: no such file" in err[0]
-
-
 def test_failed_run_leaves_an_existing_out_untouched(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("old")
     path = tmp_path / "bad.toml"
-    path.write_text(_edit("dt = 0.02", "dt = 0.0"))
+    path.write_text(edited("dt = 0.02", "dt = 0.0"))
     assert main(["run", str(path), "--out", str(out)]) == 2
     assert (out / "keep.txt").read_text() == "old"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
@@ -371,7 +131,7 @@ def test_default_scenario_from_the_command_line(tmp_path):
     ]
 
 
-PLANNED = _edit("v = 1.0\nw = 0.1", "goal = [6.0, 0.0, 0.0]") + "\n[planner]\nintervals = 30\n"
+PLANNED = edited("v = 1.0\nw = 0.1", "goal = [6.0, 0.0, 0.0]") + "\n[planner]\nintervals = 30\n"
 
 
 def test_plan_command_writes_the_plan(tmp_path, capsys):

@@ -1,0 +1,160 @@
+"""Output folders off the happy path: nothing the run did not write is deleted or replaced,
+another command's output needs --force, a killed or interrupted run leaves the old output or
+the new one whole, concurrent runs into one folder both succeed, and ``--out ~`` is refused
+without walking it."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from commands import formation_cli, one_line_error, strict_json, write_scenario
+from fixtures import SMALL_SCENARIO
+from formation.scenarios import load_scenario
+from formation.scenarios.cli import main
+from formation.scenarios.folders import MANIFEST
+
+
+def test_a_foreign_folder_is_never_touched(tmp_path, capsys):
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("years of work")
+    for command in (["run", str(scenario)], ["plan", "parallel_parking"], ["codegen"]):
+        assert main([*command, "--out", str(mine), "--force"]) == 2
+        assert "not written by formation" in one_line_error(capsys)
+    assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "s.toml"]
+
+
+def test_out_dot_in_a_git_checkout_leaves_it_intact(tmp_path):
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    (tmp_path / "code.py").write_text("print('hi')\n")
+    write_scenario(tmp_path, SMALL_SCENARIO)
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    done = formation_cli("run", "s.toml", "--out", ".", "--no-plots", cwd=tmp_path)
+    assert done.returncode == 2 and "not written by formation" in done.stderr
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before
+
+
+def test_another_commands_output_needs_force(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["codegen", "--out", str(out)]) == 0
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
+    assert main(["run", str(scenario), "--out", str(out), "--no-plots"]) == 2
+    assert "formation codegen" in one_line_error(capsys)
+    assert main(["run", str(scenario), "--out", str(out), "--no-plots", "--force"]) == 0
+    manifest = strict_json(out / MANIFEST)
+    assert manifest["command"] == "run"
+    assert sorted(manifest["files"]) == ["summary.json", "trajectory.npz"]
+
+
+@pytest.mark.parametrize("kind", ["symlink", "file", "under a file"])
+def test_an_out_that_cannot_be_a_folder_is_refused(tmp_path, capsys, kind):
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
+    target = tmp_path / "target"
+    target.mkdir()
+    out = tmp_path / "out"
+    if kind == "symlink":
+        out.symlink_to(target)
+    elif kind == "file":
+        out.write_text("x")
+    else:
+        (tmp_path / "plain").write_text("x")
+        out = tmp_path / "plain" / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--no-plots"]) == 2
+    one_line_error(capsys)
+    assert not any(target.iterdir())
+
+
+def test_leftovers_of_a_killed_run_are_cleaned_and_the_umask_is_kept(tmp_path):
+    write_scenario(tmp_path, SMALL_SCENARIO)
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    stale = tmp_path / f".out.formation-staging-{dead.pid}-0badc0de"
+    stale.mkdir()
+    (stale / MANIFEST).write_text('{"command": "run", "files": [], "staging": true}')
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    done = subprocess.run(
+        f"umask 027 && {sys.executable} -m formation run s.toml --out out --no-plots",
+        shell=True,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=False,
+        env=env,
+    )
+    assert done.returncode == 0, done.stderr
+    assert not stale.exists()
+    assert (tmp_path / "out").stat().st_mode & 0o777 == 0o750
+    assert (tmp_path / "out" / "summary.json").stat().st_mode & 0o777 == 0o640
+
+
+def test_concurrent_runs_into_one_folder_both_succeed(tmp_path):
+    write_scenario(tmp_path, SMALL_SCENARIO)
+    command = [sys.executable, "-m", "formation", "run", "s.toml", "--out", "out", "--no-plots"]
+    runs = [
+        subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        for _ in range(4)
+    ]
+    for r in runs:
+        r.communicate(timeout=120)
+    assert [r.returncode for r in runs] == [0, 0, 0, 0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
+    strict_json(tmp_path / "out" / "summary.json")
+
+
+def test_an_interrupt_leaves_the_old_or_the_new_output_whole(tmp_path):
+    """SIGINT at moments all through a run: exit 130 and one line, or a finished run; the
+    folder always holds one run's complete files."""
+    write_scenario(tmp_path, SMALL_SCENARIO)
+    assert formation_cli("run", "s.toml", "--out", "out", cwd=tmp_path).returncode == 0
+    codes = set()
+    for delay in (0.15, 0.4, 0.8, 1.2, 1.6, 2.0, 2.6, 3.2):  # after the interpreter starts
+        run = subprocess.Popen(
+            [sys.executable, "-m", "formation", "run", "s.toml", "--out", "out"],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(delay)
+        run.send_signal(signal.SIGINT)
+        _, err = run.communicate(timeout=120)
+        codes.add(run.returncode)
+        assert run.returncode in (0, 130), err
+        assert "Traceback" not in err
+        if run.returncode == 130:
+            assert err.strip().splitlines()[-1].startswith("formation: interrupted")
+        manifest = strict_json(tmp_path / "out" / MANIFEST)
+        present = sorted(p.name for p in (tmp_path / "out").iterdir() if p.name != MANIFEST)
+        assert present == sorted(manifest["files"])
+        strict_json(tmp_path / "out" / "summary.json")
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
+    assert 130 in codes
+
+
+def test_a_foreign_folder_is_refused_without_being_walked(tmp_path, capsys, monkeypatch):
+    """``--out ~`` or ``--out /`` must be refused at once, not after reading every file."""
+    import formation.scenarios.folders as folders
+
+    big = tmp_path / "home"
+    (big / "deep" / "er").mkdir(parents=True)
+    (big / "deep" / "er" / "file").write_text("x")
+    walked = []
+    monkeypatch.setattr(folders, "_files", lambda folder: walked.append(folder) or [])
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
+    assert main(["run", str(scenario), "--out", str(big), "--no-plots"]) == 2
+    assert "not written by formation" in one_line_error(capsys)
+    assert walked == []
+
+
+def test_a_folder_named_like_a_builtin_does_not_hide_it(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "crossing").mkdir()  # e.g. a run's output folder
+    assert load_scenario("crossing").name == "crossing"
+    (tmp_path / "other").mkdir()
+    assert main(["run", "other", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    assert "is a folder, not a scenario file" in capsys.readouterr().err
