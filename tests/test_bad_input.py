@@ -6,6 +6,8 @@ from fixtures import USER_SCENARIO, edited
 from formation.scenarios.cli import main
 
 GOOD = USER_SCENARIO
+PLANNED = edited("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]")
+"""The user scenario with its leader planned to (8, 0)."""
 
 
 BAD = [
@@ -110,25 +112,25 @@ BAD = [
     ),
     (
         "unknown planner key",
-        edited("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nsolver = 1\n",
+        PLANNED + "\n[planner]\nsolver = 1\n",
         "planner.solver",
         "unknown key",
     ),
     (
         "bad cost",
-        edited("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + '\n[planner]\ncost = "fuel"\n',
+        PLANNED + '\n[planner]\ncost = "fuel"\n',
         "planner.cost",
         "velocity or effort",
     ),
     (
         "zero intervals",
-        edited("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nintervals = 0\n",
+        PLANNED + "\n[planner]\nintervals = 0\n",
         "planner.intervals",
         "integer in [1, 2000]",
     ),
     (
         "free time without weight",
-        edited("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]") + "\n[planner]\nfree_time = true\n",
+        PLANNED + "\n[planner]\nfree_time = true\n",
         "planner.time_weight",
         "positive",
     ),
