@@ -63,10 +63,11 @@ def shape_rate(
     heading = np.array([math.cos(me[2]), math.sin(me[2])])
     across = np.array([-heading[1], heading[0]])
     moving = command[0] * heading + d * command[1] * across
+    here = castor_np(me, d)
     rates = []
     for name in law.leaders:
         lead, (v, w) = poses[name], velocities[name]
-        r = castor_np(me, d) - lead[:2]
+        r = here - lead[:2]
         relative = moving - v * np.array([math.cos(lead[2]), math.sin(lead[2])])
         length2 = max(float(r @ r), 1e-18)
         rates.append(float(r @ relative) / math.sqrt(length2))
@@ -96,12 +97,21 @@ def _place(
 def side_of(
     law: Law, me: NDArray[np.float64], poses: dict[str, NDArray[np.float64]], d: float
 ) -> float:
+    """The side (±1) of the line from an l–l follower's first leader to its second that it is
+    on (1 for any other law)."""
     if not isinstance(law, LLaw):
         return 1.0
     c = castor_np(me, d)
     p1, p2 = (poses[n][:2] for n in law.leaders)
     u1, u2 = c - p1, c - p2
     return 1.0 if u2[0] * u1[1] - u2[1] * u1[0] >= 0 else -1.0
+
+
+def sides_of(formation: Formation, actual: dict[str, NDArray[np.float64]]) -> dict[str, float]:
+    """:func:`side_of` of every follower of ``formation`` at its ``actual`` pose."""
+    return {
+        f.name: side_of(f.law, actual[f.name], actual, formation.d) for f in formation.followers
+    }
 
 
 def nominal_poses(
@@ -138,9 +148,7 @@ def plan_order(
     checked on the formation's nominal geometry (:func:`nominal_poses`); raises
     FormationError with the reason when there is none."""
     actual = {n: pose[i] for i, n in enumerate(formation.names)}
-    sides = {
-        f.name: side_of(f.law, actual[f.name], actual, formation.d) for f in formation.followers
-    }
+    sides = sides_of(formation, actual)
     sides |= {t.name: side_of(t.law, actual[t.name], actual, formation.d) for t in targets}
     shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
     lead = actual[formation.leader]
@@ -202,31 +210,34 @@ def _move(
     of each other."""
     start = current_shape(target.law, places[target.name], places, changed.d)
     goal = shorter_way(start, target.law.desired, isinstance(target.law, LPsiLaw))
-    closest = math.inf
-    for s in np.linspace(0.0, 1.0, RAMP_SAMPLES):
-        ramp = shapes | {target.name: start + s * (goal - start)}
-        closest = min(closest, _closest(nominal_poses(changed, ramp, lead, sides)))
+    ramp = ramp_poses(changed, shapes | {target.name: start}, target.name, goal, sides, lead)
+    closest = min(_closest(poses) for poses in ramp)
     if closest < 2 * radius + CLEARANCE:
         return f"{target.name}'s move to its new place passes {closest:.2f} m from another robot"
-    rate = ramp_rate(changed, shapes | {target.name: start}, target.name, goal, sides)
-    return shapes | {target.name: goal}, rate
+    return shapes | {target.name: goal}, place_rate(changed, ramp)
 
 
-def ramp_rate(
+def ramp_poses(
     formation: Formation,
     shapes: dict[str, NDArray[np.float64]],
     robot: str,
     goal: NDArray[np.float64],
     sides: dict[str, float],
-) -> float:
-    """The fastest any robot's nominal place moves (m per unit of ramp) while ``robot``'s shape
-    ramps from ``shapes[robot]`` to ``goal`` (the rest held), behind a leader driving straight."""
+    lead: NDArray[np.float64] | None = None,
+) -> list[dict[str, NDArray[np.float64]]]:
+    """The nominal poses (:func:`nominal_poses`, behind a leader at ``lead``, the origin by
+    default) at ``RAMP_SAMPLES`` points while ``robot``'s shape ramps from ``shapes[robot]``
+    to ``goal``, the other shapes held."""
     start = shapes[robot]
-    places = []
-    for s in np.linspace(0.0, 1.0, RAMP_SAMPLES):
-        poses = nominal_poses(
-            formation, shapes | {robot: start + s * (goal - start)}, np.zeros(3), sides
-        )
-        places.append([poses[n][:2] for n in formation.names])
-    xy = np.array(places)
-    return float(np.linalg.norm(np.diff(xy, axis=0), axis=-1).max() * (RAMP_SAMPLES - 1))
+    at = np.zeros(3) if lead is None else lead
+    return [
+        nominal_poses(formation, shapes | {robot: start + s * (goal - start)}, at, sides)
+        for s in np.linspace(0.0, 1.0, RAMP_SAMPLES)
+    ]
+
+
+def place_rate(formation: Formation, ramp: list[dict[str, NDArray[np.float64]]]) -> float:
+    """The fastest any robot's nominal place moves along ``ramp`` (:func:`ramp_poses`), in
+    metres per unit of ramp."""
+    xy = np.array([[poses[n][:2] for n in formation.names] for poses in ramp])
+    return float(np.linalg.norm(np.diff(xy, axis=0), axis=-1).max() * (len(ramp) - 1))

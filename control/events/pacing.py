@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
-from formation.control.events.ordering import ramp_rate, side_of
+from formation.control.events.ordering import place_rate, ramp_poses, sides_of
 from formation.control.events.shape_change import ShapeChange, shorter_way
 from formation.control.model.formation import Formation, LPsiLaw
 from numpy.typing import NDArray
@@ -54,15 +54,13 @@ def pace_shape_changes(
     for the lead robot on ``path`` and the robots starting at ``initial`` ``(R, 3)``; each
     change starts from the shape the ones before it left."""
     actual = {n: initial[i] for i, n in enumerate(formation.names)}
-    sides = {
-        f.name: side_of(f.law, actual[f.name], actual, formation.d) for f in formation.followers
-    }
+    sides = sides_of(formation, actual)
     shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
     bearing = {f.name: isinstance(f.law, LPsiLaw) for f in formation.followers}
     paced_changes = []
     for change in changes:
         goal = shorter_way(shapes[change.robot], change.target, bearing[change.robot])
-        rate = ramp_rate(formation, shapes, change.robot, goal, sides)
+        rate = place_rate(formation, ramp_poses(formation, shapes, change.robot, goal, sides))
         speed = mean_speed(path, round(change.start / dt), round(change.duration / dt), dt)
         needed = paced_steps(rate, speed, dt) * dt
         paced_changes.append(replace(change, duration=max(change.duration, needed)))
