@@ -129,33 +129,47 @@ def _report_build(simulator: Simulator, report: Callable[[str], None]) -> None:
         report(f"compiled the rollout in {simulator.compile_time_s:.2f} s")
 
 
+def _paced_schedule(
+    scenario: Scenario,
+    initial: NDArray[np.float64],
+    path: NDArray[np.float64],
+    report: Callable[[str], None],
+) -> NDArray[np.float64]:
+    """The desired shapes and rates ``(steps, F, 4)`` of the scenario's shape changes, each
+    lengthened where the leader on ``path`` asks for it (with a warning)."""
+    formation, dt = scenario.formation, scenario.dt
+    changes = pace_shape_changes(formation, scenario.changes, initial, path, dt)
+    for k, (given, kept) in enumerate(zip(scenario.changes, changes, strict=True)):
+        if kept.duration > given.duration:
+            report(_lengthened(f"changes[{k}] ({kept.robot})", kept.duration, given.duration))
+    return desired_schedule(formation, changes, dt, scenario.steps)
+
+
 def _rollout(
     scenario: Scenario, motion: LeaderMotion, backend: Backend, report: Callable[[str], None]
 ) -> _Rolled:
     formation = scenario.formation
-    desired = None
     initial = scenario.initial_poses()
-    if scenario.changes:
+    phased = bool(scenario.faults or scenario.transitions)
+    events: list[Event] = []
+    if phased:
+        motion, removals = fault_events(formation, scenario.faults, motion, scenario.dt)
+        events += removals
+    path = None
+    if scenario.changes or scenario.transitions:  # the leader as it will drive, stops and all
         path = leader_path(motion, scenario.start[0], scenario.dt, scenario.steps)
-        changes = pace_shape_changes(formation, scenario.changes, initial, path, scenario.dt)
-        for k, (given, kept) in enumerate(zip(scenario.changes, changes, strict=True)):
-            if kept.duration > given.duration:
-                report(_lengthened(f"changes[{k}] ({kept.robot})", kept.duration, given.duration))
-        desired = desired_schedule(formation, changes, scenario.dt, scenario.steps)
+    desired = None
+    if scenario.changes:
+        assert path is not None
+        desired = _paced_schedule(scenario, initial, path, report)
     robots = len(formation.names)
-    if scenario.faults or scenario.transitions:
+    if phased:
         report(f"simulating {robots} robots for {scenario.steps} steps in phases")
         start = time.perf_counter()
-        motion, removals = fault_events(formation, scenario.faults, motion, scenario.dt)
-        events: list[Event] = [*removals]
-        events += transition_events(
-            scenario.transitions,
-            motion,
-            scenario.start[0],
-            scenario.dt,
-            scenario.steps,
-            scenario.sensing_range,
-        )
+        if path is not None:
+            events += transition_events(
+                scenario.transitions, path, scenario.dt, scenario.sensing_range
+            )
         try:
             run = simulate_phases(
                 formation,

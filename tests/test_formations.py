@@ -308,3 +308,13 @@ def test_a_shape_change_too_fast_to_drive_is_lengthened_to_its_closed_form(monke
     monkeypatch.setattr(pacing, "RELATIVE_SPEED", 1e9)
     unpaced = run(loads_scenario(DROP_BACK, "drop_back.toml")).summary.motion["F"]
     assert unpaced.reverse_s > 0.9 and unpaced.min_v == -1.5
+
+
+def test_a_shape_change_is_paced_for_the_leader_as_it_will_drive():
+    """With the leader stopped by a fault before the change, the change is paced for a leader
+    at the floor speed (0.1 m/s: 1.5 × 2 / (0.75 × 0.1) = 40 s), not for the 0.5 m/s it would
+    have driven without the fault (8 s, as it was paced before)."""
+    stopped = DROP_BACK + '\n[[faults]]\nrobot = "L"\nat = 1.0\nkind = "stop"\n'
+    warned: list[str] = []
+    run(loads_scenario(stopped, "stopped.toml"), progress=warned.append)
+    assert [w for w in warned if "changes[0] (F) takes 40 s, not 1 s" in w], warned

@@ -10,8 +10,9 @@ another while the changing follower ramps to its new place, its own followers mo
 by their laws (checked on the formation's nominal geometry: every robot at its shape behind
 the leader driving straight). The changes
 then run one after another, ``over`` seconds each, longer where the leader's speed asks for it
-(:func:`paced`): each follower switches to its new law with the shape it has at that moment
-and ramps it to the target along the smooth step."""
+(:func:`~formation.control.events.pacing.paced`): each follower switches to its new law with
+the shape it has at that moment and the rate it is changing at, and ramps it to the target
+along a cubic from that shape and rate to the target at rest."""
 
 import math
 from collections.abc import Sequence
@@ -211,16 +212,13 @@ class Start:
 
 def transition_events(
     transitions: Sequence[Transition],
-    motion: LeaderMotion,
-    start: Sequence[float],
+    path: NDArray[np.float64],
     dt: float,
-    steps: int,
     sensing_range: float | None,
 ) -> list[Start]:
-    """The transitions that trigger within the run, as events."""
-    if not transitions:
-        return []
-    path = leader_path(motion, start, dt, steps)
+    """The transitions that trigger within the run, as events, for the lead robot on ``path``
+    (:func:`leader_path`, ``(steps + 1, 3)``)."""
+    steps = len(path) - 1
     events = []
     for i, transition in enumerate(transitions):
         step = trigger_step(transition, path, dt)
