@@ -5,6 +5,7 @@ from collections.abc import Sequence
 import numpy as np
 from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import LawChange
+from formation.control.model.formation import Formation
 from formation.control.model.modes import Mode
 from formation.scenarios.summary import Motion, Singularity, Switch
 
@@ -77,16 +78,14 @@ def saturated_time(
     return {name: float(s) for name, s in zip(trajectory.names, seconds, strict=True)}
 
 
-def motion_table(
-    trajectory: Trajectory,
-    v_max: float | None,
-    w_max: float | None,
-    v_min: float | None = None,
-) -> dict[str, Motion]:
+def motion_table(trajectory: Trajectory, formation: Formation, tick: float) -> dict[str, Motion]:
     """Per robot, how it moved (see :class:`Motion`), over the samples it was not removed;
-    each step is counted by the command held at its start."""
+    each step is counted by the command held at its start, and a command's change between
+    two samples by the control tick of ``tick`` s it was made in."""
+    v_max, w_max, v_min = formation.v_max, formation.w_max, formation.v_min
     saturated = saturated_time(trajectory, v_max, w_max, v_min)
     control, steps = trajectory.control, np.diff(trajectory.t)
+    change = np.abs(np.diff(control, axis=0)) / tick
     heading = np.unwrap(trajectory.pose[..., 2], axis=0)
     xy = trajectory.pose[..., :2]
     length = np.linalg.norm(np.diff(xy, axis=0), axis=-1).sum(axis=0)
@@ -95,6 +94,7 @@ def motion_table(
         active = trajectory.mode[:, r] != Mode.REMOVED
         held = active[:-1]
         v, w = control[active, r, 0], control[active, r, 1]
+        rate = change[active[1:] & held, r]
         offset = np.abs(heading[active, r] - heading[active, 0])
         table[name] = Motion(
             max_abs_v=float(np.abs(v).max(initial=0.0)),
@@ -104,5 +104,7 @@ def motion_table(
             max_heading_offset=float(offset.max(initial=0.0)),
             path_ratio=float(length[r] / length[0]) if length[0] > 1e-9 else None,
             saturated_s=saturated[name],
+            max_abs_a=float(rate[:, 0].max(initial=0.0)),
+            max_abs_alpha=float(rate[:, 1].max(initial=0.0)),
         )
     return table

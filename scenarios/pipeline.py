@@ -16,7 +16,7 @@ from formation.control.events.phases import Event, LawChange, Phase, PhasedRun, 
 from formation.control.events.shape_change import desired_schedule
 from formation.control.events.transitions import TransitionError, leader_path, transition_events
 from formation.control.model.formation import Formation
-from formation.control.model.leader import LeaderMotion
+from formation.control.model.leader import DrivenMotion, LeaderMotion
 from formation.planner import Planner, PlanResult
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.errors import ScenarioError
@@ -145,6 +145,24 @@ def _paced_schedule(
     return desired_schedule(formation, changes, dt, scenario.steps)
 
 
+def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
+    """``motion`` as the scenario's lead robot drives it: at its rate, within its limits."""
+    robot = scenario.robot
+    return DrivenMotion(motion, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max)
+
+
+def leader_motion(
+    scenario: Scenario, *, progress: Callable[[str], None] | None = None, verbose: bool = False
+) -> tuple[LeaderMotion, PlanOutcome | None]:
+    """The leader's motion as given, or planned (with the plan)."""
+    if scenario.planning is not None:
+        planned = plan_leader(scenario, progress=progress, verbose=verbose)
+        return planned.motion, planned
+    if scenario.motion is None:
+        raise ScenarioError(scenario.source, "leader", "no motion given or planned")
+    return scenario.motion, None
+
+
 def _rollout(
     scenario: Scenario, motion: LeaderMotion, backend: Backend, report: Callable[[str], None]
 ) -> _Rolled:
@@ -155,6 +173,7 @@ def _rollout(
     if phased:
         motion, removals = fault_events(formation, scenario.faults, motion, scenario.dt)
         events += removals
+    motion = driven(scenario, motion)
     path = None
     if scenario.changes or scenario.transitions:  # the leader as it will drive, stops and all
         path = leader_path(motion, scenario.start[0], scenario.dt, scenario.steps)
@@ -241,18 +260,7 @@ def run(
     """Plan the leader (if its goal is given), simulate the formation and check the result.
     Raises planner.PlanError when no plan is found."""
     report = progress or (lambda _: None)
-    planned = (
-        None
-        if scenario.planning is None
-        else plan_leader(scenario, progress=report, verbose=verbose)
-    )
-    motion: LeaderMotion
-    if planned is not None:
-        motion = planned.motion
-    elif scenario.motion is not None:
-        motion = scenario.motion
-    else:
-        raise ScenarioError(scenario.source, "leader", "no motion given or planned")
+    motion, planned = leader_motion(scenario, progress=report, verbose=verbose)
     rolled = _rollout(scenario, motion, backend, report)
     trajectory, error, formation = rolled.trajectory, rolled.shape_error, scenario.formation
     report("checking collisions (python-fcl)")
@@ -270,7 +278,7 @@ def run(
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
         switches=with_changes(switches(trajectory), rolled.changes),
         singularities=singularities(trajectory),
-        motion=motion_table(trajectory, formation.v_max, formation.w_max, formation.v_min),
+        motion=motion_table(trajectory, formation, scenario.ticks * scenario.dt),
         diverged=None
         if trajectory.diverged is None
         else Diverged(trajectory.diverged.t, trajectory.diverged.robot, trajectory.diverged.reason),

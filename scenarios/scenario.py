@@ -11,7 +11,7 @@ from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
 from formation.control.laws.switching import Switching
 from formation.control.model.formation import Formation
-from formation.control.model.leader import SegmentMotion
+from formation.control.model.leader import SegmentMotion, control_ticks
 from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import check, positive
 from formation.planner.problem import PlanningProblem
@@ -24,19 +24,24 @@ Pose = tuple[float, float, float]
 @dataclass(frozen=True)
 class Robot:
     """Physical parameters shared by every robot: castor offset ``d`` (m), collision disc
-    ``radius`` (m), and optional limits ``v_max`` (m/s), ``w_max`` (rad/s) and ``v_min`` (m/s,
-    at most 0: the fastest a follower may reverse; by default ``−v_max``)."""
+    ``radius`` (m), optional limits ``v_max`` (m/s), ``w_max`` (rad/s) and ``v_min`` (m/s,
+    at most 0: the fastest a follower may reverse; by default ``−v_max``), the acceleration
+    limits ``a_max`` (m/s²) and ``alpha_max`` (rad/s²) its motor drivers keep, and the
+    ``rate`` (Hz) its controller runs at (absent: continuous time)."""
 
     d: float
     radius: float
     v_max: float | None = None
     w_max: float | None = None
     v_min: float | None = None
+    a_max: float | None = None
+    alpha_max: float | None = None
+    rate: float | None = None
 
     def __post_init__(self) -> None:
         positive(self.d, "d")
         positive(self.radius, "radius")
-        for name in ("v_max", "w_max"):
+        for name in ("v_max", "w_max", "a_max", "alpha_max", "rate"):
             limit = getattr(self, name)
             if limit is not None:
                 positive(limit, name)
@@ -79,7 +84,13 @@ class Scenario:
             self.safety,
             self.sensing,
             radius=self.robot.radius,
+            rate=self.robot.rate,
         )
+
+    @property
+    def ticks(self) -> int:
+        """Steps per control tick."""
+        return control_ticks(self.robot.rate, self.dt)
 
     @property
     def steps(self) -> int:

@@ -9,7 +9,9 @@ from formation.control.laws.sensing import Sensing
 from formation.control.laws.switching import Switching
 from formation.control.model.formation import Formation
 from formation.control.model.graph import FormationError
+from formation.control.model.leader import control_ticks
 from formation.control.model.obstacles import Disc, Wall
+from formation.control.model.validation import FieldError
 from formation.scenarios import sections
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.fields import build, check_fields, keys_of
@@ -66,7 +68,12 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     robots = 1 + len(top.tables("followers"))
     check_size(source, robots, steps, len(top.tables("obstacles")) + len(top.tables("walls")))
 
-    robot = build(Robot, top.table("robot"))
+    robot_t = top.table("robot")
+    robot = build(Robot, robot_t)
+    try:
+        control_ticks(robot.rate, dt)
+    except FieldError as e:
+        raise robot_t.error(e.field, e.message) from None
 
     leader_t = top.table("leader")
     leader_t.check_keys(LEADER_KEYS)
@@ -92,7 +99,14 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     followers = tuple(f for f, _ in parsed)
     try:
         formation = Formation(
-            leader_name, followers, robot.d, robot.v_max, robot.w_max, v_min=robot.v_min
+            leader_name,
+            followers,
+            robot.d,
+            robot.v_max,
+            robot.w_max,
+            v_min=robot.v_min,
+            a_max=robot.a_max,
+            alpha_max=robot.alpha_max,
         )
     except FormationError as e:
         # A repeated name is the fault of its last use; anything else of the robot's only one.

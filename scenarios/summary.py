@@ -118,7 +118,8 @@ class Motion:
     (m/s) and ``|ω|`` (rad/s), the time it reversed (``v`` below −0.01 m/s) and its smallest
     ``v``, its largest heading offset from the lead robot (rad, headings unwrapped: a full
     turn counts 2π), its path length over the lead robot's (None when the lead robot stays
-    put), and the time its ``v`` or ``ω`` sat at a limit (s)."""
+    put), the time its ``v`` or ``ω`` sat at a limit (s), and its largest acceleration
+    ``|Δv|/T`` (m/s²) and ``|Δω|/T`` (rad/s²), ``T`` the control tick."""
 
     max_abs_v: float
     max_abs_w: float
@@ -127,6 +128,8 @@ class Motion:
     max_heading_offset: float
     path_ratio: float | None
     saturated_s: float
+    max_abs_a: float
+    max_abs_alpha: float
 
 
 @dataclass(frozen=True)

@@ -117,7 +117,12 @@ def test_a_stopping_leader_makes_its_followers_hold():
     scenario = loads_scenario(text)
     assert scenario.safety == Safety()
     result = run(scenario)
-    assert np.all(result.trajectory.control[401:, 0] == 0.0)
+    # It brakes from the stop on as its drivers allow (a_max), then stands still.
+    v = result.trajectory.control[400:, 0, 0]
+    a_max, tick = scenario.robot.a_max, scenario.ticks * scenario.dt
+    braking = int(np.ceil(v[0] / (a_max * tick))) * scenario.ticks
+    assert np.all(v[braking:] == 0.0) and np.all(v[: braking - scenario.ticks] > 0.0)
+    assert np.all(np.diff(v) <= 0.0) and np.all(np.diff(v) >= -a_max * tick * (1 + 1e-12))
     held = {s.robot for s in result.summary.switches if s.to == "hold"}
     assert held == {"R2", "R3", "R4", "R5", "R6"}
     assert result.summary.collisions == 0

@@ -225,20 +225,6 @@ def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
     assert grid == every
 
 
-@pytest.mark.parametrize("name", builtin_names())
-def test_every_builtin_declares_real_limits_and_keeps_to_them(name):
-    """v_max ≤ 1.5 m/s and w_max ≤ 3 rad/s, a real differential-drive robot's, and no command
-    beyond them; still no contacts and the formation still reached."""
-    result = _result(name)
-    formation = result.scenario.formation
-    assert formation.v_max is not None and formation.v_max <= 1.5
-    assert formation.w_max is not None and formation.w_max <= 3.0
-    for motion in result.summary.motion.values():
-        assert motion.max_abs_v <= formation.v_max * (1 + 1e-9)
-        assert motion.max_abs_w <= formation.w_max * (1 + 1e-9)
-    assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
-
-
 def _within_motion_budget(result) -> list[str]:
     """What breaks the motion budget of a drivable formation: no turnaround (heading within
     2 rad of the lead robot's), little reversing (≤ 0.5 s, never faster than 0.1 m/s), little
@@ -255,8 +241,29 @@ def _within_motion_budget(result) -> list[str]:
 
 
 @pytest.mark.parametrize("name", builtin_names())
-def test_builtin_motions_are_drivable(name):
+def test_every_builtin_declares_a_real_robot_and_drives_within_it(name):
+    """v_max ≤ 1.5 m/s, w_max ≤ 3 rad/s, a_max ≤ 2.5 m/s², alpha_max ≤ 8 rad/s² and a control
+    rate of 10–200 Hz, a real differential-drive robot's; no command beyond them, measured from
+    the trajectory; the motion budget kept; no contacts and the formation reached."""
     result = _result(name)
+    robot, formation = result.scenario.robot, result.scenario.formation
+    assert formation.v_max is not None and formation.v_max <= 1.5
+    assert formation.w_max is not None and formation.w_max <= 3.0
+    assert robot.a_max is not None and robot.a_max <= 2.5
+    assert robot.alpha_max is not None and robot.alpha_max <= 8.0
+    assert robot.rate is not None and 10.0 <= robot.rate <= 200.0
+    tick = result.scenario.ticks * result.scenario.dt
+    trajectory = result.trajectory
+    present = trajectory.mode != Mode.REMOVED
+    change = np.abs(np.diff(trajectory.control, axis=0)) / tick
+    change[~(present[1:] & present[:-1])] = 0.0
+    assert change[..., 0].max() <= robot.a_max * (1 + 1e-9)
+    assert change[..., 1].max() <= robot.alpha_max * (1 + 1e-9)
+    for motion in result.summary.motion.values():
+        assert motion.max_abs_v <= formation.v_max * (1 + 1e-9)
+        assert motion.max_abs_w <= formation.w_max * (1 + 1e-9)
+        assert motion.max_abs_a <= robot.a_max * (1 + 1e-9)
+        assert motion.max_abs_alpha <= robot.alpha_max * (1 + 1e-9)
     assert _within_motion_budget(result) == []
     assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
 

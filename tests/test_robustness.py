@@ -241,8 +241,10 @@ def test_the_motion_table_against_a_constructed_motion():
         obstacle=np.full((len(t), 2), -1),
         names=("L", "F"),
     )
-    table = motion_table(trajectory, v_max=1.0, w_max=None)
+    formation = Formation("L", (Follower("F", LPsiLaw("L", 1.0, np.pi)),), 0.1, v_max=1.0)
+    table = motion_table(trajectory, formation, tick=0.1)
     f = table["F"]
+    assert abs(f.max_abs_a - 15.0) < 1e-9 and f.max_abs_alpha == 0.0  # -0.5 -> 1 in 0.1 s
     assert abs(f.max_heading_offset - 2 * np.pi) < 1e-9
     assert abs(f.reverse_s - 2.0) < 1e-9 and f.min_v == -0.5
     assert abs(f.path_ratio - 2.0) < 1e-9  # twice the lead robot's path

@@ -46,6 +46,7 @@ class _Problem(ctypes.Structure):
         ("estimate", _LL),
         ("noise", _D),
         ("prior_velocity", _D),
+        ("ticks", _LL),
     ]
 
 
@@ -63,14 +64,16 @@ class _Outputs(ctypes.Structure):
 @dataclass(frozen=True)
 class Sampling:
     """What a sampled rollout adds: ``noise`` (steps + 1, F, 8), the ``delay`` and ``window``
-    in steps, whether followers ``estimate`` leaders' velocities, and the velocity heard
-    before the first delayed sample (R, 2)."""
+    in steps, whether followers ``estimate`` leaders' velocities, the velocity heard
+    before the first delayed sample (R, 2), and the steps per control tick (the followers
+    measure and decide every ``ticks`` steps and hold their commands between)."""
 
     noise: NDArray[np.float64]
     delay: int
     window: int
     estimate: bool
     prior_velocity: NDArray[np.float64]
+    ticks: int = 1
 
 
 @dataclass(frozen=True)
@@ -158,6 +161,7 @@ class CompiledEngine:
             0 if sampling is None else int(sampling.estimate),
             ptr(noise, _D),
             ptr(prior, _D),
+            1 if sampling is None else sampling.ticks,
         )
         samples = steps + 1
         result = Rollout(

@@ -13,8 +13,7 @@
 
 enum {
   DECISIONS = FORMATION_DECISIONS, OBSTACLE = FORMATION_OBSTACLE, DESIRED = FORMATION_DESIRED,
-  NOISE = FORMATION_NOISE, PER_LEADER = FORMATION_NOISE_PER_LEADER,
-  MODE_SLOT = FORMATION_MODE_SLOT
+  NOISE = FORMATION_NOISE, PER_LEADER = FORMATION_NOISE_PER_LEADER
 };
 
 typedef struct {
@@ -38,6 +37,7 @@ typedef struct {
   long long delay, window, estimate; /* sampled rollouts only */
   const double* noise;          /* (steps + 1, F, NOISE): [l, psi, v, w] per leader slot */
   const double* prior_velocity; /* (R, 2): what is heard before the first delayed sample */
+  long long ticks;              /* sampled rollouts: steps per control tick (at least 1) */
 } formation_problem;
 
 typedef struct {
@@ -50,10 +50,7 @@ typedef struct {
 } formation_outputs;
 
 typedef struct {
-  const casadi_real* arg[FORMATION_SZ_ARG];
-  casadi_real* res[FORMATION_SZ_RES];
-  casadi_int iw[FORMATION_SZ_IW];
-  casadi_real w[FORMATION_SZ_W];
+  formation_scratch scratch;
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
   /* Per follower, the kernel's arguments (11) and results (5) at the stages that decide
    * nothing: pointers into x, u and decisions, fixed for the rollout but for the desired shape
@@ -64,8 +61,7 @@ typedef struct {
 } formation_work;
 
 enum { ARGS = 12, RESULTS = 5 };
-static const double formation_zero[FORMATION_OBSTACLE] = {0.0};
-static const double formation_no_time = 0.0;
+static const double* const formation_zero = formation_no_obstacle;
 
 /* What sampled followers measure: poses (delay steps old and window steps before that), the
  * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
@@ -74,16 +70,12 @@ typedef struct {
   double span;
 } formation_sample;
 
-static int formation_call(formation_work* wk, int (*f)(const casadi_real**, casadi_real**,
-    casadi_int*, casadi_real*, int)) {
-  return f(wk->arg, wk->res, wk->iw, wk->w, 0);
-}
-
 static int formation_sense_leader(formation_work* wk, const double* own, const double* other,
     const double* noise, const double* d, double* out) {
-  wk->arg[0] = own; wk->arg[1] = other; wk->arg[2] = noise; wk->arg[3] = d;
-  wk->res[0] = out;
-  return formation_call(wk, formation_kernel_sense);
+  formation_scratch* s = &wk->scratch;
+  s->arg[0] = own; s->arg[1] = other; s->arg[2] = noise; s->arg[3] = d;
+  s->res[0] = out;
+  return formation_kernel_call(s, formation_kernel_sense);
 }
 
 /* A leader's pose and velocity as sampled follower j measures them in slot `slot`. */
@@ -99,36 +91,12 @@ static int formation_observe(const formation_problem* p, formation_work* wk,
     if (formation_sense_leader(wk, s->earlier + 3 * me, s->earlier + 3 * i,
                                s->earlier_noise + NOISE * j + PER_LEADER * slot, d, before))
       return 1;
-    wk->arg[0] = pose; wk->arg[1] = before; wk->arg[2] = &s->span;
-    wk->res[0] = velocity;
-    return formation_call(wk, formation_kernel_estimate);
+    wk->scratch.arg[0] = pose; wk->scratch.arg[1] = before; wk->scratch.arg[2] = &s->span;
+    wk->scratch.res[0] = velocity;
+    return formation_kernel_call(&wk->scratch, formation_kernel_estimate);
   }
   for (k = 0; k < 2; ++k)
     velocity[k] = (s->heard ? s->heard[2 * i + k] : wk->u[2 * i + k]) + noise[2 + k];
-  return 0;
-}
-
-/* Obstacle switching's decision for follower j among all obstacles. */
-static int formation_switch(const formation_problem* p, formation_work* wk, long long j,
-    const double* own, const double* leader, const double* wanted, const double* obstacles,
-    const double* h, double* decisions) {
-  double best = p->shared[FORMATION_SHARED_ENTER], nearest = 0.0, current = 0.0, m;
-  double decided[DECISIONS];
-  long long o;
-  for (o = 0; o < p->obstacles; ++o) {
-    wk->arg[0] = own; wk->arg[1] = leader; wk->arg[2] = wanted; wk->arg[3] = p->gains + 3 * j;
-    wk->arg[4] = obstacles + OBSTACLE * o; wk->arg[5] = p->shared;
-    wk->res[0] = &m;
-    if (formation_call(wk, formation_kernel_measure)) return 1;
-    if (decisions[MODE_SLOT] == (double)(o + 1)) current = m;
-    if (m < best) { best = m; nearest = (double)(o + 1); }
-  }
-  wk->arg[0] = decisions; wk->arg[1] = &current; wk->arg[2] = &nearest; wk->arg[3] = own;
-  wk->arg[4] = leader; wk->arg[5] = wanted; wk->arg[6] = p->gains + 3 * j;
-  wk->arg[7] = p->shared; wk->arg[8] = h;
-  wk->res[0] = decided;
-  if (formation_call(wk, formation_kernel_decide)) return 1;
-  memcpy(decisions, decided, sizeof(decided));
   return 0;
 }
 
@@ -142,8 +110,17 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     int* used) {
   const double* zero = formation_zero;
   long long n, j, me, slot, i;
-  double seen[6], heard[4], decided[DECISIONS], code, index, which;
-  const double *own, *obstacle, *in[4];
+  double seen[6], heard[4], code = 0, index = -1;
+  const double *own, *obstacle = zero, *in[4];
+  formation_spec spec;
+  formation_view view;
+  formation_report report;
+  spec.shared = p->shared;
+  view.obstacles = obstacles;
+  view.count = p->obstacles;
+  report.mode = &code;
+  report.obstacle = &index;
+  report.used = &obstacle;
   wk->u[0] = lead[0]; wk->u[1] = lead[1];
   if (decide) { gap[0] = 0.0; mode[0] = 0; used[0] = -1; }
   for (n = 0; n < p->followers; ++n) {
@@ -164,33 +141,25 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
         in[2 * slot + 1] = wk->u + 2 * i;
       }
     }
-    obstacle = p->own_obstacle + OBSTACLE * j;
-    if (p->switching[j]) {
-      if (decide && formation_switch(p, wk, j, own, in[0], wanted + DESIRED * j, obstacles,
-                                     &h, decisions + DECISIONS * j)) return 1;
-      obstacle = zero;
-      which = decisions[DECISIONS * j + MODE_SLOT];
-      if (which > 0) obstacle = obstacles + OBSTACLE * ((long long)which - 1);
-    }
-    if (!s && decide) {
-      wk->table[ARGS * j + 5] = wanted + DESIRED * j;
-      wk->table[ARGS * j + 7] = obstacle;
-    }
-    wk->arg[0] = own; wk->arg[1] = in[0]; wk->arg[2] = in[1]; wk->arg[3] = in[2];
-    wk->arg[4] = in[3]; wk->arg[5] = wanted + DESIRED * j; wk->arg[6] = p->gains + 3 * j;
-    wk->arg[7] = obstacle; wk->arg[8] = p->shared; wk->arg[9] = decisions + DECISIONS * j;
-    wk->arg[10] = &h; wk->arg[11] = &formation_no_time;
-    wk->res[0] = wk->u + 2 * me;
-    wk->res[1] = decide ? gap + me : NULL;
-    wk->res[2] = decide ? decided : NULL;
-    wk->res[3] = decide ? &code : NULL;
-    wk->res[4] = decide ? &index : NULL;
-    if (formation_follower(2 * p->kernel[j] + (decide ? 1 : 0), wk->arg, wk->res, wk->iw, wk->w))
+    spec.kernel = p->kernel[j];
+    spec.switching = p->switching[j];
+    spec.gains = p->gains + 3 * j;
+    spec.own_obstacle = p->own_obstacle + OBSTACLE * j;
+    view.pose = own;
+    view.leader[0] = in[0]; view.velocity[0] = in[1];
+    view.leader[1] = in[2]; view.velocity[1] = in[3];
+    view.desired = wanted + DESIRED * j;
+    report.sin_gap = gap + me;
+    if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
+                                   decide, h, wk->u + 2 * me, &report))
       return 1;
     if (decide) {
-      memcpy(decisions + DECISIONS * j, decided, sizeof(decided));
       mode[me] = (int)code;
       used[me] = (int)index;
+      if (!s) {
+        wk->table[ARGS * j + 5] = view.desired;
+        wk->table[ARGS * j + 7] = obstacle;
+      }
     }
   }
   return 0;
@@ -205,8 +174,8 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
   wk->u[1] = lead[1];
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
-    if (formation_follower(2 * p->kernel[j], wk->table + ARGS * j, wk->outs + RESULTS * j,
-                           wk->iw, wk->w)) return 1;
+    if (formation_kernel_by_id(2 * p->kernel[j], wk->table + ARGS * j, wk->outs + RESULTS * j,
+                           wk->scratch.iw, wk->scratch.w)) return 1;
   }
   return 0;
 }
@@ -357,11 +326,38 @@ CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
   return status ? 2 : 0;
 }
 
-/* Sampled-data followers: each measures (with noise, delay steps old) at the start of a step
- * and holds its control over the step; the lead robot's velocity changes between stages. */
+/* One control tick of the sampled followers at sample k: what each measures (delay steps old,
+ * with noise) and the commands they apply until the next tick, decided over the tick's
+ * length `tick`. */
+static int formation_tick(const formation_problem* p, formation_work* wk, long long k,
+    formation_sample* sample, const double* lead, double tick, formation_outputs* out) {
+  long long r = p->robots, n = 3 * p->robots, last = p->steps - 1, m, e, row;
+  m = k - p->delay > 0 ? k - p->delay : 0;
+  e = m - p->window > 0 ? m - p->window : 0;
+  row = k < p->steps ? k : last;
+  sample->measured = out->pose + n * m;
+  sample->earlier = out->pose + n * e;
+  sample->heard = p->delay > 0 ? (k - p->delay >= 0 ? out->control + 2 * r * m
+                                                     : p->prior_velocity)
+                               : NULL;
+  sample->noise = p->noise + NOISE * p->followers * k;
+  sample->earlier_noise =
+      p->noise + NOISE * p->followers * (k - p->window > 0 ? k - p->window : 0);
+  sample->span = (double)(m - e) * p->h;
+  return formation_pass(p, wk, out->pose + n * k, sample, lead,
+                        ROW(p->desired, p->desired_stride, row),
+                        ROW(p->obstacle_rows, p->obstacle_stride, row), wk->decisions, 1, tick,
+                        out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k);
+}
+
+/* Sampled-data followers: each measures (with noise, delay steps old) at each control tick
+ * (every `ticks` steps) and holds its control until the next; the lead robot's velocity
+ * changes between stages. */
 CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
     formation_outputs* out) {
-  long long r = p->robots, n = 3 * p->robots, k, m, e, row, last = p->steps - 1;
+  long long r = p->robots, n = 3 * p->robots, k, last = p->steps - 1;
+  long long ticks = p->ticks > 0 ? p->ticks : 1;
+  double tick = p->h * (double)ticks;
   const double* stage[4];
   double final_lead[6], step;
   double* x;
@@ -380,23 +376,18 @@ CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
   }
   memcpy(out->pose, p->pose0, sizeof(double) * n);
   for (k = 0; k <= p->steps && !status; ++k) {
-    m = k - p->delay > 0 ? k - p->delay : 0;
-    e = m - p->window > 0 ? m - p->window : 0;
-    row = k < p->steps ? k : last;
-    x = out->pose + n * k;
-    sample.measured = out->pose + n * m;
-    sample.earlier = out->pose + n * e;
-    sample.heard = p->delay > 0 ? (k - p->delay >= 0 ? out->control + 2 * r * m
-                                                      : p->prior_velocity)
-                                : NULL;
-    sample.noise = p->noise + NOISE * p->followers * k;
-    sample.earlier_noise = p->noise + NOISE * p->followers * (k - p->window > 0 ? k - p->window : 0);
-    sample.span = (double)(m - e) * p->h;
     stage[0] = k < p->steps ? p->lead + 6 * k : final_lead;
-    status = formation_pass(p, wk, x, &sample, stage[0], ROW(p->desired, p->desired_stride, row),
-                            ROW(p->obstacle_rows, p->obstacle_stride, row), wk->decisions, 1, p->h,
-                            out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k);
-    if (status) break;
+    if (k % ticks) { /* between ticks: every follower holds the command it last applied */
+      wk->u[0] = stage[0][0];
+      wk->u[1] = stage[0][1];
+      memcpy(out->sin_gap + r * k, out->sin_gap + r * (k - 1), sizeof(double) * r);
+      memcpy(out->mode + r * k, out->mode + r * (k - 1), sizeof(int) * r);
+      memcpy(out->obstacle + r * k, out->obstacle + r * (k - 1), sizeof(int) * r);
+    } else {
+      status = formation_tick(p, wk, k, &sample, stage[0], tick, out);
+      if (status) break;
+    }
+    x = out->pose + n * k;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
     if (k == p->steps || formation_insane(r, x, wk->u)) break;

@@ -135,7 +135,7 @@ _DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) \w+
 _WORKSPACE = ("iw", "w", "mem")
 
 
-def _mark_unused(source: str) -> str:
+def mark_unused(source: str) -> str:
     """CasADi's functions take work arrays and a memory index that the laws never use;
     ``(void)`` them so the code builds under ``-Wextra -Werror``."""
     lines = []
@@ -161,7 +161,7 @@ def generate_laws(folder: Path, real: Real = "double") -> list[Path]:
     with tempfile.TemporaryDirectory() as scratch:
         generator.generate(scratch + "/")
         for name in ("formation_laws.c", "formation_laws.h"):
-            (folder / name).write_text(_mark_unused((Path(scratch) / name).read_text()))
+            (folder / name).write_text(mark_unused((Path(scratch) / name).read_text()))
     (folder / "main.c").write_text(MAIN_C)
     (folder / "Makefile").write_text(MAKEFILE)
     (folder / "README.md").write_text(README.format(real=real, eps=SINGULAR_SIN_GAP))

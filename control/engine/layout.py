@@ -8,13 +8,19 @@ from dataclasses import dataclass
 import numpy as np
 from formation.control.engine.settings import LoopSettings
 from formation.control.laws.follower import Config, Kind, configs
-from formation.control.laws.slots import DECISIONS, NO_RAMP, OBSTACLE, SHARED, Decision, Shared
+from formation.control.laws.slots import (
+    DECISIONS,
+    NO_COMMAND,
+    NO_LIMIT,
+    NO_RAMP,
+    OBSTACLE,
+    SHARED,
+    Decision,
+    Shared,
+)
 from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
 from formation.control.model.obstacles import Disc, Wall
 from numpy.typing import NDArray
-
-NO_LIMIT = 1e300
-"""Stands for an absent actuator limit (finite, so the C needs no infinity)."""
 
 Ints = NDArray[np.int64]
 Floats = NDArray[np.float64]
@@ -67,6 +73,8 @@ def shared_values(formation: Formation, settings: LoopSettings) -> Floats:
     values[Shared.V_MAX] = NO_LIMIT if formation.v_max is None else formation.v_max
     values[Shared.W_MAX] = NO_LIMIT if formation.w_max is None else formation.w_max
     values[Shared.V_MIN] = -values[Shared.V_MAX] if formation.v_min is None else formation.v_min
+    values[Shared.A_MAX] = NO_LIMIT if formation.a_max is None else formation.a_max
+    values[Shared.ALPHA_MAX] = NO_LIMIT if formation.alpha_max is None else formation.alpha_max
     values[Shared.RAMP_RATE], values[Shared.RAMP_MIN] = 1.0, 1.0
     if settings.switching is not None:
         values[Shared.ENTER] = settings.switching.distance
@@ -86,7 +94,7 @@ class FormationData:
     """``configs`` (F,) and their ``kernel`` indices, ``order`` (F,) the followers leaders
     first, ``leaders`` (F, 2) robot indices (−1: none), ``switching`` (F,) 1 where a follower
     switches near obstacles, ``gains`` (F, 3) ``[d, α1, α2]``, ``own_obstacle`` (F, 6) an
-    obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 9) at the
+    obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 11) at the
     start and the ``obstacles`` (O, 6) the followers switch around (discs, then walls), as
     :func:`obstacle_row`."""
 
@@ -116,6 +124,7 @@ def formation_data(formation: Formation, settings: LoopSettings = LoopSettings()
     leaders = np.full((count, 2), -1, dtype=np.int64)
     own = np.zeros((count, OBSTACLE))
     decisions = np.zeros((count, DECISIONS))
+    decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = NO_COMMAND
     for j, f in enumerate(followers):
         for slot, name in enumerate(f.law.leaders):
             leaders[j, slot] = formation.index(name)

@@ -15,7 +15,8 @@ from formation.control.engine.layout import FormationData, formation_data, obsta
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.trajectory import Trajectory, stopped_at_divergence
 from formation.control.engine.vm import VirtualMachine
-from formation.control.laws.slots import DESIRED
+from formation.control.laws.sensing import Sensing
+from formation.control.laws.slots import DESIRED, Decision
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode
@@ -76,7 +77,8 @@ class Simulator:
         self.settings = settings
         self.data: FormationData = formation_data(formation, settings)
         laws = np.array([f.law.desired for f in formation.followers], dtype=float)
-        self._laws = with_rates(laws.reshape(-1, 2))
+        self.laws = with_rates(laws.reshape(-1, 2))
+        """The laws' own shapes, with zero rates ``(F, 4)``."""
         self.engine: CompiledEngine | None = None
         self.fallback: str | None = None
         self.compile_time_s = 0.0
@@ -105,6 +107,7 @@ class Simulator:
         obstacles: ArrayLike | None = None,
         *,
         start_time: float = 0.0,
+        command: ArrayLike | None = None,
     ) -> Trajectory:
         """Roll out ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses (R, 3), the
         leader driven by ``motion``; ``desired`` shapes (F, 2), or (steps, F, 2) to change them
@@ -113,10 +116,18 @@ class Simulator:
         followed along its rate within the step); ``obstacles`` (O, 6) or (steps, O, 6) as
         :func:`~formation.control.engine.layout.obstacle_row`, where the followers see them at
         each step (by default the settings' obstacles, moving discs where they are at each step
-        from ``start_time``)."""
+        from ``start_time``); ``command`` (R, 2) the ``[v, ω]`` each robot applied just
+        before the start, from which acceleration limits move (by default none: the first
+        command is free)."""
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         variant = Variant(initial, desired, obstacles=obstacles)
-        return self._run(self.data, lead, dt, steps, variant, start_time)
+        data = self.data
+        if command is not None:
+            applied = np.asarray(command, dtype=float).reshape(data.robots, 2)[1:]
+            decisions = np.array(data.decisions)
+            decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = applied
+            data = replace(data, decisions=decisions)
+        return self._run(data, lead, dt, steps, variant, start_time)
 
     def run_batch(
         self, motion: LeaderMotion, dt: float, steps: int, variants: Sequence["Variant"]
@@ -146,12 +157,12 @@ class Simulator:
         start_time: float = 0.0,
     ) -> Trajectory:
         pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)
-        wanted = self._laws if variant.desired is None else with_rates(variant.desired)
+        wanted = self.laws if variant.desired is None else with_rates(variant.desired)
         obstacles = variant.obstacles
         if obstacles is None:  # moving discs where they are at each step, still ones as rows
             obstacles = obstacle_rows(self.settings.obstacles, dt, steps, start_time)
         discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
-        sampling = self._sampling(lead, steps, variant.seed)
+        sampling = self.sampling(lead, dt, steps, variant.seed)
         if self.engine is not None:
             out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling)
         else:
@@ -162,18 +173,25 @@ class Simulator:
         # The driver checked every sample but the last, and stopped at the first out of bounds.
         return stopped_at_divergence(trajectory.until(out.samples), offset=out.samples - 1)
 
-    def _sampling(self, lead: NDArray[np.float64], steps: int, seed: int | None) -> Sampling | None:
-        sensing = self.settings.sensing
-        if sensing is None:
+    def sampling(
+        self, lead: NDArray[np.float64], dt: float, steps: int, seed: int | None = None
+    ) -> Sampling | None:
+        """How the followers sample the ``lead`` (steps, 6) rollout: at every step with
+        sensing, every tick with a rate (the delay and the velocity estimate's window then
+        count ticks); None: continuously."""
+        if not self.settings.sampled:
             return None
+        sensing = self.settings.sensing or Sensing()
         if seed is not None:
             sensing = replace(sensing, seed=seed)
+        ticks = self.settings.ticks(dt)
         return Sampling(
             noise=sensing.noise(steps + 1, self.data.followers).reshape(steps + 1, -1),
-            delay=sensing.delay,
-            window=sensing.window,
+            delay=sensing.delay * ticks,
+            window=sensing.window * ticks,
             estimate=sensing.estimate_velocity,
             prior_velocity=np.tile(lead[0, 0:2], (self.data.robots, 1)),
+            ticks=ticks,
         )
 
     def _machine(self, data: FormationData, obstacles: int) -> VirtualMachine:

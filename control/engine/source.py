@@ -1,8 +1,10 @@
 """The engine's C source, one translation unit: the CasADi-generated kernels, a generated table
-that calls a follower kernel by its id (a ``switch``, so gcc can inline the kernels), and the
-fixed driver (``driver.c``). It depends on no formation: built once per machine and CasADi
+that calls a follower kernel by its id (a ``switch``, so gcc can inline the kernels), one
+follower's control at a tick (``controller.c``, also exported as the embeddable controller) and
+the fixed driver (``driver.c``). It depends on no formation: built once per machine and CasADi
 version, then found in the compile cache by the hash of this text."""
 
+import enum
 import re
 import tempfile
 from importlib import resources
@@ -12,22 +14,28 @@ import casadi as ca
 from formation.control.engine.divergence import MAX_DISTANCE_M, MAX_SPEED, MAX_TURN_RATE
 from formation.control.engine.kernels import KernelSet
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
+from formation.control.laws.slots import (
+    DECISIONS,
+    DESIRED,
+    OBSTACLE,
+    SHARED,
+    Decision,
+    Obstacle,
+    Shared,
+)
+from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 2
+VERSION = 3
 """The driver's ABI version, checked on load."""
 
 
 _UNCHECKED = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 
 
-def _dispatch(kernels: KernelSet) -> str:
-    cases = "\n".join(
-        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);"
-        for i, f in enumerate(kernels.followers)
-    )
+def kernel_defines(kernels: KernelSet) -> str:
+    """The kernels' largest work sizes and the slot layout, as C macros."""
     sizes = [
         (max(int(f.sz_arg()) for f in kernels.all()), "ARG"),
         (max(int(f.sz_res()) for f in kernels.all()), "RES"),
@@ -36,22 +44,39 @@ def _dispatch(kernels: KernelSet) -> str:
     ]
     defines = "\n".join(f"#define FORMATION_SZ_{name} {max(size, 1)}" for size, name in sizes)
     return f"""
-/* Generated: the follower kernels by id, and the kernels' largest work sizes. */
+/* Generated: the kernels' largest work sizes and the slots' layout. */
 {defines}
 #define FORMATION_KERNELS {len(kernels.followers)}
 #define FORMATION_VERSION {VERSION}
 #define FORMATION_DECISIONS {DECISIONS}
 #define FORMATION_OBSTACLE {OBSTACLE}
 #define FORMATION_DESIRED {DESIRED}
-#define FORMATION_MODE_SLOT {int(Decision.MODE)}
+#define FORMATION_SHARED {SHARED}
 #define FORMATION_NOISE {SLOTS * NOISE_PER_LEADER}
 #define FORMATION_NOISE_PER_LEADER {NOISE_PER_LEADER}
-#define FORMATION_SHARED_ENTER {int(Shared.ENTER)}
 #define FORMATION_MAX_DISTANCE {MAX_DISTANCE_M!r}
 #define FORMATION_MAX_SPEED {MAX_SPEED!r}
 #define FORMATION_MAX_TURN_RATE {MAX_TURN_RATE!r}
+{_enum("FORMATION_DECISION_", Decision, "A follower's decisions, held from tick to tick.")}
+{_enum("FORMATION_SHARED_", Shared, "The numbers every follower shares.")}
+{_enum("FORMATION_OBSTACLE_", Obstacle, "An obstacle's row.")}
+{_enum("FORMATION_MODE_", Mode, "The law a robot runs.")}"""
 
-static int formation_follower(long long id, const casadi_real** arg, casadi_real** res,
+
+def _enum(prefix: str, members: type[enum.IntEnum], comment: str) -> str:
+    rows = ",\n".join(f"  {prefix}{m.name} = {m.value}" for m in members)
+    return f"/* {comment} */\nenum {{\n{rows}\n}};"
+
+
+def kernel_table(kernels: KernelSet) -> str:
+    """A ``switch`` calling a follower kernel by its id."""
+    cases = "\n".join(
+        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);"
+        for i, f in enumerate(kernels.followers)
+    )
+    return f"""
+/* Generated: the follower kernels by id. */
+static int formation_kernel_by_id(long long id, const casadi_real** arg, casadi_real** res,
     casadi_int* iw, casadi_real* w) {{
   switch (id) {{
 {cases}
@@ -61,16 +86,32 @@ static int formation_follower(long long id, const casadi_real** arg, casadi_real
 """
 
 
-def engine_source(kernels: KernelSet | None = None) -> str:
-    """The whole translation unit (deterministic: the same text for the same CasADi)."""
-    kernels = kernels or KernelSet()
-    generator = ca.CodeGenerator(f"{LIBRARY}.c", {"prefix": "formation_", "with_header": False})
+def generated_kernels(kernels: KernelSet, real: str = "double") -> str:
+    """The kernels' CasADi-generated C, with ``casadi_real`` ``real``."""
+    options: dict[str, str | bool] = {
+        "prefix": "formation_",
+        "with_header": False,
+        "casadi_real": real,
+    }
+    generator = ca.CodeGenerator(f"{LIBRARY}.c", options)
     for f in kernels.all():
         generator.add(f)
     with tempfile.TemporaryDirectory() as folder:
         generated = Path(generator.generate(folder + "/")).read_text()
     # The driver passes every input (a zero vector for an absent leader): the generated reads
     # need not test each input pointer for NULL. Outputs keep their tests (NULL: not wanted).
-    generated = _UNCHECKED.sub(r"arg[\1][\2]", generated)
-    driver = resources.files("formation.control.engine").joinpath("driver.c").read_text()
-    return generated + _dispatch(kernels) + "\n" + driver
+    return _UNCHECKED.sub(r"arg[\1][\2]", generated)
+
+
+def engine_source(kernels: KernelSet | None = None) -> str:
+    """The whole translation unit (deterministic: the same text for the same CasADi)."""
+    kernels = kernels or KernelSet()
+    generated = generated_kernels(kernels)
+    fixed = fixed_source("controller.h", "controller.c", "driver.c")
+    return generated + kernel_defines(kernels) + kernel_table(kernels) + "\n" + fixed
+
+
+def fixed_source(*names: str) -> str:
+    """The engine's hand-written C files, in order."""
+    folder = resources.files("formation.control.engine")
+    return "\n".join(folder.joinpath(name).read_text() for name in names)

@@ -150,7 +150,8 @@ class VirtualMachine:
     @cached_property
     def exact_step(self) -> ca.Function:
         """``(state, lead (6), desired, obstacles, h) -> (next state, velocity, sin_gap,
-        mode, obstacle)``; the state stacks the poses (3R) and the decisions (6F)."""
+        mode, obstacle)``; the state stacks the poses (3R) and the decisions (``DECISIONS``
+        a follower)."""
         robots = self.data.robots
         state, wanted, obstacles, h = self._symbols()
         lead = ca.SX.sym("lead", 6)
@@ -203,9 +204,10 @@ class VirtualMachine:
 
     def sampled_step(self, sampling: Sampling) -> ca.Function:
         """``(state, measured (3R), earlier (3R), heard (2R), noise (8F), earlier noise (8F),
-        span, lead (6), desired, obstacles, h) -> (next state, velocity, sin_gap, mode,
-        obstacle)``: sampled followers, their controls held over the step; one per way of
-        hearing the leaders (estimated, or broadcast with a delay or without)."""
+        span, lead (6), desired, obstacles, h, tick) -> (next state, velocity, sin_gap, mode,
+        obstacle)``: a control tick of ``tick`` s, then a step of ``h`` s with the followers'
+        commands held; one per way of hearing the leaders (estimated, or broadcast with a delay
+        or without)."""
         key = (sampling.estimate, sampling.delay > 0)
         if key not in self._sampled:
             self._sampled[key] = self._sampled_step(*key)
@@ -239,20 +241,37 @@ class VirtualMachine:
             return seen, source + noise[at + 2 : at + 4]
 
         own = lambda i: pose(measured, i)  # noqa: E731
-        held = self._pass(own, observe, lead[0:2], wanted, obstacles, prior, True, h)
-        slopes: list[ca.SX] = []
-        for stage, (step, at) in enumerate(((0.0, 0), (0.5, 2), (0.5, 2), (1.0, 4))):
-            u = ca.vertcat(lead[at : at + 2], held.velocity[2:])
-            xs = x if stage == 0 else x + (step * h) * slopes[-1]
-            slopes.append(_rhs(xs, u, robots))
-        k1, k2, k3, k4 = slopes
-        nxt = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+        tick = ca.SX.sym("tick")
+        held = self._pass(own, observe, lead[0:2], wanted, obstacles, prior, True, tick)
+        nxt = self._integrate(x, held.velocity, lead, h)
         inputs = [state, measured, earlier, heard_in, noise, earlier_noise, span, lead]
         return ca.Function(
             "vm_sampled_step",
-            [*inputs, wanted, obstacles, h],
+            [*inputs, wanted, obstacles, h, tick],
             [ca.vertcat(nxt, held.decisions), *held.outputs()],
         )
+
+    def _integrate(self, x: ca.SX, velocity: ca.SX, lead: ca.SX, h: ca.SX) -> ca.SX:
+        """One RK4 step of the poses ``x``, the followers holding ``velocity[2:]``, the lead
+        robot driven by its stage velocities ``lead`` (6)."""
+        robots = self.data.robots
+        slopes: list[ca.SX] = []
+        for stage, (step, at) in enumerate(((0.0, 0), (0.5, 2), (0.5, 2), (1.0, 4))):
+            u = ca.vertcat(lead[at : at + 2], velocity[2:])
+            xs = x if stage == 0 else x + (step * h) * slopes[-1]
+            slopes.append(_rhs(xs, u, robots))
+        k1, k2, k3, k4 = slopes
+        return x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    @cached_property
+    def held_step(self) -> ca.Function:
+        """``(poses (3R), velocity (2R), lead (6), h) -> next poses``: a step between control
+        ticks, every follower holding its command."""
+        robots = self.data.robots
+        x, velocity = ca.SX.sym("x", 3 * robots), ca.SX.sym("velocity", 2 * robots)
+        lead, h = ca.SX.sym("lead", 6), ca.SX.sym("h")
+        nxt = self._integrate(x, velocity, lead, h)
+        return ca.Function("vm_held_step", [x, velocity, lead, h], [nxt])
 
     def run(
         self,
@@ -320,8 +339,18 @@ class VirtualMachine:
         state = np.empty((steps + 1, state0.size))
         outputs = [np.empty((steps + 1, size)) for size in (2 * robots, robots, robots, robots)]
         state[0] = state0
-        delay, window = sampling.delay, sampling.window
+        delay, window, ticks = sampling.delay, sampling.window, sampling.ticks
         for k in range(steps + 1):
+            lead_k = stages[k] if k < steps else last
+            if k % ticks:  # between ticks, as in formation_engine_sampled
+                for out in outputs:
+                    out[k] = out[k - 1]
+                outputs[0][k, 0:2] = lead_k[0:2]
+                if k < steps:
+                    poses = self.held_step(state[k, : 3 * robots], outputs[0][k], lead_k, h)
+                    state[k + 1, : 3 * robots] = np.asarray(poses).ravel()
+                    state[k + 1, 3 * robots :] = state[k, 3 * robots :]
+                continue
             m = max(k - delay, 0)
             e = max(m - window, 0)
             heard = outputs[0][m] if delay > 0 and k - delay >= 0 else prior
@@ -334,10 +363,11 @@ class VirtualMachine:
                 noise[k],
                 noise[max(k - window, 0)],
                 (m - e) * h,
-                stages[k] if k < steps else last,
+                lead_k,
                 wanted[row],
                 moving[row],
                 h,
+                h * ticks,
             )
             if k < steps:
                 state[k + 1] = np.asarray(result[0]).ravel()

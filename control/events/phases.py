@@ -2,12 +2,13 @@
 run into segments, each rolled out with its own compiled structure (cached like any other) from
 where the last one ended. An event acts on the :class:`World` at its step and may schedule
 further events (a transition schedules its law changes one after another). Measurement delays
-restart at each segment."""
+restart at each segment. With a control rate, an event takes effect at the first control tick at
+or after its step, and each segment's first tick is its first step."""
 
 import heapq
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
-from typing import Protocol
+from dataclasses import dataclass, field, is_dataclass, replace
+from typing import Protocol, cast
 
 import numpy as np
 from formation.control.engine.divergence import Divergence
@@ -108,6 +109,34 @@ class _Shifted:
         return self.motion.stage_controls(dt, self.start + steps)[self.start :]
 
 
+class _Queue:
+    """Pending events by the step they take effect at: the first control tick (every
+    ``ticks`` steps) at or after their own, in the order they were scheduled."""
+
+    def __init__(self, ticks: int, steps: int) -> None:
+        self.ticks, self.steps = ticks, steps
+        self.pending: list[tuple[int, int, Event]] = []
+        self.count = 0
+
+    def push(self, event: Event, earliest: int) -> None:
+        step = min(-(-max(event.step, earliest) // self.ticks) * self.ticks, self.steps)
+        heapq.heappush(self.pending, (step, self.count, event))
+        self.count += 1
+
+    def apply_due(self, start: int, world: World) -> None:
+        """Apply every event due at ``start`` (each as of ``start``) and queue what they
+        schedule."""
+        while self.pending and self.pending[0][0] <= start:
+            _, _, event = heapq.heappop(self.pending)
+            if event.step != start and is_dataclass(event):
+                event = cast(Event, replace(event, step=start))
+            for later in event.apply(world):
+                self.push(later, start)
+
+    def next_step(self) -> int:
+        return min(self.pending[0][0], self.steps) if self.pending else self.steps
+
+
 def simulate_phases(
     formation: Formation,
     motion: LeaderMotion,
@@ -137,11 +166,9 @@ def simulate_phases(
         radius,
         np.zeros((len(names), 2)),
     )
-    pending: list[tuple[int, int, Event]] = []
-    count = 0
+    queue = _Queue(settings.ticks(dt), steps)
     for event in events:
-        heapq.heappush(pending, (min(max(event.step, 0), steps), count, event))
-        count += 1
+        queue.push(event, 0)
     pose = np.full((steps + 1, len(names), 3), np.nan)
     control = np.zeros((steps + 1, len(names), 2))
     sin_gap = np.full((steps + 1, len(names)), np.nan)
@@ -151,12 +178,8 @@ def simulate_phases(
     compile_time, used, start, segment = 0.0, "c", 0, 0
     diverged: Divergence | None = None
     while True:
-        while pending and pending[0][0] <= start:
-            _, _, event = heapq.heappop(pending)
-            for later in event.apply(world):
-                heapq.heappush(pending, (min(max(later.step, start), steps), count, later))
-                count += 1
-        stop = min(pending[0][0], steps) if pending else steps
+        queue.apply_due(start, world)
+        stop = queue.next_step()
         for name in world.removed:
             control[start:, names.index(name)] = 0.0
             mode[start:, names.index(name)] = Mode.REMOVED
@@ -179,6 +202,7 @@ def simulate_phases(
             stop - start,
             wanted,
             start_time=start * dt,
+            command=None if segment == 0 else world.velocity[members],
         )
         if part.diverged is not None:
             stop = start + len(part.t) - 1

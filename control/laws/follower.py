@@ -27,7 +27,7 @@ from formation.control.laws.safety import (
     singular_transition,
     stop_transition,
 )
-from formation.control.laws.slots import DECISIONS, Decision, Obstacle, Shared
+from formation.control.laws.slots import DECISIONS, NO_COMMAND, NO_LIMIT, Decision, Obstacle, Shared
 from formation.control.laws.switching import gaps, nearest_point, ramp_duration, remaining
 from formation.control.model.modes import Mode
 from formation.control.model.unicycle import castor
@@ -149,7 +149,29 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
     saturated = ca.vertcat(
         ca.fmax(v_min, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
     )
-    return Output(saturated, gap, ca.vertcat(*decided), code, used)
+    applied = _rate_limited(decide, x, saturated, prior)
+    if decide:
+        decided[Decision.APPLIED_V], decided[Decision.APPLIED_W] = applied[0], applied[1]
+    return Output(applied, gap, ca.vertcat(*decided), code, used)
+
+
+def _rate_limited(decide: bool, x: Inputs, u: ca.SX, prior: list[ca.SX]) -> ca.SX:
+    """``u`` moved from the command last applied by at most the acceleration limits times
+    the time since: the step's length ``h`` when deciding (the last command was the previous
+    step's), ``tau`` at the later RK4 stages (this step's). Before the first command, and for
+    an absent limit, ``u`` as it is."""
+    span = x.h if decide else x.tau
+    last = (prior[Decision.APPLIED_V], prior[Decision.APPLIED_W])
+    limits = (x.shared[Shared.A_MAX], x.shared[Shared.ALPHA_MAX])
+    parts = []
+    for k in range(2):
+        bound = limits[k] * span
+        limited = ca.fmax(last[k] - bound, ca.fmin(last[k] + bound, u[k]))
+        free = limits[k] > NO_LIMIT / 2
+        if decide:
+            free = ca.logic_or(free, last[0] > NO_COMMAND / 2)
+        parts.append(ca.if_else(free, u[k], limited))
+    return ca.vertcat(*parts)
 
 
 def _switched(

@@ -9,7 +9,8 @@ class Decision(enum.IntEnum):
     obstacle law on obstacle j) and the leader distance held there, the stop flag and the
     slow-leader timer (s), the singular fallback flag (0, or l–ψ on leader 1 or 2) and side,
     and the ramp after a switch back: the offsets of l and ψ it starts from and the time since
-    the switch (s)."""
+    the switch (s), and the command ``[v, ω]`` last applied (what acceleration limits move
+    from; :data:`NO_COMMAND` before the first)."""
 
     MODE = 0
     HELD = 1
@@ -20,18 +21,24 @@ class Decision(enum.IntEnum):
     OFFSET_A = 6
     OFFSET_B = 7
     SINCE = 8
+    APPLIED_V = 9
+    APPLIED_W = 10
 
 
 DECISIONS = len(Decision)
 NO_RAMP = 1e9
 """``SINCE`` of a follower that has not switched: its ramp long over."""
+NO_COMMAND = 1e9
+"""``APPLIED_V`` and ``APPLIED_W`` before the first command: nothing to limit a change from."""
+NO_LIMIT = 1e300
+"""Stands for an absent actuator limit (finite, so the C needs no infinity)."""
 
 
 class Shared(enum.IntEnum):
     """The numbers every follower shares: limits (``V_MIN`` the reverse one), switching and
     safety thresholds, switching's ramp (its peak shape rate, m/s, and shortest duration, s),
-    the robots' radius (m) and whether switching measures the body (1) or the castor only
-    (0)."""
+    the robots' radius (m), whether switching measures the body (1) or the castor only
+    (0), and the acceleration limits ``A_MAX`` (m/s²) and ``ALPHA_MAX`` (rad/s²)."""
 
     V_MAX = 0
     W_MAX = 1
@@ -47,6 +54,8 @@ class Shared(enum.IntEnum):
     RADIUS = 11
     BODY = 12
     V_MIN = 13
+    A_MAX = 14
+    ALPHA_MAX = 15
 
 
 SHARED = len(Shared)

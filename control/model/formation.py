@@ -77,8 +77,9 @@ class Follower:
 @dataclass(frozen=True)
 class Formation:
     """The lead robot's name, the followers, and the shared castor offset ``d`` (m) and optional
-    actuator limits ``v_max`` (m/s), ``w_max`` (rad/s) and ``v_min`` (m/s, at most 0: how fast a
-    robot may reverse; by default ``−v_max``).
+    actuator limits ``v_max`` (m/s), ``w_max`` (rad/s), ``v_min`` (m/s, at most 0: how fast a
+    robot may reverse; by default ``−v_max``) and the acceleration limits ``a_max`` (m/s²) and
+    ``alpha_max`` (rad/s²) by which a command may change per second.
 
     Validated on construction: a rooted, acyclic graph of known robots, with every controlled
     distance greater than ``d``. Robots are indexed leader first, then followers as given."""
@@ -89,10 +90,16 @@ class Formation:
     v_max: float | None = None
     w_max: float | None = None
     v_min: float | None = None
+    a_max: float | None = None
+    alpha_max: float | None = None
 
     def __post_init__(self) -> None:
         if not self.d > 0:
             raise FormationError(None, "d", f"must be positive (got {self.d})")
+        for name in ("a_max", "alpha_max"):
+            limit = getattr(self, name)
+            if limit is not None and not 0 < limit < 1e299:
+                raise FormationError(None, name, f"must be positive and finite (got {limit})")
         if self.v_min is not None and not self.v_min <= 0:
             raise FormationError(None, "v_min", f"must not be positive (got {self.v_min})")
         for f in self.followers:

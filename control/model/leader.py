@@ -4,7 +4,22 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from formation.control.model.validation import FieldError
 from numpy.typing import NDArray
+
+
+def control_ticks(rate: float | None, dt: float) -> int:
+    """Steps of ``dt`` seconds per tick of a controller at ``rate`` Hz (1 for None); raises
+    FieldError unless the tick is a whole number of steps."""
+    if rate is None:
+        return 1
+    ticks = round(1 / (rate * dt))
+    if ticks < 1 or abs(ticks * dt * rate - 1) > 1e-6:
+        raise FieldError(
+            "rate",
+            f"its period 1/rate = {1 / rate:g} s must be a whole number of steps dt = {dt:g} s",
+        )
+    return int(ticks)
 
 
 class LeaderMotion(Protocol):
@@ -54,3 +69,31 @@ class OscillatingMotion:
         times = np.arange(steps)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
         w = self.amplitude * np.sin(2 * np.pi * self.frequency * times)
         return np.stack([np.full_like(w, self.v), w], axis=-1)
+
+
+@dataclass(frozen=True)
+class DrivenMotion:
+    """``motion`` as the lead robot's controller drives it: its command read at each control
+    tick (``rate`` Hz; every step without one), moved from the last by at most ``a_max``
+    (m/s²) and ``alpha_max`` (rad/s²) times the tick's length, and held until the next tick,
+    as a motor driver does. It starts at ``motion``'s first command (the formation is under
+    way at the start)."""
+
+    motion: LeaderMotion
+    rate: float | None = None
+    a_max: float | None = None
+    alpha_max: float | None = None
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        wanted = np.asarray(self.motion.stage_controls(dt, steps), dtype=float)
+        if self.rate is None and self.a_max is None and self.alpha_max is None:
+            return wanted
+        ticks = control_ticks(self.rate, dt)
+        limit = [np.inf if a is None else a * ticks * dt for a in (self.a_max, self.alpha_max)]
+        bound = np.array(limit)
+        commands = wanted[::ticks, 0].copy()
+        for k in range(1, len(commands)):
+            last = commands[k - 1]
+            commands[k] = np.minimum(last + bound, np.maximum(last - bound, commands[k]))
+        held = np.repeat(commands, ticks, axis=0)[:steps]
+        return np.repeat(held[:, None, :], 3, axis=1)

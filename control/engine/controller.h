@@ -1,0 +1,37 @@
+/* The types of one follower's control (controller.c): its kernels' work arrays, what it is,
+ * what it has at a tick, what a deciding call reports. */
+/* The kernels' argument and work arrays: one per caller, so the controller keeps no globals. */
+typedef struct {
+  const casadi_real* arg[FORMATION_SZ_ARG];
+  casadi_real* res[FORMATION_SZ_RES];
+  casadi_int iw[FORMATION_SZ_IW];
+  casadi_real w[FORMATION_SZ_W];
+} formation_scratch;
+
+/* What a follower is, fixed over a run. */
+typedef struct {
+  long long kernel;                /* its configuration's index */
+  long long switching;             /* 1: switches to the obstacle law near obstacles */
+  const casadi_real* gains;        /* [d, alpha1, alpha2] */
+  const casadi_real* own_obstacle; /* the l-obstacle law's obstacle row */
+  const casadi_real* shared;       /* the numbers every follower shares */
+} formation_spec;
+
+/* What a follower has at one tick: its pose, its leaders' poses and velocities as it knows
+ * them (a zero row for an absent second leader), its desired shape and rate, the obstacles. */
+typedef struct {
+  const casadi_real* pose;
+  const casadi_real* leader[2];
+  const casadi_real* velocity[2];
+  const casadi_real* desired;
+  const casadi_real* obstacles; /* (count, FORMATION_OBSTACLE) */
+  long long count;
+} formation_view;
+
+/* What a deciding call reports besides the command (NULL: not wanted). */
+typedef struct {
+  casadi_real* sin_gap;
+  casadi_real* mode;
+  casadi_real* obstacle;
+  const casadi_real** used; /* the obstacle row the law ran on */
+} formation_report;
