@@ -59,8 +59,13 @@ def parser() -> argparse.ArgumentParser:
     _force(plan_p)
     plan_p.add_argument("--json", action="store_true", help="print the summary as JSON")
     plan_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
-    code_p = commands.add_parser("codegen", help="write the laws as embeddable C")
+    code_p = commands.add_parser(
+        "codegen", help="write the laws and the whole follower controller as embeddable C"
+    )
     code_p.add_argument("--out", type=Path, required=True, help="output folder")
+    code_p.add_argument(
+        "--scenario", help="also write a replay of this scenario's rollout (make replay, make arm)"
+    )
     _force(code_p)
     code_p.add_argument(
         "--float", action="store_true", help="casadi_real = float (for microcontrollers)"

@@ -9,7 +9,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 from formation.control.engine.compiler import CompilerConfigError
-from formation.control.engine.embed import FILES, Real, generate_laws
+from formation.control.engine.embed import BUILT, Real, generate_laws
+from formation.control.engine.replay import write_replay
 from formation.planner import PlanError
 from formation.scenarios.arguments import MAX_SEEDS, Exit, parser
 from formation.scenarios.errors import ScenarioError
@@ -24,6 +25,7 @@ from formation.scenarios.load import (
 )
 from formation.scenarios.output import write_plan, write_run
 from formation.scenarios.pipeline import RunResult, plan_leader, run
+from formation.scenarios.replay import scenario_recording
 
 from formation.interrupts import raise_if_interrupted
 
@@ -175,12 +177,21 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _codegen(args: argparse.Namespace) -> int:
     real: Real = "float" if args.float else "double"
+    recording = None
+    if args.scenario is not None:
+        check_target(args.out, Command.CODEGEN, args.force, built=BUILT)
+        scenario = load_scenario(args.scenario)
+        _progress(f"rolling out {scenario.name} to record its control ticks")
+        recording = scenario_recording(scenario)
 
     def write(folder: Path) -> None:
         generate_laws(folder, real)
+        if recording is not None:
+            write_replay(folder, recording, real)
 
-    write_folder(args.out, write, Command.CODEGEN, force=args.force)
-    print(f"wrote {', '.join(FILES)} ({real}) -> {args.out}")
+    write_folder(args.out, write, Command.CODEGEN, force=args.force, built=BUILT)
+    replay = "" if recording is None else f", a replay of {len(recording.t)} ticks"
+    print(f"wrote the laws and the controller ({real}){replay} -> {args.out}")
     return Exit.OK
 
 

@@ -67,8 +67,11 @@ def _manifest(folder: Path) -> dict[str, Any] | None:
     return data if ok else None
 
 
-def check_target(out: Path, command: Command, force: bool = False) -> None:
-    """Refuse (ScenarioError) an ``out`` that this command must not replace."""
+def check_target(
+    out: Path, command: Command, force: bool = False, built: tuple[str, ...] = ()
+) -> None:
+    """Refuse (ScenarioError) an ``out`` that this command must not replace; with ``force``,
+    the files ``built`` from an output of this command (by its Makefile) go with it."""
     if out.is_symlink():
         raise _refuse(out, "is a symbolic link; give the folder itself")
     if not out.exists():
@@ -91,6 +94,11 @@ def check_target(out: Path, command: Command, force: bool = False) -> None:
         foreign = [f for f in _files(out) if f not in written]
     except OSError as e:
         raise _refuse(out, f"cannot be read: {e.strerror}") from None
+    ours = manifest.get("command") == command.value
+    made = [f for f in foreign if ours and f in built and (out / f).is_file()]
+    if made and not force:
+        raise _refuse(out, f"holds {made[0]!r}, which its Makefile built; --force regenerates it")
+    foreign = [f for f in foreign if f not in made]
     if foreign:
         raise _refuse(out, f"holds {foreign[0]!r}, which formation did not write; nothing changed")
     if manifest.get("command") != command.value and not force:
@@ -179,11 +187,13 @@ def write_folder(
     command: Command,
     *,
     force: bool = False,
+    built: tuple[str, ...] = (),
 ) -> None:
     """Run ``write`` on a staging folder beside ``out`` that then replaces ``out``: all or
-    nothing, never deleting a file that ``formation`` did not write (ScenarioError, exit 2)."""
+    nothing, never deleting a file that ``formation`` did not write (ScenarioError, exit 2),
+    but for what it ``built`` from that output, with ``force`` (see :func:`check_target`)."""
     out = Path(os.path.abspath(out))
-    check_target(out, command, force)
+    check_target(out, command, force, built)
     parent = out.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -200,7 +210,7 @@ def write_folder(
         write_json(staging / MANIFEST, {"command": command.value, "files": files})
         raise_if_interrupted()  # one swallowed inside a library call: keep the old output
         with _interrupts_held(), _lock(parent):
-            check_target(out, command, force)  # again: another run may have written it
+            check_target(out, command, force, built)  # again: another run may have written it
             old = _swap_in(staging, out)
     except OSError as e:
         raise _refuse(out, f"cannot write there: {e.strerror}") from None

@@ -1,17 +1,38 @@
 """Embeddable C of the two laws, for running them on a robot: ``formation_laws.c`` and ``.h``
 in CasADi's generated-code API, an example ``main.c``, a ``Makefile`` and a ``README.md``."""
 
-import re
 import tempfile
+from importlib import resources
 from pathlib import Path
 from typing import Literal
 
 import casadi as ca
+from formation.control.engine.export import generate_controller
+from formation.control.engine.source import mark_unused
 from formation.control.laws.ll import SINGULAR_SIN_GAP, ll_function
 from formation.control.laws.lpsi import lpsi_function
 
 Real = Literal["double", "float"]
-FILES = ("formation_laws.c", "formation_laws.h", "main.c", "Makefile", "README.md")
+FILES = (
+    "formation_laws.c",
+    "formation_laws.h",
+    "main.c",
+    "Makefile",
+    "README.md",
+    "formation_controller.h",
+    "formation_controller.c",
+    "startup_m4.c",
+    "mps2_an386.ld",
+)
+BUILT = (
+    "example",
+    "replay",
+    "commands.csv",
+    "replay_arm.elf",
+    "commands_arm.csv",
+    "arm_report.txt",
+)
+"""What the folder's Makefile builds (``--force`` regenerates a folder that holds them)."""
 
 MAIN_C = """\
 /* Calls both laws once and prints their commands. Build with `make`, run `./example`. */
@@ -58,12 +79,37 @@ int main(void) {
 MAKEFILE = """\
 CC ?= cc
 CFLAGS ?= -std=c99 -Wall -Wextra -Wpedantic -O2
+# No fused multiply-adds: the controller computes what the simulation computed.
+EXACT = -ffp-contract=off
+ARM_CC ?= arm-none-eabi-gcc
+ARM_SIZE ?= arm-none-eabi-size
+QEMU ?= qemu-system-arm
+ARM_FLAGS = -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -std=c99 -Wall -Wextra -O2
+CONTROLLER = formation_controller.c formation_controller.h
 
 example: main.c formation_laws.c formation_laws.h
 \t$(CC) $(CFLAGS) -o $@ main.c formation_laws.c -lm
 
+# `formation codegen --scenario NAME` writes replay.c, replay_data.h and measurements.bin.
+replay: replay.c replay_data.h $(CONTROLLER)
+\t$(CC) $(CFLAGS) $(EXACT) -o $@ replay.c formation_controller.c -lm
+
+replay_arm.elf: replay.c replay_data.h $(CONTROLLER) startup_m4.c mps2_an386.ld
+\t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -DREPLAY_CLOCK -DREPLAY_NO_MAIN \\
+\t  '-DREPLAY_OUT="commands_arm.csv"' -T mps2_an386.ld -nostartfiles --specs=rdimon.specs \\
+\t  -o $@ replay.c formation_controller.c startup_m4.c -lm
+
+# The replay on a Cortex-M4F under QEMU: commands_arm.csv, and arm_report.txt with the code
+# size, the stack's high-water mark and the instructions per follower step.
+arm: replay_arm.elf measurements.bin
+\t$(ARM_SIZE) replay_arm.elf > arm_report.txt
+\t$(QEMU) -M mps2-an386 -nographic -monitor none -serial none \\
+\t  -semihosting-config enable=on,target=native -icount shift=0 \\
+\t  -kernel replay_arm.elf >> arm_report.txt
+\tcat arm_report.txt
+
 clean:
-\trm -f example
+\trm -f example replay commands.csv replay_arm.elf commands_arm.csv arm_report.txt
 """
 
 README = """\
@@ -131,27 +177,42 @@ The l–ψ law has no singularity for `l > 0`.
 """
 
 
-_DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) \w+\((.*)\) ?\{$")
-_WORKSPACE = ("iw", "w", "mem")
+CONTROLLER = """
+## The whole controller: what the simulation ran
 
+`formation_controller.h` and `.c` are the controller that `formation run` simulates, not only
+the laws: the same generated kernels and the same per-follower C the rollout engine runs
+(obstacle switching and its hysteresis, the ramp back after a switch, the leader-stop hold,
+the l–l singular fallback, saturation, the shape rate fed forward and the acceleration
+limits). One call a control tick a follower:
 
-def mark_unused(source: str) -> str:
-    """CasADi's functions take work arrays and a memory index that the laws never use;
-    ``(void)`` them so the code builds under ``-Wextra -Werror``."""
-    lines = []
-    for line in source.splitlines():
-        lines.append(line)
-        found = _DEFINITION.match(line)
-        if found is not None:
-            names = [p.split()[-1].lstrip("*") for p in found.group(1).split(",")]
-            used = [n for n in names if n in _WORKSPACE]
-            if used:
-                lines.append("  " + " ".join(f"(void){n};" for n in used))
-    return "\n".join(lines) + "\n"
+    formation_follower f = {{FORMATION_CONFIG_L_PSI, {{d, alpha1, alpha2}}, {{0}}, {{...}}, tick}};
+    formation_state s;
+    formation_controller_init(&f, l_desired, &s);
+    /* every tick: */
+    formation_controller_step(&f, &s, &measurement, command);  /* command = [v, w] */
+
+`formation_follower.shared` holds the limits and thresholds by name
+(`FORMATION_SHARED_V_MAX`, `..._A_MAX`, `..._ENTER`, ...; an absent limit is
+`FORMATION_NO_LIMIT`); `formation_state` carries everything kept from tick to tick. A
+measurement holds the follower's pose, its leaders' poses and velocities (all in one frame:
+the follower's own works), its desired shape `[a, b, ȧ, ḃ]` and the obstacles
+(`FORMATION_OBSTACLE_*` rows). Every call checks its arguments and returns
+`FORMATION_OK` or a `FORMATION_ERROR_*`. Build it with `-ffp-contract=off` to compute, bit for
+bit, what the simulation computed.
+
+`formation codegen --scenario NAME` adds a replay of NAME's rollout: `make replay && ./replay`
+feeds each tick's recorded measurements to the controller and writes `commands.csv`
+(`t, robot, v, w`), to compare with `expected.csv`, the simulation's commands; `make arm`
+builds the same replay for a Cortex-M4F and runs it under `qemu-system-arm` (mps2-an386,
+semihosting): `commands_arm.csv` and `arm_report.txt` (code size, stack, instructions per
+follower step).
+"""
 
 
 def generate_laws(folder: Path, real: Real = "double") -> list[Path]:
-    """Write the embeddable files into ``folder``; returns their paths."""
+    """Write the embeddable files into ``folder``: the bare laws, the whole controller and
+    what a Cortex-M4F build needs; returns their paths."""
     options = {"with_header": True, "casadi_real": real, "prefix": "formation_laws_"}
     generator = ca.CodeGenerator("formation_laws.c", options)
     generator.add(lpsi_function("formation_lpsi"))
@@ -164,5 +225,9 @@ def generate_laws(folder: Path, real: Real = "double") -> list[Path]:
             (folder / name).write_text(mark_unused((Path(scratch) / name).read_text()))
     (folder / "main.c").write_text(MAIN_C)
     (folder / "Makefile").write_text(MAKEFILE)
-    (folder / "README.md").write_text(README.format(real=real, eps=SINGULAR_SIN_GAP))
+    (folder / "README.md").write_text(README.format(real=real, eps=SINGULAR_SIN_GAP) + CONTROLLER)
+    generate_controller(folder, real)
+    arm = resources.files("formation.control.engine").joinpath("arm")
+    for name in ("startup_m4.c", "mps2_an386.ld"):
+        (folder / name).write_text(arm.joinpath(name).read_text())
     return [folder / name for name in FILES]

@@ -4,13 +4,13 @@ fields have names, not slot numbers. What a robot runs is the text the rollout e
 
 from pathlib import Path
 
-from formation.control.engine.embed import mark_unused
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.source import (
     fixed_source,
     generated_kernels,
     kernel_defines,
     kernel_table,
+    mark_unused,
 )
 from formation.control.laws.follower import Config, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP

@@ -115,3 +115,22 @@ def fixed_source(*names: str) -> str:
     """The engine's hand-written C files, in order."""
     folder = resources.files("formation.control.engine")
     return "\n".join(folder.joinpath(name).read_text() for name in names)
+
+
+_DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) \w+\((.*)\) ?\{$")
+_WORKSPACE = ("iw", "w", "mem")
+
+
+def mark_unused(source: str) -> str:
+    """CasADi's functions take work arrays and a memory index that the laws never use;
+    ``(void)`` them so the code builds under ``-Wextra -Werror``."""
+    lines = []
+    for line in source.splitlines():
+        lines.append(line)
+        found = _DEFINITION.match(line)
+        if found is not None:
+            names = [p.split()[-1].lstrip("*") for p in found.group(1).split(",")]
+            used = [n for n in names if n in _WORKSPACE]
+            if used:
+                lines.append("  " + " ".join(f"(void){n};" for n in used))
+    return "\n".join(lines) + "\n"
