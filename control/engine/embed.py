@@ -31,6 +31,7 @@ BUILT = (
     "replay_arm.elf",
     "commands_arm.csv",
     "arm_report.txt",
+    "formation_controller_arm.o",
 )
 """What the folder's Makefile builds (``--force`` regenerates a folder that holds them)."""
 
@@ -102,14 +103,16 @@ replay_arm.elf: replay.c replay_data.h $(CONTROLLER) startup_m4.c mps2_an386.ld
 # The replay on a Cortex-M4F under QEMU: commands_arm.csv, and arm_report.txt with the code
 # size, the stack's high-water mark and the instructions per follower step.
 arm: replay_arm.elf measurements.bin
-\t$(ARM_SIZE) replay_arm.elf > arm_report.txt
+\t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -c -o formation_controller_arm.o formation_controller.c
+\t$(ARM_SIZE) formation_controller_arm.o replay_arm.elf > arm_report.txt
 \t$(QEMU) -M mps2-an386 -nographic -monitor none -serial none \\
 \t  -semihosting-config enable=on,target=native -icount shift=0 \\
 \t  -kernel replay_arm.elf >> arm_report.txt
 \tcat arm_report.txt
 
 clean:
-\trm -f example replay commands.csv replay_arm.elf commands_arm.csv arm_report.txt
+\trm -f example replay commands.csv replay_arm.elf commands_arm.csv arm_report.txt \\
+\t  formation_controller_arm.o
 """
 
 README = """\
