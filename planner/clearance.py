@@ -39,7 +39,7 @@ def _squares(rows: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def _least(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+def least_on_interval(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """Per row of ``poly`` (N, m), highest power first, its least value on [0, 1]: at an end
     or at a real root of its derivative (all rows' roots at once, as the eigenvalues of their
     companion matrices)."""
@@ -89,7 +89,7 @@ def point_distance(
         dx[:, -2] -= drift[0] * h
         dy[:, -2] -= drift[1] * h
     squared = _squares(dx) + _squares(dy)
-    return float(np.sqrt(max(float(_least(squared).min()), 0.0)))
+    return float(np.sqrt(max(float(least_on_interval(squared).min()), 0.0)))
 
 
 def _segment_distance(

@@ -20,7 +20,9 @@ class PlanResult:
     time; ``cost`` the objective; ``status`` Ipopt's status in words; ``clearance`` the
     smallest gap (m) between the planned path and the grown discs and walls, the exact minimum
     of its collocation polynomials (None without obstacles);
-    ``model`` the robot model planned (velocity or effort cost). A failed solve raises
+    ``model`` the robot model planned (velocity or effort cost); ``command_range`` (2, 2) the
+    planned ``[[v_lo, v_hi], [ω_lo, ω_hi]]``, the exact extrema of its polynomials over every
+    interval, within the bounds (:mod:`formation.planner.limits`). A failed solve raises
     PlanError, so every result is a success."""
 
     t: NDArray[np.float64]
@@ -39,6 +41,7 @@ class PlanResult:
     solution: NDArray[np.float64]
     multipliers_x: NDArray[np.float64]
     multipliers_g: NDArray[np.float64]
+    command_range: NDArray[np.float64] | None = None
 
     @property
     def intervals(self) -> int:

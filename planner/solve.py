@@ -1,5 +1,6 @@
 """Solving the leader's problem: cheap impossibilities first, Ipopt on the collocation NLP, then
-the clearance of the dense path checked and the discs tightened until it holds."""
+the clearance of the dense path and its velocity limits over whole intervals checked, and the
+discs and the intervals' bounds tightened until they hold."""
 
 import math
 import time
@@ -12,6 +13,7 @@ from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
 from formation.planner.guess import initial_states
 from formation.planner.ipopt import ipopt_options
+from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 from formation.planner.transcription import Structure, Transcription
@@ -157,11 +159,18 @@ class Planner:
             result, shortfall = self._result(
                 problem, out, stats, iterations, time.perf_counter() - start
             )
-            if shortfall is None or shortfall.max() <= CLEARANCE_TOL:
+            clear = shortfall is None or shortfall.max() <= CLEARANCE_TOL
+            excess = limit_excess(result, problem)
+            within = bool(excess.max() <= LIMIT_TOL)
+            if clear and within:
                 return result
-            extra += np.where(shortfall > CLEARANCE_TOL, 1.5 * shortfall + 1e-3, 0.0)
+            if shortfall is not None and not clear:
+                extra += np.where(shortfall > CLEARANCE_TOL, 1.5 * shortfall + 1e-3, 0.0)
+            if not within:
+                tighten(lbx, ubx, tr, excess)
+        what = "cuts an obstacle" if not clear else "passes a velocity limit between its points"
         raise PlanError(
-            "the dense path cuts an obstacle",
+            f"the planned path {what}",
             f"after {TIGHTEN_ROUNDS} tightenings it still does; use more intervals",
         )
 
@@ -227,10 +236,12 @@ class Planner:
             multipliers_g=np.asarray(out["lam_g"]).ravel(),
         )
         shortfall = self._shortfall(problem, partial)
+        extent = command_range(partial)
         result = replace(
             partial,
             velocity=partial.velocity_at(np.minimum(t, duration * (1 - 1e-12))),
             clearance=None if shortfall is None else float(-shortfall.max()),
+            command_range=np.stack([extent[..., 0].min(axis=0), extent[..., 1].max(axis=0)], -1),
         )
         return result, shortfall
 

@@ -1,0 +1,71 @@
+"""The leader's velocity limits over whole intervals, not only at collocation points. On each
+interval ``[v, ω]`` is a polynomial in the local time τ ∈ [0, 1] (the inputs through the
+collocation points of the kinematic model, the velocity states through all of its points for
+the dynamic one), so its extrema are exact: at an end or at a real root of its derivative, as
+for the clearance (:mod:`.clearance`). A plan whose polynomial leaves a bound is solved again
+with that interval's nodes' bounds tightened by the excess, until it holds."""
+
+import numpy as np
+from formation.planner.clearance import least_on_interval, monomials
+from formation.planner.problem import PlanningProblem
+from formation.planner.result import PlanResult
+from formation.planner.transcription import Transcription
+from numpy.typing import NDArray
+
+LIMIT_TOL = 1e-6
+"""m/s and rad/s: how far the planned command may pass a bound (Ipopt keeps bounds to about
+1e-8, relaxed by its ``bound_relax_factor``)."""
+
+
+def command_polynomials(result: PlanResult) -> NDArray[np.float64]:
+    """Coefficients ``(N, m, 2)`` of ``[v, ω]`` per interval, highest power first."""
+    if result.model.states == 3:
+        return monomials(result.tau[1:], result.input_nodes)
+    return monomials(result.tau, result.state_nodes[..., 3:5])
+
+
+def command_range(result: PlanResult) -> NDArray[np.float64]:
+    """The planned command's exact least and greatest ``[[v_lo, v_hi], [ω_lo, ω_hi]]`` over
+    each interval ``(N, 2, 2)``."""
+    poly = command_polynomials(result)
+    low = np.stack([least_on_interval(poly[..., k]) for k in range(2)], axis=-1)
+    high = np.stack([-least_on_interval(-poly[..., k]) for k in range(2)], axis=-1)
+    return np.stack([low, high], axis=-1)
+
+
+def limit_excess(result: PlanResult, problem: PlanningProblem) -> NDArray[np.float64]:
+    """How far each interval's command passes each bound ``(N, 2, 2)``: ``[..., 0]`` below
+    the lower, ``[..., 1]`` above the upper (≤ 0: within)."""
+    extent = command_range(result)
+    v_hi = np.inf if problem.v_max is None else problem.v_max
+    w_hi = np.inf if problem.w_max is None else problem.w_max
+    lower = np.array([problem.v_min, -w_hi])
+    upper = np.array([v_hi, w_hi])
+    return np.stack([lower - extent[..., 0], extent[..., 1] - upper], axis=-1)
+
+
+def tighten(
+    lbx: NDArray[np.float64],
+    ubx: NDArray[np.float64],
+    transcription: Transcription,
+    excess: NDArray[np.float64],
+) -> None:
+    """Move the bounds of the nodes of each interval whose command passes a bound inwards by
+    1.5 times the excess (never past the other bound)."""
+    model = transcription.structure.model
+    for k, component, side in zip(*np.nonzero(excess > LIMIT_TOL), strict=True):
+        if model.states == 3:
+            index = transcription.input_index[k, :, component]
+        else:
+            slot = 3 + component
+            index = np.concatenate(
+                [
+                    transcription.node_index[k : k + 2, slot],
+                    transcription.point_index[k, :, slot],
+                ]
+            )
+        step = 1.5 * excess[k, component, side] + LIMIT_TOL
+        if side == 0:
+            lbx[index] = np.minimum(lbx[index] + step, ubx[index])
+        else:
+            ubx[index] = np.maximum(ubx[index] - step, lbx[index])
