@@ -37,6 +37,7 @@ class Analysis:
             "v": r.v,
             "amplitude": self.amplitude,
             "frequency": r.frequency,
+            "rate": r.rate,
             "followers": [
                 {
                     "name": name,
@@ -76,7 +77,9 @@ def nominal_speed(scenario: Scenario) -> float:
 
 def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> Analysis:
     try:
-        response = analyse(scenario.formation, nominal_speed(scenario), frequency)
+        response = analyse(
+            scenario.formation, nominal_speed(scenario), frequency, rate=scenario.robot.rate
+        )
     except ValueError as e:
         raise ScenarioError(scenario.source, "followers", str(e)) from None
     turn = [float(amplitude * g) for g in response.turn_gain]
@@ -90,7 +93,8 @@ def analysis_table(analysis: Analysis) -> str:
     r = analysis.response
     lines = [
         f"{analysis.scenario}: leader ω disturbed by {analysis.amplitude:g} rad/s at "
-        f"{r.frequency:g} Hz, driving at {r.v:.3g} m/s",
+        f"{r.frequency:g} Hz, driving at {r.v:.3g} m/s"
+        + ("" if r.rate is None else f", the loop sampled at {r.rate:g} Hz"),
         f"{'robot':>8} {'depth':>5} {'ω gain':>8} {'ω ampl.':>9} {'v ampl.':>9} "
         f"{'saturates at':>13}",
     ]
@@ -102,7 +106,14 @@ def analysis_table(analysis: Analysis) -> str:
             f"{name:>8} {int(r.depth[j]):>5} {r.turn_gain[j]:>8.3f} {analysis.turn[j]:>7.3f}   "
             f"{analysis.speed[j]:>7.3f}   {at:>13}{flag}"
         )
-    lines.append("shape errors: not excited (the laws feed the leaders' velocities forward)")
+    shape = analysis.amplitude * float(r.shape_gain.max(initial=0.0))
+    if r.rate is None:
+        lines.append("shape errors: not excited (the laws feed the leaders' velocities forward)")
+    else:
+        lines.append(
+            f"shape errors: up to {shape:.3g} (m or rad), from the commands held between "
+            f"ticks at {r.rate:g} Hz (none in continuous time)"
+        )
     return "\n".join(lines)
 
 

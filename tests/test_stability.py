@@ -7,10 +7,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from formation.control import Follower, Formation, LPsiLaw, Simulator
+from formation.control import Follower, Formation, LLaw, LoopSettings, LPsiLaw, Simulator
 from formation.control.analysis.shape import shape_errors
 from formation.control.analysis.stability import analyse, nominal
-from formation.control.model.leader import OscillatingMotion
+from formation.control.model.leader import DrivenMotion, OscillatingMotion
 from formation.scenarios.cli import main
 from formation.scenarios.compare import v_formation
 from formation.scenarios.events import saturated_time
@@ -85,10 +85,57 @@ def test_formation_analyze_prints_writes_and_refuses(tmp_path, capsys):
     assert main(["analyze", "lines_and_arcs", "--json", "--disturbance", "0.1,0.2"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert [f["name"] for f in data["followers"]] == ["R2", "R3", "R4"]
-    assert data["followers"][2]["depth"] == 2 and data["followers"][2]["shape_gain"] < 1e-9
+    assert data["followers"][2]["depth"] == 2 and data["rate"] == 50.0
+    # Sampled at 50 Hz, the held commands excite the shape errors a little (continuous: none).
+    assert 1e-5 < data["followers"][2]["shape_gain"] < 1e-2
     out = tmp_path / "analysis"
     assert main(["analyze", "obstacle_line", "--out", str(out)]) == 0
     assert (out / "analysis.json").exists() and (out / "analysis.png").stat().st_size > 10_000
     with pytest.raises(SystemExit) as exit_:
         main(["analyze", "lines_and_arcs", "--disturbance", "nan,1"])
     assert exit_.value.code == 2
+
+
+SAMPLED = Formation(
+    "R0",
+    (
+        Follower("R1", LPsiLaw("R0", 1.0, 2.6)),
+        Follower("R2", LPsiLaw("R0", 1.0, -2.6)),
+        Follower("R3", LLaw(("R1", "R2"), (1.0, 1.0))),
+        Follower("R4", LPsiLaw("R3", 0.8, np.pi)),
+    ),
+    0.2,
+    v_max=1.5,
+    w_max=3.0,
+)
+
+
+def _fit(t: np.ndarray, signal: np.ndarray, frequency: float) -> np.ndarray:
+    """Per column of ``signal``, the amplitude of its part at ``frequency`` (least squares)."""
+    phase = 2 * np.pi * frequency * t
+    basis = np.stack([np.sin(phase), np.cos(phase), np.ones_like(t)], axis=1)
+    coefficients, *_ = np.linalg.lstsq(basis, signal, rcond=None)
+    return np.hypot(coefficients[0], coefficients[1])
+
+
+@pytest.mark.parametrize(("rate", "frequency"), [(10.0, 0.3), (20.0, 0.8), (50.0, 0.5)])
+def test_the_sampled_analysis_predicts_the_loop_as_it_runs(rate, frequency):
+    """At a control rate the commands are held between ticks: the shape errors are excited
+    (not in continuous time), and the analysis of the sampled loop predicts both them and the
+    turn rates, checked by simulating the loop as the robots run it."""
+    amplitude, dt = 0.02, 0.01
+    response = analyse(SAMPLED, 0.5, frequency, rate=rate)
+    motion = DrivenMotion(OscillatingMotion(0.5, amplitude, frequency), rate=rate)
+    run = Simulator(SAMPLED, LoopSettings(rate=rate)).run(motion, nominal(SAMPLED), dt, 8000)
+    ticks = round(1 / (rate * dt))
+    steady = slice(4000, None, ticks)
+    t = run.t[steady]
+    turn = _fit(t, run.control[steady, 1:, 1], frequency)
+    np.testing.assert_allclose(turn, amplitude * response.turn_gain, rtol=0.02)
+    errors = shape_errors(SAMPLED, run)[steady].reshape(len(t), -1)
+    shape = _fit(t, errors, frequency).reshape(-1, 2)
+    predicted = amplitude * response.shape_gain
+    big = predicted > 1e-3 * predicted.max()
+    np.testing.assert_allclose(shape[big], predicted[big], rtol=0.1)
+    continuous = analyse(SAMPLED, 0.5, frequency)
+    assert continuous.shape_gain.max() < 1e-9 < response.shape_gain.max()

@@ -34,7 +34,8 @@ class Response:
     """Per follower (formation order): its depth in the graph (the longest path from the lead
     robot), the gains (per rad/s of the leader's turn-rate amplitude) to its turn rate
     (rad/s), speed (m/s) and shape errors (F, 2), and the leader amplitude (rad/s) at which its
-    commands reach the limits (inf without limits). ``v`` and ``frequency`` as analysed."""
+    commands reach the limits (inf without limits). ``v``, ``frequency`` and the control
+    ``rate`` (None: continuous time) as analysed."""
 
     names: tuple[str, ...]
     depth: NDArray[np.int64]
@@ -44,6 +45,7 @@ class Response:
     saturating_amplitude: NDArray[np.float64]
     v: float
     frequency: float
+    rate: float | None = None
 
 
 def depths(formation: Formation) -> NDArray[np.int64]:
@@ -101,6 +103,48 @@ def _shape(
     return ca.vertcat(*(ca.norm_2(castor - q[:2]) for q in leaders))
 
 
+def _zero_order_hold(
+    a: NDArray[np.float64], b: NDArray[np.float64], period: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(Φ, Γ)`` of ``ẋ = a x + b u`` with ``u`` held over ``period``: the blocks of the
+    exponential of ``[[a, b], [0, 0]] period``, by its series (the unicycle's linearisation
+    about a straight line is nilpotent, so the series ends; 30 terms otherwise)."""
+    n, m = b.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = a * period, b * period
+    total, term = np.eye(n + m), np.eye(n + m)
+    for k in range(1, 30):
+        term = term @ block / k
+        if not term.any():
+            break
+        total = total + term
+    return total[:n, :n], total[:n, n:]
+
+
+def _sampled(
+    x0: NDArray[np.float64],
+    u0: NDArray[np.float64],
+    c: NDArray[np.float64],
+    d: NDArray[np.float64],
+    omega: float,
+    period: float,
+) -> NDArray[np.complex128]:
+    """The state's response per unit leader ω of the loop sampled every ``period`` s: the
+    plant ``ẋ = A_p x + B_p u`` (every robot a unicycle, linearised at the poses ``x0`` and
+    commands ``u0``) with ``u = c x + d [v, ω_L]`` computed at each tick and held, the
+    leader's command held too (as the lead robot drives it); at ``z = exp(jωT)``,
+    ``x = (z − Φ − Γ c)⁻¹ Γ d_ω``."""
+    robots = x0.size // 3
+    x, u = ca.SX.sym("x", x0.size), ca.SX.sym("u", 2 * robots)
+    pieces = [unicycle_rhs(x[3 * i : 3 * i + 3], u[2 * i : 2 * i + 2]) for i in range(robots)]
+    rhs = ca.vertcat(*pieces)
+    plant = ca.Function("plant", [x, u], [ca.jacobian(rhs, x), ca.jacobian(rhs, u)])
+    a_p, b_p = (np.asarray(m, dtype=float) for m in plant(x0, u0))
+    phi, gamma = _zero_order_hold(a_p, b_p, period)
+    z = np.exp(1j * omega * period)
+    return np.linalg.solve(z * np.eye(len(phi)) - phi - gamma @ c, gamma @ d[:, 1])
+
+
 def nominal(formation: Formation) -> NDArray[np.float64]:
     """Every robot's pose at its shape behind the lead robot at the origin, heading along x."""
     shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
@@ -109,11 +153,17 @@ def nominal(formation: Formation) -> NDArray[np.float64]:
 
 
 def analyse(
-    formation: Formation, v: float, frequency: float, start: NDArray[np.float64] | None = None
+    formation: Formation,
+    v: float,
+    frequency: float,
+    start: NDArray[np.float64] | None = None,
+    *,
+    rate: float | None = None,
 ) -> Response:
     """The formation's response to the lead robot's turn rate disturbed at ``frequency`` (Hz)
     while it drives straight at ``v`` (m/s), about the poses ``start`` (by default
-    :func:`nominal`)."""
+    :func:`nominal`); with a control ``rate`` (Hz), of the loop as it runs: every robot's
+    command computed at each tick and held until the next (see :func:`_sampled`)."""
     loop = _closed_loop(formation)
     x0 = nominal(formation) if start is None else np.asarray(start, dtype=float)
     x, lead = ca.SX.sym("x", x0.size), ca.SX.sym("lead", 2)
@@ -125,11 +175,15 @@ def analyse(
     )
     a, b, c, d, e, f = (np.asarray(m, dtype=float) for m in jac(x0.ravel(), [v, 0.0]))
     omega = 2 * np.pi * frequency
-    state = np.linalg.solve(1j * omega * np.eye(len(a)) - a, b[:, 1])  # per unit leader ω
+    u0 = np.asarray(loop(x0.ravel(), [v, 0.0])[1], dtype=float).ravel()
+    if rate is None:
+        state = np.linalg.solve(1j * omega * np.eye(len(a)) - a, b[:, 1])  # per unit leader ω
+    else:
+        state = _sampled(x0.ravel(), u0, c, d, omega, 1.0 / rate)
     command = (c @ state + d[:, 1]).reshape(-1, 2)[1:]
     shape = (e @ state + f[:, 1]).reshape(-1, 2)
     turn, speed = np.abs(command[:, 1]), np.abs(command[:, 0])
-    nominal_u = np.asarray(loop(x0.ravel(), [v, 0.0])[1]).reshape(-1, 2)[1:]
+    nominal_u = u0.reshape(-1, 2)[1:]
     limits = []
     for j in range(len(formation.followers)):
         room = []
@@ -147,4 +201,5 @@ def analyse(
         saturating_amplitude=np.array(limits),
         v=v,
         frequency=frequency,
+        rate=rate,
     )
