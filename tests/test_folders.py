@@ -112,7 +112,7 @@ def test_an_interrupt_leaves_the_old_or_the_new_output_whole(tmp_path):
     write_scenario(tmp_path, SMALL_SCENARIO)
     assert formation_cli("run", "s.toml", "--out", "out", cwd=tmp_path).returncode == 0
     codes = set()
-    for delay in (0.15, 0.4, 0.8, 1.2, 1.6, 2.0, 2.6, 3.2):  # after the interpreter starts
+    for delay in (0.0, 0.05, 0.2, 0.5, 0.9, 1.4, 2.0, 2.8):  # after the first progress line
         run = subprocess.Popen(
             [sys.executable, "-m", "formation", "run", "s.toml", "--out", "out"],
             cwd=tmp_path,
@@ -120,9 +120,12 @@ def test_an_interrupt_leaves_the_old_or_the_new_output_whole(tmp_path):
             stderr=subprocess.PIPE,
             text=True,
         )
+        assert run.stderr is not None
+        first = run.stderr.readline()  # the command is running: its handler is in place
         time.sleep(delay)
         run.send_signal(signal.SIGINT)
-        _, err = run.communicate(timeout=120)
+        _, rest = run.communicate(timeout=120)
+        err = first + rest
         codes.add(run.returncode)
         assert run.returncode in (0, 130), err
         assert "Traceback" not in err
