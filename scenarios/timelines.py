@@ -82,8 +82,19 @@ def motion_figure(result: RunResult, path: Path) -> None:
         ax.axhline(0.0, color="0.6", lw=0.6)
     robots = v_ax.get_legend_handles_labels()[0]
     fig.legend(handles=[*robots, *handles], loc="outside right upper", fontsize=8)
-    fig.suptitle(f"{result.scenario.name}: commanded velocities")
+    fig.suptitle(f"{result.scenario.name}: commanded velocities{_drivers(result)}")
     fig.savefig(path, dpi=130)
+
+
+def _drivers(result: RunResult) -> str:
+    """The robot's control rate and acceleration limits, as the title's tail."""
+    robot = result.scenario.robot
+    parts = [] if robot.rate is None else [f"{robot.rate:g} Hz"]
+    if robot.a_max is not None:
+        parts.append(f"|dv/dt| ≤ {robot.a_max:g} m/s²")
+    if robot.alpha_max is not None:
+        parts.append(f"|dω/dt| ≤ {robot.alpha_max:g} rad/s²")
+    return "" if not parts else " (" + ", ".join(parts) + ")"
 
 
 def _law_runs(result: RunResult, j: int) -> list[tuple[int, int, bool]]:
