@@ -15,6 +15,7 @@ from formation.control import (
     SegmentMotion,
     Simulator,
 )
+from formation.control.laws.sensing import Sensing
 from formation.control.model.leader import DrivenMotion
 from formation.control.model.validation import FieldError
 
@@ -120,3 +121,23 @@ def test_a_driven_leader_ramps_its_segment_changes(rate):
     np.testing.assert_array_equal(
         free.stage_controls(dt, 500)[:, 0], MOTION.stage_controls(dt, 500)[:, 0]
     )
+
+
+@pytest.mark.parametrize("estimate", [False, True])
+def test_sensing_at_a_rate_counts_its_delay_in_ticks(estimate):
+    """Noise, a delay of 2 ticks and a velocity estimate at 25 Hz: both backends agree, and the
+    delay is 2 ticks (8 steps), not 2 steps."""
+    sensing = Sensing(noise_l=0.01, noise_psi=0.01, delay=2, estimate_velocity=estimate, window=2)
+    settings = LoopSettings(sensing=sensing, rate=25.0)
+    formation = _formation(a_max=2.0, alpha_max=6.0)
+    a = Simulator(formation, settings, backend="c").run(MOTION, START, 0.01, 400)
+    b = Simulator(formation, settings, backend="casadi").run(MOTION, START, 0.01, 400)
+    for name in ("pose", "control", "mode"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    exact = LoopSettings(sensing=Sensing(delay=2), rate=25.0)
+    plain = Simulator(_formation(), exact).run(MOTION, START, 0.01, 40)
+    # Ticks every 4 steps, the measurements 8 steps old: the ticks at steps 0, 4 and 8 all
+    # measure the start (R2 and R3 hear the leader's first command throughout), step 12 not.
+    l_psi = plain.control[:, 1:3]
+    assert (l_psi[0] == l_psi[4]).all() and (l_psi[4] == l_psi[8]).all()
+    assert (l_psi[12] != l_psi[8]).all()
