@@ -71,9 +71,11 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     robot_t = top.table("robot")
     robot = build(Robot, robot_t)
     try:
-        control_ticks(robot.rate, dt)
+        ticks = control_ticks(robot.rate, dt)
     except FieldError as e:
         raise robot_t.error(e.field, e.message) from None
+    if ticks > steps:
+        raise robot_t.error("rate", f"its period 1/rate = {ticks * dt:g} s is longer than the run")
 
     leader_t = top.table("leader")
     leader_t.check_keys(LEADER_KEYS)

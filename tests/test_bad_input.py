@@ -77,6 +77,10 @@ BAD = [
     ("bool for number", edited("radius = 0.15", "radius = true"), "robot.radius", "number"),
     ("negative radius", edited("radius = 0.15", "radius = -1.0"), "robot.radius", "positive"),
     ("missing d", edited("d = 0.1\n", ""), "robot.d", "missing"),
+    ("rate off the steps", edited("d = 0.1", "d = 0.1\nrate = 30.0"), "robot.rate", "whole"),
+    ("rate too slow", edited("d = 0.1", "d = 0.1\nrate = 1e-300"), "robot.rate", "at most"),
+    ("tick beyond the run", edited("d = 0.1", "d = 0.1\nrate = 0.1"), "robot.rate", "longer"),
+    ("negative a_max", edited("d = 0.1", "d = 0.1\na_max = -2.0"), "robot.a_max", "positive"),
     ("missing robot", edited("[robot]\nd = 0.1\nradius = 0.15\n", ""), "robot", "missing"),
     ("unknown law", edited('law = "l-psi"', 'law = "pid"'), "followers[0].law", "l-psi, l-l"),
     (

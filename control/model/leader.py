@@ -1,5 +1,6 @@
 """The lead robot's motion as seen by the rollout: its velocity at the RK4 stage times."""
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -7,13 +8,19 @@ import numpy as np
 from formation.control.model.validation import FieldError
 from numpy.typing import NDArray
 
+MAX_TICK_STEPS = 1e9
+"""The most steps a control tick may take."""
+
 
 def control_ticks(rate: float | None, dt: float) -> int:
     """Steps of ``dt`` seconds per tick of a controller at ``rate`` Hz (1 for None); raises
     FieldError unless the tick is a whole number of steps."""
     if rate is None:
         return 1
-    ticks = round(1 / (rate * dt))
+    ratio = 1 / (rate * dt)
+    if not math.isfinite(ratio) or ratio > MAX_TICK_STEPS:
+        raise FieldError("rate", f"its period 1/rate must be at most {MAX_TICK_STEPS:g} steps dt")
+    ticks = round(ratio)
     if ticks < 1 or abs(ticks * dt * rate - 1) > 1e-6:
         raise FieldError(
             "rate",
