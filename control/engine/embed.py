@@ -230,7 +230,7 @@ def generate_laws(folder: Path, real: Real = "double") -> list[Path]:
     (folder / "Makefile").write_text(MAKEFILE)
     (folder / "README.md").write_text(README.format(real=real, eps=SINGULAR_SIN_GAP) + CONTROLLER)
     generate_controller(folder, real)
-    arm = resources.files("formation.control.engine").joinpath("arm")
+    engine = resources.files("formation.control.engine")
     for name in ("startup_m4.c", "mps2_an386.ld"):
-        (folder / name).write_text(arm.joinpath(name).read_text())
+        (folder / name).write_text(engine.joinpath(name).read_text())
     return [folder / name for name in FILES]
