@@ -155,3 +155,15 @@ def test_removal_keeps_the_far_robot_out_of_obstacle_reports():
     scenario = loads_scenario(_obstacle_line('\n[[faults]]\nrobot = "R4"\nat = 3.0\n'))
     result = run(scenario)
     assert result.trajectory.obstacle.max() < len(scenario.obstacles)
+
+
+def test_every_follower_removed_leaves_the_lead_robot_driving_alone():
+    """Both followers removed at once (an exit 1 before: no shapes to stack for none)."""
+    text = _obstacle_line("")
+    for name in ("R2", "R3", "R4", "R5", "R6"):
+        text += f'\n[[faults]]\nrobot = "{name}"\nat = 1.0\n'
+    result = run(loads_scenario(text))
+    removed = result.trajectory.mode[-1, 1:]
+    assert (removed == Mode.REMOVED).all()
+    assert result.trajectory.control[-1, 0, 0] > 0  # the lead robot drives on
+    assert result.summary.collisions == 0
