@@ -82,6 +82,11 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
         )
     except ValueError as e:
         raise ScenarioError(scenario.source, "followers", str(e)) from None
+    gains = (response.turn_gain, response.speed_gain, response.shape_gain)
+    if not all(np.isfinite(g).all() for g in gains):
+        raise ScenarioError(
+            scenario.source, "followers", f"the response at {frequency:g} Hz is singular"
+        )
     turn = [float(amplitude * g) for g in response.turn_gain]
     speed = [float(amplitude * g) for g in response.speed_gain]
     saturates = [bool(amplitude >= a) for a in response.saturating_amplitude]

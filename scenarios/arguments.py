@@ -115,6 +115,12 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
+DISTURBANCE_FREQUENCIES = (1e-4, 1e3)
+"""Hz: slower, the formation's drift modes make the response singular; faster, no robot."""
+MAX_DISTURBANCE = 1e3
+"""rad/s."""
+
+
 def _disturbance(text: str) -> tuple[float, float]:
     parts = text.split(",")
     try:
@@ -127,6 +133,12 @@ def _disturbance(text: str) -> tuple[float, float]:
         or frequency <= 0
     ):
         raise argparse.ArgumentTypeError(f"{text!r}: both must be positive and finite")
+    low, high = DISTURBANCE_FREQUENCIES
+    if not low <= frequency <= high or amplitude > MAX_DISTURBANCE:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: the frequency must be {low:g}-{high:g} Hz and the amplitude at most "
+            f"{MAX_DISTURBANCE:g} rad/s"
+        )
     return amplitude, frequency
 
 
