@@ -144,6 +144,8 @@ def test_the_sampled_analysis_predicts_the_loop_as_it_runs(rate, frequency):
 @pytest.mark.parametrize("disturbance", ["1e-300,1e-300", "1e308,1e308", "0.1,1e9", "1e9,0.1"])
 def test_an_extreme_disturbance_is_refused_naming_it(disturbance, capsys):
     """NaN gains before (and an exit 1 with --out)."""
-    assert main(["analyze", "lines_and_arcs", "--json", "--disturbance", disturbance]) == 2
+    with pytest.raises(SystemExit) as exit_:
+        main(["analyze", "lines_and_arcs", "--json", "--disturbance", disturbance])
+    assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert "--disturbance" in err and len(err.strip().splitlines()) == 1
