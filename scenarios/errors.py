@@ -10,3 +10,14 @@ class ScenarioError(Exception):
         self.key = key
         self.message = message
         super().__init__(f"{source}: {key}: {message}" if key else f"{source}: {message}")
+
+
+SHOWN = 60
+"""The most characters of a user's value an error line repeats."""
+
+
+def shown(value: object) -> str:
+    """``value`` as an error line repeats it: its repr (control characters escaped), cut to
+    :data:`SHOWN` characters."""
+    text = repr(value)
+    return text if len(text) <= SHOWN else text[: SHOWN - 1] + "…"

@@ -4,7 +4,7 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.errors import ScenarioError, shown
 
 MAX_MAGNITUDE = 1e6
 """The largest |number| a scenario may hold: a million metres, seconds or radians is beyond any
@@ -86,9 +86,11 @@ class TableReader:
             return default
         value = self._value(name)
         if not isinstance(value, str) or not value:
-            raise self.error(name, f"must be a non-empty string (got {value!r})")
+            raise self.error(name, f"must be a non-empty string (got {shown(value)})")
         if has_control_characters(value) or len(value) > 200:
-            raise self.error(name, f"must be printable text of at most 200 characters ({value!r})")
+            raise self.error(
+                name, f"must be printable text of at most 200 characters ({shown(value)})"
+            )
         return value
 
     def vector(self, name: str, length: int) -> tuple[float, ...]:

@@ -148,3 +148,13 @@ def test_a_dotted_index_into_an_array_of_tables_says_how_to_write_it():
         apply(data, "followers.0.l", 0.8)
     apply(data, "followers[0].l", 0.8)
     assert data["followers"][0]["l"] == 0.8
+
+
+@pytest.mark.parametrize("name", ['"A\\nB\\u001b[31m"', '"' + "x" * 100_000 + '"'])
+def test_an_error_line_repeats_a_bad_value_escaped_and_bounded(tmp_path, capsys, name):
+    """A newline and an escape sequence printed raw before, and a 1 MB name in full."""
+    out = tmp_path / "s"
+    assert main(["sweep", "lines_and_arcs", "--set", f"leader.name={name}", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "\x1b" not in err
+    assert len(err) < 400 and not out.exists()

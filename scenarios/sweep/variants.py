@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from itertools import product
 from typing import Any
 
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.errors import ScenarioError, shown
 from formation.scenarios.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis, Value, apply
 
@@ -59,7 +59,7 @@ def plan_sweep(base: dict[str, Any], source: str, axes: Sequence[Axis], seeds: i
     variants = tuple(Variant(tuple(values), s) for values in grid for s in range(seeds))
     name, noisy = "sweep", False
     for variant in variants[::seeds]:
-        label = ", ".join(f"{a.key}={v}" for a, v in zip(axes, variant.values, strict=True))
+        label = ", ".join(f"{a.key}={shown(v)}" for a, v in zip(axes, variant.values, strict=True))
         try:
             scenario = parse_scenario(variant_data(base, axes, variant), source)
         except ScenarioError as e:
