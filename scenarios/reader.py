@@ -49,11 +49,11 @@ class TableReader:
 
     def _as_number(self, name: str, value: Any) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(name, f"must be a number (got {value!r})")
-        if not math.isfinite(value):
+            raise self.error(name, f"must be a number (got {shown(value)})")
+        if isinstance(value, float) and not math.isfinite(value):
             raise self.error(name, f"must be a finite number (got {value})")
-        if abs(value) > MAX_MAGNITUDE:
-            raise self.error(name, f"must lie within ±{MAX_MAGNITUDE:g} (got {value:g})")
+        if abs(value) > MAX_MAGNITUDE:  # an integer of any size: compared, never converted
+            raise self.error(name, f"must lie within ±{MAX_MAGNITUDE:g} (got {shown(value)})")
         return float(value)
 
     def number(self, name: str, default: float | None = None, positive: bool = False) -> float:

@@ -55,27 +55,39 @@ def scenario_name(top: TableReader) -> str:
     return name
 
 
+def _time_grid(top: TableReader) -> tuple[float, float, int]:
+    """``(duration, dt, steps)``, the duration a whole number of steps."""
+    duration = top.number("duration", positive=True)
+    dt = top.number("dt", positive=True)
+    if not duration / dt < 1e12:  # beyond any limit of check_size, and a float to round
+        raise top.error("dt", f"{dt:g} s makes more than 1e12 steps of the duration")
+    steps = round(duration / dt)
+    if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(duration, 1.0):
+        raise top.error("duration", f"{duration:g} s is not a whole number of steps dt = {dt:g} s")
+    return duration, dt, steps
+
+
+def _robot(table: TableReader, dt: float, steps: int) -> Robot:
+    """The robot, its control tick a whole number of steps within the run."""
+    robot = build(Robot, table)
+    try:
+        ticks = control_ticks(robot.rate, dt)
+    except FieldError as e:
+        raise table.error(e.field, e.message) from None
+    if ticks > steps:
+        raise table.error("rate", f"its period 1/rate = {ticks * dt:g} s is longer than the run")
+    return robot
+
+
 def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     """Validate a scenario file's TOML ``data``; raises ScenarioError naming the bad key."""
     top = TableReader(data, "", source)
     top.check_keys(TOP_KEYS)
     name = scenario_name(top)
-    duration = top.number("duration", positive=True)
-    dt = top.number("dt", positive=True)
-    steps = round(duration / dt)
-    if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(duration, 1.0):
-        raise top.error("duration", f"{duration:g} s is not a whole number of steps dt = {dt:g} s")
+    duration, dt, steps = _time_grid(top)
     robots = 1 + len(top.tables("followers"))
     check_size(source, robots, steps, len(top.tables("obstacles")) + len(top.tables("walls")))
-
-    robot_t = top.table("robot")
-    robot = build(Robot, robot_t)
-    try:
-        ticks = control_ticks(robot.rate, dt)
-    except FieldError as e:
-        raise robot_t.error(e.field, e.message) from None
-    if ticks > steps:
-        raise robot_t.error("rate", f"its period 1/rate = {ticks * dt:g} s is longer than the run")
+    robot = _robot(top.table("robot"), dt, steps)
 
     leader_t = top.table("leader")
     leader_t.check_keys(LEADER_KEYS)

@@ -77,6 +77,8 @@ BAD = [
     ("bool for number", edited("radius = 0.15", "radius = true"), "robot.radius", "number"),
     ("negative radius", edited("radius = 0.15", "radius = -1.0"), "robot.radius", "positive"),
     ("missing d", edited("d = 0.1\n", ""), "robot.d", "missing"),
+    ("huge integer", edited("duration = 4.0", "duration = 1" + "0" * 400), "duration", "within"),
+    ("denormal dt", edited("dt = 0.02", "dt = 5e-324"), "dt", "1e12 steps"),
     ("rate off the steps", edited("d = 0.1", "d = 0.1\nrate = 30.0"), "robot.rate", "whole"),
     ("rate too slow", edited("d = 0.1", "d = 0.1\nrate = 1e-300"), "robot.rate", "at most"),
     ("tick beyond the run", edited("d = 0.1", "d = 0.1\nrate = 0.1"), "robot.rate", "longer"),
