@@ -194,8 +194,8 @@ def simulate_phases(
         simulator = Simulator(current, phase_settings, backend=backend)
         compile_time += simulator.compile_time_s
         used = simulator.backend
-        rows = [world.schedule[f.name][start:stop] for f in current.followers]
-        wanted = np.stack(rows, axis=1) if rows else np.zeros((stop - start, 0, DESIRED))
+        schedules = [world.schedule[f.name][start:stop] for f in current.followers]
+        wanted = np.stack(schedules, axis=1) if schedules else np.zeros((stop - start, 0, DESIRED))
         part = simulator.run(
             _Shifted(motion, start),
             world.pose[members],
