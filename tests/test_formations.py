@@ -209,6 +209,12 @@ def test_the_grid_finds_every_pair_that_comes_near():
     truth = {(a, b) for a, b in zip(*np.nonzero(distance < 1.0), strict=True) if a < b}
     assert truth <= set(zip(i.tolist(), j.tolist(), strict=True))
     assert len(i) < 80 * 79 / 2  # and not every pair
+    # One sample (a run that diverged at once) has nothing to walk: an exit 1 before.
+    i, j = near_pairs(walk[:1], reach=1.0)
+    first = np.linalg.norm(walk[0, :, None] - walk[0, None, :], axis=-1)
+    assert {(a, b) for a, b in zip(*np.nonzero(first < 1.0), strict=True) if a < b} <= set(
+        zip(i.tolist(), j.tolist(), strict=True)
+    )
 
 
 def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):

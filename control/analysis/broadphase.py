@@ -41,8 +41,9 @@ def near_pairs(
     """``(i, j)``: every pair of robots whose centres come within ``reach`` of each other at
     some sample of ``xy`` (T, R, 2), and perhaps a few more."""
     samples = len(xy)
-    step = np.linalg.norm(np.diff(xy, axis=0), axis=-1) if samples > 1 else np.zeros((0, 1))
-    walked = np.concatenate([np.zeros((1, xy.shape[1])), np.cumsum(step, axis=0)])
+    robots = xy.shape[1]
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=-1) if samples > 1 else np.zeros((0, robots))
+    walked = np.concatenate([np.zeros((1, robots)), np.cumsum(step, axis=0)])
     ahead = walked[np.minimum(np.arange(samples) + stride, samples - 1)] - walked
     travel = float(ahead.max()) if ahead.size else 0.0
     cell = reach + 2 * travel + 1e-9
