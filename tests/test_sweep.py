@@ -158,3 +158,13 @@ def test_an_error_line_repeats_a_bad_value_escaped_and_bounded(tmp_path, capsys,
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "\x1b" not in err
     assert len(err) < 400 and not out.exists()
+
+
+def test_a_sweep_whose_every_variant_fails_still_writes_its_rows(tmp_path):
+    """Every rollout without a plan: the figure's log scale had no value (an exit 1, no CSV)."""
+    out = tmp_path / "s"
+    args = ["sweep", "obstacle_optimal", "--set", "planner.margin=5.0,6.0", "--workers", "1"]
+    assert main([*args, "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [r["status"] for r in rows] == ["no plan", "no plan"]
+    assert (out / "sweep.png").stat().st_size > 5_000

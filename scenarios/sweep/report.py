@@ -84,7 +84,10 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
         gap_ax.scatter(x, [o.min_robot_robot_m for o in group], s=14)
         if touched:
             gap_ax.annotate(f"{len(touched)} with contacts", (k, 0), color="crimson")
-    error_ax.set_yscale("log")
+    if any(o.status is Status.OK for o in outcomes):
+        error_ax.set_yscale("log")
+    else:  # nothing to draw on a log scale
+        error_ax.text(0.5, 0.5, "no rollout finished", ha="center", transform=error_ax.transAxes)
     error_ax.set_ylabel("final shape error [m or rad]")
     gap_ax.axhline(0.0, color="crimson", lw=0.8, label="0 m: contact")
     gap_ax.legend(loc="center right", fontsize=8)
