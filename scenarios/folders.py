@@ -25,11 +25,12 @@ import os
 import secrets
 import shutil
 import signal
+import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.errors import ScenarioError, shown
 
 from formation.interrupts import raise_if_interrupted
 
@@ -49,7 +50,10 @@ class Command(enum.Enum):
 
 
 def _refuse(out: Path, message: str) -> ScenarioError:
-    return ScenarioError(f"--out {out}", "", message)
+    text = str(out)
+    if not text.isprintable() or len(text) > 120:
+        text = shown(text)
+    return ScenarioError(f"--out {text}", "", message)
 
 
 def _files(folder: Path) -> list[str]:
@@ -67,14 +71,45 @@ def _manifest(folder: Path) -> dict[str, Any] | None:
     return data if ok else None
 
 
+NAME_MAX = 255
+"""Bytes in one name of a path (Linux's, and most file systems')."""
+
+
+def _check_names(out: Path) -> None:
+    """Refuse a path with a name too long for a file system (its staging name included)."""
+    long = [p for p in out.parts if len(os.fsencode(p)) + len(_STAGING) + 32 > NAME_MAX]
+    if long:
+        raise _refuse(
+            out, f"has a name longer than {NAME_MAX - len(_STAGING) - 32} bytes ({shown(long[0])})"
+        )
+
+
+def _check_place(out: Path) -> None:
+    """Refuse, before any work, an ``out`` that cannot be made: a file or a broken link on the
+    way, or a place where no folder can be made (tried with a probe folder, removed at once)."""
+    ancestor = out.parent
+    while not ancestor.exists():
+        if ancestor.is_symlink():
+            raise _refuse(out, f"{ancestor} is a broken or looping symbolic link")
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise _refuse(out, f"{ancestor} is not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".formation-probe-", dir=ancestor))
+    except OSError as e:
+        raise _refuse(out, f"no folder can be made in {ancestor}: {e.strerror}") from None
+
+
 def check_target(
     out: Path, command: Command, force: bool = False, built: tuple[str, ...] = ()
 ) -> None:
     """Refuse (ScenarioError) an ``out`` that this command must not replace; with ``force``,
     the files ``built`` from an output of this command (by its Makefile) go with it."""
+    _check_names(out)
     if out.is_symlink():
         raise _refuse(out, "is a symbolic link; give the folder itself")
     if not out.exists():
+        _check_place(out)
         return
     if not out.is_dir():
         raise _refuse(out, "exists and is not a folder")

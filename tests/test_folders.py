@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from commands import formation_cli, one_line_error, strict_json, write_scenario
@@ -161,3 +162,36 @@ def test_a_folder_named_like_a_builtin_does_not_hide_it(tmp_path, monkeypatch, c
     (tmp_path / "other").mkdir()
     assert main(["run", "other", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
     assert "is a folder, not a scenario file" in capsys.readouterr().err
+
+
+def _places(tmp_path: Path) -> dict[str, Path]:
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "loop1").symlink_to(tmp_path / "loop2")
+    (tmp_path / "loop2").symlink_to(tmp_path / "loop1")
+    return {
+        "a file on the way": tmp_path / "file" / "x",
+        "a looping link on the way": tmp_path / "loop1" / "x",
+        "no folder can be made": Path("/proc/self/newdir"),
+        "a name too long": tmp_path / ("a" * 300),
+        "a name of 200 two-byte letters": tmp_path / ("é" * 200),
+    }
+
+
+@pytest.mark.parametrize(
+    "what",
+    [
+        "a file on the way",
+        "a looping link on the way",
+        "no folder can be made",
+        "a name too long",
+        "a name of 200 two-byte letters",
+    ],
+)
+def test_an_out_that_cannot_be_made_is_refused_before_any_work(tmp_path, capsys, what):
+    """Refused after planning and the rollout before (with a misleading "File exists"), or an
+    exit 1 (ENAMETOOLONG)."""
+    out = _places(tmp_path)[what]
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert "simulating" not in err and len(err.strip().splitlines()) == 1 and len(err) < 400
+    assert not any(p.name.startswith(".formation-probe") for p in tmp_path.iterdir())
