@@ -1,6 +1,7 @@
 """Typed access to one TOML table, every error naming the file and the key's dotted path."""
 
 import math
+import unicodedata
 from collections.abc import Iterable
 from typing import Any
 
@@ -12,7 +13,9 @@ formation, and larger values only overflow the rollout."""
 
 
 def has_control_characters(text: str) -> bool:
-    return any(ord(c) < 32 or ord(c) == 127 for c in text)
+    """Whether ``text`` holds what a terminal would act on or reorder: C0 and C1 controls, line
+    and paragraph separators, and format characters (bidirectional marks among them)."""
+    return any(unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") for c in text)
 
 
 class TableReader:
