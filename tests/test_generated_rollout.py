@@ -161,3 +161,27 @@ def test_a_broken_compiler_is_a_compiler_error(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "false")
     with pytest.raises(CompilerError, match="failed"):
         build_shared("int formation_x;\n", "x")
+
+
+def test_a_compiler_that_writes_nothing_is_a_compiler_error(tmp_path, monkeypatch):
+    """``CC=true`` exits 0 and builds nothing: a FileNotFoundError (exit 1) before."""
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "true")
+    with pytest.raises(CompilerError, match=r"wrote no x\.so"):
+        build_shared("int formation_x;\n", "x")
+
+
+def test_a_full_cache_is_a_compiler_error(tmp_path, monkeypatch):
+    """A compile cache with no room left: ENOSPC (exit 1) before; now the VM runs."""
+    import errno
+    from pathlib import Path
+
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_text", full)
+    with pytest.raises(CompilerError, match="No space left"):
+        build_shared("int formation_y;\n", "y")
+    assert not any(tmp_path.iterdir())  # the private build folder is gone too

@@ -93,7 +93,20 @@ def _verified(folder: Path, name: str, key: str, symbols: Sequence[str]) -> bool
 def _compile(
     folder: Path, source: str, name: str, command: list[str], flags: tuple[str, ...], key: str
 ) -> float:
-    """Build ``name`` into the private ``folder``; the seconds it took."""
+    """Build ``name`` into the private ``folder``; the seconds it took. A compiler that writes
+    nothing and a cache that cannot be written (a full disk) are CompilerErrors: the run falls
+    back to the VM."""
+    try:
+        return _compile_into(folder, source, name, command, flags, key)
+    except OSError as e:
+        raise CompilerError(
+            f"cannot write the compile cache {folder.parent}: {e.strerror}"
+        ) from None
+
+
+def _compile_into(
+    folder: Path, source: str, name: str, command: list[str], flags: tuple[str, ...], key: str
+) -> float:
     (folder / f"{name}.c").write_text(source)
     start = time.perf_counter()
     try:
@@ -109,6 +122,8 @@ def _compile(
     if done.returncode != 0:
         first = (done.stderr.strip().splitlines() or ["(no message)"])[0]
         raise CompilerError(f"compiling {name}.c failed: {first}")
+    if not (folder / f"{name}.so").is_file():
+        raise CompilerError(f"{command[0]} exited 0 but wrote no {name}.so")
     seconds = time.perf_counter() - start
     manifest = {
         "name": name,
