@@ -7,6 +7,7 @@ drawn by blitting the moving artists over a static background and kept as 8-bit 
 images, a quarter of the memory of RGBA."""
 
 import math
+import subprocess
 from collections.abc import Callable
 from pathlib import Path
 
@@ -135,10 +136,16 @@ def animate(
         path = folder / "animation.mp4"
         movie = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
         FigureCanvasAgg(fig)
-        movie.save(
-            str(path), writer=animation.FFMpegWriter(fps=FPS), dpi=DPI, progress_callback=progress
-        )
-        return path
+        try:
+            movie.save(
+                str(path),
+                writer=animation.FFMpegWriter(fps=FPS),
+                dpi=DPI,
+                progress_callback=progress,
+            )
+            return path
+        except (OSError, subprocess.CalledProcessError):  # an ffmpeg that fails: a GIF then
+            path.unlink(missing_ok=True)
     path = folder / "animation.gif"
     frame_ms = round(1000 * float(t[frames[1]] - t[frames[0]])) if len(frames) > 1 else 100
     moving: list[Artist] = [*trails, *discs, *marks, *moving_discs, edges, clock]

@@ -2,6 +2,7 @@
 the panels of a long scene, the intervals shaded, the frames of the animation."""
 
 import itertools
+import os
 
 import numpy as np
 from formation.scenarios import load_scenario, run
@@ -49,3 +50,17 @@ def test_the_animation_has_a_frame_per_shown_sample(tmp_path):
     write_figures(result, tmp_path)
     names = {p.name for p in tmp_path.iterdir()}
     assert {"paths.png", "motion.png", "shape.png", "laws.png"} <= names
+
+
+def test_a_failing_ffmpeg_leaves_a_gif(tmp_path, monkeypatch):
+    """An ffmpeg on PATH that exits 1: the run was lost (exit 1) before."""
+    tools = tmp_path / "bin"
+    tools.mkdir()
+    (tools / "ffmpeg").write_text("#!/bin/sh\nexit 1\n")
+    (tools / "ffmpeg").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tools}:{os.environ['PATH']}")
+    result = run(load_scenario("lines_and_arcs"), backend="casadi")
+    out = tmp_path / "out"
+    out.mkdir()
+    path = animate(result, out)
+    assert path.name == "animation.gif" and [p.name for p in out.iterdir()] == ["animation.gif"]
