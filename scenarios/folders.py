@@ -25,6 +25,7 @@ import os
 import secrets
 import shutil
 import signal
+import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -100,6 +101,28 @@ def _check_place(out: Path) -> None:
         raise _refuse(out, f"no folder can be made in {ancestor}: {e.strerror}") from None
 
 
+def _foreign(out: Path, written: set[str]) -> list[str]:
+    """What in ``out`` the manifest does not account for: anything but the regular files and
+    symbolic links it lists and the folders that hold them (a folder of the user's, a FIFO, a
+    socket, a device), in path order."""
+    holders = set()
+    for name in written:
+        holders.update(str(p) for p in Path(name).parents if str(p) != ".")
+    found = []
+    for folder, folders, files in os.walk(out, followlinks=False):
+        for name in (*folders, *files):
+            path = Path(folder) / name
+            relative = str(path.relative_to(out))
+            mode = path.lstat().st_mode
+            if stat.S_ISDIR(mode):
+                ours = relative in holders
+            else:
+                ours = relative in written and (stat.S_ISREG(mode) or stat.S_ISLNK(mode))
+            if not ours:
+                found.append(relative)
+    return sorted(found)
+
+
 def check_target(
     out: Path, command: Command, force: bool = False, built: tuple[str, ...] = ()
 ) -> None:
@@ -124,9 +147,12 @@ def check_target(
         raise _refuse(
             out, "exists and was not written by formation; nothing was changed (choose another)"
         )
+    here = Path.cwd().resolve()
+    if out.resolve() == here or out.resolve() in here.parents:
+        raise _refuse(out, "is the working folder or holds it; nothing was changed")
     written = {str(f) for f in manifest["files"]} | {MANIFEST}
     try:
-        foreign = [f for f in _files(out) if f not in written]
+        foreign = _foreign(out, written)
     except OSError as e:
         raise _refuse(out, f"cannot be read: {e.strerror}") from None
     ours = manifest.get("command") == command.value

@@ -195,3 +195,39 @@ def test_an_out_that_cannot_be_made_is_refused_before_any_work(tmp_path, capsys,
     err = capsys.readouterr().err
     assert "simulating" not in err and len(err.strip().splitlines()) == 1 and len(err) < 400
     assert not any(p.name.startswith(".formation-probe") for p in tmp_path.iterdir())
+
+
+def _fifo(path: Path) -> None:
+    os.mkfifo(path)
+
+
+def _socket(path: Path) -> None:
+    import socket
+
+    with socket.socket(socket.AF_UNIX) as bound:
+        bound.bind(str(path))
+
+
+def _folders(path: Path) -> None:
+    (path / "deeper").mkdir(parents=True)
+
+
+@pytest.mark.parametrize("make", [_fifo, _socket, _folders])
+def test_an_old_output_holding_anything_else_is_refused_untouched(tmp_path, capsys, make):
+    """A FIFO, a socket or a folder of the user's in an old output: all deleted before."""
+    out = tmp_path / "o"
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    before = sorted(p.name for p in out.iterdir())
+    make(out / "mine")
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 2
+    assert "'mine'" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == sorted([*before, "mine"])
+
+
+def test_the_working_folder_or_one_above_it_is_never_replaced(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "o"
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    monkeypatch.chdir(out)
+    assert main(["run", "lines_and_arcs", "--out", ".", "--no-plots"]) == 2
+    assert "working folder" in capsys.readouterr().err
+    assert (out / "summary.json").exists()
