@@ -105,7 +105,7 @@ def _foreign(out: Path, written: set[str]) -> list[str]:
     """What in ``out`` the manifest does not account for: anything but the regular files and
     symbolic links it lists and the folders that hold them (a folder of the user's, a FIFO, a
     socket, a device), in path order."""
-    holders = set()
+    holders: set[str] = set()
     for name in written:
         holders.update(str(p) for p in Path(name).parents if str(p) != ".")
     found = []
