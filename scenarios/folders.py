@@ -183,9 +183,25 @@ def _alive(pid: int) -> bool:
 def _clean_stale(parent: Path, name: str) -> None:
     """Delete staging folders beside ``out`` of runs that died (their process is gone)."""
     for folder in parent.glob(f".{name}{_STAGING}-*"):
-        pid_text = folder.name.rsplit("-", 2)[-2]
+        stem = folder.name.removesuffix("-old")
+        pid_text = stem.rsplit("-", 2)[-2]
         if pid_text.isdigit() and not _alive(int(pid_text)) and _manifest(folder) is not None:
-            shutil.rmtree(folder, ignore_errors=True)
+            _remove_output(folder)
+
+
+def _remove_output(folder: Path) -> None:
+    """Delete an output folder, its manifest last: one killed midway still has its manifest,
+    so the next run into the same place finishes the job."""
+    with contextlib.suppress(OSError):
+        for entry in folder.iterdir():
+            if entry.name == MANIFEST:
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+        (folder / MANIFEST).unlink(missing_ok=True)
+        folder.rmdir()
 
 
 @contextlib.contextmanager
@@ -278,7 +294,7 @@ def write_folder(
     finally:
         for leftover in (staging, old):
             if leftover is not None and leftover.exists():
-                shutil.rmtree(leftover, ignore_errors=True)
+                _remove_output(leftover)
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:

@@ -3,6 +3,7 @@ another command's output needs --force, a killed or interrupted run leaves the o
 the new one whole, concurrent runs into one folder both succeed, and ``--out ~`` is refused
 without walking it."""
 
+import json
 import os
 import signal
 import subprocess
@@ -231,3 +232,19 @@ def test_the_working_folder_or_one_above_it_is_never_replaced(tmp_path, monkeypa
     assert main(["run", "lines_and_arcs", "--out", ".", "--no-plots"]) == 2
     assert "working folder" in capsys.readouterr().err
     assert (out / "summary.json").exists()
+
+
+@pytest.mark.parametrize("suffix", ["", "-old"])
+def test_an_old_output_half_deleted_by_a_killed_run_is_cleaned_by_the_next(tmp_path, suffix):
+    """A run killed while deleting the old output it swapped out (its manifest goes last, so
+    the leftover keeps it); the two-rename fallback's ``-old`` name was never cleaned."""
+    out = tmp_path / "o"
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    left = tmp_path / f".o.formation-staging-{dead.pid}-abcd1234{suffix}"
+    left.mkdir()
+    (left / MANIFEST).write_text(json.dumps({"command": "run", "files": ["summary.json"]}))
+    (left / "trajectory.npz").write_bytes(b"half")
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
