@@ -117,6 +117,7 @@ def test_sweep_command_writes_csv_and_figure(tmp_path, capsys):
         (["--set", "followers[9].l=1"], "no item [9]"),
         (["--set", "sensing.noise_l"], "expected KEY=V1,V2"),
         (["--seeds", "0"], "--seeds: must lie in [1, 10000]"),
+        (["--set", "robot.d=0.1", "--set", "robot.d=0.2"], "robot.d: is given twice"),
     ],
 )
 def test_bad_sweeps_exit_2_before_running(tmp_path, capsys, args, words):
@@ -168,3 +169,9 @@ def test_a_sweep_whose_every_variant_fails_still_writes_its_rows(tmp_path):
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     assert [r["status"] for r in rows] == ["no plan", "no plan"]
     assert (out / "sweep.png").stat().st_size > 5_000
+
+
+def test_an_inline_table_is_one_value():
+    """Its commas were taken for the values' (a TOML error before)."""
+    axis = parse_axis("robot={d=0.1,radius=0.15},{d=0.2,radius=0.15}")
+    assert axis.values == ({"d": 0.1, "radius": 0.15}, {"d": 0.2, "radius": 0.15})

@@ -8,7 +8,7 @@ from typing import Any
 
 from formation.scenarios.errors import ScenarioError
 
-Value = float | int | bool | str | list[Any]
+Value = float | int | bool | str | list[Any] | dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -20,16 +20,16 @@ class Axis:
 
 
 def _split_values(text: str) -> list[str]:
-    """Split on the commas outside brackets and quotes."""
+    """Split on the commas outside brackets, braces (inline tables) and quotes."""
     parts, depth, quote, start = [], 0, "", 0
     for i, c in enumerate(text):
         if quote:
             quote = "" if c == quote else quote
         elif c in "\"'":
             quote = c
-        elif c == "[":
+        elif c in "[{":
             depth += 1
-        elif c == "]":
+        elif c in "]}":
             depth -= 1
         elif c == "," and depth == 0:
             parts.append(text[start:i])

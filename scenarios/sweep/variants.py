@@ -52,6 +52,10 @@ def plan_sweep(base: dict[str, Any], source: str, axes: Sequence[Axis], seeds: i
     """Every variant of the sweep, each validated (ScenarioError names the ``--set`` value)."""
     if seeds < 1:
         raise ScenarioError("--seeds", "", f"must be at least 1 (got {seeds})")
+    keys = [axis.key for axis in axes]
+    twice = next((k for k in keys if keys.count(k) > 1), None)
+    if twice is not None:
+        raise ScenarioError("--set", twice, "is given twice; give its values in one --set")
     count = math.prod(len(axis.values) for axis in axes) * seeds
     if count > MAX_VARIANTS:
         raise ScenarioError("--set", "", f"{count} rollouts is more than {MAX_VARIANTS}")
