@@ -175,3 +175,39 @@ def test_an_inline_table_is_one_value():
     """Its commas were taken for the values' (a TOML error before)."""
     axis = parse_axis("robot={d=0.1,radius=0.15},{d=0.2,radius=0.15}")
     assert axis.values == ({"d": 0.1, "radius": 0.15}, {"d": 0.2, "radius": 0.15})
+
+
+@pytest.mark.parametrize("answer", [b"", bytes(range(256)) * 64])
+def test_a_scheduler_that_never_answers_or_answers_garbage_is_refused(tmp_path, capsys, answer):
+    """A listener that accepts and says nothing hung the sweep for ever; one that sends random
+    bytes was "out of memory". Both: exit 2, "cannot reach", within the timeout."""
+    import socket
+    import threading
+    import time
+
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(8)
+    port = listener.getsockname()[1]
+    accepted = []
+
+    def serve() -> None:
+        while True:
+            try:
+                connection, _ = listener.accept()
+            except OSError:
+                return
+            accepted.append(connection)
+            if answer:
+                connection.sendall(answer)
+
+    threading.Thread(target=serve, daemon=True).start()
+    start = time.monotonic()
+    args = ["sweep", "lines_and_arcs", "--set", "robot.d=0.2", "--out", str(tmp_path / "s")]
+    try:
+        assert main([*args, "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
+    finally:
+        listener.close()
+    assert time.monotonic() - start < 30
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last.startswith("formation: error: --scheduler: cannot reach")

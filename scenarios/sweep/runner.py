@@ -4,6 +4,7 @@ scheduler's address), else on local processes; every failure is the variant's ow
 import enum
 import math
 import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -172,11 +173,29 @@ def execute(
 
 
 def _client(address: str) -> Any:
-    """A client of the scheduler at ``address``, or ScenarioError within a few seconds."""
+    """A client of the scheduler at ``address``, or ScenarioError within a few seconds: also
+    for a listener that never answers (Dask's own timeout waits on its handshake for ever) and
+    one that answers garbage (read as a message of gigabytes)."""
     from distributed import Client
 
-    try:
-        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
-    except (OSError, TimeoutError, ValueError, TypeError) as e:
-        what = f"{type(e).__name__}: {e}".splitlines()[0]
+    found: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            found["client"] = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+        except BaseException as e:  # handed to the caller's thread
+            found["error"] = e
+
+    thread = threading.Thread(target=connect, name="formation-connect", daemon=True)
+    thread.start()
+    thread.join(SCHEDULER_TIMEOUT_S)
+    if thread.is_alive():
+        silent = f"no answer in {SCHEDULER_TIMEOUT_S:g} s"
+        raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({silent})")
+    error = found.get("error")
+    if isinstance(error, OSError | TimeoutError | ValueError | TypeError | MemoryError):
+        what = f"{type(error).__name__}: {error}".splitlines()[0][:120]
         raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({what})") from None
+    if error is not None:
+        raise error
+    return found["client"]
