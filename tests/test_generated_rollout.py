@@ -2,7 +2,10 @@
 formation or phase, safe to build concurrently, and a VM fallback without a compiler."""
 
 import json
+import os
 import threading
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -185,3 +188,57 @@ def test_a_full_cache_is_a_compiler_error(tmp_path, monkeypatch):
     with pytest.raises(CompilerError, match="No space left"):
         build_shared("int formation_y;\n", "y")
     assert not any(tmp_path.iterdir())  # the private build folder is gone too
+
+
+def _gone(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return True
+    return state in ("Z", "X")
+
+
+def test_an_interrupted_compile_leaves_no_compiler_behind(tmp_path, monkeypatch):
+    """Ctrl-C during a build killed gcc's driver but left cc1 running, orphaned."""
+    import signal
+
+    from formation.control.engine.compiler import _run_compiler
+
+    marker = tmp_path / "grandchild"
+    script = tmp_path / "cc"
+    script.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {marker}\nwait\n")
+    script.chmod(0o755)
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    signal.setitimer(signal.ITIMER_REAL, 0.5)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            _run_compiler([str(script)], tmp_path)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    pid = int(marker.read_text())
+    for _ in range(50):
+        if _gone(pid):
+            break
+        time.sleep(0.05)
+    assert _gone(pid)
+
+
+def test_the_leftovers_of_dead_builds_are_cleaned_by_the_next(tmp_path, monkeypatch):
+    """A run killed mid-build left ``.build-*`` and ``.corrupt-*`` folders for good."""
+    import subprocess
+    import sys
+
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    for what in ("build", "corrupt"):
+        (tmp_path / f".{what}-abc-{dead.pid}-0123456789ab").mkdir()
+    mine = tmp_path / f".build-abc-{os.getpid()}-0123456789ab"  # a live run's: kept
+    mine.mkdir()
+    build_shared("int formation_z;\n", "z")
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == [mine.name]

@@ -19,6 +19,7 @@ import os
 import secrets
 import shlex
 import shutil
+import signal
 import subprocess
 import time
 from collections.abc import Sequence
@@ -110,13 +111,7 @@ def _compile_into(
     (folder / f"{name}.c").write_text(source)
     start = time.perf_counter()
     try:
-        done = subprocess.run(
-            [*command, *flags, "-o", f"{name}.so", f"{name}.c", "-lm"],
-            cwd=folder,
-            capture_output=True,
-            text=True,
-            check=False,
-        )
+        done = _run_compiler([*command, *flags, "-o", f"{name}.so", f"{name}.c", "-lm"], folder)
     except OSError as e:
         raise CompilerError(f"cannot run {command[0]}: {e.strerror}") from None
     if done.returncode != 0:
@@ -136,6 +131,45 @@ def _compile_into(
     }
     (folder / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return seconds
+
+
+def _run_compiler(argv: list[str], folder: Path) -> subprocess.CompletedProcess[str]:
+    """Run the compiler in a process group of its own, killed whole if this process is
+    interrupted (gcc's cc1 and as would otherwise go on, orphaned, and leave files behind)."""
+    process = subprocess.Popen(
+        argv,
+        cwd=folder,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        out, err = process.communicate()
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+        raise
+    return subprocess.CompletedProcess(argv, process.returncode, out, err)
+
+
+def _clean_dead(cache: Path) -> None:
+    """Delete the private build and corrupt-entry folders of runs that died."""
+    for folder in (*cache.glob(".build-*"), *cache.glob(".corrupt-*")):
+        pid_text = folder.name.rsplit("-", 2)[-2]
+        if pid_text.isdigit() and not _alive(int(pid_text)):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _private(cache: Path, what: str) -> Path:
@@ -160,6 +194,7 @@ def build_shared(
         shutil.rmtree(aside, ignore_errors=True)
     try:
         cache.mkdir(parents=True, exist_ok=True)
+        _clean_dead(cache)
         work = _private(cache, f"build-{key}")
         work.mkdir()
     except OSError as e:
