@@ -13,3 +13,14 @@ def crash_once(marker: str, *args: object) -> object:
         path.write_text("crashed")
         os._exit(1)
     return run_variant(*args)  # type: ignore[arg-type]
+
+
+def crash_always(marker: str, *args: object) -> object:
+    """Takes its worker down every time it runs the variant whose first value is 0.02 (the
+    ``marker`` counts the crashes)."""
+    variant = args[-1]
+    if variant.values[0] == 0.02:  # type: ignore[attr-defined]
+        with Path(marker).open("a") as tally:
+            tally.write("x")
+        os._exit(1)
+    return run_variant(*args)  # type: ignore[arg-type]

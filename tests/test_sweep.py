@@ -211,3 +211,21 @@ def test_a_scheduler_that_never_answers_or_answers_garbage_is_refused(tmp_path, 
     assert time.monotonic() - start < 30
     last = capsys.readouterr().err.strip().splitlines()[-1]
     assert last.startswith("formation: error: --scheduler: cannot reach")
+
+
+def test_a_variant_that_kills_every_worker_it_runs_on_is_a_failed_row(tmp_path, monkeypatch):
+    """Dask gives up on it (KilledWorker): the sweep ended with exit 1 and no CSV before."""
+    import dask
+
+    monkeypatch.setenv(
+        "PYTHONPATH", os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])
+    )
+    from sweep_chaos import crash_always
+
+    sweep = _sweep(seeds=1)
+    task = functools.partial(crash_always, str(tmp_path / "crashes"))
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        outcomes = execute(sweep, workers=2, task=task, batch=1)
+    assert [o.status for o in outcomes] == [Status.OK, Status.FAILED]
+    assert "worker died" in (outcomes[1].error or "")
+    assert len((tmp_path / "crashes").read_text()) >= 1

@@ -149,7 +149,7 @@ def execute(
         with ProcessPoolExecutor(workers or _local_workers()) as pool:
             pending = {pool.submit(run_batch, *a): i for i, a in enumerate(args)}
             for future in as_completed(pending):
-                finish(pending[future], future.result())
+                finish(pending[future], _results(future, len(args[pending[future]][4])))
         return [o for o in outcomes if o is not None]
     cluster = None
     if scheduler is None:
@@ -165,11 +165,25 @@ def execute(
             futures = [client.submit(run_batch, *a, pure=False) for a in args]
             index = {f.key: i for i, f in enumerate(futures)}
             for future in dask_completed(futures):
-                finish(index[future.key], future.result())
+                i = index[future.key]
+                finish(i, _results(future, len(args[i][4])))
     finally:
         if cluster is not None:
             cluster.close()
     return [o for o in outcomes if o is not None]
+
+
+def _results(future: Any, count: int) -> list[Outcome]:
+    """A batch's outcomes; each a failure if its worker died on it (Dask gave up on it after
+    its retries, or the process pool broke), so one variant cannot sink the sweep."""
+    try:
+        results: list[Outcome] = future.result()
+    except (KeyboardInterrupt, ScenarioError):
+        raise
+    except Exception as e:
+        why = f"its worker died ({type(e).__name__}; out of memory?)"
+        return [Outcome.failed(Status.FAILED, why) for _ in range(count)]
+    return results
 
 
 def _client(address: str) -> Any:
