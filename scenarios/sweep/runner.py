@@ -2,6 +2,7 @@
 scheduler's address), else on local processes; every failure is the variant's own outcome."""
 
 import enum
+import logging
 import math
 import os
 import threading
@@ -158,6 +159,7 @@ def execute(
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
+            silence_logs=logging.CRITICAL,  # the workers' heartbeat warnings, with tracebacks
         )
     try:
         client = Client(cluster) if cluster is not None else _client(str(scheduler))
