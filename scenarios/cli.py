@@ -15,6 +15,7 @@ from formation.planner import PlanError
 from formation.scenarios.arguments import MAX_SEEDS, Exit, parser
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.folders import Command, check_target, write_folder, write_json
+from formation.scenarios.limits import check_drawable
 from formation.scenarios.load import (
     DEFAULT_SCENARIO,
     builtin_names,
@@ -104,6 +105,14 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / scenario.name
     check_target(out, Command.RUN, args.force)
+    robots = len(scenario.formation.names)
+    for wanted, what in (
+        (not args.no_plots, "figures"),
+        (args.animate, "animation"),
+        (args.mcap, "MCAP"),
+    ):
+        if wanted:
+            check_drawable(scenario.source, robots, what)
     result = run(scenario, progress=_progress, verbose=args.verbose)
 
     def figures(run_result: RunResult, folder: Path) -> None:

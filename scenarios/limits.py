@@ -7,6 +7,9 @@ from formation.scenarios.errors import ScenarioError
 MAX_STEPS = 5_000_000
 """The most RK4 steps of one rollout."""
 MAX_ROBOTS = 20_000
+MAX_DRAWN_ROBOTS = 2_000
+"""The most robots the figures, the animation and the MCAP draw (beyond, they would take
+minutes and gigabytes; a run of more robots is written with --no-plots)."""
 MAX_INTERVALS = 2_000
 """The most mesh intervals of a leader's plan (each adds (degree + 1) × 5 unknowns)."""
 MAX_REPLANS = 10_000
@@ -66,4 +69,15 @@ def check_size(source: str, robots: int, steps: int, obstacles: int) -> None:
             "duration",
             f"{robots} robots for {steps} steps need about {_gib(need)} of memory; "
             f"{_gib(have)} is available (shorten the duration, enlarge dt or drop robots)",
+        )
+
+
+def check_drawable(source: str, robots: int, what: str) -> None:
+    """Refuse, before any work, to draw ``what`` of more than :data:`MAX_DRAWN_ROBOTS`."""
+    if robots > MAX_DRAWN_ROBOTS:
+        raise ScenarioError(
+            source,
+            "followers",
+            f"{robots} robots is more than the {MAX_DRAWN_ROBOTS} {what} draw; give --no-plots "
+            "(and no --animate or --mcap)",
         )

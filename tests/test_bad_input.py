@@ -283,3 +283,20 @@ def test_missing_file(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
     assert "nope.toml: no such file" in err[0]
+
+
+@pytest.mark.parametrize("flags", [[], ["--no-plots", "--mcap"], ["--no-plots", "--animate"]])
+def test_drawing_too_many_robots_is_refused_before_any_work(tmp_path, capsys, flags):
+    """A 2,500-robot star with figures, MCAP or an animation: still drawing after 600 s and
+    2.9 GB before (at 20,000 robots); refused at once now."""
+    head = 'name = "star"\nduration = 0.1\ndt = 0.01\n[robot]\nd = 0.1\nradius = 0.05\n'
+    lines = [head + '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5']
+    for i in range(1, 2500):
+        law = f'law = "l-psi"\nleader = "R0"\nl = {1.0 + i * 1e-3}\npsi = 3.0'
+        lines.append(f'[[followers]]\nname = "R{i}"\n{law}')
+    path = tmp_path / "star.toml"
+    path.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "o"
+    assert main(["run", str(path), "--out", str(out), *flags]) == 2
+    err = capsys.readouterr().err
+    assert "more than the 2000" in err and "simulating" not in err and not out.exists()
