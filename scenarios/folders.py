@@ -189,18 +189,33 @@ def _clean_stale(parent: Path, name: str) -> None:
             _remove_output(folder)
 
 
-def _remove_output(folder: Path) -> None:
-    """Delete an output folder, its manifest last: one killed midway still has its manifest,
-    so the next run into the same place finishes the job."""
+def _remove_output(folder: Path, into: Path | None = None, also: tuple[str, ...] = ()) -> None:
+    """Delete an output folder of ours: a staging folder whole; an old output only what its
+    manifest lists (and ``also``), its manifest last, so one killed midway still has it. What
+    else is there (a file written into the old output while the new one was swapped in) moves
+    ``into`` the new output where its name is free; anything left keeps the folder."""
+    manifest = _manifest(folder)
+    if manifest is None:
+        return
+    if manifest.get("staging"):
+        shutil.rmtree(folder, ignore_errors=True)
+        return
+    listed = {str(f) for f in manifest["files"]} | set(also)
     with contextlib.suppress(OSError):
-        for entry in folder.iterdir():
-            if entry.name == MANIFEST:
-                continue
-            if entry.is_dir() and not entry.is_symlink():
-                shutil.rmtree(entry, ignore_errors=True)
-            else:
-                entry.unlink(missing_ok=True)
-        (folder / MANIFEST).unlink(missing_ok=True)
+        foreign = {Path(f).parts[0] for f in _foreign(folder, listed | {MANIFEST})}
+        for name in sorted(foreign - {Path(f).parts[0] for f in listed}):
+            if into is not None and not os.path.lexists(into / name):
+                os.rename(folder / name, into / name)
+        for name in sorted(listed, key=lambda f: -len(Path(f).parts)):
+            path = folder / name
+            if path.is_symlink() or path.is_file():
+                path.unlink()
+        for holder in sorted({str(p) for f in listed for p in Path(f).parents}, reverse=True):
+            if holder != "." and not any((folder / holder).iterdir()):
+                (folder / holder).rmdir()
+        if any(p.name != MANIFEST for p in folder.iterdir()):
+            return  # something of the user's is still here: the folder stays
+        (folder / MANIFEST).unlink()
         folder.rmdir()
 
 
@@ -292,9 +307,11 @@ def write_folder(
     except OSError as e:
         raise _refuse(out, f"cannot write there: {e.strerror}") from None
     finally:
-        for leftover in (staging, old):
-            if leftover is not None and leftover.exists():
-                _remove_output(leftover)
+        if old is not None:  # the old output, swapped out (under the staging name, or -old)
+            if old.exists():
+                _remove_output(old, into=out, also=built if force else ())
+        elif staging.exists():  # not swapped in: the new output, never shown
+            _remove_output(staging)
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:

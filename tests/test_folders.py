@@ -244,7 +244,27 @@ def test_an_old_output_half_deleted_by_a_killed_run_is_cleaned_by_the_next(tmp_p
     dead.wait()
     left = tmp_path / f".o.formation-staging-{dead.pid}-abcd1234{suffix}"
     left.mkdir()
-    (left / MANIFEST).write_text(json.dumps({"command": "run", "files": ["summary.json"]}))
+    listed = ["summary.json", "trajectory.npz"]  # summary.json already deleted
+    (left / MANIFEST).write_text(json.dumps({"command": "run", "files": listed}))
     (left / "trajectory.npz").write_bytes(b"half")
     assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
+def test_a_file_written_into_the_old_output_during_the_swap_is_kept(tmp_path, monkeypatch):
+    """The check-then-swap race: a file written just after the last check was deleted with the
+    old output (2 of 45 trials). It now moves into the new output, where its name is free."""
+    import formation.scenarios.folders as folders
+
+    out = tmp_path / "o"
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    swap = folders._swap_in
+
+    def late_write(staging, target):
+        (target / "precious.txt").write_text("mine")  # after the check, before the swap
+        return swap(staging, target)
+
+    monkeypatch.setattr(folders, "_swap_in", late_write)
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    assert (out / "precious.txt").read_text() == "mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
