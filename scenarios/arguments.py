@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 from typing import NoReturn
 
+from formation.scenarios.errors import shown
 from formation.scenarios.load import DEFAULT_SCENARIO
 
 
@@ -162,5 +163,5 @@ def _sizes(text: str) -> list[int]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a list of team sizes: {text!r}") from None
     if not sizes or min(sizes) < 2 or max(sizes) > 1000:
-        raise argparse.ArgumentTypeError(f"team sizes must lie in [2, 1000] (got {text!r})")
+        raise argparse.ArgumentTypeError(f"team sizes must lie in [2, 1000] (got {shown(text)})")
     return sizes

@@ -72,13 +72,15 @@ class TableReader:
             return default
         value = self.data[name]
         if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= maximum:
-            raise self.error(name, f"must be an integer in [{minimum}, {maximum}] (got {value!r})")
+            raise self.error(
+                name, f"must be an integer in [{minimum}, {maximum}] (got {shown(value)})"
+            )
         return value
 
     def boolean(self, name: str, default: bool) -> bool:
         value = self.data.get(name, default)
         if not isinstance(value, bool):
-            raise self.error(name, f"must be true or false (got {value!r})")
+            raise self.error(name, f"must be true or false (got {shown(value)})")
         return value
 
     def optional_number(self, name: str, positive: bool = False) -> float | None:
@@ -99,7 +101,7 @@ class TableReader:
     def vector(self, name: str, length: int) -> tuple[float, ...]:
         value = self._value(name)
         if not isinstance(value, list) or len(value) != length:
-            raise self.error(name, f"must be an array of {length} numbers (got {value!r})")
+            raise self.error(name, f"must be an array of {length} numbers (got {shown(value)})")
         return tuple(self._as_number(name, v) for v in value)
 
     def strings(self, name: str, length: int) -> tuple[str, ...]:
@@ -109,7 +111,7 @@ class TableReader:
             or len(value) != length
             or not all(isinstance(v, str) and v and not has_control_characters(v) for v in value)
         ):
-            raise self.error(name, f"must be an array of {length} names (got {value!r})")
+            raise self.error(name, f"must be an array of {length} names (got {shown(value)})")
         return tuple(value)
 
     def rows(self, name: str, width: int) -> tuple[tuple[float, ...], ...]:
@@ -120,7 +122,7 @@ class TableReader:
         for i, row in enumerate(value):
             item = f"{name}[{i}]"
             if not isinstance(row, list) or len(row) != width:
-                raise self.error(item, f"must be an array of {width} numbers (got {row!r})")
+                raise self.error(item, f"must be an array of {width} numbers (got {shown(row)})")
             rows.append(tuple(self._as_number(item, v) for v in row))
         return tuple(rows)
 

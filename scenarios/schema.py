@@ -13,7 +13,7 @@ from formation.control.model.leader import control_ticks
 from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import FieldError
 from formation.scenarios import sections
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.errors import ScenarioError, shown
 from formation.scenarios.fields import build, check_fields, keys_of
 from formation.scenarios.limits import check_size
 from formation.scenarios.reader import TableReader
@@ -50,7 +50,8 @@ def scenario_name(top: TableReader) -> str:
     name = top.string("name")
     if "/" in name or "\\" in name or ".." in name or name.startswith(".") or name != name.strip():
         raise top.error(
-            "name", f"must be a plain name, not a path (no /, \\, .. or leading dot; got {name!r})"
+            "name",
+            f"must be a plain name, not a path (no /, \\, .. or leading dot; got {shown(name)})",
         )
     return name
 

@@ -16,6 +16,7 @@ from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
 from formation.planner.receding import Replanning
+from formation.scenarios.errors import shown
 from formation.scenarios.fields import build, check_fields
 from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS, MAX_REPLANS
 from formation.scenarios.reader import TableReader
@@ -73,7 +74,7 @@ def leader_motion(leader: TableReader, duration: float) -> SegmentMotion | Pose:
 def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Pose | None]:
     law = table.string("law")
     if law not in FOLLOWER_KEYS:
-        raise table.error("law", f"must be one of {', '.join(FOLLOWER_KEYS)} (got {law!r})")
+        raise table.error("law", f"must be one of {', '.join(FOLLOWER_KEYS)} (got {shown(law)})")
     table.check_keys(FOLLOWER_KEYS[law], f"an {law} follower")
     name = table.string("name")
     gains_given = table.vector("gains", 2) if table.has("gains") else DEFAULT_GAINS
@@ -127,11 +128,11 @@ def planning(
     costs: dict[str, Cost] = {"velocity": "velocity", "effort": "effort"}
     cost = table.string("cost", "velocity")
     if cost not in costs:
-        raise table.error("cost", f"must be velocity or effort (got {cost!r})")
+        raise table.error("cost", f"must be velocity or effort (got {shown(cost)})")
     schemes: dict[str, Points] = {"legendre": "legendre", "radau": "radau"}
     points = table.string("points", "legendre")
     if points not in schemes:
-        raise table.error("points", f"must be legendre or radau (got {points!r})")
+        raise table.error("points", f"must be legendre or radau (got {shown(points)})")
     mesh = Mesh(
         table.integer("intervals", 50, 1, MAX_INTERVALS),
         table.integer("degree", 3, 1, MAX_DEGREE),
@@ -266,7 +267,7 @@ def fault(table: TableReader, formation: Formation, duration: float) -> Fault:
         if robot != formation.leader:
             raise table.error("kind", "only the lead robot can stop (remove a follower)")
         return Fault(robot, at, "stop")
-    raise table.error("kind", f"must be remove or stop (got {kind!r})")
+    raise table.error("kind", f"must be remove or stop (got {shown(kind)})")
 
 
 def change(table: TableReader, formation: Formation, d: float, duration: float) -> ShapeChange:
