@@ -57,6 +57,10 @@ def with_changes(found: list[Switch], moves: Sequence[LawChange]) -> list[Switch
     return sorted(kept, key=lambda e: (e.t, e.robot))
 
 
+STILL_M = 1e-3
+"""A lead robot that drives less than this (m) stays put: no path ratio to it."""
+
+
 def saturated_time(
     trajectory: Trajectory,
     v_max: float | None,
@@ -102,7 +106,7 @@ def motion_table(trajectory: Trajectory, formation: Formation, tick: float) -> d
             reverse_s=float(steps[held & (control[:-1, r, 0] < REVERSING)].sum()),
             min_v=float(v.min(initial=0.0)),
             max_heading_offset=float(offset.max(initial=0.0)),
-            path_ratio=float(length[r] / length[0]) if length[0] > 1e-9 else None,
+            path_ratio=float(length[r] / length[0]) if length[0] > STILL_M else None,
             saturated_s=saturated[name],
             max_abs_a=float(rate[:, 0].max(initial=0.0)),
             max_abs_alpha=float(rate[:, 1].max(initial=0.0)),

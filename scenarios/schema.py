@@ -105,7 +105,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         planning = sections.planning(
             planner_t, leader_start, motion, duration, robot, obstacles, walls
         )
-        replanning = sections.replanning(planner_t, planning)
+        replanning = sections.replanning(planner_t, planning, dt)
     elif top.has("planner"):
         raise top.error("planner", "only for a planned leader (give leader.goal)")
 

@@ -92,8 +92,9 @@ def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Po
     return Follower(name, shape, gains), start
 
 
-def replanning(table: TableReader, problem: PlanningProblem) -> Replanning | None:
-    """``[planner] replan`` (s) and ``horizon`` (s) as a :class:`Replanning`, or None."""
+def replanning(table: TableReader, problem: PlanningProblem, dt: float) -> Replanning | None:
+    """``[planner] replan`` (s, at least a step ``dt``) and ``horizon`` (s) as a
+    :class:`Replanning`, or None."""
     if not table.has("replan"):
         if table.has("horizon"):
             raise table.error("horizon", "only with replan")
@@ -101,6 +102,8 @@ def replanning(table: TableReader, problem: PlanningProblem) -> Replanning | Non
     every = table.number("replan")
     if not every > 0:
         raise table.error("replan", f"must be positive (got {every:g})")
+    if every < dt * (1 - 1e-9):
+        raise table.error("replan", f"must be at least a step, dt = {dt:g} s (got {every:g})")
     if problem.duration / every > MAX_REPLANS:
         raise table.error(
             "replan",

@@ -3,6 +3,7 @@ disc, re-solves that fail keep the plan in force, and the crossing scenario, cle
 replanning and in contact without."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from formation.planner.receding import Replanning, plan_receding
 from formation.planner.solve import PlanError
 from formation.scenarios import loads_scenario, run
 from formation.scenarios.errors import ScenarioError
+from formation.scenarios.load import read_scenario_text
 from formation.scenarios.output import obstacle_centers
 
 CROSSING = Disc((5.0, -5.0), 0.5, (0.0, 0.5))
@@ -117,3 +119,11 @@ def test_an_interrupt_during_a_replan_stops_it_rather_than_counting_a_failure(mo
     monkeypatch.setattr(planner, "solve", interrupted)
     with pytest.raises(KeyboardInterrupt):
         plan_receding(planner, problem, Replanning(2.0), problem.duration)
+
+
+def test_a_replan_shorter_than_a_step_is_refused():
+    """replan = 0.001 s at dt = 0.01 s was accepted (a re-solve a step, 10 times over)."""
+    text, source = read_scenario_text("crossing")
+    edited = re.sub(r"^replan = [^\n#]*", "replan = 0.001", text, flags=re.M)
+    with pytest.raises(ScenarioError, match=r"planner\.replan: must be at least a step"):
+        loads_scenario(edited, source)
