@@ -104,7 +104,7 @@ def motion_table(trajectory: Trajectory, formation: Formation, tick: float) -> d
             max_abs_v=float(np.abs(v).max(initial=0.0)),
             max_abs_w=float(np.abs(w).max(initial=0.0)),
             reverse_s=float(steps[held & (control[:-1, r, 0] < REVERSING)].sum()),
-            min_v=float(v.min(initial=0.0)),
+            min_v=float(v.min()) if v.size else 0.0,
             max_heading_offset=float(offset.max(initial=0.0)),
             path_ratio=float(length[r] / length[0]) if length[0] > STILL_M else None,
             saturated_s=saturated[name],

@@ -252,6 +252,7 @@ def test_the_motion_table_against_a_constructed_motion():
     assert f.max_abs_v == 1.0 and f.max_abs_w == 0.9
     assert abs(f.saturated_s - 8.0) < 1e-9  # at v = v_max from t = 2 s on
     assert table["L"].path_ratio == 1.0 and table["L"].max_heading_offset == 0.0
+    assert table["L"].min_v == 1.0  # never slower: it was clamped to 0 before
     # A lead robot that stays put (its plan's goal its start: it drifts 1e-7 m) gives no ratio
     # (6.5e6 before).
     still = replace(trajectory, pose=trajectory.pose.copy())
