@@ -54,7 +54,7 @@ def read_scenario_text(name_or_path: str | Path) -> tuple[str, str]:
         what = "is a folder, not a scenario file" if path.is_dir() else "no such file"
         raise ScenarioError(str(path), "", f"{what} (built-in scenarios: {known})")
     try:
-        return path.read_text(encoding="utf-8"), str(path)
+        return path.read_text(encoding="utf-8-sig"), str(path)  # a byte-order mark is no TOML
     except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError(str(path), "", f"cannot read: {e}") from None
 

@@ -3,6 +3,7 @@ and no output folder."""
 
 import pytest
 from fixtures import USER_SCENARIO, edited
+from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
 
 GOOD = USER_SCENARIO
@@ -300,3 +301,10 @@ def test_drawing_too_many_robots_is_refused_before_any_work(tmp_path, capsys, fl
     assert main(["run", str(path), "--out", str(out), *flags]) == 2
     err = capsys.readouterr().err
     assert "more than the 2000" in err and "simulating" not in err and not out.exists()
+
+
+def test_a_scenario_saved_with_a_byte_order_mark_loads(tmp_path):
+    """Windows editors write one: a TOML syntax error at line 1 before."""
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + USER_SCENARIO.encode())
+    assert load_scenario(path).name == "user"
