@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+from formation.control.engine.compiler import process_alive
 from formation.scenarios.errors import ScenarioError, shown
 
 from formation.interrupts import raise_if_interrupted
@@ -170,22 +171,16 @@ def check_target(
         )
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _clean_stale(parent: Path, name: str) -> None:
     """Delete staging folders beside ``out`` of runs that died (their process is gone)."""
     for folder in parent.glob(f".{name}{_STAGING}-*"):
         stem = folder.name.removesuffix("-old")
         pid_text = stem.rsplit("-", 2)[-2]
-        if pid_text.isdigit() and not _alive(int(pid_text)) and _manifest(folder) is not None:
+        if (
+            pid_text.isdigit()
+            and not process_alive(int(pid_text))
+            and _manifest(folder) is not None
+        ):
             _remove_output(folder)
 
 

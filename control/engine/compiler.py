@@ -158,11 +158,12 @@ def _clean_dead(cache: Path) -> None:
     """Delete the private build and corrupt-entry folders of runs that died."""
     for folder in (*cache.glob(".build-*"), *cache.glob(".corrupt-*")):
         pid_text = folder.name.rsplit("-", 2)[-2]
-        if pid_text.isdigit() and not _alive(int(pid_text)):
+        if pid_text.isdigit() and not process_alive(int(pid_text)):
             shutil.rmtree(folder, ignore_errors=True)
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (one of another user's counts)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
