@@ -89,13 +89,15 @@ def test_a_crossing_disc_is_avoided_by_replanning_and_hit_without():
 
 def test_replanning_is_validated():
     text = builtin_text()["crossing"]
-    for bad, message in (
-        ("replan = -1.0", "must be positive"),
-        ("replan = 1e-6", "at most 10,000"),  # 40 million re-solves: refused before any
-        ('replan = 0.5\ncost = "effort"', "velocity"),
+    fine = re.sub(r"^dt = [^\n#]*", "dt = 1e-4", text, flags=re.M)  # 400,000 steps
+    for source, bad, message in (
+        (text, "replan = -1.0", "must be positive"),
+        (fine, "replan = 1e-4", "at most 10,000"),  # 400,000 re-solves: refused before any
+        (text, "replan = 1e-6", "at least a step"),
+        (text, 'replan = 0.5\ncost = "effort"', "velocity"),
     ):
         with pytest.raises(ScenarioError, match=message):
-            loads_scenario(text.replace("replan = 0.5", bad))
+            loads_scenario(source.replace("replan = 0.5", bad))
     assert math.isfinite(loads_scenario(text).replanning.every)
 
 
