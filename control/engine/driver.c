@@ -61,7 +61,6 @@ typedef struct {
 } formation_work;
 
 enum { ARGS = 12, RESULTS = 5 };
-static const double* const formation_zero = formation_no_obstacle;
 
 /* What sampled followers measure: poses (delay steps old and window steps before that), the
  * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
@@ -108,7 +107,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     const formation_sample* s, const double* lead, const double* wanted,
     const double* obstacles, double* decisions, int decide, double h, double* gap, int* mode,
     int* used) {
-  const double* zero = formation_zero;
+  const double* zero = formation_no_obstacle;
   long long n, j, me, slot, i;
   double seen[6], heard[4], code = 0, index = -1;
   const double *own, *obstacle = zero, *in[4];
@@ -213,8 +212,8 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
     t[0] = wk->x + 3 * (j + 1);
     for (slot = 0; slot < 2; ++slot) {
       i = p->leaders[2 * j + slot];
-      t[1 + 2 * slot] = i < 0 ? formation_zero : wk->x + 3 * i;
-      t[2 + 2 * slot] = i < 0 ? formation_zero : wk->u + 2 * i;
+      t[1 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->x + 3 * i;
+      t[2 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
     }
     t[5] = p->desired + DESIRED * j;
     t[6] = p->gains + 3 * j;
