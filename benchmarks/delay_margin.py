@@ -8,6 +8,7 @@ import math
 import sys
 
 import numpy as np
+
 from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
 from formation.control.laws.sensing import Sensing
 

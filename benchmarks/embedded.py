@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from formation.control.engine.simulator import Simulator
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main

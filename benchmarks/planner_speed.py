@@ -19,6 +19,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
+
 from formation.control import Disc  # noqa: E402
 from formation.planner import Mesh, Planner, PlanningProblem  # noqa: E402
 from formation.planner.collocation import Collocation  # noqa: E402

@@ -17,6 +17,7 @@ from typing import Any
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 import casadi as ca  # noqa: E402
+
 from formation.planner import Planner  # noqa: E402
 from formation.planner.problem import PlanningProblem  # noqa: E402
 from formation.planner.receding import Replanning, plan_receding  # noqa: E402

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.stability import depths
 from formation.control.engine.compiler import FLAGS, build_shared

@@ -5,8 +5,9 @@ distance to a wall's edge is the smallest of the distances to its two corners an
 path's projection falls on the edge, the distance to the edge's line (a polynomial again)."""
 
 import numpy as np
-from formation.control.model.obstacles import Wall
 from numpy.typing import NDArray
+
+from formation.control.model.obstacles import Wall
 
 _TOL = 1e-9
 

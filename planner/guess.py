@@ -5,8 +5,9 @@ constant speed."""
 from collections.abc import Callable
 
 import numpy as np
-from formation.planner.problem import PlanningProblem
 from numpy.typing import NDArray
+
+from formation.planner.problem import PlanningProblem
 
 DETOUR = 1.3
 """A detour waypoint's distance from the disc centre, in grown radii."""

@@ -6,11 +6,12 @@ for the clearance (:mod:`.clearance`). A plan whose polynomial leaves a bound is
 with that interval's nodes' bounds tightened by the excess, until it holds."""
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.planner.clearance import least_on_interval, monomials
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 from formation.planner.transcription import Transcription
-from numpy.typing import NDArray
 
 LIMIT_TOL = 1e-6
 """m/s and rad/s: how far the planned command may pass a bound (Ipopt keeps bounds to about

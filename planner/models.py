@@ -5,9 +5,10 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.model.unicycle import unicycle_rhs
 from formation.planner.problem import PlanningProblem
-from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)

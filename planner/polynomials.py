@@ -3,8 +3,9 @@ sum the Lagrange basis of the interval's points. One helper for the leader's pla
 team's."""
 
 import numpy as np
-from formation.planner.collocation import lagrange_basis
 from numpy.typing import ArrayLike, NDArray
+
+from formation.planner.collocation import lagrange_basis
 
 
 def locate(

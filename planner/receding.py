@@ -9,12 +9,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from formation.planner.problem import PlanningProblem
-from formation.planner.result import PlanResult
-from formation.planner.solve import PlanError, Planner
 from numpy.typing import ArrayLike, NDArray
 
 from formation.interrupts import raise_if_interrupted
+from formation.planner.problem import PlanningProblem
+from formation.planner.result import PlanResult
+from formation.planner.solve import PlanError, Planner
 
 
 @dataclass(frozen=True)

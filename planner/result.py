@@ -4,9 +4,10 @@ and the solver's account."""
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from formation.planner.models import Model
 from formation.planner.polynomials import evaluate
-from numpy.typing import ArrayLike, NDArray
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,8 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
 from formation.planner.guess import initial_states
@@ -17,7 +19,6 @@ from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tig
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 from formation.planner.transcription import Structure, Transcription
-from numpy.typing import NDArray
 
 DENSE_SAMPLES = 16
 """Points per interval at which the path's clearance is checked."""

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from formation.control.model.obstacles import Disc
 from formation.control.model.unicycle import castor
 from formation.planner.collocation import Collocation
@@ -26,7 +28,6 @@ from formation.planner.transcription import (
     disc_clearances,
     fill_bounds,
 )
-from numpy.typing import ArrayLike, NDArray
 
 
 @dataclass(frozen=True)

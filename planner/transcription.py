@@ -6,10 +6,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.planner.collocation import Collocation
 from formation.planner.models import Model, model_for
 from formation.planner.problem import PlanningProblem
-from numpy.typing import NDArray
 
 FREE_TIME_RANGE = (0.1, 10.0)
 """Bounds on a free final time, as multiples of the problem's ``duration``."""

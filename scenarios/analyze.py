@@ -5,11 +5,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
 from formation.control.analysis.stability import Response, analyse
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.scenario import Scenario
-from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 DEFAULT_AMPLITUDE = 0.1
 """rad/s: the leader's turn-rate disturbance analysed unless ``--disturbance`` says."""

@@ -12,6 +12,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from matplotlib import animation
+from matplotlib.artist import Artist
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Patch, Polygon
+from PIL import Image
+
 from formation.control.model.modes import Mode
 from formation.scenarios.drawing import (
     LAW_COLOURS,
@@ -21,13 +29,6 @@ from formation.scenarios.drawing import (
     robot_colours,
 )
 from formation.scenarios.pipeline import RunResult
-from matplotlib import animation
-from matplotlib.artist import Artist
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection
-from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Patch, Polygon
-from PIL import Image
 
 FPS = 12
 MAX_FRAMES = 600

@@ -11,6 +11,7 @@ from pathlib import Path
 from formation.control.engine.compiler import CompilerConfigError
 from formation.control.engine.embed import BUILT, Real, generate_laws
 from formation.control.engine.replay import write_replay
+from formation.interrupts import raise_if_interrupted
 from formation.planner import PlanError
 from formation.scenarios.arguments import MAX_SEEDS, Exit, parser
 from formation.scenarios.errors import ScenarioError
@@ -27,8 +28,6 @@ from formation.scenarios.load import (
 from formation.scenarios.output import write_plan, write_run
 from formation.scenarios.pipeline import RunResult, plan_leader, run
 from formation.scenarios.replay import scenario_recording
-
-from formation.interrupts import raise_if_interrupted
 
 
 def _bar(what: str) -> Callable[[int, int], None]:

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
+
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors
 from formation.control.analysis.stability import nominal
@@ -25,8 +28,6 @@ from formation.control.model.modes import Mode
 from formation.control.model.obstacles import Disc
 from formation.planner import Mesh, Planner, PlanningProblem
 from formation.planner.team import KeepBearing, TeamPlan, TeamPlanner, TeamProblem
-from matplotlib.figure import Figure
-from matplotlib.ticker import NullFormatter
 
 D, RADIUS, SPACING, BEARING = 0.3, 0.15, 1.0, 2.5
 DURATION, DT, SHIFT = 20.0, 0.01, 8.0

@@ -3,12 +3,13 @@ collision disc with a heading mark, the formation's graph edges, and the obstacl
 
 import matplotlib
 import numpy as np
-from formation.control.model.formation import Formation
-from formation.scenarios.pipeline import RunResult
-from formation.scenarios.scenario import Scenario
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
+
+from formation.control.model.formation import Formation
+from formation.scenarios.pipeline import RunResult
+from formation.scenarios.scenario import Scenario
 
 LEADER_COLOUR = "#111111"
 LAW_COLOURS = {

@@ -3,6 +3,7 @@
 from collections.abc import Sequence
 
 import numpy as np
+
 from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import LawChange
 from formation.control.model.formation import Formation

@@ -7,6 +7,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from numpy.typing import NDArray
+
 from formation.control.model.formation import Formation
 from formation.scenarios.drawing import (
     LAW_COLOURS,
@@ -16,12 +23,6 @@ from formation.scenarios.drawing import (
     robot_colours,
 )
 from formation.scenarios.pipeline import RunResult
-from matplotlib.artist import Artist
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
-from numpy.typing import NDArray
 
 SNAPSHOTS = 5
 LONG_SCENE = 5.0

@@ -32,9 +32,8 @@ from pathlib import Path
 from typing import Any
 
 from formation.control.engine.compiler import process_alive
-from formation.scenarios.errors import ScenarioError, shown
-
 from formation.interrupts import raise_if_interrupted
+from formation.scenarios.errors import ScenarioError, shown
 
 MANIFEST = ".formation-output.json"
 _STAGING = ".formation-staging"

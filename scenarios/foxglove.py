@@ -21,10 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.writer import Writer
+
 from formation.control.model.modes import Mode
 from formation.scenarios.drawing import robot_colours
 from formation.scenarios.pipeline import RunResult
-from mcap.writer import Writer
 
 FRAME = "world"
 SCENE_RATE_HZ = 25.0

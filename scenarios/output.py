@@ -6,13 +6,14 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.model.modes import MODE_LABELS
 from formation.control.model.obstacles import Disc
 from formation.planner import PlanResult
 from formation.scenarios.folders import Command, write_folder, write_json
 from formation.scenarios.pipeline import PlanOutcome, RunResult
 from formation.scenarios.scenario import Scenario
-from numpy.typing import NDArray
 
 
 def _save_plan(path: Path, plan: PlanResult) -> None:

@@ -6,6 +6,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors
 from formation.control.engine.simulator import Backend, Simulator
@@ -30,7 +32,6 @@ from formation.scenarios.summary import (
     Simulation,
     Summary,
 )
-from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)

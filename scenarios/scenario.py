@@ -3,6 +3,8 @@
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.engine.settings import LoopSettings
 from formation.control.events.faults import Fault
 from formation.control.events.shape_change import ShapeChange
@@ -16,7 +18,6 @@ from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import check, positive
 from formation.planner.problem import PlanningProblem
 from formation.planner.receding import Replanning
-from numpy.typing import NDArray
 
 Pose = tuple[float, float, float]
 

@@ -4,6 +4,7 @@ domain objects check their own ranges (see :mod:`formation.scenarios.fields`).""
 import math
 
 import numpy as np
+
 from formation.control.events.faults import Fault
 from formation.control.events.ordering import plan_order
 from formation.control.events.shape_change import ShapeChange

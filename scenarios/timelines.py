@@ -4,18 +4,19 @@ shape errors and headings (``shape.png``) and each robot's law (``laws.png``).""
 from pathlib import Path
 
 import numpy as np
-from formation.control.model.formation import LLaw
-from formation.control.model.modes import Mode
-from formation.control.model.unicycle import wrap_angle_np
-from formation.scenarios.drawing import LAW_COLOURS, formation_at, robot_colours
-from formation.scenarios.events import REVERSING
-from formation.scenarios.pipeline import RunResult
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from numpy.typing import NDArray
+
+from formation.control.model.formation import LLaw
+from formation.control.model.modes import Mode
+from formation.control.model.unicycle import wrap_angle_np
+from formation.scenarios.drawing import LAW_COLOURS, formation_at, robot_colours
+from formation.scenarios.events import REVERSING
+from formation.scenarios.pipeline import RunResult
 
 SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
 SATURATED_COLOUR = "#c44e52"

@@ -3,6 +3,7 @@ and no output folder."""
 
 import pytest
 from fixtures import USER_SCENARIO, edited
+
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
 

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from commands import formation_cli, one_line_error, strict_json, write_scenario
 from fixtures import SMALL_SCENARIO, builtin_text, key_paths, mutate, toml_dump
+
 from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.errors import ScenarioError

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from formation.control import Disc
 from formation.planner import Mesh
 from formation.planner.team import KeepBearing, TeamPlanner, TeamProblem

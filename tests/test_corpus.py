@@ -8,6 +8,7 @@ import math
 import tomllib
 
 from fixtures import USER_SCENARIO, key_paths, mutate, toml_dump
+
 from formation.scenarios.cli import main
 
 POISONS: tuple[object, ...] = (

@@ -8,6 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 import reference
+
 from formation.control.laws.ll import ll_function
 from formation.control.laws.lpsi import lpsi_function
 from formation.scenarios.cli import main

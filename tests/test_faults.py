@@ -6,6 +6,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import lpsi_shape_np

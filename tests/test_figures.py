@@ -5,12 +5,13 @@ import itertools
 import os
 
 import numpy as np
+from PIL import Image
+
 from formation.scenarios import load_scenario, run
 from formation.scenarios.animation import FPS, animate, frame_samples
 from formation.scenarios.drawing import graph_edges
 from formation.scenarios.figures import panels, snapshot_samples, write_figures
 from formation.scenarios.timelines import intervals
-from PIL import Image
 
 
 def test_intervals_are_the_runs_of_a_mask():

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from commands import formation_cli, one_line_error, strict_json, write_scenario
 from fixtures import SMALL_SCENARIO
+
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.folders import MANIFEST

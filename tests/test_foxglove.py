@@ -5,11 +5,12 @@ import json
 import math
 
 import numpy as np
+from mcap.reader import make_reader
+
 from formation.control.model.modes import Mode
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.foxglove import SCHEMAS, scene_samples
-from mcap.reader import make_reader
 
 
 def _read(path):

@@ -1,6 +1,7 @@
 """Formation graph validation."""
 
 import pytest
+
 from formation.control import Follower, Formation, LLaw, LPsiLaw
 from formation.control.model.graph import FormationError
 

@@ -4,6 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import reference
+
 from formation.control.laws.ll import ll_function, ll_obstacle_control
 from formation.control.laws.lpsi import lpsi_function, lpsi_shape
 from formation.control.model.unicycle import castor, unicycle_rhs

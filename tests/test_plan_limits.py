@@ -3,6 +3,7 @@ collocation points: the exact extrema of its polynomials, checked against dense 
 
 import numpy as np
 import pytest
+
 from formation.planner import Planner
 from formation.planner.limits import LIMIT_TOL, command_range
 from formation.scenarios import loads_scenario

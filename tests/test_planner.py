@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from formation.control import Disc, Follower, Formation, LPsiLaw, simulate
 from formation.planner import Mesh, PlanError, Planner, PlanningProblem, plan
 from formation.planner.collocation import lagrange_basis

@@ -7,13 +7,14 @@ from importlib import resources
 
 import numpy as np
 from fixtures import key_paths, mutate, toml_dump
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
 from formation.control.laws.lpsi import lpsi_shape
 from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios import builtin_names, loads_scenario
 from formation.scenarios.errors import ScenarioError
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, simulate
 from formation.control.analysis.analytic import (
     line_heading,

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
+
 from formation.scenarios import loads_scenario
 
 ROOT = Path(__file__).parent.parent

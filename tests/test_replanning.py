@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 from fixtures import builtin_text
+
 from formation.control.model.obstacles import Disc
 from formation.planner import Mesh, Planner, PlanningProblem
 from formation.planner.receding import Replanning, plan_receding

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from formation.scenarios import load_scenario, run
 from formation.scenarios.cli import main
 from formation.scenarios.replay import scenario_recording

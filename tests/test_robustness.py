@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.shape import lpsi_shape_np, shape_errors
 from formation.control.engine.settings import LoopSettings

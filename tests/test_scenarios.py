@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fixtures import USER_SCENARIO, edited
+
 from formation.scenarios import builtin_names, load_scenario, loads_scenario
 from formation.scenarios.cli import main
 

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from formation.control import Follower, Formation, LLaw, LoopSettings, LPsiLaw, Simulator
 from formation.control.analysis.shape import shape_errors
 from formation.control.analysis.stability import analyse, nominal

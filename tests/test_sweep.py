@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from formation.scenarios.cli import main
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.load import parse_toml, read_scenario_text

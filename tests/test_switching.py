@@ -2,6 +2,7 @@
 measured, and the ramp after a switch back."""
 
 import numpy as np
+
 from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors

@@ -9,6 +9,7 @@ import fcl
 import networkx as nx
 import numpy as np
 import pytest
+
 from formation.control import Follower, Formation, LLaw, LPsiLaw
 from formation.control.analysis.collision import check_collisions
 from formation.control.events.ordering import nominal_poses, plan_order, with_law

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.analysis.broadphase import near_pairs
 from formation.control.engine.trajectory import Trajectory
 from formation.control.model.obstacles import Disc, Wall
-from numpy.typing import NDArray
 
 NEAR = 0.05
 """Broad-phase gap (m) below which FCL measures a pair exactly."""

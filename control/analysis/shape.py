@@ -1,10 +1,11 @@
 """Shape variables of a rollout, in NumPy: what each follower's law controls, and its error."""
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from formation.control.engine.trajectory import Trajectory
 from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
 from formation.control.model.unicycle import castor_np, wrap_angle_np
-from numpy.typing import ArrayLike, NDArray
 
 
 def lpsi_shape_np(

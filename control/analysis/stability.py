@@ -21,12 +21,13 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.events.ordering import nominal_poses
 from formation.control.laws.ll import ll_control
 from formation.control.laws.lpsi import lpsi_control
 from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
 from formation.control.model.unicycle import unicycle_rhs
-from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)

@@ -5,11 +5,12 @@ import ctypes
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.engine.compiler import FLAGS, Build, build_shared
 from formation.control.engine.layout import FormationData
 from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_source
 from formation.control.laws.slots import DESIRED, OBSTACLE
-from numpy.typing import NDArray
 
 ENGINE_FLAGS = (*FLAGS, "-O3", "-fno-semantic-interposition", "-ffp-contract=off")
 """No fused multiply-adds: the C computes what CasADi's VM computes, bit for bit."""

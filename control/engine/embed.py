@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Literal
 
 import casadi as ca
+
 from formation.control.engine.export import generate_controller
 from formation.control.engine.source import mark_unused
 from formation.control.laws.ll import SINGULAR_SIN_GAP, ll_function

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
+
 from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED, Shared

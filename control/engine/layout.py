@@ -6,6 +6,8 @@ robot ``j + 1``). Every array is what the C driver (``driver.c``) and the VM rea
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.engine.settings import LoopSettings
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import (
@@ -20,7 +22,6 @@ from formation.control.laws.slots import (
 )
 from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
 from formation.control.model.obstacles import Disc, Wall
-from numpy.typing import NDArray
 
 Ints = NDArray[np.int64]
 Floats = NDArray[np.float64]

@@ -10,13 +10,14 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.engine.binding import Sampling
 from formation.control.engine.layout import FormationData, obstacle_rows
 from formation.control.engine.simulator import Simulator, kernel_set
 from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.slots import DESIRED
 from formation.control.model.leader import LeaderMotion
-from numpy.typing import NDArray
 
 PER_FOLLOWER = 3 + 6 + 4 + DESIRED
 """A follower's measurement: its pose, two leader poses, two leader velocities, desired."""

@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from formation.control.engine.binding import CompiledEngine, Rollout, Sampling
 from formation.control.engine.compiler import CompilerError, cache_dir
 from formation.control.engine.kernels import KernelSet
@@ -20,7 +22,6 @@ from formation.control.laws.slots import DESIRED, Decision
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode
-from numpy.typing import ArrayLike, NDArray
 
 Backend = Literal["auto", "c", "casadi"]
 

@@ -11,6 +11,7 @@ from importlib import resources
 from pathlib import Path
 
 import casadi as ca
+
 from formation.control.engine.divergence import MAX_DISTANCE_M, MAX_SPEED, MAX_TURN_RATE
 from formation.control.engine.kernels import KernelSet
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS

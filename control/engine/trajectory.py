@@ -3,8 +3,9 @@
 from dataclasses import dataclass, replace
 
 import numpy as np
-from formation.control.engine.divergence import Divergence, find_divergence
 from numpy.typing import NDArray
+
+from formation.control.engine.divergence import Divergence, find_divergence
 
 
 @dataclass(frozen=True)

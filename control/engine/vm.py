@@ -9,12 +9,13 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.engine.binding import Rollout, Sampling
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
-from numpy.typing import NDArray
 
 NOISE = SLOTS * NOISE_PER_LEADER
 """Noise samples per follower and step: ``[l, ψ, v, ω]`` for each leader slot."""

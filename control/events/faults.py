@@ -12,6 +12,8 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.analysis.shape import lpsi_shape_np
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Backend
@@ -20,7 +22,6 @@ from formation.control.model.formation import Formation, LPsiLaw
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.obstacles import Disc
-from numpy.typing import NDArray
 
 FaultKind = Literal["remove", "stop"]
 

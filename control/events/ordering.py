@@ -10,12 +10,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.analysis.shape import distance_np, lpsi_shape_np
 from formation.control.events.shape_change import shorter_way
 from formation.control.model.formation import Follower, Formation, Law, LLaw, LPsiLaw
 from formation.control.model.graph import FormationError
 from formation.control.model.unicycle import castor_np
-from numpy.typing import NDArray
 
 CLEARANCE = 0.1
 """Extra room (m) beyond 2 radius kept between robots on the planned moves."""

@@ -8,10 +8,11 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.events.ordering import place_rate, ramp_poses, sides_of
 from formation.control.events.shape_change import ShapeChange, shorter_way
 from formation.control.model.formation import Formation, LPsiLaw
-from numpy.typing import NDArray
 
 SMOOTH_PEAK = 1.5
 """The smooth step's peak rate over its mean (``3s² − 2s³`` at s = 1/2)."""

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field, is_dataclass, replace
 from typing import Protocol, cast
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.engine.divergence import Divergence
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Backend, Simulator, with_rates
@@ -20,7 +22,6 @@ from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode
 from formation.control.model.obstacles import Disc
-from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)

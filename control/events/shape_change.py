@@ -4,9 +4,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.model.formation import Formation, LPsiLaw
 from formation.control.model.unicycle import wrap_angle_np
-from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)

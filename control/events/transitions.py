@@ -19,6 +19,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.events.ordering import current_shape, plan_order, shape_rate, with_law
 from formation.control.events.pacing import mean_speed, paced_steps
 from formation.control.events.phases import Event, LawChange, World
@@ -26,7 +28,6 @@ from formation.control.events.shape_change import shorter_way, smooth_step
 from formation.control.model.formation import Follower, Formation, LPsiLaw
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import LeaderMotion
-from numpy.typing import NDArray
 
 SHORTEST = 3.0
 """s: the shortest step of a transition that leaves its pace to the kinematics."""

@@ -18,6 +18,7 @@ import enum
 from dataclasses import dataclass
 
 import casadi as ca
+
 from formation.control.laws.ll import ll_control, ll_obstacle_control
 from formation.control.laws.lpsi import lpsi_control, lpsi_shape
 from formation.control.laws.safety import (

@@ -11,6 +11,7 @@ caller reports the configuration.
 """
 
 import casadi as ca
+
 from formation.control.laws.lpsi import Relative
 from formation.control.laws.slots import Obstacle
 from formation.control.laws.switching import nearest_point

@@ -10,6 +10,7 @@ This form has no ``1/cos γ`` and equals the paper's wherever that is defined.
 from dataclasses import dataclass
 
 import casadi as ca
+
 from formation.control.model.unicycle import castor, wrap_angle
 
 

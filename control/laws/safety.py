@@ -19,6 +19,7 @@ may have moved so that the shape has no regular place: then it stays in l–ψ).
 from dataclasses import dataclass
 
 import casadi as ca
+
 from formation.control.laws.lpsi import Relative
 from formation.control.model.validation import check, non_negative, positive
 

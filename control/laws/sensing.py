@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+
 from formation.control.laws.lpsi import lpsi_shape
 from formation.control.model.unicycle import castor, wrap_angle
 from formation.control.model.validation import check, non_negative
-from numpy.typing import NDArray
 
 NOISE_PER_LEADER = 4
 """Noise samples per follower and leader slot and step: ``[l, ψ, v, ω]``."""

@@ -28,6 +28,7 @@ ties it to a leader that is itself going round the obstacle."""
 from dataclasses import dataclass
 
 import casadi as ca
+
 from formation.control.laws.lpsi import lpsi_shape
 from formation.control.laws.slots import DECISIONS, Decision, Obstacle, Shared
 from formation.control.model.unicycle import castor, wrap_angle

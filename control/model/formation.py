@@ -6,6 +6,7 @@ from functools import cached_property
 from typing import ClassVar
 
 import networkx as nx
+
 from formation.control.model.graph import FormationError, formation_graph
 from formation.control.model.obstacles import Disc
 

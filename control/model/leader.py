@@ -5,8 +5,9 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from formation.control.model.validation import FieldError
 from numpy.typing import NDArray
+
+from formation.control.model.validation import FieldError
 
 MAX_TICK_STEPS = 1e9
 """The most steps a control tick may take."""

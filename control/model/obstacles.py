@@ -4,8 +4,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from formation.control.model.validation import check, positive
 from numpy.typing import ArrayLike, NDArray
+
+from formation.control.model.validation import check, positive
 
 
 @dataclass(frozen=True)

@@ -7,10 +7,11 @@ from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+
 from formation.scenarios.sweep.grammar import Value
 from formation.scenarios.sweep.runner import Outcome, Status
 from formation.scenarios.sweep.variants import Sweep
-from matplotlib.figure import Figure
 
 
 def outcome_fields() -> list[str]:

@@ -8,16 +8,7 @@ first used, so that ``import formation`` and ``formation --version`` stay quick.
 """
 
 import importlib
-import os
 from typing import TYPE_CHECKING, Any
-
-_checkout = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if os.path.isfile(os.path.join(_checkout, "pyproject.toml")) and os.path.isfile(
-    os.path.join(_checkout, "control", "__init__.py")
-):
-    # Run from a source checkout (``python -m pytest`` puts it first on sys.path): the
-    # subpackages are the folders beside this one, as the install maps them.
-    __path__.append(_checkout)
 
 _HOMES = {
     "Disc": "formation.control",
