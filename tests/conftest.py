@@ -23,4 +23,6 @@ def pytest_configure(config: object) -> None:
     content hash, so a change of code builds anew); tests of the cache use their own."""
     cache = getattr(config, "cache", None)
     if cache is not None:
-        os.environ["FORMATION_CACHE"] = str(cache.mkdir("formation-compile"))
+        folder = cache.mkdir("formation-compile")
+        folder.chmod(0o700)  # a cache others can write is not used (see compiler.trusted)
+        os.environ["FORMATION_CACHE"] = str(folder)

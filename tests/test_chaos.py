@@ -274,7 +274,7 @@ def test_a_damaged_cache_entry_is_rebuilt(tmp_path, monkeypatch, damage):
         (library.parent / "manifest.json").unlink()
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
     again = build_shared(source, "t", symbols=("formation_twice",))
-    assert again.compiled and again.path == library
+    assert again.compiled and again.path.parent == library.parent
     twice = ctypes.CDLL(str(again.path)).formation_twice
     twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
     assert twice(1.5) == 3.0

@@ -3,6 +3,7 @@ formation or phase, safe to build concurrently, and a VM fallback without a comp
 
 import json
 import os
+import re
 import threading
 import time
 from pathlib import Path
@@ -93,12 +94,11 @@ def test_the_engine_compiles_once_per_cache_and_never_per_formation(tmp_path, mo
         assert again.engine is first.engine and again.compile_time_s == 0.0, name
         assert again.run(MOTION, start, 0.01, 50).pose.shape == (51, len(start), 3)
     (folder,) = tmp_path.iterdir()
-    assert sorted(p.name for p in folder.iterdir()) == [
-        f"{LIBRARY}.c",
-        f"{LIBRARY}.so",
-        "manifest.json",
-    ]
     manifest = json.loads((folder / "manifest.json").read_text())
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        [f"{LIBRARY}.c", manifest["library"], "manifest.json"]
+    )
+    assert re.fullmatch(rf"{LIBRARY}-[0-9a-f]{{12}}\.so", manifest["library"])
     assert manifest["hash"] == folder.name
     assert not CompiledEngine().build.compiled  # another process finds it in the cache
 
@@ -171,7 +171,7 @@ def test_a_compiler_that_writes_nothing_is_a_compiler_error(tmp_path, monkeypatc
     """``CC=true`` exits 0 and builds nothing: a FileNotFoundError (exit 1) before."""
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
     monkeypatch.setenv("CC", "true")
-    with pytest.raises(CompilerError, match=r"wrote no x\.so"):
+    with pytest.raises(CompilerError, match=r"wrote no x library"):
         build_shared("int formation_x;\n", "x")
 
 

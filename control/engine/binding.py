@@ -2,18 +2,29 @@
 the compile cache, and called through ctypes on NumPy arrays."""
 
 import ctypes
+import os
+import shlex
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.control.engine.compiler import FLAGS, Build, build_shared
+from formation.control.engine.boundary import EngineStatus, check_rollout
+from formation.control.engine.compiler import FLAGS, Build, CompilerConfigError, build_shared
 from formation.control.engine.layout import FormationData
 from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_source
 from formation.control.laws.slots import DESIRED, OBSTACLE
 
-ENGINE_FLAGS = (*FLAGS, "-O3", "-fno-semantic-interposition", "-ffp-contract=off")
-"""No fused multiply-adds: the C computes what CasADi's VM computes, bit for bit."""
+ENGINE_FLAGS = (
+    *FLAGS,
+    "-O3",
+    "-fno-semantic-interposition",
+    "-ffp-contract=off",
+    "-fvisibility=hidden",
+    "-DCASADI_SYMBOL_EXPORT=",
+)
+"""No fused multiply-adds: the C computes what CasADi's VM computes, bit for bit. Only the
+driver's entry points are exported (``FORMATION_API``); the kernels stay inside."""
 
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_longlong)
@@ -23,6 +34,7 @@ _LL = ctypes.c_longlong
 
 class _Problem(ctypes.Structure):
     _fields_ = [
+        ("size", _LL),
         ("robots", _LL),
         ("followers", _LL),
         ("obstacles", _LL),
@@ -48,6 +60,9 @@ class _Problem(ctypes.Structure):
         ("noise", _D),
         ("prior_velocity", _D),
         ("ticks", _LL),
+        ("desired_rows", _LL),
+        ("obstacle_steps", _LL),
+        ("noise_rows", _LL),
     ]
 
 
@@ -98,16 +113,28 @@ def _rows(array: NDArray[np.float64], per_row: int) -> tuple[NDArray[np.float64]
     return kept, (0 if kept.size == per_row else per_row)
 
 
+def engine_flags() -> tuple[str, ...]:
+    """:data:`ENGINE_FLAGS` and then ``$FORMATION_ENGINE_CFLAGS`` (for instrumented builds:
+    ``-O1 -fsanitize=address,undefined``; they are part of the cache key)."""
+    extra = os.environ.get("FORMATION_ENGINE_CFLAGS", "")
+    try:
+        return (*ENGINE_FLAGS, *shlex.split(extra))
+    except ValueError as e:
+        raise CompilerConfigError(f"$FORMATION_ENGINE_CFLAGS = {extra!r}: {e}") from None
+
+
 class CompiledEngine:
     """The engine's library (raises CompilerError without a working C compiler)."""
 
     def __init__(self) -> None:
         self.build: Build = build_shared(
-            engine_source(), LIBRARY, flags=ENGINE_FLAGS, symbols=SYMBOLS
+            engine_source(),
+            LIBRARY,
+            flags=engine_flags(),
+            symbols=SYMBOLS,
+            version=("formation_engine_version", VERSION),
         )
         library = ctypes.CDLL(str(self.build.path))
-        if library.formation_engine_version() != VERSION:
-            raise RuntimeError(f"{self.build.path} is not engine version {VERSION}")
         self._exact = library.formation_engine_exact
         self._sampled = library.formation_engine_sampled
         for f in (self._exact, self._sampled):
@@ -127,6 +154,20 @@ class CompiledEngine:
         """Roll out ``lead`` (steps, 6) steps from ``pose0`` (R, 3); ``desired`` shapes and
         rates (F, 4) or (steps, F, 4) and ``obstacles`` (O, 6) or (steps, O, 6)."""
         steps, robots, count = lead.shape[0], data.robots, data.followers
+        if sampling is None:
+            check_rollout(data, pose0, lead, desired, obstacles, h)
+        else:
+            check_rollout(
+                data,
+                pose0,
+                lead,
+                desired,
+                obstacles,
+                h,
+                noise=sampling.noise,
+                prior_velocity=sampling.prior_velocity,
+                counts=(sampling.delay, sampling.window, sampling.ticks),
+            )
         keep: list[NDArray[np.float64] | NDArray[np.int64]] = []
 
         def ptr(array: NDArray[np.float64] | NDArray[np.int64], kind: type) -> object:
@@ -138,6 +179,7 @@ class CompiledEngine:
         noise = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.noise, float)
         prior = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.prior_velocity)
         problem = _Problem(
+            ctypes.sizeof(_Problem),
             robots,
             count,
             obstacles.shape[-2],
@@ -163,6 +205,9 @@ class CompiledEngine:
             ptr(noise, _D),
             ptr(prior, _D),
             1 if sampling is None else sampling.ticks,
+            1 if desired_stride == 0 else wanted.size // desired_stride,
+            1 if obstacle_stride == 0 else moving.size // obstacle_stride,
+            0 if sampling is None else noise.shape[0],
         )
         samples = steps + 1
         result = Rollout(
@@ -181,6 +226,8 @@ class CompiledEngine:
         )
         run = self._exact if sampling is None else self._sampled
         status = run(ctypes.byref(problem), ctypes.byref(outputs))
-        if status != 0:
-            raise RuntimeError(f"the compiled rollout failed (status {status})")
+        if status != EngineStatus.OK:
+            known = status in EngineStatus.__members__.values()
+            why = EngineStatus(status).why if known else "an unknown status"
+            raise RuntimeError(f"the compiled rollout failed (status {status}: {why})")
         return replace(result, samples=int(outputs.samples))

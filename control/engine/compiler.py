@@ -2,26 +2,40 @@
 
 The cache (``$FORMATION_CACHE``, else ``$XDG_CACHE_HOME/formation``, else
 ``~/.cache/formation``) holds one folder per build, named by a hash of the source, the CasADi
-version, the compiler and its flags: ``<hash>/<name>.c``, ``<hash>/<name>.so`` and
-``<hash>/manifest.json`` (with the library's SHA-256).
+version, the compiler and its flags: ``<hash>/<name>.c``, ``<hash>/<name>-<token>.so`` and
+``<hash>/manifest.json`` (with the library's file name and SHA-256). Each build's library has a
+name of its own, so that a rebuild is loaded anew: a process that once loaded a bad library
+from a path would be handed that same library again for the same path.
 
 A cache folder is never written in place. A build happens in a folder of its own and is renamed
 into place whole; when concurrent runs build the same code, the first rename wins and the
-others use its library. Loading verifies the manifest, the library's hash and the symbol it must
-export; a corrupt, truncated or foreign entry is moved aside and rebuilt, never fatal.
+others use its library. Loading verifies the manifest, the library's hash, the symbols it must
+export and its version; a corrupt, truncated, foreign or other-version entry is moved aside and
+rebuilt, never fatal.
+
+What is found there is not trusted: only regular files are opened (never through a symlink, a
+FIFO or a device) and only up to a size, before any read or load. As ssh does with its key
+folders, a cache folder that is not the user's own, or that group or others can write, is not
+used: the run warns once and builds in a private folder of its own instead (a library planted
+there would run its code on load).
 """
 
 import contextlib
 import ctypes
+import functools
 import hashlib
 import json
 import os
+import re
 import secrets
 import shlex
 import shutil
 import signal
+import stat
 import subprocess
+import tempfile
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +51,14 @@ class CompilerError(RuntimeError):
 
 class CompilerConfigError(ValueError):
     """``$CC`` is not a command line (bad input, not a missing compiler)."""
+
+
+class CacheWarning(UserWarning):
+    """The compile cache folder is not safe to load libraries from; a private one is used."""
+
+
+MAX_LIBRARY_BYTES = 256 << 20
+MAX_MANIFEST_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -74,21 +96,92 @@ def build_key(source: str, command: list[str], flags: tuple[str, ...]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _verified(folder: Path, name: str, key: str, symbols: Sequence[str]) -> bool:
-    """Whether ``folder`` holds a whole build of ``key``: manifest, hash, loadable symbols."""
-    library = folder / f"{name}.so"
+def read_regular(path: Path, limit: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them: OSError for a
+    symlink, a FIFO, a device, a folder or a larger file (nothing blocks or reads forever)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
     try:
-        manifest = json.loads((folder / "manifest.json").read_text())
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise OSError(f"{path} is not a regular file")
+        if info.st_size > limit:
+            raise OSError(f"{path} is larger than {limit} bytes")
+        with os.fdopen(fd, "rb", closefd=False) as stream:
+            return stream.read(limit + 1)[:limit]
+    finally:
+        os.close(fd)
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(read_regular(path, MAX_LIBRARY_BYTES)).hexdigest()
+
+
+Version = tuple[str, int]
+"""A symbol ``int f(void)`` a library exports and the value it must return."""
+
+
+def _verified(
+    folder: Path, name: str, key: str, symbols: Sequence[str], version: Version | None = None
+) -> Path | None:
+    """The library of ``folder`` (a real folder, not a link) if it is a whole build of
+    ``key``: its manifest, the library's hash, its symbols and its version; None otherwise."""
+    try:
+        if not stat.S_ISDIR(os.lstat(folder).st_mode):
+            return None
+        manifest = json.loads(read_regular(folder / "manifest.json", MAX_MANIFEST_BYTES))
+        file = manifest.get("library")
+        if not isinstance(file, str) or not re.fullmatch(
+            rf"{re.escape(name)}-[0-9a-f]{{12}}\.so", file
+        ):
+            return None
+        library = folder / file
         if manifest.get("hash") != key or manifest.get("sha256") != _sha256(library):
-            return False
+            return None
         loaded = ctypes.CDLL(str(library))
-        return all(hasattr(loaded, symbol) for symbol in symbols)
+        if not all(hasattr(loaded, symbol) for symbol in symbols):
+            return None
+        if version is not None:
+            check = getattr(loaded, version[0])
+            check.argtypes, check.restype = [], ctypes.c_int
+            if check() != version[1]:
+                return None
+        return library
     except (OSError, ValueError, AttributeError):
+        return None
+
+
+def trusted(cache: Path) -> bool:
+    """Whether ``cache`` (if it exists) is a real folder of the user's that only they can
+    write: the condition for loading libraries from it."""
+    try:
+        info = os.lstat(cache)
+    except FileNotFoundError:
+        return True
+    except OSError:
         return False
+    return (
+        stat.S_ISDIR(info.st_mode)
+        and info.st_uid == os.getuid()
+        and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+    )
+
+
+@functools.cache
+def _private_cache(refused: Path) -> Path:
+    """This process's own cache in place of ``refused``, with the one warning."""
+    warnings.warn(
+        f"not using the compile cache {refused}: it is not yours or others can write it "
+        f"(chmod go-w it, or set FORMATION_CACHE); building in a private folder instead",
+        CacheWarning,
+        stacklevel=4,
+    )
+    return Path(tempfile.mkdtemp(prefix="formation-cache-"))
+
+
+def usable_cache() -> Path:
+    """The compile cache to use: :func:`cache_dir`, or a private folder if it is untrusted."""
+    cache = cache_dir()
+    return cache if trusted(cache) else _private_cache(cache)
 
 
 def _compile(
@@ -109,21 +202,23 @@ def _compile_into(
     folder: Path, source: str, name: str, command: list[str], flags: tuple[str, ...], key: str
 ) -> float:
     (folder / f"{name}.c").write_text(source)
+    library = f"{name}-{secrets.token_hex(6)}.so"
     start = time.perf_counter()
     try:
-        done = _run_compiler([*command, *flags, "-o", f"{name}.so", f"{name}.c", "-lm"], folder)
+        done = _run_compiler([*command, *flags, "-o", library, f"{name}.c", "-lm"], folder)
     except OSError as e:
         raise CompilerError(f"cannot run {command[0]}: {e.strerror}") from None
     if done.returncode != 0:
         first = (done.stderr.strip().splitlines() or ["(no message)"])[0]
         raise CompilerError(f"compiling {name}.c failed: {first}")
-    if not (folder / f"{name}.so").is_file():
-        raise CompilerError(f"{command[0]} exited 0 but wrote no {name}.so")
+    if not (folder / library).is_file():
+        raise CompilerError(f"{command[0]} exited 0 but wrote no {name} library")
     seconds = time.perf_counter() - start
     manifest = {
         "name": name,
+        "library": library,
         "hash": key,
-        "sha256": _sha256(folder / f"{name}.so"),
+        "sha256": _sha256(folder / library),
         "casadi": ca.CasadiMeta.version(),
         "compiler": command,
         "flags": list(flags),
@@ -178,23 +273,29 @@ def _private(cache: Path, what: str) -> Path:
 
 
 def build_shared(
-    source: str, name: str, flags: tuple[str, ...] = FLAGS, symbols: Sequence[str] = ()
+    source: str,
+    name: str,
+    flags: tuple[str, ...] = FLAGS,
+    symbols: Sequence[str] = (),
+    version: Version | None = None,
 ) -> Build:
-    """The shared library of C ``source`` that exports ``symbols``, from the cache (verified)
-    or freshly compiled into it. Raises CompilerError when it cannot be built."""
+    """The shared library of C ``source`` that exports ``symbols`` (and whose ``version``
+    symbol returns its value), from the cache (verified) or freshly compiled into it. Raises
+    CompilerError when it cannot be built."""
     command = compiler()
     key = build_key(source, command, flags)
-    cache = cache_dir()
+    cache = usable_cache()
     folder = cache / key
-    if folder.exists():
-        if _verified(folder, name, key, symbols):
-            return Build(folder / f"{name}.so", compiled=False, compile_time_s=0.0)
+    if os.path.lexists(folder):
+        found = _verified(folder, name, key, symbols, version)
+        if found is not None:
+            return Build(found, compiled=False, compile_time_s=0.0)
         aside = _private(cache, f"corrupt-{key}")
         with contextlib.suppress(OSError):  # another run may have moved it already
             os.rename(folder, aside)
         shutil.rmtree(aside, ignore_errors=True)
     try:
-        cache.mkdir(parents=True, exist_ok=True)
+        cache.mkdir(mode=0o700, parents=True, exist_ok=True)
         _clean_dead(cache)
         work = _private(cache, f"build-{key}")
         work.mkdir()
@@ -205,11 +306,13 @@ def build_shared(
         try:
             os.rename(work, folder)
         except OSError:  # another run put the same build in place first: use it
-            if not _verified(folder, name, key, symbols):
+            found = _verified(folder, name, key, symbols, version)
+            if found is None:
                 raise CompilerError(f"the compile cache {folder} is not usable") from None
-            return Build(folder / f"{name}.so", compiled=False, compile_time_s=0.0)
+            return Build(found, compiled=False, compile_time_s=0.0)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    if not _verified(folder, name, key, symbols):
-        raise CompilerError(f"{name}.so was built but does not load or lacks {list(symbols)}")
-    return Build(folder / f"{name}.so", compiled=True, compile_time_s=seconds)
+    found = _verified(folder, name, key, symbols, version)
+    if found is None:
+        raise CompilerError(f"{name} was built but does not load or lacks {list(symbols)}")
+    return Build(found, compiled=True, compile_time_s=seconds)

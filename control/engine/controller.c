@@ -49,7 +49,8 @@ static int formation_follower_control(formation_scratch* wk, const formation_spe
     if (decide && formation_switch_decision(wk, f, in, &h, decisions)) return 1;
     obstacle = formation_no_obstacle;
     which = decisions[FORMATION_DECISION_MODE];
-    if (which > 0 && (long long)which <= in->count)
+    /* Compared as a double first: the conversion is defined only in range. */
+    if (which > 0 && which <= (casadi_real)in->count)
       obstacle = in->obstacles + FORMATION_OBSTACLE * ((long long)which - 1);
   }
   if (report->used) *report->used = obstacle;

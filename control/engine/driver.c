@@ -17,6 +17,7 @@ enum {
 };
 
 typedef struct {
+  long long size;               /* sizeof(formation_problem) as the caller laid it out */
   long long robots, followers, obstacles, steps;
   const long long* order;       /* (F,) follower indices, leaders first */
   const long long* kernel;      /* (F,) the follower's configuration index */
@@ -38,6 +39,9 @@ typedef struct {
   const double* noise;          /* (steps + 1, F, NOISE): [l, psi, v, w] per leader slot */
   const double* prior_velocity; /* (R, 2): what is heard before the first delayed sample */
   long long ticks;              /* sampled rollouts: steps per control tick (at least 1) */
+  long long desired_rows;       /* rows of desired: 1 (stride 0) or steps */
+  long long obstacle_steps;     /* rows of obstacle_rows: 1 (stride 0) or steps */
+  long long noise_rows;         /* sampled rollouts: rows of noise, steps + 1 */
 } formation_problem;
 
 typedef struct {
@@ -60,7 +64,9 @@ typedef struct {
   double h, tau;
 } formation_work;
 
-enum { ARGS = 12, RESULTS = 5 };
+enum { ARGS = FORMATION_ARGS, RESULTS = FORMATION_RESULTS };
+
+#define FORMATION_API __attribute__((visibility("default")))
 
 /* What sampled followers measure: poses (delay steps old and window steps before that), the
  * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
@@ -132,7 +138,8 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
         in[2 * slot] = zero;
         in[2 * slot + 1] = zero;
       } else if (s) {
-        if (formation_observe(p, wk, s, j, slot, seen + 3 * slot, heard + 2 * slot)) return 1;
+        if (formation_observe(p, wk, s, j, slot, seen + 3 * slot, heard + 2 * slot))
+          return FORMATION_STATUS_KERNEL;
         in[2 * slot] = seen + 3 * slot;
         in[2 * slot + 1] = heard + 2 * slot;
       } else {
@@ -151,8 +158,12 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     report.sin_gap = gap + me;
     if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
                                    decide, h, wk->u + 2 * me, &report))
-      return 1;
+      return FORMATION_STATUS_KERNEL;
     if (decide) {
+      /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
+      if (!(code >= 0 && code <= FORMATION_MODE_REMOVED) ||
+          !(index >= -1 && index < (double)p->obstacles))
+        return FORMATION_STATUS_CODE;
       mode[me] = (int)code;
       used[me] = (int)index;
       if (!s) {
@@ -271,17 +282,49 @@ static int formation_insane(long long robots, const double* pose, const double* 
 
 #define ROW(ptr, stride, k) ((ptr) + (stride) * (k))
 
-CASADI_SYMBOL_EXPORT int formation_engine_version(void) { return FORMATION_VERSION; }
+/* Whether every row count and stride agrees with one row, or one per step. */
+static int formation_rows(long long rows, long long stride, long long per_row, long long steps) {
+  return (rows == 1 && stride == 0) || (rows == steps && stride == per_row);
+}
+
+/* The problem's sizes and indices, before anything is read: FORMATION_STATUS_OK or why not. */
+static int formation_check(const formation_problem* p, int sampled) {
+  long long f = p->followers, j, slot, i;
+  if (p->size != (long long)sizeof(formation_problem)) return FORMATION_STATUS_SIZE;
+  if (f < 0 || p->robots != f + 1 || p->obstacles < 0 || p->steps < 1)
+    return FORMATION_STATUS_COUNT;
+  if (!(p->h > 0) || !isfinite(p->h)) return FORMATION_STATUS_STEP;
+  if (!formation_rows(p->desired_rows, p->desired_stride, DESIRED * f, p->steps) ||
+      !formation_rows(p->obstacle_steps, p->obstacle_stride, OBSTACLE * p->obstacles, p->steps))
+    return FORMATION_STATUS_ROWS;
+  if (sampled && (p->delay < 0 || p->window < 0 || p->ticks < 1 ||
+                  p->noise_rows != p->steps + 1))
+    return FORMATION_STATUS_SAMPLING;
+  for (j = 0; j < f; ++j) {
+    if (p->order[j] < 0 || p->order[j] >= f || p->kernel[j] < 0 ||
+        2 * p->kernel[j] + 1 >= FORMATION_KERNELS || (p->switching[j] != 0 && p->switching[j] != 1))
+      return FORMATION_STATUS_INDEX;
+    for (slot = 0; slot < 2; ++slot) {
+      i = p->leaders[2 * j + slot];
+      if (i < -1 || i >= p->robots || i == j + 1) return FORMATION_STATUS_INDEX;
+    }
+  }
+  return FORMATION_STATUS_OK;
+}
+
+FORMATION_API int formation_engine_version(void) { return FORMATION_VERSION; }
 
 /* Exact measurements: every follower's control at every RK4 stage from the true poses. */
-CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
+FORMATION_API int formation_engine_exact(const formation_problem* p,
     formation_outputs* out) {
   long long r = p->robots, n = 3 * p->robots, k, last = p->steps - 1;
   const double *wanted, *obstacles;
   double *x, *next;
-  int status = 0;
-  formation_work* wk = formation_work_new(p);
-  if (!wk) return 1;
+  int status = formation_check(p, 0);
+  formation_work* wk;
+  if (status) return status;
+  wk = formation_work_new(p);
+  if (!wk) return FORMATION_STATUS_NO_MEMORY;
   out->samples = 0;
   memcpy(out->pose, p->pose0, sizeof(double) * n);
   for (k = 0; k < p->steps && !status; ++k) {
@@ -300,14 +343,14 @@ CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
     formation_rhs(r, x, wk->u, wk->k1);
     wk->tau = 0.5 * p->h;
     formation_stage(n, x, wk->tau, wk->k1, wk->x);
-    status |= formation_fast_pass(p, wk, p->lead + 6 * k + 2);
+    if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
     formation_rhs(r, wk->x, wk->u, wk->k2);
     formation_stage(n, x, wk->tau, wk->k2, wk->x);
-    status |= formation_fast_pass(p, wk, p->lead + 6 * k + 2);
+    if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
     formation_rhs(r, wk->x, wk->u, wk->k3);
     wk->tau = p->h;
     formation_stage(n, x, wk->tau, wk->k3, wk->x);
-    status |= formation_fast_pass(p, wk, p->lead + 6 * k + 4);
+    if (formation_fast_pass(p, wk, p->lead + 6 * k + 4)) status = FORMATION_STATUS_KERNEL;
     formation_rhs(r, wk->x, wk->u, wk->k4);
     formation_combine(n, wk, x, p->h, next);
   }
@@ -322,7 +365,7 @@ CASADI_SYMBOL_EXPORT int formation_engine_exact(const formation_problem* p,
     out->samples = p->steps + 1;
   }
   formation_work_free(wk);
-  return status ? 2 : 0;
+  return status;
 }
 
 /* One control tick of the sampled followers at sample k: what each measures (delay steps old,
@@ -352,7 +395,7 @@ static int formation_tick(const formation_problem* p, formation_work* wk, long l
 /* Sampled-data followers: each measures (with noise, delay steps old) at each control tick
  * (every `ticks` steps) and holds its control until the next; the lead robot's velocity
  * changes between stages. */
-CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
+FORMATION_API int formation_engine_sampled(const formation_problem* p,
     formation_outputs* out) {
   long long r = p->robots, n = 3 * p->robots, k, last = p->steps - 1;
   long long ticks = p->ticks > 0 ? p->ticks : 1;
@@ -361,11 +404,13 @@ CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
   double final_lead[6], step;
   double* x;
   double** slopes;
-  int status = 0, s;
+  int status = formation_check(p, 1), s;
   formation_sample sample;
-  formation_work* wk = formation_work_new(p);
+  formation_work* wk;
   double* ks[4];
-  if (!wk) return 1;
+  if (status) return status;
+  wk = formation_work_new(p);
+  if (!wk) return FORMATION_STATUS_NO_MEMORY;
   ks[0] = wk->k1; ks[1] = wk->k2; ks[2] = wk->k3; ks[3] = wk->k4;
   slopes = ks;
   out->samples = 0;
@@ -405,5 +450,5 @@ CASADI_SYMBOL_EXPORT int formation_engine_sampled(const formation_problem* p,
     formation_combine(n, wk, x, p->h, x + n);
   }
   formation_work_free(wk);
-  return status ? 2 : 0;
+  return status;
 }

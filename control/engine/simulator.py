@@ -11,7 +11,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from formation.control.engine.binding import CompiledEngine, Rollout, Sampling
-from formation.control.engine.compiler import CompilerError, cache_dir
+from formation.control.engine.boundary import check_steps
+from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData, formation_data, obstacle_rows
 from formation.control.engine.settings import LoopSettings
@@ -85,7 +86,7 @@ class Simulator:
         self.compile_time_s = 0.0
         self._vm: VirtualMachine | None = None
         if backend != "casadi":
-            cache = cache_dir()
+            cache = usable_cache()
             built = compiled_engine.cache_info().currsize
             try:
                 self.engine = compiled_engine(cache)
@@ -120,6 +121,7 @@ class Simulator:
         from ``start_time``); ``command`` (R, 2) the ``[v, ω]`` each robot applied just
         before the start, from which acceleration limits move (by default none: the first
         command is free)."""
+        check_steps(dt, steps)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         variant = Variant(initial, desired, obstacles=obstacles)
         data = self.data
@@ -137,6 +139,7 @@ class Simulator:
         noise seed, obstacles: by default the settings', moving discs moving), the leader
         driven by ``motion``: the formation's data is edited between rollouts, nothing is built
         or compiled again."""
+        check_steps(dt, steps)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         runs = []
         for variant in variants:

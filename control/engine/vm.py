@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.engine.binding import Rollout, Sampling
+from formation.control.engine.boundary import check_rollout
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
@@ -285,6 +286,24 @@ class VirtualMachine:
     ) -> Rollout:
         """As :meth:`CompiledEngine.run`."""
         steps, data = lead.shape[0], self.data
+        if sampling is None:
+            check_rollout(data, pose0, lead, desired, obstacles, h)
+        else:
+            check_rollout(
+                data,
+                pose0,
+                lead,
+                desired,
+                obstacles,
+                h,
+                noise=sampling.noise,
+                prior_velocity=sampling.prior_velocity,
+                counts=(sampling.delay, sampling.window, sampling.ticks),
+            )
+        if obstacles.shape[-2] != self.obstacles:
+            raise ValueError(
+                f"this machine takes {self.obstacles} obstacles, not {obstacles.shape[-2]}"
+            )
         wanted = np.broadcast_to(desired, (steps, data.followers, DESIRED)).reshape(steps, -1)
         moving = np.broadcast_to(obstacles, (steps, self.obstacles, OBSTACLE)).reshape(steps, -1)
         state0 = np.concatenate([np.ravel(pose0), data.decisions.ravel()])

@@ -1,0 +1,140 @@
+"""The compile cache trusts nothing it finds: it opens only regular files, never through a
+link, a FIFO or a device, and only up to a size; it rebuilds an entry of another version; and
+it does not load from a folder that is not the user's or that others can write."""
+
+import ctypes
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from formation.control.engine import compiler
+from formation.control.engine.compiler import CacheWarning, build_shared
+
+SOURCE = (
+    "int formation_v(void) { return %d; }\ndouble formation_twice(double x) { return 2 * x; }\n"
+)
+SYMBOLS = ("formation_twice", "formation_v")
+
+
+def _built_elsewhere(cache: Path, source: str) -> Path:
+    """Build in another process: a library mapped into this one and then damaged in place
+    would crash it, whatever the cache did."""
+    script = (
+        "import sys\nfrom formation.control.engine.compiler import build_shared\n"
+        "print(build_shared(sys.argv[1], 't').path)\n"
+    )
+    env = {**os.environ, "FORMATION_CACHE": str(cache)}
+    done = subprocess.run(
+        [sys.executable, "-c", script, source], env=env, capture_output=True, text=True, check=True
+    )
+    return Path(done.stdout.strip())
+
+
+def _rebuilt(cache: Path, monkeypatch: pytest.MonkeyPatch, version: int = 1) -> None:
+    monkeypatch.setenv("FORMATION_CACHE", str(cache))
+    build = build_shared(SOURCE % version, "t", symbols=SYMBOLS, version=("formation_v", version))
+    assert build.compiled and build.path.parent.parent == cache
+    assert ctypes.CDLL(str(build.path)).formation_v() == version
+    assert build.path.is_file() and not build.path.is_symlink()
+
+
+def _fifo(path: Path) -> None:
+    path.unlink()
+    os.mkfifo(path)
+
+
+def _dev_zero(path: Path) -> None:
+    path.unlink()
+    path.symlink_to("/dev/zero")
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize(
+    "what, damage",
+    [
+        ("library", _fifo),
+        ("library", _dev_zero),
+        ("manifest.json", _fifo),
+        ("manifest.json", _dev_zero),
+    ],
+    ids=["library FIFO", "library -> /dev/zero", "manifest FIFO", "manifest -> /dev/zero"],
+)
+def test_a_special_file_in_an_entry_is_rebuilt_without_a_hang(tmp_path, monkeypatch, what, damage):
+    library = _built_elsewhere(tmp_path / "cache", SOURCE % 1)
+    damage(library if what == "library" else library.parent / what)
+    _rebuilt(tmp_path / "cache", monkeypatch)
+
+
+def test_an_entry_that_links_out_of_the_cache_is_rebuilt(tmp_path, monkeypatch):
+    library = _built_elsewhere(tmp_path / "cache", SOURCE % 1)
+    entry = library.parent
+    shutil.move(entry, tmp_path / "outside")
+    entry.symlink_to(tmp_path / "outside")
+    _rebuilt(tmp_path / "cache", monkeypatch)
+    assert not entry.is_symlink()
+
+
+def test_a_library_of_another_version_is_rebuilt(tmp_path, monkeypatch):
+    library = _built_elsewhere(tmp_path / "cache", SOURCE % 1)
+    other = _built_elsewhere(tmp_path / "other", SOURCE % 2)
+    library.write_bytes(other.read_bytes())
+    manifest = library.parent / "manifest.json"
+    forged = json.loads(manifest.read_text())
+    forged["sha256"] = compiler._sha256(library)  # a forger matches the hash
+    manifest.write_text(json.dumps(forged))
+    _rebuilt(tmp_path / "cache", monkeypatch)
+
+
+def test_a_huge_library_is_not_read(tmp_path):
+    big = tmp_path / "big.so"
+    with big.open("wb") as out:
+        out.truncate(compiler.MAX_LIBRARY_BYTES + 1)
+    with pytest.raises(OSError, match="larger than"):
+        compiler.read_regular(big, compiler.MAX_LIBRARY_BYTES)
+
+
+def test_a_cache_others_can_write_is_bypassed_with_one_warning(tmp_path, monkeypatch):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    monkeypatch.setenv("FORMATION_CACHE", str(shared))
+    with pytest.warns(CacheWarning, match="others can write it"):
+        first = build_shared(SOURCE % 1, "t", symbols=SYMBOLS)
+    assert shared not in first.path.parents and list(shared.iterdir()) == []
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        again = build_shared(SOURCE % 1, "t", symbols=SYMBOLS)
+    assert again.path == first.path and not again.compiled
+    shutil.rmtree(first.path.parent.parent)
+
+
+def test_a_cache_of_another_user_is_bypassed(tmp_path, monkeypatch):
+    if os.getuid() != 0:
+        pytest.skip("only root can give a folder to another user")
+    theirs = tmp_path / "theirs"
+    theirs.mkdir(mode=0o755)
+    os.chown(theirs, 65534, 65534)
+    assert not compiler.trusted(theirs)
+    monkeypatch.setenv("FORMATION_CACHE", str(theirs))
+    with pytest.warns(CacheWarning, match="not yours"):
+        build = build_shared(SOURCE % 1, "t", symbols=SYMBOLS)
+    assert theirs not in build.path.parents
+    shutil.rmtree(build.path.parent.parent)
+
+
+def test_a_new_cache_is_created_private(tmp_path, monkeypatch):
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "new"))
+    old = os.umask(0o002)
+    try:
+        build_shared(SOURCE % 1, "t", symbols=SYMBOLS)
+    finally:
+        os.umask(old)
+    assert (tmp_path / "new").stat().st_mode & 0o777 == 0o700
+    assert compiler.trusted(tmp_path / "new")
