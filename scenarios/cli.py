@@ -4,6 +4,7 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -273,8 +274,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         "sweep": _sweep,
         "analyze": _analyze,
     }
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _guarded(commands[args.command], args)
+
+
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: object = None,
+    line: str | None = None,
+) -> None:
+    """A library's warning as one line of the command's own (no file, line or source)."""
+    print(f"formation: warning: {message}", file=sys.stderr, flush=True)
+
+
+def _guarded(command: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
+    """``command``'s exit code, every failure mapped to its documented exit code."""
     try:
-        return commands[args.command](args)
+        return command(args)
     except ScenarioError as e:
         return _fail(f"error: {e}", Exit.BAD_INPUT)
     except CompilerConfigError as e:

@@ -138,3 +138,19 @@ def test_a_new_cache_is_created_private(tmp_path, monkeypatch):
         os.umask(old)
     assert (tmp_path / "new").stat().st_mode & 0o777 == 0o700
     assert compiler.trusted(tmp_path / "new")
+
+
+def test_the_command_says_once_that_it_bypasses_an_unsafe_cache(tmp_path):
+    from commands import formation_cli, write_scenario
+    from fixtures import SMALL_SCENARIO
+
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    write_scenario(tmp_path, SMALL_SCENARIO)
+    env = {**os.environ, "FORMATION_CACHE": str(shared), "MPLBACKEND": "Agg"}
+    done = formation_cli("run", "s.toml", "--out", "o", "--no-plots", cwd=tmp_path, env=env)
+    assert done.returncode == 0, done.stderr
+    said = [line for line in done.stderr.splitlines() if "compile cache" in line]
+    assert len(said) == 1 and said[0].startswith("formation: warning: not using the compile cache")
+    assert list(shared.iterdir()) == []

@@ -20,6 +20,7 @@ used: the run warns once and builds in a private folder of its own instead (a li
 there would run its code on load).
 """
 
+import atexit
 import contextlib
 import ctypes
 import functools
@@ -175,7 +176,9 @@ def _private_cache(refused: Path) -> Path:
         CacheWarning,
         stacklevel=4,
     )
-    return Path(tempfile.mkdtemp(prefix="formation-cache-"))
+    private = Path(tempfile.mkdtemp(prefix="formation-cache-"))
+    atexit.register(shutil.rmtree, private, ignore_errors=True)
+    return private
 
 
 def usable_cache() -> Path:
