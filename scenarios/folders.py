@@ -3,7 +3,8 @@
 Rules (see the README, *Output folders*):
 
 - A folder that ``formation`` wrote holds a manifest, ``.formation-output.json``: the command
-  that wrote it, the version and every file it wrote.
+  that wrote it and every file it wrote, each with its size and SHA-256. Only a file that still
+  matches its record is ever deleted; one changed since is the user's (the folder is refused).
 - A missing or empty ``--out`` is written. An existing folder that holds a previous output of
   the same command is replaced; one of another ``formation`` command only with ``force``; any
   other folder (a file in it that the manifest does not list, or no manifest) never.
@@ -34,6 +35,7 @@ from typing import Any
 from formation.control.engine.compiler import process_alive
 from formation.interrupts import raise_if_interrupted
 from formation.scenarios.errors import ScenarioError, shown
+from formation.scenarios.records import changed, inside, matches, record
 
 MANIFEST = ".formation-output.json"
 _STAGING = ".formation-staging"
@@ -68,7 +70,12 @@ def _manifest(folder: Path) -> dict[str, Any] | None:
         data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    ok = isinstance(data, dict) and isinstance(data.get("files"), list)
+    ok = (
+        isinstance(data, dict)
+        and isinstance(data.get("files"), list)
+        and all(inside(f) for f in data["files"])
+        and isinstance(data.get("records", {}), dict)
+    )
     return data if ok else None
 
 
@@ -123,6 +130,21 @@ def _foreign(out: Path, written: set[str]) -> list[str]:
     return sorted(found)
 
 
+def _check_records(out: Path, manifest: dict[str, Any]) -> None:
+    """Refuse an old output whose files are no longer what formation wrote."""
+    if "records" not in manifest:
+        raise _refuse(
+            out,
+            "was written by an older formation that kept no file hashes; delete it or choose "
+            "another folder",
+        )
+    edited = changed(out, manifest)
+    if edited:
+        raise _refuse(
+            out, f"holds {edited[0]!r}, changed since formation wrote it; nothing was changed"
+        )
+
+
 def check_target(
     out: Path, command: Command, force: bool = False, built: tuple[str, ...] = ()
 ) -> None:
@@ -162,6 +184,7 @@ def check_target(
     foreign = [f for f in foreign if f not in made]
     if foreign:
         raise _refuse(out, f"holds {foreign[0]!r}, which formation did not write; nothing changed")
+    _check_records(out, manifest)
     if manifest.get("command") != command.value and not force:
         raise _refuse(
             out,
@@ -171,16 +194,23 @@ def check_target(
 
 
 def _clean_stale(parent: Path, name: str) -> None:
-    """Delete staging folders beside ``out`` of runs that died (their process is gone)."""
+    """Delete staging folders beside ``out`` of runs that died (their process is gone): by
+    their manifest, or an empty one (killed before its manifest was written, or after the last
+    file of an old output and its manifest were deleted, or while writing its first manifest).
+    """
     for folder in parent.glob(f".{name}{_STAGING}-*"):
         stem = folder.name.removesuffix("-old")
         pid_text = stem.rsplit("-", 2)[-2]
-        if (
-            pid_text.isdigit()
-            and not process_alive(int(pid_text))
-            and _manifest(folder) is not None
-        ):
+        if not pid_text.isdigit() or process_alive(int(pid_text)):
+            continue
+        if _manifest(folder) is not None:
             _remove_output(folder)
+            continue
+        with contextlib.suppress(OSError):  # anything else in it: not ours to know, kept
+            for name in os.listdir(folder):  # a manifest being written when it was killed
+                if name.startswith(f".{MANIFEST}.part-"):
+                    (folder / name).unlink()
+            folder.rmdir()
 
 
 def _remove_output(folder: Path, into: Path | None = None, also: tuple[str, ...] = ()) -> None:
@@ -200,12 +230,19 @@ def _remove_output(folder: Path, into: Path | None = None, also: tuple[str, ...]
         for name in sorted(foreign - {Path(f).parts[0] for f in listed}):
             if into is not None and not os.path.lexists(into / name):
                 os.rename(folder / name, into / name)
+        extra = set(also)
         for name in sorted(listed, key=lambda f: -len(Path(f).parts)):
             path = folder / name
-            if path.is_symlink() or path.is_file():
+            if matches(folder, name, manifest) or (name in extra and path.is_file()):
                 path.unlink()
         for holder in sorted({str(p) for f in listed for p in Path(f).parents}, reverse=True):
-            if holder != "." and not any((folder / holder).iterdir()):
+            place = folder / holder
+            if (
+                holder != "."
+                and place.is_dir()
+                and not place.is_symlink()
+                and not any(place.iterdir())
+            ):
                 (folder / holder).rmdir()
         if any(p.name != MANIFEST for p in folder.iterdir()):
             return  # something of the user's is still here: the folder stays
@@ -293,7 +330,10 @@ def write_folder(
         write_json(staging / MANIFEST, {"command": command.value, "files": [], "staging": True})
         write(staging)
         files = [f for f in _files(staging) if f != MANIFEST]
-        write_json(staging / MANIFEST, {"command": command.value, "files": files})
+        records = {f: record(staging / f) for f in files}
+        write_json(
+            staging / MANIFEST, {"command": command.value, "files": files, "records": records}
+        )
         raise_if_interrupted()  # one swallowed inside a library call: keep the old output
         with _interrupts_held(), _lock(parent):
             check_target(out, command, force, built)  # again: another run may have written it
@@ -309,5 +349,13 @@ def write_folder(
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Strict JSON: a NaN or infinity is a bug, never written (ValueError)."""
-    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    """Strict JSON (a NaN or infinity is a bug, never written: ValueError), written whole or
+    not at all: a process killed while writing leaves the old file, never a truncated one."""
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    part = path.with_name(f".{path.name}.part-{os.getpid()}")
+    try:
+        part.write_text(text, encoding="utf-8")
+        os.replace(part, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            part.unlink()

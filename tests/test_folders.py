@@ -15,9 +15,10 @@ import pytest
 from commands import formation_cli, one_line_error, strict_json, write_scenario
 from fixtures import SMALL_SCENARIO
 
-from formation.scenarios import load_scenario
+from formation.scenarios import folders, load_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.folders import MANIFEST
+from formation.scenarios.records import record
 
 
 def test_a_foreign_folder_is_never_touched(tmp_path, capsys):
@@ -144,7 +145,6 @@ def test_an_interrupt_leaves_the_old_or_the_new_output_whole(tmp_path):
 
 def test_a_foreign_folder_is_refused_without_being_walked(tmp_path, capsys, monkeypatch):
     """``--out ~`` or ``--out /`` must be refused at once, not after reading every file."""
-    import formation.scenarios.folders as folders
 
     big = tmp_path / "home"
     (big / "deep" / "er").mkdir(parents=True)
@@ -246,8 +246,10 @@ def test_an_old_output_half_deleted_by_a_killed_run_is_cleaned_by_the_next(tmp_p
     left = tmp_path / f".o.formation-staging-{dead.pid}-abcd1234{suffix}"
     left.mkdir()
     listed = ["summary.json", "trajectory.npz"]  # summary.json already deleted
-    (left / MANIFEST).write_text(json.dumps({"command": "run", "files": listed}))
     (left / "trajectory.npz").write_bytes(b"half")
+    records = {"trajectory.npz": record(left / "trajectory.npz")}
+    manifest = {"command": "run", "files": listed, "records": records}
+    (left / MANIFEST).write_text(json.dumps(manifest))
     assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
@@ -255,8 +257,6 @@ def test_an_old_output_half_deleted_by_a_killed_run_is_cleaned_by_the_next(tmp_p
 def test_a_file_written_into_the_old_output_during_the_swap_is_kept(tmp_path, monkeypatch):
     """The check-then-swap race: a file written just after the last check was deleted with the
     old output (2 of 45 trials). It now moves into the new output, where its name is free."""
-    import formation.scenarios.folders as folders
-
     out = tmp_path / "o"
     assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
     swap = folders._swap_in

@@ -1,0 +1,130 @@
+"""Output folders under attack, at the library level so that each race runs 50 times: a file
+written into the old output at any moment of a replacement is never lost, a run killed at any
+moment leaves nothing behind the next run does not clean, and a forged or edited manifest
+deletes nothing that is not still the file formation wrote."""
+
+import contextlib
+import json
+import os
+import random
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from formation.scenarios.errors import ScenarioError
+from formation.scenarios.folders import MANIFEST, Command, write_folder
+
+TRIALS = 50
+
+
+def _write(folder: Path) -> None:
+    (folder / "summary.json").write_text('{"ok": true}\n')
+    (folder / "figures").mkdir()
+    (folder / "figures" / "paths.png").write_bytes(os.urandom(4096))
+
+
+def _whole(out: Path) -> None:
+    manifest = json.loads((out / MANIFEST).read_text())
+    present = sorted(
+        str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and p.name != MANIFEST
+    )
+    assert sorted(manifest["files"]) == [f for f in present if f in manifest["files"]]
+
+
+def test_a_file_written_at_any_moment_of_a_replacement_is_never_lost(tmp_path):
+    out = tmp_path / "o"
+    write_folder(out, _write, Command.RUN)
+    rng = random.Random(7)
+    for trial in range(TRIALS):
+        name = f"precious-{trial}.txt"
+        delay = rng.uniform(0.0, 0.004)
+
+        def late(name: str = name, delay: float = delay) -> None:
+            time.sleep(delay)
+            (out / name).write_text("mine")
+
+        writer = threading.Thread(target=late)
+        writer.start()
+        with contextlib.suppress(ScenarioError):  # refused: it was there before the last check
+            write_folder(out, _write, Command.RUN)
+        writer.join()
+        found = [p for p in tmp_path.rglob(name)]
+        assert [p.read_text() for p in found] == ["mine"], trial
+        for p in found:  # the user takes it away again, so the next trial may replace `o`
+            p.unlink()
+        _whole(out)
+    leftovers = sorted(p.name for p in tmp_path.iterdir() if p.name != "o")
+    assert all(not any(Path(tmp_path, p).iterdir()) for p in leftovers) or leftovers == []
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_run_killed_at_any_moment_leaves_nothing_the_next_does_not_clean(tmp_path):
+    out = tmp_path / "o"
+    write_folder(out, _write, Command.RUN)
+    rng = random.Random(11)
+    for trial in range(TRIALS):
+        pid = os.fork()
+        if pid == 0:  # the run: replace `o` again and again until killed
+            try:
+                while True:
+                    write_folder(out, _write, Command.RUN)
+            finally:
+                os._exit(0)
+        time.sleep(rng.uniform(0.0, 0.03))
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        write_folder(out, _write, Command.RUN)  # the next run
+        left = {
+            str(p.relative_to(tmp_path)): (p.read_text()[:300] if p.name == MANIFEST else "")
+            for p in tmp_path.rglob("*")
+            if not str(p.relative_to(tmp_path)).startswith("o")
+        }
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["o"], (trial, left)
+        _whole(out)
+
+
+def test_an_edited_output_is_refused_and_kept(tmp_path):
+    out = tmp_path / "o"
+    write_folder(out, _write, Command.RUN)
+    (out / "summary.json").write_text("my notes")
+    with pytest.raises(ScenarioError, match="changed since formation wrote it"):
+        write_folder(out, _write, Command.RUN)
+    assert (out / "summary.json").read_text() == "my notes"
+
+
+def test_a_forged_manifest_deletes_nothing_it_did_not_write(tmp_path):
+    out = tmp_path / "o"
+    write_folder(out, _write, Command.RUN)
+    (out / "thesis.tex").write_text("years of work")
+    manifest = json.loads((out / MANIFEST).read_text())
+    manifest["files"].append("thesis.tex")
+    manifest["records"]["thesis.tex"] = [13, "0" * 64]
+    (out / MANIFEST).write_text(json.dumps(manifest))
+    with pytest.raises(ScenarioError, match="changed since"):
+        write_folder(out, _write, Command.RUN)
+    assert (out / "thesis.tex").read_text() == "years of work"
+
+
+def test_a_manifest_that_lists_a_path_outside_is_not_ours(tmp_path):
+    out = tmp_path / "o"
+    write_folder(out, _write, Command.RUN)
+    (tmp_path / "outside.txt").write_text("keep")
+    manifest = json.loads((out / MANIFEST).read_text())
+    manifest["files"].append("../outside.txt")
+    (out / MANIFEST).write_text(json.dumps(manifest))
+    with pytest.raises(ScenarioError, match="not written by formation"):
+        write_folder(out, _write, Command.RUN)
+    assert (tmp_path / "outside.txt").read_text() == "keep"
+
+
+def test_an_output_of_an_older_formation_is_refused_untouched(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    (out / MANIFEST).write_text(json.dumps({"command": "run", "files": ["summary.json"]}))
+    with pytest.raises(ScenarioError, match="older formation"):
+        write_folder(out, _write, Command.RUN)
+    assert (out / "summary.json").read_text() == "{}"
