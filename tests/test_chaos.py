@@ -218,12 +218,18 @@ import sys
 from formation.control.engine.compiler import build_shared
 build = build_shared("double formation_twice(double x) { return 2 * x; }\\n", "t",
                      symbols=("formation_twice",))
-print(build.path, build.compiled)
+print(build.path, build.compiled, build.compile_time_s)
 """
 
 
 def test_processes_racing_on_a_fresh_cache_all_succeed(tmp_path):
-    env = {**os.environ, "FORMATION_CACHE": str(tmp_path)}
+    """All succeed on one library; each that ran the compiler says so with its time (11 of 12
+    reported 0 s before, although all had compiled)."""
+    cache, log = tmp_path / "cache", tmp_path / "compiles.log"
+    wrapper = tmp_path / "cc-logged"
+    wrapper.write_text(f'#!/bin/sh\necho x >> "{log}"\nexec cc "$@"\n')
+    wrapper.chmod(0o755)
+    env = {**os.environ, "FORMATION_CACHE": str(cache), "CC": str(wrapper)}
     racers = [
         subprocess.Popen(
             [sys.executable, "-c", RACE], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
@@ -234,7 +240,10 @@ def test_processes_racing_on_a_fresh_cache_all_succeed(tmp_path):
     assert [r.returncode for r in racers] == [0] * 12, [e for _, e in results]
     paths = {out.split()[0] for out, _ in results}
     assert len(paths) == 1
-    assert [p.name for p in tmp_path.iterdir()] == [Path(paths.pop().decode()).parent.name]
+    assert [p.name for p in cache.iterdir()] == [Path(paths.pop().decode()).parent.name]
+    said = [(out.split()[1] == b"True", float(out.split()[2])) for out, _ in results]
+    assert all((seconds > 0) == compiled for compiled, seconds in said)
+    assert sum(compiled for compiled, _ in said) == len(log.read_text().splitlines()) >= 1
 
 
 def _built_elsewhere(cache: Path, source: str, name: str) -> Path:

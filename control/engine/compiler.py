@@ -312,7 +312,7 @@ def build_shared(
             found = _verified(folder, name, key, symbols, version)
             if found is None:
                 raise CompilerError(f"the compile cache {folder} is not usable") from None
-            return Build(found, compiled=False, compile_time_s=0.0)
+            return Build(found, compiled=True, compile_time_s=seconds)  # it did compile
     finally:
         shutil.rmtree(work, ignore_errors=True)
     found = _verified(folder, name, key, symbols, version)

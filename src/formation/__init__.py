@@ -8,7 +8,10 @@ first used, so that ``import formation`` and ``formation --version`` stay quick.
 """
 
 import importlib
-from typing import TYPE_CHECKING, Any
+
+# Not `typing.TYPE_CHECKING`: importing typing takes 15 ms, and this module runs before the
+# command can take over Ctrl-C (type checkers read any constant of this name as true).
+TYPE_CHECKING = False
 
 _HOMES = {
     "Disc": "formation.control",
@@ -27,6 +30,8 @@ _HOMES = {
 }
 
 if TYPE_CHECKING:
+    from typing import Any
+
     __version__: str
     from formation.control import (
         Disc,
@@ -51,7 +56,7 @@ def _version() -> str:
         return "0+unknown"
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> "Any":
     if name == "__version__":
         return _version()
     if name in _HOMES:

@@ -4,8 +4,11 @@ with exit 130 instead of finishing, or reporting a failed plan."""
 
 import signal
 import sys
-from types import FrameType
-from typing import Any
+
+TYPE_CHECKING = False  # as in formation/__init__: no typing import before the handler
+if TYPE_CHECKING:
+    from types import FrameType
+    from typing import Any
 
 
 class Interrupts:
@@ -14,7 +17,7 @@ class Interrupts:
     def __init__(self) -> None:
         self.seen = False
 
-    def __call__(self, signum: int, frame: FrameType | None) -> None:
+    def __call__(self, signum: int, frame: "FrameType | None") -> None:
         self.seen = True
         raise KeyboardInterrupt
 
@@ -27,7 +30,7 @@ def install() -> Interrupts:
     signal.signal(signal.SIGTERM, handler)
     default = sys.unraisablehook
 
-    def quiet(unraisable: Any) -> None:
+    def quiet(unraisable: "Any") -> None:
         # An interrupt that lands in a finaliser or a weakref callback cannot propagate, and
         # Python would print its traceback; it is remembered, and acted on at the next step.
         if not isinstance(unraisable.exc_value, KeyboardInterrupt):

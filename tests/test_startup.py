@@ -1,0 +1,37 @@
+"""A Ctrl-C while the command starts: from formation's first line on, exit 130 and one line,
+never Python's traceback. (The interpreter's own start-up, before any of formation's code
+runs, is Python's; formation keeps its share of that window small by importing nothing heavy
+before it takes over SIGINT.)"""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+
+def test_the_handler_is_in_place_before_anything_heavy_is_imported():
+    script = (
+        "import sys, signal\nimport formation.interrupts as i\nh = i.install()\n"
+        "print('typing' in sys.modules, 'numpy' in sys.modules, 'casadi' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.stdout.split() == ["False", "False", "False"], done.stderr
+
+
+@pytest.mark.parametrize("delay", [0.15, 0.3, 0.6, 1.0])
+def test_a_ctrl_c_during_start_up_exits_130_in_one_line(tmp_path, delay):
+    run = subprocess.Popen(
+        [sys.executable, "-m", "formation", "run", "lines_and_arcs", "--out", "o", "--no-plots"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(delay)  # no readiness line: the point is to land in the imports
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 130, err
+    assert "Traceback" not in err, err
+    assert err.strip().splitlines()[-1].startswith("formation: interrupted"), err
