@@ -1,11 +1,12 @@
 """The ``formation`` command: parses arguments and calls the library."""
 
 import argparse
+import contextlib
 import json
 import os
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
@@ -31,13 +32,15 @@ from formation.scenarios.pipeline import RunResult, plan_leader, run
 from formation.scenarios.replay import scenario_recording
 
 
-def _bar(what: str) -> Callable[[int, int], None]:
+@contextlib.contextmanager
+def _bar(what: str) -> Iterator[Callable[[int, int], None]]:
     """A progress bar on stderr, ``show(done, total)``: redrawn when it grows, ended with a
-    newline when done."""
-    shown = -1
+    newline when done, or when the block ends early (an interrupt's message then starts a
+    line of its own)."""
+    shown, open_line = -1, False
 
     def show(done: int, total: int) -> None:
-        nonlocal shown
+        nonlocal shown, open_line
         raise_if_interrupted()
         filled = done * 30 // max(total, 1)
         if filled == shown and done < total:
@@ -45,9 +48,14 @@ def _bar(what: str) -> Callable[[int, int], None]:
         shown = filled
         bar = "#" * filled + "." * (30 - filled)
         end = "\n" if done >= total else ""
+        open_line = done < total
         print(f"\rformation: {what} [{bar}] {done}/{total}", end=end, file=sys.stderr, flush=True)
 
-    return show
+    try:
+        yield show
+    finally:
+        if open_line:
+            print(file=sys.stderr, flush=True)
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -73,7 +81,8 @@ def _sweep(args: argparse.Namespace) -> int:
         _progress("warning: no [sensing] noise is set, so every seed gives the same rollout")
     where = args.scheduler or "a local cluster"
     _progress(f"{len(sweep.variants)} rollouts on {where}")
-    outcomes = execute(sweep, args.scheduler, args.workers, _bar("sweeping"))
+    with _bar("sweeping") as show:
+        outcomes = execute(sweep, args.scheduler, args.workers, show)
 
     def write(folder: Path) -> None:
         write_csv(folder / "sweep.csv", sweep, outcomes)
@@ -129,8 +138,8 @@ def _run(args: argparse.Namespace) -> int:
         if args.animate:
             from formation.scenarios.animation import animate
 
-            bar = _bar("animating")
-            path = animate(run_result, folder, lambda frame, total: bar(frame + 1, total))
+            with _bar("animating") as bar:
+                path = animate(run_result, folder, lambda frame, total: bar(frame + 1, total))
             _progress(f"wrote {path.name}")
 
     write_run(result, out, figures, force=args.force)

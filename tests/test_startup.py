@@ -35,3 +35,16 @@ def test_a_ctrl_c_during_start_up_exits_130_in_one_line(tmp_path, delay):
     assert run.returncode == 130, err
     assert "Traceback" not in err, err
     assert err.strip().splitlines()[-1].startswith("formation: interrupted"), err
+
+
+def test_an_interrupt_during_a_progress_bar_ends_its_line(capsys):
+    from formation.scenarios import cli
+
+    with pytest.raises(KeyboardInterrupt), cli._bar("sweeping") as show:
+        show(3, 10)
+        raise KeyboardInterrupt
+    err = capsys.readouterr().err
+    assert err.endswith("3/10\n")
+    with cli._bar("sweeping") as show:
+        show(10, 10)
+    assert capsys.readouterr().err.endswith("10/10\n")  # no second newline when it finished
