@@ -144,6 +144,12 @@ def _run(args: argparse.Namespace) -> int:
 
     write_run(result, out, figures, force=args.force)
     summary = result.summary
+    for shape in summary.unreachable:
+        _progress(
+            f"warning: {shape.robot}'s l-l shape (l1, l2) = ({shape.l1:g}, {shape.l2:g}) m cannot "
+            f"be met: its leaders settle {shape.span:.3g} m apart, and a triangle needs "
+            "|l1 - l2| <= that <= l1 + l2"
+        )
     for event in summary.singularities:
         _progress(
             f"warning: {event.robot} near the l-l singular configuration at t = {event.t:g} s "

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.analysis.collision import check_collisions
-from formation.control.analysis.shape import shape_errors
+from formation.control.analysis.shape import shape_errors, unreachable_shapes
 from formation.control.engine.simulator import Backend, Simulator
 from formation.control.engine.trajectory import Trajectory
 from formation.control.events.faults import fault_events
@@ -279,6 +279,7 @@ def run(
         contacts=[ContactEvent(c.t, c.a, c.b) for c in gaps.contacts],
         switches=with_changes(switches(trajectory), rolled.changes),
         singularities=singularities(trajectory),
+        unreachable=unreachable_shapes(formation),
         motion=motion_table(trajectory, formation, scenario.ticks * scenario.dt),
         diverged=None
         if trajectory.diverged is None

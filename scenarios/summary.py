@@ -4,6 +4,7 @@
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from formation.control.analysis.shape import UnreachableShape
 from formation.planner import PlanResult
 from formation.planner.receding import RecedingPlan, median_max
 
@@ -146,6 +147,7 @@ class Summary:
     contacts: list[ContactEvent] = field(default_factory=list)
     switches: list[Switch] = field(default_factory=list)
     singularities: list[Singularity] = field(default_factory=list)
+    unreachable: list[UnreachableShape] = field(default_factory=list)
     motion: dict[str, Motion] = field(default_factory=dict)
     diverged: Diverged | None = None
 

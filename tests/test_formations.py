@@ -332,3 +332,23 @@ def test_a_shape_change_is_paced_for_the_leader_as_it_will_drive():
     warned: list[str] = []
     run(loads_scenario(stopped, "stopped.toml"), progress=warned.append)
     assert [w for w in warned if "changes[0] (F) takes 40 s, not 1 s" in w], warned
+
+
+def test_an_ll_shape_no_triangle_can_meet_is_reported(tmp_path):
+    """l = (0.2, 5) with leaders about 1 m apart ran with a 4.25 m final error and no word."""
+    from commands import formation_cli, strict_json, write_scenario
+    from fixtures import USER_SCENARIO
+
+    from formation.control.analysis.shape import unreachable_shapes
+    from formation.scenarios import loads_scenario
+
+    assert unreachable_shapes(loads_scenario(USER_SCENARIO).formation) == []
+    text = USER_SCENARIO.replace("l = [1.0, 1.0]", "l = [0.2, 5.0]")
+    (found,) = unreachable_shapes(loads_scenario(text).formation)
+    assert found.robot == "D" and (found.l1, found.l2) == (0.2, 5.0)
+    assert abs(found.l1 - found.l2) > found.span > 0.5
+    write_scenario(tmp_path, text)
+    done = formation_cli("run", "s.toml", "--out", "o", "--no-plots", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "warning: D's l-l shape (l1, l2) = (0.2, 5) m cannot be met" in done.stderr
+    assert strict_json(tmp_path / "o" / "summary.json")["unreachable"][0]["robot"] == "D"

@@ -1,5 +1,7 @@
 """Shape variables of a rollout, in NumPy: what each follower's law controls, and its error."""
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -65,3 +67,35 @@ def shape_errors(
         if isinstance(f.law, LPsiLaw):
             error[:, j, 1] = wrap_angle_np(error[:, j, 1])
     return error
+
+
+@dataclass(frozen=True)
+class UnreachableShape:
+    """An l–l follower whose desired ``l1``, ``l2`` (m) no castor can meet: its leaders settle
+    ``span`` metres apart on the formation's nominal geometry, and a triangle needs
+    ``|l1 − l2| ≤ span ≤ l1 + l2``."""
+
+    robot: str
+    l1: float
+    l2: float
+    span: float
+
+
+def unreachable_shapes(formation: Formation) -> list[UnreachableShape]:
+    """The l–l followers of ``formation`` whose desired shape cannot be met behind a leader
+    driving straight (each law at its own shape)."""
+    from formation.control.events.ordering import nominal_poses
+
+    shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
+    poses = nominal_poses(formation, shapes, np.zeros(3), {})
+    found = []
+    for f in formation.followers:
+        if not isinstance(f.law, LLaw):
+            continue
+        a, b = (poses[n][:2] for n in f.law.leaders)
+        span = float(np.linalg.norm(b - a))
+        l1, l2 = (float(x) for x in f.law.desired)
+        slack = 1e-9 * max(1.0, l1 + l2)
+        if span > l1 + l2 + slack or span < abs(l1 - l2) - slack:
+            found.append(UnreachableShape(f.name, l1, l2, span))
+    return found
