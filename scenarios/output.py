@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.control.model.modes import MODE_LABELS
+from formation.control.model.modes import MODE_LABELS, Mode
 from formation.control.model.obstacles import Disc
 from formation.planner import PlanResult
 from formation.scenarios.folders import Command, write_folder, write_json
@@ -59,13 +59,15 @@ def write_run(
 
     def write(staging: Path) -> None:
         trajectory = result.trajectory
+        present = trajectory.mode != Mode.REMOVED
         np.savez(
             staging / "trajectory.npz",
             t=trajectory.t,
-            pose=trajectory.pose,
+            pose=np.where(present[..., None], trajectory.pose, 0.0),
             control=trajectory.control,
             names=np.array(trajectory.names, dtype=np.str_),
-            shape_error=result.shape_error,
+            in_formation=present,
+            shape_error=np.where(present[:, 1:, None], result.shape_error, 0.0),
             mode=trajectory.mode,
             mode_names=np.array(MODE_LABELS, dtype=np.str_),
             obstacle=trajectory.obstacle,

@@ -168,3 +168,20 @@ def test_every_follower_removed_leaves_the_lead_robot_driving_alone():
     assert (removed == Mode.REMOVED).all()
     assert result.trajectory.control[-1, 0, 0] > 0  # the lead robot drives on
     assert result.summary.collisions == 0
+
+
+def test_a_removed_robot_is_masked_in_the_trajectory_file_not_nan(tmp_path):
+    """Its shape error was NaN after the removal; now a documented mask, and no NaN at all."""
+    from formation.scenarios.output import write_run
+
+    scenario = loads_scenario(_obstacle_line('\n[[faults]]\nrobot = "R2"\nat = 6.0\n'))
+    result = run(scenario)
+    write_run(result, tmp_path / "o", None)
+    with np.load(tmp_path / "o" / "trajectory.npz") as arrays:
+        for name in arrays.files:
+            if arrays[name].dtype.kind == "f":
+                assert np.isfinite(arrays[name]).all(), name
+        present, t = arrays["in_formation"], arrays["t"]
+        r2 = list(arrays["names"]).index("R2")
+        assert present[t < 6.0 - 1e-9, r2].all() and not present[t > 6.0 + 0.1, r2].any()
+        assert present[:, 0].all()

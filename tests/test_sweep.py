@@ -170,6 +170,9 @@ def test_a_sweep_whose_every_variant_fails_still_writes_its_rows(tmp_path):
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     assert [r["status"] for r in rows] == ["no plan", "no plan"]
     assert (out / "sweep.png").stat().st_size > 5_000
+    # No number exists for a failed run: an empty cell (it was "nan"), the reason beside it.
+    assert all(r["final_shape_error"] == "" and r["error"] for r in rows)
+    assert "nan" not in (out / "sweep.csv").read_text().lower()
 
 
 def test_an_inline_table_is_one_value():

@@ -24,10 +24,14 @@ def write_csv(path: Path, sweep: Sweep, outcomes: Sequence[Outcome]) -> None:
         writer.writerow([*(a.key for a in sweep.axes), "seed", *outcome_fields()])
         for variant, outcome in zip(sweep.variants, outcomes, strict=True):
             cells = [outcome.status.value, outcome.error or "", *astuple(outcome)[2:]]
-            writer.writerow([*map(_cell, variant.values), variant.seed, *cells])
+            writer.writerow([*map(_cell, variant.values), variant.seed, *map(_cell, cells)])
 
 
 def _cell(value: Value) -> str:
+    """A CSV cell: a number that does not exist (a failed run's) is an empty cell, its reason
+    in the row's ``status`` and ``error``."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return ""
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
