@@ -233,3 +233,33 @@ def test_a_variant_that_kills_every_worker_it_runs_on_is_a_failed_row(tmp_path, 
     assert [o.status for o in outcomes] == [Status.OK, Status.FAILED]
     assert "worker died" in (outcomes[1].error or "")
     assert len((tmp_path / "crashes").read_text()) >= 1
+
+
+def test_a_ctrl_c_to_the_whole_group_stops_a_sweep_in_one_line(tmp_path):
+    """A terminal's Ctrl-C reaches every process of the group: each Dask worker printed its
+    KeyboardInterrupt or CancelledError traceback. Now the workers ignore it and the command
+    shuts them down: exit 130, one line."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-m", "formation", "sweep", "lines_and_arcs", "--set"]
+    command += ["duration=11.0,12.0,13.0,14.0", "--workers", "2", "--out", "s", "--no-plots"]
+    run = subprocess.Popen(
+        command,
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    assert run.stderr is not None
+    first = ""
+    while "0/4" not in first and run.poll() is None:  # the bar's first draw: the cluster is up
+        first += run.stderr.read(1)
+    os.killpg(run.pid, signal.SIGINT)
+    _, rest = run.communicate(timeout=120)
+    assert run.returncode == 130, first + rest
+    assert "Traceback" not in rest and "Error" not in rest, rest
+    assert rest.strip().splitlines()[-1].startswith("formation: interrupted")

@@ -1,13 +1,15 @@
 """Running a sweep's variants in parallel, on Dask where it is installed (a local cluster or a
 scheduler's address), else on local processes; every failure is the variant's own outcome."""
 
+import contextlib
 import enum
 import logging
 import math
 import os
+import signal
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
@@ -112,6 +114,32 @@ def _local_workers() -> int:
     return max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1, 1)
 
 
+@contextlib.contextmanager
+def _workers_deaf_to_ctrl_c() -> Iterator[None]:
+    """Processes started in the block ignore SIGINT: an ignored signal stays ignored across
+    exec, and Python (and asyncio) then install no handler of their own. A Ctrl-C, which the
+    terminal sends to every process of the group, then stops this process alone, which shuts
+    the cluster down, instead of printing a traceback from each worker. (One pressed while
+    the cluster starts, a second or two, is not seen: press it again.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _quiet_resource_tracker() -> None:
+    """The resource tracker is a process started with this environment: its warning about
+    the semaphores it frees after an interrupt is not shown."""
+    quiet = "ignore:resource_tracker:UserWarning"
+    current = os.environ.get("PYTHONWARNINGS", "")
+    if quiet not in current:
+        os.environ["PYTHONWARNINGS"] = f"{current},{quiet}" if current else quiet
+
+
 def execute(
     sweep: Sweep,
     scheduler: str | None = None,
@@ -153,17 +181,22 @@ def execute(
                 finish(pending[future], _results(future, len(args[pending[future]][4])))
         return [o for o in outcomes if o is not None]
     cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(
-            n_workers=workers or _local_workers(),
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.CRITICAL,  # the workers' heartbeat warnings, with tracebacks
-        )
     try:
+        if scheduler is None:
+            # A sweep interrupted mid-task leaves its workers' semaphores to multiprocessing's
+            # resource tracker, which frees them and says so in a warning; nothing is lost.
+            _quiet_resource_tracker()
+            with _workers_deaf_to_ctrl_c():
+                cluster = LocalCluster(
+                    n_workers=workers or _local_workers(),
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.CRITICAL,  # heartbeat warnings, with tracebacks
+                )
         client = Client(cluster) if cluster is not None else _client(str(scheduler))
         with client:
+            report(0, total)  # the cluster is up
             futures = [client.submit(run_batch, *a, pure=False) for a in args]
             index = {f.key: i for i, f in enumerate(futures)}
             for future in dask_completed(futures):
