@@ -263,3 +263,22 @@ def test_a_ctrl_c_to_the_whole_group_stops_a_sweep_in_one_line(tmp_path):
     assert run.returncode == 130, first + rest
     assert "Traceback" not in rest and "Error" not in rest, rest
     assert rest.strip().splitlines()[-1].startswith("formation: interrupted")
+
+
+def test_a_variant_beyond_its_workers_share_of_memory_is_a_failed_row(monkeypatch):
+    """Each worker of a local cluster gets total/N memory, but the estimate checked the
+    whole machine's: the variant killed its worker. It is now refused in the worker, a row."""
+    from formation.scenarios.load import parse_toml, read_scenario_text
+    from formation.scenarios.sweep import runner
+    from formation.scenarios.sweep.grammar import parse_axis
+    from formation.scenarios.sweep.variants import plan_sweep
+
+    assert runner.worker_memory() is None  # not in a Dask worker
+    text, source = read_scenario_text("lines_and_arcs")
+    sweep = plan_sweep(parse_toml(text, source), source, [parse_axis("duration=5.0")], 1)
+    monkeypatch.setattr(runner, "worker_memory", lambda: 1 << 20)
+    (outcome,) = runner.run_batch(
+        runner.run_variant, sweep.base, source, sweep.axes, sweep.variants
+    )
+    assert outcome.status is runner.Status.FAILED
+    assert "a worker has 0.0 GiB (fewer --workers give each more)" in (outcome.error or "")

@@ -16,7 +16,9 @@ from typing import Any
 
 from formation.planner import PlanError
 from formation.scenarios.errors import ScenarioError
+from formation.scenarios.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.pipeline import run
+from formation.scenarios.scenario import Scenario
 from formation.scenarios.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis
 from formation.scenarios.sweep.variants import Sweep, Variant, variant_data
@@ -64,6 +66,9 @@ def run_variant(
     start = time.perf_counter()
     try:
         scenario = parse_scenario(variant_data(base, axes, variant), source)
+        too_big = _beyond_worker_memory(scenario)
+        if too_big is not None:
+            return Outcome.failed(Status.FAILED, too_big)
         summary = run(scenario).summary
     except PlanError as e:
         return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
@@ -83,6 +88,32 @@ def run_variant(
         len(summary.switches),
         max((m.saturated_s for m in summary.motion.values()), default=0.0),
         time.perf_counter() - start,
+    )
+
+
+def worker_memory() -> int | None:
+    """The memory (bytes) the Dask worker running this has to itself (a local cluster gives
+    each worker the machine's total over their number); None outside a worker."""
+    try:
+        from distributed import get_worker
+
+        limit = get_worker().memory_manager.memory_limit
+    except (ImportError, ValueError, AttributeError):
+        return None
+    return int(limit) if limit else None
+
+
+def _beyond_worker_memory(scenario: Scenario) -> str | None:
+    """Why ``scenario`` cannot run in this worker's share of memory (the check before the run
+    measured the whole machine's), or None."""
+    share = worker_memory()
+    robots, obstacles = len(scenario.formation.names), len(scenario.obstacles) + len(scenario.walls)
+    need = estimate_bytes(robots, scenario.steps, obstacles)
+    if share is None or need <= USABLE_FRACTION * share:
+        return None
+    return (
+        f"needs about {need / 2**30:.1f} GiB; a worker has {share / 2**30:.1f} GiB "
+        "(fewer --workers give each more)"
     )
 
 
