@@ -2,11 +2,13 @@
 of 8 s and 250 MB. Each case runs in a fresh process (peak memory is per process): the run
 alone, and the run plus the animation, so the animation's own cost shows. Prints JSON."""
 
+import argparse
 import json
 import resource
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 CASE = """
 import pathlib, sys, tempfile, time
@@ -37,6 +39,9 @@ def measure(what: str) -> dict[str, float]:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out", type=Path, help="also write the JSON here")
+    args = parser.parse_args()
     alone = measure("run")
     animated = measure("animate")
     result = {
@@ -47,7 +52,10 @@ def main() -> None:
         "within_targets": animated["seconds"] <= TARGET_S and animated["peak_mb"] <= TARGET_MB,
         "targets": {"seconds": TARGET_S, "peak_mb": TARGET_MB},
     }
-    print(json.dumps(result, indent=2))
+    text = json.dumps(result, indent=2)
+    if args.out is not None:
+        args.out.write_text(text + "\n")
+    print(text)
 
 
 if __name__ == "__main__":

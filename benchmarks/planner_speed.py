@@ -79,6 +79,7 @@ def main() -> None:
     parser.add_argument("--intervals", type=int, default=50)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
 
     runs = [textbook(args.intervals) for _ in range(args.repeat)]
@@ -112,6 +113,8 @@ def main() -> None:
     }
     result["cold_over_textbook"] = result["planner"]["cold_s"] / tb_solve
     result["warm_over_textbook"] = result["planner"]["warm_s"] / tb_solve
+    if args.out is not None:
+        args.out.write_text(json.dumps(result, indent=2) + "\n")
     if args.json:
         print(json.dumps(result, indent=2))
         return

@@ -190,6 +190,11 @@ def scaling(sizes: list[int], steps: int, repeats: int) -> dict[str, Any]:
     }
 
 
+def _write(path: Path | None, result: dict[str, Any]) -> None:
+    if path is not None:
+        path.write_text(json.dumps(result, indent=2) + "\n")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--robots", type=int, default=31)
@@ -201,9 +206,12 @@ def main() -> None:
     parser.add_argument("--scale", action="store_true")
     parser.add_argument("--sizes", type=int, nargs="+", default=[31, 1001, 10001])
     parser.add_argument("--scale-steps", type=int, default=1000)
+    parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
     if args.scale:
-        print(json.dumps(scaling(args.sizes, args.scale_steps, args.repeats), indent=2))
+        scaled = scaling(args.sizes, args.scale_steps, args.repeats)
+        _write(args.out, scaled)
+        print(json.dumps(scaled, indent=2))
         return
     formation = v_formation(args.robots)
     steps = round(args.duration / args.dt)
@@ -251,6 +259,7 @@ def main() -> None:
         ),
         "rows": rows,
     }
+    _write(args.out, result)
     if args.json:
         print(json.dumps(result, indent=2))
         return

@@ -162,7 +162,7 @@ def test_the_rollout_tests_run_clean_under_address_and_undefined_sanitizers(tmp_
         "tests/test_boundary.py::test_both_backends_refuse_bad_input_with_the_same_error",
     ]
     done = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-o", f"cache_dir={tmp_path}", *tests],
+        [sys.executable, "-m", "pytest", "-q", "-n", "0", "-o", f"cache_dir={tmp_path}", *tests],
         cwd=ROOT,
         env=env,
         capture_output=True,

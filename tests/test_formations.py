@@ -247,7 +247,13 @@ def _within_motion_budget(result) -> list[str]:
     return broken
 
 
-@pytest.mark.parametrize("name", builtin_names())
+def _grouped(names: list[str]) -> list[object]:
+    """corridor_bend's runs share one plan (conftest): in one test process."""
+    group = pytest.mark.xdist_group("corridor_bend")
+    return [pytest.param(n, marks=group) if n == "corridor_bend" else n for n in names]
+
+
+@pytest.mark.parametrize("name", _grouped(builtin_names()))
 def test_every_builtin_declares_a_real_robot_and_drives_within_it(name):
     """v_max ≤ 1.5 m/s, w_max ≤ 3 rad/s, a_max ≤ 2.5 m/s², alpha_max ≤ 8 rad/s² and a control
     rate of 10–200 Hz, a real differential-drive robot's; no command beyond them, measured from

@@ -23,6 +23,7 @@ from formation.scenarios.load import read_scenario_text
 from formation.scenarios.pipeline import run
 
 RNG = np.random.default_rng(5)
+pytestmark = pytest.mark.xdist_group("corridor_bend")  # its runs share one plan (conftest)
 
 
 def test_wall_distance_matches_fcl():

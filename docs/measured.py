@@ -1,0 +1,102 @@
+"""README's *Measured* section, made from the results files the benchmarks write
+(``benchmarks/results/*.json``): ``python docs/measured.py`` prints it, ``--write`` puts it in
+README.md between its markers, and tests/test_docs_numbers.py fails when they differ.
+
+To refresh the numbers, rerun the benchmarks on one machine, one after another::
+
+    python benchmarks/rollout.py --out benchmarks/results/rollout.json
+    python benchmarks/rollout.py --scale --out benchmarks/results/rollout_scale.json
+    python benchmarks/planner_speed.py --out benchmarks/results/planner_speed.json
+    python benchmarks/animation.py --out benchmarks/results/animation.json
+    formation compare --out /tmp/compare && cp /tmp/compare/compare.json benchmarks/results/
+    python docs/measured.py --write
+"""
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "benchmarks" / "results"
+README = ROOT / "README.md"
+BEGIN = "<!-- measured: written by docs/measured.py from benchmarks/results; do not edit -->"
+END = "<!-- end of measured -->"
+
+
+def _load(name: str) -> dict[str, Any]:
+    data: dict[str, Any] = json.loads((RESULTS / name).read_text())
+    return data
+
+
+def _times(x: float) -> str:
+    return f"{x:.0f}×" if x >= 10 else f"{x:.1f}×"
+
+
+def _series(values: list[str]) -> str:
+    return ", ".join(values[:-1]) + " and " + values[-1] if len(values) > 1 else values[0]
+
+
+def section() -> str:
+    """The section's text, every number from a results file."""
+    rollout, scale = _load("rollout.json"), _load("rollout_scale.json")
+    planner, animation, compare = (
+        _load("planner_speed.json"),
+        _load("animation.json"),
+        _load("compare.json"),
+    )
+    biggest = max(r["robots"] for r in scale["rows"])
+    largest = max((r for r in scale["rows"] if r["robots"] == biggest), key=lambda r: r["rollout_s"])
+    rows = compare["rows"]
+    robots = _series([str(r["robots"]) for r in rows])
+    solves = _series([_times(r["ratio"]) for r in rows])
+    builds = _series([_times(r["ratio_with_builds"]) for r in rows])
+    targets = animation["targets"]
+    lines = [
+        BEGIN,
+        "Ratios measured in one run on a 2-core machine, each by a script in `benchmarks/` that",
+        "writes its numbers to `benchmarks/results/` (this section is made from those files):",
+        "",
+        f"- the compiled engine rolls {rollout['robots']} robots out at "
+        f"{rollout['generated_over_hand_written']:.2f}× the time of a hand-written C loop of",
+        "  the same laws, and agrees with it and with CasADi's VM to "
+        f"{max(rollout['max_difference_c_vs_vm'], rollout['max_difference_c_vs_hand_written']):.0e}"
+        f" m; {largest['robots']:,} robots run {largest['steps']} steps in "
+        f"{largest['rollout_s']:.1f} s (`benchmarks/rollout.py [--scale]`);",
+        f"- the planner's cold solve takes {planner['cold_over_textbook']:.2f}× and its warm "
+        f"re-solve {planner['warm_over_textbook']:.2f}× the time of the textbook",
+        "  CasADi Opti formulation of the same problem, exact clearance included",
+        "  (`benchmarks/planner_speed.py`); the collocation's convergence orders are asserted by",
+        "  `tests/test_planner.py`;",
+        f"- the animation of the default scenario renders in {animation['animation_seconds']:.1f}"
+        f" s with a {animation['peak_mb']:.0f} MB peak, against targets of "
+        f"{targets['seconds']:g} s and {targets['peak_mb']:g} MB (`benchmarks/animation.py`);",
+        f"- planning all robots centrally against planning the leader (on the same "
+        f"{rows[0]['intervals']}-interval mesh)",
+        f"  and letting feedback hold the formation: the solves take {solves} as long at",
+        f"  {robots} robots, and {builds} counting each side's one-off builds",
+        "  (`formation compare`, `benchmarks/results/compare.json`):",
+        END,
+    ]
+    return "\n".join(lines)
+
+
+def readme_section(text: str) -> str:
+    """The section as README ``text`` holds it (markers included)."""
+    start, end = text.index(BEGIN), text.index(END) + len(END)
+    return text[start:end]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--write", action="store_true", help="put it in README.md")
+    args = parser.parse_args()
+    made = section()
+    if args.write:
+        text = README.read_text()
+        README.write_text(text.replace(readme_section(text), made))
+    print(made)
+
+
+if __name__ == "__main__":
+    main()
