@@ -11,10 +11,14 @@ only (it is slow) and is scaled. Prints a table, or JSON with ``--json``.
 the rollout's arrays take (tracemalloc's peak, per robot-sample)."""
 
 import argparse
+import atexit
 import ctypes
 import json
 import math
+import os
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -207,7 +211,14 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[31, 1001, 10001])
     parser.add_argument("--scale-steps", type=int, default=1000)
     parser.add_argument("--out", type=Path, help="also write the JSON here")
+    parser.add_argument(
+        "--keep-cache", action="store_true", help="use the compile cache (default: a fresh one)"
+    )
     args = parser.parse_args()
+    if not args.keep_cache:  # so that compile_time_s is what building the engine takes
+        fresh = tempfile.mkdtemp(prefix="formation-bench-cache-")
+        atexit.register(shutil.rmtree, fresh, ignore_errors=True)
+        os.environ["FORMATION_CACHE"] = fresh
     if args.scale:
         scaled = scaling(args.sizes, args.scale_steps, args.repeats)
         _write(args.out, scaled)

@@ -15,9 +15,12 @@ from formation.control.model.formation import Follower, Formation, LLaw, LObstac
 from formation.control.model.leader import LeaderMotion, SegmentMotion
 from formation.control.model.modes import Mode
 from formation.control.model.obstacles import Disc
+from formation.control.rollout import Body, Events, RolloutResult, rollout
 
 __all__ = [
+    "Body",
     "Disc",
+    "Events",
     "Follower",
     "Formation",
     "LLaw",
@@ -26,9 +29,11 @@ __all__ = [
     "LeaderMotion",
     "LoopSettings",
     "Mode",
+    "RolloutResult",
     "SegmentMotion",
     "Simulator",
     "Switching",
     "Trajectory",
+    "rollout",
     "simulate",
 ]

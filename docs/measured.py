@@ -14,6 +14,7 @@ To refresh the numbers, rerun the benchmarks on one machine, one after another::
 
 import argparse
 import json
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -46,45 +47,88 @@ def section() -> str:
         _load("compare.json"),
     )
     biggest = max(r["robots"] for r in scale["rows"])
-    largest = max((r for r in scale["rows"] if r["robots"] == biggest), key=lambda r: r["rollout_s"])
+    largest = max(
+        (r for r in scale["rows"] if r["robots"] == biggest), key=lambda r: r["rollout_s"]
+    )
     rows = compare["rows"]
+    gap = max(rollout["max_difference_c_vs_vm"], rollout["max_difference_c_vs_hand_written"])
+    agree = "bit for bit" if gap == 0 else f"to {gap:.0e} m"
     robots = _series([str(r["robots"]) for r in rows])
     solves = _series([_times(r["ratio"]) for r in rows])
     builds = _series([_times(r["ratio_with_builds"]) for r in rows])
     targets = animation["targets"]
+    bullets = [
+        f"the compiled engine rolls {rollout['robots']} robots out at "
+        f"{rollout['generated_over_hand_written']:.2f}× the time of a hand-written C loop of the "
+        f"same laws, and agrees with it and with CasADi's VM {agree}; "
+        f"{largest['robots']:,} robots run {largest['steps']} steps in "
+        f"{largest['rollout_s']:.1f} s (`benchmarks/rollout.py [--scale]`);",
+        f"the planner's cold solve takes {planner['cold_over_textbook']:.2f}× and its warm "
+        f"re-solve {planner['warm_over_textbook']:.2f}× the time of the textbook CasADi Opti "
+        "formulation of the same problem, exact clearance included "
+        "(`benchmarks/planner_speed.py`); the collocation's convergence orders are asserted by "
+        "`tests/test_planner.py`;",
+        f"the animation of the default scenario renders in {animation['animation_seconds']:.1f} s "
+        f"with a {animation['peak_mb']:.0f} MB peak, against targets of {targets['seconds']:g} s "
+        f"and {targets['peak_mb']:g} MB (`benchmarks/animation.py`);",
+        "planning all robots centrally against planning the leader (on the same "
+        f"{rows[0]['intervals']}-interval mesh) and letting feedback hold the formation: the "
+        f"solves take {solves} as long at {robots} robots, and {builds} counting each side's "
+        "one-off builds (`formation compare`, `benchmarks/results/compare.json`):",
+    ]
     lines = [
         BEGIN,
         "Ratios measured in one run on a 2-core machine, each by a script in `benchmarks/` that",
         "writes its numbers to `benchmarks/results/` (this section is made from those files):",
         "",
-        f"- the compiled engine rolls {rollout['robots']} robots out at "
-        f"{rollout['generated_over_hand_written']:.2f}× the time of a hand-written C loop of",
-        "  the same laws, and agrees with it and with CasADi's VM to "
-        f"{max(rollout['max_difference_c_vs_vm'], rollout['max_difference_c_vs_hand_written']):.0e}"
-        f" m; {largest['robots']:,} robots run {largest['steps']} steps in "
-        f"{largest['rollout_s']:.1f} s (`benchmarks/rollout.py [--scale]`);",
-        f"- the planner's cold solve takes {planner['cold_over_textbook']:.2f}× and its warm "
-        f"re-solve {planner['warm_over_textbook']:.2f}× the time of the textbook",
-        "  CasADi Opti formulation of the same problem, exact clearance included",
-        "  (`benchmarks/planner_speed.py`); the collocation's convergence orders are asserted by",
-        "  `tests/test_planner.py`;",
-        f"- the animation of the default scenario renders in {animation['animation_seconds']:.1f}"
-        f" s with a {animation['peak_mb']:.0f} MB peak, against targets of "
-        f"{targets['seconds']:g} s and {targets['peak_mb']:g} MB (`benchmarks/animation.py`);",
-        f"- planning all robots centrally against planning the leader (on the same "
-        f"{rows[0]['intervals']}-interval mesh)",
-        f"  and letting feedback hold the formation: the solves take {solves} as long at",
-        f"  {robots} robots, and {builds} counting each side's one-off builds",
-        "  (`formation compare`, `benchmarks/results/compare.json`):",
+        *(textwrap.fill(b, 96, initial_indent="- ", subsequent_indent="  ") for b in bullets),
         END,
     ]
     return "\n".join(lines)
 
 
+PLANNER = ROOT / "docs" / "planner.md"
+TABLE_BEGIN = "<!-- compare table: written by docs/measured.py from compare.json; do not edit -->"
+TABLE_END = "<!-- end of compare table -->"
+
+
+def _s(x: float) -> str:
+    return f"{x:.3f} s" if x < 1 else f"{x:.2f} s"
+
+
+def compare_table() -> str:
+    """docs/planner.md's table of ``formation compare``, from compare.json."""
+    head = (
+        "| robots | centralized solve | its build | min gap | final shape error | feedback "
+        "(plan + rollout) | its build | min gap | final shape error | ratio | with builds |"
+    )
+    lines = [TABLE_BEGIN, head, "| " + " | ".join(["---"] * 11) + " |"]
+    for r in _load("compare.json")["rows"]:
+        cells = [
+            str(r["robots"]),
+            _s(r["centralized_s"]),
+            _s(r["centralized_build_s"]),
+            f"{r['centralized_min_gap_m']:.3f} m",
+            f"{r['centralized_final_shape_error']:.1e}",
+            _s(r["feedback_s"]),
+            _s(r["feedback_build_s"]),
+            f"{r['feedback_min_gap_m']:.3f} m",
+            f"{r['feedback_final_shape_error']:.1e}",
+            _times(r["ratio"]),
+            _times(r["ratio_with_builds"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join([*lines, TABLE_END])
+
+
+def between(text: str, begin: str, end: str) -> str:
+    """The part of ``text`` from ``begin`` to ``end`` (markers included)."""
+    return text[text.index(begin) : text.index(end) + len(end)]
+
+
 def readme_section(text: str) -> str:
     """The section as README ``text`` holds it (markers included)."""
-    start, end = text.index(BEGIN), text.index(END) + len(END)
-    return text[start:end]
+    return between(text, BEGIN, END)
 
 
 def main() -> None:
@@ -92,10 +136,14 @@ def main() -> None:
     parser.add_argument("--write", action="store_true", help="put it in README.md")
     args = parser.parse_args()
     made = section()
+    table = compare_table()
     if args.write:
         text = README.read_text()
         README.write_text(text.replace(readme_section(text), made))
+        text = PLANNER.read_text()
+        PLANNER.write_text(text.replace(between(text, TABLE_BEGIN, TABLE_END), table))
     print(made)
+    print(table)
 
 
 if __name__ == "__main__":

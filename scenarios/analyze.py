@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from formation.control.analysis.stability import Response, analyse
+from formation.control.analysis.stability import Response, frequency_response
 from formation.scenarios.errors import ScenarioError
 from formation.scenarios.scenario import Scenario
 
@@ -78,7 +78,7 @@ def nominal_speed(scenario: Scenario) -> float:
 
 def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> Analysis:
     try:
-        response = analyse(
+        response = frequency_response(
             scenario.formation, nominal_speed(scenario), frequency, rate=scenario.robot.rate
         )
     except ValueError as e:

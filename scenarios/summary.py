@@ -4,7 +4,9 @@
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from formation.control.analysis.collision import Contact
 from formation.control.analysis.shape import UnreachableShape
+from formation.control.engine.divergence import Divergence
 from formation.planner import PlanResult
 from formation.planner.receding import RecedingPlan, median_max
 
@@ -88,29 +90,12 @@ class Switch:
 
 
 @dataclass(frozen=True)
-class ContactEvent:
-    t: float
-    a: str
-    b: str
-
-
-@dataclass(frozen=True)
 class Singularity:
     """An l–l follower entering |sin(γ1 − γ2)| < SINGULAR_THRESHOLD at time ``t``."""
 
     t: float
     robot: str
     sin_gap: float
-
-
-@dataclass(frozen=True)
-class Diverged:
-    """Where a rollout that left sane bounds was stopped: time ``t``, the first ``robot`` out
-    and why (see :mod:`formation.control.engine.divergence`)."""
-
-    t: float
-    robot: str
-    reason: str
 
 
 @dataclass(frozen=True)
@@ -144,12 +129,12 @@ class Summary:
     final_shape_error: float
     min_clearance: MinClearance
     collisions: int
-    contacts: list[ContactEvent] = field(default_factory=list)
+    contacts: list[Contact] = field(default_factory=list)
     switches: list[Switch] = field(default_factory=list)
     singularities: list[Singularity] = field(default_factory=list)
     unreachable: list[UnreachableShape] = field(default_factory=list)
     motion: dict[str, Motion] = field(default_factory=dict)
-    diverged: Diverged | None = None
+    diverged: Divergence | None = None
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)

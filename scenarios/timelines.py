@@ -15,7 +15,7 @@ from formation.control.model.formation import LLaw
 from formation.control.model.modes import Mode
 from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios.drawing import LAW_COLOURS, formation_at, robot_colours
-from formation.scenarios.events import REVERSING
+from formation.scenarios.findings import REVERSING
 from formation.scenarios.pipeline import RunResult
 
 SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]

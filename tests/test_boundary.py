@@ -145,6 +145,7 @@ def _libasan() -> str | None:
     return path if os.path.isabs(path) and os.path.exists(path) else None
 
 
+@pytest.mark.xdist_group("processes")  # beside the sweeps' clusters, not at the same time
 def test_the_rollout_tests_run_clean_under_address_and_undefined_sanitizers(tmp_path):
     libasan = _libasan()
     if libasan is None:

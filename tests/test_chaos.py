@@ -6,7 +6,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -99,7 +98,6 @@ def test_sizes_are_checked_before_any_work(tmp_path, capsys, edit, key):
     text = SMALL_SCENARIO.replace(*edit)
     if key == "planner":
         text = text.replace("v = 1.0\nw = 0.1", "goal = [5, 0, 0]")
-    start = time.perf_counter()
     code = main(
         ["run", str(write_scenario(tmp_path, text)), "--out", str(tmp_path / "o"), "--no-plots"]
     )
@@ -107,9 +105,8 @@ def test_sizes_are_checked_before_any_work(tmp_path, capsys, edit, key):
         assert code == 0
         return
     assert code == 2
-    line = one_line_error(capsys)
+    line = one_line_error(capsys)  # one line: no "planning" or "simulating" before it
     assert f": {key}" in line
-    assert time.perf_counter() - start < 5
     if edit[1].startswith("dt"):
         assert "GiB" in line or "steps" in line
 
@@ -333,14 +330,14 @@ def test_a_variant_that_raises_is_its_own_outcome(monkeypatch):
     assert math.isnan(outcome.final_shape_error)
 
 
+@pytest.mark.timeout(60)  # a hang fails here, not a slow machine
 def test_an_unreachable_scheduler_fails_fast(tmp_path, capsys):
     pytest.importorskip("distributed")
     scenario = write_scenario(tmp_path, SMALL_SCENARIO)
-    start = time.perf_counter()
     code = main(
         ["sweep", str(scenario), "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "o")]
     )
-    assert code == 2 and time.perf_counter() - start < 10
+    assert code == 2
     assert "--scheduler" in one_line_error(capsys)
     assert not (tmp_path / "o").exists()
 

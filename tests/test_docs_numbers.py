@@ -1,6 +1,7 @@
 """Numbers quoted in the docs are the ones their results files hold."""
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -17,3 +18,56 @@ def test_the_embedded_controllers_table_is_its_benchmarks():
         assert row in page.splitlines(), row
     assert result["double"]["host"]["max_abs_difference"] == 0.0
     assert result["double"]["arm"]["max_abs_difference"] <= 1e-9
+
+
+def test_the_readme_measured_section_is_its_results_files():
+    import measured
+
+    assert measured.readme_section(measured.README.read_text()) == measured.section()
+
+
+def test_the_compare_table_of_the_planner_page_is_compare_json():
+    import measured
+
+    page = measured.PLANNER.read_text()
+    assert measured.between(page, measured.TABLE_BEGIN, measured.TABLE_END) == (
+        measured.compare_table()
+    )
+
+
+def test_the_readme_sample_output_is_what_the_command_prints():
+    import sample_output
+
+    quoted = sample_output.readme_block(sample_output.README.read_text())
+    made = sample_output.block(sample_output.run_output())
+    assert sample_output.without_seconds(quoted) == sample_output.without_seconds(made)
+
+
+QUOTE = re.compile(r"([-\d.,]+)<!-- (\w+\.json) ([\w.]+) (\S+) -->")
+"""A quoted number in the docs, marked with the results file, key path and format it is
+``format(value, spec)`` of: ``11.0<!-- replanning.json warm.median_s ms.1f -->`` (a spec that
+starts with ``ms`` shows seconds as milliseconds)."""
+
+
+def _value(data: object, path: str) -> float:
+    for part in path.split("."):
+        data = data[int(part)] if isinstance(data, list) else data[part]  # type: ignore[index]
+    return float(data)  # type: ignore[arg-type]
+
+
+def _quotes() -> list[tuple[str, str, str, str, str]]:
+    found = []
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for quoted, file, path, spec in QUOTE.findall(page.read_text()):
+            found.append((page.name, quoted, file, path, spec))
+    return found
+
+
+def test_every_marked_number_in_the_docs_is_its_results_file():
+    quotes = _quotes()
+    assert len(quotes) >= 8
+    for page, quoted, file, path, spec in quotes:
+        value = _value(json.loads((ROOT / "benchmarks" / "results" / file).read_text()), path)
+        if spec.startswith("ms"):
+            value, spec = 1e3 * value, spec[2:]
+        assert quoted == format(value, spec), (page, file, path)

@@ -22,7 +22,7 @@ from formation.control.engine.settings import LoopSettings
 from formation.control.events.shape_change import ShapeChange, desired_schedule
 from formation.control.model.unicycle import castor_np
 from formation.scenarios import builtin_names, load_scenario, loads_scenario, run
-from formation.scenarios.events import switches
+from formation.scenarios.findings import switches
 
 L_PSI, L_OBSTACLE = Mode.L_PSI, Mode.L_OBSTACLE
 PAIR = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.2)),), d=0.25)

@@ -146,7 +146,7 @@ def test_a_batch_equals_its_rollouts_one_by_one(backend):
     the formation built with those numbers, bit for bit."""
     from dataclasses import replace as with_
 
-    from formation.control.engine.simulator import Variant
+    from formation.control.engine.simulator import BatchRun
     from formation.control.laws.sensing import Sensing
 
     settings = LoopSettings(sensing=Sensing(noise_l=0.01, noise_psi=0.01, delay=2, seed=1))
@@ -154,9 +154,9 @@ def test_a_batch_equals_its_rollouts_one_by_one(backend):
     shapes = np.array([[1.2, 2.2], [1.0, -2.4], [1.1, 1.1]])
     gains = np.array([[1.0, 3.0], [2.5, 1.5], [2.0, 2.0]])
     variants = [
-        Variant(START),
-        Variant(shifted, desired=shapes),
-        Variant(START, gains=gains, seed=7),
+        BatchRun(START),
+        BatchRun(shifted, desired=shapes),
+        BatchRun(START, gains=gains, seed=7),
     ]
     batch = Simulator(DIAMOND, settings, backend=backend).run_batch(MOTION, 0.01, 300, variants)
     regained = Formation(
@@ -202,11 +202,30 @@ def test_shape_rates_fed_forward_make_errors_decay_during_ramps():
 
 
 def test_a_batch_sees_moving_discs_move_as_a_single_rollout_does():
-    from formation.control.engine.simulator import Variant
+    from formation.control.engine.simulator import BatchRun
 
     moving = LoopSettings((Disc((3.0, -2.0), 0.3, (0.0, 0.8)),), Switching(0.3))
     simulator = Simulator(DIAMOND, moving)
-    (batch,) = simulator.run_batch(MOTION, 0.01, 600, [Variant(START)])
+    (batch,) = simulator.run_batch(MOTION, 0.01, 600, [BatchRun(START)])
     alone = simulator.run(MOTION, START, 0.01, 600)
     np.testing.assert_array_equal(batch.pose, alone.pose)
     assert (alone.mode == 3).any()  # the disc, coming across, is switched around
+
+
+def test_the_one_rollout_entry_is_the_simulator_and_the_phases():
+    """``rollout`` without events is Simulator.run bit for bit, with its shape errors; with a
+    fault it runs in phases, the removed follower's errors NaN from its removal."""
+    from formation.control import Body, Events, rollout
+    from formation.control.events.faults import Fault
+
+    plain = rollout(DIAMOND, MOTION, START, 0.01, 300)
+    direct = Simulator(DIAMOND).run(MOTION, START, 0.01, 300)
+    assert np.array_equal(plain.trajectory.pose, direct.pose)
+    assert np.array_equal(plain.shape_error, shape_errors(DIAMOND, direct), equal_nan=True)
+    assert len(plain.phases) == 1 and plain.changes == () and plain.lengthened == ()
+    removal = Events(faults=(Fault("R3", 1.0, "remove"),))
+    faulted = rollout(DIAMOND, MOTION, START, 0.01, 300, events=removal, body=Body(radius=0.15))
+    r3 = [f.name for f in DIAMOND.followers].index("R3")
+    assert len(faulted.phases) == 2
+    assert np.isnan(faulted.shape_error[101:, r3]).all()
+    assert np.isfinite(faulted.shape_error[:100, r3]).all()

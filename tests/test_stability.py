@@ -10,11 +10,11 @@ import pytest
 
 from formation.control import Follower, Formation, LLaw, LoopSettings, LPsiLaw, Simulator
 from formation.control.analysis.shape import shape_errors
-from formation.control.analysis.stability import analyse, nominal
+from formation.control.analysis.stability import frequency_response, nominal
 from formation.control.model.leader import DrivenMotion, OscillatingMotion
 from formation.scenarios.cli import main
 from formation.scenarios.compare import v_formation
-from formation.scenarios.events import saturated_time
+from formation.scenarios.findings import saturated_time
 
 CHAIN = Formation(
     "R0",
@@ -36,7 +36,7 @@ def _steady_peaks(formation, amplitude, frequency):
 def test_the_predicted_turn_rates_bound_the_simulated_ones_on_a_chain_of_eight(
     amplitude, frequency
 ):
-    response = analyse(CHAIN, 0.5, frequency)
+    response = frequency_response(CHAIN, 0.5, frequency)
     predicted = amplitude * response.turn_gain
     trajectory, measured = _steady_peaks(CHAIN, amplitude, frequency)
     ratio = measured / predicted
@@ -72,8 +72,8 @@ def test_the_analysis_tells_a_chained_v_from_a_star_v():
     their commands saturate; the same V as a star (every robot on the lead robot) keeps it."""
     star, chained = _vs()
     amplitude, frequency = 0.1, 0.2
-    safe = analyse(star, 0.5, frequency).saturating_amplitude.min()
-    weak = analyse(chained, 0.5, frequency).saturating_amplitude.min()
+    safe = frequency_response(star, 0.5, frequency).saturating_amplitude.min()
+    weak = frequency_response(chained, 0.5, frequency).saturating_amplitude.min()
     assert weak < amplitude < safe
     for formation, saturates in ((star, False), (chained, True)):
         motion = OscillatingMotion(0.5, amplitude, frequency)
@@ -125,7 +125,7 @@ def test_the_sampled_analysis_predicts_the_loop_as_it_runs(rate, frequency):
     (not in continuous time), and the analysis of the sampled loop predicts both them and the
     turn rates, checked by simulating the loop as the robots run it."""
     amplitude, dt = 0.02, 0.01
-    response = analyse(SAMPLED, 0.5, frequency, rate=rate)
+    response = frequency_response(SAMPLED, 0.5, frequency, rate=rate)
     motion = DrivenMotion(OscillatingMotion(0.5, amplitude, frequency), rate=rate)
     run = Simulator(SAMPLED, LoopSettings(rate=rate)).run(motion, nominal(SAMPLED), dt, 8000)
     ticks = round(1 / (rate * dt))
@@ -138,7 +138,7 @@ def test_the_sampled_analysis_predicts_the_loop_as_it_runs(rate, frequency):
     predicted = amplitude * response.shape_gain
     big = predicted > 1e-3 * predicted.max()
     np.testing.assert_allclose(shape[big], predicted[big], rtol=0.1)
-    continuous = analyse(SAMPLED, 0.5, frequency)
+    continuous = frequency_response(SAMPLED, 0.5, frequency)
     assert continuous.shape_gain.max() < 1e-9 < response.shape_gain.max()
 
 

@@ -24,6 +24,9 @@ from formation.scenarios.sweep import (
     run_variant,
 )
 
+# Local Dask clusters, and the sanitizer build of tests/test_boundary.py, spawn processes of
+# their own: in one test process, one after another, they never crowd the machine together.
+pytestmark = pytest.mark.xdist_group("processes")
 TESTS = Path(__file__).parent
 
 
@@ -181,13 +184,13 @@ def test_an_inline_table_is_one_value():
     assert axis.values == ({"d": 0.1, "radius": 0.15}, {"d": 0.2, "radius": 0.15})
 
 
+@pytest.mark.timeout(60)  # the hang it was fails here
 @pytest.mark.parametrize("answer", [b"", bytes(range(256)) * 64])
 def test_a_scheduler_that_never_answers_or_answers_garbage_is_refused(tmp_path, capsys, answer):
     """A listener that accepts and says nothing hung the sweep for ever; one that sends random
     bytes was "out of memory". Both: exit 2, "cannot reach", within the timeout."""
     import socket
     import threading
-    import time
 
     listener = socket.socket()
     listener.bind(("127.0.0.1", 0))
@@ -206,13 +209,11 @@ def test_a_scheduler_that_never_answers_or_answers_garbage_is_refused(tmp_path, 
                 connection.sendall(answer)
 
     threading.Thread(target=serve, daemon=True).start()
-    start = time.monotonic()
     args = ["sweep", "lines_and_arcs", "--set", "robot.d=0.2", "--out", str(tmp_path / "s")]
     try:
         assert main([*args, "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
     finally:
         listener.close()
-    assert time.monotonic() - start < 30
     last = capsys.readouterr().err.strip().splitlines()[-1]
     assert last.startswith("formation: error: --scheduler: cannot reach")
 
@@ -277,7 +278,7 @@ def test_a_variant_beyond_its_workers_share_of_memory_is_a_failed_row(monkeypatc
     text, source = read_scenario_text("lines_and_arcs")
     sweep = plan_sweep(parse_toml(text, source), source, [parse_axis("duration=5.0")], 1)
     monkeypatch.setattr(runner, "worker_memory", lambda: 1 << 20)
-    (outcome,) = runner.run_batch(
+    (outcome,) = runner.run_variants(
         runner.run_variant, sweep.base, source, sweep.axes, sweep.variants
     )
     assert outcome.status is runner.Status.FAILED

@@ -153,7 +153,7 @@ def nominal(formation: Formation) -> NDArray[np.float64]:
     return np.array([places[n] for n in formation.names], dtype=float)
 
 
-def analyse(
+def frequency_response(
     formation: Formation,
     v: float,
     frequency: float,

@@ -40,10 +40,11 @@ def compiled_engine(cache: Path) -> CompiledEngine:
 
 
 @dataclass(frozen=True)
-class Variant:
+class BatchRun:
     """One rollout of a batch: its start poses (R, 3) and, where given, its desired shapes
-    ((F, 2) or (steps, F, 2)), gains (F, 2) as ``[α1, α2]``, noise seed and obstacles ((O, 3)
-    or (steps, O, 3)); the formation's own otherwise."""
+    ((F, 2) or (steps, F, 2)), gains (F, 2) as ``[α1, α2]``, noise seed and obstacles ((O, 6)
+    or (steps, O, 6) rows, as :func:`~formation.control.engine.layout.obstacle_row`); the
+    formation's own otherwise."""
 
     initial: ArrayLike
     desired: ArrayLike | None = None
@@ -123,7 +124,7 @@ class Simulator:
         command is free)."""
         check_steps(dt, steps)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
-        variant = Variant(initial, desired, obstacles=obstacles)
+        variant = BatchRun(initial, desired, obstacles=obstacles)
         data = self.data
         if command is not None:
             applied = np.asarray(command, dtype=float).reshape(data.robots, 2)[1:]
@@ -133,7 +134,7 @@ class Simulator:
         return self._run(data, lead, dt, steps, variant, start_time)
 
     def run_batch(
-        self, motion: LeaderMotion, dt: float, steps: int, variants: Sequence["Variant"]
+        self, motion: LeaderMotion, dt: float, steps: int, variants: Sequence["BatchRun"]
     ) -> list[Trajectory]:
         """One rollout of each of ``variants`` of this formation (its start, shapes, gains,
         noise seed, obstacles: by default the settings', moving discs moving), the leader
@@ -157,7 +158,7 @@ class Simulator:
         lead: NDArray[np.float64],
         dt: float,
         steps: int,
-        variant: "Variant",
+        variant: "BatchRun",
         start_time: float = 0.0,
     ) -> Trajectory:
         pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)

@@ -77,7 +77,7 @@ def shape_rate(
     return np.array(rates)
 
 
-def _place(
+def _castor_place(
     law: Law, shape: NDArray[np.float64], poses: dict[str, NDArray[np.float64]], side: float
 ) -> NDArray[np.float64]:
     """The castor position ``shape`` puts a follower at (for l–l on ``side`` of the line from
@@ -127,7 +127,7 @@ def nominal_poses(
     heading = np.array([math.cos(lead[2]), math.sin(lead[2])])
     for j in formation.order:
         f = formation.followers[j]
-        c = _place(f.law, shapes[f.name], poses, sides.get(f.name, 1.0))
+        c = _castor_place(f.law, shapes[f.name], poses, sides.get(f.name, 1.0))
         poses[f.name] = np.array([*(c - formation.d * heading), lead[2]])
     return poses
 

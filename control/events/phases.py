@@ -1,9 +1,10 @@
 """A rollout in phases: structural events (a robot removed, a follower changing its law) cut the
-run into segments, each rolled out with its own compiled structure (cached like any other) from
-where the last one ended. An event acts on the :class:`World` at its step and may schedule
-further events (a transition schedules its law changes one after another). Measurement delays
-restart at each segment. With a control rate, an event takes effect at the first control tick at
-or after its step, and each segment's first tick is its first step."""
+run into segments, each rolled out by the one compiled engine (only the formation's data
+changes between them) from where the last one ended. An event acts on the :class:`World` at its
+step and may schedule further events (a transition schedules its law changes one after
+another). Measurement delays restart at each segment. With a control rate, an event takes
+effect at the first control tick at or after its step, and each segment's first tick is its
+first step."""
 
 import heapq
 from collections.abc import Sequence
@@ -101,13 +102,14 @@ class PhasedRun:
 
 @dataclass(frozen=True)
 class _Shifted:
-    """A leader motion seen from step ``start`` on."""
+    """The lead robot's stage controls of the whole run (computed once), seen from step
+    ``start`` on."""
 
-    motion: LeaderMotion
+    lead: NDArray[np.float64]
     start: int
 
     def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
-        return self.motion.stage_controls(dt, self.start + steps)[self.start :]
+        return self.lead[self.start : self.start + steps]
 
 
 class _Queue:
@@ -167,6 +169,7 @@ def simulate_phases(
         radius,
         np.zeros((len(names), 2)),
     )
+    lead = np.asarray(motion.stage_controls(dt, steps), dtype=float)
     queue = _Queue(settings.ticks(dt), steps)
     for event in events:
         queue.push(event, 0)
@@ -198,7 +201,7 @@ def simulate_phases(
         schedules = [world.schedule[f.name][start:stop] for f in current.followers]
         wanted = np.stack(schedules, axis=1) if schedules else np.zeros((stop - start, 0, DESIRED))
         part = simulator.run(
-            _Shifted(motion, start),
+            _Shifted(lead, start),
             world.pose[members],
             dt,
             stop - start,

@@ -93,7 +93,7 @@ def singular_transition(
     return new_flag, new_side
 
 
-def _place(
+def _ll_place(
     leader1: ca.SX, leader2: ca.SX, desired: ca.SX
 ) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
     """Where the castor is ``desired = [l1_d, l2_d]`` from two leaders: the unit vector
@@ -111,7 +111,7 @@ def _place(
 def place_sine(leader1: ca.SX, leader2: ca.SX, desired: ca.SX) -> ca.SX:
     """|sin(γ1 − γ2)| at the place where the castor is ``desired`` from the two leaders (0
     where there is none)."""
-    _, _, _, offset, span = _place(leader1, leader2, desired)
+    _, _, _, offset, span = _ll_place(leader1, leader2, desired)
     return span * offset / (desired[0] * desired[1])
 
 
@@ -127,7 +127,7 @@ def fallback_shape(
     is ``desired = [l1_d, l2_d]`` from the two leaders, on ``side`` of the line from leader 1
     to leader 2 (the sign of sin(γ1 − γ2) there), pushed off the line to at least
     ``1.5 exit_threshold`` of the shorter distance."""
-    ex, ey, along, offset, _ = _place(leader1, leader2, desired)
+    ex, ey, along, offset, _ = _ll_place(leader1, leader2, desired)
     offset = ca.fmax(offset, 1.5 * exit_threshold * ca.fmin(desired[0], desired[1]))
     # With the normal (e_y, −e_x), sin(γ1 − γ2) at q has the sign of ``side``.
     qx = leader1[0] + along * ex + side * offset * ey

@@ -124,7 +124,7 @@ BATCHES_PER_WORKER = 4
 rollouts, not its scheduling, while a slow batch still leaves others to balance the load."""
 
 
-def run_batch(
+def run_variants(
     task: Task,
     base: dict[str, Any],
     source: str,
@@ -207,7 +207,7 @@ def execute(
                 "--scheduler", "", "needs dask: pip install 'formation[sweep]'"
             ) from None
         with ProcessPoolExecutor(workers or _local_workers()) as pool:
-            pending = {pool.submit(run_batch, *a): i for i, a in enumerate(args)}
+            pending = {pool.submit(run_variants, *a): i for i, a in enumerate(args)}
             for future in as_completed(pending):
                 finish(pending[future], _results(future, len(args[pending[future]][4])))
         return [o for o in outcomes if o is not None]
@@ -228,7 +228,7 @@ def execute(
         client = Client(cluster) if cluster is not None else _client(str(scheduler))
         with client:
             report(0, total)  # the cluster is up
-            futures = [client.submit(run_batch, *a, pure=False) for a in args]
+            futures = [client.submit(run_variants, *a, pure=False) for a in args]
             index = {f.key: i for i, f in enumerate(futures)}
             for future in dask_completed(futures):
                 i = index[future.key]

@@ -1,4 +1,5 @@
-"""Events read off a rollout: law switches, near-singular l–l configurations, saturation."""
+"""What a rollout's record shows, for summary.json: law switches, near-singular l–l
+configurations, saturation."""
 
 from collections.abc import Sequence
 
