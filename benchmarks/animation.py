@@ -16,7 +16,7 @@ from formation.scenarios import load_scenario, run
 result = run(load_scenario("obstacle_optimal"))
 start = time.perf_counter()
 if sys.argv[1] == "animate":
-    from formation.scenarios.animation import animate
+    from formation.scenarios.plots.animation import animate
     path = animate(result, pathlib.Path(tempfile.mkdtemp()))
 print(time.perf_counter() - start)
 """

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from formation.scenarios import load_scenario, run
-from formation.scenarios.foxglove import write_mcap
+from formation.scenarios.report.foxglove import write_mcap
 
 
 def measure(name: str) -> dict[str, Any]:

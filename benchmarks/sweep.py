@@ -7,7 +7,7 @@ import json
 import time
 from typing import Any
 
-from formation.scenarios.load import parse_toml, read_scenario_text
+from formation.scenarios.spec.load import parse_toml, read_scenario_text
 from formation.scenarios.sweep import plan_sweep
 from formation.scenarios.sweep.grammar import parse_axis
 from formation.scenarios.sweep.runner import Status, batch_size, execute

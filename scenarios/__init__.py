@@ -1,11 +1,11 @@
 """Scenario files, their validation, the run pipeline and the ``formation`` command."""
 
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.load import builtin_names, load_scenario, loads_scenario
-from formation.scenarios.output import write_run
-from formation.scenarios.pipeline import RunResult, run
-from formation.scenarios.scenario import Robot, Scenario
-from formation.scenarios.summary import Summary
+from formation.scenarios.report.output import write_run
+from formation.scenarios.report.summary import Summary
+from formation.scenarios.run.pipeline import RunResult, run
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.load import builtin_names, load_scenario, loads_scenario
+from formation.scenarios.spec.scenario import Robot, Scenario
 
 __all__ = [
     "Robot",

@@ -16,7 +16,7 @@ from fixtures import SMALL_SCENARIO, builtin_text, key_paths, mutate, toml_dump
 
 from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.spec.errors import ScenarioError
 
 # --- names and numbers ------------------------------------------------------------------
 

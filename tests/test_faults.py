@@ -18,7 +18,7 @@ from formation.control.model.graph import FormationError
 from formation.control.model.modes import Mode
 from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.pipeline import run
+from formation.scenarios.run.pipeline import run
 
 # A column: A behind L, B behind A, C beside B.
 COLUMN = Formation(
@@ -172,7 +172,7 @@ def test_every_follower_removed_leaves_the_lead_robot_driving_alone():
 
 def test_a_removed_robot_is_masked_in_the_trajectory_file_not_nan(tmp_path):
     """Its shape error was NaN after the removal; now a documented mask, and no NaN at all."""
-    from formation.scenarios.output import write_run
+    from formation.scenarios.report.output import write_run
 
     scenario = loads_scenario(_obstacle_line('\n[[faults]]\nrobot = "R2"\nat = 6.0\n'))
     result = run(scenario)

@@ -8,10 +8,10 @@ import numpy as np
 from PIL import Image
 
 from formation.scenarios import load_scenario, run
-from formation.scenarios.animation import FPS, animate, frame_samples
-from formation.scenarios.drawing import graph_edges
-from formation.scenarios.figures import panels, snapshot_samples, write_figures
-from formation.scenarios.timelines import intervals
+from formation.scenarios.plots.animation import FPS, animate, frame_samples
+from formation.scenarios.plots.drawing import graph_edges
+from formation.scenarios.plots.figures import panels, snapshot_samples, write_figures
+from formation.scenarios.plots.timelines import intervals
 
 
 def test_intervals_are_the_runs_of_a_mask():

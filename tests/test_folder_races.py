@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.folders import MANIFEST, Command, write_folder
+from formation.scenarios.report.folders import MANIFEST, Command, write_folder
+from formation.scenarios.spec.errors import ScenarioError
 
 TRIALS = 50
 

@@ -15,10 +15,10 @@ import pytest
 from commands import formation_cli, one_line_error, strict_json, write_scenario
 from fixtures import SMALL_SCENARIO
 
-from formation.scenarios import folders, load_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.folders import MANIFEST
-from formation.scenarios.records import record
+from formation.scenarios.report import folders, load_scenario
+from formation.scenarios.report.folders import MANIFEST
+from formation.scenarios.report.records import record
 
 
 def test_a_foreign_folder_is_never_touched(tmp_path, capsys):

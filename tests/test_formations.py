@@ -22,7 +22,7 @@ from formation.control.engine.settings import LoopSettings
 from formation.control.events.shape_change import ShapeChange, desired_schedule
 from formation.control.model.unicycle import castor_np
 from formation.scenarios import builtin_names, load_scenario, loads_scenario, run
-from formation.scenarios.findings import switches
+from formation.scenarios.report.findings import switches
 
 L_PSI, L_OBSTACLE = Mode.L_PSI, Mode.L_OBSTACLE
 PAIR = Formation("L", (Follower("F", LPsiLaw("L", 1.0, 2.2)),), d=0.25)
@@ -220,7 +220,7 @@ def test_the_grid_finds_every_pair_that_comes_near():
 
 def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
     import formation.control.analysis.collision as collision
-    from formation.scenarios.compare import at_shape, v_formation
+    from formation.scenarios.run.compare import at_shape, v_formation
 
     formation = v_formation(101)
     trajectory = Simulator(formation, backend="casadi").run(

@@ -10,7 +10,7 @@ from mcap.reader import make_reader
 from formation.control.model.modes import Mode
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.foxglove import SCHEMAS, scene_samples
+from formation.scenarios.report.foxglove import SCHEMAS, scene_samples
 
 
 def _read(path):

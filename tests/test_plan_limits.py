@@ -7,7 +7,7 @@ import pytest
 from formation.planner import Planner
 from formation.planner.limits import LIMIT_TOL, command_range
 from formation.scenarios import loads_scenario
-from formation.scenarios.load import read_scenario_text
+from formation.scenarios.spec.load import read_scenario_text
 
 EDITS = {
     # Before the limits were certified: ω reached 0.2507 (w_max 0.25) and v 0.70005 (v_max 0.7).

@@ -14,7 +14,7 @@ from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simul
 from formation.control.laws.lpsi import lpsi_shape
 from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios import builtin_names, loads_scenario
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.spec.errors import ScenarioError
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -14,9 +14,9 @@ from formation.planner import Mesh, Planner, PlanningProblem
 from formation.planner.receding import Replanning, plan_receding
 from formation.planner.solve import PlanError
 from formation.scenarios import loads_scenario, run
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.load import read_scenario_text
-from formation.scenarios.output import obstacle_centers
+from formation.scenarios.report.output import obstacle_centers
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.load import read_scenario_text
 
 CROSSING = Disc((5.0, -5.0), 0.5, (0.0, 0.5))
 

@@ -14,7 +14,7 @@ from formation.control.events.shape_change import ShapeChange, desired_schedule
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
 from formation.control.model.modes import Mode
-from formation.scenarios.findings import saturated_time, switches
+from formation.scenarios.report.findings import saturated_time, switches
 
 HOLD, LPSI, LL = Mode.HOLD, Mode.L_PSI, Mode.L_L
 
@@ -220,7 +220,7 @@ def test_estimated_velocity_is_exact_on_a_line():
 
 def test_the_motion_table_against_a_constructed_motion():
     from formation.control.engine.trajectory import Trajectory
-    from formation.scenarios.findings import motion_table
+    from formation.scenarios.report.findings import motion_table
 
     t = np.linspace(0.0, 10.0, 101)
     leader = np.stack([t, np.zeros_like(t), np.zeros_like(t)], axis=-1)

@@ -38,7 +38,7 @@ def test_a_ctrl_c_during_start_up_exits_130_in_one_line(tmp_path, delay):
 
 
 def test_an_interrupt_during_a_progress_bar_ends_its_line(capsys):
-    from formation.scenarios import cli
+    from formation.scenarios.cli import command as cli
 
     with pytest.raises(KeyboardInterrupt), cli._bar("sweeping") as show:
         show(3, 10)

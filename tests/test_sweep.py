@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from formation.scenarios.cli import main
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.load import parse_toml, read_scenario_text
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.load import parse_toml, read_scenario_text
 from formation.scenarios.sweep import (
     Axis,
     Status,
@@ -145,7 +145,7 @@ def test_without_dask_a_sweep_runs_on_local_processes(monkeypatch):
 
 
 def test_a_dotted_index_into_an_array_of_tables_says_how_to_write_it():
-    from formation.scenarios.errors import ScenarioError
+    from formation.scenarios.spec.errors import ScenarioError
     from formation.scenarios.sweep.grammar import apply
 
     data = {"followers": [{"name": "R2", "l": 1.0}]}
@@ -269,7 +269,7 @@ def test_a_ctrl_c_to_the_whole_group_stops_a_sweep_in_one_line(tmp_path):
 def test_a_variant_beyond_its_workers_share_of_memory_is_a_failed_row(monkeypatch):
     """Each worker of a local cluster gets total/N memory, but the estimate checked the
     whole machine's: the variant killed its worker. It is now refused in the worker, a row."""
-    from formation.scenarios.load import parse_toml, read_scenario_text
+    from formation.scenarios.spec.load import parse_toml, read_scenario_text
     from formation.scenarios.sweep import runner
     from formation.scenarios.sweep.grammar import parse_axis
     from formation.scenarios.sweep.variants import plan_sweep

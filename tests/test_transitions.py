@@ -19,8 +19,8 @@ from formation.control.model.obstacles import Wall
 from formation.planner import Mesh, PlanError, Planner, PlanningProblem
 from formation.scenarios import load_scenario, loads_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.load import read_scenario_text
-from formation.scenarios.pipeline import run
+from formation.scenarios.run.pipeline import run
+from formation.scenarios.spec.load import read_scenario_text
 
 RNG = np.random.default_rng(5)
 pytestmark = pytest.mark.xdist_group("corridor_bend")  # its runs share one plan (conftest)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from itertools import pairwise
 from typing import Any
 
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.spec.errors import ScenarioError
 
 Value = float | int | bool | str | list[Any] | dict[str, Any]
 

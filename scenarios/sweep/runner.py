@@ -15,11 +15,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from formation.planner import PlanError
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.limits import USABLE_FRACTION, estimate_bytes
-from formation.scenarios.pipeline import run
-from formation.scenarios.scenario import Scenario
-from formation.scenarios.schema import parse_scenario
+from formation.scenarios.run.pipeline import run
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
+from formation.scenarios.spec.scenario import Scenario
+from formation.scenarios.spec.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis
 from formation.scenarios.sweep.variants import Sweep, Variant, variant_data
 

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 from itertools import product
 from typing import Any
 
-from formation.scenarios.errors import ScenarioError, shown
-from formation.scenarios.schema import parse_scenario
+from formation.scenarios.spec.errors import ScenarioError, shown
+from formation.scenarios.spec.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis, Value, apply
 
 MAX_VARIANTS = 100_000

@@ -6,8 +6,8 @@ import math
 from pathlib import Path
 from typing import NoReturn
 
-from formation.scenarios.errors import shown
-from formation.scenarios.load import DEFAULT_SCENARIO
+from formation.scenarios.spec.errors import shown
+from formation.scenarios.spec.load import DEFAULT_SCENARIO
 
 
 class Exit(enum.IntEnum):

@@ -1,5 +1,5 @@
 """Parsing a scenario file, one function per TOML section: each reads its table, and the
-domain objects check their own ranges (see :mod:`formation.scenarios.fields`)."""
+domain objects check their own ranges (see :mod:`formation.scenarios.spec.fields`)."""
 
 import math
 
@@ -17,11 +17,11 @@ from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
 from formation.planner.receding import Replanning
-from formation.scenarios.errors import shown
-from formation.scenarios.fields import build, check_fields
-from formation.scenarios.limits import MAX_DEGREE, MAX_INTERVALS, MAX_REPLANS
-from formation.scenarios.reader import TableReader
-from formation.scenarios.scenario import Pose, Robot
+from formation.scenarios.spec.errors import shown
+from formation.scenarios.spec.fields import build, check_fields
+from formation.scenarios.spec.limits import MAX_DEGREE, MAX_INTERVALS, MAX_REPLANS
+from formation.scenarios.spec.reader import TableReader
+from formation.scenarios.spec.scenario import Pose, Robot
 
 FOLLOWER_KEYS = {
     "l-psi": ("name", "law", "leader", "l", "psi", "gains", "start"),

@@ -8,7 +8,7 @@ import typing
 from typing import Any, TypeVar
 
 from formation.control.model.validation import FieldError
-from formation.scenarios.reader import TableReader
+from formation.scenarios.spec.reader import TableReader
 
 T = TypeVar("T")
 _INT_RANGE = (-(2**31), 2**31 - 1)

@@ -9,7 +9,7 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import LawChange
 from formation.control.model.formation import Formation
 from formation.control.model.modes import Mode
-from formation.scenarios.summary import Motion, Singularity, Switch
+from formation.scenarios.report.summary import Motion, Singularity, Switch
 
 REVERSING = -0.01
 """m/s: below this a robot counts as reversing."""

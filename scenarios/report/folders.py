@@ -34,8 +34,8 @@ from typing import Any
 
 from formation.control.engine.compiler import process_alive
 from formation.interrupts import raise_if_interrupted
-from formation.scenarios.errors import ScenarioError, shown
-from formation.scenarios.records import changed, inside, matches, record
+from formation.scenarios.report.records import changed, inside, matches, record
+from formation.scenarios.spec.errors import ScenarioError, shown
 
 MANIFEST = ".formation-output.json"
 _STAGING = ".formation-staging"

@@ -15,11 +15,14 @@ from formation.control.engine.embed import BUILT, Real, generate_laws
 from formation.control.engine.replay import write_replay
 from formation.interrupts import raise_if_interrupted
 from formation.planner import PlanError
-from formation.scenarios.arguments import MAX_SEEDS, Exit, parser
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.folders import Command, check_target, write_folder, write_json
-from formation.scenarios.limits import check_drawable
-from formation.scenarios.load import (
+from formation.scenarios.cli.arguments import MAX_SEEDS, Exit, parser
+from formation.scenarios.report.folders import Command, check_target, write_folder, write_json
+from formation.scenarios.report.output import write_plan, write_run
+from formation.scenarios.run.pipeline import RunResult, plan_leader, run
+from formation.scenarios.run.replay import scenario_recording
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.limits import check_drawable
+from formation.scenarios.spec.load import (
     DEFAULT_SCENARIO,
     builtin_names,
     builtin_summary,
@@ -27,9 +30,6 @@ from formation.scenarios.load import (
     parse_toml,
     read_scenario_text,
 )
-from formation.scenarios.output import write_plan, write_run
-from formation.scenarios.pipeline import RunResult, plan_leader, run
-from formation.scenarios.replay import scenario_recording
 
 
 @contextlib.contextmanager
@@ -126,17 +126,17 @@ def _run(args: argparse.Namespace) -> int:
 
     def figures(run_result: RunResult, folder: Path) -> None:
         if not args.no_plots:
-            from formation.scenarios.figures import write_figures
+            from formation.scenarios.plots.figures import write_figures
 
             _progress("drawing figures")
             write_figures(run_result, folder)
         if args.mcap:
-            from formation.scenarios.foxglove import write_mcap
+            from formation.scenarios.report.foxglove import write_mcap
 
             _progress("writing run.mcap")
             write_mcap(run_result, folder / "run.mcap")
         if args.animate:
-            from formation.scenarios.animation import animate
+            from formation.scenarios.plots.animation import animate
 
             with _bar("animating") as bar:
                 path = animate(run_result, folder, lambda frame, total: bar(frame + 1, total))
@@ -220,7 +220,7 @@ def _codegen(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from formation.scenarios.compare import compare, compare_figure
+    from formation.scenarios.run.compare import compare, compare_figure
 
     if args.out is not None:
         check_target(args.out, Command.COMPARE, args.force)
@@ -251,7 +251,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from formation.scenarios.analyze import (
+    from formation.scenarios.run.analyze import (
         DEFAULT_AMPLITUDE,
         DEFAULT_FREQUENCY,
         analysis_figure,

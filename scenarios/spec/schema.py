@@ -1,5 +1,5 @@
 """A scenario file's top level: its keys, its name, and the sections in the order they depend
-on each other (:mod:`formation.scenarios.sections` parses each)."""
+on each other (:mod:`formation.scenarios.spec.sections` parses each)."""
 
 from typing import Any
 
@@ -12,12 +12,12 @@ from formation.control.model.graph import FormationError
 from formation.control.model.leader import control_ticks
 from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import FieldError
-from formation.scenarios import sections
-from formation.scenarios.errors import ScenarioError, shown
-from formation.scenarios.fields import build, check_fields, keys_of
-from formation.scenarios.limits import check_size
-from formation.scenarios.reader import TableReader
-from formation.scenarios.scenario import Pose, Robot, Scenario
+from formation.scenarios.spec import sections
+from formation.scenarios.spec.errors import ScenarioError, shown
+from formation.scenarios.spec.fields import build, check_fields, keys_of
+from formation.scenarios.spec.limits import check_size
+from formation.scenarios.spec.reader import TableReader
+from formation.scenarios.spec.scenario import Pose, Robot, Scenario
 
 TOP_KEYS = (
     "name",

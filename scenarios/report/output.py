@@ -1,5 +1,5 @@
 """Writing a run's results: ``summary.json``, ``trajectory.npz``, ``plan.npz`` and the figures,
-into an output folder replaced all or nothing (:mod:`formation.scenarios.folders`)."""
+into an output folder replaced all or nothing (:mod:`formation.scenarios.report.folders`)."""
 
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
@@ -11,9 +11,9 @@ from numpy.typing import NDArray
 from formation.control.model.modes import MODE_LABELS, Mode
 from formation.control.model.obstacles import Disc
 from formation.planner import PlanResult
-from formation.scenarios.folders import Command, write_folder, write_json
-from formation.scenarios.pipeline import PlanOutcome, RunResult
-from formation.scenarios.scenario import Scenario
+from formation.scenarios.report.folders import Command, write_folder, write_json
+from formation.scenarios.run.pipeline import PlanOutcome, RunResult
+from formation.scenarios.spec.scenario import Scenario
 
 
 def _save_plan(path: Path, plan: PlanResult) -> None:
@@ -30,7 +30,8 @@ def _save_plan(path: Path, plan: PlanResult) -> None:
 
 def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path, *, force: bool = False) -> None:
     """Write ``plan.npz`` and ``summary.json`` (``scenario`` and ``plan``) to ``out`` (see
-    :func:`formation.scenarios.folders.write_folder` for when an existing ``out`` is replaced)."""
+    :func:`~formation.scenarios.report.folders.write_folder` for when an existing ``out`` is
+    replaced)."""
 
     def write(folder: Path) -> None:
         _save_plan(folder / "plan.npz", outcome.result)
@@ -55,7 +56,8 @@ def write_run(
 ) -> None:
     """Write ``summary.json``, ``trajectory.npz`` (and ``plan.npz`` for a planned leader) and
     the figures to ``out``, all or nothing (see
-    :func:`formation.scenarios.folders.write_folder` for when an existing ``out`` is replaced)."""
+    :func:`~formation.scenarios.report.folders.write_folder` for when an existing ``out`` is
+    replaced)."""
 
     def write(staging: Path) -> None:
         trajectory = result.trajectory

@@ -2,7 +2,7 @@
 
 import os
 
-from formation.scenarios.errors import ScenarioError
+from formation.scenarios.spec.errors import ScenarioError
 
 MAX_STEPS = 5_000_000
 """The most RK4 steps of one rollout."""

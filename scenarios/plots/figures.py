@@ -1,7 +1,7 @@
 """The figures of a run in space: the paths with the formation drawn to scale at common instants
 (as the paper's Figs. 4 and 6–8), and the graph of each phase. Files are rendered on ``Figure``
 objects, headless and without touching pyplot's backend; ``draw_paths`` also draws on a
-notebook's own axes. The figures against time are in :mod:`formation.scenarios.timelines`."""
+notebook's own axes. The figures against time are in :mod:`formation.scenarios.plots.timelines`."""
 
 from pathlib import Path
 from typing import Any
@@ -15,14 +15,14 @@ from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
 from formation.control.model.formation import Formation
-from formation.scenarios.drawing import (
+from formation.scenarios.plots.drawing import (
     LAW_COLOURS,
     draw_obstacles,
     draw_robot,
     graph_edges,
     robot_colours,
 )
-from formation.scenarios.pipeline import RunResult
+from formation.scenarios.run.pipeline import RunResult
 
 SNAPSHOTS = 5
 LONG_SCENE = 5.0
@@ -196,7 +196,7 @@ def graphs_figure(result: RunResult, path: Path) -> None:
 def write_figures(result: RunResult, folder: Path) -> None:
     """Every figure of a run, as PNG files in ``folder`` (``graphs.png`` for a run whose
     graph changes)."""
-    from formation.scenarios.timelines import laws_figure, motion_figure, shape_figure
+    from formation.scenarios.plots.timelines import laws_figure, motion_figure, shape_figure
 
     paths_figure(result, folder / "paths.png")
     motion_figure(result, folder / "motion.png")

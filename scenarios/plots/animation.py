@@ -21,14 +21,14 @@ from matplotlib.patches import Circle, Patch, Polygon
 from PIL import Image
 
 from formation.control.model.modes import Mode
-from formation.scenarios.drawing import (
+from formation.scenarios.plots.drawing import (
     LAW_COLOURS,
     draw_obstacles,
     graph_edges,
     heading_mark,
     robot_colours,
 )
-from formation.scenarios.pipeline import RunResult
+from formation.scenarios.run.pipeline import RunResult
 
 FPS = 12
 MAX_FRAMES = 600

@@ -19,15 +19,15 @@ from formation.control.model.leader import DrivenMotion, LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner import Planner, PlanResult
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.findings import motion_table, singularities, switches, with_changes
-from formation.scenarios.scenario import Scenario
-from formation.scenarios.summary import (
+from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
+from formation.scenarios.report.summary import (
     MinClearance,
     PlanSummary,
     Simulation,
     Summary,
 )
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.scenario import Scenario
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ import unicodedata
 from collections.abc import Iterable
 from typing import Any
 
-from formation.scenarios.errors import ScenarioError, shown
+from formation.scenarios.spec.errors import ScenarioError, shown
 
 MAX_MAGNITUDE = 1e6
 """The largest |number| a scenario may hold: a million metres, seconds or radians is beyond any

@@ -5,9 +5,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.scenario import Scenario
-from formation.scenarios.schema import parse_scenario
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.scenario import Scenario
+from formation.scenarios.spec.schema import parse_scenario
 
 DEFAULT_SCENARIO = "obstacle_optimal"
 

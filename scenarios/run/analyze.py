@@ -9,8 +9,8 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from formation.control.analysis.stability import Response, frequency_response
-from formation.scenarios.errors import ScenarioError
-from formation.scenarios.scenario import Scenario
+from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.scenario import Scenario
 
 DEFAULT_AMPLITUDE = 0.1
 """rad/s: the leader's turn-rate disturbance analysed unless ``--disturbance`` says."""

@@ -1,0 +1,1 @@
+"""The figures and the animation of a run (Agg)."""

@@ -1,0 +1,1 @@
+"""The scenario file: its format, reading and validation into a Scenario."""
