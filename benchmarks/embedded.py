@@ -21,7 +21,7 @@ import numpy as np
 from formation.control.engine.simulator import Simulator
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.run.pipeline import driven, leader_motion
+from formation.scenarios.jobs.pipeline import driven, leader_motion
 
 
 def _commands(path: Path) -> np.ndarray:

@@ -147,7 +147,7 @@ def scaling(sizes: list[int], steps: int, repeats: int) -> dict[str, Any]:
     """Robot-steps per second of the compiled engine at each size and shape."""
     import tracemalloc
 
-    from formation.scenarios.run.compare import v_formation as star_formation
+    from formation.scenarios.jobs.compare import v_formation as star_formation
 
     dt = 0.01
     t0 = time.perf_counter()

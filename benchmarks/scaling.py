@@ -12,7 +12,7 @@ import time
 from typing import Any
 
 from formation.planner import PlanError
-from formation.scenarios.run.compare import (
+from formation.scenarios.jobs.compare import (
     at_shape,
     centralized_run,
     feedback_run,

@@ -14,9 +14,9 @@ from pathlib import Path
 from PIL import Image
 
 from formation.scenarios import load_scenario, run
+from formation.scenarios.jobs.compare import Row, compare_figure
 from formation.scenarios.plots.animation import animate
 from formation.scenarios.plots.figures import graphs_figure, paths_figure, write_figures
-from formation.scenarios.run.compare import Row, compare_figure
 from formation.scenarios.spec.load import parse_toml, read_scenario_text
 from formation.scenarios.sweep import execute, parse_axis, plan_sweep, sweep_figure
 

@@ -1,8 +1,8 @@
 """Scenario files, their validation, the run pipeline and the ``formation`` command."""
 
+from formation.scenarios.jobs.pipeline import RunResult, run
 from formation.scenarios.report.output import write_run
 from formation.scenarios.report.summary import Summary
-from formation.scenarios.run.pipeline import RunResult, run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.load import builtin_names, load_scenario, loads_scenario
 from formation.scenarios.spec.scenario import Robot, Scenario

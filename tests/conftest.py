@@ -35,7 +35,7 @@ def _leader_plans_shared() -> Iterator[None]:
     """Each leader planning problem is solved once per test process: the many runs of an
     unchanged built-in (corridor_bend's plan takes about 25 s) share its plan, and the progress
     lines it printed are said again. Replanning leaders and verbose solves are not shared."""
-    from formation.scenarios.run import pipeline
+    from formation.scenarios.jobs import pipeline
 
     solved: dict[object, tuple[object, list[str]]] = {}
     original = pipeline.plan_leader

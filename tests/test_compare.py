@@ -10,7 +10,7 @@ from formation.control import Disc
 from formation.planner import Mesh
 from formation.planner.team import KeepBearing, TeamPlanner, TeamProblem
 from formation.scenarios.cli import main
-from formation.scenarios.run.compare import at_shape, compare, v_formation
+from formation.scenarios.jobs.compare import at_shape, compare, v_formation
 
 
 def test_unobstructed_team_drives_straight():
@@ -54,7 +54,7 @@ def test_team_keeps_apart_and_clear():
 
 
 def test_compare_rows_are_measured_and_checked(monkeypatch):
-    import formation.scenarios.run.compare as compare_module
+    import formation.scenarios.jobs.compare as compare_module
 
     meshes = []
     planner_class = compare_module.Planner

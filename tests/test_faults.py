@@ -18,7 +18,7 @@ from formation.control.model.graph import FormationError
 from formation.control.model.modes import Mode
 from formation.scenarios import loads_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.run.pipeline import run
+from formation.scenarios.jobs.pipeline import run
 
 # A column: A behind L, B behind A, C beside B.
 COLUMN = Formation(

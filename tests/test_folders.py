@@ -15,8 +15,9 @@ import pytest
 from commands import formation_cli, one_line_error, strict_json, write_scenario
 from fixtures import SMALL_SCENARIO
 
+from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.report import folders, load_scenario
+from formation.scenarios.report import folders
 from formation.scenarios.report.folders import MANIFEST
 from formation.scenarios.report.records import record
 

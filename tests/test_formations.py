@@ -220,7 +220,7 @@ def test_the_grid_finds_every_pair_that_comes_near():
 
 def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
     import formation.control.analysis.collision as collision
-    from formation.scenarios.run.compare import at_shape, v_formation
+    from formation.scenarios.jobs.compare import at_shape, v_formation
 
     formation = v_formation(101)
     trajectory = Simulator(formation, backend="casadi").run(

@@ -11,7 +11,7 @@ import pytest
 
 from formation.scenarios import load_scenario, run
 from formation.scenarios.cli import main
-from formation.scenarios.run.replay import scenario_recording
+from formation.scenarios.jobs.replay import scenario_recording
 
 pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
 ARM_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")

@@ -13,8 +13,8 @@ from formation.control.analysis.shape import shape_errors
 from formation.control.analysis.stability import frequency_response, nominal
 from formation.control.model.leader import DrivenMotion, OscillatingMotion
 from formation.scenarios.cli import main
+from formation.scenarios.jobs.compare import v_formation
 from formation.scenarios.report.findings import saturated_time
-from formation.scenarios.run.compare import v_formation
 
 CHAIN = Formation(
     "R0",

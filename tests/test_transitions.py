@@ -19,7 +19,7 @@ from formation.control.model.obstacles import Wall
 from formation.planner import Mesh, PlanError, Planner, PlanningProblem
 from formation.scenarios import load_scenario, loads_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.run.pipeline import run
+from formation.scenarios.jobs.pipeline import run
 from formation.scenarios.spec.load import read_scenario_text
 
 RNG = np.random.default_rng(5)

@@ -16,10 +16,10 @@ from formation.control.engine.replay import write_replay
 from formation.interrupts import raise_if_interrupted
 from formation.planner import PlanError
 from formation.scenarios.cli.arguments import MAX_SEEDS, Exit, parser
+from formation.scenarios.jobs.pipeline import RunResult, plan_leader, run
+from formation.scenarios.jobs.replay import scenario_recording
 from formation.scenarios.report.folders import Command, check_target, write_folder, write_json
 from formation.scenarios.report.output import write_plan, write_run
-from formation.scenarios.run.pipeline import RunResult, plan_leader, run
-from formation.scenarios.run.replay import scenario_recording
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import check_drawable
 from formation.scenarios.spec.load import (
@@ -220,7 +220,7 @@ def _codegen(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from formation.scenarios.run.compare import compare, compare_figure
+    from formation.scenarios.jobs.compare import compare, compare_figure
 
     if args.out is not None:
         check_target(args.out, Command.COMPARE, args.force)
@@ -251,7 +251,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from formation.scenarios.run.analyze import (
+    from formation.scenarios.jobs.analyze import (
         DEFAULT_AMPLITUDE,
         DEFAULT_FREQUENCY,
         analysis_figure,

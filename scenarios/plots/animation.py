@@ -21,6 +21,7 @@ from matplotlib.patches import Circle, Patch, Polygon
 from PIL import Image
 
 from formation.control.model.modes import Mode
+from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import (
     LAW_COLOURS,
     draw_obstacles,
@@ -28,7 +29,6 @@ from formation.scenarios.plots.drawing import (
     heading_mark,
     robot_colours,
 )
-from formation.scenarios.run.pipeline import RunResult
 
 FPS = 12
 MAX_FRAMES = 600

@@ -8,7 +8,7 @@ from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
 
 from formation.control.model.formation import Formation
-from formation.scenarios.run.pipeline import RunResult
+from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.spec.scenario import Scenario
 
 LEADER_COLOUR = "#111111"

@@ -15,6 +15,7 @@ from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
 from formation.control.model.formation import Formation
+from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import (
     LAW_COLOURS,
     draw_obstacles,
@@ -22,7 +23,6 @@ from formation.scenarios.plots.drawing import (
     graph_edges,
     robot_colours,
 )
-from formation.scenarios.run.pipeline import RunResult
 
 SNAPSHOTS = 5
 LONG_SCENE = 5.0

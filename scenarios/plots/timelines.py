@@ -14,9 +14,9 @@ from numpy.typing import NDArray
 from formation.control.model.formation import LLaw
 from formation.control.model.modes import Mode
 from formation.control.model.unicycle import wrap_angle_np
+from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import LAW_COLOURS, formation_at, robot_colours
 from formation.scenarios.report.findings import REVERSING
-from formation.scenarios.run.pipeline import RunResult
 
 SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
 SATURATED_COLOUR = "#c44e52"

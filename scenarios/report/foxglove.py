@@ -24,8 +24,8 @@ import numpy as np
 from mcap.writer import Writer
 
 from formation.control.model.modes import Mode
+from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import robot_colours
-from formation.scenarios.run.pipeline import RunResult
 
 FRAME = "world"
 SCENE_RATE_HZ = 25.0

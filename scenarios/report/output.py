@@ -11,8 +11,8 @@ from numpy.typing import NDArray
 from formation.control.model.modes import MODE_LABELS, Mode
 from formation.control.model.obstacles import Disc
 from formation.planner import PlanResult
+from formation.scenarios.jobs.pipeline import PlanOutcome, RunResult
 from formation.scenarios.report.folders import Command, write_folder, write_json
-from formation.scenarios.run.pipeline import PlanOutcome, RunResult
 from formation.scenarios.spec.scenario import Scenario
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from formation.planner import PlanError
-from formation.scenarios.run.pipeline import run
+from formation.scenarios.jobs.pipeline import run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.spec.scenario import Scenario
