@@ -128,3 +128,36 @@ def test_an_output_of_an_older_formation_is_refused_untouched(tmp_path):
     with pytest.raises(ScenarioError, match="older formation"):
         write_folder(out, _write, Command.RUN)
     assert (out / "summary.json").read_text() == "{}"
+
+
+def test_an_interrupt_while_the_old_output_is_deleted_waits_until_it_is_gone(tmp_path, monkeypatch):
+    """Deleting the old output hashes each file first; an interrupt in the middle left its
+    remains beside the new output (seen on a loaded machine). It now waits for the clean-up."""
+    from formation.scenarios.report import folders
+
+    out = tmp_path / "o"
+    write_folder(out, _write, Command.RUN)
+
+    class Stop(Exception):
+        pass
+
+    def stop(signum: int, frame: object) -> None:
+        raise Stop
+
+    real, sent = folders.matches, []
+
+    def interrupting(*args: object) -> bool:
+        if not sent:
+            sent.append(True)
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(folders, "matches", interrupting)
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        with pytest.raises(Stop):
+            write_folder(out, _write, Command.RUN)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert sent and sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+    _whole(out)

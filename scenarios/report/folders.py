@@ -28,6 +28,7 @@ import shutil
 import signal
 import stat
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -263,13 +264,31 @@ def _lock(parent: Path) -> Iterator[None]:
 
 @contextlib.contextmanager
 def _interrupts_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait until the block is done (then they are delivered)."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    """SIGINT and SIGTERM wait until the block is done, then reach the handler they would have
+    reached. (Blocking them in this thread is not enough: with other threads, such as
+    OpenBLAS's, the kernel hands a signal to one of those, and Python runs its handler in the
+    main thread all the same.) Off the main thread, where no handler can be set, as is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    arrived: list[int] = []
+
+    def note(signum: int, frame: object) -> None:
+        arrived.append(signum)
+
+    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if arrived:
+            first = signal.Signals(arrived[0])
+            handler = previous[first]
+            if callable(handler):
+                handler(first, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(first)
 
 
 _RENAME_EXCHANGE = 2
@@ -341,11 +360,14 @@ def write_folder(
     except OSError as e:
         raise _refuse(out, f"cannot write there: {e.strerror}") from None
     finally:
-        if old is not None:  # the old output, swapped out (under the staging name, or -old)
-            if old.exists():
-                _remove_output(old, into=out, also=built if force else ())
-        elif staging.exists():  # not swapped in: the new output, never shown
-            _remove_output(staging)
+        # Interrupts wait for the clean-up too: one in the middle of it (it hashes every file
+        # before deleting it) left the old output's remains beside the new one.
+        with _interrupts_held():
+            if old is not None:  # the old output, swapped out (under the staging name, or -old)
+                if old.exists():
+                    _remove_output(old, into=out, also=built if force else ())
+            elif staging.exists():  # not swapped in: the new output, never shown
+                _remove_output(staging)
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
