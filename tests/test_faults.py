@@ -34,7 +34,7 @@ COLUMN_START = np.array([[0, 0, 0], [-1.2, 0, 0], [-2.4, 0, 0], [-2.4 - 0.2, -0.
 
 
 def test_reattach_keeps_each_place_on_the_removed_robots_leader():
-    kept, events = reattach(COLUMN, "A", COLUMN_START, 3.0)
+    kept, events = reattach(COLUMN, "A", COLUMN_START, 300, 0.01)
     assert kept.names == ("L", "B", "C")
     law = kept.followers[0].law
     assert isinstance(law, LPsiLaw) and law.leader == "L"

@@ -68,10 +68,10 @@ def check_faults(formation: Formation, faults: Sequence[Fault]) -> None:
 
 
 def reattach(
-    formation: Formation, removed: str, pose: NDArray[np.float64], t: float
+    formation: Formation, removed: str, pose: NDArray[np.float64], step: int, dt: float
 ) -> tuple[Formation, list[LawChange]]:
-    """The formation without ``removed``, its followers re-attached at their places in ``pose``
-    (R, 3; robots in ``formation.names`` order)."""
+    """The formation without ``removed`` at sample ``step`` (of ``dt`` s), its followers
+    re-attached at their places in ``pose`` (R, 3; robots in ``formation.names`` order)."""
     gone = next(f for f in formation.followers if f.name == removed)
     up = gone.law.leaders[0]
     followers, events = [], []
@@ -91,7 +91,7 @@ def reattach(
                 f.name, "leaders", f"too close to {leader} to re-attach after {removed} left"
             )
         followers.append(replace(f, law=LPsiLaw(leader, float(l), float(psi))))
-        events.append(LawChange(t, f.name, f.law.kind, leaders, "l-psi", (leader,)))
+        events.append(LawChange(step, step * dt, f.name, f.law.kind, leaders, "l-psi", (leader,)))
     kept = replace(formation, followers=tuple(followers))
     return kept, events
 
@@ -108,7 +108,7 @@ class Removal:
         world.still.append(Disc((float(world.pose[at, 0]), float(world.pose[at, 1])), world.radius))
         world.removed.append(self.robot)
         here = world.poses_of(world.formation)
-        world.formation, made = reattach(world.formation, self.robot, here, self.step * world.dt)
+        world.formation, made = reattach(world.formation, self.robot, here, self.step, world.dt)
         world.changes += made
         for change in made:
             law = next(f.law for f in world.formation.followers if f.name == change.robot)

@@ -27,10 +27,11 @@ from formation.control.model.obstacles import Disc
 
 @dataclass(frozen=True)
 class LawChange:
-    """At ``t``, ``robot`` left ``old_law`` on ``old_leaders`` for ``new_law`` on
+    """At sample ``step`` (time ``t``), ``robot`` left ``old_law`` on ``old_leaders`` for ``new_law`` on
     ``leaders`` (re-attached after a removal, or a step of a transition, its shape ramped over
     ``over`` s; ``asked``: the transition's ``over`` when the step had to be longer)."""
 
+    step: int
     t: float
     robot: str
     old_law: str

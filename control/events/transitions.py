@@ -163,6 +163,7 @@ class Change:
         world.formation = with_law(formation, self.target)
         world.changes.append(
             LawChange(
+                self.step,
                 self.step * world.dt,
                 self.target.name,
                 old.law.kind,

@@ -40,6 +40,7 @@ def switches(trajectory: Trajectory) -> list[Switch]:
         target = int(obstacle[k + 1, r])
         events.append(
             Switch(
+                int(k + 1),
                 float(trajectory.t[k + 1]),
                 trajectory.names[r],
                 Mode(law[k, r]).label,
@@ -51,10 +52,13 @@ def switches(trajectory: Trajectory) -> list[Switch]:
 
 
 def with_changes(found: list[Switch], moves: Sequence[LawChange]) -> list[Switch]:
-    moved = {(round(m.t, 9), m.robot) for m in moves}
-    kept = [s for s in found if (round(s.t, 9), s.robot) not in moved]
+    """The switches ``found`` in the rollout's modes, those at a law change of the graph
+    (matched by sample) replaced by the change itself, which knows the new leaders."""
+    moved = {(m.step, m.robot) for m in moves}
+    kept = [s for s in found if (s.step, s.robot) not in moved]
     kept += [
-        Switch(m.t, m.robot, m.old_law, m.new_law, None, list(m.leaders), m.over) for m in moves
+        Switch(m.step, m.t, m.robot, m.old_law, m.new_law, None, list(m.leaders), m.over)
+        for m in moves
     ]
     return sorted(kept, key=lambda e: (e.t, e.robot))
 
