@@ -74,6 +74,8 @@ class _Outputs(ctypes.Structure):
         ("mode", _I),
         ("obstacle", _I),
         ("samples", _LL),
+        ("diverged_robot", _LL),
+        ("diverged_reason", _LL),
     ]
 
 
@@ -97,7 +99,7 @@ class Rollout:
     """Samples ``(steps + 1, ...)``: ``pose`` (R, 3), ``control`` (R, 2), ``sin_gap`` (R,),
     ``mode`` (R,) and ``obstacle`` (R,); ``samples`` of them are filled (fewer than steps + 1
     when the last filled one left sane bounds and the driver stopped there; None: not
-    checked)."""
+    checked), and where one did, its first robot and why (an ``Insane`` code; 0: none)."""
 
     pose: NDArray[np.float64]
     control: NDArray[np.float64]
@@ -105,6 +107,8 @@ class Rollout:
     mode: NDArray[np.int64]
     obstacle: NDArray[np.int64]
     samples: int | None = None
+    diverged_robot: int = -1
+    diverged_reason: int = 0
 
 
 def _rows(array: NDArray[np.float64], per_row: int) -> tuple[NDArray[np.float64], int]:
@@ -230,4 +234,9 @@ class CompiledEngine:
             known = status in EngineStatus.__members__.values()
             why = EngineStatus(status).why if known else "an unknown status"
             raise RuntimeError(f"the compiled rollout failed (status {status}: {why})")
-        return replace(result, samples=int(outputs.samples))
+        return replace(
+            result,
+            samples=int(outputs.samples),
+            diverged_robot=int(outputs.diverged_robot),
+            diverged_reason=int(outputs.diverged_reason),
+        )

@@ -3,6 +3,8 @@ or command is not finite or leaves bounds no formation comes near."""
 
 from dataclasses import dataclass
 
+import enum
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -12,6 +14,26 @@ MAX_SPEED = 1e3
 """m/s: a commanded |v| above this is no robot's."""
 MAX_TURN_RATE = 1e4
 """rad/s: a commanded |ω| above this is no robot's."""
+
+
+class Insane(enum.IntEnum):
+    """Why a sample left sane bounds (the C driver reports the code, in this order)."""
+
+    NONE = 0
+    NOT_FINITE = 1
+    FAR = 2
+    FAST = 3
+    SPINNING = 4
+
+    @property
+    def reason(self) -> str:
+        return {
+            Insane.NONE: "within bounds",
+            Insane.NOT_FINITE: "a pose or command is not finite",
+            Insane.FAR: f"farther than {MAX_DISTANCE_M:g} m from the lead robot",
+            Insane.FAST: f"|v| above {MAX_SPEED:g} m/s",
+            Insane.SPINNING: f"|ω| above {MAX_TURN_RATE:g} rad/s",
+        }[self]
 
 
 @dataclass(frozen=True)
@@ -42,10 +64,10 @@ def find_divergence(
         fast = np.abs(control[..., 0]) > MAX_SPEED
         spinning = np.abs(control[..., 1]) > MAX_TURN_RATE
     reasons: tuple[tuple[NDArray[np.bool_], str], ...] = (
-        (~finite, "a pose or command is not finite"),
-        (far, f"farther than {MAX_DISTANCE_M:g} m from the lead robot"),
-        (fast, f"|v| above {MAX_SPEED:g} m/s"),
-        (spinning, f"|ω| above {MAX_TURN_RATE:g} rad/s"),
+        (~finite, Insane.NOT_FINITE.reason),
+        (far, Insane.FAR.reason),
+        (fast, Insane.FAST.reason),
+        (spinning, Insane.SPINNING.reason),
     )
     bad = np.zeros(pose.shape[:2], dtype=bool)
     for mask, _ in reasons:

@@ -51,6 +51,8 @@ typedef struct {
   int* mode;       /* (steps + 1, R) */
   int* obstacle;   /* (steps + 1, R) */
   long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
+  long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
+  long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
 } formation_outputs;
 
 typedef struct {
@@ -263,19 +265,27 @@ static formation_work* formation_work_new(const formation_problem* p) {
 
 /* Whether a sample leaves the bounds no formation comes near (formation.control.engine.
  * divergence: a pose or command not finite, farther than MAX_DISTANCE_M from the lead robot,
- * |v| above MAX_SPEED or |w| above MAX_TURN_RATE). */
-static int formation_insane(long long robots, const double* pose, const double* control) {
+ * |v| above MAX_SPEED or |w| above MAX_TURN_RATE): the first robot's reason into `out`, in
+ * the order formation.control.engine.divergence checks them. */
+static int formation_insane(long long robots, const double* pose, const double* control,
+    formation_outputs* out) {
   long long i;
+  int why;
   double dx, dy;
   for (i = 0; i < robots; ++i) {
     const double* q = pose + 3 * i;
     const double* u = control + 2 * i;
-    if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(u[0]) ||
-        !isfinite(u[1])) return 1;
     dx = q[0] - pose[0];
     dy = q[1] - pose[1];
-    if (sqrt(dx * dx + dy * dy) > FORMATION_MAX_DISTANCE || fabs(u[0]) > FORMATION_MAX_SPEED ||
-        fabs(u[1]) > FORMATION_MAX_TURN_RATE) return 1;
+    if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(u[0]) ||
+        !isfinite(u[1])) why = FORMATION_INSANE_NOT_FINITE;
+    else if (sqrt(dx * dx + dy * dy) > FORMATION_MAX_DISTANCE) why = FORMATION_INSANE_FAR;
+    else if (fabs(u[0]) > FORMATION_MAX_SPEED) why = FORMATION_INSANE_FAST;
+    else if (fabs(u[1]) > FORMATION_MAX_TURN_RATE) why = FORMATION_INSANE_SPINNING;
+    else continue;
+    out->diverged_robot = i;
+    out->diverged_reason = why;
+    return why;
   }
   return 0;
 }
@@ -326,6 +336,8 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
   wk = formation_work_new(p);
   if (!wk) return FORMATION_STATUS_NO_MEMORY;
   out->samples = 0;
+  out->diverged_robot = -1;
+  out->diverged_reason = FORMATION_INSANE_NONE;
   memcpy(out->pose, p->pose0, sizeof(double) * n);
   for (k = 0; k < p->steps && !status; ++k) {
     x = out->pose + n * k;
@@ -339,7 +351,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     if (status) break;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
-    if (formation_insane(r, x, wk->u)) break;
+    if (formation_insane(r, x, wk->u, out)) break;
     formation_rhs(r, x, wk->u, wk->k1);
     wk->tau = 0.5 * p->h;
     formation_stage(n, x, wk->tau, wk->k1, wk->x);
@@ -363,6 +375,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
                             out->obstacle + r * p->steps);
     memcpy(out->control + 2 * r * p->steps, wk->u, sizeof(double) * 2 * r);
     out->samples = p->steps + 1;
+    formation_insane(r, out->pose + n * p->steps, wk->u, out);
   }
   formation_work_free(wk);
   return status;
@@ -414,6 +427,8 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
   ks[0] = wk->k1; ks[1] = wk->k2; ks[2] = wk->k3; ks[3] = wk->k4;
   slopes = ks;
   out->samples = 0;
+  out->diverged_robot = -1;
+  out->diverged_reason = FORMATION_INSANE_NONE;
   for (s = 0; s < 3; ++s) {
     final_lead[2 * s] = p->lead[6 * last + 4];
     final_lead[2 * s + 1] = p->lead[6 * last + 5];
@@ -434,7 +449,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
     x = out->pose + n * k;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
-    if (k == p->steps || formation_insane(r, x, wk->u)) break;
+    if (formation_insane(r, x, wk->u, out) || k == p->steps) break;
     stage[1] = stage[2] = stage[0] + 2;
     stage[3] = stage[0] + 4;
     for (s = 0; s < 4; ++s) {

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from formation.control.engine.binding import CompiledEngine, Rollout, Sampling
 from formation.control.engine.boundary import check_steps
 from formation.control.engine.compiler import CompilerError, usable_cache
+from formation.control.engine.divergence import Divergence, Insane
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData, formation_data, obstacle_rows
 from formation.control.engine.settings import LoopSettings
@@ -173,10 +174,17 @@ class Simulator:
         else:
             out = self._machine(data, discs.shape[-2]).run(pose0, lead, wanted, discs, dt, sampling)
         trajectory = self._trajectory(out, dt, steps)
-        if out.samples is None:
+        if out.samples is None:  # the VM runs every step: its samples are checked here
             return stopped_at_divergence(trajectory)
-        # The driver checked every sample but the last, and stopped at the first out of bounds.
-        return stopped_at_divergence(trajectory.until(out.samples), offset=out.samples - 1)
+        trajectory = trajectory.until(out.samples)
+        if out.diverged_reason == Insane.NONE:  # the driver checked every sample
+            return trajectory
+        k = out.samples - 1  # the driver stopped at the first sample out of bounds, and says why
+        found = Divergence(
+            k, float(trajectory.t[k]), trajectory.names[out.diverged_robot],
+            Insane(out.diverged_reason).reason,
+        )
+        return replace(trajectory, diverged=found).until(max(k, 1))
 
     def sampling(
         self, lead: NDArray[np.float64], dt: float, steps: int, seed: int | None = None

@@ -11,7 +11,12 @@ from importlib import resources
 import casadi as ca
 
 from formation.control.engine.boundary import EngineStatus
-from formation.control.engine.divergence import MAX_DISTANCE_M, MAX_SPEED, MAX_TURN_RATE
+from formation.control.engine.divergence import (
+    MAX_DISTANCE_M,
+    MAX_SPEED,
+    MAX_TURN_RATE,
+    Insane,
+)
 from formation.control.engine.kernels import KernelSet
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
 from formation.control.laws.slots import (
@@ -27,7 +32,7 @@ from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 4
+VERSION = 5
 """The driver's ABI version, checked on load."""
 
 
@@ -82,7 +87,8 @@ def kernel_defines(kernels: KernelSet) -> str:
 {_enum("FORMATION_SHARED_", Shared, "The numbers every follower shares.")}
 {_enum("FORMATION_OBSTACLE_", Obstacle, "An obstacle's row.")}
 {_enum("FORMATION_MODE_", Mode, "The law a robot runs.")}
-{_enum("FORMATION_STATUS_", EngineStatus, "What the driver returns.")}"""
+{_enum("FORMATION_STATUS_", EngineStatus, "What the driver returns.")}
+{_enum("FORMATION_INSANE_", Insane, "Why a sample left sane bounds.")}"""
 
 
 def _enum(prefix: str, members: type[enum.IntEnum], comment: str) -> str:
