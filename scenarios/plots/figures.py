@@ -46,7 +46,7 @@ def _draw_snapshot(ax: Axes, result: RunResult, k: int, colours: list[str]) -> N
         draw_robot(ax, pose[r], radius, colours[r])
     top = int(np.nanargmax(pose[:, 1]))
     ax.annotate(
-        f"{trajectory.t[k]:.1f} s",
+        f"{trajectory.t[k]:g} s",
         pose[top, :2],
         textcoords="offset points",
         xytext=(0, 9),
@@ -161,7 +161,7 @@ def graphs_figure(result: RunResult, path: Path) -> None:
     columns = min(len(spans), 4)
     rows = -(-len(spans) // columns)
     fig = Figure(figsize=(3.2 * columns, 3.0 * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
+    axes = np.atleast_1d(fig.subplots(rows, columns, sharex=True, sharey=True)).ravel()
     colours = robot_colours(len(trajectory.names))
     for ax, (first, last, formation) in zip(axes, spans, strict=False):
         k = (first + last) // 2
@@ -180,14 +180,19 @@ def graphs_figure(result: RunResult, path: Path) -> None:
             r = trajectory.names.index(n)
             ax.plot(*q, "o", color=colours[r], ms=9, zorder=3)
             ax.annotate(n, q, textcoords="offset points", xytext=(0, 7), ha="center", fontsize=7)
-        ax.set_title(f"{trajectory.t[first]:.1f}–{trajectory.t[last]:.1f} s", fontsize=9)
+        ax.set_title(f"{trajectory.t[first]:g}–{trajectory.t[last]:g} s", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
         ax.margins(0.25)
         ax.tick_params(labelsize=7)
+        ax.set_xlabel("forward [m]", fontsize=8)
+        ax.set_ylabel("left [m]", fontsize=8)
         ax.grid(alpha=0.3)
     for ax in axes[len(spans) :]:
         ax.set_visible(False)
-    handles = [Patch(color=LAW_COLOURS[k], label=k) for k in ("l-psi", "l-l")]
+    handles = [
+        Line2D([], [], color=LAW_COLOURS[k], lw=1.4, marker=">", label=f"leader → follower, {k}")
+        for k in ("l-psi", "l-l")
+    ]
     fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8)
     fig.suptitle(f"{result.scenario.name}: the formation graph of each phase (leader's frame)")
     fig.savefig(path, dpi=130)

@@ -20,6 +20,7 @@ from formation.scenarios.report.findings import REVERSING
 
 SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
 SATURATED_COLOUR = "#c44e52"
+REVERSING_COLOUR = "#4c72b0"
 SEGMENT_STYLES = {"l-obstacle": ":", "hold": "-."}
 """How an error curve is drawn while its follower runs another law than its shape's."""
 
@@ -53,28 +54,31 @@ def motion_figure(result: RunResult, path: Path) -> None:
         w_ax.plot(t, control[:, r, 1], color=colours[r], lw=width)
     handles: list[Artist] = []
     at_limit = np.zeros(len(t), dtype=bool)
-    for ax, limit, k, unit in (
-        (v_ax, formation.v_max, 0, "m/s"),
-        (w_ax, formation.w_max, 1, "rad/s"),
+    for ax, limit, k, unit, style in (
+        (v_ax, formation.v_max, 0, "m/s", "--"),
+        (w_ax, formation.w_max, 1, "rad/s", ":"),
     ):
         if limit is not None:
             low = -limit if k == 1 or formation.v_min is None else formation.v_min
             for line in (limit, low):
-                ax.axhline(line, color="k", lw=0.8, ls="--")
+                ax.axhline(line, color="k", lw=0.9, ls=style)
             command = control[:, 1:, k]
             at_limit |= (command >= limit * (1 - 1e-9)).any(axis=1)
             at_limit |= (command <= low * (1 - 1e-9)).any(axis=1)
+            name = "v" if k == 0 else "ω"
             label = (
-                f"limit ±{limit:g} {unit}" if low == -limit else f"limits {low:g}, {limit:g} {unit}"
+                f"{name} limit ±{limit:g} {unit}"
+                if low == -limit
+                else f"{name} limits {low:g}, {limit:g} {unit}"
             )
-            handles.append(Line2D([], [], color="k", lw=0.8, ls="--", label=label))
+            handles.append(Line2D([], [], color="k", lw=0.9, ls=style, label=label))
     reversing = np.asarray((control[:, 1:, 0] < REVERSING).any(axis=1))
     _shade([v_ax, w_ax], intervals(at_limit, t), SATURATED_COLOUR)
-    _shade([v_ax, w_ax], intervals(reversing, t), "0.4")
+    _shade([v_ax, w_ax], intervals(reversing, t), REVERSING_COLOUR)
     if at_limit.any():
         handles.append(Patch(color=SATURATED_COLOUR, alpha=0.3, label="a follower at a limit"))
     if reversing.any():
-        handles.append(Patch(color="0.4", alpha=0.3, label="a follower reversing"))
+        handles.append(Patch(color=REVERSING_COLOUR, alpha=0.3, label="a follower reversing"))
     v_ax.set_ylabel("v [m/s]")
     w_ax.set_ylabel("ω [rad/s]")
     w_ax.set_xlabel("t [s]")
@@ -126,12 +130,12 @@ def shape_figure(result: RunResult, path: Path) -> None:
     fig = Figure(figsize=(10, 8), layout="constrained")
     distance_ax, bearing_ax, heading_ax = fig.subplots(3, 1, sharex=True)
     colours = robot_colours(len(trajectory.names))
-    for j, follower in enumerate(result.scenario.formation.followers):
+    styles_used: dict[str, str] = {}
+    for j, _follower in enumerate(result.scenario.formation.followers):
         colour = colours[j + 1]
         for first, last, two in _law_runs(result, j):
             rows = np.zeros(len(t), dtype=bool)
             rows[first : last + 1] = True
-            names = ("l1", "l2") if two else ("l", "ψ")
             second_ax = distance_ax if two else bearing_ax
             running = trajectory.mode[:, j + 1]
             for mode in np.unique(running[rows]):
@@ -140,19 +144,16 @@ def shape_figure(result: RunResult, path: Path) -> None:
                     continue
                 where = rows & (running == mode)
                 style = SEGMENT_STYLES.get(law, "-")
+                styles_used[law] = style
                 for ax, column in ((distance_ax, 0), (second_ax, 1)):
                     values = np.where(where, error[:, j, column], np.nan)
                     dashed = two and column == 1 and style == "-"
-                    ax.plot(
-                        t,
-                        values,
-                        color=colour,
-                        ls="--" if dashed else style,
-                        label=f"{follower.name} {names[column]} ({law})",
-                    )
+                    if dashed:
+                        styles_used["l-l: l2"] = "--"
+                    ax.plot(t, values, color=colour, ls="--" if dashed else style)
     relative = wrap_angle_np(trajectory.pose[:, 1:, 2] - trajectory.pose[:, :1, 2])
-    for r, name in enumerate(trajectory.names[1:], start=1):
-        heading_ax.plot(t, relative[:, r - 1], color=colours[r], label=name)
+    for r, _name in enumerate(trajectory.names[1:], start=1):
+        heading_ax.plot(t, relative[:, r - 1], color=colours[r])
     switched = np.asarray((trajectory.mode == Mode.L_OBSTACLE).any(axis=1))
     _shade([distance_ax, bearing_ax, heading_ax], intervals(switched, t), SWITCHED_COLOUR)
     distance_ax.set_ylabel("distance error [m]")
@@ -161,15 +162,24 @@ def shape_figure(result: RunResult, path: Path) -> None:
     heading_ax.set_xlabel("t [s]")
     for ax in (distance_ax, bearing_ax, heading_ax):
         ax.grid(alpha=0.3)
-        labelled = dict(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
-        if labelled:
-            extra = [Patch(color=SWITCHED_COLOUR, alpha=0.3, label="steering by an obstacle")]
-            ax.legend(
-                handles=[*labelled.values(), *(extra if switched.any() else [])],
-                loc="center left",
-                bbox_to_anchor=(1.01, 0.5),
-                fontsize=7,
-            )
+    handles: list[Artist] = [
+        Line2D([], [], color=colours[r], label=name)
+        for r, name in enumerate(trajectory.names[1:], start=1)
+    ]
+    meaning = {
+        "l-psi": "l–ψ: l and ψ",
+        "l-l": "l–l: l1",
+        "l-l: l2": "l–l: l2",
+        "l-obstacle": "near an obstacle",
+        "hold": "holding (leader stopped)",
+    }
+    handles += [
+        Line2D([], [], color="0.3", ls=style, label=meaning.get(law, law))
+        for law, style in styles_used.items()
+    ]
+    if switched.any():
+        handles.append(Patch(color=SWITCHED_COLOUR, alpha=0.3, label="steering by an obstacle"))
+    fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     fig.suptitle(f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
     fig.savefig(path, dpi=130)
 
