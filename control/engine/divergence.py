@@ -1,9 +1,8 @@
 """Telling a rollout that diverged from one that ran: the first sample at which any robot's pose
 or command is not finite or leaves bounds no formation comes near."""
 
-from dataclasses import dataclass
-
 import enum
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray

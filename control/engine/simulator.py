@@ -181,7 +181,9 @@ class Simulator:
             return trajectory
         k = out.samples - 1  # the driver stopped at the first sample out of bounds, and says why
         found = Divergence(
-            k, float(trajectory.t[k]), trajectory.names[out.diverged_robot],
+            k,
+            float(trajectory.t[k]),
+            trajectory.names[out.diverged_robot],
             Insane(out.diverged_reason).reason,
         )
         return replace(trajectory, diverged=found).until(max(k, 1))

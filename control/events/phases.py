@@ -27,9 +27,10 @@ from formation.control.model.obstacles import Disc
 
 @dataclass(frozen=True)
 class LawChange:
-    """At sample ``step`` (time ``t``), ``robot`` left ``old_law`` on ``old_leaders`` for ``new_law`` on
-    ``leaders`` (re-attached after a removal, or a step of a transition, its shape ramped over
-    ``over`` s; ``asked``: the transition's ``over`` when the step had to be longer)."""
+    """At sample ``step`` (time ``t``), ``robot`` left ``old_law`` on ``old_leaders`` for
+    ``new_law`` on ``leaders`` (re-attached after a removal, or a step of a transition, its
+    shape ramped over ``over`` s; ``asked``: the transition's ``over`` when the step had to be
+    longer)."""
 
     step: int
     t: float

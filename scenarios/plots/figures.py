@@ -11,7 +11,6 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
 from formation.control.model.formation import Formation
@@ -161,14 +160,18 @@ def graphs_figure(result: RunResult, path: Path) -> None:
     columns = min(len(spans), 4)
     rows = -(-len(spans) // columns)
     fig = Figure(figsize=(3.2 * columns, 3.0 * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, columns, sharex=True, sharey=True)).ravel()
+    axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
     colours = robot_colours(len(trajectory.names))
-    for ax, (first, last, formation) in zip(axes, spans, strict=False):
+    placed = []
+    for first, last, formation in spans:
         k = (first + last) // 2
         lead = trajectory.pose[k, 0]
         c, s = np.cos(lead[2]), np.sin(lead[2])
         local = (trajectory.pose[k, :, :2] - lead[:2]) @ np.array([[c, -s], [s, c]])
-        where = {n: local[trajectory.names.index(n)] for n in formation.names}
+        placed.append({n: local[trajectory.names.index(n)] for n in formation.names})
+    every = np.array([q for where in placed for q in where.values()])
+    low, high = every.min(axis=0) - 0.6, every.max(axis=0) + 0.6  # one scale for every panel
+    for ax, (first, last, formation), where in zip(axes, spans, placed, strict=False):
         for u, v, data in formation.graph.edges(data=True):
             ax.annotate(
                 "",
@@ -181,8 +184,9 @@ def graphs_figure(result: RunResult, path: Path) -> None:
             ax.plot(*q, "o", color=colours[r], ms=9, zorder=3)
             ax.annotate(n, q, textcoords="offset points", xytext=(0, 7), ha="center", fontsize=7)
         ax.set_title(f"{trajectory.t[first]:g}–{trajectory.t[last]:g} s", fontsize=9)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.margins(0.25)
+        ax.set_xlim(low[0], high[0])
+        ax.set_ylim(low[1], high[1])
+        ax.set_aspect("equal", adjustable="box")
         ax.tick_params(labelsize=7)
         ax.set_xlabel("forward [m]", fontsize=8)
         ax.set_ylabel("left [m]", fontsize=8)

@@ -121,6 +121,30 @@ def _law_runs(result: RunResult, j: int) -> list[tuple[int, int, bool]]:
     return runs
 
 
+def _shape_legend(
+    names: tuple[str, ...], colours: list[str], styles_used: dict[str, str], switched: bool
+) -> list[Artist]:
+    """shape.png's legend: each follower by its colour, each law drawn by its line style."""
+    handles: list[Artist] = [
+        Line2D([], [], color=colours[r], label=name) for r, name in enumerate(names[1:], start=1)
+    ]
+    solid = [
+        text for law, text in (("l-psi", "l–ψ: l, ψ"), ("l-l", "l–l: l1")) if law in styles_used
+    ]
+    if solid:
+        handles.append(Line2D([], [], color="0.3", label="; ".join(solid)))
+    for law, style, text in (
+        ("l-l: l2", "--", "l–l: l2"),
+        ("l-obstacle", ":", "near an obstacle"),
+        ("hold", "-.", "holding (leader stopped)"),
+    ):
+        if law in styles_used:
+            handles.append(Line2D([], [], color="0.3", ls=style, label=text))
+    if switched:
+        handles.append(Patch(color=SWITCHED_COLOUR, alpha=0.3, label="steering by an obstacle"))
+    return handles
+
+
 def shape_figure(result: RunResult, path: Path) -> None:
     """Distance errors [m], bearing errors [rad] and headings relative to the lead robot
     [rad, wrapped], each curve labelled by the law its error is measured under; the
@@ -144,12 +168,15 @@ def shape_figure(result: RunResult, path: Path) -> None:
                     continue
                 where = rows & (running == mode)
                 style = SEGMENT_STYLES.get(law, "-")
-                styles_used[law] = style
+                if law != "l-l" or not two:
+                    styles_used[law] = style
                 for ax, column in ((distance_ax, 0), (second_ax, 1)):
                     values = np.where(where, error[:, j, column], np.nan)
                     dashed = two and column == 1 and style == "-"
                     if dashed:
                         styles_used["l-l: l2"] = "--"
+                    elif two and style == "-":
+                        styles_used["l-l"] = "-"
                     ax.plot(t, values, color=colour, ls="--" if dashed else style)
     relative = wrap_angle_np(trajectory.pose[:, 1:, 2] - trajectory.pose[:, :1, 2])
     for r, _name in enumerate(trajectory.names[1:], start=1):
@@ -162,23 +189,7 @@ def shape_figure(result: RunResult, path: Path) -> None:
     heading_ax.set_xlabel("t [s]")
     for ax in (distance_ax, bearing_ax, heading_ax):
         ax.grid(alpha=0.3)
-    handles: list[Artist] = [
-        Line2D([], [], color=colours[r], label=name)
-        for r, name in enumerate(trajectory.names[1:], start=1)
-    ]
-    meaning = {
-        "l-psi": "l–ψ: l and ψ",
-        "l-l": "l–l: l1",
-        "l-l: l2": "l–l: l2",
-        "l-obstacle": "near an obstacle",
-        "hold": "holding (leader stopped)",
-    }
-    handles += [
-        Line2D([], [], color="0.3", ls=style, label=meaning.get(law, law))
-        for law, style in styles_used.items()
-    ]
-    if switched.any():
-        handles.append(Patch(color=SWITCHED_COLOUR, alpha=0.3, label="steering by an obstacle"))
+    handles = _shape_legend(trajectory.names, colours, styles_used, bool(switched.any()))
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     fig.suptitle(f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
     fig.savefig(path, dpi=130)

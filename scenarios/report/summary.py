@@ -75,10 +75,11 @@ class MinClearance:
 
 @dataclass(frozen=True)
 class Switch:
-    """Robot ``robot`` changing its law at sample ``step`` (time ``t``; ``obstacle``: the one an l-obstacle law
-    steers by, or None; ``leaders``: its new leaders when it changed graph: re-attached after
-    a removal, or in a transition; ``over``: how long (s) a transition's step ramped its shape,
-    longer than the transition's ``over`` where the leader's speed asked for it)."""
+    """Robot ``robot`` changing its law at sample ``step`` (time ``t``; ``obstacle``: the one
+    an l-obstacle law steers by, or None; ``leaders``: its new leaders when it changed graph:
+    re-attached after a removal, or in a transition; ``over``: how long (s) a transition's step
+    ramped its shape, longer than the transition's ``over`` where the leader's speed asked for
+    it)."""
 
     step: int
     t: float
