@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -20,8 +21,20 @@ def test_the_handler_is_in_place_before_anything_heavy_is_imported():
     assert done.stdout.split() == ["False", "False", "False"], done.stderr
 
 
-@pytest.mark.parametrize("delay", [0.15, 0.3, 0.6, 1.0])
+def _importing_casadi(pid: int) -> bool:
+    """Whether process ``pid`` has begun loading CasADi's library: formation imports it only
+    after its handler is in place, so from then on a Ctrl-C is formation's to handle."""
+    try:
+        return "libcasadi" in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc")
+@pytest.mark.parametrize("delay", [0.0, 0.1, 0.3])
 def test_a_ctrl_c_during_start_up_exits_130_in_one_line(tmp_path, delay):
+    """In the heavy imports (CasADi, NumPy, Matplotlib) that follow the handler, not at a
+    fixed time: under load, 0.15 s after the spawn was still the interpreter's own start."""
     run = subprocess.Popen(
         [sys.executable, "-m", "formation", "run", "lines_and_arcs", "--out", "o", "--no-plots"],
         cwd=tmp_path,
@@ -29,7 +42,9 @@ def test_a_ctrl_c_during_start_up_exits_130_in_one_line(tmp_path, delay):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(delay)  # no readiness line: the point is to land in the imports
+    while not _importing_casadi(run.pid) and run.poll() is None:
+        time.sleep(0.002)
+    time.sleep(delay)
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130, err
