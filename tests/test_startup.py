@@ -36,7 +36,7 @@ def test_a_ctrl_c_during_start_up_exits_130_in_one_line(tmp_path, delay):
     """In the heavy imports (CasADi, NumPy, Matplotlib) that follow the handler, not at a
     fixed time: under load, 0.15 s after the spawn was still the interpreter's own start."""
     run = subprocess.Popen(
-        [sys.executable, "-m", "formation", "run", "lines_and_arcs", "--out", "o", "--no-plots"],
+        [sys.executable, "-m", "formation", "run", "corridor", "--out", "o", "--no-plots"],
         cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
