@@ -139,9 +139,17 @@ def analysis_figure(analysis: Analysis, path: Path, w_max: float | None) -> None
         )
     if w_max is not None:
         ax.axhline(w_max, color="#d62728", lw=1.0, ls="--", label=f"w_max = {w_max:g} rad/s")
-        ax.legend(fontsize=8)
-    ax.axhline(analysis.amplitude, color="0.5", lw=0.8, ls=":")
+    ax.axhline(
+        analysis.amplitude,
+        color="0.5",
+        lw=0.8,
+        ls=":",
+        label=f"the leader's disturbance, {analysis.amplitude:g} rad/s",
+    )
     ax.set_yscale("log")
+    top = max([float(np.max(analysis.turn)), analysis.amplitude, w_max or 0.0])
+    ax.set_ylim(top=top * 8.0)  # the limit line inside the axes, the legend above it
+    ax.legend(fontsize=8, loc="upper left")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("depth in the formation graph")
     ax.set_ylabel("predicted turn-rate amplitude [rad/s]")

@@ -210,15 +210,22 @@ def compare_figure(rows: list[Row], path: Path) -> None:
     ax.loglog(robots, [r.centralized_s for r in rows], "o-", label="centralized: solve")
     ax.loglog(robots, [r.centralized_build_s for r in rows], "o:", label="centralized: build NLP")
     ax.loglog(robots, [r.feedback_s for r in rows], "s-", label="feedback: leader plan + rollout")
+    ax.loglog(
+        robots,
+        [r.feedback_build_s for r in rows],
+        "s:",
+        label="feedback: build the leader's NLP and the rollout",
+    )
     for r in rows:
         ax.annotate(
-            f"{r.ratio:.0f}×",
+            f"{r.ratio:.0f}×" if r.ratio >= 10 else f"{r.ratio:.1f}×",
             (r.robots, r.centralized_s),
             textcoords="offset points",
-            xytext=(0, 8),
-            ha="center",
+            xytext=(-10, 10),
+            ha="right",
             fontsize=8,
             annotation_clip=False,
+            arrowprops={"arrowstyle": "-", "color": "0.5", "lw": 0.6},
         )
     ax.margins(x=0.08, y=0.25)  # room for the labels above the top points
     ax.set_xlabel("robots")
@@ -226,6 +233,6 @@ def compare_figure(rows: list[Row], path: Path) -> None:
     ax.set_xticks(robots, [str(n) for n in robots])
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(alpha=0.3, which="both")
-    ax.legend(title="N× above a point: centralized solve / feedback", title_fontsize=8)
+    ax.legend(title="N× beside a point: centralized solve / feedback", title_fontsize=8, fontsize=8)
     ax.set_title("Optimal vs feedback: planning every robot against the leader alone")
     fig.savefig(path, dpi=130)

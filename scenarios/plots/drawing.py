@@ -31,8 +31,9 @@ def robot_colours(robots: int) -> list[str]:
 
 
 def heading_mark(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
-    """A triangle inside the robot's disc, pointing along its heading ``(3, 2)``."""
-    local = radius * np.array([[0.9, 0.0], [-0.45, 0.5], [-0.45, -0.5]])
+    """A narrow arrowhead inside the robot's disc, pointing along its heading ``(4, 2)``
+    (a wide triangle seemed to point backwards at diagonal headings)."""
+    local = radius * np.array([[0.9, 0.0], [-0.55, 0.32], [-0.3, 0.0], [-0.55, -0.32]])
     c, s = np.cos(pose[2]), np.sin(pose[2])
     mark: NDArray[np.float64] = local @ np.array([[c, s], [-s, c]]) + pose[:2]
     return mark

@@ -121,6 +121,27 @@ def _law_runs(result: RunResult, j: int) -> list[tuple[int, int, bool]]:
     return runs
 
 
+TINY = 1e-6
+"""Errors all below this are round-off, not shape: drawn on a fixed ±TINY scale, said so."""
+
+
+def _floor_tiny(ax: Axes, errors: NDArray[np.float64]) -> None:
+    """Keep round-off (crossing's 1e-11) from filling ``ax`` as a sawtooth."""
+    finite = np.abs(errors[np.isfinite(errors)])
+    if finite.size and finite.max() < TINY:
+        ax.set_ylim(-TINY, TINY)
+        ax.text(
+            0.99,
+            0.92,
+            f"every error below {TINY:g}: round-off",
+            transform=ax.transAxes,
+            ha="right",
+            va="top",
+            fontsize=8,
+            color="0.3",
+        )
+
+
 def _shape_legend(
     names: tuple[str, ...], colours: list[str], styles_used: dict[str, str], switched: bool
 ) -> list[Artist]:
@@ -189,6 +210,8 @@ def shape_figure(result: RunResult, path: Path) -> None:
     heading_ax.set_xlabel("t [s]")
     for ax in (distance_ax, bearing_ax, heading_ax):
         ax.grid(alpha=0.3)
+    for ax, column in ((distance_ax, 0), (bearing_ax, 1)):
+        _floor_tiny(ax, error[..., column])
     handles = _shape_legend(trajectory.names, colours, styles_used, bool(switched.any()))
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     fig.suptitle(f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
@@ -222,7 +245,7 @@ def draw_laws(ax: Axes, result: RunResult) -> None:
     ]
     if graph_changes:
         handles.append(Line2D([], [], ls="", marker="D", mfc="white", mec="k", label="new leader"))
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=len(handles))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
 
 
 def laws_figure(result: RunResult, path: Path) -> None:
