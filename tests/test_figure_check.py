@@ -2,15 +2,23 @@
 that shows data is labelled with its unit (once per group of shared axes, or by its
 categories), and each legend names each thing once."""
 
+import functools
 import re
 
 import matplotlib.figure
+import numpy as np
 import pytest
 
-from formation.scenarios import load_scenario, run
+from formation.scenarios import RunResult, load_scenario, run
 from formation.scenarios.plots.figures import write_figures
 
 UNIT = re.compile(r"\[[^\]]+\]")
+
+
+@functools.cache
+def _run(name: str) -> RunResult:
+    """One run of a built-in for every test here (corridor's takes a while)."""
+    return run(load_scenario(name))
 
 
 def _drawn(name: str, folder, monkeypatch: pytest.MonkeyPatch) -> list[matplotlib.figure.Figure]:
@@ -22,7 +30,7 @@ def _drawn(name: str, folder, monkeypatch: pytest.MonkeyPatch) -> list[matplotli
         return save(self, *args, **kwargs)
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", kept)
-    write_figures(run(load_scenario(name)), folder)
+    write_figures(_run(name), folder)
     return figures
 
 
@@ -55,3 +63,23 @@ def test_every_axis_has_its_unit_and_every_legend_entry_is_unique(name, tmp_path
             y_ticks = [t.get_text() for t in ax.get_yticklabels()]
             assert _labelled(ax, "x"), (title, ax.get_title(), "x")
             assert _labelled(ax, "y") or _categorical(y_ticks), (title, ax.get_title(), "y")
+
+
+@pytest.mark.parametrize("name", ["corridor", "obstacle_optimal"])
+def test_no_snapshot_is_cut_at_a_panel_edge_or_drawn_twice(name, tmp_path, monkeypatch):
+    """corridor's panels split its 25, 50 and 75 s snapshots, drew R4 twice and printed
+    "25.0 s" twice; each snapshot now lies wholly in one panel, labelled once."""
+    from matplotlib.patches import Circle
+
+    (paths,) = [f for f in _drawn(name, tmp_path, monkeypatch) if "paths" in f.get_suptitle()]
+    labels = []
+    for ax in paths.axes:
+        x0, x1 = ax.get_xlim()
+        for patch in ax.patches:
+            if isinstance(patch, Circle) and patch.get_zorder() == 4:  # a robot, to scale
+                x, r = patch.center[0], patch.radius
+                assert x0 <= x - r and x + r <= x1, (name, x, (x0, x1))
+        labels += [t.get_text() for t in ax.texts if t.get_text().endswith(" s")]
+    assert len(labels) == len(set(labels)) >= 5, labels
+    steps = {round(float(np.diff(ax.get_xticks())[0]), 9) for ax in paths.axes}
+    assert len(steps) == 1  # one tick spacing for every panel

@@ -3,6 +3,7 @@
 objects, headless and without touching pyplot's backend; ``draw_paths`` also draws on a
 notebook's own axes. The figures against time are in :mod:`formation.scenarios.plots.timelines`."""
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,7 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator, MultipleLocator
 from numpy.typing import NDArray
 
 from formation.control.model.formation import Formation
@@ -67,16 +69,17 @@ def _draw_switches(ax: Axes, result: RunResult) -> None:
         ax.plot(x, y, marker, ms=5, mfc="white", mec="k", mew=0.9, zorder=6)
 
 
-def draw_paths(ax: Axes, result: RunResult) -> None:
-    """Paths, the robots to scale at common instants with the graph's edges between them,
-    the law switches and graph changes, and the obstacles, on ``ax``."""
+def draw_paths(ax: Axes, result: RunResult, snapshots: Sequence[int] | None = None) -> None:
+    """Paths, the robots to scale at common instants (``snapshots``, samples; by default
+    :func:`snapshot_samples`) with the graph's edges between them, the law switches and graph
+    changes, and the obstacles, on ``ax``."""
     trajectory = result.trajectory
     draw_obstacles(ax, result.scenario)
     colours = robot_colours(len(trajectory.names))
     for r, name in enumerate(trajectory.names):
         xy = trajectory.pose[:, r, :2]
         ax.plot(xy[:, 0], xy[:, 1], color=colours[r], lw=1.8 if r == 0 else 1.1, label=name)
-    for k in snapshot_samples(trajectory.t):
+    for k in snapshot_samples(trajectory.t) if snapshots is None else snapshots:
         _draw_snapshot(ax, result, int(k), colours)
     _draw_switches(ax, result)
     ax.set_aspect("equal")
@@ -109,29 +112,62 @@ def _bounds(result: RunResult) -> tuple[NDArray[np.float64], NDArray[np.float64]
     return np.nanmin(xy, axis=0) - pad, np.nanmax(xy, axis=0) + pad
 
 
+def _extent(result: RunResult, k: int) -> tuple[float, float]:
+    """The x range snapshot ``k`` covers, its robots' discs included."""
+    x, radius = result.trajectory.pose[k, :, 0], result.scenario.robot.radius
+    return float(np.nanmin(x)) - radius, float(np.nanmax(x)) + radius
+
+
 def panels(result: RunResult) -> list[tuple[float, float]]:
-    """The x ranges drawn: one, or for a long thin scene up to MAX_PANELS overlapping ones."""
+    """The x ranges drawn: one, or for a long thin scene up to MAX_PANELS overlapping ones,
+    each boundary moved off any snapshot it would cut (so each lies wholly in one panel)."""
     low, high = _bounds(result)
     width, height = high - low
     count = int(min(MAX_PANELS, max(1, np.ceil(width / (LONG_SCENE * height)))))
     step, overlap = width / count, 3 * result.scenario.robot.radius
-    return [
-        (float(low[0] + i * step - overlap * (i > 0)), float(low[0] + (i + 1) * step))
+    extents = [_extent(result, int(k)) for k in snapshot_samples(result.trajectory.t)]
+    edges = [float(low[0] + i * step) for i in range(count + 1)]
+    for i in range(1, count):
+        for a, b in extents:  # a snapshot across the edge goes wholly to the panel after it
+            if a - overlap < edges[i] < b:
+                edges[i] = a - overlap
+    ranges = [
+        (edges[i] - overlap * (i > 0), edges[i + 1] + (overlap if i + 1 < count else 0.0))
         for i in range(count)
     ]
+    widest = max(x1 - x0 for x0, x1 in ranges)  # every panel as wide: one scale for all
+    top = float(high[0])
+    return [(min(x0, top - widest), min(x0, top - widest) + widest) for x0, _ in ranges]
+
+
+def panel_snapshots(result: RunResult, ranges: list[tuple[float, float]]) -> list[list[int]]:
+    """Each snapshot's sample in the first panel that holds it wholly (none is drawn twice)."""
+    chosen: list[list[int]] = [[] for _ in ranges]
+    for k in snapshot_samples(result.trajectory.t):
+        a, b = _extent(result, int(k))
+        fits = [i for i, (x0, x1) in enumerate(ranges) if x0 <= a and b <= x1]
+        centre = 0.5 * (a + b)
+        nearest = min(range(len(ranges)), key=lambda i: abs(sum(ranges[i]) / 2 - centre))
+        chosen[fits[0] if fits else nearest].append(int(k))
+    return chosen
 
 
 def paths_figure(result: RunResult, path: Path) -> None:
     low, high = _bounds(result)
     ranges = panels(result)
-    panel_width = ranges[0][1] - ranges[0][0]
+    panel_width = max(x1 - x0 for x0, x1 in ranges)
     axes_height = float(np.clip(8.2 * (high[1] - low[1]) / panel_width, 1.4, 6.5))
     fig = Figure(figsize=(10, 0.8 + len(ranges) * (axes_height + 0.55)), layout="constrained")
     axes = np.atleast_1d(fig.subplots(len(ranges), 1))
-    for ax, (x0, x1) in zip(axes, ranges, strict=True):
-        draw_paths(ax, result)
+    x_ticks = MaxNLocator(8).tick_values(ranges[0][0], ranges[0][1])
+    y_ticks = MaxNLocator(5).tick_values(low[1], high[1])
+    x_step, y_step = float(x_ticks[1] - x_ticks[0]), float(y_ticks[1] - y_ticks[0])
+    for ax, (x0, x1), chosen in zip(axes, ranges, panel_snapshots(result, ranges), strict=True):
+        draw_paths(ax, result, chosen)
         ax.set_xlim(x0, x1)
         ax.set_ylim(low[1], high[1])
+        ax.xaxis.set_major_locator(MultipleLocator(x_step))  # one spacing for all panels
+        ax.yaxis.set_major_locator(MultipleLocator(y_step))
     fig.legend(handles=legend_handles(result), loc="outside right upper", fontsize=8)
     fig.suptitle(f"{result.scenario.name}: paths, and the formation to scale at common instants")
     fig.savefig(path, dpi=130)
