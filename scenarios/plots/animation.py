@@ -34,6 +34,11 @@ FPS = 12
 MAX_FRAMES = 600
 TRAIL_S = 3.0
 DPI = 80
+PALETTE_COLOURS = 96
+"""A GIF frame's colours, shared by every frame (the palette of the colours drawn)."""
+MAX_NAMED = 20
+"""Robots named by colour in a legend up to this many (beyond, a legend of colours says
+nothing)."""
 
 
 def _write_gif(
@@ -54,17 +59,25 @@ def _write_gif(
     canvas.draw()
     fig.set_layout_engine("none")  # settled: not solved again for every frame
     background = canvas.copy_from_bbox(fig.bbox)
-    images: list[Image.Image] = []
-    for i, k in enumerate(frames):
+
+    def render(k: int) -> Image.Image:
         canvas.restore_region(background)
-        draw(int(k))
+        draw(k)
         for artist in artists:
             fig.draw_artist(artist)
-        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
-        if images:
-            images.append(rgb.quantize(palette=images[0], dither=Image.Dither.NONE))
-        else:
-            images.append(rgb.quantize(colors=96, method=Image.Quantize.MEDIANCUT))
+        return Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
+
+    # The palette from the colours drawn over the whole run (the first, middle and last frames
+    # side by side): the first frame alone has no trails, and trails mapped onto its palette
+    # lost their robots' colours.
+    probes = [render(int(frames[i])) for i in (0, len(frames) // 2, len(frames) - 1)]
+    strip = Image.new("RGB", (sum(p.width for p in probes), probes[0].height))
+    for i, probe in enumerate(probes):
+        strip.paste(probe, (i * probe.width, 0))
+    palette = strip.quantize(colors=PALETTE_COLOURS, method=Image.Quantize.MEDIANCUT)
+    images: list[Image.Image] = []
+    for i, k in enumerate(frames):
+        images.append(render(int(k)).quantize(palette=palette, dither=Image.Dither.NONE))
         if progress is not None:
             progress(i, len(frames))
     first, *rest = images
@@ -102,10 +115,10 @@ def animate(
     for disc_patch in moving_discs:
         ax.add_patch(disc_patch)
     colours = robot_colours(len(trajectory.names))
-    trails = [ax.plot([], [], color=c, lw=1.0, alpha=0.7)[0] for c in colours]
+    trails = [ax.plot([], [], color=c, lw=1.2)[0] for c in colours]  # opaque: the robot's own
     edges = LineCollection([], colors="0.35", linewidths=0.8, linestyles="dashed", zorder=3)
     ax.add_collection(edges)
-    discs = [Circle((0, 0), radius, fc=c, ec="k", lw=2.2, zorder=4) for c in colours]
+    discs = [Circle((0, 0), radius, fc=c, ec="k", lw=1.6, zorder=4) for c in colours]
     marks = [Polygon(np.zeros((3, 2)), closed=True, fc="white", lw=0, zorder=5) for _ in colours]
     for patch in (*discs, *marks):
         ax.add_patch(patch)
@@ -115,6 +128,12 @@ def animate(
         Patch(fc="white", ec=LAW_COLOURS[k], lw=2.2, label=k) for k in LAW_COLOURS if k in laws
     ]
     fig.legend(handles=handles, loc="outside right upper", title="rim: law", fontsize=8)
+    if len(trajectory.names) <= MAX_NAMED:  # by colour, drawn once: a text a frame is slow
+        named = [
+            Patch(fc=c, ec="k", lw=0.5, label=n)
+            for n, c in zip(trajectory.names, colours, strict=True)
+        ]
+        fig.legend(handles=named, loc="outside right lower", title="robot", fontsize=8)
     ax.set_title(f"{scenario.name}")
     trail_samples = max(1, int(TRAIL_S / max(float(t[1] - t[0]) if len(t) > 1 else 1.0, 1e-9)))
 
