@@ -95,14 +95,20 @@ def test_an_edited_output_is_refused_and_kept(tmp_path):
     assert (out / "summary.json").read_text() == "my notes"
 
 
+def _list_in_manifest(out: Path, name: str, record: list[object] | None = None) -> None:
+    """Forge ``out``'s manifest: ``name`` listed as written, with ``record`` if given."""
+    manifest = json.loads((out / MANIFEST).read_text())
+    manifest["files"].append(name)
+    if record is not None:
+        manifest["records"][name] = record
+    (out / MANIFEST).write_text(json.dumps(manifest))
+
+
 def test_a_forged_manifest_deletes_nothing_it_did_not_write(tmp_path):
     out = tmp_path / "o"
     write_folder(out, _write, Command.RUN)
     (out / "thesis.tex").write_text("years of work")
-    manifest = json.loads((out / MANIFEST).read_text())
-    manifest["files"].append("thesis.tex")
-    manifest["records"]["thesis.tex"] = [13, "0" * 64]
-    (out / MANIFEST).write_text(json.dumps(manifest))
+    _list_in_manifest(out, "thesis.tex", [13, "0" * 64])
     with pytest.raises(ScenarioError, match="changed since"):
         write_folder(out, _write, Command.RUN)
     assert (out / "thesis.tex").read_text() == "years of work"
@@ -112,9 +118,7 @@ def test_a_manifest_that_lists_a_path_outside_is_not_ours(tmp_path):
     out = tmp_path / "o"
     write_folder(out, _write, Command.RUN)
     (tmp_path / "outside.txt").write_text("keep")
-    manifest = json.loads((out / MANIFEST).read_text())
-    manifest["files"].append("../outside.txt")
-    (out / MANIFEST).write_text(json.dumps(manifest))
+    _list_in_manifest(out, "../outside.txt")
     with pytest.raises(ScenarioError, match="not written by formation"):
         write_folder(out, _write, Command.RUN)
     assert (tmp_path / "outside.txt").read_text() == "keep"

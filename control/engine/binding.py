@@ -158,20 +158,7 @@ class CompiledEngine:
         """Roll out ``lead`` (steps, 6) steps from ``pose0`` (R, 3); ``desired`` shapes and
         rates (F, 4) or (steps, F, 4) and ``obstacles`` (O, 6) or (steps, O, 6)."""
         steps, robots, count = lead.shape[0], data.robots, data.followers
-        if sampling is None:
-            check_rollout(data, pose0, lead, desired, obstacles, h)
-        else:
-            check_rollout(
-                data,
-                pose0,
-                lead,
-                desired,
-                obstacles,
-                h,
-                noise=sampling.noise,
-                prior_velocity=sampling.prior_velocity,
-                counts=(sampling.delay, sampling.window, sampling.ticks),
-            )
+        check_rollout(data, pose0, lead, desired, obstacles, h, sampling)
         keep: list[NDArray[np.float64] | NDArray[np.int64]] = []
 
         def ptr(array: NDArray[np.float64] | NDArray[np.int64], kind: type) -> object:

@@ -6,11 +6,15 @@ buffer. (The C driver checks the sizes it is given once more, as named status co
 import enum
 import math
 import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.engine.layout import FormationData
+
+if TYPE_CHECKING:  # binding imports this module
+    from formation.control.engine.binding import Sampling
 from formation.control.laws.follower import configs
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED
@@ -103,15 +107,12 @@ def check_rollout(
     desired: NDArray[np.float64],
     obstacles: NDArray[np.float64],
     h: float,
-    *,
-    noise: NDArray[np.float64] | None = None,
-    prior_velocity: NDArray[np.float64] | None = None,
-    counts: tuple[int, int, int] = (0, 0, 1),
+    sampling: "Sampling | None" = None,
 ) -> None:
     """The rollout of ``data`` from ``pose0`` (R, 3) driven by ``lead`` (steps, 6), with
     ``desired`` (F, 4) or (steps, F, 4), ``obstacles`` (O, 6) or (steps, O, 6) and the step
-    ``h``; when sampled, its ``noise`` (steps + 1, F·8), ``prior_velocity`` (R, 2) and
-    ``counts`` (delay, window, ticks)."""
+    ``h``; when ``sampling``, its noise (steps + 1, F·8), prior velocity (R, 2), delay, window
+    and ticks."""
     check_data(data)
     f, r = data.followers, data.robots
     if lead.ndim != 2 or lead.shape[1] != 6 or lead.shape[0] < 1:
@@ -122,11 +123,10 @@ def check_rollout(
     _shape("desired", desired, (f, DESIRED), (steps, f, DESIRED))
     o = obstacles.shape[-2] if obstacles.ndim >= 2 else -1
     _shape("obstacles", obstacles, (max(o, 0), OBSTACLE), (steps, max(o, 0), OBSTACLE))
-    if noise is None:
+    if sampling is None:
         return
-    delay, window, ticks = counts
-    if delay < 0 or window < 0 or ticks < 1:
+    counts = (sampling.delay, sampling.window, sampling.ticks)
+    if sampling.delay < 0 or sampling.window < 0 or sampling.ticks < 1:
         raise ValueError(f"delay and window must be >= 0 and ticks >= 1, not {counts}")
-    _shape("noise", noise, (steps + 1, f * NOISE))
-    if prior_velocity is not None:
-        _shape("prior_velocity", prior_velocity, (r, 2))
+    _shape("noise", np.asarray(sampling.noise), (steps + 1, f * NOISE))
+    _shape("prior_velocity", np.asarray(sampling.prior_velocity), (r, 2))

@@ -17,7 +17,7 @@ from formation.control.engine.divergence import Divergence, Insane
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData, formation_data, obstacle_rows
 from formation.control.engine.settings import LoopSettings
-from formation.control.engine.trajectory import Trajectory, stopped_at_divergence
+from formation.control.engine.trajectory import Trajectory, cut_at, stopped_at_divergence
 from formation.control.engine.vm import VirtualMachine
 from formation.control.laws.sensing import Sensing
 from formation.control.laws.slots import DESIRED, Decision
@@ -186,7 +186,7 @@ class Simulator:
             trajectory.names[out.diverged_robot],
             Insane(out.diverged_reason).reason,
         )
-        return replace(trajectory, diverged=found).until(max(k, 1))
+        return cut_at(trajectory, found)
 
     def sampling(
         self, lead: NDArray[np.float64], dt: float, steps: int, seed: int | None = None

@@ -41,22 +41,13 @@ class Trajectory:
         )
 
 
-def stopped_at_divergence(
-    trajectory: Trajectory, active: NDArray[np.bool_] | None = None, *, offset: int = 0
-) -> Trajectory:
+def cut_at(trajectory: Trajectory, found: Divergence) -> Trajectory:
+    """``trajectory`` ending before ``found``'s sample (at least one kept), ``diverged`` set."""
+    return replace(trajectory, diverged=found).until(max(found.step, 1))
+
+
+def stopped_at_divergence(trajectory: Trajectory) -> Trajectory:
     """``trajectory`` ending before the first sample out of sane bounds, with ``diverged`` set
-    (itself if none is); the samples before ``offset`` are known to be within them."""
-    rows = slice(offset, None)
-    found = find_divergence(
-        trajectory.t[rows],
-        trajectory.pose[rows],
-        trajectory.control[rows],
-        trajectory.names,
-        None if active is None else active[rows],
-    )
-    if found is not None:
-        found = replace(found, step=found.step + offset)
-    if found is None:
-        return trajectory
-    cut = replace(trajectory, diverged=found)
-    return cut.until(max(found.step, 1))
+    (itself if none is)."""
+    found = find_divergence(trajectory.t, trajectory.pose, trajectory.control, trajectory.names)
+    return trajectory if found is None else cut_at(trajectory, found)

@@ -286,20 +286,7 @@ class VirtualMachine:
     ) -> Rollout:
         """As :meth:`CompiledEngine.run`."""
         steps, data = lead.shape[0], self.data
-        if sampling is None:
-            check_rollout(data, pose0, lead, desired, obstacles, h)
-        else:
-            check_rollout(
-                data,
-                pose0,
-                lead,
-                desired,
-                obstacles,
-                h,
-                noise=sampling.noise,
-                prior_velocity=sampling.prior_velocity,
-                counts=(sampling.delay, sampling.window, sampling.ticks),
-            )
+        check_rollout(data, pose0, lead, desired, obstacles, h, sampling)
         if obstacles.shape[-2] != self.obstacles:
             raise ValueError(
                 f"this machine takes {self.obstacles} obstacles, not {obstacles.shape[-2]}"

@@ -143,15 +143,14 @@ def _floor_tiny(ax: Axes, errors: NDArray[np.float64]) -> None:
 
 
 def _shape_legend(
-    names: tuple[str, ...], colours: list[str], styles_used: dict[str, str], switched: bool
+    names: tuple[str, ...], colours: list[str], drawn: set[str], switched: bool
 ) -> list[Artist]:
-    """shape.png's legend: each follower by its colour, each law drawn by its line style."""
+    """shape.png's legend: each follower by its colour, each kind of curve ``drawn`` by its
+    line style."""
     handles: list[Artist] = [
         Line2D([], [], color=colours[r], label=name) for r, name in enumerate(names[1:], start=1)
     ]
-    solid = [
-        text for law, text in (("l-psi", "l–ψ: l, ψ"), ("l-l", "l–l: l1")) if law in styles_used
-    ]
+    solid = [text for law, text in (("l-psi", "l–ψ: l, ψ"), ("l-l", "l–l: l1")) if law in drawn]
     if solid:
         handles.append(Line2D([], [], color="0.3", label="; ".join(solid)))
     for law, style, text in (
@@ -159,7 +158,7 @@ def _shape_legend(
         ("l-obstacle", ":", "near an obstacle"),
         ("hold", "-.", "holding (leader stopped)"),
     ):
-        if law in styles_used:
+        if law in drawn:
             handles.append(Line2D([], [], color="0.3", ls=style, label=text))
     if switched:
         handles.append(Patch(color=SWITCHED_COLOUR, alpha=0.3, label="steering by an obstacle"))
@@ -175,8 +174,8 @@ def shape_figure(result: RunResult, path: Path) -> None:
     fig = Figure(figsize=(10, 8), layout="constrained")
     distance_ax, bearing_ax, heading_ax = fig.subplots(3, 1, sharex=True)
     colours = robot_colours(len(trajectory.names))
-    styles_used: dict[str, str] = {}
-    for j, _follower in enumerate(result.scenario.formation.followers):
+    drawn: set[str] = set()
+    for j in range(len(result.scenario.formation.followers)):
         colour = colours[j + 1]
         for first, last, two in _law_runs(result, j):
             rows = np.zeros(len(t), dtype=bool)
@@ -189,18 +188,15 @@ def shape_figure(result: RunResult, path: Path) -> None:
                     continue
                 where = rows & (running == mode)
                 style = SEGMENT_STYLES.get(law, "-")
-                if law != "l-l" or not two:
-                    styles_used[law] = style
                 for ax, column in ((distance_ax, 0), (second_ax, 1)):
                     values = np.where(where, error[:, j, column], np.nan)
                     dashed = two and column == 1 and style == "-"
-                    if dashed:
-                        styles_used["l-l: l2"] = "--"
-                    elif two and style == "-":
-                        styles_used["l-l"] = "-"
+                    # What the curve is: an l–l shape's l1 or l2 when drawn solid or dashed,
+                    # else the law in force (its own line style).
+                    drawn.add("l-l: l2" if dashed else "l-l" if two and style == "-" else law)
                     ax.plot(t, values, color=colour, ls="--" if dashed else style)
     relative = wrap_angle_np(trajectory.pose[:, 1:, 2] - trajectory.pose[:, :1, 2])
-    for r, _name in enumerate(trajectory.names[1:], start=1):
+    for r in range(1, len(trajectory.names)):
         heading_ax.plot(t, relative[:, r - 1], color=colours[r])
     switched = np.asarray((trajectory.mode == Mode.L_OBSTACLE).any(axis=1))
     _shade([distance_ax, bearing_ax, heading_ax], intervals(switched, t), SWITCHED_COLOUR)
@@ -212,7 +208,7 @@ def shape_figure(result: RunResult, path: Path) -> None:
         ax.grid(alpha=0.3)
     for ax, column in ((distance_ax, 0), (bearing_ax, 1)):
         _floor_tiny(ax, error[..., column])
-    handles = _shape_legend(trajectory.names, colours, styles_used, bool(switched.any()))
+    handles = _shape_legend(trajectory.names, colours, drawn, bool(switched.any()))
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
     fig.suptitle(f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
     fig.savefig(path, dpi=130)
