@@ -11,7 +11,14 @@ from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Simulator, simulate
 from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.switching import Switching
-from formation.control.model.formation import Follower, Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.model.formation import (
+    Follower,
+    Formation,
+    LLaw,
+    LObstacleLaw,
+    LPsiLaw,
+    TrailLaw,
+)
 from formation.control.model.leader import LeaderMotion, SegmentMotion
 from formation.control.model.modes import Mode
 from formation.control.model.obstacles import Disc
@@ -33,6 +40,7 @@ __all__ = [
     "SegmentMotion",
     "Simulator",
     "Switching",
+    "TrailLaw",
     "Trajectory",
     "rollout",
     "simulate",

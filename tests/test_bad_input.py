@@ -105,7 +105,12 @@ BAD = [
     ("tick beyond the run", edited("d = 0.1", "d = 0.1\nrate = 0.1"), "robot.rate", "longer"),
     ("negative a_max", edited("d = 0.1", "d = 0.1\na_max = -2.0"), "robot.a_max", "positive"),
     ("missing robot", edited("[robot]\nd = 0.1\nradius = 0.15\n", ""), "robot", "missing"),
-    ("unknown law", edited('law = "l-psi"', 'law = "pid"'), "followers[0].law", "l-psi, l-l"),
+    (
+        "unknown law",
+        edited('law = "l-psi"', 'law = "pid"'),
+        "followers[0].law",
+        "l-psi, trail, l-l",
+    ),
     (
         "l-l without start",
         edited("start = [-1.8, 0.0, 0.0]\n", ""),

@@ -12,6 +12,7 @@ import pytest
 from formation.scenarios import load_scenario, run
 from formation.scenarios.cli import main
 from formation.scenarios.jobs.replay import scenario_recording
+from formation.scenarios.spec.load import read_scenario_text
 
 pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
 ARM_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
@@ -63,6 +64,24 @@ def test_the_host_replay_commands_what_the_rollout_commanded(tmp_path, name):
     assert max(m.max_abs_alpha for m in summary.motion.values()) == pytest.approx(8.0)
     if name != "lines_and_arcs":
         assert summary.switches
+
+
+def test_the_host_replay_of_trail_followers_is_the_rollout(tmp_path):
+    """corridor_file's twelve trail followers, without the echelon at its end (a replay keeps
+    the formation's shape): the generated controller and its frames, bit for bit."""
+    text = read_scenario_text("corridor_file")[0]
+    path = tmp_path / "corridor_file.toml"
+    path.write_text(
+        text[: text.index("# The echelon")].replace("duration = 100.0", "duration = 50.0")
+    )
+    out = tmp_path / "trail-c"
+    assert main(["codegen", "--out", str(out), "--scenario", str(path)]) == 0
+    _make(out, "replay")
+    subprocess.run(["./replay"], cwd=out, check=True, timeout=120)
+    got, robots = _commands(out / "commands.csv")
+    want, _ = _commands(out / "expected.csv")
+    assert len(set(robots)) == 11
+    np.testing.assert_array_equal(got, want)
 
 
 def test_the_float_controller_stays_within_its_bound(tmp_path):

@@ -163,7 +163,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
       return FORMATION_STATUS_KERNEL;
     if (decide) {
       /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
-      if (!(code >= 0 && code <= FORMATION_MODE_REMOVED) ||
+      if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) ||
           !(index >= -1 && index < (double)p->obstacles))
         return FORMATION_STATUS_CODE;
       mode[me] = (int)code;

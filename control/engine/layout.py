@@ -20,7 +20,7 @@ from formation.control.laws.slots import (
     Decision,
     Shared,
 )
-from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw, TrailLaw
 from formation.control.model.obstacles import Disc, Wall
 
 Ints = NDArray[np.int64]
@@ -28,6 +28,8 @@ Floats = NDArray[np.float64]
 
 
 def _kind(law: LPsiLaw | LLaw | LObstacleLaw) -> Kind:
+    if isinstance(law, TrailLaw):
+        return Kind.TRAIL
     if isinstance(law, LPsiLaw):
         return Kind.L_PSI
     return Kind.L_L if isinstance(law, LLaw) else Kind.L_OBSTACLE
@@ -40,7 +42,7 @@ def follower_configs(formation: Formation, settings: LoopSettings) -> tuple[Conf
     found = []
     for f in formation.followers:
         kind = _kind(f.law)
-        switch = switching and kind == Kind.L_PSI
+        switch = switching and kind.bearing
         guard = safety and (kind == Kind.L_L or switch)
         found.append(Config(kind, switch=switch, stop=safety, guard=guard))
     return tuple(found)

@@ -32,7 +32,7 @@ from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 5
+VERSION = 6
 """The driver's ABI version, checked on load."""
 
 

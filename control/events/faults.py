@@ -18,7 +18,7 @@ from formation.control.analysis.shape import lpsi_shape_np
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Backend
 from formation.control.events.phases import Event, LawChange, PhasedRun, World, simulate_phases
-from formation.control.model.formation import Formation, LPsiLaw
+from formation.control.model.formation import Formation, LPsiLaw, TrailLaw
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.obstacles import Disc
@@ -90,8 +90,10 @@ def reattach(
             raise FormationError(
                 f.name, "leaders", f"too close to {leader} to re-attach after {removed} left"
             )
-        followers.append(replace(f, law=LPsiLaw(leader, float(l), float(psi))))
-        events.append(LawChange(step, step * dt, f.name, f.law.kind, leaders, "l-psi", (leader,)))
+        bearing = TrailLaw if isinstance(f.law, TrailLaw) else LPsiLaw
+        law = bearing(leader, float(l), float(psi))
+        followers.append(replace(f, law=law))
+        events.append(LawChange(step, step * dt, f.name, f.law.kind, leaders, law.kind, (leader,)))
     kept = replace(formation, followers=tuple(followers))
     return kept, events
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from formation.control.laws.ll import ll_control, ll_obstacle_control
-from formation.control.laws.lpsi import lpsi_control, lpsi_shape
+from formation.control.laws.lpsi import Frame, lpsi_control, lpsi_shape
 from formation.control.laws.safety import (
     fallback_shape,
     hold_control,
@@ -30,6 +30,7 @@ from formation.control.laws.safety import (
 )
 from formation.control.laws.slots import DECISIONS, NO_COMMAND, NO_LIMIT, Decision, Obstacle, Shared
 from formation.control.laws.switching import gaps, nearest_point, ramp_duration, remaining
+from formation.control.laws.trail import chain_length, frame_at, frame_decision
 from formation.control.model.modes import Mode
 from formation.control.model.unicycle import castor
 
@@ -40,16 +41,23 @@ class Kind(enum.IntEnum):
     L_PSI = 0
     L_L = 1
     L_OBSTACLE = 2
+    TRAIL = 3
 
     @property
     def mode(self) -> Mode:
-        return (Mode.L_PSI, Mode.L_L, Mode.L_OBSTACLE)[self]
+        return (Mode.L_PSI, Mode.L_L, Mode.L_OBSTACLE, Mode.TRAIL)[self]
+
+    @property
+    def bearing(self) -> bool:
+        """Whether the law holds a distance and a bearing to one leader (l–ψ or trail), so
+        that it may switch to the obstacle law."""
+        return self in (Kind.L_PSI, Kind.TRAIL)
 
 
 @dataclass(frozen=True)
 class Config:
-    """What a follower runs: its law and its decisions (switching only for l–ψ, the singular
-    fallback only for l–l or a switching l–ψ follower)."""
+    """What a follower runs: its law and its decisions (switching only for l–ψ or trail, the
+    singular fallback only for l–l or a switching follower)."""
 
     kind: Kind
     switch: bool = False
@@ -64,7 +72,7 @@ def configs() -> tuple[Config, ...]:
         for switch in (False, True):
             for stop in (False, True):
                 for guard in (False, True):
-                    valid_switch = not switch or kind == Kind.L_PSI
+                    valid_switch = not switch or kind.bearing
                     valid_guard = not guard or kind == Kind.L_L or switch
                     if valid_switch and valid_guard:
                         found.append(Config(kind, switch, stop, guard))
@@ -120,11 +128,12 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
     shape, rate = x.shape()
     hold_distance: ca.SX = shape[0]
     speed = heard[0]
-    if config.kind == Kind.L_PSI:
+    frame = _frame(config, decide, x, decided)
+    if config.kind.bearing:
         if config.switch:
-            u, gap, hold_distance, code, used = _switched(config, decide, x, decided)
+            u, gap, hold_distance, code, used = _switched(config, decide, x, decided, frame)
         else:
-            u = lpsi_control(x.pose, leader, heard, shape, x.gains, rate)
+            u = _bearing_control(x, shape, rate, frame)
     elif config.kind == Kind.L_L:
         u, gap = ll_control(
             x.pose, leader, heard, x.leaders[1], x.velocities[1], shape, x.gains, rate
@@ -156,6 +165,27 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
     return Output(applied, gap, ca.vertcat(*decided), code, used)
 
 
+def _frame(config: Config, decide: bool, x: Inputs, decided: list[ca.SX]) -> Frame | None:
+    """A trail follower's frame at this stage, its decision made at the step's start
+    (:func:`frame_decision`); None for the other laws, which unset it when deciding so that a
+    later change to the trail law starts it afresh."""
+    if config.kind != Kind.TRAIL:
+        if decide:
+            decided[Decision.FRAME_SET] = ca.SX(0.0)
+        return None
+    leader, heard, d = x.leaders[0], x.velocities[0], x.gains[0]
+    if decide:
+        frame_decision(decided, leader, heard, chain_length(x.shape()[0], d), x.h)
+    return frame_at(decided, leader, heard, d, x.tau)
+
+
+def _bearing_control(x: Inputs, shape: ca.SX, rate: ca.SX, frame: Frame | None) -> ca.SX:
+    """l–ψ's control on the first leader, or the trail law's in its ``frame``."""
+    if frame is None:
+        return lpsi_control(x.pose, x.leaders[0], x.velocities[0], shape, x.gains, rate)
+    return lpsi_control(x.pose, x.leaders[0], x.velocities[0], shape, x.gains, rate, frame)
+
+
 def _rate_limited(decide: bool, x: Inputs, u: ca.SX, prior: list[ca.SX]) -> ca.SX:
     """``u`` moved from the command last applied by at most the acceleration limits times
     the time since: the step's length ``h`` when deciding (the last command was the previous
@@ -176,11 +206,15 @@ def _rate_limited(decide: bool, x: Inputs, u: ca.SX, prior: list[ca.SX]) -> ca.S
 
 
 def _switched(
-    config: Config, decide: bool, x: Inputs, decided: list[ca.SX]
+    config: Config,
+    decide: bool,
+    x: Inputs,
+    decided: list[ca.SX],
+    frame: Frame | None,
 ) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
-    """A switching l–ψ follower's control: l–ψ in mode 0 (its shape ramping from where a
-    switch back left it), the obstacle law in mode > 0; its determinant, the leader distance a
-    hold restores, its mode code and the obstacle index."""
+    """A switching l–ψ (or trail, in its ``frame``) follower's control: its law in mode 0
+    (its shape ramping from where a switch back left it), the obstacle law in mode > 0; its
+    determinant, the leader distance a hold restores, its mode code and the obstacle index."""
     mode, held = decided[Decision.MODE], decided[Decision.HELD]
     switched = mode > 0
     leader, heard = x.leaders[0], x.velocities[0]
@@ -190,7 +224,7 @@ def _switched(
     spread = ca.fmax(ca.fabs(offset[0]), shape[0] * ca.fabs(offset[1]))
     left, drift = remaining(since, ramp_duration(spread, x.shared))
     back = shape + offset * left
-    u = lpsi_control(x.pose, leader, heard, back, x.gains, rate + offset * drift)
+    u = _bearing_control(x, back, rate + offset * drift, frame)
     # The held clearance is the castor's; measuring the body too, it is the nearer one's.
     castor_gap, body_gap = gaps(x.pose, x.gains[0], x.obstacle, x.shared[Shared.RADIUS])
     nearer = ca.fmax(0, castor_gap - body_gap) * x.shared[Shared.BODY]
@@ -215,7 +249,7 @@ def _switched(
             wanted,
             active=switched,
         )
-    code = ca.if_else(mode > 0.5, float(Mode.L_OBSTACLE), float(Mode.L_PSI))
+    code = ca.if_else(mode > 0.5, float(Mode.L_OBSTACLE), float(config.kind.mode))
     used = ca.if_else(mode > 0.5, mode - 1, -1.0)
     return u, gap, ca.if_else(switched, held, back[0]), code, used
 

@@ -68,6 +68,20 @@ class Relative:
         return ca.atan2(sd * along - cd * across, cd * along + sd * across)
 
 
+@dataclass(frozen=True)
+class Frame:
+    """Where a bearing is measured from, when not the leader's own axle and heading: an origin
+    ``(x, y)`` with a heading, the origin's velocity along and across that heading (m/s), and
+    the heading's rate (rad/s). The trail law's (:mod:`formation.control.laws.trail`)."""
+
+    x: ca.SX
+    y: ca.SX
+    heading: ca.SX
+    along: ca.SX
+    across: ca.SX
+    turn: ca.SX
+
+
 def lpsi_control(
     follower: ca.SX,
     leader: ca.SX,
@@ -75,15 +89,27 @@ def lpsi_control(
     desired: ca.SX,
     params: ca.SX,
     rate: ca.SX | None = None,
+    frame: Frame | None = None,
 ) -> ca.SX:
     """``[v, ω]`` of the l–ψ law; ``desired = [l_d, ψ_d]``, ``params = [d, α1, α2]``, and
     ``rate = [l̇_d, ψ̇_d]`` the desired shape's rate, fed forward so that the errors decay as
-    exp(−α t) while the shape changes too (l̇ = α1 (l_d − l) + l̇_d, ψ̇ = α2 (ψ_d − ψ) + ψ̇_d)."""
+    exp(−α t) while the shape changes too (l̇ = α1 (l_d − l) + l̇_d, ψ̇ = α2 (ψ_d − ψ) + ψ̇_d).
+
+    With a ``frame``, l and ψ are measured from its origin and heading instead of the leader's
+    axle and heading (``leader`` and ``leader_velocity`` then unused): the origin's velocity
+    may have a component across the heading, and the heading turns at the frame's rate."""
     d, alpha1, alpha2 = params[0], params[1], params[2]
-    rel = Relative.of(follower, leader, d)
-    v_leader, w_leader = leader_velocity[0], leader_velocity[1]
-    a = alpha1 * (desired[0] - rel.l) + v_leader * rel.cos_psi
-    b = alpha2 * rel.l * rel.bearing_error(desired[1]) - v_leader * rel.sin_psi + rel.l * w_leader
+    if frame is None:
+        v_leader, w_leader = leader_velocity[0], leader_velocity[1]
+        rel = Relative.of(follower, leader, d)
+        a = alpha1 * (desired[0] - rel.l) + v_leader * rel.cos_psi
+        b = alpha2 * rel.l * rel.bearing_error(desired[1]) - v_leader * rel.sin_psi
+        b = b + rel.l * w_leader
+    else:
+        rel = Relative.of(follower, ca.vertcat(frame.x, frame.y, frame.heading), d)
+        a = alpha1 * (desired[0] - rel.l) + frame.along * rel.cos_psi + frame.across * rel.sin_psi
+        b = alpha2 * rel.l * rel.bearing_error(desired[1]) - frame.along * rel.sin_psi
+        b = b + frame.across * rel.cos_psi + rel.l * frame.turn
     if rate is not None:
         a = a + rate[0]
         b = b + rel.l * rate[1]

@@ -10,7 +10,11 @@ class Decision(enum.IntEnum):
     slow-leader timer (s), the singular fallback flag (0, or l–ψ on leader 1 or 2) and side,
     and the ramp after a switch back: the offsets of l and ψ it starts from and the time since
     the switch (s), and the command ``[v, ω]`` last applied (what acceleration limits move
-    from; :data:`NO_COMMAND` before the first)."""
+    from; :data:`NO_COMMAND` before the first), and the trail law's frame: its heading at the
+    step's start (rad), its rate over the step (rad/s), whether it is set (1; 0 until the
+    first decision of a trail follower, which starts it at its leader's heading), its last
+    link's heading at the step's start and its rate, and, from ``LINKS`` on, the headings of
+    its :data:`TRAIL_LINKS` links at the step's end (rad)."""
 
     MODE = 0
     HELD = 1
@@ -23,9 +27,17 @@ class Decision(enum.IntEnum):
     SINCE = 8
     APPLIED_V = 9
     APPLIED_W = 10
+    FRAME = 11
+    FRAME_RATE = 12
+    FRAME_SET = 13
+    TAIL = 14
+    TAIL_RATE = 15
+    LINKS = 16
 
 
-DECISIONS = len(Decision)
+TRAIL_LINKS = 32
+"""The links of a trail follower's frame (:mod:`formation.control.laws.trail`)."""
+DECISIONS = Decision.LINKS + TRAIL_LINKS
 NO_RAMP = 1e9
 """``SINCE`` of a follower that has not switched: its ramp long over."""
 NO_COMMAND = 1e9

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from formation.control.laws.lpsi import lpsi_shape
 from formation.control.laws.slots import DECISIONS, Decision, Obstacle, Shared
+from formation.control.laws.trail import measured_shape
 from formation.control.model.unicycle import castor, wrap_angle
 from formation.control.model.validation import check, positive
 
@@ -160,7 +160,8 @@ def decide(
     leaving = ca.logic_and(mode > 0, current > shared[Shared.EXIT])
     coming = ca.logic_and(mode == 0, nearest > 0)
     distance = ca.sqrt((me[0] - leader[0]) ** 2 + (me[1] - leader[1]) ** 2)
-    l, psi, _ = lpsi_shape(follower, leader, d)
+    # A trail follower's shape is measured in its frame, as its law will measure it.
+    l, psi = measured_shape(follower, leader, prior, d)
     out = [prior[k] for k in range(DECISIONS)]
     out[Decision.MODE] = ca.if_else(coming, nearest, ca.if_else(leaving, 0, mode))
     out[Decision.HELD] = ca.if_else(coming, distance, held)

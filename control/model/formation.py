@@ -32,6 +32,15 @@ class LPsiLaw:
 
 
 @dataclass(frozen=True)
+class TrailLaw(LPsiLaw):
+    """Hold distance ``l`` (m) and bearing ``psi`` (rad) to one leader, the bearing measured
+    from a frame that follows the leader's heading by arc length, so that a file drives where
+    its leader drove (:mod:`formation.control.laws.trail`); string-stable where l–ψ is not."""
+
+    kind: ClassVar[str] = "trail"
+
+
+@dataclass(frozen=True)
 class LLaw:
     """Hold distances ``l = (l1, l2)`` (m) to two leaders, eq. (7)."""
 

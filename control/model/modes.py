@@ -5,7 +5,8 @@ import enum
 
 class Mode(enum.IntEnum):
     """What a robot runs: the lead robot's own motion, a follower's l–ψ or l–l law, l–l on a
-    leader and an obstacle, a hold (its leader stopped), or nothing (removed by a fault)."""
+    leader and an obstacle, a hold (its leader stopped), nothing (removed by a fault), or the
+    trail law (l–ψ in a frame that follows the leader's path; codes kept as first written)."""
 
     LEADER = 0
     L_PSI = 1
@@ -13,6 +14,7 @@ class Mode(enum.IntEnum):
     L_OBSTACLE = 3
     HOLD = 4
     REMOVED = 5
+    TRAIL = 6
 
     @property
     def label(self) -> str:

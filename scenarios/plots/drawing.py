@@ -19,6 +19,7 @@ LAW_COLOURS = {
     "l-obstacle": "#8c564b",
     "hold": "#e377c2",
     "removed": "#bbbbbb",
+    "trail": "#5254a3",
 }
 """Colours of the laws: black, then hues the first five followers' colours (tab10's blue,
 orange, green, red and purple) do not use."""

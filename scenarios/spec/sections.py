@@ -11,7 +11,14 @@ from formation.control.events.shape_change import ShapeChange
 from formation.control.events.transitions import Transition, check_transition
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
-from formation.control.model.formation import DEFAULT_GAINS, Follower, Formation, LLaw, LPsiLaw
+from formation.control.model.formation import (
+    DEFAULT_GAINS,
+    Follower,
+    Formation,
+    LLaw,
+    LPsiLaw,
+    TrailLaw,
+)
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
@@ -25,6 +32,7 @@ from formation.scenarios.spec.scenario import Pose, Robot
 
 FOLLOWER_KEYS = {
     "l-psi": ("name", "law", "leader", "l", "psi", "gains", "start"),
+    "trail": ("name", "law", "leader", "l", "psi", "gains", "start"),
     "l-l": ("name", "law", "leaders", "l", "gains", "start"),
 }
 FAULT_KEYS = ("robot", "at", "kind")
@@ -81,9 +89,10 @@ def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Po
     gains_given = table.vector("gains", 2) if table.has("gains") else DEFAULT_GAINS
     gains = (gains_given[0], gains_given[1])
     start = pose(table.vector("start", 3)) if table.has("start") else None
-    if law == "l-psi":
+    if law in ("l-psi", "trail"):
+        bearing = TrailLaw if law == "trail" else LPsiLaw
         leader = table.string("leader")
-        shape: LPsiLaw | LLaw = LPsiLaw(leader, table.number("l"), table.number("psi"))
+        shape: LPsiLaw | LLaw = bearing(leader, table.number("l"), table.number("psi"))
     else:
         l1, l2 = table.vector("l", 2)
         a, b = table.strings("leaders", 2)

@@ -19,6 +19,7 @@ _HOMES = {
     "Formation": "formation.control",
     "LLaw": "formation.control",
     "LPsiLaw": "formation.control",
+    "TrailLaw": "formation.control",
     "SegmentMotion": "formation.control",
     "Simulator": "formation.control",
     "simulate": "formation.control",
@@ -41,6 +42,7 @@ if TYPE_CHECKING:
         LPsiLaw,
         SegmentMotion,
         Simulator,
+        TrailLaw,
         simulate,
     )
     from formation.planner import Planner, PlanningProblem, plan
@@ -74,6 +76,7 @@ __all__ = [
     "PlanningProblem",
     "SegmentMotion",
     "Simulator",
+    "TrailLaw",
     "__version__",
     "load_scenario",
     "plan",
