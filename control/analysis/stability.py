@@ -26,7 +26,9 @@ from numpy.typing import NDArray
 from formation.control.events.ordering import nominal_poses
 from formation.control.laws.ll import ll_control
 from formation.control.laws.lpsi import lpsi_control
-from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw
+from formation.control.laws.slots import TRAIL_LINKS
+from formation.control.laws.trail import chain_length, frame_continuous
+from formation.control.model.formation import Formation, LLaw, LObstacleLaw, LPsiLaw, TrailLaw
 from formation.control.model.unicycle import unicycle_rhs
 
 
@@ -57,12 +59,20 @@ def depths(formation: Formation) -> NDArray[np.int64]:
     return np.array([level[f.name] for f in formation.followers], dtype=np.int64)
 
 
-def _closed_loop(formation: Formation) -> ca.Function:
-    """``(poses 3R, leader [v, ω]) -> (rates 3R, commands 2R, shape values 2F)`` without
-    saturation, switching or guards."""
+def _closed_loop(formation: Formation) -> tuple[ca.Function, int]:
+    """``(state, leader [v, ω]) -> (rates, commands 2R, shape values 2F)`` without
+    saturation, switching or guards, and the state's size: every robot's pose (3R), then the
+    links of each trail follower's frame (:data:`TRAIL_LINKS` each, formation order)."""
     robots = len(formation.names)
-    x, lead = ca.SX.sym("x", 3 * robots), ca.SX.sym("lead", 2)
+    trails = [j for j, f in enumerate(formation.followers) if isinstance(f.law, TrailLaw)]
+    size = 3 * robots + TRAIL_LINKS * len(trails)
+    x, lead = ca.SX.sym("x", size), ca.SX.sym("lead", 2)
     pose = [x[3 * i : 3 * i + 3] for i in range(robots)]
+    links = {
+        j: x[3 * robots + TRAIL_LINKS * k : 3 * robots + TRAIL_LINKS * (k + 1)]
+        for k, j in enumerate(trails)
+    }
+    link_rates = {}
     velocity = {0: lead}
     shapes = [ca.SX.zeros(2)] * len(formation.followers)
     params = [ca.SX(ca.DM([formation.d, *f.gains])) for f in formation.followers]
@@ -71,7 +81,15 @@ def _closed_loop(formation: Formation) -> ca.Function:
         law = f.law
         first = formation.index(law.leaders[0])
         desired = ca.SX(ca.DM(law.desired))
-        if isinstance(law, LPsiLaw):
+        if isinstance(law, TrailLaw):
+            d = params[j][0]
+            frame, link_rates[j] = frame_continuous(
+                links[j], pose[first], velocity[first], chain_length(desired, d), d
+            )
+            u = lpsi_control(
+                pose[me], pose[first], velocity[first], desired, params[j], None, frame
+            )
+        elif isinstance(law, LPsiLaw):
             u = lpsi_control(pose[me], pose[first], velocity[first], desired, params[j])
         elif isinstance(law, LLaw):
             second = formation.index(law.leaders[1])
@@ -88,9 +106,13 @@ def _closed_loop(formation: Formation) -> ca.Function:
             raise ValueError(f"{f.name}: the analysis takes l–ψ and l–l laws, not {law.kind}")
         velocity[me] = u
         shapes[j] = _shape(formation, law, pose, me)
-    rates = ca.vertcat(*(unicycle_rhs(pose[i], velocity[i]) for i in range(robots)))
+    rates = ca.vertcat(
+        *(unicycle_rhs(pose[i], velocity[i]) for i in range(robots)),
+        *(link_rates[j] for j in trails),
+    )
     commands = ca.vertcat(*(velocity[i] for i in range(robots)))
-    return ca.Function("loop", [x, lead], [rates, commands, ca.vertcat(*shapes)])
+    loop = ca.Function("loop", [x, lead], [rates, commands, ca.vertcat(*shapes)])
+    return loop, size
 
 
 def _shape(
@@ -146,11 +168,57 @@ def _sampled(
     return np.linalg.solve(z * np.eye(len(phi)) - phi - gamma @ c, gamma @ d[:, 1])
 
 
+def _with_links(formation: Formation, poses: NDArray[np.float64], size: int) -> NDArray[np.float64]:
+    """The analysis' state: the poses, then each trail follower's links at its leader's
+    heading (a straight run)."""
+    state = np.zeros(size)
+    state[: poses.size] = poses.ravel()
+    k = poses.size
+    for f in formation.followers:
+        if isinstance(f.law, TrailLaw):
+            state[k : k + TRAIL_LINKS] = poses.reshape(-1, 3)[formation.index(f.law.leader), 2]
+            k += TRAIL_LINKS
+    return state
+
+
 def nominal(formation: Formation) -> NDArray[np.float64]:
     """Every robot's pose at its shape behind the lead robot at the origin, heading along x."""
     shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
     places = nominal_poses(formation, shapes, np.zeros(3), {})
     return np.array([places[n] for n in formation.names], dtype=float)
+
+
+@dataclass(frozen=True)
+class _Linear:
+    """The closed loop linearised about ``x0``: ``ẋ = a x + b [v, ω_L]``, commands
+    ``c x + d [v, ω_L]``, shapes ``e x + f [v, ω_L]``, the commands ``u0`` there, and whether
+    the state holds trail links."""
+
+    a: NDArray[np.float64]
+    b: NDArray[np.float64]
+    c: NDArray[np.float64]
+    d: NDArray[np.float64]
+    e: NDArray[np.float64]
+    f: NDArray[np.float64]
+    u0: NDArray[np.float64]
+    x0: NDArray[np.float64]
+    links: bool
+
+
+def _linearised(formation: Formation, v: float, start: NDArray[np.float64] | None) -> _Linear:
+    loop, size = _closed_loop(formation)
+    poses = nominal(formation) if start is None else np.asarray(start, dtype=float)
+    x0 = _with_links(formation, poses, size)
+    x, lead = ca.SX.sym("x", x0.size), ca.SX.sym("lead", 2)
+    rates, commands, shapes = loop(x, lead)
+    jac = ca.Function(
+        "linearised",
+        [x, lead],
+        [ca.jacobian(o, v_) for o in (rates, commands, shapes) for v_ in (x, lead)],
+    )
+    a, b, c, d, e, f = (np.asarray(m, dtype=float) for m in jac(x0, [v, 0.0]))
+    u0 = np.asarray(loop(x0, [v, 0.0])[1], dtype=float).ravel()
+    return _Linear(a, b, c, d, e, f, u0, x0, size > poses.size)
 
 
 def frequency_response(
@@ -165,22 +233,15 @@ def frequency_response(
     while it drives straight at ``v`` (m/s), about the poses ``start`` (by default
     :func:`nominal`); with a control ``rate`` (Hz), of the loop as it runs: every robot's
     command computed at each tick and held until the next (see :func:`_sampled`)."""
-    loop = _closed_loop(formation)
-    x0 = nominal(formation) if start is None else np.asarray(start, dtype=float)
-    x, lead = ca.SX.sym("x", x0.size), ca.SX.sym("lead", 2)
-    rates, commands, shapes = loop(x, lead)
-    jac = ca.Function(
-        "linearised",
-        [x, lead],
-        [ca.jacobian(o, v_) for o in (rates, commands, shapes) for v_ in (x, lead)],
-    )
-    a, b, c, d, e, f = (np.asarray(m, dtype=float) for m in jac(x0.ravel(), [v, 0.0]))
+    lin = _linearised(formation, v, start)
+    a, b, c, d, e, f, u0 = lin.a, lin.b, lin.c, lin.d, lin.e, lin.f, lin.u0
     omega = 2 * np.pi * frequency
-    u0 = np.asarray(loop(x0.ravel(), [v, 0.0])[1], dtype=float).ravel()
+    if rate is not None and lin.links:
+        raise ValueError("the sampled analysis takes no trail followers (their links are states)")
     if rate is None:
         state = np.linalg.solve(1j * omega * np.eye(len(a)) - a, b[:, 1])  # per unit leader ω
     else:
-        state = _sampled(x0.ravel(), u0, c, d, omega, 1.0 / rate)
+        state = _sampled(lin.x0, u0, c, d, omega, 1.0 / rate)
     command = (c @ state + d[:, 1]).reshape(-1, 2)[1:]
     shape = (e @ state + f[:, 1]).reshape(-1, 2)
     turn, speed = np.abs(command[:, 1]), np.abs(command[:, 0])
@@ -203,4 +264,67 @@ def frequency_response(
         v=v,
         frequency=frequency,
         rate=rate,
+    )
+
+
+@dataclass(frozen=True)
+class StringStability:
+    """The peak over frequency of each follower's turn-rate gain (formation order): per link
+    (from the nearest of its leaders, by the larger of their gains) and per path (from the
+    lead robot), with the frequencies (Hz) where they peak, as analysed at ``v`` over
+    ``frequencies``. A formation is string-stable when no link's peak is above 1."""
+
+    names: tuple[str, ...]
+    link_peak: NDArray[np.float64]
+    link_frequency: NDArray[np.float64]
+    path_peak: NDArray[np.float64]
+    path_frequency: NDArray[np.float64]
+    frequencies: NDArray[np.float64]
+    v: float
+
+    @property
+    def stable(self) -> NDArray[np.bool_]:
+        """Per follower: its link's peak gain at most 1 (to the grid's rounding)."""
+        return np.asarray(self.link_peak <= 1 + 1e-9)
+
+
+def string_stability(
+    formation: Formation, v: float, frequencies: NDArray[np.float64] | None = None
+) -> StringStability:
+    """The H∞ norm of each link and path of ``formation`` driving straight at ``v`` (m/s):
+    the largest turn-rate gain over ``frequencies`` (Hz; by default 400 points from 10⁻⁴ to
+    10² Hz, log-spaced), the linearised continuous-time loop of
+    :func:`frequency_response`."""
+    grid = np.logspace(-4, 2, 400) if frequencies is None else np.asarray(frequencies, dtype=float)
+    lin = _linearised(formation, v, None)
+    eye = np.eye(len(lin.a))
+    gains = np.array(
+        [
+            np.abs(
+                (
+                    lin.c @ np.linalg.solve(2j * np.pi * f * eye - lin.a, lin.b[:, 1]) + lin.d[:, 1]
+                ).reshape(-1, 2)[1:, 1]
+            )
+            for f in grid
+        ]
+    )
+    index = {f.name: j for j, f in enumerate(formation.followers)}
+    ahead = np.ones_like(gains)
+    for j, f in enumerate(formation.followers):
+        parents = [index[n] for n in f.law.leaders if n in index]
+        if parents:
+            ahead[:, j] = gains[:, parents].max(axis=1)
+    # Where the leaders barely move (a deep chain far above its bandwidth), their ratio is
+    # rounding over rounding: a link's gain counts where its leaders' is above 1e-6.
+    link = np.where(ahead > 1e-6, gains / np.maximum(ahead, 1e-300), 0.0)
+    link_at, path_at = link.argmax(axis=0), gains.argmax(axis=0)
+    columns = np.arange(gains.shape[1])
+    return StringStability(
+        names=tuple(f.name for f in formation.followers),
+        link_peak=link[link_at, columns],
+        link_frequency=grid[link_at],
+        path_peak=gains[path_at, columns],
+        path_frequency=grid[path_at],
+        frequencies=grid,
+        v=v,
     )

@@ -8,7 +8,15 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from formation.control.analysis.stability import Response, frequency_response
+from formation.control.analysis.onset import Onset, saturation_onset
+from formation.control.analysis.stability import (
+    Response,
+    StringStability,
+    frequency_response,
+    string_stability,
+)
+from formation.control.engine.settings import LoopSettings
+from formation.control.model.formation import TrailLaw
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.scenario import Scenario
 
@@ -22,7 +30,11 @@ DEFAULT_FREQUENCY = 0.2
 class Analysis:
     """The response and, per follower, the predicted amplitudes of its turn rate (rad/s) and
     speed (m/s) under the leader's ``amplitude`` (rad/s) disturbance, and whether its commands
-    then reach their limits."""
+    then reach their limits (by the linear prediction); the safe amplitude found by
+    simulating the loop as it runs (:mod:`formation.control.analysis.onset`); the string
+    stability of every link and path; and whether the
+    loop was analysed in continuous time although the robot has a rate (trail followers:
+    the sampled analysis does not take their frames yet)."""
 
     scenario: str
     amplitude: float
@@ -30,6 +42,9 @@ class Analysis:
     turn: list[float]
     speed: list[float]
     saturates: list[bool]
+    string: StringStability
+    onset: Onset
+    continuous_only: bool = False
 
     def to_dict(self) -> dict[str, object]:
         r = self.response
@@ -39,6 +54,10 @@ class Analysis:
             "amplitude": self.amplitude,
             "frequency": r.frequency,
             "rate": r.rate,
+            "string_stable": bool(self.string.stable.all()),
+            "safe_amplitude": self.onset.safe,
+            "simulated_saturating_amplitude": _finite(self.onset.saturating),
+            "linear_safe_amplitude": _finite(self.onset.linear),
             "followers": [
                 {
                     "name": name,
@@ -50,6 +69,12 @@ class Analysis:
                     "speed_amplitude": self.speed[j],
                     "saturating_amplitude": _finite(float(r.saturating_amplitude[j])),
                     "saturates": self.saturates[j],
+                    "link_peak_gain": float(self.string.link_peak[j]),
+                    "link_peak_frequency": float(self.string.link_frequency[j]),
+                    "path_peak_gain": float(self.string.path_peak[j]),
+                    "path_peak_frequency": float(self.string.path_frequency[j]),
+                    "string_stable": bool(self.string.stable[j]),
+                    "min_sin_gap": _finite(float(self.onset.min_sin_gap[j])),
                 }
                 for j, name in enumerate(r.names)
             ],
@@ -76,10 +101,20 @@ def nominal_speed(scenario: Scenario) -> float:
     return speed
 
 
+STRING_FREQUENCIES = np.logspace(-3, 1.5, 120)
+"""Hz: where ``formation analyze`` looks for each link's peak gain."""
+
+
 def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> Analysis:
+    formation = scenario.formation
+    trails = any(isinstance(f.law, TrailLaw) for f in formation.followers)
+    rate = None if trails else scenario.robot.rate
+    v = nominal_speed(scenario)
     try:
-        response = frequency_response(
-            scenario.formation, nominal_speed(scenario), frequency, rate=scenario.robot.rate
+        response = frequency_response(formation, v, frequency, rate=rate)
+        string = string_stability(formation, v, STRING_FREQUENCIES)
+        onset = saturation_onset(
+            formation, v, frequency, settings=LoopSettings(rate=scenario.robot.rate)
         )
     except ValueError as e:
         raise ScenarioError(scenario.source, "followers", str(e)) from None
@@ -91,7 +126,10 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
     turn = [float(amplitude * g) for g in response.turn_gain]
     speed = [float(amplitude * g) for g in response.speed_gain]
     saturates = [bool(amplitude >= a) for a in response.saturating_amplitude]
-    return Analysis(scenario.name, amplitude, response, turn, speed, saturates)
+    continuous_only = trails and scenario.robot.rate is not None
+    return Analysis(
+        scenario.name, amplitude, response, turn, speed, saturates, string, onset, continuous_only
+    )
 
 
 def analysis_table(analysis: Analysis) -> str:
@@ -100,18 +138,45 @@ def analysis_table(analysis: Analysis) -> str:
     lines = [
         f"{analysis.scenario}: leader ω disturbed by {analysis.amplitude:g} rad/s at "
         f"{r.frequency:g} Hz, driving at {r.v:.3g} m/s"
-        + ("" if r.rate is None else f", the loop sampled at {r.rate:g} Hz"),
+        + ("" if r.rate is None else f", the loop sampled at {r.rate:g} Hz")
+        + (
+            ", in continuous time (the sampled analysis takes no trail followers yet)"
+            if analysis.continuous_only
+            else ""
+        ),
         f"{'robot':>8} {'depth':>5} {'ω gain':>8} {'ω ampl.':>9} {'v ampl.':>9} "
-        f"{'saturates at':>13}",
+        f"{'saturates at':>13} {'link peak':>10} {'at':>9} {'path peak':>10}",
     ]
+    string = analysis.string
     for j, name in enumerate(r.names):
         limit = r.saturating_amplitude[j]
         at = "never" if not np.isfinite(limit) else f"{limit:.3g} rad/s"
         flag = "  <- saturates" if analysis.saturates[j] else ""
         lines.append(
             f"{name:>8} {int(r.depth[j]):>5} {r.turn_gain[j]:>8.3f} {analysis.turn[j]:>7.3f}   "
-            f"{analysis.speed[j]:>7.3f}   {at:>13}{flag}"
+            f"{analysis.speed[j]:>7.3f}   {at:>13} {string.link_peak[j]:>10.3f} "
+            f"{string.link_frequency[j]:>6.3g} Hz {string.path_peak[j]:>10.3g}{flag}"
         )
+    unstable = [n for n, ok in zip(r.names, string.stable, strict=True) if not ok]
+    if unstable:
+        lines.append(
+            f"string stability: no, the links to {', '.join(unstable)} amplify their leaders' "
+            f"turn rate (peak gain above 1 over {STRING_FREQUENCIES[0]:.3g}–"
+            f"{STRING_FREQUENCIES[-1]:.3g} Hz)"
+        )
+    else:
+        lines.append("string stability: yes, no link's peak turn-rate gain is above 1")
+    onset = analysis.onset
+    verdict = "within it" if analysis.amplitude <= onset.safe else "ABOVE it: expect saturation"
+    lines.append(
+        f"safe leader amplitude: {onset.safe:.3g} rad/s, simulated at the robot's rate and "
+        f"limits (the linear prediction says {onset.linear:.3g}); {analysis.amplitude:g} rad/s "
+        f"is {verdict}"
+    )
+    for j, gap in enumerate(onset.min_sin_gap):
+        if np.isfinite(gap):
+            near = "  <- near its singular configuration" if gap < 0.2 else ""
+            lines.append(f"{r.names[j]}: smallest |sin(γ1 − γ2)| there {gap:.3f}{near}")
     shape = analysis.amplitude * float(r.shape_gain.max(initial=0.0))
     if r.rate is None:
         lines.append("shape errors: not excited (the laws feed the leaders' velocities forward)")

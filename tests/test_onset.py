@@ -1,0 +1,100 @@
+"""The safe leader amplitude (control/analysis/onset.py) against an independent, longer and finer
+search on formations, frequencies and loops it was not tuned to: never above the simulated
+onset, and at least 0.75 of it, where the linear prediction errs on the unsafe side."""
+
+import math
+
+import numpy as np
+import pytest
+
+from formation.control import Follower, Formation, LLaw, LoopSettings, LPsiLaw, Simulator, TrailLaw
+from formation.control.analysis.onset import saturation_onset
+from formation.control.analysis.stability import nominal
+from formation.control.model.leader import DrivenMotion, OscillatingMotion
+from formation.scenarios.report.findings import saturated_time
+
+LIMITS = {"v_max": 1.5, "w_max": 3.0, "v_min": -0.1, "a_max": 2.0, "alpha_max": 8.0}
+
+
+def _chain(law=LPsiLaw, robots=5):
+    return Formation(
+        "R1",
+        tuple(Follower(f"R{i}", law(f"R{i - 1}", 0.6, math.pi)) for i in range(2, robots + 1)),
+        0.2,
+        **LIMITS,
+    )
+
+
+def _star():
+    followers = []
+    for i in range(1, 7):
+        rank, side = (i + 1) // 2, 1 if i % 2 else -1
+        followers.append(Follower(f"R{i + 1}", LPsiLaw("R1", 0.9 * rank, side * 2.4)))
+    return Formation("R1", tuple(followers), 0.2, **LIMITS)
+
+
+def _tree():
+    return Formation(
+        "R1",
+        (
+            Follower("R2", LPsiLaw("R1", 1.0, 2.4)),
+            Follower("R3", LPsiLaw("R1", 1.0, -2.4)),
+            Follower("R4", LLaw(("R2", "R3"), (1.0, 1.0))),
+            Follower("R5", LPsiLaw("R4", 0.8, math.pi)),
+            Follower("R6", LPsiLaw("R2", 0.8, 2.6)),
+        ),
+        0.2,
+        **LIMITS,
+    )
+
+
+def _onset(formation, settings, frequency, v=0.5):
+    """The simulated onset, searched apart: 60 s runs, 0.5 % apart, saturation measured as the
+    run's report measures it (findings.saturated_time)."""
+    steps = 6000
+
+    def saturates(amplitude):
+        motion = DrivenMotion(
+            OscillatingMotion(v, amplitude, frequency),
+            rate=settings.rate,
+            a_max=formation.a_max,
+            alpha_max=formation.alpha_max,
+        )
+        out = Simulator(formation, settings).run(motion, nominal(formation), 0.01, steps)
+        seconds = saturated_time(out, formation.v_max, formation.w_max, formation.v_min)
+        return max(s for name, s in seconds.items() if name != formation.leader) > 0
+
+    low, high = 0.0, formation.w_max
+    if not saturates(high):
+        return math.inf
+    while high - low > 0.005 * high:
+        middle = (low + high) / 2
+        low, high = (low, middle) if saturates(middle) else (middle, high)
+    return high
+
+
+CASES = [
+    ("chain", _chain(), LoopSettings(rate=50.0), 0.15),
+    ("chain", _chain(), LoopSettings(), 0.35),
+    ("star", _star(), LoopSettings(rate=50.0), 0.35),
+    ("tree", _tree(), LoopSettings(rate=20.0), 0.15),
+    ("trail", _chain(TrailLaw), LoopSettings(rate=50.0), 0.35),
+]
+
+
+@pytest.mark.parametrize(("name", "formation", "settings", "frequency"), CASES)
+def test_the_safe_amplitude_errs_on_the_safe_side_by_little(name, formation, settings, frequency):
+    found = saturation_onset(formation, 0.5, frequency, settings=settings)
+    onset = _onset(formation, settings, frequency)
+    assert found.safe <= onset
+    assert found.safe >= 0.75 * onset
+    assert found.saturating >= found.safe
+    if name == "tree":
+        gaps = found.min_sin_gap
+        assert np.isfinite(gaps[2]) and 0 < gaps[2] <= 1 and np.isnan(gaps[[0, 1, 3, 4]]).all()
+
+
+def test_the_linear_prediction_alone_errs_on_the_unsafe_side():
+    """Why the simulation: on the star the first harmonic promises more than the robots do."""
+    found = saturation_onset(_star(), 0.5, 0.35, settings=LoopSettings(rate=50.0))
+    assert found.linear > found.saturating
