@@ -7,7 +7,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
+from numpy.typing import NDArray
 
+from formation.control.analysis.delay import delay_margins, delayed_response
 from formation.control.analysis.onset import Onset, saturation_onset
 from formation.control.analysis.stability import (
     Response,
@@ -32,7 +34,8 @@ class Analysis:
     speed (m/s) under the leader's ``amplitude`` (rad/s) disturbance, and whether its commands
     then reach their limits (by the linear prediction); the safe amplitude found by
     simulating the loop as it runs (:mod:`formation.control.analysis.onset`); the string
-    stability of every link and path; and whether the
+    stability of every link and path; each follower's delay margin (s; None for trail
+    followers, whose frames the sampled analysis does not take yet); and whether the
     loop was analysed in continuous time although the robot has a rate (trail followers:
     the sampled analysis does not take their frames yet)."""
 
@@ -44,7 +47,9 @@ class Analysis:
     saturates: list[bool]
     string: StringStability
     onset: Onset
+    delay_margin: NDArray[np.float64] | None = None
     continuous_only: bool = False
+    delay: int = 0
 
     def to_dict(self) -> dict[str, object]:
         r = self.response
@@ -54,6 +59,7 @@ class Analysis:
             "amplitude": self.amplitude,
             "frequency": r.frequency,
             "rate": r.rate,
+            "delay_ticks": self.delay,
             "string_stable": bool(self.string.stable.all()),
             "safe_amplitude": self.onset.safe,
             "simulated_saturating_amplitude": _finite(self.onset.saturating),
@@ -75,6 +81,9 @@ class Analysis:
                     "path_peak_frequency": float(self.string.path_frequency[j]),
                     "string_stable": bool(self.string.stable[j]),
                     "min_sin_gap": _finite(float(self.onset.min_sin_gap[j])),
+                    "delay_margin_s": None
+                    if self.delay_margin is None
+                    else float(self.delay_margin[j]),
                 }
                 for j, name in enumerate(r.names)
             ],
@@ -110,8 +119,17 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
     trails = any(isinstance(f.law, TrailLaw) for f in formation.followers)
     rate = None if trails else scenario.robot.rate
     v = nominal_speed(scenario)
+    rate_given = scenario.robot.rate
+    period = scenario.dt if rate_given is None else 1.0 / rate_given
+    delay = 0 if scenario.sensing is None else scenario.sensing.delay
+    margins = None
     try:
-        response = frequency_response(formation, v, frequency, rate=rate)
+        if delay and not trails:
+            response = delayed_response(formation, v, frequency, period=period, delay=delay)
+        else:
+            response = frequency_response(formation, v, frequency, rate=rate)
+        if not trails:
+            margins = delay_margins(formation, v, period=period)
         string = string_stability(formation, v, STRING_FREQUENCIES)
         onset = saturation_onset(
             formation, v, frequency, settings=LoopSettings(rate=scenario.robot.rate)
@@ -128,7 +146,17 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
     saturates = [bool(amplitude >= a) for a in response.saturating_amplitude]
     continuous_only = trails and scenario.robot.rate is not None
     return Analysis(
-        scenario.name, amplitude, response, turn, speed, saturates, string, onset, continuous_only
+        scenario.name,
+        amplitude,
+        response,
+        turn,
+        speed,
+        saturates,
+        string,
+        onset,
+        margins,
+        continuous_only,
+        0 if trails else delay,
     )
 
 
@@ -139,6 +167,7 @@ def analysis_table(analysis: Analysis) -> str:
         f"{analysis.scenario}: leader ω disturbed by {analysis.amplitude:g} rad/s at "
         f"{r.frequency:g} Hz, driving at {r.v:.3g} m/s"
         + ("" if r.rate is None else f", the loop sampled at {r.rate:g} Hz")
+        + (f", measuring {analysis.delay} tick(s) late" if analysis.delay else "")
         + (
             ", in continuous time (the sampled analysis takes no trail followers yet)"
             if analysis.continuous_only
@@ -165,7 +194,10 @@ def analysis_table(analysis: Analysis) -> str:
             f"{STRING_FREQUENCIES[-1]:.3g} Hz)"
         )
     else:
-        lines.append("string stability: yes, no link's peak turn-rate gain is above 1")
+        lines.append(
+            "string stability: yes, no link's peak turn-rate gain is above 1 "
+            "(the continuous-time loop)"
+        )
     onset = analysis.onset
     verdict = "within it" if analysis.amplitude <= onset.safe else "ABOVE it: expect saturation"
     lines.append(
@@ -173,6 +205,11 @@ def analysis_table(analysis: Analysis) -> str:
         f"limits (the linear prediction says {onset.linear:.3g}); {analysis.amplitude:g} rad/s "
         f"is {verdict}"
     )
+    if analysis.delay_margin is not None:
+        margins = ", ".join(
+            f"{n} {m:.3g} s" for n, m in zip(r.names, analysis.delay_margin, strict=True)
+        )
+        lines.append(f"delay margins (sensing delay each follower's loop takes): {margins}")
     for j, gap in enumerate(onset.min_sin_gap):
         if np.isfinite(gap):
             near = "  <- near its singular configuration" if gap < 0.2 else ""
@@ -183,7 +220,9 @@ def analysis_table(analysis: Analysis) -> str:
     else:
         lines.append(
             f"shape errors: up to {shape:.3g} (m or rad), from the commands held between "
-            f"ticks at {r.rate:g} Hz (none in continuous time)"
+            f"ticks at {r.rate:g} Hz"
+            + (" and the measurements' delay" if analysis.delay else "")
+            + " (none in continuous time)"
         )
     return "\n".join(lines)
 
