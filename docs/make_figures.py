@@ -1,5 +1,6 @@
 """Regenerate the figures shown in docs/figures.md: every figure of the default scenario, the
-corridor's paths and graphs (a long scene in panels), the bent corridor's paths, a frame of
+corridor's paths and graphs (a long scene in panels), the bent corridor's paths, the file of
+twelve through it on the trail law and on the l–ψ law, a frame of
 the animation, a small sweep, and the optimal-vs-feedback figure from
 benchmarks/results/compare.json (measured by `formation compare --out benchmarks/results`;
 re-solving it is that command's job).
@@ -13,7 +14,7 @@ from pathlib import Path
 
 from PIL import Image
 
-from formation.scenarios import load_scenario, run
+from formation.scenarios import load_scenario, loads_scenario, run
 from formation.scenarios.jobs.compare import Row, compare_figure
 from formation.scenarios.plots.animation import animate
 from formation.scenarios.plots.figures import graphs_figure, paths_figure, write_figures
@@ -39,6 +40,12 @@ def main() -> None:
     paths_figure(corridor, OUT / "corridor_paths.png")
     graphs_figure(corridor, OUT / "corridor_graphs.png")
     paths_figure(run(load_scenario("corridor_bend")), OUT / "corridor_bend_paths.png")
+    file_text, file_source = read_scenario_text("corridor_file")
+    paths_figure(run(loads_scenario(file_text, file_source)), OUT / "corridor_file_paths.png")
+    lpsi = file_text.replace('law = "trail"', 'law = "l-psi"').replace(
+        'name = "corridor_file"', 'name = "corridor_file_on_l_psi"'
+    )
+    paths_figure(run(loads_scenario(lpsi, file_source)), OUT / "corridor_file_lpsi_paths.png")
     text, source = read_scenario_text("lines_and_arcs")
     axes = [parse_axis("sensing.noise_l=0,0.02,0.05")]
     sweep = plan_sweep(parse_toml(text, source), source, axes, seeds=4)

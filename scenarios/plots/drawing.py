@@ -26,9 +26,16 @@ orange, green, red and purple) do not use."""
 
 
 def robot_colours(robots: int) -> list[str]:
-    """The lead robot black, the followers tab10's colours."""
-    cycle = matplotlib.colormaps["tab10"]
-    return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i % 10)) for i in range(robots - 1)]
+    """The lead robot black, the followers tab10's colours; beyond ten followers tab20's, its
+    strong hues first, so that no two of up to twenty followers share a colour."""
+    if robots - 1 <= 10:
+        cycle = matplotlib.colormaps["tab10"]
+        return [LEADER_COLOUR] + [matplotlib.colors.to_hex(cycle(i)) for i in range(robots - 1)]
+    pairs = matplotlib.colormaps["tab20"]
+    order = [2 * i for i in range(10)] + [2 * i + 1 for i in range(10)]
+    return [LEADER_COLOUR] + [
+        matplotlib.colors.to_hex(pairs(order[i % 20])) for i in range(robots - 1)
+    ]
 
 
 def heading_mark(pose: NDArray[np.float64], radius: float) -> NDArray[np.float64]:

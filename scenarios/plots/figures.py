@@ -106,10 +106,26 @@ def legend_handles(result: RunResult) -> list[Artist]:
     return handles
 
 
+NEAR_OBSTACLE = 1.0
+"""m: an obstacle this close to the robots' paths is drawn whole across, not cut at the edge."""
+
+
 def _bounds(result: RunResult) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The robots' paths, padded, and the obstacles near them (a corridor's far wall too)."""
     xy = result.trajectory.pose[..., :2].reshape(-1, 2)
     pad = 3 * result.scenario.robot.radius
-    return np.nanmin(xy, axis=0) - pad, np.nanmax(xy, axis=0) + pad
+    low, high = np.nanmin(xy, axis=0) - pad, np.nanmax(xy, axis=0) + pad
+    reach_low, reach_high = low - NEAR_OBSTACLE, high + NEAR_OBSTACLE
+    boxes = [
+        (np.subtract(d.center, d.radius), np.add(d.center, d.radius))
+        for d in result.scenario.obstacles
+    ]
+    boxes += [(w.corners().min(axis=0), w.corners().max(axis=0)) for w in result.scenario.walls]
+    for box_low, box_high in boxes:
+        if (box_low <= reach_high).all() and (box_high >= reach_low).all():
+            low = np.minimum(low, np.maximum(box_low, reach_low))
+            high = np.maximum(high, np.minimum(box_high, reach_high))
+    return low, high
 
 
 def _extent(result: RunResult, k: int) -> tuple[float, float]:
