@@ -28,7 +28,8 @@ from formation.control.laws.trail import chain_length, frame_continuous
 from formation.control.model.leader import DrivenMotion
 from formation.control.model.obstacles import Wall
 from formation.control.model.unicycle import unicycle_rhs
-from formation.scenarios import load_scenario, run
+from formation.scenarios import load_scenario, loads_scenario, run
+from formation.scenarios.spec.load import read_scenario_text
 
 D = 0.2
 
@@ -176,3 +177,18 @@ def test_corridor_file_holds_twelve_robots_in_file_without_amplification():
     peaks = np.array([summary.motion[n].max_abs_w for n in result.scenario.formation.names])
     ratio = [peaks[k] / peaks[:k].max() for k in range(1, len(peaks))]
     assert max(ratio) <= 1.1
+
+
+@pytest.mark.xdist_group("corridor_bend")
+def test_corridor_bend_in_file_on_the_trail_law_needs_no_wall_switch():
+    """corridor_bend's transitions into single file, to the trail law instead of l–ψ (its plan
+    shared with corridor_bend's tests): where l–ψ's R3 switches round the outer wall, the
+    trail file keeps clear of both walls by itself, and transitions in and out work."""
+    text, source = read_scenario_text("corridor_bend")
+    into, back = text.index("# Into single file"), text.index("# Back to the triangle")
+    text = text[:into] + text[into:back].replace('law = "l-psi"', 'law = "trail"') + text[back:]
+    summary = run(loads_scenario(text, source)).summary
+    assert summary.collisions == 0 and summary.final_shape_error < 1e-2
+    assert not [s for s in summary.switches if s.to == "l-obstacle"]
+    assert {s.robot for s in summary.switches if s.to == "trail"} == {"R2", "R3"}
+    assert summary.min_clearance.robot_obstacle > 0.15

@@ -187,10 +187,14 @@ def delay_margins(
         if not stable(0):
             margins.append(0.0)
             continue
-        if stable(most):
-            margins.append(most * period)
-            continue
-        low, high = 0, most
+        low, high = 0, 1  # doubled until unstable (margins are short), then bisected
+        while high <= most and stable(high):
+            low, high = high, 2 * high
+        if high > most:
+            if stable(most):
+                margins.append(most * period)
+                continue
+            high = most
         while high - low > 1:
             middle = (low + high) // 2
             low, high = (middle, high) if stable(middle) else (low, middle)
