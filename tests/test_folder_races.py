@@ -165,3 +165,35 @@ def test_an_interrupt_while_the_old_output_is_deleted_waits_until_it_is_gone(tmp
         signal.signal(signal.SIGINT, previous)
     assert sent and sorted(p.name for p in tmp_path.iterdir()) == ["o"]
     _whole(out)
+
+
+@pytest.mark.parametrize("when", ["the first manifest", "the staging folder"])
+def test_an_interrupt_before_the_first_manifest_leaves_no_staging_folder(
+    tmp_path, monkeypatch, when
+):
+    """A SIGINT under load landed while the staging folder's first manifest was being
+    written: the clean-up went by the manifest, found none, and left the folder beside the
+    output (tests/test_folders.py's interrupt loop, once in five runs)."""
+    import formation.scenarios.report.folders as folders
+
+    out = tmp_path / "out"
+    write_folder(out, _write, Command.RUN)
+    real_json, real_mkdir = folders.write_json, Path.mkdir
+
+    def interrupted_json(path, data):  # type: ignore[no-untyped-def]
+        (path.parent / f".{MANIFEST}.part-1").write_text("{")
+        raise KeyboardInterrupt
+
+    def interrupted_mkdir(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        real_mkdir(self, *args, **kwargs)
+        if folders._STAGING in self.name:
+            raise KeyboardInterrupt
+
+    if when == "the first manifest":
+        monkeypatch.setattr(folders, "write_json", interrupted_json)
+    else:
+        monkeypatch.setattr(Path, "mkdir", interrupted_mkdir)
+    with pytest.raises(KeyboardInterrupt):
+        write_folder(out, _write, Command.RUN)
+    monkeypatch.setattr(folders, "write_json", real_json)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

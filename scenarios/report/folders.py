@@ -340,12 +340,12 @@ def write_folder(
     try:
         parent.mkdir(parents=True, exist_ok=True)
         _clean_stale(parent, out.name)
-        staging = parent / f".{out.name}{_STAGING}-{os.getpid()}-{secrets.token_hex(4)}"
-        staging.mkdir()
     except OSError as e:
         raise _refuse(out, f"cannot write there: {e.strerror}") from None
+    staging = parent / f".{out.name}{_STAGING}-{os.getpid()}-{secrets.token_hex(4)}"
     old: Path | None = None
     try:
+        staging.mkdir()  # inside: an interrupt just after it still cleans it up
         write_json(staging / MANIFEST, {"command": command.value, "files": [], "staging": True})
         write(staging)
         files = [f for f in _files(staging) if f != MANIFEST]
@@ -366,8 +366,8 @@ def write_folder(
             if old is not None:  # the old output, swapped out (under the staging name, or -old)
                 if old.exists():
                     _remove_output(old, into=out, also=built if force else ())
-            elif staging.exists():  # not swapped in: the new output, never shown
-                _remove_output(staging)
+            elif staging.exists():  # not swapped in: the new output, never shown, ours whole
+                shutil.rmtree(staging, ignore_errors=True)  # (its manifest may be unwritten)
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
