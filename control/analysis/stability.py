@@ -17,6 +17,7 @@ response at the disturbance's frequency: per follower the gains from the leader'
 amplitude to its own turn rate, speed and shape errors, and the disturbance amplitude at
 which its commands reach ``v_max`` or ``w_max``."""
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -206,6 +207,19 @@ class _Linear:
 
 
 def _linearised(formation: Formation, v: float, start: NDArray[np.float64] | None) -> _Linear:
+    """The loop linearised about ``start`` (by default :func:`nominal`, kept for the next
+    call with the same formation and speed: ``formation analyze`` asks several times)."""
+    if start is None:
+        return _nominal_linearised(formation, v)
+    return _linearise(formation, v, start)
+
+
+@functools.lru_cache(maxsize=2)
+def _nominal_linearised(formation: Formation, v: float) -> _Linear:
+    return _linearise(formation, v, None)
+
+
+def _linearise(formation: Formation, v: float, start: NDArray[np.float64] | None) -> _Linear:
     loop, size = _closed_loop(formation)
     poses = nominal(formation) if start is None else np.asarray(start, dtype=float)
     x0 = _with_links(formation, poses, size)
@@ -297,17 +311,9 @@ def string_stability(
     :func:`frequency_response`."""
     grid = np.logspace(-4, 2, 400) if frequencies is None else np.asarray(frequencies, dtype=float)
     lin = _linearised(formation, v, None)
-    eye = np.eye(len(lin.a))
-    gains = np.array(
-        [
-            np.abs(
-                (
-                    lin.c @ np.linalg.solve(2j * np.pi * f * eye - lin.a, lin.b[:, 1]) + lin.d[:, 1]
-                ).reshape(-1, 2)[1:, 1]
-            )
-            for f in grid
-        ]
-    )
+    structure = _structure(lin.a, _blocks(formation))
+    response = [_forward(structure, lin.b[:, 1], 2j * np.pi * f) for f in grid]
+    gains = np.array([np.abs((lin.c @ x + lin.d[:, 1]).reshape(-1, 2)[1:, 1]) for x in response])
     index = {f.name: j for j, f in enumerate(formation.followers)}
     ahead = np.ones_like(gains)
     for j, f in enumerate(formation.followers):
@@ -328,3 +334,50 @@ def string_stability(
         frequencies=grid,
         v=v,
     )
+
+
+def _blocks(formation: Formation) -> list[NDArray[np.int64]]:
+    """Each robot's states (its pose, and a trail follower's links), leaders before their
+    followers: the order in which the linearised loop is block lower-triangular."""
+    robots = len(formation.names)
+    links, k = {}, 3 * robots
+    for j, f in enumerate(formation.followers):
+        if isinstance(f.law, TrailLaw):
+            links[j] = np.arange(k, k + TRAIL_LINKS)
+            k += TRAIL_LINKS
+    found = [np.arange(3)]
+    for j in formation.order:
+        pose = np.arange(3 * (j + 1), 3 * (j + 2))
+        found.append(np.concatenate([pose, links[j]]) if j in links else pose)
+    return found
+
+
+@dataclass(frozen=True)
+class _Block:
+    """One robot's rows of the linearised loop: its states, the states they depend on, and
+    the two parts of ``a`` between them."""
+
+    rows: NDArray[np.int64]
+    inputs: NDArray[np.int64]
+    own: NDArray[np.float64]
+    coupling: NDArray[np.float64]
+
+
+def _structure(a: NDArray[np.float64], blocks: list[NDArray[np.int64]]) -> list[_Block]:
+    found = []
+    for rows in blocks:
+        band = a[rows]
+        inputs = np.setdiff1d(np.flatnonzero(band.any(axis=0)), rows)
+        found.append(_Block(rows, inputs, band[:, rows], band[:, inputs]))
+    return found
+
+
+def _forward(structure: list[_Block], b: NDArray[np.float64], s: complex) -> NDArray[np.complex128]:
+    """``(s I − a)⁻¹ b`` by forward substitution over the blocks: a follower's states depend
+    on its own and its leaders' only, so each block is solved after those before it (a dense
+    solve of a 1001-robot star took seconds per frequency)."""
+    x = np.zeros(len(b), dtype=complex)
+    for block in structure:
+        rhs = b[block.rows] + block.coupling @ x[block.inputs]
+        x[block.rows] = np.linalg.solve(s * np.eye(len(block.rows)) - block.own, rhs)
+    return x
