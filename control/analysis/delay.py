@@ -16,7 +16,6 @@ A follower's own loop (its pose through its law, its leaders' motion an input: t
 acyclic, so the closed loop is block-triangular) decides its stability alone. Its delay margin
 is the longest delay in whole ticks at which that loop's spectral radius stays below 1."""
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -29,6 +28,7 @@ from formation.control.analysis.stability import (
     _zero_order_hold,
     depths,
     nominal,
+    saturating_amplitudes,
 )
 from formation.control.laws.ll import ll_control
 from formation.control.laws.lpsi import lpsi_control
@@ -130,28 +130,13 @@ def delayed_response(
         turn_gain=turn,
         speed_gain=speed,
         shape_gain=np.abs(shape),
-        saturating_amplitude=_room(formation, turn, speed, lin.u0.reshape(-1, 2)[1:]),
+        saturating_amplitude=saturating_amplitudes(
+            formation, turn, speed, lin.u0.reshape(-1, 2)[1:]
+        ),
         v=v,
         frequency=frequency,
         rate=1.0 / period,
     )
-
-
-def _room(
-    formation: Formation,
-    turn: NDArray[np.float64],
-    speed: NDArray[np.float64],
-    nominal_u: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    limits = []
-    for j in range(len(turn)):
-        room = []
-        if formation.w_max is not None and turn[j] > 0:
-            room.append((formation.w_max - abs(nominal_u[j, 1])) / turn[j])
-        if formation.v_max is not None and speed[j] > 0:
-            room.append((formation.v_max - abs(nominal_u[j, 0])) / speed[j])
-        limits.append(min(room) if room else math.inf)
-    return np.array(limits)
 
 
 def _own_loop_radius(

@@ -260,25 +260,36 @@ def frequency_response(
     shape = (e @ state + f[:, 1]).reshape(-1, 2)
     turn, speed = np.abs(command[:, 1]), np.abs(command[:, 0])
     nominal_u = u0.reshape(-1, 2)[1:]
-    limits = []
-    for j in range(len(formation.followers)):
-        room = []
-        if formation.w_max is not None and turn[j] > 0:
-            room.append((formation.w_max - abs(nominal_u[j, 1])) / turn[j])
-        if formation.v_max is not None and speed[j] > 0:
-            room.append((formation.v_max - abs(nominal_u[j, 0])) / speed[j])
-        limits.append(min(room) if room else np.inf)
     return Response(
         names=tuple(f.name for f in formation.followers),
         depth=depths(formation),
         turn_gain=turn,
         speed_gain=speed,
         shape_gain=np.abs(shape),
-        saturating_amplitude=np.array(limits),
+        saturating_amplitude=saturating_amplitudes(formation, turn, speed, nominal_u),
         v=v,
         frequency=frequency,
         rate=rate,
     )
+
+
+def saturating_amplitudes(
+    formation: Formation,
+    turn: NDArray[np.float64],
+    speed: NDArray[np.float64],
+    nominal_u: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Per follower, the leader amplitude (rad/s) at which its command, ``nominal_u`` plus
+    ``turn`` and ``speed`` per rad/s, first reaches ``w_max`` or ``v_max`` (inf without)."""
+    limits = []
+    for j in range(len(turn)):
+        room = []
+        if formation.w_max is not None and turn[j] > 0:
+            room.append((formation.w_max - abs(nominal_u[j, 1])) / turn[j])
+        if formation.v_max is not None and speed[j] > 0:
+            room.append((formation.v_max - abs(nominal_u[j, 0])) / speed[j])
+        limits.append(min(room) if room else np.inf)
+    return np.array(limits)
 
 
 @dataclass(frozen=True)
