@@ -98,3 +98,13 @@ def test_the_linear_prediction_alone_errs_on_the_unsafe_side():
     """Why the simulation: on the star the first harmonic promises more than the robots do."""
     found = saturation_onset(_star(), 0.5, 0.35, settings=LoopSettings(rate=50.0))
     assert found.linear > found.saturating
+
+
+def test_a_very_slow_disturbance_is_its_peak_held_and_finishes():
+    """At 1e-4 Hz five periods are 14 hours of rollout: the run is capped and the leader holds
+    ±A instead, the quasi-static worst case, so the safe amplitude is still below the onset
+    of a steady turn and a slow disturbance is no more lenient than a faster one."""
+    settings = LoopSettings(rate=50.0)
+    slow = saturation_onset(_chain(), 0.5, 1e-4, settings=settings)
+    faster = saturation_onset(_chain(), 0.5, 0.05, settings=settings)
+    assert 0 < slow.safe <= slow.saturating <= faster.saturating * 1.05

@@ -22,7 +22,12 @@ from formation.control.analysis.stability import frequency_response, nominal
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Simulator
 from formation.control.model.formation import Formation, LLaw
-from formation.control.model.leader import DrivenMotion, OscillatingMotion
+from formation.control.model.leader import (
+    DrivenMotion,
+    LeaderMotion,
+    OscillatingMotion,
+    SegmentMotion,
+)
 
 RESOLUTION = 0.02
 """The bisection stops when the clean and the saturating amplitudes are this close (ratio)."""
@@ -44,6 +49,10 @@ class Onset:
     v: float
 
 
+LONGEST = 120.0
+"""s: the longest run. Slower disturbances are quasi-static: the leader holds ``±A`` instead."""
+
+
 def _run(
     formation: Formation,
     settings: LoopSettings,
@@ -53,11 +62,25 @@ def _run(
     dt: float,
     steps: int,
 ) -> tuple[bool, NDArray[np.float64]]:
+    if 5.0 / frequency <= LONGEST:
+        motions: list[LeaderMotion] = [OscillatingMotion(v, amplitude, frequency)]
+    else:  # a turn that slow is its peak held: both ways round
+        half = steps * dt / 2
+        turns = ((half, v, amplitude), (half, v, -amplitude))
+        motions = [SegmentMotion(turns), SegmentMotion(turns[::-1])]
+    hits, seen = [], []
+    for motion in motions:
+        hit, gaps = _saturates(formation, settings, motion, dt, steps)
+        hits.append(hit)
+        seen.append(gaps)
+    return any(hits), np.min(seen, axis=0)
+
+
+def _saturates(
+    formation: Formation, settings: LoopSettings, given: "LeaderMotion", dt: float, steps: int
+) -> tuple[bool, NDArray[np.float64]]:
     motion = DrivenMotion(
-        OscillatingMotion(v, amplitude, frequency),
-        rate=settings.rate,
-        a_max=formation.a_max,
-        alpha_max=formation.alpha_max,
+        given, rate=settings.rate, a_max=formation.a_max, alpha_max=formation.alpha_max
     )
     out = Simulator(formation, settings).run(motion, nominal(formation), dt, steps)
     command = out.control[:-1, 1:]
@@ -84,10 +107,11 @@ def saturation_onset(
 ) -> Onset:
     """The safe amplitude of ``formation`` driving at ``v`` with its leader's turn rate
     disturbed at ``frequency`` (see the module's docstring), simulated for ``seconds`` (by
-    default five periods and at least 20 s) in ``settings``."""
+    default five periods, at least 20 s and at most :data:`LONGEST`; slower, the peak turn
+    held each way) in ``settings``."""
     if not (v > 0 and frequency > 0 and dt > 0):
         raise ValueError("v, frequency and dt must be positive")
-    duration = max(20.0, 5.0 / frequency) if seconds is None else seconds
+    duration = min(max(20.0, 5.0 / frequency), LONGEST) if seconds is None else seconds
     steps = max(1, round(duration / dt))
     linear = float(frequency_response(formation, v, frequency).saturating_amplitude.min())
     cap = formation.w_max if formation.w_max is not None else 10.0
