@@ -91,3 +91,20 @@ def test_the_delay_margin_is_the_simulated_one(case):
     steps = round(margin / 0.01)
     assert 0 < steps < 200
     assert _recovers(case, steps - 1) and not _recovers(case, steps + 2)
+
+
+@pytest.mark.parametrize(("delay", "unstable"), [(3, False), (12, True)])
+def test_analyze_says_when_the_delay_is_beyond_a_margin(delay, unstable):
+    from formation.scenarios import loads_scenario
+    from formation.scenarios.jobs.analyze import analysis_table, analyze_scenario
+    from formation.scenarios.spec.load import read_scenario_text
+
+    text, source = read_scenario_text("lines_and_arcs")
+    delayed = text.replace("[robot]", f"[sensing]\ndelay = {delay}\n\n[robot]")
+    scenario = loads_scenario(delayed, source)
+    analysis = analyze_scenario(scenario, 0.1, 0.2)
+    table = analysis_table(analysis)
+    assert analysis.delay == delay and f"measuring {delay} tick(s) late" in table
+    assert ("UNSTABLE" in table) is unstable
+    if unstable:  # the simulated safe amplitude agrees: hardly any disturbance is safe
+        assert analysis.onset.safe < 0.01

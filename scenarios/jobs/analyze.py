@@ -18,6 +18,7 @@ from formation.control.analysis.stability import (
     string_stability,
 )
 from formation.control.engine.settings import LoopSettings
+from formation.control.laws.sensing import Sensing
 from formation.control.model.formation import TrailLaw
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.scenario import Scenario
@@ -131,8 +132,9 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
         if not trails:
             margins = delay_margins(formation, v, period=period)
         string = string_stability(formation, v, STRING_FREQUENCIES)
+        delayed = Sensing(delay=delay) if delay else None
         onset = saturation_onset(
-            formation, v, frequency, settings=LoopSettings(rate=scenario.robot.rate)
+            formation, v, frequency, settings=LoopSettings(sensing=delayed, rate=rate_given)
         )
     except ValueError as e:
         raise ScenarioError(scenario.source, "followers", str(e)) from None
@@ -210,6 +212,13 @@ def analysis_table(analysis: Analysis) -> str:
             f"{n} {m:.3g} s" for n, m in zip(r.names, analysis.delay_margin, strict=True)
         )
         lines.append(f"delay margins (sensing delay each follower's loop takes): {margins}")
+        late = analysis.delay / r.rate if r.rate else 0.0
+        beyond = [n for n, m in zip(r.names, analysis.delay_margin, strict=True) if late > m]
+        if beyond:
+            lines.append(
+                f"UNSTABLE: the measurements' {late:.3g} s delay is beyond the margin of "
+                f"{', '.join(beyond)}; the amplitudes above do not hold"
+            )
     for j, gap in enumerate(onset.min_sin_gap):
         if np.isfinite(gap):
             near = "  <- near its singular configuration" if gap < 0.2 else ""
