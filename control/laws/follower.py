@@ -133,7 +133,7 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
         if config.switch:
             u, gap, hold_distance, code, used = _switched(config, decide, x, decided, frame)
         else:
-            u = _bearing_control(x, shape, rate, frame)
+            u = lpsi_control(x.pose, leader, heard, shape, x.gains, rate, frame)
     elif config.kind == Kind.L_L:
         u, gap = ll_control(
             x.pose, leader, heard, x.leaders[1], x.velocities[1], shape, x.gains, rate
@@ -179,13 +179,6 @@ def _frame(config: Config, decide: bool, x: Inputs, decided: list[ca.SX]) -> Fra
     return frame_at(decided, leader, heard, d, x.tau)
 
 
-def _bearing_control(x: Inputs, shape: ca.SX, rate: ca.SX, frame: Frame | None) -> ca.SX:
-    """l–ψ's control on the first leader, or the trail law's in its ``frame``."""
-    if frame is None:
-        return lpsi_control(x.pose, x.leaders[0], x.velocities[0], shape, x.gains, rate)
-    return lpsi_control(x.pose, x.leaders[0], x.velocities[0], shape, x.gains, rate, frame)
-
-
 def _rate_limited(decide: bool, x: Inputs, u: ca.SX, prior: list[ca.SX]) -> ca.SX:
     """``u`` moved from the command last applied by at most the acceleration limits times
     the time since: the step's length ``h`` when deciding (the last command was the previous
@@ -224,7 +217,7 @@ def _switched(
     spread = ca.fmax(ca.fabs(offset[0]), shape[0] * ca.fabs(offset[1]))
     left, drift = remaining(since, ramp_duration(spread, x.shared))
     back = shape + offset * left
-    u = _bearing_control(x, back, rate + offset * drift, frame)
+    u = lpsi_control(x.pose, leader, heard, back, x.gains, rate + offset * drift, frame)
     # The held clearance is the castor's; measuring the body too, it is the nearer one's.
     castor_gap, body_gap = gaps(x.pose, x.gains[0], x.obstacle, x.shared[Shared.RADIUS])
     nearer = ca.fmax(0, castor_gap - body_gap) * x.shared[Shared.BODY]

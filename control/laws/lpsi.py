@@ -81,6 +81,11 @@ class Frame:
     across: ca.SX
     turn: ca.SX
 
+    @classmethod
+    def of_leader(cls, leader: ca.SX, velocity: ca.SX) -> "Frame":
+        """The leader's own axle and heading, moving as a unicycle does (nothing across)."""
+        return cls(leader[0], leader[1], leader[2], velocity[0], ca.SX(0.0), velocity[1])
+
 
 def lpsi_control(
     follower: ca.SX,
@@ -99,17 +104,13 @@ def lpsi_control(
     axle and heading (``leader`` and ``leader_velocity`` then unused): the origin's velocity
     may have a component across the heading, and the heading turns at the frame's rate."""
     d, alpha1, alpha2 = params[0], params[1], params[2]
-    if frame is None:
-        v_leader, w_leader = leader_velocity[0], leader_velocity[1]
-        rel = Relative.of(follower, leader, d)
-        a = alpha1 * (desired[0] - rel.l) + v_leader * rel.cos_psi
-        b = alpha2 * rel.l * rel.bearing_error(desired[1]) - v_leader * rel.sin_psi
-        b = b + rel.l * w_leader
-    else:
-        rel = Relative.of(follower, ca.vertcat(frame.x, frame.y, frame.heading), d)
-        a = alpha1 * (desired[0] - rel.l) + frame.along * rel.cos_psi + frame.across * rel.sin_psi
-        b = alpha2 * rel.l * rel.bearing_error(desired[1]) - frame.along * rel.sin_psi
-        b = b + frame.across * rel.cos_psi + rel.l * frame.turn
+    # The leader's own frame has no velocity across it: CasADi drops those terms, so plain
+    # l–ψ builds the very expression it did before frames existed.
+    frame = Frame.of_leader(leader, leader_velocity) if frame is None else frame
+    rel = Relative.of(follower, ca.vertcat(frame.x, frame.y, frame.heading), d)
+    a = alpha1 * (desired[0] - rel.l) + frame.along * rel.cos_psi + frame.across * rel.sin_psi
+    b = alpha2 * rel.l * rel.bearing_error(desired[1]) - frame.along * rel.sin_psi
+    b = b + frame.across * rel.cos_psi + rel.l * frame.turn
     if rate is not None:
         a = a + rate[0]
         b = b + rel.l * rate[1]

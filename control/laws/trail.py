@@ -87,14 +87,6 @@ def _frame(
     return Frame(x, y, heading, vx * c + vy * s, vy * c - vx * s, turn)
 
 
-def frame_heading(prior: list[ca.SX] | ca.SX, leader: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """The frame's heading and its last link's at this step's start: from the links, or the
-    leader's heading before the frame is set (and for the other laws)."""
-    links = [prior[Decision.LINKS + k] for k in range(TRAIL_LINKS)]
-    started = prior[Decision.FRAME_SET] > 0.5
-    return ca.if_else(started, _mean(links), leader[2]), ca.if_else(started, links[-1], leader[2])
-
-
 def frame_decision(
     decided: list[ca.SX], leader: ca.SX, velocity: ca.SX, length: ca.SX, h: ca.SX
 ) -> None:
@@ -108,15 +100,15 @@ def frame_decision(
     ]
     reach = TRAIL_LINKS * ca.fabs(velocity[0]) / length
     share = -ca.expm1(-reach * h)
-    before = links[0] + wrap_angle(leader[2] - links[0])
-    after = before + h * velocity[1]
+    target = links[0] + wrap_angle(leader[2] - links[0])  # θ_L, unwrapped to the first link
+    before, after = target, target + h * velocity[1]
     moved = []
     for z in links:
         z_new = z + share * ((before + after) / 2 - z)
         before, after = z, z_new
         moved.append(z_new)
     start, end = _mean(links), _mean(moved)
-    lag = links[0] + wrap_angle(leader[2] - links[0]) - links[-1]
+    lag = target - links[-1]
     stepped = h > 0
     span = ca.fmax(h, 1e-300)
     decided[Decision.FRAME] = start
@@ -124,7 +116,7 @@ def frame_decision(
         stepped, (end - start) / span, reach * lag / TRAIL_LINKS
     )
     decided[Decision.TAIL] = links[-1]
-    tail_rate = reach * (links[-2] - links[-1]) if TRAIL_LINKS > 1 else reach * lag
+    tail_rate = reach * (links[-2] - links[-1])
     decided[Decision.TAIL_RATE] = ca.if_else(stepped, (moved[-1] - links[-1]) / span, tail_rate)
     decided[Decision.FRAME_SET] = ca.SX(1.0)
     for k, z in enumerate(moved):
@@ -144,7 +136,8 @@ def measured_shape(
 ) -> tuple[ca.SX, ca.SX]:
     """``(l, ψ)`` of a follower as a trail law measures them, in the frame at the step's
     start; where the frame is unset (the other laws) that is the plain l–ψ measure."""
-    heading, tail = frame_heading(prior, leader)
+    links = [prior[Decision.LINKS + k] for k in range(TRAIL_LINKS)]
+    heading, tail = _mean(links), links[-1]
     x, y = _origin(leader, tail, heading, d)
     rx = follower[0] + d * ca.cos(follower[2]) - x
     ry = follower[1] + d * ca.sin(follower[2]) - y
