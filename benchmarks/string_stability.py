@@ -20,7 +20,7 @@ from formation.control import (
     Simulator,
     TrailLaw,
 )
-from formation.control.analysis.stability import string_stability
+from formation.control.analysis.string_stability import string_stability
 from formation.control.model.leader import DrivenMotion
 from formation.scenarios import loads_scenario, run
 from formation.scenarios.spec.load import read_scenario_text

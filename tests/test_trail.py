@@ -19,7 +19,8 @@ from formation.control import (
     Switching,
     TrailLaw,
 )
-from formation.control.analysis.stability import frequency_response, string_stability
+from formation.control.analysis.stability import frequency_response
+from formation.control.analysis.string_stability import string_stability
 from formation.control.laws.lpsi import lpsi_control
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing

@@ -26,13 +26,11 @@ from formation.control.analysis.stability import (
     Response,
     _linearised,
     _zero_order_hold,
-    depths,
+    law_command,
     nominal,
-    saturating_amplitudes,
+    response_of,
 )
-from formation.control.laws.ll import ll_control
-from formation.control.laws.lpsi import lpsi_control
-from formation.control.model.formation import Formation, LLaw, LPsiLaw, TrailLaw
+from formation.control.model.formation import Formation, TrailLaw
 from formation.control.model.unicycle import unicycle_rhs
 
 
@@ -50,17 +48,12 @@ def _laws(formation: Formation, v: float, poses: NDArray[np.float64]) -> list[_L
     found = []
     for f in formation.followers:
         law = f.law
-        if isinstance(law, TrailLaw) or not isinstance(law, LPsiLaw | LLaw):
-            raise ValueError(f"{f.name}: the delayed analysis takes l–ψ and l–l laws")
+        if isinstance(law, TrailLaw):
+            raise ValueError(f"{f.name}: the delayed analysis takes no trail law yet")
         me = ca.SX.sym("me", 3)
         leaders = [ca.SX.sym(f"leader{k}", 3) for k in range(len(law.leaders))]
         heard = [ca.SX.sym(f"heard{k}", 2) for k in range(len(law.leaders))]
-        params = ca.SX(ca.DM([formation.d, *f.gains]))
-        desired = ca.SX(ca.DM(law.desired))
-        if isinstance(law, LLaw):
-            u, _ = ll_control(me, leaders[0], heard[0], leaders[1], heard[1], desired, params)
-        else:
-            u = lpsi_control(me, leaders[0], heard[0], desired, params)
+        u = law_command(formation, f, me, leaders, heard)
         inputs = [me, *leaders, *heard]
         jac = ca.Function("law_jacobians", inputs, [ca.jacobian(u, s) for s in inputs])
         at = [poses[formation.index(f.name)]]
@@ -123,20 +116,7 @@ def delayed_response(
     state, command = solution[: 3 * robots], solution[3 * robots :].reshape(-1, 2)[1:]
     lin = _linearised(formation, v, None)
     shape = (lin.e @ state).reshape(-1, 2)
-    turn, speed = np.abs(command[:, 1]), np.abs(command[:, 0])
-    return Response(
-        names=tuple(f.name for f in formation.followers),
-        depth=depths(formation),
-        turn_gain=turn,
-        speed_gain=speed,
-        shape_gain=np.abs(shape),
-        saturating_amplitude=saturating_amplitudes(
-            formation, turn, speed, lin.u0.reshape(-1, 2)[1:]
-        ),
-        v=v,
-        frequency=frequency,
-        rate=1.0 / period,
-    )
+    return response_of(formation, command, shape, lin.u0, v=v, frequency=frequency, rate=1 / period)
 
 
 def _own_loop_radius(

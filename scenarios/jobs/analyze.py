@@ -11,12 +11,8 @@ from numpy.typing import NDArray
 
 from formation.control.analysis.delay import delay_margins, delayed_response
 from formation.control.analysis.onset import Onset, saturation_onset
-from formation.control.analysis.stability import (
-    Response,
-    StringStability,
-    frequency_response,
-    string_stability,
-)
+from formation.control.analysis.stability import Response, frequency_response
+from formation.control.analysis.string_stability import StringStability, string_stability
 from formation.control.engine.settings import LoopSettings
 from formation.control.laws.sensing import Sensing
 from formation.control.model.formation import TrailLaw
