@@ -31,10 +31,10 @@ class Analysis:
     speed (m/s) under the leader's ``amplitude`` (rad/s) disturbance, and whether its commands
     then reach their limits (by the linear prediction); the safe amplitude found by
     simulating the loop as it runs (:mod:`formation.control.analysis.onset`); the string
-    stability of every link and path; each follower's delay margin (s; None for trail
-    followers, whose frames the sampled analysis does not take yet); and whether the
-    loop was analysed in continuous time although the robot has a rate (trail followers:
-    the sampled analysis does not take their frames yet)."""
+    stability of every link and path; each follower's delay margin (s); whether the loop was
+    analysed in continuous time although the robot has a rate; and the measurements' delay
+    (ticks). The sampled and delayed analyses do not take trail followers' frames yet: with
+    one, the margins are None and the loop is analysed in continuous time."""
 
     scenario: str
     amplitude: float
@@ -114,23 +114,22 @@ STRING_FREQUENCIES = np.logspace(-3, 1.5, 120)
 def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> Analysis:
     formation = scenario.formation
     trails = any(isinstance(f.law, TrailLaw) for f in formation.followers)
-    rate = None if trails else scenario.robot.rate
+    rate = scenario.robot.rate
     v = nominal_speed(scenario)
-    rate_given = scenario.robot.rate
-    period = scenario.dt if rate_given is None else 1.0 / rate_given
+    period = scenario.dt if rate is None else 1.0 / rate
     delay = 0 if scenario.sensing is None else scenario.sensing.delay
     margins = None
     try:
         if delay and not trails:
             response = delayed_response(formation, v, frequency, period=period, delay=delay)
         else:
-            response = frequency_response(formation, v, frequency, rate=rate)
+            response = frequency_response(formation, v, frequency, rate=None if trails else rate)
         if not trails:
             margins = delay_margins(formation, v, period=period)
         string = string_stability(formation, v, STRING_FREQUENCIES)
         delayed = Sensing(delay=delay) if delay else None
         onset = saturation_onset(
-            formation, v, frequency, settings=LoopSettings(sensing=delayed, rate=rate_given)
+            formation, v, frequency, settings=LoopSettings(sensing=delayed, rate=rate)
         )
     except ValueError as e:
         raise ScenarioError(scenario.source, "followers", str(e)) from None
@@ -142,7 +141,7 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
     turn = [float(amplitude * g) for g in response.turn_gain]
     speed = [float(amplitude * g) for g in response.speed_gain]
     saturates = [bool(amplitude >= a) for a in response.saturating_amplitude]
-    continuous_only = trails and scenario.robot.rate is not None
+    continuous_only = trails and rate is not None
     return Analysis(
         scenario.name,
         amplitude,
