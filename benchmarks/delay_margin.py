@@ -21,7 +21,7 @@ DT, SECONDS = 0.01, 60.0
 BASE = {"d": 0.2, "alpha1": 2.0, "alpha2": 2.0, "v_leader": 0.5, "l": 1.0}
 
 
-def _formation(case: dict[str, float]) -> Formation:
+def formation_of(case: dict[str, float]) -> Formation:
     return Formation(
         "L",
         (Follower("F", LPsiLaw("L", case["l"], math.pi), (case["alpha1"], case["alpha2"])),),
@@ -30,7 +30,7 @@ def _formation(case: dict[str, float]) -> Formation:
 
 
 def recovers(case: dict[str, float], steps: int) -> bool:
-    formation = _formation(case)
+    formation = formation_of(case)
     start = np.array([[0.0, 0.0, 0.0], [-case["l"] - 0.1 - case["d"], 0.0, 0.05]])
     motion = SegmentMotion.constant(case["v_leader"], 0.0, SECONDS)
     simulator = Simulator(formation, LoopSettings(sensing=Sensing(delay=steps)))
@@ -64,7 +64,7 @@ def main() -> None:
         case = dict(BASE)
         if key is not None:
             case[key] = value
-        predicted = float(delay_margins(_formation(case), case["v_leader"], period=DT)[0])
+        predicted = float(delay_margins(formation_of(case), case["v_leader"], period=DT)[0])
         rows.append(
             {
                 **case,

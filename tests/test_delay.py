@@ -3,6 +3,8 @@ loop as the engine runs it: command and shape-error amplitudes within 10 %, the 
 within a tick of a simulated recovery, and no delay the same as the sampled analysis."""
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +15,9 @@ from formation.control.analysis.shape import shape_errors
 from formation.control.analysis.stability import frequency_response, nominal
 from formation.control.laws.sensing import Sensing
 from formation.control.model.leader import DrivenMotion, OscillatingMotion
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+import delay_margin
 
 TREE = Formation(
     "R1",
@@ -64,33 +69,17 @@ def test_the_delayed_loop_is_predicted_within_ten_percent(ticks, delay):
     assert shape.max() > 1e-4
 
 
-def _recovers(case, steps):
-    formation = Formation(
-        "L",
-        (Follower("F", LPsiLaw("L", case["l"], math.pi), (case["alpha"], case["alpha"])),),
-        case["d"],
-    )
-    start = np.array([[0.0, 0.0, 0.0], [-case["l"] - 0.1 - case["d"], 0.0, 0.05]])
-    simulator = Simulator(formation, LoopSettings(sensing=Sensing(delay=steps)))
-    motion = OscillatingMotion(0.5, 0.0, 1.0)
-    heading = np.abs(simulator.run(motion, start, 0.01, 6000).pose[:, 1, 2])
-    return bool(np.isfinite(heading).all() and heading[-1000:].max() < heading[:1000].max())
-
-
 @pytest.mark.parametrize(
-    "case", [{"d": 0.2, "alpha": 2.0, "l": 1.0}, {"d": 0.4, "alpha": 1.0, "l": 2.0}]
+    "change", [{}, {"d": 0.4, "alpha1": 1.0, "alpha2": 1.0, "l": 2.0}], ids=["base", "slow"]
 )
-def test_the_delay_margin_is_the_simulated_one(case):
-    """As benchmarks/delay_margin.py measures it: recovery from a 0.05 rad heading error."""
-    formation = Formation(
-        "L",
-        (Follower("F", LPsiLaw("L", case["l"], math.pi), (case["alpha"], case["alpha"])),),
-        case["d"],
-    )
-    margin = delay_margins(formation, 0.5, period=0.01)[0]
+def test_the_delay_margin_is_the_simulated_one(change):
+    """As benchmarks/delay_margin.py measures it (its own recovery test, imported): recovery
+    from a 0.05 rad heading error."""
+    case = {**delay_margin.BASE, **change}
+    margin = delay_margins(delay_margin.formation_of(case), case["v_leader"], period=0.01)[0]
     steps = round(margin / 0.01)
     assert 0 < steps < 200
-    assert _recovers(case, steps - 1) and not _recovers(case, steps + 2)
+    assert delay_margin.recovers(case, steps - 1) and not delay_margin.recovers(case, steps + 2)
 
 
 @pytest.mark.parametrize(("delay", "unstable"), [(3, False), (12, True)])
