@@ -3,12 +3,13 @@ of 8 s and 250 MB. Each case runs in a fresh process (peak memory is per process
 alone, and the run plus the animation, so the animation's own cost shows. Prints JSON."""
 
 import argparse
-import json
 import resource
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from results_file import report
 
 CASE = """
 import pathlib, sys, tempfile, time
@@ -52,10 +53,7 @@ def main() -> None:
         "within_targets": animated["seconds"] <= TARGET_S and animated["peak_mb"] <= TARGET_MB,
         "targets": {"seconds": TARGET_S, "peak_mb": TARGET_MB},
     }
-    text = json.dumps(result, indent=2)
-    if args.out is not None:
-        args.out.write_text(text + "\n")
-    print(text)
+    report(result, args.out)
 
 
 if __name__ == "__main__":

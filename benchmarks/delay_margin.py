@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from results_file import report
 
 from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.delay import delay_margins
@@ -74,10 +75,7 @@ def main() -> None:
             }
         )
         print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
-    text = json.dumps({"dt": DT, "rows": rows}, indent=2)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    report({"dt": DT, "rows": rows}, args.out)
 
 
 if __name__ == "__main__":

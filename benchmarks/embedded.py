@@ -7,7 +7,6 @@ replay step (its reading and writing included) against one follower step of the 
 engine. Prints JSON; ``--out FILE`` also writes it (``benchmarks/results/embedded.json``)."""
 
 import argparse
-import json
 import shutil
 import subprocess
 import sys
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from results_file import report
 
 from formation.control.engine.simulator import Simulator
 from formation.scenarios import load_scenario
@@ -110,10 +110,7 @@ def main_() -> None:
     args.add_argument("--out", type=Path, help="also write the JSON here")
     options = args.parse_args()
     result = measure(options.scenario, options.repeats)
-    text = json.dumps(result, indent=2)
-    if options.out is not None:
-        options.out.write_text(text + "\n")
-    print(text)
+    report(result, options.out)
     sys.stdout.flush()
 
 

@@ -4,12 +4,12 @@ FILE`` also writes it (``benchmarks/results/outputs.json``, quoted by docs/foxgl
 docs/figures.md)."""
 
 import argparse
-import json
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from results_file import report
 
 from formation.scenarios import load_scenario, run
 from formation.scenarios.report.foxglove import write_mcap
@@ -42,10 +42,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
     result = {name: measure(name) for name in ("obstacle_optimal", "corridor")}
-    text = json.dumps(result, indent=2)
-    if args.out is not None:
-        args.out.write_text(text + "\n")
-    print(text)
+    report(result, args.out)
 
 
 if __name__ == "__main__":

@@ -4,12 +4,12 @@ range's overshoot against the control tick; and the analysis' peak link gains. P
 ``--out FILE`` also writes it (``benchmarks/results/string_stability.json``)."""
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from results_file import report
 
 from formation.control import (
     Follower,
@@ -99,10 +99,7 @@ def main() -> None:
         "linear_overshoot": {"100Hz": linear_overshoot(0.01), "400Hz": linear_overshoot(0.0025)},
         "analysis_link_peak": analysis,
     }
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    report(result, args.out)
 
 
 if __name__ == "__main__":
