@@ -1,6 +1,7 @@
 """The compiled engine: equal to CasADi's VM bit for bit, built once per cache and never per
 formation or phase, safe to build concurrently, and a VM fallback without a compiler."""
 
+import ctypes
 import json
 import os
 import re
@@ -23,7 +24,7 @@ from formation.control import (
 )
 from formation.control.engine.binding import CompiledEngine
 from formation.control.engine.compiler import CompilerError, build_shared
-from formation.control.engine.source import LIBRARY, engine_source
+from formation.control.engine.source import LIBRARY, UNITS, engine_sources
 from formation.scenarios import load_scenario, run
 
 MOTION = SegmentMotion(((2.0, 1.0, 0.0), (2.0, 1.0, 0.6), (2.0, 0.7, -0.4)))
@@ -96,7 +97,7 @@ def test_the_engine_compiles_once_per_cache_and_never_per_formation(tmp_path, mo
     (folder,) = tmp_path.iterdir()
     manifest = json.loads((folder / "manifest.json").read_text())
     assert sorted(p.name for p in folder.iterdir()) == sorted(
-        [f"{LIBRARY}.c", manifest["library"], "manifest.json"]
+        [*engine_sources(), manifest["library"], "manifest.json"]
     )
     assert re.fullmatch(rf"{LIBRARY}-[0-9a-f]{{12}}\.so", manifest["library"])
     assert manifest["hash"] == folder.name
@@ -114,15 +115,18 @@ def test_phases_and_faults_compile_nothing(tmp_path, monkeypatch):
 
 
 def test_engine_source_is_deterministic_and_prefixed():
-    text = engine_source()
-    assert text == engine_source()
+    units = engine_sources()
+    assert units == engine_sources()
+    assert len(units) == UNITS + 1
+    text = "\n".join(units.values())
     exported = [
         line.split("(")[0].split()[-1].lstrip("*")
         for line in text.splitlines()
         if line.startswith("CASADI_SYMBOL_EXPORT")
     ]
     assert exported and all(name.startswith("formation_") for name in exported)
-    assert "CASADI_PREFIX(ID) formation_" in text
+    for k in range(UNITS):  # each unit's internal helpers have names of their own
+        assert f"CASADI_PREFIX(ID) formation_{k}_" in units[f"{LIBRARY}_kernels_{k}.c"]
 
 
 def test_concurrent_builds_share_one_library(tmp_path, monkeypatch):
@@ -200,14 +204,14 @@ def _gone(pid: int) -> bool:
 
 
 def test_an_interrupted_compile_leaves_no_compiler_behind(tmp_path, monkeypatch):
-    """Ctrl-C during a build killed gcc's driver but left cc1 running, orphaned."""
+    """Ctrl-C during a build killed gcc's driver but left cc1 running, orphaned; and with
+    translation units compiled in parallel, every compiler running is killed."""
     import signal
 
-    from formation.control.engine.compiler import _run_compiler
+    from formation.control.engine.compiler import _run_compilers
 
-    marker = tmp_path / "grandchild"
     script = tmp_path / "cc"
-    script.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {marker}\nwait\n")
+    script.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {tmp_path}/grandchild-$1\nwait\n")
     script.chmod(0o755)
 
     def interrupt(signum, frame):
@@ -217,16 +221,43 @@ def test_an_interrupted_compile_leaves_no_compiler_behind(tmp_path, monkeypatch)
     signal.setitimer(signal.ITIMER_REAL, 0.5)
     try:
         with pytest.raises(KeyboardInterrupt):
-            _run_compiler([str(script)], tmp_path)
+            _run_compilers([[str(script), "a"], [str(script), "b"]], tmp_path)
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
-    pid = int(marker.read_text())
+    pids = [int(marker.read_text()) for marker in tmp_path.glob("grandchild-*")]
+    assert len(pids) == min(2, len(os.sched_getaffinity(0)))
     for _ in range(50):
-        if _gone(pid):
+        if all(map(_gone, pids)):
             break
         time.sleep(0.05)
-    assert _gone(pid)
+    assert all(map(_gone, pids))
+
+
+def test_translation_units_are_compiled_apart_and_linked(tmp_path, monkeypatch):
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
+    units = {
+        "t_twice.c": "double formation_twice(double x) { return 2 * x; }\n",
+        "t.c": "double formation_twice(double);\n"
+        "double formation_four(double x) { return formation_twice(formation_twice(x)); }\n",
+    }
+    build = build_shared(units, "t", symbols=("formation_four",))
+    four = ctypes.CDLL(str(build.path)).formation_four
+    four.argtypes, four.restype = [ctypes.c_double], ctypes.c_double
+    assert four(1.5) == 6.0
+    assert sorted(p.name for p in build.path.parent.glob("*.[co]")) == sorted(units)
+    assert not build_shared(units, "t", symbols=("formation_four",)).compiled
+    broken = {**units, "t_twice.c": "double formation_twice(double x) { return 2 * ; }\n"}
+    with pytest.raises(CompilerError, match=r"compiling t_twice\.c failed"):
+        build_shared(broken, "t")
+
+
+@pytest.mark.parametrize("files", [{}, {"../t.c": ""}, {"t.c": "", "t.h.c": "", "t.h": ""}])
+def test_translation_units_are_plain_distinct_names(tmp_path, monkeypatch, files):
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
+    with pytest.raises(ValueError, match="plain"):
+        build_shared(files, "t")
+    assert not any(tmp_path.iterdir())
 
 
 def test_the_leftovers_of_dead_builds_are_cleaned_by_the_next(tmp_path, monkeypatch):

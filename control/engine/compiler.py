@@ -2,8 +2,9 @@
 
 The cache (``$FORMATION_CACHE``, else ``$XDG_CACHE_HOME/formation``, else
 ``~/.cache/formation``) holds one folder per build, named by a hash of the source, the CasADi
-version, the compiler and its flags: ``<hash>/<name>.c``, ``<hash>/<name>-<token>.so`` and
-``<hash>/manifest.json`` (with the library's file name and SHA-256). Each build's library has a
+version, the compiler and its flags: the source's files (``<hash>/<name>.c``, or the
+translation units it was given, compiled in parallel and linked), ``<hash>/<name>-<token>.so``
+and ``<hash>/manifest.json`` (with the library's file name and SHA-256). Each build's library has a
 name of its own, so that a rebuild is loaded anew: a process that once loaded a bad library
 from a path would be handed that same library again for the same path.
 
@@ -37,9 +38,10 @@ import subprocess
 import tempfile
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 import casadi as ca
 
@@ -92,8 +94,15 @@ def compiler() -> list[str]:
     return command
 
 
-def build_key(source: str, command: list[str], flags: tuple[str, ...]) -> str:
-    text = "\n".join([ca.CasadiMeta.version(), " ".join(command), " ".join(flags), source])
+Sources = Mapping[str, str]
+"""C translation units by file name."""
+
+_UNIT = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.c")
+
+
+def build_key(sources: Sources, command: list[str], flags: tuple[str, ...]) -> str:
+    units = [f"{file}\n{text}" for file, text in sorted(sources.items())]
+    text = "\n".join([ca.CasadiMeta.version(), " ".join(command), " ".join(flags), *units])
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -188,13 +197,13 @@ def usable_cache() -> Path:
 
 
 def _compile(
-    folder: Path, source: str, name: str, command: list[str], flags: tuple[str, ...], key: str
+    folder: Path, sources: Sources, name: str, command: list[str], flags: tuple[str, ...], key: str
 ) -> float:
     """Build ``name`` into the private ``folder``; the seconds it took. A compiler that writes
     nothing and a cache that cannot be written (a full disk) are CompilerErrors: the run falls
     back to the VM."""
     try:
-        return _compile_into(folder, source, name, command, flags, key)
+        return _compile_into(folder, sources, name, command, flags, key)
     except OSError as e:
         raise CompilerError(
             f"cannot write the compile cache {folder.parent}: {e.strerror}"
@@ -202,20 +211,34 @@ def _compile(
 
 
 def _compile_into(
-    folder: Path, source: str, name: str, command: list[str], flags: tuple[str, ...], key: str
+    folder: Path, sources: Sources, name: str, command: list[str], flags: tuple[str, ...], key: str
 ) -> float:
-    (folder / f"{name}.c").write_text(source)
+    for file, text in sources.items():
+        (folder / file).write_text(text)
     library = f"{name}-{secrets.token_hex(6)}.so"
     start = time.perf_counter()
-    try:
-        done = _run_compiler([*command, *flags, "-o", library, f"{name}.c", "-lm"], folder)
-    except OSError as e:
-        raise CompilerError(f"cannot run {command[0]}: {e.strerror}") from None
-    if done.returncode != 0:
-        first = (done.stderr.strip().splitlines() or ["(no message)"])[0]
-        raise CompilerError(f"compiling {name}.c failed: {first}")
+    if len(sources) == 1:
+        steps = [[[*command, *flags, "-o", library, *sources, "-lm"]]]
+    else:
+        objects = [f"{Path(file).stem}.o" for file in sources]
+        unit = tuple(flag for flag in flags if flag != "-shared")
+        pairs = zip(objects, sources, strict=True)
+        compiles = [[*command, *unit, "-c", "-o", o, f] for o, f in pairs]
+        steps = [compiles, [[*command, *flags, "-o", library, *objects, "-lm"]]]
+    for step in steps:
+        try:
+            done = _run_compilers(step, folder)
+        except OSError as e:
+            raise CompilerError(f"cannot run {command[0]}: {e.strerror}") from None
+        for argv, (returncode, stderr) in zip(step, done, strict=True):
+            if returncode != 0:
+                first = (stderr.strip().splitlines() or ["(no message)"])[0]
+                what = argv[-1] if "-c" in argv else f"{name}.c" if len(sources) == 1 else name
+                raise CompilerError(f"compiling {what} failed: {first}")
     if not (folder / library).is_file():
         raise CompilerError(f"{command[0]} exited 0 but wrote no {name} library")
+    for file in sources if len(sources) > 1 else ():
+        (folder / f"{Path(file).stem}.o").unlink(missing_ok=True)
     seconds = time.perf_counter() - start
     manifest = {
         "name": name,
@@ -223,6 +246,7 @@ def _compile_into(
         "hash": key,
         "sha256": _sha256(folder / library),
         "casadi": ca.CasadiMeta.version(),
+        "sources": sorted(sources),
         "compiler": command,
         "flags": list(flags),
         "compile_time_s": seconds,
@@ -231,25 +255,48 @@ def _compile_into(
     return seconds
 
 
-def _run_compiler(argv: list[str], folder: Path) -> subprocess.CompletedProcess[str]:
-    """Run the compiler in a process group of its own, killed whole if this process is
-    interrupted (gcc's cc1 and as would otherwise go on, orphaned, and leave files behind)."""
-    process = subprocess.Popen(
-        argv,
-        cwd=folder,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        out, err = process.communicate()
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
-        raise
-    return subprocess.CompletedProcess(argv, process.returncode, out, err)
+def _jobs() -> int:
+    """The cores this process may run on."""
+    affinity = getattr(os, "sched_getaffinity", None)
+    return len(affinity(0)) if affinity is not None else os.cpu_count() or 1
+
+
+def _run_compilers(argvs: list[list[str]], folder: Path) -> list[tuple[int, str]]:
+    """Run the compiler commands, as many at once as there are cores, each in a process group
+    of its own and all killed whole if this process is interrupted (gcc's cc1 and as would
+    otherwise go on, orphaned, and leave files behind): each one's exit status and stderr."""
+    waiting = list(enumerate(argvs))
+    running: dict[int, tuple[subprocess.Popen[bytes], IO[bytes]]] = {}
+    done: dict[int, tuple[int, str]] = {}
+    with contextlib.ExitStack() as files:
+        try:
+            while waiting or running:
+                while waiting and len(running) < _jobs():
+                    index, argv = waiting.pop(0)
+                    stderr = files.enter_context(tempfile.TemporaryFile())
+                    process = subprocess.Popen(
+                        argv,
+                        cwd=folder,
+                        stdout=subprocess.DEVNULL,
+                        stderr=stderr,
+                        start_new_session=True,
+                    )
+                    running[index] = (process, stderr)
+                for index, (process, captured) in list(running.items()):
+                    if process.poll() is not None:
+                        captured.seek(0)
+                        text = captured.read().decode(errors="replace")
+                        done[index] = (process.returncode, text)
+                        del running[index]
+                if running:
+                    time.sleep(0.01)
+        except BaseException:
+            for process, _ in running.values():
+                with contextlib.suppress(OSError):
+                    os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+            raise
+    return [done[index] for index in range(len(argvs))]
 
 
 def _clean_dead(cache: Path) -> None:
@@ -276,17 +323,22 @@ def _private(cache: Path, what: str) -> Path:
 
 
 def build_shared(
-    source: str,
+    source: str | Sources,
     name: str,
     flags: tuple[str, ...] = FLAGS,
     symbols: Sequence[str] = (),
     version: Version | None = None,
 ) -> Build:
-    """The shared library of C ``source`` that exports ``symbols`` (and whose ``version``
+    """The shared library of C ``source`` (one file, or translation units by file name)
+    that exports ``symbols`` (and whose ``version``
     symbol returns its value), from the cache (verified) or freshly compiled into it. Raises
     CompilerError when it cannot be built."""
     command = compiler()
-    key = build_key(source, command, flags)
+    sources = {f"{name}.c": source} if isinstance(source, str) else dict(source)
+    stems = [Path(file).stem for file in sources]
+    if not sources or len(set(stems)) < len(stems) or not all(map(_UNIT.fullmatch, sources)):
+        raise ValueError(f"translation units must be distinct plain *.c names: {list(sources)}")
+    key = build_key(sources, command, flags)
     cache = usable_cache()
     folder = cache / key
     if os.path.lexists(folder):
@@ -305,7 +357,7 @@ def build_shared(
     except OSError as e:
         raise CompilerError(f"cannot write the compile cache {cache}: {e.strerror}") from None
     try:
-        seconds = _compile(work, source, name, command, flags, key)
+        seconds = _compile(work, sources, name, command, flags, key)
         try:
             os.rename(work, folder)
         except OSError:  # another run put the same build in place first: use it

@@ -1,11 +1,12 @@
-"""The engine's C source, one translation unit: the CasADi-generated kernels, a generated table
-that calls a follower kernel by its id (a ``switch``, so gcc can inline the kernels), one
-follower's control at a tick (``controller.c``, also exported as the embeddable controller) and
-the fixed driver (``driver.c``). It depends on no formation: built once per machine and CasADi
-version, then found in the compile cache by the hash of this text."""
+"""The engine's C source: the CasADi-generated kernels in :data:`UNITS` translation units
+(compiled in parallel), and the driver's unit: a generated table that calls a follower kernel
+by its id, one follower's control at a tick (``controller.c``, also exported as the embeddable
+controller) and the fixed driver (``driver.c``). It depends on no formation: built once per
+machine and CasADi version, then found in the compile cache by the hash of this text."""
 
 import enum
 import re
+from collections.abc import Sequence
 from importlib import resources
 
 import casadi as ca
@@ -115,14 +116,15 @@ static int formation_kernel_by_id(long long id, const casadi_real** arg, casadi_
 
 
 def generated_kernels(kernels: KernelSet, real: str = "double") -> str:
-    """The kernels' CasADi-generated C, with ``casadi_real`` ``real``."""
-    options: dict[str, str | bool] = {
-        "prefix": "formation_",
-        "with_header": False,
-        "casadi_real": real,
-    }
+    """The kernels' CasADi-generated C, with ``casadi_real`` ``real``: one file."""
+    return _generated(kernels.all(), real, "formation_")
+
+
+def _generated(functions: Sequence[ca.Function], real: str, prefix: str) -> str:
+    """``functions``' CasADi-generated C; its internal symbols start with ``prefix``."""
+    options: dict[str, str | bool] = {"prefix": prefix, "with_header": False, "casadi_real": real}
     generator = ca.CodeGenerator(f"{LIBRARY}.c", options)
-    for f in kernels.all():
+    for f in functions:
         generator.add(f)
     # dump(), not generate(): no file is written, and CasADi loads no filesystem plugin (its
     # RTLD_DEEPBIND dlopen aborts a process run under AddressSanitizer).
@@ -138,12 +140,43 @@ def generated_kernels(kernels: KernelSet, real: str = "double") -> str:
     return unchecked
 
 
-def engine_source(kernels: KernelSet | None = None) -> str:
-    """The whole translation unit (deterministic: the same text for the same CasADi)."""
+UNITS = 4
+"""The kernels' translation units. One unit of 500 KB took gcc -O3 about 11 s on one core;
+split, the compiler runs on every core (the source, and so the cache key, is the same on
+every machine)."""
+
+
+def _prototypes(kernels: KernelSet) -> str:
+    return "\n".join(
+        f"int {f.name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+        "casadi_real* w, int mem);"
+        for f in kernels.all()
+    )
+
+
+def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
+    """The engine's translation units by file name (deterministic: the same text for the same
+    CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
+    of the large trail kernels; the driver's unit declares them all."""
     kernels = kernels or KernelSet()
-    generated = generated_kernels(kernels)
-    fixed = fixed_source("controller.h", "controller.c", "driver.c")
-    return generated + kernel_defines(kernels) + kernel_table(kernels) + "\n" + fixed
+    groups: list[tuple[ca.Function, ...]] = [kernels.followers[k::UNITS] for k in range(UNITS)]
+    groups[0] = (*groups[0], kernels.measure, kernels.decide, kernels.sense, kernels.estimate)
+    units = {
+        f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
+        for k, group in enumerate(groups)
+    }
+    driver = [
+        "/* The engine's driver: it calls the kernels of the other units. */",
+        "#include <math.h>",
+        "#define casadi_real double",
+        "#define casadi_int long long int",
+        _prototypes(kernels),
+        kernel_defines(kernels),
+        kernel_table(kernels),
+        fixed_source("controller.h", "controller.c", "driver.c"),
+    ]
+    units[f"{LIBRARY}.c"] = "\n".join(driver)
+    return units
 
 
 def fixed_source(*names: str) -> str:
