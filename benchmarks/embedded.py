@@ -21,7 +21,8 @@ from results_file import report
 from formation.control.engine.simulator import Simulator
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.jobs.pipeline import driven, leader_motion
+from formation.scenarios.jobs.observer import driven
+from formation.scenarios.jobs.pipeline import leader_motion
 
 
 def _commands(path: Path) -> np.ndarray:

@@ -1,7 +1,13 @@
 """Receding-horizon planning: the leader's problem re-solved every ``every`` seconds from where
-it then is, towards the goal, among the discs where they will be along the new horizon, each
-solve warm-started from the previous plan shifted in time. A failed re-solve keeps the plan in
-force (it is counted, never fatal)."""
+it then is, towards the goal, among the discs as it then predicts them, each solve
+warm-started from the previous plan shifted in time. A failed re-solve keeps the plan in force
+(it is counted, never fatal): the leader drives on along its last plan, which was feasible
+among the discs as last predicted.
+
+Where the leader is and what it predicts come from an :data:`Observer` (the scenario pipeline
+gives the driven leader's own integrated pose and :mod:`.prediction`'s constant-velocity
+prediction from measured centres). Without one, the plan's own pose and the discs' known
+constant velocities are used: the case of a future known exactly."""
 
 import math
 import time
@@ -11,8 +17,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from formation.control.model.obstacles import Disc
 from formation.interrupts import raise_if_interrupted
-from formation.planner.problem import PlanningProblem
+from formation.planner.problem import PlanningProblem, Pose
 from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
 
@@ -35,6 +42,8 @@ class RecedingPlan:
     replans: int
     failures: int
     solve_times: tuple[float, ...]
+    prediction_errors: tuple[float, ...] = ()
+    """At each re-solve, how far (m) the discs were from where the last prediction had them."""
 
     @property
     def first(self) -> PlanResult:
@@ -92,30 +101,59 @@ def _shifted(
     return replace(plan, solution=w)
 
 
+@dataclass(frozen=True)
+class Observation:
+    """What the leader knows at a re-solve: its own ``pose``, the ``discs`` as it predicts
+    them (each from its centre now), and how far (m) the discs are from where its last
+    prediction had them (``prediction_error``)."""
+
+    pose: Pose
+    discs: tuple[Disc, ...]
+    prediction_error: float = 0.0
+
+
+Observer = Callable[[float, RecedingPlan], Observation]
+"""What the leader observes at time ``t`` (s), the plans made so far in force until then."""
+
+
+def _known(problem: PlanningProblem) -> Observer:
+    """The plan's own pose and the discs' known constant velocities."""
+
+    def observe(t: float, so_far: RecedingPlan) -> Observation:
+        pose = so_far.pose_at([t])[0]
+        moved = tuple(o.at(t) for o in problem.obstacles)
+        return Observation((float(pose[0]), float(pose[1]), float(pose[2])), moved)
+
+    return observe
+
+
 def plan_receding(
-    planner: Planner, problem: PlanningProblem, replanning: Replanning, end: float
+    planner: Planner,
+    problem: PlanningProblem,
+    replanning: Replanning,
+    end: float,
+    *,
+    observe: Observer | None = None,
 ) -> RecedingPlan:
-    """Plan from ``problem`` (its discs moving as their velocities say), then re-solve every
-    ``replanning.every`` s until ``end`` (s). Raises PlanError only if the first solve fails."""
+    """Plan from ``problem``, then re-solve every ``replanning.every`` s until ``end`` (s) from
+    what the leader ``observe``s. Raises PlanError only if the first solve fails."""
+    observe = observe or _known(problem)
     first = planner.solve(problem)
-    plans, starts, times = [first], [0.0], []
+    plans, starts = [first], [0.0]
+    times: list[float] = []
+    errors: list[float] = []
     failures = 0
     t = replanning.every
     while t < end - 1e-9:
-        current, since = plans[-1], starts[-1]
-        pose = current.state_at([t - since])[0]
+        so_far = RecedingPlan(tuple(plans), tuple(starts), len(times), failures, tuple(times))
+        seen = observe(t, so_far)
+        errors.append(seen.prediction_error)
         left = max(end - t, 1e-3)
         horizon = left if replanning.horizon is None else min(replanning.horizon, left)
-        moved = tuple(o.at(t) for o in problem.obstacles)
-        sub = replace(
-            problem,
-            start=(float(pose[0]), float(pose[1]), float(pose[2])),
-            duration=horizon,
-            obstacles=moved,
-        )
+        sub = replace(problem, start=seen.pose, duration=horizon, obstacles=seen.discs)
         clock = time.perf_counter()
         try:
-            warm = _shifted(planner, current, t - since, sub)
+            warm = _shifted(planner, plans[-1], t - starts[-1], sub)
             plans.append(planner.solve(sub, warm=warm))
             starts.append(t)
         except PlanError:
@@ -123,7 +161,9 @@ def plan_receding(
             failures += 1
         times.append(time.perf_counter() - clock)
         t += replanning.every
-    return RecedingPlan(tuple(plans), tuple(starts), len(times), failures, tuple(times))
+    return RecedingPlan(
+        tuple(plans), tuple(starts), len(times), failures, tuple(times), tuple(errors)
+    )
 
 
 def median_max(values: tuple[float, ...]) -> tuple[float, float]:

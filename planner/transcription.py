@@ -250,6 +250,11 @@ class Transcription:
         grow = np.zeros(discs + walls) if extra is None else extra
         values = [problem.duration, problem.time_weight]
         for obstacle, more in zip(problem.obstacles, grow[:discs], strict=True):
+            if obstacle.path:
+                raise ValueError(
+                    "the planner plans among discs of constant velocity (a prediction, see "
+                    "planner.prediction), not a disc on a path"
+                )
             values += [*obstacle.center, problem.grown_radius(obstacle) + more]
         for wall, more in zip(problem.walls, grow[discs:], strict=True):
             half = wall.half

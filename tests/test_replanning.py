@@ -46,7 +46,7 @@ def test_the_planned_clearance_of_a_moving_disc_is_exact():
     assert result.clearance is not None and result.clearance >= -1e-7
     assert result.clearance <= sampled + 1e-9 and sampled - result.clearance < 1e-6
     # Seen still (where it starts), the same disc leaves the straight path free: it is hit.
-    still = Planner(_problem(obstacles=(CROSSING.still(),))).solve()
+    still = Planner(_problem(obstacles=(Disc(CROSSING.center, CROSSING.radius),))).solve()
     moving_gap = np.linalg.norm(still.pose_at(t)[:, :2] - CROSSING.center_at(t), axis=-1)
     assert moving_gap.min() < problem.grown_radius(CROSSING)
 
@@ -73,19 +73,84 @@ def test_a_failed_replan_keeps_the_plan_in_force(monkeypatch):
     np.testing.assert_allclose(receding.pose_at(t), receding.plans[1].pose_at(t - 2.0), atol=1e-12)
 
 
-def test_a_crossing_disc_is_avoided_by_replanning_and_hit_without():
+def test_a_crossing_disc_is_avoided_planned_once_with_its_prediction_and_replanning():
+    """``crossing``'s "planned once" case froze the disc where it started; the leader now
+    plans among the constant velocity it measures at the start, which for this disc is its
+    future: planned once or replanning, nobody touches it."""
     text = builtin_text()["crossing"]
     result = run(loads_scenario(text))
     summary = result.summary
     assert summary.collisions == 0 and summary.final_shape_error < 1e-2
     assert summary.plan is not None and summary.plan.replans == 79
     assert summary.plan.replan_failures == 0 and summary.plan.replan_time_s is not None
+    assert summary.plan.prediction_error_max is not None
+    assert summary.plan.prediction_error_max < 1e-9  # its future is a constant velocity
     centres = obstacle_centers(result.scenario.obstacles, result.trajectory.t)
     assert centres.shape == (len(result.trajectory.t), 1, 2)
     np.testing.assert_allclose(centres[-1, 0], [10.0, -12.0 + 0.6 * 40.0])
     planned_once = loads_scenario(text.replace("replan = 0.5", "# no replanning"))
-    hit = run(planned_once).summary
-    assert hit.collisions > 0 and hit.plan is not None and hit.plan.replans is None
+    (seen,) = planned_once.planning.obstacles
+    np.testing.assert_allclose(seen.velocity, (0.0, 0.6), atol=1e-12)
+    once = run(planned_once).summary
+    assert once.collisions == 0 and once.plan is not None and once.plan.replans is None
+
+
+def _gaps(out):
+    """Every robot's least gap (m) to the disc, recomputed from ``trajectory.npz``."""
+    data = np.load(out / "trajectory.npz")
+    centre = data["obstacle_center"][:, 0, :]  # (T, 2)
+    gap = np.linalg.norm(data["pose"][:, :, :2] - centre[:, None, :], axis=-1)
+    return gap.min(axis=0) - 0.5 - 0.15, data
+
+
+def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path):
+    """``crossing_turn``: the disc's prediction at the start never meets the path; at 4 s it
+    turns across it. Planned once, the leader drives into it; replanning from where it
+    measures itself, among the discs as it then predicts them, nobody touches it."""
+    from formation.scenarios.report.output import write_run
+
+    text = builtin_text()["crossing_turn"]
+    replanned = run(loads_scenario(text))
+    write_run(replanned, tmp_path / "replanned")
+    gaps, data = _gaps(tmp_path / "replanned")
+    assert gaps.min() > 0 and replanned.summary.collisions == 0
+    np.testing.assert_allclose(  # the file's centres are the path's
+        data["obstacle_center"][1600, 0], (8.0, 0.0), atol=1e-12
+    )
+    plan = replanned.summary.plan
+    assert plan is not None and plan.replan_failures == 0
+    assert plan.prediction_error_max is not None and plan.prediction_error_max > 0.05
+    once = run(loads_scenario(text.replace("replan = 0.5", "# no replanning")))
+    write_run(once, tmp_path / "once")
+    gaps, _ = _gaps(tmp_path / "once")
+    assert gaps.min() < 0 and "R1" in {c.a for c in once.summary.contacts}
+
+
+def test_the_leader_replans_from_where_it_drove_not_from_its_plan(monkeypatch):
+    """Every re-solve started from the plan's own pose; it now starts from the leader's pose
+    integrated as the rollout drives it (50 Hz, acceleration limits): the trajectory's."""
+    from formation.planner import receding
+
+    starts: list[tuple[float, tuple[float, ...]]] = []
+    original = receding.plan_receding
+
+    def recorded(planner, problem, replanning, end, *, observe=None):
+        def spy(t, so_far):
+            seen = observe(t, so_far)
+            starts.append((t, seen.pose))
+            return seen
+
+        return original(planner, problem, replanning, end, observe=spy)
+
+    from formation.scenarios.jobs import pipeline
+
+    monkeypatch.setattr(pipeline, "plan_receding", recorded)
+    scenario = loads_scenario(builtin_text()["crossing_turn"])
+    result = run(scenario)
+    assert len(starts) == 79
+    lead = result.trajectory.pose[:, 0]
+    for t, pose in starts:
+        np.testing.assert_allclose(pose, lead[round(t / scenario.dt)], rtol=0, atol=1e-9)
 
 
 def test_replanning_is_validated():

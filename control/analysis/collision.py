@@ -191,7 +191,7 @@ def check_collisions(
 
         ro, ro_touch = _exact(ro_gap, gap)
         dt = np.diff(trajectory.t)[:, None]
-        drift = [float(np.hypot(*o.velocity)) for o in obstacles] + [0.0] * len(walls)
+        drift = [o.speed for o in obstacles] + [0.0] * len(walls)
         moved = dt * np.asarray(drift)[obstacle]  # how far each obstacle moves in a step
         bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot] - moved) / 2)
         contacts += [

@@ -27,7 +27,7 @@ from formation.control.events.phases import Event, LawChange, World
 from formation.control.events.shape_change import shorter_way, smooth_step
 from formation.control.model.formation import Follower, Formation, LPsiLaw
 from formation.control.model.graph import FormationError
-from formation.control.model.leader import LeaderMotion
+from formation.control.model.leader import LeaderMotion, drive
 
 SHORTEST = 3.0
 """s: the shortest step of a transition that leaves its pace to the kinematics."""
@@ -100,21 +100,7 @@ def leader_path(
 ) -> NDArray[np.float64]:
     """The lead robot's poses ``(steps + 1, 3)``, integrated as the rollout does (RK4 on the
     stage velocities)."""
-    stages = motion.stage_controls(dt, steps)
-    pose = np.empty((steps + 1, 3))
-    pose[0] = start
-
-    def rhs(x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.array([u[0] * math.cos(x[2]), u[0] * math.sin(x[2]), u[1]])
-
-    for k in range(steps):
-        x, (u0, um, u1) = pose[k], stages[k]
-        k1 = rhs(x, u0)
-        k2 = rhs(x + dt / 2 * k1, um)
-        k3 = rhs(x + dt / 2 * k2, um)
-        k4 = rhs(x + dt * k3, u1)
-        pose[k + 1] = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return pose
+    return drive(motion.stage_controls(dt, steps), start, dt)
 
 
 def trigger_step(transition: Transition, path: NDArray[np.float64], dt: float) -> int | None:

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from formation.control.model.validation import FieldError
 
@@ -105,3 +105,22 @@ class DrivenMotion:
             commands[k] = np.minimum(last + bound, np.maximum(last - bound, commands[k]))
         held = np.repeat(commands, ticks, axis=0)[:steps]
         return np.repeat(held[:, None, :], 3, axis=1)
+
+
+def drive(stages: NDArray[np.float64], start: ArrayLike, dt: float) -> NDArray[np.float64]:
+    """The unicycle's poses ``(steps + 1, 3)`` from ``start``, driven by RK4 stage velocities
+    ``stages`` ``(steps, 3, 2)`` (as the rollout integrates the lead robot)."""
+    pose = np.empty((len(stages) + 1, 3))
+    pose[0] = start
+
+    def rhs(x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.array([u[0] * math.cos(x[2]), u[0] * math.sin(x[2]), u[1]])
+
+    for k in range(len(stages)):
+        x, (u0, um, u1) = pose[k], stages[k]
+        k1 = rhs(x, u0)
+        k2 = rhs(x + dt / 2 * k1, um)
+        k3 = rhs(x + dt / 2 * k2, um)
+        k4 = rhs(x + dt * k3, u1)
+        pose[k + 1] = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return pose

@@ -1,43 +1,116 @@
 """Obstacles the formation moves among: discs and rectangular walls."""
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.model.validation import check, positive
+from formation.control.model.validation import check, non_negative, positive
+
+Waypoint = tuple[float, float, float]
+"""``(t, x, y)``: where a disc's centre is (m) at time t (s)."""
 
 
 @dataclass(frozen=True)
 class Disc:
     """A circular obstacle: ``center = (x, y)`` in m, ``radius`` in m, moving at a constant
-    ``velocity = (vx, vy)`` (m/s) from ``center`` at t = 0 (still by default)."""
+    ``velocity = (vx, vy)`` (m/s) from ``center`` at t = 0 (still by default); or along a
+    ``path`` of waypoints ``(t, x, y)``, times increasing: straight from one to the next, at
+    the first before it and the last after it (:meth:`along` builds one; ``center`` is then
+    where the path is at t = 0 and ``velocity`` zero)."""
 
     center: tuple[float, float]
     radius: float
     velocity: tuple[float, float] = (0.0, 0.0)
+    path: tuple[Waypoint, ...] = ()
 
     def __post_init__(self) -> None:
         positive(self.radius, "radius")
+        if not self.path:
+            return
+        times = [w[0] for w in self.path]
+        check(all(math.isfinite(v) for w in self.path for v in w), "path", "must be finite")
+        check(bool(np.all(np.diff(times) > 0)), "path", "times must increase")
+        check(self.velocity == (0.0, 0.0), "velocity", "a disc on a path has none of its own")
+        start = self._on_path(np.zeros(()))
+        check(
+            bool(np.allclose(start, self.center, rtol=0, atol=1e-9)),
+            "center",
+            f"must be where the path is at t = 0, ({start[0]:g}, {start[1]:g})",
+        )
+
+    @classmethod
+    def along(cls, path: Sequence[Sequence[float]], radius: float) -> "Disc":
+        """A disc of ``radius`` whose centre follows ``path``."""
+        rows = tuple((float(t), float(x), float(y)) for t, x, y in path)
+        check(len(rows) > 0, "path", "needs at least one waypoint")
+        ts = np.array([r[0] for r in rows])
+        x = float(np.interp(0.0, ts, [r[1] for r in rows]))
+        y = float(np.interp(0.0, ts, [r[2] for r in rows]))
+        return cls((x, y), radius, path=rows)
 
     @property
     def moving(self) -> bool:
-        return any(v != 0.0 for v in self.velocity)
+        return len({(w[1], w[2]) for w in self.path}) > 1 or any(v != 0.0 for v in self.velocity)
+
+    @property
+    def speed(self) -> float:
+        """Its largest speed (m/s)."""
+        if not self.path:
+            return math.hypot(*self.velocity)
+        rows = np.asarray(self.path, dtype=float)
+        steps = np.diff(rows, axis=0)
+        return float(np.max(np.hypot(steps[:, 1], steps[:, 2]) / steps[:, 0], initial=0.0))
+
+    def _on_path(self, times: NDArray[np.float64]) -> NDArray[np.float64]:
+        rows = np.asarray(self.path, dtype=float)
+        x = np.interp(times, rows[:, 0], rows[:, 1])
+        y = np.interp(times, rows[:, 0], rows[:, 2])
+        return np.stack([x, y], axis=-1)
 
     def center_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Its centre ``(..., 2)`` at times ``t`` (s)."""
+        if self.path:
+            return self._on_path(np.asarray(t, dtype=float))
         times = np.asarray(t, dtype=float)[..., None]
         return np.asarray(np.asarray(self.center) + times * np.asarray(self.velocity), dtype=float)
 
     def at(self, t: float) -> "Disc":
-        """The disc where it is at ``t``, moving on as before."""
+        """The disc of constant velocity where it is at ``t``, moving on as before (not for a
+        disc on a path, whose future is not a constant velocity)."""
+        check(not self.path, "path", "a disc on a path has no constant velocity to move on at")
         x, y = self.center_at(t)
         return Disc((float(x), float(y)), self.radius, self.velocity)
 
-    def still(self) -> "Disc":
-        """The disc where it is at t = 0, standing still."""
-        return Disc(self.center, self.radius)
+
+def random_walk(
+    center: tuple[float, float],
+    heading: float,
+    *,
+    speed: float,
+    turn_rate: float,
+    seed: int,
+    duration: float,
+    step: float = 0.5,
+) -> tuple[Waypoint, ...]:
+    """A seeded random walk from ``center`` (m) at ``heading`` (rad) and ``speed`` (m/s): every
+    ``step`` s a turn rate is drawn uniformly within ±``turn_rate`` (rad/s) and held; the
+    waypoints every ``step`` s from t = 0 to ``duration`` (s), straight between."""
+    non_negative(speed, "speed")
+    non_negative(turn_rate, "turn_rate")
+    positive(step, "step")
+    positive(duration, "duration")
+    rng = np.random.default_rng(seed)
+    count = math.ceil(duration / step)
+    turns = rng.uniform(-turn_rate, turn_rate, count) * step
+    headings = heading + np.concatenate([[0.0], np.cumsum(turns)])[:-1]
+    moves = speed * step * np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+    travelled = np.concatenate([np.zeros((1, 2)), np.cumsum(moves, axis=0)])
+    points = np.asarray(center, dtype=float) + travelled
+    times = np.arange(count + 1) * step
+    return tuple((float(t), float(x), float(y)) for t, (x, y) in zip(times, points, strict=True))
 
 
 @dataclass(frozen=True)

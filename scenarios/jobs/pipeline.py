@@ -15,10 +15,11 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.pacing import RELATIVE_SPEED
 from formation.control.events.phases import Phase
 from formation.control.events.transitions import TransitionError
-from formation.control.model.leader import DrivenMotion, LeaderMotion
+from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner import Planner, PlanResult
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
+from formation.scenarios.jobs.observer import DrivenLeader
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
     MinClearance,
@@ -80,11 +81,19 @@ def plan_leader(
     if scenario.replanning is not None:
         every = scenario.replanning.every
         report(f"planning the leader every {every:g} s (receding horizon)")
-        receding = plan_receding(planner, scenario.planning, scenario.replanning, scenario.duration)
+        receding = plan_receding(
+            planner,
+            scenario.planning,
+            scenario.replanning,
+            scenario.duration,
+            observe=DrivenLeader(scenario),
+        )
         median, _ = median_max(receding.solve_times)
+        wrong = max(receding.prediction_errors, default=0.0)
         report(
             f"plan: {receding.replans} re-solves ({receding.failures} failed), "
-            f"median {1e3 * median:.1f} ms"
+            f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
+            "from their predictions"
         )
         return PlanOutcome(receding.first, build, receding)
     result = planner.solve(scenario.planning)
@@ -97,12 +106,6 @@ def _lengthened(what: str, took: float, asked: float) -> str:
         f"warning: {what} takes {took:g} s, not {asked:g} s: no robot's place may move faster "
         f"than {RELATIVE_SPEED:g} × the leader's speed, or a follower reverses"
     )
-
-
-def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
-    """``motion`` as the scenario's lead robot drives it: at its rate, within its limits."""
-    robot = scenario.robot
-    return DrivenMotion(motion, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max)
 
 
 def leader_motion(

@@ -3,7 +3,8 @@ the same rollout ``formation run`` makes, recorded tick by tick."""
 
 from formation.control.engine.replay import Recording, ReplayError, record
 from formation.control.engine.simulator import Simulator
-from formation.scenarios.jobs.pipeline import driven, leader_motion
+from formation.scenarios.jobs.observer import driven
+from formation.scenarios.jobs.pipeline import leader_motion
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.scenario import Scenario
 

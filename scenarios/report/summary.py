@@ -16,7 +16,9 @@ class PlanSummary:
     """The leader's plan: Ipopt's ``status`` in words, its ``iterations``, the solve and build
     times, the ``cost``, the plan's ``duration`` (s) and the dense path's ``clearance`` (m) from
     the grown discs, all of the first plan; replanning, the number of re-solves, how many
-    failed (their plan kept), and their times (s) {``median``, ``max``}."""
+    failed (their plan kept), their times (s) {``median``, ``max``}, and how wrong the
+    leader's prediction of the discs turned out (m, the most by which a disc was away from
+    where the last prediction had it at a re-solve)."""
 
     status: str
     iterations: int
@@ -28,6 +30,7 @@ class PlanSummary:
     replans: int | None = None
     replan_failures: int | None = None
     replan_time_s: dict[str, float] | None = None
+    prediction_error_max: float | None = None
 
     @classmethod
     def of(
@@ -35,7 +38,9 @@ class PlanSummary:
     ) -> "PlanSummary":
         replans = failures = None
         times: dict[str, float] | None = None
+        wrong = None
         if receding is not None:
+            wrong = max(receding.prediction_errors, default=0.0)
             median, largest = median_max(receding.solve_times)
             replans, failures = receding.replans, receding.failures
             times = None if receding.replans == 0 else {"median": median, "max": largest}
@@ -50,6 +55,7 @@ class PlanSummary:
             replans,
             failures,
             times,
+            wrong,
         )
 
 

@@ -16,6 +16,7 @@ from formation.control.model.formation import Formation
 from formation.control.model.leader import SegmentMotion, control_ticks
 from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import check, positive
+from formation.planner.prediction import Prediction
 from formation.planner.problem import PlanningProblem
 from formation.planner.receding import Replanning
 
@@ -75,6 +76,8 @@ class Scenario:
     start: tuple[Pose, ...]
     source: str
     replanning: Replanning | None = None
+    prediction: Prediction | None = None
+    """How the planned leader measures and predicts the discs (None: no planned leader)."""
 
     @property
     def loop_settings(self) -> LoopSettings:

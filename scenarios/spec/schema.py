@@ -10,9 +10,10 @@ from formation.control.laws.switching import Switching
 from formation.control.model.formation import Formation
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import control_ticks
-from formation.control.model.obstacles import Disc, Wall
+from formation.control.model.obstacles import Wall
 from formation.control.model.validation import FieldError
-from formation.scenarios.spec import sections
+from formation.planner.prediction import Prediction, Predictor
+from formation.scenarios.spec import discs, sections
 from formation.scenarios.spec.errors import ScenarioError, shown
 from formation.scenarios.spec.fields import build, check_fields, keys_of
 from formation.scenarios.spec.limits import check_size
@@ -35,6 +36,7 @@ TOP_KEYS = (
     "faults",
     "walls",
     "transitions",
+    "prediction",
 )
 
 LEADER_KEYS = ("name", "start", "v", "w", "segments", "goal")
@@ -97,17 +99,20 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     motion = sections.leader_motion(leader_t, duration)
 
     walls = tuple(build(Wall, t) for t in top.tables("walls"))
-    obstacles = tuple(build(Disc, t) for t in top.tables("obstacles"))
+    obstacles = tuple(discs.disc(t, duration) for t in top.tables("obstacles"))
 
     planner_t = top.table("planner", required=False)
-    planning, replanning = None, None
+    planning, replanning, prediction = None, None, None
     if isinstance(motion, tuple):
-        planning = sections.planning(
-            planner_t, leader_start, motion, duration, robot, obstacles, walls
-        )
+        prediction = build(Prediction, top.table("prediction", required=False))
+        # The leader plans among the discs as it predicts them at the start, never the truth.
+        seen = Predictor(obstacles, prediction).predict(0.0, leader_start).discs
+        planning = sections.planning(planner_t, leader_start, motion, duration, robot, seen, walls)
         replanning = sections.replanning(planner_t, planning, dt)
-    elif top.has("planner"):
-        raise top.error("planner", "only for a planned leader (give leader.goal)")
+    else:
+        for table in ("planner", "prediction"):
+            if top.has(table):
+                raise top.error(table, "only for a planned leader (give leader.goal)")
 
     tables = top.tables("followers")
     parsed = [sections.follower(t) for t in tables]
@@ -185,6 +190,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         start=start_poses,
         source=source,
         replanning=replanning,
+        prediction=prediction,
     )
 
 

@@ -160,14 +160,11 @@ def planning(
     free_time = table.boolean("free_time", False)
     if free_time and weight == 0 and table.has("free_time"):
         raise table.error("time_weight", "must be positive with free_time = true")
-    # Planned once, the leader sees the discs where they are at the start; replanning, where
-    # they will be.
-    seen = obstacles if table.has("replan") else tuple(o.still() for o in obstacles)
     return PlanningProblem(
         start=start,
         goal=goal,
         duration=duration,
-        obstacles=seen,
+        obstacles=obstacles,
         robot_radius=robot.radius,
         margin=margin,
         v_max=robot.v_max,
