@@ -2,7 +2,9 @@
 the clearance of the dense path and its velocity limits over whole intervals checked, and the
 discs and the intervals' bounds tightened until they hold."""
 
+import contextlib
 import math
+import sys
 import time
 from dataclasses import replace
 from typing import Any
@@ -11,12 +13,14 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.interrupts import raise_if_interrupted
 from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
 from formation.planner.guess import initial_states
 from formation.planner.ipopt import ipopt_options
 from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
+from formation.planner.progress import Report, SolveProgress
 from formation.planner.result import PlanResult
 from formation.planner.transcription import Structure, Transcription
 
@@ -87,17 +91,38 @@ class Planner:
     """The NLP of one problem structure, built once and reused for re-solves of problems that
     share it (other start, goal, bounds, obstacle positions and sizes, horizon)."""
 
-    def __init__(self, problem: PlanningProblem, *, verbose: bool = False) -> None:
+    def __init__(
+        self, problem: PlanningProblem, *, verbose: bool = False, progress: Report | None = None
+    ) -> None:
         self.problem = problem
         self.structure = Structure.of(problem)
         self.transcription = Transcription(self.structure)
         self.verbose = verbose
+        tr = self.transcription
+        self._progress = (
+            None
+            if progress is None
+            else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
+        )
         self._cold = self._solver(warm=False)
         self._warm = self._solver(warm=True)
 
     def _solver(self, warm: bool) -> ca.Function:
+        """Ipopt on the NLP; a cold solve (a first plan, the long one) reports progress."""
         options = ipopt_options(self.verbose, warm=warm)
+        if self._progress is not None and not warm:
+            options["iteration_callback"] = self._progress
         return ca.nlpsol("leader", "ipopt", self.transcription.nlp, options)
+
+    def _call(self, solver: ca.Function, **arguments: Any) -> dict[str, ca.DM]:
+        """One Ipopt solve; its log (``verbose``) goes to stderr, so stdout stays the
+        command's own (``--json`` output stays valid JSON)."""
+        if self._progress is not None:
+            self._progress.start()
+        if not self.verbose:
+            return dict(solver(**arguments))
+        with contextlib.redirect_stdout(sys.stderr):
+            return dict(solver(**arguments))
 
     def _sagitta(self, problem: PlanningProblem) -> NDArray[np.float64]:
         """Per obstacle, how deep a path wrapping the grown disc dips between two neighbouring
@@ -150,10 +175,11 @@ class Planner:
         for _ in range(TIGHTEN_ROUNDS):
             solver = self._warm if "lam_g0" in guess else self._cold
             p = tr.params(problem, extra)
-            out = solver(lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg, p=p, **guess)
+            out = self._call(solver, lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg, p=p, **guess)
             stats = solver.stats()
             iterations += int(stats["iter_count"])
             if not stats["success"]:
+                raise_if_interrupted()  # a Ctrl-C that stopped Ipopt is not a failed plan
                 raw = str(stats["return_status"])
                 raise PlanError(status_words(raw), HINTS.get(raw, DEFAULT_HINT))
             guess = dict(x0=out["x"], lam_x0=out["lam_x"], lam_g0=out["lam_g"])

@@ -88,7 +88,8 @@ def test_a_crossing_disc_is_avoided_planned_once_with_its_prediction_and_replann
     centres = obstacle_centers(result.scenario.obstacles, result.trajectory.t)
     assert centres.shape == (len(result.trajectory.t), 1, 2)
     np.testing.assert_allclose(centres[-1, 0], [10.0, -12.0 + 0.6 * 40.0])
-    planned_once = loads_scenario(text.replace("replan = 0.5", "# no replanning"))
+    planned_once = loads_scenario(text.replace("replan = 0.5", "replan = 0"))
+    assert planned_once.replanning is None
     (seen,) = planned_once.planning.obstacles
     np.testing.assert_allclose(seen.velocity, (0.0, 0.6), atol=1e-12)
     once = run(planned_once).summary
@@ -157,7 +158,8 @@ def test_replanning_is_validated():
     text = builtin_text()["crossing"]
     fine = re.sub(r"^dt = [^\n#]*", "dt = 1e-4", text, flags=re.M)  # 400,000 steps
     for source, bad, message in (
-        (text, "replan = -1.0", "must be positive"),
+        (text, "replan = -1.0", "must be positive, or 0"),
+        (text, "replan = 0\nhorizon = 5.0", "only with replan"),
         (fine, "replan = 1e-4", "at most 10,000"),  # 400,000 re-solves: refused before any
         (text, "replan = 1e-6", "at least a step"),
         (text, 'replan = 0.5\ncost = "effort"', "velocity"),
@@ -195,3 +197,53 @@ def test_a_replan_shorter_than_a_step_is_refused():
     edited = re.sub(r"^replan = [^\n#]*", "replan = 0.001", text, flags=re.M)
     with pytest.raises(ScenarioError, match=r"planner\.replan: must be at least a step"):
         loads_scenario(edited, source)
+
+
+def test_a_long_solve_reports_its_iterations_and_constraint_violation(monkeypatch):
+    """corridor_bend's plan took 38.9 s with nothing printed while it ran."""
+    from formation.planner import progress
+
+    monkeypatch.setattr(progress, "QUIET_S", 0.0)
+    lines: list[str] = []
+    problem = _problem()
+    result = Planner(problem, progress=lines.append).solve()
+    found = [
+        re.fullmatch(r"planning: iteration (\d+), constraint violation (\S+), \d+ s", line)
+        for line in lines
+    ]
+    assert lines and all(found)
+    iterations = [int(m.group(1)) for m in found if m]
+    assert iterations == list(range(1, len(lines) + 1))
+    assert 10 < len(lines) <= result.iterations + 1
+    assert float(found[-1].group(2)) < 1e-6  # feasible at the end
+    assert float(found[0].group(2)) > float(found[-1].group(2))
+    quiet: list[str] = []
+    monkeypatch.setattr(progress, "QUIET_S", 1.0)
+    Planner(problem, progress=quiet.append).solve()  # well under a second: nothing to say
+    assert quiet == []
+
+
+def test_verbose_sends_ipopts_log_to_stderr_and_json_stays_json(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "formation",
+            "plan",
+            "parallel_parking",
+            "--verbose",
+            "--json",
+            "--out",
+            str(tmp_path / "plan"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["scenario"] == "parallel_parking"
+    assert "This is Ipopt" in done.stderr and "EXIT: Optimal Solution Found" in done.stderr

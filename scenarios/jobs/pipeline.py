@@ -76,7 +76,7 @@ def plan_leader(
     mesh = scenario.planning.mesh
     report(f"planning the leader: {mesh.intervals} intervals of degree {mesh.degree}")
     start = time.perf_counter()
-    planner = Planner(scenario.planning, verbose=verbose)
+    planner = Planner(scenario.planning, verbose=verbose, progress=report)
     build = time.perf_counter() - start
     if scenario.replanning is not None:
         every = scenario.replanning.every

@@ -103,15 +103,15 @@ def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Po
 
 
 def replanning(table: TableReader, problem: PlanningProblem, dt: float) -> Replanning | None:
-    """``[planner] replan`` (s, at least a step ``dt``) and ``horizon`` (s) as a
-    :class:`Replanning`, or None."""
-    if not table.has("replan"):
+    """``[planner] replan`` (s, at least a step ``dt``; 0 or absent: plan once) and
+    ``horizon`` (s) as a :class:`Replanning`, or None."""
+    every = table.number("replan", 0.0)
+    if every < 0:
+        raise table.error("replan", f"must be positive, or 0 to plan once (got {every:g})")
+    if every == 0:
         if table.has("horizon"):
             raise table.error("horizon", "only with replan")
         return None
-    every = table.number("replan")
-    if not every > 0:
-        raise table.error("replan", f"must be positive (got {every:g})")
     if every < dt * (1 - 1e-9):
         raise table.error("replan", f"must be at least a step, dt = {dt:g} s (got {every:g})")
     if problem.duration / every > MAX_REPLANS:
