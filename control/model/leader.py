@@ -94,17 +94,49 @@ class DrivenMotion:
 
     def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
         wanted = np.asarray(self.motion.stage_controls(dt, steps), dtype=float)
-        if self.rate is None and self.a_max is None and self.alpha_max is None:
+        return Driver(dt, rate=self.rate, a_max=self.a_max, alpha_max=self.alpha_max).drive(wanted)
+
+
+class Driver:
+    """:class:`DrivenMotion`'s controller, fed in pieces: :meth:`drive` takes the wanted stage
+    velocities of the steps after those it was last given and returns them as driven (a
+    replanning leader's motion is known only up to now)."""
+
+    def __init__(
+        self,
+        dt: float,
+        *,
+        rate: float | None = None,
+        a_max: float | None = None,
+        alpha_max: float | None = None,
+    ) -> None:
+        self.ticks = control_ticks(rate, dt)
+        self.free = rate is None and a_max is None and alpha_max is None
+        limit = [np.inf if a is None else a * self.ticks * dt for a in (a_max, alpha_max)]
+        self.bound = np.array(limit)
+        self.steps = 0
+        self.command: NDArray[np.float64] | None = None
+
+    def drive(self, wanted: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``wanted`` ``(n, 3, 2)`` of the next n steps, driven."""
+        first, count = self.steps, len(wanted)
+        self.steps += count
+        if self.free:
             return wanted
-        ticks = control_ticks(self.rate, dt)
-        limit = [np.inf if a is None else a * ticks * dt for a in (self.a_max, self.alpha_max)]
-        bound = np.array(limit)
-        commands = wanted[::ticks, 0].copy()
-        for k in range(1, len(commands)):
-            last = commands[k - 1]
-            commands[k] = np.minimum(last + bound, np.maximum(last - bound, commands[k]))
-        held = np.repeat(commands, ticks, axis=0)[:steps]
-        return np.repeat(held[:, None, :], 3, axis=1)
+        previous = np.zeros(2) if self.command is None else self.command
+        reads = np.arange(-first % self.ticks, count, self.ticks)  # the ticks among them
+        commands = np.empty((len(reads), 2))
+        for i, j in enumerate(reads):
+            command = wanted[j, 0]
+            if self.command is not None:
+                low, high = self.command - self.bound, self.command + self.bound
+                command = np.minimum(high, np.maximum(low, command))
+            commands[i] = self.command = command
+        # Each step holds the command of the last tick at or before it; before this piece's
+        # first tick, the one held from before.
+        in_force = np.searchsorted(reads, np.arange(count), side="right")
+        driven = np.concatenate([previous[None, :], commands])[in_force]
+        return np.repeat(driven[:, None, :], 3, axis=1)
 
 
 def drive(stages: NDArray[np.float64], start: ArrayLike, dt: float) -> NDArray[np.float64]:

@@ -4,7 +4,7 @@ the discs as it predicts them from their measured centres; never their true futu
 
 import numpy as np
 
-from formation.control.model.leader import DrivenMotion, LeaderMotion, drive
+from formation.control.model.leader import DrivenMotion, Driver, LeaderMotion, drive
 from formation.planner.prediction import Predicted, Predictor
 from formation.planner.receding import Observation, RecedingPlan
 from formation.scenarios.spec.scenario import Scenario
@@ -18,10 +18,15 @@ def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
 
 class DrivenLeader:
     """An :data:`~formation.planner.receding.Observer` for ``scenario``'s leader, called at
-    increasing times: each call integrates the leader on from the last."""
+    increasing times: each call drives the steps since the last (the plans in force before
+    then never change) as the robot does and integrates the leader on."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
+        robot = scenario.robot
+        self.driver = Driver(
+            scenario.dt, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max
+        )
         self.predictor = Predictor(scenario.obstacles, scenario.prediction)
         self.step = 0
         self.pose = np.array(scenario.start[0], dtype=float)
@@ -30,9 +35,11 @@ class DrivenLeader:
     def __call__(self, t: float, so_far: RecedingPlan) -> Observation:
         dt = self.scenario.dt
         step = max(round(t / dt), self.step)
-        stages = driven(self.scenario, so_far).stage_controls(dt, step)
-        self.pose = drive(stages[self.step :], self.pose, dt)[-1]
-        self.step = step
+        if step > self.step:
+            new = np.arange(self.step, step)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
+            wanted = so_far.velocity_at(new.ravel()).reshape(-1, 3, 2)
+            self.pose = drive(self.driver.drive(wanted), self.pose, dt)[-1]
+            self.step = step
         error = self.last.error(self.scenario.obstacles, t)
         self.last = self.predictor.predict(t, self.pose)
         x, y, theta = (float(v) for v in self.pose)

@@ -14,6 +14,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from formation.planner import PlanError
 from formation.scenarios.jobs.pipeline import run
 from formation.scenarios.spec.errors import ScenarioError
@@ -39,8 +41,9 @@ class Status(enum.Enum):
 class Outcome:
     """What one rollout gave: its ``status`` and, unless ok, the ``error`` in words; the final
     shape error, the smallest robot–robot and robot–obstacle gaps (m, NaN where there are none
-    or the run failed), the contacts, switches and the longest time a robot spent saturated
-    (s)."""
+    or the run failed), the contacts, switches, the longest time a robot spent saturated
+    (s), and the lead robot's cost as it drove (∫ v² + ω² dt of its commands: a replanning
+    leader's cost is not its first plan's)."""
 
     status: Status
     error: str | None
@@ -50,12 +53,13 @@ class Outcome:
     collisions: int
     switches: int
     saturated_s: float
+    leader_cost: float
     wall_time_s: float
 
     @classmethod
     def failed(cls, status: Status, error: str) -> "Outcome":
         nan = math.nan
-        return cls(status, error, nan, nan, nan, 0, 0, nan, 0.0)
+        return cls(status, error, nan, nan, nan, 0, 0, nan, nan, 0.0)
 
 
 def run_variant(
@@ -69,11 +73,12 @@ def run_variant(
         too_big = _beyond_worker_memory(scenario)
         if too_big is not None:
             return Outcome.failed(Status.FAILED, too_big)
-        summary = run(scenario).summary
+        result = run(scenario)
     except PlanError as e:
         return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
     except Exception as e:
         return Outcome.failed(Status.FAILED, f"{type(e).__name__}: {e}".splitlines()[0])
+    summary, commands = result.summary, result.trajectory.control[:-1, 0]
     gaps = summary.min_clearance
     diverged = summary.diverged
     return Outcome(
@@ -87,6 +92,7 @@ def run_variant(
         summary.collisions,
         len(summary.switches),
         max((m.saturated_s for m in summary.motion.values()), default=0.0),
+        float(np.sum(commands**2) * scenario.dt),
         time.perf_counter() - start,
     )
 
