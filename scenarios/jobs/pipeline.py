@@ -18,6 +18,7 @@ from formation.control.events.transitions import TransitionError
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner import Planner, PlanResult
+from formation.planner.executed import executed_clearance
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.jobs.observer import DrivenLeader
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
@@ -53,10 +54,13 @@ class PlanOutcome:
     result: PlanResult
     build_time_s: float
     receding: RecedingPlan | None = None
+    executed_clearance: float | None = None
 
     @property
     def summary(self) -> PlanSummary:
-        return PlanSummary.of(self.result, self.build_time_s, self.receding)
+        return PlanSummary.of(
+            self.result, self.build_time_s, self.receding, self.executed_clearance
+        )
 
     @property
     def motion(self) -> LeaderMotion:
@@ -95,10 +99,13 @@ def plan_leader(
             f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
             "from their predictions"
         )
-        return PlanOutcome(receding.first, build, receding)
+        first = receding.first
+        return PlanOutcome(first, build, receding, executed_clearance(first, scenario.planning))
     result = planner.solve(scenario.planning)
     report(f"plan: {result.status} in {result.iterations} iterations, {result.solve_time_s:.3f} s")
-    return PlanOutcome(result, build)
+    return PlanOutcome(
+        result, build, executed_clearance=executed_clearance(result, scenario.planning)
+    )
 
 
 def _lengthened(what: str, took: float, asked: float) -> str:

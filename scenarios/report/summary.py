@@ -14,8 +14,10 @@ from formation.planner.receding import RecedingPlan, median_max
 @dataclass(frozen=True)
 class PlanSummary:
     """The leader's plan: Ipopt's ``status`` in words, its ``iterations``, the solve and build
-    times, the ``cost``, the plan's ``duration`` (s) and the dense path's ``clearance`` (m) from
-    the grown discs, all of the first plan; replanning, the number of re-solves, how many
+    times, the ``cost``, the plan's ``duration`` (s), the ``clearance`` (m) of its collocation
+    polynomials from the grown discs and walls (exact) and the certified least clearance of the
+    motion its commands drive (``executed_clearance``: :mod:`formation.planner.executed`),
+    all of the first plan; replanning, the number of re-solves, how many
     failed (their plan kept), their times (s) {``median``, ``max``}, and how wrong the
     leader's prediction of the discs turned out (m, the most by which a disc was away from
     where the last prediction had it at a re-solve)."""
@@ -27,6 +29,7 @@ class PlanSummary:
     cost: float
     duration: float
     clearance: float | None
+    executed_clearance: float | None = None
     replans: int | None = None
     replan_failures: int | None = None
     replan_time_s: dict[str, float] | None = None
@@ -34,7 +37,11 @@ class PlanSummary:
 
     @classmethod
     def of(
-        cls, result: PlanResult, build_time_s: float, receding: RecedingPlan | None = None
+        cls,
+        result: PlanResult,
+        build_time_s: float,
+        receding: RecedingPlan | None = None,
+        executed_clearance: float | None = None,
     ) -> "PlanSummary":
         replans = failures = None
         times: dict[str, float] | None = None
@@ -52,6 +59,7 @@ class PlanSummary:
             result.cost,
             result.duration,
             result.clearance,
+            executed_clearance,
             replans,
             failures,
             times,
