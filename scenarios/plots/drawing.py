@@ -91,8 +91,18 @@ def draw_obstacles(ax: Axes, scenario: Scenario, *, still_only: bool = False) ->
         if still_only:
             continue
         times = np.arange(0.0, scenario.duration + 1e-9, MOVING_MARKS_S)
-        track = obstacle.center_at(np.array([0.0, scenario.duration]))
+        corners = [w[0] for w in obstacle.path if 0.0 < w[0] < scenario.duration]
+        along = np.union1d(np.linspace(0.0, scenario.duration, 200), corners)
+        track = obstacle.center_at(along)  # a path's corners drawn where they are
         ax.plot(track[:, 0], track[:, 1], ":", color="0.5", lw=1.0, zorder=1)
+        tail, head = obstacle.center_at(np.array([0.3, 0.7]) * MOVING_MARKS_S)
+        ax.annotate(  # which way it goes, between its first two marks
+            "",
+            xy=(float(head[0]), float(head[1])),
+            xytext=(float(tail[0]), float(tail[1])),
+            arrowprops={"arrowstyle": "->", "color": "0.4", "lw": 1.0},
+            zorder=1,
+        )
         for when, centre in zip(times, obstacle.center_at(times), strict=True):
             where = (float(centre[0]), float(centre[1]))
             ax.add_patch(Circle(where, obstacle.radius, fc="none", ec="0.5", lw=0.8, zorder=1))

@@ -19,6 +19,7 @@ from formation.control.model.formation import Formation
 from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import (
     LAW_COLOURS,
+    MOVING_MARKS_S,
     draw_obstacles,
     draw_robot,
     graph_edges,
@@ -116,9 +117,11 @@ def _bounds(result: RunResult) -> tuple[NDArray[np.float64], NDArray[np.float64]
     pad = 3 * result.scenario.robot.radius
     low, high = np.nanmin(xy, axis=0) - pad, np.nanmax(xy, axis=0) + pad
     reach_low, reach_high = low - NEAR_OBSTACLE, high + NEAR_OBSTACLE
-    boxes = [
-        (np.subtract(d.center, d.radius), np.add(d.center, d.radius))
+    marks = np.arange(0.0, result.scenario.duration + 1e-9, MOVING_MARKS_S)
+    boxes = [  # a moving disc where it is drawn: at every mark
+        (centre - d.radius, centre + d.radius)
         for d in result.scenario.obstacles
+        for centre in (d.center_at(marks) if d.moving else np.asarray([d.center]))
     ]
     boxes += [(w.corners().min(axis=0), w.corners().max(axis=0)) for w in result.scenario.walls]
     for box_low, box_high in boxes:
