@@ -78,7 +78,7 @@ def test_a_removed_robot_stands_still_and_the_others_steer_round_it():
     assert np.any(trajectory.mode[200:, b] == Mode.L_OBSTACLE)
     assert np.abs(trajectory.pose[:, b, 2]).max() < math.pi
     report = check_collisions(trajectory, 0.15)
-    assert not report.contacts and report.between_samples > 0
+    assert not report.contacts and report.clearance.between_samples > 0
     last = faulted.phases[-1]
     assert last.formation.names == ("L", "B", "C")
     l, _ = lpsi_shape_np(trajectory.pose[-1, b], trajectory.pose[-1, 0], COLUMN.d)

@@ -124,8 +124,8 @@ def test_collision_gaps_are_exact_and_contacts_counted():
     trajectory = _line([0.0, 0.5, 0.9, 1.5], [1.0, 1.0, 1.0, 1.0])
     report = check_collisions(trajectory, radius=0.3, obstacles=(Disc((1.0, -0.2), 0.25),))
     centre_gap = np.hypot([0.0, 0.5, 0.9, 1.5], 1.0) - 0.6
-    assert report.robot_robot == pytest.approx(centre_gap.min(), abs=1e-5)
-    assert report.robot_obstacle == pytest.approx(math.hypot(0.1, 0.2) - 0.55, abs=1e-5)
+    assert report.clearance.robot_robot == pytest.approx(centre_gap.min(), abs=1e-5)
+    assert report.clearance.robot_obstacle == pytest.approx(math.hypot(0.1, 0.2) - 0.55, abs=1e-5)
     assert [(c.a, c.b) for c in report.contacts] == [("A", "obstacle 0")]
     assert report.contacts[0].t == 1.0  # in contact at t = 1 and 2: one event
 
@@ -135,8 +135,8 @@ def test_the_bound_catches_a_contact_between_samples():
     certified bound is not."""
     trajectory = _line([-1.0, 1.0], [0.1, 0.1])
     report = check_collisions(trajectory, radius=0.3)
-    assert report.robot_robot > 0 and not report.contacts
-    assert report.between_samples < 0
+    assert report.clearance.robot_robot > 0 and not report.contacts
+    assert report.clearance.between_samples < 0
 
 
 def _result(name, text=None):

@@ -32,7 +32,7 @@ def test_a_follower_goes_round_a_wall_and_back_to_its_place():
     _, hit = _run(formation, start, None, 0.15)
     assert hit.contacts  # not knowing the wall, the follower drives into it
     trajectory, report = _run(formation, start, Switching(0.3), 0.15)
-    assert not report.contacts and report.robot_obstacle > 0.2
+    assert not report.contacts and report.clearance.robot_obstacle > 0.2
     mode, used = trajectory.mode[:, 1], trajectory.obstacle[:, 1]
     assert set(used[mode == Mode.L_OBSTACLE]) == {0}  # the wall is the followers' obstacle 0
     assert mode[-1] == Mode.L_PSI
@@ -46,9 +46,9 @@ def test_switching_by_the_body_keeps_a_wide_robot_off_the_wall():
     castor_only = Switching(0.15, hysteresis=0.1)
     body = Switching(0.15, hysteresis=0.1, body=True)
     _, touched = _run(formation, start, castor_only, 0.3)
-    assert touched.contacts and touched.robot_obstacle < -0.1
+    assert touched.contacts and touched.clearance.robot_obstacle < -0.1
     _, clear = _run(formation, start, body, 0.3)
-    assert not clear.contacts and clear.robot_obstacle > 0.05
+    assert not clear.contacts and clear.clearance.robot_obstacle > 0.05
 
 
 def test_the_shape_ramps_after_a_switch_back():

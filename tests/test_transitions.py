@@ -96,10 +96,10 @@ def test_check_collisions_sees_walls():
     )  # fmt: skip
     wall = Wall((1.0, 0.5), (0.5, 0.2))
     report = check_collisions(trajectory, 0.45, (), (wall,))
-    assert report.robot_obstacle == pytest.approx(0.4 - 0.45, abs=1e-6)
+    assert report.clearance.robot_obstacle == pytest.approx(0.4 - 0.45, abs=1e-6)
     assert [c.b for c in report.contacts] == ["wall 0"]
     clear = check_collisions(trajectory, 0.35, (), (wall,))
-    assert clear.robot_obstacle == pytest.approx(0.05, abs=1e-6) and not clear.contacts
+    assert clear.clearance.robot_obstacle == pytest.approx(0.05, abs=1e-6) and not clear.contacts
 
 
 TRIANGLE = load_scenario("corridor").formation

@@ -39,14 +39,21 @@ class Contact:
 
 
 @dataclass(frozen=True)
-class CollisionReport:
+class Clearance:
     """Smallest gaps (m) between robots and between a robot and an obstacle at the samples
-    (None where there is no such pair), the certified lower bound on any gap between samples,
-    and every contact event."""
+    (None where there is no such pair), and the certified lower bound on any gap between
+    samples (``summary.json``'s ``min_clearance``)."""
 
     robot_robot: float | None
     robot_obstacle: float | None
     between_samples: float | None
+
+
+@dataclass(frozen=True)
+class CollisionReport:
+    """A trajectory's ``clearance`` and every contact event."""
+
+    clearance: Clearance
     contacts: tuple[Contact, ...]
 
 
@@ -199,4 +206,5 @@ def check_collisions(
             for k, p in _events(ro_touch)
         ]
     between = min((float(b.min()) for b in bounds if b.size), default=None)
-    return CollisionReport(rr, ro, between, tuple(sorted(contacts, key=lambda c: c.t)))
+    ordered = tuple(sorted(contacts, key=lambda c: c.t))
+    return CollisionReport(Clearance(rr, ro, between), ordered)

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
-from formation.control.analysis.collision import check_collisions
+from formation.control.analysis.collision import CollisionReport, check_collisions
 from formation.control.analysis.shape import shape_errors
 from formation.control.analysis.stability import nominal
 from formation.control.engine.settings import LoopSettings
@@ -181,7 +181,8 @@ def compare(
                 centralized_status=team.status,
                 centralized_iterations=team.iterations,
                 centralized_min_gap_m=min(
-                    checked.robot_robot or np.inf, checked.robot_obstacle or np.inf
+                    checked.clearance.robot_robot or np.inf,
+                    checked.clearance.robot_obstacle or np.inf,
                 ),
                 centralized_shape_error=float(central_errors.max()),
                 centralized_final_shape_error=float(central_errors[-1].max()),
@@ -189,7 +190,7 @@ def compare(
                 feedback_plan_s=plan_s,
                 feedback_rollout_s=rollout_s,
                 feedback_build_s=build_s,
-                feedback_min_gap_m=min(fed.robot_robot or np.inf, fed.robot_obstacle or np.inf),
+                feedback_min_gap_m=_least_gap(fed),
                 feedback_final_shape_error=float(final),
                 ratio=team.solve_time_s / feedback_s,
                 ratio_with_builds=(team.solve_time_s + team.build_time_s) / (feedback_s + build_s),
@@ -236,3 +237,9 @@ def compare_figure(rows: list[Row], path: Path) -> None:
     ax.legend(title="N× beside a point: centralized solve / feedback", title_fontsize=8, fontsize=8)
     ax.set_title("Optimal vs feedback: planning every robot against the leader alone")
     fig.savefig(path, dpi=130)
+
+
+def _least_gap(report: CollisionReport) -> float:
+    """The smallest robot–robot or robot–obstacle gap (m; inf with neither)."""
+    gaps = (report.clearance.robot_robot, report.clearance.robot_obstacle)
+    return min((g for g in gaps if g is not None), default=float(np.inf))

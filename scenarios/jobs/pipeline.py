@@ -23,7 +23,6 @@ from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.jobs.observer import DrivenLeader
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
-    MinClearance,
     PlanSummary,
     Simulation,
     Summary,
@@ -176,7 +175,7 @@ def run(
             rolled.backend, scenario.steps, rolled.wall_time_s, rolled.compile_time_s
         ),
         final_shape_error=rolled.final_shape_error,
-        min_clearance=MinClearance(gaps.robot_robot, gaps.robot_obstacle, gaps.between_samples),
+        min_clearance=gaps.clearance,
         collisions=len(gaps.contacts),
         contacts=list(gaps.contacts),
         switches=with_changes(switches(trajectory), rolled.changes),

@@ -4,7 +4,7 @@
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from formation.control.analysis.collision import Contact
+from formation.control.analysis.collision import Clearance, Contact
 from formation.control.analysis.shape import UnreachableShape
 from formation.control.engine.divergence import Divergence
 from formation.planner import PlanResult
@@ -79,15 +79,6 @@ class Simulation:
 
 
 @dataclass(frozen=True)
-class MinClearance:
-    """Smallest gaps (m) at the samples, and the certified lower bound between them."""
-
-    robot_robot: float | None
-    robot_obstacle: float | None
-    between_samples: float | None
-
-
-@dataclass(frozen=True)
 class Switch:
     """Robot ``robot`` changing its law at sample ``step`` (time ``t``; ``obstacle``: the one
     an l-obstacle law steers by, or None; ``leaders``: its new leaders when it changed graph:
@@ -143,7 +134,7 @@ class Summary:
     plan: PlanSummary | None
     simulate: Simulation
     final_shape_error: float
-    min_clearance: MinClearance
+    min_clearance: Clearance
     collisions: int
     contacts: list[Contact] = field(default_factory=list)
     switches: list[Switch] = field(default_factory=list)
