@@ -104,33 +104,15 @@ def _gaps(out):
     return gap.min(axis=0) - 0.5 - 0.15, data
 
 
-def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path):
+def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path, monkeypatch):
     """``crossing_turn``: the disc's prediction at the start never meets the path; at 4 s it
     turns across it. Planned once, the leader drives into it; replanning from where it
-    measures itself, among the discs as it then predicts them, nobody touches it."""
-    from formation.scenarios.report.output import write_run
-
-    text = builtin_text()["crossing_turn"]
-    replanned = run(loads_scenario(text))
-    write_run(replanned, tmp_path / "replanned")
-    gaps, data = _gaps(tmp_path / "replanned")
-    assert gaps.min() > 0 and replanned.summary.collisions == 0
-    np.testing.assert_allclose(  # the file's centres are the path's
-        data["obstacle_center"][1600, 0], (8.0, 0.0), atol=1e-12
-    )
-    plan = replanned.summary.plan
-    assert plan is not None and plan.replan_failures == 0
-    assert plan.prediction_error_max is not None and plan.prediction_error_max > 0.05
-    once = run(loads_scenario(text.replace("replan = 0.5", "# no replanning")))
-    write_run(once, tmp_path / "once")
-    gaps, _ = _gaps(tmp_path / "once")
-    assert gaps.min() < 0 and "R1" in {c.a for c in once.summary.contacts}
-
-
-def test_the_leader_replans_from_where_it_drove_not_from_its_plan(monkeypatch):
-    """Every re-solve started from the plan's own pose; it now starts from the leader's pose
-    integrated as the rollout drives it (50 Hz, acceleration limits): the trajectory's."""
+    measures itself, among the discs as it then predicts them, nobody touches it. Every
+    re-solve used to start from the plan's own pose; it now starts from the leader's pose as
+    the rollout drives it (50 Hz, acceleration limits): the trajectory's."""
     from formation.planner import receding
+    from formation.scenarios.jobs import pipeline
+    from formation.scenarios.report.output import write_run
 
     starts: list[tuple[float, tuple[float, ...]]] = []
     original = receding.plan_receding
@@ -143,15 +125,27 @@ def test_the_leader_replans_from_where_it_drove_not_from_its_plan(monkeypatch):
 
         return original(planner, problem, replanning, end, observe=spy)
 
-    from formation.scenarios.jobs import pipeline
-
     monkeypatch.setattr(pipeline, "plan_receding", recorded)
-    scenario = loads_scenario(builtin_text()["crossing_turn"])
-    result = run(scenario)
+    text = builtin_text()["crossing_turn"]
+    scenario = loads_scenario(text)
+    replanned = run(scenario)
     assert len(starts) == 79
-    lead = result.trajectory.pose[:, 0]
+    lead = replanned.trajectory.pose[:, 0]
     for t, pose in starts:
         np.testing.assert_allclose(pose, lead[round(t / scenario.dt)], rtol=0, atol=1e-9)
+    write_run(replanned, tmp_path / "replanned")
+    gaps, data = _gaps(tmp_path / "replanned")
+    assert gaps.min() > 0 and replanned.summary.collisions == 0
+    np.testing.assert_allclose(  # the file's centres are the path's
+        data["obstacle_center"][1600, 0], (8.0, 0.0), atol=1e-12
+    )
+    plan = replanned.summary.plan
+    assert plan is not None and plan.replan_failures == 0
+    assert plan.prediction_error_max is not None and plan.prediction_error_max > 0.05
+    once = run(loads_scenario(text.replace("replan = 0.5", "replan = 0")))
+    write_run(once, tmp_path / "once")
+    gaps, _ = _gaps(tmp_path / "once")
+    assert gaps.min() < 0 and "R1" in {c.a for c in once.summary.contacts}
 
 
 def test_replanning_is_validated():

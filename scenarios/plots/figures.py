@@ -55,7 +55,7 @@ def _draw_snapshot(ax: Axes, result: RunResult, k: int, colours: list[str]) -> N
         ha="center",
         fontsize=7,
         bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "0.7", "lw": 0.5},
-        zorder=6,
+        zorder=7,  # above the switch marks, which may fall under it
     )
 
 
