@@ -9,6 +9,8 @@ To refresh the numbers, rerun the benchmarks on one machine, one after another::
     python benchmarks/planner_speed.py --out benchmarks/results/planner_speed.json
     python benchmarks/animation.py --out benchmarks/results/animation.json
     formation compare --out /tmp/compare && cp /tmp/compare/compare.json benchmarks/results/
+    python benchmarks/replan_montecarlo.py --out benchmarks/results/replan_montecarlo.json \
+        --figure docs/figures/replan_montecarlo.png
     python docs/measured.py --write
 """
 
@@ -121,6 +123,35 @@ def compare_table() -> str:
     return "\n".join([*lines, TABLE_END])
 
 
+REPLAN_BEGIN = "<!-- replanning table: by docs/measured.py from replan_montecarlo.json -->"
+REPLAN_END = "<!-- end of replanning table -->"
+
+
+def replan_table() -> str:
+    """docs/planner.md's table of ``benchmarks/replan_montecarlo.py``."""
+    data = _load("replan_montecarlo.json")
+    head = (
+        "| leader | runs | failed | runs with a contact | least robot–disc gap: median | "
+        "5th percentile | least | leader's cost as driven, median | wall time a run, median |"
+    )
+    lines = [REPLAN_BEGIN, head, "| " + " | ".join(["---"] * 9) + " |"]
+    for r in data["rows"]:
+        setting = "planned once" if r["replan_hz"] == 0 else f"replans at {r['setting']}"
+        cells = [
+            setting,
+            str(r["runs"]),
+            str(r["failed"]),
+            f"{100 * r['contact_rate']:.1f} %",
+            f"{r['gap_median_m']:.3f} m",
+            f"{r['gap_p5_m']:.3f} m",
+            f"{r['gap_min_m']:.3f} m",
+            f"{r['cost_median']:.3f}",
+            _s(r["seconds_median"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join([*lines, REPLAN_END])
+
+
 def between(text: str, begin: str, end: str) -> str:
     """The part of ``text`` from ``begin`` to ``end`` (markers included)."""
     return text[text.index(begin) : text.index(end) + len(end)]
@@ -136,14 +167,16 @@ def main() -> None:
     parser.add_argument("--write", action="store_true", help="put it in README.md")
     args = parser.parse_args()
     made = section()
-    table = compare_table()
+    table, replanning = compare_table(), replan_table()
     if args.write:
         text = README.read_text()
         README.write_text(text.replace(readme_section(text), made))
         text = PLANNER.read_text()
-        PLANNER.write_text(text.replace(between(text, TABLE_BEGIN, TABLE_END), table))
+        text = text.replace(between(text, TABLE_BEGIN, TABLE_END), table)
+        PLANNER.write_text(text.replace(between(text, REPLAN_BEGIN, REPLAN_END), replanning))
     print(made)
     print(table)
+    print(replanning)
 
 
 if __name__ == "__main__":

@@ -35,6 +35,15 @@ def test_the_compare_table_of_the_planner_page_is_compare_json():
     )
 
 
+def test_the_replanning_table_of_the_planner_page_is_replan_montecarlo_json():
+    import measured
+
+    page = measured.PLANNER.read_text()
+    assert measured.between(page, measured.REPLAN_BEGIN, measured.REPLAN_END) == (
+        measured.replan_table()
+    )
+
+
 def test_the_readme_sample_output_is_what_the_command_prints():
     import sample_output
 
