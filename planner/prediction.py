@@ -35,6 +35,7 @@ class Prediction:
     def __post_init__(self) -> None:
         positive(self.window, "window")
         non_negative(self.noise, "noise")
+        check(self.seed >= 0, "seed", f"must not be negative (got {self.seed})")
         if self.range is not None:
             positive(self.range, "range")
 

@@ -91,7 +91,7 @@ def test_noise_is_repeatable_and_a_disc_out_of_range_is_planned_far_away():
     assert far.error((disc,), 2.0) == 0.0
     near = blind.predict(6.0, (0.0, 0.0, 0.0))  # at (0, 2): within 3 m
     assert near.seen == (True,)
-    for bad in (dict(window=0.0), dict(noise=-1.0), dict(range=0.0)):
+    for bad in (dict(window=0.0), dict(noise=-1.0), dict(range=0.0), dict(seed=-1)):
         with pytest.raises(FieldError):
             Prediction(**bad)
 
@@ -134,8 +134,9 @@ def test_scenario_discs_on_paths_and_walks_are_read_and_checked():
         expected = rf"obstacles\[0\]\.{re.escape(where)}: .*{message}"
         with pytest.raises(ScenarioError, match=expected):
             loads_scenario(_with_obstacle(text, "[[obstacles]]\n" + table))
-    with pytest.raises(ScenarioError, match=r"prediction\.noise: must not be negative"):
-        loads_scenario(text + "\n[prediction]\nnoise = -0.1\n")
+    for key, value in (("noise", "-0.1"), ("seed", "-3")):
+        with pytest.raises(ScenarioError, match=rf"prediction\.{key}: must not be negative"):
+            loads_scenario(text + f"\n[prediction]\n{key} = {value}\n")
     given = builtin_text()["lines_and_arcs"]
     with pytest.raises(ScenarioError, match="prediction: only for a planned leader"):
         loads_scenario(given + "\n[prediction]\nnoise = 0.1\n")
