@@ -197,3 +197,38 @@ def test_an_interrupt_before_the_first_manifest_leaves_no_staging_folder(
         write_folder(out, _write, Command.RUN)
     monkeypatch.setattr(folders, "write_json", real_json)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_check_never_reads_one_runs_manifest_and_the_next_runs_files(tmp_path, monkeypatch):
+    """Four runs into one folder: one exited 2, "holds 'summary.json', changed since formation
+    wrote it". Its first check, unlocked, read the manifest of one output and then the files
+    of the next, swapped in by another run between the two reads. The check now holds the
+    lock the swap takes."""
+    from formation.scenarios.report import folders
+
+    out = tmp_path / "o"
+
+    def numbered(n: int):
+        def write(folder: Path) -> None:
+            (folder / "summary.json").write_text(f'{{"run": {n}}}\n')
+
+        return write
+
+    write_folder(out, numbered(0), Command.RUN)
+    read = folders._manifest
+    other: list[threading.Thread] = []
+
+    def slow(folder: Path):  # another run swaps its output in right after this read
+        found = read(folder)
+        if folder == out and not other:
+            other.append(
+                threading.Thread(target=write_folder, args=(out, numbered(1), Command.RUN))
+            )
+            other[0].start()
+            time.sleep(0.5)
+        return found
+
+    monkeypatch.setattr(folders, "_manifest", slow)
+    folders.check_target(out, Command.RUN)  # ScenarioError before: the files had changed
+    other[0].join()
+    assert json.loads((out / "summary.json").read_text()) == {"run": 1}

@@ -104,9 +104,8 @@ def test_concurrent_runs_into_one_folder_both_succeed(tmp_path):
         subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         for _ in range(4)
     ]
-    for r in runs:
-        r.communicate(timeout=120)
-    assert [r.returncode for r in runs] == [0, 0, 0, 0]
+    said = [r.communicate(timeout=120)[1].decode() for r in runs]
+    assert [r.returncode for r in runs] == [0, 0, 0, 0], said
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
     strict_json(tmp_path / "out" / "summary.json")
 

@@ -150,7 +150,16 @@ def check_target(
     out: Path, command: Command, force: bool = False, built: tuple[str, ...] = ()
 ) -> None:
     """Refuse (ScenarioError) an ``out`` that this command must not replace; with ``force``,
-    the files ``built`` from an output of this command (by its Makefile) go with it."""
+    the files ``built`` from an output of this command (by its Makefile) go with it. Checked
+    under the lock that a run swapping its output in holds: unlocked, the check could read
+    one run's manifest and the next run's files, and refuse them as changed."""
+    with contextlib.ExitStack() as held:
+        with contextlib.suppress(OSError):  # no parent yet, or one that cannot be opened
+            held.enter_context(_lock(Path(os.path.abspath(out)).parent))
+        _check_target(out, command, force, built)
+
+
+def _check_target(out: Path, command: Command, force: bool, built: tuple[str, ...]) -> None:
     _check_names(out)
     if out.is_symlink():
         raise _refuse(out, "is a symbolic link; give the folder itself")
@@ -355,7 +364,7 @@ def write_folder(
         )
         raise_if_interrupted()  # one swallowed inside a library call: keep the old output
         with _interrupts_held(), _lock(parent):
-            check_target(out, command, force, built)  # again: another run may have written it
+            _check_target(out, command, force, built)  # again: another run may have written it
             old = _swap_in(staging, out)
     except OSError as e:
         raise _refuse(out, f"cannot write there: {e.strerror}") from None
