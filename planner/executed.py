@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.planner.clearance import least_on_interval, monomials
-from formation.planner.limits import command_polynomials
+from formation.planner.clearance import monomials
+from formation.planner.limits import command_polynomials, polynomial_range
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 
@@ -79,9 +79,8 @@ def _derivative(poly: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def executed_commands(result: PlanResult) -> NDArray[np.float64]:
     """Coefficients ``(N, m, 2)`` in τ of the ``[v, ω]`` the robot drives on each interval."""
-    poly = command_polynomials(result)
     if result.model.states == 3:
-        return poly
+        return command_polynomials(result)
     h = result.duration / result.intervals
     accel = monomials(result.tau[1:], result.input_nodes)  # the accelerations
     start = result.state_nodes[0, 0, 3:5]
@@ -115,9 +114,7 @@ def executed_motion(result: PlanResult, step: float = STEP_S) -> ExecutedMotion:
     # Each of x and y errs by at most Δt³/24 max|f''|: the vector by √2 times that.
     per_step = np.repeat(math.sqrt(2) * dt**3 / 24 * second + ROUNDING_M, per)
     error = np.concatenate([[0.0], np.cumsum(per_step)])
-    low = np.stack([least_on_interval(commands[..., k]) for k in range(2)], axis=-1)
-    high = np.stack([-least_on_interval(-commands[..., k]) for k in range(2)], axis=-1)
-    extent = np.stack([low, high], axis=-1)
+    extent = polynomial_range(commands)
     return ExecutedMotion(
         t=t,
         pose=np.column_stack([position, heading]),

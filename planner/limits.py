@@ -28,7 +28,12 @@ def command_polynomials(result: PlanResult) -> NDArray[np.float64]:
 def command_range(result: PlanResult) -> NDArray[np.float64]:
     """The planned command's exact least and greatest ``[[v_lo, v_hi], [ω_lo, ω_hi]]`` over
     each interval ``(N, 2, 2)``."""
-    poly = command_polynomials(result)
+    return polynomial_range(command_polynomials(result))
+
+
+def polynomial_range(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The exact least and greatest values over τ ∈ [0, 1] of ``[v, ω]`` polynomials
+    ``(N, m, 2)``, per interval ``(N, 2, 2)``."""
     low = np.stack([least_on_interval(poly[..., k]) for k in range(2)], axis=-1)
     high = np.stack([-least_on_interval(-poly[..., k]) for k in range(2)], axis=-1)
     return np.stack([low, high], axis=-1)
