@@ -2,6 +2,7 @@
 built-in's rollout gave each follower at each tick, commands what the rollout commanded. On the
 host in double, bit for bit; in float within a bound; on a Cortex-M4F under QEMU to 1e-9."""
 
+import hashlib
 import shutil
 import subprocess
 from pathlib import Path
@@ -14,7 +15,10 @@ from formation.scenarios.cli import main
 from formation.scenarios.jobs.replay import scenario_recording
 from formation.scenarios.spec.load import read_scenario_text
 
-pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+pytestmark = [
+    pytest.mark.skipif(shutil.which("make") is None, reason="needs make"),
+    pytest.mark.xdist_group("replay"),  # one worker: the compiled controller shared
+]
 ARM_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
 FLOAT_BOUND = 1e-4
 """m/s and rad/s: the float controller's commands from the double rollout's measurements."""
@@ -42,12 +46,36 @@ def _make(folder: Path, target: str) -> str:
     return done.stdout
 
 
+class _Objects:
+    """The controller's object file, compiled by a folder's own Makefile once per source: the
+    generated controller is the same for every scenario, and compiling it is most of a
+    replay's time. A folder whose controller source has the same bytes gets a copy (newer
+    than its sources, so make keeps it); any other is compiled as it comes."""
+
+    def __init__(self) -> None:
+        self.built: dict[bytes, bytes] = {}
+
+    def make_replay(self, folder: Path) -> None:
+        source = (folder / "formation_controller.c").read_bytes()
+        header = (folder / "formation_controller.h").read_bytes()
+        key = hashlib.sha256(source + header + (folder / "Makefile").read_bytes()).digest()
+        if key in self.built:
+            (folder / "formation_controller.o").write_bytes(self.built[key])
+        _make(folder, "replay")
+        self.built[key] = (folder / "formation_controller.o").read_bytes()
+
+
+@pytest.fixture(scope="module")
+def objects() -> _Objects:
+    return _Objects()
+
+
 @pytest.mark.parametrize("name", ["obstacle_line", "obstacle_optimal", "lines_and_arcs"])
-def test_the_host_replay_commands_what_the_rollout_commanded(tmp_path, name):
+def test_the_host_replay_commands_what_the_rollout_commanded(tmp_path, name, objects):
     """Switching (obstacle_line, obstacle_optimal), l-l (lines_and_arcs), saturation and the
     acceleration limits at 50 Hz: equal bit for bit, and equal to `formation run`'s."""
     out = _export(tmp_path, name)
-    _make(out, "replay")
+    objects.make_replay(out)
     subprocess.run(["./replay"], cwd=out, check=True, timeout=120)
     got, robots = _commands(out / "commands.csv")
     want, expected_robots = _commands(out / "expected.csv")
@@ -66,7 +94,7 @@ def test_the_host_replay_commands_what_the_rollout_commanded(tmp_path, name):
         assert summary.switches
 
 
-def test_the_host_replay_of_trail_followers_is_the_rollout(tmp_path):
+def test_the_host_replay_of_trail_followers_is_the_rollout(tmp_path, objects):
     """corridor_file's twelve trail followers, without the echelon at its end (a replay keeps
     the formation's shape): the generated controller and its frames, bit for bit."""
     text = read_scenario_text("corridor_file")[0]
@@ -76,7 +104,7 @@ def test_the_host_replay_of_trail_followers_is_the_rollout(tmp_path):
     )
     out = tmp_path / "trail-c"
     assert main(["codegen", "--out", str(out), "--scenario", str(path)]) == 0
-    _make(out, "replay")
+    objects.make_replay(out)
     subprocess.run(["./replay"], cwd=out, check=True, timeout=120)
     got, robots = _commands(out / "commands.csv")
     want, _ = _commands(out / "expected.csv")
@@ -95,9 +123,9 @@ def test_the_float_controller_stays_within_its_bound(tmp_path):
     assert 0 < error <= FLOAT_BOUND
 
 
-def test_a_folder_its_makefile_built_in_is_regenerated_only_with_force(tmp_path, capsys):
+def test_a_folder_its_makefile_built_in_is_regenerated_only_with_force(tmp_path, capsys, objects):
     out = _export(tmp_path, "lines_and_arcs")
-    _make(out, "replay")
+    objects.make_replay(out)
     assert main(["codegen", "--out", str(out), "--scenario", "lines_and_arcs"]) == 2
     assert "which its Makefile built; --force regenerates it" in capsys.readouterr().err
     assert (out / "replay").exists()
@@ -105,7 +133,7 @@ def test_a_folder_its_makefile_built_in_is_regenerated_only_with_force(tmp_path,
     assert main(["codegen", "--out", str(out), "--force"]) == 2  # a foreign file: never
     (out / "notes.txt").unlink()
     assert main(["codegen", "--out", str(out), "--force"]) == 0
-    assert not (out / "replay").exists() and not (out / "replay.c").exists()
+    assert not any((out / f).exists() for f in ("replay", "replay.c", "formation_controller.o"))
 
 
 def test_a_scenario_whose_formation_changes_is_refused_before_any_file(tmp_path, capsys):

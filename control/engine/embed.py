@@ -32,6 +32,7 @@ BUILT = (
     "replay_arm.elf",
     "commands_arm.csv",
     "arm_report.txt",
+    "formation_controller.o",
     "formation_controller_arm.o",
 )
 """What the folder's Makefile builds (``--force`` regenerates a folder that holds them)."""
@@ -93,18 +94,24 @@ example: main.c formation_laws.c formation_laws.h
 \t$(CC) $(CFLAGS) -o $@ main.c formation_laws.c -lm
 
 # `formation codegen --scenario NAME` writes replay.c, replay_data.h and measurements.bin.
-replay: replay.c replay_data.h $(CONTROLLER)
-\t$(CC) $(CFLAGS) $(EXACT) -o $@ replay.c formation_controller.c -lm
+replay: replay.c replay_data.h formation_controller.o
+\t$(CC) $(CFLAGS) $(EXACT) -o $@ replay.c formation_controller.o -lm
 
-replay_arm.elf: replay.c replay_data.h $(CONTROLLER) startup_m4.c mps2_an386.ld
+# The controller compiled once per target: a new recording relinks, it does not recompile.
+formation_controller.o: $(CONTROLLER)
+\t$(CC) $(CFLAGS) $(EXACT) -c -o $@ formation_controller.c
+
+formation_controller_arm.o: $(CONTROLLER)
+\t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -c -o $@ formation_controller.c
+
+replay_arm.elf: replay.c replay_data.h formation_controller_arm.o startup_m4.c mps2_an386.ld
 \t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -DREPLAY_CLOCK -DREPLAY_NO_MAIN \\
 \t  '-DREPLAY_OUT="commands_arm.csv"' -T mps2_an386.ld -nostartfiles --specs=rdimon.specs \\
-\t  -o $@ replay.c formation_controller.c startup_m4.c -lm
+\t  -o $@ replay.c formation_controller_arm.o startup_m4.c -lm
 
 # The replay on a Cortex-M4F under QEMU: commands_arm.csv, and arm_report.txt with the code
 # size, the stack's high-water mark and the instructions per follower step.
 arm: replay_arm.elf measurements.bin
-\t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -c -o formation_controller_arm.o formation_controller.c
 \t$(ARM_SIZE) formation_controller_arm.o replay_arm.elf > arm_report.txt
 \t$(QEMU) -M mps2-an386 -nographic -monitor none -serial none \\
 \t  -semihosting-config enable=on,target=native -icount shift=0 \\
@@ -113,7 +120,7 @@ arm: replay_arm.elf measurements.bin
 
 clean:
 \trm -f example replay commands.csv replay_arm.elf commands_arm.csv arm_report.txt \\
-\t  formation_controller_arm.o
+\t  formation_controller.o formation_controller_arm.o
 """
 
 README = """\
