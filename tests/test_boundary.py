@@ -154,7 +154,7 @@ def test_the_rollout_tests_run_clean_under_address_and_undefined_sanitizers(tmp_
         "LD_PRELOAD": libasan,
         "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=0:exitcode=86",
         "UBSAN_OPTIONS": "halt_on_error=1:print_stacktrace=1:exitcode=87",
-        "FORMATION_ENGINE_CFLAGS": "-O1 -g -fsanitize=address,undefined "
+        "FORMATION_ENGINE_CFLAGS": "-O0 -g -fsanitize=address,undefined "
         "-fno-sanitize-recover=all -fno-omit-frame-pointer",
     }
     tests = [

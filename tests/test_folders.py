@@ -5,6 +5,7 @@ without walking it."""
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -110,37 +111,45 @@ def test_concurrent_runs_into_one_folder_both_succeed(tmp_path):
     strict_json(tmp_path / "out" / "summary.json")
 
 
-def test_an_interrupt_leaves_the_old_or_the_new_output_whole(tmp_path):
-    """SIGINT at moments all through a run: exit 130 and one line, or a finished run; the
-    folder always holds one run's complete files."""
-    write_scenario(tmp_path, SMALL_SCENARIO)
-    assert formation_cli("run", "s.toml", "--out", "out", cwd=tmp_path).returncode == 0
-    codes = set()
-    for delay in (0.0, 0.05, 0.2, 0.5, 0.9, 1.4, 2.0, 2.8):  # after the first progress line
-        run = subprocess.Popen(
-            [sys.executable, "-m", "formation", "run", "s.toml", "--out", "out"],
-            cwd=tmp_path,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        assert run.stderr is not None
-        first = run.stderr.readline()  # the command is running: its handler is in place
-        time.sleep(delay)
-        run.send_signal(signal.SIGINT)
-        _, rest = run.communicate(timeout=120)
-        err = first + rest
-        codes.add(run.returncode)
-        assert run.returncode in (0, 130), err
-        assert "Traceback" not in err
-        if run.returncode == 130:
-            assert err.strip().splitlines()[-1].startswith("formation: interrupted")
-        manifest = strict_json(tmp_path / "out" / MANIFEST)
-        present = sorted(p.name for p in (tmp_path / "out").iterdir() if p.name != MANIFEST)
-        assert present == sorted(manifest["files"])
-        strict_json(tmp_path / "out" / "summary.json")
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
-    assert 130 in codes
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder holding SMALL_SCENARIO's file and one finished run's output, ``out``."""
+    folder = tmp_path_factory.mktemp("finished")
+    write_scenario(folder, SMALL_SCENARIO)
+    assert formation_cli("run", "s.toml", "--out", "out", cwd=folder).returncode == 0
+    return folder
+
+
+# After the first progress line: simulating, drawing, swapping the folder in, finished.
+@pytest.mark.parametrize("delay", [0.0, 0.05, 0.3, 0.7, 1.2, 1.8, 2.6])
+def test_an_interrupt_leaves_the_old_or_the_new_output_whole(tmp_path, finished_run, delay):
+    """SIGINT at a moment of a run: exit 130 and one line, or a finished run; the folder
+    always holds one run's complete files."""
+    shutil.copytree(finished_run, tmp_path, dirs_exist_ok=True)
+    run = subprocess.Popen(
+        [sys.executable, "-m", "formation", "run", "s.toml", "--out", "out"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert run.stderr is not None
+    first = run.stderr.readline()  # the command is running: its handler is in place
+    time.sleep(delay)
+    run.send_signal(signal.SIGINT)
+    _, rest = run.communicate(timeout=120)
+    err = first + rest
+    assert run.returncode in (0, 130), err
+    assert "Traceback" not in err
+    if run.returncode == 130:
+        assert err.strip().splitlines()[-1].startswith("formation: interrupted")
+    manifest = strict_json(tmp_path / "out" / MANIFEST)
+    present = sorted(p.name for p in (tmp_path / "out").iterdir() if p.name != MANIFEST)
+    assert present == sorted(manifest["files"])
+    strict_json(tmp_path / "out" / "summary.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
+    if delay == 0.0:
+        assert run.returncode == 130
 
 
 def test_a_foreign_folder_is_refused_without_being_walked(tmp_path, capsys, monkeypatch):

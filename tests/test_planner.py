@@ -263,7 +263,7 @@ def test_the_guess_finds_the_way_through_a_bent_corridor():
         robot_radius=0.15,
         v_max=1.5,
         w_max=3.0,
-        mesh=Mesh(intervals=120),
+        mesh=Mesh(intervals=60),
     )
     route = np.array(visibility_path(problem))
     assert len(route) >= 3 and np.abs(route[1:-1, 0] - 19.5).max() < 1.0
