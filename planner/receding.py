@@ -44,6 +44,9 @@ class RecedingPlan:
     solve_times: tuple[float, ...]
     prediction_errors: tuple[float, ...] = ()
     """At each re-solve, how far (m) the discs were from where the last prediction had them."""
+    predictions: tuple[tuple[Disc, ...], ...] = ()
+    """The discs each of ``plans`` was planned among, as predicted at its start (each disc's
+    own time 0 is the plan's start)."""
 
     @property
     def first(self) -> PlanResult:
@@ -140,6 +143,7 @@ def plan_receding(
     observe = observe or _known(problem)
     first = planner.solve(problem)
     plans, starts = [first], [0.0]
+    predictions = [problem.obstacles]
     times: list[float] = []
     errors: list[float] = []
     failures = 0
@@ -156,13 +160,20 @@ def plan_receding(
             warm = _shifted(planner, plans[-1], t - starts[-1], sub)
             plans.append(planner.solve(sub, warm=warm))
             starts.append(t)
+            predictions.append(seen.discs)
         except PlanError:
             raise_if_interrupted()  # Ipopt reports Ctrl-C as a failed solve: not a failure
             failures += 1
         times.append(time.perf_counter() - clock)
         t += replanning.every
     return RecedingPlan(
-        tuple(plans), tuple(starts), len(times), failures, tuple(times), tuple(errors)
+        tuple(plans),
+        tuple(starts),
+        len(times),
+        failures,
+        tuple(times),
+        tuple(errors),
+        tuple(predictions),
     )
 
 

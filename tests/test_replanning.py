@@ -14,6 +14,7 @@ from formation.planner import Mesh, Planner, PlanningProblem
 from formation.planner.receding import Replanning, plan_receding
 from formation.planner.solve import PlanError
 from formation.scenarios import loads_scenario, run
+from formation.scenarios.plots.predicted import predictions
 from formation.scenarios.report.output import obstacle_centers
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.load import read_scenario_text
@@ -142,10 +143,28 @@ def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path, monke
     plan = replanned.summary.plan
     assert plan is not None and plan.replan_failures == 0
     assert plan.prediction_error_max is not None and plan.prediction_error_max > 0.05
+    _animation_draws_the_prediction_in_force(replanned)
     once = run(loads_scenario(text.replace("replan = 0.5", "replan = 0")))
+    drawn = predictions(once)  # planned once: the start's prediction, all run long
+    assert drawn is not None and len(drawn.discs) == 1
     write_run(once, tmp_path / "once")
     gaps, _ = _gaps(tmp_path / "once")
     assert gaps.min() < 0 and "R1" in {c.a for c in once.summary.contacts}
+
+
+def _animation_draws_the_prediction_in_force(result):
+    """The animation's predicted track of the moving disc, at each re-solve, is the prediction
+    that re-solve planned among, from where it put the disc then."""
+    drawn, receding = predictions(result), result.receding
+    assert drawn is not None and receding is not None
+    assert len(receding.predictions) == len(receding.plans)
+    index = next(i for i, o in enumerate(result.scenario.obstacles) if o.moving)
+    truth = result.scenario.obstacles[index]
+    for start, discs in zip(receding.starts[1:], receding.predictions[1:], strict=True):
+        track = drawn.track(index, start + 0.25, truth)
+        assert track is not None
+        np.testing.assert_allclose(track[-1], discs[index].center_at(0.25), atol=1e-12)
+        np.testing.assert_allclose(track[0], track[-1], atol=1e-12)
 
 
 def test_replanning_is_validated():

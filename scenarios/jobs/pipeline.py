@@ -35,7 +35,8 @@ from formation.scenarios.spec.scenario import Scenario
 class RunResult:
     """A finished run: the scenario, its trajectory, the shape errors ``(T, F, 2)``, the
     summary, the leader's plan and, for a run through faults or transitions, its phases (each
-    with the formation graph in force)."""
+    with the formation graph in force); ``receding`` the plans in force, and the discs each was
+    planned among, when the leader replans."""
 
     scenario: Scenario
     trajectory: Trajectory
@@ -43,6 +44,7 @@ class RunResult:
     summary: Summary
     plan: PlanResult | None = None
     phases: tuple[Phase, ...] = ()
+    receding: RecedingPlan | None = None
 
 
 @dataclass(frozen=True)
@@ -186,4 +188,5 @@ def run(
     )
     plan = None if planned is None else planned.result
     phases = rolled.phases if (scenario.faults or scenario.transitions) else ()
-    return RunResult(scenario, trajectory, error, summary, plan, phases)
+    receding = None if planned is None else planned.receding
+    return RunResult(scenario, trajectory, error, summary, plan, phases, receding)
