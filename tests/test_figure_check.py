@@ -9,16 +9,31 @@ import matplotlib.figure
 import numpy as np
 import pytest
 
-from formation.scenarios import RunResult, load_scenario, run
+from formation.scenarios import RunResult, load_scenario, loads_scenario, run
 from formation.scenarios.plots.figures import write_figures
 
 UNIT = re.compile(r"\[[^\]]+\]")
 
 
+def _crowd(robots: int = 41) -> str:
+    """A leader and ``robots - 1`` l–ψ followers on arcs behind it, in seven rays."""
+    head = 'name = "crowd"\nduration = 6.0\ndt = 0.01\n[robot]\nd = 0.1\nradius = 0.05\n'
+    lines = [head + '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5\nw = 0.1']
+    for i in range(1, robots):
+        ray, ring = i % 7, i // 7
+        lines.append(
+            f'[[followers]]\nname = "R{i}"\nlaw = "l-psi"\nleader = "R0"\n'
+            f"l = {0.6 + 0.25 * ring}\npsi = {2.2 + 0.3 * ray}\n"
+            f"start = [{-1.0 - 0.25 * ring - 0.01 * i}, {-0.9 + 0.3 * ray}, 0.0]"
+        )
+    return "\n".join(lines) + "\n"
+
+
 @functools.cache
 def _run(name: str) -> RunResult:
-    """One run of a built-in for every test here (corridor's takes a while)."""
-    return run(load_scenario(name))
+    """One run of a built-in (or of the ``crowd``) for every test here (corridor's takes a
+    while)."""
+    return run(loads_scenario(_crowd()) if name == "crowd" else load_scenario(name))
 
 
 def _drawn(name: str, folder, monkeypatch: pytest.MonkeyPatch) -> list[matplotlib.figure.Figure]:
@@ -46,7 +61,7 @@ def _labelled(ax, which: str) -> bool:  # type: ignore[no-untyped-def]
     return any(UNIT.search(label) for label in labels)
 
 
-@pytest.mark.parametrize("name", ["obstacle_optimal", "corridor", "formation_change"])
+@pytest.mark.parametrize("name", ["obstacle_optimal", "corridor", "formation_change", "crowd"])
 def test_every_axis_has_its_unit_and_every_legend_entry_is_unique(name, tmp_path, monkeypatch):
     figures = _drawn(name, tmp_path, monkeypatch)
     assert len(figures) >= 4
@@ -83,3 +98,37 @@ def test_no_snapshot_is_cut_at_a_panel_edge_or_drawn_twice(name, tmp_path, monke
     assert len(labels) == len(set(labels)) >= 5, labels
     steps = {round(float(np.diff(ax.get_xticks())[0]), 9) for ax in paths.axes}
     assert len(steps) == 1  # one tick spacing for every panel
+
+
+def test_a_crowd_is_drawn_as_distributions_with_its_worst_followers_named(tmp_path, monkeypatch):
+    """41 robots: no legend of 41 entries. Each figure's legend is short, and the followers
+    it names as the worst are those of the largest distance errors."""
+    figures = _drawn("crowd", tmp_path, monkeypatch)
+    result = _run("crowd")
+    peak = np.nanmax(np.abs(result.shape_error[..., 0]), axis=0)
+    expected = [result.trajectory.names[j + 1] for j in np.argsort(-peak)[:5]]
+    for fig in figures:
+        legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+        labels = [t.get_text() for legend in legends for t in legend.get_texts()]
+        assert len(labels) <= 12, (fig.get_suptitle(), labels)
+        named = [label.split()[0] for label in labels if "(worst" in label]
+        if named:
+            assert named == expected
+    assert sum(1 for fig in figures for label in _legend_texts(fig) if "(worst" in label) >= 15
+
+
+def _legend_texts(fig: matplotlib.figure.Figure) -> list[str]:
+    legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+    return [t.get_text() for legend in legends for t in legend.get_texts()]
+
+
+def test_the_envelope_is_the_convex_hull():
+    from scipy.spatial import ConvexHull
+
+    from formation.scenarios.plots.crowd import _hull
+
+    points = np.random.default_rng(1).normal(size=(300, 2))
+    points[7] = np.nan  # a removed robot
+    finite = points[np.isfinite(points).all(axis=1)]
+    want = {tuple(p) for p in finite[ConvexHull(finite).vertices]}
+    assert {tuple(p) for p in _hull(points)} == want

@@ -260,8 +260,19 @@ def graphs_figure(result: RunResult, path: Path) -> None:
 def write_figures(result: RunResult, folder: Path) -> None:
     """Every figure of a run, as PNG files in ``folder`` (``graphs.png`` for a run whose
     graph changes)."""
+    from formation.scenarios.plots import crowd
     from formation.scenarios.plots.timelines import laws_figure, motion_figure, shape_figure
 
+    if len(result.trajectory.names) > crowd.CROWD:  # distributions, not a line per robot
+        crowd.crowd_paths_figure(
+            result, folder / "paths.png", snapshot_samples(result.trajectory.t)
+        )
+        crowd.crowd_motion_figure(result, folder / "motion.png")
+        crowd.crowd_shape_figure(result, folder / "shape.png")
+        crowd.crowd_laws_figure(result, folder / "laws.png")
+        if len(_graph_spans(result)) > 1:
+            graphs_figure(result, folder / "graphs.png")
+        return
     paths_figure(result, folder / "paths.png")
     motion_figure(result, folder / "motion.png")
     shape_figure(result, folder / "shape.png")
