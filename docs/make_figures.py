@@ -1,7 +1,8 @@
 """Regenerate the figures shown in docs/figures.md: every figure of the default scenario, the
 corridor's paths and graphs (a long scene in panels), the bent corridor's paths, the file of
 twelve through it on the trail law and on the l–ψ law, a frame of
-the animation, a small sweep, and the optimal-vs-feedback figure from
+the animation and one of crossing_turn's (the camera following), a crowd of 101 robots, a
+small sweep, and the optimal-vs-feedback figure from
 benchmarks/results/compare.json (measured by `formation compare --out benchmarks/results`;
 re-solving it is that command's job).
 
@@ -9,6 +10,7 @@ re-solving it is that command's job).
 """
 
 import json
+import math
 import tempfile
 from pathlib import Path
 
@@ -16,14 +18,38 @@ from PIL import Image
 
 from formation.scenarios import load_scenario, loads_scenario, run
 from formation.scenarios.jobs.compare import Row, compare_figure
-from formation.scenarios.plots.animation import animate
-from formation.scenarios.plots.figures import graphs_figure, paths_figure, write_figures
+from formation.scenarios.plots.animation import animate, frame_samples
+from formation.scenarios.plots.crowd import crowd_paths_figure, crowd_shape_figure
+from formation.scenarios.plots.figures import (
+    graphs_figure,
+    paths_figure,
+    snapshot_samples,
+    write_figures,
+)
+from formation.scenarios.plots.scene import build
 from formation.scenarios.spec.load import parse_toml, read_scenario_text
 from formation.scenarios.sweep import execute, parse_axis, plan_sweep, sweep_figure
 
 HERE = Path(__file__).parent
 OUT = HERE / "figures"
 ROOT = HERE.parent
+
+
+def _crowd(robots: int) -> str:
+    """A leader turning gently and ``robots - 1`` l–ψ followers in ten rays behind it, started
+    off their places."""
+    blocks = [
+        'name = "crowd"\nduration = 20.0\ndt = 0.01\n[robot]\nd = 0.1\nradius = 0.05\n'
+        '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5\nw = 0.05'
+    ]
+    for i in range(1, robots):
+        l, psi = 0.5 + 0.2 * ((i - 1) // 10), 1.9 + 0.27 * ((i - 1) % 10)
+        x, y = -l * math.cos(psi - math.pi) * 1.3, l * math.sin(psi) * 1.3
+        blocks.append(
+            f'[[followers]]\nname = "R{i}"\nlaw = "l-psi"\nleader = "R0"\nl = {l:.2f}\n'
+            f"psi = {psi:.3f}\nstart = [{-abs(x) - 0.3:.3f}, {y:.3f}, 0.0]"
+        )
+    return "\n".join(blocks) + "\n"
 
 
 def main() -> None:
@@ -36,6 +62,14 @@ def main() -> None:
             with Image.open(gif) as movie:
                 movie.seek(getattr(movie, "n_frames", 1) // 2)
                 movie.convert("RGB").save(OUT / "animation_frame.png")
+    turn = run(load_scenario("crossing_turn"))
+    frames = frame_samples(turn.trajectory.t)
+    scene = build(turn, frames)
+    scene.draw(len(frames) // 3)
+    scene.figure.savefig(OUT / "crossing_turn_frame.png")
+    crowd = run(loads_scenario(_crowd(101)))
+    crowd_paths_figure(crowd, OUT / "crowd_paths.png", snapshot_samples(crowd.trajectory.t))
+    crowd_shape_figure(crowd, OUT / "crowd_shape.png")
     corridor = run(load_scenario("corridor"))
     paths_figure(corridor, OUT / "corridor_paths.png")
     graphs_figure(corridor, OUT / "corridor_graphs.png")

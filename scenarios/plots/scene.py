@@ -80,9 +80,7 @@ def _scale_bar(ax: Axes, width: float) -> None:
     bar = float(10 ** np.floor(np.log10(width / 4)))
     end, start = 0.97, 0.97 - bar / width
     ax.plot([start, end], [0.06, 0.06], color="k", lw=1.5, transform=ax.transAxes, zorder=8)
-    ax.text(
-        (start + end) / 2, 0.075, f"{bar:g} m", transform=ax.transAxes, ha="center", fontsize=8
-    )
+    ax.text((start + end) / 2, 0.075, f"{bar:g} m", transform=ax.transAxes, ha="center", fontsize=8)
 
 
 def _layout(result: RunResult, camera: Camera) -> _Layout:
