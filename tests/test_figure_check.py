@@ -132,3 +132,70 @@ def test_the_envelope_is_the_convex_hull():
     finite = points[np.isfinite(points).all(axis=1)]
     want = {tuple(p) for p in finite[ConvexHull(finite).vertices]}
     assert {tuple(p) for p in _hull(points)} == want
+
+
+def _texts_and_marks(fig: matplotlib.figure.Figure):  # type: ignore[no-untyped-def]
+    """The drawn texts' boxes, and the boxes of the markers drawn alone (switch marks), in
+    pixels."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+    from matplotlib.transforms import Bbox
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    undrawn = set()  # tick labels outside the view are laid out but never drawn
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            low, high = sorted(axis.get_view_interval())
+            slack = 1e-9 * (high - low)
+            for tick in [*axis.get_major_ticks(), *axis.get_minor_ticks()]:
+                if not low - slack <= tick.get_loc() <= high + slack:
+                    undrawn |= {id(tick.label1), id(tick.label2)}
+    texts = [
+        (t.get_text(), t.get_window_extent(renderer))
+        for t in fig.findobj(Text)
+        if t.get_visible() and t.get_text().strip() and id(t) not in undrawn
+    ]
+    marks = []
+    for ax in fig.axes:
+        for line in ax.lines:
+            if line.get_linestyle() not in ("None", "", " ") or line.get_marker() in (
+                None,
+                "None",
+                "",
+            ):
+                continue
+            half = line.get_markersize() * fig.dpi / 72 / 2
+            for x, y in ax.transData.transform(line.get_xydata()):
+                if ax.bbox.contains(x, y):  # outside, clipped away
+                    marks.append(Bbox([[x - half, y - half], [x + half, y + half]]))
+    return texts, marks
+
+
+def _overlaps(fig: matplotlib.figure.Figure) -> list[tuple[str, str]]:
+    texts, marks = _texts_and_marks(fig)
+    shrunk = [(s, box.padded(-1.0)) for s, box in texts]  # touching is not overlapping
+    found = []
+    for i, (a, box_a) in enumerate(shrunk):
+        found += [(a, b) for b, box_b in shrunk[i + 1 :] if box_a.overlaps(box_b)]
+        found += [(a, "a marker") for mark in marks if box_a.overlaps(mark.padded(-1.0))]
+    return found
+
+
+def test_the_overlap_check_sees_an_overlap():
+    fig = matplotlib.figure.Figure()
+    ax = fig.subplots()
+    ax.plot([0.5], [0.5], "o", ls="")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.text(0.2, 0.8, "one")
+    ax.text(0.21, 0.8, "two")
+    ax.text(0.5, 0.5, "on the mark")
+    assert _overlaps(fig) == [("one", "two"), ("on the mark", "a marker")]
+
+
+@pytest.mark.parametrize("name", ["obstacle_optimal", "corridor", "formation_change", "crowd"])
+def test_no_text_overlaps_another_text_or_a_marker(name, tmp_path, monkeypatch):
+    for fig in _drawn(name, tmp_path, monkeypatch):
+        assert _overlaps(fig) == [], fig.get_suptitle()

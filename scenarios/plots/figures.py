@@ -25,6 +25,7 @@ from formation.scenarios.plots.drawing import (
     graph_edges,
     robot_colours,
 )
+from formation.scenarios.report.summary import Switch
 
 SNAPSHOTS = 5
 LONG_SCENE = 5.0
@@ -59,15 +60,35 @@ def _draw_snapshot(ax: Axes, result: RunResult, k: int, colours: list[str]) -> N
     )
 
 
+def _law_switches(result: RunResult) -> list[Switch]:
+    return [s for s in result.summary.switches if s.leaders is None]
+
+
+MAX_LISTED = 12
+"""Law switches listed in the legend, by number, at most."""
+
+
 def _draw_switches(ax: Axes, result: RunResult) -> None:
-    """A circle where a robot switched law, a diamond where it took a new leader."""
+    """A circle where a robot switched law, numbered as the legend lists it (who, to what,
+    when); a diamond where it took a new leader."""
     trajectory = result.trajectory
+    numbers = {id(s): i + 1 for i, s in enumerate(_law_switches(result)[:MAX_LISTED])}
     for switch in result.summary.switches:
         r = trajectory.names.index(switch.robot)
         k = min(int(np.searchsorted(trajectory.t, switch.t - 1e-9)), len(trajectory.t) - 1)
         marker = "D" if switch.leaders is not None else "o"
         x, y = trajectory.pose[k, r, :2]
         ax.plot(x, y, marker, ms=5, mfc="white", mec="k", mew=0.9, zorder=6)
+        if id(switch) in numbers:
+            ax.annotate(
+                str(numbers[id(switch)]),
+                (float(x), float(y)),
+                textcoords="offset points",
+                xytext=(3.5, 3.5 if numbers[id(switch)] % 2 else -9.0),  # neighbours apart
+                fontsize=6,
+                fontweight="bold",
+                zorder=7,
+            )
 
 
 def draw_paths(ax: Axes, result: RunResult, snapshots: Sequence[int] | None = None) -> None:
@@ -101,7 +122,14 @@ def legend_handles(result: RunResult) -> list[Artist]:
     kinds = {s.leaders is not None for s in result.summary.switches}
     marker: dict[str, Any] = {"ls": "", "mfc": "white", "mec": "k"}
     if False in kinds:
-        handles.append(Line2D([], [], marker="o", **marker, label="law switch"))
+        handles.append(Line2D([], [], marker="o", **marker, label="law switch, numbered:"))
+        listed = _law_switches(result)
+        for i, switch in enumerate(listed[:MAX_LISTED]):
+            what = f"{i + 1}: {switch.robot} → {switch.to} at {switch.t:.2f} s"
+            handles.append(Line2D([], [], ls="", label=what))
+        if len(listed) > MAX_LISTED:
+            more = f"and {len(listed) - MAX_LISTED} more (summary.json)"
+            handles.append(Line2D([], [], ls="", label=more))
     if True in kinds:
         handles.append(Line2D([], [], marker="D", **marker, label="new leader"))
     return handles
