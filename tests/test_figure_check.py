@@ -134,9 +134,9 @@ def test_the_envelope_is_the_convex_hull():
     assert {tuple(p) for p in _hull(points)} == want
 
 
-def _texts_and_marks(fig: matplotlib.figure.Figure):  # type: ignore[no-untyped-def]
-    """The drawn texts' boxes, and the boxes of the markers drawn alone (switch marks), in
-    pixels."""
+def _drawn_boxes(fig: matplotlib.figure.Figure):  # type: ignore[no-untyped-def]
+    """In pixels, as drawn: each text's box and the legend it belongs to (None), each
+    legend's frame, and the markers drawn alone (switch marks)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.text import Text
     from matplotlib.transforms import Bbox
@@ -152,34 +152,40 @@ def _texts_and_marks(fig: matplotlib.figure.Figure):  # type: ignore[no-untyped-
             for tick in [*axis.get_major_ticks(), *axis.get_minor_ticks()]:
                 if not low - slack <= tick.get_loc() <= high + slack:
                     undrawn |= {id(tick.label1), id(tick.label2)}
+    legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+    owner = {id(t): i for i, legend in enumerate(legends) for t in legend.get_texts()}
+    owner |= {id(legend.get_title()): i for i, legend in enumerate(legends)}
     texts = [
-        (t.get_text(), t.get_window_extent(renderer))
+        (t.get_text(), t.get_window_extent(renderer), owner.get(id(t)))
         for t in fig.findobj(Text)
         if t.get_visible() and t.get_text().strip() and id(t) not in undrawn
     ]
+    frames = [legend.get_window_extent(renderer) for legend in legends]
     marks = []
     for ax in fig.axes:
         for line in ax.lines:
-            if line.get_linestyle() not in ("None", "", " ") or line.get_marker() in (
-                None,
-                "None",
-                "",
-            ):
+            alone = line.get_linestyle() in ("None", "", " ")
+            if not alone or line.get_marker() in (None, "None", ""):
                 continue
             half = line.get_markersize() * fig.dpi / 72 / 2
             for x, y in ax.transData.transform(line.get_xydata()):
                 if ax.bbox.contains(x, y):  # outside, clipped away
                     marks.append(Bbox([[x - half, y - half], [x + half, y + half]]))
-    return texts, marks
+    return texts, frames, marks
 
 
 def _overlaps(fig: matplotlib.figure.Figure) -> list[tuple[str, str]]:
-    texts, marks = _texts_and_marks(fig)
-    shrunk = [(s, box.padded(-1.0)) for s, box in texts]  # touching is not overlapping
+    texts, frames, marks = _drawn_boxes(fig)
+    shrunk = [(s, box.padded(-1.0), legend) for s, box, legend in texts]  # touching is fine
     found = []
-    for i, (a, box_a) in enumerate(shrunk):
-        found += [(a, b) for b, box_b in shrunk[i + 1 :] if box_a.overlaps(box_b)]
+    for i, (a, box_a, legend) in enumerate(shrunk):
+        found += [(a, b) for b, box_b, _ in shrunk[i + 1 :] if box_a.overlaps(box_b)]
         found += [(a, "a marker") for mark in marks if box_a.overlaps(mark.padded(-1.0))]
+        found += [
+            (a, "a legend")
+            for j, frame in enumerate(frames)
+            if j != legend and box_a.overlaps(frame.padded(-1.0))
+        ]
     return found
 
 
@@ -192,7 +198,15 @@ def test_the_overlap_check_sees_an_overlap():
     ax.text(0.2, 0.8, "one")
     ax.text(0.21, 0.8, "two")
     ax.text(0.5, 0.5, "on the mark")
-    assert _overlaps(fig) == [("one", "two"), ("on the mark", "a marker")]
+    ax.plot([], [], label="a line")
+    ax.legend(loc="lower right")
+    ax.text(0.9, 0.05, "under the legend")
+    assert _overlaps(fig) == [
+        ("one", "two"),
+        ("on the mark", "a marker"),
+        ("under the legend", "a line"),
+        ("under the legend", "a legend"),
+    ]
 
 
 @pytest.mark.parametrize("name", ["obstacle_optimal", "corridor", "formation_change", "crowd"])

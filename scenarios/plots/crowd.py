@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from formation.control.model.modes import Mode
 from formation.scenarios.jobs.pipeline import RunResult
-from formation.scenarios.plots.drawing import LAW_COLOURS, LEADER_COLOUR, draw_obstacles
+from formation.scenarios.plots.drawing import LAW_COLOURS, LEADER_COLOUR, draw_obstacles, title
 
 CROWD = 20
 """More robots than this are drawn as a crowd."""
@@ -80,9 +80,10 @@ def crowd_shape_figure(result: RunResult, path: Path) -> None:
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     fig.legend(handles=[*handles, *_named(result, worst)], loc="outside right upper", fontsize=8)
-    fig.suptitle(
+    title(
+        fig,
         f"{result.scenario.name}: shape errors of {error.shape[1]} followers "
-        "(ψ in rad for l–ψ, l₂ in m for l–l)"
+        "(ψ in rad for l–ψ, l₂ in m for l–l)",
     )
     fig.savefig(path, dpi=130)
 
@@ -117,7 +118,7 @@ def crowd_motion_figure(result: RunResult, path: Path) -> None:
     fig.legend(
         handles=[leader, *handles, *_named(result, worst)], loc="outside right upper", fontsize=8
     )
-    fig.suptitle(f"{result.scenario.name}: commanded velocities of {control.shape[1]} robots")
+    title(fig, f"{result.scenario.name}: commanded velocities of {control.shape[1]} robots")
     fig.savefig(path, dpi=130)
 
 
@@ -222,5 +223,5 @@ def crowd_paths_figure(result: RunResult, path: Path, snapshots: NDArray[np.int6
         *_named(result, worst),
     ]
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
-    fig.suptitle(f"{result.scenario.name}: paths, and the formation at common instants")
+    title(fig, f"{result.scenario.name}: paths, and the formation at common instants")
     fig.savefig(path, dpi=130)

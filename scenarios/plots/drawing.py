@@ -4,6 +4,7 @@ collision disc with a heading mark, the formation's graph edges, and the obstacl
 import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
 
@@ -111,3 +112,9 @@ def draw_obstacles(ax: Axes, scenario: Scenario, *, still_only: bool = False) ->
         ax.add_patch(Circle((float(end[0]), float(end[1])), obstacle.radius, color="0.6", zorder=1))
     for wall in scenario.walls:
         ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))
+
+
+def title(fig: Figure, text: str) -> None:
+    """The figure's title, from its left edge: centred, a long one ran under the legend at the
+    top right."""
+    fig.suptitle(text, x=0.01, ha="left", fontsize=11)

@@ -24,6 +24,7 @@ from formation.scenarios.plots.drawing import (
     draw_robot,
     graph_edges,
     robot_colours,
+    title,
 )
 from formation.scenarios.report.summary import Switch
 
@@ -216,7 +217,7 @@ def paths_figure(result: RunResult, path: Path) -> None:
         ax.xaxis.set_major_locator(MultipleLocator(x_step))  # one spacing for all panels
         ax.yaxis.set_major_locator(MultipleLocator(y_step))
     fig.legend(handles=legend_handles(result), loc="outside right upper", fontsize=8)
-    fig.suptitle(f"{result.scenario.name}: paths, and the formation to scale at common instants")
+    title(fig, f"{result.scenario.name}: paths, and the formation to scale at common instants")
     fig.savefig(path, dpi=130)
 
 
@@ -281,7 +282,7 @@ def graphs_figure(result: RunResult, path: Path) -> None:
         for k in ("l-psi", "l-l")
     ]
     fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8)
-    fig.suptitle(f"{result.scenario.name}: the formation graph of each phase (leader's frame)")
+    title(fig, f"{result.scenario.name}: the formation graph of each phase (leader's frame)")
     fig.savefig(path, dpi=130)
 
 

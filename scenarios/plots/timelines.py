@@ -15,7 +15,7 @@ from formation.control.model.formation import LLaw
 from formation.control.model.modes import Mode
 from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios.jobs.pipeline import RunResult
-from formation.scenarios.plots.drawing import LAW_COLOURS, formation_at, robot_colours
+from formation.scenarios.plots.drawing import LAW_COLOURS, formation_at, robot_colours, title
 from formation.scenarios.report.findings import REVERSING
 
 SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
@@ -87,7 +87,7 @@ def motion_figure(result: RunResult, path: Path) -> None:
         ax.axhline(0.0, color="0.6", lw=0.6)
     robots = v_ax.get_legend_handles_labels()[0]
     fig.legend(handles=[*robots, *handles], loc="outside right upper", fontsize=8)
-    fig.suptitle(f"{result.scenario.name}: commanded velocities{_drivers(result)}")
+    title(fig, f"{result.scenario.name}: commanded velocities{_drivers(result)}")
     fig.savefig(path, dpi=130)
 
 
@@ -210,7 +210,7 @@ def shape_figure(result: RunResult, path: Path) -> None:
         _floor_tiny(ax, error[..., column])
     handles = _shape_legend(trajectory.names, colours, drawn, bool(switched.any()))
     fig.legend(handles=handles, loc="outside right upper", fontsize=8)
-    fig.suptitle(f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
+    title(fig, f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
     fig.savefig(path, dpi=130)
 
 
