@@ -123,7 +123,11 @@ def test_scenario_discs_on_paths_and_walks_are_read_and_checked():
     (seen,) = scenario.planning.obstacles  # the start's prediction, not the walk
     assert not seen.path and math.hypot(*seen.velocity) == pytest.approx(0.0)
     walk_at = "center = [1.0, 1.0]\nradius = 0.5\n[obstacles.walk]\n"
+    # 100,001 waypoints: refused before any is read (each was a Python tuple, and the animation
+    # and the collision check walked them all).
+    huge = ", ".join(f"[{i}.0, 0.0, 0.0]" for i in range(100_001))
     for table, where, message in (
+        (f"radius = 0.5\npath = [{huge}]", "path", "at most 100,000 waypoints"),
         ("center = [1.0, 1.0]\nradius = 0.5\npath = [[0.0, 1.0, 1.0]]", "center", "starts where"),
         ("radius = 0.5\npath = [[1.0, 0.0, 0.0], [0.0, 1.0, 1.0]]", "path", "increase"),
         ("radius = 0.5\nvelocity = [1.0, 0.0]\npath = [[0.0, 0.0, 0.0]]", "path", "one of"),

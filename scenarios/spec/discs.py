@@ -10,7 +10,7 @@ from formation.scenarios.spec.reader import TableReader
 DISC_KEYS = ("center", "radius", "velocity", "path", "walk")
 WALK_KEYS = ("speed", "turn_rate", "seed", "heading", "step")
 MAX_WAYPOINTS = 100_000
-"""The most waypoints a random walk may have (duration / step)."""
+"""The most waypoints a disc's path, or a random walk (duration / step), may have."""
 
 
 def disc(table: TableReader, duration: float) -> Disc:
@@ -23,6 +23,9 @@ def disc(table: TableReader, duration: float) -> Disc:
     if table.has("path"):
         if table.has("center"):
             raise table.error("center", "a disc on a path starts where its path is at t = 0")
+        count = table.length("path")
+        if count > MAX_WAYPOINTS:
+            raise table.error("path", f"at most {MAX_WAYPOINTS:,} waypoints (got {count:,})")
         return _checked(table, lambda: Disc.along(table.rows("path", 3), radius))
     center = table.vector("center", 2)
     if table.has("walk"):

@@ -45,6 +45,11 @@ class TableReader:
                 owner = what or (f"[{self.where}]" if self.where else "a scenario")
                 raise self.error(name, f"unknown key for {owner} (allowed: {hint})")
 
+    def length(self, name: str) -> int:
+        """How many items the array ``name`` holds (0 for what is not an array)."""
+        value = self._value(name)
+        return len(value) if isinstance(value, list) else 0
+
     def _value(self, name: str) -> Any:
         if name not in self.data:
             raise self.error(name, "missing")
