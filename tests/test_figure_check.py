@@ -138,7 +138,7 @@ def _drawn_boxes(fig: matplotlib.figure.Figure):  # type: ignore[no-untyped-def]
     """In pixels, as drawn: each text's box and the legend it belongs to (None), each
     legend's frame, and the markers drawn alone (switch marks)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.text import Text
+    from matplotlib.text import Annotation, Text
     from matplotlib.transforms import Bbox
 
     canvas = FigureCanvasAgg(fig)
@@ -155,6 +155,11 @@ def _drawn_boxes(fig: matplotlib.figure.Figure):  # type: ignore[no-untyped-def]
     legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
     owner = {id(t): i for i, legend in enumerate(legends) for t in legend.get_texts()}
     owner |= {id(legend.get_title()): i for i, legend in enumerate(legends)}
+    for note in fig.findobj(Annotation):  # an annotation of a point outside its axes: not drawn
+        ax = note.axes
+        outside = ax is not None and not ax.bbox.contains(*ax.transData.transform(note.xy))
+        if note.xycoords == "data" and outside:
+            undrawn.add(id(note))
     texts = [
         (t.get_text(), t.get_window_extent(renderer), owner.get(id(t)))
         for t in fig.findobj(Text)
