@@ -1,11 +1,12 @@
 """Where the animation looks: a view of fixed size and scale that follows the formation.
 
 The scale is fixed for the whole animation, so that a robot keeps its size and a scale bar
-stays true. It is chosen so that a robot is at least ROBOT_PX pixels wide and the formation,
-at its widest over the run, fits in the view with a margin; a scene that fits whole at that
-scale is shown whole and still. Otherwise the view's centre follows the centre of the
-formation's bounding box, smoothed over SMOOTH_S seconds so the picture does not shake, and
-kept inside the scene."""
+stays true. A scene that fits the view whole with its robots at least MIN_ROBOT_PX pixels wide
+is shown whole and still. Otherwise robots are ROBOT_PX pixels wide, fewer only where the
+formation at its widest over the run would not fit the view with a margin, and the view's
+centre follows the centre of the formation's bounding box, smoothed over SMOOTH_S seconds so
+the picture does not shake, pulled back where a robot would leave it, and kept inside the
+scene."""
 
 from dataclasses import dataclass
 
