@@ -4,6 +4,8 @@ polynomial too: its minimum over [0, 1] is at an end or at a real root of its de
 distance to a wall's edge is the smallest of the distances to its two corners and, where the
 path's projection falls on the edge, the distance to the edge's line (a polynomial again)."""
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -93,31 +95,80 @@ def point_distance(
     return float(np.sqrt(max(float(least_on_interval(squared).min()), 0.0)))
 
 
+def _unit_roots(polys: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The real roots in [0, 1] of each row of ``polys`` (N, k), highest power first, NaN in
+    the other places ``(N, k − 1)``: all rows at once, as the eigenvalues of their companion
+    matrices (what ``np.roots`` computes row by row)."""
+    n, k = polys.shape
+    out: NDArray[np.float64] = np.full((n, max(k - 1, 0)), np.nan)
+    if k < 2:
+        return out
+    lead = polys[:, 0]
+    full = lead != 0.0
+    if full.any() and k > 2:
+        normal = polys[full, 1:] / lead[full, None]
+        companion = np.zeros((int(full.sum()), k - 1, k - 1))
+        companion[:, 0, :] = -normal
+        companion[:, np.arange(1, k - 1), np.arange(k - 2)] = 1.0
+        out[full] = _in_unit(np.linalg.eigvals(companion))
+    elif full.any():
+        out[full] = _in_unit((-polys[full, 1:] / lead[full, None]).astype(complex))
+    for row in np.flatnonzero(~full):  # a lower degree: np.roots drops the leading zeros
+        roots = _in_unit(np.roots(polys[row]))
+        out[row, : len(roots)] = roots
+    return out
+
+
+def _in_unit(roots: NDArray[Any]) -> NDArray[np.float64]:
+    real = (np.abs(roots.imag) <= 1e-9) & (roots.real >= -_TOL) & (roots.real <= 1 + _TOL)
+    return np.where(real, np.clip(roots.real, 0.0, 1.0), np.nan)
+
+
+def _horner(poly: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each row of ``poly`` (N, m) at its row of ``tau`` (N, K)."""
+    values = np.zeros_like(tau)
+    for c in range(poly.shape[1]):
+        values = values * tau + poly[:, c : c + 1]
+    return values
+
+
 def _segment_distance(
     coefficients: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
 ) -> float:
-    """The least distance from the path to the segment from ``a`` to ``b``."""
+    """The least distance from the path to the segment from ``a`` to ``b``: to its ends, and
+    to its line wherever the path's projection falls on it (at the ends of the intervals, the
+    critical points of the squared distance to the line and where the projection enters or
+    leaves the segment)."""
     least = min(point_distance(coefficients, a), point_distance(coefficients, b))
     edge = b - a
     length = float(np.linalg.norm(edge))
     along, normal = edge / length, np.array([-edge[1], edge[0]]) / length
-    for cx, cy in zip(coefficients[..., 0], coefficients[..., 1], strict=True):
-        dx, dy = cx.copy(), cy.copy()
-        dx[-1] -= a[0]
-        dy[-1] -= a[1]
-        side = normal[0] * dx + normal[1] * dy  # signed distance to the edge's line
-        u = (along[0] * dx + along[1] * dy) / length  # where the projection falls, 0..1 on it
-        candidates = [_critical(np.polymul(side, side))]
-        for level in (0.0, 1.0):
-            shifted = u.copy()
-            shifted[-1] -= level
-            roots = np.roots(shifted) if np.any(shifted[:-1]) else np.array([])
-            real = roots[np.abs(roots.imag) <= 1e-9].real
-            candidates.append(np.clip(real[(real >= -_TOL) & (real <= 1 + _TOL)], 0.0, 1.0))
-        taus = np.concatenate(candidates)
-        on_edge = (np.polyval(u, taus) >= -_TOL) & (np.polyval(u, taus) <= 1 + _TOL)
-        if on_edge.any():
-            least = min(least, float(np.abs(np.polyval(side, taus[on_edge])).min()))
+    dx = coefficients[..., 0].copy()
+    dy = coefficients[..., 1].copy()
+    dx[:, -1] -= a[0]
+    dy[:, -1] -= a[1]
+    side = normal[0] * dx + normal[1] * dy  # signed distance to the edge's line
+    u = (along[0] * dx + along[1] * dy) / length  # where the projection falls, 0..1 on it
+    squared = _squares(side)
+    powers = np.arange(squared.shape[1] - 1, 0, -1)
+    leaves = u.copy()
+    leaves[:, -1] -= 1.0
+    n = len(side)
+    taus = np.concatenate(
+        [
+            np.zeros((n, 1)),
+            np.ones((n, 1)),
+            _unit_roots(squared[:, :-1] * powers),
+            _unit_roots(u),
+            _unit_roots(leaves),
+        ],
+        axis=1,
+    )
+    where = np.nan_to_num(taus)
+    on = _horner(u, where)
+    on_edge = ~np.isnan(taus) & (on >= -_TOL) & (on <= 1 + _TOL)
+    if on_edge.any():
+        least = min(least, float(np.abs(_horner(side, where))[on_edge].min()))
     return least
 
 

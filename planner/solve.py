@@ -105,7 +105,15 @@ class Planner:
             else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
         )
         self._cold = self._solver(warm=False)
-        self._warm = self._solver(warm=True)
+        self._warm_solver: ca.Function | None = None  # built at the first warm start
+
+    @property
+    def _warm(self) -> ca.Function:
+        """The warm-started solver, built when first needed (a plan made once never is; it
+        took 1.4 s of corridor_bend's 4.8 s build)."""
+        if self._warm_solver is None:
+            self._warm_solver = self._solver(warm=True)
+        return self._warm_solver
 
     def _solver(self, warm: bool) -> ca.Function:
         """Ipopt on the NLP; a cold solve (a first plan, the long one) reports progress."""

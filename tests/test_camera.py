@@ -53,7 +53,7 @@ def test_a_formation_wider_than_the_view_is_drawn_smaller_and_whole():
 
 @pytest.mark.parametrize(("name", "still"), [("obstacle_optimal", True), ("corridor", False)])
 def test_the_builtins_robots_are_at_least_12_px_and_always_in_view(name, still):
-    result = run(load_scenario(name), backend="casadi")
+    result = run(load_scenario(name))
     frames = frame_samples(result.trajectory.t)
     scene = build(result, frames)
     assert scene.camera.still is still

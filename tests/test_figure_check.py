@@ -4,6 +4,9 @@ categories), and each legend names each thing once."""
 
 import functools
 import re
+import tempfile
+from pathlib import Path
+from unittest import mock
 
 import matplotlib.figure
 import numpy as np
@@ -12,6 +15,7 @@ import pytest
 from formation.scenarios import RunResult, load_scenario, loads_scenario, run
 from formation.scenarios.plots.figures import write_figures
 
+pytestmark = pytest.mark.xdist_group("figure_check")  # one worker: the figures drawn once
 UNIT = re.compile(r"\[[^\]]+\]")
 
 
@@ -36,7 +40,10 @@ def _run(name: str) -> RunResult:
     return run(loads_scenario(_crowd()) if name == "crowd" else load_scenario(name))
 
 
-def _drawn(name: str, folder, monkeypatch: pytest.MonkeyPatch) -> list[matplotlib.figure.Figure]:
+@functools.cache
+def _drawn(name: str) -> tuple[matplotlib.figure.Figure, ...]:
+    """Every figure ``write_figures`` drew for ``name``, drawn once for every test here (only
+    read by them)."""
     figures = []
     save = matplotlib.figure.Figure.savefig
 
@@ -44,9 +51,12 @@ def _drawn(name: str, folder, monkeypatch: pytest.MonkeyPatch) -> list[matplotli
         figures.append(self)
         return save(self, *args, **kwargs)
 
-    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", kept)
-    write_figures(_run(name), folder)
-    return figures
+    with (
+        tempfile.TemporaryDirectory() as folder,
+        mock.patch.object(matplotlib.figure.Figure, "savefig", kept),
+    ):
+        write_figures(_run(name), Path(folder))
+    return tuple(figures)
 
 
 def _categorical(labels: list[str]) -> bool:
@@ -62,8 +72,8 @@ def _labelled(ax, which: str) -> bool:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.parametrize("name", ["obstacle_optimal", "corridor", "formation_change", "crowd"])
-def test_every_axis_has_its_unit_and_every_legend_entry_is_unique(name, tmp_path, monkeypatch):
-    figures = _drawn(name, tmp_path, monkeypatch)
+def test_every_axis_has_its_unit_and_every_legend_entry_is_unique(name):
+    figures = _drawn(name)
     assert len(figures) >= 4
     for fig in figures:
         title = fig.get_suptitle()
@@ -81,12 +91,12 @@ def test_every_axis_has_its_unit_and_every_legend_entry_is_unique(name, tmp_path
 
 
 @pytest.mark.parametrize("name", ["corridor", "obstacle_optimal"])
-def test_no_snapshot_is_cut_at_a_panel_edge_or_drawn_twice(name, tmp_path, monkeypatch):
+def test_no_snapshot_is_cut_at_a_panel_edge_or_drawn_twice(name):
     """corridor's panels split its 25, 50 and 75 s snapshots, drew R4 twice and printed
     "25.0 s" twice; each snapshot now lies wholly in one panel, labelled once."""
     from matplotlib.patches import Circle
 
-    (paths,) = [f for f in _drawn(name, tmp_path, monkeypatch) if "paths" in f.get_suptitle()]
+    (paths,) = [f for f in _drawn(name) if "paths" in f.get_suptitle()]
     labels = []
     for ax in paths.axes:
         x0, x1 = ax.get_xlim()
@@ -100,10 +110,10 @@ def test_no_snapshot_is_cut_at_a_panel_edge_or_drawn_twice(name, tmp_path, monke
     assert len(steps) == 1  # one tick spacing for every panel
 
 
-def test_a_crowd_is_drawn_as_distributions_with_its_worst_followers_named(tmp_path, monkeypatch):
+def test_a_crowd_is_drawn_as_distributions_with_its_worst_followers_named():
     """41 robots: no legend of 41 entries. Each figure's legend is short, and the followers
     it names as the worst are those of the largest distance errors."""
-    figures = _drawn("crowd", tmp_path, monkeypatch)
+    figures = _drawn("crowd")
     result = _run("crowd")
     peak = np.nanmax(np.abs(result.shape_error[..., 0]), axis=0)
     expected = [result.trajectory.names[j + 1] for j in np.argsort(-peak)[:5]]
@@ -215,6 +225,6 @@ def test_the_overlap_check_sees_an_overlap():
 
 
 @pytest.mark.parametrize("name", ["obstacle_optimal", "corridor", "formation_change", "crowd"])
-def test_no_text_overlaps_another_text_or_a_marker(name, tmp_path, monkeypatch):
-    for fig in _drawn(name, tmp_path, monkeypatch):
+def test_no_text_overlaps_another_text_or_a_marker(name):
+    for fig in _drawn(name):
         assert _overlaps(fig) == [], fig.get_suptitle()

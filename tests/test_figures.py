@@ -3,15 +3,17 @@ the panels of a long scene, the intervals shaded, the frames of the animation.""
 
 import itertools
 import os
+import re
 
 import numpy as np
 from PIL import Image
 
-from formation.scenarios import load_scenario, run
+from formation.scenarios import load_scenario, loads_scenario, run
 from formation.scenarios.plots.animation import FPS, animate, frame_samples
 from formation.scenarios.plots.drawing import graph_edges
 from formation.scenarios.plots.figures import panels, snapshot_samples, write_figures
 from formation.scenarios.plots.timelines import intervals
+from formation.scenarios.spec.load import read_scenario_text
 
 
 def test_intervals_are_the_runs_of_a_mask():
@@ -60,7 +62,9 @@ def test_a_failing_ffmpeg_leaves_a_gif(tmp_path, monkeypatch):
     (tools / "ffmpeg").write_text("#!/bin/sh\nexit 1\n")
     (tools / "ffmpeg").chmod(0o755)
     monkeypatch.setenv("PATH", f"{tools}:{os.environ['PATH']}")
-    result = run(load_scenario("lines_and_arcs"), backend="casadi")
+    text, source = read_scenario_text("lines_and_arcs")
+    short = re.sub(r"^duration = [^\n#]*", "duration = 3.0", text, flags=re.M)  # a few frames
+    result = run(loads_scenario(short, source), backend="casadi")
     out = tmp_path / "out"
     out.mkdir()
     path = animate(result, out)
