@@ -23,16 +23,6 @@ def monomials(tau: NDArray[np.float64], nodes: NDArray[np.float64]) -> NDArray[n
     return np.asarray(coefficients.reshape(len(tau), -1, 2).transpose(1, 0, 2), dtype=float)
 
 
-def _critical(poly: NDArray[np.float64]) -> NDArray[np.float64]:
-    """τ in [0, 1] where ``poly`` may be least: the ends and the real roots of its derivative."""
-    candidates = [0.0, 1.0]
-    if len(poly) > 1:
-        roots = np.roots(np.polyder(poly))
-        real = roots[np.abs(roots.imag) <= 1e-9].real
-        candidates += [float(r) for r in real if -_TOL <= r <= 1 + _TOL]
-    return np.asarray(np.clip(np.array(candidates), 0.0, 1.0), dtype=float)
-
-
 def _squares(rows: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficients ``(N, 2m − 1)`` of the squares of the polynomials ``rows`` (N, m)."""
     n, m = rows.shape
@@ -44,33 +34,15 @@ def _squares(rows: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def least_on_interval(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """Per row of ``poly`` (N, m), highest power first, its least value on [0, 1]: at an end
-    or at a real root of its derivative (all rows' roots at once, as the eigenvalues of their
-    companion matrices)."""
+    or at a real root of its derivative (all rows' roots at once, :func:`_unit_roots`)."""
     m = poly.shape[1]
     least: NDArray[np.float64] = np.minimum(poly.sum(axis=1), poly[:, -1])  # τ = 1 and 0
     if m < 3:
         return least
-    powers = np.arange(m - 1, 0, -1)
-    slope = poly[:, :-1] * powers  # (N, m − 1), degree m − 2
-    lead = slope[:, 0]
-    usable = np.abs(lead) > 1e-300
-    if usable.any():
-        normal = slope[usable, 1:] / lead[usable, None]
-        size = normal.shape[1]
-        companion = np.zeros((int(usable.sum()), size, size))
-        companion[:, 0, :] = -normal
-        companion[:, np.arange(1, size), np.arange(size - 1)] = 1.0
-        roots = np.linalg.eigvals(companion)
-        real = np.abs(roots.imag) <= 1e-9
-        tau = np.clip(roots.real, 0.0, 1.0)
-        tau = np.where(real & (roots.real >= -_TOL) & (roots.real <= 1 + _TOL), tau, 0.0)
-        values = np.zeros_like(tau)
-        for c in range(m):
-            values = values * tau + poly[usable, c : c + 1]
-        least[usable] = np.minimum(least[usable], values.min(axis=1))
-    for row in np.flatnonzero(~usable):  # the derivative has a lower degree
-        least[row] = float(np.polyval(poly[row], _critical(poly[row])).min())
-    return least
+    tau = _unit_roots(poly[:, :-1] * np.arange(m - 1, 0, -1))  # where the slope is 0
+    values = np.where(np.isnan(tau), np.inf, _horner(poly, np.nan_to_num(tau)))
+    lowest: NDArray[np.float64] = np.minimum(least, values.min(axis=1))
+    return lowest
 
 
 def point_distance(
@@ -104,7 +76,7 @@ def _unit_roots(polys: NDArray[np.float64]) -> NDArray[np.float64]:
     if k < 2:
         return out
     lead = polys[:, 0]
-    full = lead != 0.0
+    full = np.abs(lead) > 1e-300
     if full.any() and k > 2:
         normal = polys[full, 1:] / lead[full, None]
         companion = np.zeros((int(full.sum()), k - 1, k - 1))
@@ -113,7 +85,7 @@ def _unit_roots(polys: NDArray[np.float64]) -> NDArray[np.float64]:
         out[full] = _in_unit(np.linalg.eigvals(companion))
     elif full.any():
         out[full] = _in_unit((-polys[full, 1:] / lead[full, None]).astype(complex))
-    for row in np.flatnonzero(~full):  # a lower degree: np.roots drops the leading zeros
+    for row in np.flatnonzero(~full):  # a lower degree: np.roots drops leading zeros
         roots = _in_unit(np.roots(polys[row]))
         out[row, : len(roots)] = roots
     return out
