@@ -42,7 +42,7 @@ class Camera:
         )
 
 
-def _extent(points: NDArray[np.float64]) -> NDArray[np.float64]:
+def extent(points: NDArray[np.float64]) -> NDArray[np.float64]:
     """``[[x_low, y_low], [x_high, y_high]]`` of the finite rows of ``points`` ``(n, 2)``."""
     finite = points[np.all(np.isfinite(points), axis=1)]
     if len(finite) == 0:
@@ -76,7 +76,7 @@ def follow(
     pad = MARGIN_ROBOTS * radius
     low, high = scene[0] - pad, scene[1] + pad
     size = high - low
-    boxes = np.array([_extent(frame) for frame in xy])  # (K, 2, 2)
+    boxes = np.array([extent(frame) for frame in xy])  # (K, 2, 2)
     formation = (boxes[:, 1] - boxes[:, 0]).max(axis=0) + 2 * pad
     max_px = np.asarray(view_px, dtype=float)
     whole = float(np.min(max_px / size))

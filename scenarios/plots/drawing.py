@@ -81,15 +81,12 @@ MOVING_MARKS_S = 5.0
 """A moving disc is drawn where it is every this many seconds."""
 
 
-def draw_obstacles(ax: Axes, scenario: Scenario, *, still_only: bool = False) -> None:
+def draw_obstacles(ax: Axes, scenario: Scenario) -> None:
     """The scenario's discs and walls, filled, on ``ax``. A moving disc: its track dotted, and
-    its outline every MOVING_MARKS_S seconds, labelled with the time, filled where it ends;
-    with ``still_only`` not at all (an animation moves it itself)."""
+    its outline every MOVING_MARKS_S seconds, labelled with the time, filled where it ends."""
     for obstacle in scenario.obstacles:
         if not obstacle.moving:
             ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.6", zorder=1))
-            continue
-        if still_only:
             continue
         times = np.arange(0.0, scenario.duration + 1e-9, MOVING_MARKS_S)
         corners = [w[0] for w in obstacle.path if 0.0 < w[0] < scenario.duration]

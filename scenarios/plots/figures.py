@@ -299,12 +299,10 @@ def write_figures(result: RunResult, folder: Path) -> None:
         crowd.crowd_motion_figure(result, folder / "motion.png")
         crowd.crowd_shape_figure(result, folder / "shape.png")
         crowd.crowd_laws_figure(result, folder / "laws.png")
-        if len(_graph_spans(result)) > 1:
-            graphs_figure(result, folder / "graphs.png")
-        return
-    paths_figure(result, folder / "paths.png")
-    motion_figure(result, folder / "motion.png")
-    shape_figure(result, folder / "shape.png")
-    laws_figure(result, folder / "laws.png")
+    else:
+        paths_figure(result, folder / "paths.png")
+        motion_figure(result, folder / "motion.png")
+        shape_figure(result, folder / "shape.png")
+        laws_figure(result, folder / "laws.png")
     if len(_graph_spans(result)) > 1:
         graphs_figure(result, folder / "graphs.png")

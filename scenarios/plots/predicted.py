@@ -30,10 +30,11 @@ class Predictions:
         if j < 0 or index >= len(self.discs[j]):
             return None
         start, disc = float(self.starts[j]), self.discs[j][index]
-        if np.hypot(*(disc.center_at(t - start) - truth.center_at(t))) > FAR_M:
+        now = disc.center_at(t - start)
+        if np.hypot(*(now - truth.center_at(t))) > FAR_M:
             return None
         ahead = np.linspace(t - start, self.horizons[j], 20)
-        points: NDArray[np.float64] = np.vstack([disc.center_at(ahead), disc.center_at(t - start)])
+        points: NDArray[np.float64] = np.vstack([disc.center_at(ahead), now])
         return points
 
 

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from formation.control.model.modes import Mode
 from formation.scenarios.jobs.pipeline import RunResult
-from formation.scenarios.plots.camera import Camera, follow
+from formation.scenarios.plots.camera import Camera, extent, follow
 from formation.scenarios.plots.drawing import LAW_COLOURS, graph_edges, heading_mark, robot_colours
 from formation.scenarios.plots.predicted import predictions
 
@@ -42,13 +42,6 @@ class Scene:
     moving: list[Artist]
     camera: Camera
     view: Axes
-
-
-def _scene_extent(result: RunResult) -> NDArray[np.float64]:
-    """``[[x_lo, y_lo], [x_hi, y_hi]]`` of the robots' whole run and the still obstacles."""
-    xy = result.trajectory.pose[..., :2].reshape(-1, 2)
-    finite = xy[np.all(np.isfinite(xy), axis=1)]
-    return np.array([finite.min(axis=0), finite.max(axis=0)])
 
 
 def _still_obstacles(result: RunResult) -> PatchCollection:
@@ -83,10 +76,10 @@ def _scale_bar(ax: Axes, width: float) -> None:
     ax.text((start + end) / 2, 0.075, f"{bar:g} m", transform=ax.transAxes, ha="center", fontsize=8)
 
 
-def _layout(result: RunResult, camera: Camera) -> _Layout:
+def _layout(result: RunResult, camera: Camera, scene: NDArray[np.float64]) -> _Layout:
     """The view at the camera's exact scale; ticks for a still view, a scale bar for a moving
-    one, with the overview below a wide scene's view or beside a squarish one's."""
-    scene = _scene_extent(result)
+    one, with the overview below a wide scene's view (of extent ``scene``) or beside a
+    squarish one's."""
     view_w, view_h = camera.width * camera.px_per_m / DPI, camera.height * camera.px_per_m / DPI
     size = scene[1] - scene[0] + 8 * result.scenario.robot.radius
     below = not camera.still and size[0] / max(size[1], 1e-9) > WIDE
@@ -120,9 +113,9 @@ def build(result: RunResult, frames: NDArray[np.int_]) -> Scene:
     """The figure for the samples ``frames`` of ``result``'s trajectory."""
     scenario, trajectory = result.scenario, result.trajectory
     t, pose, radius = trajectory.t, trajectory.pose, scenario.robot.radius
-    scene = _scene_extent(result)
+    scene = extent(pose[..., :2].reshape(-1, 2))  # where the robots go over the whole run
     camera = follow(pose[frames, :, :2], t[frames], radius, scene, view_px=VIEW_PX)
-    layout = _layout(result, camera)
+    layout = _layout(result, camera, scene)
     fig, ax = layout.figure, layout.view
     still = _still_obstacles(result)
     ax.add_collection(still)
@@ -168,7 +161,7 @@ def build(result: RunResult, frames: NDArray[np.int_]) -> Scene:
     )
     overview: list[Artist] = []
     if layout.overview is not None:
-        overview = _overview(fig.add_axes(layout.overview), result, camera, colours)
+        overview = _overview(fig.add_axes(layout.overview), result, camera, scene, colours)
     trail_samples = max(1, int(TRAIL_S / max(float(t[1] - t[0]) if len(t) > 1 else 1.0, 1e-9)))
     world: list[Artist] = [
         *([] if camera.still else [still]),
@@ -221,10 +214,12 @@ def build(result: RunResult, frames: NDArray[np.int_]) -> Scene:
     return Scene(fig, draw, moving, camera, ax)
 
 
-def _overview(ax: Axes, result: RunResult, camera: Camera, colours: list[str]) -> list[Artist]:
-    """The whole scene small: still obstacles, the leader's path, the robots as dots, the
-    moving discs and the view as a rectangle. Returns ``[axes, view, dots, *discs]``, all but
-    the axes moved per frame."""
+def _overview(
+    ax: Axes, result: RunResult, camera: Camera, scene: NDArray[np.float64], colours: list[str]
+) -> list[Artist]:
+    """The whole scene (of extent ``scene``) small: still obstacles, the leader's path, the
+    robots as dots, the moving discs and the view as a rectangle. Returns ``[axes, view, dots,
+    *discs]``, all but the axes moved per frame."""
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_aspect("equal", adjustable="box")
@@ -232,7 +227,6 @@ def _overview(ax: Axes, result: RunResult, camera: Camera, colours: list[str]) -
     path = result.trajectory.pose[:, 0, :2]
     ax.plot(path[:, 0], path[:, 1], color="0.7", lw=0.6)
     pad = 5 * result.scenario.robot.radius  # the view's edges inside, where it meets the scene's
-    scene = _scene_extent(result)
     ax.set_xlim(scene[0][0] - pad, scene[1][0] + pad)
     ax.set_ylim(scene[0][1] - pad, scene[1][1] + pad)
     ax.set_title("overview", fontsize=7, loc="left", pad=2)
