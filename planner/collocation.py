@@ -34,6 +34,14 @@ class Collocation:
     def degree(self) -> int:
         return len(self.tau) - 1
 
+    @property
+    def integral(self) -> NDArray[np.float64]:
+        """``A`` (d, d) with ``x(τ_j) = x(0) + h Σ_l A[j, l] ẋ(τ_l)`` for the state polynomial
+        of an interval of length ``h``: the collocation equations ``h ẋ(τ_j) = Σ_r
+        derivative[r, j] x(τ_r)`` solved for the points (the columns of ``derivative`` sum
+        to zero, as a constant's slope is zero)."""
+        return np.asarray(np.linalg.inv(self.derivative[1:, 1:].T), dtype=np.float64)
+
     @classmethod
     def of(cls, degree: int, points: str) -> "Collocation":
         tau = np.array([0.0, *ca.collocation_points(degree, points)])

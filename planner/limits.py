@@ -39,10 +39,13 @@ def polynomial_range(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.stack([low, high], axis=-1)
 
 
-def limit_excess(result: PlanResult, problem: PlanningProblem) -> NDArray[np.float64]:
+def limit_excess(
+    result: PlanResult, problem: PlanningProblem, extent: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """How far each interval's command passes each bound ``(N, 2, 2)``: ``[..., 0]`` below
-    the lower, ``[..., 1]`` above the upper (≤ 0: within)."""
-    extent = command_range(result)
+    the lower, ``[..., 1]`` above the upper (≤ 0: within); ``extent``: the result's
+    :func:`command_range`, if already found."""
+    extent = command_range(result) if extent is None else extent
     v_hi = np.inf if problem.v_max is None else problem.v_max
     w_hi = np.inf if problem.w_max is None else problem.w_max
     lower = np.array([problem.v_min, -w_hi])
@@ -53,25 +56,24 @@ def limit_excess(result: PlanResult, problem: PlanningProblem) -> NDArray[np.flo
 def tighten(
     lbx: NDArray[np.float64],
     ubx: NDArray[np.float64],
+    lbg: NDArray[np.float64],
+    ubg: NDArray[np.float64],
     transcription: Transcription,
     excess: NDArray[np.float64],
 ) -> None:
-    """Move the bounds of the nodes of each interval whose command passes a bound inwards by
-    1.5 times the excess (never past the other bound)."""
-    model = transcription.structure.model
+    """Move the bounds of each interval whose command passes a bound inwards by 1.5 times the
+    excess (never past the other bound): of its inputs (kinematic model), or of the velocity
+    state at its nodes and, by their constraint rows, at its points (dynamic model)."""
+    tr = transcription
     for k, component, side in zip(*np.nonzero(excess > LIMIT_TOL), strict=True):
-        if model.states == 3:
-            index = transcription.input_index[k, :, component]
-        else:
-            slot = 3 + component
-            index = np.concatenate(
-                [
-                    transcription.node_index[k : k + 2, slot],
-                    transcription.point_index[k, :, slot],
-                ]
-            )
         step = 1.5 * excess[k, component, side] + LIMIT_TOL
-        if side == 0:
-            lbx[index] = np.minimum(lbx[index] + step, ubx[index])
+        if tr.structure.model.states == 3:
+            pairs = [(lbx, ubx, tr.input_index[k, :, component])]
         else:
-            ubx[index] = np.maximum(ubx[index] - step, lbx[index])
+            rows = tr.bound_rows[k, :, component]
+            pairs = [(lbx, ubx, tr.node_index[k : k + 2, 3 + component]), (lbg, ubg, rows)]
+        for lower, upper, index in pairs:
+            if side == 0:
+                lower[index] = np.minimum(lower[index] + step, upper[index])
+            else:
+                upper[index] = np.maximum(upper[index] - step, lower[index])

@@ -14,12 +14,18 @@ from formation.planner.problem import PlanningProblem
 @dataclass(frozen=True)
 class Model:
     """``states``/``inputs`` sizes; the pose is ``state[:3]``. ``rest_at_ends`` pins the
-    velocity states to zero at start and goal."""
+    velocity states to zero at start and goal. Each state's rate depends on the inputs and on
+    the states before it in ``solve_order`` only (a chain of integrators into the unicycle),
+    so the collocation equations solve for the states in that order, one pass
+    (:func:`~formation.planner.transcription.point_states`). ``bounded_states`` are those with
+    bounds (the velocity states)."""
 
     name: str
     states: int
     inputs: int
     rest_at_ends: bool
+    solve_order: tuple[int, ...]
+    bounded_states: tuple[int, ...]
 
     def rhs(self, x: ca.SX, u: ca.SX) -> ca.SX:
         if self.states == 3:
@@ -52,8 +58,17 @@ class Model:
         return u if self.states == 3 else x[..., 3:5]
 
 
-KINEMATIC = Model("velocity", states=3, inputs=2, rest_at_ends=False)
-DYNAMIC = Model("effort", states=5, inputs=2, rest_at_ends=True)
+KINEMATIC = Model(
+    "velocity", states=3, inputs=2, rest_at_ends=False, solve_order=(2, 0, 1), bounded_states=()
+)
+DYNAMIC = Model(
+    "effort",
+    states=5,
+    inputs=2,
+    rest_at_ends=True,
+    solve_order=(3, 4, 2, 0, 1),
+    bounded_states=(3, 4),
+)
 
 
 def model_for(problem: PlanningProblem) -> Model:

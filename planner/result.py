@@ -8,6 +8,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from formation.planner.models import Model
 from formation.planner.polynomials import evaluate
+from formation.planner.solvers import Solver
 
 
 @dataclass(frozen=True)
@@ -18,7 +19,8 @@ class PlanResult:
     the leader's ``[v, ω]`` there. ``tau`` (d+1,) the collocation points on [0, 1] with 0
     first, ``state_nodes`` (N, d+1, nx) the state polynomial's values at them in each interval,
     ``input_nodes`` (N, d, nu) the inputs at the collocation points. ``duration`` the final
-    time; ``cost`` the objective; ``status`` Ipopt's status in words; ``clearance`` the
+    time; ``cost`` the objective; ``status`` the solver's status in words, ``solver`` which
+    solved it; ``clearance`` the
     smallest gap (m) between the planned path and the grown discs and walls, the exact minimum
     of its collocation polynomials (None without obstacles);
     ``model`` the robot model planned (velocity or effort cost); ``command_range`` (2, 2) the
@@ -43,6 +45,7 @@ class PlanResult:
     multipliers_x: NDArray[np.float64]
     multipliers_g: NDArray[np.float64]
     command_range: NDArray[np.float64] | None = None
+    solver: Solver = Solver.IPOPT
 
     @property
     def intervals(self) -> int:

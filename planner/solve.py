@@ -7,7 +7,7 @@ import math
 import sys
 import time
 from dataclasses import replace
-from typing import Any
+from typing import Any, TextIO
 
 import casadi as ca
 import numpy as np
@@ -20,8 +20,9 @@ from formation.planner.guess import initial_states
 from formation.planner.ipopt import ipopt_options
 from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
-from formation.planner.progress import Report, SolveProgress
+from formation.planner.progress import FatropLog, Report, SolveProgress
 from formation.planner.result import PlanResult
+from formation.planner.solvers import HANDOVER_VIOLATION, Solver, fatrop_options
 from formation.planner.transcription import Structure, Transcription
 
 DENSE_SAMPLES = 16
@@ -89,48 +90,103 @@ def check_feasible(problem: PlanningProblem) -> None:
 
 class Planner:
     """The NLP of one problem structure, built once and reused for re-solves of problems that
-    share it (other start, goal, bounds, obstacle positions and sizes, horizon)."""
+    share it (other start, goal, bounds, obstacle positions and sizes, horizon).
+
+    ``solver``: None (the default) solves with Fatrop where it works, a fixed horizon among
+    discs (:data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`), with Ipopt where Fatrop
+    fails, and with Ipopt otherwise; a :class:`Solver` uses that one only."""
 
     def __init__(
-        self, problem: PlanningProblem, *, verbose: bool = False, progress: Report | None = None
+        self,
+        problem: PlanningProblem,
+        *,
+        verbose: bool = False,
+        progress: Report | None = None,
+        solver: Solver | None = None,
     ) -> None:
         self.problem = problem
         self.structure = Structure.of(problem)
+        if solver is Solver.FATROP and self.structure.free_time:
+            raise ValueError("Fatrop needs a fixed horizon: free_time couples every stage")
         self.transcription = Transcription(self.structure)
         self.verbose = verbose
+        self.solvers: tuple[Solver, ...]
+        if solver is not None:
+            self.solvers = (solver,)
+        elif self.structure.free_time or self.structure.walls:
+            self.solvers = (Solver.IPOPT,)
+        else:
+            self.solvers = (Solver.FATROP, Solver.IPOPT)
         tr = self.transcription
         self._progress = (
             None
             if progress is None
             else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
         )
-        self._cold = self._solver(warm=False)
-        self._warm_solver: ca.Function | None = None  # built at the first warm start
+        self._built: dict[tuple[Solver, bool], ca.Function] = {}
+        self._solver(self.solvers[0], warm=False)
 
-    @property
-    def _warm(self) -> ca.Function:
-        """The warm-started solver, built when first needed (a plan made once never is; it
-        took 1.4 s of corridor_bend's 4.8 s build)."""
-        if self._warm_solver is None:
-            self._warm_solver = self._solver(warm=True)
-        return self._warm_solver
+    def _solver(self, which: Solver, warm: bool) -> ca.Function:
+        """``which`` on the NLP, built when first needed (a plan made once never needs the
+        warm one). A cold solve (a first plan, the long one) reports progress."""
+        if (which, warm) not in self._built:
+            tr = self.transcription
+            if which is Solver.FATROP:
+                logs = self._progress is not None and not warm  # for FatropLog
+                options = fatrop_options(tr.stages, tr.equality, self.verbose, warm=warm, log=logs)
+            else:
+                options = ipopt_options(self.verbose, warm=warm)
+            if self._progress is not None and not warm and which is Solver.IPOPT:
+                options["iteration_callback"] = self._progress
+            self._built[which, warm] = ca.nlpsol("leader", which.value, tr.nlp, options)
+        return self._built[which, warm]
 
-    def _solver(self, warm: bool) -> ca.Function:
-        """Ipopt on the NLP; a cold solve (a first plan, the long one) reports progress."""
-        options = ipopt_options(self.verbose, warm=warm)
-        if self._progress is not None and not warm:
-            options["iteration_callback"] = self._progress
-        return ca.nlpsol("leader", "ipopt", self.transcription.nlp, options)
-
-    def _call(self, solver: ca.Function, **arguments: Any) -> dict[str, ca.DM]:
-        """One Ipopt solve; its log (``verbose``) goes to stderr, so stdout stays the
-        command's own (``--json`` output stays valid JSON)."""
+    def _call(self, solver: ca.Function, which: Solver, **arguments: Any) -> dict[str, ca.DM]:
+        """One solve; its log (``verbose``) goes to stderr, so stdout stays the command's own
+        (``--json`` output stays valid JSON). Fatrop's cold solves log for the progress."""
+        echo: TextIO | None = sys.stderr if self.verbose else None
+        log: TextIO | FatropLog | None = echo
         if self._progress is not None:
             self._progress.start()
-        if not self.verbose:
+            if which is Solver.FATROP and "lam_g0" not in arguments:
+                log = FatropLog(self._progress, echo)
+        if log is None:
             return dict(solver(**arguments))
-        with contextlib.redirect_stdout(sys.stderr):
+        with contextlib.redirect_stdout(log):
             return dict(solver(**arguments))
+
+    def _run(
+        self, warm: bool, **arguments: Any
+    ) -> tuple[dict[str, ca.DM], dict[str, Any], Solver, int]:
+        """Solve with each of :attr:`solvers` in turn until one succeeds: its output, stats,
+        which it was and the iterations of all tried. Ipopt after a failed Fatrop starts warm
+        from Fatrop's last iterate if that is feasible (Fatrop fails near the optimum, see
+        :data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`), else from the guess."""
+        iterations = 0
+        for which in self.solvers:
+            solver = self._solver(which, warm)
+            out = self._call(solver, which, **arguments)
+            raise_if_interrupted()  # a Ctrl-C during the solve, which the solver swallowed
+            stats = solver.stats()
+            iterations += int(stats["iter_count"])
+            if stats["success"]:
+                break
+            if which is Solver.FATROP and self._feasible(out, arguments):
+                warm = True
+                arguments |= dict(x0=out["x"], lam_x0=out["lam_x"], lam_g0=out["lam_g"])
+        return out, stats, which, iterations
+
+    @staticmethod
+    def _feasible(out: dict[str, ca.DM], arguments: dict[str, Any]) -> bool:
+        x, g = (np.asarray(out[k], dtype=float).ravel() for k in ("x", "g"))
+        gaps = [
+            arguments["lbx"] - x,
+            x - arguments["ubx"],
+            arguments["lbg"] - g,
+            g - arguments["ubg"],
+        ]
+        worst = max(float(np.max(v, initial=-np.inf)) for v in gaps)
+        return bool(np.all(np.isfinite(x)) and worst <= HANDOVER_VIOLATION)
 
     def _sagitta(self, problem: PlanningProblem) -> NDArray[np.float64]:
         """Per obstacle, how deep a path wrapping the grown disc dips between two neighbouring
@@ -149,15 +205,15 @@ class Planner:
         node_t = np.arange(s.intervals + 1, dtype=float) * h
         point_t = (np.arange(s.intervals, dtype=float)[:, None] + tau[None, 1:]) * h
         w = np.zeros(tr.size)
-        states, _ = initial_states(problem, node_t, s.model.states)
-        w[tr.node_index] = states
-        states, velocity = initial_states(problem, point_t.ravel(), s.model.states)
-        w[tr.point_index] = states.reshape(s.intervals, s.degree, -1)
+        nodes, _ = initial_states(problem, node_t, s.model.states)
+        w[tr.node_index] = nodes
+        points, velocity = initial_states(problem, point_t.ravel(), s.model.states)
+        points = points.reshape(s.intervals, s.degree, -1)
         if s.model.states == 3:
             w[tr.input_index] = velocity.reshape(s.intervals, s.degree, 2)
         if tr.time_index is not None:
             w[tr.time_index] = problem.duration
-        tr.planes_for(w, problem)
+        tr.planes_for(w, problem, tr.in_time_order(nodes, points)[:, :2])
         return w
 
     def solve(
@@ -172,6 +228,7 @@ class Planner:
         check_feasible(problem)
         tr = self.transcription
         lbx, ubx = tr.bounds(problem)
+        lbg, ubg = tr.constraint_bounds(problem)
         extra = np.concatenate([1.5 * self._sagitta(problem), np.zeros(len(problem.walls))])
         start = time.perf_counter()
         guess: dict[str, Any]
@@ -181,28 +238,29 @@ class Planner:
             guess = dict(x0=self._guess(problem))
         iterations = 0
         for _ in range(TIGHTEN_ROUNDS):
-            solver = self._warm if "lam_g0" in guess else self._cold
             p = tr.params(problem, extra)
-            out = self._call(solver, lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg, p=p, **guess)
-            stats = solver.stats()
-            iterations += int(stats["iter_count"])
+            out, stats, which, count = self._run(
+                "lam_g0" in guess, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p, **guess
+            )
+            iterations += count
             if not stats["success"]:
-                raise_if_interrupted()  # a Ctrl-C that stopped Ipopt is not a failed plan
                 raw = str(stats["return_status"])
                 raise PlanError(status_words(raw), HINTS.get(raw, DEFAULT_HINT))
             guess = dict(x0=out["x"], lam_x0=out["lam_x"], lam_g0=out["lam_g"])
-            result, shortfall = self._result(
-                problem, out, stats, iterations, time.perf_counter() - start
+            status = "solve succeeded" if which is Solver.FATROP else str(stats["return_status"])
+            seconds = time.perf_counter() - start
+            result, shortfall, extent = self._result(
+                problem, out, p, (which, status_words(status)), iterations, seconds
             )
             clear = shortfall is None or shortfall.max() <= CLEARANCE_TOL
-            excess = limit_excess(result, problem)
+            excess = limit_excess(result, problem, extent)
             within = bool(excess.max() <= LIMIT_TOL)
             if clear and within:
                 return result
             if shortfall is not None and not clear:
                 extra += np.where(shortfall > CLEARANCE_TOL, 1.5 * shortfall + 1e-3, 0.0)
             if not within:
-                tighten(lbx, ubx, tr, excess)
+                tighten(lbx, ubx, lbg, ubg, tr, excess)
         what = "cuts an obstacle" if not clear else "passes a velocity limit between its points"
         raise PlanError(
             f"the planned path {what}",
@@ -241,15 +299,17 @@ class Planner:
         self,
         problem: PlanningProblem,
         out: dict[str, ca.DM],
-        stats: dict[str, Any],
+        p: NDArray[np.float64],
+        solved: tuple[Solver, str],
         iterations: int,
         seconds: float,
-    ) -> tuple[PlanResult, NDArray[np.float64] | None]:
+    ) -> tuple[PlanResult, NDArray[np.float64] | None, NDArray[np.float64]]:
         tr, s = self.transcription, self.structure
         w = np.asarray(out["x"]).ravel()
         duration = tr.horizon(w, problem)
         nodes = w[tr.node_index]
-        state_nodes = np.concatenate([nodes[:-1, None, :], w[tr.point_index]], axis=1)
+        points = tr.point_values(w, p)
+        state_nodes = np.concatenate([nodes[:-1, None, :], points], axis=1)
         inputs = w[tr.input_index]
         t = np.linspace(0.0, duration, s.intervals + 1)
         partial = PlanResult(
@@ -261,8 +321,9 @@ class Planner:
             input_nodes=inputs,
             duration=duration,
             cost=float(out["f"]),
-            status=status_words(str(stats["return_status"])),
+            status=solved[1],
             iterations=iterations,
+            solver=solved[0],
             solve_time_s=seconds,
             clearance=None,
             model=s.model,
@@ -278,9 +339,12 @@ class Planner:
             clearance=None if shortfall is None else float(-shortfall.max()),
             command_range=np.stack([extent[..., 0].min(axis=0), extent[..., 1].max(axis=0)], -1),
         )
-        return result, shortfall
+        return result, shortfall, extent
 
 
-def plan(problem: PlanningProblem, verbose: bool = False) -> PlanResult:
-    """Build the NLP for ``problem`` and solve it. Raises PlanError when no plan is found."""
-    return Planner(problem, verbose=verbose).solve()
+def plan(
+    problem: PlanningProblem, verbose: bool = False, *, solver: Solver | None = None
+) -> PlanResult:
+    """Build the NLP for ``problem`` and solve it (``solver``: as :class:`Planner`'s). Raises
+    PlanError when no plan is found."""
+    return Planner(problem, verbose=verbose, solver=solver).solve()

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from formation.control.model.obstacles import Disc
 from formation.control.model.unicycle import castor
+from formation.planner.avoidance import disc_clearances
 from formation.planner.collocation import Collocation
 from formation.planner.guess import initial_states
 from formation.planner.ipopt import ipopt_options
@@ -21,13 +22,7 @@ from formation.planner.models import KINEMATIC
 from formation.planner.polynomials import evaluate
 from formation.planner.problem import Mesh, PlanningProblem, Pose
 from formation.planner.solve import PlanError, status_words
-from formation.planner.transcription import (
-    Layout,
-    Structure,
-    collocate,
-    disc_clearances,
-    fill_bounds,
-)
+from formation.planner.transcription import Layout, Structure, collocate, fill_bounds
 
 
 @dataclass(frozen=True)
@@ -161,7 +156,13 @@ class TeamPlanner:
         h = ca.SX(pr.duration / s.intervals)
         robots = [collocate(w, layout, KINEMATIC, self.scheme, h) for layout in self.layouts]
         cost = sum((r.cost for r in robots), ca.SX(0))
-        equalities = [e for r in robots for e in r.equalities]
+        equalities = [e for r in robots for e in r.gaps]
+        per = s.degree + 1
+        self._points = ca.Function(
+            "points",
+            [w],
+            [ca.horzcat(*[x for r in robots for q, x in enumerate(r.states[:-1]) if q % per])],
+        )
         inequalities = []
         for r in robots:
             inequalities += disc_clearances([x[:2] for x in r.states], p, len(pr.obstacles))
@@ -195,8 +196,7 @@ class TeamPlanner:
         for robot, layout in enumerate(self.layouts):
             single = pr.single(robot)
             w[layout.nodes], _ = initial_states(single, node_t, 3)
-            states, velocity = initial_states(single, point_t.ravel(), 3)
-            w[layout.points] = states.reshape(s.intervals, s.degree, 3)
+            _, velocity = initial_states(single, point_t.ravel(), 3)
             w[layout.inputs] = velocity.reshape(s.intervals, s.degree, 2)
         return w
 
@@ -232,10 +232,11 @@ class TeamPlanner:
             raw = str(stats["return_status"])
             raise PlanError(status_words(raw), "try more intervals or a longer duration")
         w = np.asarray(out["x"]).ravel()
+        points = np.asarray(self._points(w)).T.reshape(pr.robots, -1, self.structure.degree, 3)
         nodes = np.stack(
             [
-                np.concatenate([w[lay.nodes][:-1, None], w[lay.points]], axis=1)
-                for lay in self.layouts
+                np.concatenate([w[lay.nodes][:-1, None], at], axis=1)
+                for lay, at in zip(self.layouts, points, strict=True)
             ]
         )
         inputs = np.stack([w[lay.inputs] for lay in self.layouts])

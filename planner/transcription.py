@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.planner.avoidance import WALL_PARAMS, disc_clearances, wall_corners, wall_separations
 from formation.planner.collocation import Collocation
 from formation.planner.models import Model, model_for
 from formation.planner.problem import PlanningProblem
@@ -45,64 +46,94 @@ class Structure:
 @dataclass(frozen=True)
 class Layout:
     """Where one robot's unknowns sit in the decision vector: its states at the interval starts
-    ``nodes`` (N+1, nx), at the collocation points ``points`` (N, d, nx), and its inputs at the
-    collocation points ``inputs`` (N, d, nu)."""
+    ``nodes`` (N+1, nx) and its inputs at the collocation points ``inputs`` (N, d, nu). Its
+    states at the collocation points are not unknowns: they follow from the interval's start
+    and inputs (:func:`point_states`)."""
 
     nodes: NDArray[np.int64]
-    points: NDArray[np.int64]
     inputs: NDArray[np.int64]
 
     @classmethod
     def at(cls, offset: int, structure: Structure) -> "Layout":
+        """The nodes, then the inputs, from ``offset`` on."""
         nx, nu = structure.model.states, structure.model.inputs
         n, d = structure.intervals, structure.degree
-        sizes = np.cumsum([offset, (n + 1) * nx, n * d * nx, n * d * nu])
+        sizes = np.cumsum([offset, (n + 1) * nx, n * d * nu])
         return cls(
             np.arange(sizes[0], sizes[1]).reshape(n + 1, nx),
-            np.arange(sizes[1], sizes[2]).reshape(n, d, nx),
-            np.arange(sizes[2], sizes[3]).reshape(n, d, nu),
+            np.arange(sizes[1], sizes[2]).reshape(n, d, nu),
         )
 
     @property
     def end(self) -> int:
-        return int(self.inputs.ravel()[-1]) + 1
+        return int(max(self.nodes.max(), self.inputs.max())) + 1
 
 
 @dataclass(frozen=True)
 class Collocated:
-    """One robot's collocation and continuity ``equalities``, its ``cost`` by the collocation
-    quadrature, and its ``states`` at every node and collocation point in time order."""
+    """One robot's continuity ``gaps`` (one per interval: the next node less ``ends``, the
+    interval's state polynomial at its end), its ``cost`` by the collocation quadrature, and
+    its ``states`` at every node and collocation point in time order."""
 
-    equalities: list[ca.SX]
+    gaps: list[ca.SX]
+    ends: list[ca.SX]
     cost: ca.SX
     states: list[ca.SX]
 
 
 def _at(w: ca.SX, index: NDArray[np.int64]) -> ca.SX:
-    return ca.vertcat(*(w[int(i)] for i in index))
+    return w[[int(i) for i in index]]
+
+
+def point_states(
+    model: Model,
+    start: ca.SX,
+    inputs: list[ca.SX],
+    scheme: Collocation,
+    h: ca.SX,
+    *,
+    check: bool = True,
+) -> list[ca.SX]:
+    """The states at an interval's collocation points from its ``start`` state and its
+    ``inputs`` there: the collocation equations ``x_j = x_0 + h Σ_l A[j, l] f(x_l, u_l)``
+    (``A``: :attr:`Collocation.integral`) solved exactly, one state at a time in the model's
+    ``solve_order``, whose rates depend only on what is solved before them (``check``
+    verifies that, once per model and scheme is enough)."""
+    degree = len(inputs)
+    pending = [ca.SX.sym("pending", model.states) for _ in range(degree)]
+    parts = [[pending[j][i] for i in range(model.states)] for j in range(degree)]
+    integral = ca.DM(scheme.integral)
+    for i in model.solve_order:
+        rates = ca.vertcat(*(model.rhs(ca.vertcat(*parts[j]), inputs[j])[i] for j in range(degree)))
+        if check and ca.depends_on(rates, ca.vertcat(*pending)):
+            raise ValueError(f"state {i} of model {model.name} is not solved in order")
+        solved = start[i] + h * ca.mtimes(integral, rates)
+        for j in range(degree):
+            parts[j][i] = solved[j]
+    return [ca.vertcat(*parts[j]) for j in range(degree)]
 
 
 def collocate(w: ca.SX, layout: Layout, model: Model, scheme: Collocation, h: ca.SX) -> Collocated:
     """The direct-collocation equations of one robot whose unknowns sit at ``layout`` in ``w``."""
-    intervals, degree = layout.points.shape[:2]
+    intervals, degree = layout.inputs.shape[:2]
     c = scheme
     cost = ca.SX(0)
-    equalities: list[ca.SX] = []
+    gaps: list[ca.SX] = []
+    ends: list[ca.SX] = []
     ordered = [_at(w, layout.nodes[0])]
     for k in range(intervals):
-        states = [_at(w, layout.nodes[k])]
-        states += [_at(w, layout.points[k, j]) for j in range(degree)]
+        inputs = [_at(w, layout.inputs[k, j]) for j in range(degree)]
+        first = _at(w, layout.nodes[k])
+        states = [first, *point_states(model, first, inputs, c, h, check=k == 0)]
         for j in range(1, degree + 1):
-            u = _at(w, layout.inputs[k, j - 1])
-            slope = sum(c.derivative[r, j] * states[r] for r in range(degree + 1))
-            equalities.append(h * model.rhs(states[j], u) - slope)
-            cost += c.weights[j] * h * model.running_cost(states[j], u)
+            cost += float(c.weights[j]) * h * model.running_cost(states[j], inputs[j - 1])
             ordered.append(states[j])
-        end = sum(c.end[r] * states[r] for r in range(degree + 1))
+        end = ca.mtimes(ca.horzcat(*states), ca.DM(c.end))
         nxt = _at(w, layout.nodes[k + 1])
-        equalities.append(end - nxt)
+        gaps.append(nxt - end)
+        ends.append(end)
         ordered.append(nxt)
-    return Collocated(equalities, cost, ordered)
+    return Collocated(gaps, ends, cost, ordered)
 
 
 def fill_bounds(
@@ -112,134 +143,155 @@ def fill_bounds(
     model: Model,
     problem: PlanningProblem,
 ) -> None:
-    """State and input bounds of one robot, its start and goal pinned."""
+    """State bounds at the nodes and input bounds of one robot, its start and goal pinned (the
+    states at the collocation points are bounded by constraints)."""
     x_lo, x_hi, u_lo, u_hi = model.bounds(problem)
     lbx[layout.nodes], ubx[layout.nodes] = x_lo, x_hi
-    lbx[layout.points], ubx[layout.points] = x_lo, x_hi
     lbx[layout.inputs], ubx[layout.inputs] = u_lo, u_hi
     rest = [0.0, 0.0] if model.rest_at_ends else []
     for k, pose in ((0, problem.start), (-1, problem.goal)):
         lbx[layout.nodes[k]] = ubx[layout.nodes[k]] = np.array([*pose, *rest])
 
 
-WALL_PARAMS = 6
-"""Per wall in ``p``: centre x, y, half-length, half-width, angle, clearance."""
+@dataclass(frozen=True)
+class Stages:
+    """The NLP's stage structure, for a solver that exploits it (Fatrop): per stage ``k`` the
+    states ``nx[k]`` and other unknowns ``nu[k]`` it owns in ``w``, in that order, and its
+    ``ng[k]`` constraints after the ``nx[k + 1]`` continuity rows into the next stage that
+    lead it."""
 
+    nx: list[int]
+    nu: list[int]
+    ng: list[int]
 
-def wall_separations(positions: list[ca.SX], planes: list[ca.SX], wall: ca.SX) -> list[ca.SX]:
-    """Separating lines (≥ 0 when they hold) between each position and a wall: a normal ``n``
-    with ``|n| ≤ 1`` and an offset ``c`` per position (``planes[k] = [n_x, n_y, c]``) with the
-    wall's corners on one side (``n·v ≤ c``) and the position at least the clearance beyond
-    (``n·q − c ≥ clearance``, so its distance to the line, ``(n·q − c)/|n|``, is too). Such a
-    line exists exactly when the position is that far from the rectangle."""
-    cx, cy, a, b, angle, clearance = (wall[i] for i in range(WALL_PARAMS))
-    c, s = ca.cos(angle), ca.sin(angle)
-    corners = [
-        ca.vertcat(cx + c * u - s * v, cy + s * u + c * v)
-        for u, v in ((a, b), (-a, b), (-a, -b), (a, -b))
-    ]
-    found = []
-    for q, plane in zip(positions, planes, strict=True):
-        n, offset = plane[:2], plane[2]
-        found.append(ca.dot(n, q) - offset - clearance)
-        found += [offset - ca.dot(n, corner) for corner in corners]
-        found.append(1 - ca.sumsqr(n))
-    return found
-
-
-def disc_clearances(
-    positions: list[ca.SX],
-    p: ca.SX,
-    obstacles: int,
-    moving: tuple[list[ca.SX], ca.SX] | None = None,
-) -> list[ca.SX]:
-    """``|q − centre|² − grown²`` (≥ 0 outside) of every position and obstacle ``i`` whose
-    ``(x, y, grown radius)`` is ``p[2 + 3i : 5 + 3i]``; with ``moving = (times, velocities)``
-    the centre moves at ``velocities[2i : 2i + 2]`` and position ``k`` is at ``times[k]``."""
-    clearances = []
-    for i in range(obstacles):
-        centre, grown = p[2 + 3 * i : 4 + 3 * i], p[4 + 3 * i]
-        if moving is None:
-            clearances += [ca.sumsqr(q - centre) - grown**2 for q in positions]
-            continue
-        times, velocities = moving
-        drift = velocities[2 * i : 2 * i + 2]
-        clearances += [
-            ca.sumsqr(q - (centre + t * drift)) - grown**2
-            for q, t in zip(positions, times, strict=True)
-        ]
-    return clearances
+    @property
+    def count(self) -> int:
+        return len(self.nx) - 1
 
 
 class Transcription:
-    """The NLP ``min f(w; p) s.t. lbg ≤ g(w; p) ≤ ubg, lbx ≤ w ≤ ubx``.
+    """The NLP ``min f(w; p) s.t. lbg ≤ g(w; p) ≤ ubg, lbx ≤ w ≤ ubx``, in stages.
 
-    ``w`` holds the states at the interval starts (N+1, nx), the states at the collocation
-    points (N, d, nx), the inputs at the collocation points (N, d, nu), with free time the
-    final time, and per wall a separating line ``[n_x, n_y, c]`` for each of the path's
-    positions (nodes and collocation points in time order). ``p = [T, time_weight,
-    (x, y, grown radius) per obstacle, (x, y, half-length, half-width, angle, clearance) per
-    wall, (vx, vy) per obstacle]``: a disc moves at its velocity from its centre at t = 0."""
+    Stage ``k < N`` of ``w`` holds the state at the start of interval ``k`` (nx), the inputs
+    at its collocation points (d, nu) and per wall a separating line ``[n_x, n_y, c]`` for
+    each of its positions: its points, then its end (the start of the next interval, whose
+    position the interval's polynomial gives: a stage's constraints may only depend on its
+    own unknowns; the start of the first is pinned). Stage ``N`` holds the final state. With
+    free time the final time comes last. The states at the collocation points are the
+    collocation equations solved (:func:`point_states`). ``g`` holds per stage the
+    continuity out of it (the next stage's start less the polynomial's end), then the disc
+    clearances and wall separations of its positions and the bounds of its points' velocity
+    states. ``p = [T, time_weight, (x, y, grown radius) per obstacle, (x, y, half-length,
+    half-width, angle, clearance) per wall, (vx, vy) per obstacle]``: a disc moves at its
+    velocity from its centre at t = 0."""
 
     def __init__(self, structure: Structure) -> None:
         self.structure = structure
         s = structure
         self.scheme = Collocation.of(s.degree, s.points)
-        self.layout = Layout.at(0, s)
-        self.node_index = self.layout.nodes
-        self.point_index = self.layout.points
-        self.input_index = self.layout.inputs
-        self.time_index = self.layout.end if s.free_time else None
-        start = self.layout.end + (1 if s.free_time else 0)
-        self.position_index = self._positions()
-        count = len(self.position_index)
-        self.plane_index = np.arange(start, start + 3 * count * s.walls).reshape(s.walls, count, 3)
-        self.size = start + 3 * count * s.walls
+        n, d, nx, nu = s.intervals, s.degree, s.model.states, s.model.inputs
+        self.positions = n * (d + 1)
+        nodes = np.empty((n + 1, nx), dtype=np.int64)
+        inputs = np.empty((n, d, nu), dtype=np.int64)
+        planes = np.empty((s.walls, self.positions, 3), dtype=np.int64)
+        at = 0
+        for k in range(n + 1):
+            nodes[k] = np.arange(at, at + nx)
+            at += nx
+            if k < n:
+                inputs[k] = np.arange(at, at + d * nu).reshape(d, nu)
+                at += d * nu
+            for q in self._stage_positions(k):
+                for i in range(s.walls):
+                    planes[i, q] = np.arange(at, at + 3)
+                    at += 3
+        self.layout = Layout(nodes, inputs)
+        self.node_index = nodes
+        self.input_index = inputs
+        self.plane_index = planes
+        self.time_index = at if s.free_time else None
+        self.size = at + (1 if s.free_time else 0)
         self.n_params = 2 + 3 * s.obstacles + WALL_PARAMS * s.walls + 2 * s.obstacles
         self.nlp, self.lbg, self.ubg = self._build()
 
-    def _positions(self) -> NDArray[np.int64]:
-        """``(P, 2)`` indices of x and y of every node and collocation point in time order."""
-        rows = [self.node_index[0, :2]]
-        for k in range(self.structure.intervals):
-            rows += [self.point_index[k, j, :2] for j in range(self.structure.degree)]
-            rows.append(self.node_index[k + 1, :2])
-        return np.array(rows)
+    def _stage_positions(self, k: int) -> range:
+        """The positions (in time order) of stage ``k``: its interval's points and end (the
+        final stage has none)."""
+        d = self.structure.degree
+        return range(k * (d + 1), (k + 1) * (d + 1) if k < self.structure.intervals else 0)
 
     def _fractions(self) -> list[float]:
-        """The time of every position of :meth:`_positions`, as a fraction of the horizon."""
-        tau = self.scheme.tau
+        """The time of every position, as a fraction of the horizon."""
         n = self.structure.intervals
-        found = [0.0]
-        for k in range(n):
-            found += [(k + float(t)) / n for t in tau[1:]]
-            found.append((k + 1) / n)
-        return found
+        return [(k + float(t)) / n for k in range(n) for t in [*self.scheme.tau[1:], 1.0]]
 
     def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
-        s, c = self.structure, self.scheme
+        s = self.structure
         w = ca.SX.sym("w", self.size)
         p = ca.SX.sym("p", self.n_params)
         horizon = w[self.time_index] if self.time_index is not None else p[0]
-        h = horizon / s.intervals
-        robot = collocate(w, self.layout, s.model, c, h)
-        cost, equalities = robot.cost, robot.equalities
-        positions = [x[:2] for x in robot.states]
+        robot = collocate(w, self.layout, s.model, self.scheme, horizon / s.intervals)
+        cost = robot.cost + (p[1] * horizon if s.free_time else 0)
         times = [horizon * fraction for fraction in self._fractions()]
         velocities = p[self.n_params - 2 * s.obstacles :]
-        clearances = disc_clearances(positions, p, s.obstacles, (times, velocities))
         first = 2 + 3 * s.obstacles
-        for i in range(s.walls):
-            planes = [_at(w, self.plane_index[i, k]) for k in range(len(positions))]
-            wall = p[first + WALL_PARAMS * i : first + WALL_PARAMS * (i + 1)]
-            clearances += wall_separations(positions, planes, wall)
-        if s.free_time:
-            cost += p[1] * horizon
-        g = ca.vertcat(*equalities, *clearances)
-        n_eq = sum(e.numel() for e in equalities)
-        lbg = np.concatenate([np.zeros(n_eq), np.zeros(len(clearances))])
-        ubg = np.concatenate([np.zeros(n_eq), np.full(len(clearances), np.inf)])
-        return {"x": w, "p": p, "f": cost, "g": g}, lbg, ubg
+        walls = [
+            wall_corners(p[first + WALL_PARAMS * i : first + WALL_PARAMS * (i + 1)])
+            for i in range(s.walls)
+        ]
+        rows: list[ca.SX] = []
+        lbg: list[float] = []
+        ubg: list[float] = []
+        ng: list[int] = []
+        bounded = s.model.bounded_states
+        bound_rows = np.empty((s.intervals, s.degree, len(bounded)), dtype=np.int64)
+        for k in range(s.intervals + 1):
+            if k < s.intervals:
+                rows.append(robot.gaps[k])
+                lbg += [0.0] * s.model.states
+                ubg += [0.0] * s.model.states
+            count = len(lbg)
+            for q in self._stage_positions(k):
+                j = q % (s.degree + 1)
+                at = robot.ends[k] if j == s.degree else robot.states[q + 1]
+                xy, t = at[:2], times[q]
+                rows += disc_clearances([xy], p, s.obstacles, ([t], velocities))
+                for i, (corners, clearance) in enumerate(walls):
+                    plane = _at(w, self.plane_index[i, q])
+                    rows += wall_separations([xy], [plane], corners, clearance)
+                lbg += [0.0] * (s.obstacles + 6 * s.walls)
+                ubg += [np.inf] * (s.obstacles + 6 * s.walls)
+            if k < s.intervals:
+                for j in range(s.degree):
+                    state = robot.states[k * (s.degree + 1) + 1 + j]
+                    bound_rows[k, j] = len(lbg) + np.arange(len(bounded))
+                    rows += [state[i] for i in bounded]
+                    lbg += [-np.inf] * len(bounded)
+                    ubg += [np.inf] * len(bounded)
+            ng.append(len(lbg) - count)
+        self.bound_rows = bound_rows
+        self.equality = np.array(lbg) == np.array(ubg)
+        nx = [s.model.states] * (s.intervals + 1)
+        nu = [s.degree * s.model.inputs + 3 * s.walls * (s.degree + 1)] * s.intervals
+        self.stages = Stages(nx, [*nu, 0], ng)
+        g = ca.vertcat(*rows)
+        path = ca.horzcat(*[x for q, x in enumerate(robot.states) if q % (s.degree + 1)])
+        self.points = ca.Function("points", [w, p], [path])
+        return {"x": w, "p": p, "f": cost, "g": g}, np.array(lbg), np.array(ubg)
+
+    def point_values(self, w: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The states at the collocation points ``(N, d, nx)`` of the unknowns ``w``."""
+        s = self.structure
+        values = np.asarray(self.points(w, p)).T
+        return values.reshape(s.intervals, s.degree, s.model.states)
+
+    def in_time_order(
+        self, nodes: NDArray[np.float64], points: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Node states ``(N+1, nx)`` and point states ``(N, d, nx)`` as the ``(P, nx)`` states
+        of the positions in time order (each interval's points, then its end)."""
+        staged = np.concatenate([points, nodes[1:, None, :]], axis=1)
+        return staged.reshape(-1, nodes.shape[1])
 
     def params(
         self, problem: PlanningProblem, extra: NDArray[np.float64] | None = None
@@ -263,11 +315,12 @@ class Transcription:
             values += [*obstacle.velocity]
         return np.asarray(values, dtype=float)
 
-    def planes_for(self, w: NDArray[np.float64], problem: PlanningProblem) -> None:
-        """Fill ``w``'s separating lines from its path: each the line through the wall's
-        nearest point, normal to the way to the position (from the centre where it is inside).
-        """
-        xy = w[self.position_index]
+    def planes_for(
+        self, w: NDArray[np.float64], problem: PlanningProblem, xy: NDArray[np.float64]
+    ) -> None:
+        """Fill ``w``'s separating lines from the path's positions ``xy`` (P, 2) in time
+        order: each the line through the wall's nearest point, normal to the way to the
+        position (from the centre where it is inside)."""
         for i, wall in enumerate(problem.walls):
             local = wall.local(xy)
             half = np.asarray(wall.half)
@@ -300,6 +353,17 @@ class Transcription:
             lbx[self.time_index] = FREE_TIME_RANGE[0] * problem.duration
             ubx[self.time_index] = FREE_TIME_RANGE[1] * problem.duration
         return lbx, ubx
+
+    def constraint_bounds(
+        self, problem: PlanningProblem
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(lbg, ubg)``: :attr:`lbg` and :attr:`ubg` with the velocity states at the
+        collocation points bounded as at the nodes."""
+        lbg, ubg = self.lbg.copy(), self.ubg.copy()
+        x_lo, x_hi, _, _ = self.structure.model.bounds(problem)
+        bounded = list(self.structure.model.bounded_states)
+        lbg[self.bound_rows], ubg[self.bound_rows] = x_lo[bounded], x_hi[bounded]
+        return lbg, ubg
 
     def horizon(self, w: NDArray[np.float64], problem: PlanningProblem) -> float:
         return float(w[self.time_index]) if self.time_index is not None else problem.duration

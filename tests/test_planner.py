@@ -124,11 +124,12 @@ def test_collocation_points_alone_would_cut_the_corner():
     planner = Planner(problem)
     tr = planner.transcription
     lbx, ubx = tr.bounds(problem)
-    raw = planner._cold(
-        x0=planner._guess(problem), lbx=lbx, ubx=ubx, lbg=tr.lbg, ubg=tr.ubg, p=tr.params(problem)
-    )
+    lbg, ubg = tr.constraint_bounds(problem)
+    p = tr.params(problem)
+    solver = planner._solver(planner.solvers[0], warm=False)
+    raw = solver(x0=planner._guess(problem), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
     w = np.asarray(raw["x"]).ravel()
-    nodes = np.concatenate([w[tr.node_index][:-1, None], w[tr.point_index]], axis=1)
+    nodes = np.concatenate([w[tr.node_index][:-1, None], tr.point_values(w, p)], axis=1)
     dense = np.einsum("mj,kjx->kmx", lagrange_basis(tr.scheme.tau, np.linspace(0, 1, 200)), nodes)
     gap = np.linalg.norm(dense[..., :2] - [4, 0.1], axis=-1) - 1.3
     assert gap.min() < -1e-4

@@ -236,7 +236,7 @@ def test_a_long_solve_reports_its_iterations_and_constraint_violation(monkeypatc
     assert quiet == []
 
 
-def test_verbose_sends_ipopts_log_to_stderr_and_json_stays_json(tmp_path):
+def test_verbose_sends_the_solvers_log_to_stderr_and_json_stays_json(tmp_path):
     import json
     import subprocess
     import sys
@@ -259,4 +259,6 @@ def test_verbose_sends_ipopts_log_to_stderr_and_json_stays_json(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["scenario"] == "parallel_parking"
-    assert "This is Ipopt" in done.stderr and "EXIT: Optimal Solution Found" in done.stderr
+    assert "This program contains Fatrop" in done.stderr  # the solver's banner and its log
+    assert re.search(r"^iter +objective +inf_pr", done.stderr, re.M)
+    assert "plan: solve succeeded in" in done.stderr

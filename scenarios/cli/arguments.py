@@ -53,13 +53,13 @@ def parser() -> argparse.ArgumentParser:
         "--mcap", action="store_true", help="also write run.mcap, which opens in Foxglove"
     )
     run_p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    run_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
+    run_p.add_argument("--verbose", action="store_true", help="show the solver's iterations")
     plan_p = commands.add_parser("plan", help="plan a scenario's leader and write the plan alone")
     plan_p.add_argument("scenario", help="a scenario file or built-in name with leader.goal")
     plan_p.add_argument("--out", type=Path, help="output folder (default: runs/NAME-plan)")
     _force(plan_p)
     plan_p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    plan_p.add_argument("--verbose", action="store_true", help="show Ipopt's iterations")
+    plan_p.add_argument("--verbose", action="store_true", help="show the solver's iterations")
     code_p = commands.add_parser(
         "codegen", help="write the laws and the whole follower controller as embeddable C"
     )

@@ -192,7 +192,7 @@ def _plan(args: argparse.Namespace) -> int:
         print(json.dumps({"scenario": scenario.name, "plan": asdict(summary)}, indent=2))
     else:
         print(
-            f"{scenario.name}: plan {summary.status}, cost {summary.cost:.6g}, "
+            f"{scenario.name}: plan {summary.status} ({summary.solver}), cost {summary.cost:.6g}, "
             f"{summary.duration:g} s, {summary.iterations} iterations in "
             f"{summary.solve_time_s:.3f} s -> {out}"
         )

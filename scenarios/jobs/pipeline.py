@@ -103,7 +103,10 @@ def plan_leader(
         first = receding.first
         return PlanOutcome(first, build, receding, executed_clearance(first, scenario.planning))
     result = planner.solve(scenario.planning)
-    report(f"plan: {result.status} in {result.iterations} iterations, {result.solve_time_s:.3f} s")
+    report(
+        f"plan: {result.status} in {result.iterations} iterations ({result.solver.value}), "
+        f"{result.solve_time_s:.3f} s"
+    )
     return PlanOutcome(
         result, build, executed_clearance=executed_clearance(result, scenario.planning)
     )

@@ -13,14 +13,14 @@ from formation.planner.receding import RecedingPlan, median_max
 
 @dataclass(frozen=True)
 class PlanSummary:
-    """The leader's plan: Ipopt's ``status`` in words, its ``iterations``, the solve and build
+    """The leader's plan: the solver's ``status`` in words, its ``iterations``, the solve and build
     times, the ``cost``, the plan's ``duration`` (s), the ``clearance`` (m) of its collocation
     polynomials from the grown discs and walls (exact) and the certified least clearance of the
     motion its commands drive (``executed_clearance``: :mod:`formation.planner.executed`),
     all of the first plan; replanning, the number of re-solves, how many
     failed (their plan kept), their times (s) {``median``, ``max``}, and how wrong the
     leader's prediction of the discs turned out (m, the most by which a disc was away from
-    where the last prediction had it at a re-solve)."""
+    where the last prediction had it at a re-solve); the ``solver`` that made the first plan."""
 
     status: str
     iterations: int
@@ -34,6 +34,8 @@ class PlanSummary:
     replan_failures: int | None = None
     replan_time_s: dict[str, float] | None = None
     prediction_error_max: float | None = None
+    solver: str = "ipopt"
+    """The solver that made the first plan: ``fatrop`` or ``ipopt``."""
 
     @classmethod
     def of(
@@ -64,6 +66,7 @@ class PlanSummary:
             failures,
             times,
             wrong,
+            result.solver.value,
         )
 
 

@@ -1,0 +1,61 @@
+"""The NLP solvers the planner uses and their options: Fatrop, which exploits the stage
+structure of the transcription (a Riccati recursion over the stages), and Ipopt, which solves
+any NLP. A free final time couples every stage, and a wall's separating lines make a stage's
+Hessian indefinite (Fatrop regularizes it by 1e14 and crawls: 100 iterations without
+converging on ``tests/test_solvers.py``'s wall), so Ipopt takes those."""
+
+from enum import Enum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from formation.planner.transcription import Stages
+
+
+class Solver(Enum):
+    FATROP = "fatrop"
+    IPOPT = "ipopt"
+
+
+FATROP_MAX_ITERATIONS = 100
+"""Iterations before Fatrop gives up and Ipopt takes over. Fatrop takes 6–40 on the problems
+of ``tests/test_solvers.py`` where it converges; where it does not, it crawls at the optimum's
+primal point with the dual infeasibility near 7e-6 (the 20-interval disc problem: 1,000
+iterations at its cost to 1e-9, regularizing the Hessian by about 1 at each, as a disc
+constraint's curvature makes a stage's Hessian indefinite)."""
+HANDOVER_VIOLATION = 1e-6
+"""The constraint violation under which Ipopt starts from Fatrop's last iterate, warm, rather
+than from the planner's guess."""
+WARM_MU = 1e-5
+"""The barrier parameter a warm start begins with: near the previous solution's, not Ipopt's
+default 0.1, which would push the iterate back into the interior."""
+
+
+def fatrop_options(
+    stages: Stages,
+    equality: NDArray[np.bool_],
+    verbose: bool = False,
+    *,
+    warm: bool = False,
+    log: bool = False,
+) -> dict[str, Any]:
+    """``nlpsol`` options for Fatrop on a transcription of ``stages`` whose constraint rows
+    ``equality`` are equalities; ``warm`` starts from a previous primal-dual solution; ``log``
+    prints the iterations (``verbose`` does too, and the timings)."""
+    fatrop: dict[str, Any] = {
+        "print_level": 5 if verbose or log else 0,
+        "max_iter": FATROP_MAX_ITERATIONS,
+    }
+    if warm:
+        fatrop["mu_init"] = WARM_MU
+    return {
+        "structure_detection": "manual",
+        "N": stages.count,
+        "nx": stages.nx,
+        "nu": stages.nu,
+        "ng": stages.ng,
+        "equality": [bool(e) for e in equality],
+        "fatrop": fatrop,
+        "print_time": verbose,
+    }
