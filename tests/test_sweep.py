@@ -283,3 +283,32 @@ def test_a_variant_beyond_its_workers_share_of_memory_is_a_failed_row(monkeypatc
     )
     assert outcome.status is runner.Status.FAILED
     assert "a worker has 0.0 GiB (fewer --workers give each more)" in (outcome.error or "")
+
+
+def test_after_an_interrupt_a_half_built_objects_finaliser_prints_nothing(capsys):
+    """A Ctrl-C that cut a dask Future's __init__ short made its __del__ raise
+    AttributeError, which Python printed as a traceback after "interrupted" (seen once, under
+    load, in the test above). Before an interrupt such errors are still reported."""
+    import signal
+    import sys
+
+    from formation import interrupts
+
+    saved = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM), sys.unraisablehook)
+    try:
+        sys.unraisablehook = sys.__unraisablehook__  # Python's own report, not pytest's
+        handler = interrupts.install()
+
+        class HalfBuilt:
+            def __del__(self) -> None:
+                raise AttributeError("'Future' object has no attribute '_client'")
+
+        HalfBuilt()
+        assert "no attribute '_client'" in capsys.readouterr().err
+        handler.seen = True
+        HalfBuilt()
+        assert capsys.readouterr().err == ""
+    finally:
+        signal.signal(signal.SIGINT, saved[0])
+        signal.signal(signal.SIGTERM, saved[1])
+        sys.unraisablehook = saved[2]

@@ -33,7 +33,9 @@ def install() -> Interrupts:
     def quiet(unraisable: "Any") -> None:
         # An interrupt that lands in a finaliser or a weakref callback cannot propagate, and
         # Python would print its traceback; it is remembered, and acted on at the next step.
-        if not isinstance(unraisable.exc_value, KeyboardInterrupt):
+        # Once one has come, what it broke is not reported either: an object whose __init__
+        # it cut short fails in its __del__ (dask's Future: "no attribute '_client'").
+        if not isinstance(unraisable.exc_value, KeyboardInterrupt) and not handler.seen:
             default(unraisable)
 
     sys.unraisablehook = quiet
