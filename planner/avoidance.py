@@ -1,54 +1,31 @@
 """The obstacle constraints of the collocation NLP, in CasADi: discs (moving at constant
-velocity) by their squared distance, walls (rectangles) by a separating line per position."""
+velocity) by their squared distance, walls (rectangles) by a line per position between it and
+the wall."""
 
 import casadi as ca
 
-WALL_PARAMS = 6
-"""Per wall in ``p``: centre x, y, half-length, half-width, angle, clearance."""
 
-
-def wall_corners(wall: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """The corners (2, 4) of a wall given by its ``WALL_PARAMS`` parameters, and its
-    clearance."""
-    cx, cy, a, b, angle, clearance = (wall[i] for i in range(WALL_PARAMS))
-    c, s = ca.cos(angle), ca.sin(angle)
-    corners = [
-        ca.vertcat(cx + c * u - s * v, cy + s * u + c * v)
-        for u, v in ((a, b), (-a, b), (-a, -b), (a, -b))
-    ]
-    return ca.horzcat(*corners), clearance
-
-
-def wall_separations(
-    positions: list[ca.SX], planes: list[ca.SX], corners: ca.SX, clearance: ca.SX
-) -> list[ca.SX]:
-    """Separating lines (≥ 0 when they hold) between each position and a wall of ``corners``
-    (2, 4) (:func:`wall_corners`): a normal ``n`` with ``|n| ≤ 1`` and an offset ``c`` per position
-    (``planes[k] = [n_x, n_y, c]``) with the corners on one side (``n·v ≤ c``) and the
-    position at least the ``clearance`` beyond (``n·q − c ≥ clearance``, so its distance to
-    the line, ``(n·q − c)/|n|``, is too). Such a line exists exactly when the position is
-    that far from the rectangle."""
-    found = []
-    for q, plane in zip(positions, planes, strict=True):
-        n, offset = plane[:2], plane[2]
-        found.append(ca.vertcat(ca.dot(n, q) - offset - clearance))
-        found.append(offset - ca.mtimes(corners.T, n))
-        found.append(ca.vertcat(1 - ca.sumsqr(n)))
-    return found
+def wall_margin(q: ca.SX, plane: ca.SX, clearance: ca.SX) -> ca.SX:
+    """How far (≥ 0 when it holds) the position ``q`` is beyond a wall's line ``plane = [n_x,
+    n_y, c]`` (a unit normal and the wall's support ``c = max n·v`` over its corners) less
+    the ``clearance``. The wall lies on the line's other side, so a position beyond it by the
+    clearance is at least that far from the wall: a conservative, linear constraint, exact
+    where the line is the one through the wall's nearest point (the planner re-derives the
+    lines from each solution until they settle)."""
+    return ca.dot(plane[:2], q) - plane[2] - clearance
 
 
 def disc_clearances(
     positions: list[ca.SX],
-    p: ca.SX,
-    obstacles: int,
+    discs: ca.SX,
     moving: tuple[list[ca.SX], ca.SX] | None = None,
 ) -> list[ca.SX]:
-    """``|q − centre|² − grown²`` (≥ 0 outside) of every position and obstacle ``i`` whose
-    ``(x, y, grown radius)`` is ``p[2 + 3i : 5 + 3i]``; with ``moving = (times, velocities)``
-    the centre moves at ``velocities[2i : 2i + 2]`` and position ``k`` is at ``times[k]``."""
+    """``|q − centre|² − grown²`` (≥ 0 outside) of every position and disc ``i`` whose ``(x,
+    y, grown radius)`` is ``discs[3i : 3i + 3]``; with ``moving = (times, velocities)`` the
+    centre moves at ``velocities[2i : 2i + 2]`` and position ``k`` is at ``times[k]``."""
     clearances = []
-    for i in range(obstacles):
-        centre, grown = p[2 + 3 * i : 4 + 3 * i], p[4 + 3 * i]
+    for i in range(discs.numel() // 3):
+        centre, grown = discs[3 * i : 3 * i + 2], discs[3 * i + 2]
         if moving is None:
             clearances += [ca.sumsqr(q - centre) - grown**2 for q in positions]
             continue
@@ -59,3 +36,20 @@ def disc_clearances(
             for q, t in zip(positions, times, strict=True)
         ]
     return clearances
+
+
+def stage_avoidance(discs: int, walls: int, positions: int) -> ca.Function:
+    """``(xy (2, m), t (m), discs (3·discs), velocities (2·discs), clearances (walls), lines
+    (3·walls·m)) -> rows``: per position in turn its disc clearances, then its wall margins
+    (line ``[n_x, n_y, c]`` of position ``q`` and wall ``i`` at ``3 (q·walls + i)``)."""
+    xy, t = ca.SX.sym("xy", 2, positions), ca.SX.sym("t", positions)
+    centres, drifts = ca.SX.sym("discs", 3 * discs), ca.SX.sym("velocities", 2 * discs)
+    clearances, lines = ca.SX.sym("clearances", walls), ca.SX.sym("lines", 3 * walls * positions)
+    rows: list[ca.SX] = []
+    for q in range(positions):
+        rows += disc_clearances([xy[:, q]], centres, ([t[q]], drifts))
+        for i in range(walls):
+            line = lines[3 * (q * walls + i) : 3 * (q * walls + i) + 3]
+            rows.append(wall_margin(xy[:, q], line, clearances[i]))
+    inputs = [xy, t, centres, drifts, clearances, lines]
+    return ca.Function("avoidance", inputs, [ca.vertcat(*rows)])

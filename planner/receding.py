@@ -97,11 +97,8 @@ def _shifted(
     w = np.array(plan.solution, dtype=float)
     node_t = offset + np.arange(s.intervals + 1) * h
     point_t = offset + (np.arange(s.intervals)[:, None] + tau[None, 1:]) * h
-    nodes = plan.state_at(node_t)
-    points = plan.state_at(point_t.ravel()).reshape(s.intervals, s.degree, -1)
-    w[tr.node_index] = nodes
+    w[tr.node_index] = plan.state_at(node_t)
     w[tr.input_index] = plan.input_at(point_t.ravel()).reshape(s.intervals, s.degree, -1)
-    tr.planes_for(w, problem, tr.in_time_order(nodes, points)[:, :2])
     return replace(plan, solution=w)
 
 

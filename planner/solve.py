@@ -28,6 +28,16 @@ from formation.planner.transcription import Structure, Transcription
 DENSE_SAMPLES = 16
 """Points per interval at which the path's clearance is checked."""
 TIGHTEN_ROUNDS = 6
+LINE_ROUNDS = 12
+"""Re-solves in which the walls' lines are re-derived from the last solution, besides the
+tightenings. Each solution is clear of the walls at its positions whatever the lines
+(:func:`~formation.planner.avoidance.wall_margin`) and is feasible for the next lines, so the
+cost only falls; a plan whose lines still move after these is checked and kept as it is."""
+LINE_TOL = 1e-3
+"""How far (in the unit normals) the walls' lines may move between two solutions that are
+taken as settled. Measured: a 1.2 m square across a 30-interval path settles at cost
+6.528509479 under 1e-3 and under 1e-6 alike, and stops 8.4e-5 above it under 1e-2;
+corridor_bend takes 167 iterations under 1e-3 and 343 under 1e-5, for costs within 2e-8."""
 CLEARANCE_TOL = 1e-7
 
 HINTS = {
@@ -92,9 +102,9 @@ class Planner:
     """The NLP of one problem structure, built once and reused for re-solves of problems that
     share it (other start, goal, bounds, obstacle positions and sizes, horizon).
 
-    ``solver``: None (the default) solves with Fatrop where it works, a fixed horizon among
-    discs (:data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`), with Ipopt where Fatrop
-    fails, and with Ipopt otherwise; a :class:`Solver` uses that one only."""
+    ``solver``: None (the default) solves with Fatrop where the horizon is fixed, with Ipopt
+    where Fatrop fails (:data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`) and where
+    the final time is free; a :class:`Solver` uses that one only."""
 
     def __init__(
         self,
@@ -113,7 +123,7 @@ class Planner:
         self.solvers: tuple[Solver, ...]
         if solver is not None:
             self.solvers = (solver,)
-        elif self.structure.free_time or self.structure.walls:
+        elif self.structure.free_time:
             self.solvers = (Solver.IPOPT,)
         else:
             self.solvers = (Solver.FATROP, Solver.IPOPT)
@@ -146,10 +156,9 @@ class Planner:
         (``--json`` output stays valid JSON). Fatrop's cold solves log for the progress."""
         echo: TextIO | None = sys.stderr if self.verbose else None
         log: TextIO | FatropLog | None = echo
-        if self._progress is not None:
-            self._progress.start()
-            if which is Solver.FATROP and "lam_g0" not in arguments:
-                log = FatropLog(self._progress, echo)
+        cold = "lam_g0" not in arguments
+        if self._progress is not None and which is Solver.FATROP and cold:
+            log = FatropLog(self._progress, echo)
         if log is None:
             return dict(solver(**arguments))
         with contextlib.redirect_stdout(log):
@@ -198,7 +207,8 @@ class Planner:
         spacing = reach / (s.intervals * (s.degree + 1))
         return np.array([spacing**2 / (8 * problem.grown_radius(o)) for o in problem.obstacles])
 
-    def _guess(self, problem: PlanningProblem) -> NDArray[np.float64]:
+    def _guess(self, problem: PlanningProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The unknowns of the initial guess, and its positions (P, 2) in time order."""
         tr, s = self.transcription, self.structure
         tau = tr.scheme.tau
         h = problem.duration / s.intervals
@@ -213,8 +223,7 @@ class Planner:
             w[tr.input_index] = velocity.reshape(s.intervals, s.degree, 2)
         if tr.time_index is not None:
             w[tr.time_index] = problem.duration
-        tr.planes_for(w, problem, tr.in_time_order(nodes, points)[:, :2])
-        return w
+        return w, tr.in_time_order(nodes, points)[:, :2]
 
     def solve(
         self, problem: PlanningProblem | None = None, *, warm: PlanResult | None = None
@@ -231,22 +240,37 @@ class Planner:
         lbg, ubg = tr.constraint_bounds(problem)
         extra = np.concatenate([1.5 * self._sagitta(problem), np.zeros(len(problem.walls))])
         start = time.perf_counter()
+        if self._progress is not None:
+            self._progress.start()  # the iterations count on over the rounds
         guess: dict[str, Any]
         if warm is not None:
             guess = dict(x0=warm.solution, lam_x0=warm.multipliers_x, lam_g0=warm.multipliers_g)
+            xy = tr.positions(warm.solution, problem)
         else:
-            guess = dict(x0=self._guess(problem))
-        iterations = 0
-        for _ in range(TIGHTEN_ROUNDS):
-            p = tr.params(problem, extra)
+            w, xy = self._guess(problem)
+            guess = dict(x0=w)
+        planes = tr.planes_for(problem, xy)
+        iterations = tightenings = moves = 0
+        while True:
+            p = tr.params(problem, extra, planes)
             out, stats, which, count = self._run(
-                "lam_g0" in guess, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p, **guess
+                warm is not None, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p, **guess
             )
             iterations += count
             if not stats["success"]:
                 raw = str(stats["return_status"])
                 raise PlanError(status_words(raw), HINTS.get(raw, DEFAULT_HINT))
-            guess = dict(x0=out["x"], lam_x0=out["lam_x"], lam_g0=out["lam_g"])
+            # Later rounds start from this solution, with the solver this call began with: a
+            # plan made once never builds the warm solver (1.9 s of corridor_bend's build).
+            guess = dict(x0=out["x"])
+            if warm is not None:
+                guess |= dict(lam_x0=out["lam_x"], lam_g0=out["lam_g"])
+            if problem.walls and moves < LINE_ROUNDS:
+                moves += 1
+                lines = tr.planes_for(problem, tr.positions(np.asarray(out["x"]).ravel(), problem))
+                if np.abs(lines[..., :2] - planes[..., :2]).max() > LINE_TOL:
+                    planes = lines
+                    continue
             status = "solve succeeded" if which is Solver.FATROP else str(stats["return_status"])
             seconds = time.perf_counter() - start
             result, shortfall, extent = self._result(
@@ -257,6 +281,9 @@ class Planner:
             within = bool(excess.max() <= LIMIT_TOL)
             if clear and within:
                 return result
+            if tightenings == TIGHTEN_ROUNDS:
+                break
+            tightenings += 1
             if shortfall is not None and not clear:
                 extra += np.where(shortfall > CLEARANCE_TOL, 1.5 * shortfall + 1e-3, 0.0)
             if not within:

@@ -165,7 +165,7 @@ class TeamPlanner:
         )
         inequalities = []
         for r in robots:
-            inequalities += disc_clearances([x[:2] for x in r.states], p, len(pr.obstacles))
+            inequalities += disc_clearances([x[:2] for x in r.states], p[2:])
         separation = 2 * pr.robot_radius + pr.margin
         for a in range(pr.robots):
             for b in range(a + 1, pr.robots):

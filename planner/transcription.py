@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.planner.avoidance import WALL_PARAMS, disc_clearances, wall_corners, wall_separations
+from formation.planner.avoidance import stage_avoidance
 from formation.planner.collocation import Collocation
 from formation.planner.models import Model, model_for
 from formation.planner.problem import PlanningProblem
@@ -113,22 +113,35 @@ def point_states(
     return [ca.vertcat(*parts[j]) for j in range(degree)]
 
 
+def interval_function(model: Model, scheme: Collocation) -> ca.Function:
+    """``(x0, u, h) -> (points (nx, d), end (nx), cost)`` of one interval of length ``h`` from
+    its start state and its inputs at the points (``u``: (d·nu), point by point)."""
+    degree, nu = scheme.degree, model.inputs
+    start, u, h = ca.SX.sym("x0", model.states), ca.SX.sym("u", degree * nu), ca.SX.sym("h")
+    inputs = [u[j * nu : (j + 1) * nu] for j in range(degree)]
+    points = point_states(model, start, inputs, scheme, h)
+    cost = sum(
+        float(scheme.weights[j + 1]) * h * model.running_cost(points[j], inputs[j])
+        for j in range(degree)
+    )
+    end = ca.mtimes(ca.horzcat(start, *points), ca.DM(scheme.end))
+    return ca.Function("interval", [start, u, h], [ca.horzcat(*points), end, cost])
+
+
 def collocate(w: ca.SX, layout: Layout, model: Model, scheme: Collocation, h: ca.SX) -> Collocated:
-    """The direct-collocation equations of one robot whose unknowns sit at ``layout`` in ``w``."""
+    """The direct-collocation equations of one robot whose unknowns sit at ``layout`` in ``w``
+    (each interval one call of :func:`interval_function`, which CasADi inlines)."""
     intervals, degree = layout.inputs.shape[:2]
-    c = scheme
+    interval = interval_function(model, scheme)
     cost = ca.SX(0)
     gaps: list[ca.SX] = []
     ends: list[ca.SX] = []
     ordered = [_at(w, layout.nodes[0])]
     for k in range(intervals):
-        inputs = [_at(w, layout.inputs[k, j]) for j in range(degree)]
         first = _at(w, layout.nodes[k])
-        states = [first, *point_states(model, first, inputs, c, h, check=k == 0)]
-        for j in range(1, degree + 1):
-            cost += float(c.weights[j]) * h * model.running_cost(states[j], inputs[j - 1])
-            ordered.append(states[j])
-        end = ca.mtimes(ca.horzcat(*states), ca.DM(c.end))
+        points, end, piece = interval(first, _at(w, layout.inputs[k].ravel()), h)
+        cost += piece
+        ordered += [points[:, j] for j in range(degree)]
         nxt = _at(w, layout.nodes[k + 1])
         gaps.append(nxt - end)
         ends.append(end)
@@ -172,28 +185,28 @@ class Stages:
 class Transcription:
     """The NLP ``min f(w; p) s.t. lbg ≤ g(w; p) ≤ ubg, lbx ≤ w ≤ ubx``, in stages.
 
-    Stage ``k < N`` of ``w`` holds the state at the start of interval ``k`` (nx), the inputs
-    at its collocation points (d, nu) and per wall a separating line ``[n_x, n_y, c]`` for
-    each of its positions: its points, then its end (the start of the next interval, whose
-    position the interval's polynomial gives: a stage's constraints may only depend on its
-    own unknowns; the start of the first is pinned). Stage ``N`` holds the final state. With
-    free time the final time comes last. The states at the collocation points are the
-    collocation equations solved (:func:`point_states`). ``g`` holds per stage the
-    continuity out of it (the next stage's start less the polynomial's end), then the disc
-    clearances and wall separations of its positions and the bounds of its points' velocity
-    states. ``p = [T, time_weight, (x, y, grown radius) per obstacle, (x, y, half-length,
-    half-width, angle, clearance) per wall, (vx, vy) per obstacle]``: a disc moves at its
-    velocity from its centre at t = 0."""
+    Stage ``k < N`` of ``w`` holds the state at the start of interval ``k`` (nx) and the
+    inputs at its collocation points (d, nu); stage ``N`` the final state; with free time the
+    final time comes last. The states at the collocation points are the collocation equations
+    solved (:func:`point_states`). A stage's positions are its points, then its end: the
+    start of the next interval, where the interval's polynomial puts it (a stage's
+    constraints may depend on its own unknowns only; the first start is pinned). ``g`` holds
+    per stage the continuity out of it (the next start less the polynomial's end), then per
+    position its disc clearances and wall margins, then its points' velocity states (bounded
+    by ``lbg``/``ubg``, as the nodes' are by ``lbx``/``ubx``).
+
+    ``p = [T, time_weight, (x, y, grown radius) per disc, clearance per wall, (vx, vy) per
+    disc, the walls' lines (walls, P, 3)]``: a disc moves at its velocity from its centre at
+    t = 0; a position keeps beyond its line to each wall (:func:`~.avoidance.wall_margin`)."""
 
     def __init__(self, structure: Structure) -> None:
         self.structure = structure
         s = structure
         self.scheme = Collocation.of(s.degree, s.points)
         n, d, nx, nu = s.intervals, s.degree, s.model.states, s.model.inputs
-        self.positions = n * (d + 1)
+        self.position_count = n * (d + 1)
         nodes = np.empty((n + 1, nx), dtype=np.int64)
         inputs = np.empty((n, d, nu), dtype=np.int64)
-        planes = np.empty((s.walls, self.positions, 3), dtype=np.int64)
         at = 0
         for k in range(n + 1):
             nodes[k] = np.arange(at, at + nx)
@@ -201,17 +214,16 @@ class Transcription:
             if k < n:
                 inputs[k] = np.arange(at, at + d * nu).reshape(d, nu)
                 at += d * nu
-            for q in self._stage_positions(k):
-                for i in range(s.walls):
-                    planes[i, q] = np.arange(at, at + 3)
-                    at += 3
         self.layout = Layout(nodes, inputs)
         self.node_index = nodes
         self.input_index = inputs
-        self.plane_index = planes
         self.time_index = at if s.free_time else None
         self.size = at + (1 if s.free_time else 0)
-        self.n_params = 2 + 3 * s.obstacles + WALL_PARAMS * s.walls + 2 * s.obstacles
+        first = 2 + 3 * s.obstacles + s.walls + 2 * s.obstacles
+        count = 3 * s.walls * self.position_count
+        shape = (s.walls, self.position_count, 3)
+        self.plane_index = np.arange(first, first + count).reshape(shape)
+        self.n_params = first + count
         self.nlp, self.lbg, self.ubg = self._build()
 
     def _stage_positions(self, k: int) -> range:
@@ -220,11 +232,6 @@ class Transcription:
         d = self.structure.degree
         return range(k * (d + 1), (k + 1) * (d + 1) if k < self.structure.intervals else 0)
 
-    def _fractions(self) -> list[float]:
-        """The time of every position, as a fraction of the horizon."""
-        n = self.structure.intervals
-        return [(k + float(t)) / n for k in range(n) for t in [*self.scheme.tau[1:], 1.0]]
-
     def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
         s = self.structure
         w = ca.SX.sym("w", self.size)
@@ -232,17 +239,18 @@ class Transcription:
         horizon = w[self.time_index] if self.time_index is not None else p[0]
         robot = collocate(w, self.layout, s.model, self.scheme, horizon / s.intervals)
         cost = robot.cost + (p[1] * horizon if s.free_time else 0)
-        times = [horizon * fraction for fraction in self._fractions()]
-        velocities = p[self.n_params - 2 * s.obstacles :]
         first = 2 + 3 * s.obstacles
-        walls = [
-            wall_corners(p[first + WALL_PARAMS * i : first + WALL_PARAMS * (i + 1)])
-            for i in range(s.walls)
-        ]
+        clearances = p[first : first + s.walls]
+        velocities = p[first + s.walls : first + s.walls + 2 * s.obstacles]
         rows: list[ca.SX] = []
         lbg: list[float] = []
         ubg: list[float] = []
         ng: list[int] = []
+        per = s.degree + 1
+        avoid = stage_avoidance(s.obstacles, s.walls, per)
+        discs = p[2:first]
+        h = horizon / s.intervals
+        tau = ca.DM([*self.scheme.tau[1:], 1.0])
         bounded = s.model.bounded_states
         bound_rows = np.empty((s.intervals, s.degree, len(bounded)), dtype=np.int64)
         for k in range(s.intervals + 1):
@@ -251,28 +259,25 @@ class Transcription:
                 lbg += [0.0] * s.model.states
                 ubg += [0.0] * s.model.states
             count = len(lbg)
-            for q in self._stage_positions(k):
-                j = q % (s.degree + 1)
-                at = robot.ends[k] if j == s.degree else robot.states[q + 1]
-                xy, t = at[:2], times[q]
-                rows += disc_clearances([xy], p, s.obstacles, ([t], velocities))
-                for i, (corners, clearance) in enumerate(walls):
-                    plane = _at(w, self.plane_index[i, q])
-                    rows += wall_separations([xy], [plane], corners, clearance)
-                lbg += [0.0] * (s.obstacles + 6 * s.walls)
-                ubg += [np.inf] * (s.obstacles + 6 * s.walls)
             if k < s.intervals:
+                at = ca.horzcat(*robot.states[k * per + 1 : (k + 1) * per], robot.ends[k])
+                lines = _at(
+                    p, self.plane_index[:, k * per : (k + 1) * per].transpose(1, 0, 2).ravel()
+                )
+                times = k * h + h * tau
+                rows.append(avoid(at[:2, :], times, discs, velocities, clearances, lines))
+                lbg += [0.0] * (per * (s.obstacles + s.walls))
+                ubg += [np.inf] * (per * (s.obstacles + s.walls))
                 for j in range(s.degree):
-                    state = robot.states[k * (s.degree + 1) + 1 + j]
                     bound_rows[k, j] = len(lbg) + np.arange(len(bounded))
-                    rows += [state[i] for i in bounded]
+                    rows += [at[i, j] for i in bounded]
                     lbg += [-np.inf] * len(bounded)
                     ubg += [np.inf] * len(bounded)
             ng.append(len(lbg) - count)
         self.bound_rows = bound_rows
         self.equality = np.array(lbg) == np.array(ubg)
         nx = [s.model.states] * (s.intervals + 1)
-        nu = [s.degree * s.model.inputs + 3 * s.walls * (s.degree + 1)] * s.intervals
+        nu = [s.degree * s.model.inputs] * s.intervals
         self.stages = Stages(nx, [*nu, 0], ng)
         g = ca.vertcat(*rows)
         path = ca.horzcat(*[x for q, x in enumerate(robot.states) if q % (s.degree + 1)])
@@ -294,11 +299,17 @@ class Transcription:
         return staged.reshape(-1, nodes.shape[1])
 
     def params(
-        self, problem: PlanningProblem, extra: NDArray[np.float64] | None = None
+        self,
+        problem: PlanningProblem,
+        extra: NDArray[np.float64] | None = None,
+        planes: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """``p`` for ``problem``; ``extra`` (per disc, then per wall, m) grows the obstacles
-        further."""
+        further; ``planes`` (walls, P, 3) are the walls' lines (:meth:`planes_for`), needed
+        when there are walls."""
         discs, walls = len(problem.obstacles), len(problem.walls)
+        if walls and planes is None:
+            raise ValueError("a problem with walls needs their lines: see planes_for")
         grow = np.zeros(discs + walls) if extra is None else extra
         values = [problem.duration, problem.time_weight]
         for obstacle, more in zip(problem.obstacles, grow[:discs], strict=True):
@@ -308,19 +319,18 @@ class Transcription:
                     "planner.prediction), not a disc on a path"
                 )
             values += [*obstacle.center, problem.grown_radius(obstacle) + more]
-        for wall, more in zip(problem.walls, grow[discs:], strict=True):
-            half = wall.half
-            values += [*wall.center, *half, wall.angle, problem.wall_clearance + more]
+        values += [problem.wall_clearance + more for more in grow[discs:]]
         for obstacle in problem.obstacles:
             values += [*obstacle.velocity]
-        return np.asarray(values, dtype=float)
+        lines = [] if planes is None or not walls else list(np.asarray(planes).ravel())
+        return np.asarray(values + lines, dtype=float)
 
-    def planes_for(
-        self, w: NDArray[np.float64], problem: PlanningProblem, xy: NDArray[np.float64]
-    ) -> None:
-        """Fill ``w``'s separating lines from the path's positions ``xy`` (P, 2) in time
-        order: each the line through the wall's nearest point, normal to the way to the
+    def planes_for(self, problem: PlanningProblem, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The walls' lines ``(walls, P, 3)`` for the path's positions ``xy`` (P, 2) in time
+        order: per position a unit normal ``n`` and the wall's support ``c = max n·v`` over
+        its corners, the line through the wall's nearest point, normal to the way to the
         position (from the centre where it is inside)."""
+        planes = np.empty((len(problem.walls), len(xy), 3))
         for i, wall in enumerate(problem.walls):
             local = wall.local(xy)
             half = np.asarray(wall.half)
@@ -339,16 +349,20 @@ class Transcription:
             c, s = np.cos(wall.angle), np.sin(wall.angle)
             normal = normal_local @ np.array([[c, s], [-s, c]])
             support = np.abs(normal_local) @ half + normal @ np.asarray(wall.center)
-            w[self.plane_index[i, :, 0]] = normal[:, 0]
-            w[self.plane_index[i, :, 1]] = normal[:, 1]
-            w[self.plane_index[i, :, 2]] = support
+            planes[i] = np.column_stack([normal, support])
+        return planes
+
+    def positions(self, w: NDArray[np.float64], problem: PlanningProblem) -> NDArray[np.float64]:
+        """The positions ``(P, 2)`` in time order of the unknowns ``w``."""
+        p = np.zeros(self.n_params)
+        p[0] = problem.duration
+        points = self.point_values(w, p)
+        return self.in_time_order(w[self.node_index], points)[:, :2]
 
     def bounds(self, problem: PlanningProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lbx, ubx)``: state and input bounds, start and goal pinned, free-time range."""
         lbx, ubx = np.empty(self.size), np.empty(self.size)
         fill_bounds(lbx, ubx, self.layout, self.structure.model, problem)
-        lbx[self.plane_index], ubx[self.plane_index] = -np.inf, np.inf
-        lbx[self.plane_index[..., :2]], ubx[self.plane_index[..., :2]] = -1.0, 1.0
         if self.time_index is not None:
             lbx[self.time_index] = FREE_TIME_RANGE[0] * problem.duration
             ubx[self.time_index] = FREE_TIME_RANGE[1] * problem.duration

@@ -127,7 +127,7 @@ def test_collocation_points_alone_would_cut_the_corner():
     lbg, ubg = tr.constraint_bounds(problem)
     p = tr.params(problem)
     solver = planner._solver(planner.solvers[0], warm=False)
-    raw = solver(x0=planner._guess(problem), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+    raw = solver(x0=planner._guess(problem)[0], lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
     w = np.asarray(raw["x"]).ravel()
     nodes = np.concatenate([w[tr.node_index][:-1, None], tr.point_values(w, p)], axis=1)
     dense = np.einsum("mj,kjx->kmx", lagrange_basis(tr.scheme.tau, np.linspace(0, 1, 200)), nodes)

@@ -104,15 +104,25 @@ def test_fatrop_and_ipopt_plan_the_same(problem):
     assert fatrop.clearance is None or fatrop.clearance >= -1e-7
 
 
-def test_walls_are_planned_by_ipopt():
-    """Fatrop does not converge with a wall's separating lines (a stage's Hessian indefinite):
-    the default takes Ipopt, which plans round it."""
+def test_walls_keep_their_lines_and_the_plan_hugs_them():
+    """A wall across the straight way: each position keeps beyond a line to the wall, the
+    lines re-derived from each solution until they settle. Both solvers agree, the exact
+    clearance of the polynomial path is met and within 2 mm, and a tighter line tolerance
+    changes the cost by under 1e-7."""
+    from formation.planner import solve
+
     problem = PlanningProblem((0, 0, 0), (8, 0, 0), 10.0, walls=(Wall((4, 0.2), (0.6, 0.6)),),
                               robot_radius=0.3, mesh=Mesh(30))  # fmt: skip
-    assert Planner(problem).solvers == (Solver.IPOPT,)
-    result = plan(problem)
-    assert result.solver is Solver.IPOPT and result.clearance is not None
-    assert result.clearance >= -1e-7
+    fatrop, ipopt = plan(problem), plan(problem, solver=Solver.IPOPT)
+    assert fatrop.solver is Solver.FATROP
+    assert fatrop.cost == pytest.approx(ipopt.cost, rel=1e-6)
+    assert fatrop.clearance is not None and -1e-7 <= fatrop.clearance < 2e-3
+    tight = solve.LINE_TOL
+    try:
+        solve.LINE_TOL = 1e-6
+        assert plan(problem).cost == pytest.approx(fatrop.cost, rel=1e-7)
+    finally:
+        solve.LINE_TOL = tight
 
 
 def test_where_fatrop_fails_ipopt_plans_from_its_last_iterate():
