@@ -2,7 +2,10 @@
 it then is, towards the goal, among the discs as it then predicts them, each solve
 warm-started from the previous plan shifted in time. A failed re-solve keeps the plan in force
 (it is counted, never fatal): the leader drives on along its last plan, which was feasible
-among the discs as last predicted.
+among the discs as last predicted. A disc that has come within the margin (or is predicted
+within it of the goal) does not make the re-solve fail: the margin, and the disc itself if
+need be, is narrowed for that re-solve so the leader plans from where it is, keeping at least
+the room it has less :data:`ROOM_SLACK` (counted in ``narrowed``).
 
 Where the leader is and what it predicts come from an :data:`Observer` (the scenario pipeline
 gives the driven leader's own integrated pose and :mod:`.prediction`'s constant-velocity
@@ -22,6 +25,11 @@ from formation.interrupts import raise_if_interrupted
 from formation.planner.problem import PlanningProblem, Pose
 from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
+
+ROOM_SLACK = 0.05
+"""m: how much closer to a disc inside the margin than it now is a re-solve may plan."""
+LEAST_RADIUS = 1e-3
+"""m: a disc narrowed to make room is never smaller (the leader then already touches it)."""
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,8 @@ class RecedingPlan:
     predictions: tuple[tuple[Disc, ...], ...] = ()
     """The discs each of ``plans`` was planned among, as predicted at its start (each disc's
     own time 0 is the plan's start)."""
+    narrowed: int = 0
+    """Re-solves planned with the margin narrowed, a disc having come within it."""
 
     @property
     def first(self) -> PlanResult:
@@ -128,6 +138,31 @@ def _known(problem: PlanningProblem) -> Observer:
     return observe
 
 
+def with_room(problem: PlanningProblem) -> PlanningProblem:
+    """``problem`` with its margin narrowed, and a disc with it if even no margin would do, so
+    that its start and goal are :data:`ROOM_SLACK` outside every grown disc (the disc where it
+    is predicted then); ``problem`` itself where they already are."""
+    allowed = [
+        min(
+            math.dist(problem.start[:2], o.center_at(0.0)),
+            math.dist(problem.goal[:2], o.center_at(problem.duration)),
+        )
+        - ROOM_SLACK
+        - problem.robot_radius
+        for o in problem.obstacles
+    ]
+    pairs = zip(allowed, problem.obstacles, strict=True)
+    margin = min([problem.margin, *(a - o.radius for a, o in pairs)])
+    if margin >= problem.margin:
+        return problem
+    margin = max(margin, 0.0)
+    discs = tuple(
+        replace(o, radius=max(min(o.radius, a - margin), LEAST_RADIUS))
+        for o, a in zip(problem.obstacles, allowed, strict=True)
+    )
+    return replace(problem, margin=margin, obstacles=discs)
+
+
 def plan_receding(
     planner: Planner,
     problem: PlanningProblem,
@@ -144,7 +179,7 @@ def plan_receding(
     predictions = [problem.obstacles]
     times: list[float] = []
     errors: list[float] = []
-    failures = 0
+    failures = narrowed = 0
     t = replanning.every
     while t < end - 1e-9:
         so_far = RecedingPlan(tuple(plans), tuple(starts), len(times), failures, tuple(times))
@@ -152,7 +187,9 @@ def plan_receding(
         errors.append(seen.prediction_error)
         left = max(end - t, 1e-3)
         horizon = left if replanning.horizon is None else min(replanning.horizon, left)
-        sub = replace(problem, start=seen.pose, duration=horizon, obstacles=seen.discs)
+        wanted = replace(problem, start=seen.pose, duration=horizon, obstacles=seen.discs)
+        sub = with_room(wanted)
+        narrowed += sub is not wanted
         clock = time.perf_counter()
         try:
             warm = _shifted(planner, plans[-1], t - starts[-1], sub)
@@ -172,6 +209,7 @@ def plan_receding(
         tuple(times),
         tuple(errors),
         tuple(predictions),
+        narrowed,
     )
 
 

@@ -4,6 +4,7 @@ replanning and in contact without."""
 
 import math
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -262,3 +263,33 @@ def test_verbose_sends_the_solvers_log_to_stderr_and_json_stays_json(tmp_path):
     assert "This program contains Fatrop" in done.stderr  # the solver's banner and its log
     assert re.search(r"^iter +objective +inf_pr", done.stderr, re.M)
     assert "plan: solve succeeded in" in done.stderr
+
+
+def test_a_disc_inside_the_margin_narrows_it_rather_than_failing_the_replan():
+    """crossing_walk's contacts at 2-10 Hz came when the walking disc got within the 1.5 m
+    margin: every re-solve from then on failed ("the start lies inside obstacle 0") and the
+    leader drove on its stale plan. Now the margin is narrowed for that re-solve: the plan
+    keeps at least the room the leader has, less ROOM_SLACK, and nothing fails."""
+    from formation.planner.receding import ROOM_SLACK, Observation, with_room
+
+    problem = _problem(obstacles=(Disc((5.0, -6.0), 0.5),), margin=1.5)
+    assert with_room(problem) is problem  # room enough: the very same problem
+
+    def observe(t, so_far):  # from 2 s on, a disc 1.2 m to the leader's left, unforeseen
+        x, y, heading = (float(v) for v in so_far.pose_at([t])[0])
+        if t < 2.0:
+            return Observation((x, y, heading), (Disc((5.0, -6.0), 0.5),))
+        return Observation((x, y, heading), (Disc((x, y + 1.2), 0.5),), prediction_error=1.0)
+
+    result = plan_receding(Planner(problem), problem, Replanning(2.0), 20.0, observe=observe)
+    assert result.failures == 0 and result.narrowed == result.replans == 9
+    for plan, start in zip(result.plans[1:], result.starts[1:], strict=True):
+        seen = observe(start, result)
+        centre, room = np.asarray(seen.discs[0].center), 1.2 - 0.5 - 0.15
+        path = plan.pose_at(np.linspace(0.0, plan.duration, 2001))[:, :2]
+        assert (
+            np.linalg.norm(path - centre, axis=1) - 0.5 - 0.15
+        ).min() >= room - ROOM_SLACK - 1e-6
+    narrowed = with_room(replace(problem, start=(5.0, -4.8, 0.0)))
+    assert narrowed.margin == pytest.approx(1.2 - 0.5 - 0.15 - ROOM_SLACK)
+    assert narrowed.obstacles[0].radius == 0.5

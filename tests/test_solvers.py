@@ -143,3 +143,31 @@ def test_warm_replans_use_fatrop_and_match_ipopt():
     moved = planner.solve(_disc(50, dx=0.05), warm=first)
     assert moved.solver is Solver.FATROP
     assert moved.cost == pytest.approx(plan(_disc(50, dx=0.05), solver=Solver.IPOPT).cost, rel=1e-7)
+
+
+def test_a_ctrl_c_during_a_fatrop_solve_stops_the_plan(monkeypatch):
+    """Fatrop calls no Python while it runs but its log: the interrupt is remembered where the
+    progress report raised it, Fatrop runs to its end, and the planner then raises
+    KeyboardInterrupt instead of returning the plan or retrying with Ipopt."""
+    import signal
+
+    from formation.interrupts import Interrupts
+    from formation.planner import progress
+
+    handler = Interrupts()
+    monkeypatch.setattr(signal, "getsignal", lambda _: handler)
+    monkeypatch.setattr(progress, "QUIET_S", 0.0)
+    said: list[str] = []
+
+    def report(line: str) -> None:
+        said.append(line)
+        if len(said) == 3:
+            handler.seen = True
+            raise KeyboardInterrupt
+
+    planner = Planner(_disc(50), progress=report)
+    with pytest.raises(KeyboardInterrupt):
+        planner.solve()
+    assert len(said) == 3  # nothing more said once it was interrupted
+    handler.seen = False
+    assert planner.solve().solver is Solver.FATROP

@@ -96,7 +96,8 @@ def plan_leader(
         median, _ = median_max(receding.solve_times)
         wrong = max(receding.prediction_errors, default=0.0)
         report(
-            f"plan: {receding.replans} re-solves ({receding.failures} failed), "
+            f"plan: {receding.replans} re-solves ({receding.failures} failed, "
+            f"{receding.narrowed} with the margin narrowed), "
             f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
             "from their predictions"
         )
