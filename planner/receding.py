@@ -4,8 +4,8 @@ warm-started from the previous plan shifted in time. A failed re-solve keeps the
 (it is counted, never fatal): the leader drives on along its last plan, which was feasible
 among the discs as last predicted. A disc that has come within the margin (or is predicted
 within it of the goal) does not make the re-solve fail: the margin, and the disc itself if
-need be, is narrowed for that re-solve so the leader plans from where it is, keeping at least
-the room it has less :data:`ROOM_SLACK` (counted in ``narrowed``).
+need be, is narrowed for that re-solve to the room the leader has (less :data:`ROOM_SLACK`), so
+it plans from where it is and keeps at least that room (counted in ``narrowed``).
 
 Where the leader is and what it predicts come from an :data:`Observer` (the scenario pipeline
 gives the driven leader's own integrated pose and :mod:`.prediction`'s constant-velocity
@@ -26,8 +26,11 @@ from formation.planner.problem import PlanningProblem, Pose
 from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
 
-ROOM_SLACK = 0.05
-"""m: how much closer to a disc inside the margin than it now is a re-solve may plan."""
+ROOM_SLACK = 1e-3
+"""m: how much closer to a disc inside the margin than it now is a narrowed re-solve may plan.
+A leader that hugs a narrowed disc can come this much closer at each re-solve. With none (a
+start exactly on the grown disc) 2 of 9 re-solves of ``tests/test_replanning.py``'s disc
+beside the leader were infeasible; with 1 mm, 1 cm or 5 cm none was."""
 LEAST_RADIUS = 1e-3
 """m: a disc narrowed to make room is never smaller (the leader then already touches it)."""
 
@@ -139,22 +142,24 @@ def _known(problem: PlanningProblem) -> Observer:
 
 
 def with_room(problem: PlanningProblem) -> PlanningProblem:
-    """``problem`` with its margin narrowed, and a disc with it if even no margin would do, so
-    that its start and goal are :data:`ROOM_SLACK` outside every grown disc (the disc where it
-    is predicted then); ``problem`` itself where they already are."""
+    """``problem`` itself if its start and goal are outside every grown disc (the disc where it
+    is predicted then); else with its margin narrowed, and a disc with it if even no margin
+    would do, to put them :data:`ROOM_SLACK` outside."""
     allowed = [
         min(
             math.dist(problem.start[:2], o.center_at(0.0)),
             math.dist(problem.goal[:2], o.center_at(problem.duration)),
         )
-        - ROOM_SLACK
         - problem.robot_radius
         for o in problem.obstacles
     ]
-    pairs = zip(allowed, problem.obstacles, strict=True)
-    margin = min([problem.margin, *(a - o.radius for a, o in pairs)])
-    if margin >= problem.margin:
+    pairs = list(zip(allowed, problem.obstacles, strict=True))
+    if all(a >= o.radius + problem.margin for a, o in pairs):
         return problem
+    allowed = [a - ROOM_SLACK for a in allowed]
+    margin = min(
+        [problem.margin, *(a - o.radius for a, (_, o) in zip(allowed, pairs, strict=True))]
+    )
     margin = max(margin, 0.0)
     discs = tuple(
         replace(o, radius=max(min(o.radius, a - margin), LEAST_RADIUS))

@@ -269,7 +269,9 @@ def test_a_disc_inside_the_margin_narrows_it_rather_than_failing_the_replan():
     """crossing_walk's contacts at 2-10 Hz came when the walking disc got within the 1.5 m
     margin: every re-solve from then on failed ("the start lies inside obstacle 0") and the
     leader drove on its stale plan. Now the margin is narrowed for that re-solve: the plan
-    keeps at least the room the leader has, less ROOM_SLACK, and nothing fails."""
+    keeps at least the room the leader has, and nothing fails. A start on the grown disc's
+    edge is not narrowed (else a plan hugging the disc would creep in by the slack at every
+    re-solve)."""
     from formation.planner.receding import ROOM_SLACK, Observation, with_room
 
     problem = _problem(obstacles=(Disc((5.0, -6.0), 0.5),), margin=1.5)
@@ -279,7 +281,8 @@ def test_a_disc_inside_the_margin_narrows_it_rather_than_failing_the_replan():
         x, y, heading = (float(v) for v in so_far.pose_at([t])[0])
         if t < 2.0:
             return Observation((x, y, heading), (Disc((5.0, -6.0), 0.5),))
-        return Observation((x, y, heading), (Disc((x, y + 1.2), 0.5),), prediction_error=1.0)
+        left = (x - 1.2 * math.sin(heading), y + 1.2 * math.cos(heading))
+        return Observation((x, y, heading), (Disc(left, 0.5),), prediction_error=1.0)
 
     result = plan_receding(Planner(problem), problem, Replanning(2.0), 20.0, observe=observe)
     assert result.failures == 0 and result.narrowed == result.replans == 9
@@ -293,3 +296,5 @@ def test_a_disc_inside_the_margin_narrows_it_rather_than_failing_the_replan():
     narrowed = with_room(replace(problem, start=(5.0, -4.8, 0.0)))
     assert narrowed.margin == pytest.approx(1.2 - 0.5 - 0.15 - ROOM_SLACK)
     assert narrowed.obstacles[0].radius == 0.5
+    edge = replace(problem, start=(5.0, -6.0 + 0.5 + 0.15 + 1.5, 0.0))
+    assert with_room(edge) is edge
