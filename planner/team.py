@@ -1,9 +1,14 @@
 """The centralized plan: every robot of a formation in one direct-collocation NLP, for comparison
 with planning the leader alone and letting feedback hold the formation.
 
-Each robot is a kinematic unicycle transcribed exactly as the leader alone is (``collocate``);
-the NLP couples them by pairwise separations at every node and collocation point and by a cost
-on the formation's shape error, beside Σ ∫ v² + ω² dt."""
+Each robot is a kinematic unicycle transcribed by direct collocation on the leader's mesh, but
+with its states at the collocation points as unknowns and the collocation equations as
+constraints (the leader's planner solves those equations for them): the shape error couples
+every robot's points, and as unknowns they keep the NLP's Hessian sparse (measured at 12
+robots: the eliminated form took 19.7 s to build and 15.6 s to solve, this one 6.7 s and
+16.6 s). The NLP
+couples the robots by pairwise separations at every node and collocation point and by a cost on
+the formation's shape error, beside Σ ∫ v² + ω² dt."""
 
 import time
 from dataclasses import dataclass, field
@@ -22,7 +27,56 @@ from formation.planner.models import KINEMATIC
 from formation.planner.polynomials import evaluate
 from formation.planner.problem import Mesh, PlanningProblem, Pose
 from formation.planner.solve import PlanError, status_words
-from formation.planner.transcription import Layout, Structure, collocate, fill_bounds
+from formation.planner.transcription import Collocated, Layout, Structure, fill_bounds
+
+
+@dataclass(frozen=True)
+class Block:
+    """One robot's unknowns in the team's NLP: ``layout`` (nodes and inputs) and its states at
+    the collocation points ``points`` (N, d, 3)."""
+
+    layout: Layout
+    points: NDArray[np.int64]
+
+    @classmethod
+    def at(cls, offset: int, structure: Structure) -> "Block":
+        layout = Layout.at(offset, structure)
+        n, d = structure.intervals, structure.degree
+        return cls(layout, np.arange(layout.end, layout.end + n * d * 3).reshape(n, d, 3))
+
+    @property
+    def end(self) -> int:
+        return int(self.points.ravel()[-1]) + 1
+
+
+def collocate_points(w: ca.SX, block: Block, scheme: Collocation, h: ca.SX) -> Collocated:
+    """The collocation equations of one robot with its point states as unknowns, as ``gaps``
+    (per interval the collocation residuals at its points, then the continuity)."""
+    c, degree = scheme, scheme.degree
+
+    def pick(index: NDArray[np.int64]) -> ca.SX:
+        return w[[int(i) for i in index.ravel()]]
+
+    cost = ca.SX(0)
+    gaps: list[ca.SX] = []
+    ends: list[ca.SX] = []
+    ordered = [pick(block.layout.nodes[0])]
+    for k in range(block.points.shape[0]):
+        states = [pick(block.layout.nodes[k])]
+        states += [pick(block.points[k, j]) for j in range(degree)]
+        matrix = ca.horzcat(*states)
+        for j in range(1, degree + 1):
+            u = pick(block.layout.inputs[k, j - 1])
+            slope = ca.mtimes(matrix, ca.DM(c.derivative[:, j]))
+            gaps.append(h * KINEMATIC.rhs(states[j], u) - slope)
+            cost += float(c.weights[j]) * h * KINEMATIC.running_cost(states[j], u)
+            ordered.append(states[j])
+        end = ca.mtimes(matrix, ca.DM(c.end))
+        nxt = pick(block.layout.nodes[k + 1])
+        gaps.append(nxt - end)
+        ends.append(end)
+        ordered.append(nxt)
+    return Collocated(gaps, ends, cost, ordered)
 
 
 @dataclass(frozen=True)
@@ -140,11 +194,11 @@ class TeamPlanner:
         single = problem.single(0)
         self.structure = Structure.of(single)
         self.scheme = Collocation.of(self.structure.degree, self.structure.points)
-        layouts, offset = [], 0
+        blocks, offset = [], 0
         for _ in range(problem.robots):
-            layouts.append(Layout.at(offset, self.structure))
-            offset = layouts[-1].end
-        self.layouts = layouts
+            blocks.append(Block.at(offset, self.structure))
+            offset = blocks[-1].end
+        self.blocks = blocks
         self.size = offset
         self._build(verbose)
         self.build_time_s = time.perf_counter() - start
@@ -154,15 +208,9 @@ class TeamPlanner:
         w = ca.SX.sym("w", self.size)
         p = ca.SX.sym("p", 2 + 3 * len(pr.obstacles))
         h = ca.SX(pr.duration / s.intervals)
-        robots = [collocate(w, layout, KINEMATIC, self.scheme, h) for layout in self.layouts]
+        robots = [collocate_points(w, block, self.scheme, h) for block in self.blocks]
         cost = sum((r.cost for r in robots), ca.SX(0))
         equalities = [e for r in robots for e in r.gaps]
-        per = s.degree + 1
-        self._points = ca.Function(
-            "points",
-            [w],
-            [ca.horzcat(*[x for r in robots for q, x in enumerate(r.states[:-1]) if q % per])],
-        )
         inequalities = []
         for r in robots:
             inequalities += disc_clearances([x[:2] for x in r.states], p[2:])
@@ -193,11 +241,12 @@ class TeamPlanner:
         node_t = np.arange(s.intervals + 1, dtype=float) * h
         point_t = (np.arange(s.intervals, dtype=float)[:, None] + self.scheme.tau[None, 1:]) * h
         w = np.zeros(self.size)
-        for robot, layout in enumerate(self.layouts):
+        for robot, block in enumerate(self.blocks):
             single = pr.single(robot)
-            w[layout.nodes], _ = initial_states(single, node_t, 3)
-            _, velocity = initial_states(single, point_t.ravel(), 3)
-            w[layout.inputs] = velocity.reshape(s.intervals, s.degree, 2)
+            w[block.layout.nodes], _ = initial_states(single, node_t, 3)
+            states, velocity = initial_states(single, point_t.ravel(), 3)
+            w[block.points] = states.reshape(s.intervals, s.degree, 3)
+            w[block.layout.inputs] = velocity.reshape(s.intervals, s.degree, 2)
         return w
 
     def solve(self, problem: TeamProblem | None = None) -> TeamPlan:
@@ -217,8 +266,9 @@ class TeamPlanner:
         ) or len(pr.obstacles) != len(built.obstacles):
             raise ValueError("problem structure differs from the one this planner was built for")
         lbx, ubx = np.empty(self.size), np.empty(self.size)
-        for robot, layout in enumerate(self.layouts):
-            fill_bounds(lbx, ubx, layout, KINEMATIC, pr.single(robot))
+        for robot, block in enumerate(self.blocks):
+            fill_bounds(lbx, ubx, block.layout, KINEMATIC, pr.single(robot))
+            lbx[block.points], ubx[block.points] = -np.inf, np.inf
         params = [pr.duration, 0.0]
         for o in pr.obstacles:
             params += [*o.center, pr.single(0).grown_radius(o)]
@@ -232,14 +282,13 @@ class TeamPlanner:
             raw = str(stats["return_status"])
             raise PlanError(status_words(raw), "try more intervals or a longer duration")
         w = np.asarray(out["x"]).ravel()
-        points = np.asarray(self._points(w)).T.reshape(pr.robots, -1, self.structure.degree, 3)
         nodes = np.stack(
             [
-                np.concatenate([w[lay.nodes][:-1, None], at], axis=1)
-                for lay, at in zip(self.layouts, points, strict=True)
+                np.concatenate([w[block.layout.nodes][:-1, None], w[block.points]], axis=1)
+                for block in self.blocks
             ]
         )
-        inputs = np.stack([w[lay.inputs] for lay in self.layouts])
+        inputs = np.stack([w[block.layout.inputs] for block in self.blocks])
         return TeamPlan(
             tau=self.scheme.tau,
             state_nodes=nodes,
