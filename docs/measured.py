@@ -6,7 +6,7 @@ To refresh the numbers, rerun the benchmarks on one machine, one after another::
 
     python benchmarks/rollout.py --out benchmarks/results/rollout.json
     python benchmarks/rollout.py --scale --out benchmarks/results/rollout_scale.json
-    python benchmarks/planner_speed.py --out benchmarks/results/planner_speed.json
+    python benchmarks/planner_speed.py --scenes --out benchmarks/results/planner_speed.json
     python benchmarks/animation.py --out benchmarks/results/animation.json
     formation compare --out /tmp/compare && cp /tmp/compare/compare.json benchmarks/results/
     python benchmarks/replan_montecarlo.py --out benchmarks/results/replan_montecarlo.json \
@@ -65,11 +65,14 @@ def section() -> str:
         f"same laws, and agrees with it and with CasADi's VM {agree}; "
         f"{largest['robots']:,} robots run {largest['steps']} steps in "
         f"{largest['rollout_s']:.1f} s (`benchmarks/rollout.py [--scale]`);",
-        f"the planner's cold solve takes {planner['cold_over_textbook']:.2f}× and its warm "
-        f"re-solve {planner['warm_over_textbook']:.2f}× the time of the textbook CasADi Opti "
-        "formulation of the same problem, exact clearance included "
-        "(`benchmarks/planner_speed.py`); the collocation's convergence orders are asserted by "
-        "`tests/test_planner.py`;",
+        f"the planner's cold solve takes {planner['cold_over_rockit']:.2f}× the time of rockit's "
+        f"DirectCollocation and {planner['cold_over_textbook']:.2f}× that of the textbook "
+        f"CasADi Opti formulation of the same problem, its warm re-solve "
+        f"{planner['warm_over_textbook']:.3f}× the textbook's, exact clearance included; "
+        f"`crossing_turn`'s re-solves take {planner['crossing_turn_over_textbook']:.3f}× the "
+        f"textbook's at the median and `corridor_bend`'s plan {planner['corridor_bend_s']:.1f} s "
+        "(`benchmarks/planner_speed.py --scenes`); the collocation's convergence orders are "
+        "asserted by `tests/test_planner.py`;",
         f"the animation of the default scenario renders in {animation['animation_seconds']:.1f} s "
         f"with a {animation['peak_mb']:.0f} MB peak, against targets of {targets['seconds']:g} s "
         f"and {targets['peak_mb']:g} MB (`benchmarks/animation.py`);",
