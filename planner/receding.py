@@ -144,8 +144,9 @@ def _known(problem: PlanningProblem) -> Observer:
 def with_room(problem: PlanningProblem) -> PlanningProblem:
     """``problem`` itself if its start and goal are outside every grown disc (the disc where it
     is predicted then); else with its margin narrowed, and a disc with it if even no margin
-    would do, to put them :data:`ROOM_SLACK` outside."""
-    allowed = [
+    would do, to put them :data:`ROOM_SLACK` outside. The margin is one for all obstacles, so
+    the walls' clearance narrows with it for that re-solve."""
+    room = [  # per disc, what the start and the goal leave of the grown radius
         min(
             math.dist(problem.start[:2], o.center_at(0.0)),
             math.dist(problem.goal[:2], o.center_at(problem.duration)),
@@ -153,19 +154,17 @@ def with_room(problem: PlanningProblem) -> PlanningProblem:
         - problem.robot_radius
         for o in problem.obstacles
     ]
-    pairs = list(zip(allowed, problem.obstacles, strict=True))
-    if all(a >= o.radius + problem.margin for a, o in pairs):
+    discs = problem.obstacles
+    if all(r >= o.radius + problem.margin for r, o in zip(room, discs, strict=True)):
         return problem
-    allowed = [a - ROOM_SLACK for a in allowed]
-    margin = min(
-        [problem.margin, *(a - o.radius for a, (_, o) in zip(allowed, pairs, strict=True))]
+    room = [r - ROOM_SLACK for r in room]
+    spare = [r - o.radius for r, o in zip(room, discs, strict=True)]
+    margin = max(min([problem.margin, *spare]), 0.0)
+    narrowed = tuple(
+        replace(o, radius=max(min(o.radius, r - margin), LEAST_RADIUS))
+        for o, r in zip(discs, room, strict=True)
     )
-    margin = max(margin, 0.0)
-    discs = tuple(
-        replace(o, radius=max(min(o.radius, a - margin), LEAST_RADIUS))
-        for o, a in zip(problem.obstacles, allowed, strict=True)
-    )
-    return replace(problem, margin=margin, obstacles=discs)
+    return replace(problem, margin=margin, obstacles=narrowed)
 
 
 def plan_receding(
