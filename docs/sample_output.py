@@ -1,7 +1,8 @@
 """README's sample output of ``formation run``, made by running that command:
 ``python docs/sample_output.py`` prints it, ``--write`` puts it in README.md between its
 markers, and tests/test_docs_numbers.py runs the command again and fails when what it prints
-differs (but for the seconds things took, which no two runs share)."""
+differs (but for the seconds things took, which no two runs share, and the line saying the
+rollout was compiled, which a run prints only when the compile cache does not hold it yet)."""
 
 import argparse
 import re
@@ -16,6 +17,7 @@ BEGIN = "<!-- sample output: written by docs/sample_output.py; do not edit -->"
 END = "<!-- end of sample output -->"
 COMMAND = ["formation", "run"]
 _SECONDS = re.compile(r"\b\d+\.\d+ s\b")
+_COMPILED = re.compile(r"^formation: compiled the rollout in .*\n", re.M)
 
 
 def run_output() -> str:
@@ -38,8 +40,8 @@ def block(output: str) -> str:
 
 
 def without_seconds(text: str) -> str:
-    """``text`` with every duration ("0.099 s") made alike."""
-    return _SECONDS.sub("<t> s", text)
+    """``text`` with every duration ("0.099 s") made alike and without the compile's line."""
+    return _SECONDS.sub("<t> s", _COMPILED.sub("", text))
 
 
 def readme_block(text: str) -> str:

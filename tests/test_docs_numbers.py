@@ -80,3 +80,15 @@ def test_every_marked_number_in_the_docs_is_its_results_file():
         if spec.startswith("ms"):
             value, spec = 1e3 * value, spec[2:]
         assert quoted == format(value, spec), (page, file, path)
+
+
+def test_the_sample_output_check_ignores_the_compile_line():
+    """Whether ``formation run`` says it compiled the rollout depends on the compile cache,
+    which other tests of the same session may have filled first: the README's block passed
+    or failed by the order xdist ran the tests in."""
+    import sample_output
+
+    compiled = "formation: plan: x\nformation: compiled the rollout in 1.20 s\nformation: done\n"
+    cached = "formation: plan: x\nformation: done\n"
+    assert sample_output.without_seconds(compiled) == sample_output.without_seconds(cached)
+    assert sample_output.without_seconds("a 0.25 s") == sample_output.without_seconds("a 9.5 s")
