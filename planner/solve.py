@@ -245,11 +245,12 @@ class Planner:
         guess: dict[str, Any]
         if warm is not None:
             guess = dict(x0=warm.solution, lam_x0=warm.multipliers_x, lam_g0=warm.multipliers_g)
-            xy = tr.positions(warm.solution, problem)
+            xy = tr.positions(warm.solution, problem) if problem.walls else None
         else:
             w, xy = self._guess(problem)
             guess = dict(x0=w)
-        planes = tr.planes_for(problem, xy)
+        # The walls' lines, from the positions solved for last; none to derive without walls.
+        planes = None if xy is None or not problem.walls else tr.planes_for(problem, xy)
         iterations = tightenings = moves = 0
         while True:
             p = tr.params(problem, extra, planes)
@@ -265,7 +266,7 @@ class Planner:
             guess = dict(x0=out["x"])
             if warm is not None:
                 guess |= dict(lam_x0=out["lam_x"], lam_g0=out["lam_g"])
-            if problem.walls and moves < LINE_ROUNDS:
+            if planes is not None and moves < LINE_ROUNDS:
                 moves += 1
                 lines = tr.planes_for(problem, tr.positions(np.asarray(out["x"]).ravel(), problem))
                 if np.abs(lines[..., :2] - planes[..., :2]).max() > LINE_TOL:

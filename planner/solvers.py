@@ -1,8 +1,7 @@
 """The NLP solvers the planner uses and their options: Fatrop, which exploits the stage
 structure of the transcription (a Riccati recursion over the stages), and Ipopt, which solves
-any NLP. A free final time couples every stage, and a wall's separating lines make a stage's
-Hessian indefinite (Fatrop regularizes it by 1e14 and crawls: 100 iterations without
-converging on ``tests/test_solvers.py``'s wall), so Ipopt takes those."""
+any NLP. A free final time couples every stage, so Ipopt takes those, and it takes over where
+Fatrop fails (:data:`FATROP_MAX_ITERATIONS`)."""
 
 from enum import Enum
 from typing import Any

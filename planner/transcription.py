@@ -226,12 +226,6 @@ class Transcription:
         self.n_params = first + count
         self.nlp, self.lbg, self.ubg = self._build()
 
-    def _stage_positions(self, k: int) -> range:
-        """The positions (in time order) of stage ``k``: its interval's points and end (the
-        final stage has none)."""
-        d = self.structure.degree
-        return range(k * (d + 1), (k + 1) * (d + 1) if k < self.structure.intervals else 0)
-
     def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
         s = self.structure
         w = ca.SX.sym("w", self.size)
