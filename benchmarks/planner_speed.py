@@ -89,9 +89,12 @@ def textbook(intervals: int) -> tuple[float, float, float]:
     return build, time.perf_counter() - t0, float(solution.value(cost))
 
 
-def rockit_solve(intervals: int) -> tuple[float, float] | None:
-    """(solve seconds, cost) of rockit's DirectCollocation of the problem, its second solve
-    timed; None without rockit."""
+def rockit_ocp(
+    base: PlanningProblem, horizon: float, pose: tuple[float, float, float], apex: float
+) -> Any | None:
+    """rockit's DirectCollocation, on ``base.mesh``'s intervals, of ``base``: its
+    bounds, its one disc grown, its goal, over ``horizon`` s from ``pose`` (a parameter set to
+    it), guessed along the straight way bent to ``y = apex`` halfway; None without rockit."""
     try:
         from rockit import (  # type: ignore[import-not-found,import-untyped,unused-ignore]
             DirectCollocation,
@@ -99,22 +102,37 @@ def rockit_solve(intervals: int) -> tuple[float, float] | None:
         )
     except ImportError:
         return None
-    ocp = Ocp(T=10.0)
+    ocp = Ocp(T=horizon)
     x, y, th = ocp.state(), ocp.state(), ocp.state()
     v, w = ocp.control(), ocp.control()
     ocp.set_der(x, v * ca.cos(th))
     ocp.set_der(y, v * ca.sin(th))
     ocp.set_der(th, w)
     ocp.add_objective(ocp.integral(v**2 + w**2))
-    ocp.subject_to(-1.5 <= (v <= 1.5))  # noqa: SIM300 (rockit's double bound)
-    ocp.subject_to(-2.0 <= (w <= 2.0))  # noqa: SIM300
-    ocp.subject_to(ocp.at_t0(ca.vertcat(x, y, th)) == ca.vertcat(0, 0, 0))
-    ocp.subject_to(ocp.at_tf(ca.vertcat(x, y, th)) == ca.vertcat(8, 0, 0))
-    ocp.subject_to((x - 4.0) ** 2 + (y - 0.1) ** 2 >= 1.3**2)
-    ocp.set_initial(x, 8 * ocp.t / ocp.T)
-    ocp.set_initial(y, -1.5 * ca.sin(ca.pi * ocp.t / ocp.T))
+    assert base.v_max is not None and base.w_max is not None
+    ocp.subject_to(base.v_min <= (v <= base.v_max))
+    ocp.subject_to(-base.w_max <= (w <= base.w_max))
+    start = ocp.parameter(3)
+    ocp.subject_to(ocp.at_t0(ca.vertcat(x, y, th)) == start)
+    ocp.subject_to(ocp.at_tf(ca.vertcat(x, y, th)) == ca.vertcat(*base.goal))
+    disc = base.obstacles[0]
+    grown = base.grown_radius(disc)
+    ocp.subject_to((x - disc.center[0]) ** 2 + (y - disc.center[1]) ** 2 >= grown**2)
+    ocp.set_initial(x, pose[0] + (base.goal[0] - pose[0]) * ocp.t / ocp.T)
+    ocp.set_initial(y, pose[1] + (apex - pose[1]) * ca.sin(ca.pi * ocp.t / ocp.T))
     ocp.solver("ipopt", {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
-    ocp.method(DirectCollocation(N=intervals, degree=3, scheme="legendre"))
+    ocp.method(DirectCollocation(N=base.mesh.intervals, degree=3, scheme="legendre"))
+    ocp.set_value(start, list(pose))
+    return ocp
+
+
+def rockit_solve(intervals: int) -> tuple[float, float] | None:
+    """(solve seconds, cost) of rockit's DirectCollocation of the problem, its second solve
+    timed; None without rockit."""
+    base = problem(intervals)
+    ocp = rockit_ocp(base, base.duration, base.start, apex=-1.5)
+    if ocp is None:
+        return None
     ocp.solve()  # the build and a first solve, not timed
     clock = time.perf_counter()
     solution = ocp.solve()

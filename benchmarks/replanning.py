@@ -6,6 +6,7 @@ does), and rockit's direct collocation of the same problem (``pip install
 is on the previous plan, every ``--every`` s. Wall-clock per re-solve, median and max; JSON."""
 
 import argparse
+import functools
 import json
 import statistics
 import sys
@@ -16,15 +17,15 @@ from typing import Any
 
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
-import casadi as ca  # noqa: E402
 
 from formation.planner import Planner  # noqa: E402
 from formation.planner.problem import PlanningProblem  # noqa: E402
 from formation.planner.receding import Replanning, plan_receding  # noqa: E402
 
 
-def problem(intervals: int) -> PlanningProblem:
-    """``planner_speed.py``'s problem (loaded from its file: this folder is off sys.path)."""
+@functools.cache
+def _speed() -> Any:
+    """``planner_speed.py`` (loaded from its file: this folder is off sys.path)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location(
@@ -33,7 +34,12 @@ def problem(intervals: int) -> PlanningProblem:
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    made: PlanningProblem = module.problem(intervals)
+    return module
+
+
+def problem(intervals: int) -> PlanningProblem:
+    """``planner_speed.py``'s problem."""
+    made: PlanningProblem = _speed().problem(intervals)
     return made
 
 
@@ -46,37 +52,13 @@ def rockit_times(
 ) -> tuple[list[float], list[float]] | None:
     """Wall-clock of rockit re-solves from each ``(t, pose)``, the problem built once with
     the start as a parameter (each horizon its own build, not timed)."""
-    try:
-        from rockit import (  # type: ignore[import-not-found,import-untyped,unused-ignore]
-            DirectCollocation,
-            Ocp,
-        )
-    except ImportError:
-        return None
     base = problem(50)
     times: list[float] = []
     failed: list[float] = []
     for t, pose in starts:
-        ocp = Ocp(T=base.duration - t)
-        x, y, th = ocp.state(), ocp.state(), ocp.state()
-        v, w = ocp.control(), ocp.control()
-        ocp.set_der(x, v * ca.cos(th))
-        ocp.set_der(y, v * ca.sin(th))
-        ocp.set_der(th, w)
-        ocp.add_objective(ocp.integral(v**2 + w**2))
-        ocp.subject_to(-1.5 <= (v <= 1.5))  # noqa: SIM300 (rockit's double bound)
-        ocp.subject_to(-2.0 <= (w <= 2.0))  # noqa: SIM300
-        start = ocp.parameter(3)
-        ocp.subject_to(ocp.at_t0(ca.vertcat(x, y, th)) == start)
-        ocp.subject_to(ocp.at_tf(ca.vertcat(x, y, th)) == ca.vertcat(*base.goal))
-        disc = base.obstacles[0]
-        grown = base.grown_radius(disc)
-        ocp.subject_to((x - disc.center[0]) ** 2 + (y - disc.center[1]) ** 2 >= grown**2)
-        ocp.set_initial(x, pose[0] + (base.goal[0] - pose[0]) * ocp.t / ocp.T)
-        ocp.set_initial(y, pose[1] + (1.5 - pose[1]) * ca.sin(ca.pi * ocp.t / ocp.T))
-        ocp.solver("ipopt", {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
-        ocp.method(DirectCollocation(N=50, degree=3, scheme="legendre"))
-        ocp.set_value(start, list(pose))
+        ocp = _speed().rockit_ocp(base, base.duration - t, pose, apex=1.5)
+        if ocp is None:
+            return None
         try:
             ocp.solve()  # the build and a first solve, not timed
             clock = time.perf_counter()
