@@ -1,19 +1,132 @@
 /* The embeddable controller's public calls (formation_controller.h): one follower, one control
- * tick a call, every size and number checked before the kernels see it. */
+ * tick a call. Every size, number and parameter is checked before the kernels see it, and a
+ * tick that fails leaves the state as it was: the next good tick goes on as if the bad one had
+ * not happened. */
+#include <stdint.h>
 
-static int formation_finite(const casadi_real* x, long long n) {
+/* By its bits, not by arithmetic: -ffast-math may assume that no number is NaN or infinite. */
+static int formation_finite_number(casadi_real x) {
+  if (sizeof(casadi_real) == sizeof(double)) {
+    double d = (double)x;
+    uint64_t bits;
+    memcpy(&bits, &d, sizeof bits);
+    return ((bits >> 52) & 0x7ff) != 0x7ff;
+  } else {
+    float f = (float)x;
+    uint32_t bits;
+    memcpy(&bits, &f, sizeof bits);
+    return ((bits >> 23) & 0xff) != 0xff;
+  }
+}
+
+/* Every one of `n` numbers finite and at most `bound` in magnitude. */
+static int formation_within(const casadi_real* x, long long n, casadi_real bound) {
   long long i;
   for (i = 0; i < n; ++i)
-    if (!(x[i] - x[i] == 0)) return 0;
+    if (!formation_finite_number(x[i]) || !(x[i] <= bound && x[i] >= -bound)) return 0;
   return 1;
+}
+
+/* Whether `x` is FORMATION_NO_LIMIT, by its bits: under -ffast-math a NaN may compare equal. */
+static int formation_no_limit(casadi_real x) {
+  casadi_real none = (casadi_real)FORMATION_NO_LIMIT;
+  return memcmp(&x, &none, sizeof x) == 0;
+}
+
+/* A limit: positive, and finite or FORMATION_NO_LIMIT (infinite in a float build). */
+static int formation_limit(casadi_real x) {
+  return formation_no_limit(x) || (formation_finite_number(x) && x > 0);
+}
+
+static int formation_obstacle_row(const casadi_real* row) {
+  return formation_within(row, FORMATION_OBSTACLE, FORMATION_MAX_COORDINATE) &&
+         row[FORMATION_OBSTACLE_RADIUS] >= 0 && row[FORMATION_OBSTACLE_HALF_LENGTH] >= 0 &&
+         row[FORMATION_OBSTACLE_HALF_WIDTH] >= 0;
+}
+
+/* The shared numbers: limits consistent, and the thresholds of what the configuration runs. */
+static int formation_check_shared(int config, const casadi_real* p) {
+  casadi_real v_min = p[FORMATION_SHARED_V_MIN];
+  long long k;
+  for (k = 0; k < FORMATION_SHARED; ++k)
+    if (!formation_finite_number(p[k]) && !formation_no_limit(p[k]) && !formation_no_limit(-p[k]))
+      return 0;
+  if (!formation_limit(p[FORMATION_SHARED_V_MAX]) || !formation_limit(p[FORMATION_SHARED_W_MAX]) ||
+      !formation_limit(p[FORMATION_SHARED_A_MAX]) ||
+      !formation_limit(p[FORMATION_SHARED_ALPHA_MAX]))
+    return 0;
+  if (!(formation_finite_number(v_min) || formation_no_limit(-v_min)) || !(v_min <= 0)) return 0;
+  if (!(p[FORMATION_SHARED_RADIUS] >= 0) || !formation_finite_number(p[FORMATION_SHARED_RADIUS]))
+    return 0;
+  if (formation_config_switches[config] &&
+      !(p[FORMATION_SHARED_ENTER] > 0 && p[FORMATION_SHARED_EXIT] > p[FORMATION_SHARED_ENTER] &&
+        p[FORMATION_SHARED_CLEARANCE] > p[FORMATION_SHARED_EXIT] &&
+        p[FORMATION_SHARED_RAMP_RATE] > 0 && p[FORMATION_SHARED_RAMP_MIN] > 0 &&
+        (p[FORMATION_SHARED_BODY] == 0 || p[FORMATION_SHARED_BODY] == 1)))
+    return 0;
+  if (formation_config_stops[config] &&
+      !(p[FORMATION_SHARED_STOP_SPEED] > 0 && p[FORMATION_SHARED_DWELL] > 0))
+    return 0;
+  if (formation_config_guards[config] &&
+      !(p[FORMATION_SHARED_SINGULAR_ENTER] > 0 &&
+        p[FORMATION_SHARED_SINGULAR_EXIT] > p[FORMATION_SHARED_SINGULAR_ENTER] &&
+        p[FORMATION_SHARED_SINGULAR_EXIT] < 1))
+    return 0;
+  return 1;
+}
+
+static casadi_real formation_clamp(casadi_real x, casadi_real low, casadi_real high) {
+  return x < low ? low : (x > high ? high : x);
+}
+
+/* The command last applied, within the limits as they are now: a limit lowered since takes
+ * effect at once (the engine's commands are always within them, so this changes none). */
+static void formation_within_limits(const casadi_real* p, casadi_real* decisions) {
+  casadi_real* v = decisions + FORMATION_DECISION_APPLIED_V;
+  casadi_real* w = decisions + FORMATION_DECISION_APPLIED_W;
+  if (*v == (casadi_real)FORMATION_NO_COMMAND) return;
+  *v = formation_clamp(*v, p[FORMATION_SHARED_V_MIN], p[FORMATION_SHARED_V_MAX]);
+  *w = formation_clamp(*w, -p[FORMATION_SHARED_W_MAX], p[FORMATION_SHARED_W_MAX]);
 }
 
 static int formation_check_follower(const formation_follower* f) {
   if (!f) return FORMATION_ERROR_NULL;
   if (f->config < 0 || f->config >= FORMATION_CONFIGS) return FORMATION_ERROR_CONFIG;
-  if (!(f->tick > 0) || !formation_finite(&f->tick, 1)) return FORMATION_ERROR_TICK;
-  if (!formation_finite(f->gains, 3) || !(f->gains[0] > 0)) return FORMATION_ERROR_NUMBER;
-  if (!formation_finite(f->own_obstacle, FORMATION_OBSTACLE)) return FORMATION_ERROR_NUMBER;
+  if (!formation_finite_number(f->tick) || !(f->tick > 0 && f->tick <= FORMATION_MAX_TICK))
+    return FORMATION_ERROR_TICK;
+  if (!formation_within(f->gains, 3, FORMATION_MAX_COORDINATE) || !(f->gains[0] > 0))
+    return FORMATION_ERROR_NUMBER;
+  if (!formation_obstacle_row(f->own_obstacle)) return FORMATION_ERROR_NUMBER;
+  if (!formation_check_shared(f->config, f->shared)) return FORMATION_ERROR_PARAMETER;
+  return FORMATION_OK;
+}
+
+/* A leader's pose within sane reach of the follower, and its velocity within sane speeds. */
+static int formation_sane_leader(const casadi_real* pose, const casadi_real* leader,
+    const casadi_real* velocity) {
+  casadi_real dx = leader[0] - pose[0], dy = leader[1] - pose[1];
+  return formation_within(leader, 3, FORMATION_MAX_COORDINATE) &&
+         dx * dx + dy * dy <= (casadi_real)FORMATION_MAX_DISTANCE * FORMATION_MAX_DISTANCE &&
+         velocity[0] <= FORMATION_MAX_SPEED && velocity[0] >= -FORMATION_MAX_SPEED &&
+         velocity[1] <= FORMATION_MAX_TURN_RATE && velocity[1] >= -FORMATION_MAX_TURN_RATE &&
+         formation_finite_number(velocity[0]) && formation_finite_number(velocity[1]);
+}
+
+static int formation_check_measurement(int config, const formation_measurement* m) {
+  int j, leaders = formation_config_leaders[config];
+  if (m->obstacle_count < 0 || m->obstacle_count > FORMATION_MAX_OBSTACLES ||
+      (m->obstacle_count > 0 && !m->obstacles))
+    return FORMATION_ERROR_OBSTACLES;
+  if (!formation_within(m->pose, 3, FORMATION_MAX_COORDINATE))
+    return FORMATION_ERROR_MEASUREMENT;
+  for (j = 0; j < leaders; ++j)
+    if (!formation_sane_leader(m->pose, m->leader_pose[j], m->leader_velocity[j]))
+      return FORMATION_ERROR_MEASUREMENT;
+  if (!formation_within(m->desired, FORMATION_DESIRED, FORMATION_MAX_DISTANCE))
+    return FORMATION_ERROR_MEASUREMENT;
+  for (j = 0; j < m->obstacle_count; ++j)
+    if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j))
+      return FORMATION_ERROR_MEASUREMENT;
   return FORMATION_OK;
 }
 
@@ -23,6 +136,8 @@ int formation_controller_init(const formation_follower* f, casadi_real held,
   int status = formation_check_follower(f);
   if (status != FORMATION_OK) return status;
   if (!s) return FORMATION_ERROR_NULL;
+  if (!formation_finite_number(held) || !(held >= 0 && held <= FORMATION_MAX_DISTANCE))
+    return FORMATION_ERROR_NUMBER;
   for (k = 0; k < FORMATION_DECISIONS; ++k) s->decisions[k] = 0;
   s->decisions[FORMATION_DECISION_APPLIED_V] = FORMATION_NO_COMMAND;
   s->decisions[FORMATION_DECISION_APPLIED_W] = FORMATION_NO_COMMAND;
@@ -38,15 +153,21 @@ int formation_controller_init(const formation_follower* f, casadi_real held,
 
 int formation_controller_step(const formation_follower* f, formation_state* s,
     const formation_measurement* m, casadi_real command[2]) {
+  formation_scratch work;
   formation_spec spec;
   formation_view view;
   formation_report report;
+  formation_state next;
+  casadi_real out[2];
   int status = formation_check_follower(f);
   if (status != FORMATION_OK) return status;
   if (!s || !m || !command) return FORMATION_ERROR_NULL;
-  if (m->obstacle_count < 0 || m->obstacle_count > FORMATION_MAX_OBSTACLES ||
-      (m->obstacle_count > 0 && !m->obstacles))
-    return FORMATION_ERROR_OBSTACLES;
+  status = formation_check_measurement(f->config, m);
+  if (status != FORMATION_OK) return status;
+  if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY))
+    return FORMATION_ERROR_STATE;
+  next = *s;
+  formation_within_limits(f->shared, next.decisions);
   spec.kernel = f->config;
   spec.switching = formation_config_switches[f->config];
   spec.gains = f->gains;
@@ -60,12 +181,18 @@ int formation_controller_step(const formation_follower* f, formation_state* s,
   view.desired = m->desired;
   view.obstacles = m->obstacles;
   view.count = m->obstacle_count;
-  report.sin_gap = &s->sin_gap;
-  report.mode = &s->mode;
-  report.obstacle = &s->obstacle;
+  report.sin_gap = &next.sin_gap;
+  report.mode = &next.mode;
+  report.obstacle = &next.obstacle;
   report.used = 0;
-  if (formation_follower_control(&s->work, &spec, &view, s->decisions, 1, f->tick, command,
-                                 &report))
+  if (formation_follower_control(&work, &spec, &view, next.decisions, 1, f->tick, out, &report))
     return FORMATION_ERROR_KERNEL;
+  if (!formation_within(out, 1, FORMATION_MAX_SPEED) ||
+      !formation_within(out + 1, 1, FORMATION_MAX_TURN_RATE) ||
+      !formation_within(next.decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY))
+    return FORMATION_ERROR_COMMAND;
+  *s = next;
+  command[0] = out[0];
+  command[1] = out[1];
   return FORMATION_OK;
 }

@@ -8,6 +8,7 @@
 
 static const casadi_real formation_no_obstacle[FORMATION_OBSTACLE] = {0};
 static const casadi_real formation_no_time = 0;
+#define FORMATION_FAR 1e30 /* m: the measure of an obstacle no longer measured */
 
 static int formation_kernel_call(formation_scratch* wk, int (*f)(const casadi_real**,
     casadi_real**, casadi_int*, casadi_real*, int)) {
@@ -17,7 +18,8 @@ static int formation_kernel_call(formation_scratch* wk, int (*f)(const casadi_re
 /* Obstacle switching's decision among every obstacle, into `decisions`. */
 static int formation_switch_decision(formation_scratch* wk, const formation_spec* f,
     const formation_view* in, const casadi_real* h, casadi_real* decisions) {
-  casadi_real best = f->shared[FORMATION_SHARED_ENTER], nearest = 0, current = 0, m;
+  /* The held obstacle's measure; where it is no longer measured, far: the law lets it go. */
+  casadi_real best = f->shared[FORMATION_SHARED_ENTER], nearest = 0, current = FORMATION_FAR, m;
   casadi_real decided[FORMATION_DECISIONS];
   long long o;
   for (o = 0; o < in->count; ++o) {

@@ -1,5 +1,7 @@
 /* The types of one follower's control (controller.c): its kernels' work arrays, what it is,
  * what it has at a tick, what a deciding call reports. */
+#ifndef FORMATION_CONTROLLER_TYPES_H
+#define FORMATION_CONTROLLER_TYPES_H
 /* The kernels' argument and work arrays: one per caller, so the controller keeps no globals. */
 typedef struct {
   const casadi_real* arg[FORMATION_SZ_ARG];
@@ -35,3 +37,4 @@ typedef struct {
   casadi_real* obstacle;
   const casadi_real** used; /* the obstacle row the law ran on */
 } formation_report;
+#endif

@@ -126,7 +126,8 @@ class VirtualMachine:
     ) -> ca.SX:
         shared = self.data.shared
         best: ca.SX = ca.SX(shared[Shared.ENTER])
-        nearest, current = ca.SX(0.0), ca.SX(0.0)
+        # Where the held obstacle is not measured, far (controller.c's FORMATION_FAR).
+        nearest, current = ca.SX(0.0), ca.SX(1e30)
         everyone = ca.DM(shared)
         for o, obstacle in enumerate(disc):
             m = self.kernels.measure(own, leader, desired, d, obstacle, everyone)
