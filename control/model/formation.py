@@ -8,6 +8,7 @@ from typing import ClassVar
 import networkx as nx
 
 from formation.control.model.graph import FormationError, formation_graph
+from formation.control.model.modes import Mode
 from formation.control.model.obstacles import Disc
 
 DEFAULT_GAINS = (2.0, 2.0)
@@ -20,7 +21,7 @@ class LPsiLaw:
     leader: str
     l: float
     psi: float
-    kind: ClassVar[str] = "l-psi"
+    kind: ClassVar[str] = Mode.L_PSI.label
 
     @property
     def leaders(self) -> tuple[str, ...]:
@@ -37,7 +38,7 @@ class TrailLaw(LPsiLaw):
     from a frame that follows the leader's heading by arc length, so that a file drives where
     its leader drove (:mod:`formation.control.laws.trail`); string-stable where l–ψ is not."""
 
-    kind: ClassVar[str] = "trail"
+    kind: ClassVar[str] = Mode.TRAIL.label
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,7 @@ class LLaw:
 
     leaders: tuple[str, str]
     l: tuple[float, float]
-    kind: ClassVar[str] = "l-l"
+    kind: ClassVar[str] = Mode.L_L.label
 
     @property
     def desired(self) -> tuple[float, float]:
@@ -61,7 +62,7 @@ class LObstacleLaw:
     obstacle: Disc
     l: float
     clearance: float
-    kind: ClassVar[str] = "l-obstacle"
+    kind: ClassVar[str] = Mode.L_OBSTACLE.label
 
     @property
     def leaders(self) -> tuple[str, ...]:

@@ -9,18 +9,19 @@ from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
 
 from formation.control.model.formation import Formation
+from formation.control.model.modes import Mode
 from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.spec.scenario import Scenario
 
 LEADER_COLOUR = "#111111"
 LAW_COLOURS = {
-    "leader": "#111111",
-    "l-psi": "#17becf",
-    "l-l": "#d4b000",
-    "l-obstacle": "#8c564b",
-    "hold": "#e377c2",
-    "removed": "#bbbbbb",
-    "trail": "#5254a3",
+    Mode.LEADER.label: "#111111",
+    Mode.L_PSI.label: "#17becf",
+    Mode.L_L.label: "#d4b000",
+    Mode.L_OBSTACLE.label: "#8c564b",
+    Mode.HOLD.label: "#e377c2",
+    Mode.REMOVED.label: "#bbbbbb",
+    Mode.TRAIL.label: "#5254a3",
 }
 """Colours of the laws: black, then hues the first five followers' colours (tab10's blue,
 orange, green, red and purple) do not use."""

@@ -18,10 +18,10 @@ from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import LAW_COLOURS, formation_at, robot_colours, title
 from formation.scenarios.report.findings import REVERSING
 
-SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
+SWITCHED_COLOUR = LAW_COLOURS[Mode.L_OBSTACLE.label]
 SATURATED_COLOUR = "#c44e52"
 REVERSING_COLOUR = "#4c72b0"
-SEGMENT_STYLES = {"l-obstacle": ":", "hold": "-."}
+SEGMENT_STYLES = {Mode.L_OBSTACLE.label: ":", Mode.HOLD.label: "-."}
 """How an error curve is drawn while its follower runs another law than its shape's."""
 
 
@@ -155,8 +155,8 @@ def _shape_legend(
         handles.append(Line2D([], [], color="0.3", label="; ".join(solid)))
     for law, style, text in (
         ("l-l: l2", "--", "l–l: l2"),
-        ("l-obstacle", ":", "near an obstacle"),
-        ("hold", "-.", "holding (leader stopped)"),
+        (Mode.L_OBSTACLE.label, ":", f"{Mode.L_OBSTACLE.label}: near an obstacle"),
+        (Mode.HOLD.label, "-.", "holding (leader stopped)"),
     ):
         if law in drawn:
             handles.append(Line2D([], [], color="0.3", ls=style, label=text))
@@ -184,7 +184,7 @@ def shape_figure(result: RunResult, path: Path) -> None:
             running = trajectory.mode[:, j + 1]
             for mode in np.unique(running[rows]):
                 law = Mode(int(mode)).label
-                if law == "removed":
+                if law == Mode.REMOVED.label:
                     continue
                 where = rows & (running == mode)
                 style = SEGMENT_STYLES.get(law, "-")
