@@ -11,6 +11,7 @@ from formation.planner import Mesh
 from formation.planner.team import KeepBearing, TeamPlanner, TeamProblem
 from formation.scenarios.cli import main
 from formation.scenarios.jobs.compare import at_shape, compare, v_formation
+from formation.scenarios.report.folders import MANIFEST
 
 
 def test_unobstructed_team_drives_straight():
@@ -88,11 +89,21 @@ def test_v_formation_starts_at_its_shape():
     np.testing.assert_allclose(castor, [2 * math.cos(2.5), 2 * math.sin(2.5)], atol=1e-12)
 
 
-def test_compare_command(tmp_path, capsys):
-    out = tmp_path / "cmp"
-    assert main(["compare", "--robots", "2", "--json", "--out", str(out)]) == 0
+def test_compare_command(tmp_path, capsys, monkeypatch):
+    """Without ``--out`` the results go to runs/compare, as ``formation run``'s go to
+    runs/NAME, by the same rules: a folder formation did not write is refused, untouched."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "runs" / "compare").mkdir(parents=True)
+    (tmp_path / "runs" / "compare" / "notes.txt").write_text("mine")
+    assert main(["compare", "--robots", "2"]) == 2  # a folder formation did not write
+    assert "runs/compare" in capsys.readouterr().err
+    assert (tmp_path / "runs" / "compare" / "notes.txt").read_text() == "mine"
+    (tmp_path / "runs" / "compare" / "notes.txt").unlink()
+    assert main(["compare", "--robots", "2", "--json"]) == 0
+    out = tmp_path / "runs" / "compare"
     data = json.loads(capsys.readouterr().out)
     assert data == json.loads((out / "compare.json").read_text())
+    assert json.loads((out / MANIFEST).read_text())["command"] == "compare"
     (row,) = data["rows"]
     for key in (
         "robots",

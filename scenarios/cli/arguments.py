@@ -78,7 +78,11 @@ def parser() -> argparse.ArgumentParser:
         "--robots", type=_sizes, default=[2, 3, 6, 12], help="team sizes (default: 2,3,6,12)"
     )
     cmp_p.add_argument("--json", action="store_true", help="print the rows as JSON")
-    cmp_p.add_argument("--out", type=Path, help="write compare.json and compare.png here")
+    cmp_p.add_argument(
+        "--out",
+        type=Path,
+        help="output folder for compare.json, compare.png (default: runs/compare)",
+    )
     _force(cmp_p)
     sweep_p = commands.add_parser(
         "sweep", help="roll a scenario out over settings and seeds, in parallel"

@@ -220,19 +220,18 @@ def _codegen(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from formation.scenarios.jobs.compare import compare, compare_figure
+    from formation.scenarios.jobs.compare import DEFAULT_OUT, compare, compare_figure
 
-    if args.out is not None:
-        check_target(args.out, Command.COMPARE, args.force)
+    out = args.out or DEFAULT_OUT
+    check_target(out, Command.COMPARE, args.force)
     rows = compare(args.robots, progress=_progress)
     data = {"rows": [asdict(r) for r in rows]}
-    if args.out is not None:
 
-        def write(folder: Path) -> None:
-            write_json(folder / "compare.json", data)
-            compare_figure(rows, folder / "compare.png")
+    def write(folder: Path) -> None:
+        write_json(folder / "compare.json", data)
+        compare_figure(rows, folder / "compare.png")
 
-        write_folder(args.out, write, Command.COMPARE, force=args.force)
+    write_folder(out, write, Command.COMPARE, force=args.force)
     if args.json:
         print(json.dumps(data, indent=2))
         return Exit.OK
@@ -247,6 +246,7 @@ def _compare(args: argparse.Namespace) -> int:
             f"{r.feedback_s:>7.3f} s {r.feedback_build_s:>6.2f} s {r.feedback_min_gap_m:>6.3f} m "
             f"{r.ratio:>6.0f}x {r.ratio_with_builds:>8.1f}x"
         )
+    print(f"-> {out}")
     return Exit.OK
 
 

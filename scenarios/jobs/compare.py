@@ -39,6 +39,9 @@ SWITCHING = Switching(distance=0.3, hysteresis=0.2)
 INTERVALS = 30
 """The mesh both the centralized problem and the leader alone are planned on."""
 
+DEFAULT_OUT = Path("runs") / "compare"
+"""Where ``formation compare`` writes ``compare.json`` and ``compare.png`` without ``--out``."""
+
 
 def v_formation(robots: int, d: float = D) -> Formation:
     """A V of l–ψ followers that all measure the leader R0: R1, R3, ... on its left arm and R2,
