@@ -23,6 +23,8 @@ from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.jobs.observer import DrivenLeader
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
+    Limits,
+    Loop,
     PlanSummary,
     Simulation,
     Summary,
@@ -176,6 +178,8 @@ def run(
     summary = Summary(
         scenario=scenario.name,
         robots=list(trajectory.names),
+        loop=Loop.of(scenario),
+        limits=Limits.of(scenario),
         plan=None if planned is None else planned.summary,
         simulate=Simulation(
             rolled.backend, scenario.steps, rolled.wall_time_s, rolled.compile_time_s

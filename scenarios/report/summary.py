@@ -9,6 +9,7 @@ from formation.control.analysis.shape import UnreachableShape
 from formation.control.engine.divergence import Divergence
 from formation.planner import PlanResult
 from formation.planner.receding import RecedingPlan, median_max
+from formation.scenarios.spec.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,44 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Loop:
+    """How the closed loop ran: every controller's ``rate_hz`` (None: continuous time, a new
+    command every step), the command's hold ``tick_s`` (``1/rate``, or ``dt``), the RK4 step
+    ``dt_s`` and the simulated ``duration_s``, as the scenario sets them."""
+
+    rate_hz: float | None
+    tick_s: float
+    dt_s: float
+    duration_s: float
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> "Loop":
+        tick = scenario.ticks * scenario.dt
+        return cls(scenario.robot.rate, tick, scenario.dt, scenario.duration)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Every robot's limits, as the scenario sets them (None: unlimited): how fast it may
+    reverse ``v_min`` (``−v_max`` unless set) and drive ``v_max`` (m/s), turn ``w_max``
+    (rad/s), and accelerate, ``a_max`` (m/s²) and ``alpha_max`` (rad/s²)."""
+
+    v_min_m_per_s: float | None
+    v_max_m_per_s: float | None
+    w_max_rad_per_s: float | None
+    a_max_m_per_s2: float | None
+    alpha_max_rad_per_s2: float | None
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> "Limits":
+        robot = scenario.robot
+        reverse = robot.v_min
+        if reverse is None and robot.v_max is not None:
+            reverse = -robot.v_max
+        return cls(reverse, robot.v_max, robot.w_max, robot.a_max, robot.alpha_max)
+
+
+@dataclass(frozen=True)
 class Switch:
     """Robot ``robot`` changing its law at sample ``step`` (time ``t``; ``obstacle``: the one
     an l-obstacle law steers by, or None; ``leaders``: its new leaders when it changed graph:
@@ -134,10 +173,12 @@ class Motion:
 
 @dataclass(frozen=True)
 class Summary:
-    """What ``summary.json`` holds (see the README)."""
+    """What ``summary.json`` holds (every key: docs/scenarios.md, *Outputs*)."""
 
     scenario: str
     robots: list[str]
+    loop: Loop
+    limits: Limits
     plan: PlanSummary | None
     simulate: Simulation
     final_shape_error: float
@@ -152,6 +193,8 @@ class Summary:
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
-        for switch in data["switches"]:
-            switch["from"] = switch.pop("from_")
+        data["switches"] = [
+            {"from" if key == "from_" else key: value for key, value in switch.items()}
+            for switch in data["switches"]
+        ]
         return data
