@@ -11,7 +11,10 @@ To refresh the numbers, rerun the benchmarks on one machine, one after another::
     formation compare --out /tmp/compare && cp /tmp/compare/compare.json benchmarks/results/
     python benchmarks/replan_montecarlo.py --out benchmarks/results/replan_montecarlo.json \
         --figure docs/figures/replan_montecarlo.png
+    python benchmarks/suite_time.py --out benchmarks/results/suite.json
     python docs/measured.py --write
+
+(Until ``suite.json`` is written the section says nothing of the suite's duration.)
 """
 
 import argparse
@@ -38,6 +41,21 @@ def _times(x: float) -> str:
 
 def _series(values: list[str]) -> str:
     return ", ".join(values[:-1]) + " and " + values[-1] if len(values) > 1 else values[0]
+
+
+SUITE = "suite.json"
+"""``benchmarks/suite_time.py``'s results: how long ``python -m pytest`` took."""
+
+
+def suite_bullet(suite: dict[str, Any]) -> str:
+    """The bullet of how long the test suite took, from ``suite.json``'s data."""
+    tests = suite["tests"]
+    return (
+        f"the test suite (`{suite['command']}`, {tests.get('passed', 0):,} tests, every rollout "
+        f"compiled anew) takes {suite['wall_s'] / 60:.1f} min, {suite['cpu_s'] / 60:.1f} min "
+        f"of CPU, on {suite['cores']} cores at a load average of "
+        f"{suite['load_average_start']:.1f} (`benchmarks/suite_time.py`);"
+    )
 
 
 def section() -> str:
@@ -81,6 +99,8 @@ def section() -> str:
         f"solves take {solves} as long at {robots} robots, and {builds} counting each side's "
         "one-off builds (`formation compare`, `benchmarks/results/compare.json`):",
     ]
+    if (RESULTS / SUITE).exists():
+        bullets.insert(0, suite_bullet(_load(SUITE)))
     lines = [
         BEGIN,
         "Ratios measured in one run on a 2-core machine, each by a script in `benchmarks/` that",

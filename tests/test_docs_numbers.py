@@ -5,6 +5,8 @@ import re
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "docs"))
 
@@ -92,3 +94,36 @@ def test_the_sample_output_check_ignores_the_compile_line():
     cached = "formation: plan: x\nformation: done\n"
     assert sample_output.without_seconds(compiled) == sample_output.without_seconds(cached)
     assert sample_output.without_seconds("a 0.25 s") == sample_output.without_seconds("a 9.5 s")
+
+
+def test_the_suite_bullet_says_the_measured_duration():
+    """How long the suite took is said from suite.json's numbers, in minutes."""
+    import measured
+
+    suite = {
+        "command": "python -m pytest",
+        "wall_s": 162.0,
+        "cpu_s": 300.0,
+        "cores": 2,
+        "load_average_start": 0.3,
+        "load_average_end": 1.5,
+        "tests": {"passed": 1234, "skipped": 2},
+    }
+    bullet = measured.suite_bullet(suite)
+    assert "`python -m pytest`, 1,234 tests" in bullet
+    assert "takes 2.7 min, 5.0 min of CPU, on 2 cores at a load average of 0.3" in bullet
+
+
+def test_the_readme_says_how_long_the_suite_takes():
+    """Once benchmarks/suite_time.py has written suite.json, the README's Measured says it."""
+    import measured
+
+    if not (measured.RESULTS / measured.SUITE).exists():
+        pytest.skip(
+            "not measured yet: python benchmarks/suite_time.py --out "
+            "benchmarks/results/suite.json && python docs/measured.py --write"
+        )
+    suite = json.loads((measured.RESULTS / measured.SUITE).read_text())
+    bullet = measured.suite_bullet(suite)
+    section = " ".join(measured.readme_section(measured.README.read_text()).split())
+    assert bullet in section
