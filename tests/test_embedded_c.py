@@ -1,14 +1,18 @@
 """The embeddable C laws, compiled with gcc -std=c99 -Wall -Werror and linked into a C test
 program, against the CasADi functions and the independent NumPy transcription of eqs. (3)
-and (7)."""
+and (7); the C strings generated code writes, and the Cortex-M4F start-up, as strictly."""
 
+import re
 import shutil
 import subprocess
+from importlib import resources
 
 import numpy as np
 import pytest
 import reference
 
+from formation.control.engine.c_literal import c_string
+from formation.control.engine.embed import MAKEFILE
 from formation.control.laws.ll import ll_function
 from formation.control.laws.lpsi import lpsi_function
 from formation.scenarios.cli import main
@@ -151,3 +155,65 @@ def test_example_builds_and_runs_with_its_makefile(tmp_path):
     readme = (out / "README.md").read_text()
     for words in ("formation_lpsi", "formation_ll", "singular", "radians", "castor"):
         assert words in readme
+
+
+HOSTILE = (
+    'R2??/" };__attribute__((constructor)) static void x(void) {} //',
+    "??=??(??)??<??>??!??-??'??/",
+    'a "quoted" name',
+    "back\\slash\\",
+    "line\nbreak\r\n",
+    "*/ /* a comment //",
+    "R2,9,9",
+    "tab\there",
+    "\\x41\\101?7",
+    "ünïcödé ✓",
+    "%s%n%d",
+    "",
+)
+"""Texts that end, extend or change a naive C string literal (``??/`` is a backslash under
+-std=c99's trigraphs)."""
+
+ROUND_TRIP = r"""
+#include <stdio.h>
+static const char* const texts[] = {
+%s
+};
+int main(void) {
+  unsigned k;
+  const char* p;
+  for (k = 0; k < sizeof texts / sizeof texts[0]; ++k) {
+    for (p = texts[k]; *p; ++p) printf("%%02x", (unsigned)(unsigned char)*p);
+    printf("\n");
+  }
+  return 0;
+}
+"""
+
+
+def test_c_strings_of_hostile_text_compile_strictly_and_round_trip(tmp_path):
+    (tmp_path / "texts.c").write_text(ROUND_TRIP % ",\n".join(c_string(t) for t in HOSTILE))
+    subprocess.run([CC, *STRICT, "-Wtrigraphs", "-o", "texts", "texts.c"], cwd=tmp_path, check=True)
+    done = subprocess.run(["./texts"], cwd=tmp_path, capture_output=True, text=True, check=True)
+    got = [bytes.fromhex(line).decode() for line in done.stdout.split("\n")[:-1]]
+    assert got == list(HOSTILE)
+
+
+def test_a_c_string_is_plain_characters_and_octal_escapes_only():
+    for text in HOSTILE:
+        assert re.fullmatch(r'"(?:[A-Za-z0-9 _.+-]|\\[0-7]{3})*"', c_string(text)), text
+    with pytest.raises(ValueError, match="NUL"):
+        c_string("a\0b")
+
+
+def test_make_arm_compiles_the_start_up_without_a_warning(tmp_path):
+    """The Cortex-M4F start-up with `make arm`'s flags, every warning an error (its stack paint
+    once indexed below the linker's ``__stack_top``: -Warray-bounds)."""
+    if shutil.which("arm-none-eabi-gcc") is None:
+        pytest.skip("needs arm-none-eabi-gcc")
+    flags = next(x for x in MAKEFILE.splitlines() if x.startswith("ARM_FLAGS = ")).split()[2:]
+    source = resources.files("formation.control.engine").joinpath("startup_m4.c").read_text()
+    (tmp_path / "startup_m4.c").write_text(source)
+    compile_ = ["arm-none-eabi-gcc", *flags, "-Wpedantic", "-Werror", "-c", "startup_m4.c"]
+    done = subprocess.run(compile_, cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 0 and not done.stderr, done.stderr

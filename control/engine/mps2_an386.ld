@@ -15,4 +15,5 @@ SECTIONS
   _end = .;
   __stack_limit = ORIGIN(RAM) + LENGTH(RAM) - 256K;
   __stack_top = ORIGIN(RAM) + LENGTH(RAM);
+  __stack_paint_top = __stack_top - 1K;
 }

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 
 extern uint32_t __bss_start__[], __bss_end__[], __stack_limit[], __stack_top[];
+extern uint32_t __stack_paint_top[]; /* the linker script's: below start-up's own frame */
 extern void initialise_monitor_handles(void);
 extern int replay(void);
 extern unsigned long replay_ticks_spent, replay_steps;
@@ -53,7 +54,7 @@ void reset_handler(void) {
   CPACR |= 0xFu << 20; /* CP10, CP11: the FPU */
   __asm__ volatile("dsb\n isb");
   for (p = __bss_start__; p < __bss_end__; ++p) *p = 0;
-  for (p = __stack_limit; p < __stack_top - 256; ++p) *p = PAINT;
+  for (p = __stack_limit; p < __stack_paint_top; ++p) *p = PAINT;
   SYST_RVR = 0xFFFFFFu;
   SYST_CVR = 0;
   SYST_CSR = 7; /* the core's clock, its interrupt, on */
@@ -62,7 +63,8 @@ void reset_handler(void) {
   status = replay();
   for (used = __stack_limit; used < __stack_top && *used == PAINT; ++used) {}
   printf("steps %lu\n", replay_steps);
-  printf("instructions_per_step %.0f\n", (double)replay_ticks_spent / per / (double)replay_steps);
+  if (replay_steps > 0)
+    printf("instructions_per_step %.0f\n", (double)replay_ticks_spent / per / (double)replay_steps);
   printf("stack_bytes %lu\n", (unsigned long)((uintptr_t)__stack_top - (uintptr_t)used));
   printf("status %d\n", status);
   exit(status);
