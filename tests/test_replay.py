@@ -2,14 +2,17 @@
 built-in's rollout gave each follower at each tick, commands what the rollout commanded. On the
 host in double, bit for bit; in float within a bound; on a Cortex-M4F under QEMU to 1e-9."""
 
-import hashlib
+import re
 import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from replay_tools import ARM_TOOLS, STRICT, Objects, commands, export, make, reported
 
+from formation.control.engine.export import config_name
+from formation.control.engine.replay import Target, replay_bound, replay_header
 from formation.scenarios import load_scenario, run
 from formation.scenarios.cli import main
 from formation.scenarios.jobs.replay import scenario_recording
@@ -19,68 +22,28 @@ pytestmark = [
     pytest.mark.skipif(shutil.which("make") is None, reason="needs make"),
     pytest.mark.xdist_group("replay"),  # one worker: the compiled controller shared
 ]
-ARM_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
-FLOAT_BOUND = 1e-4
-"""m/s and rad/s: the float controller's commands from the double rollout's measurements."""
-
-
-def _commands(path: Path) -> tuple[np.ndarray, list[str]]:
-    lines = path.read_text().splitlines()
-    assert lines[0] == "t,robot,v,w"
-    rows = [line.split(",") for line in lines[1:]]
-    values = np.array([[float(r[0]), float(r[2]), float(r[3])] for r in rows])
-    return values, [r[1] for r in rows]
-
-
-def _export(tmp_path: Path, name: str, *flags: str) -> Path:
-    out = tmp_path / f"{name}-c"
-    assert main(["codegen", "--out", str(out), "--scenario", name, *flags]) == 0
-    return out
-
-
-def _make(folder: Path, target: str) -> str:
-    done = subprocess.run(
-        ["make", "-s", target], cwd=folder, capture_output=True, text=True, timeout=600
-    )
-    assert done.returncode == 0, done.stderr
-    return done.stdout
-
-
-class _Objects:
-    """The controller's object file, compiled by a folder's own Makefile once per source: the
-    generated controller is the same for every scenario, and compiling it is most of a
-    replay's time. A folder whose controller source has the same bytes gets a copy (newer
-    than its sources, so make keeps it); any other is compiled as it comes."""
-
-    def __init__(self) -> None:
-        self.built: dict[bytes, bytes] = {}
-
-    def make_replay(self, folder: Path) -> None:
-        source = (folder / "formation_controller.c").read_bytes()
-        header = (folder / "formation_controller.h").read_bytes()
-        key = hashlib.sha256(source + header + (folder / "Makefile").read_bytes()).digest()
-        if key in self.built:
-            (folder / "formation_controller.o").write_bytes(self.built[key])
-        _make(folder, "replay")
-        self.built[key] = (folder / "formation_controller.o").read_bytes()
 
 
 @pytest.fixture(scope="module")
-def objects() -> _Objects:
-    return _Objects()
+def objects() -> Objects:
+    return Objects()
 
 
 @pytest.mark.parametrize("name", ["obstacle_line", "obstacle_optimal", "lines_and_arcs"])
 def test_the_host_replay_commands_what_the_rollout_commanded(tmp_path, name, objects):
     """Switching (obstacle_line, obstacle_optimal), l-l (lines_and_arcs), saturation and the
     acceleration limits at 50 Hz: equal bit for bit, and equal to `formation run`'s."""
-    out = _export(tmp_path, name)
+    out = export(tmp_path, name)
     objects.make_replay(out)
-    subprocess.run(["./replay"], cwd=out, check=True, timeout=120)
-    got, robots = _commands(out / "commands.csv")
-    want, expected_robots = _commands(out / "expected.csv")
+    done = subprocess.run(["./replay"], cwd=out, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    got, robots = commands(out / "commands.csv")
+    want, expected_robots = commands(out / "expected.csv")
     assert robots == expected_robots
     np.testing.assert_array_equal(got, want)
+    # It says so itself: every row compared, none apart, against the host's bound (none).
+    assert reported(done.stdout) == ("commands.csv", len(want), 0.0, 0.0, False)
+    assert replay_bound("double", Target.HOST) == 0.0
     result = run(load_scenario(name))
     ticks = result.scenario.ticks
     followers = len(result.trajectory.names) - 1
@@ -106,25 +69,30 @@ def test_the_host_replay_of_trail_followers_is_the_rollout(tmp_path, objects):
     assert main(["codegen", "--out", str(out), "--scenario", str(path)]) == 0
     objects.make_replay(out)
     subprocess.run(["./replay"], cwd=out, check=True, timeout=120)
-    got, robots = _commands(out / "commands.csv")
-    want, _ = _commands(out / "expected.csv")
+    got, robots = commands(out / "commands.csv")
+    want, _ = commands(out / "expected.csv")
     assert len(set(robots)) == 11
     np.testing.assert_array_equal(got, want)
 
 
 def test_the_float_controller_stays_within_its_bound(tmp_path):
-    out = _export(tmp_path, "obstacle_line", "--float")
+    out = export(tmp_path, "obstacle_line", "--float")
     assert "#define casadi_real float" in (out / "formation_controller.h").read_text()
-    _make(out, "replay")
-    subprocess.run(["./replay"], cwd=out, check=True, timeout=120)
-    got, _ = _commands(out / "commands.csv")
-    want, _ = _commands(out / "expected.csv")
+    make(out, "replay")
+    done = subprocess.run(["./replay"], cwd=out, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    got, _ = commands(out / "commands.csv")
+    want, _ = commands(out / "expected.csv")
     error = np.abs(got - want)[:, 1:].max()
-    assert 0 < error <= FLOAT_BOUND
+    bound = replay_bound("float", Target.HOST)
+    assert 0 < error <= bound
+    _, rows, largest, reported_bound, beyond = reported(done.stdout)
+    assert (rows, reported_bound, beyond) == (len(want), bound, False)
+    assert largest == pytest.approx(error, rel=1e-2)  # printed to three digits
 
 
 def test_a_folder_its_makefile_built_in_is_regenerated_only_with_force(tmp_path, capsys, objects):
-    out = _export(tmp_path, "lines_and_arcs")
+    out = export(tmp_path, "lines_and_arcs")
     objects.make_replay(out)
     assert main(["codegen", "--out", str(out), "--scenario", "lines_and_arcs"]) == 2
     assert "which its Makefile built; --force regenerates it" in capsys.readouterr().err
@@ -208,13 +176,92 @@ def test_the_replay_on_a_cortex_m4f_under_qemu(tmp_path):
             f"needs {', '.join(missing)} (Debian: gcc-arm-none-eabi, "
             "libnewlib-arm-none-eabi, qemu-system-arm)"
         )
-    out = _export(tmp_path, "obstacle_line")
-    report = _make(out, "arm")
-    got, robots = _commands(out / "commands_arm.csv")
-    want, expected_robots = _commands(out / "expected.csv")
+    out = export(tmp_path, "obstacle_line")
+    made = subprocess.run(["make", "-s", "arm"], cwd=out, capture_output=True, text=True)
+    assert made.returncode == 0, made.stderr
+    assert "warning" not in made.stderr, made.stderr
+    report = made.stdout
+    got, robots = commands(out / "commands_arm.csv")
+    want, expected_robots = commands(out / "expected.csv")
     assert robots == expected_robots
-    assert np.abs(got - want).max() <= 1e-9
+    bound = replay_bound("double", Target.CORTEX_M4F)
+    assert np.abs(got - want).max() <= bound
+    assert reported(report)[:2] == ("commands_arm.csv", len(want))
+    assert reported(report)[3:] == (bound, False)
     figures = dict(line.split() for line in report.splitlines() if len(line.split()) == 2)
     assert figures["status"] == "0" and int(figures["steps"]) == len(want)
     assert 0 < int(figures["stack_bytes"]) < 64 * 1024
     assert float(figures["instructions_per_step"]) > 0
+    # A recording that is not the one written: the target refuses it, and `make arm` fails.
+    with (out / "measurements.bin").open("ab") as file:
+        file.write(b"\0")
+    made = subprocess.run(["make", "-s", "arm"], cwd=out, capture_output=True, text=True)
+    assert made.returncode != 0
+    assert "replay: measurements.bin runs on past its" in made.stderr
+
+
+ATTACK = (
+    'R2??/" };static const char pn[] = {112, 119, 110, 0}, pm[] = {119, 0};'
+    "__attribute__((constructor)) static void pwn(void) { fclose(fopen(pn, pm)); } //"
+)
+"""A name that, written as JSON writes a string, ends the C literal under -std=c99 (``??/``
+is a backslash) and adds a constructor that writes the file ``pwn``."""
+HOSTILE_NAMES = {"R2": ATTACK, "R3": 'R3,9,9 "quoted"', "R4": "R4 */ back\\slash ??= ?"}
+
+
+def test_hostile_names_run_no_code_and_stay_one_csv_field(tmp_path, objects):
+    text = read_scenario_text("lines_and_arcs")[0].replace("duration = 15.0", "duration = 2.0")
+    for plain, hostile in HOSTILE_NAMES.items():
+        text = text.replace(f'"{plain}"', f"'{hostile}'")
+    path = tmp_path / "hostile.toml"
+    path.write_text(text)
+    out = tmp_path / "hostile-c"
+    assert main(["codegen", "--out", str(out), "--scenario", str(path)]) == 0
+    objects.make_replay(out)
+    done = subprocess.run(["./replay"], cwd=out, capture_output=True, text=True, timeout=120)
+    assert not (out / "pwn").exists(), "the name's code ran"
+    assert done.returncode == 0, done.stderr
+    for name in ("commands.csv", "expected.csv"):
+        _, robots = commands(out / name)
+        assert robots[:3] == list(HOSTILE_NAMES.values())
+    np.testing.assert_array_equal(
+        commands(out / "commands.csv")[0], commands(out / "expected.csv")[0]
+    )
+    # Every warning an error, trigraphs included: the header is plain C99.
+    strict = ["cc", *STRICT, "-Wtrigraphs", "-c", "-o", "strict.o", "replay.c"]
+    subprocess.run(strict, cwd=out, check=True, capture_output=True)
+
+
+def test_the_header_names_each_followers_configuration():
+    recording = scenario_recording(load_scenario("obstacle_line"))
+    header = replay_header(recording)
+    assert re.findall(r"\.config = (\w+),", header) == [
+        config_name(c) for c in recording.data.configs
+    ]
+    assert "[FORMATION_SHARED_A_MAX] = 2.0" in header
+    assert "[FORMATION_SHARED_ALPHA_MAX] = 8.0" in header
+
+
+def _quoted(bound: float) -> str:
+    """A bound as the docs write it: ``0``, ``1e-9``."""
+    if bound == 0:
+        return "0"
+    mantissa, exponent = f"{bound:e}".split("e")
+    return f"{float(mantissa):g}e{int(exponent)}"
+
+
+def test_the_docs_state_the_bounds_the_replay_keeps():
+    page = (Path(__file__).resolve().parent.parent / "docs" / "generated-c.md").read_text()
+    stated = " ".join(page.split())
+    bounds = {
+        (real, target): _quoted(replay_bound(real, target))
+        for real in ("double", "float")
+        for target in Target
+    }
+    assert bounds[("float", Target.HOST)] == bounds[("float", Target.CORTEX_M4F)]
+    sentence = (
+        f"in double, {bounds[('double', Target.HOST)]} on the host (bit for bit) and "
+        f"{bounds[('double', Target.CORTEX_M4F)]} on the Cortex-M4F; in float, "
+        f"{bounds[('float', Target.HOST)]} on both"
+    )
+    assert sentence in stated

@@ -105,18 +105,18 @@ formation_controller_arm.o: $(CONTROLLER)
 \t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -c -o $@ formation_controller.c
 
 replay_arm.elf: replay.c replay_data.h formation_controller_arm.o startup_m4.c mps2_an386.ld
-\t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -DREPLAY_CLOCK -DREPLAY_NO_MAIN \\
+\t$(ARM_CC) $(ARM_FLAGS) $(EXACT) -DREPLAY_M4F -DREPLAY_CLOCK -DREPLAY_NO_MAIN \\
 \t  '-DREPLAY_OUT="commands_arm.csv"' -T mps2_an386.ld -nostartfiles --specs=rdimon.specs \\
 \t  -o $@ replay.c formation_controller_arm.o startup_m4.c -lm
 
 # The replay on a Cortex-M4F under QEMU: commands_arm.csv, and arm_report.txt with the code
-# size, the stack's high-water mark and the instructions per follower step.
+# size, the stack's high-water mark, the instructions per follower step and how far the
+# commands are from expected.csv; it fails as the replay does.
 arm: replay_arm.elf measurements.bin
 \t$(ARM_SIZE) formation_controller_arm.o replay_arm.elf > arm_report.txt
 \t$(QEMU) -M mps2-an386 -nographic -monitor none -serial none \\
 \t  -semihosting-config enable=on,target=native -icount shift=0 \\
-\t  -kernel replay_arm.elf >> arm_report.txt
-\tcat arm_report.txt
+\t  -kernel replay_arm.elf >> arm_report.txt; status=$$?; cat arm_report.txt; exit $$status
 
 clean:
 \trm -f example replay commands.csv replay_arm.elf commands_arm.csv arm_report.txt \\
@@ -213,11 +213,13 @@ the follower's own works), its desired shape `[a, b, ȧ, ḃ]` and the obstacles
 bit, what the simulation computed.
 
 `formation codegen --scenario NAME` adds a replay of NAME's rollout: `make replay && ./replay`
-feeds each tick's recorded measurements to the controller and writes `commands.csv`
-(`t, robot, v, w`), to compare with `expected.csv`, the simulation's commands; `make arm`
-builds the same replay for a Cortex-M4F and runs it under `qemu-system-arm` (mps2-an386,
-semihosting): `commands_arm.csv` and `arm_report.txt` (code size, stack, instructions per
-follower step).
+checks `measurements.bin` whole (its header, size, CRC-32 and finite numbers), feeds each tick's
+recorded measurements to the controller, writes `commands.csv` (`t, robot, v, w`) and says how
+far it is from `expected.csv`, the simulation's commands: the rows compared, the largest
+difference and the bound (`REPLAY_BOUND_*` in `replay_data.h`). It exits 0 within the bound, 1
+beyond it, 2 for a recording it refuses. `make arm` builds the same replay for a Cortex-M4F and
+runs it under `qemu-system-arm` (mps2-an386, semihosting): `commands_arm.csv` and
+`arm_report.txt` (code size, stack, instructions per follower step, the comparison).
 """
 
 

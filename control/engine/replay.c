@@ -1,8 +1,16 @@
-/* Replays a rollout through the exported controller: reads each tick's measurements
- * (measurements.bin: little-endian doubles, one row a tick as replay_data.h lays it out), steps
- * every follower once a tick and writes its command to commands.csv (t, robot, v, w). Built
- * for the host (`make replay`) and for a Cortex-M4F under QEMU (`make arm`, semihosting). */
+/* Replays a rollout through the exported controller and says how far its commands are from the
+ * rollout's. measurements.bin: a header (replay_data.h's REPLAY_MAGIC, REPLAY_FORMAT, the ticks,
+ * followers, obstacles and values a row, the rows' CRC-32; little-endian), then one row of
+ * little-endian doubles a tick: t, the obstacles, each follower's measurement, each follower's
+ * command in the rollout. The file is checked whole before anything runs. Then every follower
+ * steps once a tick; its command goes to commands.csv (t, robot, v, w) and is compared with the
+ * rollout's (expected.csv holds the same numbers). Exit 0: within the bound; 1: beyond it;
+ * 2: a file that cannot be read or is not this replay's, or a controller that refused. Built for
+ * the host (`make replay`) and for a Cortex-M4F under QEMU (`make arm`, semihosting). */
+#include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
+#include <string.h>
 #include "formation_controller.h"
 #include "replay_data.h"
 
@@ -12,16 +20,25 @@
 #ifndef REPLAY_OUT
 #define REPLAY_OUT "commands.csv"
 #endif
+#ifdef REPLAY_M4F
+#define REPLAY_BOUND REPLAY_BOUND_M4F
+#else
+#define REPLAY_BOUND REPLAY_BOUND_HOST
+#endif
 
 enum {
   PER_FOLLOWER = 3 + 6 + 4 + FORMATION_DESIRED,
   OBSTACLE_VALUES = REPLAY_OBSTACLES * FORMATION_OBSTACLE,
-  ROW = 1 + OBSTACLE_VALUES + REPLAY_FOLLOWERS * PER_FOLLOWER
+  EXPECTED = 1 + OBSTACLE_VALUES + REPLAY_FOLLOWERS * PER_FOLLOWER,
+  ROW = EXPECTED + 2 * REPLAY_FOLLOWERS,
+  HEADER = 8 + 6 * 4
 };
+enum { REPLAY_WITHIN = 0, REPLAY_BEYOND = 1, REPLAY_TROUBLE = 2 };
 
 static double row[ROW];
 static casadi_real obstacles[OBSTACLE_VALUES + 1];
 static formation_state state[REPLAY_FOLLOWERS];
+static unsigned long crc_table[256];
 
 /* Counts follower steps and, where the target has one, the time they took (replay_clock). */
 #ifdef REPLAY_CLOCK
@@ -31,6 +48,75 @@ unsigned long replay_clock(void);
 #define CLOCK() 0UL
 #endif
 unsigned long replay_ticks_spent = 0, replay_steps = 0;
+
+/* One line on stderr, and the exit status of trouble. */
+static int trouble(const char* format, ...) {
+  va_list args;
+  va_start(args, format);
+  fputs("replay: ", stderr);
+  vfprintf(stderr, format, args);
+  fputc('\n', stderr);
+  va_end(args);
+  return REPLAY_TROUBLE;
+}
+
+/* CRC-32 as zlib computes it (reflected, polynomial 0xEDB88320). */
+static void crc_init(void) {
+  unsigned long c;
+  int n, k;
+  for (n = 0; n < 256; ++n) {
+    c = (unsigned long)n;
+    for (k = 0; k < 8; ++k) c = c & 1UL ? 0xEDB88320UL ^ (c >> 1) : c >> 1;
+    crc_table[n] = c;
+  }
+}
+
+static unsigned long crc_update(unsigned long crc, const unsigned char* p, size_t n) {
+  crc ^= 0xFFFFFFFFUL;
+  while (n--) crc = crc_table[(crc ^ *p++) & 0xFFUL] ^ (crc >> 8);
+  return crc ^ 0xFFFFFFFFUL;
+}
+
+static unsigned long le32(const unsigned char* b) {
+  return (unsigned long)b[0] | (unsigned long)b[1] << 8 | (unsigned long)b[2] << 16 |
+         (unsigned long)b[3] << 24;
+}
+
+/* REPLAY_WITHIN when `in` holds the header replay_data.h was written with, its REPLAY_TICKS
+ * rows of finite numbers, their checksum, and nothing after them; else a line and trouble. */
+static int check(FILE* in) {
+  unsigned char head[HEADER];
+  const unsigned long want[5] = {REPLAY_FORMAT, REPLAY_TICKS, REPLAY_FOLLOWERS, REPLAY_OBSTACLES,
+                                 ROW};
+  unsigned long got[5], crc = 0;
+  long tick, bad_tick = -1;
+  int k, bad_value = 0;
+  if (fread(head, 1, HEADER, in) != HEADER) return trouble("%s has no header", REPLAY_IN);
+  if (memcmp(head, REPLAY_MAGIC, 8) != 0)
+    return trouble("%s is not a formation replay recording", REPLAY_IN);
+  for (k = 0; k < 5; ++k) got[k] = le32(head + 8 + 4 * k);
+  if (got[0] != want[0])
+    return trouble("%s is format %lu; this replay reads format %lu", REPLAY_IN, got[0], want[0]);
+  if (memcmp(got, want, sizeof got) != 0)
+    return trouble("%s holds %lu ticks of %lu followers among %lu obstacles (%lu values a tick), "
+                   "replay_data.h %lu of %lu among %lu (%lu): write both with one codegen",
+                   REPLAY_IN, got[1], got[2], got[3], got[4], want[1], want[2], want[3], want[4]);
+  for (tick = 0; tick < REPLAY_TICKS; ++tick) {
+    if (fread(row, sizeof(double), ROW, in) != ROW)
+      return trouble("%s ends at tick %ld of %d", REPLAY_IN, tick, REPLAY_TICKS);
+    crc = crc_update(crc, (const unsigned char*)row, sizeof row);
+    for (k = 0; k < ROW && bad_tick < 0; ++k)
+      if (!isfinite(row[k])) { bad_tick = tick; bad_value = k; }
+  }
+  if (fgetc(in) != EOF) return trouble("%s runs on past its %d ticks", REPLAY_IN, REPLAY_TICKS);
+  if (crc != le32(head + 28))
+    return trouble("%s is corrupted: its rows' CRC-32 is %08lx, its header's %08lx", REPLAY_IN,
+                   crc, le32(head + 28));
+  if (bad_tick >= 0)
+    return trouble("%s holds a non-finite number (tick %ld, value %d)", REPLAY_IN, bad_tick,
+                   bad_value);
+  return fseek(in, HEADER, SEEK_SET) == 0 ? REPLAY_WITHIN : trouble("cannot rewind %s", REPLAY_IN);
+}
 
 static void load(const double* from, casadi_real* to, int n) {
   int k;
@@ -52,22 +138,24 @@ int replay(void) {
   FILE *in, *out;
   formation_measurement m;
   casadi_real command[2];
+  double gap, largest = 0.0;
   unsigned long start;
-  long tick;
-  int j, status;
+  long tick, beyond = 0;
+  int j, k, status;
+  crc_init();
   in = fopen(REPLAY_IN, "rb");
-  out = fopen(REPLAY_OUT, "w");
-  if (!in || !out) { fprintf(stderr, "replay: cannot open %s or %s\n", REPLAY_IN, REPLAY_OUT); return 1; }
+  if (!in) return trouble("cannot open %s", REPLAY_IN);
+  status = check(in);
+  if (status != REPLAY_WITHIN) return status;
   for (j = 0; j < REPLAY_FOLLOWERS; ++j) {
     status = formation_controller_init(&replay_followers[j], replay_held[j], &state[j]);
-    if (status != FORMATION_OK) { fprintf(stderr, "replay: init %d: %d\n", j, status); return 1; }
+    if (status != FORMATION_OK) return trouble("follower %d: init returned %d", j, status);
   }
+  out = fopen(REPLAY_OUT, "w");
+  if (!out) return trouble("cannot write %s", REPLAY_OUT);
   fprintf(out, "t,robot,v,w\n");
   for (tick = 0; tick < REPLAY_TICKS; ++tick) {
-    if (fread(row, sizeof(double), ROW, in) != ROW) {
-      fprintf(stderr, "replay: %s ends at tick %ld\n", REPLAY_IN, tick);
-      return 1;
-    }
+    if (fread(row, sizeof(double), ROW, in) != ROW) return trouble("cannot reread %s", REPLAY_IN);
     load(row + 1, obstacles, OBSTACLE_VALUES);
     for (j = 0; j < REPLAY_FOLLOWERS; ++j) {
       measurement(row + 1 + OBSTACLE_VALUES + PER_FOLLOWER * j, &m);
@@ -75,13 +163,25 @@ int replay(void) {
       status = formation_controller_step(&replay_followers[j], &state[j], &m, command);
       replay_ticks_spent += CLOCK() - start;
       ++replay_steps;
-      if (status != FORMATION_OK) { fprintf(stderr, "replay: step %d: %d\n", j, status); return 1; }
+      if (status != FORMATION_OK)
+        return trouble("follower %d: step at tick %ld returned %d", j, tick, status);
       fprintf(out, "%.17g,%s,%.17g,%.17g\n", row[0], replay_names[j], (double)command[0],
               (double)command[1]);
+      for (k = 0; k < 2; ++k) {
+        gap = fabs((double)command[k] - row[EXPECTED + 2 * j + k]);
+        if (!(gap <= REPLAY_BOUND)) ++beyond;
+        if (!(gap <= largest)) largest = gap; /* a NaN command stays NaN */
+      }
     }
   }
   fclose(in);
-  return fclose(out) != 0;
+  if (fclose(out) != 0) return trouble("cannot write %s", REPLAY_OUT);
+  fprintf(beyond ? stderr : stdout,
+          "replay: %s against expected.csv: %ld rows (%d ticks of %d followers), largest "
+          "|difference| %.3g (bound %.3g)%s\n",
+          REPLAY_OUT, (long)REPLAY_TICKS * REPLAY_FOLLOWERS, REPLAY_TICKS, REPLAY_FOLLOWERS,
+          largest, (double)REPLAY_BOUND, beyond ? ": beyond it" : "");
+  return beyond ? REPLAY_BEYOND : REPLAY_WITHIN;
 }
 
 #ifndef REPLAY_NO_MAIN

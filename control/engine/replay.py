@@ -1,10 +1,14 @@
 """A rollout's control ticks as the embeddable controller sees them: at each tick, what each
 follower measured (its pose, its leaders' poses as it placed them, their velocities as it heard
 them, its desired shape and rate, the obstacles) and the command the engine gave it. Fed to the
-exported controller (``replay.c``), the measurements must give back the commands."""
+exported controller (``replay.c``), the measurements must give back the commands. Also the
+files a replay reads (``replay_data.h``, ``measurements.bin``, ``expected.csv``) and the bound
+on how far its commands may be from the rollout's."""
 
-import json
+import enum
 import math
+import struct
+import zlib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -13,18 +17,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.engine.binding import Sampling
+from formation.control.engine.c_literal import c_string
+from formation.control.engine.embed import Real
+from formation.control.engine.export import config_name
 from formation.control.engine.layout import FormationData, obstacle_rows
 from formation.control.engine.simulator import Simulator, kernel_set
 from formation.control.engine.trajectory import Trajectory
-from formation.control.laws.slots import DESIRED
+from formation.control.laws.slots import DESIRED, Obstacle, Shared
 from formation.control.model.leader import LeaderMotion
 
 PER_FOLLOWER = 3 + 6 + 4 + DESIRED
 """A follower's measurement: its pose, two leader poses, two leader velocities, desired."""
+MAGIC = b"FORMREPL"
+FORMAT = 1
+HEADER = struct.Struct("<8s6I")
+"""``measurements.bin``'s header, little-endian: :data:`MAGIC`, :data:`FORMAT`, the ticks, the
+followers, the obstacles, the values a row and the CRC-32 (zlib's) of the rows' bytes."""
 
 
 class ReplayError(ValueError):
-    """The rollout is one the replay cannot reproduce (``message`` says why)."""
+    """The rollout is one the replay cannot reproduce: ``message`` says why, ``key`` names the
+    scenario's key it comes from (empty: the rollout as a whole)."""
+
+    def __init__(self, message: str, *, key: str = "") -> None:
+        super().__init__(message)
+        self.message = message
+        self.key = key
 
 
 @dataclass(frozen=True)
@@ -42,21 +60,25 @@ class Recording:
     tick: float
 
     def rows(self) -> NDArray[np.float64]:
-        """One row a tick, as ``measurements.bin`` holds them: ``t``, the obstacles, then
-        each follower's measurement."""
+        """One row a tick, as ``measurements.bin`` holds them: ``t``, the obstacles, each
+        follower's measurement, then each follower's command (what the replay must give)."""
         ticks = len(self.t)
         return np.concatenate(
             [
                 self.t[:, None],
                 self.obstacles.reshape(ticks, -1),
                 self.measurements.reshape(ticks, -1),
+                self.commands.reshape(ticks, -1),
             ],
             axis=1,
         )
 
     def write(self, path: Path) -> None:
-        """``measurements.bin``: the rows as little-endian float64."""
-        path.write_bytes(np.ascontiguousarray(self.rows(), dtype="<f8").tobytes())
+        """``measurements.bin``: the :data:`HEADER`, then the rows as little-endian float64."""
+        rows = self.rows()
+        payload = np.ascontiguousarray(rows, dtype="<f8").tobytes()
+        sizes = (len(self.t), len(self.names), self.obstacles.shape[1], rows.shape[1])
+        path.write_bytes(HEADER.pack(MAGIC, FORMAT, *sizes, zlib.crc32(payload)) + payload)
 
 
 def record(
@@ -68,7 +90,9 @@ def record(
     a diverged rollout."""
     settings, data = simulator.settings, simulator.data
     if settings.sensing is not None and settings.sensing.estimate_velocity:
-        raise ReplayError("the replay takes leaders' velocities as heard, not estimated")
+        raise ReplayError(
+            "the replay takes leaders' velocities as heard, not estimated", key="sensing"
+        )
     if trajectory.diverged is not None:
         raise ReplayError("the rollout diverged")
     steps = len(trajectory.t) - 1
@@ -82,7 +106,7 @@ def record(
     for n, k in enumerate(at):
         measured[n, :, :13] = _measure(data, trajectory, int(k), sampling)
     measured[..., 13:] = simulator.laws
-    return Recording(
+    recording = Recording(
         t=np.asarray(at * dt, dtype=float),
         measurements=measured,
         obstacles=obstacles[np.minimum(at, len(obstacles) - 1)],
@@ -91,6 +115,9 @@ def record(
         data=data,
         tick=ticks * dt,
     )
+    if not np.isfinite(recording.rows()).all():
+        raise ReplayError("the rollout measured or commanded a non-finite number")
+    return recording
 
 
 def _measure(
@@ -124,6 +151,27 @@ def _measure(
 
 FLOAT_MAX = 3e38
 """An absent limit in a float build: finite, and beyond any command."""
+FLOAT_BOUND = 1e-4
+"""m/s and rad/s: a float controller's commands from the double rollout's measurements, on
+any target (single precision)."""
+M4F_BOUND = 1e-9
+"""m/s and rad/s: a double controller on the Cortex-M4F (newlib's ``sin``, ``cos`` and
+``atan2`` against glibc's, in the last bits)."""
+
+
+class Target(enum.Enum):
+    """Where the replay runs: the host it was generated on, or a Cortex-M4F under QEMU."""
+
+    HOST = "host"
+    CORTEX_M4F = "cortex-m4f"
+
+
+def replay_bound(real: Real, target: Target) -> float:
+    """The largest |commands − expected| (m/s, rad/s) the replay accepts: on the host in double,
+    none (bit for bit); the one definition that ``replay_data.h`` and the tests take."""
+    if real == "float":
+        return FLOAT_BOUND
+    return 0.0 if target is Target.HOST else M4F_BOUND
 
 
 def _number(value: float, real: str) -> str:
@@ -136,36 +184,64 @@ def _row(values: NDArray[np.float64], real: str) -> str:
     return "{" + ", ".join(_number(v, real) for v in np.ravel(values)) + "}"
 
 
-def replay_header(recording: Recording, real: str = "double") -> str:
-    """``replay_data.h``: each follower's configuration, named as the exported controller's
-    ``formation_follower``, and the recording's sizes."""
+def _named(prefix: str, slots: type[enum.IntEnum], values: NDArray[np.float64], real: str) -> str:
+    """``values`` as a designated initializer of the header's named slots."""
+    return "{" + ", ".join(f"[{prefix}{s.name}] = {_number(values[s], real)}" for s in slots) + "}"
+
+
+def _own_obstacle(values: NDArray[np.float64], real: str) -> str:
+    if not values.any():
+        return "{0} /* none */"
+    return _named("FORMATION_OBSTACLE_", Obstacle, values, real)
+
+
+def csv_field(text: str) -> str:
+    """``text`` as one CSV field (RFC 4180): quoted, its quotes doubled, where it holds a comma,
+    a quote or a line break; as itself otherwise."""
+    if any(c in text for c in ',"\r\n'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+def replay_header(recording: Recording, real: Real = "double") -> str:
+    """``replay_data.h``: each follower's configuration by name, as the exported controller's
+    ``formation_follower``; the recording's sizes and format; its names as CSV fields (C
+    strings, every byte beyond letters and digits escaped); and the bounds the replay keeps."""
     data = recording.data
-    followers = []
-    for j in range(data.followers):
-        fields = [
-            str(int(data.kernel[j])),
-            _row(data.gains[j], real),
-            _row(data.own_obstacle[j], real),
-            _row(data.shared, real),
-            _number(recording.tick, real),
-        ]
-        followers.append("  {" + ", ".join(fields) + "}")
+    followers = [
+        f"  {{.config = {config_name(data.configs[j])},\n"
+        f"   .gains = {_row(data.gains[j], real)}, /* d (m), alpha1, alpha2 (1/s) */\n"
+        f"   .own_obstacle = {_own_obstacle(data.own_obstacle[j], real)},\n"
+        f"   .shared = REPLAY_SHARED,\n   .tick = {_number(recording.tick, real)}}}"
+        for j in range(data.followers)
+    ]
     held = _row(recording.measurements[0, :, 13], real)
-    names = ", ".join(json.dumps(n) for n in recording.names)
+    names = ",\n  ".join(c_string(csv_field(n)) for n in recording.names)
+    shared = _named("FORMATION_SHARED_", Shared, data.shared, real).replace(", ", ", \\\n  ")
     table = ",\n".join(followers)
+    host, m4f = (replay_bound(real, t) for t in (Target.HOST, Target.CORTEX_M4F))
     return f"""/* Generated by `formation codegen --scenario`: the replayed rollout's followers. */
 #define REPLAY_FOLLOWERS {data.followers}
 #define REPLAY_OBSTACLES {recording.obstacles.shape[1]}
 #define REPLAY_TICKS {len(recording.t)}
+#define REPLAY_MAGIC {c_string(MAGIC.decode())}
+#define REPLAY_FORMAT {FORMAT}
+/* m/s, rad/s: the largest |commands.csv - expected.csv| a replay accepts. */
+#define REPLAY_BOUND_HOST {host!r}
+#define REPLAY_BOUND_M4F {m4f!r}
+#define REPLAY_SHARED {shared}
 static const formation_follower replay_followers[REPLAY_FOLLOWERS] = {{
 {table}
 }};
 static const casadi_real replay_held[REPLAY_FOLLOWERS] = {held};
-static const char* const replay_names[REPLAY_FOLLOWERS] = {{{names}}};
+/* Each follower's name as a field of commands.csv (RFC 4180). */
+static const char* const replay_names[REPLAY_FOLLOWERS] = {{
+  {names}
+}};
 """
 
 
-def write_replay(folder: Path, recording: Recording, real: str = "double") -> list[Path]:
+def write_replay(folder: Path, recording: Recording, real: Real = "double") -> list[Path]:
     """``replay.c``, ``replay_data.h``, ``measurements.bin`` and ``expected.csv`` (the
     engine's commands, as ``commands.csv`` is written) into ``folder``."""
     source = resources.files("formation.control.engine").joinpath("replay.c").read_text()
@@ -174,8 +250,9 @@ def write_replay(folder: Path, recording: Recording, real: str = "double") -> li
     paths[1].write_text(replay_header(recording, real))
     recording.write(paths[2])
     lines = ["t,robot,v,w"]
+    fields = [csv_field(name) for name in recording.names]
     for n, t in enumerate(recording.t):
-        for j, name in enumerate(recording.names):
+        for j, name in enumerate(fields):
             v, w = recording.commands[n, j]
             lines.append(f"{t:.17g},{name},{v:.17g},{w:.17g}")
     paths[3].write_text("\n".join(lines) + "\n")

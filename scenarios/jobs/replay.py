@@ -29,4 +29,4 @@ def scenario_recording(scenario: Scenario) -> Recording:
     try:
         return record(simulator, motion, trajectory, scenario.dt)
     except ReplayError as e:
-        raise ScenarioError(scenario.source, "sensing", str(e)) from None
+        raise ScenarioError(scenario.source, e.key, e.message) from None
