@@ -2,17 +2,27 @@
 built-in's rollout gave each follower at each tick, commands what the rollout commanded. On the
 host in double, bit for bit; in float within a bound; on a Cortex-M4F under QEMU to 1e-9."""
 
+import csv
+import io
 import re
 import shutil
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 from replay_tools import ARM_TOOLS, STRICT, Objects, commands, export, make, reported
 
-from formation.control.engine.export import config_name
-from formation.control.engine.replay import Target, replay_bound, replay_header
+from formation.control.engine.export import config_name, generate_controller
+from formation.control.engine.replay import (
+    Recording,
+    Target,
+    csv_field,
+    replay_bound,
+    replay_header,
+)
+from formation.control.laws.follower import configs
 from formation.scenarios import load_scenario, run
 from formation.scenarios.cli import main
 from formation.scenarios.jobs.replay import scenario_recording
@@ -232,11 +242,56 @@ def test_hostile_names_run_no_code_and_stay_one_csv_field(tmp_path, objects):
     subprocess.run(strict, cwd=out, check=True, capture_output=True)
 
 
-def test_the_header_names_each_followers_configuration():
-    recording = scenario_recording(load_scenario("obstacle_line"))
-    header = replay_header(recording)
+NAMES_BACK = r"""
+#include <stdio.h>
+#include "formation_controller.h"
+#include "replay_data.h"
+int main(void) {
+  int j;
+  const char* p;
+  for (j = 0; j < REPLAY_FOLLOWERS; ++j) {
+    printf("%d %g ", replay_followers[j].config, (double)replay_held[j]);
+    for (p = replay_names[j]; *p; ++p) printf("%02x", (unsigned)(unsigned char)*p);
+    printf("\n");
+  }
+  return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def obstacle_line_recording() -> Recording:
+    return scenario_recording(load_scenario("obstacle_line"))
+
+
+def test_a_header_of_hostile_names_compiles_strictly_and_gives_them_back(
+    tmp_path, obstacle_line_recording
+):
+    """Names no scenario file takes (line breaks) with the ones it does (a trigraph, quotes,
+    backslashes, a comment's end, commas): replay_data.h compiles under -std=c99 with every
+    warning an error, and its strings are the names' CSV fields, which read back as the names."""
+    names = (ATTACK, "line\nbreak\r\n", 'a "quote", a comma', "*/ ??/ back\\slash\\", "")
+    recording = replace(obstacle_line_recording, names=names)
+    generate_controller(tmp_path)
+    (tmp_path / "replay_data.h").write_text(replay_header(recording))
+    (tmp_path / "names.c").write_text(NAMES_BACK)
+    build = ["cc", *STRICT, "-Wtrigraphs", "-o", "names", "names.c"]
+    subprocess.run(build, cwd=tmp_path, check=True, capture_output=True)
+    done = subprocess.run(["./names"], cwd=tmp_path, capture_output=True, text=True, check=True)
+    printed = [line.split(" ") for line in done.stdout.splitlines()]
+    known = configs()
+    assert [int(config) for config, _, _ in printed] == [
+        known.index(c) for c in recording.data.configs
+    ]
+    fields = [bytes.fromhex(field).decode() for _, _, field in printed]
+    assert fields == [csv_field(n) for n in names]
+    assert next(csv.reader(io.StringIO(",".join(fields), newline=""))) == list(names)
+
+
+def test_the_header_names_each_followers_configuration(obstacle_line_recording):
+    header = replay_header(obstacle_line_recording)
     assert re.findall(r"\.config = (\w+),", header) == [
-        config_name(c) for c in recording.data.configs
+        config_name(c) for c in obstacle_line_recording.data.configs
     ]
     assert "[FORMATION_SHARED_A_MAX] = 2.0" in header
     assert "[FORMATION_SHARED_ALPHA_MAX] = 8.0" in header
