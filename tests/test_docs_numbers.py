@@ -10,6 +10,8 @@ sys.path.insert(0, str(ROOT / "docs"))
 
 import embedded_table  # noqa: E402
 
+from formation.control.engine.replay import Target, replay_bound  # noqa: E402
+
 
 def test_the_embedded_controllers_table_is_its_benchmarks():
     result = json.loads(embedded_table.RESULTS.read_text())
@@ -17,7 +19,8 @@ def test_the_embedded_controllers_table_is_its_benchmarks():
     for row in embedded_table.rows(result):
         assert row in page.splitlines(), row
     assert result["double"]["host"]["max_abs_difference"] == 0.0
-    assert result["double"]["arm"]["max_abs_difference"] <= 1e-9
+    bound = replay_bound("double", Target.CORTEX_M4F)
+    assert result["double"]["arm"]["max_abs_difference"] <= bound
 
 
 def test_the_readme_measured_section_is_its_results_files():

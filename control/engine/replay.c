@@ -83,8 +83,9 @@ static unsigned long le32(const unsigned char* b) {
 }
 
 /* REPLAY_WITHIN when `in` holds the header replay_data.h was written with, its REPLAY_TICKS
- * rows of finite numbers, their checksum, and nothing after them; else a line and trouble. */
-static int check(FILE* in) {
+ * rows of finite numbers, their checksum (kept in `sum`), and nothing after them; else a line
+ * and trouble. */
+static int check(FILE* in, unsigned long* sum) {
   unsigned char head[HEADER];
   const unsigned long want[5] = {REPLAY_FORMAT, REPLAY_TICKS, REPLAY_FOLLOWERS, REPLAY_OBSTACLES,
                                  ROW};
@@ -109,9 +110,10 @@ static int check(FILE* in) {
       if (!isfinite(row[k])) { bad_tick = tick; bad_value = k; }
   }
   if (fgetc(in) != EOF) return trouble("%s runs on past its %d ticks", REPLAY_IN, REPLAY_TICKS);
-  if (crc != le32(head + 28))
+  *sum = le32(head + 28);
+  if (crc != *sum)
     return trouble("%s is corrupted: its rows' CRC-32 is %08lx, its header's %08lx", REPLAY_IN,
-                   crc, le32(head + 28));
+                   crc, *sum);
   if (bad_tick >= 0)
     return trouble("%s holds a non-finite number (tick %ld, value %d)", REPLAY_IN, bad_tick,
                    bad_value);
@@ -139,13 +141,13 @@ int replay(void) {
   formation_measurement m;
   casadi_real command[2];
   double gap, largest = 0.0;
-  unsigned long start;
+  unsigned long start, sum = 0, crc = 0;
   long tick, beyond = 0;
   int j, k, status;
   crc_init();
   in = fopen(REPLAY_IN, "rb");
   if (!in) return trouble("cannot open %s", REPLAY_IN);
-  status = check(in);
+  status = check(in, &sum);
   if (status != REPLAY_WITHIN) return status;
   for (j = 0; j < REPLAY_FOLLOWERS; ++j) {
     status = formation_controller_init(&replay_followers[j], replay_held[j], &state[j]);
@@ -156,6 +158,7 @@ int replay(void) {
   fprintf(out, "t,robot,v,w\n");
   for (tick = 0; tick < REPLAY_TICKS; ++tick) {
     if (fread(row, sizeof(double), ROW, in) != ROW) return trouble("cannot reread %s", REPLAY_IN);
+    crc = crc_update(crc, (const unsigned char*)row, sizeof row);
     load(row + 1, obstacles, OBSTACLE_VALUES);
     for (j = 0; j < REPLAY_FOLLOWERS; ++j) {
       measurement(row + 1 + OBSTACLE_VALUES + PER_FOLLOWER * j, &m);
@@ -176,6 +179,7 @@ int replay(void) {
   }
   fclose(in);
   if (fclose(out) != 0) return trouble("cannot write %s", REPLAY_OUT);
+  if (crc != sum) return trouble("%s changed while it was replayed", REPLAY_IN);
   fprintf(beyond ? stderr : stdout,
           "replay: %s against expected.csv: %ld rows (%d ticks of %d followers), largest "
           "|difference| %.3g (bound %.3g)%s\n",
