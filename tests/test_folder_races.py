@@ -148,7 +148,7 @@ def test_an_interrupt_while_the_old_output_is_deleted_waits_until_it_is_gone(tmp
     def stop(signum: int, frame: object) -> None:
         raise Stop
 
-    real, sent = folders.matches, []
+    real, sent = folders.unlink_if_matches, []
 
     def interrupting(*args: object) -> bool:
         if not sent:
@@ -156,7 +156,7 @@ def test_an_interrupt_while_the_old_output_is_deleted_waits_until_it_is_gone(tmp
             os.kill(os.getpid(), signal.SIGINT)
         return real(*args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(folders, "matches", interrupting)
+    monkeypatch.setattr(folders, "unlink_if_matches", interrupting)
     previous = signal.signal(signal.SIGINT, stop)
     try:
         with pytest.raises(Stop):

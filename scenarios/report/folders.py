@@ -17,25 +17,22 @@ Rules (see the README, *Output folders*):
 """
 
 import contextlib
-import ctypes
 import enum
-import errno
-import fcntl
 import json
 import os
 import secrets
 import shutil
-import signal
 import stat
 import tempfile
-import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from formation.control.engine.compiler import process_alive
 from formation.interrupts import raise_if_interrupted
-from formation.scenarios.report.records import changed, inside, matches, record
+from formation.scenarios.report.opened import lstat_at, opened_folder, parent_of, read_at, walk
+from formation.scenarios.report.records import changed, inside, record, unlink_if_matches
+from formation.scenarios.report.swap import interrupts_held, parent_lock, swap_in
 from formation.scenarios.spec.errors import ScenarioError, shown
 
 MANIFEST = ".formation-output.json"
@@ -66,9 +63,21 @@ def _files(folder: Path) -> list[str]:
     )
 
 
+_MANIFEST_BYTES = 1 << 26
+
+
 def _manifest(folder: Path) -> dict[str, Any] | None:
     try:
-        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+        with opened_folder(folder) as fd:
+            return _manifest_at(fd)
+    except OSError:
+        return None
+
+
+def _manifest_at(fd: int) -> dict[str, Any] | None:
+    """The manifest of the folder open as ``fd``: never one that is a link, or beyond one."""
+    try:
+        data = json.loads(read_at(fd, MANIFEST, _MANIFEST_BYTES).decode("utf-8"))
     except (OSError, ValueError):
         return None
     ok = (
@@ -76,6 +85,7 @@ def _manifest(folder: Path) -> dict[str, Any] | None:
         and isinstance(data.get("files"), list)
         and all(inside(f) for f in data["files"])
         and isinstance(data.get("records", {}), dict)
+        and isinstance(data.get("scenario"), str | None)
     )
     return data if ok else None
 
@@ -109,29 +119,25 @@ def _check_place(out: Path) -> None:
         raise _refuse(out, f"no folder can be made in {ancestor}: {e.strerror}") from None
 
 
-def _foreign(out: Path, written: set[str]) -> list[str]:
-    """What in ``out`` the manifest does not account for: anything but the regular files and
-    symbolic links it lists and the folders that hold them (a folder of the user's, a FIFO, a
-    socket, a device), in path order."""
+def _foreign(fd: int, written: set[str]) -> tuple[list[str], list[str]]:
+    """What in the folder open as ``fd`` the manifest does not account for (anything but the
+    regular files it lists and the folders that hold them: a folder of the user's, a FIFO, a
+    socket, a device), and its symbolic links, listed or not: never formation's."""
     holders: set[str] = set()
     for name in written:
         holders.update(str(p) for p in Path(name).parents if str(p) != ".")
-    found = []
-    for folder, folders, files in os.walk(out, followlinks=False):
-        for name in (*folders, *files):
-            path = Path(folder) / name
-            relative = str(path.relative_to(out))
-            mode = path.lstat().st_mode
-            if stat.S_ISDIR(mode):
-                ours = relative in holders
-            else:
-                ours = relative in written and (stat.S_ISREG(mode) or stat.S_ISLNK(mode))
-            if not ours:
-                found.append(relative)
-    return sorted(found)
+    found, links = [], []
+    for relative, mode in walk(fd):
+        if stat.S_ISLNK(mode):
+            links.append(relative)
+            continue
+        ours = relative in holders if stat.S_ISDIR(mode) else relative in written
+        if not ours or not (stat.S_ISDIR(mode) or stat.S_ISREG(mode)):
+            found.append(relative)
+    return found, links
 
 
-def _check_records(out: Path, manifest: dict[str, Any]) -> None:
+def _check_records(out: Path, fd: int, manifest: dict[str, Any]) -> None:
     """Refuse an old output whose files are no longer what formation wrote."""
     if "records" not in manifest:
         raise _refuse(
@@ -139,7 +145,7 @@ def _check_records(out: Path, manifest: dict[str, Any]) -> None:
             "was written by an older formation that kept no file hashes; delete it or choose "
             "another folder",
         )
-    edited = changed(out, manifest)
+    edited = changed(fd, manifest)
     if edited:
         raise _refuse(
             out, f"holds {edited[0]!r}, changed since formation wrote it; nothing was changed"
@@ -147,19 +153,27 @@ def _check_records(out: Path, manifest: dict[str, Any]) -> None:
 
 
 def check_target(
-    out: Path, command: Command, force: bool = False, built: tuple[str, ...] = ()
+    out: Path,
+    command: Command,
+    force: bool = False,
+    built: tuple[str, ...] = (),
+    *,
+    scenario: str | None = None,
 ) -> None:
-    """Refuse (ScenarioError) an ``out`` that this command must not replace; with ``force``,
-    the files ``built`` from an output of this command (by its Makefile) go with it. Checked
-    under the lock that a run swapping its output in holds: unlocked, the check could read
-    one run's manifest and the next run's files, and refuse them as changed."""
+    """Refuse (ScenarioError) an ``out`` that this command must not replace (one of another
+    command, or of another ``scenario``, only with ``force``); with ``force``, the files
+    ``built`` from an output of this command (by its Makefile) go with it. Checked under the
+    lock that a run swapping its output in holds: unlocked, the check could read one run's
+    manifest and the next run's files, and refuse them as changed."""
     with contextlib.ExitStack() as held:
         with contextlib.suppress(OSError):  # no parent yet, or one that cannot be opened
-            held.enter_context(_lock(Path(os.path.abspath(out)).parent))
-        _check_target(out, command, force, built)
+            held.enter_context(parent_lock(Path(os.path.abspath(out)).parent))
+        _check_target(out, command, force, built, scenario)
 
 
-def _check_target(out: Path, command: Command, force: bool, built: tuple[str, ...]) -> None:
+def _check_target(
+    out: Path, command: Command, force: bool, built: tuple[str, ...], scenario: str | None
+) -> None:
     _check_names(out)
     if out.is_symlink():
         raise _refuse(out, "is a symbolic link; give the folder itself")
@@ -182,154 +196,121 @@ def _check_target(out: Path, command: Command, force: bool, built: tuple[str, ..
     here = Path.cwd().resolve()
     if out.resolve() == here or out.resolve() in here.parents:
         raise _refuse(out, "is the working folder or holds it; nothing was changed")
-    written = {str(f) for f in manifest["files"]} | {MANIFEST}
     try:
-        foreign = _foreign(out, written)
+        with opened_folder(out) as fd:
+            _check_files(out, fd, manifest, command, force, built)
     except OSError as e:
         raise _refuse(out, f"cannot be read: {e.strerror}") from None
-    ours = manifest.get("command") == command.value
-    made = [f for f in foreign if ours and f in built and (out / f).is_file()]
-    if made and not force:
-        raise _refuse(out, f"holds {made[0]!r}, which its Makefile built; --force regenerates it")
-    foreign = [f for f in foreign if f not in made]
-    if foreign:
-        raise _refuse(out, f"holds {foreign[0]!r}, which formation did not write; nothing changed")
-    _check_records(out, manifest)
     if manifest.get("command") != command.value and not force:
         raise _refuse(
             out,
             f"holds the output of `formation {manifest.get('command')}`; "
             "--force replaces it, or choose another folder",
         )
+    other = manifest.get("scenario")
+    if None not in (other, scenario) and other != scenario and not force:
+        raise _refuse(
+            out,
+            f"holds the results of scenario {shown(other)}; --force replaces them, or choose "
+            "another folder",
+        )
+
+
+def _check_files(
+    out: Path,
+    fd: int,
+    manifest: dict[str, Any],
+    command: Command,
+    force: bool,
+    built: tuple[str, ...],
+) -> None:
+    """Refuse an old output holding a link, a file it does not list, or one since changed."""
+    foreign, links = _foreign(fd, {str(f) for f in manifest["files"]} | {MANIFEST})
+    if links:
+        raise _refuse(
+            out,
+            f"holds the symbolic link {shown(links[0])}; formation writes none and deletes "
+            "nothing through one (nothing changed)",
+        )
+    ours = manifest.get("command") == command.value
+    made = [f for f in foreign if ours and f in built and stat.S_ISREG(_mode(fd, f))]
+    if made and not force:
+        raise _refuse(out, f"holds {made[0]!r}, which its Makefile built; --force regenerates it")
+    foreign = [f for f in foreign if f not in made]
+    if foreign:
+        raise _refuse(out, f"holds {foreign[0]!r}, which formation did not write; nothing changed")
+    _check_records(out, fd, manifest)
+
+
+def _mode(fd: int, name: str) -> int:
+    """The mode of ``name`` below ``fd`` as it is (a link's own; 0 if it is not there)."""
+    found = lstat_at(fd, name)
+    return 0 if found is None else found.st_mode
 
 
 def _clean_stale(parent: Path, name: str) -> None:
     """Delete staging folders beside ``out`` of runs that died (their process is gone): by
     their manifest, or an empty one (killed before its manifest was written, or after the last
     file of an old output and its manifest were deleted, or while writing its first manifest).
-    """
+    A link or a file of a staging folder's name is not formation's (it makes only folders):
+    left as it is, never followed."""
     for folder in parent.glob(f".{name}{_STAGING}-*"):
         stem = folder.name.removesuffix("-old")
         pid_text = stem.rsplit("-", 2)[-2]
         if not pid_text.isdigit() or process_alive(int(pid_text)):
             continue
-        if _manifest(folder) is not None:
-            _remove_output(folder)
-            continue
-        with contextlib.suppress(OSError):  # anything else in it: not ours to know, kept
-            for name in os.listdir(folder):  # a manifest being written when it was killed
-                if name.startswith(f".{MANIFEST}.part-"):
-                    (folder / name).unlink()
+        with contextlib.suppress(OSError):  # a link, or anything else in it: not ours, kept
+            with opened_folder(folder) as fd:
+                if _manifest_at(fd) is not None:
+                    _remove_output(folder)
+                    continue
+                for part in os.listdir(fd):  # a manifest being written when it was killed
+                    if part.startswith(f".{MANIFEST}.part-"):
+                        os.unlink(part, dir_fd=fd)
             folder.rmdir()
 
 
 def _remove_output(folder: Path, into: Path | None = None, also: tuple[str, ...] = ()) -> None:
-    """Delete an output folder of ours: a staging folder whole; an old output only what its
-    manifest lists (and ``also``), its manifest last, so one killed midway still has it. What
-    else is there (a file written into the old output while the new one was swapped in) moves
-    ``into`` the new output where its name is free; anything left keeps the folder."""
-    manifest = _manifest(folder)
-    if manifest is None:
-        return
-    if manifest.get("staging"):
-        shutil.rmtree(folder, ignore_errors=True)
-        return
-    listed = {str(f) for f in manifest["files"]} | set(also)
-    with contextlib.suppress(OSError):
-        foreign = {Path(f).parts[0] for f in _foreign(folder, listed | {MANIFEST})}
-        for name in sorted(foreign - {Path(f).parts[0] for f in listed}):
+    """Delete an output folder of ours, as opened (never through a link): a staging folder
+    whole; an old output only what its manifest lists (and ``also``), its manifest last, so
+    one killed midway still has it. What else is there (a file written into the old output
+    while the new one was swapped in) moves ``into`` the new output where its name is free;
+    anything left keeps the folder."""
+    with contextlib.suppress(OSError), opened_folder(folder) as fd:
+        manifest = _manifest_at(fd)
+        if manifest is None:
+            return
+        if manifest.get("staging"):
+            shutil.rmtree(folder, ignore_errors=True)  # it deletes a link, never follows one
+            return
+        listed = {str(f) for f in manifest["files"]} | set(also)
+        found, links = _foreign(fd, listed | {MANIFEST})
+        for name in sorted({Path(f).parts[0] for f in (*found, *links)} - _tops(listed)):
             if into is not None and not os.path.lexists(into / name):
-                os.rename(folder / name, into / name)
+                os.rename(name, into / name, src_dir_fd=fd)
         extra = set(also)
         for name in sorted(listed, key=lambda f: -len(Path(f).parts)):
-            path = folder / name
-            if matches(folder, name, manifest) or (name in extra and path.is_file()):
-                path.unlink()
+            if not unlink_if_matches(fd, name, manifest) and name in extra:
+                _unlink_regular(fd, name)
         for holder in sorted({str(p) for f in listed for p in Path(f).parents}, reverse=True):
-            place = folder / holder
-            if (
-                holder != "."
-                and place.is_dir()
-                and not place.is_symlink()
-                and not any(place.iterdir())
-            ):
-                (folder / holder).rmdir()
-        if any(p.name != MANIFEST for p in folder.iterdir()):
+            if holder != ".":
+                with contextlib.suppress(OSError), parent_of(fd, holder) as (place, leaf):
+                    os.rmdir(leaf, dir_fd=place)  # only an empty folder, never a link
+        if any(p != MANIFEST for p in os.listdir(fd)):
             return  # something of the user's is still here: the folder stays
-        (folder / MANIFEST).unlink()
+        os.unlink(MANIFEST, dir_fd=fd)
         folder.rmdir()
 
 
-@contextlib.contextmanager
-def _lock(parent: Path) -> Iterator[None]:
-    """An exclusive lock of the folder ``parent`` (no file is left behind)."""
-    fd = os.open(parent, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)
+def _tops(names: set[str]) -> set[str]:
+    return {Path(f).parts[0] for f in names}
 
 
-@contextlib.contextmanager
-def _interrupts_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait until the block is done, then reach the handler they would have
-    reached. (Blocking them in this thread is not enough: with other threads, such as
-    OpenBLAS's, the kernel hands a signal to one of those, and Python runs its handler in the
-    main thread all the same.) Off the main thread, where no handler can be set, as is."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    arrived: list[int] = []
-
-    def note(signum: int, frame: object) -> None:
-        arrived.append(signum)
-
-    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        if arrived:
-            first = signal.Signals(arrived[0])
-            handler = previous[first]
-            if callable(handler):
-                handler(first, None)
-            elif handler == signal.SIG_DFL:
-                signal.raise_signal(first)
-
-
-_RENAME_EXCHANGE = 2
-_AT_FDCWD = -100
-
-
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap the names ``a`` and ``b`` in one step; False where the system cannot."""
-    libc = ctypes.CDLL(None, use_errno=True)  # the C library this process already runs on
-    renameat2 = getattr(libc, "renameat2", None)
-    if renameat2 is None:
-        return False
-    done = renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
-    if done == 0:
-        return True
-    code = ctypes.get_errno()
-    if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
-        return False
-    raise OSError(code, os.strerror(code), str(b))
-
-
-def _swap_in(staging: Path, out: Path) -> Path | None:
-    """Put ``staging`` at ``out``; the old output's new place (to delete), or None."""
-    if not out.exists():
-        os.rename(staging, out)
-        return None
-    if _exchange(staging, out):
-        return staging
-    old = staging.with_name(staging.name + "-old")
-    os.rename(out, old)
-    os.rename(staging, out)
-    return old
+def _unlink_regular(fd: int, name: str) -> None:
+    """Delete ``name`` below ``fd`` if it is a regular file, reached through no link."""
+    with contextlib.suppress(OSError), parent_of(fd, name) as (holder, leaf):
+        if stat.S_ISREG(os.stat(leaf, dir_fd=holder, follow_symlinks=False).st_mode):
+            os.unlink(leaf, dir_fd=holder)
 
 
 def write_folder(
@@ -339,12 +320,13 @@ def write_folder(
     *,
     force: bool = False,
     built: tuple[str, ...] = (),
+    scenario: str | None = None,
 ) -> None:
     """Run ``write`` on a staging folder beside ``out`` that then replaces ``out``: all or
     nothing, never deleting a file that ``formation`` did not write (ScenarioError, exit 2),
     but for what it ``built`` from that output, with ``force`` (see :func:`check_target`)."""
     out = Path(os.path.abspath(out))
-    check_target(out, command, force, built)
+    check_target(out, command, force, built, scenario=scenario)
     parent = out.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -355,23 +337,23 @@ def write_folder(
     old: Path | None = None
     try:
         staging.mkdir()  # inside: an interrupt just after it still cleans it up
-        write_json(staging / MANIFEST, {"command": command.value, "files": [], "staging": True})
+        head = {"command": command.value, "scenario": scenario}
+        write_json(staging / MANIFEST, {**head, "files": [], "staging": True})
         write(staging)
         files = [f for f in _files(staging) if f != MANIFEST]
         records = {f: record(staging / f) for f in files}
-        write_json(
-            staging / MANIFEST, {"command": command.value, "files": files, "records": records}
-        )
+        write_json(staging / MANIFEST, {**head, "files": files, "records": records})
         raise_if_interrupted()  # one swallowed inside a library call: keep the old output
-        with _interrupts_held(), _lock(parent):
-            _check_target(out, command, force, built)  # again: another run may have written it
-            old = _swap_in(staging, out)
+        with interrupts_held(), parent_lock(parent):
+            # Again: another run may have written it since.
+            _check_target(out, command, force, built, scenario)
+            old = swap_in(staging, out)
     except OSError as e:
         raise _refuse(out, f"cannot write there: {e.strerror}") from None
     finally:
         # Interrupts wait for the clean-up too: one in the middle of it (it hashes every file
         # before deleting it) left the old output's remains beside the new one.
-        with _interrupts_held():
+        with interrupts_held():
             if old is not None:  # the old output, swapped out (under the staging name, or -old)
                 if old.exists():
                     _remove_output(old, into=out, also=built if force else ())

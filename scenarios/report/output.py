@@ -38,7 +38,7 @@ def write_plan(outcome: PlanOutcome, scenario: Scenario, out: Path, *, force: bo
         summary = {"scenario": scenario.name, "plan": asdict(outcome.summary)}
         write_json(folder / "summary.json", summary)
 
-    write_folder(out, write, Command.PLAN, force=force)
+    write_folder(out, write, Command.PLAN, force=force, scenario=scenario.name)
 
 
 def obstacle_centers(obstacles: Sequence[Disc], t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -81,4 +81,4 @@ def write_run(
         if figures is not None:
             figures(result, staging)
 
-    write_folder(out, write, Command.RUN, force=force)
+    write_folder(out, write, Command.RUN, force=force, scenario=result.scenario.name)

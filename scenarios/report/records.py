@@ -3,9 +3,10 @@ SHA-256, so that only a file that is still what formation wrote is ever deleted.
 
 import hashlib
 import os
-import stat
 from pathlib import Path
 from typing import Any
+
+from formation.scenarios.report.opened import lstat_at, opened_file, same_file
 
 
 def inside(name: object) -> bool:
@@ -26,22 +27,62 @@ def record(path: Path) -> list[int | str]:
     return [path.lstat().st_size, digest.hexdigest()]
 
 
-def matches(folder: Path, name: str, manifest: dict[str, Any]) -> bool:
-    """Whether ``name`` in ``folder`` is still the file the manifest recorded (a manifest
-    without records, or with a forged list, matches nothing)."""
-    recorded = manifest.get("records", {}).get(name)
-    path = folder / name
+def _recorded(manifest: dict[str, Any], name: str) -> tuple[int, str] | None:
+    """``(size, sha256)`` the manifest recorded for the regular file ``name``, if any."""
+    match manifest.get("records", {}).get(name):
+        case [int(size), str(digest)] if size >= 0:
+            return size, digest
+    return None
+
+
+def opened_match(fd: int, name: str, manifest: dict[str, Any]) -> bool:
+    """Whether ``name`` below the folder open as ``fd`` is, as opened, a regular file with the
+    size and SHA-256 the manifest recorded (never one beyond a link, nor a link, whatever its
+    record; a manifest without records, or with a forged list, matches nothing)."""
+    recorded = _recorded(manifest, name)
+    if recorded is None:
+        return False
     try:
-        if not (path.is_symlink() or stat.S_ISREG(path.lstat().st_mode)):
-            return False
-        if recorded is None or (path.lstat().st_size != recorded[0] and recorded[0] != -1):
-            return False
-        return record(path) == list(recorded)
-    except (OSError, TypeError, IndexError):
+        with opened_file(fd, name) as (file, _, _):
+            return _digest(file, recorded[0]) == recorded[1]
+    except OSError:
         return False
 
 
-def changed(folder: Path, manifest: dict[str, Any]) -> list[str]:
-    """The listed files present in ``folder`` that no longer match their records."""
+def unlink_if_matches(fd: int, name: str, manifest: dict[str, Any]) -> bool:
+    """Delete ``name`` below ``fd`` if, as opened, it matches its record and is still the file
+    opened when it is deleted; whether it was deleted."""
+    recorded = _recorded(manifest, name)
+    if recorded is None:
+        return False
+    try:
+        with opened_file(fd, name) as (file, holder, leaf):
+            if _digest(file, recorded[0]) != recorded[1] or not same_file(file, holder, leaf):
+                return False
+            os.unlink(leaf, dir_fd=holder)
+            return True
+    except OSError:
+        return False
+
+
+def _digest(file: int, size: int) -> str | None:
+    """The SHA-256 of the open file, or None if its size is not ``size``."""
+    if os.fstat(file).st_size != size:
+        return None
+    digest = hashlib.sha256()
+    while block := os.read(file, 1 << 20):
+        digest.update(block)
+    return digest.hexdigest()
+
+
+def changed(fd: int, manifest: dict[str, Any]) -> list[str]:
+    """The listed files present below ``fd`` that no longer match their records."""
     listed = [str(f) for f in manifest["files"]]
-    return [f for f in listed if os.path.lexists(folder / f) and not matches(folder, f, manifest)]
+    return [f for f in listed if _present(fd, f) and not opened_match(fd, f, manifest)]
+
+
+def _present(fd: int, name: str) -> bool:
+    try:
+        return lstat_at(fd, name) is not None
+    except OSError:  # beyond a link or a file: there, and not what formation wrote
+        return True
