@@ -268,13 +268,61 @@ def test_a_file_written_into_the_old_output_during_the_swap_is_kept(tmp_path, mo
     old output (2 of 45 trials). It now moves into the new output, where its name is free."""
     out = tmp_path / "o"
     assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
-    swap = folders._swap_in
+    swap = folders.swap_in
 
     def late_write(staging, target):
         (target / "precious.txt").write_text("mine")  # after the check, before the swap
         return swap(staging, target)
 
-    monkeypatch.setattr(folders, "_swap_in", late_write)
+    monkeypatch.setattr(folders, "swap_in", late_write)
     assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
     assert (out / "precious.txt").read_text() == "mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
+def test_another_scenarios_results_need_force(tmp_path, capsys):
+    """`formation run lines_and_arcs --out runs/obstacle_optimal` replaced the other
+    scenario's figures and plan.npz without a word."""
+    scenario = write_scenario(tmp_path, SMALL_SCENARIO)
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--no-plots"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 2
+    error = one_line_error(capsys)
+    assert "'small'" in error and "--force" in error
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots", "--force"]) == 0
+    assert strict_json(out / "summary.json")["scenario"] == "lines_and_arcs"
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0  # a rerun
+
+
+def test_a_printed_path_is_one_line(tmp_path, capsys):
+    """`--out $'runs/a\\nb'` split the summary line in two."""
+    out = tmp_path / "a\nb\x1b[2J"
+    assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
+    said = capsys.readouterr().out
+    assert len(said.strip().splitlines()) == 1 and "\x1b" not in said
+    assert repr(str(out)) in said
+    assert (out / "summary.json").exists()
+
+
+@pytest.mark.parametrize("what", ["a FIFO", "/dev/zero", "/dev/stdin"])
+def test_a_scenario_file_that_is_not_a_regular_file_is_refused_at_once(tmp_path, what):
+    """A FIFO, /dev/zero or /dev/stdin said "no such file" (and a FIFO must never block)."""
+    path = tmp_path / "fifo.toml"
+    if what == "a FIFO":
+        os.mkfifo(path)
+    else:
+        path = Path(what)
+    done = subprocess.run(
+        [sys.executable, "-m", "formation", "run", str(path), "--out", str(tmp_path / "o")],
+        stdin=subprocess.PIPE,  # a pipe never written to: reading it would block
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 2
+    err = done.stderr.strip().splitlines()
+    assert len(err) == 1 and "not a regular file" in err[0], err
+    assert not (tmp_path / "o").exists()

@@ -76,7 +76,7 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ScenarioError("--workers", "", f"must lie in [1, 256] (got {args.workers})")
     sweep = plan_sweep(parse_toml(text, source), source, axes, args.seeds)
     out = args.out or Path("runs") / f"{sweep.name}-sweep"
-    check_target(out, Command.SWEEP, args.force)
+    check_target(out, Command.SWEEP, args.force, scenario=sweep.name)
     if args.seeds > 1 and not sweep.noisy:
         _progress("warning: no [sensing] noise is set, so every seed gives the same rollout")
     where = args.scheduler or "a local cluster"
@@ -89,7 +89,7 @@ def _sweep(args: argparse.Namespace) -> int:
         if not args.no_plots:
             sweep_figure(sweep, outcomes, folder / "sweep.png")
 
-    write_folder(out, write, Command.SWEEP, force=args.force)
+    write_folder(out, write, Command.SWEEP, force=args.force, scenario=sweep.name)
     rows = by_setting(sweep, outcomes)
     width = max(len(r.label) for r in rows)
     print(
@@ -101,7 +101,7 @@ def _sweep(args: argparse.Namespace) -> int:
             f"{r.label:<{width}} {r.runs:>5} {r.failed:>6} {r.median_error:>11.2e} "
             f"{r.max_error:>9.2e} {r.min_gap_m:>6.3f} m {r.collisions:>8}"
         )
-    print(f"-> {out}")
+    print(f"-> {printed(out)}")
     return Exit.OK
 
 
@@ -113,7 +113,7 @@ def _progress(message: str) -> None:
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / scenario.name
-    check_target(out, Command.RUN, args.force)
+    check_target(out, Command.RUN, args.force, scenario=scenario.name)
     robots = len(scenario.formation.names)
     for wanted, what in (
         (not args.no_plots, "figures"),
@@ -164,17 +164,24 @@ def _run(args: argparse.Namespace) -> int:
             f"{summary.simulate.wall_time_s:.3f} s; final shape error "
             f"{summary.final_shape_error:.2e}; min clearance robot-robot "
             f"{_metres(clear.robot_robot)}, robot-obstacle {_metres(clear.robot_obstacle)}; "
-            f"{summary.collisions} collisions -> {out}"
+            f"{summary.collisions} collisions -> {printed(out)}"
         )
     if summary.diverged is not None:
         where = summary.diverged
         print(
             f"formation: diverged: {where.robot} left the sane bounds at t = {where.t:g} s "
-            f"({where.reason}); results up to then -> {out}",
+            f"({where.reason}); results up to then -> {printed(out)}",
             file=sys.stderr,
         )
         return Exit.DIVERGED
     return Exit.OK
+
+
+def printed(path: Path) -> str:
+    """``path`` as a summary line shows it: quoted and escaped if it holds a character that a
+    terminal acts on (a newline would split the line)."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
 
 
 def _metres(value: float | None) -> str:
@@ -184,7 +191,7 @@ def _metres(value: float | None) -> str:
 def _plan(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = args.out or Path("runs") / f"{scenario.name}-plan"
-    check_target(out, Command.PLAN, args.force)
+    check_target(out, Command.PLAN, args.force, scenario=scenario.name)
     outcome = plan_leader(scenario, progress=_progress, verbose=args.verbose)
     write_plan(outcome, scenario, out, force=args.force)
     summary = outcome.summary
@@ -194,17 +201,18 @@ def _plan(args: argparse.Namespace) -> int:
         print(
             f"{scenario.name}: plan {summary.status} ({summary.solver}), cost {summary.cost:.6g}, "
             f"{summary.duration:g} s, {summary.iterations} iterations in "
-            f"{summary.solve_time_s:.3f} s -> {out}"
+            f"{summary.solve_time_s:.3f} s -> {printed(out)}"
         )
     return Exit.OK
 
 
 def _codegen(args: argparse.Namespace) -> int:
     real: Real = "float" if args.float else "double"
-    recording = None
+    recording, name = None, None
     if args.scenario is not None:
-        check_target(args.out, Command.CODEGEN, args.force, built=BUILT)
         scenario = load_scenario(args.scenario)
+        name = scenario.name
+        check_target(args.out, Command.CODEGEN, args.force, built=BUILT, scenario=name)
         _progress(f"rolling out {scenario.name} to record its control ticks")
         recording = scenario_recording(scenario)
 
@@ -213,9 +221,9 @@ def _codegen(args: argparse.Namespace) -> int:
         if recording is not None:
             write_replay(folder, recording, real)
 
-    write_folder(args.out, write, Command.CODEGEN, force=args.force, built=BUILT)
+    write_folder(args.out, write, Command.CODEGEN, force=args.force, built=BUILT, scenario=name)
     replay = "" if recording is None else f", a replay of {len(recording.t)} ticks"
-    print(f"wrote the laws and the controller ({real}){replay} -> {args.out}")
+    print(f"wrote the laws and the controller ({real}){replay} -> {printed(args.out)}")
     return Exit.OK
 
 
@@ -261,7 +269,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     if args.out is not None:
-        check_target(args.out, Command.ANALYZE, args.force)
+        check_target(args.out, Command.ANALYZE, args.force, scenario=scenario.name)
     amplitude, frequency = args.disturbance or (DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY)
     analysis = analyze_scenario(scenario, amplitude, frequency)
     data = analysis.to_dict()
@@ -271,7 +279,7 @@ def _analyze(args: argparse.Namespace) -> int:
             write_json(folder / "analysis.json", data)
             analysis_figure(analysis, folder / "analysis.png", scenario.formation.w_max)
 
-        write_folder(args.out, write, Command.ANALYZE, force=args.force)
+        write_folder(args.out, write, Command.ANALYZE, force=args.force, scenario=scenario.name)
     print(json.dumps(data, indent=2) if args.json else analysis_table(analysis))
     return Exit.OK
 

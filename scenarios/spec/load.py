@@ -1,11 +1,13 @@
 """Reading scenario files, and the scenarios that ship with the package."""
 
+import os
+import stat
 import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from formation.scenarios.spec.errors import ScenarioError
+from formation.scenarios.spec.errors import ScenarioError, shown
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.spec.schema import parse_scenario
 
@@ -49,14 +51,33 @@ def read_scenario_text(name_or_path: str | Path) -> tuple[str, str]:
         # A file of that name wins; a folder (a run's output, say) does not hide the built-in.
         resource = resources.files("formation.scenarios").joinpath(f"{name_or_path}.toml")
         return resource.read_text(encoding="utf-8"), f"{name_or_path}.toml"
-    if not path.is_file():
-        known = ", ".join(builtin_names())
-        what = "is a folder, not a scenario file" if path.is_dir() else "no such file"
-        raise ScenarioError(str(path), "", f"{what} (built-in scenarios: {known})")
-    try:
-        return path.read_text(encoding="utf-8-sig"), str(path)  # a byte-order mark is no TOML
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError(str(path), "", f"cannot read: {e}") from None
+    source = str(path) if str(path).isprintable() else shown(str(path))
+    try:  # opened once, without blocking: a FIFO or /dev/stdin is refused, never waited on
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise ScenarioError(source, "", f"no such file ({_builtins()})") from None
+    except OSError as e:
+        raise ScenarioError(source, "", f"cannot read: {e.strerror}") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        if stat.S_ISDIR(mode):
+            raise ScenarioError(source, "", f"is a folder, not a scenario file ({_builtins()})")
+        raise ScenarioError(source, "", f"is not a regular file but {_kind(mode)}")
+    with os.fdopen(fd, encoding="utf-8-sig") as stream:  # a byte-order mark is no TOML
+        try:
+            return stream.read(), str(path)
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(source, "", f"cannot read: {e}") from None
+
+
+def _builtins() -> str:
+    return f"built-in scenarios: {', '.join(builtin_names())}"
+
+
+def _kind(mode: int) -> str:
+    kinds = {stat.S_ISFIFO: "a FIFO", stat.S_ISCHR: "a character device", stat.S_ISSOCK: "a socket"}
+    return next((kind for test, kind in kinds.items() if test(mode)), "a block device")
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
