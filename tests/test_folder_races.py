@@ -7,6 +7,7 @@ import contextlib
 import json
 import os
 import random
+import shutil
 import signal
 import threading
 import time
@@ -15,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from formation.scenarios.report.folders import MANIFEST, Command, write_folder
+from formation.scenarios.report.records import record
 from formation.scenarios.spec.errors import ScenarioError
 
 TRIALS = 50
@@ -232,3 +234,92 @@ def test_a_check_never_reads_one_runs_manifest_and_the_next_runs_files(tmp_path,
     folders.check_target(out, Command.RUN)  # ScenarioError before: the files had changed
     other[0].join()
     assert json.loads((out / "summary.json").read_text()) == {"run": 1}
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def _important(tmp_path: Path) -> Path:
+    """An earlier output of the user's, away from the folder under attack."""
+    important = tmp_path / "important"
+    write_folder(important, _write, Command.RUN)
+    return important
+
+
+def _plant(out: Path, important: Path, kind: int, trial: int) -> None:
+    """A link into ``important`` planted in ``out``: a new one, or one swapped in for its
+    ``figures`` folder, or in for the folder itself."""
+    with contextlib.suppress(OSError):  # the run moved things away first: nothing to plant
+        if kind == 0:
+            (out / f"link-{trial}").symlink_to(important)
+        elif kind == 1:
+            os.rename(out / "figures", out.parent / f"figures-{trial}")
+            (out / "figures").symlink_to(important / "figures")
+        else:
+            os.rename(out, out.parent / f"moved-{trial}")
+            out.symlink_to(important)
+
+
+def test_a_link_planted_at_any_moment_of_a_replacement_deletes_nothing_through_it(tmp_path):
+    important = _important(tmp_path)
+    before = _contents(important)
+    place = tmp_path / "place"
+    out = place / "o"
+    rng = random.Random(13)
+    for trial in range(TRIALS):
+        write_folder(out, _write, Command.RUN)
+        delay, kind = rng.uniform(0.0, 0.004), trial % 3
+        planter = threading.Thread(target=_plant, args=(out, important, kind, trial))
+        threading.Timer(delay, planter.start).start()
+        with contextlib.suppress(ScenarioError):  # refused: the link was there at a check
+            write_folder(out, _write, Command.RUN)
+        time.sleep(0.005)
+        planter.join()
+        assert _contents(important) == before, (trial, kind)
+        shutil.rmtree(place)  # deletes each link, never what it points to
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_links_planted_in_a_killed_runs_leftovers_delete_nothing_through_them(tmp_path):
+    """Each kill leaves staging or old folders; links planted in them (``sub`` with a forged
+    manifest listing what is beyond it) and beside them (a staging name for ``important``)."""
+    important = _important(tmp_path)
+    before = _contents(important)
+    place = tmp_path / "place"
+    place.mkdir()
+    out = place / "o"
+    write_folder(out, _write, Command.RUN)
+    rng = random.Random(17)
+    for trial in range(TRIALS):
+        pid = os.fork()
+        if pid == 0:
+            try:
+                while True:
+                    write_folder(out, _write, Command.RUN)
+            finally:
+                os._exit(0)
+        time.sleep(rng.uniform(0.0, 0.03))
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        for left in place.glob(".o.formation-staging-*"):
+            with contextlib.suppress(OSError):
+                _forge_beyond_a_link(left, important)
+        (place / f".o.formation-staging-{pid}-{trial:08x}").symlink_to(important)
+        write_folder(out, _write, Command.RUN)
+        assert _contents(important) == before, trial
+        _whole(out)
+        for left in place.glob(".o.formation-staging-*"):  # the user clears them away
+            if left.is_symlink():
+                left.unlink()
+            else:
+                shutil.rmtree(left)
+
+
+def _forge_beyond_a_link(folder: Path, important: Path) -> None:
+    """Plant ``sub -> important`` in ``folder``, listed in its manifest with what is beyond."""
+    (folder / "sub").symlink_to(important)
+    names = {f"sub/{name}": important / name for name in _contents(important)}
+    records = {name: record(path) for name, path in names.items()}
+    manifest = {"command": "run", "files": ["sub", *names], "records": records}
+    (folder / MANIFEST).write_text(json.dumps(manifest))
