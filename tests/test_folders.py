@@ -326,3 +326,16 @@ def test_a_scenario_file_that_is_not_a_regular_file_is_refused_at_once(tmp_path,
     err = done.stderr.strip().splitlines()
     assert len(err) == 1 and "not a regular file" in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("exists", [True, False])
+def test_a_scenario_file_named_with_a_newline_is_named_on_one_line(
+    tmp_path, capsys, monkeypatch, exists
+):
+    monkeypatch.chdir(tmp_path)  # a short name: an error line cuts one at 60 characters
+    path = Path("a\nb.toml")
+    if exists:
+        path.write_text("name = [")
+    assert main(["run", str(path), "--out", "o"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "\\n" in err, err

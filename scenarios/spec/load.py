@@ -66,7 +66,7 @@ def read_scenario_text(name_or_path: str | Path) -> tuple[str, str]:
         raise ScenarioError(source, "", f"is not a regular file but {_kind(mode)}")
     with os.fdopen(fd, encoding="utf-8-sig") as stream:  # a byte-order mark is no TOML
         try:
-            return stream.read(), str(path)
+            return stream.read(), source
         except (OSError, UnicodeDecodeError) as e:
             raise ScenarioError(source, "", f"cannot read: {e}") from None
 
