@@ -3,11 +3,16 @@
 Rules (see the README, *Output folders*):
 
 - A folder that ``formation`` wrote holds a manifest, ``.formation-output.json``: the command
-  that wrote it and every file it wrote, each with its size and SHA-256. Only a file that still
-  matches its record is ever deleted; one changed since is the user's (the folder is refused).
+  that wrote it, its scenario, and every file it wrote, each with its size and SHA-256. Only a
+  file that still matches its record is ever deleted; one changed since is the user's (the
+  folder is refused).
+- Nothing is deleted through a symbolic link (:mod:`~formation.scenarios.report.opened`):
+  formation writes none, so an old output holding one is refused, and a link of a staging
+  folder's name is left alone.
 - A missing or empty ``--out`` is written. An existing folder that holds a previous output of
-  the same command is replaced; one of another ``formation`` command only with ``force``; any
-  other folder (a file in it that the manifest does not list, or no manifest) never.
+  the same command and scenario is replaced; one of another ``formation`` command or scenario
+  only with ``force``; any other folder (a file in it that the manifest does not list, or no
+  manifest) never.
 - The new output is written in a staging folder beside ``out`` and swapped in by one atomic
   exchange of names (``renameat2(RENAME_EXCHANGE)``, or two renames where the file system has
   no exchange), with interrupts held off; the old output is deleted only after that. An
@@ -77,7 +82,8 @@ def _manifest(folder: Path) -> dict[str, Any] | None:
 def _manifest_at(fd: int) -> dict[str, Any] | None:
     """The manifest of the folder open as ``fd``: never one that is a link, or beyond one."""
     try:
-        data = json.loads(read_at(fd, MANIFEST, _MANIFEST_BYTES).decode("utf-8"))
+        text = read_at(fd, MANIFEST, _MANIFEST_BYTES)
+        data = json.loads(text.decode("utf-8")) if len(text) <= _MANIFEST_BYTES else None
     except (OSError, ValueError):
         return None
     ok = (
