@@ -153,3 +153,36 @@ def test_a_manifest_that_is_a_link_is_not_read(tmp_path, capsys):
         write_folder(out, _write, Command.RUN)
     assert (out / "summary.json").exists()
     assert os.path.islink(out / MANIFEST)
+
+
+def test_a_leftover_moves_into_the_new_output_only_where_its_name_is_free(tmp_path):
+    """Moving the user's file out of the old output looked, then renamed: a file written to
+    the new output's same name in between was replaced. The move is now one step."""
+    from formation.scenarios.report.opened import opened_folder
+    from formation.scenarios.report.swap import move_unless_taken
+
+    old, new = tmp_path / "old", tmp_path / "new"
+    old.mkdir()
+    new.mkdir()
+    (old / "notes.txt").write_text("old notes")
+    (new / "notes.txt").write_text("new notes")
+    (new / "dangling").symlink_to(tmp_path / "nowhere")
+    (old / "dangling").write_text("mine")
+    with opened_folder(old) as fd:
+        for name in ("notes.txt", "dangling"):
+            with pytest.raises(FileExistsError):
+                move_unless_taken(fd, name, new / name)
+        (old / "free.txt").write_text("free")
+        move_unless_taken(fd, "free.txt", new / "free.txt")
+    assert (old / "notes.txt").read_text() == "old notes"
+    assert (new / "notes.txt").read_text() == "new notes"
+    assert (old / "dangling").read_text() == "mine" and (new / "dangling").is_symlink()
+    assert (new / "free.txt").read_text() == "free" and not (old / "free.txt").exists()
+
+
+def test_a_manifest_too_large_to_be_formations_is_no_manifest(tmp_path, monkeypatch):
+    out = tmp_path / "o"
+    write_folder(out, _write, Command.RUN)
+    monkeypatch.setattr(folders, "_MANIFEST_BYTES", (out / MANIFEST).stat().st_size - 1)
+    with pytest.raises(ScenarioError, match="not written by formation"):
+        write_folder(out, _write, Command.RUN)

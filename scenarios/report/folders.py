@@ -37,7 +37,12 @@ from formation.control.engine.compiler import process_alive
 from formation.interrupts import raise_if_interrupted
 from formation.scenarios.report.opened import lstat_at, opened_folder, parent_of, read_at, walk
 from formation.scenarios.report.records import changed, inside, record, unlink_if_matches
-from formation.scenarios.report.swap import interrupts_held, parent_lock, swap_in
+from formation.scenarios.report.swap import (
+    interrupts_held,
+    move_unless_taken,
+    parent_lock,
+    swap_in,
+)
 from formation.scenarios.spec.errors import ScenarioError, shown
 
 MANIFEST = ".formation-output.json"
@@ -292,8 +297,9 @@ def _remove_output(folder: Path, into: Path | None = None, also: tuple[str, ...]
         listed = {str(f) for f in manifest["files"]} | set(also)
         found, links = _foreign(fd, listed | {MANIFEST})
         for name in sorted({Path(f).parts[0] for f in (*found, *links)} - _tops(listed)):
-            if into is not None and not os.path.lexists(into / name):
-                os.rename(name, into / name, src_dir_fd=fd)
+            if into is not None:
+                with contextlib.suppress(FileExistsError):  # its name is taken: it stays here
+                    move_unless_taken(fd, name, into / name)
         extra = set(also)
         for name in sorted(listed, key=lambda f: -len(Path(f).parts)):
             if not unlink_if_matches(fd, name, manifest) and name in extra:

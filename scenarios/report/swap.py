@@ -53,23 +53,37 @@ def interrupts_held() -> Iterator[None]:
                 signal.raise_signal(first)
 
 
+_RENAME_NOREPLACE = 1
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap the names ``a`` and ``b`` in one step; False where the system cannot."""
+def _renameat2(src_fd: int, src: Path | str, dst: Path, flags: int) -> bool:
+    """``renameat2(src_fd, src, AT_FDCWD, dst, flags)``; False where the system cannot."""
     libc = ctypes.CDLL(None, use_errno=True)  # the C library this process already runs on
     renameat2 = getattr(libc, "renameat2", None)
     if renameat2 is None:
         return False
-    done = renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
-    if done == 0:
+    if renameat2(src_fd, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
         return True
     code = ctypes.get_errno()
     if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
         return False
-    raise OSError(code, os.strerror(code), str(b))
+    raise OSError(code, os.strerror(code), str(dst))
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap the names ``a`` and ``b`` in one step; False where the system cannot."""
+    return _renameat2(_AT_FDCWD, a, b, _RENAME_EXCHANGE)
+
+
+def move_unless_taken(fd: int, name: str, dst: Path) -> None:
+    """Move ``name`` of the folder open as ``fd`` to ``dst`` unless something is there (then
+    FileExistsError): never over a file written there between a look and the move."""
+    if not _renameat2(fd, name, dst, _RENAME_NOREPLACE):
+        if os.path.lexists(dst):
+            raise FileExistsError(errno.EEXIST, os.strerror(errno.EEXIST), str(dst))
+        os.rename(name, dst, src_dir_fd=fd)
 
 
 def swap_in(staging: Path, out: Path) -> Path | None:
