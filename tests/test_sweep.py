@@ -5,6 +5,7 @@ import csv
 import functools
 import math
 import os
+import struct
 from dataclasses import astuple, replace
 from pathlib import Path
 
@@ -185,7 +186,16 @@ def test_an_inline_table_is_one_value():
 
 
 @pytest.mark.timeout(60)  # the hang it was fails here
-@pytest.mark.parametrize("answer", [b"", bytes(range(256)) * 64])
+@pytest.mark.parametrize(
+    "answer",
+    [
+        b"",
+        bytes(range(256)) * 64,
+        # 16 bytes of frames, the first announced at 2^62 bytes: a struct.error, exit 1 before
+        struct.pack("<QQQ", 16, 2**62, 0),
+    ],
+    ids=["silent", "garbage", "huge frame"],
+)
 def test_a_scheduler_that_never_answers_or_answers_garbage_is_refused(tmp_path, capsys, answer):
     """A listener that accepts and says nothing hung the sweep for ever; one that sends random
     bytes was "out of memory". Both: exit 2, "cannot reach", within the timeout."""

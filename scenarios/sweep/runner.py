@@ -7,6 +7,7 @@ import logging
 import math
 import os
 import signal
+import struct
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -261,7 +262,8 @@ def _results(future: Any, count: int) -> list[Outcome]:
 def _client(address: str) -> Any:
     """A client of the scheduler at ``address``, or ScenarioError within a few seconds: also
     for a listener that never answers (Dask's own timeout waits on its handshake for ever) and
-    one that answers garbage (read as a message of gigabytes)."""
+    one that answers garbage (read as a message of gigabytes, or frames its header cannot
+    hold: a struct.error)."""
     from distributed import Client
 
     found: dict[str, Any] = {}
@@ -279,7 +281,9 @@ def _client(address: str) -> Any:
         silent = f"no answer in {SCHEDULER_TIMEOUT_S:g} s"
         raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({silent})")
     error = found.get("error")
-    if isinstance(error, OSError | TimeoutError | ValueError | TypeError | MemoryError):
+    if isinstance(
+        error, OSError | TimeoutError | ValueError | TypeError | MemoryError | struct.error
+    ):
         what = f"{type(error).__name__}: {error}".splitlines()[0][:120]
         raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({what})") from None
     if error is not None:
