@@ -81,14 +81,27 @@ def figure(
     fig.savefig(path, dpi=120)
 
 
-def main() -> None:
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number of at least 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number (got {text!r})") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1 (got {value})")
+    return value
+
+
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seeds", type=int, default=200)
+    parser.add_argument("--seeds", type=positive_int, default=200)
     parser.add_argument("--scheduler", help="a Dask scheduler's address (default: local)")
-    parser.add_argument("--workers", type=int, help="local workers (default: one per core)")
+    parser.add_argument(
+        "--workers", type=positive_int, help="local workers (default: one per core)"
+    )
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     parser.add_argument("--figure", type=Path, help="write the figure here")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     periods = ",".join("0" if r == 0 else repr(1 / r) for r in RATES_HZ)
     seeds = ",".join(str(s) for s in range(args.seeds))
     axes = [parse_axis(f"planner.replan={periods}"), parse_axis(f"obstacles[0].walk.seed={seeds}")]

@@ -1,11 +1,15 @@
 """Bad scenario files: each kind of bad input is one clear line naming the key, exit code 2,
 and no output folder."""
 
+import sys
+from pathlib import Path
+
 import pytest
 from fixtures import USER_SCENARIO, edited
 
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
+from formation.scenarios.spec.load import loads_scenario
 
 GOOD = USER_SCENARIO
 PLANNED = edited("v = 1.0\nw = 0.1", "goal = [8.0, 0.0, 0.0]")
@@ -264,6 +268,23 @@ BAD = [
         "below 1",
     ),
     ("negative dwell", GOOD + "\n[safety]\ndwell = -1\n", "safety.dwell", "negative"),
+    # Degrees by mistake: the followers drove ahead of the leader (accepted silently before).
+    ("psi in degrees", edited("psi = 2.5", "psi = 137.5"), "followers[0].psi", "mean 2.40?"),
+    ("psi in -degrees", edited("psi = -2.5", "psi = -137.5"), "followers[1].psi", "mean -2.40?"),
+    ("psi far out", edited("psi = 2.5", "psi = 1e6"), "followers[0].psi", "in radians"),
+    (
+        "change psi in degrees",
+        GOOD + '\n[[changes]]\nrobot = "B"\nat = 1.0\nover = 1.0\nl = 1.0\npsi = 180\n',
+        "changes[0].psi",
+        "mean 3.14?",
+    ),
+    # Two measurements 1e-300 s apart: accepted, and the leader hit the disc; as replan.
+    (
+        "prediction window below a step",
+        PLANNED + "\n[prediction]\nwindow = 1e-300\n",
+        "prediction.window",
+        "at least a step, dt = 0.02 s",
+    ),
 ]
 
 
@@ -314,3 +335,22 @@ def test_a_scenario_saved_with_a_byte_order_mark_loads(tmp_path):
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + USER_SCENARIO.encode())
     assert load_scenario(path).name == "user"
+
+
+def test_psi_written_as_pi_to_four_digits_loads():
+    """Built-ins write ψ = 3.1416, a hair above π: a bearing, not degrees."""
+    scenario = loads_scenario(edited("psi = 2.5", "psi = 3.1416"))
+    assert scenario.formation.followers[0].law.desired[1] == 3.1416
+
+
+@pytest.mark.parametrize("seeds", ["0", "-1", "many"])
+def test_the_monte_carlo_refuses_a_count_of_seeds_below_one(seeds, capsys):
+    """--seeds 0 or -1 was a traceback (an empty sweep); now argparse's one-line error."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    import replan_montecarlo
+
+    with pytest.raises(SystemExit) as exit_:
+        replan_montecarlo.main(["--seeds", seeds])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "argument --seeds" in err[-1] and "Traceback" not in "\n".join(err)

@@ -46,6 +46,17 @@ MEASURING = tuple(k for k in keys_of(Sensing) if k != "seed")
 not)."""
 
 
+def _prediction(table: TableReader, dt: float) -> Prediction:
+    """``[prediction]``, its ``window`` at least a step ``dt`` (s), as ``[planner] replan``:
+    two measurements closer than a step are one, and their difference is rounding."""
+    prediction = build(Prediction, table)
+    if prediction.window < dt * (1 - 1e-9):
+        raise table.error(
+            "window", f"must be at least a step, dt = {dt:g} s (got {prediction.window:g})"
+        )
+    return prediction
+
+
 def scenario_name(top: TableReader) -> str:
     """The scenario's ``name``, which names its default output folder: no path, so refused
     with a separator, ``..`` or a leading dot."""
@@ -104,7 +115,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     planner_t = top.table("planner", required=False)
     planning, replanning, prediction = None, None, None
     if isinstance(motion, tuple):
-        prediction = build(Prediction, top.table("prediction", required=False))
+        prediction = _prediction(top.table("prediction", required=False), dt)
         # The leader plans among the discs as it predicts them at the start, never the truth.
         seen = Predictor(obstacles, prediction).predict(0.0, leader_start).discs
         planning = sections.planning(planner_t, leader_start, motion, duration, robot, seen, walls)

@@ -92,7 +92,7 @@ def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Po
     if law in ("l-psi", "trail"):
         bearing = TrailLaw if law == "trail" else LPsiLaw
         leader = table.string("leader")
-        shape: LPsiLaw | LLaw = bearing(leader, table.number("l"), table.number("psi"))
+        shape: LPsiLaw | LLaw = bearing(leader, table.number("l"), bearing_angle(table))
     else:
         l1, l2 = table.vector("l", 2)
         a, b = table.strings("leaders", 2)
@@ -100,6 +100,19 @@ def follower(table: TableReader, needs_start: bool = True) -> tuple[Follower, Po
         if start is None and needs_start:
             raise table.error("start", "required for an l-l follower")
     return Follower(name, shape, gains), start
+
+
+PSI_SLACK = 1e-3
+"""rad: how far past π a bearing may be written (π to four digits, 3.1416, is one)."""
+
+
+def bearing_angle(table: TableReader) -> float:
+    """``psi`` (rad), within [−π, π]: beyond it, most likely degrees, refused with a hint."""
+    psi = table.number("psi")
+    if abs(psi) <= math.pi + PSI_SLACK:
+        return psi
+    hint = f"; did you mean {math.radians(psi):.2f}?" if abs(psi) <= 360 else ""
+    raise table.error("psi", f"must lie in [-π, π]: ψ is in radians (got {psi:g}){hint}")
 
 
 def replanning(table: TableReader, problem: PlanningProblem, dt: float) -> Replanning | None:
@@ -295,7 +308,7 @@ def change(table: TableReader, formation: Formation, d: float, duration: float) 
             raise table.error("psi", "not a shape variable of an l-l follower")
         target = table.vector("l", 2)
     else:
-        target = (table.number("l"), table.number("psi"))
+        target = (table.number("l"), bearing_angle(table))
     lengths = target if isinstance(follower.law, LLaw) else target[:1]
     for value in lengths:
         if not value > d:
