@@ -3,18 +3,24 @@ gains predict the followers' turn rates, leader disturbances leave the shape err
 it tells a chained V, which saturates, from a star V, which does not."""
 
 import json
+import warnings
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from fixtures import builtin_text
 
 from formation.control import Follower, Formation, LLaw, LoopSettings, LPsiLaw, Simulator
 from formation.control.analysis.shape import shape_errors
 from formation.control.analysis.stability import frequency_response, nominal
+from formation.control.analysis.string_stability import string_stability
 from formation.control.model.leader import DrivenMotion, OscillatingMotion
+from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
+from formation.scenarios.jobs.analyze import analyze_scenario
 from formation.scenarios.jobs.compare import v_formation
 from formation.scenarios.report.findings import saturated_time
+from formation.scenarios.spec.errors import ScenarioError
 
 CHAIN = Formation(
     "R0",
@@ -86,9 +92,9 @@ def test_formation_analyze_prints_writes_and_refuses(tmp_path, capsys):
     assert main(["analyze", "lines_and_arcs", "--json", "--disturbance", "0.1,0.2"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert [f["name"] for f in data["followers"]] == ["R2", "R3", "R4"]
-    assert data["followers"][2]["depth"] == 2 and data["rate"] == 50.0
+    assert data["followers"][2]["depth"] == 2 and data["rate_hz"] == 50.0
     # Sampled at 50 Hz, the held commands excite the shape errors a little (continuous: none).
-    assert 1e-5 < data["followers"][2]["shape_gain"] < 1e-2
+    assert 1e-5 < data["followers"][2]["shape_gain_m_or_rad_per_rad_s"] < 1e-2
     out = tmp_path / "analysis"
     assert main(["analyze", "obstacle_line", "--out", str(out)]) == 0
     assert (out / "analysis.json").exists() and (out / "analysis.png").stat().st_size > 10_000
@@ -150,3 +156,92 @@ def test_an_extreme_disturbance_is_refused_naming_it(disturbance, capsys):
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert "--disturbance" in err and len(err.strip().splitlines()) == 1
+
+
+UNITS = ("_hz", "_rad_s", "_m_s", "_s", "_ratio", "_per_rad_s", "_ticks")
+UNITLESS = {"scenario", "name", "depth", "saturates", "string_stable", "followers", "min_sin_gap"}
+
+
+def test_every_json_quantity_names_its_unit(capsys):
+    """Keys such as "frequency" and "amplitude" carried no unit."""
+    assert main(["analyze", "lines_and_arcs", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    keys = set(data) | {k for f in data["followers"] for k in f}
+    assert {"frequency_hz", "amplitude_rad_s", "safe_amplitude_rad_s", "v_m_s"} <= keys
+    assert all(k in UNITLESS or k.endswith(UNITS) for k in keys), sorted(keys)
+    assert data["peak_search_hz"][1] <= 25.0
+
+
+def test_a_sampled_loop_is_analysed_below_its_nyquist_frequency(capsys):
+    """At 50 Hz R2's link peaked at 31.6 Hz, above the 25 Hz the loop can tell apart; and a
+    disturbance above it is refused, naming --disturbance."""
+    assert main(["analyze", "lines_and_arcs", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["rate_hz"] == 50.0
+    assert all(f["link_peak_frequency_hz"] <= 25.0 for f in data["followers"])
+    assert all(f["path_peak_frequency_hz"] <= 25.0 for f in data["followers"])
+    assert main(["analyze", "lines_and_arcs"]) == 0
+    assert "up to the Nyquist frequency of the loop sampled at 50 Hz" in capsys.readouterr().out
+    with pytest.raises(ScenarioError, match="above the Nyquist frequency, 25 Hz"):
+        analyze_scenario(load_scenario("lines_and_arcs"), 0.1, 30.0)
+
+
+@pytest.mark.parametrize("frequency", [0.2, 3.0, 20.0])
+@pytest.mark.parametrize("extra", ["", "\n[sensing]\ndelay = 2\n"])
+def test_the_peaks_bound_every_gain_reported_beside_them(frequency, extra, tmp_path):
+    """At 20 Hz R2's ω gain, 3.938, was above its "link peak", 3.686: the gain came from the
+    sampled loop, the peak from the continuous one. Both from one model now: a path's peak
+    bounds its follower's gain, a first link's peak too."""
+    path = tmp_path / "s.toml"
+    path.write_text(builtin_text()["lines_and_arcs"] + extra)
+    analysis = analyze_scenario(load_scenario(path), 0.1, frequency)
+    r, string = analysis.response, analysis.string
+    assert (r.turn_gain <= string.path_peak * (1 + 1e-12)).all()
+    first = r.depth == 1
+    assert (r.turn_gain[first] <= string.link_peak[first] * (1 + 1e-12)).all()
+
+
+def _chain(links, rate, d=0.1):
+    head = (
+        f'name = "chain"\nduration = 10.0\ndt = 0.02\n[robot]\nd = {d}\nradius = 0.05\n'
+        f"v_max = 2.0\nw_max = 4.0\nrate = {rate}\n"
+        '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5\nw = 0.0\n'
+    )
+    law = 'law = "l-psi"\nl = 0.5\npsi = 2.5'
+    rows = [
+        f'[[followers]]\nname = "R{i}"\nleader = "R{i - 1}"\n{law}' for i in range(1, links + 1)
+    ]
+    return head + "\n".join(rows) + "\n"
+
+
+def test_a_forty_link_chain_has_sound_gains(tmp_path):
+    """Its deep followers' gains were rounding (0 at R38, 1e9 at R40), their saturating
+    amplitudes negative, with numpy's overflow warning: each link multiplies the gain by the
+    same factor on a uniform chain, and no amplitude is negative."""
+    path = tmp_path / "chain.toml"
+    path.write_text(_chain(40, 50.0))
+    formation = load_scenario(path).formation
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for rate in (None, 50.0):
+            response = frequency_response(formation, 0.5, 0.2, rate=rate)
+            ratios = response.turn_gain[1:] / response.turn_gain[:-1]
+            np.testing.assert_allclose(ratios, ratios[-1], rtol=1e-6)
+            assert (response.saturating_amplitude > 0).all()
+            # the nominal commands are the straight run's: all the room is the limits'
+            np.testing.assert_allclose(
+                response.saturating_amplitude[0] * response.turn_gain[0], 4.0, rtol=1e-9
+            )
+        string = string_stability(formation, 0.5, np.logspace(-3, np.log10(25), 60))
+    assert (string.link_peak > 1).all() and np.isfinite(string.path_peak).all()
+    peaks = string.path_peak
+    np.testing.assert_allclose(peaks[1:] / peaks[:-1], string.link_peak[1:], rtol=1e-6)
+
+
+def test_a_chain_amplifying_beyond_floating_point_is_refused_saying_so(tmp_path, capsys):
+    """×265 a link at 25 Hz (l/d = 250), 150 links overflow 1e308: one line, exit 2."""
+    path = tmp_path / "chain.toml"
+    path.write_text(_chain(150, 50.0, d=0.002))
+    assert main(["analyze", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "overflow" in err[0] and "followers" in err[0], err

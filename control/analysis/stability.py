@@ -25,13 +25,16 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.control.analysis.response import (
+    Loop,
+    law_command,
+    robot_responses,
+    zero_order_hold,
+)
 from formation.control.events.ordering import nominal_poses
-from formation.control.laws.ll import ll_control
-from formation.control.laws.lpsi import Frame, lpsi_control
 from formation.control.laws.slots import TRAIL_LINKS
 from formation.control.laws.trail import chain_length, frame_continuous
 from formation.control.model.formation import (
-    Follower,
     Formation,
     LLaw,
     LObstacleLaw,
@@ -106,29 +109,6 @@ def _closed_loop(formation: Formation) -> tuple[ca.Function, int]:
     return loop, size
 
 
-def law_command(
-    formation: Formation,
-    follower: Follower,
-    pose: ca.SX,
-    leaders: list[ca.SX],
-    velocities: list[ca.SX],
-    frame: Frame | None = None,
-) -> ca.SX:
-    """``follower``'s command by its law alone (no saturation, switching or guards): l–ψ on
-    its leader (a trail law's in its ``frame``), or l–l on both."""
-    law = follower.law
-    params = ca.SX(ca.DM([formation.d, *follower.gains]))
-    desired = ca.SX(ca.DM(law.desired))
-    if isinstance(law, LPsiLaw):
-        return lpsi_control(pose, leaders[0], velocities[0], desired, params, None, frame)
-    if isinstance(law, LLaw):
-        u, _ = ll_control(
-            pose, leaders[0], velocities[0], leaders[1], velocities[1], desired, params
-        )
-        return u
-    raise ValueError(f"{follower.name}: the analysis takes l–ψ and l–l laws, not {law.kind}")
-
-
 def _shape(
     formation: Formation, law: LPsiLaw | LLaw | LObstacleLaw, pose: list[ca.SX], me: int
 ) -> ca.SX:
@@ -138,24 +118,6 @@ def _shape(
         r = castor - leaders[0][:2]
         return ca.vertcat(ca.norm_2(r), ca.atan2(r[1], r[0]) - leaders[0][2])
     return ca.vertcat(*(ca.norm_2(castor - q[:2]) for q in leaders))
-
-
-def _zero_order_hold(
-    a: NDArray[np.float64], b: NDArray[np.float64], period: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(Φ, Γ)`` of ``ẋ = a x + b u`` with ``u`` held over ``period``: the blocks of the
-    exponential of ``[[a, b], [0, 0]] period``, by its series (the unicycle's linearisation
-    about a straight line is nilpotent, so the series ends; 30 terms otherwise)."""
-    n, m = b.shape
-    block = np.zeros((n + m, n + m))
-    block[:n, :n], block[:n, n:] = a * period, b * period
-    total, term = np.eye(n + m), np.eye(n + m)
-    for k in range(1, 30):
-        term = term @ block / k
-        if not term.any():
-            break
-        total = total + term
-    return total[:n, :n], total[:n, n:]
 
 
 def _sampled(
@@ -177,7 +139,7 @@ def _sampled(
     rhs = ca.vertcat(*pieces)
     plant = ca.Function("plant", [x, u], [ca.jacobian(rhs, x), ca.jacobian(rhs, u)])
     a_p, b_p = (np.asarray(m, dtype=float) for m in plant(x0, u0))
-    phi, gamma = _zero_order_hold(a_p, b_p, period)
+    phi, gamma = zero_order_hold(a_p, b_p, period)
     z = np.exp(1j * omega * period)
     return np.linalg.solve(z * np.eye(len(phi)) - phi - gamma @ c, gamma @ d[:, 1])
 
@@ -244,7 +206,10 @@ def _linearise(formation: Formation, v: float, start: NDArray[np.float64] | None
         [ca.jacobian(o, v_) for o in (rates, commands, shapes) for v_ in (x, lead)],
     )
     a, b, c, d, e, f = (np.asarray(m, dtype=float) for m in jac(x0, [v, 0.0]))
-    u0 = np.asarray(loop(x0, [v, 0.0])[1], dtype=float).ravel()
+    if start is None:  # a straight run: evaluated, a deep chain's rounding grows l/d a link
+        u0 = np.tile([v, 0.0], len(formation.names))
+    else:
+        u0 = np.asarray(loop(x0, [v, 0.0])[1], dtype=float).ravel()
     return _Linear(a, b, c, d, e, f, u0, x0, size > poses.size)
 
 
@@ -261,10 +226,17 @@ def frequency_response(
     :func:`nominal`); with a control ``rate`` (Hz), of the loop as it runs: every robot's
     command computed at each tick and held until the next (see :func:`_sampled`)."""
     lin = _linearised(formation, v, start)
-    a, b, c, d, e, f, u0 = lin.a, lin.b, lin.c, lin.d, lin.e, lin.f, lin.u0
-    omega = 2 * np.pi * frequency
     if rate is not None and lin.links:
         raise ValueError("the sampled analysis takes no trail followers (their links are states)")
+    if start is None and not lin.links:
+        loop = Loop(None if rate is None else 1.0 / rate)
+        states, commands = robot_responses(formation, v, np.array([frequency]), loop, lin.x0)
+        shapes = (lin.e @ states[0].ravel()).reshape(-1, 2)
+        return response_of(
+            formation, commands[0, 1:], shapes, lin.u0, v=v, frequency=frequency, rate=rate
+        )
+    a, b, c, d, e, f, u0 = lin.a, lin.b, lin.c, lin.d, lin.e, lin.f, lin.u0
+    omega = 2 * np.pi * frequency
     if rate is None:
         state = np.linalg.solve(1j * omega * np.eye(len(a)) - a, b[:, 1])  # per unit leader ω
     else:
@@ -308,7 +280,8 @@ def saturating_amplitudes(
     nominal_u: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Per follower, the leader amplitude (rad/s) at which its command, ``nominal_u`` plus
-    ``turn`` and ``speed`` per rad/s, first reaches ``w_max`` or ``v_max`` (inf without)."""
+    ``turn`` and ``speed`` per rad/s, first reaches ``w_max`` or ``v_max`` (inf without; 0
+    where the nominal command is at the limit already, or a gain overflowed)."""
     limits = []
     for j in range(len(turn)):
         room = []
@@ -316,5 +289,5 @@ def saturating_amplitudes(
             room.append((formation.w_max - abs(nominal_u[j, 1])) / turn[j])
         if formation.v_max is not None and speed[j] > 0:
             room.append((formation.v_max - abs(nominal_u[j, 0])) / speed[j])
-        limits.append(min(room) if room else np.inf)
+        limits.append(max(0.0, min(room)) if room else np.inf)
     return np.array(limits)

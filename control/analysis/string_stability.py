@@ -1,13 +1,14 @@
 """String stability: the peak over frequency (the H∞ norm) of each link's and each path's
-turn-rate gain in the linearised continuous-time loop of
-:mod:`formation.control.analysis.stability`, where a leader's turn grows or fades down the
-formation graph."""
+turn-rate gain in the linearised loop (continuous, or sampled as it runs: the model of the
+gains :mod:`formation.control.analysis.stability` reports), where a leader's turn grows or
+fades down the formation graph."""
 
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.control.analysis.response import Loop, robot_responses
 from formation.control.analysis.stability import _linearised
 from formation.control.laws.slots import TRAIL_LINKS
 from formation.control.model.formation import Formation, TrailLaw
@@ -18,7 +19,8 @@ class StringStability:
     """The peak over frequency of each follower's turn-rate gain (formation order): per link
     (from the nearest of its leaders, by the larger of their gains) and per path (from the
     lead robot), with the frequencies (Hz) where they peak, as analysed at ``v`` over
-    ``frequencies``. A formation is string-stable when no link's peak is above 1."""
+    ``frequencies`` of the ``loop`` (continuous, or sampled: then the grid should end at
+    its Nyquist frequency). A formation is string-stable when no link's peak is above 1."""
 
     names: tuple[str, ...]
     link_peak: NDArray[np.float64]
@@ -27,6 +29,7 @@ class StringStability:
     path_frequency: NDArray[np.float64]
     frequencies: NDArray[np.float64]
     v: float
+    loop: Loop
 
     @property
     def stable(self) -> NDArray[np.bool_]:
@@ -35,17 +38,31 @@ class StringStability:
 
 
 def string_stability(
-    formation: Formation, v: float, frequencies: NDArray[np.float64] | None = None
+    formation: Formation,
+    v: float,
+    frequencies: NDArray[np.float64] | None = None,
+    *,
+    loop: Loop | None = None,
 ) -> StringStability:
     """The H∞ norm of each link and path of ``formation`` driving straight at ``v`` (m/s):
     the largest turn-rate gain over ``frequencies`` (Hz; by default 400 points from 10⁻⁴ to
-    10² Hz, log-spaced), the linearised continuous-time loop of
-    :func:`frequency_response`."""
+    10² Hz, log-spaced) of the linearised ``loop`` (by default continuous), as
+    :func:`frequency_response` and
+    :func:`~formation.control.analysis.delay.delayed_response` compute it."""
     grid = np.logspace(-4, 2, 400) if frequencies is None else np.asarray(frequencies, dtype=float)
+    loop = Loop() if loop is None else loop
     lin = _linearised(formation, v, None)
-    structure = _structure(lin.a, _blocks(formation))
-    response = [_forward(structure, lin.b[:, 1], 2j * np.pi * f) for f in grid]
-    gains = np.array([np.abs((lin.c @ x + lin.d[:, 1]).reshape(-1, 2)[1:, 1]) for x in response])
+    if lin.links:
+        if loop.period is not None:
+            raise ValueError(
+                "the sampled analysis takes no trail followers (their links are states)"
+            )
+        structure = _structure(lin.a, _blocks(formation))
+        response = [_forward(structure, lin.b[:, 1], 2j * np.pi * f) for f in grid]
+        commands = np.array([(lin.c @ x + lin.d[:, 1]).reshape(-1, 2) for x in response])
+    else:
+        _, commands = robot_responses(formation, v, grid, loop, lin.x0)
+    gains = np.abs(commands[:, 1:, 1])
     index = {f.name: j for j, f in enumerate(formation.followers)}
     ahead = np.ones_like(gains)
     for j, f in enumerate(formation.followers):
@@ -54,7 +71,8 @@ def string_stability(
             ahead[:, j] = gains[:, parents].max(axis=1)
     # Where the leaders barely move (a deep chain far above its bandwidth), their ratio is
     # rounding over rounding: a link's gain counts where its leaders' is above 1e-6.
-    link = np.where(ahead > 1e-6, gains / np.maximum(ahead, 1e-300), 0.0)
+    counted = ahead > 1e-6
+    link = np.divide(gains, ahead, out=np.zeros_like(gains), where=counted)
     link_at, path_at = link.argmax(axis=0), gains.argmax(axis=0)
     columns = np.arange(gains.shape[1])
     return StringStability(
@@ -65,6 +83,7 @@ def string_stability(
         path_frequency=grid[path_at],
         frequencies=grid,
         v=v,
+        loop=loop,
     )
 
 

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from formation.control.analysis.delay import delay_margins, delayed_response
 from formation.control.analysis.onset import Onset, saturation_onset
+from formation.control.analysis.response import Loop
 from formation.control.analysis.stability import Response, frequency_response
 from formation.control.analysis.string_stability import StringStability, string_stability
 from formation.control.engine.settings import LoopSettings
@@ -49,34 +50,37 @@ class Analysis:
     delay: int = 0
 
     def to_dict(self) -> dict[str, object]:
-        r = self.response
+        """The analysis as ``analysis.json`` writes it: each quantity's key ends in its unit
+        (``_ratio``: of like units; docs/stability.md lists them)."""
+        r, string = self.response, self.string
         return {
             "scenario": self.scenario,
-            "v": r.v,
-            "amplitude": self.amplitude,
-            "frequency": r.frequency,
-            "rate": r.rate,
+            "v_m_s": r.v,
+            "amplitude_rad_s": self.amplitude,
+            "frequency_hz": r.frequency,
+            "rate_hz": r.rate,
             "delay_ticks": self.delay,
-            "string_stable": bool(self.string.stable.all()),
-            "safe_amplitude": self.onset.safe,
-            "simulated_saturating_amplitude": _finite(self.onset.saturating),
-            "linear_safe_amplitude": _finite(self.onset.linear),
+            "peak_search_hz": [float(string.frequencies[0]), float(string.frequencies[-1])],
+            "string_stable": bool(string.stable.all()),
+            "safe_amplitude_rad_s": self.onset.safe,
+            "simulated_saturating_amplitude_rad_s": _finite(self.onset.saturating),
+            "linear_safe_amplitude_rad_s": _finite(self.onset.linear),
             "followers": [
                 {
                     "name": name,
                     "depth": int(r.depth[j]),
-                    "turn_gain": float(r.turn_gain[j]),
-                    "speed_gain": float(r.speed_gain[j]),
-                    "shape_gain": float(r.shape_gain[j].max()),
-                    "turn_amplitude": self.turn[j],
-                    "speed_amplitude": self.speed[j],
-                    "saturating_amplitude": _finite(float(r.saturating_amplitude[j])),
+                    "turn_gain_ratio": float(r.turn_gain[j]),
+                    "speed_gain_m_s_per_rad_s": float(r.speed_gain[j]),
+                    "shape_gain_m_or_rad_per_rad_s": float(r.shape_gain[j].max()),
+                    "turn_amplitude_rad_s": self.turn[j],
+                    "speed_amplitude_m_s": self.speed[j],
+                    "saturating_amplitude_rad_s": _finite(float(r.saturating_amplitude[j])),
                     "saturates": self.saturates[j],
-                    "link_peak_gain": float(self.string.link_peak[j]),
-                    "link_peak_frequency": float(self.string.link_frequency[j]),
-                    "path_peak_gain": float(self.string.path_peak[j]),
-                    "path_peak_frequency": float(self.string.path_frequency[j]),
-                    "string_stable": bool(self.string.stable[j]),
+                    "link_peak_ratio": float(string.link_peak[j]),
+                    "link_peak_frequency_hz": float(string.link_frequency[j]),
+                    "path_peak_ratio": float(string.path_peak[j]),
+                    "path_peak_frequency_hz": float(string.path_frequency[j]),
+                    "string_stable": bool(string.stable[j]),
                     "min_sin_gap": _finite(float(self.onset.min_sin_gap[j])),
                     "delay_margin_s": None
                     if self.delay_margin is None
@@ -107,8 +111,31 @@ def nominal_speed(scenario: Scenario) -> float:
     return speed
 
 
-STRING_FREQUENCIES = np.logspace(-3, 1.5, 120)
-"""Hz: where ``formation analyze`` looks for each link's peak gain."""
+STRING_FREQUENCIES = (1e-3, 10**1.5, 120)
+"""Hz: from, to and how many (log-spaced) where ``formation analyze`` looks for each link's
+peak gain; a sampled loop's only up to its Nyquist frequency."""
+
+
+def string_grid(loop: Loop, frequency: float) -> NDArray[np.float64]:
+    """The frequencies (Hz) of the string-stability peaks: :data:`STRING_FREQUENCIES`, cut at
+    the ``loop``'s Nyquist frequency, with the disturbance's ``frequency``, so that each
+    peak bounds the gain reported at it."""
+    low, high, count = STRING_FREQUENCIES
+    top = high if loop.nyquist is None else min(high, loop.nyquist)
+    grid = np.logspace(np.log10(low), np.log10(top), count)
+    grid[-1] = top  # not above it by rounding
+    return np.union1d(grid, [frequency])
+
+
+def analysis_loop(scenario: Scenario, trails: bool) -> Loop:
+    """The loop analysed: sampled at the robot's rate (every step with a sensing delay but no
+    rate), its measurements ``[sensing] delay`` ticks late; continuous without a rate or a
+    delay, and with trail followers (not in the sampled analysis yet)."""
+    rate = scenario.robot.rate
+    delay = 0 if scenario.sensing is None else scenario.sensing.delay
+    if trails or (rate is None and not delay):
+        return Loop()
+    return Loop(scenario.dt if rate is None else 1.0 / rate, delay)
 
 
 def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> Analysis:
@@ -118,26 +145,33 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
     v = nominal_speed(scenario)
     period = scenario.dt if rate is None else 1.0 / rate
     delay = 0 if scenario.sensing is None else scenario.sensing.delay
+    loop = analysis_loop(scenario, trails)
+    if loop.nyquist is not None and frequency > loop.nyquist * (1 + 1e-12):
+        raise ScenarioError(
+            "--disturbance",
+            "",
+            f"{frequency:g} Hz is above the Nyquist frequency, {loop.nyquist:g} Hz, of the "
+            f"loop sampled at {1 / period:g} Hz",
+        )
     margins = None
     try:
-        if delay and not trails:
-            response = delayed_response(formation, v, frequency, period=period, delay=delay)
+        if loop.period is None:
+            response = frequency_response(formation, v, frequency)
         else:
-            response = frequency_response(formation, v, frequency, rate=None if trails else rate)
+            response = delayed_response(
+                formation, v, frequency, period=loop.period, delay=loop.delay
+            )
+        with np.errstate(over="ignore", invalid="ignore"):
+            string = string_stability(formation, v, string_grid(loop, frequency), loop=loop)
+        _check_finite(scenario, response, string, frequency)
         if not trails:
             margins = delay_margins(formation, v, period=period)
-        string = string_stability(formation, v, STRING_FREQUENCIES)
         delayed = Sensing(delay=delay) if delay else None
         onset = saturation_onset(
             formation, v, frequency, settings=LoopSettings(sensing=delayed, rate=rate)
         )
     except ValueError as e:
         raise ScenarioError(scenario.source, "followers", str(e)) from None
-    gains = (response.turn_gain, response.speed_gain, response.shape_gain)
-    if not all(np.isfinite(g).all() for g in gains):
-        raise ScenarioError(
-            scenario.source, "followers", f"the response at {frequency:g} Hz is singular"
-        )
     turn = [float(amplitude * g) for g in response.turn_gain]
     speed = [float(amplitude * g) for g in response.speed_gain]
     saturates = [bool(amplitude >= a) for a in response.saturating_amplitude]
@@ -153,8 +187,29 @@ def analyze_scenario(scenario: Scenario, amplitude: float, frequency: float) -> 
         onset,
         margins,
         continuous_only,
-        0 if trails else delay,
+        loop.delay,
     )
+
+
+def _check_finite(
+    scenario: Scenario, response: Response, string: StringStability, frequency: float
+) -> None:
+    """A gain beyond floating point (a deep chain amplifying at every link) or a singular
+    response is refused, naming the first follower where it is."""
+    gains = np.column_stack(
+        [response.turn_gain, response.speed_gain, response.shape_gain, string.path_peak]
+    )
+    bad = ~np.isfinite(gains).all(axis=1)
+    if not bad.any():
+        return
+    j = int(np.argmax(bad))
+    name, depth = response.names[j], int(response.depth[j])
+    seen = gains[np.isfinite(gains)]
+    if np.isinf(gains[j]).any() or (seen.size and seen.max() > 1e300):  # nan past an overflow
+        why = "the linear gains overflow (above 1e308): the formation amplifies its leader's turn"
+    else:
+        why = f"the response at {frequency:g} Hz is singular"
+    raise ScenarioError(scenario.source, "followers", f"{why}, from {name} (depth {depth}) on")
 
 
 def analysis_table(analysis: Analysis) -> str:
@@ -187,20 +242,18 @@ def analysis_table(analysis: Analysis) -> str:
     if unstable:
         lines.append(
             f"string stability: no, the links to {', '.join(unstable)} amplify their leaders' "
-            f"turn rate (peak gain above 1 over {STRING_FREQUENCIES[0]:.3g}–"
-            f"{STRING_FREQUENCIES[-1]:.3g} Hz)"
+            f"turn rate (peak gain above 1 over {_band(string)})"
         )
     else:
         lines.append(
-            "string stability: yes, no link's peak turn-rate gain is above 1 "
-            "(the continuous-time loop)"
+            f"string stability: yes, no link's peak turn-rate gain is above 1 over {_band(string)}"
         )
     onset = analysis.onset
     verdict = "within it" if analysis.amplitude <= onset.safe else "ABOVE it: expect saturation"
     lines.append(
-        f"safe leader amplitude: {onset.safe:.3g} rad/s, simulated at the robot's rate and "
-        f"limits (the linear prediction says {onset.linear:.3g}); {analysis.amplitude:g} rad/s "
-        f"is {verdict}"
+        f"safe leader amplitude: {onset.safe:.3g} rad/s from any phase, simulated at the "
+        f"robot's rate and limits (the linear prediction says {onset.linear:.3g}); "
+        f"{analysis.amplitude:g} rad/s is {verdict}"
     )
     if analysis.delay_margin is not None:
         margins = ", ".join(
@@ -229,6 +282,15 @@ def analysis_table(analysis: Analysis) -> str:
             + " (none in continuous time)"
         )
     return "\n".join(lines)
+
+
+def _band(string: StringStability) -> str:
+    """Where the peaks were sought, and in which loop."""
+    grid, loop = string.frequencies, string.loop
+    band = f"{grid[0]:.3g}–{grid[-1]:.3g} Hz"
+    if loop.period is None:
+        return f"{band}, the continuous-time loop"
+    return f"{band}, up to the Nyquist frequency of the loop sampled at {1 / loop.period:g} Hz"
 
 
 def analysis_figure(analysis: Analysis, path: Path, w_max: float | None) -> None:
