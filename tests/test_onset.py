@@ -1,6 +1,7 @@
 """The safe leader amplitude (control/analysis/onset.py) against an independent, longer and finer
-search on formations, frequencies and loops it was not tuned to: never above the simulated
-onset, and at least 0.75 of it, where the linear prediction errs on the unsafe side."""
+search on formations, frequencies, loops and phases it was not tuned to: never above the
+simulated onset, and at least 0.75 of it, where the linear prediction errs on the unsafe side;
+and it holds whatever the disturbance's phase at the start."""
 
 import math
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 from formation.control import Follower, Formation, LLaw, LoopSettings, LPsiLaw, Simulator, TrailLaw
-from formation.control.analysis.onset import saturation_onset
+from formation.control.analysis.onset import PHASES, FromStraight, saturation_onset
 from formation.control.analysis.stability import nominal
 from formation.control.model.leader import DrivenMotion, OscillatingMotion
 from formation.scenarios.report.findings import saturated_time
@@ -48,21 +49,30 @@ def _tree():
     )
 
 
+OFF_GRID = (0.3 * math.pi, 0.45 * math.pi, 0.55 * math.pi, 1.45 * math.pi)
+"""rad: phases near a cosine start (where the onset is lowest), none of the analysis' own."""
+
+
+def _saturates(formation, settings, amplitude, frequency, phase, v=0.5, steps=6000):
+    """Saturation as the run's report measures it (findings.saturated_time), the leader's
+    disturbance begun from the straight run."""
+    motion = DrivenMotion(
+        FromStraight(OscillatingMotion(v, amplitude, frequency, phase)),
+        rate=settings.rate,
+        a_max=formation.a_max,
+        alpha_max=formation.alpha_max,
+    )
+    out = Simulator(formation, settings).run(motion, nominal(formation), 0.01, steps)
+    seconds = saturated_time(out, formation.v_max, formation.w_max, formation.v_min)
+    return max(s for name, s in seconds.items() if name != formation.leader) > 0
+
+
 def _onset(formation, settings, frequency, v=0.5):
-    """The simulated onset, searched apart: 60 s runs, 0.5 % apart, saturation measured as the
-    run's report measures it (findings.saturated_time)."""
-    steps = 6000
+    """The simulated onset, searched apart: 60 s runs, 0.5 % apart, the least over
+    :data:`OFF_GRID` phases."""
 
     def saturates(amplitude):
-        motion = DrivenMotion(
-            OscillatingMotion(v, amplitude, frequency),
-            rate=settings.rate,
-            a_max=formation.a_max,
-            alpha_max=formation.alpha_max,
-        )
-        out = Simulator(formation, settings).run(motion, nominal(formation), 0.01, steps)
-        seconds = saturated_time(out, formation.v_max, formation.w_max, formation.v_min)
-        return max(s for name, s in seconds.items() if name != formation.leader) > 0
+        return any(_saturates(formation, settings, amplitude, frequency, p, v) for p in OFF_GRID)
 
     low, high = 0.0, formation.w_max
     if not saturates(high):
@@ -108,3 +118,15 @@ def test_a_very_slow_disturbance_is_its_peak_held_and_finishes():
     slow = saturation_onset(_chain(), 0.5, 1e-4, settings=settings)
     faster = saturation_onset(_chain(), 0.5, 0.05, settings=settings)
     assert 0 < slow.safe <= slow.saturating <= faster.saturating * 1.05
+
+
+@pytest.mark.parametrize(("name", "formation", "settings", "frequency"), CASES[:4])
+def test_the_safe_amplitude_holds_from_any_phase(name, formation, settings, frequency):
+    """It held only for a sine starting at zero: the same amplitude as a cosine saturated the
+    followers. 24 phases between the analysis' own, each run at the safe amplitude: none
+    saturates; and half as much again saturates from a cosine start: the amplitude is sharp."""
+    found = saturation_onset(formation, 0.5, frequency, settings=settings)
+    between = [(k + 0.5) * 2 * math.pi / 24 for k in range(24)]
+    assert not any(_saturates(formation, settings, found.safe, frequency, p) for p in between)
+    assert len(PHASES) >= 8
+    assert _saturates(formation, settings, 1.5 * found.safe, frequency, math.pi / 2)

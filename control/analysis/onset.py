@@ -8,9 +8,12 @@ of speed (``l A / v`` is not small), its turn rate gains harmonics, and the lowe
 ``v_min``, the acceleration limits and the control tick clip what the linear loop passes. On
 the formations of ``tests/test_onset.py`` it was mostly above the simulated onset, the unsafe
 side. So the safe amplitude is measured instead: the leader, driven at the robot's rate within
-its acceleration limits, turns as ``A sin(2π f t)`` for a while, and a bisection on ``A``
-finds the largest amplitude at which no follower's command reaches ``v_max``, ``w_max`` or
-``v_min``, reported one bisection step below what was seen clean."""
+its acceleration limits from the straight run, turns as ``A sin(2π f t + φ)`` for a while,
+from each of the :data:`PHASES` (a cosine start, turning at full rate as soon as the leader
+can, saturates from 0.3–0.6 of the amplitude a sine start takes on the formations of
+``tests/test_onset.py``), and a bisection on ``A`` finds the largest amplitude
+at which no follower's command reaches ``v_max``, ``w_max`` or ``v_min`` from any of them,
+reported one bisection step below what was seen clean."""
 
 import math
 from dataclasses import dataclass
@@ -36,10 +39,10 @@ RESOLUTION = 0.02
 @dataclass(frozen=True)
 class Onset:
     """The safe leader amplitude (rad/s, at ``frequency`` Hz and ``v`` m/s): the largest
-    simulated clean, one :data:`RESOLUTION` step lowered; the smallest simulated saturating
-    (inf: none up to the leader's own ``w_max``); the linear prediction; and per follower
-    (formation order) the smallest ``|sin(γ1 − γ2)|`` of an l–l follower at the safe amplitude
-    (NaN for the other laws)."""
+    simulated clean from every one of the :data:`PHASES`, one :data:`RESOLUTION` step
+    lowered; the smallest simulated saturating from any (inf: none up to the leader's own
+    ``w_max``); the linear prediction; and per follower (formation order) the smallest
+    ``|sin(γ1 − γ2)|`` of an l–l follower at the safe amplitude (NaN for the other laws)."""
 
     safe: float
     saturating: float
@@ -48,6 +51,9 @@ class Onset:
     frequency: float
     v: float
 
+
+PHASES = tuple(k * math.pi / 8 for k in range(16))
+"""rad: the disturbance's phases at the start simulated (the safe amplitude holds for all)."""
 
 LONGEST = 120.0
 """s: the longest run. Slower disturbances are quasi-static: the leader holds ``±A`` instead."""
@@ -63,24 +69,44 @@ def _run(
     steps: int,
 ) -> tuple[bool, NDArray[np.float64]]:
     if 5.0 / frequency <= LONGEST:
-        motions: list[LeaderMotion] = [OscillatingMotion(v, amplitude, frequency)]
+        motions: list[LeaderMotion] = [
+            OscillatingMotion(v, amplitude, frequency, p) for p in PHASES
+        ]
     else:  # a turn that slow is its peak held: both ways round
         half = steps * dt / 2
         turns = ((half, v, amplitude), (half, v, -amplitude))
         motions = [SegmentMotion(turns), SegmentMotion(turns[::-1])]
-    hits, seen = [], []
+    seen = []
     for motion in motions:
         hit, gaps = _saturates(formation, settings, motion, dt, steps)
-        hits.append(hit)
+        if hit:  # the amplitude is not safe: the other phases need not be run
+            return True, gaps
         seen.append(gaps)
-    return any(hits), np.min(seen, axis=0)
+    return False, np.min(seen, axis=0)
+
+
+@dataclass(frozen=True)
+class FromStraight:
+    """``motion`` begun from the straight run the formation starts in: its first command
+    without a turn, so the leader's driver turns into it within ``alpha_max`` (a disturbance
+    starting at its peak is no step of the leader's turn rate)."""
+
+    motion: LeaderMotion
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        controls = np.array(self.motion.stage_controls(dt, steps), dtype=float)
+        controls[0, :, 1] = 0.0
+        return controls
 
 
 def _saturates(
     formation: Formation, settings: LoopSettings, given: "LeaderMotion", dt: float, steps: int
 ) -> tuple[bool, NDArray[np.float64]]:
     motion = DrivenMotion(
-        given, rate=settings.rate, a_max=formation.a_max, alpha_max=formation.alpha_max
+        FromStraight(given),
+        rate=settings.rate,
+        a_max=formation.a_max,
+        alpha_max=formation.alpha_max,
     )
     out = Simulator(formation, settings).run(motion, nominal(formation), dt, steps)
     command = out.control[:-1, 1:]

@@ -67,15 +67,16 @@ class SegmentMotion:
 @dataclass(frozen=True)
 class OscillatingMotion:
     """Driving straight at ``v`` (m/s), the turn rate disturbed by ``amplitude sin(2π
-    frequency t)`` (rad/s, Hz): the leader disturbance of the stability analysis."""
+    frequency t + phase)`` (rad/s, Hz, rad): the leader disturbance of the stability analysis."""
 
     v: float
     amplitude: float
     frequency: float
+    phase: float = 0.0
 
     def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
         times = np.arange(steps)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
-        w = self.amplitude * np.sin(2 * np.pi * self.frequency * times)
+        w = self.amplitude * np.sin(2 * np.pi * self.frequency * times + self.phase)
         return np.stack([np.full_like(w, self.v), w], axis=-1)
 
 
