@@ -5,6 +5,7 @@ it tells a chained V, which saturates, from a star V, which does not."""
 import json
 import warnings
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from formation.control.analysis.string_stability import string_stability
 from formation.control.model.leader import DrivenMotion, OscillatingMotion
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
-from formation.scenarios.jobs.analyze import analyze_scenario
+from formation.scenarios.jobs.analyze import analysis_table, analyze_scenario
 from formation.scenarios.jobs.compare import v_formation
 from formation.scenarios.report.findings import saturated_time
 from formation.scenarios.spec.errors import ScenarioError
@@ -234,6 +235,9 @@ def test_a_forty_link_chain_has_sound_gains(tmp_path):
             )
         string = string_stability(formation, 0.5, np.logspace(-3, np.log10(25), 60))
     assert (string.link_peak > 1).all() and np.isfinite(string.path_peak).all()
+    # it saturates at any amplitude the search tries, and says so rather than "0 rad/s"
+    lines = analysis_table(analyze_scenario(load_scenario(path), 0.1, 0.2)).splitlines()
+    assert any(line.startswith("safe leader amplitude: none, saturating down to") for line in lines)
     peaks = string.path_peak
     np.testing.assert_allclose(peaks[1:] / peaks[:-1], string.link_peak[1:], rtol=1e-6)
 
@@ -245,3 +249,18 @@ def test_a_chain_amplifying_beyond_floating_point_is_refused_saying_so(tmp_path,
     assert main(["analyze", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "overflow" in err[0] and "followers" in err[0], err
+
+
+def test_the_documented_json_keys_are_the_written_ones(capsys):
+    """docs/stability.md lists analysis.json's keys: every one written is listed there."""
+    assert main(["analyze", "lines_and_arcs", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "stability.md").read_text()
+    table = {k for line in doc.splitlines() if line.startswith("| `") for k in _codes(line)}
+    written = set(data) | {k for f in data["followers"] for k in f} | {"followers[]"}
+    assert written - {"followers"} <= table, sorted(written - table)
+
+
+def _codes(line):
+    """The `code` spans of a table row's first cell."""
+    return line.split("|")[1].replace("`", " ").replace(",", " ").split()

@@ -250,8 +250,13 @@ def analysis_table(analysis: Analysis) -> str:
         )
     onset = analysis.onset
     verdict = "within it" if analysis.amplitude <= onset.safe else "ABOVE it: expect saturation"
+    safe = (
+        f"{onset.safe:.3g}"
+        if onset.safe > 0
+        else f"none, saturating down to {onset.saturating:.3g}"
+    )
     lines.append(
-        f"safe leader amplitude: {onset.safe:.3g} rad/s from any phase, simulated at the "
+        f"safe leader amplitude: {safe} rad/s from any phase, simulated at the "
         f"robot's rate and limits (the linear prediction says {onset.linear:.3g}); "
         f"{analysis.amplitude:g} rad/s is {verdict}"
     )
