@@ -32,11 +32,17 @@ TREE = Formation(
 
 
 def test_no_delay_is_the_sampled_analysis():
+    """Solved robot by robot (control/analysis/response.py) and, given the poses to linearise
+    about, as one solve of the whole sampled or continuous loop: the same response."""
     for frequency in (0.1, 0.4):
         a = delayed_response(TREE, 0.5, frequency, period=0.05, delay=0)
-        b = frequency_response(TREE, 0.5, frequency, rate=20.0)
+        b = frequency_response(TREE, 0.5, frequency, nominal(TREE), rate=20.0)
         np.testing.assert_allclose(a.turn_gain, b.turn_gain, rtol=1e-9)
         np.testing.assert_allclose(a.shape_gain, b.shape_gain, rtol=1e-9, atol=1e-14)
+        c = frequency_response(TREE, 0.5, frequency)
+        d = frequency_response(TREE, 0.5, frequency, nominal(TREE))
+        np.testing.assert_allclose(c.turn_gain, d.turn_gain, rtol=1e-9)
+        np.testing.assert_allclose(c.speed_gain, d.speed_gain, rtol=1e-9, atol=1e-14)
 
 
 def _amplitudes(out, formation, seconds):
