@@ -13,6 +13,7 @@ solve per robot and frequency, leaders first: unlike one solve of the whole loop
 deep followers' commands are differences of their ancestors' large terms, the relative error
 does not grow down a chain (a 40-link chain's gains were rounding, some negative, before)."""
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -97,7 +98,15 @@ class Loop:
 
 
 def law_jacobians(formation: Formation, v: float, poses: NDArray[np.float64]) -> list[Law]:
-    """Each follower's :class:`Law` at ``poses``, every leader driving ``[v, 0]``."""
+    """Each follower's :class:`Law` at ``poses`` ``(R, 3)``, every leader driving ``[v, 0]``
+    (kept for the next call at the same poses: ``formation analyze`` asks three times)."""
+    at = np.asarray(poses, dtype=float).reshape(-1, 3)
+    return list(_laws_at(formation, v, at.tobytes()))
+
+
+@functools.lru_cache(maxsize=2)
+def _laws_at(formation: Formation, v: float, raw: bytes) -> tuple[Law, ...]:
+    poses = np.frombuffer(raw, dtype=float).reshape(-1, 3)
     found = []
     for f in formation.followers:
         law = f.law
@@ -115,7 +124,7 @@ def law_jacobians(formation: Formation, v: float, poses: NDArray[np.float64]) ->
         parts = [np.asarray(m, dtype=float) for m in jac(*at)]
         count = len(law.leaders)
         found.append(Law(parts[0], tuple(parts[1 : 1 + count]), tuple(parts[1 + count :])))
-    return found
+    return tuple(found)
 
 
 def unicycle_linear(v: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
