@@ -236,7 +236,9 @@ def test_a_forty_link_chain_has_sound_gains(tmp_path):
         string = string_stability(formation, 0.5, np.logspace(-3, np.log10(25), 60))
     assert (string.link_peak > 1).all() and np.isfinite(string.path_peak).all()
     # it saturates at any amplitude the search tries, and says so rather than "0 rad/s"
-    lines = analysis_table(analyze_scenario(load_scenario(path), 0.1, 0.2)).splitlines()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        lines = analysis_table(analyze_scenario(load_scenario(path), 0.1, 0.2)).splitlines()
     assert any(line.startswith("safe leader amplitude: none, saturating down to") for line in lines)
     peaks = string.path_peak
     np.testing.assert_allclose(peaks[1:] / peaks[:-1], string.link_peak[1:], rtol=1e-6)
