@@ -1,20 +1,31 @@
-"""The planner against a textbook CasADi collocation and rockit's DirectCollocation of the same
-problem, as ratios in one run, and the built-in scenes' solves against their targets.
+"""The planner against its strongest peers on the same problem, as CPU-time ratios in one run,
+and the built-in scenes' solves against their targets.
 
 The 8 m disc-avoidance problem: start (0, 0, 0), goal (8, 0, 0), T = 10 s, a disc at (4, 0.1) of
-radius 1.0, robot radius 0.3, |v| ≤ 1.5, |ω| ≤ 2, minimum ∫ v² + ω² dt, Legendre degree 3.
-``cold``: a fresh solve from the planner's own guess; ``warm``: a re-solve from the previous
-solution after the disc moved 5 cm. The planner is timed with its default solver (Fatrop) and
-with Ipopt. The textbook is the usual Opti transcription (straight-line guess, default Ipopt,
-``expand``), its second solve timed, so building is not counted; rockit's likewise (``pip
-install 'formation[bench]'``; skipped when it is not installed). ``--scenes`` also times
-``crossing_turn``'s re-solves and ``corridor_bend``'s plan. Prints JSON with ``--json``."""
+radius 1.0, robot radius 0.3, |v| ≤ 1.5, |ω| ≤ 2, minimum ∫ v² + ω² dt, 50 intervals. ``cold``:
+a fresh solve from each side's own guess; ``warm``: a re-solve from the previous solution and
+its multipliers after the disc moved 5 cm. The peers, each with Ipopt's default tolerance:
+
+- rockit's ``DirectCollocation`` (Legendre, degree 3) and ``MultipleShooting`` (RK4) with
+  ``expand=True``, as rockit's docs advise for speed (``pip install 'formation[bench]'``;
+  skipped when rockit is not installed); their costs are checked to agree;
+- the textbook CasADi Opti collocation (``expand=True``), cold from a straight-line guess and
+  warm from the previous solution and its multipliers with Ipopt's warm-start options
+  (``warm_start_init_point`` and small bound pushes, a small initial barrier parameter).
+
+Every side is built and solved once before it is timed; the variants are timed in turn within
+each repetition (interleaved, so load hits them alike), by ``time.process_time``, medians
+reported. ``--scenes`` also times ``crossing_turn``'s re-solves and ``corridor_bend``'s plan.
+Prints JSON with ``--json``."""
 
 import argparse
+import functools
 import json
 import statistics
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,21 +34,27 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
 
 from formation.control import Disc  # noqa: E402
-from formation.planner import Mesh, Planner, PlanningProblem  # noqa: E402
+from formation.planner import Mesh, Planner, PlanningProblem, PlanResult  # noqa: E402
 from formation.planner.collocation import Collocation  # noqa: E402
+from formation.planner.ipopt import ipopt_options  # noqa: E402
 from formation.planner.solvers import Solver  # noqa: E402
 from formation.scenarios.jobs.pipeline import plan_leader  # noqa: E402
 from formation.scenarios.spec.load import load_scenario  # noqa: E402
 
 TARGETS = {
     "cold_over_rockit": 0.4,
-    "warm_over_textbook": 0.06,
-    "crossing_turn_over_textbook": 0.06,
+    "cold_over_rockit_shooting": 0.6,
+    "warm_over_textbook_warm": 0.25,
+    "crossing_turn_replan_median_s": 0.003,
     "corridor_bend_s": 5.0,
 }
-"""Issue 22's targets: ratios at most these, corridor_bend's plan at most 5 s."""
+"""Issue 36's targets: ratios (and crossing_turn's median re-solve, s) at most these;
+corridor_bend's plan at most 5 s (issue 22's)."""
+MOVE = 0.05
+"""m: how far the disc moves between a plan and its warm re-solve."""
 
 
 def problem(intervals: int, dx: float = 0.0) -> PlanningProblem:
@@ -54,50 +71,96 @@ def problem(intervals: int, dx: float = 0.0) -> PlanningProblem:
     )
 
 
-def textbook(intervals: int) -> tuple[float, float, float]:
-    """(build and first solve seconds, solve seconds, cost) of an Opti direct collocation."""
-    t0 = time.perf_counter()
-    c = Collocation.of(3, "legendre")
-    opti = ca.Opti()
-    h = 10.0 / intervals
-    x = opti.variable(3, intervals + 1)
-    cost = 0
-    opti.subject_to(x[:, 0] == [0, 0, 0])
-    opti.subject_to(x[:, -1] == [8, 0, 0])
-    for k in range(intervals):
-        xc = opti.variable(3, 3)
-        uc = opti.variable(2, 3)
-        pts = [x[:, k]] + [xc[:, j] for j in range(3)]
-        for j in range(1, 4):
-            xp = sum(c.derivative[r, j] * pts[r] for r in range(4))
-            th = pts[j][2]
-            f = ca.vertcat(uc[0, j - 1] * ca.cos(th), uc[0, j - 1] * ca.sin(th), uc[1, j - 1])
-            opti.subject_to(h * f == xp)
-            cost += c.weights[j] * h * ca.sumsqr(uc[:, j - 1])
-            opti.subject_to((pts[j][0] - 4) ** 2 + (pts[j][1] - 0.1) ** 2 >= 1.3**2)
-            opti.subject_to(opti.bounded(-1.5, uc[0, j - 1], 1.5))
-            opti.subject_to(opti.bounded(-2, uc[1, j - 1], 2))
-            opti.set_initial(xc[0, j - 1], 8 * (k + c.tau[j]) / intervals)
-        opti.subject_to(sum(c.end[r] * pts[r] for r in range(4)) == x[:, k + 1])
-    opti.set_initial(x[0, :], np.linspace(0, 8, intervals + 1))
-    opti.minimize(cost)
-    opti.solver("ipopt", {"print_time": False, "expand": True}, {"print_level": 0, "sb": "yes"})
-    opti.solve()  # the first solve builds the solver: count it as building
-    build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    solution = opti.solve()
-    return build, time.perf_counter() - t0, float(solution.value(cost))
+def cpu(run: Callable[[], Any]) -> tuple[float, Any]:
+    """(CPU seconds, value) of ``run()``."""
+    clock = time.process_time()
+    value = run()
+    return time.process_time() - clock, value
+
+
+@dataclass(frozen=True)
+class Solved:
+    """A textbook solution: its unknowns, multipliers, cost and iterations."""
+
+    x: NDArray[np.float64]
+    lam_g: NDArray[np.float64]
+    cost: float
+    iterations: int
+
+
+class Textbook:
+    """The usual Opti direct collocation of :func:`problem` (the disc's centre a parameter),
+    Ipopt cold or, with ``warm``, with its warm-start options."""
+
+    def __init__(self, intervals: int, *, warm: bool) -> None:
+        c = Collocation.of(3, "legendre")
+        opti = ca.Opti()
+        h = 10.0 / intervals
+        self.centre = opti.parameter(2)
+        x = opti.variable(3, intervals + 1)
+        cost = 0
+        opti.subject_to(x[:, 0] == [0, 0, 0])
+        opti.subject_to(x[:, -1] == [8, 0, 0])
+        for k in range(intervals):
+            xc = opti.variable(3, 3)
+            uc = opti.variable(2, 3)
+            pts = [x[:, k]] + [xc[:, j] for j in range(3)]
+            for j in range(1, 4):
+                xp = sum(c.derivative[r, j] * pts[r] for r in range(4))
+                th = pts[j][2]
+                u = uc[:, j - 1]
+                opti.subject_to(h * ca.vertcat(u[0] * ca.cos(th), u[0] * ca.sin(th), u[1]) == xp)
+                cost += c.weights[j] * h * ca.sumsqr(u)
+                opti.subject_to(ca.sumsqr(pts[j][:2] - self.centre) >= 1.3**2)
+                opti.subject_to(opti.bounded(-1.5, u[0], 1.5))
+                opti.subject_to(opti.bounded(-2, u[1], 2))
+                opti.set_initial(xc[0, j - 1], 8 * (k + c.tau[j]) / intervals)
+            opti.subject_to(sum(c.end[r] * pts[r] for r in range(4)) == x[:, k + 1])
+        opti.set_initial(x[0, :], np.linspace(0, 8, intervals + 1))
+        opti.minimize(cost)
+        options = ipopt_options(warm=warm)
+        opti.solver("ipopt", {"print_time": False, "expand": True}, options["ipopt"])
+        self.opti, self.cost = opti, cost
+        self.guess = opti.debug.value(opti.x, opti.initial())
+
+    def solve(self, dx: float = 0.0, start: Solved | None = None) -> Solved:
+        """The solution with the disc moved ``dx``, from ``start`` (a solution of a textbook
+        of the same size) with its multipliers, else from the straight-line guess."""
+        opti = self.opti
+        opti.set_value(self.centre, [4.0 + dx, 0.1])
+        if start is None:
+            opti.set_initial(opti.x, self.guess)
+            opti.set_initial(opti.lam_g, np.zeros(opti.ng))
+        else:
+            opti.set_initial(opti.x, start.x)
+            opti.set_initial(opti.lam_g, start.lam_g)
+        solution = opti.solve()
+        return Solved(
+            np.asarray(solution.value(opti.x)),
+            np.asarray(solution.value(opti.lam_g)),
+            float(solution.value(self.cost)),
+            int(solution.stats()["iter_count"]),
+        )
 
 
 def rockit_ocp(
-    base: PlanningProblem, horizon: float, pose: tuple[float, float, float], apex: float
+    base: PlanningProblem,
+    horizon: float,
+    pose: tuple[float, float, float],
+    apex: float,
+    *,
+    shooting: bool = False,
+    expand: bool = True,
 ) -> Any | None:
-    """rockit's DirectCollocation, on ``base.mesh``'s intervals, of ``base``: its
-    bounds, its one disc grown, its goal, over ``horizon`` s from ``pose`` (a parameter set to
-    it), guessed along the straight way bent to ``y = apex`` halfway; None without rockit."""
+    """rockit's DirectCollocation (Legendre, degree 3) or with ``shooting`` its
+    MultipleShooting (RK4), on ``base.mesh``'s intervals, of ``base``: its bounds, its one disc
+    grown, its goal, over ``horizon`` s from ``pose`` (a parameter set to it), guessed along
+    the straight way bent to ``y = apex`` halfway; Ipopt with ``expand``; None without
+    rockit."""
     try:
         from rockit import (  # type: ignore[import-not-found,import-untyped,unused-ignore]
             DirectCollocation,
+            MultipleShooting,
             Ocp,
         )
     except ImportError:
@@ -120,98 +183,145 @@ def rockit_ocp(
     ocp.subject_to((x - disc.center[0]) ** 2 + (y - disc.center[1]) ** 2 >= grown**2)
     ocp.set_initial(x, pose[0] + (base.goal[0] - pose[0]) * ocp.t / ocp.T)
     ocp.set_initial(y, pose[1] + (apex - pose[1]) * ca.sin(ca.pi * ocp.t / ocp.T))
-    ocp.solver("ipopt", {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
-    ocp.method(DirectCollocation(N=base.mesh.intervals, degree=3, scheme="legendre"))
+    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "expand": expand}
+    ocp.solver("ipopt", options)
+    intervals = base.mesh.intervals
+    method = (
+        MultipleShooting(N=intervals, M=1, intg="rk")
+        if shooting
+        else DirectCollocation(N=intervals, degree=3, scheme="legendre")
+    )
+    ocp.method(method)
     ocp.set_value(start, list(pose))
     return ocp
 
 
-def rockit_solve(intervals: int) -> tuple[float, float] | None:
-    """(solve seconds, cost) of rockit's DirectCollocation of the problem, its second solve
-    timed; None without rockit."""
+def _rockit(intervals: int, shooting: bool) -> Callable[[], tuple[float, int]] | None:
+    """A cold solve of rockit's OCP of the problem, built and solved once: ``() -> (cost,
+    iterations)``; None without rockit."""
     base = problem(intervals)
-    ocp = rockit_ocp(base, base.duration, base.start, apex=-1.5)
+    ocp = rockit_ocp(base, base.duration, base.start, apex=-1.5, shooting=shooting)
     if ocp is None:
         return None
-    ocp.solve()  # the build and a first solve, not timed
-    clock = time.perf_counter()
-    solution = ocp.solve()
-    seconds = time.perf_counter() - clock
-    return seconds, float(solution.value(ocp.objective))
+    ocp.solve()
+
+    def solve() -> tuple[float, int]:
+        solution = ocp.solve()
+        return float(solution.value(ocp.objective)), int(solution.stats["iter_count"])
+
+    return solve
 
 
-def planner_times(intervals: int, repeat: int, solver: Solver | None) -> dict[str, Any]:
-    """Median cold and warm solve seconds of the planner with ``solver`` (None: its default)."""
-    t0 = time.perf_counter()
-    planner = Planner(problem(intervals), solver=solver)
-    build = time.perf_counter() - t0
-    cold_times, warm_times = [], []
+def _median(times: list[float]) -> float:
+    return statistics.median(times)
+
+
+def measure(intervals: int, repeat: int) -> dict[str, Any]:
+    """Every variant, built and solved once, then timed ``repeat`` times in turn."""
+    planners = {which: Planner(problem(intervals), solver=which) for which in Solver}
+    moved = problem(intervals, dx=MOVE)
+    for p in planners.values():  # the cold and the warm solvers built, not timed
+        p.solve(moved, warm=p.solve())
+    cold_book, warm_book = Textbook(intervals, warm=False), Textbook(intervals, warm=True)
+    warm_book.solve(MOVE, cold_book.solve())
+    made = {"rockit": _rockit(intervals, False), "rockit_shooting": _rockit(intervals, True)}
+    rockits = {name: solve for name, solve in made.items() if solve is not None}
+    times: dict[str, list[float]] = {}
+    facts: dict[str, dict[str, float]] = {}
+
+    def timed(name: str, run: Callable[[], Any]) -> Any:
+        seconds, value = cpu(run)
+        times.setdefault(name, []).append(seconds)
+        return value
+
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        cold = planner.solve(problem(intervals))
-        cold_times.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        warm = planner.solve(problem(intervals, dx=0.05), warm=cold)
-        warm_times.append(time.perf_counter() - t0)
-    return {
-        "solver": cold.solver.value,
-        "build_s": build,
-        "cold_s": statistics.median(cold_times),
-        "cold_iterations": cold.iterations,
-        "cold_cost": cold.cost,
-        "warm_s": statistics.median(warm_times),
-        "warm_iterations": warm.iterations,
-        "clearance_m": cold.clearance if cold.clearance is not None else float("nan"),
+        first: Solved = timed("textbook", cold_book.solve)
+        again: Solved = timed("textbook_warm", functools.partial(warm_book.solve, MOVE, first))
+        for name, solved in (("textbook", first), ("textbook_warm", again)):
+            facts[name] = {"cost": solved.cost, "iterations": solved.iterations}
+        for name, solve in rockits.items():
+            cost, count = timed(name, solve)
+            facts[name] = {"cost": cost, "iterations": count}
+        for which, planner in planners.items():
+            cold: PlanResult = timed(f"{which.value}", planner.solve)
+            warm: PlanResult = timed(
+                f"{which.value}_warm", functools.partial(planner.solve, moved, warm=cold)
+            )
+            facts[which.value] = {"cost": cold.cost, "iterations": cold.iterations}
+            facts[f"{which.value}_warm"] = {"cost": warm.cost, "iterations": warm.iterations}
+            assert cold.clearance is not None
+            facts[which.value]["clearance_m"] = cold.clearance
+    solves: dict[str, Any] = {
+        name: {"cpu_s": _median(t), **facts[name]} for name, t in times.items()
     }
+    solves[Solver.FATROP.value]["evaluations"] = evaluations(planners[Solver.FATROP])
+    return solves
+
+
+def evaluations(planner: Planner) -> dict[str, float]:
+    """Where the last cold Fatrop solve of ``planner`` spent its function evaluations (CPU
+    seconds by CasADi's count), and the Hessian's size in the virtual machine's
+    instructions."""
+    solver = planner._solver(Solver.FATROP, warm=False).solver
+    stats = solver.stats()
+    names = ("nlp_hess_l", "nlp_jac_g", "nlp_g", "nlp_grad_f", "nlp_f")
+    found = {name: float(stats[f"t_proc_{name}"]) for name in names}
+    found["hessian_instructions"] = float(solver.get_function("nlp_hess_l").n_instructions())
+    return found
 
 
 def scenes() -> dict[str, float]:
-    """crossing_turn's median re-solve and corridor_bend's plan (build and solve), seconds."""
+    """crossing_turn's median re-solve (wall, as the receding planner times it) and
+    corridor_bend's plan (build and solve, CPU), seconds."""
     turn = plan_leader(load_scenario("crossing_turn"))
     assert turn.receding is not None
-    t0 = time.perf_counter()
-    plan_leader(load_scenario("corridor_bend"))
+    seconds, _ = cpu(lambda: plan_leader(load_scenario("corridor_bend")))
     return {
         "crossing_turn_replan_median_s": statistics.median(turn.receding.solve_times),
         "crossing_turn_replans": len(turn.receding.solve_times),
-        "corridor_bend_s": time.perf_counter() - t0,
+        "corridor_bend_s": seconds,
     }
+
+
+def ratios(solves: dict[str, Any]) -> dict[str, float]:
+    fatrop = solves[Solver.FATROP.value]["cpu_s"]
+    found = {
+        "cold_over_textbook": fatrop / solves["textbook"]["cpu_s"],
+        "warm_over_textbook_warm": solves["fatrop_warm"]["cpu_s"]
+        / solves["textbook_warm"]["cpu_s"],
+    }
+    for name in ("rockit", "rockit_shooting"):
+        if name in solves:
+            found[f"cold_over_{name}"] = fatrop / solves[name]["cpu_s"]
+    return found
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--intervals", type=int, default=50)
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--scenes", action="store_true", help="also time the built-in scenes")
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
 
-    runs = [textbook(args.intervals) for _ in range(args.repeat)]
-    tb_build = statistics.median(r[0] for r in runs)
-    tb_solve = statistics.median(r[1] for r in runs)
-    tb_cost = runs[0][2]
-
-    planner = planner_times(args.intervals, args.repeat, None)
-    result: dict[str, object] = {
+    solves = measure(args.intervals, args.repeat)
+    result: dict[str, Any] = {
         "intervals": args.intervals,
-        "textbook": {"build_s": tb_build, "solve_s": tb_solve, "cost": tb_cost},
-        "planner": planner,
-        "ipopt": planner_times(args.intervals, args.repeat, Solver.IPOPT),
-        "cold_over_textbook": planner["cold_s"] / tb_solve,
-        "warm_over_textbook": planner["warm_s"] / tb_solve,
+        "repeat": args.repeat,
+        "clock": "process_time",
+        "solves": solves,
+        **ratios(solves),
     }
-    found = rockit_solve(args.intervals)
-    if found is not None:
-        result["rockit"] = {"solve_s": found[0], "cost": found[1]}
-        result["cold_over_rockit"] = planner["cold_s"] / found[0]
+    if "rockit_shooting" in solves:
+        cost = solves["rockit"]["cost"]
+        result["rockit_costs_agree"] = abs(solves["rockit_shooting"]["cost"] - cost) <= 1e-6 * cost
     if args.scenes:
         timed = scenes()
         result["scenes"] = timed
-        result["crossing_turn_over_textbook"] = timed["crossing_turn_replan_median_s"] / tb_solve
-        result["corridor_bend_s"] = timed["corridor_bend_s"]
+        result |= timed
     result["targets"] = {
-        name: {"at_most": limit, "met": bool(result[name] <= limit)}  # type: ignore[operator]
+        name: {"at_most": limit, "met": bool(result[name] <= limit)}
         for name, limit in TARGETS.items()
         if name in result
     }
@@ -220,18 +330,13 @@ def main() -> None:
     if args.json:
         print(json.dumps(result, indent=2))
         return
-    ms = 1e3
-    ipopt = result["ipopt"]
-    assert isinstance(ipopt, dict)
-    print(f"textbook  build {tb_build * ms:7.1f} ms  solve {tb_solve * ms:7.1f} ms")
-    for name, p in (("planner", planner), ("ipopt", ipopt)):
+    for name, row in solves.items():
         print(
-            f"{name:9s} build {p['build_s'] * ms:7.1f} ms  cold  {p['cold_s'] * ms:7.1f} ms  "
-            f"warm (disc moved 5 cm) {p['warm_s'] * ms:7.1f} ms  ({p['solver']})"
+            f"{name:16s} {row['cpu_s'] * 1e3:7.1f} ms CPU  {row['iterations']:3d} iterations  "
+            f"cost {row['cost']:.7f}"
         )
-    print(f"costs     textbook {tb_cost:.6f}  planner {planner['cold_cost']:.6f}")
-    for name, target in result["targets"].items():  # type: ignore[attr-defined]
-        print(f"{name:28s} {result[name]:8.3f}  target <= {target['at_most']:g}: {target['met']}")
+    for name, target in result["targets"].items():
+        print(f"{name:30s} {result[name]:8.3f}  target <= {target['at_most']:g}: {target['met']}")
 
 
 if __name__ == "__main__":

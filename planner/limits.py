@@ -34,8 +34,11 @@ def command_range(result: PlanResult) -> NDArray[np.float64]:
 def polynomial_range(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """The exact least and greatest values over τ ∈ [0, 1] of ``[v, ω]`` polynomials
     ``(N, m, 2)``, per interval ``(N, 2, 2)``."""
-    low = np.stack([least_on_interval(poly[..., k]) for k in range(2)], axis=-1)
-    high = np.stack([-least_on_interval(-poly[..., k]) for k in range(2)], axis=-1)
+    n = poly.shape[0]
+    rows = np.concatenate([poly[..., 0], poly[..., 1], -poly[..., 0], -poly[..., 1]])
+    least = least_on_interval(rows).reshape(4, n)  # one batch of roots for all four
+    low = np.stack([least[0], least[1]], axis=-1)
+    high = np.stack([-least[2], -least[3]], axis=-1)
     return np.stack([low, high], axis=-1)
 
 

@@ -14,16 +14,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.interrupts import raise_if_interrupted
+from formation.planner import builds
 from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
 from formation.planner.guess import initial_states
-from formation.planner.ipopt import ipopt_options
 from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import FatropLog, Report, SolveProgress
 from formation.planner.result import PlanResult
-from formation.planner.solvers import HANDOVER_VIOLATION, Solver, fatrop_options
-from formation.planner.transcription import Structure, Transcription
+from formation.planner.solvers import HANDOVER_VIOLATION, Solver
+from formation.planner.transcription import Structure
 
 DENSE_SAMPLES = 16
 """Points per interval at which the path's clearance is checked."""
@@ -118,7 +118,7 @@ class Planner:
         self.structure = Structure.of(problem)
         if solver is Solver.FATROP and self.structure.free_time:
             raise ValueError("Fatrop needs a fixed horizon: free_time couples every stage")
-        self.transcription = Transcription(self.structure)
+        self.transcription = builds.transcription(self.structure)
         self.verbose = verbose
         self.solvers: tuple[Solver, ...]
         if solver is not None:
@@ -133,36 +133,42 @@ class Planner:
             if progress is None
             else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
         )
-        self._built: dict[tuple[Solver, bool], ca.Function] = {}
+        self._own: dict[tuple[Solver, bool], builds.Built] = {}
         self._solver(self.solvers[0], warm=False)
 
-    def _solver(self, which: Solver, warm: bool) -> ca.Function:
+    def _solver(self, which: Solver, warm: bool) -> builds.Built:
         """``which`` on the NLP, built when first needed (a plan made once never needs the
-        warm one). A cold solve (a first plan, the long one) reports progress."""
-        if (which, warm) not in self._built:
-            tr = self.transcription
-            if which is Solver.FATROP:
-                logs = self._progress is not None and not warm  # for FatropLog
-                options = fatrop_options(tr.stages, tr.equality, self.verbose, warm=warm, log=logs)
-            else:
-                options = ipopt_options(self.verbose, warm=warm)
-            if self._progress is not None and not warm and which is Solver.IPOPT:
-                options["iteration_callback"] = self._progress
-            self._built[which, warm] = ca.nlpsol("leader", which.value, tr.nlp, options)
-        return self._built[which, warm]
+        warm one) and shared with the other planners of the structure
+        (:mod:`~formation.planner.builds`), unless it prints. A cold solve (a first plan, the
+        long one) reports progress: Ipopt's through this planner's callback, Fatrop's from its
+        log, which it prints on a solver's first run only; so both are this planner's own."""
+        reports = self._progress is not None and not warm
+        setting = builds.Setting(which, warm, self.verbose, reports and which is Solver.FATROP)
+        if not (reports or self.verbose):
+            return builds.solver(self.structure, setting)
+        if (which, warm) not in self._own:
+            callback = self._progress if reports else None
+            self._own[which, warm] = builds.build(self.structure, setting, callback)
+        return self._own[which, warm]
 
-    def _call(self, solver: ca.Function, which: Solver, **arguments: Any) -> dict[str, ca.DM]:
-        """One solve; its log (``verbose``) goes to stderr, so stdout stays the command's own
-        (``--json`` output stays valid JSON). Fatrop's cold solves log for the progress."""
+    def _call(
+        self, built: builds.Built, which: Solver, **arguments: Any
+    ) -> tuple[dict[str, ca.DM], dict[str, Any]]:
+        """One solve, its output and statistics; its log (``verbose``) goes to stderr, so
+        stdout stays the command's own (``--json`` output stays valid JSON). Fatrop's cold
+        solves log for the progress."""
         echo: TextIO | None = sys.stderr if self.verbose else None
         log: TextIO | FatropLog | None = echo
         cold = "lam_g0" not in arguments
         if self._progress is not None and which is Solver.FATROP and cold:
             log = FatropLog(self._progress, echo)
-        if log is None:
-            return dict(solver(**arguments))
-        with contextlib.redirect_stdout(log):
-            return dict(solver(**arguments))
+        echoes = contextlib.nullcontext() if log is None else contextlib.redirect_stdout(log)
+        with built.lock, echoes:
+            out = dict(built.solver(**arguments))
+            stats = built.solver.stats()
+            if built.loud:
+                builds.quiet_fatrop()
+        return out, stats
 
     def _run(
         self, warm: bool, **arguments: Any
@@ -173,10 +179,8 @@ class Planner:
         :data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`), else from the guess."""
         iterations = 0
         for which in self.solvers:
-            solver = self._solver(which, warm)
-            out = self._call(solver, which, **arguments)
+            out, stats = self._call(self._solver(which, warm), which, **arguments)
             raise_if_interrupted()  # a Ctrl-C during the solve, which the solver swallowed
-            stats = solver.stats()
             iterations += int(stats["iter_count"])
             if stats["success"]:
                 break
@@ -315,9 +319,10 @@ class Planner:
             - point_distance(path, np.asarray(o.center), np.asarray(o.velocity), h)
             for o in problem.obstacles
         ]
-        xy = self._dense(result)  # samples only tell a path inside a wall from one outside
+        xy = self._dense(result) if problem.walls else None  # inside a wall, or outside
         walls = []
         for wall in problem.walls:
+            assert xy is not None
             inside = float(wall.distance(xy).min())
             gap = wall_distance(path, wall) if inside > 0 else inside
             walls.append(problem.wall_clearance - gap)

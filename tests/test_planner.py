@@ -1,12 +1,13 @@
 """The leader planner against known optima, on mesh refinement, around obstacles and failing."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from formation.control import Disc, Follower, Formation, LPsiLaw, simulate
-from formation.planner import Mesh, PlanError, Planner, PlanningProblem, plan
+from formation.planner import Mesh, PlanError, Planner, PlanningProblem, Solver, plan
 from formation.planner.collocation import lagrange_basis
 
 
@@ -126,7 +127,7 @@ def test_collocation_points_alone_would_cut_the_corner():
     lbx, ubx = tr.bounds(problem)
     lbg, ubg = tr.constraint_bounds(problem)
     p = tr.params(problem)
-    solver = planner._solver(planner.solvers[0], warm=False)
+    solver = planner._solver(planner.solvers[0], warm=False).solver
     raw = solver(x0=planner._guess(problem)[0], lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
     w = np.asarray(raw["x"]).ravel()
     nodes = np.concatenate([w[tr.node_index][:-1, None], tr.point_values(w, p)], axis=1)
@@ -276,3 +277,28 @@ def test_the_guess_finds_the_way_through_a_bent_corridor():
     assert heading.max() - heading.min() < math.pi  # no loop
     on_leg = np.abs(pose[:, 1] - 7.0) < 0.2
     assert on_leg.any() and np.abs(pose[on_leg, 0] - 20.0).max() < 0.375
+
+
+def test_planners_of_one_structure_share_one_build():
+    """plan() built the NLP and its solver again on every call (0.15 s for 50 intervals);
+    planners of one structure now share them, and each plan is still its own problem's."""
+    first = PlanningProblem((0, 0, 0), (8, 0, 0), 10.0, (Disc((4, 0.1), 1.0),), 0.3, mesh=Mesh(12))
+    other = replace(first, goal=(7.0, 0.5, 0.0), obstacles=(Disc((3.5, -0.2), 0.8),))
+    a, b = Planner(first), Planner(other)
+    assert a.transcription is b.transcription
+    assert a._solver(Solver.FATROP, warm=False) is b._solver(Solver.FATROP, warm=False)
+    alone = plan(other)
+    assert alone.cost == pytest.approx(b.solve().cost, rel=1e-12)
+    assert a.solve().cost != pytest.approx(alone.cost, rel=1e-3)
+
+
+def test_a_shared_solver_stays_quiet_after_a_planner_that_logs(capfd):
+    """Fatrop prints at the level of the solver that last ran for the first time: after a
+    planner reporting progress (whose Fatrop logs) had solved, a shared solver printed its
+    whole log to stdout, into ``--json`` output."""
+    problem = PlanningProblem((0, 0, 0), (6, 0, 0), 8.0, (Disc((3, 0.1), 0.8),), 0.2, mesh=Mesh(9))
+    Planner(problem).solve()
+    Planner(problem, progress=lambda _: None).solve()
+    capfd.readouterr()
+    Planner(problem).solve()
+    assert capfd.readouterr().out == ""

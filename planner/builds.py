@@ -1,0 +1,92 @@
+"""The NLP of each problem structure and its solvers, built once per process and shared by every
+:class:`~formation.planner.solve.Planner` of that structure: building them (the transcription,
+then CasADi's derivatives of it for each solver) costs 0.15–0.3 s, a solve of the 50-interval
+disc problem 0.03 s. What is shared never changes after it is built; a solver is called under
+its lock, so that its statistics are those of the call that reads them.
+
+Fatrop prints at the print level of the solver that last ran for the first time, whichever
+solver runs (measured with CasADi 3.8's Fatrop): after a solver that logs has run, a shared
+quiet one would print its log to stdout. So a solver that prints is never shared, and after
+it runs :func:`quiet_fatrop` sets the level back."""
+
+import functools
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+
+from formation.planner.ipopt import ipopt_options
+from formation.planner.solvers import Solver, fatrop_options
+from formation.planner.transcription import Structure, Transcription
+
+CACHED_STRUCTURES = 16
+"""How many structures' transcriptions (and 4 times as many solvers) a process keeps."""
+
+
+@dataclass(frozen=True)
+class Built:
+    """A solver on one structure's NLP, whether it prints (``loud``), and the lock its calls
+    hold."""
+
+    solver: ca.Function
+    loud: bool = False
+    lock: threading.Lock = field(default_factory=threading.Lock, compare=False)
+
+
+@functools.lru_cache(maxsize=CACHED_STRUCTURES)
+def transcription(structure: Structure) -> Transcription:
+    return Transcription(structure)
+
+
+@dataclass(frozen=True)
+class Setting:
+    """How a solver is built: which, for warm starts or cold, printing its log or not."""
+
+    which: Solver
+    warm: bool
+    verbose: bool = False
+    log: bool = False
+
+
+def build(structure: Structure, setting: Setting, callback: Any = None) -> Built:
+    """A new solver of ``structure``'s NLP (:func:`transcription`) as ``setting`` says; Ipopt
+    calls ``callback`` (a ``casadi.Callback``) at each iteration."""
+    tr = transcription(structure)
+    if setting.which is Solver.FATROP:
+        options = fatrop_options(
+            tr.stages, tr.equality, setting.verbose, warm=setting.warm, log=setting.log
+        )
+    else:
+        options = ipopt_options(setting.verbose, warm=setting.warm)
+        if callback is not None:
+            options["iteration_callback"] = callback
+    loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
+    return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
+
+
+@functools.lru_cache(maxsize=4 * CACHED_STRUCTURES)
+def solver(structure: Structure, setting: Setting) -> Built:
+    """The shared solver of ``structure`` as ``setting`` says, built when first asked for;
+    ``setting`` must not print (:func:`build` makes those)."""
+    if setting.verbose or setting.log:
+        raise ValueError("a solver that prints is not shared")
+    return build(structure, setting)
+
+
+def quiet_fatrop() -> None:
+    """Run a new, quiet Fatrop solver of a one-stage problem for the first time (2 ms): Fatrop
+    prints at its level from then on."""
+    x = ca.SX.sym("x", 2)
+    nlp = {"x": x, "f": ca.sumsqr(x), "g": x[1] - x[0]}
+    options = {
+        "structure_detection": "manual",
+        "N": 1,
+        "nx": [1, 1],
+        "nu": [0, 0],
+        "ng": [0, 0],
+        "equality": [True],
+        "fatrop": {"print_level": 0},
+        "print_time": False,
+    }
+    ca.nlpsol("quiet", "fatrop", nlp, options)(x0=[1.0, 1.0], lbg=0.0, ubg=0.0)
