@@ -4,6 +4,7 @@ polynomial too: its minimum over [0, 1] is at an end or at a real root of its de
 distance to a wall's edge is the smallest of the distances to its two corners and, where the
 path's projection falls on the edge, the distance to the edge's line (a polynomial again)."""
 
+import math
 from typing import Any
 
 import numpy as np
@@ -64,7 +65,24 @@ def point_distance(
         dx[:, -2] -= drift[0] * h
         dy[:, -2] -= drift[1] * h
     squared = _squares(dx) + _squares(dy)
-    return float(np.sqrt(max(float(least_on_interval(squared).min()), 0.0)))
+    best = float(np.minimum(squared.sum(axis=1), squared[:, -1]).min())  # at τ = 1 and 0
+    # An interval whose least Bernstein coefficient is above that cannot come nearer.
+    near = _bernstein(squared).min(axis=1) <= best + 1e-9 * (1.0 + abs(best))
+    if near.any():
+        best = min(best, float(least_on_interval(squared[near]).min()))
+    return float(np.sqrt(max(best, 0.0)))
+
+
+def _bernstein(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Bernstein coefficients on [0, 1] of the rows of ``poly`` (N, m), highest power
+    first: each polynomial lies within their range there."""
+    n = poly.shape[1] - 1
+    change = np.array(
+        [[math.comb(k, i) / math.comb(n, i) if i <= k else 0.0 for i in range(n + 1)]
+         for k in range(n + 1)]
+    )  # fmt: skip
+    coefficients: NDArray[np.float64] = poly[:, ::-1] @ change.T
+    return coefficients
 
 
 def _unit_roots(polys: NDArray[np.float64]) -> NDArray[np.float64]:

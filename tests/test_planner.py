@@ -302,3 +302,26 @@ def test_a_shared_solver_stays_quiet_after_a_planner_that_logs(capfd):
     capfd.readouterr()
     Planner(problem).solve()
     assert capfd.readouterr().out == ""
+
+
+def test_the_nearest_approach_skips_only_intervals_that_cannot_be_nearer():
+    """point_distance finds roots only on the intervals whose Bernstein bound could beat the
+    nearest end: on random paths and moving points it equals the search of every interval."""
+    from formation.planner import clearance
+
+    rng = np.random.default_rng(3)
+    tau = np.array([0.0, 0.11, 0.5, 0.89])
+    for trial in range(300):
+        nodes = np.cumsum(rng.normal(size=(int(rng.integers(1, 40)), 4, 2)) * 0.3, axis=0)
+        path = clearance.monomials(tau, nodes)
+        point, velocity = rng.normal(size=2) * 2, rng.normal(size=2) * 0.3 * (trial % 2)
+        found = clearance.point_distance(path, point, velocity, 0.2)
+        start = np.arange(len(path)) * 0.2
+        dx, dy = path[..., 0].copy(), path[..., 1].copy()
+        dx[:, -1] -= point[0] + velocity[0] * start
+        dy[:, -1] -= point[1] + velocity[1] * start
+        dx[:, -2] -= velocity[0] * 0.2
+        dy[:, -2] -= velocity[1] * 0.2
+        squared = clearance._squares(dx) + clearance._squares(dy)
+        every = np.sqrt(max(float(clearance.least_on_interval(squared).min()), 0.0))
+        assert found == every
