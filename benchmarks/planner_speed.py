@@ -271,14 +271,17 @@ def evaluations(planner: Planner) -> dict[str, float]:
 
 
 def scenes() -> dict[str, float]:
-    """crossing_turn's median re-solve (wall, as the receding planner times it) and
-    corridor_bend's plan (build and solve, CPU), seconds."""
-    turn = plan_leader(load_scenario("crossing_turn"))
+    """crossing_turn's median re-solve (wall clock, as the receding planner times it) and its
+    CPU time a re-solve (the whole plan's, its build and first solve included, over the
+    re-solves: an upper bound), and corridor_bend's plan (build and solve, CPU), seconds."""
+    turn_cpu, turn = cpu(lambda: plan_leader(load_scenario("crossing_turn")))
     assert turn.receding is not None
     seconds, _ = cpu(lambda: plan_leader(load_scenario("corridor_bend")))
+    replans = len(turn.receding.solve_times)
     return {
         "crossing_turn_replan_median_s": statistics.median(turn.receding.solve_times),
-        "crossing_turn_replans": len(turn.receding.solve_times),
+        "crossing_turn_cpu_per_replan_s": turn_cpu / replans,
+        "crossing_turn_replans": replans,
         "corridor_bend_s": seconds,
     }
 
