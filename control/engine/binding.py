@@ -76,6 +76,7 @@ class _Outputs(ctypes.Structure):
         ("samples", _LL),
         ("diverged_robot", _LL),
         ("diverged_reason", _LL),
+        ("decisions", _D),
     ]
 
 
@@ -109,6 +110,8 @@ class Rollout:
     samples: int | None = None
     diverged_robot: int = -1
     diverged_reason: int = 0
+    decisions: NDArray[np.float64] | None = None
+    """(F, ``DECISIONS``): the followers' memory a rollout from the last sample starts with."""
 
 
 def _rows(array: NDArray[np.float64], per_row: int) -> tuple[NDArray[np.float64], int]:
@@ -215,6 +218,8 @@ class CompiledEngine:
             result.mode.ctypes.data_as(_I),
             result.obstacle.ctypes.data_as(_I),
         )
+        kept = np.array(data.decisions, dtype=float, order="C")
+        outputs.decisions = kept.ctypes.data_as(_D)
         run = self._exact if sampling is None else self._sampled
         status = run(ctypes.byref(problem), ctypes.byref(outputs))
         if status != EngineStatus.OK:
@@ -226,4 +231,5 @@ class CompiledEngine:
             samples=int(outputs.samples),
             diverged_robot=int(outputs.diverged_robot),
             diverged_reason=int(outputs.diverged_reason),
+            decisions=kept,
         )

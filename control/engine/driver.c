@@ -53,6 +53,8 @@ typedef struct {
   long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
   long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
   long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
+  double* decisions; /* (F, DECISIONS) written unless NULL: the memory a next rollout from the
+                        last sample starts with (before the last sample's own decision) */
 } formation_outputs;
 
 typedef struct {
@@ -292,6 +294,13 @@ static int formation_insane(long long robots, const double* pose, const double* 
 
 #define ROW(ptr, stride, k) ((ptr) + (stride) * (k))
 
+/* The followers' decisions as they stand, into out->decisions (if wanted). */
+static void formation_keep(const formation_problem* p, const formation_work* wk,
+    formation_outputs* out) {
+  if (out->decisions)
+    memcpy(out->decisions, wk->decisions, sizeof(double) * DECISIONS * p->followers);
+}
+
 /* Whether every row count and stride agrees with one row, or one per step. */
 static int formation_rows(long long rows, long long stride, long long per_row, long long steps) {
   return (rows == 1 && stride == 0) || (rows == steps && stride == per_row);
@@ -377,6 +386,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     out->samples = p->steps + 1;
     formation_insane(r, out->pose + n * p->steps, wk->u, out);
   }
+  formation_keep(p, wk, out);
   formation_work_free(wk);
   return status;
 }
@@ -435,6 +445,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
   }
   memcpy(out->pose, p->pose0, sizeof(double) * n);
   for (k = 0; k <= p->steps && !status; ++k) {
+    if (k == p->steps) formation_keep(p, wk, out);
     stage[0] = k < p->steps ? p->lead + 6 * k : final_lead;
     if (k % ticks) { /* between ticks: every follower holds the command it last applied */
       wk->u[0] = stage[0][0];
@@ -464,6 +475,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
     }
     formation_combine(n, wk, x, p->h, x + n);
   }
+  if (out->samples <= p->steps) formation_keep(p, wk, out);
   formation_work_free(wk);
   return status;
 }

@@ -112,6 +112,7 @@ class Simulator:
         *,
         start_time: float = 0.0,
         command: ArrayLike | None = None,
+        decisions: ArrayLike | None = None,
     ) -> Trajectory:
         """Roll out ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses (R, 3), the
         leader driven by ``motion``; ``desired`` shapes (F, 2), or (steps, F, 2) to change them
@@ -122,11 +123,15 @@ class Simulator:
         each step (by default the settings' obstacles, moving discs where they are at each step
         from ``start_time``); ``command`` (R, 2) the ``[v, ω]`` each robot applied just
         before the start, from which acceleration limits move (by default none: the first
-        command is free)."""
+        command is free); ``decisions`` (F, ``DECISIONS``) the followers' memory at the start
+        (by default fresh; ``command`` overrides its applied command), as a rollout's
+        :attr:`Trajectory.decisions` gives it back at its end."""
         check_steps(dt, steps)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         variant = BatchRun(initial, desired, obstacles=obstacles)
         data = self.data
+        if decisions is not None:
+            data = replace(data, decisions=_memory(decisions, data.decisions.shape))
         if command is not None:
             applied = np.asarray(command, dtype=float).reshape(data.robots, 2)[1:]
             decisions = np.array(data.decisions)
@@ -227,7 +232,16 @@ class Simulator:
             mode=mode,
             obstacle=out.obstacle.astype(np.int64),
             names=self.formation.names,
+            decisions=out.decisions,
         )
+
+
+def _memory(decisions: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``decisions`` as a fresh (F, ``DECISIONS``) array; ValueError if they are not."""
+    given = np.array(decisions, dtype=float)
+    if given.shape != shape:
+        raise ValueError(f"decisions must be {shape}, not {given.shape}")
+    return given
 
 
 def simulate(

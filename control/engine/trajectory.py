@@ -26,6 +26,10 @@ class Trajectory:
     obstacle: NDArray[np.int64]
     names: tuple[str, ...]
     diverged: Divergence | None = None
+    decisions: NDArray[np.float64] | None = None
+    """(F, ``DECISIONS``): the followers' memory (:class:`~formation.control.laws.slots.Decision`)
+    a rollout continuing from the last sample starts with; None where not kept (a rollout cut
+    short)."""
 
     def until(self, samples: int) -> "Trajectory":
         """The first ``samples`` samples."""
@@ -38,6 +42,7 @@ class Trajectory:
             obstacle=self.obstacle[:samples],
             names=self.names,
             diverged=self.diverged,
+            decisions=self.decisions if samples >= len(self.t) else None,
         )
 
 

@@ -307,6 +307,7 @@ class VirtualMachine:
             sin_gap=gap,
             mode=np.rint(mode).astype(np.int64),
             obstacle=np.rint(used).astype(np.int64),
+            decisions=state[-1, 3 * robots :].reshape(data.followers, DECISIONS),
         )
 
     def _run_exact(
