@@ -1,6 +1,8 @@
 """A rollout in phases: structural events (a robot removed, a follower changing its law) cut the
 run into segments, each rolled out by the one compiled engine (only the formation's data
-changes between them) from where the last one ended. An event acts on the :class:`World` at its
+changes between them) from where the last one ended, each follower's decisions (its
+switching, stop timer, fallback, trail frame and last command) carried over by name as
+:mod:`~formation.control.events.memory` says. An event acts on the :class:`World` at its
 step and may schedule further events (a transition schedules its law changes one after
 another). Measurement delays restart at each segment. With a control rate, an event takes
 effect at the first control tick at or after its step, and each segment's first tick is its
@@ -15,9 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.engine.divergence import Divergence
+from formation.control.engine.layout import obstacle_rows
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Backend, Simulator, with_rates
 from formation.control.engine.trajectory import Trajectory
+from formation.control.events.memory import Memory, carried, remembered
 from formation.control.laws.slots import DESIRED
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
@@ -183,8 +187,11 @@ def simulate_phases(
     phases: list[Phase] = []
     compile_time, used, start, segment = 0.0, "c", 0, 0
     diverged: Divergence | None = None
+    memory: dict[str, Memory] = {}
     while True:
+        before = len(world.changes)
         queue.apply_due(start, world)
+        changed = {c.robot for c in world.changes[before:]}
         stop = queue.next_step()
         for name in world.removed:
             control[start:, names.index(name)] = 0.0
@@ -202,15 +209,20 @@ def simulate_phases(
         used = simulator.backend
         schedules = [world.schedule[f.name][start:stop] for f in current.followers]
         wanted = np.stack(schedules, axis=1) if schedules else np.zeros((stop - start, 0, DESIRED))
+        here = phase_settings.obstacles
+        moving = obstacle_rows(here, dt, steps)
         part = simulator.run(
             _Shifted(lead, start),
             world.pose[members],
             dt,
             stop - start,
             wanted,
+            None if moving is None else moving[start:stop],
             start_time=start * dt,
-            command=None if segment == 0 else world.velocity[members],
+            decisions=carried(current, simulator.data, here, memory, changed, world.pose[members]),
         )
+        if part.decisions is not None:
+            memory = remembered(current, simulator.data, part.decisions, here)
         if part.diverged is not None:
             stop = start + len(part.t) - 1
         held = np.concatenate([wanted, wanted[-1:]])[: stop - start + 1, :, :2]
