@@ -10,10 +10,19 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from formation.control import Disc, Follower, Formation, LLaw, LPsiLaw, SegmentMotion, TrailLaw
+from formation.control import (
+    Disc,
+    Follower,
+    Formation,
+    LLaw,
+    LPsiLaw,
+    SegmentMotion,
+    Simulator,
+    TrailLaw,
+)
 from formation.control.engine.layout import formation_data
 from formation.control.engine.settings import LoopSettings
-from formation.control.events.faults import Fault, fault_events
+from formation.control.events.faults import Fault, StoppedMotion, fault_events
 from formation.control.events.memory import Memory, carried
 from formation.control.events.phases import Event, PhasedRun, World, simulate_phases
 from formation.control.events.transitions import Transition, transition_events
@@ -83,15 +92,45 @@ def _same(a, b, robots=slice(None)):
     "settings", [SETTINGS, LoopSettings(SETTINGS.obstacles, Switching(0.3, 0.2), Safety(), rate=20)]
 )
 def test_a_cut_that_changes_nothing_leaves_the_run_as_it_was(backend, settings):
-    whole = _phased((), settings=settings, backend=backend).trajectory
-    cuts = [Cut(k) for k in range(100, 1000, 100)]
-    cut = _phased(cuts, settings=settings, backend=backend)
-    assert len(cut.phases) == 10 and cut.backend == backend
-    # Every memory is in use at some cut: F switched, B's fallback or T's frame, the stop
-    # timers (Safety on), the acceleration limits.
-    f = TEAM.names.index("F")
-    assert {int(whole.mode[k, f]) for k in range(100, 1000, 100)} >= {Mode.L_OBSTACLE}
+    motion = StoppedMotion(BEND, 8.75)
+    whole = _phased((), motion=motion, settings=settings, backend=backend).trajectory
+    steps = [*range(100, 1000, 100), 950]
+    cut = _phased([Cut(k) for k in steps], motion=motion, settings=settings, backend=backend)
+    assert len(cut.phases) == 11 and cut.backend == backend
+    # The memories in use at the cuts: T's frame at every one, F and T switched at 900 and
+    # their stop timers counting (they hold within a dwell after it), B's at 950.
+    mode = {n: whole.mode[:, TEAM.names.index(n)] for n in "FTB"}
+    assert mode["F"][900] == mode["T"][900] == Mode.L_OBSTACLE
+    assert 900 < np.flatnonzero(mode["F"] == Mode.HOLD)[0] < 950
+    assert 950 < np.flatnonzero(mode["B"] == Mode.HOLD)[0] < 1000
     _same(whole, cut.trajectory)
+
+
+@dataclass(frozen=True)
+class _From:
+    """``motion`` from step ``start`` on."""
+
+    motion: LeaderMotion
+    start: int
+
+    def stage_controls(self, dt: float, steps: int) -> np.ndarray:
+        return np.asarray(self.motion.stage_controls(dt, self.start + steps))[self.start :]
+
+
+@pytest.mark.parametrize("rate", [None, 20.0])
+@pytest.mark.parametrize("backend", ["c", "casadi"])
+def test_a_rollout_continued_from_the_decisions_it_gave_back_is_the_whole(backend, rate):
+    settings = LoopSettings((DISC,), Switching(0.3, 0.2), Safety(), rate=rate)
+    simulator = Simulator(TEAM, settings, backend=backend)
+    whole = simulator.run(BEND, START, DT, 900)
+    first = simulator.run(BEND, START, DT, 850)
+    assert first.decisions is not None and first.decisions.shape == (4, DECISIONS)
+    rest = simulator.run(_From(BEND, 850), first.pose[-1], DT, 50, decisions=first.decisions)
+    np.testing.assert_array_equal(whole.pose[850:], rest.pose)
+    np.testing.assert_array_equal(whole.control[850:], rest.control)
+    np.testing.assert_array_equal(whole.decisions, rest.decisions)
+    with pytest.raises(ValueError, match=r"decisions must be \(4, 48\), not \(3, 48\)"):
+        simulator.run(BEND, START, DT, 10, decisions=first.decisions[:3])
 
 
 def test_the_backends_agree_across_cuts():
