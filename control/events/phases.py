@@ -209,20 +209,22 @@ def simulate_phases(
         used = simulator.backend
         schedules = [world.schedule[f.name][start:stop] for f in current.followers]
         wanted = np.stack(schedules, axis=1) if schedules else np.zeros((stop - start, 0, DESIRED))
-        here = phase_settings.obstacles
-        moving = obstacle_rows(here, dt, steps)
+        around = phase_settings.obstacles
+        timed = obstacle_rows(around, dt, steps)  # at the whole run's times, as uncut
         part = simulator.run(
             _Shifted(lead, start),
             world.pose[members],
             dt,
             stop - start,
             wanted,
-            None if moving is None else moving[start:stop],
+            None if timed is None else timed[start:stop],
             start_time=start * dt,
-            decisions=carried(current, simulator.data, here, memory, changed, world.pose[members]),
+            decisions=carried(
+                current, simulator.data, around, memory, changed, world.pose[members]
+            ),
         )
         if part.decisions is not None:
-            memory = remembered(current, simulator.data, part.decisions, here)
+            memory = remembered(current, simulator.data, part.decisions, around)
         if part.diverged is not None:
             stop = start + len(part.t) - 1
         held = np.concatenate([wanted, wanted[-1:]])[: stop - start + 1, :, :2]
