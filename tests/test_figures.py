@@ -2,10 +2,15 @@
 the panels of a long scene, the intervals shaded, the frames of the animation."""
 
 import itertools
+import json
+import logging
 import os
 import re
+import subprocess
+from fractions import Fraction
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from formation.scenarios import load_scenario, loads_scenario, run
@@ -50,9 +55,33 @@ def test_the_animation_has_a_frame_per_shown_sample(tmp_path):
             step = result.trajectory.t[frames[1]] - result.trajectory.t[frames[0]]
             assert gif.info["duration"] == round(1000 * step)  # real time
             assert step >= 1 / FPS - 1e-9
+    else:  # ffmpeg's: piped frames, each one in the file, at the GIF's rate
+        probe = subprocess.run(
+            [
+                "ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0",
+                "-show_entries", "stream=nb_read_frames,r_frame_rate,width,height",
+                "-of", "json", str(path),
+            ],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        (stream,) = json.loads(probe.stdout)["streams"]
+        assert int(stream["nb_read_frames"]) == len(frames)
+        step = result.trajectory.t[frames[1]] - result.trajectory.t[frames[0]]
+        assert float(Fraction(stream["r_frame_rate"])) == pytest.approx(1 / step)
+        assert stream["width"] % 2 == 0 and stream["height"] % 2 == 0
     write_figures(result, tmp_path)
     names = {p.name for p in tmp_path.iterdir()}
     assert {"paths.png", "motion.png", "shape.png", "laws.png"} <= names
+
+
+def test_animating_a_still_scene_logs_no_warning(tmp_path, caplog):
+    """matplotlib's FFMpegWriter resized the figure to even pixels, and the still view's
+    aspect then logged "Ignoring fixed y limits to fulfill fixed data aspect" into
+    `formation run --animate`'s output."""
+    result = run(load_scenario("obstacle_optimal"), backend="casadi")
+    with caplog.at_level(logging.WARNING):
+        animate(result, tmp_path)
+    assert [r.getMessage() for r in caplog.records] == []
 
 
 def test_a_failing_ffmpeg_leaves_a_gif(tmp_path, monkeypatch):

@@ -5,9 +5,10 @@ least 12 px wide, a camera that follows the formation, with an overview (:mod:`.
 :mod:`.camera`). A GIF (an MP4 where ffmpeg exists), rendered headless by updating the artists
 of one figure, with a progress bar.
 
-Frames are at most FPS per second of simulated time and play in real time; GIF frames are
-drawn by blitting the moving artists over a static background and kept as 8-bit palette
-images, a quarter of the memory of RGBA."""
+Frames are at most FPS per second of simulated time and play in real time. They are drawn by
+blitting the moving artists over a static background, and piped raw to ffmpeg
+(:mod:`.video`) or kept as 8-bit palette images, a quarter of the memory of RGBA, for the
+GIF."""
 
 import math
 import subprocess
@@ -15,13 +16,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from matplotlib import animation
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from numpy.typing import NDArray
 from PIL import Image
 
 from formation.scenarios.jobs.pipeline import RunResult
-from formation.scenarios.plots.scene import DPI, Scene, build
+from formation.scenarios.plots.scene import Scene, build
+from formation.scenarios.plots.video import ffmpeg_available, write_mp4
 
 FPS = 12
 MAX_FRAMES = 600
@@ -29,15 +30,10 @@ PALETTE_COLOURS = 96
 """A GIF frame's colours, shared by every frame (the palette of the colours drawn)."""
 
 
-def _write_gif(
-    scene: Scene,
-    count: int,
-    frame_ms: int,
-    path: Path,
-    progress: Callable[[int, int], None] | None,
-) -> None:
-    """Render the static figure once, then per frame only the moving artists over it
-    (blitting), each frame kept as an 8-bit palette image on the first frame's palette."""
+def _blitter(scene: Scene) -> tuple[Callable[[int], memoryview], tuple[int, int]]:
+    """A function that renders frame ``i`` and returns the canvas's RGBA buffer (reused by the
+    next frame), and the frame's (width, height) in pixels. The static figure is rendered
+    once; each frame restores it and draws only the moving artists over it (blitting)."""
     fig = scene.figure
     canvas = FigureCanvasAgg(fig)
     for artist in scene.moving:
@@ -45,24 +41,41 @@ def _write_gif(
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
 
-    def render(i: int) -> Image.Image:
+    def render(i: int) -> memoryview:
         canvas.restore_region(background)
         scene.draw(i)
         for artist in scene.moving:
             fig.draw_artist(artist)
-        return Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
+        buffer: memoryview = canvas.buffer_rgba()
+        return buffer
+
+    width, height = canvas.get_width_height()
+    return render, (int(width), int(height))
+
+
+def _write_gif(
+    render: Callable[[int], memoryview],
+    count: int,
+    frame_ms: int,
+    path: Path,
+    progress: Callable[[int, int], None] | None,
+) -> None:
+    """Each frame kept as an 8-bit palette image on one palette."""
+
+    def image(i: int) -> Image.Image:
+        return Image.fromarray(np.asarray(render(i))[..., :3])
 
     # The palette from the colours drawn over the whole run (the first, middle and last frames
     # side by side): the first frame alone has no trails, and trails mapped onto its palette
     # lost their robots' colours.
-    probes = [render(i) for i in (0, count // 2, count - 1)]
+    probes = [image(i) for i in (0, count // 2, count - 1)]
     strip = Image.new("RGB", (sum(p.width for p in probes), probes[0].height))
     for i, probe in enumerate(probes):
         strip.paste(probe, (i * probe.width, 0))
     palette = strip.quantize(colors=PALETTE_COLOURS, method=Image.Quantize.MEDIANCUT)
     images: list[Image.Image] = []
     for i in range(count):
-        images.append(render(i).quantize(palette=palette, dither=Image.Dither.NONE))
+        images.append(image(i).quantize(palette=palette, dither=Image.Dither.NONE))
         if progress is not None:
             progress(i, count)
     first, *rest = images
@@ -84,23 +97,15 @@ def animate(
     t = result.trajectory.t
     frames = frame_samples(t)
     scene = build(result, frames)
-    if animation.writers.is_available("ffmpeg"):
+    frame_s = float(t[frames[1]] - t[frames[0]]) if len(frames) > 1 else 0.1
+    render, size = _blitter(scene)
+    if ffmpeg_available():
         path = folder / "animation.mp4"
-        movie = animation.FuncAnimation(
-            scene.figure, scene.draw, frames=range(len(frames)), blit=False
-        )
-        FigureCanvasAgg(scene.figure)
         try:
-            movie.save(
-                str(path),
-                writer=animation.FFMpegWriter(fps=FPS),
-                dpi=DPI,
-                progress_callback=progress,
-            )
+            write_mp4(render, len(frames), size, frame_s, path, progress)
             return path
         except (OSError, subprocess.CalledProcessError):  # an ffmpeg that fails: a GIF then
             path.unlink(missing_ok=True)
     path = folder / "animation.gif"
-    frame_ms = round(1000 * float(t[frames[1]] - t[frames[0]])) if len(frames) > 1 else 100
-    _write_gif(scene, len(frames), frame_ms, path, progress)
+    _write_gif(render, len(frames), round(1000 * frame_s), path, progress)
     return path

@@ -91,7 +91,7 @@ def _layout(result: RunResult, camera: Camera, scene: NDArray[np.float64]) -> _L
     width = side + SIDE_IN
     fig = Figure(figsize=(width, height), dpi=DPI)
     ax = _axes(fig, (left, base, view_w, view_h), (width, height))
-    ax.set_aspect("equal", adjustable="datalim" if camera.still else "box")
+    ax.set_aspect("equal", adjustable="box")  # the box is laid out at the exact scale
     ax.set_xlim(*camera.limits(0)[0])
     ax.set_ylim(*camera.limits(0)[1])
     ax.set_title(result.scenario.name, fontsize=10)
