@@ -19,18 +19,26 @@ from numpy.typing import NDArray
 
 from formation.control.model.modes import Mode
 from formation.scenarios.jobs.pipeline import RunResult
+from formation.scenarios.plots.attention import attention
 from formation.scenarios.plots.camera import Camera, extent, follow
 from formation.scenarios.plots.drawing import LAW_COLOURS, graph_edges, heading_mark, robot_colours
 from formation.scenarios.plots.predicted import predictions
 
 DPI = 80
-VIEW_PX = (560.0, 400.0)
+VIEW_PX = (800.0, 560.0)
 """The largest view, in pixels (width, height)."""
+LEGIBLE_PX = 14.0
+"""The least text height (its font size) in pixels: legible in a talk's video."""
+FONT = LEGIBLE_PX * 72 / DPI
+"""Points, at DPI."""
 TRAIL_S = 3.0
 MAX_NAMED = 20
 """Robots named beside their disc up to this many (beyond, only the leader is)."""
-SIDE_IN = 1.5
-"""The right-hand column (the law legend, and a squarish scene's overview), in inches."""
+SIDE_IN = 2.3
+"""The right-hand column (the scale bar, the law legend, and a squarish scene's overview), in
+inches."""
+BAR_IN = 0.55
+"""The scale bar's room at the top of the right-hand column, in inches."""
 WIDE = 2.5
 """A scene wider than this many times its height has its overview below the view."""
 
@@ -68,12 +76,21 @@ class _Layout:
     legend_at: tuple[float, float]
 
 
-def _scale_bar(ax: Axes, width: float) -> None:
-    """A bar of a round length in the view's lower right corner: the scale never changes."""
-    bar = float(10 ** np.floor(np.log10(width / 4)))
-    end, start = 0.97, 0.97 - bar / width
-    ax.plot([start, end], [0.06, 0.06], color="k", lw=1.5, transform=ax.transAxes, zorder=8)
-    ax.text((start + end) / 2, 0.075, f"{bar:g} m", transform=ax.transAxes, ha="center", fontsize=8)
+def _scale_bar(fig: Figure, px_per_m: float, corner: tuple[float, float]) -> None:
+    """A bar of a round length at the view's scale, outside the view (whose robots and names
+    it covered) with its left end at ``corner`` (inches from the figure's lower left): the
+    scale never changes."""
+    room = (SIDE_IN - 0.4) * DPI / px_per_m  # m the column holds
+    bar = (
+        max(b for b in (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0) if b <= room)
+        if (room >= 0.1)
+        else room
+    )
+    w, h = (float(v) for v in fig.get_size_inches())
+    x0, y0 = corner[0] / w, corner[1] / h
+    x1 = x0 + bar * px_per_m / DPI / w
+    fig.add_artist(Line2D([x0, x1], [y0, y0], color="k", lw=2.0, transform=fig.transFigure))
+    fig.text((x0 + x1) / 2, y0 + 0.04 / h, f"{bar:g} m", ha="center", va="bottom", fontsize=FONT)
 
 
 def _layout(result: RunResult, camera: Camera, scene: NDArray[np.float64]) -> _Layout:
@@ -83,9 +100,9 @@ def _layout(result: RunResult, camera: Camera, scene: NDArray[np.float64]) -> _L
     view_w, view_h = camera.width * camera.px_per_m / DPI, camera.height * camera.px_per_m / DPI
     size = scene[1] - scene[0] + 8 * result.scenario.robot.radius
     below = not camera.still and size[0] / max(size[1], 1e-9) > WIDE
-    left, bottom, top = (0.75, 0.55, 0.4) if camera.still else (0.15, 0.15, 0.4)
+    left, bottom, top = (0.9, 0.7, 0.5) if camera.still else (0.15, 0.15, 0.5)
     inset_h = float(np.clip(view_w * size[1] / size[0], 0.35, 1.4)) if below else 0.0
-    base = bottom + (inset_h + 0.2 if below else 0.0)
+    base = bottom + (inset_h + 0.3 if below else 0.0)
     height = max(base + view_h + top, 2.0)
     side = left + view_w + 0.2
     width = side + SIDE_IN
@@ -94,27 +111,31 @@ def _layout(result: RunResult, camera: Camera, scene: NDArray[np.float64]) -> _L
     ax.set_aspect("equal", adjustable="box")  # the box is laid out at the exact scale
     ax.set_xlim(*camera.limits(0)[0])
     ax.set_ylim(*camera.limits(0)[1])
-    ax.set_title(result.scenario.name, fontsize=10)
+    ax.set_title(result.scenario.name, fontsize=FONT * 1.15)
     overview: tuple[float, float, float, float] | None = None
     if camera.still:
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
+        ax.set_xlabel("x [m]", fontsize=FONT)
+        ax.set_ylabel("y [m]", fontsize=FONT)
+        ax.tick_params(labelsize=FONT)
     else:
         ax.set_xticks([])
         ax.set_yticks([])
-        _scale_bar(ax, camera.width)
-        tall = min(SIDE_IN * size[1] / size[0], height - 2.4)
+        _scale_bar(fig, camera.px_per_m, (side + 0.1, height - top - BAR_IN + 0.15))
+        tall = min(SIDE_IN * size[1] / size[0], height - 3.4)
         box = (left, bottom, view_w, inset_h) if below else (side, 0.3, SIDE_IN - 0.1, tall)
         overview = (box[0] / width, box[1] / height, box[2] / width, box[3] / height)
-    return _Layout(fig, ax, overview, (side / width, (height - top) / height))
+    legend_top = height - top - (0.0 if camera.still else BAR_IN)
+    return _Layout(fig, ax, overview, (side / width, legend_top / height))
 
 
 def build(result: RunResult, frames: NDArray[np.int_]) -> Scene:
     """The figure for the samples ``frames`` of ``result``'s trajectory."""
     scenario, trajectory = result.scenario, result.trajectory
     t, pose, radius = trajectory.t, trajectory.pose, scenario.robot.radius
-    scene = extent(pose[..., :2].reshape(-1, 2))  # where the robots go over the whole run
-    camera = follow(pose[frames, :, :2], t[frames], radius, scene, view_px=VIEW_PX)
+    keep = attention(result, frames)
+    # Where the robots go over the whole run, and what they react to on the way.
+    scene = extent(np.vstack([pose[..., :2].reshape(-1, 2), keep.reshape(-1, 2)]))
+    camera = follow(pose[frames, :, :2], t[frames], radius, scene, view_px=VIEW_PX, keep=keep)
     layout = _layout(result, camera, scene)
     fig, ax = layout.figure, layout.view
     still = _still_obstacles(result)
@@ -139,12 +160,12 @@ def build(result: RunResult, frames: NDArray[np.int_]) -> Scene:
         ax.add_patch(robot)
     named = range(len(colours)) if len(colours) <= MAX_NAMED else range(1)
     names = [
-        ax.text(0, 0, trajectory.names[r], fontsize=7, ha="center", va="bottom", zorder=6)
+        ax.text(0, 0, trajectory.names[r], fontsize=FONT, ha="center", va="bottom", zorder=6)
         for r in named
     ]
     for text in names:
         text.set_clip_on(True)
-    clock = ax.text(0.01, 0.97, "", transform=ax.transAxes, va="top", fontsize=9, zorder=7)
+    clock = ax.text(0.01, 0.98, "", transform=ax.transAxes, va="top", fontsize=FONT, zorder=7)
     laws = {Mode(int(m)).label for m in np.unique(trajectory.mode)}
     handles: list[Artist] = [
         Patch(fc="white", ec=LAW_COLOURS[k], lw=2.2, label=k) for k in LAW_COLOURS if k in laws
@@ -156,7 +177,8 @@ def build(result: RunResult, frames: NDArray[np.int_]) -> Scene:
         loc="upper left",
         bbox_to_anchor=layout.legend_at,
         title="rim: law",
-        fontsize=8,
+        fontsize=FONT,
+        title_fontsize=FONT,
         frameon=False,
     )
     overview: list[Artist] = []
@@ -229,7 +251,7 @@ def _overview(
     pad = 5 * result.scenario.robot.radius  # the view's edges inside, where it meets the scene's
     ax.set_xlim(scene[0][0] - pad, scene[1][0] + pad)
     ax.set_ylim(scene[0][1] - pad, scene[1][1] + pad)
-    ax.set_title("overview", fontsize=7, loc="left", pad=2)
+    ax.set_title("overview", fontsize=FONT, loc="left", pad=2)
     view = Rectangle((0, 0), camera.width, camera.height, fc="none", ec="#d62728", lw=1.0)
     ax.add_patch(view)
     dots = ax.scatter(np.zeros(len(colours)), np.zeros(len(colours)), s=4, c=colours, zorder=3)
