@@ -20,12 +20,8 @@ from formation.scenarios import load_scenario, loads_scenario, run
 from formation.scenarios.jobs.compare import Row, compare_figure
 from formation.scenarios.plots.animation import animate, frame_samples
 from formation.scenarios.plots.crowd import crowd_paths_figure, crowd_shape_figure
-from formation.scenarios.plots.figures import (
-    graphs_figure,
-    paths_figure,
-    snapshot_samples,
-    write_figures,
-)
+from formation.scenarios.plots.figures import graphs_figure, paths_figure, write_figures
+from formation.scenarios.plots.framing import snapshot_samples
 from formation.scenarios.plots.scene import build
 from formation.scenarios.spec.load import parse_toml, read_scenario_text
 from formation.scenarios.sweep import execute, parse_axis, plan_sweep, sweep_figure

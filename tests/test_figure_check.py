@@ -17,6 +17,16 @@ from formation.scenarios.plots.figures import write_figures
 
 pytestmark = pytest.mark.xdist_group("figure_check")  # one worker: the figures drawn once
 UNIT = re.compile(r"\[[^\]]+\]")
+CHECKED = (
+    "obstacle_optimal",
+    "crossing",
+    "crossing_turn",
+    "obstacle_line",
+    "corridor",
+    "formation_change",
+    "crowd",
+)
+"""Built-ins (and a crowd) whose every figure is checked for overlaps and cut obstacles."""
 
 
 def _crowd(robots: int = 41) -> str:
@@ -59,6 +69,14 @@ def _drawn(name: str) -> tuple[matplotlib.figure.Figure, ...]:
     return tuple(figures)
 
 
+def _title(fig: matplotlib.figure.Figure) -> str:
+    """The figure's title: its suptitle, or its first axes' (paths.png's, over its axes)."""
+    first = fig.axes[0] if fig.axes else None
+    if fig.get_suptitle() or first is None:
+        return fig.get_suptitle()
+    return first.get_title(loc="left") or first.get_title()
+
+
 def _categorical(labels: list[str]) -> bool:
     texts = [t for t in labels if t]
     return bool(texts) and not any(re.fullmatch(r"[−\-+]?[\d.]+(e[−\-+]?\d+)?", t) for t in texts)
@@ -76,7 +94,8 @@ def test_every_axis_has_its_unit_and_every_legend_entry_is_unique(name):
     figures = _drawn(name)
     assert len(figures) >= 4
     for fig in figures:
-        title = fig.get_suptitle()
+        title = _title(fig)
+        assert title, "every figure has a title"
         legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
         for legend in legends:
             labels = [text.get_text() for text in legend.get_texts()]
@@ -96,7 +115,7 @@ def test_no_snapshot_is_cut_at_a_panel_edge_or_drawn_twice(name):
     "25.0 s" twice; each snapshot now lies wholly in one panel, labelled once."""
     from matplotlib.patches import Circle
 
-    (paths,) = [f for f in _drawn(name) if "paths" in f.get_suptitle()]
+    (paths,) = [f for f in _drawn(name) if "paths" in _title(f)]
     labels = []
     for ax in paths.axes:
         x0, x1 = ax.get_xlim()
@@ -120,7 +139,7 @@ def test_a_crowd_is_drawn_as_distributions_with_its_worst_followers_named():
     for fig in figures:
         legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
         labels = [t.get_text() for legend in legends for t in legend.get_texts()]
-        assert len(labels) <= 12, (fig.get_suptitle(), labels)
+        assert len(labels) <= 12, (_title(fig), labels)
         named = [label.split()[0] for label in labels if "(worst" in label]
         if named:
             assert named == expected
@@ -224,7 +243,132 @@ def test_the_overlap_check_sees_an_overlap():
     ]
 
 
-@pytest.mark.parametrize("name", ["obstacle_optimal", "corridor", "formation_change", "crowd"])
+@pytest.mark.parametrize("name", CHECKED)
 def test_no_text_overlaps_another_text_or_a_marker(name):
     for fig in _drawn(name):
-        assert _overlaps(fig) == [], fig.get_suptitle()
+        assert _overlaps(fig) == [], _title(fig)
+
+
+def _clipped_obstacles(fig: matplotlib.figure.Figure) -> list[tuple[float, float]]:
+    """The centres of the discs drawn as obstacles (zorder 1) that an axes' edge cuts: partly
+    inside its limits (a disc wholly outside is not drawn)."""
+    from matplotlib.patches import Circle
+
+    cut = []
+    for ax in fig.axes:
+        (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+        for patch in ax.patches:
+            if not isinstance(patch, Circle) or patch.get_zorder() != 1:
+                continue
+            (x, y), r = patch.center, patch.radius
+            inside = x0 <= x - r and x + r <= x1 and y0 <= y - r and y + r <= y1
+            outside = x + r <= x0 or x - r >= x1 or y + r <= y0 or y - r >= y1
+            if not (inside or outside):
+                cut.append((float(x), float(y)))
+    return cut
+
+
+def _rectangles(ax):  # type: ignore[no-untyped-def]
+    """The axis-aligned filled rectangles ``ax`` draws (axvspan's and broken_barh's bands, a
+    wall along an axis), in pixels, with their colour."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import to_hex
+    from matplotlib.patches import Polygon, Rectangle
+
+    found = []
+    for patch in ax.patches:
+        if isinstance(patch, Rectangle | Polygon) and patch.get_fill():
+            path = patch.get_path().transformed(patch.get_transform())
+            found.append((path.vertices, to_hex(patch.get_facecolor(), keep_alpha=False)))
+    for collection in ax.collections:
+        if not isinstance(collection, PolyCollection):
+            continue
+        colours = collection.get_facecolors()
+        for i, path in enumerate(collection.get_paths()):
+            vertices = collection.get_transform().transform(path.vertices)
+            found.append((vertices, to_hex(colours[i % len(colours)], keep_alpha=False)))
+    boxes = []
+    for vertices, colour in found:
+        xs, ys = np.unique(vertices[:, 0].round(3)), np.unique(vertices[:, 1].round(3))
+        if len(xs) == 2 and len(ys) == 2:  # a rectangle along the axes
+            boxes.append((xs, ys, colour))
+    return boxes
+
+
+def _overlapping_bands(fig: matplotlib.figure.Figure) -> list[tuple[str, str]]:
+    """Pairs of colours of bands in one axes that overlap by more than a pixel: two shadings
+    over each other read as a third colour."""
+    fig.canvas.draw()
+    found = []
+    for ax in fig.axes:
+        boxes = _rectangles(ax)
+        for i, (xa, ya, a) in enumerate(boxes):
+            for xb, yb, b in boxes[i + 1 :]:
+                wide = min(xa[1], xb[1]) - max(xa[0], xb[0])
+                tall = min(ya[1], yb[1]) - max(ya[0], yb[0])
+                if a != b and wide > 1.0 and tall > 1.0:
+                    found.append((a, b))
+    return found
+
+
+def _markers_on_robots(fig: matplotlib.figure.Figure) -> list[tuple[float, float]]:
+    """Where a marker drawn alone (a switch) overlaps a robot drawn to scale (a disc at zorder
+    4), in pixels."""
+    from matplotlib.patches import Circle
+
+    fig.canvas.draw()
+    found = []
+    for ax in fig.axes:
+        robots = [
+            (
+                ax.transData.transform(p.center),
+                ax.transData.transform((p.center[0] + p.radius, p.center[1]))[0]
+                - ax.transData.transform(p.center)[0],
+            )
+            for p in ax.patches
+            if isinstance(p, Circle) and p.get_zorder() == 4
+        ]
+        for line in ax.lines:
+            if line.get_linestyle() not in ("None", "", " ") or line.get_marker() in (
+                None,
+                "None",
+                "",
+            ):
+                continue
+            half = line.get_markersize() * fig.dpi / 72 / 2
+            for x, y in ax.transData.transform(line.get_xydata()):
+                for centre, r in robots:
+                    if np.hypot(x - centre[0], y - centre[1]) < r + half - 0.5:
+                        found.append((float(x), float(y)))
+    return found
+
+
+def test_the_checks_see_a_clipped_disc_overlapping_bands_and_a_marker_on_a_robot():
+    from matplotlib.patches import Circle
+
+    fig = matplotlib.figure.Figure()
+    ax = fig.subplots()
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, 10)
+    ax.add_patch(Circle((9.8, 5.0), 0.5, zorder=1))  # cut by the right edge
+    ax.add_patch(Circle((5.0, 5.0), 0.5, zorder=1))  # inside
+    ax.add_patch(Circle((20.0, 5.0), 0.5, zorder=1))  # outside
+    ax.axvspan(1.0, 3.0, color="#c44e52", alpha=0.15)
+    ax.axvspan(2.0, 4.0, color="#4c72b0", alpha=0.15)
+    ax.axvspan(6.0, 7.0, color="#4c72b0", alpha=0.15)
+    ax.add_patch(Circle((2.0, 8.0), 0.3, zorder=4))  # a robot
+    ax.plot([2.1, 8.0], [8.0, 8.0], "o", ls="")  # a marker on it, and one clear
+    assert _clipped_obstacles(fig) == [(9.8, 5.0)]
+    assert _overlapping_bands(fig) == [("#c44e52", "#4c72b0")]
+    assert len(_markers_on_robots(fig)) == 1
+
+
+@pytest.mark.parametrize("name", CHECKED)
+def test_no_disc_is_cut_no_bands_overlap_and_no_marker_is_on_a_robot(name):
+    """crossing's paths.png cut its disc in half at a panel edge, crossing_turn's clipped the
+    disc's marks at 0, 5 and 25 s; obstacle_line's switch markers fell on the robots drawn at
+    15 s; motion.png's "at a limit" and "reversing" bands overlapped into one purple band."""
+    for fig in _drawn(name):
+        assert _clipped_obstacles(fig) == [], _title(fig)
+        assert _overlapping_bands(fig) == [], _title(fig)
+        assert _markers_on_robots(fig) == [], _title(fig)

@@ -16,7 +16,8 @@ from PIL import Image
 from formation.scenarios import load_scenario, loads_scenario, run
 from formation.scenarios.plots.animation import FPS, animate, frame_samples
 from formation.scenarios.plots.drawing import graph_edges
-from formation.scenarios.plots.figures import panels, snapshot_samples, write_figures
+from formation.scenarios.plots.figures import write_figures
+from formation.scenarios.plots.framing import panels, snapshot_samples
 from formation.scenarios.plots.timelines import intervals
 from formation.scenarios.spec.load import read_scenario_text
 

@@ -1,6 +1,8 @@
 """What every figure and the animation draw alike: robot colours, law colours, a robot as its
 collision disc with a heading mark, the formation's graph edges, and the obstacles."""
 
+from collections.abc import Sequence
+
 import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
@@ -81,32 +83,55 @@ MOVING_MARKS_S = 5.0
 """A moving disc is drawn where it is every this many seconds."""
 
 
-def draw_obstacles(ax: Axes, scenario: Scenario) -> None:
+def draw_obstacles(
+    ax: Axes,
+    scenario: Scenario,
+    *,
+    marks: Sequence[NDArray[np.float64]] | None = None,
+    x_range: tuple[float, float] | None = None,
+) -> None:
     """The scenario's discs and walls, filled, on ``ax``. A moving disc: its track dotted, and
-    its outline every MOVING_MARKS_S seconds, labelled with the time, filled where it ends."""
-    for obstacle in scenario.obstacles:
+    its outline at the ``marks`` (s; by default every MOVING_MARKS_S seconds) labelled with the
+    time, filled where it ends. ``marks[i]`` for obstacle ``i``: a still disc is drawn where it
+    is non-empty. With ``x_range``, only the discs wholly inside it are drawn (a disc cut by the
+    axes: in the panel that holds it)."""
+    every = np.union1d(
+        np.arange(0.0, scenario.duration + 1e-9, MOVING_MARKS_S), [scenario.duration]
+    )
+    for i, obstacle in enumerate(scenario.obstacles):
+        times = (every if obstacle.moving else np.zeros(1)) if marks is None else marks[i]
+
+        def inside(centre: NDArray[np.float64], radius: float = obstacle.radius) -> bool:
+            if x_range is None:
+                return True
+            return bool(x_range[0] <= centre[0] - radius and centre[0] + radius <= x_range[1])
+
         if not obstacle.moving:
-            ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.6", zorder=1))
+            if len(times) and inside(np.asarray(obstacle.center)):
+                ax.add_patch(Circle(obstacle.center, obstacle.radius, color="0.6", zorder=1))
             continue
-        times = np.arange(0.0, scenario.duration + 1e-9, MOVING_MARKS_S)
         corners = [w[0] for w in obstacle.path if 0.0 < w[0] < scenario.duration]
         along = np.union1d(np.linspace(0.0, scenario.duration, 200), corners)
         track = obstacle.center_at(along)  # a path's corners drawn where they are
         ax.plot(track[:, 0], track[:, 1], ":", color="0.5", lw=1.0, zorder=1)
-        tail, head = obstacle.center_at(np.array([0.3, 0.7]) * MOVING_MARKS_S)
-        ax.annotate(  # which way it goes, between its first two marks
-            "",
-            xy=(float(head[0]), float(head[1])),
-            xytext=(float(tail[0]), float(tail[1])),
-            arrowprops={"arrowstyle": "->", "color": "0.4", "lw": 1.0},
-            zorder=1,
-        )
-        for when, centre in zip(times, obstacle.center_at(times), strict=True):
+        if len(times):
+            first = float(times[0])
+            tail, head = obstacle.center_at(first + np.array([0.3, 0.7]) * MOVING_MARKS_S)
+            ax.annotate(  # which way it goes, after its first mark
+                "",
+                xy=(float(head[0]), float(head[1])),
+                xytext=(float(tail[0]), float(tail[1])),
+                arrowprops={"arrowstyle": "->", "color": "0.4", "lw": 1.0},
+                zorder=1,
+            )
+        for when, centre in zip(times, obstacle.center_at(np.asarray(times)), strict=True):
+            if not inside(centre):
+                continue
             where = (float(centre[0]), float(centre[1]))
-            ax.add_patch(Circle(where, obstacle.radius, fc="none", ec="0.5", lw=0.8, zorder=1))
+            end = when >= scenario.duration - 1e-9
+            fill = "0.6" if end else "none"
+            ax.add_patch(Circle(where, obstacle.radius, fc=fill, ec="0.5", lw=0.8, zorder=1))
             ax.annotate(f"{when:g} s", where, fontsize=6, color="0.4", ha="center", va="center")
-        end = obstacle.center_at(scenario.duration)
-        ax.add_patch(Circle((float(end[0]), float(end[1])), obstacle.radius, color="0.6", zorder=1))
     for wall in scenario.walls:
         ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))
 

@@ -19,26 +19,24 @@ from formation.control.model.formation import Formation
 from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import (
     LAW_COLOURS,
-    MOVING_MARKS_S,
     draw_obstacles,
     draw_robot,
     graph_edges,
     robot_colours,
     title,
 )
+from formation.scenarios.plots.framing import (
+    bounds,
+    clear_snapshots,
+    disc_marks,
+    panel_snapshots,
+    panels,
+    snapshot_samples,
+    switch_places,
+)
 from formation.scenarios.report.summary import Switch
 
-SNAPSHOTS = 5
-LONG_SCENE = 5.0
-"""A scene wider than this many times its height is drawn as panels stacked along x."""
-MAX_PANELS = 4
 EDGE_STYLE: dict[str, Any] = {"color": "0.35", "lw": 0.8, "ls": (0, (3, 2))}
-
-
-def snapshot_samples(t: NDArray[np.float64], count: int = SNAPSHOTS) -> NDArray[np.int64]:
-    """Common instants for the snapshots: evenly spaced from the first sample to the last."""
-    samples: NDArray[np.int64] = np.unique(np.linspace(0, len(t) - 1, count).round().astype(int))
-    return samples
 
 
 def _draw_snapshot(ax: Axes, result: RunResult, k: int, colours: list[str]) -> None:
@@ -69,40 +67,62 @@ MAX_LISTED = 12
 """Law switches listed in the legend, by number, at most."""
 
 
+LABEL_SIDES = ((3.5, 3.5), (3.5, -9.0), (-8.0, 3.5), (-8.0, -9.0))
+"""Where a switch's number goes from its marker (points): the side away from its neighbours."""
+LABEL_M = 0.15
+"""About how far (m) a number's centre lies from its marker, at paths.png's scales."""
+
+
 def _draw_switches(ax: Axes, result: RunResult) -> None:
     """A circle where a robot switched law, numbered as the legend lists it (who, to what,
-    when); a diamond where it took a new leader."""
-    trajectory = result.trajectory
+    when), the number on the side away from the other markers and numbers; a diamond where
+    it took a new leader."""
     numbers = {id(s): i + 1 for i, s in enumerate(_law_switches(result)[:MAX_LISTED])}
-    for switch in result.summary.switches:
-        r = trajectory.names.index(switch.robot)
-        k = min(int(np.searchsorted(trajectory.t, switch.t - 1e-9)), len(trajectory.t) - 1)
+    places = switch_places(result)
+    taken: list[NDArray[np.float64]] = []
+    for switch, place in zip(result.summary.switches, places, strict=True):
         marker = "D" if switch.leaders is not None else "o"
-        x, y = trajectory.pose[k, r, :2]
+        x, y = (float(v) for v in place)
         ax.plot(x, y, marker, ms=5, mfc="white", mec="k", mew=0.9, zorder=6)
-        if id(switch) in numbers:
-            ax.annotate(
-                str(numbers[id(switch)]),
-                (float(x), float(y)),
-                textcoords="offset points",
-                xytext=(3.5, 3.5 if numbers[id(switch)] % 2 else -9.0),  # neighbours apart
-                fontsize=6,
-                fontweight="bold",
-                zorder=7,
-            )
+        if id(switch) not in numbers:
+            continue
+        others = np.array([q for q in places if np.hypot(*(q - place)) > 1e-9] + taken)
+        centres = place + LABEL_M * np.sign(np.asarray(LABEL_SIDES))  # (4, 2)
+        if len(others):
+            gaps = np.hypot(*(centres[:, None, :] - others[None]).transpose(2, 0, 1))
+            side = LABEL_SIDES[int(np.argmax(gaps.min(axis=1)))]
+        else:
+            side = LABEL_SIDES[0]
+        taken.append(place + LABEL_M * np.sign(np.asarray(side)))
+        ax.annotate(
+            str(numbers[id(switch)]),
+            (x, y),
+            textcoords="offset points",
+            xytext=side,
+            fontsize=6,
+            fontweight="bold",
+            zorder=7,
+        )
 
 
-def draw_paths(ax: Axes, result: RunResult, snapshots: Sequence[int] | None = None) -> None:
+def draw_paths(
+    ax: Axes,
+    result: RunResult,
+    snapshots: Sequence[int] | None = None,
+    *,
+    x_range: tuple[float, float] | None = None,
+) -> None:
     """Paths, the robots to scale at common instants (``snapshots``, samples; by default
-    :func:`snapshot_samples`) with the graph's edges between them, the law switches and graph
-    changes, and the obstacles, on ``ax``."""
+    :func:`clear_snapshots`) with the graph's edges between them, the law switches and graph
+    changes, and the obstacles near the paths (with ``x_range``, the discs wholly in it), on
+    ``ax``."""
     trajectory = result.trajectory
-    draw_obstacles(ax, result.scenario)
+    draw_obstacles(ax, result.scenario, marks=disc_marks(result), x_range=x_range)
     colours = robot_colours(len(trajectory.names))
     for r, name in enumerate(trajectory.names):
         xy = trajectory.pose[:, r, :2]
         ax.plot(xy[:, 0], xy[:, 1], color=colours[r], lw=1.8 if r == 0 else 1.1, label=name)
-    for k in snapshot_samples(trajectory.t) if snapshots is None else snapshots:
+    for k in clear_snapshots(result) if snapshots is None else snapshots:
         _draw_snapshot(ax, result, int(k), colours)
     _draw_switches(ax, result)
     ax.set_aspect("equal")
@@ -136,72 +156,10 @@ def legend_handles(result: RunResult) -> list[Artist]:
     return handles
 
 
-NEAR_OBSTACLE = 1.0
-"""m: an obstacle this close to the robots' paths is drawn whole across, not cut at the edge."""
-
-
-def _bounds(result: RunResult) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The robots' paths, padded, and the obstacles near them (a corridor's far wall too)."""
-    xy = result.trajectory.pose[..., :2].reshape(-1, 2)
-    pad = 3 * result.scenario.robot.radius
-    low, high = np.nanmin(xy, axis=0) - pad, np.nanmax(xy, axis=0) + pad
-    reach_low, reach_high = low - NEAR_OBSTACLE, high + NEAR_OBSTACLE
-    marks = np.arange(0.0, result.scenario.duration + 1e-9, MOVING_MARKS_S)
-    boxes = [  # a moving disc where it is drawn: at every mark
-        (centre - d.radius, centre + d.radius)
-        for d in result.scenario.obstacles
-        for centre in (d.center_at(marks) if d.moving else np.asarray([d.center]))
-    ]
-    boxes += [(w.corners().min(axis=0), w.corners().max(axis=0)) for w in result.scenario.walls]
-    for box_low, box_high in boxes:
-        if (box_low <= reach_high).all() and (box_high >= reach_low).all():
-            low = np.minimum(low, np.maximum(box_low, reach_low))
-            high = np.maximum(high, np.minimum(box_high, reach_high))
-    return low, high
-
-
-def _extent(result: RunResult, k: int) -> tuple[float, float]:
-    """The x range snapshot ``k`` covers, its robots' discs included."""
-    x, radius = result.trajectory.pose[k, :, 0], result.scenario.robot.radius
-    return float(np.nanmin(x)) - radius, float(np.nanmax(x)) + radius
-
-
-def panels(result: RunResult) -> list[tuple[float, float]]:
-    """The x ranges drawn: one, or for a long thin scene up to MAX_PANELS overlapping ones,
-    each boundary moved off any snapshot it would cut (so each lies wholly in one panel)."""
-    low, high = _bounds(result)
-    width, height = high - low
-    count = int(min(MAX_PANELS, max(1, np.ceil(width / (LONG_SCENE * height)))))
-    step, overlap = width / count, 3 * result.scenario.robot.radius
-    extents = [_extent(result, int(k)) for k in snapshot_samples(result.trajectory.t)]
-    edges = [float(low[0] + i * step) for i in range(count + 1)]
-    for i in range(1, count):
-        for a, b in extents:  # a snapshot across the edge goes wholly to the panel after it
-            if a - overlap < edges[i] < b:
-                edges[i] = a - overlap
-    ranges = [
-        (edges[i] - overlap * (i > 0), edges[i + 1] + (overlap if i + 1 < count else 0.0))
-        for i in range(count)
-    ]
-    widest = max(x1 - x0 for x0, x1 in ranges)  # every panel as wide: one scale for all
-    top = float(high[0])
-    return [(min(x0, top - widest), min(x0, top - widest) + widest) for x0, _ in ranges]
-
-
-def panel_snapshots(result: RunResult, ranges: list[tuple[float, float]]) -> list[list[int]]:
-    """Each snapshot's sample in the first panel that holds it wholly (none is drawn twice)."""
-    chosen: list[list[int]] = [[] for _ in ranges]
-    for k in snapshot_samples(result.trajectory.t):
-        a, b = _extent(result, int(k))
-        fits = [i for i, (x0, x1) in enumerate(ranges) if x0 <= a and b <= x1]
-        centre = 0.5 * (a + b)
-        nearest = min(range(len(ranges)), key=lambda i: abs(sum(ranges[i]) / 2 - centre))
-        chosen[fits[0] if fits else nearest].append(int(k))
-    return chosen
-
-
 def paths_figure(result: RunResult, path: Path) -> None:
-    low, high = _bounds(result)
+    """``paths.png``: the title over the axes and the legend beside them (not at the figure's
+    edges, where the axes' fixed aspect left them far away), cropped to what is drawn."""
+    low, high = bounds(result)
     ranges = panels(result)
     panel_width = max(x1 - x0 for x0, x1 in ranges)
     axes_height = float(np.clip(8.2 * (high[1] - low[1]) / panel_width, 1.4, 6.5))
@@ -211,14 +169,25 @@ def paths_figure(result: RunResult, path: Path) -> None:
     y_ticks = MaxNLocator(5).tick_values(low[1], high[1])
     x_step, y_step = float(x_ticks[1] - x_ticks[0]), float(y_ticks[1] - y_ticks[0])
     for ax, (x0, x1), chosen in zip(axes, ranges, panel_snapshots(result, ranges), strict=True):
-        draw_paths(ax, result, chosen)
+        draw_paths(ax, result, chosen, x_range=(x0, x1) if len(ranges) > 1 else None)
         ax.set_xlim(x0, x1)
         ax.set_ylim(low[1], high[1])
         ax.xaxis.set_major_locator(MultipleLocator(x_step))  # one spacing for all panels
         ax.yaxis.set_major_locator(MultipleLocator(y_step))
-    fig.legend(handles=legend_handles(result), loc="outside right upper", fontsize=8)
-    title(fig, f"{result.scenario.name}: paths, and the formation to scale at common instants")
-    fig.savefig(path, dpi=130)
+    axes[0].legend(
+        handles=legend_handles(result),
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        borderaxespad=0.0,
+        fontsize=8,
+    )
+    axes[0].set_title(
+        f"{result.scenario.name}: paths, and the formation to scale at common instants",
+        loc="left",
+        fontsize=11,
+        pad=14,  # above the snapshots' time labels
+    )
+    fig.savefig(path, dpi=130, bbox_inches="tight", pad_inches=0.1)
 
 
 MAX_GRAPHS = 12

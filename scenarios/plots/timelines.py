@@ -41,12 +41,15 @@ def _shade(axes: list[Axes], spans: list[tuple[float, float]], colour: str) -> N
 
 
 def motion_figure(result: RunResult, path: Path) -> None:
-    """Every robot's ``v`` and ``ω`` against time, the limits as dashed lines, the intervals
-    where a follower sat at a limit or reversed shaded."""
+    """Every robot's ``v`` and ``ω`` against time, the limits as dashed lines; above them, a
+    row each for the intervals where a follower sat at a limit and where one reversed (shaded
+    over the curves, the two overlapped and read as one band)."""
     trajectory, formation = result.trajectory, result.scenario.formation
     t, control = trajectory.t, trajectory.control
-    fig = Figure(figsize=(10, 6), layout="constrained")
-    v_ax, w_ax = fig.subplots(2, 1, sharex=True)
+    fig = Figure(figsize=(10, 6.4), layout="constrained")
+    events_ax, v_ax, w_ax = fig.subplots(
+        3, 1, sharex=True, gridspec_kw={"height_ratios": [0.14, 1.0, 1.0]}
+    )
     colours = robot_colours(len(trajectory.names))
     for r, name in enumerate(trajectory.names):
         width = 1.6 if r == 0 else 1.0
@@ -73,20 +76,30 @@ def motion_figure(result: RunResult, path: Path) -> None:
             )
             handles.append(Line2D([], [], color="k", lw=0.9, ls=style, label=label))
     reversing = np.asarray((control[:, 1:, 0] < REVERSING).any(axis=1))
-    _shade([v_ax, w_ax], intervals(at_limit, t), SATURATED_COLOUR)
-    _shade([v_ax, w_ax], intervals(reversing, t), REVERSING_COLOUR)
-    if at_limit.any():
-        handles.append(Patch(color=SATURATED_COLOUR, alpha=0.3, label="a follower at a limit"))
-    if reversing.any():
-        handles.append(Patch(color=REVERSING_COLOUR, alpha=0.3, label="a follower reversing"))
+    rows = (("at a limit", at_limit, SATURATED_COLOUR), ("reversing", reversing, REVERSING_COLOUR))
+    for row, (_, mask, colour) in enumerate(rows):
+        spans = [(a, max(b - a, float(t[1] - t[0]))) for a, b in intervals(mask, t)]
+        events_ax.broken_barh(spans, (row + 0.15, 0.7), color=colour, lw=0)
+    events_ax.set_ylim(-0.05, len(rows) + 0.05)
+    events_ax.set_yticks([0.5, 1.5], [label for label, _, _ in rows], fontsize=8)
+    events_ax.invert_yaxis()
+    events_ax.tick_params(axis="x", length=0)
+    events_ax.set_title("a follower", fontsize=8, loc="left", pad=2)
     v_ax.set_ylabel("v [m/s]")
     w_ax.set_ylabel("ω [rad/s]")
     w_ax.set_xlabel("t [s]")
     for ax in (v_ax, w_ax):
         ax.grid(alpha=0.3)
         ax.axhline(0.0, color="0.6", lw=0.6)
+    events_ax.grid(axis="x", alpha=0.3)
     robots = v_ax.get_legend_handles_labels()[0]
-    fig.legend(handles=[*robots, *handles], loc="outside right upper", fontsize=8)
+    v_ax.legend(
+        handles=[*robots, *handles],
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        borderaxespad=0.0,
+        fontsize=8,
+    )
     title(fig, f"{result.scenario.name}: commanded velocities{_drivers(result)}")
     fig.savefig(path, dpi=130)
 
