@@ -15,7 +15,13 @@ from numpy.typing import NDArray
 
 from formation.control.model.modes import Mode
 from formation.scenarios.jobs.pipeline import RunResult
-from formation.scenarios.plots.drawing import LAW_COLOURS, LEADER_COLOUR, draw_obstacles, title
+from formation.scenarios.plots.drawing import (
+    LAW_COLOURS,
+    LEADER_COLOUR,
+    draw_obstacles,
+    side_legend,
+    title,
+)
 
 CROWD = 20
 """More robots than this are drawn as a crowd."""
@@ -79,7 +85,7 @@ def crowd_shape_figure(result: RunResult, path: Path) -> None:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
-    fig.legend(handles=[*handles, *_named(result, worst)], loc="outside right upper", fontsize=8)
+    side_legend(axes[0], [*handles, *_named(result, worst)])
     title(
         fig,
         f"{result.scenario.name}: shape errors of {error.shape[1]} followers "
@@ -115,9 +121,7 @@ def crowd_motion_figure(result: RunResult, path: Path) -> None:
     leader = Line2D([], [], color=LEADER_COLOUR, lw=1.6, label=f"{trajectory.names[0]} (leader)")
     if limits:
         handles.append(Line2D([], [], color="k", lw=0.9, ls="--", label="limits"))
-    fig.legend(
-        handles=[leader, *handles, *_named(result, worst)], loc="outside right upper", fontsize=8
-    )
+    side_legend(axes[0], [leader, *handles, *_named(result, worst)])
     title(fig, f"{result.scenario.name}: commanded velocities of {control.shape[1]} robots")
     fig.savefig(path, dpi=130)
 
@@ -222,6 +226,11 @@ def crowd_paths_figure(result: RunResult, path: Path, snapshots: NDArray[np.int6
         Patch(fc=BAND, alpha=0.25, ec=BAND, label="formation's envelope"),
         *_named(result, worst),
     ]
-    fig.legend(handles=handles, loc="outside right upper", fontsize=8)
-    title(fig, f"{result.scenario.name}: paths, and the formation at common instants")
-    fig.savefig(path, dpi=130)
+    side_legend(ax, handles)
+    ax.set_title(  # over the axes, the file cropped: no room left by the axes' fixed aspect
+        f"{result.scenario.name}: paths, and the formation at common instants",
+        loc="left",
+        fontsize=11,
+        pad=10,
+    )
+    fig.savefig(path, dpi=130, bbox_inches="tight", pad_inches=0.1)

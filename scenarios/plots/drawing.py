@@ -5,6 +5,7 @@ from collections.abc import Sequence
 
 import matplotlib
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
@@ -134,6 +135,18 @@ def draw_obstacles(
             ax.annotate(f"{when:g} s", where, fontsize=6, color="0.4", ha="center", va="center")
     for wall in scenario.walls:
         ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))
+
+
+def side_legend(ax: Axes, handles: Sequence[Artist]) -> None:
+    """The legend just right of ``ax``'s top (at the figure's edge, it stood far from axes of
+    fixed aspect)."""
+    ax.legend(
+        handles=list(handles),
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        borderaxespad=0.0,
+        fontsize=8,
+    )
 
 
 def title(fig: Figure, text: str) -> None:

@@ -23,6 +23,7 @@ from formation.scenarios.plots.drawing import (
     draw_robot,
     graph_edges,
     robot_colours,
+    side_legend,
     title,
 )
 from formation.scenarios.plots.framing import (
@@ -163,6 +164,9 @@ def paths_figure(result: RunResult, path: Path) -> None:
     ranges = panels(result)
     panel_width = max(x1 - x0 for x0, x1 in ranges)
     axes_height = float(np.clip(8.2 * (high[1] - low[1]) / panel_width, 1.4, 6.5))
+    # Room over the top for the snapshots' time labels (22 pt), at about the axes' scale.
+    m_per_in = max(float(high[1] - low[1]) / axes_height, panel_width / 8.2)
+    high = high + np.array([0.0, 22 / 72 * m_per_in])
     fig = Figure(figsize=(10, 0.8 + len(ranges) * (axes_height + 0.55)), layout="constrained")
     axes = np.atleast_1d(fig.subplots(len(ranges), 1))
     x_ticks = MaxNLocator(8).tick_values(ranges[0][0], ranges[0][1])
@@ -174,13 +178,7 @@ def paths_figure(result: RunResult, path: Path) -> None:
         ax.set_ylim(low[1], high[1])
         ax.xaxis.set_major_locator(MultipleLocator(x_step))  # one spacing for all panels
         ax.yaxis.set_major_locator(MultipleLocator(y_step))
-    axes[0].legend(
-        handles=legend_handles(result),
-        loc="upper left",
-        bbox_to_anchor=(1.01, 1.0),
-        borderaxespad=0.0,
-        fontsize=8,
-    )
+    side_legend(axes[0], legend_handles(result))
     axes[0].set_title(
         f"{result.scenario.name}: paths, and the formation to scale at common instants",
         loc="left",

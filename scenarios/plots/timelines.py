@@ -15,7 +15,13 @@ from formation.control.model.formation import LLaw
 from formation.control.model.modes import Mode
 from formation.control.model.unicycle import wrap_angle_np
 from formation.scenarios.jobs.pipeline import RunResult
-from formation.scenarios.plots.drawing import LAW_COLOURS, formation_at, robot_colours, title
+from formation.scenarios.plots.drawing import (
+    LAW_COLOURS,
+    formation_at,
+    robot_colours,
+    side_legend,
+    title,
+)
 from formation.scenarios.report.findings import REVERSING
 
 SWITCHED_COLOUR = LAW_COLOURS["l-obstacle"]
@@ -93,13 +99,7 @@ def motion_figure(result: RunResult, path: Path) -> None:
         ax.axhline(0.0, color="0.6", lw=0.6)
     events_ax.grid(axis="x", alpha=0.3)
     robots = v_ax.get_legend_handles_labels()[0]
-    v_ax.legend(
-        handles=[*robots, *handles],
-        loc="upper left",
-        bbox_to_anchor=(1.01, 1.0),
-        borderaxespad=0.0,
-        fontsize=8,
-    )
+    side_legend(v_ax, [*robots, *handles])
     title(fig, f"{result.scenario.name}: commanded velocities{_drivers(result)}")
     fig.savefig(path, dpi=130)
 
@@ -222,7 +222,7 @@ def shape_figure(result: RunResult, path: Path) -> None:
     for ax, column in ((distance_ax, 0), (bearing_ax, 1)):
         _floor_tiny(ax, error[..., column])
     handles = _shape_legend(trajectory.names, colours, drawn, bool(switched.any()))
-    fig.legend(handles=handles, loc="outside right upper", fontsize=8)
+    side_legend(distance_ax, handles)
     title(fig, f"{result.scenario.name}: shape errors, and headings relative to the lead robot")
     fig.savefig(path, dpi=130)
 
