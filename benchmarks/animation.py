@@ -1,7 +1,8 @@
 """Rendering the default scenario's animation, as an MP4 (ffmpeg) and as a GIF (ffmpeg hidden),
 interleaved in one run: CPU seconds (the renderer's and ffmpeg's), wall seconds and peak
 memory, medians over ``--repeats``; with the MP4 ÷ GIF ratio of CPU time, against a target of
-1.2×, and the GIF against the targets of 8 s and 250 MB. Each case runs in a fresh process
+1.2×, and the GIF's CPU seconds and peak memory against the targets of 8 s and 250 MB (CPU
+time, as wall time on a shared machine says little). Each case runs in a fresh process
 (peak memory is per process); the run alone is measured too, so the animation's own cost
 shows. ``--matplotlib`` also times matplotlib's own FFMpegWriter once (a full redraw and
 ``savefig`` per frame: what ``--animate`` did before). Prints JSON."""
@@ -85,7 +86,7 @@ def main() -> None:
         "mp4": mp4,
         "mp4_over_gif_cpu": mp4["cpu_seconds"] / gif["cpu_seconds"],
         "mp4_over_gif_wall": mp4["seconds"] / gif["seconds"],
-        "animation_seconds": gif["seconds"],
+        "gif_cpu_seconds": gif["cpu_seconds"],
         "peak_mb": max(row["peak_mb"] for rows in cases.values() for row in rows),
         "targets": {"seconds": TARGET_S, "peak_mb": TARGET_MB, "mp4_over_gif": TARGET_RATIO},
     }
@@ -93,7 +94,7 @@ def main() -> None:
         result["matplotlib_ffmpeg_writer"] = measure("matplotlib")
     result["within_targets"] = (
         result["mp4_over_gif_cpu"] <= TARGET_RATIO
-        and gif["seconds"] <= TARGET_S
+        and gif["cpu_seconds"] <= TARGET_S
         and result["peak_mb"] <= TARGET_MB
     )
     report(result, args.out)

@@ -1,8 +1,8 @@
 """Regenerate the figures shown in docs/figures.md: every figure of the default scenario, the
 corridor's paths and graphs (a long scene in panels), the bent corridor's paths, the file of
-twelve through it on the trail law and on the l–ψ law, a frame of
-the animation and one of crossing_turn's (the camera following), a crowd of 101 robots, a
-small sweep, and the optimal-vs-feedback figure from
+twelve through it on the trail law and on the l–ψ law, crossing_turn's paths (a moving
+disc), a frame of the animation and one of crossing_turn's (the camera following), a crowd of
+101 robots, a small sweep, and the optimal-vs-feedback figure from
 benchmarks/results/compare.json (measured by `formation compare --out benchmarks/results`;
 re-solving it is that command's job).
 
@@ -11,14 +11,11 @@ re-solving it is that command's job).
 
 import json
 import math
-import tempfile
 from pathlib import Path
-
-from PIL import Image
 
 from formation.scenarios import load_scenario, loads_scenario, run
 from formation.scenarios.jobs.compare import Row, compare_figure
-from formation.scenarios.plots.animation import animate, frame_samples
+from formation.scenarios.plots.animation import frame_samples
 from formation.scenarios.plots.crowd import crowd_paths_figure, crowd_shape_figure
 from formation.scenarios.plots.figures import graphs_figure, paths_figure, write_figures
 from formation.scenarios.plots.framing import snapshot_samples
@@ -52,17 +49,13 @@ def main() -> None:
     OUT.mkdir(exist_ok=True)
     default = run(load_scenario("obstacle_optimal"))
     write_figures(default, OUT)
-    with tempfile.TemporaryDirectory() as scratch:
-        gif = animate(default, Path(scratch))
-        if gif.suffix == ".gif":
-            with Image.open(gif) as movie:
-                movie.seek(getattr(movie, "n_frames", 1) // 2)
-                movie.convert("RGB").save(OUT / "animation_frame.png")
     turn = run(load_scenario("crossing_turn"))
-    frames = frame_samples(turn.trajectory.t)
-    scene = build(turn, frames)
-    scene.draw(len(frames) // 3)
-    scene.figure.savefig(OUT / "crossing_turn_frame.png")
+    paths_figure(turn, OUT / "crossing_turn_paths.png")
+    for result, share, name in ((default, 2, "animation"), (turn, 3, "crossing_turn")):
+        frames = frame_samples(result.trajectory.t)  # a frame as the MP4 and the GIF draw it
+        scene = build(result, frames)
+        scene.draw(len(frames) // share)
+        scene.figure.savefig(OUT / f"{name}_frame.png")
     crowd = run(loads_scenario(_crowd(101)))
     crowd_paths_figure(crowd, OUT / "crowd_paths.png", snapshot_samples(crowd.trajectory.t))
     crowd_shape_figure(crowd, OUT / "crowd_shape.png")

@@ -73,9 +73,11 @@ def section() -> str:
         f"textbook's at the median and `corridor_bend`'s plan {planner['corridor_bend_s']:.1f} s "
         "(`benchmarks/planner_speed.py --scenes`); the collocation's convergence orders are "
         "asserted by `tests/test_planner.py`;",
-        f"the animation of the default scenario renders in {animation['animation_seconds']:.1f} s "
-        f"with a {animation['peak_mb']:.0f} MB peak, against targets of {targets['seconds']:g} s "
-        f"and {targets['peak_mb']:g} MB (`benchmarks/animation.py`);",
+        f"the animation of the default scenario renders as a GIF in "
+        f"{animation['gif_cpu_seconds']:.1f} s of CPU with a {animation['peak_mb']:.0f} MB peak, "
+        f"against targets of {targets['seconds']:g} s and {targets['peak_mb']:g} MB, and as an "
+        f"MP4 (ffmpeg) in {animation['mp4_over_gif_cpu']:.2f}× the GIF's CPU time, against a "
+        f"target of {targets['mp4_over_gif']:g}× (`benchmarks/animation.py`);",
         "planning all robots centrally against planning the leader (on the same "
         f"{rows[0]['intervals']}-interval mesh) and letting feedback hold the formation: the "
         f"solves take {solves} as long at {robots} robots, and {builds} counting each side's "

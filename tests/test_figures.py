@@ -99,3 +99,5 @@ def test_a_failing_ffmpeg_leaves_a_gif(tmp_path, monkeypatch):
     out.mkdir()
     path = animate(result, out)
     assert path.name == "animation.gif" and [p.name for p in out.iterdir()] == ["animation.gif"]
+    with Image.open(path) as gif:  # every frame, made as Pillow wrote them
+        assert gif.n_frames == len(frame_samples(result.trajectory.t))

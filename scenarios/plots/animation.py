@@ -7,8 +7,8 @@ of one figure, with a progress bar.
 
 Frames are at most FPS per second of simulated time and play in real time. They are drawn by
 blitting the moving artists over a static background, and piped raw to ffmpeg
-(:mod:`.video`) or kept as 8-bit palette images, a quarter of the memory of RGBA, for the
-GIF."""
+(:mod:`.video`) or, for the GIF, made 8-bit palette images as Pillow writes them, which keeps
+only each frame's change from the one before."""
 
 import math
 import subprocess
@@ -73,13 +73,17 @@ def _write_gif(
     for i, probe in enumerate(probes):
         strip.paste(probe, (i * probe.width, 0))
     palette = strip.quantize(colors=PALETTE_COLOURS, method=Image.Quantize.MEDIANCUT)
-    images: list[Image.Image] = []
-    for i in range(count):
-        images.append(image(i).quantize(palette=palette, dither=Image.Dither.NONE))
+
+    def frame(i: int) -> Image.Image:
+        quantized = image(i).quantize(palette=palette, dither=Image.Dither.NONE)
         if progress is not None:
             progress(i, count)
-    first, *rest = images
-    first.save(path, save_all=True, append_images=rest, duration=frame_ms, loop=0)
+        return quantized
+
+    # The frames made as Pillow writes them (it keeps only each frame's change from the last):
+    # all of them held at once took 0.42 MB a frame at 1072 × 396 px.
+    rest = (frame(i) for i in range(1, count))
+    frame(0).save(path, save_all=True, append_images=rest, duration=frame_ms, loop=0)
 
 
 def frame_samples(t: NDArray[np.float64]) -> NDArray[np.int_]:
