@@ -210,8 +210,6 @@ def graphs_figure(result: RunResult, path: Path) -> None:
     trajectory = result.trajectory
     columns = min(len(spans), 4)
     rows = -(-len(spans) // columns)
-    fig = Figure(figsize=(3.2 * columns, 3.0 * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
     colours = robot_colours(len(trajectory.names))
     placed = []
     for first, last, formation in spans:
@@ -222,6 +220,11 @@ def graphs_figure(result: RunResult, path: Path) -> None:
         placed.append({n: local[trajectory.names.index(n)] for n in formation.names})
     every = np.array([q for where in placed for q in where.values()])
     low, high = every.min(axis=0) - 0.6, every.max(axis=0) + 0.6  # one scale for every panel
+    # Rows as tall as the panels' fixed aspect needs: taller rows left bands of white.
+    aspect = float((high[1] - low[1]) / (high[0] - low[0]))
+    row_in = float(np.clip(2.5 * aspect + 0.9, 1.6, 3.4))
+    fig = Figure(figsize=(3.2 * columns, 0.9 + row_in * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
     for ax, (first, last, formation), where in zip(axes, spans, placed, strict=False):
         for u, v, data in formation.graph.edges(data=True):
             ax.annotate(
