@@ -2,7 +2,8 @@
 it as H.264 (libx264 at its ``veryfast`` preset), padded to even dimensions as yuv420p needs.
 
 Matplotlib's ``FFMpegWriter`` redraws the whole figure and saves it through ``savefig`` for
-each frame: 5× the CPU time of the frames blitted and piped (``benchmarks/animation.py``)."""
+each frame: several times the CPU time of the frames blitted and piped (``benchmarks/animation.py
+--matplotlib`` measures both)."""
 
 import subprocess
 from collections.abc import Callable
