@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from formation.control.engine import compiler
+from formation.control.engine import compiler, entry
 from formation.control.engine.compiler import CacheWarning, build_shared
 
 SOURCE = (
@@ -85,7 +85,7 @@ def test_a_library_of_another_version_is_rebuilt(tmp_path, monkeypatch):
     library.write_bytes(other.read_bytes())
     manifest = library.parent / "manifest.json"
     forged = json.loads(manifest.read_text())
-    forged["sha256"] = compiler._sha256(library)  # a forger matches the hash
+    forged["sha256"] = entry.sha256(library)  # a forger matches the hash
     manifest.write_text(json.dumps(forged))
     _rebuilt(tmp_path / "cache", monkeypatch)
 
@@ -93,9 +93,9 @@ def test_a_library_of_another_version_is_rebuilt(tmp_path, monkeypatch):
 def test_a_huge_library_is_not_read(tmp_path):
     big = tmp_path / "big.so"
     with big.open("wb") as out:
-        out.truncate(compiler.MAX_LIBRARY_BYTES + 1)
+        out.truncate(entry.MAX_LIBRARY_BYTES + 1)
     with pytest.raises(OSError, match="larger than"):
-        compiler.read_regular(big, compiler.MAX_LIBRARY_BYTES)
+        entry.read_regular(big, entry.MAX_LIBRARY_BYTES)
 
 
 def test_a_cache_others_can_write_is_bypassed_with_one_warning(tmp_path, monkeypatch):
@@ -154,3 +154,90 @@ def test_the_command_says_once_that_it_bypasses_an_unsafe_cache(tmp_path):
     said = [line for line in done.stderr.splitlines() if "compile cache" in line]
     assert len(said) == 1 and said[0].startswith("formation: warning: not using the compile cache")
     assert list(shared.iterdir()) == []
+
+
+PLANT = (
+    "#include <stdio.h>\n__attribute__((constructor)) static void planted(void) "
+    '{ FILE *f = fopen("%s", "w"); if (f) fclose(f); }\n'
+)
+FOREIGN = 65534
+PLANTED = "t-0123456789ab.so"
+
+
+def _plant(cache: Path, marker: Path) -> Path:
+    """An entry for SOURCE % 1 holding another library, whose constructor leaves ``marker``,
+    with a manifest that matches it: made of the user's files, each written by them alone."""
+    command = compiler.compiler()
+    key = compiler.build_key({"t.c": SOURCE % 1}, command, compiler.FLAGS)
+    entry_folder = cache / key
+    entry_folder.mkdir(mode=0o700, parents=True)
+    cache.chmod(0o700)
+    (entry_folder / "plant.c").write_text(PLANT % marker)
+    library = entry_folder / PLANTED
+    subprocess.run(
+        [*command, *compiler.FLAGS, "-o", str(library), str(entry_folder / "plant.c")], check=True
+    )
+    manifest = {"library": library.name, "hash": key, "sha256": entry.sha256(library)}
+    (entry_folder / "manifest.json").write_text(json.dumps(manifest))
+    for file in (library, entry_folder / "manifest.json"):
+        file.chmod(0o600)
+    return entry_folder
+
+
+@pytest.mark.parametrize(
+    "part, mode",
+    [
+        (".", None),
+        (".", 0o777),
+        (".", 0o770),
+        (PLANTED, 0o666),
+        (PLANTED, None),
+        ("manifest.json", 0o666),
+        ("manifest.json", None),
+    ],
+    ids=[
+        "entry of another user",
+        "entry 0777",
+        "entry g+w",
+        "library 0666",
+        "library of another user",
+        "manifest 0666",
+        "manifest of another user",
+    ],
+)
+def test_a_library_planted_in_an_entry_not_the_users_alone_never_runs(
+    tmp_path, monkeypatch, part, mode
+):
+    if mode is None and os.getuid() != 0:
+        pytest.skip("only root can give a file to another user")
+    marker = tmp_path / "planted-code-ran"
+    damaged = _plant(tmp_path / "cache", marker) / part
+    if mode is None:
+        os.chown(damaged, FOREIGN, FOREIGN)
+    else:
+        damaged.chmod(mode)
+    _rebuilt(tmp_path / "cache", monkeypatch)
+    assert not marker.exists()
+
+
+def test_a_planted_entry_of_the_users_own_is_loaded_so_the_plant_test_can_fail(
+    tmp_path, monkeypatch
+):
+    """The entries above differ from this one only by their owner or mode: this one's plant
+    runs (the symbol check refuses it only after the load), so theirs would too if loaded."""
+    marker = tmp_path / "planted-code-ran"
+    _plant(tmp_path / "cache", marker)
+    _rebuilt(tmp_path / "cache", monkeypatch)
+    assert marker.exists()
+
+
+def test_an_entry_is_written_private_whatever_the_umask(tmp_path, monkeypatch):
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
+    old = os.umask(0o000)
+    try:
+        build = build_shared(SOURCE % 1, "t", symbols=SYMBOLS)
+    finally:
+        os.umask(old)
+    for path in (build.path.parent, build.path, build.path.parent / "manifest.json"):
+        assert not path.stat().st_mode & 0o022, path
+    assert not build_shared(SOURCE % 1, "t", symbols=SYMBOLS).compiled

@@ -138,7 +138,7 @@ class CompiledEngine:
             symbols=SYMBOLS,
             version=("formation_engine_version", VERSION),
         )
-        library = ctypes.CDLL(str(self.build.path))
+        library = self.build.handle
         self._exact = library.formation_engine_exact
         self._sampled = library.formation_engine_sampled
         for f in (self._exact, self._sampled):

@@ -14,11 +14,15 @@ others use its library. Loading verifies the manifest, the library's hash, the s
 export and its version; a corrupt, truncated, foreign or other-version entry is moved aside and
 rebuilt, never fatal.
 
-What is found there is not trusted: only regular files are opened (never through a symlink, a
-FIFO or a device) and only up to a size, before any read or load. As ssh does with its key
+What is found there is not trusted (:mod:`.entry`): only regular files are opened (never through
+a symlink, a FIFO or a device), only up to a size, and only those of the user's that no one else
+can write, in an entry folder of the same kind, before any read or load. As ssh does with its key
 folders, a cache folder that is not the user's own, or that group or others can write, is not
 used: the run warns once and builds in a private folder of its own instead (a library planted
 there would run its code on load).
+
+The engine's key is made without its source (a :class:`Recipe`): from what determines that
+text, so that a cache hit generates nothing.
 """
 
 import atexit
@@ -38,12 +42,14 @@ import subprocess
 import tempfile
 import time
 import warnings
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
 import casadi as ca
+
+from formation.control.engine.entry import MANIFEST, Version, sha256, verified
 
 FLAGS = ("-O2", "-fPIC", "-shared", "-std=c99")
 
@@ -60,18 +66,25 @@ class CacheWarning(UserWarning):
     """The compile cache folder is not safe to load libraries from; a private one is used."""
 
 
-MAX_LIBRARY_BYTES = 256 << 20
-MAX_MANIFEST_BYTES = 1 << 20
-
-
 @dataclass(frozen=True)
 class Build:
-    """A compiled library: its ``path``, whether this call ``compiled`` it (False: a cache hit)
-    and the seconds spent compiling."""
+    """A compiled library: its ``path``, whether this call ``compiled`` it (False: a cache hit),
+    the seconds spent compiling and the library, loaded (``handle``)."""
 
     path: Path
     compiled: bool
     compile_time_s: float
+    handle: ctypes.CDLL = field(repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """C translation units made on demand: ``inputs`` is a digest of everything that
+    determines their text (the key is made of it, the compiler and its flags), and ``make``
+    writes them, called only when the cache has no build of that key."""
+
+    inputs: str
+    make: Callable[[], "Sources"]
 
 
 def cache_dir() -> Path:
@@ -100,64 +113,15 @@ Sources = Mapping[str, str]
 _UNIT = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.c")
 
 
-def build_key(sources: Sources, command: list[str], flags: tuple[str, ...]) -> str:
-    units = [f"{file}\n{text}" for file, text in sorted(sources.items())]
+def build_key(source: Sources | Recipe, command: list[str], flags: tuple[str, ...]) -> str:
+    """The cache key of ``source`` (its text, or a recipe's inputs) for ``command`` and
+    ``flags`` under this CasADi."""
+    if isinstance(source, Recipe):
+        units = ["recipe", source.inputs]
+    else:
+        units = [f"{file}\n{text}" for file, text in sorted(source.items())]
     text = "\n".join([ca.CasadiMeta.version(), " ".join(command), " ".join(flags), *units])
     return hashlib.sha256(text.encode()).hexdigest()[:24]
-
-
-def read_regular(path: Path, limit: int) -> bytes:
-    """The bytes of the regular file ``path``, at most ``limit`` of them: OSError for a
-    symlink, a FIFO, a device, a folder or a larger file (nothing blocks or reads forever)."""
-    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise OSError(f"{path} is not a regular file")
-        if info.st_size > limit:
-            raise OSError(f"{path} is larger than {limit} bytes")
-        with os.fdopen(fd, "rb", closefd=False) as stream:
-            return stream.read(limit + 1)[:limit]
-    finally:
-        os.close(fd)
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(read_regular(path, MAX_LIBRARY_BYTES)).hexdigest()
-
-
-Version = tuple[str, int]
-"""A symbol ``int f(void)`` a library exports and the value it must return."""
-
-
-def _verified(
-    folder: Path, name: str, key: str, symbols: Sequence[str], version: Version | None = None
-) -> Path | None:
-    """The library of ``folder`` (a real folder, not a link) if it is a whole build of
-    ``key``: its manifest, the library's hash, its symbols and its version; None otherwise."""
-    try:
-        if not stat.S_ISDIR(os.lstat(folder).st_mode):
-            return None
-        manifest = json.loads(read_regular(folder / "manifest.json", MAX_MANIFEST_BYTES))
-        file = manifest.get("library")
-        if not isinstance(file, str) or not re.fullmatch(
-            rf"{re.escape(name)}-[0-9a-f]{{12}}\.so", file
-        ):
-            return None
-        library = folder / file
-        if manifest.get("hash") != key or manifest.get("sha256") != _sha256(library):
-            return None
-        loaded = ctypes.CDLL(str(library))
-        if not all(hasattr(loaded, symbol) for symbol in symbols):
-            return None
-        if version is not None:
-            check = getattr(loaded, version[0])
-            check.argtypes, check.restype = [], ctypes.c_int
-            if check() != version[1]:
-                return None
-        return library
-    except (OSError, ValueError, AttributeError):
-        return None
 
 
 def trusted(cache: Path) -> bool:
@@ -244,14 +208,17 @@ def _compile_into(
         "name": name,
         "library": library,
         "hash": key,
-        "sha256": _sha256(folder / library),
+        "sha256": sha256(folder / library),
         "casadi": ca.CasadiMeta.version(),
         "sources": sorted(sources),
         "compiler": command,
         "flags": list(flags),
         "compile_time_s": seconds,
     }
-    (folder / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    (folder / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    # Whatever the umask: an entry that others could write would not be loaded.
+    for file in (library, MANIFEST):
+        os.chmod(folder / file, 0o600)
     return seconds
 
 
@@ -322,52 +289,53 @@ def _private(cache: Path, what: str) -> Path:
     return cache / f".{what}-{os.getpid()}-{secrets.token_hex(6)}"
 
 
+def _checked_units(source: str | Sources, name: str) -> dict[str, str]:
+    sources = {f"{name}.c": source} if isinstance(source, str) else dict(source)
+    stems = [Path(file).stem for file in sources]
+    if not sources or len(set(stems)) < len(stems) or not all(map(_UNIT.fullmatch, sources)):
+        raise ValueError(f"translation units must be distinct plain *.c names: {list(sources)}")
+    return sources
+
+
 def build_shared(
-    source: str | Sources,
+    source: str | Sources | Recipe,
     name: str,
     flags: tuple[str, ...] = FLAGS,
     symbols: Sequence[str] = (),
     version: Version | None = None,
 ) -> Build:
-    """The shared library of C ``source`` (one file, or translation units by file name)
-    that exports ``symbols`` (and whose ``version``
-    symbol returns its value), from the cache (verified) or freshly compiled into it. Raises
-    CompilerError when it cannot be built."""
+    """The shared library of C ``source`` (one file, translation units by file name, or a
+    recipe that makes them only if they must be compiled) that exports ``symbols`` (and
+    whose ``version`` symbol returns its value), from the cache (verified) or freshly compiled
+    into it, loaded. Raises CompilerError when it cannot be built."""
     command = compiler()
-    sources = {f"{name}.c": source} if isinstance(source, str) else dict(source)
-    stems = [Path(file).stem for file in sources]
-    if not sources or len(set(stems)) < len(stems) or not all(map(_UNIT.fullmatch, sources)):
-        raise ValueError(f"translation units must be distinct plain *.c names: {list(sources)}")
-    key = build_key(sources, command, flags)
+    given = source if isinstance(source, Recipe) else _checked_units(source, name)
+    key = build_key(given, command, flags)
     cache = usable_cache()
     folder = cache / key
     if os.path.lexists(folder):
-        found = _verified(folder, name, key, symbols, version)
+        found = verified(folder, name, key, symbols, version)
         if found is not None:
-            return Build(found, compiled=False, compile_time_s=0.0)
+            return Build(found.path, compiled=False, compile_time_s=0.0, handle=found.handle)
         aside = _private(cache, f"corrupt-{key}")
         with contextlib.suppress(OSError):  # another run may have moved it already
             os.rename(folder, aside)
         shutil.rmtree(aside, ignore_errors=True)
+    sources = _checked_units(given.make(), name) if isinstance(given, Recipe) else given
     try:
         cache.mkdir(mode=0o700, parents=True, exist_ok=True)
         _clean_dead(cache)
         work = _private(cache, f"build-{key}")
-        work.mkdir()
+        work.mkdir(mode=0o700)
     except OSError as e:
         raise CompilerError(f"cannot write the compile cache {cache}: {e.strerror}") from None
     try:
         seconds = _compile(work, sources, name, command, flags, key)
-        try:
+        with contextlib.suppress(OSError):  # another run put the same build in place first
             os.rename(work, folder)
-        except OSError:  # another run put the same build in place first: use it
-            found = _verified(folder, name, key, symbols, version)
-            if found is None:
-                raise CompilerError(f"the compile cache {folder} is not usable") from None
-            return Build(found, compiled=True, compile_time_s=seconds)  # it did compile
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    found = _verified(folder, name, key, symbols, version)
+    found = verified(folder, name, key, symbols, version)
     if found is None:
         raise CompilerError(f"{name} was built but does not load or lacks {list(symbols)}")
-    return Build(found, compiled=True, compile_time_s=seconds)
+    return Build(found.path, compiled=True, compile_time_s=seconds, handle=found.handle)
