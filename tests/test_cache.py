@@ -241,3 +241,98 @@ def test_an_entry_is_written_private_whatever_the_umask(tmp_path, monkeypatch):
     for path in (build.path.parent, build.path, build.path.parent / "manifest.json"):
         assert not path.stat().st_mode & 0o022, path
     assert not build_shared(SOURCE % 1, "t", symbols=SYMBOLS).compiled
+
+
+def test_a_recipe_is_made_only_when_its_key_is_not_in_the_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
+    made = []
+
+    def make() -> dict[str, str]:
+        made.append(1)
+        return {"t.c": SOURCE % 1}
+
+    first = build_shared(compiler.Recipe("inputs a", make), "t", symbols=SYMBOLS)
+    again = build_shared(compiler.Recipe("inputs a", make), "t", symbols=SYMBOLS)
+    assert first.compiled and not again.compiled and len(made) == 1
+    other = build_shared(compiler.Recipe("inputs b", make), "t", symbols=SYMBOLS)
+    assert other.compiled and other.path.parent != first.path.parent and len(made) == 2
+
+
+def test_a_cache_hit_of_the_engine_generates_no_code(monkeypatch):
+    from formation.control.engine import binding, kernels, source
+
+    binding.CompiledEngine()  # built, or found in the tests' cache
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the engine's code was generated on a cache hit")
+
+    monkeypatch.setattr(kernels, "_follower_kernel", refuse)
+    monkeypatch.setattr(source, "_generated", refuse)
+    monkeypatch.setattr(source.ca, "CodeGenerator", refuse)
+    assert not binding.CompiledEngine().build.compiled
+
+
+def test_the_engine_key_covers_the_code_that_writes_it():
+    from formation.control.engine import provenance, source
+
+    files = provenance.module_files("formation.control.engine.source")
+    for module in ("engine.source", "engine.kernels", "laws.follower", "laws.lpsi", "laws.trail"):
+        assert f"formation.control.{module}" in files, module
+    assert all(path.is_file() for path in files.values())
+    folder = Path(source.__file__).parent
+    data = {p.name for p in folder.iterdir() if p.suffix in (".c", ".h")}
+    assert {"driver.c", "controller.c", "controller.h"} <= data
+    assert source.engine_recipe().inputs == provenance.digest(
+        "formation.control.engine.source", [folder / name for name in data]
+    )
+
+
+def _package(root: Path) -> None:
+    (root / "probe_gen").mkdir(parents=True)
+    (root / "probe_gen" / "__init__.py").write_text("")
+    (root / "probe_gen" / "writer.py").write_text(
+        "import os\nfrom probe_gen import helper\n"
+        "from probe_gen.deep import (\n    a,\n    b as c,\n)\n"
+        "def late():\n    from .lazy import x\n"
+    )
+    (root / "probe_gen" / "helper.py").write_text("import probe_gen.leaf\n")
+    for name in ("deep", "lazy", "leaf", "unrelated"):
+        (root / "probe_gen" / f"{name}.py").write_text("a = b = x = 1\n")
+
+
+def test_a_change_to_any_file_the_generator_imports_changes_its_digest(tmp_path, monkeypatch):
+    from formation.control.engine import provenance
+
+    _package(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    data = tmp_path / "driver.c"
+    data.write_text("int x;\n")
+    found = provenance.module_files("probe_gen.writer")
+    assert set(found) == {
+        "probe_gen",
+        "probe_gen.writer",
+        "probe_gen.helper",
+        "probe_gen.deep",
+        "probe_gen.lazy",
+        "probe_gen.leaf",
+    }
+    before = provenance.digest("probe_gen.writer", [data])
+    (tmp_path / "probe_gen" / "unrelated.py").write_text("changed = 1\n")
+    assert provenance.digest("probe_gen.writer", [data]) == before
+    monkeypatch.delitem(sys.modules, "probe_gen")  # imported to find its modules' files
+    for changed in (*found.values(), data):
+        kept = changed.read_bytes()
+        changed.write_bytes(kept + b"\n# edited\n")
+        assert provenance.digest("probe_gen.writer", [data]) != before, changed
+        changed.write_bytes(kept)
+    assert provenance.digest("probe_gen.writer", [data]) == before
+
+
+def test_the_key_changes_with_casadi_the_compiler_and_the_flags(monkeypatch):
+    recipe = compiler.Recipe("inputs", dict)
+    key = compiler.build_key(recipe, ["cc"], ("-O2",))
+    assert compiler.build_key(compiler.Recipe("other inputs", dict), ["cc"], ("-O2",)) != key
+    assert compiler.build_key(recipe, ["clang"], ("-O2",)) != key
+    assert compiler.build_key(recipe, ["cc"], ("-O3",)) != key
+    monkeypatch.setattr(compiler.ca.CasadiMeta, "version", lambda: "0.0.0")
+    assert compiler.build_key(recipe, ["cc"], ("-O2",)) != key

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from formation.control.engine.boundary import EngineStatus, check_rollout
 from formation.control.engine.compiler import FLAGS, Build, CompilerConfigError, build_shared
 from formation.control.engine.layout import FormationData
-from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_sources
+from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_recipe
 from formation.control.laws.slots import DESIRED, OBSTACLE
 
 ENGINE_FLAGS = (
@@ -132,7 +132,7 @@ class CompiledEngine:
 
     def __init__(self) -> None:
         self.build: Build = build_shared(
-            engine_sources(),
+            engine_recipe(),
             LIBRARY,
             flags=engine_flags(),
             symbols=SYMBOLS,

@@ -2,16 +2,20 @@
 (compiled in parallel), and the driver's unit: a generated table that calls a follower kernel
 by its id, one follower's control at a tick (``controller.c``, also exported as the embeddable
 controller) and the fixed driver (``driver.c``). It depends on no formation: built once per
-machine and CasADi version, then found in the compile cache by the hash of this text."""
+machine and CasADi version, then found in the compile cache by a hash of what writes this text
+(:func:`engine_recipe`), without writing it."""
 
 import enum
 import re
 from collections.abc import Sequence
 from importlib import resources
+from pathlib import Path
 
 import casadi as ca
 
+from formation.control.engine import provenance
 from formation.control.engine.boundary import EngineStatus
+from formation.control.engine.compiler import Recipe
 from formation.control.engine.divergence import (
     MAX_DISTANCE_M,
     MAX_SPEED,
@@ -177,6 +181,14 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     ]
     units[f"{LIBRARY}.c"] = "\n".join(driver)
     return units
+
+
+def engine_recipe() -> Recipe:
+    """The engine's units as a recipe: keyed by the files of this module and of every module of
+    formation it imports (the kernels, the laws), and the engine's C files."""
+    folder = resources.files("formation.control.engine")
+    data = [Path(str(f)) for f in folder.iterdir() if f.name.endswith((".c", ".h"))]
+    return Recipe(inputs=provenance.digest(__name__, data), make=engine_sources)
 
 
 def fixed_source(*names: str) -> str:
