@@ -3,12 +3,18 @@ physical parameters every robot shares."""
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-import networkx as nx
-
-from formation.control.model.graph import FormationError, formation_graph
+from formation.control.model.graph import (
+    FormationError,
+    check_graph,
+    formation_graph,
+    leaders_first,
+)
 from formation.control.model.obstacles import Disc
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 DEFAULT_GAINS = (2.0, 2.0)
 
@@ -121,7 +127,7 @@ class Formation:
                     )
             if any(not g > 0 for g in f.gains):
                 raise FormationError(f.name, "gains", f"must be positive (got {list(f.gains)})")
-        _ = self.graph
+        check_graph(self.leader, self.followers)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -129,16 +135,14 @@ class Formation:
         return (self.leader, *(f.name for f in self.followers))
 
     @cached_property
-    def graph(self) -> nx.DiGraph:
+    def graph(self) -> "nx.DiGraph":
         """Leader → follower edges labelled with ``law`` and ``desired`` shape variables."""
         return formation_graph(self.leader, self.followers)
 
     @cached_property
     def order(self) -> tuple[int, ...]:
         """Follower indices (into ``followers``) in an order where leaders come first."""
-        index = {f.name: i for i, f in enumerate(self.followers)}
-        ranked = nx.lexicographical_topological_sort(self.graph, key=lambda n: index.get(n, -1))
-        return tuple(index[n] for n in ranked if n in index)
+        return leaders_first(self.leader, self.followers)
 
     @cached_property
     def _indices(self) -> dict[str, int]:
