@@ -24,3 +24,18 @@ def crash_always(marker: str, *args: object) -> object:
             tally.write("x")
         os._exit(1)
     return run_variant(*args)  # type: ignore[arg-type]
+
+
+def engine_loaded_before(*args: object) -> object:
+    """The variant's outcome, its error saying whether this worker had the compiled engine
+    loaded and formation's run imported before its first variant (a worker forked from the
+    sweep's process inherits them)."""
+    import dataclasses
+    import sys
+
+    from formation.control.engine.simulator import compiled_engine
+
+    loaded = compiled_engine.cache_info().currsize == 1
+    imported = "formation.scenarios.jobs.pipeline" in sys.modules
+    outcome = run_variant(*args)  # type: ignore[arg-type]
+    return dataclasses.replace(outcome, error=f"{loaded} {imported}")

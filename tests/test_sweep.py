@@ -312,3 +312,73 @@ def test_after_an_interrupt_a_half_built_objects_finaliser_prints_nothing(capsys
         signal.signal(signal.SIGINT, saved[0])
         signal.signal(signal.SIGTERM, saved[1])
         sys.unraisablehook = saved[2]
+
+
+def test_a_batch_equals_its_variants_run_separately():
+    """Bit for bit: one batch of every variant in one worker, each variant a batch of its own
+    on its own fresh worker, and each variant in this process."""
+    sweep = _sweep()
+    together = execute(sweep, workers=1, batch=len(sweep.variants))
+    apart = execute(sweep, workers=len(sweep.variants), batch=1)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    _same(together, alone)
+    _same(apart, alone)
+
+
+def test_workers_start_with_the_engine_loaded(monkeypatch):
+    from sweep_chaos import engine_loaded_before
+
+    monkeypatch.syspath_prepend(str(TESTS))
+    sweep = _sweep(seeds=1)
+    outcomes = execute(sweep, workers=2, task=engine_loaded_before, batch=1)
+    assert [o.error for o in outcomes] == ["True True"] * len(sweep.variants)
+
+
+def _descendants(pid: int) -> list[int]:
+    found, waiting = [], [pid]
+    while waiting:
+        parent = waiting.pop()
+        try:
+            tasks = Path(f"/proc/{parent}/task").iterdir()
+            children = [int(c) for t in tasks for c in (t / "children").read_text().split()]
+        except OSError:
+            continue
+        found += children
+        waiting += children
+    return found
+
+
+def _is_resource_tracker(pid: int) -> bool:
+    try:
+        return b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc")
+def test_a_killed_resource_tracker_leaves_a_sweep_clean(tmp_path):
+    """SIGKILL to multiprocessing's resource tracker (a local Dask cluster's): exit 0 and
+    right rows, but 12 tracebacks. Every tracker seen while the sweep runs is killed."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    command = [sys.executable, "-m", "formation", "sweep", "lines_and_arcs", "--set"]
+    command += ["sensing.noise_l=0,0.01", "--seeds", "2", "--workers", "2", "--no-plots"]
+    run = subprocess.Popen(
+        [*command, "--out", "s"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    killed = set()
+    while run.poll() is None:
+        for pid in _descendants(run.pid):
+            if pid not in killed and _is_resource_tracker(pid):
+                os.kill(pid, signal.SIGKILL)
+                killed.add(pid)
+        time.sleep(0.01)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 0, err.decode()
+    assert b"Traceback" not in err, err.decode()
+    rows = list(csv.DictReader((tmp_path / "s" / "sweep.csv").open()))
+    assert [r["status"] for r in rows] == ["ok"] * 4
+    assert rows[2]["final_shape_error"] != rows[3]["final_shape_error"]  # each seed its own

@@ -1,21 +1,20 @@
-"""Running a sweep's variants in parallel, on Dask where it is installed (a local cluster or a
-scheduler's address), else on local processes; every failure is the variant's own outcome."""
+"""Running a sweep's variants in parallel, in batches: on local processes forked from this one
+(:mod:`.pool`: they start with the engine loaded), or on the Dask cluster of a scheduler's
+address; every failure is the variant's own outcome."""
 
-import contextlib
 import enum
-import logging
 import math
 import os
-import signal
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from formation.control.engine.compiler import CompilerError, usable_cache
+from formation.control.engine.simulator import compiled_engine, kernel_set
 from formation.planner import PlanError
 from formation.scenarios.jobs.pipeline import run
 from formation.scenarios.spec.errors import ScenarioError
@@ -23,6 +22,7 @@ from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.spec.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis
+from formation.scenarios.sweep.pool import MEMORY_ENVIRONMENT, Died, Raised, run_batches
 from formation.scenarios.sweep.variants import Sweep, Variant, variant_data
 
 SCHEDULER_TIMEOUT_S = 5.0
@@ -98,8 +98,11 @@ def run_variant(
 
 
 def worker_memory() -> int | None:
-    """The memory (bytes) the Dask worker running this has to itself (a local cluster gives
-    each worker the machine's total over their number); None outside a worker."""
+    """The memory (bytes) the worker running this has to itself (a local worker has the
+    machine's total over their number); None outside a worker."""
+    share = os.environ.get(MEMORY_ENVIRONMENT, "")
+    if share.isdigit():
+        return int(share)
     try:
         from distributed import get_worker
 
@@ -151,30 +154,17 @@ def _local_workers() -> int:
     return max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1, 1)
 
 
-@contextlib.contextmanager
-def _workers_deaf_to_ctrl_c() -> Iterator[None]:
-    """Processes started in the block ignore SIGINT: an ignored signal stays ignored across
-    exec, and Python (and asyncio) then install no handler of their own. A Ctrl-C, which the
-    terminal sends to every process of the group, then stops this process alone, which shuts
-    the cluster down, instead of printing a traceback from each worker. (One pressed while
-    the cluster starts, a second or two, is not seen: press it again.)"""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _load_engine() -> None:
+    """Load the compiled engine (building it if the cache has none) in this process, once,
+    before the workers are forked from it; without a compiler, build the VM's kernels."""
     try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+        compiled_engine(usable_cache())
+    except CompilerError:
+        kernel_set()
 
 
-def _quiet_resource_tracker() -> None:
-    """The resource tracker is a process started with this environment: its warning about
-    the semaphores it frees after an interrupt is not shown."""
-    quiet = "ignore:resource_tracker:UserWarning"
-    current = os.environ.get("PYTHONWARNINGS", "")
-    if quiet not in current:
-        os.environ["PYTHONWARNINGS"] = f"{current},{quiet}" if current else quiet
+def _machine_memory() -> int:
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
 
 
 def execute(
@@ -186,8 +176,8 @@ def execute(
     batch: int | None = None,
 ) -> list[Outcome]:
     """Run every variant, in parallel, ``batch`` variants a task (default
-    :func:`batch_size`); outcomes in variant order. On Dask (``scheduler`` an address, else a
-    local cluster) where ``dask.distributed`` is installed, else on local processes."""
+    :func:`batch_size`); outcomes in variant order. On ``workers`` local processes (default:
+    one per core), or on the Dask cluster at ``scheduler``."""
     report = progress or (lambda done, total: None)
     total = len(sweep.variants)
     size = batch or batch_size(total, workers or _local_workers())
@@ -204,45 +194,43 @@ def execute(
         done += len(results)
         report(done, total)
 
+    if scheduler is None:
+        count = max(1, workers or _local_workers())
+        _load_engine()
+        report(0, total)  # the workers are starting
+        run_batches(
+            run_variants,
+            args,
+            count,
+            lambda i, result: finish(i, _batch_results(result, len(args[i][4]))),
+            memory=_machine_memory() // count,
+        )
+        return [o for o in outcomes if o is not None]
     try:
-        from distributed import Client, LocalCluster
         from distributed import as_completed as dask_completed
     except ImportError:
-        if scheduler is not None:
-            raise ScenarioError(
-                "--scheduler", "", "needs dask: pip install 'formation[sweep]'"
-            ) from None
-        with ProcessPoolExecutor(workers or _local_workers()) as pool:
-            pending = {pool.submit(run_variants, *a): i for i, a in enumerate(args)}
-            for future in as_completed(pending):
-                finish(pending[future], _results(future, len(args[pending[future]][4])))
-        return [o for o in outcomes if o is not None]
-    cluster = None
-    try:
-        if scheduler is None:
-            # A sweep interrupted mid-task leaves its workers' semaphores to multiprocessing's
-            # resource tracker, which frees them and says so in a warning; nothing is lost.
-            _quiet_resource_tracker()
-            with _workers_deaf_to_ctrl_c():
-                cluster = LocalCluster(
-                    n_workers=workers or _local_workers(),
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.CRITICAL,  # heartbeat warnings, with tracebacks
-                )
-        client = Client(cluster) if cluster is not None else _client(str(scheduler))
-        with client:
-            report(0, total)  # the cluster is up
-            futures = [client.submit(run_variants, *a, pure=False) for a in args]
-            index = {f.key: i for i, f in enumerate(futures)}
-            for future in dask_completed(futures):
-                i = index[future.key]
-                finish(i, _results(future, len(args[i][4])))
-    finally:
-        if cluster is not None:
-            cluster.close()
+        needs = "needs dask: pip install 'formation[sweep]'"
+        raise ScenarioError("--scheduler", "", needs) from None
+    with _client(str(scheduler)) as client:
+        report(0, total)  # connected
+        futures = [client.submit(run_variants, *a, pure=False) for a in args]
+        index = {f.key: i for i, f in enumerate(futures)}
+        for future in dask_completed(futures):
+            i = index[future.key]
+            finish(i, _results(future, len(args[i][4])))
     return [o for o in outcomes if o is not None]
+
+
+def _batch_results(result: Any, count: int) -> list[Outcome]:
+    """A local batch's outcomes; each a failure if its worker died on it every time it ran,
+    or if its task raised."""
+    if isinstance(result, Died):
+        why = f"its worker died ({result.deaths} times; out of memory?)"
+        return [Outcome.failed(Status.FAILED, why) for _ in range(count)]
+    if isinstance(result, Raised):
+        return [Outcome.failed(Status.FAILED, result.error) for _ in range(count)]
+    outcomes: list[Outcome] = result
+    return outcomes
 
 
 def _results(future: Any, count: int) -> list[Outcome]:
