@@ -1,49 +1,84 @@
-"""A 64-variant sweep, one variant a task against the batches ``formation sweep`` sends, in one
-run: the same sweep (lines_and_arcs over two follower distances, sensing noise and two seeds)
-on a fresh local Dask cluster each time. Prints JSON."""
+"""A 64-variant ``formation sweep`` against one ``formation run`` of the same scenario, from the
+shell: lines_and_arcs over four distances of each of two followers, two sensing noises and two
+seeds, on ``--workers`` local workers, without figures. The two commands alternate
+``--repeats`` times (after one of each that fills the compile and bytecode caches); each one's
+wall time and CPU time (user + system, its workers' included) are measured, and the ratio of
+the medians is the sweep's cost in runs. Prints JSON; ``--out FILE`` also writes it
+(``benchmarks/results/sweep.json``)."""
 
 import argparse
-import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
-from formation.scenarios.spec.load import parse_toml, read_scenario_text
-from formation.scenarios.sweep import plan_sweep
-from formation.scenarios.sweep.grammar import parse_axis
-from formation.scenarios.sweep.runner import Status, batch_size, execute
+from results_file import report
 
 SETS = (
     "followers[0].l=0.8,1.0,1.2,1.4",
     "followers[1].l=0.8,1.0,1.2,1.4",
     "sensing.noise_l=0,0.01",
 )
+SEEDS = 2
+TARGET_RATIO = 1.5
+
+
+def _timed(argv: list[str], folder: Path) -> tuple[float, float]:
+    """Wall and CPU seconds of one command (its children's CPU included)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "formation", *argv],
+        cwd=folder,
+        env={**env, "MPLBACKEND": "Agg"},
+        capture_output=True,
+        check=True,
+    )
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
-    text, source = read_scenario_text("lines_and_arcs")
-    sweep = plan_sweep(parse_toml(text, source), source, [parse_axis(s) for s in SETS], seeds=2)
-    rows: list[dict[str, Any]] = []
-    for batch in (1, None):
-        t0 = time.perf_counter()
-        outcomes = execute(sweep, workers=args.workers, batch=batch)
-        seconds = time.perf_counter() - t0
-        assert all(o.status is Status.OK for o in outcomes)
-        size = batch or batch_size(len(sweep.variants), args.workers)
-        rows.append({"variants_per_task": size, "tasks": -(-len(outcomes) // size), "s": seconds})
-    print(
-        json.dumps(
-            {
-                "variants": len(sweep.variants),
-                "workers": args.workers,
-                "rows": rows,
-                "speedup": rows[0]["s"] / rows[1]["s"],
-            },
-            indent=2,
-        )
-    )
+    axes = [word for axis in SETS for word in ("--set", axis)]
+    sweep = ["sweep", "lines_and_arcs", *axes, "--seeds", str(SEEDS), "--no-plots", "--force"]
+    sweep += ["--workers", str(args.workers), "--out", "sweep"]
+    one = ["run", "lines_and_arcs", "--no-plots", "--force", "--out", "run"]
+    runs: list[tuple[float, float]] = []
+    sweeps: list[tuple[float, float]] = []
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        _timed(one, folder)
+        _timed(sweep, folder)
+        for _ in range(args.repeats):
+            runs.append(_timed(one, folder))
+            sweeps.append(_timed(sweep, folder))
+    wall = statistics.median(w for w, _ in sweeps), statistics.median(w for w, _ in runs)
+    cpu = statistics.median(c for _, c in sweeps), statistics.median(c for _, c in runs)
+    result: dict[str, Any] = {
+        "variants": 4 * 4 * 2 * SEEDS,
+        "workers": args.workers,
+        "repeats": args.repeats,
+        "sweep_wall_s": [w for w, _ in sweeps],
+        "sweep_cpu_s": [c for _, c in sweeps],
+        "run_wall_s": [w for w, _ in runs],
+        "run_cpu_s": [c for _, c in runs],
+        "sweep_over_run_wall": wall[0] / wall[1],
+        "sweep_over_run_cpu": cpu[0] / cpu[1],
+        "target_wall_ratio": TARGET_RATIO,
+    }
+    report(result, args.out)
 
 
 if __name__ == "__main__":

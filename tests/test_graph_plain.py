@@ -1,8 +1,5 @@
 """The formation graph's checks and order without networkx: the same order, the same cycle and
-the same errors as networkx gives, on random graphs; and networkx is not imported by a run."""
-
-import subprocess
-import sys
+the same errors as networkx gives, on random graphs."""
 
 import networkx as nx
 import pytest
@@ -74,14 +71,3 @@ def test_the_graph_is_still_a_networkx_digraph():
 def test_a_long_chain_is_checked_in_linear_time():
     chain = _followers([[i] for i in range(20_000)])
     assert leaders_first("R0", chain) == tuple(range(20_000))
-
-
-def test_a_run_imports_neither_networkx_nor_dask():
-    script = (
-        "import sys\nfrom formation.scenarios import load_scenario, run\n"
-        "run(load_scenario('lines_and_arcs'))\n"
-        "print(sorted(m for m in ('networkx', 'distributed', 'dask') if m in sys.modules))"
-    )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["[]"]

@@ -63,3 +63,27 @@ def test_an_interrupt_during_a_progress_bar_ends_its_line(capsys):
     with cli._bar("sweeping") as show:
         show(10, 10)
     assert capsys.readouterr().err.endswith("10/10\n")  # no second newline when it finished
+
+
+HEAVY = ("networkx", "matplotlib", "distributed", "dask")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "lines_and_arcs", "--no-plots", "--out", "o"],
+        ["sweep", "lines_and_arcs", "--set", "sensing.noise_l=0,0.01", "--no-plots", "--out", "s"],
+    ],
+    ids=["run", "sweep"],
+)
+def test_a_command_without_figures_imports_no_plotting_graph_or_cluster_library(tmp_path, argv):
+    """networkx took a fifth of a second of CPU on every run, matplotlib more on every sweep
+    (its report module imported it for the figure), for nothing."""
+    script = (
+        "import sys\nfrom formation.scenarios.cli import main\ncode = main(sys.argv[1:])\n"
+        f"print(code, *sorted(m for m in {HEAVY!r} if m in sys.modules))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, *argv], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert done.stdout.split()[-1:] == ["0"], done.stdout + done.stderr

@@ -382,3 +382,23 @@ def test_a_killed_resource_tracker_leaves_a_sweep_clean(tmp_path):
     rows = list(csv.DictReader((tmp_path / "s" / "sweep.csv").open()))
     assert [r["status"] for r in rows] == ["ok"] * 4
     assert rows[2]["final_shape_error"] != rows[3]["final_shape_error"]  # each seed its own
+
+
+def test_workers_run_the_scenarios_the_sweep_parsed(monkeypatch):
+    """Each setting is parsed once, when the sweep is planned: the workers (forked after it)
+    parse nothing, and a seed's variant equals its own parse."""
+    from formation.scenarios.sweep import runner, variants
+
+    sweep = _sweep()
+    assert len(sweep.scenarios) == len(sweep.variants) // 2
+    for i, variant in enumerate(sweep.variants):
+        data = variants.variant_data(sweep.base, sweep.axes, variant)
+        assert variants.variant_scenario(sweep, i) == variants.parse_scenario(data, sweep.source)
+
+    def refuse(*args: object) -> None:
+        raise AssertionError("a variant was parsed again")
+
+    monkeypatch.setattr(runner, "parse_scenario", refuse)
+    monkeypatch.setattr(variants, "parse_scenario", refuse)
+    outcomes = execute(sweep, workers=2)
+    assert [o.status for o in outcomes] == [Status.OK] * len(sweep.variants), outcomes[0].error

@@ -3,9 +3,10 @@
 A sweep is the product of ``--set KEY=V1,V2,...`` axes (``KEY`` a dotted path into the scenario
 file, such as ``sensing.noise_l`` or ``followers[1].gains``; values in TOML syntax) times
 ``seeds`` noise seeds (``sensing.seed``, set where the scenario senses with noise). Every variant
-is validated before anything runs. The rollouts run on a Dask cluster (``scheduler``, or a local
-one with a worker per core); Dask reruns the tasks of a worker lost mid-sweep, and every task is
-a pure function of its variant, so the results do not depend on where or how often it ran."""
+is validated before anything runs. The rollouts run in batches on local processes forked from
+the sweep's (a worker per core, each starting with the engine loaded), or on the Dask cluster of
+``scheduler``; a batch whose worker was lost is run again, and every task is a pure function of
+its variant, so the results do not depend on where or how often it ran."""
 
 from formation.scenarios.sweep.grammar import Axis, apply, parse_axis
 from formation.scenarios.sweep.report import by_setting, sweep_figure, write_csv

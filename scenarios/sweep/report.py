@@ -7,7 +7,6 @@ from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from formation.scenarios.sweep.grammar import Value
 from formation.scenarios.sweep.runner import Outcome, Status
@@ -78,6 +77,8 @@ def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
 def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
     """Final shape error and smallest robot–robot gap per setting, every seed a dot."""
     rows = by_setting(sweep, outcomes)
+    from matplotlib.figure import Figure  # only a sweep with figures pays for matplotlib
+
     figure = Figure(figsize=(max(6.0, 1.2 * len(rows) + 2), 6.5), layout="constrained")
     error_ax, gap_ax = figure.subplots(2, 1, sharex=True)
     per = max(len(sweep.variants) // max(len(rows), 1), 1)

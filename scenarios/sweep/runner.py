@@ -3,6 +3,7 @@
 address; every failure is the variant's own outcome."""
 
 import enum
+import functools
 import math
 import os
 import threading
@@ -23,7 +24,7 @@ from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.spec.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis
 from formation.scenarios.sweep.pool import MEMORY_ENVIRONMENT, Died, Raised, run_batches
-from formation.scenarios.sweep.variants import Sweep, Variant, variant_data
+from formation.scenarios.sweep.variants import Sweep, Variant, variant_data, variant_scenario
 
 SCHEDULER_TIMEOUT_S = 5.0
 
@@ -70,6 +71,16 @@ def run_variant(
     start = time.perf_counter()
     try:
         scenario = parse_scenario(variant_data(base, axes, variant), source)
+    except Exception as e:
+        return Outcome.failed(Status.FAILED, f"{type(e).__name__}: {e}".splitlines()[0])
+    return run_scenario(scenario, start)
+
+
+def run_scenario(scenario: Scenario, start: float | None = None) -> Outcome:
+    """Roll a variant's parsed ``scenario`` out (as :func:`run_variant`); its wall time from
+    ``start`` (default: now)."""
+    start = time.perf_counter() if start is None else start
+    try:
         too_big = _beyond_worker_memory(scenario)
         if too_big is not None:
             return Outcome.failed(Status.FAILED, too_big)
@@ -95,6 +106,17 @@ def run_variant(
         float(np.sum(commands**2) * scenario.dt),
         time.perf_counter() - start,
     )
+
+
+def run_scenarios(scenarios: Sequence[Scenario]) -> list[Outcome]:
+    """:func:`run_scenario` of each, in turn, in one worker."""
+    return [run_scenario(s) for s in scenarios]
+
+
+def run_parsed(sweep: Sweep, first: int, stop: int) -> list[Outcome]:
+    """Variants ``first`` to ``stop`` of ``sweep`` from the scenarios it parsed (a worker
+    forked from the sweep's process has them already: only the two numbers are sent)."""
+    return run_scenarios([variant_scenario(sweep, i) for i in range(first, stop)])
 
 
 def worker_memory() -> int | None:
@@ -172,18 +194,24 @@ def execute(
     scheduler: str | None = None,
     workers: int | None = None,
     progress: Progress | None = None,
-    task: Task = run_variant,
+    task: Task | None = None,
     batch: int | None = None,
 ) -> list[Outcome]:
     """Run every variant, in parallel, ``batch`` variants a task (default
     :func:`batch_size`); outcomes in variant order. On ``workers`` local processes (default:
-    one per core), or on the Dask cluster at ``scheduler``."""
+    one per core), or on the Dask cluster at ``scheduler``. Each variant runs from the
+    scenario the sweep parsed, or through ``task`` where it is given."""
     report = progress or (lambda done, total: None)
     total = len(sweep.variants)
     size = batch or batch_size(total, workers or _local_workers())
     starts = range(0, total, size)
-    args = [
-        (task, sweep.base, sweep.source, sweep.axes, sweep.variants[i : i + size]) for i in starts
+    ranges = [(i, min(i + size, total)) for i in starts]
+    counts = [stop - first for first, stop in ranges]
+    parsed = task is None and len(sweep.scenarios) > 0
+    function: Callable[..., list[Outcome]] = run_variants
+    args: list[tuple[Any, ...]] = [
+        (task or run_variant, sweep.base, sweep.source, sweep.axes, sweep.variants[i : i + size])
+        for i in starts
     ]
     outcomes: list[Outcome | None] = [None] * total
     done = 0
@@ -198,11 +226,14 @@ def execute(
         count = max(1, workers or _local_workers())
         _load_engine()
         report(0, total)  # the workers are starting
+        if parsed:
+            function = functools.partial(run_parsed, sweep)
+            args = ranges
         run_batches(
-            run_variants,
+            function,
             args,
             count,
-            lambda i, result: finish(i, _batch_results(result, len(args[i][4]))),
+            lambda i, result: finish(i, _batch_results(result, counts[i])),
             memory=_machine_memory() // count,
         )
         return [o for o in outcomes if o is not None]
@@ -213,11 +244,17 @@ def execute(
         raise ScenarioError("--scheduler", "", needs) from None
     with _client(str(scheduler)) as client:
         report(0, total)  # connected
-        futures = [client.submit(run_variants, *a, pure=False) for a in args]
+        if parsed:
+            function = run_scenarios
+            args = [
+                ([variant_scenario(sweep, j) for j in range(i, i + n)],)
+                for i, n in zip(starts, counts, strict=True)
+            ]
+        futures = [client.submit(function, *a, pure=False) for a in args]
         index = {f.key: i for i, f in enumerate(futures)}
         for future in dask_completed(futures):
             i = index[future.key]
-            finish(i, _results(future, len(args[i][4])))
+            finish(i, _results(future, counts[i]))
     return [o for o in outcomes if o is not None]
 
 

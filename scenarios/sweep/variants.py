@@ -2,6 +2,7 @@
 runs."""
 
 import copy
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -9,6 +10,7 @@ from itertools import product
 from typing import Any
 
 from formation.scenarios.spec.errors import ScenarioError, shown
+from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.spec.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis, Value, apply
 
@@ -37,7 +39,7 @@ def variant_data(base: dict[str, Any], axes: Sequence[Axis], variant: Variant) -
 @dataclass(frozen=True)
 class Sweep:
     """A validated sweep of ``source``: its axes, seeds and variants (axis values vary slowest,
-    then seeds)."""
+    then seeds), and the scenario of each setting (its first seed's), parsed once."""
 
     base: dict[str, Any]
     source: str
@@ -46,6 +48,19 @@ class Sweep:
     variants: tuple[Variant, ...]
     noisy: bool
     """Whether the scenario senses with noise, so that its seeds matter."""
+    scenarios: tuple[Scenario, ...] = dataclasses.field(default=(), repr=False)
+
+
+def variant_scenario(sweep: Sweep, index: int) -> Scenario:
+    """The scenario of variant ``index``, as :func:`variant_data` parsed would give it: its
+    setting's, with its seed."""
+    variant = sweep.variants[index]
+    scenario = sweep.scenarios[index * len(sweep.scenarios) // len(sweep.variants)]
+    if scenario.sensing is None:
+        return scenario
+    return dataclasses.replace(
+        scenario, sensing=dataclasses.replace(scenario.sensing, seed=variant.seed)
+    )
 
 
 def plan_sweep(base: dict[str, Any], source: str, axes: Sequence[Axis], seeds: int) -> Sweep:
@@ -61,7 +76,7 @@ def plan_sweep(base: dict[str, Any], source: str, axes: Sequence[Axis], seeds: i
         raise ScenarioError("--set", "", f"{count} rollouts is more than {MAX_VARIANTS}")
     grid = product(*(axis.values for axis in axes))
     variants = tuple(Variant(tuple(values), s) for values in grid for s in range(seeds))
-    name, noisy = "sweep", False
+    name, noisy, scenarios = "sweep", False, []
     for variant in variants[::seeds]:
         label = ", ".join(f"{a.key}={shown(v)}" for a, v in zip(axes, variant.values, strict=True))
         try:
@@ -69,4 +84,5 @@ def plan_sweep(base: dict[str, Any], source: str, axes: Sequence[Axis], seeds: i
         except ScenarioError as e:
             raise ScenarioError(f"{source} with {label}", e.key, e.message) from None
         name, noisy = scenario.name, noisy or scenario.sensing is not None
-    return Sweep(base, source, name, tuple(axes), variants, noisy)
+        scenarios.append(scenario)
+    return Sweep(base, source, name, tuple(axes), variants, noisy, tuple(scenarios))
