@@ -87,3 +87,25 @@ def test_a_command_without_figures_imports_no_plotting_graph_or_cluster_library(
         [sys.executable, "-c", script, *argv], cwd=tmp_path, capture_output=True, text=True
     )
     assert done.stdout.split()[-1:] == ["0"], done.stdout + done.stderr
+
+
+@pytest.mark.parametrize(
+    "module, absent",
+    [
+        ("formation.control.engine.compiler", "formation.control.engine.simulator"),
+        ("formation.control.model.graph", "formation.control.engine.binding"),
+        ("formation.planner.problem", "formation.planner.solve"),
+        ("formation.scenarios.spec.load", "formation.scenarios.jobs.pipeline"),
+    ],
+)
+def test_a_package_imports_its_names_when_first_used(module, absent):
+    """Importing one module of formation.control, .planner or .scenarios imported the whole
+    package (its __init__ imported every name it offers)."""
+    script = (
+        f"import sys, {module}\nprint({absent!r} in sys.modules)\n"
+        "from formation.control import Simulator\nfrom formation.planner import Planner\n"
+        "from formation.scenarios import run\n"
+        "print(Simulator.__name__, Planner.__name__, run.__name__)"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.stdout.split() == ["False", "Simulator", "Planner", "run"], done.stderr
