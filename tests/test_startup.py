@@ -92,15 +92,14 @@ def test_a_command_without_figures_imports_no_plotting_graph_or_cluster_library(
 @pytest.mark.parametrize(
     "module, absent",
     [
-        ("formation.control.engine.compiler", "formation.control.engine.simulator"),
-        ("formation.control.model.graph", "formation.control.engine.binding"),
         ("formation.planner.problem", "formation.planner.solve"),
         ("formation.scenarios.spec.load", "formation.scenarios.jobs.pipeline"),
     ],
 )
 def test_a_package_imports_its_names_when_first_used(module, absent):
-    """Importing one module of formation.control, .planner or .scenarios imported the whole
-    package (its __init__ imported every name it offers)."""
+    """Importing one module of formation.planner or .scenarios imported the whole package
+    (its __init__ imported every name it offers). (formation.control's stay imported with it:
+    its ``rollout`` is a function and a module.)"""
     script = (
         f"import sys, {module}\nprint({absent!r} in sys.modules)\n"
         "from formation.control import Simulator\nfrom formation.planner import Planner\n"
