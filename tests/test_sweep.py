@@ -402,3 +402,27 @@ def test_workers_run_the_scenarios_the_sweep_parsed(monkeypatch):
     monkeypatch.setattr(variants, "parse_scenario", refuse)
     outcomes = execute(sweep, workers=2)
     assert [o.status for o in outcomes] == [Status.OK] * len(sweep.variants), outcomes[0].error
+
+
+def test_a_batch_plans_each_leader_problem_once_and_equals_its_separate_runs(monkeypatch):
+    """Two follower gains of a planned scenario: one plan for both, and the same outcomes, bit
+    for bit, as each variant run alone (planning its own)."""
+    from formation.scenarios.jobs import pipeline
+    from formation.scenarios.sweep import runner
+
+    text, source = read_scenario_text("obstacle_optimal")
+    axes = [parse_axis("followers[0].gains=[1.0, 2.0],[2.0, 2.0]")]
+    sweep = plan_sweep(parse_toml(text, source), source, axes, 1)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    planned = []
+
+    def counted(scenario, **kwargs):
+        planned.append(scenario.planning)
+        return pipeline.plan_leader(scenario, **kwargs)
+
+    monkeypatch.setattr(runner, "plan_leader", counted)
+    together = runner.run_parsed(sweep, 0, len(sweep.variants))
+    assert len(planned) == 1
+    _same(together, alone)
+    assert all(o.status is Status.OK for o in together)
+    assert together[0].final_shape_error != together[1].final_shape_error

@@ -164,11 +164,16 @@ def run(
     progress: Callable[[str], None] | None = None,
     verbose: bool = False,
     backend: Backend = "auto",
+    leader_plan: PlanOutcome | None = None,
 ) -> RunResult:
-    """Plan the leader (if its goal is given), simulate the formation and check the result.
-    Raises planner.PlanError when no plan is found."""
+    """Plan the leader (if its goal is given; ``leader_plan``: already planned, by
+    :func:`plan_leader` of a scenario of the same planning problem), simulate the formation
+    and check the result. Raises planner.PlanError when no plan is found."""
     report = progress or (lambda _: None)
-    motion, planned = leader_motion(scenario, progress=report, verbose=verbose)
+    if leader_plan is None:
+        motion, planned = leader_motion(scenario, progress=report, verbose=verbose)
+    else:
+        motion, planned = leader_plan.motion, leader_plan
     rolled = _rollout(scenario, motion, backend, report)
     trajectory, error, formation = rolled.trajectory, rolled.shape_error, scenario.formation
     report("checking collisions (python-fcl)")

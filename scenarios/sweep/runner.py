@@ -16,8 +16,8 @@ import numpy as np
 
 from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.simulator import compiled_engine, kernel_set
-from formation.planner import PlanError
-from formation.scenarios.jobs.pipeline import run
+from formation.planner import PlanError, PlanningProblem
+from formation.scenarios.jobs.pipeline import PlanOutcome, plan_leader, run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.spec.scenario import Scenario
@@ -76,15 +76,38 @@ def run_variant(
     return run_scenario(scenario, start)
 
 
-def run_scenario(scenario: Scenario, start: float | None = None) -> Outcome:
+Plans = dict[PlanningProblem, PlanOutcome | PlanError]
+"""Leader plans by planning problem (a plan without replanning is a function of it alone)."""
+
+
+def _plan(scenario: Scenario, plans: Plans) -> PlanOutcome | None:
+    """The plan of ``scenario``'s problem from ``plans``, made there if it is not yet; None
+    where the leader is not planned, or replans (its plans follow the rollout)."""
+    if scenario.planning is None or scenario.replanning is not None:
+        return None
+    if scenario.planning not in plans:
+        try:
+            plans[scenario.planning] = plan_leader(scenario)
+        except PlanError as e:
+            plans[scenario.planning] = e
+    found = plans[scenario.planning]
+    if isinstance(found, PlanError):
+        raise found
+    return found
+
+
+def run_scenario(
+    scenario: Scenario, start: float | None = None, plans: Plans | None = None
+) -> Outcome:
     """Roll a variant's parsed ``scenario`` out (as :func:`run_variant`); its wall time from
-    ``start`` (default: now)."""
+    ``start`` (default: now); its leader's plan from ``plans`` where one of its problem is
+    there (else made and put there)."""
     start = time.perf_counter() if start is None else start
     try:
         too_big = _beyond_worker_memory(scenario)
         if too_big is not None:
             return Outcome.failed(Status.FAILED, too_big)
-        result = run(scenario)
+        result = run(scenario, leader_plan=None if plans is None else _plan(scenario, plans))
     except PlanError as e:
         return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
     except Exception as e:
@@ -109,8 +132,11 @@ def run_scenario(scenario: Scenario, start: float | None = None) -> Outcome:
 
 
 def run_scenarios(scenarios: Sequence[Scenario]) -> list[Outcome]:
-    """:func:`run_scenario` of each, in turn, in one worker."""
-    return [run_scenario(s) for s in scenarios]
+    """:func:`run_scenario` of each, in turn, in one worker: the leader planned once for all
+    of one planning problem (the variants of a batch differ in their followers, their sensing
+    or their seeds, more often than in their leader's problem)."""
+    plans: Plans = {}
+    return [run_scenario(s, plans=plans) for s in scenarios]
 
 
 def run_parsed(sweep: Sweep, first: int, stop: int) -> list[Outcome]:
