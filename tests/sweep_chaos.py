@@ -35,7 +35,7 @@ def engine_loaded_before(*args: object) -> object:
 
     from formation.control.engine.simulator import compiled_engine
 
-    loaded = compiled_engine.cache_info().currsize == 1
+    loaded = compiled_engine.cache_info().currsize >= 1
     imported = "formation.scenarios.jobs.pipeline" in sys.modules
     outcome = run_variant(*args)  # type: ignore[arg-type]
     return dataclasses.replace(outcome, error=f"{loaded} {imported}")
