@@ -50,6 +50,7 @@ from typing import IO
 import casadi as ca
 
 from formation.control.engine.entry import MANIFEST, Version, sha256, verified
+from formation.control.engine.entry import read_regular as read_regular  # its home before
 
 FLAGS = ("-O2", "-fPIC", "-shared", "-std=c99")
 
