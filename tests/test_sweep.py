@@ -426,3 +426,22 @@ def test_a_batch_plans_each_leader_problem_once_and_equals_its_separate_runs(mon
     _same(together, alone)
     assert all(o.status is Status.OK for o in together)
     assert together[0].final_shape_error != together[1].final_shape_error
+
+
+def test_a_sweep_on_a_schedulers_cluster_equals_the_local_one():
+    """The parsed scenarios travel to the cluster's workers, which start with nothing."""
+    import logging
+
+    from distributed import LocalCluster
+
+    sweep = _sweep()
+    local = execute(sweep, workers=2)
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
+    ) as cluster:
+        remote = execute(sweep, scheduler=cluster.scheduler_address, batch=3)
+    _same(remote, local)
