@@ -79,7 +79,7 @@ def _sweep(args: argparse.Namespace) -> int:
     check_target(out, Command.SWEEP, args.force)
     if args.seeds > 1 and not sweep.noisy:
         _progress("warning: no [sensing] noise is set, so every seed gives the same rollout")
-    where = args.scheduler or "a local cluster"
+    where = args.scheduler or "local processes"
     _progress(f"{len(sweep.variants)} rollouts on {where}")
     with _bar("sweeping") as show:
         outcomes = execute(sweep, args.scheduler, args.workers, show)
