@@ -39,3 +39,12 @@ def engine_loaded_before(*args: object) -> object:
     imported = "formation.scenarios.jobs.pipeline" in sys.modules
     outcome = run_variant(*args)  # type: ignore[arg-type]
     return dataclasses.replace(outcome, error=f"{loaded} {imported}")
+
+
+def probe(n: int) -> int:
+    """Batch 1 takes its worker down every time; batch 2 raises; the rest give 10 n."""
+    if n == 1:
+        os._exit(1)
+    if n == 2:
+        raise ValueError("two")
+    return 10 * n

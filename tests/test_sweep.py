@@ -445,3 +445,17 @@ def test_a_sweep_on_a_schedulers_cluster_equals_the_local_one():
     ) as cluster:
         remote = execute(sweep, scheduler=cluster.scheduler_address, batch=3)
     _same(remote, local)
+
+
+def test_the_pool_gives_up_a_batch_that_kills_every_worker_and_reports_one_that_raises(
+    monkeypatch,
+):
+    from sweep_chaos import probe
+
+    from formation.scenarios.sweep import pool
+
+    monkeypatch.syspath_prepend(str(TESTS))
+    results: dict[int, object] = {}
+    batches = [(0,), (1,), (2,), (3,)]
+    pool.run_batches(probe, batches, 2, results.__setitem__, allowed_failures=2)
+    assert results == {0: 0, 1: pool.Died(3), 2: pool.Raised("ValueError: two"), 3: 30}

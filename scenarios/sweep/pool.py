@@ -121,12 +121,15 @@ def run_batches(
             ready = set(wait([w.connection for w in busy] + [w.process.sentinel for w in busy]))
             for worker in busy:
                 if worker.connection in ready:
-                    with contextlib.suppress(EOFError, OSError):
+                    try:
                         index, result = worker.connection.recv()
+                    except (EOFError, OSError):  # it died: below
+                        pass
+                    else:
                         worker.batch = None
                         finished(index, result)
                         continue
-                if worker.batch is None or worker.process.is_alive():
+                if worker.process.is_alive():
                     continue
                 lost = worker.batch
                 deaths[lost] += 1
