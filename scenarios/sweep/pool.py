@@ -129,9 +129,9 @@ def run_batches(
                         worker.batch = None
                         finished(index, result)
                         continue
-                if worker.process.is_alive():
-                    continue
                 lost = worker.batch
+                if lost is None or worker.process.is_alive():
+                    continue
                 deaths[lost] += 1
                 if deaths[lost] > allowed_failures:
                     finished(lost, Died(deaths[lost]))
