@@ -107,7 +107,8 @@ def run_scenario(
         too_big = _beyond_worker_memory(scenario)
         if too_big is not None:
             return Outcome.failed(Status.FAILED, too_big)
-        result = run(scenario, leader_plan=None if plans is None else _plan(scenario, plans))
+        planned = None if plans is None else _plan(scenario, plans)
+        result = run(scenario) if planned is None else run(scenario, leader_plan=planned)
     except PlanError as e:
         return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
     except Exception as e:
