@@ -24,3 +24,27 @@ def crash_always(marker: str, *args: object) -> object:
             tally.write("x")
         os._exit(1)
     return run_variant(*args)  # type: ignore[arg-type]
+
+
+def engine_loaded_before(*args: object) -> object:
+    """The variant's outcome, its error saying whether this worker had the compiled engine
+    loaded and formation's run imported before its first variant (a worker forked from the
+    sweep's process inherits them)."""
+    import dataclasses
+    import sys
+
+    from formation.control.engine.simulator import compiled_engine
+
+    loaded = compiled_engine.cache_info().currsize >= 1
+    imported = "formation.scenarios.jobs.pipeline" in sys.modules
+    outcome = run_variant(*args)  # type: ignore[arg-type]
+    return dataclasses.replace(outcome, error=f"{loaded} {imported}")
+
+
+def probe(n: int) -> int:
+    """Batch 1 takes its worker down every time; batch 2 raises; the rest give 10 n."""
+    if n == 1:
+        os._exit(1)
+    if n == 2:
+        raise ValueError("two")
+    return 10 * n

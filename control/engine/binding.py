@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from formation.control.engine.boundary import EngineStatus, check_rollout
 from formation.control.engine.compiler import FLAGS, Build, CompilerConfigError, build_shared
 from formation.control.engine.layout import FormationData
-from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_sources
+from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_recipe
 from formation.control.laws.slots import DESIRED, OBSTACLE
 
 ENGINE_FLAGS = (
@@ -135,13 +135,13 @@ class CompiledEngine:
 
     def __init__(self) -> None:
         self.build: Build = build_shared(
-            engine_sources(),
+            engine_recipe(),
             LIBRARY,
             flags=engine_flags(),
             symbols=SYMBOLS,
             version=("formation_engine_version", VERSION),
         )
-        library = ctypes.CDLL(str(self.build.path))
+        library = self.build.handle
         self._exact = library.formation_engine_exact
         self._sampled = library.formation_engine_sampled
         for f in (self._exact, self._sampled):
