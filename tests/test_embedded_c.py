@@ -12,7 +12,7 @@ import pytest
 import reference
 
 from formation.control.engine.c_literal import c_string
-from formation.control.engine.embed import MAKEFILE
+from formation.control.engine.template import template_text
 from formation.control.laws.ll import ll_function
 from formation.control.laws.lpsi import lpsi_function
 from formation.scenarios.cli import main
@@ -211,7 +211,8 @@ def test_make_arm_compiles_the_start_up_without_a_warning(tmp_path):
     once indexed below the linker's ``__stack_top``: -Warray-bounds)."""
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("needs arm-none-eabi-gcc")
-    flags = next(x for x in MAKEFILE.splitlines() if x.startswith("ARM_FLAGS = ")).split()[2:]
+    makefile = template_text("Makefile.in")
+    flags = next(x for x in makefile.splitlines() if x.startswith("ARM_FLAGS = ")).split()[2:]
     source = resources.files("formation.control.engine").joinpath("startup_m4.c").read_text()
     (tmp_path / "startup_m4.c").write_text(source)
     compile_ = ["arm-none-eabi-gcc", *flags, "-Wpedantic", "-Werror", "-c", "startup_m4.c"]

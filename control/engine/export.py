@@ -2,16 +2,21 @@
 per-follower control (``controller.c``), with a step API (``api.c``) and a generated header whose
 fields have names, not slot numbers. What a robot runs is the text the rollout engine runs."""
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
-from formation.control.engine.kernels import KernelSet
+import casadi as ca
+
+from formation.control.engine.kernels import KernelSet, kernel_id
 from formation.control.engine.source import (
     fixed_source,
     generated_kernels,
     kernel_defines,
-    kernel_table,
     mark_unused,
 )
+from formation.control.engine.template import render
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP, Shared
 
@@ -63,48 +68,6 @@ _SHARED_MEANING = {
 """Each shared[] number's unit and rule, as the step checks it (thresholds only where the
 configuration uses them)."""
 
-_TYPES = """
-/* One follower, fixed over a run. */
-typedef struct {
-  int config;                                   /* FORMATION_CONFIG_*: its law and decisions */
-  casadi_real gains[3];                         /* [d (m), alpha1, alpha2 (1/s)] */
-  casadi_real own_obstacle[FORMATION_OBSTACLE]; /* the l-obstacle law's obstacle */
-  casadi_real shared[FORMATION_SHARED];         /* FORMATION_SHARED_*: limits, thresholds */
-  casadi_real tick;                             /* s: the control period */
-} formation_follower;
-
-/* Its persistent state: the decisions held from tick to tick (switching's mode and hysteresis,
- * the obstacle held, the ramp back, the stop hold, the singular fallback, the last command),
- * and what the last tick reported. A failed call leaves it as it was. */
-typedef struct {
-  casadi_real decisions[FORMATION_DECISIONS];   /* FORMATION_DECISION_* */
-  casadi_real sin_gap;                          /* l-l: sin(gamma1 - gamma2); 0 otherwise */
-  casadi_real mode;                             /* FORMATION_MODE_* the law ran */
-  casadi_real obstacle;                         /* the obstacle index used, -1: none */
-} formation_state;
-
-/* What it measures at a tick, all poses [x, y, theta] in one frame (its own will do). */
-typedef struct {
-  casadi_real pose[3];                /* its own */
-  casadi_real leader_pose[2][3];      /* its leaders' (the second: zeros unless l-l) */
-  casadi_real leader_velocity[2][2];  /* their [v, w] */
-  casadi_real desired[FORMATION_DESIRED]; /* [a, b, da/dt, db/dt]: shape and its rate */
-  const casadi_real* obstacles;       /* (obstacle_count, FORMATION_OBSTACLE) */
-  int obstacle_count;
-} formation_measurement;
-
-/* Set up (or reset) `s` for follower `f`, holding the distance `held` (m, its desired l) when
- * it switches; checks `f` as a step does. */
-int formation_controller_init(const formation_follower* f, casadi_real held,
-    formation_state* s);
-
-/* One control tick: `command` = [v (m/s), w (rad/s)], saturated and within the acceleration
- * limits since the last tick; returns FORMATION_OK or a FORMATION_ERROR_*, which leaves `s`
- * and `command` as they were (hold or stop the robot: the controller has no command for it). */
-int formation_controller_step(const formation_follower* f, formation_state* s,
-    const formation_measurement* m, casadi_real command[2]);
-"""
-
 
 def config_name(config: Config) -> str:
     """``FORMATION_CONFIG_<LAW>[_SWITCH][_STOP][_GUARD]``."""
@@ -113,82 +76,130 @@ def config_name(config: Config) -> str:
     return "FORMATION_CONFIG_" + "_".join(parts)
 
 
-def _table(name: str, values: "list[int]") -> str:
-    return f"static const int {name}[FORMATION_CONFIGS] = {{{', '.join(map(str, values))}}};"
+def config_key(config: Config) -> str:
+    """What ``formation codegen --configs`` calls ``config``: its name without the prefix, in
+    lower case (``l_psi_switch``)."""
+    return config_name(config).removeprefix("FORMATION_CONFIG_").lower()
 
 
-def _shared_doc() -> str:
-    rows = "\n".join(f" *   FORMATION_SHARED_{s.name}: {_SHARED_MEANING[s]}" for s in Shared)
-    return f"/* shared[]: what each number is.\n{rows}\n */"
+def law_key(kind: Kind) -> str:
+    """What ``--configs`` and a scenario file call a law: ``l-psi``, ``l-l``, ``l-obstacle``,
+    ``trail``."""
+    return kind.mode.label
 
 
-def controller_header(kernels: KernelSet, real: str = "double") -> str:
-    """``formation_controller.h``: the named slots, the types and the two calls."""
-    known = configs()
-    config_rows = ",\n".join(f"  {config_name(c)} = {i}" for i, c in enumerate(known))
+class UnknownConfig(ValueError):
+    """``--configs`` named what is neither a configuration nor a law; ``valid`` lists what is."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.valid = (*(config_key(c) for c in configs()), *(law_key(k) for k in Kind))
+        super().__init__(
+            f"unknown configuration {', '.join(names)}; valid: {', '.join(self.valid)}"
+        )
+        self.names = tuple(names)
+
+
+def chosen_configs(names: Sequence[str]) -> tuple[Config, ...]:
+    """The configurations ``names`` asks for, in :func:`configs`' order: each a configuration
+    (:func:`config_key`) or a law (:func:`law_key`: all of its configurations). Raises
+    UnknownConfig naming any other."""
+    by_config = {config_key(c): (c,) for c in configs()}
+    by_law = {law_key(k): tuple(c for c in configs() if c.kind == k) for k in Kind}
+    known = by_config | by_law
+    unknown = [n for n in names if n.strip().lower() not in known]
+    if unknown or not names:
+        raise UnknownConfig(unknown or ["(none)"])
+    wanted = {c for n in names for c in known[n.strip().lower()]}
+    return tuple(c for c in configs() if c in wanted)
+
+
+def missing_configs(needed: Sequence[Config], chosen: Sequence[Config]) -> str:
+    """The configurations of ``needed`` that ``chosen`` lacks, as ``--configs`` takes them
+    (empty: none)."""
+    return ",".join(config_key(c) for c in configs() if c in needed and c not in chosen)
+
+
+@dataclass(frozen=True)
+class ExportedKernels(KernelSet):
+    """The kernels an export holds: each chosen configuration's deciding kernel (the step always
+    decides; the rollout's second to fourth RK4 stages are the engine's alone), switching's
+    measure and decision. Kernel ``i`` is ``chosen[i]``'s."""
+
+    chosen: tuple[Config, ...] = configs()
+
+    @cached_property
+    def followers(self) -> tuple[ca.Function, ...]:
+        every = KernelSet().followers
+        return tuple(every[kernel_id(c, True)] for c in self.chosen)
+
+    def all(self) -> tuple[ca.Function, ...]:
+        return (*self.followers, self.measure, self.decide)
+
+
+def _shared_rows() -> str:
+    return "\n".join(f" *   FORMATION_SHARED_{s.name}: {_SHARED_MEANING[s]}" for s in Shared)
+
+
+def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
+    """``formation_controller.h``: the named slots, the exported configurations, the statuses,
+    the types and the two calls (``templates/formation_controller.h.in``)."""
+    config_rows = ",\n".join(f"  {config_name(c)} = {i}" for i, c in enumerate(kernels.chosen))
     status = ",\n".join(f"  FORMATION_{n} = {i} /* {why} */" for i, (n, why) in enumerate(_STATUS))
-    parts = [
-        "/* Generated by `formation codegen`: the embeddable follower controller. */",
-        "#ifndef FORMATION_CONTROLLER_H",
-        "#define FORMATION_CONTROLLER_H",
-        "#if defined(__FAST_MATH__) && !defined(FORMATION_ALLOW_FAST_MATH)",
-        '#error "-ffast-math changes what was simulated; build without it (the input checks '
-        'survive it: define FORMATION_ALLOW_FAST_MATH to build anyway)"',
-        "#endif",
-        f"#ifndef casadi_real\n#define casadi_real {real}\n#endif",
-        "#ifndef casadi_int\n#define casadi_int long long int\n#endif",
-        kernel_defines(kernels),
-        f"#define FORMATION_CONFIGS {len(known)}",
-        f"#define FORMATION_MAX_OBSTACLES {MAX_OBSTACLES}",
-        f"#define FORMATION_MAX_COORDINATE {MAX_COORDINATE!r}",
-        f"#define FORMATION_MAX_MEMORY {MAX_MEMORY!r}",
-        f"#define FORMATION_MAX_TICK {MAX_TICK!r}",
-        f"#define FORMATION_NO_COMMAND {NO_COMMAND!r}",
-        f"#define FORMATION_NO_RAMP {NO_RAMP!r}",
-        f"#define FORMATION_NO_LIMIT {NO_LIMIT!r} /* an absent limit (inf in float) */",
-        _shared_doc(),
-        f"/* The follower configurations: a law and the decisions it carries. */\nenum {{\n"
-        f"{config_rows}\n}};",
-        f"/* Status codes. */\nenum {{\n{status}\n}};",
-        '#ifdef __cplusplus\nextern "C" {\n#endif',
-        _TYPES,
-        "#ifdef __cplusplus\n}\n#endif",
-        "#endif",
-    ]
-    return "\n".join(parts) + "\n"
-
-
-def _config_tables() -> str:
-    known = configs()
-    return "\n".join(
-        [
-            _table("formation_config_switches", [int(c.switch) for c in known]),
-            _table("formation_config_stops", [int(c.stop) for c in known]),
-            _table("formation_config_guards", [int(c.guard) for c in known]),
-            _table("formation_config_leaders", [2 if c.kind == Kind.L_L else 1 for c in known]),
-        ]
+    return render(
+        "formation_controller.h.in",
+        {
+            "REAL": real,
+            "KERNEL_DEFINES": kernel_defines(kernels).lstrip("\n"),
+            "CONFIGS": str(len(kernels.chosen)),
+            "MAX_OBSTACLES": str(MAX_OBSTACLES),
+            "MAX_COORDINATE": repr(MAX_COORDINATE),
+            "MAX_MEMORY": repr(MAX_MEMORY),
+            "MAX_TICK": repr(MAX_TICK),
+            "NO_COMMAND": repr(NO_COMMAND),
+            "NO_RAMP": repr(NO_RAMP),
+            "NO_LIMIT": repr(NO_LIMIT),
+            "SHARED_ROWS": _shared_rows(),
+            "CONFIG_ROWS": config_rows,
+            "STATUS_ROWS": status,
+        },
     )
 
 
-def controller_source(kernels: KernelSet, real: str = "double") -> str:
+def _flags(values: Sequence[int]) -> str:
+    return ", ".join(map(str, values))
+
+
+def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
     """``formation_controller.c``: the kernels, their table, the engine's per-follower control
-    and the step API, one translation unit. The kernels' types stay in it: the public header
-    holds no CasADi type."""
-    return "\n".join(
-        [
-            f'#include "{HEADER}"',
-            fixed_source("controller.h"),
-            _config_tables(),
-            mark_unused(generated_kernels(kernels, real)),
-            kernel_table(kernels),
-            fixed_source("controller.c", "api.c"),
-        ]
+    and the step API, one translation unit (``templates/formation_controller.c.in``). The
+    kernels' types stay in it: the public header holds no CasADi type."""
+    chosen = kernels.chosen
+    cases = "\n".join(
+        f"    case {2 * i + 1}: return {f.name()}(arg, res, iw, w, 0);"
+        for i, f in enumerate(kernels.followers)
+    )
+    return render(
+        "formation_controller.c.in",
+        {
+            "HEADER": HEADER,
+            "CONTROLLER_TYPES": fixed_source("controller.h"),
+            "SWITCHES": _flags([int(c.switch) for c in chosen]),
+            "STOPS": _flags([int(c.stop) for c in chosen]),
+            "GUARDS": _flags([int(c.guard) for c in chosen]),
+            "LEADERS": _flags([2 if c.kind == Kind.L_L else 1 for c in chosen]),
+            "KERNELS": mark_unused(generated_kernels(kernels, real)),
+            "KERNEL_CASES": cases,
+            "CONTROL": fixed_source("controller.c", "api.c"),
+        },
     )
 
 
-def generate_controller(folder: Path, real: str = "double") -> list[Path]:
-    """Write ``formation_controller.h`` and ``.c`` into ``folder``."""
-    kernels = KernelSet()
+def generate_controller(
+    folder: Path, real: str = "double", *, chosen: tuple[Config, ...] = configs()
+) -> list[Path]:
+    """Write ``formation_controller.h`` and ``.c`` into ``folder``, holding the ``chosen``
+    configurations (numbered in that order)."""
+    kernels = ExportedKernels(chosen=chosen)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / HEADER).write_text(controller_header(kernels, real))
     (folder / SOURCE).write_text(controller_source(kernels, real))

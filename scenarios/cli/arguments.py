@@ -6,6 +6,8 @@ import math
 from pathlib import Path
 from typing import NoReturn
 
+from formation.control.engine.export import UnknownConfig, chosen_configs
+from formation.control.laws.follower import Config
 from formation.scenarios.spec.errors import shown
 from formation.scenarios.spec.load import DEFAULT_SCENARIO
 
@@ -70,6 +72,12 @@ def parser() -> argparse.ArgumentParser:
     _force(code_p)
     code_p.add_argument(
         "--float", action="store_true", help="casadi_real = float (for microcontrollers)"
+    )
+    code_p.add_argument(
+        "--configs",
+        type=_configs,
+        help="export only these configurations (l_psi_switch, ...) or laws (l-psi, l-l, "
+        "l-obstacle, trail), comma-separated (default: all)",
     )
     cmp_p = commands.add_parser(
         "compare", help="time the centralized plan of all robots against leader plan + feedback"
@@ -159,6 +167,13 @@ def _version() -> str:
     from formation import __version__
 
     return __version__
+
+
+def _configs(text: str) -> tuple[Config, ...]:
+    try:
+        return chosen_configs([part for part in text.split(",") if part.strip()])
+    except UnknownConfig as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def _sizes(text: str) -> list[int]:

@@ -12,7 +12,9 @@ from pathlib import Path
 
 from formation.control.engine.compiler import CompilerConfigError
 from formation.control.engine.embed import BUILT, Real, generate_laws
+from formation.control.engine.export import missing_configs
 from formation.control.engine.replay import write_replay
+from formation.control.laws.follower import configs
 from formation.interrupts import raise_if_interrupted
 from formation.planner import PlanError
 from formation.scenarios.cli.arguments import MAX_SEEDS, Exit, parser
@@ -201,15 +203,19 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _codegen(args: argparse.Namespace) -> int:
     real: Real = "float" if args.float else "double"
+    chosen = configs() if args.configs is None else args.configs
     recording = None
     if args.scenario is not None:
         check_target(args.out, Command.CODEGEN, args.force, built=BUILT)
         scenario = load_scenario(args.scenario)
         _progress(f"rolling out {scenario.name} to record its control ticks")
         recording = scenario_recording(scenario)
+        missing = missing_configs(recording.data.configs, chosen)
+        if missing:
+            return _fail(f"error: {scenario.name} needs --configs {missing} too", Exit.BAD_INPUT)
 
     def write(folder: Path) -> None:
-        generate_laws(folder, real)
+        generate_laws(folder, real, chosen=chosen)
         if recording is not None:
             write_replay(folder, recording, real)
 
