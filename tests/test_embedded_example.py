@@ -14,7 +14,7 @@ import pytest
 from formation.control.engine import embed, export
 from formation.control.engine.export import UnknownConfig, chosen_configs, config_key
 from formation.control.engine.template import TemplateError, fill, render
-from formation.control.laws.follower import Config, Kind, configs
+from formation.control.laws.follower import Config, Kind
 from formation.scenarios.cli import main
 
 CC = shutil.which("cc")
@@ -64,7 +64,7 @@ def test_the_readmes_50_hz_follower_compiles_strictly_and_holds_its_shape(tmp_pa
 @pytest.mark.skipif(CC is None or shutil.which("make") is None, reason="needs cc and make")
 def test_an_export_of_some_configurations_commands_what_the_whole_export_does(tmp_path):
     one = _export(tmp_path / "one", "--configs", "l_psi_stop")
-    law = _export(tmp_path / "law", "--configs", "l-psi")
+    law = _export(tmp_path / "law", "--configs", "l_psi*")
     whole = _export(tmp_path / "whole")
     header = (one / "formation_controller.h").read_text()
     assert "#define FORMATION_CONFIGS 1\n" in header
@@ -79,22 +79,22 @@ def test_an_export_of_some_configurations_commands_what_the_whole_export_does(tm
     assert _follower(one) == _follower(law) == _follower(whole)
 
 
-def test_configs_are_named_as_the_header_names_them_or_by_law():
+def test_configs_are_named_as_the_header_names_them_or_by_pattern():
     assert chosen_configs(["l_psi_switch"]) == (Config(Kind.L_PSI, switch=True),)
-    assert chosen_configs(["trail", " L_L "]) == tuple(
-        c
-        for c in configs()
-        if c.kind in (Kind.TRAIL, Kind.L_L) and (c.kind == Kind.TRAIL or c == Config(Kind.L_L))
-    )
-    assert len(chosen_configs(["l-l"])) == 4
-    assert [config_key(c) for c in chosen_configs(["l-obstacle"])] == [
+    # "trail" is the plain configuration; "trail*" the law's every one.
+    assert chosen_configs(["trail", " L_L "]) == (Config(Kind.L_L), Config(Kind.TRAIL))
+    assert len(chosen_configs(["trail*"])) == 6 and len(chosen_configs(["l_l*"])) == 4
+    assert [config_key(c) for c in chosen_configs(["l_obstacle*"])] == [
         "l_obstacle",
         "l_obstacle_stop",
     ]
+    assert all(c.stop and c.guard for c in chosen_configs(["*stop_guard"]))
     with pytest.raises(UnknownConfig) as refused:
-        chosen_configs(["l_psi", "lpsi"])
-    assert refused.value.names == ("lpsi",)
-    assert "l_psi_switch_stop_guard" in str(refused.value) and "l-obstacle" in str(refused.value)
+        chosen_configs(["l_psi", "lpsi", "x*"])
+    assert refused.value.names == ("lpsi", "x*")
+    assert "l_psi_switch_stop_guard" in str(refused.value)
+    with pytest.raises(UnknownConfig):
+        chosen_configs([])
 
 
 def test_an_unknown_configuration_exits_2_listing_the_valid_ones(tmp_path, capsys):
@@ -108,9 +108,8 @@ def test_an_unknown_configuration_exits_2_listing_the_valid_ones(tmp_path, capsy
 
 def test_a_replay_needs_its_scenarios_configurations(tmp_path, capsys):
     out = tmp_path / "c"
-    assert (
-        main(["codegen", "--out", str(out), "--scenario", "obstacle_line", "--configs", "l-l"]) == 2
-    )
+    args = ["codegen", "--out", str(out), "--scenario", "obstacle_line", "--configs", "l_l*"]
+    assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("formation: error: obstacle_line needs --configs l_psi")
     assert not out.exists()
@@ -136,3 +135,10 @@ def test_the_generated_c_is_written_from_the_installed_template_files():
         text = Path(module.__file__ or "").read_text()
         for marker in ("#include", "typedef struct", "$(CC)", "## ", "#define"):
             assert marker not in text, (module.__name__, marker)
+
+
+def test_the_docs_show_the_follower_example_as_it_is_generated():
+    page = (ROOT / "docs" / "generated-c.md").read_text()
+    begin = "<!-- follower.c: control/engine/templates/follower.c.in -->\n```c\n"
+    shown = page.split(begin, 1)[1].split("```\n<!-- end follower.c -->", 1)[0]
+    assert shown == render("follower.c.in", {})

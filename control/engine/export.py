@@ -2,6 +2,7 @@
 per-follower control (``controller.c``), with a step API (``api.c``) and a generated header whose
 fields have names, not slot numbers. What a robot runs is the text the rollout engine runs."""
 
+import fnmatch
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -82,35 +83,29 @@ def config_key(config: Config) -> str:
     return config_name(config).removeprefix("FORMATION_CONFIG_").lower()
 
 
-def law_key(kind: Kind) -> str:
-    """What ``--configs`` and a scenario file call a law: ``l-psi``, ``l-l``, ``l-obstacle``,
-    ``trail``."""
-    return kind.mode.label
-
-
 class UnknownConfig(ValueError):
-    """``--configs`` named what is neither a configuration nor a law; ``valid`` lists what is."""
+    """``--configs`` named what matches no configuration; ``valid`` lists what would."""
 
     def __init__(self, names: Sequence[str]) -> None:
-        self.valid = (*(config_key(c) for c in configs()), *(law_key(k) for k in Kind))
-        super().__init__(
-            f"unknown configuration {', '.join(names)}; valid: {', '.join(self.valid)}"
-        )
         self.names = tuple(names)
+        self.valid = tuple(config_key(c) for c in configs())
+        super().__init__(
+            f"unknown configuration {', '.join(names)}; valid: {', '.join(self.valid)}, or a "
+            "pattern (l_psi*: every l-psi configuration)"
+        )
 
 
 def chosen_configs(names: Sequence[str]) -> tuple[Config, ...]:
-    """The configurations ``names`` asks for, in :func:`configs`' order: each a configuration
-    (:func:`config_key`) or a law (:func:`law_key`: all of its configurations). Raises
-    UnknownConfig naming any other."""
-    by_config = {config_key(c): (c,) for c in configs()}
-    by_law = {law_key(k): tuple(c for c in configs() if c.kind == k) for k in Kind}
-    known = by_config | by_law
-    unknown = [n for n in names if n.strip().lower() not in known]
+    """The configurations ``names`` asks for, in :func:`configs`' order: each a configuration's
+    :func:`config_key` (any case) or a shell-style pattern of them (``trail*``: the trail law's
+    every configuration, ``*stop*``: those with the stop hold). Raises UnknownConfig naming
+    those that match none."""
+    keys = {config_key(c): c for c in configs()}
+    patterns = [n.strip().lower() for n in names]
+    unknown = [n for n, p in zip(names, patterns, strict=True) if not fnmatch.filter(keys, p)]
     if unknown or not names:
         raise UnknownConfig(unknown or ["(none)"])
-    wanted = {c for n in names for c in known[n.strip().lower()]}
-    return tuple(c for c in configs() if c in wanted)
+    return tuple(c for k, c in keys.items() if any(fnmatch.fnmatchcase(k, p) for p in patterns))
 
 
 def missing_configs(needed: Sequence[Config], chosen: Sequence[Config]) -> str:

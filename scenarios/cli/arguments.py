@@ -76,8 +76,8 @@ def parser() -> argparse.ArgumentParser:
     code_p.add_argument(
         "--configs",
         type=_configs,
-        help="export only these configurations (l_psi_switch, ...) or laws (l-psi, l-l, "
-        "l-obstacle, trail), comma-separated (default: all)",
+        help="export only these configurations, comma-separated: names (l_psi_switch, ...) or "
+        "patterns ('trail*': a law's every one); default: all",
     )
     cmp_p = commands.add_parser(
         "compare", help="time the centralized plan of all robots against leader plan + feedback"
