@@ -4,7 +4,10 @@ how far each replay's commands are from the rollout's, the code size of the cont
 (text, data, bss), the stack's high-water mark, the instructions per follower step (QEMU's
 ``-icount``: instructions, not the cycles of a real core) and, on the host, the time of one
 replay step (its reading and writing included) against one follower step of the rollout
-engine. Prints JSON; ``--out FILE`` also writes it (``benchmarks/results/embedded.json``)."""
+engine. Also the controller's code size on the Cortex-M4F (``arm-none-eabi-size`` of
+``formation_controller_arm.o``, text) for the whole export and for each configuration exported
+alone (``codegen --configs NAME``), double and float. Prints JSON; ``--out FILE`` also writes it
+(``benchmarks/results/embedded.json``)."""
 
 import argparse
 import shutil
@@ -18,7 +21,10 @@ from typing import Any
 import numpy as np
 from results_file import report
 
+from formation.control.engine.embed import Real, generate_laws
+from formation.control.engine.export import config_key
 from formation.control.engine.simulator import Simulator
+from formation.control.laws.follower import Config, configs
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.jobs.observer import driven
@@ -74,6 +80,35 @@ def _arm(out: Path) -> dict[str, Any]:
     }
 
 
+def _arm_text(folder: Path, real: Real, chosen: tuple[Config, ...]) -> int:
+    """The text of ``formation_controller_arm.o`` (bytes) of an export of ``chosen``, built as
+    the folder's Makefile builds it."""
+    generate_laws(folder, real, chosen=chosen)
+    subprocess.run(["make", "-s", "formation_controller_arm.o"], cwd=folder, check=True)
+    done = subprocess.run(
+        ["arm-none-eabi-size", "formation_controller_arm.o"],
+        cwd=folder,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return _sizes(done.stdout)["formation_controller_arm.o"]["text"]
+
+
+def code_sizes(scratch: Path) -> dict[str, dict[str, int]]:
+    """The controller's text on the Cortex-M4F by build: ``all`` the whole export, then each
+    configuration alone (by its ``--configs`` name)."""
+    sizes: dict[str, dict[str, int]] = {}
+    for real in ("double", "float"):
+        typed: Real = "float" if real == "float" else "double"
+        by_export = {"all": _arm_text(scratch / real / "all", typed, configs())}
+        for config in configs():
+            key = config_key(config)
+            by_export[key] = _arm_text(scratch / real / key, typed, (config,))
+        sizes[real] = by_export
+    return sizes
+
+
 def _engine_step_s(name: str, repeats: int) -> float:
     """The rollout engine's time per follower step of the scenario (best of ``repeats``)."""
     scenario = load_scenario(name)
@@ -98,6 +133,8 @@ def measure(name: str, repeats: int) -> dict[str, Any]:
             steps = len(_commands(out / "expected.csv"))
             host["replay_s_per_step"] = host.pop("replay_s") / steps
             result[real] = {"steps": steps, "host": host, "arm": _arm(out) if arm else None}
+        if arm:
+            result["code_text"] = code_sizes(Path(scratch) / "sizes")
     engine = _engine_step_s(name, repeats)
     result["engine_follower_step_s"] = engine
     result["replay_step_over_engine_step"] = result["double"]["host"]["replay_s_per_step"] / engine

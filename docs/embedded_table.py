@@ -1,5 +1,6 @@
-"""The table of docs/generated-c.md's embedded controller, from benchmarks/results/embedded.json
-(`python docs/embedded_table.py` prints it; tests/test_docs_numbers.py keeps them equal)."""
+"""The tables of docs/generated-c.md's embedded controller, from benchmarks/results/embedded.json:
+the replays, and the controller's code size per exported configuration (`python
+docs/embedded_table.py` prints their rows; tests/test_docs_numbers.py keeps them equal)."""
 
 import json
 from pathlib import Path
@@ -12,7 +13,23 @@ def _difference(value: float) -> str:
     return "0 (bit for bit)" if value == 0 else f"{value:.1e}"
 
 
-def rows(result: dict[str, Any]) -> list[str]:
+def _bytes(size: int) -> str:
+    return f"{size:,} B"
+
+
+def size_rows(result: dict[str, Any]) -> list[str]:
+    """One row an export: the whole one, then each configuration alone; text in double and
+    float."""
+    sizes = result["code_text"]
+    lines = []
+    for key in sizes["double"]:
+        name = f"all {len(sizes['double']) - 1} (the default)" if key == "all" else f"`{key}`"
+        cells = [name, _bytes(sizes["double"][key]), _bytes(sizes["float"][key])]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def replay_rows(result: dict[str, Any]) -> list[str]:
     lines = []
     for real in ("double", "float"):
         build = result[real]
@@ -27,6 +44,11 @@ def rows(result: dict[str, Any]) -> list[str]:
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
+
+
+def rows(result: dict[str, Any]) -> list[str]:
+    """Every row the page quotes."""
+    return replay_rows(result) + size_rows(result)
 
 
 if __name__ == "__main__":
