@@ -12,10 +12,17 @@ from pathlib import Path
 import pytest
 
 from formation.control.engine import embed, export
-from formation.control.engine.export import UnknownConfig, chosen_configs, config_key
+from formation.control.engine.export import (
+    UnknownConfig,
+    chosen_configs,
+    config_key,
+    missing_configs,
+)
 from formation.control.engine.template import TemplateError, fill, render
-from formation.control.laws.follower import Config, Kind
+from formation.control.laws.follower import Config, Kind, configs
+from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
+from formation.scenarios.jobs.replay import scenario_recording
 
 CC = shutil.which("cc")
 STRICT = "-std=c99 -Wall -Wextra -Wpedantic -Werror -O2"
@@ -142,3 +149,22 @@ def test_the_docs_show_the_follower_example_as_it_is_generated():
     begin = "<!-- follower.c: control/engine/templates/follower.c.in -->\n```c\n"
     shown = page.split(begin, 1)[1].split("```\n<!-- end follower.c -->", 1)[0]
     assert shown == render("follower.c.in", {})
+
+
+@pytest.mark.skipif(CC is None or shutil.which("make") is None, reason="needs cc and make")
+def test_a_replay_of_an_export_of_its_configurations_alone_is_bit_for_bit(tmp_path):
+    """lines_and_arcs' followers (l-psi and l-l) exported alone, renumbered: the replay finds
+    each by its name and commands what the rollout commanded."""
+    recording = scenario_recording(load_scenario("lines_and_arcs"))
+    needed = missing_configs(recording.data.configs, ())
+    assert 1 < len(needed.split(",")) < len(configs())
+    out = tmp_path / "c"
+    args = ["codegen", "--out", str(out), "--scenario", "lines_and_arcs", "--configs", needed]
+    assert main(args) == 0
+    header = (out / "formation_controller.h").read_text()
+    assert f"#define FORMATION_CONFIGS {len(needed.split(','))}\n" in header
+    subprocess.run(["make", "-s", "replay", f"CFLAGS={STRICT}"], cwd=out, check=True)
+    done = subprocess.run(["./replay"], cwd=out, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    got = (out / "commands.csv").read_text().splitlines()
+    assert got == (out / "expected.csv").read_text().splitlines()
