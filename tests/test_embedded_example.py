@@ -102,6 +102,8 @@ def test_configs_are_named_as_the_header_names_them_or_by_pattern():
     assert "l_psi_switch_stop_guard" in str(refused.value)
     with pytest.raises(UnknownConfig):
         chosen_configs([])
+    with pytest.raises(ValueError, match="each once"):
+        export.ExportedKernels(chosen=())
 
 
 def test_an_unknown_configuration_exits_2_listing_the_valid_ones(tmp_path, capsys):

@@ -122,6 +122,10 @@ class ExportedKernels(KernelSet):
 
     chosen: tuple[Config, ...] = configs()
 
+    def __post_init__(self) -> None:
+        if not self.chosen or len(set(self.chosen)) != len(self.chosen):
+            raise ValueError("an export holds one or more configurations, each once")
+
     @cached_property
     def followers(self) -> tuple[ca.Function, ...]:
         every = KernelSet().followers
