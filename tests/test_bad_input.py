@@ -272,6 +272,8 @@ BAD = [
     ("psi in degrees", edited("psi = 2.5", "psi = 137.5"), "followers[0].psi", "mean 2.40?"),
     ("psi in -degrees", edited("psi = -2.5", "psi = -137.5"), "followers[1].psi", "mean -2.40?"),
     ("psi far out", edited("psi = 2.5", "psi = 1e6"), "followers[0].psi", "in radians"),
+    # Just past π: radians, not degrees; the hint is the same bearing within [-π, π].
+    ("psi past pi", edited("psi = 2.5", "psi = 3.4"), "followers[0].psi", "bearing is -2.88"),
     (
         "change psi in degrees",
         GOOD + '\n[[changes]]\nrobot = "B"\nat = 1.0\nover = 1.0\nl = 1.0\npsi = 180\n',

@@ -3,6 +3,7 @@ that shows data is labelled with its unit (once per group of shared axes, or by 
 categories), and each legend names each thing once."""
 
 import functools
+import math
 import re
 import tempfile
 from pathlib import Path
@@ -37,7 +38,7 @@ def _crowd(robots: int = 41) -> str:
         ray, ring = i % 7, i // 7
         lines.append(
             f'[[followers]]\nname = "R{i}"\nlaw = "l-psi"\nleader = "R0"\n'
-            f"l = {0.6 + 0.25 * ring}\npsi = {2.2 + 0.3 * ray}\n"
+            f"l = {0.6 + 0.25 * ring}\npsi = {math.remainder(2.2 + 0.3 * ray, math.tau):.9f}\n"
             f"start = [{-1.0 - 0.25 * ring - 0.01 * i}, {-0.9 + 0.3 * ray}, 0.0]"
         )
     return "\n".join(lines) + "\n"

@@ -111,7 +111,10 @@ def bearing_angle(table: TableReader) -> float:
     psi = table.number("psi")
     if abs(psi) <= math.pi + PSI_SLACK:
         return psi
-    hint = f"; did you mean {math.radians(psi):.2f}?" if abs(psi) <= 360 else ""
+    if abs(psi) <= math.tau:
+        hint = f"; the same bearing is {math.remainder(psi, math.tau):.2f}"
+    else:
+        hint = f"; did you mean {math.radians(psi):.2f}?" if abs(psi) <= 360 else ""
     raise table.error("psi", f"must lie in [-π, π]: ψ is in radians (got {psi:g}){hint}")
 
 
