@@ -130,13 +130,36 @@ def waypoints(problem: PlanningProblem) -> NDArray[np.float64]:
     return np.array(points)
 
 
+def passing(problem: PlanningProblem, disc: int, side: float) -> NDArray[np.float64]:
+    """A polyline ``(3, 2)`` from start to goal that passes disc ``disc`` on ``side`` (+1: to
+    the left of the way from start to goal, −1: to its right) where the straight line, driven
+    at constant speed, comes closest to it as it moves: one side of a choice that the bent
+    polyline of :func:`waypoints` makes for the disc where it starts."""
+    start = np.asarray(problem.start[:2], float)
+    goal = np.asarray(problem.goal[:2], float)
+    obstacle = problem.obstacles[disc]
+    way = goal - start
+    length = max(float(np.linalg.norm(way)), 1e-9)
+    relative = way / problem.duration - np.asarray(obstacle.velocity, float)
+    offset = start - np.asarray(obstacle.center, float)
+    when = -float(offset @ relative) / max(float(relative @ relative), 1e-12)
+    centre = obstacle.center_at(min(max(when, 0.0), problem.duration))
+    left = np.array([-way[1], way[0]]) / length
+    bend = centre + side * DETOUR * problem.grown_radius(obstacle) * left
+    return np.array([start, bend, goal])
+
+
 def initial_states(
-    problem: PlanningProblem, times: NDArray[np.float64], states: int
+    problem: PlanningProblem,
+    times: NDArray[np.float64],
+    states: int,
+    path: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Guessed states ``(len(times), states)`` at ``times`` in [0, duration]: along the
-    polyline at constant speed, heading along it (with the start and goal headings at the
-    ends), velocities in states 3–4 when the model has them. Also returns ``[v, ω]``."""
-    path = waypoints(problem)
+    polyline (``path``, by default :func:`waypoints`) at constant speed, heading along it
+    (with the start and goal headings at the ends), velocities in states 3–4 when the model
+    has them. Also returns ``[v, ω]``."""
+    path = waypoints(problem) if path is None else path
     lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
     total = max(float(lengths.sum()), 1e-9)
     travelled = np.concatenate([[0.0], np.cumsum(lengths)])

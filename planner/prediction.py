@@ -1,8 +1,12 @@
 """What the leader knows of the discs: their centres measured now and ``window`` s before
 (each with Gaussian noise), and from the two a constant-velocity prediction, the only disc the
-planner is given. A disc beyond ``range`` of the leader is not seen: it is planned as absent,
-far away where its constraint is inactive (the problem keeps its size, so the solver's
-structure is reused)."""
+planner is given. Nothing is measured before a disc exists (a disc on a path or walk, from
+its first waypoint's time; any disc before the predictor's ``since``): until ``window`` s
+have passed the velocity is the one between the first measurement and now, and with one
+measurement only it is unknown (planned as standing). A walk was otherwise predicted as if it
+had stood still before, at ``speed · t / window`` in the first re-solves. A disc beyond
+``range`` of the leader is not seen: it is planned as absent, far away where its constraint
+is inactive (the problem keeps its size, so the solver's structure is reused)."""
 
 import math
 from collections.abc import Sequence
@@ -66,9 +70,22 @@ class Predictor:
     same measurement is the same wherever it is made: a run is repeatable, and the start's
     prediction is the same at parsing and at the first re-solve."""
 
-    def __init__(self, truth: Sequence[Disc], prediction: Prediction | None = None) -> None:
+    def __init__(
+        self,
+        truth: Sequence[Disc],
+        prediction: Prediction | None = None,
+        *,
+        since: float = -MAX_TIME_S,
+    ) -> None:
         self.truth = tuple(truth)
         self.prediction = prediction or Prediction()
+        self.since = since
+        """When (s) the first measurement was made: none exists before."""
+
+    def _earliest(self, disc: Disc, t: float) -> float:
+        """The earlier measurement's time: ``window`` s before ``t``, or the first there is."""
+        first = disc.path[0][0] if disc.path else self.since
+        return min(max(t - self.prediction.window, first, self.since), t)
 
     def _measured(self, index: int, disc: Disc, t: float) -> NDArray[np.float64]:
         centre = np.asarray(disc.center_at(t), dtype=float)
@@ -81,15 +98,16 @@ class Predictor:
     def predict(self, t: float, leader: ArrayLike) -> Predicted:
         """The discs as the leader at ``leader = (x, y, …)`` predicts them at ``t`` (s)."""
         check(abs(t) < MAX_TIME_S, "t", f"must lie within ±{MAX_TIME_S:g} s")
-        window, reach = self.prediction.window, self.prediction.range
+        reach = self.prediction.range
         at = np.asarray(leader, dtype=float)[:2]
         discs, seen = [], []
         for index, disc in enumerate(self.truth):
-            before = self._measured(index, disc, t - window)
+            earlier = self._earliest(disc, t)
+            before = self._measured(index, disc, earlier)
             now = self._measured(index, disc, t)
             visible = reach is None or float(np.hypot(*(now - at))) <= reach
             if visible:
-                velocity = (now - before) / window
+                velocity = (now - before) / (t - earlier) if t > earlier else np.zeros(2)
                 discs.append(
                     Disc(
                         (float(now[0]), float(now[1])),

@@ -1,11 +1,11 @@
 """Receding-horizon planning: the leader's problem re-solved every ``every`` seconds from where
 it then is, towards the goal, among the discs as it then predicts them, each solve
-warm-started from the previous plan shifted in time. A failed re-solve keeps the plan in force
-(it is counted, never fatal): the leader drives on along its last plan, which was feasible
-among the discs as last predicted. A disc that has come within the margin (or is predicted
-within it of the goal) does not make the re-solve fail: the margin, and the disc itself if
-need be, is narrowed for that re-solve to the room the leader has (less :data:`ROOM_SLACK`), so
-it plans from where it is and keeps at least that room (counted in ``narrowed``).
+warm-started from the last feasible plan shifted in time and, where a disc is near, also from
+either side of it (:mod:`.passing`: the cheapest plan is kept). A re-solve that finds no plan
+(a disc within the margin of where the leader is, or none among the discs as now predicted)
+is counted and recorded (``braked``), never fatal, and the margin is never narrowed for it:
+the leader brakes along its last feasible plan at ``a_max`` (:mod:`.braking`) until a
+re-solve finds a plan again.
 
 Where the leader is and what it predicts come from an :data:`Observer` (the scenario pipeline
 gives the driven leader's own integrated pose and :mod:`.prediction`'s constant-velocity
@@ -22,17 +22,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from formation.control.model.obstacles import Disc
 from formation.interrupts import raise_if_interrupted
+from formation.planner.braking import Braking, braking
+from formation.planner.passing import near_disc, solve_on_merit
 from formation.planner.problem import PlanningProblem, Pose
 from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
 
-ROOM_SLACK = 1e-3
-"""m: how much closer to a disc inside the margin than it now is a narrowed re-solve may plan.
-A leader that hugs a narrowed disc can come this much closer at each re-solve. With none (a
-start exactly on the grown disc) 2 of 9 re-solves of ``tests/test_replanning.py``'s disc
-beside the leader were infeasible; with 1 mm, 1 cm or 5 cm none was."""
-LEAST_RADIUS = 1e-3
-"""m: a disc narrowed to make room is never smaller (the leader then already touches it)."""
+ARRIVAL_SLACK_S = 0.5
+"""s: how long after a disc is predicted to leave the goal a lengthened horizon ends."""
+REACH = 1.5
+"""A horizon is at least this many times the time the goal's distance takes at ``v_max``."""
+LONGEST_ARRIVAL_S = 60.0
+"""s: a horizon is lengthened for a disc crossing the goal by at most this."""
 
 
 @dataclass(frozen=True)
@@ -44,11 +45,24 @@ class Replanning:
 
 
 @dataclass(frozen=True)
-class RecedingPlan:
-    """The plans in force, each from its start time ``starts[i]`` (s) until the next; the
-    number of re-solves, how many failed, and each re-solve's time (s). A ``LeaderMotion``."""
+class Braked:
+    """At ``t`` (s) a re-solve found no plan (``status``, the solver's words): the leader
+    braked along its last feasible plan (or, already braking, braked on)."""
 
-    plans: tuple[PlanResult, ...]
+    t: float
+    status: str
+
+
+InForce = PlanResult | Braking
+
+
+@dataclass(frozen=True)
+class RecedingPlan:
+    """The motions in force, each from its start time ``starts[i]`` (s) until the next: plans,
+    and where a re-solve failed the braking along the last; the number of re-solves, how many
+    failed, and each re-solve's time (s). A ``LeaderMotion``."""
+
+    plans: tuple[InForce, ...]
     starts: tuple[float, ...]
     replans: int
     failures: int
@@ -58,15 +72,22 @@ class RecedingPlan:
     predictions: tuple[tuple[Disc, ...], ...] = ()
     """The discs each of ``plans`` was planned among, as predicted at its start (each disc's
     own time 0 is the plan's start)."""
-    narrowed: int = 0
-    """Re-solves planned with the margin narrowed, a disc having come within it."""
+    braked: tuple[Braked, ...] = ()
+    """The re-solves that found no plan, the leader braking."""
+    compared: int = 0
+    """Re-solves that solved both sides of a disc near the plan in force."""
+    later: int = 0
+    """Re-solves whose horizon was lengthened, a disc being predicted at the goal
+    (:func:`arriving_clear`)."""
 
     @property
     def first(self) -> PlanResult:
-        return self.plans[0]
+        first = self.plans[0]
+        assert isinstance(first, PlanResult)  # the first plan is solved, or there is none
+        return first
 
     def _in_force(
-        self, t: ArrayLike, at: Callable[[PlanResult, NDArray[np.float64]], NDArray[np.float64]]
+        self, t: ArrayLike, at: Callable[[InForce, NDArray[np.float64]], NDArray[np.float64]]
     ) -> NDArray[np.float64]:
         """``at(plan, t − start)`` of the plan in force at each of the times ``t``."""
         times = np.atleast_1d(np.asarray(t, dtype=float))
@@ -87,10 +108,10 @@ class RecedingPlan:
 
     def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """The leader's ``[v, ω]`` at ``t`` (s), from the plan in force then."""
-        return self._in_force(t, PlanResult.velocity_at)
+        return self._in_force(t, lambda plan, at: plan.velocity_at(at))
 
     def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        return self._in_force(t, PlanResult.pose_at)
+        return self._in_force(t, lambda plan, at: plan.pose_at(at))
 
     def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
         """The leader's ``[v, ω]`` at the RK4 stage times (the rollout's ``LeaderMotion``)."""
@@ -141,30 +162,32 @@ def _known(problem: PlanningProblem) -> Observer:
     return observe
 
 
-def with_room(problem: PlanningProblem) -> PlanningProblem:
-    """``problem`` itself if its start and goal are outside every grown disc (the disc where it
-    is predicted then); else with its margin narrowed, and a disc with it if even no margin
-    would do, to put them :data:`ROOM_SLACK` outside. The margin is one for all obstacles, so
-    the walls' clearance narrows with it for that re-solve."""
-    room = [  # per disc, what the start and the goal leave of the grown radius
-        min(
-            math.dist(problem.start[:2], o.center_at(0.0)),
-            math.dist(problem.goal[:2], o.center_at(problem.duration)),
-        )
-        - problem.robot_radius
-        for o in problem.obstacles
-    ]
-    discs = problem.obstacles
-    if all(r >= o.radius + problem.margin for r, o in zip(room, discs, strict=True)):
+def arriving_clear(problem: PlanningProblem) -> PlanningProblem:
+    """``problem`` with its horizon lengthened, where a disc is predicted within its grown
+    radius of the goal at the horizon's end, until that disc is predicted to have left it
+    (:data:`ARRIVAL_SLACK_S` after): a constant-velocity prediction crosses the goal for a
+    while, and arriving later, not a narrower margin, is what lets the leader plan to it. A
+    disc that stays (too slow to leave within :data:`LONGEST_ARRIVAL_S`) is left for the solve
+    to fail on. Lengthened too, to :data:`REACH` times the goal's distance at ``v_max``: a
+    leader held up reaches the goal later rather than never."""
+    duration = problem.duration
+    if problem.v_max is not None:
+        far = math.dist(problem.start[:2], problem.goal[:2])
+        duration = max(duration, REACH * far / problem.v_max)
+    goal = np.asarray(problem.goal[:2], dtype=float)
+    for o in problem.obstacles:
+        offset = goal - np.asarray(o.center, dtype=float)
+        drift = np.asarray(o.velocity, dtype=float)
+        speed2, grown = float(drift @ drift), problem.grown_radius(o)
+        if math.dist(goal, o.center_at(duration)) >= grown or speed2 == 0.0:
+            continue
+        along = float(offset @ drift) / speed2  # when it passes nearest the goal
+        across2 = float(offset @ offset) - along**2 * speed2
+        leaves = along + math.sqrt(max(grown**2 - across2, 0.0) / speed2)
+        duration = max(duration, leaves + ARRIVAL_SLACK_S)
+    if duration == problem.duration or duration > problem.duration + LONGEST_ARRIVAL_S:
         return problem
-    room = [r - ROOM_SLACK for r in room]
-    spare = [r - o.radius for r, o in zip(room, discs, strict=True)]
-    margin = max(min([problem.margin, *spare]), 0.0)
-    narrowed = tuple(
-        replace(o, radius=max(min(o.radius, r - margin), LEAST_RADIUS))
-        for o, r in zip(discs, room, strict=True)
-    )
-    return replace(problem, margin=margin, obstacles=narrowed)
+    return replace(problem, duration=duration)
 
 
 def plan_receding(
@@ -174,46 +197,61 @@ def plan_receding(
     end: float,
     *,
     observe: Observer | None = None,
+    a_max: float | None = None,
 ) -> RecedingPlan:
     """Plan from ``problem``, then re-solve every ``replanning.every`` s until ``end`` (s) from
-    what the leader ``observe``s. Raises PlanError only if the first solve fails."""
+    what the leader ``observe``s; a failed re-solve brakes along the last feasible plan at
+    ``a_max`` (m/s², None: at once). Raises PlanError only if the first solve fails."""
     observe = observe or _known(problem)
     first = planner.solve(problem)
-    plans, starts = [first], [0.0]
+    plans: list[InForce] = [first]
+    starts = [0.0]
+    feasible, since = first, 0.0  # the last feasible plan and its start
     predictions = [problem.obstacles]
     times: list[float] = []
     errors: list[float] = []
-    failures = narrowed = 0
+    braked: list[Braked] = []
+    compared = later = 0
     t = replanning.every
     while t < end - 1e-9:
-        so_far = RecedingPlan(tuple(plans), tuple(starts), len(times), failures, tuple(times))
+        so_far = RecedingPlan(tuple(plans), tuple(starts), len(times), len(braked), tuple(times))
         seen = observe(t, so_far)
         errors.append(seen.prediction_error)
         left = max(end - t, 1e-3)
         horizon = left if replanning.horizon is None else min(replanning.horizon, left)
         wanted = replace(problem, start=seen.pose, duration=horizon, obstacles=seen.discs)
-        sub = with_room(wanted)
-        narrowed += sub is not wanted
+        sub = arriving_clear(wanted)
+        later += sub is not wanted
         clock = time.perf_counter()
         try:
-            warm = _shifted(planner, plans[-1], t - starts[-1], sub)
-            plans.append(planner.solve(sub, warm=warm))
+            warm = _shifted(planner, feasible, t - since, sub)
+            near = near_disc(feasible, t - since, sub)
+            chosen = solve_on_merit(planner, sub, warm, near)
+            compared += near is not None
+            feasible, since = chosen.plan, t
+            plans.append(chosen.plan)
             starts.append(t)
             predictions.append(seen.discs)
-        except PlanError:
+        except PlanError as e:
             raise_if_interrupted()  # Ipopt reports Ctrl-C as a failed solve: not a failure
-            failures += 1
+            braked.append(Braked(t, e.status))
+            if not isinstance(plans[-1], Braking):
+                plans.append(braking(feasible, t - since, a_max))
+                starts.append(t)
+                predictions.append(seen.discs)
         times.append(time.perf_counter() - clock)
         t += replanning.every
     return RecedingPlan(
         tuple(plans),
         tuple(starts),
         len(times),
-        failures,
+        len(braked),
         tuple(times),
         tuple(errors),
         tuple(predictions),
-        narrowed,
+        tuple(braked),
+        compared,
+        later,
     )
 
 

@@ -144,3 +144,25 @@ def test_scenario_discs_on_paths_and_walks_are_read_and_checked():
     given = builtin_text()["lines_and_arcs"]
     with pytest.raises(ScenarioError, match="prediction: only for a planned leader"):
         loads_scenario(given + "\n[prediction]\nnoise = 0.1\n")
+
+
+@pytest.mark.parametrize("t", [0.1, 0.2, 0.4])
+def test_the_first_predictions_use_only_the_measurements_that_exist(t):
+    """A walk stands where it starts before t = 0, where nothing is measured. Its first
+    predictions took the centre 0.5 s before as a measurement and put the walk at
+    0.4 · t / 0.5 m/s, so at 5-10 Hz the leader sped up to pass ahead of a disc that seemed
+    slow. Now the velocity is the one between the first measurement and now: the walk's."""
+    walk = random_walk((10.0, -8.0), 1.5, speed=0.4, turn_rate=0.3, seed=40, duration=40.0)
+    disc = Disc.along(walk, 0.5)
+    seen = Predictor((disc,)).predict(t, (0.0, 0.0, 0.0)).discs[0]
+    np.testing.assert_allclose(seen.center, disc.center_at(t), atol=1e-12)
+    assert math.hypot(*seen.velocity) == pytest.approx(0.4, rel=1e-9)
+    first = Predictor((disc,)).predict(0.0, (0.0, 0.0, 0.0)).discs[0]
+    assert first.velocity == (0.0, 0.0)  # one measurement: no velocity to tell
+    steady = Disc((0.0, -3.0), 0.5, (0.2, 0.6))  # a constant velocity: it moved before t = 0
+    np.testing.assert_allclose(
+        Predictor((steady,)).predict(0.0, (0, 0)).discs[0].velocity, (0.2, 0.6)
+    )
+    began = Predictor((steady,), since=0.0)  # measured from t = 0 on only
+    assert began.predict(0.0, (0, 0)).discs[0].velocity == (0.0, 0.0)
+    np.testing.assert_allclose(began.predict(t, (0, 0)).discs[0].velocity, (0.2, 0.6))

@@ -4,7 +4,6 @@ replanning and in contact without."""
 
 import math
 import re
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,11 +11,16 @@ from fixtures import builtin_text
 
 from formation.control.model.obstacles import Disc
 from formation.planner import Mesh, Planner, PlanningProblem
-from formation.planner.receding import Replanning, plan_receding
+from formation.planner.braking import Braking
+from formation.planner.footprint import Footprint, FootprintPlanner, footprint_clearance
+from formation.planner.guess import passing
+from formation.planner.passing import guessed, near_disc, solve_on_merit
+from formation.planner.receding import Observation, Replanning, plan_receding
 from formation.planner.solve import PlanError
 from formation.scenarios import loads_scenario, run
 from formation.scenarios.plots.predicted import predictions
 from formation.scenarios.report.output import obstacle_centers
+from formation.scenarios.report.summary import PlanSummary
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.load import read_scenario_text
 
@@ -53,26 +57,48 @@ def test_the_planned_clearance_of_a_moving_disc_is_exact():
     assert moving_gap.min() < problem.grown_radius(CROSSING)
 
 
-def test_a_failed_replan_keeps_the_plan_in_force(monkeypatch):
+def test_a_failed_replan_brakes_along_the_last_plan_within_a_max(monkeypatch):
+    """A failed re-solve used to leave the last plan in force, the leader driving on at speed
+    along a plan made among an older prediction. Now it brakes along that plan's path at
+    a_max, says so (``braked``), and the next re-solve that finds a plan takes over."""
     problem = _problem()
     planner = Planner(problem)
-    calls = {"n": 0}
     solve = planner.solve
+    failing = {"now": False}
 
     def flaky(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] in (3, 4):
+        if failing["now"]:
             raise PlanError("maximum iterations exceeded", "a test")
         return solve(*args, **kwargs)
 
+    def observe(t, so_far):
+        failing["now"] = 3.0 < t < 7.0
+        pose = so_far.pose_at([t])[0]
+        return Observation(tuple(float(v) for v in pose), tuple(o.at(t) for o in problem.obstacles))
+
     monkeypatch.setattr(planner, "solve", flaky)
-    receding = plan_receding(planner, problem, Replanning(2.0), problem.duration)
+    receding = plan_receding(
+        planner, problem, Replanning(2.0), problem.duration, observe=observe, a_max=0.5
+    )
     assert receding.replans == 9 and receding.failures == 2
-    assert len(receding.plans) == 8 and len(receding.solve_times) == 9
-    # Where two re-solves failed, the plan made at t = 2 s stays in force until t = 8 s.
-    assert receding.starts[:3] == (0.0, 2.0, 8.0)
-    t = np.array([5.0])
-    np.testing.assert_allclose(receding.pose_at(t), receding.plans[1].pose_at(t - 2.0), atol=1e-12)
+    assert [(b.t, b.status) for b in receding.braked] == [
+        (4.0, "maximum iterations exceeded"),
+        (6.0, "maximum iterations exceeded"),
+    ]
+    assert receding.starts[:4] == (0.0, 2.0, 4.0, 8.0)
+    brake, plan = receding.plans[2], receding.plans[1]
+    assert isinstance(brake, Braking)
+    v0 = float(plan.velocity_at([2.0])[0, 0])
+    assert v0 > 0.3
+    times = np.linspace(4.0, 7.99, 400)  # a plan again from 8 s
+    v = receding.velocity_at(times)[:, 0]
+    np.testing.assert_allclose(v, np.maximum(v0 - 0.5 * (times - 4.0), 0.0), atol=1e-9)
+    assert brake.duration == pytest.approx(v0 / 0.5)
+    path = plan.pose_at(np.linspace(0.0, plan.duration, 20001))[:, :2]
+    for xy in receding.pose_at(times)[:, :2]:  # on the last plan's path
+        assert np.linalg.norm(path - xy, axis=1).min() < 1e-3
+    summary = PlanSummary.of(receding.first, 0.0, receding)
+    assert summary.replan_braked == [4.0, 6.0] and summary.replan_failures == 2
 
 
 def test_a_crossing_disc_is_avoided_planned_once_with_its_prediction_and_replanning():
@@ -119,13 +145,13 @@ def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path, monke
     starts: list[tuple[float, tuple[float, ...]]] = []
     original = receding.plan_receding
 
-    def recorded(planner, problem, replanning, end, *, observe=None):
+    def recorded(planner, problem, replanning, end, *, observe=None, a_max=None):
         def spy(t, so_far):
             seen = observe(t, so_far)
             starts.append((t, seen.pose))
             return seen
 
-        return original(planner, problem, replanning, end, observe=spy)
+        return original(planner, problem, replanning, end, observe=spy, a_max=a_max)
 
     monkeypatch.setattr(pipeline, "plan_receding", recorded)
     text = builtin_text()["crossing_turn"]
@@ -265,17 +291,22 @@ def test_verbose_sends_the_solvers_log_to_stderr_and_json_stays_json(tmp_path):
     assert "plan: solve succeeded in" in done.stderr
 
 
-def test_a_disc_inside_the_margin_narrows_it_rather_than_failing_the_replan():
-    """crossing_walk's contacts at 2-10 Hz came when the walking disc got within the 1.5 m
-    margin: every re-solve from then on failed ("the start lies inside obstacle 0") and the
-    leader drove on its stale plan. Now the margin is narrowed for that re-solve: the plan
-    keeps at least the room the leader has, and nothing fails. A start on the grown disc's
-    edge is not narrowed (else a plan hugging the disc would creep in by the slack at every
-    re-solve)."""
-    from formation.planner.receding import ROOM_SLACK, Observation, with_room
-
+def test_a_disc_inside_the_margin_brakes_the_leader_and_never_narrows_the_margin(monkeypatch):
+    """The margin used to be narrowed, at each re-solve, to the room the leader had left: in
+    crossing_walk's seed 40 the leader's gap fell from 1.52 to 0.73 m over 80 narrowed
+    re-solves. Now every re-solve plans with the margin asked for; one that cannot (a disc
+    1.2 m beside the leader, inside the 1.5 m margin) fails, is recorded, and the leader
+    brakes within a_max."""
     problem = _problem(obstacles=(Disc((5.0, -6.0), 0.5),), margin=1.5)
-    assert with_room(problem) is problem  # room enough: the very same problem
+    planner = Planner(problem)
+    asked = []
+    solve = planner.solve
+
+    def spy(sub=None, **kwargs):
+        asked.append(sub)
+        return solve(sub, **kwargs)
+
+    monkeypatch.setattr(planner, "solve", spy)
 
     def observe(t, so_far):  # from 2 s on, a disc 1.2 m to the leader's left, unforeseen
         x, y, heading = (float(v) for v in so_far.pose_at([t])[0])
@@ -284,17 +315,47 @@ def test_a_disc_inside_the_margin_narrows_it_rather_than_failing_the_replan():
         left = (x - 1.2 * math.sin(heading), y + 1.2 * math.cos(heading))
         return Observation((x, y, heading), (Disc(left, 0.5),), prediction_error=1.0)
 
-    result = plan_receding(Planner(problem), problem, Replanning(2.0), 20.0, observe=observe)
-    assert result.failures == 0 and result.narrowed == result.replans == 9
-    for plan, start in zip(result.plans[1:], result.starts[1:], strict=True):
-        seen = observe(start, result)
-        centre, room = np.asarray(seen.discs[0].center), 1.2 - 0.5 - 0.15
-        path = plan.pose_at(np.linspace(0.0, plan.duration, 2001))[:, :2]
-        assert (
-            np.linalg.norm(path - centre, axis=1) - 0.5 - 0.15
-        ).min() >= room - ROOM_SLACK - 1e-6
-    narrowed = with_room(replace(problem, start=(5.0, -4.8, 0.0)))
-    assert narrowed.margin == pytest.approx(1.2 - 0.5 - 0.15 - ROOM_SLACK)
-    assert narrowed.obstacles[0].radius == 0.5
-    edge = replace(problem, start=(5.0, -6.0 + 0.5 + 0.15 + 1.5, 0.0))
-    assert with_room(edge) is edge
+    result = plan_receding(planner, problem, Replanning(2.0), 20.0, observe=observe, a_max=2.0)
+    assert all(sub.margin == 1.5 and sub.obstacles[0].radius == 0.5 for sub in asked)
+    assert result.failures == len(result.braked) == result.replans == 9
+    assert "lies inside obstacle 0" in result.braked[0].status
+    assert isinstance(result.plans[1], Braking) and len(result.plans) == 2
+    v = result.velocity_at(np.linspace(2.0, 20.0, 1801))[:, 0]
+    assert np.all(np.diff(v) >= -2.0 * 0.01 - 1e-9) and v[-1] == 0.0
+
+
+def test_followers_places_are_kept_clear_of_the_discs():
+    """The leader's plan kept only the leader (one grown disc) clear: a disc beside its way,
+    clear of the leader, cut where the followers drive. With the footprint the followers'
+    places keep clear too."""
+    disc = Disc((5.0, 1.0), 0.3)
+    problem = _problem(obstacles=(disc,), margin=0.1)
+    places = Footprint(((-1.0, 0.8), (-1.0, -0.8)))
+    t = np.linspace(0.0, problem.duration, 4001)
+    plain = Planner(problem).solve()
+    assert plain.clearance is not None and plain.clearance >= -1e-7
+    assert footprint_clearance(plain.pose_at(t), t, places, problem) < -0.2
+    kept = FootprintPlanner(problem, footprint=places).solve()
+    assert kept.clearance is not None and kept.clearance >= -1e-7
+    assert footprint_clearance(kept.pose_at(t), t, places, problem) > -1e-3
+
+
+def test_the_passing_side_is_chosen_on_merit_not_kept_from_the_warm_start():
+    """Warm starts kept the side of the first plan (at 5-10 Hz ahead of the crossing walk,
+    at 2 Hz behind it, as its first biased prediction had it). With a disc near, both sides
+    are solved (the warm start's and a guess round the other) and the cheaper feasible plan
+    kept."""
+    problem = _problem(obstacles=(Disc((5.0, 0.4), 0.5),))
+    planner = Planner(problem)
+    right = planner.solve(problem)
+    assert right.pose_at([10.0])[0, 1] < 0  # the disc is left of the way: round its right
+    left = planner.solve(problem, warm=guessed(planner, problem, right, passing(problem, 0, 1.0)))
+    assert left.pose_at([10.0])[0, 1] > 0 and left.cost > right.cost
+    near = near_disc(left, 0.0, problem)
+    assert near is not None and near.index == 0 and near.side == 1.0
+    chosen = solve_on_merit(planner, problem, left, near)
+    assert chosen.side == -1.0 and chosen.solved == 2
+    assert chosen.plan.pose_at([10.0])[0, 1] < 0
+    assert chosen.plan.cost == pytest.approx(right.cost, rel=1e-6)
+    kept = solve_on_merit(planner, problem, left, None)  # no disc near: the warm start's
+    assert kept.side == 0.0 and kept.plan.pose_at([10.0])[0, 1] > 0

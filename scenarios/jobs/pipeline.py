@@ -19,6 +19,7 @@ from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner import Planner, PlanResult
 from formation.planner.executed import executed_clearance
+from formation.planner.footprint import FootprintPlanner, footprint_of
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.jobs.observer import DrivenLeader
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
@@ -81,7 +82,13 @@ def plan_leader(
     mesh = scenario.planning.mesh
     report(f"planning the leader: {mesh.intervals} intervals of degree {mesh.degree}")
     start = time.perf_counter()
-    planner = Planner(scenario.planning, verbose=verbose, progress=report)
+    if scenario.replanning is None:
+        planner = Planner(scenario.planning, verbose=verbose, progress=report)
+    else:  # the followers' places kept clear of the discs too
+        footprint = footprint_of(scenario.formation, scenario.initial_poses())
+        planner = FootprintPlanner(
+            scenario.planning, footprint=footprint, verbose=verbose, progress=report
+        )
     build = time.perf_counter() - start
     if scenario.replanning is not None:
         every = scenario.replanning.every
@@ -92,12 +99,13 @@ def plan_leader(
             scenario.replanning,
             scenario.duration,
             observe=DrivenLeader(scenario),
+            a_max=scenario.robot.a_max,
         )
         median, _ = median_max(receding.solve_times)
         wrong = max(receding.prediction_errors, default=0.0)
         report(
             f"plan: {receding.replans} re-solves ({receding.failures} failed, "
-            f"{receding.narrowed} with the margin narrowed), "
+            f"the leader braking after {len(receding.braked)}), "
             f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
             "from their predictions"
         )

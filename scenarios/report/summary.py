@@ -36,8 +36,8 @@ class PlanSummary:
     prediction_error_max: float | None = None
     solver: str = "ipopt"
     """The solver that made the first plan: ``fatrop`` or ``ipopt``."""
-    replans_narrowed: int | None = None
-    """Re-solves planned with the margin narrowed, a disc having come within it."""
+    replan_braked: list[float] | None = None
+    """When (s) re-solves found no plan, the leader braking along its last feasible one."""
 
     @classmethod
     def of(
@@ -47,14 +47,15 @@ class PlanSummary:
         receding: RecedingPlan | None = None,
         executed_clearance: float | None = None,
     ) -> "PlanSummary":
-        replans = failures = narrowed = None
+        replans = failures = None
+        braked: list[float] | None = None
         times: dict[str, float] | None = None
         wrong = None
         if receding is not None:
             wrong = max(receding.prediction_errors, default=0.0)
             median, largest = median_max(receding.solve_times)
             replans, failures = receding.replans, receding.failures
-            narrowed = receding.narrowed
+            braked = [b.t for b in receding.braked]
             times = None if receding.replans == 0 else {"median": median, "max": largest}
         return cls(
             result.status,
@@ -70,7 +71,7 @@ class PlanSummary:
             times,
             wrong,
             result.solver.value,
-            narrowed,
+            braked,
         )
 
 

@@ -1,0 +1,161 @@
+"""The formation's footprint in the leader's plan: besides the leader, every follower's desired
+place (a point fixed in the leader's frame, where the shape puts that follower's axle centre)
+keeps clear of every disc, grown as the leader's is, at each of the plan's positions.
+
+The constraint is ``|q + R(θ) o − c(t)|² ≥ ρ²`` for the leader's position ``q`` and heading
+``θ``, a place ``o`` and a disc's centre ``c(t)`` and grown radius ``ρ``. It is added to the
+transcription's stages (each stage's rows depend on its own unknowns only, so Fatrop keeps its
+structure), after the stage's own rows. Where the robots hold their shape they are at their
+places; the filter in their controllers covers the rest."""
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from formation.control.events.ordering import nominal_poses, sides_of
+from formation.control.model.formation import Formation
+from formation.planner.avoidance import disc_clearances
+from formation.planner.problem import PlanningProblem
+from formation.planner.progress import Report, SolveProgress
+from formation.planner.solve import Planner
+from formation.planner.solvers import Solver
+from formation.planner.transcription import Stages, Structure, Transcription
+
+Place = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """The followers' places ``(x, y)`` (m) in the leader's frame (x along its heading)."""
+
+    places: tuple[Place, ...]
+
+
+def footprint_of(formation: Formation, poses: NDArray[np.float64]) -> Footprint:
+    """Where ``formation``'s shape puts each follower's axle centre behind a leader driving
+    straight, in the leader's frame; an l–l follower on the side of its leaders' line that it
+    starts on (``poses``: every robot's pose, leader first)."""
+    names = formation.names
+    actual = {name: np.asarray(p, dtype=float) for name, p in zip(names, poses, strict=True)}
+    shapes = {f.name: np.asarray(f.law.desired, dtype=float) for f in formation.followers}
+    nominal = nominal_poses(formation, shapes, np.zeros(3), sides_of(formation, actual))
+    return Footprint(
+        tuple((float(nominal[f.name][0]), float(nominal[f.name][1])) for f in formation.followers)
+    )
+
+
+def place_at(state: ca.SX, place: Place) -> ca.SX:
+    """The position of ``place`` for the leader at ``state = (x, y, θ, …)``."""
+    c, s = ca.cos(state[2]), ca.sin(state[2])
+    return ca.vertcat(
+        state[0] + place[0] * c - place[1] * s, state[1] + place[0] * s + place[1] * c
+    )
+
+
+class FootprintTranscription(Transcription):
+    """:class:`Transcription` with the footprint's rows: per stage ``k < N``, after its own
+    rows, for each of its positions (its collocation points, then its end) each place's
+    clearance of each disc."""
+
+    def __init__(self, structure: Structure, footprint: Footprint) -> None:
+        self.footprint = footprint
+        super().__init__(structure)
+
+    def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
+        nlp, lbg, ubg = super()._build()
+        s = self.structure
+        if not self.footprint.places or not s.obstacles:
+            return nlp, lbg, ubg
+        w, p, g = nlp["x"], nlp["p"], nlp["g"]
+        horizon = w[self.time_index] if self.time_index is not None else p[0]
+        h = horizon / s.intervals
+        first = 2 + 3 * s.obstacles
+        discs = p[2:first]
+        velocities = p[first + s.walls : first + s.walls + 2 * s.obstacles]
+        points = self.points(w, p)  # (nx, N·d): the collocation points in time order
+        end = ca.DM(self.scheme.end)
+        nx = s.model.states
+        stage_rows = [nx + count for count in self.stages.ng[:-1]]
+        bounds = np.concatenate([[0], np.cumsum(stage_rows)])
+        parts: list[ca.SX] = []
+        lo: list[NDArray[np.float64]] = []
+        hi: list[NDArray[np.float64]] = []
+        extra = 0
+        for k in range(s.intervals):
+            inside = points[:, k * s.degree : (k + 1) * s.degree]
+            node = w[[int(i) for i in self.node_index[k]]]
+            at = [inside[:, j] for j in range(s.degree)]
+            at.append(ca.mtimes(ca.horzcat(node, inside), end))
+            times = [k * h + h * float(tau) for tau in self.scheme.tau[1:]] + [(k + 1) * h]
+            rows: list[ca.SX] = []
+            for q, t in zip(at, times, strict=True):
+                places = [place_at(q, o) for o in self.footprint.places]
+                rows += disc_clearances(places, discs, ([t] * len(places), velocities))
+            extra = len(rows)
+            parts += [g[int(bounds[k]) : int(bounds[k + 1])], ca.vertcat(*rows)]
+            lo += [lbg[bounds[k] : bounds[k + 1]], np.zeros(extra)]
+            hi += [ubg[bounds[k] : bounds[k + 1]], np.full(extra, np.inf)]
+        stage = np.searchsorted(bounds, np.arange(len(lbg)), side="right") - 1
+        self.bound_rows = self.bound_rows + extra * stage[self.bound_rows]
+        self.stages = Stages(
+            self.stages.nx, self.stages.nu, [n + extra for n in self.stages.ng[:-1]] + [0]
+        )
+        new_lbg, new_ubg = np.concatenate(lo), np.concatenate(hi)
+        self.equality = new_lbg == new_ubg
+        return {**nlp, "g": ca.vertcat(*parts)}, new_lbg, new_ubg
+
+
+class FootprintPlanner(Planner):
+    """A :class:`Planner` whose NLP keeps ``footprint`` clear of the discs too."""
+
+    def __init__(
+        self,
+        problem: PlanningProblem,
+        *,
+        footprint: Footprint,
+        verbose: bool = False,
+        progress: Report | None = None,
+        solver: Solver | None = None,
+    ) -> None:
+        self.problem = problem
+        self.footprint = footprint
+        self.structure = Structure.of(problem)
+        if solver is Solver.FATROP and self.structure.free_time:
+            raise ValueError("Fatrop needs a fixed horizon: free_time couples every stage")
+        self.transcription = FootprintTranscription(self.structure, footprint)
+        self.verbose = verbose
+        if solver is not None:
+            self.solvers = (solver,)
+        elif self.structure.free_time:
+            self.solvers = (Solver.IPOPT,)
+        else:
+            self.solvers = (Solver.FATROP, Solver.IPOPT)
+        tr = self.transcription
+        self._progress = (
+            None
+            if progress is None
+            else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
+        )
+        self._built = {}
+        self._solver(self.solvers[0], warm=False)
+
+
+def footprint_clearance(
+    pose: NDArray[np.float64],
+    t: NDArray[np.float64],
+    footprint: Footprint,
+    problem: PlanningProblem,
+) -> float:
+    """The least gap (m) over ``t`` between the footprint's places, for the leader at ``pose``
+    (len(t), 3), and the grown discs of ``problem`` (inf without places or discs)."""
+    least = math.inf
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    for ox, oy in footprint.places:
+        xy = pose[:, :2] + np.stack([ox * c - oy * s, ox * s + oy * c], axis=1)
+        for disc in problem.obstacles:
+            gap = np.linalg.norm(xy - disc.center_at(t), axis=1) - problem.grown_radius(disc)
+            least = min(least, float(gap.min()))
+    return least
