@@ -18,6 +18,8 @@ NEAR_M = 1.0
 over the horizon has both its sides solved."""
 SAMPLES = 200
 """Times at which the plan in force is compared with the discs' predictions."""
+COMPARE_S = 1.0
+"""s: both sides are solved at most this often (a guess's solve costs several warm ones)."""
 KEEP = 1e-3
 """A plan on another side than the warm start's is kept only if cheaper by this fraction (its
 cost equal within the solvers' tolerances, the side would flip between re-solves)."""

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from formation.control.model.obstacles import Disc
 from formation.interrupts import raise_if_interrupted
 from formation.planner.braking import Braking, braking
-from formation.planner.passing import near_disc, solve_on_merit
+from formation.planner.passing import COMPARE_S, near_disc, solve_on_merit
 from formation.planner.problem import PlanningProblem, Pose
 from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
@@ -75,7 +75,8 @@ class RecedingPlan:
     braked: tuple[Braked, ...] = ()
     """The re-solves that found no plan, the leader braking."""
     compared: int = 0
-    """Re-solves that solved both sides of a disc near the plan in force."""
+    """Re-solves that solved both sides of a disc near the plan in force (at most one every
+    :data:`~.passing.COMPARE_S`)."""
     later: int = 0
     """Re-solves whose horizon was lengthened, a disc being predicted at the goal
     (:func:`arriving_clear`)."""
@@ -212,6 +213,7 @@ def plan_receding(
     errors: list[float] = []
     braked: list[Braked] = []
     compared = later = 0
+    last_compared = -math.inf
     t = replanning.every
     while t < end - 1e-9:
         so_far = RecedingPlan(tuple(plans), tuple(starts), len(times), len(braked), tuple(times))
@@ -225,9 +227,11 @@ def plan_receding(
         clock = time.perf_counter()
         try:
             warm = _shifted(planner, feasible, t - since, sub)
-            near = near_disc(feasible, t - since, sub)
+            due = t - last_compared >= COMPARE_S - 1e-9
+            near = near_disc(feasible, t - since, sub) if due else None
             chosen = solve_on_merit(planner, sub, warm, near)
-            compared += near is not None
+            if near is not None:
+                compared, last_compared = compared + 1, t
             feasible, since = chosen.plan, t
             plans.append(chosen.plan)
             starts.append(t)

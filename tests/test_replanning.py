@@ -4,6 +4,7 @@ replanning and in contact without."""
 
 import math
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -359,3 +360,23 @@ def test_the_passing_side_is_chosen_on_merit_not_kept_from_the_warm_start():
     assert chosen.plan.cost == pytest.approx(right.cost, rel=1e-6)
     kept = solve_on_merit(planner, problem, left, None)  # no disc near: the warm start's
     assert kept.side == 0.0 and kept.plan.pose_at([10.0])[0, 1] > 0
+
+
+def test_a_disc_predicted_at_the_goal_lengthens_the_horizon_not_narrows_the_margin():
+    """crossing_walk's seed 40 at 5 Hz, without narrowing: 77 re-solves failed on "the goal
+    lies inside obstacle 0", a constant-velocity prediction crossing the goal just when the
+    horizon ended, and the leader stopped 9 m short. Now the horizon ends after the disc is
+    predicted to have left the goal; a held-up leader is given time to reach it."""
+    from formation.planner.receding import ARRIVAL_SLACK_S, REACH, arriving_clear
+
+    crossing = Disc((10.0, -20.0), 0.5, (0.0, 1.0))  # over the goal (10, 0) from 19.35 to 20.65 s
+    problem = _problem(obstacles=(crossing,), margin=0.2)
+    later = arriving_clear(problem)
+    grown = problem.grown_radius(crossing)
+    assert later.duration == pytest.approx(20.0 + grown + ARRIVAL_SLACK_S)
+    assert later.margin == problem.margin and later.obstacles == problem.obstacles
+    assert math.dist(later.goal[:2], crossing.center_at(later.duration)) > grown
+    clear = _problem(obstacles=(Disc((5.0, -6.0), 0.5),))
+    assert arriving_clear(clear) is clear
+    held = arriving_clear(replace(clear, duration=5.0))  # 10 m at 1 m/s do not fit in 5 s
+    assert held.duration == pytest.approx(REACH * 10.0)
