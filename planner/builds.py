@@ -12,13 +12,13 @@ it runs :func:`quiet_fatrop` sets the level back."""
 import functools
 import threading
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import casadi as ca
 
 from formation.planner.ipopt import ipopt_options
 from formation.planner.solvers import Solver, fatrop_options
-from formation.planner.transcription import Structure, Transcription
+from formation.planner.transcription import Transcription
 
 CACHED_STRUCTURES = 16
 """How many structures' transcriptions (and 4 times as many solvers) a process keeps."""
@@ -34,9 +34,18 @@ class Built:
     lock: threading.Lock = field(default_factory=threading.Lock, compare=False)
 
 
+class Recipe(Protocol):
+    """What a transcription is made from: hashable, so that equal recipes share one build
+    (a :class:`~formation.planner.transcription.Structure`, or one with extra rows)."""
+
+    def __hash__(self) -> int: ...
+
+    def transcribe(self) -> Transcription: ...
+
+
 @functools.lru_cache(maxsize=CACHED_STRUCTURES)
-def transcription(structure: Structure) -> Transcription:
-    return Transcription(structure)
+def transcription(recipe: Recipe) -> Transcription:
+    return recipe.transcribe()
 
 
 @dataclass(frozen=True)
@@ -49,10 +58,10 @@ class Setting:
     log: bool = False
 
 
-def build(structure: Structure, setting: Setting, callback: Any = None) -> Built:
-    """A new solver of ``structure``'s NLP (:func:`transcription`) as ``setting`` says; Ipopt
+def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
+    """A new solver of ``recipe``'s NLP (:func:`transcription`) as ``setting`` says; Ipopt
     calls ``callback`` (a ``casadi.Callback``) at each iteration."""
-    tr = transcription(structure)
+    tr = transcription(recipe)
     if setting.which is Solver.FATROP:
         options = fatrop_options(
             tr.stages, tr.equality, setting.verbose, warm=setting.warm, log=setting.log
@@ -66,12 +75,12 @@ def build(structure: Structure, setting: Setting, callback: Any = None) -> Built
 
 
 @functools.lru_cache(maxsize=4 * CACHED_STRUCTURES)
-def solver(structure: Structure, setting: Setting) -> Built:
-    """The shared solver of ``structure`` as ``setting`` says, built when first asked for;
+def solver(recipe: Recipe, setting: Setting) -> Built:
+    """The shared solver of ``recipe`` as ``setting`` says, built when first asked for;
     ``setting`` must not print (:func:`build` makes those)."""
     if setting.verbose or setting.log:
         raise ValueError("a solver that prints is not shared")
-    return build(structure, setting)
+    return build(recipe, setting)
 
 
 def quiet_fatrop() -> None:

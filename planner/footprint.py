@@ -19,7 +19,7 @@ from formation.control.events.ordering import nominal_poses, sides_of
 from formation.control.model.formation import Formation
 from formation.planner.avoidance import disc_clearances
 from formation.planner.problem import PlanningProblem
-from formation.planner.progress import Report, SolveProgress
+from formation.planner.progress import Report
 from formation.planner.solve import Planner
 from formation.planner.solvers import Solver
 from formation.planner.transcription import Stages, Structure, Transcription
@@ -108,8 +108,20 @@ class FootprintTranscription(Transcription):
         return {**nlp, "g": ca.vertcat(*parts)}, new_lbg, new_ubg
 
 
+@dataclass(frozen=True)
+class FootprintRecipe:
+    """A structure's NLP with ``footprint``'s rows (:class:`FootprintTranscription`)."""
+
+    structure: Structure
+    footprint: Footprint
+
+    def transcribe(self) -> Transcription:
+        return FootprintTranscription(self.structure, self.footprint)
+
+
 class FootprintPlanner(Planner):
-    """A :class:`Planner` whose NLP keeps ``footprint`` clear of the discs too."""
+    """A :class:`Planner` whose NLP keeps ``footprint`` clear of the discs too; planners of
+    one structure and footprint share one build."""
 
     def __init__(
         self,
@@ -120,27 +132,12 @@ class FootprintPlanner(Planner):
         progress: Report | None = None,
         solver: Solver | None = None,
     ) -> None:
-        self.problem = problem
         self.footprint = footprint
-        self.structure = Structure.of(problem)
-        if solver is Solver.FATROP and self.structure.free_time:
-            raise ValueError("Fatrop needs a fixed horizon: free_time couples every stage")
-        self.transcription = FootprintTranscription(self.structure, footprint)
-        self.verbose = verbose
-        if solver is not None:
-            self.solvers = (solver,)
-        elif self.structure.free_time:
-            self.solvers = (Solver.IPOPT,)
-        else:
-            self.solvers = (Solver.FATROP, Solver.IPOPT)
-        tr = self.transcription
-        self._progress = (
-            None
-            if progress is None
-            else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
-        )
-        self._built = {}
-        self._solver(self.solvers[0], warm=False)
+        super().__init__(problem, verbose=verbose, progress=progress, solver=solver)
+
+    @property
+    def recipe(self) -> FootprintRecipe:
+        return FootprintRecipe(self.structure, self.footprint)
 
 
 def footprint_clearance(

@@ -118,7 +118,7 @@ class Planner:
         self.structure = Structure.of(problem)
         if solver is Solver.FATROP and self.structure.free_time:
             raise ValueError("Fatrop needs a fixed horizon: free_time couples every stage")
-        self.transcription = builds.transcription(self.structure)
+        self.transcription = builds.transcription(self.recipe)
         self.verbose = verbose
         self.solvers: tuple[Solver, ...]
         if solver is not None:
@@ -136,6 +136,12 @@ class Planner:
         self._own: dict[tuple[Solver, bool], builds.Built] = {}
         self._solver(self.solvers[0], warm=False)
 
+    @property
+    def recipe(self) -> builds.Recipe:
+        """What this planner's NLP is made from: its problem's structure (a subclass may add
+        rows); planners of equal recipes share one build."""
+        return self.structure
+
     def _solver(self, which: Solver, warm: bool) -> builds.Built:
         """``which`` on the NLP, built when first needed (a plan made once never needs the
         warm one) and shared with the other planners of the structure
@@ -145,10 +151,10 @@ class Planner:
         reports = self._progress is not None and not warm
         setting = builds.Setting(which, warm, self.verbose, reports and which is Solver.FATROP)
         if not (reports or self.verbose):
-            return builds.solver(self.structure, setting)
+            return builds.solver(self.recipe, setting)
         if (which, warm) not in self._own:
             callback = self._progress if reports else None
-            self._own[which, warm] = builds.build(self.structure, setting, callback)
+            self._own[which, warm] = builds.build(self.recipe, setting, callback)
         return self._own[which, warm]
 
     def _call(

@@ -42,6 +42,9 @@ class Structure:
             len(problem.walls),
         )
 
+    def transcribe(self) -> "Transcription":
+        return Transcription(self)
+
 
 @dataclass(frozen=True)
 class Layout:

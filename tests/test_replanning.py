@@ -336,7 +336,11 @@ def test_followers_places_are_kept_clear_of_the_discs():
     plain = Planner(problem).solve()
     assert plain.clearance is not None and plain.clearance >= -1e-7
     assert footprint_clearance(plain.pose_at(t), t, places, problem) < -0.2
-    kept = FootprintPlanner(problem, footprint=places).solve()
+    footprinted = FootprintPlanner(problem, footprint=places)
+    # Its own NLP (the places' rows), shared by the planners of the same footprint only.
+    assert len(footprinted.transcription.lbg) > len(Planner(problem).transcription.lbg)
+    assert FootprintPlanner(problem, footprint=places).transcription is footprinted.transcription
+    kept = footprinted.solve()
     assert kept.clearance is not None and kept.clearance >= -1e-7
     assert footprint_clearance(kept.pose_at(t), t, places, problem) > -1e-3
 
