@@ -6,6 +6,7 @@ To refresh the numbers, rerun the benchmarks on one machine, one after another::
 
     python benchmarks/rollout.py --out benchmarks/results/rollout.json
     python benchmarks/rollout.py --scale --out benchmarks/results/rollout_scale.json
+    (cd benchmarks && python rollout_peers.py --out results/rollout_peers.json)
     python benchmarks/planner_speed.py --scenes --out benchmarks/results/planner_speed.json
     python benchmarks/animation.py --out benchmarks/results/animation.json
     formation compare --out /tmp/compare && cp /tmp/compare/compare.json benchmarks/results/
@@ -58,6 +59,31 @@ def suite_bullet(suite: dict[str, Any]) -> str:
     )
 
 
+PEERS = "rollout_peers.json"
+"""``benchmarks/rollout_peers.py``'s results: the engine against NumPy and SoA C rollouts."""
+
+
+def peers_bullet(peers: dict[str, Any]) -> str:
+    """The bullet of the engine against the rollouts a user would write, from its data."""
+    numpy, soa = peers["engine_over_numpy"], peers["engine_over_soa"]
+    gap = max(max(r["max_relative_difference"].values()) for r in peers["rows"])
+    agree = "bit for bit" if gap == 0 else f"to {gap:.0e} of the largest coordinate"
+    memory = peers["memory"]
+    return (
+        "against the rollouts a user would write of the same laws (stars of l–ψ followers, RK4, "
+        f"every pose and command stored; both agree with the engine {agree}), the engine takes "
+        f"{_series([f'{v:.2f}×' for v in numpy.values()])} the CPU time of vectorised NumPy "
+        f"at {peers['numpy_robots']:,} robots over {_series(list(numpy))} steps and "
+        f"{_series([f'{v:.2f}×' for v in soa.values()])} that of a structure-of-arrays C loop "
+        f"sharing each robot's cos/sin at {peers['soa_robots']:,} robots; its output takes "
+        f"{memory['tracemalloc_peak_bytes_per_robot_sample']:.0f} B per robot-sample at its "
+        f"peak, {memory['trajectory_bytes_per_robot_sample']:.0f} B kept in the trajectory "
+        f"({memory['rss_growth_bytes'] / 1e9:.2f} GB of resident memory at "
+        f"{memory['robots']:,} robots, {memory['steps']} steps; medians of "
+        f"{peers['repeats']}, interleaved; `benchmarks/rollout_peers.py`);"
+    )
+
+
 def section() -> str:
     """The section's text, every number from a results file."""
     rollout, scale = _load("rollout.json"), _load("rollout_scale.json")
@@ -101,6 +127,7 @@ def section() -> str:
         f"solves take {solves} as long at {robots} robots, and {builds} counting each side's "
         "one-off builds (`formation compare`, `benchmarks/results/compare.json`):",
     ]
+    bullets.insert(1, peers_bullet(_load(PEERS)))
     if (RESULTS / SUITE).exists():
         bullets.insert(0, suite_bullet(_load(SUITE)))
     lines = [
