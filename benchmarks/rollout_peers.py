@@ -2,10 +2,11 @@
 (``rollout_references.py``): vectorised NumPy and a structure-of-arrays C loop, on stars of
 l–ψ followers (every follower on the lead robot), RK4, poses and commands stored every step.
 
-For each size and step count the three run interleaved, ``--repeats`` times; each is timed in
-CPU time (the machine is shared) and the medians are compared. Each reference's poses and
-commands are checked against the engine's before its times count: the largest difference
-relative to the largest pose coordinate, which must stay under ``--tolerance``. The engine's
+For each size and step count the three run interleaved, ``--repeats`` times, each timed in
+CPU time (the machine is shared); a ratio is the median of the repeats' ratios (the medians'
+ratio is kept too). Each reference's poses and commands are checked against the engine's
+before its times count: the largest difference relative to the largest pose coordinate, which
+must stay under ``--tolerance`` (1e-12: the same arithmetic, rounding apart). The engine's
 output memory per robot-sample is measured by tracemalloc and, in a fresh process, by the
 growth of its resident set. Writes JSON with ``--out``."""
 
@@ -60,6 +61,11 @@ def cpu(call: Callable[[], Any]) -> tuple[float, Any]:
     return time.process_time() - t0, result
 
 
+def paired(engine: list[float], peer: list[float]) -> float:
+    """The median of the ratios of runs side by side (each repeat's load is shared by both)."""
+    return statistics.median(e / p for e, p in zip(engine, peer, strict=True))
+
+
 def compare(
     robots: int, steps: int, limits: bool, repeats: int, tolerance: float
 ) -> dict[str, Any]:
@@ -92,8 +98,10 @@ def compare(
         "steps": steps,
         "limits": limits,
         "cpu_s": median,
-        "engine_over_numpy": median["engine"] / median["numpy"],
-        "engine_over_soa": median["engine"] / median["soa"],
+        "engine_over_numpy": paired(times["engine"], times["numpy"]),
+        "engine_over_soa": paired(times["engine"], times["soa"]),
+        "medians_engine_over_numpy": median["engine"] / median["numpy"],
+        "medians_engine_over_soa": median["engine"] / median["soa"],
         "max_relative_difference": gaps,
         "samples_cpu_s": times,
     }
