@@ -1,7 +1,8 @@
 """Monte-Carlo replanning: ``--seeds`` (200) random-walk crossings (``crossing_walk.toml``,
 a disc on a seeded random walk towards the formation's path), each planned once among the
 prediction made at the start and replanned at 1, 2, 5 and 10 Hz, through the sweep machinery
-(``formation sweep``'s: a local Dask cluster, or ``--scheduler ADDRESS``). Per setting: the
+(``formation sweep``'s: local processes forked from this one, or the Dask cluster of
+``--scheduler ADDRESS``). Per setting: the
 rate of runs in which some robot touched the disc or another robot, the smallest robot–disc
 gap (median, 5th percentile, least) and the leader's cost as driven (median); JSON, and with
 ``--figure`` a figure of every run's gap and cost."""
