@@ -170,3 +170,15 @@ def test_a_replay_of_an_export_of_its_configurations_alone_is_bit_for_bit(tmp_pa
     assert done.returncode == 0, done.stdout + done.stderr
     got = (out / "commands.csv").read_text().splitlines()
     assert got == (out / "expected.csv").read_text().splitlines()
+
+
+def test_an_export_without_the_examples_configuration_says_so_when_it_is_built(tmp_path):
+    """``--configs 'trail*'`` wrote a follower.c that failed on an undeclared name."""
+    folder = _export(tmp_path / "c", "--configs", "trail*")
+    built = subprocess.run(
+        ["make", "-s", "follower", f"CFLAGS={STRICT}"], cwd=folder, capture_output=True, text=True
+    )
+    assert built.returncode != 0 and "--configs l_psi_stop" in built.stderr
+    assert "undeclared" not in built.stderr
+    header = (folder / "formation_controller.h").read_text()
+    assert "FORMATION_HAS_CONFIG_TRAIL 1" in header and "HAS_CONFIG_L_PSI_STOP" not in header

@@ -31,7 +31,7 @@ _STATUS = (
     ("ERROR_NULL", "a pointer argument is NULL"),
     ("ERROR_CONFIG", "config is not a FORMATION_CONFIG_* value"),
     ("ERROR_TICK", "tick is not in (0, FORMATION_MAX_TICK] seconds"),
-    ("ERROR_NUMBER", "gains, own_obstacle or held is not finite or out of range, or d <= 0"),
+    ("ERROR_NUMBER", "gains (d > 0, 0 < alpha * tick < 2), own_obstacle or held is out of range"),
     ("ERROR_OBSTACLES", "obstacle_count is out of range or obstacles is NULL"),
     ("ERROR_KERNEL", "a kernel failed"),
     ("ERROR_PARAMETER", "a shared[] number is not finite or the limits or thresholds disagree"),
@@ -143,6 +143,11 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
     """``formation_controller.h``: the named slots, the exported configurations, the statuses,
     the types and the two calls (``templates/formation_controller.h.in``)."""
     config_rows = ",\n".join(f"  {config_name(c)} = {i}" for i, c in enumerate(kernels.chosen))
+    # What an #ifdef can ask of an export of some configurations (an enum cannot be asked).
+    config_flags = "".join(
+        render("config_flag.h.in", {"NAME": config_name(c).removeprefix("FORMATION_")})
+        for c in kernels.chosen
+    ).rstrip("\n")
     status = ",\n".join(f"  FORMATION_{n} = {i} /* {why} */" for i, (n, why) in enumerate(_STATUS))
     return render(
         "formation_controller.h.in",
@@ -159,6 +164,7 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
             "NO_LIMIT": repr(NO_LIMIT),
             "SHARED_ROWS": _shared_rows(),
             "CONFIG_ROWS": config_rows,
+            "CONFIG_FLAGS": config_flags,
             "STATUS_ROWS": status,
         },
     )
