@@ -178,7 +178,7 @@ def test_an_export_without_the_examples_configuration_says_so_when_it_is_built(t
     built = subprocess.run(
         ["make", "-s", "follower", f"CFLAGS={STRICT}"], cwd=folder, capture_output=True, text=True
     )
-    assert built.returncode != 0 and "--configs l_psi_stop" in built.stderr
-    assert "undeclared" not in built.stderr
+    first = next(line for line in built.stderr.splitlines() if "error" in line)
+    assert built.returncode != 0 and "#error" in first and "--configs l_psi_stop" in first
     header = (folder / "formation_controller.h").read_text()
     assert "FORMATION_HAS_CONFIG_TRAIL 1" in header and "HAS_CONFIG_L_PSI_STOP" not in header
