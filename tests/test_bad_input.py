@@ -272,6 +272,14 @@ BAD = [
     ("psi in degrees", edited("psi = 2.5", "psi = 137.5"), "followers[0].psi", "mean 2.40?"),
     ("psi in -degrees", edited("psi = -2.5", "psi = -137.5"), "followers[1].psi", "mean -2.40?"),
     ("psi far out", edited("psi = 2.5", "psi = 1e6"), "followers[0].psi", "in radians"),
+    # Held over a 50 Hz tick, a gain of 100 turns the error over each tick: the run ended far
+    # off its shape with nothing said.
+    (
+        "gain the tick cannot hold",
+        edited("d = 0.1", "d = 0.1\nrate = 50").replace("[1.0, 3.0]", "[100.0, 3.0]"),
+        "followers[1].gains",
+        "keep it below 100",
+    ),
     # Just past π: radians, not degrees; the hint is the same bearing within [-π, π].
     ("psi past pi", edited("psi = 2.5", "psi = 3.4"), "followers[0].psi", "bearing is -2.88"),
     (

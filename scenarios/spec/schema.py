@@ -128,6 +128,9 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     tables = top.tables("followers")
     parsed = [sections.follower(t) for t in tables]
     followers = tuple(f for f, _ in parsed)
+    if robot.rate is not None:
+        for table, follower in zip(tables, followers, strict=True):
+            _held_gains(table, follower.gains, robot.rate)
     try:
         formation = Formation(
             leader_name,
@@ -206,3 +209,16 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
 
 
 __all__ = ["Robot", "Scenario", "parse_scenario"]
+
+
+def _held_gains(table: TableReader, gains: tuple[float, float], rate: float) -> None:
+    """A gain ``α`` held over a tick ``1/rate`` maps the shape error ``e`` to ``(1 − α/rate) e``
+    a tick: ``α/rate ≥ 2`` diverges (a run ends far off its shape, and nothing said why)."""
+    for alpha in gains:
+        if alpha / rate >= 2:
+            raise table.error(
+                "gains",
+                f"gain {alpha:g} at robot.rate = {rate:g} Hz diverges (gain/rate = "
+                f"{alpha / rate:g} >= 2 turns each tick's error over); keep it below "
+                f"{2 * rate:g}, or raise robot.rate",
+            ) from None
