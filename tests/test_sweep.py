@@ -110,8 +110,11 @@ def test_sweep_command_writes_csv_and_figure(tmp_path, capsys):
     ]  # fmt: skip
     assert all(r["status"] == "ok" and math.isfinite(float(r["final_shape_error"])) for r in rows)
     assert (out / "sweep.png").stat().st_size > 10_000
-    printed = capsys.readouterr().out
-    assert "sensing.noise_psi=0.02" in printed
+    captured = capsys.readouterr()
+    assert "sensing.noise_psi=0.02" in captured.out
+    # Into a log (not a terminal), whole lines of progress: no carriage return between them.
+    progress = [line for line in captured.err.splitlines() if "sweeping" in line]
+    assert "\r" not in captured.err and progress[-1].endswith("4/4")
 
 
 @pytest.mark.parametrize(

@@ -36,22 +36,28 @@ from formation.scenarios.spec.load import (
 
 @contextlib.contextmanager
 def _bar(what: str) -> Iterator[Callable[[int, int], None]]:
-    """A progress bar on stderr, ``show(done, total)``: redrawn when it grows, ended with a
-    newline when done, or when the block ends early (an interrupt's message then starts a
-    line of its own)."""
+    """A progress bar on stderr, ``show(done, total)``: on a terminal redrawn when it grows,
+    ended with a newline when done, or when the block ends early (an interrupt's message then
+    starts a line of its own); into a log, a line at each tenth, never a carriage return."""
     shown, open_line = -1, False
+    live = sys.stderr.isatty()
+    width = 30 if live else 10
 
     def show(done: int, total: int) -> None:
         nonlocal shown, open_line
         raise_if_interrupted()
-        filled = done * 30 // max(total, 1)
+        filled = done * width // max(total, 1)
         if filled == shown and done < total:
             return
         shown = filled
-        bar = "#" * filled + "." * (30 - filled)
+        bar = "#" * (filled * 30 // width) + "." * (30 - filled * 30 // width)
+        line = f"formation: {what} [{bar}] {done}/{total}"
+        if not live:
+            print(line, file=sys.stderr, flush=True)
+            return
         end = "\n" if done >= total else ""
         open_line = done < total
-        print(f"\rformation: {what} [{bar}] {done}/{total}", end=end, file=sys.stderr, flush=True)
+        print("\r" + line, end=end, file=sys.stderr, flush=True)
 
     try:
         yield show
