@@ -11,6 +11,9 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from fixtures import USER_SCENARIO
+from matplotlib.figure import Figure
+from matplotlib.text import Text
 from PIL import Image
 
 from formation.scenarios import load_scenario, loads_scenario, run
@@ -101,3 +104,19 @@ def test_a_failing_ffmpeg_leaves_a_gif(tmp_path, monkeypatch):
     assert path.name == "animation.gif" and [p.name for p in out.iterdir()] == ["animation.gif"]
     with Image.open(path) as gif:  # every frame, made as Pillow wrote them
         assert gif.n_frames == len(frame_samples(result.trajectory.t))
+
+
+def test_robot_names_are_drawn_as_written_not_as_mathtext(tmp_path, monkeypatch):
+    """A robot named ``B$x$`` was drawn "Bx" with an italic x."""
+    texts: list[tuple[str, bool]] = []
+    save = Figure.savefig
+
+    def recording(fig: Figure, *args: object, **kwargs: object) -> None:
+        texts.extend((t.get_text(), t.get_parse_math()) for t in fig.findobj(Text))
+        save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", recording)
+    result = run(loads_scenario(USER_SCENARIO.replace('"B"', '"B$x$"')))
+    write_figures(result, tmp_path)
+    named = [parse for text, parse in texts if "B$x$" in text]
+    assert named and not any(named)

@@ -15,12 +15,14 @@ import subprocess
 from collections.abc import Callable
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from numpy.typing import NDArray
 from PIL import Image
 
 from formation.scenarios.jobs.pipeline import RunResult
+from formation.scenarios.plots.drawing import LITERAL_TEXT
 from formation.scenarios.plots.scene import Scene, build
 from formation.scenarios.plots.video import ffmpeg_available, write_mp4
 
@@ -94,6 +96,7 @@ def frame_samples(t: NDArray[np.float64]) -> NDArray[np.int_]:
     return samples
 
 
+@matplotlib.rc_context(LITERAL_TEXT)
 def animate(
     result: RunResult, folder: Path, progress: Callable[[int, int], None] | None = None
 ) -> Path:

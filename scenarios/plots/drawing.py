@@ -16,6 +16,8 @@ from formation.control.model.modes import Mode
 from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.spec.scenario import Scenario
 
+LITERAL_TEXT = {"text.parse_math": False}
+"""Names are text, not mathtext: a robot named ``a$b$c`` is drawn as it is written."""
 LEADER_COLOUR = "#111111"
 LAW_COLOURS = {
     Mode.LEADER.label: "#111111",

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib
 import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
@@ -19,6 +20,7 @@ from formation.control.model.formation import Formation
 from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.plots.drawing import (
     LAW_COLOURS,
+    LITERAL_TEXT,
     draw_obstacles,
     draw_robot,
     graph_edges,
@@ -256,6 +258,7 @@ def graphs_figure(result: RunResult, path: Path) -> None:
     fig.savefig(path, dpi=130)
 
 
+@matplotlib.rc_context(LITERAL_TEXT)
 def write_figures(result: RunResult, folder: Path) -> None:
     """Every figure of a run, as PNG files in ``folder`` (``graphs.png`` for a run whose
     graph changes)."""
