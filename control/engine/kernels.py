@@ -13,13 +13,26 @@ same functions; nothing about a formation's structure is in them.
 - ``decide``: switching's decision from the measures, ``(decisions, current, nearest, pose,
   leader, desired, d, shared, h) -> decisions``;
 - ``sense``: a leader's pose as a follower measures it, ``(own, other, noise [l, ψ], d)``;
-- ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``."""
+- ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``;
+- ``filter``: the safety filter (:func:`safety_filter`), ``(pose, nominal, last, span,
+  neighbours, obstacles, before, used, obstacle span, shared, params) -> (command, status)``;
+- ``clearance``: the filter's castor clearance from one obstacle, ``(pose, obstacle,
+  params)``."""
 
 from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
 
+from formation.control.laws.barrier import (
+    FILTER_PARAMS,
+    NEIGHBOUR,
+    NEIGHBOURS,
+    OBSTACLES,
+    Sensed,
+    clearance,
+    safety_filter,
+)
 from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED, Shared
@@ -99,6 +112,28 @@ def _estimate_kernel() -> ca.Function:
     return ca.Function("formation_kernel_estimate", [now, before, span], [velocity], OPTIONS)
 
 
+def _filter_kernel() -> ca.Function:
+    pose, nominal, last = ca.SX.sym("pose", 3), ca.SX.sym("nominal", 2), ca.SX.sym("last", 2)
+    span, neighbours = ca.SX.sym("span"), ca.SX.sym("neighbours", NEIGHBOUR * NEIGHBOURS)
+    obstacles = ca.SX.sym("obstacles", OBSTACLE * OBSTACLES)
+    before = ca.SX.sym("before", OBSTACLE * OBSTACLES)
+    used, obstacle_span = ca.SX.sym("used", OBSTACLES), ca.SX.sym("obstacle_span")
+    shared, params = ca.SX.sym("shared", SHARED), ca.SX.sym("params", FILTER_PARAMS)
+    inputs = [pose, nominal, last, span, neighbours, obstacles, before, used, obstacle_span]
+    sensed = Sensed(neighbours, obstacles, before, used, obstacle_span)
+    command, status = safety_filter(pose, nominal, last, span, sensed, shared, params)
+    return ca.Function(
+        "formation_kernel_filter", [*inputs, shared, params], [command, status], OPTIONS
+    )
+
+
+def _clearance_kernel() -> ca.Function:
+    pose, obstacle = ca.SX.sym("pose", 3), ca.SX.sym("obstacle", OBSTACLE)
+    params = ca.SX.sym("params", FILTER_PARAMS)
+    gap = clearance(pose, obstacle, params)
+    return ca.Function("formation_kernel_clearance", [pose, obstacle, params], [gap], OPTIONS)
+
+
 @dataclass(frozen=True)
 class KernelSet:
     """The kernels, built on first use."""
@@ -126,6 +161,18 @@ class KernelSet:
     def estimate(self) -> ca.Function:
         return _estimate_kernel()
 
+    @cached_property
+    def filter(self) -> ca.Function:
+        return _filter_kernel()
+
+    @cached_property
+    def clearance(self) -> ca.Function:
+        return _clearance_kernel()
+
+    def others(self) -> tuple[ca.Function, ...]:
+        """The kernels beside the followers', in the generated source's order."""
+        return (self.measure, self.decide, self.sense, self.estimate, self.filter, self.clearance)
+
     def all(self) -> tuple[ca.Function, ...]:
         """Every kernel, in the generated source's order."""
-        return (*self.followers, self.measure, self.decide, self.sense, self.estimate)
+        return (*self.followers, *self.others())

@@ -1,0 +1,262 @@
+"""The safety filter: a robot's command changed as little as possible so that it keeps apart
+from every robot, disc and wall it senses, by control barrier functions on its castor point
+(Wang, Ames & Egerstedt, IEEE T-RO 2017).
+
+The castor point ``p = (x + e cos θ, y + e sin θ)`` (``e`` the filter's projection distance)
+moves at ``u = ṗ = J(θ) [v, ω]``, ``J`` invertible for ``e > 0``. Each sensed object gives
+one barrier ``h = |p − q| − D`` (``q`` the other castor, or the obstacle's point nearest
+``p``; ``D`` what keeps the bodies apart: each body lies within ``radius + e`` of its castor)
+and one linear constraint ``n · (u − w) ≥ −κ(h)``, ``n`` the unit normal from ``q`` to
+``p`` and ``w`` the other's measured velocity. The robot takes the whole responsibility:
+both robots of a pair filter, and each assumes the other keeps its last command.
+
+``κ(h) = min(γ h, sqrt(b h))`` for ``h ≥ 0`` (``γ h`` below): its square-root part is the
+braking curve, along which the closing speed falls at ``b / 2``, and on its linear part at
+most at ``γ² h ≤ b``; ``b`` is half the acceleration limit, so the closing speed the
+constraint allows is one the robot can brake from before ``h`` reaches 0. κ is continuous
+in the state, so the filtered command is too: no chattering.
+
+The QP ``min (v − v_nom)² + (c (ω − ω_nom))²`` (``c`` the turn weight: the castor's own
+metric, ``c = e``, lets a QP turn the robot away where braking is what keeps it safe) over
+the constraints and the box of commands the limits and the
+acceleration limits leave (``v`` and ``ω`` within both, as half-planes in ``u``) has a
+2-D decision: it is solved exactly by enumerating its candidates (the nominal, the
+projection onto each constraint's line, the intersection of each pair of lines) and keeping
+the feasible one of least cost. Where the nominal command meets every barrier constraint it
+is returned as it is, bit for bit; where no candidate is feasible, the braking command (the
+box's command nearest ``[0, 0]``)."""
+
+import enum
+from dataclasses import dataclass
+
+import casadi as ca
+
+from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, OBSTACLE, Obstacle, Shared
+from formation.control.laws.switching import nearest_point
+
+NEIGHBOURS = 4
+"""Robot rows a filter senses: the nearest other robots within range."""
+OBSTACLES = 3
+"""Obstacle rows a filter senses: the nearest obstacles (by the castor's clearance)."""
+TOLERANCE = 1e-9
+"""Relative slack of a candidate's feasibility test."""
+
+
+class Neighbour(enum.IntEnum):
+    """A sensed robot's row: its pose, the command it last applied (``NO_COMMAND``: none
+    yet, taken as standing still) and whether the row is used (1) or padding (0)."""
+
+    X = 0
+    Y = 1
+    THETA = 2
+    V = 3
+    W = 4
+    USED = 5
+
+
+NEIGHBOUR = len(Neighbour)
+
+
+class FilterParam(enum.IntEnum):
+    """The filter's numbers: on (1) or off (0), the margin (m) beyond the bodies' contact, the
+    class-K gain γ (1/s), the castor projection distance (m), the sensing range (m) and the
+    weight (m) of a turn rate against a speed in the QP's cost (1 rad/s costs what
+    ``TURN`` m/s does)."""
+
+    ENABLED = 0
+    MARGIN = 1
+    GAIN = 2
+    PROJECTION = 3
+    RANGE = 4
+    TURN = 5
+
+
+FILTER_PARAMS = len(FilterParam)
+
+
+class Status(enum.IntEnum):
+    """What the filter did to a command."""
+
+    NOMINAL = 0
+    CHANGED = 1
+    BRAKING = 2
+
+
+@dataclass(frozen=True)
+class Sensed:
+    """What a filter senses: ``neighbours`` (NEIGHBOURS rows of :class:`Neighbour`),
+    ``obstacles`` and ``before`` (OBSTACLES rows, now and ``span`` s earlier: their velocity
+    is the difference over ``span``, 0 for ``span`` = 0) and which obstacle rows are
+    ``used``."""
+
+    neighbours: ca.SX
+    obstacles: ca.SX
+    before: ca.SX
+    used: ca.SX
+    span: ca.SX
+
+
+def kappa(h: ca.SX, gain: ca.SX, brake: ca.SX) -> ca.SX:
+    """The closing speed a barrier value ``h`` allows (negative: the speed of separation it
+    asks for)."""
+    return ca.if_else(h >= 0, ca.fmin(gain * h, ca.sqrt(brake * ca.fmax(h, 0))), gain * h)
+
+
+def _half_plane(
+    p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX, gain: ca.SX, brake: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(a, b, h)`` of the constraint ``a · u ≥ b`` keeping ``p`` at ``reach`` from ``q``
+    moving at ``w``."""
+    dx, dy = p[0] - q[0], p[1] - q[1]
+    distance = ca.sqrt(dx * dx + dy * dy)
+    scale = ca.fmax(distance, 1e-12)
+    a = ca.vertcat(dx / scale, dy / scale)
+    h = distance - reach
+    return a, a[0] * w[0] + a[1] * w[1] - kappa(h, gain, brake), h
+
+
+def _castor_velocity(theta: ca.SX, command: ca.SX, e: ca.SX) -> ca.SX:
+    c, s = ca.cos(theta), ca.sin(theta)
+    return ca.vertcat(command[0] * c - e * command[1] * s, command[0] * s + e * command[1] * c)
+
+
+def _box(last: ca.SX, span: ca.SX, shared: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(v_lo, v_hi, ω_lo, ω_hi)``: the limits, and where a command was applied and the
+    acceleration limit is set, its reach over ``span`` s."""
+    bounds = []
+    limits = (
+        (shared[Shared.V_MIN], shared[Shared.V_MAX], shared[Shared.A_MAX]),
+        (-shared[Shared.W_MAX], shared[Shared.W_MAX], shared[Shared.ALPHA_MAX]),
+    )
+    for k, (low, high, rate) in enumerate(limits):
+        free = ca.logic_or(rate > NO_LIMIT / 2, last[0] > NO_COMMAND / 2)
+        reach = rate * span
+        lo = ca.if_else(free, low, ca.fmax(low, last[k] - reach))
+        hi = ca.if_else(free, high, ca.fmin(high, last[k] + reach))
+        bounds += [lo, ca.fmax(lo, hi)]
+    return bounds[0], bounds[1], bounds[2], bounds[3]
+
+
+def barrier_rows(
+    pose: ca.SX, sensed: Sensed, shared: ca.SX, params: ca.SX
+) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
+    """Every sensed object's constraint ``(a, b, used)`` on the castor velocity."""
+    neighbours, obstacles, before = sensed.neighbours, sensed.obstacles, sensed.before
+    used, span = sensed.used, sensed.span
+    e, radius = params[FilterParam.PROJECTION], shared[Shared.RADIUS]
+    gain, margin = params[FilterParam.GAIN], params[FilterParam.MARGIN]
+    brake = shared[Shared.A_MAX] / 2
+    p = _castor_point(pose, e)
+    rows = []
+    for k in range(NEIGHBOURS):
+        row = neighbours[NEIGHBOUR * k : NEIGHBOUR * (k + 1)]
+        other = _castor_point(row[0:3], e)
+        command = ca.if_else(row[Neighbour.V] > NO_COMMAND / 2, ca.SX.zeros(2), row[3:5])
+        w = _castor_velocity(row[Neighbour.THETA], command, e)
+        a, b, _ = _half_plane(p, other, w, 2 * (radius + e) + margin, gain, brake)
+        rows.append((a, b, row[Neighbour.USED] > 0.5))
+    for k in range(OBSTACLES):
+        now = obstacles[OBSTACLE * k : OBSTACLE * (k + 1)]
+        then = before[OBSTACLE * k : OBSTACLE * (k + 1)]
+        moved = ca.vertcat(now[0] - then[0], now[1] - then[1])
+        w = ca.if_else(span > 0, moved / ca.fmax(span, 1e-300), ca.SX.zeros(2))
+        q = nearest_point(p, now)
+        reach = radius + e + margin + now[Obstacle.RADIUS]
+        a, b, _ = _half_plane(p, q, w, reach, gain, brake)
+        rows.append((a, b, used[k] > 0.5))
+    return rows
+
+
+def _castor_point(pose: ca.SX, e: ca.SX) -> ca.SX:
+    return ca.vertcat(pose[0] + e * ca.cos(pose[2]), pose[1] + e * ca.sin(pose[2]))
+
+
+def clearance(pose: ca.SX, obstacle: ca.SX, params: ca.SX) -> ca.SX:
+    """The distance of a robot's castor point (the filter's) from an obstacle's surface: what
+    picks the obstacles a filter senses."""
+    p = _castor_point(pose, params[FilterParam.PROJECTION])
+    q = nearest_point(p, obstacle)
+    dx, dy = p[0] - q[0], p[1] - q[1]
+    return ca.sqrt(dx * dx + dy * dy) - obstacle[Obstacle.RADIUS]
+
+
+def solve(
+    nominal_u: ca.SX, rows: list[tuple[ca.SX, ca.SX, ca.SX]], box: list[tuple[ca.SX, ca.SX]]
+) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The least-cost feasible candidate ``(u, nominal_feasible, found)`` of
+    ``min |u − nominal_u|²`` over the used ``rows`` and the ``box`` half-planes ``a · u ≥ b``
+    (the box is not asked of the nominal)."""
+    barrier = [(a, ca.if_else(on, b, -1e300)) for a, b, on in rows]
+    planes = barrier + box
+
+    def slack(a: ca.SX, b: ca.SX, u: ca.SX) -> ca.SX:
+        return a[0] * u[0] + a[1] * u[1] - b + TOLERANCE * (1 + ca.fabs(b))
+
+    def feasible(u: ca.SX, among: list[tuple[ca.SX, ca.SX]]) -> ca.SX:
+        ok: ca.SX = ca.SX(1.0)
+        for a, b in among:
+            ok = ca.logic_and(ok, slack(a, b, u) >= 0)
+        return ok
+
+    nominal_ok = feasible(nominal_u, barrier)
+    candidates: list[tuple[ca.SX, ca.SX]] = []
+    for a, b in planes:
+        gap = b - (a[0] * nominal_u[0] + a[1] * nominal_u[1])
+        norm = a[0] * a[0] + a[1] * a[1]
+        candidates.append((nominal_u + a * (gap / ca.fmax(norm, 1e-300)), norm > 0))
+    for i in range(len(planes)):
+        for j in range(i + 1, len(planes)):
+            (a1, b1), (a2, b2) = planes[i], planes[j]
+            det = a1[0] * a2[1] - a1[1] * a2[0]
+            safe = ca.if_else(ca.fabs(det) > 1e-12, det, 1.0)
+            u = ca.vertcat((b1 * a2[1] - b2 * a1[1]) / safe, (a1[0] * b2 - a2[0] * b1) / safe)
+            candidates.append((u, ca.fabs(det) > 1e-12))
+    best_cost: ca.SX = ca.SX(1e300)
+    best_u: ca.SX = nominal_u
+    found: ca.SX = ca.SX(0.0)
+    for u, valid in candidates:
+        cost = (u[0] - nominal_u[0]) ** 2 + (u[1] - nominal_u[1]) ** 2
+        better = ca.logic_and(ca.logic_and(valid, feasible(u, planes)), cost < best_cost)
+        best_cost = ca.if_else(better, cost, best_cost)
+        best_u = ca.if_else(better, u, best_u)
+        found = ca.logic_or(found, better)
+    return best_u, nominal_ok, found
+
+
+def safety_filter(
+    pose: ca.SX,
+    nominal: ca.SX,
+    last: ca.SX,
+    span: ca.SX,
+    sensed: Sensed,
+    shared: ca.SX,
+    params: ca.SX,
+) -> tuple[ca.SX, ca.SX]:
+    """The filtered ``[v, ω]`` and its :class:`Status` code: ``nominal`` the law's command,
+    ``last`` the command applied ``span`` s ago (what the acceleration limits move from)."""
+    e, weight = params[FilterParam.PROJECTION], params[FilterParam.TURN]
+    c, s = ca.cos(pose[2]), ca.sin(pose[2])
+    rows = barrier_rows(pose, sensed, shared, params)
+    # In z = (v, weight ω) the castor velocity is u = z1 (c, s) + (e / weight) z2 (−s, c).
+    planes = [
+        (ca.vertcat(a[0] * c + a[1] * s, (a[1] * c - a[0] * s) * (e / weight)), b, on)
+        for a, b, on in rows
+    ]
+    v_lo, v_hi, w_lo, w_hi = _box(last, span, shared)
+    one, zero = ca.SX(1.0), ca.SX(0.0)
+    box = [
+        (ca.vertcat(one, zero), v_lo),
+        (ca.vertcat(-one, zero), -v_hi),
+        (ca.vertcat(zero, one), weight * w_lo),
+        (ca.vertcat(zero, -one), -weight * w_hi),
+    ]
+    z, nominal_ok, found = solve(ca.vertcat(nominal[0], weight * nominal[1]), planes, box)
+    v = ca.fmax(v_lo, ca.fmin(v_hi, z[0]))
+    w = ca.fmax(w_lo, ca.fmin(w_hi, z[1] / weight))
+    braking = ca.vertcat(ca.fmax(v_lo, ca.fmin(v_hi, 0)), ca.fmax(w_lo, ca.fmin(w_hi, 0)))
+    changed = ca.if_else(found, ca.vertcat(v, w), braking)
+    command = ca.if_else(nominal_ok, nominal, changed)
+    status = ca.if_else(
+        nominal_ok, float(Status.NOMINAL), ca.if_else(found, float(Status.CHANGED), 2.0)
+    )
+    return command, status
