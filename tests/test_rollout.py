@@ -203,8 +203,13 @@ def test_shape_rates_fed_forward_make_errors_decay_during_ramps():
 
 def test_a_batch_sees_moving_discs_move_as_a_single_rollout_does():
     from formation.control.engine.simulator import BatchRun
+    from formation.control.laws.barrier import SafetyFilter
 
-    moving = LoopSettings((Disc((3.0, -2.0), 0.3, (0.0, 0.8)),), Switching(0.3))
+    # The safety filter off: with it the leader yields to the disc, which then passes the
+    # followers by too far to switch.
+    moving = LoopSettings(
+        (Disc((3.0, -2.0), 0.3, (0.0, 0.8)),), Switching(0.3), barrier=SafetyFilter(enabled=False)
+    )
     simulator = Simulator(DIAMOND, moving)
     (batch,) = simulator.run_batch(MOTION, 0.01, 600, [BatchRun(START)])
     alone = simulator.run(MOTION, START, 0.01, 600)

@@ -185,7 +185,10 @@ int formation_controller_step(const formation_follower* f, formation_state* s,
   report.mode = &next.mode;
   report.obstacle = &next.obstacle;
   report.used = 0;
-  if (formation_follower_control(&work, &spec, &view, next.decisions, 1, f->tick, out, &report))
+  report.nominal = 0;
+  report.filtered = 0;
+  if (formation_follower_control(&work, &spec, &view, next.decisions, 1, f->tick, out, &report,
+                                 0))
     return FORMATION_ERROR_KERNEL;
   if (!formation_within(out, 1, FORMATION_MAX_SPEED) ||
       !formation_within(out + 1, 1, FORMATION_MAX_TURN_RATE) ||

@@ -63,6 +63,8 @@ class _Problem(ctypes.Structure):
         ("desired_rows", _LL),
         ("obstacle_steps", _LL),
         ("noise_rows", _LL),
+        ("filter", _D),
+        ("leader_command", _D),
     ]
 
 
@@ -76,6 +78,8 @@ class _Outputs(ctypes.Structure):
         ("samples", _LL),
         ("diverged_robot", _LL),
         ("diverged_reason", _LL),
+        ("nominal", _D),
+        ("filtered", _D),
     ]
 
 
@@ -97,7 +101,9 @@ class Sampling:
 @dataclass(frozen=True)
 class Rollout:
     """Samples ``(steps + 1, ...)``: ``pose`` (R, 3), ``control`` (R, 2), ``sin_gap`` (R,),
-    ``mode`` (R,) and ``obstacle`` (R,); ``samples`` of them are filled (fewer than steps + 1
+    ``mode`` (R,) and ``obstacle`` (R,), the laws' ``nominal`` commands (R, 2) before the
+    safety filter and what it did (R,) (a :class:`~formation.control.laws.barrier.Status`
+    code); ``samples`` of them are filled (fewer than steps + 1
     when the last filled one left sane bounds and the driver stopped there; None: not
     checked), and where one did, its first robot and why (an ``Insane`` code; 0: none)."""
 
@@ -106,6 +112,8 @@ class Rollout:
     sin_gap: NDArray[np.float64]
     mode: NDArray[np.int64]
     obstacle: NDArray[np.int64]
+    nominal: NDArray[np.float64]
+    filtered: NDArray[np.float64]
     samples: int | None = None
     diverged_robot: int = -1
     diverged_reason: int = 0
@@ -199,6 +207,8 @@ class CompiledEngine:
             1 if desired_stride == 0 else wanted.size // desired_stride,
             1 if obstacle_stride == 0 else moving.size // obstacle_stride,
             0 if sampling is None else noise.shape[0],
+            ptr(np.ascontiguousarray(data.filter, dtype=float), _D),
+            ptr(np.ascontiguousarray(data.leader_command, dtype=float), _D),
         )
         samples = steps + 1
         result = Rollout(
@@ -207,6 +217,8 @@ class CompiledEngine:
             sin_gap=np.empty((samples, robots)),
             mode=np.empty((samples, robots), dtype=np.int32),
             obstacle=np.empty((samples, robots), dtype=np.int32),
+            nominal=np.empty((samples, robots, 2)),
+            filtered=np.empty((samples, robots)),
         )
         outputs = _Outputs(
             result.pose.ctypes.data_as(_D),
@@ -214,6 +226,11 @@ class CompiledEngine:
             result.sin_gap.ctypes.data_as(_D),
             result.mode.ctypes.data_as(_I),
             result.obstacle.ctypes.data_as(_I),
+            0,
+            -1,
+            0,
+            result.nominal.ctypes.data_as(_D),
+            result.filtered.ctypes.data_as(_D),
         )
         run = self._exact if sampling is None else self._sampled
         status = run(ctypes.byref(problem), ctypes.byref(outputs))

@@ -40,12 +40,76 @@ static int formation_switch_decision(formation_scratch* wk, const formation_spec
   return 0;
 }
 
+/* Whether (q, i) comes after (q0, i0): the order in which the filter senses the nearest. */
+static int formation_after(casadi_real q, long long i, casadi_real q0, long long i0) {
+  return q > q0 || (q == q0 && i > i0);
+}
+
+/* The safety filter of robot s->me's `nominal` command, into `command` (it may be `nominal`)
+ * and its status (FORMATION_FILTER_STATUS_*): the nearest FORMATION_NEIGHBOURS other robots
+ * within range (by their centres' squared distance; the lower index first on a tie) and the
+ * FORMATION_SENSED nearest obstacles within range (by the castor's clearance); `last` the
+ * command applied `span` seconds ago. */
+static int formation_filter_command(formation_scratch* wk, const casadi_real* shared,
+    const formation_surroundings* s, const casadi_real* nominal, const casadi_real* last,
+    casadi_real span, casadi_real* command, casadi_real* status) {
+  casadi_real rows[FORMATION_NEIGHBOURS * FORMATION_NEIGHBOUR] = {0};
+  casadi_real now[FORMATION_SENSED * FORMATION_OBSTACLE] = {0};
+  casadi_real then[FORMATION_SENSED * FORMATION_OBSTACLE] = {0};
+  casadi_real used[FORMATION_SENSED] = {0}, wanted[2], gap, best, picked = -1;
+  casadi_real range = s->params[FORMATION_FILTER_RANGE], reach = range * range, dx, dy, q;
+  const casadi_real* me = s->poses + 3 * s->me;
+  long long slot, i, found, last_i = -1, k;
+  for (slot = 0; slot < FORMATION_NEIGHBOURS; ++slot) {
+    found = -1; best = 0;
+    for (i = 0; i < s->robots; ++i) {
+      if (i == s->me) continue;
+      dx = s->poses[3 * i] - me[0]; dy = s->poses[3 * i + 1] - me[1];
+      q = dx * dx + dy * dy;
+      if (!(q <= reach) || (last_i >= 0 && !formation_after(q, i, picked, last_i))) continue;
+      if (found < 0 || q < best) { found = i; best = q; }
+    }
+    if (found < 0) break;
+    for (k = 0; k < 3; ++k) rows[FORMATION_NEIGHBOUR * slot + k] = s->poses[3 * found + k];
+    for (k = 0; k < 2; ++k) rows[FORMATION_NEIGHBOUR * slot + 3 + k] = s->commands[2 * found + k];
+    rows[FORMATION_NEIGHBOUR * slot + FORMATION_NEIGHBOUR_USED] = 1;
+    picked = best; last_i = found;
+  }
+  picked = -1; last_i = -1;
+  for (slot = 0; slot < FORMATION_SENSED; ++slot) {
+    found = -1; best = 0;
+    for (i = 0; i < s->count; ++i) {
+      wk->arg[0] = me; wk->arg[1] = s->obstacles + FORMATION_OBSTACLE * i;
+      wk->arg[2] = s->params;
+      wk->res[0] = &gap;
+      if (formation_kernel_call(wk, formation_kernel_clearance)) return 1;
+      if (!(gap <= range) || (last_i >= 0 && !formation_after(gap, i, picked, last_i))) continue;
+      if (found < 0 || gap < best) { found = i; best = gap; }
+    }
+    if (found < 0) break;
+    memcpy(now + FORMATION_OBSTACLE * slot, s->obstacles + FORMATION_OBSTACLE * found,
+           sizeof(casadi_real) * FORMATION_OBSTACLE);
+    memcpy(then + FORMATION_OBSTACLE * slot, s->before + FORMATION_OBSTACLE * found,
+           sizeof(casadi_real) * FORMATION_OBSTACLE);
+    used[slot] = 1;
+    picked = best; last_i = found;
+  }
+  wanted[0] = nominal[0]; wanted[1] = nominal[1];
+  wk->arg[0] = me; wk->arg[1] = wanted; wk->arg[2] = last; wk->arg[3] = &span;
+  wk->arg[4] = rows; wk->arg[5] = now; wk->arg[6] = then; wk->arg[7] = used;
+  wk->arg[8] = &s->span; wk->arg[9] = shared; wk->arg[10] = s->params;
+  wk->res[0] = command; wk->res[1] = status;
+  return formation_kernel_call(wk, formation_kernel_filter);
+}
+
 /* The follower's command [v, w] into `command`; when `decide`, its decisions made over a tick
- * of `h` seconds (into `decisions`) and the report. */
+ * of `h` seconds (into `decisions`) and the report. With `around` (NULL: none) the command is
+ * the safety filter's (the law's into report->nominal, the status into report->filtered)
+ * and it is the command the decisions record as applied. */
 static int formation_follower_control(formation_scratch* wk, const formation_spec* f,
     const formation_view* in, casadi_real* decisions, int decide, casadi_real h,
-    casadi_real* command, const formation_report* report) {
-  casadi_real decided[FORMATION_DECISIONS], which;
+    casadi_real* command, const formation_report* report, const formation_surroundings* around) {
+  casadi_real decided[FORMATION_DECISIONS], which, nominal[2], status = 0;
   const casadi_real* obstacle = f->own_obstacle;
   if (f->switching) {
     if (decide && formation_switch_decision(wk, f, in, &h, decisions)) return 1;
@@ -67,6 +131,16 @@ static int formation_follower_control(formation_scratch* wk, const formation_spe
   wk->res[4] = decide ? report->obstacle : NULL;
   if (formation_kernel_by_id(2 * f->kernel + (decide ? 1 : 0), wk->arg, wk->res, wk->iw, wk->w))
     return 1;
+  nominal[0] = command[0]; nominal[1] = command[1];
+  if (around) {
+    if (formation_filter_command(wk, f->shared, around, nominal,
+                                 decisions + FORMATION_DECISION_APPLIED_V, h, command, &status))
+      return 1;
+    decided[FORMATION_DECISION_APPLIED_V] = command[0];
+    decided[FORMATION_DECISION_APPLIED_W] = command[1];
+  }
+  if (report->nominal) { report->nominal[0] = nominal[0]; report->nominal[1] = nominal[1]; }
+  if (report->filtered) *report->filtered = status;
   if (decide) memcpy(decisions, decided, sizeof(decided));
   return 0;
 }

@@ -30,11 +30,27 @@ typedef struct {
   long long count;
 } formation_view;
 
+/* What a robot's safety filter senses (controller.c's formation_filter_command): every
+ * robot's pose as this one senses it and the command each last applied (NO_COMMAND: none),
+ * and the obstacles now and `span` seconds before. */
+typedef struct {
+  const casadi_real* params;   /* the filter's numbers (FORMATION_FILTER_*) */
+  const casadi_real* poses;    /* (robots, 3) */
+  const casadi_real* commands; /* (robots, 2) */
+  long long robots, me;
+  const casadi_real* obstacles; /* (count, FORMATION_OBSTACLE) now */
+  const casadi_real* before;    /* (count, FORMATION_OBSTACLE) span seconds before */
+  long long count;
+  casadi_real span;
+} formation_surroundings;
+
 /* What a deciding call reports besides the command (NULL: not wanted). */
 typedef struct {
   casadi_real* sin_gap;
   casadi_real* mode;
   casadi_real* obstacle;
   const casadi_real** used; /* the obstacle row the law ran on */
+  casadi_real* nominal;     /* [v, w] the law asked for, before the safety filter */
+  casadi_real* filtered;    /* what the filter did (FORMATION_FILTER_STATUS_*) */
 } formation_report;
 #endif

@@ -42,6 +42,8 @@ typedef struct {
   long long desired_rows;       /* rows of desired: 1 (stride 0) or steps */
   long long obstacle_steps;     /* rows of obstacle_rows: 1 (stride 0) or steps */
   long long noise_rows;         /* sampled rollouts: rows of noise, steps + 1 */
+  const double* filter;         /* the safety filter's numbers (FORMATION_FILTER_*) */
+  const double* leader_command; /* [v, w] the lead robot applied before the start */
 } formation_problem;
 
 typedef struct {
@@ -53,6 +55,8 @@ typedef struct {
   long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
   long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
   long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
+  double* nominal;  /* (steps + 1, R, 2) the laws' commands before the safety filter */
+  double* filtered; /* (steps + 1, R) what the filter did (FORMATION_FILTER_STATUS_*) */
 } formation_outputs;
 
 typedef struct {
@@ -64,6 +68,14 @@ typedef struct {
   const casadi_real** table;
   casadi_real** outs;
   double h, tau;
+  /* The safety filter's: every robot's last applied command (R, 2), the lead robot's (its
+   * decision, as a follower's is in its decisions) and whether a sampled leader holds it
+   * (the filter changed it at the last tick); this step's obstacles and a step before. */
+  double* applied;
+  double leader_last[2];
+  int leader_held;
+  const double *now, *before;
+  double obstacle_span;
 } formation_work;
 
 enum { ARGS = FORMATION_ARGS, RESULTS = FORMATION_RESULTS };
@@ -111,24 +123,68 @@ static int formation_observe(const formation_problem* p, formation_work* wk,
  * `decide`, also their decisions, l-l determinants, modes and obstacles (otherwise the
  * kernels skip those outputs). Exact followers read their leaders in place; sampled ones what
  * they measure. */
+static int formation_filtering(const formation_problem* p) {
+  return p->filter[FORMATION_FILTER_ENABLED] > 0.5;
+}
+
+/* What robot `me`'s filter senses at poses `poses`. */
+static void formation_around(const formation_problem* p, const formation_work* wk,
+    const double* poses, long long me, formation_surroundings* around) {
+  around->params = p->filter;
+  around->poses = poses;
+  around->commands = wk->applied;
+  around->robots = p->robots;
+  around->me = me;
+  around->obstacles = wk->now;
+  around->before = wk->before;
+  around->count = p->obstacles;
+  around->span = wk->obstacle_span;
+}
+
+/* The lead robot's command (into wk->u) from its plan's `lead`, filtered, `span` s after its
+ * last; when `decide`, it is its applied command from now on. */
+static int formation_lead(const formation_problem* p, formation_work* wk, const double* poses,
+    const double* lead, double span, int decide, double* nominal, double* filtered) {
+  formation_surroundings around;
+  double status = 0;
+  if (!formation_filtering(p)) { wk->u[0] = lead[0]; wk->u[1] = lead[1]; }
+  else {
+    formation_around(p, wk, poses, 0, &around);
+    if (formation_filter_command(&wk->scratch, p->shared, &around, lead, wk->leader_last, span,
+                                 wk->u, &status))
+      return 1;
+  }
+  if (decide) {
+    wk->leader_last[0] = wk->applied[0] = wk->u[0];
+    wk->leader_last[1] = wk->applied[1] = wk->u[1];
+    if (nominal) { nominal[0] = lead[0]; nominal[1] = lead[1]; }
+    if (filtered) *filtered = status;
+    wk->leader_held = status != 0;
+  }
+  return 0;
+}
+
 static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
     const formation_sample* s, const double* lead, const double* wanted,
     const double* obstacles, double* decisions, int decide, double h, double* gap, int* mode,
-    int* used) {
+    int* used, double lead_span, double* nominal, double* filtered) {
   const double* zero = formation_no_obstacle;
   long long n, j, me, slot, i;
   double seen[6], heard[4], code = 0, index = -1;
   const double *own, *obstacle = zero, *in[4];
+  const double* poses = s ? s->measured : x;
   formation_spec spec;
   formation_view view;
   formation_report report;
+  formation_surroundings around;
   spec.shared = p->shared;
   view.obstacles = obstacles;
   view.count = p->obstacles;
   report.mode = &code;
   report.obstacle = &index;
   report.used = &obstacle;
-  wk->u[0] = lead[0]; wk->u[1] = lead[1];
+  if (formation_lead(p, wk, poses, lead, lead_span, decide, nominal, filtered))
+    return FORMATION_STATUS_KERNEL;
   if (decide) { gap[0] = 0.0; mode[0] = 0; used[0] = -1; }
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
@@ -158,9 +214,17 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     view.leader[1] = in[2]; view.velocity[1] = in[3];
     view.desired = wanted + DESIRED * j;
     report.sin_gap = gap + me;
+    report.nominal = nominal ? nominal + 2 * me : NULL;
+    report.filtered = filtered ? filtered + me : NULL;
+    formation_around(p, wk, poses, me, &around);
     if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
-                                   decide, h, wk->u + 2 * me, &report))
+                                   decide, h, wk->u + 2 * me, &report,
+                                   formation_filtering(p) ? &around : NULL))
       return FORMATION_STATUS_KERNEL;
+    if (decide) {
+      wk->applied[2 * me] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_V];
+      wk->applied[2 * me + 1] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_W];
+    }
     if (decide) {
       /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
       if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) ||
@@ -182,12 +246,20 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
 static int formation_fast_pass(const formation_problem* p, formation_work* wk,
     const double* lead) {
   long long n, j;
-  wk->u[0] = lead[0];
-  wk->u[1] = lead[1];
+  double status;
+  formation_surroundings around;
+  if (formation_lead(p, wk, wk->x, lead, wk->tau, 0, NULL, NULL)) return 1;
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
     if (formation_kernel_by_id(2 * p->kernel[j], wk->table + ARGS * j, wk->outs + RESULTS * j,
                            wk->scratch.iw, wk->scratch.w)) return 1;
+    if (formation_filtering(p)) {
+      formation_around(p, wk, wk->x, j + 1, &around);
+      if (formation_filter_command(&wk->scratch, p->shared, &around, wk->u + 2 * (j + 1),
+                                   wk->decisions + DECISIONS * j + FORMATION_DECISION_APPLIED_V,
+                                   wk->tau, wk->u + 2 * (j + 1), &status))
+        return 1;
+    }
   }
   return 0;
 }
@@ -245,10 +317,10 @@ static void formation_work_free(formation_work* wk) {
 }
 
 static formation_work* formation_work_new(const formation_problem* p) {
-  long long r = p->robots, f = p->followers;
+  long long r = p->robots, f = p->followers, j;
   formation_work* wk = calloc(1, sizeof(formation_work));
   if (!wk) return NULL;
-  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 1), sizeof(double));
+  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + 1), sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(RESULTS * f + 1), sizeof(*wk->outs));
   if (!wk->u || !wk->table || !wk->outs) { formation_work_free(wk); return NULL; }
@@ -257,8 +329,15 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->k4 = wk->k3 + 3 * r;
   wk->decisions = wk->k4 + 3 * r;
   wk->spare = wk->decisions + DECISIONS * f;
+  wk->applied = wk->spare + DECISIONS * f;
   wk->h = p->h;
   memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
+  wk->leader_last[0] = wk->applied[0] = p->leader_command[0];
+  wk->leader_last[1] = wk->applied[1] = p->leader_command[1];
+  for (j = 0; j < f; ++j) {
+    wk->applied[2 * (j + 1)] = p->decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_V];
+    wk->applied[2 * (j + 1) + 1] = p->decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_W];
+  }
   formation_table(p, wk);
   return wk;
 }
@@ -291,6 +370,16 @@ static int formation_insane(long long robots, const double* pose, const double* 
 }
 
 #define ROW(ptr, stride, k) ((ptr) + (stride) * (k))
+
+/* The obstacles the filter senses at step k (the last step's past the end) and a step
+ * before (the same at the first step: no velocity measured yet). */
+static void formation_obstacles_at(const formation_problem* p, formation_work* wk,
+    long long k) {
+  long long row = k < p->steps ? k : p->steps - 1;
+  wk->now = ROW(p->obstacle_rows, p->obstacle_stride, row);
+  wk->before = ROW(p->obstacle_rows, p->obstacle_stride, row > 0 ? row - 1 : 0);
+  wk->obstacle_span = row > 0 ? p->h : 0.0;
+}
 
 /* Whether every row count and stride agrees with one row, or one per step. */
 static int formation_rows(long long rows, long long stride, long long per_row, long long steps) {
@@ -345,9 +434,11 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     wanted = ROW(p->desired, p->desired_stride, k);
     obstacles = ROW(p->obstacle_rows, p->obstacle_stride, k);
     memcpy(wk->x, x, sizeof(double) * n);
+    formation_obstacles_at(p, wk, k);
     status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k, wanted, obstacles,
                             wk->decisions, 1, p->h, out->sin_gap + r * k, out->mode + r * k,
-                            out->obstacle + r * k);
+                            out->obstacle + r * k, p->h, out->nominal + 2 * r * k,
+                            out->filtered + r * k);
     if (status) break;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
@@ -372,7 +463,8 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
                             ROW(p->desired, p->desired_stride, last),
                             ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,
                             out->sin_gap + r * p->steps, out->mode + r * p->steps,
-                            out->obstacle + r * p->steps);
+                            out->obstacle + r * p->steps, 0.0, out->nominal + 2 * r * p->steps,
+                            out->filtered + r * p->steps);
     memcpy(out->control + 2 * r * p->steps, wk->u, sizeof(double) * 2 * r);
     out->samples = p->steps + 1;
     formation_insane(r, out->pose + n * p->steps, wk->u, out);
@@ -399,10 +491,24 @@ static int formation_tick(const formation_problem* p, formation_work* wk, long l
   sample->earlier_noise =
       p->noise + NOISE * p->followers * (k - p->window > 0 ? k - p->window : 0);
   sample->span = (double)(m - e) * p->h;
+  formation_obstacles_at(p, wk, k);
   return formation_pass(p, wk, out->pose + n * k, sample, lead,
                         ROW(p->desired, p->desired_stride, row),
                         ROW(p->obstacle_rows, p->obstacle_stride, row), wk->decisions, 1, tick,
-                        out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k);
+                        out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k,
+                        wk->leader_held ? tick : p->h, out->nominal + 2 * r * k,
+                        out->filtered + r * k);
+}
+
+/* A sampled lead robot's command between its ticks: its plan's `lead`, or the filtered
+ * command it holds (the filter changed it at the last tick); its last applied command. */
+static void formation_sampled_lead(formation_work* wk, const double* lead) {
+  if (!wk->leader_held) {
+    wk->leader_last[0] = wk->applied[0] = lead[0];
+    wk->leader_last[1] = wk->applied[1] = lead[1];
+  }
+  wk->u[0] = wk->leader_last[0];
+  wk->u[1] = wk->leader_last[1];
 }
 
 /* Sampled-data followers: each measures (with noise, delay steps old) at each control tick
@@ -437,8 +543,11 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
   for (k = 0; k <= p->steps && !status; ++k) {
     stage[0] = k < p->steps ? p->lead + 6 * k : final_lead;
     if (k % ticks) { /* between ticks: every follower holds the command it last applied */
-      wk->u[0] = stage[0][0];
-      wk->u[1] = stage[0][1];
+      formation_sampled_lead(wk, stage[0]);
+      memcpy(out->nominal + 2 * r * k, out->nominal + 2 * r * (k - 1), sizeof(double) * 2 * r);
+      memcpy(out->filtered + r * k, out->filtered + r * (k - 1), sizeof(double) * r);
+      out->nominal[2 * r * k] = stage[0][0];
+      out->nominal[2 * r * k + 1] = stage[0][1];
       memcpy(out->sin_gap + r * k, out->sin_gap + r * (k - 1), sizeof(double) * r);
       memcpy(out->mode + r * k, out->mode + r * (k - 1), sizeof(int) * r);
       memcpy(out->obstacle + r * k, out->obstacle + r * (k - 1), sizeof(int) * r);
@@ -453,8 +562,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
     stage[1] = stage[2] = stage[0] + 2;
     stage[3] = stage[0] + 4;
     for (s = 0; s < 4; ++s) {
-      wk->u[0] = stage[s][0];
-      wk->u[1] = stage[s][1];
+      if (s > 0) formation_sampled_lead(wk, stage[s]);
       step = s == 0 ? 0.0 : (s == 3 ? p->h : 0.5 * p->h);
       if (s == 0) formation_rhs(r, x, wk->u, slopes[0]);
       else {

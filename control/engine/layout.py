@@ -99,7 +99,9 @@ class FormationData:
     switches near obstacles, ``gains`` (F, 3) ``[d, α1, α2]``, ``own_obstacle`` (F, 6) an
     obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 11) at the
     start and the ``obstacles`` (O, 6) the followers switch around (discs, then walls), as
-    :func:`obstacle_row`."""
+    :func:`obstacle_row`; the safety ``filter``'s numbers
+    (:class:`~formation.control.laws.barrier.FilterParam`) and the ``leader_command`` (2) the
+    lead robot applied before the start (``NO_COMMAND``: none)."""
 
     robots: int
     configs: tuple[Config, ...]
@@ -112,6 +114,8 @@ class FormationData:
     shared: Floats
     decisions: Floats
     obstacles: Floats
+    filter: Floats
+    leader_command: Floats
 
     @property
     def followers(self) -> int:
@@ -149,4 +153,6 @@ def formation_data(formation: Formation, settings: LoopSettings = LoopSettings()
         shared=shared_values(formation, settings),
         decisions=decisions,
         obstacles=np.array(obstacles, dtype=float).reshape(-1, OBSTACLE),
+        filter=np.array(settings.barrier.values(), dtype=float),
+        leader_command=np.full(2, NO_COMMAND),
     )

@@ -2,8 +2,9 @@
 the simulator and the phased rollouts."""
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
+from formation.control.laws.barrier import SafetyFilter
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
 from formation.control.laws.switching import Switching
@@ -19,7 +20,8 @@ class LoopSettings:
     exact, continuous measurements), the robots' ``radius`` (m; switching keeps their
     bodies clear, not only their castors) and the ``rate`` (Hz) at which every follower's
     controller runs, holding its command between ticks (None: continuous, the command
-    recomputed at every RK4 stage; with sensing, at every step)."""
+    recomputed at every RK4 stage; with sensing, at every step); every robot's safety
+    ``barrier`` filter (:mod:`formation.control.laws.barrier`; on by default)."""
 
     obstacles: tuple[Disc | Wall, ...] = ()
     switching: Switching | None = None
@@ -27,6 +29,7 @@ class LoopSettings:
     sensing: Sensing | None = None
     radius: float = 0.0
     rate: float | None = None
+    barrier: SafetyFilter = field(default_factory=SafetyFilter)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))

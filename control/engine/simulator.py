@@ -128,10 +128,10 @@ class Simulator:
         variant = BatchRun(initial, desired, obstacles=obstacles)
         data = self.data
         if command is not None:
-            applied = np.asarray(command, dtype=float).reshape(data.robots, 2)[1:]
+            applied = np.asarray(command, dtype=float).reshape(data.robots, 2)
             decisions = np.array(data.decisions)
-            decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = applied
-            data = replace(data, decisions=decisions)
+            decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = applied[1:]
+            data = replace(data, decisions=decisions, leader_command=np.array(applied[0]))
         return self._run(data, lead, dt, steps, variant, start_time)
 
     def run_batch(
@@ -227,6 +227,8 @@ class Simulator:
             mode=mode,
             obstacle=out.obstacle.astype(np.int64),
             names=self.formation.names,
+            nominal=out.nominal,
+            filtered=out.filtered,
         )
 
 

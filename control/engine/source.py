@@ -19,6 +19,14 @@ from formation.control.engine.divergence import (
     Insane,
 )
 from formation.control.engine.kernels import KernelSet
+from formation.control.laws.barrier import (
+    NEIGHBOUR,
+    NEIGHBOURS,
+    OBSTACLES,
+    FilterParam,
+    Neighbour,
+    Status,
+)
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
 from formation.control.laws.slots import (
     DECISIONS,
@@ -33,7 +41,7 @@ from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 6
+VERSION = 7
 """The driver's ABI version, checked on load."""
 
 
@@ -79,6 +87,9 @@ def kernel_defines(kernels: KernelSet) -> str:
 #define FORMATION_OBSTACLE {OBSTACLE}
 #define FORMATION_DESIRED {DESIRED}
 #define FORMATION_SHARED {SHARED}
+#define FORMATION_NEIGHBOURS {NEIGHBOURS}
+#define FORMATION_NEIGHBOUR {NEIGHBOUR}
+#define FORMATION_SENSED {OBSTACLES}
 #define FORMATION_NOISE {SLOTS * NOISE_PER_LEADER}
 #define FORMATION_NOISE_PER_LEADER {NOISE_PER_LEADER}
 #define FORMATION_MAX_DISTANCE {MAX_DISTANCE_M!r}
@@ -88,6 +99,9 @@ def kernel_defines(kernels: KernelSet) -> str:
 {_enum("FORMATION_SHARED_", Shared, "The numbers every follower shares.")}
 {_enum("FORMATION_OBSTACLE_", Obstacle, "An obstacle's row.")}
 {_enum("FORMATION_MODE_", Mode, "The law a robot runs.")}
+{_enum("FORMATION_FILTER_", FilterParam, "The safety filter's numbers.")}
+{_enum("FORMATION_FILTER_STATUS_", Status, "What the safety filter did.")}
+{_enum("FORMATION_NEIGHBOUR_", Neighbour, "A robot's row as a safety filter senses it.")}
 {_enum("FORMATION_STATUS_", EngineStatus, "What the driver returns.")}
 {_enum("FORMATION_INSANE_", Insane, "Why a sample left sane bounds.")}"""
 
@@ -160,7 +174,7 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     of the large trail kernels; the driver's unit declares them all."""
     kernels = kernels or KernelSet()
     groups: list[tuple[ca.Function, ...]] = [kernels.followers[k::UNITS] for k in range(UNITS)]
-    groups[0] = (*groups[0], kernels.measure, kernels.decide, kernels.sense, kernels.estimate)
+    groups[0] = (*groups[0], *kernels.others())
     units = {
         f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
         for k, group in enumerate(groups)

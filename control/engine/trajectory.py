@@ -16,7 +16,9 @@ class Trajectory:
     leader, l-psi, l-l, l-obstacle, hold), ``obstacle`` (T, R) the scenario obstacle a switched
     follower's l–l law uses (−1 otherwise), robots ``names`` (R,) with the leader first.
     ``diverged`` says where a rollout that left sane bounds was stopped (the arrays end at the
-    last sample before it), None for one that ran to the end."""
+    last sample before it), None for one that ran to the end. ``nominal`` (T, R, 2) the laws'
+    commands before the safety filter and ``filtered`` (T, R) what it did (a
+    :class:`formation.control.laws.barrier.Status`), where the rollout records them."""
 
     t: NDArray[np.float64]
     pose: NDArray[np.float64]
@@ -26,6 +28,8 @@ class Trajectory:
     obstacle: NDArray[np.int64]
     names: tuple[str, ...]
     diverged: Divergence | None = None
+    nominal: NDArray[np.float64] | None = None
+    filtered: NDArray[np.float64] | None = None
 
     def until(self, samples: int) -> "Trajectory":
         """The first ``samples`` samples."""
@@ -38,6 +42,8 @@ class Trajectory:
             obstacle=self.obstacle[:samples],
             names=self.names,
             diverged=self.diverged,
+            nominal=None if self.nominal is None else self.nominal[:samples],
+            filtered=None if self.filtered is None else self.filtered[:samples],
         )
 
 

@@ -15,13 +15,21 @@ from formation.control.engine.binding import Rollout, Sampling
 from formation.control.engine.boundary import check_rollout
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
+from formation.control.engine.vm_filter import Surroundings, filtered
+from formation.control.laws.barrier import FilterParam
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
 
+APPLIED = slice(Decision.APPLIED_V, Decision.APPLIED_W + 1)
 NOISE = SLOTS * NOISE_PER_LEADER
 """Noise samples per follower and step: ``[l, ψ, v, ω]`` for each leader slot."""
 
 Observe = Callable[[int, int, int, dict[int, ca.SX]], tuple[ca.SX, ca.SX]]
+
+
+LEADER = 3
+"""The lead robot's state after the decisions: its last applied command and whether it holds
+it (the filter changed it at its last tick)."""
 
 
 @dataclass(frozen=True)
@@ -31,9 +39,23 @@ class _Pass:
     mode: ca.SX
     obstacle: ca.SX
     decisions: ca.SX
+    nominal: ca.SX
+    filtered: ca.SX
+    leader: ca.SX
 
     def outputs(self) -> list[ca.SX]:
-        return [self.velocity, self.sin_gap, self.mode, self.obstacle]
+        return [self.velocity, self.sin_gap, self.mode, self.obstacle, self.nominal, self.filtered]
+
+
+@dataclass(frozen=True)
+class _Sensed:
+    """A pass's obstacles a step before, over ``span`` s, and the lead robot's state and the
+    span since its last command."""
+
+    before: ca.SX
+    span: ca.SX
+    leader: ca.SX
+    lead_span: ca.SX
 
 
 def _rhs(x: ca.SX, u: ca.SX, robots: int) -> ca.SX:
@@ -63,15 +85,45 @@ class VirtualMachine:
         prior: ca.SX,
         decide: bool,
         h: ca.SX,
+        sensed: _Sensed,
         tau: ca.SX | float = 0.0,
     ) -> _Pass:
         data, k = self.data, self.kernels
         robots = data.robots
-        velocity: dict[int, ca.SX] = {0: lead}
         gap, mode, used = [ca.SX(0.0)] * robots, [ca.SX(0.0)] * robots, [ca.SX(-1.0)] * robots
         decisions = [prior[DECISIONS * j : DECISIONS * (j + 1)] for j in range(data.followers)]
         disc = [obstacles[OBSTACLE * o : OBSTACLE * (o + 1)] for o in range(self.obstacles)]
         shared = ca.DM(data.shared)
+        params = ca.DM(data.filter)
+        on = data.filter[FilterParam.ENABLED] > 0.5
+        span: ca.SX = h if decide else ca.SX(tau)
+        applied = [sensed.leader[0:2]] + [d[APPLIED] for d in decisions]
+        around = Surroundings(
+            [own_of(i) for i in range(robots)],
+            applied,
+            disc,
+            [sensed.before[OBSTACLE * o : OBSTACLE * (o + 1)] for o in range(self.obstacles)],
+            sensed.span,
+        )
+        status = [ca.SX(0.0)] * robots
+        nominal = [lead] + [ca.SX.zeros(2)] * data.followers
+        leader = sensed.leader
+        command = lead
+        if on:
+            command, status[0] = filtered(
+                k,
+                shared,
+                params,
+                0,
+                around,
+                lead,
+                sensed.leader[0:2],
+                sensed.lead_span if decide else span,
+            )
+        if decide:
+            applied[0] = command
+            leader = ca.vertcat(command, ca.if_else(status[0] != 0, 1.0, 0.0))
+        velocity: dict[int, ca.SX] = {0: command}
         for j in (int(n) for n in data.order):
             me = j + 1
             own = own_of(me)
@@ -105,13 +157,28 @@ class VirtualMachine:
                 h,
                 tau,
             )
-            velocity[me], gap[me], decisions[j], mode[me], used[me] = out
+            nominal[me], gap[me], out_decisions, mode[me], used[me] = out
+            velocity[me] = nominal[me]
+            if on:
+                last = mine[APPLIED]
+                velocity[me], status[me] = filtered(
+                    k, shared, params, me, around, nominal[me], last, span
+                )
+                if decide:
+                    tail = out_decisions[Decision.APPLIED_W + 1 :]
+                    head = out_decisions[: Decision.APPLIED_V]
+                    out_decisions = ca.vertcat(head, velocity[me], tail)
+                    applied[me] = velocity[me]
+            decisions[j] = out_decisions
         return _Pass(
             ca.vertcat(*(velocity[i] for i in range(robots))),
             ca.vertcat(*gap),
             ca.vertcat(*mode),
             ca.vertcat(*used),
             ca.vertcat(*decisions) if decisions else ca.SX(0, 1),
+            ca.vertcat(*nominal),
+            ca.vertcat(*status),
+            leader,
         )
 
     def _switch(
@@ -145,10 +212,18 @@ class VirtualMachine:
 
     def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         data = self.data
-        state = ca.SX.sym("state", 3 * data.robots + DECISIONS * data.followers)
+        state = ca.SX.sym("state", 3 * data.robots + DECISIONS * data.followers + LEADER)
         wanted = ca.SX.sym("desired", DESIRED * data.followers)
         obstacles = ca.SX.sym("obstacles", OBSTACLE * self.obstacles)
         return state, wanted, obstacles, ca.SX.sym("h")
+
+    def _split(self, state: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Poses, decisions and the lead robot's state."""
+        robots = self.data.robots
+        return state[: 3 * robots], state[3 * robots : -LEADER], state[-LEADER:]
+
+    def _before(self) -> tuple[ca.SX, ca.SX]:
+        return ca.SX.sym("before", OBSTACLE * self.obstacles), ca.SX.sym("obstacle_span")
 
     @cached_property
     def exact_step(self) -> ca.Function:
@@ -157,12 +232,15 @@ class VirtualMachine:
         a follower)."""
         robots = self.data.robots
         state, wanted, obstacles, h = self._symbols()
+        before, obstacle_span = self._before()
         lead = ca.SX.sym("lead", 6)
-        x, prior = state[: 3 * robots], state[3 * robots :]
+        x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
+        sensed = _Sensed(before, obstacle_span, leader, h)
         first = self._pass(
-            own, self._exact_observe(x), lead[0:2], wanted, obstacles, prior, True, h
+            own, self._exact_observe(x), lead[0:2], wanted, obstacles, prior, True, h, sensed
         )
+        sensed = _Sensed(before, obstacle_span, first.leader, h)
         slopes = [_rhs(x, first.velocity, robots)]
         for stage, (step, at) in enumerate(((0.5, 2), (0.5, 2), (1.0, 4)), start=1):
             xs = x + (step * h) * slopes[stage - 1]
@@ -176,6 +254,7 @@ class VirtualMachine:
                 first.decisions,
                 False,
                 h,
+                sensed,
                 step * h,
             )
             slopes.append(_rhs(xs, later.velocity, robots))
@@ -183,25 +262,27 @@ class VirtualMachine:
         nxt = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
         return ca.Function(
             "vm_step",
-            [state, lead, wanted, obstacles, h],
-            [ca.vertcat(nxt, first.decisions), *first.outputs()],
+            [state, lead, wanted, obstacles, before, obstacle_span, h],
+            [ca.vertcat(nxt, first.decisions, first.leader), *first.outputs()],
         )
 
     @cached_property
     def exact_controls(self) -> ca.Function:
         """The first stage's outputs at a state, decisions made with ``h = 0`` (the last
         sample)."""
-        robots = self.data.robots
         state, wanted, obstacles, _ = self._symbols()
+        before, obstacle_span = self._before()
         lead = ca.SX.sym("lead", 2)
-        x, prior = state[: 3 * robots], state[3 * robots :]
+        x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
+        zero = ca.SX(0.0)
+        sensed = _Sensed(before, obstacle_span, leader, zero)
         out = self._pass(
-            own, self._exact_observe(x), lead, wanted, obstacles, prior, True, ca.SX(0.0)
+            own, self._exact_observe(x), lead, wanted, obstacles, prior, True, zero, sensed
         )
         return ca.Function(
             "vm_controls",
-            [state, lead, wanted, obstacles],
+            [state, lead, wanted, obstacles, before, obstacle_span],
             out.outputs(),
         )
 
@@ -225,7 +306,8 @@ class VirtualMachine:
         noise = ca.SX.sym("noise", NOISE * data.followers)
         earlier_noise = ca.SX.sym("earlier_noise", NOISE * data.followers)
         span, lead = ca.SX.sym("span"), ca.SX.sym("lead", 6)
-        x, prior = state[: 3 * robots], state[3 * robots :]
+        x, prior, leader = self._split(state)
+        before, obstacle_span = self._before()
         k = self.kernels
 
         def pose(source: ca.SX, i: int) -> ca.SX:
@@ -245,22 +327,30 @@ class VirtualMachine:
 
         own = lambda i: pose(measured, i)  # noqa: E731
         tick = ca.SX.sym("tick")
-        held = self._pass(own, observe, lead[0:2], wanted, obstacles, prior, True, tick)
-        nxt = self._integrate(x, held.velocity, lead, h)
+        lead_span = ca.if_else(leader[2] > 0.5, tick, h)
+        sensed = _Sensed(before, obstacle_span, leader, lead_span)
+        held = self._pass(own, observe, lead[0:2], wanted, obstacles, prior, True, tick, sensed)
+        hold = held.leader[2]
+        nxt = self._integrate(x, held.velocity, lead, h, hold)
+        after = ca.vertcat(ca.if_else(hold > 0.5, held.leader[0:2], lead[4:6]), hold)
         inputs = [state, measured, earlier, heard_in, noise, earlier_noise, span, lead]
         return ca.Function(
             "vm_sampled_step",
-            [*inputs, wanted, obstacles, h, tick],
-            [ca.vertcat(nxt, held.decisions), *held.outputs()],
+            [*inputs, wanted, obstacles, before, obstacle_span, h, tick],
+            [ca.vertcat(nxt, held.decisions, after), *held.outputs()],
         )
 
-    def _integrate(self, x: ca.SX, velocity: ca.SX, lead: ca.SX, h: ca.SX) -> ca.SX:
+    def _integrate(self, x: ca.SX, velocity: ca.SX, lead: ca.SX, h: ca.SX, hold: ca.SX) -> ca.SX:
         """One RK4 step of the poses ``x``, the followers holding ``velocity[2:]``, the lead
-        robot driven by its stage velocities ``lead`` (6)."""
+        robot ``velocity[0:2]`` first, then its stage velocities ``lead`` (6) unless it
+        ``hold`` s its command (formation_sampled_lead)."""
         robots = self.data.robots
         slopes: list[ca.SX] = []
         for stage, (step, at) in enumerate(((0.0, 0), (0.5, 2), (0.5, 2), (1.0, 4))):
-            u = ca.vertcat(lead[at : at + 2], velocity[2:])
+            first = velocity[0:2]
+            if stage > 0:
+                first = ca.if_else(hold > 0.5, velocity[0:2], lead[at : at + 2])
+            u = ca.vertcat(first, velocity[2:])
             xs = x if stage == 0 else x + (step * h) * slopes[-1]
             slopes.append(_rhs(xs, u, robots))
         k1, k2, k3, k4 = slopes
@@ -268,13 +358,13 @@ class VirtualMachine:
 
     @cached_property
     def held_step(self) -> ca.Function:
-        """``(poses (3R), velocity (2R), lead (6), h) -> next poses``: a step between control
-        ticks, every follower holding its command."""
+        """``(poses (3R), velocity (2R), lead (6), h, hold) -> next poses``: a step between
+        control ticks, every follower holding its command (the lead robot too if ``hold``)."""
         robots = self.data.robots
         x, velocity = ca.SX.sym("x", 3 * robots), ca.SX.sym("velocity", 2 * robots)
-        lead, h = ca.SX.sym("lead", 6), ca.SX.sym("h")
-        nxt = self._integrate(x, velocity, lead, h)
-        return ca.Function("vm_held_step", [x, velocity, lead, h], [nxt])
+        lead, h, hold = ca.SX.sym("lead", 6), ca.SX.sym("h"), ca.SX.sym("hold")
+        nxt = self._integrate(x, velocity, lead, h, hold)
+        return ca.Function("vm_held_step", [x, velocity, lead, h, hold], [nxt])
 
     def run(
         self,
@@ -294,12 +384,13 @@ class VirtualMachine:
             )
         wanted = np.broadcast_to(desired, (steps, data.followers, DESIRED)).reshape(steps, -1)
         moving = np.broadcast_to(obstacles, (steps, self.obstacles, OBSTACLE)).reshape(steps, -1)
-        state0 = np.concatenate([np.ravel(pose0), data.decisions.ravel()])
+        leader = [*data.leader_command, 0.0]
+        state0 = np.concatenate([np.ravel(pose0), data.decisions.ravel(), leader])
         if sampling is None:
             outputs = self._run_exact(state0, lead, wanted, moving, h)
         else:
             outputs = self._run_sampled(state0, lead, wanted, moving, h, sampling)
-        state, velocity, gap, mode, used = outputs
+        state, velocity, gap, mode, used, nominal, status = outputs
         robots = data.robots
         return Rollout(
             pose=state[:, : 3 * robots].reshape(-1, robots, 3),
@@ -307,6 +398,8 @@ class VirtualMachine:
             sin_gap=gap,
             mode=np.rint(mode).astype(np.int64),
             obstacle=np.rint(used).astype(np.int64),
+            nominal=nominal.reshape(-1, robots, 2),
+            filtered=status,
         )
 
     def _run_exact(
@@ -320,9 +413,15 @@ class VirtualMachine:
         steps = lead.shape[0]
         if steps not in self._steps:
             self._steps[steps] = self.exact_step.mapaccum("vm_rollout", steps)
-        result = self._steps[steps](state0, lead.reshape(steps, 6).T, wanted.T, moving.T, h)
+        before = np.concatenate([moving[:1], moving[:-1]])
+        spans = np.where(np.arange(steps) > 0, h, 0.0)
+        result = self._steps[steps](
+            state0, lead.reshape(steps, 6).T, wanted.T, moving.T, before.T, spans[None], h
+        )
         states, rest = np.asarray(result[0]), result[1:]
-        final = self.exact_controls(states[:, -1], lead[-1].ravel()[4:6], wanted[-1], moving[-1])
+        final = self.exact_controls(
+            states[:, -1], lead[-1].ravel()[4:6], wanted[-1], moving[-1], before[-1], spans[-1]
+        )
         out = [np.concatenate([state0[None], states.T])]
         for series, last in zip(rest, final, strict=True):
             out.append(np.concatenate([np.asarray(series).T, np.asarray(last).T]))
@@ -345,24 +444,32 @@ class VirtualMachine:
         noise = sampling.noise.reshape(steps + 1, -1)
         prior = sampling.prior_velocity.ravel()
         state = np.empty((steps + 1, state0.size))
-        outputs = [np.empty((steps + 1, size)) for size in (2 * robots, robots, robots, robots)]
+        sizes = (2 * robots, robots, robots, robots, 2 * robots, robots)
+        outputs = [np.empty((steps + 1, size)) for size in sizes]
         state[0] = state0
         delay, window, ticks = sampling.delay, sampling.window, sampling.ticks
         for k in range(steps + 1):
             lead_k = stages[k] if k < steps else last
+            row = min(k, steps - 1)
             if k % ticks:  # between ticks, as in formation_engine_sampled
                 for out in outputs:
                     out[k] = out[k - 1]
-                outputs[0][k, 0:2] = lead_k[0:2]
+                leader = state[k, -LEADER:]
+                holds = leader[2] > 0.5
+                outputs[0][k, 0:2] = leader[0:2] if holds else lead_k[0:2]
+                outputs[4][k, 0:2] = lead_k[0:2]
                 if k < steps:
-                    poses = self.held_step(state[k, : 3 * robots], outputs[0][k], lead_k, h)
+                    poses = self.held_step(
+                        state[k, : 3 * robots], outputs[0][k], lead_k, h, leader[2]
+                    )
                     state[k + 1, : 3 * robots] = np.asarray(poses).ravel()
                     state[k + 1, 3 * robots :] = state[k, 3 * robots :]
+                    if not holds:
+                        state[k + 1, -LEADER:] = [lead_k[4], lead_k[5], 0.0]
                 continue
             m = max(k - delay, 0)
             e = max(m - window, 0)
             heard = outputs[0][m] if delay > 0 and k - delay >= 0 else prior
-            row = min(k, steps - 1)
             result = step(
                 state[k],
                 state[m, : 3 * robots],
@@ -374,6 +481,8 @@ class VirtualMachine:
                 lead_k,
                 wanted[row],
                 moving[row],
+                moving[max(row - 1, 0)],
+                h if row > 0 else 0.0,
                 h,
                 h * ticks,
             )

@@ -33,6 +33,7 @@ import casadi as ca
 
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, OBSTACLE, Obstacle, Shared
 from formation.control.laws.switching import nearest_point
+from formation.control.model.validation import check, non_negative, positive
 
 NEIGHBOURS = 4
 """Robot rows a filter senses: the nearest other robots within range."""
@@ -72,6 +73,38 @@ class FilterParam(enum.IntEnum):
 
 
 FILTER_PARAMS = len(FilterParam)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SafetyFilter:
+    """The safety filter's settings: ``enabled``, the ``margin`` (m) kept beyond the bodies'
+    contact, the class-K ``gain`` γ (1/s), the castor ``projection`` distance (m), the
+    sensing ``range`` (m; None: everything) and the ``turn`` weight (m)."""
+
+    enabled: bool = True
+    margin: float = 0.05
+    gain: float = 2.0
+    projection: float = 0.05
+    range: float | None = None
+    turn: float = 0.3
+
+    def __post_init__(self) -> None:
+        non_negative(self.margin, "margin")
+        positive(self.gain, "gain")
+        positive(self.projection, "projection")
+        positive(self.turn, "turn")
+        if self.range is not None:
+            positive(self.range, "range")
+        check(isinstance(self.enabled, bool), "enabled", "must be true or false")
+
+    def values(self) -> list[float]:
+        """The :class:`FilterParam` numbers."""
+        values = [0.0] * FILTER_PARAMS
+        values[FilterParam.ENABLED] = float(self.enabled)
+        values[FilterParam.MARGIN], values[FilterParam.GAIN] = self.margin, self.gain
+        values[FilterParam.PROJECTION], values[FilterParam.TURN] = self.projection, self.turn
+        values[FilterParam.RANGE] = NO_LIMIT if self.range is None else self.range
+        return values
 
 
 class Status(enum.IntEnum):
