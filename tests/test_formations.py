@@ -175,7 +175,8 @@ def test_a_formation_change_that_collides_is_caught():
     toml = resources.files("formation.scenarios").joinpath(text).read_text()
     bad = toml.replace("l = 0.7\npsi = 3.1416", "l = 1.7\npsi = 3.1416")
     assert bad != toml
-    summary = _result("collides.toml", bad).summary
+    # The safety filter off: on, it keeps R4 and R5 apart (tests/test_barrier_scenario.py).
+    summary = _result("collides.toml", bad + "\n[safety_filter]\nenabled = false\n").summary
     assert summary.collisions > 0
     assert summary.min_clearance.robot_robot < 0
     assert any({c.a, c.b} == {"R4", "R5"} for c in summary.contacts)

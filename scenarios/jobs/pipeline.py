@@ -23,6 +23,7 @@ from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.jobs.observer import DrivenLeader
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
+    Intervention,
     Limits,
     Loop,
     PlanSummary,
@@ -193,6 +194,7 @@ def run(
         unreachable=unreachable_shapes(formation),
         motion=motion_table(trajectory, formation, scenario.ticks * scenario.dt),
         diverged=trajectory.diverged,
+        safety_filter=Intervention.of(trajectory, scenario.safety_filter),
     )
     plan = None if planned is None else planned.result
     phases = rolled.phases if (scenario.faults or scenario.transitions) else ()

@@ -4,9 +4,13 @@
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import numpy as np
+
 from formation.control.analysis.collision import Clearance, Contact
 from formation.control.analysis.shape import UnreachableShape
 from formation.control.engine.divergence import Divergence
+from formation.control.engine.trajectory import Trajectory
+from formation.control.laws.barrier import SafetyFilter, Status
 from formation.planner import PlanResult
 from formation.planner.receding import RecedingPlan, median_max
 from formation.scenarios.spec.scenario import Scenario
@@ -172,6 +176,51 @@ class Motion:
 
 
 @dataclass(frozen=True)
+class Intervention:
+    """What the robots' safety filters did: whether they ran (``enabled``), at how many
+    ``samples`` one changed some robot's command and at how many one found no safe command
+    and braked (``braking_samples``), the first and last time one changed a command
+    (``first_t``, ``last_t``, s), and the largest change, in the filter's own measure
+    ``sqrt(Δv² + (turn Δω)²)``: its ``robot``, time ``t`` (s), ``dv`` (m/s) and ``dw``
+    (rad/s). None where nothing changed (or the rollout did not record it)."""
+
+    enabled: bool
+    samples: int
+    braking_samples: int
+    first_t: float | None = None
+    last_t: float | None = None
+    robot: str | None = None
+    t: float | None = None
+    dv: float | None = None
+    dw: float | None = None
+
+    @classmethod
+    def of(cls, trajectory: Trajectory, barrier: SafetyFilter) -> "Intervention":
+        if trajectory.filtered is None or trajectory.nominal is None:
+            return cls(barrier.enabled, 0, 0)
+        changed = trajectory.filtered != Status.NOMINAL
+        rows = np.flatnonzero(changed.any(axis=1))
+        braking = int(np.count_nonzero((trajectory.filtered == Status.BRAKING).any(axis=1)))
+        if rows.size == 0:
+            return cls(barrier.enabled, 0, braking)
+        change = trajectory.control - trajectory.nominal
+        measure = np.hypot(change[..., 0], barrier.turn * change[..., 1])
+        k, i = np.unravel_index(int(np.argmax(np.where(changed, measure, -1.0))), changed.shape)
+        t = trajectory.t
+        return cls(
+            barrier.enabled,
+            int(rows.size),
+            braking,
+            float(t[rows[0]]),
+            float(t[rows[-1]]),
+            trajectory.names[i],
+            float(t[k]),
+            float(change[k, i, 0]),
+            float(change[k, i, 1]),
+        )
+
+
+@dataclass(frozen=True)
 class Summary:
     """What ``summary.json`` holds (every key: docs/scenarios.md, *Outputs*)."""
 
@@ -190,6 +239,7 @@ class Summary:
     unreachable: list[UnreachableShape] = field(default_factory=list)
     motion: dict[str, Motion] = field(default_factory=dict)
     diverged: Divergence | None = None
+    safety_filter: Intervention | None = None
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)

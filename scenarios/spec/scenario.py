@@ -1,6 +1,6 @@
 """The scenario: the typed, validated objects a scenario file becomes."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -9,6 +9,7 @@ from formation.control.engine.settings import LoopSettings
 from formation.control.events.faults import Fault
 from formation.control.events.shape_change import ShapeChange
 from formation.control.events.transitions import Transition
+from formation.control.laws.barrier import SafetyFilter
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
 from formation.control.laws.switching import Switching
@@ -78,6 +79,8 @@ class Scenario:
     replanning: Replanning | None = None
     prediction: Prediction | None = None
     """How the planned leader measures and predicts the discs (None: no planned leader)."""
+    safety_filter: SafetyFilter = field(default_factory=SafetyFilter)
+    """Every robot's safety filter (``[safety_filter]``; on unless turned off)."""
 
     @property
     def loop_settings(self) -> LoopSettings:
@@ -89,6 +92,7 @@ class Scenario:
             self.sensing,
             radius=self.robot.radius,
             rate=self.robot.rate,
+            barrier=self.safety_filter,
         )
 
     @property

@@ -13,7 +13,7 @@ from formation.control.model.leader import control_ticks
 from formation.control.model.obstacles import Wall
 from formation.control.model.validation import FieldError
 from formation.planner.prediction import Prediction, Predictor
-from formation.scenarios.spec import discs, sections
+from formation.scenarios.spec import barrier, discs, sections
 from formation.scenarios.spec.errors import ScenarioError, shown
 from formation.scenarios.spec.fields import build, check_fields, keys_of
 from formation.scenarios.spec.limits import check_size
@@ -37,6 +37,7 @@ TOP_KEYS = (
     "walls",
     "transitions",
     "prediction",
+    "safety_filter",
 )
 
 LEADER_KEYS = ("name", "start", "v", "w", "segments", "goal")
@@ -145,6 +146,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     sensing = sections.sensing(sensing_table, steps) if measuring else None
     if not measuring:
         check_fields(sensing_table, Sensing, also=sections.SENSING_ALSO)
+    safety_filter = barrier.safety_filter(top.table("safety_filter", required=False), sensing_range)
     changes = tuple(sections.change(t, formation, robot.d, duration) for t in top.tables("changes"))
     transitions = []
     after = formation
@@ -191,6 +193,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         source=source,
         replanning=replanning,
         prediction=prediction,
+        safety_filter=safety_filter,
     )
 
 

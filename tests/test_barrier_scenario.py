@@ -1,0 +1,102 @@
+"""``[safety_filter]`` in a scenario: on by default, validated key by key (exit 2, one line),
+and what the filters did in summary.json."""
+
+import json
+
+import numpy as np
+import pytest
+from fixtures import USER_SCENARIO
+
+from formation.control.engine.trajectory import Trajectory
+from formation.control.laws.barrier import SafetyFilter, Status
+from formation.scenarios.cli import main
+from formation.scenarios.report.summary import Intervention
+from formation.scenarios.spec.load import loads_scenario
+
+BAD = [
+    ("[safety_filter]\nmargin = -0.1\n", "safety_filter.margin", "negative"),
+    ("[safety_filter]\ngain = 0\n", "safety_filter.gain", "positive"),
+    ("[safety_filter]\nprojection = -1\n", "safety_filter.projection", "positive"),
+    ("[safety_filter]\nturn = 0\n", "safety_filter.turn", "positive"),
+    ("[safety_filter]\nenabled = 1\n", "safety_filter.enabled", "true or false"),
+    ("[safety_filter]\nrange = 2.0\n", "safety_filter.range", "[sensing] range"),
+    ("[safety_filter]\nreach = 2.0\n", "safety_filter.reach", "unknown key"),
+]
+
+
+@pytest.mark.parametrize(("section", "key", "words"), BAD)
+def test_a_bad_safety_filter_is_one_line_and_exit_2(tmp_path, capsys, section, key, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(USER_SCENARIO + "\n" + section)
+    code = main(["run", str(path), "--out", str(tmp_path / "out"), "--no-plots"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert f": {key}: " in err[0] and words in err[0], err[0]
+
+
+def test_the_filter_is_on_by_default_and_senses_within_the_sensing_range():
+    plain = loads_scenario(USER_SCENARIO)
+    assert plain.loop_settings.barrier == SafetyFilter()
+    ranged = loads_scenario(
+        USER_SCENARIO + "\n[sensing]\nrange = 2.5\n[safety_filter]\nmargin = 0.1\ngain = 3.0\n"
+    )
+    assert ranged.loop_settings.barrier == SafetyFilter(margin=0.1, gain=3.0, range=2.5)
+    off = loads_scenario(USER_SCENARIO + "\n[safety_filter]\nenabled = false\n")
+    assert not off.loop_settings.barrier.enabled
+
+
+def test_the_summary_names_the_largest_change_and_when():
+    t = np.arange(5) * 0.1
+    nominal = np.zeros((5, 2, 2))
+    control = nominal.copy()
+    filtered = np.zeros((5, 2))
+    control[1, 1] = [-0.1, 0.0]
+    control[3, 0] = [0.0, 1.0]  # 0.3 in the filter's measure: the larger
+    filtered[1, 1], filtered[3, 0] = Status.CHANGED, Status.BRAKING
+    trajectory = Trajectory(
+        t=t,
+        pose=np.zeros((5, 2, 3)),
+        control=control,
+        sin_gap=np.zeros((5, 2)),
+        mode=np.zeros((5, 2), dtype=np.int64),
+        obstacle=np.zeros((5, 2), dtype=np.int64),
+        names=("A", "B"),
+        nominal=nominal,
+        filtered=filtered,
+    )
+    found = Intervention.of(trajectory, SafetyFilter())
+    assert found == Intervention(True, 2, 1, t[1], t[3], "A", t[3], 0.0, 1.0)
+
+
+def test_summary_json_says_what_the_filter_did(tmp_path):
+    out = tmp_path / "out"
+    assert main(["run", "crossing", "--out", str(out), "--no-plots"]) == 0
+    said = json.loads((out / "summary.json").read_text())["safety_filter"]
+    assert said["enabled"] is True
+    assert said["samples"] >= 0
+    assert set(said) == {
+        "enabled",
+        "samples",
+        "braking_samples",
+        "first_t",
+        "last_t",
+        "robot",
+        "t",
+        "dv",
+        "dw",
+    }
+
+
+def test_a_formation_change_that_collides_without_the_filter_touches_nobody_with_it():
+    """test_formations' R4 asked to take R5's place: contacts with the filter off, none on."""
+    from importlib import resources
+
+    from formation.scenarios import load_scenario, run
+
+    text = load_scenario("formation_change").source
+    toml = resources.files("formation.scenarios").joinpath(text).read_text()
+    bad = toml.replace("l = 0.7\npsi = 3.1416", "l = 1.7\npsi = 3.1416")
+    summary = run(loads_scenario(bad, "collides.toml")).summary
+    assert summary.collisions == 0
+    assert summary.min_clearance.robot_robot > 0
+    assert summary.safety_filter is not None and summary.safety_filter.samples > 0
