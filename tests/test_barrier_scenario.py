@@ -2,6 +2,7 @@
 and what the filters did in summary.json."""
 
 import json
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -89,8 +90,6 @@ def test_summary_json_says_what_the_filter_did(tmp_path):
 
 def test_a_formation_change_that_collides_without_the_filter_touches_nobody_with_it():
     """test_formations' R4 asked to take R5's place: contacts with the filter off, none on."""
-    from importlib import resources
-
     from formation.scenarios import load_scenario, run
 
     text = load_scenario("formation_change").source
@@ -100,3 +99,21 @@ def test_a_formation_change_that_collides_without_the_filter_touches_nobody_with
     assert summary.collisions == 0
     assert summary.min_clearance.robot_robot > 0
     assert summary.safety_filter is not None and summary.safety_filter.samples > 0
+
+
+def test_v_turns_touches_nobody_with_the_filter_and_collides_without():
+    """The built-in v_turns: the V's laws alone bring R3 and R5 into contact; filtered, every
+    robot stays clear by more than the filter's margin and the V re-forms."""
+    from formation.scenarios import load_scenario, run
+
+    scenario = load_scenario("v_turns")
+    summary = run(scenario).summary
+    assert summary.collisions == 0
+    assert summary.min_clearance.between_samples is not None
+    assert summary.min_clearance.between_samples > scenario.safety_filter.margin
+    assert summary.final_shape_error < 1e-2
+    assert summary.safety_filter is not None and summary.safety_filter.samples > 0
+    text = resources.files("formation.scenarios").joinpath(scenario.source).read_text()
+    off = run(loads_scenario(text + "\n[safety_filter]\nenabled = false\n", "off.toml")).summary
+    assert off.collisions > 0
+    assert any({c.a, c.b} == {"R3", "R5"} for c in off.contacts)

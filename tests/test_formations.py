@@ -20,6 +20,7 @@ from formation.control import (
 from formation.control.analysis.collision import check_collisions
 from formation.control.engine.settings import LoopSettings
 from formation.control.events.shape_change import ShapeChange, desired_schedule
+from formation.control.laws.barrier import SafetyFilter
 from formation.control.model.unicycle import castor_np
 from formation.scenarios import builtin_names, load_scenario, loads_scenario, run
 from formation.scenarios.report.findings import switches
@@ -224,7 +225,9 @@ def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
     from formation.scenarios.jobs.compare import at_shape, v_formation
 
     formation = v_formation(101)
-    trajectory = Simulator(formation, backend="casadi").run(
+    # The safety filter off: its neighbour search makes the VM's step grow as R².
+    unfiltered = LoopSettings(barrier=SafetyFilter(enabled=False))
+    trajectory = Simulator(formation, unfiltered, backend="casadi").run(
         SegmentMotion(((2.0, 0.5, 0.0), (2.0, 0.5, 0.4))), at_shape(formation), 0.02, 200
     )
     grid = check_collisions(trajectory, 0.15, (Disc((3.0, 0.5), 0.3),))
@@ -246,6 +249,12 @@ def _within_motion_budget(result) -> list[str]:
         if m.saturated_s > 0.05 * result.scenario.duration:
             broken.append(f"{robot} saturated {m.saturated_s:.2f} s")
     return broken
+
+
+BEYOND_THE_BUDGET = {"v_turns"}
+"""Built-ins made to break the motion budget: v_turns' leader turns where its V cannot
+follow, so the followers turn round and reverse (it shows the safety filter keeping them
+apart: tests/test_barrier_scenario.py)."""
 
 
 def _grouped(names: list[str]) -> list[object]:
@@ -278,7 +287,8 @@ def test_every_builtin_declares_a_real_robot_and_drives_within_it(name):
         assert motion.max_abs_w <= formation.w_max * (1 + 1e-9)
         assert motion.max_abs_a <= robot.a_max * (1 + 1e-9)
         assert motion.max_abs_alpha <= robot.alpha_max * (1 + 1e-9)
-    assert _within_motion_budget(result) == []
+    if name not in BEYOND_THE_BUDGET:
+        assert _within_motion_budget(result) == []
     assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
 
 

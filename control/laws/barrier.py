@@ -22,9 +22,11 @@ the constraints and the box of commands the limits and the
 acceleration limits leave (``v`` and ``ω`` within both, as half-planes in ``u``) has a
 2-D decision: it is solved exactly by enumerating its candidates (the nominal, the
 projection onto each constraint's line, the intersection of each pair of lines) and keeping
-the feasible one of least cost. Where the nominal command meets every barrier constraint it
-is returned as it is, bit for bit; where no candidate is feasible, the braking command (the
-box's command nearest ``[0, 0]``)."""
+the feasible one of least cost. The nominal command is first moved from the last applied
+one within the acceleration limits (a follower's kernel has done so already: its command
+comes through unchanged; the lead robot's plan does not know what the filter did). Where it
+then meets every barrier constraint it is returned as it is, bit for bit; where no candidate
+is feasible, the braking command (the box's command nearest ``[0, 0]``)."""
 
 import enum
 from dataclasses import dataclass
@@ -170,6 +172,19 @@ def _box(last: ca.SX, span: ca.SX, shared: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, 
     return bounds[0], bounds[1], bounds[2], bounds[3]
 
 
+def _rate_limited(nominal: ca.SX, last: ca.SX, span: ca.SX, shared: ca.SX) -> ca.SX:
+    """``nominal`` moved from ``last`` by at most the acceleration limits over ``span``, as a
+    follower's kernel moves its law's command (so a follower's comes through unchanged; the
+    lead robot's plan, which does not know what the filter did, is brought back gradually)."""
+    parts = []
+    for k, rate in enumerate((shared[Shared.A_MAX], shared[Shared.ALPHA_MAX])):
+        bound = rate * span
+        limited = ca.fmax(last[k] - bound, ca.fmin(last[k] + bound, nominal[k]))
+        free = ca.logic_or(rate > NO_LIMIT / 2, last[0] > NO_COMMAND / 2)
+        parts.append(ca.if_else(free, nominal[k], limited))
+    return ca.vertcat(*parts)
+
+
 def barrier_rows(
     pose: ca.SX, sensed: Sensed, shared: ca.SX, params: ca.SX
 ) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
@@ -283,13 +298,14 @@ def safety_filter(
         (ca.vertcat(zero, one), weight * w_lo),
         (ca.vertcat(zero, -one), -weight * w_hi),
     ]
-    z, nominal_ok, found = solve(ca.vertcat(nominal[0], weight * nominal[1]), planes, box)
+    wanted = _rate_limited(nominal, last, span, shared)
+    z, nominal_ok, found = solve(ca.vertcat(wanted[0], weight * wanted[1]), planes, box)
     v = ca.fmax(v_lo, ca.fmin(v_hi, z[0]))
     w = ca.fmax(w_lo, ca.fmin(w_hi, z[1] / weight))
     braking = ca.vertcat(ca.fmax(v_lo, ca.fmin(v_hi, 0)), ca.fmax(w_lo, ca.fmin(w_hi, 0)))
     changed = ca.if_else(found, ca.vertcat(v, w), braking)
-    command = ca.if_else(nominal_ok, nominal, changed)
-    status = ca.if_else(
-        nominal_ok, float(Status.NOMINAL), ca.if_else(found, float(Status.CHANGED), 2.0)
-    )
+    command = ca.if_else(nominal_ok, wanted, changed)
+    moved = ca.logic_or(wanted[0] != nominal[0], wanted[1] != nominal[1])
+    kept = ca.if_else(moved, float(Status.CHANGED), float(Status.NOMINAL))
+    status = ca.if_else(nominal_ok, kept, ca.if_else(found, float(Status.CHANGED), 2.0))
     return command, status
