@@ -496,7 +496,7 @@ static int formation_tick(const formation_problem* p, formation_work* wk, long l
                         ROW(p->desired, p->desired_stride, row),
                         ROW(p->obstacle_rows, p->obstacle_stride, row), wk->decisions, 1, tick,
                         out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k,
-                        wk->leader_held ? tick : p->h, out->nominal + 2 * r * k,
+                        tick, out->nominal + 2 * r * k,
                         out->filtered + r * k);
 }
 

@@ -327,8 +327,7 @@ class VirtualMachine:
 
         own = lambda i: pose(measured, i)  # noqa: E731
         tick = ca.SX.sym("tick")
-        lead_span = ca.if_else(leader[2] > 0.5, tick, h)
-        sensed = _Sensed(before, obstacle_span, leader, lead_span)
+        sensed = _Sensed(before, obstacle_span, leader, tick)
         held = self._pass(own, observe, lead[0:2], wanted, obstacles, prior, True, tick, sensed)
         hold = held.leader[2]
         nxt = self._integrate(x, held.velocity, lead, h, hold)

@@ -85,7 +85,7 @@ class SafetyFilter:
 
     enabled: bool = True
     margin: float = 0.05
-    gain: float = 2.0
+    gain: float = 4.0
     projection: float = 0.05
     range: float | None = None
     turn: float = 0.3
