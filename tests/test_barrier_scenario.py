@@ -117,3 +117,15 @@ def test_v_turns_touches_nobody_with_the_filter_and_collides_without():
     off = run(loads_scenario(text + "\n[safety_filter]\nenabled = false\n", "off.toml")).summary
     assert off.collisions > 0
     assert any({c.a, c.b} == {"R3", "R5"} for c in off.contacts)
+
+
+def test_without_switching_the_filter_keeps_the_bent_corridor_s_tail_off_the_wall():
+    """test_transitions' corridor_bend without switching: R3 touches the outer wall with the
+    filter off; with it on, nobody touches anything."""
+    from formation.scenarios import run
+    from formation.scenarios.spec.load import read_scenario_text
+
+    text, _ = read_scenario_text("corridor_bend")
+    start, stop = text.index("[switching]"), text.index("# The inner side")
+    result = run(loads_scenario(text[:start] + text[stop:], "no_switching.toml"))
+    assert result.summary.collisions == 0

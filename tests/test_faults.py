@@ -12,6 +12,7 @@ from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import lpsi_shape_np
 from formation.control.engine.settings import LoopSettings
 from formation.control.events.faults import Fault, reattach, simulate_with_faults
+from formation.control.laws.barrier import SafetyFilter
 from formation.control.laws.safety import Safety
 from formation.control.laws.switching import Switching
 from formation.control.model.graph import FormationError
@@ -53,7 +54,10 @@ def _column_run(switching: Switching | None, safety: Safety | None = None):
         1200,
         (Fault("A", 2.0, "remove"),),
         radius=0.15,
-        settings=LoopSettings(switching=switching, safety=safety),
+        # Switching alone: the safety filter (off) would keep B off A itself.
+        settings=LoopSettings(
+            switching=switching, safety=safety, barrier=SafetyFilter(enabled=False)
+        ),
     )
 
 

@@ -6,6 +6,7 @@ import numpy as np
 from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.collision import check_collisions
 from formation.control.analysis.shape import shape_errors
+from formation.control.laws.barrier import SafetyFilter
 from formation.control.laws.safety import Safety
 from formation.control.laws.switching import Switching
 from formation.control.model.modes import Mode
@@ -22,7 +23,9 @@ def _wing(d: float) -> tuple[Formation, np.ndarray]:
 
 
 def _run(formation, start, switching, radius):
-    settings = LoopSettings((WALL,), switching, Safety(), radius=radius)
+    # Switching alone: the safety filter (off) would keep the robots off the wall itself.
+    off = SafetyFilter(enabled=False)
+    settings = LoopSettings((WALL,), switching, Safety(), radius=radius, barrier=off)
     trajectory = Simulator(formation, settings).run(MOTION, start, 0.01, 2400)
     return trajectory, check_collisions(trajectory, radius=radius, walls=(WALL,))
 

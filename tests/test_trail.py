@@ -21,6 +21,7 @@ from formation.control import (
 )
 from formation.control.analysis.stability import frequency_response
 from formation.control.analysis.string_stability import string_stability
+from formation.control.laws.barrier import SafetyFilter
 from formation.control.laws.lpsi import lpsi_control
 from formation.control.laws.safety import Safety
 from formation.control.laws.sensing import Sensing
@@ -157,6 +158,9 @@ def test_the_c_engine_and_the_vm_agree_on_trail_followers_with_everything_on():
         Safety(),
         Sensing(noise_l=0.005, noise_psi=0.005, delay=2),
         rate=50.0,
+        # Off: on, it keeps the file off the wall before it switches (its own C-VM equality:
+        # tests/test_barrier_engine.py).
+        barrier=SafetyFilter(enabled=False),
     )
     motion = _bend(1.5)
     a = Simulator(formation, settings, backend="c").run(motion, _start(4), 0.01, 900)

@@ -196,7 +196,9 @@ def test_the_bent_corridor_is_planned_through_and_turned_in_single_file():
 def test_without_switching_the_bent_corridor_s_tail_touches_the_outer_wall():
     text, _ = read_scenario_text("corridor_bend")
     start, stop = text.index("[switching]"), text.index("# The inner side")
-    result = run(loads_scenario(text[:start] + text[stop:], "no_switching.toml"))
+    # The safety filter off too: on, it keeps R3 off the wall (tests/test_barrier_scenario.py).
+    off = "\n[safety_filter]\nenabled = false\n"
+    result = run(loads_scenario(text[:start] + text[stop:] + off, "no_switching.toml"))
     assert result.summary.collisions > 0
     touching = {c.a for c in result.summary.contacts} | {c.b for c in result.summary.contacts}
     assert "R3" in touching
