@@ -89,6 +89,20 @@ static void formation_within_limits(const casadi_real* p, casadi_real* decisions
   *w = formation_clamp(*w, -p[FORMATION_SHARED_W_MAX], p[FORMATION_SHARED_W_MAX]);
 }
 
+/* The safety filter's numbers: off (ENABLED 0), or on with every number in range. */
+static int formation_check_filter(const casadi_real* p) {
+  casadi_real on = p[FORMATION_FILTER_ENABLED], range = p[FORMATION_FILTER_RANGE];
+  long long k;
+  if (!formation_finite_number(on) || !(on == 0 || on == 1)) return 0;
+  if (on == 0) return 1;
+  for (k = 0; k < FORMATION_FILTER_PARAMS; ++k)
+    if (k != FORMATION_FILTER_RANGE && !formation_within(p + k, 1, FORMATION_MAX_COORDINATE))
+      return 0;
+  return p[FORMATION_FILTER_MARGIN] >= 0 && p[FORMATION_FILTER_GAIN] > 0 &&
+         p[FORMATION_FILTER_PROJECTION] > 0 && p[FORMATION_FILTER_TURN] > 0 &&
+         formation_limit(range);
+}
+
 static int formation_check_follower(const formation_follower* f) {
   if (!f) return FORMATION_ERROR_NULL;
   if (f->config < 0 || f->config >= FORMATION_CONFIGS) return FORMATION_ERROR_CONFIG;
@@ -98,6 +112,7 @@ static int formation_check_follower(const formation_follower* f) {
     return FORMATION_ERROR_NUMBER;
   if (!formation_obstacle_row(f->own_obstacle)) return FORMATION_ERROR_NUMBER;
   if (!formation_check_shared(f->config, f->shared)) return FORMATION_ERROR_PARAMETER;
+  if (!formation_check_filter(f->filter)) return FORMATION_ERROR_PARAMETER;
   return FORMATION_OK;
 }
 
@@ -125,8 +140,24 @@ static int formation_check_measurement(int config, const formation_measurement* 
   if (!formation_within(m->desired, FORMATION_DESIRED, FORMATION_MAX_DISTANCE))
     return FORMATION_ERROR_MEASUREMENT;
   for (j = 0; j < m->obstacle_count; ++j)
-    if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j))
+    if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j) ||
+        (m->obstacles_before &&
+         !formation_obstacle_row(m->obstacles_before + (long long)FORMATION_OBSTACLE * j)))
       return FORMATION_ERROR_MEASUREMENT;
+  return FORMATION_OK;
+}
+
+/* The other robots a filter senses: a count in range, each a sane pose and command. */
+static int formation_check_neighbours(const formation_measurement* m) {
+  const casadi_real* row;
+  int j;
+  if (m->neighbour_count < 0 || m->neighbour_count > FORMATION_MAX_NEIGHBOURS ||
+      (m->neighbour_count > 0 && !m->neighbours))
+    return FORMATION_ERROR_NEIGHBOURS;
+  for (j = 0; j < m->neighbour_count; ++j) {
+    row = m->neighbours + (long long)FORMATION_OTHER * j;
+    if (!formation_sane_leader(m->pose, row, row + 3)) return FORMATION_ERROR_MEASUREMENT;
+  }
   return FORMATION_OK;
 }
 
@@ -157,13 +188,17 @@ int formation_controller_step(const formation_follower* f, formation_state* s,
   formation_spec spec;
   formation_view view;
   formation_report report;
+  formation_surroundings around;
   formation_state next;
   casadi_real out[2];
+  int filtering;
   int status = formation_check_follower(f);
   if (status != FORMATION_OK) return status;
   if (!s || !m || !command) return FORMATION_ERROR_NULL;
   status = formation_check_measurement(f->config, m);
   if (status != FORMATION_OK) return status;
+  filtering = f->filter[FORMATION_FILTER_ENABLED] == 1;
+  if (filtering && (status = formation_check_neighbours(m)) != FORMATION_OK) return status;
   if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY))
     return FORMATION_ERROR_STATE;
   next = *s;
@@ -187,8 +222,16 @@ int formation_controller_step(const formation_follower* f, formation_state* s,
   report.used = 0;
   report.nominal = 0;
   report.filtered = 0;
+  around.params = f->filter;
+  around.pose = m->pose;
+  around.others = m->neighbours;
+  around.other_count = m->neighbour_count;
+  around.obstacles = m->obstacles;
+  around.before = m->obstacles_before ? m->obstacles_before : m->obstacles;
+  around.count = m->obstacle_count;
+  around.span = m->obstacles_before ? f->tick : 0;
   if (formation_follower_control(&work, &spec, &view, next.decisions, 1, f->tick, out, &report,
-                                 0))
+                                 filtering ? &around : 0))
     return FORMATION_ERROR_KERNEL;
   if (!formation_within(out, 1, FORMATION_MAX_SPEED) ||
       !formation_within(out + 1, 1, FORMATION_MAX_TURN_RATE) ||

@@ -45,7 +45,7 @@ static int formation_after(casadi_real q, long long i, casadi_real q0, long long
   return q > q0 || (q == q0 && i > i0);
 }
 
-/* The safety filter of robot s->me's `nominal` command, into `command` (it may be `nominal`)
+/* The safety filter of a robot's `nominal` command, into `command` (it may be `nominal`)
  * and its status (FORMATION_FILTER_STATUS_*): the nearest FORMATION_NEIGHBOURS other robots
  * within range (by their centres' squared distance; the lower index first on a tie) and the
  * FORMATION_SENSED nearest obstacles within range (by the castor's clearance); `last` the
@@ -58,20 +58,21 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   casadi_real then[FORMATION_SENSED * FORMATION_OBSTACLE] = {0};
   casadi_real used[FORMATION_SENSED] = {0}, wanted[2], gap, best, picked = -1;
   casadi_real range = s->params[FORMATION_FILTER_RANGE], reach = range * range, dx, dy, q;
-  const casadi_real* me = s->poses + 3 * s->me;
+  const casadi_real* me = s->pose;
+  const casadi_real* row;
   long long slot, i, found, last_i = -1, k;
   for (slot = 0; slot < FORMATION_NEIGHBOURS; ++slot) {
     found = -1; best = 0;
-    for (i = 0; i < s->robots; ++i) {
-      if (i == s->me) continue;
-      dx = s->poses[3 * i] - me[0]; dy = s->poses[3 * i + 1] - me[1];
+    for (i = 0; i < s->other_count; ++i) {
+      row = s->others + FORMATION_OTHER * i;
+      dx = row[0] - me[0]; dy = row[1] - me[1];
       q = dx * dx + dy * dy;
       if (!(q <= reach) || (last_i >= 0 && !formation_after(q, i, picked, last_i))) continue;
       if (found < 0 || q < best) { found = i; best = q; }
     }
     if (found < 0) break;
-    for (k = 0; k < 3; ++k) rows[FORMATION_NEIGHBOUR * slot + k] = s->poses[3 * found + k];
-    for (k = 0; k < 2; ++k) rows[FORMATION_NEIGHBOUR * slot + 3 + k] = s->commands[2 * found + k];
+    for (k = 0; k < FORMATION_OTHER; ++k)
+      rows[FORMATION_NEIGHBOUR * slot + k] = s->others[FORMATION_OTHER * found + k];
     rows[FORMATION_NEIGHBOUR * slot + FORMATION_NEIGHBOUR_USED] = 1;
     picked = best; last_i = found;
   }

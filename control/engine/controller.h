@@ -30,14 +30,15 @@ typedef struct {
   long long count;
 } formation_view;
 
-/* What a robot's safety filter senses (controller.c's formation_filter_command): every
- * robot's pose as this one senses it and the command each last applied (NO_COMMAND: none),
- * and the obstacles now and `span` seconds before. */
+/* What a robot's safety filter senses (controller.c's formation_filter_command): its own
+ * pose, every other robot's pose and the command it last applied (NO_COMMAND: none), and
+ * the obstacles now and `span` seconds before. */
+#define FORMATION_OTHER 5 /* another robot's row: [x, y, theta, v, w] */
 typedef struct {
   const casadi_real* params;   /* the filter's numbers (FORMATION_FILTER_*) */
-  const casadi_real* poses;    /* (robots, 3) */
-  const casadi_real* commands; /* (robots, 2) */
-  long long robots, me;
+  const casadi_real* pose;     /* its own */
+  const casadi_real* others;   /* (other_count, FORMATION_OTHER) */
+  long long other_count;
   const casadi_real* obstacles; /* (count, FORMATION_OBSTACLE) now */
   const casadi_real* before;    /* (count, FORMATION_OBSTACLE) span seconds before */
   long long count;

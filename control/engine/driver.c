@@ -72,6 +72,7 @@ typedef struct {
    * decision, as a follower's is in its decisions) and whether a sampled leader holds it
    * (the filter changed it at the last tick); this step's obstacles and a step before. */
   double* applied;
+  double* others; /* (R - 1, FORMATION_OTHER): the other robots as one robot's filter senses them */
   double leader_last[2];
   int leader_held;
   const double *now, *before;
@@ -130,11 +131,17 @@ static int formation_filtering(const formation_problem* p) {
 /* What robot `me`'s filter senses at poses `poses`. */
 static void formation_around(const formation_problem* p, const formation_work* wk,
     const double* poses, long long me, formation_surroundings* around) {
+  long long i, n = 0, k;
+  for (i = 0; i < p->robots; ++i) {
+    if (i == me) continue;
+    for (k = 0; k < 3; ++k) wk->others[FORMATION_OTHER * n + k] = poses[3 * i + k];
+    for (k = 0; k < 2; ++k) wk->others[FORMATION_OTHER * n + 3 + k] = wk->applied[2 * i + k];
+    ++n;
+  }
   around->params = p->filter;
-  around->poses = poses;
-  around->commands = wk->applied;
-  around->robots = p->robots;
-  around->me = me;
+  around->pose = poses + 3 * me;
+  around->others = wk->others;
+  around->other_count = n;
   around->obstacles = wk->now;
   around->before = wk->before;
   around->count = p->obstacles;
@@ -320,7 +327,8 @@ static formation_work* formation_work_new(const formation_problem* p) {
   long long r = p->robots, f = p->followers, j;
   formation_work* wk = calloc(1, sizeof(formation_work));
   if (!wk) return NULL;
-  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + 1), sizeof(double));
+  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + FORMATION_OTHER * r + 1),
+                 sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(RESULTS * f + 1), sizeof(*wk->outs));
   if (!wk->u || !wk->table || !wk->outs) { formation_work_free(wk); return NULL; }
@@ -330,6 +338,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->decisions = wk->k4 + 3 * r;
   wk->spare = wk->decisions + DECISIONS * f;
   wk->applied = wk->spare + DECISIONS * f;
+  wk->others = wk->applied + 2 * r;
   wk->h = p->h;
   memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
   wk->leader_last[0] = wk->applied[0] = p->leader_command[0];

@@ -12,6 +12,7 @@ from formation.control.engine.source import (
     kernel_table,
     mark_unused,
 )
+from formation.control.laws.barrier import FILTER_PARAMS
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP, Shared
 
@@ -19,6 +20,8 @@ HEADER = "formation_controller.h"
 SOURCE = "formation_controller.c"
 MAX_OBSTACLES = 1 << 20
 """The most obstacles one step takes (a bound on what a caller can pass, not a buffer)."""
+MAX_NEIGHBOURS = 1 << 20
+"""The most other robots one step takes (likewise)."""
 
 _STATUS = (
     ("OK", "the command was computed and the state advanced"),
@@ -32,6 +35,7 @@ _STATUS = (
     ("ERROR_MEASUREMENT", "a measured number is not finite or out of sane bounds"),
     ("ERROR_COMMAND", "the command would leave sane bounds; nothing was changed"),
     ("ERROR_STATE", "the state holds a non-finite number: it was not made by init and step"),
+    ("ERROR_NEIGHBOURS", "neighbour_count is out of range or neighbours is NULL"),
 )
 """Appended only: a status keeps its number. Every status but OK leaves the state as it was."""
 
@@ -71,6 +75,9 @@ typedef struct {
   casadi_real own_obstacle[FORMATION_OBSTACLE]; /* the l-obstacle law's obstacle */
   casadi_real shared[FORMATION_SHARED];         /* FORMATION_SHARED_*: limits, thresholds */
   casadi_real tick;                             /* s: the control period */
+  /* FORMATION_FILTER_*: the safety filter (all 0: off; ENABLED 1: on, MARGIN >= 0 m,
+   * GAIN > 0 1/s, PROJECTION > 0 m, RANGE > 0 m or FORMATION_NO_LIMIT, TURN > 0 m) */
+  casadi_real filter[FORMATION_FILTER_PARAMS];
 } formation_follower;
 
 /* Its persistent state: the decisions held from tick to tick (switching's mode and hysteresis,
@@ -91,6 +98,11 @@ typedef struct {
   casadi_real desired[FORMATION_DESIRED]; /* [a, b, da/dt, db/dt]: shape and its rate */
   const casadi_real* obstacles;       /* (obstacle_count, FORMATION_OBSTACLE) */
   int obstacle_count;
+  /* For the safety filter: every other robot it senses, [x, y, theta, v, w] (its pose and
+   * the command it last applied), and the obstacles one tick before (NULL: taken as still). */
+  const casadi_real* neighbours;      /* (neighbour_count, FORMATION_OTHER) */
+  int neighbour_count;
+  const casadi_real* obstacles_before; /* (obstacle_count, FORMATION_OBSTACLE) or NULL */
 } formation_measurement;
 
 /* Set up (or reset) `s` for follower `f`, holding the distance `held` (m, its desired l) when
@@ -140,6 +152,9 @@ def controller_header(kernels: KernelSet, real: str = "double") -> str:
         kernel_defines(kernels),
         f"#define FORMATION_CONFIGS {len(known)}",
         f"#define FORMATION_MAX_OBSTACLES {MAX_OBSTACLES}",
+        f"#define FORMATION_MAX_NEIGHBOURS {MAX_NEIGHBOURS}",
+        "#define FORMATION_OTHER 5",
+        f"#define FORMATION_FILTER_PARAMS {FILTER_PARAMS}",
         f"#define FORMATION_MAX_COORDINATE {MAX_COORDINATE!r}",
         f"#define FORMATION_MAX_MEMORY {MAX_MEMORY!r}",
         f"#define FORMATION_MAX_TICK {MAX_TICK!r}",
