@@ -5,6 +5,7 @@ import csv
 import functools
 import math
 import os
+import struct
 from dataclasses import astuple, replace
 from pathlib import Path
 
@@ -185,7 +186,16 @@ def test_an_inline_table_is_one_value():
 
 
 @pytest.mark.timeout(60)  # the hang it was fails here
-@pytest.mark.parametrize("answer", [b"", bytes(range(256)) * 64])
+@pytest.mark.parametrize(
+    "answer",
+    [
+        b"",
+        bytes(range(256)) * 64,
+        # 16 bytes of frames, the first announced at 2^62 bytes: a struct.error, exit 1 before
+        struct.pack("<QQQ", 16, 2**62, 0),
+    ],
+    ids=["silent", "garbage", "huge frame"],
+)
 def test_a_scheduler_that_never_answers_or_answers_garbage_is_refused(tmp_path, capsys, answer):
     """A listener that accepts and says nothing hung the sweep for ever; one that sends random
     bytes was "out of memory". Both: exit 2, "cannot reach", within the timeout."""
@@ -312,3 +322,150 @@ def test_after_an_interrupt_a_half_built_objects_finaliser_prints_nothing(capsys
         signal.signal(signal.SIGINT, saved[0])
         signal.signal(signal.SIGTERM, saved[1])
         sys.unraisablehook = saved[2]
+
+
+def test_a_batch_equals_its_variants_run_separately():
+    """Bit for bit: one batch of every variant in one worker, each variant a batch of its own
+    on its own fresh worker, and each variant in this process."""
+    sweep = _sweep()
+    together = execute(sweep, workers=1, batch=len(sweep.variants))
+    apart = execute(sweep, workers=len(sweep.variants), batch=1)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    _same(together, alone)
+    _same(apart, alone)
+
+
+def test_workers_start_with_the_engine_loaded(monkeypatch):
+    from sweep_chaos import engine_loaded_before
+
+    monkeypatch.syspath_prepend(str(TESTS))
+    sweep = _sweep(seeds=1)
+    outcomes = execute(sweep, workers=2, task=engine_loaded_before, batch=1)
+    assert [o.error for o in outcomes] == ["True True"] * len(sweep.variants)
+
+
+def _descendants(pid: int) -> list[int]:
+    found, waiting = [], [pid]
+    while waiting:
+        parent = waiting.pop()
+        try:
+            tasks = Path(f"/proc/{parent}/task").iterdir()
+            children = [int(c) for t in tasks for c in (t / "children").read_text().split()]
+        except OSError:
+            continue
+        found += children
+        waiting += children
+    return found
+
+
+def _is_resource_tracker(pid: int) -> bool:
+    try:
+        return b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc")
+def test_a_killed_resource_tracker_leaves_a_sweep_clean(tmp_path):
+    """SIGKILL to multiprocessing's resource tracker (a local Dask cluster's): exit 0 and
+    right rows, but 12 tracebacks. Every tracker seen while the sweep runs is killed."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    command = [sys.executable, "-m", "formation", "sweep", "lines_and_arcs", "--set"]
+    command += ["sensing.noise_l=0,0.01", "--seeds", "2", "--workers", "2", "--no-plots"]
+    run = subprocess.Popen(
+        [*command, "--out", "s"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    killed = set()
+    while run.poll() is None:
+        for pid in _descendants(run.pid):
+            if pid not in killed and _is_resource_tracker(pid):
+                os.kill(pid, signal.SIGKILL)
+                killed.add(pid)
+        time.sleep(0.01)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 0, err.decode()
+    assert b"Traceback" not in err, err.decode()
+    rows = list(csv.DictReader((tmp_path / "s" / "sweep.csv").open()))
+    assert [r["status"] for r in rows] == ["ok"] * 4
+    assert rows[2]["final_shape_error"] != rows[3]["final_shape_error"]  # each seed its own
+
+
+def test_workers_run_the_scenarios_the_sweep_parsed(monkeypatch):
+    """Each setting is parsed once, when the sweep is planned: the workers (forked after it)
+    parse nothing, and a seed's variant equals its own parse."""
+    from formation.scenarios.sweep import runner, variants
+
+    sweep = _sweep()
+    assert len(sweep.scenarios) == len(sweep.variants) // 2
+    for i, variant in enumerate(sweep.variants):
+        data = variants.variant_data(sweep.base, sweep.axes, variant)
+        assert variants.variant_scenario(sweep, i) == variants.parse_scenario(data, sweep.source)
+
+    def refuse(*args: object) -> None:
+        raise AssertionError("a variant was parsed again")
+
+    monkeypatch.setattr(runner, "parse_scenario", refuse)
+    monkeypatch.setattr(variants, "parse_scenario", refuse)
+    outcomes = execute(sweep, workers=2)
+    assert [o.status for o in outcomes] == [Status.OK] * len(sweep.variants), outcomes[0].error
+
+
+def test_a_batch_plans_each_leader_problem_once_and_equals_its_separate_runs(monkeypatch):
+    """Two follower gains of a planned scenario: one plan for both, and the same outcomes, bit
+    for bit, as each variant run alone (planning its own)."""
+    from formation.scenarios.jobs import pipeline
+    from formation.scenarios.sweep import runner
+
+    text, source = read_scenario_text("obstacle_optimal")
+    axes = [parse_axis("followers[0].gains=[1.0, 2.0],[2.0, 2.0]")]
+    sweep = plan_sweep(parse_toml(text, source), source, axes, 1)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    planned = []
+
+    def counted(scenario, **kwargs):
+        planned.append(scenario.planning)
+        return pipeline.plan_leader(scenario, **kwargs)
+
+    monkeypatch.setattr(runner, "plan_leader", counted)
+    together = runner.run_parsed(sweep, 0, len(sweep.variants))
+    assert len(planned) == 1
+    _same(together, alone)
+    assert all(o.status is Status.OK for o in together)
+    assert together[0].final_shape_error != together[1].final_shape_error
+
+
+def test_a_sweep_on_a_schedulers_cluster_equals_the_local_one():
+    """The parsed scenarios travel to the cluster's workers, which start with nothing."""
+    import logging
+
+    from distributed import LocalCluster
+
+    sweep = _sweep()
+    local = execute(sweep, workers=2)
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
+    ) as cluster:
+        remote = execute(sweep, scheduler=cluster.scheduler_address, batch=3)
+    _same(remote, local)
+
+
+def test_the_pool_gives_up_a_batch_that_kills_every_worker_and_reports_one_that_raises(
+    monkeypatch,
+):
+    from sweep_chaos import probe
+
+    from formation.scenarios.sweep import pool
+
+    monkeypatch.syspath_prepend(str(TESTS))
+    results: dict[int, object] = {}
+    batches = [(0,), (1,), (2,), (3,)]
+    pool.run_batches(probe, batches, 2, results.__setitem__, allowed_failures=2)
+    assert results == {0: 0, 1: pool.Died(3), 2: pool.Raised("ValueError: two"), 3: 30}

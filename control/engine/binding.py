@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from formation.control.engine.boundary import EngineStatus, check_rollout
 from formation.control.engine.compiler import FLAGS, Build, CompilerConfigError, build_shared
 from formation.control.engine.layout import FormationData
-from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_sources
+from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_recipe
 from formation.control.laws.slots import DESIRED, OBSTACLE
 
 ENGINE_FLAGS = (
@@ -78,6 +78,7 @@ class _Outputs(ctypes.Structure):
         ("samples", _LL),
         ("diverged_robot", _LL),
         ("diverged_reason", _LL),
+        ("decisions", _D),
         ("nominal", _D),
         ("filtered", _D),
     ]
@@ -117,6 +118,8 @@ class Rollout:
     samples: int | None = None
     diverged_robot: int = -1
     diverged_reason: int = 0
+    decisions: NDArray[np.float64] | None = None
+    """(F, ``DECISIONS``): the followers' memory a rollout from the last sample starts with."""
 
 
 def _rows(array: NDArray[np.float64], per_row: int) -> tuple[NDArray[np.float64], int]:
@@ -140,13 +143,13 @@ class CompiledEngine:
 
     def __init__(self) -> None:
         self.build: Build = build_shared(
-            engine_sources(),
+            engine_recipe(),
             LIBRARY,
             flags=engine_flags(),
             symbols=SYMBOLS,
             version=("formation_engine_version", VERSION),
         )
-        library = ctypes.CDLL(str(self.build.path))
+        library = self.build.handle
         self._exact = library.formation_engine_exact
         self._sampled = library.formation_engine_sampled
         for f in (self._exact, self._sampled):
@@ -226,12 +229,11 @@ class CompiledEngine:
             result.sin_gap.ctypes.data_as(_D),
             result.mode.ctypes.data_as(_I),
             result.obstacle.ctypes.data_as(_I),
-            0,
-            -1,
-            0,
-            result.nominal.ctypes.data_as(_D),
-            result.filtered.ctypes.data_as(_D),
         )
+        kept = np.array(data.decisions, dtype=float, order="C")
+        outputs.decisions = kept.ctypes.data_as(_D)
+        outputs.nominal = result.nominal.ctypes.data_as(_D)
+        outputs.filtered = result.filtered.ctypes.data_as(_D)
         run = self._exact if sampling is None else self._sampled
         status = run(ctypes.byref(problem), ctypes.byref(outputs))
         if status != EngineStatus.OK:
@@ -243,4 +245,5 @@ class CompiledEngine:
             samples=int(outputs.samples),
             diverged_robot=int(outputs.diverged_robot),
             diverged_reason=int(outputs.diverged_reason),
+            decisions=kept,
         )

@@ -55,6 +55,8 @@ typedef struct {
   long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
   long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
   long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
+  double* decisions; /* (F, DECISIONS) written unless NULL: the memory a next rollout from the
+                        last sample starts with (before the last sample's own decision) */
   double* nominal;  /* (steps + 1, R, 2) the laws' commands before the safety filter */
   double* filtered; /* (steps + 1, R) what the filter did (FORMATION_FILTER_STATUS_*) */
 } formation_outputs;
@@ -390,6 +392,13 @@ static void formation_obstacles_at(const formation_problem* p, formation_work* w
   wk->obstacle_span = row > 0 ? p->h : 0.0;
 }
 
+/* The followers' decisions as they stand, into out->decisions (if wanted). */
+static void formation_keep(const formation_problem* p, const formation_work* wk,
+    formation_outputs* out) {
+  if (out->decisions)
+    memcpy(out->decisions, wk->decisions, sizeof(double) * DECISIONS * p->followers);
+}
+
 /* Whether every row count and stride agrees with one row, or one per step. */
 static int formation_rows(long long rows, long long stride, long long per_row, long long steps) {
   return (rows == 1 && stride == 0) || (rows == steps && stride == per_row);
@@ -478,6 +487,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     out->samples = p->steps + 1;
     formation_insane(r, out->pose + n * p->steps, wk->u, out);
   }
+  formation_keep(p, wk, out);
   formation_work_free(wk);
   return status;
 }
@@ -550,6 +560,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
   }
   memcpy(out->pose, p->pose0, sizeof(double) * n);
   for (k = 0; k <= p->steps && !status; ++k) {
+    if (k == p->steps) formation_keep(p, wk, out);
     stage[0] = k < p->steps ? p->lead + 6 * k : final_lead;
     if (k % ticks) { /* between ticks: every follower holds the command it last applied */
       formation_sampled_lead(wk, stage[0]);
@@ -581,6 +592,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
     }
     formation_combine(n, wk, x, p->h, x + n);
   }
+  if (out->samples <= p->steps) formation_keep(p, wk, out);
   formation_work_free(wk);
   return status;
 }

@@ -30,6 +30,10 @@ class Trajectory:
     diverged: Divergence | None = None
     nominal: NDArray[np.float64] | None = None
     filtered: NDArray[np.float64] | None = None
+    decisions: NDArray[np.float64] | None = None
+    """(F, ``DECISIONS``): the followers' memory (:class:`~formation.control.laws.slots.Decision`)
+    a rollout continuing from the last sample starts with; None where not kept (a rollout cut
+    short)."""
 
     def until(self, samples: int) -> "Trajectory":
         """The first ``samples`` samples."""
@@ -44,6 +48,7 @@ class Trajectory:
             diverged=self.diverged,
             nominal=None if self.nominal is None else self.nominal[:samples],
             filtered=None if self.filtered is None else self.filtered[:samples],
+            decisions=self.decisions if samples >= len(self.t) else None,
         )
 
 

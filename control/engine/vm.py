@@ -399,6 +399,7 @@ class VirtualMachine:
             obstacle=np.rint(used).astype(np.int64),
             nominal=nominal.reshape(-1, robots, 2),
             filtered=status,
+            decisions=state[-1, 3 * robots : -LEADER].reshape(data.followers, DECISIONS),
         )
 
     def _run_exact(

@@ -1,29 +1,31 @@
-"""Running a sweep's variants in parallel, on Dask where it is installed (a local cluster or a
-scheduler's address), else on local processes; every failure is the variant's own outcome."""
+"""Running a sweep's variants in parallel, in batches: on local processes forked from this one
+(:mod:`.pool`: they start with the engine loaded), or on the Dask cluster of a scheduler's
+address; every failure is the variant's own outcome."""
 
-import contextlib
 import enum
-import logging
+import functools
 import math
 import os
-import signal
+import struct
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from formation.planner import PlanError
-from formation.scenarios.jobs.pipeline import run
+from formation.control.engine.compiler import CompilerError, usable_cache
+from formation.control.engine.simulator import compiled_engine, kernel_set
+from formation.planner import PlanError, PlanningProblem
+from formation.scenarios.jobs.pipeline import PlanOutcome, plan_leader, run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.spec.schema import parse_scenario
 from formation.scenarios.sweep.grammar import Axis
-from formation.scenarios.sweep.variants import Sweep, Variant, variant_data
+from formation.scenarios.sweep.pool import MEMORY_ENVIRONMENT, Died, Raised, run_batches
+from formation.scenarios.sweep.variants import Sweep, Variant, variant_data, variant_scenario
 
 SCHEDULER_TIMEOUT_S = 5.0
 
@@ -70,10 +72,44 @@ def run_variant(
     start = time.perf_counter()
     try:
         scenario = parse_scenario(variant_data(base, axes, variant), source)
+    except Exception as e:
+        return Outcome.failed(Status.FAILED, f"{type(e).__name__}: {e}".splitlines()[0])
+    return run_scenario(scenario, start)
+
+
+Plans = dict[PlanningProblem, PlanOutcome | PlanError]
+"""Leader plans by planning problem (a plan without replanning is a function of it alone)."""
+
+
+def _plan(scenario: Scenario, plans: Plans) -> PlanOutcome | None:
+    """The plan of ``scenario``'s problem from ``plans``, made there if it is not yet; None
+    where the leader is not planned, or replans (its plans follow the rollout)."""
+    if scenario.planning is None or scenario.replanning is not None:
+        return None
+    if scenario.planning not in plans:
+        try:
+            plans[scenario.planning] = plan_leader(scenario)
+        except PlanError as e:
+            plans[scenario.planning] = e
+    found = plans[scenario.planning]
+    if isinstance(found, PlanError):
+        raise found
+    return found
+
+
+def run_scenario(
+    scenario: Scenario, start: float | None = None, plans: Plans | None = None
+) -> Outcome:
+    """Roll a variant's parsed ``scenario`` out (as :func:`run_variant`); its wall time from
+    ``start`` (default: now); its leader's plan from ``plans`` where one of its problem is
+    there (else made and put there)."""
+    start = time.perf_counter() if start is None else start
+    try:
         too_big = _beyond_worker_memory(scenario)
         if too_big is not None:
             return Outcome.failed(Status.FAILED, too_big)
-        result = run(scenario)
+        planned = None if plans is None else _plan(scenario, plans)
+        result = run(scenario) if planned is None else run(scenario, leader_plan=planned)
     except PlanError as e:
         return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
     except Exception as e:
@@ -97,9 +133,26 @@ def run_variant(
     )
 
 
+def run_scenarios(scenarios: Sequence[Scenario]) -> list[Outcome]:
+    """:func:`run_scenario` of each, in turn, in one worker: the leader planned once for all
+    of one planning problem (the variants of a batch differ in their followers, their sensing
+    or their seeds, more often than in their leader's problem)."""
+    plans: Plans = {}
+    return [run_scenario(s, plans=plans) for s in scenarios]
+
+
+def run_parsed(sweep: Sweep, first: int, stop: int) -> list[Outcome]:
+    """Variants ``first`` to ``stop`` of ``sweep`` from the scenarios it parsed (a worker
+    forked from the sweep's process has them already: only the two numbers are sent)."""
+    return run_scenarios([variant_scenario(sweep, i) for i in range(first, stop)])
+
+
 def worker_memory() -> int | None:
-    """The memory (bytes) the Dask worker running this has to itself (a local cluster gives
-    each worker the machine's total over their number); None outside a worker."""
+    """The memory (bytes) the worker running this has to itself (a local worker has the
+    machine's total over their number); None outside a worker."""
+    share = os.environ.get(MEMORY_ENVIRONMENT, "")
+    if share.isdigit():
+        return int(share)
     try:
         from distributed import get_worker
 
@@ -151,30 +204,17 @@ def _local_workers() -> int:
     return max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1, 1)
 
 
-@contextlib.contextmanager
-def _workers_deaf_to_ctrl_c() -> Iterator[None]:
-    """Processes started in the block ignore SIGINT: an ignored signal stays ignored across
-    exec, and Python (and asyncio) then install no handler of their own. A Ctrl-C, which the
-    terminal sends to every process of the group, then stops this process alone, which shuts
-    the cluster down, instead of printing a traceback from each worker. (One pressed while
-    the cluster starts, a second or two, is not seen: press it again.)"""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _load_engine() -> None:
+    """Load the compiled engine (building it if the cache has none) in this process, once,
+    before the workers are forked from it; without a compiler, build the VM's kernels."""
     try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+        compiled_engine(usable_cache())
+    except CompilerError:
+        kernel_set()
 
 
-def _quiet_resource_tracker() -> None:
-    """The resource tracker is a process started with this environment: its warning about
-    the semaphores it frees after an interrupt is not shown."""
-    quiet = "ignore:resource_tracker:UserWarning"
-    current = os.environ.get("PYTHONWARNINGS", "")
-    if quiet not in current:
-        os.environ["PYTHONWARNINGS"] = f"{current},{quiet}" if current else quiet
+def _machine_memory() -> int:
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
 
 
 def execute(
@@ -182,18 +222,24 @@ def execute(
     scheduler: str | None = None,
     workers: int | None = None,
     progress: Progress | None = None,
-    task: Task = run_variant,
+    task: Task | None = None,
     batch: int | None = None,
 ) -> list[Outcome]:
     """Run every variant, in parallel, ``batch`` variants a task (default
-    :func:`batch_size`); outcomes in variant order. On Dask (``scheduler`` an address, else a
-    local cluster) where ``dask.distributed`` is installed, else on local processes."""
+    :func:`batch_size`); outcomes in variant order. On ``workers`` local processes (default:
+    one per core), or on the Dask cluster at ``scheduler``. Each variant runs from the
+    scenario the sweep parsed, or through ``task`` where it is given."""
     report = progress or (lambda done, total: None)
     total = len(sweep.variants)
     size = batch or batch_size(total, workers or _local_workers())
     starts = range(0, total, size)
-    args = [
-        (task, sweep.base, sweep.source, sweep.axes, sweep.variants[i : i + size]) for i in starts
+    ranges = [(i, min(i + size, total)) for i in starts]
+    counts = [stop - first for first, stop in ranges]
+    parsed = task is None and len(sweep.scenarios) > 0
+    function: Callable[..., list[Outcome]] = run_variants
+    args: list[tuple[Any, ...]] = [
+        (task or run_variant, sweep.base, sweep.source, sweep.axes, sweep.variants[i : i + size])
+        for i in starts
     ]
     outcomes: list[Outcome | None] = [None] * total
     done = 0
@@ -204,45 +250,52 @@ def execute(
         done += len(results)
         report(done, total)
 
+    if scheduler is None:
+        count = max(1, workers or _local_workers())
+        _load_engine()
+        report(0, total)  # the workers are starting
+        if parsed:
+            function = functools.partial(run_parsed, sweep)
+            args = ranges
+        run_batches(
+            function,
+            args,
+            count,
+            lambda i, result: finish(i, _batch_results(result, counts[i])),
+            memory=_machine_memory() // count,
+        )
+        return [o for o in outcomes if o is not None]
     try:
-        from distributed import Client, LocalCluster
         from distributed import as_completed as dask_completed
     except ImportError:
-        if scheduler is not None:
-            raise ScenarioError(
-                "--scheduler", "", "needs dask: pip install 'formation[sweep]'"
-            ) from None
-        with ProcessPoolExecutor(workers or _local_workers()) as pool:
-            pending = {pool.submit(run_variants, *a): i for i, a in enumerate(args)}
-            for future in as_completed(pending):
-                finish(pending[future], _results(future, len(args[pending[future]][4])))
-        return [o for o in outcomes if o is not None]
-    cluster = None
-    try:
-        if scheduler is None:
-            # A sweep interrupted mid-task leaves its workers' semaphores to multiprocessing's
-            # resource tracker, which frees them and says so in a warning; nothing is lost.
-            _quiet_resource_tracker()
-            with _workers_deaf_to_ctrl_c():
-                cluster = LocalCluster(
-                    n_workers=workers or _local_workers(),
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.CRITICAL,  # heartbeat warnings, with tracebacks
-                )
-        client = Client(cluster) if cluster is not None else _client(str(scheduler))
-        with client:
-            report(0, total)  # the cluster is up
-            futures = [client.submit(run_variants, *a, pure=False) for a in args]
-            index = {f.key: i for i, f in enumerate(futures)}
-            for future in dask_completed(futures):
-                i = index[future.key]
-                finish(i, _results(future, len(args[i][4])))
-    finally:
-        if cluster is not None:
-            cluster.close()
+        needs = "needs dask: pip install 'formation[sweep]'"
+        raise ScenarioError("--scheduler", "", needs) from None
+    with _client(str(scheduler)) as client:
+        report(0, total)  # connected
+        if parsed:
+            function = run_scenarios
+            args = [
+                ([variant_scenario(sweep, j) for j in range(i, i + n)],)
+                for i, n in zip(starts, counts, strict=True)
+            ]
+        futures = [client.submit(function, *a, pure=False) for a in args]
+        index = {f.key: i for i, f in enumerate(futures)}
+        for future in dask_completed(futures):
+            i = index[future.key]
+            finish(i, _results(future, counts[i]))
     return [o for o in outcomes if o is not None]
+
+
+def _batch_results(result: Any, count: int) -> list[Outcome]:
+    """A local batch's outcomes; each a failure if its worker died on it every time it ran,
+    or if its task raised."""
+    if isinstance(result, Died):
+        why = f"its worker died ({result.deaths} times; out of memory?)"
+        return [Outcome.failed(Status.FAILED, why) for _ in range(count)]
+    if isinstance(result, Raised):
+        return [Outcome.failed(Status.FAILED, result.error) for _ in range(count)]
+    outcomes: list[Outcome] = result
+    return outcomes
 
 
 def _results(future: Any, count: int) -> list[Outcome]:
@@ -261,7 +314,8 @@ def _results(future: Any, count: int) -> list[Outcome]:
 def _client(address: str) -> Any:
     """A client of the scheduler at ``address``, or ScenarioError within a few seconds: also
     for a listener that never answers (Dask's own timeout waits on its handshake for ever) and
-    one that answers garbage (read as a message of gigabytes)."""
+    one that answers garbage (read as a message of gigabytes, or frames its header cannot
+    hold: a struct.error)."""
     from distributed import Client
 
     found: dict[str, Any] = {}
@@ -279,7 +333,9 @@ def _client(address: str) -> Any:
         silent = f"no answer in {SCHEDULER_TIMEOUT_S:g} s"
         raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({silent})")
     error = found.get("error")
-    if isinstance(error, OSError | TimeoutError | ValueError | TypeError | MemoryError):
+    if isinstance(
+        error, OSError | TimeoutError | ValueError | TypeError | MemoryError | struct.error
+    ):
         what = f"{type(error).__name__}: {error}".splitlines()[0][:120]
         raise ScenarioError("--scheduler", "", f"cannot reach {address!r} ({what})") from None
     if error is not None:
