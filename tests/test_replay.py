@@ -133,9 +133,9 @@ BOUNDARY = r"""
 #include <stdio.h>
 #include "formation_controller.h"
 int main(void) {
-  formation_follower f = {FORMATION_CONFIG_L_PSI, {0.2, 1.0, 1.0}, {0}, {0}, 0.02};
+  formation_follower f = {FORMATION_CONFIG_L_PSI, {0.2, 1.0, 1.0}, {0}, {0}, 0.02, {0}};
   formation_state s;
-  formation_measurement m = {{0}, {{0}}, {{0}}, {0}, 0, 0};
+  formation_measurement m = {{0}, {{0}}, {{0}}, {0}, 0, 0, 0, 0, 0};
   casadi_real u[2];
   int bad_config, bad_tick, bad_obstacles, bad_gain, ok;
   f.shared[FORMATION_SHARED_V_MAX] = 1.0;
