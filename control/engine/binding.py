@@ -63,6 +63,8 @@ class _Problem(ctypes.Structure):
         ("desired_rows", _LL),
         ("obstacle_steps", _LL),
         ("noise_rows", _LL),
+        ("filter", _D),
+        ("leader_command", _D),
     ]
 
 
@@ -77,6 +79,8 @@ class _Outputs(ctypes.Structure):
         ("diverged_robot", _LL),
         ("diverged_reason", _LL),
         ("decisions", _D),
+        ("nominal", _D),
+        ("filtered", _D),
     ]
 
 
@@ -98,7 +102,9 @@ class Sampling:
 @dataclass(frozen=True)
 class Rollout:
     """Samples ``(steps + 1, ...)``: ``pose`` (R, 3), ``control`` (R, 2), ``sin_gap`` (R,),
-    ``mode`` (R,) and ``obstacle`` (R,); ``samples`` of them are filled (fewer than steps + 1
+    ``mode`` (R,) and ``obstacle`` (R,), the laws' ``nominal`` commands (R, 2) before the
+    safety filter and what it did (R,) (a :class:`~formation.control.laws.barrier.Status`
+    code); ``samples`` of them are filled (fewer than steps + 1
     when the last filled one left sane bounds and the driver stopped there; None: not
     checked), and where one did, its first robot and why (an ``Insane`` code; 0: none)."""
 
@@ -107,6 +113,8 @@ class Rollout:
     sin_gap: NDArray[np.float64]
     mode: NDArray[np.int64]
     obstacle: NDArray[np.int64]
+    nominal: NDArray[np.float64]
+    filtered: NDArray[np.float64]
     samples: int | None = None
     diverged_robot: int = -1
     diverged_reason: int = 0
@@ -202,6 +210,8 @@ class CompiledEngine:
             1 if desired_stride == 0 else wanted.size // desired_stride,
             1 if obstacle_stride == 0 else moving.size // obstacle_stride,
             0 if sampling is None else noise.shape[0],
+            ptr(np.ascontiguousarray(data.filter, dtype=float), _D),
+            ptr(np.ascontiguousarray(data.leader_command, dtype=float), _D),
         )
         samples = steps + 1
         result = Rollout(
@@ -210,6 +220,8 @@ class CompiledEngine:
             sin_gap=np.empty((samples, robots)),
             mode=np.empty((samples, robots), dtype=np.int32),
             obstacle=np.empty((samples, robots), dtype=np.int32),
+            nominal=np.empty((samples, robots, 2)),
+            filtered=np.empty((samples, robots)),
         )
         outputs = _Outputs(
             result.pose.ctypes.data_as(_D),
@@ -220,6 +232,8 @@ class CompiledEngine:
         )
         kept = np.array(data.decisions, dtype=float, order="C")
         outputs.decisions = kept.ctypes.data_as(_D)
+        outputs.nominal = result.nominal.ctypes.data_as(_D)
+        outputs.filtered = result.filtered.ctypes.data_as(_D)
         run = self._exact if sampling is None else self._sampled
         status = run(ctypes.byref(problem), ctypes.byref(outputs))
         if status != EngineStatus.OK:

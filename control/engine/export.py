@@ -18,12 +18,15 @@ from formation.control.engine.source import (
     mark_unused,
 )
 from formation.control.engine.template import render
+from formation.control.laws.barrier import FILTER_PARAMS
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP, Shared
 
 HEADER = "formation_controller.h"
 SOURCE = "formation_controller.c"
 MAX_OBSTACLES = 1 << 20
+MAX_NEIGHBOURS = 1 << 20
+"""The most other robots one step takes (a bound on what a caller can pass, not a buffer)."""
 """The most obstacles one step takes (a bound on what a caller can pass, not a buffer)."""
 
 _STATUS = (
@@ -38,6 +41,7 @@ _STATUS = (
     ("ERROR_MEASUREMENT", "a measured number is not finite or out of sane bounds"),
     ("ERROR_COMMAND", "the command would leave sane bounds; nothing was changed"),
     ("ERROR_STATE", "the state holds a non-finite number: it was not made by init and step"),
+    ("ERROR_NEIGHBOURS", "neighbour_count is out of range or neighbours is NULL"),
 )
 """Appended only: a status keeps its number. Every status but OK leaves the state as it was."""
 
@@ -132,7 +136,7 @@ class ExportedKernels(KernelSet):
         return tuple(every[kernel_id(c, True)] for c in self.chosen)
 
     def all(self) -> tuple[ca.Function, ...]:
-        return (*self.followers, self.measure, self.decide)
+        return (*self.followers, self.measure, self.decide, self.filter, self.clearance)
 
 
 def _shared_rows() -> str:
@@ -156,6 +160,8 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
             "KERNEL_DEFINES": kernel_defines(kernels).lstrip("\n"),
             "CONFIGS": str(len(kernels.chosen)),
             "MAX_OBSTACLES": str(MAX_OBSTACLES),
+            "MAX_NEIGHBOURS": str(MAX_NEIGHBOURS),
+            "FILTER_PARAMS": str(FILTER_PARAMS),
             "MAX_COORDINATE": repr(MAX_COORDINATE),
             "MAX_MEMORY": repr(MAX_MEMORY),
             "MAX_TICK": repr(MAX_TICK),
