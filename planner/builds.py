@@ -88,7 +88,7 @@ def quiet_fatrop() -> None:
     prints at its level from then on."""
     x = ca.SX.sym("x", 2)
     nlp = {"x": x, "f": ca.sumsqr(x), "g": x[1] - x[0]}
-    options = {
+    options: dict[str, Any] = {
         "structure_detection": "manual",
         "N": 1,
         "nx": [1, 1],

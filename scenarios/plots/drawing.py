@@ -2,6 +2,7 @@
 collision disc with a heading mark, the formation's graph edges, and the obstacles."""
 
 from collections.abc import Sequence
+from typing import Any
 
 import matplotlib
 import numpy as np
@@ -16,7 +17,7 @@ from formation.control.model.modes import Mode
 from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.spec.scenario import Scenario
 
-LITERAL_TEXT = {"text.parse_math": False}
+LITERAL_TEXT: dict[Any, Any] = {"text.parse_math": False}
 """Names are text, not mathtext: a robot named ``a$b$c`` is drawn as it is written."""
 LEADER_COLOUR = "#111111"
 LAW_COLOURS = {

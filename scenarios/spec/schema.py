@@ -130,8 +130,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
     parsed = [sections.follower(t) for t in tables]
     followers = tuple(f for f, _ in parsed)
     if robot.rate is not None:
-        for table, follower in zip(tables, followers, strict=True):
-            _held_gains(table, follower.gains, robot.rate)
+        for given, follower in zip(tables, followers, strict=True):
+            _held_gains(given, follower.gains, robot.rate)
     try:
         formation = Formation(
             leader_name,
