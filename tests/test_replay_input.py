@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from replay_tools import Objects, commands, export, reported
 
-from formation.control.engine.replay import HEADER
+from formation.control.engine.replay import FORMAT, HEADER
 
 pytestmark = [
     pytest.mark.skipif(shutil.which("make") is None, reason="needs make"),
@@ -64,7 +64,7 @@ CORRUPTIONS: dict[str, tuple[Callable[[bytes], bytes], str]] = {
     "a tick short": (lambda d: d[: -8 * _rows(d).shape[1]], "ends at tick"),
     "truncated in a row": (lambda d: d[:-3], "ends at tick"),
     "another scenario's size": (lambda d: _flipped(d, 12), "write both with one codegen"),
-    "another format": (lambda d: d[:8] + bytes([2]) + d[9:], "is format 2"),
+    "another format": (lambda d: d[:8] + bytes([FORMAT + 1]) + d[9:], f"is format {FORMAT + 1}"),
     "the rows alone": (lambda d: d[HEADER.size :], "is not a formation replay recording"),
     "a header only": (lambda d: d[: HEADER.size], "ends at tick 0"),
     "empty": (lambda d: b"", "has no header"),

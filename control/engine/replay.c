@@ -1,8 +1,9 @@
 /* Replays a rollout through the exported controller and says how far its commands are from the
  * rollout's. measurements.bin: a header (replay_data.h's REPLAY_MAGIC, REPLAY_FORMAT, the ticks,
  * followers, obstacles and values a row, the rows' CRC-32; little-endian), then one row of
- * little-endian doubles a tick: t, the obstacles, each follower's measurement, each follower's
- * command in the rollout. The file is checked whole before anything runs. Then every follower
+ * little-endian doubles a tick: t, the obstacles, the obstacles a step before, each follower's
+ * measurement (then every other robot as its filter sensed it), each follower's command in the
+ * rollout. The file is checked whole before anything runs. Then every follower
  * steps once a tick; its command goes to commands.csv (t, robot, v, w) and is compared with the
  * rollout's (expected.csv holds the same numbers). Exit 0: within the bound; 1: beyond it;
  * 2: a file that cannot be read or is not this replay's, or a controller that refused. Built for
@@ -27,16 +28,19 @@
 #endif
 
 enum {
-  PER_FOLLOWER = 3 + 6 + 4 + FORMATION_DESIRED,
+  MEASURED = 3 + 6 + 4 + FORMATION_DESIRED,
+  NEIGHBOUR_VALUES = REPLAY_NEIGHBOURS * FORMATION_OTHER,
+  PER_FOLLOWER = MEASURED + NEIGHBOUR_VALUES,
   OBSTACLE_VALUES = REPLAY_OBSTACLES * FORMATION_OBSTACLE,
-  EXPECTED = 1 + OBSTACLE_VALUES + REPLAY_FOLLOWERS * PER_FOLLOWER,
+  EXPECTED = 1 + 2 * OBSTACLE_VALUES + REPLAY_FOLLOWERS * PER_FOLLOWER,
   ROW = EXPECTED + 2 * REPLAY_FOLLOWERS,
   HEADER = 8 + 6 * 4
 };
 enum { REPLAY_WITHIN = 0, REPLAY_BEYOND = 1, REPLAY_TROUBLE = 2 };
 
 static double row[ROW];
-static casadi_real obstacles[OBSTACLE_VALUES + 1];
+static casadi_real obstacles[OBSTACLE_VALUES + 1], obstacles_before[OBSTACLE_VALUES + 1];
+static casadi_real neighbours[NEIGHBOUR_VALUES + 1];
 static formation_state state[REPLAY_FOLLOWERS];
 static unsigned long crc_table[256];
 
@@ -132,8 +136,12 @@ static void measurement(const double* at, formation_measurement* m) {
   load(at + 9, m->leader_velocity[0], 2);
   load(at + 11, m->leader_velocity[1], 2);
   load(at + 13, m->desired, FORMATION_DESIRED);
+  load(at + MEASURED, neighbours, NEIGHBOUR_VALUES);
   m->obstacles = obstacles;
   m->obstacle_count = REPLAY_OBSTACLES;
+  m->obstacles_before = obstacles_before;
+  m->neighbours = neighbours;
+  m->neighbour_count = REPLAY_NEIGHBOURS;
 }
 
 int replay(void) {
@@ -160,8 +168,9 @@ int replay(void) {
     if (fread(row, sizeof(double), ROW, in) != ROW) return trouble("cannot reread %s", REPLAY_IN);
     crc = crc_update(crc, (const unsigned char*)row, sizeof row);
     load(row + 1, obstacles, OBSTACLE_VALUES);
+    load(row + 1 + OBSTACLE_VALUES, obstacles_before, OBSTACLE_VALUES);
     for (j = 0; j < REPLAY_FOLLOWERS; ++j) {
-      measurement(row + 1 + OBSTACLE_VALUES + PER_FOLLOWER * j, &m);
+      measurement(row + 1 + 2 * OBSTACLE_VALUES + PER_FOLLOWER * j, &m);
       start = CLOCK();
       status = formation_controller_step(&replay_followers[j], &state[j], &m, command);
       replay_ticks_spent += CLOCK() - start;

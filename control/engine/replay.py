@@ -1,6 +1,7 @@
 """A rollout's control ticks as the embeddable controller sees them: at each tick, what each
 follower measured (its pose, its leaders' poses as it placed them, their velocities as it heard
-them, its desired shape and rate, the obstacles) and the command the engine gave it. Fed to the
+them, its desired shape and rate, the obstacles now and a step before, the other robots its
+safety filter sensed) and the command the engine gave it. Fed to the
 exported controller (``replay.c``), the measurements must give back the commands. Also the
 files a replay reads (``replay_data.h``, ``measurements.bin``, ``expected.csv``) and the bound
 on how far its commands may be from the rollout's."""
@@ -24,13 +25,16 @@ from formation.control.engine.layout import FormationData, obstacle_rows
 from formation.control.engine.simulator import Simulator, kernel_set
 from formation.control.engine.template import render
 from formation.control.engine.trajectory import Trajectory
-from formation.control.laws.slots import DESIRED, Obstacle, Shared
+from formation.control.laws.barrier import NEIGHBOUR, FilterParam
+from formation.control.laws.slots import DESIRED, NO_COMMAND, Decision, Obstacle, Shared
 from formation.control.model.leader import LeaderMotion
 
 PER_FOLLOWER = 3 + 6 + 4 + DESIRED
 """A follower's measurement: its pose, two leader poses, two leader velocities, desired."""
+OTHER = NEIGHBOUR - 1
+"""Another robot as a filter senses it: its pose and the command it last applied."""
 MAGIC = b"FORMREPL"
-FORMAT = 1
+FORMAT = 2
 HEADER = struct.Struct("<8s6I")
 """``measurements.bin``'s header, little-endian: :data:`MAGIC`, :data:`FORMAT`, the ticks, the
 followers, the obstacles, the values a row and the CRC-32 (zlib's) of the rows' bytes."""
@@ -49,26 +53,34 @@ class ReplayError(ValueError):
 @dataclass(frozen=True)
 class Recording:
     """``t`` (K,) the ticks' times; ``measurements`` (K, F, 17) as :data:`PER_FOLLOWER`;
-    ``obstacles`` (K, O, 6); ``commands`` (K, F, 2) what the engine commanded; the followers'
-    ``names``, their ``data`` (kernels, gains, shared numbers) and the ``tick`` (s)."""
+    ``obstacles`` (K, O, 6) and ``obstacles_before`` (K, O, 6) a step earlier (the same at the
+    first); ``neighbours`` (K, F, R − 1, :data:`OTHER`) every other robot as each follower's
+    filter sensed it (index order; no command yet: 0); ``commands`` (K, F, 2) what the engine
+    commanded; the followers' ``names``, their ``data`` (kernels, gains, shared numbers,
+    filter) and the ``tick`` (s)."""
 
     t: NDArray[np.float64]
     measurements: NDArray[np.float64]
     obstacles: NDArray[np.float64]
+    obstacles_before: NDArray[np.float64]
+    neighbours: NDArray[np.float64]
     commands: NDArray[np.float64]
     names: tuple[str, ...]
     data: FormationData
     tick: float
 
     def rows(self) -> NDArray[np.float64]:
-        """One row a tick, as ``measurements.bin`` holds them: ``t``, the obstacles, each
-        follower's measurement, then each follower's command (what the replay must give)."""
-        ticks = len(self.t)
+        """One row a tick, as ``measurements.bin`` holds them: ``t``, the obstacles now and
+        before, each follower's measurement followed by its neighbours, then each follower's
+        command (what the replay must give)."""
+        ticks, followers = len(self.t), len(self.names)
+        sensed = self.neighbours.reshape(ticks, followers, -1)
         return np.concatenate(
             [
                 self.t[:, None],
                 self.obstacles.reshape(ticks, -1),
-                self.measurements.reshape(ticks, -1),
+                self.obstacles_before.reshape(ticks, -1),
+                np.concatenate([self.measurements, sensed], axis=2).reshape(ticks, -1),
                 self.commands.reshape(ticks, -1),
             ],
             axis=1,
@@ -107,10 +119,19 @@ def record(
     for n, k in enumerate(at):
         measured[n, :, :13] = _measure(data, trajectory, int(k), sampling)
     measured[..., 13:] = simulator.laws
+    row = np.minimum(at, len(obstacles) - 1)
+    if rows is not None and ticks > 1 and data.filter[FilterParam.ENABLED] != 0:
+        raise ReplayError(
+            "the replay's filter takes a moving obstacle's velocity over a tick, the engine's "
+            "over a step",
+            key="obstacles",
+        )
     recording = Recording(
         t=np.asarray(at * dt, dtype=float),
         measurements=measured,
-        obstacles=obstacles[np.minimum(at, len(obstacles) - 1)],
+        obstacles=obstacles[row],
+        obstacles_before=obstacles[np.maximum(row - 1, 0)],
+        neighbours=np.stack([_sensed(data, trajectory, int(k), sampling) for k in at]),
         commands=trajectory.control[at, 1:],
         names=trajectory.names[1:],
         data=data,
@@ -147,6 +168,35 @@ def _measure(
                 heard = heard + noise[2:4]
             out[j, 3 + 3 * slot : 6 + 3 * slot] = np.ravel(seen)
             out[j, 9 + 2 * slot : 11 + 2 * slot] = heard
+    return out
+
+
+def _sensed(
+    data: FormationData, trajectory: Trajectory, k: int, sampling: Sampling | None
+) -> NDArray[np.float64]:
+    """Every other robot ``(F, R − 1, OTHER)`` as each follower's filter senses it at sample
+    ``k`` (the driver's ``formation_around``): its pose as measured, and the command it last
+    applied, where the pass (the lead robot, then the followers in their order) has decided
+    this tick's already."""
+    pose, control = trajectory.pose, trajectory.control
+    m = k if sampling is None else max(k - sampling.delay, 0)
+    applied = np.empty_like(control[k])
+    applied[0] = control[k, 0]
+    if k > 0:
+        applied[1:] = control[k - 1, 1:]
+    else:
+        start = data.decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1]
+        applied[1:] = np.where(start > NO_COMMAND / 2, 0.0, start)
+    rank = np.empty(data.followers, dtype=np.int64)
+    rank[np.asarray(data.order, dtype=np.int64)] = np.arange(data.followers)
+    out = np.zeros((data.followers, data.robots - 1, OTHER))
+    for j in range(data.followers):
+        seen = applied.copy()
+        done = np.flatnonzero(rank < rank[j]) + 1
+        seen[done] = control[k, done]
+        others = [i for i in range(data.robots) if i != j + 1]
+        out[j, :, :3] = pose[m, others]
+        out[j, :, 3:] = seen[others]
     return out
 
 
@@ -216,6 +266,7 @@ def replay_header(recording: Recording, real: Real = "double") -> str:
                 "CONFIG": config_name(data.configs[j]),
                 "GAINS": _row(data.gains[j], real),
                 "OWN_OBSTACLE": _own_obstacle(data.own_obstacle[j], real),
+                "FILTER": _row(data.filter, real),
                 "TICK": _number(recording.tick, real),
             },
         )
@@ -228,6 +279,7 @@ def replay_header(recording: Recording, real: Real = "double") -> str:
         {
             "FOLLOWERS": str(data.followers),
             "OBSTACLES": str(recording.obstacles.shape[1]),
+            "NEIGHBOURS": str(recording.neighbours.shape[2]),
             "TICKS": str(len(recording.t)),
             "MAGIC": c_string(MAGIC.decode()),
             "FORMAT": str(FORMAT),
