@@ -41,8 +41,10 @@ NEIGHBOURS = 4
 """Robot rows a filter senses: the nearest other robots within range."""
 OBSTACLES = 3
 """Obstacle rows a filter senses: the nearest obstacles (by the castor's clearance)."""
-TOLERANCE = 1e-9
-"""Relative slack of a candidate's feasibility test."""
+TOLERANCE = 1e-6
+"""Relative slack of a candidate's feasibility test: above float's rounding (6e-8), so that the
+float build of the exported controller judges a candidate on a constraint as the simulation
+does (at 1e-9 it picked another candidate, and its speed jumped by 0.17 m/s)."""
 
 
 class Neighbour(enum.IntEnum):
