@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rollout_references import Floats, Problem, SoaRollout, numpy_rollout, star
+from rollout_references import LAWS_ONLY, Floats, Problem, SoaRollout, numpy_rollout, star
 
 from formation.control import SegmentMotion, Simulator
 from formation.control.analysis.stability import nominal
@@ -71,7 +71,7 @@ def compare(
 ) -> dict[str, Any]:
     """One row: the three rollouts interleaved ``repeats`` times, CPU seconds and agreement."""
     formation, motion, start = setup(robots, steps, limits)
-    simulator = Simulator(formation, backend="c")
+    simulator = Simulator(formation, LAWS_ONLY, backend="c")
     problem = Problem.of(formation, start, motion.stage_controls(DT, steps), DT)
     soa = SoaRollout()
     times: dict[str, list[float]] = {"engine": [], "numpy": [], "soa": []}
@@ -120,7 +120,7 @@ def memory_child(robots: int, steps: int) -> dict[str, float]:
     """In this (fresh) process: the engine's output bytes per robot-sample, by tracemalloc's
     peak during ``run`` and by the growth of the resident set's high-water mark."""
     formation, motion, start = setup(robots, steps, False)
-    simulator = Simulator(formation, backend="c")
+    simulator = Simulator(formation, LAWS_ONLY, backend="c")
     simulator.run(motion, start, DT, 2)
     before = _rss_kib("VmRSS")
     trajectory = simulator.run(motion, start, DT, steps)

@@ -21,8 +21,14 @@ from numpy.typing import NDArray
 from formation.control.analysis.stability import depths
 from formation.control.engine.compiler import FLAGS, build_shared
 from formation.control.engine.layout import formation_data
+from formation.control.engine.settings import LoopSettings
+from formation.control.laws.barrier import SafetyFilter
 from formation.control.laws.slots import NO_LIMIT, Shared
 from formation.control.model.formation import Follower, Formation, LPsiLaw
+
+LAWS_ONLY = LoopSettings(barrier=SafetyFilter(enabled=False))
+"""The engine's settings for the comparison: the laws alone, as the references compute them
+(the safety filter, on by default, has no counterpart in them)."""
 
 HERE = Path(__file__).parent
 Floats = NDArray[np.float64]

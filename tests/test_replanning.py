@@ -172,7 +172,9 @@ def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path, monke
     assert plan is not None and plan.replan_failures == 0
     assert plan.prediction_error_max is not None and plan.prediction_error_max > 0.05
     _animation_draws_the_prediction_in_force(replanned)
-    once = run(loads_scenario(text.replace("replan = 0.5", "replan = 0")))
+    # Planned once and with the robots' safety filters off: what the plan alone leads to.
+    once_text = text.replace("replan = 0.5", "replan = 0") + "\n[safety_filter]\nenabled = false\n"
+    once = run(loads_scenario(once_text))
     drawn = predictions(once)  # planned once: the start's prediction, all run long
     assert drawn is not None and len(drawn.discs) == 1
     write_run(once, tmp_path / "once")

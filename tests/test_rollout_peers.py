@@ -11,7 +11,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
-from rollout_references import Problem, SoaRollout, numpy_rollout, star
+from rollout_references import LAWS_ONLY, Problem, SoaRollout, numpy_rollout, star
 
 from formation.control import SegmentMotion, Simulator
 from formation.control.analysis.stability import nominal
@@ -35,7 +35,7 @@ def test_references_agree_with_the_engine(soa: SoaRollout, limits: dict[str, flo
     start[1:] += np.random.default_rng(3).normal(0.0, 0.3, (8, 3))
     motion = SegmentMotion(((1.0, 1.0, 0.0), (1.0, 1.0, 0.6), (1.0, 0.5, -0.4)))
     dt, steps = 0.01, 300
-    run = Simulator(formation, backend="c").run(motion, start, dt, steps)
+    run = Simulator(formation, LAWS_ONLY, backend="c").run(motion, start, dt, steps)
     assert run.diverged is None
     problem = Problem.of(formation, start, motion.stage_controls(dt, steps), dt)
     if limits:  # the limits bind: a rollout without them would differ
