@@ -61,6 +61,9 @@ def measure() -> tuple[dict[str, Any], int]:
         "load_average_end": os.getloadavg()[0],
         "tests": _counts(done.stdout),
     }
+    if done.returncode != 0:
+        failed = [line for line in done.stdout.splitlines() if line.startswith("FAILED")]
+        print("\n".join(failed or done.stdout.splitlines()[-20:]), file=sys.stderr)
     return result, done.returncode
 
 
