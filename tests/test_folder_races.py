@@ -271,10 +271,12 @@ def test_a_link_planted_at_any_moment_of_a_replacement_deletes_nothing_through_i
         write_folder(out, _write, Command.RUN)
         delay, kind = rng.uniform(0.0, 0.004), trial % 3
         planter = threading.Thread(target=_plant, args=(out, important, kind, trial))
-        threading.Timer(delay, planter.start).start()
+        timer = threading.Timer(delay, planter.start)
+        timer.start()
         with contextlib.suppress(ScenarioError):  # refused: the link was there at a check
             write_folder(out, _write, Command.RUN)
         time.sleep(0.005)
+        timer.join()  # under load the timer may not have started the planter yet
         planter.join()
         assert _contents(important) == before, (trial, kind)
         shutil.rmtree(place)  # deletes each link, never what it points to

@@ -259,7 +259,9 @@ def test_a_ctrl_c_to_the_whole_group_stops_a_sweep_in_one_line(tmp_path):
     import sys
 
     command = [sys.executable, "-m", "formation", "sweep", "lines_and_arcs", "--set"]
-    command += ["duration=11.0,12.0,13.0,14.0", "--workers", "2", "--out", "s", "--no-plots"]
+    # 240 variants (~9 s): forked workers finish 4 before the interrupt lands.
+    command += ["duration=11.0,12.0,13.0,14.0", "--seeds", "60", "--workers", "2"]
+    command += ["--out", "s", "--no-plots"]
     run = subprocess.Popen(
         command,
         cwd=tmp_path,
@@ -270,7 +272,7 @@ def test_a_ctrl_c_to_the_whole_group_stops_a_sweep_in_one_line(tmp_path):
     )
     assert run.stderr is not None
     first = ""
-    while "0/4" not in first and run.poll() is None:  # the bar's first draw: the cluster is up
+    while "0/240" not in first and run.poll() is None:  # the bar's first draw: workers are up
         first += run.stderr.read(1)
     os.killpg(run.pid, signal.SIGINT)
     _, rest = run.communicate(timeout=120)
