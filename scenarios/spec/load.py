@@ -3,6 +3,7 @@
 import os
 import stat
 import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -44,13 +45,29 @@ def loads_scenario(text: str, source: str = "<string>") -> Scenario:
     return parse_scenario(parse_toml(text, source), source)
 
 
+def looks_like_path(name_or_path: str | Path) -> bool:
+    """Whether a scenario argument names a file whatever the built-ins are called: it holds a
+    path separator or ends in ``.toml``."""
+    text = str(name_or_path)
+    return text.endswith(".toml") or any(s in text for s in (os.sep, os.altsep) if s)
+
+
 def read_scenario_text(name_or_path: str | Path) -> tuple[str, str]:
-    """``(text, source)`` of a scenario file, or of a built-in scenario by name."""
+    """``(text, source)`` of a scenario file, or of a built-in scenario by name. A built-in's
+    name is the built-in, unless it looks like a path (:func:`looks_like_path`): a file or
+    folder ``NAME`` in the working directory does not hide it (a warning says a file was not
+    read, and how to read it)."""
     path = Path(name_or_path)
-    if not path.is_file() and str(name_or_path) in builtin_names():
-        # A file of that name wins; a folder (a run's output, say) does not hide the built-in.
-        resource = resources.files("formation.scenarios").joinpath(f"{name_or_path}.toml")
-        return resource.read_text(encoding="utf-8"), f"{name_or_path}.toml"
+    name = str(name_or_path)
+    if not looks_like_path(name_or_path) and name in builtin_names():
+        if path.is_file():
+            warnings.warn(
+                f"{name!r} is the built-in scenario; the file {name!r} here is not read "
+                f"(write ./{name} to read it)",
+                stacklevel=2,
+            )
+        resource = resources.files("formation.scenarios").joinpath(f"{name}.toml")
+        return resource.read_text(encoding="utf-8"), f"{name}.toml"
     source = str(path) if str(path).isprintable() else shown(str(path))
     try:  # opened once, without blocking: a FIFO or /dev/stdin is refused, never waited on
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
