@@ -66,7 +66,10 @@ def test_compare_rows_are_measured_and_checked(monkeypatch):
 
     monkeypatch.setattr(compare_module, "Planner", recording)
     rows = compare([2, 3])
-    assert meshes == [30, 30]  # the leader alone on the centralized problem's mesh
+    assert meshes == [30, 30, 30]  # the leader alone on the centralized problem's mesh
+    # The feedback's one-off builds are shared by every row, and charged to each alike: the
+    # first row alone paid them (0.2 s against 0.5 ms), its ratio with builds a different one.
+    assert len({(r.feedback_plan_build_s, r.feedback_engine_build_s) for r in rows}) == 1
     for row, robots in zip(rows, (2, 3), strict=True):
         assert row.robots == robots
         assert row.centralized_status == "solve succeeded"
@@ -77,6 +80,7 @@ def test_compare_rows_are_measured_and_checked(monkeypatch):
             row.feedback_s + row.feedback_build_s
         )
         assert row.ratio_with_builds == pytest.approx(both)
+        assert row.feedback_build_s == row.feedback_plan_build_s + row.feedback_engine_build_s
         assert row.intervals == 30 and row.centralized_final_shape_error >= 0
         assert row.feedback_s == pytest.approx(row.feedback_plan_s + row.feedback_rollout_s)
 

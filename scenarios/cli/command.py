@@ -266,6 +266,12 @@ def _compare(args: argparse.Namespace) -> int:
             f"{r.feedback_s:>7.3f} s {r.feedback_build_s:>6.2f} s {r.feedback_min_gap_m:>6.3f} m "
             f"{r.ratio:>6.0f}x {r.ratio_with_builds:>8.1f}x"
         )
+    first = rows[0]
+    print(
+        f"the feedback's builds, charged to every row: the leader's NLP "
+        f"{first.feedback_plan_build_s:.2f} s, the rollout engine "
+        f"{first.feedback_engine_build_s:.2f} s"
+    )
     print(f"-> {out}")
     return Exit.OK
 

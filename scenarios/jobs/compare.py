@@ -67,8 +67,11 @@ class Row:
     status, minimum gap between robots (m) and largest shape error; the feedback pipeline's
     time (leader plan and rollout; building the plan's NLP and compiling the rollout apart),
     its minimum gap and final shape error; the ratio of the two solve times (``ratio``) and of
-    the times with each side's one-off builds (``ratio_with_builds``: the team NLP, against the
-    leader's NLP and the rollout's C compile); and the one mesh both sides plan on."""
+    the times with each side's one-off builds (``ratio_with_builds``: the team NLP of this
+    size, against the feedback's builds: the leader's NLP, ``feedback_plan_build_s``, and the
+    rollout's engine, ``feedback_engine_build_s``, both shared by every team size and measured
+    once before the rows, so every row is charged them alike, whatever its place); and the one
+    mesh both sides plan on."""
 
     robots: int
     centralized_s: float
@@ -82,6 +85,8 @@ class Row:
     feedback_plan_s: float
     feedback_rollout_s: float
     feedback_build_s: float
+    feedback_plan_build_s: float
+    feedback_engine_build_s: float
     feedback_min_gap_m: float
     feedback_final_shape_error: float
     ratio: float
@@ -89,12 +94,9 @@ class Row:
     intervals: int
 
 
-def feedback_run(
-    formation: Formation, start: np.ndarray, intervals: int = INTERVALS
-) -> tuple[float, float, float, Trajectory]:
-    """The leader planned on ``intervals`` (the centralized problem's mesh), then the feedback
-    rollout: ``(plan solve s, rollout s, NLP build + C compile s, trajectory)``."""
-    leader = PlanningProblem(
+def leader_problem(intervals: int = INTERVALS) -> PlanningProblem:
+    """The leader's own problem, on ``intervals`` (the centralized problem's mesh)."""
+    return PlanningProblem(
         start=(0.0, 0.0, 0.0),
         goal=(SHIFT, 0.0, 0.0),
         duration=DURATION,
@@ -105,6 +107,39 @@ def feedback_run(
         w_max=W_MAX,
         mesh=Mesh(intervals=intervals),
     )
+
+
+@dataclass(frozen=True)
+class FeedbackBuilds:
+    """The feedback side's one-off builds (s): the leader's NLP and its solver (one leader, one
+    mesh for every team size) and the rollout's engine (compiled, or loaded from the cache:
+    one for every formation). A process that has them built already pays, and measures, what
+    reusing them costs."""
+
+    plan_s: float
+    engine_s: float
+
+    @property
+    def total_s(self) -> float:
+        return self.plan_s + self.engine_s
+
+
+def feedback_builds(intervals: int = INTERVALS) -> FeedbackBuilds:
+    """Build what every feedback row uses, timing each part."""
+    t0 = time.perf_counter()
+    Planner(leader_problem(intervals))
+    t1 = time.perf_counter()
+    Simulator(v_formation(2), LoopSettings((OBSTACLE,), SWITCHING))
+    return FeedbackBuilds(t1 - t0, time.perf_counter() - t1)
+
+
+def feedback_run(
+    formation: Formation, start: np.ndarray, intervals: int = INTERVALS
+) -> tuple[float, float, float, Trajectory]:
+    """The leader planned on ``intervals`` (the centralized problem's mesh), then the feedback
+    rollout: ``(plan solve s, rollout s, NLP build + C compile s, trajectory)`` (the builds
+    are shared by later calls in this process: see :func:`feedback_builds`)."""
+    leader = leader_problem(intervals)
     t0 = time.perf_counter()
     planner = Planner(leader)
     simulator = Simulator(formation, LoopSettings((OBSTACLE,), SWITCHING))
@@ -160,12 +195,14 @@ def compare(
     """One row per team size; raises planner.PlanError if a centralized solve fails and
     RuntimeError if a plan it returns is not collision-free."""
     report = progress or (lambda _: None)
+    report("building the leader's NLP and loading the rollout engine")
+    builds = feedback_builds(intervals)
     rows = []
     for robots in team_sizes:
         formation = v_formation(robots)
         start = at_shape(formation)
         report(f"{robots} robots: feedback (leader plan + rollout)")
-        plan_s, rollout_s, build_s, feedback = feedback_run(formation, start, intervals)
+        plan_s, rollout_s, _, feedback = feedback_run(formation, start, intervals)
         report(f"{robots} robots: centralized plan of every robot (may take a while)")
         team, central = centralized_run(formation, start, intervals)
         checked = check_collisions(central, RADIUS, (OBSTACLE,))
@@ -192,11 +229,14 @@ def compare(
                 feedback_s=feedback_s,
                 feedback_plan_s=plan_s,
                 feedback_rollout_s=rollout_s,
-                feedback_build_s=build_s,
+                feedback_build_s=builds.total_s,
+                feedback_plan_build_s=builds.plan_s,
+                feedback_engine_build_s=builds.engine_s,
                 feedback_min_gap_m=_least_gap(fed),
                 feedback_final_shape_error=float(final),
                 ratio=team.solve_time_s / feedback_s,
-                ratio_with_builds=(team.solve_time_s + team.build_time_s) / (feedback_s + build_s),
+                ratio_with_builds=(team.solve_time_s + team.build_time_s)
+                / (feedback_s + builds.total_s),
                 intervals=intervals,
             )
         )
