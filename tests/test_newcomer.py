@@ -2,9 +2,13 @@
 compare's ratio with builds depending on the order of its rows, a limit printed as exceeded by
 a rounding error, and an edited output folder that --force refused with no way out."""
 
+import dataclasses
+import json
+
 import pytest
 from fixtures import USER_SCENARIO
 
+from formation.scenarios import load_scenario, run
 from formation.scenarios.cli import main
 from formation.scenarios.spec.load import read_scenario_text
 
@@ -35,3 +39,24 @@ def test_a_path_reads_the_file_even_with_a_built_in_name(tmp_path, monkeypatch):
 
     assert looks_like_path("lines_and_arcs.toml") and looks_like_path("a/b")
     assert not looks_like_path("lines_and_arcs")
+
+
+def test_a_limit_met_to_rounding_is_not_beyond_it(tmp_path, monkeypatch, capsys):
+    """lines_and_arcs' followers accelerate at a_max = 2 m/s², which summary.json records as
+    2.0000000000000018 (|Δv|/T); compared with the stated tolerance that is at the limit, and
+    only a real excess is reported, its value printed to the tolerance."""
+    from formation.scenarios.report.findings import LIMIT_TOLERANCE, over_limits
+    from formation.scenarios.report.summary import Limits
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "lines_and_arcs", "--no-plots", "--json", "--out", "o"]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    raw = max(m["max_abs_a"] for m in summary["motion"].values())
+    assert raw > summary["limits"]["a_max_m_per_s2"] == 2.0  # kept raw: a hair above
+    assert "beyond" not in capsys.readouterr().err
+    result = run(load_scenario("lines_and_arcs"))
+    assert over_limits(result.summary.motion, result.summary.limits) == []
+    tighter = dataclasses.replace(result.summary.limits, a_max_m_per_s2=raw / (1 + 2e-9))
+    (first, *_) = over_limits(result.summary.motion, tighter)
+    assert str(first).endswith("max_abs_a 2 m/s² is beyond a_max = 1.999999996 m/s²")
+    assert LIMIT_TOLERANCE == 1e-9 and isinstance(tighter, Limits)

@@ -20,6 +20,7 @@ from formation.planner import PlanError
 from formation.scenarios.cli.arguments import MAX_SEEDS, Exit, parser
 from formation.scenarios.jobs.pipeline import RunResult, plan_leader, run
 from formation.scenarios.jobs.replay import scenario_recording
+from formation.scenarios.report.findings import LIMIT_TOLERANCE, over_limits
 from formation.scenarios.report.folders import Command, check_target, write_folder, write_json
 from formation.scenarios.report.output import write_plan, write_run
 from formation.scenarios.spec.errors import ScenarioError
@@ -158,6 +159,8 @@ def _run(args: argparse.Namespace) -> int:
             f"be met: its leaders settle {shape.span:.3g} m apart, and a triangle needs "
             "|l1 - l2| <= that <= l1 + l2"
         )
+    for beyond in over_limits(summary.motion, summary.limits):
+        _progress(f"warning: {beyond} (by more than {LIMIT_TOLERANCE:g} of it)")
     for event in summary.singularities:
         _progress(
             f"warning: {event.robot} near the l-l singular configuration at t = {event.t:g} s "

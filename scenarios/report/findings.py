@@ -1,7 +1,9 @@
 """What a rollout's record shows, for summary.json: law switches, near-singular l–l
-configurations, saturation."""
+configurations, saturation; and which robots went beyond their limits."""
 
+import enum
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -9,10 +11,16 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import LawChange
 from formation.control.model.formation import Formation
 from formation.control.model.modes import Mode
-from formation.scenarios.report.summary import Motion, Singularity, Switch
+from formation.scenarios.report.summary import Limits, Motion, Singularity, Switch
 
 REVERSING = -0.01
 """m/s: below this a robot counts as reversing."""
+
+LIMIT_TOLERANCE = 1e-9
+"""Relative: a measure within this fraction of its limit is at the limit, not beyond it. A
+command moved by exactly ``a_max`` times the tick reads back as ``|Δv|/T`` a few units in the
+last place above ``a_max`` (2.0000000000000018 against 2): summary.json keeps that raw value,
+the command compares and prints with this tolerance."""
 
 SINGULAR_THRESHOLD = 1e-3
 """|sin(γ1 − γ2)| below which an l–l follower is reported as near its singular configuration."""
@@ -73,16 +81,17 @@ def saturated_time(
     w_max: float | None,
     v_min: float | None = None,
 ) -> dict[str, float]:
-    """Per robot, the time (s) its ``v`` or ``ω`` sat at its limit (within 1e-9; ``v`` at
+    """Per robot, the time (s) its ``v`` or ``ω`` sat at its limit (within
+    :data:`LIMIT_TOLERANCE`; ``v`` at
     ``v_max`` or ``v_min``, by default ``−v_max``), each step counted by the control held at
     its start."""
     control = trajectory.control[:-1]
     at_limit = np.zeros(control.shape[:2], dtype=bool)
     for k, limit in enumerate((v_max, w_max)):
         if limit is not None:
-            at_limit |= np.abs(control[..., k]) >= limit * (1 - 1e-9)
+            at_limit |= np.abs(control[..., k]) >= limit * (1 - LIMIT_TOLERANCE)
     if v_min is not None and v_min < 0:
-        at_limit |= control[..., 0] <= v_min * (1 - 1e-9)
+        at_limit |= control[..., 0] <= v_min * (1 - LIMIT_TOLERANCE)
     steps = np.diff(trajectory.t)
     seconds = (at_limit * steps[:, None]).sum(axis=0)
     return {name: float(s) for name, s in zip(trajectory.names, seconds, strict=True)}
@@ -118,3 +127,56 @@ def motion_table(trajectory: Trajectory, formation: Formation, tick: float) -> d
             max_abs_alpha=float(rate[:, 1].max(initial=0.0)),
         )
     return table
+
+
+class Limited(enum.Enum):
+    """A measure of :class:`Motion` that one of the robot's limits bounds: the measure's name
+    in summary.json, the limit's in the scenario file, the unit."""
+
+    SPEED = ("max_abs_v", "v_max", "m/s")
+    TURN_RATE = ("max_abs_w", "w_max", "rad/s")
+    ACCELERATION = ("max_abs_a", "a_max", "m/s²")
+    ANGULAR_ACCELERATION = ("max_abs_alpha", "alpha_max", "rad/s²")
+
+    def __init__(self, measure: str, limit: str, unit: str) -> None:
+        self.measure, self.limit, self.unit = measure, limit, unit
+
+
+@dataclass(frozen=True)
+class OverLimit:
+    """A robot whose ``measure`` reached ``value``, beyond its ``limit`` by more than
+    :data:`LIMIT_TOLERANCE` of it."""
+
+    robot: str
+    measure: Limited
+    value: float
+    limit: float
+
+    def __str__(self) -> str:
+        what, unit = self.measure, self.measure.unit
+        return (
+            f"{self.robot}'s {what.measure} {to_tolerance(self.value)} {unit} is beyond "
+            f"{what.limit} = {to_tolerance(self.limit)} {unit}"
+        )
+
+
+def to_tolerance(value: float) -> str:
+    """``value`` as printed beside a limit: to a relative :data:`LIMIT_TOLERANCE` (ten
+    significant digits), so that a limit met to rounding reads as the limit."""
+    return f"{value:.10g}"
+
+
+def over_limits(motion: dict[str, Motion], limits: Limits) -> list[OverLimit]:
+    """Every robot's measure beyond its limit by more than :data:`LIMIT_TOLERANCE` of it (a
+    limit met to rounding is not)."""
+    found = []
+    for robot, moved in motion.items():
+        for limited, value, limit in (
+            (Limited.SPEED, moved.max_abs_v, limits.v_max_m_per_s),
+            (Limited.TURN_RATE, moved.max_abs_w, limits.w_max_rad_per_s),
+            (Limited.ACCELERATION, moved.max_abs_a, limits.a_max_m_per_s2),
+            (Limited.ANGULAR_ACCELERATION, moved.max_abs_alpha, limits.alpha_max_rad_per_s2),
+        ):
+            if limit is not None and value > limit * (1 + LIMIT_TOLERANCE):
+                found.append(OverLimit(robot, limited, value, limit))
+    return found
