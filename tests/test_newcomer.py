@@ -60,3 +60,23 @@ def test_a_limit_met_to_rounding_is_not_beyond_it(tmp_path, monkeypatch, capsys)
     (first, *_) = over_limits(result.summary.motion, tighter)
     assert str(first).endswith("max_abs_a 2 m/s² is beyond a_max = 1.999999996 m/s²")
     assert LIMIT_TOLERANCE == 1e-9 and isinstance(tighter, Limits)
+
+
+def test_an_edited_output_is_refused_with_what_to_do(tmp_path, monkeypatch, capsys):
+    """Even --force refused a folder in which one had edited summary.json, and said only
+    "nothing was changed"; now it says what to do, and doing it works."""
+    monkeypatch.chdir(tmp_path)
+    run_it = ["run", "lines_and_arcs", "--no-plots", "--out", "o", "--force"]
+    assert main(run_it) == 0
+    (tmp_path / "o" / "summary.json").write_text("{}  # my notes\n")
+    capsys.readouterr()
+    assert main(run_it) == 2
+    err = capsys.readouterr().err
+    assert "'summary.json', changed since formation wrote it" in err
+    assert "even with --force" in err and "move the file out of the folder" in err
+    (tmp_path / "o" / "summary.json").rename(tmp_path / "my-summary.json")
+    assert main(run_it) == 0
+    assert (tmp_path / "my-summary.json").read_text() == "{}  # my notes\n"
+    (tmp_path / "o" / "notes.txt").write_text("mine")
+    assert main(run_it) == 2
+    assert "move it out of the folder, or choose another --out" in capsys.readouterr().err

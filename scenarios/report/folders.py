@@ -159,7 +159,10 @@ def _check_records(out: Path, fd: int, manifest: dict[str, Any]) -> None:
     edited = changed(fd, manifest)
     if edited:
         raise _refuse(
-            out, f"holds {edited[0]!r}, changed since formation wrote it; nothing was changed"
+            out,
+            f"holds {edited[0]!r}, changed since formation wrote it: an edited file is yours, "
+            "never deleted, even with --force; nothing was changed (move the file out of the "
+            "folder, or choose another --out)",
         )
 
 
@@ -249,7 +252,11 @@ def _check_files(
         raise _refuse(out, f"holds {made[0]!r}, which its Makefile built; --force regenerates it")
     foreign = [f for f in foreign if f not in made]
     if foreign:
-        raise _refuse(out, f"holds {foreign[0]!r}, which formation did not write; nothing changed")
+        raise _refuse(
+            out,
+            f"holds {foreign[0]!r}, which formation did not write and never deletes, even with "
+            "--force; nothing changed (move it out of the folder, or choose another --out)",
+        )
     _check_records(out, fd, manifest)
 
 
