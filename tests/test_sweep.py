@@ -479,3 +479,39 @@ def test_the_pool_gives_up_a_batch_that_kills_every_worker_and_reports_one_that_
     batches = [(0,), (1,), (2,), (3,)]
     pool.run_batches(probe, batches, 2, results.__setitem__, allowed_failures=2)
     assert results == {0: 0, 1: pool.Died(3), 2: pool.Raised("ValueError: two"), 3: 30}
+
+
+@pytest.mark.parametrize(
+    ("name", "sets", "seeds", "structures"),
+    [
+        # Shapes and seeds share a structure; each noise is one of its own.
+        ("lines_and_arcs", ["followers[0].l=0.8,1.2", "sensing.noise_l=0,0.01"], 2, 2),
+        # Switching followers hold their shape in their memory: a structure per shape.
+        ("obstacle_line", ["followers[0].l=0.9,1.1", "followers[3].l=[1.0,1.0],[1.1,1.0]"], 1, 2),
+    ],
+)
+def test_variants_of_one_structure_are_one_engine_batch_equal_to_their_runs(
+    monkeypatch, name, sets, seeds, structures
+):
+    """The variants of a batch went through the pipeline one by one (the formation's data,
+    the simulator and the lead robot's drive rebuilt for each); now one engine batch per
+    structure rolls them out, and each outcome is its separate run's, bit for bit."""
+    from formation.scenarios.sweep import batched, runner
+
+    text, source = read_scenario_text(name)
+    sweep = plan_sweep(parse_toml(text, source), source, [parse_axis(s) for s in sets], seeds)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    built = []
+    simulator = batched.Simulator
+
+    def counted(*args, **kwargs):
+        built.append(args[0])
+        return simulator(*args, **kwargs)
+
+    monkeypatch.setattr(batched, "Simulator", counted)
+    monkeypatch.setattr(runner, "run", lambda *a, **k: pytest.fail("a variant ran alone"))
+    together = runner.run_parsed(sweep, 0, len(sweep.variants))
+    assert len(built) == structures
+    _same(together, alone)
+    assert all(o.status is Status.OK for o in together)
+    assert len({o.final_shape_error for o in together}) > 1

@@ -2,7 +2,6 @@
 (:mod:`.pool`: they start with the engine loaded), or on the Dask cluster of a scheduler's
 address; every failure is the variant's own outcome."""
 
-import enum
 import functools
 import math
 import os
@@ -10,58 +9,24 @@ import struct
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
 
 from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.simulator import compiled_engine, kernel_set
+from formation.control.model.leader import LeaderMotion
 from formation.planner import PlanError, PlanningProblem
 from formation.scenarios.jobs.pipeline import PlanOutcome, plan_leader, run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.spec.schema import parse_scenario
+from formation.scenarios.sweep.batched import Group, batchable, driven, group_of, run_group
 from formation.scenarios.sweep.grammar import Axis
+from formation.scenarios.sweep.outcome import Found, Outcome, Status, outcome_of
 from formation.scenarios.sweep.pool import MEMORY_ENVIRONMENT, Died, Raised, run_batches
 from formation.scenarios.sweep.variants import Sweep, Variant, variant_data, variant_scenario
 
 SCHEDULER_TIMEOUT_S = 5.0
-
-
-class Status(enum.Enum):
-    """How one rollout of a sweep ended."""
-
-    OK = "ok"
-    NO_PLAN = "no plan"
-    DIVERGED = "diverged"
-    FAILED = "failed"
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What one rollout gave: its ``status`` and, unless ok, the ``error`` in words; the final
-    shape error, the smallest robot–robot and robot–obstacle gaps (m, NaN where there are none
-    or the run failed), the contacts, switches, the longest time a robot spent saturated
-    (s), and the lead robot's cost as it drove (∫ v² + ω² dt of its commands: a replanning
-    leader's cost is not its first plan's)."""
-
-    status: Status
-    error: str | None
-    final_shape_error: float
-    min_robot_robot_m: float
-    min_robot_obstacle_m: float
-    collisions: int
-    switches: int
-    saturated_s: float
-    leader_cost: float
-    wall_time_s: float
-
-    @classmethod
-    def failed(cls, status: Status, error: str) -> "Outcome":
-        nan = math.nan
-        return cls(status, error, nan, nan, nan, 0, 0, nan, nan, 0.0)
 
 
 def run_variant(
@@ -114,31 +79,52 @@ def run_scenario(
         return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
     except Exception as e:
         return Outcome.failed(Status.FAILED, f"{type(e).__name__}: {e}".splitlines()[0])
-    summary, commands = result.summary, result.trajectory.control[:-1, 0]
-    gaps = summary.min_clearance
-    diverged = summary.diverged
-    return Outcome(
-        Status.OK if diverged is None else Status.DIVERGED,
-        None
-        if diverged is None
-        else f"{diverged.robot} at t = {diverged.t:g} s: {diverged.reason}",
+    summary = result.summary
+    found = Found(
         summary.final_shape_error,
-        math.nan if gaps.robot_robot is None else gaps.robot_robot,
-        math.nan if gaps.robot_obstacle is None else gaps.robot_obstacle,
+        summary.min_clearance,
         summary.collisions,
         len(summary.switches),
         max((m.saturated_s for m in summary.motion.values()), default=0.0),
-        float(np.sum(commands**2) * scenario.dt),
-        time.perf_counter() - start,
     )
+    return outcome_of(result.trajectory, found, scenario.dt, time.perf_counter() - start)
 
 
 def run_scenarios(scenarios: Sequence[Scenario]) -> list[Outcome]:
-    """:func:`run_scenario` of each, in turn, in one worker: the leader planned once for all
-    of one planning problem (the variants of a batch differ in their followers, their sensing
-    or their seeds, more often than in their leader's problem)."""
+    """:func:`run_scenario` of each, in one worker: the leader planned once for all of one
+    planning problem, and the variants of one structure (:func:`~.batched.group_of`) rolled
+    out as one batch of the engine, each with the outcome its separate run gives (where a
+    batch fails, each of its variants runs alone, to fail on its own)."""
     plans: Plans = {}
-    return [run_scenario(s, plans=plans) for s in scenarios]
+    outcomes: list[Outcome | None] = [None] * len(scenarios)
+    groups: list[Group] = []
+    for i, scenario in enumerate(scenarios):
+        motion = _batch_motion(scenario, plans)
+        if motion is None:
+            outcomes[i] = run_scenario(scenario, plans=plans)
+        else:
+            group_of(groups, scenario, motion).indices.append(i)
+    for group in groups:
+        try:
+            results = run_group(group, [scenarios[i] for i in group.indices])
+        except Exception:
+            results = [run_scenario(scenarios[i], plans=plans) for i in group.indices]
+        for i, outcome in zip(group.indices, results, strict=True):
+            outcomes[i] = outcome
+    return [o for o in outcomes if o is not None]
+
+
+def _batch_motion(scenario: Scenario, plans: Plans) -> LeaderMotion | None:
+    """The motion ``scenario``'s lead robot drives in a batch, driven; None where it runs
+    alone (it is not :func:`~.batched.batchable`, fits no worker's memory, or has no plan)."""
+    if not batchable(scenario) or _beyond_worker_memory(scenario) is not None:
+        return None
+    try:
+        planned = _plan(scenario, plans)
+    except PlanError:
+        return None
+    motion = scenario.motion if planned is None else planned.motion
+    return None if motion is None else driven(scenario, motion)
 
 
 def run_parsed(sweep: Sweep, first: int, stop: int) -> list[Outcome]:

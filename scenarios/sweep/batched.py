@@ -1,0 +1,178 @@
+"""Variants of one structure rolled out as one batch of the engine
+(:meth:`~formation.control.engine.simulator.Simulator.run_batch`): the formation's data and
+the simulator built once, the lead robot's motion driven once (a given motion once per worker
+process), each variant its own start, shapes and noise seed. Each is checked as its separate
+run is (:func:`formation.scenarios.jobs.pipeline.run`), to the outcome that run gives; a
+variant's wall time is its share of the batch's rollout and its own checks."""
+
+import dataclasses
+import functools
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from formation.control.analysis.collision import check_collisions
+from formation.control.engine.layout import FormationData, formation_data
+from formation.control.engine.settings import LoopSettings
+from formation.control.engine.simulator import BatchRun, Simulator
+from formation.control.engine.trajectory import Trajectory
+from formation.control.events.phases import Phase
+from formation.control.model.formation import Formation
+from formation.control.model.leader import DrivenMotion, LeaderMotion, SegmentMotion
+from formation.control.rollout import RolloutResult, phase_shape_errors
+from formation.scenarios.report.findings import saturated_time, switches, with_changes
+from formation.scenarios.spec.scenario import Scenario
+from formation.scenarios.sweep.outcome import Found, Outcome, outcome_of
+
+
+def batchable(scenario: Scenario) -> bool:
+    """Whether ``scenario`` rolls out in one phase (no faults, transitions or shape changes)
+    with a leader that does not replan: what a batch of the engine runs."""
+    events = scenario.faults or scenario.transitions or scenario.changes
+    return not events and scenario.replanning is None
+
+
+@dataclass(frozen=True)
+class Driven:
+    """A lead robot's motion as its controller drives it: the stage velocities
+    ``(steps, 3, 2)`` of :class:`~formation.control.model.leader.DrivenMotion`."""
+
+    stages: NDArray[np.float64]
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        if len(self.stages) != steps:
+            raise ValueError(f"driven for {len(self.stages)} steps, not {steps}")
+        return self.stages
+
+
+@functools.lru_cache(maxsize=16)
+def _driven_segments(
+    motion: SegmentMotion,
+    rate: float | None,
+    a_max: float | None,
+    alpha_max: float | None,
+    dt: float,
+    steps: int,
+) -> NDArray[np.float64]:
+    driven = DrivenMotion(motion, rate=rate, a_max=a_max, alpha_max=alpha_max)
+    stages = np.asarray(driven.stage_controls(dt, steps), dtype=float)
+    stages.setflags(write=False)
+    return stages
+
+
+def driven(scenario: Scenario, motion: LeaderMotion) -> Driven:
+    """``motion`` driven by ``scenario``'s lead robot, as its rollout drives it (a given
+    motion's once per process)."""
+    robot, dt, steps = scenario.robot, scenario.dt, scenario.steps
+    if isinstance(motion, SegmentMotion):
+        return Driven(_driven_segments(motion, robot.rate, robot.a_max, robot.alpha_max, dt, steps))
+    drive = DrivenMotion(motion, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max)
+    return Driven(np.asarray(drive.stage_controls(dt, steps), dtype=float))
+
+
+def _unseeded(settings: LoopSettings) -> LoopSettings:
+    if settings.sensing is None:
+        return settings
+    return dataclasses.replace(settings, sensing=dataclasses.replace(settings.sensing, seed=0))
+
+
+def _same_data(a: FormationData, b: FormationData) -> bool:
+    return all(
+        np.array_equal(getattr(a, f.name), getattr(b, f.name))
+        if isinstance(getattr(a, f.name), np.ndarray)
+        else getattr(a, f.name) == getattr(b, f.name)
+        for f in dataclasses.fields(FormationData)
+    )
+
+
+@dataclass(frozen=True)
+class Group:
+    """Variants (``indices`` into a batch's scenarios) that one simulator rolls out: the same
+    formation data, loop settings but for the noise seed, names, robot, time grid and driven
+    lead motion, as its first (``scenario``) has."""
+
+    scenario: Scenario
+    motion: Driven
+    data: FormationData
+    indices: list[int] = dataclasses.field(default_factory=list)
+
+    def takes(self, scenario: Scenario, motion: Driven, data: FormationData) -> bool:
+        mine = self.scenario
+        return (
+            (mine.dt, mine.steps, mine.robot) == (scenario.dt, scenario.steps, scenario.robot)
+            and mine.formation.names == scenario.formation.names
+            and _unseeded(mine.loop_settings) == _unseeded(scenario.loop_settings)
+            and np.array_equal(self.motion.stages, motion.stages)
+            and _same_data(self.data, data)
+        )
+
+
+def group_of(groups: list[Group], scenario: Scenario, motion: Driven) -> Group:
+    """The group of ``groups`` that takes ``scenario`` driving ``motion``; a new one (added to
+    ``groups``) where none does."""
+    data = formation_data(scenario.formation, scenario.loop_settings)
+    found = next((g for g in groups if g.takes(scenario, motion, data)), None)
+    if found is None:
+        found = Group(scenario, motion, data)
+        groups.append(found)
+    return found
+
+
+def _laws(formation: Formation) -> NDArray[np.float64]:
+    return np.array([f.law.desired for f in formation.followers], dtype=float).reshape(-1, 2)
+
+
+def run_group(group: Group, scenarios: Sequence[Scenario]) -> list[Outcome]:
+    """The outcome of each of ``scenarios`` (``group``'s, in its order), rolled out as one
+    batch."""
+    first = group.scenario
+    simulator = Simulator(first.formation, first.loop_settings)
+    variants = [
+        BatchRun(
+            s.initial_poses(),
+            desired=_laws(s.formation),
+            seed=None if s.sensing is None else s.sensing.seed,
+        )
+        for s in scenarios
+    ]
+    began = time.perf_counter()
+    trajectories = simulator.run_batch(group.motion, first.dt, first.steps, variants)
+    share = (time.perf_counter() - began) / max(len(scenarios), 1)
+    return [
+        _checked(s, trajectory, simulator, share)
+        for s, trajectory in zip(scenarios, trajectories, strict=True)
+    ]
+
+
+def _checked(
+    scenario: Scenario, trajectory: Trajectory, simulator: Simulator, share: float
+) -> Outcome:
+    """``scenario``'s outcome from its batch's ``trajectory``, checked as its run checks it."""
+    began = time.perf_counter()
+    formation, samples = scenario.formation, len(trajectory.t)
+    laws = _laws(formation)
+    phases = (Phase(0, samples - 1, formation, np.broadcast_to(laws, (samples, *laws.shape))),)
+    rolled = RolloutResult(
+        trajectory,
+        phase_shape_errors(formation, trajectory, phases),
+        phases,
+        (),
+        (),
+        simulator.backend,
+        share,
+        0.0,
+        simulator.fallback,
+    )
+    gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles, scenario.walls)
+    saturated = saturated_time(trajectory, formation.v_max, formation.w_max, formation.v_min)
+    found = Found(
+        rolled.final_shape_error,
+        gaps.clearance,
+        len(gaps.contacts),
+        len(with_changes(switches(trajectory), ())),
+        max(saturated.values(), default=0.0),
+    )
+    return outcome_of(trajectory, found, scenario.dt, share + time.perf_counter() - began)
