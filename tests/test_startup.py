@@ -108,3 +108,21 @@ def test_a_package_imports_its_names_when_first_used(module, absent):
     )
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert done.stdout.split() == ["False", "Simulator", "Planner", "run"], done.stderr
+
+
+def test_the_parser_reads_the_version_only_for_version(monkeypatch, capsys):
+    """Every command looked its version up in the package's metadata (0.1 s of its start-up)
+    to build the parser; now only ``--version`` does."""
+    import formation
+    from formation.scenarios.cli.arguments import parser
+
+    def looked_up() -> str:
+        raise AssertionError("the version was looked up")
+
+    monkeypatch.setattr(formation, "_version", looked_up)
+    assert parser().parse_args(["scenarios"]).command == "scenarios"
+    monkeypatch.undo()
+    with pytest.raises(SystemExit) as done:
+        parser().parse_args(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out == f"formation {formation.__version__}\n"

@@ -36,7 +36,7 @@ class _Parser(argparse.ArgumentParser):
 def parser() -> argparse.ArgumentParser:
     """The ``formation`` command's argument parser."""
     top = _Parser(prog="formation", description="Plan and control formations of mobile robots.")
-    top.add_argument("--version", action="version", version=f"formation {_version()}")
+    top.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     commands = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run_p = commands.add_parser("run", help="simulate a scenario and write its results")
     run_p.add_argument(
@@ -163,10 +163,21 @@ def _force(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _version() -> str:
-    from formation import __version__
+class _Version(argparse.Action):
+    """``--version``: the installed package's version, looked up only when asked for (reading
+    the package's metadata costs every command a tenth of a second)."""
 
-    return __version__
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> None:
+        from formation import __version__
+
+        print(f"formation {__version__}")
+        parser.exit()
 
 
 def _configs(text: str) -> tuple[Config, ...]:
