@@ -1,7 +1,6 @@
 """A sweep's variants: the product of its axes times its seeds, each validated before anything
 runs."""
 
-import copy
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -27,13 +26,23 @@ class Variant:
 
 def variant_data(base: dict[str, Any], axes: Sequence[Axis], variant: Variant) -> dict[str, Any]:
     """The scenario data of ``variant``: the axes' values set, and the seed where it senses."""
-    data = copy.deepcopy(base)
+    data = _copied(base)
     for axis, value in zip(axes, variant.values, strict=True):
         apply(data, axis.key, value)
     sensing = data.get("sensing")
     if isinstance(sensing, dict):
         sensing["seed"] = variant.seed
     return data
+
+
+def _copied(value: Any) -> Any:
+    """A copy of TOML data: its tables and arrays new, its values (strings, numbers, dates:
+    immutable) shared. A third of the time of ``copy.deepcopy``, which checks every value."""
+    if isinstance(value, dict):
+        return {key: _copied(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_copied(item) for item in value]
+    return value
 
 
 @dataclass(frozen=True)
