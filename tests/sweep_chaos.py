@@ -28,17 +28,19 @@ def crash_always(marker: str, *args: object) -> object:
 
 def engine_loaded_before(*args: object) -> object:
     """The variant's outcome, its error saying whether this worker had the compiled engine
-    loaded and formation's run imported before its first variant (a worker forked from the
-    sweep's process inherits them)."""
+    loaded, formation's run imported and what a rollout imports, before its first variant (a
+    worker forked from the sweep's process inherits them)."""
     import dataclasses
     import sys
 
     from formation.control.engine.simulator import compiled_engine
+    from formation.scenarios.sweep.runner import ROLLOUT_IMPORTS
 
     loaded = compiled_engine.cache_info().currsize >= 1
     imported = "formation.scenarios.jobs.pipeline" in sys.modules
+    rollout = all(name in sys.modules for name in ROLLOUT_IMPORTS)
     outcome = run_variant(*args)  # type: ignore[arg-type]
-    return dataclasses.replace(outcome, error=f"{loaded} {imported}")
+    return dataclasses.replace(outcome, error=f"{loaded} {imported} {rollout}")
 
 
 def probe(n: int) -> int:

@@ -351,7 +351,7 @@ def test_workers_start_with_the_engine_loaded(monkeypatch):
     monkeypatch.syspath_prepend(str(TESTS))
     sweep = _sweep(seeds=1)
     outcomes = execute(sweep, workers=2, task=engine_loaded_before, batch=1)
-    assert [o.error for o in outcomes] == ["True True"] * len(sweep.variants)
+    assert [o.error for o in outcomes] == ["True True True"] * len(sweep.variants)
 
 
 def _descendants(pid: int) -> list[int]:

@@ -3,6 +3,7 @@
 address; every failure is the variant's own outcome."""
 
 import functools
+import importlib
 import math
 import os
 import struct
@@ -190,9 +191,17 @@ def _local_workers() -> int:
     return max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1, 1)
 
 
+ROLLOUT_IMPORTS = ("numpy.random", "numpy.ma")
+"""What a rollout imports on its first call: numpy's generators (the sensing noise) and its
+masked arrays (``np.unique``, in the engine's input checks), 40 ms a worker."""
+
+
 def _load_engine() -> None:
-    """Load the compiled engine (building it if the cache has none) in this process, once,
-    before the workers are forked from it; without a compiler, build the VM's kernels."""
+    """Load the compiled engine (building it if the cache has none) and import what a rollout
+    imports in this process, once, before the workers are forked from it; without a
+    compiler, build the VM's kernels."""
+    for name in ROLLOUT_IMPORTS:
+        importlib.import_module(name)
     try:
         compiled_engine(usable_cache())
     except CompilerError:
