@@ -113,7 +113,18 @@ class Group:
 def group_of(groups: list[Group], scenario: Scenario, motion: Driven) -> Group:
     """The group of ``groups`` that takes ``scenario`` driving ``motion``; a new one (added to
     ``groups``) where none does."""
-    data = formation_data(scenario.formation, scenario.loop_settings)
+    settings = _unseeded(scenario.loop_settings)
+    data = next(  # a setting's seeds share its formation: its data is built once
+        (
+            g.data
+            for g in groups
+            if g.scenario.formation is scenario.formation
+            and _unseeded(g.scenario.loop_settings) == settings
+        ),
+        None,
+    )
+    if data is None:
+        data = formation_data(scenario.formation, scenario.loop_settings)
     found = next((g for g in groups if g.takes(scenario, motion, data)), None)
     if found is None:
         found = Group(scenario, motion, data)
