@@ -3,7 +3,8 @@ shell: lines_and_arcs over four distances of each of two followers, two sensing 
 seeds, on ``--workers`` local workers, without figures. The two commands alternate
 ``--repeats`` times (after one of each that fills the compile and bytecode caches); each one's
 wall time and CPU time (user + system, its workers' included) are measured, and the ratio of
-the medians is the sweep's cost in runs. Prints JSON; ``--out FILE`` also writes it
+the medians is the sweep's cost in runs (and the medians' difference in CPU over the variants,
+what each costs beyond a run's start-up). Prints JSON; ``--out FILE`` also writes it
 (``benchmarks/results/sweep.json``)."""
 
 import argparse
@@ -64,10 +65,11 @@ def main() -> None:
         for _ in range(args.repeats):
             runs.append(_timed(one, folder))
             sweeps.append(_timed(sweep, folder))
+    variants = 4 * 4 * 2 * SEEDS
     wall = statistics.median(w for w, _ in sweeps), statistics.median(w for w, _ in runs)
     cpu = statistics.median(c for _, c in sweeps), statistics.median(c for _, c in runs)
     result: dict[str, Any] = {
-        "variants": 4 * 4 * 2 * SEEDS,
+        "variants": variants,
         "workers": args.workers,
         "repeats": args.repeats,
         "sweep_wall_s": [w for w, _ in sweeps],
@@ -76,6 +78,7 @@ def main() -> None:
         "run_cpu_s": [c for _, c in runs],
         "sweep_over_run_wall": wall[0] / wall[1],
         "sweep_over_run_cpu": cpu[0] / cpu[1],
+        "extra_cpu_per_variant_s": (cpu[0] - cpu[1]) / variants,
         "target_wall_ratio": TARGET_RATIO,
     }
     report(result, args.out)

@@ -9,8 +9,9 @@ the sweep's (a worker per core, each starting with the engine loaded), or on the
 its variant, so the results do not depend on where or how often it ran."""
 
 from formation.scenarios.sweep.grammar import Axis, apply, parse_axis
+from formation.scenarios.sweep.outcome import Outcome, Status
 from formation.scenarios.sweep.report import by_setting, sweep_figure, write_csv
-from formation.scenarios.sweep.runner import Outcome, Status, execute, run_variant
+from formation.scenarios.sweep.runner import execute, run_variant
 from formation.scenarios.sweep.variants import Sweep, Variant, plan_sweep, variant_data
 
 __all__ = [

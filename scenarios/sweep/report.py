@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from formation.scenarios.sweep.grammar import Value
-from formation.scenarios.sweep.runner import Outcome, Status
+from formation.scenarios.sweep.outcome import Outcome, Status
 from formation.scenarios.sweep.variants import Sweep
 
 

@@ -14,14 +14,20 @@ from typing import Any
 
 from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.simulator import compiled_engine, kernel_set
-from formation.control.model.leader import LeaderMotion
 from formation.planner import PlanError, PlanningProblem
 from formation.scenarios.jobs.pipeline import PlanOutcome, plan_leader, run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.spec.schema import parse_scenario
-from formation.scenarios.sweep.batched import Group, batchable, driven, group_of, run_group
+from formation.scenarios.sweep.batched import (
+    Driven,
+    Group,
+    batchable,
+    driven,
+    group_of,
+    run_group,
+)
 from formation.scenarios.sweep.grammar import Axis
 from formation.scenarios.sweep.outcome import Found, Outcome, Status, outcome_of
 from formation.scenarios.sweep.pool import MEMORY_ENVIRONMENT, Died, Raised, run_batches
@@ -115,7 +121,7 @@ def run_scenarios(scenarios: Sequence[Scenario]) -> list[Outcome]:
     return [o for o in outcomes if o is not None]
 
 
-def _batch_motion(scenario: Scenario, plans: Plans) -> LeaderMotion | None:
+def _batch_motion(scenario: Scenario, plans: Plans) -> Driven | None:
     """The motion ``scenario``'s lead robot drives in a batch, driven; None where it runs
     alone (it is not :func:`~.batched.batchable`, fits no worker's memory, or has no plan)."""
     if not batchable(scenario) or _beyond_worker_memory(scenario) is not None:

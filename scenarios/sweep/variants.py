@@ -26,7 +26,7 @@ class Variant:
 
 def variant_data(base: dict[str, Any], axes: Sequence[Axis], variant: Variant) -> dict[str, Any]:
     """The scenario data of ``variant``: the axes' values set, and the seed where it senses."""
-    data = _copied(base)
+    data: dict[str, Any] = _copied(base)
     for axis, value in zip(axes, variant.values, strict=True):
         apply(data, axis.key, value)
     sensing = data.get("sensing")
