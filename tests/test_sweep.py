@@ -515,3 +515,18 @@ def test_variants_of_one_structure_are_one_engine_batch_equal_to_their_runs(
     _same(together, alone)
     assert all(o.status is Status.OK for o in together)
     assert len({o.final_shape_error for o in together}) > 1
+
+
+def test_a_batch_the_engine_fails_runs_its_variants_alone(monkeypatch):
+    """Each variant of a failed batch fails, or not, on its own, as its separate run does."""
+    from formation.control.engine.simulator import Simulator
+    from formation.scenarios.sweep import runner
+
+    sweep = _sweep()
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the compiled rollout failed (status 3)")
+
+    monkeypatch.setattr(Simulator, "run_batch", broken)
+    _same(runner.run_parsed(sweep, 0, len(sweep.variants)), alone)
