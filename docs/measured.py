@@ -12,6 +12,7 @@ To refresh the numbers, rerun the benchmarks on one machine, one after another::
     formation compare --out /tmp/compare && cp /tmp/compare/compare.json benchmarks/results/
     python benchmarks/replan_montecarlo.py --out benchmarks/results/replan_montecarlo.json \
         --figure docs/figures/replan_montecarlo.png
+    python benchmarks/sweep.py --out benchmarks/results/sweep.json
     python benchmarks/suite_time.py --out benchmarks/results/suite.json
     python docs/measured.py --write
 
@@ -42,6 +43,21 @@ def _times(x: float) -> str:
 
 def _series(values: list[str]) -> str:
     return ", ".join(values[:-1]) + " and " + values[-1] if len(values) > 1 else values[0]
+
+
+SWEEP = "sweep.json"
+"""``benchmarks/sweep.py``'s results: a 64-variant ``formation sweep`` against one run."""
+
+
+def sweep_bullet(sweep: dict[str, Any]) -> str:
+    return (
+        f"a {sweep['variants']}-variant `formation sweep` of `lines_and_arcs` on "
+        f"{sweep['workers']} local workers takes {sweep['sweep_over_run_wall']:.1f}× the wall "
+        f"time of one `formation run` of it ({sweep['sweep_over_run_cpu']:.1f}× its CPU time, "
+        f"{1e3 * sweep['extra_cpu_per_variant_s']:.0f} ms of CPU a variant beyond the run's), "
+        f"against a target of {sweep['target_wall_ratio']:g}× the wall time "
+        "(`benchmarks/sweep.py`);"
+    )
 
 
 SUITE = "suite.json"
@@ -130,6 +146,7 @@ def section() -> str:
         "one-off builds (`formation compare`, `benchmarks/results/compare.json`):",
     ]
     bullets.insert(1, peers_bullet(_load(PEERS)))
+    bullets.insert(2, sweep_bullet(_load(SWEEP)))
     if (RESULTS / SUITE).exists():
         bullets.insert(0, suite_bullet(_load(SUITE)))
     lines = [
