@@ -530,3 +530,16 @@ def test_a_batch_the_engine_fails_runs_its_variants_alone(monkeypatch):
 
     monkeypatch.setattr(Simulator, "run_batch", broken)
     _same(runner.run_parsed(sweep, 0, len(sweep.variants)), alone)
+
+
+def test_a_variant_whose_structure_cannot_be_compared_runs_alone(monkeypatch):
+    from formation.scenarios.sweep import runner
+
+    sweep = _sweep(seeds=1)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+
+    def uncomparable(*args, **kwargs):
+        raise ValueError("The truth value of an array with more than one element is ambiguous")
+
+    monkeypatch.setattr(runner, "group_of", uncomparable)
+    _same(runner.run_parsed(sweep, 0, len(sweep.variants)), alone)

@@ -107,10 +107,11 @@ def run_scenarios(scenarios: Sequence[Scenario]) -> list[Outcome]:
     groups: list[Group] = []
     for i, scenario in enumerate(scenarios):
         motion = _batch_motion(scenario, plans)
-        if motion is None:
+        group = None if motion is None else _grouped(groups, scenario, motion)
+        if group is None:
             outcomes[i] = run_scenario(scenario, plans=plans)
         else:
-            group_of(groups, scenario, motion).indices.append(i)
+            group.indices.append(i)
     for group in groups:
         try:
             results = run_group(group, [scenarios[i] for i in group.indices])
@@ -119,6 +120,15 @@ def run_scenarios(scenarios: Sequence[Scenario]) -> list[Outcome]:
         for i, outcome in zip(group.indices, results, strict=True):
             outcomes[i] = outcome
     return [o for o in outcomes if o is not None]
+
+
+def _grouped(groups: list[Group], scenario: Scenario, motion: Driven) -> Group | None:
+    """``scenario``'s group among ``groups`` (see :func:`~.batched.group_of`); None where its
+    data or settings cannot be built or compared (its own run says why)."""
+    try:
+        return group_of(groups, scenario, motion)
+    except (ValueError, TypeError):
+        return None
 
 
 def _batch_motion(scenario: Scenario, plans: Plans) -> Driven | None:
