@@ -5,8 +5,10 @@ file, such as ``sensing.noise_l`` or ``followers[1].gains``; values in TOML synt
 ``seeds`` noise seeds (``sensing.seed``, set where the scenario senses with noise). Every variant
 is validated before anything runs. The rollouts run in batches on local processes forked from
 the sweep's (a worker per core, each starting with the engine loaded), or on the Dask cluster of
-``scheduler``; a batch whose worker was lost is run again, and every task is a pure function of
-its variant, so the results do not depend on where or how often it ran."""
+``scheduler``; in a batch, the variants of one structure (they differ in their shapes, starts or
+seeds) are one batch of the engine (:mod:`.batched`). A batch whose worker was lost is run
+again, and every task is a pure function of its variants, so the results do not depend on where
+or how often it ran."""
 
 from formation.scenarios.sweep.grammar import Axis, apply, parse_axis
 from formation.scenarios.sweep.outcome import Outcome, Status
