@@ -1,0 +1,220 @@
+"""The lead robot tracking its plan with feedback, at its control rate.
+
+At each tick ``t_k`` of its controller (period ``T``) the leader compares its pose with the
+plan's reference pose there and commands, held until the next tick, the tracking law of
+Kanayama, Kimura, Miyazaki & Noguchi ("A stable tracking control method for an autonomous
+mobile robot", IEEE ICRA 1990)::
+
+    e = R(θ)ᵀ (p_r − p),  e_θ = θ_r − θ
+    v = v_r cos e_θ + k_x e_x
+    ω = ω_r + v_r (k_y e_y + k_θ sin e_θ)
+
+about a feedforward ``[v_r, ω_r]``: the arc that takes the reference pose at ``t_k`` to its
+pose at ``t_k + T`` (a held command drives an arc; for a plan that is an arc over the tick,
+feedforward alone tracks it exactly). The command is then kept within the leader's velocity
+box and moved from the last by at most ``a_max T`` and ``alpha_max T``: the held,
+rate-limited sequence the rollout replays (:class:`~formation.control.model.leader.Driver`
+leaves it unchanged).
+
+It runs before the rollout, deterministically: the leader does not react to its followers,
+so its pose is integrated here as the rollout integrates it. The engine's safety filter sees
+the tracked command as the leader's nominal: where it changes it, the leader leaves the
+tracked motion, and this tracker, run beforehand, does not correct that (the filter's change
+is bounded by what it needs to keep its barrier; ``summary.json`` says when it acted)."""
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from formation.control.model.leader import Driver, drive
+from formation.control.model.validation import positive
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Kanayama's gains: along track ``k_x`` (1/s), across ``k_y`` (1/m²) and on the heading
+    ``k_θ`` (1/m); ``k_θ = 2 √k_y`` damps the linearised error critically at 1 m/s."""
+
+    k_x: float = 10.0
+    k_y: float = 64.0
+    k_theta: float = 16.0
+
+    def __post_init__(self) -> None:
+        for name in ("k_x", "k_y", "k_theta"):
+            positive(getattr(self, name), name)
+
+
+@dataclass(frozen=True)
+class Box:
+    """The commands the leader may hold: ``v_min ≤ v ≤ v_max`` (m/s), ``|ω| ≤ w_max`` (rad/s)."""
+
+    v_min: float = -math.inf
+    v_max: float = math.inf
+    w_max: float = math.inf
+
+
+class Reference(Protocol):
+    """A plan the leader tracks: its pose and ``[v, ω]`` at times (s)."""
+
+    def pose_at(self, t: ArrayLike) -> NDArray[np.float64]: ...
+
+    def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]: ...
+
+
+def wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angles onto (−π, π]."""
+    return np.asarray(np.pi - np.mod(np.pi - angle, 2 * np.pi), dtype=float)
+
+
+def arc_command(
+    start: NDArray[np.float64], end: NDArray[np.float64], T: float
+) -> NDArray[np.float64]:
+    """The ``[v, ω]`` whose arc, held for ``T`` s, turns ``start``'s heading into ``end``'s
+    and covers the chord's projection on the arc's mean heading."""
+    w = float(end[2] - start[2]) / T
+    half = w * T / 2
+    mean = float(start[2]) + half
+    chord = (end[0] - start[0]) * math.cos(mean) + (end[1] - start[1]) * math.sin(mean)
+    return np.array([float(chord) / (T * float(np.sinc(half / math.pi))), w])
+
+
+def kanayama(
+    pose: NDArray[np.float64],
+    reference: NDArray[np.float64],
+    feedforward: NDArray[np.float64],
+    gains: Gains,
+) -> NDArray[np.float64]:
+    """Kanayama's ``[v, ω]`` at ``pose`` for the ``reference`` pose and its ``feedforward``."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    dx, dy = reference[0] - pose[0], reference[1] - pose[1]
+    ex, ey = c * dx + s * dy, -s * dx + c * dy
+    et = float(reference[2] - pose[2])
+    vr, wr = float(feedforward[0]), float(feedforward[1])
+    v = vr * math.cos(et) + gains.k_x * ex
+    w = wr + vr * (gains.k_y * ey + gains.k_theta * math.sin(et))
+    return np.array([v, w])
+
+
+@dataclass(frozen=True)
+class Tracked:
+    """A tracked run of ``steps`` steps: ``stages`` ``(steps, 3, 2)`` the held commands at the
+    RK4 stages, ``commands`` ``(K, 2)`` each tick's command (held ``tick`` s), ``pose``
+    ``(steps + 1, 3)`` the leader's integrated poses, and the largest distance (m) and heading
+    error (rad) from the reference over the steps."""
+
+    stages: NDArray[np.float64]
+    commands: NDArray[np.float64]
+    tick: float
+    pose: NDArray[np.float64]
+    position_error: float
+    heading_error: float
+
+
+class Tracker:
+    """The leader's tracking controller, fed in pieces: :meth:`drive` runs the next steps
+    against the reference known so far (a replanning leader's plans are known up to now)."""
+
+    def __init__(
+        self,
+        start: ArrayLike,
+        dt: float,
+        *,
+        rate: float | None = None,
+        a_max: float | None = None,
+        alpha_max: float | None = None,
+        box: Box = Box(),
+        gains: Gains = Gains(),
+        initial: ArrayLike | None = None,
+    ) -> None:
+        self.dt, self.box, self.gains = dt, box, gains
+        limits = Driver(dt, rate=rate, a_max=a_max, alpha_max=alpha_max)
+        self.ticks, self.bound = limits.ticks, limits.bound
+        self.pose = np.array(start, dtype=float)
+        self.command = None if initial is None else np.array(initial, dtype=float)
+        self.steps = 0
+        self.position_error = self.heading_error = 0.0
+
+    def _command(self, now: NDArray[np.float64], then: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The command held from the tick whose reference poses at its start and end are
+        ``now`` and ``then``."""
+        T = self.ticks * self.dt
+        wanted = kanayama(self.pose, now, arc_command(now, then, T), self.gains)
+        box = self.box
+        wanted = np.clip(wanted, [box.v_min, -box.w_max], [box.v_max, box.w_max])
+        if self.command is not None:
+            low, high = self.command - self.bound, self.command + self.bound
+            wanted = np.minimum(high, np.maximum(low, wanted))
+        return wanted
+
+    def drive(
+        self, reference: Reference, count: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The next ``count`` steps: their stages ``(count, 3, 2)``, the commands decided at
+        their ticks ``(K, 2)`` and the poses ``(count, 3)`` after each."""
+        first, dt = self.steps, self.dt
+        reads = np.arange(-first % self.ticks, count, self.ticks)  # the ticks among them
+        at = (first + reads) * dt
+        ends = reference.pose_at(np.concatenate([at, at + self.ticks * dt])).reshape(2, -1, 3)
+        stages = np.empty((count, 3, 2))
+        poses = np.empty((count, 3))
+        commands = np.empty((len(reads), 2))
+        tick = 0
+        for i in range(count):
+            if tick < len(reads) and reads[tick] == i:
+                self.command = commands[tick] = self._command(ends[0, tick], ends[1, tick])
+                tick += 1
+            assert self.command is not None  # every run starts at a tick
+            stages[i] = self.command
+            self.pose = drive(stages[i : i + 1], self.pose, dt)[-1]
+            poses[i] = self.pose
+        self.steps += count
+        if count:
+            error = poses - reference.pose_at((np.arange(count) + first + 1) * dt)
+            distance = float(np.linalg.norm(error[:, :2], axis=1).max())
+            self.position_error = max(self.position_error, distance)
+            self.heading_error = max(self.heading_error, float(np.abs(wrap(error[:, 2])).max()))
+        return stages, commands, poses
+
+
+@dataclass(frozen=True)
+class TrackedMotion:
+    """``reference`` tracked from ``start`` by :class:`Tracker` (a ``LeaderMotion``)."""
+
+    reference: Reference
+    start: tuple[float, float, float]
+    rate: float | None = None
+    a_max: float | None = None
+    alpha_max: float | None = None
+    box: Box = Box()
+    gains: Gains = field(default_factory=Gains)
+    initial: tuple[float, float] | None = None
+
+    def tracker(self, dt: float) -> Tracker:
+        return Tracker(
+            self.start,
+            dt,
+            rate=self.rate,
+            a_max=self.a_max,
+            alpha_max=self.alpha_max,
+            box=self.box,
+            gains=self.gains,
+            initial=self.initial,
+        )
+
+    def run(self, dt: float, steps: int) -> Tracked:
+        tracker = self.tracker(dt)
+        stages, commands, poses = tracker.drive(self.reference, steps)
+        return Tracked(
+            stages,
+            commands,
+            tracker.ticks * dt,
+            np.concatenate([np.asarray(self.start, dtype=float)[None], poses]),
+            tracker.position_error,
+            tracker.heading_error,
+        )
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        return self.run(dt, steps).stages
