@@ -28,7 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from formation.planner.clearance import monomials
 from formation.planner.limits import command_polynomials, polynomial_range
@@ -124,23 +124,54 @@ def executed_motion(result: PlanResult, step: float = STEP_S) -> ExecutedMotion:
     )
 
 
-def executed_clearance(
-    result: PlanResult, problem: PlanningProblem, step: float = STEP_S
-) -> float | None:
-    """A certified lower bound (m) on the least gap between the executed motion and the grown
-    discs and walls (the plan's ``clearance`` is the polynomial's); None without obstacles."""
+def held_motion(
+    start: ArrayLike, commands: ArrayLike, tick: float, step: float = STEP_S
+) -> ExecutedMotion:
+    """The motion from ``start`` of ``commands`` ``(K, 2)`` ``[v, ω]``, each held ``tick`` s
+    in turn, as a controller at ``1/tick`` Hz drives: arcs, integrated in closed form, on a
+    grid of at most ``step`` s (the error bounds only the rounding)."""
+    u = np.asarray(commands, dtype=float).reshape(-1, 2)
+    x0 = np.asarray(start, dtype=float)
+    per = max(1, math.ceil(tick / step))
+    s = np.arange(per + 1) / per * tick  # times within a tick, its end last
+    v, w = u[:, :1], u[:, 1:]
+    headings = x0[2] + np.concatenate([[0.0], np.cumsum(w[:, 0] * tick)])
+    theta = headings[:-1, None] + w * s  # (K, per + 1)
+    half = w * s / 2
+    # An arc's chord: v s sinc(ω s / 2) along the mean heading (np.sinc(x) = sin πx / πx).
+    reach = v * s * np.sinc(half / np.pi)
+    mean = headings[:-1, None] + half
+    chord = np.stack([reach * np.cos(mean), reach * np.sin(mean)], axis=-1)  # (K, per + 1, 2)
+    corners = x0[:2] + np.concatenate([np.zeros((1, 2)), np.cumsum(chord[:, -1], axis=0)])
+    xy = corners[:-1, None] + chord[:, :-1]
+    count = len(u)
+    position = np.concatenate([xy.reshape(-1, 2), corners[-1:]])
+    heading = np.concatenate([theta[:, :-1].ravel(), headings[-1:]])
+    t = np.concatenate([(np.arange(count)[:, None] * tick + s[None, :-1]).ravel(), [count * tick]])
+    error = ROUNDING_M * (np.arange(len(t)) + 1.0)
+    extent = np.array([[u[:, 0].min(), u[:, 0].max()], [u[:, 1].min(), u[:, 1].max()]])
+    return ExecutedMotion(
+        t=t,
+        pose=np.column_stack([position, heading]),
+        error=error,
+        speed=np.repeat(np.abs(u[:, 0]), per),
+        command_range=extent,
+    )
+
+
+def certified_clearance(motion: ExecutedMotion, problem: PlanningProblem) -> float | None:
+    """A certified lower bound (m) on the least gap between ``motion`` (from the problem's
+    time 0) and the grown discs and walls; None without obstacles."""
     if not problem.obstacles and not problem.walls:
         return None
-    motion = executed_motion(result, step)
     xy, t = motion.pose[:, :2], motion.t
     dt = np.diff(t)
     worst = math.inf
     sure = []
     drifts = []
     for disc in problem.obstacles:
-        centre = np.asarray(disc.center) + t[:, None] * np.asarray(disc.velocity)
-        sure.append(np.linalg.norm(xy - centre, axis=1) - problem.grown_radius(disc))
-        drifts.append(math.hypot(*disc.velocity))
+        sure.append(np.linalg.norm(xy - disc.center_at(t), axis=1) - problem.grown_radius(disc))
+        drifts.append(disc.speed)
     for wall in problem.walls:
         sure.append(wall.distance(xy) - problem.wall_clearance)
         drifts.append(0.0)
@@ -149,3 +180,14 @@ def executed_clearance(
         ends = np.minimum(certain[:-1], certain[1:])
         worst = min(worst, float(np.min(ends - (motion.speed + drift) * dt / 2)))
     return worst
+
+
+def executed_clearance(
+    result: PlanResult, problem: PlanningProblem, step: float = STEP_S
+) -> float | None:
+    """A certified lower bound (m) on the least gap between the motion ``result``'s commands
+    drive and the grown discs and walls (the plan's ``clearance`` is the polynomial's); None
+    without obstacles."""
+    if not problem.obstacles and not problem.walls:
+        return None
+    return certified_clearance(executed_motion(result, step), problem)

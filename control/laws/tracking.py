@@ -180,10 +180,11 @@ class Tracker:
 
 
 @dataclass(frozen=True)
-class TrackedMotion:
-    """``reference`` tracked from ``start`` by :class:`Tracker` (a ``LeaderMotion``)."""
+class Tracking:
+    """How the lead robot tracks: from ``start``, at ``rate`` Hz (None: every step), within
+    ``a_max`` (m/s²), ``alpha_max`` (rad/s²) and the ``box``, with ``gains``; ``initial`` the
+    command held before the start (None: under way, the first command is free)."""
 
-    reference: Reference
     start: tuple[float, float, float]
     rate: float | None = None
     a_max: float | None = None
@@ -204,14 +205,23 @@ class TrackedMotion:
             initial=self.initial,
         )
 
+
+@dataclass(frozen=True)
+class TrackedMotion:
+    """``reference`` as the lead robot tracks it (a ``LeaderMotion``)."""
+
+    reference: Reference
+    tracking: Tracking
+
     def run(self, dt: float, steps: int) -> Tracked:
-        tracker = self.tracker(dt)
+        tracker = self.tracking.tracker(dt)
         stages, commands, poses = tracker.drive(self.reference, steps)
+        start = np.asarray(self.tracking.start, dtype=float)
         return Tracked(
             stages,
             commands,
             tracker.ticks * dt,
-            np.concatenate([np.asarray(self.start, dtype=float)[None], poses]),
+            np.concatenate([start[None], poses]),
             tracker.position_error,
             tracker.heading_error,
         )

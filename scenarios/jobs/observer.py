@@ -1,9 +1,12 @@
 """What the planned leader observes when it replans: its own pose, integrated as the rollout
-drives it (at its rate, within its acceleration limits) along the plans in force so far, and
-the discs as it predicts them from their measured centres; never their true future."""
+drives it (tracking the plans in force so far at its rate, within its acceleration limits),
+and the discs as it predicts them from their measured centres; never their true future."""
+
+import math
 
 import numpy as np
 
+from formation.control.laws.tracking import Box, Tracker, Tracking
 from formation.control.model.leader import DrivenMotion, Driver, LeaderMotion, drive
 from formation.planner.prediction import Predicted, Predictor
 from formation.planner.receding import Observation, RecedingPlan
@@ -14,6 +17,24 @@ def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
     """``motion`` as the scenario's lead robot drives it: at its rate, within its limits."""
     robot = scenario.robot
     return DrivenMotion(motion, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max)
+
+
+def tracking(scenario: Scenario) -> Tracking | None:
+    """How the scenario's planned lead robot tracks its plan
+    (:mod:`formation.control.laws.tracking`): at its rate, within its acceleration limits and
+    the plan's velocity bounds; None for a robot without a rate or acceleration limits (it
+    drives the plan's commands exactly) or an unplanned one."""
+    robot, problem = scenario.robot, scenario.planning
+    if problem is None or (robot.rate is None and robot.a_max is None and robot.alpha_max is None):
+        return None
+    inf = math.inf
+    box = Box(
+        problem.v_min,
+        inf if problem.v_max is None else problem.v_max,
+        inf if problem.w_max is None else problem.w_max,
+    )
+    x, y, theta = (float(v) for v in scenario.start[0])
+    return Tracking((x, y, theta), robot.rate, robot.a_max, robot.alpha_max, box)
 
 
 class DrivenLeader:
@@ -27,6 +48,8 @@ class DrivenLeader:
         self.driver = Driver(
             scenario.dt, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max
         )
+        follow = tracking(scenario)
+        self.tracker: Tracker | None = None if follow is None else follow.tracker(scenario.dt)
         self.predictor = Predictor(scenario.obstacles, scenario.prediction)
         self.step = 0
         self.pose = np.array(scenario.start[0], dtype=float)
@@ -36,9 +59,12 @@ class DrivenLeader:
         dt = self.scenario.dt
         step = max(round(t / dt), self.step)
         if step > self.step:
-            new = np.arange(self.step, step)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
-            wanted = so_far.velocity_at(new.ravel()).reshape(-1, 3, 2)
-            self.pose = drive(self.driver.drive(wanted), self.pose, dt)[-1]
+            if self.tracker is not None:
+                self.pose = self.tracker.drive(so_far, step - self.step)[2][-1]
+            else:
+                new = np.arange(self.step, step)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
+                wanted = so_far.velocity_at(new.ravel()).reshape(-1, 3, 2)
+                self.pose = drive(self.driver.drive(wanted), self.pose, dt)[-1]
             self.step = step
         error = self.last.error(self.scenario.obstacles, t)
         self.last = self.predictor.predict(t, self.pose)

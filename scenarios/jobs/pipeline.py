@@ -3,7 +3,7 @@ transitions), check it, and summarise."""
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,13 +15,14 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.pacing import RELATIVE_SPEED
 from formation.control.events.phases import Phase
 from formation.control.events.transitions import TransitionError
+from formation.control.laws.tracking import Tracked, TrackedMotion, Tracking
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner import Planner, PlanResult
-from formation.planner.executed import executed_clearance
+from formation.planner.executed import certified_clearance, executed_clearance, held_motion
 from formation.planner.footprint import FootprintPlanner, footprint_of
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
-from formation.scenarios.jobs.observer import DrivenLeader
+from formation.scenarios.jobs.observer import DrivenLeader, tracking
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
     Intervention,
@@ -54,22 +55,44 @@ class RunResult:
 @dataclass(frozen=True)
 class PlanOutcome:
     """A solved leader plan (the first, replanning) and the time spent building its NLP;
-    ``receding`` the plans in force over the run when the leader replans."""
+    ``receding`` the plans in force over the run when the leader replans; how the leader
+    tracks them (``tracking``, None: it drives their commands) and the run it tracked
+    (``tracked``); the certified clearance of the motion it executes."""
 
     result: PlanResult
     build_time_s: float
     receding: RecedingPlan | None = None
     executed_clearance: float | None = None
+    tracking: Tracking | None = None
+    tracked: Tracked | None = None
 
     @property
     def summary(self) -> PlanSummary:
         return PlanSummary.of(
-            self.result, self.build_time_s, self.receding, self.executed_clearance
+            self.result, self.build_time_s, self.receding, self.executed_clearance, self.tracked
         )
 
     @property
     def motion(self) -> LeaderMotion:
-        return self.result if self.receding is None else self.receding
+        reference = self.result if self.receding is None else self.receding
+        return reference if self.tracking is None else TrackedMotion(reference, self.tracking)
+
+
+def _executed(
+    scenario: Scenario, result: PlanResult, build: float, receding: RecedingPlan | None = None
+) -> PlanOutcome:
+    """The outcome of a plan: tracked at the robot's rate, the certified clearance (from the
+    scenario's discs as they move) of the held commands' motion; else of the plan's own."""
+    problem = scenario.planning
+    assert problem is not None
+    follow = tracking(scenario)
+    if follow is None:
+        return PlanOutcome(result, build, receding, executed_clearance(result, problem))
+    run = TrackedMotion(result if receding is None else receding, follow)
+    record = run.run(scenario.dt, scenario.steps)
+    motion = held_motion(follow.start, record.commands, record.tick)
+    clearance = certified_clearance(motion, replace(problem, obstacles=scenario.obstacles))
+    return PlanOutcome(result, build, receding, clearance, follow, record)
 
 
 def plan_leader(
@@ -112,16 +135,13 @@ def plan_leader(
             f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
             "from their predictions"
         )
-        first = receding.first
-        return PlanOutcome(first, build, receding, executed_clearance(first, scenario.planning))
+        return _executed(scenario, receding.first, build, receding)
     result = planner.solve(scenario.planning)
     report(
         f"plan: {result.status} in {result.iterations} iterations ({result.solver.value}), "
         f"{result.solve_time_s:.3f} s"
     )
-    return PlanOutcome(
-        result, build, executed_clearance=executed_clearance(result, scenario.planning)
-    )
+    return _executed(scenario, result, build)
 
 
 def _lengthened(what: str, took: float, asked: float) -> str:

@@ -11,6 +11,7 @@ from formation.control.analysis.shape import UnreachableShape
 from formation.control.engine.divergence import Divergence
 from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.barrier import SafetyFilter, Status
+from formation.control.laws.tracking import Tracked
 from formation.planner import PlanResult
 from formation.planner.receding import RecedingPlan, median_max
 from formation.scenarios.spec.scenario import Scenario
@@ -20,12 +21,16 @@ from formation.scenarios.spec.scenario import Scenario
 class PlanSummary:
     """The leader's plan: the solver's ``status`` in words, its ``iterations``, the solve and build
     times, the ``cost``, the plan's ``duration`` (s), the ``clearance`` (m) of its collocation
-    polynomials from the grown discs and walls (exact) and the certified least clearance of the
-    motion its commands drive (``executed_clearance``: :mod:`formation.planner.executed`),
-    all of the first plan; replanning, the number of re-solves, how many
-    failed (their plan kept), their times (s) {``median``, ``max``}, and how wrong the
-    leader's prediction of the discs turned out (m, the most by which a disc was away from
-    where the last prediction had it at a re-solve); the ``solver`` that made the first plan."""
+    polynomials from the grown discs and walls (exact), of the first plan; the certified least
+    clearance of the motion the leader executes (``executed_clearance``:
+    :mod:`formation.planner.executed`; a leader with a rate or acceleration limits tracks its
+    plans, :mod:`formation.control.laws.tracking`, and this is its held commands' motion over
+    the run among the discs as they move, else the first plan's commands'), and how far the
+    tracked motion strayed from the plans (``tracking_error_m``, its position, and
+    ``tracking_error_rad``, its heading; None untracked); replanning, the number of
+    re-solves, how many failed (their plan kept), their times (s) {``median``, ``max``}, and
+    how wrong the leader's prediction of the discs turned out (m, the most by which a disc was
+    away from where the last prediction had it at a re-solve); the ``solver`` that made the first plan."""
 
     status: str
     iterations: int
@@ -43,6 +48,8 @@ class PlanSummary:
     """The solver that made the first plan: ``fatrop`` or ``ipopt``."""
     replan_braked: list[float] | None = None
     """When (s) re-solves found no plan, the leader braking along its last feasible one."""
+    tracking_error_m: float | None = None
+    tracking_error_rad: float | None = None
 
     @classmethod
     def of(
@@ -51,6 +58,7 @@ class PlanSummary:
         build_time_s: float,
         receding: RecedingPlan | None = None,
         executed_clearance: float | None = None,
+        tracked: Tracked | None = None,
     ) -> "PlanSummary":
         replans = failures = None
         braked: list[float] | None = None
@@ -77,6 +85,8 @@ class PlanSummary:
             wrong,
             result.solver.value,
             braked,
+            None if tracked is None else tracked.position_error,
+            None if tracked is None else tracked.heading_error,
         )
 
 
