@@ -30,7 +30,8 @@ class PlanSummary:
     ``tracking_error_rad``, its heading; None untracked); replanning, the number of
     re-solves, how many failed (their plan kept), their times (s) {``median``, ``max``}, and
     how wrong the leader's prediction of the discs turned out (m, the most by which a disc was
-    away from where the last prediction had it at a re-solve); the ``solver`` that made the first plan."""
+    away from where the last prediction had it at a re-solve); the ``solver`` that made the
+    first plan."""
 
     status: str
     iterations: int
