@@ -23,13 +23,14 @@ tracked motion, and this tracker, run beforehand, does not correct that (the fil
 is bounded by what it needs to keep its barrier; ``summary.json`` says when it acted)."""
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.model.leader import Driver, drive
+from formation.control.model.leader import Driver, HeldMotion, drive
 from formation.control.model.validation import positive
 
 
@@ -98,16 +99,13 @@ def kanayama(
     return np.array([v, w])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Tracked:
-    """A tracked run of ``steps`` steps: ``stages`` ``(steps, 3, 2)`` the held commands at the
-    RK4 stages, ``commands`` ``(K, 2)`` each tick's command (held ``tick`` s), ``pose``
+    """A tracked run: ``motion`` the commands held (what the rollout replays), ``pose``
     ``(steps + 1, 3)`` the leader's integrated poses, and the largest distance (m) and heading
     error (rad) from the reference over the steps."""
 
-    stages: NDArray[np.float64]
-    commands: NDArray[np.float64]
-    tick: float
+    motion: HeldMotion
     pose: NDArray[np.float64]
     position_error: float
     heading_error: float
@@ -206,6 +204,24 @@ class Tracking:
         )
 
 
+def track(tracking: Tracking, pieces: Sequence[tuple[Reference, int]], dt: float) -> Tracked:
+    """The leader tracking a reference known in ``pieces``: each the reference as known
+    when it is driven and the steps it is driven for (a replanning leader's tick uses the
+    plans made by then, never a later one)."""
+    tracker = tracking.tracker(dt)
+    commands, poses = [], [np.asarray(tracking.start, dtype=float)[None]]
+    for reference, count in pieces:
+        _, decided, driven = tracker.drive(reference, count)
+        commands.append(decided)
+        poses.append(driven)
+    return Tracked(
+        HeldMotion(np.concatenate(commands), tracker.ticks, dt),
+        np.concatenate(poses),
+        tracker.position_error,
+        tracker.heading_error,
+    )
+
+
 @dataclass(frozen=True)
 class TrackedMotion:
     """``reference`` as the lead robot tracks it (a ``LeaderMotion``)."""
@@ -214,17 +230,7 @@ class TrackedMotion:
     tracking: Tracking
 
     def run(self, dt: float, steps: int) -> Tracked:
-        tracker = self.tracking.tracker(dt)
-        stages, commands, poses = tracker.drive(self.reference, steps)
-        start = np.asarray(self.tracking.start, dtype=float)
-        return Tracked(
-            stages,
-            commands,
-            tracker.ticks * dt,
-            np.concatenate([start[None], poses]),
-            tracker.position_error,
-            tracker.heading_error,
-        )
+        return track(self.tracking, ((self.reference, steps),), dt)
 
     def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
-        return self.run(dt, steps).stages
+        return self.run(dt, steps).motion.stage_controls(dt, steps)

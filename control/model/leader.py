@@ -98,6 +98,27 @@ class DrivenMotion:
         return Driver(dt, rate=self.rate, a_max=self.a_max, alpha_max=self.alpha_max).drive(wanted)
 
 
+@dataclass(frozen=True, eq=False)
+class HeldMotion:
+    """``commands`` ``(K, 2)`` ``[v, ω]``, each held ``ticks`` steps of ``dt`` s in turn (a
+    tracked leader's, as it decided them), then rest."""
+
+    commands: NDArray[np.float64]
+    ticks: int
+    dt: float
+
+    @property
+    def tick(self) -> float:
+        return self.ticks * self.dt
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        if not math.isclose(dt, self.dt, rel_tol=1e-12):
+            raise ValueError(f"held commands are for steps of {self.dt:g} s, not {dt:g} s")
+        held = np.repeat(np.asarray(self.commands, dtype=float), self.ticks, axis=0)[:steps]
+        held = np.concatenate([held, np.zeros((steps - len(held), 2))])
+        return np.repeat(held[:, None, :], 3, axis=1)
+
+
 class Driver:
     """:class:`DrivenMotion`'s controller, fed in pieces: :meth:`drive` takes the wanted stage
     velocities of the steps after those it was last given and returns them as driven (a

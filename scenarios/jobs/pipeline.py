@@ -15,7 +15,7 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.pacing import RELATIVE_SPEED
 from formation.control.events.phases import Phase
 from formation.control.events.transitions import TransitionError
-from formation.control.laws.tracking import Tracked, TrackedMotion, Tracking
+from formation.control.laws.tracking import Reference, Tracked, Tracking, track
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner import Planner, PlanResult
@@ -74,8 +74,24 @@ class PlanOutcome:
 
     @property
     def motion(self) -> LeaderMotion:
-        reference = self.result if self.receding is None else self.receding
-        return reference if self.tracking is None else TrackedMotion(reference, self.tracking)
+        """The leader's motion: the held commands it tracked its plans with, or the plans."""
+        if self.tracked is not None:
+            return self.tracked.motion
+        return self.result if self.receding is None else self.receding
+
+
+def _known_by_then(scenario: Scenario, receding: RecedingPlan) -> list[tuple[Reference, int]]:
+    """The plans in force as the leader knew them while it drove (each re-solve's plan from
+    its time on): the pieces :func:`~formation.control.laws.tracking.track` drives."""
+    dt, steps = scenario.dt, scenario.steps
+    ends = [min(max(round(t / dt), 0), steps) for t in receding.starts[1:]] + [steps]
+    pieces: list[tuple[Reference, int]] = []
+    done = 0
+    for i, end in enumerate(ends):
+        known = replace(receding, plans=receding.plans[: i + 1], starts=receding.starts[: i + 1])
+        pieces.append((known, max(end - done, 0)))
+        done = max(done, end)
+    return pieces
 
 
 def _executed(
@@ -88,9 +104,10 @@ def _executed(
     follow = tracking(scenario)
     if follow is None:
         return PlanOutcome(result, build, receding, executed_clearance(result, problem))
-    run = TrackedMotion(result if receding is None else receding, follow)
-    record = run.run(scenario.dt, scenario.steps)
-    motion = held_motion(follow.start, record.commands, record.tick)
+    pieces = [(result, scenario.steps)] if receding is None else _known_by_then(scenario, receding)
+    record = track(follow, pieces, scenario.dt)
+    held = record.motion
+    motion = held_motion(follow.start, held.commands, held.tick)
     clearance = certified_clearance(motion, replace(problem, obstacles=scenario.obstacles))
     return PlanOutcome(result, build, receding, clearance, follow, record)
 

@@ -1,0 +1,168 @@
+"""The leader tracking its plan at its control rate: what the engine executes stays outside the
+margin the plan certified where the plan's commands driven open loop did not, and the
+certificate of the held commands' arcs is never above the engine's least gap and close to it."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from formation.control import Follower, Formation, LoopSettings, LPsiLaw
+from formation.control.laws.tracking import Box, TrackedMotion, Tracking, arc_command
+from formation.control.model.leader import DrivenMotion, Driver, drive
+from formation.control.model.obstacles import Disc
+from formation.control.rollout import Body, rollout
+from formation.planner import Mesh, Planner, PlanningProblem
+from formation.planner.executed import certified_clearance, held_motion
+
+DT, RATE, A_MAX, ALPHA_MAX = 0.01, 50.0, 2.0, 8.0
+DISC = Disc((4.0, 0.1), 1.0)
+# The planner benchmarks' disc problem (benchmarks/planner_speed.py), its plan grazing the disc.
+PROBLEM = PlanningProblem(
+    (0.0, 0.0, 0.0),
+    (8.0, 0.0, 0.0),
+    10.0,
+    obstacles=(DISC,),
+    robot_radius=0.3,
+    v_min=-1.5,
+    v_max=1.5,
+    w_max=2.0,
+    mesh=Mesh(intervals=50),
+)
+STEPS = 1000
+FROM_REST = Tracking(
+    (0.0, 0.0, 0.0), RATE, A_MAX, ALPHA_MAX, Box(-1.5, 1.5, 2.0), initial=(0.0, 0.0)
+)
+
+
+@dataclass(frozen=True, eq=False)
+class Replayed:
+    """Stage velocities given in full (a ``LeaderMotion``)."""
+
+    stages: np.ndarray
+
+    def stage_controls(self, dt: float, steps: int) -> np.ndarray:
+        return self.stages[:steps]
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return Planner(PROBLEM).solve()
+
+
+def _engine_leader(motion) -> np.ndarray:
+    """The lead robot's poses as the C engine rolls it out (a follower far behind)."""
+    formation = Formation("R1", (Follower("R2", LPsiLaw("R1", 1.5, math.pi)),), 0.2)
+    start = [[0.0, 0.0, 0.0], [-1.5, 0.0, 0.0]]
+    body = Body(0.3, A_MAX, ALPHA_MAX)
+    run = rollout(formation, motion, start, DT, STEPS, settings=LoopSettings(rate=RATE), body=body)
+    return run.trajectory.pose[:, 0]
+
+
+def _gap(pose: np.ndarray) -> float:
+    """The least sampled gap between the leader and the grown disc."""
+    return float((np.linalg.norm(pose[:, :2] - DISC.center, axis=1)).min()) - (
+        PROBLEM.grown_radius(DISC)
+    )
+
+
+def test_from_rest_feedback_keeps_the_certified_margin_open_loop_did_not(plan):
+    assert plan.clearance is not None and plan.clearance >= 0
+    driver = Driver(DT, rate=RATE, a_max=A_MAX, alpha_max=ALPHA_MAX)
+    driver.command = np.zeros(2)  # at rest before the start
+    open_loop = _engine_leader(Replayed(driver.drive(plan.stage_controls(DT, STEPS))))
+    assert _gap(open_loop) < -0.02  # open loop it enters the margin (by 3.1 cm)
+    tracked = TrackedMotion(plan, FROM_REST)
+    record = tracked.run(DT, STEPS)
+    executed = _engine_leader(tracked)
+    np.testing.assert_allclose(executed, record.pose, rtol=0, atol=1e-9)  # nothing filtered
+    held = record.motion
+    certified = certified_clearance(held_motion(FROM_REST.start, held.commands, held.tick), PROBLEM)
+    assert certified is not None
+    assert 0 <= certified <= _gap(executed) <= certified + 1e-3
+    assert record.position_error > 0.1  # it starts behind the plan and catches up
+
+
+def test_the_held_commands_keep_the_limits_and_the_engine_replays_them(plan):
+    held = TrackedMotion(plan, FROM_REST).run(DT, STEPS).motion
+    u = np.concatenate([[FROM_REST.initial], held.commands])
+    assert np.abs(np.diff(u[:, 0])).max() <= A_MAX * held.tick + 1e-12
+    assert np.abs(np.diff(u[:, 1])).max() <= ALPHA_MAX * held.tick + 1e-12
+    assert np.abs(u[:, 1]).max() <= PROBLEM.w_max
+    stages = held.stage_controls(DT, STEPS)
+    driven = DrivenMotion(held, RATE, A_MAX, ALPHA_MAX)  # as the rollout drives it
+    np.testing.assert_array_equal(driven.stage_controls(DT, STEPS), stages)
+    np.testing.assert_array_equal(stages[:: held.ticks, 0], held.commands)
+
+
+def test_held_commands_drive_arcs_exactly():
+    rng = np.random.default_rng(3)
+    commands = np.column_stack([rng.uniform(-0.5, 1.5, 40), rng.uniform(-3, 3, 40)])
+    tick, start = 0.02, (0.3, -0.2, 1.0)
+    motion = held_motion(start, commands, tick)
+    x = np.array(start)
+    for k, (v, w) in enumerate(commands):
+        sol = solve_ivp(
+            lambda t, s, v=v, w=w: [v * np.cos(s[2]), v * np.sin(s[2]), w],
+            (0, tick),
+            x,
+            "DOP853",
+            rtol=1e-13,
+            atol=1e-13,
+        )
+        x = sol.y[:, -1]
+        end = np.searchsorted(motion.t, (k + 1) * tick - 1e-12)
+        np.testing.assert_allclose(motion.pose[end], x, rtol=0, atol=1e-10)
+    # The arc command that takes one pose to another, held, lands on it.
+    target = motion.pose[np.searchsorted(motion.t, tick - 1e-12)]
+    back = held_motion(start, arc_command(np.array(start), target, tick)[None], tick)
+    np.testing.assert_allclose(back.pose[-1], target, rtol=0, atol=1e-12)
+
+
+def test_corridor_bend_executes_within_its_certified_margin():
+    from fixtures import builtin_text
+
+    from formation.scenarios import loads_scenario, run
+
+    scenario = loads_scenario(builtin_text()["corridor_bend"])
+    result = run(scenario)
+    problem, plan = scenario.planning, result.plan
+    summary = result.summary.plan
+    assert problem is not None and plan is not None and summary is not None
+
+    def gap(pose: np.ndarray) -> float:
+        return min(
+            float((w.distance(pose[:, :2]) - problem.wall_clearance).min()) for w in problem.walls
+        )
+
+    executed = gap(result.trajectory.pose[:, 0])
+    certified = summary.executed_clearance
+    assert certified is not None and plan.clearance is not None
+    assert 0 <= certified <= executed <= certified + 1e-3
+    robot = scenario.robot
+    stages = DrivenMotion(plan, robot.rate, robot.a_max, robot.alpha_max).stage_controls(
+        scenario.dt, scenario.steps
+    )
+    open_loop = drive(stages, scenario.start[0], scenario.dt)
+    assert gap(open_loop) < -0.005  # open loop it came 7.4 mm inside
+    assert summary.tracking_error_m is not None and summary.tracking_error_m < 1e-3
+    assert summary.tracking_error_rad is not None and summary.tracking_error_rad < 1e-3
+    record = result.summary.to_dict()["plan"]
+    assert record["tracking_error_m"] == summary.tracking_error_m
+
+
+def test_a_replanning_leader_observes_the_motion_it_executes():
+    from fixtures import builtin_text
+
+    from formation.scenarios import loads_scenario
+    from formation.scenarios.jobs.pipeline import plan_leader
+
+    scenario = loads_scenario(builtin_text()["crossing_turn"])
+    outcome = plan_leader(scenario)
+    assert outcome.receding is not None and outcome.tracked is not None
+    pose = outcome.tracked.pose
+    for plan, start in zip(outcome.receding.plans[1:], outcome.receding.starts[1:], strict=True):
+        planned_from = plan.pose_at([0.0])[0]
+        np.testing.assert_allclose(planned_from, pose[round(start / scenario.dt)], atol=1e-9)
