@@ -62,7 +62,7 @@ def _integral(poly: NDArray[np.float64], start: float, h: float) -> NDArray[np.f
     prim = np.stack([np.polyint(row) for row in poly]) * h  # zero at τ = 0
     ends = np.concatenate([[start], start + np.cumsum(prim.sum(axis=1))])
     prim[:, -1] += ends[:-1]
-    return prim
+    return np.asarray(prim, dtype=float)
 
 
 def _bound(poly: NDArray[np.float64]) -> NDArray[np.float64]:
