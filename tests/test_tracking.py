@@ -166,3 +166,23 @@ def test_a_replanning_leader_observes_the_motion_it_executes():
     for plan, start in zip(outcome.receding.plans[1:], outcome.receding.starts[1:], strict=True):
         planned_from = plan.pose_at([0.0])[0]
         np.testing.assert_allclose(planned_from, pose[round(start / scenario.dt)], atol=1e-9)
+
+
+def test_a_shared_plan_is_tracked_at_each_variants_rate():
+    """A sweep plans once per planning problem; a variant at another rate tracks it at its own."""
+    from dataclasses import replace
+
+    from fixtures import builtin_text
+
+    from formation.scenarios import loads_scenario, run
+    from formation.scenarios.jobs.pipeline import plan_leader
+
+    scenario = loads_scenario(builtin_text()["obstacle_optimal"])
+    shared = plan_leader(scenario)
+    slower = replace(scenario, robot=replace(scenario.robot, rate=25.0))
+    reused = run(slower, leader_plan=shared).summary.plan
+    fresh = run(slower).summary.plan
+    assert reused is not None and fresh is not None and shared.tracked is not None
+    assert reused.tracking_error_m == fresh.tracking_error_m
+    assert reused.executed_clearance == fresh.executed_clearance
+    assert reused.tracking_error_m != shared.tracked.position_error

@@ -112,6 +112,24 @@ def _executed(
     return PlanOutcome(result, build, receding, clearance, follow, record)
 
 
+def _as_driven(scenario: Scenario, outcome: PlanOutcome) -> PlanOutcome:
+    """``outcome`` as ``scenario``'s leader executes it: a plan shared among variants (a
+    sweep's) is tracked again where a variant drives it at another rate, limit, step or
+    length."""
+    follow = tracking(scenario)
+    record = outcome.tracked
+    if record is None and follow is None:
+        return outcome
+    if (
+        record is not None
+        and follow == outcome.tracking
+        and record.motion.dt == scenario.dt
+        and len(record.pose) == scenario.steps + 1
+    ):
+        return outcome
+    return _executed(scenario, outcome.result, outcome.build_time_s, outcome.receding)
+
+
 def plan_leader(
     scenario: Scenario,
     *,
@@ -173,7 +191,7 @@ def leader_motion(
 ) -> tuple[LeaderMotion, PlanOutcome | None]:
     """The leader's motion as given, or planned (with the plan)."""
     if scenario.planning is not None:
-        planned = plan_leader(scenario, progress=progress, verbose=verbose)
+        planned = _as_driven(scenario, plan_leader(scenario, progress=progress, verbose=verbose))
         return planned.motion, planned
     if scenario.motion is None:
         raise ScenarioError(scenario.source, "leader", "no motion given or planned")
@@ -221,7 +239,8 @@ def run(
     if leader_plan is None:
         motion, planned = leader_motion(scenario, progress=report, verbose=verbose)
     else:
-        motion, planned = leader_plan.motion, leader_plan
+        planned = _as_driven(scenario, leader_plan)
+        motion = planned.motion
     rolled = _rollout(scenario, motion, backend, report)
     trajectory, error, formation = rolled.trajectory, rolled.shape_error, scenario.formation
     report("checking collisions (python-fcl)")
