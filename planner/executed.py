@@ -22,7 +22,13 @@ here with a rigorous bound on its error, so that its clearance is certified, not
 The certified clearance is therefore never above the executed motion's true least gap, and
 below it by at most the error bound plus (max|v| + disc speed) Δt/2 (0.25 mm at 1 m/s for the
 default step of 0.5 ms). The executed commands' extrema are those of their polynomials, exact
-(:mod:`.limits`)."""
+(:mod:`.limits`).
+
+A lead robot with a control rate does not drive those polynomials: it holds a command per
+tick (:mod:`formation.control.laws.tracking`). Held commands drive arcs, integrated here in
+closed form (:func:`held_motion`, the error only the rounding), and their clearance is
+certified the same way (:func:`certified_clearance`), from each disc's true motion, walking
+or not (its centre moves at most at its largest speed)."""
 
 import math
 from dataclasses import dataclass

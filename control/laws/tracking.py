@@ -19,8 +19,8 @@ leaves it unchanged).
 It runs before the rollout, deterministically: the leader does not react to its followers,
 so its pose is integrated here as the rollout integrates it. The engine's safety filter sees
 the tracked command as the leader's nominal: where it changes it, the leader leaves the
-tracked motion, and this tracker, run beforehand, does not correct that (the filter's change
-is bounded by what it needs to keep its barrier; ``summary.json`` says when it acted)."""
+tracked motion, and this tracker, run beforehand, does not correct that (``summary.json``'s
+``safety_filter`` says when the filter acted, on whom and by how much)."""
 
 import math
 from collections.abc import Sequence
@@ -58,11 +58,9 @@ class Box:
 
 
 class Reference(Protocol):
-    """A plan the leader tracks: its pose and ``[v, ω]`` at times (s)."""
+    """A plan the leader tracks: its poses ``(len(t), 3)`` at times ``t`` (s)."""
 
     def pose_at(self, t: ArrayLike) -> NDArray[np.float64]: ...
-
-    def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]: ...
 
 
 def wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
