@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from formation.control.model.leader import arcs
 from formation.planner.clearance import monomials
 from formation.planner.limits import command_polynomials, polynomial_range
 from formation.planner.problem import PlanningProblem
@@ -140,16 +141,12 @@ def held_motion(
     x0 = np.asarray(start, dtype=float)
     per = max(1, math.ceil(tick / step))
     s = np.arange(per + 1) / per * tick  # times within a tick, its end last
-    v, w = u[:, :1], u[:, 1:]
-    headings = x0[2] + np.concatenate([[0.0], np.cumsum(w[:, 0] * tick)])
-    theta = headings[:-1, None] + w * s  # (K, per + 1)
-    half = w * s / 2
-    # An arc's chord: v s sinc(ω s / 2) along the mean heading (np.sinc(x) = sin πx / πx).
-    reach = v * s * np.sinc(half / np.pi)
-    mean = headings[:-1, None] + half
-    chord = np.stack([reach * np.cos(mean), reach * np.sin(mean)], axis=-1)  # (K, per + 1, 2)
-    corners = x0[:2] + np.concatenate([np.zeros((1, 2)), np.cumsum(chord[:, -1], axis=0)])
-    xy = corners[:-1, None] + chord[:, :-1]
+    headings = x0[2] + np.concatenate([[0.0], np.cumsum(u[:, 1] * tick)])
+    origin = np.column_stack([np.zeros((len(u), 2)), headings[:-1]])
+    moved = arcs(origin, u, s)  # (K, per + 1, 3): each tick's arc from its own corner
+    corners = x0[:2] + np.concatenate([np.zeros((1, 2)), np.cumsum(moved[:, -1, :2], axis=0)])
+    xy = corners[:-1, None] + moved[:, :-1, :2]
+    theta = moved[..., 2]
     count = len(u)
     position = np.concatenate([xy.reshape(-1, 2), corners[-1:]])
     heading = np.concatenate([theta[:, :-1].ravel(), headings[-1:]])

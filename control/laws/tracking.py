@@ -22,6 +22,7 @@ the tracked command as the leader's nominal: where it changes it, the leader lea
 tracked motion, and this tracker, run beforehand, does not correct that (``summary.json``'s
 ``safety_filter`` says when the filter acted, on whom and by how much)."""
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -30,7 +31,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.model.leader import Driver, HeldMotion, drive
+from formation.control.model.leader import Driver, HeldMotion, arcs
 from formation.control.model.validation import positive
 
 
@@ -147,32 +148,31 @@ class Tracker:
 
     def drive(
         self, reference: Reference, count: int
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """The next ``count`` steps: their stages ``(count, 3, 2)``, the commands decided at
-        their ticks ``(K, 2)`` and the poses ``(count, 3)`` after each."""
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The next ``count`` steps: the commands decided at their ticks ``(K, 2)`` and the
+        poses ``(count, 3)`` after each step (each command drives an arc, exactly)."""
         first, dt = self.steps, self.dt
         reads = np.arange(-first % self.ticks, count, self.ticks)  # the ticks among them
         at = (first + reads) * dt
         ends = reference.pose_at(np.concatenate([at, at + self.ticks * dt])).reshape(2, -1, 3)
-        stages = np.empty((count, 3, 2))
         poses = np.empty((count, 3))
         commands = np.empty((len(reads), 2))
-        tick = 0
-        for i in range(count):
-            if tick < len(reads) and reads[tick] == i:
+        bounds = [int(b) for b in np.unique(np.concatenate([[0], reads, [count]]))]
+        for lo, hi in itertools.pairwise(bounds):
+            tick = int(np.searchsorted(reads, lo))
+            if tick < len(reads) and reads[tick] == lo:
                 self.command = commands[tick] = self._command(ends[0, tick], ends[1, tick])
-                tick += 1
-            assert self.command is not None  # every run starts at a tick
-            stages[i] = self.command
-            self.pose = drive(stages[i : i + 1], self.pose, dt)[-1]
-            poses[i] = self.pose
+            assert self.command is not None  # a run starts at a tick
+            held = (np.arange(hi - lo) + 1.0) * dt
+            poses[lo:hi] = arcs(self.pose[None], self.command[None], held)[0]
+            self.pose = poses[hi - 1].copy()
         self.steps += count
         if count:
             error = poses - reference.pose_at((np.arange(count) + first + 1) * dt)
             distance = float(np.linalg.norm(error[:, :2], axis=1).max())
             self.position_error = max(self.position_error, distance)
             self.heading_error = max(self.heading_error, float(np.abs(wrap(error[:, 2])).max()))
-        return stages, commands, poses
+        return commands, poses
 
 
 @dataclass(frozen=True)
@@ -209,7 +209,7 @@ def track(tracking: Tracking, pieces: Sequence[tuple[Reference, int]], dt: float
     tracker = tracking.tracker(dt)
     commands, poses = [], [np.asarray(tracking.start, dtype=float)[None]]
     for reference, count in pieces:
-        _, decided, driven = tracker.drive(reference, count)
+        decided, driven = tracker.drive(reference, count)
         commands.append(decided)
         poses.append(driven)
     return Tracked(

@@ -161,6 +161,26 @@ class Driver:
         return np.repeat(driven[:, None, :], 3, axis=1)
 
 
+def arcs(
+    start: NDArray[np.float64], commands: NDArray[np.float64], s: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The poses ``(K, m, 3)`` of unicycles from ``start`` ``(K, 3)`` after holding
+    ``commands`` ``(K, 2)`` ``[v, ω]`` for each of the times ``s`` ``(m,)``: arcs, in closed
+    form (the chord ``v s sinc(ω s / 2)`` along the mean heading)."""
+    v, w = commands[:, :1], commands[:, 1:]
+    half = w * s / 2
+    reach = v * s * np.sinc(half / np.pi)  # np.sinc(x) = sin(πx) / (πx)
+    mean = start[:, 2:3] + half
+    return np.stack(
+        [
+            start[:, :1] + reach * np.cos(mean),
+            start[:, 1:2] + reach * np.sin(mean),
+            start[:, 2:3] + w * s,
+        ],
+        axis=-1,
+    )
+
+
 def drive(stages: NDArray[np.float64], start: ArrayLike, dt: float) -> NDArray[np.float64]:
     """The unicycle's poses ``(steps + 1, 3)`` from ``start``, driven by RK4 stage velocities
     ``stages`` ``(steps, 3, 2)`` (as the rollout integrates the lead robot)."""

@@ -60,7 +60,7 @@ class DrivenLeader:
         step = max(round(t / dt), self.step)
         if step > self.step:
             if self.tracker is not None:
-                self.pose = self.tracker.drive(so_far, step - self.step)[2][-1]
+                self.pose = self.tracker.drive(so_far, step - self.step)[1][-1]
             else:
                 new = np.arange(self.step, step)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
                 wanted = so_far.velocity_at(new.ravel()).reshape(-1, 3, 2)
