@@ -98,6 +98,27 @@ class DrivenMotion:
         return Driver(dt, rate=self.rate, a_max=self.a_max, alpha_max=self.alpha_max).drive(wanted)
 
 
+@dataclass(frozen=True, eq=False)
+class HeldMotion:
+    """``commands`` ``(K, 2)`` ``[v, ω]``, each held ``ticks`` steps of ``dt`` s in turn (a
+    tracked leader's, as it decided them), then rest."""
+
+    commands: NDArray[np.float64]
+    ticks: int
+    dt: float
+
+    @property
+    def tick(self) -> float:
+        return self.ticks * self.dt
+
+    def stage_controls(self, dt: float, steps: int) -> NDArray[np.float64]:
+        if not math.isclose(dt, self.dt, rel_tol=1e-12):
+            raise ValueError(f"held commands are for steps of {self.dt:g} s, not {dt:g} s")
+        held = np.repeat(np.asarray(self.commands, dtype=float), self.ticks, axis=0)[:steps]
+        held = np.concatenate([held, np.zeros((steps - len(held), 2))])
+        return np.repeat(held[:, None, :], 3, axis=1)
+
+
 class Driver:
     """:class:`DrivenMotion`'s controller, fed in pieces: :meth:`drive` takes the wanted stage
     velocities of the steps after those it was last given and returns them as driven (a
@@ -138,6 +159,26 @@ class Driver:
         in_force = np.searchsorted(reads, np.arange(count), side="right")
         driven = np.concatenate([previous[None, :], commands])[in_force]
         return np.repeat(driven[:, None, :], 3, axis=1)
+
+
+def arcs(
+    start: NDArray[np.float64], commands: NDArray[np.float64], s: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The poses ``(K, m, 3)`` of unicycles from ``start`` ``(K, 3)`` after holding
+    ``commands`` ``(K, 2)`` ``[v, ω]`` for each of the times ``s`` ``(m,)``: arcs, in closed
+    form (the chord ``v s sinc(ω s / 2)`` along the mean heading)."""
+    v, w = commands[:, :1], commands[:, 1:]
+    half = w * s / 2
+    reach = v * s * np.sinc(half / np.pi)  # np.sinc(x) = sin(πx) / (πx)
+    mean = start[:, 2:3] + half
+    return np.stack(
+        [
+            start[:, :1] + reach * np.cos(mean),
+            start[:, 1:2] + reach * np.sin(mean),
+            start[:, 2:3] + w * s,
+        ],
+        axis=-1,
+    )
 
 
 def drive(stages: NDArray[np.float64], start: ArrayLike, dt: float) -> NDArray[np.float64]:

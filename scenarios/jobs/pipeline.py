@@ -3,7 +3,7 @@ transitions), check it, and summarise."""
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,13 +15,14 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.pacing import RELATIVE_SPEED
 from formation.control.events.phases import Phase
 from formation.control.events.transitions import TransitionError
+from formation.control.laws.tracking import Reference, Tracked, Tracking, track
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner import Planner, PlanResult
-from formation.planner.executed import executed_clearance
+from formation.planner.executed import certified_clearance, executed_clearance, held_motion
 from formation.planner.footprint import FootprintPlanner, footprint_of
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
-from formation.scenarios.jobs.observer import DrivenLeader
+from formation.scenarios.jobs.observer import DrivenLeader, tracking
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
     Intervention,
@@ -54,22 +55,79 @@ class RunResult:
 @dataclass(frozen=True)
 class PlanOutcome:
     """A solved leader plan (the first, replanning) and the time spent building its NLP;
-    ``receding`` the plans in force over the run when the leader replans."""
+    ``receding`` the plans in force over the run when the leader replans; how the leader
+    tracks them (``tracking``, None: it drives their commands) and the run it tracked
+    (``tracked``); the certified clearance of the motion it executes."""
 
     result: PlanResult
     build_time_s: float
     receding: RecedingPlan | None = None
     executed_clearance: float | None = None
+    tracking: Tracking | None = None
+    tracked: Tracked | None = None
 
     @property
     def summary(self) -> PlanSummary:
         return PlanSummary.of(
-            self.result, self.build_time_s, self.receding, self.executed_clearance
+            self.result, self.build_time_s, self.receding, self.executed_clearance, self.tracked
         )
 
     @property
     def motion(self) -> LeaderMotion:
+        """The leader's motion: the held commands it tracked its plans with, or the plans."""
+        if self.tracked is not None:
+            return self.tracked.motion
         return self.result if self.receding is None else self.receding
+
+
+def _known_by_then(scenario: Scenario, receding: RecedingPlan) -> list[tuple[Reference, int]]:
+    """The plans in force as the leader knew them while it drove (each re-solve's plan from
+    its time on): the pieces :func:`~formation.control.laws.tracking.track` drives."""
+    dt, steps = scenario.dt, scenario.steps
+    ends = [min(max(round(t / dt), 0), steps) for t in receding.starts[1:]] + [steps]
+    pieces: list[tuple[Reference, int]] = []
+    done = 0
+    for i, end in enumerate(ends):
+        known = replace(receding, plans=receding.plans[: i + 1], starts=receding.starts[: i + 1])
+        pieces.append((known, max(end - done, 0)))
+        done = max(done, end)
+    return pieces
+
+
+def _executed(
+    scenario: Scenario, result: PlanResult, build: float, receding: RecedingPlan | None = None
+) -> PlanOutcome:
+    """The outcome of a plan: tracked at the robot's rate, the certified clearance (from the
+    scenario's discs as they move) of the held commands' motion; else of the plan's own."""
+    problem = scenario.planning
+    assert problem is not None
+    follow = tracking(scenario)
+    if follow is None:
+        return PlanOutcome(result, build, receding, executed_clearance(result, problem))
+    pieces = [(result, scenario.steps)] if receding is None else _known_by_then(scenario, receding)
+    record = track(follow, pieces, scenario.dt)
+    held = record.motion
+    motion = held_motion(follow.start, held.commands, held.tick)
+    clearance = certified_clearance(motion, replace(problem, obstacles=scenario.obstacles))
+    return PlanOutcome(result, build, receding, clearance, follow, record)
+
+
+def _as_driven(scenario: Scenario, outcome: PlanOutcome) -> PlanOutcome:
+    """``outcome`` as ``scenario``'s leader executes it: a plan shared among variants (a
+    sweep's) is tracked again where a variant drives it at another rate, limit, step or
+    length."""
+    follow = tracking(scenario)
+    record = outcome.tracked
+    if record is None and follow is None:
+        return outcome
+    if (
+        record is not None
+        and follow == outcome.tracking
+        and record.motion.dt == scenario.dt
+        and len(record.pose) == scenario.steps + 1
+    ):
+        return outcome
+    return _executed(scenario, outcome.result, outcome.build_time_s, outcome.receding)
 
 
 def plan_leader(
@@ -112,16 +170,13 @@ def plan_leader(
             f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
             "from their predictions"
         )
-        first = receding.first
-        return PlanOutcome(first, build, receding, executed_clearance(first, scenario.planning))
+        return _executed(scenario, receding.first, build, receding)
     result = planner.solve(scenario.planning)
     report(
         f"plan: {result.status} in {result.iterations} iterations ({result.solver.value}), "
         f"{result.solve_time_s:.3f} s"
     )
-    return PlanOutcome(
-        result, build, executed_clearance=executed_clearance(result, scenario.planning)
-    )
+    return _executed(scenario, result, build)
 
 
 def _lengthened(what: str, took: float, asked: float) -> str:
@@ -136,7 +191,7 @@ def leader_motion(
 ) -> tuple[LeaderMotion, PlanOutcome | None]:
     """The leader's motion as given, or planned (with the plan)."""
     if scenario.planning is not None:
-        planned = plan_leader(scenario, progress=progress, verbose=verbose)
+        planned = _as_driven(scenario, plan_leader(scenario, progress=progress, verbose=verbose))
         return planned.motion, planned
     if scenario.motion is None:
         raise ScenarioError(scenario.source, "leader", "no motion given or planned")
@@ -184,7 +239,8 @@ def run(
     if leader_plan is None:
         motion, planned = leader_motion(scenario, progress=report, verbose=verbose)
     else:
-        motion, planned = leader_plan.motion, leader_plan
+        planned = _as_driven(scenario, leader_plan)
+        motion = planned.motion
     rolled = _rollout(scenario, motion, backend, report)
     trajectory, error, formation = rolled.trajectory, rolled.shape_error, scenario.formation
     report("checking collisions (python-fcl)")
