@@ -16,6 +16,8 @@ from typing import Any, Protocol
 
 import casadi as ca
 
+from formation.control.engine.compiler import CompilerError
+from formation.planner import compiled
 from formation.planner.ipopt import ipopt_options
 from formation.planner.solvers import Solver, fatrop_options
 from formation.planner.transcription import Transcription
@@ -56,6 +58,9 @@ class Setting:
     warm: bool
     verbose: bool = False
     log: bool = False
+    compiled: bool = True
+    """Fatrop on the NLP's functions compiled from its stages where that can be
+    (:mod:`~formation.planner.compiled`), else on CasADi's of the whole NLP."""
 
 
 def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
@@ -71,7 +76,23 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
         if callback is not None:
             options["iteration_callback"] = callback
     loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
-    return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
+    found = library(recipe) if setting.which is Solver.FATROP and setting.compiled else None
+    nlp = tr.nlp if found is None else found
+    return Built(ca.nlpsol("leader", setting.which.value, nlp, options), loud)
+
+
+@functools.lru_cache(maxsize=CACHED_STRUCTURES)
+def library(recipe: Recipe) -> str | None:
+    """The file of ``recipe``'s compiled NLP functions (:func:`.compiled.library`), or None
+    where its NLP is not staged or there is no working C compiler (the solver then runs on
+    CasADi's own functions, to the same values)."""
+    tr = transcription(recipe)
+    if not compiled.stageable(tr):
+        return None
+    try:
+        return str(compiled.library(tr))
+    except CompilerError:
+        return None
 
 
 @functools.lru_cache(maxsize=4 * CACHED_STRUCTURES)

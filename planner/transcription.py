@@ -8,10 +8,11 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.planner.avoidance import stage_avoidance
 from formation.planner.collocation import Collocation
 from formation.planner.models import Model, model_for
 from formation.planner.problem import PlanningProblem
+from formation.planner.stage import Stage, interval_function, stage_of
+from formation.planner.stage import point_states as point_states  # its home before
 
 FREE_TIME_RANGE = (0.1, 10.0)
 """Bounds on a free final time, as multiples of the problem's ``duration``."""
@@ -86,49 +87,6 @@ class Collocated:
 
 def _at(w: ca.SX, index: NDArray[np.int64]) -> ca.SX:
     return w[[int(i) for i in index]]
-
-
-def point_states(
-    model: Model,
-    start: ca.SX,
-    inputs: list[ca.SX],
-    scheme: Collocation,
-    h: ca.SX,
-    *,
-    check: bool = True,
-) -> list[ca.SX]:
-    """The states at an interval's collocation points from its ``start`` state and its
-    ``inputs`` there: the collocation equations ``x_j = x_0 + h Σ_l A[j, l] f(x_l, u_l)``
-    (``A``: :attr:`Collocation.integral`) solved exactly, one state at a time in the model's
-    ``solve_order``, whose rates depend only on what is solved before them (``check``
-    verifies that, once per model and scheme is enough)."""
-    degree = len(inputs)
-    pending = [ca.SX.sym("pending", model.states) for _ in range(degree)]
-    parts = [[pending[j][i] for i in range(model.states)] for j in range(degree)]
-    integral = ca.DM(scheme.integral)
-    for i in model.solve_order:
-        rates = ca.vertcat(*(model.rhs(ca.vertcat(*parts[j]), inputs[j])[i] for j in range(degree)))
-        if check and ca.depends_on(rates, ca.vertcat(*pending)):
-            raise ValueError(f"state {i} of model {model.name} is not solved in order")
-        solved = start[i] + h * ca.mtimes(integral, rates)
-        for j in range(degree):
-            parts[j][i] = solved[j]
-    return [ca.vertcat(*parts[j]) for j in range(degree)]
-
-
-def interval_function(model: Model, scheme: Collocation) -> ca.Function:
-    """``(x0, u, h) -> (points (nx, d), end (nx), cost)`` of one interval of length ``h`` from
-    its start state and its inputs at the points (``u``: (d·nu), point by point)."""
-    degree, nu = scheme.degree, model.inputs
-    start, u, h = ca.SX.sym("x0", model.states), ca.SX.sym("u", degree * nu), ca.SX.sym("h")
-    inputs = [u[j * nu : (j + 1) * nu] for j in range(degree)]
-    points = point_states(model, start, inputs, scheme, h)
-    cost = sum(
-        float(scheme.weights[j + 1]) * h * model.running_cost(points[j], inputs[j])
-        for j in range(degree)
-    )
-    end = ca.mtimes(ca.horzcat(start, *points), ca.DM(scheme.end))
-    return ca.Function("interval", [start, u, h], [ca.horzcat(*points), end, cost])
 
 
 def collocate(w: ca.SX, layout: Layout, model: Model, scheme: Collocation, h: ca.SX) -> Collocated:
@@ -227,6 +185,7 @@ class Transcription:
         shape = (s.walls, self.position_count, 3)
         self.plane_index = np.arange(first, first + count).reshape(shape)
         self.n_params = first + count
+        self.stage: Stage = stage_of(s.model, self.scheme, s.obstacles, s.walls)
         self.nlp, self.lbg, self.ubg = self._build()
 
     def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
@@ -234,52 +193,40 @@ class Transcription:
         w = ca.SX.sym("w", self.size)
         p = ca.SX.sym("p", self.n_params)
         horizon = w[self.time_index] if self.time_index is not None else p[0]
-        robot = collocate(w, self.layout, s.model, self.scheme, horizon / s.intervals)
-        cost = robot.cost + (p[1] * horizon if s.free_time else 0)
-        first = 2 + 3 * s.obstacles
-        clearances = p[first : first + s.walls]
-        velocities = p[first + s.walls : first + s.walls + 2 * s.obstacles]
-        rows: list[ca.SX] = []
-        lbg: list[float] = []
-        ubg: list[float] = []
-        ng: list[int] = []
-        per = s.degree + 1
-        avoid = stage_avoidance(s.obstacles, s.walls, per)
-        discs = p[2:first]
         h = horizon / s.intervals
-        tau = ca.DM([*self.scheme.tau[1:], 1.0])
-        bounded = s.model.bounded_states
-        bound_rows = np.empty((s.intervals, s.degree, len(bounded)), dtype=np.int64)
-        for k in range(s.intervals + 1):
-            if k < s.intervals:
-                rows.append(robot.gaps[k])
-                lbg += [0.0] * s.model.states
-                ubg += [0.0] * s.model.states
-            count = len(lbg)
-            if k < s.intervals:
-                at = ca.horzcat(*robot.states[k * per + 1 : (k + 1) * per], robot.ends[k])
-                lines = _at(
-                    p, self.plane_index[:, k * per : (k + 1) * per].transpose(1, 0, 2).ravel()
-                )
-                times = k * h + h * tau
-                rows.append(avoid(at[:2, :], times, discs, velocities, clearances, lines))
-                lbg += [0.0] * (per * (s.obstacles + s.walls))
-                ubg += [np.inf] * (per * (s.obstacles + s.walls))
-                for j in range(s.degree):
-                    bound_rows[k, j] = len(lbg) + np.arange(len(bounded))
-                    rows += [at[i, j] for i in bounded]
-                    lbg += [-np.inf] * len(bounded)
-                    ubg += [np.inf] * len(bounded)
-            ng.append(len(lbg) - count)
-        self.bound_rows = bound_rows
-        self.equality = np.array(lbg) == np.array(ubg)
+        stage = self.stage
+        shared = p[: stage.shared]
+        per = s.degree + 1
+        costs: list[ca.SX] = []
+        rows: list[ca.SX] = []
+        for k in range(s.intervals):
+            lines = _at(p, self.plane_index[:, k * per : (k + 1) * per].transpose(1, 0, 2).ravel())
+            z = _at(w, self.stage_index[k])
+            cost, g = stage.function(z, _at(w, self.node_index[k + 1]), k * h, h, shared, lines)
+            costs.append(cost)
+            rows.append(g)
+        lower, upper = stage.lower_upper()
+        self.bound_rows = stage.rows * np.arange(s.intervals)[:, None, None] + stage.bounded
+        lbg, ubg = np.tile(lower, s.intervals), np.tile(upper, s.intervals)
+        self.equality = lbg == ubg
         nx = [s.model.states] * (s.intervals + 1)
         nu = [s.degree * s.model.inputs] * s.intervals
-        self.stages = Stages(nx, [*nu, 0], ng)
-        g = ca.vertcat(*rows)
+        ng = [stage.rows - stage.continuity] * s.intervals
+        self.stages = Stages(nx, [*nu, 0], [*ng, 0])
+        robot = collocate(w, self.layout, s.model, self.scheme, h)
         path = ca.horzcat(*[x for q, x in enumerate(robot.states) if q % (s.degree + 1)])
         self.points = ca.Function("points", [w, p], [path])
-        return {"x": w, "p": p, "f": cost, "g": g}, np.array(lbg), np.array(ubg)
+        cost = ca.SX(0)
+        for piece in costs:
+            cost += piece
+        cost += p[1] * horizon if s.free_time else 0
+        return {"x": w, "p": p, "f": cost, "g": ca.vertcat(*rows)}, lbg, ubg
+
+    @property
+    def stage_index(self) -> NDArray[np.int64]:
+        """``(N, nx + d·nu)``: where each stage's start state and inputs sit in ``w``."""
+        n = self.structure.intervals
+        return np.concatenate([self.node_index[:n], self.input_index.reshape(n, -1)], axis=1)
 
     def point_values(self, w: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
         """The states at the collocation points ``(N, d, nx)`` of the unknowns ``w``."""

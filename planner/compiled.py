@@ -1,0 +1,148 @@
+"""The NLP's functions for Fatrop built from one stage's derivatives and compiled to C.
+
+The Lagrangian's Hessian is block diagonal by stage (a stage's rows and cost depend on its own
+unknowns, and on the next start only linearly) and its constraints' Jacobian is a stage's
+Jacobian per stage beside an identity, so both are one stage's derivatives, taken once
+symbolically and applied to every stage (CasADi's ``map``: a loop in C, whose code does not
+grow with the stages), their nonzeros laid where the whole NLP's sparsity puts them. The
+values are the whole NLP's, bit for bit (``tests/test_compiled.py``); the 50-interval disc
+problem's Hessian costs 0.03 ms a call compiled, 0.4 ms in CasADi's virtual machine.
+
+The C is compiled once per machine into the project's compile cache, keyed by its text, and
+loaded only after the cache's checks (:func:`~formation.control.engine.compiler.build_shared`);
+the solver is made from that same library (CasADi's ``nlpsol`` of a library file, which the
+loader finds already loaded: one file, one inode). A free final time couples every stage, so
+only fixed horizons are staged."""
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from formation.control.engine.compiler import build_shared
+from formation.planner.transcription import Transcription
+
+FLAGS = ("-O1", "-fPIC", "-shared", "-std=c99")
+"""Measured on the 50-interval disc problem: -O1 compiles in half the time of -O2 (1.2 s
+against 2.3 s), for solves as fast."""
+ORACLE = ("nlp", "nlp_f", "nlp_g", "nlp_grad_f", "nlp_grad", "nlp_jac_g", "nlp_hess_l")
+"""The functions ``nlpsol`` reads from a library, by their names."""
+
+
+def stageable(tr: Transcription) -> bool:
+    """Whether ``tr``'s NLP is its stages' alone (no rows added by a subclass; fixed time)."""
+    return type(tr) is Transcription and tr.time_index is None
+
+
+def oracle(tr: Transcription) -> list[ca.Function]:
+    """The functions of :data:`ORACLE`, with the inputs and outputs ``nlpsol`` gives them, of
+    ``tr``'s NLP (:func:`stageable`)."""
+    if not stageable(tr):
+        raise ValueError("only a fixed-horizon transcription of its stages alone is staged")
+    s, stage = tr.structure, tr.stage
+    n, nx = s.intervals, s.model.states
+    f = stage.function
+    z, following, t0, h, shared, lines = (f.sx_in(i) for i in range(f.n_in()))
+    cost, rows = f(z, following, t0, h, shared, lines)
+    lam_f, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam", stage.rows)
+    into = ca.SX.sym("into", nx)  # the multipliers of the continuity into this stage's start
+    hessian, gradient = ca.hessian(lam_f * cost + ca.dot(lam, rows), z)
+    gradient += ca.vertcat(into, ca.SX(z.numel() - nx, 1))
+    jacobian = ca.jacobian(rows, z)
+    given = [z, following, t0, h, shared, lines]
+    duals = [lam_f, lam, into]
+    values = ca.Function("stage_values", given, [cost, rows]).map(n)
+    jacobians = ca.Function("stage_jac", given, [_nonzeros(jacobian)]).map(n)
+    hessians = ca.Function("stage_hess", given + duals, [gradient, _nonzeros(hessian)]).map(n)
+
+    x, p = ca.MX.sym("x", tr.size), ca.MX.sym("p", tr.n_params)
+    mx_lam_f, mx_lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.lbg.size)
+    index = tr.stage_index.T
+    last = tr.node_index[n]
+    nexts = np.concatenate([tr.node_index[1:n].T, last[:, None]], axis=1)
+    per = s.degree + 1
+    planes = tr.plane_index.reshape(s.walls, n, per, 3).transpose(1, 2, 0, 3).reshape(n, -1).T
+    step = p[0] / n
+    args = [
+        _take(x, index),
+        _take(x, nexts),
+        step * ca.DM(np.arange(n, dtype=float)).T,
+        ca.repmat(step, 1, n),
+        ca.repmat(p[: stage.shared], 1, n),
+        _take(p, planes),
+    ]
+    costs, g_cols = values(*args)
+    objective, g = ca.sum2(costs), ca.vec(g_cols)
+    by_stage = ca.reshape(mx_lam, stage.rows, n)
+    entering = ca.horzcat(ca.MX(nx, 1), by_stage[:nx, :-1])
+    gradients, hessian_values = hessians(*args, ca.repmat(mx_lam_f, 1, n), by_stage, entering)
+    grad_x = ca.vertcat(ca.vec(gradients), by_stage[:nx, -1])
+    hess = ca.MX(ca.diagcat(*[hessian.sparsity()] * n, ca.Sparsity(nx, nx)), ca.vec(hessian_values))
+    jac = _jacobian(tr, jacobian.sparsity(), ca.vec(jacobians(*args)))
+    lagrangian = mx_lam_f * objective + ca.dot(mx_lam, g)
+    grad_p = ca.densify(ca.gradient(lagrangian, p))
+    xp, names = [x, p], ["x", "p"]
+    xpl, dual_names = [x, p, mx_lam_f, mx_lam], ["x", "p", "lam_f", "lam_g"]
+    return [
+        ca.Function("nlp", xp, [objective, g], names, ["f", "g"]),
+        ca.Function("nlp_f", xp, [objective], names, ["f"]),
+        ca.Function("nlp_g", xp, [g], names, ["g"]),
+        ca.Function("nlp_grad_f", xp, [ca.gradient(objective, x)], names, ["grad_f_x"]),
+        ca.Function(
+            "nlp_grad",
+            xpl,
+            [objective, g, grad_x, grad_p],
+            dual_names,
+            ["f", "g", "grad_gamma_x", "grad_gamma_p"],
+        ),
+        ca.Function("nlp_jac_g", xp, [g, jac], names, ["g", "jac_g_x"]),
+        ca.Function(
+            "nlp_hess_l", xpl, [grad_x, hess], dual_names, ["grad_gamma_x", "hess_gamma_x_x"]
+        ),
+    ]
+
+
+def _nonzeros(matrix: ca.SX) -> ca.SX:
+    column: ca.SX = matrix.nz[:]
+    return column
+
+
+def _take(vector: ca.MX, index: np.ndarray) -> ca.MX:
+    """The entries of ``vector`` at ``index`` (rows, columns), as a matrix of that shape."""
+    rows, columns = index.shape
+    flat = [int(i) for i in index.ravel(order="F")]
+    return ca.reshape(vector[flat], rows, columns) if flat else ca.MX(rows, columns)
+
+
+def _jacobian(tr: Transcription, stage: ca.Sparsity, values: ca.MX) -> ca.MX:
+    """The constraints' Jacobian from each stage's nonzeros ``values`` (stage by stage, a
+    stage's in the order of its ``stage`` sparsity) and the continuity's identity blocks on
+    the next start, in the whole NLP's sparsity."""
+    n, nx, ng = tr.structure.intervals, tr.structure.model.states, tr.stage.rows
+    local_rows, local_columns = (np.asarray(v) for v in stage.get_triplet())
+    index = tr.stage_index
+    rows = [k * ng + local_rows for k in range(n)]
+    columns = [index[k][local_columns] for k in range(n)]
+    nexts = np.concatenate([tr.node_index[1:n], tr.node_index[n][None, :]])
+    rows += [k * ng + np.arange(nx) for k in range(n)]
+    columns += [nexts[k] for k in range(n)]
+    row, column = np.concatenate(rows), np.concatenate(columns)
+    order = np.lexsort((row, column))
+    pattern = ca.Sparsity.triplet(tr.lbg.size, tr.size, row[order].tolist(), column[order].tolist())
+    every = ca.vertcat(values, ca.DM.ones(n * nx))
+    return ca.MX(pattern, every[order.tolist()])
+
+
+def source(tr: Transcription) -> str:
+    """The C of :func:`oracle`."""
+    generator = ca.CodeGenerator("planner.c", {"with_header": False})
+    for function in oracle(tr):
+        generator.add(function)
+    return str(generator.dump())
+
+
+def library(tr: Transcription) -> Path:
+    """The compiled :func:`oracle` of ``tr``, from the cache or compiled into it, verified and
+    loaded (raises :class:`~formation.control.engine.compiler.CompilerError` when it cannot be
+    built)."""
+    return Path(build_shared(source(tr), "planner", FLAGS, symbols=ORACLE).path)

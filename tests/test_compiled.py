@@ -1,0 +1,122 @@
+"""The NLP's functions built from one stage's derivatives (planner.compiled) against CasADi's
+of the whole NLP: the same values bit for bit, the same sparsity, the same plans; and the
+solver on CasADi's own functions where nothing can be compiled."""
+
+import functools
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from formation.control import Disc
+from formation.control.engine.compiler import CompilerError
+from formation.planner import Mesh, Planner, PlanningProblem, Solver, builds, compiled
+from formation.planner.footprint import Footprint, FootprintRecipe
+from formation.planner.models import DYNAMIC, KINEMATIC
+from formation.planner.solvers import fatrop_options
+from formation.planner.transcription import Structure, Transcription
+
+
+def _disc(intervals: int = 12, dx: float = 0.0, cost: str = "velocity") -> PlanningProblem:
+    return PlanningProblem(
+        (0.0, 0.0, 0.0), (8.0, 0.0, 0.0), 10.0, (Disc((4.0 + dx, 0.1), 1.0),), 0.3,
+        v_min=-1.5, v_max=1.5, w_max=2.0, cost=cost, mesh=Mesh(intervals),
+    )  # fmt: skip
+
+
+STRUCTURES = [
+    Structure(KINEMATIC, 5, 3, "legendre", 1, False, 0),
+    Structure(KINEMATIC, 4, 2, "radau", 2, False, 2),
+    Structure(DYNAMIC, 3, 3, "legendre", 1, False, 1),
+    Structure(DYNAMIC, 1, 3, "radau", 0, False, 0),
+]
+
+
+@pytest.mark.parametrize("structure", STRUCTURES, ids=str)
+def test_the_staged_functions_are_the_whole_nlps_bit_for_bit(structure):
+    """At random unknowns, parameters and multipliers, each of the functions Fatrop reads
+    gives what CasADi derives from the whole NLP, to the last bit, in the same sparsity
+    (``grad_gamma_p``, read once after the solve, to rounding)."""
+    tr = Transcription(structure)
+    options = fatrop_options(tr.stages, tr.equality)
+    whole = ca.nlpsol("whole", "fatrop", tr.nlp, options)
+    rng = np.random.default_rng(7)
+    x, p = rng.normal(size=tr.size), rng.normal(size=tr.n_params)
+    p[0] = 4.0
+    lam_f, lam_g = np.array([1.3]), rng.normal(size=tr.lbg.size)
+    for function in compiled.oracle(tr):
+        reference = whole.oracle() if function.name() == "nlp" else whole.get_function(
+            function.name()
+        )  # fmt: skip
+        given = [x, p, lam_f, lam_g][: function.n_in()]
+        for i, (ours, theirs) in enumerate(
+            zip(function.call(given), reference.call(given), strict=True)
+        ):
+            if function.name_out(i) == "grad_gamma_p":
+                assert np.allclose(np.asarray(ours), np.asarray(ca.densify(theirs)), atol=1e-12)
+                continue
+            assert ours.sparsity() == theirs.sparsity(), (function.name(), function.name_out(i))
+            assert np.array_equal(np.asarray(ours.nonzeros()), np.asarray(theirs.nonzeros()))
+
+
+def test_only_a_fixed_horizon_nlp_of_its_stages_alone_is_staged():
+    fixed = Structure.of(_disc())
+    free = Structure(KINEMATIC, 5, 3, "legendre", 1, True, 0)
+    assert compiled.stageable(Transcription(fixed))
+    assert not compiled.stageable(Transcription(free))
+    footprint = FootprintRecipe(fixed, Footprint(((-1.0, 0.5),)))
+    assert builds.library(footprint) is None
+    with pytest.raises(ValueError, match="fixed-horizon"):
+        compiled.oracle(Transcription(free))
+
+
+def _arguments(planner: Planner, problem: PlanningProblem) -> dict[str, np.ndarray]:
+    tr = planner.transcription
+    lbx, ubx = tr.bounds(problem)
+    lbg, ubg = tr.constraint_bounds(problem)
+    guess, _ = planner._guess(problem)
+    return dict(x0=guess, p=tr.params(problem), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+
+
+@pytest.mark.parametrize("cost", ["velocity", "effort"])
+def test_fatrop_solves_alike_on_the_compiled_functions_and_on_casadis(cost):
+    """Cold, then warm after the disc moved, the same solution to the last bit in the same
+    iterations."""
+    problem, moved = _disc(cost=cost), _disc(cost=cost, dx=0.05)
+    recipe = Structure.of(problem)
+    assert builds.library(recipe) is not None, "the suite has a C compiler"
+    planner = Planner(problem, solver=Solver.FATROP)
+    found = []
+    for staged in (True, False):
+        cold, warm = (
+            builds.build(recipe, builds.Setting(Solver.FATROP, w, compiled=staged)).solver
+            for w in (False, True)
+        )
+        hessian = cold.get_function("nlp_hess_l").class_name()
+        assert (hessian == "SXFunction") is not staged
+        first = cold(**_arguments(planner, problem))
+        again = warm(
+            **_arguments(planner, moved)
+            | dict(x0=first["x"], lam_x0=first["lam_x"], lam_g0=first["lam_g"])
+        )
+        found.append(
+            [(out, solver.stats()["iter_count"]) for out, solver in ((first, cold), (again, warm))]
+        )
+    for (ours, count), (theirs, reference) in zip(*found, strict=True):
+        assert count == reference
+        for key in ("x", "f", "lam_g", "lam_x"):
+            assert np.array_equal(np.asarray(ours[key]), np.asarray(theirs[key])), key
+
+
+def test_without_a_compiler_fatrop_runs_on_casadis_functions(monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-anywhere")
+    monkeypatch.setattr(builds, "library", functools.lru_cache(builds.library.__wrapped__))
+    recipe = Structure.of(_disc(7))
+    with pytest.raises(CompilerError):
+        compiled.library(Transcription(recipe))
+    assert builds.library(recipe) is None
+    solver = builds.build(recipe, builds.Setting(Solver.FATROP, False)).solver
+    assert solver.get_function("nlp_hess_l").class_name() == "SXFunction"
+    planner = Planner(_disc(7), solver=Solver.FATROP)
+    assert solver(**_arguments(planner, _disc(7))) is not None
+    assert solver.stats()["success"]
