@@ -30,15 +30,16 @@ ORACLE = ("nlp", "nlp_f", "nlp_g", "nlp_grad_f", "nlp_grad", "nlp_jac_g", "nlp_h
 
 
 def stageable(tr: Transcription) -> bool:
-    """Whether ``tr``'s NLP is its stages' alone (no rows added by a subclass; fixed time)."""
-    return type(tr) is Transcription and tr.time_index is None
+    """Whether ``tr``'s NLP is its stages' alone (a subclass adds its rows to the stages, not
+    to the whole NLP) and its horizon fixed."""
+    return type(tr)._build is Transcription._build and tr.time_index is None
 
 
 def oracle(tr: Transcription) -> list[ca.Function]:
     """The functions of :data:`ORACLE`, with the inputs and outputs ``nlpsol`` gives them, of
     ``tr``'s NLP (:func:`stageable`)."""
     if not stageable(tr):
-        raise ValueError("only a fixed-horizon transcription of its stages alone is staged")
+        raise ValueError("only a fixed-horizon NLP of its stages alone is staged")
     s, stage = tr.structure, tr.stage
     n, nx = s.intervals, s.model.states
     f = stage.function

@@ -22,7 +22,8 @@ from formation.planner.problem import PlanningProblem
 from formation.planner.progress import Report
 from formation.planner.solve import Planner
 from formation.planner.solvers import Solver
-from formation.planner.transcription import Stages, Structure, Transcription
+from formation.planner.stage import Positions
+from formation.planner.transcription import Structure, Transcription
 
 Place = tuple[float, float]
 
@@ -64,48 +65,12 @@ class FootprintTranscription(Transcription):
         self.footprint = footprint
         super().__init__(structure)
 
-    def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
-        nlp, lbg, ubg = super()._build()
-        s = self.structure
-        if not self.footprint.places or not s.obstacles:
-            return nlp, lbg, ubg
-        w, p, g = nlp["x"], nlp["p"], nlp["g"]
-        horizon = w[self.time_index] if self.time_index is not None else p[0]
-        h = horizon / s.intervals
-        first = 2 + 3 * s.obstacles
-        discs = p[2:first]
-        velocities = p[first + s.walls : first + s.walls + 2 * s.obstacles]
-        points = self.points(w, p)  # (nx, N·d): the collocation points in time order
-        end = ca.DM(self.scheme.end)
-        nx = s.model.states
-        stage_rows = [nx + count for count in self.stages.ng[:-1]]
-        bounds = np.concatenate([[0], np.cumsum(stage_rows)])
-        parts: list[ca.SX] = []
-        lo: list[NDArray[np.float64]] = []
-        hi: list[NDArray[np.float64]] = []
-        extra = 0
-        for k in range(s.intervals):
-            inside = points[:, k * s.degree : (k + 1) * s.degree]
-            node = w[[int(i) for i in self.node_index[k]]]
-            at = [inside[:, j] for j in range(s.degree)]
-            at.append(ca.mtimes(ca.horzcat(node, inside), end))
-            times = [k * h + h * float(tau) for tau in self.scheme.tau[1:]] + [(k + 1) * h]
-            rows: list[ca.SX] = []
-            for q, t in zip(at, times, strict=True):
-                places = [place_at(q, o) for o in self.footprint.places]
-                rows += disc_clearances(places, discs, ([t] * len(places), velocities))
-            extra = len(rows)
-            parts += [g[int(bounds[k]) : int(bounds[k + 1])], ca.vertcat(*rows)]
-            lo += [lbg[bounds[k] : bounds[k + 1]], np.zeros(extra)]
-            hi += [ubg[bounds[k] : bounds[k + 1]], np.full(extra, np.inf)]
-        stage = np.searchsorted(bounds, np.arange(len(lbg)), side="right") - 1
-        self.bound_rows = self.bound_rows + extra * stage[self.bound_rows]
-        self.stages = Stages(
-            self.stages.nx, self.stages.nu, [n + extra for n in self.stages.ng[:-1]] + [0]
-        )
-        new_lbg, new_ubg = np.concatenate(lo), np.concatenate(hi)
-        self.equality = new_lbg == new_ubg
-        return {**nlp, "g": ca.vertcat(*parts)}, new_lbg, new_ubg
+    def added_rows(self, at: Positions) -> list[ca.SX]:
+        rows: list[ca.SX] = []
+        for j in range(at.states.size2()):
+            places = [place_at(at.states[:, j], o) for o in self.footprint.places]
+            rows += disc_clearances(places, at.discs, ([at.times[j]] * len(places), at.velocities))
+        return rows
 
 
 @dataclass(frozen=True)

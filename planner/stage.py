@@ -2,6 +2,7 @@
 cost are this one function's, applied to its slice of the unknowns (the NLP's rows are never
 written twice, and a solver's derivatives can be taken of one stage, not of the whole)."""
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -64,7 +65,8 @@ class Stage:
     :attr:`shared` ones), ``lines`` the stage's walls' lines. Its rows: the continuity (``next``
     less the interval's end), then per position (its points, then its end) its disc
     clearances and wall margins, then per point its velocity states (:attr:`bounded`, their
-    offsets in the rows: (d, bounded states))."""
+    offsets in the rows: (d, bounded states)), then the rows a transcription adds
+    (:class:`Positions`, ≥ 0 where they hold)."""
 
     function: ca.Function
     shared: int
@@ -78,8 +80,13 @@ class Stage:
 
     def lower_upper(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The rows' bounds, the velocity states' unbounded (the problem's bounds fill them)."""
+        added = self.rows - self.continuity - self.avoidance - self.bounded.size
         lower = np.concatenate(
-            [np.zeros(self.continuity + self.avoidance), np.full(self.bounded.size, -np.inf)]
+            [
+                np.zeros(self.continuity + self.avoidance),
+                np.full(self.bounded.size, -np.inf),
+                np.zeros(added),
+            ]
         )
         upper = np.concatenate(
             [np.zeros(self.continuity), np.full(self.rows - self.continuity, np.inf)]
@@ -87,10 +94,31 @@ class Stage:
         return lower, upper
 
 
-def stage_of(model: Model, scheme: Collocation, obstacles: int, walls: int) -> Stage:
-    """The stage of ``model`` under ``scheme`` among ``obstacles`` discs and ``walls`` walls;
-    ``shared = [T, time_weight, (x, y, grown radius) per disc, clearance per wall, (vx, vy)
-    per disc]``."""
+@dataclass(frozen=True)
+class Positions:
+    """What a stage's added rows may read: the ``states`` (nx, d + 1) at its positions (its
+    points, then its end) and their ``times``, the ``discs`` ((x, y, grown radius) each) and
+    their ``velocities`` ((vx, vy) each)."""
+
+    states: ca.SX
+    times: ca.SX
+    discs: ca.SX
+    velocities: ca.SX
+
+
+AddedRows = Callable[[Positions], list[ca.SX]]
+
+
+def stage_of(
+    model: Model,
+    scheme: Collocation,
+    obstacles: int,
+    walls: int,
+    added: AddedRows | None = None,
+) -> Stage:
+    """The stage of ``model`` under ``scheme`` among ``obstacles`` discs and ``walls`` walls,
+    with the rows ``added`` makes of its positions; ``shared = [T, time_weight, (x, y, grown
+    radius) per disc, clearance per wall, (vx, vy) per disc]``."""
     nx, d = model.states, scheme.degree
     per = d + 1
     z = ca.SX.sym("z", nx + d * model.inputs)
@@ -106,6 +134,8 @@ def stage_of(model: Model, scheme: Collocation, obstacles: int, walls: int) -> S
     velocities = shared[first + walls :]
     rows = [following - end, avoid(at[:2, :], times, discs, velocities, clearances, lines)]
     rows += [at[i, j] for j in range(d) for i in model.bounded_states]
+    if added is not None:
+        rows += added(Positions(at, times, discs, velocities))
     avoidance = per * (obstacles + walls)
     count = len(model.bounded_states)
     bounded = nx + avoidance + np.arange(d * count, dtype=np.int64).reshape(d, count)

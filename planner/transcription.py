@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from formation.planner.collocation import Collocation
 from formation.planner.models import Model, model_for
 from formation.planner.problem import PlanningProblem
-from formation.planner.stage import Stage, interval_function, stage_of
+from formation.planner.stage import Positions, Stage, interval_function, stage_of
 from formation.planner.stage import point_states as point_states  # its home before
 
 FREE_TIME_RANGE = (0.1, 10.0)
@@ -185,7 +185,7 @@ class Transcription:
         shape = (s.walls, self.position_count, 3)
         self.plane_index = np.arange(first, first + count).reshape(shape)
         self.n_params = first + count
-        self.stage: Stage = stage_of(s.model, self.scheme, s.obstacles, s.walls)
+        self.stage: Stage = stage_of(s.model, self.scheme, s.obstacles, s.walls, self.added_rows)
         self.nlp, self.lbg, self.ubg = self._build()
 
     def _build(self) -> tuple[dict[str, ca.SX], NDArray[np.float64], NDArray[np.float64]]:
@@ -221,6 +221,11 @@ class Transcription:
             cost += piece
         cost += p[1] * horizon if s.free_time else 0
         return {"x": w, "p": p, "f": cost, "g": ca.vertcat(*rows)}, lbg, ubg
+
+    def added_rows(self, at: Positions) -> list[ca.SX]:
+        """Rows each stage adds after its own (≥ 0 where they hold), of its positions: none
+        here; a subclass's (:class:`~formation.planner.stage.Positions`)."""
+        return []
 
     @property
     def stage_index(self) -> NDArray[np.int64]:

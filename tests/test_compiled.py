@@ -24,20 +24,23 @@ def _disc(intervals: int = 12, dx: float = 0.0, cost: str = "velocity") -> Plann
     )  # fmt: skip
 
 
-STRUCTURES = [
+PLACES = Footprint(((-1.0, 0.6), (-1.0, -0.6)))
+RECIPES = [
     Structure(KINEMATIC, 5, 3, "legendre", 1, False, 0),
     Structure(KINEMATIC, 4, 2, "radau", 2, False, 2),
     Structure(DYNAMIC, 3, 3, "legendre", 1, False, 1),
     Structure(DYNAMIC, 1, 3, "radau", 0, False, 0),
+    FootprintRecipe(Structure(KINEMATIC, 4, 3, "legendre", 2, False, 1), PLACES),
+    FootprintRecipe(Structure(DYNAMIC, 3, 3, "legendre", 1, False, 0), PLACES),
 ]
 
 
-@pytest.mark.parametrize("structure", STRUCTURES, ids=str)
-def test_the_staged_functions_are_the_whole_nlps_bit_for_bit(structure):
+@pytest.mark.parametrize("recipe", RECIPES, ids=str)
+def test_the_staged_functions_are_the_whole_nlps_bit_for_bit(recipe):
     """At random unknowns, parameters and multipliers, each of the functions Fatrop reads
     gives what CasADi derives from the whole NLP, to the last bit, in the same sparsity
-    (``grad_gamma_p``, read once after the solve, to rounding)."""
-    tr = Transcription(structure)
+    (``grad_gamma_p``, read once after the solve, to rounding); a footprint's rows too."""
+    tr = recipe.transcribe()
     options = fatrop_options(tr.stages, tr.equality)
     whole = ca.nlpsol("whole", "fatrop", tr.nlp, options)
     rng = np.random.default_rng(7)
@@ -59,15 +62,24 @@ def test_the_staged_functions_are_the_whole_nlps_bit_for_bit(structure):
             assert np.array_equal(np.asarray(ours.nonzeros()), np.asarray(theirs.nonzeros()))
 
 
+class _Appended(Transcription):
+    """Rows appended to the whole NLP, not to its stages."""
+
+    def _build(self):  # type: ignore[no-untyped-def]
+        nlp, lbg, ubg = super()._build()
+        return {**nlp, "g": ca.vertcat(nlp["g"], nlp["x"][0])}, np.append(lbg, 0), np.append(ubg, 1)
+
+
 def test_only_a_fixed_horizon_nlp_of_its_stages_alone_is_staged():
     fixed = Structure.of(_disc())
     free = Structure(KINEMATIC, 5, 3, "legendre", 1, True, 0)
     assert compiled.stageable(Transcription(fixed))
+    assert compiled.stageable(FootprintRecipe(fixed, PLACES).transcribe())
     assert not compiled.stageable(Transcription(free))
-    footprint = FootprintRecipe(fixed, Footprint(((-1.0, 0.5),)))
-    assert builds.library(footprint) is None
-    with pytest.raises(ValueError, match="fixed-horizon"):
-        compiled.oracle(Transcription(free))
+    assert not compiled.stageable(_Appended(fixed))
+    for refused in (Transcription(free), _Appended(fixed)):
+        with pytest.raises(ValueError, match="fixed-horizon"):
+            compiled.oracle(refused)
 
 
 def _arguments(planner: Planner, problem: PlanningProblem) -> dict[str, np.ndarray]:
