@@ -59,7 +59,7 @@ class Setting:
     verbose: bool = False
     log: bool = False
     compiled: bool = True
-    """Fatrop on the NLP's functions compiled from its stages where that can be
+    """On the NLP's functions compiled from its stages where that can be
     (:mod:`~formation.planner.compiled`), else on CasADi's of the whole NLP."""
 
 
@@ -76,21 +76,21 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
         if callback is not None:
             options["iteration_callback"] = callback
     loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
-    found = library(recipe) if setting.which is Solver.FATROP and setting.compiled else None
+    found = library(recipe, setting.which) if setting.compiled else None
     nlp = tr.nlp if found is None else found
     return Built(ca.nlpsol("leader", setting.which.value, nlp, options), loud)
 
 
-@functools.lru_cache(maxsize=CACHED_STRUCTURES)
-def library(recipe: Recipe) -> str | None:
-    """The file of ``recipe``'s compiled NLP functions (:func:`.compiled.library`), or None
-    where its NLP is not staged or there is no working C compiler (the solver then runs on
-    CasADi's own functions, to the same values)."""
+@functools.lru_cache(maxsize=2 * CACHED_STRUCTURES)
+def library(recipe: Recipe, which: Solver) -> str | None:
+    """The file of ``recipe``'s compiled NLP functions for ``which``
+    (:func:`.compiled.library`), or None where its NLP is not staged or there is no working C
+    compiler (the solver then runs on CasADi's own functions, to the same values)."""
     tr = transcription(recipe)
     if not compiled.stageable(tr):
         return None
     try:
-        return str(compiled.library(tr))
+        return str(compiled.library(tr, which))
     except CompilerError:
         return None
 

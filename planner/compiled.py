@@ -1,4 +1,4 @@
-"""The NLP's functions for Fatrop built from one stage's derivatives and compiled to C.
+"""The NLP's functions for Fatrop and Ipopt built from one stage's derivatives, compiled to C.
 
 The Lagrangian's Hessian is block diagonal by stage (a stage's rows and cost depend on its own
 unknowns, and on the next start only linearly) and its constraints' Jacobian is a stage's
@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from formation.control.engine.compiler import build_shared
+from formation.planner.solvers import Solver
 from formation.planner.transcription import Transcription
 
 FLAGS = ("-O1", "-fPIC", "-shared", "-std=c99")
@@ -35,9 +36,10 @@ def stageable(tr: Transcription) -> bool:
     return type(tr)._build is Transcription._build and tr.time_index is None
 
 
-def oracle(tr: Transcription) -> list[ca.Function]:
-    """The functions of :data:`ORACLE`, with the inputs and outputs ``nlpsol`` gives them, of
-    ``tr``'s NLP (:func:`stageable`)."""
+def oracle(tr: Transcription, which: Solver) -> list[ca.Function]:
+    """The functions of :data:`ORACLE`, with the inputs and outputs ``nlpsol`` gives them for
+    ``which`` (Ipopt reads the objective with its gradient, and the Hessian's upper triangle
+    alone), of ``tr``'s NLP (:func:`stageable`)."""
     if not stageable(tr):
         raise ValueError("only a fixed-horizon NLP of its stages alone is staged")
     s, stage = tr.structure, tr.stage
@@ -48,6 +50,8 @@ def oracle(tr: Transcription) -> list[ca.Function]:
     lam_f, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam", stage.rows)
     into = ca.SX.sym("into", nx)  # the multipliers of the continuity into this stage's start
     hessian, gradient = ca.hessian(lam_f * cost + ca.dot(lam, rows), z)
+    if which is Solver.IPOPT:
+        hessian = ca.triu(hessian)
     gradient += ca.vertcat(into, ca.SX(z.numel() - nx, 1))
     jacobian = ca.jacobian(rows, z)
     given = [z, following, t0, h, shared, lines]
@@ -84,11 +88,28 @@ def oracle(tr: Transcription) -> list[ca.Function]:
     grad_p = ca.densify(ca.gradient(lagrangian, p))
     xp, names = [x, p], ["x", "p"]
     xpl, dual_names = [x, p, mx_lam_f, mx_lam], ["x", "p", "lam_f", "lam_g"]
+    gradient_f = ca.gradient(objective, x)
+    if which is Solver.IPOPT:
+        return [
+            ca.Function("nlp", xp, [objective, g], names, ["f", "g"]),
+            ca.Function("nlp_f", xp, [objective], names, ["f"]),
+            ca.Function("nlp_g", xp, [g], names, ["g"]),
+            ca.Function("nlp_grad_f", xp, [objective, gradient_f], names, ["f", "grad_f_x"]),
+            ca.Function(
+                "nlp_grad",
+                xpl,
+                [objective, g, grad_x, grad_p],
+                dual_names,
+                ["f", "g", "grad_gamma_x", "grad_gamma_p"],
+            ),
+            ca.Function("nlp_jac_g", xp, [g, jac], names, ["g", "jac_g_x"]),
+            ca.Function("nlp_hess_l", xpl, [hess], dual_names, ["triu_hess_gamma_x_x"]),
+        ]
     return [
         ca.Function("nlp", xp, [objective, g], names, ["f", "g"]),
         ca.Function("nlp_f", xp, [objective], names, ["f"]),
         ca.Function("nlp_g", xp, [g], names, ["g"]),
-        ca.Function("nlp_grad_f", xp, [ca.gradient(objective, x)], names, ["grad_f_x"]),
+        ca.Function("nlp_grad_f", xp, [gradient_f], names, ["grad_f_x"]),
         ca.Function(
             "nlp_grad",
             xpl,
@@ -134,16 +155,16 @@ def _jacobian(tr: Transcription, stage: ca.Sparsity, values: ca.MX) -> ca.MX:
     return ca.MX(pattern, every[order.tolist()])
 
 
-def source(tr: Transcription) -> str:
+def source(tr: Transcription, which: Solver) -> str:
     """The C of :func:`oracle`."""
     generator = ca.CodeGenerator("planner.c", {"with_header": False})
-    for function in oracle(tr):
+    for function in oracle(tr, which):
         generator.add(function)
     return str(generator.dump())
 
 
-def library(tr: Transcription) -> Path:
-    """The compiled :func:`oracle` of ``tr``, from the cache or compiled into it, verified and
-    loaded (raises :class:`~formation.control.engine.compiler.CompilerError` when it cannot be
-    built)."""
-    return Path(build_shared(source(tr), "planner", FLAGS, symbols=ORACLE).path)
+def library(tr: Transcription, which: Solver) -> Path:
+    """The compiled :func:`oracle` of ``tr`` for ``which``, from the cache or compiled into
+    it, verified and loaded (raises :class:`~formation.control.engine.compiler.CompilerError`
+    when it cannot be built)."""
+    return Path(build_shared(source(tr, which), "planner", FLAGS, symbols=ORACLE).path)

@@ -12,6 +12,7 @@ from formation.control import Disc
 from formation.control.engine.compiler import CompilerError
 from formation.planner import Mesh, Planner, PlanningProblem, Solver, builds, compiled
 from formation.planner.footprint import Footprint, FootprintRecipe
+from formation.planner.ipopt import ipopt_options
 from formation.planner.models import DYNAMIC, KINEMATIC
 from formation.planner.solvers import fatrop_options
 from formation.planner.transcription import Structure, Transcription
@@ -35,19 +36,26 @@ RECIPES = [
 ]
 
 
+def _whole(tr: Transcription, which: Solver) -> ca.Function:
+    """The solver on CasADi's functions of the whole NLP."""
+    if which is Solver.FATROP:
+        return ca.nlpsol("whole", "fatrop", tr.nlp, fatrop_options(tr.stages, tr.equality))
+    return ca.nlpsol("whole", "ipopt", tr.nlp, ipopt_options())
+
+
+@pytest.mark.parametrize("which", list(Solver))
 @pytest.mark.parametrize("recipe", RECIPES, ids=str)
-def test_the_staged_functions_are_the_whole_nlps_bit_for_bit(recipe):
-    """At random unknowns, parameters and multipliers, each of the functions Fatrop reads
+def test_the_staged_functions_are_the_whole_nlps_bit_for_bit(recipe, which):
+    """At random unknowns, parameters and multipliers, each of the functions the solver reads
     gives what CasADi derives from the whole NLP, to the last bit, in the same sparsity
     (``grad_gamma_p``, read once after the solve, to rounding); a footprint's rows too."""
     tr = recipe.transcribe()
-    options = fatrop_options(tr.stages, tr.equality)
-    whole = ca.nlpsol("whole", "fatrop", tr.nlp, options)
+    whole = _whole(tr, which)
     rng = np.random.default_rng(7)
     x, p = rng.normal(size=tr.size), rng.normal(size=tr.n_params)
     p[0] = 4.0
     lam_f, lam_g = np.array([1.3]), rng.normal(size=tr.lbg.size)
-    for function in compiled.oracle(tr):
+    for function in compiled.oracle(tr, which):
         reference = whole.oracle() if function.name() == "nlp" else whole.get_function(
             function.name()
         )  # fmt: skip
@@ -79,7 +87,7 @@ def test_only_a_fixed_horizon_nlp_of_its_stages_alone_is_staged():
     assert not compiled.stageable(_Appended(fixed))
     for refused in (Transcription(free), _Appended(fixed)):
         with pytest.raises(ValueError, match="fixed-horizon"):
-            compiled.oracle(refused)
+            compiled.oracle(refused, Solver.FATROP)
 
 
 def _arguments(planner: Planner, problem: PlanningProblem) -> dict[str, np.ndarray]:
@@ -90,18 +98,19 @@ def _arguments(planner: Planner, problem: PlanningProblem) -> dict[str, np.ndarr
     return dict(x0=guess, p=tr.params(problem), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
 
 
+@pytest.mark.parametrize("which", list(Solver))
 @pytest.mark.parametrize("cost", ["velocity", "effort"])
-def test_fatrop_solves_alike_on_the_compiled_functions_and_on_casadis(cost):
+def test_the_solvers_solve_alike_on_the_compiled_functions_and_on_casadis(cost, which):
     """Cold, then warm after the disc moved, the same solution to the last bit in the same
     iterations."""
     problem, moved = _disc(cost=cost), _disc(cost=cost, dx=0.05)
     recipe = Structure.of(problem)
-    assert builds.library(recipe) is not None, "the suite has a C compiler"
-    planner = Planner(problem, solver=Solver.FATROP)
+    assert builds.library(recipe, which) is not None, "the suite has a C compiler"
+    planner = Planner(problem, solver=which)
     found = []
     for staged in (True, False):
         cold, warm = (
-            builds.build(recipe, builds.Setting(Solver.FATROP, w, compiled=staged)).solver
+            builds.build(recipe, builds.Setting(which, w, compiled=staged)).solver
             for w in (False, True)
         )
         hessian = cold.get_function("nlp_hess_l").class_name()
@@ -125,8 +134,8 @@ def test_without_a_compiler_fatrop_runs_on_casadis_functions(monkeypatch):
     monkeypatch.setattr(builds, "library", functools.lru_cache(builds.library.__wrapped__))
     recipe = Structure.of(_disc(7))
     with pytest.raises(CompilerError):
-        compiled.library(Transcription(recipe))
-    assert builds.library(recipe) is None
+        compiled.library(Transcription(recipe), Solver.FATROP)
+    assert builds.library(recipe, Solver.FATROP) is None
     solver = builds.build(recipe, builds.Setting(Solver.FATROP, False)).solver
     assert solver.get_function("nlp_hess_l").class_name() == "SXFunction"
     planner = Planner(_disc(7), solver=Solver.FATROP)
