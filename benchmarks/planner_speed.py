@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from formation.control import Disc  # noqa: E402
-from formation.planner import Mesh, Planner, PlanningProblem, PlanResult  # noqa: E402
+from formation.planner import Mesh, Planner, PlanningProblem, PlanResult, builds  # noqa: E402
 from formation.planner.collocation import Collocation  # noqa: E402
 from formation.planner.ipopt import ipopt_options  # noqa: E402
 from formation.planner.solvers import Solver  # noqa: E402
@@ -260,13 +260,13 @@ def measure(intervals: int, repeat: int) -> dict[str, Any]:
 
 def evaluations(planner: Planner) -> dict[str, float]:
     """Where the last cold Fatrop solve of ``planner`` spent its function evaluations (CPU
-    seconds by CasADi's count), and the Hessian's size in the virtual machine's
-    instructions."""
+    seconds by CasADi's count), whether they were compiled (1) or CasADi's of the whole NLP
+    in its virtual machine (0)."""
     solver = planner._solver(Solver.FATROP, warm=False).solver
     stats = solver.stats()
     names = ("nlp_hess_l", "nlp_jac_g", "nlp_g", "nlp_grad_f", "nlp_f")
     found = {name: float(stats[f"t_proc_{name}"]) for name in names}
-    found["hessian_instructions"] = float(solver.get_function("nlp_hess_l").n_instructions())
+    found["compiled"] = float(builds.library(planner.recipe, Solver.FATROP) is not None)
     return found
 
 
