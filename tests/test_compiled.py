@@ -73,7 +73,7 @@ def test_the_staged_functions_are_the_whole_nlps_bit_for_bit(recipe, which):
 class _Appended(Transcription):
     """Rows appended to the whole NLP, not to its stages."""
 
-    def _build(self):  # type: ignore[no-untyped-def]
+    def _build(self):
         nlp, lbg, ubg = super()._build()
         return {**nlp, "g": ca.vertcat(nlp["g"], nlp["x"][0])}, np.append(lbg, 0), np.append(ubg, 1)
 
