@@ -42,85 +42,84 @@ def oracle(tr: Transcription, which: Solver) -> list[ca.Function]:
     alone), of ``tr``'s NLP (:func:`stageable`)."""
     if not stageable(tr):
         raise ValueError("only a fixed-horizon NLP of its stages alone is staged")
-    s, stage = tr.structure, tr.stage
-    n, nx = s.intervals, s.model.states
+    n, nx, rows = tr.structure.intervals, tr.structure.model.states, tr.stage.rows
+    values, jacobians, hessians, jacobian, hessian = _stage_functions(tr, which)
+    x, p = ca.MX.sym("x", tr.size), ca.MX.sym("p", tr.n_params)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.lbg.size)
+    args = _stage_arguments(tr, x, p)
+    costs, g_columns = values(*args)
+    f, g = ca.sum2(costs), ca.vec(g_columns)
+    by_stage = ca.reshape(lam_g, rows, n)
+    entering = ca.horzcat(ca.MX(nx, 1), by_stage[:nx, :-1])
+    gradients, blocks = hessians(*args, ca.repmat(lam_f, 1, n), by_stage, entering)
+    grad_x = ca.vertcat(ca.vec(gradients), by_stage[:nx, -1])
+    hess = ca.MX(ca.diagcat(*[hessian] * n, ca.Sparsity(nx, nx)), ca.vec(blocks))
+    jac = _jacobian(tr, jacobian, ca.vec(jacobians(*args)))
+    grad_p = ca.densify(ca.gradient(lam_f * f + ca.dot(lam_g, g), p))
+    grad_f = ca.gradient(f, x)
+    ipopt = which is Solver.IPOPT
+    primal, dual = ([x, p], ["x", "p"]), ([x, p, lam_f, lam_g], ["x", "p", "lam_f", "lam_g"])
+    made = [
+        ("nlp", primal, {"f": f, "g": g}),
+        ("nlp_f", primal, {"f": f}),
+        ("nlp_g", primal, {"g": g}),
+        ("nlp_grad_f", primal, {"f": f, "grad_f_x": grad_f} if ipopt else {"grad_f_x": grad_f}),
+        ("nlp_grad", dual, {"f": f, "g": g, "grad_gamma_x": grad_x, "grad_gamma_p": grad_p}),
+        ("nlp_jac_g", primal, {"g": g, "jac_g_x": jac}),
+        (
+            "nlp_hess_l",
+            dual,
+            {"triu_hess_gamma_x_x": hess}
+            if ipopt
+            else {"grad_gamma_x": grad_x, "hess_gamma_x_x": hess},
+        ),
+    ]
+    return [
+        ca.Function(name, inputs, list(outputs.values()), names, list(outputs))
+        for name, (inputs, names), outputs in made
+    ]
+
+
+def _stage_functions(
+    tr: Transcription, which: Solver
+) -> tuple[ca.Function, ca.Function, ca.Function, ca.Sparsity, ca.Sparsity]:
+    """One stage's ``(cost, rows)``, the nonzeros of its rows' Jacobian, and its Lagrangian's
+    gradient and the nonzeros of its Hessian (the upper triangle for Ipopt) in its unknowns,
+    each mapped over the stages; and the Jacobian's and the Hessian's sparsity. The gradient
+    counts the multipliers of the continuity into the stage's start (``into``)."""
+    stage, nx = tr.stage, tr.structure.model.states
     f = stage.function
-    z, following, t0, h, shared, lines = (f.sx_in(i) for i in range(f.n_in()))
-    cost, rows = f(z, following, t0, h, shared, lines)
-    lam_f, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam", stage.rows)
-    into = ca.SX.sym("into", nx)  # the multipliers of the continuity into this stage's start
+    given = [f.sx_in(i) for i in range(f.n_in())]
+    z = given[0]
+    cost, rows = f(*given)
+    lam_f, lam, into = ca.SX.sym("lam_f"), ca.SX.sym("lam", stage.rows), ca.SX.sym("into", nx)
     hessian, gradient = ca.hessian(lam_f * cost + ca.dot(lam, rows), z)
     if which is Solver.IPOPT:
         hessian = ca.triu(hessian)
     gradient += ca.vertcat(into, ca.SX(z.numel() - nx, 1))
     jacobian = ca.jacobian(rows, z)
-    given = [z, following, t0, h, shared, lines]
-    duals = [lam_f, lam, into]
+    n = tr.structure.intervals
     values = ca.Function("stage_values", given, [cost, rows]).map(n)
     jacobians = ca.Function("stage_jac", given, [_nonzeros(jacobian)]).map(n)
+    duals = [lam_f, lam, into]
     hessians = ca.Function("stage_hess", given + duals, [gradient, _nonzeros(hessian)]).map(n)
+    return values, jacobians, hessians, jacobian.sparsity(), hessian.sparsity()
 
-    x, p = ca.MX.sym("x", tr.size), ca.MX.sym("p", tr.n_params)
-    mx_lam_f, mx_lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.lbg.size)
-    index = tr.stage_index.T
-    last = tr.node_index[n]
-    nexts = np.concatenate([tr.node_index[1:n].T, last[:, None]], axis=1)
+
+def _stage_arguments(tr: Transcription, x: ca.MX, p: ca.MX) -> list[ca.MX]:
+    """The stage function's inputs, a column per stage, from the NLP's ``x`` and ``p``."""
+    s, n = tr.structure, tr.structure.intervals
+    nexts = np.concatenate([tr.node_index[1:n].T, tr.node_index[n][:, None]], axis=1)
     per = s.degree + 1
     planes = tr.plane_index.reshape(s.walls, n, per, 3).transpose(1, 2, 0, 3).reshape(n, -1).T
     step = p[0] / n
-    args = [
-        _take(x, index),
+    return [
+        _take(x, tr.stage_index.T),
         _take(x, nexts),
         step * ca.DM(np.arange(n, dtype=float)).T,
         ca.repmat(step, 1, n),
-        ca.repmat(p[: stage.shared], 1, n),
+        ca.repmat(p[: tr.stage.shared], 1, n),
         _take(p, planes),
-    ]
-    costs, g_cols = values(*args)
-    objective, g = ca.sum2(costs), ca.vec(g_cols)
-    by_stage = ca.reshape(mx_lam, stage.rows, n)
-    entering = ca.horzcat(ca.MX(nx, 1), by_stage[:nx, :-1])
-    gradients, hessian_values = hessians(*args, ca.repmat(mx_lam_f, 1, n), by_stage, entering)
-    grad_x = ca.vertcat(ca.vec(gradients), by_stage[:nx, -1])
-    hess = ca.MX(ca.diagcat(*[hessian.sparsity()] * n, ca.Sparsity(nx, nx)), ca.vec(hessian_values))
-    jac = _jacobian(tr, jacobian.sparsity(), ca.vec(jacobians(*args)))
-    lagrangian = mx_lam_f * objective + ca.dot(mx_lam, g)
-    grad_p = ca.densify(ca.gradient(lagrangian, p))
-    xp, names = [x, p], ["x", "p"]
-    xpl, dual_names = [x, p, mx_lam_f, mx_lam], ["x", "p", "lam_f", "lam_g"]
-    gradient_f = ca.gradient(objective, x)
-    if which is Solver.IPOPT:
-        return [
-            ca.Function("nlp", xp, [objective, g], names, ["f", "g"]),
-            ca.Function("nlp_f", xp, [objective], names, ["f"]),
-            ca.Function("nlp_g", xp, [g], names, ["g"]),
-            ca.Function("nlp_grad_f", xp, [objective, gradient_f], names, ["f", "grad_f_x"]),
-            ca.Function(
-                "nlp_grad",
-                xpl,
-                [objective, g, grad_x, grad_p],
-                dual_names,
-                ["f", "g", "grad_gamma_x", "grad_gamma_p"],
-            ),
-            ca.Function("nlp_jac_g", xp, [g, jac], names, ["g", "jac_g_x"]),
-            ca.Function("nlp_hess_l", xpl, [hess], dual_names, ["triu_hess_gamma_x_x"]),
-        ]
-    return [
-        ca.Function("nlp", xp, [objective, g], names, ["f", "g"]),
-        ca.Function("nlp_f", xp, [objective], names, ["f"]),
-        ca.Function("nlp_g", xp, [g], names, ["g"]),
-        ca.Function("nlp_grad_f", xp, [gradient_f], names, ["grad_f_x"]),
-        ca.Function(
-            "nlp_grad",
-            xpl,
-            [objective, g, grad_x, grad_p],
-            dual_names,
-            ["f", "g", "grad_gamma_x", "grad_gamma_p"],
-        ),
-        ca.Function("nlp_jac_g", xp, [g, jac], names, ["g", "jac_g_x"]),
-        ca.Function(
-            "nlp_hess_l", xpl, [grad_x, hess], dual_names, ["grad_gamma_x", "hess_gamma_x_x"]
-        ),
     ]
 
 
