@@ -77,8 +77,12 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
             options["iteration_callback"] = callback
     loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
     found = library(recipe, setting.which) if setting.compiled else None
-    nlp = tr.nlp if found is None else found
-    return Built(ca.nlpsol("leader", setting.which.value, nlp, options), loud)
+    if found is not None:
+        try:
+            return Built(ca.nlpsol("leader", setting.which.value, found, options), loud)
+        except RuntimeError:  # the file went since it was verified (a cache cleared): CasADi's
+            pass
+    return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
 
 
 @functools.lru_cache(maxsize=2 * CACHED_STRUCTURES)

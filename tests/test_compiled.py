@@ -141,3 +141,11 @@ def test_without_a_compiler_fatrop_runs_on_casadis_functions(monkeypatch):
     planner = Planner(_disc(7), solver=Solver.FATROP)
     assert solver(**_arguments(planner, _disc(7))) is not None
     assert solver.stats()["success"]
+
+
+def test_a_library_gone_since_it_was_verified_leaves_casadis_functions(monkeypatch):
+    """A cache cleared between the check and CasADi's load: the solver is still made."""
+    monkeypatch.setattr(builds, "library", lambda recipe, which: "/nonexistent/planner-0.so")
+    recipe = Structure.of(_disc(7))
+    solver = builds.build(recipe, builds.Setting(Solver.FATROP, False)).solver
+    assert solver.get_function("nlp_hess_l").class_name() == "SXFunction"
