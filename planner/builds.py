@@ -1,7 +1,9 @@
 """The NLP of each problem structure and its solvers, built once per process and shared by every
-:class:`~formation.planner.solve.Planner` of that structure: building them (the transcription,
-then CasADi's derivatives of it for each solver) costs 0.15–0.3 s, a solve of the 50-interval
-disc problem 0.03 s. What is shared never changes after it is built; a solver is called under
+:class:`~formation.planner.solve.Planner` of that structure: building them costs 0.08 s for the
+50-interval disc problem where its compiled functions are in the compile cache (the
+transcription, their C to key them, the solver made from the library; 1–3 s more to compile
+them where they are not), 0.18 s on CasADi's derivatives of the whole NLP, a solve 0.017 s.
+What is shared never changes after it is built; a solver is called under
 its lock, so that its statistics are those of the call that reads them.
 
 Fatrop prints at the print level of the solver that last ran for the first time, whichever
