@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from formation.control import Disc  # noqa: E402
-from formation.planner import Mesh, Planner, PlanningProblem, PlanResult, builds  # noqa: E402
+from formation.planner import Mesh, Planner, PlanningProblem, PlanResult  # noqa: E402
 from formation.planner.collocation import Collocation  # noqa: E402
 from formation.planner.ipopt import ipopt_options  # noqa: E402
 from formation.planner.solvers import Solver  # noqa: E402
@@ -55,6 +55,9 @@ TARGETS = {
 corridor_bend's plan at most 5 s (issue 22's)."""
 MOVE = 0.05
 """m: how far the disc moves between a plan and its warm re-solve."""
+VM = "fatrop_vm"
+"""The planner with Fatrop on CasADi's functions of the whole NLP in its virtual machine, not
+the compiled ones (the same iterates)."""
 
 
 def problem(intervals: int, dx: float = 0.0) -> PlanningProblem:
@@ -218,7 +221,8 @@ def _median(times: list[float]) -> float:
 
 def measure(intervals: int, repeat: int) -> dict[str, Any]:
     """Every variant, built and solved once, then timed ``repeat`` times in turn."""
-    planners = {which: Planner(problem(intervals), solver=which) for which in Solver}
+    planners = {which.value: Planner(problem(intervals), solver=which) for which in Solver}
+    planners[VM] = Planner(problem(intervals), solver=Solver.FATROP, compiled=False)
     moved = problem(intervals, dx=MOVE)
     for p in planners.values():  # the cold and the warm solvers built, not timed
         p.solve(moved, warm=p.solve())
@@ -242,31 +246,35 @@ def measure(intervals: int, repeat: int) -> dict[str, Any]:
         for name, solve in rockits.items():
             cost, count = timed(name, solve)
             facts[name] = {"cost": cost, "iterations": count}
-        for which, planner in planners.items():
-            cold: PlanResult = timed(f"{which.value}", planner.solve)
+        for name, planner in planners.items():
+            cold: PlanResult = timed(name, planner.solve)
             warm: PlanResult = timed(
-                f"{which.value}_warm", functools.partial(planner.solve, moved, warm=cold)
+                f"{name}_warm", functools.partial(planner.solve, moved, warm=cold)
             )
-            facts[which.value] = {"cost": cold.cost, "iterations": cold.iterations}
-            facts[f"{which.value}_warm"] = {"cost": warm.cost, "iterations": warm.iterations}
+            facts[name] = {"cost": cold.cost, "iterations": cold.iterations}
+            facts[f"{name}_warm"] = {"cost": warm.cost, "iterations": warm.iterations}
             assert cold.clearance is not None
-            facts[which.value]["clearance_m"] = cold.clearance
+            facts[name]["clearance_m"] = cold.clearance
     solves: dict[str, Any] = {
         name: {"cpu_s": _median(t), **facts[name]} for name, t in times.items()
     }
-    solves[Solver.FATROP.value]["evaluations"] = evaluations(planners[Solver.FATROP])
+    for name in (Solver.FATROP.value, VM):
+        solves[name]["evaluations"] = evaluations(planners[name])
     return solves
 
 
 def evaluations(planner: Planner) -> dict[str, float]:
     """Where the last cold Fatrop solve of ``planner`` spent its function evaluations (CPU
     seconds by CasADi's count), whether they were compiled (1) or CasADi's of the whole NLP
-    in its virtual machine (0)."""
+    in its virtual machine (0), and there the Hessian's size in its instructions."""
     solver = planner._solver(Solver.FATROP, warm=False).solver
     stats = solver.stats()
     names = ("nlp_hess_l", "nlp_jac_g", "nlp_g", "nlp_grad_f", "nlp_f")
     found = {name: float(stats[f"t_proc_{name}"]) for name in names}
-    found["compiled"] = float(builds.library(planner.recipe, Solver.FATROP) is not None)
+    hessian = solver.get_function("nlp_hess_l")
+    found["compiled"] = float(hessian.class_name() != "SXFunction")
+    if not found["compiled"]:
+        found["hessian_instructions"] = float(hessian.n_instructions())
     return found
 
 
@@ -292,6 +300,8 @@ def ratios(solves: dict[str, Any]) -> dict[str, float]:
         "cold_over_textbook": fatrop / solves["textbook"]["cpu_s"],
         "warm_over_textbook_warm": solves["fatrop_warm"]["cpu_s"]
         / solves["textbook_warm"]["cpu_s"],
+        "cold_over_vm": fatrop / solves[VM]["cpu_s"],
+        "warm_over_vm": solves["fatrop_warm"]["cpu_s"] / solves[f"{VM}_warm"]["cpu_s"],
     }
     for name in ("rockit", "rockit_shooting"):
         if name in solves:

@@ -104,7 +104,9 @@ class Planner:
 
     ``solver``: None (the default) solves with Fatrop where the horizon is fixed, with Ipopt
     where Fatrop fails (:data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`) and where
-    the final time is free; a :class:`Solver` uses that one only."""
+    the final time is free; a :class:`Solver` uses that one only. ``compiled=False`` keeps the
+    solvers on CasADi's functions of the whole NLP (:attr:`.builds.Setting.compiled`): the
+    same iterates, slower."""
 
     def __init__(
         self,
@@ -113,8 +115,10 @@ class Planner:
         verbose: bool = False,
         progress: Report | None = None,
         solver: Solver | None = None,
+        compiled: bool = True,
     ) -> None:
         self.problem = problem
+        self.compiled = compiled
         self.structure = Structure.of(problem)
         if solver is Solver.FATROP and self.structure.free_time:
             raise ValueError("Fatrop needs a fixed horizon: free_time couples every stage")
@@ -149,7 +153,8 @@ class Planner:
         long one) reports progress: Ipopt's through this planner's callback, Fatrop's from its
         log, which it prints on a solver's first run only; so both are this planner's own."""
         reports = self._progress is not None and not warm
-        setting = builds.Setting(which, warm, self.verbose, reports and which is Solver.FATROP)
+        log = reports and which is Solver.FATROP
+        setting = builds.Setting(which, warm, self.verbose, log, compiled=self.compiled)
         if not (reports or self.verbose):
             return builds.solver(self.recipe, setting)
         if (which, warm) not in self._own:

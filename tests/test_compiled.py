@@ -149,3 +149,21 @@ def test_a_library_gone_since_it_was_verified_leaves_casadis_functions(monkeypat
     recipe = Structure.of(_disc(7))
     solver = builds.build(recipe, builds.Setting(Solver.FATROP, False)).solver
     assert solver.get_function("nlp_hess_l").class_name() == "SXFunction"
+
+
+@pytest.mark.parametrize("cost", ["velocity", "effort"])
+def test_a_planner_plans_alike_compiled_or_not(cost):
+    """The whole plan (its tightening rounds, clearance and limit checks included) and its
+    warm re-solve, to the last bit."""
+    plans = []
+    for staged in (True, False):
+        planner = Planner(_disc(cost=cost), compiled=staged)
+        first = planner.solve()
+        plans.append((first, planner.solve(_disc(cost=cost, dx=0.05), warm=first)))
+    for ours, theirs in zip(*plans, strict=True):
+        assert (ours.cost, ours.iterations, ours.solver) == (
+            theirs.cost,
+            theirs.iterations,
+            theirs.solver,
+        )
+        assert np.array_equal(ours.solution, theirs.solution)
