@@ -17,7 +17,7 @@ from formation.interrupts import raise_if_interrupted
 from formation.planner import builds
 from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
-from formation.planner.guess import initial_states
+from formation.planner.guess import initial_states, waypoints
 from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import FatropLog, Report, SolveProgress
@@ -230,9 +230,10 @@ class Planner:
         node_t = np.arange(s.intervals + 1, dtype=float) * h
         point_t = (np.arange(s.intervals, dtype=float)[:, None] + tau[None, 1:]) * h
         w = np.zeros(tr.size)
-        nodes, _ = initial_states(problem, node_t, s.model.states)
+        path = waypoints(problem)
+        nodes, _ = initial_states(problem, node_t, s.model.states, path)
         w[tr.node_index] = nodes
-        points, velocity = initial_states(problem, point_t.ravel(), s.model.states)
+        points, velocity = initial_states(problem, point_t.ravel(), s.model.states, path)
         points = points.reshape(s.intervals, s.degree, -1)
         if s.model.states == 3:
             w[tr.input_index] = velocity.reshape(s.intervals, s.degree, 2)
