@@ -1,7 +1,9 @@
 """The NLP of each problem structure and its solvers, built once per process and shared by every
-:class:`~formation.planner.solve.Planner` of that structure: building them (the transcription,
-then CasADi's derivatives of it for each solver) costs 0.15–0.3 s, a solve of the 50-interval
-disc problem 0.03 s. What is shared never changes after it is built; a solver is called under
+:class:`~formation.planner.solve.Planner` of that structure: building them costs 0.08 s for the
+50-interval disc problem where its compiled functions are in the compile cache (the
+transcription, their C to key them, the solver made from the library; 1–3 s more to compile
+them where they are not), 0.18 s on CasADi's derivatives of the whole NLP, a solve 0.017 s.
+What is shared never changes after it is built; a solver is called under
 its lock, so that its statistics are those of the call that reads them.
 
 Fatrop prints at the print level of the solver that last ran for the first time, whichever
@@ -16,6 +18,8 @@ from typing import Any, Protocol
 
 import casadi as ca
 
+from formation.control.engine.compiler import CompilerError
+from formation.planner import compiled
 from formation.planner.ipopt import ipopt_options
 from formation.planner.solvers import Solver, fatrop_options
 from formation.planner.transcription import Transcription
@@ -56,6 +60,9 @@ class Setting:
     warm: bool
     verbose: bool = False
     log: bool = False
+    compiled: bool = True
+    """On the NLP's functions compiled from its stages where that can be
+    (:mod:`~formation.planner.compiled`), else on CasADi's of the whole NLP."""
 
 
 def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
@@ -71,7 +78,27 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
         if callback is not None:
             options["iteration_callback"] = callback
     loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
+    found = library(recipe, setting.which) if setting.compiled else None
+    if found is not None:
+        try:
+            return Built(ca.nlpsol("leader", setting.which.value, found, options), loud)
+        except RuntimeError:  # the file went since it was verified (a cache cleared): CasADi's
+            pass
     return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
+
+
+@functools.lru_cache(maxsize=2 * CACHED_STRUCTURES)
+def library(recipe: Recipe, which: Solver) -> str | None:
+    """The file of ``recipe``'s compiled NLP functions for ``which``
+    (:func:`.compiled.library`), or None where its NLP is not staged or there is no working C
+    compiler (the solver then runs on CasADi's own functions, to the same values)."""
+    tr = transcription(recipe)
+    if not compiled.stageable(tr):
+        return None
+    try:
+        return str(compiled.library(tr, which))
+    except CompilerError:
+        return None
 
 
 @functools.lru_cache(maxsize=4 * CACHED_STRUCTURES)

@@ -17,7 +17,7 @@ from formation.interrupts import raise_if_interrupted
 from formation.planner import builds
 from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
-from formation.planner.guess import initial_states
+from formation.planner.guess import initial_states, waypoints
 from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import FatropLog, Report, SolveProgress
@@ -104,7 +104,9 @@ class Planner:
 
     ``solver``: None (the default) solves with Fatrop where the horizon is fixed, with Ipopt
     where Fatrop fails (:data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`) and where
-    the final time is free; a :class:`Solver` uses that one only."""
+    the final time is free; a :class:`Solver` uses that one only. ``compiled=False`` keeps the
+    solvers on CasADi's functions of the whole NLP (:attr:`.builds.Setting.compiled`): the
+    same iterates, slower."""
 
     def __init__(
         self,
@@ -113,8 +115,10 @@ class Planner:
         verbose: bool = False,
         progress: Report | None = None,
         solver: Solver | None = None,
+        compiled: bool = True,
     ) -> None:
         self.problem = problem
+        self.compiled = compiled
         self.structure = Structure.of(problem)
         if solver is Solver.FATROP and self.structure.free_time:
             raise ValueError("Fatrop needs a fixed horizon: free_time couples every stage")
@@ -149,7 +153,8 @@ class Planner:
         long one) reports progress: Ipopt's through this planner's callback, Fatrop's from its
         log, which it prints on a solver's first run only; so both are this planner's own."""
         reports = self._progress is not None and not warm
-        setting = builds.Setting(which, warm, self.verbose, reports and which is Solver.FATROP)
+        log = reports and which is Solver.FATROP
+        setting = builds.Setting(which, warm, self.verbose, log, compiled=self.compiled)
         if not (reports or self.verbose):
             return builds.solver(self.recipe, setting)
         if (which, warm) not in self._own:
@@ -225,9 +230,10 @@ class Planner:
         node_t = np.arange(s.intervals + 1, dtype=float) * h
         point_t = (np.arange(s.intervals, dtype=float)[:, None] + tau[None, 1:]) * h
         w = np.zeros(tr.size)
-        nodes, _ = initial_states(problem, node_t, s.model.states)
+        path = waypoints(problem)
+        nodes, _ = initial_states(problem, node_t, s.model.states, path)
         w[tr.node_index] = nodes
-        points, velocity = initial_states(problem, point_t.ravel(), s.model.states)
+        points, velocity = initial_states(problem, point_t.ravel(), s.model.states, path)
         points = points.reshape(s.intervals, s.degree, -1)
         if s.model.states == 3:
             w[tr.input_index] = velocity.reshape(s.intervals, s.degree, 2)
