@@ -11,7 +11,7 @@ from fixtures import USER_SCENARIO
 from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.barrier import SafetyFilter, Status
 from formation.scenarios.cli import main
-from formation.scenarios.report.summary import Intervention
+from formation.scenarios.report.summary import Acted, Intervention
 from formation.scenarios.spec.load import loads_scenario
 
 BAD = [
@@ -65,8 +65,14 @@ def test_the_summary_names_the_largest_change_and_when():
         nominal=nominal,
         filtered=filtered,
     )
+    control[4, 1] = [0.05, 0.0]  # B's second change: smaller than its first
+    filtered[4, 1] = Status.CHANGED
     found = Intervention.of(trajectory, SafetyFilter())
-    assert found == Intervention(True, 2, 1, t[1], t[3], "A", t[3], 0.0, 1.0)
+    robots = {
+        "A": Acted(1, t[3], t[3], t[3], 0.0, 1.0),
+        "B": Acted(2, t[1], t[4], t[1], -0.1, 0.0),
+    }
+    assert found == Intervention(True, 3, 1, t[1], t[4], "A", t[3], 0.0, 1.0, robots)
 
 
 def test_summary_json_says_what_the_filter_did(tmp_path):
@@ -75,6 +81,8 @@ def test_summary_json_says_what_the_filter_did(tmp_path):
     said = json.loads((out / "summary.json").read_text())["safety_filter"]
     assert said["enabled"] is True
     assert said["samples"] >= 0
+    for acted in said["robots"].values():
+        assert set(acted) == {"samples", "first_t", "last_t", "t", "dv", "dw"}
     assert set(said) == {
         "enabled",
         "samples",
@@ -85,6 +93,7 @@ def test_summary_json_says_what_the_filter_did(tmp_path):
         "t",
         "dv",
         "dw",
+        "robots",
     }
 
 
@@ -121,7 +130,8 @@ def test_v_turns_touches_nobody_with_the_filter_and_collides_without():
 
 def test_without_switching_the_filter_keeps_the_bent_corridor_s_tail_off_the_wall():
     """test_transitions' corridor_bend without switching: R3 touches the outer wall with the
-    filter off; with it on, nobody touches anything."""
+    filter off; with it on, nobody touches anything. The run is phased (transitions): its
+    summary still says what the filter did (a phased run recorded nothing of it)."""
     from formation.scenarios import run
     from formation.scenarios.spec.load import read_scenario_text
 
@@ -129,3 +139,6 @@ def test_without_switching_the_filter_keeps_the_bent_corridor_s_tail_off_the_wal
     start, stop = text.index("[switching]"), text.index("# The inner side")
     result = run(loads_scenario(text[:start] + text[stop:], "no_switching.toml"))
     assert result.summary.collisions == 0
+    acted = result.summary.safety_filter
+    assert len(result.phases) > 1 and acted is not None and "R3" in acted.robots
+    assert acted.robots["R3"].samples > 0 and acted.first_t is not None

@@ -2,11 +2,12 @@
 run into segments, each rolled out by the one compiled engine (only the formation's data
 changes between them) from where the last one ended, each follower's decisions (its
 switching, stop timer, fallback, trail frame and last command) carried over by name as
-:mod:`~formation.control.events.memory` says. An event acts on the :class:`World` at its
-step and may schedule further events (a transition schedules its law changes one after
-another). Measurement delays restart at each segment. With a control rate, an event takes
-effect at the first control tick at or after its step, and each segment's first tick is its
-first step."""
+:mod:`~formation.control.events.memory` says, and the lead robot's last command with them
+(what its safety filter moves from, and every filter assumes it keeps). An event acts on the
+:class:`World` at its step and may schedule further events (a transition schedules its law
+changes one after another). Measurement delays restart at each segment. With a control rate,
+an event takes effect at the first control tick at or after its step, and each segment's
+first tick is its first step."""
 
 import heapq
 from collections.abc import Sequence
@@ -22,7 +23,7 @@ from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import Backend, Simulator, with_rates
 from formation.control.engine.trajectory import Trajectory
 from formation.control.events.memory import Memory, carried, remembered
-from formation.control.laws.slots import DESIRED
+from formation.control.laws.slots import DESIRED, Decision
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode
@@ -146,6 +147,13 @@ class _Queue:
         return min(self.pending[0][0], self.steps) if self.pending else self.steps
 
 
+def _applied(decisions: NDArray[np.float64], lead: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The command (R, 2) each robot of a phase applied just before it: the lead robot's
+    ``lead``, each follower's as its carried ``decisions`` hold it."""
+    followers = decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1]
+    return np.vstack([np.reshape(lead, (1, 2)), followers])
+
+
 def simulate_phases(
     formation: Formation,
     motion: LeaderMotion,
@@ -184,6 +192,9 @@ def simulate_phases(
     sin_gap = np.full((steps + 1, len(names)), np.nan)
     mode = np.full((steps + 1, len(names)), Mode.REMOVED, dtype=np.int64)
     obstacle = np.full((steps + 1, len(names)), -1, dtype=np.int64)
+    nominal = np.zeros((steps + 1, len(names), 2))
+    filtered = np.zeros((steps + 1, len(names)))
+    recorded = True
     phases: list[Phase] = []
     compile_time, used, start, segment = 0.0, "c", 0, 0
     diverged: Divergence | None = None
@@ -211,6 +222,7 @@ def simulate_phases(
         wanted = np.stack(schedules, axis=1) if schedules else np.zeros((stop - start, 0, DESIRED))
         around = phase_settings.obstacles
         timed = obstacle_rows(around, dt, steps)  # at the whole run's times, as uncut
+        decisions = carried(current, simulator.data, around, memory, changed, world.pose[members])
         part = simulator.run(
             _Shifted(lead, start),
             world.pose[members],
@@ -219,9 +231,8 @@ def simulate_phases(
             wanted,
             None if timed is None else timed[start:stop],
             start_time=start * dt,
-            decisions=carried(
-                current, simulator.data, around, memory, changed, world.pose[members]
-            ),
+            command=None if segment == 0 else _applied(decisions, world.velocity[members[0]]),
+            decisions=decisions,
         )
         if part.decisions is not None:
             memory = remembered(current, simulator.data, part.decisions, around)
@@ -234,6 +245,11 @@ def simulate_phases(
         control[rows, members] = part.control
         sin_gap[rows, members] = part.sin_gap
         mode[rows, members] = part.mode
+        if part.nominal is None or part.filtered is None:
+            recorded = False
+        else:
+            nominal[rows, members] = part.nominal
+            filtered[rows, members] = part.filtered
         # An obstacle index past the scenario's is a removed robot: reported as -1.
         obstacle[rows, members] = np.where(
             part.obstacle < len(settings.obstacles), part.obstacle, -1
@@ -258,6 +274,8 @@ def simulate_phases(
         obstacle=obstacle,
         names=names,
         diverged=diverged,
+        nominal=nominal if recorded else None,
+        filtered=filtered if recorded else None,
     )
     if diverged is not None:
         trajectory = trajectory.until(start + 1)

@@ -22,6 +22,14 @@ from formation.scenarios.plots.drawing import (
     side_legend,
     title,
 )
+from formation.scenarios.plots.interventions import (
+    FILTER_COLOUR,
+    LAW_BAR,
+    changed,
+    draw_on_laws,
+    draw_on_motion,
+    spans,
+)
 from formation.scenarios.report.findings import REVERSING
 
 SWITCHED_COLOUR = LAW_COLOURS[Mode.L_OBSTACLE.label]
@@ -49,12 +57,15 @@ def _shade(axes: list[Axes], spans: list[tuple[float, float]], colour: str) -> N
 def motion_figure(result: RunResult, path: Path) -> None:
     """Every robot's ``v`` and ``ω`` against time, the limits as dashed lines; above them, a
     row each for the intervals where a follower sat at a limit and where one reversed (shaded
-    over the curves, the two overlapped and read as one band)."""
+    over the curves, the two overlapped and read as one band) and, where a safety filter
+    changed a command, one for the samples where any robot's did, the law's command dotted
+    beside the one applied and the largest change starred."""
     trajectory, formation = result.trajectory, result.scenario.formation
     t, control = trajectory.t, trajectory.control
+    found = changed(result)
     fig = Figure(figsize=(10, 6.4), layout="constrained")
     events_ax, v_ax, w_ax = fig.subplots(
-        3, 1, sharex=True, gridspec_kw={"height_ratios": [0.14, 1.0, 1.0]}
+        3, 1, sharex=True, gridspec_kw={"height_ratios": [0.14 if found is None else 0.22, 1, 1]}
     )
     colours = robot_colours(len(trajectory.names))
     for r, name in enumerate(trajectory.names):
@@ -82,15 +93,20 @@ def motion_figure(result: RunResult, path: Path) -> None:
             )
             handles.append(Line2D([], [], color="k", lw=0.9, ls=style, label=label))
     reversing = np.asarray((control[:, 1:, 0] < REVERSING).any(axis=1))
-    rows = (("at a limit", at_limit, SATURATED_COLOUR), ("reversing", reversing, REVERSING_COLOUR))
+    rows = [("at a limit", at_limit, SATURATED_COLOUR), ("reversing", reversing, REVERSING_COLOUR)]
+    if found is not None:
+        rows.append(("filter acted", np.asarray(found.mask.any(axis=1)), FILTER_COLOUR))
+        handles += draw_on_motion((v_ax, w_ax), result, found, colours)
     for row, (_, mask, colour) in enumerate(rows):
-        spans = [(a, max(b - a, float(t[1] - t[0]))) for a, b in intervals(mask, t)]
-        events_ax.broken_barh(spans, (row + 0.15, 0.7), color=colour, lw=0)
+        events_ax.broken_barh(spans(mask, t), (row + 0.15, 0.7), color=colour, lw=0)
     events_ax.set_ylim(-0.05, len(rows) + 0.05)
-    events_ax.set_yticks([0.5, 1.5], [label for label, _, _ in rows], fontsize=8)
+    events_ax.set_yticks(
+        [row + 0.5 for row in range(len(rows))], [label for label, _, _ in rows], fontsize=8
+    )
     events_ax.invert_yaxis()
     events_ax.tick_params(axis="x", length=0)
-    events_ax.set_title("a follower", fontsize=8, loc="left", pad=2)
+    who = "a follower" if found is None else "a follower; filter acted: any robot"
+    events_ax.set_title(who, fontsize=8, loc="left", pad=2)
     v_ax.set_ylabel("v [m/s]")
     w_ax.set_ylabel("ω [rad/s]")
     w_ax.set_xlabel("t [s]")
@@ -229,7 +245,8 @@ def shape_figure(result: RunResult, path: Path) -> None:
 
 def draw_laws(ax: Axes, result: RunResult) -> None:
     """A timeline of each robot's active law on ``ax``, with a diamond where a follower takes
-    a new leader (a transition step or a re-attachment after a removal)."""
+    a new leader (a transition step or a re-attachment after a removal), and under each law a
+    band where the robot's safety filter changed its command."""
     trajectory = result.trajectory
     t = trajectory.t
     seen: set[str] = set()
@@ -240,12 +257,24 @@ def draw_laws(ax: Axes, result: RunResult) -> None:
         for a, b in zip(starts, ends, strict=True):
             law = Mode(int(mode[a])).label
             seen.add(law)
-            ax.broken_barh([(t[a], t[b] - t[a])], (r - 0.35, 0.7), color=LAW_COLOURS[law])
+            ax.broken_barh(
+                [(t[a], t[b] - t[a])], (r + LAW_BAR[0], LAW_BAR[1]), color=LAW_COLOURS[law]
+            )
     graph_changes = [s for s in result.summary.switches if s.leaders is not None]
     for switch in graph_changes:
         r = trajectory.names.index(switch.robot)
-        ax.plot(switch.t, r, "D", ms=6, mfc="white", mec="k", mew=1.0, zorder=3)
-    ax.set_yticks(range(len(trajectory.names)), trajectory.names)
+        ax.plot(
+            switch.t,
+            r + LAW_BAR[0] + LAW_BAR[1] / 2,
+            "D",
+            ms=6,
+            mfc="white",
+            mec="k",
+            mew=1.0,
+            zorder=3,
+        )
+    ax.set_yticks([r + LAW_BAR[0] + LAW_BAR[1] / 2 for r in range(len(trajectory.names))])
+    ax.set_yticklabels(trajectory.names)
     ax.invert_yaxis()
     ax.set_xlabel("t [s]")
     ax.set_xlim(t[0], t[-1])
@@ -254,6 +283,9 @@ def draw_laws(ax: Axes, result: RunResult) -> None:
     ]
     if graph_changes:
         handles.append(Line2D([], [], ls="", marker="D", mfc="white", mec="k", label="new leader"))
+    found = changed(result)
+    if found is not None:
+        handles += draw_on_laws(ax, result, found)
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
 
 

@@ -177,13 +177,29 @@ class Motion:
 
 
 @dataclass(frozen=True)
+class Acted:
+    """What one robot's safety filter did: at how many ``samples`` it changed the robot's
+    command, the first and last time (``first_t``, ``last_t``, s), and its largest change
+    (in the filter's measure ``sqrt(Δv² + (turn Δω)²)``) at time ``t`` (s): ``dv`` (m/s)
+    and ``dw`` (rad/s), filtered minus the law's."""
+
+    samples: int
+    first_t: float
+    last_t: float
+    t: float
+    dv: float
+    dw: float
+
+
+@dataclass(frozen=True)
 class Intervention:
     """What the robots' safety filters did: whether they ran (``enabled``), at how many
     ``samples`` one changed some robot's command and at how many one found no safe command
     and braked (``braking_samples``), the first and last time one changed a command
     (``first_t``, ``last_t``, s), and the largest change, in the filter's own measure
     ``sqrt(Δv² + (turn Δω)²)``: its ``robot``, time ``t`` (s), ``dv`` (m/s) and ``dw``
-    (rad/s). None where nothing changed (or the rollout did not record it)."""
+    (rad/s) (None where nothing changed, or the rollout did not record it); and ``robots``,
+    each robot whose command a filter changed by name, what its filter did."""
 
     enabled: bool
     samples: int
@@ -194,6 +210,7 @@ class Intervention:
     t: float | None = None
     dv: float | None = None
     dw: float | None = None
+    robots: dict[str, Acted] = field(default_factory=dict)
 
     @classmethod
     def of(cls, trajectory: Trajectory, barrier: SafetyFilter) -> "Intervention":
@@ -205,9 +222,21 @@ class Intervention:
         if rows.size == 0:
             return cls(barrier.enabled, 0, braking)
         change = trajectory.control - trajectory.nominal
-        measure = np.hypot(change[..., 0], barrier.turn * change[..., 1])
-        k, i = np.unravel_index(int(np.argmax(np.where(changed, measure, -1.0))), changed.shape)
+        measure = np.where(changed, np.hypot(change[..., 0], barrier.turn * change[..., 1]), -1.0)
         t = trajectory.t
+        robots = {}
+        for robot in np.flatnonzero(changed.any(axis=0)):
+            mine = np.flatnonzero(changed[:, robot])
+            peak = int(np.argmax(measure[:, robot]))
+            robots[trajectory.names[robot]] = Acted(
+                int(mine.size),
+                float(t[mine[0]]),
+                float(t[mine[-1]]),
+                float(t[peak]),
+                float(change[peak, robot, 0]),
+                float(change[peak, robot, 1]),
+            )
+        k, i = (int(n) for n in np.unravel_index(int(np.argmax(measure)), changed.shape))
         return cls(
             barrier.enabled,
             int(rows.size),
@@ -218,6 +247,7 @@ class Intervention:
             float(t[k]),
             float(change[k, i, 0]),
             float(change[k, i, 1]),
+            robots,
         )
 
 
