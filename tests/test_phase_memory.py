@@ -5,7 +5,7 @@ the followers it does not touch where they were; a follower it does change keeps
 and what else still means something."""
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -68,10 +68,13 @@ START = [[0, 0, 0], [-0.85, 0.8, 0.0], [-0.85, 0.0, 0.0], [-1.9, 0.6, 0.0], [-0.
 BEND = SegmentMotion(((4.0, 0.5, 0.0), (3.0, 0.5, 0.35), (3.0, 0.5, 0.0)))
 DISC = Disc((3.0, 1.05), 0.2)
 MOVING = Disc((6.5, 4.0), 0.2, (0.0, -0.4))
-# The laws' memory, with the safety filter off: the filter's own (the others' last commands it
-# assumes) is not carried across a cut yet, and on it would steer round what these tests show.
-OFF = SafetyFilter(enabled=False)
-SETTINGS = LoopSettings((DISC, MOVING), Switching(0.3, 0.2), Safety(), radius=0.1, barrier=OFF)
+# The safety filter on (its memory, the lead robot's last command, is carried across a cut too):
+# the lead robot's plan passes DISC inside the filter's margin, so its filter stops it there
+# from 6.67 s on, and every cut after that falls where the filter is changing its command.
+SETTINGS = LoopSettings((DISC, MOVING), Switching(0.3, 0.2), Safety(), radius=0.1)
+LAWS_ONLY = replace(SETTINGS, barrier=SafetyFilter(enabled=False))
+"""The laws alone: where the lead robot's filter would stop it short of DISC, F would never
+switch."""
 
 
 def _phased(
@@ -96,22 +99,26 @@ def _same(a, b, robots=slice(None)):
     "settings",
     [
         SETTINGS,
-        LoopSettings(SETTINGS.obstacles, Switching(0.3, 0.2), Safety(), rate=20, barrier=OFF),
+        LoopSettings(SETTINGS.obstacles, Switching(0.3, 0.2), Safety(), radius=0.1, rate=20),
     ],
 )
 def test_a_cut_that_changes_nothing_leaves_the_run_as_it_was(backend, settings):
+    """With the safety filter on (it restarted its memory of the lead robot's command at each
+    cut: the run moved by 0.30 m, 0.11 m at 20 Hz)."""
     motion = StoppedMotion(BEND, 8.75)
     whole = _phased((), motion=motion, settings=settings, backend=backend).trajectory
     steps = [*range(100, 1000, 100), 950]
     cut = _phased([Cut(k) for k in steps], motion=motion, settings=settings, backend=backend)
     assert len(cut.phases) == 11 and cut.backend == backend
-    # The memories in use at the cuts: T's frame at every one, F and T switched at 900 and
-    # their stop timers counting (they hold within a dwell after it), B's at 950.
+    # The memories in use at the cuts: T's frame at every one, F's and T's switching or stop
+    # timer at 900, B's stop timer before the end, and a filter changing a command at some.
     mode = {n: whole.mode[:, TEAM.names.index(n)] for n in "FTB"}
-    assert mode["F"][900] == mode["T"][900] == Mode.L_OBSTACLE
-    assert 900 < np.flatnonzero(mode["F"] == Mode.HOLD)[0] < 950
-    assert 950 < np.flatnonzero(mode["B"] == Mode.HOLD)[0] < 1000
+    assert {mode["F"][900], mode["T"][900]} <= {Mode.L_OBSTACLE, Mode.HOLD}
+    assert (mode["F"] == Mode.HOLD).any() and (mode["B"] == Mode.HOLD).any()
+    assert whole.filtered is not None and (whole.filtered[steps] != 0).any()
     _same(whole, cut.trajectory)
+    assert cut.trajectory.filtered is not None
+    np.testing.assert_array_equal(whole.filtered, cut.trajectory.filtered)
 
 
 @dataclass(frozen=True)
@@ -128,7 +135,7 @@ class _From:
 @pytest.mark.parametrize("rate", [None, 20.0])
 @pytest.mark.parametrize("backend", ["c", "casadi"])
 def test_a_rollout_continued_from_the_decisions_it_gave_back_is_the_whole(backend, rate):
-    settings = LoopSettings((DISC,), Switching(0.3, 0.2), Safety(), rate=rate, barrier=OFF)
+    settings = LoopSettings((DISC,), Switching(0.3, 0.2), Safety(), rate=rate)
     simulator = Simulator(TEAM, settings, backend=backend)
     whole = simulator.run(BEND, START, DT, 900)
     first = simulator.run(BEND, START, DT, 850)
@@ -149,8 +156,8 @@ def test_the_backends_agree_across_cuts():
 
 def _switched_band() -> int:
     """A step where F holds the obstacle law only by the hysteresis: its measure is past the
-    entry distance and within the exit one."""
-    whole = _phased(()).trajectory
+    entry distance and within the exit one (the laws alone)."""
+    whole = _phased((), settings=LAWS_ONLY).trajectory
     f = TEAM.names.index("F")
     switched = np.flatnonzero(whole.mode[:, f] == Mode.L_OBSTACLE)
     assert switched.size > 50
@@ -164,13 +171,13 @@ def _switched_band() -> int:
     return k
 
 
-def _transition_at(k: int, steps: int = 1000) -> PhasedRun:
+def _transition_at(k: int, steps: int = 1000, settings: LoopSettings = SETTINGS) -> PhasedRun:
     target = Follower("G", LPsiLaw("L", 1.2, -2.0))
     transition = Transition((target,), over=1.0, at=k * DT)
-    path = np.array(_phased(()).trajectory.pose[:, 0])
+    path = np.array(_phased((), settings=settings).trajectory.pose[:, 0])
     starts = transition_events([transition], path, DT, None)
     assert [s.step for s in starts] == [k]
-    return _phased(starts, steps=steps)
+    return _phased(starts, steps=steps, settings=settings)
 
 
 def test_the_hysteresis_survives_a_transition():
@@ -178,7 +185,7 @@ def test_the_hysteresis_survives_a_transition():
     on the obstacle law, and runs as it would have without the cut (it started afresh in its
     own law, 0.3 < clearance ≤ 0.5 being no reason to switch)."""
     k = _switched_band()
-    whole, moved = _phased(()).trajectory, _transition_at(k)
+    whole, moved = _phased((), settings=LAWS_ONLY).trajectory, _transition_at(k, settings=LAWS_ONLY)
     assert [c.robot for c in moved.changes] == ["G"] and moved.phases[1].start == k
     f = TEAM.names.index("F")
     assert moved.trajectory.mode[k - 1, f] == moved.trajectory.mode[k, f] == Mode.L_OBSTACLE
@@ -196,20 +203,23 @@ def test_the_trail_frame_survives_a_transition():
 
 
 def test_the_stop_timer_survives_a_fault():
-    """The lead robot stops at 3 s; G is removed a quarter into the dwell. The others hold
+    """The lead robot stops at 3 s (its filter brakes it within a_max: slow from 3.23 s);
+    G is removed a quarter into the dwell. The others hold
     when the dwell after the stop ends, not a dwell after the removal."""
-    settings = LoopSettings(safety=Safety(dwell=0.5), barrier=OFF)
+    settings = LoopSettings(safety=Safety(dwell=0.5))
     halt = Fault("L", 3.0, "stop")
     stopped, _ = fault_events(TEAM, [halt], BEND, DT)
-    motion, removal = fault_events(TEAM, [halt, Fault("G", 3.125, "remove")], BEND, DT)
+    motion, removal = fault_events(TEAM, [halt, Fault("G", 3.36, "remove")], BEND, DT)
     whole = _phased((), motion=stopped, settings=settings, steps=500).trajectory
     faulted = _phased(removal, motion=motion, settings=settings, steps=500)
-    assert faulted.phases[1].start == 312
+    assert faulted.phases[1].start == 336
+    slow = 300 + int(np.flatnonzero(whole.control[300:, 0, 0] < Safety().stop_speed)[0])
+    assert slow == 323
     for name in ("F", "T"):  # the lead robot's followers: they time its speed
         held = np.flatnonzero(faulted.trajectory.mode[:, TEAM.names.index(name)] == Mode.HOLD)
-        # Slow from step 300 on, its timer reaches the dwell at the 50th decision (it restarted
-        # at the removal, and held from 361).
-        assert held.size and held[0] == 300 + round(0.5 / DT) - 1
+        # Slow from step `slow` on, its timer reaches the dwell at the 50th decision (it
+        # restarted at the removal, and held a dwell after it).
+        assert held.size and held[0] == slow + round(0.5 / DT) - 1
     _same(whole, faulted.trajectory, slice(0, 4))
 
 
@@ -235,7 +245,7 @@ def test_a_changed_follower_keeps_its_command_and_what_else_still_means_somethin
         ),
         0.25,
     )
-    settings = LoopSettings((MOVING, DISC), Switching(0.3, 0.2), Safety(), barrier=OFF)
+    settings = LoopSettings((MOVING, DISC), Switching(0.3, 0.2), Safety())
     data = formation_data(moved, settings)
     switching = Config(Kind.L_PSI, switch=True, stop=True)
     trail = Config(Kind.TRAIL, switch=True, stop=True)
