@@ -2,6 +2,7 @@
 the paper's four experiments."""
 
 import math
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -171,8 +172,6 @@ def test_after_the_obstacle_every_heading_settles_to_the_leaders():
 def test_a_formation_change_that_collides_is_caught():
     """R4 asked to take R5's place in the rectangle: the check must report contacts."""
     text = load_scenario("formation_change").source
-    from importlib import resources
-
     toml = resources.files("formation.scenarios").joinpath(text).read_text()
     bad = toml.replace("l = 0.7\npsi = 3.1416", "l = 1.7\npsi = 3.1416")
     assert bad != toml
@@ -236,6 +235,10 @@ def test_a_big_formation_is_checked_as_if_every_pair_were(monkeypatch):
     assert grid == every
 
 
+REVERSE_S, SATURATED = 0.5, 0.05
+"""The motion budget's reversing (s) and saturation (fraction of the run)."""
+
+
 def _within_motion_budget(result) -> list[str]:
     """What breaks the motion budget of a drivable formation: no turnaround (heading within
     2 rad of the lead robot's), little reversing (≤ 0.5 s, never faster than 0.1 m/s), little
@@ -244,17 +247,36 @@ def _within_motion_budget(result) -> list[str]:
     for robot, m in result.summary.motion.items():
         if m.max_heading_offset >= 2.0:
             broken.append(f"{robot} turns {m.max_heading_offset:.2f} rad")
-        if m.reverse_s > 0.5 or m.min_v < -0.1:
+        if m.reverse_s > REVERSE_S or m.min_v < -0.1:
             broken.append(f"{robot} reverses {m.reverse_s:.2f} s, at {m.min_v:.2f} m/s")
-        if m.saturated_s > 0.05 * result.scenario.duration:
+        if m.saturated_s > SATURATED * result.scenario.duration:
             broken.append(f"{robot} saturated {m.saturated_s:.2f} s")
     return broken
 
 
-BEYOND_THE_BUDGET = {"v_turns"}
-"""Built-ins made to break the motion budget: v_turns' leader turns where its V cannot
-follow, so the followers turn round and reverse (it shows the safety filter keeping them
-apart: tests/test_barrier_scenario.py)."""
+def _what_the_filter_spends(result, laws_alone) -> list[str]:
+    """What breaks the motion budget in what the safety filter adds to the laws' own motion:
+    at most 0.1 rad more heading offset (5 % of the budget's 2 rad), 0.5 s more reversing,
+    5 % of the run more saturation, never faster reversing than 0.1 m/s."""
+    broken = []
+    for robot, m in result.summary.motion.items():
+        alone = laws_alone.summary.motion[robot]
+        if m.max_heading_offset > alone.max_heading_offset + 0.1:
+            broken.append(f"{robot} turns {m.max_heading_offset - alone.max_heading_offset:.2f}")
+        if m.reverse_s > alone.reverse_s + REVERSE_S or m.min_v < -0.1:
+            broken.append(f"{robot} reverses {m.reverse_s - alone.reverse_s:.2f} s more")
+        if m.saturated_s > alone.saturated_s + SATURATED * result.scenario.duration:
+            broken.append(f"{robot} saturated {m.saturated_s - alone.saturated_s:.2f} s more")
+    return broken
+
+
+BEYOND_THE_LAWS = {"v_turns"}
+"""Built-ins whose leader does what its formation's laws cannot follow within the motion
+budget: v_turns' leader turns where its V cannot follow (what the issue asks of it), and the
+laws alone turn its followers round and reverse them (R3 by 6.4 rad, 2.7 s; with the filter
+off they also collide). No leader program of its V within the limits does both (collide
+without the filter, keep the budget with it: 120 programs tried, docs/safety.md). There the
+budget is the filter's: what it adds to the laws' own motion stays within the budget."""
 
 
 def _grouped(names: list[str]) -> list[object]:
@@ -287,7 +309,12 @@ def test_every_builtin_declares_a_real_robot_and_drives_within_it(name):
         assert motion.max_abs_w <= formation.w_max * (1 + 1e-9)
         assert motion.max_abs_a <= robot.a_max * (1 + 1e-9)
         assert motion.max_abs_alpha <= robot.alpha_max * (1 + 1e-9)
-    if name not in BEYOND_THE_BUDGET:
+    if name in BEYOND_THE_LAWS:
+        text = resources.files("formation.scenarios").joinpath(result.scenario.source).read_text()
+        alone = _result(f"{name}_alone.toml", text + "\n[safety_filter]\nenabled = false\n")
+        assert _within_motion_budget(alone) != []  # the laws alone break it
+        assert _what_the_filter_spends(result, alone) == []
+    else:
         assert _within_motion_budget(result) == []
     assert result.summary.collisions == 0 and result.summary.final_shape_error <= 1e-2
 
