@@ -1,10 +1,20 @@
 """The safety filter with obstacle switching: followers that switch to the obstacle law on the
 same leader and disc never merge, and the filter does not keep a follower from switching."""
 
-import numpy as np
+import math
 
+import numpy as np
+import pytest
+
+from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
+from formation.control.analysis.collision import check_collisions
+from formation.control.engine.trajectory import Trajectory
+from formation.control.laws.barrier import SafetyFilter, held_off
+from formation.control.laws.safety import Safety
+from formation.control.laws.switching import Switching
 from formation.control.model.modes import Mode
-from formation.scenarios import RunResult, loads_scenario, run
+from formation.control.model.obstacles import Disc
+from formation.scenarios import RunResult, builtin_names, load_scenario, loads_scenario, run
 
 # Two l–ψ followers behind a leader driving straight; a disc comes down on them from the left
 # at about the formation's speed: both followers are on the same side of the line from the
@@ -76,3 +86,49 @@ def test_followers_switched_on_the_same_leader_and_disc_never_merge():
     assert samples > 100 and gap > filtered.scenario.safety_filter.margin
     assert filtered.summary.collisions == 0
     assert filtered.summary.min_clearance.robot_robot > filtered.scenario.safety_filter.margin
+
+
+# A follower behind a disc, its place beyond it (clear of it by more than any entry distance):
+# only its castor's clearance can make it switch, and the filter holds that off.
+BEHIND = Formation(
+    "L", (Follower("F", LPsiLaw("L", 1.0, math.pi)),), 0.2, v_max=1.0, w_max=2.0, a_max=2.0,
+    alpha_max=8.0,
+)  # fmt: skip
+BEHIND_START = np.array([[2.0, 0.0, 0.0], [-1.5, 0.01, 0.0]])
+IN_THE_WAY = Disc((0.3, 0.0), 0.2)
+
+
+def _behind(distance: float) -> Trajectory:
+    settings = LoopSettings((IN_THE_WAY,), Switching(distance), Safety(), radius=0.15, rate=50.0)
+    motion = SegmentMotion(((12.0, 0.2, 0.0),))
+    return Simulator(BEHIND, settings).run(motion, BEHIND_START, 0.01, 1200)
+
+
+def test_a_follower_the_filter_holds_off_switches_where_the_entry_distance_exceeds_the_hold():
+    """The filter holds F's point 0.25 m (radius + projection + margin) off the disc, its
+    castor up to that: entered at 0.3 m, F switches and goes round, touching nothing; at
+    0.15 m (above the head-on hold, 0.1 m) it switches, switches back beside the disc and
+    stands there; at 0.08 m it never switches and stands behind the disc for the whole run."""
+    hold = held_off(SafetyFilter(), radius=0.15, d=0.2, body=False)
+    assert hold == pytest.approx(0.25)
+    for distance, passes in ((0.3, True), (0.15, False), (0.08, False)):
+        trajectory = _behind(distance)
+        switched = (trajectory.mode[:, 1] == Mode.L_OBSTACLE).any()
+        assert switched == (distance > 0.1), distance
+        beyond = trajectory.pose[-1, 1, 0] > IN_THE_WAY.center[0] + 1.0
+        assert beyond == passes == (distance > hold), distance
+        report = check_collisions(trajectory, 0.15, (IN_THE_WAY,))
+        assert not report.contacts
+
+
+def test_every_builtin_switches_before_its_filter_can_hold_a_follower_off():
+    for name in builtin_names():
+        scenario = load_scenario(name)
+        settings = scenario.loop_settings
+        if settings.switching is None or not settings.barrier.enabled:
+            continue
+        hold = held_off(
+            settings.barrier, radius=settings.radius, d=scenario.formation.d,
+            body=settings.switching.body,
+        )  # fmt: skip
+        assert settings.switching.distance > hold, (name, hold)

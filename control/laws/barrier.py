@@ -311,3 +311,21 @@ def safety_filter(
     kept = ca.if_else(moved, float(Status.CHANGED), float(Status.NOMINAL))
     status = ca.if_else(nominal_ok, kept, ca.if_else(found, float(Status.CHANGED), 2.0))
     return command, status
+
+
+def held_off(barrier: SafetyFilter, *, radius: float, d: float, body: bool) -> float:
+    """The largest switching measure (m) at which ``barrier`` can hold a follower still against
+    a flat obstacle (its point at the barrier, ``h = 0``), over its headings: the castor's
+    clearance ``radius + e + margin − (d − e) cos φ`` (φ the heading's angle to the inward
+    normal), with ``body`` the smaller of that and the body's ``e + margin + e cos φ``.
+    Switching entered below it may never engage where the filter holds the follower off
+    (docs/safety.md)."""
+    e, margin = barrier.projection, barrier.margin
+    point = radius + e + margin
+
+    def measured(c: float) -> float:
+        castor = point - (d - e) * c
+        return min(castor, e + margin + e * c) if body else castor
+
+    crossing = min(1.0, radius / d) if d > 0 else 1.0
+    return max(measured(c) for c in (0.0, 1.0, crossing))
