@@ -145,7 +145,7 @@ def _written_paths(data: dict[str, object], prefix: str = "") -> set[str]:
     for key, value in data.items():
         path = prefix + key
         found.add(path)
-        if key == "motion" and isinstance(value, dict):
+        if key in ("motion", "robots") and isinstance(value, dict):
             for table in value.values():
                 found |= _written_paths(table, f"{path}.{PER_ROBOT}.")
         elif isinstance(value, dict) and key != "replan_time_s":
