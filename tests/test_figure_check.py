@@ -25,6 +25,7 @@ CHECKED = (
     "obstacle_line",
     "corridor",
     "formation_change",
+    "v_turns",
     "crowd",
 )
 """Built-ins (and a crowd) whose every figure is checked for overlaps and cut obstacles."""
@@ -373,3 +374,30 @@ def test_no_disc_is_cut_no_bands_overlap_and_no_marker_is_on_a_robot(name):
         assert _clipped_obstacles(fig) == [], _title(fig)
         assert _overlapping_bands(fig) == [], _title(fig)
         assert _markers_on_robots(fig) == [], _title(fig)
+
+
+SAVED_DPI = 130
+"""What write_figures saves at."""
+SMALLEST_PX = 14.0
+
+
+def _small_texts(fig: matplotlib.figure.Figure) -> list[tuple[str, float]]:
+    """Every drawn text under SMALLEST_PX pixels high as saved, with its size (px)."""
+    from matplotlib.text import Text
+
+    fig.canvas.draw()
+    small = []
+    for text in fig.findobj(Text):
+        if not text.get_visible() or not text.get_text().strip():
+            continue
+        px = text.get_fontsize() * SAVED_DPI / 72
+        if px < SMALLEST_PX:
+            small.append((text.get_text(), px))
+    return small
+
+
+@pytest.mark.parametrize("name", CHECKED)
+def test_every_text_is_at_least_14_px(name):
+    """paths.png numbered its switches at 10.8 px and labelled its snapshots at 12.6 px."""
+    for fig in _drawn(name):
+        assert _small_texts(fig) == [], _title(fig)

@@ -212,7 +212,7 @@ def crowd_paths_figure(result: RunResult, path: Path, snapshots: NDArray[np.int6
             textcoords="offset points",
             xytext=(0, 6),
             ha="center",
-            fontsize=7,
+            fontsize=8,
         )
     ax.autoscale_view()
     ax.set_aspect("equal")

@@ -136,7 +136,7 @@ def draw_obstacles(
             end = when >= scenario.duration - 1e-9
             fill = "0.6" if end else "none"
             ax.add_patch(Circle(where, obstacle.radius, fc=fill, ec="0.5", lw=0.8, zorder=1))
-            ax.annotate(f"{when:g} s", where, fontsize=6, color="0.4", ha="center", va="center")
+            ax.annotate(f"{when:g} s", where, fontsize=8, color="0.4", ha="center", va="center")
     for wall in scenario.walls:
         ax.add_patch(Polygon(wall.corners(), closed=True, color="0.45", zorder=1))
 

@@ -56,7 +56,7 @@ def _draw_snapshot(ax: Axes, result: RunResult, k: int, colours: list[str]) -> N
         textcoords="offset points",
         xytext=(0, 9),
         ha="center",
-        fontsize=7,
+        fontsize=8,
         bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "0.7", "lw": 0.5},
         zorder=7,  # above the switch marks, which may fall under it
     )
@@ -76,13 +76,20 @@ LABEL_M = 0.15
 """About how far (m) a number's centre lies from its marker, at paths.png's scales."""
 
 
-def _draw_switches(ax: Axes, result: RunResult) -> None:
+def _label_place(result: RunResult, k: int) -> NDArray[np.float64]:
+    """About where snapshot ``k``'s time label stands (m): above its topmost robot."""
+    pose = result.trajectory.pose[k]
+    top = int(np.nanargmax(pose[:, 1]))
+    return np.asarray(pose[top, :2] + np.array([0.0, 2 * LABEL_M]), dtype=float)
+
+
+def _draw_switches(ax: Axes, result: RunResult, labels: Sequence[NDArray[np.float64]]) -> None:
     """A circle where a robot switched law, numbered as the legend lists it (who, to what,
-    when), the number on the side away from the other markers and numbers; a diamond where
-    it took a new leader."""
+    when), the number on the side away from the other markers, numbers and the snapshots'
+    time ``labels`` (where they stand, m); a diamond where it took a new leader."""
     numbers = {id(s): i + 1 for i, s in enumerate(_law_switches(result)[:MAX_LISTED])}
     places = switch_places(result)
-    taken: list[NDArray[np.float64]] = []
+    taken: list[NDArray[np.float64]] = list(labels)
     for switch, place in zip(result.summary.switches, places, strict=True):
         marker = "D" if switch.leaders is not None else "o"
         x, y = (float(v) for v in place)
@@ -102,7 +109,7 @@ def _draw_switches(ax: Axes, result: RunResult) -> None:
             (x, y),
             textcoords="offset points",
             xytext=side,
-            fontsize=6,
+            fontsize=8,
             fontweight="bold",
             zorder=7,
         )
@@ -125,9 +132,10 @@ def draw_paths(
     for r, name in enumerate(trajectory.names):
         xy = trajectory.pose[:, r, :2]
         ax.plot(xy[:, 0], xy[:, 1], color=colours[r], lw=1.8 if r == 0 else 1.1, label=name)
-    for k in clear_snapshots(result) if snapshots is None else snapshots:
-        _draw_snapshot(ax, result, int(k), colours)
-    _draw_switches(ax, result)
+    shown = [int(k) for k in (clear_snapshots(result) if snapshots is None else snapshots)]
+    for k in shown:
+        _draw_snapshot(ax, result, k, colours)
+    _draw_switches(ax, result, [_label_place(result, k) for k in shown])
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -205,6 +213,12 @@ def _graph_spans(result: RunResult) -> list[tuple[int, int, Formation]]:
     return spans
 
 
+def _robot_above(q: NDArray[np.float64], others: Sequence[NDArray[np.float64]]) -> bool:
+    """Whether another robot stands just above ``q`` (m, leader's frame), where its name would
+    go: it then goes below."""
+    return any(abs(p[0] - q[0]) < 0.35 and 0.0 < p[1] - q[1] < 0.7 for p in others)
+
+
 def graphs_figure(result: RunResult, path: Path) -> None:
     """The formation graph of each phase: robots where they stand, in the leader's frame,
     halfway through the phase; an arrow from each leader to its follower, labelled by law."""
@@ -238,12 +252,21 @@ def graphs_figure(result: RunResult, path: Path) -> None:
         for n, q in where.items():
             r = trajectory.names.index(n)
             ax.plot(*q, "o", color=colours[r], ms=9, zorder=3)
-            ax.annotate(n, q, textcoords="offset points", xytext=(0, 7), ha="center", fontsize=7)
+            above = not _robot_above(q, [p for m, p in where.items() if m != n])
+            ax.annotate(
+                n,
+                q,
+                textcoords="offset points",
+                xytext=(0, 6 if above else -6),
+                ha="center",
+                va="bottom" if above else "top",
+                fontsize=8,
+            )
         ax.set_title(f"{trajectory.t[first]:g}–{trajectory.t[last]:g} s", fontsize=9)
         ax.set_xlim(low[0], high[0])
         ax.set_ylim(low[1], high[1])
         ax.set_aspect("equal", adjustable="box")
-        ax.tick_params(labelsize=7)
+        ax.tick_params(labelsize=8)
         ax.set_xlabel("forward [m]", fontsize=8)
         ax.set_ylabel("left [m]", fontsize=8)
         ax.grid(alpha=0.3)
