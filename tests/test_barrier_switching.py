@@ -2,6 +2,7 @@
 same leader and disc never merge, and the filter does not keep a follower from switching."""
 
 import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ import pytest
 from formation.control import Follower, Formation, LoopSettings, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.collision import check_collisions
 from formation.control.engine.trajectory import Trajectory
+from formation.control.events.phases import PhasedRun, World, simulate_phases
 from formation.control.laws.barrier import SafetyFilter, held_off
 from formation.control.laws.safety import Safety
 from formation.control.laws.switching import Switching
@@ -132,3 +134,37 @@ def test_every_builtin_switches_before_its_filter_can_hold_a_follower_off():
             body=settings.switching.body,
         )  # fmt: skip
         assert settings.switching.distance > hold, (name, hold)
+
+
+@dataclass(frozen=True)
+class _Cut:
+    """An event that changes nothing: it only ends a phase at ``step``."""
+
+    step: int
+
+    def apply(self, world: World) -> tuple[()]:
+        return ()
+
+
+@pytest.mark.parametrize("backend", ["c", "casadi"])
+@pytest.mark.parametrize("rate", [50.0, None])
+def test_a_cut_while_the_filter_acts_on_a_moving_disc_changes_nothing(backend, rate):
+    """Cut at 4 s and 7.54 s, where the filters change commands for the closing disc: the run
+    is as it was, bit for bit (a phase measured the disc's velocity afresh, as standing at
+    its first step, and moved the run by 0.42 m)."""
+    scenario = loads_scenario(CLOSING, "closing.toml")
+    settings = replace(scenario.loop_settings, rate=rate)
+    start = np.array(scenario.initial_poses())
+
+    def rolled(events: tuple[_Cut, ...]) -> PhasedRun:
+        return simulate_phases(
+            scenario.formation, scenario.motion, start, scenario.dt, 1000, events,
+            radius=scenario.robot.radius, settings=settings, backend=backend,
+        )  # fmt: skip
+
+    whole = rolled(()).trajectory
+    cut = rolled((_Cut(400), _Cut(754)))
+    assert len(cut.phases) == 3 and cut.backend == backend
+    assert whole.filtered is not None and (whole.filtered[[400, 754]] != 0).any(axis=1).all()
+    for name in ("pose", "control", "mode", "obstacle", "filtered"):
+        np.testing.assert_array_equal(getattr(whole, name), getattr(cut.trajectory, name))

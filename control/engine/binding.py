@@ -65,6 +65,7 @@ class _Problem(ctypes.Structure):
         ("noise_rows", _LL),
         ("filter", _D),
         ("leader_command", _D),
+        ("obstacle_before", _D),
     ]
 
 
@@ -212,6 +213,9 @@ class CompiledEngine:
             0 if sampling is None else noise.shape[0],
             ptr(np.ascontiguousarray(data.filter, dtype=float), _D),
             ptr(np.ascontiguousarray(data.leader_command, dtype=float), _D),
+            ptr(np.ascontiguousarray(data.obstacle_before, dtype=float), _D)
+            if data.obstacle_before.size
+            else None,
         )
         samples = steps + 1
         result = Rollout(

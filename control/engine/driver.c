@@ -44,6 +44,7 @@ typedef struct {
   long long noise_rows;         /* sampled rollouts: rows of noise, steps + 1 */
   const double* filter;         /* the safety filter's numbers (FORMATION_FILTER_*) */
   const double* leader_command; /* [v, w] the lead robot applied before the start */
+  const double* obstacle_before; /* (O, OBSTACLE) a step before the start, NULL: none */
 } formation_problem;
 
 typedef struct {
@@ -383,13 +384,17 @@ static int formation_insane(long long robots, const double* pose, const double* 
 #define ROW(ptr, stride, k) ((ptr) + (stride) * (k))
 
 /* The obstacles the filter senses at step k (the last step's past the end) and a step
- * before (the same at the first step: no velocity measured yet). */
+ * before (at the first step obstacle_before, or the same: no velocity measured yet). */
 static void formation_obstacles_at(const formation_problem* p, formation_work* wk,
     long long k) {
   long long row = k < p->steps ? k : p->steps - 1;
   wk->now = ROW(p->obstacle_rows, p->obstacle_stride, row);
   wk->before = ROW(p->obstacle_rows, p->obstacle_stride, row > 0 ? row - 1 : 0);
   wk->obstacle_span = row > 0 ? p->h : 0.0;
+  if (row == 0 && p->obstacle_before) {
+    wk->before = p->obstacle_before;
+    wk->obstacle_span = p->h;
+  }
 }
 
 /* The followers' decisions as they stand, into out->decisions (if wanted). */

@@ -3,7 +3,7 @@
 Robots are indexed leader first (0), then followers in the formation's order (follower ``j`` is
 robot ``j + 1``). Every array is what the C driver (``driver.c``) and the VM read."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,8 +100,10 @@ class FormationData:
     obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 11) at the
     start and the ``obstacles`` (O, 6) the followers switch around (discs, then walls), as
     :func:`obstacle_row`; the safety ``filter``'s numbers
-    (:class:`~formation.control.laws.barrier.FilterParam`) and the ``leader_command`` (2) the
-    lead robot applied before the start (``NO_COMMAND``: none)."""
+    (:class:`~formation.control.laws.barrier.FilterParam`), the ``leader_command`` (2) the
+    lead robot applied before the start (``NO_COMMAND``: none) and the ``obstacle_before``
+    (O, 6) a step before the start, whence the filter measures a disc's velocity at the first
+    step (empty: none, the discs taken as standing then)."""
 
     robots: int
     configs: tuple[Config, ...]
@@ -116,6 +118,7 @@ class FormationData:
     obstacles: Floats
     filter: Floats
     leader_command: Floats
+    obstacle_before: Floats = field(default_factory=lambda: np.zeros((0, OBSTACLE)))
 
     @property
     def followers(self) -> int:

@@ -20,7 +20,7 @@ from formation.control.engine.settings import LoopSettings
 from formation.control.engine.trajectory import Trajectory, cut_at, stopped_at_divergence
 from formation.control.engine.vm import VirtualMachine
 from formation.control.laws.sensing import Sensing
-from formation.control.laws.slots import DESIRED, Decision
+from formation.control.laws.slots import DESIRED, OBSTACLE, Decision
 from formation.control.model.formation import Formation
 from formation.control.model.leader import LeaderMotion
 from formation.control.model.modes import Mode
@@ -113,6 +113,7 @@ class Simulator:
         start_time: float = 0.0,
         command: ArrayLike | None = None,
         decisions: ArrayLike | None = None,
+        obstacles_before: ArrayLike | None = None,
     ) -> Trajectory:
         """Roll out ``steps`` RK4 steps of ``dt`` seconds from ``initial`` poses (R, 3), the
         leader driven by ``motion``; ``desired`` shapes (F, 2), or (steps, F, 2) to change them
@@ -125,13 +126,18 @@ class Simulator:
         before the start, from which acceleration limits move (by default none: the first
         command is free); ``decisions`` (F, ``DECISIONS``) the followers' memory at the start
         (by default fresh; ``command`` overrides its applied command), as a rollout's
-        :attr:`Trajectory.decisions` gives it back at its end."""
+        :attr:`Trajectory.decisions` gives it back at its end; ``obstacles_before`` (O, 6) the
+        obstacles a step before the start, whence the safety filter measures the discs'
+        velocities at the first step (by default none: they are taken as standing then)."""
         check_steps(dt, steps)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         variant = BatchRun(initial, desired, obstacles=obstacles)
         data = self.data
         if decisions is not None:
             data = replace(data, decisions=_memory(decisions, data.decisions.shape))
+        if obstacles_before is not None:
+            rows = np.asarray(obstacles_before, dtype=float).reshape(-1, OBSTACLE)
+            data = replace(data, obstacle_before=rows)
         if command is not None:
             applied = np.asarray(command, dtype=float).reshape(data.robots, 2)
             decisions = np.array(data.decisions)

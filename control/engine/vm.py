@@ -402,6 +402,12 @@ class VirtualMachine:
             decisions=state[-1, 3 * robots : -LEADER].reshape(data.followers, DECISIONS),
         )
 
+    def _first_before(self, moving: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The obstacles' row a step before the first (1, O·6): the data's, or the first's."""
+        if self.data.obstacle_before.size:
+            return np.reshape(self.data.obstacle_before, (1, -1)).astype(float)
+        return moving[:1]
+
     def _run_exact(
         self,
         state0: NDArray[np.float64],
@@ -413,8 +419,10 @@ class VirtualMachine:
         steps = lead.shape[0]
         if steps not in self._steps:
             self._steps[steps] = self.exact_step.mapaccum("vm_rollout", steps)
-        before = np.concatenate([moving[:1], moving[:-1]])
+        before = np.concatenate([self._first_before(moving), moving[:-1]])
         spans = np.where(np.arange(steps) > 0, h, 0.0)
+        if self.data.obstacle_before.size:
+            spans[0] = h
         result = self._steps[steps](
             state0, lead.reshape(steps, 6).T, wanted.T, moving.T, before.T, spans[None], h
         )
@@ -439,6 +447,7 @@ class VirtualMachine:
         """Step by step, as ``formation_engine_sampled`` does it."""
         steps, robots = lead.shape[0], self.data.robots
         step = self.sampled_step(sampling)
+        first = self._first_before(moving)
         stages = lead.reshape(steps, 6)
         last = np.tile(stages[-1, 4:6], 3)
         noise = sampling.noise.reshape(steps + 1, -1)
@@ -481,8 +490,8 @@ class VirtualMachine:
                 lead_k,
                 wanted[row],
                 moving[row],
-                moving[max(row - 1, 0)],
-                h if row > 0 else 0.0,
+                moving[row - 1] if row > 0 else first[0],
+                h if row > 0 or self.data.obstacle_before.size else 0.0,
                 h,
                 h * ticks,
             )

@@ -3,7 +3,8 @@ run into segments, each rolled out by the one compiled engine (only the formatio
 changes between them) from where the last one ended, each follower's decisions (its
 switching, stop timer, fallback, trail frame and last command) carried over by name as
 :mod:`~formation.control.events.memory` says, and the lead robot's last command with them
-(what its safety filter moves from, and every filter assumes it keeps). An event acts on the
+(what its safety filter moves from, and every filter assumes it keeps), and the moving discs a
+step before (whence the filters measure their velocities). An event acts on the
 :class:`World` at its step and may schedule further events (a transition schedules its law
 changes one after another). Measurement delays restart at each segment. With a control rate,
 an event takes effect at the first control tick at or after its step, and each segment's
@@ -233,6 +234,7 @@ def simulate_phases(
             start_time=start * dt,
             command=None if segment == 0 else _applied(decisions, world.velocity[members[0]]),
             decisions=decisions,
+            obstacles_before=None if timed is None or start == 0 else timed[start - 1],
         )
         if part.decisions is not None:
             memory = remembered(current, simulator.data, part.decisions, around)
