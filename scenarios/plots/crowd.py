@@ -22,6 +22,7 @@ from formation.scenarios.plots.drawing import (
     side_legend,
     title,
 )
+from formation.scenarios.plots.interventions import STAR, changed, largest_label
 
 CROWD = 20
 """More robots than this are drawn as a crowd."""
@@ -127,7 +128,8 @@ def crowd_motion_figure(result: RunResult, path: Path) -> None:
 
 
 def crowd_laws_figure(result: RunResult, path: Path) -> None:
-    """How many followers run each law, against time."""
+    """How many followers run each law, against time, and how many filters changed their
+    commands (the largest change starred)."""
     trajectory = result.trajectory
     t, modes = trajectory.t, trajectory.mode[:, 1:]
     fig = Figure(figsize=(10, 3.5), layout="constrained")
@@ -137,6 +139,12 @@ def crowd_laws_figure(result: RunResult, path: Path) -> None:
     ax.stackplot(
         t, counts, colors=[LAW_COLOURS[m.label] for m in labels], labels=[m.label for m in labels]
     )
+    found = changed(result)
+    if found is not None:  # how many followers' filters changed their commands
+        acting = found.mask[:, 1:].sum(axis=1)
+        ax.plot(t, acting, color="k", lw=1.2, label="safety filter changed the command")
+        ax.plot([t[found.sample]], [acting[found.sample]], ls="", **STAR)
+        ax.plot([], [], ls="", **STAR, label=largest_label(found.largest))
     ax.set_xlim(t[0], t[-1])
     ax.set_ylim(0, modes.shape[1])
     ax.set_xlabel("t [s]")
