@@ -45,6 +45,10 @@ from formation.planner.result import PlanResult
 STEP_S = 5e-4
 """The integration step (s) of the executed motion."""
 
+DEVIATION_M = 1e-6
+"""How far (m) a rolled-out leader may be from the held commands' motion (the integrator's
+error, µm-scale at most) for that motion's certificate to be its own."""
+
 ROUNDING_M = 1e-12
 """A bound (m) on the floating-point error each step adds to the position."""
 

@@ -543,3 +543,63 @@ def test_a_variant_whose_structure_cannot_be_compared_runs_alone(monkeypatch):
 
     monkeypatch.setattr(runner, "group_of", uncomparable)
     _same(runner.run_parsed(sweep, 0, len(sweep.variants)), alone)
+
+
+@pytest.mark.parametrize(
+    ("name", "axes"),
+    [
+        ("parallel_parking", ["robot.radius=0.15,0.16", "robot.rate=50,25"]),
+        ("parallel_parking", ["robot.radius=0.15,0.16", "dt=0.01,0.005"]),
+        ("planned_detour", ["robot.a_max=0.4,0.3", "robot.alpha_max=1.0"]),
+    ],
+    ids=["rate", "dt", "a_max"],
+)
+def test_a_planned_batch_over_the_tracking_settings_equals_its_separate_runs(name, axes):
+    """A planned leader tracks its plan at its rate, limits and step: the batch took the first
+    variant's tracked commands for every variant (rows that were not their runs'; for a dt
+    axis, every row failed on commands held for another step)."""
+    from formation.scenarios.sweep import runner
+
+    text, source = read_scenario_text(name)
+    axes = [parse_axis(a) for a in axes]
+    sweep = plan_sweep(parse_toml(text, source), source, axes, 1)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    together = runner.run_parsed(sweep, 0, len(sweep.variants))
+    _same(together, alone)
+    assert all(o.status is Status.OK for o in together), [o.error for o in together]
+    assert together[0].final_shape_error != together[1].final_shape_error
+
+
+def test_a_variant_whose_driven_motion_fails_runs_alone(monkeypatch):
+    """A batch's driven motion that raises fails no variant: each runs, and ends, alone."""
+    from formation.scenarios.sweep import runner
+
+    sweep = _sweep(seeds=1)
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+
+    def broken(*args, **kwargs):
+        raise ValueError("held commands are for steps of 0.01 s, not 0.005 s")
+
+    monkeypatch.setattr(runner, "driven", broken)
+    together = runner.run_parsed(sweep, 0, len(sweep.variants))
+    _same(together, alone)
+    assert all(o.status is Status.OK for o in together)
+
+
+def test_a_seed_is_set_in_a_copy_of_an_inline_table_value():
+    """The seed went into the ``--set`` value itself, so its other rows showed it too."""
+    from formation.scenarios.sweep.variants import Variant, variant_data
+
+    text, source = read_scenario_text("lines_and_arcs")
+    axis = parse_axis("sensing={noise_l=0.02}")
+    data = variant_data(parse_toml(text, source), [axis], Variant(axis.values, seed=3))
+    assert data["sensing"] == {"noise_l": 0.02, "seed": 3}
+    assert axis.values == ({"noise_l": 0.02},)
+
+
+def test_a_setting_without_a_finished_run_shows_no_gap():
+    from formation.scenarios.sweep.report import SettingRow
+
+    failed = SettingRow("a", 1, 1, math.nan, math.nan, math.nan, 0)
+    assert failed.gap_text == "—"
+    assert replace(failed, min_gap_m=0.1234).gap_text == "0.123 m"

@@ -16,6 +16,22 @@ box and moved from the last by at most ``a_max T`` and ``alpha_max T``: the held
 rate-limited sequence the rollout replays (:class:`~formation.control.model.leader.Driver`
 leaves it unchanged).
 
+The loop is sampled: the error is read every ``T`` and the command held between. Linearised
+about the reference, the along-track error of a held command evolves as
+``e_x⁺ = (1 − k_x T) e_x``, and the lateral error ``z = e_y`` with ``w = v_r e_θ`` as a
+double integrator under held feedback ``u = −a z − b w`` (``a = v_r² k_y``, ``b = v_r k_θ``)::
+
+    z⁺ = z + T w + T²/2 u,   w⁺ = w + T u
+    λ² − (2 − bT − aT²/2) λ + (1 − bT + aT²/2) = 0
+
+whose roots lie inside the unit circle iff ``k_x T < 2``, ``bT < 2`` and ``aT² < 2bT`` (Jury's
+test). With ``k_θ = 2 √k_y`` and ``q = |v_r| √k_y T`` that is ``q < 1``; at ``q = 1`` and
+``k_x T = 1`` the loop is on the edge (a tick's correction overshoots, the rate limits turn
+that into a limit cycle between them). The gains are therefore capped per tick so that
+``k_x T`` and ``|v_r| T max(√k_y, k_θ/2)`` are at most :data:`STABLE_KT` (1/2: every pole real
+and inside 0.7, with room for the lag the acceleration limits add); at high rates (50 Hz and
+1.5 m/s: 0.24) the gains are as given.
+
 It runs before the rollout, deterministically: the leader does not react to its followers,
 so its pose is integrated here as the rollout integrates it. The engine's safety filter sees
 the tracked command as the leader's nominal: where it changes it, the leader leaves the
@@ -47,6 +63,14 @@ class Gains:
     def __post_init__(self) -> None:
         for name in ("k_x", "k_y", "k_theta"):
             positive(getattr(self, name), name)
+
+
+STABLE_KT = 0.5
+"""The most a gain times the tick may be (``k_x T``, ``|v_r| √k_y T``): see the module."""
+
+TOLERANCE_M = 0.05
+"""The tracking error (m) beyond which a run warns that its leader does not follow its plan
+(its rate too low, or its acceleration limits too tight, for the plan's motion)."""
 
 
 @dataclass(frozen=True)
@@ -86,15 +110,24 @@ def kanayama(
     reference: NDArray[np.float64],
     feedforward: NDArray[np.float64],
     gains: Gains,
+    tick: float = 0.0,
 ) -> NDArray[np.float64]:
-    """Kanayama's ``[v, ω]`` at ``pose`` for the ``reference`` pose and its ``feedforward``."""
+    """Kanayama's ``[v, ω]`` at ``pose`` for the ``reference`` pose and its ``feedforward``,
+    held ``tick`` s: the gains capped to the sampled loop's stable range (0: continuous)."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
     dx, dy = reference[0] - pose[0], reference[1] - pose[1]
     ex, ey = c * dx + s * dy, -s * dx + c * dy
     et = float(reference[2] - pose[2])
     vr, wr = float(feedforward[0]), float(feedforward[1])
-    v = vr * math.cos(et) + gains.k_x * ex
-    w = wr + vr * (gains.k_y * ey + gains.k_theta * math.sin(et))
+    k_x, k_y, k_theta = gains.k_x, gains.k_y, gains.k_theta
+    if tick > 0:
+        k_x = min(k_x, STABLE_KT / tick)
+        q = abs(vr) * tick * max(math.sqrt(k_y), k_theta / 2)
+        if q > STABLE_KT:
+            scale = STABLE_KT / q
+            k_y, k_theta = k_y * scale**2, k_theta * scale
+    v = vr * math.cos(et) + k_x * ex
+    w = wr + vr * (k_y * ey + k_theta * math.sin(et))
     return np.array([v, w])
 
 
@@ -138,7 +171,7 @@ class Tracker:
         """The command held from the tick whose reference poses at its start and end are
         ``now`` and ``then``."""
         T = self.ticks * self.dt
-        wanted = kanayama(self.pose, now, arc_command(now, then, T), self.gains)
+        wanted = kanayama(self.pose, now, arc_command(now, then, T), self.gains, T)
         box = self.box
         wanted = np.clip(wanted, [box.v_min, -box.w_max], [box.v_max, box.w_max])
         if self.command is not None:

@@ -108,7 +108,7 @@ def _sweep(args: argparse.Namespace) -> int:
     for r in rows:
         print(
             f"{r.label:<{width}} {r.runs:>5} {r.failed:>6} {r.median_error:>11.2e} "
-            f"{r.max_error:>9.2e} {r.min_gap_m:>6.3f} m {r.collisions:>8}"
+            f"{r.max_error:>9.2e} {r.gap_text:>8} {r.collisions:>8}"
         )
     print(f"-> {printed(out)}")
     return Exit.OK

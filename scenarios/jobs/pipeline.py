@@ -15,11 +15,17 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.pacing import RELATIVE_SPEED
 from formation.control.events.phases import Phase
 from formation.control.events.transitions import TransitionError
-from formation.control.laws.tracking import Reference, Tracked, Tracking, track
+from formation.control.laws.tracking import TOLERANCE_M, Reference, Tracked, Tracking, track
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
-from formation.planner import Planner, PlanResult
-from formation.planner.executed import certified_clearance, executed_clearance, held_motion
+from formation.planner import Planner, PlanningProblem, PlanResult
+from formation.planner.executed import (
+    DEVIATION_M,
+    ExecutedMotion,
+    certified_clearance,
+    executed_clearance,
+    held_motion,
+)
 from formation.planner.footprint import FootprintPlanner, footprint_of
 from formation.planner.receding import RecedingPlan, median_max, plan_receding
 from formation.scenarios.jobs.observer import DrivenLeader, tracking
@@ -57,7 +63,8 @@ class PlanOutcome:
     """A solved leader plan (the first, replanning) and the time spent building its NLP;
     ``receding`` the plans in force over the run when the leader replans; how the leader
     tracks them (``tracking``, None: it drives their commands) and the run it tracked
-    (``tracked``); the certified clearance of the motion it executes."""
+    (``tracked``); the certified clearance of the motion it executes, and the problem (its
+    discs the scenario's true ones, for a tracked leader) it was certified in (``certified``)."""
 
     result: PlanResult
     build_time_s: float
@@ -65,6 +72,7 @@ class PlanOutcome:
     executed_clearance: float | None = None
     tracking: Tracking | None = None
     tracked: Tracked | None = None
+    certified: PlanningProblem | None = None
 
     @property
     def summary(self) -> PlanSummary:
@@ -103,31 +111,52 @@ def _executed(
     assert problem is not None
     follow = tracking(scenario)
     if follow is None:
-        return PlanOutcome(result, build, receding, executed_clearance(result, problem))
+        return PlanOutcome(
+            result, build, receding, executed_clearance(result, problem), certified=problem
+        )
     pieces = [(result, scenario.steps)] if receding is None else _known_by_then(scenario, receding)
     record = track(follow, pieces, scenario.dt)
+    among = replace(problem, obstacles=scenario.obstacles)
+    clearance = certified_clearance(_held(follow, record), among)
+    return PlanOutcome(result, build, receding, clearance, follow, record, among)
+
+
+def _held(follow: Tracking, record: Tracked) -> ExecutedMotion:
     held = record.motion
-    motion = held_motion(follow.start, held.commands, held.tick)
-    clearance = certified_clearance(motion, replace(problem, obstacles=scenario.obstacles))
-    return PlanOutcome(result, build, receding, clearance, follow, record)
+    return held_motion(follow.start, held.commands, held.tick)
 
 
-def _as_driven(scenario: Scenario, outcome: PlanOutcome) -> PlanOutcome:
+def _certifying(scenario: Scenario, outcome: PlanOutcome) -> PlanningProblem:
+    """The problem whose discs and walls ``scenario``'s leader's motion is certified among:
+    the true discs for a tracked leader, the plan's own for one that drives its commands."""
+    problem = scenario.planning
+    assert problem is not None
+    return problem if outcome.tracked is None else replace(problem, obstacles=scenario.obstacles)
+
+
+def as_driven(scenario: Scenario, outcome: PlanOutcome) -> PlanOutcome:
     """``outcome`` as ``scenario``'s leader executes it: a plan shared among variants (a
-    sweep's) is tracked again where a variant drives it at another rate, limit, step or
-    length."""
+    sweep's) or handed to :func:`run` is tracked again where a variant drives it at another
+    rate, limit, step or length, and its motion certified again where its discs or walls
+    differ."""
     follow = tracking(scenario)
     record = outcome.tracked
-    if record is None and follow is None:
-        return outcome
-    if (
+    same = (record is None and follow is None) or (
         record is not None
         and follow == outcome.tracking
         and record.motion.dt == scenario.dt
         and len(record.pose) == scenario.steps + 1
-    ):
+    )
+    if not same:
+        return _executed(scenario, outcome.result, outcome.build_time_s, outcome.receding)
+    among = _certifying(scenario, outcome)
+    if among == outcome.certified:
         return outcome
-    return _executed(scenario, outcome.result, outcome.build_time_s, outcome.receding)
+    if record is None or outcome.tracking is None:
+        clearance = executed_clearance(outcome.result, among)
+    else:
+        clearance = certified_clearance(_held(outcome.tracking, record), among)
+    return replace(outcome, executed_clearance=clearance, certified=among)
 
 
 def plan_leader(
@@ -191,7 +220,7 @@ def leader_motion(
 ) -> tuple[LeaderMotion, PlanOutcome | None]:
     """The leader's motion as given, or planned (with the plan)."""
     if scenario.planning is not None:
-        planned = _as_driven(scenario, plan_leader(scenario, progress=progress, verbose=verbose))
+        planned = as_driven(scenario, plan_leader(scenario, progress=progress, verbose=verbose))
         return planned.motion, planned
     if scenario.motion is None:
         raise ScenarioError(scenario.source, "leader", "no motion given or planned")
@@ -224,6 +253,41 @@ def _rollout(
     return rolled
 
 
+def _checked_plan(
+    scenario: Scenario,
+    planned: PlanOutcome,
+    trajectory: Trajectory,
+    report: Callable[[str], None],
+) -> PlanSummary:
+    """``planned``'s summary, with how far the rolled-out leader got from the tracked motion
+    (the safety filter sees the tracked command as the leader's nominal, and may move it):
+    beyond :data:`~formation.planner.executed.DEVIATION_M` the certificate is not the run's.
+    Warns then, and where the tracked leader strays from its plan beyond
+    :data:`~formation.control.laws.tracking.TOLERANCE_M`."""
+    summary = planned.summary
+    record = planned.tracked
+    if record is None:
+        return summary
+    if record.position_error > TOLERANCE_M:
+        tick = record.motion.tick
+        report(
+            f"warning: the leader tracks its plan only to within {record.position_error:.3g} m "
+            f"(more than {TOLERANCE_M:g} m): its controller's tick of {tick:g} s or its "
+            "acceleration limits are too coarse for the plan's motion"
+        )
+    steps = np.rint(trajectory.t / scenario.dt).astype(int)
+    inside = steps < len(record.pose)
+    away = trajectory.pose[inside, 0, :2] - record.pose[steps[inside], :2]
+    deviation = float(np.linalg.norm(away, axis=1).max(initial=0.0))
+    holds = deviation <= DEVIATION_M
+    if not holds and summary.executed_clearance is not None:
+        report(
+            f"warning: the leader left its tracked motion by up to {deviation:.3g} m (the "
+            "safety filter moved it): plan.executed_clearance does not hold for this run"
+        )
+    return replace(summary, leader_deviation_m=deviation, executed_clearance_holds=holds)
+
+
 def run(
     scenario: Scenario,
     *,
@@ -239,10 +303,11 @@ def run(
     if leader_plan is None:
         motion, planned = leader_motion(scenario, progress=report, verbose=verbose)
     else:
-        planned = _as_driven(scenario, leader_plan)
+        planned = as_driven(scenario, leader_plan)
         motion = planned.motion
     rolled = _rollout(scenario, motion, backend, report)
     trajectory, error, formation = rolled.trajectory, rolled.shape_error, scenario.formation
+    plan_summary = None if planned is None else _checked_plan(scenario, planned, trajectory, report)
     report("checking collisions (python-fcl)")
     gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles, scenario.walls)
     summary = Summary(
@@ -250,7 +315,7 @@ def run(
         robots=list(trajectory.names),
         loop=Loop.of(scenario),
         limits=Limits.of(scenario),
-        plan=None if planned is None else planned.summary,
+        plan=plan_summary,
         simulate=Simulation(
             rolled.backend, scenario.steps, rolled.wall_time_s, rolled.compile_time_s
         ),

@@ -51,6 +51,12 @@ class PlanSummary:
     """When (s) re-solves found no plan, the leader braking along its last feasible one."""
     tracking_error_m: float | None = None
     tracking_error_rad: float | None = None
+    leader_deviation_m: float | None = None
+    """How far (m) the rolled-out leader got from the tracked motion (the safety filter moved
+    it; None untracked)."""
+    executed_clearance_holds: bool | None = None
+    """Whether ``executed_clearance`` is the rolled-out leader's: false where it deviated by
+    more than :data:`~formation.planner.executed.DEVIATION_M` (None untracked)."""
 
     @classmethod
     def of(

@@ -47,6 +47,11 @@ class SettingRow:
     min_gap_m: float
     collisions: int
 
+    @property
+    def gap_text(self) -> str:
+        """The smallest gap as the table shows it: "—" where no seed finished."""
+        return "—" if math.isnan(self.min_gap_m) else f"{self.min_gap_m:.3f} m"
+
 
 def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
     rows: dict[tuple[Value, ...], list[Outcome]] = {}

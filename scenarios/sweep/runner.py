@@ -15,7 +15,7 @@ from typing import Any
 from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.simulator import compiled_engine, kernel_set
 from formation.planner import PlanError, PlanningProblem
-from formation.scenarios.jobs.pipeline import PlanOutcome, plan_leader, run
+from formation.scenarios.jobs.pipeline import PlanOutcome, as_driven, plan_leader, run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
 from formation.scenarios.spec.scenario import Scenario
@@ -132,16 +132,19 @@ def _grouped(groups: list[Group], scenario: Scenario, motion: Driven) -> Group |
 
 
 def _batch_motion(scenario: Scenario, plans: Plans) -> Driven | None:
-    """The motion ``scenario``'s lead robot drives in a batch, driven; None where it runs
-    alone (it is not :func:`~.batched.batchable`, fits no worker's memory, or has no plan)."""
+    """The motion ``scenario``'s lead robot drives in a batch, driven as its separate run
+    drives it (so variants of other rates, limits or steps fall in other groups); None where
+    it runs alone (it is not :func:`~.batched.batchable`, fits no worker's memory, has no
+    plan, or its motion cannot be driven: its own run says why)."""
     if not batchable(scenario) or _beyond_worker_memory(scenario) is not None:
         return None
     try:
         planned = _plan(scenario, plans)
-    except PlanError:
+        # As its own run drives it: tracked at its rate, limits, step and length.
+        motion = scenario.motion if planned is None else as_driven(scenario, planned).motion
+        return None if motion is None else driven(scenario, motion)
+    except Exception:  # its own run fails, or succeeds, on its own
         return None
-    motion = scenario.motion if planned is None else planned.motion
-    return None if motion is None else driven(scenario, motion)
 
 
 def run_parsed(sweep: Sweep, first: int, stop: int) -> list[Outcome]:

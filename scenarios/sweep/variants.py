@@ -28,7 +28,7 @@ def variant_data(base: dict[str, Any], axes: Sequence[Axis], variant: Variant) -
     """The scenario data of ``variant``: the axes' values set, and the seed where it senses."""
     data: dict[str, Any] = _copied(base)
     for axis, value in zip(axes, variant.values, strict=True):
-        apply(data, axis.key, value)
+        apply(data, axis.key, _copied(value))  # an inline table stays the axis'
     sensing = data.get("sensing")
     if isinstance(sensing, dict):
         sensing["seed"] = variant.seed
