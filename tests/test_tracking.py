@@ -186,3 +186,93 @@ def test_a_shared_plan_is_tracked_at_each_variants_rate():
     assert reused.tracking_error_m == fresh.tracking_error_m
     assert reused.executed_clearance == fresh.executed_clearance
     assert reused.tracking_error_m != shared.tracked.position_error
+
+
+def _detour(**robot: float):
+    """The built-in ``planned_detour`` with its robot's settings replaced, as parsed."""
+    import re
+
+    from fixtures import builtin_text
+
+    from formation.scenarios import loads_scenario
+
+    text = builtin_text()["planned_detour"]
+    for key, value in robot.items():
+        text, count = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value!r}", text)
+        assert count == 1, key
+    return loads_scenario(text)
+
+
+@pytest.mark.parametrize("rate", [5.0, 2.0])
+def test_at_low_rates_the_tracked_leader_settles(rate):
+    """With gains fixed for 50 Hz, k_x T = 2 at 5 Hz: the turn rate switched between ±w_max
+    all run (0.40 m from the plan at 5 Hz, 0.63 m at 2 Hz); capped to the sampled loop's
+    stable range, it follows the plan."""
+    from formation.scenarios.jobs.pipeline import leader_motion
+
+    _, outcome = leader_motion(_detour(rate=rate))
+    assert outcome is not None
+    record = outcome.tracked
+    assert record is not None and record.motion.tick == pytest.approx(1 / rate)
+    assert record.position_error < 0.02 and record.heading_error < 0.02
+    w = record.motion.commands[:, 1]
+    assert np.abs(w).max() < 0.5 * 2.0  # never at its limits: no limit cycle
+
+
+def test_the_gains_are_as_given_where_the_tick_is_short():
+    from formation.control.laws.tracking import Gains, kanayama
+
+    pose, reference = np.array([0.0, 0.0, 0.1]), np.array([0.05, 0.02, 0.0])
+    feedforward = np.array([1.5, 0.3])
+    at_50hz = kanayama(pose, reference, feedforward, Gains(), 0.02)
+    np.testing.assert_array_equal(at_50hz, kanayama(pose, reference, feedforward, Gains()))
+    assert np.abs(kanayama(pose, reference, feedforward, Gains(), 0.2) - at_50hz).max() > 0.1
+
+
+def test_a_leader_that_cannot_follow_its_plan_warns():
+    """The first command is free (under way): with a vanishing a_max the leader holds it all
+    run, metres from its plan, and said nothing."""
+    from formation.control.laws.tracking import TOLERANCE_M
+    from formation.scenarios import run
+
+    said: list[str] = []
+    result = run(_detour(a_max=1e-300), progress=said.append)
+    plan = result.summary.plan
+    assert plan is not None and plan.tracking_error_m is not None
+    assert plan.tracking_error_m > TOLERANCE_M
+    assert any(m.startswith("warning: the leader tracks its plan only to within") for m in said)
+
+
+def test_the_certificate_does_not_hold_where_the_safety_filter_moved_the_leader():
+    """At a_max 0.4, alpha_max 1.0 the filter moves the leader 10 cm into the margin the
+    tracked motion's certificate says it keeps; the summary said certified."""
+    from formation.planner.executed import DEVIATION_M
+    from formation.scenarios import run
+
+    said: list[str] = []
+    moved = run(_detour(a_max=0.4, alpha_max=1.0), progress=said.append).summary.plan
+    assert moved is not None and moved.leader_deviation_m is not None
+    assert moved.executed_clearance_holds is False and moved.leader_deviation_m > 0.01
+    assert any("executed_clearance does not hold" in m for m in said)
+    kept = run(_detour()).summary.plan
+    assert kept is not None and kept.executed_clearance_holds is True
+    assert kept.leader_deviation_m is not None and kept.leader_deviation_m <= DEVIATION_M
+
+
+def test_a_reused_plan_is_certified_among_the_runs_own_discs():
+    """A plan handed to run() kept the first scenario's certificate among other discs."""
+    from dataclasses import replace
+
+    from formation.scenarios import run
+    from formation.scenarios.jobs.pipeline import leader_motion
+
+    scenario = _detour()
+    _, shared = leader_motion(scenario)
+    assert shared is not None
+    disc = scenario.obstacles[0]
+    closer = replace(scenario, obstacles=(replace(disc, radius=disc.radius + 0.1),))
+    reused = run(closer, leader_plan=shared).summary.plan
+    fresh = run(closer).summary.plan
+    assert reused is not None and fresh is not None and shared.executed_clearance is not None
+    assert reused.executed_clearance == fresh.executed_clearance
+    assert reused.executed_clearance == pytest.approx(shared.executed_clearance - 0.1, abs=1e-3)
