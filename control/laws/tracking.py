@@ -36,7 +36,9 @@ It runs before the rollout, deterministically: the leader does not react to its 
 so its pose is integrated here as the rollout integrates it. The engine's safety filter sees
 the tracked command as the leader's nominal: where it changes it, the leader leaves the
 tracked motion, and this tracker, run beforehand, does not correct that (``summary.json``'s
-``safety_filter`` says when the filter acted, on whom and by how much)."""
+``safety_filter`` says when the filter acted, on whom and by how much, and
+``plan.executed_clearance_holds`` whether the rolled-out leader kept to the tracked motion
+whose clearance is certified)."""
 
 import itertools
 import math
