@@ -127,7 +127,7 @@ def _grouped(groups: list[Group], scenario: Scenario, motion: Driven) -> Group |
     data or settings cannot be built or compared (its own run says why)."""
     try:
         return group_of(groups, scenario, motion)
-    except (ValueError, TypeError):
+    except Exception:  # never a batch's failure: the variant's own run fails, or not
         return None
 
 
