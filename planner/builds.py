@@ -11,8 +11,12 @@ solver runs (measured with CasADi 3.8's Fatrop): after a solver that logs has ru
 quiet one would print its log to stdout. So a solver that prints is never shared, and after
 it runs :func:`quiet_fatrop` sets the level back."""
 
+import contextlib
 import functools
+import os
+import sys
 import threading
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -79,26 +83,77 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
             options["iteration_callback"] = callback
     loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
     found = library(recipe, setting.which) if setting.compiled else None
-    if found is not None:
+    if found is not None and found.intact():
         try:
-            return Built(ca.nlpsol("leader", setting.which.value, found, options), loud)
-        except RuntimeError:  # the file went since it was verified (a cache cleared): CasADi's
+            with _own_search_path():
+                return Built(ca.nlpsol("leader", setting.which.value, found.name, options), loud)
+        except RuntimeError:
             pass
     return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
 
 
+@dataclass(frozen=True)
+class Library:
+    """A compiled NLP library as checked and loaded (:func:`.compiled.library`): the open
+    ``descriptor`` it was checked and loaded from, and that file's device and inode."""
+
+    descriptor: int
+    device: int
+    inode: int
+
+    @property
+    def name(self) -> str:
+        """The name CasADi is handed: the descriptor itself. CasADi adds ``.so`` to a name
+        without a dot; the ``./`` keeps it from doing so (measured with CasADi 3.8)."""
+        return f"/proc/self/fd/./{self.descriptor}"
+
+    def intact(self) -> bool:
+        """Whether :attr:`name` still opens the very file that was checked."""
+        try:
+            info = os.stat(self.name)
+        except OSError:
+            return False
+        return (info.st_dev, info.st_ino) == (self.device, self.inode)
+
+
+_SEARCH = threading.Lock()
+"""Held while CasADi's search path is emptied (it is the process's)."""
+
+
+@contextlib.contextmanager
+def _own_search_path() -> Iterator[None]:
+    """CasADi looks for a library name under ``GlobalOptions.getCasadiPath()`` and then under
+    ``$CASADIPATH`` (read when it loads, measured with CasADi 3.8) before the name itself: with
+    both emptied meanwhile, the name itself is the first file it opens."""
+    with _SEARCH:
+        path = ca.GlobalOptions.getCasadiPath()
+        variable = os.environ.pop("CASADIPATH", None)
+        ca.GlobalOptions.setCasadiPath("")
+        try:
+            yield
+        finally:
+            ca.GlobalOptions.setCasadiPath(path)
+            if variable is not None:
+                os.environ["CASADIPATH"] = variable
+
+
 @functools.lru_cache(maxsize=2 * CACHED_STRUCTURES)
-def library(recipe: Recipe, which: Solver) -> str | None:
-    """The file of ``recipe``'s compiled NLP functions for ``which``
-    (:func:`.compiled.library`), or None where its NLP is not staged or there is no working C
-    compiler (the solver then runs on CasADi's own functions, to the same values)."""
+def library(recipe: Recipe, which: Solver) -> Library | None:
+    """``recipe``'s compiled NLP functions for ``which`` (:func:`.compiled.library`), or None
+    where its NLP is not staged, there is no working C compiler, or the system shows no
+    descriptors to load it from (the solver then runs on CasADi's own functions, to the same
+    values)."""
     tr = transcription(recipe)
     if not compiled.stageable(tr):
         return None
     try:
-        return str(compiled.library(tr, which))
+        build = compiled.library(tr, which)
     except CompilerError:
         return None
+    if build.descriptor is None or not sys.platform.startswith("linux"):
+        return None
+    info = os.fstat(build.descriptor)
+    return Library(build.descriptor, info.st_dev, info.st_ino)
 
 
 @functools.lru_cache(maxsize=4 * CACHED_STRUCTURES)

@@ -9,17 +9,18 @@ values are the whole NLP's, bit for bit (``tests/test_compiled.py``); the 50-int
 problem's Hessian costs 0.03 ms a call compiled, 0.4 ms in CasADi's virtual machine.
 
 The C is compiled once per machine into the project's compile cache, keyed by its text, and
-loaded only after the cache's checks (:func:`~formation.control.engine.compiler.build_shared`);
-the solver is made from that same library (CasADi's ``nlpsol`` of a library file, which the
-loader finds already loaded: one file, one inode). A free final time couples every stage, so
-only fixed horizons are staged."""
-
-from pathlib import Path
+loaded only after the cache's checks (:func:`~formation.control.engine.compiler.build_shared`),
+from the descriptor it was checked on, which stays open. The solver is made from that
+descriptor (CasADi's ``nlpsol`` of ``/proc/self/fd/N``, with CasADi's own search path emptied
+for the call, :func:`~formation.planner.builds.build`): no file is opened by its name after
+the check. Where the system shows no descriptors, nothing is loaded into the solver: it runs
+on CasADi's own functions. A free final time couples every stage, so only fixed horizons are
+staged."""
 
 import casadi as ca
 import numpy as np
 
-from formation.control.engine.compiler import build_shared
+from formation.control.engine.compiler import Build, build_shared
 from formation.planner.solvers import Solver
 from formation.planner.transcription import Transcription
 
@@ -162,8 +163,8 @@ def source(tr: Transcription, which: Solver) -> str:
     return str(generator.dump())
 
 
-def library(tr: Transcription, which: Solver) -> Path:
+def library(tr: Transcription, which: Solver) -> Build:
     """The compiled :func:`oracle` of ``tr`` for ``which``, from the cache or compiled into
     it, verified and loaded (raises :class:`~formation.control.engine.compiler.CompilerError`
     when it cannot be built)."""
-    return Path(build_shared(source(tr, which), "planner", FLAGS, symbols=ORACLE).path)
+    return build_shared(source(tr, which), "planner", FLAGS, symbols=ORACLE)

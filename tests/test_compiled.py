@@ -3,12 +3,16 @@ of the whole NLP: the same values bit for bit, the same sparsity, the same plans
 solver on CasADi's own functions where nothing can be compiled."""
 
 import functools
+import os
+import shutil
+import subprocess
 
 import casadi as ca
 import numpy as np
 import pytest
 
 from formation.control import Disc
+from formation.control.engine import entry
 from formation.control.engine.compiler import CompilerError
 from formation.planner import Mesh, Planner, PlanningProblem, Solver, builds, compiled
 from formation.planner.footprint import Footprint, FootprintRecipe
@@ -143,12 +147,78 @@ def test_without_a_compiler_fatrop_runs_on_casadis_functions(monkeypatch):
     assert solver.stats()["success"]
 
 
-def test_a_library_gone_since_it_was_verified_leaves_casadis_functions(monkeypatch):
-    """A cache cleared between the check and CasADi's load: the solver is still made."""
-    monkeypatch.setattr(builds, "library", lambda recipe, which: "/nonexistent/planner-0.so")
+PLANT = (
+    "#include <stdio.h>\n__attribute__((constructor)) static void planted(void) "
+    '{ FILE *f = fopen("%s", "w"); if (f) fclose(f); }\n'
+)
+
+
+def _fresh_library(tmp_path, monkeypatch) -> tuple[Structure, builds.Library]:
+    """A recipe whose library is compiled into a cache of the test's own, checked, loaded."""
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(builds, "library", functools.lru_cache(builds.library.__wrapped__))
     recipe = Structure.of(_disc(7))
-    solver = builds.build(recipe, builds.Setting(Solver.FATROP, False)).solver
-    assert solver.get_function("nlp_hess_l").class_name() == "SXFunction"
+    found = builds.library(recipe, Solver.FATROP)
+    assert found is not None, "the suite has a C compiler and /proc"
+    return recipe, found
+
+
+def _plant(path, marker) -> None:
+    """A library at ``path`` whose constructor leaves ``marker``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    source = path.parent / "plant.c"
+    source.write_text(PLANT % marker)
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(path), str(source)], check=True)
+
+
+def _solver_is_compiled(recipe: Structure) -> bool:
+    solver = builds.build(recipe, builds.Setting(Solver.FATROP, True)).solver
+    return solver.get_function("nlp_hess_l").class_name() != "SXFunction"
+
+
+def test_a_library_planted_under_casadipath_never_runs(tmp_path, monkeypatch):
+    """CasADi looks for the name it is handed under ``$CASADIPATH`` first: a library planted
+    there in its place is never loaded, and the checked one is."""
+    recipe, found = _fresh_library(tmp_path, monkeypatch)
+    marker, evil = tmp_path / "planted-code-ran", tmp_path / "evil"
+    _plant(evil / found.name.lstrip("/"), marker)
+    monkeypatch.setenv("CASADIPATH", str(evil))
+    assert _solver_is_compiled(recipe)
+    assert not marker.exists()
+    assert os.environ["CASADIPATH"] == str(evil)
+
+
+def test_a_library_planted_in_the_working_folder_never_runs(tmp_path, monkeypatch):
+    """The cache cleared since the check, and a library planted at ``./<name>``, which CasADi
+    tries when the name itself does not open: the checked one, still open, is loaded."""
+    recipe, found = _fresh_library(tmp_path, monkeypatch)
+    shutil.rmtree(tmp_path / "cache")
+    marker, cwd = tmp_path / "planted-code-ran", tmp_path / "cwd"
+    _plant(cwd / found.name.lstrip("/"), marker)
+    monkeypatch.chdir(cwd)
+    assert _solver_is_compiled(recipe)
+    assert not marker.exists()
+
+
+def test_a_descriptor_that_no_longer_holds_the_checked_library_leaves_casadis_functions(
+    tmp_path, monkeypatch
+):
+    """Where the name would open another file than the one checked, nothing is loaded."""
+    recipe, found = _fresh_library(tmp_path, monkeypatch)
+    other = builds.Library(found.descriptor, found.device, found.inode + 1)
+    monkeypatch.setattr(builds, "library", lambda recipe, which: other)
+    assert not _solver_is_compiled(recipe)
+
+
+def test_without_descriptors_to_load_from_the_solver_runs_on_casadis_functions(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr(entry, "_DESCRIPTORS", tmp_path / "no-proc")
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(builds, "library", functools.lru_cache(builds.library.__wrapped__))
+    recipe = Structure.of(_disc(7))
+    assert builds.library(recipe, Solver.FATROP) is None
+    assert not _solver_is_compiled(recipe)
 
 
 @pytest.mark.parametrize("cost", ["velocity", "effort"])

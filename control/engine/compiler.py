@@ -70,12 +70,14 @@ class CacheWarning(UserWarning):
 @dataclass(frozen=True)
 class Build:
     """A compiled library: its ``path``, whether this call ``compiled`` it (False: a cache hit),
-    the seconds spent compiling and the library, loaded (``handle``)."""
+    the seconds spent compiling, the library, loaded (``handle``), and the open ``descriptor``
+    it was checked and loaded from (:class:`.entry.Loaded`)."""
 
     path: Path
     compiled: bool
     compile_time_s: float
     handle: ctypes.CDLL = field(repr=False, compare=False)
+    descriptor: int | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -317,7 +319,7 @@ def build_shared(
     if os.path.lexists(folder):
         found = verified(folder, name, key, symbols, version)
         if found is not None:
-            return Build(found.path, compiled=False, compile_time_s=0.0, handle=found.handle)
+            return Build(found.path, False, 0.0, found.handle, found.descriptor)
         aside = _private(cache, f"corrupt-{key}")
         with contextlib.suppress(OSError):  # another run may have moved it already
             os.rename(folder, aside)
@@ -339,4 +341,4 @@ def build_shared(
     found = verified(folder, name, key, symbols, version)
     if found is None:
         raise CompilerError(f"{name} was built but does not load or lacks {list(symbols)}")
-    return Build(found.path, compiled=True, compile_time_s=seconds, handle=found.handle)
+    return Build(found.path, True, seconds, found.handle, found.descriptor)

@@ -32,10 +32,13 @@ Version = tuple[str, int]
 
 @dataclass(frozen=True)
 class Loaded:
-    """A verified library: its ``path`` in the cache and its ``handle``, loaded."""
+    """A verified library: its ``path`` in the cache, its ``handle``, loaded, and the
+    ``descriptor`` it was checked and loaded from, kept open (None where the system shows no
+    descriptors and it was loaded from ``path``)."""
 
     path: Path
     handle: ctypes.CDLL
+    descriptor: int | None = None
 
 
 def not_private(info: os.stat_result) -> bool:
@@ -94,12 +97,15 @@ def _own_folder(folder: Path) -> Iterator[int]:
         os.close(fd)
 
 
-def _load(fd: int, path: Path) -> ctypes.CDLL:
+def _load(fd: int, path: Path) -> tuple[ctypes.CDLL, int | None]:
     """The library open at ``fd``, loaded from the descriptor itself where the system shows
     them (``path`` otherwise: its folder is the user's alone, so no one else can swap it).
     Once loaded, the descriptor is never closed: the loader knows a library by its name, and a name
-    ``/proc/self/fd/N`` handed to another file would be given this library again."""
-    return ctypes.CDLL(str(_DESCRIPTORS / str(fd) if _DESCRIPTORS.is_dir() else path))
+    ``/proc/self/fd/N`` handed to another file would be given this library again. The
+    descriptor it was loaded from, or None (loaded from ``path``)."""
+    if _DESCRIPTORS.is_dir():
+        return ctypes.CDLL(str(_DESCRIPTORS / str(fd))), fd
+    return ctypes.CDLL(str(path)), None
 
 
 def _has(library: ctypes.CDLL, symbols: Sequence[str], version: Version | None) -> bool:
@@ -131,16 +137,16 @@ def verified(
             ):
                 return None
             fd = _open_regular(file, MAX_LIBRARY_BYTES, dir_fd=entry, own=True)
-            loaded = None
+            loaded, descriptor = None, None
             try:
                 digest = hashlib.sha256(_read(fd, MAX_LIBRARY_BYTES)).hexdigest()
                 if manifest.get("hash") == key and manifest.get("sha256") == digest:
-                    loaded = _load(fd, folder / file)
+                    loaded, descriptor = _load(fd, folder / file)
             finally:
-                if loaded is None:
+                if loaded is None or descriptor is None:
                     os.close(fd)
         if loaded is None or not _has(loaded, symbols, version):
             return None
-        return Loaded(folder / file, loaded)
+        return Loaded(folder / file, loaded, descriptor)
     except (OSError, ValueError, AttributeError):
         return None
