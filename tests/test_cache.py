@@ -75,8 +75,25 @@ def test_an_entry_that_links_out_of_the_cache_is_rebuilt(tmp_path, monkeypatch):
     entry = library.parent
     shutil.move(entry, tmp_path / "outside")
     entry.symlink_to(tmp_path / "outside")
+    kept = sorted(path.name for path in (tmp_path / "outside").iterdir())
     _rebuilt(tmp_path / "cache", monkeypatch)
     assert not entry.is_symlink()
+    assert not list((tmp_path / "cache").glob(".corrupt-*")), "the link moved aside stays"
+    assert sorted(path.name for path in (tmp_path / "outside").iterdir()) == kept
+
+
+def test_a_link_a_dead_run_moved_aside_is_deleted_not_followed(tmp_path, monkeypatch):
+    cache, outside = tmp_path / "cache", tmp_path / "outside"
+    outside.mkdir()
+    (outside / "kept").write_text("not the cache's")
+    cache.mkdir(mode=0o700)
+    finished = subprocess.Popen(["true"])
+    finished.wait()
+    link = cache / f".corrupt-{'0' * 24}-{finished.pid}-0123456789ab"
+    link.symlink_to(outside)
+    _rebuilt(cache, monkeypatch)
+    assert not os.path.lexists(link)
+    assert (outside / "kept").read_text() == "not the cache's"
 
 
 def test_a_library_of_another_version_is_rebuilt(tmp_path, monkeypatch):

@@ -274,7 +274,17 @@ def _clean_dead(cache: Path) -> None:
     for folder in (*cache.glob(".build-*"), *cache.glob(".corrupt-*")):
         pid_text = folder.name.rsplit("-", 2)[-2]
         if pid_text.isdigit() and not process_alive(int(pid_text)):
-            shutil.rmtree(folder, ignore_errors=True)
+            _remove(folder)
+
+
+def _remove(path: Path) -> None:
+    """Delete the folder ``path``, or the link ``path`` itself if it is one (never what it
+    points to: ``shutil.rmtree`` refuses a link, which would stay forever)."""
+    if path.is_symlink():
+        with contextlib.suppress(OSError):
+            path.unlink()
+    else:
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def process_alive(pid: int) -> bool:
@@ -323,7 +333,7 @@ def build_shared(
         aside = _private(cache, f"corrupt-{key}")
         with contextlib.suppress(OSError):  # another run may have moved it already
             os.rename(folder, aside)
-        shutil.rmtree(aside, ignore_errors=True)
+        _remove(aside)
     sources = _checked_units(given.make(), name) if isinstance(given, Recipe) else given
     try:
         cache.mkdir(mode=0o700, parents=True, exist_ok=True)
