@@ -16,6 +16,7 @@ import functools
 import os
 import sys
 import threading
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -25,6 +26,7 @@ import casadi as ca
 from formation.control.engine.compiler import CompilerError
 from formation.planner import compiled
 from formation.planner.ipopt import ipopt_options
+from formation.planner.progress import Report
 from formation.planner.solvers import Solver, fatrop_options
 from formation.planner.transcription import Transcription
 
@@ -83,23 +85,58 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
             options["iteration_callback"] = callback
     loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
     found = library(recipe, setting.which) if setting.compiled else None
-    if found is not None and found.intact():
-        try:
-            with _own_search_path():
-                return Built(ca.nlpsol("leader", setting.which.value, found.name, options), loud)
-        except RuntimeError:
-            pass
+    if found is not None:
+        if not found.intact():
+            fell_back("the compiled library's descriptor no longer holds the file checked")
+        else:
+            try:
+                with _own_search_path():
+                    solver = ca.nlpsol("leader", setting.which.value, found.name, options)
+                return Built(solver, loud)
+            except RuntimeError as e:
+                fell_back(f"CasADi did not load the compiled library ({str(e).splitlines()[0]})")
     return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
+
+
+class CompiledFallbackWarning(UserWarning):
+    """The planner's solvers run on CasADi's functions, not the compiled ones (slower)."""
+
+
+@functools.cache
+def fell_back(reason: str) -> None:
+    """Warn, once per ``reason``, that the solvers run on CasADi's functions."""
+    warnings.warn(
+        f"{reason}; the planner runs on CasADi's functions of the whole NLP (slower)",
+        CompiledFallbackWarning,
+        stacklevel=2,
+    )
+
+
+def announce(recipe: Recipe, which: Solver, report: Report) -> None:
+    """Compile ``recipe``'s NLP functions for ``which`` if they are not yet (:func:`library`),
+    and ``report`` how long that took, once."""
+    found = library(recipe, which)
+    if found is not None and found.compile_time_s > 0:
+        _announced(found, report)
+
+
+@functools.cache
+def _announced(found: "Library", report: Report) -> None:
+    report(f"compiled the planner's {found.solver} functions in {found.compile_time_s:.2f} s")
 
 
 @dataclass(frozen=True)
 class Library:
     """A compiled NLP library as checked and loaded (:func:`.compiled.library`): the open
-    ``descriptor`` it was checked and loaded from, and that file's device and inode."""
+    ``descriptor`` it was checked and loaded from, that file's device and inode, and the
+    ``solver`` it is for."""
 
     descriptor: int
     device: int
     inode: int
+    solver: str
+    compile_time_s: float
+    """The seconds this process spent compiling it (0: found in the cache)."""
 
     @property
     def name(self) -> str:
@@ -148,12 +185,17 @@ def library(recipe: Recipe, which: Solver) -> Library | None:
         return None
     try:
         build = compiled.library(tr, which)
-    except CompilerError:
+    except CompilerError as e:
+        fell_back(str(e))
         return None
     if build.descriptor is None or not sys.platform.startswith("linux"):
+        fell_back(
+            "a compiled library is loaded only from its descriptor, and this system shows none"
+        )
         return None
     info = os.fstat(build.descriptor)
-    return Library(build.descriptor, info.st_dev, info.st_ino)
+    seconds = build.compile_time_s if build.compiled else 0.0
+    return Library(build.descriptor, info.st_dev, info.st_ino, which.value, seconds)
 
 
 @functools.lru_cache(maxsize=4 * CACHED_STRUCTURES)

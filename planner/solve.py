@@ -138,6 +138,8 @@ class Planner:
             else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
         )
         self._own: dict[tuple[Solver, bool], builds.Built] = {}
+        if progress is not None and compiled:
+            builds.announce(self.recipe, self.solvers[0], progress)
         self._solver(self.solvers[0], warm=False)
 
     @property

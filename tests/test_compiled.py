@@ -2,6 +2,7 @@
 of the whole NLP: the same values bit for bit, the same sparsity, the same plans; and the
 solver on CasADi's own functions where nothing can be compiled."""
 
+import dataclasses
 import functools
 import os
 import shutil
@@ -139,7 +140,11 @@ def test_without_a_compiler_fatrop_runs_on_casadis_functions(monkeypatch):
     recipe = Structure.of(_disc(7))
     with pytest.raises(CompilerError):
         compiled.library(Transcription(recipe), Solver.FATROP)
-    assert builds.library(recipe, Solver.FATROP) is None
+    builds.fell_back.cache_clear()
+    with pytest.warns(builds.CompiledFallbackWarning, match="no C compiler found") as said:
+        assert builds.library(recipe, Solver.FATROP) is None
+        assert builds.library(Structure.of(_disc(8)), Solver.FATROP) is None
+    assert len(said) == 1, "one warning, however many structures fall back"
     solver = builds.build(recipe, builds.Setting(Solver.FATROP, False)).solver
     assert solver.get_function("nlp_hess_l").class_name() == "SXFunction"
     planner = Planner(_disc(7), solver=Solver.FATROP)
@@ -205,9 +210,11 @@ def test_a_descriptor_that_no_longer_holds_the_checked_library_leaves_casadis_fu
 ):
     """Where the name would open another file than the one checked, nothing is loaded."""
     recipe, found = _fresh_library(tmp_path, monkeypatch)
-    other = builds.Library(found.descriptor, found.device, found.inode + 1)
+    other = dataclasses.replace(found, inode=found.inode + 1)
     monkeypatch.setattr(builds, "library", lambda recipe, which: other)
-    assert not _solver_is_compiled(recipe)
+    builds.fell_back.cache_clear()
+    with pytest.warns(builds.CompiledFallbackWarning, match="no longer holds"):
+        assert not _solver_is_compiled(recipe)
 
 
 def test_without_descriptors_to_load_from_the_solver_runs_on_casadis_functions(
@@ -216,9 +223,25 @@ def test_without_descriptors_to_load_from_the_solver_runs_on_casadis_functions(
     monkeypatch.setattr(entry, "_DESCRIPTORS", tmp_path / "no-proc")
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(builds, "library", functools.lru_cache(builds.library.__wrapped__))
+    builds.fell_back.cache_clear()
     recipe = Structure.of(_disc(7))
-    assert builds.library(recipe, Solver.FATROP) is None
+    with pytest.warns(builds.CompiledFallbackWarning, match="descriptor"):
+        assert builds.library(recipe, Solver.FATROP) is None
     assert not _solver_is_compiled(recipe)
+
+
+def test_a_planner_that_compiles_its_functions_says_so_once(tmp_path, monkeypatch):
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(builds, "library", functools.lru_cache(builds.library.__wrapped__))
+    said: list[str] = []
+    Planner(_disc(7), solver=Solver.FATROP, progress=said.append)
+    Planner(_disc(7), solver=Solver.FATROP, progress=said.append)
+    compiles = [line for line in said if line.startswith("compiled the planner's")]
+    assert len(compiles) == 1 and compiles[0].endswith(" s"), said
+    monkeypatch.setattr(builds, "library", functools.lru_cache(builds.library.__wrapped__))
+    said.clear()
+    Planner(_disc(7), solver=Solver.FATROP, progress=said.append)
+    assert not [line for line in said if line.startswith("compiled")], "a cache hit says nothing"
 
 
 @pytest.mark.parametrize("cost", ["velocity", "effort"])
