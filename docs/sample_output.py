@@ -17,7 +17,10 @@ BEGIN = "<!-- sample output: written by docs/sample_output.py; do not edit -->"
 END = "<!-- end of sample output -->"
 COMMAND = ["formation", "run"]
 _SECONDS = re.compile(r"\b\d+\.\d+ s\b")
-_COMPILED = re.compile(r"^formation: compiled the rollout in .*\n", re.M)
+_COMPILED = re.compile(
+    r"^formation: compiled the (?:rollout|planner.s \w+ functions) in .*\n", re.M
+)
+"""A line said only when the compile cache had no build (the rollout's, the planner's)."""
 
 
 def run_output() -> str:

@@ -96,6 +96,8 @@ def test_the_sample_output_check_ignores_the_compile_line():
     compiled = "formation: plan: x\nformation: compiled the rollout in 1.20 s\nformation: done\n"
     cached = "formation: plan: x\nformation: done\n"
     assert sample_output.without_seconds(compiled) == sample_output.without_seconds(cached)
+    planner = "formation: compiled the planner's fatrop functions in 1.40 s\n" + cached
+    assert sample_output.without_seconds(planner) == sample_output.without_seconds(cached)
     assert sample_output.without_seconds("a 0.25 s") == sample_output.without_seconds("a 9.5 s")
 
 
