@@ -181,16 +181,26 @@ def _solver_is_compiled(recipe: Structure) -> bool:
     return solver.get_function("nlp_hess_l").class_name() != "SXFunction"
 
 
-def test_a_library_planted_under_casadipath_never_runs(tmp_path, monkeypatch):
-    """CasADi looks for the name it is handed under ``$CASADIPATH`` first: a library planted
-    there in its place is never loaded, and the checked one is."""
+@pytest.mark.parametrize("how", ["$CASADIPATH", "GlobalOptions.setCasadiPath"])
+def test_a_library_planted_on_casadis_search_path_never_runs(tmp_path, monkeypatch, how):
+    """CasADi looks for the name it is handed under its search path first: a library planted
+    there in its place is never loaded, the checked one is, and the path is left as it was."""
     recipe, found = _fresh_library(tmp_path, monkeypatch)
     marker, evil = tmp_path / "planted-code-ran", tmp_path / "evil"
     _plant(evil / found.name.lstrip("/"), marker)
-    monkeypatch.setenv("CASADIPATH", str(evil))
-    assert _solver_is_compiled(recipe)
-    assert not marker.exists()
-    assert os.environ["CASADIPATH"] == str(evil)
+    before = ca.GlobalOptions.getCasadiPath()
+    if how == "$CASADIPATH":
+        monkeypatch.setenv("CASADIPATH", str(evil))
+    else:
+        monkeypatch.delenv("CASADIPATH", raising=False)
+        ca.GlobalOptions.setCasadiPath(str(evil))
+    try:
+        assert _solver_is_compiled(recipe)
+        assert not marker.exists()
+        assert ca.GlobalOptions.getCasadiPath() == (before if how == "$CASADIPATH" else str(evil))
+        assert os.environ.get("CASADIPATH") == (str(evil) if how == "$CASADIPATH" else None)
+    finally:
+        ca.GlobalOptions.setCasadiPath(before)
 
 
 def test_a_library_planted_in_the_working_folder_never_runs(tmp_path, monkeypatch):
