@@ -69,10 +69,11 @@ def test_the_summary_names_the_largest_change_and_when():
     filtered[4, 1] = Status.CHANGED
     found = Intervention.of(trajectory, SafetyFilter())
     robots = {
-        "A": Acted(1, t[3], t[3], t[3], 0.0, 1.0),
-        "B": Acted(2, t[1], t[4], t[1], -0.1, 0.0),
+        "A": Acted(1, 0.3, 0.3, 0.3, 0.0, 1.0, 1, 0.3, 0.3),  # braked at 0.3 s
+        "B": Acted(2, 0.1, 0.4, 0.1, -0.1, 0.0),
     }
-    assert found == Intervention(True, 3, 1, t[1], t[4], "A", t[3], 0.0, 1.0, robots)
+    assert t[3] != 0.3  # 0.30000000000000004: the summary says the step's time
+    assert found == Intervention(True, 3, 1, 0.1, 0.4, "A", 0.3, 0.0, 1.0, robots)
 
 
 def test_summary_json_says_what_the_filter_did(tmp_path):
@@ -82,7 +83,17 @@ def test_summary_json_says_what_the_filter_did(tmp_path):
     assert said["enabled"] is True
     assert said["samples"] >= 0
     for acted in said["robots"].values():
-        assert set(acted) == {"samples", "first_t", "last_t", "t", "dv", "dw"}
+        assert set(acted) == {
+            "samples",
+            "first_t",
+            "last_t",
+            "t",
+            "dv",
+            "dw",
+            "braking_samples",
+            "braking_first_t",
+            "braking_last_t",
+        }
     assert set(said) == {
         "enabled",
         "samples",

@@ -86,3 +86,49 @@ def test_a_run_the_filter_left_alone_draws_no_filter_marks(tmp_path):
     assert _filter_bands(laws) == []
     events = figures["motion.png"].axes[0]
     assert "filter acted" not in [t.get_text() for t in events.get_yticklabels()]
+
+
+def test_the_starred_robot_s_curve_is_drawn_above_the_others(tmp_path):
+    """v_turns' star is R1's at 5.68 s, but R1 was drawn first and R3 (0.138 m/s against R1's
+    0.132) covered it: the star sat on R3's curve."""
+    record = _run("v_turns").summary.safety_filter
+    _, v_ax, w_ax = _drawn("v_turns", tmp_path)["motion.png"].axes
+    for ax in (v_ax, w_ax):
+        curves = [line for line in ax.lines if line.get_linestyle() == "-"]
+        names = _run("v_turns").trajectory.names
+        starred = curves[names.index(record.robot)]
+        assert all(starred.get_zorder() > c.get_zorder() for c in curves if c is not starred)
+
+
+def test_the_events_caption_says_which_rows_count_which_robots(tmp_path):
+    events = _drawn("v_turns", tmp_path)["motion.png"].axes[0]
+    caption = events.get_title(loc="left")
+    assert "any follower" in caption and "the leader included" in caption
+
+
+def test_a_filter_that_never_acted_says_it_was_on(tmp_path):
+    """crossing_turn: the filter ran and changed nothing; motion.png looked as if it were off."""
+    assert _run("crossing_turn").summary.safety_filter.samples == 0
+    events = _drawn("crossing_turn", tmp_path)["motion.png"].axes[0]
+    assert "filter on, never acted" in [t.get_text() for t in events.get_yticklabels()]
+
+
+def test_where_a_filter_braked_is_in_the_summary_and_on_the_figures(tmp_path):
+    """v_turns braked twice (braking_samples 2) and nothing said who or when."""
+    result = _run("v_turns")
+    record, status = result.summary.safety_filter, result.trajectory.filtered
+    braked = status == Status.BRAKING
+    assert record.braking_samples > 0
+    for r, name in enumerate(result.trajectory.names):
+        acted = record.robots.get(name)
+        count = int(braked[:, r].sum())
+        assert (0 if acted is None else acted.braking_samples) == count
+        if count:
+            assert acted.braking_first_t == round(float(result.trajectory.t[braked[:, r]][0]), 9)
+    figures = _drawn("v_turns", tmp_path)
+    (laws,) = figures["laws.png"].axes
+    crosses = [line for line in laws.lines if line.get_marker() == "X"]
+    assert sum(len(line.get_xdata()) for line in crosses) == int(braked.sum())
+    events = figures["motion.png"].axes[0]
+    assert "filter braked" in [t.get_text() for t in events.get_yticklabels()]
+    assert "filter braked: no safe command" in [t.get_text() for t in laws.get_legend().get_texts()]

@@ -177,6 +177,8 @@ def _run(args: argparse.Namespace) -> int:
             f"{_metres(clear.robot_robot)}, robot-obstacle {_metres(clear.robot_obstacle)}; "
             f"{summary.collisions} collisions -> {printed(out)}"
         )
+        if summary.safety_filter is not None:
+            print(summary.safety_filter.line())
     if summary.diverged is not None:
         where = summary.diverged
         print(

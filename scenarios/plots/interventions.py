@@ -18,6 +18,15 @@ from formation.scenarios.jobs.pipeline import RunResult
 from formation.scenarios.report.summary import Intervention
 
 FILTER_COLOUR = "#e6550d"
+BRAKING_COLOUR = "#7f2704"
+"""Where a filter found no safe command and braked."""
+BRAKING: dict[str, Any] = {
+    "marker": "X",
+    "ms": 7,
+    "mfc": BRAKING_COLOUR,
+    "mec": "white",
+    "mew": 0.6,
+}
 LAW_COMMAND = "-."
 """How motion.png draws the law's command where a filter changed it (the limits are dashed and
 dotted)."""
@@ -26,11 +35,13 @@ STAR: dict[str, Any] = {"marker": "*", "ms": 11, "mfc": "white", "mec": "k", "me
 
 @dataclass(frozen=True)
 class Changed:
-    """Where the filters changed a command: ``mask`` (T, R), the ``nominal`` commands
-    (T, R, 2) they changed and the summary's ``largest`` change (its robot, time, Δv, Δω),
-    that robot's index ``robot`` and the change's ``sample``."""
+    """Where the filters changed a command: ``mask`` (T, R), where they braked ``braking``
+    (T, R), the ``nominal`` commands (T, R, 2) they changed and the summary's ``largest``
+    change (its robot, time, Δv, Δω), that robot's index ``robot`` and the change's
+    ``sample``."""
 
     mask: NDArray[np.bool_]
+    braking: NDArray[np.bool_]
     nominal: NDArray[np.float64]
     largest: Intervention
     robot: int
@@ -47,7 +58,9 @@ def changed(result: RunResult) -> Changed | None:
     if record.robot is None or record.t is None or not mask.any():
         return None
     sample = int(np.argmin(np.abs(trajectory.t - record.t)))
-    return Changed(mask, trajectory.nominal, record, trajectory.names.index(record.robot), sample)
+    braking = np.asarray(trajectory.filtered == Status.BRAKING)
+    robot = trajectory.names.index(record.robot)
+    return Changed(mask, braking, trajectory.nominal, record, robot, sample)
 
 
 def largest_label(record: Intervention) -> str:
@@ -83,19 +96,31 @@ def draw_on_laws(ax: Axes, result: RunResult, found: Changed) -> list[Artist]:
         if found.mask[:, r].any():
             band = (r + FILTER_BAR[0], FILTER_BAR[1])
             ax.broken_barh(spans(found.mask[:, r], t), band, color=FILTER_COLOUR, lw=0)
+    middle = FILTER_BAR[0] + FILTER_BAR[1] / 2
+    for robot in np.flatnonzero(found.braking.any(axis=0)):
+        braked = t[found.braking[:, robot]]
+        ax.plot(braked, np.full(len(braked), robot + middle), ls="", **BRAKING, zorder=4)
     record, row = found.largest, found.robot
-    ax.plot([t[found.sample]], [row + FILTER_BAR[0] + FILTER_BAR[1] / 2], ls="", **STAR, zorder=4)
+    ax.plot([t[found.sample]], [row + middle], ls="", **STAR, zorder=5)
     return [
         Patch(color=FILTER_COLOUR, label="safety filter changed its command"),
         Line2D([], [], ls="", **STAR, label=largest_label(record)),
+        *_braking_entry(found),
     ]
+
+
+def _braking_entry(found: Changed) -> list[Artist]:
+    """The legend's entry for the samples a filter braked at, if it did."""
+    if not found.braking.any():
+        return []
+    return [Line2D([], [], ls="", **BRAKING, label="filter braked: no safe command")]
 
 
 def draw_on_motion(
     axes: tuple[Axes, Axes], result: RunResult, found: Changed, colours: list[str]
 ) -> list[Artist]:
-    """motion.png's law commands (dotted, where a filter changed them) and star on the ``v``
-    and ``ω`` axes; its legend entries."""
+    """motion.png's law commands (dash-dotted, where a filter changed them), star and marks
+    where a filter braked on the ``v`` and ``ω`` axes; its legend entries."""
     t, control = result.trajectory.t, result.trajectory.control
     for robot in np.flatnonzero(found.mask.any(axis=0)):
         for ax, column in zip(axes, (0, 1), strict=True):
@@ -103,10 +128,14 @@ def draw_on_motion(
             ax.plot(t, wanted, color=colours[robot], lw=1.0, ls=LAW_COMMAND)
     record, k, r = found.largest, found.sample, found.robot
     for ax, column in zip(axes, (0, 1), strict=True):
+        for robot in np.flatnonzero(found.braking.any(axis=0)):
+            braked = found.braking[:, robot]
+            ax.plot(t[braked], control[braked, robot, column], ls="", **BRAKING, zorder=4)
         ax.plot([t[k]], [control[k, r, column]], ls="", **STAR, zorder=5)
     return [
         Line2D(
             [], [], color="0.3", lw=1.0, ls=LAW_COMMAND, label="the law's command, where changed"
         ),
         Line2D([], [], ls="", **STAR, label=largest_label(record)),
+        *_braking_entry(found),
     ]

@@ -23,8 +23,11 @@ from formation.scenarios.plots.drawing import (
     title,
 )
 from formation.scenarios.plots.interventions import (
+    BRAKING,
+    BRAKING_COLOUR,
     FILTER_COLOUR,
     LAW_BAR,
+    Changed,
     changed,
     draw_on_laws,
     draw_on_motion,
@@ -57,21 +60,24 @@ def _shade(axes: list[Axes], spans: list[tuple[float, float]], colour: str) -> N
 def motion_figure(result: RunResult, path: Path) -> None:
     """Every robot's ``v`` and ``ω`` against time, the limits as dashed lines; above them, a
     row each for the intervals where a follower sat at a limit and where one reversed (shaded
-    over the curves, the two overlapped and read as one band) and, where a safety filter
-    changed a command, one for the samples where any robot's did, the law's command dotted
-    beside the one applied and the largest change starred."""
+    over the curves, the two overlapped and read as one band) and one for the samples where
+    any robot's safety filter changed its command (saying so where it was off or never
+    acted) and where one braked, the law's command dash-dotted beside the one applied, the
+    largest change starred on its robot's curve, drawn above the others."""
     trajectory, formation = result.trajectory, result.scenario.formation
     t, control = trajectory.t, trajectory.control
     found = changed(result)
+    filter_rows = _filter_rows(result, found)
     fig = Figure(figsize=(10, 6.4), layout="constrained")
     events_ax, v_ax, w_ax = fig.subplots(
-        3, 1, sharex=True, gridspec_kw={"height_ratios": [0.14 if found is None else 0.22, 1, 1]}
+        3, 1, sharex=True, gridspec_kw={"height_ratios": [0.14 + 0.08 * len(filter_rows), 1, 1]}
     )
     colours = robot_colours(len(trajectory.names))
     for r, name in enumerate(trajectory.names):
         width = 1.6 if r == 0 else 1.0
-        v_ax.plot(t, control[:, r, 0], color=colours[r], lw=width, label=name)
-        w_ax.plot(t, control[:, r, 1], color=colours[r], lw=width)
+        above = 2.5 if found is not None and r == found.robot else 2.0
+        v_ax.plot(t, control[:, r, 0], color=colours[r], lw=width, label=name, zorder=above)
+        w_ax.plot(t, control[:, r, 1], color=colours[r], lw=width, zorder=above)
     handles: list[Artist] = []
     at_limit = np.zeros(len(t), dtype=bool)
     for ax, limit, k, unit, style in (
@@ -94,18 +100,22 @@ def motion_figure(result: RunResult, path: Path) -> None:
             handles.append(Line2D([], [], color="k", lw=0.9, ls=style, label=label))
     reversing = np.asarray((control[:, 1:, 0] < REVERSING).any(axis=1))
     rows = [("at a limit", at_limit, SATURATED_COLOUR), ("reversing", reversing, REVERSING_COLOUR)]
+    rows += filter_rows
     if found is not None:
-        rows.append(("filter acted", np.asarray(found.mask.any(axis=1)), FILTER_COLOUR))
         handles += draw_on_motion((v_ax, w_ax), result, found, colours)
     for row, (_, mask, colour) in enumerate(rows):
         events_ax.broken_barh(spans(mask, t), (row + 0.15, 0.7), color=colour, lw=0)
+        if colour == BRAKING_COLOUR:  # a sample or two: too narrow a bar to see
+            events_ax.plot(t[mask], np.full(int(mask.sum()), row + 0.5), ls="", **BRAKING)
     events_ax.set_ylim(-0.05, len(rows) + 0.05)
     events_ax.set_yticks(
         [row + 0.5 for row in range(len(rows))], [label for label, _, _ in rows], fontsize=8
     )
     events_ax.invert_yaxis()
     events_ax.tick_params(axis="x", length=0)
-    who = "a follower" if found is None else "a follower; filter acted: any robot"
+    who = "at a limit, reversing: any follower"
+    if filter_rows:
+        who += "; filter rows: any robot, the leader included"
     events_ax.set_title(who, fontsize=8, loc="left", pad=2)
     v_ax.set_ylabel("v [m/s]")
     w_ax.set_ylabel("ω [rad/s]")
@@ -118,6 +128,25 @@ def motion_figure(result: RunResult, path: Path) -> None:
     side_legend(v_ax, [*robots, *handles])
     title(fig, f"{result.scenario.name}: commanded velocities{_drivers(result)}")
     fig.savefig(path, dpi=130)
+
+
+def _filter_rows(
+    result: RunResult, found: Changed | None
+) -> list[tuple[str, NDArray[np.bool_], str]]:
+    """motion.png's rows for the safety filter: where it acted and braked, or a row saying
+    it was off or never acted (none where the run did not record it)."""
+    record, status = result.summary.safety_filter, result.trajectory.filtered
+    nothing = np.zeros(len(result.trajectory.t), dtype=bool)
+    if record is None:
+        return []
+    if not record.enabled:
+        return [("filter off", nothing, FILTER_COLOUR)]
+    if found is None:
+        return [] if status is None else [("filter on, never acted", nothing, FILTER_COLOUR)]
+    rows = [("filter acted", np.asarray(found.mask.any(axis=1)), FILTER_COLOUR)]
+    if found.braking.any():
+        rows.append(("filter braked", np.asarray(found.braking.any(axis=1)), BRAKING_COLOUR))
+    return rows
 
 
 def _drivers(result: RunResult) -> str:

@@ -193,12 +193,19 @@ class Motion:
     max_abs_alpha: float
 
 
+def _time(t: float) -> float:
+    """A sample's time without the float noise of summing steps (7.1000000000000005 s)."""
+    return round(t, 9)
+
+
 @dataclass(frozen=True)
 class Acted:
     """What one robot's safety filter did: at how many ``samples`` it changed the robot's
     command, the first and last time (``first_t``, ``last_t``, s), and its largest change
     (in the filter's measure ``sqrt(Δv² + (turn Δω)²)``) at time ``t`` (s): ``dv`` (m/s)
-    and ``dw`` (rad/s), filtered minus the law's."""
+    and ``dw`` (rad/s), filtered minus the law's; and at how many samples it found no safe
+    command and braked (``braking_samples``), first and last at ``braking_first_t`` and
+    ``braking_last_t`` (s, None where it never did)."""
 
     samples: int
     first_t: float
@@ -206,6 +213,9 @@ class Acted:
     t: float
     dv: float
     dw: float
+    braking_samples: int = 0
+    braking_first_t: float | None = None
+    braking_last_t: float | None = None
 
 
 @dataclass(frozen=True)
@@ -240,32 +250,59 @@ class Intervention:
             return cls(barrier.enabled, 0, braking)
         change = trajectory.control - trajectory.nominal
         measure = np.where(changed, np.hypot(change[..., 0], barrier.turn * change[..., 1]), -1.0)
-        t = trajectory.t
+        t = [_time(float(at)) for at in trajectory.t]
         robots = {}
         for robot in np.flatnonzero(changed.any(axis=0)):
             mine = np.flatnonzero(changed[:, robot])
+            braked = np.flatnonzero(trajectory.filtered[:, robot] == Status.BRAKING)
             peak = int(np.argmax(measure[:, robot]))
             robots[trajectory.names[robot]] = Acted(
                 int(mine.size),
-                float(t[mine[0]]),
-                float(t[mine[-1]]),
-                float(t[peak]),
+                t[mine[0]],
+                t[mine[-1]],
+                t[peak],
                 float(change[peak, robot, 0]),
                 float(change[peak, robot, 1]),
+                int(braked.size),
+                t[braked[0]] if braked.size else None,
+                t[braked[-1]] if braked.size else None,
             )
         k, i = (int(n) for n in np.unravel_index(int(np.argmax(measure)), changed.shape))
         return cls(
             barrier.enabled,
             int(rows.size),
             braking,
-            float(t[rows[0]]),
-            float(t[rows[-1]]),
+            t[rows[0]],
+            t[rows[-1]],
             trajectory.names[i],
-            float(t[k]),
+            t[k],
             float(change[k, i, 0]),
             float(change[k, i, 1]),
             robots,
         )
+
+    def line(self) -> str:
+        """What the run's summary says of it: off, on and never acting, or on whom it acted,
+        its largest change and where it braked."""
+        if not self.enabled:
+            return "safety filter: off"
+        if not self.robots:
+            return "safety filter: on, acted on nobody"
+        said = f"safety filter: on, acted on {', '.join(self.robots)} at {self.samples} samples"
+        if self.robot is not None and self.dv is not None and self.dw is not None:
+            said += (
+                f"; largest change {self.robot} at {self.t:g} s"
+                f" (dv {self.dv:+.3f} m/s, dw {self.dw:+.3f} rad/s)"
+            )
+        braked = [
+            f"{name} {acted.braking_samples} samples, {acted.braking_first_t:g}"
+            f" to {acted.braking_last_t:g} s"
+            for name, acted in self.robots.items()
+            if acted.braking_samples
+        ]
+        if braked:
+            said += f"; no safe command, braked: {', '.join(braked)}"
+        return said
 
 
 @dataclass(frozen=True)
