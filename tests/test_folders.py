@@ -301,8 +301,9 @@ def test_a_printed_path_is_one_line(tmp_path, capsys):
     out = tmp_path / "a\nb\x1b[2J"
     assert main(["run", "lines_and_arcs", "--out", str(out), "--no-plots"]) == 0
     said = capsys.readouterr().out
-    assert len(said.strip().splitlines()) == 1 and "\x1b" not in said
-    assert repr(str(out)) in said
+    summary, filtered = said.strip().splitlines()  # the run's line, then the filter's
+    assert "\x1b" not in said and filtered.startswith("safety filter:")
+    assert repr(str(out)) in summary
     assert (out / "summary.json").exists()
 
 
