@@ -3,6 +3,7 @@ changed its command and stars the largest change; motion.png has a row for them,
 command where changed and the star; a run where the filter changed nothing draws none."""
 
 import functools
+from importlib import resources
 from pathlib import Path
 from unittest import mock
 
@@ -15,6 +16,7 @@ from formation.control.laws.barrier import Status
 from formation.scenarios import RunResult, load_scenario, run
 from formation.scenarios.plots.figures import write_figures
 from formation.scenarios.plots.interventions import FILTER_COLOUR, LAW_COMMAND, spans
+from formation.scenarios.spec.load import loads_scenario
 
 pytestmark = pytest.mark.xdist_group("figure_filter")
 
@@ -26,6 +28,11 @@ def _run(name: str) -> RunResult:
 
 def _drawn(name: str, folder: Path) -> dict[str, matplotlib.figure.Figure]:
     """``write_figures``' figures for ``name`` by file name."""
+    return _figures(_run(name), folder)
+
+
+def _figures(result: RunResult, folder: Path) -> dict[str, matplotlib.figure.Figure]:
+    """``write_figures``' figures for ``result`` by file name."""
     figures = {}
     save = matplotlib.figure.Figure.savefig
 
@@ -34,7 +41,7 @@ def _drawn(name: str, folder: Path) -> dict[str, matplotlib.figure.Figure]:
         return save(self, path, *args, **kwargs)
 
     with mock.patch.object(matplotlib.figure.Figure, "savefig", kept):
-        write_figures(_run(name), folder)
+        write_figures(result, folder)
     return figures
 
 
@@ -132,3 +139,12 @@ def test_where_a_filter_braked_is_in_the_summary_and_on_the_figures(tmp_path):
     events = figures["motion.png"].axes[0]
     assert "filter braked" in [t.get_text() for t in events.get_yticklabels()]
     assert "filter braked: no safe command" in [t.get_text() for t in laws.get_legend().get_texts()]
+
+
+def test_a_run_with_the_filter_off_says_so(tmp_path):
+    source = load_scenario("crossing_turn").source
+    text = resources.files("formation.scenarios").joinpath(source).read_text()
+    result = run(loads_scenario(text + "\n[safety_filter]\nenabled = false\n", "off.toml"))
+    assert result.summary.safety_filter.line() == "safety filter: off"
+    events = _figures(result, tmp_path)["motion.png"].axes[0]
+    assert "filter off" in [t.get_text() for t in events.get_yticklabels()]
