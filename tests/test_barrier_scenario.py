@@ -10,7 +10,9 @@ from fixtures import USER_SCENARIO
 
 from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.barrier import SafetyFilter, Status
+from formation.control.model.modes import Mode
 from formation.scenarios.cli import main
+from formation.scenarios.report.findings import switches
 from formation.scenarios.report.summary import Acted, Intervention
 from formation.scenarios.spec.load import loads_scenario
 
@@ -153,3 +155,21 @@ def test_without_switching_the_filter_keeps_the_bent_corridor_s_tail_off_the_wal
     acted = result.summary.safety_filter
     assert len(result.phases) > 1 and acted is not None and "R3" in acted.robots
     assert acted.robots["R3"].samples > 0 and acted.first_t is not None
+
+
+def test_switch_times_are_the_steps_times_without_float_noise():
+    t = np.arange(5) * 0.1
+    mode = np.zeros((5, 1), dtype=np.int64)
+    mode[3:, 0] = Mode.L_L
+    trajectory = Trajectory(
+        t=t,
+        pose=np.zeros((5, 1, 3)),
+        control=np.zeros((5, 1, 2)),
+        sin_gap=np.zeros((5, 1)),
+        mode=mode,
+        obstacle=np.full((5, 1), -1, dtype=np.int64),
+        names=("A",),
+    )
+    found = switches(trajectory)
+    assert t[3] != 0.3  # 0.30000000000000004
+    assert [s.t for s in found] == [0.3]

@@ -11,7 +11,7 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import LawChange
 from formation.control.model.formation import Formation
 from formation.control.model.modes import Mode
-from formation.scenarios.report.summary import Limits, Motion, Singularity, Switch
+from formation.scenarios.report.summary import Limits, Motion, Singularity, Switch, sample_time
 
 REVERSING = -0.01
 """m/s: below this a robot counts as reversing."""
@@ -33,7 +33,7 @@ def singularities(trajectory: Trajectory) -> list[Singularity]:
         near = np.nan_to_num(gap[:, r], nan=np.inf) < SINGULAR_THRESHOLD
         entering = np.flatnonzero(near & ~np.concatenate([[False], near[:-1]]))
         events += [
-            Singularity(float(trajectory.t[k]), name, float(trajectory.sin_gap[k, r]))
+            Singularity(sample_time(float(trajectory.t[k])), name, float(trajectory.sin_gap[k, r]))
             for k in entering
         ]
     return sorted(events, key=lambda e: e.t)
@@ -49,7 +49,7 @@ def switches(trajectory: Trajectory) -> list[Switch]:
         events.append(
             Switch(
                 int(k + 1),
-                float(trajectory.t[k + 1]),
+                sample_time(float(trajectory.t[k + 1])),
                 trajectory.names[r],
                 Mode(law[k, r]).label,
                 Mode(law[k + 1, r]).label,

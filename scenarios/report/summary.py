@@ -17,6 +17,11 @@ from formation.planner.receding import RecedingPlan, median_max
 from formation.scenarios.spec.scenario import Scenario
 
 
+def sample_time(t: float) -> float:
+    """A sample's time without the float noise of summing steps (7.1000000000000005 s)."""
+    return round(t, 9)
+
+
 @dataclass(frozen=True)
 class PlanSummary:
     """The leader's plan: the solver's ``status`` in words, its ``iterations``, the solve and build
@@ -193,11 +198,6 @@ class Motion:
     max_abs_alpha: float
 
 
-def _time(t: float) -> float:
-    """A sample's time without the float noise of summing steps (7.1000000000000005 s)."""
-    return round(t, 9)
-
-
 @dataclass(frozen=True)
 class Acted:
     """What one robot's safety filter did: at how many ``samples`` it changed the robot's
@@ -250,7 +250,7 @@ class Intervention:
             return cls(barrier.enabled, 0, braking)
         change = trajectory.control - trajectory.nominal
         measure = np.where(changed, np.hypot(change[..., 0], barrier.turn * change[..., 1]), -1.0)
-        t = [_time(float(at)) for at in trajectory.t]
+        t = [sample_time(float(at)) for at in trajectory.t]
         robots = {}
         for robot in np.flatnonzero(changed.any(axis=0)):
             mine = np.flatnonzero(changed[:, robot])
