@@ -18,9 +18,9 @@ from numpy.typing import NDArray
 from formation.control.events.ordering import nominal_poses, sides_of
 from formation.control.model.formation import Formation
 from formation.planner.avoidance import disc_clearances
+from formation.planner.passing import PathPlanner
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import Report
-from formation.planner.solve import Planner
 from formation.planner.solvers import Solver
 from formation.planner.transcription import Stages, Structure, Transcription
 
@@ -119,9 +119,10 @@ class FootprintRecipe:
         return FootprintTranscription(self.structure, self.footprint)
 
 
-class FootprintPlanner(Planner):
+class FootprintPlanner(PathPlanner):
     """A :class:`Planner` whose NLP keeps ``footprint`` clear of the discs too; planners of
-    one structure and footprint share one build."""
+    one structure and footprint share one build. It solves cold from a given path too
+    (:class:`~.passing.PathPlanner`)."""
 
     def __init__(
         self,

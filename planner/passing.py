@@ -3,6 +3,7 @@ re-solve is solved from the warm start (the side the leader is on) and from a gu
 disc's other side, and the cheaper feasible plan is kept, so a side taken on a first estimate
 of the disc is not kept for that alone."""
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -65,11 +66,8 @@ def near_disc(in_force: PlanResult, offset: float, problem: PlanningProblem) -> 
     return Near(nearest, 1.0 if way[0] * off[1] - way[1] * off[0] >= 0 else -1.0)
 
 
-def guessed(
-    planner: Planner, problem: PlanningProblem, template: PlanResult, path: np.ndarray
-) -> PlanResult:
-    """A start for ``planner`` along the polyline ``path`` (``template``'s shape, no
-    multipliers)."""
+def along(planner: Planner, problem: PlanningProblem, path: np.ndarray) -> np.ndarray:
+    """``planner``'s unknowns for ``problem`` along the polyline ``path`` at constant speed."""
     tr, s = planner.transcription, planner.structure
     h = problem.duration / s.intervals
     node_t = np.arange(s.intervals + 1, dtype=float) * h
@@ -81,12 +79,53 @@ def guessed(
         w[tr.input_index] = velocity.reshape(s.intervals, s.degree, 2)
     if tr.time_index is not None:
         w[tr.time_index] = problem.duration
+    return w
+
+
+def guessed(
+    planner: Planner, problem: PlanningProblem, template: PlanResult, path: np.ndarray
+) -> PlanResult:
+    """A start for ``planner`` along the polyline ``path`` (``template``'s shape, no
+    multipliers)."""
     return replace(
         template,
-        solution=w,
+        solution=along(planner, problem, path),
         multipliers_x=np.zeros_like(template.multipliers_x),
         multipliers_g=np.zeros_like(template.multipliers_g),
     )
+
+
+class PathPlanner(Planner):
+    """A :class:`Planner` that also solves cold, as a first plan is, from a guess along a
+    given path (:meth:`solve_along`). The warm solver, its barrier begun near the last
+    optimum's, crawls from a guess without multipliers: measured on crossing_walk's seed 40 at
+    5 Hz, 45 guesses round the other side took Fatrop's 100 iterations and Ipopt after it, half
+    the run's CPU time."""
+
+    _path: np.ndarray | None = None
+
+    def solve_along(self, problem: PlanningProblem, path: np.ndarray) -> PlanResult:
+        """``problem`` solved cold from a guess along the polyline ``path``."""
+        self._path = path
+        try:
+            return self.solve(problem)
+        finally:
+            self._path = None
+
+    def _guess(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+        if self._path is None:
+            return super()._guess(problem)
+        w = along(self, problem, self._path)
+        return w, self.transcription.positions(w, problem)
+
+
+def _round(
+    planner: Planner, problem: PlanningProblem, warm: PlanResult, path: np.ndarray
+) -> PlanResult:
+    """``problem`` solved from a guess along ``path``: cold where ``planner`` can."""
+    if isinstance(planner, PathPlanner):
+        return planner.solve_along(problem, path)
+    return planner.solve(problem, warm=guessed(planner, problem, warm, path))
 
 
 def solve_on_merit(
@@ -99,14 +138,16 @@ def solve_on_merit(
     other side: the cheaper feasible plan. Raises PlanError when neither is found."""
     found: list[tuple[float, PlanResult, float]] = []
     error: PlanError | None = None
-    starts = [(0.0, warm)]
+    tries: list[tuple[float, Callable[[], PlanResult]]] = [
+        (0.0, lambda: planner.solve(problem, warm=warm))
+    ]
     if near is not None:
         other = -near.side
         path = passing(problem, near.index, other)
-        starts.append((other, guessed(planner, problem, warm, path)))
-    for side, start in starts:
+        tries.append((other, lambda: _round(planner, problem, warm, path)))
+    for side, attempt in tries:
         try:
-            plan = planner.solve(problem, warm=start)
+            plan = attempt()
         except PlanError as e:
             raise_if_interrupted()  # Ipopt reports Ctrl-C as a failed solve
             error = error or e
@@ -116,4 +157,4 @@ def solve_on_merit(
         assert error is not None
         raise error
     _, best, side = min(found, key=lambda f: f[0])
-    return Chosen(best, len(starts), side)
+    return Chosen(best, len(tries), side)

@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from formation.control.model.obstacles import Disc
 from formation.interrupts import raise_if_interrupted
 from formation.planner.braking import Braking, braking
+from formation.planner.footprint import FootprintPlanner, Place
 from formation.planner.passing import COMPARE_S, near_disc, solve_on_merit
 from formation.planner.problem import PlanningProblem, Pose
 from formation.planner.result import PlanResult
@@ -163,9 +164,26 @@ def _known(problem: PlanningProblem) -> Observer:
     return observe
 
 
-def arriving_clear(problem: PlanningProblem) -> PlanningProblem:
+def _within(point: NDArray[np.float64], disc: Disc, grown: float) -> tuple[float, float] | None:
+    """When (s, from the problem's start) ``disc`` is within ``grown`` of ``point``, as its
+    constant-velocity prediction has it; None if never, or if it stands (always or never)."""
+    offset = point - np.asarray(disc.center, dtype=float)
+    drift = np.asarray(disc.velocity, dtype=float)
+    speed2 = float(drift @ drift)
+    if speed2 == 0.0:
+        return None
+    along = float(offset @ drift) / speed2  # when it passes nearest the point
+    room = grown**2 - (float(offset @ offset) - along**2 * speed2)
+    if room <= 0.0:
+        return None
+    half = math.sqrt(room / speed2)
+    return along - half, along + half
+
+
+def arriving_clear(problem: PlanningProblem, places: tuple[Place, ...] = ()) -> PlanningProblem:
     """``problem`` with its horizon lengthened, where a disc is predicted within its grown
-    radius of the goal at the horizon's end, until that disc is predicted to have left it
+    radius of the goal, or of a follower's place (``places``, in the leader's frame) at the
+    goal, at the horizon's end, until that disc is predicted to have left it
     (:data:`ARRIVAL_SLACK_S` after): a constant-velocity prediction crosses the goal for a
     while, and arriving later, not a narrower margin, is what lets the leader plan to it. A
     disc that stays (too slow to leave within :data:`LONGEST_ARRIVAL_S`) is left for the solve
@@ -175,17 +193,21 @@ def arriving_clear(problem: PlanningProblem) -> PlanningProblem:
     if problem.v_max is not None:
         far = math.dist(problem.start[:2], problem.goal[:2])
         duration = max(duration, REACH * far / problem.v_max)
-    goal = np.asarray(problem.goal[:2], dtype=float)
-    for o in problem.obstacles:
-        offset = goal - np.asarray(o.center, dtype=float)
-        drift = np.asarray(o.velocity, dtype=float)
-        speed2, grown = float(drift @ drift), problem.grown_radius(o)
-        if math.dist(goal, o.center_at(duration)) >= grown or speed2 == 0.0:
-            continue
-        along = float(offset @ drift) / speed2  # when it passes nearest the goal
-        across2 = float(offset @ offset) - along**2 * speed2
-        leaves = along + math.sqrt(max(grown**2 - across2, 0.0) / speed2)
-        duration = max(duration, leaves + ARRIVAL_SLACK_S)
+    x, y, theta = problem.goal
+    c, s = math.cos(theta), math.sin(theta)
+    points = [np.array([x + ox * c - oy * s, y + ox * s + oy * c]) for ox, oy in places]
+    spans = [
+        span
+        for o in problem.obstacles
+        for point in [np.array([x, y]), *points]
+        if (span := _within(point, o, problem.grown_radius(o))) is not None
+    ]
+    moved = True
+    while moved:  # leaving one point's span may enter another's
+        moved = False
+        for enter, leave in spans:
+            if enter < duration < leave:
+                duration, moved = leave + ARRIVAL_SLACK_S, True
     if duration == problem.duration or duration > problem.duration + LONGEST_ARRIVAL_S:
         return problem
     return replace(problem, duration=duration)
@@ -204,6 +226,7 @@ def plan_receding(
     what the leader ``observe``s; a failed re-solve brakes along the last feasible plan at
     ``a_max`` (m/s², None: at once). Raises PlanError only if the first solve fails."""
     observe = observe or _known(problem)
+    places = planner.footprint.places if isinstance(planner, FootprintPlanner) else ()
     first = planner.solve(problem)
     plans: list[InForce] = [first]
     starts = [0.0]
@@ -222,7 +245,7 @@ def plan_receding(
         left = max(end - t, 1e-3)
         horizon = left if replanning.horizon is None else min(replanning.horizon, left)
         wanted = replace(problem, start=seen.pose, duration=horizon, obstacles=seen.discs)
-        sub = arriving_clear(wanted)
+        sub = arriving_clear(wanted, places)
         later += sub is not wanted
         clock = time.perf_counter()
         try:

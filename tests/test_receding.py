@@ -1,0 +1,81 @@
+"""The receding-horizon leader's re-solves: a horizon that ends with a follower's place clear
+of the discs, and the other side of a disc solved cold."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from formation.control.model.obstacles import Disc
+from formation.planner import Mesh, PlanningProblem
+from formation.planner.footprint import Footprint, FootprintPlanner, footprint_clearance
+from formation.planner.guess import passing
+from formation.planner.passing import guessed
+from formation.planner.receding import ARRIVAL_SLACK_S, arriving_clear
+from formation.planner.solve import PlanError
+from formation.planner.solvers import FATROP_MAX_ITERATIONS, Solver
+
+PLACES = Footprint(((-1.0, 0.5), (-1.0, -0.5)))
+
+
+def _problem(disc: Disc, **changes: object) -> PlanningProblem:
+    base = dict(
+        start=(0.0, 0.0, 0.0),
+        goal=(10.0, 0.0, 0.0),
+        duration=20.0,
+        obstacles=(disc,),
+        robot_radius=0.15,
+        margin=0.2,
+        v_max=1.0,
+        w_max=2.0,
+        mesh=Mesh(intervals=30),
+    )
+    return PlanningProblem(**(base | changes))  # type: ignore[arg-type]
+
+
+def test_a_horizon_ends_with_the_followers_places_clear_of_a_disc_not_only_the_leader():
+    """crossing_walk's seed 40 at 5 Hz: 15 re-solves failed ("infeasible problem detected")
+    and the leader braked to rest each time: the horizon ended once the disc had left the
+    goal, with the disc still on a follower's place behind it. The horizon now ends once it
+    has left the places too, and the re-solve finds a plan."""
+    disc = Disc((9.0, -6.0), 0.5, (0.0, 0.4))  # up across x = 9: the places, then ahead of them
+    problem = _problem(disc, duration=15.0)
+    grown = problem.grown_radius(disc)
+    leader_only = arriving_clear(problem)
+    assert math.dist(problem.goal[:2], disc.center_at(leader_only.duration)) >= grown
+    end = np.array([leader_only.duration])
+    goal = np.array([problem.goal])
+    assert footprint_clearance(goal, end, PLACES, leader_only) < 0  # a place is in the disc
+    with pytest.raises(PlanError):
+        FootprintPlanner(leader_only, footprint=PLACES).solve(leader_only)
+    later = arriving_clear(problem, PLACES.places)
+    assert later.duration > leader_only.duration
+    assert footprint_clearance(goal, np.array([later.duration]), PLACES, later) > 0
+    leaves = (6.0 + 0.5 + grown) / 0.4  # the upper place (9, 0.5), the last the disc leaves
+    assert later.duration == pytest.approx(leaves + ARRIVAL_SLACK_S)
+    plan = FootprintPlanner(later, footprint=PLACES).solve(later)
+    t = np.linspace(0.0, plan.duration, 2001)
+    assert footprint_clearance(plan.pose_at(t), t, PLACES, later) > -1e-3
+
+
+def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_start():
+    """A guess round the other side has no multipliers: the warm solver, its barrier begun
+    near the last optimum's, took over Fatrop's 100 iterations on it, often then Ipopt's (in
+    crossing_walk's seed 40 at 5 Hz, 45 such solves were half the run's CPU time; this is
+    its re-solve at 9.8 s). Solved cold from the same guess, Fatrop converges to the same plan."""
+    disc = Disc((9.587972470158357, -4.162965571893751), 0.5, (0.04573530087, 0.39699261785))
+    start = (5.129687013087702, 0.5473064669955636, 0.03469164442193572)
+    problem = _problem(disc, start=start, goal=(20.0, 0.0, 0.0), duration=30.2)
+    problem = replace(problem, margin=1.5)
+    places = Footprint(
+        ((-1.0568887533689473, 0.5155013718214642), (-1.0568887533689473, -0.5155013718214642))
+    )
+    planner = FootprintPlanner(problem, footprint=places)
+    behind = planner.solve(problem)
+    path = passing(problem, 0, 1.0)
+    crawled = planner.solve(problem, warm=guessed(planner, problem, behind, path))
+    cold = planner.solve_along(problem, path)
+    assert crawled.iterations > FATROP_MAX_ITERATIONS
+    assert cold.solver is Solver.FATROP and cold.iterations < 0.7 * FATROP_MAX_ITERATIONS
+    assert cold.cost == pytest.approx(crawled.cost, rel=1e-6)
