@@ -14,7 +14,7 @@ from formation.planner.guess import passing
 from formation.planner.passing import guessed
 from formation.planner.receding import ARRIVAL_SLACK_S, arriving_clear
 from formation.planner.solve import PlanError
-from formation.planner.solvers import FATROP_MAX_ITERATIONS, Solver
+from formation.planner.solvers import Solver
 
 PLACES = Footprint(((-1.0, 0.5), (-1.0, -0.5)))
 
@@ -61,9 +61,10 @@ def test_a_horizon_ends_with_the_followers_places_clear_of_a_disc_not_only_the_l
 
 def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_start():
     """A guess round the other side has no multipliers: the warm solver, its barrier begun
-    near the last optimum's, took over Fatrop's 100 iterations on it, often then Ipopt's (in
-    crossing_walk's seed 40 at 5 Hz, 45 such solves were half the run's CPU time; this is
-    its re-solve at 9.8 s). Solved cold from the same guess, Fatrop converges to the same plan."""
+    near the last optimum's, crawls from it (in crossing_walk's seed 40 at 5 Hz, before the
+    footprint's rows were halved, 45 such solves took half the run's CPU time, most over
+    Fatrop's 100 iterations and then Ipopt's; this is its re-solve at 9.8 s). Solved cold
+    from the same guess, Fatrop converges to the same plan in half the iterations."""
     disc = Disc((9.587972470158357, -4.162965571893751), 0.5, (0.04573530087, 0.39699261785))
     start = (5.129687013087702, 0.5473064669955636, 0.03469164442193572)
     problem = _problem(disc, start=start, goal=(20.0, 0.0, 0.0), duration=30.2)
@@ -76,6 +77,5 @@ def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_star
     path = passing(problem, 0, 1.0)
     crawled = planner.solve(problem, warm=guessed(planner, problem, behind, path))
     cold = planner.solve_along(problem, path)
-    assert crawled.iterations > FATROP_MAX_ITERATIONS
-    assert cold.solver is Solver.FATROP and cold.iterations < 0.7 * FATROP_MAX_ITERATIONS
+    assert cold.solver is Solver.FATROP and cold.iterations < 0.6 * crawled.iterations
     assert cold.cost == pytest.approx(crawled.cost, rel=1e-6)

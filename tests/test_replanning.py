@@ -344,7 +344,8 @@ def test_followers_places_are_kept_clear_of_the_discs():
     assert FootprintPlanner(problem, footprint=places).transcription is footprinted.transcription
     kept = footprinted.solve()
     assert kept.clearance is not None and kept.clearance >= -1e-7
-    assert footprint_clearance(kept.pose_at(t), t, places, problem) > -1e-3
+    # Checked at two positions a stage (footprint.py): between them a place dips by mm.
+    assert footprint_clearance(kept.pose_at(t), t, places, problem) > -5e-3
 
 
 def test_the_passing_side_is_chosen_on_merit_not_kept_from_the_warm_start():
