@@ -65,11 +65,16 @@ class Run:
         return cls(int(data["seed"]), float(data["cpu_s"]), Outcome(**fields))
 
 
-def crossings(base: dict[str, Any], rate: float, seeds: list[int]) -> list[Run]:
+def crossings(
+    base: dict[str, Any], rate: float, seeds: list[int], until: float = math.inf
+) -> list[Run]:
     """The crossings of walk ``seeds`` with the leader replanned at ``rate`` (Hz, 0: planned
-    once), in turn, in this worker: one engine, and one build of the planner for them all."""
+    once), in turn, in this worker: one engine, and one build of the planner for them all;
+    none begun after ``until`` (``time.time()``)."""
     runs = []
     for seed in seeds:
+        if time.time() > until:
+            break
         data = copy.deepcopy(base)
         apply(data, "planner.replan", 0.0 if rate == 0 else 1 / rate)
         apply(data, "obstacles[0].walk.seed", seed)
@@ -199,6 +204,8 @@ def _recorder(partial: Path, total: int, done: int) -> Callable[[int, Any], None
             print(f"a batch was lost: {result}", file=sys.stderr)
             return
         rate, runs = result
+        if not runs:
+            return
         with _path(partial, rate).open("a") as f:
             f.writelines(run.line() + "\n" for run in runs)
         count += len(runs)
@@ -232,6 +239,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--batch", type=positive_int, default=2, help="seeds a batch")
     parser.add_argument("--partial", type=Path, default=PARTIAL, help="the partial files' folder")
     parser.add_argument("--fresh", action="store_true", help="drop the partial files first")
+    parser.add_argument(
+        "--stop-after", type=float, help="begin no run after this many seconds (then report)"
+    )
     parser.add_argument("--report-only", action="store_true", help="run nothing: report")
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     parser.add_argument("--figure", type=Path, help="write the figure here")
@@ -250,8 +260,10 @@ def main(argv: list[str] | None = None) -> None:
         workers = args.workers or len(os.sched_getaffinity(0))
         finished = _recorder(args.partial, total, total - sum(len(s) for _, s in todo))
 
+        until = time.time() + (math.inf if args.stop_after is None else args.stop_after)
+
         def work(rate: float, seeds: list[int]) -> tuple[float, list[Run]]:
-            return rate, crossings(base, rate, seeds)
+            return rate, crossings(base, rate, seeds, until)
 
         try:
             run_batches(work, todo, workers, finished)

@@ -105,12 +105,17 @@ class PathPlanner(Planner):
     _path: np.ndarray | None = None
 
     def solve_along(self, problem: PlanningProblem, path: np.ndarray) -> PlanResult:
-        """``problem`` solved cold from a guess along the polyline ``path``."""
-        self._path = path
+        """``problem`` solved cold from a guess along the polyline ``path``, by the first of
+        :attr:`solvers` alone: a probe of another side, which the solver that takes over
+        where Fatrop fails would spend the most on (crossing_walk's seed 0 at 1 Hz: 450 Ipopt
+        iterations, a fifth of the run's CPU time, on two guesses round a disc too near to
+        pass in front of; seed 40 at 5 Hz: 8 of 44)."""
+        kept = self.solvers
+        self._path, self.solvers = path, kept[:1]
         try:
             return self.solve(problem)
         finally:
-            self._path = None
+            self._path, self.solvers = None, kept
 
     def _guess(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
         if self._path is None:
