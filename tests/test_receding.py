@@ -79,3 +79,36 @@ def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_star
     cold = planner.solve_along(problem, path)
     assert cold.solver is Solver.FATROP and cold.iterations < 0.6 * crawled.iterations
     assert cold.cost == pytest.approx(crawled.cost, rel=1e-6)
+
+
+class _Counted(FootprintPlanner):
+    """A footprint planner that records which solver each of its calls ran."""
+
+    ran: list[Solver]
+
+    def _call(self, built, which, **arguments):  # type: ignore[no-untyped-def]
+        self.ran.append(which)
+        return super()._call(built, which, **arguments)
+
+
+def test_a_probe_of_the_other_side_is_left_to_fatrop_alone():
+    """crossing_walk's seed 0 at 1 Hz: round a disc too near to pass in front of, the guess
+    failed in Fatrop and then in Ipopt, 450 Ipopt iterations on two such guesses, a fifth of
+    the run's CPU time. A probe is Fatrop's alone (the warm start's solve keeps Ipopt)."""
+    disc = Disc((9.53, -0.91), 0.5, (-0.12, 0.38))  # its re-solve at 18 s
+    problem = _problem(disc, start=(7.17, -1.28, -0.60), goal=(20.0, 0.0, 0.0), duration=22.0)
+    problem = replace(problem, margin=1.5)
+    places = Footprint(((-1.057, 0.516), (-1.057, -0.516)))
+    planner = _Counted(problem, footprint=places)
+    planner.ran = []
+    behind = planner.solve(problem)  # round the disc's back, by Fatrop
+    ahead = passing(problem, 0, 1.0)
+    planner.ran = []
+    with pytest.raises(PlanError):
+        planner.solve(problem, warm=guessed(planner, problem, behind, ahead))
+    assert planner.ran == [Solver.FATROP, Solver.IPOPT]
+    planner.ran = []
+    with pytest.raises(PlanError):
+        planner.solve_along(problem, ahead)
+    assert planner.ran == [Solver.FATROP]
+    assert planner.solvers == (Solver.FATROP, Solver.IPOPT)
