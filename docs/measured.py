@@ -186,9 +186,10 @@ def replan_table() -> str:
     data = _load("replan_montecarlo.json")
     head = (
         "| leader | runs | failed | runs with a contact | least robot–disc gap: median | "
-        "5th percentile | least | leader's cost as driven, median | wall time a run, median |"
+        "5th percentile | least | least robot–robot gap | leader's cost as driven, median | "
+        "CPU a run, median |"
     )
-    lines = [REPLAN_BEGIN, head, "| " + " | ".join(["---"] * 9) + " |"]
+    lines = [REPLAN_BEGIN, head, "| " + " | ".join(["---"] * 10) + " |"]
     for r in data["rows"]:
         setting = "planned once" if r["replan_hz"] == 0 else f"replans at {r['setting']}"
         cells = [
@@ -199,8 +200,9 @@ def replan_table() -> str:
             f"{r['gap_median_m']:.3f} m",
             f"{r['gap_p5_m']:.3f} m",
             f"{r['gap_min_m']:.3f} m",
+            f"{r['robot_gap_min_m']:.3f} m",
             f"{r['cost_median']:.3f}",
-            _s(r["seconds_median"]),
+            _s(r["cpu_s_median"]),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join([*lines, REPLAN_END])
