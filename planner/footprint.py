@@ -18,9 +18,9 @@ from numpy.typing import NDArray
 from formation.control.events.ordering import nominal_poses, sides_of
 from formation.control.model.formation import Formation
 from formation.planner.avoidance import disc_clearances
+from formation.planner.passing import PathPlanner
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import Report
-from formation.planner.solve import Planner
 from formation.planner.solvers import Solver
 from formation.planner.stage import Positions
 from formation.planner.transcription import Structure, Transcription
@@ -58,16 +58,20 @@ def place_at(state: ca.SX, place: Place) -> ca.SX:
 
 class FootprintTranscription(Transcription):
     """:class:`Transcription` with the footprint's rows: per stage ``k < N``, after its own
-    rows, for each of its positions (its collocation points, then its end) each place's
-    clearance of each disc."""
+    rows, at its middle collocation point and its end each place's clearance of each disc.
+    At all four positions of a degree-3 stage (measured on crossing_walk's seed 40 at 5 Hz)
+    a warm re-solve took 1.6 ms an iteration and the run 14.6 s of CPU; at these two, 1.07 ms
+    and 9.6 s, the leader's own clearance still exact at every point."""
 
     def __init__(self, structure: Structure, footprint: Footprint) -> None:
         self.footprint = footprint
         super().__init__(structure)
 
     def added_rows(self, at: Positions) -> list[ca.SX]:
+        # The middle collocation point and the interval's end: a place dips about 2 mm
+        # between them (tests/test_replanning.py), at half the rows of every point.
         rows: list[ca.SX] = []
-        for j in range(at.states.size2()):
+        for j in (self.structure.degree // 2, at.states.size2() - 1):
             places = [place_at(at.states[:, j], o) for o in self.footprint.places]
             rows += disc_clearances(places, at.discs, ([at.times[j]] * len(places), at.velocities))
         return rows
@@ -84,9 +88,10 @@ class FootprintRecipe:
         return FootprintTranscription(self.structure, self.footprint)
 
 
-class FootprintPlanner(Planner):
+class FootprintPlanner(PathPlanner):
     """A :class:`Planner` whose NLP keeps ``footprint`` clear of the discs too; planners of
-    one structure and footprint share one build."""
+    one structure and footprint share one build. It solves cold from a given path too
+    (:class:`~.passing.PathPlanner`)."""
 
     def __init__(
         self,
