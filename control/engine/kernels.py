@@ -24,6 +24,7 @@ from functools import cached_property
 
 import casadi as ca
 
+from formation.control.interface.signals import FollowerIn, FollowerOut
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
     NEIGHBOUR,
@@ -47,34 +48,34 @@ def kernel_id(config: Config, decides: bool) -> int:
 
 
 def _follower_kernel(config: Config, decides: bool) -> ca.Function:
-    pose = ca.SX.sym("pose", 3)
-    leaders = (ca.SX.sym("leader", 3), ca.SX.sym("second_leader", 3))
-    velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
-    desired = ca.SX.sym("desired", DESIRED)
-    gains = ca.SX.sym("gains", 3)
-    obstacle = ca.SX.sym("obstacle", OBSTACLE)
-    shared = ca.SX.sym("shared", SHARED)
-    prior = ca.SX.sym("decisions", DECISIONS)
-    h, tau = ca.SX.sym("h"), ca.SX.sym("tau")
+    ports = {p: ca.SX.sym(p.label, p.size) for p in FollowerIn}
     inputs = Inputs(
-        pose,
-        leaders,
-        velocities,
-        desired,
-        gains,
-        obstacle,
-        shared,
-        prior,
-        h,
-        tau,
+        ports[FollowerIn.POSE],
+        (ports[FollowerIn.LEADER], ports[FollowerIn.SECOND_LEADER]),
+        (ports[FollowerIn.VELOCITY], ports[FollowerIn.SECOND_VELOCITY]),
+        ports[FollowerIn.DESIRED],
+        ports[FollowerIn.GAINS],
+        ports[FollowerIn.OBSTACLE],
+        ports[FollowerIn.SHARED],
+        ports[FollowerIn.DECISIONS],
+        ports[FollowerIn.H],
+        ports[FollowerIn.TAU],
     )
     out = follower_control(config, decides, inputs)
+    results = {
+        FollowerOut.COMMAND: out.velocity,
+        FollowerOut.SIN_GAP: out.sin_gap,
+        FollowerOut.DECIDED: out.decided,
+        FollowerOut.MODE: out.mode,
+        FollowerOut.OBSTACLE_INDEX: out.obstacle,
+    }
     index = kernel_id(config, decides)
-    first = [pose, leaders[0], velocities[0], leaders[1], velocities[1], desired, gains]
     return ca.Function(
         f"formation_kernel_follower_{index // 2}_{index % 2}",
-        [*first, obstacle, shared, prior, h, tau],
-        [out.velocity, out.sin_gap, out.decided, out.mode, out.obstacle],
+        [ports[p] for p in FollowerIn],
+        [results[p] for p in FollowerOut],
+        [p.label for p in FollowerIn],
+        [p.label for p in FollowerOut],
         OPTIONS,
     )
 

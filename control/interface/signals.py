@@ -1,0 +1,64 @@
+"""The follower kernel's inputs and outputs, by position, each with its size and meaning: the
+CasADi functions take their ``names_in``/``names_out`` from these, and the C driver fills its
+pointer tables by the generated ``FORMATION_IN_*``/``FORMATION_OUT_*`` names."""
+
+import enum
+
+from formation.control.interface import memory, obstacle, parameters
+
+POSE_SIZE = 3
+"""A pose ``[x, y, theta]`` (m, m, rad)."""
+VELOCITY_SIZE = 2
+"""A velocity or command ``[v, w]`` (m/s, rad/s)."""
+DESIRED_SIZE = DESIRED = 4
+"""A desired shape and its rate: ``[a, b, ȧ, ḃ]`` (``[l, ψ]`` or ``[l1, l2]``)."""
+GAINS_SIZE = 3
+"""``[d (m), alpha1, alpha2 (1/s)]``."""
+
+
+class _Port(enum.IntEnum):
+    size: int
+    doc: str
+
+    def __new__(cls, size: int, doc: str) -> "_Port":
+        index = len(cls.__members__)
+        port = int.__new__(cls, index)
+        port._value_ = index
+        port.size, port.doc = size, doc
+        return port
+
+    @property
+    def label(self) -> str:
+        """Its name as CasADi's ``names_in``/``names_out`` hold it."""
+        return self.name.lower()
+
+
+class FollowerIn(_Port):
+    """A follower kernel's inputs."""
+
+    POSE = POSE_SIZE, "its own pose"
+    LEADER = POSE_SIZE, "its (first) leader's pose"
+    VELOCITY = VELOCITY_SIZE, "that leader's velocity"
+    SECOND_LEADER = POSE_SIZE, "l-l's second leader's pose (zeros otherwise)"
+    SECOND_VELOCITY = VELOCITY_SIZE, "its velocity (zeros otherwise)"
+    DESIRED = DESIRED_SIZE, "the desired shape and its rate"
+    GAINS = GAINS_SIZE, "the law's gains"
+    OBSTACLE = obstacle.OBSTACLE, "the obstacle the law runs on (a row; zeros: none)"
+    SHARED = parameters.SHARED, "the shared numbers"
+    DECISIONS = memory.DECISIONS, "its memory at the step's start"
+    H = 1, "s: the step"
+    TAU = 1, "s: the RK4 stage's time into the step"
+
+
+class FollowerOut(_Port):
+    """A follower kernel's outputs (a non-deciding call wants the command only)."""
+
+    COMMAND = VELOCITY_SIZE, "[v, w]"
+    SIN_GAP = 1, "l-l: sin(gamma1 - gamma2); 0 otherwise"
+    DECIDED = memory.DECISIONS, "its memory after the step's decisions"
+    MODE = 1, "the law it ran (a Mode code)"
+    OBSTACLE_INDEX = 1, "the obstacle index it ran on, -1: none"
+
+
+ARGS, RESULTS = len(FollowerIn), len(FollowerOut)
+"""A follower kernel's inputs and outputs: the driver's pointer tables have this many slots."""

@@ -1,0 +1,76 @@
+"""The controller's interface is declared once (formation.control.interface): the laws' slots,
+the kernels' inputs and outputs and the memory's blocks are views of it."""
+
+import pytest
+
+from formation.control.engine.kernels import KernelSet
+from formation.control.interface.memory import DECISIONS, TRAIL_LINKS, Block, Decision
+from formation.control.interface.parameters import (
+    ABOVE,
+    MAX_MAGNITUDE,
+    NO_LIMIT,
+    Rule,
+    Shared,
+    defaults,
+    valid,
+)
+from formation.control.interface.signals import FollowerIn, FollowerOut
+from formation.control.interface.sizes import memory_blocks, memory_size
+from formation.control.laws import slots
+from formation.control.laws.follower import Config, Kind, configs
+
+
+def test_the_memory_is_its_blocks_laid_end_to_end():
+    starts = [b.start for b in Block]
+    assert starts == sorted(starts) and starts[0] == 0
+    for before, after in zip(Block, list(Block)[1:], strict=False):
+        assert before.start + before.size == after.start
+    assert sum(b.size for b in Block) == DECISIONS == Decision.LINKS + TRAIL_LINKS
+    assert Block.FRAME.slots[-1] is Decision.LINKS
+
+
+def test_a_configuration_keeps_only_the_memory_of_its_law_and_features():
+    full = Config(Kind.L_PSI, switch=True, stop=True, guard=True)
+    assert memory_size(full) == 11
+    assert memory_blocks(Config(Kind.L_PSI)) == (Block.APPLIED,)
+    assert memory_size(Config(Kind.TRAIL, switch=True, stop=True, guard=True)) == DECISIONS
+    assert max(memory_size(c) for c in configs() if c.kind != Kind.TRAIL) == 11
+    # The blocks a non-trail configuration keeps all precede the trail frame.
+    assert all(Block.FRAME not in memory_blocks(c) for c in configs() if c.kind != Kind.TRAIL)
+
+
+def test_the_laws_slots_are_the_interfaces():
+    assert slots.Decision is Decision and slots.Shared is Shared
+    assert slots.DECISIONS == DECISIONS
+
+
+def test_every_kernel_input_and_output_is_named_and_sized_from_the_interface():
+    kernel = KernelSet().followers[0]
+    assert kernel.name_in() == [p.label for p in FollowerIn]
+    assert kernel.name_out() == [p.label for p in FollowerOut]
+    assert [kernel.size1_in(i) for i in range(kernel.n_in())] == [p.size for p in FollowerIn]
+    assert [kernel.size1_out(i) for i in range(kernel.n_out())] == [p.size for p in FollowerOut]
+
+
+def test_the_documented_defaults_keep_every_rule_and_ordering():
+    values = defaults()
+    assert all(valid(values[s], s.rule) for s in Shared)
+    assert all(values[a] > values[b] for a, b in ABOVE)
+
+
+@pytest.mark.parametrize(
+    ("value", "rule", "ok"),
+    [
+        (NO_LIMIT, Rule.LIMIT, True),
+        (-NO_LIMIT, Rule.LIMIT, False),
+        (float("inf"), Rule.LIMIT, False),
+        (0.0, Rule.LIMIT, False),
+        (-NO_LIMIT, Rule.REVERSE, True),
+        (float("nan"), Rule.REVERSE, False),
+        (2 * MAX_MAGNITUDE, Rule.POSITIVE, False),
+        (0.5, Rule.FLAG, False),
+        (1.0, Rule.FRACTION, False),
+    ],
+)
+def test_a_rule_refuses_what_it_should(value, rule, ok):
+    assert valid(value, rule) is ok
