@@ -28,7 +28,10 @@ driver's entry points are exported (``FORMATION_API``); the kernels stay inside.
 
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_longlong)
-_I = ctypes.POINTER(ctypes.c_int)
+_INT = ctypes.c_int32
+_I = ctypes.POINTER(_INT)
+CODE_DTYPE = np.int32
+"""What the driver writes a mode code and an obstacle index as (C's ``int``: ``_INT``)."""
 _LL = ctypes.c_longlong
 
 
@@ -111,8 +114,8 @@ class Rollout:
     pose: NDArray[np.float64]
     control: NDArray[np.float64]
     sin_gap: NDArray[np.float64]
-    mode: NDArray[np.int64]
-    obstacle: NDArray[np.int64]
+    mode: NDArray[np.int32]
+    obstacle: NDArray[np.int32]
     nominal: NDArray[np.float64]
     filtered: NDArray[np.float64]
     samples: int | None = None
@@ -218,8 +221,8 @@ class CompiledEngine:
             pose=np.empty((samples, robots, 3)),
             control=np.empty((samples, robots, 2)),
             sin_gap=np.empty((samples, robots)),
-            mode=np.empty((samples, robots), dtype=np.int32),
-            obstacle=np.empty((samples, robots), dtype=np.int32),
+            mode=np.empty((samples, robots), dtype=CODE_DTYPE),
+            obstacle=np.empty((samples, robots), dtype=CODE_DTYPE),
             nominal=np.empty((samples, robots, 2)),
             filtered=np.empty((samples, robots)),
         )

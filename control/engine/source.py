@@ -183,6 +183,12 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
         f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
         for k, group in enumerate(groups)
     }
+    units[f"{LIBRARY}.c"] = driver_unit(kernels)
+    return units
+
+
+def driver_unit(kernels: KernelSet) -> str:
+    """The driver's translation unit: it declares the kernels (defined in the other units)."""
     driver = [
         "/* The engine's driver: it calls the kernels of the other units. */",
         "#include <math.h>",
@@ -193,8 +199,7 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
         kernel_table(kernels),
         fixed_source("controller.h", "controller.c", "driver.c"),
     ]
-    units[f"{LIBRARY}.c"] = "\n".join(driver)
-    return units
+    return "\n".join(driver)
 
 
 def engine_recipe() -> Recipe:

@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.control.engine.binding import Rollout, Sampling
+from formation.control.engine.binding import CODE_DTYPE, Rollout, Sampling
 from formation.control.engine.boundary import check_rollout
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
@@ -395,8 +395,8 @@ class VirtualMachine:
             pose=state[:, : 3 * robots].reshape(-1, robots, 3),
             control=velocity.reshape(-1, robots, 2),
             sin_gap=gap,
-            mode=np.rint(mode).astype(np.int64),
-            obstacle=np.rint(used).astype(np.int64),
+            mode=np.rint(mode).astype(CODE_DTYPE),
+            obstacle=np.rint(used).astype(CODE_DTYPE),
             nominal=nominal.reshape(-1, robots, 2),
             filtered=status,
             decisions=state[-1, 3 * robots : -LEADER].reshape(data.followers, DECISIONS),
