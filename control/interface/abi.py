@@ -32,13 +32,18 @@ def _is_pointer(kind: type) -> bool:
     return issubclass(kind, ctypes._Pointer)
 
 
+def _fields(structure: type[ctypes.Structure]) -> list[tuple[str, type]]:
+    return [(row[0], row[1]) for row in structure._fields_]
+
+
 def ctypes_layout(structure: type[ctypes.Structure]) -> Layout:
     """``structure``'s layout as ctypes lays it out."""
     found = {"-": Field(0, ctypes.sizeof(structure), 0)}
-    for name, kind in structure._fields_:
+    for name, kind in _fields(structure):
         described = getattr(structure, name)
-        pointee = ctypes.sizeof(kind._type_) if _is_pointer(kind) else 0
-        found[name] = Field(described.offset, described.size, pointee)
+        target: type[ctypes._CData] | None = getattr(kind, "_type_", None)
+        pointee = ctypes.sizeof(target) if _is_pointer(kind) and target is not None else 0
+        found[name] = Field(int(described.offset), int(described.size), pointee)
     return found
 
 
@@ -46,7 +51,7 @@ def _rows(structs: dict[str, type[ctypes.Structure]]) -> str:
     rows = []
     for c_name, structure in structs.items():
         rows.append(f"  FORMATION_STRUCT({c_name});")
-        for name, kind in structure._fields_:
+        for name, kind in _fields(structure):
             macro = "FORMATION_POINTER" if _is_pointer(kind) else "FORMATION_FIELD"
             rows.append(f"  {macro}({c_name}, {name});")
     return "\n".join(rows)
@@ -56,7 +61,7 @@ def probe_source(structs: dict[str, type[ctypes.Structure]], kernels: KernelSet)
     """The probe's C text for ``structs`` (C name: its ctypes mirror)."""
     stubs = "\n".join(f"FORMATION_STUB({f.name()})" for f in kernels.all())
     fields = {"DRIVER": driver_unit(kernels), "STUBS": stubs, "ROWS": _rows(structs)}
-    return render("layout_probe.c.in", fields)
+    return str(render("layout_probe.c.in", fields))
 
 
 def c_layouts(
