@@ -11,6 +11,8 @@
  *   ./fuzz vanish              a switching follower near an obstacle that then disappears: it
  *                              must let the obstacle law go.
  *   ./fuzz limits              parameters a robot must not run with are refused by name.
+ *   ./fuzz bounds              a memory no step makes and a heading past the scenarios' bound
+ *                              are refused.
  * Each prints one line of counts; any broken property exits 1. */
 #include <math.h>
 #include <stdio.h>
@@ -302,6 +304,43 @@ static int fuzz_limits(void) {
   return wrong != 0;
 }
 
+/* A memory no step makes (a switching mode that is not a whole obstacle number, or that names
+ * an obstacle the state did not use) and a heading beyond the scenarios' bound are refused;
+ * the same calls within bounds are not. */
+static int fuzz_bounds(void) {
+  static const double modes[] = {77, 0.5, -1, 1e7};
+  formation_follower f;
+  formation_state s, bad;
+  formation_measurement m;
+  fuzz_world w;
+  casadi_real u[2];
+  int k, wrong = 0;
+  fuzz_follower(&f, FORMATION_CONFIG_L_PSI_SWITCH);
+  fuzz_start(&w);
+  if (formation_controller_init(&f, 1.0, &s) != FORMATION_OK) return 1;
+  fuzz_measure(&w, &m);
+  for (k = 0; k < 4; ++k) {
+    bad = s;
+    bad.decisions[FORMATION_DECISION_MODE] = (casadi_real)modes[k];
+    if (formation_controller_step(&f, &bad, &m, u) != FORMATION_ERROR_STATE) ++wrong;
+  }
+  fuzz_follower(&f, FORMATION_CONFIG_L_PSI);
+  if (formation_controller_init(&f, 1.0, &s) != FORMATION_OK) return 1;
+  bad = s;
+  bad.decisions[FORMATION_DECISION_MODE] = 1;
+  bad.obstacle = 0;
+  if (formation_controller_step(&f, &bad, &m, u) != FORMATION_ERROR_STATE) ++wrong;
+  m.pose[2] = (casadi_real)(2 * FORMATION_MAX_MAGNITUDE);
+  if (formation_controller_step(&f, &s, &m, u) != FORMATION_ERROR_MEASUREMENT) ++wrong;
+  m.pose[2] = (casadi_real)(FORMATION_MAX_MAGNITUDE / 2);
+  if (formation_controller_step(&f, &s, &m, u) != FORMATION_OK) ++wrong;
+  fuzz_follower(&f, FORMATION_CONFIG_L_PSI);
+  f.shared[FORMATION_SHARED_V_MAX] = (casadi_real)(2 * FORMATION_MAX_MAGNITUDE);
+  if (formation_controller_init(&f, 1.0, &s) != FORMATION_ERROR_PARAMETER) ++wrong;
+  printf("wrong %d\n", wrong);
+  return wrong != 0;
+}
+
 int main(int argc, char** argv) {
   const char* mode = argc > 1 ? argv[1] : "";
   unsigned long long seed = argc > 2 ? strtoull(argv[2], 0, 10) : 1;
@@ -310,6 +349,7 @@ int main(int argc, char** argv) {
   if (!strcmp(mode, "random")) return fuzz_random(seed, count);
   if (!strcmp(mode, "vanish")) return fuzz_vanish();
   if (!strcmp(mode, "limits")) return fuzz_limits();
-  fprintf(stderr, "usage: fuzz replay|random SEED COUNT, fuzz vanish, fuzz limits\n");
+  if (!strcmp(mode, "bounds")) return fuzz_bounds();
+  fprintf(stderr, "usage: fuzz replay|random SEED COUNT, fuzz vanish, fuzz limits, fuzz bounds\n");
   return 2;
 }

@@ -75,6 +75,11 @@ def test_limits_a_robot_must_not_run_with_are_refused(tmp_path):
     assert _counts(fuzz, "limits") == {"wrong": 0}
 
 
+def test_a_memory_no_step_makes_and_a_heading_past_the_bound_are_refused(tmp_path):
+    fuzz = _build(_export(tmp_path / "c"), "fuzz", *STRICT)
+    assert _counts(fuzz, "bounds") == {"wrong": 0}
+
+
 def test_fast_math_is_refused_unless_asked_for_and_the_checks_survive_it(tmp_path):
     folder = _export(tmp_path / "c")
     refused = subprocess.run(

@@ -44,35 +44,60 @@ static int formation_obstacle_row(const casadi_real* row) {
          row[FORMATION_OBSTACLE_HALF_WIDTH] >= 0;
 }
 
-/* The shared numbers: limits consistent, and the thresholds of what the configuration runs. */
+/* Whether `x` keeps `rule` (FORMATION_RULE_*: formation.control.interface.parameters.Rule). */
+static int formation_keeps_rule(int rule, casadi_real x) {
+  int bounded = formation_within(&x, 1, FORMATION_MAX_MAGNITUDE);
+  switch (rule) {
+    case FORMATION_RULE_LIMIT: return formation_no_limit(x) || (bounded && x > 0);
+    case FORMATION_RULE_REVERSE: return formation_no_limit(-x) || (bounded && x <= 0);
+    case FORMATION_RULE_NON_NEGATIVE: return bounded && x >= 0;
+    case FORMATION_RULE_POSITIVE: return bounded && x > 0;
+    case FORMATION_RULE_FLAG: return bounded && (x == 0 || x == 1);
+    case FORMATION_RULE_FRACTION: return bounded && x > 0 && x < 1;
+    default: return 0;
+  }
+}
+
+/* Whether configuration `config` reads what `feature` (FORMATION_FEATURE_*) keeps. */
+static int formation_reads(int config, int feature) {
+  switch (feature) {
+    case FORMATION_FEATURE_SWITCHING: return formation_config_switches[config];
+    case FORMATION_FEATURE_STOP: return formation_config_stops[config];
+    case FORMATION_FEATURE_GUARD: return formation_config_guards[config];
+    default: return 1;
+  }
+}
+
+/* The shared numbers: each finite or a limit's NO_LIMIT, and each the configuration reads
+ * within its rule and ordered against the others (the generated formation_shared_* tables). */
 static int formation_check_shared(int config, const casadi_real* p) {
-  casadi_real v_min = p[FORMATION_SHARED_V_MIN];
-  long long k;
-  for (k = 0; k < FORMATION_SHARED; ++k)
+  int k, a, b;
+  for (k = 0; k < FORMATION_SHARED; ++k) {
     if (!formation_finite_number(p[k]) && !formation_no_limit(p[k]) && !formation_no_limit(-p[k]))
       return 0;
-  if (!formation_limit(p[FORMATION_SHARED_V_MAX]) || !formation_limit(p[FORMATION_SHARED_W_MAX]) ||
-      !formation_limit(p[FORMATION_SHARED_A_MAX]) ||
-      !formation_limit(p[FORMATION_SHARED_ALPHA_MAX]))
-    return 0;
-  if (!(formation_finite_number(v_min) || formation_no_limit(-v_min)) || !(v_min <= 0)) return 0;
-  if (!(p[FORMATION_SHARED_RADIUS] >= 0) || !formation_finite_number(p[FORMATION_SHARED_RADIUS]))
-    return 0;
-  if (formation_config_switches[config] &&
-      !(p[FORMATION_SHARED_ENTER] > 0 && p[FORMATION_SHARED_EXIT] > p[FORMATION_SHARED_ENTER] &&
-        p[FORMATION_SHARED_CLEARANCE] > p[FORMATION_SHARED_EXIT] &&
-        p[FORMATION_SHARED_RAMP_RATE] > 0 && p[FORMATION_SHARED_RAMP_MIN] > 0 &&
-        (p[FORMATION_SHARED_BODY] == 0 || p[FORMATION_SHARED_BODY] == 1)))
-    return 0;
-  if (formation_config_stops[config] &&
-      !(p[FORMATION_SHARED_STOP_SPEED] > 0 && p[FORMATION_SHARED_DWELL] > 0))
-    return 0;
-  if (formation_config_guards[config] &&
-      !(p[FORMATION_SHARED_SINGULAR_ENTER] > 0 &&
-        p[FORMATION_SHARED_SINGULAR_EXIT] > p[FORMATION_SHARED_SINGULAR_ENTER] &&
-        p[FORMATION_SHARED_SINGULAR_EXIT] < 1))
-    return 0;
+    if (formation_reads(config, formation_shared_feature[k]) &&
+        !formation_keeps_rule(formation_shared_rule[k], p[k]))
+      return 0;
+  }
+  for (k = 0; k < FORMATION_ORDERINGS; ++k) {
+    a = formation_shared_above[k][0];
+    b = formation_shared_above[k][1];
+    if (formation_reads(config, formation_shared_feature[a]) && !(p[a] > p[b])) return 0;
+  }
   return 1;
+}
+
+/* The state as init and step leave it: its memory finite and within range, and the switching
+ * mode a whole obstacle number that the obstacle last used agrees with (0: none; always 0
+ * where the configuration does not switch). */
+static int formation_check_state(int config, const formation_state* s) {
+  casadi_real mode = s->decisions[FORMATION_DECISION_MODE];
+  if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY) ||
+      !formation_within(&s->obstacle, 1, FORMATION_MAX_OBSTACLES))
+    return 0;
+  if (!formation_config_switches[config]) return mode == 0;
+  return mode >= 0 && mode <= FORMATION_MAX_OBSTACLES && mode == (casadi_real)(long)mode &&
+         s->obstacle == mode - 1;
 }
 
 static casadi_real formation_clamp(casadi_real x, casadi_real low, casadi_real high) {
@@ -202,8 +227,7 @@ int formation_controller_step(const formation_follower* f, formation_state* s,
   if (status != FORMATION_OK) return status;
   filtering = f->filter[FORMATION_FILTER_ENABLED] == 1;
   if (filtering && (status = formation_check_neighbours(m)) != FORMATION_OK) return status;
-  if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY))
-    return FORMATION_ERROR_STATE;
+  if (!formation_check_state(f->config, s)) return FORMATION_ERROR_STATE;
   next = *s;
   formation_within_limits(f->shared, next.decisions);
   spec.kernel = f->config;

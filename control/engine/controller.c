@@ -121,15 +121,23 @@ static int formation_follower_control(formation_scratch* wk, const formation_spe
       obstacle = in->obstacles + FORMATION_OBSTACLE * ((long long)which - 1);
   }
   if (report->used) *report->used = obstacle;
-  wk->arg[0] = in->pose; wk->arg[1] = in->leader[0]; wk->arg[2] = in->velocity[0];
-  wk->arg[3] = in->leader[1]; wk->arg[4] = in->velocity[1]; wk->arg[5] = in->desired;
-  wk->arg[6] = f->gains; wk->arg[7] = obstacle; wk->arg[8] = f->shared;
-  wk->arg[9] = decisions; wk->arg[10] = &h; wk->arg[11] = &formation_no_time;
-  wk->res[0] = command;
-  wk->res[1] = decide ? report->sin_gap : NULL;
-  wk->res[2] = decide ? decided : NULL;
-  wk->res[3] = decide ? report->mode : NULL;
-  wk->res[4] = decide ? report->obstacle : NULL;
+  wk->arg[FORMATION_IN_POSE] = in->pose;
+  wk->arg[FORMATION_IN_LEADER] = in->leader[0];
+  wk->arg[FORMATION_IN_VELOCITY] = in->velocity[0];
+  wk->arg[FORMATION_IN_SECOND_LEADER] = in->leader[1];
+  wk->arg[FORMATION_IN_SECOND_VELOCITY] = in->velocity[1];
+  wk->arg[FORMATION_IN_DESIRED] = in->desired;
+  wk->arg[FORMATION_IN_GAINS] = f->gains;
+  wk->arg[FORMATION_IN_OBSTACLE] = obstacle;
+  wk->arg[FORMATION_IN_SHARED] = f->shared;
+  wk->arg[FORMATION_IN_DECISIONS] = decisions;
+  wk->arg[FORMATION_IN_H] = &h;
+  wk->arg[FORMATION_IN_TAU] = &formation_no_time;
+  wk->res[FORMATION_OUT_COMMAND] = command;
+  wk->res[FORMATION_OUT_SIN_GAP] = decide ? report->sin_gap : NULL;
+  wk->res[FORMATION_OUT_DECIDED] = decide ? decided : NULL;
+  wk->res[FORMATION_OUT_MODE] = decide ? report->mode : NULL;
+  wk->res[FORMATION_OUT_OBSTACLE_INDEX] = decide ? report->obstacle : NULL;
   if (formation_kernel_by_id(2 * f->kernel + (decide ? 1 : 0), wk->arg, wk->res, wk->iw, wk->w))
     return 1;
   nominal[0] = command[0]; nominal[1] = command[1];

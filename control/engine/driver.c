@@ -242,8 +242,8 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
       mode[me] = (int)code;
       used[me] = (int)index;
       if (!s) {
-        wk->table[ARGS * j + 5] = view.desired;
-        wk->table[ARGS * j + 7] = obstacle;
+        wk->table[ARGS * j + FORMATION_IN_DESIRED] = view.desired;
+        wk->table[ARGS * j + FORMATION_IN_OBSTACLE] = obstacle;
       }
     }
   }
@@ -303,21 +303,22 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
   for (j = 0; j < p->followers; ++j) {
     t = wk->table + ARGS * j;
     o = wk->outs + RESULTS * j;
-    t[0] = wk->x + 3 * (j + 1);
+    t[FORMATION_IN_POSE] = wk->x + 3 * (j + 1);
     for (slot = 0; slot < 2; ++slot) {
       i = p->leaders[2 * j + slot];
-      t[1 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->x + 3 * i;
-      t[2 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
+      t[FORMATION_IN_LEADER + 2 * slot] = i < 0 ? formation_no_obstacle : wk->x + 3 * i;
+      t[FORMATION_IN_VELOCITY + 2 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
     }
-    t[5] = p->desired + DESIRED * j;
-    t[6] = p->gains + 3 * j;
-    t[7] = p->own_obstacle + OBSTACLE * j;
-    t[8] = p->shared;
-    t[9] = wk->decisions + DECISIONS * j;
-    t[10] = &wk->h;
-    t[11] = &wk->tau;
-    o[0] = wk->u + 2 * (j + 1);
-    o[1] = o[2] = o[3] = o[4] = NULL;
+    t[FORMATION_IN_DESIRED] = p->desired + DESIRED * j;
+    t[FORMATION_IN_GAINS] = p->gains + 3 * j;
+    t[FORMATION_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
+    t[FORMATION_IN_SHARED] = p->shared;
+    t[FORMATION_IN_DECISIONS] = wk->decisions + DECISIONS * j;
+    t[FORMATION_IN_H] = &wk->h;
+    t[FORMATION_IN_TAU] = &wk->tau;
+    o[FORMATION_OUT_COMMAND] = wk->u + 2 * (j + 1);
+    o[FORMATION_OUT_SIN_GAP] = o[FORMATION_OUT_DECIDED] = NULL;
+    o[FORMATION_OUT_MODE] = o[FORMATION_OUT_OBSTACLE_INDEX] = NULL;
   }
 }
 

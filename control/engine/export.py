@@ -18,6 +18,8 @@ from formation.control.engine.source import (
     mark_unused,
 )
 from formation.control.engine.template import render
+from formation.control.interface.header import shared_rules
+from formation.control.interface.parameters import MAX_MAGNITUDE
 from formation.control.laws.barrier import FILTER_PARAMS
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP, Shared
@@ -45,8 +47,8 @@ _STATUS = (
 )
 """Appended only: a status keeps its number. Every status but OK leaves the state as it was."""
 
-MAX_COORDINATE = 1e9
-"""m: the largest magnitude of a measured coordinate or angle the step takes."""
+MAX_COORDINATE = MAX_MAGNITUDE
+"""m: the largest magnitude of a measured coordinate or angle the step takes (a scenario's)."""
 MAX_TICK = 10.0
 """s: the longest control period the step takes."""
 MAX_MEMORY = 1e30
@@ -200,7 +202,7 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
             "LEADERS": _flags([2 if c.kind == Kind.L_L else 1 for c in chosen]),
             "KERNELS": mark_unused(generated_kernels(kernels, real)),
             "KERNEL_CASES": cases,
-            "CONTROL": fixed_source("controller.c", "api.c"),
+            "CONTROL": shared_rules() + fixed_source("controller.c", "api.c"),
         },
     )
 

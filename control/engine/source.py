@@ -23,6 +23,8 @@ from formation.control.engine.divergence import (
     Insane,
 )
 from formation.control.engine.kernels import KernelSet
+from formation.control.interface.header import interface_defines
+from formation.control.interface.signals import ARGS, RESULTS
 from formation.control.laws.barrier import (
     NEIGHBOUR,
     NEIGHBOURS,
@@ -32,15 +34,6 @@ from formation.control.laws.barrier import (
     Status,
 )
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
-from formation.control.laws.slots import (
-    DECISIONS,
-    DESIRED,
-    OBSTACLE,
-    SHARED,
-    Decision,
-    Obstacle,
-    Shared,
-)
 from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
@@ -52,10 +45,6 @@ VERSION = 7
 _UNCHECKED = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _LEFT = re.compile(r"arg\[\d+\]\s*\?")
 """An input NULL test in any other form than the one replaced."""
-
-
-ARGS, RESULTS = 12, 5
-"""A follower kernel's inputs and outputs: the driver's pointer table has this many slots."""
 
 
 def check_kernel_sizes(kernels: KernelSet) -> None:
@@ -85,12 +74,7 @@ def kernel_defines(kernels: KernelSet) -> str:
 {defines}
 #define FORMATION_KERNELS {len(kernels.followers)}
 #define FORMATION_VERSION {VERSION}
-#define FORMATION_ARGS {ARGS}
-#define FORMATION_RESULTS {RESULTS}
-#define FORMATION_DECISIONS {DECISIONS}
-#define FORMATION_OBSTACLE {OBSTACLE}
-#define FORMATION_DESIRED {DESIRED}
-#define FORMATION_SHARED {SHARED}
+{interface_defines()}
 #define FORMATION_NEIGHBOURS {NEIGHBOURS}
 #define FORMATION_NEIGHBOUR {NEIGHBOUR}
 #define FORMATION_SENSED {OBSTACLES}
@@ -99,9 +83,6 @@ def kernel_defines(kernels: KernelSet) -> str:
 #define FORMATION_MAX_DISTANCE {MAX_DISTANCE_M!r}
 #define FORMATION_MAX_SPEED {MAX_SPEED!r}
 #define FORMATION_MAX_TURN_RATE {MAX_TURN_RATE!r}
-{_enum("FORMATION_DECISION_", Decision, "A follower's decisions, held from tick to tick.")}
-{_enum("FORMATION_SHARED_", Shared, "The numbers every follower shares.")}
-{_enum("FORMATION_OBSTACLE_", Obstacle, "An obstacle's row.")}
 {_enum("FORMATION_MODE_", Mode, "The law a robot runs.")}
 {_enum("FORMATION_FILTER_", FilterParam, "The safety filter's numbers.")}
 {_enum("FORMATION_FILTER_STATUS_", Status, "What the safety filter did.")}
@@ -204,9 +185,11 @@ def driver_unit(kernels: KernelSet) -> str:
 
 def engine_recipe() -> Recipe:
     """The engine's units as a recipe: keyed by the files of this module and of every module of
-    formation it imports (the kernels, the laws), and the engine's C files."""
+    formation it imports (the kernels, the laws, the interface), and the engine's C and template
+    files."""
     folder = resources.files("formation.control.engine")
     data = [Path(str(f)) for f in folder.iterdir() if f.name.endswith((".c", ".h"))]
+    data += [Path(str(f)) for f in folder.joinpath("templates").iterdir()]
     return Recipe(inputs=provenance.digest(__name__, data), make=engine_sources)
 
 

@@ -1,0 +1,74 @@
+"""The interface as C: the named positions, sizes and slots (``templates/interface.h.in``) that
+the driver, the controller and the exported header use instead of numbers, and the shared
+numbers' rules (``templates/shared_rules.c.in``) that the exported step checks by."""
+
+import enum
+from collections.abc import Iterable
+
+from formation.control.engine.template import render
+from formation.control.interface.memory import DECISIONS, Block, Decision
+from formation.control.interface.obstacle import OBSTACLE, Obstacle
+from formation.control.interface.parameters import (
+    ABOVE,
+    MAX_MAGNITUDE,
+    SHARED,
+    Feature,
+    Rule,
+    Shared,
+)
+from formation.control.interface.signals import ARGS, DESIRED, RESULTS, FollowerIn, FollowerOut
+
+
+def _rows(prefix: str, members: Iterable[enum.IntEnum], notes: dict[str, str]) -> str:
+    return ",\n".join(
+        f"  {prefix}{m.name} = {int(m)}" + (f" /* {notes[m.name]} */" if m.name in notes else "")
+        for m in members
+    )
+
+
+def interface_defines() -> str:
+    """The interface's C names (``FORMATION_IN_*``, ``FORMATION_OUT_*``, ``FORMATION_DECISION_*``,
+    ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes."""
+    ports_in = {p.name: f"{p.size}: {p.doc}" for p in FollowerIn}
+    ports_out = {p.name: f"{p.size}: {p.doc}" for p in FollowerOut}
+    slots = {s.name: f"{s.block.name.lower()}: {s.doc}" for s in Decision}
+    shared = {s.name: f"{s.unit}: {s.doc}" for s in Shared}
+    return str(
+        render(
+            "interface.h.in",
+            {
+                "ARGS": str(ARGS),
+                "RESULTS": str(RESULTS),
+                "DECISIONS": str(DECISIONS),
+                "OBSTACLE": str(OBSTACLE),
+                "DESIRED": str(DESIRED),
+                "SHARED": str(SHARED),
+                "MAX_MAGNITUDE": repr(MAX_MAGNITUDE),
+                "IN_ROWS": _rows("FORMATION_IN_", FollowerIn, ports_in),
+                "OUT_ROWS": _rows("FORMATION_OUT_", FollowerOut, ports_out),
+                "BLOCKS": ", ".join(f"{b.name.lower()} {b.size}" for b in Block),
+                "DECISION_ROWS": _rows("FORMATION_DECISION_", Decision, slots),
+                "SHARED_ROWS": _rows("FORMATION_SHARED_", Shared, shared),
+                "OBSTACLE_ROWS": _rows("FORMATION_OBSTACLE_", Obstacle, {}),
+            },
+        )
+    )
+
+
+def shared_rules() -> str:
+    """The tables the exported step checks ``shared[]`` by."""
+    return str(
+        render(
+            "shared_rules.c.in",
+            {
+                "RULE_ROWS": _rows("FORMATION_RULE_", Rule, {}),
+                "FEATURE_ROWS": _rows("FORMATION_FEATURE_", Feature, {}),
+                "RULES": ", ".join(f"FORMATION_RULE_{s.rule.name}" for s in Shared),
+                "FEATURES": ", ".join(f"FORMATION_FEATURE_{s.feature.name}" for s in Shared),
+                "ORDERINGS": str(len(ABOVE)),
+                "ABOVE": ", ".join(
+                    f"{{FORMATION_SHARED_{a.name}, FORMATION_SHARED_{b.name}}}" for a, b in ABOVE
+                ),
+            },
+        )
+    )
