@@ -74,3 +74,16 @@ def test_the_documented_defaults_keep_every_rule_and_ordering():
 )
 def test_a_rule_refuses_what_it_should(value, rule, ok):
     assert valid(value, rule) is ok
+
+
+def test_a_scenario_and_the_exported_step_share_one_bound():
+    from formation.control.engine import export
+    from formation.scenarios.spec import reader
+
+    assert reader.MAX_MAGNITUDE == export.MAX_COORDINATE == MAX_MAGNITUDE
+
+
+def test_the_drivers_leader_slots_are_one_pose_and_velocity_apart():
+    # driver.c fills FORMATION_IN_LEADER + 2 * slot and FORMATION_IN_VELOCITY + 2 * slot.
+    assert FollowerIn.SECOND_LEADER == FollowerIn.LEADER + 2
+    assert FollowerIn.SECOND_VELOCITY == FollowerIn.VELOCITY + 2

@@ -5,11 +5,8 @@ import unicodedata
 from collections.abc import Iterable
 from typing import Any
 
+from formation.control.interface.parameters import MAX_MAGNITUDE
 from formation.scenarios.spec.errors import ScenarioError, shown
-
-MAX_MAGNITUDE = 1e6
-"""The largest |number| a scenario may hold: a million metres, seconds or radians is beyond any
-formation, and larger values only overflow the rollout."""
 
 
 def has_control_characters(text: str) -> bool:
