@@ -18,6 +18,7 @@ import pytest
 from formation.control import Follower, Formation, LLaw, LPsiLaw, SegmentMotion, Simulator
 from formation.control.engine import binding, source
 from formation.control.engine.boundary import EngineStatus
+from formation.control.engine.compiler import CompilerError
 from formation.control.engine.settings import LoopSettings
 from formation.control.laws.sensing import Sensing
 
@@ -117,10 +118,31 @@ def test_the_build_refuses_kernels_whose_table_sizes_differ():
         source.check_kernel_sizes(Kernels())  # type: ignore[arg-type]
 
 
-def test_the_null_check_patch_is_counted(monkeypatch):
-    monkeypatch.setattr(source, "_UNCHECKED", re.compile(r"arg\[(\d+)\] if \1 then (\d+)"))
-    with pytest.raises(RuntimeError, match="NULL checks changed form"):
-        source.generated_kernels(source.KernelSet())
+def _casadi_output() -> str:
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("formation_probe", [x], [x[0] * x[1]])
+    generator = ca.CodeGenerator("probe.c", {"with_header": False})
+    generator.add(f)
+    return str(generator.dump())
+
+
+def test_an_altered_casadi_output_fails_the_patch_as_a_compiler_error():
+    written = _casadi_output()
+    assert "arg[0]? arg[0][1] : 0" in written
+    assert "arg[0]?" not in source.strip_input_checks(written)
+    altered = written.replace("arg[0]? arg[0][1] : 0", "arg[0] ? arg[0][1] : 0")
+    with pytest.raises(CompilerError, match=r"NULL checks changed form \(1 replaced\)"):
+        source.strip_input_checks(altered)
+    with pytest.raises(source.PatchError, match=r"\(0 replaced\)"):
+        source.strip_input_checks(altered.replace("arg[0]? arg[0][0] : 0", "arg[0][0]"))
+
+
+def test_an_output_the_patch_does_not_fit_is_used_as_casadi_wrote_it(monkeypatch):
+    altered = _casadi_output().replace("arg[0]? arg[0][1] : 0", "arg[0] ? arg[0][1] : 0")
+    monkeypatch.setattr(ca.CodeGenerator, "dump", lambda self: altered)
+    with pytest.warns(source.PatchWarning, match="changed form"):
+        kept = source.generated_kernels(source.KernelSet())
+    assert kept.endswith(altered + "\n") and "arg[0] ? arg[0][1] : 0" in kept
 
 
 def test_the_library_exports_its_entry_points_only():
