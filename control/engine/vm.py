@@ -3,8 +3,6 @@ step composed from the same kernels the C driver calls (call nodes, so it is bui
 linear in the team), in the same order, so both backends compute the same numbers bit for bit.
 It mirrors ``driver.c`` line by line: read them side by side."""
 
-from collections.abc import Callable
-from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
@@ -15,47 +13,17 @@ from formation.control.engine.binding import CODE_DTYPE, Rollout, Sampling
 from formation.control.engine.boundary import check_rollout
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
-from formation.control.engine.vm_filter import Surroundings, filtered
-from formation.control.laws.barrier import FilterParam
+from formation.control.engine.vm_pass import FollowerPasses, Observe, Sensed
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Decision, Shared
+from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE
 
-APPLIED = slice(Decision.APPLIED_V, Decision.APPLIED_W + 1)
 NOISE = SLOTS * NOISE_PER_LEADER
 """Noise samples per follower and step: ``[l, ψ, v, ω]`` for each leader slot."""
-
-Observe = Callable[[int, int, int, dict[int, ca.SX]], tuple[ca.SX, ca.SX]]
 
 
 LEADER = 3
 """The lead robot's state after the decisions: its last applied command and whether it holds
 it (the filter changed it at its last tick)."""
-
-
-@dataclass(frozen=True)
-class _Pass:
-    velocity: ca.SX
-    sin_gap: ca.SX
-    mode: ca.SX
-    obstacle: ca.SX
-    decisions: ca.SX
-    nominal: ca.SX
-    filtered: ca.SX
-    leader: ca.SX
-
-    def outputs(self) -> list[ca.SX]:
-        return [self.velocity, self.sin_gap, self.mode, self.obstacle, self.nominal, self.filtered]
-
-
-@dataclass(frozen=True)
-class _Sensed:
-    """A pass's obstacles a step before, over ``span`` s, and the lead robot's state and the
-    span since its last command."""
-
-    before: ca.SX
-    span: ca.SX
-    leader: ca.SX
-    lead_span: ca.SX
 
 
 def _rhs(x: ca.SX, u: ca.SX, robots: int) -> ca.SX:
@@ -66,143 +34,14 @@ def _rhs(x: ca.SX, u: ca.SX, robots: int) -> ca.SX:
     return ca.vertcat(*parts)
 
 
-class VirtualMachine:
+class VirtualMachine(FollowerPasses):
     """The rollout of ``data`` among ``obstacles`` obstacles on the VM; its functions are
     built on first use and kept."""
 
     def __init__(self, data: FormationData, kernels: KernelSet, obstacles: int) -> None:
-        self.data, self.kernels, self.obstacles = data, kernels, obstacles
+        super().__init__(data, kernels, obstacles)
         self._steps: dict[int, ca.Function] = {}
         self._sampled: dict[tuple[bool, bool], ca.Function] = {}
-
-    def _pass(
-        self,
-        own_of: Callable[[int], ca.SX],
-        observe: Observe,
-        lead: ca.SX,
-        wanted: ca.SX,
-        obstacles: ca.SX,
-        prior: ca.SX,
-        decide: bool,
-        h: ca.SX,
-        sensed: _Sensed,
-        tau: ca.SX | float = 0.0,
-    ) -> _Pass:
-        data, k = self.data, self.kernels
-        robots = data.robots
-        gap, mode, used = [ca.SX(0.0)] * robots, [ca.SX(0.0)] * robots, [ca.SX(-1.0)] * robots
-        decisions = [prior[DECISIONS * j : DECISIONS * (j + 1)] for j in range(data.followers)]
-        disc = [obstacles[OBSTACLE * o : OBSTACLE * (o + 1)] for o in range(self.obstacles)]
-        shared = ca.DM(data.shared)
-        params = ca.DM(data.filter)
-        on = data.filter[FilterParam.ENABLED] > 0.5
-        span: ca.SX = h if decide else ca.SX(tau)
-        applied = [sensed.leader[0:2]] + [d[APPLIED] for d in decisions]
-        around = Surroundings(
-            [own_of(i) for i in range(robots)],
-            applied,
-            disc,
-            [sensed.before[OBSTACLE * o : OBSTACLE * (o + 1)] for o in range(self.obstacles)],
-            sensed.span,
-        )
-        status = [ca.SX(0.0)] * robots
-        nominal = [lead] + [ca.SX.zeros(2)] * data.followers
-        leader = sensed.leader
-        command = lead
-        if on:
-            command, status[0] = filtered(
-                k,
-                shared,
-                params,
-                0,
-                around,
-                lead,
-                sensed.leader[0:2],
-                sensed.lead_span if decide else span,
-            )
-        if decide:
-            applied[0] = command
-            leader = ca.vertcat(command, ca.if_else(status[0] != 0, 1.0, 0.0))
-        velocity: dict[int, ca.SX] = {0: command}
-        for j in (int(n) for n in data.order):
-            me = j + 1
-            own = own_of(me)
-            seen, heard = [ca.SX.zeros(3), ca.SX.zeros(3)], [ca.SX.zeros(2), ca.SX.zeros(2)]
-            for slot in range(2):
-                i = int(data.leaders[j, slot])
-                if i >= 0:
-                    seen[slot], heard[slot] = observe(j, slot, i, velocity)
-            mine = decisions[j]
-            d = ca.DM(data.gains[j, 0])
-            desired = wanted[DESIRED * j : DESIRED * (j + 1)]
-            obstacle: ca.SX = ca.SX(ca.DM(data.own_obstacle[j]))
-            if data.switching[j]:
-                if decide:
-                    mine = self._switch(mine, own, seen[0], desired, d, disc, h)
-                obstacle = ca.SX.zeros(OBSTACLE)
-                for o in range(self.obstacles):
-                    obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
-            kernel = k.followers[2 * int(data.kernel[j]) + int(decide)]
-            out = kernel(
-                own,
-                seen[0],
-                heard[0],
-                seen[1],
-                heard[1],
-                desired,
-                ca.DM(data.gains[j]),
-                obstacle,
-                shared,
-                mine,
-                h,
-                tau,
-            )
-            nominal[me], gap[me], out_decisions, mode[me], used[me] = out
-            velocity[me] = nominal[me]
-            if on:
-                last = mine[APPLIED]
-                velocity[me], status[me] = filtered(
-                    k, shared, params, me, around, nominal[me], last, span
-                )
-                if decide:
-                    tail = out_decisions[Decision.APPLIED_W + 1 :]
-                    head = out_decisions[: Decision.APPLIED_V]
-                    out_decisions = ca.vertcat(head, velocity[me], tail)
-                    applied[me] = velocity[me]
-            decisions[j] = out_decisions
-        return _Pass(
-            ca.vertcat(*(velocity[i] for i in range(robots))),
-            ca.vertcat(*gap),
-            ca.vertcat(*mode),
-            ca.vertcat(*used),
-            ca.vertcat(*decisions) if decisions else ca.SX(0, 1),
-            ca.vertcat(*nominal),
-            ca.vertcat(*status),
-            leader,
-        )
-
-    def _switch(
-        self,
-        mine: ca.SX,
-        own: ca.SX,
-        leader: ca.SX,
-        desired: ca.SX,
-        d: ca.DM,
-        disc: list[ca.SX],
-        h: ca.SX,
-    ) -> ca.SX:
-        shared = self.data.shared
-        best: ca.SX = ca.SX(shared[Shared.ENTER])
-        # Where the held obstacle is not measured, far (controller.c's FORMATION_FAR).
-        nearest, current = ca.SX(0.0), ca.SX(1e30)
-        everyone = ca.DM(shared)
-        for o, obstacle in enumerate(disc):
-            m = self.kernels.measure(own, leader, desired, d, obstacle, everyone)
-            current = ca.if_else(mine[Decision.MODE] == o + 1, m, current)
-            closer = m < best
-            best = ca.if_else(closer, m, best)
-            nearest = ca.if_else(closer, o + 1, nearest)
-        return self.kernels.decide(mine, current, nearest, own, leader, desired, d, everyone, h)
 
     def _exact_observe(self, x: ca.SX) -> Observe:
         def observe(j: int, slot: int, i: int, velocity: dict[int, ca.SX]) -> tuple[ca.SX, ca.SX]:
@@ -236,11 +75,11 @@ class VirtualMachine:
         lead = ca.SX.sym("lead", 6)
         x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
-        sensed = _Sensed(before, obstacle_span, leader, h)
+        sensed = Sensed(before, obstacle_span, leader, h)
         first = self._pass(
             own, self._exact_observe(x), lead[0:2], wanted, obstacles, prior, True, h, sensed
         )
-        sensed = _Sensed(before, obstacle_span, first.leader, h)
+        sensed = Sensed(before, obstacle_span, first.leader, h)
         slopes = [_rhs(x, first.velocity, robots)]
         for stage, (step, at) in enumerate(((0.5, 2), (0.5, 2), (1.0, 4)), start=1):
             xs = x + (step * h) * slopes[stage - 1]
@@ -276,7 +115,7 @@ class VirtualMachine:
         x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
         zero = ca.SX(0.0)
-        sensed = _Sensed(before, obstacle_span, leader, zero)
+        sensed = Sensed(before, obstacle_span, leader, zero)
         out = self._pass(
             own, self._exact_observe(x), lead, wanted, obstacles, prior, True, zero, sensed
         )
@@ -327,7 +166,7 @@ class VirtualMachine:
 
         own = lambda i: pose(measured, i)  # noqa: E731
         tick = ca.SX.sym("tick")
-        sensed = _Sensed(before, obstacle_span, leader, tick)
+        sensed = Sensed(before, obstacle_span, leader, tick)
         held = self._pass(own, observe, lead[0:2], wanted, obstacles, prior, True, tick, sensed)
         hold = held.leader[2]
         nxt = self._integrate(x, held.velocity, lead, h, hold)
