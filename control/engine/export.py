@@ -19,7 +19,7 @@ from formation.control.engine.source import (
 )
 from formation.control.engine.template import render
 from formation.control.interface.header import shared_rules
-from formation.control.interface.parameters import MAX_MAGNITUDE
+from formation.control.interface.parameters import MAX_MAGNITUDE, describe
 from formation.control.laws.barrier import FILTER_PARAMS
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP, Shared
@@ -53,27 +53,6 @@ MAX_TICK = 10.0
 """s: the longest control period the step takes."""
 MAX_MEMORY = 1e30
 """The largest magnitude a decision may reach (timers grow; float's range is 3.4e38)."""
-
-_SHARED_MEANING = {
-    Shared.V_MAX: "m/s, > 0: forward speed limit (FORMATION_NO_LIMIT: none)",
-    Shared.W_MAX: "rad/s, > 0: turn-rate limit, both ways (FORMATION_NO_LIMIT: none)",
-    Shared.ENTER: "m, switching: the obstacle measure below which the obstacle law starts",
-    Shared.EXIT: "m, switching: the measure above which it ends, > ENTER",
-    Shared.STOP_SPEED: "m/s, stop hold: a leader slower than this is stopped, > 0",
-    Shared.DWELL: "s, stop hold: how long it must stay that slow, > 0",
-    Shared.SINGULAR_ENTER: "l-l guard: |sin(gamma1 - gamma2)| below which l-psi takes over",
-    Shared.SINGULAR_EXIT: "l-l guard: the value above which l-l resumes, in (ENTER, 1)",
-    Shared.CLEARANCE: "m, switching: the clearance held from the obstacle, > EXIT",
-    Shared.RAMP_RATE: "m/s, switching: the peak rate of the ramp back, > 0",
-    Shared.RAMP_MIN: "s, switching: the shortest ramp back, > 0",
-    Shared.RADIUS: "m, >= 0: the robots' radius",
-    Shared.BODY: "switching: 1 measures the body as well as the castor, 0 the castor only",
-    Shared.V_MIN: "m/s, <= 0: reverse speed limit (-FORMATION_NO_LIMIT: none)",
-    Shared.A_MAX: "m/s^2, > 0: acceleration limit (FORMATION_NO_LIMIT: none)",
-    Shared.ALPHA_MAX: "rad/s^2, > 0: angular acceleration limit (FORMATION_NO_LIMIT: none)",
-}
-"""Each shared[] number's unit and rule, as the step checks it (thresholds only where the
-configuration uses them)."""
 
 
 def config_name(config: Config) -> str:
@@ -142,7 +121,7 @@ class ExportedKernels(KernelSet):
 
 
 def _shared_rows() -> str:
-    return "\n".join(f" *   FORMATION_SHARED_{s.name}: {_SHARED_MEANING[s]}" for s in Shared)
+    return "\n".join(f" *   FORMATION_SHARED_{s.name}: {describe(s)}" for s in Shared)
 
 
 def controller_header(kernels: ExportedKernels, real: str = "double") -> str:

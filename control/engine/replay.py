@@ -25,12 +25,13 @@ from formation.control.engine.layout import FormationData, obstacle_rows
 from formation.control.engine.simulator import Simulator, kernel_set
 from formation.control.engine.template import render
 from formation.control.engine.trajectory import Trajectory
+from formation.control.interface.signals import MEASURED_SIZE
 from formation.control.laws.barrier import NEIGHBOUR, FilterParam
-from formation.control.laws.slots import DESIRED, NO_COMMAND, Decision, Obstacle, Shared
+from formation.control.laws.slots import NO_COMMAND, Decision, Obstacle, Shared
 from formation.control.model.leader import LeaderMotion
 
-PER_FOLLOWER = 3 + 6 + 4 + DESIRED
-"""A follower's measurement: its pose, two leader poses, two leader velocities, desired."""
+PER_FOLLOWER = MEASURED_SIZE
+"""A follower's measurement (:data:`~formation.control.interface.signals.MEASURED`)."""
 OTHER = NEIGHBOUR - 1
 """Another robot as a filter senses it: its pose and the command it last applied."""
 MAGIC = b"FORMREPL"

@@ -88,6 +88,34 @@ ABOVE = (
 """Pairs ``(a, b)`` that must hold ``a > b`` (where both are read)."""
 
 
+_RULE_TEXT = {
+    Rule.LIMIT: "> 0 (FORMATION_NO_LIMIT: none)",
+    Rule.REVERSE: "<= 0 (-FORMATION_NO_LIMIT: none)",
+    Rule.NON_NEGATIVE: ">= 0",
+    Rule.POSITIVE: "> 0",
+    Rule.FLAG: "0 or 1",
+    Rule.FRACTION: "in (0, 1)",
+}
+
+
+def _number(value: float) -> str:
+    if abs(value) == NO_LIMIT:
+        return ("-" if value < 0 else "") + "FORMATION_NO_LIMIT"
+    return f"{value:g}"
+
+
+def _ordering(member: Shared) -> str:
+    above = [f", > {b.name}" for a, b in ABOVE if a is member]
+    return "".join(above)
+
+
+def describe(member: Shared) -> str:
+    """``member``'s unit, rule, reader, meaning and default, as the C header documents it."""
+    reader = "" if member.feature is Feature.ALWAYS else f"{member.feature.name.lower()}: "
+    rule = _RULE_TEXT[member.rule] + _ordering(member)
+    return f"{member.unit}, {rule}; {reader}{member.doc} (default {_number(member.default)})"
+
+
 def defaults() -> list[float]:
     """Every parameter's default, in ``shared[]`` order."""
     return [s.default for s in Shared]

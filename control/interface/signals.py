@@ -62,3 +62,15 @@ class FollowerOut(_Port):
 
 ARGS, RESULTS = len(FollowerIn), len(FollowerOut)
 """A follower kernel's inputs and outputs: the driver's pointer tables have this many slots."""
+
+MEASURED = (
+    FollowerIn.POSE,
+    FollowerIn.LEADER,
+    FollowerIn.SECOND_LEADER,
+    FollowerIn.VELOCITY,
+    FollowerIn.SECOND_VELOCITY,
+    FollowerIn.DESIRED,
+)
+"""What a follower measures at a tick, in ``formation_measurement``'s order (its pose, its two
+leaders' poses, their velocities, the desired shape and rate)."""
+MEASURED_SIZE = sum(port.size for port in MEASURED)
