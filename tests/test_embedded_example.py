@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from formation.control.engine import embed, export
+from formation.control.engine import embed, export, replay, source
 from formation.control.engine.export import (
     UnknownConfig,
     chosen_configs,
@@ -19,6 +19,7 @@ from formation.control.engine.export import (
     missing_configs,
 )
 from formation.control.engine.template import TemplateError, fill, render
+from formation.control.interface import header
 from formation.control.laws.follower import Config, Kind, configs
 from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
@@ -140,7 +141,7 @@ def test_the_generated_c_is_written_from_the_installed_template_files():
     assert names == {p.name for p in installed.iterdir() if p.name.endswith(".in")}
     assert {"formation_controller.h.in", "Makefile.in", "README.md.in", "follower.c.in"} <= names
     # No C, Makefile or README text is a Python string any more.
-    for module in (embed, export):
+    for module in (embed, export, source, replay, header):
         text = Path(module.__file__ or "").read_text()
         for marker in ("#include", "typedef struct", "$(CC)", "## ", "#define"):
             assert marker not in text, (module.__name__, marker)

@@ -64,13 +64,12 @@ def check_kernel_sizes(kernels: KernelSet) -> None:
 def kernel_defines(kernels: KernelSet) -> str:
     """The kernels' largest work sizes and the slot layout, as C macros."""
     check_kernel_sizes(kernels)
-    sizes = [
-        (max(int(f.sz_arg()) for f in kernels.all()), "ARG"),
-        (max(int(f.sz_res()) for f in kernels.all()), "RES"),
-        (max(int(f.sz_iw()) for f in kernels.all()), "IW"),
-        (max(int(f.sz_w()) for f in kernels.all()), "W"),
-    ]
-    defines = "\n".join(f"#define FORMATION_SZ_{name} {max(size, 1)}" for size, name in sizes)
+    sizes = {
+        "SZ_ARG": max(int(f.sz_arg()) for f in kernels.all()),
+        "SZ_RES": max(int(f.sz_res()) for f in kernels.all()),
+        "SZ_IW": max(int(f.sz_iw()) for f in kernels.all()),
+        "SZ_W": max(int(f.sz_w()) for f in kernels.all()),
+    }
     enums = [
         _enum("FORMATION_MODE_", Mode, "The law a robot runs."),
         _enum("FORMATION_FILTER_", FilterParam, "The safety filter's numbers."),
@@ -80,7 +79,7 @@ def kernel_defines(kernels: KernelSet) -> str:
         _enum("FORMATION_INSANE_", Insane, "Why a sample left sane bounds."),
     ]
     values = {
-        "SIZES": defines,
+        **{name: str(max(size, 1)) for name, size in sizes.items()},
         "KERNELS": str(len(kernels.followers)),
         "VERSION": str(VERSION),
         "INTERFACE": interface_defines().rstrip("\n"),
