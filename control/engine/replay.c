@@ -28,7 +28,7 @@
 #endif
 
 enum {
-  MEASURED = 3 + 6 + 4 + FORMATION_DESIRED,
+  MEASURED = FORMATION_MEASURED,
   NEIGHBOUR_VALUES = REPLAY_NEIGHBOURS * FORMATION_OTHER,
   PER_FOLLOWER = MEASURED + NEIGHBOUR_VALUES,
   OBSTACLE_VALUES = REPLAY_OBSTACLES * FORMATION_OBSTACLE,
@@ -130,12 +130,14 @@ static void load(const double* from, casadi_real* to, int n) {
 }
 
 static void measurement(const double* at, formation_measurement* m) {
-  load(at, m->pose, 3);
-  load(at + 3, m->leader_pose[0], 3);
-  load(at + 6, m->leader_pose[1], 3);
-  load(at + 9, m->leader_velocity[0], 2);
-  load(at + 11, m->leader_velocity[1], 2);
-  load(at + 13, m->desired, FORMATION_DESIRED);
+  load(at + FORMATION_MEASURED_POSE, m->pose, FORMATION_MEASURED_POSE_SIZE);
+  load(at + FORMATION_MEASURED_LEADER, m->leader_pose[0], FORMATION_MEASURED_LEADER_SIZE);
+  load(at + FORMATION_MEASURED_SECOND_LEADER, m->leader_pose[1],
+       FORMATION_MEASURED_SECOND_LEADER_SIZE);
+  load(at + FORMATION_MEASURED_VELOCITY, m->leader_velocity[0], FORMATION_MEASURED_VELOCITY_SIZE);
+  load(at + FORMATION_MEASURED_SECOND_VELOCITY, m->leader_velocity[1],
+       FORMATION_MEASURED_SECOND_VELOCITY_SIZE);
+  load(at + FORMATION_MEASURED_DESIRED, m->desired, FORMATION_MEASURED_DESIRED_SIZE);
   load(at + MEASURED, neighbours, NEIGHBOUR_VALUES);
   m->obstacles = obstacles;
   m->obstacle_count = REPLAY_OBSTACLES;

@@ -25,7 +25,7 @@ from formation.control.engine.layout import FormationData, obstacle_rows
 from formation.control.engine.simulator import Simulator, kernel_set
 from formation.control.engine.template import render
 from formation.control.engine.trajectory import Trajectory
-from formation.control.interface.signals import MEASURED_SIZE
+from formation.control.interface.signals import MEASURED_SIZE, FollowerIn, measured_at
 from formation.control.laws.barrier import NEIGHBOUR, FilterParam
 from formation.control.laws.slots import NO_COMMAND, Decision, Obstacle, Shared
 from formation.control.model.leader import LeaderMotion
@@ -34,6 +34,9 @@ PER_FOLLOWER = MEASURED_SIZE
 """A follower's measurement (:data:`~formation.control.interface.signals.MEASURED`)."""
 OTHER = NEIGHBOUR - 1
 """Another robot as a filter senses it: its pose and the command it last applied."""
+_LEADERS = (FollowerIn.LEADER, FollowerIn.SECOND_LEADER)
+_VELOCITIES = (FollowerIn.VELOCITY, FollowerIn.SECOND_VELOCITY)
+_DESIRED = measured_at(FollowerIn.DESIRED)
 MAGIC = b"FORMREPL"
 FORMAT = 2
 HEADER = struct.Struct("<8s6I")
@@ -118,8 +121,8 @@ def record(
     at = np.arange(0, steps + 1, ticks)
     measured = np.zeros((len(at), data.followers, PER_FOLLOWER))
     for n, k in enumerate(at):
-        measured[n, :, :13] = _measure(data, trajectory, int(k), sampling)
-    measured[..., 13:] = simulator.laws
+        measured[n, :, : _DESIRED.start] = _measure(data, trajectory, int(k), sampling)
+    measured[..., _DESIRED] = simulator.laws
     row = np.minimum(at, len(obstacles) - 1)
     if rows is not None and ticks > 1 and data.filter[FilterParam.ENABLED] != 0:
         raise ReplayError(
@@ -150,10 +153,10 @@ def _measure(
     engine's driver gives them to the follower's kernel: exact ones the true poses and
     commands, sampled ones what they measured (``formation_observe``)."""
     pose, control = trajectory.pose, trajectory.control
-    out = np.zeros((data.followers, 13))
+    out = np.zeros((data.followers, _DESIRED.start))
     m = k if sampling is None else max(k - sampling.delay, 0)
     for j in range(data.followers):
-        out[j, 0:3] = pose[m, j + 1]
+        out[j, measured_at(FollowerIn.POSE)] = pose[m, j + 1]
         for slot in range(2):
             i = int(data.leaders[j, slot])
             if i < 0:
@@ -167,8 +170,8 @@ def _measure(
                     early = k - sampling.delay < 0
                     heard = sampling.prior_velocity[i] if early else control[m, i]
                 heard = heard + noise[2:4]
-            out[j, 3 + 3 * slot : 6 + 3 * slot] = np.ravel(seen)
-            out[j, 9 + 2 * slot : 11 + 2 * slot] = heard
+            out[j, measured_at(_LEADERS[slot])] = np.ravel(seen)
+            out[j, measured_at(_VELOCITIES[slot])] = heard
     return out
 
 

@@ -16,7 +16,15 @@ from formation.control.interface.parameters import (
     Rule,
     Shared,
 )
-from formation.control.interface.signals import ARGS, DESIRED, RESULTS, FollowerIn, FollowerOut
+from formation.control.interface.signals import (
+    ARGS,
+    DESIRED,
+    MEASURED,
+    MEASURED_SIZE,
+    RESULTS,
+    FollowerIn,
+    FollowerOut,
+)
 
 
 def _rows(prefix: str, members: Iterable[enum.IntEnum], notes: dict[str, str]) -> str:
@@ -24,6 +32,15 @@ def _rows(prefix: str, members: Iterable[enum.IntEnum], notes: dict[str, str]) -
         f"  {prefix}{m.name} = {int(m)}" + (f" /* {notes[m.name]} */" if m.name in notes else "")
         for m in members
     )
+
+
+def _measured_rows() -> str:
+    rows, at = [], 0
+    for port in MEASURED:
+        name = f"FORMATION_MEASURED_{port.name}"
+        rows.append(f"  {name} = {at}, {name}_SIZE = {port.size}")
+        at += port.size
+    return ",\n".join(rows)
 
 
 def interface_defines() -> str:
@@ -50,6 +67,8 @@ def interface_defines() -> str:
                 "DECISION_ROWS": _rows("FORMATION_DECISION_", Decision, slots),
                 "SHARED_ROWS": _rows("FORMATION_SHARED_", Shared, shared),
                 "OBSTACLE_ROWS": _rows("FORMATION_OBSTACLE_", Obstacle, {}),
+                "MEASURED": str(MEASURED_SIZE),
+                "MEASURED_ROWS": _measured_rows(),
             },
         )
     )

@@ -74,3 +74,9 @@ MEASURED = (
 """What a follower measures at a tick, in ``formation_measurement``'s order (its pose, its two
 leaders' poses, their velocities, the desired shape and rate)."""
 MEASURED_SIZE = sum(port.size for port in MEASURED)
+
+
+def measured_at(port: FollowerIn) -> slice:
+    """Where ``port`` lies in a measurement row (:data:`MEASURED`)."""
+    start = sum(p.size for p in MEASURED[: MEASURED.index(port)])
+    return slice(start, start + port.size)
