@@ -87,3 +87,25 @@ def test_the_drivers_leader_slots_are_one_pose_and_velocity_apart():
     # driver.c fills FORMATION_IN_LEADER + 2 * slot and FORMATION_IN_VELOCITY + 2 * slot.
     assert FollowerIn.SECOND_LEADER == FollowerIn.LEADER + 2
     assert FollowerIn.SECOND_VELOCITY == FollowerIn.VELOCITY + 2
+
+
+def test_the_engines_key_holds_every_template_its_units_are_rendered_from(monkeypatch):
+    from formation.control.engine import source, template
+
+    read: list[str] = []
+    original = template.template_text
+
+    def spy(name: str) -> str:
+        read.append(name)
+        return original(name)
+
+    monkeypatch.setattr(template, "template_text", spy)
+    source.driver_unit(KernelSet())
+    source.generated_kernels(KernelSet())
+    assert set(read) == set(source.ENGINE_TEMPLATES)
+
+
+def test_every_kernel_names_its_inputs_and_outputs():
+    for f in KernelSet().all():
+        names = [*f.name_in(), *f.name_out()]
+        assert not any(n.startswith(("i", "o")) and n[1:].isdigit() for n in names), f.name()

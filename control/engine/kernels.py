@@ -80,13 +80,25 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
     )
 
 
+def _label(symbol: ca.SX) -> str:
+    """A symbol's name (a vector's elements are ``<name>_<k>``)."""
+    first = str(symbol[0].name())
+    return first if symbol.is_scalar() else first.rsplit("_", 1)[0]
+
+
+def _named(name: str, inputs: list[ca.SX], outputs: dict[str, ca.SX]) -> ca.Function:
+    """A kernel whose inputs are named as their symbols and whose outputs as given."""
+    names_in = [_label(s) for s in inputs]
+    return ca.Function(name, inputs, list(outputs.values()), names_in, list(outputs), OPTIONS)
+
+
 def _measure_kernel() -> ca.Function:
     pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
     desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
     obstacle, shared = ca.SX.sym("obstacle", OBSTACLE), ca.SX.sym("shared", SHARED)
     m = measure(pose, leader, desired, d, obstacle, shared[Shared.RADIUS], shared[Shared.BODY])
     inputs = [pose, leader, desired, d, obstacle, shared]
-    return ca.Function("formation_kernel_measure", inputs, [m], OPTIONS)
+    return _named("formation_kernel_measure", inputs, {"measure": m})
 
 
 def _decide_kernel() -> ca.Function:
@@ -97,20 +109,20 @@ def _decide_kernel() -> ca.Function:
     shared, h = ca.SX.sym("shared", SHARED), ca.SX.sym("h")
     inputs = [prior, current, nearest, pose, leader, desired, d, shared, h]
     decided = decide(*inputs)
-    return ca.Function("formation_kernel_decide", inputs, [decided], OPTIONS)
+    return _named("formation_kernel_decide", inputs, {"decided": decided})
 
 
 def _sense_kernel() -> ca.Function:
     own, other = ca.SX.sym("own", 3), ca.SX.sym("other", 3)
     noise, d = ca.SX.sym("noise", 2), ca.SX.sym("d")
     seen = measured_leader(own, other, noise, d)
-    return ca.Function("formation_kernel_sense", [own, other, noise, d], [seen], OPTIONS)
+    return _named("formation_kernel_sense", [own, other, noise, d], {"seen": seen})
 
 
 def _estimate_kernel() -> ca.Function:
     now, before, span = ca.SX.sym("now", 3), ca.SX.sym("before", 3), ca.SX.sym("span")
     velocity = estimated_velocity(now, before, span)
-    return ca.Function("formation_kernel_estimate", [now, before, span], [velocity], OPTIONS)
+    return _named("formation_kernel_estimate", [now, before, span], {"estimate": velocity})
 
 
 def _filter_kernel() -> ca.Function:
@@ -123,16 +135,15 @@ def _filter_kernel() -> ca.Function:
     inputs = [pose, nominal, last, span, neighbours, obstacles, before, used, obstacle_span]
     sensed = Sensed(neighbours, obstacles, before, used, obstacle_span)
     command, status = safety_filter(pose, nominal, last, span, sensed, shared, params)
-    return ca.Function(
-        "formation_kernel_filter", [*inputs, shared, params], [command, status], OPTIONS
-    )
+    outputs = {"command": command, "status": status}
+    return _named("formation_kernel_filter", [*inputs, shared, params], outputs)
 
 
 def _clearance_kernel() -> ca.Function:
     pose, obstacle = ca.SX.sym("pose", 3), ca.SX.sym("obstacle", OBSTACLE)
     params = ca.SX.sym("params", FILTER_PARAMS)
     gap = clearance(pose, obstacle, params)
-    return ca.Function("formation_kernel_clearance", [pose, obstacle, params], [gap], OPTIONS)
+    return _named("formation_kernel_clearance", [pose, obstacle, params], {"gap": gap})
 
 
 @dataclass(frozen=True)

@@ -154,6 +154,16 @@ def strip_input_checks(generated: str) -> str:
     return unchecked
 
 
+ENGINE_TEMPLATES = (
+    "driver_unit.c.in",
+    "kernel_defines.h.in",
+    "enum.h.in",
+    "kernel_table.c.in",
+    "kernels_banner.c.in",
+    "interface.h.in",
+)
+"""The templates the engine's units are rendered from (part of its cache key)."""
+
 UNITS = 4
 """The kernels' translation units. One unit of 500 KB took gcc -O3 about 11 s on one core;
 split, the compiler runs on every core (the source, and so the cache key, is the same on
@@ -200,7 +210,7 @@ def engine_recipe() -> Recipe:
     files."""
     folder = resources.files("formation.control.engine")
     data = [Path(str(f)) for f in folder.iterdir() if f.name.endswith((".c", ".h"))]
-    data += [Path(str(f)) for f in folder.joinpath("templates").iterdir()]
+    data += [Path(str(folder.joinpath("templates", name))) for name in ENGINE_TEMPLATES]
     return Recipe(inputs=provenance.digest(__name__, data), make=engine_sources)
 
 
