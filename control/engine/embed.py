@@ -11,6 +11,7 @@ import casadi as ca
 from formation.control.engine.export import config_key, config_name, generate_controller
 from formation.control.engine.source import mark_unused
 from formation.control.engine.template import render
+from formation.control.interface.parameters import Shared, describe
 from formation.control.laws.follower import Config, configs
 from formation.control.laws.ll import SINGULAR_SIN_GAP, ll_function
 from formation.control.laws.lpsi import lpsi_function
@@ -55,6 +56,8 @@ def readme(real: Real, chosen: tuple[Config, ...]) -> str:
             "SINGULAR_SIN_GAP": f"{SINGULAR_SIN_GAP:g}",
             "CONFIGS": "\n".join(f"- `{config_name(c)}` (`{config_key(c)}`)" for c in chosen),
             "FOLLOWER_C": render("follower.c.in", {}).rstrip("\n"),
+            "SHARED_COUNT": str(len(Shared)),
+            "SHARED_TABLE": "\n".join(f"  - `{s.name}`: {describe(s)}" for s in Shared),
         },
     )
 
