@@ -23,17 +23,26 @@ static int formation_switch_decision(formation_scratch* wk, const formation_spec
   casadi_real decided[FORMATION_DECISIONS];
   long long o;
   for (o = 0; o < in->count; ++o) {
-    wk->arg[0] = in->pose; wk->arg[1] = in->leader[0]; wk->arg[2] = in->desired;
-    wk->arg[3] = f->gains; wk->arg[4] = in->obstacles + FORMATION_OBSTACLE * o;
-    wk->arg[5] = f->shared;
+    wk->arg[FORMATION_MEASURE_IN_POSE] = in->pose;
+    wk->arg[FORMATION_MEASURE_IN_LEADER] = in->leader[0];
+    wk->arg[FORMATION_MEASURE_IN_DESIRED] = in->desired;
+    wk->arg[FORMATION_MEASURE_IN_D] = f->gains;
+    wk->arg[FORMATION_MEASURE_IN_OBSTACLE] = in->obstacles + FORMATION_OBSTACLE * o;
+    wk->arg[FORMATION_MEASURE_IN_SHARED] = f->shared;
     wk->res[0] = &m;
     if (formation_kernel_call(wk, formation_kernel_measure)) return 1;
     if (decisions[FORMATION_DECISION_MODE] == (casadi_real)(o + 1)) current = m;
     if (m < best) { best = m; nearest = (casadi_real)(o + 1); }
   }
-  wk->arg[0] = decisions; wk->arg[1] = &current; wk->arg[2] = &nearest; wk->arg[3] = in->pose;
-  wk->arg[4] = in->leader[0]; wk->arg[5] = in->desired; wk->arg[6] = f->gains;
-  wk->arg[7] = f->shared; wk->arg[8] = h;
+  wk->arg[FORMATION_DECIDE_IN_DECISIONS] = decisions;
+  wk->arg[FORMATION_DECIDE_IN_CURRENT] = &current;
+  wk->arg[FORMATION_DECIDE_IN_NEAREST] = &nearest;
+  wk->arg[FORMATION_DECIDE_IN_POSE] = in->pose;
+  wk->arg[FORMATION_DECIDE_IN_LEADER] = in->leader[0];
+  wk->arg[FORMATION_DECIDE_IN_DESIRED] = in->desired;
+  wk->arg[FORMATION_DECIDE_IN_D] = f->gains;
+  wk->arg[FORMATION_DECIDE_IN_SHARED] = f->shared;
+  wk->arg[FORMATION_DECIDE_IN_H] = h;
   wk->res[0] = decided;
   if (formation_kernel_call(wk, formation_kernel_decide)) return 1;
   memcpy(decisions, decided, sizeof(decided));

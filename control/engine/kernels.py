@@ -24,7 +24,7 @@ from functools import cached_property
 
 import casadi as ca
 
-from formation.control.interface.signals import FollowerIn, FollowerOut
+from formation.control.interface.signals import DecideIn, FollowerIn, FollowerOut, MeasureIn
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
     NEIGHBOUR,
@@ -36,7 +36,7 @@ from formation.control.laws.barrier import (
 )
 from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED, Shared
+from formation.control.laws.slots import OBSTACLE, SHARED, Shared
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -93,23 +93,24 @@ def _named(name: str, inputs: list[ca.SX], outputs: dict[str, ca.SX]) -> ca.Func
 
 
 def _measure_kernel() -> ca.Function:
-    pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
-    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
-    obstacle, shared = ca.SX.sym("obstacle", OBSTACLE), ca.SX.sym("shared", SHARED)
-    m = measure(pose, leader, desired, d, obstacle, shared[Shared.RADIUS], shared[Shared.BODY])
-    inputs = [pose, leader, desired, d, obstacle, shared]
-    return _named("formation_kernel_measure", inputs, {"measure": m})
+    x = {p: ca.SX.sym(p.label, p.size) for p in MeasureIn}
+    shared = x[MeasureIn.SHARED]
+    m = measure(
+        x[MeasureIn.POSE],
+        x[MeasureIn.LEADER],
+        x[MeasureIn.DESIRED],
+        x[MeasureIn.D],
+        x[MeasureIn.OBSTACLE],
+        shared[Shared.RADIUS],
+        shared[Shared.BODY],
+    )
+    return _named("formation_kernel_measure", list(x.values()), {"measure": m})
 
 
 def _decide_kernel() -> ca.Function:
-    prior = ca.SX.sym("decisions", DECISIONS)
-    current, nearest = ca.SX.sym("current"), ca.SX.sym("nearest")
-    pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
-    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
-    shared, h = ca.SX.sym("shared", SHARED), ca.SX.sym("h")
-    inputs = [prior, current, nearest, pose, leader, desired, d, shared, h]
-    decided = decide(*inputs)
-    return _named("formation_kernel_decide", inputs, {"decided": decided})
+    x = {p: ca.SX.sym(p.label, p.size) for p in DecideIn}
+    decided = decide(*x.values())
+    return _named("formation_kernel_decide", list(x.values()), {"decided": decided})
 
 
 def _sense_kernel() -> ca.Function:

@@ -10,7 +10,7 @@ import casadi as ca
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
 from formation.control.engine.vm_filter import Surroundings, filtered
-from formation.control.interface.signals import FollowerIn, FollowerOut
+from formation.control.interface.signals import DecideIn, FollowerIn, FollowerOut, MeasureIn
 from formation.control.laws.barrier import FilterParam
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Block, Decision, Shared
 
@@ -175,9 +175,28 @@ class FollowerPasses:
         nearest, current = ca.SX(0.0), ca.SX(1e30)
         everyone = ca.DM(shared)
         for o, obstacle in enumerate(disc):
-            m = self.kernels.measure(own, leader, desired, d, obstacle, everyone)
+            measured = {
+                MeasureIn.POSE: own,
+                MeasureIn.LEADER: leader,
+                MeasureIn.DESIRED: desired,
+                MeasureIn.D: d,
+                MeasureIn.OBSTACLE: obstacle,
+                MeasureIn.SHARED: everyone,
+            }
+            m = self.kernels.measure(*(measured[port] for port in MeasureIn))
             current = ca.if_else(mine[Decision.MODE] == o + 1, m, current)
             closer = m < best
             best = ca.if_else(closer, m, best)
             nearest = ca.if_else(closer, o + 1, nearest)
-        return self.kernels.decide(mine, current, nearest, own, leader, desired, d, everyone, h)
+        given = {
+            DecideIn.DECISIONS: mine,
+            DecideIn.CURRENT: current,
+            DecideIn.NEAREST: nearest,
+            DecideIn.POSE: own,
+            DecideIn.LEADER: leader,
+            DecideIn.DESIRED: desired,
+            DecideIn.D: d,
+            DecideIn.SHARED: everyone,
+            DecideIn.H: h,
+        }
+        return self.kernels.decide(*(given[port] for port in DecideIn))

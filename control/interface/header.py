@@ -22,8 +22,10 @@ from formation.control.interface.signals import (
     MEASURED,
     MEASURED_SIZE,
     RESULTS,
+    DecideIn,
     FollowerIn,
     FollowerOut,
+    MeasureIn,
 )
 
 
@@ -63,6 +65,8 @@ def interface_defines() -> str:
                 "MAX_MAGNITUDE": repr(MAX_MAGNITUDE),
                 "IN_ROWS": _rows("FORMATION_IN_", FollowerIn, ports_in),
                 "OUT_ROWS": _rows("FORMATION_OUT_", FollowerOut, ports_out),
+                "MEASURE_IN_ROWS": _rows("FORMATION_MEASURE_IN_", MeasureIn, {}),
+                "DECIDE_IN_ROWS": _rows("FORMATION_DECIDE_IN_", DecideIn, {}),
                 "BLOCKS": ", ".join(f"{b.name.lower()} {b.size}" for b in Block),
                 "DECISION_ROWS": _rows("FORMATION_DECISION_", Decision, slots),
                 "SHARED_ROWS": _rows("FORMATION_SHARED_", Shared, shared),

@@ -60,6 +60,31 @@ class FollowerOut(_Port):
     OBSTACLE_INDEX = 1, "the obstacle index it ran on, -1: none"
 
 
+class MeasureIn(_Port):
+    """Obstacle switching's measure of one obstacle: its inputs."""
+
+    POSE = POSE_SIZE, "the follower's pose"
+    LEADER = POSE_SIZE, "its leader's pose"
+    DESIRED = DESIRED_SIZE, "the desired shape and its rate"
+    D = 1, "m: the castor offset (the gains' first)"
+    OBSTACLE = obstacle.OBSTACLE, "the obstacle's row"
+    SHARED = parameters.SHARED, "the shared numbers"
+
+
+class DecideIn(_Port):
+    """Obstacle switching's decision from the measures: its inputs."""
+
+    DECISIONS = memory.DECISIONS, "the memory before the decision"
+    CURRENT = 1, "the held obstacle's measure (far: not measured)"
+    NEAREST = 1, "the nearest obstacle under ENTER, j + 1 (0: none)"
+    POSE = POSE_SIZE, "the follower's pose"
+    LEADER = POSE_SIZE, "its leader's pose"
+    DESIRED = DESIRED_SIZE, "the desired shape and its rate"
+    D = 1, "m: the castor offset (the gains' first)"
+    SHARED = parameters.SHARED, "the shared numbers"
+    H = 1, "s: the tick"
+
+
 ARGS, RESULTS = len(FollowerIn), len(FollowerOut)
 """A follower kernel's inputs and outputs: the driver's pointer tables have this many slots."""
 
