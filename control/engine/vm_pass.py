@@ -118,7 +118,7 @@ class FollowerPasses:
                 for o in range(self.obstacles):
                     obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
             kernel = k.followers[2 * int(data.kernel[j]) + int(decide)]
-            given = {
+            given: dict[FollowerIn, ca.SX | ca.DM | float] = {
                 FollowerIn.POSE: own,
                 FollowerIn.LEADER: seen[0],
                 FollowerIn.VELOCITY: heard[0],
@@ -132,7 +132,7 @@ class FollowerPasses:
                 FollowerIn.H: h,
                 FollowerIn.TAU: tau,
             }
-            out = kernel(*(given[port] for port in FollowerIn))
+            out = kernel.call([ca.SX(given[port]) for port in FollowerIn])
             nominal[me], gap[me] = out[FollowerOut.COMMAND], out[FollowerOut.SIN_GAP]
             mode[me], used[me] = out[FollowerOut.MODE], out[FollowerOut.OBSTACLE_INDEX]
             out_decisions = out[FollowerOut.DECIDED]
@@ -175,7 +175,7 @@ class FollowerPasses:
         nearest, current = ca.SX(0.0), ca.SX(1e30)
         everyone = ca.DM(shared)
         for o, obstacle in enumerate(disc):
-            measured = {
+            measured: dict[MeasureIn, ca.SX | ca.DM] = {
                 MeasureIn.POSE: own,
                 MeasureIn.LEADER: leader,
                 MeasureIn.DESIRED: desired,
@@ -183,12 +183,12 @@ class FollowerPasses:
                 MeasureIn.OBSTACLE: obstacle,
                 MeasureIn.SHARED: everyone,
             }
-            m = self.kernels.measure(*(measured[port] for port in MeasureIn))
+            m = self.kernels.measure.call([ca.SX(measured[port]) for port in MeasureIn])[0]
             current = ca.if_else(mine[Decision.MODE] == o + 1, m, current)
             closer = m < best
             best = ca.if_else(closer, m, best)
             nearest = ca.if_else(closer, o + 1, nearest)
-        given = {
+        given: dict[DecideIn, ca.SX | ca.DM] = {
             DecideIn.DECISIONS: mine,
             DecideIn.CURRENT: current,
             DecideIn.NEAREST: nearest,
@@ -199,4 +199,5 @@ class FollowerPasses:
             DecideIn.SHARED: everyone,
             DecideIn.H: h,
         }
-        return self.kernels.decide(*(given[port] for port in DecideIn))
+        decided: ca.SX = self.kernels.decide.call([ca.SX(given[port]) for port in DecideIn])[0]
+        return decided
