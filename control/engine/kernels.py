@@ -24,6 +24,7 @@ from functools import cached_property
 
 import casadi as ca
 
+from formation.control.interface.signals import DecideIn, FollowerIn, FollowerOut, MeasureIn
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
     NEIGHBOUR,
@@ -35,7 +36,7 @@ from formation.control.laws.barrier import (
 )
 from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED, Shared
+from formation.control.laws.slots import OBSTACLE, SHARED, Shared
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -47,69 +48,82 @@ def kernel_id(config: Config, decides: bool) -> int:
 
 
 def _follower_kernel(config: Config, decides: bool) -> ca.Function:
-    pose = ca.SX.sym("pose", 3)
-    leaders = (ca.SX.sym("leader", 3), ca.SX.sym("second_leader", 3))
-    velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
-    desired = ca.SX.sym("desired", DESIRED)
-    gains = ca.SX.sym("gains", 3)
-    obstacle = ca.SX.sym("obstacle", OBSTACLE)
-    shared = ca.SX.sym("shared", SHARED)
-    prior = ca.SX.sym("decisions", DECISIONS)
-    h, tau = ca.SX.sym("h"), ca.SX.sym("tau")
+    ports = {p: ca.SX.sym(p.label, p.size) for p in FollowerIn}
     inputs = Inputs(
-        pose,
-        leaders,
-        velocities,
-        desired,
-        gains,
-        obstacle,
-        shared,
-        prior,
-        h,
-        tau,
+        ports[FollowerIn.POSE],
+        (ports[FollowerIn.LEADER], ports[FollowerIn.SECOND_LEADER]),
+        (ports[FollowerIn.VELOCITY], ports[FollowerIn.SECOND_VELOCITY]),
+        ports[FollowerIn.DESIRED],
+        ports[FollowerIn.GAINS],
+        ports[FollowerIn.OBSTACLE],
+        ports[FollowerIn.SHARED],
+        ports[FollowerIn.DECISIONS],
+        ports[FollowerIn.H],
+        ports[FollowerIn.TAU],
     )
     out = follower_control(config, decides, inputs)
+    results = {
+        FollowerOut.COMMAND: out.velocity,
+        FollowerOut.SIN_GAP: out.sin_gap,
+        FollowerOut.DECIDED: out.decided,
+        FollowerOut.MODE: out.mode,
+        FollowerOut.OBSTACLE_INDEX: out.obstacle,
+    }
     index = kernel_id(config, decides)
-    first = [pose, leaders[0], velocities[0], leaders[1], velocities[1], desired, gains]
     return ca.Function(
         f"formation_kernel_follower_{index // 2}_{index % 2}",
-        [*first, obstacle, shared, prior, h, tau],
-        [out.velocity, out.sin_gap, out.decided, out.mode, out.obstacle],
+        [ports[p] for p in FollowerIn],
+        [results[p] for p in FollowerOut],
+        [p.label for p in FollowerIn],
+        [p.label for p in FollowerOut],
         OPTIONS,
     )
 
 
+def _label(symbol: ca.SX) -> str:
+    """A symbol's name (a vector's elements are ``<name>_<k>``)."""
+    first = str(symbol[0].name())
+    return first if symbol.is_scalar() else first.rsplit("_", 1)[0]
+
+
+def _named(name: str, inputs: list[ca.SX], outputs: dict[str, ca.SX]) -> ca.Function:
+    """A kernel whose inputs are named as their symbols and whose outputs as given."""
+    names_in = [_label(s) for s in inputs]
+    return ca.Function(name, inputs, list(outputs.values()), names_in, list(outputs), OPTIONS)
+
+
 def _measure_kernel() -> ca.Function:
-    pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
-    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
-    obstacle, shared = ca.SX.sym("obstacle", OBSTACLE), ca.SX.sym("shared", SHARED)
-    m = measure(pose, leader, desired, d, obstacle, shared[Shared.RADIUS], shared[Shared.BODY])
-    inputs = [pose, leader, desired, d, obstacle, shared]
-    return ca.Function("formation_kernel_measure", inputs, [m], OPTIONS)
+    x = {p: ca.SX.sym(p.label, p.size) for p in MeasureIn}
+    shared = x[MeasureIn.SHARED]
+    m = measure(
+        x[MeasureIn.POSE],
+        x[MeasureIn.LEADER],
+        x[MeasureIn.DESIRED],
+        x[MeasureIn.D],
+        x[MeasureIn.OBSTACLE],
+        shared[Shared.RADIUS],
+        shared[Shared.BODY],
+    )
+    return _named("formation_kernel_measure", list(x.values()), {"measure": m})
 
 
 def _decide_kernel() -> ca.Function:
-    prior = ca.SX.sym("decisions", DECISIONS)
-    current, nearest = ca.SX.sym("current"), ca.SX.sym("nearest")
-    pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
-    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
-    shared, h = ca.SX.sym("shared", SHARED), ca.SX.sym("h")
-    inputs = [prior, current, nearest, pose, leader, desired, d, shared, h]
-    decided = decide(*inputs)
-    return ca.Function("formation_kernel_decide", inputs, [decided], OPTIONS)
+    x = {p: ca.SX.sym(p.label, p.size) for p in DecideIn}
+    decided = decide(*x.values())
+    return _named("formation_kernel_decide", list(x.values()), {"decided": decided})
 
 
 def _sense_kernel() -> ca.Function:
     own, other = ca.SX.sym("own", 3), ca.SX.sym("other", 3)
     noise, d = ca.SX.sym("noise", 2), ca.SX.sym("d")
     seen = measured_leader(own, other, noise, d)
-    return ca.Function("formation_kernel_sense", [own, other, noise, d], [seen], OPTIONS)
+    return _named("formation_kernel_sense", [own, other, noise, d], {"seen": seen})
 
 
 def _estimate_kernel() -> ca.Function:
     now, before, span = ca.SX.sym("now", 3), ca.SX.sym("before", 3), ca.SX.sym("span")
     velocity = estimated_velocity(now, before, span)
-    return ca.Function("formation_kernel_estimate", [now, before, span], [velocity], OPTIONS)
+    return _named("formation_kernel_estimate", [now, before, span], {"estimate": velocity})
 
 
 def _filter_kernel() -> ca.Function:
@@ -122,16 +136,15 @@ def _filter_kernel() -> ca.Function:
     inputs = [pose, nominal, last, span, neighbours, obstacles, before, used, obstacle_span]
     sensed = Sensed(neighbours, obstacles, before, used, obstacle_span)
     command, status = safety_filter(pose, nominal, last, span, sensed, shared, params)
-    return ca.Function(
-        "formation_kernel_filter", [*inputs, shared, params], [command, status], OPTIONS
-    )
+    outputs = {"command": command, "status": status}
+    return _named("formation_kernel_filter", [*inputs, shared, params], outputs)
 
 
 def _clearance_kernel() -> ca.Function:
     pose, obstacle = ca.SX.sym("pose", 3), ca.SX.sym("obstacle", OBSTACLE)
     params = ca.SX.sym("params", FILTER_PARAMS)
     gap = clearance(pose, obstacle, params)
-    return ca.Function("formation_kernel_clearance", [pose, obstacle, params], [gap], OPTIONS)
+    return _named("formation_kernel_clearance", [pose, obstacle, params], {"gap": gap})
 
 
 @dataclass(frozen=True)
