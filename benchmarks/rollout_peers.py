@@ -116,6 +116,23 @@ def _rss_kib(field: str) -> int:
     raise RuntimeError(f"no {field} in /proc/self/status")
 
 
+def stored_bytes(trajectory: Trajectory) -> int:
+    """The bytes a trajectory's series hold, each array once; a constant view (a series the
+    formation cannot make) holds none."""
+    series = (
+        trajectory.t,
+        trajectory.pose,
+        trajectory.control,
+        trajectory.sin_gap,
+        trajectory.mode,
+        trajectory.obstacle,
+        trajectory.nominal,
+        trajectory.filtered,
+    )
+    arrays = {id(a): a for a in series if a is not None}
+    return sum(a.nbytes for a in arrays.values() if 0 not in a.strides)
+
+
 def memory_child(robots: int, steps: int) -> dict[str, float]:
     """In this (fresh) process: the engine's output bytes per robot-sample, by tracemalloc's
     peak during ``run`` and by the growth of the resident set's high-water mark."""
@@ -126,10 +143,7 @@ def memory_child(robots: int, steps: int) -> dict[str, float]:
     trajectory = simulator.run(motion, start, DT, steps)
     grown = (_rss_kib("VmHWM") - before) * 1024
     samples = robots * (steps + 1)
-    kept = sum(
-        a.nbytes for a in (trajectory.pose, trajectory.control, trajectory.sin_gap, trajectory.mode)
-    )
-    kept += trajectory.obstacle.nbytes + trajectory.t.nbytes
+    kept = stored_bytes(trajectory)
     del trajectory
     tracemalloc.start()
     simulator.run(motion, start, DT, steps)

@@ -29,6 +29,7 @@ driver's entry points are exported (``FORMATION_API``); the kernels stay inside.
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_longlong)
 _I = ctypes.POINTER(ctypes.c_int)
+_B = ctypes.POINTER(ctypes.c_byte)
 _LL = ctypes.c_longlong
 
 
@@ -73,14 +74,14 @@ class _Outputs(ctypes.Structure):
         ("pose", _D),
         ("control", _D),
         ("sin_gap", _D),
-        ("mode", _I),
+        ("mode", _B),
         ("obstacle", _I),
         ("samples", _LL),
         ("diverged_robot", _LL),
         ("diverged_reason", _LL),
         ("decisions", _D),
         ("nominal", _D),
-        ("filtered", _D),
+        ("filtered", _B),
     ]
 
 
@@ -100,21 +101,33 @@ class Sampling:
 
 
 @dataclass(frozen=True)
+class Records:
+    """Which series a rollout keeps beside poses, commands and modes: the l–l determinants
+    (``sin_gap``), the obstacle indices, the safety filter's (``nominal`` and ``filtered``);
+    a series a formation cannot make (no follower with two leaders or that switches, the
+    filter off) is not worth its memory."""
+
+    sin_gap: bool = True
+    obstacle: bool = True
+    filter: bool = True
+
+
+@dataclass(frozen=True)
 class Rollout:
     """Samples ``(steps + 1, ...)``: ``pose`` (R, 3), ``control`` (R, 2), ``sin_gap`` (R,),
     ``mode`` (R,) and ``obstacle`` (R,), the laws' ``nominal`` commands (R, 2) before the
     safety filter and what it did (R,) (a :class:`~formation.control.laws.barrier.Status`
-    code); ``samples`` of them are filled (fewer than steps + 1
-    when the last filled one left sane bounds and the driver stopped there; None: not
+    code), None where not kept (:class:`Records`); ``samples`` of them are filled (fewer than
+    steps + 1 when the last filled one left sane bounds and the driver stopped there; None: not
     checked), and where one did, its first robot and why (an ``Insane`` code; 0: none)."""
 
     pose: NDArray[np.float64]
     control: NDArray[np.float64]
-    sin_gap: NDArray[np.float64]
-    mode: NDArray[np.int64]
-    obstacle: NDArray[np.int64]
-    nominal: NDArray[np.float64]
-    filtered: NDArray[np.float64]
+    sin_gap: NDArray[np.float64] | None
+    mode: NDArray[np.integer]
+    obstacle: NDArray[np.integer] | None
+    nominal: NDArray[np.float64] | None
+    filtered: NDArray[np.integer] | NDArray[np.float64] | None
     samples: int | None = None
     diverged_robot: int = -1
     diverged_reason: int = 0
@@ -165,9 +178,11 @@ class CompiledEngine:
         obstacles: NDArray[np.float64],
         h: float,
         sampling: Sampling | None = None,
+        records: Records = Records(),
     ) -> Rollout:
         """Roll out ``lead`` (steps, 6) steps from ``pose0`` (R, 3); ``desired`` shapes and
-        rates (F, 4) or (steps, F, 4) and ``obstacles`` (O, 6) or (steps, O, 6)."""
+        rates (F, 4) or (steps, F, 4) and ``obstacles`` (O, 6) or (steps, O, 6), keeping
+        ``records``."""
         steps, robots, count = lead.shape[0], data.robots, data.followers
         check_rollout(data, pose0, lead, desired, obstacles, h, sampling)
         keep: list[NDArray[np.float64] | NDArray[np.int64]] = []
@@ -217,23 +232,27 @@ class CompiledEngine:
         result = Rollout(
             pose=np.empty((samples, robots, 3)),
             control=np.empty((samples, robots, 2)),
-            sin_gap=np.empty((samples, robots)),
-            mode=np.empty((samples, robots), dtype=np.int32),
-            obstacle=np.empty((samples, robots), dtype=np.int32),
-            nominal=np.empty((samples, robots, 2)),
-            filtered=np.empty((samples, robots)),
+            sin_gap=np.empty((samples, robots)) if records.sin_gap else None,
+            mode=np.empty((samples, robots), dtype=np.int8),
+            obstacle=np.empty((samples, robots), dtype=np.intc) if records.obstacle else None,
+            nominal=np.empty((samples, robots, 2)) if records.filter else None,
+            filtered=np.empty((samples, robots), dtype=np.int8) if records.filter else None,
         )
+
+        def out(array: NDArray[np.float64] | NDArray[np.integer] | None, kind: type) -> object:
+            return None if array is None else array.ctypes.data_as(kind)
+
         outputs = _Outputs(
-            result.pose.ctypes.data_as(_D),
-            result.control.ctypes.data_as(_D),
-            result.sin_gap.ctypes.data_as(_D),
-            result.mode.ctypes.data_as(_I),
-            result.obstacle.ctypes.data_as(_I),
+            out(result.pose, _D),
+            out(result.control, _D),
+            out(result.sin_gap, _D),
+            out(result.mode, _B),
+            out(result.obstacle, _I),
         )
         kept = np.array(data.decisions, dtype=float, order="C")
         outputs.decisions = kept.ctypes.data_as(_D)
-        outputs.nominal = result.nominal.ctypes.data_as(_D)
-        outputs.filtered = result.filtered.ctypes.data_as(_D)
+        outputs.nominal = out(result.nominal, _D)
+        outputs.filtered = out(result.filtered, _B)
         run = self._exact if sampling is None else self._sampled
         status = run(ctypes.byref(problem), ctypes.byref(outputs))
         if status != EngineStatus.OK:

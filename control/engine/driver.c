@@ -5,8 +5,8 @@
  * Layouts (row-major): poses (R, 3) as [x, y, theta], velocities (R, 2) as [v, w], robot 0 the
  * lead robot; a follower's decisions as in formation.control.laws.slots.Decision, obstacles as
  * its Obstacle rows, desired shapes with their rates.
- * Outputs have one row per sample (steps + 1). A follower kernel returns its mode code and
- * obstacle index as doubles; they are stored as int. */
+ * Outputs have one row per sample (steps + 1); those that may be NULL are not kept. A follower
+ * kernel returns its mode code and obstacle index as doubles; they are stored as integers. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -49,16 +49,16 @@ typedef struct {
 typedef struct {
   double* pose;    /* (steps + 1, R, 3) */
   double* control; /* (steps + 1, R, 2) */
-  double* sin_gap; /* (steps + 1, R) */
-  int* mode;       /* (steps + 1, R) */
-  int* obstacle;   /* (steps + 1, R) */
+  double* sin_gap; /* (steps + 1, R) or NULL */
+  signed char* mode; /* (steps + 1, R) */
+  int* obstacle;   /* (steps + 1, R) or NULL */
   long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
   long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
   long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
   double* decisions; /* (F, DECISIONS) written unless NULL: the memory a next rollout from the
                         last sample starts with (before the last sample's own decision) */
-  double* nominal;  /* (steps + 1, R, 2) the laws' commands before the safety filter */
-  double* filtered; /* (steps + 1, R) what the filter did (FORMATION_FILTER_STATUS_*) */
+  double* nominal;  /* (steps + 1, R, 2) or NULL: the laws' commands before the safety filter */
+  signed char* filtered; /* (steps + 1, R) or NULL: the filter's FORMATION_FILTER_STATUS_* */
 } formation_outputs;
 
 typedef struct {
@@ -84,6 +84,9 @@ typedef struct {
 enum { ARGS = FORMATION_ARGS, RESULTS = FORMATION_RESULTS };
 
 #define FORMATION_API __attribute__((visibility("default")))
+
+/* Row `n` of an output, NULL where the output is not kept. */
+#define FORMATION_AT(ptr, n) ((ptr) ? (ptr) + (n) : NULL)
 
 /* What sampled followers measure: poses (delay steps old and window steps before that), the
  * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
@@ -153,7 +156,7 @@ static void formation_around(const formation_problem* p, const formation_work* w
 /* The lead robot's command (into wk->u) from its plan's `lead`, filtered, `span` s after its
  * last; when `decide`, it is its applied command from now on. */
 static int formation_lead(const formation_problem* p, formation_work* wk, const double* poses,
-    const double* lead, double span, int decide, double* nominal, double* filtered) {
+    const double* lead, double span, int decide, double* nominal, signed char* filtered) {
   formation_surroundings around;
   double status = 0;
   if (!formation_filtering(p)) { wk->u[0] = lead[0]; wk->u[1] = lead[1]; }
@@ -167,7 +170,7 @@ static int formation_lead(const formation_problem* p, formation_work* wk, const 
     wk->leader_last[0] = wk->applied[0] = wk->u[0];
     wk->leader_last[1] = wk->applied[1] = wk->u[1];
     if (nominal) { nominal[0] = lead[0]; nominal[1] = lead[1]; }
-    if (filtered) *filtered = status;
+    if (filtered) *filtered = (signed char)status;
     wk->leader_held = status != 0;
   }
   return 0;
@@ -175,11 +178,11 @@ static int formation_lead(const formation_problem* p, formation_work* wk, const 
 
 static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
     const formation_sample* s, const double* lead, const double* wanted,
-    const double* obstacles, double* decisions, int decide, double h, double* gap, int* mode,
-    int* used, double lead_span, double* nominal, double* filtered) {
+    const double* obstacles, double* decisions, int decide, double h, double* gap,
+    signed char* mode, int* used, double lead_span, double* nominal, signed char* filtered) {
   const double* zero = formation_no_obstacle;
   long long n, j, me, slot, i;
-  double seen[6], heard[4], code = 0, index = -1;
+  double seen[6], heard[4], code = 0, index = -1, status = 0;
   const double *own, *obstacle = zero, *in[4];
   const double* poses = s ? s->measured : x;
   formation_spec spec;
@@ -194,7 +197,11 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   report.used = &obstacle;
   if (formation_lead(p, wk, poses, lead, lead_span, decide, nominal, filtered))
     return FORMATION_STATUS_KERNEL;
-  if (decide) { gap[0] = 0.0; mode[0] = 0; used[0] = -1; }
+  if (decide) {
+    if (gap) gap[0] = 0.0;
+    mode[0] = 0;
+    if (used) used[0] = -1;
+  }
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
     me = j + 1;
@@ -222,9 +229,9 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     view.leader[0] = in[0]; view.velocity[0] = in[1];
     view.leader[1] = in[2]; view.velocity[1] = in[3];
     view.desired = wanted + DESIRED * j;
-    report.sin_gap = gap + me;
-    report.nominal = nominal ? nominal + 2 * me : NULL;
-    report.filtered = filtered ? filtered + me : NULL;
+    report.sin_gap = FORMATION_AT(gap, me);
+    report.nominal = FORMATION_AT(nominal, 2 * me);
+    report.filtered = filtered ? &status : NULL;
     formation_around(p, wk, poses, me, &around);
     if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
                                    decide, h, wk->u + 2 * me, &report,
@@ -237,10 +244,12 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     if (decide) {
       /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
       if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) ||
-          !(index >= -1 && index < (double)p->obstacles))
+          !(index >= -1 && index < (double)p->obstacles) ||
+          !(status >= 0 && status <= FORMATION_FILTER_STATUS_BRAKING))
         return FORMATION_STATUS_CODE;
-      mode[me] = (int)code;
-      used[me] = (int)index;
+      mode[me] = (signed char)code;
+      if (used) used[me] = (int)index;
+      if (filtered) filtered[me] = (signed char)status;
       if (!s) {
         wk->table[ARGS * j + 5] = view.desired;
         wk->table[ARGS * j + 7] = obstacle;
@@ -454,9 +463,10 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     memcpy(wk->x, x, sizeof(double) * n);
     formation_obstacles_at(p, wk, k);
     status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k, wanted, obstacles,
-                            wk->decisions, 1, p->h, out->sin_gap + r * k, out->mode + r * k,
-                            out->obstacle + r * k, p->h, out->nominal + 2 * r * k,
-                            out->filtered + r * k);
+                            wk->decisions, 1, p->h, FORMATION_AT(out->sin_gap, r * k),
+                            out->mode + r * k, FORMATION_AT(out->obstacle, r * k), p->h,
+                            FORMATION_AT(out->nominal, 2 * r * k),
+                            FORMATION_AT(out->filtered, r * k));
     if (status) break;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
@@ -480,9 +490,10 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     status = formation_pass(p, wk, out->pose + n * p->steps, NULL, p->lead + 6 * last + 4,
                             ROW(p->desired, p->desired_stride, last),
                             ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,
-                            out->sin_gap + r * p->steps, out->mode + r * p->steps,
-                            out->obstacle + r * p->steps, 0.0, out->nominal + 2 * r * p->steps,
-                            out->filtered + r * p->steps);
+                            FORMATION_AT(out->sin_gap, r * p->steps), out->mode + r * p->steps,
+                            FORMATION_AT(out->obstacle, r * p->steps), 0.0,
+                            FORMATION_AT(out->nominal, 2 * r * p->steps),
+                            FORMATION_AT(out->filtered, r * p->steps));
     memcpy(out->control + 2 * r * p->steps, wk->u, sizeof(double) * 2 * r);
     out->samples = p->steps + 1;
     formation_insane(r, out->pose + n * p->steps, wk->u, out);
@@ -514,9 +525,27 @@ static int formation_tick(const formation_problem* p, formation_work* wk, long l
   return formation_pass(p, wk, out->pose + n * k, sample, lead,
                         ROW(p->desired, p->desired_stride, row),
                         ROW(p->obstacle_rows, p->obstacle_stride, row), wk->decisions, 1, tick,
-                        out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k,
-                        tick, out->nominal + 2 * r * k,
-                        out->filtered + r * k);
+                        FORMATION_AT(out->sin_gap, r * k), out->mode + r * k,
+                        FORMATION_AT(out->obstacle, r * k), tick,
+                        FORMATION_AT(out->nominal, 2 * r * k), FORMATION_AT(out->filtered, r * k));
+}
+
+/* Sample k between control ticks: every kept series as at k - 1, the lead robot's nominal
+ * command its plan's `lead`. */
+static void formation_hold_row(const formation_problem* p, formation_outputs* out, long long k,
+    const double* lead) {
+  long long r = p->robots;
+  memcpy(out->mode + r * k, out->mode + r * (k - 1), r);
+  if (out->nominal) {
+    memcpy(out->nominal + 2 * r * k, out->nominal + 2 * r * (k - 1), sizeof(double) * 2 * r);
+    out->nominal[2 * r * k] = lead[0];
+    out->nominal[2 * r * k + 1] = lead[1];
+  }
+  if (out->filtered) memcpy(out->filtered + r * k, out->filtered + r * (k - 1), r);
+  if (out->sin_gap)
+    memcpy(out->sin_gap + r * k, out->sin_gap + r * (k - 1), sizeof(double) * r);
+  if (out->obstacle)
+    memcpy(out->obstacle + r * k, out->obstacle + r * (k - 1), sizeof(int) * r);
 }
 
 /* A sampled lead robot's command between its ticks: its plan's `lead`, or the filtered
@@ -564,13 +593,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
     stage[0] = k < p->steps ? p->lead + 6 * k : final_lead;
     if (k % ticks) { /* between ticks: every follower holds the command it last applied */
       formation_sampled_lead(wk, stage[0]);
-      memcpy(out->nominal + 2 * r * k, out->nominal + 2 * r * (k - 1), sizeof(double) * 2 * r);
-      memcpy(out->filtered + r * k, out->filtered + r * (k - 1), sizeof(double) * r);
-      out->nominal[2 * r * k] = stage[0][0];
-      out->nominal[2 * r * k + 1] = stage[0][1];
-      memcpy(out->sin_gap + r * k, out->sin_gap + r * (k - 1), sizeof(double) * r);
-      memcpy(out->mode + r * k, out->mode + r * (k - 1), sizeof(int) * r);
-      memcpy(out->obstacle + r * k, out->obstacle + r * (k - 1), sizeof(int) * r);
+      formation_hold_row(p, out, k, stage[0]);
     } else {
       status = formation_tick(p, wk, k, &sample, stage[0], tick, out);
       if (status) break;

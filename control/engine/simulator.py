@@ -10,7 +10,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.engine.binding import CompiledEngine, Rollout, Sampling
+from formation.control.engine.binding import CompiledEngine, Records, Rollout, Sampling
 from formation.control.engine.boundary import check_steps
 from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.divergence import Divergence, Insane
@@ -19,6 +19,8 @@ from formation.control.engine.layout import FormationData, formation_data, obsta
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.trajectory import Trajectory, cut_at, stopped_at_divergence
 from formation.control.engine.vm import VirtualMachine
+from formation.control.laws.barrier import FilterParam
+from formation.control.laws.follower import Kind, configs
 from formation.control.laws.sensing import Sensing
 from formation.control.laws.slots import DESIRED, Decision
 from formation.control.model.formation import Formation
@@ -52,6 +54,18 @@ class BatchRun:
     gains: ArrayLike | None = None
     seed: int | None = None
     obstacles: ArrayLike | None = None
+
+
+def records(data: FormationData) -> Records:
+    """What a rollout of ``data`` can make beside poses, commands and modes: l–l determinants
+    and obstacle indices only where a follower has two leaders or switches, the safety
+    filter's records only with it on."""
+    runs = [configs()[int(k)] for k in data.kernel]
+    return Records(
+        sin_gap=any(c.kind in (Kind.L_L, Kind.L_OBSTACLE) or c.switch for c in runs),
+        obstacle=any(c.switch for c in runs),
+        filter=bool(data.filter[FilterParam.ENABLED] > 0.5),
+    )
 
 
 def with_rates(desired: ArrayLike) -> NDArray[np.float64]:
@@ -175,7 +189,7 @@ class Simulator:
         discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
         sampling = self.sampling(lead, dt, steps, variant.seed)
         if self.engine is not None:
-            out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling)
+            out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling, records(data))
         else:
             out = self._machine(data, discs.shape[-2]).run(pose0, lead, wanted, discs, dt, sampling)
         trajectory = self._trajectory(out, dt, steps)
@@ -222,18 +236,28 @@ class Simulator:
         return vm
 
     def _trajectory(self, out: Rollout, dt: float, steps: int) -> Trajectory:
-        mode = out.mode.astype(np.int64)
-        two_leaders = (mode == Mode.L_L) | (mode == Mode.L_OBSTACLE)
+        """The rollout's series; one a formation cannot make (:func:`records`) a read-only
+        constant view of no memory: no l–l determinant (NaN), no obstacle (−1), commands as
+        the laws made them, the safety filter nowhere changing one."""
+        shape = out.mode.shape
+        mode = out.mode.astype(np.int8, copy=False)
+        sin_gap = np.broadcast_to(np.nan, shape)
+        if out.sin_gap is not None:
+            sin_gap = out.sin_gap
+            sin_gap[(mode != Mode.L_L) & (mode != Mode.L_OBSTACLE)] = np.nan
+        obstacle: NDArray[np.integer] = np.broadcast_to(np.int8(-1), shape)
+        if out.obstacle is not None:
+            obstacle = out.obstacle
         return Trajectory(
             t=np.arange(steps + 1, dtype=float) * dt,
             pose=out.pose,
             control=out.control,
-            sin_gap=np.where(two_leaders, out.sin_gap, np.nan),
+            sin_gap=sin_gap,
             mode=mode,
-            obstacle=out.obstacle.astype(np.int64),
+            obstacle=obstacle,
             names=self.formation.names,
-            nominal=out.nominal,
-            filtered=out.filtered,
+            nominal=out.control if out.nominal is None else out.nominal,
+            filtered=np.broadcast_to(np.int8(0), shape) if out.filtered is None else out.filtered,
             decisions=out.decisions,
         )
 

@@ -45,7 +45,7 @@ from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 7
+VERSION = 8
 """The driver's ABI version, checked on load."""
 
 

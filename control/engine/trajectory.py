@@ -18,18 +18,19 @@ class Trajectory:
     ``diverged`` says where a rollout that left sane bounds was stopped (the arrays end at the
     last sample before it), None for one that ran to the end. ``nominal`` (T, R, 2) the laws'
     commands before the safety filter and ``filtered`` (T, R) what it did (a
-    :class:`formation.control.laws.barrier.Status`), where the rollout records them."""
+    :class:`formation.control.laws.barrier.Status`), where the rollout records them. A series
+    a rollout's formation cannot make may be a read-only constant view (no memory)."""
 
     t: NDArray[np.float64]
     pose: NDArray[np.float64]
     control: NDArray[np.float64]
     sin_gap: NDArray[np.float64]
-    mode: NDArray[np.int64]
-    obstacle: NDArray[np.int64]
+    mode: NDArray[np.integer]
+    obstacle: NDArray[np.integer]
     names: tuple[str, ...]
     diverged: Divergence | None = None
     nominal: NDArray[np.float64] | None = None
-    filtered: NDArray[np.float64] | None = None
+    filtered: NDArray[np.integer] | NDArray[np.float64] | None = None
     decisions: NDArray[np.float64] | None = None
     """(F, ``DECISIONS``): the followers' memory (:class:`~formation.control.laws.slots.Decision`)
     a rollout continuing from the last sample starts with; None where not kept (a rollout cut
