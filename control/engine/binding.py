@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from formation.control.engine.boundary import EngineStatus, check_rollout
 from formation.control.engine.compiler import FLAGS, Build, CompilerConfigError, build_shared
+from formation.control.engine.kernels import stage_ids
 from formation.control.engine.layout import FormationData
 from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_recipe
 from formation.control.laws.slots import DESIRED, OBSTACLE
@@ -66,6 +67,7 @@ class _Problem(ctypes.Structure):
         ("noise_rows", _LL),
         ("filter", _D),
         ("leader_command", _D),
+        ("stage", _L),
     ]
 
 
@@ -227,6 +229,7 @@ class CompiledEngine:
             0 if sampling is None else noise.shape[0],
             ptr(np.ascontiguousarray(data.filter, dtype=float), _D),
             ptr(np.ascontiguousarray(data.leader_command, dtype=float), _D),
+            ptr(stage_ids(data.kernel, data.shared), _L),
         )
         samples = steps + 1
         result = Rollout(

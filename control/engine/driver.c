@@ -44,6 +44,7 @@ typedef struct {
   long long noise_rows;         /* sampled rollouts: rows of noise, steps + 1 */
   const double* filter;         /* the safety filter's numbers (FORMATION_FILTER_*) */
   const double* leader_command; /* [v, w] the lead robot applied before the start */
+  const long long* stage;       /* (F,) the follower's stage kernel (its configuration's) */
 } formation_problem;
 
 typedef struct {
@@ -64,8 +65,9 @@ typedef struct {
 typedef struct {
   formation_scratch scratch;
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
-  /* Per follower, the kernel's arguments (11) and results (5) at the stages that decide
-   * nothing: pointers into x, u and decisions, fixed for the rollout but for the desired shape
+  double* trig; /* (R, 2) cos and sin of each robot's heading at a stage's poses x */
+  /* Per follower, its stage kernel's arguments and result at the stages that decide nothing:
+   * pointers into x, trig, u and decisions, fixed for the rollout but for the desired shape
    * and the obstacle, which each step's deciding pass sets. */
   const casadi_real** table;
   casadi_real** outs;
@@ -81,7 +83,10 @@ typedef struct {
   double obstacle_span;
 } formation_work;
 
-enum { ARGS = FORMATION_ARGS, RESULTS = FORMATION_RESULTS };
+enum { ARGS = FORMATION_STAGE_ARGS, TABLE_DESIRED = 8, TABLE_OBSTACLE = 10 };
+
+/* The heading of an absent leader's zero pose. */
+static const double formation_no_heading[2] = {1, 0};
 
 #define FORMATION_API __attribute__((visibility("default")))
 
@@ -251,26 +256,37 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
       if (used) used[me] = (int)index;
       if (filtered) filtered[me] = (signed char)status;
       if (!s) {
-        wk->table[ARGS * j + 5] = view.desired;
-        wk->table[ARGS * j + 7] = obstacle;
+        wk->table[ARGS * j + TABLE_DESIRED] = view.desired;
+        wk->table[ARGS * j + TABLE_OBSTACLE] = obstacle;
       }
     }
   }
   return 0;
 }
 
+/* Each robot's cos and sin of its heading at poses x, into wk->trig. */
+static void formation_headings(long long robots, const double* x, double* trig) {
+  long long i;
+  for (i = 0; i < robots; ++i) {
+    trig[2 * i] = cos(x[3 * i + 2]);
+    trig[2 * i + 1] = sin(x[3 * i + 2]);
+  }
+}
+
 /* Every robot's velocity (into wk->u) at the poses wk->x, deciding nothing: exact followers at
- * the RK4 stages after the first, from the pointer table. */
+ * the RK4 stages after the first, from the pointer table, each robot's heading's cos and sin
+ * computed once (into wk->trig) for its followers and its own slope. */
 static int formation_fast_pass(const formation_problem* p, formation_work* wk,
     const double* lead) {
   long long n, j;
   double status;
   formation_surroundings around;
   if (formation_lead(p, wk, wk->x, lead, wk->tau, 0, NULL, NULL)) return 1;
+  formation_headings(p->robots, wk->x, wk->trig);
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
-    if (formation_kernel_by_id(2 * p->kernel[j], wk->table + ARGS * j, wk->outs + RESULTS * j,
-                           wk->scratch.iw, wk->scratch.w)) return 1;
+    if (formation_stage_by_id(p->stage[j], wk->table + ARGS * j, wk->outs + j,
+                              wk->scratch.iw, wk->scratch.w)) return 1;
     if (formation_filtering(p)) {
       formation_around(p, wk, wk->x, j + 1, &around);
       if (formation_filter_command(&wk->scratch, p->shared, &around, wk->u + 2 * (j + 1),
@@ -287,6 +303,17 @@ static void formation_rhs(long long robots, const double* x, const double* u, do
   for (i = 0; i < robots; ++i) {
     slope[3 * i] = u[2 * i] * cos(x[3 * i + 2]);
     slope[3 * i + 1] = u[2 * i] * sin(x[3 * i + 2]);
+    slope[3 * i + 2] = u[2 * i + 1];
+  }
+}
+
+/* As formation_rhs, the headings' cos and sin given (R, 2). */
+static void formation_rhs_trig(long long robots, const double* trig, const double* u,
+    double* slope) {
+  long long i;
+  for (i = 0; i < robots; ++i) {
+    slope[3 * i] = u[2 * i] * trig[2 * i];
+    slope[3 * i + 1] = u[2 * i] * trig[2 * i + 1];
     slope[3 * i + 2] = u[2 * i + 1];
   }
 }
@@ -311,22 +338,23 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
   casadi_real** o;
   for (j = 0; j < p->followers; ++j) {
     t = wk->table + ARGS * j;
-    o = wk->outs + RESULTS * j;
+    o = wk->outs + j;
     t[0] = wk->x + 3 * (j + 1);
+    t[1] = wk->trig + 2 * (j + 1);
     for (slot = 0; slot < 2; ++slot) {
       i = p->leaders[2 * j + slot];
-      t[1 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->x + 3 * i;
-      t[2 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
+      t[2 + 3 * slot] = i < 0 ? formation_no_obstacle : wk->x + 3 * i;
+      t[3 + 3 * slot] = i < 0 ? formation_no_heading : wk->trig + 2 * i;
+      t[4 + 3 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
     }
-    t[5] = p->desired + DESIRED * j;
-    t[6] = p->gains + 3 * j;
-    t[7] = p->own_obstacle + OBSTACLE * j;
-    t[8] = p->shared;
-    t[9] = wk->decisions + DECISIONS * j;
-    t[10] = &wk->h;
-    t[11] = &wk->tau;
+    t[TABLE_DESIRED] = p->desired + DESIRED * j;
+    t[9] = p->gains + 3 * j;
+    t[TABLE_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
+    t[11] = p->shared;
+    t[12] = wk->decisions + DECISIONS * j;
+    t[13] = &wk->h;
+    t[14] = &wk->tau;
     o[0] = wk->u + 2 * (j + 1);
-    o[1] = o[2] = o[3] = o[4] = NULL;
   }
 }
 
@@ -338,10 +366,11 @@ static formation_work* formation_work_new(const formation_problem* p) {
   long long r = p->robots, f = p->followers, j;
   formation_work* wk = calloc(1, sizeof(formation_work));
   if (!wk) return NULL;
-  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + FORMATION_OTHER * r + 1),
+  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + FORMATION_OTHER * r +
+                          2 * r + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
-  wk->outs = calloc((size_t)(RESULTS * f + 1), sizeof(*wk->outs));
+  wk->outs = calloc((size_t)(f + 1), sizeof(*wk->outs));
   if (!wk->u || !wk->table || !wk->outs) { formation_work_free(wk); return NULL; }
   wk->x = wk->u + 2 * r;
   wk->k1 = wk->x + 3 * r; wk->k2 = wk->k1 + 3 * r; wk->k3 = wk->k2 + 3 * r;
@@ -350,6 +379,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->spare = wk->decisions + DECISIONS * f;
   wk->applied = wk->spare + DECISIONS * f;
   wk->others = wk->applied + 2 * r;
+  wk->trig = wk->others + FORMATION_OTHER * r;
   wk->h = p->h;
   memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
   wk->leader_last[0] = wk->applied[0] = p->leader_command[0];
@@ -428,7 +458,8 @@ static int formation_check(const formation_problem* p, int sampled) {
     return FORMATION_STATUS_SAMPLING;
   for (j = 0; j < f; ++j) {
     if (p->order[j] < 0 || p->order[j] >= f || p->kernel[j] < 0 ||
-        2 * p->kernel[j] + 1 >= FORMATION_KERNELS || (p->switching[j] != 0 && p->switching[j] != 1))
+        2 * p->kernel[j] + 1 >= FORMATION_KERNELS || (p->switching[j] != 0 && p->switching[j] != 1) ||
+        p->stage[j] < 0 || p->stage[j] >= FORMATION_STAGES || p->stage[j] / 2 != p->kernel[j])
       return FORMATION_STATUS_INDEX;
     for (slot = 0; slot < 2; ++slot) {
       i = p->leaders[2 * j + slot];
@@ -475,14 +506,14 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     wk->tau = 0.5 * p->h;
     formation_stage(n, x, wk->tau, wk->k1, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs(r, wk->x, wk->u, wk->k2);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k2);
     formation_stage(n, x, wk->tau, wk->k2, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs(r, wk->x, wk->u, wk->k3);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k3);
     wk->tau = p->h;
     formation_stage(n, x, wk->tau, wk->k3, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 4)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs(r, wk->x, wk->u, wk->k4);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k4);
     formation_combine(n, wk, x, p->h, next);
   }
   if (!status && out->samples == p->steps) {

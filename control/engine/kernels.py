@@ -23,6 +23,8 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
 
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
@@ -35,7 +37,7 @@ from formation.control.laws.barrier import (
 )
 from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED, Shared
+from formation.control.laws.slots import DECISIONS, DESIRED, NO_LIMIT, OBSTACLE, SHARED, Shared
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -75,6 +77,56 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
         f"formation_kernel_follower_{index // 2}_{index % 2}",
         [*first, obstacle, shared, prior, h, tau],
         [out.velocity, out.sin_gap, out.decided, out.mode, out.obstacle],
+        OPTIONS,
+    )
+
+
+def stage_id(config: Config, free: bool) -> int:
+    """The index of ``config``'s stage kernel (``free``: for no limit set) in
+    :attr:`KernelSet.stages`."""
+    return 2 * configs().index(config) + int(free)
+
+
+def free_of_limits(shared: NDArray[np.float64]) -> bool:
+    """Whether the shared numbers set no speed, turn rate or acceleration limit."""
+    unset = [Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX]
+    return bool(np.all(shared[unset] == NO_LIMIT) and shared[Shared.V_MIN] == -NO_LIMIT)
+
+
+def stage_ids(kernel: NDArray[np.int64], shared: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Each follower's stage kernel (:func:`stage_id`) from its configuration's index
+    ``kernel`` (F,): the free one where ``shared`` sets no limit."""
+    return np.asarray(2 * np.asarray(kernel) + int(free_of_limits(shared)), dtype=np.int64)
+
+
+def _stage_kernel(config: Config, free: bool) -> ca.Function:
+    """A follower's control at the RK4 stages that decide nothing: the follower kernel that
+    does not decide, every pose given with its heading's cosine and sine (``[x, y, θ]`` and
+    ``[cos θ, sin θ]``: the driver computes them once a robot and stage, and shares them with
+    its followers and its own slope); ``free`` for shared numbers that set no limit (no
+    saturation and no acceleration limit computed: where none is set, they change nothing).
+    ``(pose, trig, leader, trig, velocity, second leader, trig, velocity, desired, gains,
+    obstacle, shared, decisions, h, tau) -> velocity``."""
+    poses = [ca.SX.sym(name, 3) for name in ("pose", "leader", "second_leader")]
+    trig = [ca.SX.sym(f"{name}_trig", 2) for name in ("pose", "leader", "second_leader")]
+    velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
+    desired = ca.SX.sym("desired", DESIRED)
+    gains = ca.SX.sym("gains", 3)
+    obstacle = ca.SX.sym("obstacle", OBSTACLE)
+    shared = ca.SX.sym("shared", SHARED)
+    prior = ca.SX.sym("decisions", DECISIONS)
+    h, tau = ca.SX.sym("h"), ca.SX.sym("tau")
+    pose, leader, second = (ca.vertcat(p, t) for p, t in zip(poses, trig, strict=True))
+    inputs = Inputs(
+        pose, (leader, second), velocities, desired, gains, obstacle, shared, prior, h, tau
+    )
+    out = follower_control(config, False, inputs, limits=not free)
+    index = stage_id(config, free)
+    first = [poses[0], trig[0], poses[1], trig[1], velocities[0], poses[2], trig[2]]
+    return ca.Function(
+        f"formation_kernel_stage_{index // 2}_{index % 2}",
+        [*first, velocities[1], desired, gains, obstacle, shared, prior, h, tau],
+        [out.velocity],
         OPTIONS,
     )
 
@@ -144,6 +196,11 @@ class KernelSet:
         return tuple(
             _follower_kernel(config, decides) for config in configs() for decides in (False, True)
         )
+
+    @cached_property
+    def stages(self) -> tuple[ca.Function, ...]:
+        """Stage kernels by :func:`stage_id`."""
+        return tuple(_stage_kernel(config, free) for config in configs() for free in (False, True))
 
     @cached_property
     def measure(self) -> ca.Function:

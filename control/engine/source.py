@@ -55,7 +55,9 @@ _LEFT = re.compile(r"arg\[\d+\]\s*\?")
 
 
 ARGS, RESULTS = 12, 5
-"""A follower kernel's inputs and outputs: the driver's pointer table has this many slots."""
+"""A follower kernel's inputs and outputs."""
+STAGE_ARGS = 15
+"""A stage kernel's inputs (one output): the driver's pointer table has this many slots."""
 
 
 def check_kernel_sizes(kernels: KernelSet) -> None:
@@ -70,22 +72,39 @@ def check_kernel_sizes(kernels: KernelSet) -> None:
             )
 
 
-def kernel_defines(kernels: KernelSet) -> str:
-    """The kernels' largest work sizes and the slot layout, as C macros."""
+def check_stage_sizes(kernels: KernelSet) -> None:
+    """As :func:`check_kernel_sizes`, for the stage kernels' table."""
+    for f in kernels.stages:
+        if (f.n_in(), f.sz_arg(), f.n_out(), f.sz_res()) != (STAGE_ARGS, STAGE_ARGS, 1, 1):
+            raise RuntimeError(
+                f"{f.name()} takes {f.sz_arg()} argument and {f.sz_res()} result slots; "
+                f"the driver's table has {STAGE_ARGS} and 1"
+            )
+
+
+def kernel_defines(kernels: KernelSet, *, stages: bool = False) -> str:
+    """The kernels' largest work sizes (with ``stages``, the stage kernels' too) and the slot
+    layout, as C macros."""
     check_kernel_sizes(kernels)
+    if stages:
+        check_stage_sizes(kernels)
+    every = (*kernels.all(), *(kernels.stages if stages else ()))
     sizes = [
-        (max(int(f.sz_arg()) for f in kernels.all()), "ARG"),
-        (max(int(f.sz_res()) for f in kernels.all()), "RES"),
-        (max(int(f.sz_iw()) for f in kernels.all()), "IW"),
-        (max(int(f.sz_w()) for f in kernels.all()), "W"),
+        (max(int(f.sz_arg()) for f in every), "ARG"),
+        (max(int(f.sz_res()) for f in every), "RES"),
+        (max(int(f.sz_iw()) for f in every), "IW"),
+        (max(int(f.sz_w()) for f in every), "W"),
     ]
     defines = "\n".join(f"#define FORMATION_SZ_{name} {max(size, 1)}" for size, name in sizes)
+    if stages:
+        defines += f"\n#define FORMATION_STAGES {len(kernels.stages)}"
     return f"""
 /* Generated: the kernels' largest work sizes and the slots' layout. */
 {defines}
 #define FORMATION_KERNELS {len(kernels.followers)}
 #define FORMATION_VERSION {VERSION}
 #define FORMATION_ARGS {ARGS}
+#define FORMATION_STAGE_ARGS {STAGE_ARGS}
 #define FORMATION_RESULTS {RESULTS}
 #define FORMATION_DECISIONS {DECISIONS}
 #define FORMATION_OBSTACLE {OBSTACLE}
@@ -133,6 +152,24 @@ static int formation_kernel_by_id(long long id, const casadi_real** arg, casadi_
 """
 
 
+def stage_table(kernels: KernelSet) -> str:
+    """A ``switch`` calling a stage kernel by its id."""
+    cases = "\n".join(
+        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);"
+        for i, f in enumerate(kernels.stages)
+    )
+    return f"""
+/* Generated: the stage kernels by id. */
+static int formation_stage_by_id(long long id, const casadi_real** arg, casadi_real** res,
+    casadi_int* iw, casadi_real* w) {{
+  switch (id) {{
+{cases}
+    default: return -1;
+  }}
+}}
+"""
+
+
 def generated_kernels(kernels: KernelSet, real: str = "double") -> str:
     """The kernels' CasADi-generated C, with ``casadi_real`` ``real``: one file."""
     return _generated(kernels.all(), real, "formation_")
@@ -168,7 +205,7 @@ def _prototypes(kernels: KernelSet) -> str:
     return "\n".join(
         f"int {f.name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem);"
-        for f in kernels.all()
+        for f in (*kernels.all(), *kernels.stages)
     )
 
 
@@ -177,7 +214,8 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
     of the large trail kernels; the driver's unit declares them all."""
     kernels = kernels or KernelSet()
-    groups: list[tuple[ca.Function, ...]] = [kernels.followers[k::UNITS] for k in range(UNITS)]
+    followers = (*kernels.followers, *kernels.stages)
+    groups: list[tuple[ca.Function, ...]] = [followers[k::UNITS] for k in range(UNITS)]
     groups[0] = (*groups[0], *kernels.others())
     units = {
         f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
@@ -189,8 +227,9 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
         "#define casadi_real double",
         "#define casadi_int long long int",
         _prototypes(kernels),
-        kernel_defines(kernels),
+        kernel_defines(kernels, stages=True),
         kernel_table(kernels),
+        stage_table(kernels),
         fixed_source("controller.h", "controller.c", "driver.c"),
     ]
     units[f"{LIBRARY}.c"] = "\n".join(driver)

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from formation.control.engine.binding import Rollout, Sampling
 from formation.control.engine.boundary import check_rollout
-from formation.control.engine.kernels import KernelSet
+from formation.control.engine.kernels import KernelSet, stage_ids
 from formation.control.engine.layout import FormationData
 from formation.control.engine.vm_filter import Surroundings, filtered
 from formation.control.laws.barrier import FilterParam
@@ -72,6 +72,7 @@ class VirtualMachine:
 
     def __init__(self, data: FormationData, kernels: KernelSet, obstacles: int) -> None:
         self.data, self.kernels, self.obstacles = data, kernels, obstacles
+        self.stages = stage_ids(data.kernel, data.shared)
         self._steps: dict[int, ca.Function] = {}
         self._sampled: dict[tuple[bool, bool], ca.Function] = {}
 
@@ -142,22 +143,46 @@ class VirtualMachine:
                 obstacle = ca.SX.zeros(OBSTACLE)
                 for o in range(self.obstacles):
                     obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
-            kernel = k.followers[2 * int(data.kernel[j]) + int(decide)]
-            out = kernel(
-                own,
-                seen[0],
-                heard[0],
-                seen[1],
-                heard[1],
-                desired,
-                ca.DM(data.gains[j]),
-                obstacle,
-                shared,
-                mine,
-                h,
-                tau,
-            )
-            nominal[me], gap[me], out_decisions, mode[me], used[me] = out
+            gains = ca.DM(data.gains[j])
+            if decide:
+                kernel = k.followers[2 * int(data.kernel[j]) + 1]
+                out = kernel(
+                    own,
+                    seen[0],
+                    heard[0],
+                    seen[1],
+                    heard[1],
+                    desired,
+                    gains,
+                    obstacle,
+                    shared,
+                    mine,
+                    h,
+                    tau,
+                )
+                nominal[me], gap[me], out_decisions, mode[me], used[me] = out
+            else:  # as formation_fast_pass: the stage kernel, the headings' cos and sin given
+                poses = (own, seen[0], seen[1])
+                trig = [ca.vertcat(ca.cos(q[2]), ca.sin(q[2])) for q in poses]
+                stage = k.stages[int(self.stages[j])]
+                nominal[me] = stage(
+                    own,
+                    trig[0],
+                    seen[0],
+                    trig[1],
+                    heard[0],
+                    seen[1],
+                    trig[2],
+                    heard[1],
+                    desired,
+                    gains,
+                    obstacle,
+                    shared,
+                    mine,
+                    h,
+                    tau,
+                )
+                out_decisions = mine
             velocity[me] = nominal[me]
             if on:
                 last = mine[APPLIED]

@@ -117,8 +117,10 @@ class Output:
     obstacle: ca.SX
 
 
-def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
-    """One follower's control (see the module's docstring)."""
+def follower_control(config: Config, decide: bool, x: Inputs, *, limits: bool = True) -> Output:
+    """One follower's control (see the module's docstring); without ``limits``, for shared
+    numbers that set none, the command unsaturated and not rate-limited (the same but for
+    commands beyond ``NO_LIMIT`` or not a number)."""
     prior = [x.prior[k] for k in range(DECISIONS)]
     decided = list(prior)
     leader, heard = x.leaders[0], x.velocities[0]
@@ -156,10 +158,12 @@ def follower_control(config: Config, decide: bool, x: Inputs) -> Output:
         code = ca.if_else(stopped, float(Mode.HOLD), code)
         used = ca.if_else(stopped, -1.0, used)
     v_max, w_max, v_min = x.shared[Shared.V_MAX], x.shared[Shared.W_MAX], x.shared[Shared.V_MIN]
-    saturated = ca.vertcat(
-        ca.fmax(v_min, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
-    )
-    applied = _rate_limited(decide, x, saturated, prior)
+    applied = u
+    if limits:
+        saturated = ca.vertcat(
+            ca.fmax(v_min, ca.fmin(v_max, u[0])), ca.fmax(-w_max, ca.fmin(w_max, u[1]))
+        )
+        applied = _rate_limited(decide, x, saturated, prior)
     if decide:
         decided[Decision.APPLIED_V], decided[Decision.APPLIED_W] = applied[0], applied[1]
     return Output(applied, gap, ca.vertcat(*decided), code, used)
@@ -230,6 +234,8 @@ def _switched(
     if config.guard:
         q = nearest_point(castor(x.pose, x.gains[0]), x.obstacle)
         centre = ca.vertcat(q[0], q[1], 0)
+        if leader.numel() == 5:  # with its heading's cosine and sine, as the leader is given
+            centre = ca.vertcat(centre, 1, 0)
         wanted = ca.vertcat(held, clearance + x.obstacle[Obstacle.RADIUS])
         u = _fallback(
             decide,

@@ -24,6 +24,14 @@ def lpsi_shape(follower: ca.SX, leader: ca.SX, d: ca.SX) -> tuple[ca.SX, ca.SX, 
     return length, wrap_angle(direction - leader[2]), direction - follower[2]
 
 
+def heading(pose: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """cos θ and sin θ of a pose ``[x, y, θ]``, or as given after θ in ``[x, y, θ, cos θ,
+    sin θ]`` (the engine's stage kernels take them so, computed once a robot and RK4 stage)."""
+    if pose.numel() == 5:
+        return pose[3], pose[4]
+    return ca.cos(pose[2]), ca.sin(pose[2])
+
+
 @dataclass(frozen=True)
 class Relative:
     """A follower's castor seen from a leader's axle centre, without inverse trigonometry:
@@ -43,8 +51,8 @@ class Relative:
 
     @classmethod
     def of(cls, follower: ca.SX, leader: ca.SX, d: ca.SX) -> "Relative":
-        cf, sf = ca.cos(follower[2]), ca.sin(follower[2])
-        cl, sl = ca.cos(leader[2]), ca.sin(leader[2])
+        cf, sf = heading(follower)
+        cl, sl = heading(leader)
         rx = follower[0] + d * cf - leader[0]
         ry = follower[1] + d * sf - leader[1]
         length = ca.sqrt(rx**2 + ry**2)
@@ -106,8 +114,9 @@ def lpsi_control(
     d, alpha1, alpha2 = params[0], params[1], params[2]
     # The leader's own frame has no velocity across it: CasADi drops those terms, so plain
     # l–ψ builds the very expression it did before frames existed.
+    origin = leader if frame is None else ca.vertcat(frame.x, frame.y, frame.heading)
     frame = Frame.of_leader(leader, leader_velocity) if frame is None else frame
-    rel = Relative.of(follower, ca.vertcat(frame.x, frame.y, frame.heading), d)
+    rel = Relative.of(follower, origin, d)
     a = alpha1 * (desired[0] - rel.l) + frame.along * rel.cos_psi + frame.across * rel.sin_psi
     b = alpha2 * rel.l * rel.bearing_error(desired[1]) - frame.along * rel.sin_psi
     b = b + frame.across * rel.cos_psi + rel.l * frame.turn
