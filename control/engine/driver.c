@@ -237,7 +237,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     report.sin_gap = FORMATION_AT(gap, me);
     report.nominal = FORMATION_AT(nominal, 2 * me);
     report.filtered = filtered ? &status : NULL;
-    formation_around(p, wk, poses, me, &around);
+    if (formation_filtering(p)) formation_around(p, wk, poses, me, &around);
     if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
                                    decide, h, wk->u + 2 * me, &report,
                                    formation_filtering(p) ? &around : NULL))

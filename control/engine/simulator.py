@@ -60,7 +60,8 @@ def records(data: FormationData) -> Records:
     """What a rollout of ``data`` can make beside poses, commands and modes: l–l determinants
     and obstacle indices only where a follower has two leaders or switches, the safety
     filter's records only with it on."""
-    runs = [configs()[int(k)] for k in data.kernel]
+    every = configs()
+    runs = [every[int(k)] for k in set(data.kernel.tolist())]
     return Records(
         sin_gap=any(c.kind in (Kind.L_L, Kind.L_OBSTACLE) or c.switch for c in runs),
         obstacle=any(c.switch for c in runs),
