@@ -66,6 +66,9 @@ typedef struct {
   formation_scratch scratch;
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
   double* trig; /* (R, 2) cos and sin of each robot's heading at a stage's poses x */
+  /* (F, 2) cos and sin of each follower's desired bearing at a stage, of the bearing `angle`
+   * (F,): computed again only when it changes. */
+  double *bearing, *angle;
   /* Per follower, its stage kernel's arguments and result at the stages that decide nothing:
    * pointers into x, trig, u and decisions, fixed for the rollout but for the desired shape
    * and the obstacle, which each step's deciding pass sets. */
@@ -83,7 +86,7 @@ typedef struct {
   double obstacle_span;
 } formation_work;
 
-enum { ARGS = FORMATION_STAGE_ARGS, TABLE_DESIRED = 8, TABLE_OBSTACLE = 10 };
+enum { ARGS = FORMATION_STAGE_ARGS, TABLE_DESIRED = 8, TABLE_OBSTACLE = 11 };
 
 /* The heading of an absent leader's zero pose. */
 static const double formation_no_heading[2] = {1, 0};
@@ -273,6 +276,17 @@ static void formation_headings(long long robots, const double* x, double* trig) 
   }
 }
 
+/* Follower j's desired bearing's cos and sin at stage wk->tau (into wk->bearing), as its
+ * stage kernel computes the bearing. */
+static void formation_bearing(formation_work* wk, long long j) {
+  const double* want = wk->table[ARGS * j + TABLE_DESIRED];
+  double angle = want[1] + wk->tau * want[3];
+  if (memcmp(&angle, wk->angle + j, sizeof angle) == 0) return; /* by its bits: -0 is not 0 */
+  wk->angle[j] = angle;
+  wk->bearing[2 * j] = cos(angle);
+  wk->bearing[2 * j + 1] = sin(angle);
+}
+
 /* Every robot's velocity (into wk->u) at the poses wk->x, deciding nothing: exact followers at
  * the RK4 stages after the first, from the pointer table, each robot's heading's cos and sin
  * computed once (into wk->trig) for its followers and its own slope. */
@@ -285,6 +299,7 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
   formation_headings(p->robots, wk->x, wk->trig);
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
+    formation_bearing(wk, j);
     if (formation_stage_by_id(p->stage[j], wk->table + ARGS * j, wk->outs + j,
                               wk->scratch.iw, wk->scratch.w)) return 1;
     if (formation_filtering(p)) {
@@ -348,12 +363,14 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
       t[4 + 3 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
     }
     t[TABLE_DESIRED] = p->desired + DESIRED * j;
-    t[9] = p->gains + 3 * j;
+    t[9] = wk->bearing + 2 * j;
+    t[10] = p->gains + 3 * j;
     t[TABLE_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
-    t[11] = p->shared;
-    t[12] = wk->decisions + DECISIONS * j;
-    t[13] = &wk->h;
-    t[14] = &wk->tau;
+    t[12] = p->shared;
+    t[13] = wk->decisions + DECISIONS * j;
+    t[14] = &wk->h;
+    t[15] = &wk->tau;
+    wk->angle[j] = NAN;
     o[0] = wk->u + 2 * (j + 1);
   }
 }
@@ -367,7 +384,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
   formation_work* wk = calloc(1, sizeof(formation_work));
   if (!wk) return NULL;
   wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + FORMATION_OTHER * r +
-                          2 * r + 1),
+                          2 * r + 3 * f + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(f + 1), sizeof(*wk->outs));
@@ -380,6 +397,8 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->applied = wk->spare + DECISIONS * f;
   wk->others = wk->applied + 2 * r;
   wk->trig = wk->others + FORMATION_OTHER * r;
+  wk->bearing = wk->trig + 2 * r;
+  wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;
   memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
   wk->leader_last[0] = wk->applied[0] = p->leader_command[0];

@@ -99,33 +99,41 @@ def stage_ids(kernel: NDArray[np.int64], shared: NDArray[np.float64]) -> NDArray
     return np.asarray(2 * np.asarray(kernel) + int(free_of_limits(shared)), dtype=np.int64)
 
 
+def takes_bearing(config: Config) -> bool:
+    """Whether ``config``'s stage kernel reads the desired bearing's cosine and sine given."""
+    return config.kind.bearing and not config.switch
+
+
 def _stage_kernel(config: Config, free: bool) -> ca.Function:
     """A follower's control at the RK4 stages that decide nothing: the follower kernel that
     does not decide, every pose given with its heading's cosine and sine (``[x, y, θ]`` and
     ``[cos θ, sin θ]``: the driver computes them once a robot and stage, and shares them with
     its followers and its own slope); ``free`` for shared numbers that set no limit (no
     saturation and no acceleration limit computed: where none is set, they change nothing).
-    ``(pose, trig, leader, trig, velocity, second leader, trig, velocity, desired, gains,
-    obstacle, shared, decisions, h, tau) -> velocity``."""
+    The desired bearing's cosine and sine at the stage (of ``ψ_d + τ ψ̇_d``) are given too,
+    used where the law holds a bearing and does not switch (:func:`takes_bearing`).
+    ``(pose, trig, leader, trig, velocity, second leader, trig, velocity, desired, bearing,
+    gains, obstacle, shared, decisions, h, tau) -> velocity``."""
     poses = [ca.SX.sym(name, 3) for name in ("pose", "leader", "second_leader")]
     trig = [ca.SX.sym(f"{name}_trig", 2) for name in ("pose", "leader", "second_leader")]
     velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
-    desired = ca.SX.sym("desired", DESIRED)
+    desired, bearing = ca.SX.sym("desired", DESIRED), ca.SX.sym("bearing", 2)
     gains = ca.SX.sym("gains", 3)
     obstacle = ca.SX.sym("obstacle", OBSTACLE)
     shared = ca.SX.sym("shared", SHARED)
     prior = ca.SX.sym("decisions", DECISIONS)
     h, tau = ca.SX.sym("h"), ca.SX.sym("tau")
     pose, leader, second = (ca.vertcat(p, t) for p, t in zip(poses, trig, strict=True))
+    wanted = ca.vertcat(desired, bearing) if takes_bearing(config) else desired
     inputs = Inputs(
-        pose, (leader, second), velocities, desired, gains, obstacle, shared, prior, h, tau
+        pose, (leader, second), velocities, wanted, gains, obstacle, shared, prior, h, tau
     )
     out = follower_control(config, False, inputs, limits=not free)
     index = stage_id(config, free)
     first = [poses[0], trig[0], poses[1], trig[1], velocities[0], poses[2], trig[2]]
     return ca.Function(
         f"formation_kernel_stage_{index // 2}_{index % 2}",
-        [*first, velocities[1], desired, gains, obstacle, shared, prior, h, tau],
+        [*first, velocities[1], desired, bearing, gains, obstacle, shared, prior, h, tau],
         [out.velocity],
         OPTIONS,
     )

@@ -56,7 +56,7 @@ _LEFT = re.compile(r"arg\[\d+\]\s*\?")
 
 ARGS, RESULTS = 12, 5
 """A follower kernel's inputs and outputs."""
-STAGE_ARGS = 15
+STAGE_ARGS = 16
 """A stage kernel's inputs (one output): the driver's pointer table has this many slots."""
 
 

@@ -164,6 +164,8 @@ class VirtualMachine:
             else:  # as formation_fast_pass: the stage kernel, the headings' cos and sin given
                 poses = (own, seen[0], seen[1])
                 trig = [ca.vertcat(ca.cos(q[2]), ca.sin(q[2])) for q in poses]
+                angle = desired[1] + tau * desired[3]  # formation_bearing's
+                bearing = ca.vertcat(ca.cos(angle), ca.sin(angle))
                 stage = k.stages[int(self.stages[j])]
                 nominal[me] = stage(
                     own,
@@ -175,6 +177,7 @@ class VirtualMachine:
                     trig[2],
                     heard[1],
                     desired,
+                    bearing,
                     gains,
                     obstacle,
                     shared,

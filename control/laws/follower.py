@@ -100,9 +100,13 @@ class Inputs:
     tau: ca.SX
 
     def shape(self) -> tuple[ca.SX, ca.SX]:
-        """The desired shape at this stage and its rate."""
+        """The desired shape at this stage and its rate; desired given with its bearing's
+        cosine and sine at this stage after it (the engine's stage kernels), the shape too."""
         rate = self.desired[2:4]
-        return self.desired[0:2] + self.tau * rate, rate
+        shape = self.desired[0:2] + self.tau * rate
+        if self.desired.numel() > 4:
+            shape = ca.vertcat(shape, self.desired[4:])
+        return shape, rate
 
 
 @dataclass(frozen=True)

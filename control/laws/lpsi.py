@@ -68,11 +68,16 @@ class Relative:
             sin_leader=sl,
         )
 
-    def bearing_error(self, psi_desired: ca.SX) -> ca.SX:
-        """ψ_d − ψ wrapped to (−π, π], by one atan2 (its arguments need not be normalised)."""
+    def bearing_error(self, desired: ca.SX) -> ca.SX:
+        """ψ_d − ψ wrapped to (−π, π], by one atan2 (its arguments need not be normalised), of
+        a shape ``[l_d, ψ_d]``, or ``[l_d, ψ_d, cos ψ_d, sin ψ_d]`` (as the engine's stage
+        kernels take it)."""
         along = self.rx * self.cos_leader + self.ry * self.sin_leader
         across = self.ry * self.cos_leader - self.rx * self.sin_leader
-        cd, sd = ca.cos(psi_desired), ca.sin(psi_desired)
+        if desired.numel() == 4:
+            cd, sd = desired[2], desired[3]
+        else:
+            cd, sd = ca.cos(desired[1]), ca.sin(desired[1])
         return ca.atan2(sd * along - cd * across, cd * along + sd * across)
 
 
@@ -118,7 +123,7 @@ def lpsi_control(
     frame = Frame.of_leader(leader, leader_velocity) if frame is None else frame
     rel = Relative.of(follower, origin, d)
     a = alpha1 * (desired[0] - rel.l) + frame.along * rel.cos_psi + frame.across * rel.sin_psi
-    b = alpha2 * rel.l * rel.bearing_error(desired[1]) - frame.along * rel.sin_psi
+    b = alpha2 * rel.l * rel.bearing_error(desired) - frame.along * rel.sin_psi
     b = b + frame.across * rel.cos_psi + rel.l * frame.turn
     if rate is not None:
         a = a + rate[0]
