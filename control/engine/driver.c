@@ -270,9 +270,11 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
 /* Each robot's cos and sin of its heading at poses x, into wk->trig. */
 static void formation_headings(long long robots, const double* x, double* trig) {
   long long i;
-  for (i = 0; i < robots; ++i) {
-    trig[2 * i] = cos(x[3 * i + 2]);
-    trig[2 * i + 1] = sin(x[3 * i + 2]);
+  double theta;
+  for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
+    theta = x[3 * i + 2];
+    trig[2 * i] = cos(theta);
+    trig[2 * i + 1] = sin(theta);
   }
 }
 
@@ -315,9 +317,11 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
 
 static void formation_rhs(long long robots, const double* x, const double* u, double* slope) {
   long long i;
-  for (i = 0; i < robots; ++i) {
-    slope[3 * i] = u[2 * i] * cos(x[3 * i + 2]);
-    slope[3 * i + 1] = u[2 * i] * sin(x[3 * i + 2]);
+  double theta;
+  for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
+    theta = x[3 * i + 2];
+    slope[3 * i] = u[2 * i] * cos(theta);
+    slope[3 * i + 1] = u[2 * i] * sin(theta);
     slope[3 * i + 2] = u[2 * i + 1];
   }
 }
