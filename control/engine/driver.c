@@ -184,6 +184,46 @@ static int formation_lead(const formation_problem* p, formation_work* wk, const 
   return 0;
 }
 
+static void formation_bearing(formation_work* wk, long long j, const double* want, double tau);
+static void formation_headings(long long robots, const double* x, double* trig);
+
+/* Follower j's command (into wk->u) and decisions at poses x (their headings' cos and sin in
+ * wk->trig) over a tick of h s, by its deciding stage kernel: for an exact follower that does
+ * not switch, the safety filter off, what formation_follower_control computes. */
+static int formation_direct(const formation_problem* p, formation_work* wk, const double* x,
+    long long j, const double* want, double* decisions, double h, double* gap, double* code,
+    double* index) {
+  const double* arg[ARGS];
+  double* res[5];
+  double decided[DECISIONS], tau = 0;
+  long long slot, i, me = j + 1;
+  arg[0] = x + 3 * me;
+  arg[1] = wk->trig + 2 * me;
+  for (slot = 0; slot < 2; ++slot) {
+    i = p->leaders[2 * j + slot];
+    arg[2 + 3 * slot] = i < 0 ? formation_no_obstacle : x + 3 * i;
+    arg[3 + 3 * slot] = i < 0 ? formation_no_heading : wk->trig + 2 * i;
+    arg[4 + 3 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
+  }
+  formation_bearing(wk, j, want, tau);
+  arg[TABLE_DESIRED] = want;
+  arg[9] = wk->bearing + 2 * j;
+  arg[10] = p->gains + 3 * j;
+  arg[TABLE_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
+  arg[12] = p->shared;
+  arg[13] = decisions + DECISIONS * j;
+  arg[14] = &h;
+  arg[15] = &tau;
+  res[0] = wk->u + 2 * me;
+  res[1] = gap;
+  res[2] = decided;
+  res[3] = code;
+  res[4] = index;
+  if (formation_decider_by_id(p->kernel[j], arg, res, wk->scratch.iw, wk->scratch.w)) return 1;
+  memcpy(decisions + DECISIONS * j, decided, sizeof decided);
+  return 0;
+}
+
 static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
     const formation_sample* s, const double* lead, const double* wanted,
     const double* obstacles, double* decisions, int decide, double h, double* gap,
@@ -205,6 +245,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   report.used = &obstacle;
   if (formation_lead(p, wk, poses, lead, lead_span, decide, nominal, filtered))
     return FORMATION_STATUS_KERNEL;
+  if (!s) formation_headings(p->robots, x, wk->trig);
   if (decide) {
     if (gap) gap[0] = 0.0;
     mode[0] = 0;
@@ -213,38 +254,46 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
     me = j + 1;
-    own = s ? s->measured + 3 * me : x + 3 * me;
-    for (slot = 0; slot < 2; ++slot) {
-      i = p->leaders[2 * j + slot];
-      if (i < 0) {
-        in[2 * slot] = zero;
-        in[2 * slot + 1] = zero;
-      } else if (s) {
-        if (formation_observe(p, wk, s, j, slot, seen + 3 * slot, heard + 2 * slot))
-          return FORMATION_STATUS_KERNEL;
-        in[2 * slot] = seen + 3 * slot;
-        in[2 * slot + 1] = heard + 2 * slot;
-      } else {
-        in[2 * slot] = x + 3 * i;
-        in[2 * slot + 1] = wk->u + 2 * i;
-      }
-    }
-    spec.kernel = p->kernel[j];
-    spec.switching = p->switching[j];
-    spec.gains = p->gains + 3 * j;
-    spec.own_obstacle = p->own_obstacle + OBSTACLE * j;
-    view.pose = own;
-    view.leader[0] = in[0]; view.velocity[0] = in[1];
-    view.leader[1] = in[2]; view.velocity[1] = in[3];
     view.desired = wanted + DESIRED * j;
-    report.sin_gap = FORMATION_AT(gap, me);
-    report.nominal = FORMATION_AT(nominal, 2 * me);
-    report.filtered = filtered ? &status : NULL;
-    if (formation_filtering(p)) formation_around(p, wk, poses, me, &around);
-    if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
-                                   decide, h, wk->u + 2 * me, &report,
-                                   formation_filtering(p) ? &around : NULL))
-      return FORMATION_STATUS_KERNEL;
+    if (!s && !formation_filtering(p) && !p->switching[j]) {
+      if (formation_direct(p, wk, x, j, view.desired, decisions, h, FORMATION_AT(gap, me),
+                           &code, &index))
+        return FORMATION_STATUS_KERNEL;
+      obstacle = p->own_obstacle + OBSTACLE * j;
+      if (nominal) { nominal[2 * me] = wk->u[2 * me]; nominal[2 * me + 1] = wk->u[2 * me + 1]; }
+    } else {
+      own = s ? s->measured + 3 * me : x + 3 * me;
+      for (slot = 0; slot < 2; ++slot) {
+        i = p->leaders[2 * j + slot];
+        if (i < 0) {
+          in[2 * slot] = zero;
+          in[2 * slot + 1] = zero;
+        } else if (s) {
+          if (formation_observe(p, wk, s, j, slot, seen + 3 * slot, heard + 2 * slot))
+            return FORMATION_STATUS_KERNEL;
+          in[2 * slot] = seen + 3 * slot;
+          in[2 * slot + 1] = heard + 2 * slot;
+        } else {
+          in[2 * slot] = x + 3 * i;
+          in[2 * slot + 1] = wk->u + 2 * i;
+        }
+      }
+      spec.kernel = p->kernel[j];
+      spec.switching = p->switching[j];
+      spec.gains = p->gains + 3 * j;
+      spec.own_obstacle = p->own_obstacle + OBSTACLE * j;
+      view.pose = own;
+      view.leader[0] = in[0]; view.velocity[0] = in[1];
+      view.leader[1] = in[2]; view.velocity[1] = in[3];
+      report.sin_gap = FORMATION_AT(gap, me);
+      report.nominal = FORMATION_AT(nominal, 2 * me);
+      report.filtered = filtered ? &status : NULL;
+      if (formation_filtering(p)) formation_around(p, wk, poses, me, &around);
+      if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
+                                     decide, h, wk->u + 2 * me, &report,
+                                     formation_filtering(p) ? &around : NULL))
+        return FORMATION_STATUS_KERNEL;
+    }
     if (decide) {
       wk->applied[2 * me] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_V];
       wk->applied[2 * me + 1] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_W];
@@ -278,11 +327,10 @@ static void formation_headings(long long robots, const double* x, double* trig) 
   }
 }
 
-/* Follower j's desired bearing's cos and sin at stage wk->tau (into wk->bearing), as its
- * stage kernel computes the bearing. */
-static void formation_bearing(formation_work* wk, long long j) {
-  const double* want = wk->table[ARGS * j + TABLE_DESIRED];
-  double angle = want[1] + wk->tau * want[3];
+/* Follower j's desired bearing's cos and sin at the stage `tau` s into the step (into
+ * wk->bearing), the bearing as its stage kernel computes it from its desired shape `want`. */
+static void formation_bearing(formation_work* wk, long long j, const double* want, double tau) {
+  double angle = want[1] + tau * want[3];
   if (memcmp(&angle, wk->angle + j, sizeof angle) == 0) return; /* by its bits: -0 is not 0 */
   wk->angle[j] = angle;
   wk->bearing[2 * j] = cos(angle);
@@ -301,7 +349,7 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
   formation_headings(p->robots, wk->x, wk->trig);
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
-    formation_bearing(wk, j);
+    formation_bearing(wk, j, wk->table[ARGS * j + TABLE_DESIRED], wk->tau);
     if (formation_stage_by_id(p->stage[j], wk->table + ARGS * j, wk->outs + j,
                               wk->scratch.iw, wk->scratch.w)) return 1;
     if (formation_filtering(p)) {
@@ -525,7 +573,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
     if (formation_insane(r, x, wk->u, out)) break;
-    formation_rhs(r, x, wk->u, wk->k1);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k1); /* the pass's headings, of x */
     wk->tau = 0.5 * p->h;
     formation_stage(n, x, wk->tau, wk->k1, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;

@@ -104,7 +104,7 @@ def takes_bearing(config: Config) -> bool:
     return config.kind.bearing and not config.switch
 
 
-def _stage_kernel(config: Config, free: bool) -> ca.Function:
+def _stage_kernel(config: Config, free: bool, decides: bool = False) -> ca.Function:
     """A follower's control at the RK4 stages that decide nothing: the follower kernel that
     does not decide, every pose given with its heading's cosine and sine (``[x, y, θ]`` and
     ``[cos θ, sin θ]``: the driver computes them once a robot and stage, and shares them with
@@ -113,7 +113,10 @@ def _stage_kernel(config: Config, free: bool) -> ca.Function:
     The desired bearing's cosine and sine at the stage (of ``ψ_d + τ ψ̇_d``) are given too,
     used where the law holds a bearing and does not switch (:func:`takes_bearing`).
     ``(pose, trig, leader, trig, velocity, second leader, trig, velocity, desired, bearing,
-    gains, obstacle, shared, decisions, h, tau) -> velocity``."""
+    gains, obstacle, shared, decisions, h, tau) -> velocity``. With ``decides``, the
+    follower's whole control at the stage that decides (``free`` unused), as the follower kernel
+    that decides gives it, from the same inputs (the driver calls it where nothing else
+    decides: an exact follower that does not switch, the safety filter off)."""
     poses = [ca.SX.sym(name, 3) for name in ("pose", "leader", "second_leader")]
     trig = [ca.SX.sym(f"{name}_trig", 2) for name in ("pose", "leader", "second_leader")]
     velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
@@ -128,15 +131,23 @@ def _stage_kernel(config: Config, free: bool) -> ca.Function:
     inputs = Inputs(
         pose, (leader, second), velocities, wanted, gains, obstacle, shared, prior, h, tau
     )
-    out = follower_control(config, False, inputs, limits=not free)
+    out = follower_control(config, decides, inputs, limits=decides or not free)
     index = stage_id(config, free)
     first = [poses[0], trig[0], poses[1], trig[1], velocities[0], poses[2], trig[2]]
-    return ca.Function(
-        f"formation_kernel_stage_{index // 2}_{index % 2}",
-        [*first, velocities[1], desired, bearing, gains, obstacle, shared, prior, h, tau],
-        [out.velocity],
-        OPTIONS,
-    )
+    rest = [velocities[1], desired, bearing, gains, obstacle, shared, prior, h, tau]
+    if decides:
+        name = f"formation_kernel_decider_{index // 2}"
+        outputs = [out.velocity, out.sin_gap, out.decided, out.mode, out.obstacle]
+        return ca.Function(name, [*first, *rest], outputs, OPTIONS)
+    name = f"formation_kernel_stage_{index // 2}_{index % 2}"
+    return ca.Function(name, [*first, *rest], [out.velocity], OPTIONS)
+
+
+def _bearing_kernel() -> ca.Function:
+    desired, tau = ca.SX.sym("desired", DESIRED), ca.SX.sym("tau")
+    angle = desired[1] + tau * desired[3]
+    bearing = ca.vertcat(ca.cos(angle), ca.sin(angle))
+    return ca.Function("formation_kernel_bearing", [desired, tau], [bearing], OPTIONS)
 
 
 def _measure_kernel() -> ca.Function:
@@ -209,6 +220,17 @@ class KernelSet:
     def stages(self) -> tuple[ca.Function, ...]:
         """Stage kernels by :func:`stage_id`."""
         return tuple(_stage_kernel(config, free) for config in configs() for free in (False, True))
+
+    @cached_property
+    def deciders(self) -> tuple[ca.Function, ...]:
+        """Deciding stage kernels by configuration index (:func:`_stage_kernel`)."""
+        return tuple(_stage_kernel(config, False, decides=True) for config in configs())
+
+    @cached_property
+    def bearing(self) -> ca.Function:
+        """The desired bearing's cos and sin at a stage, ``(desired, tau)``, as the driver
+        computes them (for the VM: an expression of it would be simplified at ``tau = 0``)."""
+        return _bearing_kernel()
 
     @cached_property
     def measure(self) -> ca.Function:

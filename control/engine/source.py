@@ -74,11 +74,12 @@ def check_kernel_sizes(kernels: KernelSet) -> None:
 
 def check_stage_sizes(kernels: KernelSet) -> None:
     """As :func:`check_kernel_sizes`, for the stage kernels' table."""
-    for f in kernels.stages:
-        if (f.n_in(), f.sz_arg(), f.n_out(), f.sz_res()) != (STAGE_ARGS, STAGE_ARGS, 1, 1):
+    for f, results in [(f, 1) for f in kernels.stages] + [(f, 5) for f in kernels.deciders]:
+        wanted = (STAGE_ARGS, STAGE_ARGS, results, results)
+        if (f.n_in(), f.sz_arg(), f.n_out(), f.sz_res()) != wanted:
             raise RuntimeError(
                 f"{f.name()} takes {f.sz_arg()} argument and {f.sz_res()} result slots; "
-                f"the driver's table has {STAGE_ARGS} and 1"
+                f"the driver's table has {STAGE_ARGS} and {results}"
             )
 
 
@@ -88,7 +89,7 @@ def kernel_defines(kernels: KernelSet, *, stages: bool = False) -> str:
     check_kernel_sizes(kernels)
     if stages:
         check_stage_sizes(kernels)
-    every = (*kernels.all(), *(kernels.stages if stages else ()))
+    every = (*kernels.all(), *((*kernels.stages, *kernels.deciders) if stages else ()))
     sizes = [
         (max(int(f.sz_arg()) for f in every), "ARG"),
         (max(int(f.sz_res()) for f in every), "RES"),
@@ -153,14 +154,18 @@ static int formation_kernel_by_id(long long id, const casadi_real** arg, casadi_
 
 
 def stage_table(kernels: KernelSet) -> str:
-    """A ``switch`` calling a stage kernel by its id."""
+    """``switch`` es calling a stage kernel by its id, and a deciding one by its
+    configuration's."""
+    return _table("stage", kernels.stages) + _table("decider", kernels.deciders)
+
+
+def _table(kind: str, functions: Sequence[ca.Function]) -> str:
     cases = "\n".join(
-        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);"
-        for i, f in enumerate(kernels.stages)
+        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);" for i, f in enumerate(functions)
     )
     return f"""
-/* Generated: the stage kernels by id. */
-static int formation_stage_by_id(long long id, const casadi_real** arg, casadi_real** res,
+/* Generated: the {kind} kernels by id. */
+static int formation_{kind}_by_id(long long id, const casadi_real** arg, casadi_real** res,
     casadi_int* iw, casadi_real* w) {{
   switch (id) {{
 {cases}
@@ -205,7 +210,7 @@ def _prototypes(kernels: KernelSet) -> str:
     return "\n".join(
         f"int {f.name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem);"
-        for f in (*kernels.all(), *kernels.stages)
+        for f in (*kernels.all(), *kernels.stages, *kernels.deciders)
     )
 
 
@@ -214,7 +219,7 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
     of the large trail kernels; the driver's unit declares them all."""
     kernels = kernels or KernelSet()
-    followers = (*kernels.followers, *kernels.stages)
+    followers = (*kernels.followers, *kernels.stages, *kernels.deciders)
     groups: list[tuple[ca.Function, ...]] = [followers[k::UNITS] for k in range(UNITS)]
     groups[0] = (*groups[0], *kernels.others())
     units = {

@@ -56,6 +56,8 @@ class _Sensed:
     span: ca.SX
     leader: ca.SX
     lead_span: ca.SX
+    exact: bool = False
+    """Whether the followers measure exactly (not sampled)."""
 
 
 def _rhs(x: ca.SX, u: ca.SX, robots: int) -> ca.SX:
@@ -144,7 +146,33 @@ class VirtualMachine:
                 for o in range(self.obstacles):
                     obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
             gains = ca.DM(data.gains[j])
-            if decide:
+            poses = (own, seen[0], seen[1])
+            trig = [ca.vertcat(ca.cos(q[2]), ca.sin(q[2])) for q in poses]
+            bearing = k.bearing(desired, tau)  # formation_bearing's
+            # as formation_direct: the deciding stage kernel, the headings' cos and sin given
+            direct = sensed.exact and not on and not data.switching[j]
+            if decide and direct:
+                decider = k.deciders[int(data.kernel[j])]
+                out = decider(
+                    own,
+                    trig[0],
+                    seen[0],
+                    trig[1],
+                    heard[0],
+                    seen[1],
+                    trig[2],
+                    heard[1],
+                    desired,
+                    bearing,
+                    gains,
+                    obstacle,
+                    shared,
+                    mine,
+                    h,
+                    tau,
+                )
+                nominal[me], gap[me], out_decisions, mode[me], used[me] = out
+            elif decide:
                 kernel = k.followers[2 * int(data.kernel[j]) + 1]
                 out = kernel(
                     own,
@@ -162,10 +190,6 @@ class VirtualMachine:
                 )
                 nominal[me], gap[me], out_decisions, mode[me], used[me] = out
             else:  # as formation_fast_pass: the stage kernel, the headings' cos and sin given
-                poses = (own, seen[0], seen[1])
-                trig = [ca.vertcat(ca.cos(q[2]), ca.sin(q[2])) for q in poses]
-                angle = desired[1] + tau * desired[3]  # formation_bearing's
-                bearing = ca.vertcat(ca.cos(angle), ca.sin(angle))
                 stage = k.stages[int(self.stages[j])]
                 nominal[me] = stage(
                     own,
@@ -264,11 +288,19 @@ class VirtualMachine:
         lead = ca.SX.sym("lead", 6)
         x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
-        sensed = _Sensed(before, obstacle_span, leader, h)
+        sensed = _Sensed(before, obstacle_span, leader, h, exact=True)
         first = self._pass(
-            own, self._exact_observe(x), lead[0:2], wanted, obstacles, prior, True, h, sensed
+            own,
+            self._exact_observe(x),
+            lead[0:2],
+            wanted,
+            obstacles,
+            prior,
+            True,
+            h,
+            sensed,
         )
-        sensed = _Sensed(before, obstacle_span, first.leader, h)
+        sensed = _Sensed(before, obstacle_span, first.leader, h, exact=True)
         slopes = [_rhs(x, first.velocity, robots)]
         for stage, (step, at) in enumerate(((0.5, 2), (0.5, 2), (1.0, 4)), start=1):
             xs = x + (step * h) * slopes[stage - 1]
@@ -304,9 +336,17 @@ class VirtualMachine:
         x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
         zero = ca.SX(0.0)
-        sensed = _Sensed(before, obstacle_span, leader, zero)
+        sensed = _Sensed(before, obstacle_span, leader, zero, exact=True)
         out = self._pass(
-            own, self._exact_observe(x), lead, wanted, obstacles, prior, True, zero, sensed
+            own,
+            self._exact_observe(x),
+            lead,
+            wanted,
+            obstacles,
+            prior,
+            True,
+            zero,
+            sensed,
         )
         return ca.Function(
             "vm_controls",
