@@ -71,7 +71,8 @@ def peers_bullet(peers: dict[str, Any]) -> str:
     memory = peers["memory"]
     return (
         "against the rollouts a user would write of the same laws (stars of l–ψ followers, RK4, "
-        f"every pose and command stored; both agree with the engine {agree}), the engine takes "
+        "every pose and command stored, the engine's safety filter off since they have none; "
+        f"both agree with the engine {agree}), the engine takes "
         f"{_series([f'{v:.2f}×' for v in numpy.values()])} the CPU time of vectorised NumPy "
         f"at {peers['numpy_robots']:,} robots over {_series(list(numpy))} steps and "
         f"{_series([f'{v:.2f}×' for v in soa.values()])} that of a structure-of-arrays C loop "

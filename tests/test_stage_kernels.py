@@ -1,0 +1,108 @@
+"""The engine's stage kernels compute what the follower kernels compute, bit for bit, for every
+configuration: given each pose's heading's cos and sin and the desired bearing's, without the
+limits where none is set, and deciding from the same inputs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from formation.control.engine.kernels import KernelSet, free_of_limits, kernel_id, stage_id
+from formation.control.engine.layout import formation_data
+from formation.control.laws.follower import configs
+from formation.control.laws.slots import DECISIONS, NO_LIMIT, Shared
+from formation.control.model.formation import Follower, Formation, LPsiLaw
+
+KERNELS = KernelSet()
+
+
+def _shared(limits: bool) -> np.ndarray:
+    keywords = {"v_max": 1.1, "w_max": 1.3, "v_min": -0.3, "a_max": 0.7, "alpha_max": 2.0}
+    follower = Follower("B", LPsiLaw("A", 1.0, 2.5))
+    formation = Formation("A", (follower,), 0.2, **(keywords if limits else {}))
+    return np.array(formation_data(formation).shared)
+
+
+def _inputs(seed: int, shared: np.ndarray) -> dict[str, np.ndarray | float]:
+    rng = np.random.default_rng(seed)
+    decisions = rng.uniform(-1.0, 1.0, DECISIONS)
+    return {
+        "pose": rng.uniform(-1, 1, 3),
+        "leader": rng.uniform(-1, 1, 3) + np.array([1.0, 0.5, 0.0]),
+        "velocity": rng.uniform(0.2, 1.0, 2),
+        "second": rng.uniform(-1, 1, 3) + np.array([0.5, -1.0, 0.0]),
+        "second_velocity": rng.uniform(0.2, 1.0, 2),
+        "desired": np.array([1.0, 2.4, 0.1, -0.2]) + rng.uniform(-0.1, 0.1, 4),
+        "gains": np.array([0.2, 1.5, 2.0]),
+        "obstacle": np.array([0.5, -1.5, 0.4, 0.0, 0.0, 0.0]),
+        "shared": shared,
+        "decisions": decisions,
+        "h": 0.01,
+        "tau": float(rng.choice([0.005, 0.01])),
+    }
+
+
+def _trig(q: np.ndarray) -> list[float]:
+    return [math.cos(q[2]), math.sin(q[2])]
+
+
+def _stage_args(x: dict, tau: float) -> list:
+    angle = x["desired"][1] + tau * x["desired"][3]
+    return [
+        x["pose"],
+        _trig(x["pose"]),
+        x["leader"],
+        _trig(x["leader"]),
+        x["velocity"],
+        x["second"],
+        _trig(x["second"]),
+        x["second_velocity"],
+        x["desired"],
+        [math.cos(angle), math.sin(angle)],
+        x["gains"],
+        x["obstacle"],
+        x["shared"],
+        x["decisions"],
+        x["h"],
+        tau,
+    ]
+
+
+def _follower_args(x: dict, tau: float) -> list:
+    names = ("pose", "leader", "velocity", "second", "second_velocity", "desired", "gains")
+    return [*(x[n] for n in names), x["obstacle"], x["shared"], x["decisions"], x["h"], tau]
+
+
+@pytest.mark.parametrize("limits", [True, False], ids=["limits", "no-limits"])
+@pytest.mark.parametrize("index", range(len(configs())))
+def test_stage_kernels_equal_the_follower_kernels(index: int, limits: bool) -> None:
+    config = configs()[index]
+    shared = _shared(limits)
+    assert free_of_limits(shared) is not limits
+    stage = KERNELS.stages[stage_id(config, free_of_limits(shared))]
+    decider = KERNELS.deciders[index]
+    for seed in range(4):
+        x = _inputs(seed, shared)
+        tau = float(x["tau"])
+        later = KERNELS.followers[kernel_id(config, False)](*_follower_args(x, tau))
+        assert np.array_equal(np.asarray(stage(*_stage_args(x, tau))), np.asarray(later[0]))
+        decided = KERNELS.followers[kernel_id(config, True)](*_follower_args(x, 0.0))
+        direct = decider(*_stage_args(x, 0.0))
+        for a, b in zip(direct, decided, strict=True):
+            assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_any_limit_set_is_not_free() -> None:
+    free = _shared(False)
+    assert free_of_limits(free)
+    for k, value in (
+        (Shared.V_MAX, 2.0),
+        (Shared.W_MAX, 2.0),
+        (Shared.A_MAX, 1.0),
+        (Shared.ALPHA_MAX, 1.0),
+        (Shared.V_MIN, -1.0),
+    ):
+        one = free.copy()
+        one[k] = value
+        assert not free_of_limits(one), k.name
+    assert free[Shared.V_MAX] == NO_LIMIT
