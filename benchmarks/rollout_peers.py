@@ -117,8 +117,9 @@ def _rss_kib(field: str) -> int:
 
 
 def stored_bytes(trajectory: Trajectory) -> int:
-    """The bytes a trajectory's series hold, each array once; a constant view (a series the
-    formation cannot make) holds none."""
+    """The bytes a trajectory's series hold, each memory once (a series may be a view of
+    another: the laws' commands of the commands with the filter off); a constant view (a series
+    the formation cannot make) holds none."""
     series = (
         trajectory.t,
         trajectory.pose,
@@ -129,7 +130,7 @@ def stored_bytes(trajectory: Trajectory) -> int:
         trajectory.nominal,
         trajectory.filtered,
     )
-    arrays = {id(a): a for a in series if a is not None}
+    arrays = {(a.ctypes.data, a.nbytes): a for a in series if a is not None}
     return sum(a.nbytes for a in arrays.values() if 0 not in a.strides)
 
 
@@ -176,10 +177,18 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--tolerance", type=float, default=1e-12)
     parser.add_argument("--memory-child", type=int, nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--memory-into", type=Path, help="measure only the memory, into this results file"
+    )
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
     if args.memory_child:
         print(json.dumps(memory_child(*args.memory_child)))
+        return
+    if args.memory_into:
+        found = json.loads(args.memory_into.read_text())
+        found["memory"] = memory(found["numpy_robots"], max(int(r["steps"]) for r in found["rows"]))
+        args.memory_into.write_text(json.dumps(found, indent=2) + "\n")
         return
     load = os.getloadavg()[0]
     rows = [

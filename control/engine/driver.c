@@ -529,8 +529,9 @@ static int formation_check(const formation_problem* p, int sampled) {
     return FORMATION_STATUS_SAMPLING;
   for (j = 0; j < f; ++j) {
     if (p->order[j] < 0 || p->order[j] >= f || p->kernel[j] < 0 ||
-        2 * p->kernel[j] + 1 >= FORMATION_KERNELS || (p->switching[j] != 0 && p->switching[j] != 1) ||
-        p->stage[j] < 0 || p->stage[j] >= FORMATION_STAGES || p->stage[j] / 2 != p->kernel[j])
+        2 * p->kernel[j] + 1 >= FORMATION_KERNELS ||
+        (p->switching[j] != 0 && p->switching[j] != 1) || p->stage[j] < 0 ||
+        p->stage[j] >= FORMATION_STAGES || p->stage[j] / 2 != p->kernel[j])
       return FORMATION_STATUS_INDEX;
     for (slot = 0; slot < 2; ++slot) {
       i = p->leaders[2 * j + slot];
