@@ -3,6 +3,7 @@ configuration: given each pose's heading's cos and sin and the desired bearing's
 limits where none is set, and deciding from the same inputs."""
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -23,7 +24,11 @@ def _shared(limits: bool) -> np.ndarray:
     return np.array(formation_data(formation).shared)
 
 
-def _inputs(seed: int, shared: np.ndarray) -> dict[str, np.ndarray | float]:
+Inputs = dict[str, Any]
+"""A kernel's inputs by name."""
+
+
+def _inputs(seed: int, shared: np.ndarray) -> Inputs:
     rng = np.random.default_rng(seed)
     decisions = rng.uniform(-1.0, 1.0, DECISIONS)
     return {
@@ -46,7 +51,7 @@ def _trig(q: np.ndarray) -> list[float]:
     return [math.cos(q[2]), math.sin(q[2])]
 
 
-def _stage_args(x: dict, tau: float) -> list:
+def _stage_args(x: Inputs, tau: float) -> list[Any]:
     angle = x["desired"][1] + tau * x["desired"][3]
     return [
         x["pose"],
@@ -68,7 +73,7 @@ def _stage_args(x: dict, tau: float) -> list:
     ]
 
 
-def _follower_args(x: dict, tau: float) -> list:
+def _follower_args(x: Inputs, tau: float) -> list[Any]:
     names = ("pose", "leader", "velocity", "second", "second_velocity", "desired", "gains")
     return [*(x[n] for n in names), x["obstacle"], x["shared"], x["decisions"], x["h"], tau]
 
