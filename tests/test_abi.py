@@ -47,5 +47,7 @@ def test_a_pointer_to_a_wider_integer_fails_the_check(layouts):
 
 
 def test_the_codes_are_allocated_as_wide_as_the_c_writes_them(layouts):
-    for name in ("mode", "obstacle"):
-        assert np.dtype(binding.CODE_DTYPE).itemsize == layouts["formation_outputs"][name].pointee
+    written = layouts["formation_outputs"]
+    assert np.dtype(binding.CODE_DTYPE).itemsize == written["obstacle"].pointee
+    for name in ("mode", "filtered"):
+        assert np.dtype(binding.MODE_DTYPE).itemsize == written[name].pointee

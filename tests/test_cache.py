@@ -282,8 +282,9 @@ def test_the_engine_key_covers_the_code_that_writes_it():
     folder = Path(source.__file__).parent
     data = {p.name for p in folder.iterdir() if p.suffix in (".c", ".h")}
     assert {"driver.c", "controller.c", "controller.h"} <= data
+    templates = [folder / "templates" / name for name in source.ENGINE_TEMPLATES]
     assert source.engine_recipe().inputs == provenance.digest(
-        "formation.control.engine.source", [folder / name for name in data]
+        "formation.control.engine.source", [*(folder / name for name in data), *templates]
     )
 
 

@@ -8,6 +8,9 @@ same functions; nothing about a formation's structure is in them.
   gains 3, obstacle 6, shared, decisions, h, tau) -> (velocity 2, sin_gap, decisions, mode,
   obstacle)`` (each leader's pose and velocity apart, so the driver passes pointers into its
   arrays);
+- ``stage_<id>_<free>`` and ``decider_<id>``: the driver's stage kernels (:func:`_stage_kernel`,
+  inputs :class:`StageIn`), ``free`` of limits where the shared numbers set none; ``bearing``:
+  the desired bearing's cosine and sine at a stage, for the VM;
 - ``measure``: switching's measure for one obstacle, ``(pose, leader, desired, d, obstacle,
   shared)``;
 - ``decide``: switching's decision from the measures, ``(decisions, current, nearest, pose,
@@ -23,8 +26,17 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
 
-from formation.control.interface.signals import DecideIn, FollowerIn, FollowerOut, MeasureIn
+from formation.control.interface.signals import (
+    DecideIn,
+    FollowerIn,
+    FollowerOut,
+    MeasureIn,
+    StageIn,
+    StageOut,
+)
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
     NEIGHBOUR,
@@ -36,7 +48,7 @@ from formation.control.laws.barrier import (
 )
 from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
-from formation.control.laws.slots import OBSTACLE, SHARED, Shared
+from formation.control.laws.slots import NO_LIMIT, OBSTACLE, SHARED, Shared
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -90,6 +102,99 @@ def _named(name: str, inputs: list[ca.SX], outputs: dict[str, ca.SX]) -> ca.Func
     """A kernel whose inputs are named as their symbols and whose outputs as given."""
     names_in = [_label(s) for s in inputs]
     return ca.Function(name, inputs, list(outputs.values()), names_in, list(outputs), OPTIONS)
+
+
+def stage_id(config: Config, free: bool) -> int:
+    """The index of ``config``'s stage kernel (``free``: for no limit set) in
+    :attr:`KernelSet.stages`."""
+    return 2 * configs().index(config) + int(free)
+
+
+def free_of_limits(shared: NDArray[np.float64]) -> bool:
+    """Whether the shared numbers set no speed, turn rate or acceleration limit."""
+    unset = [Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX]
+    return bool(np.all(shared[unset] == NO_LIMIT) and shared[Shared.V_MIN] == -NO_LIMIT)
+
+
+def stage_ids(kernel: NDArray[np.int64], shared: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Each follower's stage kernel (:func:`stage_id`) from its configuration's index
+    ``kernel`` (F,): the free one where ``shared`` sets no limit."""
+    return np.asarray(2 * np.asarray(kernel) + int(free_of_limits(shared)), dtype=np.int64)
+
+
+def takes_bearing(config: Config) -> bool:
+    """Whether ``config``'s stage kernel reads the desired bearing's cosine and sine given."""
+    return config.kind.bearing and not config.switch
+
+
+def _stage_kernel(config: Config, free: bool, decides: bool = False) -> ca.Function:
+    """A follower's control at the RK4 stages that decide nothing: the follower kernel that
+    does not decide, every pose given with its heading's cosine and sine (:class:`StageIn`:
+    the driver computes them once a robot and stage, and shares them with its followers and
+    its own slope); ``free`` for shared numbers that set no limit (no saturation and no
+    acceleration limit computed: where none is set, they change nothing). The desired
+    bearing's cosine and sine at the stage (of ``ψ_d + τ ψ̇_d``) are used where the law holds
+    a bearing and does not switch (:func:`takes_bearing`). Its output is :class:`StageOut`.
+    With ``decides``, the follower's whole control at the stage that decides (``free``
+    unused; :class:`FollowerOut`), as the follower kernel that decides gives it, from the same
+    inputs (the driver calls it where nothing else decides: an exact follower that does not
+    switch, the safety filter off)."""
+    x = {p: ca.SX.sym(p.label, p.size) for p in StageIn}
+
+    def posed(pose: StageIn, trig: StageIn) -> ca.SX:
+        return ca.vertcat(x[pose], x[trig])
+
+    desired = x[StageIn.DESIRED]
+    wanted = ca.vertcat(desired, x[StageIn.BEARING]) if takes_bearing(config) else desired
+    inputs = Inputs(
+        posed(StageIn.POSE, StageIn.POSE_TRIG),
+        (
+            posed(StageIn.LEADER, StageIn.LEADER_TRIG),
+            posed(StageIn.SECOND_LEADER, StageIn.SECOND_LEADER_TRIG),
+        ),
+        (x[StageIn.VELOCITY], x[StageIn.SECOND_VELOCITY]),
+        wanted,
+        x[StageIn.GAINS],
+        x[StageIn.OBSTACLE],
+        x[StageIn.SHARED],
+        x[StageIn.DECISIONS],
+        x[StageIn.H],
+        x[StageIn.TAU],
+    )
+    out = follower_control(config, decides, inputs, limits=decides or not free)
+    index = stage_id(config, free)
+    names_in = [p.label for p in StageIn]
+    if decides:
+        results = {
+            FollowerOut.COMMAND: out.velocity,
+            FollowerOut.SIN_GAP: out.sin_gap,
+            FollowerOut.DECIDED: out.decided,
+            FollowerOut.MODE: out.mode,
+            FollowerOut.OBSTACLE_INDEX: out.obstacle,
+        }
+        return ca.Function(
+            f"formation_kernel_decider_{index // 2}",
+            list(x.values()),
+            [results[p] for p in FollowerOut],
+            names_in,
+            [p.label for p in FollowerOut],
+            OPTIONS,
+        )
+    return ca.Function(
+        f"formation_kernel_stage_{index // 2}_{index % 2}",
+        list(x.values()),
+        [out.velocity],
+        names_in,
+        [p.label for p in StageOut],
+        OPTIONS,
+    )
+
+
+def _bearing_kernel() -> ca.Function:
+    desired, tau = ca.SX.sym("desired", StageIn.DESIRED.size), ca.SX.sym("tau")
+    angle = desired[1] + tau * desired[3]
+    bearing = ca.vertcat(ca.cos(angle), ca.sin(angle))
+    return _named("formation_kernel_bearing", [desired, tau], {"bearing": bearing})
 
 
 def _measure_kernel() -> ca.Function:
@@ -159,6 +264,22 @@ class KernelSet:
         )
 
     @cached_property
+    def stages(self) -> tuple[ca.Function, ...]:
+        """Stage kernels by :func:`stage_id`."""
+        return tuple(_stage_kernel(config, free) for config in configs() for free in (False, True))
+
+    @cached_property
+    def deciders(self) -> tuple[ca.Function, ...]:
+        """Deciding stage kernels by configuration index (:func:`_stage_kernel`)."""
+        return tuple(_stage_kernel(config, False, decides=True) for config in configs())
+
+    @cached_property
+    def bearing(self) -> ca.Function:
+        """The desired bearing's cos and sin at a stage, ``(desired, tau)``, as the driver
+        computes them (for the VM: an expression of it would be simplified at ``tau = 0``)."""
+        return _bearing_kernel()
+
+    @cached_property
     def measure(self) -> ca.Function:
         return _measure_kernel()
 
@@ -187,5 +308,9 @@ class KernelSet:
         return (self.measure, self.decide, self.sense, self.estimate, self.filter, self.clearance)
 
     def all(self) -> tuple[ca.Function, ...]:
-        """Every kernel, in the generated source's order."""
+        """Every kernel the exported controller has, in the generated source's order."""
         return (*self.followers, *self.others())
+
+    def engine(self) -> tuple[ca.Function, ...]:
+        """Every kernel the engine's driver calls: these and the stage kernels."""
+        return (*self.all(), *self.stages, *self.deciders)

@@ -26,7 +26,7 @@ from formation.control.engine.divergence import (
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.template import render
 from formation.control.interface.header import interface_defines
-from formation.control.interface.signals import ARGS, RESULTS
+from formation.control.interface.signals import ARGS, RESULTS, STAGE_ARGS, STAGE_RESULTS
 from formation.control.laws.barrier import (
     NEIGHBOUR,
     NEIGHBOURS,
@@ -40,7 +40,7 @@ from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 7
+VERSION = 9
 """The driver's ABI version, checked on load."""
 
 
@@ -61,14 +61,30 @@ def check_kernel_sizes(kernels: KernelSet) -> None:
             )
 
 
-def kernel_defines(kernels: KernelSet) -> str:
-    """The kernels' largest work sizes and the slot layout, as C macros."""
+def check_stage_sizes(kernels: KernelSet) -> None:
+    """As :func:`check_kernel_sizes`, for the stage kernels' table."""
+    tables = [(f, STAGE_RESULTS) for f in kernels.stages] + [(f, RESULTS) for f in kernels.deciders]
+    for f, results in tables:
+        wanted = (STAGE_ARGS, STAGE_ARGS, results, results)
+        if (f.n_in(), f.sz_arg(), f.n_out(), f.sz_res()) != wanted:
+            raise RuntimeError(
+                f"{f.name()} takes {f.sz_arg()} argument and {f.sz_res()} result slots; "
+                f"the driver's table has {STAGE_ARGS} and {results}"
+            )
+
+
+def kernel_defines(kernels: KernelSet, *, stages: bool = False) -> str:
+    """The kernels' largest work sizes (with ``stages``, the stage kernels' too) and the slot
+    layout, as C macros."""
     check_kernel_sizes(kernels)
+    if stages:
+        check_stage_sizes(kernels)
+    every = kernels.engine() if stages else kernels.all()
     sizes = {
-        "SZ_ARG": max(int(f.sz_arg()) for f in kernels.all()),
-        "SZ_RES": max(int(f.sz_res()) for f in kernels.all()),
-        "SZ_IW": max(int(f.sz_iw()) for f in kernels.all()),
-        "SZ_W": max(int(f.sz_w()) for f in kernels.all()),
+        "SZ_ARG": max(int(f.sz_arg()) for f in every),
+        "SZ_RES": max(int(f.sz_res()) for f in every),
+        "SZ_IW": max(int(f.sz_iw()) for f in every),
+        "SZ_W": max(int(f.sz_w()) for f in every),
     }
     enums = [
         _enum("FORMATION_MODE_", Mode, "The law a robot runs."),
@@ -101,13 +117,27 @@ def _enum(prefix: str, members: type[enum.IntEnum], comment: str) -> str:
     return str(render("enum.h.in", {"COMMENT": comment, "ROWS": rows}))
 
 
+def _cases(functions: Sequence[ca.Function]) -> str:
+    """A ``switch``'s cases calling each of ``functions`` by its index."""
+    return "\n".join(
+        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);" for i, f in enumerate(functions)
+    )
+
+
 def kernel_table(kernels: KernelSet) -> str:
     """A ``switch`` calling a follower kernel by its id."""
-    cases = "\n".join(
-        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);"
-        for i, f in enumerate(kernels.followers)
-    )
-    return str(render("kernel_table.c.in", {"CASES": cases}))
+    return str(render("kernel_table.c.in", {"CASES": _cases(kernels.followers)}))
+
+
+def stage_tables(kernels: KernelSet) -> str:
+    """``switch`` es calling a stage kernel by its id (:func:`~.kernels.stage_id`), and a
+    deciding one by its configuration's index."""
+    values = {
+        "STAGES": str(len(kernels.stages)),
+        "STAGE_CASES": _cases(kernels.stages),
+        "DECIDER_CASES": _cases(kernels.deciders),
+    }
+    return str(render("stage_tables.c.in", values))
 
 
 def generated_kernels(kernels: KernelSet, real: str = "double") -> str:
@@ -159,6 +189,7 @@ ENGINE_TEMPLATES = (
     "kernel_defines.h.in",
     "enum.h.in",
     "kernel_table.c.in",
+    "stage_tables.c.in",
     "kernels_banner.c.in",
     "interface.h.in",
 )
@@ -174,7 +205,7 @@ def _prototypes(kernels: KernelSet) -> str:
     return "\n".join(
         f"int {f.name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem);"
-        for f in kernels.all()
+        for f in kernels.engine()
     )
 
 
@@ -183,7 +214,8 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
     of the large trail kernels; the driver's unit declares them all."""
     kernels = kernels or KernelSet()
-    groups: list[tuple[ca.Function, ...]] = [kernels.followers[k::UNITS] for k in range(UNITS)]
+    followers = (*kernels.followers, *kernels.stages, *kernels.deciders)
+    groups: list[tuple[ca.Function, ...]] = [followers[k::UNITS] for k in range(UNITS)]
     groups[0] = (*groups[0], *kernels.others())
     units = {
         f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
@@ -197,8 +229,9 @@ def driver_unit(kernels: KernelSet) -> str:
     """The driver's translation unit: it declares the kernels (defined in the other units)."""
     values = {
         "PROTOTYPES": _prototypes(kernels),
-        "DEFINES": kernel_defines(kernels),
+        "DEFINES": kernel_defines(kernels, stages=True),
         "TABLE": kernel_table(kernels).rstrip("\n"),
+        "STAGE_TABLES": stage_tables(kernels).rstrip("\n"),
         "FIXED": fixed_source("controller.h", "controller.c", "driver.c"),
     }
     return str(render("driver_unit.c.in", values))

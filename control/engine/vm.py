@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.control.engine.binding import CODE_DTYPE, Rollout, Sampling
+from formation.control.engine.binding import CODE_DTYPE, MODE_DTYPE, Rollout, Sampling
 from formation.control.engine.boundary import check_rollout
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
@@ -75,11 +75,19 @@ class VirtualMachine(FollowerPasses):
         lead = ca.SX.sym("lead", 6)
         x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
-        sensed = Sensed(before, obstacle_span, leader, h)
+        sensed = Sensed(before, obstacle_span, leader, h, exact=True)
         first = self._pass(
-            own, self._exact_observe(x), lead[0:2], wanted, obstacles, prior, True, h, sensed
+            own,
+            self._exact_observe(x),
+            lead[0:2],
+            wanted,
+            obstacles,
+            prior,
+            True,
+            h,
+            sensed,
         )
-        sensed = Sensed(before, obstacle_span, first.leader, h)
+        sensed = Sensed(before, obstacle_span, first.leader, h, exact=True)
         slopes = [_rhs(x, first.velocity, robots)]
         for stage, (step, at) in enumerate(((0.5, 2), (0.5, 2), (1.0, 4)), start=1):
             xs = x + (step * h) * slopes[stage - 1]
@@ -115,9 +123,17 @@ class VirtualMachine(FollowerPasses):
         x, prior, leader = self._split(state)
         own = lambda i: x[3 * i : 3 * i + 3]  # noqa: E731
         zero = ca.SX(0.0)
-        sensed = Sensed(before, obstacle_span, leader, zero)
+        sensed = Sensed(before, obstacle_span, leader, zero, exact=True)
         out = self._pass(
-            own, self._exact_observe(x), lead, wanted, obstacles, prior, True, zero, sensed
+            own,
+            self._exact_observe(x),
+            lead,
+            wanted,
+            obstacles,
+            prior,
+            True,
+            zero,
+            sensed,
         )
         return ca.Function(
             "vm_controls",
@@ -234,7 +250,7 @@ class VirtualMachine(FollowerPasses):
             pose=state[:, : 3 * robots].reshape(-1, robots, 3),
             control=velocity.reshape(-1, robots, 2),
             sin_gap=gap,
-            mode=np.rint(mode).astype(CODE_DTYPE),
+            mode=np.rint(mode).astype(MODE_DTYPE),
             obstacle=np.rint(used).astype(CODE_DTYPE),
             nominal=nominal.reshape(-1, robots, 2),
             filtered=status,

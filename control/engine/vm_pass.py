@@ -7,10 +7,17 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from formation.control.engine.kernels import KernelSet
+from formation.control.engine.kernels import KernelSet, stage_ids
 from formation.control.engine.layout import FormationData
 from formation.control.engine.vm_filter import Surroundings, filtered
-from formation.control.interface.signals import DecideIn, FollowerIn, FollowerOut, MeasureIn
+from formation.control.interface.signals import (
+    DecideIn,
+    FollowerIn,
+    FollowerOut,
+    MeasureIn,
+    StageIn,
+    StageOut,
+)
 from formation.control.laws.barrier import FilterParam
 from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Block, Decision, Shared
 
@@ -42,6 +49,8 @@ class Sensed:
     span: ca.SX
     leader: ca.SX
     lead_span: ca.SX
+    exact: bool = False
+    """Whether the followers measure exactly (not sampled)."""
 
 
 class FollowerPasses:
@@ -49,6 +58,7 @@ class FollowerPasses:
 
     def __init__(self, data: FormationData, kernels: KernelSet, obstacles: int) -> None:
         self.data, self.kernels, self.obstacles = data, kernels, obstacles
+        self.stages = stage_ids(data.kernel, data.shared)
 
     def _pass(
         self,
@@ -117,7 +127,6 @@ class FollowerPasses:
                 obstacle = ca.SX.zeros(OBSTACLE)
                 for o in range(self.obstacles):
                     obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
-            kernel = k.followers[2 * int(data.kernel[j]) + int(decide)]
             given: dict[FollowerIn, ca.SX | ca.DM | float] = {
                 FollowerIn.POSE: own,
                 FollowerIn.LEADER: seen[0],
@@ -132,7 +141,18 @@ class FollowerPasses:
                 FollowerIn.H: h,
                 FollowerIn.TAU: tau,
             }
-            out = kernel.call([ca.SX(given[port]) for port in FollowerIn])
+            # driver.c's formation_direct: an exact follower that does not switch, filter off
+            direct = sensed.exact and not on and not data.switching[j]
+            if decide and not direct:
+                kernel = k.followers[2 * int(data.kernel[j]) + 1]
+                out = kernel.call([ca.SX(given[port]) for port in FollowerIn])
+            else:
+                staged = _staged(k, given)
+                if decide:
+                    out = k.deciders[int(data.kernel[j])].call(staged)
+                else:  # formation_fast_pass: the stage kernel
+                    command = k.stages[int(self.stages[j])].call(staged)[StageOut.COMMAND]
+                    out = [command, ca.SX(0.0), mine, ca.SX(0.0), ca.SX(-1.0)]
             nominal[me], gap[me] = out[FollowerOut.COMMAND], out[FollowerOut.SIN_GAP]
             mode[me], used[me] = out[FollowerOut.MODE], out[FollowerOut.OBSTACLE_INDEX]
             out_decisions = out[FollowerOut.DECIDED]
@@ -201,3 +221,25 @@ class FollowerPasses:
         }
         decided: ca.SX = self.kernels.decide.call([ca.SX(given[port]) for port in DecideIn])[0]
         return decided
+
+
+def _staged(k: KernelSet, given: dict[FollowerIn, ca.SX | ca.DM | float]) -> list[ca.SX]:
+    """A stage kernel's inputs from a follower kernel's: each pose's heading's cosine and sine
+    beside it, and the desired bearing's at the stage (``formation_bearing``'s, through a
+    kernel: an expression of it would be simplified at ``tau = 0``)."""
+
+    def trig(port: FollowerIn) -> ca.SX:
+        theta = ca.SX(given[port])[2]
+        return ca.vertcat(ca.cos(theta), ca.sin(theta))
+
+    desired, tau = ca.SX(given[FollowerIn.DESIRED]), ca.SX(given[FollowerIn.TAU])
+    staged: dict[StageIn, ca.SX] = {
+        StageIn.POSE_TRIG: trig(FollowerIn.POSE),
+        StageIn.LEADER_TRIG: trig(FollowerIn.LEADER),
+        StageIn.SECOND_LEADER_TRIG: trig(FollowerIn.SECOND_LEADER),
+        StageIn.BEARING: k.bearing.call([desired, tau])[0],
+    }
+    for port in StageIn:
+        if port not in staged:
+            staged[port] = ca.SX(given[FollowerIn[port.name]])
+    return [staged[port] for port in StageIn]

@@ -59,7 +59,7 @@ def _rows(structs: dict[str, type[ctypes.Structure]]) -> str:
 
 def probe_source(structs: dict[str, type[ctypes.Structure]], kernels: KernelSet) -> str:
     """The probe's C text for ``structs`` (C name: its ctypes mirror)."""
-    stubs = "\n".join(f"FORMATION_STUB({f.name()})" for f in kernels.all())
+    stubs = "\n".join(f"FORMATION_STUB({f.name()})" for f in kernels.engine())
     fields = {"DRIVER": driver_unit(kernels), "STUBS": stubs, "ROWS": _rows(structs)}
     return str(render("layout_probe.c.in", fields))
 

@@ -22,10 +22,14 @@ from formation.control.interface.signals import (
     MEASURED,
     MEASURED_SIZE,
     RESULTS,
+    STAGE_ARGS,
+    STAGE_RESULTS,
     DecideIn,
     FollowerIn,
     FollowerOut,
     MeasureIn,
+    StageIn,
+    StageOut,
 )
 
 
@@ -46,10 +50,11 @@ def _measured_rows() -> str:
 
 
 def interface_defines() -> str:
-    """The interface's C names (``FORMATION_IN_*``, ``FORMATION_OUT_*``, ``FORMATION_DECISION_*``,
-    ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes."""
+    """The interface's C names (``FORMATION_IN_*``, ``FORMATION_OUT_*``, ``FORMATION_STAGE_*``,
+    ``FORMATION_DECISION_*``, ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes."""
     ports_in = {p.name: f"{p.size}: {p.doc}" for p in FollowerIn}
     ports_out = {p.name: f"{p.size}: {p.doc}" for p in FollowerOut}
+    stage_in = {p.name: f"{p.size}: {p.doc}" for p in StageIn}
     slots = {s.name: f"{s.block.name.lower()}: {s.doc}" for s in Decision}
     shared = {s.name: f"{s.unit}: {s.doc}" for s in Shared}
     return str(
@@ -58,6 +63,8 @@ def interface_defines() -> str:
             {
                 "ARGS": str(ARGS),
                 "RESULTS": str(RESULTS),
+                "STAGE_ARGS": str(STAGE_ARGS),
+                "STAGE_RESULTS": str(STAGE_RESULTS),
                 "DECISIONS": str(DECISIONS),
                 "OBSTACLE": str(OBSTACLE),
                 "DESIRED": str(DESIRED),
@@ -65,6 +72,8 @@ def interface_defines() -> str:
                 "MAX_MAGNITUDE": repr(MAX_MAGNITUDE),
                 "IN_ROWS": _rows("FORMATION_IN_", FollowerIn, ports_in),
                 "OUT_ROWS": _rows("FORMATION_OUT_", FollowerOut, ports_out),
+                "STAGE_IN_ROWS": _rows("FORMATION_STAGE_IN_", StageIn, stage_in),
+                "STAGE_OUT_ROWS": _rows("FORMATION_STAGE_OUT_", StageOut, {}),
                 "MEASURE_IN_ROWS": _rows("FORMATION_MEASURE_IN_", MeasureIn, {}),
                 "DECIDE_IN_ROWS": _rows("FORMATION_DECIDE_IN_", DecideIn, {}),
                 "BLOCKS": ", ".join(f"{b.name.lower()} {b.size}" for b in Block),

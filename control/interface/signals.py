@@ -14,6 +14,8 @@ DESIRED_SIZE = DESIRED = 4
 """A desired shape and its rate: ``[a, b, ȧ, ḃ]`` (``[l, ψ]`` or ``[l1, l2]``)."""
 GAINS_SIZE = 3
 """``[d (m), alpha1, alpha2 (1/s)]``."""
+TRIG_SIZE = 2
+"""An angle's ``[cos, sin]``."""
 
 
 class _Port(enum.IntEnum):
@@ -60,6 +62,35 @@ class FollowerOut(_Port):
     OBSTACLE_INDEX = 1, "the obstacle index it ran on, -1: none"
 
 
+class StageIn(_Port):
+    """A stage kernel's inputs (the RK4 stages that decide nothing, and the deciding stage of
+    a follower the driver calls directly): a follower kernel's, each pose followed by its
+    heading's cosine and sine, and the desired bearing's cosine and sine at the stage."""
+
+    POSE = POSE_SIZE, "its own pose"
+    POSE_TRIG = TRIG_SIZE, "[cos, sin] of its heading"
+    LEADER = POSE_SIZE, "its (first) leader's pose"
+    LEADER_TRIG = TRIG_SIZE, "[cos, sin] of that leader's heading"
+    VELOCITY = VELOCITY_SIZE, "that leader's velocity"
+    SECOND_LEADER = POSE_SIZE, "l-l's second leader's pose (zeros otherwise)"
+    SECOND_LEADER_TRIG = TRIG_SIZE, "[cos, sin] of its heading ([1, 0] otherwise)"
+    SECOND_VELOCITY = VELOCITY_SIZE, "its velocity (zeros otherwise)"
+    DESIRED = DESIRED_SIZE, "the desired shape and its rate"
+    BEARING = TRIG_SIZE, "[cos, sin] of the desired bearing at the stage (psi + tau psi')"
+    GAINS = GAINS_SIZE, "the law's gains"
+    OBSTACLE = obstacle.OBSTACLE, "the obstacle the law runs on (a row; zeros: none)"
+    SHARED = parameters.SHARED, "the shared numbers"
+    DECISIONS = memory.DECISIONS, "its memory at the step's start"
+    H = 1, "s: the step"
+    TAU = 1, "s: the RK4 stage's time into the step"
+
+
+class StageOut(_Port):
+    """A non-deciding stage kernel's output (a deciding one's are :class:`FollowerOut`)."""
+
+    COMMAND = VELOCITY_SIZE, "[v, w]"
+
+
 class MeasureIn(_Port):
     """Obstacle switching's measure of one obstacle: its inputs."""
 
@@ -87,6 +118,8 @@ class DecideIn(_Port):
 
 ARGS, RESULTS = len(FollowerIn), len(FollowerOut)
 """A follower kernel's inputs and outputs: the driver's pointer tables have this many slots."""
+STAGE_ARGS, STAGE_RESULTS = len(StageIn), len(StageOut)
+"""A stage kernel's inputs and outputs: the driver's stage tables have this many slots."""
 
 MEASURED = (
     FollowerIn.POSE,
