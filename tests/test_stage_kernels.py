@@ -3,13 +3,18 @@ configuration: given each pose's heading's cos and sin and the desired bearing's
 limits where none is set, and deciding from the same inputs."""
 
 import math
+import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from formation.control.engine import source
 from formation.control.engine.kernels import KernelSet, free_of_limits, kernel_id, stage_id
 from formation.control.engine.layout import formation_data
+from formation.control.interface.header import interface_defines
+from formation.control.interface.signals import FollowerOut, StageIn, StageOut
 from formation.control.laws.follower import configs
 from formation.control.laws.slots import DECISIONS, NO_LIMIT, Shared
 from formation.control.model.formation import Follower, Formation, LPsiLaw
@@ -111,3 +116,24 @@ def test_any_limit_set_is_not_free() -> None:
         one[k] = value
         assert not free_of_limits(one), k.name
     assert free[Shared.V_MAX] == NO_LIMIT
+
+
+def test_stage_kernels_are_named_and_sized_from_the_interface() -> None:
+    stage, decider = KERNELS.stages[0], KERNELS.deciders[0]
+    for kernel in (stage, decider):
+        assert kernel.name_in() == [p.label for p in StageIn]
+        assert [kernel.size1_in(i) for i in range(kernel.n_in())] == [p.size for p in StageIn]
+    assert stage.name_out() == [p.label for p in StageOut]
+    assert decider.name_out() == [p.label for p in FollowerOut]
+    assert [decider.size1_out(i) for i in range(decider.n_out())] == [p.size for p in FollowerOut]
+
+
+def test_the_drivers_stage_tables_are_filled_by_the_interfaces_names() -> None:
+    text = (Path(source.__file__).parent / "driver.c").read_text()
+    # A table slot by number (t[2 + 3 * slot], arg[9]) would not follow a change of StageIn.
+    assert not re.search(r"(?<![>.])\b(?:t|arg|res|o)\[\d", text)
+    header = interface_defines()
+    for port in StageIn:
+        assert f"FORMATION_STAGE_IN_{port.name} = {int(port)}" in header
+        assert re.search(rf"\bFORMATION_STAGE_IN_{port.name}\b", text), port.name
+    assert f"#define FORMATION_STAGE_ARGS {len(StageIn)}" in header
