@@ -104,14 +104,25 @@ def test_the_engine_compiles_once_per_cache_and_never_per_formation(tmp_path, mo
     assert not CompiledEngine().build.compiled  # another process finds it in the cache
 
 
+def _engine_builds(cache: Path) -> list[Path]:
+    """The engine's entries of a compile cache (the planner keeps its NLP's there too)."""
+    manifests = (folder / "manifest.json" for folder in cache.iterdir())
+    return sorted(
+        m.parent
+        for m in manifests
+        if m.is_file() and json.loads(m.read_text())["library"].startswith(f"{LIBRARY}-")
+    )
+
+
 def test_phases_and_faults_compile_nothing(tmp_path, monkeypatch):
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path))
     Simulator(FORMATIONS["chain"][0], backend="c")
-    before = sorted(tmp_path.iterdir())
+    before = _engine_builds(tmp_path)
+    assert len(before) == 1
     result = run(load_scenario("corridor"))
     assert len(result.phases) > 3
     assert result.summary.simulate.compile_time_s == 0.0
-    assert sorted(tmp_path.iterdir()) == before
+    assert _engine_builds(tmp_path) == before
 
 
 def test_engine_source_is_deterministic_and_prefixed():
