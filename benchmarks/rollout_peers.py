@@ -116,6 +116,24 @@ def _rss_kib(field: str) -> int:
     raise RuntimeError(f"no {field} in /proc/self/status")
 
 
+def stored_bytes(trajectory: Trajectory) -> int:
+    """The bytes a trajectory's series hold, each memory once (a series may be a view of
+    another: the laws' commands of the commands with the filter off); a constant view (a series
+    the formation cannot make) holds none."""
+    series = (
+        trajectory.t,
+        trajectory.pose,
+        trajectory.control,
+        trajectory.sin_gap,
+        trajectory.mode,
+        trajectory.obstacle,
+        trajectory.nominal,
+        trajectory.filtered,
+    )
+    arrays = {(a.ctypes.data, a.nbytes): a for a in series if a is not None}
+    return sum(a.nbytes for a in arrays.values() if 0 not in a.strides)
+
+
 def memory_child(robots: int, steps: int) -> dict[str, float]:
     """In this (fresh) process: the engine's output bytes per robot-sample, by tracemalloc's
     peak during ``run`` and by the growth of the resident set's high-water mark."""
@@ -126,10 +144,7 @@ def memory_child(robots: int, steps: int) -> dict[str, float]:
     trajectory = simulator.run(motion, start, DT, steps)
     grown = (_rss_kib("VmHWM") - before) * 1024
     samples = robots * (steps + 1)
-    kept = sum(
-        a.nbytes for a in (trajectory.pose, trajectory.control, trajectory.sin_gap, trajectory.mode)
-    )
-    kept += trajectory.obstacle.nbytes + trajectory.t.nbytes
+    kept = stored_bytes(trajectory)
     del trajectory
     tracemalloc.start()
     simulator.run(motion, start, DT, steps)
@@ -162,10 +177,18 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--tolerance", type=float, default=1e-12)
     parser.add_argument("--memory-child", type=int, nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--memory-into", type=Path, help="measure only the memory, into this results file"
+    )
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
     if args.memory_child:
         print(json.dumps(memory_child(*args.memory_child)))
+        return
+    if args.memory_into:
+        found = json.loads(args.memory_into.read_text())
+        found["memory"] = memory(found["numpy_robots"], max(int(r["steps"]) for r in found["rows"]))
+        args.memory_into.write_text(json.dumps(found, indent=2) + "\n")
         return
     load = os.getloadavg()[0]
     rows = [

@@ -23,17 +23,26 @@ static int formation_switch_decision(formation_scratch* wk, const formation_spec
   casadi_real decided[FORMATION_DECISIONS];
   long long o;
   for (o = 0; o < in->count; ++o) {
-    wk->arg[0] = in->pose; wk->arg[1] = in->leader[0]; wk->arg[2] = in->desired;
-    wk->arg[3] = f->gains; wk->arg[4] = in->obstacles + FORMATION_OBSTACLE * o;
-    wk->arg[5] = f->shared;
+    wk->arg[FORMATION_MEASURE_IN_POSE] = in->pose;
+    wk->arg[FORMATION_MEASURE_IN_LEADER] = in->leader[0];
+    wk->arg[FORMATION_MEASURE_IN_DESIRED] = in->desired;
+    wk->arg[FORMATION_MEASURE_IN_D] = f->gains;
+    wk->arg[FORMATION_MEASURE_IN_OBSTACLE] = in->obstacles + FORMATION_OBSTACLE * o;
+    wk->arg[FORMATION_MEASURE_IN_SHARED] = f->shared;
     wk->res[0] = &m;
     if (formation_kernel_call(wk, formation_kernel_measure)) return 1;
     if (decisions[FORMATION_DECISION_MODE] == (casadi_real)(o + 1)) current = m;
     if (m < best) { best = m; nearest = (casadi_real)(o + 1); }
   }
-  wk->arg[0] = decisions; wk->arg[1] = &current; wk->arg[2] = &nearest; wk->arg[3] = in->pose;
-  wk->arg[4] = in->leader[0]; wk->arg[5] = in->desired; wk->arg[6] = f->gains;
-  wk->arg[7] = f->shared; wk->arg[8] = h;
+  wk->arg[FORMATION_DECIDE_IN_DECISIONS] = decisions;
+  wk->arg[FORMATION_DECIDE_IN_CURRENT] = &current;
+  wk->arg[FORMATION_DECIDE_IN_NEAREST] = &nearest;
+  wk->arg[FORMATION_DECIDE_IN_POSE] = in->pose;
+  wk->arg[FORMATION_DECIDE_IN_LEADER] = in->leader[0];
+  wk->arg[FORMATION_DECIDE_IN_DESIRED] = in->desired;
+  wk->arg[FORMATION_DECIDE_IN_D] = f->gains;
+  wk->arg[FORMATION_DECIDE_IN_SHARED] = f->shared;
+  wk->arg[FORMATION_DECIDE_IN_H] = h;
   wk->res[0] = decided;
   if (formation_kernel_call(wk, formation_kernel_decide)) return 1;
   memcpy(decisions, decided, sizeof(decided));
@@ -121,15 +130,23 @@ static int formation_follower_control(formation_scratch* wk, const formation_spe
       obstacle = in->obstacles + FORMATION_OBSTACLE * ((long long)which - 1);
   }
   if (report->used) *report->used = obstacle;
-  wk->arg[0] = in->pose; wk->arg[1] = in->leader[0]; wk->arg[2] = in->velocity[0];
-  wk->arg[3] = in->leader[1]; wk->arg[4] = in->velocity[1]; wk->arg[5] = in->desired;
-  wk->arg[6] = f->gains; wk->arg[7] = obstacle; wk->arg[8] = f->shared;
-  wk->arg[9] = decisions; wk->arg[10] = &h; wk->arg[11] = &formation_no_time;
-  wk->res[0] = command;
-  wk->res[1] = decide ? report->sin_gap : NULL;
-  wk->res[2] = decide ? decided : NULL;
-  wk->res[3] = decide ? report->mode : NULL;
-  wk->res[4] = decide ? report->obstacle : NULL;
+  wk->arg[FORMATION_IN_POSE] = in->pose;
+  wk->arg[FORMATION_IN_LEADER] = in->leader[0];
+  wk->arg[FORMATION_IN_VELOCITY] = in->velocity[0];
+  wk->arg[FORMATION_IN_SECOND_LEADER] = in->leader[1];
+  wk->arg[FORMATION_IN_SECOND_VELOCITY] = in->velocity[1];
+  wk->arg[FORMATION_IN_DESIRED] = in->desired;
+  wk->arg[FORMATION_IN_GAINS] = f->gains;
+  wk->arg[FORMATION_IN_OBSTACLE] = obstacle;
+  wk->arg[FORMATION_IN_SHARED] = f->shared;
+  wk->arg[FORMATION_IN_DECISIONS] = decisions;
+  wk->arg[FORMATION_IN_H] = &h;
+  wk->arg[FORMATION_IN_TAU] = &formation_no_time;
+  wk->res[FORMATION_OUT_COMMAND] = command;
+  wk->res[FORMATION_OUT_SIN_GAP] = decide ? report->sin_gap : NULL;
+  wk->res[FORMATION_OUT_DECIDED] = decide ? decided : NULL;
+  wk->res[FORMATION_OUT_MODE] = decide ? report->mode : NULL;
+  wk->res[FORMATION_OUT_OBSTACLE_INDEX] = decide ? report->obstacle : NULL;
   if (formation_kernel_by_id(2 * f->kernel + (decide ? 1 : 0), wk->arg, wk->res, wk->iw, wk->w))
     return 1;
   nominal[0] = command[0]; nominal[1] = command[1];

@@ -5,8 +5,8 @@
  * Layouts (row-major): poses (R, 3) as [x, y, theta], velocities (R, 2) as [v, w], robot 0 the
  * lead robot; a follower's decisions as in formation.control.laws.slots.Decision, obstacles as
  * its Obstacle rows, desired shapes with their rates.
- * Outputs have one row per sample (steps + 1). A follower kernel returns its mode code and
- * obstacle index as doubles; they are stored as int. */
+ * Outputs have one row per sample (steps + 1); those that may be NULL are not kept. A follower
+ * kernel returns its mode code and obstacle index as doubles; they are stored as integers. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -45,28 +45,33 @@ typedef struct {
   const double* filter;         /* the safety filter's numbers (FORMATION_FILTER_*) */
   const double* leader_command; /* [v, w] the lead robot applied before the start */
   const double* obstacle_before; /* (O, OBSTACLE) a step before the start, NULL: none */
+  const long long* stage;       /* (F,) the follower's stage kernel (its configuration's) */
 } formation_problem;
 
 typedef struct {
   double* pose;    /* (steps + 1, R, 3) */
   double* control; /* (steps + 1, R, 2) */
-  double* sin_gap; /* (steps + 1, R) */
-  int* mode;       /* (steps + 1, R) */
-  int* obstacle;   /* (steps + 1, R) */
+  double* sin_gap; /* (steps + 1, R) or NULL */
+  signed char* mode; /* (steps + 1, R) */
+  int* obstacle;   /* (steps + 1, R) or NULL */
   long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
   long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
   long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
   double* decisions; /* (F, DECISIONS) written unless NULL: the memory a next rollout from the
                         last sample starts with (before the last sample's own decision) */
-  double* nominal;  /* (steps + 1, R, 2) the laws' commands before the safety filter */
-  double* filtered; /* (steps + 1, R) what the filter did (FORMATION_FILTER_STATUS_*) */
+  double* nominal;  /* (steps + 1, R, 2) or NULL: the laws' commands before the safety filter */
+  signed char* filtered; /* (steps + 1, R) or NULL: the filter's FORMATION_FILTER_STATUS_* */
 } formation_outputs;
 
 typedef struct {
   formation_scratch scratch;
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
-  /* Per follower, the kernel's arguments (11) and results (5) at the stages that decide
-   * nothing: pointers into x, u and decisions, fixed for the rollout but for the desired shape
+  double* trig; /* (R, 2) cos and sin of each robot's heading at a stage's poses x */
+  /* (F, 2) cos and sin of each follower's desired bearing at a stage, of the bearing `angle`
+   * (F,): computed again only when it changes. */
+  double *bearing, *angle;
+  /* Per follower, its stage kernel's arguments and result at the stages that decide nothing:
+   * pointers into x, trig, u and decisions, fixed for the rollout but for the desired shape
    * and the obstacle, which each step's deciding pass sets. */
   const casadi_real** table;
   casadi_real** outs;
@@ -82,9 +87,15 @@ typedef struct {
   double obstacle_span;
 } formation_work;
 
-enum { ARGS = FORMATION_ARGS, RESULTS = FORMATION_RESULTS };
+enum { ARGS = FORMATION_STAGE_ARGS, STAGE_RESULTS = FORMATION_STAGE_RESULTS };
+
+/* The heading of an absent leader's zero pose. */
+static const double formation_no_heading[2] = {1, 0};
 
 #define FORMATION_API __attribute__((visibility("default")))
+
+/* Row `n` of an output, NULL where the output is not kept. */
+#define FORMATION_AT(ptr, n) ((ptr) ? (ptr) + (n) : NULL)
 
 /* What sampled followers measure: poses (delay steps old and window steps before that), the
  * velocities heard (NULL: those driven in this pass) and the noise of both measurements. */
@@ -154,7 +165,7 @@ static void formation_around(const formation_problem* p, const formation_work* w
 /* The lead robot's command (into wk->u) from its plan's `lead`, filtered, `span` s after its
  * last; when `decide`, it is its applied command from now on. */
 static int formation_lead(const formation_problem* p, formation_work* wk, const double* poses,
-    const double* lead, double span, int decide, double* nominal, double* filtered) {
+    const double* lead, double span, int decide, double* nominal, signed char* filtered) {
   formation_surroundings around;
   double status = 0;
   if (!formation_filtering(p)) { wk->u[0] = lead[0]; wk->u[1] = lead[1]; }
@@ -168,19 +179,71 @@ static int formation_lead(const formation_problem* p, formation_work* wk, const 
     wk->leader_last[0] = wk->applied[0] = wk->u[0];
     wk->leader_last[1] = wk->applied[1] = wk->u[1];
     if (nominal) { nominal[0] = lead[0]; nominal[1] = lead[1]; }
-    if (filtered) *filtered = status;
+    if (filtered) *filtered = (signed char)status;
     wk->leader_held = status != 0;
   }
   return 0;
 }
 
+/* A stage kernel's poses at x (follower j's own and its leaders') with their headings' cos and
+ * sin (wk->trig) and its leaders' velocities (wk->u), into its argument table t; an absent
+ * leader is a zero pose heading along x. */
+static void formation_stage_poses(const formation_problem* p, const formation_work* wk,
+    const double* x, long long j, const casadi_real** t) {
+  static const int pose[2] = {FORMATION_STAGE_IN_LEADER, FORMATION_STAGE_IN_SECOND_LEADER};
+  static const int trig[2] = {FORMATION_STAGE_IN_LEADER_TRIG,
+                              FORMATION_STAGE_IN_SECOND_LEADER_TRIG};
+  static const int velocity[2] = {FORMATION_STAGE_IN_VELOCITY, FORMATION_STAGE_IN_SECOND_VELOCITY};
+  long long slot, i, me = j + 1;
+  t[FORMATION_STAGE_IN_POSE] = x + 3 * me;
+  t[FORMATION_STAGE_IN_POSE_TRIG] = wk->trig + 2 * me;
+  for (slot = 0; slot < 2; ++slot) {
+    i = p->leaders[2 * j + slot];
+    t[pose[slot]] = i < 0 ? formation_no_obstacle : x + 3 * i;
+    t[trig[slot]] = i < 0 ? formation_no_heading : wk->trig + 2 * i;
+    t[velocity[slot]] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
+  }
+}
+
+static void formation_bearing(formation_work* wk, long long j, const double* want, double tau);
+static void formation_headings(long long robots, const double* x, double* trig);
+
+/* Follower j's command (into wk->u) and decisions at poses x (their headings' cos and sin in
+ * wk->trig) over a tick of h s, by its deciding stage kernel: for an exact follower that does
+ * not switch, the safety filter off, what formation_follower_control computes. */
+static int formation_direct(const formation_problem* p, formation_work* wk, const double* x,
+    long long j, const double* want, double* decisions, double h, double* gap, double* code,
+    double* index) {
+  const double* arg[ARGS];
+  double* res[FORMATION_RESULTS];
+  double decided[DECISIONS], tau = 0;
+  formation_stage_poses(p, wk, x, j, arg);
+  formation_bearing(wk, j, want, tau);
+  arg[FORMATION_STAGE_IN_DESIRED] = want;
+  arg[FORMATION_STAGE_IN_BEARING] = wk->bearing + 2 * j;
+  arg[FORMATION_STAGE_IN_GAINS] = p->gains + 3 * j;
+  arg[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
+  arg[FORMATION_STAGE_IN_SHARED] = p->shared;
+  arg[FORMATION_STAGE_IN_DECISIONS] = decisions + DECISIONS * j;
+  arg[FORMATION_STAGE_IN_H] = &h;
+  arg[FORMATION_STAGE_IN_TAU] = &tau;
+  res[FORMATION_OUT_COMMAND] = wk->u + 2 * (j + 1);
+  res[FORMATION_OUT_SIN_GAP] = gap;
+  res[FORMATION_OUT_DECIDED] = decided;
+  res[FORMATION_OUT_MODE] = code;
+  res[FORMATION_OUT_OBSTACLE_INDEX] = index;
+  if (formation_decider_by_id(p->kernel[j], arg, res, wk->scratch.iw, wk->scratch.w)) return 1;
+  memcpy(decisions + DECISIONS * j, decided, sizeof decided);
+  return 0;
+}
+
 static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
     const formation_sample* s, const double* lead, const double* wanted,
-    const double* obstacles, double* decisions, int decide, double h, double* gap, int* mode,
-    int* used, double lead_span, double* nominal, double* filtered) {
+    const double* obstacles, double* decisions, int decide, double h, double* gap,
+    signed char* mode, int* used, double lead_span, double* nominal, signed char* filtered) {
   const double* zero = formation_no_obstacle;
   long long n, j, me, slot, i;
-  double seen[6], heard[4], code = 0, index = -1;
+  double seen[6], heard[4], code = 0, index = -1, status = 0;
   const double *own, *obstacle = zero, *in[4];
   const double* poses = s ? s->measured : x;
   formation_spec spec;
@@ -195,42 +258,55 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   report.used = &obstacle;
   if (formation_lead(p, wk, poses, lead, lead_span, decide, nominal, filtered))
     return FORMATION_STATUS_KERNEL;
-  if (decide) { gap[0] = 0.0; mode[0] = 0; used[0] = -1; }
+  if (!s) formation_headings(p->robots, x, wk->trig);
+  if (decide) {
+    if (gap) gap[0] = 0.0;
+    mode[0] = 0;
+    if (used) used[0] = -1;
+  }
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
     me = j + 1;
-    own = s ? s->measured + 3 * me : x + 3 * me;
-    for (slot = 0; slot < 2; ++slot) {
-      i = p->leaders[2 * j + slot];
-      if (i < 0) {
-        in[2 * slot] = zero;
-        in[2 * slot + 1] = zero;
-      } else if (s) {
-        if (formation_observe(p, wk, s, j, slot, seen + 3 * slot, heard + 2 * slot))
-          return FORMATION_STATUS_KERNEL;
-        in[2 * slot] = seen + 3 * slot;
-        in[2 * slot + 1] = heard + 2 * slot;
-      } else {
-        in[2 * slot] = x + 3 * i;
-        in[2 * slot + 1] = wk->u + 2 * i;
-      }
-    }
-    spec.kernel = p->kernel[j];
-    spec.switching = p->switching[j];
-    spec.gains = p->gains + 3 * j;
-    spec.own_obstacle = p->own_obstacle + OBSTACLE * j;
-    view.pose = own;
-    view.leader[0] = in[0]; view.velocity[0] = in[1];
-    view.leader[1] = in[2]; view.velocity[1] = in[3];
     view.desired = wanted + DESIRED * j;
-    report.sin_gap = gap + me;
-    report.nominal = nominal ? nominal + 2 * me : NULL;
-    report.filtered = filtered ? filtered + me : NULL;
-    formation_around(p, wk, poses, me, &around);
-    if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
-                                   decide, h, wk->u + 2 * me, &report,
-                                   formation_filtering(p) ? &around : NULL))
-      return FORMATION_STATUS_KERNEL;
+    if (!s && !formation_filtering(p) && !p->switching[j]) {
+      if (formation_direct(p, wk, x, j, view.desired, decisions, h, FORMATION_AT(gap, me),
+                           &code, &index))
+        return FORMATION_STATUS_KERNEL;
+      obstacle = p->own_obstacle + OBSTACLE * j;
+      if (nominal) { nominal[2 * me] = wk->u[2 * me]; nominal[2 * me + 1] = wk->u[2 * me + 1]; }
+    } else {
+      own = s ? s->measured + 3 * me : x + 3 * me;
+      for (slot = 0; slot < 2; ++slot) {
+        i = p->leaders[2 * j + slot];
+        if (i < 0) {
+          in[2 * slot] = zero;
+          in[2 * slot + 1] = zero;
+        } else if (s) {
+          if (formation_observe(p, wk, s, j, slot, seen + 3 * slot, heard + 2 * slot))
+            return FORMATION_STATUS_KERNEL;
+          in[2 * slot] = seen + 3 * slot;
+          in[2 * slot + 1] = heard + 2 * slot;
+        } else {
+          in[2 * slot] = x + 3 * i;
+          in[2 * slot + 1] = wk->u + 2 * i;
+        }
+      }
+      spec.kernel = p->kernel[j];
+      spec.switching = p->switching[j];
+      spec.gains = p->gains + 3 * j;
+      spec.own_obstacle = p->own_obstacle + OBSTACLE * j;
+      view.pose = own;
+      view.leader[0] = in[0]; view.velocity[0] = in[1];
+      view.leader[1] = in[2]; view.velocity[1] = in[3];
+      report.sin_gap = FORMATION_AT(gap, me);
+      report.nominal = FORMATION_AT(nominal, 2 * me);
+      report.filtered = filtered ? &status : NULL;
+      if (formation_filtering(p)) formation_around(p, wk, poses, me, &around);
+      if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
+                                     decide, h, wk->u + 2 * me, &report,
+                                     formation_filtering(p) ? &around : NULL))
+        return FORMATION_STATUS_KERNEL;
+    }
     if (decide) {
       wk->applied[2 * me] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_V];
       wk->applied[2 * me + 1] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_W];
@@ -238,31 +314,57 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     if (decide) {
       /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
       if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) ||
-          !(index >= -1 && index < (double)p->obstacles))
+          !(index >= -1 && index < (double)p->obstacles) ||
+          !(status >= 0 && status <= FORMATION_FILTER_STATUS_BRAKING))
         return FORMATION_STATUS_CODE;
-      mode[me] = (int)code;
-      used[me] = (int)index;
+      mode[me] = (signed char)code;
+      if (used) used[me] = (int)index;
+      if (filtered) filtered[me] = (signed char)status;
       if (!s) {
-        wk->table[ARGS * j + 5] = view.desired;
-        wk->table[ARGS * j + 7] = obstacle;
+        wk->table[ARGS * j + FORMATION_STAGE_IN_DESIRED] = view.desired;
+        wk->table[ARGS * j + FORMATION_STAGE_IN_OBSTACLE] = obstacle;
       }
     }
   }
   return 0;
 }
 
+/* Each robot's cos and sin of its heading at poses x, into wk->trig. */
+static void formation_headings(long long robots, const double* x, double* trig) {
+  long long i;
+  double theta;
+  for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
+    theta = x[3 * i + 2];
+    trig[2 * i] = cos(theta);
+    trig[2 * i + 1] = sin(theta);
+  }
+}
+
+/* Follower j's desired bearing's cos and sin at the stage `tau` s into the step (into
+ * wk->bearing), the bearing as its stage kernel computes it from its desired shape `want`. */
+static void formation_bearing(formation_work* wk, long long j, const double* want, double tau) {
+  double angle = want[1] + tau * want[3];
+  if (memcmp(&angle, wk->angle + j, sizeof angle) == 0) return; /* by its bits: -0 is not 0 */
+  wk->angle[j] = angle;
+  wk->bearing[2 * j] = cos(angle);
+  wk->bearing[2 * j + 1] = sin(angle);
+}
+
 /* Every robot's velocity (into wk->u) at the poses wk->x, deciding nothing: exact followers at
- * the RK4 stages after the first, from the pointer table. */
+ * the RK4 stages after the first, from the pointer table, each robot's heading's cos and sin
+ * computed once (into wk->trig) for its followers and its own slope. */
 static int formation_fast_pass(const formation_problem* p, formation_work* wk,
     const double* lead) {
   long long n, j;
   double status;
   formation_surroundings around;
   if (formation_lead(p, wk, wk->x, lead, wk->tau, 0, NULL, NULL)) return 1;
+  formation_headings(p->robots, wk->x, wk->trig);
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
-    if (formation_kernel_by_id(2 * p->kernel[j], wk->table + ARGS * j, wk->outs + RESULTS * j,
-                           wk->scratch.iw, wk->scratch.w)) return 1;
+    formation_bearing(wk, j, wk->table[ARGS * j + FORMATION_STAGE_IN_DESIRED], wk->tau);
+    if (formation_stage_by_id(p->stage[j], wk->table + ARGS * j, wk->outs + STAGE_RESULTS * j,
+                              wk->scratch.iw, wk->scratch.w)) return 1;
     if (formation_filtering(p)) {
       formation_around(p, wk, wk->x, j + 1, &around);
       if (formation_filter_command(&wk->scratch, p->shared, &around, wk->u + 2 * (j + 1),
@@ -276,9 +378,22 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
 
 static void formation_rhs(long long robots, const double* x, const double* u, double* slope) {
   long long i;
+  double theta;
+  for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
+    theta = x[3 * i + 2];
+    slope[3 * i] = u[2 * i] * cos(theta);
+    slope[3 * i + 1] = u[2 * i] * sin(theta);
+    slope[3 * i + 2] = u[2 * i + 1];
+  }
+}
+
+/* As formation_rhs, the headings' cos and sin given (R, 2). */
+static void formation_rhs_trig(long long robots, const double* trig, const double* u,
+    double* slope) {
+  long long i;
   for (i = 0; i < robots; ++i) {
-    slope[3 * i] = u[2 * i] * cos(x[3 * i + 2]);
-    slope[3 * i + 1] = u[2 * i] * sin(x[3 * i + 2]);
+    slope[3 * i] = u[2 * i] * trig[2 * i];
+    slope[3 * i + 1] = u[2 * i] * trig[2 * i + 1];
     slope[3 * i + 2] = u[2 * i + 1];
   }
 }
@@ -303,22 +418,18 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
   casadi_real** o;
   for (j = 0; j < p->followers; ++j) {
     t = wk->table + ARGS * j;
-    o = wk->outs + RESULTS * j;
-    t[0] = wk->x + 3 * (j + 1);
-    for (slot = 0; slot < 2; ++slot) {
-      i = p->leaders[2 * j + slot];
-      t[1 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->x + 3 * i;
-      t[2 + 2 * slot] = i < 0 ? formation_no_obstacle : wk->u + 2 * i;
-    }
-    t[5] = p->desired + DESIRED * j;
-    t[6] = p->gains + 3 * j;
-    t[7] = p->own_obstacle + OBSTACLE * j;
-    t[8] = p->shared;
-    t[9] = wk->decisions + DECISIONS * j;
-    t[10] = &wk->h;
-    t[11] = &wk->tau;
-    o[0] = wk->u + 2 * (j + 1);
-    o[1] = o[2] = o[3] = o[4] = NULL;
+    o = wk->outs + STAGE_RESULTS * j;
+    formation_stage_poses(p, wk, wk->x, j, t);
+    t[FORMATION_STAGE_IN_DESIRED] = p->desired + DESIRED * j;
+    t[FORMATION_STAGE_IN_BEARING] = wk->bearing + 2 * j;
+    t[FORMATION_STAGE_IN_GAINS] = p->gains + 3 * j;
+    t[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
+    t[FORMATION_STAGE_IN_SHARED] = p->shared;
+    t[FORMATION_STAGE_IN_DECISIONS] = wk->decisions + DECISIONS * j;
+    t[FORMATION_STAGE_IN_H] = &wk->h;
+    t[FORMATION_STAGE_IN_TAU] = &wk->tau;
+    wk->angle[j] = NAN;
+    o[FORMATION_STAGE_OUT_COMMAND] = wk->u + 2 * (j + 1);
   }
 }
 
@@ -330,10 +441,11 @@ static formation_work* formation_work_new(const formation_problem* p) {
   long long r = p->robots, f = p->followers, j;
   formation_work* wk = calloc(1, sizeof(formation_work));
   if (!wk) return NULL;
-  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + FORMATION_OTHER * r + 1),
+  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + FORMATION_OTHER * r +
+                          2 * r + 3 * f + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
-  wk->outs = calloc((size_t)(RESULTS * f + 1), sizeof(*wk->outs));
+  wk->outs = calloc((size_t)(STAGE_RESULTS * f + 1), sizeof(*wk->outs));
   if (!wk->u || !wk->table || !wk->outs) { formation_work_free(wk); return NULL; }
   wk->x = wk->u + 2 * r;
   wk->k1 = wk->x + 3 * r; wk->k2 = wk->k1 + 3 * r; wk->k3 = wk->k2 + 3 * r;
@@ -342,6 +454,9 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->spare = wk->decisions + DECISIONS * f;
   wk->applied = wk->spare + DECISIONS * f;
   wk->others = wk->applied + 2 * r;
+  wk->trig = wk->others + FORMATION_OTHER * r;
+  wk->bearing = wk->trig + 2 * r;
+  wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;
   memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
   wk->leader_last[0] = wk->applied[0] = p->leader_command[0];
@@ -424,7 +539,9 @@ static int formation_check(const formation_problem* p, int sampled) {
     return FORMATION_STATUS_SAMPLING;
   for (j = 0; j < f; ++j) {
     if (p->order[j] < 0 || p->order[j] >= f || p->kernel[j] < 0 ||
-        2 * p->kernel[j] + 1 >= FORMATION_KERNELS || (p->switching[j] != 0 && p->switching[j] != 1))
+        2 * p->kernel[j] + 1 >= FORMATION_KERNELS ||
+        (p->switching[j] != 0 && p->switching[j] != 1) || p->stage[j] < 0 ||
+        p->stage[j] >= FORMATION_STAGES || p->stage[j] / 2 != p->kernel[j])
       return FORMATION_STATUS_INDEX;
     for (slot = 0; slot < 2; ++slot) {
       i = p->leaders[2 * j + slot];
@@ -459,25 +576,26 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     memcpy(wk->x, x, sizeof(double) * n);
     formation_obstacles_at(p, wk, k);
     status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k, wanted, obstacles,
-                            wk->decisions, 1, p->h, out->sin_gap + r * k, out->mode + r * k,
-                            out->obstacle + r * k, p->h, out->nominal + 2 * r * k,
-                            out->filtered + r * k);
+                            wk->decisions, 1, p->h, FORMATION_AT(out->sin_gap, r * k),
+                            out->mode + r * k, FORMATION_AT(out->obstacle, r * k), p->h,
+                            FORMATION_AT(out->nominal, 2 * r * k),
+                            FORMATION_AT(out->filtered, r * k));
     if (status) break;
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
     if (formation_insane(r, x, wk->u, out)) break;
-    formation_rhs(r, x, wk->u, wk->k1);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k1); /* the pass's headings, of x */
     wk->tau = 0.5 * p->h;
     formation_stage(n, x, wk->tau, wk->k1, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs(r, wk->x, wk->u, wk->k2);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k2);
     formation_stage(n, x, wk->tau, wk->k2, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs(r, wk->x, wk->u, wk->k3);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k3);
     wk->tau = p->h;
     formation_stage(n, x, wk->tau, wk->k3, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 4)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs(r, wk->x, wk->u, wk->k4);
+    formation_rhs_trig(r, wk->trig, wk->u, wk->k4);
     formation_combine(n, wk, x, p->h, next);
   }
   if (!status && out->samples == p->steps) {
@@ -485,9 +603,10 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     status = formation_pass(p, wk, out->pose + n * p->steps, NULL, p->lead + 6 * last + 4,
                             ROW(p->desired, p->desired_stride, last),
                             ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,
-                            out->sin_gap + r * p->steps, out->mode + r * p->steps,
-                            out->obstacle + r * p->steps, 0.0, out->nominal + 2 * r * p->steps,
-                            out->filtered + r * p->steps);
+                            FORMATION_AT(out->sin_gap, r * p->steps), out->mode + r * p->steps,
+                            FORMATION_AT(out->obstacle, r * p->steps), 0.0,
+                            FORMATION_AT(out->nominal, 2 * r * p->steps),
+                            FORMATION_AT(out->filtered, r * p->steps));
     memcpy(out->control + 2 * r * p->steps, wk->u, sizeof(double) * 2 * r);
     out->samples = p->steps + 1;
     formation_insane(r, out->pose + n * p->steps, wk->u, out);
@@ -519,9 +638,27 @@ static int formation_tick(const formation_problem* p, formation_work* wk, long l
   return formation_pass(p, wk, out->pose + n * k, sample, lead,
                         ROW(p->desired, p->desired_stride, row),
                         ROW(p->obstacle_rows, p->obstacle_stride, row), wk->decisions, 1, tick,
-                        out->sin_gap + r * k, out->mode + r * k, out->obstacle + r * k,
-                        tick, out->nominal + 2 * r * k,
-                        out->filtered + r * k);
+                        FORMATION_AT(out->sin_gap, r * k), out->mode + r * k,
+                        FORMATION_AT(out->obstacle, r * k), tick,
+                        FORMATION_AT(out->nominal, 2 * r * k), FORMATION_AT(out->filtered, r * k));
+}
+
+/* Sample k between control ticks: every kept series as at k - 1, the lead robot's nominal
+ * command its plan's `lead`. */
+static void formation_hold_row(const formation_problem* p, formation_outputs* out, long long k,
+    const double* lead) {
+  long long r = p->robots;
+  memcpy(out->mode + r * k, out->mode + r * (k - 1), r);
+  if (out->nominal) {
+    memcpy(out->nominal + 2 * r * k, out->nominal + 2 * r * (k - 1), sizeof(double) * 2 * r);
+    out->nominal[2 * r * k] = lead[0];
+    out->nominal[2 * r * k + 1] = lead[1];
+  }
+  if (out->filtered) memcpy(out->filtered + r * k, out->filtered + r * (k - 1), r);
+  if (out->sin_gap)
+    memcpy(out->sin_gap + r * k, out->sin_gap + r * (k - 1), sizeof(double) * r);
+  if (out->obstacle)
+    memcpy(out->obstacle + r * k, out->obstacle + r * (k - 1), sizeof(int) * r);
 }
 
 /* A sampled lead robot's command between its ticks: its plan's `lead`, or the filtered
@@ -569,13 +706,7 @@ FORMATION_API int formation_engine_sampled(const formation_problem* p,
     stage[0] = k < p->steps ? p->lead + 6 * k : final_lead;
     if (k % ticks) { /* between ticks: every follower holds the command it last applied */
       formation_sampled_lead(wk, stage[0]);
-      memcpy(out->nominal + 2 * r * k, out->nominal + 2 * r * (k - 1), sizeof(double) * 2 * r);
-      memcpy(out->filtered + r * k, out->filtered + r * (k - 1), sizeof(double) * r);
-      out->nominal[2 * r * k] = stage[0][0];
-      out->nominal[2 * r * k + 1] = stage[0][1];
-      memcpy(out->sin_gap + r * k, out->sin_gap + r * (k - 1), sizeof(double) * r);
-      memcpy(out->mode + r * k, out->mode + r * (k - 1), sizeof(int) * r);
-      memcpy(out->obstacle + r * k, out->obstacle + r * (k - 1), sizeof(int) * r);
+      formation_hold_row(p, out, k, stage[0]);
     } else {
       status = formation_tick(p, wk, k, &sample, stage[0], tick, out);
       if (status) break;

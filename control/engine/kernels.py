@@ -8,6 +8,9 @@ same functions; nothing about a formation's structure is in them.
   gains 3, obstacle 6, shared, decisions, h, tau) -> (velocity 2, sin_gap, decisions, mode,
   obstacle)`` (each leader's pose and velocity apart, so the driver passes pointers into its
   arrays);
+- ``stage_<id>_<free>`` and ``decider_<id>``: the driver's stage kernels (:func:`_stage_kernel`,
+  inputs :class:`StageIn`), ``free`` of limits where the shared numbers set none; ``bearing``:
+  the desired bearing's cosine and sine at a stage, for the VM;
 - ``measure``: switching's measure for one obstacle, ``(pose, leader, desired, d, obstacle,
   shared)``;
 - ``decide``: switching's decision from the measures, ``(decisions, current, nearest, pose,
@@ -23,7 +26,17 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
 
+from formation.control.interface.signals import (
+    DecideIn,
+    FollowerIn,
+    FollowerOut,
+    MeasureIn,
+    StageIn,
+    StageOut,
+)
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
     NEIGHBOUR,
@@ -35,7 +48,7 @@ from formation.control.laws.barrier import (
 )
 from formation.control.laws.follower import Config, Inputs, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED, Shared
+from formation.control.laws.slots import NO_LIMIT, OBSTACLE, SHARED, Shared
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -47,69 +60,175 @@ def kernel_id(config: Config, decides: bool) -> int:
 
 
 def _follower_kernel(config: Config, decides: bool) -> ca.Function:
-    pose = ca.SX.sym("pose", 3)
-    leaders = (ca.SX.sym("leader", 3), ca.SX.sym("second_leader", 3))
-    velocities = (ca.SX.sym("velocity", 2), ca.SX.sym("second_velocity", 2))
-    desired = ca.SX.sym("desired", DESIRED)
-    gains = ca.SX.sym("gains", 3)
-    obstacle = ca.SX.sym("obstacle", OBSTACLE)
-    shared = ca.SX.sym("shared", SHARED)
-    prior = ca.SX.sym("decisions", DECISIONS)
-    h, tau = ca.SX.sym("h"), ca.SX.sym("tau")
+    ports = {p: ca.SX.sym(p.label, p.size) for p in FollowerIn}
     inputs = Inputs(
-        pose,
-        leaders,
-        velocities,
-        desired,
-        gains,
-        obstacle,
-        shared,
-        prior,
-        h,
-        tau,
+        ports[FollowerIn.POSE],
+        (ports[FollowerIn.LEADER], ports[FollowerIn.SECOND_LEADER]),
+        (ports[FollowerIn.VELOCITY], ports[FollowerIn.SECOND_VELOCITY]),
+        ports[FollowerIn.DESIRED],
+        ports[FollowerIn.GAINS],
+        ports[FollowerIn.OBSTACLE],
+        ports[FollowerIn.SHARED],
+        ports[FollowerIn.DECISIONS],
+        ports[FollowerIn.H],
+        ports[FollowerIn.TAU],
     )
     out = follower_control(config, decides, inputs)
+    results = {
+        FollowerOut.COMMAND: out.velocity,
+        FollowerOut.SIN_GAP: out.sin_gap,
+        FollowerOut.DECIDED: out.decided,
+        FollowerOut.MODE: out.mode,
+        FollowerOut.OBSTACLE_INDEX: out.obstacle,
+    }
     index = kernel_id(config, decides)
-    first = [pose, leaders[0], velocities[0], leaders[1], velocities[1], desired, gains]
     return ca.Function(
         f"formation_kernel_follower_{index // 2}_{index % 2}",
-        [*first, obstacle, shared, prior, h, tau],
-        [out.velocity, out.sin_gap, out.decided, out.mode, out.obstacle],
+        [ports[p] for p in FollowerIn],
+        [results[p] for p in FollowerOut],
+        [p.label for p in FollowerIn],
+        [p.label for p in FollowerOut],
         OPTIONS,
     )
 
 
+def _label(symbol: ca.SX) -> str:
+    """A symbol's name (a vector's elements are ``<name>_<k>``)."""
+    first = str(symbol[0].name())
+    return first if symbol.is_scalar() else first.rsplit("_", 1)[0]
+
+
+def _named(name: str, inputs: list[ca.SX], outputs: dict[str, ca.SX]) -> ca.Function:
+    """A kernel whose inputs are named as their symbols and whose outputs as given."""
+    names_in = [_label(s) for s in inputs]
+    return ca.Function(name, inputs, list(outputs.values()), names_in, list(outputs), OPTIONS)
+
+
+def stage_id(config: Config, free: bool) -> int:
+    """The index of ``config``'s stage kernel (``free``: for no limit set) in
+    :attr:`KernelSet.stages`."""
+    return 2 * configs().index(config) + int(free)
+
+
+def free_of_limits(shared: NDArray[np.float64]) -> bool:
+    """Whether the shared numbers set no speed, turn rate or acceleration limit."""
+    unset = [Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX]
+    return bool(np.all(shared[unset] == NO_LIMIT) and shared[Shared.V_MIN] == -NO_LIMIT)
+
+
+def stage_ids(kernel: NDArray[np.int64], shared: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Each follower's stage kernel (:func:`stage_id`) from its configuration's index
+    ``kernel`` (F,): the free one where ``shared`` sets no limit."""
+    return np.asarray(2 * np.asarray(kernel) + int(free_of_limits(shared)), dtype=np.int64)
+
+
+def takes_bearing(config: Config) -> bool:
+    """Whether ``config``'s stage kernel reads the desired bearing's cosine and sine given."""
+    return config.kind.bearing and not config.switch
+
+
+def _stage_kernel(config: Config, free: bool, decides: bool = False) -> ca.Function:
+    """A follower's control at the RK4 stages that decide nothing: the follower kernel that
+    does not decide, every pose given with its heading's cosine and sine (:class:`StageIn`:
+    the driver computes them once a robot and stage, and shares them with its followers and
+    its own slope); ``free`` for shared numbers that set no limit (no saturation and no
+    acceleration limit computed: where none is set, they change nothing). The desired
+    bearing's cosine and sine at the stage (of ``ψ_d + τ ψ̇_d``) are used where the law holds
+    a bearing and does not switch (:func:`takes_bearing`). Its output is :class:`StageOut`.
+    With ``decides``, the follower's whole control at the stage that decides (``free``
+    unused; :class:`FollowerOut`), as the follower kernel that decides gives it, from the same
+    inputs (the driver calls it where nothing else decides: an exact follower that does not
+    switch, the safety filter off)."""
+    x = {p: ca.SX.sym(p.label, p.size) for p in StageIn}
+
+    def posed(pose: StageIn, trig: StageIn) -> ca.SX:
+        return ca.vertcat(x[pose], x[trig])
+
+    desired = x[StageIn.DESIRED]
+    wanted = ca.vertcat(desired, x[StageIn.BEARING]) if takes_bearing(config) else desired
+    inputs = Inputs(
+        posed(StageIn.POSE, StageIn.POSE_TRIG),
+        (
+            posed(StageIn.LEADER, StageIn.LEADER_TRIG),
+            posed(StageIn.SECOND_LEADER, StageIn.SECOND_LEADER_TRIG),
+        ),
+        (x[StageIn.VELOCITY], x[StageIn.SECOND_VELOCITY]),
+        wanted,
+        x[StageIn.GAINS],
+        x[StageIn.OBSTACLE],
+        x[StageIn.SHARED],
+        x[StageIn.DECISIONS],
+        x[StageIn.H],
+        x[StageIn.TAU],
+    )
+    out = follower_control(config, decides, inputs, limits=decides or not free)
+    index = stage_id(config, free)
+    names_in = [p.label for p in StageIn]
+    if decides:
+        results = {
+            FollowerOut.COMMAND: out.velocity,
+            FollowerOut.SIN_GAP: out.sin_gap,
+            FollowerOut.DECIDED: out.decided,
+            FollowerOut.MODE: out.mode,
+            FollowerOut.OBSTACLE_INDEX: out.obstacle,
+        }
+        return ca.Function(
+            f"formation_kernel_decider_{index // 2}",
+            list(x.values()),
+            [results[p] for p in FollowerOut],
+            names_in,
+            [p.label for p in FollowerOut],
+            OPTIONS,
+        )
+    return ca.Function(
+        f"formation_kernel_stage_{index // 2}_{index % 2}",
+        list(x.values()),
+        [out.velocity],
+        names_in,
+        [p.label for p in StageOut],
+        OPTIONS,
+    )
+
+
+def _bearing_kernel() -> ca.Function:
+    desired, tau = ca.SX.sym("desired", StageIn.DESIRED.size), ca.SX.sym("tau")
+    angle = desired[1] + tau * desired[3]
+    bearing = ca.vertcat(ca.cos(angle), ca.sin(angle))
+    return _named("formation_kernel_bearing", [desired, tau], {"bearing": bearing})
+
+
 def _measure_kernel() -> ca.Function:
-    pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
-    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
-    obstacle, shared = ca.SX.sym("obstacle", OBSTACLE), ca.SX.sym("shared", SHARED)
-    m = measure(pose, leader, desired, d, obstacle, shared[Shared.RADIUS], shared[Shared.BODY])
-    inputs = [pose, leader, desired, d, obstacle, shared]
-    return ca.Function("formation_kernel_measure", inputs, [m], OPTIONS)
+    x = {p: ca.SX.sym(p.label, p.size) for p in MeasureIn}
+    shared = x[MeasureIn.SHARED]
+    m = measure(
+        x[MeasureIn.POSE],
+        x[MeasureIn.LEADER],
+        x[MeasureIn.DESIRED],
+        x[MeasureIn.D],
+        x[MeasureIn.OBSTACLE],
+        shared[Shared.RADIUS],
+        shared[Shared.BODY],
+    )
+    return _named("formation_kernel_measure", list(x.values()), {"measure": m})
 
 
 def _decide_kernel() -> ca.Function:
-    prior = ca.SX.sym("decisions", DECISIONS)
-    current, nearest = ca.SX.sym("current"), ca.SX.sym("nearest")
-    pose, leader = ca.SX.sym("pose", 3), ca.SX.sym("leader", 3)
-    desired, d = ca.SX.sym("desired", DESIRED), ca.SX.sym("d")
-    shared, h = ca.SX.sym("shared", SHARED), ca.SX.sym("h")
-    inputs = [prior, current, nearest, pose, leader, desired, d, shared, h]
-    decided = decide(*inputs)
-    return ca.Function("formation_kernel_decide", inputs, [decided], OPTIONS)
+    x = {p: ca.SX.sym(p.label, p.size) for p in DecideIn}
+    decided = decide(*x.values())
+    return _named("formation_kernel_decide", list(x.values()), {"decided": decided})
 
 
 def _sense_kernel() -> ca.Function:
     own, other = ca.SX.sym("own", 3), ca.SX.sym("other", 3)
     noise, d = ca.SX.sym("noise", 2), ca.SX.sym("d")
     seen = measured_leader(own, other, noise, d)
-    return ca.Function("formation_kernel_sense", [own, other, noise, d], [seen], OPTIONS)
+    return _named("formation_kernel_sense", [own, other, noise, d], {"seen": seen})
 
 
 def _estimate_kernel() -> ca.Function:
     now, before, span = ca.SX.sym("now", 3), ca.SX.sym("before", 3), ca.SX.sym("span")
     velocity = estimated_velocity(now, before, span)
-    return ca.Function("formation_kernel_estimate", [now, before, span], [velocity], OPTIONS)
+    return _named("formation_kernel_estimate", [now, before, span], {"estimate": velocity})
 
 
 def _filter_kernel() -> ca.Function:
@@ -122,16 +241,15 @@ def _filter_kernel() -> ca.Function:
     inputs = [pose, nominal, last, span, neighbours, obstacles, before, used, obstacle_span]
     sensed = Sensed(neighbours, obstacles, before, used, obstacle_span)
     command, status = safety_filter(pose, nominal, last, span, sensed, shared, params)
-    return ca.Function(
-        "formation_kernel_filter", [*inputs, shared, params], [command, status], OPTIONS
-    )
+    outputs = {"command": command, "status": status}
+    return _named("formation_kernel_filter", [*inputs, shared, params], outputs)
 
 
 def _clearance_kernel() -> ca.Function:
     pose, obstacle = ca.SX.sym("pose", 3), ca.SX.sym("obstacle", OBSTACLE)
     params = ca.SX.sym("params", FILTER_PARAMS)
     gap = clearance(pose, obstacle, params)
-    return ca.Function("formation_kernel_clearance", [pose, obstacle, params], [gap], OPTIONS)
+    return _named("formation_kernel_clearance", [pose, obstacle, params], {"gap": gap})
 
 
 @dataclass(frozen=True)
@@ -144,6 +262,22 @@ class KernelSet:
         return tuple(
             _follower_kernel(config, decides) for config in configs() for decides in (False, True)
         )
+
+    @cached_property
+    def stages(self) -> tuple[ca.Function, ...]:
+        """Stage kernels by :func:`stage_id`."""
+        return tuple(_stage_kernel(config, free) for config in configs() for free in (False, True))
+
+    @cached_property
+    def deciders(self) -> tuple[ca.Function, ...]:
+        """Deciding stage kernels by configuration index (:func:`_stage_kernel`)."""
+        return tuple(_stage_kernel(config, False, decides=True) for config in configs())
+
+    @cached_property
+    def bearing(self) -> ca.Function:
+        """The desired bearing's cos and sin at a stage, ``(desired, tau)``, as the driver
+        computes them (for the VM: an expression of it would be simplified at ``tau = 0``)."""
+        return _bearing_kernel()
 
     @cached_property
     def measure(self) -> ca.Function:
@@ -174,5 +308,9 @@ class KernelSet:
         return (self.measure, self.decide, self.sense, self.estimate, self.filter, self.clearance)
 
     def all(self) -> tuple[ca.Function, ...]:
-        """Every kernel, in the generated source's order."""
+        """Every kernel the exported controller has, in the generated source's order."""
         return (*self.followers, *self.others())
+
+    def engine(self) -> tuple[ca.Function, ...]:
+        """Every kernel the engine's driver calls: these and the stage kernels."""
+        return (*self.all(), *self.stages, *self.deciders)

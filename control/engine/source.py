@@ -7,6 +7,7 @@ machine and CasADi version, then found in the compile cache by a hash of what wr
 
 import enum
 import re
+import warnings
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -15,7 +16,7 @@ import casadi as ca
 
 from formation.control.engine import provenance
 from formation.control.engine.boundary import EngineStatus
-from formation.control.engine.compiler import Recipe
+from formation.control.engine.compiler import CompilerError, Recipe
 from formation.control.engine.divergence import (
     MAX_DISTANCE_M,
     MAX_SPEED,
@@ -23,6 +24,9 @@ from formation.control.engine.divergence import (
     Insane,
 )
 from formation.control.engine.kernels import KernelSet
+from formation.control.engine.template import render
+from formation.control.interface.header import interface_defines
+from formation.control.interface.signals import ARGS, RESULTS, STAGE_ARGS, STAGE_RESULTS
 from formation.control.laws.barrier import (
     NEIGHBOUR,
     NEIGHBOURS,
@@ -32,30 +36,17 @@ from formation.control.laws.barrier import (
     Status,
 )
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
-from formation.control.laws.slots import (
-    DECISIONS,
-    DESIRED,
-    OBSTACLE,
-    SHARED,
-    Decision,
-    Obstacle,
-    Shared,
-)
 from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 7
+VERSION = 9
 """The driver's ABI version, checked on load."""
 
 
 _UNCHECKED = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _LEFT = re.compile(r"arg\[\d+\]\s*\?")
 """An input NULL test in any other form than the one replaced."""
-
-
-ARGS, RESULTS = 12, 5
-"""A follower kernel's inputs and outputs: the driver's pointer table has this many slots."""
 
 
 def check_kernel_sizes(kernels: KernelSet) -> None:
@@ -70,67 +61,83 @@ def check_kernel_sizes(kernels: KernelSet) -> None:
             )
 
 
-def kernel_defines(kernels: KernelSet) -> str:
-    """The kernels' largest work sizes and the slot layout, as C macros."""
+def check_stage_sizes(kernels: KernelSet) -> None:
+    """As :func:`check_kernel_sizes`, for the stage kernels' table."""
+    tables = [(f, STAGE_RESULTS) for f in kernels.stages] + [(f, RESULTS) for f in kernels.deciders]
+    for f, results in tables:
+        wanted = (STAGE_ARGS, STAGE_ARGS, results, results)
+        if (f.n_in(), f.sz_arg(), f.n_out(), f.sz_res()) != wanted:
+            raise RuntimeError(
+                f"{f.name()} takes {f.sz_arg()} argument and {f.sz_res()} result slots; "
+                f"the driver's table has {STAGE_ARGS} and {results}"
+            )
+
+
+def kernel_defines(kernels: KernelSet, *, stages: bool = False) -> str:
+    """The kernels' largest work sizes (with ``stages``, the stage kernels' too) and the slot
+    layout, as C macros."""
     check_kernel_sizes(kernels)
-    sizes = [
-        (max(int(f.sz_arg()) for f in kernels.all()), "ARG"),
-        (max(int(f.sz_res()) for f in kernels.all()), "RES"),
-        (max(int(f.sz_iw()) for f in kernels.all()), "IW"),
-        (max(int(f.sz_w()) for f in kernels.all()), "W"),
+    if stages:
+        check_stage_sizes(kernels)
+    every = kernels.engine() if stages else kernels.all()
+    sizes = {
+        "SZ_ARG": max(int(f.sz_arg()) for f in every),
+        "SZ_RES": max(int(f.sz_res()) for f in every),
+        "SZ_IW": max(int(f.sz_iw()) for f in every),
+        "SZ_W": max(int(f.sz_w()) for f in every),
+    }
+    enums = [
+        _enum("FORMATION_MODE_", Mode, "The law a robot runs."),
+        _enum("FORMATION_FILTER_", FilterParam, "The safety filter's numbers."),
+        _enum("FORMATION_FILTER_STATUS_", Status, "What the safety filter did."),
+        _enum("FORMATION_NEIGHBOUR_", Neighbour, "A robot's row as a safety filter senses it."),
+        _enum("FORMATION_STATUS_", EngineStatus, "What the driver returns."),
+        _enum("FORMATION_INSANE_", Insane, "Why a sample left sane bounds."),
     ]
-    defines = "\n".join(f"#define FORMATION_SZ_{name} {max(size, 1)}" for size, name in sizes)
-    return f"""
-/* Generated: the kernels' largest work sizes and the slots' layout. */
-{defines}
-#define FORMATION_KERNELS {len(kernels.followers)}
-#define FORMATION_VERSION {VERSION}
-#define FORMATION_ARGS {ARGS}
-#define FORMATION_RESULTS {RESULTS}
-#define FORMATION_DECISIONS {DECISIONS}
-#define FORMATION_OBSTACLE {OBSTACLE}
-#define FORMATION_DESIRED {DESIRED}
-#define FORMATION_SHARED {SHARED}
-#define FORMATION_NEIGHBOURS {NEIGHBOURS}
-#define FORMATION_NEIGHBOUR {NEIGHBOUR}
-#define FORMATION_SENSED {OBSTACLES}
-#define FORMATION_NOISE {SLOTS * NOISE_PER_LEADER}
-#define FORMATION_NOISE_PER_LEADER {NOISE_PER_LEADER}
-#define FORMATION_MAX_DISTANCE {MAX_DISTANCE_M!r}
-#define FORMATION_MAX_SPEED {MAX_SPEED!r}
-#define FORMATION_MAX_TURN_RATE {MAX_TURN_RATE!r}
-{_enum("FORMATION_DECISION_", Decision, "A follower's decisions, held from tick to tick.")}
-{_enum("FORMATION_SHARED_", Shared, "The numbers every follower shares.")}
-{_enum("FORMATION_OBSTACLE_", Obstacle, "An obstacle's row.")}
-{_enum("FORMATION_MODE_", Mode, "The law a robot runs.")}
-{_enum("FORMATION_FILTER_", FilterParam, "The safety filter's numbers.")}
-{_enum("FORMATION_FILTER_STATUS_", Status, "What the safety filter did.")}
-{_enum("FORMATION_NEIGHBOUR_", Neighbour, "A robot's row as a safety filter senses it.")}
-{_enum("FORMATION_STATUS_", EngineStatus, "What the driver returns.")}
-{_enum("FORMATION_INSANE_", Insane, "Why a sample left sane bounds.")}"""
+    values = {
+        **{name: str(max(size, 1)) for name, size in sizes.items()},
+        "KERNELS": str(len(kernels.followers)),
+        "VERSION": str(VERSION),
+        "INTERFACE": interface_defines().rstrip("\n"),
+        "NEIGHBOURS": str(NEIGHBOURS),
+        "NEIGHBOUR": str(NEIGHBOUR),
+        "SENSED": str(OBSTACLES),
+        "NOISE": str(SLOTS * NOISE_PER_LEADER),
+        "NOISE_PER_LEADER": str(NOISE_PER_LEADER),
+        "MAX_DISTANCE": repr(MAX_DISTANCE_M),
+        "MAX_SPEED": repr(MAX_SPEED),
+        "MAX_TURN_RATE": repr(MAX_TURN_RATE),
+        "ENUMS": "".join(enums).rstrip("\n"),
+    }
+    return str(render("kernel_defines.h.in", values)).rstrip("\n")
 
 
 def _enum(prefix: str, members: type[enum.IntEnum], comment: str) -> str:
     rows = ",\n".join(f"  {prefix}{m.name} = {m.value}" for m in members)
-    return f"/* {comment} */\nenum {{\n{rows}\n}};"
+    return str(render("enum.h.in", {"COMMENT": comment, "ROWS": rows}))
+
+
+def _cases(functions: Sequence[ca.Function]) -> str:
+    """A ``switch``'s cases calling each of ``functions`` by its index."""
+    return "\n".join(
+        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);" for i, f in enumerate(functions)
+    )
 
 
 def kernel_table(kernels: KernelSet) -> str:
     """A ``switch`` calling a follower kernel by its id."""
-    cases = "\n".join(
-        f"    case {i}: return {f.name()}(arg, res, iw, w, 0);"
-        for i, f in enumerate(kernels.followers)
-    )
-    return f"""
-/* Generated: the follower kernels by id. */
-static int formation_kernel_by_id(long long id, const casadi_real** arg, casadi_real** res,
-    casadi_int* iw, casadi_real* w) {{
-  switch (id) {{
-{cases}
-    default: return -1;
-  }}
-}}
-"""
+    return str(render("kernel_table.c.in", {"CASES": _cases(kernels.followers)}))
+
+
+def stage_tables(kernels: KernelSet) -> str:
+    """``switch`` es calling a stage kernel by its id (:func:`~.kernels.stage_id`), and a
+    deciding one by its configuration's index."""
+    values = {
+        "STAGES": str(len(kernels.stages)),
+        "STAGE_CASES": _cases(kernels.stages),
+        "DECIDER_CASES": _cases(kernels.deciders),
+    }
+    return str(render("stage_tables.c.in", values))
 
 
 def generated_kernels(kernels: KernelSet, real: str = "double") -> str:
@@ -146,17 +153,47 @@ def _generated(functions: Sequence[ca.Function], real: str, prefix: str) -> str:
         generator.add(f)
     # dump(), not generate(): no file is written, and CasADi loads no filesystem plugin (its
     # RTLD_DEEPBIND dlopen aborts a process run under AddressSanitizer).
-    generated = (
-        f"/* The kernels: generated by CasADi {ca.CasadiMeta.version()} (runtime output not "
-        "copyrighted; its template code MIT-0). */\n" + generator.dump()
+    generated = str(
+        render(
+            "kernels_banner.c.in",
+            {"VERSION": str(ca.CasadiMeta.version()), "GENERATED": generator.dump()},
+        )
     )
-    # The driver passes every input (a zero vector for an absent leader): the generated reads
-    # need not test each input pointer for NULL. Outputs keep their tests (NULL: not wanted).
+    try:
+        return strip_input_checks(generated)
+    except PatchError as e:
+        warnings.warn(f"{e}: the kernels keep them (slower, same numbers)", PatchWarning, 2)
+        return generated
+
+
+class PatchError(CompilerError):
+    """CasADi's output no longer has the form a patch of it expects."""
+
+
+class PatchWarning(UserWarning):
+    """A patch of CasADi's output did not apply; its output is used as CasADi wrote it."""
+
+
+def strip_input_checks(generated: str) -> str:
+    """``generated`` without its input NULL tests: the driver passes every input (a zero vector
+    for an absent leader), so the reads need not test each input pointer. Outputs keep theirs
+    (NULL: not wanted). Raises PatchError unless every test had the one form replaced."""
     unchecked, count = _UNCHECKED.subn(r"arg[\1][\2]", generated)
     if count == 0 or _LEFT.search(unchecked):
-        raise RuntimeError(f"CasADi's input NULL checks changed form ({count} replaced)")
+        raise PatchError(f"CasADi's input NULL checks changed form ({count} replaced)")
     return unchecked
 
+
+ENGINE_TEMPLATES = (
+    "driver_unit.c.in",
+    "kernel_defines.h.in",
+    "enum.h.in",
+    "kernel_table.c.in",
+    "stage_tables.c.in",
+    "kernels_banner.c.in",
+    "interface.h.in",
+)
+"""The templates the engine's units are rendered from (part of its cache key)."""
 
 UNITS = 4
 """The kernels' translation units. One unit of 500 KB took gcc -O3 about 11 s on one core;
@@ -168,7 +205,7 @@ def _prototypes(kernels: KernelSet) -> str:
     return "\n".join(
         f"int {f.name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem);"
-        for f in kernels.all()
+        for f in kernels.engine()
     )
 
 
@@ -177,31 +214,36 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
     of the large trail kernels; the driver's unit declares them all."""
     kernels = kernels or KernelSet()
-    groups: list[tuple[ca.Function, ...]] = [kernels.followers[k::UNITS] for k in range(UNITS)]
+    followers = (*kernels.followers, *kernels.stages, *kernels.deciders)
+    groups: list[tuple[ca.Function, ...]] = [followers[k::UNITS] for k in range(UNITS)]
     groups[0] = (*groups[0], *kernels.others())
     units = {
         f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
         for k, group in enumerate(groups)
     }
-    driver = [
-        "/* The engine's driver: it calls the kernels of the other units. */",
-        "#include <math.h>",
-        "#define casadi_real double",
-        "#define casadi_int long long int",
-        _prototypes(kernels),
-        kernel_defines(kernels),
-        kernel_table(kernels),
-        fixed_source("controller.h", "controller.c", "driver.c"),
-    ]
-    units[f"{LIBRARY}.c"] = "\n".join(driver)
+    units[f"{LIBRARY}.c"] = driver_unit(kernels)
     return units
+
+
+def driver_unit(kernels: KernelSet) -> str:
+    """The driver's translation unit: it declares the kernels (defined in the other units)."""
+    values = {
+        "PROTOTYPES": _prototypes(kernels),
+        "DEFINES": kernel_defines(kernels, stages=True),
+        "TABLE": kernel_table(kernels).rstrip("\n"),
+        "STAGE_TABLES": stage_tables(kernels).rstrip("\n"),
+        "FIXED": fixed_source("controller.h", "controller.c", "driver.c"),
+    }
+    return str(render("driver_unit.c.in", values))
 
 
 def engine_recipe() -> Recipe:
     """The engine's units as a recipe: keyed by the files of this module and of every module of
-    formation it imports (the kernels, the laws), and the engine's C files."""
+    formation it imports (the kernels, the laws, the interface), and the engine's C and template
+    files."""
     folder = resources.files("formation.control.engine")
     data = [Path(str(f)) for f in folder.iterdir() if f.name.endswith((".c", ".h"))]
+    data += [Path(str(folder.joinpath("templates", name))) for name in ENGINE_TEMPLATES]
     return Recipe(inputs=provenance.digest(__name__, data), make=engine_sources)
 
 
