@@ -93,7 +93,8 @@ class Predictor:
             return centre
         stamp = round((t + MAX_TIME_S) * 1e3)
         rng = np.random.default_rng((self.prediction.seed, index, stamp))
-        return centre + rng.normal(0.0, self.prediction.noise, 2)
+        measured: NDArray[np.float64] = centre + rng.normal(0.0, self.prediction.noise, 2)
+        return measured
 
     def predict(self, t: float, leader: ArrayLike) -> Predicted:
         """The discs as the leader at ``leader = (x, y, …)`` predicts them at ``t`` (s)."""

@@ -51,7 +51,8 @@ def lpsi_circle_offset(
     e = c0 * np.exp(-rate * np.asarray(t, dtype=float))
     x = 2 * np.arctan2(-k * (1 + e), 1 - e)
     delta = x - psi + beta2
-    return np.arctan2(np.sin(delta), np.cos(delta))
+    wrapped: NDArray[np.float64] = np.arctan2(np.sin(delta), np.cos(delta))
+    return wrapped
 
 
 def line_heading(
@@ -64,4 +65,5 @@ def line_heading(
     delta0 = math.atan2(math.sin(theta0 - theta_leader), math.cos(theta0 - theta_leader))
     decay = np.exp(-v * np.asarray(t, dtype=float) / d)
     theta = theta_leader + 2 * np.arctan(math.tan(delta0 / 2) * decay)
-    return np.arctan2(np.sin(theta), np.cos(theta))
+    wrapped: NDArray[np.float64] = np.arctan2(np.sin(theta), np.cos(theta))
+    return wrapped

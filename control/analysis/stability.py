@@ -237,8 +237,10 @@ def frequency_response(
         )
     a, b, c, d, e, f, u0 = lin.a, lin.b, lin.c, lin.d, lin.e, lin.f, lin.u0
     omega = 2 * np.pi * frequency
+    state: NDArray[np.complex128]
     if rate is None:
-        state = np.linalg.solve(1j * omega * np.eye(len(a)) - a, b[:, 1])  # per unit leader ω
+        # per unit leader ω
+        state = np.asarray(np.linalg.solve(1j * omega * np.eye(len(a)) - a, b[:, 1]), complex)
     else:
         state = _sampled(lin.x0, u0, c, d, omega, 1.0 / rate)
     command = (c @ state + d[:, 1]).reshape(-1, 2)[1:]

@@ -20,7 +20,10 @@ def castor(pose: ca.SX, d: ca.SX | float) -> ca.SX:
 def castor_np(pose: ArrayLike, d: float) -> NDArray[np.float64]:
     """NumPy castor point of poses with shape ``(..., 3)``; returns ``(..., 2)``."""
     p = np.asarray(pose, dtype=float)
-    return p[..., :2] + d * np.stack([np.cos(p[..., 2]), np.sin(p[..., 2])], axis=-1)
+    point: NDArray[np.float64] = p[..., :2] + d * np.stack(
+        [np.cos(p[..., 2]), np.sin(p[..., 2])], axis=-1
+    )
+    return point
 
 
 def wrap_angle(angle: ca.SX) -> ca.SX:
