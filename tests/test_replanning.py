@@ -250,6 +250,8 @@ def test_a_long_solve_reports_its_iterations_and_constraint_violation(monkeypatc
     lines: list[str] = []
     problem = _problem()
     result = Planner(problem, progress=lines.append).solve()
+    # On a cold cache the planner first says it compiled its functions (tests/test_compiled.py).
+    lines = [line for line in lines if not line.startswith("compiled the planner's")]
     found = [
         re.fullmatch(r"planning: iteration (\d+), constraint violation (\S+), \d+ s", line)
         for line in lines
