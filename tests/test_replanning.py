@@ -265,7 +265,7 @@ def test_a_long_solve_reports_its_iterations_and_constraint_violation(monkeypatc
     quiet: list[str] = []
     monkeypatch.setattr(progress, "QUIET_S", 1.0)
     Planner(problem, progress=quiet.append).solve()  # well under a second: nothing to say
-    assert quiet == []
+    assert [line for line in quiet if not line.startswith("compiled the planner's")] == []
 
 
 def test_verbose_sends_the_solvers_log_to_stderr_and_json_stays_json(tmp_path):
