@@ -46,7 +46,7 @@ from formation.control.laws.barrier import (
     clearance,
     safety_filter,
 )
-from formation.control.laws.follower import Config, Inputs, configs, follower_control
+from formation.control.laws.follower import Config, Inputs, Output, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import NO_LIMIT, OBSTACLE, SHARED, Shared
 from formation.control.laws.switching import decide, measure
@@ -57,6 +57,18 @@ OPTIONS = {"cse": True, "never_inline": True}
 def kernel_id(config: Config, decides: bool) -> int:
     """The index of ``config``'s kernel (deciding or not) in :attr:`KernelSet.followers`."""
     return 2 * configs().index(config) + int(decides)
+
+
+def _follower_outputs(out: Output) -> list[ca.SX]:
+    """A follower's control as a deciding kernel's outputs, in :class:`FollowerOut` order."""
+    results = {
+        FollowerOut.COMMAND: out.velocity,
+        FollowerOut.SIN_GAP: out.sin_gap,
+        FollowerOut.DECIDED: out.decided,
+        FollowerOut.MODE: out.mode,
+        FollowerOut.OBSTACLE_INDEX: out.obstacle,
+    }
+    return [results[p] for p in FollowerOut]
 
 
 def _follower_kernel(config: Config, decides: bool) -> ca.Function:
@@ -74,18 +86,11 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
         ports[FollowerIn.TAU],
     )
     out = follower_control(config, decides, inputs)
-    results = {
-        FollowerOut.COMMAND: out.velocity,
-        FollowerOut.SIN_GAP: out.sin_gap,
-        FollowerOut.DECIDED: out.decided,
-        FollowerOut.MODE: out.mode,
-        FollowerOut.OBSTACLE_INDEX: out.obstacle,
-    }
     index = kernel_id(config, decides)
     return ca.Function(
         f"formation_kernel_follower_{index // 2}_{index % 2}",
         [ports[p] for p in FollowerIn],
-        [results[p] for p in FollowerOut],
+        _follower_outputs(out),
         [p.label for p in FollowerIn],
         [p.label for p in FollowerOut],
         OPTIONS,
@@ -165,17 +170,10 @@ def _stage_kernel(config: Config, free: bool, decides: bool = False) -> ca.Funct
     index = stage_id(config, free)
     names_in = [p.label for p in StageIn]
     if decides:
-        results = {
-            FollowerOut.COMMAND: out.velocity,
-            FollowerOut.SIN_GAP: out.sin_gap,
-            FollowerOut.DECIDED: out.decided,
-            FollowerOut.MODE: out.mode,
-            FollowerOut.OBSTACLE_INDEX: out.obstacle,
-        }
         return ca.Function(
             f"formation_kernel_decider_{index // 2}",
             list(x.values()),
-            [results[p] for p in FollowerOut],
+            _follower_outputs(out),
             names_in,
             [p.label for p in FollowerOut],
             OPTIONS,
