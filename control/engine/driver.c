@@ -63,6 +63,14 @@ typedef struct {
   signed char* filtered; /* (steps + 1, R) or NULL: the filter's FORMATION_FILTER_STATUS_* */
 } formation_outputs;
 
+/* The robots by square cell of a pass's poses, for the safety filter's neighbour search: a
+ * cell's robots hashed into one of `buckets` lists, each in increasing robot index. */
+typedef struct {
+  long long *cell, *bucket, *start, *members, *found; /* (R, 2), (R,), (buckets + 1,), (R,), (R,) */
+  long long buckets, low[2], high[2];
+  double size, inv; /* the cell's edge (m) and its inverse; 0: no grid, every robot a candidate */
+} formation_grid;
+
 typedef struct {
   formation_scratch scratch;
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
@@ -81,6 +89,7 @@ typedef struct {
    * (the filter changed it at the last tick); this step's obstacles and a step before. */
   double* applied;
   double* others; /* (R - 1, FORMATION_OTHER): the other robots as one robot's filter senses them */
+  formation_grid grid;
   double leader_last[2];
   int leader_held;
   const double *now, *before;
@@ -142,11 +151,147 @@ static int formation_filtering(const formation_problem* p) {
   return p->filter[FORMATION_FILTER_ENABLED] > 0.5;
 }
 
-/* What robot `me`'s filter senses at poses `poses`. */
-static void formation_around(const formation_problem* p, const formation_work* wk,
+/* The neighbour search's grid. A cell is wider than the sensing range by a slack that also
+ * covers the rounding of a pose's cell; cell coordinates stay exact integers below BOUND. */
+#define FORMATION_CELL_SLACK 1e-3
+#define FORMATION_CELL_BOUND 1099511627776.0 /* 2^40 */
+enum { FORMATION_GRID_ROUNDS = 4 }; /* refinements of an unbounded range's cell */
+
+static long long formation_cell_bucket(const formation_grid* g, long long cx, long long cy) {
+  unsigned long long h = (unsigned long long)cx * 0x9E3779B97F4A7C15ULL ^
+                         (unsigned long long)cy * 0xC2B2AE3D27D4EB4FULL;
+  return (long long)((h ^ (h >> 29)) & (unsigned long long)(g->buckets - 1));
+}
+
+/* The robots at `poses` by cells of edge `size` into the grid (counting sort: each bucket's
+ * robots in increasing index); the number of buckets used, 0 and no grid where a pose's cell
+ * is not an exact integer (a pose not finite, or far out). */
+static long long formation_grid_fill(formation_grid* g, long long robots, const double* poses,
+    double size) {
+  long long i, k, b, used = 0;
+  double c;
+  g->size = size;
+  g->inv = 1 / size;
+  memset(g->start, 0, sizeof(long long) * (size_t)(g->buckets + 1));
+  for (i = 0; i < robots; ++i) {
+    for (k = 0; k < 2; ++k) {
+      c = floor(poses[3 * i + k] * g->inv);
+      if (!(fabs(c) < FORMATION_CELL_BOUND)) { g->size = 0; return 0; }
+      g->cell[2 * i + k] = (long long)c;
+      if (i == 0 || g->cell[2 * i + k] < g->low[k]) g->low[k] = g->cell[2 * i + k];
+      if (i == 0 || g->cell[2 * i + k] > g->high[k]) g->high[k] = g->cell[2 * i + k];
+    }
+    b = g->bucket[i] = formation_cell_bucket(g, g->cell[2 * i], g->cell[2 * i + 1]);
+    used += g->start[b]++ == 0;
+  }
+  for (b = 1; b < g->buckets; ++b) g->start[b] += g->start[b - 1];
+  g->start[g->buckets] = robots;
+  for (i = robots - 1; i >= 0; --i) g->members[--g->start[g->bucket[i]]] = i;
+  return used;
+}
+
+/* The grid of a pass's poses for the filter's neighbour search: cells a range wide, or with
+ * an unbounded range, cells of a few robots each (none when the poses are all at one point). */
+static void formation_grid_build(const formation_problem* p, formation_work* wk,
+    const double* poses) {
+  formation_grid* g = &wk->grid;
+  double range = p->filter[FORMATION_FILTER_RANGE], lo[2], hi[2], size, fill;
+  long long r = p->robots, i, k, round;
+  g->size = 0;
+  if (!formation_filtering(p) || r < 2) return;
+  if (range > 0 && isfinite(range * range)) {
+    formation_grid_fill(g, r, poses, range * (1 + 2 * FORMATION_CELL_SLACK));
+    return;
+  }
+  for (k = 0; k < 2; ++k) {
+    lo[k] = hi[k] = poses[k];
+    for (i = 1; i < r; ++i) {
+      lo[k] = fmin(lo[k], poses[3 * i + k]);
+      hi[k] = fmax(hi[k], poses[3 * i + k]);
+    }
+  }
+  size = fmax(sqrt((hi[0] - lo[0]) * (hi[1] - lo[1]) / (double)r),
+              (hi[0] - lo[0] + hi[1] - lo[1]) / (double)r);
+  for (round = 0; round < FORMATION_GRID_ROUNDS && size > 0 && isfinite(size); ++round) {
+    fill = (double)r / (double)formation_grid_fill(g, r, poses, size);
+    if (!g->size || fill <= 4) return;
+    size *= sqrt(2 / fill); /* as many robots per cell as a plane's at two a cell */
+  }
+}
+
+/* Robot me's squared distance to robot i at `poses`, as the filter computes it. */
+static double formation_reach_of(const double* poses, long long me, long long i) {
+  double dx = poses[3 * i] - poses[3 * me], dy = poses[3 * i + 1] - poses[3 * me + 1];
+  return dx * dx + dy * dy;
+}
+
+/* The robots but `me` in the cells `ring` cells from (cx, cy) in either axis, appended to
+ * the grid's found[n...); its new count. `nearest` keeps the FORMATION_NEIGHBOURS least
+ * squared distances within `reach` seen (`seen` of them). */
+static long long formation_ring(formation_grid* g, const double* poses, long long me,
+    long long ring, long long n, double reach, double* nearest, long long* seen) {
+  long long cx = g->cell[2 * me], cy = g->cell[2 * me + 1], dx, dy, b, m, i, k;
+  double q;
+  for (dx = -ring; dx <= ring; ++dx) {
+    if (cx + dx < g->low[0] || cx + dx > g->high[0]) continue;
+    for (dy = -ring; dy <= ring; dy += (dx == -ring || dx == ring || ring == 0) ? 1 : 2 * ring) {
+      if (cy + dy < g->low[1] || cy + dy > g->high[1]) continue;
+      b = formation_cell_bucket(g, cx + dx, cy + dy);
+      for (m = g->start[b]; m < g->start[b + 1]; ++m) {
+        i = g->members[m];
+        if (i == me || g->cell[2 * i] != cx + dx || g->cell[2 * i + 1] != cy + dy) continue;
+        g->found[n++] = i;
+        q = formation_reach_of(poses, me, i);
+        if (!(q <= reach)) continue;
+        if (*seen < FORMATION_NEIGHBOURS) k = (*seen)++;
+        else if (q < nearest[FORMATION_NEIGHBOURS - 1]) k = FORMATION_NEIGHBOURS - 1;
+        else continue;
+        for (; k > 0 && nearest[k - 1] > q; --k) nearest[k] = nearest[k - 1];
+        nearest[k] = q;
+      }
+    }
+  }
+  return n;
+}
+
+static int formation_index_order(const void* a, const void* b) {
+  long long i = *(const long long*)a, j = *(const long long*)b;
+  return (i > j) - (i < j);
+}
+
+/* The robots but `me` that robot me's filter may pick, into the grid's found (increasing
+ * index, so that the filter's order among them is its order among all): the rings of cells
+ * out to the range, or, the range unbounded, out to where FORMATION_NEIGHBOURS within it are
+ * nearer than any robot farther out; -1: every robot (no grid, or fewer cells than robots). */
+static long long formation_candidates(const formation_problem* p, formation_grid* g,
+    const double* poses, long long me) {
+  double range = p->filter[FORMATION_FILTER_RANGE], reach = range * range, edge;
+  double nearest[FORMATION_NEIGHBOURS];
+  long long n = 0, seen = 0, ring, cx, cy;
+  if (!(g->size > 0)) return -1;
+  cx = g->cell[2 * me];
+  cy = g->cell[2 * me + 1];
+  for (ring = 0;; ++ring) {
+    if ((2 * ring + 1) * (2 * ring + 1) > p->robots + 8) return -1;
+    n = formation_ring(g, poses, me, ring, n, reach, nearest, &seen);
+    if (cx - ring <= g->low[0] && cx + ring >= g->high[0] && cy - ring <= g->low[1] &&
+        cy + ring >= g->high[1])
+      break; /* every cell seen */
+    if (ring == 0) continue;
+    edge = ((double)ring - FORMATION_CELL_SLACK) * g->size; /* the nearest a robot unseen is */
+    if (edge > range) break;
+    if (seen == FORMATION_NEIGHBOURS && nearest[seen - 1] < edge * edge * (1 - 1e-9)) break;
+  }
+  qsort(g->found, (size_t)n, sizeof(long long), formation_index_order);
+  return n;
+}
+
+/* What robot `me`'s filter senses at poses `poses` (the grid of those poses built). */
+static void formation_around(const formation_problem* p, formation_work* wk,
     const double* poses, long long me, formation_surroundings* around) {
-  long long i, n = 0, k;
-  for (i = 0; i < p->robots; ++i) {
+  long long c, i, n = 0, k, count = formation_candidates(p, &wk->grid, poses, me);
+  for (c = 0; c < (count < 0 ? p->robots : count); ++c) {
+    i = count < 0 ? c : wk->grid.found[c];
     if (i == me) continue;
     for (k = 0; k < 3; ++k) wk->others[FORMATION_OTHER * n + k] = poses[3 * i + k];
     for (k = 0; k < 2; ++k) wk->others[FORMATION_OTHER * n + 3 + k] = wk->applied[2 * i + k];
@@ -256,6 +401,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   report.mode = &code;
   report.obstacle = &index;
   report.used = &obstacle;
+  formation_grid_build(p, wk, poses);
   if (formation_lead(p, wk, poses, lead, lead_span, decide, nominal, filtered))
     return FORMATION_STATUS_KERNEL;
   if (!s) formation_headings(p->robots, x, wk->trig);
@@ -358,6 +504,7 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
   long long n, j;
   double status;
   formation_surroundings around;
+  formation_grid_build(p, wk, wk->x);
   if (formation_lead(p, wk, wk->x, lead, wk->tau, 0, NULL, NULL)) return 1;
   formation_headings(p->robots, wk->x, wk->trig);
   for (n = 0; n < p->followers; ++n) {
@@ -434,7 +581,7 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
 }
 
 static void formation_work_free(formation_work* wk) {
-  if (wk) { free(wk->u); free(wk->table); free(wk->outs); free(wk); }
+  if (wk) { free(wk->u); free(wk->table); free(wk->outs); free(wk->grid.cell); free(wk); }
 }
 
 static formation_work* formation_work_new(const formation_problem* p) {
@@ -446,7 +593,16 @@ static formation_work* formation_work_new(const formation_problem* p) {
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(STAGE_RESULTS * f + 1), sizeof(*wk->outs));
-  if (!wk->u || !wk->table || !wk->outs) { formation_work_free(wk); return NULL; }
+  for (wk->grid.buckets = 1; wk->grid.buckets < 2 * r; wk->grid.buckets *= 2) continue;
+  wk->grid.cell = calloc((size_t)(5 * r + wk->grid.buckets + 1), sizeof(long long));
+  if (!wk->u || !wk->table || !wk->outs || !wk->grid.cell) {
+    formation_work_free(wk);
+    return NULL;
+  }
+  wk->grid.bucket = wk->grid.cell + 2 * r;
+  wk->grid.members = wk->grid.bucket + r;
+  wk->grid.found = wk->grid.members + r;
+  wk->grid.start = wk->grid.found + r;
   wk->x = wk->u + 2 * r;
   wk->k1 = wk->x + 3 * r; wk->k2 = wk->k1 + 3 * r; wk->k3 = wk->k2 + 3 * r;
   wk->k4 = wk->k3 + 3 * r;
