@@ -259,6 +259,17 @@ static int formation_index_order(const void* a, const void* b) {
   return (i > j) - (i < j);
 }
 
+/* Indices `found` (n) in increasing order: by insertion where they are few. */
+static void formation_sort_indices(long long* found, long long n) {
+  long long a, b, i;
+  if (n > 32) { qsort(found, (size_t)n, sizeof(long long), formation_index_order); return; }
+  for (a = 1; a < n; ++a) {
+    i = found[a];
+    for (b = a; b > 0 && found[b - 1] > i; --b) found[b] = found[b - 1];
+    found[b] = i;
+  }
+}
+
 /* The robots but `me` that robot me's filter may pick, into the grid's found (increasing
  * index, so that the filter's order among them is its order among all): the rings of cells
  * out to the range, or, the range unbounded, out to where FORMATION_NEIGHBOURS within it are
@@ -272,7 +283,7 @@ static long long formation_candidates(const formation_problem* p, formation_grid
   cx = g->cell[2 * me];
   cy = g->cell[2 * me + 1];
   for (ring = 0;; ++ring) {
-    if ((2 * ring + 1) * (2 * ring + 1) > p->robots + 8) return -1;
+    if ((2 * ring + 1) * (2 * ring + 1) > 2 * p->robots + 16) return -1; /* cheaper: all */
     n = formation_ring(g, poses, me, ring, n, reach, nearest, &seen);
     if (cx - ring <= g->low[0] && cx + ring >= g->high[0] && cy - ring <= g->low[1] &&
         cy + ring >= g->high[1])
@@ -282,7 +293,7 @@ static long long formation_candidates(const formation_problem* p, formation_grid
     if (edge > range) break;
     if (seen == FORMATION_NEIGHBOURS && nearest[seen - 1] < edge * edge * (1 - 1e-9)) break;
   }
-  qsort(g->found, (size_t)n, sizeof(long long), formation_index_order);
+  formation_sort_indices(g->found, n);
   return n;
 }
 
