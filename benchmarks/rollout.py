@@ -5,10 +5,16 @@ A V formation (two l–ψ chains behind the leader) of ``--robots`` robots for `
 ``--dt`` (default: 31 robots, 20 s at 1 ms). The Python loop runs ``--python-steps`` steps
 only (it is slow) and is scaled. Prints a table, or JSON with ``--json``.
 
+The comparisons run with the safety filter off: the Python and hand-written loops have none.
+
 ``--scale`` measures instead the compiled engine's throughput at 31, 1001 and 10,001 robots
 (``--sizes``), for a star V (every follower on the lead robot) and a tree of depth at most 8,
-``--scale-steps`` steps of 10 ms, with the engine's one-off compile time apart and the memory
-the rollout's arrays take (tracemalloc's peak, per robot-sample)."""
+``--scale-steps`` steps of 10 ms with the safety filter off, and a tenth of them with it on as
+it is by default for the star (every robot's filter senses its nearest neighbours at any
+range: its QP, not the neighbour search, takes most of the time; the tree's start puts robots
+on one another, where the filter's command leaves the engine's bounds), with the engine's
+one-off compile time apart and the memory the rollout's arrays take (tracemalloc's peak, per
+robot-sample)."""
 
 import argparse
 import atexit
@@ -28,8 +34,13 @@ import numpy as np
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.stability import depths
 from formation.control.engine.compiler import FLAGS, build_shared
+from formation.control.engine.settings import LoopSettings
+from formation.control.laws.barrier import SafetyFilter
 
 HERE = Path(__file__).parent
+UNFILTERED = LoopSettings(barrier=SafetyFilter(enabled=False))
+FILTER_SHARE = 10
+"""The filter-on rows of ``--scale`` run 1/FILTER_SHARE of ``--scale-steps``."""
 
 
 def v_formation(robots: int, d: float = 0.1) -> Formation:
@@ -154,42 +165,49 @@ def scaling(sizes: list[int], steps: int, repeats: int) -> dict[str, Any]:
     first = Simulator(star_formation(3), backend="c")
     setup_s = time.perf_counter() - t0
     rows: list[dict[str, Any]] = []
+    cases = [(UNFILTERED, steps, False), (LoopSettings(), steps // FILTER_SHARE, True)]
     for robots in sizes:
         for shape, build in (("star", star_formation), ("tree", tree_formation)):
-            formation = build(robots)
-            motion = SegmentMotion.constant(1.0, 0.0, steps * dt)
-            start = at_shape(formation)
-            t0 = time.perf_counter()
-            simulator = Simulator(formation, backend="c")
-            prepare_s = time.perf_counter() - t0
-            seconds = math.inf
-            for _ in range(repeats):  # the best of a few: the machine is shared
+            for settings, count, filtered in cases[: 2 if shape == "star" else 1]:
+                formation = build(robots)
+                motion = SegmentMotion.constant(1.0, 0.0, count * dt)
+                start = at_shape(formation)
                 t0 = time.perf_counter()
-                simulator.run(motion, start, dt, steps)
-                seconds = min(seconds, time.perf_counter() - t0)
-            tracemalloc.start()
-            trajectory = simulator.run(motion, start, dt, steps)
-            peak = tracemalloc.get_traced_memory()[1]
-            tracemalloc.stop()
-            assert trajectory.diverged is None and simulator.compile_time_s == 0.0
-            rows.append(
-                {
-                    "robots": robots,
-                    "shape": shape,
-                    "depth": int(depths(formation).max()),
-                    "steps": steps,
-                    "prepare_s": prepare_s,
-                    "rollout_s": seconds,
-                    "robot_steps_per_s": robots * steps / seconds,
-                    "bytes_per_robot_sample": peak / (robots * (steps + 1)),
-                }
-            )
-            print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
-    base = rows[0]["robot_steps_per_s"]
+                simulator = Simulator(formation, settings, backend="c")
+                prepare_s = time.perf_counter() - t0
+                seconds = math.inf
+                for _ in range(repeats):  # CPU time, the best of a few: the machine is shared
+                    t0 = time.process_time()
+                    simulator.run(motion, start, dt, count)
+                    seconds = min(seconds, time.process_time() - t0)
+                tracemalloc.start()
+                trajectory = simulator.run(motion, start, dt, count)
+                peak = tracemalloc.get_traced_memory()[1]
+                tracemalloc.stop()
+                assert trajectory.diverged is None and simulator.compile_time_s == 0.0
+                rows.append(
+                    {
+                        "robots": robots,
+                        "shape": shape,
+                        "filter": filtered,
+                        "depth": int(depths(formation).max()),
+                        "steps": count,
+                        "prepare_s": prepare_s,
+                        "rollout_s": seconds,
+                        "robot_steps_per_s": robots * count / seconds,
+                        "bytes_per_robot_sample": peak / (robots * (count + 1)),
+                    }
+                )
+                print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+    slowest = {}
+    for filtered in (False, True):
+        same = [r for r in rows if r["filter"] == filtered]
+        slowest[filtered] = max(same[0]["robot_steps_per_s"] / r["robot_steps_per_s"] for r in same)
     return {
         "engine_compile_s": first.compile_time_s,
         "first_simulator_s": setup_s,
-        "slowest_over_31": max(base / r["robot_steps_per_s"] for r in rows),
+        "slowest_over_31": slowest[False],
+        "slowest_over_31_filtered": slowest[True],
         "rows": rows,
     }
 
@@ -240,12 +258,12 @@ def main() -> None:
     python_pose = python_rollout(laws, start, 1.0, args.dt, args.python_steps)
     row("python-numpy-loop", time.perf_counter() - t0, args.robots * args.python_steps)
 
-    vm = Simulator(formation, backend="casadi")
+    vm = Simulator(formation, UNFILTERED, backend="casadi")
     t0 = time.perf_counter()
     vm_run = vm.run(motion, start, args.dt, steps)
     row("casadi-vm", time.perf_counter() - t0, robot_steps)
 
-    c = Simulator(formation, backend="c")
+    c = Simulator(formation, UNFILTERED, backend="c")
     c.run(motion, start, args.dt, 10)
     generated_s, hand_s = math.inf, math.inf
     for _ in range(args.repeats):  # interleaved, the best of each: the machine is shared
