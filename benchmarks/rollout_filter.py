@@ -8,7 +8,9 @@ commit, mapped as ``setup.py`` maps it).
 Each measurement runs in a fresh process (``--worker``), the trees' and settings' processes
 interleaved, medians of ``--repeats``; a worker reports its rollout's CPU time (the engine
 already compiled) and a digest of the poses and commands, so the two trees' rollouts are
-compared bit for bit."""
+compared bit for bit. Far apart, the star's filters change no command; with ``--before``, a
+crowd (``--crowd`` robots a few tenths of a metre apart, headed every way, each filter with
+many neighbours in range) is compared bit for bit too, untimed."""
 
 import argparse
 import hashlib
@@ -22,26 +24,60 @@ import time
 from pathlib import Path
 from typing import Any
 
-STEPS = {31: 1000, 1001: 100, 10001: 10}
-"""Steps per rollout at each size (10 ms each): a second or so of the linear search's time."""
+STEPS = {31: 1000, 1001: 50, 10001: 3}
+"""Steps per rollout at each size (10 ms each): seconds of the linear search's time at most."""
 RANGES = ("off", "unbounded", "range")
 
 
+CROWD_STEPS = 200
+CROWD_DENSITY = 2.0
+"""Robots per m² of the crowd's start."""
+CROWD_RANGE = 0.6
+"""m: the crowd's bounded range, within which a robot has about as many neighbours as its
+filter takes."""
+
+
+def crowd(robots: int) -> tuple[Any, Any]:
+    """A tree of short l–ψ links (robot i behind robot (i − 1) // 3) and its start: uniformly
+    at random in a square of ``CROWD_DENSITY`` robots per m², headed every way."""
+    import numpy as np
+
+    from formation.control import Follower, Formation, LPsiLaw
+
+    followers = []
+    for i in range(1, robots):
+        bearing = (1 if i % 2 else -1) * (2.0 + 0.45 * ((i - 1) % 3))
+        followers.append(Follower(f"R{i}", LPsiLaw(f"R{(i - 1) // 3}", 0.35, bearing)))
+    formation = Formation("R0", tuple(followers), 0.1, v_max=1.0, w_max=2.0)
+    half = 0.5 * (robots / CROWD_DENSITY) ** 0.5
+    rng = np.random.default_rng(3)
+    start = np.zeros((robots, 3))
+    start[:, :2] = rng.uniform(-half, half, (robots, 2))
+    start[:, 2] = rng.uniform(-3.0, 3.0, robots)
+    return formation, start
+
+
 def worker(robots: int, steps: int, sensing: str, range_m: float) -> dict[str, Any]:
-    """One rollout's CPU time (s) and digest, after a short one that compiles the engine."""
+    """One rollout's CPU time (s) and digest, after a short one that compiles the engine; a
+    crowd's (``sensing`` prefixed ``crowd-``) with the robots' radius 0.1 m."""
     from formation.control import SegmentMotion, Simulator
     from formation.control.engine.settings import LoopSettings
     from formation.control.laws.barrier import SafetyFilter
     from formation.scenarios.jobs.compare import at_shape, v_formation
 
+    crowded = sensing.startswith("crowd-")
     barrier = {
         "off": SafetyFilter(enabled=False),
         "unbounded": SafetyFilter(),
         "range": SafetyFilter(range=range_m),
-    }[sensing]
-    formation = v_formation(robots)
-    simulator = Simulator(formation, LoopSettings(barrier=barrier), backend="c")
-    start = at_shape(formation)
+    }[sensing.removeprefix("crowd-")]
+    if crowded:
+        formation, start = crowd(robots)
+        settings = LoopSettings(radius=0.1, barrier=barrier)
+    else:
+        formation, settings = v_formation(robots), LoopSettings(barrier=barrier)
+        start = at_shape(formation)
+    simulator = Simulator(formation, settings, backend="c")
     motion = SegmentMotion.constant(1.0, 0.0, steps * 0.01)
     simulator.run(motion, start, 0.01, 2)
     t0 = time.process_time()
@@ -66,7 +102,10 @@ def _tree_path(tree: Path) -> str:
 
 def _commit(tree: Path) -> str:
     run = subprocess.run(
-        ["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+        ["git", "-C", str(tree), "rev-parse", "--short", "HEAD"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     return run.stdout.strip()
 
@@ -87,12 +126,14 @@ def main() -> None:
     parser.add_argument("--range", type=float, default=2.0, help="m: the bounded range")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--before", type=Path, help="an older checkout to compare against")
+    parser.add_argument("--crowd", type=int, default=400, help="robots of the crowd")
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     parser.add_argument("--worker", nargs=3, metavar=("ROBOTS", "SENSING", "RANGE"))
     args = parser.parse_args()
     if args.worker:
         robots = int(args.worker[0])
-        print(json.dumps(worker(robots, STEPS[robots], args.worker[1], float(args.worker[2]))))
+        steps = CROWD_STEPS if args.worker[1].startswith("crowd-") else STEPS[robots]
+        print(json.dumps(worker(robots, steps, args.worker[1], float(args.worker[2]))))
         return
     here = Path(__file__).resolve().parent.parent
     trees = {"after": None} | ({"before": _tree_path(args.before)} if args.before else {})
@@ -126,6 +167,17 @@ def main() -> None:
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     result = {"commits": commits, "range_m": args.range, "repeats": args.repeats, "rows": rows}
+    if args.before:
+        crowded: dict[str, Any] = {"robots": args.crowd, "steps": CROWD_STEPS}
+        crowded["range_m"] = CROWD_RANGE
+        for sensing in RANGES[1:]:
+            digests = {
+                tree: _measure(path, args.crowd, f"crowd-{sensing}", CROWD_RANGE)["digest"]
+                for tree, path in trees.items()
+            }
+            crowded[f"{sensing}_digest"] = digests["after"][:16]
+            crowded[f"{sensing}_bit_for_bit"] = digests["after"] == digests["before"]
+        result["crowd"] = crowded
     if args.out is not None:
         args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))

@@ -190,8 +190,8 @@ static long long formation_grid_fill(formation_grid* g, long long robots, const 
   return used;
 }
 
-/* The grid of a pass's poses for the filter's neighbour search: cells a range wide, or with
- * an unbounded range, cells of a few robots each (none when the poses are all at one point). */
+/* The grid of a pass's poses for the filter's neighbour search: cells of a few robots each,
+ * at most a range wide (none when the poses are all at one point). */
 static void formation_grid_build(const formation_problem* p, formation_work* wk,
     const double* poses) {
   formation_grid* g = &wk->grid;
@@ -199,10 +199,6 @@ static void formation_grid_build(const formation_problem* p, formation_work* wk,
   long long r = p->robots, i, k, round;
   g->size = 0;
   if (!formation_filtering(p) || r < 2) return;
-  if (range > 0 && isfinite(range * range)) {
-    formation_grid_fill(g, r, poses, range * (1 + 2 * FORMATION_CELL_SLACK));
-    return;
-  }
   for (k = 0; k < 2; ++k) {
     lo[k] = hi[k] = poses[k];
     for (i = 1; i < r; ++i) {
@@ -212,6 +208,8 @@ static void formation_grid_build(const formation_problem* p, formation_work* wk,
   }
   size = fmax(sqrt((hi[0] - lo[0]) * (hi[1] - lo[1]) / (double)r),
               (hi[0] - lo[0] + hi[1] - lo[1]) / (double)r);
+  if (range > 0 && isfinite(range * range))
+    size = fmin(size, range * (1 + 2 * FORMATION_CELL_SLACK));
   for (round = 0; round < FORMATION_GRID_ROUNDS && size > 0 && isfinite(size); ++round) {
     fill = (double)r / (double)formation_grid_fill(g, r, poses, size);
     if (!g->size || fill <= 4) return;
@@ -272,8 +270,8 @@ static void formation_sort_indices(long long* found, long long n) {
 
 /* The robots but `me` that robot me's filter may pick, into the grid's found (increasing
  * index, so that the filter's order among them is its order among all): the rings of cells
- * out to the range, or, the range unbounded, out to where FORMATION_NEIGHBOURS within it are
- * nearer than any robot farther out; -1: every robot (no grid, or fewer cells than robots). */
+ * out to the range, or to where FORMATION_NEIGHBOURS within it are nearer than any robot
+ * farther out; -1: every robot (no grid, or more cells than robots to look in). */
 static long long formation_candidates(const formation_problem* p, formation_grid* g,
     const double* poses, long long me) {
   double range = p->filter[FORMATION_FILTER_RANGE], reach = range * range, edge;
@@ -290,7 +288,7 @@ static long long formation_candidates(const formation_problem* p, formation_grid
       break; /* every cell seen */
     if (ring == 0) continue;
     edge = ((double)ring - FORMATION_CELL_SLACK) * g->size; /* the nearest a robot unseen is */
-    if (edge > range) break;
+    if (edge > range * (1 + 1e-9)) break;
     if (seen == FORMATION_NEIGHBOURS && nearest[seen - 1] < edge * edge * (1 - 1e-9)) break;
   }
   formation_sort_indices(g->found, n);
