@@ -110,9 +110,9 @@ def section() -> str:
         _load("compare.json"),
     )
     biggest = max(r["robots"] for r in scale["rows"])
-    largest = max(
-        (r for r in scale["rows"] if r["robots"] == biggest), key=lambda r: r["rollout_s"]
-    )
+    at_biggest = [r for r in scale["rows"] if r["robots"] == biggest]
+    largest = max((r for r in at_biggest if not r["filter"]), key=lambda r: r["rollout_s"])
+    filtered = max((r for r in at_biggest if r["filter"]), key=lambda r: r["rollout_s"])
     rows = compare["rows"]
     gap = max(rollout["max_difference_c_vs_vm"], rollout["max_difference_c_vs_hand_written"])
     agree = "bit for bit" if gap == 0 else f"to {gap:.0e} m"
@@ -125,7 +125,9 @@ def section() -> str:
         f"{rollout['generated_over_hand_written']:.2f}× the time of a hand-written C loop of the "
         f"same laws, and agrees with it and with CasADi's VM {agree}; "
         f"{largest['robots']:,} robots run {largest['steps']} steps in "
-        f"{largest['rollout_s']:.1f} s (`benchmarks/rollout.py [--scale]`);",
+        f"{largest['rollout_s']:.1f} s of CPU, {filtered['steps']} steps in "
+        f"{filtered['rollout_s']:.1f} s with every robot's safety filter on "
+        "(`benchmarks/rollout.py [--scale]`);",
         f"the planner's cold solve takes {planner['cold_over_rockit']:.2f}× the CPU time of "
         f"rockit's DirectCollocation and {planner['cold_over_rockit_shooting']:.2f}× that of its "
         "MultipleShooting (both with `expand=True`, their costs agreeing) and "
