@@ -52,12 +52,13 @@ def test_in_a_crowd_c_and_vm_filter_alike(range_m: float | None, rate: float | N
 
 def test_robots_a_range_apart_are_sensed_as_the_vm_senses_them() -> None:
     # A line of robots exactly `range` apart (squared distances exactly the reach) and a
-    # column at the cells' edges: the grid must neither drop nor double any of them.
+    # row at the cells' edges (this sparse, the cells are the widest, a range and the slack):
+    # the grid must neither drop nor double any of them.
     range_m = 0.5
     cell = range_m * (1 + 2e-3)
     line = [(range_m * k, 0.0, 0.0) for k in range(5)]
-    column = [(cell * k, cell, 0.0) for k in range(-2, 3)] + [(-cell, -cell, 0.0)]
-    start = np.array(line + column)
+    row = [(cell * k, cell, 0.0) for k in range(-2, 3)] + [(-cell, -cell, 0.0)]
+    start = np.array(line + row)
     formation = _crowd(len(start))
     settings = LoopSettings(radius=0.1, barrier=SafetyFilter(range=range_m))
     c = _both(formation, settings, start, 5)

@@ -151,11 +151,12 @@ static int formation_filtering(const formation_problem* p) {
   return p->filter[FORMATION_FILTER_ENABLED] > 0.5;
 }
 
-/* The neighbour search's grid. A cell is wider than the sensing range by a slack that also
- * covers the rounding of a pose's cell; cell coordinates stay exact integers below BOUND. */
+/* The neighbour search's grid. The slack, in cells, covers the rounding of a pose's cell
+ * (a range-wide cell is that much wider than the range); cell coordinates stay exact
+ * integers below BOUND. */
 #define FORMATION_CELL_SLACK 1e-3
 #define FORMATION_CELL_BOUND 1099511627776.0 /* 2^40 */
-enum { FORMATION_GRID_ROUNDS = 4 }; /* refinements of an unbounded range's cell */
+enum { FORMATION_GRID_ROUNDS = 4 }; /* refinements of the cell towards a few robots each */
 
 static long long formation_cell_bucket(const formation_grid* g, long long cx, long long cy) {
   unsigned long long h = (unsigned long long)cx * 0x9E3779B97F4A7C15ULL ^
