@@ -126,3 +126,40 @@ def test_the_parser_reads_the_version_only_for_version(monkeypatch, capsys):
         parser().parse_args(["--version"])
     assert done.value.code == 0
     assert capsys.readouterr().out == f"formation {formation.__version__}\n"
+
+
+SOLVING = tuple(
+    f"formation.planner.{m}"
+    for m in (
+        "builds",
+        "compiled",
+        "transcription",
+        "stage",
+        "solve",
+        "solvers",
+        "receding",
+        "passing",
+        "footprint",
+        "braking",
+    )
+)
+
+
+@pytest.mark.parametrize(
+    "scenario, imported", [("lines_and_arcs", False), ("corridor", True)], ids=["given", "planned"]
+)
+def test_only_a_planned_leader_imports_the_planners_solving_modules(tmp_path, scenario, imported):
+    """A run of a given motion imported the planner's NLP builders and receding horizon
+    (through the pipeline's, the summary's and the scenario's imports): 25-40 ms of every
+    start-up for nothing."""
+    script = (
+        "import sys\nfrom formation.scenarios.cli import main\ncode = main(sys.argv[1:])\n"
+        f"print(code, *sorted(m for m in {SOLVING!r} if m in sys.modules))"
+    )
+    argv = ["run", scenario, "--no-plots", "--out", "o"]
+    done = subprocess.run(
+        [sys.executable, "-c", script, *argv], cwd=tmp_path, capture_output=True, text=True
+    )
+    code, *loaded = done.stdout.split("\n")[-2].split()
+    assert code == "0", done.stdout + done.stderr
+    assert ("formation.planner.solve" in loaded) if imported else not loaded, loaded

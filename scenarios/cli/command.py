@@ -16,7 +16,6 @@ from formation.control.engine.export import missing_configs
 from formation.control.engine.replay import write_replay
 from formation.control.laws.follower import configs
 from formation.interrupts import raise_if_interrupted
-from formation.planner import PlanError
 from formation.scenarios.cli.arguments import MAX_SEEDS, Exit, parser
 from formation.scenarios.jobs.pipeline import RunResult, plan_leader, run
 from formation.scenarios.jobs.replay import scenario_recording
@@ -345,14 +344,16 @@ def _guarded(command: Callable[[argparse.Namespace], int], args: argparse.Namesp
         return _fail(f"error: {e}", Exit.BAD_INPUT)
     except CompilerConfigError as e:
         return _fail(f"error: {e}", Exit.BAD_INPUT)
-    except PlanError as e:
-        raise_if_interrupted()  # Ipopt reports an interrupt as a failed solve
-        return _fail(f"no plan: {e.status}; hint: {e.hint}", Exit.NO_PLAN)
     except KeyboardInterrupt:
         raise  # the caller (formation.__main__) says so and exits 130
     except MemoryError:
         return _fail("error: out of memory; shorten the duration or drop robots", Exit.BAD_INPUT)
     except Exception as e:
+        from formation.planner.solve import PlanError  # not before: a given motion plans nothing
+
+        if isinstance(e, PlanError):
+            raise_if_interrupted()  # Ipopt reports an interrupt as a failed solve
+            return _fail(f"no plan: {e.status}; hint: {e.hint}", Exit.NO_PLAN)
         if os.environ.get("FORMATION_DEBUG"):
             raise
         what = f"{type(e).__name__}: {e}".splitlines()[0]

@@ -3,14 +3,17 @@ drives it (tracking the plans in force so far at its rate, within its accelerati
 and the discs as it predicts them from their measured centres; never their true future."""
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from formation.control.laws.tracking import Box, Tracker, Tracking
 from formation.control.model.leader import DrivenMotion, Driver, LeaderMotion, drive
 from formation.planner.prediction import Predicted, Predictor
-from formation.planner.receding import Observation, RecedingPlan
 from formation.scenarios.spec.scenario import Scenario
+
+if TYPE_CHECKING:  # only a replanning leader imports it
+    from formation.planner.receding import Observation, RecedingPlan
 
 
 def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
@@ -55,7 +58,9 @@ class DrivenLeader:
         self.pose = np.array(scenario.start[0], dtype=float)
         self.last: Predicted = self.predictor.predict(0.0, self.pose)
 
-    def __call__(self, t: float, so_far: RecedingPlan) -> Observation:
+    def __call__(self, t: float, so_far: "RecedingPlan") -> "Observation":
+        from formation.planner.receding import Observation
+
         dt = self.scenario.dt
         step = max(round(t / dt), self.step)
         if step > self.step:

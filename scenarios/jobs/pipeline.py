@@ -4,6 +4,7 @@ transitions), check it, and summarise."""
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,17 +19,8 @@ from formation.control.events.transitions import TransitionError
 from formation.control.laws.tracking import TOLERANCE_M, Reference, Tracked, Tracking, track
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
-from formation.planner import Planner, PlanningProblem, PlanResult
-from formation.planner.executed import (
-    DEVIATION_M,
-    ExecutedMotion,
-    certified_clearance,
-    executed_clearance,
-    held_motion,
-)
-from formation.planner.footprint import FootprintPlanner, footprint_of
-from formation.planner.receding import RecedingPlan, median_max, plan_receding
-from formation.scenarios.jobs.observer import DrivenLeader, tracking
+from formation.planner.problem import PlanningProblem
+from formation.scenarios.jobs.observer import tracking
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
     Intervention,
@@ -40,6 +32,11 @@ from formation.scenarios.report.summary import (
 )
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.scenario import Scenario
+
+if TYPE_CHECKING:  # a run of a given motion imports none of the planner's solving modules
+    from formation.planner.executed import ExecutedMotion
+    from formation.planner.receding import RecedingPlan
+    from formation.planner.result import PlanResult
 
 
 @dataclass(frozen=True)
@@ -53,9 +50,9 @@ class RunResult:
     trajectory: Trajectory
     shape_error: NDArray[np.float64]
     summary: Summary
-    plan: PlanResult | None = None
+    plan: "PlanResult | None" = None
     phases: tuple[Phase, ...] = ()
-    receding: RecedingPlan | None = None
+    receding: "RecedingPlan | None" = None
 
 
 @dataclass(frozen=True)
@@ -66,9 +63,9 @@ class PlanOutcome:
     (``tracked``); the certified clearance of the motion it executes, and the problem (its
     discs the scenario's true ones, for a tracked leader) it was certified in (``certified``)."""
 
-    result: PlanResult
+    result: "PlanResult"
     build_time_s: float
-    receding: RecedingPlan | None = None
+    receding: "RecedingPlan | None" = None
     executed_clearance: float | None = None
     tracking: Tracking | None = None
     tracked: Tracked | None = None
@@ -88,7 +85,7 @@ class PlanOutcome:
         return self.result if self.receding is None else self.receding
 
 
-def _known_by_then(scenario: Scenario, receding: RecedingPlan) -> list[tuple[Reference, int]]:
+def _known_by_then(scenario: Scenario, receding: "RecedingPlan") -> list[tuple[Reference, int]]:
     """The plans in force as the leader knew them while it drove (each re-solve's plan from
     its time on): the pieces :func:`~formation.control.laws.tracking.track` drives."""
     dt, steps = scenario.dt, scenario.steps
@@ -103,10 +100,12 @@ def _known_by_then(scenario: Scenario, receding: RecedingPlan) -> list[tuple[Ref
 
 
 def _executed(
-    scenario: Scenario, result: PlanResult, build: float, receding: RecedingPlan | None = None
+    scenario: Scenario, result: "PlanResult", build: float, receding: "RecedingPlan | None" = None
 ) -> PlanOutcome:
     """The outcome of a plan: tracked at the robot's rate, the certified clearance (from the
     scenario's discs as they move) of the held commands' motion; else of the plan's own."""
+    from formation.planner.executed import certified_clearance, executed_clearance
+
     problem = scenario.planning
     assert problem is not None
     follow = tracking(scenario)
@@ -121,7 +120,9 @@ def _executed(
     return PlanOutcome(result, build, receding, clearance, follow, record, among)
 
 
-def _held(follow: Tracking, record: Tracked) -> ExecutedMotion:
+def _held(follow: Tracking, record: Tracked) -> "ExecutedMotion":
+    from formation.planner.executed import held_motion
+
     held = record.motion
     return held_motion(follow.start, held.commands, held.tick)
 
@@ -139,6 +140,8 @@ def as_driven(scenario: Scenario, outcome: PlanOutcome) -> PlanOutcome:
     sweep's) or handed to :func:`run` is tracked again where a variant drives it at another
     rate, limit, step or length, and its motion certified again where its discs or walls
     differ."""
+    from formation.planner.executed import certified_clearance, executed_clearance
+
     follow = tracking(scenario)
     record = outcome.tracked
     same = (record is None and follow is None) or (
@@ -166,6 +169,11 @@ def plan_leader(
     verbose: bool = False,
 ) -> PlanOutcome:
     """Plan the scenario's leader; raises planner.PlanError when no plan is found."""
+    from formation.planner.footprint import FootprintPlanner, footprint_of
+    from formation.planner.receding import median_max, plan_receding
+    from formation.planner.solve import Planner
+    from formation.scenarios.jobs.observer import DrivenLeader
+
     if scenario.planning is None:
         raise ScenarioError(scenario.source, "leader.goal", "the leader's motion is not planned")
     report = progress or (lambda _: None)
@@ -264,6 +272,8 @@ def _checked_plan(
     beyond :data:`~formation.planner.executed.DEVIATION_M` the certificate is not the run's.
     Warns then, and where the tracked leader strays from its plan beyond
     :data:`~formation.control.laws.tracking.TOLERANCE_M`."""
+    from formation.planner.executed import DEVIATION_M
+
     summary = planned.summary
     record = planned.tracked
     if record is None:

@@ -4,19 +4,22 @@ into an output folder replaced all or nothing (:mod:`formation.scenarios.report.
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.model.modes import MODE_LABELS, Mode
 from formation.control.model.obstacles import Disc
-from formation.planner import PlanResult
 from formation.scenarios.jobs.pipeline import PlanOutcome, RunResult
 from formation.scenarios.report.folders import Command, write_folder, write_json
 from formation.scenarios.spec.scenario import Scenario
 
+if TYPE_CHECKING:  # a run of a given motion imports none of the planner's solving modules
+    from formation.planner.result import PlanResult
 
-def _save_plan(path: Path, plan: PlanResult) -> None:
+
+def _save_plan(path: Path, plan: "PlanResult") -> None:
     np.savez(
         path,
         t=plan.t,

@@ -2,7 +2,7 @@
 *Outputs*)."""
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -12,9 +12,11 @@ from formation.control.engine.divergence import Divergence
 from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.barrier import SafetyFilter, Status
 from formation.control.laws.tracking import Tracked
-from formation.planner import PlanResult
-from formation.planner.receding import RecedingPlan, median_max
 from formation.scenarios.spec.scenario import Scenario
+
+if TYPE_CHECKING:  # a run of a given motion imports none of the planner's solving modules
+    from formation.planner.receding import RecedingPlan
+    from formation.planner.result import PlanResult
 
 
 def sample_time(t: float) -> float:
@@ -66,9 +68,9 @@ class PlanSummary:
     @classmethod
     def of(
         cls,
-        result: PlanResult,
+        result: "PlanResult",
         build_time_s: float,
-        receding: RecedingPlan | None = None,
+        receding: "RecedingPlan | None" = None,
         executed_clearance: float | None = None,
         tracked: Tracked | None = None,
     ) -> "PlanSummary":
@@ -77,6 +79,8 @@ class PlanSummary:
         times: dict[str, float] | None = None
         wrong = None
         if receding is not None:
+            from formation.planner.receding import median_max
+
             wrong = max(receding.prediction_errors, default=0.0)
             median, largest = median_max(receding.solve_times)
             replans, failures = receding.replans, receding.failures

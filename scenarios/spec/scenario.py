@@ -1,6 +1,7 @@
 """The scenario: the typed, validated objects a scenario file becomes."""
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,7 +20,9 @@ from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import check, positive
 from formation.planner.prediction import Prediction
 from formation.planner.problem import PlanningProblem
-from formation.planner.receding import Replanning
+
+if TYPE_CHECKING:  # a scenario that does not replan imports none of the planner's solving modules
+    from formation.planner.receding import Replanning
 
 Pose = tuple[float, float, float]
 
@@ -76,7 +79,7 @@ class Scenario:
     sensing_range: float | None
     start: tuple[Pose, ...]
     source: str
-    replanning: Replanning | None = None
+    replanning: "Replanning | None" = None
     prediction: Prediction | None = None
     """How the planned leader measures and predicts the discs (None: no planned leader)."""
     safety_filter: SafetyFilter = field(default_factory=SafetyFilter)

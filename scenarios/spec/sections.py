@@ -2,6 +2,7 @@
 domain objects check their own ranges (see :mod:`formation.scenarios.spec.fields`)."""
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,12 +24,14 @@ from formation.control.model.graph import FormationError
 from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
 from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
-from formation.planner.receding import Replanning
 from formation.scenarios.spec.errors import shown
 from formation.scenarios.spec.fields import build, check_fields
 from formation.scenarios.spec.limits import MAX_DEGREE, MAX_INTERVALS, MAX_REPLANS
 from formation.scenarios.spec.reader import TableReader
 from formation.scenarios.spec.scenario import Pose, Robot
+
+if TYPE_CHECKING:  # a scenario that does not replan imports none of the planner's solving modules
+    from formation.planner.receding import Replanning
 
 FOLLOWER_KEYS = {
     "l-psi": ("name", "law", "leader", "l", "psi", "gains", "start"),
@@ -118,7 +121,7 @@ def bearing_angle(table: TableReader) -> float:
     raise table.error("psi", f"must lie in [-π, π]: ψ is in radians (got {psi:g}){hint}")
 
 
-def replanning(table: TableReader, problem: PlanningProblem, dt: float) -> Replanning | None:
+def replanning(table: TableReader, problem: PlanningProblem, dt: float) -> "Replanning | None":
     """``[planner] replan`` (s, at least a step ``dt``; 0 or absent: plan once) and
     ``horizon`` (s) as a :class:`Replanning`, or None."""
     every = table.number("replan", 0.0)
@@ -141,6 +144,8 @@ def replanning(table: TableReader, problem: PlanningProblem, dt: float) -> Repla
     horizon = table.number("horizon") if table.has("horizon") else None
     if horizon is not None and not horizon > 0:
         raise table.error("horizon", f"must be positive (got {horizon:g})")
+    from formation.planner.receding import Replanning
+
     return Replanning(every, horizon)
 
 
