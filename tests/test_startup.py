@@ -3,6 +3,7 @@ never Python's traceback. (The interpreter's own start-up, before any of formati
 runs, is Python's; formation keeps its share of that window small by importing nothing heavy
 before it takes over SIGINT.)"""
 
+import os
 import signal
 import subprocess
 import sys
@@ -163,3 +164,20 @@ def test_only_a_planned_leader_imports_the_planners_solving_modules(tmp_path, sc
     code, *loaded = done.stdout.split("\n")[-2].split()
     assert code == "0", done.stdout + done.stderr
     assert ("formation.planner.solve" in loaded) if imported else not loaded, loaded
+
+
+@pytest.mark.parametrize("own", [None, "28"])
+def test_the_command_lets_openblas_threads_sleep_unless_told_otherwise(own):
+    """NumPy's OpenBLAS threads spun 2**28 cycles each after the import, 0.06 s of CPU on
+    every command; a user's own OPENBLAS_THREAD_TIMEOUT stands."""
+    script = (
+        "import os, formation.__main__ as command, formation.scenarios.cli as cli\n"
+        "cli.main = lambda: print(os.environ.get('OPENBLAS_THREAD_TIMEOUT')) or 0\n"
+        "command.entry()"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
+    if own is not None:
+        env["OPENBLAS_THREAD_TIMEOUT"] = own
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["4" if own is None else own]

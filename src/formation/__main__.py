@@ -11,6 +11,10 @@ EXIT_INTERRUPTED = 130
 def entry() -> None:
     """Take over Ctrl-C before the heavy imports, then run the command."""
     interrupts = install()
+    # OpenBLAS starts a thread per core when NumPy is imported, each spinning 2**28 cycles for
+    # work before it sleeps: 0.06 s of CPU on every command. Threads that sleep at once still
+    # wake for a large product (the centralized plan's). A user's own setting is kept.
+    os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
     try:
         from formation.scenarios.cli import main
 
