@@ -201,3 +201,25 @@ def test_safety_and_sensing_keys_are_read():
     assert sensed.sensing is not None
     assert (sensed.sensing.noise_l, sensed.sensing.delay, sensed.sensing.seed) == (0.01, 2, 5)
     assert sensed.sensing.estimate_velocity
+
+
+def test_a_scenario_resolves_each_tables_annotations_once_per_process(monkeypatch):
+    """Every table of every parse resolved its dataclass's annotations again: a third of a
+    parse, paid for each of a sweep's settings."""
+    import typing
+
+    from formation.scenarios.spec import fields
+
+    load_scenario("lines_and_arcs")
+    resolved: list[type] = []
+    real = typing.get_type_hints
+
+    def counted(cls: type) -> dict[str, object]:
+        resolved.append(cls)
+        return real(cls)
+
+    monkeypatch.setattr(typing, "get_type_hints", counted)
+    fields._hints.cache_clear()
+    for _ in range(3):
+        load_scenario("lines_and_arcs")
+    assert resolved and len(resolved) == len(set(resolved)), resolved

@@ -146,18 +146,26 @@ SOLVING = tuple(
 )
 
 
+SWEEP = ["sweep", "lines_and_arcs", "--set", "sensing.noise_l=0,0.01", "--no-plots", "--out", "s"]
+
+
 @pytest.mark.parametrize(
-    "scenario, imported", [("lines_and_arcs", False), ("corridor", True)], ids=["given", "planned"]
+    "argv, imported",
+    [
+        (["run", "lines_and_arcs", "--no-plots", "--out", "o"], False),
+        (SWEEP, False),
+        (["run", "corridor", "--no-plots", "--out", "o"], True),
+    ],
+    ids=["given", "sweep", "planned"],
 )
-def test_only_a_planned_leader_imports_the_planners_solving_modules(tmp_path, scenario, imported):
-    """A run of a given motion imported the planner's NLP builders and receding horizon
-    (through the pipeline's, the summary's and the scenario's imports): 25-40 ms of every
-    start-up for nothing."""
+def test_only_a_planned_leader_imports_the_planners_solving_modules(tmp_path, argv, imported):
+    """A run or sweep of a given motion imported the planner's NLP builders and receding
+    horizon (through the pipeline's, the summary's, the scenario's and the sweep runner's
+    imports): 25-40 ms of every start-up for nothing."""
     script = (
         "import sys\nfrom formation.scenarios.cli import main\ncode = main(sys.argv[1:])\n"
         f"print(code, *sorted(m for m in {SOLVING!r} if m in sys.modules))"
     )
-    argv = ["run", scenario, "--no-plots", "--out", "o"]
     done = subprocess.run(
         [sys.executable, "-c", script, *argv], cwd=tmp_path, capture_output=True, text=True
     )

@@ -3,6 +3,7 @@ the types their annotations, the defaults theirs, and the ranges what the datacl
 itself (a :class:`FieldError` becomes a ScenarioError naming the key)."""
 
 import dataclasses
+import functools
 import types
 import typing
 from typing import Any, TypeVar
@@ -39,6 +40,13 @@ def _read(table: TableReader, field: dataclasses.Field[Any], kind: Any) -> Any:
     raise TypeError(f"no TOML reading of {kind!r} ({name})")
 
 
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """``cls``'s resolved annotations: ``typing.get_type_hints`` took a third of a scenario's
+    parse, called for each of its tables (a sweep parses every setting)."""
+    return typing.get_type_hints(cls)
+
+
 def check_fields(table: TableReader, cls: type, also: tuple[str, ...] = ()) -> None:
     """Refuse a key of ``table`` that is neither a field of ``cls`` nor one of ``also``."""
     table.check_keys((*keys_of(cls), *also))
@@ -48,7 +56,7 @@ def build(cls: type[T], table: TableReader, *, also: tuple[str, ...] = (), **giv
     """``cls`` from the keys of ``table`` named as its fields (missing ones take their
     defaults; ``given`` are set by the caller); any other key but ``also`` is refused."""
     check_fields(table, cls, also)
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     values = dict(given)
     for field in dataclasses.fields(cls):  # type: ignore[arg-type]
         required = field.default is dataclasses.MISSING

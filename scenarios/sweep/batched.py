@@ -163,9 +163,9 @@ def _checked(
 ) -> Outcome:
     """``scenario``'s outcome from its batch's ``trajectory``, checked as its run checks it."""
     began = time.perf_counter()
-    formation, samples = scenario.formation, len(trajectory.t)
-    laws = _laws(formation)
-    phases = (Phase(0, samples - 1, formation, np.broadcast_to(laws, (samples, *laws.shape))),)
+    formation, last = scenario.formation, len(trajectory.t) - 1
+    # The outcome takes the final shape error alone: the last sample's, as one phase.
+    phases = (Phase(last, last, formation, _laws(formation)[None]),)
     rolled = RolloutResult(
         trajectory,
         phase_shape_errors(formation, trajectory, phases),

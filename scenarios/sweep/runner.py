@@ -10,11 +10,11 @@ import struct
 import threading
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.simulator import compiled_engine, kernel_set
-from formation.planner import PlanError, PlanningProblem
+from formation.planner.problem import PlanningProblem
 from formation.scenarios.jobs.pipeline import PlanOutcome, as_driven, plan_leader, run
 from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.limits import USABLE_FRACTION, estimate_bytes
@@ -33,6 +33,9 @@ from formation.scenarios.sweep.outcome import Found, Outcome, Status, outcome_of
 from formation.scenarios.sweep.pool import MEMORY_ENVIRONMENT, Died, Raised, run_batches
 from formation.scenarios.sweep.variants import Sweep, Variant, variant_data, variant_scenario
 
+if TYPE_CHECKING:  # a sweep of a given motion imports none of the planner's solving modules
+    from formation.planner.solve import PlanError
+
 SCHEDULER_TIMEOUT_S = 5.0
 
 
@@ -49,7 +52,7 @@ def run_variant(
     return run_scenario(scenario, start)
 
 
-Plans = dict[PlanningProblem, PlanOutcome | PlanError]
+Plans = dict[PlanningProblem, "PlanOutcome | PlanError"]
 """Leader plans by planning problem (a plan without replanning is a function of it alone)."""
 
 
@@ -58,6 +61,8 @@ def _plan(scenario: Scenario, plans: Plans) -> PlanOutcome | None:
     where the leader is not planned, or replans (its plans follow the rollout)."""
     if scenario.planning is None or scenario.replanning is not None:
         return None
+    from formation.planner.solve import PlanError
+
     if scenario.planning not in plans:
         try:
             plans[scenario.planning] = plan_leader(scenario)
@@ -82,9 +87,11 @@ def run_scenario(
             return Outcome.failed(Status.FAILED, too_big)
         planned = None if plans is None else _plan(scenario, plans)
         result = run(scenario) if planned is None else run(scenario, leader_plan=planned)
-    except PlanError as e:
-        return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
     except Exception as e:
+        from formation.planner.solve import PlanError  # not before: a given motion plans nothing
+
+        if isinstance(e, PlanError):
+            return Outcome.failed(Status.NO_PLAN, f"no plan: {e.status}")
         return Outcome.failed(Status.FAILED, f"{type(e).__name__}: {e}".splitlines()[0])
     summary = result.summary
     found = Found(
