@@ -56,7 +56,7 @@ def build(cls: type[T], table: TableReader, *, also: tuple[str, ...] = (), **giv
     """``cls`` from the keys of ``table`` named as its fields (missing ones take their
     defaults; ``given`` are set by the caller); any other key but ``also`` is refused."""
     check_fields(table, cls, also)
-    hints = _hints(cls)
+    hints = _hints(typing.cast(type, cls))  # a class is hashable; mypy's type[T] is not
     values = dict(given)
     for field in dataclasses.fields(cls):  # type: ignore[arg-type]
         required = field.default is dataclasses.MISSING
