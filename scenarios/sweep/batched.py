@@ -91,22 +91,31 @@ def _same_data(a: FormationData, b: FormationData) -> bool:
 @dataclass(frozen=True)
 class Group:
     """Variants (``indices`` into a batch's scenarios) that one simulator rolls out: the same
-    formation data, loop settings but for the noise seed, names, robot, time grid and driven
-    lead motion, as its first (``scenario``) has."""
+    formation data, loop settings but for the noise seed (``settings``), names, robot, time
+    grid and driven lead motion, as its first (``scenario``) has."""
 
     scenario: Scenario
     motion: Driven
     data: FormationData
+    settings: LoopSettings
     indices: list[int] = dataclasses.field(default_factory=list)
 
-    def takes(self, scenario: Scenario, motion: Driven, data: FormationData) -> bool:
+    def takes(
+        self, scenario: Scenario, motion: Driven, data: FormationData, settings: LoopSettings
+    ) -> bool:
+        """Whether ``scenario`` (driving ``motion``, its ``data`` and unseeded ``settings``)
+        rolls out with this group's; the same objects, as a setting's seeds share, compared
+        by identity first."""
         mine = self.scenario
         return (
             (mine.dt, mine.steps, mine.robot) == (scenario.dt, scenario.steps, scenario.robot)
             and mine.formation.names == scenario.formation.names
-            and _unseeded(mine.loop_settings) == _unseeded(scenario.loop_settings)
-            and np.array_equal(self.motion.stages, motion.stages)
-            and _same_data(self.data, data)
+            and self.settings == settings
+            and (
+                self.motion.stages is motion.stages
+                or np.array_equal(self.motion.stages, motion.stages)
+            )
+            and (self.data is data or _same_data(self.data, data))
         )
 
 
@@ -118,16 +127,15 @@ def group_of(groups: list[Group], scenario: Scenario, motion: Driven) -> Group:
         (
             g.data
             for g in groups
-            if g.scenario.formation is scenario.formation
-            and _unseeded(g.scenario.loop_settings) == settings
+            if g.scenario.formation is scenario.formation and g.settings == settings
         ),
         None,
     )
     if data is None:
         data = formation_data(scenario.formation, scenario.loop_settings)
-    found = next((g for g in groups if g.takes(scenario, motion, data)), None)
+    found = next((g for g in groups if g.takes(scenario, motion, data, settings)), None)
     if found is None:
-        found = Group(scenario, motion, data)
+        found = Group(scenario, motion, data, settings)
         groups.append(found)
     return found
 
