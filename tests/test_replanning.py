@@ -140,7 +140,6 @@ def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path, monke
     re-solve used to start from the plan's own pose; it now starts from the leader's pose as
     the rollout drives it (50 Hz, acceleration limits): the trajectory's."""
     from formation.planner import receding
-    from formation.scenarios.jobs import pipeline
     from formation.scenarios.report.output import write_run
 
     starts: list[tuple[float, tuple[float, ...]]] = []
@@ -154,7 +153,7 @@ def test_a_disc_that_turns_after_the_first_plan_needs_replanning(tmp_path, monke
 
         return original(planner, problem, replanning, end, observe=spy, a_max=a_max)
 
-    monkeypatch.setattr(pipeline, "plan_receding", recorded)
+    monkeypatch.setattr(receding, "plan_receding", recorded)  # pipeline imports it per plan
     text = builtin_text()["crossing_turn"]
     scenario = loads_scenario(text)
     replanned = run(scenario)
