@@ -189,3 +189,24 @@ def test_the_command_lets_openblas_threads_sleep_unless_told_otherwise(own):
     done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["4" if own is None else own]
+
+
+CODEGEN = (
+    "formation.control.engine.embed",
+    "formation.control.engine.replay",
+    "formation.scenarios.jobs.replay",
+)
+
+
+def test_a_run_imports_none_of_codegens_modules(tmp_path):
+    """The command imported the C generator and replay writer of ``formation codegen`` for
+    every command."""
+    script = (
+        "import sys\nfrom formation.scenarios.cli import main\n"
+        "code = main(['run', 'lines_and_arcs', '--no-plots', '--out', 'o'])\n"
+        f"print(code, *sorted(m for m in {CODEGEN!r} if m in sys.modules))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert done.stdout.split("\n")[-2].split() == ["0"], done.stdout + done.stderr

@@ -11,14 +11,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from formation.control.engine.compiler import CompilerConfigError
-from formation.control.engine.embed import BUILT, Real, generate_laws
-from formation.control.engine.export import missing_configs
-from formation.control.engine.replay import write_replay
-from formation.control.laws.follower import configs
 from formation.interrupts import raise_if_interrupted
 from formation.scenarios.cli.arguments import MAX_SEEDS, Exit, parser
 from formation.scenarios.jobs.pipeline import RunResult, plan_leader, run
-from formation.scenarios.jobs.replay import scenario_recording
 from formation.scenarios.report.findings import LIMIT_TOLERANCE, over_limits
 from formation.scenarios.report.folders import Command, check_target, write_folder, write_json
 from formation.scenarios.report.output import write_plan, write_run
@@ -219,6 +214,12 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _codegen(args: argparse.Namespace) -> int:
+    from formation.control.engine.embed import BUILT, Real, generate_laws
+    from formation.control.engine.export import missing_configs
+    from formation.control.engine.replay import write_replay
+    from formation.control.laws.follower import configs
+    from formation.scenarios.jobs.replay import scenario_recording
+
     real: Real = "float" if args.float else "double"
     chosen = configs() if args.configs is None else args.configs
     recording, name = None, None
