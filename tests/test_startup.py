@@ -175,12 +175,24 @@ def test_only_a_planned_leader_imports_the_planners_solving_modules(tmp_path, ar
 
 
 @pytest.mark.parametrize("own", [None, "28"])
-def test_the_command_lets_openblas_threads_sleep_unless_told_otherwise(own):
+def test_numpys_openblas_threads_sleep_when_idle_and_casadis_are_left_alone(own):
     """NumPy's OpenBLAS threads spun 2**28 cycles each after the import, 0.06 s of CPU on
-    every command; a user's own OPENBLAS_THREAD_TIMEOUT stands."""
+    every command. NumPy is imported with OPENBLAS_THREAD_TIMEOUT set, and the variable is
+    back as it was for the command (CasADi's OpenBLAS, loaded later by Ipopt, reads it then);
+    a user's own value stands."""
     script = (
-        "import os, formation.__main__ as command, formation.scenarios.cli as cli\n"
-        "cli.main = lambda: print(os.environ.get('OPENBLAS_THREAD_TIMEOUT')) or 0\n"
+        "import os, sys, types\n"
+        "seen = []\n"
+        "class Spy:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'numpy':\n"
+        "            seen.append(os.environ.get('OPENBLAS_THREAD_TIMEOUT'))\n"
+        "sys.meta_path.insert(0, Spy())\n"
+        "def main():\n"
+        "    print(*seen, os.environ.get('OPENBLAS_THREAD_TIMEOUT'))\n"
+        "    return 0\n"
+        "sys.modules['formation.scenarios.cli'] = types.SimpleNamespace(main=main)\n"
+        "import formation.__main__ as command\n"
         "command.entry()"
     )
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
@@ -188,23 +200,24 @@ def test_the_command_lets_openblas_threads_sleep_unless_told_otherwise(own):
         env["OPENBLAS_THREAD_TIMEOUT"] = own
     done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["4" if own is None else own]
+    assert done.stdout.split() == (["4", "None"] if own is None else [own, own])
 
 
-CODEGEN = (
+UNUSED_BY_A_RUN = (
     "formation.control.engine.embed",
     "formation.control.engine.replay",
     "formation.scenarios.jobs.replay",
+    "formation.control.laws.tracking",
 )
 
 
-def test_a_run_imports_none_of_codegens_modules(tmp_path):
-    """The command imported the C generator and replay writer of ``formation codegen`` for
-    every command."""
+def test_a_run_of_a_given_motion_imports_neither_codegen_nor_the_leaders_tracking(tmp_path):
+    """The command imported the C generator and replay writer of ``formation codegen``, and the
+    pipeline a planned leader's tracking controller, for every run."""
     script = (
         "import sys\nfrom formation.scenarios.cli import main\n"
         "code = main(['run', 'lines_and_arcs', '--no-plots', '--out', 'o'])\n"
-        f"print(code, *sorted(m for m in {CODEGEN!r} if m in sys.modules))"
+        f"print(code, *sorted(m for m in {UNUSED_BY_A_RUN!r} if m in sys.modules))"
     )
     done = subprocess.run(
         [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True

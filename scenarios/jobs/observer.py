@@ -7,12 +7,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from formation.control.laws.tracking import Box, Tracker, Tracking
 from formation.control.model.leader import DrivenMotion, Driver, LeaderMotion, drive
 from formation.planner.prediction import Predicted, Predictor
 from formation.scenarios.spec.scenario import Scenario
 
-if TYPE_CHECKING:  # only a replanning leader imports it
+if TYPE_CHECKING:  # only a planned leader imports them
+    from formation.control.laws.tracking import Tracker, Tracking
     from formation.planner.receding import Observation, RecedingPlan
 
 
@@ -22,7 +22,7 @@ def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
     return DrivenMotion(motion, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max)
 
 
-def tracking(scenario: Scenario) -> Tracking | None:
+def tracking(scenario: Scenario) -> "Tracking | None":
     """How the scenario's planned lead robot tracks its plan
     (:mod:`formation.control.laws.tracking`): at its rate, within its acceleration limits and
     the plan's velocity bounds; None for a robot without a rate or acceleration limits (it
@@ -30,6 +30,8 @@ def tracking(scenario: Scenario) -> Tracking | None:
     robot, problem = scenario.robot, scenario.planning
     if problem is None or (robot.rate is None and robot.a_max is None and robot.alpha_max is None):
         return None
+    from formation.control.laws.tracking import Box, Tracking
+
     inf = math.inf
     box = Box(
         problem.v_min,

@@ -16,7 +16,6 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.pacing import RELATIVE_SPEED
 from formation.control.events.phases import Phase
 from formation.control.events.transitions import TransitionError
-from formation.control.laws.tracking import TOLERANCE_M, Reference, Tracked, Tracking, track
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner.problem import PlanningProblem
@@ -34,6 +33,7 @@ from formation.scenarios.spec.errors import ScenarioError
 from formation.scenarios.spec.scenario import Scenario
 
 if TYPE_CHECKING:  # a run of a given motion imports none of the planner's solving modules
+    from formation.control.laws.tracking import Reference, Tracked, Tracking
     from formation.planner.executed import ExecutedMotion
     from formation.planner.receding import RecedingPlan
     from formation.planner.result import PlanResult
@@ -67,8 +67,8 @@ class PlanOutcome:
     build_time_s: float
     receding: "RecedingPlan | None" = None
     executed_clearance: float | None = None
-    tracking: Tracking | None = None
-    tracked: Tracked | None = None
+    tracking: "Tracking | None" = None
+    tracked: "Tracked | None" = None
     certified: PlanningProblem | None = None
 
     @property
@@ -85,7 +85,7 @@ class PlanOutcome:
         return self.result if self.receding is None else self.receding
 
 
-def _known_by_then(scenario: Scenario, receding: "RecedingPlan") -> list[tuple[Reference, int]]:
+def _known_by_then(scenario: Scenario, receding: "RecedingPlan") -> "list[tuple[Reference, int]]":
     """The plans in force as the leader knew them while it drove (each re-solve's plan from
     its time on): the pieces :func:`~formation.control.laws.tracking.track` drives."""
     dt, steps = scenario.dt, scenario.steps
@@ -104,6 +104,7 @@ def _executed(
 ) -> PlanOutcome:
     """The outcome of a plan: tracked at the robot's rate, the certified clearance (from the
     scenario's discs as they move) of the held commands' motion; else of the plan's own."""
+    from formation.control.laws.tracking import track
     from formation.planner.executed import certified_clearance, executed_clearance
 
     problem = scenario.planning
@@ -120,7 +121,7 @@ def _executed(
     return PlanOutcome(result, build, receding, clearance, follow, record, among)
 
 
-def _held(follow: Tracking, record: Tracked) -> "ExecutedMotion":
+def _held(follow: "Tracking", record: "Tracked") -> "ExecutedMotion":
     from formation.planner.executed import held_motion
 
     held = record.motion
@@ -272,6 +273,7 @@ def _checked_plan(
     beyond :data:`~formation.planner.executed.DEVIATION_M` the certificate is not the run's.
     Warns then, and where the tracked leader strays from its plan beyond
     :data:`~formation.control.laws.tracking.TOLERANCE_M`."""
+    from formation.control.laws.tracking import TOLERANCE_M
     from formation.planner.executed import DEVIATION_M
 
     summary = planned.summary

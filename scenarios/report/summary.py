@@ -11,10 +11,10 @@ from formation.control.analysis.shape import UnreachableShape
 from formation.control.engine.divergence import Divergence
 from formation.control.engine.trajectory import Trajectory
 from formation.control.laws.barrier import SafetyFilter, Status
-from formation.control.laws.tracking import Tracked
 from formation.scenarios.spec.scenario import Scenario
 
 if TYPE_CHECKING:  # a run of a given motion imports none of the planner's solving modules
+    from formation.control.laws.tracking import Tracked
     from formation.planner.receding import RecedingPlan
     from formation.planner.result import PlanResult
 
@@ -72,7 +72,7 @@ class PlanSummary:
         build_time_s: float,
         receding: "RecedingPlan | None" = None,
         executed_clearance: float | None = None,
-        tracked: Tracked | None = None,
+        tracked: "Tracked | None" = None,
     ) -> "PlanSummary":
         replans = failures = None
         braked: list[float] | None = None
