@@ -6,16 +6,29 @@ import sys
 from formation.interrupts import install
 
 EXIT_INTERRUPTED = 130
+THREAD_TIMEOUT = "OPENBLAS_THREAD_TIMEOUT"
+
+
+def _import_numpy() -> None:
+    """Import NumPy with its OpenBLAS threads sleeping as soon as they are idle: each starts
+    spinning 2**28 cycles for work when NumPy is imported, 0.06 s of CPU on every command
+    (none multiplies matrices large enough to need them). The variable is left as it was
+    afterwards: CasADi's own OpenBLAS, loaded later for Ipopt's plans, reads it as it loads,
+    and its threads stay as they were. A user's own setting stands for both."""
+    own = THREAD_TIMEOUT in os.environ
+    os.environ.setdefault(THREAD_TIMEOUT, "4")
+    try:
+        import numpy  # noqa: F401
+    finally:
+        if not own:
+            del os.environ[THREAD_TIMEOUT]
 
 
 def entry() -> None:
     """Take over Ctrl-C before the heavy imports, then run the command."""
     interrupts = install()
-    # OpenBLAS starts a thread per core when NumPy is imported, each spinning 2**28 cycles for
-    # work before it sleeps: 0.06 s of CPU on every command. Threads that sleep at once still
-    # wake for a large product (the centralized plan's). A user's own setting is kept.
-    os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
     try:
+        _import_numpy()
         from formation.scenarios.cli import main
 
         code = main()
