@@ -19,7 +19,7 @@ from formation.control.events.transitions import TransitionError
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner.problem import PlanningProblem
-from formation.scenarios.jobs.observer import tracking
+from formation.scenarios.jobs.observer import DrivenLeader, tracking
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
     Intervention,
@@ -173,7 +173,6 @@ def plan_leader(
     from formation.planner.footprint import FootprintPlanner, footprint_of
     from formation.planner.receding import median_max, plan_receding
     from formation.planner.solve import Planner
-    from formation.scenarios.jobs.observer import DrivenLeader
 
     if scenario.planning is None:
         raise ScenarioError(scenario.source, "leader.goal", "the leader's motion is not planned")
