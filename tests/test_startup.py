@@ -3,6 +3,7 @@ never Python's traceback. (The interpreter's own start-up, before any of formati
 runs, is Python's; formation keeps its share of that window small by importing nothing heavy
 before it takes over SIGINT.)"""
 
+import os
 import signal
 import subprocess
 import sys
@@ -126,3 +127,99 @@ def test_the_parser_reads_the_version_only_for_version(monkeypatch, capsys):
         parser().parse_args(["--version"])
     assert done.value.code == 0
     assert capsys.readouterr().out == f"formation {formation.__version__}\n"
+
+
+SOLVING = tuple(
+    f"formation.planner.{m}"
+    for m in (
+        "builds",
+        "compiled",
+        "transcription",
+        "stage",
+        "solve",
+        "solvers",
+        "receding",
+        "passing",
+        "footprint",
+        "braking",
+    )
+)
+
+
+SWEEP = ["sweep", "lines_and_arcs", "--set", "sensing.noise_l=0,0.01", "--no-plots", "--out", "s"]
+
+
+@pytest.mark.parametrize(
+    "argv, imported",
+    [
+        (["run", "lines_and_arcs", "--no-plots", "--out", "o"], False),
+        (SWEEP, False),
+        (["run", "corridor", "--no-plots", "--out", "o"], True),
+    ],
+    ids=["given", "sweep", "planned"],
+)
+def test_only_a_planned_leader_imports_the_planners_solving_modules(tmp_path, argv, imported):
+    """A run or sweep of a given motion imported the planner's NLP builders and receding
+    horizon (through the pipeline's, the summary's, the scenario's and the sweep runner's
+    imports): 25-40 ms of every start-up for nothing."""
+    script = (
+        "import sys\nfrom formation.scenarios.cli import main\ncode = main(sys.argv[1:])\n"
+        f"print(code, *sorted(m for m in {SOLVING!r} if m in sys.modules))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, *argv], cwd=tmp_path, capture_output=True, text=True
+    )
+    code, *loaded = done.stdout.split("\n")[-2].split()
+    assert code == "0", done.stdout + done.stderr
+    assert ("formation.planner.solve" in loaded) if imported else not loaded, loaded
+
+
+@pytest.mark.parametrize("own", [None, "28"])
+def test_numpys_openblas_threads_sleep_when_idle_and_casadis_are_left_alone(own):
+    """NumPy's OpenBLAS threads spun 2**28 cycles each after the import, 0.06 s of CPU on
+    every command. NumPy is imported with OPENBLAS_THREAD_TIMEOUT set, and the variable is
+    back as it was for the command (CasADi's OpenBLAS, loaded later by Ipopt, reads it then);
+    a user's own value stands."""
+    script = (
+        "import os, sys, types\n"
+        "seen = []\n"
+        "class Spy:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'numpy':\n"
+        "            seen.append(os.environ.get('OPENBLAS_THREAD_TIMEOUT'))\n"
+        "sys.meta_path.insert(0, Spy())\n"
+        "def main():\n"
+        "    print(*seen, os.environ.get('OPENBLAS_THREAD_TIMEOUT'))\n"
+        "    return 0\n"
+        "sys.modules['formation.scenarios.cli'] = types.SimpleNamespace(main=main)\n"
+        "import formation.__main__ as command\n"
+        "command.entry()"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
+    if own is not None:
+        env["OPENBLAS_THREAD_TIMEOUT"] = own
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == (["4", "None"] if own is None else [own, own])
+
+
+UNUSED_BY_A_RUN = (
+    "formation.control.engine.embed",
+    "formation.control.engine.replay",
+    "formation.scenarios.jobs.replay",
+    "formation.control.laws.tracking",
+)
+
+
+def test_a_run_of_a_given_motion_imports_neither_codegen_nor_the_leaders_tracking(tmp_path):
+    """The command imported the C generator and replay writer of ``formation codegen``, and the
+    pipeline a planned leader's tracking controller, for every run."""
+    script = (
+        "import sys\nfrom formation.scenarios.cli import main\n"
+        "code = main(['run', 'lines_and_arcs', '--no-plots', '--out', 'o'])\n"
+        f"print(code, *sorted(m for m in {UNUSED_BY_A_RUN!r} if m in sys.modules))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert done.stdout.split("\n")[-2].split() == ["0"], done.stdout + done.stderr

@@ -3,14 +3,17 @@ drives it (tracking the plans in force so far at its rate, within its accelerati
 and the discs as it predicts them from their measured centres; never their true future."""
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from formation.control.laws.tracking import Box, Tracker, Tracking
 from formation.control.model.leader import DrivenMotion, Driver, LeaderMotion, drive
 from formation.planner.prediction import Predicted, Predictor
-from formation.planner.receding import Observation, RecedingPlan
 from formation.scenarios.spec.scenario import Scenario
+
+if TYPE_CHECKING:  # only a planned leader imports them
+    from formation.control.laws.tracking import Tracker, Tracking
+    from formation.planner.receding import Observation, RecedingPlan
 
 
 def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
@@ -19,7 +22,7 @@ def driven(scenario: Scenario, motion: LeaderMotion) -> DrivenMotion:
     return DrivenMotion(motion, rate=robot.rate, a_max=robot.a_max, alpha_max=robot.alpha_max)
 
 
-def tracking(scenario: Scenario) -> Tracking | None:
+def tracking(scenario: Scenario) -> "Tracking | None":
     """How the scenario's planned lead robot tracks its plan
     (:mod:`formation.control.laws.tracking`): at its rate, within its acceleration limits and
     the plan's velocity bounds; None for a robot without a rate or acceleration limits (it
@@ -27,6 +30,8 @@ def tracking(scenario: Scenario) -> Tracking | None:
     robot, problem = scenario.robot, scenario.planning
     if problem is None or (robot.rate is None and robot.a_max is None and robot.alpha_max is None):
         return None
+    from formation.control.laws.tracking import Box, Tracking
+
     inf = math.inf
     box = Box(
         problem.v_min,
@@ -55,7 +60,9 @@ class DrivenLeader:
         self.pose = np.array(scenario.start[0], dtype=float)
         self.last: Predicted = self.predictor.predict(0.0, self.pose)
 
-    def __call__(self, t: float, so_far: RecedingPlan) -> Observation:
+    def __call__(self, t: float, so_far: "RecedingPlan") -> "Observation":
+        from formation.planner.receding import Observation
+
         dt = self.scenario.dt
         step = max(round(t / dt), self.step)
         if step > self.step:
