@@ -168,14 +168,13 @@ static int formation_check_measurement(int config, const formation_measurement* 
   if (!formation_within(m->desired, FORMATION_DESIRED, FORMATION_MAX_DISTANCE))
     return FORMATION_ERROR_MEASUREMENT;
   for (j = 0; j < m->obstacle_count; ++j)
-    if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j) ||
-        (m->obstacles_before &&
-         !formation_obstacle_row(m->obstacles_before + (long long)FORMATION_OBSTACLE * j)))
+    if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j))
       return FORMATION_ERROR_MEASUREMENT;
   return FORMATION_OK;
 }
 
-/* The other robots a filter senses: a count in range, each a sane pose and command. */
+/* What only the safety filter reads (never touched with it off): the other robots it senses,
+ * a count in range, each a sane pose and command, and the obstacles a tick before (or NULL). */
 static int formation_check_neighbours(const formation_measurement* m) {
   const casadi_real* row;
   int j;
@@ -186,6 +185,9 @@ static int formation_check_neighbours(const formation_measurement* m) {
     row = m->neighbours + (long long)FORMATION_OTHER * j;
     if (!formation_sane_leader(m->pose, row, row + 3)) return FORMATION_ERROR_MEASUREMENT;
   }
+  for (j = 0; m->obstacles_before && j < m->obstacle_count; ++j)
+    if (!formation_obstacle_row(m->obstacles_before + (long long)FORMATION_OBSTACLE * j))
+      return FORMATION_ERROR_MEASUREMENT;
   return FORMATION_OK;
 }
 

@@ -1,0 +1,87 @@
+/* What a newcomer integrating the exported controller from its docs ran into
+ * (tests/test_controller_review.py builds it against `formation codegen`'s output, under
+ * AddressSanitizer and UBSan where the compiler has them).
+ *
+ *   ./review before    obstacles_before is read only where the safety filter is on: with it
+ *                      off, a pointer that is not NULL and points nowhere is never touched.
+ * Each prints "name value" pairs. */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "formation_controller.h"
+
+static void review_follower(formation_follower* f, int config) {
+  memset(f, 0, sizeof *f);
+  f->config = config;
+  f->gains[0] = 0.1;
+  f->gains[1] = 1.0;
+  f->gains[2] = 1.0;
+  f->own_obstacle[FORMATION_OBSTACLE_X] = 3.0;
+  f->own_obstacle[FORMATION_OBSTACLE_RADIUS] = 0.3;
+  f->shared[FORMATION_SHARED_V_MAX] = 1.0;
+  f->shared[FORMATION_SHARED_W_MAX] = 2.0;
+  f->shared[FORMATION_SHARED_V_MIN] = -0.2;
+  f->shared[FORMATION_SHARED_A_MAX] = 2.0;
+  f->shared[FORMATION_SHARED_ALPHA_MAX] = 8.0;
+  f->shared[FORMATION_SHARED_STOP_SPEED] = 0.02;
+  f->shared[FORMATION_SHARED_DWELL] = 0.5;
+  f->shared[FORMATION_SHARED_ENTER] = 0.5;
+  f->shared[FORMATION_SHARED_EXIT] = 0.7;
+  f->shared[FORMATION_SHARED_CLEARANCE] = 0.8;
+  f->shared[FORMATION_SHARED_RAMP_RATE] = 1.0;
+  f->shared[FORMATION_SHARED_RAMP_MIN] = 1.0;
+  f->shared[FORMATION_SHARED_SINGULAR_ENTER] = 0.05;
+  f->shared[FORMATION_SHARED_SINGULAR_EXIT] = 0.15;
+  f->shared[FORMATION_SHARED_RADIUS] = 0.15;
+  f->tick = 0.02;
+}
+
+static void review_measure(formation_measurement* m) {
+  memset(m, 0, sizeof *m);
+  m->pose[0] = -1.0;
+  m->leader_pose[0][0] = 0.0;
+  m->leader_pose[1][1] = -1.2;
+  m->leader_velocity[0][0] = 0.5;
+  m->leader_velocity[1][0] = 0.5;
+  m->desired[0] = 1.0;
+  m->desired[1] = 2.8;
+}
+
+/* One step from a fresh state. */
+static int review_step(const formation_follower* f, const formation_measurement* m) {
+  formation_state s;
+  casadi_real c[2];
+  int status = formation_controller_init(f, 1.0, &s);
+  return status != FORMATION_OK ? status : formation_controller_step(f, &s, m, c);
+}
+
+static int review_before(void) {
+  static const casadi_real disc[FORMATION_OBSTACLE] = {30.0, 30.0, 0.3, 0, 0, 0};
+  formation_follower f;
+  formation_measurement m;
+  review_follower(&f, FORMATION_CONFIG_L_PSI_SWITCH_STOP);
+  review_measure(&m);
+  m.obstacles = disc;
+  m.obstacle_count = 1;
+  m.obstacles_before = (const casadi_real*)(uintptr_t)0x10; /* stale: the filter is off */
+  printf("off %d ", review_step(&f, &m));
+  f.filter[FORMATION_FILTER_ENABLED] = 1;
+  f.filter[FORMATION_FILTER_MARGIN] = 0.05;
+  f.filter[FORMATION_FILTER_GAIN] = 4.0;
+  f.filter[FORMATION_FILTER_PROJECTION] = 0.05;
+  f.filter[FORMATION_FILTER_RANGE] = FORMATION_NO_LIMIT;
+  f.filter[FORMATION_FILTER_TURN] = 0.3;
+  m.obstacles_before = NULL;
+  printf("on %d ", review_step(&f, &m));
+  m.obstacles_before = disc;
+  printf("on_before %d\n", review_step(&f, &m));
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  if (argc == 2 && strcmp(argv[1], "before") == 0) return review_before();
+  fprintf(stderr, "usage: review before\n");
+  return 2;
+}
