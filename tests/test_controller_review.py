@@ -2,12 +2,15 @@
 against `formation codegen`'s output (every configuration), under AddressSanitizer and UBSan
 where the compiler has them, every warning an error."""
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from formation.control.interface.status import Response, Status
+from formation.control.laws.barrier import FilterParam
 from formation.scenarios.cli.command import main
 
 PROGRAM = Path(__file__).parent / "controller_review.c"
@@ -47,3 +50,38 @@ def test_obstacles_before_is_not_read_with_the_filter_off(review):
     """With the filter off, obstacles_before = (pointer)0x10 crashed the step: it was checked
     row by row whatever the filter (formation_check_measurement)."""
     assert _said(review, "before") == {"off": 0, "on": 0, "on_before": 0}
+
+
+def _header_statuses(header: str) -> list[tuple[str, int]]:
+    block = header.split("/* Status codes. */", 1)[1].split("};", 1)[0]
+    return [(n, int(v)) for n, v in re.findall(r"\b(FORMATION_\w+) = (\d+)", block)]
+
+
+def test_the_readme_lists_every_status_the_header_declares(review):
+    """The README's status list stopped at 10 of the header's 12 codes."""
+    folder = review.parent
+    readme = (folder / "README.md").read_text()
+    listed = [(n, int(v)) for n, v in re.findall(r"^- `(FORMATION_\w+)` \((\d+)\): ", readme, re.M)]
+    statuses = _header_statuses((folder / "formation_controller.h").read_text())
+    assert listed == statuses == [(f"FORMATION_{s.name}", int(s)) for s in Status]
+    said = readme.split("### What each status means", 1)[1].split("Each status,", 1)[0]
+    for name, _ in statuses[1:]:
+        assert said.count(f"`{name}`") == 1, name  # each in one of the two things to do
+
+
+def test_the_example_holds_on_the_statuses_that_say_hold(review):
+    """follower.c's branch for a refused tick names exactly the statuses that say hold."""
+    example = (review.parent / "follower.c").read_text()
+    branch = example.split("} else if (", 1)[1].split(") {", 1)[0]
+    held = set(re.findall(r"status == (FORMATION_\w+)", branch))
+    assert held == {f"FORMATION_{s.name}" for s in Status if s.response is Response.HOLD}
+
+
+def test_the_readme_says_what_the_safety_filter_reads(review):
+    """The README's What to fill in never mentioned the filter or what it reads."""
+    readme = (review.parent / "README.md").read_text()
+    fill = readme.split("### What to fill in", 1)[1].split("### What each status", 1)[0]
+    for field in ("f.filter", "m.neighbours", "m.neighbour_count", "m.obstacles_before"):
+        assert f"`{field}" in fill, field
+    for number in FilterParam:
+        assert f"`FORMATION_FILTER_{number.name}`: " in fill, number

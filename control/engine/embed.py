@@ -9,6 +9,7 @@ from typing import Literal
 import casadi as ca
 
 from formation.control.engine.export import config_key, config_name, generate_controller
+from formation.control.engine.readme_parts import readme_fields
 from formation.control.engine.source import mark_unused
 from formation.control.engine.template import render
 from formation.control.interface.parameters import Shared, describe
@@ -58,6 +59,7 @@ def readme(real: Real, chosen: tuple[Config, ...]) -> str:
             "FOLLOWER_C": render("follower.c.in", {}).rstrip("\n"),
             "SHARED_COUNT": str(len(Shared)),
             "SHARED_TABLE": "\n".join(f"  - `{s.name}`: {describe(s)}" for s in Shared),
+            **readme_fields(),
         },
     )
 

@@ -20,6 +20,7 @@ from formation.control.engine.source import (
 from formation.control.engine.template import render
 from formation.control.interface.header import shared_rules
 from formation.control.interface.parameters import MAX_MAGNITUDE, describe
+from formation.control.interface.status import Status
 from formation.control.laws.barrier import FILTER_PARAMS
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP, Shared
@@ -30,22 +31,6 @@ MAX_OBSTACLES = 1 << 20
 MAX_NEIGHBOURS = 1 << 20
 """The most other robots one step takes (a bound on what a caller can pass, not a buffer)."""
 """The most obstacles one step takes (a bound on what a caller can pass, not a buffer)."""
-
-_STATUS = (
-    ("OK", "the command was computed and the state advanced"),
-    ("ERROR_NULL", "a pointer argument is NULL"),
-    ("ERROR_CONFIG", "config is not a FORMATION_CONFIG_* value"),
-    ("ERROR_TICK", "tick is not in (0, FORMATION_MAX_TICK] seconds"),
-    ("ERROR_NUMBER", "gains (d > 0, 0 < alpha * tick < 2), own_obstacle or held is out of range"),
-    ("ERROR_OBSTACLES", "obstacle_count is out of range or obstacles is NULL"),
-    ("ERROR_KERNEL", "a kernel failed"),
-    ("ERROR_PARAMETER", "a shared[] number is not finite or the limits or thresholds disagree"),
-    ("ERROR_MEASUREMENT", "a measured number is not finite or out of sane bounds"),
-    ("ERROR_COMMAND", "the command would leave sane bounds; nothing was changed"),
-    ("ERROR_STATE", "the state holds a non-finite number: it was not made by init and step"),
-    ("ERROR_NEIGHBOURS", "neighbour_count is out of range or neighbours is NULL"),
-)
-"""Appended only: a status keeps its number. Every status but OK leaves the state as it was."""
 
 MAX_COORDINATE = MAX_MAGNITUDE
 """m: the largest magnitude of a measured coordinate or angle the step takes (a scenario's)."""
@@ -133,7 +118,7 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
         render("config_flag.h.in", {"NAME": config_name(c).removeprefix("FORMATION_")})
         for c in kernels.chosen
     ).rstrip("\n")
-    status = ",\n".join(f"  FORMATION_{n} = {i} /* {why} */" for i, (n, why) in enumerate(_STATUS))
+    status = ",\n".join(f"  FORMATION_{s.name} = {int(s)} /* {s.doc} */" for s in Status)
     return render(
         "formation_controller.h.in",
         {
