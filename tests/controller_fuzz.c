@@ -223,6 +223,9 @@ static int fuzz_random(unsigned long long seed, long steps) {
       if (fuzz_uniform() < 0.05) s.decisions[j] = fuzz_any();
     memset(&m, 0, sizeof m);
     for (j = 0; j < 3 + 6 + 4 + FORMATION_DESIRED; ++j) all[j] = fuzz_any();
+    /* A shape's distances > 0 but at one call in ten (FORMATION_ERROR_DESIRED otherwise). */
+    if (fuzz_uniform() < 0.9)
+      for (j = 3 + 6 + 4; j < 3 + 6 + 4 + 2; ++j) all[j] = (casadi_real)fabs((double)all[j]);
     for (j = 0; j < 3 * FORMATION_OBSTACLE; ++j) rows[j] = fuzz_any();
     m.obstacles = rows;
     m.obstacle_count = (int)(fuzz_next() % 4);

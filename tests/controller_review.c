@@ -4,6 +4,8 @@
  *
  *   ./review before    obstacles_before is read only where the safety filter is on: with it
  *                      off, a pointer that is not NULL and points nowhere is never touched.
+ *   ./review desired   a shape no law can hold (l <= 0; l-l's second distance, l-obstacle's
+ *                      clearance <= 0) is refused with FORMATION_ERROR_DESIRED.
  * Each prints "name value" pairs. */
 #include <math.h>
 #include <stdint.h>
@@ -80,8 +82,40 @@ static int review_before(void) {
   return 0;
 }
 
+/* Shapes: [l, b] with b a bearing (l-psi, trail) or a length (l-l, l-obstacle). */
+static void review_shapes(const char* name, int config, int lengths) {
+  static const double bad_l[] = {0.0, -1.0, -1e-9, NAN, INFINITY};
+  formation_follower f;
+  formation_measurement m;
+  int k, desired = 0, ok;
+  review_follower(&f, config);
+  review_measure(&m);
+  ok = review_step(&f, &m) == FORMATION_OK;
+  for (k = 0; k < 5; ++k) {
+    review_measure(&m);
+    m.desired[0] = (casadi_real)bad_l[k];
+    /* A distance not > 0 is the shape's error; NaN and infinity any number's. */
+    desired += review_step(&f, &m) ==
+               (k < 3 ? FORMATION_ERROR_DESIRED : FORMATION_ERROR_MEASUREMENT);
+  }
+  review_measure(&m);
+  m.desired[1] = lengths ? 0.0 : -2.8;
+  printf("%s_ok %d %s_refused %d %s_second %d ", name, ok, name, desired, name,
+         review_step(&f, &m));
+}
+
+static int review_desired(void) {
+  review_shapes("l_psi", FORMATION_CONFIG_L_PSI, 0);
+  review_shapes("trail", FORMATION_CONFIG_TRAIL_SWITCH, 0);
+  review_shapes("l_l", FORMATION_CONFIG_L_L, 1);
+  review_shapes("l_obstacle", FORMATION_CONFIG_L_OBSTACLE, 1);
+  printf("ok %d desired %d\n", FORMATION_OK, FORMATION_ERROR_DESIRED);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   if (argc == 2 && strcmp(argv[1], "before") == 0) return review_before();
-  fprintf(stderr, "usage: review before\n");
+  if (argc == 2 && strcmp(argv[1], "desired") == 0) return review_desired();
+  fprintf(stderr, "usage: review before|desired\n");
   return 2;
 }

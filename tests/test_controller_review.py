@@ -85,3 +85,13 @@ def test_the_readme_says_what_the_safety_filter_reads(review):
         assert f"`{field}" in fill, field
     for number in FilterParam:
         assert f"`FORMATION_FILTER_{number.name}`: " in fill, number
+
+
+def test_a_shape_no_law_can_hold_is_refused_by_name(review):
+    """desired[0] = l <= 0 returned OK with a command while init refused held = -1."""
+    said = _said(review, "desired")
+    refused, ok = said.pop("desired"), said.pop("ok")
+    for law, lengths in (("l_psi", False), ("trail", False), ("l_l", True), ("l_obstacle", True)):
+        assert said[f"{law}_ok"] == 1 and said[f"{law}_refused"] == 5, law
+        # The second number: a bearing (any) for l-psi and trail, a distance for the others.
+        assert said[f"{law}_second"] == (refused if lengths else ok), law

@@ -167,6 +167,8 @@ static int formation_check_measurement(int config, const formation_measurement* 
       return FORMATION_ERROR_MEASUREMENT;
   if (!formation_within(m->desired, FORMATION_DESIRED, FORMATION_MAX_DISTANCE))
     return FORMATION_ERROR_MEASUREMENT;
+  for (j = 0; j < formation_config_distances[config]; ++j)
+    if (!(m->desired[j] > 0)) return FORMATION_ERROR_DESIRED;
   for (j = 0; j < m->obstacle_count; ++j)
     if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j))
       return FORMATION_ERROR_MEASUREMENT;

@@ -164,6 +164,7 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
             "STOPS": _flags([int(c.stop) for c in chosen]),
             "GUARDS": _flags([int(c.guard) for c in chosen]),
             "LEADERS": _flags([2 if c.kind == Kind.L_L else 1 for c in chosen]),
+            "DISTANCES": _flags([1 if c.kind.bearing else 2 for c in chosen]),
             "KERNELS": mark_unused(generated_kernels(kernels, real)),
             "KERNEL_CASES": cases,
             "CONTROL": shared_rules() + fixed_source("controller.c", "api.c"),

@@ -54,3 +54,7 @@ class Status(enum.IntEnum):
         "neighbour_count is out of range or neighbours is NULL (the filter on)",
         Response.HOLD,
     )
+    ERROR_DESIRED = (
+        "desired holds a distance that is not > 0 (l; l-l's second, l-obstacle's clearance)",
+        Response.HOLD,
+    )
