@@ -296,12 +296,14 @@ static int fuzz_limits(void) {
   if (formation_controller_init(&f, 1.0, &s) != FORMATION_ERROR_PARAMETER) ++wrong;
   f.shared[FORMATION_SHARED_V_MIN] = -FORMATION_NO_LIMIT;
   if (formation_controller_init(&f, 1.0, &s) != FORMATION_OK) ++wrong;
-  /* A sign slip or a gain the tick cannot hold (alpha * tick >= 2 diverges). */
+  /* A sign slip, or a gain the tick cannot hold (alpha * tick >= 2 diverges: the tick's). */
   for (k = 0; k < 4; ++k) {
     static const double gains[] = {-1, 0, -1e-9, 100};
     fuzz_follower(&f, FORMATION_CONFIG_L_PSI);
     f.gains[1 + k % 2] = (casadi_real)gains[k];
-    if (formation_controller_init(&f, 1.0, &s) != FORMATION_ERROR_NUMBER) ++wrong;
+    if (formation_controller_init(&f, 1.0, &s) !=
+        (k == 3 ? FORMATION_ERROR_TICK : FORMATION_ERROR_NUMBER))
+      ++wrong;
   }
   printf("wrong %d\n", wrong);
   return wrong != 0;

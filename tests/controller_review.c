@@ -6,6 +6,7 @@
  *                      off, a pointer that is not NULL and points nowhere is never touched.
  *   ./review desired   a shape no law can hold (l <= 0; l-l's second distance, l-obstacle's
  *                      clearance <= 0) is refused with FORMATION_ERROR_DESIRED.
+ *   ./review tick      a tick too long for the gains (alpha * tick >= 2) is a tick error.
  * Each prints "name value" pairs. */
 #include <math.h>
 #include <stdint.h>
@@ -113,9 +114,27 @@ static int review_desired(void) {
   return 0;
 }
 
+static int review_tick(void) {
+  formation_follower f;
+  formation_measurement m;
+  formation_state s;
+  review_follower(&f, FORMATION_CONFIG_L_PSI);
+  review_measure(&m);
+  f.tick = 2.5; /* within FORMATION_MAX_TICK, but alpha * tick = 2.5 */
+  printf("long %d ", review_step(&f, &m));
+  f.gains[1] = 100; /* a gain the nominal tick cannot hold either */
+  f.tick = 0.02;
+  printf("gain %d ", formation_controller_init(&f, 1.0, &s));
+  f.gains[1] = -1;
+  printf("negative %d tick %d number %d\n", formation_controller_init(&f, 1.0, &s),
+         FORMATION_ERROR_TICK, FORMATION_ERROR_NUMBER);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   if (argc == 2 && strcmp(argv[1], "before") == 0) return review_before();
   if (argc == 2 && strcmp(argv[1], "desired") == 0) return review_desired();
-  fprintf(stderr, "usage: review before|desired\n");
+  if (argc == 2 && strcmp(argv[1], "tick") == 0) return review_tick();
+  fprintf(stderr, "usage: review before|desired|tick\n");
   return 2;
 }

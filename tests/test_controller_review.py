@@ -95,3 +95,20 @@ def test_a_shape_no_law_can_hold_is_refused_by_name(review):
         assert said[f"{law}_ok"] == 1 and said[f"{law}_refused"] == 5, law
         # The second number: a bearing (any) for l-psi and trail, a distance for the others.
         assert said[f"{law}_second"] == (refused if lengths else ok), law
+
+
+def test_a_tick_too_long_for_the_gains_is_a_tick_error(review):
+    """alpha * tick >= 2 returned FORMATION_ERROR_NUMBER while the README and follower.c
+    promised FORMATION_ERROR_TICK for a stall; a gain out of range is still the gains'."""
+    said = _said(review, "tick")
+    assert said["long"] == said["gain"] == said["tick"] != said["number"] == said["negative"]
+
+
+def test_the_readme_says_what_the_step_does_with_a_lowered_limit_and_a_removed_row(review):
+    readme = " ".join((review.parent / "README.md").read_text().split())
+    assert (
+        "tightened mid-run (`V_MAX` or `W_MAX` lowered, `V_MIN` raised) takes effect at once"
+        in (readme)
+    )  # not within A_MAX
+    assert "keep the rows in a stable order" in readme  # an obstacle is its row index
+    assert "every configuration checks it" in readme  # own_obstacle

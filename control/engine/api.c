@@ -133,11 +133,12 @@ static int formation_check_follower(const formation_follower* f) {
   if (f->config < 0 || f->config >= FORMATION_CONFIGS) return FORMATION_ERROR_CONFIG;
   if (!formation_finite_number(f->tick) || !(f->tick > 0 && f->tick <= FORMATION_MAX_TICK))
     return FORMATION_ERROR_TICK;
-  /* A gain's error dynamics over a tick held are e <- (1 - alpha tick) e: stable below 2. */
   if (!formation_within(f->gains, 3, FORMATION_MAX_COORDINATE) || !(f->gains[0] > 0) ||
-      !(f->gains[1] > 0 && f->gains[1] * f->tick < 2) ||
-      !(f->gains[2] > 0 && f->gains[2] * f->tick < 2))
+      !(f->gains[1] > 0) || !(f->gains[2] > 0))
     return FORMATION_ERROR_NUMBER;
+  /* A gain's error dynamics over a tick held are e <- (1 - alpha tick) e: stable below 2, so
+   * a tick too long for the gains is the tick's error (a stall), not the gains'. */
+  if (!(f->gains[1] * f->tick < 2 && f->gains[2] * f->tick < 2)) return FORMATION_ERROR_TICK;
   if (!formation_obstacle_row(f->own_obstacle)) return FORMATION_ERROR_NUMBER;
   if (!formation_check_shared(f->config, f->shared)) return FORMATION_ERROR_PARAMETER;
   if (!formation_check_filter(f->filter)) return FORMATION_ERROR_PARAMETER;

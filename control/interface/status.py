@@ -33,9 +33,13 @@ class Status(enum.IntEnum):
     OK = "the command was computed and the state advanced", Response.COMMAND
     ERROR_NULL = "a pointer argument is NULL", Response.STOP
     ERROR_CONFIG = "config is not a FORMATION_CONFIG_* value", Response.STOP
-    ERROR_TICK = "tick is not in (0, FORMATION_MAX_TICK] seconds", Response.STOP
+    ERROR_TICK = (
+        "tick is not in (0, FORMATION_MAX_TICK] seconds, or is too long for the gains "
+        "(alpha1 * tick or alpha2 * tick >= 2: their error dynamics diverge)",
+        Response.STOP,
+    )
     ERROR_NUMBER = (
-        "gains (d > 0, 0 < alpha * tick < 2), own_obstacle or held is out of range",
+        "gains (d, alpha1, alpha2 > 0), own_obstacle or held is out of range",
         Response.STOP,
     )
     ERROR_OBSTACLES = "obstacle_count is out of range or obstacles is NULL", Response.HOLD
