@@ -7,6 +7,8 @@
  *   ./review desired   a shape no law can hold (l <= 0; l-l's second distance, l-obstacle's
  *                      clearance <= 0) is refused with FORMATION_ERROR_DESIRED.
  *   ./review tick      a tick too long for the gains (alpha * tick >= 2) is a tick error.
+ *   ./review defaults  formation_controller_defaults fills shared[] with the documented
+ *                      defaults (then each number, a line each).
  * Each prints "name value" pairs. */
 #include <math.h>
 #include <stdint.h>
@@ -131,10 +133,37 @@ static int review_tick(void) {
   return 0;
 }
 
+/* The documented defaults, then the robot's limits: a follower init takes. */
+static int review_defaults(void) {
+  formation_follower f;
+  formation_state s;
+  int k;
+  memset(&f, 0, sizeof f);
+  f.config = FORMATION_CONFIG_L_PSI_SWITCH_STOP;
+  f.gains[0] = 0.1;
+  f.gains[1] = f.gains[2] = 1.0;
+  f.tick = 0.02;
+  f.filter[FORMATION_FILTER_ENABLED] = 1;
+  printf("null %d ok %d ", formation_controller_defaults(NULL) == FORMATION_ERROR_NULL,
+         formation_controller_defaults(&f) == FORMATION_OK);
+  /* In float too: a float that is FORMATION_NO_LIMIT compares equal to it. */
+  printf("no_limit %d reverse %d filter_off %d ",
+         f.shared[FORMATION_SHARED_V_MAX] == FORMATION_NO_LIMIT,
+         f.shared[FORMATION_SHARED_V_MIN] == -FORMATION_NO_LIMIT,
+         f.filter[FORMATION_FILTER_ENABLED] == 0);
+  printf("init %d ", formation_controller_init(&f, 1.0, &s));
+  f.shared[FORMATION_SHARED_V_MAX] = 1.0;
+  f.shared[FORMATION_SHARED_W_MAX] = 2.0;
+  printf("limited %d\n", formation_controller_init(&f, 1.0, &s));
+  for (k = 0; k < FORMATION_SHARED; ++k) printf("%.17g\n", (double)f.shared[k]);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   if (argc == 2 && strcmp(argv[1], "before") == 0) return review_before();
   if (argc == 2 && strcmp(argv[1], "desired") == 0) return review_desired();
   if (argc == 2 && strcmp(argv[1], "tick") == 0) return review_tick();
-  fprintf(stderr, "usage: review before|desired|tick\n");
+  if (argc == 2 && strcmp(argv[1], "defaults") == 0) return review_defaults();
+  fprintf(stderr, "usage: review before|desired|tick|defaults\n");
   return 2;
 }

@@ -2,6 +2,7 @@
 against `formation codegen`'s output (every configuration), under AddressSanitizer and UBSan
 where the compiler has them, every warning an error."""
 
+import math
 import re
 import shutil
 import subprocess
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from formation.control.interface.parameters import NO_LIMIT, Shared, defaults
 from formation.control.interface.status import Response, Status
 from formation.control.laws.barrier import FilterParam
 from formation.scenarios.cli.command import main
@@ -112,3 +114,30 @@ def test_the_readme_says_what_the_step_does_with_a_lowered_limit_and_a_removed_r
     )  # not within A_MAX
     assert "keep the rows in a stable order" in readme  # an obstacle is its row index
     assert "every configuration checks it" in readme  # own_obstacle
+
+
+def test_the_defaults_helper_fills_the_documented_defaults(review):
+    """There was no way to fill shared[] but one number at a time, and in float a number set
+    to FORMATION_NO_LIMIT did not compare equal to it (1e300 is not a float)."""
+    ran = subprocess.run([str(review), "defaults"], capture_output=True, text=True, timeout=60)
+    assert ran.returncode == 0, ran.stderr[-3000:]
+    first, *numbers = ran.stdout.splitlines()
+    words = first.split()
+    said = {words[k]: int(words[k + 1]) for k in range(0, len(words), 2)}
+    assert said == {
+        "null": 1,
+        "ok": 1,
+        "no_limit": 1,
+        "reverse": 1,
+        "filter_off": 1,
+        "init": 0,
+        "limited": 0,
+    }
+    got = [float(x) for x in numbers]
+    got[Shared.V_MAX], got[Shared.W_MAX] = NO_LIMIT, NO_LIMIT  # the limits set after it
+    float_build = "casadi_real float" in (review.parent / "formation_controller.h").read_text()
+    want = [
+        math.copysign(math.inf, d) if float_build and abs(d) == NO_LIMIT else d for d in defaults()
+    ]
+    want[Shared.V_MAX], want[Shared.W_MAX] = NO_LIMIT, NO_LIMIT
+    assert got == pytest.approx(want, rel=1e-7)

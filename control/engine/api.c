@@ -194,6 +194,14 @@ static int formation_check_neighbours(const formation_measurement* m) {
   return FORMATION_OK;
 }
 
+int formation_controller_defaults(formation_follower* f) {
+  long long k;
+  if (!f) return FORMATION_ERROR_NULL;
+  for (k = 0; k < FORMATION_SHARED; ++k) f->shared[k] = formation_shared_defaults[k];
+  for (k = 0; k < FORMATION_FILTER_PARAMS; ++k) f->filter[k] = 0;
+  return FORMATION_OK;
+}
+
 int formation_controller_init(const formation_follower* f, casadi_real held,
     formation_state* s) {
   long long k;

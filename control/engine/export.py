@@ -133,7 +133,8 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
             "MAX_TICK": repr(MAX_TICK),
             "NO_COMMAND": repr(NO_COMMAND),
             "NO_RAMP": repr(NO_RAMP),
-            "NO_LIMIT": repr(NO_LIMIT),
+            # float: a float's infinity, so `x == FORMATION_NO_LIMIT` holds for a float x.
+            "NO_LIMIT": "INFINITY" if real == "float" else repr(NO_LIMIT),
             "SHARED_ROWS": _shared_rows(),
             "CONFIG_ROWS": config_rows,
             "CONFIG_FLAGS": config_flags,

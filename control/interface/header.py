@@ -11,6 +11,7 @@ from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
     ABOVE,
     MAX_MAGNITUDE,
+    NO_LIMIT,
     SHARED,
     Feature,
     Rule,
@@ -87,6 +88,12 @@ def interface_defines() -> str:
     )
 
 
+def _default(value: float) -> str:
+    if abs(value) == NO_LIMIT:
+        return ("-" if value < 0 else "") + "FORMATION_NO_LIMIT"
+    return repr(value)
+
+
 def shared_rules() -> str:
     """The tables the exported step checks ``shared[]`` by."""
     return str(
@@ -97,6 +104,7 @@ def shared_rules() -> str:
                 "FEATURE_ROWS": _rows("FORMATION_FEATURE_", Feature, {}),
                 "RULES": ", ".join(f"FORMATION_RULE_{s.rule.name}" for s in Shared),
                 "FEATURES": ", ".join(f"FORMATION_FEATURE_{s.feature.name}" for s in Shared),
+                "DEFAULTS": ", ".join(_default(s.default) for s in Shared),
                 "ORDERINGS": str(len(ABOVE)),
                 "ABOVE": ", ".join(
                     f"{{FORMATION_SHARED_{a.name}, FORMATION_SHARED_{b.name}}}" for a, b in ABOVE
