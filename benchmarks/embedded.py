@@ -6,10 +6,13 @@ how far each replay's commands are from the rollout's, the code size of the cont
 replay step (its reading and writing included) against one follower step of the rollout
 engine. Also the controller's code size on the Cortex-M4F (``arm-none-eabi-size`` of
 ``formation_controller_arm.o``, text) for the whole export and for each configuration exported
-alone (``codegen --configs NAME``), double and float. Prints JSON; ``--out FILE`` also writes it
-(``benchmarks/results/embedded.json``)."""
+alone (``codegen --configs NAME``), double and float, and ``source_sha256``: the hash of the
+exported controller it measured (:func:`source_sha256`; tests/test_embedded_results.py fails
+when today's export differs, so a stale table cannot pass). Prints JSON; ``--out FILE`` also
+writes it (``benchmarks/results/embedded.json``)."""
 
 import argparse
+import hashlib
 import shutil
 import subprocess
 import sys
@@ -29,6 +32,30 @@ from formation.scenarios import load_scenario
 from formation.scenarios.cli import main
 from formation.scenarios.jobs.observer import driven
 from formation.scenarios.jobs.pipeline import leader_motion
+
+MEASURED = ("formation_controller.h", "formation_controller.c")
+"""The files of an export whose code the table measures."""
+REFRESH = "python benchmarks/embedded.py --out benchmarks/results/embedded.json"
+"""How to measure the table again (needs arm-none-eabi-gcc and qemu-system-arm)."""
+
+
+def source_sha256(exports: dict[str, Path]) -> str:
+    """The SHA-256 of the controller's source in the whole export's folders, by precision
+    (``double``, then ``float``)."""
+    digest = hashlib.sha256()
+    for real in ("double", "float"):
+        for name in MEASURED:
+            digest.update((exports[real] / name).read_bytes())
+    return digest.hexdigest()
+
+
+def current_source_sha256() -> str:
+    """:func:`source_sha256` of the export ``formation codegen`` writes today."""
+    with tempfile.TemporaryDirectory() as scratch:
+        folders = {real: Path(scratch) / real for real in ("double", "float")}
+        generate_laws(folders["double"], "double")
+        generate_laws(folders["float"], "float")
+        return source_sha256(folders)
 
 
 def _commands(path: Path) -> np.ndarray:
@@ -135,6 +162,10 @@ def measure(name: str, repeats: int) -> dict[str, Any]:
             result[real] = {"steps": steps, "host": host, "arm": _arm(out) if arm else None}
         if arm:
             result["code_text"] = code_sizes(Path(scratch) / "sizes")
+            sizes = Path(scratch) / "sizes"
+            result["source_sha256"] = source_sha256(
+                {r: sizes / r / "all" for r in ("double", "float")}
+            )
     engine = _engine_step_s(name, repeats)
     result["engine_follower_step_s"] = engine
     result["replay_step_over_engine_step"] = result["double"]["host"]["replay_s_per_step"] / engine
