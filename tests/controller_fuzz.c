@@ -223,6 +223,9 @@ static int fuzz_random(unsigned long long seed, long steps) {
       if (fuzz_uniform() < 0.05) s.decisions[j] = fuzz_any();
     memset(&m, 0, sizeof m);
     for (j = 0; j < 3 + 6 + 4 + FORMATION_DESIRED; ++j) all[j] = fuzz_any();
+    /* A shape's distances > 0 but at one call in ten (FORMATION_ERROR_DESIRED otherwise). */
+    if (fuzz_uniform() < 0.9)
+      for (j = 3 + 6 + 4; j < 3 + 6 + 4 + 2; ++j) all[j] = (casadi_real)fabs((double)all[j]);
     for (j = 0; j < 3 * FORMATION_OBSTACLE; ++j) rows[j] = fuzz_any();
     m.obstacles = rows;
     m.obstacle_count = (int)(fuzz_next() % 4);
@@ -293,12 +296,14 @@ static int fuzz_limits(void) {
   if (formation_controller_init(&f, 1.0, &s) != FORMATION_ERROR_PARAMETER) ++wrong;
   f.shared[FORMATION_SHARED_V_MIN] = -FORMATION_NO_LIMIT;
   if (formation_controller_init(&f, 1.0, &s) != FORMATION_OK) ++wrong;
-  /* A sign slip or a gain the tick cannot hold (alpha * tick >= 2 diverges). */
+  /* A sign slip, or a gain the tick cannot hold (alpha * tick >= 2 diverges: the tick's). */
   for (k = 0; k < 4; ++k) {
     static const double gains[] = {-1, 0, -1e-9, 100};
     fuzz_follower(&f, FORMATION_CONFIG_L_PSI);
     f.gains[1 + k % 2] = (casadi_real)gains[k];
-    if (formation_controller_init(&f, 1.0, &s) != FORMATION_ERROR_NUMBER) ++wrong;
+    if (formation_controller_init(&f, 1.0, &s) !=
+        (k == 3 ? FORMATION_ERROR_TICK : FORMATION_ERROR_NUMBER))
+      ++wrong;
   }
   printf("wrong %d\n", wrong);
   return wrong != 0;

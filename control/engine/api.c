@@ -133,11 +133,12 @@ static int formation_check_follower(const formation_follower* f) {
   if (f->config < 0 || f->config >= FORMATION_CONFIGS) return FORMATION_ERROR_CONFIG;
   if (!formation_finite_number(f->tick) || !(f->tick > 0 && f->tick <= FORMATION_MAX_TICK))
     return FORMATION_ERROR_TICK;
-  /* A gain's error dynamics over a tick held are e <- (1 - alpha tick) e: stable below 2. */
   if (!formation_within(f->gains, 3, FORMATION_MAX_COORDINATE) || !(f->gains[0] > 0) ||
-      !(f->gains[1] > 0 && f->gains[1] * f->tick < 2) ||
-      !(f->gains[2] > 0 && f->gains[2] * f->tick < 2))
+      !(f->gains[1] > 0) || !(f->gains[2] > 0))
     return FORMATION_ERROR_NUMBER;
+  /* A gain's error dynamics over a tick held are e <- (1 - alpha tick) e: stable below 2, so
+   * a tick too long for the gains is the tick's error (a stall), not the gains'. */
+  if (!(f->gains[1] * f->tick < 2 && f->gains[2] * f->tick < 2)) return FORMATION_ERROR_TICK;
   if (!formation_obstacle_row(f->own_obstacle)) return FORMATION_ERROR_NUMBER;
   if (!formation_check_shared(f->config, f->shared)) return FORMATION_ERROR_PARAMETER;
   if (!formation_check_filter(f->filter)) return FORMATION_ERROR_PARAMETER;
@@ -167,15 +168,16 @@ static int formation_check_measurement(int config, const formation_measurement* 
       return FORMATION_ERROR_MEASUREMENT;
   if (!formation_within(m->desired, FORMATION_DESIRED, FORMATION_MAX_DISTANCE))
     return FORMATION_ERROR_MEASUREMENT;
+  for (j = 0; j < formation_config_distances[config]; ++j)
+    if (!(m->desired[j] > 0)) return FORMATION_ERROR_DESIRED;
   for (j = 0; j < m->obstacle_count; ++j)
-    if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j) ||
-        (m->obstacles_before &&
-         !formation_obstacle_row(m->obstacles_before + (long long)FORMATION_OBSTACLE * j)))
+    if (!formation_obstacle_row(m->obstacles + (long long)FORMATION_OBSTACLE * j))
       return FORMATION_ERROR_MEASUREMENT;
   return FORMATION_OK;
 }
 
-/* The other robots a filter senses: a count in range, each a sane pose and command. */
+/* What only the safety filter reads (never touched with it off): the other robots it senses,
+ * a count in range, each a sane pose and command, and the obstacles a tick before (or NULL). */
 static int formation_check_neighbours(const formation_measurement* m) {
   const casadi_real* row;
   int j;
@@ -186,6 +188,17 @@ static int formation_check_neighbours(const formation_measurement* m) {
     row = m->neighbours + (long long)FORMATION_OTHER * j;
     if (!formation_sane_leader(m->pose, row, row + 3)) return FORMATION_ERROR_MEASUREMENT;
   }
+  for (j = 0; m->obstacles_before && j < m->obstacle_count; ++j)
+    if (!formation_obstacle_row(m->obstacles_before + (long long)FORMATION_OBSTACLE * j))
+      return FORMATION_ERROR_MEASUREMENT;
+  return FORMATION_OK;
+}
+
+int formation_controller_defaults(formation_follower* f) {
+  long long k;
+  if (!f) return FORMATION_ERROR_NULL;
+  for (k = 0; k < FORMATION_SHARED; ++k) f->shared[k] = formation_shared_defaults[k];
+  for (k = 0; k < FORMATION_FILTER_PARAMS; ++k) f->filter[k] = 0;
   return FORMATION_OK;
 }
 
