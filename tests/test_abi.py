@@ -3,11 +3,13 @@
 them; a reordered or retyped field is caught."""
 
 import ctypes
+import dataclasses
 
 import numpy as np
 import pytest
 
 from formation.control.engine import binding
+from formation.control.interface import structs
 from formation.control.interface.abi import c_layouts, ctypes_layout, mismatches
 
 SHARED = {"formation_problem": binding._Problem, "formation_outputs": binding._Outputs}
@@ -51,3 +53,25 @@ def test_the_codes_are_allocated_as_wide_as_the_c_writes_them(layouts):
     assert np.dtype(binding.CODE_DTYPE).itemsize == written["obstacle"].pointee
     for name in ("mode", "filtered"):
         assert np.dtype(binding.MODE_DTYPE).itemsize == written[name].pointee
+
+
+def test_the_bindings_are_the_declared_structures_field_for_field():
+    for declared, mirror in (
+        (structs.PROBLEM, binding._Problem),
+        (structs.OUTPUTS, binding._Outputs),
+    ):
+        assert [n for n, _ in mirror._fields_] == [f.name for f in declared.fields]
+
+
+def test_a_field_added_to_the_declaration_reaches_the_c_and_the_ctypes_alike():
+    added = structs.Field("added", structs.Scalar.SMALL, "a probe's field")
+    fields = list(structs.PROBLEM.fields)
+    fields.insert(fields.index(structs.PROBLEM.field("h")), added)
+    declared = dataclasses.replace(structs.PROBLEM, fields=tuple(fields))
+    mirror = {"formation_problem": structs.ctypes_structure(declared)}
+    c = c_layouts(mirror, declared=(declared, structs.OUTPUTS))
+    assert mismatches(mirror, c) == []
+    assert c["formation_problem"]["added"].size == 1
+    before = ctypes_layout(binding._Problem)
+    assert c["formation_problem"]["h"].offset > before["h"].offset
+    assert c["formation_problem"]["-"].size > before["-"].size

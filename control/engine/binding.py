@@ -14,6 +14,7 @@ from formation.control.engine.compiler import FLAGS, Build, CompilerConfigError,
 from formation.control.engine.kernels import stage_ids
 from formation.control.engine.layout import FormationData
 from formation.control.engine.source import LIBRARY, SYMBOLS, VERSION, engine_recipe
+from formation.control.interface.structs import OUTPUTS, PROBLEM, ctypes_structure
 from formation.control.laws.slots import DESIRED, OBSTACLE
 
 ENGINE_FLAGS = (
@@ -38,61 +39,11 @@ _B = ctypes.POINTER(_SMALL)
 MODE_DTYPE = np.int8
 """What the driver writes a mode code and the safety filter's status as (C's ``signed char``:
 ``_SMALL``)."""
-_LL = ctypes.c_longlong
 
 
-class _Problem(ctypes.Structure):
-    _fields_ = [
-        ("size", _LL),
-        ("robots", _LL),
-        ("followers", _LL),
-        ("obstacles", _LL),
-        ("steps", _LL),
-        ("order", _L),
-        ("kernel", _L),
-        ("leaders", _L),
-        ("switching", _L),
-        ("gains", _D),
-        ("own_obstacle", _D),
-        ("shared", _D),
-        ("decisions", _D),
-        ("pose0", _D),
-        ("obstacle_rows", _D),
-        ("obstacle_stride", _LL),
-        ("desired", _D),
-        ("desired_stride", _LL),
-        ("lead", _D),
-        ("h", ctypes.c_double),
-        ("delay", _LL),
-        ("window", _LL),
-        ("estimate", _LL),
-        ("noise", _D),
-        ("prior_velocity", _D),
-        ("ticks", _LL),
-        ("desired_rows", _LL),
-        ("obstacle_steps", _LL),
-        ("noise_rows", _LL),
-        ("filter", _D),
-        ("leader_command", _D),
-        ("obstacle_before", _D),
-        ("stage", _L),
-    ]
-
-
-class _Outputs(ctypes.Structure):
-    _fields_ = [
-        ("pose", _D),
-        ("control", _D),
-        ("sin_gap", _D),
-        ("mode", _B),
-        ("obstacle", _I),
-        ("samples", _LL),
-        ("diverged_robot", _LL),
-        ("diverged_reason", _LL),
-        ("decisions", _D),
-        ("nominal", _D),
-        ("filtered", _B),
-    ]
+_Problem = ctypes_structure(PROBLEM)
+_Outputs = ctypes_structure(OUTPUTS)
+"""The driver's structures, as :mod:`formation.control.interface.structs` declares them."""
 
 
 @dataclass(frozen=True)
@@ -206,41 +157,41 @@ class CompiledEngine:
         noise = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.noise, float)
         prior = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.prior_velocity)
         problem = _Problem(
-            ctypes.sizeof(_Problem),
-            robots,
-            count,
-            obstacles.shape[-2],
-            steps,
-            ptr(np.ascontiguousarray(data.order), _L),
-            ptr(np.ascontiguousarray(data.kernel), _L),
-            ptr(np.ascontiguousarray(data.leaders), _L),
-            ptr(np.ascontiguousarray(data.switching), _L),
-            ptr(np.ascontiguousarray(data.gains), _D),
-            ptr(np.ascontiguousarray(data.own_obstacle), _D),
-            ptr(np.ascontiguousarray(data.shared), _D),
-            ptr(np.ascontiguousarray(data.decisions), _D),
-            ptr(np.ascontiguousarray(pose0, dtype=float), _D),
-            ptr(moving, _D),
-            obstacle_stride,
-            ptr(wanted, _D),
-            desired_stride,
-            ptr(np.ascontiguousarray(lead, dtype=float), _D),
-            h,
-            0 if sampling is None else sampling.delay,
-            0 if sampling is None else sampling.window,
-            0 if sampling is None else int(sampling.estimate),
-            ptr(noise, _D),
-            ptr(prior, _D),
-            1 if sampling is None else sampling.ticks,
-            1 if desired_stride == 0 else wanted.size // desired_stride,
-            1 if obstacle_stride == 0 else moving.size // obstacle_stride,
-            0 if sampling is None else noise.shape[0],
-            ptr(np.ascontiguousarray(data.filter, dtype=float), _D),
-            ptr(np.ascontiguousarray(data.leader_command, dtype=float), _D),
-            ptr(np.ascontiguousarray(data.obstacle_before, dtype=float), _D)
+            size=ctypes.sizeof(_Problem),
+            robots=robots,
+            followers=count,
+            obstacles=obstacles.shape[-2],
+            steps=steps,
+            order=ptr(np.ascontiguousarray(data.order), _L),
+            kernel=ptr(np.ascontiguousarray(data.kernel), _L),
+            leaders=ptr(np.ascontiguousarray(data.leaders), _L),
+            switching=ptr(np.ascontiguousarray(data.switching), _L),
+            gains=ptr(np.ascontiguousarray(data.gains), _D),
+            own_obstacle=ptr(np.ascontiguousarray(data.own_obstacle), _D),
+            shared=ptr(np.ascontiguousarray(data.shared), _D),
+            decisions=ptr(np.ascontiguousarray(data.decisions), _D),
+            pose0=ptr(np.ascontiguousarray(pose0, dtype=float), _D),
+            obstacle_rows=ptr(moving, _D),
+            obstacle_stride=obstacle_stride,
+            desired=ptr(wanted, _D),
+            desired_stride=desired_stride,
+            lead=ptr(np.ascontiguousarray(lead, dtype=float), _D),
+            h=h,
+            delay=0 if sampling is None else sampling.delay,
+            window=0 if sampling is None else sampling.window,
+            estimate=0 if sampling is None else int(sampling.estimate),
+            noise=ptr(noise, _D),
+            prior_velocity=ptr(prior, _D),
+            ticks=1 if sampling is None else sampling.ticks,
+            desired_rows=1 if desired_stride == 0 else wanted.size // desired_stride,
+            obstacle_steps=1 if obstacle_stride == 0 else moving.size // obstacle_stride,
+            noise_rows=0 if sampling is None else noise.shape[0],
+            filter=ptr(np.ascontiguousarray(data.filter, dtype=float), _D),
+            leader_command=ptr(np.ascontiguousarray(data.leader_command, dtype=float), _D),
+            obstacle_before=ptr(np.ascontiguousarray(data.obstacle_before, dtype=float), _D)
             if data.obstacle_before.size
             else None,
-            ptr(stage_ids(data.kernel, data.shared), _L),
+            stage=ptr(stage_ids(data.kernel, data.shared), _L),
         )
         samples = steps + 1
         result = Rollout(
@@ -257,11 +208,11 @@ class CompiledEngine:
             return None if array is None else array.ctypes.data_as(kind)
 
         outputs = _Outputs(
-            out(result.pose, _D),
-            out(result.control, _D),
-            out(result.sin_gap, _D),
-            out(result.mode, _B),
-            out(result.obstacle, _I),
+            pose=out(result.pose, _D),
+            control=out(result.control, _D),
+            sin_gap=out(result.sin_gap, _D),
+            mode=out(result.mode, _B),
+            obstacle=out(result.obstacle, _I),
         )
         kept = np.array(data.decisions, dtype=float, order="C")
         outputs.decisions = kept.ctypes.data_as(_D)

@@ -16,52 +16,8 @@ enum {
   NOISE = FORMATION_NOISE, PER_LEADER = FORMATION_NOISE_PER_LEADER
 };
 
-typedef struct {
-  long long size;               /* sizeof(formation_problem) as the caller laid it out */
-  long long robots, followers, obstacles, steps;
-  const long long* order;       /* (F,) follower indices, leaders first */
-  const long long* kernel;      /* (F,) the follower's configuration index */
-  const long long* leaders;     /* (F, 2) robot indices; -1: none */
-  const long long* switching;   /* (F,) 1: switches to the obstacle law near obstacles */
-  const double* gains;          /* (F, 3) [d, alpha1, alpha2] */
-  const double* own_obstacle;   /* (F, OBSTACLE) an obstacle law's obstacle */
-  const double* shared;         /* the shared numbers */
-  const double* decisions;      /* (F, DECISIONS) at the start */
-  const double* pose0;          /* (R, 3) at the start */
-  const double* obstacle_rows;  /* (steps, O, OBSTACLE), row stride obstacle_stride (0: static) */
-  long long obstacle_stride;
-  const double* desired;        /* (steps, F, DESIRED) shapes and rates, row stride
-                                   desired_stride (0: one row) */
-  long long desired_stride;
-  const double* lead;           /* (steps, 6): the leader's [v, w] at t, t + h/2, t + h */
-  double h;
-  long long delay, window, estimate; /* sampled rollouts only */
-  const double* noise;          /* (steps + 1, F, NOISE): [l, psi, v, w] per leader slot */
-  const double* prior_velocity; /* (R, 2): what is heard before the first delayed sample */
-  long long ticks;              /* sampled rollouts: steps per control tick (at least 1) */
-  long long desired_rows;       /* rows of desired: 1 (stride 0) or steps */
-  long long obstacle_steps;     /* rows of obstacle_rows: 1 (stride 0) or steps */
-  long long noise_rows;         /* sampled rollouts: rows of noise, steps + 1 */
-  const double* filter;         /* the safety filter's numbers (FORMATION_FILTER_*) */
-  const double* leader_command; /* [v, w] the lead robot applied before the start */
-  const double* obstacle_before; /* (O, OBSTACLE) a step before the start, NULL: none */
-  const long long* stage;       /* (F,) the follower's stage kernel (its configuration's) */
-} formation_problem;
-
-typedef struct {
-  double* pose;    /* (steps + 1, R, 3) */
-  double* control; /* (steps + 1, R, 2) */
-  double* sin_gap; /* (steps + 1, R) or NULL */
-  signed char* mode; /* (steps + 1, R) */
-  int* obstacle;   /* (steps + 1, R) or NULL */
-  long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
-  long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
-  long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
-  double* decisions; /* (F, DECISIONS) written unless NULL: the memory a next rollout from the
-                        last sample starts with (before the last sample's own decision) */
-  double* nominal;  /* (steps + 1, R, 2) or NULL: the laws' commands before the safety filter */
-  signed char* filtered; /* (steps + 1, R) or NULL: the filter's FORMATION_FILTER_STATUS_* */
-} formation_outputs;
+/* formation_problem and formation_outputs precede this file: they are rendered from
+ * formation.control.interface.structs, as their ctypes mirrors are. */
 
 typedef struct {
   formation_scratch scratch;

@@ -25,8 +25,9 @@ from formation.control.engine.divergence import (
 )
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.template import render
-from formation.control.interface.header import interface_defines
+from formation.control.interface.header import interface_defines, struct_typedefs
 from formation.control.interface.signals import ARGS, RESULTS, STAGE_ARGS, STAGE_RESULTS
+from formation.control.interface.structs import ENGINE_STRUCTS, Struct
 from formation.control.laws.barrier import (
     NEIGHBOUR,
     NEIGHBOURS,
@@ -192,6 +193,7 @@ ENGINE_TEMPLATES = (
     "stage_tables.c.in",
     "kernels_banner.c.in",
     "interface.h.in",
+    "struct.h.in",
 )
 """The templates the engine's units are rendered from (part of its cache key)."""
 
@@ -225,9 +227,11 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     return units
 
 
-def driver_unit(kernels: KernelSet) -> str:
-    """The driver's translation unit: it declares the kernels (defined in the other units)."""
+def driver_unit(kernels: KernelSet, structs: Sequence[Struct] = ENGINE_STRUCTS) -> str:
+    """The driver's translation unit: it declares the kernels (defined in the other units) and
+    the ``structs`` it shares with its ctypes bindings."""
     values = {
+        "STRUCTS": struct_typedefs(structs),
         "PROTOTYPES": _prototypes(kernels),
         "DEFINES": kernel_defines(kernels, stages=True),
         "TABLE": kernel_table(kernels).rstrip("\n"),

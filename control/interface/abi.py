@@ -5,6 +5,7 @@ translation unit prints every field's offset and size, compared field by field w
 import ctypes
 import subprocess
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from formation.control.engine.compiler import CompilerError, compiler
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.source import driver_unit
 from formation.control.engine.template import render
+from formation.control.interface.structs import ENGINE_STRUCTS, Struct
 
 
 @dataclass(frozen=True)
@@ -57,19 +59,28 @@ def _rows(structs: dict[str, type[ctypes.Structure]]) -> str:
     return "\n".join(rows)
 
 
-def probe_source(structs: dict[str, type[ctypes.Structure]], kernels: KernelSet) -> str:
-    """The probe's C text for ``structs`` (C name: its ctypes mirror)."""
+def probe_source(
+    structs: dict[str, type[ctypes.Structure]],
+    kernels: KernelSet,
+    declared: Sequence[Struct] = ENGINE_STRUCTS,
+) -> str:
+    """The probe's C text for ``structs`` (C name: its ctypes mirror), the driver's structures
+    rendered from ``declared``."""
     stubs = "\n".join(f"FORMATION_STUB({f.name()})" for f in kernels.engine())
-    fields = {"DRIVER": driver_unit(kernels), "STUBS": stubs, "ROWS": _rows(structs)}
+    driver = driver_unit(kernels, declared)
+    fields = {"DRIVER": driver, "STUBS": stubs, "ROWS": _rows(structs)}
     return str(render("layout_probe.c.in", fields))
 
 
 def c_layouts(
-    structs: dict[str, type[ctypes.Structure]], kernels: KernelSet | None = None
+    structs: dict[str, type[ctypes.Structure]],
+    kernels: KernelSet | None = None,
+    declared: Sequence[Struct] = ENGINE_STRUCTS,
 ) -> dict[str, Layout]:
-    """The C layout of every structure of ``structs`` (by its C name), compiled and run; a
-    field the C structure lacks fails the build (CompilerError)."""
-    source = probe_source(structs, kernels or KernelSet())
+    """The C layout of every structure of ``structs`` (by its C name), compiled and run with
+    the driver's structures rendered from ``declared``; a field the C structure lacks fails
+    the build (CompilerError)."""
+    source = probe_source(structs, kernels or KernelSet(), declared)
     with tempfile.TemporaryDirectory() as folder:
         path, binary = Path(folder) / "probe.c", Path(folder) / "probe"
         path.write_text(source)

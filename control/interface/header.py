@@ -31,6 +31,7 @@ from formation.control.interface.signals import (
     StageIn,
     StageOut,
 )
+from formation.control.interface.structs import Struct
 
 
 def _rows(prefix: str, members: Iterable[enum.IntEnum], notes: dict[str, str]) -> str:
@@ -104,3 +105,17 @@ def shared_rules() -> str:
             },
         )
     )
+
+
+def struct_typedef(struct: Struct) -> str:
+    """``struct``'s C ``typedef``, each field with its comment (``templates/struct.h.in``)."""
+    width = max(len(f.declaration()) for f in struct.fields)
+    rows = "\n".join(f"  {f.declaration():<{width}} /* {f.doc} */" for f in struct.fields)
+    return str(
+        render("struct.h.in", {"DOC": struct.doc, "NAME": struct.name, "FIELDS": rows})
+    ).rstrip("\n")
+
+
+def struct_typedefs(structs: Iterable[Struct]) -> str:
+    """:func:`struct_typedef` of each of ``structs``, in order."""
+    return "\n\n".join(struct_typedef(s) for s in structs)
