@@ -18,8 +18,9 @@ from formation.control.engine.source import (
     mark_unused,
 )
 from formation.control.engine.template import render
-from formation.control.interface.header import shared_rules
+from formation.control.interface.header import shared_rules, struct_typedefs
 from formation.control.interface.parameters import MAX_MAGNITUDE, describe
+from formation.control.interface.public import PUBLIC_STRUCTS
 from formation.control.laws.barrier import FILTER_PARAMS
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, NO_RAMP, Shared
@@ -153,6 +154,7 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
             "CONFIG_ROWS": config_rows,
             "CONFIG_FLAGS": config_flags,
             "STATUS_ROWS": status,
+            "STRUCTS": struct_typedefs(PUBLIC_STRUCTS),
         },
     )
 

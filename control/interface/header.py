@@ -3,6 +3,7 @@ the driver, the controller and the exported header use instead of numbers, and t
 numbers' rules (``templates/shared_rules.c.in``) that the exported step checks by."""
 
 import enum
+import textwrap
 from collections.abc import Iterable
 
 from formation.control.engine.template import render
@@ -107,13 +108,32 @@ def shared_rules() -> str:
     )
 
 
+_WIDTH = 99
+"""The longest line of a rendered structure."""
+
+
+def _comment(text: str, indent: str) -> str:
+    lines = textwrap.wrap(text, _WIDTH - len(indent) - 4)
+    if len(lines) == 1:
+        return f"{indent}/* {lines[0]} */"
+    return "\n".join(
+        [f"{indent}/* {lines[0]}", *(f"{indent} * {line}" for line in lines[1:]), f"{indent} */"]
+    )
+
+
+def _field_rows(struct: Struct) -> str:
+    width = max(len(f.declaration()) for f in struct.fields)
+    rows = []
+    for f in struct.fields:
+        row = f"  {f.declaration():<{width}} /* {f.doc} */"
+        rows.append(row if len(row) <= _WIDTH else f"{_comment(f.doc, '  ')}\n  {f.declaration()}")
+    return "\n".join(rows)
+
+
 def struct_typedef(struct: Struct) -> str:
     """``struct``'s C ``typedef``, each field with its comment (``templates/struct.h.in``)."""
-    width = max(len(f.declaration()) for f in struct.fields)
-    rows = "\n".join(f"  {f.declaration():<{width}} /* {f.doc} */" for f in struct.fields)
-    return str(
-        render("struct.h.in", {"DOC": struct.doc, "NAME": struct.name, "FIELDS": rows})
-    ).rstrip("\n")
+    values = {"DOC": _comment(struct.doc, ""), "NAME": struct.name, "FIELDS": _field_rows(struct)}
+    return str(render("struct.h.in", values)).rstrip("\n")
 
 
 def struct_typedefs(structs: Iterable[Struct]) -> str:
