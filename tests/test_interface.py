@@ -1,9 +1,13 @@
 """The controller's interface is declared once (formation.control.interface): the laws' slots,
 the kernels' inputs and outputs and the memory's blocks are views of it."""
 
+import re
+from importlib import resources
+
 import pytest
 
 from formation.control.engine.kernels import KernelSet
+from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
 from formation.control.interface.memory import DECISIONS, TRAIL_LINKS, Block, Decision
 from formation.control.interface.parameters import (
     ABOVE,
@@ -14,7 +18,14 @@ from formation.control.interface.parameters import (
     defaults,
     valid,
 )
-from formation.control.interface.signals import FollowerIn, FollowerOut
+from formation.control.interface.signals import (
+    DecideIn,
+    DecideOut,
+    FollowerIn,
+    FollowerOut,
+    MeasureIn,
+    MeasureOut,
+)
 from formation.control.interface.sizes import memory_blocks, memory_size
 from formation.control.laws import slots
 from formation.control.laws.follower import Config, Kind, configs
@@ -109,3 +120,26 @@ def test_every_kernel_names_its_inputs_and_outputs():
     for f in KernelSet().all():
         names = [*f.name_in(), *f.name_out()]
         assert not any(n.startswith(("i", "o")) and n[1:].isdigit() for n in names), f.name()
+
+
+@pytest.mark.parametrize(
+    "which, ins, outs",
+    [
+        ("filter", FilterIn, FilterOut),
+        ("clearance", ClearanceIn, ClearanceOut),
+        ("measure", MeasureIn, MeasureOut),
+        ("decide", DecideIn, DecideOut),
+    ],
+)
+def test_the_controllers_other_kernels_are_named_and_sized_from_the_interface(which, ins, outs):
+    kernel = getattr(KernelSet(), which)
+    assert kernel.name_in() == [p.label for p in ins]
+    assert kernel.name_out() == [p.label for p in outs]
+    assert [kernel.numel_in(i) for i in range(kernel.n_in())] == [p.size for p in ins]
+    assert [kernel.numel_out(i) for i in range(kernel.n_out())] == [p.size for p in outs]
+
+
+def test_the_controller_names_every_kernel_argument_it_passes():
+    text = resources.files("formation.control.engine").joinpath("controller.c").read_text()
+    assert re.findall(r"\b(?:arg|res)\[\d+\]", text) == []
+    assert "FORMATION_FILTER_IN_PARAMS" in text and "FORMATION_CLEARANCE_OUT_GAP" in text

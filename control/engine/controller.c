@@ -29,7 +29,7 @@ static int formation_switch_decision(formation_scratch* wk, const formation_spec
     wk->arg[FORMATION_MEASURE_IN_D] = f->gains;
     wk->arg[FORMATION_MEASURE_IN_OBSTACLE] = in->obstacles + FORMATION_OBSTACLE * o;
     wk->arg[FORMATION_MEASURE_IN_SHARED] = f->shared;
-    wk->res[0] = &m;
+    wk->res[FORMATION_MEASURE_OUT_MEASURE] = &m;
     if (formation_kernel_call(wk, formation_kernel_measure)) return 1;
     if (decisions[FORMATION_DECISION_MODE] == (casadi_real)(o + 1)) current = m;
     if (m < best) { best = m; nearest = (casadi_real)(o + 1); }
@@ -43,7 +43,7 @@ static int formation_switch_decision(formation_scratch* wk, const formation_spec
   wk->arg[FORMATION_DECIDE_IN_D] = f->gains;
   wk->arg[FORMATION_DECIDE_IN_SHARED] = f->shared;
   wk->arg[FORMATION_DECIDE_IN_H] = h;
-  wk->res[0] = decided;
+  wk->res[FORMATION_DECIDE_OUT_DECIDED] = decided;
   if (formation_kernel_call(wk, formation_kernel_decide)) return 1;
   memcpy(decisions, decided, sizeof(decided));
   return 0;
@@ -89,9 +89,10 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   for (slot = 0; slot < FORMATION_SENSED; ++slot) {
     found = -1; best = 0;
     for (i = 0; i < s->count; ++i) {
-      wk->arg[0] = me; wk->arg[1] = s->obstacles + FORMATION_OBSTACLE * i;
-      wk->arg[2] = s->params;
-      wk->res[0] = &gap;
+      wk->arg[FORMATION_CLEARANCE_IN_POSE] = me;
+      wk->arg[FORMATION_CLEARANCE_IN_OBSTACLE] = s->obstacles + FORMATION_OBSTACLE * i;
+      wk->arg[FORMATION_CLEARANCE_IN_PARAMS] = s->params;
+      wk->res[FORMATION_CLEARANCE_OUT_GAP] = &gap;
       if (formation_kernel_call(wk, formation_kernel_clearance)) return 1;
       if (!(gap <= range) || (last_i >= 0 && !formation_after(gap, i, picked, last_i))) continue;
       if (found < 0 || gap < best) { found = i; best = gap; }
@@ -105,10 +106,19 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
     picked = best; last_i = found;
   }
   wanted[0] = nominal[0]; wanted[1] = nominal[1];
-  wk->arg[0] = me; wk->arg[1] = wanted; wk->arg[2] = last; wk->arg[3] = &span;
-  wk->arg[4] = rows; wk->arg[5] = now; wk->arg[6] = then; wk->arg[7] = used;
-  wk->arg[8] = &s->span; wk->arg[9] = shared; wk->arg[10] = s->params;
-  wk->res[0] = command; wk->res[1] = status;
+  wk->arg[FORMATION_FILTER_IN_POSE] = me;
+  wk->arg[FORMATION_FILTER_IN_NOMINAL] = wanted;
+  wk->arg[FORMATION_FILTER_IN_LAST] = last;
+  wk->arg[FORMATION_FILTER_IN_SPAN] = &span;
+  wk->arg[FORMATION_FILTER_IN_NEIGHBOURS] = rows;
+  wk->arg[FORMATION_FILTER_IN_OBSTACLES] = now;
+  wk->arg[FORMATION_FILTER_IN_BEFORE] = then;
+  wk->arg[FORMATION_FILTER_IN_USED] = used;
+  wk->arg[FORMATION_FILTER_IN_OBSTACLE_SPAN] = &s->span;
+  wk->arg[FORMATION_FILTER_IN_SHARED] = shared;
+  wk->arg[FORMATION_FILTER_IN_PARAMS] = s->params;
+  wk->res[FORMATION_FILTER_OUT_COMMAND] = command;
+  wk->res[FORMATION_FILTER_OUT_STATUS] = status;
   return formation_kernel_call(wk, formation_kernel_filter);
 }
 

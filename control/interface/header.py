@@ -7,6 +7,7 @@ import textwrap
 from collections.abc import Iterable
 
 from formation.control.engine.template import render
+from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
 from formation.control.interface.memory import DECISIONS, Block, Decision
 from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
@@ -26,9 +27,11 @@ from formation.control.interface.signals import (
     STAGE_ARGS,
     STAGE_RESULTS,
     DecideIn,
+    DecideOut,
     FollowerIn,
     FollowerOut,
     MeasureIn,
+    MeasureOut,
     StageIn,
     StageOut,
 )
@@ -53,6 +56,8 @@ def _measured_rows() -> str:
 
 def interface_defines() -> str:
     """The interface's C names (``FORMATION_IN_*``, ``FORMATION_OUT_*``, ``FORMATION_STAGE_*``,
+    ``FORMATION_MEASURE_IN_*``, ``FORMATION_DECIDE_IN_*``, ``FORMATION_FILTER_IN_*``,
+    ``FORMATION_FILTER_OUT_*``, ``FORMATION_CLEARANCE_IN_*``, ``FORMATION_CLEARANCE_OUT_*``,
     ``FORMATION_DECISION_*``, ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes."""
     ports_in = {p.name: f"{p.size}: {p.doc}" for p in FollowerIn}
     ports_out = {p.name: f"{p.size}: {p.doc}" for p in FollowerOut}
@@ -77,7 +82,13 @@ def interface_defines() -> str:
                 "STAGE_IN_ROWS": _rows("FORMATION_STAGE_IN_", StageIn, stage_in),
                 "STAGE_OUT_ROWS": _rows("FORMATION_STAGE_OUT_", StageOut, {}),
                 "MEASURE_IN_ROWS": _rows("FORMATION_MEASURE_IN_", MeasureIn, {}),
+                "MEASURE_OUT_ROWS": _rows("FORMATION_MEASURE_OUT_", MeasureOut, {}),
                 "DECIDE_IN_ROWS": _rows("FORMATION_DECIDE_IN_", DecideIn, {}),
+                "DECIDE_OUT_ROWS": _rows("FORMATION_DECIDE_OUT_", DecideOut, {}),
+                "FILTER_IN_ROWS": _rows("FORMATION_FILTER_IN_", FilterIn, {}),
+                "FILTER_OUT_ROWS": _rows("FORMATION_FILTER_OUT_", FilterOut, {}),
+                "CLEARANCE_IN_ROWS": _rows("FORMATION_CLEARANCE_IN_", ClearanceIn, {}),
+                "CLEARANCE_OUT_ROWS": _rows("FORMATION_CLEARANCE_OUT_", ClearanceOut, {}),
                 "BLOCKS": ", ".join(f"{b.name.lower()} {b.size}" for b in Block),
                 "DECISION_ROWS": _rows("FORMATION_DECISION_", Decision, slots),
                 "SHARED_ROWS": _rows("FORMATION_SHARED_", Shared, shared),

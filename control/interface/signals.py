@@ -18,11 +18,13 @@ TRIG_SIZE = 2
 """An angle's ``[cos, sin]``."""
 
 
-class _Port(enum.IntEnum):
+class Port(enum.IntEnum):
+    """A kernel input or output: its position, its size and its meaning."""
+
     size: int
     doc: str
 
-    def __new__(cls, size: int, doc: str) -> "_Port":
+    def __new__(cls, size: int, doc: str) -> "Port":
         index = len(cls.__members__)
         port = int.__new__(cls, index)
         port._value_ = index
@@ -35,7 +37,7 @@ class _Port(enum.IntEnum):
         return self.name.lower()
 
 
-class FollowerIn(_Port):
+class FollowerIn(Port):
     """A follower kernel's inputs."""
 
     POSE = POSE_SIZE, "its own pose"
@@ -52,7 +54,7 @@ class FollowerIn(_Port):
     TAU = 1, "s: the RK4 stage's time into the step"
 
 
-class FollowerOut(_Port):
+class FollowerOut(Port):
     """A follower kernel's outputs (a non-deciding call wants the command only)."""
 
     COMMAND = VELOCITY_SIZE, "[v, w]"
@@ -62,7 +64,7 @@ class FollowerOut(_Port):
     OBSTACLE_INDEX = 1, "the obstacle index it ran on, -1: none"
 
 
-class StageIn(_Port):
+class StageIn(Port):
     """A stage kernel's inputs (the RK4 stages that decide nothing, and the deciding stage of
     a follower the driver calls directly): a follower kernel's, each pose followed by its
     heading's cosine and sine, and the desired bearing's cosine and sine at the stage."""
@@ -85,13 +87,13 @@ class StageIn(_Port):
     TAU = 1, "s: the RK4 stage's time into the step"
 
 
-class StageOut(_Port):
+class StageOut(Port):
     """A non-deciding stage kernel's output (a deciding one's are :class:`FollowerOut`)."""
 
     COMMAND = VELOCITY_SIZE, "[v, w]"
 
 
-class MeasureIn(_Port):
+class MeasureIn(Port):
     """Obstacle switching's measure of one obstacle: its inputs."""
 
     POSE = POSE_SIZE, "the follower's pose"
@@ -102,7 +104,13 @@ class MeasureIn(_Port):
     SHARED = parameters.SHARED, "the shared numbers"
 
 
-class DecideIn(_Port):
+class MeasureOut(Port):
+    """Obstacle switching's measure of one obstacle: its output."""
+
+    MEASURE = 1, "m: the measure (below ENTER: near enough to switch)"
+
+
+class DecideIn(Port):
     """Obstacle switching's decision from the measures: its inputs."""
 
     DECISIONS = memory.DECISIONS, "the memory before the decision"
@@ -114,6 +122,12 @@ class DecideIn(_Port):
     D = 1, "m: the castor offset (the gains' first)"
     SHARED = parameters.SHARED, "the shared numbers"
     H = 1, "s: the tick"
+
+
+class DecideOut(Port):
+    """Obstacle switching's decision: its output."""
+
+    DECIDED = memory.DECISIONS, "the memory after the decision"
 
 
 ARGS, RESULTS = len(FollowerIn), len(FollowerOut)
