@@ -196,3 +196,32 @@ def test_the_rollout_tests_run_clean_under_address_and_undefined_sanitizers(tmp_
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     built = list(tmp_path.rglob("formation_engine-*.so"))
     assert built and b"__asan_" in built[0].read_bytes()
+
+
+def _definitions_reformed(written: str) -> str:
+    """``written`` with every definition's brace on a line of its own (a form the mark misses)."""
+    return re.sub(r"\) ?\{$", ")\n{", written, flags=re.M)
+
+
+def test_a_definition_the_unused_mark_misses_fails_it_as_a_compiler_error():
+    written = _casadi_output()
+    assert "(void)iw;" in source.mark_unused(written, ["formation_probe"])
+    with pytest.raises(CompilerError, match=r"formation_probe not marked"):
+        source.mark_unused(_definitions_reformed(written), ["formation_probe"])
+
+
+def _strict(folder, text: str) -> subprocess.CompletedProcess[str]:
+    (folder / "kernels.c").write_text(text)
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c", "kernels.c"]
+    return subprocess.run(["cc", *flags], cwd=folder, capture_output=True, text=True)
+
+
+def test_kernels_the_mark_misses_are_kept_unmarked_and_still_build_strictly(tmp_path):
+    reformed = _definitions_reformed(_casadi_output())
+    assert _strict(tmp_path, reformed).returncode != 0
+    with pytest.warns(source.PatchWarning, match="changed form"):
+        kept = source.unused_marked(reformed, ["formation_probe"])
+    assert reformed.rstrip("\n") in kept and "(void)iw;" not in kept
+    assert _strict(tmp_path, kept).returncode == 0, _strict(tmp_path, kept).stderr
+    marked = source.unused_marked(_casadi_output(), ["formation_probe"])
+    assert "(void)iw;" in marked and _strict(tmp_path, marked).returncode == 0

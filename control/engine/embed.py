@@ -9,7 +9,7 @@ from typing import Literal
 import casadi as ca
 
 from formation.control.engine.export import config_key, config_name, generate_controller
-from formation.control.engine.source import mark_unused
+from formation.control.engine.source import unused_marked
 from formation.control.engine.template import render
 from formation.control.interface.parameters import Shared, describe
 from formation.control.laws.follower import Config, configs
@@ -75,8 +75,10 @@ def generate_laws(
     folder.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as scratch:
         generator.generate(scratch + "/")
-        for name in ("formation_laws.c", "formation_laws.h"):
-            (folder / name).write_text(mark_unused((Path(scratch) / name).read_text()))
+        defines = {"formation_laws.c": ("formation_lpsi", "formation_ll"), "formation_laws.h": ()}
+        for name, defined in defines.items():
+            written = (Path(scratch) / name).read_text()
+            (folder / name).write_text(unused_marked(written, defined))
     for name, template in TEMPLATES.items():
         (folder / name).write_text(render(template, {}))
     (folder / "README.md").write_text(readme(real, chosen))

@@ -15,7 +15,7 @@ from formation.control.engine.source import (
     fixed_source,
     generated_kernels,
     kernel_defines,
-    mark_unused,
+    unused_marked,
 )
 from formation.control.engine.template import render
 from formation.control.interface.header import shared_rules, struct_typedefs
@@ -181,7 +181,9 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
             "STOPS": _flags([int(c.stop) for c in chosen]),
             "GUARDS": _flags([int(c.guard) for c in chosen]),
             "LEADERS": _flags([2 if c.kind == Kind.L_L else 1 for c in chosen]),
-            "KERNELS": mark_unused(generated_kernels(kernels, real)),
+            "KERNELS": unused_marked(
+                generated_kernels(kernels, real), [f.name() for f in kernels.all()]
+            ),
             "KERNEL_CASES": cases,
             "CONTROL": shared_rules() + fixed_source("controller.c", "api.c"),
         },

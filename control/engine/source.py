@@ -257,20 +257,36 @@ def fixed_source(*names: str) -> str:
     return "\n".join(folder.joinpath(name).read_text() for name in names)
 
 
-_DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) \w+\((.*)\) ?\{$")
+_DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) (\w+)\((.*)\) ?\{$")
 _WORKSPACE = ("iw", "w", "mem")
 
 
-def mark_unused(source: str) -> str:
+def mark_unused(source: str, defined: Sequence[str] = ()) -> str:
     """CasADi's functions take work arrays and a memory index that the laws never use;
-    ``(void)`` them so the code builds under ``-Wextra -Werror``."""
-    lines = []
+    ``(void)`` them so the code builds under ``-Wextra -Werror``. Raises PatchError unless the
+    definition of each function of ``defined`` (those ``source`` must define) had the form
+    marked."""
+    lines, marked = [], set()
     for line in source.splitlines():
         lines.append(line)
         found = _DEFINITION.match(line)
         if found is not None:
-            names = [p.split()[-1].lstrip("*") for p in found.group(1).split(",")]
+            marked.add(found.group(1))
+            names = [p.split()[-1].lstrip("*") for p in found.group(2).split(",")]
             used = [n for n in names if n in _WORKSPACE]
             if used:
                 lines.append("  " + " ".join(f"(void){n};" for n in used))
+    missing = [name for name in defined if name not in marked]
+    if missing:
+        raise PatchError(f"CasADi's definitions changed form ({', '.join(missing)} not marked)")
     return "\n".join(lines) + "\n"
+
+
+def unused_marked(source: str, defined: Sequence[str] = ()) -> str:
+    """:func:`mark_unused`'s ``source``; where CasADi's definitions changed form, ``source``
+    as CasADi wrote it with the unused-parameter warning off around it (a PatchWarning)."""
+    try:
+        return mark_unused(source, defined)
+    except PatchError as e:
+        warnings.warn(f"{e}: its unused parameters are left unmarked", PatchWarning, 2)
+        return str(render("unused_allowed.c.in", {"GENERATED": source.rstrip("\n")}))
