@@ -143,3 +143,18 @@ def test_the_controller_names_every_kernel_argument_it_passes():
     text = resources.files("formation.control.engine").joinpath("controller.c").read_text()
     assert re.findall(r"\b(?:arg|res)\[\d+\]", text) == []
     assert "FORMATION_FILTER_IN_PARAMS" in text and "FORMATION_CLEARANCE_OUT_GAP" in text
+
+
+def test_a_formation_that_sets_no_number_shares_the_documented_defaults(monkeypatch):
+    from formation.control import Follower, Formation, LPsiLaw
+    from formation.control.engine.layout import shared_values
+    from formation.control.engine.settings import LoopSettings
+    from formation.control.laws.safety import Safety
+
+    pair = Formation("R1", (Follower("R2", LPsiLaw("R1", 1.0, 2.4)),), d=0.1)
+    assert list(shared_values(pair, LoopSettings())) == defaults()
+    assert Safety().values() == defaults()[Shared.STOP_SPEED : Shared.SINGULAR_EXIT + 1]
+    monkeypatch.setattr(Shared.RAMP_RATE, "default", 2.5)
+    assert shared_values(pair, LoopSettings())[Shared.RAMP_RATE] == 2.5
+    limited = Formation("R1", pair.followers, d=0.1, v_max=1.2)
+    assert shared_values(limited, LoopSettings())[Shared.V_MIN] == -1.2

@@ -9,14 +9,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.engine.settings import LoopSettings
+from formation.control.interface.parameters import defaults
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import (
     DECISIONS,
     NO_COMMAND,
-    NO_LIMIT,
     NO_RAMP,
     OBSTACLE,
-    SHARED,
     Decision,
     Shared,
 )
@@ -71,14 +70,21 @@ def obstacle_rows(
 
 
 def shared_values(formation: Formation, settings: LoopSettings) -> Floats:
-    """The :class:`Shared` numbers: limits, switching and safety thresholds."""
-    values = np.zeros(SHARED)
-    values[Shared.V_MAX] = NO_LIMIT if formation.v_max is None else formation.v_max
-    values[Shared.W_MAX] = NO_LIMIT if formation.w_max is None else formation.w_max
-    values[Shared.V_MIN] = -values[Shared.V_MAX] if formation.v_min is None else formation.v_min
-    values[Shared.A_MAX] = NO_LIMIT if formation.a_max is None else formation.a_max
-    values[Shared.ALPHA_MAX] = NO_LIMIT if formation.alpha_max is None else formation.alpha_max
-    values[Shared.RAMP_RATE], values[Shared.RAMP_MIN] = 1.0, 1.0
+    """The :class:`Shared` numbers: limits, switching and safety thresholds, each its
+    documented default (:func:`~formation.control.interface.parameters.defaults`) where the
+    formation and the settings set none."""
+    values = np.array(defaults())
+    limits = {
+        Shared.V_MAX: formation.v_max,
+        Shared.W_MAX: formation.w_max,
+        Shared.A_MAX: formation.a_max,
+        Shared.ALPHA_MAX: formation.alpha_max,
+    }
+    for member, limit in limits.items():
+        if limit is not None:
+            values[member] = limit
+    if formation.v_max is not None or formation.v_min is not None:
+        values[Shared.V_MIN] = -values[Shared.V_MAX] if formation.v_min is None else formation.v_min
     if settings.switching is not None:
         values[Shared.ENTER] = settings.switching.distance
         values[Shared.EXIT] = settings.switching.exit_distance

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from formation.control.interface.parameters import Shared
 from formation.control.laws.lpsi import Relative
 from formation.control.model.validation import check, non_negative, positive
 
@@ -29,10 +30,10 @@ class Safety:
     """Thresholds of the leader-stop hold (m/s) and of the l–l singular fallback (on
     |sin(γ1 − γ2)|)."""
 
-    stop_speed: float = 0.02
-    dwell: float = 0.5
-    singular_enter: float = 0.05
-    singular_exit: float = 0.15
+    stop_speed: float = Shared.STOP_SPEED.default
+    dwell: float = Shared.DWELL.default
+    singular_enter: float = Shared.SINGULAR_ENTER.default
+    singular_exit: float = Shared.SINGULAR_EXIT.default
 
     def __post_init__(self) -> None:
         positive(self.stop_speed, "stop_speed")
