@@ -36,7 +36,7 @@ def test_every_declared_field_is_in_the_header_in_its_place(kernels):
     assert set(bodies) == {s.name for s in public.PUBLIC_STRUCTS}
     for struct in public.PUBLIC_STRUCTS:
         assert _declared(bodies[struct.name]) == [f.declaration() for f in struct.fields]
-        assert "casadi_int" not in bodies[struct.name] and "scratch" not in bodies[struct.name]
+        assert "casadi" not in bodies[struct.name] and "scratch" not in bodies[struct.name]
 
 
 def test_a_field_added_to_the_declaration_reaches_the_header(kernels, monkeypatch, tmp_path):
@@ -44,7 +44,7 @@ def test_a_field_added_to_the_declaration_reaches_the_header(kernels, monkeypatc
     state = dataclasses.replace(public.STATE, fields=(*public.STATE.fields, added))
     monkeypatch.setattr(export, "PUBLIC_STRUCTS", (public.FOLLOWER, state, public.MEASUREMENT))
     header = export.controller_header(kernels)
-    assert _declared(_bodies(header)["formation_state"])[-1] == "casadi_real added[2];"
+    assert _declared(_bodies(header)["formation_state"])[-1] == "formation_real added[2];"
     (tmp_path / export.HEADER).write_text(header)
     (tmp_path / "use.c").write_text(
         f'#include "{export.HEADER}"\n'

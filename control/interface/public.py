@@ -1,6 +1,6 @@
 """The exported controller's public structures (``formation_controller.h``), declared from the
 interface: what a follower is, its state across ticks and what it measures at one. Their
-numbers are ``casadi_real`` (``double``, or ``float`` for ``--float``); their sizes are the
+numbers are ``formation_real`` (``double``, or ``float`` for ``--float``); their sizes are the
 interface's, named by the header's macros. No CasADi type is in them."""
 
 from formation.control.interface.signals import (

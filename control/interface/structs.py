@@ -24,7 +24,7 @@ class Scalar(enum.Enum):
     INT = "int", ctypes.c_int32
     SMALL = "signed char", ctypes.c_int8
     DOUBLE = "double", ctypes.c_double
-    REAL = "casadi_real", None
+    REAL = "formation_real", None
     """The exported controller's number type (``double``, or ``float`` for ``--float``)."""
 
 
