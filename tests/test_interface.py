@@ -1,9 +1,13 @@
 """The controller's interface is declared once (formation.control.interface): the laws' slots,
 the kernels' inputs and outputs and the memory's blocks are views of it."""
 
+import re
+from importlib import resources
+
 import pytest
 
 from formation.control.engine.kernels import KernelSet
+from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
 from formation.control.interface.memory import DECISIONS, TRAIL_LINKS, Block, Decision
 from formation.control.interface.parameters import (
     ABOVE,
@@ -14,7 +18,14 @@ from formation.control.interface.parameters import (
     defaults,
     valid,
 )
-from formation.control.interface.signals import FollowerIn, FollowerOut
+from formation.control.interface.signals import (
+    DecideIn,
+    DecideOut,
+    FollowerIn,
+    FollowerOut,
+    MeasureIn,
+    MeasureOut,
+)
 from formation.control.interface.sizes import memory_blocks, memory_size
 from formation.control.laws import slots
 from formation.control.laws.follower import Config, Kind, configs
@@ -109,3 +120,41 @@ def test_every_kernel_names_its_inputs_and_outputs():
     for f in KernelSet().all():
         names = [*f.name_in(), *f.name_out()]
         assert not any(n.startswith(("i", "o")) and n[1:].isdigit() for n in names), f.name()
+
+
+@pytest.mark.parametrize(
+    "which, ins, outs",
+    [
+        ("filter", FilterIn, FilterOut),
+        ("clearance", ClearanceIn, ClearanceOut),
+        ("measure", MeasureIn, MeasureOut),
+        ("decide", DecideIn, DecideOut),
+    ],
+)
+def test_the_controllers_other_kernels_are_named_and_sized_from_the_interface(which, ins, outs):
+    kernel = getattr(KernelSet(), which)
+    assert kernel.name_in() == [p.label for p in ins]
+    assert kernel.name_out() == [p.label for p in outs]
+    assert [kernel.numel_in(i) for i in range(kernel.n_in())] == [p.size for p in ins]
+    assert [kernel.numel_out(i) for i in range(kernel.n_out())] == [p.size for p in outs]
+
+
+def test_the_controller_names_every_kernel_argument_it_passes():
+    text = resources.files("formation.control.engine").joinpath("controller.c").read_text()
+    assert re.findall(r"\b(?:arg|res)\[\d+\]", text) == []
+    assert "FORMATION_FILTER_IN_PARAMS" in text and "FORMATION_CLEARANCE_OUT_GAP" in text
+
+
+def test_a_formation_that_sets_no_number_shares_the_documented_defaults(monkeypatch):
+    from formation.control import Follower, Formation, LPsiLaw
+    from formation.control.engine.layout import shared_values
+    from formation.control.engine.settings import LoopSettings
+    from formation.control.laws.safety import Safety
+
+    pair = Formation("R1", (Follower("R2", LPsiLaw("R1", 1.0, 2.4)),), d=0.1)
+    assert list(shared_values(pair, LoopSettings())) == defaults()
+    assert Safety().values() == defaults()[Shared.STOP_SPEED : Shared.SINGULAR_EXIT + 1]
+    monkeypatch.setattr(Shared.RAMP_RATE, "default", 2.5)
+    assert shared_values(pair, LoopSettings())[Shared.RAMP_RATE] == 2.5
+    limited = Formation("R1", pair.followers, d=0.1, v_max=1.2)
+    assert shared_values(limited, LoopSettings())[Shared.V_MIN] == -1.2

@@ -15,11 +15,12 @@ from formation.control.engine.source import (
     fixed_source,
     generated_kernels,
     kernel_defines,
-    mark_unused,
+    unused_marked,
 )
 from formation.control.engine.template import render
-from formation.control.interface.header import shared_rules
+from formation.control.interface.header import shared_rules, struct_typedefs
 from formation.control.interface.parameters import MAX_MAGNITUDE, describe
+from formation.control.interface.public import PUBLIC_STRUCTS
 from formation.control.interface.status import Status
 from formation.control.laws.barrier import FILTER_PARAMS
 from formation.control.laws.follower import Config, Kind, configs
@@ -139,6 +140,7 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
             "CONFIG_ROWS": config_rows,
             "CONFIG_FLAGS": config_flags,
             "STATUS_ROWS": status,
+            "STRUCTS": struct_typedefs(PUBLIC_STRUCTS),
         },
     )
 
@@ -166,7 +168,9 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
             "GUARDS": _flags([int(c.guard) for c in chosen]),
             "DISTANCES": _flags([1 if c.kind.bearing else 2 for c in chosen]),
             "LEADERS": _flags([2 if c.kind == Kind.L_L else 1 for c in chosen]),
-            "KERNELS": mark_unused(generated_kernels(kernels, real)),
+            "KERNELS": unused_marked(
+                generated_kernels(kernels, real), [f.name() for f in kernels.all()]
+            ),
             "KERNEL_CASES": cases,
             "CONTROL": shared_rules() + fixed_source("controller.c", "api.c"),
         },

@@ -25,8 +25,9 @@ from formation.control.engine.divergence import (
 )
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.template import render
-from formation.control.interface.header import interface_defines
+from formation.control.interface.header import interface_defines, struct_typedefs
 from formation.control.interface.signals import ARGS, RESULTS, STAGE_ARGS, STAGE_RESULTS
+from formation.control.interface.structs import ENGINE_STRUCTS, Struct
 from formation.control.laws.barrier import (
     NEIGHBOUR,
     NEIGHBOURS,
@@ -192,6 +193,7 @@ ENGINE_TEMPLATES = (
     "stage_tables.c.in",
     "kernels_banner.c.in",
     "interface.h.in",
+    "struct.h.in",
 )
 """The templates the engine's units are rendered from (part of its cache key)."""
 
@@ -225,9 +227,11 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     return units
 
 
-def driver_unit(kernels: KernelSet) -> str:
-    """The driver's translation unit: it declares the kernels (defined in the other units)."""
+def driver_unit(kernels: KernelSet, structs: Sequence[Struct] = ENGINE_STRUCTS) -> str:
+    """The driver's translation unit: it declares the kernels (defined in the other units) and
+    the ``structs`` it shares with its ctypes bindings."""
     values = {
+        "STRUCTS": struct_typedefs(structs),
         "PROTOTYPES": _prototypes(kernels),
         "DEFINES": kernel_defines(kernels, stages=True),
         "TABLE": kernel_table(kernels).rstrip("\n"),
@@ -253,20 +257,36 @@ def fixed_source(*names: str) -> str:
     return "\n".join(folder.joinpath(name).read_text() for name in names)
 
 
-_DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) \w+\((.*)\) ?\{$")
+_DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) (\w+)\((.*)\) ?\{$")
 _WORKSPACE = ("iw", "w", "mem")
 
 
-def mark_unused(source: str) -> str:
+def mark_unused(source: str, defined: Sequence[str] = ()) -> str:
     """CasADi's functions take work arrays and a memory index that the laws never use;
-    ``(void)`` them so the code builds under ``-Wextra -Werror``."""
-    lines = []
+    ``(void)`` them so the code builds under ``-Wextra -Werror``. Raises PatchError unless the
+    definition of each function of ``defined`` (those ``source`` must define) had the form
+    marked."""
+    lines, marked = [], set()
     for line in source.splitlines():
         lines.append(line)
         found = _DEFINITION.match(line)
         if found is not None:
-            names = [p.split()[-1].lstrip("*") for p in found.group(1).split(",")]
+            marked.add(found.group(1))
+            names = [p.split()[-1].lstrip("*") for p in found.group(2).split(",")]
             used = [n for n in names if n in _WORKSPACE]
             if used:
                 lines.append("  " + " ".join(f"(void){n};" for n in used))
+    missing = [name for name in defined if name not in marked]
+    if missing:
+        raise PatchError(f"CasADi's definitions changed form ({', '.join(missing)} not marked)")
     return "\n".join(lines) + "\n"
+
+
+def unused_marked(source: str, defined: Sequence[str] = ()) -> str:
+    """:func:`mark_unused`'s ``source``; where CasADi's definitions changed form, ``source``
+    as CasADi wrote it with the unused-parameter warning off around it (a PatchWarning)."""
+    try:
+        return mark_unused(source, defined)
+    except PatchError as e:
+        warnings.warn(f"{e}: its unused parameters are left unmarked", PatchWarning, 2)
+        return str(render("unused_allowed.c.in", {"GENERATED": source.rstrip("\n")}))

@@ -3,9 +3,11 @@ the driver, the controller and the exported header use instead of numbers, and t
 numbers' rules (``templates/shared_rules.c.in``) that the exported step checks by."""
 
 import enum
+import textwrap
 from collections.abc import Iterable
 
 from formation.control.engine.template import render
+from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
 from formation.control.interface.memory import DECISIONS, Block, Decision
 from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
@@ -26,12 +28,15 @@ from formation.control.interface.signals import (
     STAGE_ARGS,
     STAGE_RESULTS,
     DecideIn,
+    DecideOut,
     FollowerIn,
     FollowerOut,
     MeasureIn,
+    MeasureOut,
     StageIn,
     StageOut,
 )
+from formation.control.interface.structs import Struct
 
 
 def _rows(prefix: str, members: Iterable[enum.IntEnum], notes: dict[str, str]) -> str:
@@ -52,6 +57,8 @@ def _measured_rows() -> str:
 
 def interface_defines() -> str:
     """The interface's C names (``FORMATION_IN_*``, ``FORMATION_OUT_*``, ``FORMATION_STAGE_*``,
+    ``FORMATION_MEASURE_IN_*``, ``FORMATION_DECIDE_IN_*``, ``FORMATION_FILTER_IN_*``,
+    ``FORMATION_FILTER_OUT_*``, ``FORMATION_CLEARANCE_IN_*``, ``FORMATION_CLEARANCE_OUT_*``,
     ``FORMATION_DECISION_*``, ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes."""
     ports_in = {p.name: f"{p.size}: {p.doc}" for p in FollowerIn}
     ports_out = {p.name: f"{p.size}: {p.doc}" for p in FollowerOut}
@@ -76,7 +83,13 @@ def interface_defines() -> str:
                 "STAGE_IN_ROWS": _rows("FORMATION_STAGE_IN_", StageIn, stage_in),
                 "STAGE_OUT_ROWS": _rows("FORMATION_STAGE_OUT_", StageOut, {}),
                 "MEASURE_IN_ROWS": _rows("FORMATION_MEASURE_IN_", MeasureIn, {}),
+                "MEASURE_OUT_ROWS": _rows("FORMATION_MEASURE_OUT_", MeasureOut, {}),
                 "DECIDE_IN_ROWS": _rows("FORMATION_DECIDE_IN_", DecideIn, {}),
+                "DECIDE_OUT_ROWS": _rows("FORMATION_DECIDE_OUT_", DecideOut, {}),
+                "FILTER_IN_ROWS": _rows("FORMATION_FILTER_IN_", FilterIn, {}),
+                "FILTER_OUT_ROWS": _rows("FORMATION_FILTER_OUT_", FilterOut, {}),
+                "CLEARANCE_IN_ROWS": _rows("FORMATION_CLEARANCE_IN_", ClearanceIn, {}),
+                "CLEARANCE_OUT_ROWS": _rows("FORMATION_CLEARANCE_OUT_", ClearanceOut, {}),
                 "BLOCKS": ", ".join(f"{b.name.lower()} {b.size}" for b in Block),
                 "DECISION_ROWS": _rows("FORMATION_DECISION_", Decision, slots),
                 "SHARED_ROWS": _rows("FORMATION_SHARED_", Shared, shared),
@@ -112,3 +125,36 @@ def shared_rules() -> str:
             },
         )
     )
+
+
+_WIDTH = 99
+"""The longest line of a rendered structure."""
+
+
+def _comment(text: str, indent: str) -> str:
+    lines = textwrap.wrap(text, _WIDTH - len(indent) - 4)
+    if len(lines) == 1:
+        return f"{indent}/* {lines[0]} */"
+    return "\n".join(
+        [f"{indent}/* {lines[0]}", *(f"{indent} * {line}" for line in lines[1:]), f"{indent} */"]
+    )
+
+
+def _field_rows(struct: Struct) -> str:
+    width = max(len(f.declaration()) for f in struct.fields)
+    rows = []
+    for f in struct.fields:
+        row = f"  {f.declaration():<{width}} /* {f.doc} */"
+        rows.append(row if len(row) <= _WIDTH else f"{_comment(f.doc, '  ')}\n  {f.declaration()}")
+    return "\n".join(rows)
+
+
+def struct_typedef(struct: Struct) -> str:
+    """``struct``'s C ``typedef``, each field with its comment (``templates/struct.h.in``)."""
+    values = {"DOC": _comment(struct.doc, ""), "NAME": struct.name, "FIELDS": _field_rows(struct)}
+    return str(render("struct.h.in", values)).rstrip("\n")
+
+
+def struct_typedefs(structs: Iterable[Struct]) -> str:
+    """:func:`struct_typedef` of each of ``structs``, in order."""
+    return "\n\n".join(struct_typedef(s) for s in structs)
