@@ -25,6 +25,7 @@ import casadi as ca
 
 from formation.control.engine.compiler import CompilerError
 from formation.planner import compiled
+from formation.planner.buffered import Buffered
 from formation.planner.ipopt import ipopt_options
 from formation.planner.progress import Report
 from formation.planner.solvers import Solver, fatrop_options
@@ -36,12 +37,16 @@ CACHED_STRUCTURES = 16
 
 @dataclass(frozen=True)
 class Built:
-    """A solver on one structure's NLP, whether it prints (``loud``), and the lock its calls
-    hold."""
+    """A solver on one structure's NLP, whether it prints (``loud``), the lock its calls
+    hold, and the solver called on arrays in place (:mod:`.buffered`)."""
 
     solver: ca.Function
     loud: bool = False
     lock: threading.Lock = field(default_factory=threading.Lock, compare=False)
+    call: Buffered = field(init=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "call", Buffered(self.solver))
 
 
 class Recipe(Protocol):
@@ -92,9 +97,10 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
             try:
                 with _own_search_path():
                     solver = ca.nlpsol("leader", setting.which.value, found.name, options)
-                return Built(solver, loud)
             except RuntimeError as e:
                 fell_back(f"CasADi did not load the compiled library ({str(e).splitlines()[0]})")
+            else:
+                return Built(solver, loud)
     return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
 
 

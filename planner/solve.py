@@ -9,7 +9,6 @@ import time
 from dataclasses import replace
 from typing import Any, TextIO
 
-import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
@@ -166,7 +165,7 @@ class Planner:
 
     def _call(
         self, built: builds.Built, which: Solver, **arguments: Any
-    ) -> tuple[dict[str, ca.DM], dict[str, Any]]:
+    ) -> tuple[dict[str, NDArray[np.float64]], dict[str, Any]]:
         """One solve, its output and statistics; its log (``verbose``) goes to stderr, so
         stdout stays the command's own (``--json`` output stays valid JSON). Fatrop's cold
         solves log for the progress."""
@@ -177,15 +176,14 @@ class Planner:
             log = FatropLog(self._progress, echo)
         echoes = contextlib.nullcontext() if log is None else contextlib.redirect_stdout(log)
         with built.lock, echoes:
-            out = dict(built.solver(**arguments))
-            stats = built.solver.stats()
+            out, stats = built.call(**arguments)
             if built.loud:
                 builds.quiet_fatrop()
         return out, stats
 
     def _run(
         self, warm: bool, **arguments: Any
-    ) -> tuple[dict[str, ca.DM], dict[str, Any], Solver, int]:
+    ) -> tuple[dict[str, NDArray[np.float64]], dict[str, Any], Solver, int]:
         """Solve with each of :attr:`solvers` in turn until one succeeds: its output, stats,
         which it was and the iterations of all tried. Ipopt after a failed Fatrop starts warm
         from Fatrop's last iterate if that is feasible (Fatrop fails near the optimum, see
@@ -203,7 +201,7 @@ class Planner:
         return out, stats, which, iterations
 
     @staticmethod
-    def _feasible(out: dict[str, ca.DM], arguments: dict[str, Any]) -> bool:
+    def _feasible(out: dict[str, NDArray[np.float64]], arguments: dict[str, Any]) -> bool:
         x, g = (np.asarray(out[k], dtype=float).ravel() for k in ("x", "g"))
         gaps = [
             arguments["lbx"] - x,
@@ -345,7 +343,7 @@ class Planner:
     def _result(
         self,
         problem: PlanningProblem,
-        out: dict[str, ca.DM],
+        out: dict[str, NDArray[np.float64]],
         p: NDArray[np.float64],
         solved: tuple[Solver, str],
         iterations: int,
@@ -367,7 +365,7 @@ class Planner:
             state_nodes=state_nodes,
             input_nodes=inputs,
             duration=duration,
-            cost=float(out["f"]),
+            cost=float(out["f"][0]),
             status=solved[1],
             iterations=iterations,
             solver=solved[0],
