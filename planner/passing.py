@@ -109,13 +109,14 @@ class PathPlanner(Planner):
         :attr:`solvers` alone: a probe of another side, which the solver that takes over
         where Fatrop fails would spend the most on (crossing_walk's seed 0 at 1 Hz: 450 Ipopt
         iterations, a fifth of the run's CPU time, on two guesses round a disc too near to
-        pass in front of; seed 40 at 5 Hz: 8 of 44)."""
-        kept = self.solvers
-        self._path, self.solvers = path, kept[:1]
+        pass in front of; seed 40 at 5 Hz: 8 of 44). A probe is a re-solve: it reports no
+        progress (its solver is the shared quiet one, not this planner's own that logs)."""
+        kept, progress = self.solvers, self._progress
+        self._path, self.solvers, self._progress = path, kept[:1], None
         try:
             return self.solve(problem)
         finally:
-            self._path, self.solvers = None, kept
+            self._path, self.solvers, self._progress = None, kept, progress
 
     def _guess(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
         if self._path is None:
