@@ -29,11 +29,13 @@ cost equal within the solvers' tolerances, the side would flip between re-solves
 @dataclass(frozen=True)
 class Chosen:
     """The plan kept, how many plans were solved for it, and whether it came from a guess
-    (``side``: +1 left, −1 right of the way to the goal) rather than the warm start (0)."""
+    (``side``: +1 left, −1 right of the way to the goal) rather than the warm start (0); and
+    the plan found on the side not kept (``rival``, None if none), the next probe's start."""
 
     plan: PlanResult
     solved: int
     side: float
+    rival: PlanResult | None = None
 
 
 @dataclass(frozen=True)
@@ -61,9 +63,24 @@ def near_disc(in_force: PlanResult, offset: float, problem: PlanningProblem) -> 
     when = int(np.argmin(gaps[nearest]))
     if gaps[nearest][when] >= NEAR_M or when == 0:
         return None
+    return Near(nearest, _side(problem, nearest, xy[when], t[when]))
+
+
+def _side(problem: PlanningProblem, index: int, xy: np.ndarray, t: float) -> float:
+    """The side of disc ``index`` (+1: left of the way from start to goal) that the position
+    ``xy`` is on at ``t`` (s)."""
     way = np.asarray(problem.goal[:2], float) - np.asarray(problem.start[:2], float)
-    off = xy[when] - problem.obstacles[nearest].center_at(t[when])
-    return Near(nearest, 1.0 if way[0] * off[1] - way[1] * off[0] >= 0 else -1.0)
+    off = xy - problem.obstacles[index].center_at(t)
+    return 1.0 if way[0] * off[1] - way[1] * off[0] >= 0 else -1.0
+
+
+def side_of(plan: PlanResult, problem: PlanningProblem, index: int) -> float:
+    """The side of disc ``index`` on which ``plan`` (of ``problem``) passes it, where it
+    comes nearest it."""
+    t = np.linspace(0.0, problem.duration, SAMPLES)
+    xy = plan.pose_at(t)[:, :2]
+    when = int(np.argmin(np.linalg.norm(xy - problem.obstacles[index].center_at(t), axis=1)))
+    return _side(problem, index, xy[when], t[when])
 
 
 def along(planner: Planner, problem: PlanningProblem, path: np.ndarray) -> np.ndarray:
@@ -118,6 +135,16 @@ class PathPlanner(Planner):
         finally:
             self._path, self.solvers, self._progress = None, kept, progress
 
+    def solve_from(self, problem: PlanningProblem, warm: PlanResult) -> PlanResult:
+        """``problem`` solved from ``warm`` by the first of :attr:`solvers` alone, quietly: a
+        probe of another side from the plan found there before."""
+        kept, progress = self.solvers, self._progress
+        self.solvers, self._progress = kept[:1], None
+        try:
+            return self.solve(problem, warm=warm)
+        finally:
+            self.solvers, self._progress = kept, progress
+
     def _guess(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
         if self._path is None:
             return super()._guess(problem)
@@ -126,9 +153,23 @@ class PathPlanner(Planner):
 
 
 def _round(
-    planner: Planner, problem: PlanningProblem, warm: PlanResult, path: np.ndarray
+    planner: Planner,
+    problem: PlanningProblem,
+    warm: PlanResult,
+    path: np.ndarray,
+    rival: PlanResult | None,
 ) -> PlanResult:
-    """``problem`` solved from a guess along ``path``: cold where ``planner`` can."""
+    """``problem`` solved round the other side: from ``rival`` (the plan found there at the
+    last probe, shifted) where there is one, else (or if that fails) from a guess along
+    ``path``, cold where ``planner`` can. Measured on crossing_turn: a probe from the last
+    probe's plan took 10–30 Fatrop iterations, from the guess 45–100."""
+    if rival is not None:
+        try:
+            if isinstance(planner, PathPlanner):
+                return planner.solve_from(problem, rival)
+            return planner.solve(problem, warm=rival)
+        except PlanError:
+            raise_if_interrupted()
     if isinstance(planner, PathPlanner):
         return planner.solve_along(problem, path)
     return planner.solve(problem, warm=guessed(planner, problem, warm, path))
@@ -139,9 +180,11 @@ def solve_on_merit(
     problem: PlanningProblem,
     warm: PlanResult,
     near: Near | None,
+    rival: PlanResult | None = None,
 ) -> Chosen:
-    """``problem`` solved from ``warm`` and, with a disc ``near``, from a guess round its
-    other side: the cheaper feasible plan. Raises PlanError when neither is found."""
+    """``problem`` solved from ``warm`` and, with a disc ``near``, round its other side (from
+    ``rival``, a plan of ``problem``'s found there before, if it passes there): the cheaper
+    feasible plan. Raises PlanError when neither is found."""
     found: list[tuple[float, PlanResult, float]] = []
     error: PlanError | None = None
     tries: list[tuple[float, Callable[[], PlanResult]]] = [
@@ -150,7 +193,9 @@ def solve_on_merit(
     if near is not None:
         other = -near.side
         path = passing(problem, near.index, other)
-        tries.append((other, lambda: _round(planner, problem, warm, path)))
+        if rival is not None and side_of(rival, problem, near.index) != other:
+            rival = None
+        tries.append((other, lambda: _round(planner, problem, warm, path, rival)))
     for side, attempt in tries:
         try:
             plan = attempt()
@@ -162,5 +207,6 @@ def solve_on_merit(
     if not found:
         assert error is not None
         raise error
-    _, best, side = min(found, key=lambda f: f[0])
-    return Chosen(best, len(tries), side)
+    ranked = sorted(found, key=lambda f: f[0])
+    _, best, side = ranked[0]
+    return Chosen(best, len(tries), side, ranked[1][1] if len(ranked) > 1 else None)

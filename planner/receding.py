@@ -237,6 +237,7 @@ def plan_receding(
     braked: list[Braked] = []
     compared = later = 0
     last_compared = -math.inf
+    rival: tuple[PlanResult, float] | None = None  # the other side's last plan and its start
     t = replanning.every
     while t < end - 1e-9:
         so_far = RecedingPlan(tuple(plans), tuple(starts), len(times), len(braked), tuple(times))
@@ -252,9 +253,12 @@ def plan_receding(
             warm = _shifted(planner, feasible, t - since, sub)
             due = t - last_compared >= COMPARE_S - 1e-9
             near = near_disc(feasible, t - since, sub) if due else None
-            chosen = solve_on_merit(planner, sub, warm, near)
+            start = None if rival is None else _shifted(planner, rival[0], t - rival[1], sub)
+            chosen = solve_on_merit(planner, sub, warm, near, start if near else None)
             if near is not None:
                 compared, last_compared = compared + 1, t
+            if due:
+                rival = None if chosen.rival is None else (chosen.rival, t)
             feasible, since = chosen.plan, t
             plans.append(chosen.plan)
             starts.append(t)

@@ -11,8 +11,8 @@ from formation.control.model.obstacles import Disc
 from formation.planner import Mesh, PlanningProblem
 from formation.planner.footprint import Footprint, FootprintPlanner, footprint_clearance
 from formation.planner.guess import passing
-from formation.planner.passing import guessed
-from formation.planner.receding import ARRIVAL_SLACK_S, arriving_clear
+from formation.planner.passing import guessed, near_disc, solve_on_merit
+from formation.planner.receding import ARRIVAL_SLACK_S, _shifted, arriving_clear
 from formation.planner.solve import PlanError
 from formation.planner.solvers import Solver
 
@@ -112,3 +112,33 @@ def test_a_probe_of_the_other_side_is_left_to_fatrop_alone():
         planner.solve_along(problem, ahead)
     assert planner.ran == [Solver.FATROP]
     assert planner.solvers == (Solver.FATROP, Solver.IPOPT)
+
+
+def test_the_other_side_is_probed_from_its_last_plan_not_from_a_guess_again():
+    """crossing_turn: both sides of the crossing disc were solved every second, the other one
+    cold from a guess each time (45–124 Fatrop iterations, more than the re-solve kept). A
+    second later the plan found there at the last probe, shifted, is a start near its new
+    optimum: the probe from it reaches the plan the cold probe finds, in fewer iterations."""
+    problem = _problem(Disc((5.0, 0.4), 0.5, (0.0, -0.02)))
+    planner = FootprintPlanner(problem, footprint=PLACES)
+    right = planner.solve(problem)
+    left = planner.solve_along(problem, passing(problem, 0, 1.0))
+    assert left.pose_at([10.0])[0, 1] > 0 > right.pose_at([10.0])[0, 1]
+    pose = right.pose_at([1.0])[0]
+    moved = tuple(o.at(1.0) for o in problem.obstacles)
+    later = replace(
+        problem, start=tuple(map(float, pose)), duration=problem.duration - 1.0, obstacles=moved
+    )
+    near = near_disc(right, 1.0, later)
+    assert near is not None and near.side == -1.0
+    cold = planner.solve_along(later, passing(later, 0, 1.0))
+    chosen = solve_on_merit(
+        planner,
+        later,
+        _shifted(planner, right, 1.0, later),
+        near,
+        _shifted(planner, left, 1.0, later),
+    )
+    assert chosen.side == 0.0 and chosen.rival is not None
+    assert chosen.rival.cost == pytest.approx(cold.cost, rel=1e-6)
+    assert chosen.rival.iterations < 0.75 * cold.iterations
