@@ -74,6 +74,8 @@ class Setting:
     compiled: bool = True
     """On the NLP's functions compiled from its stages where that can be
     (:mod:`~formation.planner.compiled`), else on CasADi's of the whole NLP."""
+    clear: bool = False
+    """A warm Fatrop for starts clear of the discs (:data:`~.solvers.CLEAR_MU`)."""
 
 
 def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
@@ -82,7 +84,12 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
     tr = transcription(recipe)
     if setting.which is Solver.FATROP:
         options = fatrop_options(
-            tr.stages, tr.equality, setting.verbose, warm=setting.warm, log=setting.log
+            tr.stages,
+            tr.equality,
+            setting.verbose,
+            warm=setting.warm,
+            log=setting.log,
+            clear=setting.clear,
         )
     else:
         options = ipopt_options(setting.verbose, warm=setting.warm)

@@ -81,6 +81,8 @@ class RecedingPlan:
     later: int = 0
     """Re-solves whose horizon was lengthened, a disc being predicted at the goal
     (:func:`arriving_clear`)."""
+    cpu_times: tuple[float, ...] = ()
+    """Each re-solve's CPU time (s, the process's), beside its wall-clock ``solve_times``."""
 
     @property
     def first(self) -> PlanResult:
@@ -233,6 +235,7 @@ def plan_receding(
     feasible, since = first, 0.0  # the last feasible plan and its start
     predictions = [problem.obstacles]
     times: list[float] = []
+    cpu_times: list[float] = []
     errors: list[float] = []
     braked: list[Braked] = []
     compared = later = 0
@@ -248,7 +251,7 @@ def plan_receding(
         wanted = replace(problem, start=seen.pose, duration=horizon, obstacles=seen.discs)
         sub = arriving_clear(wanted, places)
         later += sub is not wanted
-        clock = time.perf_counter()
+        clock, cpu = time.perf_counter(), time.process_time()
         try:
             warm = _shifted(planner, feasible, t - since, sub)
             due = t - last_compared >= COMPARE_S - 1e-9
@@ -271,6 +274,7 @@ def plan_receding(
                 starts.append(t)
                 predictions.append(seen.discs)
         times.append(time.perf_counter() - clock)
+        cpu_times.append(time.process_time() - cpu)
         t += replanning.every
     return RecedingPlan(
         tuple(plans),
@@ -283,6 +287,7 @@ def plan_receding(
         tuple(braked),
         compared,
         later,
+        tuple(cpu_times),
     )
 
 

@@ -21,7 +21,7 @@ from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tig
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import FatropLog, Report, SolveProgress
 from formation.planner.result import PlanResult
-from formation.planner.solvers import HANDOVER_VIOLATION, Solver
+from formation.planner.solvers import HANDOVER_VIOLATION, Solver, clear_of
 from formation.planner.transcription import Structure
 
 DENSE_SAMPLES = 16
@@ -136,7 +136,7 @@ class Planner:
             if progress is None
             else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
         )
-        self._own: dict[tuple[Solver, bool], builds.Built] = {}
+        self._own: dict[tuple[Solver, bool, bool], builds.Built] = {}
         if progress is not None and compiled:
             builds.announce(self.recipe, self.solvers[0], progress)
         self._solver(self.solvers[0], warm=False)
@@ -147,21 +147,23 @@ class Planner:
         rows); planners of equal recipes share one build."""
         return self.structure
 
-    def _solver(self, which: Solver, warm: bool) -> builds.Built:
+    def _solver(self, which: Solver, warm: bool, clear: bool = False) -> builds.Built:
         """``which`` on the NLP, built when first needed (a plan made once never needs the
         warm one) and shared with the other planners of the structure
         (:mod:`~formation.planner.builds`), unless it prints. A cold solve (a first plan, the
         long one) reports progress: Ipopt's through this planner's callback, Fatrop's from its
-        log, which it prints on a solver's first run only; so both are this planner's own."""
+        log, which it prints on a solver's first run only; so both are this planner's own.
+        ``clear``: a warm start clear of the discs (:data:`~.solvers.CLEAR_MU`, Fatrop's)."""
         reports = self._progress is not None and not warm
         log = reports and which is Solver.FATROP
-        setting = builds.Setting(which, warm, self.verbose, log, compiled=self.compiled)
+        clear = clear and warm and which is Solver.FATROP
+        setting = builds.Setting(which, warm, self.verbose, log, self.compiled, clear)
         if not (reports or self.verbose):
             return builds.solver(self.recipe, setting)
-        if (which, warm) not in self._own:
+        if (which, warm, clear) not in self._own:
             callback = self._progress if reports else None
-            self._own[which, warm] = builds.build(self.recipe, setting, callback)
-        return self._own[which, warm]
+            self._own[which, warm, clear] = builds.build(self.recipe, setting, callback)
+        return self._own[which, warm, clear]
 
     def _call(
         self, built: builds.Built, which: Solver, **arguments: Any
@@ -182,7 +184,7 @@ class Planner:
         return out, stats
 
     def _run(
-        self, warm: bool, **arguments: Any
+        self, warm: bool, clear: bool, **arguments: Any
     ) -> tuple[dict[str, NDArray[np.float64]], dict[str, Any], Solver, int]:
         """Solve with each of :attr:`solvers` in turn until one succeeds: its output, stats,
         which it was and the iterations of all tried. Ipopt after a failed Fatrop starts warm
@@ -190,7 +192,7 @@ class Planner:
         :data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`), else from the guess."""
         iterations = 0
         for which in self.solvers:
-            out, stats = self._call(self._solver(which, warm), which, **arguments)
+            out, stats = self._call(self._solver(which, warm, clear), which, **arguments)
             raise_if_interrupted()  # a Ctrl-C during the solve, which the solver swallowed
             iterations += int(stats["iter_count"])
             if stats["success"]:
@@ -265,13 +267,14 @@ class Planner:
         else:
             w, xy = self._guess(problem)
             guess = dict(x0=w)
+        clear = warm is not None and clear_of(problem, warm.solution[tr.node_index][:, :2])
         # The walls' lines, from the positions solved for last; none to derive without walls.
         planes = None if xy is None or not problem.walls else tr.planes_for(problem, xy)
         iterations = tightenings = moves = 0
         while True:
             p = tr.params(problem, extra, planes)
             out, stats, which, count = self._run(
-                warm is not None, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p, **guess
+                warm is not None, clear, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p, **guess
             )
             iterations += count
             if not stats["success"]:

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.planner.problem import PlanningProblem
 from formation.planner.transcription import Stages
 
 
@@ -29,6 +30,27 @@ than from the planner's guess."""
 WARM_MU = 1e-5
 """The barrier parameter a warm start begins with: near the previous solution's, not Ipopt's
 default 0.1, which would push the iterate back into the interior."""
+CLEAR_MU = 1e-7
+"""Fatrop's initial barrier parameter for a warm start clear of every disc (:data:`CLEAR_M`).
+Measured on crossing_turn's and crossing_walk's re-solves: such re-solves took 25 % fewer
+iterations than from :data:`WARM_MU` (3 rather than 5 on crossing_turn's straight runs), those
+near a disc 11 % more (Fatrop reads no multipliers from CasADi, only the primal start)."""
+CLEAR_M = 1.0
+"""m: a warm start whose nodes keep this far beyond every grown disc over the horizon is clear
+of them (:data:`CLEAR_MU`)."""
+
+
+def clear_of(problem: PlanningProblem, nodes: NDArray[np.float64]) -> bool:
+    """Whether the positions ``nodes`` (N+1, 2) of a start at the mesh's times keep
+    :data:`CLEAR_M` beyond every grown disc of ``problem`` (never with walls)."""
+    if problem.walls:
+        return False
+    t = np.linspace(0.0, problem.duration, len(nodes))
+    return all(
+        float(np.linalg.norm(nodes - o.center_at(t), axis=1).min())
+        > problem.grown_radius(o) + CLEAR_M
+        for o in problem.obstacles
+    )
 
 
 def fatrop_options(
@@ -38,16 +60,18 @@ def fatrop_options(
     *,
     warm: bool = False,
     log: bool = False,
+    clear: bool = False,
 ) -> dict[str, Any]:
     """``nlpsol`` options for Fatrop on a transcription of ``stages`` whose constraint rows
-    ``equality`` are equalities; ``warm`` starts from a previous primal-dual solution; ``log``
-    prints the iterations (``verbose`` does too, and the timings)."""
+    ``equality`` are equalities; ``warm`` starts from a previous solution (``clear`` of the
+    discs: :data:`CLEAR_MU`); ``log`` prints the iterations (``verbose`` does too, and the
+    timings)."""
     fatrop: dict[str, Any] = {
         "print_level": 5 if verbose or log else 0,
         "max_iter": FATROP_MAX_ITERATIONS,
     }
     if warm:
-        fatrop["mu_init"] = WARM_MU
+        fatrop["mu_init"] = CLEAR_MU if clear else WARM_MU
     return {
         "structure_detection": "manual",
         "N": stages.count,
