@@ -142,3 +142,24 @@ def test_the_other_side_is_probed_from_its_last_plan_not_from_a_guess_again():
     assert chosen.side == 0.0 and chosen.rival is not None
     assert chosen.rival.cost == pytest.approx(cold.cost, rel=1e-6)
     assert chosen.rival.iterations < 0.75 * cold.iterations
+
+
+def test_a_warm_start_clear_of_the_discs_begins_at_a_small_barrier():
+    """crossing_turn's re-solves on its straight runs, far from the disc, took 5 Fatrop
+    iterations from the shifted plan (Fatrop reads no multipliers from CasADi, and its
+    barrier began at 1e-5); begun at 1e-7 where the start is clear of every disc, 3, to the
+    plan the cold solve finds."""
+    problem = _problem(Disc((5.0, 6.0), 0.5, (0.0, 0.02)), goal=(20.0, 0.0, 0.0), duration=30.0)
+    planner = FootprintPlanner(problem, footprint=PLACES)
+    first = planner.solve(problem)
+    pose = first.pose_at([0.5])[0]
+    later = replace(
+        problem,
+        start=tuple(map(float, pose)),
+        duration=problem.duration - 0.5,
+        obstacles=tuple(o.at(0.5) for o in problem.obstacles),
+    )
+    warm = planner.solve(later, warm=_shifted(planner, first, 0.5, later))
+    cold = planner.solve(later)
+    assert warm.iterations <= 3
+    assert warm.cost == pytest.approx(cold.cost, rel=1e-7)
