@@ -3,7 +3,11 @@
 guess), the planner warm (from its previous plan shifted in time, as ``[planner] replan``
 does), and rockit's direct collocation of the same problem (``pip install
 'formation[bench]'``; skipped when it is not installed), each re-solve from where the leader
-is on the previous plan, every ``--every`` s. Wall-clock per re-solve, median and max; JSON."""
+is on the previous plan, every ``--every`` s. Wall-clock per re-solve, median and max, and the
+planner's CPU time (``time.process_time``) per re-solve, median. Then ``crossing_turn``'s
+receding plan (a built-in, its footprint planner replanning every 0.5 s from where the driven
+leader measures itself), its build not timed: its re-solves' wall-clock and CPU medians, and
+its CPU time per re-solve (median of ``--turns`` runs' means). JSON."""
 
 import argparse
 import functools
@@ -21,6 +25,8 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 from formation.planner import Planner  # noqa: E402
 from formation.planner.problem import PlanningProblem  # noqa: E402
 from formation.planner.receding import Replanning, plan_receding  # noqa: E402
+from formation.scenarios.jobs.pipeline import plan_leader  # noqa: E402
+from formation.scenarios.spec.load import load_scenario  # noqa: E402
 
 
 @functools.cache
@@ -43,8 +49,37 @@ def problem(intervals: int) -> PlanningProblem:
     return made
 
 
-def _summary(times: list[float]) -> dict[str, float]:
-    return {"median_s": statistics.median(times), "max_s": max(times), "count": len(times)}
+def _summary(times: list[float], cpu: list[float] | None = None) -> dict[str, float]:
+    found = {"median_s": statistics.median(times), "max_s": max(times), "count": len(times)}
+    if cpu is not None:
+        found["cpu_median_s"] = statistics.median(cpu)
+    return found
+
+
+def crossing_turn(runs: int) -> dict[str, Any]:
+    """``crossing_turn``'s re-solves over ``runs`` receding plans (a first, untimed, builds the
+    planner): per run the median wall clock and CPU time of its re-solves and their mean CPU
+    time; the medians of those over the runs."""
+    scenario = load_scenario("crossing_turn")
+    plan_leader(scenario)
+    walls, cpus, means = [], [], []
+    replans = compared = failures = 0
+    for _ in range(runs):
+        receding = plan_leader(scenario).receding
+        assert receding is not None
+        walls.append(statistics.median(receding.solve_times))
+        cpus.append(statistics.median(receding.cpu_times))
+        means.append(statistics.fmean(receding.cpu_times))
+        replans, compared, failures = receding.replans, receding.compared, receding.failures
+    return {
+        "runs": runs,
+        "replans": replans,
+        "compared": compared,
+        "failures": failures,
+        "median_s": statistics.median(walls),
+        "cpu_median_s": statistics.median(cpus),
+        "cpu_per_replan_s": statistics.median(means),
+    }
 
 
 def rockit_times(
@@ -74,28 +109,31 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--every", type=float, default=0.5)
     parser.add_argument("--rockit-solves", type=int, default=6)
+    parser.add_argument("--turns", type=int, default=5, help="crossing_turn's timed runs")
+    parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
     base = problem(50)
     planner = Planner(base)
     receding = plan_receding(planner, base, Replanning(args.every), base.duration - 1.0)
     starts = []
-    cold = []
+    cold, cold_cpu = [], []
     for plan, since in zip(receding.plans[:-1], receding.starts[:-1], strict=True):
         t = since + args.every
         x, y, heading = (float(v) for v in plan.pose_at([args.every])[0])
         pose = (x, y, heading)
         starts.append((t, pose))
         sub = replace(base, start=pose, duration=base.duration - t)
-        clock = time.perf_counter()
+        clock, cpu = time.perf_counter(), time.process_time()
         planner.solve(sub)
         cold.append(time.perf_counter() - clock)
+        cold_cpu.append(time.process_time() - cpu)
     row: dict[str, Any] = {
         "intervals": 50,
         "every_s": args.every,
         "replans": receding.replans,
         "failures": receding.failures,
-        "cold": _summary(cold),
-        "warm": _summary(list(receding.solve_times)),
+        "cold": _summary(cold, cold_cpu),
+        "warm": _summary(list(receding.solve_times), list(receding.cpu_times)),
     }
     every = max(1, len(starts) // max(args.rockit_solves, 1))
     picked = starts[::every][: args.rockit_solves]
@@ -105,7 +143,11 @@ def main() -> None:
         row["rockit"] = _summary(rockit) | {"failed_at_s": failed}
         row["rockit_over_warm"] = row["rockit"]["median_s"] / row["warm"]["median_s"]
         row["rockit_over_cold"] = row["rockit"]["median_s"] / row["cold"]["median_s"]
-    print(json.dumps(row, indent=2))
+    row["crossing_turn"] = crossing_turn(args.turns)
+    text = json.dumps(row, indent=2)
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text + "\n")
 
 
 if __name__ == "__main__":
