@@ -3,8 +3,9 @@
 guess), the planner warm (from its previous plan shifted in time, as ``[planner] replan``
 does), and rockit's direct collocation of the same problem (``pip install
 'formation[bench]'``; skipped when it is not installed), each re-solve from where the leader
-is on the previous plan, every ``--every`` s. Wall-clock per re-solve, median and max, and the
-planner's CPU time (``time.process_time``) per re-solve, median. Then ``crossing_turn``'s
+is on the previous plan, every ``--every`` s. Wall-clock per re-solve, median and max, and CPU
+time (``time.process_time``) per re-solve, median, rockit's over the planner's as ratios of the
+CPU medians. Then ``crossing_turn``'s
 receding plan (a built-in, its footprint planner replanning every 0.5 s from where the driven
 leader measures itself), its build not timed: its re-solves' wall-clock and CPU medians, and
 its CPU time per re-solve (median of ``--turns`` runs' means). JSON."""
@@ -84,11 +85,12 @@ def crossing_turn(runs: int) -> dict[str, Any]:
 
 def rockit_times(
     starts: list[tuple[float, tuple[float, float, float]]],
-) -> tuple[list[float], list[float]] | None:
-    """Wall-clock of rockit re-solves from each ``(t, pose)``, the problem built once with
-    the start as a parameter (each horizon its own build, not timed)."""
+) -> tuple[list[float], list[float], list[float]] | None:
+    """Wall-clock and CPU time of rockit re-solves from each ``(t, pose)``, the problem built
+    once with the start as a parameter (each horizon its own build, not timed)."""
     base = problem(50)
     times: list[float] = []
+    cpu: list[float] = []
     failed: list[float] = []
     for t, pose in starts:
         ocp = _speed().rockit_ocp(base, base.duration - t, pose, apex=1.5)
@@ -96,13 +98,14 @@ def rockit_times(
             return None
         try:
             ocp.solve()  # the build and a first solve, not timed
-            clock = time.perf_counter()
+            clock, used = time.perf_counter(), time.process_time()
             ocp.solve()
         except RuntimeError:  # Ipopt found no solution: counted, not timed
             failed.append(t)
             continue
         times.append(time.perf_counter() - clock)
-    return times, failed
+        cpu.append(time.process_time() - used)
+    return times, cpu, failed
 
 
 def main() -> None:
@@ -139,10 +142,10 @@ def main() -> None:
     picked = starts[::every][: args.rockit_solves]
     found = rockit_times(picked)
     if found is not None and found[0]:
-        rockit, failed = found
-        row["rockit"] = _summary(rockit) | {"failed_at_s": failed}
-        row["rockit_over_warm"] = row["rockit"]["median_s"] / row["warm"]["median_s"]
-        row["rockit_over_cold"] = row["rockit"]["median_s"] / row["cold"]["median_s"]
+        rockit, rockit_cpu, failed = found
+        row["rockit"] = _summary(rockit, rockit_cpu) | {"failed_at_s": failed}
+        for side in ("warm", "cold"):  # CPU-time ratios of the medians
+            row[f"rockit_over_{side}"] = row["rockit"]["cpu_median_s"] / row[side]["cpu_median_s"]
     row["crossing_turn"] = crossing_turn(args.turns)
     text = json.dumps(row, indent=2)
     print(text)
