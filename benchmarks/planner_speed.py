@@ -267,8 +267,8 @@ def evaluations(planner: Planner) -> dict[str, float]:
     """Where the last cold Fatrop solve of ``planner`` spent its function evaluations (CPU
     seconds by CasADi's count), whether they were compiled (1) or CasADi's of the whole NLP
     in its virtual machine (0), and there the Hessian's size in its instructions."""
-    solver = planner._solver(Solver.FATROP, warm=False).solver
-    stats = solver.stats()
+    built = planner._solver(Solver.FATROP, warm=False)
+    solver, stats = built.solver, built.call.stats
     names = ("nlp_hess_l", "nlp_jac_g", "nlp_g", "nlp_grad_f", "nlp_f")
     found = {name: float(stats[f"t_proc_{name}"]) for name in names}
     hessian = solver.get_function("nlp_hess_l")

@@ -16,6 +16,8 @@ class Buffered:
     caller holds a lock)."""
 
     def __init__(self, function: ca.Function) -> None:
+        self.stats: dict[str, Any] = {}
+        """The last call's statistics (the function's own ``stats()`` has none of them)."""
         self._buffer, self._eval = function.buffer()
         self._defaults = {
             name: float(function.default_in(i)) for i, name in enumerate(function.name_in())
@@ -39,6 +41,5 @@ class Buffered:
             given = arguments.get(name)
             values[:] = self._defaults[name] if given is None else np.ravel(given)
         self._eval()
-        return {name: values.copy() for name, values in self._outputs.items()}, dict(
-            self._buffer.stats()
-        )
+        self.stats = dict(self._buffer.stats())
+        return {name: values.copy() for name, values in self._outputs.items()}, self.stats
