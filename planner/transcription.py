@@ -2,12 +2,14 @@
 number of obstacles, free or fixed time); everything else — start, goal, bounds, obstacle
 positions and sizes, the horizon — enters as bounds or parameters, so re-solves reuse it."""
 
+import threading
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.planner.buffered import Buffered
 from formation.planner.collocation import Collocation
 from formation.planner.models import Model, model_for
 from formation.planner.problem import PlanningProblem
@@ -216,6 +218,10 @@ class Transcription:
         robot = collocate(w, self.layout, s.model, self.scheme, h)
         path = ca.horzcat(*[x for q, x in enumerate(robot.states) if q % (s.degree + 1)])
         self.points = ca.Function("points", [w, p], [path])
+        # Called on arrays in place where its output is dense (a third of a millisecond a
+        # call saved, of converting to DM and back), under a lock: transcriptions are shared.
+        self._points = Buffered(self.points) if self.points.sparsity_out(0).is_dense() else None
+        self._points_lock = threading.Lock()
         cost = ca.SX(0)
         for piece in costs:
             cost += piece
@@ -236,7 +242,12 @@ class Transcription:
     def point_values(self, w: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
         """The states at the collocation points ``(N, d, nx)`` of the unknowns ``w``."""
         s = self.structure
-        values = np.asarray(self.points(w, p)).T
+        if self._points is None:
+            values = np.asarray(self.points(w, p)).T
+        else:
+            with self._points_lock:
+                out, _ = self._points(i0=w, i1=p)
+            values = out["o0"]
         return values.reshape(s.intervals, s.degree, s.model.states)
 
     def in_time_order(
