@@ -4,13 +4,15 @@ any NLP. A free final time couples every stage, so Ipopt takes those, and it tak
 Fatrop fails (:data:`FATROP_MAX_ITERATIONS`)."""
 
 from enum import Enum
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formation.planner.problem import PlanningProblem
-from formation.planner.transcription import Stages
+
+if TYPE_CHECKING:
+    from formation.planner.transcription import Stages
 
 
 class Solver(Enum):
@@ -54,7 +56,7 @@ def clear_of(problem: PlanningProblem, nodes: NDArray[np.float64]) -> bool:
 
 
 def fatrop_options(
-    stages: Stages,
+    stages: "Stages",
     equality: NDArray[np.bool_],
     verbose: bool = False,
     *,

@@ -91,7 +91,7 @@ def check_data(data: FormationData) -> None:
         raise ValueError("order must list every follower once")
     if f and not (data.kernel.min() >= 0 and data.kernel.max() < len(configs())):
         raise ValueError("a kernel index is out of range")
-    if f and not set(np.unique(data.switching)) <= {0, 1}:
+    if f and not np.all((data.switching == 0) | (data.switching == 1)):
         raise ValueError("switching must be 0 or 1")
     own = np.arange(1, f + 1)[:, None]
     if f and (

@@ -217,9 +217,8 @@ def _local_workers() -> int:
     return max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1, 1)
 
 
-ROLLOUT_IMPORTS = ("numpy.random", "numpy.ma")
-"""What a rollout imports on its first call: numpy's generators (the sensing noise) and its
-masked arrays (``np.unique``, in the engine's input checks), 40 ms a worker."""
+ROLLOUT_IMPORTS = ("numpy.random",)
+"""What a rollout imports on its first call: numpy's generators (the sensing noise)."""
 
 
 def _load_engine() -> None:
