@@ -16,8 +16,8 @@ from formation.control.laws.barrier import (
     FilterParam,
     Neighbour,
     Status,
-    solve,
 )
+from formation.control.laws.enumeration import least_cost
 from formation.control.laws.slots import NO_COMMAND, OBSTACLE, SHARED, Shared
 
 PLANES = 6
@@ -29,7 +29,7 @@ def _solver() -> ca.Function:
     a, b = ca.SX.sym("a", 2, PLANES), ca.SX.sym("b", PLANES)
     rows = [(a[:, k], b[k], ca.SX(1.0)) for k in range(PLANES - 2)]
     box = [(a[:, k], b[k]) for k in range(PLANES - 2, PLANES)]
-    u, nominal_ok, found = solve(nominal, rows, box)
+    u, nominal_ok, found = least_cost(nominal, rows, box)
     return ca.Function("solve", [nominal, a, b], [u, nominal_ok, found])
 
 

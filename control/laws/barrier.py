@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from formation.control.laws.enumeration import least_cost, most_slack
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, OBSTACLE, Obstacle, Shared
 from formation.control.laws.switching import nearest_point
 from formation.control.model.validation import check, non_negative, positive
@@ -41,10 +42,6 @@ NEIGHBOURS = 4
 """Robot rows a filter senses: the nearest other robots within range."""
 OBSTACLES = 3
 """Obstacle rows a filter senses: the nearest obstacles (by the castor's clearance)."""
-TOLERANCE = 1e-6
-"""Relative slack of a candidate's feasibility test: above float's rounding (6e-8), so that the
-float build of the exported controller judges a candidate on a constraint as the simulation
-does (at 1e-9 it picked another candidate, and its speed jumped by 0.17 m/s)."""
 
 
 class Neighbour(enum.IntEnum):
@@ -139,17 +136,36 @@ def kappa(h: ca.SX, gain: ca.SX, brake: ca.SX) -> ca.SX:
     return ca.if_else(h >= 0, ca.fmin(gain * h, ca.sqrt(brake * ca.fmax(h, 0))), gain * h)
 
 
-def _half_plane(
-    p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX, gain: ca.SX, brake: ca.SX
-) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """``(a, b, h)`` of the constraint ``a · u ≥ b`` keeping ``p`` at ``reach`` from ``q``
-    moving at ``w``."""
+def _half_plane(p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(a, a · w, h)``: the unit normal from ``q`` to ``p``, the speed at which ``q``, moving
+    at ``w``, comes at ``p`` along it, and the barrier ``|p − q| − reach``."""
     dx, dy = p[0] - q[0], p[1] - q[1]
     distance = ca.sqrt(dx * dx + dy * dy)
     scale = ca.fmax(distance, 1e-12)
     a = ca.vertcat(dx / scale, dy / scale)
-    h = distance - reach
-    return a, a[0] * w[0] + a[1] * w[1] - kappa(h, gain, brake), h
+    return a, a[0] * w[0] + a[1] * w[1], distance - reach
+
+
+def turn_time(angle: ca.SX, shared: ca.SX) -> ca.SX:
+    """The least time (s) a robot at rest in its turn takes to turn by ``angle`` (rad, ≥ 0)
+    within ``w_max`` and ``alpha_max``."""
+    rate, accel = shared[Shared.W_MAX], shared[Shared.ALPHA_MAX]
+    short = angle * accel <= rate * rate
+    return ca.if_else(short, 2 * ca.sqrt(angle / accel), angle / rate + rate / accel)
+
+
+def escape_lead(pose: ca.SX, a: ca.SX, approach: ca.SX, shared: ca.SX) -> ca.SX:
+    """How much nearer (m) an object coming at the robot at ``approach`` m/s along ``a`` (the
+    unit normal towards the robot) comes while the robot gets away from it: its
+    ``approach`` over the time the robot takes to turn its heading (or, where it may reverse
+    as fast, the heading's opposite) onto ``a``, and the distance it gains while it then
+    speeds up to ``approach`` at ``a_max``. 0 for an object that does not come at it."""
+    s = ca.fmax(approach, 0)
+    along = a[0] * ca.cos(pose[2]) + a[1] * ca.sin(pose[2])
+    reverses = -shared[Shared.V_MIN] >= s
+    cosine = ca.fmin(1, ca.if_else(reverses, ca.fabs(along), along))
+    angle = ca.acos(ca.fmax(-1, cosine))
+    return s * turn_time(angle, shared) + s * s / (2 * shared[Shared.A_MAX])
 
 
 def _castor_velocity(theta: ca.SX, command: ca.SX, e: ca.SX) -> ca.SX:
@@ -203,8 +219,8 @@ def barrier_rows(
         other = _castor_point(row[0:3], e)
         command = ca.if_else(row[Neighbour.V] > NO_COMMAND / 2, ca.SX.zeros(2), row[3:5])
         w = _castor_velocity(row[Neighbour.THETA], command, e)
-        a, b, _ = _half_plane(p, other, w, 2 * (radius + e) + margin, gain, brake)
-        rows.append((a, b, row[Neighbour.USED] > 0.5))
+        a, approach, h = _half_plane(p, other, w, 2 * (radius + e) + margin)
+        rows.append((a, approach - kappa(h, gain, brake), row[Neighbour.USED] > 0.5))
     for k in range(OBSTACLES):
         now = obstacles[OBSTACLE * k : OBSTACLE * (k + 1)]
         then = before[OBSTACLE * k : OBSTACLE * (k + 1)]
@@ -212,8 +228,9 @@ def barrier_rows(
         w = ca.if_else(span > 0, moved / ca.fmax(span, 1e-300), ca.SX.zeros(2))
         q = nearest_point(p, now)
         reach = radius + e + margin + now[Obstacle.RADIUS]
-        a, b, _ = _half_plane(p, q, w, reach, gain, brake)
-        rows.append((a, b, used[k] > 0.5))
+        a, approach, h = _half_plane(p, q, w, reach)
+        lead = escape_lead(pose, a, approach, shared)
+        rows.append((a, approach - kappa(h - lead, gain, brake), used[k] > 0.5))
     return rows
 
 
@@ -228,49 +245,6 @@ def clearance(pose: ca.SX, obstacle: ca.SX, params: ca.SX) -> ca.SX:
     q = nearest_point(p, obstacle)
     dx, dy = p[0] - q[0], p[1] - q[1]
     return ca.sqrt(dx * dx + dy * dy) - obstacle[Obstacle.RADIUS]
-
-
-def solve(
-    nominal_u: ca.SX, rows: list[tuple[ca.SX, ca.SX, ca.SX]], box: list[tuple[ca.SX, ca.SX]]
-) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """The least-cost feasible candidate ``(u, nominal_feasible, found)`` of
-    ``min |u − nominal_u|²`` over the used ``rows`` and the ``box`` half-planes ``a · u ≥ b``
-    (the box is not asked of the nominal)."""
-    barrier = [(a, ca.if_else(on, b, -1e300)) for a, b, on in rows]
-    planes = barrier + box
-
-    def slack(a: ca.SX, b: ca.SX, u: ca.SX) -> ca.SX:
-        return a[0] * u[0] + a[1] * u[1] - b + TOLERANCE * (1 + ca.fabs(b))
-
-    def feasible(u: ca.SX, among: list[tuple[ca.SX, ca.SX]]) -> ca.SX:
-        ok: ca.SX = ca.SX(1.0)
-        for a, b in among:
-            ok = ca.logic_and(ok, slack(a, b, u) >= 0)
-        return ok
-
-    nominal_ok = feasible(nominal_u, barrier)
-    candidates: list[tuple[ca.SX, ca.SX]] = []
-    for a, b in planes:
-        gap = b - (a[0] * nominal_u[0] + a[1] * nominal_u[1])
-        norm = a[0] * a[0] + a[1] * a[1]
-        candidates.append((nominal_u + a * (gap / ca.fmax(norm, 1e-300)), norm > 0))
-    for i in range(len(planes)):
-        for j in range(i + 1, len(planes)):
-            (a1, b1), (a2, b2) = planes[i], planes[j]
-            det = a1[0] * a2[1] - a1[1] * a2[0]
-            safe = ca.if_else(ca.fabs(det) > 1e-12, det, 1.0)
-            u = ca.vertcat((b1 * a2[1] - b2 * a1[1]) / safe, (a1[0] * b2 - a2[0] * b1) / safe)
-            candidates.append((u, ca.fabs(det) > 1e-12))
-    best_cost: ca.SX = ca.SX(1e300)
-    best_u: ca.SX = nominal_u
-    found: ca.SX = ca.SX(0.0)
-    for u, valid in candidates:
-        cost = (u[0] - nominal_u[0]) ** 2 + (u[1] - nominal_u[1]) ** 2
-        better = ca.logic_and(ca.logic_and(valid, feasible(u, planes)), cost < best_cost)
-        best_cost = ca.if_else(better, cost, best_cost)
-        best_u = ca.if_else(better, u, best_u)
-        found = ca.logic_or(found, better)
-    return best_u, nominal_ok, found
 
 
 def safety_filter(
@@ -301,15 +275,19 @@ def safety_filter(
         (ca.vertcat(zero, -one), -weight * w_hi),
     ]
     wanted = _rate_limited(nominal, last, span, shared)
-    z, nominal_ok, found = solve(ca.vertcat(wanted[0], weight * wanted[1]), planes, box)
+    target = ca.vertcat(wanted[0], weight * wanted[1])
+    z, nominal_ok, found = least_cost(target, planes, box)
     v = ca.fmax(v_lo, ca.fmin(v_hi, z[0]))
     w = ca.fmax(w_lo, ca.fmin(w_hi, z[1] / weight))
-    braking = ca.vertcat(ca.fmax(v_lo, ca.fmin(v_hi, 0)), ca.fmax(w_lo, ca.fmin(w_hi, 0)))
-    changed = ca.if_else(found, ca.vertcat(v, w), braking)
+    best = most_slack(target, planes, (v_lo, v_hi, weight * w_lo, weight * w_hi))
+    fallback = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
+    changed = ca.if_else(found, ca.vertcat(v, w), fallback)
     command = ca.if_else(nominal_ok, wanted, changed)
     moved = ca.logic_or(wanted[0] != nominal[0], wanted[1] != nominal[1])
     kept = ca.if_else(moved, float(Status.CHANGED), float(Status.NOMINAL))
-    status = ca.if_else(nominal_ok, kept, ca.if_else(found, float(Status.CHANGED), 2.0))
+    status = ca.if_else(
+        nominal_ok, kept, ca.if_else(found, float(Status.CHANGED), float(Status.BRAKING))
+    )
     return command, status
 
 
