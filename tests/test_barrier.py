@@ -17,7 +17,7 @@ from formation.control.laws.barrier import (
     Neighbour,
     Status,
 )
-from formation.control.laws.enumeration import least_cost
+from formation.control.laws.enumeration import least_cost, most_slack
 from formation.control.laws.slots import NO_COMMAND, OBSTACLE, SHARED, Shared
 
 PLANES = 6
@@ -248,3 +248,73 @@ def test_far_from_everything_the_command_is_the_nominal_bit_for_bit():
         )
         assert status == Status.NOMINAL
         assert out.tobytes() == nominal.tobytes()
+
+
+def _walking_at(target: np.ndarray, bearing: float, speed: float = 0.4, far: float = 2.0):
+    """A disc of 0.3 m starting ``far`` from ``target`` towards ``bearing`` and walking straight
+    through it at ``speed``, reaching it at ``far / speed`` s."""
+    heading = np.array([np.cos(bearing), np.sin(bearing)])
+
+    def disc(t: float) -> np.ndarray:
+        centre = target + heading * (far - speed * t)
+        return np.array([centre[0], centre[1], 0.3, 0.0, 0.0, 0.0])
+
+    return disc
+
+
+BEARINGS = {"ahead": 0.0, "ahead left": 0.8, "left": np.pi / 2, "behind left": 2.4}
+BEARINGS |= {"behind": np.pi, "behind right": -2.4, "right": -np.pi / 2}
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.3], ids=["at rest", "following"])
+@pytest.mark.parametrize("bearing", BEARINGS.values(), ids=BEARINGS.keys())
+def test_a_disc_walking_straight_at_a_robot_never_touches_it(bearing, speed):
+    """A disc slower than the robot (0.4 against 0.6 m/s) walks at where the robot is, or
+    where the law drives it, from any side: the robot gets out of its way in time, turning
+    first where the disc comes from the side, within its limits and without chattering (its
+    accelerations change sign a few times in 500 ticks). Braking to rest where no command met
+    the constraint, at rest it stood still until a disc from the side walked into it, and a
+    disc from behind into it following (by 0.45 m)."""
+    target = np.array([speed * 2.0 / 0.4, 0.0])
+    least, applied, _ = _run(
+        [np.array([0.0, 0.0, 0.0])],
+        [np.array([speed, 0.0])],
+        obstacle_at=_walking_at(target, bearing),
+        seconds=10.0,
+    )
+    assert least > 0.0
+    _within_limits(applied[1:])
+    rates = np.round(np.diff(applied[1:, 0], axis=0), 9)
+    assert np.all(np.sum(np.abs(np.diff(np.sign(rates), axis=0)) > 1, axis=0) <= 8)
+
+
+def test_the_fallback_is_the_box_command_of_greatest_least_slack():
+    """On random instances without a feasible command, the enumerated fallback lies in the box
+    and its least slack is linprog's optimum."""
+    from scipy.optimize import linprog
+
+    rows_n, rng = 4, np.random.default_rng(11)
+    z, bounds = ca.SX.sym("z", 2), ca.SX.sym("bounds", 4)
+    a, b, on = ca.SX.sym("a", 2, rows_n), ca.SX.sym("b", rows_n), ca.SX.sym("on", rows_n)
+    rows = [(a[:, k], b[k], on[k] > 0.5) for k in range(rows_n)]
+    best = most_slack(z, rows, (bounds[0], bounds[1], bounds[2], bounds[3]))
+    f = ca.Function("fallback", [z, a, b, on, bounds], [best])
+    for _ in range(200):
+        lo, hi = rng.uniform(-1, 0, 2), rng.uniform(0, 1, 2) * rng.integers(0, 2, 2)
+        ai, bi = rng.normal(size=(2, rows_n)), rng.uniform(-0.5, 1.5, rows_n)
+        used = (rng.uniform(size=rows_n) < 0.8).astype(float)
+        box = np.array([lo[0], hi[0], lo[1], hi[1]])
+        u = np.asarray(f(rng.uniform(-1, 1, 2), ai, bi, used, box)).ravel()
+        assert np.all(u >= lo - 1e-12) and np.all(u <= hi + 1e-12)
+        k = used > 0.5
+        if not k.any():
+            continue
+        # max t: a_k · u − b_k ≥ t, as min −t over (u, t).
+        program = linprog(
+            [0.0, 0.0, -1.0],
+            A_ub=np.column_stack([-ai[:, k].T, np.ones(k.sum())]),
+            b_ub=-bi[k],
+            bounds=[(lo[0], hi[0]), (lo[1], hi[1]), (None, None)],
+        )
+        assert program.status == 0
+        assert np.min(ai[:, k].T @ u - bi[k]) == pytest.approx(-program.fun, abs=1e-8)
