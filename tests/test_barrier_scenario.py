@@ -173,3 +173,21 @@ def test_switch_times_are_the_steps_times_without_float_noise():
     found = switches(trajectory)
     assert t[3] != 0.3  # 0.30000000000000004
     assert [s.t for s in found] == [0.3]
+
+
+def test_the_planned_once_crossings_the_filter_braked_into_contact_touch_nobody():
+    """benchmarks/replan_montecarlo.py's walks 7 and 19, the leader planned once: the filter
+    braked a follower to rest where it found no safe command and the walking disc walked into
+    it (gaps −0.05 and −0.25 m); getting away from it in time, nobody touches anything."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from replan_montecarlo import SCENARIO, crossings
+
+    from formation.scenarios.spec.load import parse_toml
+
+    base = parse_toml(SCENARIO.read_text(), str(SCENARIO))
+    for run in crossings(base, 0.0, [7, 19]):
+        assert run.outcome.collisions == 0, run.seed
+        assert run.outcome.min_robot_obstacle_m > 0.1, run.seed
