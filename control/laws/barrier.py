@@ -22,11 +22,45 @@ the constraints and the box of commands the limits and the
 acceleration limits leave (``v`` and ``ω`` within both, as half-planes in ``u``) has a
 2-D decision: it is solved exactly by enumerating its candidates (the nominal, the
 projection onto each constraint's line, the intersection of each pair of lines) and keeping
-the feasible one of least cost. The nominal command is first moved from the last applied
-one within the acceleration limits (a follower's kernel has done so already: its command
-comes through unchanged; the lead robot's plan does not know what the filter did). Where it
-then meets every barrier constraint it is returned as it is, bit for bit; where no candidate
-is feasible, the braking command (the box's command nearest ``[0, 0]``)."""
+the feasible one of least cost (:func:`~.enumeration.least_cost`). The nominal command is
+first moved from the last applied one within the acceleration limits (a follower's kernel
+has done so already: its command comes through unchanged; the lead robot's plan does not know
+what the filter did). Where it then meets every barrier constraint it is returned as it is,
+bit for bit.
+
+A moving disc. Coming at ``p`` at ``s = max(n · w, 0)``, it is kept clear only if the robot's
+castor moves away along ``n`` at ``s`` by the time ``h`` reaches 0; braking is not enough. A
+robot whose heading (or, where it may reverse at ``s``, its heading's opposite) is at ``φ`` to
+``n`` has to turn by ``φ`` first, at least ``T(φ) = 2 sqrt(φ / α)`` (``φ ≤ ω_max² / α``) or
+``φ / ω_max + ω_max / α`` (``α`` the turn-rate acceleration limit), and then to speed up to
+``s`` at ``a_max``: the disc comes ``L = s T(φ) + s² / (2 a_max)`` nearer meanwhile
+(:func:`escape_lead`). Its constraint is therefore ``n · (u − w) ≥ −κ(h − L)``: the robot is
+to be moving away at the disc's speed when the disc is ``L`` from contact, and the last ``L``
+is the room it needs to get there. ``L`` is 0, bit for bit, for an obstacle that does not
+come at the robot, and a robot's neighbour (whose own filter takes its share) keeps
+``κ(h)``.
+
+No feasible command. ``h − L < 0``, a robot that has to turn before it can get away, or
+constraints from several sides may leave no command in the box that meets them all. The
+filter then takes the box's command of greatest least slack ``min_i (a_i · z − b_i)`` (m/s
+of castor velocity; :func:`~.enumeration.most_slack`: a linear program in ``(z, t)`` whose
+optimum is a vertex where three of its constraints are active, all enumerated): the command
+that brings the worst-kept constraint back fastest, against one disc a turn towards ``n`` and
+a speed-up along it at the limits, the escape ``L`` was measured for. It is the QP's command
+where the feasible set shrinks to a point (both are the point of zero least slack), so the
+filter's command does not jump as the constraints become infeasible. Braking to rest instead
+(the box's command nearest ``[0, 0]``, as the filter did) left a robot at rest with a disc at
+it a box of ``±a_max`` per tick that held no safe command tick after tick: it stood until the
+disc walked into it.
+
+What it guarantees: a disc slower than the robot (``s ≤ v_max``) walking straight at it
+from any side, at rest or driving, never touches it (``tests/test_barrier.py``). What it
+gives up: a disc faster than the robot can go cannot be evaded (no command separates); ``L``
+assumes the turn starts from rest (a robot turning the other way needs ``|ω| / α`` more), a
+disc that turns towards the robot is seen a tick late, and discs closing in from opposite
+sides may leave no way out; and a moving disc is given a wider berth, ``L`` up to
+``s (π / (2 ω_max) + ω_max / α) + s² / (2 a_max)`` (0.45 m for 0.4 m/s, ``ω_max = 2``,
+``α = 8``, ``a_max = 2``)."""
 
 import enum
 from dataclasses import dataclass
@@ -109,7 +143,9 @@ class SafetyFilter:
 
 
 class Status(enum.IntEnum):
-    """What the filter did to a command."""
+    """What the filter did to a command: kept it, changed it to the QP's command, or found no
+    command meeting every constraint and took the one that best meets them (``BRAKING``: the name
+    from when it braked to rest there)."""
 
     NOMINAL = 0
     CHANGED = 1

@@ -72,10 +72,12 @@ def least_cost(nominal_u: ca.SX, rows: list[Row], box: list[Plane]) -> tuple[ca.
     return best_u, nominal_ok, found
 
 
-def _edge_candidates(rows: list[Row], bounds: tuple[ca.SX, ca.SX, ca.SX, ca.SX]) -> list:
+def _edge_candidates(
+    rows: list[Row], bounds: tuple[ca.SX, ca.SX, ca.SX, ca.SX]
+) -> list[tuple[ca.SX, ca.SX]]:
     """Where two used rows' slacks are equal on an edge of the box."""
     lo0, hi0, lo1, hi1 = bounds
-    out = []
+    out: list[tuple[ca.SX, ca.SX]] = []
     for i in range(len(rows)):
         for j in range(i + 1, len(rows)):
             (ai, bi, oi), (aj, bj, oj) = rows[i], rows[j]
