@@ -18,7 +18,7 @@ from formation.control.laws.barrier import (
     Status,
 )
 from formation.control.laws.enumeration import least_cost, most_slack
-from formation.control.laws.slots import NO_COMMAND, OBSTACLE, SHARED, Shared
+from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, OBSTACLE, SHARED, Shared
 
 PLANES = 6
 RADIUS = 0.15
@@ -318,3 +318,25 @@ def test_the_fallback_is_the_box_command_of_greatest_least_slack():
         )
         assert program.status == 0
         assert np.min(ai[:, k].T @ u - bi[k]) == pytest.approx(-program.fun, abs=1e-8)
+
+
+def test_without_limits_a_filter_with_no_safe_command_brakes():
+    """Without limits the box is unbounded and the greatest least slack may lie at infinity
+    (the fallback took 1e300-scale commands, and a run diverged): there the filter brakes.
+    A robot between two it overlaps, their points on opposite sides of its point, has no safe
+    command, and every command across the line through them has the same least slack."""
+    kernels, params = KernelSet(), _params()
+    shared = np.zeros(SHARED)
+    for limit in (Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX):
+        shared[limit] = NO_LIMIT
+    shared[Shared.V_MIN], shared[Shared.RADIUS] = -NO_LIMIT, RADIUS
+    me = np.array([0.0, 0.0, 0.0])
+    around = [np.array([0.2, 0.0]), np.array([-0.2, 0.0])]
+    poses = [me, *(np.array([*q, 0.0]) for q in around)]
+    commands = [np.array([0.4, 0.1]), *(np.zeros(2) for _ in around)]
+    none = np.zeros((0, OBSTACLE))
+    out, status = _filtered(
+        kernels, 0, poses, commands, commands[0], none, none, 0.02, shared, params
+    )
+    assert status == Status.BRAKING
+    assert out.tolist() == [0.0, 0.0]

@@ -42,7 +42,8 @@ come at the robot, and a robot's neighbour (whose own filter takes its share) ke
 
 No feasible command. ``h − L < 0``, a robot that has to turn before it can get away, or
 constraints from several sides may leave no command in the box that meets them all. The
-filter then takes the box's command of greatest least slack ``min_i (a_i · z − b_i)`` (m/s
+filter then takes (where the limits bound the box; without them, the braking command, the
+box's nearest ``[0, 0]``) the box's command of greatest least slack ``min_i (a_i · z − b_i)`` (m/s
 of castor velocity; :func:`~.enumeration.most_slack`: a linear program in ``(z, t)`` whose
 optimum is a vertex where three of its constraints are active, all enumerated): the command
 that brings the worst-kept constraint back fastest, against one disc a turn towards ``n`` and
@@ -316,7 +317,10 @@ def safety_filter(
     v = ca.fmax(v_lo, ca.fmin(v_hi, z[0]))
     w = ca.fmax(w_lo, ca.fmin(w_hi, z[1] / weight))
     best = most_slack(target, planes, (v_lo, v_hi, weight * w_lo, weight * w_hi))
-    fallback = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
+    best_command = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
+    bounded = ca.logic_and(ca.fmax(-v_lo, v_hi) < NO_LIMIT / 2, ca.fmax(-w_lo, w_hi) < NO_LIMIT / 2)
+    braking = ca.vertcat(ca.fmax(v_lo, ca.fmin(v_hi, 0)), ca.fmax(w_lo, ca.fmin(w_hi, 0)))
+    fallback = ca.if_else(bounded, best_command, braking)
     changed = ca.if_else(found, ca.vertcat(v, w), fallback)
     command = ca.if_else(nominal_ok, wanted, changed)
     moved = ca.logic_or(wanted[0] != nominal[0], wanted[1] != nominal[1])
