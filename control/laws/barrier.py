@@ -40,19 +40,19 @@ is the room it needs to get there. ``L`` is 0, bit for bit, for an obstacle that
 come at the robot, and a robot's neighbour (whose own filter takes its share) keeps
 ``κ(h)``.
 
-No feasible command. ``h − L < 0``, a robot that has to turn before it can get away, or
-constraints from several sides may leave no command in the box that meets them all. The
-filter then takes (where the limits bound the box; without them, the braking command, the
-box's nearest ``[0, 0]``) the box's command of greatest least slack ``min_i (a_i · z − b_i)`` (m/s
-of castor velocity; :func:`~.enumeration.most_slack`: a linear program in ``(z, t)`` whose
-optimum is a vertex where three of its constraints are active, all enumerated): the command
-that brings the worst-kept constraint back fastest, against one disc a turn towards ``n`` and
-a speed-up along it at the limits, the escape ``L`` was measured for. It is the QP's command
-where the feasible set shrinks to a point (both are the point of zero least slack), so the
-filter's command does not jump as the constraints become infeasible. Braking to rest instead
-(the box's command nearest ``[0, 0]``, as the filter did) left a robot at rest with a disc at
-it a box of ``±a_max`` per tick that held no safe command tick after tick: it stood until the
-disc walked into it.
+No feasible command. A robot that has to turn before it can get away (``h − L < 0``), or
+constraints from several sides, may leave no command in the box that meets them all. Where the
+limits bound the box the filter then takes its command of greatest least slack ``max_z min_i
+(a_i · z − b_i)`` (m/s of castor velocity; :func:`~.enumeration.most_slack`: a linear program
+in ``(z, t)`` whose optimum is a vertex where three of its constraints are active, all
+enumerated): the command that brings the worst-kept constraint back fastest, against one disc a
+turn towards ``n`` and a speed-up along it at the limits, the escape ``L`` was measured for. It
+is the QP's command where the feasible set shrinks to a point (both are the point of zero least
+slack), so the filter's command does not jump as the constraints become infeasible. Braking to
+rest instead (the box's command nearest ``[0, 0]``, as the filter did) left a robot at rest
+with a disc at it a box of ``±a_max`` per tick that held no safe command tick after tick: it
+stood until the disc walked into it. Without limits the greatest least slack may lie at
+infinity: there the filter still brakes.
 
 What it guarantees: a disc slower than the robot (``s ≤ v_max``) walking straight at it
 from any side, at rest or driving, never touches it (``tests/test_barrier.py``). What it
