@@ -22,17 +22,53 @@ the constraints and the box of commands the limits and the
 acceleration limits leave (``v`` and ``ω`` within both, as half-planes in ``u``) has a
 2-D decision: it is solved exactly by enumerating its candidates (the nominal, the
 projection onto each constraint's line, the intersection of each pair of lines) and keeping
-the feasible one of least cost. The nominal command is first moved from the last applied
-one within the acceleration limits (a follower's kernel has done so already: its command
-comes through unchanged; the lead robot's plan does not know what the filter did). Where it
-then meets every barrier constraint it is returned as it is, bit for bit; where no candidate
-is feasible, the braking command (the box's command nearest ``[0, 0]``)."""
+the feasible one of least cost (:func:`~.enumeration.least_cost`). The nominal command is
+first moved from the last applied one within the acceleration limits (a follower's kernel
+has done so already: its command comes through unchanged; the lead robot's plan does not know
+what the filter did). Where it then meets every barrier constraint it is returned as it is,
+bit for bit.
+
+A moving disc. Coming at ``p`` at ``s = max(n · w, 0)``, it is kept clear only if the robot's
+castor moves away along ``n`` at ``s`` by the time ``h`` reaches 0; braking is not enough. A
+robot whose heading (or, where it may reverse at ``s``, its heading's opposite) is at ``φ`` to
+``n`` has to turn by ``φ`` first, at least ``T(φ) = 2 sqrt(φ / α)`` (``φ ≤ ω_max² / α``) or
+``φ / ω_max + ω_max / α`` (``α`` the turn-rate acceleration limit), and then to speed up to
+``s`` at ``a_max``: the disc comes ``L = s T(φ) + s² / (2 a_max)`` nearer meanwhile
+(:func:`escape_lead`). Its constraint is therefore ``n · (u − w) ≥ −κ(h − L)``: the robot is
+to be moving away at the disc's speed when the disc is ``L`` from contact, and the last ``L``
+is the room it needs to get there. ``L`` is 0, bit for bit, for an obstacle that does not
+come at the robot, and a robot's neighbour (whose own filter takes its share) keeps
+``κ(h)``.
+
+No feasible command. A robot that has to turn before it can get away (``h − L < 0``), or
+constraints from several sides, may leave no command in the box that meets them all. Where the
+limits bound the box the filter then takes its command of greatest least slack ``max_z min_i
+(a_i · z − b_i)`` (m/s of castor velocity; :func:`~.enumeration.most_slack`: a linear program
+in ``(z, t)`` whose optimum is a vertex where three of its constraints are active, all
+enumerated): the command that brings the worst-kept constraint back fastest, against one disc a
+turn towards ``n`` and a speed-up along it at the limits, the escape ``L`` was measured for. It
+is the QP's command where the feasible set shrinks to a point (both are the point of zero least
+slack), so the filter's command does not jump as the constraints become infeasible. Braking to
+rest instead (the box's command nearest ``[0, 0]``, as the filter did) left a robot at rest
+with a disc at it a box of ``±a_max`` per tick that held no safe command tick after tick: it
+stood until the disc walked into it. Without limits the greatest least slack may lie at
+infinity: there the filter still brakes.
+
+What it guarantees: a disc slower than the robot (``s ≤ v_max``) walking straight at it
+from any side, at rest or driving, never touches it (``tests/test_barrier.py``). What it
+gives up: a disc faster than the robot can go cannot be evaded (no command separates); ``L``
+assumes the turn starts from rest (a robot turning the other way needs ``|ω| / α`` more), a
+disc that turns towards the robot is seen a tick late, and discs closing in from opposite
+sides may leave no way out; and a moving disc is given a wider berth, ``L`` up to
+``s (π / (2 ω_max) + ω_max / α) + s² / (2 a_max)`` (0.45 m for 0.4 m/s, ``ω_max = 2``,
+``α = 8``, ``a_max = 2``)."""
 
 import enum
 from dataclasses import dataclass
 
 import casadi as ca
 
+from formation.control.laws.enumeration import least_cost, most_slack
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, OBSTACLE, Obstacle, Shared
 from formation.control.laws.switching import nearest_point
 from formation.control.model.validation import check, non_negative, positive
@@ -41,10 +77,6 @@ NEIGHBOURS = 4
 """Robot rows a filter senses: the nearest other robots within range."""
 OBSTACLES = 3
 """Obstacle rows a filter senses: the nearest obstacles (by the castor's clearance)."""
-TOLERANCE = 1e-6
-"""Relative slack of a candidate's feasibility test: above float's rounding (6e-8), so that the
-float build of the exported controller judges a candidate on a constraint as the simulation
-does (at 1e-9 it picked another candidate, and its speed jumped by 0.17 m/s)."""
 
 
 class Neighbour(enum.IntEnum):
@@ -112,7 +144,9 @@ class SafetyFilter:
 
 
 class Status(enum.IntEnum):
-    """What the filter did to a command."""
+    """What the filter did to a command: kept it, changed it to the QP's command, or found no
+    command meeting every constraint and took the one that best meets them (``BRAKING``: the name
+    from when it braked to rest there)."""
 
     NOMINAL = 0
     CHANGED = 1
@@ -139,17 +173,36 @@ def kappa(h: ca.SX, gain: ca.SX, brake: ca.SX) -> ca.SX:
     return ca.if_else(h >= 0, ca.fmin(gain * h, ca.sqrt(brake * ca.fmax(h, 0))), gain * h)
 
 
-def _half_plane(
-    p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX, gain: ca.SX, brake: ca.SX
-) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """``(a, b, h)`` of the constraint ``a · u ≥ b`` keeping ``p`` at ``reach`` from ``q``
-    moving at ``w``."""
+def _half_plane(p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(a, a · w, h)``: the unit normal from ``q`` to ``p``, the speed at which ``q``, moving
+    at ``w``, comes at ``p`` along it, and the barrier ``|p − q| − reach``."""
     dx, dy = p[0] - q[0], p[1] - q[1]
     distance = ca.sqrt(dx * dx + dy * dy)
     scale = ca.fmax(distance, 1e-12)
     a = ca.vertcat(dx / scale, dy / scale)
-    h = distance - reach
-    return a, a[0] * w[0] + a[1] * w[1] - kappa(h, gain, brake), h
+    return a, a[0] * w[0] + a[1] * w[1], distance - reach
+
+
+def turn_time(angle: ca.SX, shared: ca.SX) -> ca.SX:
+    """The least time (s) a robot at rest in its turn takes to turn by ``angle`` (rad, ≥ 0)
+    within ``w_max`` and ``alpha_max``."""
+    rate, accel = shared[Shared.W_MAX], shared[Shared.ALPHA_MAX]
+    short = angle * accel <= rate * rate
+    return ca.if_else(short, 2 * ca.sqrt(angle / accel), angle / rate + rate / accel)
+
+
+def escape_lead(pose: ca.SX, a: ca.SX, approach: ca.SX, shared: ca.SX) -> ca.SX:
+    """How much nearer (m) an object coming at the robot at ``approach`` m/s along ``a`` (the
+    unit normal towards the robot) comes while the robot gets away from it: its
+    ``approach`` over the time the robot takes to turn its heading (or, where it may reverse
+    as fast, the heading's opposite) onto ``a``, and the distance it gains while it then
+    speeds up to ``approach`` at ``a_max``. 0 for an object that does not come at it."""
+    s = ca.fmax(approach, 0)
+    along = a[0] * ca.cos(pose[2]) + a[1] * ca.sin(pose[2])
+    reverses = -shared[Shared.V_MIN] >= s
+    cosine = ca.fmin(1, ca.if_else(reverses, ca.fabs(along), along))
+    angle = ca.acos(ca.fmax(-1, cosine))
+    return s * turn_time(angle, shared) + s * s / (2 * shared[Shared.A_MAX])
 
 
 def _castor_velocity(theta: ca.SX, command: ca.SX, e: ca.SX) -> ca.SX:
@@ -203,8 +256,8 @@ def barrier_rows(
         other = _castor_point(row[0:3], e)
         command = ca.if_else(row[Neighbour.V] > NO_COMMAND / 2, ca.SX.zeros(2), row[3:5])
         w = _castor_velocity(row[Neighbour.THETA], command, e)
-        a, b, _ = _half_plane(p, other, w, 2 * (radius + e) + margin, gain, brake)
-        rows.append((a, b, row[Neighbour.USED] > 0.5))
+        a, approach, h = _half_plane(p, other, w, 2 * (radius + e) + margin)
+        rows.append((a, approach - kappa(h, gain, brake), row[Neighbour.USED] > 0.5))
     for k in range(OBSTACLES):
         now = obstacles[OBSTACLE * k : OBSTACLE * (k + 1)]
         then = before[OBSTACLE * k : OBSTACLE * (k + 1)]
@@ -212,8 +265,9 @@ def barrier_rows(
         w = ca.if_else(span > 0, moved / ca.fmax(span, 1e-300), ca.SX.zeros(2))
         q = nearest_point(p, now)
         reach = radius + e + margin + now[Obstacle.RADIUS]
-        a, b, _ = _half_plane(p, q, w, reach, gain, brake)
-        rows.append((a, b, used[k] > 0.5))
+        a, approach, h = _half_plane(p, q, w, reach)
+        lead = escape_lead(pose, a, approach, shared)
+        rows.append((a, approach - kappa(h - lead, gain, brake), used[k] > 0.5))
     return rows
 
 
@@ -228,49 +282,6 @@ def clearance(pose: ca.SX, obstacle: ca.SX, params: ca.SX) -> ca.SX:
     q = nearest_point(p, obstacle)
     dx, dy = p[0] - q[0], p[1] - q[1]
     return ca.sqrt(dx * dx + dy * dy) - obstacle[Obstacle.RADIUS]
-
-
-def solve(
-    nominal_u: ca.SX, rows: list[tuple[ca.SX, ca.SX, ca.SX]], box: list[tuple[ca.SX, ca.SX]]
-) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """The least-cost feasible candidate ``(u, nominal_feasible, found)`` of
-    ``min |u − nominal_u|²`` over the used ``rows`` and the ``box`` half-planes ``a · u ≥ b``
-    (the box is not asked of the nominal)."""
-    barrier = [(a, ca.if_else(on, b, -1e300)) for a, b, on in rows]
-    planes = barrier + box
-
-    def slack(a: ca.SX, b: ca.SX, u: ca.SX) -> ca.SX:
-        return a[0] * u[0] + a[1] * u[1] - b + TOLERANCE * (1 + ca.fabs(b))
-
-    def feasible(u: ca.SX, among: list[tuple[ca.SX, ca.SX]]) -> ca.SX:
-        ok: ca.SX = ca.SX(1.0)
-        for a, b in among:
-            ok = ca.logic_and(ok, slack(a, b, u) >= 0)
-        return ok
-
-    nominal_ok = feasible(nominal_u, barrier)
-    candidates: list[tuple[ca.SX, ca.SX]] = []
-    for a, b in planes:
-        gap = b - (a[0] * nominal_u[0] + a[1] * nominal_u[1])
-        norm = a[0] * a[0] + a[1] * a[1]
-        candidates.append((nominal_u + a * (gap / ca.fmax(norm, 1e-300)), norm > 0))
-    for i in range(len(planes)):
-        for j in range(i + 1, len(planes)):
-            (a1, b1), (a2, b2) = planes[i], planes[j]
-            det = a1[0] * a2[1] - a1[1] * a2[0]
-            safe = ca.if_else(ca.fabs(det) > 1e-12, det, 1.0)
-            u = ca.vertcat((b1 * a2[1] - b2 * a1[1]) / safe, (a1[0] * b2 - a2[0] * b1) / safe)
-            candidates.append((u, ca.fabs(det) > 1e-12))
-    best_cost: ca.SX = ca.SX(1e300)
-    best_u: ca.SX = nominal_u
-    found: ca.SX = ca.SX(0.0)
-    for u, valid in candidates:
-        cost = (u[0] - nominal_u[0]) ** 2 + (u[1] - nominal_u[1]) ** 2
-        better = ca.logic_and(ca.logic_and(valid, feasible(u, planes)), cost < best_cost)
-        best_cost = ca.if_else(better, cost, best_cost)
-        best_u = ca.if_else(better, u, best_u)
-        found = ca.logic_or(found, better)
-    return best_u, nominal_ok, found
 
 
 def safety_filter(
@@ -301,15 +312,22 @@ def safety_filter(
         (ca.vertcat(zero, -one), -weight * w_hi),
     ]
     wanted = _rate_limited(nominal, last, span, shared)
-    z, nominal_ok, found = solve(ca.vertcat(wanted[0], weight * wanted[1]), planes, box)
+    target = ca.vertcat(wanted[0], weight * wanted[1])
+    z, nominal_ok, found = least_cost(target, planes, box)
     v = ca.fmax(v_lo, ca.fmin(v_hi, z[0]))
     w = ca.fmax(w_lo, ca.fmin(w_hi, z[1] / weight))
+    best = most_slack(target, planes, (v_lo, v_hi, weight * w_lo, weight * w_hi))
+    best_command = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
+    bounded = ca.logic_and(ca.fmax(-v_lo, v_hi) < NO_LIMIT / 2, ca.fmax(-w_lo, w_hi) < NO_LIMIT / 2)
     braking = ca.vertcat(ca.fmax(v_lo, ca.fmin(v_hi, 0)), ca.fmax(w_lo, ca.fmin(w_hi, 0)))
-    changed = ca.if_else(found, ca.vertcat(v, w), braking)
+    fallback = ca.if_else(bounded, best_command, braking)
+    changed = ca.if_else(found, ca.vertcat(v, w), fallback)
     command = ca.if_else(nominal_ok, wanted, changed)
     moved = ca.logic_or(wanted[0] != nominal[0], wanted[1] != nominal[1])
     kept = ca.if_else(moved, float(Status.CHANGED), float(Status.NOMINAL))
-    status = ca.if_else(nominal_ok, kept, ca.if_else(found, float(Status.CHANGED), 2.0))
+    status = ca.if_else(
+        nominal_ok, kept, ca.if_else(found, float(Status.CHANGED), float(Status.BRAKING))
+    )
     return command, status
 
 
