@@ -33,6 +33,9 @@ def test_a_configuration_keeps_only_the_memory_of_its_law_and_features():
     full = Config(Kind.L_PSI, switch=True, stop=True, guard=True)
     assert memory_size(full) == 11
     assert memory_blocks(Config(Kind.L_PSI)) == (Block.APPLIED,)
+    # The layout is a prefix: each carries the slots up to its last block's end.
+    assert memory_size(Config(Kind.L_PSI)) == Block.APPLIED.size == 2
+    assert memory_size(Config(Kind.L_L, guard=True)) == Block.FALLBACK.end
     assert memory_size(Config(Kind.TRAIL, switch=True, stop=True, guard=True)) == DECISIONS
     assert max(memory_size(c) for c in configs() if c.kind != Kind.TRAIL) == 11
     # The blocks a non-trail configuration keeps all precede the trail frame.
@@ -45,7 +48,7 @@ def test_the_laws_slots_are_the_interfaces():
 
 
 def test_every_kernel_input_and_output_is_named_and_sized_from_the_interface():
-    kernel = KernelSet().followers[0]
+    kernel = KernelSet().followers[-1]  # a trail follower's: its memory is the whole layout
     assert kernel.name_in() == [p.label for p in FollowerIn]
     assert kernel.name_out() == [p.label for p in FollowerOut]
     assert [kernel.size1_in(i) for i in range(kernel.n_in())] == [p.size for p in FollowerIn]

@@ -15,8 +15,9 @@ from formation.control.engine.kernels import KernelSet, free_of_limits, kernel_i
 from formation.control.engine.layout import formation_data
 from formation.control.interface.header import interface_defines
 from formation.control.interface.signals import FollowerOut, StageIn, StageOut
-from formation.control.laws.follower import configs
-from formation.control.laws.slots import DECISIONS, NO_LIMIT, Shared
+from formation.control.interface.sizes import memory_size
+from formation.control.laws.follower import Config, Kind, configs
+from formation.control.laws.slots import DECISIONS, NO_LIMIT, SWITCH_MEMORY, Block, Shared
 from formation.control.model.formation import Follower, Formation, LPsiLaw
 
 KERNELS = KernelSet()
@@ -33,9 +34,9 @@ Inputs = dict[str, Any]
 """A kernel's inputs by name."""
 
 
-def _inputs(seed: int, shared: np.ndarray) -> Inputs:
+def _inputs(seed: int, shared: np.ndarray, memory: int) -> Inputs:
     rng = np.random.default_rng(seed)
-    decisions = rng.uniform(-1.0, 1.0, DECISIONS)
+    decisions = rng.uniform(-1.0, 1.0, memory)
     return {
         "pose": rng.uniform(-1, 1, 3),
         "leader": rng.uniform(-1, 1, 3) + np.array([1.0, 0.5, 0.0]),
@@ -92,7 +93,7 @@ def test_stage_kernels_equal_the_follower_kernels(index: int, limits: bool) -> N
     stage = KERNELS.stages[stage_id(config, free_of_limits(shared))]
     decider = KERNELS.deciders[index]
     for seed in range(4):
-        x = _inputs(seed, shared)
+        x = _inputs(seed, shared, memory_size(config))
         tau = float(x["tau"])
         later = KERNELS.followers[kernel_id(config, False)](*_follower_args(x, tau))
         assert np.array_equal(np.asarray(stage(*_stage_args(x, tau))), np.asarray(later[0]))
@@ -119,7 +120,8 @@ def test_any_limit_set_is_not_free() -> None:
 
 
 def test_stage_kernels_are_named_and_sized_from_the_interface() -> None:
-    stage, decider = KERNELS.stages[0], KERNELS.deciders[0]
+    index = configs().index(Config(Kind.TRAIL))  # its memory is the whole layout
+    stage, decider = KERNELS.stages[stage_id(configs()[index], False)], KERNELS.deciders[index]
     for kernel in (stage, decider):
         assert kernel.name_in() == [p.label for p in StageIn]
         assert [kernel.size1_in(i) for i in range(kernel.n_in())] == [p.size for p in StageIn]
@@ -128,11 +130,31 @@ def test_stage_kernels_are_named_and_sized_from_the_interface() -> None:
     assert [decider.size1_out(i) for i in range(decider.n_out())] == [p.size for p in FollowerOut]
 
 
+def test_every_kernel_carries_its_configurations_own_memory() -> None:
+    sizes = []
+    for config in configs():
+        size = memory_size(config)
+        index = configs().index(config)
+        kernels = [KERNELS.followers[kernel_id(config, d)] for d in (False, True)]
+        kernels += [KERNELS.stages[stage_id(config, f)] for f in (False, True)]
+        kernels.append(KERNELS.deciders[index])
+        for kernel in kernels:
+            assert kernel.size1_in("decisions") == size, (config, kernel.name())
+            if "decided" in kernel.name_out():
+                assert kernel.size1_out("decided") == size, (config, kernel.name())
+        sizes.append(size)
+    # an l-psi follower's memory is its applied command alone; a trail follower's, everything
+    assert min(sizes) == Block.APPLIED.size and max(sizes) == DECISIONS
+    decide = KERNELS.decide
+    assert decide.size1_in("decisions") == decide.size1_out("decided") == SWITCH_MEMORY
+    assert decide.size1_in("frame") == Block.FRAME.size
+
+
 def test_the_drivers_stage_tables_are_filled_by_the_interfaces_names() -> None:
     text = (Path(source.__file__).parent / "driver.c").read_text()
     # A table slot by number (t[2 + 3 * slot], arg[9]) would not follow a change of StageIn.
     assert not re.search(r"(?<![>.])\b(?:t|arg|res|o)\[\d", text)
-    header = interface_defines()
+    header = interface_defines(DECISIONS)
     for port in StageIn:
         assert f"FORMATION_STAGE_IN_{port.name} = {int(port)}" in header
         assert re.search(rf"\bFORMATION_STAGE_IN_{port.name}\b", text), port.name

@@ -87,15 +87,16 @@ static int formation_check_shared(int config, const casadi_real* p) {
   return 1;
 }
 
-/* The state as init and step leave it: its memory finite and within range, and the switching
- * mode a whole obstacle number that the obstacle last used agrees with (0: none; always 0
- * where the configuration does not switch). */
+/* The state as init and step leave it: its memory finite and within range, and a switching
+ * configuration's mode a whole obstacle number that the obstacle last used agrees with (0:
+ * none; another configuration's memory holds no mode, and it uses no obstacle). */
 static int formation_check_state(int config, const formation_state* s) {
-  casadi_real mode = s->decisions[FORMATION_DECISION_MODE];
+  casadi_real mode;
   if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY) ||
       !formation_within(&s->obstacle, 1, FORMATION_MAX_OBSTACLES))
     return 0;
-  if (!formation_config_switches[config]) return mode == 0;
+  if (!formation_config_switches[config]) return s->obstacle == -1; /* it holds no mode */
+  mode = s->decisions[FORMATION_DECISION_MODE];
   return mode >= 0 && mode <= FORMATION_MAX_OBSTACLES && mode == (casadi_real)(long)mode &&
          s->obstacle == mode - 1;
 }

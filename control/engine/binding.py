@@ -142,7 +142,7 @@ class Rollout:
     diverged_robot: int = -1
     diverged_reason: int = 0
     decisions: NDArray[np.float64] | None = None
-    """(F, ``DECISIONS``): the followers' memory a rollout from the last sample starts with."""
+    """(F, memory slots): the followers' memory a rollout from the last sample starts with."""
 
 
 def _rows(array: NDArray[np.float64], per_row: int) -> tuple[NDArray[np.float64], int]:

@@ -17,7 +17,7 @@ if TYPE_CHECKING:  # binding imports this module
     from formation.control.engine.binding import Sampling
 from formation.control.laws.follower import configs
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, SHARED
+from formation.control.laws.slots import DESIRED, OBSTACLE, SHARED
 
 NOISE = SLOTS * NOISE_PER_LEADER
 
@@ -85,7 +85,7 @@ def check_data(data: FormationData) -> None:
     _shape("switching", data.switching, (f,))
     _shape("gains", data.gains, (f, 3))
     _shape("own_obstacle", data.own_obstacle, (f, OBSTACLE))
-    _shape("decisions", data.decisions, (f, DECISIONS))
+    _shape("decisions", data.decisions, (f, data.memory))
     _shape("shared", data.shared, (SHARED,))
     if sorted(int(j) for j in data.order) != list(range(f)):
         raise ValueError("order must list every follower once")

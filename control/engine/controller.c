@@ -8,6 +8,7 @@
 
 static const casadi_real formation_no_obstacle[FORMATION_OBSTACLE] = {0};
 static const casadi_real formation_no_time = 0;
+static const casadi_real formation_no_frame[FORMATION_FRAME] = {0}; /* none set */
 #define FORMATION_FAR 1e30 /* m: the measure of an obstacle no longer measured */
 
 static int formation_kernel_call(formation_scratch* wk, int (*f)(const casadi_real**,
@@ -15,12 +16,13 @@ static int formation_kernel_call(formation_scratch* wk, int (*f)(const casadi_re
   return f(wk->arg, wk->res, wk->iw, wk->w, 0);
 }
 
-/* Obstacle switching's decision among every obstacle, into `decisions`. */
+/* Obstacle switching's decision among every obstacle, into `decisions` (its first
+ * FORMATION_SWITCH_MEMORY slots; it reads a trail follower's frame). */
 static int formation_switch_decision(formation_scratch* wk, const formation_spec* f,
     const formation_view* in, const casadi_real* h, casadi_real* decisions) {
   /* The held obstacle's measure; where it is no longer measured, far: the law lets it go. */
   casadi_real best = f->shared[FORMATION_SHARED_ENTER], nearest = 0, current = FORMATION_FAR, m;
-  casadi_real decided[FORMATION_DECISIONS];
+  casadi_real decided[FORMATION_SWITCH_MEMORY];
   long long o;
   for (o = 0; o < in->count; ++o) {
     wk->arg[FORMATION_MEASURE_IN_POSE] = in->pose;
@@ -43,6 +45,9 @@ static int formation_switch_decision(formation_scratch* wk, const formation_spec
   wk->arg[FORMATION_DECIDE_IN_D] = f->gains;
   wk->arg[FORMATION_DECIDE_IN_SHARED] = f->shared;
   wk->arg[FORMATION_DECIDE_IN_H] = h;
+  wk->arg[FORMATION_DECIDE_IN_FRAME] = formation_no_frame;
+  if (formation_config_memory[f->kernel] > FORMATION_DECISION_FRAME)
+    wk->arg[FORMATION_DECIDE_IN_FRAME] = decisions + FORMATION_DECISION_FRAME;
   wk->res[0] = decided;
   if (formation_kernel_call(wk, formation_kernel_decide)) return 1;
   memcpy(decisions, decided, sizeof(decided));
@@ -113,7 +118,7 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
 }
 
 /* The follower's command [v, w] into `command`; when `decide`, its decisions made over a tick
- * of `h` seconds (into `decisions`) and the report. With `around` (NULL: none) the command is
+ * of `h` seconds (into `decisions`: its configuration's memory slots) and the report. With `around` (NULL: none) the command is
  * the safety filter's (the law's into report->nominal, the status into report->filtered)
  * and it is the command the decisions record as applied. */
 static int formation_follower_control(formation_scratch* wk, const formation_spec* f,
@@ -159,6 +164,7 @@ static int formation_follower_control(formation_scratch* wk, const formation_spe
   }
   if (report->nominal) { report->nominal[0] = nominal[0]; report->nominal[1] = nominal[1]; }
   if (report->filtered) *report->filtered = status;
-  if (decide) memcpy(decisions, decided, sizeof(decided));
+  if (decide)
+    memcpy(decisions, decided, sizeof(casadi_real) * (size_t)formation_config_memory[f->kernel]);
   return 0;
 }

@@ -3,7 +3,8 @@
  * each RK4 stage of each step. Nothing here depends on a formation: the formation is data.
  *
  * Layouts (row-major): poses (R, 3) as [x, y, theta], velocities (R, 2) as [v, w], robot 0 the
- * lead robot; a follower's decisions as in formation.control.laws.slots.Decision, obstacles as
+ * lead robot; a follower's decisions as in formation.control.laws.slots.Decision (each follower
+ * given the most slots any of its configurations carries, formation_config_memory), obstacles as
  * its Obstacle rows, desired shapes with their rates.
  * Outputs have one row per sample (steps + 1); those that may be NULL are not kept. A follower
  * kernel returns its mode code and obstacle index as doubles; they are stored as integers. */
@@ -12,7 +13,7 @@
 #include <string.h>
 
 enum {
-  DECISIONS = FORMATION_DECISIONS, OBSTACLE = FORMATION_OBSTACLE, DESIRED = FORMATION_DESIRED,
+  OBSTACLE = FORMATION_OBSTACLE, DESIRED = FORMATION_DESIRED,
   NOISE = FORMATION_NOISE, PER_LEADER = FORMATION_NOISE_PER_LEADER
 };
 
@@ -26,7 +27,7 @@ typedef struct {
   const double* gains;          /* (F, 3) [d, alpha1, alpha2] */
   const double* own_obstacle;   /* (F, OBSTACLE) an obstacle law's obstacle */
   const double* shared;         /* the shared numbers */
-  const double* decisions;      /* (F, DECISIONS) at the start */
+  const double* decisions;      /* (F, memory) at the start */
   const double* pose0;          /* (R, 3) at the start */
   const double* obstacle_rows;  /* (steps, O, OBSTACLE), row stride obstacle_stride (0: static) */
   long long obstacle_stride;
@@ -57,7 +58,7 @@ typedef struct {
   long long samples; /* written: rows filled; fewer than steps + 1 when the last is insane */
   long long diverged_robot;  /* written: the first robot of the insane sample, -1: none */
   long long diverged_reason; /* written: why (FORMATION_INSANE_*), 0: none */
-  double* decisions; /* (F, DECISIONS) written unless NULL: the memory a next rollout from the
+  double* decisions; /* (F, memory) written unless NULL: the memory a next rollout from the
                         last sample starts with (before the last sample's own decision) */
   double* nominal;  /* (steps + 1, R, 2) or NULL: the laws' commands before the safety filter */
   signed char* filtered; /* (steps + 1, R) or NULL: the filter's FORMATION_FILTER_STATUS_* */
@@ -66,6 +67,7 @@ typedef struct {
 typedef struct {
   formation_scratch scratch;
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
+  long long memory; /* a follower's memory slots: the most any follower's configuration has */
   double* trig; /* (R, 2) cos and sin of each robot's heading at a stage's poses x */
   /* (F, 2) cos and sin of each follower's desired bearing at a stage, of the bearing `angle`
    * (F,): computed again only when it changes. */
@@ -216,7 +218,7 @@ static int formation_direct(const formation_problem* p, formation_work* wk, cons
     double* index) {
   const double* arg[ARGS];
   double* res[FORMATION_RESULTS];
-  double decided[DECISIONS], tau = 0;
+  double decided[FORMATION_DECISIONS], tau = 0;
   formation_stage_poses(p, wk, x, j, arg);
   formation_bearing(wk, j, want, tau);
   arg[FORMATION_STAGE_IN_DESIRED] = want;
@@ -224,7 +226,7 @@ static int formation_direct(const formation_problem* p, formation_work* wk, cons
   arg[FORMATION_STAGE_IN_GAINS] = p->gains + 3 * j;
   arg[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
   arg[FORMATION_STAGE_IN_SHARED] = p->shared;
-  arg[FORMATION_STAGE_IN_DECISIONS] = decisions + DECISIONS * j;
+  arg[FORMATION_STAGE_IN_DECISIONS] = decisions + wk->memory * j;
   arg[FORMATION_STAGE_IN_H] = &h;
   arg[FORMATION_STAGE_IN_TAU] = &tau;
   res[FORMATION_OUT_COMMAND] = wk->u + 2 * (j + 1);
@@ -233,7 +235,8 @@ static int formation_direct(const formation_problem* p, formation_work* wk, cons
   res[FORMATION_OUT_MODE] = code;
   res[FORMATION_OUT_OBSTACLE_INDEX] = index;
   if (formation_decider_by_id(p->kernel[j], arg, res, wk->scratch.iw, wk->scratch.w)) return 1;
-  memcpy(decisions + DECISIONS * j, decided, sizeof decided);
+  memcpy(decisions + wk->memory * j, decided,
+         sizeof(double) * (size_t)formation_config_memory[p->kernel[j]]);
   return 0;
 }
 
@@ -302,14 +305,14 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
       report.nominal = FORMATION_AT(nominal, 2 * me);
       report.filtered = filtered ? &status : NULL;
       if (formation_filtering(p)) formation_around(p, wk, poses, me, &around);
-      if (formation_follower_control(&wk->scratch, &spec, &view, decisions + DECISIONS * j,
+      if (formation_follower_control(&wk->scratch, &spec, &view, decisions + wk->memory * j,
                                      decide, h, wk->u + 2 * me, &report,
                                      formation_filtering(p) ? &around : NULL))
         return FORMATION_STATUS_KERNEL;
     }
     if (decide) {
-      wk->applied[2 * me] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_V];
-      wk->applied[2 * me + 1] = decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_W];
+      wk->applied[2 * me] = decisions[wk->memory * j + FORMATION_DECISION_APPLIED_V];
+      wk->applied[2 * me + 1] = decisions[wk->memory * j + FORMATION_DECISION_APPLIED_W];
     }
     if (decide) {
       /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
@@ -368,7 +371,7 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
     if (formation_filtering(p)) {
       formation_around(p, wk, wk->x, j + 1, &around);
       if (formation_filter_command(&wk->scratch, p->shared, &around, wk->u + 2 * (j + 1),
-                                   wk->decisions + DECISIONS * j + FORMATION_DECISION_APPLIED_V,
+                                   wk->decisions + wk->memory * j + FORMATION_DECISION_APPLIED_V,
                                    wk->tau, wk->u + 2 * (j + 1), &status))
         return 1;
     }
@@ -425,7 +428,7 @@ static void formation_table(const formation_problem* p, formation_work* wk) {
     t[FORMATION_STAGE_IN_GAINS] = p->gains + 3 * j;
     t[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
     t[FORMATION_STAGE_IN_SHARED] = p->shared;
-    t[FORMATION_STAGE_IN_DECISIONS] = wk->decisions + DECISIONS * j;
+    t[FORMATION_STAGE_IN_DECISIONS] = wk->decisions + wk->memory * j;
     t[FORMATION_STAGE_IN_H] = &wk->h;
     t[FORMATION_STAGE_IN_TAU] = &wk->tau;
     wk->angle[j] = NAN;
@@ -438,10 +441,14 @@ static void formation_work_free(formation_work* wk) {
 }
 
 static formation_work* formation_work_new(const formation_problem* p) {
-  long long r = p->robots, f = p->followers, j;
+  long long r = p->robots, f = p->followers, j, memory = 0;
   formation_work* wk = calloc(1, sizeof(formation_work));
   if (!wk) return NULL;
-  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * DECISIONS * f + 2 * r + FORMATION_OTHER * r +
+  for (j = 0; j < f; ++j)
+    if (formation_config_memory[p->kernel[j]] > memory)
+      memory = formation_config_memory[p->kernel[j]];
+  wk->memory = memory;
+  wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * memory * f + 2 * r + FORMATION_OTHER * r +
                           2 * r + 3 * f + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
@@ -451,19 +458,19 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->k1 = wk->x + 3 * r; wk->k2 = wk->k1 + 3 * r; wk->k3 = wk->k2 + 3 * r;
   wk->k4 = wk->k3 + 3 * r;
   wk->decisions = wk->k4 + 3 * r;
-  wk->spare = wk->decisions + DECISIONS * f;
-  wk->applied = wk->spare + DECISIONS * f;
+  wk->spare = wk->decisions + memory * f;
+  wk->applied = wk->spare + memory * f;
   wk->others = wk->applied + 2 * r;
   wk->trig = wk->others + FORMATION_OTHER * r;
   wk->bearing = wk->trig + 2 * r;
   wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;
-  memcpy(wk->decisions, p->decisions, sizeof(double) * DECISIONS * f);
+  memcpy(wk->decisions, p->decisions, sizeof(double) * memory * f);
   wk->leader_last[0] = wk->applied[0] = p->leader_command[0];
   wk->leader_last[1] = wk->applied[1] = p->leader_command[1];
   for (j = 0; j < f; ++j) {
-    wk->applied[2 * (j + 1)] = p->decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_V];
-    wk->applied[2 * (j + 1) + 1] = p->decisions[DECISIONS * j + FORMATION_DECISION_APPLIED_W];
+    wk->applied[2 * (j + 1)] = p->decisions[wk->memory * j + FORMATION_DECISION_APPLIED_V];
+    wk->applied[2 * (j + 1) + 1] = p->decisions[wk->memory * j + FORMATION_DECISION_APPLIED_W];
   }
   formation_table(p, wk);
   return wk;
@@ -516,7 +523,7 @@ static void formation_obstacles_at(const formation_problem* p, formation_work* w
 static void formation_keep(const formation_problem* p, const formation_work* wk,
     formation_outputs* out) {
   if (out->decisions)
-    memcpy(out->decisions, wk->decisions, sizeof(double) * DECISIONS * p->followers);
+    memcpy(out->decisions, wk->decisions, sizeof(double) * wk->memory * p->followers);
 }
 
 /* Whether every row count and stride agrees with one row, or one per step. */
@@ -599,7 +606,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     formation_combine(n, wk, x, p->h, next);
   }
   if (!status && out->samples == p->steps) {
-    memcpy(wk->spare, wk->decisions, sizeof(double) * DECISIONS * p->followers);
+    memcpy(wk->spare, wk->decisions, sizeof(double) * wk->memory * p->followers);
     status = formation_pass(p, wk, out->pose + n * p->steps, NULL, p->lead + 6 * last + 4,
                             ROW(p->desired, p->desired_stride, last),
                             ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,

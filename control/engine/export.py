@@ -16,6 +16,7 @@ from formation.control.engine.source import (
     generated_kernels,
     kernel_defines,
     mark_unused,
+    memory_sizes,
 )
 from formation.control.engine.template import render
 from formation.control.interface.header import shared_rules
@@ -111,6 +112,9 @@ class ExportedKernels(KernelSet):
         if not self.chosen or len(set(self.chosen)) != len(self.chosen):
             raise ValueError("an export holds one or more configurations, each once")
 
+    def held(self) -> tuple[Config, ...]:
+        return self.chosen
+
     @cached_property
     def followers(self) -> tuple[ca.Function, ...]:
         every = KernelSet().followers
@@ -179,6 +183,7 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
             "STOPS": _flags([int(c.stop) for c in chosen]),
             "GUARDS": _flags([int(c.guard) for c in chosen]),
             "LEADERS": _flags([2 if c.kind == Kind.L_L else 1 for c in chosen]),
+            "MEMORY": memory_sizes(kernels),
             "KERNELS": mark_unused(generated_kernels(kernels, real)),
             "KERNEL_CASES": cases,
             "CONTROL": shared_rules() + fixed_source("controller.c", "api.c"),

@@ -6,15 +6,16 @@ same functions; nothing about a formation's structure is in them.
   :class:`Config` and per ``decide`` (the first RK4 stage of a step makes the decisions);
   ``(pose 3, leader 3, its velocity 2, second leader 3, its velocity 2, desired and rate 4,
   gains 3, obstacle 6, shared, decisions, h, tau) -> (velocity 2, sin_gap, decisions, mode,
-  obstacle)`` (each leader's pose and velocity apart, so the driver passes pointers into its
-  arrays);
+  obstacle)`` (its decisions :func:`memory_size` slots, its configuration's own; each
+  leader's pose and velocity apart, so the driver passes pointers into its arrays);
 - ``stage_<id>_<free>`` and ``decider_<id>``: the driver's stage kernels (:func:`_stage_kernel`,
   inputs :class:`StageIn`), ``free`` of limits where the shared numbers set none; ``bearing``:
   the desired bearing's cosine and sine at a stage, for the VM;
 - ``measure``: switching's measure for one obstacle, ``(pose, leader, desired, d, obstacle,
   shared)``;
 - ``decide``: switching's decision from the measures, ``(decisions, current, nearest, pose,
-  leader, desired, d, shared, h) -> decisions``;
+  leader, desired, d, shared, h, frame) -> decisions`` (the memory's first ``SWITCH_MEMORY``
+  slots, and a trail follower's frame apart);
 - ``sense``: a leader's pose as a follower measures it, ``(own, other, noise [l, ψ], d)``;
 - ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``;
 - ``filter``: the safety filter (:func:`safety_filter`), ``(pose, nominal, last, span,
@@ -37,6 +38,7 @@ from formation.control.interface.signals import (
     StageIn,
     StageOut,
 )
+from formation.control.interface.sizes import memory_size, memory_stride
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
     NEIGHBOUR,
@@ -71,8 +73,14 @@ def _follower_outputs(out: Output) -> list[ca.SX]:
     return [results[p] for p in FollowerOut]
 
 
+def _port_size(port: FollowerIn | StageIn, config: Config) -> int:
+    """A port's size in ``config``'s kernels: its memory is its own (:func:`memory_size`)."""
+    memory = port is FollowerIn.DECISIONS or port is StageIn.DECISIONS  # IntEnums: not ==
+    return memory_size(config) if memory else port.size
+
+
 def _follower_kernel(config: Config, decides: bool) -> ca.Function:
-    ports = {p: ca.SX.sym(p.label, p.size) for p in FollowerIn}
+    ports = {p: ca.SX.sym(p.label, _port_size(p, config)) for p in FollowerIn}
     inputs = Inputs(
         ports[FollowerIn.POSE],
         (ports[FollowerIn.LEADER], ports[FollowerIn.SECOND_LEADER]),
@@ -144,7 +152,7 @@ def _stage_kernel(config: Config, free: bool, decides: bool = False) -> ca.Funct
     unused; :class:`FollowerOut`), as the follower kernel that decides gives it, from the same
     inputs (the driver calls it where nothing else decides: an exact follower that does not
     switch, the safety filter off)."""
-    x = {p: ca.SX.sym(p.label, p.size) for p in StageIn}
+    x = {p: ca.SX.sym(p.label, _port_size(p, config)) for p in StageIn}
 
     def posed(pose: StageIn, trig: StageIn) -> ca.SX:
         return ca.vertcat(x[pose], x[trig])
@@ -253,6 +261,14 @@ def _clearance_kernel() -> ca.Function:
 @dataclass(frozen=True)
 class KernelSet:
     """The kernels, built on first use."""
+
+    def held(self) -> tuple[Config, ...]:
+        """The configurations whose follower kernels these are, by configuration index."""
+        return configs()
+
+    def memory(self) -> int:
+        """The most memory slots a follower of :meth:`held` carries."""
+        return memory_stride(self.held())
 
     @cached_property
     def followers(self) -> tuple[ca.Function, ...]:

@@ -9,9 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.engine.settings import LoopSettings
+from formation.control.interface.sizes import memory_stride
 from formation.control.laws.follower import Config, Kind, configs
 from formation.control.laws.slots import (
-    DECISIONS,
     NO_COMMAND,
     NO_LIMIT,
     NO_RAMP,
@@ -97,9 +97,9 @@ class FormationData:
     """``configs`` (F,) and their ``kernel`` indices, ``order`` (F,) the followers leaders
     first, ``leaders`` (F, 2) robot indices (−1: none), ``switching`` (F,) 1 where a follower
     switches near obstacles, ``gains`` (F, 3) ``[d, α1, α2]``, ``own_obstacle`` (F, 6) an
-    obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F, 11) at the
-    start and the ``obstacles`` (O, 6) the followers switch around (discs, then walls), as
-    :func:`obstacle_row`; the safety ``filter``'s numbers
+    obstacle law's disc, ``shared`` the :class:`Shared` numbers, ``decisions`` (F,
+    :attr:`memory`) at the start and the ``obstacles`` (O, 6) the followers switch around
+    (discs, then walls), as :func:`obstacle_row`; the safety ``filter``'s numbers
     (:class:`~formation.control.laws.barrier.FilterParam`), the ``leader_command`` (2) the
     lead robot applied before the start (``NO_COMMAND``: none) and the ``obstacle_before``
     (O, 6) a step before the start, whence the filter measures a disc's velocity at the first
@@ -124,6 +124,12 @@ class FormationData:
     def followers(self) -> int:
         return len(self.configs)
 
+    @property
+    def memory(self) -> int:
+        """Each follower's memory slots (its row of ``decisions``): the most any of
+        ``configs`` carries, as the driver lays them out."""
+        return memory_stride(self.configs)
+
 
 def formation_data(formation: Formation, settings: LoopSettings = LoopSettings()) -> FormationData:
     """``formation`` among ``settings`` as arrays."""
@@ -133,7 +139,7 @@ def formation_data(formation: Formation, settings: LoopSettings = LoopSettings()
     count = len(followers)
     leaders = np.full((count, 2), -1, dtype=np.int64)
     own = np.zeros((count, OBSTACLE))
-    decisions = np.zeros((count, DECISIONS))
+    decisions = np.zeros((count, memory_stride(found)))
     decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = NO_COMMAND
     for j, f in enumerate(followers):
         for slot, name in enumerate(f.law.leaders):

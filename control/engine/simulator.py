@@ -139,7 +139,7 @@ class Simulator:
         each step (by default the settings' obstacles, moving discs where they are at each step
         from ``start_time``); ``command`` (R, 2) the ``[v, ω]`` each robot applied just
         before the start, from which acceleration limits move (by default none: the first
-        command is free); ``decisions`` (F, ``DECISIONS``) the followers' memory at the start
+        command is free); ``decisions`` (F, ``data.memory``) the followers' memory at the start
         (by default fresh; ``command`` overrides its applied command), as a rollout's
         :attr:`Trajectory.decisions` gives it back at its end; ``obstacles_before`` (O, 6) the
         obstacles a step before the start, whence the safety filter measures the discs'
@@ -270,7 +270,7 @@ class Simulator:
 
 
 def _memory(decisions: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
-    """``decisions`` as a fresh (F, ``DECISIONS``) array; ValueError if they are not."""
+    """``decisions`` as a fresh (F, ``data.memory``) array; ValueError if they are not."""
     given = np.array(decisions, dtype=float)
     if given.shape != shape:
         raise ValueError(f"decisions must be {shape}, not {given.shape}")

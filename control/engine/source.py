@@ -27,6 +27,7 @@ from formation.control.engine.kernels import KernelSet
 from formation.control.engine.template import render
 from formation.control.interface.header import interface_defines
 from formation.control.interface.signals import ARGS, RESULTS, STAGE_ARGS, STAGE_RESULTS
+from formation.control.interface.sizes import memory_size
 from formation.control.laws.barrier import (
     NEIGHBOUR,
     NEIGHBOURS,
@@ -98,7 +99,7 @@ def kernel_defines(kernels: KernelSet, *, stages: bool = False) -> str:
         **{name: str(max(size, 1)) for name, size in sizes.items()},
         "KERNELS": str(len(kernels.followers)),
         "VERSION": str(VERSION),
-        "INTERFACE": interface_defines().rstrip("\n"),
+        "INTERFACE": interface_defines(kernels.memory()).rstrip("\n"),
         "NEIGHBOURS": str(NEIGHBOURS),
         "NEIGHBOUR": str(NEIGHBOUR),
         "SENSED": str(OBSTACLES),
@@ -124,9 +125,16 @@ def _cases(functions: Sequence[ca.Function]) -> str:
     )
 
 
+def memory_sizes(kernels: KernelSet) -> str:
+    """The memory slots of each configuration :meth:`~KernelSet.held`, as a C initializer's
+    numbers (by configuration index)."""
+    return ", ".join(str(memory_size(c)) for c in kernels.held())
+
+
 def kernel_table(kernels: KernelSet) -> str:
-    """A ``switch`` calling a follower kernel by its id."""
-    return str(render("kernel_table.c.in", {"CASES": _cases(kernels.followers)}))
+    """A ``switch`` calling a follower kernel by its id, and each configuration's memory."""
+    values = {"CASES": _cases(kernels.followers), "MEMORY": memory_sizes(kernels)}
+    return str(render("kernel_table.c.in", values))
 
 
 def stage_tables(kernels: KernelSet) -> str:

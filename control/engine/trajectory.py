@@ -32,7 +32,7 @@ class Trajectory:
     nominal: NDArray[np.float64] | None = None
     filtered: NDArray[np.integer] | NDArray[np.float64] | None = None
     decisions: NDArray[np.float64] | None = None
-    """(F, ``DECISIONS``): the followers' memory (:class:`~formation.control.laws.slots.Decision`)
+    """(F, memory slots): the followers' memory (:class:`~formation.control.laws.slots.Decision`)
     a rollout continuing from the last sample starts with; None where not kept (a rollout cut
     short)."""
 

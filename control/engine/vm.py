@@ -15,7 +15,7 @@ from formation.control.engine.kernels import KernelSet
 from formation.control.engine.layout import FormationData
 from formation.control.engine.vm_pass import FollowerPasses, Observe, Sensed
 from formation.control.laws.sensing import NOISE_PER_LEADER, SLOTS
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE
+from formation.control.laws.slots import DESIRED, OBSTACLE
 
 NOISE = SLOTS * NOISE_PER_LEADER
 """Noise samples per follower and step: ``[l, ψ, v, ω]`` for each leader slot."""
@@ -51,7 +51,7 @@ class VirtualMachine(FollowerPasses):
 
     def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         data = self.data
-        state = ca.SX.sym("state", 3 * data.robots + DECISIONS * data.followers + LEADER)
+        state = ca.SX.sym("state", 3 * data.robots + data.memory * data.followers + LEADER)
         wanted = ca.SX.sym("desired", DESIRED * data.followers)
         obstacles = ca.SX.sym("obstacles", OBSTACLE * self.obstacles)
         return state, wanted, obstacles, ca.SX.sym("h")
@@ -67,7 +67,7 @@ class VirtualMachine(FollowerPasses):
     @cached_property
     def exact_step(self) -> ca.Function:
         """``(state, lead (6), desired, obstacles, h) -> (next state, velocity, sin_gap,
-        mode, obstacle)``; the state stacks the poses (3R) and the decisions (``DECISIONS``
+        mode, obstacle)``; the state stacks the poses (3R) and the decisions (``data.memory``
         a follower)."""
         robots = self.data.robots
         state, wanted, obstacles, h = self._symbols()
@@ -254,7 +254,7 @@ class VirtualMachine(FollowerPasses):
             obstacle=np.rint(used).astype(CODE_DTYPE),
             nominal=nominal.reshape(-1, robots, 2),
             filtered=status,
-            decisions=state[-1, 3 * robots : -LEADER].reshape(data.followers, DECISIONS),
+            decisions=state[-1, 3 * robots : -LEADER].reshape(data.followers, data.memory),
         )
 
     def _first_before(self, moving: NDArray[np.float64]) -> NDArray[np.float64]:

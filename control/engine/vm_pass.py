@@ -18,8 +18,16 @@ from formation.control.interface.signals import (
     StageIn,
     StageOut,
 )
+from formation.control.interface.sizes import memory_size
 from formation.control.laws.barrier import FilterParam
-from formation.control.laws.slots import DECISIONS, DESIRED, OBSTACLE, Block, Decision, Shared
+from formation.control.laws.slots import (
+    DESIRED,
+    OBSTACLE,
+    SWITCH_MEMORY,
+    Block,
+    Decision,
+    Shared,
+)
 
 APPLIED = slice(Block.APPLIED.start, Block.APPLIED.start + Block.APPLIED.size)
 Observe = Callable[[int, int, int, dict[int, ca.SX]], tuple[ca.SX, ca.SX]]
@@ -76,7 +84,8 @@ class FollowerPasses:
         data, k = self.data, self.kernels
         robots = data.robots
         gap, mode, used = [ca.SX(0.0)] * robots, [ca.SX(0.0)] * robots, [ca.SX(-1.0)] * robots
-        decisions = [prior[DECISIONS * j : DECISIONS * (j + 1)] for j in range(data.followers)]
+        stride = data.memory
+        decisions = [prior[stride * j : stride * (j + 1)] for j in range(data.followers)]
         disc = [obstacles[OBSTACLE * o : OBSTACLE * (o + 1)] for o in range(self.obstacles)]
         shared = ca.DM(data.shared)
         params = ca.DM(data.filter)
@@ -117,13 +126,13 @@ class FollowerPasses:
                 i = int(data.leaders[j, slot])
                 if i >= 0:
                     seen[slot], heard[slot] = observe(j, slot, i, velocity)
-            mine = decisions[j]
+            mine, size = decisions[j], memory_size(data.configs[j])
             d = ca.DM(data.gains[j, 0])
             desired = wanted[DESIRED * j : DESIRED * (j + 1)]
             obstacle: ca.SX = ca.SX(ca.DM(data.own_obstacle[j]))
             if data.switching[j]:
                 if decide:
-                    mine = self._switch(mine, own, seen[0], desired, d, disc, h)
+                    mine = self._switch(mine, size, own, seen[0], desired, d, disc, h)
                 obstacle = ca.SX.zeros(OBSTACLE)
                 for o in range(self.obstacles):
                     obstacle = ca.if_else(mine[Decision.MODE] == o + 1, disc[o], obstacle)
@@ -137,7 +146,7 @@ class FollowerPasses:
                 FollowerIn.GAINS: ca.DM(data.gains[j]),
                 FollowerIn.OBSTACLE: obstacle,
                 FollowerIn.SHARED: shared,
-                FollowerIn.DECISIONS: mine,
+                FollowerIn.DECISIONS: mine[:size],
                 FollowerIn.H: h,
                 FollowerIn.TAU: tau,
             }
@@ -152,7 +161,7 @@ class FollowerPasses:
                     out = k.deciders[int(data.kernel[j])].call(staged)
                 else:  # formation_fast_pass: the stage kernel
                     command = k.stages[int(self.stages[j])].call(staged)[StageOut.COMMAND]
-                    out = [command, ca.SX(0.0), mine, ca.SX(0.0), ca.SX(-1.0)]
+                    out = [command, ca.SX(0.0), mine[:size], ca.SX(0.0), ca.SX(-1.0)]
             nominal[me], gap[me] = out[FollowerOut.COMMAND], out[FollowerOut.SIN_GAP]
             mode[me], used[me] = out[FollowerOut.MODE], out[FollowerOut.OBSTACLE_INDEX]
             out_decisions = out[FollowerOut.DECIDED]
@@ -167,7 +176,7 @@ class FollowerPasses:
                     head = out_decisions[: Decision.APPLIED_V]
                     out_decisions = ca.vertcat(head, velocity[me], tail)
                     applied[me] = velocity[me]
-            decisions[j] = out_decisions
+            decisions[j] = ca.vertcat(out_decisions, mine[size:])  # the stride's spare slots
         return Pass(
             ca.vertcat(*(velocity[i] for i in range(robots))),
             ca.vertcat(*gap),
@@ -182,6 +191,7 @@ class FollowerPasses:
     def _switch(
         self,
         mine: ca.SX,
+        size: int,
         own: ca.SX,
         leader: ca.SX,
         desired: ca.SX,
@@ -208,8 +218,12 @@ class FollowerPasses:
             closer = m < best
             best = ca.if_else(closer, m, best)
             nearest = ca.if_else(closer, o + 1, nearest)
+        frame = ca.SX.zeros(Block.FRAME.size)  # controller.c's formation_no_frame
+        if size > Block.FRAME.start:
+            frame = mine[Block.FRAME.start : Block.FRAME.end]
         given: dict[DecideIn, ca.SX | ca.DM] = {
-            DecideIn.DECISIONS: mine,
+            DecideIn.DECISIONS: mine[:SWITCH_MEMORY],
+            DecideIn.FRAME: frame,
             DecideIn.CURRENT: current,
             DecideIn.NEAREST: nearest,
             DecideIn.POSE: own,
@@ -220,7 +234,7 @@ class FollowerPasses:
             DecideIn.H: h,
         }
         decided: ca.SX = self.kernels.decide.call([ca.SX(given[port]) for port in DecideIn])[0]
-        return decided
+        return ca.vertcat(decided, mine[SWITCH_MEMORY:])
 
 
 def _staged(k: KernelSet, given: dict[FollowerIn, ca.SX | ca.DM | float]) -> list[ca.SX]:

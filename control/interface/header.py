@@ -6,7 +6,7 @@ import enum
 from collections.abc import Iterable
 
 from formation.control.engine.template import render
-from formation.control.interface.memory import DECISIONS, Block, Decision
+from formation.control.interface.memory import SWITCH_MEMORY, Block, Decision
 from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
     ABOVE,
@@ -49,9 +49,11 @@ def _measured_rows() -> str:
     return ",\n".join(rows)
 
 
-def interface_defines() -> str:
+def interface_defines(memory: int) -> str:
     """The interface's C names (``FORMATION_IN_*``, ``FORMATION_OUT_*``, ``FORMATION_STAGE_*``,
-    ``FORMATION_DECISION_*``, ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes."""
+    ``FORMATION_DECISION_*``, ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes,
+    ``FORMATION_DECISIONS`` ``memory``: the most slots a follower of the configurations built
+    carries (:func:`~formation.control.interface.sizes.memory_stride`)."""
     ports_in = {p.name: f"{p.size}: {p.doc}" for p in FollowerIn}
     ports_out = {p.name: f"{p.size}: {p.doc}" for p in FollowerOut}
     stage_in = {p.name: f"{p.size}: {p.doc}" for p in StageIn}
@@ -65,7 +67,9 @@ def interface_defines() -> str:
                 "RESULTS": str(RESULTS),
                 "STAGE_ARGS": str(STAGE_ARGS),
                 "STAGE_RESULTS": str(STAGE_RESULTS),
-                "DECISIONS": str(DECISIONS),
+                "DECISIONS": str(memory),
+                "SWITCH_MEMORY": str(SWITCH_MEMORY),
+                "FRAME": str(Block.FRAME.size),
                 "OBSTACLE": str(OBSTACLE),
                 "DESIRED": str(DESIRED),
                 "SHARED": str(SHARED),

@@ -1,7 +1,9 @@
 """A follower's memory, held over a step: named slots in named blocks, one block per law or
 feature. The layout is the slots in declaration order, each block contiguous; a configuration
-uses only its blocks (:func:`formation.control.interface.sizes.memory_blocks`), and the blocks
-every non-trail configuration uses come first."""
+uses only its blocks (:func:`formation.control.interface.sizes.memory_blocks`) and carries the
+layout's prefix up to the end of its last one (:func:`~.sizes.memory_size`): the applied command
+every configuration keeps comes first, then the stop hold, the fallback, switching, and the
+trail frame last."""
 
 import enum
 
@@ -16,11 +18,11 @@ NO_COMMAND = 1e9
 class Block(enum.Enum):
     """A block of memory, by what keeps it."""
 
-    SWITCHING = "obstacle switching: the obstacle followed and the distance held"
+    APPLIED = "the acceleration limits: the command last applied"
     STOP = "the slow-leader stop hold"
     FALLBACK = "the l-l singular fallback"
+    SWITCHING = "obstacle switching: the obstacle followed and the distance held"
     RAMP = "obstacle switching: the ramp back to the shape"
-    APPLIED = "the acceleration limits: the command last applied"
     FRAME = "the trail law's frame"
 
     @property
@@ -34,6 +36,11 @@ class Block(enum.Enum):
     @property
     def size(self) -> int:
         return sum(s.width for s in self.slots)
+
+    @property
+    def end(self) -> int:
+        """The slot after its last: the memory a configuration whose last block it is carries."""
+        return self.start + self.size
 
 
 class Decision(enum.IntEnum):
@@ -51,17 +58,17 @@ class Decision(enum.IntEnum):
         slot.block, slot.doc, slot.width = block, doc, width
         return slot
 
-    MODE = Block.SWITCHING, "0: the follower's own law; j + 1: the obstacle law on obstacle j"
-    HELD = Block.SWITCHING, "m: the leader distance held under the obstacle law"
+    APPLIED_V = Block.APPLIED, "m/s: the speed last applied (NO_COMMAND: none yet)"
+    APPLIED_W = Block.APPLIED, "rad/s: the turn rate last applied (NO_COMMAND: none yet)"
     STOP = Block.STOP, "1 while the stop hold holds"
     TIMER = Block.STOP, "s: how long the leader has been slower than STOP_SPEED"
     FLAG = Block.FALLBACK, "0, or l-psi on leader 1 or 2 near l-l's singularity"
     SIDE = Block.FALLBACK, "the side the fallback keeps"
+    MODE = Block.SWITCHING, "0: the follower's own law; j + 1: the obstacle law on obstacle j"
+    HELD = Block.SWITCHING, "m: the leader distance held under the obstacle law"
     OFFSET_A = Block.RAMP, "the offset of a (l) the ramp back starts from"
     OFFSET_B = Block.RAMP, "the offset of b (psi) the ramp back starts from"
     SINCE = Block.RAMP, "s: the time since the switch back (NO_RAMP: none)"
-    APPLIED_V = Block.APPLIED, "m/s: the speed last applied (NO_COMMAND: none yet)"
-    APPLIED_W = Block.APPLIED, "rad/s: the turn rate last applied (NO_COMMAND: none yet)"
     FRAME = Block.FRAME, "rad: the trail frame's heading at the step's start"
     FRAME_RATE = Block.FRAME, "rad/s: its rate over the step"
     FRAME_SET = Block.FRAME, "1 once set (at the first decision, to the leader's heading)"
@@ -72,14 +79,18 @@ class Decision(enum.IntEnum):
 
 DECISIONS = sum(s.width for s in Decision)
 """The full layout's slots (a trail follower uses them all)."""
+SWITCH_MEMORY = Block.RAMP.end
+"""The prefix switching's decision reads and writes (its blocks and those before them)."""
 
 
-def _check_contiguous() -> None:
+def _check_layout() -> None:
     order = [s.block for s in Decision]
     for block in Block:
         first, last = order.index(block), len(order) - order[::-1].index(block)
         if any(b is not block for b in order[first:last]):
             raise TypeError(f"memory block {block.name} is not contiguous")
+    if Block.FRAME.start != SWITCH_MEMORY or Block.FRAME.end != DECISIONS:
+        raise TypeError("the trail frame must follow switching's blocks, last")
 
 
-_check_contiguous()
+_check_layout()

@@ -47,7 +47,7 @@ class FollowerIn(_Port):
     GAINS = GAINS_SIZE, "the law's gains"
     OBSTACLE = obstacle.OBSTACLE, "the obstacle the law runs on (a row; zeros: none)"
     SHARED = parameters.SHARED, "the shared numbers"
-    DECISIONS = memory.DECISIONS, "its memory at the step's start"
+    DECISIONS = memory.DECISIONS, "its memory at the step's start (its configuration's size)"
     H = 1, "s: the step"
     TAU = 1, "s: the RK4 stage's time into the step"
 
@@ -57,7 +57,7 @@ class FollowerOut(_Port):
 
     COMMAND = VELOCITY_SIZE, "[v, w]"
     SIN_GAP = 1, "l-l: sin(gamma1 - gamma2); 0 otherwise"
-    DECIDED = memory.DECISIONS, "its memory after the step's decisions"
+    DECIDED = memory.DECISIONS, "its memory after the step's decisions (as many slots)"
     MODE = 1, "the law it ran (a Mode code)"
     OBSTACLE_INDEX = 1, "the obstacle index it ran on, -1: none"
 
@@ -80,7 +80,7 @@ class StageIn(_Port):
     GAINS = GAINS_SIZE, "the law's gains"
     OBSTACLE = obstacle.OBSTACLE, "the obstacle the law runs on (a row; zeros: none)"
     SHARED = parameters.SHARED, "the shared numbers"
-    DECISIONS = memory.DECISIONS, "its memory at the step's start"
+    DECISIONS = memory.DECISIONS, "its memory at the step's start (its configuration's size)"
     H = 1, "s: the step"
     TAU = 1, "s: the RK4 stage's time into the step"
 
@@ -105,7 +105,7 @@ class MeasureIn(_Port):
 class DecideIn(_Port):
     """Obstacle switching's decision from the measures: its inputs."""
 
-    DECISIONS = memory.DECISIONS, "the memory before the decision"
+    DECISIONS = memory.SWITCH_MEMORY, "the memory's prefix through switching's, before it"
     CURRENT = 1, "the held obstacle's measure (far: not measured)"
     NEAREST = 1, "the nearest obstacle under ENTER, j + 1 (0: none)"
     POSE = POSE_SIZE, "the follower's pose"
@@ -114,6 +114,7 @@ class DecideIn(_Port):
     D = 1, "m: the castor offset (the gains' first)"
     SHARED = parameters.SHARED, "the shared numbers"
     H = 1, "s: the tick"
+    FRAME = memory.Block.FRAME.size, "a trail follower's frame (zeros otherwise: none set)"
 
 
 ARGS, RESULTS = len(FollowerIn), len(FollowerOut)

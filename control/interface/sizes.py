@@ -1,5 +1,8 @@
-"""A follower's memory per configuration: the blocks its law and features keep, and how many
-slots they are (an l-psi follower with every feature keeps 11; a trail follower all 48)."""
+"""A follower's memory per configuration: the blocks its law and features keep, and the slots
+it carries (the layout's prefix through its last block: an l-psi follower 2, with every feature
+11; a trail follower all 48)."""
+
+from collections.abc import Iterable
 
 from formation.control.interface.memory import Block
 from formation.control.laws.follower import Config, Kind, configs
@@ -19,8 +22,14 @@ def memory_blocks(config: Config) -> tuple[Block, ...]:
 
 
 def memory_size(config: Config) -> int:
-    """The slots ``config``'s memory needs."""
-    return sum(block.size for block in memory_blocks(config))
+    """The slots ``config``'s memory carries: its kernels take and return this many."""
+    return max(block.end for block in memory_blocks(config))
+
+
+def memory_stride(chosen: Iterable[Config]) -> int:
+    """The slots each follower of a formation of ``chosen`` configurations is given: the most
+    any needs (0 for none)."""
+    return max((memory_size(config) for config in chosen), default=0)
 
 
 def memory_sizes() -> dict[Config, int]:

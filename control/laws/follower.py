@@ -28,7 +28,7 @@ from formation.control.laws.safety import (
     singular_transition,
     stop_transition,
 )
-from formation.control.laws.slots import DECISIONS, NO_COMMAND, NO_LIMIT, Decision, Obstacle, Shared
+from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, Decision, Obstacle, Shared
 from formation.control.laws.switching import gaps, nearest_point, ramp_duration, remaining
 from formation.control.laws.trail import chain_length, frame_at, frame_decision
 from formation.control.model.modes import Mode
@@ -125,7 +125,7 @@ def follower_control(config: Config, decide: bool, x: Inputs, *, limits: bool = 
     """One follower's control (see the module's docstring); without ``limits``, for shared
     numbers that set none, the command unsaturated and not rate-limited (the same but for
     commands beyond ``NO_LIMIT`` or not a number)."""
-    prior = [x.prior[k] for k in range(DECISIONS)]
+    prior = [x.prior[k] for k in range(x.prior.numel())]
     decided = list(prior)
     leader, heard = x.leaders[0], x.velocities[0]
     code: ca.SX = ca.SX(float(config.kind.mode))
@@ -175,11 +175,8 @@ def follower_control(config: Config, decide: bool, x: Inputs, *, limits: bool = 
 
 def _frame(config: Config, decide: bool, x: Inputs, decided: list[ca.SX]) -> Frame | None:
     """A trail follower's frame at this stage, its decision made at the step's start
-    (:func:`frame_decision`); None for the other laws, which unset it when deciding so that a
-    later change to the trail law starts it afresh."""
+    (:func:`frame_decision`); None for the other laws, whose memory holds no frame."""
     if config.kind != Kind.TRAIL:
-        if decide:
-            decided[Decision.FRAME_SET] = ca.SX(0.0)
         return None
     leader, heard, d = x.leaders[0], x.velocities[0], x.gains[0]
     if decide:

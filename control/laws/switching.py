@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from formation.control.laws.slots import DECISIONS, Decision, Obstacle, Shared
+from formation.control.laws.slots import SWITCH_MEMORY, Decision, Obstacle, Shared
 from formation.control.laws.trail import measured_shape
 from formation.control.model.unicycle import castor, wrap_angle
 from formation.control.model.validation import check, positive
@@ -147,11 +147,13 @@ def decide(
     d: ca.SX,
     shared: ca.SX,
     h: ca.SX,
+    frame: ca.SX,
 ) -> ca.SX:
-    """A switching follower's decisions (:class:`Decision`) after one step's decision;
-    ``current`` is the measure of the obstacle of its mode (anything in mode 0), ``nearest``
-    the obstacle (j + 1) of the smallest measure below the entry distance (0: none),
-    ``desired`` its l–ψ shape now, ``h`` the last step.
+    """A switching follower's decisions (:class:`Decision`, the ``SWITCH_MEMORY`` slots of
+    ``prior``) after one step's decision, ``frame`` its trail frame (``Block.FRAME``'s slots;
+    zeros, unset, for the other laws); ``current`` is the measure of the obstacle of its mode
+    (anything in mode 0), ``nearest`` the obstacle (j + 1) of the smallest measure below the
+    entry distance (0: none), ``desired`` its l–ψ shape now, ``h`` the last step.
 
     On entry it holds its present distance to its leader; on exit its l–ψ shape ramps from
     the one it has to the desired one (the offsets and the time since)."""
@@ -161,8 +163,8 @@ def decide(
     coming = ca.logic_and(mode == 0, nearest > 0)
     distance = ca.sqrt((me[0] - leader[0]) ** 2 + (me[1] - leader[1]) ** 2)
     # A trail follower's shape is measured in its frame, as its law will measure it.
-    l, psi = measured_shape(follower, leader, prior, d)
-    out = [prior[k] for k in range(DECISIONS)]
+    l, psi = measured_shape(follower, leader, ca.vertcat(prior, frame), d)
+    out = [prior[k] for k in range(SWITCH_MEMORY)]
     out[Decision.MODE] = ca.if_else(coming, nearest, ca.if_else(leaving, 0, mode))
     out[Decision.HELD] = ca.if_else(coming, distance, held)
     out[Decision.OFFSET_A] = ca.if_else(leaving, l - desired[0], prior[Decision.OFFSET_A])
