@@ -270,3 +270,44 @@ def test_a_changed_follower_keeps_its_command_and_what_else_still_means_somethin
     assert got[t, Decision.FRAME_SET] == 1.0 and got[t, Decision.LINKS] == 0.25
     assert got[u, Decision.FRAME_SET] == 0.0 and got[u, Decision.APPLIED_V] == 0.5
     np.testing.assert_array_equal(got[0], data.decisions[0])  # F: nothing remembered
+
+
+def test_the_memory_shrinks_and_grows_with_the_configurations_at_a_transition():
+    """T leaves the trail law for l–ψ while F is held on the obstacle law only by the
+    hysteresis: no follower trails after, and each is given 11 slots, not 48. F's memory,
+    re-laid into them, keeps it switched: it runs bit for bit as without the cut (afresh it
+    would leave the obstacle law); back to the trail law, 48 slots again."""
+    k = _switched_band()
+    path = np.array(_phased((), settings=LAWS_ONLY).trajectory.pose[:, 0])
+    moves = [Transition((Follower("T", LPsiLaw("L", 0.6, math.pi)),), over=1.0, at=k * DT)]
+    moves.append(
+        Transition((Follower("T", TrailLaw("L", 0.6, math.pi)),), over=1.0, at=0.1 + k * DT)
+    )
+    starts = transition_events(moves, path, DT, None)
+    f = TEAM.names.index("F")
+    for backend in ("c", "casadi"):
+        moved = _phased(starts, backend=backend, settings=LAWS_ONLY)
+        sizes = [formation_data(p.formation, LAWS_ONLY).memory for p in moved.phases]
+        assert sizes[0] == DECISIONS and 11 in sizes and sizes[-1] == DECISIONS
+        assert moved.phases[1].start == k and moved.trajectory.mode[k, f] == Mode.L_OBSTACLE
+        whole = _phased((), backend=backend, settings=LAWS_ONLY).trajectory
+        _same(whole, moved.trajectory, slice(0, 2))
+
+
+def test_a_follower_keeps_the_blocks_both_its_configurations_have():
+    """Out of 48 slots (trail) into 11 (l–ψ switching) and back: the command and switching
+    memory are carried by slot, the trail frame neither way."""
+    lpsi = Formation("L", (Follower("T", LPsiLaw("L", 0.6, math.pi)),), 0.25)
+    trail = Formation("L", (Follower("T", TrailLaw("L", 0.6, math.pi)),), 0.25)
+    settings = LoopSettings((DISC,), Switching(0.3, 0.2))
+    config = {f: formation_data(f, settings).configs[0] for f in (lpsi, trail)}
+    poses = np.array([[0, 0, 0], [-0.85, 0.8, 0]])
+    was = _memory(TrailLaw("L", 0.6, math.pi), config[trail], MODE=1, HELD=0.7, APPLIED_V=0.4)
+    was.decisions[Decision.FRAME_SET] = 1.0
+    got = carried(lpsi, formation_data(lpsi, settings), (DISC,), {"T": was}, {"T"}, poses)
+    assert got.shape == (1, 11)
+    assert got[0, Decision.APPLIED_V] == 0.4 and got[0, Decision.MODE] == 1
+    small = Memory(lpsi.followers[0].law, config[lpsi], got[0], (DISC,))
+    again = carried(trail, formation_data(trail, settings), (DISC,), {"T": small}, {"T"}, poses)
+    assert again.shape == (1, DECISIONS) and again[0, Decision.FRAME_SET] == 0.0
+    assert again[0, Decision.APPLIED_V] == 0.4 and again[0, Decision.MODE] == 1

@@ -31,21 +31,28 @@ from numpy.typing import NDArray
 from formation.control.analysis.shape import distance_np
 from formation.control.engine.layout import FormationData
 from formation.control.laws.follower import Config, Kind
-from formation.control.laws.slots import DECISIONS, NO_RAMP, Decision
+from formation.control.laws.slots import NO_RAMP, Block, Decision
 from formation.control.model.formation import Formation, Law
 from formation.control.model.obstacles import Disc, Wall
 
-_SWITCHING = (Decision.MODE, Decision.HELD, Decision.OFFSET_A, Decision.OFFSET_B, Decision.SINCE)
-_STOP = (Decision.STOP, Decision.TIMER)
-_FALLBACK = (Decision.FLAG, Decision.SIDE)
-_COMMAND = (Decision.APPLIED_V, Decision.APPLIED_W)
-_FRAME = tuple(range(Decision.FRAME, DECISIONS))
+
+def _slots(*blocks: Block) -> list[int]:
+    """The slots of ``blocks``: carried by slot, since every configuration that keeps a block
+    keeps it at the same place (the layout is a prefix, however many slots each carries)."""
+    return [k for block in blocks for k in range(block.start, block.end)]
+
+
+_SWITCHING = _slots(Block.SWITCHING, Block.RAMP)
+_STOP = _slots(Block.STOP)
+_FALLBACK = _slots(Block.FALLBACK)
+_COMMAND = _slots(Block.APPLIED)
+_FRAME = _slots(Block.FRAME)
 
 
 @dataclass(frozen=True)
 class Memory:
     """What one follower carried out of a phase: the ``law`` and ``config`` it ran, its
-    ``decisions`` (``DECISIONS``,) at the phase's last sample, and the ``obstacles`` its
+    ``decisions`` (its phase's memory slots,) at the phase's last sample, and the ``obstacles`` its
     switching mode numbers (mode j + 1: ``obstacles[j]``)."""
 
     law: Law
@@ -61,7 +68,7 @@ def remembered(
     obstacles: Sequence[Disc | Wall],
 ) -> dict[str, Memory]:
     """Each follower of ``formation`` (run as ``data`` among ``obstacles``) by name, with its
-    row of ``decisions`` (F, ``DECISIONS``)."""
+    row of ``decisions`` (F, ``data.memory``)."""
     return {
         f.name: Memory(f.law, data.configs[j], np.array(decisions[j]), tuple(obstacles))
         for j, f in enumerate(formation.followers)
@@ -86,7 +93,7 @@ def carried(
     changed: Collection[str],
     poses: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """The decisions (F, ``DECISIONS``) ``formation``'s followers start a phase with, run as
+    """The decisions (F, ``data.memory``) ``formation``'s followers start a phase with, run as
     ``data`` (its fresh decisions) among ``obstacles``, from the ``memory`` of the phase
     before; ``changed`` names the followers an event gave a law at this boundary, ``poses``
     (R, 3) are ``formation``'s robots now (see the module's notes)."""
@@ -98,15 +105,15 @@ def carried(
         row, was, now = start[j], old.decisions, data.configs[j]
         same_leaders = old.law.leaders == f.law.leaders
         unchanged = same_leaders and old.law == f.law and f.name not in changed
-        row[list(_COMMAND)] = was[list(_COMMAND)]
+        row[_COMMAND] = was[_COMMAND]
         if now.stop and old.config.stop and same_leaders:
-            row[list(_STOP)] = was[list(_STOP)]
+            row[_STOP] = was[_STOP]
         if now.guard and old.config.guard and now.kind == old.config.kind and same_leaders:
-            row[list(_FALLBACK)] = was[list(_FALLBACK)]
+            row[_FALLBACK] = was[_FALLBACK]
         if now.switch and old.config.switch:
             mode = _renumbered(float(was[Decision.MODE]), old.obstacles, obstacles)
             if mode >= 0:
-                row[list(_SWITCHING)] = was[list(_SWITCHING)]
+                row[_SWITCHING] = was[_SWITCHING]
                 row[Decision.MODE] = mode
                 if not same_leaders:
                     lead = poses[formation.index(f.law.leaders[0])]
@@ -115,5 +122,5 @@ def carried(
                     row[[Decision.OFFSET_A, Decision.OFFSET_B]] = 0.0
                     row[Decision.SINCE] = NO_RAMP
         if now.kind == Kind.TRAIL and old.config.kind == Kind.TRAIL and unchanged:
-            row[list(_FRAME)] = was[list(_FRAME)]
+            row[_FRAME] = was[_FRAME]
     return start
