@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from formation.control.interface.sizes import memory_size
+from formation.control.laws.follower import Config, Kind
 from formation.control.laws.slots import DECISIONS
 from formation.scenarios.cli.command import main
 
@@ -104,6 +106,34 @@ int main() {
   return formation_controller_init(nullptr, 1.0, &s) == FORMATION_ERROR_NULL ? 0 : 1;
 }
 """
+
+
+SIZES = r"""
+#include <stdio.h>
+#include "formation_controller.h"
+int main(void) {
+  printf("%d %d\n", FORMATION_DECISIONS, (int)sizeof(formation_state));
+  return 0;
+}
+"""
+
+
+def test_an_export_carries_the_memory_of_the_configurations_it_holds(tmp_path):
+    """An l-psi export's state holds its command's 2 slots, every l-psi configuration's 11,
+    the trail law's all 48: a robot pays for the memory of what it runs."""
+    sizes = {}
+    for configs in ("l_psi", "l_psi*", "trail*", "l_psi,trail"):
+        folder = tmp_path / configs.replace("*", "-all").replace(",", "-")
+        assert main(["codegen", "--out", str(folder), "--configs", configs]) == 0
+        (folder / "sizes.c").write_text(SIZES)
+        build = ["cc", *STRICT, "-o", "sizes", "sizes.c", "formation_controller.c", "-lm"]
+        subprocess.run(build, cwd=folder, check=True)
+        ran = subprocess.run(["./sizes"], cwd=folder, capture_output=True, text=True, check=True)
+        sizes[configs] = tuple(map(int, ran.stdout.split()))
+    assert sizes["l_psi"][0] == memory_size(Config(Kind.L_PSI)) == 2
+    assert sizes["l_psi*"][0] == 11 and sizes["trail*"][0] == sizes["l_psi,trail"][0] == DECISIONS
+    assert sizes["l_psi"][1] < sizes["l_psi*"][1] < sizes["trail*"][1]
+    assert sizes["trail*"][1] - sizes["l_psi*"][1] == (DECISIONS - 11) * 8
 
 
 def test_the_header_is_cxx_ready_and_its_structures_hold_no_casadi_type(tmp_path):

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from replay_tools import ARM_TOOLS, STRICT, Objects, commands, export, make, reported
 
-from formation.control.engine.export import config_name, generate_controller
+from formation.control.engine.export import config_name, generate_controller, missing_configs
 from formation.control.engine.replay import (
     Recording,
     Target,
@@ -22,7 +22,9 @@ from formation.control.engine.replay import (
     replay_bound,
     replay_header,
 )
+from formation.control.interface.sizes import memory_stride
 from formation.control.laws.follower import configs
+from formation.control.laws.slots import DECISIONS
 from formation.scenarios import load_scenario, run
 from formation.scenarios.cli import main
 from formation.scenarios.jobs.replay import scenario_recording
@@ -82,6 +84,24 @@ def test_the_host_replay_of_trail_followers_is_the_rollout(tmp_path, objects):
     got, robots = commands(out / "commands.csv")
     want, _ = commands(out / "expected.csv")
     assert len(set(robots)) == 11
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("name", ["obstacle_line", "lines_and_arcs"])
+def test_an_export_of_only_the_scenarios_configurations_replays_it_in_their_memory(
+    tmp_path, name, objects
+):
+    """Its state holds the most slots those configurations carry (11 for switching l-psi, 6
+    for l-psi and guarded l-l), not the trail law's 48, and it commands the same, bit for bit."""
+    needed = scenario_recording(load_scenario(name)).data.configs
+    out = export(tmp_path, name, "--configs", missing_configs(needed, ()))
+    header = (out / "formation_controller.h").read_text()
+    found = re.search(r"#define FORMATION_DECISIONS (\d+)", header)
+    assert found and int(found.group(1)) == memory_stride(needed) < DECISIONS
+    objects.make_replay(out)
+    subprocess.run(["./replay"], cwd=out, check=True, timeout=120, capture_output=True)
+    got, _ = commands(out / "commands.csv")
+    want, _ = commands(out / "expected.csv")
     np.testing.assert_array_equal(got, want)
 
 
