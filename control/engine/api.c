@@ -91,14 +91,18 @@ static int formation_check_shared(int config, const casadi_real* p) {
  * configuration's mode a whole obstacle number that the obstacle last used agrees with (0:
  * none; another configuration's memory holds no mode, and it uses no obstacle). */
 static int formation_check_state(int config, const formation_state* s) {
-  casadi_real mode;
   if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY) ||
       !formation_within(&s->obstacle, 1, FORMATION_MAX_OBSTACLES))
     return 0;
-  if (!formation_config_switches[config]) return s->obstacle == -1; /* it holds no mode */
-  mode = s->decisions[FORMATION_DECISION_MODE];
-  return mode >= 0 && mode <= FORMATION_MAX_OBSTACLES && mode == (casadi_real)(long)mode &&
-         s->obstacle == mode - 1;
+  (void)config; /* unread where no configuration switches */
+#if FORMATION_SWITCHING
+  if (formation_config_switches[config]) {
+    casadi_real mode = s->decisions[FORMATION_DECISION_MODE];
+    return mode >= 0 && mode <= FORMATION_MAX_OBSTACLES && mode == (casadi_real)(long)mode &&
+           s->obstacle == mode - 1;
+  }
+#endif
+  return s->obstacle == -1;
 }
 
 static casadi_real formation_clamp(casadi_real x, casadi_real low, casadi_real high) {
@@ -201,10 +205,12 @@ int formation_controller_init(const formation_follower* f, casadi_real held,
   for (k = 0; k < FORMATION_DECISIONS; ++k) s->decisions[k] = 0;
   s->decisions[FORMATION_DECISION_APPLIED_V] = FORMATION_NO_COMMAND;
   s->decisions[FORMATION_DECISION_APPLIED_W] = FORMATION_NO_COMMAND;
+#if FORMATION_SWITCHING
   if (formation_config_switches[f->config]) {
     s->decisions[FORMATION_DECISION_HELD] = held;
     s->decisions[FORMATION_DECISION_SINCE] = FORMATION_NO_RAMP;
   }
+#endif
   s->sin_gap = 0;
   s->mode = 0;
   s->obstacle = -1;

@@ -6,15 +6,19 @@
  * dispatch table in one translation unit, and uses only casadi_real (double or float). */
 #include <string.h>
 
-static const casadi_real formation_no_obstacle[FORMATION_OBSTACLE] = {0};
 static const casadi_real formation_no_time = 0;
-static const casadi_real formation_no_frame[FORMATION_FRAME] = {0}; /* none set */
-#define FORMATION_FAR 1e30 /* m: the measure of an obstacle no longer measured */
 
 static int formation_kernel_call(formation_scratch* wk, int (*f)(const casadi_real**,
     casadi_real**, casadi_int*, casadi_real*, int)) {
   return f(wk->arg, wk->res, wk->iw, wk->w, 0);
 }
+
+/* Switching: only where a configuration built switches, since only then does a follower's
+ * memory hold its slots (FORMATION_DECISIONS may be fewer). */
+#if FORMATION_SWITCHING
+static const casadi_real formation_no_obstacle[FORMATION_OBSTACLE] = {0};
+static const casadi_real formation_no_frame[FORMATION_FRAME] = {0}; /* none set */
+#define FORMATION_FAR 1e30 /* m: the measure of an obstacle no longer measured */
 
 /* Obstacle switching's decision among every obstacle, into `decisions` (its first
  * FORMATION_SWITCH_MEMORY slots; it reads a trail follower's frame). */
@@ -53,6 +57,22 @@ static int formation_switch_decision(formation_scratch* wk, const formation_spec
   memcpy(decisions, decided, sizeof(decided));
   return 0;
 }
+
+/* A switching follower's obstacle (into `obstacle`: the one its mode names, or none), its
+ * decision made first when `decide`. */
+static int formation_switched(formation_scratch* wk, const formation_spec* f,
+    const formation_view* in, casadi_real* decisions, int decide, const casadi_real* h,
+    const casadi_real** obstacle) {
+  casadi_real which;
+  if (decide && formation_switch_decision(wk, f, in, h, decisions)) return 1;
+  *obstacle = formation_no_obstacle;
+  which = decisions[FORMATION_DECISION_MODE];
+  /* Compared as a double first: the conversion is defined only in range. */
+  if (which > 0 && which <= (casadi_real)in->count)
+    *obstacle = in->obstacles + FORMATION_OBSTACLE * ((long long)which - 1);
+  return 0;
+}
+#endif
 
 /* Whether (q, i) comes after (q0, i0): the order in which the filter senses the nearest. */
 static int formation_after(casadi_real q, long long i, casadi_real q0, long long i0) {
@@ -118,22 +138,17 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
 }
 
 /* The follower's command [v, w] into `command`; when `decide`, its decisions made over a tick
- * of `h` seconds (into `decisions`: its configuration's memory slots) and the report. With `around` (NULL: none) the command is
- * the safety filter's (the law's into report->nominal, the status into report->filtered)
- * and it is the command the decisions record as applied. */
+ * of `h` seconds (into `decisions`: its configuration's memory slots) and the report. With
+ * `around` (NULL: none) the command is the safety filter's (the law's into report->nominal,
+ * the status into report->filtered) and it is the command the decisions record as applied. */
 static int formation_follower_control(formation_scratch* wk, const formation_spec* f,
     const formation_view* in, casadi_real* decisions, int decide, casadi_real h,
     casadi_real* command, const formation_report* report, const formation_surroundings* around) {
-  casadi_real decided[FORMATION_DECISIONS], which, nominal[2], status = 0;
+  casadi_real decided[FORMATION_DECISIONS], nominal[2], status = 0;
   const casadi_real* obstacle = f->own_obstacle;
-  if (f->switching) {
-    if (decide && formation_switch_decision(wk, f, in, &h, decisions)) return 1;
-    obstacle = formation_no_obstacle;
-    which = decisions[FORMATION_DECISION_MODE];
-    /* Compared as a double first: the conversion is defined only in range. */
-    if (which > 0 && which <= (casadi_real)in->count)
-      obstacle = in->obstacles + FORMATION_OBSTACLE * ((long long)which - 1);
-  }
+#if FORMATION_SWITCHING
+  if (f->switching && formation_switched(wk, f, in, decisions, decide, &h, &obstacle)) return 1;
+#endif
   if (report->used) *report->used = obstacle;
   wk->arg[FORMATION_IN_POSE] = in->pose;
   wk->arg[FORMATION_IN_LEADER] = in->leader[0];

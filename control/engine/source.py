@@ -41,7 +41,7 @@ from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 9
+VERSION = 10
 """The driver's ABI version, checked on load."""
 
 
@@ -98,6 +98,7 @@ def kernel_defines(kernels: KernelSet, *, stages: bool = False) -> str:
     values = {
         **{name: str(max(size, 1)) for name, size in sizes.items()},
         "KERNELS": str(len(kernels.followers)),
+        "SWITCHING": str(int(any(c.switch for c in kernels.held()))),
         "VERSION": str(VERSION),
         "INTERFACE": interface_defines(kernels.memory()).rstrip("\n"),
         "NEIGHBOURS": str(NEIGHBOURS),
