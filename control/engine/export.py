@@ -15,6 +15,7 @@ from formation.control.engine.source import (
     fixed_source,
     generated_kernels,
     kernel_defines,
+    memory_sizes,
     unused_marked,
 )
 from formation.control.engine.template import render
@@ -97,6 +98,9 @@ class ExportedKernels(KernelSet):
         if not self.chosen or len(set(self.chosen)) != len(self.chosen):
             raise ValueError("an export holds one or more configurations, each once")
 
+    def held(self) -> tuple[Config, ...]:
+        return self.chosen
+
     @cached_property
     def followers(self) -> tuple[ca.Function, ...]:
         every = KernelSet().followers
@@ -168,6 +172,7 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
             "GUARDS": _flags([int(c.guard) for c in chosen]),
             "DISTANCES": _flags([1 if c.kind.bearing else 2 for c in chosen]),
             "LEADERS": _flags([2 if c.kind == Kind.L_L else 1 for c in chosen]),
+            "MEMORY": memory_sizes(kernels),
             "KERNELS": unused_marked(
                 generated_kernels(kernels, real), [f.name() for f in kernels.all()]
             ),

@@ -27,6 +27,7 @@ from formation.control.engine.kernels import KernelSet
 from formation.control.engine.template import render
 from formation.control.interface.header import interface_defines, struct_typedefs
 from formation.control.interface.signals import ARGS, RESULTS, STAGE_ARGS, STAGE_RESULTS
+from formation.control.interface.sizes import memory_size
 from formation.control.interface.structs import ENGINE_STRUCTS, Struct
 from formation.control.laws.barrier import (
     NEIGHBOUR,
@@ -41,7 +42,7 @@ from formation.control.model.modes import Mode
 
 LIBRARY = "formation_engine"
 SYMBOLS = ("formation_engine_exact", "formation_engine_sampled", "formation_engine_version")
-VERSION = 9
+VERSION = 10
 """The driver's ABI version, checked on load."""
 
 
@@ -98,8 +99,9 @@ def kernel_defines(kernels: KernelSet, *, stages: bool = False) -> str:
     values = {
         **{name: str(max(size, 1)) for name, size in sizes.items()},
         "KERNELS": str(len(kernels.followers)),
+        "SWITCHING": str(int(any(c.switch for c in kernels.held()))),
         "VERSION": str(VERSION),
-        "INTERFACE": interface_defines().rstrip("\n"),
+        "INTERFACE": interface_defines(kernels.memory()).rstrip("\n"),
         "NEIGHBOURS": str(NEIGHBOURS),
         "NEIGHBOUR": str(NEIGHBOUR),
         "SENSED": str(OBSTACLES),
@@ -125,9 +127,16 @@ def _cases(functions: Sequence[ca.Function]) -> str:
     )
 
 
+def memory_sizes(kernels: KernelSet) -> str:
+    """The memory slots of each configuration :meth:`~KernelSet.held`, as a C initializer's
+    numbers (by configuration index)."""
+    return ", ".join(str(memory_size(c)) for c in kernels.held())
+
+
 def kernel_table(kernels: KernelSet) -> str:
-    """A ``switch`` calling a follower kernel by its id."""
-    return str(render("kernel_table.c.in", {"CASES": _cases(kernels.followers)}))
+    """A ``switch`` calling a follower kernel by its id, and each configuration's memory."""
+    values = {"CASES": _cases(kernels.followers), "MEMORY": memory_sizes(kernels)}
+    return str(render("kernel_table.c.in", values))
 
 
 def stage_tables(kernels: KernelSet) -> str:

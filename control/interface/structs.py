@@ -100,7 +100,7 @@ PROBLEM = Struct(
         Field("gains", _D, "(F, 3) [d, alpha1, alpha2]", _R),
         Field("own_obstacle", _D, "(F, OBSTACLE) an obstacle law's obstacle", _R),
         Field("shared", _D, "the shared numbers", _R),
-        Field("decisions", _D, "(F, DECISIONS) at the start", _R),
+        Field("decisions", _D, "(F, memory) at the start", _R),
         Field("pose0", _D, "(R, 3) at the start", _R),
         Field(
             "obstacle_rows",
@@ -144,7 +144,7 @@ OUTPUTS = Struct(
         Field(
             "decisions",
             _D,
-            "(F, DECISIONS) or NULL: the memory a rollout from the last sample starts with",
+            "(F, memory) or NULL: the memory a rollout from the last sample starts with",
             _W,
         ),
         Field("nominal", _D, "(steps + 1, R, 2) or NULL: the laws' commands before the filter", _W),
