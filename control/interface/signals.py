@@ -128,7 +128,7 @@ class DecideIn(Port):
 class DecideOut(Port):
     """Obstacle switching's decision: its output."""
 
-    DECIDED = memory.DECISIONS, "the memory after the decision"
+    DECIDED = memory.SWITCH_MEMORY, "the memory's prefix through switching's, after it"
 
 
 ARGS, RESULTS = len(FollowerIn), len(FollowerOut)
