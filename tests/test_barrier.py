@@ -340,3 +340,27 @@ def test_without_limits_a_filter_with_no_safe_command_brakes():
     )
     assert status == Status.BRAKING
     assert out.tolist() == [0.0, 0.0]
+
+
+@pytest.mark.parametrize("apart", [0.0, 1e-13, 1e-10])
+@pytest.mark.parametrize("limited", [True, False])
+def test_robots_at_one_point_get_a_bounded_command(apart, limited):
+    """Castor points that coincide have no normal: each robot backs away along its heading.
+    The rounded-down normal made the QP divide by nearly 0 (8.7 m/s at 1e-13 m apart without
+    limits, 2,700 m/s where a benchmark started two robots at one point)."""
+    kernels, params = KernelSet(), _params()
+    shared = _shared()
+    if not limited:
+        shared = np.zeros(SHARED)
+        for limit in (Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX):
+            shared[limit] = NO_LIMIT
+        shared[Shared.V_MIN], shared[Shared.RADIUS] = -NO_LIMIT, RADIUS
+    poses = [np.array([0.0, 0.0, 0.0]), np.array([apart, 0.0, 0.0])]
+    commands = [np.array([0.3, 0.1]), np.array([0.3, 0.0])]
+    none = np.zeros((0, OBSTACLE))
+    for me in (0, 1):
+        out, _ = _filtered(
+            kernels, me, poses, commands, commands[me], none, none, 0.02, shared, params
+        )
+        assert np.all(np.isfinite(out))
+        assert abs(out[0]) <= 1.0 and abs(out[1]) <= 1.0

@@ -173,13 +173,26 @@ def kappa(h: ca.SX, gain: ca.SX, brake: ca.SX) -> ca.SX:
     return ca.if_else(h >= 0, ca.fmin(gain * h, ca.sqrt(brake * ca.fmax(h, 0))), gain * h)
 
 
-def _half_plane(p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """``(a, a · w, h)``: the unit normal from ``q`` to ``p``, the speed at which ``q``, moving
-    at ``w``, comes at ``p`` along it, and the barrier ``|p − q| − reach``."""
+COINCIDENT = 1e-9
+"""m: castor points closer than this have no normal between them; the robot backs away
+along its heading instead (a normal scaled down by rounding made the QP's projection divide
+by nearly 0: 8.7 m/s at 1e-13 m apart, 2,700 m/s where two robots started at one point)."""
+
+
+def _half_plane(
+    p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX, heading: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(a, a · w, h)``: the unit normal from ``q`` to ``p`` (where they coincide, the
+    robot's backward ``-(cos heading, sin heading)``), the speed at which ``q``, moving at
+    ``w``, comes at ``p`` along it, and the barrier ``|p − q| − reach``."""
     dx, dy = p[0] - q[0], p[1] - q[1]
     distance = ca.sqrt(dx * dx + dy * dy)
-    scale = ca.fmax(distance, 1e-12)
-    a = ca.vertcat(dx / scale, dy / scale)
+    apart = distance > COINCIDENT
+    scale = ca.fmax(distance, COINCIDENT)
+    a = ca.vertcat(
+        ca.if_else(apart, dx / scale, -ca.cos(heading)),
+        ca.if_else(apart, dy / scale, -ca.sin(heading)),
+    )
     return a, a[0] * w[0] + a[1] * w[1], distance - reach
 
 
@@ -256,7 +269,7 @@ def barrier_rows(
         other = _castor_point(row[0:3], e)
         command = ca.if_else(row[Neighbour.V] > NO_COMMAND / 2, ca.SX.zeros(2), row[3:5])
         w = _castor_velocity(row[Neighbour.THETA], command, e)
-        a, approach, h = _half_plane(p, other, w, 2 * (radius + e) + margin)
+        a, approach, h = _half_plane(p, other, w, 2 * (radius + e) + margin, pose[2])
         rows.append((a, approach - kappa(h, gain, brake), row[Neighbour.USED] > 0.5))
     for k in range(OBSTACLES):
         now = obstacles[OBSTACLE * k : OBSTACLE * (k + 1)]
@@ -265,7 +278,7 @@ def barrier_rows(
         w = ca.if_else(span > 0, moved / ca.fmax(span, 1e-300), ca.SX.zeros(2))
         q = nearest_point(p, now)
         reach = radius + e + margin + now[Obstacle.RADIUS]
-        a, approach, h = _half_plane(p, q, w, reach)
+        a, approach, h = _half_plane(p, q, w, reach, pose[2])
         lead = escape_lead(pose, a, approach, shared)
         rows.append((a, approach - kappa(h - lead, gain, brake), used[k] > 0.5))
     return rows
