@@ -344,10 +344,11 @@ def test_without_limits_a_filter_with_no_safe_command_brakes():
 
 @pytest.mark.parametrize("apart", [0.0, 1e-13, 1e-10])
 @pytest.mark.parametrize("limited", [True, False])
-def test_robots_at_one_point_get_a_bounded_command(apart, limited):
-    """Castor points that coincide have no normal: each robot backs away along its heading.
-    The rounded-down normal made the QP divide by nearly 0 (8.7 m/s at 1e-13 m apart without
-    limits, 2,700 m/s where a benchmark started two robots at one point)."""
+def test_robots_at_one_point_are_left_to_their_laws(apart, limited):
+    """Castor points that coincide have no normal: their row is left out, and each robot keeps
+    its law's command. A normal rounded down towards 0 made the QP divide by nearly 0 (8.7 m/s
+    at 1e-13 m apart without limits); one along the robot's own heading drove two robots of one
+    pose backwards together at full speed."""
     kernels, params = KernelSet(), _params()
     shared = _shared()
     if not limited:
@@ -359,8 +360,8 @@ def test_robots_at_one_point_get_a_bounded_command(apart, limited):
     commands = [np.array([0.3, 0.1]), np.array([0.3, 0.0])]
     none = np.zeros((0, OBSTACLE))
     for me in (0, 1):
-        out, _ = _filtered(
+        out, status = _filtered(
             kernels, me, poses, commands, commands[me], none, none, 0.02, shared, params
         )
-        assert np.all(np.isfinite(out))
-        assert abs(out[0]) <= 1.0 and abs(out[1]) <= 1.0
+        assert out.tolist() == commands[me].tolist()
+        assert status == Status.NOMINAL

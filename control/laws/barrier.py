@@ -174,26 +174,21 @@ def kappa(h: ca.SX, gain: ca.SX, brake: ca.SX) -> ca.SX:
 
 
 COINCIDENT = 1e-9
-"""m: castor points closer than this have no normal between them; the robot backs away
-along its heading instead (a normal scaled down by rounding made the QP's projection divide
-by nearly 0: 8.7 m/s at 1e-13 m apart, 2,700 m/s where two robots started at one point)."""
+"""m: castor points closer than this have no normal between them, and their row is left out:
+the robots' laws, not the filter, part them (a normal rounded down towards 0 made the QP
+divide by nearly 0: 8.7 m/s at 1e-13 m apart, 2,700 m/s where two robots started at one
+point; a normal of the robot's own heading drove two robots of one pose backwards together)."""
 
 
-def _half_plane(
-    p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX, heading: ca.SX
-) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """``(a, a · w, h)``: the unit normal from ``q`` to ``p`` (where they coincide, the
-    robot's backward ``-(cos heading, sin heading)``), the speed at which ``q``, moving at
-    ``w``, comes at ``p`` along it, and the barrier ``|p − q| − reach``."""
+def _half_plane(p: ca.SX, q: ca.SX, w: ca.SX, reach: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(a, a · w, h, apart)``: the unit normal from ``q`` to ``p``, the speed at which
+    ``q``, moving at ``w``, comes at ``p`` along it, the barrier ``|p − q| − reach``, and
+    whether the points are apart enough to have a normal (:data:`COINCIDENT`)."""
     dx, dy = p[0] - q[0], p[1] - q[1]
     distance = ca.sqrt(dx * dx + dy * dy)
-    apart = distance > COINCIDENT
     scale = ca.fmax(distance, COINCIDENT)
-    a = ca.vertcat(
-        ca.if_else(apart, dx / scale, -ca.cos(heading)),
-        ca.if_else(apart, dy / scale, -ca.sin(heading)),
-    )
-    return a, a[0] * w[0] + a[1] * w[1], distance - reach
+    a = ca.vertcat(dx / scale, dy / scale)
+    return a, a[0] * w[0] + a[1] * w[1], distance - reach, distance > COINCIDENT
 
 
 def turn_time(angle: ca.SX, shared: ca.SX) -> ca.SX:
@@ -269,8 +264,9 @@ def barrier_rows(
         other = _castor_point(row[0:3], e)
         command = ca.if_else(row[Neighbour.V] > NO_COMMAND / 2, ca.SX.zeros(2), row[3:5])
         w = _castor_velocity(row[Neighbour.THETA], command, e)
-        a, approach, h = _half_plane(p, other, w, 2 * (radius + e) + margin, pose[2])
-        rows.append((a, approach - kappa(h, gain, brake), row[Neighbour.USED] > 0.5))
+        a, approach, h, apart = _half_plane(p, other, w, 2 * (radius + e) + margin)
+        used_row = ca.logic_and(row[Neighbour.USED] > 0.5, apart)
+        rows.append((a, approach - kappa(h, gain, brake), used_row))
     for k in range(OBSTACLES):
         now = obstacles[OBSTACLE * k : OBSTACLE * (k + 1)]
         then = before[OBSTACLE * k : OBSTACLE * (k + 1)]
@@ -278,9 +274,11 @@ def barrier_rows(
         w = ca.if_else(span > 0, moved / ca.fmax(span, 1e-300), ca.SX.zeros(2))
         q = nearest_point(p, now)
         reach = radius + e + margin + now[Obstacle.RADIUS]
-        a, approach, h = _half_plane(p, q, w, reach, pose[2])
+        a, approach, h, apart = _half_plane(p, q, w, reach)
         lead = escape_lead(pose, a, approach, shared)
-        rows.append((a, approach - kappa(h - lead, gain, brake), used[k] > 0.5))
+        rows.append(
+            (a, approach - kappa(h - lead, gain, brake), ca.logic_and(used[k] > 0.5, apart))
+        )
     return rows
 
 
