@@ -21,10 +21,14 @@ from formation.control.interface.parameters import (
 from formation.control.interface.signals import (
     DecideIn,
     DecideOut,
+    EstimateIn,
+    EstimateOut,
     FollowerIn,
     FollowerOut,
     MeasureIn,
     MeasureOut,
+    SenseIn,
+    SenseOut,
 )
 from formation.control.interface.sizes import memory_blocks, memory_size
 from formation.control.laws import slots
@@ -132,6 +136,8 @@ def test_every_kernel_names_its_inputs_and_outputs():
         ("clearance", ClearanceIn, ClearanceOut),
         ("measure", MeasureIn, MeasureOut),
         ("decide", DecideIn, DecideOut),
+        ("sense", SenseIn, SenseOut),
+        ("estimate", EstimateIn, EstimateOut),
     ],
 )
 def test_the_controllers_other_kernels_are_named_and_sized_from_the_interface(which, ins, outs):
@@ -143,8 +149,10 @@ def test_the_controllers_other_kernels_are_named_and_sized_from_the_interface(wh
 
 
 def test_the_controller_names_every_kernel_argument_it_passes():
-    text = resources.files("formation.control.engine").joinpath("controller.c").read_text()
-    assert re.findall(r"\b(?:arg|res)\[\d+\]", text) == []
+    engine = resources.files("formation.control.engine")
+    for name in ("controller.c", "driver.c"):
+        assert re.findall(r"\b(?:arg|res)\[\d+\]", engine.joinpath(name).read_text()) == []
+    text = engine.joinpath("controller.c").read_text()
     assert "FORMATION_FILTER_IN_PARAMS" in text and "FORMATION_CLEARANCE_OUT_GAP" in text
 
 

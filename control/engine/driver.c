@@ -74,8 +74,11 @@ typedef struct {
 static int formation_sense_leader(formation_work* wk, const double* own, const double* other,
     const double* noise, const double* d, double* out) {
   formation_scratch* s = &wk->scratch;
-  s->arg[0] = own; s->arg[1] = other; s->arg[2] = noise; s->arg[3] = d;
-  s->res[0] = out;
+  s->arg[FORMATION_SENSE_IN_OWN] = own;
+  s->arg[FORMATION_SENSE_IN_OTHER] = other;
+  s->arg[FORMATION_SENSE_IN_NOISE] = noise;
+  s->arg[FORMATION_SENSE_IN_D] = d;
+  s->res[FORMATION_SENSE_OUT_SEEN] = out;
   return formation_kernel_call(s, formation_kernel_sense);
 }
 
@@ -92,8 +95,10 @@ static int formation_observe(const formation_problem* p, formation_work* wk,
     if (formation_sense_leader(wk, s->earlier + 3 * me, s->earlier + 3 * i,
                                s->earlier_noise + NOISE * j + PER_LEADER * slot, d, before))
       return 1;
-    wk->scratch.arg[0] = pose; wk->scratch.arg[1] = before; wk->scratch.arg[2] = &s->span;
-    wk->scratch.res[0] = velocity;
+    wk->scratch.arg[FORMATION_ESTIMATE_IN_NOW] = pose;
+    wk->scratch.arg[FORMATION_ESTIMATE_IN_BEFORE] = before;
+    wk->scratch.arg[FORMATION_ESTIMATE_IN_SPAN] = &s->span;
+    wk->scratch.res[FORMATION_ESTIMATE_OUT_ESTIMATE] = velocity;
     return formation_kernel_call(&wk->scratch, formation_kernel_estimate);
   }
   for (k = 0; k < 2; ++k)

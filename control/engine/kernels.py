@@ -25,32 +25,35 @@ same functions; nothing about a formation's structure is in them.
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
 from formation.control.interface.signals import (
     DecideIn,
+    EstimateIn,
+    EstimateOut,
     FollowerIn,
     FollowerOut,
     MeasureIn,
+    Port,
+    SenseIn,
+    SenseOut,
     StageIn,
     StageOut,
 )
 from formation.control.interface.sizes import memory_size, memory_stride
 from formation.control.laws.barrier import (
-    FILTER_PARAMS,
-    NEIGHBOUR,
-    NEIGHBOURS,
-    OBSTACLES,
     Sensed,
     clearance,
     safety_filter,
 )
 from formation.control.laws.follower import Config, Inputs, Output, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
-from formation.control.laws.slots import NO_LIMIT, OBSTACLE, SHARED, Shared
+from formation.control.laws.slots import NO_LIMIT, Shared
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -224,38 +227,50 @@ def _decide_kernel() -> ca.Function:
     return _named("formation_kernel_decide", list(x.values()), {"decided": decided})
 
 
+def _declared(ports: type[Port]) -> dict[Any, ca.SX]:
+    """A kernel's input symbols, as ``ports`` declares them."""
+    return {p: ca.SX.sym(p.label, p.size) for p in ports}
+
+
 def _sense_kernel() -> ca.Function:
-    own, other = ca.SX.sym("own", 3), ca.SX.sym("other", 3)
-    noise, d = ca.SX.sym("noise", 2), ca.SX.sym("d")
-    seen = measured_leader(own, other, noise, d)
-    return _named("formation_kernel_sense", [own, other, noise, d], {"seen": seen})
+    x = _declared(SenseIn)
+    seen = measured_leader(*x.values())
+    return _named("formation_kernel_sense", list(x.values()), {SenseOut.SEEN.label: seen})
 
 
 def _estimate_kernel() -> ca.Function:
-    now, before, span = ca.SX.sym("now", 3), ca.SX.sym("before", 3), ca.SX.sym("span")
-    velocity = estimated_velocity(now, before, span)
-    return _named("formation_kernel_estimate", [now, before, span], {"estimate": velocity})
+    x = _declared(EstimateIn)
+    velocity = estimated_velocity(*x.values())
+    outputs = {EstimateOut.ESTIMATE.label: velocity}
+    return _named("formation_kernel_estimate", list(x.values()), outputs)
 
 
 def _filter_kernel() -> ca.Function:
-    pose, nominal, last = ca.SX.sym("pose", 3), ca.SX.sym("nominal", 2), ca.SX.sym("last", 2)
-    span, neighbours = ca.SX.sym("span"), ca.SX.sym("neighbours", NEIGHBOUR * NEIGHBOURS)
-    obstacles = ca.SX.sym("obstacles", OBSTACLE * OBSTACLES)
-    before = ca.SX.sym("before", OBSTACLE * OBSTACLES)
-    used, obstacle_span = ca.SX.sym("used", OBSTACLES), ca.SX.sym("obstacle_span")
-    shared, params = ca.SX.sym("shared", SHARED), ca.SX.sym("params", FILTER_PARAMS)
-    inputs = [pose, nominal, last, span, neighbours, obstacles, before, used, obstacle_span]
-    sensed = Sensed(neighbours, obstacles, before, used, obstacle_span)
-    command, status = safety_filter(pose, nominal, last, span, sensed, shared, params)
-    outputs = {"command": command, "status": status}
-    return _named("formation_kernel_filter", [*inputs, shared, params], outputs)
+    x = _declared(FilterIn)
+    sensed = Sensed(
+        x[FilterIn.NEIGHBOURS],
+        x[FilterIn.OBSTACLES],
+        x[FilterIn.BEFORE],
+        x[FilterIn.USED],
+        x[FilterIn.OBSTACLE_SPAN],
+    )
+    command, status = safety_filter(
+        x[FilterIn.POSE],
+        x[FilterIn.NOMINAL],
+        x[FilterIn.LAST],
+        x[FilterIn.SPAN],
+        sensed,
+        x[FilterIn.SHARED],
+        x[FilterIn.PARAMS],
+    )
+    outputs = {FilterOut.COMMAND.label: command, FilterOut.STATUS.label: status}
+    return _named("formation_kernel_filter", list(x.values()), outputs)
 
 
 def _clearance_kernel() -> ca.Function:
-    pose, obstacle = ca.SX.sym("pose", 3), ca.SX.sym("obstacle", OBSTACLE)
-    params = ca.SX.sym("params", FILTER_PARAMS)
-    gap = clearance(pose, obstacle, params)
-    return _named("formation_kernel_clearance", [pose, obstacle, params], {"gap": gap})
+    x = _declared(ClearanceIn)
+    gap = clearance(x[ClearanceIn.POSE], x[ClearanceIn.OBSTACLE], x[ClearanceIn.PARAMS])
+    return _named("formation_kernel_clearance", list(x.values()), {ClearanceOut.GAP.label: gap})
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,15 @@ from formation.control.interface.signals import (
     STAGE_RESULTS,
     DecideIn,
     DecideOut,
+    EstimateIn,
+    EstimateOut,
     FollowerIn,
     FollowerOut,
     MeasureIn,
     MeasureOut,
+    Port,
+    SenseIn,
+    SenseOut,
     StageIn,
     StageOut,
 )
@@ -57,14 +62,21 @@ def _measured_rows() -> str:
 
 def interface_defines(memory: int) -> str:
     """The interface's C names (``FORMATION_IN_*``, ``FORMATION_OUT_*``, ``FORMATION_STAGE_*``,
-    ``FORMATION_MEASURE_IN_*``, ``FORMATION_DECIDE_IN_*``, ``FORMATION_FILTER_IN_*``,
+    ``FORMATION_MEASURE_IN_*``, ``FORMATION_DECIDE_IN_*``, ``FORMATION_SENSE_IN_*``,
+    ``FORMATION_ESTIMATE_IN_*``, ``FORMATION_FILTER_IN_*``,
     ``FORMATION_FILTER_OUT_*``, ``FORMATION_CLEARANCE_IN_*``, ``FORMATION_CLEARANCE_OUT_*``,
     ``FORMATION_DECISION_*``, ``FORMATION_SHARED_*``, ``FORMATION_OBSTACLE_*``) and sizes,
     ``FORMATION_DECISIONS`` ``memory``: the most slots a follower of the configurations built
     carries (:func:`~formation.control.interface.sizes.memory_stride`)."""
-    ports_in = {p.name: f"{p.size}: {p.doc}" for p in FollowerIn}
-    ports_out = {p.name: f"{p.size}: {p.doc}" for p in FollowerOut}
-    stage_in = {p.name: f"{p.size}: {p.doc}" for p in StageIn}
+    memory_ports = (FollowerIn.DECISIONS, FollowerOut.DECIDED, StageIn.DECISIONS)
+
+    def size(port: Port) -> str:
+        # IntEnums of equal position compare equal across classes: identity, not ==
+        return "its configuration's" if any(port is m for m in memory_ports) else str(port.size)
+
+    ports_in = {p.name: f"{size(p)}: {p.doc}" for p in FollowerIn}
+    ports_out = {p.name: f"{size(p)}: {p.doc}" for p in FollowerOut}
+    stage_in = {p.name: f"{size(p)}: {p.doc}" for p in StageIn}
     slots = {s.name: f"{s.block.name.lower()}: {s.doc}" for s in Decision}
     shared = {s.name: f"{s.unit}: {s.doc}" for s in Shared}
     return str(
@@ -90,6 +102,10 @@ def interface_defines(memory: int) -> str:
                 "MEASURE_OUT_ROWS": _rows("FORMATION_MEASURE_OUT_", MeasureOut, {}),
                 "DECIDE_IN_ROWS": _rows("FORMATION_DECIDE_IN_", DecideIn, {}),
                 "DECIDE_OUT_ROWS": _rows("FORMATION_DECIDE_OUT_", DecideOut, {}),
+                "SENSE_IN_ROWS": _rows("FORMATION_SENSE_IN_", SenseIn, {}),
+                "SENSE_OUT_ROWS": _rows("FORMATION_SENSE_OUT_", SenseOut, {}),
+                "ESTIMATE_IN_ROWS": _rows("FORMATION_ESTIMATE_IN_", EstimateIn, {}),
+                "ESTIMATE_OUT_ROWS": _rows("FORMATION_ESTIMATE_OUT_", EstimateOut, {}),
                 "FILTER_IN_ROWS": _rows("FORMATION_FILTER_IN_", FilterIn, {}),
                 "FILTER_OUT_ROWS": _rows("FORMATION_FILTER_OUT_", FilterOut, {}),
                 "CLEARANCE_IN_ROWS": _rows("FORMATION_CLEARANCE_IN_", ClearanceIn, {}),

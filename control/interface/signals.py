@@ -131,6 +131,35 @@ class DecideOut(Port):
     DECIDED = memory.SWITCH_MEMORY, "the memory's prefix through switching's, after it"
 
 
+class SenseIn(Port):
+    """The sensing kernel's inputs: what a follower measures of a leader."""
+
+    OWN = POSE_SIZE, "the follower's pose"
+    OTHER = POSE_SIZE, "the leader's pose"
+    NOISE = 2, "m, rad: the noise on the measured [l, psi]"
+    D = 1, "m: the castor offset"
+
+
+class SenseOut(Port):
+    """The sensing kernel's output."""
+
+    SEEN = POSE_SIZE, "the leader's pose as measured"
+
+
+class EstimateIn(Port):
+    """The velocity estimate's inputs: a pose now and one ``span`` seconds before."""
+
+    NOW = POSE_SIZE, "the pose now"
+    BEFORE = POSE_SIZE, "the pose span seconds before"
+    SPAN = 1, "s: between them"
+
+
+class EstimateOut(Port):
+    """The velocity estimate's output."""
+
+    ESTIMATE = VELOCITY_SIZE, "[v, w] the arc between them implies"
+
+
 ARGS, RESULTS = len(FollowerIn), len(FollowerOut)
 """A follower kernel's inputs and outputs: the driver's pointer tables have this many slots."""
 STAGE_ARGS, STAGE_RESULTS = len(StageIn), len(StageOut)
