@@ -72,7 +72,9 @@ def interface_defines(memory: int) -> str:
 
     def size(port: Port) -> str:
         # IntEnums of equal position compare equal across classes: identity, not ==
-        return "up to FORMATION_DECISIONS" if any(port is m for m in memory_ports) else str(port.size)
+        return (
+            "up to FORMATION_DECISIONS" if any(port is m for m in memory_ports) else str(port.size)
+        )
 
     ports_in = {p.name: f"{size(p)}: {p.doc}" for p in FollowerIn}
     ports_out = {p.name: f"{size(p)}: {p.doc}" for p in FollowerOut}
