@@ -268,9 +268,13 @@ def evaluations(planner: Planner) -> dict[str, float]:
     seconds by CasADi's count), whether they were compiled (1) or CasADi's of the whole NLP
     in its virtual machine (0), and there the Hessian's size in its instructions."""
     built = planner._solver(Solver.FATROP, warm=False)
-    solver, stats = built.solver, built.call.stats
     names = ("nlp_hess_l", "nlp_jac_g", "nlp_g", "nlp_grad_f", "nlp_f")
-    found = {name: float(stats[f"t_proc_{name}"]) for name in names}
+    # A solver called through its buffer adds each call's evaluation times to the last's:
+    # one more cold solve's share is the difference.
+    before = {name: float(built.call.stats.get(f"t_proc_{name}", 0.0)) for name in names}
+    planner.solve()
+    stats, solver = built.call.stats, built.solver
+    found = {name: float(stats[f"t_proc_{name}"]) - before[name] for name in names}
     hessian = solver.get_function("nlp_hess_l")
     found["compiled"] = float(hessian.class_name() != "SXFunction")
     if not found["compiled"]:

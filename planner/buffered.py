@@ -17,7 +17,8 @@ class Buffered:
 
     def __init__(self, function: ca.Function) -> None:
         self.stats: dict[str, Any] = {}
-        """The last call's statistics (the function's own ``stats()`` has none of them)."""
+        """The last call's statistics (the function's own ``stats()`` has none of them); its
+        functions' evaluation times (``t_proc_*``, ``t_wall_*``) add up over the calls."""
         self._buffer, self._eval = function.buffer()
         self._defaults = {
             name: float(function.default_in(i)) for i, name in enumerate(function.name_in())
