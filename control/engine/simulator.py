@@ -156,7 +156,8 @@ class Simulator:
         if command is not None:
             applied = np.asarray(command, dtype=float).reshape(data.robots, 2)
             decisions = np.array(data.decisions)
-            decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = applied[1:]
+            if len(applied) > 1:  # followers, whose memory holds the applied command
+                decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = applied[1:]
             data = replace(data, decisions=decisions, leader_command=np.array(applied[0]))
         return self._run(data, lead, dt, steps, variant, start_time)
 

@@ -151,7 +151,8 @@ class _Queue:
 def _applied(decisions: NDArray[np.float64], lead: NDArray[np.float64]) -> NDArray[np.float64]:
     """The command (R, 2) each robot of a phase applied just before it: the lead robot's
     ``lead``, each follower's as its carried ``decisions`` hold it."""
-    followers = decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1]
+    # a phase of no followers carries memory of no slots: (0, 0)
+    followers = np.reshape(decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1], (-1, 2))
     return np.vstack([np.reshape(lead, (1, 2)), followers])
 
 
