@@ -206,8 +206,13 @@ def _bearing_kernel() -> ca.Function:
     return _named("formation_kernel_bearing", [desired, tau], {"bearing": bearing})
 
 
+def _declared(ports: type[Port]) -> dict[Any, ca.SX]:
+    """A kernel's input symbols, as ``ports`` declares them."""
+    return {p: ca.SX.sym(p.label, p.size) for p in ports}
+
+
 def _measure_kernel() -> ca.Function:
-    x = {p: ca.SX.sym(p.label, p.size) for p in MeasureIn}
+    x = _declared(MeasureIn)
     shared = x[MeasureIn.SHARED]
     m = measure(
         x[MeasureIn.POSE],
@@ -222,14 +227,9 @@ def _measure_kernel() -> ca.Function:
 
 
 def _decide_kernel() -> ca.Function:
-    x = {p: ca.SX.sym(p.label, p.size) for p in DecideIn}
+    x = _declared(DecideIn)
     decided = decide(*x.values())
     return _named("formation_kernel_decide", list(x.values()), {"decided": decided})
-
-
-def _declared(ports: type[Port]) -> dict[Any, ca.SX]:
-    """A kernel's input symbols, as ``ports`` declares them."""
-    return {p: ca.SX.sym(p.label, p.size) for p in ports}
 
 
 def _sense_kernel() -> ca.Function:
