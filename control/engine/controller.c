@@ -90,7 +90,7 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   casadi_real rows[FORMATION_NEIGHBOURS * FORMATION_NEIGHBOUR] = {0};
   casadi_real now[FORMATION_SENSED * FORMATION_OBSTACLE] = {0};
   casadi_real then[FORMATION_SENSED * FORMATION_OBSTACLE] = {0};
-  casadi_real used[FORMATION_SENSED] = {0}, wanted[2], gap, best, picked = -1;
+  casadi_real used[FORMATION_SENSED] = {0}, wanted[2], gap, best, picked = -1, safe;
   casadi_real range = s->params[FORMATION_FILTER_RANGE], reach = range * range, dx, dy, q;
   const casadi_real* me = s->pose;
   const casadi_real* row;
@@ -142,6 +142,12 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   wk->arg[FORMATION_FILTER_IN_OBSTACLE_SPAN] = &s->span;
   wk->arg[FORMATION_FILTER_IN_SHARED] = shared;
   wk->arg[FORMATION_FILTER_IN_PARAMS] = s->params;
+  wk->res[FORMATION_SCREEN_OUT_COMMAND] = command;
+  wk->res[FORMATION_SCREEN_OUT_STATUS] = status;
+  wk->res[FORMATION_SCREEN_OUT_SAFE] = &safe;
+  if (formation_kernel_call(wk, formation_kernel_screen)) return 1;
+  if (safe == 1) return 0;
+  /* The program's candidates, only where the nominal is not safe as it is. */
   wk->res[FORMATION_FILTER_OUT_COMMAND] = command;
   wk->res[FORMATION_FILTER_OUT_STATUS] = status;
   return formation_kernel_call(wk, formation_kernel_filter);

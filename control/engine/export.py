@@ -107,7 +107,14 @@ class ExportedKernels(KernelSet):
         return tuple(every[kernel_id(c, True)] for c in self.chosen)
 
     def all(self) -> tuple[ca.Function, ...]:
-        return (*self.followers, self.measure, self.decide, self.filter, self.clearance)
+        return (
+            *self.followers,
+            self.measure,
+            self.decide,
+            self.screen,
+            self.filter,
+            self.clearance,
+        )
 
 
 def _shared_rows() -> str:

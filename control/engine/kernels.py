@@ -31,7 +31,13 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
+from formation.control.interface.filtering import (
+    ClearanceIn,
+    ClearanceOut,
+    FilterIn,
+    FilterOut,
+    ScreenOut,
+)
 from formation.control.interface.signals import (
     DecideIn,
     EstimateIn,
@@ -46,11 +52,8 @@ from formation.control.interface.signals import (
     StageOut,
 )
 from formation.control.interface.sizes import memory_size, memory_stride
-from formation.control.laws.barrier import (
-    Sensed,
-    clearance,
-    safety_filter,
-)
+from formation.control.laws.barrier import Sensed, clearance
+from formation.control.laws.filter_command import safety_filter, screened
 from formation.control.laws.follower import Config, Inputs, Output, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import NO_LIMIT, Shared
@@ -245,7 +248,7 @@ def _estimate_kernel() -> ca.Function:
     return _named("formation_kernel_estimate", list(x.values()), outputs)
 
 
-def _filter_kernel() -> ca.Function:
+def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], tuple[ca.SX, ...]]:
     x = _declared(FilterIn)
     sensed = Sensed(
         x[FilterIn.NEIGHBOURS],
@@ -254,7 +257,7 @@ def _filter_kernel() -> ca.Function:
         x[FilterIn.USED],
         x[FilterIn.OBSTACLE_SPAN],
     )
-    command, status = safety_filter(
+    arguments = (
         x[FilterIn.POSE],
         x[FilterIn.NOMINAL],
         x[FilterIn.LAST],
@@ -263,8 +266,25 @@ def _filter_kernel() -> ca.Function:
         x[FilterIn.SHARED],
         x[FilterIn.PARAMS],
     )
+    return x, arguments
+
+
+def _filter_kernel() -> ca.Function:
+    x, arguments = _filter_inputs()
+    command, status = safety_filter(*arguments)
     outputs = {FilterOut.COMMAND.label: command, FilterOut.STATUS.label: status}
     return _named("formation_kernel_filter", list(x.values()), outputs)
+
+
+def _screen_kernel() -> ca.Function:
+    x, arguments = _filter_inputs()
+    command, status, safe = screened(*arguments)
+    outputs = {
+        ScreenOut.COMMAND.label: command,
+        ScreenOut.STATUS.label: status,
+        ScreenOut.SAFE.label: safe,
+    }
+    return _named("formation_kernel_screen", list(x.values()), outputs)
 
 
 def _clearance_kernel() -> ca.Function:
@@ -329,12 +349,25 @@ class KernelSet:
         return _filter_kernel()
 
     @cached_property
+    def screen(self) -> ca.Function:
+        """The filter's fast path: its command where the nominal is safe as it is."""
+        return _screen_kernel()
+
+    @cached_property
     def clearance(self) -> ca.Function:
         return _clearance_kernel()
 
     def others(self) -> tuple[ca.Function, ...]:
         """The kernels beside the followers', in the generated source's order."""
-        return (self.measure, self.decide, self.sense, self.estimate, self.filter, self.clearance)
+        return (
+            self.measure,
+            self.decide,
+            self.sense,
+            self.estimate,
+            self.screen,
+            self.filter,
+            self.clearance,
+        )
 
     def all(self) -> tuple[ca.Function, ...]:
         """Every kernel the exported controller has, in the generated source's order."""

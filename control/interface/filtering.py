@@ -34,6 +34,14 @@ class FilterOut(Port):
     STATUS = 1, "what it did (FORMATION_FILTER_STATUS_*)"
 
 
+class ScreenOut(Port):
+    """The filter's fast-path kernel's outputs (it takes the filter's inputs)."""
+
+    COMMAND = VELOCITY_SIZE, "[v, w]: the filter's command where SAFE"
+    STATUS = 1, "the filter's status where SAFE (FORMATION_FILTER_STATUS_*)"
+    SAFE = 1, "1 where the nominal command meets every constraint as it is"
+
+
 class ClearanceIn(Port):
     """The clearance kernel's inputs."""
 

@@ -7,7 +7,13 @@ import textwrap
 from collections.abc import Iterable
 
 from formation.control.engine.template import render
-from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
+from formation.control.interface.filtering import (
+    ClearanceIn,
+    ClearanceOut,
+    FilterIn,
+    FilterOut,
+    ScreenOut,
+)
 from formation.control.interface.memory import SWITCH_MEMORY, Block, Decision
 from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
@@ -110,6 +116,7 @@ def interface_defines(memory: int) -> str:
                 "ESTIMATE_OUT_ROWS": _rows("FORMATION_ESTIMATE_OUT_", EstimateOut, {}),
                 "FILTER_IN_ROWS": _rows("FORMATION_FILTER_IN_", FilterIn, {}),
                 "FILTER_OUT_ROWS": _rows("FORMATION_FILTER_OUT_", FilterOut, {}),
+                "SCREEN_OUT_ROWS": _rows("FORMATION_SCREEN_OUT_", ScreenOut, {}),
                 "CLEARANCE_IN_ROWS": _rows("FORMATION_CLEARANCE_IN_", ClearanceIn, {}),
                 "CLEARANCE_OUT_ROWS": _rows("FORMATION_CLEARANCE_OUT_", ClearanceOut, {}),
                 "BLOCKS": ", ".join(f"{b.name.lower()} {b.size}" for b in Block),

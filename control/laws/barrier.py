@@ -26,7 +26,8 @@ the feasible one of least cost (:func:`~.enumeration.least_cost`). The nominal c
 first moved from the last applied one within the acceleration limits (a follower's kernel
 has done so already: its command comes through unchanged; the lead robot's plan does not know
 what the filter did). Where it then meets every barrier constraint it is returned as it is,
-bit for bit.
+bit for bit: the compiled controller tests this first, by a kernel of its own, and solves the
+program only where it fails (:mod:`.filter_command`).
 
 A moving disc. Coming at ``p`` at ``s = max(n · w, 0)``, it is kept clear only if the robot's
 castor moves away along ``n`` at ``s`` by the time ``h`` reaches 0; braking is not enough. A
@@ -68,7 +69,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from formation.control.laws.enumeration import least_cost, most_slack
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, OBSTACLE, Obstacle, Shared
 from formation.control.laws.switching import nearest_point
 from formation.control.model.validation import check, non_negative, positive
@@ -218,36 +218,6 @@ def _castor_velocity(theta: ca.SX, command: ca.SX, e: ca.SX) -> ca.SX:
     return ca.vertcat(command[0] * c - e * command[1] * s, command[0] * s + e * command[1] * c)
 
 
-def _box(last: ca.SX, span: ca.SX, shared: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-    """``(v_lo, v_hi, ω_lo, ω_hi)``: the limits, and where a command was applied and the
-    acceleration limit is set, its reach over ``span`` s."""
-    bounds = []
-    limits = (
-        (shared[Shared.V_MIN], shared[Shared.V_MAX], shared[Shared.A_MAX]),
-        (-shared[Shared.W_MAX], shared[Shared.W_MAX], shared[Shared.ALPHA_MAX]),
-    )
-    for k, (low, high, rate) in enumerate(limits):
-        free = ca.logic_or(rate > NO_LIMIT / 2, last[0] > NO_COMMAND / 2)
-        reach = rate * span
-        lo = ca.if_else(free, low, ca.fmax(low, last[k] - reach))
-        hi = ca.if_else(free, high, ca.fmin(high, last[k] + reach))
-        bounds += [lo, ca.fmax(lo, hi)]
-    return bounds[0], bounds[1], bounds[2], bounds[3]
-
-
-def _rate_limited(nominal: ca.SX, last: ca.SX, span: ca.SX, shared: ca.SX) -> ca.SX:
-    """``nominal`` moved from ``last`` by at most the acceleration limits over ``span``, as a
-    follower's kernel moves its law's command (so a follower's comes through unchanged; the
-    lead robot's plan, which does not know what the filter did, is brought back gradually)."""
-    parts = []
-    for k, rate in enumerate((shared[Shared.A_MAX], shared[Shared.ALPHA_MAX])):
-        bound = rate * span
-        limited = ca.fmax(last[k] - bound, ca.fmin(last[k] + bound, nominal[k]))
-        free = ca.logic_or(rate > NO_LIMIT / 2, last[0] > NO_COMMAND / 2)
-        parts.append(ca.if_else(free, nominal[k], limited))
-    return ca.vertcat(*parts)
-
-
 def barrier_rows(
     pose: ca.SX, sensed: Sensed, shared: ca.SX, params: ca.SX
 ) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
@@ -293,53 +263,6 @@ def clearance(pose: ca.SX, obstacle: ca.SX, params: ca.SX) -> ca.SX:
     q = nearest_point(p, obstacle)
     dx, dy = p[0] - q[0], p[1] - q[1]
     return ca.sqrt(dx * dx + dy * dy) - obstacle[Obstacle.RADIUS]
-
-
-def safety_filter(
-    pose: ca.SX,
-    nominal: ca.SX,
-    last: ca.SX,
-    span: ca.SX,
-    sensed: Sensed,
-    shared: ca.SX,
-    params: ca.SX,
-) -> tuple[ca.SX, ca.SX]:
-    """The filtered ``[v, ω]`` and its :class:`Status` code: ``nominal`` the law's command,
-    ``last`` the command applied ``span`` s ago (what the acceleration limits move from)."""
-    e, weight = params[FilterParam.PROJECTION], params[FilterParam.TURN]
-    c, s = ca.cos(pose[2]), ca.sin(pose[2])
-    rows = barrier_rows(pose, sensed, shared, params)
-    # In z = (v, weight ω) the castor velocity is u = z1 (c, s) + (e / weight) z2 (−s, c).
-    planes = [
-        (ca.vertcat(a[0] * c + a[1] * s, (a[1] * c - a[0] * s) * (e / weight)), b, on)
-        for a, b, on in rows
-    ]
-    v_lo, v_hi, w_lo, w_hi = _box(last, span, shared)
-    one, zero = ca.SX(1.0), ca.SX(0.0)
-    box = [
-        (ca.vertcat(one, zero), v_lo),
-        (ca.vertcat(-one, zero), -v_hi),
-        (ca.vertcat(zero, one), weight * w_lo),
-        (ca.vertcat(zero, -one), -weight * w_hi),
-    ]
-    wanted = _rate_limited(nominal, last, span, shared)
-    target = ca.vertcat(wanted[0], weight * wanted[1])
-    z, nominal_ok, found = least_cost(target, planes, box)
-    v = ca.fmax(v_lo, ca.fmin(v_hi, z[0]))
-    w = ca.fmax(w_lo, ca.fmin(w_hi, z[1] / weight))
-    best = most_slack(target, planes, (v_lo, v_hi, weight * w_lo, weight * w_hi))
-    best_command = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
-    bounded = ca.logic_and(ca.fmax(-v_lo, v_hi) < NO_LIMIT / 2, ca.fmax(-w_lo, w_hi) < NO_LIMIT / 2)
-    braking = ca.vertcat(ca.fmax(v_lo, ca.fmin(v_hi, 0)), ca.fmax(w_lo, ca.fmin(w_hi, 0)))
-    fallback = ca.if_else(bounded, best_command, braking)
-    changed = ca.if_else(found, ca.vertcat(v, w), fallback)
-    command = ca.if_else(nominal_ok, wanted, changed)
-    moved = ca.logic_or(wanted[0] != nominal[0], wanted[1] != nominal[1])
-    kept = ca.if_else(moved, float(Status.CHANGED), float(Status.NOMINAL))
-    status = ca.if_else(
-        nominal_ok, kept, ca.if_else(found, float(Status.CHANGED), float(Status.BRAKING))
-    )
-    return command, status
 
 
 def held_off(barrier: SafetyFilter, *, radius: float, d: float, body: bool) -> float:

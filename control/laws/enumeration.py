@@ -34,24 +34,31 @@ def _meet(a1: ca.SX, b1: ca.SX, a2: ca.SX, b2: ca.SX) -> tuple[ca.SX, ca.SX]:
     return ca.vertcat((b1 * a2[1] - b2 * a1[1]) / safe, (a1[0] * b2 - a2[0] * b1) / safe), crossing
 
 
+def _in_use(rows: list[Row]) -> list[Plane]:
+    return [(a, ca.if_else(on, b, -UNUSED)) for a, b, on in rows]
+
+
+def _feasible(u: ca.SX, among: list[Plane]) -> ca.SX:
+    ok: ca.SX = ca.SX(1.0)
+    for a, b in among:
+        ok = ca.logic_and(ok, a[0] * u[0] + a[1] * u[1] - b + TOLERANCE * (1 + ca.fabs(b)) >= 0)
+    return ok
+
+
+def meets(nominal_u: ca.SX, rows: list[Row]) -> ca.SX:
+    """Whether ``nominal_u`` meets every used row: :func:`least_cost`'s ``nominal_feasible``,
+    by the same operations, without its candidates."""
+    return _feasible(nominal_u, _in_use(rows))
+
+
 def least_cost(nominal_u: ca.SX, rows: list[Row], box: list[Plane]) -> tuple[ca.SX, ca.SX, ca.SX]:
     """The least-cost feasible candidate ``(u, nominal_feasible, found)`` of
     ``min |u − nominal_u|²`` over the used ``rows`` and the ``box`` half-planes ``a · u ≥ b``
     (the box is not asked of the nominal): the nominal, its projection onto each line, and
     the intersection of each pair of lines."""
-    barrier = [(a, ca.if_else(on, b, -UNUSED)) for a, b, on in rows]
+    barrier = _in_use(rows)
     planes = barrier + box
-
-    def slack(a: ca.SX, b: ca.SX, u: ca.SX) -> ca.SX:
-        return a[0] * u[0] + a[1] * u[1] - b + TOLERANCE * (1 + ca.fabs(b))
-
-    def feasible(u: ca.SX, among: list[Plane]) -> ca.SX:
-        ok: ca.SX = ca.SX(1.0)
-        for a, b in among:
-            ok = ca.logic_and(ok, slack(a, b, u) >= 0)
-        return ok
-
-    nominal_ok = feasible(nominal_u, barrier)
+    nominal_ok = _feasible(nominal_u, barrier)
     candidates: list[tuple[ca.SX, ca.SX]] = []
     for a, b in planes:
         gap = b - (a[0] * nominal_u[0] + a[1] * nominal_u[1])
@@ -65,7 +72,7 @@ def least_cost(nominal_u: ca.SX, rows: list[Row], box: list[Plane]) -> tuple[ca.
     found: ca.SX = ca.SX(0.0)
     for u, valid in candidates:
         cost = _cost(u, nominal_u)
-        better = ca.logic_and(ca.logic_and(valid, feasible(u, planes)), cost < best_cost)
+        better = ca.logic_and(ca.logic_and(valid, _feasible(u, planes)), cost < best_cost)
         best_cost = ca.if_else(better, cost, best_cost)
         best_u = ca.if_else(better, u, best_u)
         found = ca.logic_or(found, better)

@@ -1,0 +1,73 @@
+"""The safety filter's fast path: where its screen kernel says the nominal command is safe as
+it is, its command and status are the full filter's bit for bit, and it says so exactly where
+the full filter keeps the nominal. The compiled controller runs the full filter only where the
+screen fails, so these are what keep the C and the VM (which runs the full filter) equal."""
+
+import numpy as np
+
+from formation.control.engine.kernels import KernelSet
+from formation.control.laws.barrier import (
+    FILTER_PARAMS,
+    NEIGHBOUR,
+    NEIGHBOURS,
+    OBSTACLES,
+    FilterParam,
+    Neighbour,
+    Status,
+)
+from formation.control.laws.slots import NO_COMMAND, OBSTACLE, SHARED, Obstacle, Shared
+
+
+def _inputs(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """A robot among random neighbours and discs, close enough that the filter often acts."""
+    pose = np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)])
+    nominal = rng.uniform([-0.3, -2.0], [0.8, 2.0])
+    last = nominal + rng.normal(scale=0.05, size=2) if rng.random() < 0.8 else [NO_COMMAND] * 2
+    rows = np.zeros((NEIGHBOURS, NEIGHBOUR))
+    for k in range(rng.integers(0, NEIGHBOURS + 1)):
+        rows[k, :2] = rng.uniform(-1.2, 1.2, 2)
+        rows[k, 2] = rng.uniform(-np.pi, np.pi)
+        rows[k, 3:5] = rng.uniform([-0.3, -1.0], [0.6, 1.0])
+        rows[k, Neighbour.USED] = 1
+    now, used = np.zeros((OBSTACLES, OBSTACLE)), np.zeros(OBSTACLES)
+    for k in range(rng.integers(0, OBSTACLES + 1)):
+        now[k, Obstacle.X : Obstacle.Y + 1] = rng.uniform(-1.5, 1.5, 2)
+        now[k, Obstacle.RADIUS] = rng.uniform(0.05, 0.4)
+        used[k] = 1
+    before = now.copy()
+    before[:, :2] += rng.normal(scale=0.01, size=(OBSTACLES, 2))
+    shared = np.zeros(SHARED)
+    shared[Shared.V_MAX], shared[Shared.W_MAX], shared[Shared.V_MIN] = 0.6, 1.5, -0.6
+    shared[Shared.A_MAX], shared[Shared.ALPHA_MAX], shared[Shared.RADIUS] = 2.0, 8.0, 0.15
+    params = np.zeros(FILTER_PARAMS)
+    params[FilterParam.ENABLED], params[FilterParam.MARGIN] = 1.0, 0.05
+    params[FilterParam.GAIN], params[FilterParam.PROJECTION] = 4.0, 0.05
+    params[FilterParam.RANGE], params[FilterParam.TURN] = 1e300, 0.3
+    span = 0.02
+    ahead = (pose, nominal, np.asarray(last), span, rows.ravel(), now.ravel(), before.ravel())
+    return (*ahead, used, span, shared, params)
+
+
+def test_the_screen_is_the_filter_where_it_passes_and_fails_exactly_where_the_filter_acts():
+    kernels = KernelSet()
+    rng = np.random.default_rng(11)
+    passed = acted = 0
+    for _ in range(1500):
+        args = _inputs(rng)
+        command, status = (np.asarray(x).ravel() for x in kernels.filter(*args))
+        quick, quick_status, safe = (np.asarray(x).ravel() for x in kernels.screen(*args))
+        assert safe[0] in (0.0, 1.0)
+        if safe[0] == 1:
+            passed += 1
+            assert np.array_equal(quick, command) and quick_status[0] == status[0]
+            assert status[0] in (Status.NOMINAL, Status.CHANGED)
+        else:
+            acted += 1
+            # Not safe as it is: the full filter changed the command or found none.
+            assert not np.array_equal(command, quick) or status[0] == Status.BRAKING
+    assert passed > 300 and acted > 300, (passed, acted)
+
+
+def test_the_screen_leaves_out_most_of_the_filters_work():
+    kernels = KernelSet()
+    assert kernels.screen.n_instructions() * 10 < kernels.filter.n_instructions()
