@@ -248,7 +248,11 @@ def _estimate_kernel() -> ca.Function:
     return _named("formation_kernel_estimate", list(x.values()), outputs)
 
 
-def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], tuple[ca.SX, ...]]:
+FilterArguments = tuple[ca.SX, ca.SX, ca.SX, ca.SX, Sensed, ca.SX, ca.SX]
+""":func:`safety_filter`'s arguments."""
+
+
+def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], FilterArguments]:
     x = _declared(FilterIn)
     sensed = Sensed(
         x[FilterIn.NEIGHBOURS],
@@ -257,7 +261,7 @@ def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], tuple[ca.SX, ...]]:
         x[FilterIn.USED],
         x[FilterIn.OBSTACLE_SPAN],
     )
-    arguments = (
+    arguments: FilterArguments = (
         x[FilterIn.POSE],
         x[FilterIn.NOMINAL],
         x[FilterIn.LAST],
