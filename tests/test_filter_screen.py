@@ -5,7 +5,8 @@ screen fails, so these are what keep the C and the VM (which runs the full filte
 
 import numpy as np
 
-from formation.control.engine.kernels import KernelSet
+from formation.control.engine.kernels import KernelSet, inline_filter_kernel
+from formation.control.engine.source import _generated
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
     NEIGHBOUR,
@@ -70,4 +71,22 @@ def test_the_screen_is_the_filter_where_it_passes_and_fails_exactly_where_the_fi
 
 def test_the_screen_leaves_out_most_of_the_filters_work():
     kernels = KernelSet()
-    assert kernels.screen.n_instructions() * 10 < kernels.filter.n_instructions()
+    assert kernels.screen.n_instructions() * 10 < inline_filter_kernel().n_instructions()
+
+
+def test_the_compiled_filters_loops_compute_what_its_one_expression_does():
+    """The kernel evaluates its programs' candidates in loops (CasADi maps and folds); the same
+    filter written out as one expression gives the same command and status, bit for bit, where
+    it keeps, changes and falls back."""
+    staged, inline = KernelSet().filter, inline_filter_kernel()
+    rng = np.random.default_rng(5)
+    seen: set[float] = set()
+    for _ in range(1500):
+        args = _inputs(rng)
+        command, status = (np.asarray(x).ravel() for x in staged(*args))
+        written, written_status = (np.asarray(x).ravel() for x in inline(*args))
+        assert np.array_equal(command, written) and status[0] == written_status[0]
+        seen.add(float(status[0]))
+    assert seen == {Status.NOMINAL, Status.CHANGED, Status.BRAKING}
+    # Its C is under half the one expression's (the candidates' generation is written out).
+    assert 2 * len(_generated([staged], "double", "f_")) < len(_generated([inline], "double", "f_"))

@@ -57,6 +57,7 @@ from formation.control.laws.filter_command import safety_filter, screened
 from formation.control.laws.follower import Config, Inputs, Output, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import NO_LIMIT, Shared
+from formation.control.laws.staging import Staged, staged_function
 from formation.control.laws.switching import decide, measure
 
 OPTIONS = {"cse": True, "never_inline": True}
@@ -274,10 +275,23 @@ def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], FilterArguments]:
 
 
 def _filter_kernel() -> ca.Function:
+    """The filter, its programs' candidates evaluated in loops (:class:`Staged`)."""
+    x, arguments = _filter_inputs()
+    staged = Staged()
+    command, status = safety_filter(*arguments, staging=staged)
+    inputs = list(x.values())
+    names = ([_label(s) for s in inputs], [FilterOut.COMMAND.label, FilterOut.STATUS.label])
+    return staged_function(
+        "formation_kernel_filter", inputs, [command, status], staged, names, OPTIONS
+    )
+
+
+def inline_filter_kernel() -> ca.Function:
+    """The filter written out in one expression: what the staged kernel computes."""
     x, arguments = _filter_inputs()
     command, status = safety_filter(*arguments)
     outputs = {FilterOut.COMMAND.label: command, FilterOut.STATUS.label: status}
-    return _named("formation_kernel_filter", list(x.values()), outputs)
+    return _named("formation_kernel_filter_inline", list(x.values()), outputs)
 
 
 def _screen_kernel() -> ca.Function:

@@ -49,6 +49,9 @@ VERSION = 10
 _UNCHECKED = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _LEFT = re.compile(r"arg\[\d+\]\s*\?")
 """An input NULL test in any other form than the one replaced."""
+_WRAPPED = re.compile(r"arg\[(\d+)\] \? arg\[\1\](?:\[\d+\]|\+\d+)? : (?:casadi_zeros|0)\b")
+"""The NULL tests of a kernel built of calls (the safety filter's loops), kept: its calls may
+pass NULL for an input."""
 
 
 def check_kernel_sizes(kernels: KernelSet) -> None:
@@ -189,7 +192,7 @@ def strip_input_checks(generated: str) -> str:
     for an absent leader), so the reads need not test each input pointer. Outputs keep theirs
     (NULL: not wanted). Raises PatchError unless every test had the one form replaced."""
     unchecked, count = _UNCHECKED.subn(r"arg[\1][\2]", generated)
-    if count == 0 or _LEFT.search(unchecked):
+    if count == 0 or _LEFT.search(_WRAPPED.sub("", unchecked)):
         raise PatchError(f"CasADi's input NULL checks changed form ({count} replaced)")
     return unchecked
 

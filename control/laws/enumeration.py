@@ -8,6 +8,8 @@ of the box meets all of."""
 
 import casadi as ca
 
+from formation.control.laws.staging import Inline, Staging
+
 TOLERANCE = 1e-6
 """Relative slack of a candidate's feasibility test: above float's rounding (6e-8), so that the
 float build of the exported controller judges a candidate on a constraint as the simulation
@@ -51,14 +53,32 @@ def meets(nominal_u: ca.SX, rows: list[Row]) -> ca.SX:
     return _feasible(nominal_u, _in_use(rows))
 
 
-def least_cost(nominal_u: ca.SX, rows: list[Row], box: list[Plane]) -> tuple[ca.SX, ca.SX, ca.SX]:
+def _qp_check(planes: int) -> ca.Function:
+    """A candidate ``(u, valid)``'s test against ``planes`` planes (stacked ``a0, a1, b``):
+    whether it is valid and feasible, and its cost from the nominal."""
+    u, valid, nominal_u = ca.SX.sym("u", 2), ca.SX.sym("valid"), ca.SX.sym("nominal", 2)
+    stacked = ca.SX.sym("planes", 3 * planes)
+    among = [(stacked[3 * k : 3 * k + 2], stacked[3 * k + 2]) for k in range(planes)]
+    ok = ca.logic_and(valid, _feasible(u, among))
+    return ca.Function(
+        "formation_filter_qp_check",
+        [u, valid, stacked, nominal_u],
+        [ok, _cost(u, nominal_u)],
+        {"cse": True},
+    )
+
+
+def least_cost(
+    nominal_u: ca.SX, rows: list[Row], box: list[Plane], *, staging: Staging | None = None
+) -> tuple[ca.SX, ca.SX, ca.SX]:
     """The least-cost feasible candidate ``(u, nominal_feasible, found)`` of
     ``min |u − nominal_u|²`` over the used ``rows`` and the ``box`` half-planes ``a · u ≥ b``
     (the box is not asked of the nominal): the nominal, its projection onto each line, and
-    the intersection of each pair of lines."""
+    the intersection of each pair of lines (each tested by ``staging``, inline by default)."""
+    staging = staging or Inline()
     barrier = _in_use(rows)
     planes = barrier + box
-    nominal_ok = _feasible(nominal_u, barrier)
+    nominal_ok = staging.cut(_feasible(nominal_u, barrier))
     candidates: list[tuple[ca.SX, ca.SX]] = []
     for a, b in planes:
         gap = b - (a[0] * nominal_u[0] + a[1] * nominal_u[1])
@@ -67,16 +87,25 @@ def least_cost(nominal_u: ca.SX, rows: list[Row], box: list[Plane]) -> tuple[ca.
     for i in range(len(planes)):
         for j in range(i + 1, len(planes)):
             candidates.append(_meet(*planes[i], *planes[j]))
-    best_cost: ca.SX = ca.SX(1e300)
-    best_u: ca.SX = nominal_u
-    found: ca.SX = ca.SX(0.0)
-    for u, valid in candidates:
-        cost = _cost(u, nominal_u)
-        better = ca.logic_and(ca.logic_and(valid, _feasible(u, planes)), cost < best_cost)
-        best_cost = ca.if_else(better, cost, best_cost)
-        best_u = ca.if_else(better, u, best_u)
-        found = ca.logic_or(found, better)
+    stacked = ca.vertcat(*(ca.vertcat(a, b) for a, b in planes))
+    seen, tests = staging.each(_qp_check(len(planes)), candidates, (stacked, nominal_u))
+    steps = [(u, ok, cost) for (u, _), (ok, cost) in zip(seen, tests, strict=True)]
+    _, best_u, found = staging.fold(_qp_keep(), (ca.SX(1e300), nominal_u, ca.SX(0.0)), steps)
     return best_u, nominal_ok, found
+
+
+def _qp_keep() -> ca.Function:
+    """The least-cost search's step: ``(best_cost, best_u, found)`` after a candidate
+    ``(u, ok, cost)``."""
+    best_cost, best_u, found = ca.SX.sym("best_cost"), ca.SX.sym("best_u", 2), ca.SX.sym("found")
+    u, ok, cost = ca.SX.sym("u", 2), ca.SX.sym("ok"), ca.SX.sym("cost")
+    better = ca.logic_and(ok, cost < best_cost)
+    kept = [
+        ca.if_else(better, cost, best_cost),
+        ca.if_else(better, u, best_u),
+        ca.logic_or(found, better),
+    ]
+    return ca.Function("formation_filter_qp_keep", [best_cost, best_u, found, u, ok, cost], kept)
 
 
 def _edge_candidates(
@@ -99,8 +128,53 @@ def _edge_candidates(
     return out
 
 
+def _lp_measure(rows: int) -> ca.Function:
+    """A candidate ``(u, valid)``'s measures against ``rows`` rows (stacked ``a0, a1, b,
+    used``) in the box ``(lo0, hi0, lo1, hi1)``: whether it is valid and inside, its least
+    slack and its cost from the nominal."""
+    u, valid, nominal_u = ca.SX.sym("u", 2), ca.SX.sym("valid"), ca.SX.sym("nominal", 2)
+    stacked, box = ca.SX.sym("rows", 4 * rows), ca.SX.sym("box", 4)
+    lo0, hi0, lo1, hi1 = box[0], box[1], box[2], box[3]
+    inside = ca.logic_and(
+        ca.logic_and(u[0] >= lo0 - TIE, u[0] <= hi0 + TIE),
+        ca.logic_and(u[1] >= lo1 - TIE, u[1] <= hi1 + TIE),
+    )
+    least: ca.SX = ca.SX(UNUSED)
+    for k in range(rows):
+        a, b, on = stacked[4 * k : 4 * k + 2], stacked[4 * k + 2], stacked[4 * k + 3]
+        least = ca.fmin(least, ca.if_else(on, a[0] * u[0] + a[1] * u[1] - b, UNUSED))
+    return ca.Function(
+        "formation_filter_lp_measure",
+        [u, valid, stacked, box, nominal_u],
+        [ca.logic_and(valid, inside), least, _cost(u, nominal_u)],
+        {"cse": True},
+    )
+
+
+def _lp_keep() -> ca.Function:
+    """The greatest-least-slack search's step: ``(best_t, best_cost, best_u)`` after a
+    candidate ``(u, ok, least, cost)``."""
+    best_t, best_cost, best_u = ca.SX.sym("best_t"), ca.SX.sym("best_cost"), ca.SX.sym("best_u", 2)
+    u, ok, least, cost = ca.SX.sym("u", 2), ca.SX.sym("ok"), ca.SX.sym("least"), ca.SX.sym("cost")
+    higher = least > best_t + TIE
+    level = ca.logic_and(least >= best_t - TIE, cost < best_cost)
+    better = ca.logic_and(ok, ca.logic_or(higher, level))
+    kept = [
+        ca.if_else(better, ca.fmax(best_t, least), best_t),
+        ca.if_else(better, cost, best_cost),
+        ca.if_else(better, u, best_u),
+    ]
+    return ca.Function(
+        "formation_filter_lp_keep", [best_t, best_cost, best_u, u, ok, least, cost], kept
+    )
+
+
 def most_slack(
-    nominal_u: ca.SX, rows: list[Row], bounds: tuple[ca.SX, ca.SX, ca.SX, ca.SX]
+    nominal_u: ca.SX,
+    rows: list[Row],
+    bounds: tuple[ca.SX, ca.SX, ca.SX, ca.SX],
+    *,
+    staging: Staging | None = None,
 ) -> ca.SX:
     """The command of the box ``bounds = (lo0, hi0, lo1, hi1)`` that maximises the least
     slack ``a · u − b`` of the used ``rows`` (of equal ones, the nearest ``nominal_u``).
@@ -108,8 +182,9 @@ def most_slack(
     The program ``max t`` over ``(u, t)`` with ``a_i · u − b_i ≥ t`` in the box is a linear
     program whose optimum lies at a vertex: three of its constraints active, each vertex a
     box corner, a point of a box edge where two rows' slacks are equal, or a point where three
-    rows' slacks are. All are enumerated, and the box-feasible one of greatest least slack
-    kept."""
+    rows' slacks are. All are enumerated (each measured by ``staging``, inline by default),
+    and the box-feasible one of greatest least slack kept."""
+    staging = staging or Inline()
     lo0, hi0, lo1, hi1 = bounds
     candidates = [(ca.vertcat(x, y), ca.SX(1.0)) for x in (lo0, hi0) for y in (lo1, hi1)]
     candidates += _edge_candidates(rows, bounds)
@@ -121,22 +196,10 @@ def most_slack(
                 candidates.append(
                     (u, ca.logic_and(crossing, ca.logic_and(oi, ca.logic_and(oj, ok))))
                 )
-    best_u: ca.SX = ca.vertcat(ca.fmax(lo0, ca.fmin(hi0, nominal_u[0])), lo1)
-    best_t: ca.SX = ca.SX(-UNUSED)
-    best_cost: ca.SX = ca.SX(UNUSED)
-    for u, valid in candidates:
-        inside = ca.logic_and(
-            ca.logic_and(u[0] >= lo0 - TIE, u[0] <= hi0 + TIE),
-            ca.logic_and(u[1] >= lo1 - TIE, u[1] <= hi1 + TIE),
-        )
-        least: ca.SX = ca.SX(UNUSED)
-        for a, b, on in rows:
-            least = ca.fmin(least, ca.if_else(on, a[0] * u[0] + a[1] * u[1] - b, UNUSED))
-        cost = _cost(u, nominal_u)
-        higher = least > best_t + TIE
-        level = ca.logic_and(least >= best_t - TIE, cost < best_cost)
-        better = ca.logic_and(ca.logic_and(valid, inside), ca.logic_or(higher, level))
-        best_t = ca.if_else(better, ca.fmax(best_t, least), best_t)
-        best_cost = ca.if_else(better, cost, best_cost)
-        best_u = ca.if_else(better, u, best_u)
+    stacked = ca.vertcat(*(ca.vertcat(a, b, on) for a, b, on in rows))
+    shared = (stacked, ca.vertcat(lo0, hi0, lo1, hi1), nominal_u)
+    seen, measures = staging.each(_lp_measure(len(rows)), candidates, shared)
+    first = ca.vertcat(ca.fmax(lo0, ca.fmin(hi0, nominal_u[0])), lo1)
+    steps = [(u, *measured) for (u, _), measured in zip(seen, measures, strict=True)]
+    _, _, best_u = staging.fold(_lp_keep(), (ca.SX(-UNUSED), ca.SX(UNUSED), first), steps)
     return ca.vertcat(ca.fmax(lo0, ca.fmin(hi0, best_u[0])), ca.fmax(lo1, ca.fmin(hi1, best_u[1])))

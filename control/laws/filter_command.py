@@ -9,6 +9,7 @@ import casadi as ca
 from formation.control.laws.barrier import FilterParam, Sensed, Status, barrier_rows
 from formation.control.laws.enumeration import least_cost, meets, most_slack
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, Shared
+from formation.control.laws.staging import Staging
 
 
 def _box(last: ca.SX, span: ca.SX, shared: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
@@ -109,9 +110,12 @@ def safety_filter(
     sensed: Sensed,
     shared: ca.SX,
     params: ca.SX,
+    *,
+    staging: Staging | None = None,
 ) -> tuple[ca.SX, ca.SX]:
     """The filtered ``[v, ω]`` and its :class:`Status` code: ``nominal`` the law's command,
-    ``last`` the command applied ``span`` s ago (what the acceleration limits move from)."""
+    ``last`` the command applied ``span`` s ago (what the acceleration limits move from);
+    ``staging`` evaluates the programs' candidates (:mod:`.staging`; inline by default)."""
     program = _program(pose, nominal, last, span, sensed, shared, params)
     planes, target, wanted, weight = program.planes, program.target, program.wanted, program.weight
     v_lo, v_hi, w_lo, w_hi = program.box
@@ -122,10 +126,11 @@ def safety_filter(
         (ca.vertcat(zero, one), weight * w_lo),
         (ca.vertcat(zero, -one), -weight * w_hi),
     ]
-    z, nominal_ok, found = least_cost(target, planes, box)
+    z, nominal_ok, found = least_cost(target, planes, box, staging=staging)
     v = ca.fmax(v_lo, ca.fmin(v_hi, z[0]))
     w = ca.fmax(w_lo, ca.fmin(w_hi, z[1] / weight))
-    best = most_slack(target, planes, (v_lo, v_hi, weight * w_lo, weight * w_hi))
+    bounds = (v_lo, v_hi, weight * w_lo, weight * w_hi)
+    best = most_slack(target, planes, bounds, staging=staging)
     best_command = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
     bounded = ca.logic_and(ca.fmax(-v_lo, v_hi) < NO_LIMIT / 2, ca.fmax(-w_lo, w_hi) < NO_LIMIT / 2)
     braking = ca.vertcat(ca.fmax(v_lo, ca.fmin(v_hi, 0)), ca.fmax(w_lo, ca.fmin(w_hi, 0)))
