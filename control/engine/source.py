@@ -271,6 +271,8 @@ def fixed_source(*names: str) -> str:
 
 _DEFINITION = re.compile(r"^(?:static int|CASADI_SYMBOL_EXPORT (?:int|void)) (\w+)\((.*)\) ?\{$")
 _WORKSPACE = ("iw", "w", "mem")
+_SCRATCH = re.compile(r"^  w_scratch = w\+\d+;$")
+"""A map's scratch pointer, which its loop may not use (the safety filter's loops)."""
 
 
 def mark_unused(source: str, defined: Sequence[str] = ()) -> str:
@@ -281,6 +283,8 @@ def mark_unused(source: str, defined: Sequence[str] = ()) -> str:
     lines, marked = [], set()
     for line in source.splitlines():
         lines.append(line)
+        if _SCRATCH.match(line):
+            lines.append("  (void)w_scratch;")
         found = _DEFINITION.match(line)
         if found is not None:
             marked.add(found.group(1))
