@@ -13,6 +13,8 @@
  *   ./fuzz limits              parameters a robot must not run with are refused by name.
  *   ./fuzz bounds              a memory no step makes and a heading past the scenarios' bound
  *                              are refused.
+ *   ./fuzz slots TICKS         every configuration's own states over a long run are accepted;
+ *                              each slot set outside its domain is refused, nothing changed.
  * Each prints one line of counts; any broken property exits 1. */
 #include <math.h>
 #include <stdio.h>
@@ -346,6 +348,50 @@ static int fuzz_bounds(void) {
   return wrong != 0;
 }
 
+/* Each slot outside its domain (memory.py's Domain), tried on the states a long run makes. */
+static int fuzz_slots(long ticks) {
+  static const struct { int slot; double value; } bad[] = {
+      {FORMATION_DECISION_APPLIED_V, 2 * FORMATION_MAX_SPEED}, {FORMATION_DECISION_APPLIED_V, -1e4},
+      {FORMATION_DECISION_APPLIED_W, 2 * FORMATION_MAX_TURN_RATE}, {FORMATION_DECISION_STOP, 0.5},
+      {FORMATION_DECISION_STOP, -1}, {FORMATION_DECISION_TIMER, -0.1}, {FORMATION_DECISION_FLAG, 3},
+      {FORMATION_DECISION_FLAG, 0.5}, {FORMATION_DECISION_SIDE, 2}, {FORMATION_DECISION_SIDE, -0.5},
+      {FORMATION_DECISION_MODE, 0.5}, {FORMATION_DECISION_MODE, -1}, {FORMATION_DECISION_HELD, -3},
+      {FORMATION_DECISION_HELD, 1e6}, {FORMATION_DECISION_SINCE, -1},
+      {FORMATION_DECISION_FRAME_SET, 0.5}, {FORMATION_DECISION_FRAME_SET, 2}};
+  long tick, refused = 0, wrong = 0, clean = 0;
+  int config, k;
+  for (config = 0; config < FORMATION_CONFIGS; ++config) {
+    formation_follower f;
+    formation_state s, bad_s, kept;
+    formation_measurement m;
+    fuzz_world w;
+    casadi_real u[2], bad_u[2] = {7, 7};
+    fuzz_follower(&f, config);
+    fuzz_start(&w);
+    if (formation_controller_init(&f, 1.0, &s) != FORMATION_OK) return 1;
+    for (tick = 0; tick < ticks; ++tick) {
+      fuzz_measure(&w, &m);
+      for (k = 0; tick % 25 == 0 && k < (int)(sizeof bad / sizeof bad[0]); ++k) {
+        if (bad[k].slot >= FORMATION_DECISIONS) continue;
+        bad_s = s;
+        /* Without a command yet, a command in one slot only is the corruption. */
+        bad_s.decisions[bad[k].slot] = bad[k].slot > FORMATION_DECISION_APPLIED_W ||
+            s.decisions[0] != FORMATION_NO_COMMAND ? (casadi_real)bad[k].value : 0;
+        kept = bad_s;
+        if (formation_controller_step(&f, &bad_s, &m, bad_u) != FORMATION_ERROR_STATE ||
+            bad_u[0] != 7 || memcmp(&bad_s, &kept, sizeof kept))
+          ++wrong, fprintf(stderr, "config %d tick %ld slot %d\n", config, tick, bad[k].slot);
+        ++refused;
+      }
+      if (formation_controller_step(&f, &s, &m, u) != FORMATION_OK) ++wrong;
+      ++clean;
+      fuzz_advance(&w, u, f.tick);
+    }
+  }
+  printf("clean %ld refused %ld wrong %ld\n", clean, refused, wrong);
+  return wrong != 0;
+}
+
 int main(int argc, char** argv) {
   const char* mode = argc > 1 ? argv[1] : "";
   unsigned long long seed = argc > 2 ? strtoull(argv[2], 0, 10) : 1;
@@ -355,6 +401,7 @@ int main(int argc, char** argv) {
   if (!strcmp(mode, "vanish")) return fuzz_vanish();
   if (!strcmp(mode, "limits")) return fuzz_limits();
   if (!strcmp(mode, "bounds")) return fuzz_bounds();
-  fprintf(stderr, "usage: fuzz replay|random SEED COUNT, fuzz vanish, fuzz limits, fuzz bounds\n");
+  if (!strcmp(mode, "slots")) return fuzz_slots(argc > 2 ? strtol(argv[2], 0, 10) : 1000);
+  fprintf(stderr, "usage: fuzz replay|random SEED COUNT, fuzz vanish|limits|bounds, fuzz slots TICKS\n");
   return 2;
 }

@@ -82,6 +82,16 @@ def test_a_memory_no_step_makes_and_a_heading_past_the_bound_are_refused(tmp_pat
     assert _counts(fuzz, "bounds") == {"wrong": 0}
 
 
+@pytest.mark.parametrize("precision", [[], ["--float"]], ids=["double", "float"])
+def test_a_slot_outside_its_domain_is_refused_and_a_run_s_own_states_are_not(tmp_path, precision):
+    """A held distance of -3 m or 1e6 m, a fractional mode, flag or side, a negative timer or
+    a command in one slot only passed the state check: finite and within the generic bound.
+    Every configuration's own states over 3000 ticks (60 s) stay accepted."""
+    fuzz = _build(_export(tmp_path / "c", *precision), "fuzz", *STRICT)
+    counts = _counts(fuzz, "slots", "3000")
+    assert counts["wrong"] == 0 and counts["refused"] > 1000
+
+
 def test_fast_math_is_refused_unless_asked_for_and_the_checks_survive_it(tmp_path):
     folder = _export(tmp_path / "c")
     refused = subprocess.run(

@@ -87,20 +87,38 @@ static int formation_check_shared(int config, const casadi_real* p) {
   return 1;
 }
 
-/* The state as init and step leave it: its memory finite and within range, and a switching
- * configuration's mode a whole obstacle number that the obstacle last used agrees with (0:
- * none; another configuration's memory holds no mode, and it uses no obstacle). */
-static int formation_check_state(int config, const formation_state* s) {
+/* Whether slot `k` holds a value of its domain (formation_decision_*: generated from each
+ * slot's Domain); `d` the follower's castor offset. Its finiteness is checked before. */
+static int formation_in_domain(long long k, casadi_real x, casadi_real d) {
+  casadi_real low = formation_decision_low[k], high = formation_decision_high[k];
+  switch (formation_decision_check[k]) {
+    case FORMATION_CHECK_WHOLE:
+      return x >= low && x <= high && x == (casadi_real)(long long)x;
+    case FORMATION_CHECK_RANGE: return x >= low && x <= high;
+    case FORMATION_CHECK_REACH: return x >= low && x <= high + d;
+    case FORMATION_CHECK_COMMAND:
+      return x == (casadi_real)FORMATION_NO_COMMAND || (x >= -high && x <= high);
+    default: return 1;
+  }
+}
+
+/* The state as init and step leave it: its memory finite, each slot within its domain, a
+ * command applied for both or neither of [v, w], and a switching configuration's mode one
+ * that the obstacle last used agrees with (0: none; another configuration's memory holds no
+ * mode, and it uses no obstacle). */
+static int formation_check_state(const formation_follower* f, const formation_state* s) {
+  long long k;
   if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY) ||
       !formation_within(&s->obstacle, 1, FORMATION_MAX_OBSTACLES))
     return 0;
-  (void)config; /* unread where no configuration switches */
+  for (k = 0; k < FORMATION_DECISIONS; ++k)
+    if (!formation_in_domain(k, s->decisions[k], f->gains[0])) return 0;
+  if ((s->decisions[FORMATION_DECISION_APPLIED_V] == (casadi_real)FORMATION_NO_COMMAND) !=
+      (s->decisions[FORMATION_DECISION_APPLIED_W] == (casadi_real)FORMATION_NO_COMMAND))
+    return 0;
 #if FORMATION_SWITCHING
-  if (formation_config_switches[config]) {
-    casadi_real mode = s->decisions[FORMATION_DECISION_MODE];
-    return mode >= 0 && mode <= FORMATION_MAX_OBSTACLES && mode == (casadi_real)(long)mode &&
-           s->obstacle == mode - 1;
-  }
+  if (formation_config_switches[f->config])
+    return s->obstacle == s->decisions[FORMATION_DECISION_MODE] - 1;
 #endif
   return s->obstacle == -1;
 }
@@ -247,7 +265,7 @@ int formation_controller_step(const formation_follower* f, formation_state* s,
   if (status != FORMATION_OK) return status;
   filtering = f->filter[FORMATION_FILTER_ENABLED] == 1;
   if (filtering && (status = formation_check_neighbours(m)) != FORMATION_OK) return status;
-  if (!formation_check_state(f->config, s)) return FORMATION_ERROR_STATE;
+  if (!formation_check_state(f, s)) return FORMATION_ERROR_STATE;
   next = *s;
   formation_within_limits(f->shared, next.decisions);
   spec.kernel = f->config;

@@ -19,7 +19,7 @@ from formation.control.engine.source import (
     unused_marked,
 )
 from formation.control.engine.template import render
-from formation.control.interface.header import shared_rules, struct_typedefs
+from formation.control.interface.header import decision_domains, shared_rules, struct_typedefs
 from formation.control.interface.parameters import MAX_MAGNITUDE, describe
 from formation.control.interface.public import PUBLIC_STRUCTS
 from formation.control.interface.status import Status
@@ -177,7 +177,9 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
                 generated_kernels(kernels, real), [f.name() for f in kernels.all()]
             ),
             "KERNEL_CASES": cases,
-            "CONTROL": shared_rules() + fixed_source("controller.c", "api.c"),
+            "CONTROL": shared_rules()
+            + decision_domains(kernels.memory())
+            + fixed_source("controller.c", "api.c"),
         },
     )
 

@@ -8,7 +8,7 @@ from collections.abc import Iterable
 
 from formation.control.engine.template import render
 from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
-from formation.control.interface.memory import SWITCH_MEMORY, Block, Decision
+from formation.control.interface.memory import SWITCH_MEMORY, Block, Bound, Check, Decision
 from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
     ABOVE,
@@ -144,6 +144,27 @@ def shared_rules() -> str:
                 "ABOVE": ", ".join(
                     f"{{FORMATION_SHARED_{a.name}, FORMATION_SHARED_{b.name}}}" for a, b in ABOVE
                 ),
+            },
+        )
+    )
+
+
+def _bound(value: float | Bound) -> str:
+    return f"FORMATION_{value.name}" if isinstance(value, Bound) else repr(value)
+
+
+def decision_domains(memory: int) -> str:
+    """The tables the exported step checks a state's first ``memory`` slots by, each slot's
+    :class:`~formation.control.interface.memory.Domain` (``templates/decision_domains.c.in``)."""
+    domains = [s.domain for s in Decision for _ in range(s.width)][:memory]
+    return str(
+        render(
+            "decision_domains.c.in",
+            {
+                "CHECK_ROWS": _rows("FORMATION_CHECK_", Check, {}),
+                "CHECKS": ", ".join(f"FORMATION_CHECK_{d.check.name}" for d in domains),
+                "LOWS": ", ".join(_bound(d.low) for d in domains),
+                "HIGHS": ", ".join(_bound(d.high) for d in domains),
             },
         )
     )
