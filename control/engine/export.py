@@ -3,6 +3,7 @@ per-follower control (``controller.c``), with a step API (``api.c``) and a gener
 fields have names, not slot numbers. What a robot runs is the text the rollout engine runs."""
 
 import fnmatch
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -40,6 +41,8 @@ MAX_TICK = 10.0
 """s: the longest control period the step takes."""
 MAX_MEMORY = 1e30
 """The largest magnitude a decision may reach (timers grow; float's range is 3.4e38)."""
+UNBUILT = "0" * 12
+"""The build id of a header rendered before its export's id is known (the one hashed)."""
 
 
 def config_name(config: Config) -> str:
@@ -114,9 +117,12 @@ def _shared_rows() -> str:
     return "\n".join(f" *   FORMATION_SHARED_{s.name}: {describe(s)}" for s in Shared)
 
 
-def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
+def controller_header(
+    kernels: ExportedKernels, real: str = "double", *, build: str = UNBUILT
+) -> str:
     """``formation_controller.h``: the named slots, the exported configurations, the statuses,
-    the types and the two calls (``templates/formation_controller.h.in``)."""
+    the types and the calls, linked by names carrying the export's ``build`` id
+    (:func:`build_id`; ``templates/formation_controller.h.in``)."""
     config_rows = ",\n".join(f"  {config_name(c)} = {i}" for i, c in enumerate(kernels.chosen))
     # What an #ifdef can ask of an export of some configurations (an enum cannot be asked).
     config_flags = "".join(
@@ -128,6 +134,7 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
         "formation_controller.h.in",
         {
             "REAL": real,
+            "BUILD": build,
             "KERNEL_DEFINES": kernel_defines(kernels).lstrip("\n"),
             "CONFIGS": str(len(kernels.chosen)),
             "MAX_OBSTACLES": str(MAX_OBSTACLES),
@@ -190,7 +197,15 @@ def generate_controller(
     """Write ``formation_controller.h`` and ``.c`` into ``folder``, holding the ``chosen``
     configurations (numbered in that order)."""
     kernels = ExportedKernels(chosen=chosen)
+    source = controller_source(kernels, real)
+    build = build_id(controller_header(kernels, real), source)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / HEADER).write_text(controller_header(kernels, real))
-    (folder / SOURCE).write_text(controller_source(kernels, real))
+    (folder / HEADER).write_text(controller_header(kernels, real, build=build))
+    (folder / SOURCE).write_text(source)
     return [folder / HEADER, folder / SOURCE]
+
+
+def build_id(header: str, source: str) -> str:
+    """An export's id: the first 12 hex digits of the SHA-256 of its ``header`` (rendered with
+    :data:`UNBUILT`) and ``source``."""
+    return hashlib.sha256((header + source).encode()).hexdigest()[: len(UNBUILT)]

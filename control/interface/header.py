@@ -8,7 +8,7 @@ from collections.abc import Iterable
 
 from formation.control.engine.template import render
 from formation.control.interface.filtering import ClearanceIn, ClearanceOut, FilterIn, FilterOut
-from formation.control.interface.memory import SWITCH_MEMORY, Block, Bound, Check, Decision
+from formation.control.interface.memory import SWITCH_MEMORY, Block, Bound, Check, Decision, Domain
 from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
     ABOVE,
@@ -79,7 +79,7 @@ def interface_defines(memory: int) -> str:
     ports_in = {p.name: f"{size(p)}: {p.doc}" for p in FollowerIn}
     ports_out = {p.name: f"{size(p)}: {p.doc}" for p in FollowerOut}
     stage_in = {p.name: f"{size(p)}: {p.doc}" for p in StageIn}
-    slots = {s.name: f"{s.block.name.lower()}: {s.doc}" for s in Decision}
+    slots = {s.name: f"{s.block.name.lower()}{_domain_text(s.domain)}: {s.doc}" for s in Decision}
     shared = {s.name: f"{s.unit}: {s.doc}" for s in Shared}
     return str(
         render(
@@ -151,6 +151,18 @@ def shared_rules() -> str:
 
 def _bound(value: float | Bound) -> str:
     return f"FORMATION_{value.name}" if isinstance(value, Bound) else repr(value)
+
+
+def _domain_text(domain: Domain) -> str:
+    """The values ``domain`` allows, for a slot's comment (empty: any)."""
+    low, high = _bound(domain.low), _bound(domain.high)
+    return {
+        Check.ANY: "",
+        Check.WHOLE: f" [whole, {low} to {high}]",
+        Check.RANGE: f" [{low} to {high}]",
+        Check.REACH: f" [{low} to {high} + d]",
+        Check.COMMAND: f" [FORMATION_NO_COMMAND or |x| <= {high}]",
+    }[domain.check]
 
 
 def decision_domains(memory: int) -> str:

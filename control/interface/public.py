@@ -37,7 +37,8 @@ STATE = Struct(
     "formation_state",
     "Its persistent state: the decisions held from tick to tick (switching's mode and "
     "hysteresis, the obstacle held, the ramp back, the stop hold, the singular fallback, the "
-    "last command), and what the last tick reported. A failed call leaves it as it was.",
+    "last command), and what the last tick reported. A failed call leaves it as it was; a "
+    "slot outside its domain (FORMATION_DECISION_*'s [...]) is FORMATION_ERROR_STATE.",
     (
         Field("decisions", _R, "FORMATION_DECISION_*", shape=("FORMATION_DECISIONS",)),
         Field("sin_gap", _R, "l-l: sin(gamma1 - gamma2); 0 otherwise"),
