@@ -158,7 +158,8 @@ def follower_control(config: Config, decide: bool, x: Inputs, *, limits: bool = 
             held, timer = stop_transition(held, timer, speed, thresholds, x.h)
         decided[Decision.STOP], decided[Decision.TIMER] = held, timer
         stopped = held > 0.5
-        u = ca.if_else(stopped, hold_control(x.pose, leader, hold_distance, x.gains), u)
+        origin = _hold_origin(config, leader, frame, decided)
+        u = ca.if_else(stopped, hold_control(x.pose, origin, hold_distance, x.gains), u)
         code = ca.if_else(stopped, float(Mode.HOLD), code)
         used = ca.if_else(stopped, -1.0, used)
     v_max, w_max, v_min = x.shared[Shared.V_MAX], x.shared[Shared.W_MAX], x.shared[Shared.V_MIN]
@@ -171,6 +172,18 @@ def follower_control(config: Config, decide: bool, x: Inputs, *, limits: bool = 
     if decide:
         decided[Decision.APPLIED_V], decided[Decision.APPLIED_W] = applied[0], applied[1]
     return Output(applied, gap, ca.vertcat(*decided), code, used)
+
+
+def _hold_origin(config: Config, leader: ca.SX, frame: Frame | None, decided: list[ca.SX]) -> ca.SX:
+    """What the stop hold keeps its distance from: where the law measures l from (a trail
+    follower's frame origin, at whose distance l its place is; the leader's axle for the other
+    laws, and for the obstacle law, which holds the distance to it)."""
+    if frame is None:
+        return leader
+    origin = ca.vertcat(frame.x, frame.y, frame.heading)
+    if config.switch:
+        return ca.if_else(decided[Decision.MODE] > 0, leader[:3], origin)
+    return origin
 
 
 def _frame(config: Config, decide: bool, x: Inputs, decided: list[ca.SX]) -> Frame | None:
