@@ -6,17 +6,26 @@ import math
 import numpy as np
 import pytest
 
-from formation.control import Follower, Formation, SegmentMotion, Simulator, TrailLaw
+from formation.control import Disc, Follower, Formation, SegmentMotion, Simulator, TrailLaw
 from formation.control.engine.settings import LoopSettings
 from formation.control.laws.safety import Safety
+from formation.control.laws.switching import Switching
 from formation.control.model.modes import Mode
 
 D = 0.2
 V_MIN = -0.2
 
 
-@pytest.mark.parametrize("turn_rate", [1.0, 2.0])
-def test_a_trail_follower_at_its_place_stays_there_while_its_leader_stands(turn_rate):
+FAR = Disc((30.0, 30.0), 0.2)
+"""An obstacle no follower comes near: the switching configuration, in its own law."""
+
+
+@pytest.mark.parametrize(
+    "turn_rate, switching",
+    [(1.0, None), (2.0, None), (2.0, Switching(0.3, 0.2))],
+    ids=["wide", "tight", "tight-switching"],
+)
+def test_a_trail_follower_at_its_place_stays_there_while_its_leader_stands(turn_rate, switching):
     """The leader makes a U-turn and stops; the trail law has brought its follower to rest at
     its place before the hold starts. The hold measured the castor's distance to the leader's
     axle (l-psi's l, not the trail frame's): on the 0.25 m U-turn it reversed at V_MIN and drove
@@ -25,7 +34,8 @@ def test_a_trail_follower_at_its_place_stays_there_while_its_leader_stands(turn_
     formation = Formation(
         "L", (Follower("F", TrailLaw("L", 0.8, math.pi), (1.5, 1.5)),), D, v_min=V_MIN
     )
-    settings = LoopSettings(safety=Safety(stop_speed=0.02, dwell=0.5))
+    obstacles = (FAR,) if switching else ()
+    settings = LoopSettings(obstacles, switching, Safety(stop_speed=0.02, dwell=0.5))
     out = Simulator(formation, settings).run(motion, [[0, 0, 0], [-1.0, 0, 0]], 0.01, 1400)
     held = np.flatnonzero(out.mode[:, 1] == Mode.HOLD)
     assert held.size > 400

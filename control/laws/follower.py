@@ -180,9 +180,9 @@ def _hold_origin(config: Config, leader: ca.SX, frame: Frame | None, decided: li
     laws, and for the obstacle law, which holds the distance to it)."""
     if frame is None:
         return leader
-    origin = ca.vertcat(frame.x, frame.y, frame.heading)
+    origin: ca.SX = ca.vertcat(frame.x, frame.y, frame.heading)
     if config.switch:
-        return ca.if_else(decided[Decision.MODE] > 0, leader[:3], origin)
+        origin = ca.if_else(decided[Decision.MODE] > 0, leader[:3], origin)
     return origin
 
 
