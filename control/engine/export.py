@@ -3,6 +3,7 @@ per-follower control (``controller.c``), with a step API (``api.c``) and a gener
 fields have names, not slot numbers. What a robot runs is the text the rollout engine runs."""
 
 import fnmatch
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -19,7 +20,7 @@ from formation.control.engine.source import (
     unused_marked,
 )
 from formation.control.engine.template import render
-from formation.control.interface.header import shared_rules, struct_typedefs
+from formation.control.interface.header import decision_domains, shared_rules, struct_typedefs
 from formation.control.interface.parameters import MAX_MAGNITUDE, describe
 from formation.control.interface.public import PUBLIC_STRUCTS
 from formation.control.interface.status import Status
@@ -40,6 +41,8 @@ MAX_TICK = 10.0
 """s: the longest control period the step takes."""
 MAX_MEMORY = 1e30
 """The largest magnitude a decision may reach (timers grow; float's range is 3.4e38)."""
+UNBUILT = "0" * 12
+"""The build id of a header rendered before its export's id is known (the one hashed)."""
 
 
 def config_name(config: Config) -> str:
@@ -121,9 +124,12 @@ def _shared_rows() -> str:
     return "\n".join(f" *   FORMATION_SHARED_{s.name}: {describe(s)}" for s in Shared)
 
 
-def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
+def controller_header(
+    kernels: ExportedKernels, real: str = "double", *, build: str = UNBUILT
+) -> str:
     """``formation_controller.h``: the named slots, the exported configurations, the statuses,
-    the types and the two calls (``templates/formation_controller.h.in``)."""
+    the types and the calls, linked by names carrying the export's ``build`` id
+    (:func:`build_id`; ``templates/formation_controller.h.in``)."""
     config_rows = ",\n".join(f"  {config_name(c)} = {i}" for i, c in enumerate(kernels.chosen))
     # What an #ifdef can ask of an export of some configurations (an enum cannot be asked).
     config_flags = "".join(
@@ -135,6 +141,7 @@ def controller_header(kernels: ExportedKernels, real: str = "double") -> str:
         "formation_controller.h.in",
         {
             "REAL": real,
+            "BUILD": build,
             "KERNEL_DEFINES": kernel_defines(kernels).lstrip("\n"),
             "CONFIGS": str(len(kernels.chosen)),
             "MAX_OBSTACLES": str(MAX_OBSTACLES),
@@ -184,7 +191,9 @@ def controller_source(kernels: ExportedKernels, real: str = "double") -> str:
                 generated_kernels(kernels, real), [f.name() for f in kernels.all()]
             ),
             "KERNEL_CASES": cases,
-            "CONTROL": shared_rules() + fixed_source("controller.c", "api.c"),
+            "CONTROL": shared_rules()
+            + decision_domains(kernels.memory())
+            + fixed_source("controller.c", "api.c"),
         },
     )
 
@@ -195,7 +204,15 @@ def generate_controller(
     """Write ``formation_controller.h`` and ``.c`` into ``folder``, holding the ``chosen``
     configurations (numbered in that order)."""
     kernels = ExportedKernels(chosen=chosen)
+    source = controller_source(kernels, real)
+    build = build_id(controller_header(kernels, real), source)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / HEADER).write_text(controller_header(kernels, real))
-    (folder / SOURCE).write_text(controller_source(kernels, real))
+    (folder / HEADER).write_text(controller_header(kernels, real, build=build))
+    (folder / SOURCE).write_text(source)
     return [folder / HEADER, folder / SOURCE]
+
+
+def build_id(header: str, source: str) -> str:
+    """An export's id: the first 12 hex digits of the SHA-256 of its ``header`` (rendered with
+    :data:`UNBUILT`) and ``source``."""
+    return hashlib.sha256((header + source).encode()).hexdigest()[: len(UNBUILT)]

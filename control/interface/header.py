@@ -14,7 +14,7 @@ from formation.control.interface.filtering import (
     FilterOut,
     ScreenOut,
 )
-from formation.control.interface.memory import SWITCH_MEMORY, Block, Decision
+from formation.control.interface.memory import SWITCH_MEMORY, Block, Bound, Check, Decision, Domain
 from formation.control.interface.obstacle import OBSTACLE, Obstacle
 from formation.control.interface.parameters import (
     ABOVE,
@@ -85,7 +85,7 @@ def interface_defines(memory: int) -> str:
     ports_in = {p.name: f"{size(p)}: {p.doc}" for p in FollowerIn}
     ports_out = {p.name: f"{size(p)}: {p.doc}" for p in FollowerOut}
     stage_in = {p.name: f"{size(p)}: {p.doc}" for p in StageIn}
-    slots = {s.name: f"{s.block.name.lower()}: {s.doc}" for s in Decision}
+    slots = {s.name: f"{s.block.name.lower()}{_domain_text(s.domain)}: {s.doc}" for s in Decision}
     shared = {s.name: f"{s.unit}: {s.doc}" for s in Shared}
     return str(
         render(
@@ -151,6 +151,39 @@ def shared_rules() -> str:
                 "ABOVE": ", ".join(
                     f"{{FORMATION_SHARED_{a.name}, FORMATION_SHARED_{b.name}}}" for a, b in ABOVE
                 ),
+            },
+        )
+    )
+
+
+def _bound(value: float | Bound) -> str:
+    return f"FORMATION_{value.name}" if isinstance(value, Bound) else repr(value)
+
+
+def _domain_text(domain: Domain) -> str:
+    """The values ``domain`` allows, for a slot's comment (empty: any)."""
+    low, high = _bound(domain.low), _bound(domain.high)
+    return {
+        Check.ANY: "",
+        Check.WHOLE: f" [whole, {low} to {high}]",
+        Check.RANGE: f" [{low} to {high}]",
+        Check.REACH: f" [{low} to {high} + d]",
+        Check.COMMAND: f" [FORMATION_NO_COMMAND or |x| <= {high}]",
+    }[domain.check]
+
+
+def decision_domains(memory: int) -> str:
+    """The tables the exported step checks a state's first ``memory`` slots by, each slot's
+    :class:`~formation.control.interface.memory.Domain` (``templates/decision_domains.c.in``)."""
+    domains = [s.domain for s in Decision for _ in range(s.width)][:memory]
+    return str(
+        render(
+            "decision_domains.c.in",
+            {
+                "CHECK_ROWS": _rows("FORMATION_CHECK_", Check, {}),
+                "CHECKS": ", ".join(f"FORMATION_CHECK_{d.check.name}" for d in domains),
+                "LOWS": ", ".join(_bound(d.low) for d in domains),
+                "HIGHS": ", ".join(_bound(d.high) for d in domains),
             },
         )
     )
