@@ -6,6 +6,8 @@ import functools
 import math
 import os
 import struct
+import subprocess
+import sys
 from dataclasses import astuple, replace
 from pathlib import Path
 
@@ -603,3 +605,16 @@ def test_a_setting_without_a_finished_run_shows_no_gap():
     failed = SettingRow("a", 1, 1, math.nan, math.nan, math.nan, 0)
     assert failed.gap_text == "—"
     assert replace(failed, min_gap_m=0.1234).gap_text == "0.123 m"
+
+
+def test_a_rollout_outside_any_worker_imports_no_dask():
+    """Each rollout asks how much memory its worker has; outside a Dask worker (a local
+    worker, the Monte-Carlo's) the question imported distributed: 0.8 s of CPU a process."""
+    code = (
+        "import sys\n"
+        "from formation.scenarios.sweep.runner import worker_memory\n"
+        "assert worker_memory() is None\n"
+        "print('distributed' in sys.modules)\n"
+    )
+    found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert found.stdout.strip() == "False"

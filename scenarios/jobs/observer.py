@@ -2,7 +2,9 @@
 drives it (tracking the plans in force so far at its rate, within its acceleration limits),
 and the discs as it predicts them from their measured centres; never their true future."""
 
+import bisect
 import math
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -42,6 +44,16 @@ def tracking(scenario: Scenario) -> "Tracking | None":
     return Tracking((x, y, theta), robot.rate, robot.a_max, robot.alpha_max, box)
 
 
+def in_force_from(plans: "RecedingPlan", t: float) -> "RecedingPlan":
+    """``plans`` from the one in force at ``t`` (s) on: the same poses and velocities at ``t``
+    and after, each read from the same plan, without a pass over every plan before (a leader
+    replanning at 10 Hz has hundreds by the end of its run)."""
+    first = max(bisect.bisect_right(plans.starts, t) - 1, 0)
+    if first == 0:
+        return plans
+    return replace(plans, plans=plans.plans[first:], starts=plans.starts[first:])
+
+
 class DrivenLeader:
     """An :data:`~formation.planner.receding.Observer` for ``scenario``'s leader, called at
     increasing times: each call drives the steps since the last (the plans in force before
@@ -66,11 +78,12 @@ class DrivenLeader:
         dt = self.scenario.dt
         step = max(round(t / dt), self.step)
         if step > self.step:
+            known = in_force_from(so_far, self.step * dt)
             if self.tracker is not None:
-                self.pose = self.tracker.drive(so_far, step - self.step)[1][-1]
+                self.pose = self.tracker.drive(known, step - self.step)[1][-1]
             else:
                 new = np.arange(self.step, step)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
-                wanted = so_far.velocity_at(new.ravel()).reshape(-1, 3, 2)
+                wanted = known.velocity_at(new.ravel()).reshape(-1, 3, 2)
                 self.pose = drive(self.driver.drive(wanted), self.pose, dt)[-1]
             self.step = step
         error = self.last.error(self.scenario.obstacles, t)

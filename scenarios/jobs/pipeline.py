@@ -19,7 +19,7 @@ from formation.control.events.transitions import TransitionError
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner.problem import PlanningProblem
-from formation.scenarios.jobs.observer import DrivenLeader, tracking
+from formation.scenarios.jobs.observer import DrivenLeader, in_force_from, tracking
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
     Intervention,
@@ -87,14 +87,15 @@ class PlanOutcome:
 
 def _known_by_then(scenario: Scenario, receding: "RecedingPlan") -> "list[tuple[Reference, int]]":
     """The plans in force as the leader knew them while it drove (each re-solve's plan from
-    its time on): the pieces :func:`~formation.control.laws.tracking.track` drives."""
+    its time on): the pieces :func:`~formation.control.laws.tracking.track` drives, each from
+    the plan in force where it begins."""
     dt, steps = scenario.dt, scenario.steps
     ends = [min(max(round(t / dt), 0), steps) for t in receding.starts[1:]] + [steps]
     pieces: list[tuple[Reference, int]] = []
     done = 0
     for i, end in enumerate(ends):
         known = replace(receding, plans=receding.plans[: i + 1], starts=receding.starts[: i + 1])
-        pieces.append((known, max(end - done, 0)))
+        pieces.append((in_force_from(known, done * dt), max(end - done, 0)))
         done = max(done, end)
     return pieces
 

@@ -7,6 +7,7 @@ import importlib
 import math
 import os
 import struct
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -166,6 +167,8 @@ def worker_memory() -> int | None:
     share = os.environ.get(MEMORY_ENVIRONMENT, "")
     if share.isdigit():
         return int(share)
+    if "distributed" not in sys.modules:  # a Dask worker has imported it; 0.8 s of CPU if not
+        return None
     try:
         from distributed import get_worker
 
