@@ -1,6 +1,7 @@
 """A replanning leader reads its pose from the plans in force where it drives, not from every
 plan made so far, and drives bit for bit as it would from them all."""
 
+import bisect
 from types import SimpleNamespace
 
 import numpy as np
@@ -8,8 +9,10 @@ import numpy as np
 from formation.control.laws.tracking import Box, Tracking, track
 from formation.planner.braking import Braking
 from formation.planner.receding import RecedingPlan
-from formation.scenarios.jobs.observer import in_force_from
+from formation.scenarios.jobs.observer import DrivenLeader, in_force_from, known_pieces, tracking
 from formation.scenarios.jobs.pipeline import _known_by_then
+from formation.scenarios.spec.load import parse_toml, read_scenario_text
+from formation.scenarios.spec.schema import parse_scenario
 
 PLANS = 60
 EVERY_S = 0.1
@@ -61,3 +64,37 @@ def test_each_piece_the_leader_tracks_holds_the_plans_in_force_then_not_every_ea
     ours, theirs = track(follow, pieces, scenario.dt), track(follow, whole, scenario.dt)
     assert np.array_equal(ours.pose, theirs.pose)
     assert np.array_equal(ours.motion.commands, theirs.motion.commands)
+
+
+def _observed(scenario, receding: RecedingPlan, extra: float | None = None) -> DrivenLeader:
+    """A leader that observed ``receding``'s re-solves as they were made (and at ``extra`` s
+    too, where given, as a re-solve that failed while it braked would have it)."""
+    leader = DrivenLeader(scenario)
+    times = [*receding.starts[1:], *([] if extra is None else [extra])]
+    for t in sorted(times):
+        known = bisect.bisect_left(receding.starts, t)
+        leader(t, RecedingPlan(receding.plans[:known], receding.starts[:known], known - 1, 0, ()))
+    return leader
+
+
+def test_the_tracking_the_observer_drove_is_the_leaders_tracking_bit_for_bit():
+    """The leader was tracked twice: once as its re-solves observed it, then all over again
+    for the rollout (a third of a 10 Hz run's CPU outside the solver). The rollout's is now
+    the observer's, driven on to the end: the same numbers."""
+    text, source = read_scenario_text("crossing_turn")
+    scenario = parse_scenario(parse_toml(text, source), source)
+    receding = _receding()
+    follow = tracking(scenario)
+    assert follow is not None
+    theirs = track(follow, _known_by_then(scenario, receding), scenario.dt)
+    ours = _observed(scenario, receding).tracked(receding, known_pieces(scenario, receding))
+    assert ours is not None
+    assert np.array_equal(ours.pose, theirs.pose)
+    assert np.array_equal(ours.motion.commands, theirs.motion.commands)
+    assert (ours.motion.ticks, ours.motion.dt) == (theirs.motion.ticks, theirs.motion.dt)
+    assert (ours.position_error, ours.heading_error) == (
+        theirs.position_error,
+        theirs.heading_error,
+    )
+    split = _observed(scenario, receding, extra=1.25)  # mid-piece: its drives are not the pieces'
+    assert split.tracked(receding, known_pieces(scenario, receding)) is None

@@ -4,17 +4,19 @@ and the discs as it predicts them from their measured centres; never their true 
 
 import bisect
 import math
-from dataclasses import replace
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from formation.control.model.leader import DrivenMotion, Driver, LeaderMotion, drive
 from formation.planner.prediction import Predicted, Predictor
 from formation.scenarios.spec.scenario import Scenario
 
 if TYPE_CHECKING:  # only a planned leader imports them
-    from formation.control.laws.tracking import Tracker, Tracking
+    from formation.control.laws.tracking import Tracked, Tracker, Tracking
     from formation.planner.receding import Observation, RecedingPlan
 
 
@@ -54,10 +56,41 @@ def in_force_from(plans: "RecedingPlan", t: float) -> "RecedingPlan":
     return replace(plans, plans=plans.plans[first:], starts=plans.starts[first:])
 
 
+@dataclass(frozen=True)
+class Piece:
+    """Steps a replanning leader drives against the plans it knew then: ``steps`` from step
+    ``first``, the first ``known`` plans made."""
+
+    first: int
+    steps: int
+    known: int
+
+
+def known_pieces(scenario: Scenario, receding: "RecedingPlan") -> list[Piece]:
+    """The pieces of ``scenario``'s run: each re-solve's plan from its time on."""
+    dt, steps = scenario.dt, scenario.steps
+    ends = [min(max(round(t / dt), 0), steps) for t in receding.starts[1:]] + [steps]
+    pieces, done = [], 0
+    for i, end in enumerate(ends):
+        pieces.append(Piece(done, max(end - done, 0), i + 1))
+        done = max(done, end)
+    return pieces
+
+
+def piece_reference(receding: "RecedingPlan", piece: Piece, dt: float) -> "RecedingPlan":
+    """What the leader tracks over ``piece`` (steps of ``dt``): the plans it knew, from the
+    one in force at its first step on."""
+    known = replace(
+        receding, plans=receding.plans[: piece.known], starts=receding.starts[: piece.known]
+    )
+    return in_force_from(known, piece.first * dt)
+
+
 class DrivenLeader:
     """An :data:`~formation.planner.receding.Observer` for ``scenario``'s leader, called at
     increasing times: each call drives the steps since the last (the plans in force before
-    then never change) as the robot does and integrates the leader on."""
+    then never change) as the robot does and integrates the leader on; its tracker's drives
+    are kept, for :meth:`tracked`."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
@@ -71,6 +104,9 @@ class DrivenLeader:
         self.step = 0
         self.pose = np.array(scenario.start[0], dtype=float)
         self.last: Predicted = self.predictor.predict(0.0, self.pose)
+        self.driven: list[Piece] = []
+        self.commands: list[NDArray[np.float64]] = [np.empty((0, 2))]
+        self.poses: list[NDArray[np.float64]] = [self.pose[None]]
 
     def __call__(self, t: float, so_far: "RecedingPlan") -> "Observation":
         from formation.planner.receding import Observation
@@ -78,11 +114,12 @@ class DrivenLeader:
         dt = self.scenario.dt
         step = max(round(t / dt), self.step)
         if step > self.step:
-            known = in_force_from(so_far, self.step * dt)
+            piece = Piece(self.step, step - self.step, len(so_far.plans))
             if self.tracker is not None:
-                self.pose = self.tracker.drive(known, step - self.step)[1][-1]
+                self._track(piece, piece_reference(so_far, piece, dt))
             else:
                 new = np.arange(self.step, step)[:, None] * dt + np.array([0.0, 0.5, 1.0]) * dt
+                known = in_force_from(so_far, self.step * dt)
                 wanted = known.velocity_at(new.ravel()).reshape(-1, 3, 2)
                 self.pose = drive(self.driver.drive(wanted), self.pose, dt)[-1]
             self.step = step
@@ -90,3 +127,32 @@ class DrivenLeader:
         self.last = self.predictor.predict(t, self.pose)
         x, y, theta = (float(v) for v in self.pose)
         return Observation((x, y, theta), self.last.discs, error)
+
+    def _track(self, piece: Piece, reference: "RecedingPlan") -> None:
+        assert self.tracker is not None
+        commands, poses = self.tracker.drive(reference, piece.steps)
+        self.driven.append(piece)
+        self.commands.append(commands)
+        self.poses.append(poses)
+        self.pose = poses[-1]
+        self.step = piece.first + piece.steps
+
+    def tracked(self, receding: "RecedingPlan", pieces: Sequence[Piece]) -> "Tracked | None":
+        """The leader tracking ``pieces`` of ``receding`` to the end, as
+        :func:`~formation.control.laws.tracking.track` tracks them: the first pieces'
+        drives those this observer's calls made (the same calls, so the same numbers), the
+        rest driven on. None where its drives are not the first pieces' (a re-solve that
+        failed while the leader braked drove part of a piece) or it does not track."""
+        from formation.control.laws.tracking import Tracked
+        from formation.control.model.leader import HeldMotion
+
+        moving = [p for p in pieces if p.steps > 0]
+        done = len(self.driven)
+        if self.tracker is None or moving[:done] != self.driven:
+            return None
+        for piece in moving[done:]:
+            self._track(piece, piece_reference(receding, piece, self.scenario.dt))
+        tracker = self.tracker
+        held = HeldMotion(np.concatenate(self.commands), tracker.ticks, self.scenario.dt)
+        poses = np.concatenate(self.poses)
+        return Tracked(held, poses, tracker.position_error, tracker.heading_error)

@@ -19,7 +19,7 @@ from formation.control.events.transitions import TransitionError
 from formation.control.model.leader import LeaderMotion
 from formation.control.rollout import Body, Events, RolloutResult, rollout
 from formation.planner.problem import PlanningProblem
-from formation.scenarios.jobs.observer import DrivenLeader, in_force_from, tracking
+from formation.scenarios.jobs.observer import DrivenLeader, known_pieces, piece_reference, tracking
 from formation.scenarios.report.findings import motion_table, singularities, switches, with_changes
 from formation.scenarios.report.summary import (
     Intervention,
@@ -89,22 +89,23 @@ def _known_by_then(scenario: Scenario, receding: "RecedingPlan") -> "list[tuple[
     """The plans in force as the leader knew them while it drove (each re-solve's plan from
     its time on): the pieces :func:`~formation.control.laws.tracking.track` drives, each from
     the plan in force where it begins."""
-    dt, steps = scenario.dt, scenario.steps
-    ends = [min(max(round(t / dt), 0), steps) for t in receding.starts[1:]] + [steps]
-    pieces: list[tuple[Reference, int]] = []
-    done = 0
-    for i, end in enumerate(ends):
-        known = replace(receding, plans=receding.plans[: i + 1], starts=receding.starts[: i + 1])
-        pieces.append((in_force_from(known, done * dt), max(end - done, 0)))
-        done = max(done, end)
-    return pieces
+    return [
+        (piece_reference(receding, piece, scenario.dt), piece.steps)
+        for piece in known_pieces(scenario, receding)
+    ]
 
 
 def _executed(
-    scenario: Scenario, result: "PlanResult", build: float, receding: "RecedingPlan | None" = None
+    scenario: Scenario,
+    result: "PlanResult",
+    build: float,
+    receding: "RecedingPlan | None" = None,
+    leader: DrivenLeader | None = None,
 ) -> PlanOutcome:
     """The outcome of a plan: tracked at the robot's rate, the certified clearance (from the
-    scenario's discs as they move) of the held commands' motion; else of the plan's own."""
+    scenario's discs as they move) of the held commands' motion; else of the plan's own. A
+    replanning leader's tracking goes on from where the ``leader`` that observed its re-solves
+    drove it to (see :meth:`~.observer.DrivenLeader.tracked`)."""
     from formation.control.laws.tracking import track
     from formation.planner.executed import certified_clearance, executed_clearance
 
@@ -115,8 +116,14 @@ def _executed(
         return PlanOutcome(
             result, build, receding, executed_clearance(result, problem), certified=problem
         )
-    pieces = [(result, scenario.steps)] if receding is None else _known_by_then(scenario, receding)
-    record = track(follow, pieces, scenario.dt)
+    record = None
+    if receding is not None and leader is not None:
+        record = leader.tracked(receding, known_pieces(scenario, receding))
+    if record is None:
+        pieces = (
+            [(result, scenario.steps)] if receding is None else _known_by_then(scenario, receding)
+        )
+        record = track(follow, pieces, scenario.dt)
     among = replace(problem, obstacles=scenario.obstacles)
     clearance = certified_clearance(_held(follow, record), among)
     return PlanOutcome(result, build, receding, clearance, follow, record, among)
@@ -192,12 +199,13 @@ def plan_leader(
     if scenario.replanning is not None:
         every = scenario.replanning.every
         report(f"planning the leader every {every:g} s (receding horizon)")
+        leader = DrivenLeader(scenario)
         receding = plan_receding(
             planner,
             scenario.planning,
             scenario.replanning,
             scenario.duration,
-            observe=DrivenLeader(scenario),
+            observe=leader,
             a_max=scenario.robot.a_max,
         )
         median, _ = median_max(receding.solve_times)
@@ -208,7 +216,7 @@ def plan_leader(
             f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
             "from their predictions"
         )
-        return _executed(scenario, receding.first, build, receding)
+        return _executed(scenario, receding.first, build, receding, leader)
     result = planner.solve(scenario.planning)
     report(
         f"plan: {result.status} in {result.iterations} iterations ({result.solver.value}), "
