@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from formation.control.laws.tracking import Box, Tracking, track
+from formation.control.laws.tracking import Box, Tracker, Tracking, track
 from formation.planner.braking import Braking
 from formation.planner.receding import RecedingPlan
 from formation.scenarios.jobs.observer import DrivenLeader, in_force_from, known_pieces, tracking
@@ -77,7 +77,7 @@ def _observed(scenario, receding: RecedingPlan, extra: float | None = None) -> D
     return leader
 
 
-def test_the_tracking_the_observer_drove_is_the_leaders_tracking_bit_for_bit():
+def test_the_tracking_the_observer_drove_is_the_leaders_tracking_bit_for_bit(monkeypatch):
     """The leader was tracked twice: once as its re-solves observed it, then all over again
     for the rollout (a third of a 10 Hz run's CPU outside the solver). The rollout's is now
     the observer's, driven on to the end: the same numbers."""
@@ -87,14 +87,21 @@ def test_the_tracking_the_observer_drove_is_the_leaders_tracking_bit_for_bit():
     follow = tracking(scenario)
     assert follow is not None
     theirs = track(follow, _known_by_then(scenario, receding), scenario.dt)
-    ours = _observed(scenario, receding).tracked(receding, known_pieces(scenario, receding))
-    assert ours is not None
-    assert np.array_equal(ours.pose, theirs.pose)
-    assert np.array_equal(ours.motion.commands, theirs.motion.commands)
-    assert (ours.motion.ticks, ours.motion.dt) == (theirs.motion.ticks, theirs.motion.dt)
-    assert (ours.position_error, ours.heading_error) == (
-        theirs.position_error,
-        theirs.heading_error,
-    )
-    split = _observed(scenario, receding, extra=1.25)  # mid-piece: its drives are not the pieces'
-    assert split.tracked(receding, known_pieces(scenario, receding)) is None
+    # Mid-piece, a failed re-solve's observation: the drives up to it are the pieces', and on
+    # from the tracker as it was then.
+    drives = []
+    own = Tracker.drive
+    monkeypatch.setattr(Tracker, "drive", lambda self, *a: drives.append(a) or own(self, *a))
+    for extra, again in ((None, 1), (1.25, PLANS - 12), (0.05, PLANS)):
+        leader = _observed(scenario, receding, extra)
+        drives.clear()
+        ours = leader.tracked(receding, known_pieces(scenario, receding))
+        assert len(drives) == again  # the pieces from the first its observer split
+        assert ours is not None
+        assert np.array_equal(ours.pose, theirs.pose)
+        assert np.array_equal(ours.motion.commands, theirs.motion.commands)
+        assert (ours.motion.ticks, ours.motion.dt) == (theirs.motion.ticks, theirs.motion.dt)
+        assert (ours.position_error, ours.heading_error) == (
+            theirs.position_error,
+            theirs.heading_error,
+        )

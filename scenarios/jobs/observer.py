@@ -3,6 +3,7 @@ drives it (tracking the plans in force so far at its rate, within its accelerati
 and the discs as it predicts them from their measured centres; never their true future."""
 
 import bisect
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -107,6 +108,8 @@ class DrivenLeader:
         self.driven: list[Piece] = []
         self.commands: list[NDArray[np.float64]] = [np.empty((0, 2))]
         self.poses: list[NDArray[np.float64]] = [self.pose[None]]
+        self.states: list[Tracker] = [] if self.tracker is None else [copy.deepcopy(self.tracker)]
+        """The tracker as it was after each of ``driven`` (and before the first)."""
 
     def __call__(self, t: float, so_far: "RecedingPlan") -> "Observation":
         from formation.planner.receding import Observation
@@ -134,25 +137,31 @@ class DrivenLeader:
         self.driven.append(piece)
         self.commands.append(commands)
         self.poses.append(poses)
+        self.states.append(copy.deepcopy(self.tracker))
         self.pose = poses[-1]
-        self.step = piece.first + piece.steps
 
     def tracked(self, receding: "RecedingPlan", pieces: Sequence[Piece]) -> "Tracked | None":
         """The leader tracking ``pieces`` of ``receding`` to the end, as
-        :func:`~formation.control.laws.tracking.track` tracks them: the first pieces'
-        drives those this observer's calls made (the same calls, so the same numbers), the
-        rest driven on. None where its drives are not the first pieces' (a re-solve that
-        failed while the leader braked drove part of a piece) or it does not track."""
+        :func:`~formation.control.laws.tracking.track` tracks them: as far as this observer's
+        drives were the pieces' own (a re-solve that failed while the leader braked drove
+        part of one), those drives (the same calls, so the same numbers), the rest driven on
+        from the tracker as it was then. None where it does not track."""
         from formation.control.laws.tracking import Tracked
         from formation.control.model.leader import HeldMotion
 
-        moving = [p for p in pieces if p.steps > 0]
-        done = len(self.driven)
-        if self.tracker is None or moving[:done] != self.driven:
+        if not self.states:
             return None
-        for piece in moving[done:]:
-            self._track(piece, piece_reference(receding, piece, self.scenario.dt))
-        tracker = self.tracker
-        held = HeldMotion(np.concatenate(self.commands), tracker.ticks, self.scenario.dt)
-        poses = np.concatenate(self.poses)
-        return Tracked(held, poses, tracker.position_error, tracker.heading_error)
+        moving = [p for p in pieces if p.steps > 0]
+        same = 0
+        while same < min(len(moving), len(self.driven)) and moving[same] == self.driven[same]:
+            same += 1
+        tracker = copy.deepcopy(self.states[same])
+        commands, poses = self.commands[: same + 1], self.poses[: same + 1]
+        for piece in moving[same:]:
+            decided, driven = tracker.drive(
+                piece_reference(receding, piece, tracker.dt), piece.steps
+            )
+            commands.append(decided)
+            poses.append(driven)
+        held = HeldMotion(np.concatenate(commands), tracker.ticks, tracker.dt)
+        return Tracked(held, np.concatenate(poses), tracker.position_error, tracker.heading_error)
