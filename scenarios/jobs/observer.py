@@ -108,8 +108,9 @@ class DrivenLeader:
         self.driven: list[Piece] = []
         self.commands: list[NDArray[np.float64]] = [np.empty((0, 2))]
         self.poses: list[NDArray[np.float64]] = [self.pose[None]]
-        self.states: list[Tracker] = [] if self.tracker is None else [copy.deepcopy(self.tracker)]
-        """The tracker as it was after each of ``driven`` (and before the first)."""
+        self.states: list[Tracker] = [] if self.tracker is None else [copy.copy(self.tracker)]
+        """The tracker as it was after each of ``driven`` (and before the first): a shallow
+        copy holds it, its driving replacing its arrays, never writing into them."""
 
     def __call__(self, t: float, so_far: "RecedingPlan") -> "Observation":
         from formation.planner.receding import Observation
@@ -137,7 +138,7 @@ class DrivenLeader:
         self.driven.append(piece)
         self.commands.append(commands)
         self.poses.append(poses)
-        self.states.append(copy.deepcopy(self.tracker))
+        self.states.append(copy.copy(self.tracker))
         self.pose = poses[-1]
 
     def tracked(self, receding: "RecedingPlan", pieces: Sequence[Piece]) -> "Tracked | None":
@@ -155,7 +156,7 @@ class DrivenLeader:
         same = 0
         while same < min(len(moving), len(self.driven)) and moving[same] == self.driven[same]:
             same += 1
-        tracker = copy.deepcopy(self.states[same])
+        tracker = copy.copy(self.states[same])
         commands, poses = self.commands[: same + 1], self.poses[: same + 1]
         for piece in moving[same:]:
             decided, driven = tracker.drive(
