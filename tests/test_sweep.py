@@ -618,3 +618,28 @@ def test_a_rollout_outside_any_worker_imports_no_dask():
     )
     found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert found.stdout.strip() == "False"
+
+
+def test_the_table_by_setting_takes_numpys_median_without_importing_numpy_ma():
+    """The table's median was NumPy's, whose first call imports numpy.ma: 16 ms of CPU that
+    nothing else in a sweep's process spends. Its median is still NumPy's, to the bit."""
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from formation.scenarios.spec.load import parse_toml, read_scenario_text\n"
+        "from formation.scenarios.sweep import Outcome, Status, by_setting, parse_axis\n"
+        "from formation.scenarios.sweep.variants import plan_sweep\n"
+        "text, source = read_scenario_text('lines_and_arcs')\n"
+        "axis = parse_axis('followers[0].l=0.8,1.0')\n"
+        "sweep = plan_sweep(parse_toml(text, source), source, [axis], 4)\n"
+        "rng = np.random.default_rng(3)\n"
+        "errors = rng.standard_normal(8) * 1e-3\n"
+        "outcomes = [Outcome(Status.OK, None, e, 0.5, 0.5, 0, 0, 0.0, 1.0, 0.1) for e in errors]\n"
+        "rows = by_setting(sweep, outcomes)\n"
+        "print('numpy.ma' in sys.modules)\n"
+        "assert [r.median_error for r in rows] == [float(np.median(errors[:4])),\n"
+        "    float(np.median(errors[4:]))]\n"
+    )
+    found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.strip() == "False"

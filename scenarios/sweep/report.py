@@ -2,11 +2,13 @@
 
 import csv
 import math
+import statistics
 from collections.abc import Sequence
 from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from formation.scenarios.sweep.grammar import Value
 from formation.scenarios.sweep.outcome import Outcome, Status
@@ -53,6 +55,14 @@ class SettingRow:
         return "—" if math.isnan(self.min_gap_m) else f"{self.min_gap_m:.3f} m"
 
 
+def _median(values: NDArray[np.float64]) -> float:
+    """NumPy's median (NaN where one is NaN), without the 16 ms of CPU its first call spends
+    importing numpy.ma, which nothing else in a sweep's process imports."""
+    if np.isnan(values).any():
+        return math.nan
+    return float(statistics.median(values.tolist()))
+
+
 def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
     rows: dict[tuple[Value, ...], list[Outcome]] = {}
     for variant, outcome in zip(sweep.variants, outcomes, strict=True):
@@ -70,7 +80,7 @@ def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
                 label or "as set",
                 len(group),
                 len(group) - len(ok),
-                float(np.median(errors)),
+                _median(errors),
                 float(np.max(errors)),
                 float(np.nanmin(gaps)) if not np.all(np.isnan(gaps)) else math.nan,
                 sum(o.collisions for o in ok),
