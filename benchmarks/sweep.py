@@ -4,8 +4,10 @@ seeds, on ``--workers`` local workers, without figures. The two commands alterna
 ``--repeats`` times (after one of each that fills the compile and bytecode caches); each one's
 wall time and CPU time (user + system, its workers' included) are measured, and the ratio of
 the medians is the sweep's cost in runs (and the medians' difference in CPU over the variants,
-what each costs beyond a run's start-up). Prints JSON; ``--out FILE`` also writes it
-(``benchmarks/results/sweep.json``)."""
+what each costs beyond a run's start-up). The machine's one-minute load average is kept too
+(its median over the repeats): the wall times are the share of the cores the commands got, and
+at a load above the cores the wall ratio nears the CPU one. Prints JSON; ``--out FILE`` also
+writes it (``benchmarks/results/sweep.json``)."""
 
 import argparse
 import os
@@ -58,6 +60,7 @@ def main() -> None:
     one = ["run", "lines_and_arcs", "--no-plots", "--force", "--out", "run"]
     runs: list[tuple[float, float]] = []
     sweeps: list[tuple[float, float]] = []
+    loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory() as name:
         folder = Path(name)
         _timed(one, folder)
@@ -65,6 +68,7 @@ def main() -> None:
         for _ in range(args.repeats):
             runs.append(_timed(one, folder))
             sweeps.append(_timed(sweep, folder))
+            loads.append(os.getloadavg()[0])
     variants = 4 * 4 * 2 * SEEDS
     wall = statistics.median(w for w, _ in sweeps), statistics.median(w for w, _ in runs)
     cpu = statistics.median(c for _, c in sweeps), statistics.median(c for _, c in runs)
@@ -80,6 +84,7 @@ def main() -> None:
         "sweep_over_run_cpu": cpu[0] / cpu[1],
         "extra_cpu_per_variant_s": (cpu[0] - cpu[1]) / variants,
         "target_wall_ratio": TARGET_RATIO,
+        "load_average": statistics.median(loads),
     }
     report(result, args.out)
 

@@ -55,8 +55,8 @@ def sweep_bullet(sweep: dict[str, Any]) -> str:
         f"{sweep['workers']} local workers takes {sweep['sweep_over_run_wall']:.1f}× the wall "
         f"time of one `formation run` of it ({sweep['sweep_over_run_cpu']:.1f}× its CPU time, "
         f"{1e3 * sweep['extra_cpu_per_variant_s']:.0f} ms of CPU a variant beyond the run's), "
-        f"against a target of {sweep['target_wall_ratio']:g}× the wall time "
-        "(`benchmarks/sweep.py`);"
+        f"against a target of {sweep['target_wall_ratio']:g}× the wall time, at a load "
+        f"average of {sweep['load_average']:.1f} (`benchmarks/sweep.py`);"
     )
 
 
