@@ -176,6 +176,33 @@ def test_a_batch_equals_its_rollouts_one_by_one(backend):
     assert not np.array_equal(batch[0].pose, batch[2].pose)
 
 
+def test_a_batch_draws_each_seeds_noise_once_and_equals_its_rollouts_one_by_one(monkeypatch):
+    """A sweep's variants of one noise seed (its other axes' values) drew the same noise anew
+    each, a millisecond a variant: a batch now draws a seed's once, each rollout still equal
+    to its own run."""
+    from formation.control.engine.simulator import BatchRun
+    from formation.control.laws.sensing import Sensing
+
+    settings = LoopSettings(sensing=Sensing(noise_l=0.01, noise_psi=0.01, seed=1), rate=50.0)
+    shapes = [np.array([[1.0 + 0.1 * k, 2.4], [1.0, -2.4], [1.0, 1.0]]) for k in range(3)]
+    variants = [BatchRun(START, desired=w, seed=seed) for seed in (3, 4) for w in shapes]
+    simulator = Simulator(DIAMOND, settings, backend="c")
+    draws = []
+    own = Sensing.noise
+    monkeypatch.setattr(Sensing, "noise", lambda self, *a: draws.append(self.seed) or own(self, *a))
+    batch = simulator.run_batch(MOTION, 0.01, 300, variants)
+    assert draws == [3, 4]
+    for variant, one in zip(variants, batch, strict=True):
+        sensing = Sensing(noise_l=0.01, noise_psi=0.01, seed=variant.seed)
+        seeded = LoopSettings(sensing=sensing, rate=50.0)
+        alone = Simulator(DIAMOND, seeded, backend="c").run(
+            MOTION, START, 0.01, 300, variant.desired
+        )
+        np.testing.assert_array_equal(one.pose, alone.pose)
+        np.testing.assert_array_equal(one.control, alone.control)
+    assert not np.array_equal(batch[0].pose, batch[3].pose)  # the seeds differ
+
+
 def test_shape_rates_fed_forward_make_errors_decay_during_ramps():
     """With the desired shapes' rates fed forward (l̇ = α1 (l_d − l) + l̇_d and the same for ψ
     and for l–l's distances), the shape errors decay as exp(−α t) while the shapes ramp, as

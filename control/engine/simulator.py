@@ -159,7 +159,8 @@ class Simulator:
             if len(applied) > 1:  # followers, whose memory holds the applied command
                 decisions[:, Decision.APPLIED_V : Decision.APPLIED_W + 1] = applied[1:]
             data = replace(data, decisions=decisions, leader_command=np.array(applied[0]))
-        return self._run(data, lead, dt, steps, variant, start_time)
+        sampling = self.sampling(lead, dt, steps)
+        return self._run(data, lead, dt, steps, variant, sampling, start_time)
 
     def run_batch(
         self, motion: LeaderMotion, dt: float, steps: int, variants: Sequence["BatchRun"]
@@ -167,17 +168,20 @@ class Simulator:
         """One rollout of each of ``variants`` of this formation (its start, shapes, gains,
         noise seed, obstacles: by default the settings', moving discs moving), the leader
         driven by ``motion``: the formation's data is edited between rollouts, nothing is built
-        or compiled again."""
+        or compiled again, and the noise of one seed is drawn once."""
         check_steps(dt, steps)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
         runs = []
+        samplings: dict[int | None, Sampling | None] = {}
         for variant in variants:
             data = self.data
             if variant.gains is not None:
                 gains = np.array(data.gains)
                 gains[:, 1:] = np.asarray(variant.gains, dtype=float).reshape(-1, 2)
                 data = replace(data, gains=gains)
-            runs.append(self._run(data, lead, dt, steps, variant))
+            if variant.seed not in samplings:
+                samplings[variant.seed] = self.sampling(lead, dt, steps, variant.seed)
+            runs.append(self._run(data, lead, dt, steps, variant, samplings[variant.seed]))
         return runs
 
     def _run(
@@ -187,6 +191,7 @@ class Simulator:
         dt: float,
         steps: int,
         variant: "BatchRun",
+        sampling: Sampling | None,
         start_time: float = 0.0,
     ) -> Trajectory:
         pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)
@@ -195,7 +200,6 @@ class Simulator:
         if obstacles is None:  # moving discs where they are at each step, still ones as rows
             obstacles = obstacle_rows(self.settings.obstacles, dt, steps, start_time)
         discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
-        sampling = self.sampling(lead, dt, steps, variant.seed)
         if self.engine is not None:
             out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling, records(data))
         else:
