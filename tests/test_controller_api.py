@@ -15,6 +15,7 @@ from formation.control.laws.slots import DECISIONS
 from formation.scenarios.cli.command import main
 
 HARNESS = Path(__file__).parent / "controller_fuzz.c"
+HOLD = Path(__file__).parent / "controller_hold.c"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 SANITIZED = ["-O0", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 
@@ -167,3 +168,17 @@ def test_the_header_is_cxx_ready_and_its_structures_hold_no_casadi_type(tmp_path
     for name in ("ERROR_PARAMETER", "ERROR_MEASUREMENT", "ERROR_COMMAND", "ERROR_STATE"):
         assert f"FORMATION_{name} = " in header
     assert all(f"FORMATION_SHARED_{n}:" in header for n in ("V_MAX", "V_MIN", "A_MAX", "BODY"))
+
+
+def test_a_state_the_stop_hold_made_on_the_obstacle_law_is_taken(tmp_path):
+    """A switching follower on the obstacle law whose leader stops: the hold uses no obstacle
+    while switching's mode stays. The state check refused that state, its own (the step
+    returned FORMATION_ERROR_STATE from the tick the hold began: 350 of 400 steps)."""
+    folder = _export(tmp_path / "c")
+    shutil.copy(HOLD, folder / HOLD.name)
+    subprocess.run(
+        ["cc", *STRICT, "-o", "hold", HOLD.name, "formation_controller.c", "-lm"],
+        cwd=folder,
+        check=True,
+    )
+    assert _counts(folder / "hold") == {"refused": 0}

@@ -104,8 +104,8 @@ static int formation_in_domain(long long k, casadi_real x, casadi_real d) {
 
 /* The state as init and step leave it: its memory finite, each slot within its domain, a
  * command applied for both or neither of [v, w], and a switching configuration's mode one
- * that the obstacle last used agrees with (0: none; another configuration's memory holds no
- * mode, and it uses no obstacle). */
+ * that the obstacle last used agrees with (0: none; none while the stop hold holds; another
+ * configuration's memory holds no mode, and it uses no obstacle). */
 static int formation_check_state(const formation_follower* f, const formation_state* s) {
   long long k;
   if (!formation_within(s->decisions, FORMATION_DECISIONS, FORMATION_MAX_MEMORY) ||
@@ -117,8 +117,11 @@ static int formation_check_state(const formation_follower* f, const formation_st
       (s->decisions[FORMATION_DECISION_APPLIED_W] == (casadi_real)FORMATION_NO_COMMAND))
     return 0;
 #if FORMATION_SWITCHING
+  /* The stop hold uses no obstacle while it holds, and switching's mode stays. */
   if (formation_config_switches[f->config])
-    return s->obstacle == s->decisions[FORMATION_DECISION_MODE] - 1;
+    return s->obstacle == s->decisions[FORMATION_DECISION_MODE] - 1 ||
+           (s->obstacle == -1 && formation_config_stops[f->config] &&
+            s->decisions[FORMATION_DECISION_STOP] == 1);
 #endif
   return s->obstacle == -1;
 }
