@@ -106,6 +106,10 @@ class FootprintPlanner(PathPlanner):
         super().__init__(problem, verbose=verbose, progress=progress, solver=solver)
 
     @property
+    def places(self) -> tuple[Place, ...]:
+        return self.footprint.places
+
+    @property
     def recipe(self) -> FootprintRecipe:
         return FootprintRecipe(self.structure, self.footprint)
 

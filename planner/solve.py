@@ -214,6 +214,23 @@ class Planner:
         worst = max(float(np.max(v, initial=-np.inf)) for v in gaps)
         return bool(np.all(np.isfinite(x)) and worst <= HANDOVER_VIOLATION)
 
+    @property
+    def places(self) -> tuple[tuple[float, float], ...]:
+        """Points in the leader's frame (m) whose NLP rows keep them clear of the discs besides
+        the leader's own position: none here."""
+        return ()
+
+    def _clear(self, problem: PlanningProblem, w: NDArray[np.float64]) -> bool:
+        """Whether the start ``w`` keeps the leader and :attr:`places` clear of the discs at
+        every position (:func:`~.solvers.clear_of`)."""
+        tr = self.transcription
+        if problem.walls:
+            return False
+        p = np.zeros(tr.n_params)
+        p[0] = problem.duration
+        poses = tr.in_time_order(w[tr.node_index], tr.point_values(w, p))[:, :3]
+        return clear_of(problem, poses, tr.position_times(problem.duration), self.places)
+
     def _sagitta(self, problem: PlanningProblem) -> NDArray[np.float64]:
         """Per obstacle, how deep a path wrapping the grown disc dips between two neighbouring
         constraint points: ``s² / (8 ρ)`` with ``s`` their spacing at the guessed speed."""
@@ -267,7 +284,7 @@ class Planner:
         else:
             w, xy = self._guess(problem)
             guess = dict(x0=w)
-        clear = warm is not None and clear_of(problem, warm.solution[tr.node_index][:, :2])
+        clear = warm is not None and self._clear(problem, warm.solution)
         # The walls' lines, from the positions solved for last; none to derive without walls.
         planes = None if xy is None or not problem.walls else tr.planes_for(problem, xy)
         iterations = tightenings = moves = 0

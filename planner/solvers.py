@@ -37,22 +37,34 @@ CLEAR_MU = 1e-7
 Measured on crossing_turn's and crossing_walk's re-solves: such re-solves took 25 % fewer
 iterations than from :data:`WARM_MU` (3 rather than 5 on crossing_turn's straight runs), those
 near a disc 11 % more (Fatrop reads no multipliers from CasADi, only the primal start)."""
-CLEAR_M = 1.0
-"""m: a warm start whose nodes keep this far beyond every grown disc over the horizon is clear
-of them (:data:`CLEAR_MU`)."""
+CLEAR_M = 0.1
+"""m: a warm start whose leader and followers' places keep this far beyond every grown disc at
+each of its positions over the horizon is clear of them (:data:`CLEAR_MU`)."""
 
 
-def clear_of(problem: PlanningProblem, nodes: NDArray[np.float64]) -> bool:
-    """Whether the positions ``nodes`` (N+1, 2) of a start at the mesh's times keep
-    :data:`CLEAR_M` beyond every grown disc of ``problem`` (never with walls)."""
+def clear_of(
+    problem: PlanningProblem,
+    poses: NDArray[np.float64],
+    times: NDArray[np.float64],
+    places: tuple[tuple[float, float], ...] = (),
+) -> bool:
+    """Whether the leader at ``poses`` (P, 3) of a start, at ``times`` (P,), and the
+    ``places`` (in its frame) keep :data:`CLEAR_M` beyond every grown disc of ``problem``
+    (never with walls)."""
     if problem.walls:
         return False
-    t = np.linspace(0.0, problem.duration, len(nodes))
-    return all(
-        float(np.linalg.norm(nodes - o.center_at(t), axis=1).min())
-        > problem.grown_radius(o) + CLEAR_M
-        for o in problem.obstacles
-    )
+    if not problem.obstacles:
+        return True
+    offsets = np.array([(0.0, 0.0), *places])
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    x = poses[None, :, 0] + offsets[:, :1] * c - offsets[:, 1:] * s
+    y = poses[None, :, 1] + offsets[:, :1] * s + offsets[:, 1:] * c
+    for o in problem.obstacles:
+        centre = o.center_at(times)
+        gap = np.hypot(x - centre[:, 0], y - centre[:, 1]).min() - problem.grown_radius(o)
+        if float(gap) <= CLEAR_M:
+            return False
+    return True
 
 
 def fatrop_options(

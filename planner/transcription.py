@@ -258,6 +258,12 @@ class Transcription:
         staged = np.concatenate([points, nodes[1:, None, :]], axis=1)
         return staged.reshape(-1, nodes.shape[1])
 
+    def position_times(self, duration: float) -> NDArray[np.float64]:
+        """The times (P,) of the positions in time order over a horizon of ``duration`` s."""
+        n, tau = self.structure.intervals, self.scheme.tau
+        local = np.append(tau[1:], 1.0)
+        return np.asarray((np.arange(n)[:, None] + local[None, :]).ravel() * duration / n)
+
     def params(
         self,
         problem: PlanningProblem,

@@ -14,7 +14,7 @@ from formation.planner.guess import passing
 from formation.planner.passing import guessed, near_disc, solve_on_merit
 from formation.planner.receding import ARRIVAL_SLACK_S, _shifted, arriving_clear
 from formation.planner.solve import PlanError
-from formation.planner.solvers import Solver
+from formation.planner.solvers import CLEAR_M, Solver, clear_of
 
 PLACES = Footprint(((-1.0, 0.5), (-1.0, -0.5)))
 
@@ -163,3 +163,37 @@ def test_a_warm_start_clear_of_the_discs_begins_at_a_small_barrier():
     cold = planner.solve(later)
     assert warm.iterations <= 3
     assert warm.cost == pytest.approx(cold.cost, rel=1e-7)
+
+
+def test_a_warm_start_passing_a_disc_within_a_metre_but_clear_begins_at_a_small_barrier():
+    """crossing_turn's re-solves past its disc, the disc behind but within a metre of the
+    shifted plan's nodes, took 5 Fatrop iterations from the barrier of a start near a disc; a
+    start whose leader and places keep :data:`CLEAR_M` beyond every disc at each position
+    takes 3, to the plan the cold solve finds."""
+    disc = Disc((5.0, 1.7), 0.5, (0.0, 0.02))  # 0.85 m beyond the leader, 0.35 m the places
+    problem = _problem(disc, goal=(20.0, 0.0, 0.0), duration=30.0)
+    planner = FootprintPlanner(problem, footprint=PLACES)
+    first = planner.solve(problem)
+    pose = first.pose_at([0.5])[0]
+    later = replace(
+        problem,
+        start=tuple(map(float, pose)),
+        duration=problem.duration - 0.5,
+        obstacles=tuple(o.at(0.5) for o in problem.obstacles),
+    )
+    warm = planner.solve(later, warm=_shifted(planner, first, 0.5, later))
+    cold = planner.solve(later)
+    assert warm.iterations <= 3
+    assert warm.cost == pytest.approx(cold.cost, rel=1e-7)
+
+
+def test_a_start_is_clear_only_if_every_place_keeps_clear_of_the_discs():
+    """The leader far from a disc, a place within :data:`CLEAR_M` of it: not clear."""
+    problem = _problem(Disc((5.0, 2.0), 0.5))
+    grown = problem.grown_radius(problem.obstacles[0])
+    times = np.linspace(0.0, problem.duration, 11)
+    poses = np.column_stack([np.linspace(0.0, 10.0, 11), np.zeros(11), np.zeros(11)])
+    place = (0.0, 2.0 - grown - 0.5 * CLEAR_M)
+    assert clear_of(problem, poses, times)
+    assert not clear_of(problem, poses, times, (place,))
+    assert clear_of(problem, poses, times, ((0.0, -place[1]),))
