@@ -4,6 +4,7 @@ polynomial too: its minimum over [0, 1] is at an end or at a real root of its de
 distance to a wall's edge is the smallest of the distances to its two corners and, where the
 path's projection falls on the edge, the distance to the edge's line (a polynomial again)."""
 
+import functools
 import math
 from typing import Any
 
@@ -18,18 +19,29 @@ _TOL = 1e-9
 def monomials(tau: NDArray[np.float64], nodes: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficients ``(N, d+1, 2)``, highest power first, of the polynomials through ``nodes``
     ``(N, d+1, 2)`` at the points ``tau`` (d+1,)."""
-    vander = np.vander(tau, len(tau))
-    flat = nodes.transpose(1, 0, 2).reshape(len(tau), -1)
-    coefficients = np.linalg.solve(vander, flat)
-    return np.asarray(coefficients.reshape(len(tau), -1, 2).transpose(1, 0, 2), dtype=float)
+    coefficients = np.einsum("ij,njx->nix", _inverse_vander(tuple(map(float, tau))), nodes)
+    return np.asarray(coefficients, dtype=float)
+
+
+@functools.cache
+def _inverse_vander(tau: tuple[float, ...]) -> NDArray[np.float64]:
+    return np.asarray(np.linalg.inv(np.vander(np.array(tau), len(tau))))
 
 
 def _squares(rows: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficients ``(N, 2m − 1)`` of the squares of the polynomials ``rows`` (N, m)."""
-    n, m = rows.shape
-    out: NDArray[np.float64] = np.zeros((n, 2 * m - 1))
+    m = rows.shape[1]
+    products = (rows[:, :, None] * rows[:, None, :]).reshape(len(rows), m * m)
+    return np.asarray(products @ _diagonals(m))
+
+
+@functools.cache
+def _diagonals(m: int) -> NDArray[np.float64]:
+    """``(m², 2m − 1)``: which power each product of two of ``m`` coefficients adds to."""
+    out = np.zeros((m * m, 2 * m - 1))
     for i in range(m):
-        out[:, i : i + m] += rows[:, i : i + 1] * rows
+        for j in range(m):
+            out[i * m + j, i + j] = 1.0
     return out
 
 
@@ -40,10 +52,25 @@ def least_on_interval(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     least: NDArray[np.float64] = np.minimum(poly.sum(axis=1), poly[:, -1])  # τ = 1 and 0
     if m < 3:
         return least
+    if m == 3:  # a quadratic: its one stationary point in closed form
+        return np.minimum(least, _quadratic_least(poly))
     tau = _unit_roots(poly[:, :-1] * np.arange(m - 1, 0, -1))  # where the slope is 0
-    values = np.where(np.isnan(tau), np.inf, _horner(poly, np.nan_to_num(tau)))
+    missing = np.isnan(tau)
+    values = np.where(missing, np.inf, _horner(poly, np.where(missing, 0.0, tau)))
     lowest: NDArray[np.float64] = np.minimum(least, values.min(axis=1))
     return lowest
+
+
+def _quadratic_least(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per row ``(a, b, c)`` of ``poly`` its value at its stationary point ``−b / 2a`` where
+    that is in [0, 1] (within :data:`_TOL`, clipped to it), else inf: what the roots of the
+    general case give."""
+    a, b, c = poly[:, 0], poly[:, 1], poly[:, 2]
+    full = np.abs(2.0 * a) > 1e-300
+    tau = -b / np.where(full, 2.0 * a, 1.0)
+    keep = full & (tau >= -_TOL) & (tau <= 1 + _TOL)
+    tau = np.clip(tau, 0.0, 1.0)
+    return np.where(keep, (a * tau + b) * tau + c, np.inf)
 
 
 def point_distance(
@@ -76,13 +103,19 @@ def point_distance(
 def _bernstein(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """The Bernstein coefficients on [0, 1] of the rows of ``poly`` (N, m), highest power
     first: each polynomial lies within their range there."""
-    n = poly.shape[1] - 1
+    coefficients: NDArray[np.float64] = poly @ _to_bernstein(poly.shape[1] - 1)
+    return coefficients
+
+
+@functools.cache
+def _to_bernstein(n: int) -> NDArray[np.float64]:
+    """``(n+1, n+1)``: a degree-``n`` polynomial's coefficients, highest power first, to its
+    Bernstein coefficients on [0, 1]."""
     change = np.array(
         [[math.comb(k, i) / math.comb(n, i) if i <= k else 0.0 for i in range(n + 1)]
          for k in range(n + 1)]
     )  # fmt: skip
-    coefficients: NDArray[np.float64] = poly[:, ::-1] @ change.T
-    return coefficients
+    return np.asarray(change.T[::-1])
 
 
 def _unit_roots(polys: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -1,6 +1,7 @@
 """Collocation on [0, 1]: the points, the Lagrange basis and the coefficients of a direct
 collocation transcription (derivatives at the points, continuity at τ = 1, quadrature)."""
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -10,14 +11,17 @@ from numpy.typing import ArrayLike, NDArray
 
 def lagrange_basis(nodes: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
     """Lagrange basis polynomials of ``nodes`` (n,) evaluated at ``tau`` (m,): shape (m, n)."""
-    x = np.asarray(nodes, dtype=float)
-    t = np.atleast_1d(np.asarray(tau, dtype=float))[:, None]
-    basis = np.ones((t.shape[0], x.size))
-    for j in range(x.size):
-        for r in range(x.size):
-            if r != j:
-                basis[:, j] *= (t[:, 0] - x[r]) / (x[j] - x[r])
+    x = tuple(float(v) for v in np.ravel(nodes))
+    t = np.atleast_1d(np.asarray(tau, dtype=float))
+    basis: NDArray[np.float64] = np.vander(t, len(x)) @ _basis_coefficients(x)
     return basis
+
+
+@functools.cache
+def _basis_coefficients(nodes: tuple[float, ...]) -> NDArray[np.float64]:
+    """``(n, n)``: column ``j`` the coefficients, highest power first, of the Lagrange basis
+    polynomial that is 1 at ``nodes[j]`` and 0 at the others."""
+    return np.asarray(np.linalg.inv(np.vander(np.array(nodes), len(nodes))))
 
 
 @dataclass(frozen=True)
