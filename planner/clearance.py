@@ -93,8 +93,14 @@ def point_distance(
         dy[:, -2] -= drift[1] * h
     squared = _squares(dx) + _squares(dy)
     best = float(np.minimum(squared.sum(axis=1), squared[:, -1]).min())  # at τ = 1 and 0
-    # An interval whose least Bernstein coefficient is above that cannot come nearer.
-    near = _bernstein(squared).min(axis=1) <= best + 1e-9 * (1.0 + abs(best))
+    # An interval whose least Bernstein coefficient is above that cannot come nearer, nor
+    # one whose least is an end's: its polynomial keeps above that end's value.
+    bernstein = _bernstein(squared)
+    if bernstein.shape[1] < 3:
+        return float(np.sqrt(max(best, 0.0)))
+    inner = bernstein[:, 1:-1].min(axis=1)
+    ends = np.minimum(bernstein[:, 0], bernstein[:, -1])
+    near = (inner <= best + 1e-9 * (1.0 + abs(best))) & (inner < ends)
     if near.any():
         best = min(best, float(least_on_interval(squared[near]).min()))
     return float(np.sqrt(max(best, 0.0)))
