@@ -11,17 +11,19 @@ from numpy.typing import ArrayLike, NDArray
 
 def lagrange_basis(nodes: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
     """Lagrange basis polynomials of ``nodes`` (n,) evaluated at ``tau`` (m,): shape (m, n)."""
-    x = tuple(float(v) for v in np.ravel(nodes))
+    x = np.ascontiguousarray(nodes, dtype=float).ravel()
     t = np.atleast_1d(np.asarray(tau, dtype=float))
-    basis: NDArray[np.float64] = np.vander(t, len(x)) @ _basis_coefficients(x)
+    powers = t[:, None] ** np.arange(x.size - 1, -1, -1)
+    basis: NDArray[np.float64] = powers @ _basis_coefficients(x.tobytes())
     return basis
 
 
 @functools.cache
-def _basis_coefficients(nodes: tuple[float, ...]) -> NDArray[np.float64]:
+def _basis_coefficients(nodes: bytes) -> NDArray[np.float64]:
     """``(n, n)``: column ``j`` the coefficients, highest power first, of the Lagrange basis
-    polynomial that is 1 at ``nodes[j]`` and 0 at the others."""
-    return np.asarray(np.linalg.inv(np.vander(np.array(nodes), len(nodes))))
+    polynomial that is 1 at the ``j``-th of ``nodes`` (float64 bytes) and 0 at the others."""
+    x = np.frombuffer(nodes, dtype=float)
+    return np.asarray(np.linalg.inv(np.vander(x, x.size)))
 
 
 @dataclass(frozen=True)
