@@ -8,7 +8,9 @@ time (``time.process_time``) per re-solve, median, rockit's over the planner's a
 CPU medians. Then ``crossing_turn``'s
 receding plan (a built-in, its footprint planner replanning every 0.5 s from where the driven
 leader measures itself), its build not timed: its re-solves' wall-clock and CPU medians, and
-its CPU time per re-solve (median of ``--turns`` runs' means). JSON."""
+its CPU time per re-solve (median of ``--turns`` runs' means); and, robust to the machine's
+load, each of the last run's warm re-solves solved again ``--repeats`` times from its own
+warm start (its plan in force shifted), the least CPU time of each, their median. JSON."""
 
 import argparse
 import functools
@@ -24,8 +26,15 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 
 from formation.planner import Planner  # noqa: E402
+from formation.planner.footprint import FootprintPlanner, footprint_of  # noqa: E402
 from formation.planner.problem import PlanningProblem  # noqa: E402
-from formation.planner.receding import Replanning, plan_receding  # noqa: E402
+from formation.planner.receding import (  # noqa: E402
+    RecedingPlan,
+    Replanning,
+    _shifted,
+    plan_receding,
+)
+from formation.planner.result import PlanResult  # noqa: E402
 from formation.scenarios.jobs.pipeline import plan_leader  # noqa: E402
 from formation.scenarios.spec.load import load_scenario  # noqa: E402
 
@@ -57,14 +66,45 @@ def _summary(times: list[float], cpu: list[float] | None = None) -> dict[str, fl
     return found
 
 
-def crossing_turn(runs: int) -> dict[str, Any]:
+def replayed(
+    planner: Planner, problem: PlanningProblem, receding: RecedingPlan, repeats: int
+) -> list[float]:
+    """Per re-solve of ``receding`` that followed a plan, the least CPU time (s) of
+    ``repeats`` solves of its problem (``problem`` from the plan's start, over its horizon,
+    among the discs as predicted then) from the plan before it shifted."""
+    least = []
+    plans, starts = receding.plans, receding.starts
+    for i in range(1, len(plans)):
+        before, plan, since, t = plans[i - 1], plans[i], starts[i - 1], starts[i]
+        if not (isinstance(before, PlanResult) and isinstance(plan, PlanResult)):
+            continue
+        x, y, heading = (float(v) for v in plan.state[0, :3])
+        sub = replace(
+            problem,
+            start=(x, y, heading),
+            duration=plan.duration,
+            obstacles=receding.predictions[i],
+        )
+        warm = _shifted(planner, before, t - since, sub)
+        times = []
+        for _ in range(repeats):
+            used = time.process_time()
+            planner.solve(sub, warm=warm)
+            times.append(time.process_time() - used)
+        least.append(min(times))
+    return least
+
+
+def crossing_turn(runs: int, repeats: int) -> dict[str, Any]:
     """``crossing_turn``'s re-solves over ``runs`` receding plans (a first, untimed, builds the
     planner): per run the median wall clock and CPU time of its re-solves and their mean CPU
-    time; the medians of those over the runs."""
+    time; the medians of those over the runs; and the last run's re-solves replayed
+    (:func:`replayed`)."""
     scenario = load_scenario("crossing_turn")
     plan_leader(scenario)
     walls, cpus, means = [], [], []
     replans = compared = failures = 0
+    receding: RecedingPlan | None = None
     for _ in range(runs):
         receding = plan_leader(scenario).receding
         assert receding is not None
@@ -72,6 +112,10 @@ def crossing_turn(runs: int) -> dict[str, Any]:
         cpus.append(statistics.median(receding.cpu_times))
         means.append(statistics.fmean(receding.cpu_times))
         replans, compared, failures = receding.replans, receding.compared, receding.failures
+    assert receding is not None and scenario.planning is not None
+    footprint = footprint_of(scenario.formation, scenario.initial_poses())
+    planner = FootprintPlanner(scenario.planning, footprint=footprint)
+    least = replayed(planner, scenario.planning, receding, repeats)
     return {
         "runs": runs,
         "replans": replans,
@@ -80,6 +124,9 @@ def crossing_turn(runs: int) -> dict[str, Any]:
         "median_s": statistics.median(walls),
         "cpu_median_s": statistics.median(cpus),
         "cpu_per_replan_s": statistics.median(means),
+        "replayed": len(least),
+        "repeats": repeats,
+        "replayed_cpu_median_s": statistics.median(least),
     }
 
 
@@ -113,6 +160,9 @@ def main() -> None:
     parser.add_argument("--every", type=float, default=0.5)
     parser.add_argument("--rockit-solves", type=int, default=6)
     parser.add_argument("--turns", type=int, default=5, help="crossing_turn's timed runs")
+    parser.add_argument(
+        "--repeats", type=int, default=5, help="solves of each replayed crossing_turn re-solve"
+    )
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
     base = problem(50)
@@ -146,7 +196,7 @@ def main() -> None:
         row["rockit"] = _summary(rockit, rockit_cpu) | {"failed_at_s": failed}
         for side in ("warm", "cold"):  # CPU-time ratios of the medians
             row[f"rockit_over_{side}"] = row["rockit"]["cpu_median_s"] / row[side]["cpu_median_s"]
-    row["crossing_turn"] = crossing_turn(args.turns)
+    row["crossing_turn"] = crossing_turn(args.turns, args.repeats)
     text = json.dumps(row, indent=2)
     print(text)
     if args.out is not None:
