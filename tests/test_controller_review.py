@@ -135,7 +135,9 @@ def test_the_defaults_helper_fills_the_documented_defaults(review):
     }
     got = [float(x) for x in numbers]
     got[Shared.V_MAX], got[Shared.W_MAX] = NO_LIMIT, NO_LIMIT  # the limits set after it
-    float_build = "casadi_real float" in (review.parent / "formation_controller.h").read_text()
+    float_build = (
+        "typedef float formation_real" in (review.parent / "formation_controller.h").read_text()
+    )
     want = [
         math.copysign(math.inf, d) if float_build and abs(d) == NO_LIMIT else d for d in defaults()
     ]

@@ -107,7 +107,7 @@ def test_an_export_of_only_the_scenarios_configurations_replays_it_in_their_memo
 
 def test_the_float_controller_stays_within_its_bound(tmp_path):
     out = export(tmp_path, "obstacle_line", "--float")
-    assert "#define casadi_real float" in (out / "formation_controller.h").read_text()
+    assert "typedef float formation_real;" in (out / "formation_controller.h").read_text()
     make(out, "replay")
     done = subprocess.run(["./replay"], cwd=out, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
