@@ -28,8 +28,8 @@ def memory_size(config: Config) -> int:
 
 def memory_stride(chosen: Iterable[Config]) -> int:
     """The slots each follower of a formation of ``chosen`` configurations is given: the most
-    any needs (0 for none)."""
-    return max((memory_size(config) for config in chosen), default=0)
+    any needs (0 for none); each configuration sized once (a formation repeats a few)."""
+    return max((memory_size(config) for config in set(chosen)), default=0)
 
 
 def memory_sizes() -> dict[Config, int]:
