@@ -91,7 +91,7 @@ def test_stage_kernels_equal_the_follower_kernels(index: int, limits: bool) -> N
     shared = _shared(limits)
     assert free_of_limits(shared) is not limits
     stage = KERNELS.stages[stage_id(config, free_of_limits(shared))]
-    decider = KERNELS.deciders[index]
+    decider = KERNELS.deciders[stage_id(config, free_of_limits(shared))]
     for seed in range(4):
         x = _inputs(seed, shared, memory_size(config))
         tau = float(x["tau"])
@@ -121,7 +121,8 @@ def test_any_limit_set_is_not_free() -> None:
 
 def test_stage_kernels_are_named_and_sized_from_the_interface() -> None:
     index = configs().index(Config(Kind.TRAIL))  # its memory is the whole layout
-    stage, decider = KERNELS.stages[stage_id(configs()[index], False)], KERNELS.deciders[index]
+    limited = stage_id(configs()[index], False)
+    stage, decider = KERNELS.stages[limited], KERNELS.deciders[limited]
     for kernel in (stage, decider):
         assert kernel.name_in() == [p.label for p in StageIn]
         assert [kernel.size1_in(i) for i in range(kernel.n_in())] == [p.size for p in StageIn]
@@ -134,10 +135,9 @@ def test_every_kernel_carries_its_configurations_own_memory() -> None:
     sizes = []
     for config in configs():
         size = memory_size(config)
-        index = configs().index(config)
         kernels = [KERNELS.followers[kernel_id(config, d)] for d in (False, True)]
         kernels += [KERNELS.stages[stage_id(config, f)] for f in (False, True)]
-        kernels.append(KERNELS.deciders[index])
+        kernels += [KERNELS.deciders[stage_id(config, f)] for f in (False, True)]
         for kernel in kernels:
             assert kernel.size1_in("decisions") == size, (config, kernel.name())
             if "decided" in kernel.name_out():

@@ -42,6 +42,9 @@ typedef struct {
   const casadi_real** table;
   casadi_real** outs;
   double h, tau;
+  /* Whether every follower decides by its deciding stage kernel from that table (exact
+   * measurements, none switching, the safety filter off): formation_direct_pass. */
+  int direct;
   /* The safety filter's: every robot's last applied command (R, 2), the lead robot's (its
    * decision, as a follower's is in its decisions) and whether a sampled leader holds it
    * (the filter changed it at the last tick); this step's obstacles and a step before. */
@@ -350,9 +353,60 @@ static int formation_direct(const formation_problem* p, formation_work* wk, cons
   res[FORMATION_OUT_DECIDED] = decided;
   res[FORMATION_OUT_MODE] = code;
   res[FORMATION_OUT_OBSTACLE_INDEX] = index;
-  if (formation_decider_by_id(p->kernel[j], arg, res, wk->scratch.iw, wk->scratch.w)) return 1;
+  if (formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w)) return 1;
   memcpy(decisions + wk->memory * j, decided,
          sizeof(double) * (size_t)formation_config_memory[p->kernel[j]]);
+  return 0;
+}
+
+/* As formation_direct for every follower in topological order, at the poses wk->x (the
+ * pointer table's): each one's arguments copied from the table, but for its desired shape and
+ * the deciding pass's decisions, h and tau (0); its decisions, mode and obstacle kept as
+ * formation_pass keeps them. */
+static int formation_direct_pass(const formation_problem* p, formation_work* wk,
+    const double* wanted, double* decisions, double h, double* gap, signed char* mode,
+    int* used, double* nominal, signed char* filtered) {
+  const long long f = p->followers, memory = wk->memory, *order = p->order;
+  const long long* kernel = p->kernel;
+  const double tau = 0, obstacles = (double)p->obstacles;
+  const double* want;
+  double decided[FORMATION_DECISIONS], code = 0, index = -1, *mine;
+  const double* arg[ARGS];
+  double* res[FORMATION_RESULTS];
+  long long n, j, me, k, slots;
+  res[FORMATION_OUT_DECIDED] = decided;
+  res[FORMATION_OUT_MODE] = &code;
+  res[FORMATION_OUT_OBSTACLE_INDEX] = &index;
+  for (n = 0; n < f; ++n) {
+    j = order[n];
+    me = j + 1;
+    want = wanted + DESIRED * j;
+    mine = decisions + memory * j;
+    memcpy(arg, wk->table + ARGS * j, sizeof arg);
+    formation_bearing(wk, j, want, tau);
+    arg[FORMATION_STAGE_IN_DESIRED] = want;
+    arg[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
+    arg[FORMATION_STAGE_IN_DECISIONS] = mine;
+    arg[FORMATION_STAGE_IN_H] = &h;
+    arg[FORMATION_STAGE_IN_TAU] = &tau;
+    res[FORMATION_OUT_COMMAND] = wk->u + 2 * me;
+    res[FORMATION_OUT_SIN_GAP] = FORMATION_AT(gap, me);
+    if (formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w))
+      return FORMATION_STATUS_KERNEL;
+    slots = formation_config_memory[kernel[j]];
+    for (k = 0; k < slots; ++k) mine[k] = decided[k];
+    wk->applied[2 * me] = mine[FORMATION_DECISION_APPLIED_V];
+    wk->applied[2 * me + 1] = mine[FORMATION_DECISION_APPLIED_W];
+    if (nominal) { nominal[2 * me] = wk->u[2 * me]; nominal[2 * me + 1] = wk->u[2 * me + 1]; }
+    /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
+    if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) || !(index >= -1 && index < obstacles))
+      return FORMATION_STATUS_CODE;
+    mode[me] = (signed char)code;
+    if (used) used[me] = (int)index;
+    if (filtered) filtered[me] = 0;
+    wk->table[ARGS * j + FORMATION_STAGE_IN_DESIRED] = want;
+    wk->table[ARGS * j + FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
+  }
   return 0;
 }
 
@@ -383,6 +437,9 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
     if (gap) gap[0] = 0.0;
     mode[0] = 0;
     if (used) used[0] = -1;
+    if (!s && wk->direct && x == wk->x)
+      return formation_direct_pass(p, wk, wanted, decisions, h, gap, mode, used, nominal,
+                                   filtered);
   }
   for (n = 0; n < p->followers; ++n) {
     j = p->order[n];
@@ -475,18 +532,23 @@ static void formation_bearing(formation_work* wk, long long j, const double* wan
  * computed once (into wk->trig) for its followers and its own slope. */
 static int formation_fast_pass(const formation_problem* p, formation_work* wk,
     const double* lead) {
+  const long long f = p->followers, *order = p->order, *stage = p->stage;
+  const casadi_real** table = wk->table;
+  casadi_real** outs = wk->outs;
+  const int filtering = formation_filtering(p);
+  const double tau = wk->tau;
   long long n, j;
   double status;
   formation_surroundings around;
   formation_grid_build(p, wk, wk->x);
-  if (formation_lead(p, wk, wk->x, lead, wk->tau, 0, NULL, NULL)) return 1;
+  if (formation_lead(p, wk, wk->x, lead, tau, 0, NULL, NULL)) return 1;
   formation_headings(p->robots, wk->x, wk->trig);
-  for (n = 0; n < p->followers; ++n) {
-    j = p->order[n];
-    formation_bearing(wk, j, wk->table[ARGS * j + FORMATION_STAGE_IN_DESIRED], wk->tau);
-    if (formation_stage_by_id(p->stage[j], wk->table + ARGS * j, wk->outs + STAGE_RESULTS * j,
+  for (n = 0; n < f; ++n) { /* the kernels write wk->u alone: what the loop reads stays put */
+    j = order[n];
+    formation_bearing(wk, j, table[ARGS * j + FORMATION_STAGE_IN_DESIRED], tau);
+    if (formation_stage_by_id(stage[j], table + ARGS * j, outs + STAGE_RESULTS * j,
                               wk->scratch.iw, wk->scratch.w)) return 1;
-    if (formation_filtering(p)) {
+    if (filtering) {
       formation_around(p, wk, wk->x, j + 1, &around);
       if (formation_filter_command(&wk->scratch, p->shared, &around, wk->u + 2 * (j + 1),
                                    wk->decisions + wk->memory * j + FORMATION_DECISION_APPLIED_V,
@@ -592,6 +654,8 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->bearing = wk->trig + 2 * r;
   wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;
+  wk->direct = !formation_filtering(p);
+  for (j = 0; j < f; ++j) wk->direct = wk->direct && !p->switching[j];
   memcpy(wk->decisions, p->decisions, sizeof(double) * memory * f);
   wk->leader_last[0] = wk->applied[0] = p->leader_command[0];
   wk->leader_last[1] = wk->applied[1] = p->leader_command[1];
@@ -734,7 +798,8 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
   }
   if (!status && out->samples == p->steps) {
     memcpy(wk->spare, wk->decisions, sizeof(double) * wk->memory * p->followers);
-    status = formation_pass(p, wk, out->pose + n * p->steps, NULL, p->lead + 6 * last + 4,
+    memcpy(wk->x, out->pose + n * p->steps, sizeof(double) * n); /* the pointer table's */
+    status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * last + 4,
                             ROW(p->desired, p->desired_stride, last),
                             ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,
                             FORMATION_AT(out->sin_gap, r * p->steps), out->mode + r * p->steps,

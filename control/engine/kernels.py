@@ -8,8 +8,9 @@ same functions; nothing about a formation's structure is in them.
   gains 3, obstacle 6, shared, decisions, h, tau) -> (velocity 2, sin_gap, decisions, mode,
   obstacle)`` (its decisions :func:`memory_size` slots, its configuration's own; each
   leader's pose and velocity apart, so the driver passes pointers into its arrays);
-- ``stage_<id>_<free>`` and ``decider_<id>``: the driver's stage kernels (:func:`_stage_kernel`,
-  inputs :class:`StageIn`), ``free`` of limits where the shared numbers set none; ``bearing``:
+- ``stage_<id>_<free>`` and ``decider_<id>_<free>``: the driver's stage kernels
+  (:func:`_stage_kernel`, inputs :class:`StageIn`), ``free`` of limits where the shared numbers
+  set none; ``bearing``:
   the desired bearing's cosine and sine at a stage, for the VM;
 - ``measure``: switching's measure for one obstacle, ``(pose, leader, desired, d, obstacle,
   shared)``;
@@ -151,10 +152,10 @@ def _stage_kernel(config: Config, free: bool, decides: bool = False) -> ca.Funct
     acceleration limit computed: where none is set, they change nothing). The desired
     bearing's cosine and sine at the stage (of ``ψ_d + τ ψ̇_d``) are used where the law holds
     a bearing and does not switch (:func:`takes_bearing`). Its output is :class:`StageOut`.
-    With ``decides``, the follower's whole control at the stage that decides (``free``
-    unused; :class:`FollowerOut`), as the follower kernel that decides gives it, from the same
-    inputs (the driver calls it where nothing else decides: an exact follower that does not
-    switch, the safety filter off)."""
+    With ``decides``, the follower's whole control at the stage that decides
+    (:class:`FollowerOut`), as the follower kernel that decides gives it, from the same inputs
+    (the driver calls it where nothing else decides: an exact follower that does not switch,
+    the safety filter off), ``free`` as above."""
     x = {p: ca.SX.sym(p.label, _port_size(p, config)) for p in StageIn}
 
     def posed(pose: StageIn, trig: StageIn) -> ca.SX:
@@ -177,12 +178,12 @@ def _stage_kernel(config: Config, free: bool, decides: bool = False) -> ca.Funct
         x[StageIn.H],
         x[StageIn.TAU],
     )
-    out = follower_control(config, decides, inputs, limits=decides or not free)
+    out = follower_control(config, decides, inputs, limits=not free)
     index = stage_id(config, free)
     names_in = [p.label for p in StageIn]
     if decides:
         return ca.Function(
-            f"formation_kernel_decider_{index // 2}",
+            f"formation_kernel_decider_{index // 2}_{index % 2}",
             list(x.values()),
             _follower_outputs(out),
             names_in,
@@ -299,8 +300,12 @@ class KernelSet:
 
     @cached_property
     def deciders(self) -> tuple[ca.Function, ...]:
-        """Deciding stage kernels by configuration index (:func:`_stage_kernel`)."""
-        return tuple(_stage_kernel(config, False, decides=True) for config in configs())
+        """Deciding stage kernels by :func:`stage_id` (:func:`_stage_kernel`)."""
+        return tuple(
+            _stage_kernel(config, free, decides=True)
+            for config in configs()
+            for free in (False, True)
+        )
 
     @cached_property
     def bearing(self) -> ca.Function:

@@ -141,7 +141,7 @@ def kernel_table(kernels: KernelSet) -> str:
 
 def stage_tables(kernels: KernelSet) -> str:
     """``switch`` es calling a stage kernel by its id (:func:`~.kernels.stage_id`), and a
-    deciding one by its configuration's index."""
+    deciding one by the same id."""
     values = {
         "STAGES": str(len(kernels.stages)),
         "STAGE_CASES": _cases(kernels.stages),

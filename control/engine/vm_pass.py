@@ -158,7 +158,7 @@ class FollowerPasses:
             else:
                 staged = _staged(k, given)
                 if decide:
-                    out = k.deciders[int(data.kernel[j])].call(staged)
+                    out = k.deciders[int(self.stages[j])].call(staged)
                 else:  # formation_fast_pass: the stage kernel
                     command = k.stages[int(self.stages[j])].call(staged)[StageOut.COMMAND]
                     out = [command, ca.SX(0.0), mine[:size], ca.SX(0.0), ca.SX(-1.0)]
