@@ -8,7 +8,9 @@ ratio is kept too). Each reference's poses and commands are checked against the 
 before its times count: the largest difference relative to the largest pose coordinate, which
 must stay under ``--tolerance`` (1e-12: the same arithmetic, rounding apart). The engine's
 output memory per robot-sample is measured by tracemalloc and, in a fresh process, by the
-growth of its resident set. Writes JSON with ``--out``."""
+growth of its resident set. The SoA loop's own time over NumPy's (``soa_over_numpy``) bounds
+what an engine calling the same scalar libm per robot can reach against NumPy. Writes JSON with
+``--out``."""
 
 import argparse
 import functools
@@ -100,6 +102,7 @@ def compare(
         "cpu_s": median,
         "engine_over_numpy": paired(times["engine"], times["numpy"]),
         "engine_over_soa": paired(times["engine"], times["soa"]),
+        "soa_over_numpy": paired(times["soa"], times["numpy"]),
         "medians_engine_over_numpy": median["engine"] / median["numpy"],
         "medians_engine_over_soa": median["engine"] / median["soa"],
         "max_relative_difference": gaps,
@@ -217,6 +220,11 @@ def main() -> None:
             str(r["steps"]): r["engine_over_soa"]
             for r in rows
             if r["robots"] == small and not r["limits"]
+        },
+        "soa_over_numpy": {
+            str(r["steps"]): r["soa_over_numpy"]
+            for r in rows
+            if r["robots"] == big and not r["limits"]
         },
         "numpy_robots": big,
         "soa_robots": small,
