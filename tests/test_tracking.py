@@ -117,7 +117,7 @@ def test_held_commands_drive_arcs_exactly():
         np.testing.assert_allclose(motion.pose[end], x, rtol=0, atol=1e-10)
     # The arc command that takes one pose to another, held, lands on it.
     target = motion.pose[np.searchsorted(motion.t, tick - 1e-12)]
-    back = held_motion(start, arc_command(np.array(start), target, tick)[None], tick)
+    back = held_motion(start, np.array([arc_command(start, target, tick)]), tick)
     np.testing.assert_allclose(back.pose[-1], target, rtol=0, atol=1e-12)
 
 
@@ -226,7 +226,8 @@ def test_the_gains_are_as_given_where_the_tick_is_short():
     feedforward = np.array([1.5, 0.3])
     at_50hz = kanayama(pose, reference, feedforward, Gains(), 0.02)
     np.testing.assert_array_equal(at_50hz, kanayama(pose, reference, feedforward, Gains()))
-    assert np.abs(kanayama(pose, reference, feedforward, Gains(), 0.2) - at_50hz).max() > 0.1
+    slow = kanayama(pose, reference, feedforward, Gains(), 0.2)
+    assert np.abs(np.subtract(slow, at_50hz)).max() > 0.1
 
 
 def test_a_leader_that_cannot_follow_its_plan_warns():

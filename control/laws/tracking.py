@@ -49,7 +49,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.model.leader import Driver, HeldMotion, arcs
+from formation.control.model.leader import Driver, HeldMotion, arc, sinc
 from formation.control.model.validation import positive
 
 
@@ -95,25 +95,23 @@ def wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.pi - np.mod(np.pi - angle, 2 * np.pi), dtype=float)
 
 
-def arc_command(
-    start: NDArray[np.float64], end: NDArray[np.float64], T: float
-) -> NDArray[np.float64]:
+def arc_command(start: Sequence[float], end: Sequence[float], T: float) -> tuple[float, float]:
     """The ``[v, ω]`` whose arc, held for ``T`` s, turns ``start``'s heading into ``end``'s
     and covers the chord's projection on the arc's mean heading."""
     w = float(end[2] - start[2]) / T
     half = w * T / 2
     mean = float(start[2]) + half
     chord = (end[0] - start[0]) * math.cos(mean) + (end[1] - start[1]) * math.sin(mean)
-    return np.array([float(chord) / (T * float(np.sinc(half / math.pi))), w])
+    return float(chord) / (T * sinc(half)), w
 
 
 def kanayama(
-    pose: NDArray[np.float64],
-    reference: NDArray[np.float64],
-    feedforward: NDArray[np.float64],
+    pose: Sequence[float],
+    reference: Sequence[float],
+    feedforward: Sequence[float],
     gains: Gains,
     tick: float = 0.0,
-) -> NDArray[np.float64]:
+) -> tuple[float, float]:
     """Kanayama's ``[v, ω]`` at ``pose`` for the ``reference`` pose and its ``feedforward``,
     held ``tick`` s: the gains capped to the sampled loop's stable range (0: continuous)."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -130,7 +128,12 @@ def kanayama(
             k_y, k_theta = k_y * scale**2, k_theta * scale
     v = vr * math.cos(et) + k_x * ex
     w = wr + vr * (k_y * ey + k_theta * math.sin(et))
-    return np.array([v, w])
+    return float(v), float(w)
+
+
+def _within(value: float, low: float, high: float) -> float:
+    """``value`` clipped to ``[low, high]`` as ``np.clip`` does (NaN stays NaN)."""
+    return low if value < low else high if value > high else value
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,51 +166,61 @@ class Tracker:
     ) -> None:
         self.dt, self.box, self.gains = dt, box, gains
         limits = Driver(dt, rate=rate, a_max=a_max, alpha_max=alpha_max)
-        self.ticks, self.bound = limits.ticks, limits.bound
-        self.pose = np.array(start, dtype=float)
-        self.command = None if initial is None else np.array(initial, dtype=float)
+        self.ticks = limits.ticks
+        self.bound: tuple[float, float] = (float(limits.bound[0]), float(limits.bound[1]))
+        x, y, theta = (float(v) for v in np.asarray(start, dtype=float))
+        self.pose = (x, y, theta)
+        self.command: tuple[float, float] | None = None
+        if initial is not None:
+            v, w = (float(u) for u in np.asarray(initial, dtype=float))
+            self.command = (v, w)
         self.steps = 0
         self.position_error = self.heading_error = 0.0
 
-    def _command(self, now: NDArray[np.float64], then: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _command(self, now: Sequence[float], then: Sequence[float]) -> tuple[float, float]:
         """The command held from the tick whose reference poses at its start and end are
         ``now`` and ``then``."""
         T = self.ticks * self.dt
-        wanted = kanayama(self.pose, now, arc_command(now, then, T), self.gains, T)
+        v, w = kanayama(self.pose, now, arc_command(now, then, T), self.gains, T)
         box = self.box
-        wanted = np.clip(wanted, [box.v_min, -box.w_max], [box.v_max, box.w_max])
+        v, w = _within(v, box.v_min, box.v_max), _within(w, -box.w_max, box.w_max)
         if self.command is not None:
-            low, high = self.command - self.bound, self.command + self.bound
-            wanted = np.minimum(high, np.maximum(low, wanted))
-        return wanted
+            (v0, w0), (dv, dw) = self.command, self.bound
+            v, w = _within(v, v0 - dv, v0 + dv), _within(w, w0 - dw, w0 + dw)
+        return v, w
 
     def drive(
         self, reference: Reference, count: int
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The next ``count`` steps: the commands decided at their ticks ``(K, 2)`` and the
         poses ``(count, 3)`` after each step (each command drives an arc, exactly)."""
-        first, dt = self.steps, self.dt
-        reads = np.arange(-first % self.ticks, count, self.ticks)  # the ticks among them
+        first, dt, ticks = self.steps, self.dt, self.ticks
+        reads = np.arange(-first % ticks, count, ticks)  # the ticks among them
         at = (first + reads) * dt
-        ends = reference.pose_at(np.concatenate([at, at + self.ticks * dt])).reshape(2, -1, 3)
-        poses = np.empty((count, 3))
-        commands = np.empty((len(reads), 2))
-        bounds = [int(b) for b in np.unique(np.concatenate([[0], reads, [count]]))]
+        after = (np.arange(count) + first + 1) * dt
+        known = reference.pose_at(np.concatenate([at, at + ticks * dt, after])).tolist()
+        starts, ends, wanted = known[: len(at)], known[len(at) : 2 * len(at)], known[2 * len(at) :]
+        poses: list[tuple[float, float, float]] = []
+        commands: list[tuple[float, float]] = []
+        # Each arc runs from the pose at a tick, or at this piece's start, to the next.
+        bounds = sorted({0, count, *reads.tolist()})
         for lo, hi in itertools.pairwise(bounds):
-            tick = int(np.searchsorted(reads, lo))
-            if tick < len(reads) and reads[tick] == lo:
-                self.command = commands[tick] = self._command(ends[0, tick], ends[1, tick])
+            if (first + lo) % ticks == 0:
+                self.command = self._command(starts[len(commands)], ends[len(commands)])
+                commands.append(self.command)
             assert self.command is not None  # a run starts at a tick
-            held = (np.arange(hi - lo) + 1.0) * dt
-            poses[lo:hi] = arcs(self.pose[None], self.command[None], held)[0]
-            self.pose = poses[hi - 1].copy()
+            v, w = self.command
+            start = self.pose
+            poses.extend(arc(start, v, w, (k + 1.0) * dt) for k in range(hi - lo))
+            self.pose = poses[-1]
         self.steps += count
+        driven = np.array(poses, dtype=float).reshape(count, 3)
         if count:
-            error = poses - reference.pose_at((np.arange(count) + first + 1) * dt)
+            error = driven - np.array(wanted)
             distance = float(np.linalg.norm(error[:, :2], axis=1).max())
             self.position_error = max(self.position_error, distance)
             self.heading_error = max(self.heading_error, float(np.abs(wrap(error[:, 2])).max()))
-        return commands, poses
+        return np.array(commands, dtype=float).reshape(-1, 2), driven
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """The lead robot's motion as seen by the rollout: its velocity at the RK4 stage times."""
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -179,6 +180,22 @@ def arcs(
         ],
         axis=-1,
     )
+
+
+def sinc(x: float) -> float:
+    """``sin(x) / x`` (1 at 0), computed as ``np.sinc(x / π)`` computes it."""
+    y = x / math.pi
+    y = math.pi * (y if y != 0 else 1e-20)
+    return math.sin(y) / y
+
+
+def arc(start: Sequence[float], v: float, w: float, s: float) -> tuple[float, float, float]:
+    """:func:`arcs` for one unicycle and one time, on floats: its pose from ``start`` after
+    holding ``[v, ω]`` for ``s`` s (the same operations, so the same numbers)."""
+    half = w * s / 2
+    reach = v * s * sinc(half)
+    mean = start[2] + half
+    return start[0] + reach * math.cos(mean), start[1] + reach * math.sin(mean), start[2] + w * s
 
 
 def drive(stages: NDArray[np.float64], start: ArrayLike, dt: float) -> NDArray[np.float64]:
