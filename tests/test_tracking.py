@@ -277,3 +277,23 @@ def test_a_reused_plan_is_certified_among_the_runs_own_discs():
     assert reused is not None and fresh is not None and shared.executed_clearance is not None
     assert reused.executed_clearance == fresh.executed_clearance
     assert reused.executed_clearance == pytest.approx(shared.executed_clearance - 0.1, abs=1e-3)
+
+
+def test_the_trackers_arc_on_floats_is_the_closed_form_of_arcs():
+    """The tracker integrates one arc at a time on floats (math, not NumPy, per tick): the
+    same operations as the vectorised :func:`arcs` the certificate uses, so the same poses up
+    to the last bit's rounding of sin and cos, straight lines (ω = 0) included."""
+    from formation.control.model.leader import arc, arcs, sinc
+
+    rng = np.random.default_rng(7)
+    starts = rng.uniform(-5, 5, (200, 3))
+    commands = np.column_stack([rng.uniform(-1.5, 1.5, 200), rng.uniform(-3, 3, 200)])
+    commands[:20, 1] = 0.0
+    s = np.array([0.01, 0.02, 0.1, 1.0])
+    ours = np.array(
+        [[arc(x.tolist(), v, w, t) for t in s] for x, (v, w) in zip(starts, commands, strict=True)]
+    )
+    np.testing.assert_allclose(ours, arcs(starts, commands, s), rtol=0, atol=1e-14)
+    x = rng.uniform(-10, 10, 200)
+    np.testing.assert_allclose([sinc(a) for a in x], np.sinc(x / np.pi), rtol=1e-15, atol=0)
+    assert sinc(0.0) == 1.0
