@@ -297,3 +297,17 @@ def test_the_trackers_arc_on_floats_is_the_closed_form_of_arcs():
     x = rng.uniform(-10, 10, 200)
     np.testing.assert_allclose([sinc(a) for a in x], np.sinc(x / np.pi), rtol=1e-15, atol=0)
     assert sinc(0.0) == 1.0
+
+
+def test_the_limits_on_floats_clip_as_numpy_does():
+    """The per-tick box and rate limits, on floats, give ``np.minimum(high, np.maximum(low,
+    x))``: inside, at and beyond the bounds, infinite bounds, NaN anywhere."""
+    from formation.control.model.leader import clipped
+
+    nan, inf = math.nan, math.inf
+    cases = [(0.3, -1, 1), (-2, -1, 1), (2, -1, 1), (1, -1, 1), (5, -inf, inf), (0.5, 1, -1)]
+    cases += [(nan, -1, 1), (0.0, nan, 1), (0.0, -1, nan)]
+    for x, low, high in cases:
+        expected = float(np.minimum(high, np.maximum(low, x)))
+        got = clipped(x, low, high)
+        assert got == expected or (math.isnan(got) and math.isnan(expected)), (x, low, high)

@@ -49,7 +49,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.model.leader import Driver, HeldMotion, arc, sinc
+from formation.control.model.leader import Driver, HeldMotion, arc, clipped, sinc
 from formation.control.model.validation import positive
 
 
@@ -131,11 +131,6 @@ def kanayama(
     return float(v), float(w)
 
 
-def _within(value: float, low: float, high: float) -> float:
-    """``value`` clipped to ``[low, high]`` as ``np.clip`` does (NaN stays NaN)."""
-    return low if value < low else high if value > high else value
-
-
 @dataclass(frozen=True, eq=False)
 class Tracked:
     """A tracked run: ``motion`` the commands held (what the rollout replays), ``pose``
@@ -183,10 +178,10 @@ class Tracker:
         T = self.ticks * self.dt
         v, w = kanayama(self.pose, now, arc_command(now, then, T), self.gains, T)
         box = self.box
-        v, w = _within(v, box.v_min, box.v_max), _within(w, -box.w_max, box.w_max)
+        v, w = clipped(v, box.v_min, box.v_max), clipped(w, -box.w_max, box.w_max)
         if self.command is not None:
             (v0, w0), (dv, dw) = self.command, self.bound
-            v, w = _within(v, v0 - dv, v0 + dv), _within(w, w0 - dw, w0 + dw)
+            v, w = clipped(v, v0 - dv, v0 + dv), clipped(w, w0 - dw, w0 + dw)
         return v, w
 
     def drive(

@@ -148,13 +148,20 @@ class Driver:
             return wanted
         previous = np.zeros(2) if self.command is None else self.command
         reads = np.arange(-first % self.ticks, count, self.ticks)  # the ticks among them
-        commands = np.empty((len(reads), 2))
-        for i, j in enumerate(reads):
-            command = wanted[j, 0]
-            if self.command is not None:
-                low, high = self.command - self.bound, self.command + self.bound
-                command = np.minimum(high, np.maximum(low, command))
-            commands[i] = self.command = command
+        held = None if self.command is None else (float(self.command[0]), float(self.command[1]))
+        dv, dw = (float(b) for b in self.bound)
+        decided = []
+        for v, w in wanted[reads, 0].tolist():
+            if held is not None:
+                v, w = (
+                    clipped(v, held[0] - dv, held[0] + dv),
+                    clipped(w, held[1] - dw, held[1] + dw),
+                )
+            held = (v, w)
+            decided.append(held)
+        commands = np.array(decided, dtype=float).reshape(-1, 2)
+        if decided:
+            self.command = commands[-1]
         # Each step holds the command of the last tick at or before it; before this piece's
         # first tick, the one held from before.
         in_force = np.searchsorted(reads, np.arange(count), side="right")
@@ -180,6 +187,14 @@ def arcs(
         ],
         axis=-1,
     )
+
+
+def clipped(value: float, low: float, high: float) -> float:
+    """``np.minimum(high, np.maximum(low, value))`` on floats (a NaN stays NaN)."""
+    if math.isnan(value) or math.isnan(low) or math.isnan(high):
+        return math.nan
+    at_least = low if value < low else value
+    return high if at_least > high else at_least
 
 
 def sinc(x: float) -> float:
