@@ -206,7 +206,8 @@ def sinc(x: float) -> float:
 
 def arc(start: Sequence[float], v: float, w: float, s: float) -> tuple[float, float, float]:
     """:func:`arcs` for one unicycle and one time, on floats: its pose from ``start`` after
-    holding ``[v, ω]`` for ``s`` s (the same operations, so the same numbers)."""
+    holding ``[v, ω]`` for ``s`` s. The same operations: the same numbers where NumPy's sin
+    and cos are libm's (x86-64 without AVX-512), else within their last bit."""
     half = w * s / 2
     reach = v * s * sinc(half)
     mean = start[2] + half
