@@ -195,19 +195,23 @@ class Tracker:
         after = (np.arange(count) + first + 1) * dt
         known = reference.pose_at(np.concatenate([at, at + ticks * dt, after])).tolist()
         starts, ends, wanted = known[: len(at)], known[len(at) : 2 * len(at)], known[2 * len(at) :]
-        poses: list[tuple[float, float, float]] = []
-        commands: list[tuple[float, float]] = []
+        # Flat lists of floats: tuples kept per step would wake the garbage collector.
+        poses: list[float] = []
+        commands: list[float] = []
         # Each arc runs from the pose at a tick, or at this piece's start, to the next.
         bounds = sorted({0, count, *reads.tolist()})
         for lo, hi in itertools.pairwise(bounds):
             if (first + lo) % ticks == 0:
-                self.command = self._command(starts[len(commands)], ends[len(commands)])
-                commands.append(self.command)
+                tick = len(commands) // 2
+                self.command = self._command(starts[tick], ends[tick])
+                commands.extend(self.command)
             assert self.command is not None  # a run starts at a tick
             v, w = self.command
             start = self.pose
-            poses.extend(arc(start, v, w, (k + 1.0) * dt) for k in range(hi - lo))
-            self.pose = poses[-1]
+            for k in range(hi - lo):
+                poses.extend(arc(start, v, w, (k + 1.0) * dt))
+            x, y, theta = poses[-3:]
+            self.pose = (x, y, theta)
         self.steps += count
         driven = np.array(poses, dtype=float).reshape(count, 3)
         if count:

@@ -150,15 +150,16 @@ class Driver:
         reads = np.arange(-first % self.ticks, count, self.ticks)  # the ticks among them
         held = None if self.command is None else (float(self.command[0]), float(self.command[1]))
         dv, dw = (float(b) for b in self.bound)
-        decided = []
-        for v, w in wanted[reads, 0].tolist():
+        decided: list[float] = []  # flat: tuples kept per tick would wake the collector
+        read = wanted[reads, 0]
+        for v, w in zip(read[:, 0].tolist(), read[:, 1].tolist(), strict=True):
             if held is not None:
                 v, w = (
                     clipped(v, held[0] - dv, held[0] + dv),
                     clipped(w, held[1] - dw, held[1] + dw),
                 )
             held = (v, w)
-            decided.append(held)
+            decided.extend(held)
         commands = np.array(decided, dtype=float).reshape(-1, 2)
         if decided:
             self.command = commands[-1]
