@@ -117,7 +117,7 @@ def test_held_commands_drive_arcs_exactly():
         np.testing.assert_allclose(motion.pose[end], x, rtol=0, atol=1e-10)
     # The arc command that takes one pose to another, held, lands on it.
     target = motion.pose[np.searchsorted(motion.t, tick - 1e-12)]
-    back = held_motion(start, arc_command(np.array(start), target, tick)[None], tick)
+    back = held_motion(start, np.array([arc_command(start, target, tick)]), tick)
     np.testing.assert_allclose(back.pose[-1], target, rtol=0, atol=1e-12)
 
 
@@ -226,7 +226,8 @@ def test_the_gains_are_as_given_where_the_tick_is_short():
     feedforward = np.array([1.5, 0.3])
     at_50hz = kanayama(pose, reference, feedforward, Gains(), 0.02)
     np.testing.assert_array_equal(at_50hz, kanayama(pose, reference, feedforward, Gains()))
-    assert np.abs(kanayama(pose, reference, feedforward, Gains(), 0.2) - at_50hz).max() > 0.1
+    slow = kanayama(pose, reference, feedforward, Gains(), 0.2)
+    assert np.abs(np.subtract(slow, at_50hz)).max() > 0.1
 
 
 def test_a_leader_that_cannot_follow_its_plan_warns():
@@ -276,3 +277,37 @@ def test_a_reused_plan_is_certified_among_the_runs_own_discs():
     assert reused is not None and fresh is not None and shared.executed_clearance is not None
     assert reused.executed_clearance == fresh.executed_clearance
     assert reused.executed_clearance == pytest.approx(shared.executed_clearance - 0.1, abs=1e-3)
+
+
+def test_the_trackers_arc_on_floats_is_the_closed_form_of_arcs():
+    """The tracker integrates one arc at a time on floats (math, not NumPy, per tick): the
+    same operations as the vectorised :func:`arcs` the certificate uses, so the same poses up
+    to the last bit's rounding of sin and cos, straight lines (ω = 0) included."""
+    from formation.control.model.leader import arc, arcs, sinc
+
+    rng = np.random.default_rng(7)
+    starts = rng.uniform(-5, 5, (200, 3))
+    commands = np.column_stack([rng.uniform(-1.5, 1.5, 200), rng.uniform(-3, 3, 200)])
+    commands[:20, 1] = 0.0
+    s = np.array([0.01, 0.02, 0.1, 1.0])
+    ours = np.array(
+        [[arc(x.tolist(), v, w, t) for t in s] for x, (v, w) in zip(starts, commands, strict=True)]
+    )
+    np.testing.assert_allclose(ours, arcs(starts, commands, s), rtol=0, atol=1e-14)
+    x = rng.uniform(-10, 10, 200)
+    np.testing.assert_allclose([sinc(a) for a in x], np.sinc(x / np.pi), rtol=1e-15, atol=0)
+    assert sinc(0.0) == 1.0
+
+
+def test_the_limits_on_floats_clip_as_numpy_does():
+    """The per-tick box and rate limits, on floats, give ``np.minimum(high, np.maximum(low,
+    x))``: inside, at and beyond the bounds, infinite bounds, NaN anywhere."""
+    from formation.control.model.leader import clipped
+
+    nan, inf = math.nan, math.inf
+    cases = [(0.3, -1, 1), (-2, -1, 1), (2, -1, 1), (1, -1, 1), (5, -inf, inf), (0.5, 1, -1)]
+    cases += [(nan, -1, 1), (0.0, nan, 1), (0.0, -1, nan)]
+    for x, low, high in cases:
+        expected = float(np.minimum(high, np.maximum(low, x)))
+        got = clipped(x, low, high)
+        assert got == expected or (math.isnan(got) and math.isnan(expected)), (x, low, high)

@@ -1,6 +1,7 @@
 """The lead robot's motion as seen by the rollout: its velocity at the RK4 stage times."""
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -147,13 +148,21 @@ class Driver:
             return wanted
         previous = np.zeros(2) if self.command is None else self.command
         reads = np.arange(-first % self.ticks, count, self.ticks)  # the ticks among them
-        commands = np.empty((len(reads), 2))
-        for i, j in enumerate(reads):
-            command = wanted[j, 0]
-            if self.command is not None:
-                low, high = self.command - self.bound, self.command + self.bound
-                command = np.minimum(high, np.maximum(low, command))
-            commands[i] = self.command = command
+        held = None if self.command is None else (float(self.command[0]), float(self.command[1]))
+        dv, dw = (float(b) for b in self.bound)
+        decided: list[float] = []  # flat: tuples kept per tick would wake the collector
+        read = wanted[reads, 0]
+        for v, w in zip(read[:, 0].tolist(), read[:, 1].tolist(), strict=True):
+            if held is not None:
+                v, w = (
+                    clipped(v, held[0] - dv, held[0] + dv),
+                    clipped(w, held[1] - dw, held[1] + dw),
+                )
+            held = (v, w)
+            decided.extend(held)
+        commands = np.array(decided, dtype=float).reshape(-1, 2)
+        if decided:
+            self.command = commands[-1]
         # Each step holds the command of the last tick at or before it; before this piece's
         # first tick, the one held from before.
         in_force = np.searchsorted(reads, np.arange(count), side="right")
@@ -179,6 +188,31 @@ def arcs(
         ],
         axis=-1,
     )
+
+
+def clipped(value: float, low: float, high: float) -> float:
+    """``np.minimum(high, np.maximum(low, value))`` on floats (a NaN stays NaN)."""
+    if math.isnan(value) or math.isnan(low) or math.isnan(high):
+        return math.nan
+    at_least = low if value < low else value
+    return high if at_least > high else at_least
+
+
+def sinc(x: float) -> float:
+    """``sin(x) / x`` (1 at 0), computed as ``np.sinc(x / π)`` computes it."""
+    y = x / math.pi
+    y = math.pi * (y if y != 0 else 1e-20)
+    return math.sin(y) / y
+
+
+def arc(start: Sequence[float], v: float, w: float, s: float) -> tuple[float, float, float]:
+    """:func:`arcs` for one unicycle and one time, on floats: its pose from ``start`` after
+    holding ``[v, ω]`` for ``s`` s. The same operations: the same numbers where NumPy's sin
+    and cos are libm's (x86-64 without AVX-512), else within their last bit."""
+    half = w * s / 2
+    reach = v * s * sinc(half)
+    mean = start[2] + half
+    return start[0] + reach * math.cos(mean), start[1] + reach * math.sin(mean), start[2] + w * s
 
 
 def drive(stages: NDArray[np.float64], start: ArrayLike, dt: float) -> NDArray[np.float64]:
