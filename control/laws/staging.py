@@ -1,11 +1,13 @@
 """How the safety filter's programs evaluate one function at each of their candidates.
 
-:class:`Inline` writes every evaluation out (one straight-line expression: the reference, and
-what the screen and the VM see of it). :class:`Staged` leaves symbols in their place and records
-the evaluations, so that the compiled kernel runs them as a loop over the candidates (a CasADi
-``map``) between what comes before and after: the same operations on the same numbers, in
-about a tenth of the code (:func:`staged_function`)."""
+:class:`Inline` writes every evaluation out: one straight-line expression, the reference.
+:class:`Staged` leaves symbols in their place and records the evaluations, so that the compiled
+kernel runs them as loops over the candidates (CasADi's ``map`` and ``mapaccum``) between what
+comes before and after (:func:`staged_function`): the same operations on the same numbers, in
+under half the C (``tests/test_filter_screen.py``). The VM calls that kernel on symbols, which
+writes its loops out again."""
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -18,7 +20,7 @@ class Staging(Protocol):
     """Evaluates ``f`` at each candidate: ``f(*candidate, *shared)``."""
 
     def each(
-        self, f: ca.Function, candidates: list[Values], shared: Values
+        self, f: ca.Function, candidates: Sequence[Values], shared: Values
     ) -> tuple[list[Values], list[Values]]:
         """The candidates as the code after sees them, and ``f``'s outputs at each."""
         ...
@@ -27,7 +29,7 @@ class Staging(Protocol):
         """``value`` as the code after the evaluations sees it."""
         ...
 
-    def fold(self, f: ca.Function, initial: Values, steps: list[Values]) -> Values:
+    def fold(self, f: ca.Function, initial: Values, steps: Sequence[Values]) -> Values:
         """The state ``f(*state, *step)`` leaves after every step in order, from ``initial``
         (``f``'s first outputs are the next state)."""
         ...
@@ -37,16 +39,16 @@ class Inline:
     """Every evaluation written out."""
 
     def each(
-        self, f: ca.Function, candidates: list[Values], shared: Values
+        self, f: ca.Function, candidates: Sequence[Values], shared: Values
     ) -> tuple[list[Values], list[Values]]:
-        return candidates, [
+        return list(candidates), [
             tuple(f(*c, *shared)) if f.n_out() > 1 else (f(*c, *shared),) for c in candidates
         ]
 
     def cut(self, value: ca.SX) -> ca.SX:
         return value
 
-    def fold(self, f: ca.Function, initial: Values, steps: list[Values]) -> Values:
+    def fold(self, f: ca.Function, initial: Values, steps: Sequence[Values]) -> Values:
         state = initial
         for step in steps:
             out = f(*state, *step)
@@ -80,7 +82,7 @@ class Staged:
     folds: list[_Fold] = field(default_factory=list)
 
     def each(
-        self, f: ca.Function, candidates: list[Values], shared: Values
+        self, f: ca.Function, candidates: Sequence[Values], shared: Values
     ) -> tuple[list[Values], list[Values]]:
         n, tag = len(candidates), len(self.loops)
         parts = len(candidates[0])
@@ -100,7 +102,7 @@ class Staged:
         self.cuts.append((symbol, value))
         return symbol
 
-    def fold(self, f: ca.Function, initial: Values, steps: list[Values]) -> Values:
+    def fold(self, f: ca.Function, initial: Values, steps: Sequence[Values]) -> Values:
         tag, parts = len(self.folds), len(steps[0])
         stacked = tuple(ca.horzcat(*(step[k] for step in steps)) for k in range(parts))
         final = tuple(ca.SX.sym(f"folded{tag}_{k}", v.shape[0]) for k, v in enumerate(initial))
