@@ -36,7 +36,8 @@ def _crowd(robots: int) -> str:
         '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5\nw = 0.05'
     ]
     for i in range(1, robots):
-        l, psi = 0.5 + 0.2 * ((i - 1) // 10), 1.9 + 0.27 * ((i - 1) % 10)
+        l, turned = 0.5 + 0.2 * ((i - 1) // 10), 1.9 + 0.27 * ((i - 1) % 10)
+        psi = math.remainder(turned, 2 * math.pi)  # the same bearing, within [-π, π]
         x, y = -l * math.cos(psi - math.pi) * 1.3, l * math.sin(psi) * 1.3
         blocks.append(
             f'[[followers]]\nname = "R{i}"\nlaw = "l-psi"\nleader = "R0"\nl = {l:.2f}\n'
