@@ -33,6 +33,9 @@ def _crowd(robots: int) -> str:
     off their places."""
     blocks = [
         'name = "crowd"\nduration = 20.0\ndt = 0.01\n[robot]\nd = 0.1\nradius = 0.05\n'
+        # A robot's limits: without them the safety filter's commands in this crowd grow
+        # without bound and the rollout diverges at 1 s (docs/safety.md).
+        "v_max = 1.5\nv_min = -0.5\nw_max = 3.0\na_max = 2.0\nalpha_max = 8.0\n"
         '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5\nw = 0.05'
     ]
     for i in range(1, robots):
