@@ -49,9 +49,11 @@ VERSION = 10
 _UNCHECKED = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _LEFT = re.compile(r"arg\[\d+\]\s*\?")
 """An input NULL test in any other form than the one replaced."""
-_WRAPPED = re.compile(r"arg\[(\d+)\] \? arg\[\1\](?:\[\d+\]|\+\d+)? : (?:casadi_zeros|0)\b")
-"""The NULL tests of a kernel built of calls (the safety filter's loops), kept: its calls may
-pass NULL for an input."""
+_WRAPPED = re.compile(
+    r"(?:\bw\w* = |casadi_copy\()arg\[(\d+)\] \? arg\[\1\](?:\[\d+\]|\+\d+)? : (?:casadi_zeros|0)\b"
+)
+"""The NULL tests of a kernel built of calls (the safety filter's loops: an MX function's work
+variables and copies), kept: its calls may pass NULL for an input."""
 
 
 def check_kernel_sizes(kernels: KernelSet) -> None:
