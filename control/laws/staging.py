@@ -9,7 +9,7 @@ writes its loops out again."""
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import casadi as ca
 
@@ -35,15 +35,18 @@ class Staging(Protocol):
         ...
 
 
+def _listed(values: Any) -> list[Any]:
+    """A CasADi call's outputs as a list: one output comes back alone, several as a tuple."""
+    return list(values) if isinstance(values, (list, tuple)) else [values]
+
+
 class Inline:
     """Every evaluation written out."""
 
     def each(
         self, f: ca.Function, candidates: Sequence[Values], shared: Values
     ) -> tuple[list[Values], list[Values]]:
-        return list(candidates), [
-            tuple(f(*c, *shared)) if f.n_out() > 1 else (f(*c, *shared),) for c in candidates
-        ]
+        return list(candidates), [tuple(_listed(f(*c, *shared))) for c in candidates]
 
     def cut(self, value: ca.SX) -> ca.SX:
         return value
@@ -51,8 +54,7 @@ class Inline:
     def fold(self, f: ca.Function, initial: Values, steps: Sequence[Values]) -> Values:
         state = initial
         for step in steps:
-            out = f(*state, *step)
-            state = tuple(out) if isinstance(out, (list, tuple)) else (out,)
+            state = tuple(_listed(f(*state, *step)))
         return state
 
 
@@ -108,10 +110,6 @@ class Staged:
         final = tuple(ca.SX.sym(f"folded{tag}_{k}", v.shape[0]) for k, v in enumerate(initial))
         self.folds.append(_Fold(f, initial, stacked, final))
         return final
-
-
-def _listed(values: object) -> list[ca.MX]:
-    return list(values) if isinstance(values, (list, tuple)) else [values]  # type: ignore[list-item]
 
 
 def _matching(part: ca.SX, symbols: list[ca.SX], values: list[ca.MX]) -> ca.MX:
