@@ -5,7 +5,8 @@ screen fails, so these are what keep the C and the VM (which runs the full filte
 
 import numpy as np
 
-from formation.control.engine.kernels import KernelSet, inline_filter_kernel
+from formation.control.engine.filter_kernels import inline_filter_kernel
+from formation.control.engine.kernels import KernelSet
 from formation.control.engine.source import _generated
 from formation.control.laws.barrier import (
     FILTER_PARAMS,

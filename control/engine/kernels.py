@@ -19,26 +19,24 @@ same functions; nothing about a formation's structure is in them.
   slots, and a trail follower's frame apart);
 - ``sense``: a leader's pose as a follower measures it, ``(own, other, noise [l, ψ], d)``;
 - ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``;
-- ``filter``: the safety filter (:func:`safety_filter`), ``(pose, nominal, last, span,
+- ``filter``: the safety filter (:mod:`.filter_kernels`), ``(pose, nominal, last, span,
   neighbours, obstacles, before, used, obstacle span, shared, params) -> (command, status)``;
 - ``clearance``: the filter's castor clearance from one obstacle, ``(pose, obstacle,
   params)``."""
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.control.interface.filtering import (
-    ClearanceIn,
-    ClearanceOut,
-    FilterIn,
-    FilterOut,
-    ScreenOut,
+from formation.control.engine.filter_kernels import (
+    clearance_kernel,
+    filter_kernel,
+    screen_kernel,
 )
+from formation.control.engine.kernel_ports import OPTIONS, declared, named
 from formation.control.interface.signals import (
     DecideIn,
     EstimateIn,
@@ -46,22 +44,16 @@ from formation.control.interface.signals import (
     FollowerIn,
     FollowerOut,
     MeasureIn,
-    Port,
     SenseIn,
     SenseOut,
     StageIn,
     StageOut,
 )
 from formation.control.interface.sizes import memory_size, memory_stride
-from formation.control.laws.barrier import Sensed, clearance
-from formation.control.laws.filter_command import safety_filter, screened
 from formation.control.laws.follower import Config, Inputs, Output, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import NO_LIMIT, Shared
-from formation.control.laws.staging import Staged, staged_function
 from formation.control.laws.switching import decide, measure
-
-OPTIONS = {"cse": True, "never_inline": True}
 
 
 def kernel_id(config: Config, decides: bool) -> int:
@@ -111,18 +103,6 @@ def _follower_kernel(config: Config, decides: bool) -> ca.Function:
         [p.label for p in FollowerOut],
         OPTIONS,
     )
-
-
-def _label(symbol: ca.SX) -> str:
-    """A symbol's name (a vector's elements are ``<name>_<k>``)."""
-    first = str(symbol[0].name())
-    return first if symbol.is_scalar() else first.rsplit("_", 1)[0]
-
-
-def _named(name: str, inputs: list[ca.SX], outputs: dict[str, ca.SX]) -> ca.Function:
-    """A kernel whose inputs are named as their symbols and whose outputs as given."""
-    names_in = [_label(s) for s in inputs]
-    return ca.Function(name, inputs, list(outputs.values()), names_in, list(outputs), OPTIONS)
 
 
 def stage_id(config: Config, free: bool) -> int:
@@ -208,16 +188,11 @@ def _bearing_kernel() -> ca.Function:
     desired, tau = ca.SX.sym("desired", StageIn.DESIRED.size), ca.SX.sym("tau")
     angle = desired[1] + tau * desired[3]
     bearing = ca.vertcat(ca.cos(angle), ca.sin(angle))
-    return _named("formation_kernel_bearing", [desired, tau], {"bearing": bearing})
-
-
-def _declared(ports: type[Port]) -> dict[Any, ca.SX]:
-    """A kernel's input symbols, as ``ports`` declares them."""
-    return {p: ca.SX.sym(p.label, p.size) for p in ports}
+    return named("formation_kernel_bearing", [desired, tau], {"bearing": bearing})
 
 
 def _measure_kernel() -> ca.Function:
-    x = _declared(MeasureIn)
+    x = declared(MeasureIn)
     shared = x[MeasureIn.SHARED]
     m = measure(
         x[MeasureIn.POSE],
@@ -228,88 +203,26 @@ def _measure_kernel() -> ca.Function:
         shared[Shared.RADIUS],
         shared[Shared.BODY],
     )
-    return _named("formation_kernel_measure", list(x.values()), {"measure": m})
+    return named("formation_kernel_measure", list(x.values()), {"measure": m})
 
 
 def _decide_kernel() -> ca.Function:
-    x = _declared(DecideIn)
+    x = declared(DecideIn)
     decided = decide(*x.values())
-    return _named("formation_kernel_decide", list(x.values()), {"decided": decided})
+    return named("formation_kernel_decide", list(x.values()), {"decided": decided})
 
 
 def _sense_kernel() -> ca.Function:
-    x = _declared(SenseIn)
+    x = declared(SenseIn)
     seen = measured_leader(*x.values())
-    return _named("formation_kernel_sense", list(x.values()), {SenseOut.SEEN.label: seen})
+    return named("formation_kernel_sense", list(x.values()), {SenseOut.SEEN.label: seen})
 
 
 def _estimate_kernel() -> ca.Function:
-    x = _declared(EstimateIn)
+    x = declared(EstimateIn)
     velocity = estimated_velocity(*x.values())
     outputs = {EstimateOut.ESTIMATE.label: velocity}
-    return _named("formation_kernel_estimate", list(x.values()), outputs)
-
-
-FilterArguments = tuple[ca.SX, ca.SX, ca.SX, ca.SX, Sensed, ca.SX, ca.SX]
-""":func:`safety_filter`'s arguments."""
-
-
-def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], FilterArguments]:
-    x = _declared(FilterIn)
-    sensed = Sensed(
-        x[FilterIn.NEIGHBOURS],
-        x[FilterIn.OBSTACLES],
-        x[FilterIn.BEFORE],
-        x[FilterIn.USED],
-        x[FilterIn.OBSTACLE_SPAN],
-    )
-    arguments: FilterArguments = (
-        x[FilterIn.POSE],
-        x[FilterIn.NOMINAL],
-        x[FilterIn.LAST],
-        x[FilterIn.SPAN],
-        sensed,
-        x[FilterIn.SHARED],
-        x[FilterIn.PARAMS],
-    )
-    return x, arguments
-
-
-def _filter_kernel() -> ca.Function:
-    """The filter, its programs' candidates evaluated in loops (:class:`Staged`)."""
-    x, arguments = _filter_inputs()
-    staged = Staged()
-    command, status = safety_filter(*arguments, staging=staged)
-    inputs = list(x.values())
-    names = ([_label(s) for s in inputs], [FilterOut.COMMAND.label, FilterOut.STATUS.label])
-    return staged_function(
-        "formation_kernel_filter", inputs, [command, status], staged, names, OPTIONS
-    )
-
-
-def inline_filter_kernel() -> ca.Function:
-    """The filter written out in one expression: what the staged kernel computes."""
-    x, arguments = _filter_inputs()
-    command, status = safety_filter(*arguments)
-    outputs = {FilterOut.COMMAND.label: command, FilterOut.STATUS.label: status}
-    return _named("formation_kernel_filter_inline", list(x.values()), outputs)
-
-
-def _screen_kernel() -> ca.Function:
-    x, arguments = _filter_inputs()
-    command, status, safe = screened(*arguments)
-    outputs = {
-        ScreenOut.COMMAND.label: command,
-        ScreenOut.STATUS.label: status,
-        ScreenOut.SAFE.label: safe,
-    }
-    return _named("formation_kernel_screen", list(x.values()), outputs)
-
-
-def _clearance_kernel() -> ca.Function:
-    x = _declared(ClearanceIn)
-    gap = clearance(x[ClearanceIn.POSE], x[ClearanceIn.OBSTACLE], x[ClearanceIn.PARAMS])
-    return _named("formation_kernel_clearance", list(x.values()), {ClearanceOut.GAP.label: gap})
+    return named("formation_kernel_estimate", list(x.values()), outputs)
 
 
 @dataclass(frozen=True)
@@ -369,16 +282,16 @@ class KernelSet:
 
     @cached_property
     def filter(self) -> ca.Function:
-        return _filter_kernel()
+        return filter_kernel()
 
     @cached_property
     def screen(self) -> ca.Function:
         """The filter's fast path: its command where the nominal is safe as it is."""
-        return _screen_kernel()
+        return screen_kernel()
 
     @cached_property
     def clearance(self) -> ca.Function:
-        return _clearance_kernel()
+        return clearance_kernel()
 
     def others(self) -> tuple[ca.Function, ...]:
         """The kernels beside the followers', in the generated source's order."""

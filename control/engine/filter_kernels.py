@@ -1,0 +1,77 @@
+"""The safety filter's kernels (:mod:`formation.control.laws.filter_command`): the filter with
+its programs' candidates evaluated in loops, the same written out in one expression, its fast
+path, and the castor's clearance from an obstacle."""
+
+import casadi as ca
+
+from formation.control.engine.kernel_ports import OPTIONS, declared, label, named
+from formation.control.interface.filtering import (
+    ClearanceIn,
+    ClearanceOut,
+    FilterIn,
+    FilterOut,
+    ScreenOut,
+)
+from formation.control.laws.barrier import Sensed, clearance
+from formation.control.laws.filter_command import FilterArguments, safety_filter, screened
+from formation.control.laws.staging import Staged, staged_function
+
+
+def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], FilterArguments]:
+    x = declared(FilterIn)
+    sensed = Sensed(
+        x[FilterIn.NEIGHBOURS],
+        x[FilterIn.OBSTACLES],
+        x[FilterIn.BEFORE],
+        x[FilterIn.USED],
+        x[FilterIn.OBSTACLE_SPAN],
+    )
+    arguments = FilterArguments(
+        pose=x[FilterIn.POSE],
+        nominal=x[FilterIn.NOMINAL],
+        last=x[FilterIn.LAST],
+        span=x[FilterIn.SPAN],
+        sensed=sensed,
+        shared=x[FilterIn.SHARED],
+        params=x[FilterIn.PARAMS],
+    )
+    return x, arguments
+
+
+def filter_kernel() -> ca.Function:
+    """The filter, its programs' candidates evaluated in loops (:class:`Staged`)."""
+    x, arguments = _filter_inputs()
+    staged = Staged()
+    command, status = safety_filter(arguments, staging=staged)
+    inputs = list(x.values())
+    names = ([label(s) for s in inputs], [FilterOut.COMMAND.label, FilterOut.STATUS.label])
+    return staged_function(
+        "formation_kernel_filter", inputs, [command, status], staged, names, OPTIONS
+    )
+
+
+def inline_filter_kernel() -> ca.Function:
+    """The filter written out in one expression: what the staged kernel computes."""
+    x, arguments = _filter_inputs()
+    command, status = safety_filter(arguments)
+    outputs = {FilterOut.COMMAND.label: command, FilterOut.STATUS.label: status}
+    return named("formation_kernel_filter_inline", list(x.values()), outputs)
+
+
+def screen_kernel() -> ca.Function:
+    """The filter's fast path: its command where the nominal is safe as it is."""
+    x, arguments = _filter_inputs()
+    command, status, safe = screened(arguments)
+    outputs = {
+        ScreenOut.COMMAND.label: command,
+        ScreenOut.STATUS.label: status,
+        ScreenOut.SAFE.label: safe,
+    }
+    return named("formation_kernel_screen", list(x.values()), outputs)
+
+
+def clearance_kernel() -> ca.Function:
+    """The filter's castor clearance from one obstacle."""
+    x = declared(ClearanceIn)
+    gap = clearance(x[ClearanceIn.POSE], x[ClearanceIn.OBSTACLE], x[ClearanceIn.PARAMS])
+    return named("formation_kernel_clearance", list(x.values()), {ClearanceOut.GAP.label: gap})

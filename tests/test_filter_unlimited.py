@@ -1,0 +1,94 @@
+"""The safety filter of a robot without speed and turn-rate limits: its box is its own, the
+law's command within twice the sum of the corrections its constraints ask one by one
+(docs/safety.md). Without it the QP's only feasible commands may lie far out: a robot pinched
+between two others turned at hundreds of rad/s, and a crowd's rollout diverged."""
+
+import math
+
+import numpy as np
+import pytest
+
+from formation.control.engine.kernels import KernelSet
+from formation.control.laws.barrier import (
+    FILTER_PARAMS,
+    NEIGHBOUR,
+    NEIGHBOURS,
+    OBSTACLES,
+    FilterParam,
+    Neighbour,
+    Status,
+)
+from formation.control.laws.slots import NO_LIMIT, OBSTACLE, SHARED, Shared
+
+RADIUS, PROJECTION, MARGIN, GAIN = 0.05, 0.05, 0.05, 4.0
+REACH = 2 * (RADIUS + PROJECTION) + MARGIN
+"""m: castor points closer than this overlap the barrier."""
+
+
+def _shared(**limits: float) -> np.ndarray:
+    shared = np.zeros(SHARED)
+    for limit in (Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX):
+        shared[limit] = NO_LIMIT
+    shared[Shared.V_MIN], shared[Shared.RADIUS] = -NO_LIMIT, RADIUS
+    for name, value in limits.items():
+        shared[Shared[name.upper()]] = value
+    return shared
+
+
+def _params() -> np.ndarray:
+    params = np.zeros(FILTER_PARAMS)
+    params[FilterParam.ENABLED], params[FilterParam.MARGIN] = 1.0, MARGIN
+    params[FilterParam.GAIN], params[FilterParam.PROJECTION] = GAIN, PROJECTION
+    params[FilterParam.RANGE], params[FilterParam.TURN] = NO_LIMIT, 0.3
+    return params
+
+
+def _pinched(tilt: float, inside: float) -> np.ndarray:
+    """Neighbour rows: two robots at rest, one ahead of a robot at the origin heading +x and
+    one behind it, their castor points ``inside`` m within the barrier's reach of its castor
+    point, off its line by ``tilt`` rad (both to its left)."""
+    rows = np.zeros((NEIGHBOURS, NEIGHBOUR))
+    p = np.array([PROJECTION, 0.0])
+    for k, side in enumerate((1.0, -1.0)):
+        q = p + (REACH - inside) * np.array([side * math.cos(tilt), math.sin(tilt)])
+        rows[k, Neighbour.X], rows[k, Neighbour.Y] = q[0] - PROJECTION, q[1]
+        rows[k, Neighbour.USED] = 1.0
+    return rows.ravel()
+
+
+def _filter(rows: np.ndarray, nominal: list[float], shared: np.ndarray) -> tuple[list[float], int]:
+    none = np.zeros(OBSTACLE * OBSTACLES)
+    command, status = KernelSet().filter(
+        [0.0, 0.0, 0.0],
+        nominal,
+        nominal,
+        0.01,
+        rows,
+        none,
+        none,
+        np.zeros(OBSTACLES),
+        0.01,
+        shared,
+        _params(),
+    )
+    return np.asarray(command).ravel().tolist(), int(np.asarray(status).item())
+
+
+@pytest.mark.parametrize("tilt", [0.05, 0.005, 5e-5])
+def test_a_robot_pinched_between_two_is_not_spun(tilt):
+    """Pressed 1 cm into the barrier from ahead and behind, the two slightly off its line: the
+    only commands that meet both move its point sideways at ``γ h / sin(tilt)``, a turn rate
+    of 16 rad/s at a tilt of 0.05 rad, 160 at 0.005 and 16,000 at 5e-5, which the QP took
+    (and a crowd's rollout diverged on). Its own box holds no such command: it brakes."""
+    command, status = _filter(_pinched(tilt, 0.01), [0.3, 0.0], _shared())
+    assert status == Status.BRAKING
+    assert command == [0.0, 0.0]
+
+
+def test_with_limits_the_pinched_robot_keeps_its_limits_box():
+    """Where the limits bound the box the filter's own bound does not act: the pinched robot
+    takes its command of greatest least slack within its limits, at a turn-rate limit."""
+    shared = _shared(v_max=1.5, v_min=-0.5, w_max=3.0)
+    command, status = _filter(_pinched(0.005, 0.01), [0.3, 0.0], shared)
+    assert status == Status.BRAKING
+    assert abs(command[1]) == 3.0
