@@ -19,6 +19,7 @@ from formation.control.laws.barrier import (
     Status,
 )
 from formation.control.laws.slots import NO_LIMIT, OBSTACLE, SHARED, Shared
+from formation.scenarios import loads_scenario, run
 
 RADIUS, PROJECTION, MARGIN, GAIN = 0.05, 0.05, 0.05, 4.0
 REACH = 2 * (RADIUS + PROJECTION) + MARGIN
@@ -92,3 +93,52 @@ def test_with_limits_the_pinched_robot_keeps_its_limits_box():
     command, status = _filter(_pinched(0.005, 0.01), [0.3, 0.0], shared)
     assert status == Status.BRAKING
     assert abs(command[1]) == 3.0
+
+
+def test_where_one_constraint_is_missed_its_own_box_does_not_act():
+    """One neighbour inside the barrier, at any bearing and overlap, the law's command any:
+    the QP's command (the nominal projected onto the one constraint) lies within the box, and
+    the filter changes the command to it as before."""
+    rng = np.random.default_rng(5)
+    changed = 0
+    for _ in range(40):
+        rows = np.zeros((NEIGHBOURS, NEIGHBOUR))
+        bearing, inside = rng.uniform(-math.pi, math.pi), rng.uniform(-0.02, 0.05)
+        q = np.array([PROJECTION, 0.0]) + (REACH - inside) * np.array(
+            [math.cos(bearing), math.sin(bearing)]
+        )
+        rows[0, Neighbour.X], rows[0, Neighbour.Y] = q[0] - PROJECTION, q[1]
+        rows[0, Neighbour.V], rows[0, Neighbour.USED] = rng.uniform(-0.5, 0.5), 1.0
+        nominal = [rng.uniform(-1.0, 1.0), rng.uniform(-2.0, 2.0)]
+        _, status = _filter(rows.ravel(), nominal, _shared())
+        assert status != Status.BRAKING
+        changed += status == Status.CHANGED
+    assert changed > 10
+
+
+def _file(tilt: float) -> str:
+    """A scenario: three robots in a file heading +x, each castor point 1 cm inside the
+    barrier's reach of the next one's, the outer two ``tilt`` rad off the middle one's line,
+    each follower driving at its leader (``l`` below the reach)."""
+    c, s = (REACH - 0.01) * math.cos(tilt), (REACH - 0.01) * math.sin(tilt)
+    robots = [
+        f'[leader]\nname = "R0"\nstart = [{c!r}, {s!r}, 0.0]\nv = 0.0\nw = 0.0',
+        '[[followers]]\nname = "R1"\nlaw = "l-psi"\nleader = "R0"\nl = 0.15\npsi = 3.14159\n'
+        "start = [0.0, 0.0, 0.0]",
+        '[[followers]]\nname = "R2"\nlaw = "l-psi"\nleader = "R1"\nl = 0.15\npsi = 3.14159\n'
+        f"start = [{-c!r}, {s!r}, 0.0]",
+    ]
+    head = f'name = "file"\nduration = 0.5\ndt = 0.01\n[robot]\nd = 0.1\nradius = {RADIUS}\n'
+    return head + "\n".join(robots) + "\n"
+
+
+@pytest.mark.parametrize("tilt", [0.005, 5e-5])
+def test_a_pinched_file_without_limits_is_not_spun(tilt):
+    """The middle robot of a file pressed together, without limits: its QP's only commands
+    turned it at up to 417 rad/s at a tilt of 0.005 rad, and at 5e-5 the rollout diverged at
+    its first sample (|ω| above 10,000 rad/s). Within its own box no robot turns faster than
+    1 rad/s."""
+    trajectory = run(loads_scenario(_file(tilt))).trajectory
+    assert trajectory.diverged is None
+    assert len(trajectory.t) == 51
+    assert np.max(np.abs(trajectory.control[..., 1])) < 1.0
