@@ -28,15 +28,16 @@ OUT = HERE / "figures"
 ROOT = HERE.parent
 
 
-def _crowd(robots: int) -> str:
+def _crowd(robots: int, *, limits: bool = True, duration: float = 20.0) -> str:
     """A leader turning gently and ``robots - 1`` l–ψ followers in ten rays behind it, started
-    off their places."""
+    off their places, for ``duration`` s; with ``limits``, a robot's. (Without them the safety
+    filter's box is its own, docs/safety.md: its commands in this crowd grew without bound and
+    the rollout diverged at 1 s before it had one.)"""
+    robot = "v_max = 1.5\nv_min = -0.5\nw_max = 3.0\na_max = 2.0\nalpha_max = 8.0\n"
     blocks = [
-        'name = "crowd"\nduration = 20.0\ndt = 0.01\n[robot]\nd = 0.1\nradius = 0.05\n'
-        # A robot's limits: without them the safety filter's commands in this crowd grow
-        # without bound and the rollout diverges at 1 s (docs/safety.md).
-        "v_max = 1.5\nv_min = -0.5\nw_max = 3.0\na_max = 2.0\nalpha_max = 8.0\n"
-        '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5\nw = 0.05'
+        f'name = "crowd"\nduration = {duration}\ndt = 0.01\n[robot]\nd = 0.1\nradius = 0.05\n'
+        + (robot if limits else "")
+        + '[leader]\nname = "R0"\nstart = [0.0, 0.0, 0.0]\nv = 0.5\nw = 0.05'
     ]
     for i in range(1, robots):
         l, turned = 0.5 + 0.2 * ((i - 1) // 10), 1.9 + 0.27 * ((i - 1) % 10)

@@ -3,7 +3,10 @@ law's command within twice the sum of the corrections its constraints ask one by
 (docs/safety.md). Without it the QP's only feasible commands may lie far out: a robot pinched
 between two others turned at hundreds of rad/s, and a crowd's rollout diverged."""
 
+import functools
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +23,9 @@ from formation.control.laws.barrier import (
 )
 from formation.control.laws.slots import NO_LIMIT, OBSTACLE, SHARED, Shared
 from formation.scenarios import loads_scenario, run
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "docs"))
+from make_figures import _crowd
 
 RADIUS, PROJECTION, MARGIN, GAIN = 0.05, 0.05, 0.05, 4.0
 REACH = 2 * (RADIUS + PROJECTION) + MARGIN
@@ -57,9 +63,14 @@ def _pinched(tilt: float, inside: float) -> np.ndarray:
     return rows.ravel()
 
 
+@functools.cache
+def _kernel() -> KernelSet:
+    return KernelSet()
+
+
 def _filter(rows: np.ndarray, nominal: list[float], shared: np.ndarray) -> tuple[list[float], int]:
     none = np.zeros(OBSTACLE * OBSTACLES)
-    command, status = KernelSet().filter(
+    command, status = _kernel().filter(
         [0.0, 0.0, 0.0],
         nominal,
         nominal,
@@ -142,3 +153,14 @@ def test_a_pinched_file_without_limits_is_not_spun(tilt):
     assert trajectory.diverged is None
     assert len(trajectory.t) == 51
     assert np.max(np.abs(trajectory.control[..., 1])) < 1.0
+
+
+def test_the_figures_crowd_without_limits_runs():
+    """docs/make_figures.py's crowd of 101 without its robots' limits: the filter's commands
+    grew to hundreds of rad/s and the rollout diverged at 1.01 s. Within its own box it runs
+    its 2 s, no robot faster than 5 m/s or 50 rad/s."""
+    trajectory = run(loads_scenario(_crowd(101, limits=False, duration=2.0))).trajectory
+    assert trajectory.diverged is None
+    assert len(trajectory.t) == 201
+    assert np.max(np.abs(trajectory.control[..., 0])) < 5.0
+    assert np.max(np.abs(trajectory.control[..., 1])) < 50.0
