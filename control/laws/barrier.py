@@ -19,7 +19,9 @@ in the state, so the filtered command is too: no chattering.
 The QP ``min (v − v_nom)² + (c (ω − ω_nom))²`` (``c`` the turn weight: the castor's own
 metric, ``c = e``, lets a QP turn the robot away where braking is what keeps it safe) over
 the constraints and the box of commands the limits and the
-acceleration limits leave (``v`` and ``ω`` within both, as half-planes in ``u``) has a
+acceleration limits leave (``v`` and ``ω`` within both, as half-planes in ``u``; each side
+they leave open closed at the nominal ± twice the sum of the distances by which it misses
+each constraint, :mod:`.filter_command`: unbounded, the QP took far-off commands) has a
 2-D decision: it is solved exactly by enumerating its candidates (the nominal, the
 projection onto each constraint's line, the intersection of each pair of lines) and keeping
 the feasible one of least cost (:func:`~.enumeration.least_cost`). The nominal command is
@@ -52,8 +54,8 @@ is the QP's command where the feasible set shrinks to a point (both are the poin
 slack), so the filter's command does not jump as the constraints become infeasible. Braking to
 rest instead (the box's command nearest ``[0, 0]``, as the filter did) left a robot at rest
 with a disc at it a box of ``±a_max`` per tick that held no safe command tick after tick: it
-stood until the disc walked into it. Without limits the greatest least slack may lie at
-infinity: there the filter still brakes.
+stood until the disc walked into it. Where the limits leave the box open (its own bound
+closes it for the QP alone) the filter still brakes.
 
 What it guarantees: a disc slower than the robot (``s ≤ v_max``) walking straight at it
 from any side, at rest or driving, never touches it (``tests/test_barrier.py``). What it
