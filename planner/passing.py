@@ -1,7 +1,8 @@
 """The passing side chosen on merit: where a disc ahead comes near the plan in force, a
 re-solve is solved from the warm start (the side the leader is on) and from a guess round the
 disc's other side, and the cheaper feasible plan is kept, so a side taken on a first estimate
-of the disc is not kept for that alone."""
+of the disc is not kept for that alone. The other side is not solved where no plan on it can
+cost less than the warm start's (:func:`~.detour.other_side_cost`): the choice is the same."""
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -9,6 +10,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from formation.interrupts import raise_if_interrupted
+from formation.planner.detour import other_side_cost
 from formation.planner.guess import initial_states, passing
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
@@ -183,8 +185,9 @@ def solve_on_merit(
     rival: PlanResult | None = None,
 ) -> Chosen:
     """``problem`` solved from ``warm`` and, with a disc ``near``, round its other side (from
-    ``rival``, a plan of ``problem``'s found there before, if it passes there): the cheaper
-    feasible plan. Raises PlanError when neither is found."""
+    ``rival``, a plan of ``problem``'s found there before, if it passes there) unless no plan
+    there can be cheaper (:func:`_bounded`): the cheaper feasible plan. Raises PlanError when
+    neither is found."""
     found: list[tuple[float, PlanResult, float]] = []
     error: PlanError | None = None
     tries: list[tuple[float, Callable[[], PlanResult]]] = [
@@ -196,7 +199,11 @@ def solve_on_merit(
         if rival is not None and side_of(rival, problem, near.index) != other:
             rival = None
         tries.append((other, lambda: _round(planner, problem, warm, path, rival)))
+    solved = 0
     for side, attempt in tries:
+        if side != 0.0 and found and near is not None and _bounded(found[0][1], problem, near):
+            break
+        solved += 1
         try:
             plan = attempt()
         except PlanError as e:
@@ -209,4 +216,12 @@ def solve_on_merit(
         raise error
     ranked = sorted(found, key=lambda f: f[0])
     _, best, side = ranked[0]
-    return Chosen(best, len(tries), side, ranked[1][1] if len(ranked) > 1 else None)
+    return Chosen(best, solved, side, ranked[1][1] if len(ranked) > 1 else None)
+
+
+def _bounded(plan: PlanResult, problem: PlanningProblem, near: Near) -> bool:
+    """Whether no plan round the other side of ``near``'s disc than ``plan``'s, which passes
+    it on ``near.side`` still, can cost less than ``plan``."""
+    if side_of(plan, problem, near.index) != near.side:
+        return False
+    return other_side_cost(plan, problem, near.index) > plan.cost

@@ -77,7 +77,7 @@ class RecedingPlan:
     """The re-solves that found no plan, the leader braking."""
     compared: int = 0
     """Re-solves that solved both sides of a disc near the plan in force (at most one every
-    :data:`~.passing.COMPARE_S`)."""
+    :data:`~.passing.COMPARE_S`; none where the other side cannot be cheaper)."""
     later: int = 0
     """Re-solves whose horizon was lengthened, a disc being predicted at the goal
     (:func:`arriving_clear`)."""
@@ -259,7 +259,7 @@ def plan_receding(
             start = None if rival is None else _shifted(planner, rival[0], t - rival[1], sub)
             chosen = solve_on_merit(planner, sub, warm, near, start if near else None)
             if near is not None:
-                compared, last_compared = compared + 1, t
+                compared, last_compared = compared + (chosen.solved > 1), t
             if due:
                 rival = None if chosen.rival is None else (chosen.rival, t)
             feasible, since = chosen.plan, t
