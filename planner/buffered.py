@@ -35,6 +35,13 @@ class Buffered:
     def __call__(self, **arguments: ArrayLike) -> tuple[dict[str, NDArray[np.float64]], Any]:
         """The outputs (copies) for ``arguments`` (the function's defaults for those not
         given), and the call's statistics."""
+        out = self.values(**arguments)
+        self.stats = dict(self._buffer.stats())
+        return out, self.stats
+
+    def values(self, **arguments: ArrayLike) -> dict[str, NDArray[np.float64]]:
+        """The outputs (copies) for ``arguments``, without the statistics (converting them
+        to a dict costs 19 µs, as much as evaluating a small function)."""
         unknown = arguments.keys() - self._inputs.keys()
         if unknown:
             raise KeyError(f"no such inputs: {sorted(unknown)}")
@@ -42,5 +49,4 @@ class Buffered:
             given = arguments.get(name)
             values[:] = self._defaults[name] if given is None else np.ravel(given)
         self._eval()
-        self.stats = dict(self._buffer.stats())
-        return {name: values.copy() for name, values in self._outputs.items()}, self.stats
+        return {name: values.copy() for name, values in self._outputs.items()}

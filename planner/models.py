@@ -53,9 +53,14 @@ class Model:
             free,
         )
 
+    @property
+    def velocity_is_input(self) -> bool:
+        """Whether ``[v, ω]`` are the inputs (the kinematic model), not states ``3:5``."""
+        return self.states == 3
+
     def velocity(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """``[v, ω]`` from states ``(..., states)`` and inputs ``(..., inputs)``."""
-        return u if self.states == 3 else x[..., 3:5]
+        return u if self.velocity_is_input else x[..., 3:5]
 
 
 KINEMATIC = Model(

@@ -62,7 +62,10 @@ class PlanResult:
     def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """The leader's ``[v, ω]`` ``(len(t), 2)``; zero after the final time."""
         times = np.atleast_1d(np.asarray(t, dtype=float))
-        source = self.model.velocity(self.state_at(times), self.input_at(times))
+        if self.model.velocity_is_input:  # the states not evaluated
+            source = self.input_at(times)
+        else:
+            source = self.model.velocity(self.state_at(times), self.input_at(times))
         return np.where((times > self.duration * (1 + 1e-12))[:, None], 0.0, source)
 
     def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:

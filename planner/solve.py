@@ -6,26 +6,21 @@ import contextlib
 import math
 import sys
 import time
-from dataclasses import replace
 from typing import Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formation.interrupts import raise_if_interrupted
-from formation.planner import builds
-from formation.planner.clearance import monomials, point_distance, wall_distance
-from formation.planner.collocation import lagrange_basis
+from formation.planner import builds, checked
 from formation.planner.guess import initial_states, waypoints
-from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, tighten
+from formation.planner.limits import LIMIT_TOL, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import FatropLog, Report, SolveProgress
 from formation.planner.result import PlanResult
 from formation.planner.solvers import HANDOVER_VIOLATION, Solver, clear_of
 from formation.planner.transcription import Structure
 
-DENSE_SAMPLES = 16
-"""Points per interval at which the path's clearance is checked."""
 TIGHTEN_ROUNDS = 6
 LINE_ROUNDS = 12
 """Re-solves in which the walls' lines are re-derived from the last solution, besides the
@@ -224,8 +219,8 @@ class Planner:
         """Whether the start ``w`` keeps the leader and :attr:`places` clear of the discs at
         every position (:func:`~.solvers.clear_of`)."""
         tr = self.transcription
-        if problem.walls:
-            return False
+        if problem.walls or not problem.obstacles:
+            return not problem.walls
         p = np.zeros(tr.n_params)
         p[0] = problem.duration
         poses = tr.in_time_order(w[tr.node_index], tr.point_values(w, p))[:, :3]
@@ -331,35 +326,6 @@ class Planner:
             f"after {TIGHTEN_ROUNDS} tightenings it still does; use more intervals",
         )
 
-    def _dense(self, result: PlanResult) -> NDArray[np.float64]:
-        local = np.linspace(0.0, 1.0, DENSE_SAMPLES + 1)
-        basis = lagrange_basis(result.tau, local)
-        dense: NDArray[np.float64] = np.einsum("mj,kjx->kmx", basis, result.state_nodes[:, :, :2])
-        return dense.reshape(-1, 2)
-
-    def _shortfall(
-        self, problem: PlanningProblem, result: PlanResult
-    ) -> NDArray[np.float64] | None:
-        """Per disc, then per wall, how far the planned path reaches into the grown obstacle
-        (≤ 0: clear), exactly: the minimum of its collocation polynomials (``clearance``)."""
-        if not problem.obstacles and not problem.walls:
-            return None
-        path = monomials(result.tau, result.state_nodes[:, :, :2])
-        h = result.duration / result.intervals
-        discs = [
-            problem.grown_radius(o)
-            - point_distance(path, np.asarray(o.center), np.asarray(o.velocity), h)
-            for o in problem.obstacles
-        ]
-        xy = self._dense(result) if problem.walls else None  # inside a wall, or outside
-        walls = []
-        for wall in problem.walls:
-            assert xy is not None
-            inside = float(wall.distance(xy).min())
-            gap = wall_distance(path, wall) if inside > 0 else inside
-            walls.append(problem.wall_clearance - gap)
-        return np.array(discs + walls)
-
     def _result(
         self,
         problem: PlanningProblem,
@@ -369,42 +335,8 @@ class Planner:
         iterations: int,
         seconds: float,
     ) -> tuple[PlanResult, NDArray[np.float64] | None, NDArray[np.float64]]:
-        tr, s = self.transcription, self.structure
-        w = np.asarray(out["x"]).ravel()
-        duration = tr.horizon(w, problem)
-        nodes = w[tr.node_index]
-        points = tr.point_values(w, p)
-        state_nodes = np.concatenate([nodes[:-1, None, :], points], axis=1)
-        inputs = w[tr.input_index]
-        t = np.linspace(0.0, duration, s.intervals + 1)
-        partial = PlanResult(
-            t=t,
-            state=nodes,
-            velocity=np.zeros((len(t), 2)),
-            tau=tr.scheme.tau,
-            state_nodes=state_nodes,
-            input_nodes=inputs,
-            duration=duration,
-            cost=float(out["f"][0]),
-            status=solved[1],
-            iterations=iterations,
-            solver=solved[0],
-            solve_time_s=seconds,
-            clearance=None,
-            model=s.model,
-            solution=w,
-            multipliers_x=np.asarray(out["lam_x"]).ravel(),
-            multipliers_g=np.asarray(out["lam_g"]).ravel(),
-        )
-        shortfall = self._shortfall(problem, partial)
-        extent = command_range(partial)
-        result = replace(
-            partial,
-            velocity=partial.velocity_at(np.minimum(t, duration * (1 - 1e-12))),
-            clearance=None if shortfall is None else float(-shortfall.max()),
-            command_range=np.stack([extent[..., 0].min(axis=0), extent[..., 1].max(axis=0)], -1),
-        )
-        return result, shortfall, extent
+        """The plan of the solver's output ``out``, checked (:func:`.checked.checked`)."""
+        return checked.checked(self.transcription, problem, out, p, solved, iterations, seconds)
 
 
 def plan(

@@ -246,8 +246,7 @@ class Transcription:
             values = np.asarray(self.points(w, p)).T
         else:
             with self._points_lock:
-                out, _ = self._points(i0=w, i1=p)
-            values = out["o0"]
+                values = self._points.values(i0=w, i1=p)["o0"]
         return values.reshape(s.intervals, s.degree, s.model.states)
 
     def in_time_order(
