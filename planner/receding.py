@@ -256,8 +256,10 @@ def plan_receding(
             warm = _shifted(planner, feasible, t - since, sub)
             due = t - last_compared >= COMPARE_S - 1e-9
             near = near_disc(feasible, t - since, sub) if due else None
-            start = None if rival is None else _shifted(planner, rival[0], t - rival[1], sub)
-            chosen = solve_on_merit(planner, sub, warm, near, start if near else None)
+            start = None  # the other side's last plan, shifted where a disc is near
+            if near is not None and rival is not None:
+                start = _shifted(planner, rival[0], t - rival[1], sub)
+            chosen = solve_on_merit(planner, sub, warm, near, start)
             if near is not None:
                 compared, last_compared = compared + (chosen.solved > 1), t
             if due:
