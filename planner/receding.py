@@ -93,21 +93,19 @@ class RecedingPlan:
     def _in_force(
         self, t: ArrayLike, at: Callable[[InForce, NDArray[np.float64]], NDArray[np.float64]]
     ) -> NDArray[np.float64]:
-        """``at(plan, t − start)`` of the plan in force at each of the times ``t``."""
+        """``at(plan, t − start)`` of the plan in force at each of the times ``t`` (the plans
+        in force at none of them not evaluated: a receding plan at 10 Hz has hundreds)."""
         times = np.atleast_1d(np.asarray(t, dtype=float))
         which = np.searchsorted(np.asarray(self.starts), times, side="right") - 1
-        parts = [
-            (mask, at(plan, times[mask] - start))
-            for plan, start, mask in zip(
-                self.plans, self.starts, (which == i for i in range(len(self.plans))), strict=True
-            )
-            if mask.any()
-        ]
-        if not parts:  # no times, or all before the first plan
-            return np.zeros((len(times), at(self.plans[0], np.zeros(1)).shape[1]))
-        out = np.zeros((len(times), parts[0][1].shape[1]))
-        for mask, values in parts:
+        out: NDArray[np.float64] | None = None
+        for i in np.unique(which[which >= 0]):
+            mask = which == i
+            values = at(self.plans[i], times[mask] - self.starts[i])
+            if out is None:
+                out = np.zeros((len(times), values.shape[1]))
             out[mask] = values
+        if out is None:  # no times, or all before the first plan
+            return np.zeros((len(times), at(self.plans[0], np.zeros(1)).shape[1]))
         return out
 
     def velocity_at(self, t: ArrayLike) -> NDArray[np.float64]:
