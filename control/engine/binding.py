@@ -4,12 +4,13 @@ the compile cache, and called through ctypes on NumPy arrays."""
 import ctypes
 import os
 import shlex
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.control.engine.boundary import EngineStatus, check_rollout
+from formation.control.engine.boundary import EngineStatus, check_rollout, check_start
 from formation.control.engine.compiler import FLAGS, Build, CompilerConfigError, build_shared
 from formation.control.engine.kernels import stage_ids
 from formation.control.engine.layout import FormationData
@@ -59,6 +60,17 @@ class Sampling:
     estimate: bool
     prior_velocity: NDArray[np.float64]
     ticks: int = 1
+
+
+@dataclass(frozen=True)
+class Start:
+    """What one rollout of a batch has of its own: its start poses ``pose0`` (R, 3), desired
+    shapes and rates ``desired`` (F, 4) or (steps, F, 4) and its ``sampling`` (None:
+    continuous)."""
+
+    pose0: NDArray[np.float64]
+    desired: NDArray[np.float64]
+    sampling: Sampling | None = None
 
 
 @dataclass(frozen=True)
@@ -144,24 +156,42 @@ class CompiledEngine:
         """Roll out ``lead`` (steps, 6) steps from ``pose0`` (R, 3); ``desired`` shapes and
         rates (F, 4) or (steps, F, 4) and ``obstacles`` (O, 6) or (steps, O, 6), keeping
         ``records``."""
-        steps, robots, count = lead.shape[0], data.robots, data.followers
-        check_rollout(data, pose0, lead, desired, obstacles, h, sampling)
+        (rollout,) = self.run_many(
+            data, lead, obstacles, h, [Start(pose0, desired, sampling)], records
+        )
+        return rollout
+
+    def run_many(
+        self,
+        data: FormationData,
+        lead: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        h: float,
+        starts: Sequence[Start],
+        records: Records = Records(),
+    ) -> list[Rollout]:
+        """:meth:`run` from each of ``starts``: the formation's arrays, the lead robot's and
+        the obstacles' checked and handed to the driver once for all (a batch's rollouts
+        differ in nothing else)."""
+        if not starts:
+            return []
+        first = starts[0]
+        check_rollout(data, first.pose0, lead, first.desired, obstacles, h, first.sampling)
+        for start in starts[1:]:
+            check_start(data, lead.shape[0], start.pose0, start.desired, start.sampling)
         keep: list[NDArray[np.float64] | NDArray[np.int64]] = []
 
         def ptr(array: NDArray[np.float64] | NDArray[np.int64], kind: type) -> object:
             keep.append(array)
             return array.ctypes.data_as(kind)
 
-        wanted, desired_stride = _rows(desired, DESIRED * count)
         moving, obstacle_stride = _rows(obstacles, obstacles.shape[-2] * OBSTACLE)
-        noise = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.noise, float)
-        prior = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.prior_velocity)
         problem = _Problem(
             size=ctypes.sizeof(_Problem),
-            robots=robots,
-            followers=count,
+            robots=data.robots,
+            followers=data.followers,
             obstacles=obstacles.shape[-2],
-            steps=steps,
+            steps=lead.shape[0],
             order=ptr(np.ascontiguousarray(data.order), _L),
             kernel=ptr(np.ascontiguousarray(data.kernel), _L),
             leaders=ptr(np.ascontiguousarray(data.leaders), _L),
@@ -170,22 +200,11 @@ class CompiledEngine:
             own_obstacle=ptr(np.ascontiguousarray(data.own_obstacle), _D),
             shared=ptr(np.ascontiguousarray(data.shared), _D),
             decisions=ptr(np.ascontiguousarray(data.decisions), _D),
-            pose0=ptr(np.ascontiguousarray(pose0, dtype=float), _D),
             obstacle_rows=ptr(moving, _D),
             obstacle_stride=obstacle_stride,
-            desired=ptr(wanted, _D),
-            desired_stride=desired_stride,
             lead=ptr(np.ascontiguousarray(lead, dtype=float), _D),
             h=h,
-            delay=0 if sampling is None else sampling.delay,
-            window=0 if sampling is None else sampling.window,
-            estimate=0 if sampling is None else int(sampling.estimate),
-            noise=ptr(noise, _D),
-            prior_velocity=ptr(prior, _D),
-            ticks=1 if sampling is None else sampling.ticks,
-            desired_rows=1 if desired_stride == 0 else wanted.size // desired_stride,
             obstacle_steps=1 if obstacle_stride == 0 else moving.size // obstacle_stride,
-            noise_rows=0 if sampling is None else noise.shape[0],
             filter=ptr(np.ascontiguousarray(data.filter, dtype=float), _D),
             leader_command=ptr(np.ascontiguousarray(data.leader_command, dtype=float), _D),
             obstacle_before=ptr(np.ascontiguousarray(data.obstacle_before, dtype=float), _D)
@@ -193,6 +212,29 @@ class CompiledEngine:
             else None,
             stage=ptr(stage_ids(data.kernel, data.shared), _L),
         )
+        return [self._roll(problem, data, start, records) for start in starts]
+
+    def _roll(
+        self, problem: ctypes.Structure, data: FormationData, start: Start, records: Records
+    ) -> Rollout:
+        """One rollout of ``problem`` (all but ``start``'s fields set) from ``start``."""
+        steps, robots, count = problem.steps, data.robots, data.followers
+        sampling = start.sampling
+        wanted, desired_stride = _rows(start.desired, DESIRED * count)
+        noise = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.noise, float)
+        prior = np.zeros(1) if sampling is None else np.ascontiguousarray(sampling.prior_velocity)
+        pose0 = np.ascontiguousarray(start.pose0, dtype=float)
+        problem.pose0 = pose0.ctypes.data_as(_D)
+        problem.desired = wanted.ctypes.data_as(_D)
+        problem.desired_stride = desired_stride
+        problem.desired_rows = 1 if desired_stride == 0 else wanted.size // desired_stride
+        problem.delay = 0 if sampling is None else sampling.delay
+        problem.window = 0 if sampling is None else sampling.window
+        problem.estimate = 0 if sampling is None else int(sampling.estimate)
+        problem.noise = noise.ctypes.data_as(_D)
+        problem.prior_velocity = prior.ctypes.data_as(_D)
+        problem.ticks = 1 if sampling is None else sampling.ticks
+        problem.noise_rows = 0 if sampling is None else noise.shape[0]
         samples = steps + 1
         result = Rollout(
             pose=np.empty((samples, robots, 3)),

@@ -114,15 +114,28 @@ def check_rollout(
     ``h``; when ``sampling``, its noise (steps + 1, F·8), prior velocity (R, 2), delay, window
     and ticks."""
     check_data(data)
-    f, r = data.followers, data.robots
     if lead.ndim != 2 or lead.shape[1] != 6 or lead.shape[0] < 1:
         raise ValueError(f"lead must have shape (steps, 6) with steps >= 1, not {lead.shape}")
     steps = lead.shape[0]
     check_steps(h, steps)
-    _shape("the start poses", pose0, (r, 3))
-    _shape("desired", desired, (f, DESIRED), (steps, f, DESIRED))
+    check_start(data, steps, pose0, desired, sampling)
     o = obstacles.shape[-2] if obstacles.ndim >= 2 else -1
     _shape("obstacles", obstacles, (max(o, 0), OBSTACLE), (steps, max(o, 0), OBSTACLE))
+
+
+def check_start(
+    data: FormationData,
+    steps: int,
+    pose0: NDArray[np.float64],
+    desired: NDArray[np.float64],
+    sampling: "Sampling | None" = None,
+) -> None:
+    """What one rollout of a batch of ``data`` over ``steps`` has of its own (see
+    :func:`check_rollout`, which checks it too): its start poses, desired shapes and
+    sampling."""
+    f, r = data.followers, data.robots
+    _shape("the start poses", pose0, (r, 3))
+    _shape("desired", desired, (f, DESIRED), (steps, f, DESIRED))
     if sampling is None:
         return
     counts = (sampling.delay, sampling.window, sampling.ticks)

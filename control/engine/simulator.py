@@ -2,6 +2,7 @@
 once per machine (:mod:`.binding`), or by the same kernels on CasADi's VM (:mod:`.vm`)."""
 
 import functools
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -10,7 +11,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.engine.binding import CompiledEngine, Records, Rollout, Sampling
+from formation.control.engine.binding import CompiledEngine, Records, Rollout, Sampling, Start
 from formation.control.engine.boundary import check_steps
 from formation.control.engine.compiler import CompilerError, usable_cache
 from formation.control.engine.divergence import Divergence, Insane
@@ -168,11 +169,13 @@ class Simulator:
         """One rollout of each of ``variants`` of this formation (its start, shapes, gains,
         noise seed, obstacles: by default the settings', moving discs moving), the leader
         driven by ``motion``: the formation's data is edited between rollouts, nothing is built
-        or compiled again, and the noise of one seed is drawn once."""
+        or compiled again, the noise of one seed is drawn once, and the variants of the same
+        data and obstacles go to the driver together (:meth:`CompiledEngine.run_many`)."""
         check_steps(dt, steps)
         lead = np.asarray(motion.stage_controls(dt, steps), dtype=float).reshape(steps, 6)
-        runs = []
         samplings: dict[int | None, Sampling | None] = {}
+        rows = obstacle_rows(self.settings.obstacles, dt, steps)
+        runs: list[tuple[FormationData, NDArray[np.float64], Start]] = []
         for variant in variants:
             data = self.data
             if variant.gains is not None:
@@ -181,8 +184,25 @@ class Simulator:
                 data = replace(data, gains=gains)
             if variant.seed not in samplings:
                 samplings[variant.seed] = self.sampling(lead, dt, steps, variant.seed)
-            runs.append(self._run(data, lead, dt, steps, variant, samplings[variant.seed]))
-        return runs
+            given = rows if variant.obstacles is None else variant.obstacles
+            discs = data.obstacles if given is None else np.asarray(given, dtype=float)
+            runs.append((data, discs, self._start(data, variant, samplings[variant.seed])))
+        if self.engine is None:
+            return [
+                self._rolled(data, lead, dt, steps, discs, start) for data, discs, start in runs
+            ]
+        rollouts: list[Rollout] = []
+        for _, group in itertools.groupby(runs, key=lambda run: (id(run[0]), id(run[1]))):
+            same = list(group)  # consecutive variants of one data and obstacles
+            data, discs, _ = same[0]
+            starts = [start for _, _, start in same]
+            rollouts += self.engine.run_many(data, lead, discs, dt, starts, records(data))
+        return [self._finished(out, dt, steps) for out in rollouts]
+
+    def _start(self, data: FormationData, variant: "BatchRun", sampling: Sampling | None) -> Start:
+        pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)
+        wanted = self.laws if variant.desired is None else with_rates(variant.desired)
+        return Start(pose0, wanted, sampling)
 
     def _run(
         self,
@@ -194,16 +214,30 @@ class Simulator:
         sampling: Sampling | None,
         start_time: float = 0.0,
     ) -> Trajectory:
-        pose0 = np.asarray(variant.initial, dtype=float).reshape(data.robots, 3)
-        wanted = self.laws if variant.desired is None else with_rates(variant.desired)
         obstacles = variant.obstacles
         if obstacles is None:  # moving discs where they are at each step, still ones as rows
             obstacles = obstacle_rows(self.settings.obstacles, dt, steps, start_time)
         discs = data.obstacles if obstacles is None else np.asarray(obstacles, dtype=float)
+        return self._rolled(data, lead, dt, steps, discs, self._start(data, variant, sampling))
+
+    def _rolled(
+        self,
+        data: FormationData,
+        lead: NDArray[np.float64],
+        dt: float,
+        steps: int,
+        discs: NDArray[np.float64],
+        start: Start,
+    ) -> Trajectory:
         if self.engine is not None:
-            out = self.engine.run(data, pose0, lead, wanted, discs, dt, sampling, records(data))
+            (out,) = self.engine.run_many(data, lead, discs, dt, [start], records(data))
         else:
-            out = self._machine(data, discs.shape[-2]).run(pose0, lead, wanted, discs, dt, sampling)
+            vm = self._machine(data, discs.shape[-2])
+            out = vm.run(start.pose0, lead, start.desired, discs, dt, start.sampling)
+        return self._finished(out, dt, steps)
+
+    def _finished(self, out: Rollout, dt: float, steps: int) -> Trajectory:
+        """The trajectory of the rollout ``out``, cut where it left sane bounds."""
         trajectory = self._trajectory(out, dt, steps)
         if out.samples is None:  # the VM runs every step: its samples are checked here
             return stopped_at_divergence(trajectory)
