@@ -8,6 +8,7 @@ with Gaussian noise ``noise_v`` (m/s) and ``noise_w`` (rad/s), or, with ``estima
 estimated by the follower from its own measurements ``window`` steps apart. Everything the
 follower measures is ``delay`` steps old. The same ``seed`` gives the same noise, bit for bit."""
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -48,9 +49,18 @@ class Sensing:
     def noise(self, steps: int, followers: int) -> NDArray[np.float64]:
         """``(steps, followers, SLOTS, 4)`` noise samples ``[l, ψ, v, ω]``, seeded."""
         scale = np.array([self.noise_l, self.noise_psi, self.noise_v, self.noise_w])
-        rng = np.random.default_rng(self.seed)
-        draws = rng.standard_normal((steps, followers, SLOTS, NOISE_PER_LEADER))
-        return np.asarray(draws * scale, dtype=float)
+        return np.asarray(_draws(self.seed, steps, followers) * scale, dtype=float)
+
+
+@functools.lru_cache(maxsize=16)
+def _draws(seed: int, steps: int, followers: int) -> NDArray[np.float64]:
+    """The standard normal draws of ``seed`` that :meth:`Sensing.noise` scales (read-only):
+    drawn once per process for the rollouts of one seed at any noise (a sweep's variants of
+    a seed; 0.75 ms each for 3 followers over 1500 steps)."""
+    rng = np.random.default_rng(seed)
+    draws = rng.standard_normal((steps, followers, SLOTS, NOISE_PER_LEADER))
+    draws.setflags(write=False)
+    return draws
 
 
 def measured_leader(follower: ca.SX, leader: ca.SX, noise: ca.SX, d: ca.SX) -> ca.SX:
