@@ -1,5 +1,6 @@
 """Obstacles the formation moves among: discs and rectangular walls."""
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -64,18 +65,27 @@ class Disc:
         steps = np.diff(rows, axis=0)
         return float(np.max(np.hypot(steps[:, 1], steps[:, 2]) / steps[:, 0], initial=0.0))
 
+    @functools.cached_property
+    def _columns(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The path's times, x and y, as arrays made once (a replanning leader's predictions
+        ask thousands of times where a disc is)."""
+        rows = np.asarray(self.path, dtype=float).reshape(-1, 3)
+        return rows[:, 0].copy(), rows[:, 1].copy(), rows[:, 2].copy()
+
     def _on_path(self, times: NDArray[np.float64]) -> NDArray[np.float64]:
-        rows = np.asarray(self.path, dtype=float)
-        x = np.interp(times, rows[:, 0], rows[:, 1])
-        y = np.interp(times, rows[:, 0], rows[:, 2])
-        return np.stack([x, y], axis=-1)
+        ts, xs, ys = self._columns
+        centre = np.empty((*np.shape(times), 2))
+        centre[..., 0] = np.interp(times, ts, xs)
+        centre[..., 1] = np.interp(times, ts, ys)
+        return centre
 
     def center_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Its centre ``(..., 2)`` at times ``t`` (s)."""
         if self.path:
             return self._on_path(np.asarray(t, dtype=float))
         times = np.asarray(t, dtype=float)[..., None]
-        return np.asarray(np.asarray(self.center) + times * np.asarray(self.velocity), dtype=float)
+        centre: NDArray[np.float64] = np.asarray(self.center) + times * np.asarray(self.velocity)
+        return centre
 
     def at(self, t: float) -> "Disc":
         """The disc of constant velocity where it is at ``t``, moving on as before (not for a
