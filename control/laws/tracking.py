@@ -216,7 +216,8 @@ class Tracker:
         driven = np.array(poses, dtype=float).reshape(count, 3)
         if count:
             error = driven - np.array(wanted)
-            distance = float(np.linalg.norm(error[:, :2], axis=1).max())
+            # np.linalg.norm(error[:, :2], axis=1) to the bit, without its slow reduction.
+            distance = float(np.sqrt(error[:, 0] ** 2 + error[:, 1] ** 2).max())
             self.position_error = max(self.position_error, distance)
             self.heading_error = max(self.heading_error, float(np.abs(wrap(error[:, 2])).max()))
         return np.array(commands, dtype=float).reshape(-1, 2), driven

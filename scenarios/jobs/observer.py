@@ -81,9 +81,11 @@ def known_pieces(scenario: Scenario, receding: "RecedingPlan") -> list[Piece]:
 def piece_reference(receding: "RecedingPlan", piece: Piece, dt: float) -> "RecedingPlan":
     """What the leader tracks over ``piece`` (steps of ``dt``): the plans it knew, from the
     one in force at its first step on."""
-    known = replace(
-        receding, plans=receding.plans[: piece.known], starts=receding.starts[: piece.known]
-    )
+    known = receding
+    if piece.known < len(receding.plans):  # (every plan known: no copy to make)
+        known = replace(
+            receding, plans=receding.plans[: piece.known], starts=receding.starts[: piece.known]
+        )
     return in_force_from(known, piece.first * dt)
 
 
