@@ -203,6 +203,34 @@ def test_a_batch_draws_each_seeds_noise_once_and_equals_its_rollouts_one_by_one(
     assert not np.array_equal(batch[0].pose, batch[3].pose)  # the seeds differ
 
 
+def test_a_batch_hands_the_driver_its_variants_of_one_data_together(monkeypatch):
+    """Each variant was checked and handed over whole (the formation's arrays, the lead's,
+    0.7 ms a rollout); now the variants of one data go to the driver in one call, those of
+    their own gains apart, each rollout still its own run's."""
+    from formation.control.engine.binding import CompiledEngine
+    from formation.control.engine.simulator import BatchRun
+
+    shapes = [np.array([[1.0 + 0.1 * k, 2.4], [1.0, -2.4], [1.0, 1.0]]) for k in range(3)]
+    gains = np.array([[1.0, 3.0], [2.5, 1.5], [2.0, 2.0]])
+    variants = [BatchRun(START, desired=w) for w in shapes] + [BatchRun(START, gains=gains)]
+    simulator = Simulator(DIAMOND, backend="c")
+    calls = []
+    own = CompiledEngine.run_many
+
+    def counted(self, data, lead, obstacles, h, starts, records):
+        calls.append(len(starts))
+        return own(self, data, lead, obstacles, h, starts, records)
+
+    monkeypatch.setattr(CompiledEngine, "run_many", counted)
+    variants.append(variants[-1])  # of their own data each
+    batch = simulator.run_batch(MOTION, 0.01, 300, variants)
+    assert calls == [3, 1, 1]
+    for variant, one in zip(variants, batch, strict=True):
+        alone = Simulator(DIAMOND, backend="c").run_batch(MOTION, 0.01, 300, [variant])[0]
+        np.testing.assert_array_equal(one.pose, alone.pose)
+        np.testing.assert_array_equal(one.control, alone.control)
+
+
 def test_shape_rates_fed_forward_make_errors_decay_during_ramps():
     """With the desired shapes' rates fed forward (l̇ = α1 (l_d − l) + l̇_d and the same for ψ
     and for l–l's distances), the shape errors decay as exp(−α t) while the shapes ramp, as
