@@ -206,7 +206,8 @@ def test_a_setting_without_a_finished_run_shows_no_gap():
 
 def test_the_table_by_setting_takes_numpys_median_without_importing_numpy_ma():
     """The table's median was NumPy's, whose first call imports numpy.ma: 16 ms of CPU that
-    nothing else in a sweep's process spends. Its median is still NumPy's, to the bit."""
+    nothing else in a sweep's process spends; then the statistics module's, whose import
+    spends 15 ms. Its median is still NumPy's, to the bit, of an odd and an even count."""
     code = (
         "import sys\n"
         "import numpy as np\n"
@@ -215,15 +216,19 @@ def test_the_table_by_setting_takes_numpys_median_without_importing_numpy_ma():
         "from formation.scenarios.sweep.variants import plan_sweep\n"
         "text, source = read_scenario_text('lines_and_arcs')\n"
         "axis = parse_axis('followers[0].l=0.8,1.0')\n"
-        "sweep = plan_sweep(parse_toml(text, source), source, [axis], 4)\n"
         "rng = np.random.default_rng(3)\n"
-        "errors = rng.standard_normal(8) * 1e-3\n"
-        "outcomes = [Outcome(Status.OK, None, e, 0.5, 0.5, 0, 0, 0.0, 1.0, 0.1) for e in errors]\n"
-        "rows = by_setting(sweep, outcomes)\n"
-        "print('numpy.ma' in sys.modules)\n"
-        "assert [r.median_error for r in rows] == [float(np.median(errors[:4])),\n"
-        "    float(np.median(errors[4:]))]\n"
+        "tables = []\n"
+        "for seeds in (4, 3):\n"
+        "    sweep = plan_sweep(parse_toml(text, source), source, [axis], seeds)\n"
+        "    errors = rng.standard_normal(2 * seeds) * 1e-3\n"
+        "    outcomes = [Outcome(Status.OK, None, e, 0.5, 0.5, 0, 0, 0.0, 1.0, 0.1)\n"
+        "        for e in errors]\n"
+        "    tables.append((seeds, errors, by_setting(sweep, outcomes)))\n"
+        "print('numpy.ma' in sys.modules, 'statistics' in sys.modules)\n"
+        "for seeds, errors, rows in tables:\n"
+        "    assert [r.median_error for r in rows] == [float(np.median(errors[:seeds])),\n"
+        "        float(np.median(errors[seeds:]))]\n"
     )
     found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert found.returncode == 0, found.stderr
-    assert found.stdout.strip() == "False"
+    assert found.stdout.strip() == "False False"

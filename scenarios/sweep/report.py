@@ -2,7 +2,6 @@
 
 import csv
 import math
-import statistics
 from collections.abc import Sequence
 from dataclasses import astuple, dataclass, fields
 from pathlib import Path
@@ -56,11 +55,16 @@ class SettingRow:
 
 
 def _median(values: NDArray[np.float64]) -> float:
-    """NumPy's median (NaN where one is NaN), without the 16 ms of CPU its first call spends
-    importing numpy.ma, which nothing else in a sweep's process imports."""
+    """NumPy's median of one or more ``values`` (NaN where one is NaN; the mean of the middle
+    two of an even count, as it takes it), without the 16 ms of CPU its first call spends
+    importing numpy.ma, nor the 15 ms the statistics module's import spends, which nothing
+    else in a sweep's process imports."""
     if np.isnan(values).any():
         return math.nan
-    return float(statistics.median(values.tolist()))
+    ordered = sorted(values.tolist())
+    middle = len(ordered) // 2
+    odd = len(ordered) % 2
+    return float(ordered[middle] if odd else (ordered[middle - 1] + ordered[middle]) / 2)
 
 
 def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
