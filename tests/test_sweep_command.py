@@ -80,15 +80,12 @@ def test_a_sweep_whose_every_variant_fails_still_writes_its_rows(tmp_path):
     assert "nan" not in (out / "sweep.csv").read_text().lower()
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known race, open: under the full suite's load the group's SIGINT sometimes lands "
-    "while the forked workers start, and the sweep does not exit 130 (alone it always does)",
-)
 def test_a_ctrl_c_to_the_whole_group_stops_a_sweep_in_one_line(tmp_path):
     """A terminal's Ctrl-C reaches every process of the group: each Dask worker printed its
     KeyboardInterrupt or CancelledError traceback. Now the workers ignore it and the command
-    shuts them down: exit 130, one line."""
+    shuts them down: exit 130, one line. (It was a known race under load, the sweep's process
+    ignoring a Ctrl-C that came as it forked a worker: test_sweep_workers.py's
+    test_a_ctrl_c_while_a_worker_is_forked_is_not_lost.)"""
     import os
     import signal
     import subprocess

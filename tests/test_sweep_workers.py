@@ -197,3 +197,38 @@ def test_a_rollout_outside_any_worker_imports_no_dask():
     )
     found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert found.stdout.strip() == "False"
+
+
+def test_a_ctrl_c_while_a_worker_is_forked_is_not_lost(monkeypatch):
+    """The sweep's process ignored SIGINT while it forked each worker (so that the worker
+    started ignoring it): a Ctrl-C in that window was lost, and the sweep ran on to exit 0 (the
+    race of the group Ctrl-C test). It is now held until the fork is done, then raised, and
+    the new worker is stopped; a worker still ignores a Ctrl-C of its own."""
+    import signal
+    from multiprocessing.context import ForkProcess
+
+    from formation.scenarios.sweep import pool
+
+    started = []
+    start = ForkProcess.start
+
+    def interrupted(self) -> None:
+        started.append(self)
+        start(self)
+        os.kill(os.getpid(), signal.SIGINT)  # lands as the worker is forked
+
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        monkeypatch.setattr(ForkProcess, "start", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            pool._start(pow, None)
+        (stopped,) = started
+        assert not stopped.is_alive() and stopped.exitcode is not None
+        monkeypatch.setattr(ForkProcess, "start", start)
+        worker = pool._start(pow, None)
+        os.kill(worker.process.pid, signal.SIGINT)
+        worker.connection.send((0, (2, 3)))
+        assert worker.connection.recv() == (0, 8)
+        pool._stop([worker])
+    finally:
+        signal.signal(signal.SIGINT, saved)

@@ -8,7 +8,6 @@ print a traceback per semaphore). Workers ignore Ctrl-C: the sweep's process sto
 import contextlib
 import os
 import signal
-import threading
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -46,7 +45,8 @@ def _serve(connection: Connection, function: Callable[..., Any], memory: int | N
     """A worker: run ``function`` on each batch of arguments received, send back its result,
     until told to stop or the sweep's process is gone. It leaves without running this process's
     exit handlers (they are the sweep's: one removes its private compile cache)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C held since the fork: dropped
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if memory is not None:
         os.environ[MEMORY_ENVIRONMENT] = str(memory)
     code = 0
@@ -75,21 +75,31 @@ class _Worker:
 
 
 def _start(function: Callable[..., Any], memory: int | None) -> _Worker:
-    """A worker forked with Ctrl-C ignored from its first instruction (a disposition it
-    inherits; this process's own is back at once)."""
+    """A worker forked with SIGINT blocked (a mask it inherits, and lifts once it ignores
+    SIGINT). A Ctrl-C meanwhile waits for this process, which takes it as the fork is done
+    (ignoring SIGINT here across the fork, as before, lost it: the sweep ran on to the end),
+    and stops the new worker."""
     ours, theirs = get_context("fork").Pipe()
     process = get_context("fork").Process(
         target=_serve, args=(theirs, function, memory), daemon=True
     )
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         process.start()
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+    except BaseException:  # (a Ctrl-C another thread of this process took lands anywhere)
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+        if process.pid is not None:
+            process.kill()
+            process.join()
+        raise
     theirs.close()
-    return _Worker(process, ours)
+    worker = _Worker(process, ours)
+    try:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)  # a Ctrl-C held meanwhile lands here
+    except KeyboardInterrupt:
+        _stop([worker])
+        raise
+    return worker
 
 
 def run_batches(
@@ -107,7 +117,8 @@ def run_batches(
     deaths = [0] * len(batches)
     pool: list[_Worker] = []
     try:
-        pool = [_start(function, memory) for _ in range(min(workers, len(batches)))]
+        for _ in range(min(workers, len(batches))):  # each stopped below, however this ends
+            pool.append(_start(function, memory))
         while any(w.batch is not None for w in pool) or waiting:
             for i, worker in enumerate(pool):
                 if worker.batch is None and waiting:
