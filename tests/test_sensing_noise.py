@@ -10,7 +10,7 @@ from formation.control.laws.sensing import Sensing
 
 
 def test_a_seeds_draws_are_made_once_and_scaled_for_each_noise(monkeypatch):
-    sensing._draws.cache_clear()
+    sensing._kept_draws.cache_clear()
     made = []
     default_rng = np.random.default_rng
 
@@ -28,4 +28,9 @@ def test_a_seeds_draws_are_made_once_and_scaled_for_each_noise(monkeypatch):
     a[:] = 1.0  # a caller's noise is its own
     assert np.array_equal(quiet.noise(301, 3), drawn * np.array([0.01, 0.0, 0.0, 0.0]))
     with pytest.raises(ValueError, match="read-only"):
-        sensing._draws(5, 301, 3)[0, 0, 0, 0] = 1.0
+        sensing._kept_draws(5, (301, 3, 2, 4))[0, 0, 0, 0] = 1.0
+    # A large formation's draws are not kept: they would hold their memory.
+    kept = sensing._kept_draws.cache_info().currsize
+    many = Sensing(noise_l=0.01, seed=5).noise(301, 200)
+    assert sensing._kept_draws.cache_info().currsize == kept
+    assert np.array_equal(many, default_rng(5).standard_normal((301, 200, 2, 4)) * [0.01, 0, 0, 0])

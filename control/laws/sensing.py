@@ -9,6 +9,7 @@ estimated by the follower from its own measurements ``window`` steps apart. Ever
 follower measures is ``delay`` steps old. The same ``seed`` gives the same noise, bit for bit."""
 
 import functools
+import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -49,18 +50,28 @@ class Sensing:
     def noise(self, steps: int, followers: int) -> NDArray[np.float64]:
         """``(steps, followers, SLOTS, 4)`` noise samples ``[l, ψ, v, ω]``, seeded."""
         scale = np.array([self.noise_l, self.noise_psi, self.noise_v, self.noise_w])
-        return np.asarray(_draws(self.seed, steps, followers) * scale, dtype=float)
+        shape = (steps, followers, SLOTS, NOISE_PER_LEADER)
+        drawn = _kept_draws if math.prod(shape) <= KEPT_DRAWS else _draws
+        return np.asarray(drawn(self.seed, shape) * scale, dtype=float)
+
+
+KEPT_DRAWS = 1 << 18
+"""Up to this many draws (2 MB) of a seed are kept, for its next rollout at any noise (a
+sweep's variants of one seed: 0.75 ms each for 3 followers over 1500 steps); more are drawn
+anew each time (a large formation's would hold their memory)."""
+
+
+def _draws(seed: int, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """The standard normal draws of ``seed`` that :meth:`Sensing.noise` scales (read-only)."""
+    draws = np.random.default_rng(seed).standard_normal(shape)
+    draws.setflags(write=False)
+    return draws
 
 
 @functools.lru_cache(maxsize=16)
-def _draws(seed: int, steps: int, followers: int) -> NDArray[np.float64]:
-    """The standard normal draws of ``seed`` that :meth:`Sensing.noise` scales (read-only):
-    drawn once per process for the rollouts of one seed at any noise (a sweep's variants of
-    a seed; 0.75 ms each for 3 followers over 1500 steps)."""
-    rng = np.random.default_rng(seed)
-    draws = rng.standard_normal((steps, followers, SLOTS, NOISE_PER_LEADER))
-    draws.setflags(write=False)
-    return draws
+def _kept_draws(seed: int, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """:func:`_draws`, kept (16 of at most :data:`KEPT_DRAWS` each: 32 MB at most)."""
+    return _draws(seed, shape)
 
 
 def measured_leader(follower: ca.SX, leader: ca.SX, noise: ca.SX, d: ca.SX) -> ca.SX:
