@@ -85,8 +85,11 @@ def _closed(limits: Box, wanted: ca.SX, reach: ca.SX, weight: ca.SX) -> Box:
     bounds = []
     for k, scale in enumerate((ca.SX(1.0), weight)):
         lo, hi = limits[2 * k], limits[2 * k + 1]
-        lo = ca.if_else(lo < -NO_LIMIT / 2, ca.fmin(wanted[k] - reach / scale, hi), lo)
-        hi = ca.if_else(hi > NO_LIMIT / 2, ca.fmax(wanted[k] + reach / scale, lo), hi)
+        # Not ``lo < -NO_LIMIT / 2``: the float build's NO_LIMIT is inf, and -inf < -inf.
+        lo = ca.if_else(
+            ca.logic_not(lo > -NO_LIMIT / 2), ca.fmin(wanted[k] - reach / scale, hi), lo
+        )
+        hi = ca.if_else(ca.logic_not(hi < NO_LIMIT / 2), ca.fmax(wanted[k] + reach / scale, lo), hi)
         bounds += [lo, hi]
     return bounds[0], bounds[1], bounds[2], bounds[3]
 
@@ -159,14 +162,7 @@ def safety_filter(x: FilterArguments, *, staging: Staging | None = None) -> tupl
     bounds = (v_lo, v_hi, weight * w_lo, weight * w_hi)
     best = most_slack(target, planes, bounds, staging=staging)
     best_command = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
-    # Where the limits leave the box open the fallback brakes, as it did without a bound.
-    l_v_lo, l_v_hi, l_w_lo, l_w_hi = program.limits
-    bounded = ca.logic_and(
-        ca.fmax(-l_v_lo, l_v_hi) < NO_LIMIT / 2, ca.fmax(-l_w_lo, l_w_hi) < NO_LIMIT / 2
-    )
-    braking = ca.vertcat(ca.fmax(l_v_lo, ca.fmin(l_v_hi, 0)), ca.fmax(l_w_lo, ca.fmin(l_w_hi, 0)))
-    fallback = ca.if_else(bounded, best_command, braking)
-    changed = ca.if_else(found, ca.vertcat(v, w), fallback)
+    changed = ca.if_else(found, ca.vertcat(v, w), best_command)
     command = ca.if_else(nominal_ok, wanted, changed)
     status = ca.if_else(
         nominal_ok,
