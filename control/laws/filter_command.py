@@ -97,14 +97,13 @@ def _closed(limits: Box, wanted: ca.SX, reach: ca.SX, weight: ca.SX) -> Box:
 @dataclass(frozen=True)
 class _Program:
     """The filter's 2-D program in ``z = (v, weight ω)``: the command ``wanted`` (the nominal
-    within the acceleration limits) as ``target``, the barrier ``planes``, the ``limits``' box
-    and the ``box`` the program is solved in (the limits' where they bound it, else closed
-    by the filter's own bound)."""
+    within the acceleration limits) as ``target``, the barrier ``planes`` and the ``box`` the
+    program is solved in (the limits' where they bound it, else closed by the filter's own
+    bound)."""
 
     wanted: ca.SX
     target: ca.SX
     planes: list[tuple[ca.SX, ca.SX, ca.SX]]
-    limits: Box
     box: Box
     weight: ca.SX
 
@@ -122,7 +121,7 @@ def _program(x: FilterArguments) -> _Program:
     target = ca.vertcat(wanted[0], weight * wanted[1])
     limits = _box(x.last, x.span, x.shared)
     reach = OWN_REACH * _corrections(target, planes)
-    return _Program(wanted, target, planes, limits, _closed(limits, wanted, reach, weight), weight)
+    return _Program(wanted, target, planes, _closed(limits, wanted, reach, weight), weight)
 
 
 def _kept(program: _Program, nominal: ca.SX) -> ca.SX:
