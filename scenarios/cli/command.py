@@ -64,6 +64,7 @@ def _bar(what: str) -> Iterator[Callable[[int, int], None]]:
 def _sweep(args: argparse.Namespace) -> int:
     from formation.scenarios.sweep import (
         by_setting,
+        dropped_keys,
         execute,
         parse_axis,
         plan_sweep,
@@ -77,13 +78,21 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ScenarioError("--seeds", "", f"must lie in [1, {MAX_SEEDS}] (got {args.seeds})")
     if args.workers is not None and not 1 <= args.workers <= 256:
         raise ScenarioError("--workers", "", f"must lie in [1, 256] (got {args.workers})")
-    sweep = plan_sweep(parse_toml(text, source), source, axes, args.seeds)
+    base = parse_toml(text, source)
+    sweep = plan_sweep(base, source, axes, args.seeds)
+    for axis in axes:
+        if dropped := dropped_keys(base, axis):
+            _progress(
+                f"warning: --set {axis.key}={{...}} replaces the whole table, so "
+                f"{', '.join(dropped)} take their defaults (--set {axis.key}.KEY=V sets one)"
+            )
     out = args.out or Path("runs") / f"{sweep.name}-sweep"
     check_target(out, Command.SWEEP, args.force, scenario=sweep.name)
     if args.seeds > 1 and not sweep.noisy:
         _progress("warning: no [sensing] noise is set, so every seed gives the same rollout")
     where = args.scheduler or "local processes"
-    _progress(f"{len(sweep.variants)} rollouts on {where}")
+    count = len(sweep.variants)
+    _progress(f"{count} rollout{'s' if count > 1 else ''} on {where}")
     with _bar("sweeping") as show:
         outcomes = execute(sweep, args.scheduler, args.workers, show)
 
@@ -97,12 +106,12 @@ def _sweep(args: argparse.Namespace) -> int:
     width = max(len(r.label) for r in rows)
     print(
         f"{'setting':<{width}} {'runs':>5} {'failed':>6} {'median err':>11} {'max err':>9} "
-        f"{'min gap':>8} {'contacts':>8}"
+        f"{'min robot-robot':>15} {'contacts':>8}"
     )
     for r in rows:
         print(
             f"{r.label:<{width}} {r.runs:>5} {r.failed:>6} {r.median_error:>11.2e} "
-            f"{r.max_error:>9.2e} {r.gap_text:>8} {r.collisions:>8}"
+            f"{r.max_error:>9.2e} {r.gap_text:>15} {r.collisions:>8}"
         )
     print(f"-> {printed(out)}")
     return Exit.OK

@@ -2,7 +2,7 @@
 transitions), check it, and summarise."""
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -35,7 +35,7 @@ from formation.scenarios.spec.scenario import Scenario
 if TYPE_CHECKING:  # a run of a given motion imports none of the planner's solving modules
     from formation.control.laws.tracking import Reference, Tracked, Tracking
     from formation.planner.executed import ExecutedMotion
-    from formation.planner.receding import RecedingPlan
+    from formation.planner.receding import Braked, RecedingPlan
     from formation.planner.result import PlanResult
 
 
@@ -183,7 +183,12 @@ def plan_leader(
     from formation.planner.solve import Planner
 
     if scenario.planning is None:
-        raise ScenarioError(scenario.source, "leader.goal", "the leader's motion is not planned")
+        raise ScenarioError(
+            scenario.source,
+            "leader.goal",
+            "`formation plan` plans to a [leader] goal, and this scenario's leader has none: it "
+            "drives the motion its file gives (`formation run` simulates it)",
+        )
     report = progress or (lambda _: None)
     mesh = scenario.planning.mesh
     report(f"planning the leader: {mesh.intervals} intervals of degree {mesh.degree}")
@@ -211,8 +216,7 @@ def plan_leader(
         median, _ = median_max(receding.solve_times)
         wrong = max(receding.prediction_errors, default=0.0)
         report(
-            f"plan: {receding.replans} re-solves ({receding.failures} failed, "
-            f"the leader braking after {len(receding.braked)}), "
+            f"plan: {receding.replans} re-solves, {_failed(receding.braked)}, "
             f"median {1e3 * median:.1f} ms; the discs strayed up to {wrong:.2f} m "
             "from their predictions"
         )
@@ -223,6 +227,14 @@ def plan_leader(
         f"{result.solve_time_s:.3f} s"
     )
     return _executed(scenario, result, build)
+
+
+def _failed(braked: Sequence["Braked"]) -> str:
+    """The failed re-solves as the plan line says them: none, or when the leader braked."""
+    if not braked:
+        return "none failed"
+    times = ", ".join(f"{b.t:g}" for b in braked[:3]) + (", ..." if len(braked) > 3 else "")
+    return f"{len(braked)} failed (the leader braking along its last plan at {times} s)"
 
 
 def _lengthened(what: str, took: float, asked: float) -> str:

@@ -10,7 +10,7 @@ seeds) are one batch of the engine (:mod:`.batched`). A batch whose worker was l
 again, and every task is a pure function of its variants, so the results do not depend on where
 or how often it ran."""
 
-from formation.scenarios.sweep.grammar import Axis, apply, parse_axis
+from formation.scenarios.sweep.grammar import Axis, apply, dropped_keys, parse_axis
 from formation.scenarios.sweep.outcome import Outcome, Status
 from formation.scenarios.sweep.report import by_setting, sweep_figure, write_csv
 from formation.scenarios.sweep.runner import execute, run_variant
@@ -24,6 +24,7 @@ __all__ = [
     "Variant",
     "apply",
     "by_setting",
+    "dropped_keys",
     "execute",
     "parse_axis",
     "plan_sweep",

@@ -44,12 +44,15 @@ def parse_axis(text: str) -> Axis:
     key = key.strip()
     if not sep or not key or not values.strip():
         raise ScenarioError("--set", key, f"expected KEY=V1,V2,... (got {text!r})")
-    parsed = []
+    parsed: list[Value] = []
     for item in _split_values(values):
         try:
-            parsed.append(tomllib.loads(f"v = {item}")["v"])
+            value = tomllib.loads(f"v = {item}")["v"]
         except tomllib.TOMLDecodeError:
             raise ScenarioError("--set", key, f"not a TOML value: {item!r}") from None
+        if any(type(value) is type(p) and value == p for p in parsed):
+            raise ScenarioError("--set", key, f"{item} is given twice")
+        parsed.append(value)
     return Axis(key, tuple(parsed))
 
 
@@ -74,10 +77,18 @@ def apply(data: dict[str, Any], key: str, value: Value) -> None:
     a missing last table."""
     steps = _steps(key)
     target: Any = data
-    for step, following in pairwise(steps):
+    for before, (step, following) in zip([None, *steps], pairwise(steps), strict=False):
         if isinstance(step, int):
             if not isinstance(target, list) or step >= len(target):
-                raise ScenarioError("--set", key, f"no item [{step}] in the scenario")
+                count = len(target) if isinstance(target, list) else 0
+                raise ScenarioError(
+                    "--set",
+                    key,
+                    f"no item [{step}] in the scenario: {before} has {count} items "
+                    f"(counted from 0, so [0] to [{count - 1}])"
+                    if count
+                    else f"no item [{step}] in the scenario: {before} is not an array of tables",
+                )
             target = target[step]
         else:
             if isinstance(target, list):
@@ -92,6 +103,26 @@ def apply(data: dict[str, Any], key: str, value: Value) -> None:
                 target[step] = {}
             target = target[step]
     last = steps[-1]
+    if isinstance(target, list) and isinstance(last, str):
+        head = key.rpartition(".")[0]
+        raise ScenarioError(
+            "--set", key, f"{head} is an array of tables: write {head}[N].{last}, N from 0"
+        )
     if isinstance(last, int) or not isinstance(target, dict):
         raise ScenarioError("--set", key, "must name a value inside a table")
     target[last] = value
+
+
+def dropped_keys(data: dict[str, Any], axis: Axis) -> list[str]:
+    """The keys of the table at ``axis.key`` in ``data`` that an inline-table value of the axis
+    lacks: setting a table replaces it whole, so these fall back to their defaults."""
+    current: Any = data
+    for step in _steps(axis.key):
+        if isinstance(step, int):
+            current = current[step] if isinstance(current, list) and step < len(current) else None
+        else:
+            current = current.get(step) if isinstance(current, dict) else None
+    if not isinstance(current, dict):
+        return []
+    tables = [v for v in axis.values if isinstance(v, dict)]
+    return [k for k in current if any(k not in t for t in tables)]

@@ -76,12 +76,11 @@ def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
         ok = [o for o in group if o.status is Status.OK]
         errors = np.array([o.final_shape_error for o in ok]) if ok else np.array([np.nan])
         gaps = np.array([o.min_robot_robot_m for o in ok]) if ok else np.array([np.nan])
-        label = ", ".join(
-            f"{a.key}={v}" for a, v in zip(sweep.axes, values, strict=True) if len(a.values) > 1
-        )
+        named = [(a, v) for a, v in zip(sweep.axes, values, strict=True) if len(a.values) > 1]
+        shown = named or list(zip(sweep.axes, values, strict=True))  # one setting: all of it
         table.append(
             SettingRow(
-                label or "as set",
+                ", ".join(f"{a.key}={v}" for a, v in shown) or "as in the file",
                 len(group),
                 len(group) - len(ok),
                 _median(errors),
@@ -103,7 +102,7 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
     per = max(len(sweep.variants) // max(len(rows), 1), 1)
     for k in range(len(rows)):
         group = [o for o in outcomes[k * per : (k + 1) * per] if o.status is Status.OK]
-        x = np.full(len(group), k) + np.linspace(-0.15, 0.15, len(group))
+        x = k + (np.linspace(-0.15, 0.15, len(group)) if len(group) > 1 else np.zeros(len(group)))
         error_ax.scatter(x, [max(o.final_shape_error, 1e-12) for o in group], s=14)
         touched = [o for o in group if o.collisions]
         gap_ax.scatter(x, [o.min_robot_robot_m for o in group], s=14)
@@ -118,6 +117,7 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
     gap_ax.legend(loc="center right", fontsize=8)
     gap_ax.set_ylabel("smallest robot–robot gap [m]")
     gap_ax.set_xticks(range(len(rows)), [r.label for r in rows], rotation=20, ha="right")
+    gap_ax.set_xlim(-0.5, len(rows) - 0.5)  # every tick inside, half a setting's room round it
     fixed = ", ".join(f"{a.key}={_cell(a.values[0])}" for a in sweep.axes if len(a.values) == 1)
     title = f"{sweep.name}: {len(sweep.variants)} rollouts, a dot each"
     error_ax.set_title(f"{title} ({fixed})" if fixed else title)
