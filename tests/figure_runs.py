@@ -10,6 +10,7 @@ from unittest import mock
 import matplotlib.figure
 
 from formation.scenarios import RunResult, load_scenario, loads_scenario, run
+from formation.scenarios.cli import main
 from formation.scenarios.plots.figures import write_figures
 
 CHECKED = (
@@ -23,6 +24,9 @@ CHECKED = (
     "crowd",
 )
 """Built-ins (and a crowd) whose every figure is checked for overlaps and cut obstacles."""
+
+SWEEP = "sweep"
+"""``drawn``'s name of a one-seed sweep's ``sweep.png`` (of ``lines_and_arcs``, three settings)."""
 
 
 def crowd(robots: int = 41) -> str:
@@ -61,7 +65,11 @@ def drawn(name: str) -> tuple[matplotlib.figure.Figure, ...]:
         tempfile.TemporaryDirectory() as folder,
         mock.patch.object(matplotlib.figure.Figure, "savefig", kept),
     ):
-        write_figures(run_of(name), Path(folder))
+        if name == SWEEP:
+            args = ["lines_and_arcs", "--set", "robot.d=0.05,0.1,0.2", "--workers", "1"]
+            assert main(["sweep", *args, "--out", str(Path(folder) / "s")]) == 0
+        else:
+            write_figures(run_of(name), Path(folder))
     return tuple(figures)
 
 

@@ -5,7 +5,7 @@ marker sits on a robot, and no text is smaller than 14 px."""
 import matplotlib.figure
 import numpy as np
 import pytest
-from figure_runs import CHECKED, drawn, figure_title
+from figure_runs import CHECKED, SWEEP, drawn, figure_title
 
 pytestmark = pytest.mark.xdist_group("figure_check")  # one worker: the figures drawn once
 
@@ -90,10 +90,32 @@ def test_the_overlap_check_sees_an_overlap():
     ]
 
 
-@pytest.mark.parametrize("name", CHECKED)
+@pytest.mark.parametrize("name", [*CHECKED, SWEEP])
 def test_no_text_overlaps_another_text_or_a_marker(name):
     for fig in drawn(name):
         assert _overlaps(fig) == [], figure_title(fig)
+
+
+def _outside(fig: matplotlib.figure.Figure) -> list[str]:
+    """The drawn texts that reach beyond the figure's edge, cut off in the saved image."""
+    page = fig.bbox.padded(1.0)
+    return [s for s, box, _ in _drawn_boxes(fig)[0] if not page.contains(box.x0, box.y0)
+            or not page.contains(box.x1, box.y1)]  # fmt: skip
+
+
+def test_the_edge_check_sees_a_cut_label():
+    fig = matplotlib.figure.Figure(figsize=(3, 2))
+    ax = fig.subplots()
+    ax.text(0.5, 0.5, "inside")
+    ax.text(1.1, 0.5, "a label running off the page")
+    assert _outside(fig) == ["a label running off the page"]
+
+
+@pytest.mark.parametrize("name", [*CHECKED, SWEEP])
+def test_no_text_is_cut_at_the_figure_edge(name):
+    """A one-seed sweep.png put its last tick on the axes' edge, its label cut off."""
+    for fig in drawn(name):
+        assert _outside(fig) == [], figure_title(fig)
 
 
 def _clipped_obstacles(fig: matplotlib.figure.Figure) -> list[tuple[float, float]]:

@@ -68,7 +68,7 @@ def write_run(
         np.savez(
             staging / "trajectory.npz",
             t=trajectory.t,
-            pose=np.where(present[..., None], trajectory.pose, 0.0),
+            pose=trajectory.pose,  # a removed robot stays where it stopped, as in the API
             control=trajectory.control,
             names=np.array(trajectory.names, dtype=np.str_),
             in_formation=present,
