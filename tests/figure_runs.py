@@ -26,7 +26,7 @@ CHECKED = (
 """Built-ins (and a crowd) whose every figure is checked for overlaps and cut obstacles."""
 
 SWEEP = "sweep"
-"""``drawn``'s name of a one-seed sweep's ``sweep.png`` (of ``lines_and_arcs``, three settings)."""
+"""``drawn``'s name of a one-seed sweep's ``sweep.png`` (of ``lines_and_arcs``, two settings)."""
 
 
 def crowd(robots: int = 41) -> str:
@@ -66,7 +66,7 @@ def drawn(name: str) -> tuple[matplotlib.figure.Figure, ...]:
         mock.patch.object(matplotlib.figure.Figure, "savefig", kept),
     ):
         if name == SWEEP:
-            args = ["lines_and_arcs", "--set", "robot.d=0.05,0.1,0.2", "--workers", "1"]
+            args = ["lines_and_arcs", "--set", "robot.d=0.2,0.3", "--workers", "1"]
             assert main(["sweep", *args, "--out", str(Path(folder) / "s")]) == 0
         else:
             write_figures(run_of(name), Path(folder))

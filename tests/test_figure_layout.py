@@ -104,10 +104,10 @@ def _outside(fig: matplotlib.figure.Figure) -> list[str]:
 
 
 def test_the_edge_check_sees_a_cut_label():
-    fig = matplotlib.figure.Figure(figsize=(3, 2))
+    fig = matplotlib.figure.Figure(figsize=(3, 2), layout="constrained")
     ax = fig.subplots()
     ax.text(0.5, 0.5, "inside")
-    ax.text(1.1, 0.5, "a label running off the page")
+    fig.text(0.9, 0.5, "a label running off the page")
     assert _outside(fig) == ["a label running off the page"]
 
 
