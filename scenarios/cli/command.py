@@ -69,6 +69,7 @@ def _sweep(args: argparse.Namespace) -> int:
         parse_axis,
         plan_sweep,
         sweep_figure,
+        table_lines,
         write_csv,
     )
 
@@ -102,17 +103,7 @@ def _sweep(args: argparse.Namespace) -> int:
             sweep_figure(sweep, outcomes, folder / "sweep.png")
 
     write_folder(out, write, Command.SWEEP, force=args.force, scenario=sweep.name)
-    rows = by_setting(sweep, outcomes)
-    width = max(len(r.label) for r in rows)
-    print(
-        f"{'setting':<{width}} {'runs':>5} {'failed':>6} {'median err':>11} {'max err':>9} "
-        f"{'min robot-robot':>15} {'contacts':>8}"
-    )
-    for r in rows:
-        print(
-            f"{r.label:<{width}} {r.runs:>5} {r.failed:>6} {r.median_error:>11.2e} "
-            f"{r.max_error:>9.2e} {r.gap_text:>15} {r.collisions:>8}"
-        )
+    print("\n".join(table_lines(by_setting(sweep, outcomes))))
     print(f"-> {printed(out)}")
     return Exit.OK
 

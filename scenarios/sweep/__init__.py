@@ -12,7 +12,7 @@ or how often it ran."""
 
 from formation.scenarios.sweep.grammar import Axis, apply, dropped_keys, parse_axis
 from formation.scenarios.sweep.outcome import Outcome, Status
-from formation.scenarios.sweep.report import by_setting, sweep_figure, write_csv
+from formation.scenarios.sweep.report import by_setting, sweep_figure, table_lines, write_csv
 from formation.scenarios.sweep.runner import execute, run_variant
 from formation.scenarios.sweep.variants import Sweep, Variant, plan_sweep, variant_data
 
@@ -30,6 +30,7 @@ __all__ = [
     "plan_sweep",
     "run_variant",
     "sweep_figure",
+    "table_lines",
     "variant_data",
     "write_csv",
 ]

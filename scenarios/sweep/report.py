@@ -54,6 +54,21 @@ class SettingRow:
         return "—" if math.isnan(self.min_gap_m) else f"{self.min_gap_m:.3f} m"
 
 
+def table_lines(rows: Sequence[SettingRow]) -> list[str]:
+    """The table ``formation sweep`` prints: a header, then a line per setting."""
+    width = max((len(r.label) for r in rows), default=len("setting"))
+    lines = [
+        f"{'setting':<{width}} {'runs':>5} {'failed':>6} {'median err':>11} {'max err':>9} "
+        f"{'min robot-robot':>15} {'contacts':>8}"
+    ]
+    for r in rows:
+        lines.append(
+            f"{r.label:<{width}} {r.runs:>5} {r.failed:>6} {r.median_error:>11.2e} "
+            f"{r.max_error:>9.2e} {r.gap_text:>15} {r.collisions:>8}"
+        )
+    return lines
+
+
 def _median(values: NDArray[np.float64]) -> float:
     """NumPy's median of one or more ``values`` (NaN where one is NaN; the mean of the middle
     two of an even count, as it takes it), without the 16 ms of CPU its first call spends
