@@ -1,7 +1,7 @@
-"""What a second newcomer ran into with ``formation sweep`` and ``formation plan``: errors that
-did not say how to index, a repeated value merged silently, an inline table dropping keys
-silently, a single setting labelled "as set", dots beside their ticks and a tick outside the
-axes, and lines that read wrong."""
+"""What a second newcomer ran into with ``formation sweep``, ``plan`` and ``trajectory.npz``:
+errors that did not say how to index, a repeated value merged silently, an inline table
+dropping keys silently, a single setting labelled "as set", dots beside their ticks and a tick
+outside the axes, lines that read wrong, and a removed robot's pose written as 0."""
 
 from pathlib import Path
 from unittest import mock
