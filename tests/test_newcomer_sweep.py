@@ -66,6 +66,7 @@ def test_a_single_setting_is_labelled_by_its_value(tmp_path, capsys):
     assert "min robot-robot" in captured.out.splitlines()[0]
     assert "formation: 1 rollout on local processes" in captured.err.splitlines()
     assert [t.get_text() for t in figure.axes[1].get_xticklabels()] == ["robot.d=0.05"]
+    assert figure.axes[0].get_title().startswith("lines_and_arcs: 1 rollout, a dot each")
 
 
 def test_one_seed_dots_sit_on_their_ticks_inside_the_axes(tmp_path):

@@ -134,6 +134,7 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
     gap_ax.set_xticks(range(len(rows)), [r.label for r in rows], rotation=20, ha="right")
     gap_ax.set_xlim(-0.5, len(rows) - 0.5)  # every tick inside, half a setting's room round it
     fixed = ", ".join(f"{a.key}={_cell(a.values[0])}" for a in sweep.axes if len(a.values) == 1)
-    title = f"{sweep.name}: {len(sweep.variants)} rollouts, a dot each"
+    count = len(sweep.variants)
+    title = f"{sweep.name}: {count} rollout{'s' if count > 1 else ''}, a dot each"
     error_ax.set_title(f"{title} ({fixed})" if fixed else title)
     figure.savefig(path, dpi=120)
