@@ -11,7 +11,6 @@ import pytest
 
 from formation.planner.receding import Braked
 from formation.scenarios.cli import main
-from formation.scenarios.jobs.pipeline import _failed
 
 pytestmark = pytest.mark.xdist_group("processes")
 
@@ -82,6 +81,8 @@ def test_one_seed_dots_sit_on_their_ticks_inside_the_axes(tmp_path):
 
 def test_the_re_solve_line_says_which_failed_and_when():
     """ "0 failed, the leader braking after 0" read as a time."""
+    from formation.scenarios.jobs.pipeline import _failed
+
     assert _failed(()) == "none failed"
     braked = (Braked(3.5, "infeasible"), Braked(4.0, "infeasible"))
     assert _failed(braked) == "2 failed (the leader braking along its last plan at 3.5, 4 s)"

@@ -7,7 +7,7 @@ import json
 import re
 from pathlib import Path
 
-from formation.scenarios.sweep.report import outcome_fields, table_lines
+from formation.scenarios.sweep.report import outcome_fields
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -22,6 +22,8 @@ def _generator():  # type: ignore[no-untyped-def]
 
 def test_the_pages_sweep_example_is_the_results_files():
     """It quoted hand-written, stale medians, gaps, labels and a time."""
+    from formation.scenarios.sweep.report import table_lines
+
     made = _generator()
     example = json.loads(made.RESULTS.read_text())
     assert made.page_block(made.PAGE.read_text()) == made.block(example)
