@@ -10,9 +10,9 @@ seeds) are one batch of the engine (:mod:`.batched`). A batch whose worker was l
 again, and every task is a pure function of its variants, so the results do not depend on where
 or how often it ran."""
 
-from formation.scenarios.sweep.grammar import Axis, apply, parse_axis
+from formation.scenarios.sweep.grammar import Axis, apply, dropped_keys, parse_axis
 from formation.scenarios.sweep.outcome import Outcome, Status
-from formation.scenarios.sweep.report import by_setting, sweep_figure, write_csv
+from formation.scenarios.sweep.report import by_setting, sweep_figure, table_lines, write_csv
 from formation.scenarios.sweep.runner import execute, run_variant
 from formation.scenarios.sweep.variants import Sweep, Variant, plan_sweep, variant_data
 
@@ -24,11 +24,13 @@ __all__ = [
     "Variant",
     "apply",
     "by_setting",
+    "dropped_keys",
     "execute",
     "parse_axis",
     "plan_sweep",
     "run_variant",
     "sweep_figure",
+    "table_lines",
     "variant_data",
     "write_csv",
 ]

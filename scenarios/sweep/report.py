@@ -54,6 +54,21 @@ class SettingRow:
         return "—" if math.isnan(self.min_gap_m) else f"{self.min_gap_m:.3f} m"
 
 
+def table_lines(rows: Sequence[SettingRow]) -> list[str]:
+    """The table ``formation sweep`` prints: a header, then a line per setting."""
+    width = max((len(r.label) for r in rows), default=len("setting"))
+    lines = [
+        f"{'setting':<{width}} {'runs':>5} {'failed':>6} {'median err':>11} {'max err':>9} "
+        f"{'min robot-robot':>15} {'contacts':>8}"
+    ]
+    for r in rows:
+        lines.append(
+            f"{r.label:<{width}} {r.runs:>5} {r.failed:>6} {r.median_error:>11.2e} "
+            f"{r.max_error:>9.2e} {r.gap_text:>15} {r.collisions:>8}"
+        )
+    return lines
+
+
 def _median(values: NDArray[np.float64]) -> float:
     """NumPy's median of one or more ``values`` (NaN where one is NaN; the mean of the middle
     two of an even count, as it takes it), without the 16 ms of CPU its first call spends
@@ -76,12 +91,11 @@ def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
         ok = [o for o in group if o.status is Status.OK]
         errors = np.array([o.final_shape_error for o in ok]) if ok else np.array([np.nan])
         gaps = np.array([o.min_robot_robot_m for o in ok]) if ok else np.array([np.nan])
-        label = ", ".join(
-            f"{a.key}={v}" for a, v in zip(sweep.axes, values, strict=True) if len(a.values) > 1
-        )
+        named = [(a, v) for a, v in zip(sweep.axes, values, strict=True) if len(a.values) > 1]
+        shown = named or list(zip(sweep.axes, values, strict=True))  # one setting: all of it
         table.append(
             SettingRow(
-                label or "as set",
+                ", ".join(f"{a.key}={v}" for a, v in shown) or "as in the file",
                 len(group),
                 len(group) - len(ok),
                 _median(errors),
@@ -103,7 +117,7 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
     per = max(len(sweep.variants) // max(len(rows), 1), 1)
     for k in range(len(rows)):
         group = [o for o in outcomes[k * per : (k + 1) * per] if o.status is Status.OK]
-        x = np.full(len(group), k) + np.linspace(-0.15, 0.15, len(group))
+        x = k + (np.linspace(-0.15, 0.15, len(group)) if len(group) > 1 else np.zeros(len(group)))
         error_ax.scatter(x, [max(o.final_shape_error, 1e-12) for o in group], s=14)
         touched = [o for o in group if o.collisions]
         gap_ax.scatter(x, [o.min_robot_robot_m for o in group], s=14)
@@ -118,7 +132,9 @@ def sweep_figure(sweep: Sweep, outcomes: Sequence[Outcome], path: Path) -> None:
     gap_ax.legend(loc="center right", fontsize=8)
     gap_ax.set_ylabel("smallest robot–robot gap [m]")
     gap_ax.set_xticks(range(len(rows)), [r.label for r in rows], rotation=20, ha="right")
+    gap_ax.set_xlim(-0.5, len(rows) - 0.5)  # every tick inside, half a setting's room round it
     fixed = ", ".join(f"{a.key}={_cell(a.values[0])}" for a in sweep.axes if len(a.values) == 1)
-    title = f"{sweep.name}: {len(sweep.variants)} rollouts, a dot each"
+    count = len(sweep.variants)
+    title = f"{sweep.name}: {count} rollout{'s' if count > 1 else ''}, a dot each"
     error_ax.set_title(f"{title} ({fixed})" if fixed else title)
     figure.savefig(path, dpi=120)
