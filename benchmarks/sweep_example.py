@@ -1,7 +1,7 @@
 """docs/robustness.md's sweep example, run as a user runs it: ``formation sweep`` of
 ``obstacle_line`` over three length noises, four seeds each, from the shell, without figures.
 Keeps the table it prints, the rollouts, its wall time (s) and the machine's cores; the page's
-copy of the table is written from it by ``python docs/sweep_example.py --write``. Prints JSON;
+copy of the table is written from it by ``python docs/sweep_example_table.py --write``. Prints JSON;
 ``--out FILE`` also writes it (``benchmarks/results/sweep_example.json``)."""
 
 import argparse

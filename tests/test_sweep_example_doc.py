@@ -13,7 +13,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _generator():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("sweep_example", ROOT / "docs/sweep_example.py")
+    spec = importlib.util.spec_from_file_location(
+        "sweep_example_table", ROOT / "docs/sweep_example_table.py"
+    )
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -1,6 +1,6 @@
 """docs/robustness.md's sweep example, made from ``benchmarks/results/sweep_example.json`` (which
 ``python benchmarks/sweep_example.py --out benchmarks/results/sweep_example.json`` writes):
-``python docs/sweep_example.py`` prints the block, ``--write`` puts it in the page between its
+``python docs/sweep_example_table.py`` prints the block, ``--write`` puts it in the page between its
 markers, and tests/test_sweep_example_doc.py fails when they differ."""
 
 import argparse
@@ -11,7 +11,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "robustness.md"
 RESULTS = ROOT / "benchmarks" / "results" / "sweep_example.json"
-BEGIN = "<!-- sweep example: written by docs/sweep_example.py; do not edit -->"
+BEGIN = "<!-- sweep example: written by docs/sweep_example_table.py; do not edit -->"
 END = "<!-- end of sweep example -->"
 
 
