@@ -12,9 +12,14 @@ To refresh the numbers, rerun the benchmarks on one machine, one after another::
     formation compare --out /tmp/compare && cp /tmp/compare/compare.json benchmarks/results/
     python benchmarks/replan_montecarlo.py --out benchmarks/results/replan_montecarlo.json \
         --figure docs/figures/replan_montecarlo.png
+    python benchmarks/replanning.py --out benchmarks/results/replanning.json
     python benchmarks/sweep.py --out benchmarks/results/sweep.json
+    python benchmarks/sweep_example.py --out benchmarks/results/sweep_example.json
+    python docs/sweep_example_table.py --write
+    python benchmarks/crossing_turn_once.py --out benchmarks/results/crossing_turn_once.json
     python benchmarks/suite_time.py --out benchmarks/results/suite.json
     python docs/measured.py --write
+    python docs/quoted.py --write
 
 (Until ``suite.json`` is written the section says nothing of the suite's duration.)
 """
