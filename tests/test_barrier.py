@@ -320,13 +320,11 @@ def test_the_fallback_is_the_box_command_of_greatest_least_slack():
         assert np.min(ai[:, k].T @ u - bi[k]) == pytest.approx(-program.fun, abs=1e-8)
 
 
-def test_without_limits_a_filter_with_no_safe_command_stays_in_its_own_box():
+def test_without_limits_a_filter_with_no_safe_command_brakes():
     """Without limits the box is unbounded and the greatest least slack may lie at infinity
-    (the fallback took 1e300-scale commands, and a run diverged). A robot between two it
-    overlaps, their points on opposite sides of its point, has no safe command, and every
-    command across the line through them has the same least slack: the filter takes its own
-    box's corner (docs/safety.md), the speed where both slacks are equal (0) and the law's
-    turn rate (0.1 rad/s) + R / c, R twice the corrections 0.9 and 0.1 m/s, c = 0.3 m."""
+    (the fallback took 1e300-scale commands, and a run diverged): there the filter brakes.
+    A robot between two it overlaps, their points on opposite sides of its point, has no safe
+    command, and every command across the line through them has the same least slack."""
     kernels, params = KernelSet(), _params()
     shared = np.zeros(SHARED)
     for limit in (Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX):
@@ -341,8 +339,7 @@ def test_without_limits_a_filter_with_no_safe_command_stays_in_its_own_box():
         kernels, 0, poses, commands, commands[0], none, none, 0.02, shared, params
     )
     assert status == Status.BRAKING
-    assert abs(out[0]) < 1e-12
-    assert out[1] == pytest.approx(0.1 + 2 * (0.9 + 0.1) / 0.3, rel=1e-12)
+    assert out.tolist() == [0.0, 0.0]
 
 
 @pytest.mark.parametrize("apart", [0.0, 1e-13, 1e-10])

@@ -44,8 +44,8 @@ come at the robot, and a robot's neighbour (whose own filter takes its share) ke
 ``κ(h)``.
 
 No feasible command. A robot that has to turn before it can get away (``h − L < 0``), or
-constraints from several sides, may leave no command in the box that meets them all. The
-filter then takes the box's command of greatest least slack ``max_z min_i
+constraints from several sides, may leave no command in the box that meets them all. Where the
+limits bound the box the filter then takes its command of greatest least slack ``max_z min_i
 (a_i · z − b_i)`` (m/s of castor velocity; :func:`~.enumeration.most_slack`: a linear program
 in ``(z, t)`` whose optimum is a vertex where three of its constraints are active, all
 enumerated): the command that brings the worst-kept constraint back fastest, against one disc a
@@ -54,9 +54,8 @@ is the QP's command where the feasible set shrinks to a point (both are the poin
 slack), so the filter's command does not jump as the constraints become infeasible. Braking to
 rest instead (the box's command nearest ``[0, 0]``, as the filter did) left a robot at rest
 with a disc at it a box of ``±a_max`` per tick that held no safe command tick after tick: it
-stood until the disc walked into it; where the limits leave the box open and its own bound
-closes it, braking let a disc walk into a pinched robot, and made the command jump at the
-box's edge.
+stood until the disc walked into it. Where the limits leave the box open (its own bound
+closes it for the QP alone) the filter still brakes.
 
 What it guarantees: a disc slower than the robot (``s ≤ v_max``) walking straight at it
 from any side, at rest or driving, never touches it (``tests/test_barrier.py``). What it

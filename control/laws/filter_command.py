@@ -97,13 +97,14 @@ def _closed(limits: Box, wanted: ca.SX, reach: ca.SX, weight: ca.SX) -> Box:
 @dataclass(frozen=True)
 class _Program:
     """The filter's 2-D program in ``z = (v, weight ω)``: the command ``wanted`` (the nominal
-    within the acceleration limits) as ``target``, the barrier ``planes`` and the ``box`` the
-    program is solved in (the limits' where they bound it, else closed by the filter's own
-    bound)."""
+    within the acceleration limits) as ``target``, the barrier ``planes``, the ``limits``' box
+    and the ``box`` the program is solved in (the limits' where they bound it, else closed
+    by the filter's own bound)."""
 
     wanted: ca.SX
     target: ca.SX
     planes: list[tuple[ca.SX, ca.SX, ca.SX]]
+    limits: Box
     box: Box
     weight: ca.SX
 
@@ -121,7 +122,7 @@ def _program(x: FilterArguments) -> _Program:
     target = ca.vertcat(wanted[0], weight * wanted[1])
     limits = _box(x.last, x.span, x.shared)
     reach = OWN_REACH * _corrections(target, planes)
-    return _Program(wanted, target, planes, _closed(limits, wanted, reach, weight), weight)
+    return _Program(wanted, target, planes, limits, _closed(limits, wanted, reach, weight), weight)
 
 
 def _kept(program: _Program, nominal: ca.SX) -> ca.SX:
@@ -161,7 +162,14 @@ def safety_filter(x: FilterArguments, *, staging: Staging | None = None) -> tupl
     bounds = (v_lo, v_hi, weight * w_lo, weight * w_hi)
     best = most_slack(target, planes, bounds, staging=staging)
     best_command = ca.vertcat(best[0], ca.fmax(w_lo, ca.fmin(w_hi, best[1] / weight)))
-    changed = ca.if_else(found, ca.vertcat(v, w), best_command)
+    # Where the limits leave the box open the fallback brakes, as it did without a bound.
+    l_v_lo, l_v_hi, l_w_lo, l_w_hi = program.limits
+    bounded = ca.logic_and(
+        ca.fmax(-l_v_lo, l_v_hi) < NO_LIMIT / 2, ca.fmax(-l_w_lo, l_w_hi) < NO_LIMIT / 2
+    )
+    braking = ca.vertcat(ca.fmax(l_v_lo, ca.fmin(l_v_hi, 0)), ca.fmax(l_w_lo, ca.fmin(l_w_hi, 0)))
+    fallback = ca.if_else(bounded, best_command, braking)
+    changed = ca.if_else(found, ca.vertcat(v, w), fallback)
     command = ca.if_else(nominal_ok, wanted, changed)
     status = ca.if_else(
         nominal_ok,

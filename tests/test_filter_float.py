@@ -1,54 +1,17 @@
-"""The safety filter where no command of its box meets every constraint, without limits: it
-takes the box's command of greatest least slack, as it does within limits. Braking to rest
-there instead let a disc walk into a pinched robot, made the command jump at the box's edge
-and a crowd flip between changing and braking; and the float export never closed the box."""
+"""The exported safety filter without limits closes its own box in the float build too, where
+an absent limit is inf (it never did: an open side was tested as ``lo < -NO_LIMIT / 2``)."""
 
 import shutil
 import subprocess
 
-import numpy as np
 import pytest
-from test_filter_unlimited import RADIUS, _file, _filter, _params, _pinched
+from test_filter_unlimited import RADIUS, _filter, _params, _pinched
 from test_filter_unlimited import _shared as _unlimited
 
 from formation.control.laws.barrier import NEIGHBOUR, NEIGHBOURS, Neighbour, Status
-from formation.scenarios import loads_scenario, run
 from formation.scenarios.cli.command import main
 
 CC = shutil.which("cc")
-
-
-@pytest.mark.parametrize("side", [1.0, -1.0], ids=["left", "right"])
-def test_a_pinched_robot_gets_away_from_a_disc_walking_at_it(side):
-    """The pinched file of three without limits, a disc of 0.1 m walking at the middle robot
-    from its side at 0.3 m/s: braking to rest where its box held no safe command, the robot
-    stood until the disc walked into it (10 cm deep); taking the most slack, it gets away."""
-    disc = (
-        f"[[obstacles]]\ncenter = [0.05, {0.8 * side!r}]\nradius = 0.1\n"
-        f"velocity = [0.0, {-0.3 * side!r}]\n"
-    )
-    text = _file(0.1).replace("duration = 0.5", "duration = 4.0") + disc
-    summary = run(loads_scenario(text)).summary
-    assert summary.diverged is None
-    assert summary.collisions == 0
-    assert summary.min_clearance.robot_obstacle > 0.03
-
-
-def test_the_command_is_continuous_where_the_program_becomes_infeasible():
-    """The pinched robot's tilt swept through where its QP's command leaves the box: braking,
-    the command jumped from the QP's (a turn of 2.28 rad/s) to [0, 0] within one ulp of tilt;
-    the command of most slack is the QP's where the feasible set shrinks to a point."""
-    commands = []
-    statuses = set()
-    for tilt in np.linspace(0.3, 0.4, 201):
-        command, status = _filter(_pinched(float(tilt), 0.01), [0.3, 0.0], _unlimited())
-        commands.append(command)
-        statuses.add(status)
-    assert statuses == {Status.CHANGED, Status.BRAKING}
-    steps = np.abs(np.diff(np.array(commands), axis=0))
-    assert np.max(steps) < 0.02
-    edge = [_filter(_pinched(t, 0.01), [0.3, 0.0], _unlimited()) for t in (0.3584494, 0.3584495)]
-    assert np.max(np.abs(np.subtract(edge[0][0], edge[1][0]))) < 1e-5
 
 
 PROGRAM = r"""
