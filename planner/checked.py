@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from formation.planner.clearance import monomials, point_distance, wall_distance
 from formation.planner.collocation import lagrange_basis
 from formation.planner.limits import command_range
+from formation.planner.polynomials import spaced
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 from formation.planner.solvers import Solver
@@ -67,7 +68,7 @@ def checked(
     duration = tr.horizon(w, problem)
     nodes = w[tr.node_index]
     points = tr.point_values(w, p)
-    t = np.linspace(0.0, duration, s.intervals + 1)
+    t = spaced(duration, s.intervals + 1)
     partial = PlanResult(
         t=t,
         state=nodes,
@@ -89,10 +90,13 @@ def checked(
     )
     reach = shortfall(problem, partial)
     extent = command_range(partial)
+    whole = np.empty((2, 2))  # per component, its least and greatest over every interval
+    extent[..., 0].min(axis=0, out=whole[:, 0])
+    extent[..., 1].max(axis=0, out=whole[:, 1])
     result = replace(
         partial,
         velocity=partial.velocity_at(np.minimum(t, duration * (1 - 1e-12))),
         clearance=None if reach is None else float(-reach.max()),
-        command_range=np.stack([extent[..., 0].min(axis=0), extent[..., 1].max(axis=0)], -1),
+        command_range=whole,
     )
     return result, reach, extent

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from formation.control.model.obstacles import Wall
 
-_TOL = 1e-9
+ROOT_TOL = 1e-9
 
 
 def monomials(tau: NDArray[np.float64], nodes: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -63,12 +63,12 @@ def least_on_interval(poly: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _quadratic_least(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """Per row ``(a, b, c)`` of ``poly`` its value at its stationary point ``−b / 2a`` where
-    that is in [0, 1] (within :data:`_TOL`, clipped to it), else inf: what the roots of the
+    that is in [0, 1] (within :data:`ROOT_TOL`, clipped to it), else inf: what the roots of the
     general case give."""
     a, b, c = poly[:, 0], poly[:, 1], poly[:, 2]
     full = np.abs(2.0 * a) > 1e-300
     tau = -b / np.where(full, 2.0 * a, 1.0)
-    keep = full & (tau >= -_TOL) & (tau <= 1 + _TOL)
+    keep = full & (tau >= -ROOT_TOL) & (tau <= 1 + ROOT_TOL)
     tau = np.clip(tau, 0.0, 1.0)
     return np.where(keep, (a * tau + b) * tau + c, np.inf)
 
@@ -149,7 +149,7 @@ def _unit_roots(polys: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _in_unit(roots: NDArray[Any]) -> NDArray[np.float64]:
-    real = (np.abs(roots.imag) <= 1e-9) & (roots.real >= -_TOL) & (roots.real <= 1 + _TOL)
+    real = (np.abs(roots.imag) <= 1e-9) & (roots.real >= -ROOT_TOL) & (roots.real <= 1 + ROOT_TOL)
     return np.where(real, np.clip(roots.real, 0.0, 1.0), np.nan)
 
 
@@ -195,7 +195,7 @@ def _segment_distance(
     )
     where = np.nan_to_num(taus)
     on = _horner(u, where)
-    on_edge = ~np.isnan(taus) & (on >= -_TOL) & (on <= 1 + _TOL)
+    on_edge = ~np.isnan(taus) & (on >= -ROOT_TOL) & (on <= 1 + ROOT_TOL)
     if on_edge.any():
         least = min(least, float(np.abs(_horner(side, where))[on_edge].min()))
     return least

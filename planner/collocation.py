@@ -12,18 +12,19 @@ from numpy.typing import ArrayLike, NDArray
 def lagrange_basis(nodes: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
     """Lagrange basis polynomials of ``nodes`` (n,) evaluated at ``tau`` (m,): shape (m, n)."""
     x = np.ascontiguousarray(nodes, dtype=float).ravel()
-    t = np.atleast_1d(np.asarray(tau, dtype=float))
-    powers = t[:, None] ** np.arange(x.size - 1, -1, -1)
-    basis: NDArray[np.float64] = powers @ _basis_coefficients(x.tobytes())
+    t = np.asarray(tau, dtype=float)
+    exponents, coefficients = _basis_coefficients(x.tobytes())
+    basis: NDArray[np.float64] = t.reshape(-1, 1) ** exponents @ coefficients
     return basis
 
 
 @functools.cache
-def _basis_coefficients(nodes: bytes) -> NDArray[np.float64]:
-    """``(n, n)``: column ``j`` the coefficients, highest power first, of the Lagrange basis
-    polynomial that is 1 at the ``j``-th of ``nodes`` (float64 bytes) and 0 at the others."""
+def _basis_coefficients(nodes: bytes) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The powers, highest first, and ``(n, n)``: column ``j`` their coefficients in the
+    Lagrange basis polynomial that is 1 at the ``j``-th of ``nodes`` (float64 bytes) and 0 at
+    the others."""
     x = np.frombuffer(nodes, dtype=float)
-    return np.asarray(np.linalg.inv(np.vander(x, x.size)))
+    return np.arange(x.size - 1, -1, -1), np.asarray(np.linalg.inv(np.vander(x, x.size)))
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ with that interval's nodes' bounds tightened by the excess, until it holds."""
 import numpy as np
 from numpy.typing import NDArray
 
-from formation.planner.clearance import least_on_interval, monomials
+from formation.planner.clearance import ROOT_TOL, least_on_interval, monomials
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 from formation.planner.transcription import Transcription
@@ -34,12 +34,36 @@ def command_range(result: PlanResult) -> NDArray[np.float64]:
 def polynomial_range(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """The exact least and greatest values over τ ∈ [0, 1] of ``[v, ω]`` polynomials
     ``(N, m, 2)``, per interval ``(N, 2, 2)``."""
+    if poly.shape[1] == 3:
+        return _quadratic_range(poly)
     n = poly.shape[0]
     rows = np.concatenate([poly[..., 0], poly[..., 1], -poly[..., 0], -poly[..., 1]])
     least = least_on_interval(rows).reshape(4, n)  # one batch of roots for all four
     low = np.stack([least[0], least[1]], axis=-1)
     high = np.stack([-least[2], -least[3]], axis=-1)
     return np.stack([low, high], axis=-1)
+
+
+def _quadratic_range(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`polynomial_range` of quadratics ``(N, 3, 2)``: the values at the ends and at
+    the stationary point in [0, 1] found once for the least and the greatest (each of
+    :func:`~.clearance.least_on_interval`'s operations on a negated polynomial gives the
+    negated value, so these are its results bit for bit, in half its operations)."""
+    a, b, c = poly[:, 0], poly[:, 1], poly[:, 2]
+    two_a = 2.0 * a
+    full = np.abs(two_a) > 1e-300
+    tau = -b / np.where(full, two_a, 1.0)
+    keep = (tau >= -ROOT_TOL) & (tau <= 1 + ROOT_TOL) & full
+    tau = np.minimum(np.maximum(tau, 0.0), 1.0)
+    inner = (a * tau + b) * tau + c
+    at_one = a + b + c  # the row's sum, in its order
+    out = np.empty((len(poly), 2, 2))
+    low, high = out[..., 0], out[..., 1]
+    np.minimum(at_one, c, out=low)
+    np.minimum(low, inner, out=low, where=keep)
+    np.maximum(at_one, c, out=high)
+    np.maximum(high, inner, out=high, where=keep)
+    return out
 
 
 def limit_excess(

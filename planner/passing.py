@@ -12,6 +12,7 @@ import numpy as np
 from formation.interrupts import raise_if_interrupted
 from formation.planner.detour import other_side_cost
 from formation.planner.guess import initial_states, passing
+from formation.planner.polynomials import spaced
 from formation.planner.problem import PlanningProblem
 from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
@@ -55,7 +56,7 @@ def near_disc(in_force: PlanResult, offset: float, problem: PlanningProblem) -> 
     passed (nearest after now: a disc passed or chasing leaves no side to choose)."""
     if not problem.obstacles:
         return None
-    t = np.linspace(0.0, problem.duration, SAMPLES)
+    t = spaced(problem.duration, SAMPLES)
     xy = in_force.pose_at(offset + t)[:, :2]
     gaps = [
         np.linalg.norm(xy - o.center_at(t), axis=1) - problem.grown_radius(o)
@@ -79,7 +80,7 @@ def _side(problem: PlanningProblem, index: int, xy: np.ndarray, t: float) -> flo
 def side_of(plan: PlanResult, problem: PlanningProblem, index: int) -> float:
     """The side of disc ``index`` on which ``plan`` (of ``problem``) passes it, where it
     comes nearest it."""
-    t = np.linspace(0.0, problem.duration, SAMPLES)
+    t = spaced(problem.duration, SAMPLES)
     xy = plan.pose_at(t)[:, :2]
     when = int(np.argmin(np.linalg.norm(xy - problem.obstacles[index].center_at(t), axis=1)))
     return _side(problem, index, xy[when], t[when])

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from formation.planner import Planner
-from formation.planner.limits import LIMIT_TOL, command_range
+from formation.planner.clearance import least_on_interval
+from formation.planner.limits import LIMIT_TOL, command_range, polynomial_range
 from formation.scenarios import loads_scenario
 from formation.scenarios.spec.load import read_scenario_text
 
@@ -57,3 +58,21 @@ def test_the_range_of_each_interval_is_its_polynomials():
         dense = result.velocity_at(t)
         np.testing.assert_allclose(dense.min(axis=0), per_interval[k, :, 0], atol=1e-7)
         np.testing.assert_allclose(dense.max(axis=0), per_interval[k, :, 1], atol=1e-7)
+
+
+def _range_of_rows(poly):
+    """:func:`polynomial_range` the general way: the least of each polynomial and of its
+    negation, from :func:`~formation.planner.clearance.least_on_interval`'s rows."""
+    n = poly.shape[0]
+    rows = np.concatenate([poly[..., 0], poly[..., 1], -poly[..., 0], -poly[..., 1]])
+    least = least_on_interval(rows).reshape(4, n)
+    return np.stack([np.stack([least[0], least[1]], -1), -np.stack([least[2], least[3]], -1)], -1)
+
+
+def test_the_quadratic_range_is_the_general_one_bit_for_bit():
+    rng = np.random.default_rng(3)
+    poly = rng.standard_normal((400, 3, 2)) * 10.0 ** rng.uniform(-4, 2, (400, 1, 1))
+    poly[:40, 0] = 0.0  # a line: no stationary point
+    poly[40:80, 1] = -2.0 * poly[40:80, 0]  # stationary at τ = 1 exactly
+    poly[80:120, 1] = 0.0  # at τ = 0
+    assert np.array_equal(polynomial_range(poly), _range_of_rows(poly))
