@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.model.obstacles import Wall
+from formation.planner.polynomials import counting
 
 ROOT_TOL = 1e-9
 
@@ -19,13 +20,16 @@ ROOT_TOL = 1e-9
 def monomials(tau: NDArray[np.float64], nodes: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficients ``(N, d+1, 2)``, highest power first, of the polynomials through ``nodes``
     ``(N, d+1, 2)`` at the points ``tau`` (d+1,)."""
-    coefficients = np.einsum("ij,njx->nix", _inverse_vander(tuple(map(float, tau))), nodes)
+    key = np.ascontiguousarray(tau, dtype=float).tobytes()
+    coefficients = np.einsum("ij,njx->nix", _inverse_vander(key), nodes)
     return np.asarray(coefficients, dtype=float)
 
 
 @functools.cache
-def _inverse_vander(tau: tuple[float, ...]) -> NDArray[np.float64]:
-    return np.asarray(np.linalg.inv(np.vander(np.array(tau), len(tau))))
+def _inverse_vander(tau: bytes) -> NDArray[np.float64]:
+    """The inverse of the Vandermonde matrix of the points ``tau`` (float64 bytes)."""
+    x = np.frombuffer(tau, dtype=float)
+    return np.asarray(np.linalg.inv(np.vander(x, x.size)))
 
 
 def _squares(rows: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -83,7 +87,7 @@ def point_distance(
     ``velocity`` from ``point`` at t = 0 (the intervals ``h`` s long): its relative position is
     still a polynomial in τ, the motion adding to its constant and linear terms."""
     drift = np.zeros(2) if velocity is None else np.asarray(velocity, dtype=float)
-    start = np.arange(len(coefficients)) * h
+    start = counting(len(coefficients)) * h
     dx = np.array(coefficients[..., 0], dtype=float)
     dy = np.array(coefficients[..., 1], dtype=float)
     dx[:, -1] -= point[0] + drift[0] * start

@@ -16,7 +16,7 @@ def spaced(stop: float, count: int) -> NDArray[np.float64]:
     step = stop / (count - 1) if count > 1 else 0.0
     if step == 0.0 or not np.isfinite(step):
         return np.linspace(0.0, stop, count)
-    times = _counting(count) * step
+    times = counting(count) * step
     if step < 0.0:
         times += 0.0  # linspace adds its start, turning -0.0 to 0.0
     times[-1] = stop
@@ -24,7 +24,8 @@ def spaced(stop: float, count: int) -> NDArray[np.float64]:
 
 
 @functools.cache
-def _counting(count: int) -> NDArray[np.float64]:
+def counting(count: int) -> NDArray[np.float64]:
+    """``0.0, 1.0, … count − 1`` (read-only, made once per count)."""
     numbers = np.arange(count, dtype=float)
     numbers.flags.writeable = False
     return numbers

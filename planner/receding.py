@@ -25,6 +25,7 @@ from formation.interrupts import raise_if_interrupted
 from formation.planner.braking import Braking, braking
 from formation.planner.footprint import FootprintPlanner, Place
 from formation.planner.passing import COMPARE_S, near_disc, solve_on_merit
+from formation.planner.polynomials import counting
 from formation.planner.problem import PlanningProblem, Pose
 from formation.planner.result import PlanResult
 from formation.planner.solve import PlanError, Planner
@@ -129,10 +130,9 @@ def _shifted(
     the new mesh's times, as a warm start (the multipliers are the previous ones)."""
     tr, s = planner.transcription, planner.structure
     h = problem.duration / s.intervals
-    tau = tr.scheme.tau
     w = np.array(plan.solution, dtype=float)
-    node_t = offset + np.arange(s.intervals + 1) * h
-    point_t = offset + (np.arange(s.intervals)[:, None] + tau[None, 1:]) * h
+    node_t = offset + counting(s.intervals + 1) * h
+    point_t = offset + tr.point_steps * h
     w[tr.node_index] = plan.state_at(node_t)
     w[tr.input_index] = plan.input_at(point_t.ravel()).reshape(s.intervals, s.degree, -1)
     return replace(plan, solution=w)

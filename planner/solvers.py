@@ -3,6 +3,7 @@ structure of the transcription (a Riccati recursion over the stages), and Ipopt,
 any NLP. A free final time couples every stage, so Ipopt takes those, and it takes over where
 Fatrop fails (:data:`FATROP_MAX_ITERATIONS`)."""
 
+import functools
 from enum import Enum
 from typing import TYPE_CHECKING, Any
 
@@ -55,7 +56,7 @@ def clear_of(
         return False
     if not problem.obstacles:
         return True
-    offsets = np.array([(0.0, 0.0), *places])
+    offsets = _offsets(places)
     c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
     x = poses[None, :, 0] + offsets[:, :1] * c - offsets[:, 1:] * s
     y = poses[None, :, 1] + offsets[:, :1] * s + offsets[:, 1:] * c
@@ -65,6 +66,14 @@ def clear_of(
         if float(gap) <= CLEAR_M:
             return False
     return True
+
+
+@functools.cache
+def _offsets(places: tuple[tuple[float, float], ...]) -> NDArray[np.float64]:
+    """The leader's own position and ``places``, ``(1 + places, 2)`` (read-only)."""
+    offsets = np.array([(0.0, 0.0), *places])
+    offsets.flags.writeable = False
+    return offsets
 
 
 def fatrop_options(

@@ -4,6 +4,7 @@ positions and sizes, the horizon — enters as bounds or parameters, so re-solve
 
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -124,6 +125,17 @@ def fill_bounds(
     x_lo, x_hi, u_lo, u_hi = model.bounds(problem)
     lbx[layout.nodes], ubx[layout.nodes] = x_lo, x_hi
     lbx[layout.inputs], ubx[layout.inputs] = u_lo, u_hi
+    pin_ends(lbx, ubx, layout, model, problem)
+
+
+def pin_ends(
+    lbx: NDArray[np.float64],
+    ubx: NDArray[np.float64],
+    layout: Layout,
+    model: Model,
+    problem: PlanningProblem,
+) -> None:
+    """The start and goal states of one robot pinned (at rest, where its model says)."""
     rest = [0.0, 0.0] if model.rest_at_ends else []
     for k, pose in ((0, problem.start), (-1, problem.goal)):
         lbx[layout.nodes[k]] = ubx[layout.nodes[k]] = np.array([*pose, *rest])
@@ -187,6 +199,12 @@ class Transcription:
         shape = (s.walls, self.position_count, 3)
         self.plane_index = np.arange(first, first + count).reshape(shape)
         self.n_params = first + count
+        steps = np.arange(n)[:, None]
+        self.point_steps = steps + self.scheme.tau[None, 1:]
+        """``(N, d)``: each collocation point's time in intervals from the start."""
+        self._position_steps = (steps + np.append(self.scheme.tau[1:], 1.0)[None, :]).ravel()
+        self.point_steps.flags.writeable = self._position_steps.flags.writeable = False
+        self._limits: dict[tuple[float, float | None, float | None], tuple[Any, ...]] = {}
         self.stage: Stage = stage_of(s.model, self.scheme, s.obstacles, s.walls, self.added_rows)
         self.nlp, self.lbg, self.ubg = self._build()
 
@@ -259,9 +277,7 @@ class Transcription:
 
     def position_times(self, duration: float) -> NDArray[np.float64]:
         """The times (P,) of the positions in time order over a horizon of ``duration`` s."""
-        n, tau = self.structure.intervals, self.scheme.tau
-        local = np.append(tau[1:], 1.0)
-        return np.asarray((np.arange(n)[:, None] + local[None, :]).ravel() * duration / n)
+        return np.asarray(self._position_steps * duration / self.structure.intervals)
 
     def params(
         self,
@@ -326,8 +342,9 @@ class Transcription:
 
     def bounds(self, problem: PlanningProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lbx, ubx)``: state and input bounds, start and goal pinned, free-time range."""
-        lbx, ubx = np.empty(self.size), np.empty(self.size)
-        fill_bounds(lbx, ubx, self.layout, self.structure.model, problem)
+        lower, upper, _, _ = self._limits_of(problem)
+        lbx, ubx = lower.copy(), upper.copy()
+        pin_ends(lbx, ubx, self.layout, self.structure.model, problem)
         if self.time_index is not None:
             lbx[self.time_index] = FREE_TIME_RANGE[0] * problem.duration
             ubx[self.time_index] = FREE_TIME_RANGE[1] * problem.duration
@@ -338,11 +355,26 @@ class Transcription:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lbg, ubg)``: :attr:`lbg` and :attr:`ubg` with the velocity states at the
         collocation points bounded as at the nodes."""
-        lbg, ubg = self.lbg.copy(), self.ubg.copy()
-        x_lo, x_hi, _, _ = self.structure.model.bounds(problem)
-        bounded = list(self.structure.model.bounded_states)
-        lbg[self.bound_rows], ubg[self.bound_rows] = x_lo[bounded], x_hi[bounded]
-        return lbg, ubg
+        _, _, lbg, ubg = self._limits_of(problem)
+        return lbg.copy(), ubg.copy()
+
+    def _limits_of(self, problem: PlanningProblem) -> tuple[NDArray[np.float64], ...]:
+        """``(lbx, ubx, lbg, ubg)`` of ``problem``'s velocity bounds, its start and goal not
+        pinned: made once per bounds (the model's depend on these three only), not per solve
+        (a fifth of a re-solve's set-up)."""
+        key = (problem.v_min, problem.v_max, problem.w_max)
+        found = self._limits.get(key)
+        if found is None:
+            lbx, ubx = np.empty(self.size), np.empty(self.size)
+            fill_bounds(lbx, ubx, self.layout, self.structure.model, problem)
+            lbg, ubg = self.lbg.copy(), self.ubg.copy()
+            x_lo, x_hi, _, _ = self.structure.model.bounds(problem)
+            bounded = list(self.structure.model.bounded_states)
+            lbg[self.bound_rows], ubg[self.bound_rows] = x_lo[bounded], x_hi[bounded]
+            if len(self._limits) >= 16:
+                self._limits.clear()
+            found = self._limits[key] = (lbx, ubx, lbg, ubg)
+        return found
 
     def horizon(self, w: NDArray[np.float64], problem: PlanningProblem) -> float:
         return float(w[self.time_index]) if self.time_index is not None else problem.duration

@@ -1,10 +1,15 @@
 """The planner's shortcuts around its solver give what they replace bit for bit: each against
 the NumPy it stands for, on values a re-solve meets and on edges."""
 
-import numpy as np
+from dataclasses import replace
 
+import numpy as np
+import pytest
+
+from formation.planner import Mesh, PlanningProblem, passing
 from formation.planner.collocation import Collocation, lagrange_basis
-from formation.planner.polynomials import locate, spaced
+from formation.planner.polynomials import counting, locate, spaced
+from formation.planner.transcription import Structure, fill_bounds
 
 
 def test_spaced_is_linspace_bit_for_bit():
@@ -39,3 +44,50 @@ def test_lagrange_basis_is_the_vandermonde_solve_bit_for_bit():
             want = powers @ np.linalg.inv(np.vander(nodes, nodes.size))
             assert np.array_equal(lagrange_basis(nodes, t), want)
     assert lagrange_basis([0.0, 1.0], 0.25).shape == (1, 2)
+
+
+def test_the_distance_is_the_norm_bit_for_bit():
+    rng = np.random.default_rng(3)
+    a, b = rng.standard_normal((200, 2)) * 30.0, rng.standard_normal((200, 2))
+    assert np.array_equal(passing._distance(a, b), np.linalg.norm(a - b, axis=1))
+
+
+@pytest.mark.parametrize("cost", ["velocity", "effort"])
+def test_bounds_made_once_per_limits_are_those_filled_afresh(cost):
+    """Problems of one structure, their limits alternating: each problem's bounds are those
+    filled for it alone, and tightening one solve's copy leaves the next one's alone."""
+    base = PlanningProblem(
+        start=(0.0, 0.0, 0.0), goal=(8.0, 1.0, 0.5), duration=10.0, cost=cost, v_max=1.5,
+        mesh=Mesh(intervals=12),
+    )  # fmt: skip
+    tr = Structure.of(base).transcribe()
+    problems = [
+        replace(base, start=(0.5 * i, -0.2 * i, 0.1 * i), v_max=(1.5, 1.2, None)[i % 3])
+        for i in range(6)
+    ]
+    for problem in problems:
+        lbx, ubx = tr.bounds(problem)
+        lbg, ubg = tr.constraint_bounds(problem)
+        want_x = np.empty(tr.size), np.empty(tr.size)
+        fill_bounds(*want_x, tr.layout, tr.structure.model, problem)
+        want_g = tr.lbg.copy(), tr.ubg.copy()
+        x_lo, x_hi, _, _ = tr.structure.model.bounds(problem)
+        bounded = list(tr.structure.model.bounded_states)
+        want_g[0][tr.bound_rows], want_g[1][tr.bound_rows] = x_lo[bounded], x_hi[bounded]
+        for got, want in zip((lbx, ubx, lbg, ubg), (*want_x, *want_g), strict=True):
+            assert np.array_equal(got, want)
+        for got in (lbx, ubx, lbg, ubg):
+            got[:] = 7.0  # a solve tightens its own copies
+
+
+def test_the_positions_times_are_the_meshs_bit_for_bit():
+    tr = Structure.of(PlanningProblem(start=(0, 0, 0), goal=(1, 0, 0), duration=3.0)).transcribe()
+    n, tau = tr.structure.intervals, tr.scheme.tau
+    for duration in (3.0, 0.7, 41.3):
+        local = np.append(tau[1:], 1.0)
+        want = (np.arange(n)[:, None] + local[None, :]).ravel() * duration / n
+        assert np.array_equal(tr.position_times(duration), want)
+        h = duration / n
+        shifted = (np.arange(n)[:, None] + tau[None, 1:]) * h
+        assert np.array_equal(tr.point_steps * h, shifted)
+        assert np.array_equal(counting(n + 1) * h, np.arange(n + 1) * h)
