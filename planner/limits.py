@@ -75,9 +75,10 @@ def limit_excess(
     extent = command_range(result) if extent is None else extent
     v_hi = np.inf if problem.v_max is None else problem.v_max
     w_hi = np.inf if problem.w_max is None else problem.w_max
-    lower = np.array([problem.v_min, -w_hi])
-    upper = np.array([v_hi, w_hi])
-    return np.stack([lower - extent[..., 0], extent[..., 1] - upper], axis=-1)
+    excess = np.empty(extent.shape)
+    np.subtract((problem.v_min, -w_hi), extent[..., 0], out=excess[..., 0])
+    np.subtract(extent[..., 1], (v_hi, w_hi), out=excess[..., 1])
+    return excess
 
 
 def tighten(

@@ -1,12 +1,14 @@
 """The leader's plan keeps its velocity limits over every whole interval, not only at its
 collocation points: the exact extrema of its polynomials, checked against dense sampling."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from formation.planner import Planner
 from formation.planner.clearance import least_on_interval
-from formation.planner.limits import LIMIT_TOL, command_range, polynomial_range
+from formation.planner.limits import LIMIT_TOL, command_range, limit_excess, polynomial_range
 from formation.scenarios import loads_scenario
 from formation.scenarios.spec.load import read_scenario_text
 
@@ -76,3 +78,16 @@ def test_the_quadratic_range_is_the_general_one_bit_for_bit():
     poly[40:80, 1] = -2.0 * poly[40:80, 0]  # stationary at τ = 1 exactly
     poly[80:120, 1] = 0.0  # at τ = 0
     assert np.array_equal(polynomial_range(poly), _range_of_rows(poly))
+
+
+def test_the_excess_is_the_stacked_differences_bit_for_bit():
+    rng = np.random.default_rng(4)
+    extent = rng.standard_normal((30, 2, 2))
+    problem = _problem(EDITS["velocity"])
+    for limits in ({}, {"v_max": None, "w_max": None}, {"v_min": -0.3}):
+        bounded = replace(problem, **limits)
+        v_hi = np.inf if bounded.v_max is None else bounded.v_max
+        w_hi = np.inf if bounded.w_max is None else bounded.w_max
+        lower, upper = np.array([bounded.v_min, -w_hi]), np.array([v_hi, w_hi])
+        want = np.stack([lower - extent[..., 0], extent[..., 1] - upper], axis=-1)
+        assert np.array_equal(limit_excess(None, bounded, extent), want)
