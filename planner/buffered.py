@@ -47,6 +47,11 @@ class Buffered:
             raise KeyError(f"no such inputs: {sorted(unknown)}")
         for name, values in self._inputs.items():
             given = arguments.get(name)
-            values[:] = self._defaults[name] if given is None else np.ravel(given)
+            if given is None:
+                values[:] = self._defaults[name]
+            elif isinstance(given, np.ndarray) and given.shape == values.shape:
+                values[:] = given  # np.ravel's copy, without its wrapper
+            else:
+                values[:] = np.ravel(given)
         self._eval()
         return {name: values.copy() for name, values in self._outputs.items()}
