@@ -6,11 +6,13 @@ import contextlib
 import math
 import sys
 import time
+from collections.abc import Sequence
 from typing import Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
+from formation.control.model.obstacles import Disc
 from formation.interrupts import raise_if_interrupted
 from formation.planner import builds, checked
 from formation.planner.guess import initial_states, waypoints
@@ -59,11 +61,20 @@ def status_words(status: str) -> str:
     return status.replace("_", " ").lower()
 
 
+def _centre_at(disc: Disc, t: float) -> Sequence[float]:
+    """``disc.center_at(t)`` bit for bit (a disc of constant velocity: its centre plus ``t``
+    times its velocity, per coordinate), in floats rather than arrays."""
+    if disc.path:
+        return [float(c) for c in disc.center_at(t)]
+    (x, y), (vx, vy) = disc.center, disc.velocity
+    return [float(x) + t * float(vx), float(y) + t * float(vy)]
+
+
 def check_feasible(problem: PlanningProblem) -> None:
     """Raise PlanError on impossibilities that need no solve."""
     for name, pose, when in (("start", problem.start, 0.0), ("goal", problem.goal, None)):
         for i, obstacle in enumerate(problem.obstacles):
-            at = obstacle.center_at(problem.duration if when is None else when)
+            at = _centre_at(obstacle, problem.duration if when is None else when)
             gap = math.dist(pose[:2], at) - problem.grown_radius(obstacle)
             if gap < 0:
                 raise PlanError(

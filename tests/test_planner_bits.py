@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from formation.planner import Mesh, PlanningProblem, passing
+from formation.control.model.obstacles import Disc
+from formation.planner import Mesh, PlanningProblem, passing, solve
 from formation.planner.collocation import Collocation, lagrange_basis
 from formation.planner.polynomials import counting, locate, spaced
 from formation.planner.transcription import Structure, fill_bounds
@@ -91,3 +92,13 @@ def test_the_positions_times_are_the_meshs_bit_for_bit():
         shifted = (np.arange(n)[:, None] + tau[None, 1:]) * h
         assert np.array_equal(tr.point_steps * h, shifted)
         assert np.array_equal(counting(n + 1) * h, np.arange(n + 1) * h)
+
+
+def test_the_feasibility_checks_centres_are_the_discs_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        centre, velocity = tuple(rng.uniform(-20, 20, 2)), tuple(rng.uniform(-2, 2, 2))
+        disc, t = Disc(centre, 0.5, velocity), float(rng.uniform(0, 60))
+        assert list(disc.center_at(t)) == solve._centre_at(disc, t)
+    walk = Disc.along([(0.0, 1.0, 2.0), (4.0, 3.0, -1.0)], 0.4)
+    assert list(walk.center_at(1.3)) == solve._centre_at(walk, 1.3)
