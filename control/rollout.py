@@ -76,8 +76,14 @@ class RolloutResult:
     @property
     def final_shape_error(self) -> float:
         """The largest error at the end of the followers still in the formation."""
-        last = np.abs(self.shape_error[-1])
-        return float(np.nanmax(last)) if np.isfinite(last).any() else 0.0
+        return largest_error(self.shape_error[-1])
+
+
+def largest_error(errors: NDArray[np.float64]) -> float:
+    """The largest magnitude of shape ``errors`` of one sample, ignoring removed followers'
+    (NaN); 0 where none is left."""
+    last = np.abs(errors)
+    return float(np.nanmax(last)) if np.isfinite(last).any() else 0.0
 
 
 def rollout(

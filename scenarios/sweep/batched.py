@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.analysis.collision import check_collisions
+from formation.control.analysis.shape import shape_errors
 from formation.control.engine.layout import FormationData, formation_data
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import BatchRun, Simulator
@@ -22,7 +23,7 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import Phase
 from formation.control.model.formation import Formation
 from formation.control.model.leader import DrivenMotion, LeaderMotion, SegmentMotion
-from formation.control.rollout import RolloutResult, phase_shape_errors
+from formation.control.rollout import largest_error, members
 from formation.scenarios.report.findings import saturated_time, switches, with_changes
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.sweep.outcome import Found, Outcome, outcome_of
@@ -161,34 +162,22 @@ def run_group(group: Group, scenarios: Sequence[Scenario]) -> list[Outcome]:
     trajectories = simulator.run_batch(group.motion, first.dt, first.steps, variants)
     share = (time.perf_counter() - began) / max(len(scenarios), 1)
     return [
-        _checked(s, trajectory, simulator, share)
+        _checked(s, trajectory, share)
         for s, trajectory in zip(scenarios, trajectories, strict=True)
     ]
 
 
-def _checked(
-    scenario: Scenario, trajectory: Trajectory, simulator: Simulator, share: float
-) -> Outcome:
+def _checked(scenario: Scenario, trajectory: Trajectory, share: float) -> Outcome:
     """``scenario``'s outcome from its batch's ``trajectory``, checked as its run checks it."""
     began = time.perf_counter()
     formation, last = scenario.formation, len(trajectory.t) - 1
     # The outcome takes the final shape error alone: the last sample's, as one phase.
-    phases = (Phase(last, last, formation, _laws(formation)[None]),)
-    rolled = RolloutResult(
-        trajectory,
-        phase_shape_errors(formation, trajectory, phases),
-        phases,
-        (),
-        (),
-        simulator.backend,
-        share,
-        0.0,
-        simulator.fallback,
-    )
+    phase = Phase(last, last, formation, _laws(formation)[None])
+    final = shape_errors(formation, members(trajectory, phase), phase.desired)[-1]
     gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles, scenario.walls)
     saturated = saturated_time(trajectory, formation.v_max, formation.w_max, formation.v_min)
     found = Found(
-        rolled.final_shape_error,
+        largest_error(final),
         gaps.clearance,
         len(gaps.contacts),
         len(with_changes(switches(trajectory), ())),
