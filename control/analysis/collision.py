@@ -42,7 +42,7 @@ class Contact:
 class Clearance:
     """Smallest gaps (m) between robots and between a robot and an obstacle at the samples
     (None where there is no such pair), and the certified lower bound on any gap between
-    samples (``summary.json``'s ``min_clearance``)."""
+    samples (``summary.json``'s ``min_clearance``; None also where it was not asked for)."""
 
     robot_robot: float | None
     robot_obstacle: float | None
@@ -179,19 +179,26 @@ def check_collisions(
     radius: float,
     obstacles: Sequence[Disc] = (),
     walls: Sequence[Wall] = (),
+    *,
+    between_samples: bool = True,
 ) -> CollisionReport:
     """Check a rollout for contacts between its robots and with ``obstacles`` (discs, moving
     ones where they are at each sample) and ``walls`` (contacts name them ``obstacle k`` and
-    ``wall k``)."""
+    ``wall k``); the bound between samples where ``between_samples`` asks for it (else the
+    clearance's is None, and the path lengths it takes are not computed)."""
     xy = trajectory.pose[..., :2]
     names = trajectory.names
     measure = _Measure(radius, obstacles, walls)
-    lengths = _path_lengths(trajectory)
+    robots = xy.shape[1]
+    needed = between_samples or robots > ALL_PAIRS_ROBOTS  # (a grid's reach takes them too)
+    lengths = _path_lengths(trajectory) if needed else np.zeros((0, robots))
     i, j, rr_gap = _robot_pairs(xy, lengths, radius)
     rr, rr_touch = _exact(
         rr_gap, lambda k, p: measure.robots(xy[k, i[p]], xy[k, j[p]], -rr_gap[k, p])
     )
-    bounds = [(rr_gap[:-1] + rr_gap[1:] - lengths[:, i] - lengths[:, j]) / 2] if i.size else []
+    bounds = []
+    if i.size and between_samples:
+        bounds.append((rr_gap[:-1] + rr_gap[1:] - lengths[:, i] - lengths[:, j]) / 2)
     contacts = [
         Contact(float(trajectory.t[k]), names[i[p]], names[j[p]]) for k, p in _events(rr_touch)
     ]
@@ -214,10 +221,11 @@ def check_collisions(
             return measure.obstacle(xy[k, robot[p]], o, -ro_gap[k, p], at)
 
         ro, ro_touch = _exact(ro_gap, gap)
-        dt = np.diff(trajectory.t)[:, None]
-        drift = [o.speed for o in obstacles] + [0.0] * len(walls)
-        moved = dt * np.asarray(drift)[obstacle]  # how far each obstacle moves in a step
-        bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot] - moved) / 2)
+        if between_samples:
+            dt = np.diff(trajectory.t)[:, None]
+            drift = [o.speed for o in obstacles] + [0.0] * len(walls)
+            moved = dt * np.asarray(drift)[obstacle]  # how far each obstacle moves in a step
+            bounds.append((ro_gap[:-1] + ro_gap[1:] - lengths[:, robot] - moved) / 2)
         contacts += [
             Contact(float(trajectory.t[k]), names[robot[p]], labels[obstacle[p]])
             for k, p in _events(ro_touch)

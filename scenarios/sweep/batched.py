@@ -174,7 +174,9 @@ def _checked(scenario: Scenario, trajectory: Trajectory, share: float) -> Outcom
     # The outcome takes the final shape error alone: the last sample's, as one phase.
     phase = Phase(last, last, formation, _laws(formation)[None])
     final = shape_errors(formation, members(trajectory, phase), phase.desired)[-1]
-    gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles, scenario.walls)
+    robot, obstacles, walls = scenario.robot, scenario.obstacles, scenario.walls
+    # An outcome keeps the gaps at the samples, not the bound between them.
+    gaps = check_collisions(trajectory, robot.radius, obstacles, walls, between_samples=False)
     saturated = saturated_time(trajectory, formation.v_max, formation.w_max, formation.v_min)
     found = Found(
         largest_error(final),
