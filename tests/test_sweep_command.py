@@ -229,3 +229,29 @@ def test_the_table_by_setting_takes_numpys_median_without_importing_numpy_ma():
     found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert found.returncode == 0, found.stderr
     assert found.stdout.strip() == "False False"
+
+
+def test_the_table_by_setting_takes_numpys_largest_error_and_smallest_gap():
+    """The table's largest error and smallest gap, now of Python floats, are NumPy's max and
+    nanmin of them: a gap a run has none of (NaN) is left out, a setting with none is NaN."""
+    import numpy as np
+
+    from formation.scenarios.spec.load import parse_toml, read_scenario_text
+    from formation.scenarios.sweep import Outcome, Status, by_setting, parse_axis
+    from formation.scenarios.sweep.variants import plan_sweep
+
+    text, source = read_scenario_text("lines_and_arcs")
+    axis = parse_axis("followers[0].l=0.8,1.0")
+    sweep = plan_sweep(parse_toml(text, source), source, [axis], 3)
+    rng = np.random.default_rng(5)
+    errors = rng.standard_normal(6) ** 2
+    gaps = np.array([0.3, math.nan, -0.01, math.nan, math.nan, math.nan])
+    outcomes = [
+        Outcome(Status.OK, None, e, g, math.nan, 0, 0, 0.0, 1.0, 0.1)
+        for e, g in zip(errors, gaps, strict=True)
+    ]
+    first, second = by_setting(sweep, outcomes)
+    assert first.max_error == float(np.max(errors[:3]))
+    assert second.max_error == float(np.max(errors[3:]))
+    assert first.min_gap_m == float(np.nanmin(gaps[:3])) == -0.01
+    assert math.isnan(second.min_gap_m)

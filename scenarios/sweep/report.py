@@ -3,11 +3,10 @@
 import csv
 import math
 from collections.abc import Sequence
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from formation.scenarios.sweep.grammar import Value
 from formation.scenarios.sweep.outcome import Outcome, Status
@@ -19,11 +18,14 @@ def outcome_fields() -> list[str]:
 
 
 def write_csv(path: Path, sweep: Sweep, outcomes: Sequence[Outcome]) -> None:
+    names = outcome_fields()
+    numbers = names[2:]  # after the status and the error
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow([*(a.key for a in sweep.axes), "seed", *outcome_fields()])
+        writer.writerow([*(a.key for a in sweep.axes), "seed", *names])
         for variant, outcome in zip(sweep.variants, outcomes, strict=True):
-            cells = [outcome.status.value, outcome.error or "", *astuple(outcome)[2:]]
+            cells = [outcome.status.value, outcome.error or ""]
+            cells += [getattr(outcome, name) for name in numbers]
             writer.writerow([*map(_cell, variant.values), variant.seed, *map(_cell, cells)])
 
 
@@ -69,17 +71,23 @@ def table_lines(rows: Sequence[SettingRow]) -> list[str]:
     return lines
 
 
-def _median(values: NDArray[np.float64]) -> float:
+def _median(values: Sequence[float]) -> float:
     """NumPy's median of one or more ``values`` (NaN where one is NaN; the mean of the middle
     two of an even count, as it takes it), without the 16 ms of CPU its first call spends
     importing numpy.ma, nor the 15 ms the statistics module's import spends, which nothing
     else in a sweep's process imports."""
-    if np.isnan(values).any():
+    if any(math.isnan(v) for v in values):
         return math.nan
-    ordered = sorted(values.tolist())
+    ordered = sorted(values)
     middle = len(ordered) // 2
     odd = len(ordered) % 2
     return float(ordered[middle] if odd else (ordered[middle - 1] + ordered[middle]) / 2)
+
+
+def _largest(values: Sequence[float]) -> float:
+    """NumPy's max of one or more ``values`` (NaN where one is NaN), of a few Python floats
+    without making an array of them."""
+    return math.nan if any(math.isnan(v) for v in values) else float(max(values))
 
 
 def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
@@ -89,8 +97,8 @@ def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
     table = []
     for values, group in rows.items():
         ok = [o for o in group if o.status is Status.OK]
-        errors = np.array([o.final_shape_error for o in ok]) if ok else np.array([np.nan])
-        gaps = np.array([o.min_robot_robot_m for o in ok]) if ok else np.array([np.nan])
+        errors = [o.final_shape_error for o in ok] or [math.nan]
+        gaps = [o.min_robot_robot_m for o in ok if not math.isnan(o.min_robot_robot_m)]
         named = [(a, v) for a, v in zip(sweep.axes, values, strict=True) if len(a.values) > 1]
         shown = named or list(zip(sweep.axes, values, strict=True))  # one setting: all of it
         table.append(
@@ -99,8 +107,8 @@ def by_setting(sweep: Sweep, outcomes: Sequence[Outcome]) -> list[SettingRow]:
                 len(group),
                 len(group) - len(ok),
                 _median(errors),
-                float(np.max(errors)),
-                float(np.nanmin(gaps)) if not np.all(np.isnan(gaps)) else math.nan,
+                _largest(errors),
+                float(min(gaps)) if gaps else math.nan,
                 sum(o.collisions for o in ok),
             )
         )
