@@ -150,26 +150,19 @@ def run_batches(
                     waiting.appendleft(lost)
                 worker.connection.close()
                 pool[pool.index(worker)] = _start(function, memory)
-    except BaseException:
+    finally:
         _stop(pool)
-        raise
-    _stop(pool, wait=False)
 
 
-def _stop(pool: list[_Worker], *, wait: bool = True) -> None:
-    """Stop the workers: idle ones are told to, busy ones (an interrupt) killed; then wait for
-    them to end, or (``wait`` False, the batches all done) for the killed ones alone: those
-    told to stop end on their own, a few milliseconds later, and multiprocessing reaps them
-    as it starts the next process (or the init process, once this one has left)."""
-    killed = []
+def _stop(pool: list[_Worker]) -> None:
+    """Stop the workers: idle ones are told to, busy ones (an interrupt) killed; and wait for
+    each to end (its CPU time then counts as this process's children's)."""
     for worker in pool:
         with contextlib.suppress(OSError, ValueError):
             if worker.batch is None:
                 worker.connection.send(None)
             else:
                 worker.process.kill()
-                killed.append(worker)
     for worker in pool:
-        if wait or worker in killed:
-            worker.process.join()
+        worker.process.join()
         worker.connection.close()
