@@ -205,26 +205,28 @@ def test_a_ctrl_c_while_a_worker_is_forked_is_not_lost(monkeypatch):
     race of the group Ctrl-C test). It is now held until the fork is done, then raised, and
     the new worker is stopped; a worker still ignores a Ctrl-C of its own."""
     import signal
-    from multiprocessing.context import ForkProcess
 
     from formation.scenarios.sweep import pool
 
     started = []
-    start = ForkProcess.start
+    fork = os.fork
 
-    def interrupted(self) -> None:
-        started.append(self)
-        start(self)
-        os.kill(os.getpid(), signal.SIGINT)  # lands as the worker is forked
+    def interrupted() -> int:
+        pid = fork()
+        if pid:  # (the worker goes on as forked)
+            started.append(pid)
+            os.kill(os.getpid(), signal.SIGINT)  # lands as the worker is forked
+        return pid
 
     saved = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        monkeypatch.setattr(ForkProcess, "start", interrupted)
+        monkeypatch.setattr(os, "fork", interrupted)
         with pytest.raises(KeyboardInterrupt):
             pool._start(pow, None)
         (stopped,) = started
-        assert not stopped.is_alive() and stopped.exitcode is not None
-        monkeypatch.setattr(ForkProcess, "start", start)
+        with pytest.raises(ChildProcessError):  # it ended, and was waited for
+            os.waitpid(stopped, os.WNOHANG)
+        monkeypatch.setattr(os, "fork", fork)
         worker = pool._start(pow, None)
         os.kill(worker.process.pid, signal.SIGINT)
         worker.connection.send((0, (2, 3)))
@@ -232,3 +234,19 @@ def test_a_ctrl_c_while_a_worker_is_forked_is_not_lost(monkeypatch):
         pool._stop([worker])
     finally:
         signal.signal(signal.SIGINT, saved)
+
+
+def test_a_local_sweep_imports_neither_multiprocessing_nor_socket(tmp_path):
+    """Its workers are forked, and talk over pipes, by the operating system's own calls:
+    multiprocessing's import, with socket's, cost the sweep 6 ms before its first fork."""
+    code = (
+        "import sys\n"
+        "from formation.scenarios.cli import main\n"
+        "argv = ['sweep', 'lines_and_arcs', '--set', 'followers[0].l=0.8,1.0', '--seeds', '2',\n"
+        f"    '--no-plots', '--workers', '2', '--out', {str(tmp_path / 's')!r}]\n"
+        "assert main(argv) == 0\n"
+        "print('multiprocessing' in sys.modules, 'socket' in sys.modules)\n"
+    )
+    found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.strip().splitlines()[-1] == "False False"

@@ -1,19 +1,20 @@
 """Local worker processes forked from the sweep's own: each starts with everything this process
 has imported and loaded (the compiled engine among it), so a worker costs a fork, not an
-interpreter's start-up. Each is handed one batch at a time; a batch whose worker died is run
-again on a fresh one, up to a number of times (as Dask does), and then given up. Forked
-semaphores are unlinked at once, so no resource tracker process is started (one killed would
-print a traceback per semaphore). Workers ignore Ctrl-C: the sweep's process stops them."""
+interpreter's start-up. Each is handed one batch at a time over a pipe, its result sent back
+over another; a batch whose worker died is run again on a fresh one, up to a number of times
+(as Dask does), and then given up. Workers ignore Ctrl-C: the sweep's process stops them. The
+pipes and processes are the operating system's own: multiprocessing's import (with socket's)
+costs a sweep 6 ms before its first fork, and none of its machinery is needed here."""
 
 import contextlib
 import os
+import pickle
+import select
 import signal
+import struct
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from multiprocessing import get_context
-from multiprocessing.connection import Connection, wait
-from multiprocessing.process import BaseProcess
 from typing import Any
 
 ALLOWED_FAILURES = 3
@@ -39,6 +40,72 @@ class Raised:
 
 Finished = Callable[[int, Any], None]
 """Called with a batch's index and its result (or a :class:`Died` or :class:`Raised`)."""
+
+
+_HEADER = struct.Struct("!Q")
+
+
+class Connection:
+    """One end of a worker's pipes: pickled messages, each after its length."""
+
+    def __init__(self, receive: int, send: int) -> None:
+        self.receive, self.send_to = receive, send
+
+    def fileno(self) -> int:
+        return self.receive
+
+    def send(self, message: Any) -> None:
+        data = pickle.dumps(message, pickle.HIGHEST_PROTOCOL)
+        view = memoryview(_HEADER.pack(len(data)) + data)
+        while view:
+            view = view[os.write(self.send_to, view) :]
+
+    def recv(self) -> Any:
+        (size,) = _HEADER.unpack(self._read(_HEADER.size))
+        return pickle.loads(self._read(size))
+
+    def _read(self, size: int) -> bytes:
+        parts, left = [], size
+        while left:
+            part = os.read(self.receive, left)
+            if not part:
+                raise EOFError("the other end is closed")
+            parts.append(part)
+            left -= len(part)
+        return b"".join(parts)
+
+    def close(self) -> None:
+        """Close both pipes, once (a number closed may be a new pipe's by a second call)."""
+        for fd in (self.receive, self.send_to):
+            if fd >= 0:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
+        self.receive = self.send_to = -1
+
+
+@dataclass
+class Process:
+    """A forked worker process, by its ``pid``; ``exitcode`` once it has ended and been
+    reaped."""
+
+    pid: int
+    exitcode: int | None = None
+
+    def is_alive(self) -> bool:
+        if self.exitcode is None:
+            done, status = os.waitpid(self.pid, os.WNOHANG)
+            if done:
+                self.exitcode = os.waitstatus_to_exitcode(status)
+        return self.exitcode is None
+
+    def kill(self) -> None:
+        if self.exitcode is None:
+            os.kill(self.pid, signal.SIGKILL)
+
+    def join(self) -> None:
+        if self.exitcode is None:
+            _, status = os.waitpid(self.pid, 0)
+            self.exitcode = os.waitstatus_to_exitcode(status)
 
 
 def _serve(connection: Connection, function: Callable[..., Any], memory: int | None) -> None:
@@ -69,31 +136,40 @@ def _serve(connection: Connection, function: Callable[..., Any], memory: int | N
 
 @dataclass
 class _Worker:
-    process: BaseProcess
+    process: Process
     connection: Connection
     batch: int | None = None
 
 
-def _start(function: Callable[..., Any], memory: int | None) -> _Worker:
+def _start(
+    function: Callable[..., Any], memory: int | None, others: Sequence[_Worker] = ()
+) -> _Worker:
     """A worker forked with SIGINT blocked (a mask it inherits, and lifts once it ignores
-    SIGINT). A Ctrl-C meanwhile waits for this process, which takes it as the fork is done
-    (ignoring SIGINT here across the fork, as before, lost it: the sweep ran on to the end),
-    and stops the new worker."""
-    ours, theirs = get_context("fork").Pipe()
-    process = get_context("fork").Process(
-        target=_serve, args=(theirs, function, memory), daemon=True
-    )
+    SIGINT), closing its copies of the ``others``' pipes (so that each sees the sweep's
+    process end). A Ctrl-C meanwhile waits for this process, which takes it as the fork is
+    done (ignoring SIGINT here across the fork, as before, lost it: the sweep ran on to the
+    end), and stops the new worker."""
+    jobs, results = os.pipe(), os.pipe()
     before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
-        process.start()
-    except BaseException:  # (a Ctrl-C another thread of this process took lands anywhere)
+        pid = os.fork()
+    except BaseException:
         signal.pthread_sigmask(signal.SIG_SETMASK, before)
-        if process.pid is not None:
-            process.kill()
-            process.join()
+        for fd in (*jobs, *results):
+            os.close(fd)
         raise
-    theirs.close()
-    worker = _Worker(process, ours)
+    if pid == 0:  # the worker; it never returns
+        try:
+            for other in others:
+                other.connection.close()
+            os.close(jobs[1])
+            os.close(results[0])
+            _serve(Connection(jobs[0], results[1]), function, memory)
+        finally:
+            os._exit(1)
+    os.close(jobs[0])
+    os.close(results[1])
+    worker = _Worker(Process(pid), Connection(results[0], jobs[1]))
     try:
         signal.pthread_sigmask(signal.SIG_SETMASK, before)  # a Ctrl-C held meanwhile lands here
     except KeyboardInterrupt:
@@ -118,18 +194,18 @@ def run_batches(
     pool: list[_Worker] = []
     try:
         for _ in range(min(workers, len(batches))):  # each stopped below, however this ends
-            pool.append(_start(function, memory))
+            pool.append(_start(function, memory, pool))
         while any(w.batch is not None for w in pool) or waiting:
             for i, worker in enumerate(pool):
                 if worker.batch is None and waiting:
                     if not worker.process.is_alive():  # died idle (killed from outside)
                         worker.connection.close()
-                        worker = pool[i] = _start(function, memory)
+                        worker = pool[i] = _start(function, memory, pool)
                     worker.batch = waiting.popleft()
-                    with contextlib.suppress(OSError):  # it died: its sentinel tells
+                    with contextlib.suppress(OSError):  # it died: its pipe's end tells
                         worker.connection.send((worker.batch, batches[worker.batch]))
             busy = [w for w in pool if w.batch is not None]
-            ready = set(wait([w.connection for w in busy] + [w.process.sentinel for w in busy]))
+            ready = set(_ready([w.connection for w in busy]))
             for worker in busy:
                 if worker.connection in ready:
                     try:
@@ -149,7 +225,7 @@ def run_batches(
                 else:
                     waiting.appendleft(lost)
                 worker.connection.close()
-                pool[pool.index(worker)] = _start(function, memory)
+                pool[pool.index(worker)] = _start(function, memory, pool)
     finally:
         _stop(pool)
 
@@ -166,3 +242,9 @@ def _stop(pool: list[_Worker]) -> None:
     for worker in pool:
         worker.process.join()
         worker.connection.close()
+
+
+def _ready(connections: list[Connection]) -> list[Connection]:
+    """Those of ``connections`` with a message or an end (their worker died) to read."""
+    readable: list[Connection] = select.select(connections, [], [])[0]
+    return readable
