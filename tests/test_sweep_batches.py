@@ -176,3 +176,27 @@ def test_a_variant_whose_driven_motion_fails_runs_alone(monkeypatch):
     together = runner.run_parsed(sweep, 0, len(sweep.variants))
     same(together, alone)
     assert all(o.status is Status.OK for o in together)
+
+
+def test_a_batch_builds_each_settings_formation_data_once():
+    """A setting whose seeds joined another setting's group (the same data) built its data
+    again for its second seed: the lookup went by the group's first formation alone. Each
+    setting's formation now builds it once, and the outcomes are their separate runs'."""
+    from formation.scenarios.sweep import batched, runner
+
+    text, source = read_scenario_text("lines_and_arcs")
+    axes = [parse_axis("followers[0].l=0.8,1.0,1.2"), parse_axis("sensing.noise_l=0.01")]
+    sweep = plan_sweep(parse_toml(text, source), source, axes, 2)
+    built = []
+    data = batched.formation_data
+
+    def counted(formation, settings):
+        built.append(formation)
+        return data(formation, settings)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(batched, "formation_data", counted)
+        together = runner.run_parsed(sweep, 0, len(sweep.variants))
+    assert len(built) == 3  # a setting each, though all three roll out as one group
+    alone = [run_variant(sweep.base, sweep.source, sweep.axes, v) for v in sweep.variants]
+    same(together, alone)

@@ -100,6 +100,8 @@ class Group:
     data: FormationData
     settings: LoopSettings
     indices: list[int] = dataclasses.field(default_factory=list)
+    formations: list[Formation] = dataclasses.field(default_factory=list)
+    """The formations of its variants (a setting's seeds share one): its data is theirs."""
 
     def takes(
         self, scenario: Scenario, motion: Driven, data: FormationData, settings: LoopSettings
@@ -123,21 +125,23 @@ class Group:
 def group_of(groups: list[Group], scenario: Scenario, motion: Driven) -> Group:
     """The group of ``groups`` that takes ``scenario`` driving ``motion``; a new one (added to
     ``groups``) where none does."""
-    settings = _unseeded(scenario.loop_settings)
+    settings, formation = _unseeded(scenario.loop_settings), scenario.formation
     data = next(  # a setting's seeds share its formation: its data is built once
         (
             g.data
             for g in groups
-            if g.scenario.formation is scenario.formation and g.settings == settings
+            if any(f is formation for f in g.formations) and g.settings == settings
         ),
         None,
     )
     if data is None:
-        data = formation_data(scenario.formation, scenario.loop_settings)
+        data = formation_data(formation, scenario.loop_settings)
     found = next((g for g in groups if g.takes(scenario, motion, data, settings)), None)
     if found is None:
         found = Group(scenario, motion, data, settings)
         groups.append(found)
+    if not any(f is formation for f in found.formations):
+        found.formations.append(formation)
     return found
 
 
