@@ -250,3 +250,23 @@ def test_a_local_sweep_imports_neither_multiprocessing_nor_socket(tmp_path):
     found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert found.returncode == 0, found.stderr
     assert found.stdout.strip().splitlines()[-1] == "False False"
+
+
+def test_a_worker_repeats_nothing_its_sweep_had_not_yet_written():
+    """A worker forked while this process's output waited in its buffer holds a copy of it,
+    which its own first write flushed: the text appeared twice. Buffers are flushed first."""
+    code = (
+        "import sys\n"
+        "from formation.scenarios.sweep import pool\n"
+        "def shout(k):\n"
+        "    print(f'worker {k}', flush=True)\n"
+        "    return k\n"
+        "sys.stdout.write('waiting ')\n"
+        "pool.run_batches(shout, [(0,)], 1, lambda i, r: None)\n"
+    )
+    buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    found = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=buffered
+    )
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.count("waiting") == 1, found.stdout

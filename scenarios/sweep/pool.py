@@ -12,6 +12,7 @@ import pickle
 import select
 import signal
 import struct
+import sys
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -149,6 +150,9 @@ def _start(
     process end). A Ctrl-C meanwhile waits for this process, which takes it as the fork is
     done (ignoring SIGINT here across the fork, as before, lost it: the sweep ran on to the
     end), and stops the new worker."""
+    for stream in (sys.stdout, sys.stderr):  # nothing of this process's for a worker to repeat
+        with contextlib.suppress(AttributeError, ValueError, OSError):
+            stream.flush()
     jobs, results = os.pipe(), os.pipe()
     before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
