@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation.control.analysis.collision import check_collisions
+from formation.control.analysis.shape import shape_errors
 from formation.control.engine.layout import FormationData, formation_data
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import BatchRun, Simulator
@@ -22,7 +23,7 @@ from formation.control.engine.trajectory import Trajectory
 from formation.control.events.phases import Phase
 from formation.control.model.formation import Formation
 from formation.control.model.leader import DrivenMotion, LeaderMotion, SegmentMotion
-from formation.control.rollout import RolloutResult, phase_shape_errors
+from formation.control.rollout import largest_error, members
 from formation.scenarios.report.findings import saturated_time, switches, with_changes
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.sweep.outcome import Found, Outcome, outcome_of
@@ -99,6 +100,8 @@ class Group:
     data: FormationData
     settings: LoopSettings
     indices: list[int] = dataclasses.field(default_factory=list)
+    formations: list[Formation] = dataclasses.field(default_factory=list)
+    """The formations of its variants (a setting's seeds share one): its data is theirs."""
 
     def takes(
         self, scenario: Scenario, motion: Driven, data: FormationData, settings: LoopSettings
@@ -122,21 +125,23 @@ class Group:
 def group_of(groups: list[Group], scenario: Scenario, motion: Driven) -> Group:
     """The group of ``groups`` that takes ``scenario`` driving ``motion``; a new one (added to
     ``groups``) where none does."""
-    settings = _unseeded(scenario.loop_settings)
+    settings, formation = _unseeded(scenario.loop_settings), scenario.formation
     data = next(  # a setting's seeds share its formation: its data is built once
         (
             g.data
             for g in groups
-            if g.scenario.formation is scenario.formation and g.settings == settings
+            if any(f is formation for f in g.formations) and g.settings == settings
         ),
         None,
     )
     if data is None:
-        data = formation_data(scenario.formation, scenario.loop_settings)
+        data = formation_data(formation, scenario.loop_settings)
     found = next((g for g in groups if g.takes(scenario, motion, data, settings)), None)
     if found is None:
         found = Group(scenario, motion, data, settings)
         groups.append(found)
+    if not any(f is formation for f in found.formations):
+        found.formations.append(formation)
     return found
 
 
@@ -161,34 +166,24 @@ def run_group(group: Group, scenarios: Sequence[Scenario]) -> list[Outcome]:
     trajectories = simulator.run_batch(group.motion, first.dt, first.steps, variants)
     share = (time.perf_counter() - began) / max(len(scenarios), 1)
     return [
-        _checked(s, trajectory, simulator, share)
+        _checked(s, trajectory, share)
         for s, trajectory in zip(scenarios, trajectories, strict=True)
     ]
 
 
-def _checked(
-    scenario: Scenario, trajectory: Trajectory, simulator: Simulator, share: float
-) -> Outcome:
+def _checked(scenario: Scenario, trajectory: Trajectory, share: float) -> Outcome:
     """``scenario``'s outcome from its batch's ``trajectory``, checked as its run checks it."""
     began = time.perf_counter()
     formation, last = scenario.formation, len(trajectory.t) - 1
     # The outcome takes the final shape error alone: the last sample's, as one phase.
-    phases = (Phase(last, last, formation, _laws(formation)[None]),)
-    rolled = RolloutResult(
-        trajectory,
-        phase_shape_errors(formation, trajectory, phases),
-        phases,
-        (),
-        (),
-        simulator.backend,
-        share,
-        0.0,
-        simulator.fallback,
-    )
-    gaps = check_collisions(trajectory, scenario.robot.radius, scenario.obstacles, scenario.walls)
+    phase = Phase(last, last, formation, _laws(formation)[None])
+    final = shape_errors(formation, members(trajectory, phase), phase.desired)[-1]
+    robot, obstacles, walls = scenario.robot, scenario.obstacles, scenario.walls
+    # An outcome keeps the gaps at the samples, not the bound between them.
+    gaps = check_collisions(trajectory, robot.radius, obstacles, walls, between_samples=False)
     saturated = saturated_time(trajectory, formation.v_max, formation.w_max, formation.v_min)
     found = Found(
-        rolled.final_shape_error,
+        largest_error(final),
         gaps.clearance,
         len(gaps.contacts),
         len(with_changes(switches(trajectory), ())),
