@@ -316,8 +316,8 @@ class Planner:
                     continue
             status = "solve succeeded" if which is Solver.FATROP else str(stats["return_status"])
             seconds = time.perf_counter() - start
-            result, shortfall, extent = self._result(
-                problem, out, p, (which, status_words(status)), iterations, seconds
+            result, shortfall, extent = checked.checked(
+                tr, problem, out, p, (which, status_words(status)), iterations, seconds
             )
             clear = shortfall is None or shortfall.max() <= CLEARANCE_TOL
             excess = limit_excess(result, problem, extent)
@@ -336,18 +336,6 @@ class Planner:
             f"the planned path {what}",
             f"after {TIGHTEN_ROUNDS} tightenings it still does; use more intervals",
         )
-
-    def _result(
-        self,
-        problem: PlanningProblem,
-        out: dict[str, NDArray[np.float64]],
-        p: NDArray[np.float64],
-        solved: tuple[Solver, str],
-        iterations: int,
-        seconds: float,
-    ) -> tuple[PlanResult, NDArray[np.float64] | None, NDArray[np.float64]]:
-        """The plan of the solver's output ``out``, checked (:func:`.checked.checked`)."""
-        return checked.checked(self.transcription, problem, out, p, solved, iterations, seconds)
 
 
 def plan(
