@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from formation.control.model.geometry import planar_length
 from formation.interrupts import raise_if_interrupted
 from formation.planner.detour import other_side_cost
 from formation.planner.guess import initial_states, passing
@@ -58,19 +59,14 @@ def near_disc(in_force: PlanResult, offset: float, problem: PlanningProblem) -> 
         return None
     t = spaced(problem.duration, SAMPLES)
     xy = in_force.pose_at(offset + t)[:, :2]
-    gaps = [_distance(xy, o.center_at(t)) - problem.grown_radius(o) for o in problem.obstacles]
+    gaps = [
+        planar_length(*(xy - o.center_at(t)).T) - problem.grown_radius(o) for o in problem.obstacles
+    ]
     nearest = int(np.argmin([g.min() for g in gaps]))
     when = int(np.argmin(gaps[nearest]))
     if gaps[nearest][when] >= NEAR_M or when == 0:
         return None
     return Near(nearest, _side(problem, nearest, xy[when], t[when]))
-
-
-def _distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.linalg.norm(a − b, axis=1)`` of points ``(n, 2)`` bit for bit, without its
-    wrapper: the root of the sum of the squares, in its order."""
-    d = a - b
-    return np.asarray(np.sqrt(np.add.reduce(d * d, axis=1)))
 
 
 def _side(problem: PlanningProblem, index: int, xy: np.ndarray, t: float) -> float:
@@ -86,7 +82,7 @@ def side_of(plan: PlanResult, problem: PlanningProblem, index: int) -> float:
     comes nearest it."""
     t = spaced(problem.duration, SAMPLES)
     xy = plan.pose_at(t)[:, :2]
-    when = int(np.argmin(_distance(xy, problem.obstacles[index].center_at(t))))
+    when = int(np.argmin(planar_length(*(xy - problem.obstacles[index].center_at(t)).T)))
     return _side(problem, index, xy[when], t[when])
 
 

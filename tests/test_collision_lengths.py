@@ -4,6 +4,7 @@ NumPy's norms of the stacked vectors to the bit: every gap and bound it reports 
 import numpy as np
 
 from formation.control.analysis import collision
+from formation.control.model.geometry import planar_length
 
 
 def test_lengths_and_pair_gaps_equal_numpys_norms_bit_for_bit():
@@ -12,7 +13,7 @@ def test_lengths_and_pair_gaps_equal_numpys_norms_bit_for_bit():
         pose = rng.standard_normal((301, 5, 3)) * scale  # xy a strided view, as a rollout's
         xy = pose[..., :2]
         d = np.diff(xy, axis=0)
-        assert np.array_equal(collision._length(d[..., 0], d[..., 1]), np.linalg.norm(d, axis=-1))
+        assert np.array_equal(planar_length(d[..., 0], d[..., 1]), np.linalg.norm(d, axis=-1))
         i, j = np.triu_indices(5, k=1)
         expected = np.linalg.norm(xy[:, i] - xy[:, j], axis=-1) - 2 * 0.15
         assert np.array_equal(collision._pair_gaps(xy, i, j, 0.15), expected)

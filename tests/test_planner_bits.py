@@ -6,8 +6,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from formation.control.model.geometry import planar_length
 from formation.control.model.obstacles import Disc
-from formation.planner import Mesh, PlanningProblem, passing, solve
+from formation.planner import Mesh, PlanningProblem, solve
 from formation.planner.collocation import Collocation, lagrange_basis
 from formation.planner.polynomials import counting, locate, spaced
 from formation.planner.transcription import Structure, fill_bounds
@@ -50,7 +51,7 @@ def test_lagrange_basis_is_the_vandermonde_solve_bit_for_bit():
 def test_the_distance_is_the_norm_bit_for_bit():
     rng = np.random.default_rng(3)
     a, b = rng.standard_normal((200, 2)) * 30.0, rng.standard_normal((200, 2))
-    assert np.array_equal(passing._distance(a, b), np.linalg.norm(a - b, axis=1))
+    assert np.array_equal(planar_length(*(a - b).T), np.linalg.norm(a - b, axis=1))
 
 
 @pytest.mark.parametrize("cost", ["velocity", "effort"])

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from formation.control.analysis.broadphase import near_pairs
 from formation.control.engine.trajectory import Trajectory
+from formation.control.model.geometry import planar_length
 from formation.control.model.obstacles import Disc, Wall
 
 NEAR = 0.05
@@ -98,27 +99,18 @@ class _Measure:
         return self._gap(self.robot[0], self.obstacles[k], depth)
 
 
-def _length(dx: NDArray[np.float64], dy: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The lengths of vectors ``(dx, dy)``: ``np.linalg.norm`` of them stacked ``(..., 2)``,
-    to the bit (it sums the two squares in this order too), without its reduction over an
-    axis of two and the gathers of one coordinate strided in the other, which cost tens of
-    nanoseconds an element (0.8 ms for a 4-robot rollout's pairs)."""
-    length: NDArray[np.float64] = np.sqrt(dx * dx + dy * dy)
-    return length
-
-
 def _pair_gaps(
     xy: NDArray[np.float64], i: NDArray[np.int64], j: NDArray[np.int64], radius: float
 ) -> NDArray[np.float64]:
     """The gaps ``(T, P)`` of robots ``i`` and ``j`` (pairs) of one ``radius``."""
     x, y = xy[..., 0], xy[..., 1]
-    return _length(x[:, i] - x[:, j], y[:, i] - y[:, j]) - 2 * radius
+    return planar_length(x[:, i] - x[:, j], y[:, i] - y[:, j]) - 2 * radius
 
 
 def _path_lengths(trajectory: Trajectory) -> NDArray[np.float64]:
     """Upper bounds on each robot's path length over each step, (T − 1, R)."""
     xy = trajectory.pose[..., :2]
-    chord = _length(np.diff(xy[..., 0], axis=0), np.diff(xy[..., 1], axis=0))
+    chord = planar_length(np.diff(xy[..., 0], axis=0), np.diff(xy[..., 1], axis=0))
     dt = np.diff(trajectory.t)[:, None]
     turn = np.maximum(np.abs(trajectory.control[:-1, :, 1]), np.abs(trajectory.control[1:, :, 1]))
     lengths: NDArray[np.float64] = chord * (1 + (turn * dt) ** 2 / 24) + 1e-9
@@ -208,7 +200,7 @@ def check_collisions(
     if labels:
         centres = [o.center_at(trajectory.t)[:, None, :] for o in obstacles]  # (T, 1, 2)
         surface = [
-            _length(xy[..., 0] - c[..., 0], xy[..., 1] - c[..., 1]) - o.radius
+            planar_length(xy[..., 0] - c[..., 0], xy[..., 1] - c[..., 1]) - o.radius
             for o, c in zip(obstacles, centres, strict=True)
         ]
         surface += [wall.distance(xy) for wall in walls]

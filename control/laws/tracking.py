@@ -49,6 +49,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from formation.control.model.geometry import planar_length
 from formation.control.model.leader import Driver, HeldMotion, arc, clipped, sinc
 from formation.control.model.validation import positive
 
@@ -216,8 +217,7 @@ class Tracker:
         driven = np.array(poses, dtype=float).reshape(count, 3)
         if count:
             error = driven - np.array(wanted)
-            # np.linalg.norm(error[:, :2], axis=1) to the bit, without its slow reduction.
-            distance = float(np.sqrt(error[:, 0] ** 2 + error[:, 1] ** 2).max())
+            distance = float(planar_length(error[:, 0], error[:, 1]).max())
             self.position_error = max(self.position_error, distance)
             self.heading_error = max(self.heading_error, float(np.abs(wrap(error[:, 2])).max()))
         return np.array(commands, dtype=float).reshape(-1, 2), driven
