@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from formation.control.model.obstacles import Disc
-from formation.planner import Mesh, PlanningProblem
+from formation.planner import Mesh, PlanningProblem, PlanResult
 from formation.planner.footprint import Footprint, FootprintPlanner, footprint_clearance
 from formation.planner.guess import passing
 from formation.planner.passing import guessed, near_disc, solve_on_merit
@@ -144,33 +144,8 @@ def test_the_other_side_is_probed_from_its_last_plan_not_from_a_guess_again():
     assert chosen.rival.iterations < 0.75 * cold.iterations
 
 
-def test_a_warm_start_clear_of_the_discs_begins_at_a_small_barrier():
-    """crossing_turn's re-solves on its straight runs, far from the disc, took 5 Fatrop
-    iterations from the shifted plan (Fatrop reads no multipliers from CasADi, and its
-    barrier began at 1e-5); begun at 1e-7 where the start is clear of every disc, 3, to the
-    plan the cold solve finds."""
-    problem = _problem(Disc((5.0, 6.0), 0.5, (0.0, 0.02)), goal=(20.0, 0.0, 0.0), duration=30.0)
-    planner = FootprintPlanner(problem, footprint=PLACES)
-    first = planner.solve(problem)
-    pose = first.pose_at([0.5])[0]
-    later = replace(
-        problem,
-        start=tuple(map(float, pose)),
-        duration=problem.duration - 0.5,
-        obstacles=tuple(o.at(0.5) for o in problem.obstacles),
-    )
-    warm = planner.solve(later, warm=_shifted(planner, first, 0.5, later))
-    cold = planner.solve(later)
-    assert warm.iterations <= 3
-    assert warm.cost == pytest.approx(cold.cost, rel=1e-7)
-
-
-def test_a_warm_start_passing_a_disc_within_a_metre_but_clear_begins_at_a_small_barrier():
-    """crossing_turn's re-solves past its disc, the disc behind but within a metre of the
-    shifted plan's nodes, took 5 Fatrop iterations from the barrier of a start near a disc; a
-    start whose leader and places keep :data:`CLEAR_M` beyond every disc at each position
-    takes 3, to the plan the cold solve finds."""
-    disc = Disc((5.0, 1.7), 0.5, (0.0, 0.02))  # 0.85 m beyond the leader, 0.35 m the places
+def _warm_and_cold(disc: Disc) -> tuple[PlanResult, PlanResult]:
+    """A 20 m plan among ``disc`` re-solved 0.5 s in, from its shifted plan and cold."""
     problem = _problem(disc, goal=(20.0, 0.0, 0.0), duration=30.0)
     planner = FootprintPlanner(problem, footprint=PLACES)
     first = planner.solve(problem)
@@ -181,8 +156,26 @@ def test_a_warm_start_passing_a_disc_within_a_metre_but_clear_begins_at_a_small_
         duration=problem.duration - 0.5,
         obstacles=tuple(o.at(0.5) for o in problem.obstacles),
     )
-    warm = planner.solve(later, warm=_shifted(planner, first, 0.5, later))
-    cold = planner.solve(later)
+    return planner.solve(later, warm=_shifted(planner, first, 0.5, later)), planner.solve(later)
+
+
+def test_a_warm_start_clear_of_the_discs_begins_at_a_small_barrier():
+    """crossing_turn's re-solves on its straight runs, far from the disc, took 5 Fatrop
+    iterations from the shifted plan (Fatrop reads no multipliers from CasADi, and its
+    barrier began at 1e-5); begun at 1e-7 where the start is clear of every disc, 3, to the
+    plan the cold solve finds."""
+    warm, cold = _warm_and_cold(Disc((5.0, 6.0), 0.5, (0.0, 0.02)))
+    assert warm.iterations <= 3
+    assert warm.cost == pytest.approx(cold.cost, rel=1e-7)
+
+
+def test_a_warm_start_passing_a_disc_within_a_metre_but_clear_begins_at_a_small_barrier():
+    """crossing_turn's re-solves past its disc, the disc behind but within a metre of the
+    shifted plan's nodes, took 5 Fatrop iterations from the barrier of a start near a disc; a
+    start whose leader and places keep :data:`CLEAR_M` beyond every disc at each position
+    takes 3, to the plan the cold solve finds."""
+    disc = Disc((5.0, 1.7), 0.5, (0.0, 0.02))  # 0.85 m beyond the leader, 0.35 m the places
+    warm, cold = _warm_and_cold(disc)
     assert warm.iterations <= 3
     assert warm.cost == pytest.approx(cold.cost, rel=1e-7)
 
