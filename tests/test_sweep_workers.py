@@ -199,34 +199,50 @@ def test_a_rollout_outside_any_worker_imports_no_dask():
     assert found.stdout.strip() == "False"
 
 
-def test_a_ctrl_c_while_a_worker_is_forked_is_not_lost(monkeypatch):
+@pytest.mark.parametrize("sooner", [False, True], ids=["held", "raised-before-the-fork-is-done"])
+def test_a_ctrl_c_while_a_worker_is_forked_is_not_lost(monkeypatch, sooner):
     """The sweep's process ignored SIGINT while it forked each worker (so that the worker
     started ignoring it): a Ctrl-C in that window was lost, and the sweep ran on to exit 0 (the
     race of the group Ctrl-C test). It is now held until the fork is done, then raised, and
-    the new worker is stopped; a worker still ignores a Ctrl-C of its own."""
+    the new worker is stopped; a worker still ignores a Ctrl-C of its own. Only this thread
+    blocks SIGINT: in a process with others (pytest-xdist's) one of them may take it, and the
+    Ctrl-C is raised before the fork is done (here: at the parent's first call after it), which
+    left the worker forked running, never waited for (CI saw it once)."""
     import signal
 
     from formation.scenarios.sweep import pool
 
+    parent = os.getpid()
     started = []
-    fork = os.fork
+    fork, close = os.fork, os.close
 
     def interrupted() -> int:
         pid = fork()
         if pid:  # (the worker goes on as forked)
             started.append(pid)
-            os.kill(os.getpid(), signal.SIGINT)  # lands as the worker is forked
+            if not sooner:
+                os.kill(os.getpid(), signal.SIGINT)  # lands as the worker is forked
         return pid
 
+    def close_interrupted(fd: int) -> None:
+        if os.getpid() == parent and started and not interrupts:
+            interrupts.append(fd)
+            raise KeyboardInterrupt
+        close(fd)
+
+    interrupts: list[int] = []
     saved = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         monkeypatch.setattr(os, "fork", interrupted)
+        if sooner:
+            monkeypatch.setattr(os, "close", close_interrupted)
         with pytest.raises(KeyboardInterrupt):
             pool._start(pow, None)
         (stopped,) = started
         with pytest.raises(ChildProcessError):  # it ended, and was waited for
             os.waitpid(stopped, os.WNOHANG)
         monkeypatch.setattr(os, "fork", fork)
+        monkeypatch.setattr(os, "close", close)
         worker = pool._start(pow, None)
         os.kill(worker.process.pid, signal.SIGINT)
         worker.connection.send((0, (2, 3)))

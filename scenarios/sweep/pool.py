@@ -153,31 +153,40 @@ def _start(
     for stream in (sys.stdout, sys.stderr):  # nothing of this process's for a worker to repeat
         with contextlib.suppress(AttributeError, ValueError, OSError):
             stream.flush()
-    jobs, results = os.pipe(), os.pipe()
     before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    opened: list[int] = []  # pipe ends not yet closed nor owned by the worker's connection
+    pid = 0
+    worker: _Worker | None = None
     try:
+        jobs, results = os.pipe(), os.pipe()
+        opened += [*jobs, *results]
         pid = os.fork()
-    except BaseException:
-        signal.pthread_sigmask(signal.SIG_SETMASK, before)
-        for fd in (*jobs, *results):
+        if pid == 0:  # the worker; it never returns
+            try:
+                for other in others:
+                    other.connection.close()
+                os.close(jobs[1])
+                os.close(results[0])
+                _serve(Connection(jobs[0], results[1]), function, memory)
+            finally:
+                os._exit(1)
+        for fd in (jobs[0], results[1]):
+            opened.remove(fd)
             os.close(fd)
-        raise
-    if pid == 0:  # the worker; it never returns
-        try:
-            for other in others:
-                other.connection.close()
-            os.close(jobs[1])
-            os.close(results[0])
-            _serve(Connection(jobs[0], results[1]), function, memory)
-        finally:
-            os._exit(1)
-    os.close(jobs[0])
-    os.close(results[1])
-    worker = _Worker(Process(pid), Connection(results[0], jobs[1]))
-    try:
+        worker = _Worker(Process(pid), Connection(results[0], jobs[1]))
+        opened.clear()
         signal.pthread_sigmask(signal.SIG_SETMASK, before)  # a Ctrl-C held meanwhile lands here
-    except KeyboardInterrupt:
-        _stop([worker])
+    except BaseException:
+        # Also where a Ctrl-C came sooner: this thread blocks SIGINT, another may take it.
+        if worker is not None:
+            _stop([worker])
+        elif pid:
+            forked = Process(pid)
+            forked.kill()
+            forked.join()
+        for fd in opened:
+            os.close(fd)
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
         raise
     return worker
 
