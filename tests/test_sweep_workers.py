@@ -199,57 +199,69 @@ def test_a_rollout_outside_any_worker_imports_no_dask():
     assert found.stdout.strip() == "False"
 
 
-@pytest.mark.parametrize("sooner", [False, True], ids=["held", "raised-before-the-fork-is-done"])
-def test_a_ctrl_c_while_a_worker_is_forked_is_not_lost(monkeypatch, sooner):
+FORKED_UNDER_CTRL_C = """
+import os, signal, sys
+from formation.scenarios.sweep import pool
+
+signal.signal(signal.SIGINT, signal.default_int_handler)  # (ignored where started in background)
+sooner = sys.argv[1] == "sooner"
+parent, started, interrupts = os.getpid(), [], []
+fork, close = os.fork, os.close
+
+
+def interrupted():
+    pid = fork()
+    if pid:  # (the worker goes on as forked)
+        started.append(pid)
+        if not sooner:
+            os.kill(os.getpid(), signal.SIGINT)  # lands as the worker is forked
+    return pid
+
+
+def close_interrupted(fd):
+    if os.getpid() == parent and started and not interrupts:
+        interrupts.append(fd)
+        raise KeyboardInterrupt
+    close(fd)
+
+
+os.fork = interrupted
+if sooner:
+    os.close = close_interrupted
+try:
+    pool._start(pow, None)
+    sys.exit("no KeyboardInterrupt")
+except KeyboardInterrupt:
+    pass
+(stopped,) = started
+try:
+    os.waitpid(stopped, os.WNOHANG)
+    sys.exit("the worker forked was not waited for")
+except ChildProcessError:  # it ended, and was waited for
+    pass
+os.fork, os.close = fork, close
+worker = pool._start(pow, None)
+os.kill(worker.process.pid, signal.SIGINT)
+worker.connection.send((0, (2, 3)))
+assert worker.connection.recv() == (0, 8)
+pool._stop([worker])
+"""
+
+
+@pytest.mark.parametrize("when", ["held", "sooner"])
+def test_a_ctrl_c_while_a_worker_is_forked_is_not_lost(when):
     """The sweep's process ignored SIGINT while it forked each worker (so that the worker
     started ignoring it): a Ctrl-C in that window was lost, and the sweep ran on to exit 0 (the
     race of the group Ctrl-C test). It is now held until the fork is done, then raised, and
-    the new worker is stopped; a worker still ignores a Ctrl-C of its own. Only this thread
-    blocks SIGINT: in a process with others (pytest-xdist's) one of them may take it, and the
-    Ctrl-C is raised before the fork is done (here: at the parent's first call after it), which
-    left the worker forked running, never waited for (CI saw it once)."""
-    import signal
-
-    from formation.scenarios.sweep import pool
-
-    parent = os.getpid()
-    started = []
-    fork, close = os.fork, os.close
-
-    def interrupted() -> int:
-        pid = fork()
-        if pid:  # (the worker goes on as forked)
-            started.append(pid)
-            if not sooner:
-                os.kill(os.getpid(), signal.SIGINT)  # lands as the worker is forked
-        return pid
-
-    def close_interrupted(fd: int) -> None:
-        if os.getpid() == parent and started and not interrupts:
-            interrupts.append(fd)
-            raise KeyboardInterrupt
-        close(fd)
-
-    interrupts: list[int] = []
-    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        monkeypatch.setattr(os, "fork", interrupted)
-        if sooner:
-            monkeypatch.setattr(os, "close", close_interrupted)
-        with pytest.raises(KeyboardInterrupt):
-            pool._start(pow, None)
-        (stopped,) = started
-        with pytest.raises(ChildProcessError):  # it ended, and was waited for
-            os.waitpid(stopped, os.WNOHANG)
-        monkeypatch.setattr(os, "fork", fork)
-        monkeypatch.setattr(os, "close", close)
-        worker = pool._start(pow, None)
-        os.kill(worker.process.pid, signal.SIGINT)
-        worker.connection.send((0, (2, 3)))
-        assert worker.connection.recv() == (0, 8)
-        pool._stop([worker])
-    finally:
-        signal.signal(signal.SIGINT, saved)
+    the new worker is stopped; a worker still ignores a Ctrl-C of its own. A Ctrl-C raised
+    before the fork is done (``sooner``: at the parent's first call after it) left the worker
+    forked running, never waited for. In a fresh process of one thread, as the command's:
+    SIGINT is blocked in this thread only, and under pytest-xdist another thread takes it, to
+    be raised at any later moment."""
+    done = subprocess.run(
+        [sys.executable, "-c", FORKED_UNDER_CTRL_C, when], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
 
 
 def test_a_local_sweep_imports_neither_multiprocessing_nor_socket(tmp_path):
