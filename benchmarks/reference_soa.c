@@ -26,8 +26,9 @@ static void velocity(const soa_problem* p, const double* x, const double* y, con
   long long n, i, L;
   double *c = p->c, *s = p->s, *v = p->v, *w = p->w, d = p->d;
   for (i = 0; i < p->robots; ++i) {
-    c[i] = cos(th[i]);
-    s[i] = sin(th[i]);
+    double theta = th[i]; /* read once: the compiler makes cos and sin one sincos */
+    c[i] = cos(theta);
+    s[i] = sin(theta);
   }
   v[0] = lead[0];
   w[0] = lead[1];

@@ -195,10 +195,12 @@ def numpy_rollout(problem: Problem) -> tuple[Floats, Floats]:
 
 
 class SoaRollout:
-    """``reference_soa.c``, compiled with the engine's flags (once per process and source)."""
+    """``reference_soa.c``, compiled (once per process and source) as the engine is: -O3,
+    no fused multiply-adds (its symbols exported, which the engine's are not)."""
 
     def __init__(self) -> None:
-        build = build_shared((HERE / "reference_soa.c").read_text(), "reference_soa", FLAGS)
+        source = (HERE / "reference_soa.c").read_text()
+        build = build_shared(source, "reference_soa", (*FLAGS, "-O3", "-ffp-contract=off"))
         self.library = ctypes.CDLL(str(build.path))
 
     def run(self, problem: Problem) -> tuple[Floats, Floats]:
