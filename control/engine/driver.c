@@ -33,6 +33,7 @@ typedef struct {
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
   long long memory; /* a follower's memory slots: the most any follower's configuration has */
   double* trig; /* (R, 2) cos and sin of each robot's heading at a stage's poses x */
+  double* apart; /* (2R) the same, cos and sin apart: formation_headings' */
   /* (F, 2) cos and sin of each follower's desired bearing at a stage, of the bearing `angle`
    * (F,): computed again only when it changes. */
   double *bearing, *angle;
@@ -327,7 +328,7 @@ static void formation_stage_poses(const formation_problem* p, const formation_wo
 }
 
 static void formation_bearing(formation_work* wk, long long j, const double* want, double tau);
-static void formation_headings(long long robots, const double* x, double* trig);
+static void formation_headings(long long robots, const double* x, double* trig, double* apart);
 
 /* Follower j's command (into wk->u) and decisions at poses x (their headings' cos and sin in
  * wk->trig) over a tick of h s, by its deciding stage kernel: for an exact follower that does
@@ -432,7 +433,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   formation_grid_build(p, wk, poses);
   if (formation_lead(p, wk, poses, lead, lead_span, decide, nominal, filtered))
     return FORMATION_STATUS_KERNEL;
-  if (!s) formation_headings(p->robots, x, wk->trig);
+  if (!s) formation_headings(p->robots, x, wk->trig, wk->apart);
   if (decide) {
     if (gap) gap[0] = 0.0;
     mode[0] = 0;
@@ -506,14 +507,20 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   return 0;
 }
 
-/* Each robot's cos and sin of its heading at poses x, into wk->trig. */
-static void formation_headings(long long robots, const double* x, double* trig) {
+/* Each robot's cos and sin of its heading at poses x, into trig (R, 2), by way of `apart`
+ * (2R): stored into trig at once, the sincos they become would be read back from the stack
+ * as one 16-byte load of its two 8-byte stores, which stalls (no store forwarding). */
+static void formation_headings(long long robots, const double* x, double* trig, double* apart) {
   long long i;
-  double theta;
+  double theta, *c = apart, *s = apart + robots;
   for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
     theta = x[3 * i + 2];
-    trig[2 * i] = cos(theta);
-    trig[2 * i + 1] = sin(theta);
+    c[i] = cos(theta);
+    s[i] = sin(theta);
+  }
+  for (i = 0; i < robots; ++i) {
+    trig[2 * i] = c[i];
+    trig[2 * i + 1] = s[i];
   }
 }
 
@@ -542,7 +549,7 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
   formation_surroundings around;
   formation_grid_build(p, wk, wk->x);
   if (formation_lead(p, wk, wk->x, lead, tau, 0, NULL, NULL)) return 1;
-  formation_headings(p->robots, wk->x, wk->trig);
+  formation_headings(p->robots, wk->x, wk->trig, wk->apart);
   for (n = 0; n < f; ++n) { /* the kernels write wk->u alone: what the loop reads stays put */
     j = order[n];
     formation_bearing(wk, j, table[ARGS * j + FORMATION_STAGE_IN_DESIRED], tau);
@@ -629,7 +636,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
       memory = formation_config_memory[p->kernel[j]];
   wk->memory = memory;
   wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * memory * f + 2 * r + FORMATION_OTHER * r +
-                          2 * r + 3 * f + 1),
+                          2 * r + 2 * r + 3 * f + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(STAGE_RESULTS * f + 1), sizeof(*wk->outs));
@@ -651,7 +658,8 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->applied = wk->spare + memory * f;
   wk->others = wk->applied + 2 * r;
   wk->trig = wk->others + FORMATION_OTHER * r;
-  wk->bearing = wk->trig + 2 * r;
+  wk->apart = wk->trig + 2 * r;
+  wk->bearing = wk->apart + 2 * r;
   wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;
   wk->direct = !formation_filtering(p);
