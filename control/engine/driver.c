@@ -372,7 +372,7 @@ static int formation_direct_pass(const formation_problem* p, formation_work* wk,
   const double tau = 0, obstacles = (double)p->obstacles;
   const double* want;
   double decided[FORMATION_DECISIONS], code = 0, index = -1, *mine;
-  const double* arg[ARGS];
+  const double** arg;
   double* res[FORMATION_RESULTS];
   long long n, j, me, k, slots;
   res[FORMATION_OUT_DECIDED] = decided;
@@ -383,7 +383,7 @@ static int formation_direct_pass(const formation_problem* p, formation_work* wk,
     me = j + 1;
     want = wanted + DESIRED * j;
     mine = decisions + memory * j;
-    memcpy(arg, wk->table + ARGS * j, sizeof arg);
+    arg = wk->table + ARGS * j; /* the stages' table, this pass's entries set in place */
     formation_bearing(wk, j, want, tau);
     arg[FORMATION_STAGE_IN_DESIRED] = want;
     arg[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
@@ -392,12 +392,17 @@ static int formation_direct_pass(const formation_problem* p, formation_work* wk,
     arg[FORMATION_STAGE_IN_TAU] = &tau;
     res[FORMATION_OUT_COMMAND] = wk->u + 2 * me;
     res[FORMATION_OUT_SIN_GAP] = FORMATION_AT(gap, me);
-    if (formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w))
-      return FORMATION_STATUS_KERNEL;
+    k = formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w);
+    arg[FORMATION_STAGE_IN_DECISIONS] = wk->decisions + memory * j;
+    arg[FORMATION_STAGE_IN_H] = &wk->h;
+    arg[FORMATION_STAGE_IN_TAU] = &wk->tau;
+    if (k) return FORMATION_STATUS_KERNEL;
     slots = formation_config_memory[kernel[j]];
-    for (k = 0; k < slots; ++k) mine[k] = decided[k];
-    wk->applied[2 * me] = mine[FORMATION_DECISION_APPLIED_V];
-    wk->applied[2 * me + 1] = mine[FORMATION_DECISION_APPLIED_W];
+    /* Two by two: a loop of one would become a call to memmove, dearer than the few slots. */
+    for (k = 0; k + 1 < slots; k += 2) { mine[k] = decided[k]; mine[k + 1] = decided[k + 1]; }
+    if (k < slots) mine[k] = decided[k];
+    wk->applied[2 * me] = decided[FORMATION_DECISION_APPLIED_V];
+    wk->applied[2 * me + 1] = decided[FORMATION_DECISION_APPLIED_W];
     if (nominal) { nominal[2 * me] = wk->u[2 * me]; nominal[2 * me + 1] = wk->u[2 * me + 1]; }
     /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
     if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) || !(index >= -1 && index < obstacles))
@@ -405,8 +410,6 @@ static int formation_direct_pass(const formation_problem* p, formation_work* wk,
     mode[me] = (signed char)code;
     if (used) used[me] = (int)index;
     if (filtered) filtered[me] = 0;
-    wk->table[ARGS * j + FORMATION_STAGE_IN_DESIRED] = want;
-    wk->table[ARGS * j + FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
   }
   return 0;
 }
@@ -577,14 +580,37 @@ static void formation_rhs(long long robots, const double* x, const double* u, do
   }
 }
 
-/* As formation_rhs, the headings' cos and sin given (R, 2). */
-static void formation_rhs_trig(long long robots, const double* trig, const double* u,
-    double* slope) {
+/* As formation_rhs, the headings' cos and sin given (R, 2), and the next stage's poses
+ * x + step * slope (into out) in the same loop. */
+static void formation_rhs_stage(long long robots, const double* trig, const double* u,
+    const double* x, double step, double* slope, double* out) {
   long long i;
+  double a, b, c;
   for (i = 0; i < robots; ++i) {
-    slope[3 * i] = u[2 * i] * trig[2 * i];
-    slope[3 * i + 1] = u[2 * i] * trig[2 * i + 1];
-    slope[3 * i + 2] = u[2 * i + 1];
+    a = slope[3 * i] = u[2 * i] * trig[2 * i];
+    b = slope[3 * i + 1] = u[2 * i] * trig[2 * i + 1];
+    c = slope[3 * i + 2] = u[2 * i + 1];
+    out[3 * i] = x[3 * i] + step * a;
+    out[3 * i + 1] = x[3 * i + 1] + step * b;
+    out[3 * i + 2] = x[3 * i + 2] + step * c;
+  }
+}
+
+/* The step's RK4 combination from x (into out and also into `again`), its last slope k4
+ * computed on the way from the headings trig and commands u, as formation_combine's. */
+static void formation_rhs_combine(long long robots, const formation_work* wk, const double* x,
+    double h, double* out, double* again) {
+  long long i, k, m;
+  double sixth = h / 6, k4[3];
+  const double *u = wk->u, *trig = wk->trig;
+  for (i = 0; i < robots; ++i) {
+    k4[0] = u[2 * i] * trig[2 * i];
+    k4[1] = u[2 * i] * trig[2 * i + 1];
+    k4[2] = u[2 * i + 1];
+    for (k = 0; k < 3; ++k) {
+      m = 3 * i + k;
+      again[m] = out[m] = x[m] + sixth * (wk->k1[m] + 2 * wk->k2[m] + 2 * wk->k3[m] + k4[k]);
+    }
   }
 }
 
@@ -603,7 +629,7 @@ static void formation_combine(long long n, const formation_work* wk, const doubl
 }
 
 static void formation_table(const formation_problem* p, formation_work* wk) {
-  long long j, slot, i;
+  long long j;
   const casadi_real** t;
   casadi_real** o;
   for (j = 0; j < p->followers; ++j) {
@@ -683,7 +709,8 @@ static int formation_insane(long long robots, const double* pose, const double* 
     formation_outputs* out) {
   long long i;
   int why;
-  double dx, dy;
+  double dx, dy, q2;
+  const double near = 0.98 * FORMATION_MAX_DISTANCE * FORMATION_MAX_DISTANCE;
   for (i = 0; i < robots; ++i) {
     const double* q = pose + 3 * i;
     const double* u = control + 2 * i;
@@ -691,7 +718,9 @@ static int formation_insane(long long robots, const double* pose, const double* 
     dy = q[1] - pose[1];
     if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(u[0]) ||
         !isfinite(u[1])) why = FORMATION_INSANE_NOT_FINITE;
-    else if (sqrt(dx * dx + dy * dy) > FORMATION_MAX_DISTANCE) why = FORMATION_INSANE_FAR;
+    /* The root only near the bound: below 0.98 of its square, its root is below the bound. */
+    else if ((q2 = dx * dx + dy * dy) >= near && sqrt(q2) > FORMATION_MAX_DISTANCE)
+      why = FORMATION_INSANE_FAR;
     else if (fabs(u[0]) > FORMATION_MAX_SPEED) why = FORMATION_INSANE_FAST;
     else if (fabs(u[1]) > FORMATION_MAX_TURN_RATE) why = FORMATION_INSANE_SPINNING;
     else continue;
@@ -779,7 +808,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     next = x + n;
     wanted = ROW(p->desired, p->desired_stride, k);
     obstacles = ROW(p->obstacle_rows, p->obstacle_stride, k);
-    memcpy(wk->x, x, sizeof(double) * n);
+    if (k == 0) memcpy(wk->x, x, sizeof(double) * n); /* then each step's combination's */
     formation_obstacles_at(p, wk, k);
     status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k, wanted, obstacles,
                             wk->decisions, 1, p->h, FORMATION_AT(out->sin_gap, r * k),
@@ -790,23 +819,19 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
     if (formation_insane(r, x, wk->u, out)) break;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k1); /* the pass's headings, of x */
-    wk->tau = 0.5 * p->h;
-    formation_stage(n, x, wk->tau, wk->k1, wk->x);
+    wk->tau = 0.5 * p->h; /* the pass's headings are of x */
+    formation_rhs_stage(r, wk->trig, wk->u, x, wk->tau, wk->k1, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k2);
-    formation_stage(n, x, wk->tau, wk->k2, wk->x);
+    formation_rhs_stage(r, wk->trig, wk->u, x, wk->tau, wk->k2, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k3);
     wk->tau = p->h;
-    formation_stage(n, x, wk->tau, wk->k3, wk->x);
+    formation_rhs_stage(r, wk->trig, wk->u, x, wk->tau, wk->k3, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 4)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k4);
-    formation_combine(n, wk, x, p->h, next);
+    formation_rhs_combine(r, wk, x, p->h, next, wk->x);
   }
   if (!status && out->samples == p->steps) {
     memcpy(wk->spare, wk->decisions, sizeof(double) * wk->memory * p->followers);
-    memcpy(wk->x, out->pose + n * p->steps, sizeof(double) * n); /* the pointer table's */
+    /* wk->x, the pointer table's poses, holds the last combination's: the last sample's */
     status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * last + 4,
                             ROW(p->desired, p->desired_stride, last),
                             ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,
