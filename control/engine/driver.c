@@ -8,6 +8,7 @@
  * its Obstacle rows, desired shapes with their rates.
  * Outputs have one row per sample (steps + 1); those that may be NULL are not kept. A follower
  * kernel returns its mode code and obstacle index as doubles; they are stored as integers. */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -716,10 +717,16 @@ static int formation_insane(long long robots, const double* pose, const double* 
     const double* u = control + 2 * i;
     dx = q[0] - pose[0];
     dy = q[1] - pose[1];
+    q2 = dx * dx + dy * dy;
+    /* Sane, as nearly every robot is: one test of them all (a NaN fails each comparison). */
+    if ((fabs(q[0]) <= DBL_MAX) & (fabs(q[1]) <= DBL_MAX) & (fabs(q[2]) <= DBL_MAX) &
+        (q2 < near) & (fabs(u[0]) <= FORMATION_MAX_SPEED) &
+        (fabs(u[1]) <= FORMATION_MAX_TURN_RATE))
+      continue;
     if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(u[0]) ||
         !isfinite(u[1])) why = FORMATION_INSANE_NOT_FINITE;
     /* The root only near the bound: below 0.98 of its square, its root is below the bound. */
-    else if ((q2 = dx * dx + dy * dy) >= near && sqrt(q2) > FORMATION_MAX_DISTANCE)
+    else if (q2 >= near && sqrt(q2) > FORMATION_MAX_DISTANCE)
       why = FORMATION_INSANE_FAR;
     else if (fabs(u[0]) > FORMATION_MAX_SPEED) why = FORMATION_INSANE_FAST;
     else if (fabs(u[1]) > FORMATION_MAX_TURN_RATE) why = FORMATION_INSANE_SPINNING;
