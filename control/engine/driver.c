@@ -361,58 +361,61 @@ static int formation_direct(const formation_problem* p, formation_work* wk, cons
   return 0;
 }
 
-/* As formation_direct for every follower in topological order, at the poses wk->x (the
- * pointer table's): each one's arguments copied from the table, but for its desired shape and
- * the deciding pass's decisions, h and tau (0); its decisions, mode and obstacle kept as
- * formation_pass keeps them. */
+/* As formation_direct for every follower in topological order, at the poses wk->x, from the
+ * stages' pointer table: wk->h and wk->tau set to this pass's h and 0, each follower's desired
+ * shape set in place and its decisions read from a copy (the deciding kernel writes its
+ * decisions straight into `decisions`, and a kernel's outputs may not be its inputs: at the
+ * last sample `decisions` is wk->spare, a copy of wk->decisions, which is read instead); its
+ * decisions, mode and obstacle kept as formation_pass keeps them. */
 static int formation_direct_pass(const formation_problem* p, formation_work* wk,
     const double* wanted, double* decisions, double h, double* gap, signed char* mode,
     int* used, double* nominal, signed char* filtered) {
   const long long f = p->followers, memory = wk->memory, *order = p->order;
-  const long long* kernel = p->kernel;
-  const double tau = 0, obstacles = (double)p->obstacles;
-  const double* want;
-  double decided[FORMATION_DECISIONS], code = 0, index = -1, *mine;
+  const double obstacles = (double)p->obstacles;
+  const double *want, *from = wk->decisions;
+  double code = 0, index = -1, *mine;
   const double** arg;
   double* res[FORMATION_RESULTS];
-  long long n, j, me, k, slots;
-  res[FORMATION_OUT_DECIDED] = decided;
+  long long n, j, me;
+  int status = 0;
+  if (decisions != wk->spare) {
+    memcpy(wk->spare, decisions, sizeof(double) * (size_t)(memory * f));
+    from = wk->spare;
+  }
+  wk->h = h;
+  wk->tau = 0;
   res[FORMATION_OUT_MODE] = &code;
   res[FORMATION_OUT_OBSTACLE_INDEX] = &index;
-  for (n = 0; n < f; ++n) {
+  for (n = 0; n < f && !status; ++n) {
     j = order[n];
     me = j + 1;
     want = wanted + DESIRED * j;
     mine = decisions + memory * j;
-    arg = wk->table + ARGS * j; /* the stages' table, this pass's entries set in place */
-    formation_bearing(wk, j, want, tau);
+    arg = wk->table + ARGS * j;
+    formation_bearing(wk, j, want, 0.0);
     arg[FORMATION_STAGE_IN_DESIRED] = want;
-    arg[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
-    arg[FORMATION_STAGE_IN_DECISIONS] = mine;
-    arg[FORMATION_STAGE_IN_H] = &h;
-    arg[FORMATION_STAGE_IN_TAU] = &tau;
+    arg[FORMATION_STAGE_IN_DECISIONS] = from + memory * j;
     res[FORMATION_OUT_COMMAND] = wk->u + 2 * me;
     res[FORMATION_OUT_SIN_GAP] = FORMATION_AT(gap, me);
-    k = formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w);
+    res[FORMATION_OUT_DECIDED] = mine;
+    status = formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w)
+                 ? FORMATION_STATUS_KERNEL
+                 : 0;
     arg[FORMATION_STAGE_IN_DECISIONS] = wk->decisions + memory * j;
-    arg[FORMATION_STAGE_IN_H] = &wk->h;
-    arg[FORMATION_STAGE_IN_TAU] = &wk->tau;
-    if (k) return FORMATION_STATUS_KERNEL;
-    slots = formation_config_memory[kernel[j]];
-    /* Two by two: a loop of one would become a call to memmove, dearer than the few slots. */
-    for (k = 0; k + 1 < slots; k += 2) { mine[k] = decided[k]; mine[k + 1] = decided[k + 1]; }
-    if (k < slots) mine[k] = decided[k];
-    wk->applied[2 * me] = decided[FORMATION_DECISION_APPLIED_V];
-    wk->applied[2 * me + 1] = decided[FORMATION_DECISION_APPLIED_W];
+    wk->applied[2 * me] = mine[FORMATION_DECISION_APPLIED_V];
+    wk->applied[2 * me + 1] = mine[FORMATION_DECISION_APPLIED_W];
     if (nominal) { nominal[2 * me] = wk->u[2 * me]; nominal[2 * me + 1] = wk->u[2 * me + 1]; }
     /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
-    if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) || !(index >= -1 && index < obstacles))
-      return FORMATION_STATUS_CODE;
+    if (!status &&
+        (!(code >= 0 && code <= FORMATION_MODE_TRAIL) || !(index >= -1 && index < obstacles)))
+      status = FORMATION_STATUS_CODE;
+    if (status) break;
     mode[me] = (signed char)code;
     if (used) used[me] = (int)index;
     if (filtered) filtered[me] = 0;
   }
-  return 0;
+  wk->h = p->h;
+  return status;
 }
 
 static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
