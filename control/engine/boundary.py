@@ -87,7 +87,7 @@ def check_data(data: FormationData) -> None:
     _shape("own_obstacle", data.own_obstacle, (f, OBSTACLE))
     _shape("decisions", data.decisions, (f, data.memory))
     _shape("shared", data.shared, (SHARED,))
-    if sorted(int(j) for j in data.order) != list(range(f)):
+    if not np.array_equal(np.sort(data.order), np.arange(f)):
         raise ValueError("order must list every follower once")
     if f and not (data.kernel.min() >= 0 and data.kernel.max() < len(configs())):
         raise ValueError("a kernel index is out of range")

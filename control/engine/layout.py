@@ -4,6 +4,7 @@ Robots are indexed leader first (0), then followers in the formation's order (fo
 robot ``j + 1``). Every array is what the C driver (``driver.c``) and the VM read."""
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -130,7 +131,7 @@ class FormationData:
     def followers(self) -> int:
         return len(self.configs)
 
-    @property
+    @cached_property
     def memory(self) -> int:
         """Each follower's memory slots (its row of ``decisions``): the most any of
         ``configs`` carries, as the driver lays them out."""
