@@ -51,3 +51,17 @@ def test_the_direct_path_equals_the_vm(limits: bool) -> None:
     for name in ("pose", "control", "mode", "obstacle", "nominal", "decisions"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     np.testing.assert_array_equal(a.sin_gap, b.sin_gap)
+
+
+@pytest.mark.parametrize("distance", [9899.0, 9900.0, 9999.9999, 10000.0, 10000.0001])
+def test_the_divergence_report_at_the_distance_bound_equals_the_vm(distance: float) -> None:
+    """The driver takes a distance's root only near the bound (0.98 of its square): on either
+    side of that and of the bound it reports what the VM's check does, farther first."""
+    formation = Formation("A", (Follower("B", LPsiLaw("A", 1.0, 2.6)),), 0.15)
+    start = [[0.0, 0.0, 0.0], [-distance, 0.0, 0.0]]
+    a = Simulator(formation, LAWS_ONLY, backend="c").run(MOTION, start, 0.01, 5)
+    b = Simulator(formation, LAWS_ONLY, backend="casadi").run(MOTION, start, 0.01, 5)
+    assert a.diverged is not None and a.diverged == b.diverged
+    assert a.diverged.step == 0 and a.diverged.robot == "B"
+    far = "farther than" in a.diverged.reason
+    assert far is (distance > 10000.0), a.diverged.reason
