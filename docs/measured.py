@@ -84,8 +84,13 @@ PEERS = "rollout_peers.json"
 """``benchmarks/rollout_peers.py``'s results: the engine against NumPy and SoA C rollouts."""
 
 
-def peers_bullet(peers: dict[str, Any]) -> str:
-    """The bullet of the engine against the rollouts a user would write, from its data."""
+LIBM = "libm_floor.json"
+"""``benchmarks/libm_floor.py``'s results: the libm calls of the rollout alone against NumPy."""
+
+
+def peers_bullet(peers: dict[str, Any], libm: dict[str, Any]) -> str:
+    """The bullet of the engine against the rollouts a user would write, from their data and
+    the libm calls' floor."""
     numpy, soa = peers["engine_over_numpy"], peers["engine_over_soa"]
     gap = max(max(r["max_relative_difference"].values()) for r in peers["rows"])
     agree = "bit for bit" if gap == 0 else f"to {gap:.0e} of the largest coordinate"
@@ -99,8 +104,11 @@ def peers_bullet(peers: dict[str, Any]) -> str:
         f"{_series([f'{v:.2f}×' for v in soa.values()])} that of a structure-of-arrays C loop "
         f"sharing each robot's cos/sin at {peers['soa_robots']:,} robots (that loop itself takes "
         f"{_series([f'{v:.2f}×' for v in peers['soa_over_numpy'].values()])} NumPy's time at "
-        f"{peers['numpy_robots']:,} robots: the bound of an engine calling the same scalar libm "
-        "per robot); its output takes "
+        f"{peers['numpy_robots']:,} robots, and the libm calls alone, one sincos a robot and one "
+        f"atan2 a follower at every RK4 stage, take {libm['libm_over_numpy']:.2f}× at "
+        f"{libm['robots']:,} robots and {libm['steps']} steps, `benchmarks/libm_floor.py`: the "
+        "floor of an engine that computes what CasADi's VM computes, bit for bit); its output "
+        "takes "
         f"{memory['tracemalloc_peak_bytes_per_robot_sample']:.0f} B per robot-sample at its "
         f"peak, {memory['trajectory_bytes_per_robot_sample']:.0f} B kept in the trajectory "
         f"({memory['rss_growth_bytes'] / 1e9:.2f} GB of resident memory at "
@@ -156,7 +164,7 @@ def section() -> str:
         f"solves take {solves} as long at {robots} robots, and {builds} counting each side's "
         "one-off builds (`formation compare`, `benchmarks/results/compare.json`):",
     ]
-    bullets.insert(1, peers_bullet(_load(PEERS)))
+    bullets.insert(1, peers_bullet(_load(PEERS), _load(LIBM)))
     bullets.insert(2, sweep_bullet(_load(SWEEP)))
     if (RESULTS / SUITE).exists():
         bullets.insert(0, suite_bullet(_load(SUITE)))
