@@ -113,12 +113,14 @@ def python_rollout(laws: Laws, start: np.ndarray, v: float, dt: float, steps: in
 def hand_written(
     laws: Laws, start: np.ndarray, v: float, dt: float, steps: int
 ) -> tuple[float, np.ndarray]:
-    """(seconds, poses) of the hand-written C loop, compiled with the generated code's flags."""
-    build = build_shared((HERE / "reference_rollout.c").read_text(), "reference_rollout", FLAGS)
+    """(seconds, poses) of the hand-written C loop, compiled as the engine is (-O3, no fused
+    multiply-adds)."""
+    source = (HERE / "reference_rollout.c").read_text()
+    build = build_shared(source, "reference_rollout", (*FLAGS, "-O3", "-ffp-contract=off"))
     library = ctypes.CDLL(str(build.path))
     robots = len(start)
     pose = np.empty((steps + 1, robots, 3))
-    work = np.empty(17 * robots)
+    work = np.empty(21 * robots)
 
     def ptr(a: np.ndarray, kind: Any = ctypes.c_double) -> Any:
         return a.ctypes.data_as(ctypes.POINTER(kind))
