@@ -125,7 +125,7 @@ def hand_written(
     def ptr(a: np.ndarray, kind: Any = ctypes.c_double) -> Any:
         return a.ctypes.data_as(ctypes.POINTER(kind))
 
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     library.reference_rollout(
         ctypes.c_longlong(steps),
         ctypes.c_longlong(robots),
@@ -141,7 +141,7 @@ def hand_written(
         ptr(pose),
         ptr(work),
     )
-    return time.perf_counter() - t0, pose
+    return time.process_time() - t0, pose
 
 
 def tree_formation(robots: int, branching: int = 4, d: float = 0.1) -> Formation:
@@ -268,10 +268,10 @@ def main() -> None:
     c = Simulator(formation, UNFILTERED, backend="c")
     c.run(motion, start, args.dt, 10)
     generated_s, hand_s = math.inf, math.inf
-    for _ in range(args.repeats):  # interleaved, the best of each: the machine is shared
-        t0 = time.perf_counter()
+    for _ in range(args.repeats):  # interleaved, CPU time, the best of each: the machine is shared
+        t0 = time.process_time()
         c_run = c.run(motion, start, args.dt, steps)
-        generated_s = min(generated_s, time.perf_counter() - t0)
+        generated_s = min(generated_s, time.process_time() - t0)
         seconds, hand_pose = hand_written(laws, start, 1.0, args.dt, steps)
         hand_s = min(hand_s, seconds)
     row("generated-c", generated_s, robot_steps)
