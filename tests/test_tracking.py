@@ -311,3 +311,69 @@ def test_the_limits_on_floats_clip_as_numpy_does():
         expected = float(np.minimum(high, np.maximum(low, x)))
         got = clipped(x, low, high)
         assert got == expected or (math.isnan(got) and math.isnan(expected)), (x, low, high)
+
+
+@dataclass(frozen=True)
+class _Weave:
+    """A reference weaving along x, its poses computed time by time on floats (each the same
+    however many times are asked with it)."""
+
+    def pose_at(self, t: np.ndarray) -> np.ndarray:
+        rows = [[0.8 * s, 0.3 * math.sin(2 * s), math.atan2(0.6 * math.cos(2 * s), 0.8)] for s in t]
+        return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def _step_by_step(follow: Tracking, reference: _Weave, pieces: list[int], dt: float):
+    """The tracker as its definition reads, one step at a time: at each tick Kanayama's command
+    about the arc from the reference there to a tick later, in the box, within the rate limits
+    of the last command; each pose the arc held from the last tick or the piece's start; the
+    errors the largest from the reference at each step."""
+    from formation.control.laws.tracking import kanayama, wrap
+    from formation.control.model.leader import arc, clipped
+
+    limits = follow.tracker(dt)  # its tick and rate bounds
+    T, box, (dv, dw) = limits.ticks * dt, follow.box, limits.bound
+    pose, command = follow.start, follow.initial
+    commands, poses, distance, heading, step = [], [], 0.0, 0.0, 0
+    for count in pieces:
+        anchor, held = pose, 0
+        for _ in range(count):
+            if step % limits.ticks == 0:
+                now, then = reference.pose_at(np.array([step * dt, step * dt + T])).tolist()
+                v, w = kanayama(pose, now, arc_command(now, then, T), follow.gains, T)
+                v, w = clipped(v, box.v_min, box.v_max), clipped(w, -box.w_max, box.w_max)
+                if command is not None:
+                    v = clipped(v, command[0] - dv, command[0] + dv)
+                    w = clipped(w, command[1] - dw, command[1] + dw)
+                command, anchor, held = (v, w), pose, 0
+                commands.append(command)
+            assert command is not None
+            held, step = held + 1, step + 1
+            pose = arc(anchor, *command, held * dt)
+            poses.append(pose)
+            ex, ey, eth = (np.array(pose) - reference.pose_at(np.array([step * dt]))[0]).tolist()
+            distance = max(distance, math.sqrt(ex * ex + ey * ey))
+            heading = max(heading, abs(float(wrap(np.array(eth)))))
+    return np.array(commands).reshape(-1, 2), np.array([follow.start, *poses]), distance, heading
+
+
+@pytest.mark.parametrize("rate", [None, 50.0, 20.0])
+def test_the_tracker_driven_in_pieces_is_its_step_by_step_definition_bit_for_bit(rate):
+    """Pieces begun and ended between ticks, shorter than a tick, empty: the commands, poses
+    and errors are those of the step-by-step loop, to the bit, with limits and without."""
+    pieces = [0, 3, 1, 7, 0, 12, 5, 2, 9]
+    start = (0.05, -0.1, 0.2)
+    for follow in (
+        Tracking(start, rate, A_MAX, ALPHA_MAX, Box(-0.5, 1.0, 1.5), initial=(0.0, 0.0)),
+        Tracking(start, rate),
+    ):
+        tracker, commands, poses = follow.tracker(DT), [], [np.array([start])]
+        for count in pieces:
+            decided, driven = tracker.drive(_Weave(), count)
+            commands.append(decided)
+            poses.append(driven)
+        ours = (np.concatenate(commands), np.concatenate(poses))
+        want, path, distance, heading = _step_by_step(follow, _Weave(), pieces, DT)
+        assert np.array_equal(ours[0], want) and np.array_equal(ours[1], path)
+        assert (tracker.position_error, tracker.heading_error) == (distance, heading)
+        assert distance > 1e-3  # the tracker corrects a real error

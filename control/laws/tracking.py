@@ -40,7 +40,6 @@ tracked motion, and this tracker, run beforehand, does not correct that (``summa
 ``plan.executed_clearance_holds`` whether the rolled-out leader kept to the tracked motion
 whose clearance is certified)."""
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -191,36 +190,41 @@ class Tracker:
         """The next ``count`` steps: the commands decided at their ticks ``(K, 2)`` and the
         poses ``(count, 3)`` after each step (each command drives an arc, exactly)."""
         first, dt, ticks = self.steps, self.dt, self.ticks
-        reads = np.arange(-first % ticks, count, ticks)  # the ticks among them
-        at = (first + reads) * dt
-        after = (np.arange(count) + first + 1) * dt
-        known = reference.pose_at(np.concatenate([at, at + ticks * dt, after])).tolist()
-        starts, ends, wanted = known[: len(at)], known[len(at) : 2 * len(at)], known[2 * len(at) :]
+        reads = range(-first % ticks, count, ticks)  # the ticks among them
+        at = [(first + r) * dt for r in reads]
+        held = ticks * dt
+        after = [(first + 1 + k) * dt for k in range(count)]
+        known = reference.pose_at(np.array([*at, *[a + held for a in at], *after], dtype=float))
+        rows, n = known.tolist(), len(at)
         # Flat lists of floats: tuples kept per step would wake the garbage collector.
         poses: list[float] = []
         commands: list[float] = []
-        # Each arc runs from the pose at a tick, or at this piece's start, to the next.
-        bounds = sorted({0, count, *reads.tolist()})
-        for lo, hi in itertools.pairwise(bounds):
-            if (first + lo) % ticks == 0:
-                tick = len(commands) // 2
-                self.command = self._command(starts[tick], ends[tick])
-                commands.extend(self.command)
-            assert self.command is not None  # a run starts at a tick
-            v, w = self.command
-            start = self.pose
-            for k in range(hi - lo):
-                poses.extend(arc(start, v, w, (k + 1.0) * dt))
-            x, y, theta = poses[-3:]
-            self.pose = (x, y, theta)
+        # Each arc runs from the pose at a tick, or at this piece's start, to the next; a
+        # piece begun between ticks holds the command in force until its first.
+        ends = [*reads[1:], count] if reads else []
+        if count and (not reads or reads[0] > 0):
+            self._arcs(poses, reads[0] if reads else count)
+        for tick, (lo, hi) in enumerate(zip(reads, ends, strict=True)):
+            self.command = self._command(rows[tick], rows[n + tick])
+            commands.extend(self.command)
+            self._arcs(poses, hi - lo)
         self.steps += count
         driven = np.array(poses, dtype=float).reshape(count, 3)
         if count:
-            error = driven - np.array(wanted)
+            error = driven - known[2 * n :]
             distance = float(planar_length(error[:, 0], error[:, 1]).max())
             self.position_error = max(self.position_error, distance)
             self.heading_error = max(self.heading_error, float(np.abs(wrap(error[:, 2])).max()))
         return np.array(commands, dtype=float).reshape(-1, 2), driven
+
+    def _arcs(self, poses: list[float], steps: int) -> None:
+        """Appends to ``poses`` the next ``steps`` poses, the command held from this one."""
+        assert self.command is not None  # a run starts at a tick
+        (v, w), start, dt = self.command, self.pose, self.dt
+        for k in range(1, steps + 1):
+            poses.extend(arc(start, v, w, k * dt))
+        x, y, theta = poses[-3:]
+        self.pose = (x, y, theta)
 
 
 @dataclass(frozen=True)
