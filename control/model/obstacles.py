@@ -81,11 +81,21 @@ class Disc:
 
     def center_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Its centre ``(..., 2)`` at times ``t`` (s)."""
+        if isinstance(t, float | int):  # one time, as a replanning leader asks thousands
+            return self._center_once(float(t))
         if self.path:
             return self._on_path(np.asarray(t, dtype=float))
         times = np.asarray(t, dtype=float)[..., None]
         centre: NDArray[np.float64] = np.asarray(self.center) + times * np.asarray(self.velocity)
         return centre
+
+    def _center_once(self, t: float) -> NDArray[np.float64]:
+        """:meth:`center_at` one time, on floats: the same operations, without the arrays."""
+        if self.path:
+            ts, xs, ys = self._columns
+            return np.array((np.interp(t, ts, xs), np.interp(t, ts, ys)), dtype=float)
+        (x, y), (vx, vy) = self.center, self.velocity
+        return np.array((x + t * vx, y + t * vy), dtype=float)
 
     def at(self, t: float) -> "Disc":
         """The disc of constant velocity where it is at ``t``, moving on as before (not for a
