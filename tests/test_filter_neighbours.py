@@ -50,6 +50,20 @@ def test_in_a_crowd_c_and_vm_filter_alike(range_m: float | None, rate: float | N
     assert in_range.max() > NEIGHBOURS  # which of them the filter takes matters
 
 
+@pytest.mark.parametrize("robots", [3, NEIGHBOURS + 1])
+def test_few_robots_each_a_candidate_filter_as_the_vm(robots: int) -> None:
+    # No robot has more others than a filter senses: the driver looks at every one (no
+    # grid), and the range alone leaves some out.
+    start = np.zeros((robots, 3))
+    rng = np.random.default_rng(5)
+    start[:, :2] = rng.uniform(-0.6, 0.6, (robots, 2))
+    settings = LoopSettings(radius=0.1, rate=50.0, barrier=SafetyFilter(range=0.45))
+    c = _both(_crowd(robots), settings, start, 30)
+    assert c.filtered is not None and np.count_nonzero(c.filtered == Status.CHANGED) > 0
+    gaps = np.hypot(*np.moveaxis(c.pose[:, :, None, :2] - c.pose[:, None, :, :2], -1, 0))
+    assert np.any(gaps > 0.45)  # some out of range
+
+
 def test_robots_a_range_apart_are_sensed_as_the_vm_senses_them() -> None:
     # A line of robots exactly `range` apart (squared distances exactly the reach) and a
     # row at the cells' edges (this sparse, the cells are the widest, a range and the slack):

@@ -158,14 +158,15 @@ static long long formation_grid_fill(formation_grid* g, long long robots, const 
 }
 
 /* The grid of a pass's poses for the filter's neighbour search: cells of a few robots each,
- * at most a range wide (none when the poses are all at one point). */
+ * at most a range wide (none when the poses are all at one point, or when no robot has more
+ * others than a filter senses: each is then a candidate, and the filter checks the range). */
 static void formation_grid_build(const formation_problem* p, formation_work* wk,
     const double* poses) {
   formation_grid* g = &wk->grid;
   double range = p->filter[FORMATION_FILTER_RANGE], lo[2], hi[2], size, fill;
   long long r = p->robots, i, k, round;
   g->size = 0;
-  if (!formation_filtering(p) || r < 2) return;
+  if (!formation_filtering(p) || r - 1 <= FORMATION_NEIGHBOURS) return;
   for (k = 0; k < 2; ++k) {
     lo[k] = hi[k] = poses[k];
     for (i = 1; i < r; ++i) {
@@ -683,7 +684,9 @@ static int formation_insane(long long robots, const double* pose, const double* 
     dy = q[1] - pose[1];
     if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(u[0]) ||
         !isfinite(u[1])) why = FORMATION_INSANE_NOT_FINITE;
-    else if (sqrt(dx * dx + dy * dy) > FORMATION_MAX_DISTANCE) why = FORMATION_INSANE_FAR;
+    else if (dx * dx + dy * dy > FORMATION_MAX_DISTANCE * FORMATION_MAX_DISTANCE * (1 - 1e-9) &&
+             sqrt(dx * dx + dy * dy) > FORMATION_MAX_DISTANCE) /* the root only near it */
+      why = FORMATION_INSANE_FAR;
     else if (fabs(u[0]) > FORMATION_MAX_SPEED) why = FORMATION_INSANE_FAST;
     else if (fabs(u[1]) > FORMATION_MAX_TURN_RATE) why = FORMATION_INSANE_SPINNING;
     else continue;
