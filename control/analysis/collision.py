@@ -102,9 +102,13 @@ class _Measure:
 def _pair_gaps(
     xy: NDArray[np.float64], i: NDArray[np.int64], j: NDArray[np.int64], radius: float
 ) -> NDArray[np.float64]:
-    """The gaps ``(T, P)`` of robots ``i`` and ``j`` (pairs) of one ``radius``."""
+    """The gaps ``(..., T, P)`` of robots ``i`` and ``j`` (pairs) of one ``radius``: pair by
+    pair, each robot's coordinates a view (a gather of every pair's costs twice as much)."""
     x, y = xy[..., 0], xy[..., 1]
-    return planar_length(x[:, i] - x[:, j], y[:, i] - y[:, j]) - 2 * radius
+    gaps = np.empty((*xy.shape[:-2], len(i)))
+    for p, (a, b) in enumerate(zip(i.tolist(), j.tolist(), strict=True)):
+        gaps[..., p] = planar_length(x[..., a] - x[..., b], y[..., a] - y[..., b])
+    return gaps - 2 * radius
 
 
 def _path_lengths(trajectory: Trajectory) -> NDArray[np.float64]:

@@ -20,10 +20,9 @@ from formation.control.engine.layout import FormationData, formation_data
 from formation.control.engine.settings import LoopSettings
 from formation.control.engine.simulator import BatchRun, Simulator
 from formation.control.engine.trajectory import Trajectory
-from formation.control.events.phases import Phase
 from formation.control.model.formation import Formation
 from formation.control.model.leader import DrivenMotion, LeaderMotion, SegmentMotion
-from formation.control.rollout import largest_error, members
+from formation.control.rollout import largest_error
 from formation.scenarios.report.findings import saturated_time, switches, with_changes
 from formation.scenarios.spec.scenario import Scenario
 from formation.scenarios.sweep.outcome import Found, Outcome, outcome_of
@@ -165,28 +164,60 @@ def run_group(group: Group, scenarios: Sequence[Scenario]) -> list[Outcome]:
     began = time.perf_counter()
     trajectories = simulator.run_batch(group.motion, first.dt, first.steps, variants)
     share = (time.perf_counter() - began) / max(len(scenarios), 1)
-    return [
-        _checked(s, trajectory, share)
-        for s, trajectory in zip(scenarios, trajectories, strict=True)
-    ]
+    return _checked(scenarios, trajectories, share)
 
 
-def _checked(scenario: Scenario, trajectory: Trajectory, share: float) -> Outcome:
-    """``scenario``'s outcome from its batch's ``trajectory``, checked as its run checks it."""
-    began = time.perf_counter()
-    formation, last = scenario.formation, len(trajectory.t) - 1
-    # The outcome takes the final shape error alone: the last sample's, as one phase.
-    phase = Phase(last, last, formation, _laws(formation)[None])
-    final = shape_errors(formation, members(trajectory, phase), phase.desired)[-1]
-    robot, obstacles, walls = scenario.robot, scenario.obstacles, scenario.walls
-    # An outcome keeps the gaps at the samples, not the bound between them.
-    gaps = check_collisions(trajectory, robot.radius, obstacles, walls, between_samples=False)
-    saturated = saturated_time(trajectory, formation.v_max, formation.w_max, formation.v_min)
-    found = Found(
-        largest_error(final),
-        gaps.clearance,
-        len(gaps.contacts),
-        len(with_changes(switches(trajectory), ())),
-        max(saturated.values(), default=0.0),
+def _final_errors(
+    scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
+) -> NDArray[np.float64]:
+    """Each rollout's final shape error ``(V, F, 2)``: the last sample's, as one phase, of all
+    at once (a group's formations differ in their desired shapes alone)."""
+    formation = scenarios[0].formation
+    cols = [trajectories[0].names.index(n) for n in formation.names]
+    last = [len(t.t) - 1 for t in trajectories]
+    rows = [t.pose[k][cols] for t, k in zip(trajectories, last, strict=True)]
+    pose = np.stack(rows)
+    finals = Trajectory(
+        t=np.array([t.t[k] for t, k in zip(trajectories, last, strict=True)]),
+        pose=pose,
+        control=np.zeros((len(rows), len(cols), 2)),
+        sin_gap=np.zeros((len(rows), len(cols))),
+        mode=np.zeros((len(rows), len(cols)), dtype=np.int8),
+        obstacle=np.zeros((len(rows), len(cols)), dtype=np.int8),
+        names=formation.names,
     )
-    return outcome_of(trajectory, found, scenario.dt, share + time.perf_counter() - began)
+    desired = np.stack([_laws(s.formation) for s in scenarios])
+    errors: NDArray[np.float64] = shape_errors(formation, finals, desired)
+    return errors
+
+
+def _checked(
+    scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory], share: float
+) -> list[Outcome]:
+    """Each scenario's outcome from its batch's trajectory, checked as its run checks it (the
+    final shape errors of all at once); each one's wall time its ``share`` of the rollout and
+    of the checks."""
+    began = time.perf_counter()
+    finals = _final_errors(scenarios, trajectories)
+    found = []
+    for scenario, trajectory, final in zip(scenarios, trajectories, finals, strict=True):
+        formation, robot = scenario.formation, scenario.robot
+        # An outcome keeps the gaps at the samples, not the bound between them.
+        gaps = check_collisions(
+            trajectory, robot.radius, scenario.obstacles, scenario.walls, between_samples=False
+        )
+        saturated = saturated_time(trajectory, formation.v_max, formation.w_max, formation.v_min)
+        found.append(
+            Found(
+                largest_error(final),
+                gaps.clearance,
+                len(gaps.contacts),
+                len(with_changes(switches(trajectory), ())),
+                max(saturated.values(), default=0.0),
+            )
+        )
+    checks = (time.perf_counter() - began) / max(len(scenarios), 1)
+    return [
+        outcome_of(trajectory, f, scenario.dt, share + checks)
+        for scenario, trajectory, f in zip(scenarios, trajectories, found, strict=True)
+    ]
