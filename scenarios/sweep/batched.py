@@ -2,8 +2,9 @@
 (:meth:`~formation.control.engine.simulator.Simulator.run_batch`): the formation's data and
 the simulator built once, the lead robot's motion driven once (a given motion once per worker
 process), each variant its own start, shapes and noise seed. Each is checked as its separate
-run is (:func:`formation.scenarios.jobs.pipeline.run`), to the outcome that run gives; a
-variant's wall time is its share of the batch's rollout and its own checks."""
+run is (:func:`formation.scenarios.jobs.pipeline.run`), to the outcome that run gives (the
+final shape errors of all at once); a variant's wall time is its share of the batch's rollout
+and of its checks."""
 
 import dataclasses
 import functools
