@@ -34,7 +34,7 @@ typedef struct {
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
   long long memory; /* a follower's memory slots: the most any follower's configuration has */
   double* trig; /* (R, 2) cos and sin of each robot's heading at a stage's poses x */
-  double* apart; /* (2R) the same, cos and sin apart: formation_headings' */
+  double* apart; /* (R) the sines of trig, apart: formation_headings' */
   /* (F, 2) cos and sin of each follower's desired bearing at a stage, of the bearing `angle`
    * (F,): computed again only when it changes. */
   double *bearing, *angle;
@@ -515,21 +515,18 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   return 0;
 }
 
-/* Each robot's cos and sin of its heading at poses x, into trig (R, 2), by way of `apart`
- * (2R): stored into trig at once, the sincos they become would be read back from the stack
- * as one 16-byte load of its two 8-byte stores, which stalls (no store forwarding). */
+/* Each robot's cos and sin of its heading at poses x, into trig (R, 2), the sines by way of
+ * `apart` (R): stored side by side at once, the sincos they become would be read back from
+ * the stack as one 16-byte load of its two 8-byte stores, which stalls (no store forwarding). */
 static void formation_headings(long long robots, const double* x, double* trig, double* apart) {
   long long i;
-  double theta, *c = apart, *s = apart + robots;
+  double theta;
   for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
     theta = x[3 * i + 2];
-    c[i] = cos(theta);
-    s[i] = sin(theta);
+    trig[2 * i] = cos(theta);
+    apart[i] = sin(theta);
   }
-  for (i = 0; i < robots; ++i) {
-    trig[2 * i] = c[i];
-    trig[2 * i + 1] = s[i];
-  }
+  for (i = 0; i < robots; ++i) trig[2 * i + 1] = apart[i];
 }
 
 /* Follower j's desired bearing's cos and sin at the stage `tau` s into the step (into
