@@ -664,7 +664,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
       memory = formation_config_memory[p->kernel[j]];
   wk->memory = memory;
   wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * memory * f + 2 * r + FORMATION_OTHER * r +
-                          2 * r + 2 * r + 3 * f + 1),
+                          2 * r + r + 3 * f + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(STAGE_RESULTS * f + 1), sizeof(*wk->outs));
@@ -687,7 +687,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->others = wk->applied + 2 * r;
   wk->trig = wk->others + FORMATION_OTHER * r;
   wk->apart = wk->trig + 2 * r;
-  wk->bearing = wk->apart + 2 * r;
+  wk->bearing = wk->apart + r;
   wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;
   wk->direct = !formation_filtering(p);
