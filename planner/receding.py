@@ -141,12 +141,15 @@ def _shifted(
 @dataclass(frozen=True)
 class Observation:
     """What the leader knows at a re-solve: its own ``pose``, the ``discs`` as it predicts
-    them (each from its centre now), and how far (m) the discs are from where its last
-    prediction had them (``prediction_error``)."""
+    them (each from its centre now), how far (m) the discs are from where its last
+    prediction had them (``prediction_error``), and the ``time`` (s) all this holds at, where
+    it is not the time asked (an observer that samples on its own clock: the plan made from
+    it is in force from there; None: the time asked)."""
 
     pose: Pose
     discs: tuple[Disc, ...]
     prediction_error: float = 0.0
+    time: float | None = None
 
 
 Observer = Callable[[float, RecedingPlan], Observation]
@@ -243,35 +246,36 @@ def plan_receding(
     while t < end - 1e-9:
         so_far = RecedingPlan(tuple(plans), tuple(starts), len(times), len(braked), tuple(times))
         seen = observe(t, so_far)
+        now = t if seen.time is None else seen.time
         errors.append(seen.prediction_error)
-        left = max(end - t, 1e-3)
+        left = max(end - now, 1e-3)
         horizon = left if replanning.horizon is None else min(replanning.horizon, left)
         wanted = replace(problem, start=seen.pose, duration=horizon, obstacles=seen.discs)
         sub = arriving_clear(wanted, places)
         later += sub is not wanted
         clock, cpu = time.perf_counter(), time.process_time()
         try:
-            warm = _shifted(planner, feasible, t - since, sub)
-            due = t - last_compared >= COMPARE_S - 1e-9
-            near = near_disc(feasible, t - since, sub) if due else None
+            warm = _shifted(planner, feasible, now - since, sub)
+            due = now - last_compared >= COMPARE_S - 1e-9
+            near = near_disc(feasible, now - since, sub) if due else None
             start = None  # the other side's last plan, shifted where a disc is near
             if near is not None and rival is not None:
-                start = _shifted(planner, rival[0], t - rival[1], sub)
+                start = _shifted(planner, rival[0], now - rival[1], sub)
             chosen = solve_on_merit(planner, sub, warm, near, start)
             if near is not None:
-                compared, last_compared = compared + (chosen.solved > 1), t
+                compared, last_compared = compared + (chosen.solved > 1), now
             if due:
-                rival = None if chosen.rival is None else (chosen.rival, t)
-            feasible, since = chosen.plan, t
+                rival = None if chosen.rival is None else (chosen.rival, now)
+            feasible, since = chosen.plan, now
             plans.append(chosen.plan)
-            starts.append(t)
+            starts.append(now)
             predictions.append(seen.discs)
         except PlanError as e:
             raise_if_interrupted()  # Ipopt reports Ctrl-C as a failed solve: not a failure
-            braked.append(Braked(t, e.status))
+            braked.append(Braked(now, e.status))
             if not isinstance(plans[-1], Braking):
-                plans.append(braking(feasible, t - since, a_max))
-                starts.append(t)
+                plans.append(braking(feasible, now - since, a_max))
+                starts.append(now)
                 predictions.append(seen.discs)
         times.append(time.perf_counter() - clock)
         cpu_times.append(time.process_time() - cpu)

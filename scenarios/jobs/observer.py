@@ -129,10 +129,11 @@ class DrivenLeader:
                 wanted = known.velocity_at(new.ravel()).reshape(-1, 3, 2)
                 self.pose = drive(self.driver.drive(wanted), self.pose, dt)[-1]
             self.step = step
-        error = self.last.error(self.scenario.obstacles, t)
-        self.last = self.predictor.predict(t, self.pose)
+        now = self.step * dt  # the sample the pose is at: the new plan is in force from it
+        error = self.last.error(self.scenario.obstacles, now)
+        self.last = self.predictor.predict(now, self.pose)
         x, y, theta = (float(v) for v in self.pose)
-        return Observation((x, y, theta), self.last.discs, error)
+        return Observation((x, y, theta), self.last.discs, error, now)
 
     def _track(self, piece: Piece, reference: "RecedingPlan") -> None:
         assert self.tracker is not None
