@@ -64,9 +64,7 @@ def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_star
     near the last optimum's, crawls from it (in crossing_walk's seed 40 at 5 Hz, before the
     footprint's rows were halved, 45 such solves took half the run's CPU time, most over
     Fatrop's 100 iterations and then Ipopt's; this is its re-solve at 9.8 s). Solved cold
-    from the same guess, Fatrop converges to the same plan in half the iterations (to the
-    warm solve's tolerance, :data:`~formation.planner.solvers.WARM_TOLERANCE`: costs within
-    1.4e-5 relative)."""
+    from the same guess, Fatrop converges to the same plan in half the iterations."""
     disc = Disc((9.587972470158357, -4.162965571893751), 0.5, (0.04573530087, 0.39699261785))
     start = (5.129687013087702, 0.5473064669955636, 0.03469164442193572)
     problem = _problem(disc, start=start, goal=(20.0, 0.0, 0.0), duration=30.2)
@@ -80,7 +78,7 @@ def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_star
     crawled = planner.solve(problem, warm=guessed(planner, problem, behind, path))
     cold = planner.solve_along(problem, path)
     assert cold.solver is Solver.FATROP and cold.iterations < 0.6 * crawled.iterations
-    assert cold.cost == pytest.approx(crawled.cost, rel=2e-5)
+    assert cold.cost == pytest.approx(crawled.cost, rel=1e-6)
 
 
 class _Counted(FootprintPlanner):
@@ -142,7 +140,7 @@ def test_the_other_side_is_probed_from_its_last_plan_not_from_a_guess_again():
         _shifted(planner, left, 1.0, later),
     )
     assert chosen.side == 0.0 and chosen.rival is not None
-    assert chosen.rival.cost == pytest.approx(cold.cost, rel=2e-5)  # WARM_TOLERANCE's
+    assert chosen.rival.cost == pytest.approx(cold.cost, rel=2e-6)  # WARM_TOLERANCE's
     assert chosen.rival.iterations < 0.75 * cold.iterations
 
 
