@@ -28,7 +28,7 @@ from formation.planner import compiled
 from formation.planner.buffered import Buffered
 from formation.planner.ipopt import ipopt_options
 from formation.planner.progress import Report
-from formation.planner.solvers import Solver, fatrop_options
+from formation.planner.solvers import Solver, Start, fatrop_options
 from formation.planner.transcription import Transcription
 
 CACHED_STRUCTURES = 16
@@ -74,8 +74,8 @@ class Setting:
     compiled: bool = True
     """On the NLP's functions compiled from its stages where that can be
     (:mod:`~formation.planner.compiled`), else on CasADi's of the whole NLP."""
-    clear: bool = False
-    """A warm Fatrop for starts clear of the discs (:data:`~.solvers.CLEAR_MU`)."""
+    start: Start = Start.NEAR
+    """Where a warm Fatrop's starts lie among the discs (:func:`~.solvers.initial_mu`)."""
 
 
 def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
@@ -89,7 +89,7 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
             setting.verbose,
             warm=setting.warm,
             log=setting.log,
-            clear=setting.clear,
+            start=setting.start,
         )
     else:
         options = ipopt_options(setting.verbose, warm=setting.warm)

@@ -20,7 +20,7 @@ from formation.planner.limits import LIMIT_TOL, limit_excess, tighten
 from formation.planner.problem import PlanningProblem
 from formation.planner.progress import FatropLog, Report, SolveProgress
 from formation.planner.result import PlanResult
-from formation.planner.solvers import HANDOVER_VIOLATION, Solver, clear_of
+from formation.planner.solvers import HANDOVER_VIOLATION, Solver, Start, start_among
 from formation.planner.transcription import Structure
 
 TIGHTEN_ROUNDS = 6
@@ -142,7 +142,7 @@ class Planner:
             if progress is None
             else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
         )
-        self._own: dict[tuple[Solver, bool, bool], builds.Built] = {}
+        self._own: dict[tuple[Solver, bool, Start], builds.Built] = {}
         if progress is not None and compiled:
             builds.announce(self.recipe, self.solvers[0], progress)
         self._solver(self.solvers[0], warm=False)
@@ -153,23 +153,25 @@ class Planner:
         rows); planners of equal recipes share one build."""
         return self.structure
 
-    def _solver(self, which: Solver, warm: bool, clear: bool = False) -> builds.Built:
+    def _solver(self, which: Solver, warm: bool, start: Start = Start.NEAR) -> builds.Built:
         """``which`` on the NLP, built when first needed (a plan made once never needs the
         warm one) and shared with the other planners of the structure
         (:mod:`~formation.planner.builds`), unless it prints. A cold solve (a first plan, the
         long one) reports progress: Ipopt's through this planner's callback, Fatrop's from its
         log, which it prints on a solver's first run only; so both are this planner's own.
-        ``clear``: a warm start clear of the discs (:data:`~.solvers.CLEAR_MU`, Fatrop's)."""
+        ``start``: where a warm start lies among the discs (Fatrop's
+        :func:`~.solvers.initial_mu`)."""
         reports = self._progress is not None and not warm
         log = reports and which is Solver.FATROP
-        clear = clear and warm and which is Solver.FATROP
-        setting = builds.Setting(which, warm, self.verbose, log, self.compiled, clear)
+        if not warm or which is not Solver.FATROP:
+            start = Start.NEAR
+        setting = builds.Setting(which, warm, self.verbose, log, self.compiled, start)
         if not (reports or self.verbose):
             return builds.solver(self.recipe, setting)
-        if (which, warm, clear) not in self._own:
+        if (which, warm, start) not in self._own:
             callback = self._progress if reports else None
-            self._own[which, warm, clear] = builds.build(self.recipe, setting, callback)
-        return self._own[which, warm, clear]
+            self._own[which, warm, start] = builds.build(self.recipe, setting, callback)
+        return self._own[which, warm, start]
 
     def _call(
         self, built: builds.Built, which: Solver, **arguments: Any
@@ -190,7 +192,7 @@ class Planner:
         return out, stats
 
     def _run(
-        self, warm: bool, clear: bool, **arguments: Any
+        self, warm: bool, start: Start, **arguments: Any
     ) -> tuple[dict[str, NDArray[np.float64]], dict[str, Any], Solver, int]:
         """Solve with each of :attr:`solvers` in turn until one succeeds: its output, stats,
         which it was and the iterations of all tried. Ipopt after a failed Fatrop starts warm
@@ -198,7 +200,7 @@ class Planner:
         :data:`~formation.planner.solvers.FATROP_MAX_ITERATIONS`), else from the guess."""
         iterations = 0
         for which in self.solvers:
-            out, stats = self._call(self._solver(which, warm, clear), which, **arguments)
+            out, stats = self._call(self._solver(which, warm, start), which, **arguments)
             raise_if_interrupted()  # a Ctrl-C during the solve, which the solver swallowed
             iterations += int(stats["iter_count"])
             if stats["success"]:
@@ -226,16 +228,16 @@ class Planner:
         the leader's own position: none here."""
         return ()
 
-    def _clear(self, problem: PlanningProblem, w: NDArray[np.float64]) -> bool:
-        """Whether the start ``w`` keeps the leader and :attr:`places` clear of the discs at
-        every position (:func:`~.solvers.clear_of`)."""
+    def _start(self, problem: PlanningProblem, w: NDArray[np.float64]) -> Start:
+        """Where the start ``w`` puts the leader and :attr:`places` among the discs over its
+        positions (:func:`~.solvers.start_among`)."""
         tr = self.transcription
         if problem.walls or not problem.obstacles:
-            return not problem.walls
+            return Start.NEAR if problem.walls else Start.CLEAR
         p = np.zeros(tr.n_params)
         p[0] = problem.duration
         poses = tr.in_time_order(w[tr.node_index], tr.point_values(w, p))[:, :3]
-        return clear_of(problem, poses, tr.position_times(problem.duration), self.places)
+        return start_among(problem, poses, tr.position_times(problem.duration), self.places)
 
     def _sagitta(self, problem: PlanningProblem) -> NDArray[np.float64]:
         """Per obstacle, how deep a path wrapping the grown disc dips between two neighbouring
@@ -290,14 +292,14 @@ class Planner:
         else:
             w, xy = self._guess(problem)
             guess = dict(x0=w)
-        clear = warm is not None and self._clear(problem, warm.solution)
+        among = Start.NEAR if warm is None else self._start(problem, warm.solution)
         # The walls' lines, from the positions solved for last; none to derive without walls.
         planes = None if xy is None or not problem.walls else tr.planes_for(problem, xy)
         iterations = tightenings = moves = 0
         while True:
             p = tr.params(problem, extra, planes)
             out, stats, which, count = self._run(
-                warm is not None, clear, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p, **guess
+                warm is not None, among, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p, **guess
             )
             iterations += count
             if not stats["success"]:

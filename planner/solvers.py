@@ -49,6 +49,75 @@ optimum's (tests/test_planner.py) for no less CPU time over the Monte-Carlo's ru
 CLEAR_M = 0.1
 """m: a warm start whose leader and followers' places keep this far beyond every grown disc at
 each of its positions over the horizon is clear of them (:data:`CLEAR_MU`)."""
+INSIDE_M = 0.2
+"""m: a warm start whose leader or a follower's place reaches this far into a grown disc at one
+of its positions is inside it (:data:`INSIDE_MU`): the disc's prediction has moved onto the
+plan in force."""
+INSIDE_MU = 0.1
+"""Fatrop's initial barrier parameter for a warm start inside a disc (:data:`INSIDE_M`): its
+default, a cold solve's. From :data:`WARM_MU` the slacks of the violated rows start small and
+the steps to them are cut short, hundreds of times: measured on crossing_walk's warm re-solves
+(5 seeds at 1, 2, 5 and 10 Hz), the 93 starts at least 0.2 m inside took 4,906 iterations
+from 1e-5 and 13 failed (Ipopt taking over, at 60–150 ms each), from 0.1 2,428 and one
+failed; from 0.1 the 117 starts 0.1–0.2 m inside took 25 % more, those less inside 40–120 %."""
+
+
+class Start(Enum):
+    """Where a warm start lies among the discs, which sets Fatrop's initial barrier
+    parameter (:func:`initial_mu`)."""
+
+    NEAR = "near"
+    CLEAR = "clear"
+    INSIDE = "inside"
+
+
+def initial_mu(start: Start) -> float:
+    match start:
+        case Start.CLEAR:
+            return CLEAR_MU
+        case Start.INSIDE:
+            return INSIDE_MU
+        case _:
+            return WARM_MU
+
+
+def least_gap(
+    problem: PlanningProblem,
+    poses: NDArray[np.float64],
+    times: NDArray[np.float64],
+    places: tuple[tuple[float, float], ...] = (),
+) -> float:
+    """The least gap (m) between every grown disc of ``problem`` and the leader at ``poses``
+    (P, 3), at ``times`` (P,), and the ``places`` in its frame (inf without discs)."""
+    least = np.inf
+    if not problem.obstacles:
+        return least
+    offsets = _offsets(places)
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    x = poses[None, :, 0] + offsets[:, :1] * c - offsets[:, 1:] * s
+    y = poses[None, :, 1] + offsets[:, :1] * s + offsets[:, 1:] * c
+    for o in problem.obstacles:
+        centre = o.center_at(times)
+        gap = np.hypot(x - centre[:, 0], y - centre[:, 1]).min() - problem.grown_radius(o)
+        least = min(least, float(gap))
+    return least
+
+
+def start_among(
+    problem: PlanningProblem,
+    poses: NDArray[np.float64],
+    times: NDArray[np.float64],
+    places: tuple[tuple[float, float], ...] = (),
+) -> Start:
+    """Where the start of the leader at ``poses`` (P, 3), at ``times`` (P,), with ``places``
+    (in its frame) lies among the discs of ``problem`` (:func:`least_gap`); near them with
+    walls, whose gaps are not measured here."""
+    if problem.walls:
+        return Start.NEAR
+    gap = least_gap(problem, poses, times, places)
+    if gap > CLEAR_M:
+        return Start.CLEAR
+    return Start.INSIDE if gap <= -INSIDE_M else Start.NEAR
 
 
 def clear_of(
@@ -60,20 +129,7 @@ def clear_of(
     """Whether the leader at ``poses`` (P, 3) of a start, at ``times`` (P,), and the
     ``places`` (in its frame) keep :data:`CLEAR_M` beyond every grown disc of ``problem``
     (never with walls)."""
-    if problem.walls:
-        return False
-    if not problem.obstacles:
-        return True
-    offsets = _offsets(places)
-    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    x = poses[None, :, 0] + offsets[:, :1] * c - offsets[:, 1:] * s
-    y = poses[None, :, 1] + offsets[:, :1] * s + offsets[:, 1:] * c
-    for o in problem.obstacles:
-        centre = o.center_at(times)
-        gap = np.hypot(x - centre[:, 0], y - centre[:, 1]).min() - problem.grown_radius(o)
-        if float(gap) <= CLEAR_M:
-            return False
-    return True
+    return start_among(problem, poses, times, places) is Start.CLEAR
 
 
 @functools.cache
@@ -91,18 +147,18 @@ def fatrop_options(
     *,
     warm: bool = False,
     log: bool = False,
-    clear: bool = False,
+    start: Start = Start.NEAR,
 ) -> dict[str, Any]:
     """``nlpsol`` options for Fatrop on a transcription of ``stages`` whose constraint rows
-    ``equality`` are equalities; ``warm`` starts from a previous solution (``clear`` of the
-    discs: :data:`CLEAR_MU`); ``log`` prints the iterations (``verbose`` does too, and the
-    timings)."""
+    ``equality`` are equalities; ``warm`` starts from a previous solution (``start``: where it
+    lies among the discs, :func:`initial_mu`); ``log`` prints the iterations (``verbose``
+    does too, and the timings)."""
     fatrop: dict[str, Any] = {
         "print_level": 5 if verbose or log else 0,
         "max_iter": FATROP_MAX_ITERATIONS,
     }
     if warm:
-        fatrop["mu_init"] = CLEAR_MU if clear else WARM_MU
+        fatrop["mu_init"] = initial_mu(start)
         fatrop["tolerance"] = WARM_TOLERANCE
     return {
         "structure_detection": "manual",

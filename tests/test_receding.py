@@ -7,14 +7,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from formation.control.model.obstacles import Disc
+from formation.control.model.obstacles import Disc, Wall
 from formation.planner import Mesh, PlanningProblem, PlanResult
 from formation.planner.footprint import Footprint, FootprintPlanner, footprint_clearance
 from formation.planner.guess import passing
 from formation.planner.passing import guessed, near_disc, solve_on_merit
 from formation.planner.receding import ARRIVAL_SLACK_S, _shifted, arriving_clear
 from formation.planner.solve import PlanError
-from formation.planner.solvers import CLEAR_M, Solver, clear_of
+from formation.planner.solvers import CLEAR_M, INSIDE_M, Solver, Start, clear_of, start_among
 
 PLACES = Footprint(((-1.0, 0.5), (-1.0, -0.5)))
 
@@ -59,12 +59,16 @@ def test_a_horizon_ends_with_the_followers_places_clear_of_a_disc_not_only_the_l
     assert footprint_clearance(plan.pose_at(t), t, PLACES, later) > -1e-3
 
 
-def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_start():
+def test_a_warm_start_inside_a_disc_begins_at_a_cold_barrier_not_crawling():
     """A guess round the other side has no multipliers: the warm solver, its barrier begun
-    near the last optimum's, crawls from it (in crossing_walk's seed 40 at 5 Hz, before the
+    near the last optimum's, crawled from it (in crossing_walk's seed 40 at 5 Hz, before the
     footprint's rows were halved, 45 such solves took half the run's CPU time, most over
-    Fatrop's 100 iterations and then Ipopt's; this is its re-solve at 9.8 s). Solved cold
-    from the same guess, Fatrop converges to the same plan in half the iterations."""
+    Fatrop's 100 iterations and then Ipopt's; this is its re-solve at 9.8 s: 85 iterations,
+    against 44 solved cold from the same guess), so the other side is solved
+    cold. This guess passes deep inside the disc, as do the starts of re-solves whose disc's
+    prediction has moved onto the plan in force: begun at a cold solve's barrier
+    (:data:`~formation.planner.solvers.INSIDE_MU`), it takes no more iterations than the cold
+    solve, to the same plan."""
     disc = Disc((9.587972470158357, -4.162965571893751), 0.5, (0.04573530087, 0.39699261785))
     start = (5.129687013087702, 0.5473064669955636, 0.03469164442193572)
     problem = _problem(disc, start=start, goal=(20.0, 0.0, 0.0), duration=30.2)
@@ -75,10 +79,13 @@ def test_the_other_side_of_a_disc_is_solved_cold_not_crawled_to_from_a_warm_star
     planner = FootprintPlanner(problem, footprint=places)
     behind = planner.solve(problem)
     path = passing(problem, 0, 1.0)
-    crawled = planner.solve(problem, warm=guessed(planner, problem, behind, path))
+    guess = guessed(planner, problem, behind, path)
+    assert planner._start(problem, guess.solution) is Start.INSIDE
+    warm = planner.solve(problem, warm=guess)
     cold = planner.solve_along(problem, path)
-    assert cold.solver is Solver.FATROP and cold.iterations < 0.6 * crawled.iterations
-    assert cold.cost == pytest.approx(crawled.cost, rel=1e-6)
+    assert cold.solver is Solver.FATROP and warm.solver is Solver.FATROP
+    assert warm.iterations <= cold.iterations
+    assert warm.cost == pytest.approx(cold.cost, rel=2e-6)  # WARM_TOLERANCE's
 
 
 class _Counted(FootprintPlanner):
@@ -190,3 +197,18 @@ def test_a_start_is_clear_only_if_every_place_keeps_clear_of_the_discs():
     assert clear_of(problem, poses, times)
     assert not clear_of(problem, poses, times, (place,))
     assert clear_of(problem, poses, times, ((0.0, -place[1]),))
+
+
+def test_a_start_reaching_into_a_disc_by_inside_m_is_inside():
+    """A start whose leader or a place reaches :data:`INSIDE_M` into a grown disc is inside
+    it; one less deep is near it, as is any with walls."""
+    problem = _problem(Disc((5.0, 2.0), 0.5))
+    grown = problem.grown_radius(problem.obstacles[0])
+    times = np.linspace(0.0, problem.duration, 11)
+    poses = np.column_stack([np.linspace(0.0, 10.0, 11), np.zeros(11), np.zeros(11)])
+    deep, shallow = (0.0, 2.0 - grown + 1.01 * INSIDE_M), (0.0, 2.0 - grown + 0.99 * INSIDE_M)
+    assert start_among(problem, poses, times) is Start.CLEAR
+    assert start_among(problem, poses, times, (deep,)) is Start.INSIDE
+    assert start_among(problem, poses, times, (shallow,)) is Start.NEAR
+    walled = replace(problem, walls=(Wall((5.0, -5.0), (1.0, 1.0), 0.0),))
+    assert start_among(walled, poses, times, (deep,)) is Start.NEAR
