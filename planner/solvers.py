@@ -38,14 +38,15 @@ CLEAR_MU = 1e-7
 Measured on crossing_turn's and crossing_walk's re-solves: such re-solves took 25 % fewer
 iterations than from :data:`WARM_MU` (3 rather than 5 on crossing_turn's straight runs), those
 near a disc 11 % more (Fatrop reads no multipliers from CasADi, only the primal start)."""
-WARM_TOLERANCE = 1e-5
+WARM_TOLERANCE = 1e-4
 """Fatrop's tolerance on a warm re-solve's optimality error (primal and dual infeasibility
 and complementarity, scaled; its default 1e-8 stays on cold solves). A re-solve's plan is in
 force until the next, its clearance and limits checked exactly after the solve (tightened and
-re-solved where they fail), so the last digits buy nothing: measured on 675 warm re-solves of
-crossing_walk (10, 5 and 2 Hz), 34 % fewer iterations than at 1e-8, the costs within 1.6e-6
-relative and the constraints within 6e-7; at 1e-4, 49 % fewer, but the plans 1.2 mm from the
-optimum's (tests/test_planner.py) for no less CPU time over the Monte-Carlo's runs."""
+re-solved where they fail), so the last digits buy nothing: measured on 680 warm re-solves of
+crossing_walk (10, 5 and 2 Hz), 49 % fewer iterations than at 1e-8 and 23 % fewer than at
+1e-5, the costs within 1.8e-5 relative, the constraints within 7e-6 and the plans within
+1.2 mm of the optimum's (1e-5: 1.6e-6, 6e-7 and 0.07 mm); over 5 seeds of the Monte-Carlo at
+every rate, 5 % less CPU time than at 1e-5 (15 % at 10 Hz)."""
 CLEAR_M = 0.1
 """m: a warm start whose leader and followers' places keep this far beyond every grown disc at
 each of its positions over the horizon is clear of them (:data:`CLEAR_MU`)."""

@@ -65,7 +65,7 @@ def test_the_other_side_is_not_solved_where_no_plan_there_can_be_cheaper():
     assert near is not None and near.side == -1.0
     chosen = solve_on_merit(planner, problem, right, near)
     assert chosen.solved == 1 and chosen.side == 0.0 and chosen.rival is None
-    assert chosen.plan.cost == pytest.approx(right.cost, rel=2e-6)  # WARM_TOLERANCE's
+    assert chosen.plan.cost == pytest.approx(right.cost, rel=2e-5)  # WARM_TOLERANCE's
 
 
 def test_the_other_sides_bound_holds_for_a_moving_disc_and_is_none_for_effort():

@@ -85,7 +85,7 @@ def test_a_warm_start_inside_a_disc_begins_at_a_cold_barrier_not_crawling():
     cold = planner.solve_along(problem, path)
     assert cold.solver is Solver.FATROP and warm.solver is Solver.FATROP
     assert warm.iterations <= cold.iterations
-    assert warm.cost == pytest.approx(cold.cost, rel=2e-6)  # WARM_TOLERANCE's
+    assert warm.cost == pytest.approx(cold.cost, rel=2e-5)  # WARM_TOLERANCE's
 
 
 class _Counted(FootprintPlanner):
@@ -147,7 +147,7 @@ def test_the_other_side_is_probed_from_its_last_plan_not_from_a_guess_again():
         _shifted(planner, left, 1.0, later),
     )
     assert chosen.side == 0.0 and chosen.rival is not None
-    assert chosen.rival.cost == pytest.approx(cold.cost, rel=2e-6)  # WARM_TOLERANCE's
+    assert chosen.rival.cost == pytest.approx(cold.cost, rel=2e-5)  # WARM_TOLERANCE's
     assert chosen.rival.iterations < 0.75 * cold.iterations
 
 

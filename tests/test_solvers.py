@@ -143,7 +143,7 @@ def test_warm_replans_use_fatrop_and_match_ipopt():
     moved = planner.solve(_disc(50, dx=0.05), warm=first)
     assert moved.solver is Solver.FATROP
     ipopt = plan(_disc(50, dx=0.05), solver=Solver.IPOPT)
-    assert moved.cost == pytest.approx(ipopt.cost, rel=2e-6)  # solvers.WARM_TOLERANCE's
+    assert moved.cost == pytest.approx(ipopt.cost, rel=2e-5)  # solvers.WARM_TOLERANCE's
 
 
 def test_a_ctrl_c_during_a_fatrop_solve_stops_the_plan(monkeypatch):
