@@ -76,6 +76,9 @@ class Setting:
     (:mod:`~formation.planner.compiled`), else on CasADi's of the whole NLP."""
     start: Start = Start.NEAR
     """Where a warm Fatrop's starts lie among the discs (:func:`~.solvers.initial_mu`)."""
+    resolve: bool = False
+    """A cold Fatrop for re-solves from a guess, to a re-solve's tolerance
+    (:data:`~.solvers.WARM_TOLERANCE`)."""
 
 
 def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
@@ -90,6 +93,7 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
             warm=setting.warm,
             log=setting.log,
             start=setting.start,
+            resolve=setting.resolve,
         )
     else:
         options = ipopt_options(setting.verbose, warm=setting.warm)

@@ -130,7 +130,11 @@ class PathPlanner(Planner):
         where Fatrop fails would spend the most on (crossing_walk's seed 0 at 1 Hz: 450 Ipopt
         iterations, a fifth of the run's CPU time, on two guesses round a disc too near to
         pass in front of; seed 40 at 5 Hz: 8 of 44). A probe is a re-solve: it reports no
-        progress (its solver is the shared quiet one, not this planner's own that logs)."""
+        progress (its solver is the shared quiet one, not this planner's own that logs), and
+        it stops at a re-solve's tolerance (:data:`~.solvers.WARM_TOLERANCE`): at Fatrop's
+        default, 5 of crossing_walk's 33 probes (5 seeds at 2, 5 and 10 Hz) crawled at the
+        optimum to Fatrop's iteration cap and the side went unsolved; at 1e-4 none did, and
+        the others took a quarter fewer iterations."""
         kept, progress = self.solvers, self._progress
         self._path, self.solvers, self._progress = path, kept[:1], None
         try:
@@ -147,6 +151,10 @@ class PathPlanner(Planner):
             return self.solve(problem, warm=warm)
         finally:
             self.solvers, self._progress = kept, progress
+
+    @property
+    def _resolving(self) -> bool:
+        return self._path is not None
 
     def _guess(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
         if self._path is None:

@@ -142,7 +142,7 @@ class Planner:
             if progress is None
             else SolveProgress(tr.size, len(tr.lbg), tr.lbg, tr.ubg, progress)
         )
-        self._own: dict[tuple[Solver, bool, Start], builds.Built] = {}
+        self._own: dict[tuple[Solver, bool, Start, bool], builds.Built] = {}
         if progress is not None and compiled:
             builds.announce(self.recipe, self.solvers[0], progress)
         self._solver(self.solvers[0], warm=False)
@@ -165,13 +165,15 @@ class Planner:
         log = reports and which is Solver.FATROP
         if not warm or which is not Solver.FATROP:
             start = Start.NEAR
-        setting = builds.Setting(which, warm, self.verbose, log, self.compiled, start)
+        resolve = not warm and which is Solver.FATROP and self._resolving
+        setting = builds.Setting(which, warm, self.verbose, log, self.compiled, start, resolve)
         if not (reports or self.verbose):
             return builds.solver(self.recipe, setting)
-        if (which, warm, start) not in self._own:
+        key = (which, warm, start, resolve)
+        if key not in self._own:
             callback = self._progress if reports else None
-            self._own[which, warm, start] = builds.build(self.recipe, setting, callback)
-        return self._own[which, warm, start]
+            self._own[key] = builds.build(self.recipe, setting, callback)
+        return self._own[key]
 
     def _call(
         self, built: builds.Built, which: Solver, **arguments: Any
@@ -221,6 +223,12 @@ class Planner:
         ]
         worst = max(float(np.max(v, initial=-np.inf)) for v in gaps)
         return bool(np.all(np.isfinite(x)) and worst <= HANDOVER_VIOLATION)
+
+    @property
+    def _resolving(self) -> bool:
+        """Whether a cold solve is a re-solve from a guess, which stops at a warm one's
+        tolerance (:data:`~.solvers.WARM_TOLERANCE`): none here."""
+        return False
 
     @property
     def places(self) -> tuple[tuple[float, float], ...]:

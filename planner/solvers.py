@@ -149,17 +149,20 @@ def fatrop_options(
     warm: bool = False,
     log: bool = False,
     start: Start = Start.NEAR,
+    resolve: bool = False,
 ) -> dict[str, Any]:
     """``nlpsol`` options for Fatrop on a transcription of ``stages`` whose constraint rows
     ``equality`` are equalities; ``warm`` starts from a previous solution (``start``: where it
-    lies among the discs, :func:`initial_mu`); ``log`` prints the iterations (``verbose``
-    does too, and the timings)."""
+    lies among the discs, :func:`initial_mu`); ``resolve``: a cold start for a re-solve (a
+    probe from a guess), which stops at :data:`WARM_TOLERANCE` as a warm one does; ``log``
+    prints the iterations (``verbose`` does too, and the timings)."""
     fatrop: dict[str, Any] = {
         "print_level": 5 if verbose or log else 0,
         "max_iter": FATROP_MAX_ITERATIONS,
     }
     if warm:
         fatrop["mu_init"] = initial_mu(start)
+    if warm or resolve:
         fatrop["tolerance"] = WARM_TOLERANCE
     return {
         "structure_detection": "manual",

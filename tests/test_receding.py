@@ -11,7 +11,7 @@ from formation.control.model.obstacles import Disc, Wall
 from formation.planner import Mesh, PlanningProblem, PlanResult
 from formation.planner.footprint import Footprint, FootprintPlanner, footprint_clearance
 from formation.planner.guess import passing
-from formation.planner.passing import guessed, near_disc, solve_on_merit
+from formation.planner.passing import guessed, near_disc, side_of, solve_on_merit
 from formation.planner.receding import ARRIVAL_SLACK_S, _shifted, arriving_clear
 from formation.planner.solve import PlanError
 from formation.planner.solvers import CLEAR_M, INSIDE_M, Solver, Start, clear_of, start_among
@@ -212,3 +212,23 @@ def test_a_start_reaching_into_a_disc_by_inside_m_is_inside():
     assert start_among(problem, poses, times, (shallow,)) is Start.NEAR
     walled = replace(problem, walls=(Wall((5.0, -5.0), (1.0, 1.0), 0.0),))
     assert start_among(walled, poses, times, (deep,)) is Start.NEAR
+
+
+def test_a_probe_of_the_other_side_converges_where_it_crawled_at_the_default_tolerance():
+    """A probe from a guess is a re-solve, checked after it as every plan is: solved to
+    Fatrop's default tolerance (1e-8), this one of crossing_walk's (seed 0 at 5 Hz, 3.4 s)
+    crawled at its optimum to the iteration cap and the side went unsolved; to a re-solve's
+    (:data:`~formation.planner.solvers.WARM_TOLERANCE`) it converges round that side."""
+    velocity = (-0.060380919120273546, 0.3954164192420322)
+    disc = Disc((10.129282272882454, -5.82081894049751), 0.5, velocity)
+    start = (2.4366468173377527, -0.22454675406602423, -0.16820755389118913)
+    problem = _problem(disc, start=start, goal=(20.0, 0.0, 0.0), duration=34.5)
+    problem = replace(problem, margin=1.5)
+    places = Footprint(
+        ((-1.0568887533689473, 0.5155013718214642), (-1.0568887533689473, -0.5155013718214642))
+    )
+    planner = FootprintPlanner(problem, footprint=places)
+    path = np.array([start[:2], (9.260969517737392, 2.4262790720597955), (20.0, 0.0)])
+    probe = planner.solve_along(problem, path)
+    assert probe.solver is Solver.FATROP and probe.iterations < 50
+    assert side_of(probe, problem, 0) == 1.0
