@@ -4,7 +4,9 @@ and the built-in scenes' solves against their targets.
 The 8 m disc-avoidance problem: start (0, 0, 0), goal (8, 0, 0), T = 10 s, a disc at (4, 0.1) of
 radius 1.0, robot radius 0.3, |v| ≤ 1.5, |ω| ≤ 2, minimum ∫ v² + ω² dt, 50 intervals. ``cold``:
 a fresh solve from each side's own guess; ``warm``: a re-solve from the previous solution and
-its multipliers after the disc moved 5 cm. The peers, each with Ipopt's default tolerance:
+its multipliers after the disc moved 5 cm. The peers, each with Ipopt's default tolerance
+(cold) or the planner's own re-solve tolerance (warm: ``WARM_TOLERANCE``, as the planner's warm
+re-solve stops at):
 
 - rockit's ``DirectCollocation`` (Legendre, degree 3) and ``MultipleShooting`` (RK4) with
   ``expand=True``, as rockit's docs advise for speed (``pip install 'formation[bench]'``;
@@ -40,7 +42,7 @@ from formation.control import Disc  # noqa: E402
 from formation.planner import Mesh, Planner, PlanningProblem, PlanResult  # noqa: E402
 from formation.planner.collocation import Collocation  # noqa: E402
 from formation.planner.ipopt import ipopt_options  # noqa: E402
-from formation.planner.solvers import Solver  # noqa: E402
+from formation.planner.solvers import WARM_TOLERANCE, Solver  # noqa: E402
 from formation.scenarios.jobs.pipeline import plan_leader  # noqa: E402
 from formation.scenarios.spec.load import load_scenario  # noqa: E402
 
@@ -122,6 +124,8 @@ class Textbook:
         opti.set_initial(x[0, :], np.linspace(0, 8, intervals + 1))
         opti.minimize(cost)
         options = ipopt_options(warm=warm)
+        if warm:  # the tolerance the planner's own warm re-solve stops at
+            options["ipopt"]["tol"] = WARM_TOLERANCE
         opti.solver("ipopt", {"print_time": False, "expand": True}, options["ipopt"])
         self.opti, self.cost = opti, cost
         self.guess = opti.debug.value(opti.x, opti.initial())
