@@ -97,7 +97,10 @@ class RecedingPlan:
         """``at(plan, t − start)`` of the plan in force at each of the times ``t`` (the plans
         in force at none of them not evaluated: a receding plan at 10 Hz has hundreds)."""
         times = np.atleast_1d(np.asarray(t, dtype=float))
-        which = np.searchsorted(np.asarray(self.starts), times, side="right") - 1
+        starts = self.starts
+        if len(times) and times.min() >= starts[-1]:  # all in the last: no pass over the plans
+            return np.array(at(self.plans[-1], times - starts[-1]), order="C")
+        which = np.searchsorted(np.asarray(starts), times, side="right") - 1
         out: NDArray[np.float64] | None = None
         for i in np.unique(which[which >= 0]):
             mask = which == i
