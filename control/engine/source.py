@@ -217,11 +217,11 @@ split, the compiler runs on every core (the source, and so the cache key, is the
 every machine)."""
 
 
-def _prototypes(kernels: KernelSet) -> str:
+def _prototypes(functions: Sequence[ca.Function]) -> str:
     return "\n".join(
         f"int {f.name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem);"
-        for f in kernels.engine()
+        for f in functions
     )
 
 
@@ -230,23 +230,27 @@ def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
     of the large trail kernels; the driver's unit declares them all."""
     kernels = kernels or KernelSet()
-    followers = (*kernels.followers, *kernels.stages, *kernels.deciders)
+    followers = kernels.followers
     groups: list[tuple[ca.Function, ...]] = [followers[k::UNITS] for k in range(UNITS)]
     groups[0] = (*groups[0], *kernels.others())
-    units = {
-        f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
-        for k, group in enumerate(groups)
-    }
-    units[f"{LIBRARY}.c"] = driver_unit(kernels)
+    units = {f"{LIBRARY}.c": driver_unit(kernels, inline=True)}
+    for k, group in enumerate(groups):
+        units[f"{LIBRARY}_kernels_{k}.c"] = _generated(group, "double", f"formation_{k}_")
     return units
 
 
-def driver_unit(kernels: KernelSet, structs: Sequence[Struct] = ENGINE_STRUCTS) -> str:
+def driver_unit(
+    kernels: KernelSet, structs: Sequence[Struct] = ENGINE_STRUCTS, *, inline: bool = False
+) -> str:
     """The driver's translation unit: it declares the kernels (defined in the other units) and
-    the ``structs`` it shares with its ctypes bindings."""
+    the ``structs`` it shares with its ctypes bindings. With ``inline``, it defines the stage
+    kernels itself (static, so gcc may inline each into the only call of it)."""
+    staged = (*kernels.stages, *kernels.deciders)
+    inlined = _generated(staged, "double", "formation_s_") if inline else ""
     values = {
+        "INLINED": inlined.rstrip("\n"),
         "STRUCTS": struct_typedefs(structs),
-        "PROTOTYPES": _prototypes(kernels),
+        "PROTOTYPES": _prototypes(kernels.all() if inline else kernels.engine()),
         "DEFINES": kernel_defines(kernels, stages=True),
         "TABLE": kernel_table(kernels).rstrip("\n"),
         "STAGE_TABLES": stage_tables(kernels).rstrip("\n"),
