@@ -24,6 +24,7 @@ from formation.control import (
 )
 from formation.control.engine.binding import CompiledEngine
 from formation.control.engine.compiler import CompilerError, build_shared
+from formation.control.engine.kernels import KernelSet
 from formation.control.engine.source import LIBRARY, UNITS, engine_sources
 from formation.scenarios import load_scenario, run
 
@@ -138,6 +139,19 @@ def test_engine_source_is_deterministic_and_prefixed():
     assert exported and all(name.startswith("formation_") for name in exported)
     for k in range(UNITS):  # each unit's internal helpers have names of their own
         assert f"CASADI_PREFIX(ID) formation_{k}_" in units[f"{LIBRARY}_kernels_{k}.c"]
+
+
+def test_the_stage_kernels_are_the_drivers_own():
+    """The exact path's kernels are defined static in the driver's unit (gcc may inline
+    each into its one call), and in no other unit."""
+    units = engine_sources()
+    kernels = KernelSet()
+    driver = units.pop(f"{LIBRARY}.c")
+    for f in (*kernels.stages, *kernels.deciders):
+        definition = f"CASADI_SYMBOL_EXPORT int {f.name()}("
+        assert definition in driver
+        assert not any(definition in unit for unit in units.values())
+    assert "#define CASADI_SYMBOL_EXPORT static" in driver
 
 
 def test_concurrent_builds_share_one_library(tmp_path, monkeypatch):

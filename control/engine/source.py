@@ -1,7 +1,8 @@
-"""The engine's C source: the CasADi-generated kernels in :data:`UNITS` translation units
-(compiled in parallel), and the driver's unit: a generated table that calls a follower kernel
-by its id, one follower's control at a tick (``controller.c``, also exported as the embeddable
-controller) and the fixed driver (``driver.c``). It depends on no formation: built once per
+"""The engine's C source: the CasADi-generated follower kernels in :data:`UNITS` translation
+units (compiled in parallel), and the driver's unit: the stage kernels the exact path calls
+(static, so gcc may inline them), generated tables that call a kernel by its id, one
+follower's control at a tick (``controller.c``, also exported as the embeddable controller)
+and the fixed driver (``driver.c``). It depends on no formation: built once per
 machine and CasADi version, then found in the compile cache by a hash of what writes this text
 (:func:`engine_recipe`), without writing it."""
 
@@ -212,9 +213,10 @@ ENGINE_TEMPLATES = (
 """The templates the engine's units are rendered from (part of its cache key)."""
 
 UNITS = 4
-"""The kernels' translation units. One unit of 500 KB took gcc -O3 about 11 s on one core;
-split, the compiler runs on every core (the source, and so the cache key, is the same on
-every machine)."""
+"""The follower kernels' translation units. One unit of 500 KB took gcc -O3 about 11 s on one
+core; split, the compiler runs on every core (the source, and so the cache key, is the same on
+every machine). The driver's unit, with the stage kernels, takes about 5 s: the others, about
+6 s of one core together."""
 
 
 def _prototypes(functions: Sequence[ca.Function]) -> str:
@@ -227,8 +229,9 @@ def _prototypes(functions: Sequence[ca.Function]) -> str:
 
 def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     """The engine's translation units by file name (deterministic: the same text for the same
-    CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
-    of the large trail kernels; the driver's unit declares them all."""
+    CasADi), the driver's first: the longest to compile, it starts first. The follower kernels
+    are dealt to the other units in turn, so each gets its share of the large trail kernels;
+    the driver's unit declares them and defines the stage kernels."""
     kernels = kernels or KernelSet()
     followers = kernels.followers
     groups: list[tuple[ca.Function, ...]] = [followers[k::UNITS] for k in range(UNITS)]
