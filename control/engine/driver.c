@@ -515,11 +515,21 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   return 0;
 }
 
-/* Each robot's cos and sin of its heading at poses x, into trig (R, 2), the sines by way of
- * `apart` (R): stored side by side at once, the sincos they become would be read back from
- * the stack as one 16-byte load of its two 8-byte stores, which stalls (no store forwarding). */
+#ifdef __GLIBC__
+/* glibc's (a GNU extension, undeclared under -std=c99): what gcc makes of a cos and a sin. */
+__attribute__((visibility("default"))) void sincos(double angle, double* sine, double* cosine);
+#endif
+
+/* Each robot's cos and sin of its heading at poses x, into trig (R, 2): with glibc, by sincos
+ * straight into the table; else the sines by way of `apart` (R): stored side by side at once,
+ * the sincos they become would be read back from the stack as one 16-byte load of its two
+ * 8-byte stores, which stalls (no store forwarding). */
 static void formation_headings(long long robots, const double* x, double* trig, double* apart) {
   long long i;
+#ifdef __GLIBC__
+  (void)apart;
+  for (i = 0; i < robots; ++i) sincos(x[3 * i + 2], trig + 2 * i + 1, trig + 2 * i);
+#else
   double theta;
   for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
     theta = x[3 * i + 2];
@@ -527,6 +537,7 @@ static void formation_headings(long long robots, const double* x, double* trig, 
     apart[i] = sin(theta);
   }
   for (i = 0; i < robots; ++i) trig[2 * i + 1] = apart[i];
+#endif
 }
 
 /* Follower j's desired bearing's cos and sin at the stage `tau` s into the step (into
