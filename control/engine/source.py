@@ -1,7 +1,8 @@
-"""The engine's C source: the CasADi-generated kernels in :data:`UNITS` translation units
-(compiled in parallel), and the driver's unit: a generated table that calls a follower kernel
-by its id, one follower's control at a tick (``controller.c``, also exported as the embeddable
-controller) and the fixed driver (``driver.c``). It depends on no formation: built once per
+"""The engine's C source: the CasADi-generated follower kernels in :data:`UNITS` translation
+units (compiled in parallel), and the driver's unit: the stage kernels the exact path calls
+(static, so gcc may inline them), generated tables that call a kernel by its id, one
+follower's control at a tick (``controller.c``, also exported as the embeddable controller)
+and the fixed driver (``driver.c``). It depends on no formation: built once per
 machine and CasADi version, then found in the compile cache by a hash of what writes this text
 (:func:`engine_recipe`), without writing it."""
 
@@ -212,41 +213,47 @@ ENGINE_TEMPLATES = (
 """The templates the engine's units are rendered from (part of its cache key)."""
 
 UNITS = 4
-"""The kernels' translation units. One unit of 500 KB took gcc -O3 about 11 s on one core;
-split, the compiler runs on every core (the source, and so the cache key, is the same on
-every machine)."""
+"""The follower kernels' translation units. One unit of 500 KB took gcc -O3 about 11 s on one
+core; split, the compiler runs on every core (the source, and so the cache key, is the same on
+every machine). The driver's unit, with the stage kernels, takes about 5 s: the others, about
+6 s of one core together."""
 
 
-def _prototypes(kernels: KernelSet) -> str:
+def _prototypes(functions: Sequence[ca.Function]) -> str:
     return "\n".join(
         f"int {f.name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem);"
-        for f in kernels.engine()
+        for f in functions
     )
 
 
 def engine_sources(kernels: KernelSet | None = None) -> dict[str, str]:
     """The engine's translation units by file name (deterministic: the same text for the same
-    CasADi). The follower kernels are dealt to the units in turn, so each unit gets its share
-    of the large trail kernels; the driver's unit declares them all."""
+    CasADi), the driver's first: the longest to compile, it starts first. The follower kernels
+    are dealt to the other units in turn, so each gets its share of the large trail kernels;
+    the driver's unit declares them and defines the stage kernels."""
     kernels = kernels or KernelSet()
-    followers = (*kernels.followers, *kernels.stages, *kernels.deciders)
+    followers = kernels.followers
     groups: list[tuple[ca.Function, ...]] = [followers[k::UNITS] for k in range(UNITS)]
     groups[0] = (*groups[0], *kernels.others())
-    units = {
-        f"{LIBRARY}_kernels_{k}.c": _generated(group, "double", f"formation_{k}_")
-        for k, group in enumerate(groups)
-    }
-    units[f"{LIBRARY}.c"] = driver_unit(kernels)
+    units = {f"{LIBRARY}.c": driver_unit(kernels, inline=True)}
+    for k, group in enumerate(groups):
+        units[f"{LIBRARY}_kernels_{k}.c"] = _generated(group, "double", f"formation_{k}_")
     return units
 
 
-def driver_unit(kernels: KernelSet, structs: Sequence[Struct] = ENGINE_STRUCTS) -> str:
+def driver_unit(
+    kernels: KernelSet, structs: Sequence[Struct] = ENGINE_STRUCTS, *, inline: bool = False
+) -> str:
     """The driver's translation unit: it declares the kernels (defined in the other units) and
-    the ``structs`` it shares with its ctypes bindings."""
+    the ``structs`` it shares with its ctypes bindings. With ``inline``, it defines the stage
+    kernels itself (static, so gcc may inline each into the only call of it)."""
+    staged = (*kernels.stages, *kernels.deciders)
+    inlined = _generated(staged, "double", "formation_s_") if inline else ""
     values = {
+        "INLINED": inlined.rstrip("\n"),
         "STRUCTS": struct_typedefs(structs),
-        "PROTOTYPES": _prototypes(kernels),
+        "PROTOTYPES": _prototypes(kernels.all() if inline else kernels.engine()),
         "DEFINES": kernel_defines(kernels, stages=True),
         "TABLE": kernel_table(kernels).rstrip("\n"),
         "STAGE_TABLES": stage_tables(kernels).rstrip("\n"),
