@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
+from formation.control.engine.filter_kernels import trig_of
 from formation.control.engine.kernels import KernelSet
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
@@ -135,6 +136,7 @@ def _filtered(
         dt,
         shared,
         params,
+        *trig_of(poses[me], rows.ravel()),
     )
     return np.asarray(command).ravel(), int(np.asarray(status).item())
 

@@ -41,6 +41,23 @@ def test_c_and_vm_filter_alike(rate):
     assert np.all(np.abs(a.control - a.nominal)[changed].max(axis=-1) > 0)
 
 
+@pytest.mark.parametrize("rate", [None, 50.0])
+def test_c_and_vm_filter_alike_as_a_disc_comes_in_and_out_of_range(rate):
+    """With a range, the controller screens by the screen without obstacle rows where it
+    senses no disc and by the full one where it does; both ways the VM's, bit for bit."""
+    reach = 0.45
+    settings = LoopSettings(
+        radius=0.15, rate=rate, obstacles=(DISC,), barrier=SafetyFilter(range=reach)
+    )
+    a = Simulator(FORMATION, settings, backend="c").run(MOTION, START, 0.01, 450)
+    b = Simulator(FORMATION, settings, backend="casadi").run(MOTION, START, 0.01, 450)
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    clearance = np.hypot(*(a.pose[..., :2] - DISC.center).T).T - DISC.radius
+    assert np.any(clearance < reach - 0.1) and np.any(clearance > reach + 0.1)
+    assert np.any(a.filtered == Status.CHANGED)
+
+
 def _least_gap(trajectory, radius=0.15):
     pose = trajectory.pose
     gaps = [

@@ -3,9 +3,10 @@ it is, its command and status are the full filter's bit for bit, and it says so 
 the full filter keeps the nominal. The compiled controller runs the full filter only where the
 screen fails, so these are what keep the C and the VM (which runs the full filter) equal."""
 
+import casadi as ca
 import numpy as np
 
-from formation.control.engine.filter_kernels import inline_filter_kernel
+from formation.control.engine.filter_kernels import inline_filter_kernel, trig_of
 from formation.control.engine.kernels import KernelSet
 from formation.control.engine.source import _generated
 from formation.control.laws.barrier import (
@@ -47,7 +48,7 @@ def _inputs(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
     params[FilterParam.RANGE], params[FilterParam.TURN] = 1e300, 0.3
     span = 0.02
     ahead = (pose, nominal, np.asarray(last), span, rows.ravel(), now.ravel(), before.ravel())
-    return (*ahead, used, span, shared, params)
+    return (*ahead, used, span, shared, params, *trig_of(pose, rows.ravel()))
 
 
 def test_the_screen_is_the_filter_where_it_passes_and_fails_exactly_where_the_filter_acts():
@@ -91,3 +92,52 @@ def test_the_compiled_filters_loops_compute_what_its_one_expression_does():
     assert seen == {Status.NOMINAL, Status.CHANGED, Status.BRAKING}
     # Its C is under half the one expression's (the candidates' generation is written out).
     assert 2 * len(_generated([staged], "double", "f_")) < len(_generated([inline], "double", "f_"))
+
+
+def test_without_obstacle_rows_the_clear_screen_is_the_screen_bit_for_bit():
+    """The controller runs the screen without obstacle rows where none is used: there it
+    gives the screen's command, status and verdict bit for bit, safe or not."""
+    kernels = KernelSet()
+    rng = np.random.default_rng(23)
+    verdicts: set[float] = set()
+    for _ in range(3000):
+        args = list(_inputs(rng))
+        args[7] = np.zeros(OBSTACLES)  # USED: no obstacle row in use
+        general = [np.asarray(x).ravel() for x in kernels.screen(*args)]
+        clear = [np.asarray(x).ravel() for x in kernels.screen_clear(*args)]
+        for a, b in zip(general, clear, strict=True):
+            assert a.tobytes() == b.tobytes()
+        verdicts.add(float(general[2][0]))
+    assert verdicts == {0.0, 1.0}
+
+
+def test_the_clear_screen_differs_where_an_obstacle_row_is_used():
+    """Where an obstacle row is used the clear screen would miss it: the general one, which
+    the controller runs there, finds the command unsafe where the clear one does not."""
+    kernels = KernelSet()
+    rng = np.random.default_rng(29)
+    missed = 0
+    for _ in range(1000):
+        args = _inputs(rng)
+        if (
+            args[7][0] == 1
+            and kernels.screen(*args)[2] == 0
+            and kernels.screen_clear(*args)[2] == 1
+        ):
+            missed += 1
+    assert missed > 10
+
+
+def _ops(f: ca.Function) -> list[int]:
+    return [f.instruction_id(k) for k in range(f.n_instructions())]
+
+
+def test_the_screens_take_the_headings_and_the_clear_one_is_cheaper():
+    """The robots' headings' cos and sin are inputs (the driver computes each once a stage):
+    the screen computes only the obstacles' angles', the clear screen no trig at all and
+    no escape lead's acos."""
+    kernels = KernelSet()
+    general, clear = _ops(kernels.screen), _ops(kernels.screen_clear)
+    assert general.count(ca.OP_COS) == general.count(ca.OP_SIN) == OBSTACLES
+    assert not {ca.OP_COS, ca.OP_SIN, ca.OP_ACOS} & set(clear)
+    assert 3 * len(clear) < 2 * len(general)

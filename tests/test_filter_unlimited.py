@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from formation.control.engine.filter_kernels import trig_of
 from formation.control.engine.kernels import KernelSet
 from formation.control.laws.barrier import (
     FILTER_PARAMS,
@@ -82,6 +83,7 @@ def _filter(rows: np.ndarray, nominal: list[float], shared: np.ndarray) -> tuple
         0.01,
         shared,
         _params(),
+        *trig_of([0.0, 0.0, 0.0], rows),
     )
     return np.asarray(command).ravel().tolist(), int(np.asarray(status).item())
 

@@ -298,6 +298,8 @@ int formation_controller_step(const formation_follower* f, formation_state* s,
   around.before = m->obstacles_before ? m->obstacles_before : m->obstacles;
   around.count = m->obstacle_count;
   around.span = m->obstacles_before ? f->tick : 0;
+  around.pose_trig = 0;
+  around.other_trig = 0;
   if (formation_follower_control(&work, &spec, &view, next.decisions, 1, f->tick, out, &report,
                                  filtering ? &around : 0))
     return FORMATION_ERROR_KERNEL;

@@ -91,10 +91,15 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   casadi_real now[FORMATION_SENSED * FORMATION_OBSTACLE] = {0};
   casadi_real then[FORMATION_SENSED * FORMATION_OBSTACLE] = {0};
   casadi_real used[FORMATION_SENSED] = {0}, wanted[2], gap, best, picked = -1, safe;
+  casadi_real own[2], trig[2 * FORMATION_NEIGHBOURS]; /* headings' cos, sin; a padding row's 0 */
   casadi_real range = s->params[FORMATION_FILTER_RANGE], reach = range * range, dx, dy, q;
   const casadi_real* me = s->pose;
   const casadi_real* row;
   long long slot, i, found, last_i = -1, k;
+  int (*screen)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+  own[0] = s->pose_trig ? s->pose_trig[0] : cos(me[2]);
+  own[1] = s->pose_trig ? s->pose_trig[1] : sin(me[2]);
+  for (slot = 0; slot < FORMATION_NEIGHBOURS; ++slot) { trig[2 * slot] = 1; trig[2 * slot + 1] = 0; }
   for (slot = 0; slot < FORMATION_NEIGHBOURS; ++slot) {
     found = -1; best = 0;
     for (i = 0; i < s->other_count; ++i) {
@@ -108,6 +113,9 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
     for (k = 0; k < FORMATION_OTHER; ++k)
       rows[FORMATION_NEIGHBOUR * slot + k] = s->others[FORMATION_OTHER * found + k];
     rows[FORMATION_NEIGHBOUR * slot + FORMATION_NEIGHBOUR_USED] = 1;
+    row = s->others + FORMATION_OTHER * found;
+    trig[2 * slot] = s->other_trig ? s->other_trig[2 * found] : cos(row[2]);
+    trig[2 * slot + 1] = s->other_trig ? s->other_trig[2 * found + 1] : sin(row[2]);
     picked = best; last_i = found;
   }
   picked = -1; last_i = -1;
@@ -142,10 +150,14 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   wk->arg[FORMATION_FILTER_IN_OBSTACLE_SPAN] = &s->span;
   wk->arg[FORMATION_FILTER_IN_SHARED] = shared;
   wk->arg[FORMATION_FILTER_IN_PARAMS] = s->params;
+  wk->arg[FORMATION_FILTER_IN_POSE_TRIG] = own;
+  wk->arg[FORMATION_FILTER_IN_NEIGHBOUR_TRIG] = trig;
   wk->res[FORMATION_SCREEN_OUT_COMMAND] = command;
   wk->res[FORMATION_SCREEN_OUT_STATUS] = status;
   wk->res[FORMATION_SCREEN_OUT_SAFE] = &safe;
-  if (formation_kernel_call(wk, formation_kernel_screen)) return 1;
+  /* Obstacle rows fill in order: none used, the screen without them computes the same. */
+  screen = used[0] == 1 ? formation_kernel_screen : formation_kernel_screen_clear;
+  if (formation_kernel_call(wk, screen)) return 1;
   if (safe == 1) return 0;
   /* The program's candidates, only where the nominal is not safe as it is. */
   wk->res[FORMATION_FILTER_OUT_COMMAND] = command;

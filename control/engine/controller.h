@@ -43,6 +43,10 @@ typedef struct {
   const casadi_real* before;    /* (count, FORMATION_OBSTACLE) span seconds before */
   long long count;
   casadi_real span;
+  /* The cos and sin of its own heading (2) and of the others' (other_count, 2), as the
+   * caller computed them; NULL: the filter computes them. */
+  const casadi_real* pose_trig;
+  const casadi_real* other_trig;
 } formation_surroundings;
 
 /* What a deciding call reports besides the command (NULL: not wanted). */

@@ -50,6 +50,7 @@ typedef struct {
    * (the filter changed it at the last tick); this step's obstacles and a step before. */
   double* applied;
   double* others; /* (R - 1, FORMATION_OTHER): the other robots as one robot's filter senses them */
+  double* other_trig; /* (R - 1, 2): their headings' cos and sin, from trig */
   formation_grid grid;
   double leader_last[2];
   int leader_held;
@@ -263,15 +264,17 @@ static long long formation_candidates(const formation_problem* p, formation_grid
   return n;
 }
 
-/* What robot `me`'s filter senses at poses `poses` (the grid of those poses built). */
+/* What robot `me`'s filter senses at poses `poses` (the grid of those poses built), with
+ * their headings' cos and sin `trig` (NULL: the filter computes them). */
 static void formation_around(const formation_problem* p, formation_work* wk,
-    const double* poses, long long me, formation_surroundings* around) {
+    const double* poses, const double* trig, long long me, formation_surroundings* around) {
   long long c, i, n = 0, k, count = formation_candidates(p, &wk->grid, poses, me);
   for (c = 0; c < (count < 0 ? p->robots : count); ++c) {
     i = count < 0 ? c : wk->grid.found[c];
     if (i == me) continue;
     for (k = 0; k < 3; ++k) wk->others[FORMATION_OTHER * n + k] = poses[3 * i + k];
     for (k = 0; k < 2; ++k) wk->others[FORMATION_OTHER * n + 3 + k] = wk->applied[2 * i + k];
+    if (trig) for (k = 0; k < 2; ++k) wk->other_trig[2 * n + k] = trig[2 * i + k];
     ++n;
   }
   around->params = p->filter;
@@ -282,17 +285,21 @@ static void formation_around(const formation_problem* p, formation_work* wk,
   around->before = wk->before;
   around->count = p->obstacles;
   around->span = wk->obstacle_span;
+  around->pose_trig = trig ? trig + 2 * me : NULL;
+  around->other_trig = trig ? wk->other_trig : NULL;
 }
 
 /* The lead robot's command (into wk->u) from its plan's `lead`, filtered, `span` s after its
- * last; when `decide`, it is its applied command from now on. */
+ * last (the poses' headings' cos and sin `trig`, NULL: none); when `decide`, it is its
+ * applied command from now on. */
 static int formation_lead(const formation_problem* p, formation_work* wk, const double* poses,
-    const double* lead, double span, int decide, double* nominal, signed char* filtered) {
+    const double* trig, const double* lead, double span, int decide, double* nominal,
+    signed char* filtered) {
   formation_surroundings around;
   double status = 0;
   if (!formation_filtering(p)) { wk->u[0] = lead[0]; wk->u[1] = lead[1]; }
   else {
-    formation_around(p, wk, poses, 0, &around);
+    formation_around(p, wk, poses, trig, 0, &around);
     if (formation_filter_command(&wk->scratch, p->shared, &around, lead, wk->leader_last, span,
                                  wk->u, &status))
       return 1;
@@ -431,9 +438,10 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   report.obstacle = &index;
   report.used = &obstacle;
   formation_grid_build(p, wk, poses);
-  if (formation_lead(p, wk, poses, lead, lead_span, decide, nominal, filtered))
-    return FORMATION_STATUS_KERNEL;
   if (!s) formation_headings(p->robots, x, wk->trig);
+  if (formation_lead(p, wk, poses, s ? NULL : wk->trig, lead, lead_span, decide, nominal,
+                     filtered))
+    return FORMATION_STATUS_KERNEL;
   if (decide) {
     if (gap) gap[0] = 0.0;
     mode[0] = 0;
@@ -479,7 +487,8 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
       report.sin_gap = FORMATION_AT(gap, me);
       report.nominal = FORMATION_AT(nominal, 2 * me);
       report.filtered = filtered ? &status : NULL;
-      if (formation_filtering(p)) formation_around(p, wk, poses, me, &around);
+      if (formation_filtering(p))
+        formation_around(p, wk, poses, s ? NULL : wk->trig, me, &around);
       if (formation_follower_control(&wk->scratch, &spec, &view, decisions + wk->memory * j,
                                      decide, h, wk->u + 2 * me, &report,
                                      formation_filtering(p) ? &around : NULL))
@@ -542,15 +551,15 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
   double status;
   formation_surroundings around;
   formation_grid_build(p, wk, wk->x);
-  if (formation_lead(p, wk, wk->x, lead, tau, 0, NULL, NULL)) return 1;
   formation_headings(p->robots, wk->x, wk->trig);
+  if (formation_lead(p, wk, wk->x, wk->trig, lead, tau, 0, NULL, NULL)) return 1;
   for (n = 0; n < f; ++n) { /* the kernels write wk->u alone: what the loop reads stays put */
     j = order[n];
     formation_bearing(wk, j, table[ARGS * j + FORMATION_STAGE_IN_DESIRED], tau);
     if (formation_stage_by_id(stage[j], table + ARGS * j, outs + STAGE_RESULTS * j,
                               wk->scratch.iw, wk->scratch.w)) return 1;
     if (filtering) {
-      formation_around(p, wk, wk->x, j + 1, &around);
+      formation_around(p, wk, wk->x, wk->trig, j + 1, &around);
       if (formation_filter_command(&wk->scratch, p->shared, &around, wk->u + 2 * (j + 1),
                                    wk->decisions + wk->memory * j + FORMATION_DECISION_APPLIED_V,
                                    wk->tau, wk->u + 2 * (j + 1), &status))
@@ -630,7 +639,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
       memory = formation_config_memory[p->kernel[j]];
   wk->memory = memory;
   wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * memory * f + 2 * r + FORMATION_OTHER * r +
-                          2 * r + 3 * f + 1),
+                          2 * r + 2 * r + 3 * f + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(STAGE_RESULTS * f + 1), sizeof(*wk->outs));
@@ -651,7 +660,8 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->spare = wk->decisions + memory * f;
   wk->applied = wk->spare + memory * f;
   wk->others = wk->applied + 2 * r;
-  wk->trig = wk->others + FORMATION_OTHER * r;
+  wk->other_trig = wk->others + FORMATION_OTHER * r;
+  wk->trig = wk->other_trig + 2 * r;
   wk->bearing = wk->trig + 2 * r;
   wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;

@@ -115,6 +115,7 @@ class ExportedKernels(KernelSet):
             self.measure,
             self.decide,
             self.screen,
+            self.screen_clear,
             self.filter,
             self.clearance,
         )

@@ -1,6 +1,10 @@
 """The safety filter's kernels (:mod:`formation.control.laws.filter_command`): the filter with
 its programs' candidates evaluated in loops, the same written out in one expression, its fast
-path, and the castor's clearance from an obstacle."""
+path (and that path where no obstacle row is used), and the castor's clearance from an
+obstacle."""
+
+import math
+from collections.abc import Sequence
 
 import casadi as ca
 
@@ -12,9 +16,24 @@ from formation.control.interface.filtering import (
     FilterOut,
     ScreenOut,
 )
-from formation.control.laws.barrier import Sensed, clearance
+from formation.control.laws.barrier import (
+    NEIGHBOUR,
+    NEIGHBOURS,
+    Headings,
+    Neighbour,
+    Sensed,
+    clearance,
+)
 from formation.control.laws.filter_command import FilterArguments, safety_filter, screened
 from formation.control.laws.staging import Staged, staged_function
+
+
+def trig_of(pose: Sequence[float], neighbours: Sequence[float]) -> tuple[list[float], list[float]]:
+    """The filter kernels' ``POSE_TRIG`` and ``NEIGHBOUR_TRIG`` of a ``pose`` and its
+    ``neighbours`` rows (flat), by libm as the driver computes them."""
+    thetas = [neighbours[NEIGHBOUR * k + Neighbour.THETA] for k in range(NEIGHBOURS)]
+    own = [math.cos(pose[2]), math.sin(pose[2])]
+    return own, [f(theta) for theta in thetas for f in (math.cos, math.sin)]
 
 
 def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], FilterArguments]:
@@ -34,6 +53,7 @@ def _filter_inputs() -> tuple[dict[FilterIn, ca.SX], FilterArguments]:
         sensed=sensed,
         shared=x[FilterIn.SHARED],
         params=x[FilterIn.PARAMS],
+        headings=Headings(x[FilterIn.POSE_TRIG], x[FilterIn.NEIGHBOUR_TRIG]),
     )
     return x, arguments
 
@@ -58,16 +78,18 @@ def inline_filter_kernel() -> ca.Function:
     return named("formation_kernel_filter_inline", list(x.values()), outputs)
 
 
-def screen_kernel() -> ca.Function:
-    """The filter's fast path: its command where the nominal is safe as it is."""
+def screen_kernel(*, obstacles: bool = True) -> ca.Function:
+    """The filter's fast path: its command where the nominal is safe as it is; without
+    ``obstacles`` for where no obstacle row is used (it leaves them out)."""
     x, arguments = _filter_inputs()
-    command, status, safe = screened(arguments)
+    command, status, safe = screened(arguments, obstacles=obstacles)
     outputs = {
         ScreenOut.COMMAND.label: command,
         ScreenOut.STATUS.label: status,
         ScreenOut.SAFE.label: safe,
     }
-    return named("formation_kernel_screen", list(x.values()), outputs)
+    name = "formation_kernel_screen" if obstacles else "formation_kernel_screen_clear"
+    return named(name, list(x.values()), outputs)
 
 
 def clearance_kernel() -> ca.Function:

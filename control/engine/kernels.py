@@ -20,7 +20,9 @@ same functions; nothing about a formation's structure is in them.
 - ``sense``: a leader's pose as a follower measures it, ``(own, other, noise [l, ψ], d)``;
 - ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``;
 - ``filter``: the safety filter (:mod:`.filter_kernels`), ``(pose, nominal, last, span,
-  neighbours, obstacles, before, used, obstacle span, shared, params) -> (command, status)``;
+  neighbours, obstacles, before, used, obstacle span, shared, params, the headings' cos and
+  sin: own and neighbour rows') -> (command, status)``; ``screen`` and ``screen_clear`` its
+  fast path, the latter where no obstacle row is used;
 - ``clearance``: the filter's castor clearance from one obstacle, ``(pose, obstacle,
   params)``."""
 
@@ -290,6 +292,11 @@ class KernelSet:
         return screen_kernel()
 
     @cached_property
+    def screen_clear(self) -> ca.Function:
+        """The fast path where no obstacle row is used."""
+        return screen_kernel(obstacles=False)
+
+    @cached_property
     def clearance(self) -> ca.Function:
         return clearance_kernel()
 
@@ -301,6 +308,7 @@ class KernelSet:
             self.sense,
             self.estimate,
             self.screen,
+            self.screen_clear,
             self.filter,
             self.clearance,
         )

@@ -7,7 +7,13 @@ from dataclasses import dataclass
 import casadi as ca
 
 from formation.control.engine.kernels import KernelSet
-from formation.control.laws.barrier import NEIGHBOUR, NEIGHBOURS, OBSTACLES, FilterParam
+from formation.control.laws.barrier import (
+    NEIGHBOUR,
+    NEIGHBOURS,
+    OBSTACLES,
+    FilterParam,
+    heading_of,
+)
 from formation.control.laws.slots import OBSTACLE
 
 
@@ -92,5 +98,7 @@ def filtered(
         around.span,
         shared,
         params,
+        heading_of(own),
+        ca.vertcat(*(heading_of(row) for row in neighbours)),
     )
     return command, status

@@ -25,6 +25,8 @@ class FilterIn(Port):
     OBSTACLE_SPAN = 1, "s: between BEFORE and OBSTACLES"
     SHARED = parameters.SHARED, "the shared numbers"
     PARAMS = barrier.FILTER_PARAMS, "the filter's numbers (FORMATION_FILTER_*)"
+    POSE_TRIG = 2, "cos and sin of the robot's heading"
+    NEIGHBOUR_TRIG = 2 * barrier.NEIGHBOURS, "cos and sin of each neighbour row's heading"
 
 
 class FilterOut(Port):
@@ -35,7 +37,7 @@ class FilterOut(Port):
 
 
 class ScreenOut(Port):
-    """The filter's fast-path kernel's outputs (it takes the filter's inputs)."""
+    """The filter's fast-path kernels' outputs (they take the filter's inputs)."""
 
     COMMAND = VELOCITY_SIZE, "[v, w]: the filter's command where SAFE"
     STATUS = 1, "the filter's status where SAFE (FORMATION_FILTER_STATUS_*)"

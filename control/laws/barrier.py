@@ -169,6 +169,16 @@ class Sensed:
     span: ca.SX
 
 
+@dataclass(frozen=True)
+class Headings:
+    """The cos and sin of the robot's heading (``own``, 2) and of each neighbour row's
+    (``neighbours``, 2 per row; a padding row's heading 0 gives [1, 0]): inputs, as the
+    driver computes each robot's once a stage."""
+
+    own: ca.SX
+    neighbours: ca.SX
+
+
 def kappa(h: ca.SX, gain: ca.SX, brake: ca.SX) -> ca.SX:
     """The closing speed a barrier value ``h`` allows (negative: the speed of separation it
     asks for)."""
@@ -201,67 +211,81 @@ def turn_time(angle: ca.SX, shared: ca.SX) -> ca.SX:
     return ca.if_else(short, 2 * ca.sqrt(angle / accel), angle / rate + rate / accel)
 
 
-def escape_lead(pose: ca.SX, a: ca.SX, approach: ca.SX, shared: ca.SX) -> ca.SX:
+def escape_lead(heading: ca.SX, a: ca.SX, approach: ca.SX, shared: ca.SX) -> ca.SX:
     """How much nearer (m) an object coming at the robot at ``approach`` m/s along ``a`` (the
-    unit normal towards the robot) comes while the robot gets away from it: its
+    unit normal towards the robot; ``heading`` the cos and sin of the robot's) comes while
+    the robot gets away from it: its
     ``approach`` over the time the robot takes to turn its heading (or, where it may reverse
     as fast, the heading's opposite) onto ``a``, and the distance it gains while it then
     speeds up to ``approach`` at ``a_max``. 0 for an object that does not come at it."""
     s = ca.fmax(approach, 0)
-    along = a[0] * ca.cos(pose[2]) + a[1] * ca.sin(pose[2])
+    along = a[0] * heading[0] + a[1] * heading[1]
     reverses = -shared[Shared.V_MIN] >= s
     cosine = ca.fmin(1, ca.if_else(reverses, ca.fabs(along), along))
     angle = ca.acos(ca.fmax(-1, cosine))
     return s * turn_time(angle, shared) + s * s / (2 * shared[Shared.A_MAX])
 
 
-def _castor_velocity(theta: ca.SX, command: ca.SX, e: ca.SX) -> ca.SX:
-    c, s = ca.cos(theta), ca.sin(theta)
+def _castor_velocity(heading: ca.SX, command: ca.SX, e: ca.SX) -> ca.SX:
+    c, s = heading[0], heading[1]
     return ca.vertcat(command[0] * c - e * command[1] * s, command[0] * s + e * command[1] * c)
 
 
 def barrier_rows(
-    pose: ca.SX, sensed: Sensed, shared: ca.SX, params: ca.SX
+    pose: ca.SX,
+    sensed: Sensed,
+    shared: ca.SX,
+    params: ca.SX,
+    headings: Headings,
+    *,
+    obstacles: bool = True,
 ) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
-    """Every sensed object's constraint ``(a, b, used)`` on the castor velocity."""
-    neighbours, obstacles, before = sensed.neighbours, sensed.obstacles, sensed.before
+    """Every sensed object's constraint ``(a, b, used)`` on the castor velocity; without
+    ``obstacles`` the neighbours' alone (what the rest are where no obstacle row is used)."""
+    neighbours, now_rows, before = sensed.neighbours, sensed.obstacles, sensed.before
     used, span = sensed.used, sensed.span
     e, radius = params[FilterParam.PROJECTION], shared[Shared.RADIUS]
     gain, margin = params[FilterParam.GAIN], params[FilterParam.MARGIN]
     brake = shared[Shared.A_MAX] / 2
-    p = _castor_point(pose, e)
+    p = _castor_point(pose, headings.own, e)
     rows = []
     for k in range(NEIGHBOURS):
         row = neighbours[NEIGHBOUR * k : NEIGHBOUR * (k + 1)]
-        other = _castor_point(row[0:3], e)
+        heading = headings.neighbours[2 * k : 2 * k + 2]
+        other = _castor_point(row, heading, e)
         command = ca.if_else(row[Neighbour.V] > NO_COMMAND / 2, ca.SX.zeros(2), row[3:5])
-        w = _castor_velocity(row[Neighbour.THETA], command, e)
+        w = _castor_velocity(heading, command, e)
         a, approach, h, apart = _half_plane(p, other, w, 2 * (radius + e) + margin)
         used_row = ca.logic_and(row[Neighbour.USED] > 0.5, apart)
         rows.append((a, approach - kappa(h, gain, brake), used_row))
-    for k in range(OBSTACLES):
-        now = obstacles[OBSTACLE * k : OBSTACLE * (k + 1)]
+    for k in range(OBSTACLES if obstacles else 0):
+        now = now_rows[OBSTACLE * k : OBSTACLE * (k + 1)]
         then = before[OBSTACLE * k : OBSTACLE * (k + 1)]
         moved = ca.vertcat(now[0] - then[0], now[1] - then[1])
         w = ca.if_else(span > 0, moved / ca.fmax(span, 1e-300), ca.SX.zeros(2))
         q = nearest_point(p, now)
         reach = radius + e + margin + now[Obstacle.RADIUS]
         a, approach, h, apart = _half_plane(p, q, w, reach)
-        lead = escape_lead(pose, a, approach, shared)
+        lead = escape_lead(headings.own, a, approach, shared)
         rows.append(
             (a, approach - kappa(h - lead, gain, brake), ca.logic_and(used[k] > 0.5, apart))
         )
     return rows
 
 
-def _castor_point(pose: ca.SX, e: ca.SX) -> ca.SX:
-    return ca.vertcat(pose[0] + e * ca.cos(pose[2]), pose[1] + e * ca.sin(pose[2]))
+def heading_of(pose: ca.SX) -> ca.SX:
+    """The cos and sin of a pose's heading."""
+    return ca.vertcat(ca.cos(pose[2]), ca.sin(pose[2]))
+
+
+def _castor_point(pose: ca.SX, heading: ca.SX, e: ca.SX) -> ca.SX:
+    return ca.vertcat(pose[0] + e * heading[0], pose[1] + e * heading[1])
 
 
 def clearance(pose: ca.SX, obstacle: ca.SX, params: ca.SX) -> ca.SX:
     """The distance of a robot's castor point (the filter's) from an obstacle's surface: what
     picks the obstacles a filter senses."""
-    p = _castor_point(pose, params[FilterParam.PROJECTION])
+    p = _castor_point(pose, heading_of(pose), params[FilterParam.PROJECTION])
     q = nearest_point(p, obstacle)
     dx, dy = p[0] - q[0], p[1] - q[1]
     return ca.sqrt(dx * dx + dy * dy) - obstacle[Obstacle.RADIUS]

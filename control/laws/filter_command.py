@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from formation.control.laws.barrier import FilterParam, Sensed, Status, barrier_rows
+from formation.control.laws.barrier import FilterParam, Headings, Sensed, Status, barrier_rows
 from formation.control.laws.enumeration import least_cost, meets, most_slack
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, Shared
 from formation.control.laws.staging import Staging
@@ -22,7 +22,8 @@ many times the sum of the corrections its constraints ask one by one (docs/safet
 class FilterArguments:
     """What the filter takes: the robot's ``pose``, the ``nominal`` ``[v, ω]`` its law asks
     for, the command it applied ``last``, ``span`` s ago (``NO_COMMAND``: none), what it
-    ``sensed``, the ``shared`` numbers and the filter's ``params`` (:class:`FilterParam`)."""
+    ``sensed``, the ``shared`` numbers, the filter's ``params`` (:class:`FilterParam`) and
+    the ``headings``' cos and sin of its pose and its neighbour rows."""
 
     pose: ca.SX
     nominal: ca.SX
@@ -31,6 +32,7 @@ class FilterArguments:
     sensed: Sensed
     shared: ca.SX
     params: ca.SX
+    headings: Headings
 
 
 def _moves_freely(rate: ca.SX, last: ca.SX) -> ca.SX:
@@ -109,10 +111,10 @@ class _Program:
     weight: ca.SX
 
 
-def _program(x: FilterArguments) -> _Program:
+def _program(x: FilterArguments, *, obstacles: bool = True) -> _Program:
     e, weight = x.params[FilterParam.PROJECTION], x.params[FilterParam.TURN]
-    c, s = ca.cos(x.pose[2]), ca.sin(x.pose[2])
-    rows = barrier_rows(x.pose, x.sensed, x.shared, x.params)
+    c, s = x.headings.own[0], x.headings.own[1]
+    rows = barrier_rows(x.pose, x.sensed, x.shared, x.params, x.headings, obstacles=obstacles)
     # In z = (v, weight ω) the castor velocity is u = z1 (c, s) + (e / weight) z2 (−s, c).
     planes = [
         (ca.vertcat(a[0] * c + a[1] * s, (a[1] * c - a[0] * s) * (e / weight)), b, on)
@@ -132,13 +134,14 @@ def _kept(program: _Program, nominal: ca.SX) -> ca.SX:
     return ca.if_else(moved, float(Status.CHANGED), float(Status.NOMINAL))
 
 
-def screened(x: FilterArguments) -> tuple[ca.SX, ca.SX, ca.SX]:
+def screened(x: FilterArguments, *, obstacles: bool = True) -> tuple[ca.SX, ca.SX, ca.SX]:
     """The filter's fast path: ``(command, status, safe)``, where ``safe`` (1) says the
     command (the nominal within the acceleration limits) meets every barrier constraint, and
     then ``command`` and ``status`` are :func:`safety_filter`'s, bit for bit (the same
     operations); where it is 0 only :func:`safety_filter` has the answer. It leaves out the
-    programs' candidates, most of the filter's work."""
-    program = _program(x)
+    programs' candidates, most of the filter's work; without ``obstacles`` the obstacle rows
+    too: it is the same where none is used (an unused row meets every command)."""
+    program = _program(x, obstacles=obstacles)
     safe = meets(program.target, program.planes)
     return program.wanted, _kept(program, x.nominal), safe
 
