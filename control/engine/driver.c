@@ -32,7 +32,7 @@ typedef struct {
   formation_scratch scratch;
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
   long long memory; /* a follower's memory slots: the most any follower's configuration has */
-  double* trig; /* (R, 2) cos and sin of each robot's heading at a stage's poses x */
+  double* trig; /* (R, 2) cos and sin of each robot's heading at a pass's poses (a stage's x) */
   /* (F, 2) cos and sin of each follower's desired bearing at a stage, of the bearing `angle`
    * (F,): computed again only when it changes. */
   double *bearing, *angle;
@@ -438,9 +438,9 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   report.obstacle = &index;
   report.used = &obstacle;
   formation_grid_build(p, wk, poses);
-  if (!s) formation_headings(p->robots, x, wk->trig);
-  if (formation_lead(p, wk, poses, s ? NULL : wk->trig, lead, lead_span, decide, nominal,
-                     filtered))
+  /* Sampled, the measured poses' headings, for the filter (no RK4 stage reads wk->trig). */
+  if (!s || formation_filtering(p)) formation_headings(p->robots, poses, wk->trig);
+  if (formation_lead(p, wk, poses, wk->trig, lead, lead_span, decide, nominal, filtered))
     return FORMATION_STATUS_KERNEL;
   if (decide) {
     if (gap) gap[0] = 0.0;
@@ -487,8 +487,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
       report.sin_gap = FORMATION_AT(gap, me);
       report.nominal = FORMATION_AT(nominal, 2 * me);
       report.filtered = filtered ? &status : NULL;
-      if (formation_filtering(p))
-        formation_around(p, wk, poses, s ? NULL : wk->trig, me, &around);
+      if (formation_filtering(p)) formation_around(p, wk, poses, wk->trig, me, &around);
       if (formation_follower_control(&wk->scratch, &spec, &view, decisions + wk->memory * j,
                                      decide, h, wk->u + 2 * me, &report,
                                      formation_filtering(p) ? &around : NULL))
