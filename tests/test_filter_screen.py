@@ -3,6 +3,8 @@ it is, its command and status are the full filter's bit for bit, and it says so 
 the full filter keeps the nominal. The compiled controller runs the full filter only where the
 screen fails, so these are what keep the C and the VM (which runs the full filter) equal."""
 
+import itertools
+
 import casadi as ca
 import numpy as np
 
@@ -94,21 +96,24 @@ def test_the_compiled_filters_loops_compute_what_its_one_expression_does():
     assert 2 * len(_generated([staged], "double", "f_")) < len(_generated([inline], "double", "f_"))
 
 
-def test_without_obstacle_rows_the_clear_screen_is_the_screen_bit_for_bit():
-    """The controller runs the screen without obstacle rows where none is used: there it
-    gives the screen's command, status and verdict bit for bit, safe or not."""
+def test_without_obstacle_rows_the_clear_screens_are_the_screen_bit_for_bit():
+    """The controller runs a screen without obstacle rows where none is used, of the
+    neighbour rows used (at least one): there it gives the screen's command, status and
+    verdict bit for bit, safe or not, as does each clear screen of more rows."""
     kernels = KernelSet()
     rng = np.random.default_rng(23)
-    verdicts: set[float] = set()
+    verdicts: set[tuple[int, float]] = set()
     for _ in range(3000):
         args = list(_inputs(rng))
         args[7] = np.zeros(OBSTACLES)  # USED: no obstacle row in use
+        rows = np.asarray(args[4]).reshape(NEIGHBOURS, NEIGHBOUR)
+        in_use = int(rows[:, Neighbour.USED].sum())
         general = [np.asarray(x).ravel() for x in kernels.screen(*args)]
-        clear = [np.asarray(x).ravel() for x in kernels.screen_clear(*args)]
-        for a, b in zip(general, clear, strict=True):
-            assert a.tobytes() == b.tobytes()
-        verdicts.add(float(general[2][0]))
-    assert verdicts == {0.0, 1.0}
+        for clear in kernels.clear_screens[max(in_use, 1) - 1 :]:
+            for a, b in zip(general, (np.asarray(x).ravel() for x in clear(*args)), strict=True):
+                assert a.tobytes() == b.tobytes()
+        verdicts.add((in_use, float(general[2][0])))
+    assert {(k, v) for k in range(1, NEIGHBOURS + 1) for v in (0.0, 1.0)} <= verdicts
 
 
 def test_the_clear_screen_differs_where_an_obstacle_row_is_used():
@@ -122,7 +127,7 @@ def test_the_clear_screen_differs_where_an_obstacle_row_is_used():
         if (
             args[7][0] == 1
             and kernels.screen(*args)[2] == 0
-            and kernels.screen_clear(*args)[2] == 1
+            and kernels.clear_screens[-1](*args)[2] == 1
         ):
             missed += 1
     assert missed > 10
@@ -137,7 +142,27 @@ def test_the_screens_take_the_headings_and_the_clear_one_is_cheaper():
     the screen computes only the obstacles' angles', the clear screen no trig at all and
     no escape lead's acos."""
     kernels = KernelSet()
-    general, clear = _ops(kernels.screen), _ops(kernels.screen_clear)
+    general = _ops(kernels.screen)
+    clear = [_ops(f) for f in kernels.clear_screens]
     assert general.count(ca.OP_COS) == general.count(ca.OP_SIN) == OBSTACLES
-    assert not {ca.OP_COS, ca.OP_SIN, ca.OP_ACOS} & set(clear)
-    assert 3 * len(clear) < 2 * len(general)
+    assert not {ca.OP_COS, ca.OP_SIN, ca.OP_ACOS} & set(clear[-1])
+    assert 3 * len(clear[-1]) < 2 * len(general)
+    assert all(len(fewer) < len(more) for fewer, more in itertools.pairwise(clear))
+
+
+def test_for_a_command_that_is_not_finite_the_clear_screens_are_not_the_screen():
+    """An infinite command fails unused rows too (inf times 0 is not a number): the screen
+    says so where a clear one, without those rows, may not, so the controller takes a clear
+    screen only for a finite command."""
+    kernels = KernelSet()
+    rng = np.random.default_rng(31)
+    differ = 0
+    for _ in range(200):
+        args = list(_inputs(rng))
+        args[7] = np.zeros(OBSTACLES)
+        args[1] = np.array([np.inf, rng.choice([0.0, np.inf])])
+        args[2] = np.array([NO_COMMAND, NO_COMMAND])  # none applied: the nominal as it is
+        general = [np.asarray(x).ravel() for x in kernels.screen(*args)]
+        clear = [np.asarray(x).ravel() for x in kernels.clear_screens[0](*args)]
+        differ += any(a.tobytes() != b.tobytes() for a, b in zip(general, clear, strict=True))
+    assert differ > 20

@@ -74,6 +74,12 @@ static int formation_switched(formation_scratch* wk, const formation_spec* f,
 }
 #endif
 
+/* The filter's fast path where no obstacle row is used, by the neighbour rows it keeps. */
+static int (*const formation_clear_screens[FORMATION_NEIGHBOURS])(const casadi_real**,
+    casadi_real**, casadi_int*, casadi_real*, int) = {
+  formation_kernel_screen_clear_1, formation_kernel_screen_clear_2,
+  formation_kernel_screen_clear_3, formation_kernel_screen_clear_4};
+
 /* Whether (q, i) comes after (q0, i0): the order in which the filter senses the nearest. */
 static int formation_after(casadi_real q, long long i, casadi_real q0, long long i0) {
   return q > q0 || (q == q0 && i > i0);
@@ -95,7 +101,7 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   casadi_real range = s->params[FORMATION_FILTER_RANGE], reach = range * range, dx, dy, q;
   const casadi_real* me = s->pose;
   const casadi_real* row;
-  long long slot, i, found, last_i = -1, k;
+  long long slot, i, found, last_i = -1, k, neighbours;
   int (*screen)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
   own[0] = s->pose_trig ? s->pose_trig[0] : cos(me[2]);
   own[1] = s->pose_trig ? s->pose_trig[1] : sin(me[2]);
@@ -118,6 +124,7 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
     trig[2 * slot + 1] = s->other_trig ? s->other_trig[2 * found + 1] : sin(row[2]);
     picked = best; last_i = found;
   }
+  neighbours = slot;
   picked = -1; last_i = -1;
   for (slot = 0; slot < FORMATION_SENSED; ++slot) {
     found = -1; best = 0;
@@ -155,8 +162,12 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   wk->res[FORMATION_SCREEN_OUT_COMMAND] = command;
   wk->res[FORMATION_SCREEN_OUT_STATUS] = status;
   wk->res[FORMATION_SCREEN_OUT_SAFE] = &safe;
-  /* Obstacle rows fill in order: none used, the screen without them computes the same. */
-  screen = used[0] == 1 ? formation_kernel_screen : formation_kernel_screen_clear;
+  /* Rows fill in order: where no obstacle row is used, the screen of the neighbour rows used
+   * (at least one: a pose that is not a number fails every row) computes the same, for a
+   * finite command (one that is not fails unused rows too). */
+  screen = formation_kernel_screen;
+  if (used[0] != 1 && isfinite(nominal[0]) && isfinite(nominal[1]))
+    screen = formation_clear_screens[neighbours > 1 ? neighbours - 1 : 0];
   if (formation_kernel_call(wk, screen)) return 1;
   if (safe == 1) return 0;
   /* The program's candidates, only where the nominal is not safe as it is. */

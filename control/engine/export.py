@@ -115,7 +115,7 @@ class ExportedKernels(KernelSet):
             self.measure,
             self.decide,
             self.screen,
-            self.screen_clear,
+            *self.clear_screens,
             self.filter,
             self.clearance,
         )

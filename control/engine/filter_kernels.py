@@ -78,17 +78,18 @@ def inline_filter_kernel() -> ca.Function:
     return named("formation_kernel_filter_inline", list(x.values()), outputs)
 
 
-def screen_kernel(*, obstacles: bool = True) -> ca.Function:
+def screen_kernel(*, obstacles: bool = True, neighbours: int = NEIGHBOURS) -> ca.Function:
     """The filter's fast path: its command where the nominal is safe as it is; without
-    ``obstacles`` for where no obstacle row is used (it leaves them out)."""
+    ``obstacles`` for where no obstacle row and at most the first ``neighbours`` rows are
+    used (it leaves the rest out)."""
     x, arguments = _filter_inputs()
-    command, status, safe = screened(arguments, obstacles=obstacles)
+    command, status, safe = screened(arguments, obstacles=obstacles, neighbours=neighbours)
     outputs = {
         ScreenOut.COMMAND.label: command,
         ScreenOut.STATUS.label: status,
         ScreenOut.SAFE.label: safe,
     }
-    name = "formation_kernel_screen" if obstacles else "formation_kernel_screen_clear"
+    name = "formation_kernel_screen" if obstacles else f"formation_kernel_screen_clear_{neighbours}"
     return named(name, list(x.values()), outputs)
 
 

@@ -21,8 +21,8 @@ same functions; nothing about a formation's structure is in them.
 - ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``;
 - ``filter``: the safety filter (:mod:`.filter_kernels`), ``(pose, nominal, last, span,
   neighbours, obstacles, before, used, obstacle span, shared, params, the headings' cos and
-  sin: own and neighbour rows') -> (command, status)``; ``screen`` and ``screen_clear`` its
-  fast path, the latter where no obstacle row is used;
+  sin: own and neighbour rows') -> (command, status)``; ``screen`` and ``clear_screens`` its
+  fast path, the latter where no obstacle row and only their first neighbour rows are used;
 - ``clearance``: the filter's castor clearance from one obstacle, ``(pose, obstacle,
   params)``."""
 
@@ -52,6 +52,7 @@ from formation.control.interface.signals import (
     StageOut,
 )
 from formation.control.interface.sizes import memory_size, memory_stride
+from formation.control.laws.barrier import NEIGHBOURS
 from formation.control.laws.follower import Config, Inputs, Output, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import NO_LIMIT, Shared
@@ -292,9 +293,10 @@ class KernelSet:
         return screen_kernel()
 
     @cached_property
-    def screen_clear(self) -> ca.Function:
-        """The fast path where no obstacle row is used."""
-        return screen_kernel(obstacles=False)
+    def clear_screens(self) -> tuple[ca.Function, ...]:
+        """The fast path where no obstacle row is used, by the neighbour rows it keeps (1 to
+        NEIGHBOURS: where at most that many are used)."""
+        return tuple(screen_kernel(obstacles=False, neighbours=k) for k in range(1, NEIGHBOURS + 1))
 
     @cached_property
     def clearance(self) -> ca.Function:
@@ -308,7 +310,7 @@ class KernelSet:
             self.sense,
             self.estimate,
             self.screen,
-            self.screen_clear,
+            *self.clear_screens,
             self.filter,
             self.clearance,
         )

@@ -239,18 +239,20 @@ def barrier_rows(
     headings: Headings,
     *,
     obstacles: bool = True,
+    neighbours: int = NEIGHBOURS,
 ) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
     """Every sensed object's constraint ``(a, b, used)`` on the castor velocity; without
-    ``obstacles`` the neighbours' alone (what the rest are where no obstacle row is used)."""
-    neighbours, now_rows, before = sensed.neighbours, sensed.obstacles, sensed.before
+    ``obstacles`` the first ``neighbours`` rows' alone (what the rest are where only those
+    rows are used)."""
+    robots, now_rows, before = sensed.neighbours, sensed.obstacles, sensed.before
     used, span = sensed.used, sensed.span
     e, radius = params[FilterParam.PROJECTION], shared[Shared.RADIUS]
     gain, margin = params[FilterParam.GAIN], params[FilterParam.MARGIN]
     brake = shared[Shared.A_MAX] / 2
     p = _castor_point(pose, headings.own, e)
     rows = []
-    for k in range(NEIGHBOURS):
-        row = neighbours[NEIGHBOUR * k : NEIGHBOUR * (k + 1)]
+    for k in range(NEIGHBOURS if obstacles else neighbours):
+        row = robots[NEIGHBOUR * k : NEIGHBOUR * (k + 1)]
         heading = headings.neighbours[2 * k : 2 * k + 2]
         other = _castor_point(row, heading, e)
         command = ca.if_else(row[Neighbour.V] > NO_COMMAND / 2, ca.SX.zeros(2), row[3:5])

@@ -6,7 +6,14 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from formation.control.laws.barrier import FilterParam, Headings, Sensed, Status, barrier_rows
+from formation.control.laws.barrier import (
+    NEIGHBOURS,
+    FilterParam,
+    Headings,
+    Sensed,
+    Status,
+    barrier_rows,
+)
 from formation.control.laws.enumeration import least_cost, meets, most_slack
 from formation.control.laws.slots import NO_COMMAND, NO_LIMIT, Shared
 from formation.control.laws.staging import Staging
@@ -111,10 +118,14 @@ class _Program:
     weight: ca.SX
 
 
-def _program(x: FilterArguments, *, obstacles: bool = True) -> _Program:
+def _program(
+    x: FilterArguments, *, obstacles: bool = True, neighbours: int = NEIGHBOURS
+) -> _Program:
     e, weight = x.params[FilterParam.PROJECTION], x.params[FilterParam.TURN]
     c, s = x.headings.own[0], x.headings.own[1]
-    rows = barrier_rows(x.pose, x.sensed, x.shared, x.params, x.headings, obstacles=obstacles)
+    rows = barrier_rows(
+        x.pose, x.sensed, x.shared, x.params, x.headings, obstacles=obstacles, neighbours=neighbours
+    )
     # In z = (v, weight ω) the castor velocity is u = z1 (c, s) + (e / weight) z2 (−s, c).
     planes = [
         (ca.vertcat(a[0] * c + a[1] * s, (a[1] * c - a[0] * s) * (e / weight)), b, on)
@@ -134,14 +145,17 @@ def _kept(program: _Program, nominal: ca.SX) -> ca.SX:
     return ca.if_else(moved, float(Status.CHANGED), float(Status.NOMINAL))
 
 
-def screened(x: FilterArguments, *, obstacles: bool = True) -> tuple[ca.SX, ca.SX, ca.SX]:
+def screened(
+    x: FilterArguments, *, obstacles: bool = True, neighbours: int = NEIGHBOURS
+) -> tuple[ca.SX, ca.SX, ca.SX]:
     """The filter's fast path: ``(command, status, safe)``, where ``safe`` (1) says the
     command (the nominal within the acceleration limits) meets every barrier constraint, and
     then ``command`` and ``status`` are :func:`safety_filter`'s, bit for bit (the same
     operations); where it is 0 only :func:`safety_filter` has the answer. It leaves out the
     programs' candidates, most of the filter's work; without ``obstacles`` the obstacle rows
-    too: it is the same where none is used (an unused row meets every command)."""
-    program = _program(x, obstacles=obstacles)
+    too, and the neighbour rows past the first ``neighbours``: it is the same where those
+    are not used (an unused row meets every finite command)."""
+    program = _program(x, obstacles=obstacles, neighbours=neighbours)
     safe = meets(program.target, program.planes)
     return program.wanted, _kept(program, x.nominal), safe
 
