@@ -106,7 +106,8 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   own[0] = s->pose_trig ? s->pose_trig[0] : cos(me[2]);
   own[1] = s->pose_trig ? s->pose_trig[1] : sin(me[2]);
   for (slot = 0; slot < FORMATION_NEIGHBOURS; ++slot) { trig[2 * slot] = 1; trig[2 * slot + 1] = 0; }
-  for (slot = 0; slot < FORMATION_NEIGHBOURS; ++slot) {
+  /* Each slot takes another robot: past other_count slots none is left to look for. */
+  for (slot = 0; slot < FORMATION_NEIGHBOURS && slot < s->other_count; ++slot) {
     found = -1; best = 0;
     for (i = 0; i < s->other_count; ++i) {
       row = s->others + FORMATION_OTHER * i;
@@ -126,7 +127,7 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   }
   neighbours = slot;
   picked = -1; last_i = -1;
-  for (slot = 0; slot < FORMATION_SENSED; ++slot) {
+  for (slot = 0; slot < FORMATION_SENSED && slot < s->count; ++slot) {
     found = -1; best = 0;
     for (i = 0; i < s->count; ++i) {
       wk->arg[FORMATION_CLEARANCE_IN_POSE] = me;
