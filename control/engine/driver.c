@@ -8,6 +8,7 @@
  * its Obstacle rows, desired shapes with their rates.
  * Outputs have one row per sample (steps + 1); those that may be NULL are not kept. A follower
  * kernel returns its mode code and obstacle index as doubles; they are stored as integers. */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,6 +34,7 @@ typedef struct {
   double *u, *x, *k1, *k2, *k3, *k4, *decisions, *spare;
   long long memory; /* a follower's memory slots: the most any follower's configuration has */
   double* trig; /* (R, 2) cos and sin of each robot's heading at a pass's poses (a stage's x) */
+  double* apart; /* (R) the sines of trig, apart: formation_headings' */
   /* (F, 2) cos and sin of each follower's desired bearing at a stage, of the bearing `angle`
    * (F,): computed again only when it changes. */
   double *bearing, *angle;
@@ -335,7 +337,7 @@ static void formation_stage_poses(const formation_problem* p, const formation_wo
 }
 
 static void formation_bearing(formation_work* wk, long long j, const double* want, double tau);
-static void formation_headings(long long robots, const double* x, double* trig);
+static void formation_headings(long long robots, const double* x, double* trig, double* apart);
 
 /* Follower j's command (into wk->u) and decisions at poses x (their headings' cos and sin in
  * wk->trig) over a tick of h s, by its deciding stage kernel: for an exact follower that does
@@ -367,55 +369,61 @@ static int formation_direct(const formation_problem* p, formation_work* wk, cons
   return 0;
 }
 
-/* As formation_direct for every follower in topological order, at the poses wk->x (the
- * pointer table's): each one's arguments copied from the table, but for its desired shape and
- * the deciding pass's decisions, h and tau (0); its decisions, mode and obstacle kept as
- * formation_pass keeps them. */
+/* As formation_direct for every follower in topological order, at the poses wk->x, from the
+ * stages' pointer table: wk->h and wk->tau set to this pass's h and 0, each follower's desired
+ * shape set in place and its decisions read from a copy (the deciding kernel writes its
+ * decisions straight into `decisions`, and a kernel's outputs may not be its inputs: at the
+ * last sample `decisions` is wk->spare, a copy of wk->decisions, which is read instead); its
+ * decisions, mode and obstacle kept as formation_pass keeps them. */
 static int formation_direct_pass(const formation_problem* p, formation_work* wk,
     const double* wanted, double* decisions, double h, double* gap, signed char* mode,
     int* used, double* nominal, signed char* filtered) {
   const long long f = p->followers, memory = wk->memory, *order = p->order;
-  const long long* kernel = p->kernel;
-  const double tau = 0, obstacles = (double)p->obstacles;
-  const double* want;
-  double decided[FORMATION_DECISIONS], code = 0, index = -1, *mine;
-  const double* arg[ARGS];
+  const double obstacles = (double)p->obstacles;
+  const double *want, *from = wk->decisions;
+  double code = 0, index = -1, *mine;
+  const double** arg;
   double* res[FORMATION_RESULTS];
-  long long n, j, me, k, slots;
-  res[FORMATION_OUT_DECIDED] = decided;
+  long long n, j, me;
+  int status = 0;
+  if (decisions != wk->spare) {
+    memcpy(wk->spare, decisions, sizeof(double) * (size_t)(memory * f));
+    from = wk->spare;
+  }
+  wk->h = h;
+  wk->tau = 0;
   res[FORMATION_OUT_MODE] = &code;
   res[FORMATION_OUT_OBSTACLE_INDEX] = &index;
-  for (n = 0; n < f; ++n) {
+  for (n = 0; n < f && !status; ++n) {
     j = order[n];
     me = j + 1;
     want = wanted + DESIRED * j;
     mine = decisions + memory * j;
-    memcpy(arg, wk->table + ARGS * j, sizeof arg);
-    formation_bearing(wk, j, want, tau);
+    arg = wk->table + ARGS * j;
+    formation_bearing(wk, j, want, 0.0);
     arg[FORMATION_STAGE_IN_DESIRED] = want;
-    arg[FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
-    arg[FORMATION_STAGE_IN_DECISIONS] = mine;
-    arg[FORMATION_STAGE_IN_H] = &h;
-    arg[FORMATION_STAGE_IN_TAU] = &tau;
+    arg[FORMATION_STAGE_IN_DECISIONS] = from + memory * j;
     res[FORMATION_OUT_COMMAND] = wk->u + 2 * me;
     res[FORMATION_OUT_SIN_GAP] = FORMATION_AT(gap, me);
-    if (formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w))
-      return FORMATION_STATUS_KERNEL;
-    slots = formation_config_memory[kernel[j]];
-    for (k = 0; k < slots; ++k) mine[k] = decided[k];
+    res[FORMATION_OUT_DECIDED] = mine;
+    status = formation_decider_by_id(p->stage[j], arg, res, wk->scratch.iw, wk->scratch.w)
+                 ? FORMATION_STATUS_KERNEL
+                 : 0;
+    arg[FORMATION_STAGE_IN_DECISIONS] = wk->decisions + memory * j;
     wk->applied[2 * me] = mine[FORMATION_DECISION_APPLIED_V];
     wk->applied[2 * me + 1] = mine[FORMATION_DECISION_APPLIED_W];
     if (nominal) { nominal[2 * me] = wk->u[2 * me]; nominal[2 * me + 1] = wk->u[2 * me + 1]; }
     /* Codes come back as doubles: range-checked before the conversion (NaN fails too). */
-    if (!(code >= 0 && code <= FORMATION_MODE_TRAIL) || !(index >= -1 && index < obstacles))
-      return FORMATION_STATUS_CODE;
+    if (!status &&
+        (!(code >= 0 && code <= FORMATION_MODE_TRAIL) || !(index >= -1 && index < obstacles)))
+      status = FORMATION_STATUS_CODE;
+    if (status) break;
     mode[me] = (signed char)code;
     if (used) used[me] = (int)index;
     if (filtered) filtered[me] = 0;
-    wk->table[ARGS * j + FORMATION_STAGE_IN_DESIRED] = want;
-    wk->table[ARGS * j + FORMATION_STAGE_IN_OBSTACLE] = p->own_obstacle + OBSTACLE * j;
   }
-  return 0;
+  wk->h = p->h;
+  return status;
 }
 
 static int formation_pass(const formation_problem* p, formation_work* wk, const double* x,
@@ -439,7 +447,7 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   report.used = &obstacle;
   formation_grid_build(p, wk, poses);
   /* Sampled, the measured poses' headings, for the filter (no RK4 stage reads wk->trig). */
-  if (!s || formation_filtering(p)) formation_headings(p->robots, poses, wk->trig);
+  if (!s || formation_filtering(p)) formation_headings(p->robots, poses, wk->trig, wk->apart);
   if (formation_lead(p, wk, poses, wk->trig, lead, lead_span, decide, nominal, filtered))
     return FORMATION_STATUS_KERNEL;
   if (decide) {
@@ -515,15 +523,18 @@ static int formation_pass(const formation_problem* p, formation_work* wk, const 
   return 0;
 }
 
-/* Each robot's cos and sin of its heading at poses x, into wk->trig. */
-static void formation_headings(long long robots, const double* x, double* trig) {
+/* Each robot's cos and sin of its heading at poses x, into trig (R, 2), the sines by way of
+ * `apart` (R): stored side by side at once, the sincos they become would be read back from
+ * the stack as one 16-byte load of its two 8-byte stores, which stalls (no store forwarding). */
+static void formation_headings(long long robots, const double* x, double* trig, double* apart) {
   long long i;
   double theta;
   for (i = 0; i < robots; ++i) { /* theta read once: cos and sin become one sincos */
     theta = x[3 * i + 2];
     trig[2 * i] = cos(theta);
-    trig[2 * i + 1] = sin(theta);
+    apart[i] = sin(theta);
   }
+  for (i = 0; i < robots; ++i) trig[2 * i + 1] = apart[i];
 }
 
 /* Follower j's desired bearing's cos and sin at the stage `tau` s into the step (into
@@ -550,7 +561,7 @@ static int formation_fast_pass(const formation_problem* p, formation_work* wk,
   double status;
   formation_surroundings around;
   formation_grid_build(p, wk, wk->x);
-  formation_headings(p->robots, wk->x, wk->trig);
+  formation_headings(p->robots, wk->x, wk->trig, wk->apart);
   if (formation_lead(p, wk, wk->x, wk->trig, lead, tau, 0, NULL, NULL)) return 1;
   for (n = 0; n < f; ++n) { /* the kernels write wk->u alone: what the loop reads stays put */
     j = order[n];
@@ -579,14 +590,37 @@ static void formation_rhs(long long robots, const double* x, const double* u, do
   }
 }
 
-/* As formation_rhs, the headings' cos and sin given (R, 2). */
-static void formation_rhs_trig(long long robots, const double* trig, const double* u,
-    double* slope) {
+/* As formation_rhs, the headings' cos and sin given (R, 2), and the next stage's poses
+ * x + step * slope (into out) in the same loop. */
+static void formation_rhs_stage(long long robots, const double* trig, const double* u,
+    const double* x, double step, double* slope, double* out) {
   long long i;
+  double a, b, c;
   for (i = 0; i < robots; ++i) {
-    slope[3 * i] = u[2 * i] * trig[2 * i];
-    slope[3 * i + 1] = u[2 * i] * trig[2 * i + 1];
-    slope[3 * i + 2] = u[2 * i + 1];
+    a = slope[3 * i] = u[2 * i] * trig[2 * i];
+    b = slope[3 * i + 1] = u[2 * i] * trig[2 * i + 1];
+    c = slope[3 * i + 2] = u[2 * i + 1];
+    out[3 * i] = x[3 * i] + step * a;
+    out[3 * i + 1] = x[3 * i + 1] + step * b;
+    out[3 * i + 2] = x[3 * i + 2] + step * c;
+  }
+}
+
+/* The step's RK4 combination from x (into out and also into `again`), its last slope k4
+ * computed on the way from the headings trig and commands u, as formation_combine's. */
+static void formation_rhs_combine(long long robots, const formation_work* wk, const double* x,
+    double h, double* out, double* again) {
+  long long i, k, m;
+  double sixth = h / 6, k4[3];
+  const double *u = wk->u, *trig = wk->trig;
+  for (i = 0; i < robots; ++i) {
+    k4[0] = u[2 * i] * trig[2 * i];
+    k4[1] = u[2 * i] * trig[2 * i + 1];
+    k4[2] = u[2 * i + 1];
+    for (k = 0; k < 3; ++k) {
+      m = 3 * i + k;
+      again[m] = out[m] = x[m] + sixth * (wk->k1[m] + 2 * wk->k2[m] + 2 * wk->k3[m] + k4[k]);
+    }
   }
 }
 
@@ -605,7 +639,7 @@ static void formation_combine(long long n, const formation_work* wk, const doubl
 }
 
 static void formation_table(const formation_problem* p, formation_work* wk) {
-  long long j, slot, i;
+  long long j;
   const casadi_real** t;
   casadi_real** o;
   for (j = 0; j < p->followers; ++j) {
@@ -638,7 +672,7 @@ static formation_work* formation_work_new(const formation_problem* p) {
       memory = formation_config_memory[p->kernel[j]];
   wk->memory = memory;
   wk->u = calloc((size_t)(2 * r + 5 * 3 * r + 2 * memory * f + 2 * r + FORMATION_OTHER * r +
-                          2 * r + 2 * r + 3 * f + 1),
+                          2 * r + 2 * r + r + 3 * f + 1),
                  sizeof(double));
   wk->table = calloc((size_t)(ARGS * f + 1), sizeof(*wk->table));
   wk->outs = calloc((size_t)(STAGE_RESULTS * f + 1), sizeof(*wk->outs));
@@ -661,7 +695,8 @@ static formation_work* formation_work_new(const formation_problem* p) {
   wk->others = wk->applied + 2 * r;
   wk->other_trig = wk->others + FORMATION_OTHER * r;
   wk->trig = wk->other_trig + 2 * r;
-  wk->bearing = wk->trig + 2 * r;
+  wk->apart = wk->trig + 2 * r;
+  wk->bearing = wk->apart + r;
   wk->angle = wk->bearing + 2 * f;
   wk->h = p->h;
   wk->direct = !formation_filtering(p);
@@ -685,16 +720,23 @@ static int formation_insane(long long robots, const double* pose, const double* 
     formation_outputs* out) {
   long long i;
   int why;
-  double dx, dy;
+  double dx, dy, q2;
+  const double near = 0.98 * FORMATION_MAX_DISTANCE * FORMATION_MAX_DISTANCE;
   for (i = 0; i < robots; ++i) {
     const double* q = pose + 3 * i;
     const double* u = control + 2 * i;
     dx = q[0] - pose[0];
     dy = q[1] - pose[1];
+    q2 = dx * dx + dy * dy;
+    /* Sane, as nearly every robot is: one test of them all (a NaN fails each comparison). */
+    if ((fabs(q[0]) <= DBL_MAX) & (fabs(q[1]) <= DBL_MAX) & (fabs(q[2]) <= DBL_MAX) &
+        (q2 < near) & (fabs(u[0]) <= FORMATION_MAX_SPEED) &
+        (fabs(u[1]) <= FORMATION_MAX_TURN_RATE))
+      continue;
     if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(u[0]) ||
         !isfinite(u[1])) why = FORMATION_INSANE_NOT_FINITE;
-    else if (dx * dx + dy * dy > FORMATION_MAX_DISTANCE * FORMATION_MAX_DISTANCE * (1 - 1e-9) &&
-             sqrt(dx * dx + dy * dy) > FORMATION_MAX_DISTANCE) /* the root only near it */
+    /* The root only near the bound: below 0.98 of its square, its root is below the bound. */
+    else if (q2 >= near && sqrt(q2) > FORMATION_MAX_DISTANCE)
       why = FORMATION_INSANE_FAR;
     else if (fabs(u[0]) > FORMATION_MAX_SPEED) why = FORMATION_INSANE_FAST;
     else if (fabs(u[1]) > FORMATION_MAX_TURN_RATE) why = FORMATION_INSANE_SPINNING;
@@ -783,7 +825,7 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     next = x + n;
     wanted = ROW(p->desired, p->desired_stride, k);
     obstacles = ROW(p->obstacle_rows, p->obstacle_stride, k);
-    memcpy(wk->x, x, sizeof(double) * n);
+    if (k == 0) memcpy(wk->x, x, sizeof(double) * n); /* then each step's combination's */
     formation_obstacles_at(p, wk, k);
     status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * k, wanted, obstacles,
                             wk->decisions, 1, p->h, FORMATION_AT(out->sin_gap, r * k),
@@ -794,23 +836,19 @@ FORMATION_API int formation_engine_exact(const formation_problem* p,
     memcpy(out->control + 2 * r * k, wk->u, sizeof(double) * 2 * r);
     out->samples = k + 1;
     if (formation_insane(r, x, wk->u, out)) break;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k1); /* the pass's headings, of x */
-    wk->tau = 0.5 * p->h;
-    formation_stage(n, x, wk->tau, wk->k1, wk->x);
+    wk->tau = 0.5 * p->h; /* the pass's headings are of x */
+    formation_rhs_stage(r, wk->trig, wk->u, x, wk->tau, wk->k1, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k2);
-    formation_stage(n, x, wk->tau, wk->k2, wk->x);
+    formation_rhs_stage(r, wk->trig, wk->u, x, wk->tau, wk->k2, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 2)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k3);
     wk->tau = p->h;
-    formation_stage(n, x, wk->tau, wk->k3, wk->x);
+    formation_rhs_stage(r, wk->trig, wk->u, x, wk->tau, wk->k3, wk->x);
     if (formation_fast_pass(p, wk, p->lead + 6 * k + 4)) status = FORMATION_STATUS_KERNEL;
-    formation_rhs_trig(r, wk->trig, wk->u, wk->k4);
-    formation_combine(n, wk, x, p->h, next);
+    formation_rhs_combine(r, wk, x, p->h, next, wk->x);
   }
   if (!status && out->samples == p->steps) {
     memcpy(wk->spare, wk->decisions, sizeof(double) * wk->memory * p->followers);
-    memcpy(wk->x, out->pose + n * p->steps, sizeof(double) * n); /* the pointer table's */
+    /* wk->x, the pointer table's poses, holds the last combination's: the last sample's */
     status = formation_pass(p, wk, wk->x, NULL, p->lead + 6 * last + 4,
                             ROW(p->desired, p->desired_stride, last),
                             ROW(p->obstacle_rows, p->obstacle_stride, last), wk->spare, 1, 0.0,
