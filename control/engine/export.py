@@ -115,6 +115,7 @@ class ExportedKernels(KernelSet):
             self.measure,
             self.decide,
             self.screen,
+            *self.clear_screens,
             self.filter,
             self.clearance,
         )

@@ -20,7 +20,9 @@ same functions; nothing about a formation's structure is in them.
 - ``sense``: a leader's pose as a follower measures it, ``(own, other, noise [l, ψ], d)``;
 - ``estimate``: a leader's velocity from two measured poses, ``(now, before, span)``;
 - ``filter``: the safety filter (:mod:`.filter_kernels`), ``(pose, nominal, last, span,
-  neighbours, obstacles, before, used, obstacle span, shared, params) -> (command, status)``;
+  neighbours, obstacles, before, used, obstacle span, shared, params, the headings' cos and
+  sin: own and neighbour rows') -> (command, status)``; ``screen`` and ``clear_screens`` its
+  fast path, the latter where no obstacle row and only their first neighbour rows are used;
 - ``clearance``: the filter's castor clearance from one obstacle, ``(pose, obstacle,
   params)``."""
 
@@ -50,6 +52,7 @@ from formation.control.interface.signals import (
     StageOut,
 )
 from formation.control.interface.sizes import memory_size, memory_stride
+from formation.control.laws.barrier import NEIGHBOURS
 from formation.control.laws.follower import Config, Inputs, Output, configs, follower_control
 from formation.control.laws.sensing import estimated_velocity, measured_leader
 from formation.control.laws.slots import NO_LIMIT, Shared
@@ -290,6 +293,12 @@ class KernelSet:
         return screen_kernel()
 
     @cached_property
+    def clear_screens(self) -> tuple[ca.Function, ...]:
+        """The fast path where no obstacle row is used, by the neighbour rows it keeps (1 to
+        NEIGHBOURS: where at most that many are used)."""
+        return tuple(screen_kernel(obstacles=False, neighbours=k) for k in range(1, NEIGHBOURS + 1))
+
+    @cached_property
     def clearance(self) -> ca.Function:
         return clearance_kernel()
 
@@ -301,6 +310,7 @@ class KernelSet:
             self.sense,
             self.estimate,
             self.screen,
+            *self.clear_screens,
             self.filter,
             self.clearance,
         )
