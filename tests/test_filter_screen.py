@@ -166,3 +166,40 @@ def test_for_a_command_that_is_not_finite_the_clear_screens_are_not_the_screen()
         clear = [np.asarray(x).ravel() for x in kernels.clear_screens[0](*args)]
         differ += any(a.tobytes() != b.tobytes() for a, b in zip(general, clear, strict=True))
     assert differ > 20
+
+
+def test_the_clear_screens_are_the_screen_for_moderate_commands_and_may_not_be_beyond():
+    """The controller takes a clear screen only for a nominal and a last command of at most
+    1e290 a component (``formation_moderate``): the command tested lies between them, and an
+    unused row meets it. At 1e306 (finite, no acceleration limit) an unused row's product
+    reaches its bound and the clear screens may disagree with the screen (they did in C: the
+    VM, which runs the full filter, gave another command)."""
+    kernels = KernelSet()
+    rng = np.random.default_rng(37)
+    differ = 0
+    for size in (1e6, 1e100, 1e200, 1e290, 1e306):
+        for _ in range(100):
+            args = list(_inputs(rng))
+            args[7] = np.zeros(OBSTACLES)
+            args[1] = rng.choice([-1.0, 1.0], 2) * size * rng.uniform(0.5, 1.0, 2)
+            if rng.random() < 0.5:
+                args[2] = np.asarray(args[1]) * rng.uniform(0.5, 1.0, 2)
+            shared = np.array(args[9])
+            shared[[Shared.V_MAX, Shared.W_MAX, Shared.A_MAX, Shared.ALPHA_MAX]] = 1e300
+            shared[Shared.V_MIN] = -1e300
+            args[9] = shared
+            general = [np.asarray(x).ravel() for x in kernels.screen(*args)]
+            in_use = int(
+                np.asarray(args[4]).reshape(NEIGHBOURS, NEIGHBOUR)[:, Neighbour.USED].sum()
+            )
+            for clear in kernels.clear_screens[max(in_use, 1) - 1 :]:
+                same = all(
+                    a.tobytes() == b.tobytes()
+                    for a, b in zip(
+                        general, (np.asarray(x).ravel() for x in clear(*args)), strict=True
+                    )
+                )
+                if size <= 1e290:
+                    assert same, size
+                differ += not same
+    assert differ > 20

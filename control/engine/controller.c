@@ -85,6 +85,13 @@ static int formation_after(casadi_real q, long long i, casadi_real q0, long long
   return q > q0 || (q == q0 && i > i0);
 }
 
+/* Whether both of a command's components are at most FORMATION_MODERATE in size (not a
+ * number: no): a command the clear screens test as the screen does. */
+#define FORMATION_MODERATE (sizeof(casadi_real) < sizeof(double) ? 1e30 : 1e290)
+static int formation_moderate(const casadi_real* u) {
+  return fabs((double)u[0]) <= FORMATION_MODERATE && fabs((double)u[1]) <= FORMATION_MODERATE;
+}
+
 /* The safety filter of a robot's `nominal` command, into `command` (it may be `nominal`)
  * and its status (FORMATION_FILTER_STATUS_*): the nearest FORMATION_NEIGHBOURS other robots
  * within range (by their centres' squared distance; the lower index first on a tie) and the
@@ -165,9 +172,12 @@ static int formation_filter_command(formation_scratch* wk, const casadi_real* sh
   wk->res[FORMATION_SCREEN_OUT_SAFE] = &safe;
   /* Rows fill in order: where no obstacle row is used, the screen of the neighbour rows used
    * (at least one: a pose that is not a number fails every row) computes the same, for a
-   * finite command (one that is not fails unused rows too). */
+   * nominal and a last command of moderate size: the command the screen tests lies between
+   * them, and an unused row fails a command so large (or not a number) that its product with
+   * the row reaches the row's bound, -1e300 (-inf in float). Compared as magnitudes: a
+   * fast-math build may take isfinite as always true, not an infinity as moderate. */
   screen = formation_kernel_screen;
-  if (used[0] != 1 && isfinite(nominal[0]) && isfinite(nominal[1]))
+  if (used[0] != 1 && formation_moderate(nominal) && formation_moderate(last))
     screen = formation_clear_screens[neighbours > 1 ? neighbours - 1 : 0];
   if (formation_kernel_call(wk, screen)) return 1;
   if (safe == 1) return 0;
