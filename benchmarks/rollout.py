@@ -23,6 +23,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -267,22 +268,24 @@ def main() -> None:
 
     c = Simulator(formation, UNFILTERED, backend="c")
     c.run(motion, start, args.dt, 10)
-    generated_s, hand_s = math.inf, math.inf
-    for _ in range(args.repeats):  # interleaved, CPU time, the best of each: the machine is shared
+    generated, hand = [], []
+    for _ in range(args.repeats):  # interleaved, CPU time: the machine is shared
         t0 = time.process_time()
         c_run = c.run(motion, start, args.dt, steps)
-        generated_s = min(generated_s, time.process_time() - t0)
+        generated.append(time.process_time() - t0)
         seconds, hand_pose = hand_written(laws, start, 1.0, args.dt, steps)
-        hand_s = min(hand_s, seconds)
-    row("generated-c", generated_s, robot_steps)
-    row("hand-written-c", hand_s, robot_steps)
+        hand.append(seconds)
+    row("generated-c", statistics.median(generated), robot_steps)
+    row("hand-written-c", statistics.median(hand), robot_steps)
 
     result = {
         "robots": args.robots,
         "steps": steps,
         "dt": args.dt,
         "compile_time_s": c.compile_time_s,
-        "generated_over_hand_written": rows[2]["seconds"] / hand_s,
+        "generated_over_hand_written": statistics.median(
+            g / h for g, h in zip(generated, hand, strict=True)
+        ),
         "max_difference_c_vs_vm": float(np.abs(c_run.pose - vm_run.pose).max()),
         "max_difference_c_vs_hand_written": float(np.abs(c_run.pose - hand_pose).max()),
         "max_difference_python_vs_c": float(
