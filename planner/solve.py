@@ -35,6 +35,11 @@ taken as settled. Measured: a 1.2 m square across a 30-interval path settles at 
 6.528509479 under 1e-3 and under 1e-6 alike, and stops 8.4e-5 above it under 1e-2;
 corridor_bend takes 167 iterations under 1e-3 and 343 under 1e-5, for costs within 2e-8."""
 CLEARANCE_TOL = 1e-7
+ROW_TOL = 1e-5
+"""How far a re-solve stopped at its looser tolerance (:data:`~.solvers.WARM_TOLERANCE`) may
+leave a bound or a row's bound (a defect, the start, a follower's place clear of a disc) and
+be kept: 10 µm in the positions (measured: 7e-6 at the worst over 680 of crossing_walk's
+re-solves). One that leaves more is solved on to the solver's own tolerance."""
 
 HINTS = {
     "Infeasible_Problem_Detected": "the obstacles may block every path, or the bounds are too "
@@ -153,19 +158,22 @@ class Planner:
         rows); planners of equal recipes share one build."""
         return self.structure
 
-    def _solver(self, which: Solver, warm: bool, start: Start = Start.NEAR) -> builds.Built:
+    def _solver(
+        self, which: Solver, warm: bool, start: Start = Start.NEAR, *, exact: bool = False
+    ) -> builds.Built:
         """``which`` on the NLP, built when first needed (a plan made once never needs the
         warm one) and shared with the other planners of the structure
         (:mod:`~formation.planner.builds`), unless it prints. A cold solve (a first plan, the
         long one) reports progress: Ipopt's through this planner's callback, Fatrop's from its
         log, which it prints on a solver's first run only; so both are this planner's own.
         ``start``: where a warm start lies among the discs (Fatrop's
-        :func:`~.solvers.initial_mu`)."""
+        :func:`~.solvers.initial_mu`); ``exact``: a cold solve at the solver's own tolerance,
+        never a re-solve's."""
         reports = self._progress is not None and not warm
         log = reports and which is Solver.FATROP
         if not warm or which is not Solver.FATROP:
             start = Start.NEAR
-        resolve = not warm and which is Solver.FATROP and self._resolving
+        resolve = not warm and which is Solver.FATROP and self._resolving and not exact
         setting = builds.Setting(which, warm, self.verbose, log, self.compiled, start, resolve)
         if not (reports or self.verbose):
             return builds.solver(self.recipe, setting)
@@ -205,6 +213,15 @@ class Planner:
             out, stats = self._call(self._solver(which, warm, start), which, **arguments)
             raise_if_interrupted()  # a Ctrl-C during the solve, which the solver swallowed
             iterations += int(stats["iter_count"])
+            loose = which is Solver.FATROP and (warm or self._resolving)
+            if stats["success"] and loose and not self._violation(out, arguments) <= ROW_TOL:
+                # Stopped at a re-solve's tolerance with a row or bound off by more than
+                # ROW_TOL: solved on from there to the solver's own.
+                arguments = arguments | dict(x0=out["x"])
+                exact = self._solver(which, False, exact=True)
+                out, stats = self._call(exact, which, **arguments)
+                raise_if_interrupted()
+                iterations += int(stats["iter_count"])
             if stats["success"]:
                 break
             if which is Solver.FATROP and self._feasible(out, arguments):
@@ -213,7 +230,9 @@ class Planner:
         return out, stats, which, iterations
 
     @staticmethod
-    def _feasible(out: dict[str, NDArray[np.float64]], arguments: dict[str, Any]) -> bool:
+    def _violation(out: dict[str, NDArray[np.float64]], arguments: dict[str, Any]) -> float:
+        """How far the solution ``out`` leaves its bounds and rows' bounds at the worst (not
+        a number where it is not one)."""
         x, g = (np.asarray(out[k], dtype=float).ravel() for k in ("x", "g"))
         gaps = [
             arguments["lbx"] - x,
@@ -222,7 +241,11 @@ class Planner:
             g - arguments["ubg"],
         ]
         worst = max(float(np.max(v, initial=-np.inf)) for v in gaps)
-        return bool(np.all(np.isfinite(x)) and worst <= HANDOVER_VIOLATION)
+        return worst if np.all(np.isfinite(x)) else float("nan")
+
+    @classmethod
+    def _feasible(cls, out: dict[str, NDArray[np.float64]], arguments: dict[str, Any]) -> bool:
+        return bool(cls._violation(out, arguments) <= HANDOVER_VIOLATION)
 
     @property
     def _resolving(self) -> bool:
