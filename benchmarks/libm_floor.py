@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 from results_file import report
 from rollout_peers import DT, setup
-from rollout_references import Floats, Problem, numpy_rollout
+from rollout_references import REFERENCE_FLAGS, Floats, Problem, numpy_rollout
 
-from formation.control.engine.compiler import FLAGS, build_shared
+from formation.control.engine.compiler import build_shared
 
 HERE = Path(__file__).parent
 STAGES = 4
@@ -48,7 +48,7 @@ def main() -> None:
     formation, motion, start = setup(args.robots, args.steps, False)
     problem = Problem.of(formation, start, motion.stage_controls(DT, args.steps), DT)
     source = (HERE / "libm_floor.c").read_text()
-    library = ctypes.CDLL(str(build_shared(source, "libm_floor", (*FLAGS, "-O3")).path))
+    library = ctypes.CDLL(str(build_shared(source, "libm_floor", REFERENCE_FLAGS).path))
     pose, _ = numpy_rollout(problem)
     theta, num, den = arguments(problem, pose)
     work = [np.empty(args.robots) for _ in range(3)]

@@ -31,10 +31,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rollout_references import REFERENCE_FLAGS
 
 from formation.control import Follower, Formation, LPsiLaw, SegmentMotion, Simulator
 from formation.control.analysis.stability import depths
-from formation.control.engine.compiler import FLAGS, build_shared
+from formation.control.engine.compiler import build_shared
 from formation.control.engine.settings import LoopSettings
 from formation.control.laws.barrier import SafetyFilter
 
@@ -114,10 +115,10 @@ def python_rollout(laws: Laws, start: np.ndarray, v: float, dt: float, steps: in
 def hand_written(
     laws: Laws, start: np.ndarray, v: float, dt: float, steps: int
 ) -> tuple[float, np.ndarray]:
-    """(seconds, poses) of the hand-written C loop, compiled as the engine is (-O3, no fused
-    multiply-adds)."""
+    """(seconds, poses) of the hand-written C loop, compiled as the engine is
+    (``rollout_references.REFERENCE_FLAGS``)."""
     source = (HERE / "reference_rollout.c").read_text()
-    build = build_shared(source, "reference_rollout", (*FLAGS, "-O3", "-ffp-contract=off"))
+    build = build_shared(source, "reference_rollout", REFERENCE_FLAGS)
     library = ctypes.CDLL(str(build.path))
     robots = len(start)
     pose = np.empty((steps + 1, robots, 3))

@@ -31,6 +31,9 @@ LAWS_ONLY = LoopSettings(barrier=SafetyFilter(enabled=False))
 (the safety filter, on by default, has no counterpart in them)."""
 
 HERE = Path(__file__).parent
+REFERENCE_FLAGS = (*FLAGS, "-O3", "-ffp-contract=off")
+"""The hand-written C references' build: as the engine's (-O3, no fused multiply-adds), their
+symbols exported (the engine's are not)."""
 Floats = NDArray[np.float64]
 
 
@@ -195,12 +198,12 @@ def numpy_rollout(problem: Problem) -> tuple[Floats, Floats]:
 
 
 class SoaRollout:
-    """``reference_soa.c``, compiled (once per process and source) as the engine is: -O3,
-    no fused multiply-adds (its symbols exported, which the engine's are not)."""
+    """``reference_soa.c``, compiled (once per process and source) as the engine is
+    (:data:`REFERENCE_FLAGS`)."""
 
     def __init__(self) -> None:
         source = (HERE / "reference_soa.c").read_text()
-        build = build_shared(source, "reference_soa", (*FLAGS, "-O3", "-ffp-contract=off"))
+        build = build_shared(source, "reference_soa", REFERENCE_FLAGS)
         self.library = ctypes.CDLL(str(build.path))
 
     def run(self, problem: Problem) -> tuple[Floats, Floats]:
