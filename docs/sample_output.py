@@ -11,6 +11,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from measured import between
+
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 BEGIN = "<!-- sample output: written by docs/sample_output.py; do not edit -->"
@@ -48,8 +50,7 @@ def without_seconds(text: str) -> str:
 
 
 def readme_block(text: str) -> str:
-    start, end = text.index(BEGIN), text.index(END) + len(END)
-    return text[start:end]
+    return between(text, BEGIN, END)
 
 
 def main() -> None:

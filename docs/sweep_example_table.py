@@ -8,6 +8,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from measured import between
+
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "robustness.md"
 RESULTS = ROOT / "benchmarks" / "results" / "sweep_example.json"
@@ -34,8 +36,7 @@ def block(example: dict[str, Any]) -> str:
 
 def page_block(text: str) -> str:
     """The block in ``text``, markers included."""
-    start, end = text.index(BEGIN), text.index(END) + len(END)
-    return text[start:end]
+    return between(text, BEGIN, END)
 
 
 def main() -> None:

@@ -5,6 +5,7 @@ and every column ``sweep.csv`` has is named."""
 import importlib.util
 import json
 import re
+import sys
 from pathlib import Path
 
 from formation.scenarios.sweep.report import outcome_fields
@@ -13,6 +14,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _generator():  # type: ignore[no-untyped-def]
+    if str(ROOT / "docs") not in sys.path:  # its sibling, measured, as when it runs
+        sys.path.insert(0, str(ROOT / "docs"))
     spec = importlib.util.spec_from_file_location(
         "sweep_example_table", ROOT / "docs/sweep_example_table.py"
     )
