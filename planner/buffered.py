@@ -16,6 +16,7 @@ class Buffered:
     caller holds a lock)."""
 
     def __init__(self, function: ca.Function) -> None:
+        self.function: ca.Function = function
         self.stats: dict[str, Any] = {}
         """The last call's statistics (the function's own ``stats()`` has none of them); its
         functions' evaluation times (``t_proc_*``, ``t_wall_*``) add up over the calls."""

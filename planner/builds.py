@@ -3,8 +3,10 @@
 50-interval disc problem where its compiled functions are in the compile cache (the
 transcription, their C to key them, the solver made from the library; 1–3 s more to compile
 them where they are not), 0.18 s on CasADi's derivatives of the whole NLP, a solve 0.017 s.
-What is shared never changes after it is built; a solver is called under
-its lock, so that its statistics are those of the call that reads them.
+What is shared never changes after it is built but for one thing: a Fatrop solve that fails
+leaves state in its solver's CasADi memory that changes the later solves on it, so such a solver
+is made anew (:meth:`Built.renew`). A solver is called under its lock, so that its statistics
+are those of the call that reads them.
 
 Fatrop prints at the print level of the solver that last ran for the first time, whichever
 solver runs (measured with CasADi 3.8's Fatrop): after a solver that logs has run, a shared
@@ -17,7 +19,7 @@ import os
 import sys
 import threading
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -37,16 +39,29 @@ CACHED_STRUCTURES = 16
 
 @dataclass(frozen=True)
 class Built:
-    """A solver on one structure's NLP, whether it prints (``loud``), the lock its calls
-    hold, and the solver called on arrays in place (:mod:`.buffered`)."""
+    """A solver on one structure's NLP, as ``make`` makes it; whether it prints (``loud``),
+    the lock its calls hold, and the solver called on arrays in place (:mod:`.buffered`)."""
 
-    solver: ca.Function
+    make: Callable[[], ca.Function]
     loud: bool = False
     lock: threading.Lock = field(default_factory=threading.Lock, compare=False)
     call: Buffered = field(init=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "call", Buffered(self.solver))
+        self.renew()
+
+    @property
+    def solver(self) -> ca.Function:
+        return self.call.function
+
+    def renew(self) -> None:
+        """A new solver in this one's place, with memory of its own: after a Fatrop solve
+        fails, the next solve on the same CasADi memory does not solve as on a new one
+        (CasADi 3.8.2: on crossing_walk, one failed warm re-solve took a later re-solve from 10
+        iterations to 19 and moved its plan by 8 µm, so a run's outcome hung on the runs its
+        process had solved before; ``tests/test_solver_memory.py``). Making it costs about
+        5 ms where its library is compiled."""
+        object.__setattr__(self, "call", Buffered(self.make()))
 
 
 class Recipe(Protocol):
@@ -100,19 +115,22 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
         if callback is not None:
             options["iteration_callback"] = callback
     loud = setting.which is Solver.FATROP and (setting.verbose or setting.log)
-    found = library(recipe, setting.which) if setting.compiled else None
-    if found is not None:
-        if not found.intact():
-            fell_back("the compiled library's descriptor no longer holds the file checked")
-        else:
-            try:
-                with _own_search_path():
-                    solver = ca.nlpsol("leader", setting.which.value, found.name, options)
-            except RuntimeError as e:
-                fell_back(f"CasADi did not load the compiled library ({str(e).splitlines()[0]})")
+
+    def make() -> ca.Function:
+        found = library(recipe, setting.which) if setting.compiled else None
+        if found is not None:
+            if not found.intact():
+                fell_back("the compiled library's descriptor no longer holds the file checked")
             else:
-                return Built(solver, loud)
-    return Built(ca.nlpsol("leader", setting.which.value, tr.nlp, options), loud)
+                try:
+                    with _own_search_path():
+                        return ca.nlpsol("leader", setting.which.value, found.name, options)
+                except RuntimeError as e:
+                    first = str(e).splitlines()[0]
+                    fell_back(f"CasADi did not load the compiled library ({first})")
+        return ca.nlpsol("leader", setting.which.value, tr.nlp, options)
+
+    return Built(make, loud)
 
 
 class CompiledFallbackWarning(UserWarning):

@@ -197,6 +197,8 @@ class Planner:
         echoes = contextlib.nullcontext() if log is None else contextlib.redirect_stdout(log)
         with built.lock, echoes:
             out, stats = built.call(**arguments)
+            if which is Solver.FATROP and not stats["success"]:
+                built.renew()
             if built.loud:
                 builds.quiet_fatrop()
         return out, stats
