@@ -60,7 +60,8 @@ class Built:
         (CasADi 3.8.2: on crossing_walk, one failed warm re-solve took a later re-solve from 10
         iterations to 19 and moved its plan by 8 µm, so a run's outcome hung on the runs its
         process had solved before; ``tests/test_solver_memory.py``). Making it costs about
-        5 ms where its library is compiled."""
+        10 ms where its library is loaded (more where the library or the transcription has
+        left its cache)."""
         object.__setattr__(self, "call", Buffered(self.make()))
 
 
@@ -128,7 +129,7 @@ def build(recipe: Recipe, setting: Setting, callback: Any = None) -> Built:
                 except RuntimeError as e:
                     first = str(e).splitlines()[0]
                     fell_back(f"CasADi did not load the compiled library ({first})")
-        return ca.nlpsol("leader", setting.which.value, tr.nlp, options)
+        return ca.nlpsol("leader", setting.which.value, transcription(recipe).nlp, options)
 
     return Built(make, loud)
 

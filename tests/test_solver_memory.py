@@ -26,10 +26,15 @@ def _crossing(rate_hz: float, seed: int) -> Outcome:
     return replace(run_scenario(parse_scenario(data, str(WALK))), wall_time_s=0.0)
 
 
-def test_a_run_comes_out_the_same_after_runs_whose_fatrop_solves_failed():
+def test_a_run_comes_out_the_same_after_runs_whose_fatrop_solves_failed(monkeypatch):
+    renewed = []
+    renew = builds.Built.renew
+    monkeypatch.setattr(builds.Built, "renew", lambda built: renewed.append(renew(built)))
     builds.solver.cache_clear()
     alone = _crossing(5.0, 50)
     builds.solver.cache_clear()
+    before = len(renewed)
     _crossing(10.0, 47)
+    assert len(renewed) > before + 10  # its failed Fatrop solves, each solver then made anew
     after = _crossing(5.0, 50)
     assert after == alone  # every field but the wall time, bit for bit
