@@ -1,10 +1,13 @@
 """The leader's optimal control problem: where to go, in what time, within which bounds, around
 which obstacles, minimising which cost, on which mesh."""
 
+import math
+import numbers
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 from formation.control.model.obstacles import Disc, Wall
+from formation.control.model.validation import check, finite, non_negative, positive
 
 Pose = tuple[float, float, float]
 Cost = Literal["velocity", "effort"]
@@ -19,6 +22,11 @@ class Mesh:
     intervals: int = 50
     degree: int = 3
     points: Points = "legendre"
+
+    def __post_init__(self) -> None:
+        check(_whole(self.intervals) and self.intervals >= 1, "intervals", "must be at least 1")
+        check(_whole(self.degree) and 1 <= self.degree <= 9, "degree", "must be 1 to 9")
+        check(self.points in get_args(Points), "points", f"must be one of {get_args(Points)}")
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,23 @@ class PlanningProblem:
     mesh: Mesh = field(default_factory=Mesh)
     walls: tuple[Wall, ...] = ()
 
+    def __post_init__(self) -> None:
+        finite(self.start, "start", 3)
+        finite(self.goal, "goal", 3)
+        positive(self.duration, "duration")
+        non_negative(self.robot_radius, "robot_radius")
+        non_negative(self.margin, "margin")
+        non_negative(self.time_weight, "time_weight")
+        check(self.v_min < math.inf, "v_min", f"must be a number below inf (got {self.v_min})")
+        for bound, name in ((self.v_max, "v_max"), (self.w_max, "w_max")):
+            lowest = self.v_min if name == "v_max" else 0.0
+            check(bound is None or bound > lowest, name, f"must be above {lowest:g} or None")
+        check(self.cost in get_args(Cost), "cost", f"must be one of {get_args(Cost)}")
+        check(isinstance(self.mesh, Mesh), "mesh", "must be a Mesh")
+        for name, kind in (("obstacles", Disc), ("walls", Wall)):
+            items = getattr(self, name)
+            check(all(isinstance(o, kind) for o in items), name, f"must be {kind.__name__}s")
+
     def grown_radius(self, obstacle: Disc) -> float:
         return obstacle.radius + self.robot_radius + self.margin
 
@@ -56,3 +81,7 @@ class PlanningProblem:
     def wall_clearance(self) -> float:
         """How far (m) the path must stay from every wall."""
         return self.robot_radius + self.margin
+
+
+def _whole(value: object) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from formation.control.model.validation import check, non_negative, positive
+from formation.control.model.validation import check, finite, non_negative, positive
 
 Waypoint = tuple[float, float, float]
 """``(t, x, y)``: where a disc's centre is (m) at time t (s)."""
@@ -28,7 +28,9 @@ class Disc:
     path: tuple[Waypoint, ...] = ()
 
     def __post_init__(self) -> None:
+        finite(self.center, "center", 2)
         positive(self.radius, "radius")
+        finite(self.velocity, "velocity", 2)
         if not self.path:
             return
         times = [w[0] for w in self.path]
@@ -143,6 +145,9 @@ class Wall:
     angle: float = 0.0
 
     def __post_init__(self) -> None:
+        finite(self.center, "center", 2)
+        finite((self.angle,), "angle", 1)
+        finite(self.size, "size", 2)
         for value, what in zip(self.size, ("length", "width"), strict=True):
             check(value > 0, "size", f"{what} must be positive (got {value:g})")
 

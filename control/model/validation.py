@@ -25,3 +25,12 @@ def positive(value: float, field: str) -> None:
 
 def non_negative(value: float, field: str) -> None:
     check(math.isfinite(value) and value >= 0, field, f"must not be negative (got {value:g})")
+
+
+def finite(values: tuple[float, ...], field: str, count: int) -> None:
+    """``values`` are ``count`` finite numbers."""
+    check(
+        len(values) == count and all(math.isfinite(v) for v in values),
+        field,
+        f"must be {count} finite numbers (got {values!r})",
+    )
