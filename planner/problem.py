@@ -6,12 +6,26 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Literal, get_args
 
+from formation.control.interface.parameters import MAX_MAGNITUDE
 from formation.control.model.obstacles import Disc, Wall
 from formation.control.model.validation import check, finite, non_negative, positive
 
 Pose = tuple[float, float, float]
 Cost = Literal["velocity", "effort"]
 Points = Literal["legendre", "radau"]
+
+
+MAX_INTERVALS = 2_000
+"""The most mesh intervals of a leader's plan (each adds (degree + 1) × 5 unknowns)."""
+MAX_DEGREE = 9
+"""CasADi's collocation points go up to degree 9."""
+MAX_HORIZON_S = 1e4
+"""The longest horizon (s) a problem may ask for. Measured on a 5 m, 20-interval problem:
+horizons of 2e4, 5e4 and 1e5 s planned, but 1e5 s to a goal 1 mm away and 3e5 s to 5 m kept
+Fatrop iterating for minutes, where no interrupt reaches it; 1e4 s planned every case tried."""
+MAX_SPEED = 1e3
+"""m/s and rad/s: the largest finite speed bound (beyond any mobile robot). A ``v_min`` of 1e6
+with no ``v_max`` kept Fatrop iterating for minutes; 1e5 failed in a second."""
 
 
 @dataclass(frozen=True)
@@ -24,8 +38,16 @@ class Mesh:
     points: Points = "legendre"
 
     def __post_init__(self) -> None:
-        check(_whole(self.intervals) and self.intervals >= 1, "intervals", "must be at least 1")
-        check(_whole(self.degree) and 1 <= self.degree <= 9, "degree", "must be 1 to 9")
+        check(
+            _whole(self.intervals) and 1 <= self.intervals <= MAX_INTERVALS,
+            "intervals",
+            f"must be a whole number from 1 to {MAX_INTERVALS} (got {self.intervals!r})",
+        )
+        check(
+            _whole(self.degree) and 1 <= self.degree <= MAX_DEGREE,
+            "degree",
+            f"must be a whole number from 1 to {MAX_DEGREE} (got {self.degree!r})",
+        )
         check(self.points in get_args(Points), "points", f"must be one of {get_args(Points)}")
 
 
@@ -58,16 +80,31 @@ class PlanningProblem:
     walls: tuple[Wall, ...] = ()
 
     def __post_init__(self) -> None:
-        finite(self.start, "start", 3)
-        finite(self.goal, "goal", 3)
+        finite(self.start, "start", 3, MAX_MAGNITUDE)
+        finite(self.goal, "goal", 3, MAX_MAGNITUDE)
         positive(self.duration, "duration")
-        non_negative(self.robot_radius, "robot_radius")
-        non_negative(self.margin, "margin")
+        check(
+            self.duration <= MAX_HORIZON_S,
+            "duration",
+            f"must be at most {MAX_HORIZON_S:g} s (got {self.duration:g})",
+        )
+        for size, name in ((self.robot_radius, "robot_radius"), (self.margin, "margin")):
+            non_negative(size, name)
+            finite((size,), name, 1, MAX_MAGNITUDE)
         non_negative(self.time_weight, "time_weight")
-        check(self.v_min < math.inf, "v_min", f"must be a number below inf (got {self.v_min})")
+        check(
+            self.v_min == -math.inf or abs(self.v_min) <= MAX_SPEED,
+            "v_min",
+            f"must lie within ±{MAX_SPEED:g} m/s, or be -inf (got {self.v_min})",
+        )
         for bound, name in ((self.v_max, "v_max"), (self.w_max, "w_max")):
             lowest = self.v_min if name == "v_max" else 0.0
-            check(bound is None or bound > lowest, name, f"must be above {lowest:g} or None")
+            check(
+                bound is None or lowest < bound <= MAX_SPEED or bound == math.inf,
+                name,
+                f"must lie above {lowest:g} and within {MAX_SPEED:g}, or be inf or None "
+                f"(got {bound})",
+            )
         check(self.cost in get_args(Cost), "cost", f"must be one of {get_args(Cost)}")
         check(isinstance(self.mesh, Mesh), "mesh", "must be a Mesh")
         for name, kind in (("obstacles", Disc), ("walls", Wall)):

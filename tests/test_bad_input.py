@@ -171,6 +171,18 @@ BAD = [
         "positive",
     ),
     (
+        "planned horizon beyond what Fatrop solves (it iterated for minutes, deaf to SIGTERM)",
+        PLANNED.replace("duration = ", "duration = 1e6 #", 1).replace("dt = 0.02", "dt = 0.5"),
+        "duration",
+        "at most 10000 s",
+    ),
+    (
+        "planned speed bound beyond any robot",
+        PLANNED.replace("[robot]", "[robot]\nv_max = 1e5", 1),
+        "robot.v_max",
+        "within 1000",
+    ),
+    (
         "planner without goal",
         GOOD + "\n[planner]\nintervals = 10\n",
         "planner",

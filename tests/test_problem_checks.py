@@ -1,7 +1,9 @@
 """The planner's problem, its mesh and its obstacles check their own numbers, as the
-controller's objects do: before, a NaN duration hung Fatrop for minutes, a NaN or infinite
+controller's objects do: before, a NaN duration, a horizon of 1e6 s, a start at 1e8 m and a
+v_min of 1e6 m/s each kept Fatrop iterating for minutes, deaf to interrupts; a NaN or infinite
 start or goal failed inside CasADi ("Ill-posed problem detected"), a mesh of 0 intervals or
-10 points a interval failed inside CasADi's collocation, and a disc at NaN planned."""
+10 points an interval failed inside CasADi's collocation, a wall at 1e8 m asked for 30 GB, and
+a disc at NaN planned."""
 
 import math
 
@@ -30,6 +32,11 @@ def _problem(**changes: object) -> PlanningProblem:
         ("duration", NAN),
         ("duration", 0.0),
         ("duration", INF),
+        ("duration", 1e6),
+        ("start", (1e8, 0.0, 0.0)),
+        ("goal", (5.0, 0.0, 1e300)),
+        ("v_min", 1e6),
+        ("v_max", 1e5),
         ("robot_radius", -0.1),
         ("margin", NAN),
         ("time_weight", -1.0),
@@ -64,6 +71,7 @@ def test_unbounded_speeds_and_reversing_are_still_problems():
         (dict(intervals=True), "intervals"),
         (dict(degree=0), "degree"),
         (dict(degree=10), "degree"),
+        (dict(intervals=2001), "intervals"),
         (dict(points="chebyshev"), "points"),
     ],
 )
@@ -85,6 +93,8 @@ def test_a_mesh_takes_numpy_whole_numbers():
         (lambda: Wall((0.0, NAN), (1.0, 1.0)), "center"),
         (lambda: Wall((0.0, 0.0), (1.0, 1.0), NAN), "angle"),
         (lambda: Wall((0.0, 0.0), (INF, 1.0)), "size"),
+        (lambda: Wall((2.5, 1e8), (1.0, 1.0)), "center"),
+        (lambda: Disc((1.0, 1.0), 1e7), "radius"),
     ],
 )
 def test_obstacles_refuse_positions_that_are_not_numbers(make, field):

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from formation.control.interface.parameters import MAX_MAGNITUDE
 from formation.control.model.validation import check, finite, non_negative, positive
 
 Waypoint = tuple[float, float, float]
@@ -28,9 +29,10 @@ class Disc:
     path: tuple[Waypoint, ...] = ()
 
     def __post_init__(self) -> None:
-        finite(self.center, "center", 2)
+        finite(self.center, "center", 2, MAX_MAGNITUDE)
         positive(self.radius, "radius")
-        finite(self.velocity, "velocity", 2)
+        finite((self.radius,), "radius", 1, MAX_MAGNITUDE)
+        finite(self.velocity, "velocity", 2, MAX_MAGNITUDE)
         if not self.path:
             return
         times = [w[0] for w in self.path]
@@ -145,9 +147,9 @@ class Wall:
     angle: float = 0.0
 
     def __post_init__(self) -> None:
-        finite(self.center, "center", 2)
-        finite((self.angle,), "angle", 1)
-        finite(self.size, "size", 2)
+        finite(self.center, "center", 2, MAX_MAGNITUDE)
+        finite((self.angle,), "angle", 1, MAX_MAGNITUDE)
+        finite(self.size, "size", 2, MAX_MAGNITUDE)
         for value, what in zip(self.size, ("length", "width"), strict=True):
             check(value > 0, "size", f"{what} must be positive (got {value:g})")
 

@@ -27,10 +27,9 @@ def non_negative(value: float, field: str) -> None:
     check(math.isfinite(value) and value >= 0, field, f"must not be negative (got {value:g})")
 
 
-def finite(values: tuple[float, ...], field: str, count: int) -> None:
-    """``values`` are ``count`` finite numbers."""
-    check(
-        len(values) == count and all(math.isfinite(v) for v in values),
-        field,
-        f"must be {count} finite numbers (got {values!r})",
-    )
+def finite(values: tuple[float, ...], field: str, count: int, bound: float = math.inf) -> None:
+    """``values`` are ``count`` finite numbers, each at most ``bound`` in magnitude."""
+    ok = len(values) == count and all(math.isfinite(v) and abs(v) <= bound for v in values)
+    within = "" if bound == math.inf else f" within ±{bound:g}"
+    what = "a finite number" if count == 1 else f"{count} finite numbers"
+    check(ok, field, f"must be {what}{within} (got {values!r})")

@@ -10,12 +10,8 @@ MAX_ROBOTS = 20_000
 MAX_DRAWN_ROBOTS = 2_000
 """The most robots the figures, the animation and the MCAP draw (beyond, they would take
 minutes and gigabytes; a run of more robots is written with --no-plots)."""
-MAX_INTERVALS = 2_000
-"""The most mesh intervals of a leader's plan (each adds (degree + 1) × 5 unknowns)."""
 MAX_REPLANS = 10_000
 """The most re-solves a replanning leader may ask for: each takes about 10 ms."""
-MAX_DEGREE = 9
-"""CasADi's collocation points go up to degree 9."""
 DOUBLES_PER_ROBOT_STEP = 48
 """Doubles held per robot and sample: the closed loop's state and outputs, the trajectory's
 arrays, the shape errors and the checks' working copies (measured: a 1001-robot run peaks at

@@ -23,10 +23,11 @@ from formation.control.model.formation import (
 from formation.control.model.graph import FormationError
 from formation.control.model.leader import SegmentMotion
 from formation.control.model.obstacles import Disc, Wall
-from formation.planner.problem import Cost, Mesh, PlanningProblem, Points
-from formation.scenarios.spec.errors import shown
+from formation.control.model.validation import FieldError
+from formation.planner.problem import MAX_DEGREE, MAX_INTERVALS, Cost, Mesh, PlanningProblem, Points
+from formation.scenarios.spec.errors import ScenarioError, shown
 from formation.scenarios.spec.fields import build, check_fields
-from formation.scenarios.spec.limits import MAX_DEGREE, MAX_INTERVALS, MAX_REPLANS
+from formation.scenarios.spec.limits import MAX_REPLANS
 from formation.scenarios.spec.reader import TableReader
 from formation.scenarios.spec.scenario import Pose, Robot
 
@@ -181,21 +182,36 @@ def planning(
     free_time = table.boolean("free_time", False)
     if free_time and weight == 0 and table.has("free_time"):
         raise table.error("time_weight", "must be positive with free_time = true")
-    return PlanningProblem(
-        start=start,
-        goal=goal,
-        duration=duration,
-        obstacles=obstacles,
-        robot_radius=robot.radius,
-        margin=margin,
-        v_max=robot.v_max,
-        w_max=robot.w_max,
-        cost=costs[cost],
-        free_time=free_time,
-        time_weight=weight,
-        mesh=mesh,
-        walls=walls,
-    )
+    try:
+        return PlanningProblem(
+            start=start,
+            goal=goal,
+            duration=duration,
+            obstacles=obstacles,
+            robot_radius=robot.radius,
+            margin=margin,
+            v_max=robot.v_max,
+            w_max=robot.w_max,
+            cost=costs[cost],
+            free_time=free_time,
+            time_weight=weight,
+            mesh=mesh,
+            walls=walls,
+        )
+    except FieldError as e:
+        key = PLANNED_KEYS.get(e.field, table.path(e.field))
+        raise ScenarioError(table.source, key, e.message) from None
+
+
+PLANNED_KEYS = {
+    "start": "leader.start",
+    "goal": "leader.goal",
+    "duration": "duration",
+    "robot_radius": "robot.radius",
+    "v_max": "robot.v_max",
+    "w_max": "robot.w_max",
+}
+"""The scenario's key of each planning problem's field that the [planner] table does not hold."""
 
 
 def safety(table: TableReader) -> Safety | None:
