@@ -80,6 +80,18 @@ class PlanningProblem:
     walls: tuple[Wall, ...] = ()
 
     def __post_init__(self) -> None:
+        scalars = (
+            (self.duration, "duration"),
+            (self.robot_radius, "robot_radius"),
+            (self.margin, "margin"),
+            (self.time_weight, "time_weight"),
+            (self.v_min, "v_min"),
+        )
+        for value, name in scalars:
+            check(_real(value), name, f"must be a number (got {value!r})")
+        for bound, name in ((self.v_max, "v_max"), (self.w_max, "w_max")):
+            check(bound is None or _real(bound), name, f"must be a number or None (got {bound!r})")
+        check(isinstance(self.free_time, bool), "free_time", "must be true or false")
         finite(self.start, "start", 3, MAX_MAGNITUDE)
         finite(self.goal, "goal", 3, MAX_MAGNITUDE)
         positive(self.duration, "duration")
@@ -122,3 +134,7 @@ class PlanningProblem:
 
 def _whole(value: object) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)

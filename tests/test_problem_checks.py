@@ -28,6 +28,8 @@ def _problem(**changes: object) -> PlanningProblem:
     [
         ("start", (NAN, 0.0, 0.0)),
         ("start", (0.0, 0.0)),
+        ("start", ("0", 0.0, 0.0)),
+        ("start", (True, False, 0.0)),
         ("goal", (5.0, INF, 0.0)),
         ("duration", NAN),
         ("duration", 0.0),
@@ -49,6 +51,12 @@ def _problem(**changes: object) -> PlanningProblem:
         ("cost", "fuel"),
         ("mesh", 50),
         ("obstacles", ((1.0, 1.0, 0.5),)),
+        ("duration", True),
+        ("duration", "10"),
+        ("duration", np.array(10.0)),
+        ("v_max", np.array(1.0)),
+        ("margin", None),
+        ("free_time", "no"),
     ],
 )
 def test_a_problem_refuses_a_number_out_of_range_naming_its_field(field, value):

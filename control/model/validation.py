@@ -2,6 +2,7 @@
 that is out of range, and the scenario reader turns it into an error naming the file's key."""
 
 import math
+import numbers
 
 
 class FieldError(ValueError):
@@ -29,7 +30,13 @@ def non_negative(value: float, field: str) -> None:
 
 def finite(values: tuple[float, ...], field: str, count: int, bound: float = math.inf) -> None:
     """``values`` are ``count`` finite numbers, each at most ``bound`` in magnitude."""
-    ok = len(values) == count and all(math.isfinite(v) and abs(v) <= bound for v in values)
+    ok = len(values) == count and all(_real(v) and abs(v) <= bound for v in values)
     within = "" if bound == math.inf else f" within ±{bound:g}"
     what = "a finite number" if count == 1 else f"{count} finite numbers"
     check(ok, field, f"must be {what}{within} (got {values!r})")
+
+
+def _real(value: object) -> bool:
+    """A finite real number, not a bool."""
+    real = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    return real and math.isfinite(value)  # type: ignore[arg-type]
