@@ -8,7 +8,13 @@ from typing import Literal, get_args
 
 from formation.control.interface.parameters import MAX_MAGNITUDE
 from formation.control.model.obstacles import Disc, Wall
-from formation.control.model.validation import check, finite, non_negative, positive
+from formation.control.model.validation import (
+    check,
+    finite,
+    is_real,
+    non_negative,
+    positive,
+)
 
 Pose = tuple[float, float, float]
 Cost = Literal["velocity", "effort"]
@@ -88,9 +94,7 @@ class PlanningProblem:
             (self.v_min, "v_min"),
         )
         for value, name in scalars:
-            check(_real(value), name, f"must be a number (got {value!r})")
-        for bound, name in ((self.v_max, "v_max"), (self.w_max, "w_max")):
-            check(bound is None or _real(bound), name, f"must be a number or None (got {bound!r})")
+            check(is_real(value), name, f"must be a number (got {value!r})")
         check(isinstance(self.free_time, bool), "free_time", "must be true or false")
         finite(self.start, "start", 3, MAX_MAGNITUDE)
         finite(self.goal, "goal", 3, MAX_MAGNITUDE)
@@ -100,28 +104,26 @@ class PlanningProblem:
             "duration",
             f"must be at most {MAX_HORIZON_S:g} s (got {self.duration:g})",
         )
-        for size, name in ((self.robot_radius, "robot_radius"), (self.margin, "margin")):
-            non_negative(size, name)
-            finite((size,), name, 1, MAX_MAGNITUDE)
+        non_negative(self.robot_radius, "robot_radius", MAX_MAGNITUDE)
+        non_negative(self.margin, "margin", MAX_MAGNITUDE)
         non_negative(self.time_weight, "time_weight")
         check(
             self.v_min == -math.inf or abs(self.v_min) <= MAX_SPEED,
             "v_min",
             f"must lie within ±{MAX_SPEED:g} m/s, or be -inf (got {self.v_min})",
         )
-        for bound, name in ((self.v_max, "v_max"), (self.w_max, "w_max")):
-            lowest = self.v_min if name == "v_max" else 0.0
+        for bound, name, lowest in ((self.v_max, "v_max", self.v_min), (self.w_max, "w_max", 0.0)):
             check(
-                bound is None or lowest < bound <= MAX_SPEED or bound == math.inf,
+                bound is None
+                or (is_real(bound) and (lowest < bound <= MAX_SPEED or bound == math.inf)),
                 name,
                 f"must lie above {lowest:g} and within {MAX_SPEED:g}, or be inf or None "
-                f"(got {bound})",
+                f"(got {bound!r})",
             )
         check(self.cost in get_args(Cost), "cost", f"must be one of {get_args(Cost)}")
         check(isinstance(self.mesh, Mesh), "mesh", "must be a Mesh")
-        for name, kind in (("obstacles", Disc), ("walls", Wall)):
-            items = getattr(self, name)
-            check(all(isinstance(o, kind) for o in items), name, f"must be {kind.__name__}s")
+        check(all(isinstance(o, Disc) for o in self.obstacles), "obstacles", "must be Discs")
+        check(all(isinstance(w, Wall) for w in self.walls), "walls", "must be Walls")
 
     def grown_radius(self, obstacle: Disc) -> float:
         return obstacle.radius + self.robot_radius + self.margin
@@ -134,7 +136,3 @@ class PlanningProblem:
 
 def _whole(value: object) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def _real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)

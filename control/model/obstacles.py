@@ -30,8 +30,7 @@ class Disc:
 
     def __post_init__(self) -> None:
         finite(self.center, "center", 2, MAX_MAGNITUDE)
-        positive(self.radius, "radius")
-        finite((self.radius,), "radius", 1, MAX_MAGNITUDE)
+        positive(self.radius, "radius", MAX_MAGNITUDE)
         finite(self.velocity, "velocity", 2, MAX_MAGNITUDE)
         if not self.path:
             return

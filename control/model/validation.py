@@ -20,23 +20,30 @@ def check(ok: bool, field: str, message: str) -> None:
         raise FieldError(field, message)
 
 
-def positive(value: float, field: str) -> None:
-    check(math.isfinite(value) and value > 0, field, f"must be positive (got {value:g})")
+def positive(value: float, field: str, at_most: float = math.inf) -> None:
+    ok = math.isfinite(value) and 0 < value <= at_most
+    check(ok, field, f"must be positive{_at_most(at_most)} (got {value:g})")
 
 
-def non_negative(value: float, field: str) -> None:
-    check(math.isfinite(value) and value >= 0, field, f"must not be negative (got {value:g})")
+def non_negative(value: float, field: str, at_most: float = math.inf) -> None:
+    ok = math.isfinite(value) and 0 <= value <= at_most
+    check(ok, field, f"must not be negative{_at_most(at_most)} (got {value:g})")
 
 
 def finite(values: tuple[float, ...], field: str, count: int, bound: float = math.inf) -> None:
     """``values`` are ``count`` finite numbers, each at most ``bound`` in magnitude."""
-    ok = len(values) == count and all(_real(v) and abs(v) <= bound for v in values)
+    ok = len(values) == count and all(
+        is_real(v) and math.isfinite(v) and abs(v) <= bound for v in values
+    )
     within = "" if bound == math.inf else f" within ±{bound:g}"
     what = "a finite number" if count == 1 else f"{count} finite numbers"
     check(ok, field, f"must be {what}{within} (got {values!r})")
 
 
-def _real(value: object) -> bool:
-    """A finite real number, not a bool."""
-    real = isinstance(value, numbers.Real) and not isinstance(value, bool)
-    return real and math.isfinite(value)  # type: ignore[arg-type]
+def is_real(value: object) -> bool:
+    """A real number (NumPy's too), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _at_most(bound: float) -> str:
+    return "" if bound == math.inf else f" and at most {bound:g}"
