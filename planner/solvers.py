@@ -121,18 +121,6 @@ def start_among(
     return Start.INSIDE if gap <= -INSIDE_M else Start.NEAR
 
 
-def clear_of(
-    problem: PlanningProblem,
-    poses: NDArray[np.float64],
-    times: NDArray[np.float64],
-    places: tuple[tuple[float, float], ...] = (),
-) -> bool:
-    """Whether the leader at ``poses`` (P, 3) of a start, at ``times`` (P,), and the
-    ``places`` (in its frame) keep :data:`CLEAR_M` beyond every grown disc of ``problem``
-    (never with walls)."""
-    return start_among(problem, poses, times, places) is Start.CLEAR
-
-
 @functools.cache
 def _offsets(places: tuple[tuple[float, float], ...]) -> NDArray[np.float64]:
     """The leader's own position and ``places``, ``(1 + places, 2)`` (read-only)."""

@@ -14,7 +14,7 @@ from formation.planner.guess import passing
 from formation.planner.passing import guessed, near_disc, side_of, solve_on_merit
 from formation.planner.receding import ARRIVAL_SLACK_S, _shifted, arriving_clear
 from formation.planner.solve import PlanError
-from formation.planner.solvers import CLEAR_M, INSIDE_M, Solver, Start, clear_of, start_among
+from formation.planner.solvers import CLEAR_M, INSIDE_M, Solver, Start, start_among
 
 PLACES = Footprint(((-1.0, 0.5), (-1.0, -0.5)))
 
@@ -194,9 +194,9 @@ def test_a_start_is_clear_only_if_every_place_keeps_clear_of_the_discs():
     times = np.linspace(0.0, problem.duration, 11)
     poses = np.column_stack([np.linspace(0.0, 10.0, 11), np.zeros(11), np.zeros(11)])
     place = (0.0, 2.0 - grown - 0.5 * CLEAR_M)
-    assert clear_of(problem, poses, times)
-    assert not clear_of(problem, poses, times, (place,))
-    assert clear_of(problem, poses, times, ((0.0, -place[1]),))
+    assert start_among(problem, poses, times) is Start.CLEAR
+    assert start_among(problem, poses, times, (place,)) is not Start.CLEAR
+    assert start_among(problem, poses, times, ((0.0, -place[1]),)) is Start.CLEAR
 
 
 def test_a_start_reaching_into_a_disc_by_inside_m_is_inside():
